@@ -1,0 +1,54 @@
+"""semiflex_pin: semi-flexible robot links for Pinocchio.
+
+Virtual deflection joints inserted per link of any serial URDF, exact and first-order
+(small-angle) forward kinematics, and the paper's closed forms (Jweeg & Al-Khafaji, 2012).
+"""
+
+from .arm import FlexibleArm, load_reference_arm
+from .exceptions import (
+    ConvergenceError,
+    InvalidOptionError,
+    LinearizationWarning,
+    MeasurementError,
+    MissingDependencyError,
+    ModelLoadError,
+    NonFiniteError,
+    OutOfRangeError,
+    OutputError,
+    ParameterError,
+    SemiflexError,
+    ShapeError,
+    SingularityError,
+    TopologyError,
+    UnknownNameError,
+    UnreachableTargetError,
+    UnsupportedJointError,
+)
+from .urdf import extend_urdf, urdf_from_dh
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConvergenceError",
+    "FlexibleArm",
+    "InvalidOptionError",
+    "LinearizationWarning",
+    "MeasurementError",
+    "MissingDependencyError",
+    "ModelLoadError",
+    "NonFiniteError",
+    "OutOfRangeError",
+    "OutputError",
+    "ParameterError",
+    "SemiflexError",
+    "ShapeError",
+    "SingularityError",
+    "TopologyError",
+    "UnknownNameError",
+    "UnreachableTargetError",
+    "UnsupportedJointError",
+    "__version__",
+    "extend_urdf",
+    "load_reference_arm",
+    "urdf_from_dh",
+]

@@ -1,0 +1,456 @@
+"""The FlexibleArm: a Pinocchio model with virtual deflection joints, and its kinematics."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import (
+    LinearizationWarning,
+    ModelLoadError,
+    NonFiniteError,
+    ShapeError,
+    TopologyError,
+    UnknownNameError,
+)
+from .urdf import ROW_ORDER, ExtendedURDF, extend_urdf
+
+#: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
+LINEARIZATION_WARN_ANGLE = 0.1
+
+
+def as_array(value: object, shape: tuple[int, ...], name: str, what: str = "") -> np.ndarray:
+    """A float array of the given shape with finite entries, or a clear error.
+
+    Args:
+        value: Anything numpy can turn into an array.
+        shape: Expected shape.
+        name: Name of the argument, for the message.
+        what: Extra words after the shape in the message (units, order).
+
+    Returns:
+        The value as a float64 array.
+
+    Raises:
+        ShapeError: Not numeric, or not of the expected shape.
+        NonFiniteError: A NaN or inf.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ShapeError(
+            f"{name} must be a numeric array of shape {shape}{what}, got {value!r}"
+        ) from err
+    if arr.shape != shape:
+        raise ShapeError(f"{name} must have shape {shape}{what}, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        index = bad[0] if len(bad) == 1 else bad
+        raise NonFiniteError(
+            f"{name} must be finite, got {arr[bad]} at index {index}: {arr.tolist()}"
+        )
+    return arr
+
+
+def linearized_block(row: np.ndarray, dofs: str) -> np.ndarray:
+    """The first-order deflection transform of eq (19) for one row of a deflection array.
+
+    Args:
+        row: (δx, δy, dφ) for planar, (δx, δy, δz, dψ, dβ, dφ) for spatial [m, rad].
+        dofs: ``"planar"`` or ``"spatial"``.
+
+    Returns:
+        The (4, 4) matrix [[1, −dφ, dβ, δx], [dφ, 1, −dψ, δy], [−dβ, dψ, 1, δz], [0, 0, 0, 1]]
+        (not a rigid transform).
+    """
+    if dofs == "planar":
+        dx, dy, dphi = row
+        dz = dpsi = dbeta = 0.0
+    else:
+        dx, dy, dz, dpsi, dbeta, dphi = row
+    return np.array(
+        [
+            [1.0, -dphi, dbeta, dx],
+            [dphi, 1.0, -dpsi, dy],
+            [-dbeta, dpsi, 1.0, dz],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def _default_package_dirs(source: Path | None) -> list[str]:
+    dirs: list[str] = []
+    if source is not None:
+        here = source.resolve().parent
+        dirs += [str(p) for p in (here, *here.parents)]
+    dirs += [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    return dirs
+
+
+class FlexibleArm:
+    """A serial robot whose links bend, as a Pinocchio model with virtual deflection joints.
+
+    Build it with :meth:`from_urdf` or :func:`semiflex_pin.load_reference_arm`. The native
+    Pinocchio objects stay reachable as :attr:`model`, :attr:`data`, :attr:`visual_model`
+    and :attr:`collision_model`; :meth:`configuration` gives the full Pinocchio ``q``.
+
+    Attributes:
+        model: Pinocchio model of the extended robot (actuated plus virtual joints).
+        data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics.
+        extended: The extended URDF and where each deflection block sits.
+    """
+
+    def __init__(
+        self, extended: ExtendedURDF, package_dirs: Sequence[str | os.PathLike] | None = None
+    ) -> None:
+        """Build the Pinocchio model of an extended URDF.
+
+        Args:
+            extended: Output of :func:`semiflex_pin.urdf.extend_urdf`.
+            package_dirs: Folders where ``package://`` mesh paths are looked up. Default:
+                the URDF's folder and its parents, then ``ROS_PACKAGE_PATH``.
+
+        Raises:
+            ModelLoadError: Pinocchio cannot build the model.
+        """
+        self.extended = extended
+        self._xml = extended.to_xml_string()
+        try:
+            self.model: pin.Model = pin.buildModelFromXML(self._xml)
+        except (RuntimeError, ValueError) as err:
+            raise ModelLoadError(f"Pinocchio cannot build the model: {err}") from err
+        self.data: pin.Data = self.model.createData()
+        self._lin_data: pin.Data = self.model.createData()
+        self._package_dirs = (
+            [str(p) for p in package_dirs]
+            if package_dirs is not None
+            else _default_package_dirs(extended.source)
+        )
+        model = self.model
+        self._q0 = pin.neutral(model)
+        self._theta_idx = np.array(
+            [model.joints[model.getJointId(n)].idx_q for n in extended.actuated_joints],
+            dtype=int,
+        )
+        nqs = [model.joints[model.getJointId(n)].nq for n in extended.actuated_joints]
+        self._continuous = np.array([nq == 2 for nq in nqs], dtype=bool)
+        k = len(ROW_ORDER[extended.dofs])
+        self._defl_idx = np.array(
+            [
+                [model.joints[model.getJointId(j)].idx_q for j in info.rows]
+                for info in extended.flexible
+            ],
+            dtype=int,
+        ).reshape(len(extended.flexible), k)
+        self._rot_cols = [
+            i for i, n in enumerate(ROW_ORDER[extended.dofs]) if n.startswith("dp") or n == "dbeta"
+        ]
+        self._frame_ids = {f.name: i for i, f in enumerate(model.frames)}
+        base_id = self.frame_id(extended.base_link)
+        if model.frames[base_id].parentJoint != 0:
+            raise TopologyError(
+                f"base frame {extended.base_link!r} is moved by a joint; it must be fixed"
+            )
+        pin.framesForwardKinematics(model, self.data, self._q0)
+        self._base_inv = self.data.oMf[base_id].inverse()
+        self._tip_id = self.frame_id(extended.tip_link)
+        # per flexible link: frame id of O_i^I and the joint that carries O_i^a
+        self._ideal_ids = [self.frame_id(info.ideal_frame) for info in extended.flexible]
+        self._block_joint = [model.getJointId(info.joints[-1]) for info in extended.flexible]
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike,
+        flexible_links: Sequence[str] | None = None,
+        dofs: str = "planar",
+        tip_frame: str | None = "tip",
+        package_dirs: Sequence[str | os.PathLike] | None = None,
+    ) -> FlexibleArm:
+        """Read a serial URDF and make the chosen links flexible.
+
+        Args:
+            path: URDF file (or its XML text).
+            flexible_links: Links that bend; None: every moving link with a distal frame.
+            dofs: ``"planar"`` (δx, δy, dφ per link) or ``"spatial"`` (δx, δy, δz, dψ, dβ, dφ).
+            tip_frame: Name of the tip link; None follows the single chain from the root.
+            package_dirs: Folders for ``package://`` mesh paths (see :class:`FlexibleArm`).
+
+        Returns:
+            The flexible arm.
+
+        Raises:
+            ModelLoadError: Missing file or malformed URDF.
+            UnknownNameError: A link name the URDF does not have.
+            TopologyError: A link with no distal frame, or a branch and no tip named.
+            InvalidOptionError: ``dofs`` not planar or spatial.
+            UnsupportedJointError: A floating or planar joint.
+        """
+        extended = extend_urdf(path, flexible_links=flexible_links, dofs=dofs, tip_frame=tip_frame)
+        return cls(extended, package_dirs=package_dirs)
+
+    # ------------------------------------------------------------------ description
+    @property
+    def dofs(self) -> str:
+        """``"planar"`` or ``"spatial"``."""
+        return self.extended.dofs
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Actuated joints of the chain, in the order of ``theta``."""
+        return self.extended.actuated_joints
+
+    @property
+    def flexible_links(self) -> tuple[str, ...]:
+        """Flexible links, in the order of the rows of a deflection array."""
+        return tuple(info.link for info in self.extended.flexible)
+
+    @property
+    def deflection_names(self) -> tuple[tuple[str, ...], ...]:
+        """Virtual joint names, shaped like a deflection array (m, k), e.g. ``link1_dphi``."""
+        return tuple(info.rows for info in self.extended.flexible)
+
+    @property
+    def deflection_shape(self) -> tuple[int, int]:
+        """Shape (m, k) of a deflection array: k = 3 (planar) or 6 (spatial)."""
+        return self._defl_idx.shape  # type: ignore[return-value]
+
+    @property
+    def link_lengths(self) -> np.ndarray:
+        """Length of each flexible link, its frame to its distal frame, a_i [m]."""
+        return np.array([info.length for info in self.extended.flexible])
+
+    @property
+    def base_frame(self) -> str:
+        """Name of the base frame O0 in which poses are expressed."""
+        return self.extended.base_link
+
+    @property
+    def tip_frame(self) -> str:
+        """Name of the tip frame."""
+        return self.extended.tip_link
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """Names of all frames of the extended Pinocchio model."""
+        return tuple(f.name for f in self.model.frames)
+
+    @property
+    def urdf_xml(self) -> str:
+        """The extended URDF as XML text."""
+        return self._xml
+
+    def save_urdf(self, path: str | os.PathLike) -> Path:
+        """Write the extended URDF, loadable by any URDF tool.
+
+        Args:
+            path: File to write.
+
+        Returns:
+            The path written.
+
+        Raises:
+            OutputError: The file cannot be written.
+        """
+        return self.extended.save(path)
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame index of a frame name.
+
+        Raises:
+            UnknownNameError: No such frame (the message lists them).
+        """
+        try:
+            return self._frame_ids[name]
+        except KeyError:
+            raise UnknownNameError(
+                f"unknown frame {name!r}; frames are: {', '.join(self._frame_ids)}"
+            ) from None
+
+    @cached_property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry of the extended model (built on first use).
+
+        Raises:
+            ModelLoadError: A mesh cannot be found.
+        """
+        return self._geometry(pin.GeometryType.VISUAL)
+
+    @cached_property
+    def collision_model(self) -> pin.GeometryModel:
+        """Collision geometry of the extended model (built on first use).
+
+        Raises:
+            ModelLoadError: A mesh cannot be found.
+        """
+        return self._geometry(pin.GeometryType.COLLISION)
+
+    def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
+        try:
+            return pin.buildGeomFromUrdfString(
+                self.model, self._xml, kind, package_dirs=self._package_dirs
+            )
+        except (RuntimeError, ValueError) as err:
+            raise ModelLoadError(
+                f"cannot load the {str(kind).split('.')[-1].lower()} geometry: {err} "
+                f"(package_dirs searched: {self._package_dirs})"
+            ) from err
+
+    # ------------------------------------------------------------------ inputs
+    def check_theta(self, theta: object) -> np.ndarray:
+        """``theta`` as a float array of shape (n,), or a clear error."""
+        n = len(self.joint_names)
+        return as_array(theta, (n,), "theta", f" [rad], one per joint of {self.joint_names}")
+
+    def check_deflection(self, deflection: object | None) -> np.ndarray:
+        """``deflection`` as a float array of shape (m, k) (None: zeros), or a clear error."""
+        if deflection is None:
+            return np.zeros(self.deflection_shape)
+        rows = ", ".join(ROW_ORDER[self.dofs])
+        return as_array(
+            deflection,
+            self.deflection_shape,
+            "deflection",
+            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
+        )
+
+    def _warn_large(self, deflection: np.ndarray) -> None:
+        if deflection.size and self._rot_cols:
+            worst = np.abs(deflection[:, self._rot_cols]).max()
+            if worst > LINEARIZATION_WARN_ANGLE:
+                warnings.warn(
+                    f"deflection angle {worst:.3g} rad exceeds {LINEARIZATION_WARN_ANGLE} rad: "
+                    "the first-order model (eq 19) is poor there",
+                    LinearizationWarning,
+                    stacklevel=3,
+                )
+
+    def configuration(self, theta: object, deflection: object | None = None) -> np.ndarray:
+        """The full Pinocchio configuration ``q`` of the extended model.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad] (prismatic joints: [m]).
+            deflection: Deflection array (m, k) [m, rad]; None for zero deflection.
+
+        Returns:
+            ``q`` of shape (model.nq,); joints off the chain stay at their neutral value.
+        """
+        theta = self.check_theta(theta)
+        deflection = self.check_deflection(deflection)
+        return self._q(theta, deflection)
+
+    def _q(self, theta: np.ndarray, deflection: np.ndarray) -> np.ndarray:
+        q = self._q0.copy()
+        if self._continuous.any():
+            idx = self._theta_idx
+            c = self._continuous
+            q[idx[~c]] = theta[~c]
+            q[idx[c]] = np.cos(theta[c])
+            q[idx[c] + 1] = np.sin(theta[c])
+        else:
+            q[self._theta_idx] = theta
+        q[self._defl_idx] = deflection
+        return q
+
+    # ------------------------------------------------------------------ kinematics
+    def forward_kinematics(
+        self,
+        theta: object,
+        deflection: object | None = None,
+        linearized: bool = False,
+        frame: str | None = None,
+    ) -> np.ndarray:
+        """Pose of a frame in the base frame O0, exact or first-order in the deflection.
+
+        The exact model chains the DH-like joint transforms with the full deflection
+        transform of each link (paper eq 17/18, or eq 27 when planar, inside eq 20): it is
+        Pinocchio's forward kinematics of the extended model. The linearised model is the
+        same chain with each deflection block replaced by eq (19), a 4×4 that is not a rigid
+        transform, as in the paper's approximate model (eq 57, 58).
+
+        Args:
+            theta: Joint angles, shape (n,) in :attr:`joint_names` order [rad].
+            deflection: Shape (m, 3) with rows (δx, δy, dφ) for planar arms or (m, 6) with
+                rows (δx, δy, δz, dψ, dβ, dφ) for spatial ones, one row per flexible link
+                [m, rad]. None: no deflection.
+            linearized: Use the first-order deflection block (eq 19).
+            frame: Frame name; None for the tip frame.
+
+        Returns:
+            The (4, 4) homogeneous matrix of the frame in O0.
+
+        Raises:
+            ShapeError: ``theta`` or ``deflection`` of the wrong shape.
+            NonFiniteError: A NaN or inf in the inputs.
+            UnknownNameError: An unknown frame name.
+
+        Warns:
+            LinearizationWarning: A deflection angle above 0.1 rad.
+        """
+        theta = self.check_theta(theta)
+        deflection = self.check_deflection(deflection)
+        self._warn_large(deflection)
+        fid = self._tip_id if frame is None else self.frame_id(frame)
+        if linearized:
+            return self._fk_linearized(theta, deflection, fid)
+        q = self._q(theta, deflection)
+        pin.forwardKinematics(self.model, self.data, q)
+        oMf = pin.updateFramePlacement(self.model, self.data, fid)
+        return (self._base_inv * oMf).homogeneous
+
+    def _blocks_above(self, fid: int) -> list[int]:
+        """Indices of the flexible links whose block lies between the base and frame ``fid``."""
+        ancestors = set()
+        j = self.model.frames[fid].parentJoint
+        while j > 0:
+            ancestors.add(j)
+            j = self.model.parents[j]
+        return [i for i, j in enumerate(self._block_joint) if j in ancestors]
+
+    def _fk_linearized(self, theta: np.ndarray, deflection: np.ndarray, fid: int) -> np.ndarray:
+        model, data = self.model, self._lin_data
+        q = self._q(theta, np.zeros_like(deflection))
+        pin.forwardKinematics(model, data, q)
+        T = self._base_inv.homogeneous
+        prev_inv = np.eye(4)
+        for i in self._blocks_above(fid):
+            M = pin.updateFramePlacement(model, data, self._ideal_ids[i]).homogeneous
+            T = T @ prev_inv @ M @ linearized_block(deflection[i], self.dofs)
+            prev_inv = np.linalg.inv(M)
+        M = pin.updateFramePlacement(model, data, fid).homogeneous
+        return T @ prev_inv @ M
+
+    def tip_pose(
+        self, theta: object, deflection: object | None = None, linearized: bool = False
+    ) -> np.ndarray:
+        """Shorthand for :meth:`forward_kinematics` of the tip frame, (4, 4) in O0."""
+        return self.forward_kinematics(theta, deflection, linearized=linearized)
+
+    def __repr__(self) -> str:
+        return (
+            f"FlexibleArm(joints={list(self.joint_names)}, flexible_links="
+            f"{list(self.flexible_links)}, dofs={self.dofs!r}, tip={self.tip_frame!r})"
+        )
+
+
+def load_reference_arm(dofs: str = "planar") -> FlexibleArm:
+    """The bundled 2-DOF arm of the paper (``urdf/semiflex_2dof.urdf``), links 1 and 2 flexible.
+
+    Args:
+        dofs: ``"planar"`` (δx, δy, dφ per link, the paper's case) or ``"spatial"``.
+
+    Returns:
+        The reference arm, a1 = 0.50 m, a2 = 0.40 m.
+    """
+    from .rig import REFERENCE_URDF, data_path
+
+    return FlexibleArm.from_urdf(
+        data_path(REFERENCE_URDF), flexible_links=None, dofs=dofs, tip_frame="tip"
+    )

@@ -1,0 +1,145 @@
+"""The ``semiflex`` command line: one subcommand per job, errors as exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .exceptions import SemiflexError
+
+#: Sample deflection of the reference arm shown by ``semiflex fk`` [m, m, rad] per link.
+SAMPLE_DEFLECTION = ((2.0e-6, -3.0e-4, -8.0e-4), (1.0e-6, -1.5e-4, -5.0e-4))
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with exit code 2 and our ``semiflex: error:`` prefix."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _format_pose(T: np.ndarray) -> str:
+    return "\n".join("  [" + "  ".join(f"{v: .12f}" for v in row) + "]" for row in T)
+
+
+def cmd_fk(args: argparse.Namespace) -> int:
+    """Print the reference arm's tip pose, exact and linearised, for a deflection."""
+    from .arm import load_reference_arm
+
+    arm = load_reference_arm()
+    theta = np.radians(args.theta)
+    deflection = np.array(args.deflection, dtype=float).reshape(arm.deflection_shape)
+    exact = arm.forward_kinematics(theta, deflection)
+    lin = arm.forward_kinematics(theta, deflection, linearized=True)
+    print(f"reference arm {arm.joint_names}, links {arm.flexible_links}, a = {arm.link_lengths} m")
+    print(f"theta = {args.theta} deg")
+    for name, row in zip(arm.flexible_links, deflection):
+        print(
+            f"deflection {name}: dx = {row[0]:.3e} m, dy = {row[1]:.3e} m, dphi = {row[2]:.3e} rad"
+        )
+    print("tip pose in O0, exact (eq 53, 54):")
+    print(_format_pose(exact))
+    print("tip pose in O0, linearised (eq 57, 58):")
+    print(_format_pose(lin))
+    d = lin[:3, 3] - exact[:3, 3]
+    print(f"linearised - exact: dpx = {d[0]:.3e} m, dpy = {d[1]:.3e} m")
+    return 0
+
+
+def cmd_extend(args: argparse.Namespace) -> int:
+    """Insert virtual deflection joints into a URDF and write the result."""
+    from .urdf import extend_urdf
+
+    ext = extend_urdf(args.input, flexible_links=args.links, dofs=args.dofs, tip_frame=args.tip)
+    out = ext.save(args.output)
+    for info in ext.flexible:
+        print(f"{info.link}: {', '.join(info.joints)} at the origin of {info.distal_joint}")
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_verify_paper(args: argparse.Namespace) -> int:
+    """Check the paper's printed equations against their symbolic derivation."""
+    from . import audit
+
+    entries = audit.run_audit()
+    print(audit.to_json(entries) if args.json else audit.format_table(entries))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``semiflex``."""
+    parser = _Parser(
+        prog="semiflex",
+        description="Semi-flexible robot links for Pinocchio (Jweeg & Al-Khafaji, 2012).",
+    )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"semiflex_pin {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    commands: dict[str, Callable[[argparse.Namespace], int]] = {}
+
+    def add(name: str, func: Callable[[argparse.Namespace], int]) -> argparse.ArgumentParser:
+        commands[name] = func
+        p = sub.add_parser(name, help=func.__doc__, description=func.__doc__)
+        p.set_defaults(func=func)
+        return p
+
+    p = add("fk", cmd_fk)
+    p.add_argument(
+        "--theta",
+        nargs=2,
+        type=float,
+        default=[20.0, 30.0],
+        metavar="DEG",
+        help="joint angles theta1 theta2 [deg] (default: 20 30)",
+    )
+    p.add_argument(
+        "--deflection",
+        nargs=6,
+        type=float,
+        metavar="V",
+        default=[v for row in SAMPLE_DEFLECTION for v in row],
+        help="dx1 dy1 dphi1 dx2 dy2 dphi2 [m, m, rad] (default: a sample)",
+    )
+
+    p = add("extend", cmd_extend)
+    p.add_argument("input", help="URDF to extend")
+    p.add_argument("-o", "--output", required=True, help="extended URDF to write")
+    p.add_argument(
+        "--links",
+        nargs="+",
+        default=None,
+        metavar="LINK",
+        help="flexible links (default: every moving link with a distal frame)",
+    )
+    p.add_argument("--dofs", default="planar", help="planar (dx, dy, dphi) or spatial")
+    p.add_argument("--tip", default=None, help="tip link (default: follow the single chain)")
+
+    p = add("verify-paper", cmd_verify_paper)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+    # further subcommands are added here by their features
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``semiflex``; library errors print one line and exit with code 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SemiflexError as err:
+        print(f"semiflex: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("semiflex: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,95 @@
+"""Exceptions raised by semiflex_pin: one base class, one subclass per kind of failure."""
+
+from __future__ import annotations
+
+
+class SemiflexError(Exception):
+    """Base class of every error semiflex_pin raises on purpose."""
+
+
+class ModelLoadError(SemiflexError):
+    """A URDF file is missing, unreadable or malformed."""
+
+
+class UnknownNameError(SemiflexError, KeyError):
+    """A link, frame or joint name that the model does not have."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
+class TopologyError(SemiflexError):
+    """The kinematic tree does not allow what was asked (no distal frame, a branch, ...)."""
+
+
+class UnsupportedJointError(SemiflexError):
+    """A joint type that semiflex_pin cannot model (floating, planar, ...)."""
+
+
+class InvalidOptionError(SemiflexError, ValueError):
+    """An option outside its allowed set, e.g. ``dofs`` other than planar or spatial."""
+
+
+class ShapeError(SemiflexError, ValueError):
+    """An array of the wrong shape."""
+
+
+class NonFiniteError(SemiflexError, ValueError):
+    """A NaN or an infinity where a finite number is needed."""
+
+
+class ParameterError(SemiflexError, ValueError):
+    """A physical parameter out of its range (negative payload, non-positive E or length, ...)."""
+
+
+class MeasurementError(SemiflexError, ValueError):
+    """A measurement file that cannot be used (missing column, NaN, too few loads, ...)."""
+
+
+class OutOfRangeError(SemiflexError, ValueError):
+    """A configuration outside the range that a model was built for (no extrapolation)."""
+
+
+class UnreachableTargetError(SemiflexError):
+    """An inverse-kinematics target that the arm cannot reach."""
+
+
+class ConvergenceError(SemiflexError):
+    """An iterative solver that did not converge."""
+
+
+class SingularityError(SemiflexError):
+    """A singular configuration where a regular one is needed."""
+
+
+class OutputError(SemiflexError, OSError):
+    """An output file or directory that cannot be written."""
+
+
+class MissingDependencyError(SemiflexError, ImportError):
+    """An optional dependency (meshcat, sympy, ...) that is not installed."""
+
+
+class LinearizationWarning(UserWarning):
+    """The deflection is large enough that the first-order model (eq 19) is poor."""
+
+
+__all__ = [
+    "ConvergenceError",
+    "InvalidOptionError",
+    "LinearizationWarning",
+    "MeasurementError",
+    "MissingDependencyError",
+    "ModelLoadError",
+    "NonFiniteError",
+    "OutOfRangeError",
+    "OutputError",
+    "ParameterError",
+    "SemiflexError",
+    "ShapeError",
+    "SingularityError",
+    "TopologyError",
+    "UnknownNameError",
+    "UnreachableTargetError",
+    "UnsupportedJointError",
+]

@@ -1,0 +1,1 @@
+"""Bundled URDF files and rig data (the repository's urdf/ folder)."""
