@@ -203,7 +203,11 @@ def _make_urdf(robot: yourdfpy.Robot) -> yourdfpy.URDF:
 
 
 def _chain(robot: yourdfpy.Robot, tip_link: str | None) -> tuple[list[yourdfpy.Joint], str, str]:
-    """Joints from the root link to the tip link, the root and the tip."""
+    """Joints from the root link to the tip link, the root and the tip.
+
+    With no tip named, the chain follows the single child joint that leads to actuated
+    joints; where none or several do, the tip must be named.
+    """
     links = [link.name for link in robot.links]
     parent_joint = {j.child: j for j in robot.joints}
     children: dict[str, list[yourdfpy.Joint]] = {name: [] for name in links}
@@ -214,9 +218,20 @@ def _chain(robot: yourdfpy.Robot, tip_link: str | None) -> tuple[list[yourdfpy.J
         raise TopologyError(f"the URDF must have exactly one root link, it has {roots}")
     root = roots[0]
     if tip_link is None:
+
+        def moves(joint: yourdfpy.Joint) -> bool:
+            """Whether the joint or a joint below it is actuated."""
+            return joint.type in ACTUATED_TYPES or any(moves(j) for j in children[joint.child])
+
         chain: list[yourdfpy.Joint] = []
         link = root
         while children[link]:
+            # side branches of fixed frames only (e.g. a "base" marker) are not the chain
+            moving = [j for j in children[link] if moves(j)]
+            if len(moving) == 1:
+                chain.append(moving[0])
+                link = moving[0].child
+                continue
             if len(children[link]) > 1:
                 names = ", ".join(j.name for j in children[link])
                 raise TopologyError(

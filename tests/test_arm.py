@@ -1,0 +1,398 @@
+"""Tests of semiflex_pin.arm: exact and linearised forward kinematics of the FlexibleArm."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import REFERENCE_URDF, assert_close, assert_rigid, raises_exactly
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import semiflex_pin as sf
+from semiflex_pin import closed_forms as cf
+
+RNG = np.random.default_rng(20120202)
+A = np.array([0.5, 0.4])
+
+
+def random_planar(n: int = 200, scale: float = 1e-2):
+    thetas = RNG.uniform(-np.pi, np.pi, size=(n, 2))
+    defl = RNG.uniform(-scale, scale, size=(n, 2, 3))
+    return thetas, defl
+
+
+# ---------------------------------------------------------------- closed forms (eq 44-58)
+def test_exact_tip_pose_equals_eq_53_54_and_derived_orientation(arm):
+    thetas, defl = random_planar()
+    worst = 0.0
+    for theta, eps in zip(thetas, defl):
+        T = arm.forward_kinematics(theta, eps)
+        expected = cf.planar_two_link_pose(theta, eps, A)
+        assert_close(T, expected, atol=1e-12, what="exact tip pose")
+        worst = max(worst, np.abs(T - expected).max())
+    assert worst < 1e-12
+
+
+def test_linearised_tip_position_equals_eq_57_58(arm):
+    thetas, defl = random_planar()
+    for theta, eps in zip(thetas, defl):
+        p = arm.forward_kinematics(theta, eps, linearized=True)[:2, 3]
+        assert_close(p, cf.planar_two_link_position_linearized(theta, eps, A), atol=1e-12)
+
+
+def test_general_eq_32_43_on_a_dh_urdf_with_alpha_and_d():
+    dh = [(0.0, 0.12, 0.45, 0.7), (0.0, -0.08, 0.35, -1.1)]
+    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh(dh), tip_frame="tip")
+    assert arm.flexible_links == ("link1", "link2")
+    d = np.array([row[1] for row in dh])
+    a = np.array([row[2] for row in dh])
+    alpha = np.array([row[3] for row in dh])
+    thetas, defl = random_planar(100)
+    for theta, eps in zip(thetas, defl):
+        T = arm.forward_kinematics(theta, eps)
+        assert_close(T, cf.two_link_pose(theta, eps, a, d=d, alpha=alpha), atol=1e-12)
+
+
+def test_dh_urdf_zero_deflection_equals_dh_product():
+    dh = np.array([(0.3, 0.1, 0.4, 0.5), (-0.2, 0.0, 0.3, 0.0), (0.1, 0.2, 0.25, -0.4)])
+    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh(dh), tip_frame="tip")
+    theta = np.array([0.4, -1.0, 2.0])
+    expected = np.eye(4)
+    for (offset, d, a, alpha), th in zip(dh, theta):
+        expected = expected @ cf.dh_transform(th + offset, d, a, alpha)
+    assert_close(arm.forward_kinematics(theta), expected, atol=1e-12)
+
+
+# ---------------------------------------------------------------- deflection blocks (eq 17, 19)
+def test_spatial_blocks_equal_eq_17_and_eq_19(spatial_arm):
+    for _ in range(50):
+        theta = RNG.uniform(-np.pi, np.pi, 2)
+        eps = RNG.uniform(-0.05, 0.05, (2, 6))
+        for i, link in enumerate(spatial_arm.flexible_links):
+            ideal = spatial_arm.forward_kinematics(theta, eps, frame=f"{link}_ideal")
+            actual = spatial_arm.forward_kinematics(theta, eps, frame=f"{link}_actual")
+            assert_close(np.linalg.inv(ideal) @ actual, cf.deflection_transform(eps[i]))
+            lin_ideal = spatial_arm.forward_kinematics(
+                theta, eps, linearized=True, frame=f"{link}_ideal"
+            )
+            lin_actual = spatial_arm.forward_kinematics(
+                theta, eps, linearized=True, frame=f"{link}_actual"
+            )
+            assert_close(
+                lin_actual, lin_ideal @ cf.linearized_deflection_transform(eps[i]), atol=1e-12
+            )
+
+
+def test_planar_block_equals_eq_27(arm):
+    theta, eps = np.array([0.3, -0.2]), np.array([[1e-3, -2e-3, 0.04], [3e-4, 5e-3, -0.02]])
+    for i, link in enumerate(arm.flexible_links):
+        ideal = arm.forward_kinematics(theta, eps, frame=f"{link}_ideal")
+        actual = arm.forward_kinematics(theta, eps, frame=f"{link}_actual")
+        assert_close(np.linalg.inv(ideal) @ actual, cf.planar_deflection_transform(eps[i]))
+
+
+def test_spatial_with_in_plane_deflection_equals_planar(arm, spatial_arm):
+    theta, eps = random_planar(20)
+    for th, e in zip(theta, eps):
+        e6 = np.zeros((2, 6))
+        e6[:, [0, 1, 5]] = e
+        for lin in (False, True):
+            assert_close(
+                spatial_arm.forward_kinematics(th, e6, linearized=lin),
+                arm.forward_kinematics(th, e, linearized=lin),
+                atol=1e-15,
+            )
+
+
+def test_linearised_equals_exact_for_pure_translation(spatial_arm):
+    eps = np.zeros((2, 6))
+    eps[:, :3] = [[1e-3, -2e-3, 3e-3], [-4e-3, 5e-3, 6e-3]]
+    theta = np.array([0.7, -0.3])
+    assert_close(
+        spatial_arm.forward_kinematics(theta, eps, linearized=True),
+        spatial_arm.forward_kinematics(theta, eps),
+        atol=1e-15,
+    )
+
+
+# ---------------------------------------------------------------- rigid equivalence
+def _rigid_pose(model, data, frame, q, base="base_link"):
+    pin.framesForwardKinematics(model, data, q)
+    base_id, fid = model.getFrameId(base), model.getFrameId(frame)
+    return (data.oMf[base_id].inverse() * data.oMf[fid]).homogeneous
+
+
+def test_zero_deflection_equals_rigid_reference_urdf(arm):
+    model = pin.buildModelFromUrdf(str(REFERENCE_URDF))
+    data = model.createData()
+    for _ in range(50):
+        theta = RNG.uniform(-np.pi, np.pi, 2)
+        for frame in ("tip", "link2", "link1"):
+            expected = _rigid_pose(model, data, frame, theta)
+            assert_close(arm.forward_kinematics(theta, frame=frame), expected, atol=1e-15)
+            assert_close(
+                arm.forward_kinematics(theta, np.zeros((2, 3)), linearized=True, frame=frame),
+                expected,
+                atol=1e-15,
+            )
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    example_robot_data = pytest.importorskip("example_robot_data")
+    robot = example_robot_data.load("ur5")
+    arm = sf.FlexibleArm.from_urdf(
+        robot.urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs="spatial",
+        tip_frame="tool0",
+    )
+    return robot, arm
+
+
+def test_zero_deflection_equals_rigid_ur5(ur5):
+    robot, arm = ur5
+    model, data = robot.model, robot.model.createData()
+    assert arm.joint_names == tuple(model.names[1:])
+    assert_close(arm.link_lengths, [np.hypot(0.1197, 0.425), 0.39225], atol=1e-12)
+    for _ in range(30):
+        theta = RNG.uniform(-np.pi, np.pi, 6)
+        expected = _rigid_pose(model, data, "tool0", theta)
+        assert_close(arm.forward_kinematics(theta), expected, atol=1e-12)
+        assert_close(arm.forward_kinematics(theta, linearized=True), expected, atol=1e-12)
+        assert_close(
+            arm.forward_kinematics(theta, frame="ee_link"),
+            _rigid_pose(model, data, "ee_link", theta),
+            atol=1e-12,
+        )
+
+
+def test_ur5_deflection_moves_the_tool(ur5):
+    _, arm = ur5
+    theta = np.array([0.1, -1.2, 1.0, -0.5, 0.3, 0.2])
+    eps = np.zeros((2, 6))
+    eps[0, 1] = 1e-3  # upper arm: 1 mm along y of its distal frame
+    T0, T1 = arm.forward_kinematics(theta), arm.forward_kinematics(theta, eps)
+    ideal = arm.forward_kinematics(theta, frame="upper_arm_link_ideal")
+    assert_close(T1[:3, 3] - T0[:3, 3], ideal[:3, 1] * 1e-3, atol=1e-15)
+
+
+def test_visual_and_collision_models_of_ur5_load_meshes(ur5):
+    _, arm = ur5
+    assert arm.visual_model.ngeoms >= 7
+    assert arm.collision_model.ngeoms >= 7
+    names = [g.meshPath for g in arm.visual_model.geometryObjects]
+    assert any(path.endswith((".dae", ".stl", ".obj")) for path in names)
+
+
+# ---------------------------------------------------------------- properties (hypothesis)
+small = st.floats(-0.1, 0.1, allow_nan=False)
+angle = st.floats(-np.pi, np.pi, allow_nan=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(angle, min_size=2, max_size=2), st.lists(small, min_size=12, max_size=12))
+def test_exact_rotation_is_orthonormal(theta, values):
+    arm = _spatial()
+    eps = np.reshape(values, (2, 6))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        assert_rigid(arm.forward_kinematics(theta, eps), atol=1e-12)
+
+
+def _m(phi: float) -> float:
+    """‖R(φ) − I − φJ‖₂ = sqrt((1 − cos φ)² + (φ − sin φ)²) ≤ φ²/2·sqrt(1 + φ²/9)."""
+    return float(np.hypot(1 - np.cos(phi), phi - np.sin(phi)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(angle, min_size=2, max_size=2), st.lists(small, min_size=6, max_size=6))
+def test_exact_minus_linearised_is_second_order(theta, values):
+    """Derived bound for the planar 2-link arm (see the README).
+
+    The tip position difference is R1·(E1 − L1)·A2·(δ2, 1): only the rotation part of
+    E1 − L1 is non-zero and has norm m(dφ1) ≤ dφ1²/2·sqrt(1 + dφ1²/9), so
+    |Δp| ≤ m(dφ1)·(a2 + |δ2|) ≤ C‖ε‖² with C = ½·sqrt(1 + 0.01/9)·(a2 + 0.1·√2) on
+    |ε_i| ≤ 0.1. For the whole 4×4 (Frobenius norm, submultiplicative):
+    ‖T − T'‖ ≤ ‖A1‖·(‖E1 − L1‖·‖A2E2‖ + ‖L1‖·‖A2‖·‖E2 − L2‖), ‖E_i − L_i‖ = √2·m(dφ_i).
+    """
+    arm = _planar()
+    eps = np.reshape(values, (2, 3))
+    T = arm.forward_kinematics(theta, eps)
+    L = arm.forward_kinematics(theta, eps, linearized=True)
+    norm_eps2 = float(np.sum(eps**2))
+    phi1, phi2 = eps[0, 2], eps[1, 2]
+    dp = np.linalg.norm(T[:3, 3] - L[:3, 3])
+    assert dp <= _m(phi1) * (0.4 + np.linalg.norm(eps[1, :2])) + 1e-15
+    C = 0.5 * np.sqrt(1 + 0.01 / 9) * (0.4 + 0.1 * np.sqrt(2))
+    assert dp <= C * norm_eps2 + 1e-15
+    A1 = cf.dh_transform(theta[0], 0, 0.5, 0)
+    A2 = cf.dh_transform(theta[1], 0, 0.4, 0)
+    E2 = cf.planar_deflection_transform(eps[1])
+    L1 = cf.linearized_deflection_transform(eps[0])
+    fro = np.linalg.norm
+    bound = fro(A1) * (
+        np.sqrt(2) * _m(phi1) * fro(A2 @ E2) + fro(L1) * fro(A2) * np.sqrt(2) * _m(phi2)
+    )
+    assert fro(T - L) <= bound + 1e-14
+
+
+_ARMS: dict[str, sf.FlexibleArm] = {}
+
+
+def _planar() -> sf.FlexibleArm:
+    return _ARMS.setdefault("planar", sf.load_reference_arm())
+
+
+def _spatial() -> sf.FlexibleArm:
+    return _ARMS.setdefault("spatial", sf.load_reference_arm(dofs="spatial"))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(angle, min_size=2, max_size=2), st.lists(small, min_size=12, max_size=12))
+def test_saved_extended_urdf_gives_identical_fk(tmp_path_factory, theta, values):
+    arm = _spatial()
+    path = tmp_path_factory.getbasetemp() / "extended.urdf"
+    if not path.exists():
+        arm.save_urdf(path)
+    plain = pin.buildModelFromUrdf(str(path))
+    data = plain.createData()
+    eps = np.reshape(values, (2, 6))
+    q = arm.configuration(theta, eps)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        expected = arm.forward_kinematics(theta, eps)
+    assert np.array_equal(_rigid_pose(plain, data, "tip", q), expected)
+
+
+def test_saved_urdf_keeps_the_rest_of_the_robot(tmp_path, arm):
+    path = arm.save_urdf(tmp_path / "ext.urdf")
+    text = path.read_text()
+    original = pin.buildModelFromUrdf(str(REFERENCE_URDF))
+    extended = pin.buildModelFromUrdf(str(path))
+    assert extended.nq == original.nq + 6
+    mass = sum(i.mass for i in original.inertias)
+    assert abs(sum(i.mass for i in extended.inertias) - mass) < 1e-15
+    for name in ("link1_ideal", "link1_actual", "link2_ideal", "link2_actual", "<box"):
+        assert name in text
+
+
+# ---------------------------------------------------------------- API and names
+def test_description(arm, spatial_arm):
+    assert arm.joint_names == ("joint1", "joint2")
+    assert arm.flexible_links == ("link1", "link2")
+    assert arm.deflection_names == (
+        ("link1_dx", "link1_dy", "link1_dphi"),
+        ("link2_dx", "link2_dy", "link2_dphi"),
+    )
+    assert spatial_arm.deflection_names[0] == (
+        "link1_dx",
+        "link1_dy",
+        "link1_dz",
+        "link1_dpsi",
+        "link1_dbeta",
+        "link1_dphi",
+    )
+    assert_close(arm.link_lengths, [0.5, 0.4], atol=0)
+    assert arm.base_frame == "base_link" and arm.tip_frame == "tip"
+    assert arm.deflection_shape == (2, 3) and spatial_arm.deflection_shape == (2, 6)
+    assert isinstance(arm.model, pin.Model) and isinstance(arm.data, pin.Data)
+    assert isinstance(arm.visual_model, pin.GeometryModel)
+    assert arm.visual_model.ngeoms == 3 and arm.collision_model.ngeoms == 2
+    assert "link1_actual" in arm.frame_names
+    assert repr(arm).startswith("FlexibleArm(joints=['joint1', 'joint2']")
+
+
+def test_reference_arm_geometry_in_the_world(arm):
+    """O0 has x horizontal and y up: the arm at theta=(90°, 0) points straight up."""
+    pin.framesForwardKinematics(arm.model, arm.data, arm.configuration([np.pi / 2, 0.0]))
+    tip_world = arm.data.oMf[arm.frame_id("tip")].translation
+    assert_close(tip_world, [0, 0, 0.9], atol=1e-12)
+    g_in_O0 = arm.data.oMf[arm.frame_id("base_link")].rotation.T @ arm.model.gravity.linear
+    assert_close(g_in_O0, [0, -9.81, 0], atol=1e-12)
+
+
+def test_configuration_places_theta_and_deflection(arm):
+    q = arm.configuration([0.1, 0.2], [[1, 2, 3], [4, 5, 6]])
+    for name, value in zip(
+        ("joint1", "link1_dx", "link1_dy", "link1_dphi", "joint2"), (0.1, 1, 2, 3, 0.2)
+    ):
+        assert q[arm.model.joints[arm.model.getJointId(name)].idx_q] == value
+
+
+def test_exact_fk_updates_native_data(arm):
+    theta = np.array([0.2, 0.4])
+    T = arm.forward_kinematics(theta, [[0, 1e-3, 0], [0, 0, 0]])
+    assert_close(arm.data.oMf[arm.frame_id("tip")].translation[0], T[0, 3], atol=1e-15)
+
+
+def test_continuous_joints_take_angles():
+    xml = REFERENCE_URDF.read_text().replace(
+        'name="joint2" type="revolute"', 'name="joint2" type="continuous"'
+    )
+    arm = sf.FlexibleArm.from_urdf(xml)
+    ref = _planar()
+    theta, eps = np.array([0.3, 2.5]), np.array([[1e-4, -2e-4, 1e-3], [0, 1e-4, -2e-3]])
+    assert arm.model.nq == ref.model.nq + 1
+    assert_close(arm.forward_kinematics(theta, eps), ref.forward_kinematics(theta, eps), atol=1e-15)
+
+
+def test_large_deflection_warns(arm):
+    with pytest.warns(sf.LinearizationWarning, match="deflection angle 0.2 rad exceeds 0.1 rad"):
+        arm.forward_kinematics([0, 0], [[0, 0, 0.2], [0, 0, 0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        arm.forward_kinematics([0, 0], [[0.5, 0.5, 0.1], [0, 0, -0.1]])
+
+
+# ---------------------------------------------------------------- bad input
+def test_theta_of_wrong_shape(arm):
+    with raises_exactly(
+        sf.ShapeError,
+        "theta must have shape (2,) [rad], one per joint of ('joint1', 'joint2'), got shape (3,)",
+    ):
+        arm.forward_kinematics([0.1, 0.2, 0.3])
+
+
+def test_deflection_of_wrong_shape(arm, spatial_arm):
+    with raises_exactly(
+        sf.ShapeError,
+        "deflection must have shape (2, 3) (rows (dx, dy, dphi) [m, rad] for links "
+        "('link1', 'link2')), got shape (2, 6)",
+    ):
+        arm.forward_kinematics([0, 0], np.zeros((2, 6)))
+    with raises_exactly(
+        sf.ShapeError,
+        "deflection must have shape (2, 6) (rows (dx, dy, dz, dpsi, dbeta, dphi) [m, rad] for "
+        "links ('link1', 'link2')), got shape (6,)",
+    ):
+        spatial_arm.forward_kinematics([0, 0], np.zeros(6))
+
+
+def test_non_numeric_theta(arm):
+    with raises_exactly(
+        sf.ShapeError,
+        "theta must be a numeric array of shape (2,) [rad], one per joint of ('joint1', "
+        "'joint2'), got ['a', 'b']",
+    ):
+        arm.forward_kinematics(["a", "b"])
+
+
+def test_nan_and_inf(arm):
+    with raises_exactly(sf.NonFiniteError, "theta must be finite, got nan at index 1: [0.1, nan]"):
+        arm.forward_kinematics([0.1, np.nan])
+    with raises_exactly(
+        sf.NonFiniteError,
+        "deflection must be finite, got inf at index (1, 0): [[0.0, 0.0, 0.0], [inf, 0.0, 0.0]]",
+    ):
+        arm.forward_kinematics([0.1, 0.2], [[0, 0, 0], [np.inf, 0, 0]], linearized=True)
+
+
+def test_unknown_frame(arm):
+    with pytest.raises(
+        sf.UnknownNameError, match="^unknown frame 'hand'; frames are: universe, world, "
+    ):
+        arm.forward_kinematics([0, 0], frame="hand")

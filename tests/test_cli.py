@@ -1,0 +1,83 @@
+"""Tests of semiflex_pin.cli: the core subcommands, their output and exit codes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+from helpers import REFERENCE_URDF, assert_close
+
+import semiflex_pin as sf
+from semiflex_pin import closed_forms as cf
+from semiflex_pin.cli import SAMPLE_DEFLECTION, main
+
+
+def test_fk_prints_exact_and_linearised_pose(capsys, arm):
+    assert main(["fk"]) == 0
+    out = capsys.readouterr().out
+    theta = np.radians([20.0, 30.0])
+    eps = np.array(SAMPLE_DEFLECTION)
+    exact = cf.planar_two_link_pose(theta, eps, [0.5, 0.4])
+    lin = cf.planar_two_link_position_linearized(theta, eps, [0.5, 0.4])
+    assert f"{exact[0, 3]: .12f}" in out and f"{lin[1]: .12f}" in out
+    assert f"dpx = {lin[0] - exact[0, 3]:.3e} m" in out
+
+
+def test_fk_with_options(capsys):
+    assert main(["fk", "--theta", "0", "0", "--deflection", "0", "0", "0", "0", "0", "0"]) == 0
+    assert "  [ 1.000000000000   0.000000000000   0.000000000000   0.900000000000]" in (
+        capsys.readouterr().out
+    )
+
+
+def test_extend_writes_a_loadable_urdf(tmp_path, capsys):
+    out = tmp_path / "ext.urdf"
+    assert main(["extend", str(REFERENCE_URDF), "-o", str(out), "--dofs", "spatial"]) == 0
+    assert "link1: link1_dx, link1_dy, link1_dz, link1_dphi, link1_dbeta, link1_dpsi" in (
+        capsys.readouterr().out
+    )
+    assert pin.buildModelFromUrdf(str(out)).nq == 14
+
+
+def test_extend_links_option(tmp_path):
+    out = tmp_path / "ext.urdf"
+    assert main(["extend", str(REFERENCE_URDF), "-o", str(out), "--links", "link2"]) == 0
+    arm = sf.FlexibleArm.from_urdf(REFERENCE_URDF, flexible_links=["link2"])
+    assert pin.buildModelFromUrdf(str(out)).nq == arm.model.nq == 5
+
+
+def test_errors_exit_2_with_one_line(tmp_path, capsys):
+    assert main(["extend", str(tmp_path / "no.urdf"), "-o", str(tmp_path / "o.urdf")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"semiflex: error: URDF file not found: '{tmp_path / 'no.urdf'}'\n"
+    assert main(["extend", str(REFERENCE_URDF), "-o", str(tmp_path / "o.urdf"), "--dofs", "x"]) == 2
+    assert capsys.readouterr().err == (
+        "semiflex: error: dofs must be 'planar' or 'spatial', got 'x'\n"
+    )
+
+
+def test_unwritable_output(tmp_path, capsys):
+    target = tmp_path / "missing_dir" / "o.urdf"
+    assert main(["extend", str(REFERENCE_URDF), "-o", str(target)]) == 2
+    assert capsys.readouterr().err.startswith(f"semiflex: error: cannot write URDF to '{target}'")
+
+
+def test_console_script_and_usage_errors():
+    result = subprocess.run(
+        [sys.executable, "-m", "semiflex_pin.cli", "fk", "--theta", "1"],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2
+    assert "semiflex fk: error: argument --theta: expected 2 arguments" in result.stderr
+    result = subprocess.run(
+        [sys.executable, "-m", "semiflex_pin.cli", "--help"], capture_output=True, text=True
+    )
+    assert result.returncode == 0 and "extend" in result.stdout
+
+
+def test_fk_deflection_is_the_documented_sample(arm):
+    T = arm.forward_kinematics(np.radians([20.0, 30.0]), SAMPLE_DEFLECTION)
+    assert_close(T, cf.planar_two_link_pose(np.radians([20, 30]), SAMPLE_DEFLECTION, [0.5, 0.4]))

@@ -1,0 +1,43 @@
+"""Tests of semiflex_pin.exceptions: one base class, one subclass per kind of failure."""
+
+from __future__ import annotations
+
+import inspect
+
+import semiflex_pin as sf
+from semiflex_pin import exceptions
+
+
+def _errors():
+    return [
+        obj
+        for _, obj in inspect.getmembers(exceptions, inspect.isclass)
+        if issubclass(obj, Exception)
+        and not issubclass(obj, Warning)
+        and obj.__module__ == exceptions.__name__
+    ]
+
+
+def test_every_error_derives_from_the_base_and_is_exported():
+    errors = _errors()
+    assert len(errors) >= 10
+    for cls in errors:
+        assert issubclass(cls, sf.SemiflexError)
+        assert getattr(sf, cls.__name__) is cls
+        assert cls.__doc__
+    assert set(exceptions.__all__) >= {c.__name__ for c in errors}
+
+
+def test_value_errors_are_still_value_errors():
+    assert issubclass(sf.ShapeError, ValueError)
+    assert issubclass(sf.NonFiniteError, ValueError)
+    assert issubclass(sf.MissingDependencyError, ImportError)
+
+
+def test_unknown_name_error_message_is_not_quoted():
+    assert str(sf.UnknownNameError("unknown link 'x'")) == "unknown link 'x'"
+
+
+def test_warning_is_a_user_warning():
+    assert issubclass(sf.LinearizationWarning, UserWarning)
+    assert not issubclass(sf.LinearizationWarning, sf.SemiflexError)
