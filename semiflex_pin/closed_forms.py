@@ -41,9 +41,7 @@ def _last_axis(x: ArrayLike, sizes: tuple[int, ...], name: str) -> FloatArray:
     return arr
 
 
-def _two_link_inputs(
-    theta: ArrayLike, deflection: ArrayLike
-) -> tuple[FloatArray, FloatArray]:
+def _two_link_inputs(theta: ArrayLike, deflection: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Check the shapes of the joint angles and the planar deflection rows of a two-link arm.
 
     Args:
@@ -243,9 +241,7 @@ def two_link_pose(
     p_y = s1 * w_x + c1 * w_y
     p_z = d1 + sa1 * l_y + ca1 * l_z
 
-    return _homogeneous(
-        [[n_x, o_x, t_x, p_x], [n_y, o_y, t_y, p_y], [n_z, o_z, t_z, p_z]]
-    )
+    return _homogeneous([[n_x, o_x, t_x, p_x], [n_y, o_y, t_y, p_y], [n_z, o_z, t_z, p_z]])
 
 
 def planar_two_link_pose(theta: ArrayLike, deflection: ArrayLike, a: ArrayLike) -> FloatArray:
