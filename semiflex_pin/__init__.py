@@ -5,6 +5,16 @@ Virtual deflection joints inserted per link of any serial URDF, exact and first-
 """
 
 from .arm import FlexibleArm, load_reference_arm
+from .deflection import (
+    BeamModel,
+    CallableDeflection,
+    CircularSection,
+    DeflectionModel,
+    Material,
+    RectangularSection,
+    Section,
+    TubeSection,
+)
 from .exceptions import (
     ConvergenceError,
     InvalidOptionError,
@@ -29,6 +39,14 @@ from .urdf import extend_urdf, urdf_from_dh
 __version__ = "0.1.0"
 
 __all__ = [
+    "BeamModel",
+    "CallableDeflection",
+    "CircularSection",
+    "DeflectionModel",
+    "Material",
+    "RectangularSection",
+    "Section",
+    "TubeSection",
     "ConvergenceError",
     "FlexibleArm",
     "InvalidOptionError",

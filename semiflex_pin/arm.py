@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import (
+    InvalidOptionError,
     LinearizationWarning,
     ModelLoadError,
     NonFiniteError,
@@ -20,6 +22,9 @@ from .exceptions import (
     UnknownNameError,
 )
 from .urdf import ROW_ORDER, ExtendedURDF, extend_urdf
+
+if TYPE_CHECKING:
+    from .deflection import DeflectionModel
 
 #: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
 LINEARIZATION_WARN_ANGLE = 0.1
@@ -163,6 +168,8 @@ class FlexibleArm:
         # per flexible link: frame id of O_i^I and the joint that carries O_i^a
         self._ideal_ids = [self.frame_id(info.ideal_frame) for info in extended.flexible]
         self._block_joint = [model.getJointId(info.joints[-1]) for info in extended.flexible]
+        #: Deflection model ε = E(F, q) used by :meth:`deflection` (see set_deflection_model).
+        self.deflection_model: DeflectionModel | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -433,6 +440,81 @@ class FlexibleArm:
         """Shorthand for :meth:`forward_kinematics` of the tip frame, (4, 4) in O0."""
         return self.forward_kinematics(theta, deflection, linearized=linearized)
 
+    # ------------------------------------------------------------------ deflection from load
+    def set_deflection_model(
+        self, model: DeflectionModel | Callable[[np.ndarray, float], object] | None
+    ) -> None:
+        """Attach the deflection model used by :meth:`deflection` and :meth:`tip_position`.
+
+        Args:
+            model: A :class:`~semiflex_pin.deflection.DeflectionModel` (e.g. ``BeamModel``),
+                any function ``f(theta, payload) -> (m, k)`` (wrapped in a
+                ``CallableDeflection``), or None to detach.
+
+        Raises:
+            InvalidOptionError: Neither a model, a callable nor None.
+        """
+        from .deflection import CallableDeflection, DeflectionModel
+
+        if model is None or isinstance(model, DeflectionModel):
+            self.deflection_model = model
+        elif callable(model):
+            self.deflection_model = CallableDeflection(model, shape=self.deflection_shape, arm=self)
+        else:
+            raise InvalidOptionError(
+                f"deflection model must be a DeflectionModel, a function "
+                f"f(theta, payload) or None, got {model!r}"
+            )
+
+    def deflection(self, theta: object, payload: float = 0.0) -> np.ndarray:
+        """Deflection of every flexible link at θ under a payload, from the attached model.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], >= 0.
+
+        Returns:
+            The deflection array (m, k) [m, rad] (see :meth:`forward_kinematics`).
+
+        Raises:
+            InvalidOptionError: No deflection model attached.
+            ShapeError: A wrong ``theta``, or a model output of the wrong shape.
+            NonFiniteError: A NaN or inf in the inputs or the model output.
+            ParameterError: A negative payload.
+        """
+        if self.deflection_model is None:
+            raise InvalidOptionError(
+                "no deflection model attached: call arm.set_deflection_model(...)"
+            )
+        theta = self.check_theta(theta)
+        out = self.deflection_model(theta, payload)
+        rows = ", ".join(ROW_ORDER[self.dofs])
+        return as_array(
+            out,
+            self.deflection_shape,
+            f"output of deflection model {self.deflection_model!r}",
+            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
+        )
+
+    def tip_position(
+        self, theta: object, payload: float = 0.0, linearized: bool = False
+    ) -> np.ndarray:
+        """Tip position in O0 with the deflection of the attached model at θ and payload.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], >= 0.
+            linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
+
+        Returns:
+            (px, py, pz) [m] in O0.
+
+        Raises:
+            InvalidOptionError: No deflection model attached.
+        """
+        eps = self.deflection(theta, payload)
+        return self.forward_kinematics(theta, eps, linearized=linearized)[:3, 3].copy()
+
     def __repr__(self) -> str:
         return (
             f"FlexibleArm(joints={list(self.joint_names)}, flexible_links="
@@ -447,10 +529,13 @@ def load_reference_arm(dofs: str = "planar") -> FlexibleArm:
         dofs: ``"planar"`` (δx, δy, dφ per link, the paper's case) or ``"spatial"``.
 
     Returns:
-        The reference arm, a1 = 0.50 m, a2 = 0.40 m.
+        The reference arm, a1 = 0.50 m, a2 = 0.40 m, with the rig's beam model attached
+        (:meth:`semiflex_pin.rig.ReferenceRig.beam_model`: rectangular aluminium bars).
     """
-    from .rig import REFERENCE_URDF, data_path
+    from .rig import REFERENCE_URDF, ReferenceRig, data_path
 
-    return FlexibleArm.from_urdf(
+    arm = FlexibleArm.from_urdf(
         data_path(REFERENCE_URDF), flexible_links=None, dofs=dofs, tip_frame="tip"
     )
+    arm.set_deflection_model(ReferenceRig.from_json().beam_model(arm))
+    return arm

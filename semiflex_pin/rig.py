@@ -9,8 +9,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .exceptions import ModelLoadError, ParameterError
+
+if TYPE_CHECKING:
+    from .arm import FlexibleArm
+    from .deflection import BeamModel, Material, RectangularSection
 
 #: File names of the bundled reference arm, inside the ``urdf/`` folder.
 REFERENCE_URDF = "semiflex_2dof.urdf"
@@ -75,6 +80,37 @@ class ReferenceRig:
     def link_mass(self, i: int) -> float:
         """Mass of bar i, ρ·A·L [kg]."""
         return self.density * self.area * self.lengths[i]
+
+    def section(self) -> RectangularSection:
+        """The bars' cross-section: height in the plane of motion (the link's y), width along z."""
+        from .deflection import RectangularSection
+
+        return RectangularSection(width=self.width, height=self.height)
+
+    def material(self) -> Material:
+        """The bars' material (E, ρ, ν of the rig file)."""
+        from .deflection import Material
+
+        return Material(
+            youngs_modulus=self.youngs_modulus,
+            density=self.density,
+            poissons_ratio=self.poissons_ratio,
+        )
+
+    def beam_model(self, arm: FlexibleArm, **options: bool) -> BeamModel:
+        """The beam model of the rig's bars on ``arm`` (the reference arm, planar or spatial).
+
+        Args:
+            arm: The arm built from the rig's URDF.
+            **options: ``timoshenko``, ``include_self_weight`` of :class:`BeamModel`.
+
+        Returns:
+            A :class:`~semiflex_pin.deflection.BeamModel` with :meth:`section` and
+            :meth:`material` for every flexible link.
+        """
+        from .deflection import BeamModel
+
+        return BeamModel(arm, sections=self.section(), material=self.material(), **options)
 
     @classmethod
     def from_json(cls, path: str | os.PathLike | None = None) -> ReferenceRig:

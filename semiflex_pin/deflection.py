@@ -1,0 +1,991 @@
+"""Deflection models ε = E(F, q) (paper eq 25): beam theory, any callable, one interface."""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from .arm import as_array
+from .exceptions import NonFiniteError, ParameterError, ShapeError, UnknownNameError
+
+if TYPE_CHECKING:
+    from .arm import FlexibleArm
+
+#: Central finite-difference step of :meth:`DeflectionModel.jacobian` [rad] (prismatic: [m]).
+FD_STEP = 1e-6
+
+#: Configurations evaluated at once inside :meth:`BeamModel.batch` (bounds the memory).
+BATCH_CHUNK = 100_000
+
+#: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
+_ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
+
+
+# ---------------------------------------------------------------------- input checks
+def _positive(value: object, name: str, unit: str) -> float:
+    """``value`` as a finite float > 0, or a ParameterError naming it."""
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        number = math.nan
+    if not (math.isfinite(number) and number > 0):
+        raise ParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
+    return number
+
+
+def check_payload(payload: object) -> float:
+    """A payload mass as a float, or a clear error.
+
+    Args:
+        payload: Mass hanging at the tip frame [kg].
+
+    Returns:
+        The payload [kg].
+
+    Raises:
+        ShapeError: Not a single number.
+        NonFiniteError: NaN or inf.
+        ParameterError: Negative.
+    """
+    arr = np.asarray(payload)
+    if arr.shape != () or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise ShapeError(f"payload must be a single number [kg], got {payload!r}")
+    value = float(arr)
+    if not math.isfinite(value):
+        raise NonFiniteError(f"payload must be finite [kg], got {value}")
+    if value < 0:
+        raise ParameterError(f"payload must be >= 0 kg, got {value}")
+    return value
+
+
+def check_payloads(payloads: object, count: int) -> np.ndarray:
+    """Payload masses of a batch as a (N,) float array, or a clear error.
+
+    Args:
+        payloads: One mass per configuration [kg].
+        count: Number of configurations N.
+
+    Returns:
+        The payloads, shape (N,) [kg].
+
+    Raises:
+        ShapeError: Not of shape (N,).
+        NonFiniteError: NaN or inf.
+        ParameterError: A negative entry.
+    """
+    arr = as_array(payloads, (count,), "payloads", " [kg], one per configuration")
+    if (arr < 0).any():
+        index = int(np.argmax(arr < 0))
+        raise ParameterError(f"payloads must be >= 0 kg, got {arr[index]} at index {index}")
+    return arr
+
+
+# ---------------------------------------------------------------------- interface
+class DeflectionModel(abc.ABC):
+    """A deflection model ε = E(F, q) (paper eq 25): joint angles and payload to deflections.
+
+    A model returns, for joint angles θ and a payload mass hanging at the tip frame, the
+    deflection array of its arm: one row per flexible link, (δx, δy, dφ) for planar arms or
+    (δx, δy, δz, dψ, dβ, dφ) for spatial ones [m, rad], in the link's distal frame O_i^I.
+    Subclasses implement :meth:`__call__` (use :meth:`check_inputs` on its arguments);
+    :meth:`batch` and :meth:`jacobian` have generic defaults.
+
+    Attributes:
+        arm: The arm the model is built for, or None when it does not know one.
+    """
+
+    arm: FlexibleArm | None = None
+
+    @abc.abstractmethod
+    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """Deflection of every flexible link.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], >= 0.
+
+        Returns:
+            The deflection array, shape (m, k) [m, rad].
+        """
+
+    def check_inputs(self, theta: object, payload: object) -> tuple[np.ndarray, float]:
+        """Validated ``theta`` (shape (n,), finite) and ``payload`` (finite, >= 0 [kg]).
+
+        Raises:
+            ShapeError: ``theta`` of the wrong shape, ``payload`` not a number.
+            NonFiniteError: A NaN or inf.
+            ParameterError: A negative payload.
+        """
+        if self.arm is not None:
+            theta_arr = self.arm.check_theta(theta)
+        else:
+            theta_arr = np.asarray(theta, dtype=float) if _numeric(theta) else None
+            if theta_arr is None or theta_arr.ndim != 1:
+                raise ShapeError(f"theta must be a 1-D numeric array [rad], got {theta!r}")
+            theta_arr = as_array(theta_arr, theta_arr.shape, "theta", " [rad]")
+        return theta_arr, check_payload(payload)
+
+    def _check_batch(self, thetas: object, payloads: object) -> tuple[np.ndarray, np.ndarray]:
+        if self.arm is not None:
+            n = len(self.arm.joint_names)
+        else:
+            arr = np.asarray(thetas, dtype=float) if _numeric(thetas) else None
+            if arr is None or arr.ndim != 2:
+                raise ShapeError(f"thetas must be a 2-D numeric array (N, n) [rad], got {thetas!r}")
+            n = arr.shape[1]
+        arr = np.asarray(thetas, dtype=float) if _numeric(thetas) else None
+        count = arr.shape[0] if arr is not None and arr.ndim == 2 else -1
+        if count < 0:
+            raise ShapeError(
+                f"thetas must be a numeric array of shape (N, {n}) [rad], got "
+                f"{'shape ' + str(arr.shape) if arr is not None else repr(thetas)}"
+            )
+        theta_arr = as_array(arr, (count, n), "thetas", " [rad], one row per configuration")
+        return theta_arr, check_payloads(payloads, count)
+
+    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+        """Deflections of N configurations (default: a loop over :meth:`__call__`).
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Payload per configuration, shape (N,) [kg].
+
+        Returns:
+            Shape (N, m, k) [m, rad].
+        """
+        thetas, payloads = self._check_batch(thetas, payloads)
+        out = [np.asarray(self(t, p), dtype=float) for t, p in zip(thetas, payloads)]
+        if not out:
+            shape = self.arm.deflection_shape if self.arm is not None else (0, 0)
+            return np.zeros((0, *shape))
+        return np.stack(out)
+
+    def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """dε/dθ by central finite differences, step :data:`FD_STEP` (1e-6 rad).
+
+        The truncation error is O(h²) ≈ 1e-12 relative for smooth models, the rounding
+        error about 1e-10 relative.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
+
+        Returns:
+            Shape (m, k, n): entry [i, r, j] is d ε[i, r] / d θ_j [m/rad, rad/rad].
+        """
+        theta, payload = self.check_inputs(theta, payload)
+        cols = []
+        for j in range(theta.size):
+            step = np.zeros_like(theta)
+            step[j] = FD_STEP
+            plus = np.asarray(self(theta + step, payload), dtype=float)
+            minus = np.asarray(self(theta - step, payload), dtype=float)
+            cols.append((plus - minus) / (2 * FD_STEP))
+        return np.stack(cols, axis=-1)
+
+
+def _numeric(value: object) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+class CallableDeflection(DeflectionModel):
+    """Any function ``f(theta, payload) -> (m, k)`` as a deflection model.
+
+    Example:
+        ``arm.set_deflection_model(sf.CallableDeflection(lambda th, p: 1e-4 * p * ones))``
+    """
+
+    def __init__(
+        self,
+        f: Callable[[np.ndarray, float], object],
+        shape: tuple[int, int] | None = None,
+        arm: FlexibleArm | None = None,
+    ) -> None:
+        """Wrap a function.
+
+        Args:
+            f: Called as ``f(theta, payload)`` with theta (n,) [rad] and payload [kg].
+            shape: Expected output shape (m, k); None: any 2-D array (the arm checks it
+                when the model is attached with :meth:`FlexibleArm.set_deflection_model`).
+            arm: Arm whose ``theta`` shape is checked; None: any 1-D theta.
+
+        Raises:
+            ParameterError: ``f`` is not callable.
+        """
+        if not callable(f):
+            raise ParameterError(f"f must be callable as f(theta, payload), got {f!r}")
+        self.f = f
+        self.shape = None if shape is None else tuple(int(s) for s in shape)
+        self.arm = arm
+        self.name = getattr(f, "__qualname__", None) or repr(f)
+
+    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """``f(theta, payload)``, checked for shape and finiteness.
+
+        Raises:
+            ShapeError: The output is not numeric or not of the expected shape.
+            NonFiniteError: The output has a NaN or inf.
+        """
+        theta, payload = self.check_inputs(theta, payload)
+        raw = self.f(theta, payload)
+        if not _numeric(raw):
+            raise ShapeError(f"deflection function {self.name} returned {raw!r}, not an array")
+        out = np.asarray(raw, dtype=float)
+        expected = self.shape if self.shape is not None else out.shape
+        if out.ndim != 2 or out.shape != expected:
+            want = f"shape {self.shape}" if self.shape is not None else "a 2-D array (m, k)"
+            raise ShapeError(
+                f"deflection function {self.name} must return {want}, got shape {out.shape}"
+            )
+        if not np.isfinite(out).all():
+            raise NonFiniteError(
+                f"deflection function {self.name} returned a non-finite value at "
+                f"theta={theta.tolist()}, payload={payload}: {out.tolist()}"
+            )
+        return out
+
+    def __repr__(self) -> str:
+        return f"CallableDeflection({self.name})"
+
+
+# ---------------------------------------------------------------------- material, sections
+@dataclass(frozen=True)
+class Material:
+    """An isotropic linear-elastic material.
+
+    Attributes:
+        youngs_modulus: E [Pa].
+        density: ρ [kg/m³] (the beam model takes masses from the URDF; ρ is kept for the
+            rig's inertias and for checks).
+        poissons_ratio: ν [-], in (−1, 0.5).
+        shear_modulus: G [Pa]; None gives G = E / (2 (1 + ν)).
+    """
+
+    youngs_modulus: float
+    density: float
+    poissons_ratio: float = 0.33
+    shear_modulus: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "youngs_modulus", _positive(self.youngs_modulus, "youngs_modulus", "Pa")
+        )
+        object.__setattr__(self, "density", _positive(self.density, "density", "kg/m^3"))
+        nu = self.poissons_ratio
+        try:
+            nu_f = float(nu)
+        except (TypeError, ValueError):
+            nu_f = math.nan
+        if not -1.0 < nu_f < 0.5:
+            raise ParameterError(f"poissons_ratio must be in (-1, 0.5), got {nu!r}")
+        object.__setattr__(self, "poissons_ratio", nu_f)
+        if self.shear_modulus is None:
+            g = self.youngs_modulus / (2.0 * (1.0 + nu_f))
+        else:
+            g = _positive(self.shear_modulus, "shear_modulus", "Pa")
+        object.__setattr__(self, "shear_modulus", g)
+
+    @classmethod
+    def aluminium(cls) -> Material:
+        """Aluminium alloy: E = 69 GPa, ρ = 2700 kg/m³, ν = 0.33."""
+        return cls(youngs_modulus=69e9, density=2700.0, poissons_ratio=0.33)
+
+    @classmethod
+    def steel(cls) -> Material:
+        """Structural steel: E = 200 GPa, ρ = 7850 kg/m³, ν = 0.30."""
+        return cls(youngs_modulus=200e9, density=7850.0, poissons_ratio=0.30)
+
+
+class Section(abc.ABC):
+    """Cross-section of a straight beam; its axes y (height) and z (width) are the beam frame's.
+
+    Properties: ``area`` A [m²], ``iy`` = ∫z² dA and ``iz`` = ∫y² dA [m⁴] (second moments
+    about the y and z axes: ``iz`` governs bending in the x-y plane), ``torsion_constant``
+    J [m⁴]; :meth:`shear_factor` gives Timoshenko's κ.
+    """
+
+    @property
+    @abc.abstractmethod
+    def area(self) -> float:
+        """A [m²]."""
+
+    @property
+    @abc.abstractmethod
+    def iy(self) -> float:
+        """Second moment about the beam frame's y axis, ∫z² dA [m⁴] (bending in x-z)."""
+
+    @property
+    @abc.abstractmethod
+    def iz(self) -> float:
+        """Second moment about the beam frame's z axis, ∫y² dA [m⁴] (bending in x-y)."""
+
+    @property
+    @abc.abstractmethod
+    def torsion_constant(self) -> float:
+        """Saint-Venant torsion constant J [m⁴] (torsional stiffness G·J/L)."""
+
+    @abc.abstractmethod
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        """Timoshenko shear coefficient κ (Cowper 1966), for Poisson's ratio ν."""
+
+
+@dataclass(frozen=True)
+class RectangularSection(Section):
+    """Solid rectangle, ``height`` along the beam frame's y and ``width`` along z.
+
+    The height lies in the bending plane x-y of the planar model.
+
+    Attributes:
+        width: Extent along z [m].
+        height: Extent along y [m].
+    """
+
+    width: float
+    height: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "width", _positive(self.width, "width", "m"))
+        object.__setattr__(self, "height", _positive(self.height, "height", "m"))
+
+    @property
+    def area(self) -> float:
+        """A = w·h [m²]."""
+        return self.width * self.height
+
+    @property
+    def iy(self) -> float:
+        """Iy = h·w³/12 [m⁴]."""
+        return self.height * self.width**3 / 12.0
+
+    @property
+    def iz(self) -> float:
+        """Iz = w·h³/12 [m⁴]."""
+        return self.width * self.height**3 / 12.0
+
+    @property
+    def torsion_constant(self) -> float:
+        """J = a·b³·[1/3 − 0.21 (b/a)(1 − b⁴/(12 a⁴))], a ≥ b the sides [m⁴].
+
+        Roark's Formulas for Stress and Strain (Young & Budynas, 7th ed., table 10.7,
+        case 4, written with full side lengths); within about 0.2 % of the exact series.
+        """
+        a, b = max(self.width, self.height), min(self.width, self.height)
+        return a * b**3 * (1.0 / 3.0 - 0.21 * (b / a) * (1.0 - b**4 / (12.0 * a**4)))
+
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        """κ = 10 (1 + ν) / (12 + 11 ν) (Cowper 1966); ν = 0 gives the classic 5/6."""
+        nu = poissons_ratio
+        return 10.0 * (1.0 + nu) / (12.0 + 11.0 * nu)
+
+
+@dataclass(frozen=True)
+class CircularSection(Section):
+    """Solid circle.
+
+    Attributes:
+        diameter: d [m].
+    """
+
+    diameter: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "diameter", _positive(self.diameter, "diameter", "m"))
+
+    @property
+    def area(self) -> float:
+        """A = π d²/4 [m²]."""
+        return math.pi * self.diameter**2 / 4.0
+
+    @property
+    def iy(self) -> float:
+        """I = π d⁴/64 [m⁴]."""
+        return math.pi * self.diameter**4 / 64.0
+
+    @property
+    def iz(self) -> float:
+        """I = π d⁴/64 [m⁴]."""
+        return self.iy
+
+    @property
+    def torsion_constant(self) -> float:
+        """J = π d⁴/32, the polar moment (exact for a circle) [m⁴]."""
+        return math.pi * self.diameter**4 / 32.0
+
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        """κ = 6 (1 + ν) / (7 + 6 ν) (Cowper 1966); ν = 0 gives 6/7, ν = 0.3 gives 0.886."""
+        nu = poissons_ratio
+        return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
+
+
+@dataclass(frozen=True)
+class TubeSection(Section):
+    """Round tube.
+
+    Attributes:
+        outer_diameter: D [m].
+        wall_thickness: t [m], 0 < t < D/2.
+    """
+
+    outer_diameter: float
+    wall_thickness: float
+
+    def __post_init__(self) -> None:
+        d = _positive(self.outer_diameter, "outer_diameter", "m")
+        t = _positive(self.wall_thickness, "wall_thickness", "m")
+        if not t < d / 2:
+            raise ParameterError(
+                f"wall_thickness must be < outer_diameter/2 = {d / 2!r} m, got {t!r}"
+            )
+        object.__setattr__(self, "outer_diameter", d)
+        object.__setattr__(self, "wall_thickness", t)
+
+    @property
+    def inner_diameter(self) -> float:
+        """Inner diameter d = D − 2t [m]."""
+        return self.outer_diameter - 2.0 * self.wall_thickness
+
+    @property
+    def area(self) -> float:
+        """A = π (D² − d²)/4 [m²]."""
+        return math.pi * (self.outer_diameter**2 - self.inner_diameter**2) / 4.0
+
+    @property
+    def iy(self) -> float:
+        """I = π (D⁴ − d⁴)/64 [m⁴]."""
+        return math.pi * (self.outer_diameter**4 - self.inner_diameter**4) / 64.0
+
+    @property
+    def iz(self) -> float:
+        """I = π (D⁴ − d⁴)/64 [m⁴]."""
+        return self.iy
+
+    @property
+    def torsion_constant(self) -> float:
+        """J = π (D⁴ − d⁴)/32 (exact for a round tube) [m⁴]."""
+        return 2.0 * self.iy
+
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        """Hollow circle, m = d/D (Cowper 1966, table 1).
+
+        κ = 6 (1 + ν)(1 + m²)² / ((7 + 6ν)(1 + m²)² + (20 + 12ν) m²): 6/7 for a solid
+        bar, about 0.5 for a thin wall at ν = 0.
+        """
+        nu = poissons_ratio
+        m2 = (self.inner_diameter / self.outer_diameter) ** 2
+        return 6.0 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
+
+
+# ---------------------------------------------------------------------- beam model
+def beam_compliance(
+    length: float, section: Section, material: Material, timoshenko: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tip compliance of a cantilever clamped at x = 0, in its beam frame (x along the axis).
+
+    Euler–Bernoulli, linear (e.g. Gere & Timoshenko, *Mechanics of Materials*, table G-1):
+
+    * tip load (Fx, Fy, Fz, Mx, My, Mz) → (δx, δy, δz, rx, ry, rz):
+      δx = L/EA·Fx; δy = L³/3EIz·Fy + L²/2EIz·Mz, rz = L²/2EIz·Fy + L/EIz·Mz;
+      δz = L³/3EIy·Fz − L²/2EIy·My, ry = −L²/2EIy·Fz + L/EIy·My (the signs follow from
+      ry = −dδz/dx); torsion rx = L/GJ·Mx;
+    * uniform load per length (qx, qy, qz) → the same rows: δx = qx L²/2EA,
+      δy = qy L⁴/8EIz, rz = qy L³/6EIz, δz = qz L⁴/8EIy, ry = −qz L³/6EIy;
+    * ``timoshenko``: shear deflection L/(κGA)·F for a tip force and qL²/(2κGA) for a
+      uniform load, added to δy and δz (section rotations unchanged).
+
+    Args:
+        length: L [m].
+        section: Cross-section (its y is the beam frame's y).
+        material: Material.
+        timoshenko: Add the shear terms.
+
+    Returns:
+        ``(C, D)``: C (6, 6) maps the tip wrench [N, N·m] to (δ, r) [m, rad]; D (6, 3)
+        maps the distributed load [N/m] to (δ, r).
+    """
+    L = _positive(length, "link length", "m")
+    E, G = material.youngs_modulus, material.shear_modulus
+    A, Iy, Iz, J = section.area, section.iy, section.iz, section.torsion_constant
+    C = np.zeros((6, 6))
+    C[0, 0] = L / (E * A)
+    C[1, 1] = L**3 / (3 * E * Iz)
+    C[1, 5] = C[5, 1] = L**2 / (2 * E * Iz)
+    C[5, 5] = L / (E * Iz)
+    C[2, 2] = L**3 / (3 * E * Iy)
+    C[2, 4] = C[4, 2] = -(L**2) / (2 * E * Iy)
+    C[4, 4] = L / (E * Iy)
+    C[3, 3] = L / (G * J)
+    D = np.zeros((6, 3))
+    D[0, 0] = L**2 / (2 * E * A)
+    D[1, 1] = L**4 / (8 * E * Iz)
+    D[5, 1] = L**3 / (6 * E * Iz)
+    D[2, 2] = L**4 / (8 * E * Iy)
+    D[4, 2] = -(L**3) / (6 * E * Iy)
+    if timoshenko:
+        shear = 1.0 / (section.shear_factor(material.poissons_ratio) * G * A)
+        C[1, 1] += L * shear
+        C[2, 2] += L * shear
+        D[1, 1] += L**2 / 2 * shear
+        D[2, 2] += L**2 / 2 * shear
+    return C, D
+
+
+def beam_frame(axis: np.ndarray) -> np.ndarray:
+    """Rotation from a beam frame (x along ``axis``) to the frame ``axis`` is written in.
+
+    The beam's y and z complete x from the frame's own axes: with e_a the frame axis most
+    aligned with the beam axis and (e_a, e_b, e_c) cyclic, y is e_b made orthogonal to x and
+    z = x × y. A beam along the frame's x gets the frame itself.
+
+    Args:
+        axis: Beam direction, shape (3,), any length > 0.
+
+    Returns:
+        R (3, 3) with columns (x, y, z) of the beam frame.
+    """
+    x = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    a = int(np.argmax(np.abs(x)))
+    e = np.zeros(3)
+    e[(a + 1) % 3] = 1.0
+    y = e - (e @ x) * x
+    y /= np.linalg.norm(y)
+    return np.column_stack([x, y, np.cross(x, y)])
+
+
+@dataclass
+class _Lump:
+    """Mass and first moment of mass [kg, kg·m] rigidly attached to one actuated joint."""
+
+    mass: float = 0.0
+    moment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+def _rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotations of angles (N,) [rad] about one unit axis, shape (N, 3, 3)."""
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    s = np.sin(angle)[:, None, None]
+    c = np.cos(angle)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+class BeamModel(DeflectionModel):
+    """Each flexible link as a linear Euler–Bernoulli cantilever loaded by the arm's statics.
+
+    Link i is a straight beam of length L = ``arm.link_lengths[i]`` clamped at its own frame,
+    its axis running from that frame's origin to its distal frame O_i^I. Its loads at
+    configuration θ, linear theory (statics on the undeformed arm, deflections neglected):
+
+    * the wrench across O_i^I: the weight of every body beyond O_i^I (masses and centres of
+      mass from the URDF inertias, joints off the chain held at their neutral value) plus the
+      payload hanging at the tip frame; computed by a static RNEA pass of Pinocchio on the
+      extended model at zero deflection, ``−data.f[j]`` of the first virtual joint j of the
+      link (``data.f[j]`` is what the link exerts on the bodies beyond; see :meth:`wrenches`);
+    * the link's own weight (the URDF mass of the link) as a uniform load w = m·g/L.
+
+    These go through the compliances of :func:`beam_compliance` in a beam frame (x along the
+    axis, see :func:`beam_frame`; for the reference arm it is O_i^I itself), and the tip
+    displacement and small-rotation vector are rotated into O_i^I. Planar rows are
+    (δx, δy, dφ), e.g. with the beam along x: δy = PL³/3EI + ML²/2EI + wL⁴/8EI; spatial rows
+    (δx, δy, δz, dψ, dβ, dφ). Gravity is ``arm.model.gravity`` (world frame).
+
+    Attributes:
+        arm: The arm.
+        sections: Section per flexible link.
+        materials: Material per flexible link.
+        timoshenko: Shear deflection included.
+        include_self_weight: The links' own weight included.
+        link_masses: Mass of each flexible link, from the URDF [kg].
+        compliance: (m, 6, 6) tip compliance per link in O_i^I, rows/cols (δ, r) / (F, M).
+        self_weight_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
+            link's own weight (zero when ``include_self_weight`` is False).
+    """
+
+    def __init__(
+        self,
+        arm: FlexibleArm,
+        sections: Section | Mapping[str, Section],
+        material: Material | Mapping[str, Material],
+        timoshenko: bool = False,
+        include_self_weight: bool = True,
+    ) -> None:
+        """Set up the beams of every flexible link of ``arm``.
+
+        Args:
+            arm: The flexible arm.
+            sections: One section for every flexible link, or a dict link name → section.
+            material: One material for every link, or a dict link name → material.
+            timoshenko: Add the Timoshenko shear deflection L/(κGA).
+            include_self_weight: Load each link by its own weight.
+
+        Raises:
+            ParameterError: A wrong section or material, a link missing from a dict, or a
+                link of zero length.
+            UnknownNameError: A dict key that is not a flexible link.
+        """
+        from .arm import FlexibleArm
+
+        if not isinstance(arm, FlexibleArm):
+            raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
+        self.arm = arm
+        links = arm.flexible_links
+        self.sections = _per_link(sections, Section, "sections", links)
+        self.materials = _per_link(material, Material, "material", links)
+        self.timoshenko = bool(timoshenko)
+        self.include_self_weight = bool(include_self_weight)
+        self._rows = _ROWS[arm.dofs]
+        self._setup()
+
+    # ------------------------------------------------------------------ set-up
+    def _setup(self) -> None:
+        arm = self.arm
+        model = arm.model
+        self._data = model.createData()
+        data = self._data
+        n = len(arm.joint_names)
+        q0 = arm._q(np.zeros(n), np.zeros(arm.deflection_shape))
+        pin.forwardKinematics(model, data, q0)
+        pin.updateFramePlacements(model, data)
+        pin.computeJointJacobians(model, data, q0)
+        act = [model.getJointId(name) for name in arm.joint_names]
+        chain_index = {j: k for k, j in enumerate(act)}
+
+        def attach(j: int) -> int:
+            while j > 0 and j not in chain_index:
+                j = model.parents[j]
+            return chain_index.get(j, -1)
+
+        def frame_of(a: int) -> pin.SE3:
+            return data.oMi[act[a]] if a >= 0 else pin.SE3.Identity()
+
+        # motion of each actuated joint: revolute about an axis or prismatic along it
+        self._revolute = np.zeros(n, dtype=bool)
+        self._axis = np.zeros((n, 3))
+        self._rel_R = np.zeros((n, 3, 3))
+        self._rel_p = np.zeros((n, 3))
+        for k, j in enumerate(act):
+            col = pin.getJointJacobian(model, data, j, pin.LOCAL)[:, model.joints[j].idx_v]
+            self._revolute[k] = np.linalg.norm(col[3:]) > 0.5
+            self._axis[k] = col[3:] if self._revolute[k] else col[:3]
+            rel = frame_of(k - 1).actInv(data.oMi[j])
+            self._rel_R[k], self._rel_p[k] = rel.rotation, rel.translation
+        # per flexible link: first virtual joint, O_i^I relative to its actuated joint
+        infos = arm.extended.flexible
+        m = len(infos)
+        self._jdx = [model.getJointId(info.joints[0]) for info in infos]
+        self._link_attach = np.array([attach(j) for j in self._jdx], dtype=int)
+        self._ideal_R = np.zeros((m, 3, 3))
+        self._ideal_p = np.zeros((m, 3))
+        for i, j in enumerate(self._jdx):
+            rel = frame_of(int(self._link_attach[i])).actInv(data.oMi[j])
+            self._ideal_R[i], self._ideal_p[i] = rel.rotation, rel.translation
+        # bodies: mass and first moment attached to each actuated joint (index a + 1, 0 = world),
+        # split by "beyond O_i^I" per link
+        beyond_mass = np.zeros((m, n + 1))
+        beyond_moment = np.zeros((m, n + 1, 3))
+        total_mass = np.zeros(n + 1)
+        total_moment = np.zeros((n + 1, 3))
+        for j in range(1, model.njoints):
+            inertia = model.inertias[j]
+            if inertia.mass == 0.0:
+                continue
+            a = attach(j)
+            com = frame_of(a).actInv(data.oMi[j].act(inertia.lever))
+            total_mass[a + 1] += inertia.mass
+            total_moment[a + 1] += inertia.mass * com
+            support = set(model.supports[j])
+            for i, jdx in enumerate(self._jdx):
+                if jdx in support:
+                    beyond_mass[i, a + 1] += inertia.mass
+                    beyond_moment[i, a + 1] += inertia.mass * com
+        self._beyond_mass, self._beyond_moment = beyond_mass, beyond_moment
+        self._total_mass, self._total_moment = total_mass, total_moment
+        # payload point: the tip frame
+        tip = model.frames[arm._tip_id]
+        self._tip_joint = tip.parentJoint
+        self._tip_attach = attach(tip.parentJoint)
+        self._tip_p = frame_of(self._tip_attach).actInv(data.oMf[arm._tip_id]).translation.copy()
+        self._tip_local = tip.placement.copy()  # tip frame in its parent joint's frame
+        # compliances, rotated from the beam frame into O_i^I
+        urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
+        self.link_masses = np.zeros(m)
+        self.compliance = np.zeros((m, 6, 6))
+        self.self_weight_compliance = np.zeros((m, 6, 3))
+        self.beam_rotations = np.zeros((m, 3, 3))
+        for i, info in enumerate(infos):
+            length = float(arm.link_lengths[i])
+            if not length > 0:
+                raise ParameterError(
+                    f"link {info.link!r} has length {length!r} m: a beam needs its distal "
+                    "frame away from its own frame"
+                )
+            inertial = urdf_links[info.link].inertial
+            mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
+            self.link_masses[i] = mass
+            oM_link = data.oMf[arm.frame_id(info.link)]
+            oM_ideal = data.oMi[self._jdx[i]]
+            axis = oM_ideal.rotation.T @ (oM_ideal.translation - oM_link.translation)
+            Rb = beam_frame(axis)
+            self.beam_rotations[i] = Rb
+            C, D = beam_compliance(
+                length, self.sections[info.link], self.materials[info.link], self.timoshenko
+            )
+            B = np.zeros((6, 6))
+            B[:3, :3] = B[3:, 3:] = Rb
+            self.compliance[i] = B @ C @ B.T
+            if self.include_self_weight:
+                self.self_weight_compliance[i] = B @ D @ Rb.T * (mass / length)
+        self._fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            self._fext.append(pin.Force.Zero())
+        self._zero_v = np.zeros(model.nv)
+
+    # ------------------------------------------------------------------ single call
+    def _static_pass(self, theta: np.ndarray, payload: float) -> tuple[np.ndarray, np.ndarray]:
+        """Wrenches across each O_i^I (m, 6) and gravity in each O_i^I (m, 3), by Pinocchio."""
+        arm, model, data = self.arm, self.arm.model, self._data
+        q = arm._q(theta, np.zeros(arm.deflection_shape))
+        g = model.gravity.linear
+        self._fext[self._tip_joint] = pin.Force.Zero()
+        if payload > 0.0:
+            pin.forwardKinematics(model, data, q)
+            # payload weight at the tip frame origin, expressed in the tip's parent joint frame
+            R = data.oMi[self._tip_joint].rotation @ self._tip_local.rotation
+            weight = pin.Force(R.T @ (payload * g), np.zeros(3))
+            self._fext[self._tip_joint] = self._tip_local.act(weight)
+        pin.rnea(model, data, q, self._zero_v, self._zero_v, self._fext)
+        m = len(self._jdx)
+        wrench = np.empty((m, 6))
+        grav = np.empty((m, 3))
+        for i, j in enumerate(self._jdx):
+            wrench[i] = -data.f[j].vector  # load exerted on the link's tip by the bodies beyond
+            grav[i] = data.oMi[j].rotation.T @ g
+        return wrench, grav
+
+    def wrenches(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """The load on each link's tip: force and moment about O_i^I, in O_i^I.
+
+        It is the weight of everything beyond O_i^I plus the payload, ``−data.f[j]`` of
+        Pinocchio's static RNEA pass (j: the link's first virtual joint, whose frame is
+        O_i^I at zero deflection; ``data.f[j]`` is what the link exerts on the bodies beyond).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
+
+        Returns:
+            Shape (m, 6): (Fx, Fy, Fz, Mx, My, Mz) [N, N·m] per link.
+        """
+        theta, payload = self.check_inputs(theta, payload)
+        return self._static_pass(theta, payload)[0]
+
+    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """Deflection of every flexible link at θ under the payload (see :class:`BeamModel`).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], >= 0.
+
+        Returns:
+            Shape (m, 3) planar or (m, 6) spatial [m, rad], in each O_i^I.
+
+        Raises:
+            ShapeError: ``theta`` of the wrong shape.
+            NonFiniteError: A NaN or inf.
+            ParameterError: A negative payload.
+        """
+        theta, payload = self.check_inputs(theta, payload)
+        wrench, grav = self._static_pass(theta, payload)
+        full = np.einsum("mij,mj->mi", self.compliance, wrench) + np.einsum(
+            "mij,mj->mi", self.self_weight_compliance, grav
+        )
+        return full[:, self._rows]
+
+    # ------------------------------------------------------------------ batch
+    def _frames(self, thetas: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """World rotation (N, 3, 3) and position (N, 3) of each actuated joint after motion."""
+        count = thetas.shape[0]
+        Rs: list[np.ndarray] = []
+        ps: list[np.ndarray] = []
+        R_prev = np.broadcast_to(np.eye(3), (count, 3, 3))
+        p_prev = np.zeros((count, 3))
+        for k in range(thetas.shape[1]):
+            R = R_prev @ self._rel_R[k]
+            p = p_prev + R_prev @ self._rel_p[k]
+            if self._revolute[k]:
+                R = R @ _rodrigues(self._axis[k], thetas[:, k])
+            else:
+                p = p + (R @ self._axis[k]) * thetas[:, k, None]
+            Rs.append(R)
+            ps.append(p)
+            R_prev, p_prev = R, p
+        return Rs, ps
+
+    def _batch_chunk(
+        self, thetas: np.ndarray, payloads: np.ndarray, jacobian: bool = False
+    ) -> np.ndarray:
+        count, n = thetas.shape
+        Rs, ps = self._frames(thetas)
+        eye = np.broadcast_to(np.eye(3), (count, 3, 3))
+        zero = np.zeros((count, 3))
+        R_of = [eye, *Rs]  # index a + 1
+        p_of = [zero, *ps]
+        g = self.arm.model.gravity.linear
+        # world first moment of the payload
+        tip_R, tip_p = R_of[self._tip_attach + 1], p_of[self._tip_attach + 1]
+        tip_world = tip_p + tip_R @ self._tip_p
+        m = len(self._jdx)
+        out = np.empty((count, m, 6) if not jacobian else (count, m, 6, n))
+        for i in range(m):
+            a = int(self._link_attach[i]) + 1
+            Ri = R_of[a] @ self._ideal_R[i]
+            oi = p_of[a] + R_of[a] @ self._ideal_p[i]
+            mass = self._beyond_mass[i].sum() + payloads
+            first = payloads[:, None] * tip_world
+            for b in range(n + 1):
+                if self._beyond_mass[i, b] != 0.0:
+                    first = (
+                        first
+                        + R_of[b] @ self._beyond_moment[i, b]
+                        + (self._beyond_mass[i, b] * p_of[b])
+                    )
+            RiT = np.swapaxes(Ri, 1, 2)
+            g_i = RiT @ g  # (N, 3)
+            s_i = np.einsum("nij,nj->ni", RiT, first - mass[:, None] * oi)
+            force = mass[:, None] * g_i
+            moment = np.cross(s_i, g_i)
+            if not jacobian:
+                out[:, i] = (
+                    force @ self.compliance[i][:, :3].T
+                    + moment @ self.compliance[i][:, 3:].T
+                    + g_i @ self.self_weight_compliance[i].T
+                )
+                continue
+            a_i = int(self._link_attach[i])
+            for k in range(n):
+                R_k, p_k = Rs[k], ps[k]
+                axis_w = R_k @ self._axis[k]  # (N, 3) world axis of joint k
+                axis_i = np.einsum("nij,nj->ni", RiT, axis_w)
+                if k <= a_i:  # proximal: everything beyond O_i^I turns with O_i^I
+                    if not self._revolute[k]:
+                        out[:, i, :, k] = 0.0
+                        continue
+                    dg = -np.cross(axis_i, g_i)
+                    dforce = mass[:, None] * dg
+                    dmoment = np.cross(s_i, dg)
+                    dgrav = dg
+                else:  # distal: the subtree of joint k moves relative to O_i^I
+                    sub_mass = self._total_mass[k + 1 :].sum() + payloads
+                    sub_first = payloads[:, None] * tip_world
+                    for b in range(k + 1, n + 1):
+                        if self._total_mass[b] != 0.0:
+                            sub_first = (
+                                sub_first
+                                + R_of[b] @ self._total_moment[b]
+                                + (self._total_mass[b] * p_of[b])
+                            )
+                    if self._revolute[k]:
+                        u = np.cross(axis_w, sub_first - sub_mass[:, None] * p_k)
+                    else:
+                        u = sub_mass[:, None] * axis_w
+                    ds = np.einsum("nij,nj->ni", RiT, u)
+                    dforce = np.zeros((count, 3))
+                    dmoment = np.cross(ds, g_i)
+                    dgrav = np.zeros((count, 3))
+                out[:, i, :, k] = (
+                    dforce @ self.compliance[i][:, :3].T
+                    + dmoment @ self.compliance[i][:, 3:].T
+                    + dgrav @ self.self_weight_compliance[i].T
+                )
+        return out[:, :, self._rows]
+
+    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+        """Deflections of N configurations at once, vectorised with numpy.
+
+        The rigid chain's frames come from the joint placements and axes that Pinocchio
+        gives at set-up; the gravity wrenches are sums of the precomputed masses and first
+        moments beyond each O_i^I. Equal to :meth:`__call__` to rounding. Works in chunks
+        of :data:`BATCH_CHUNK` configurations.
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Payload per configuration, shape (N,) [kg].
+
+        Returns:
+            Shape (N, m, k) [m, rad].
+        """
+        thetas, payloads = self._check_batch(thetas, payloads)
+        return self._chunked(thetas, payloads, jacobian=False)
+
+    def _chunked(self, thetas: np.ndarray, payloads: np.ndarray, jacobian: bool) -> np.ndarray:
+        count = thetas.shape[0]
+        m, k = self.arm.deflection_shape
+        shape = (count, m, k) + ((thetas.shape[1],) if jacobian else ())
+        out = np.empty(shape)
+        for start in range(0, count, BATCH_CHUNK):
+            stop = min(start + BATCH_CHUNK, count)
+            out[start:stop] = self._batch_chunk(thetas[start:stop], payloads[start:stop], jacobian)
+        return out
+
+    def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """dε/dθ, analytic (exact derivative of the linear beam model).
+
+        A joint k at or before link i turns gravity in O_i^I: dg_i/dθ_k = −ω_k × g_i (ω_k
+        its axis in O_i^I; a prismatic one changes nothing). A joint beyond O_i^I moves its
+        subtree: the first moment about O_i^I changes by ω_k × (S_k − M_k p_k) (revolute) or
+        M_k·u_k (prismatic), S_k, M_k the first moment and mass of the subtree.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
+
+        Returns:
+            Shape (m, k, n) [m/rad, rad/rad].
+        """
+        theta, payload = self.check_inputs(theta, payload)
+        return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
+
+    def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+        """:meth:`jacobian` of N configurations at once, shape (N, m, k, n)."""
+        thetas, payloads = self._check_batch(thetas, payloads)
+        return self._chunked(thetas, payloads, jacobian=True)
+
+    def __repr__(self) -> str:
+        return (
+            f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
+            f"include_self_weight={self.include_self_weight})"
+        )
+
+
+def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> dict:
+    """One value for all links, or a dict link → value, as a dict over ``links``."""
+    if isinstance(value, kind):
+        return {link: value for link in links}
+    if isinstance(value, Mapping):
+        unknown = [key for key in value if key not in links]
+        if unknown:
+            raise UnknownNameError(
+                f"{name} names {unknown[0]!r}, which is not a flexible link; flexible links "
+                f"are: {', '.join(links)}"
+            )
+        missing = [link for link in links if link not in value]
+        if missing:
+            raise ParameterError(
+                f"{name} has no entry for link {missing[0]!r}; give one for every flexible "
+                f"link {links} or a single {kind.__name__}"
+            )
+        for key, item in value.items():
+            if not isinstance(item, kind):
+                raise ParameterError(f"{name}[{key!r}] must be a {kind.__name__}, got {item!r}")
+        return dict(value)
+    raise ParameterError(
+        f"{name} must be a {kind.__name__} or a dict link name -> {kind.__name__}, got {value!r}"
+    )
