@@ -81,3 +81,20 @@ def test_console_script_and_usage_errors():
 def test_fk_deflection_is_the_documented_sample(arm):
     T = arm.forward_kinematics(np.radians([20.0, 30.0]), SAMPLE_DEFLECTION)
     assert_close(T, cf.planar_two_link_pose(np.radians([20, 30]), SAMPLE_DEFLECTION, [0.5, 0.4]))
+
+
+def test_verify_paper_json(capsys):
+    import json
+
+    assert main(["verify-paper", "--json"]) == 0
+    entries = json.loads(capsys.readouterr().out)
+    verdict = {}
+    for e in entries:
+        verdict.setdefault(e["equation"], []).append(e["matches"])
+    assert all(verdict["53"]) and all(verdict["57"]) and not all(verdict["45"])
+
+
+def test_verify_paper_table(capsys):
+    assert main(["verify-paper"]) == 0
+    out = capsys.readouterr().out
+    assert "45" in out and "NO" in out
