@@ -9,7 +9,7 @@
   <link name="base_link">
     <visual>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
-      <geometry><box size="0.07 0.07 0.04"/></geometry>
+      <geometry><box size="0.17893 0.17893 0.04"/></geometry>
       <material name="base_grey"><color rgba="0.2 0.2 0.2 1"/></material>
     </visual>
   </link>
@@ -22,17 +22,17 @@
   <link name="link1">
     <inertial>
       <origin xyz="0.25 0 0" rpy="0 0 0"/>
-      <mass value="0.54"/>
-      <inertia ixx="7.650000000000002e-05" ixy="0" ixz="0" iyy="0.011322" iyz="0" izz="0.0112545"/>
+      <mass value="2.50074"/>
+      <inertia ixx="0.0007803592721594999" ixy="0" ixz="0" iyy="0.052432181999999994" iyz="0" izz="0.052545677272159495"/>
     </inertial>
     <visual>
       <origin xyz="0.25 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.5 0.01 0.04"/></geometry>
+      <geometry><box size="0.5 0.04631 0.04"/></geometry>
       <material name="link1_colour"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
       <origin xyz="0.25 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.5 0.01 0.04"/></geometry>
+      <geometry><box size="0.5 0.04631 0.04"/></geometry>
     </collision>
   </link>
   <joint name="joint2" type="revolute">
@@ -44,17 +44,17 @@
   <link name="link2">
     <inertial>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
-      <mass value="0.43200000000000005"/>
-      <inertia ixx="6.120000000000001e-05" ixy="0" ixz="0" iyy="0.005817600000000002" iyz="0" izz="0.0057636000000000015"/>
+      <mass value="2.000592"/>
+      <inertia ixx="0.0006242874177276" ixy="0" ixz="0" iyy="0.026941305600000003" iyz="0" izz="0.027032101817727604"/>
     </inertial>
     <visual>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.4 0.01 0.04"/></geometry>
+      <geometry><box size="0.4 0.04631 0.04"/></geometry>
       <material name="link2_colour"><color rgba="0.35 0.55 0.85 1"/></material>
     </visual>
     <collision>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.4 0.01 0.04"/></geometry>
+      <geometry><box size="0.4 0.04631 0.04"/></geometry>
     </collision>
   </link>
   <joint name="tip_joint" type="fixed">
