@@ -502,52 +502,90 @@ def _panel_grid(
     path: Path,
     paper_line: float | None = None,
 ) -> None:
-    """One figure: a row per quantity, a column per payload, a line per θ1, against θ2."""
+    """One figure against θ2: a panel per quantity and payload, a line per θ1.
+
+    Three quantities: a row each, a column per payload. One quantity: a 2×2 grid of payloads.
+    """
     from matplotlib.figure import Figure
 
     cols = result.columns
     loads = np.unique(cols["load_kg"])
     t1_values = np.unique(cols["theta1_deg"])
-    colours = [f"C{i}" for i in range(len(t1_values))]
-    fig = Figure(figsize=(3.4 * len(loads) + 2.2, 2.6 * len(rows) + 0.9), layout="constrained")
-    axes = fig.subplots(len(rows), len(loads), sharex=True, sharey="row", squeeze=False)
-    for r, (key, symbol, unit) in enumerate(rows):
+    if len(rows) == 1:
+        n_rows, n_cols = (len(loads) + 1) // 2, min(2, len(loads))
+        size = (5.2 * n_cols + 2.4, 3.3 * n_rows + 1.0)
+    else:
+        n_rows, n_cols = len(rows), len(loads)
+        size = (3.5 * n_cols + 2.4, 2.6 * n_rows + 1.0)
+    fig = Figure(figsize=size)
+    legend_w = 2.3 / size[0]
+    fig.subplots_adjust(
+        left=0.75 / size[0],
+        right=1 - legend_w,
+        bottom=0.6 / size[1],
+        top=1 - 0.75 / size[1],
+        wspace=0.08 if len(rows) > 1 else 0.12,
+        hspace=0.12 if len(rows) > 1 else 0.3,
+    )
+    axes = fig.subplots(
+        n_rows, n_cols, sharex=True, sharey="row" if len(rows) > 1 else True, squeeze=False
+    )
+    panels = []
+    for c, load in enumerate(loads):
+        if len(rows) == 1:
+            panels.append((axes.flat[c], rows[0], load, c % n_cols == 0, c // n_cols == 0))
+        else:
+            for r, row in enumerate(rows):
+                panels.append((axes[r, c], row, load, c == 0, r == 0))
+    for ax in axes.flat[len(panels) :] if len(rows) == 1 else []:
+        ax.set_visible(False)
+    for ax, (key, symbol, unit), load, first_col, first_row in panels:
         factor, unit_name = _scale(cols[key], unit)
-        for c, load in enumerate(loads):
-            ax = axes[r, c]
-            for colour, t1 in zip(colours, t1_values):
-                sel = (cols["load_kg"] == load) & (cols["theta1_deg"] == t1)
-                order = np.argsort(cols["theta2_deg"][sel])
-                ax.plot(
-                    cols["theta2_deg"][sel][order],
-                    cols[key][sel][order] / factor,
-                    marker="o",
-                    markersize=2.5,
-                    linewidth=1.2,
-                    color=colour,
-                    label=_theta1_label(result, t1),
+        for k, t1 in enumerate(t1_values):
+            sel = (cols["load_kg"] == load) & (cols["theta1_deg"] == t1)
+            order = np.argsort(cols["theta2_deg"][sel])
+            ax.plot(
+                cols["theta2_deg"][sel][order],
+                cols[key][sel][order] / factor,
+                marker="o",
+                markersize=2.5,
+                linewidth=1.3,
+                color=f"C{k}",
+                label=_theta1_label(result, t1),
+            )
+        if paper_line is not None:
+            signs = [sg for sg in (1, -1) if (np.sign(cols[key]) == sg).any()] or [1]
+            for sg in signs:
+                ax.axhline(
+                    sg * paper_line / factor,
+                    color="0.25",
+                    linestyle="--",
+                    linewidth=1.0,
+                    label="paper's maximum" if sg == signs[0] else None,
                 )
-            if paper_line is not None:
-                for sign in (1, -1):
-                    ax.axhline(
-                        sign * paper_line / factor,
-                        color="0.3",
-                        linestyle="--",
-                        linewidth=0.9,
-                        label="paper's max |·|" if sign == 1 else None,
-                    )
-            ax.axhline(0.0, color="0.75", linewidth=0.6, zorder=0)
-            ax.grid(True, linewidth=0.4, alpha=0.5)
-            if r == 0:
-                ax.set_title(f"payload {load:g} kg")
-            if r == len(rows) - 1:
-                ax.set_xlabel("θ2 [deg]")
-            if c == 0:
-                ax.set_ylabel(f"{symbol} [{unit_name}]")
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside right center", fontsize="small", title="link 1 angle")
-    fig.suptitle(title)
-    fig.savefig(path, dpi=110)
+        ax.axhline(0.0, color="0.6", linewidth=0.7, zorder=0)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.set_title(f"payload {load:g} kg", fontsize="medium")
+        if len(rows) > 1 and not first_row:
+            ax.set_title("")
+        if first_col:
+            ax.set_ylabel(f"{symbol} [{unit_name}]")
+    for ax in axes[-1]:
+        ax.set_xlabel("θ2, link 2 relative to link 1 [deg]")
+        ax.set_xticks(np.arange(-30, 61, 15))
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(
+        handles,
+        labels,
+        loc="center left",
+        bbox_to_anchor=(1 - legend_w + 0.1 / size[0], 0.5),
+        fontsize="small",
+        title="link 1 joint angle",
+        title_fontsize="small",
+        frameon=False,
+    )
+    fig.suptitle(title, fontsize="large")
+    fig.savefig(path, dpi=100)
 
 
 def write_figures(result: SweepResult, out_dir: Path) -> list[Path]:
@@ -563,30 +601,32 @@ def write_figures(result: SweepResult, out_dir: Path) -> list[Path]:
         The paths written, named as :data:`FIGURES`.
     """
     source = result.meta.get("deflection_source", "")
-    note = f" — deflection: {source}" if source else ""
+    note = {"beam": " (beam model)", "measured": " (measured, SYNTHETIC readings)"}.get(
+        str(source), ""
+    )
     paths = [out_dir / name for name in FIGURES]
     for link, path, fig_no in (("1", paths[0], "Figures 10–12"), ("2", paths[1], "Figure 13")):
         _panel_grid(
             result,
             [
-                (f"dy{link}", f"δy{link}", "m"),
-                (f"dx{link}", f"δx{link}", "m"),
-                (f"dphi{link}", f"dφ{link}", "rad"),
+                (f"dy{link}", f"δy{link}, deflection", "m"),
+                (f"dx{link}", f"δx{link}, elongation", "m"),
+                (f"dphi{link}", f"dφ{link}, tip rotation", "rad"),
             ],
-            f"{fig_no}: deflection of link {link} at its tip, in its frame O{link}^I{note}",
+            f"{fig_no}: tip deflection of link {link}, in its distal frame{note}",
             path,
         )
     _panel_grid(
         result,
-        [("dpx", "Δpx = px(57) − px(53)", "m")],
-        f"Figure 14: linearised minus exact tip x{note}",
+        [("dpx", "Δpx = px(eq 57) − px(eq 53)", "m")],
+        f"Figure 14: tip x, linearised minus exact{note}",
         paths[2],
         paper_line=PAPER_MAX_DPX,
     )
     _panel_grid(
         result,
-        [("dpy", "Δpy = py(58) − py(54)", "m")],
-        f"Figure 15: linearised minus exact tip y{note}",
+        [("dpy", "Δpy = py(eq 58) − py(eq 54)", "m")],
+        f"Figure 15: tip y, linearised minus exact{note}",
         paths[3],
         paper_line=PAPER_MAX_DPY,
     )
