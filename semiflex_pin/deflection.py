@@ -5,7 +5,7 @@ from __future__ import annotations
 import abc
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,8 +20,9 @@ if TYPE_CHECKING:
 #: Central finite-difference step of :meth:`DeflectionModel.jacobian` [rad] (prismatic: [m]).
 FD_STEP = 1e-6
 
-#: Configurations evaluated at once inside :meth:`BeamModel.batch` (bounds the memory).
-BATCH_CHUNK = 100_000
+#: Configurations evaluated at once inside :meth:`BeamModel.batch`: bounds the memory and
+#: keeps the temporaries in cache (8192 was the fastest of 1k–100k here).
+BATCH_CHUNK = 8192
 
 #: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
@@ -188,6 +189,9 @@ class DeflectionModel(abc.ABC):
             minus = np.asarray(self(theta - step, payload), dtype=float)
             cols.append((plus - minus) / (2 * FD_STEP))
         return np.stack(cols, axis=-1)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
 
 
 def _numeric(value: object) -> bool:
@@ -561,20 +565,16 @@ def beam_frame(axis: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y, np.cross(x, y)])
 
 
-@dataclass
-class _Lump:
-    """Mass and first moment of mass [kg, kg·m] rigidly attached to one actuated joint."""
-
-    mass: float = 0.0
-    moment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+def _skew(w: np.ndarray) -> np.ndarray:
+    """The matrix [w]× with [w]×·v = w × v."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def _rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotations of angles (N,) [rad] about one unit axis, shape (N, 3, 3)."""
-    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    s = np.sin(angle)[:, None, None]
-    c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N, 3) arrays (faster than numpy.cross for small rows)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
 
 
 class BeamModel(DeflectionModel):
@@ -743,6 +743,12 @@ class BeamModel(DeflectionModel):
             self.compliance[i] = B @ C @ B.T
             if self.include_self_weight:
                 self.self_weight_compliance[i] = B @ D @ Rb.T * (mass / length)
+        rows = self._rows
+        self._CF = self.compliance[:, rows, :3].copy()
+        self._CM = self.compliance[:, rows, 3:].copy()
+        self._D = self.self_weight_compliance[:, rows].copy()
+        self._K = np.array([_skew(w) for w in self._axis])
+        self._K2 = self._K @ self._K
         self._fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self._fext.append(pin.Force.Zero())
@@ -755,8 +761,8 @@ class BeamModel(DeflectionModel):
         q = arm._q(theta, np.zeros(arm.deflection_shape))
         g = model.gravity.linear
         self._fext[self._tip_joint] = pin.Force.Zero()
+        pin.forwardKinematics(model, data, q)  # rnea does not update data.oMi
         if payload > 0.0:
-            pin.forwardKinematics(model, data, q)
             # payload weight at the tip frame origin, expressed in the tip's parent joint frame
             R = data.oMi[self._tip_joint].rotation @ self._tip_local.rotation
             weight = pin.Force(R.T @ (payload * g), np.zeros(3))
@@ -810,102 +816,101 @@ class BeamModel(DeflectionModel):
         return full[:, self._rows]
 
     # ------------------------------------------------------------------ batch
-    def _frames(self, thetas: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """World rotation (N, 3, 3) and position (N, 3) of each actuated joint after motion."""
-        count = thetas.shape[0]
-        Rs: list[np.ndarray] = []
-        ps: list[np.ndarray] = []
-        R_prev = np.broadcast_to(np.eye(3), (count, 3, 3))
-        p_prev = np.zeros((count, 3))
-        for k in range(thetas.shape[1]):
-            R = R_prev @ self._rel_R[k]
-            p = p_prev + R_prev @ self._rel_p[k]
+    def _rotate(self, k: int, v: np.ndarray, s: np.ndarray, c: np.ndarray, inverse: bool):
+        """Rotate row vectors (N, 3) by joint k's placement and motion, or back.
+
+        Forward (``inverse=False``): from the frame of joint k (after motion) into the frame of
+        the previous actuated joint, v ↦ R_rel·Rot(θ)·v. Backward: v ↦ Rot(θ)ᵀ·R_relᵀ·v.
+        Rot(θ) = I + sin θ K + (1 − cos θ) K² (Rodrigues).
+        """
+        K, K2, R = self._K[k], self._K2[k], self._rel_R[k]
+        if inverse:
+            v = v @ R
             if self._revolute[k]:
-                R = R @ _rodrigues(self._axis[k], thetas[:, k])
-            else:
-                p = p + (R @ self._axis[k]) * thetas[:, k, None]
-            Rs.append(R)
-            ps.append(p)
-            R_prev, p_prev = R, p
-        return Rs, ps
+                v = v - s[:, None] * (v @ K.T) + (1.0 - c)[:, None] * (v @ K2)
+            return v
+        if self._revolute[k]:
+            v = v + s[:, None] * (v @ K.T) + (1.0 - c)[:, None] * (v @ K2)
+        return v @ R.T
 
     def _batch_chunk(
         self, thetas: np.ndarray, payloads: np.ndarray, jacobian: bool = False
     ) -> np.ndarray:
+        """Deflections (N, m, k) or their θ-derivatives (N, m, k, n), by vector recursions.
+
+        Forward over the actuated joints: gravity in each joint frame. Backward: mass and
+        first moment (about the joint origin, in the joint frame) of each joint's subtree,
+        payload included. Then per link: gravity g_i and first moment s_i of the bodies
+        beyond O_i^I, in O_i^I; the load is F = M·g_i, M = s_i × g_i.
+        """
         count, n = thetas.shape
-        Rs, ps = self._frames(thetas)
-        eye = np.broadcast_to(np.eye(3), (count, 3, 3))
-        zero = np.zeros((count, 3))
-        R_of = [eye, *Rs]  # index a + 1
-        p_of = [zero, *ps]
-        g = self.arm.model.gravity.linear
-        # world first moment of the payload
-        tip_R, tip_p = R_of[self._tip_attach + 1], p_of[self._tip_attach + 1]
-        tip_world = tip_p + tip_R @ self._tip_p
+        sin, cos = np.sin(thetas), np.cos(thetas)
+        s_of = [sin[:, k] for k in range(n)]
+        c_of = [cos[:, k] for k in range(n)]
+        # gravity in the world (index 0) and in each actuated joint frame (index k + 1)
+        grav = [np.broadcast_to(self.arm.model.gravity.linear, (count, 3))]
+        for k in range(n):
+            grav.append(self._rotate(k, grav[-1], s_of[k], c_of[k], inverse=True))
+        # subtree of each actuated joint: mass (N,) and first moment (N, 3) in its frame;
+        # child[a + 1]: the subtree of joint a + 1 expressed in the frame of a (a = -1: world)
+        sub_mass: list[np.ndarray | None] = [None] * (n + 1)
+        sub_first: list[np.ndarray | None] = [None] * (n + 1)
+        child_first: list[np.ndarray | None] = [None] * (n + 1)
+        for b in range(n, 0, -1):  # b = k + 1
+            k = b - 1
+            mass = np.full(count, self._total_mass[b])
+            first = np.broadcast_to(self._total_moment[b], (count, 3))
+            if self._tip_attach == k:
+                mass = mass + payloads
+                first = first + payloads[:, None] * self._tip_p
+            if b < n:
+                mass = mass + sub_mass[b + 1]
+                first = first + child_first[b + 1]
+            sub_mass[b], sub_first[b] = mass, first
+            moved = self._rotate(k, first, s_of[k], c_of[k], inverse=False)
+            offset = self._rel_p[k]
+            if not self._revolute[k]:
+                offset = offset + (self._rel_R[k] @ self._axis[k]) * thetas[:, k, None]
+            child_first[b] = moved + mass[:, None] * offset
         m = len(self._jdx)
-        out = np.empty((count, m, 6) if not jacobian else (count, m, 6, n))
+        rows = self._rows
+        out = np.empty((count, m, rows.size) + ((n,) if jacobian else ()))
         for i in range(m):
-            a = int(self._link_attach[i]) + 1
-            Ri = R_of[a] @ self._ideal_R[i]
-            oi = p_of[a] + R_of[a] @ self._ideal_p[i]
-            mass = self._beyond_mass[i].sum() + payloads
-            first = payloads[:, None] * tip_world
-            for b in range(n + 1):
-                if self._beyond_mass[i, b] != 0.0:
-                    first = (
-                        first
-                        + R_of[b] @ self._beyond_moment[i, b]
-                        + (self._beyond_mass[i, b] * p_of[b])
-                    )
-            RiT = np.swapaxes(Ri, 1, 2)
-            g_i = RiT @ g  # (N, 3)
-            s_i = np.einsum("nij,nj->ni", RiT, first - mass[:, None] * oi)
-            force = mass[:, None] * g_i
-            moment = np.cross(s_i, g_i)
+            a = int(self._link_attach[i])
+            mass_i = self._beyond_mass[i].sum() + payloads
+            first = np.broadcast_to(self._beyond_moment[i, a + 1], (count, 3))
+            if self._tip_attach == a:
+                first = first + payloads[:, None] * self._tip_p
+            if a + 1 < n:
+                first = first + child_first[a + 2]
+            RI = self._ideal_R[i]
+            s_i = (first - mass_i[:, None] * self._ideal_p[i]) @ RI
+            g_i = grav[a + 1] @ RI
+            CF, CM, D = self._CF[i], self._CM[i], self._D[i]
             if not jacobian:
-                out[:, i] = (
-                    force @ self.compliance[i][:, :3].T
-                    + moment @ self.compliance[i][:, 3:].T
-                    + g_i @ self.self_weight_compliance[i].T
-                )
+                out[:, i] = mass_i[:, None] * (g_i @ CF.T) + _cross(s_i, g_i) @ CM.T + g_i @ D.T
                 continue
-            a_i = int(self._link_attach[i])
             for k in range(n):
-                R_k, p_k = Rs[k], ps[k]
-                axis_w = R_k @ self._axis[k]  # (N, 3) world axis of joint k
-                axis_i = np.einsum("nij,nj->ni", RiT, axis_w)
-                if k <= a_i:  # proximal: everything beyond O_i^I turns with O_i^I
+                if k <= a:  # joint at or before the link: everything beyond turns with O_i^I
                     if not self._revolute[k]:
                         out[:, i, :, k] = 0.0
                         continue
-                    dg = -np.cross(axis_i, g_i)
-                    dforce = mass[:, None] * dg
-                    dmoment = np.cross(s_i, dg)
-                    dgrav = dg
-                else:  # distal: the subtree of joint k moves relative to O_i^I
-                    sub_mass = self._total_mass[k + 1 :].sum() + payloads
-                    sub_first = payloads[:, None] * tip_world
-                    for b in range(k + 1, n + 1):
-                        if self._total_mass[b] != 0.0:
-                            sub_first = (
-                                sub_first
-                                + R_of[b] @ self._total_moment[b]
-                                + (self._total_mass[b] * p_of[b])
-                            )
+                    w = np.broadcast_to(self._axis[k], (count, 3))
+                    for j in range(k + 1, a + 1):
+                        w = self._rotate(j, w, s_of[j], c_of[j], inverse=True)
+                    dg = -_cross(w @ RI, g_i)
+                    out[:, i, :, k] = (
+                        mass_i[:, None] * (dg @ CF.T) + _cross(s_i, dg) @ CM.T + dg @ D.T
+                    )
+                else:  # joint beyond O_i^I: its subtree moves relative to O_i^I
                     if self._revolute[k]:
-                        u = np.cross(axis_w, sub_first - sub_mass[:, None] * p_k)
+                        w = _cross(np.broadcast_to(self._axis[k], (count, 3)), sub_first[k + 1])
                     else:
-                        u = sub_mass[:, None] * axis_w
-                    ds = np.einsum("nij,nj->ni", RiT, u)
-                    dforce = np.zeros((count, 3))
-                    dmoment = np.cross(ds, g_i)
-                    dgrav = np.zeros((count, 3))
-                out[:, i, :, k] = (
-                    dforce @ self.compliance[i][:, :3].T
-                    + dmoment @ self.compliance[i][:, 3:].T
-                    + dgrav @ self.self_weight_compliance[i].T
-                )
-        return out[:, :, self._rows]
+                        w = sub_mass[k + 1][:, None] * self._axis[k]
+                    for j in range(k, a, -1):
+                        w = self._rotate(j, w, s_of[j], c_of[j], inverse=False)
+                    out[:, i, :, k] = _cross(w @ RI, g_i) @ CM.T
+        return out
 
     def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.

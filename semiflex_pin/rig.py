@@ -133,6 +133,8 @@ class ReferenceRig:
                 payload_frame=str(raw.get("payload_frame", "tip")),
                 joint_limit=float(raw.get("joint_limit", 3.141592653589793)),
             )
+        except ParameterError:
+            raise
         except FileNotFoundError as err:
             raise ModelLoadError(f"rig file not found: {str(path)!r}") from err
         except (KeyError, TypeError, ValueError) as err:
