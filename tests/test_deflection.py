@@ -605,3 +605,32 @@ def test_set_deflection_model():
         "[m, rad] for links ('link1', 'link2')), got shape (2, 6)",
     ):
         arm.deflection([0.1, 0.2])
+
+
+def test_panda_with_off_chain_fingers():
+    # fingers off the chain (tip panda_hand) are lumped at their neutral value in batch
+    arm = sf.FlexibleArm.from_urdf(
+        example_robot_data.load("panda").urdf,
+        flexible_links=["panda_link2", "panda_link4"],
+        dofs="spatial",
+        tip_frame="panda_hand",
+    )
+    beam = sf.BeamModel(arm, sf.CircularSection(0.1), ALU)
+    thetas = RNG.uniform(-2, 2, (8, 7))
+    payloads = RNG.uniform(0, 3, 8)
+    single = np.stack([beam(t, p) for t, p in zip(thetas, payloads)])
+    assert rel_err(beam.batch(thetas, payloads), single) < 1e-14
+    tau = gravity_with_payload(arm, thetas[0], payloads[0])
+    w = beam.wrenches(thetas[0], payloads[0])
+    jid = arm.model.getJointId("panda_joint5")  # just beyond panda_link4's distal frame
+    expected = -_joint_axis(arm, jid) @ w[1, 3:]
+    assert tau[arm.model.joints[jid].idx_v] == pytest.approx(expected, rel=1e-12)
+
+
+def test_zero_length_link():
+    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([[0, 0, 0.5, 0], [0, 0, 0, 0]]), dofs="planar")
+    with raises_exactly(
+        sf.ParameterError,
+        "link 'link2' has length 0.0 m: a beam needs its distal frame away from its own frame",
+    ):
+        sf.BeamModel(arm, SECTION, ALU)
