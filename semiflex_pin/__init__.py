@@ -34,6 +34,8 @@ from .exceptions import (
     UnreachableTargetError,
     UnsupportedJointError,
 )
+from .experiment import calibrate_height, paper_sweep, reproduce, run_sweep
+from .measured import MeasuredDeflection
 from .urdf import extend_urdf, urdf_from_dh
 
 __version__ = "0.1.0"
@@ -51,6 +53,7 @@ __all__ = [
     "FlexibleArm",
     "InvalidOptionError",
     "LinearizationWarning",
+    "MeasuredDeflection",
     "MeasurementError",
     "MissingDependencyError",
     "ModelLoadError",
@@ -66,7 +69,11 @@ __all__ = [
     "UnreachableTargetError",
     "UnsupportedJointError",
     "__version__",
+    "calibrate_height",
     "extend_urdf",
     "load_reference_arm",
+    "paper_sweep",
+    "reproduce",
+    "run_sweep",
     "urdf_from_dh",
 ]

@@ -71,6 +71,37 @@ def cmd_verify_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Reproduce the paper's experiment: sweep table, summary and figures 10-15."""
+    from .experiment import PAPER_MAX_DPX, PAPER_MAX_DPY, reproduce
+
+    rep = reproduce(
+        args.out,
+        deflection=args.deflection,
+        theta1_offset_deg=args.theta1_offset,
+        rig=args.rig,
+        payloads=args.payloads,
+        readings=args.readings,
+        progress=not args.quiet,
+    )
+    if args.quiet:
+        return 0
+    s = rep.summary
+    source = {"beam": "beam model", "measured": f"measured readings ({s.get('readings_source')})"}
+    print(
+        f"paper's sweep: {s['configurations']} configurations, deflection from the "
+        f"{source[args.deflection]}, bar height {s['bar_height_m'] * 1e3:g} mm, "
+        f"theta1 = printed angle {args.theta1_offset:+g} deg"
+    )
+    for key, paper in (("dpx", PAPER_MAX_DPX), ("dpy", PAPER_MAX_DPY)):
+        print(
+            f"max |{key}| = {s[f'max_abs_{key}_m']:.3e} m   paper {paper:.1e} m   "
+            f"ratio {s[f'ratio_{key}']:.3f}"
+        )
+    print(f"wrote {len(rep.files)} files to {rep.out_dir}/: {', '.join(f.name for f in rep.files)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``semiflex``."""
     parser = _Parser(
@@ -122,6 +153,44 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("verify-paper", cmd_verify_paper)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+    p = add("reproduce", cmd_reproduce)
+    p.add_argument(
+        "--out",
+        default="semiflex-results",
+        metavar="DIR",
+        help="output folder (default: %(default)s)",
+    )
+    p.add_argument(
+        "--deflection",
+        default="beam",
+        metavar="SOURCE",
+        help="beam (the rig's beam model, default) or measured (eq 59, 60 on raw readings)",
+    )
+    p.add_argument(
+        "--theta1-offset",
+        type=float,
+        default=40.0,
+        metavar="DEG",
+        help="joint angle theta1 minus the paper's printed angle (default: 40; -40 is the other "
+        "reading of 'with addition 40')",
+    )
+    p.add_argument("--rig", default=None, metavar="JSON", help="rig file (default: bundled)")
+    p.add_argument(
+        "--readings",
+        default=None,
+        metavar="CSV",
+        help="raw readings for --deflection measured (default: the shipped SYNTHETIC ones)",
+    )
+    p.add_argument(
+        "--payloads",
+        nargs="+",
+        type=float,
+        default=[0.0, 1.0, 2.0, 3.0],
+        metavar="KG",
+        help="payloads of the sweep [kg] (default: 0 1 2 3)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no report")
 
     # further subcommands are added here by their features
     return parser

@@ -277,9 +277,9 @@ def run_sweep(
         raise InvalidOptionError(
             f"run_sweep needs a planar arm with two joints and two flexible links, got {arm!r}"
         )
-    if (sweep.load_kg < 0).any():
-        bad = float(sweep.load_kg[np.argmax(sweep.load_kg < 0)])
-        raise ParameterError(f"payload must be >= 0 [kg], got {bad:g}")
+    from .deflection import check_payloads
+
+    check_payloads(sweep.load_kg, len(sweep))
     thetas = sweep.theta
     defl = np.asarray(model.batch(thetas, sweep.load_kg), dtype=float)
     n = len(sweep)
@@ -702,11 +702,12 @@ def reproduce(
             f"unknown deflection source {deflection!r}; choose one of "
             f"{', '.join(DEFLECTION_SOURCES)}"
         )
-    loads = np.asarray(payloads, dtype=float)
-    if loads.ndim != 1 or loads.size == 0 or not np.isfinite(loads).all():
-        raise ParameterError(f"payloads must be finite numbers [kg], got {list(payloads)!r}")
-    if (loads < 0).any():
-        raise ParameterError(f"payload must be >= 0 [kg], got {float(loads[loads < 0][0]):g}")
+    from .deflection import check_payloads
+
+    count = len(payloads) if isinstance(payloads, Sequence | np.ndarray) else -1
+    loads = check_payloads(payloads, count)
+    if not loads.size:
+        raise ParameterError("payloads must hold at least one mass [kg], got none")
     if rig is None or isinstance(rig, (str, os.PathLike)):
         rig = ReferenceRig.from_json(rig)
     out_dir = Path(out_dir)
@@ -721,6 +722,20 @@ def reproduce(
         load_kg=np.repeat(loads, n_geom),
         theta1_offset_deg=base.theta1_offset_deg,
     )
+    result = run_sweep(arm, sweep, model, progress=progress)
+    result.meta.update(
+        deflection_source=deflection,
+        bar_height_m=rig.height,
+        bar_width_m=rig.width,
+        youngs_modulus_pa=rig.youngs_modulus,
+        link_lengths_m=list(rig.lengths),
+    )
+    if readings_path is not None:
+        result.meta.update(
+            readings_file=str(readings_path),
+            readings_source=model.source,
+            fit_degrees=model.degree_counts,
+        )
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".semiflex-tmp-", dir=out_dir))
@@ -729,30 +744,23 @@ def reproduce(
             f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
         ) from err
     try:
-        result = run_sweep(arm, sweep, model, progress=progress)
-        result.meta.update(
-            deflection_source=deflection,
-            bar_height_m=rig.height,
-            bar_width_m=rig.width,
-            youngs_modulus_pa=rig.youngs_modulus,
-            link_lengths_m=list(rig.lengths),
-        )
-        if readings_path is not None:
-            result.meta.update(
-                readings_file=str(readings_path),
-                readings_source=model.source,
-                fit_degrees=model.degree_counts,
-            )
         summary = result.summary()
         written = [tmp / "sweep.csv", tmp / "summary.json"]
         written[0].write_text(result.to_csv_text())
         written[1].write_text(json.dumps(summary, indent=2, ensure_ascii=False) + "\n")
-        written += write_figures(result, tmp)
+        try:
+            written += write_figures(result, tmp)
+        except (OSError, MemoryError):
+            raise
+        except Exception as err:  # matplotlib failures become one clear error
+            raise OutputError(f"cannot draw the figures: {err!r}") from err
         files = []
         for path in written:
             target = out_dir / path.name
             os.replace(path, target)
             files.append(target)
+    except OutputError:
+        raise
     except OSError as err:
         raise OutputError(
             f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"

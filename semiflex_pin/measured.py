@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.polynomial import Polynomial
-from scipy.interpolate import RegularGridInterpolator
 
 from .deflection import DeflectionModel
 from .exceptions import MeasurementError, OutOfRangeError, ParameterError, ShapeError
@@ -652,6 +651,8 @@ class MeasuredDeflection(DeflectionModel):
         self._axes = [j for j, g in enumerate(self.grid_deg) if len(g) > 1]
         self._grid_rad = tuple(np.radians(g) for g in self.grid_deg)
         if self._axes:
+            from scipy.interpolate import RegularGridInterpolator
+
             squeeze = tuple(0 if len(g) == 1 else slice(None) for g in self.grid_deg)
             self._interp = RegularGridInterpolator(
                 tuple(self._grid_rad[j] for j in self._axes),
