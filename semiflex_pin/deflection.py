@@ -571,14 +571,10 @@ def _skew(w: np.ndarray) -> np.ndarray:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (N, 3) arrays (faster than numpy.cross for small rows)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    np.subtract(a1 * b2, a2 * b1, out=out[:, 0])
-    np.subtract(a2 * b0, a0 * b2, out=out[:, 1])
-    np.subtract(a0 * b1, a1 * b0, out=out[:, 2])
-    return out
+    """Cross product of column vectors, shape (3, N)."""
+    return np.stack(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 class BeamModel(DeflectionModel):
@@ -821,7 +817,7 @@ class BeamModel(DeflectionModel):
 
     # ------------------------------------------------------------------ batch
     def _rotate(self, k: int, v: np.ndarray, s: np.ndarray, c: np.ndarray, inverse: bool):
-        """Rotate row vectors (N, 3) by joint k's placement and motion, or back.
+        """Rotate column vectors (3, N) by joint k's placement and motion, or back.
 
         Forward (``inverse=False``): from the frame of joint k (after motion) into the frame of
         the previous actuated joint, v ↦ R_rel·Rot(θ)·v. Backward: v ↦ Rot(θ)ᵀ·R_relᵀ·v.
@@ -829,13 +825,13 @@ class BeamModel(DeflectionModel):
         """
         K, K2, R = self._K[k], self._K2[k], self._rel_R[k]
         if inverse:
-            v = v @ R
+            v = R.T @ v
             if self._revolute[k]:
-                v = v - s[:, None] * (v @ K.T) + (1.0 - c)[:, None] * (v @ K2)
+                v = v - s * (K @ v) + (1.0 - c) * (K2 @ v)
             return v
         if self._revolute[k]:
-            v = v + s[:, None] * (v @ K.T) + (1.0 - c)[:, None] * (v @ K2)
-        return v @ R.T
+            v = v + s * (K @ v) + (1.0 - c) * (K2 @ v)
+        return R @ v
 
     def _batch_chunk(
         self, thetas: np.ndarray, payloads: np.ndarray, jacobian: bool = False
@@ -845,75 +841,76 @@ class BeamModel(DeflectionModel):
         Forward over the actuated joints: gravity in each joint frame. Backward: mass and
         first moment (about the joint origin, in the joint frame) of each joint's subtree,
         payload included. Then per link: gravity g_i and first moment s_i of the bodies
-        beyond O_i^I, in O_i^I; the load is F = M·g_i, M = s_i × g_i.
+        beyond O_i^I, in O_i^I; the load is F = M·g_i, M = s_i × g_i. Vectors are stored
+        as (3, N) columns so that every operation runs on contiguous rows.
         """
         count, n = thetas.shape
-        sin, cos = np.sin(thetas), np.cos(thetas)
-        s_of = [sin[:, k] for k in range(n)]
-        c_of = [cos[:, k] for k in range(n)]
+        th = np.ascontiguousarray(thetas.T)
+        sin, cos = np.sin(th), np.cos(th)
+        s_of, c_of = list(sin), list(cos)
         # gravity in the world (index 0) and in each actuated joint frame (index k + 1)
-        grav = [np.broadcast_to(self.arm.model.gravity.linear, (count, 3))]
+        grav = [np.repeat(self.arm.model.gravity.linear[:, None], count, axis=1)]
         for k in range(n):
             grav.append(self._rotate(k, grav[-1], s_of[k], c_of[k], inverse=True))
-        # subtree of each actuated joint: mass (N,) and first moment (N, 3) in its frame;
-        # child[a + 1]: the subtree of joint a + 1 expressed in the frame of a (a = -1: world)
-        sub_mass: list[np.ndarray | None] = [None] * (n + 1)
-        sub_first: list[np.ndarray | None] = [None] * (n + 1)
-        child_first: list[np.ndarray | None] = [None] * (n + 1)
+        # subtree of each actuated joint: mass (N,) and first moment (3, N) in its frame;
+        # child_first[a + 1]: the subtree of joint a + 1 in the frame of a (a = -1: world)
+        sub_mass: list = [None] * (n + 1)
+        sub_first: list = [None] * (n + 1)
+        child_first: list = [None] * (n + 1)
         for b in range(n, 0, -1):  # b = k + 1
             k = b - 1
             mass = np.full(count, self._total_mass[b])
-            first = np.broadcast_to(self._total_moment[b], (count, 3))
+            first = np.repeat(self._total_moment[b][:, None], count, axis=1)
             if self._tip_attach == k:
                 mass = mass + payloads
-                first = first + payloads[:, None] * self._tip_p
+                first = first + self._tip_p[:, None] * payloads
             if b < n:
                 mass = mass + sub_mass[b + 1]
                 first = first + child_first[b + 1]
             sub_mass[b], sub_first[b] = mass, first
             moved = self._rotate(k, first, s_of[k], c_of[k], inverse=False)
-            offset = self._rel_p[k]
-            if not self._revolute[k]:
-                offset = offset + (self._rel_R[k] @ self._axis[k]) * thetas[:, k, None]
-            child_first[b] = moved + mass[:, None] * offset
+            if self._revolute[k]:
+                child_first[b] = moved + self._rel_p[k][:, None] * mass
+            else:
+                offset = self._rel_p[k][:, None] + (self._rel_R[k] @ self._axis[k])[:, None] * th[k]
+                child_first[b] = moved + offset * mass
         m = len(self._jdx)
         rows = self._rows
         out = np.empty((count, m, rows.size) + ((n,) if jacobian else ()))
         for i in range(m):
             a = int(self._link_attach[i])
             mass_i = self._beyond_mass[i].sum() + payloads
-            first = np.broadcast_to(self._beyond_moment[i, a + 1], (count, 3))
+            first = np.repeat(self._beyond_moment[i, a + 1][:, None], count, axis=1)
             if self._tip_attach == a:
-                first = first + payloads[:, None] * self._tip_p
+                first = first + self._tip_p[:, None] * payloads
             if a + 1 < n:
                 first = first + child_first[a + 2]
-            RI = self._ideal_R[i]
-            s_i = (first - mass_i[:, None] * self._ideal_p[i]) @ RI
-            g_i = grav[a + 1] @ RI
+            RIT = self._ideal_R[i].T
+            s_i = RIT @ (first - self._ideal_p[i][:, None] * mass_i)
+            g_i = RIT @ grav[a + 1]
             CF, CM, D = self._CF[i], self._CM[i], self._D[i]
             if not jacobian:
-                out[:, i] = mass_i[:, None] * (g_i @ CF.T) + _cross(s_i, g_i) @ CM.T + g_i @ D.T
+                out[:, i] = (mass_i * (CF @ g_i) + CM @ _cross(s_i, g_i) + D @ g_i).T
                 continue
             for k in range(n):
                 if k <= a:  # joint at or before the link: everything beyond turns with O_i^I
                     if not self._revolute[k]:
                         out[:, i, :, k] = 0.0
                         continue
-                    w = np.broadcast_to(self._axis[k], (count, 3))
+                    w = np.repeat(self._axis[k][:, None], count, axis=1)
                     for j in range(k + 1, a + 1):
                         w = self._rotate(j, w, s_of[j], c_of[j], inverse=True)
-                    dg = -_cross(w @ RI, g_i)
-                    out[:, i, :, k] = (
-                        mass_i[:, None] * (dg @ CF.T) + _cross(s_i, dg) @ CM.T + dg @ D.T
-                    )
+                    dg = -_cross(RIT @ w, g_i)
+                    out[:, i, :, k] = (mass_i * (CF @ dg) + CM @ _cross(s_i, dg) + D @ dg).T
                 else:  # joint beyond O_i^I: its subtree moves relative to O_i^I
                     if self._revolute[k]:
-                        w = _cross(np.broadcast_to(self._axis[k], (count, 3)), sub_first[k + 1])
+                        axis = np.repeat(self._axis[k][:, None], count, axis=1)
+                        w = _cross(axis, sub_first[k + 1])
                     else:
-                        w = sub_mass[k + 1][:, None] * self._axis[k]
+                        w = self._axis[k][:, None] * sub_mass[k + 1]
                     for j in range(k, a, -1):
                         w = self._rotate(j, w, s_of[j], c_of[j], inverse=False)
-                    out[:, i, :, k] = _cross(w @ RI, g_i) @ CM.T
+                    out[:, i, :, k] = (CM @ _cross(RIT @ w, g_i)).T
         return out
 
     def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
