@@ -595,7 +595,16 @@ class BeamModel(DeflectionModel):
     axis, see :func:`beam_frame`; for the reference arm it is O_i^I itself), and the tip
     displacement and small-rotation vector are rotated into O_i^I. Planar rows are
     (δx, δy, dφ), e.g. with the beam along x: δy = PL³/3EI + ML²/2EI + wL⁴/8EI; spatial rows
-    (δx, δy, δz, dψ, dβ, dφ). Gravity is ``arm.model.gravity`` (world frame).
+    (δx, δy, δz, dψ, dβ, dφ). Gravity is ``arm.model.gravity`` (world frame), read at each
+    call.
+
+    Notes:
+        The self-weight term treats the link as a uniform bar: only the link's URDF mass
+        enters it, not its centre of mass (the reference rig's bars have it at mid-span);
+        other bodies fixed to the link before O_i^I (e.g. a side branch) do not load it.
+        :meth:`batch` and :meth:`jacobian` use the joint placements, axes and inertias
+        captured at construction: build a new model after editing ``arm.model``. A model
+        keeps one Pinocchio ``Data``: do not share it between threads.
 
     Attributes:
         arm: The arm.
@@ -607,6 +616,7 @@ class BeamModel(DeflectionModel):
         compliance: (m, 6, 6) tip compliance per link in O_i^I, rows/cols (δ, r) / (F, M).
         self_weight_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
             link's own weight (zero when ``include_self_weight`` is False).
+        beam_rotations: (m, 3, 3) beam frame of each link in O_i^I (columns x, y, z).
     """
 
     def __init__(
