@@ -266,6 +266,10 @@ def test_out_of_range_configuration_and_payload(shipped):
         shipped(np.radians([50.0, 0.0]), 3.5)
     with raises_exactly(sf.ParameterError, "payload must be >= 0 kg, got -1.0"):
         shipped(np.radians([50.0, 0.0]), -1.0)
+    with raises_exactly(
+        sf.ShapeError, "theta must have 2 joint angles [rad] for the measured grid, got 3"
+    ):
+        shipped(np.radians([50.0, 0.0, 1.0]), 1.0)
 
 
 def test_missing_column(tmp_path):
