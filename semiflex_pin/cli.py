@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
+import urllib.parse
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -102,6 +104,41 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    """Show the reference arm in meshcat: rigid ghost, exaggerated deflection, sweep animation."""
+    from .arm import load_reference_arm
+    from .viz import DEFAULT_PORT, check_html_path
+
+    if args.html is not None:
+        check_html_path(args.html)
+    arm = load_reference_arm()
+    viewer = arm.show(np.radians(args.theta), payload=args.payload, exaggerate=args.exaggerate)
+    if args.animate:
+        viewer.animate_sweep(payload=args.payload, exaggerate=args.exaggerate)
+    what = "the paper's sweep" if args.animate else f"theta = {args.theta} deg"
+    print(
+        f"reference arm, {what}, payload {args.payload:g} kg: "
+        f"deflection shown x{viewer.exaggeration:g} (not to scale)"
+    )
+    try:
+        if args.html is not None:
+            print(f"wrote {viewer.save_html(args.html)}")
+            return 0
+        url = viewer.url()
+        port = urllib.parse.urlparse(url).port
+        if port != DEFAULT_PORT:
+            print(f"port {DEFAULT_PORT} is busy: meshcat took the next free port, {port}")
+        print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            print("stopped")
+        return 0
+    finally:
+        viewer.close()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``semiflex``."""
     parser = _Parser(
@@ -191,6 +228,33 @@ def build_parser() -> argparse.ArgumentParser:
         help="payloads of the sweep [kg] (default: 0 1 2 3)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report")
+
+    p = add("view", cmd_view)
+    p.add_argument(
+        "--theta",
+        nargs=2,
+        type=float,
+        default=[20.0, 30.0],
+        metavar="DEG",
+        help="joint angles theta1 theta2 [deg] (default: 20 30)",
+    )
+    p.add_argument(
+        "--payload", type=float, default=1.0, metavar="KG", help="payload at the tip (default: 1)"
+    )
+    p.add_argument(
+        "--exaggerate",
+        type=float,
+        default=None,
+        metavar="F",
+        help="factor on the deflection (default: automatic, the tip moves 5%% of the reach)",
+    )
+    p.add_argument("--animate", action="store_true", help="play the paper's sweep, with tip traces")
+    p.add_argument(
+        "--html",
+        default=None,
+        metavar="FILE",
+        help="write a self-contained page (offline, animation included) and exit",
+    )
 
     # further subcommands are added here by their features
     return parser
