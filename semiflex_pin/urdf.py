@@ -8,9 +8,12 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import yourdfpy
+
+if TYPE_CHECKING:  # yourdfpy (and trimesh) take ~0.8 s to import: only when needed
+    import yourdfpy
 
 from .exceptions import (
     InvalidOptionError,
@@ -156,6 +159,7 @@ def load_urdf(source: str | os.PathLike) -> tuple[yourdfpy.URDF, Path | None]:
         except (OSError, UnicodeDecodeError) as err:
             raise ModelLoadError(f"cannot read URDF {str(path)!r}: {err}") from err
     where = repr(str(path)) if path is not None else "<string>"
+    import yourdfpy
     from lxml import etree
 
     try:
@@ -192,6 +196,8 @@ def load_urdf(source: str | os.PathLike) -> tuple[yourdfpy.URDF, Path | None]:
 
 
 def _make_urdf(robot: yourdfpy.Robot) -> yourdfpy.URDF:
+    import yourdfpy
+
     return yourdfpy.URDF(
         robot=robot,
         build_scene_graph=False,
@@ -296,6 +302,8 @@ def extend_urdf(
         TopologyError: A link with no distal frame, or a branch with no tip named.
         UnsupportedJointError: A floating or planar joint.
     """
+    import yourdfpy
+
     if dofs not in BLOCKS:
         raise InvalidOptionError(f"dofs must be 'planar' or 'spatial', got {dofs!r}")
     if isinstance(source, yourdfpy.URDF):
