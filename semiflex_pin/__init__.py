@@ -35,6 +35,8 @@ from .exceptions import (
     UnsupportedJointError,
 )
 from .experiment import calibrate_height, paper_sweep, reproduce, run_sweep
+from .ik import IKResult, solve_ik, tip_error
+from .jacobians import frame_jacobians, total_jacobian
 from .measured import MeasuredDeflection
 from .urdf import extend_urdf, urdf_from_dh
 
@@ -51,6 +53,7 @@ __all__ = [
     "TubeSection",
     "ConvergenceError",
     "FlexibleArm",
+    "IKResult",
     "InvalidOptionError",
     "LinearizationWarning",
     "MeasuredDeflection",
@@ -71,9 +74,13 @@ __all__ = [
     "__version__",
     "calibrate_height",
     "extend_urdf",
+    "frame_jacobians",
     "load_reference_arm",
     "paper_sweep",
     "reproduce",
     "run_sweep",
+    "solve_ik",
+    "tip_error",
+    "total_jacobian",
     "urdf_from_dh",
 ]

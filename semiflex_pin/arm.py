@@ -25,6 +25,7 @@ from .urdf import ROW_ORDER, ExtendedURDF, extend_urdf
 
 if TYPE_CHECKING:
     from .deflection import DeflectionModel
+    from .ik import IKResult
     from .viz import ArmViewer
 
 #: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
@@ -515,6 +516,140 @@ class FlexibleArm:
         """
         eps = self.deflection(theta, payload)
         return self.forward_kinematics(theta, eps, linearized=linearized)[:3, 3].copy()
+
+    # ------------------------------------------------------------------ visualisation
+    def show(
+        self,
+        theta: object,
+        payload: float = 0.0,
+        exaggerate: float | None = None,
+        linearized: bool = False,
+        deflection: object | None = None,
+        frames: bool = True,
+        viewer: object | None = None,
+        open: bool = False,
+    ) -> ArmViewer:
+        """The rigid arm as a ghost and the deflected arm, exaggerated, in meshcat.
+
+        See :func:`semiflex_pin.viz.show` (meshcat is imported only here).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg] (drawn as a sphere).
+            exaggerate: Factor on every deflection parameter; None: the tip moves by about
+                5 % of the reach. Shown in the scene.
+            linearized: Draw the deflected arm with the first-order blocks (eq 19).
+            deflection: Deflection array (m, k) [m, rad]; None: from ``deflection_model``.
+            frames: Triads at each flexible link's ideal and actual frames.
+            viewer: A ``meshcat.Visualizer`` to draw into; None starts a server.
+            open: Open the viewer in the web browser.
+
+        Returns:
+            An :class:`~semiflex_pin.viz.ArmViewer` (``update``, ``animate_sweep``,
+            ``static_html``, ``save_html``, ``url``).
+        """
+        from .viz import show
+
+        return show(
+            self,
+            theta,
+            payload=payload,
+            exaggerate=exaggerate,
+            linearized=linearized,
+            deflection=deflection,
+            frames=frames,
+            viewer=viewer,
+            open=open,
+        )
+
+    # ------------------------------------------------------------------ Jacobians and IK
+    def jacobian(
+        self,
+        theta: object,
+        deflection: object | None = None,
+        linearized: bool = False,
+        frame: str | None = None,
+        wrt: str = "theta",
+    ) -> np.ndarray:
+        """Jacobian of a frame's pose in O0 w.r.t. θ or ε (see :mod:`semiflex_pin.jacobians`).
+
+        Rows (v_x, v_y, v_z, ω_x, ω_y, ω_z) in O0: the frame origin's velocity and the
+        angular velocity (linearised model: vee(skew(dR·Rᵀ)) of its 3×3 block).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            deflection: Deflection array (m, k) [m, rad]; None: zeros.
+            linearized: Differentiate the first-order model (eq 19 blocks).
+            frame: Frame name; None for the tip frame.
+            wrt: ``"theta"`` → shape (6, n); ``"deflection"`` → shape (6, m, k).
+
+        Raises:
+            InvalidOptionError: ``wrt`` neither theta nor deflection.
+        """
+        from .jacobians import check_wrt, frame_jacobians
+
+        check_wrt(wrt)
+        jt, je = frame_jacobians(self, theta, deflection, linearized=linearized, frame=frame)
+        return jt if wrt == "theta" else je
+
+    def total_jacobian(
+        self,
+        theta: object,
+        payload: float = 0.0,
+        linearized: bool = False,
+        frame: str | None = None,
+    ) -> np.ndarray:
+        """Total derivative of the pose w.r.t. θ through the deflection model, (6, n) in O0.
+
+        ∂f/∂θ + ∂f/∂ε·dε/dθ (see :func:`semiflex_pin.jacobians.total_jacobian`).
+        """
+        from .jacobians import total_jacobian
+
+        return total_jacobian(self, theta, payload, linearized=linearized, frame=frame)
+
+    def solve_ik(
+        self,
+        target: object,
+        payload: float = 0.0,
+        compensate: bool = True,
+        linearized: bool = False,
+        theta0: object | None = None,
+        tol: float = 1e-10,
+        rot_tol: float | None = None,
+        max_iterations: int = 50,
+        raise_on_failure: bool = True,
+    ) -> IKResult:
+        """Joint angles that put the (deflected) tip on a target: :func:`semiflex_pin.ik.solve_ik`.
+
+        Args:
+            target: Planar arm: position (x, y) or (x, y, z) in O0 [m]; else ``pin.SE3`` or
+                a (4, 4) pose in O0.
+            payload: Mass hanging at the tip frame [kg].
+            compensate: Compensate the deflection of ``deflection_model`` (False: rigid IK).
+            linearized: Compensate with the first-order kinematics (eq 19).
+            theta0: Initial guess / preferred elbow branch, shape (n,) [rad].
+            tol: Position tolerance [m].
+            rot_tol: Orientation tolerance [rad] (pose targets); None: ``tol``.
+            max_iterations: Most iterations.
+            raise_on_failure: Raise on non-convergence (False: ``converged=False``).
+
+        Returns:
+            An :class:`~semiflex_pin.ik.IKResult` (theta, residual, iterations, converged, ...).
+        """
+        from .ik import solve_ik
+
+        return solve_ik(
+            self,
+            target,
+            payload=payload,
+            compensate=compensate,
+            linearized=linearized,
+            theta0=theta0,
+            tol=tol,
+            rot_tol=rot_tol,
+            max_iterations=max_iterations,
+            raise_on_failure=raise_on_failure,
+        )
 
     # ------------------------------------------------------------------ visualisation
     def show(

@@ -1,0 +1,879 @@
+"""Inverse kinematics, rigid and deflection-compensating: θ that puts the bent tip on target."""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .arm import FlexibleArm, as_array
+from .exceptions import (
+    ConvergenceError,
+    InvalidOptionError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    SingularityError,
+    UnreachableTargetError,
+)
+from .jacobians import _exact_terms, _kinematics, _linearized_terms, pose_jacobian_rows
+
+__all__ = ["IKResult", "solve_ik", "tip_error"]
+
+#: Random restarts of the numerical rigid IK when the first start does not converge.
+RESTARTS = 12
+
+#: Seed of the restart configurations (the solver is deterministic).
+RESTART_SEED = 0
+
+#: A Jacobian whose smallest/largest singular value is below this is reported as singular.
+SINGULAR_RATIO = 1e-7
+
+#: Largest joint step of one iteration [rad] (a trust region; prismatic joints: [m]).
+MAX_STEP = 0.5
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """The outcome of :func:`solve_ik`.
+
+    Attributes:
+        theta: Joint angles (n,) [rad], in ``arm.joint_names`` order.
+        residual: Distance from the tip to the target position [m], in the model solved
+            (rigid, linearised or exact, with ε from the deflection model at ``theta``);
+            for a planar arm, the distance within the arm's plane of motion.
+        rotation_residual: Angle between the tip and target orientations [rad] for pose
+            targets; None for position targets.
+        out_of_plane: Planar arm: signed distance of the tip from the plane of motion
+            through the target [m], which the joints of a planar arm cannot change (spatial
+            deflection of a planar arm, e.g. from masses off the plane); None for poses.
+        iterations: Newton/Levenberg–Marquardt steps taken (0: the analytic rigid IK);
+            for compensated IK, one deflection-model evaluation per iteration, not counting
+            the rigid start.
+        converged: Whether both residuals are within tolerance.
+        message: What happened, in words (start, branch, singularity, failure reason).
+        deflection: ε (m, k) [m, rad] at ``theta`` (zeros for rigid IK).
+        model: ``"rigid"``, ``"linearized"`` or ``"exact"``: the kinematics solved.
+        start_iterations: Steps of the rigid IK that gave the start (0 when analytic).
+    """
+
+    theta: np.ndarray
+    residual: float
+    rotation_residual: float | None
+    iterations: int
+    converged: bool
+    message: str
+    deflection: np.ndarray
+    model: str
+    start_iterations: int = 0
+    out_of_plane: float | None = None
+
+
+# ---------------------------------------------------------------------- arm geometry
+@dataclass
+class _Geometry:
+    """Rigid geometry of an arm at θ = 0, ε = 0, in O0, and its joint limits."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    reach: float  # upper bound of the tip's distance from joint 1's axis point [m]
+    planar: bool
+    normal: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    basis: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))  # rows e1, e2
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))  # joint 1 origin
+    height: float = 0.0  # n·(tip − origin), constant for a planar arm [m]
+    two_r: tuple[np.ndarray, np.ndarray, float] | None = None  # A, B (2D), sign of axis 2
+
+
+_GEOMETRY: weakref.WeakKeyDictionary[FlexibleArm, _Geometry] = weakref.WeakKeyDictionary()
+
+
+def _limits(arm: FlexibleArm) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits of the actuated joints; ±inf for continuous joints and for lower ≥ upper."""
+    model = arm.model
+    lo, hi = [], []
+    for name in arm.joint_names:
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq != 1:
+            lo.append(-math.inf)
+            hi.append(math.inf)
+            continue
+        a = float(model.lowerPositionLimit[joint.idx_q])
+        b = float(model.upperPositionLimit[joint.idx_q])
+        if not a < b:  # e.g. lower = upper = 0 written by URDF exporters: no usable limit
+            a, b = -math.inf, math.inf
+        lo.append(a)
+        hi.append(b)
+    return np.array(lo), np.array(hi)
+
+
+def _geometry(arm: FlexibleArm) -> _Geometry:
+    geo = _GEOMETRY.get(arm)
+    if geo is not None:
+        return geo
+    model = arm.model
+    data = model.createData()
+    n = len(arm.joint_names)
+    q = arm._q(np.zeros(n), np.zeros(arm.deflection_shape))
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    base = arm._base_inv
+    ids = [model.getJointId(name) for name in arm.joint_names]
+    points = [base.act(data.oMi[j].translation) for j in ids]
+    tip = base.act(data.oMf[arm._tip_id].translation)
+    kin = _kinematics(arm)
+    axes = [kin.R0 @ data.J[3:, kin.theta_v[a]] for a in range(n)]
+    chain = [*points, tip]
+    reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain[1:], chain[2:])))
+    reach += float(np.linalg.norm(chain[1] - chain[0])) if n > 1 else 0.0
+    reach = max(reach, float(np.linalg.norm(tip - points[0])))
+    lower, upper = _limits(arm)
+    revolute = all(abs(np.linalg.norm(w) - 1.0) < 1e-9 for w in axes)
+    geo = _Geometry(lower=lower, upper=upper, reach=reach, planar=False)
+    if n >= 2 and revolute and all(np.linalg.norm(np.cross(axes[0], w)) < 1e-9 for w in axes):
+        nrm = axes[0] / np.linalg.norm(axes[0])
+        if abs(nrm[2]) > 1.0 - 1e-12:
+            e1, e2 = (np.eye(3)[0], np.eye(3)[1]) if nrm[2] > 0 else (np.eye(3)[1], np.eye(3)[0])
+        else:
+            seed = np.eye(3)[int(np.argmin(np.abs(nrm)))]
+            e1 = seed - (seed @ nrm) * nrm
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(nrm, e1)
+        basis = np.vstack([e1, e2])
+        geo.planar = True
+        geo.normal = nrm
+        geo.basis = basis
+        geo.origin = points[0]
+        geo.height = float(nrm @ (tip - points[0]))
+        if n == 2:
+            A = basis @ (points[1] - points[0])
+            B = basis @ (tip - points[1])
+            geo.two_r = (A, B, float(np.sign(axes[1] @ nrm)))
+    _GEOMETRY[arm] = geo
+    return geo
+
+
+# ---------------------------------------------------------------------- targets
+@dataclass
+class _Target:
+    position: np.ndarray  # (3,) in O0
+    rotation: np.ndarray | None  # (3, 3) in O0, pose targets only
+
+
+def _fmt(v: np.ndarray) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).ravel()) + ")"
+
+
+def _parse_target(arm: FlexibleArm, geo: _Geometry, target: object) -> _Target:
+    is_pose = isinstance(target, pin.SE3) or np.shape(target) == (4, 4)
+    if geo.planar:
+        if is_pose:
+            what = "a pin.SE3" if isinstance(target, pin.SE3) else "a (4, 4) pose"
+            raise InvalidOptionError(
+                f"a planar arm takes a position target (x, y) or (x, y, z) in O0 [m]: its "
+                f"tip orientation follows from the position; got {what}"
+            )
+        shape = np.shape(target)
+        if shape == (2,):
+            if abs(geo.normal[2]) < 1.0 - 1e-12:
+                raise ShapeError(
+                    f"this planar arm moves in the plane with normal {_fmt(geo.normal)} in O0, "
+                    "not in the x-y plane: give the target as (x, y, z) in O0 [m]"
+                )
+            xy = as_array(target, (2,), "target", " [m], position (x, y) in O0")
+            z = geo.origin[2] + geo.height * geo.normal[2]
+            return _Target(np.array([xy[0], xy[1], z]), None)
+        if shape == (3,):
+            return _Target(as_array(target, (3,), "target", " [m], position in O0"), None)
+        raise ShapeError(
+            f"target must be a position (x, y) or (x, y, z) in O0 [m] for a planar arm, "
+            f"got shape {shape}"
+        )
+    if not is_pose:
+        shape = np.shape(target)
+        what = "a position" if shape in ((2,), (3,)) else "an array"
+        raise InvalidOptionError(
+            f"arm {arm.joint_names} is not planar: the target must be a pose (pin.SE3 or a "
+            f"(4, 4) homogeneous matrix in O0), got {what} of shape {shape}"
+        )
+    if isinstance(target, pin.SE3):
+        T = target.homogeneous
+    else:
+        T = as_array(target, (4, 4), "target", ", a homogeneous pose in O0")
+    R = T[:3, :3]
+    err = float(np.abs(R.T @ R - np.eye(3)).max())
+    if err > 1e-9 or np.linalg.det(R) < 0 or np.abs(T[3] - [0, 0, 0, 1]).max() > 0:
+        raise ParameterError(
+            f"target must be a rigid transform: rotation orthonormal with det +1 and last row "
+            f"(0, 0, 0, 1); got |RᵀR − I| = {err:.3g}, det R = {np.linalg.det(R):.6g}, "
+            f"last row {_fmt(T[3])}"
+        )
+    return _Target(T[:3, 3].copy(), R.copy())
+
+
+def _positive(value: object, name: str, unit: str) -> float:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        number = math.nan
+    if not (math.isfinite(number) and number > 0):
+        raise ParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
+    return number
+
+
+# ---------------------------------------------------------------------- residuals
+def _polar(R: np.ndarray) -> np.ndarray:
+    U, _, Vt = np.linalg.svd(R)
+    Q = U @ Vt
+    if np.linalg.det(Q) < 0:
+        U[:, -1] = -U[:, -1]
+        Q = U @ Vt
+    return Q
+
+
+class _Problem:
+    """Residual r(θ, ε) and its partials ∂r/∂θ, ∂r/∂ε for one target and one kinematics.
+
+    Planar targets: r = the in-plane coordinates of p − target (2,). Pose targets:
+    r = (p − p_target, log3(R_targetᵀ·R)) (6,), R replaced by its orthogonal polar factor
+    for the linearised model.
+    """
+
+    def __init__(self, arm: FlexibleArm, geo: _Geometry, target: _Target, linearized: bool) -> None:
+        self.arm = arm
+        self.kin = _kinematics(arm)
+        self.fid = arm._tip_id
+        self.linearized = linearized
+        self.target = target
+        self.planar = target.rotation is None
+        self.lean = self.planar and not linearized
+        self.n = len(arm.joint_names)
+        self.cols = np.concatenate([self.kin.theta_v, self.kin.defl_v])
+        if self.planar:
+            self.basis = geo.basis  # (2, 3)
+            self.BR0 = geo.basis @ self.kin.R0
+            self.offset = geo.basis @ self.kin.base_inv.translation - geo.basis @ target.position
+        self._last = np.zeros(3)
+
+    def __call__(
+        self, theta: np.ndarray, eps: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The residual r (d,) and its partials ∂r/∂θ (d, n), ∂r/∂ε (d, m·k)."""
+        arm, kin = self.arm, self.kin
+        if self.lean:  # few numpy calls: the reference arm's hot loop
+            J = pin.computeFrameJacobian(
+                arm.model, kin.data, arm._q(theta, eps), self.fid, pin.LOCAL_WORLD_ALIGNED
+            )
+            pw = kin.data.oMf[self.fid].translation
+            self._last = pw.copy()
+            Jp = self.BR0 @ J[:3, self.cols]
+            n = self.n
+            return self.BR0 @ pw + self.offset, Jp[:, :n], Jp[:, n:]
+        if self.linearized:
+            T, dth, dde = _linearized_terms(arm, kin, theta, eps, self.fid)
+            p, R = T[:3, 3], T[:3, :3]
+            Jt, Je = pose_jacobian_rows(T, dth), pose_jacobian_rows(T, dde)
+        else:
+            p, R, Jt, Je = _exact_terms(arm, kin, theta, eps, self.fid)
+        self._last = np.array(p, dtype=float)
+        if self.planar:
+            return (
+                self.basis @ p - self.basis @ self.target.position,
+                self.basis @ Jt[:3],
+                (self.basis @ Je[:3]),
+            )
+        Q = _polar(R) if self.linearized else R
+        E = self.target.rotation.T @ Q
+        L = pin.Jlog3(E) @ Q.T
+        r = np.concatenate([p - self.target.position, pin.log3(E)])
+        return r, np.vstack([Jt[:3], L @ Jt[3:]]), np.vstack([Je[:3], L @ Je[3:]])
+
+    def errors(self, r: np.ndarray, rr: float) -> tuple[float, float | None]:
+        """Position [m] and rotation [rad] residuals of a residual vector r (rr = r·r)."""
+        if self.planar:
+            return math.sqrt(rr), None
+        return math.sqrt(float(r[:3] @ r[:3])), math.sqrt(float(r[3:] @ r[3:]))
+
+
+def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
+    """Levenberg–Marquardt step δ for J·δ ≈ −r; None when singular and undamped."""
+    d, n = J.shape
+    if lam == 0.0:
+        if d == n == 2:
+            (a, b), (c, e) = J.tolist()
+            r0, r1 = r.tolist()
+            det = a * e - b * c
+            scale = abs(a * e) + abs(b * c)
+            if scale == 0.0 or abs(det) <= 1e-13 * scale:
+                return None
+            return np.array([-(e * r0 - b * r1) / det, -(a * r1 - c * r0) / det])
+        if d == n:
+            s = np.linalg.svd(J, compute_uv=False)
+            if s[-1] <= 1e-13 * s[0]:
+                return None
+            return -np.linalg.solve(J, r)
+        return -np.linalg.lstsq(J, r, rcond=None)[0]
+    A = J.T @ J
+    A[np.diag_indices(n)] += lam
+    return -np.linalg.solve(A, J.T @ r)
+
+
+def _damped_step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
+    """:func:`_step`, with a tiny damping when the undamped system is singular."""
+    step = _step(J, r, lam)
+    if step is None:
+        step = _step(J, r, 1e-9 * float(np.sum(J * J)) or 1e-12)
+    assert step is not None
+    return step
+
+
+def _singular_ratio(J: np.ndarray) -> float:
+    """σmin/σmax of a Jacobian (closed form for 2×2)."""
+    if J.shape == (2, 2):
+        (a, b), (c, e) = J.tolist()
+        f2 = a * a + b * b + c * c + e * e
+        if f2 == 0.0:
+            return 0.0
+        x = abs(a * e - b * c) / f2  # = ρ/(1 + ρ²) with ρ = σmin/σmax
+        return (1.0 - math.sqrt(max(1.0 - 4.0 * x * x, 0.0))) / (2.0 * x) if x > 0 else 0.0
+    s = np.linalg.svd(J, compute_uv=False)
+    return float(s[-1] / s[0]) if s[0] > 0 else 0.0
+
+
+@dataclass
+class _Run:
+    """State and outcome of one solver run."""
+
+    theta: np.ndarray
+    eps: np.ndarray
+    J: np.ndarray
+    pos: float
+    rot: float | None
+    tip: np.ndarray
+    iterations: int = 0
+    converged: bool = False
+    reason: str = ""
+
+
+class _Solver:
+    """Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·D, joint limits by clipping.
+
+    D approximates dε/dθ: zero for rigid IK; for compensated IK it starts at zero and is
+    updated by Broyden's secant rule from the deflection-model evaluations (one per
+    iteration; the first step is the fixed-ε Newton step). While the second-order term of a
+    step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
+    with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only.
+    """
+
+    def __init__(
+        self,
+        arm: FlexibleArm,
+        geo: _Geometry,
+        problem: _Problem,
+        tol: float,
+        rot_tol: float,
+        max_iterations: int,
+        deflection: object | None = None,
+        payload: float = 0.0,
+    ) -> None:
+        self.arm, self.geo, self.problem = arm, geo, problem
+        self.tol, self.rot_tol = tol, rot_tol
+        self.max_iterations = max_iterations
+        self.model = deflection
+        self.payload = payload
+        self.shape = arm.deflection_shape
+        self.zero = np.zeros(self.shape)
+        self.lower, self.upper = geo.lower, geo.upper
+        self.limited = bool(np.isfinite(geo.lower).any() or np.isfinite(geo.upper).any())
+        self.reach = max(geo.reach, 1e-9)
+
+    def _eps(self, theta: np.ndarray) -> np.ndarray:
+        if self.model is None:
+            return self.zero
+        eps = self.model(theta, self.payload)
+        if not isinstance(eps, np.ndarray) or eps.shape != self.shape or not np.isfinite(eps.sum()):
+            eps = self.arm.deflection(theta, self.payload)  # raises the model's error
+        return eps
+
+    def _clip(self, theta: np.ndarray) -> np.ndarray:
+        return np.minimum(np.maximum(theta, self.lower), self.upper)
+
+    @staticmethod
+    def _capped(step: np.ndarray) -> np.ndarray:
+        big = max(map(abs, step.tolist()))
+        return step * (MAX_STEP / big) if big > MAX_STEP else step
+
+    def run(self, theta: np.ndarray) -> _Run:
+        """Solve from ``theta``; the run says whether it converged and why not."""
+        prob, tol, rot_tol = self.problem, self.tol, self.rot_tol
+        comp = self.model is not None
+        theta = self._clip(np.array(theta, dtype=float))
+        eps = self._eps(theta)
+        r, Jt, Je = prob(theta, eps)
+        rr = float(r @ r)
+        if not math.isfinite(rr):
+            raise NonFiniteError(f"the tip residual is not finite at theta={theta.tolist()}")
+        pos, rot = prob.errors(r, rr)
+        run = _Run(theta, eps, Jt, pos, rot, prob._last)
+        D = np.zeros((self.zero.size, theta.shape[0])) if comp else None
+        lam = 0.0
+        prev_theta = prev_eps = None
+        at_bound = self.limited and bool(((theta <= self.lower) | (theta >= self.upper)).any())
+        while True:
+            if pos <= tol and (rot is None or rot <= rot_tol):
+                run.converged = True
+                return run
+            if run.iterations >= self.max_iterations:
+                run.reason = "iterations"
+                return run
+            if comp:
+                if prev_theta is not None:
+                    self._broyden(D, theta - prev_theta, (eps - prev_eps).ravel())
+                J = Jt + Je @ D
+            else:
+                J = Jt
+            run.J = J
+            step = self._bounded_step(J, r, lam, theta, at_bound)
+            trial = theta + self._capped(step)
+            new = self._clip(trial)
+            at_bound_new = self.limited and bool((new != trial).any())
+            inner_ok = True
+            if comp:
+                new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
+            run.iterations += 1
+            eps_new = self._eps(new)
+            r_new, Jt_new, Je_new = prob(new, eps_new)
+            rr_new = float(r_new @ r_new)
+            if not math.isfinite(rr_new):
+                raise NonFiniteError(f"the tip residual is not finite at theta={new.tolist()}")
+            if inner_ok and rr_new < rr:
+                prev_theta, prev_eps = theta, eps
+                theta, eps, r, rr, Jt, Je = new, eps_new, r_new, rr_new, Jt_new, Je_new
+                pos, rot = prob.errors(r, rr)
+                run.theta, run.eps, run.pos, run.rot, run.tip = theta, eps, pos, rot, prob._last
+                at_bound = at_bound_new
+                lam = 0.0 if lam < 1e-12 else lam * 0.1
+                continue
+            # rejected: more damping from the same point; the evaluation still teaches D
+            if comp:
+                self._broyden(D, new - theta, (eps_new - eps).ravel())
+            scale = float(np.sum(J * J)) or 1.0
+            lam = max(10.0 * lam, 1e-6 * scale)
+            if lam > 1e8 * scale:
+                run.reason = "stalled"
+                return run
+
+    def _bounded_step(
+        self, J: np.ndarray, r: np.ndarray, lam: float, theta: np.ndarray, at_bound: bool
+    ) -> np.ndarray:
+        """The LM step, with joints at a limit that it would push outwards held fixed."""
+        step = _damped_step(J, r, lam)
+        if not at_bound:
+            return step
+        n = theta.shape[0]
+        free = np.ones(n, dtype=bool)
+        low, high = theta <= self.lower, theta >= self.upper
+        for _ in range(n):
+            blocked = free & ((low & (step < 0)) | (high & (step > 0)))
+            if not blocked.any():
+                return step
+            free &= ~blocked
+            step = np.zeros(n)
+            if not free.any():
+                return step
+            step[free] = _damped_step(J[:, free], r, lam)
+        return step
+
+    @staticmethod
+    def _broyden(D: np.ndarray, dth: np.ndarray, deps: np.ndarray) -> None:
+        nn = float(dth @ dth)
+        if nn > 0.0:
+            D += np.outer(deps - D @ dth, dth / nn)
+
+    def _inner(
+        self,
+        theta: np.ndarray,
+        new: np.ndarray,
+        eps: np.ndarray,
+        Je: np.ndarray,
+        D: np.ndarray,
+        rr: float,
+        lam: float,
+    ) -> tuple[np.ndarray, bool]:
+        """Newton steps on r(θ, ε_k + D·(θ − θ_k)) while the step is not yet linear."""
+        norm0 = math.sqrt(rr)
+        d = new - theta
+        step_sq = float(d @ d)
+        for _ in range(8):
+            if step_sq * self.reach <= 1e-3 * norm0:
+                break
+            e_lin = eps + (D @ (new - theta)).reshape(self.shape)
+            ri, Jti, Jei = self.problem(new, e_lin)
+            ni = math.sqrt(float(ri @ ri))
+            if not ni < norm0:
+                return new, False
+            if ni <= max(0.1 * self.tol, 1e-3 * norm0):
+                break
+            s = _step(Jti + Jei @ D, ri, lam)
+            if s is None:
+                break
+            s = self._capped(s)
+            new = self._clip(new + s)
+            step_sq = float(s @ s)
+        return new, True
+
+
+# ---------------------------------------------------------------------- rigid starts
+def _wrap_into(angle: float, lo: float, hi: float, ref: float) -> float | None:
+    """The angle + 2πk within [lo, hi] closest to ref; None when no k fits."""
+    two_pi = 2.0 * math.pi
+    a = ref + math.remainder(angle - ref, two_pi)
+    if lo <= a <= hi:
+        return a
+    for b in (a - two_pi, a + two_pi) if a > ref else (a + two_pi, a - two_pi):
+        if lo <= b <= hi:
+            return b
+    for b in (a - 2 * two_pi, a + 2 * two_pi):  # far from ref, still within the limits
+        if lo <= b <= hi:
+            return b
+    return None
+
+
+def _two_r_ik(
+    arm: FlexibleArm, geo: _Geometry, target: _Target, theta0: np.ndarray | None
+) -> tuple[np.ndarray, str]:
+    """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0)."""
+    assert geo.two_r is not None
+    A, B, s2 = geo.two_r
+    (ax, ay), (bx, by) = A.tolist(), B.tolist()
+    rel = target.position - geo.origin
+    off = float(geo.normal @ rel) - geo.height
+    tx, ty = (geo.basis @ rel).tolist()
+    a, b, d = math.hypot(ax, ay), math.hypot(bx, by), math.hypot(tx, ty)
+    rmin, rmax = abs(a - b), a + b
+    tol = 1e-12 * max(rmax, 1.0)
+    if abs(off) > 1e-9 or d > rmax + tol or d < rmin - tol:
+        closest = _closest_planar(geo, target.position)
+        where = []
+        if abs(off) > 1e-9:
+            where.append(f"{off:.6g} m off the arm's plane (normal {_fmt(geo.normal)} in O0)")
+        if d > rmax + tol or d < rmin - tol:
+            where.append(f"{d:.6g} m from joint 1's axis, reach [{rmin:.6g}, {rmax:.6g}] m")
+        raise UnreachableTargetError(
+            f"target {_fmt(target.position)} m is out of reach: {' and '.join(where)}; the "
+            f"closest reachable point is {_fmt(closest)} m"
+        )
+    c = (d * d - a * a - b * b) / (2.0 * a * b) if a * b > 0 else 1.0
+    c = min(max(c, -1.0), 1.0)
+    alpha, beta = math.atan2(ay, ax), math.atan2(by, bx)
+    lo, hi = geo.lower.tolist(), geo.upper.tolist()
+    ref = [0.0, 0.0] if theta0 is None else theta0.tolist()
+    ref = [min(max(x, low), high) for x, low, high in zip(ref, lo, hi)]
+    candidates = []
+    acos_c = math.acos(c)
+    for sign in (1.0, -1.0) if acos_c > 0.0 else (1.0,):
+        phi = alpha - beta + sign * acos_c  # s2·θ2
+        vx = ax + b * math.cos(beta + phi)
+        vy = ay + b * math.sin(beta + phi)
+        t1 = math.atan2(ty, tx) - math.atan2(vy, vx) if d > 0 else ref[0]
+        w1 = _wrap_into(t1, lo[0], hi[0], ref[0])
+        w2 = _wrap_into(s2 * phi, lo[1], hi[1], ref[1])
+        if w1 is not None and w2 is not None:
+            candidates.append((abs(w1 - ref[0]) + abs(w2 - ref[1]), w1, w2))
+    if not candidates:
+        raise UnreachableTargetError(
+            f"target {_fmt(target.position)} m is out of reach within the joint limits "
+            f"{_fmt(geo.lower)} to {_fmt(geo.upper)} rad of {arm.joint_names}"
+        )
+    _, w1, w2 = min(candidates)
+    note = "analytic rigid IK"
+    if acos_c == 0.0 or abs(c) >= 1.0 - 1e-12:
+        note += " (singular: arm stretched or folded)"
+    elif len(candidates) == 2:
+        note += f", elbow branch closest to {'theta0' if theta0 is not None else 'theta = 0'}"
+    return np.array([w1, w2]), note
+
+
+def _restarts(geo: _Geometry, n: int) -> np.ndarray:
+    rng = np.random.default_rng(RESTART_SEED)
+    lo = np.where(np.isfinite(geo.lower), geo.lower, -math.pi)
+    hi = np.where(np.isfinite(geo.upper), geo.upper, math.pi)
+    lo, hi = np.maximum(lo, -math.pi), np.minimum(hi, math.pi)
+    hi = np.where(hi > lo, hi, lo)
+    return rng.uniform(lo, hi, size=(RESTARTS, n))
+
+
+# ---------------------------------------------------------------------- public API
+def solve_ik(
+    arm: FlexibleArm,
+    target: object,
+    payload: float = 0.0,
+    compensate: bool = True,
+    linearized: bool = False,
+    theta0: object | None = None,
+    tol: float = 1e-10,
+    rot_tol: float | None = None,
+    max_iterations: int = 50,
+    raise_on_failure: bool = True,
+) -> IKResult:
+    """Joint angles that put the (deflected) tip on a target.
+
+    With ``compensate=False`` this is rigid IK (deflection ignored). With ``compensate=True``
+    it solves f(θ, E(F, θ)) = target (paper eq 26): the tip deflected by ε from
+    ``arm.deflection_model`` at that θ and payload reaches the target, in the exact
+    (``linearized=False``) or first-order (eq 19) kinematics.
+
+    Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ (Pinocchio frame
+    Jacobians, dε/dθ secant-updated from one deflection-model evaluation per iteration),
+    joint limits respected by clipping, steps limited to 0.5 rad. Start: the rigid IK,
+    analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0), otherwise
+    numerical from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
+
+    Args:
+        arm: The flexible arm.
+        target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a pose,
+            ``pin.SE3`` or (4, 4) homogeneous matrix in O0.
+        payload: Mass hanging at the tip frame [kg] (compensated IK only).
+        compensate: Compensate the deflection (needs ``arm.deflection_model``).
+        linearized: Use the first-order deflection blocks (eq 19); the orientation of a
+            pose target is then compared with the orthogonal polar factor of the 3×3 block.
+        theta0: Initial guess / preferred branch, shape (n,) [rad].
+        tol: Tolerance on the tip position error [m].
+        rot_tol: Tolerance on the orientation error [rad] (pose targets); None: ``tol``.
+        max_iterations: Most iterations per run (deflection-model evaluations when
+            compensating).
+        raise_on_failure: Raise when not converged (default); False returns the result
+            with ``converged=False`` and the reason in ``message``.
+
+    Returns:
+        The solution (see :class:`IKResult`).
+
+    Raises:
+        InvalidOptionError: A pose target for a planar arm or a position target for a
+            spatial one; no deflection model attached while compensating.
+        ShapeError: A target, ``theta0`` or payload of the wrong shape.
+        NonFiniteError: A NaN or inf in the inputs or in the deflection model's output.
+        ParameterError: A non-rigid pose target, a negative payload, a bad tolerance.
+        UnreachableTargetError: The target is out of reach (the message gives the closest
+            reachable point found).
+        SingularityError: The solver stopped at a singular configuration off the target.
+        ConvergenceError: No convergence within ``max_iterations``.
+    """
+    geo = _geometry(arm)
+    tgt = _parse_target(arm, geo, target)
+    tol = _positive(tol, "tol", "m")
+    rot_tol = tol if rot_tol is None else _positive(rot_tol, "rot_tol", "rad")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
+        raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    if max_iterations < 1:
+        raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    th0 = None if theta0 is None else arm.check_theta(theta0)
+    model_name = "rigid" if not compensate else ("linearized" if linearized else "exact")
+    dm = None
+    if compensate:
+        from .deflection import check_payload
+
+        if arm.deflection_model is None:
+            arm.deflection(np.zeros(len(arm.joint_names)), payload)  # raises: no model
+        payload = check_payload(payload)
+        dm = arm.deflection_model
+
+    # ---- rigid start
+    start_iterations = 0
+    if geo.two_r is None or not compensate:
+        rigid_problem = _Problem(arm, geo, tgt, linearized=False)
+        rigid = _Solver(arm, geo, rigid_problem, tol, rot_tol, max(max_iterations, 100))
+    if geo.two_r is not None:
+        if compensate:
+            try:
+                theta, note = _two_r_ik(arm, geo, tgt, th0)
+            except UnreachableTargetError:
+                closest = _Target(_closest_planar(geo, tgt.position), None)
+                theta, note = _two_r_ik(arm, geo, closest, th0)
+                note += " of the closest reachable point"
+        else:
+            theta, note = _two_r_ik(arm, geo, tgt, th0)
+            run = rigid.run(theta)
+            return _finish(
+                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
+            )
+    else:
+        run, note = _numeric_rigid(rigid, geo, th0, len(arm.joint_names))
+        start_iterations = run.iterations
+        if not compensate or not run.converged:
+            if run.converged:
+                note = f"({note})"
+            return _finish(
+                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
+            )
+        theta = run.theta
+        note = f"rigid IK ({note}, {run.iterations} iterations)"
+
+    # ---- compensation
+    problem = _Problem(arm, geo, tgt, linearized=linearized)
+    solver = _Solver(
+        arm, geo, problem, tol, rot_tol, max_iterations, deflection=dm, payload=payload
+    )
+    comp = solver.run(theta)
+    return _finish(
+        arm,
+        problem,
+        comp,
+        model_name,
+        f"from the {note}",
+        raise_on_failure,
+        geo,
+        tgt,
+        start_iterations,
+        tol,
+    )
+
+
+def _closest_planar(geo: _Geometry, p: np.ndarray) -> np.ndarray:
+    """The point of a planar 2R arm's rigid workspace (an annulus) closest to ``p`` [m]."""
+    assert geo.two_r is not None
+    A, B, _ = geo.two_r
+    a, b = float(np.hypot(*A)), float(np.hypot(*B))
+    tau = geo.basis @ (p - geo.origin)
+    d = float(np.hypot(*tau))
+    dc = min(max(d, abs(a - b)), a + b)
+    u = tau / d if d > 0 else np.array([1.0, 0.0])
+    return geo.origin + geo.height * geo.normal + geo.basis.T @ (dc * u)
+
+
+def _numeric_rigid(
+    solver: _Solver, geo: _Geometry, theta0: np.ndarray | None, n: int
+) -> tuple[_Run, str]:
+    first = np.zeros(n) if theta0 is None else theta0
+    best = solver.run(first)
+    if best.converged:
+        where = "theta0" if theta0 is not None else "theta = 0"
+        return best, f"rigid Levenberg–Marquardt from {where}"
+    total = best.iterations
+    for k, start in enumerate(_restarts(geo, n)):
+        run = solver.run(start)
+        total += run.iterations
+        if run.converged:
+            run.iterations = total
+            return run, f"rigid Levenberg–Marquardt, random restart {k + 1}"
+        if run.pos + (run.rot or 0.0) < best.pos + (best.rot or 0.0):
+            best = run
+    best.iterations = total
+    return best, f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts"
+
+
+def _finish(
+    arm: FlexibleArm,
+    problem: _Problem,
+    run: _Run,
+    model_name: str,
+    note: str,
+    raise_on_failure: bool,
+    geo: _Geometry,
+    tgt: _Target,
+    start_iterations: int,
+    tol: float,
+) -> IKResult:
+    """The IKResult of a run, its message, and the exception for a failed one."""
+    planar = tgt.rotation is None
+    pos, rot = run.pos, run.rot
+    tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
+    off = float(geo.normal @ (tip - tgt.position)) if planar else None
+    ratio = _singular_ratio(run.J)
+    err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
+    exc: type[Exception] | None = None
+    if run.converged:
+        if run.iterations == 0:
+            message = f"{note}: {err}"
+        else:
+            message = f"converged in {run.iterations} iterations {note}: {err}"
+        if ratio < SINGULAR_RATIO:
+            message += f"; singular configuration (σmin/σmax = {ratio:.2g})"
+        if off is not None and abs(off) > tol:
+            message += (
+                f"; the deflection moves the tip {off:.3g} m off the plane of motion, which "
+                "the joints of a planar arm cannot compensate"
+            )
+    else:
+        at_limit = [
+            arm.joint_names[i]
+            for i in range(len(run.theta))
+            if run.theta[i] <= geo.lower[i] or run.theta[i] >= geo.upper[i]
+        ]
+        where = f"the closest point found is {_fmt(tip)} m"
+        deflected = "deflected " if model_name != "rigid" else ""
+        if run.reason == "stalled" and at_limit:
+            message = (
+                f"target {_fmt(tgt.position)} m is out of reach of the {deflected}arm within the "
+                f"joint limits: stopped at the limit of {', '.join(at_limit)} with {err}; {where}"
+            )
+            exc = UnreachableTargetError
+        elif ratio < SINGULAR_RATIO and planar:
+            message = (
+                f"target {_fmt(tgt.position)} m is out of reach of the {deflected}arm: stopped "
+                f"at a singular configuration theta = {_fmt(run.theta)} rad with {err}; {where}"
+            )
+            exc = UnreachableTargetError
+        elif ratio < SINGULAR_RATIO:
+            message = (
+                f"stopped at a singular configuration theta = {_fmt(run.theta)} rad "
+                f"(σmin/σmax = {ratio:.2g}) with {err}; {where}"
+            )
+            exc = SingularityError
+        elif run.reason == "stalled":
+            message = (
+                f"no solution found for target {_fmt(tgt.position)} m ({note}): the solver "
+                f"stalled at a local minimum with {err}, the target is probably out of reach "
+                f"of the {deflected}arm; {where}"
+            )
+            exc = UnreachableTargetError
+        else:
+            message = (
+                f"no convergence within {run.iterations} iterations ({note}): {err} above "
+                f"the tolerance; {where}"
+            )
+            exc = ConvergenceError
+    result = IKResult(
+        theta=run.theta.copy(),
+        residual=pos,
+        rotation_residual=rot,
+        iterations=run.iterations,
+        converged=run.converged,
+        message=message,
+        deflection=np.array(run.eps, dtype=float),
+        model=model_name,
+        start_iterations=start_iterations,
+        out_of_plane=off,
+    )
+    if exc is not None and raise_on_failure:
+        raise exc(message)
+    return result
+
+
+def tip_error(arm: FlexibleArm, theta: object, target: object, payload: float = 0.0) -> np.ndarray:
+    """Tip position error on the exact model with ε from the deflection model [m].
+
+    Args:
+        arm: The flexible arm, with a deflection model attached.
+        theta: Joint angles, shape (n,) [rad].
+        target: Target position (2,) or (3,) in O0, or a pose (its position is used).
+        payload: Mass hanging at the tip frame [kg].
+
+    Returns:
+        p(θ, E(F, θ)) − target, shape (3,) [m] in O0 (for a 2-vector target the z error
+        is the tip's z).
+    """
+    theta = arm.check_theta(theta)
+    if isinstance(target, pin.SE3):
+        t = target.translation
+    elif np.shape(target) == (4, 4):
+        t = as_array(target, (4, 4), "target", ", a homogeneous pose in O0")[:3, 3]
+    elif np.shape(target) == (2,):
+        t = np.append(as_array(target, (2,), "target", " [m], position (x, y) in O0"), 0.0)
+    else:
+        t = as_array(target, (3,), "target", " [m], position in O0")
+    eps = arm.deflection(theta, payload)
+    return arm.forward_kinematics(theta, eps)[:3, 3] - t

@@ -1,0 +1,342 @@
+"""Jacobians of a frame pose w.r.t. joint angles and deflection parameters, exact and linearised."""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .arm import FlexibleArm, linearized_block
+from .exceptions import InvalidOptionError
+from .urdf import ROW_ORDER
+
+__all__ = [
+    "frame_jacobians",
+    "linearized_pose_derivatives",
+    "pose_jacobian_rows",
+    "total_jacobian",
+]
+
+#: Derivative of the eq (19) block w.r.t. each deflection parameter, by name.
+_GENERATOR_ENTRIES: dict[str, tuple[tuple[int, int, float], ...]] = {
+    "dx": ((0, 3, 1.0),),
+    "dy": ((1, 3, 1.0),),
+    "dz": ((2, 3, 1.0),),
+    "dpsi": ((2, 1, 1.0), (1, 2, -1.0)),
+    "dbeta": ((0, 2, 1.0), (2, 0, -1.0)),
+    "dphi": ((1, 0, 1.0), (0, 1, -1.0)),
+}
+
+
+def _generators(dofs: str) -> np.ndarray:
+    """dL/dε_r of the eq (19) block, shape (k, 4, 4), in the row order of a deflection array."""
+    names = ROW_ORDER[dofs]
+    G = np.zeros((len(names), 4, 4))
+    for r, name in enumerate(names):
+        for i, j, v in _GENERATOR_ENTRIES[name]:
+            G[r, i, j] = v
+    return G
+
+
+@dataclass
+class _LinearChain:
+    """The linearised chain to one frame: base, ideal frames of the blocks above it, the frame."""
+
+    blocks: list[int]  # flexible-link indices of the blocks above the frame, in chain order
+    frames: list[int]  # frame ids of their ideal frames, then the frame itself
+    segment: np.ndarray  # (n,) segment s (0-based, into frames) that each joint moves; -1: none
+
+
+@dataclass
+class _Kinematics:
+    """Per-arm data for the Jacobians: indices, a private Pinocchio data, the base transform."""
+
+    data: pin.Data
+    lin_data: pin.Data
+    theta_v: np.ndarray  # (n,) velocity index of each actuated joint
+    defl_v: np.ndarray  # (m*k,) velocity index of each virtual joint, deflection-array order
+    R0: np.ndarray  # (3, 3) rotation of O0 w.r.t. the world, transposed (world -> O0)
+    base_inv: pin.SE3  # world -> O0
+    generators: np.ndarray  # (k, 4, 4)
+    chains: dict[int, _LinearChain] = field(default_factory=dict)
+
+
+_CACHE: weakref.WeakKeyDictionary[FlexibleArm, _Kinematics] = weakref.WeakKeyDictionary()
+
+
+def _kinematics(arm: FlexibleArm) -> _Kinematics:
+    kin = _CACHE.get(arm)
+    if kin is None:
+        model = arm.model
+        theta_v = np.array(
+            [model.joints[model.getJointId(n)].idx_v for n in arm.joint_names], dtype=int
+        )
+        names = [j for rows in arm.deflection_names for j in rows]
+        defl_v = np.array([model.joints[model.getJointId(j)].idx_v for j in names], dtype=int)
+        kin = _Kinematics(
+            data=model.createData(),
+            lin_data=model.createData(),
+            theta_v=theta_v,
+            defl_v=defl_v,
+            R0=arm._base_inv.rotation.copy(),
+            base_inv=arm._base_inv.copy(),
+            generators=_generators(arm.dofs),
+        )
+        _CACHE[arm] = kin
+    return kin
+
+
+def _chain(arm: FlexibleArm, kin: _Kinematics, fid: int) -> _LinearChain:
+    chain = kin.chains.get(fid)
+    if chain is None:
+        model = arm.model
+        blocks = arm._blocks_above(fid)
+        frames = [arm._ideal_ids[i] for i in blocks] + [fid]
+        supports = [set(model.supports[model.frames[f].parentJoint]) for f in frames]
+        segment = np.full(len(arm.joint_names), -1, dtype=int)
+        for a, name in enumerate(arm.joint_names):
+            jid = model.getJointId(name)
+            for s, sup in enumerate(supports):
+                if jid in sup:
+                    segment[a] = s
+                    break
+        chain = _LinearChain(blocks=blocks, frames=frames, segment=segment)
+        kin.chains[fid] = chain
+    return chain
+
+
+def _frame(arm: FlexibleArm, frame: str | None) -> int:
+    return arm._tip_id if frame is None else arm.frame_id(frame)
+
+
+# ---------------------------------------------------------------------- exact model
+def _exact_terms(
+    arm: FlexibleArm, kin: _Kinematics, theta: np.ndarray, deflection: np.ndarray, fid: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Exact pose and Jacobians from Pinocchio, no input checks.
+
+    Returns:
+        Position (3,) and rotation (3, 3) of the frame in O0, J_theta (6, n) and
+        J_deflection (6, m*k), rows (linear velocity of the frame origin, angular velocity),
+        both in O0.
+    """
+    q = arm._q(theta, deflection)
+    J = pin.computeFrameJacobian(arm.model, kin.data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+    R0 = kin.R0
+    J0 = np.empty_like(J)
+    J0[:3] = R0 @ J[:3]
+    J0[3:] = R0 @ J[3:]
+    M = kin.base_inv * kin.data.oMf[fid]
+    return M.translation, M.rotation, J0[:, kin.theta_v], J0[:, kin.defl_v]
+
+
+# ---------------------------------------------------------------------- linearised model
+def _hat(V: np.ndarray) -> np.ndarray:
+    """4×4 matrix of a spatial twist (v, ω)."""
+    v, w = V[:3], V[3:]
+    return np.array(
+        [
+            [0.0, -w[2], w[1], v[0]],
+            [w[2], 0.0, -w[0], v[1]],
+            [-w[1], w[0], 0.0, v[2]],
+            [0.0, 0.0, 0.0, 0.0],
+        ]
+    )
+
+
+def _linearized_terms(
+    arm: FlexibleArm, kin: _Kinematics, theta: np.ndarray, deflection: np.ndarray, fid: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Linearised pose and its derivatives by the chain rule, no input checks.
+
+    T = B·C_1·L_1·C_2·L_2 ⋯ C_L·L_L·C_{L+1}, with B: world → O0, C_s = F_{s-1}⁻¹·F_s the
+    rigid transforms between consecutive ideal frames (F_0 = world, F_{L+1} the frame), all at
+    ε = 0, and L_s the eq (19) blocks. dF_s/dθ_j = Ξ_j·F_s (Ξ_j: world twist of joint j), so
+    dT/dθ_j = X_s·F_{s-1}⁻¹·Ξ_j·F_s·Y_s for the segment s that joint j moves, and
+    dT/dε_{s,r} = Z_s·G_r·W_s with G_r = dL/dε_r.
+
+    Returns:
+        T (4, 4), dT/dθ (n, 4, 4) and dT/dε (m*k, 4, 4) (rows of blocks not above the frame
+        are zero).
+    """
+    model, data = arm.model, kin.lin_data
+    chain = _chain(arm, kin, fid)
+    q = arm._q(theta, np.zeros_like(deflection))
+    pin.computeJointJacobians(model, data, q)
+    F = [pin.SE3.Identity()]
+    for f in chain.frames:
+        F.append(pin.updateFramePlacement(model, data, f).copy())
+    nseg = len(chain.frames)  # L + 1
+    C = [(F[s].actInv(F[s + 1])).homogeneous for s in range(nseg)]
+    Lb = [linearized_block(deflection[i], arm.dofs) for i in chain.blocks]
+    # prefixes X_s (before C_s) and suffixes Y_s (after C_s)
+    X = [kin.base_inv.homogeneous]
+    for s in range(nseg - 1):
+        X.append(X[s] @ C[s] @ Lb[s])
+    Y = [np.eye(4)] * nseg
+    for s in range(nseg - 2, -1, -1):
+        Y[s] = Lb[s] @ C[s + 1] @ Y[s + 1]
+    T = X[-1] @ C[-1]
+    n = len(arm.joint_names)
+    k = kin.generators.shape[0]
+    dtheta = np.zeros((n, 4, 4))
+    Jw = data.J
+    for a in range(n):
+        s = chain.segment[a]
+        if s < 0:
+            continue
+        Xi = _hat(Jw[:, kin.theta_v[a]])
+        dtheta[a] = X[s] @ F[s].inverse().homogeneous @ Xi @ F[s + 1].homogeneous @ Y[s]
+    ddefl = np.zeros((deflection.shape[0], k, 4, 4))
+    for s, i in enumerate(chain.blocks):
+        Z = X[s] @ C[s]
+        W = C[s + 1] @ Y[s + 1]
+        ddefl[i] = Z @ kin.generators @ W
+    return T, dtheta, ddefl.reshape(-1, 4, 4)
+
+
+def pose_jacobian_rows(T: np.ndarray, dT: np.ndarray) -> np.ndarray:
+    """Six Jacobian rows from derivatives of a 4×4 pose.
+
+    Rows 0–2 are dp/dx, the derivative of the position column; rows 3–5 are
+    vee(skew(dR/dx · Rᵀ)) with R the 3×3 block of T, the angular velocity when R is a rotation.
+    For a linearised pose (R not orthogonal) this is the derivative at y = x of the
+    rotation-vector-like quantity w(y) = vee(skew(R(y)·R(x)ᵀ)).
+
+    Args:
+        T: The pose (4, 4).
+        dT: Its derivatives, shape (..., 4, 4), one per variable.
+
+    Returns:
+        The rows, shape (6, ...).
+    """
+    R = T[:3, :3]
+    A = dT[..., :3, :3] @ R.T
+    w = 0.5 * np.stack(
+        [A[..., 2, 1] - A[..., 1, 2], A[..., 0, 2] - A[..., 2, 0], A[..., 1, 0] - A[..., 0, 1]],
+        axis=0,
+    )
+    p = np.moveaxis(dT[..., :3, 3], -1, 0)
+    return np.concatenate([p, w], axis=0)
+
+
+def linearized_pose_derivatives(
+    arm: FlexibleArm,
+    theta: object,
+    deflection: object | None = None,
+    frame: str | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The linearised pose (eq 19 blocks in eq 20) and its derivatives, by the chain rule.
+
+    Args:
+        arm: The flexible arm.
+        theta: Joint angles, shape (n,) [rad].
+        deflection: Deflection array (m, k) [m, rad]; None: zeros.
+        frame: Frame name; None for the tip frame.
+
+    Returns:
+        T (4, 4) in O0 (equal to ``arm.forward_kinematics(..., linearized=True)``),
+        dT/dθ of shape (n, 4, 4) and dT/dε of shape (m, k, 4, 4).
+
+    Raises:
+        ShapeError: ``theta`` or ``deflection`` of the wrong shape.
+        NonFiniteError: A NaN or inf in the inputs.
+        UnknownNameError: An unknown frame name.
+    """
+    theta = arm.check_theta(theta)
+    deflection = arm.check_deflection(deflection)
+    kin = _kinematics(arm)
+    T, dth, dde = _linearized_terms(arm, kin, theta, deflection, _frame(arm, frame))
+    return T, dth, dde.reshape(*deflection.shape, 4, 4)
+
+
+def frame_jacobians(
+    arm: FlexibleArm,
+    theta: object,
+    deflection: object | None = None,
+    linearized: bool = False,
+    frame: str | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of a frame's pose in O0 w.r.t. the joint angles and the deflection parameters.
+
+    Rows are (v_x, v_y, v_z, ω_x, ω_y, ω_z) in the base frame O0: the derivative of the frame
+    origin's position [m/rad, m/m or m/rad] and the angular velocity of its orientation.
+
+    * exact model (``linearized=False``): Pinocchio's frame Jacobian of the extended model
+      (``LOCAL_WORLD_ALIGNED``), rotated from the world into O0; the columns of the virtual
+      joints are the deflection columns.
+    * linearised model: derivatives of the chain of eq (19) blocks by the chain rule (see
+      :func:`linearized_pose_derivatives`). Rows 0–2 are the exact derivative of the
+      linearised position; rows 3–5 are vee(skew(dR/dx·Rᵀ)) of its 3×3 block R (not a rotation
+      once ε ≠ 0), see :func:`pose_jacobian_rows`.
+
+    Args:
+        arm: The flexible arm.
+        theta: Joint angles, shape (n,) [rad] (prismatic joints: [m]).
+        deflection: Deflection array (m, k) [m, rad]; None: zeros.
+        linearized: Differentiate the first-order model instead of the exact one.
+        frame: Frame name; None for the tip frame.
+
+    Returns:
+        J_theta of shape (6, n) and J_deflection of shape (6, m, k).
+
+    Raises:
+        ShapeError: ``theta`` or ``deflection`` of the wrong shape.
+        NonFiniteError: A NaN or inf in the inputs.
+        UnknownNameError: An unknown frame name.
+    """
+    theta = arm.check_theta(theta)
+    deflection = arm.check_deflection(deflection)
+    kin = _kinematics(arm)
+    fid = _frame(arm, frame)
+    if linearized:
+        T, dth, dde = _linearized_terms(arm, kin, theta, deflection, fid)
+        Jt = pose_jacobian_rows(T, dth)
+        Je = pose_jacobian_rows(T, dde)
+    else:
+        _, _, Jt, Je = _exact_terms(arm, kin, theta, deflection, fid)
+    return Jt, Je.reshape(6, *deflection.shape)
+
+
+def total_jacobian(
+    arm: FlexibleArm,
+    theta: object,
+    payload: float = 0.0,
+    linearized: bool = False,
+    frame: str | None = None,
+) -> np.ndarray:
+    """The total derivative of a frame's pose w.r.t. θ through the arm's deflection model.
+
+    d/dθ f(θ, E(F, θ)) = ∂f/∂θ + ∂f/∂ε · dε/dθ (paper eq 26), with ε and dε/dθ from
+    ``arm.deflection_model`` for the payload [kg] at the tip.
+
+    Args:
+        arm: The flexible arm, with a deflection model attached.
+        theta: Joint angles, shape (n,) [rad].
+        payload: Mass hanging at the tip frame [kg].
+        linearized: Use the first-order kinematics for ∂f/∂θ and ∂f/∂ε.
+        frame: Frame name; None for the tip frame.
+
+    Returns:
+        The (6, n) Jacobian in O0, rows as in :func:`frame_jacobians`.
+
+    Raises:
+        ShapeError: ``theta`` of the wrong shape.
+        NonFiniteError: A NaN or inf in ``theta``.
+        UnknownNameError: An unknown frame name.
+        ParameterError: A bad payload, or no deflection model attached.
+    """
+    theta = arm.check_theta(theta)
+    deflection = arm.deflection(theta, payload)
+    Jt, Je = frame_jacobians(arm, theta, deflection, linearized=linearized, frame=frame)
+    D = np.asarray(arm.deflection_model.jacobian(theta, payload), dtype=float)
+    return Jt + Je.reshape(6, -1) @ D.reshape(-1, theta.shape[0])
+
+
+def check_wrt(wrt: str) -> str:
+    """``wrt`` if it is ``"theta"`` or ``"deflection"``, else an InvalidOptionError."""
+    if wrt not in ("theta", "deflection"):
+        raise InvalidOptionError(f"wrt must be 'theta' or 'deflection', got {wrt!r}")
+    return wrt
