@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from collections.abc import Callable, Sequence
@@ -30,6 +31,8 @@ if TYPE_CHECKING:
 
 #: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
 LINEARIZATION_WARN_ANGLE = 0.1
+
+_FLOAT64 = np.dtype(np.float64)
 
 
 def as_array(value: object, shape: tuple[int, ...], name: str, what: str = "") -> np.ndarray:
@@ -172,6 +175,7 @@ class FlexibleArm:
         self._block_joint = [model.getJointId(info.joints[-1]) for info in extended.flexible]
         #: Deflection model ε = E(F, q) used by :meth:`deflection` (see set_deflection_model).
         self.deflection_model: DeflectionModel | None = None
+        self._setup_fast_path()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -403,6 +407,14 @@ class FlexibleArm:
         Warns:
             LinearizationWarning: A deflection angle above 0.1 rad.
         """
+        if frame is None and type(theta) is np.ndarray and type(deflection) is np.ndarray:
+            q = self._fast_q(theta, deflection)
+            if q is not None:  # float arrays of the right shapes, finite, no warning due
+                if linearized:
+                    return self._fk_linearized(theta, deflection, self._tip_id, q)
+                pin.forwardKinematics(self.model, self.data, q)
+                H = pin.updateFramePlacement(self.model, self.data, self._tip_id).homogeneous
+                return self._base_inv_h.dot(H)
         theta = self.check_theta(theta)
         deflection = self.check_deflection(deflection)
         self._warn_large(deflection)
@@ -412,7 +424,42 @@ class FlexibleArm:
         q = self._q(theta, deflection)
         pin.forwardKinematics(self.model, self.data, q)
         oMf = pin.updateFramePlacement(self.model, self.data, fid)
-        return (self._base_inv * oMf).homogeneous
+        return self._base_inv_h.dot(oMf.homogeneous)
+
+    def _setup_fast_path(self) -> None:
+        """State of the unchecked single-call path of :meth:`forward_kinematics`."""
+        self._fast_shapes = ((len(self.extended.actuated_joints),), self.deflection_shape)
+        self._fast_ok = not self._continuous.any()
+        self._qbuf = self._q0.copy()
+        self._base_inv_h = self._base_inv.homogeneous
+        self._rot_q = tuple(int(j) for j in self._defl_idx[:, self._rot_cols].ravel())
+        self._lin_programs: dict = {}  # frame id -> compiled linearised chain (batch.py)
+
+    def _fast_q(self, theta: np.ndarray, deflection: np.ndarray) -> np.ndarray | None:
+        """``q`` of plain inputs, else None (the checked path then raises or warns).
+
+        Plain: float64 arrays of the right shapes, finite, every deflection angle within
+        :data:`LINEARIZATION_WARN_ANGLE`. The array is a buffer reused by the next call.
+        """
+        shapes = self._fast_shapes
+        if not (
+            theta.dtype is _FLOAT64
+            and deflection.dtype is _FLOAT64
+            and theta.shape == shapes[0]
+            and deflection.shape == shapes[1]
+            and self._fast_ok
+        ):
+            return None
+        q = self._qbuf
+        q[self._theta_idx] = theta
+        q[self._defl_idx] = deflection
+        values = q.tolist()
+        if not math.isfinite(sum(values)):
+            return None
+        for i in self._rot_q:
+            if abs(values[i]) > LINEARIZATION_WARN_ANGLE:
+                return None
+        return q
 
     def _blocks_above(self, fid: int) -> list[int]:
         """Indices of the flexible links whose block lies between the base and frame ``fid``."""
@@ -423,24 +470,114 @@ class FlexibleArm:
             j = self.model.parents[j]
         return [i for i, j in enumerate(self._block_joint) if j in ancestors]
 
-    def _fk_linearized(self, theta: np.ndarray, deflection: np.ndarray, fid: int) -> np.ndarray:
+    def _fk_linearized(
+        self, theta: np.ndarray, deflection: np.ndarray, fid: int, q: np.ndarray | None = None
+    ) -> np.ndarray:
+        """First-order pose of frame ``fid``: base⁻¹·A_0·L_1·A_1·…·L_j·A_j.
+
+        A is the rigid chain (zero deflection) between the distal frames O_i^I and L_i the
+        eq (19) block. Planar chains (the reference arm) run the compiled chain of
+        :mod:`semiflex_pin.batch` on Python floats; others compose Pinocchio's placements at
+        zero deflection. ``q``: the configuration of the inputs when already built.
+        """
+        prog = self._lin_programs.get(fid)
+        if prog is None:
+            from .batch import ChainProgram
+
+            prog = self._lin_programs[fid] = ChainProgram(self, fid, linearized=True)
+        if prog.planar:
+            if q is not None:
+                return prog.pose_scalar(q.tolist(), by_q=True)
+            return prog.pose_scalar(theta.tolist() + deflection.ravel().tolist())
         model, data = self.model, self._lin_data
         q = self._q(theta, np.zeros_like(deflection))
         pin.forwardKinematics(model, data, q)
-        T = self._base_inv.homogeneous
-        prev_inv = np.eye(4)
-        for i in self._blocks_above(fid):
-            M = pin.updateFramePlacement(model, data, self._ideal_ids[i]).homogeneous
-            T = T @ prev_inv @ M @ linearized_block(deflection[i], self.dofs)
-            prev_inv = np.linalg.inv(M)
-        M = pin.updateFramePlacement(model, data, fid).homogeneous
-        return T @ prev_inv @ M
+        T = self._base_inv_h
+        acc = pin.SE3.Identity()  # the rigid chain since the last block, from local placements
+        for j in prog.chain:
+            i = prog.block_at.get(j)
+            if i is None:
+                acc = acc * data.liMi[j]
+                continue
+            ideal = model.frames[self._ideal_ids[i]].placement
+            T = T @ (acc * ideal).homogeneous @ linearized_block(deflection[i], self.dofs)
+            acc = ideal.actInv(data.liMi[j])
+        return T @ (acc * model.frames[fid].placement).homogeneous
 
     def tip_pose(
         self, theta: object, deflection: object | None = None, linearized: bool = False
     ) -> np.ndarray:
         """Shorthand for :meth:`forward_kinematics` of the tip frame, (4, 4) in O0."""
         return self.forward_kinematics(theta, deflection, linearized=linearized)
+
+    # ------------------------------------------------------------------ batches
+    def forward_kinematics_batch(
+        self,
+        thetas: object,
+        deflections: object | None = None,
+        linearized: bool = False,
+        frame: str | None = None,
+        chunk_size: int | None = None,
+    ) -> np.ndarray:
+        """:meth:`forward_kinematics` of N configurations at once, vectorised.
+
+        See :func:`semiflex_pin.batch.forward_kinematics_batch`.
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            deflections: Deflection arrays, shape (N, m, k) [m, rad]; None: no deflection.
+            linearized: Use the first-order deflection block (eq 19).
+            frame: Frame name; None for the tip frame.
+            chunk_size: Configurations evaluated at once; None: ``batch.DEFAULT_CHUNK``.
+
+        Returns:
+            The (N, 4, 4) poses in O0.
+        """
+        from .batch import DEFAULT_CHUNK, forward_kinematics_batch
+
+        chunk = DEFAULT_CHUNK if chunk_size is None else chunk_size
+        return forward_kinematics_batch(self, thetas, deflections, linearized, frame, chunk)
+
+    def deflection_batch(
+        self, thetas: object, payloads: object, chunk_size: int | None = None
+    ) -> np.ndarray:
+        """:meth:`deflection` of N configurations: ``deflection_model.batch`` chunk by chunk.
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Mass hanging at the tip frame, shape (N,) [kg].
+            chunk_size: Configurations evaluated at once; None: ``batch.DEFAULT_CHUNK``.
+
+        Returns:
+            The (N, m, k) deflection arrays [m, rad].
+        """
+        from .batch import DEFAULT_CHUNK, deflection_batch
+
+        chunk = DEFAULT_CHUNK if chunk_size is None else chunk_size
+        return deflection_batch(self, thetas, payloads, chunk)
+
+    def tip_position_batch(
+        self,
+        thetas: object,
+        payloads: object,
+        linearized: bool = False,
+        chunk_size: int | None = None,
+    ) -> np.ndarray:
+        """:meth:`tip_position` of N configurations: deflection model, then the chain.
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Mass hanging at the tip frame, shape (N,) [kg].
+            linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
+            chunk_size: Configurations evaluated at once; None: ``batch.DEFAULT_CHUNK``.
+
+        Returns:
+            The (N, 3) tip positions in O0 [m].
+        """
+        from .batch import DEFAULT_CHUNK, tip_position_batch
+
+        chunk = DEFAULT_CHUNK if chunk_size is None else chunk_size
+        return tip_position_batch(self, thetas, payloads, linearized, chunk)
 
     # ------------------------------------------------------------------ deflection from load
     def set_deflection_model(

@@ -1,0 +1,930 @@
+"""Vectorised kinematics of many configurations: the chain compiled from the Pinocchio model."""
+
+from __future__ import annotations
+
+import reprlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import InvalidOptionError, NonFiniteError, ShapeError, UnsupportedJointError
+from .urdf import ROW_ORDER
+
+if TYPE_CHECKING:
+    from .arm import FlexibleArm
+
+__all__ = [
+    "DEFAULT_CHUNK",
+    "ChainProgram",
+    "check_batch",
+    "deflection_batch",
+    "forward_kinematics_batch",
+    "tip_position_batch",
+]
+
+#: Configurations evaluated at once: the work arrays of one chunk stay in the L2 cache, and
+#: the memory a batch needs beyond its inputs and output is bounded by it.
+DEFAULT_CHUNK = 8192
+
+#: An off-plane entry of a fixed placement at most this large is taken as zero when the
+#: chain is tested for planarity (below the 1e-15 agreement the batch functions promise).
+PLANAR_TOL = 1e-16
+
+_REVOLUTE = frozenset(
+    {
+        "JointModelRX",
+        "JointModelRY",
+        "JointModelRZ",
+        "JointModelRevoluteUnaligned",
+        "JointModelRUBX",
+        "JointModelRUBY",
+        "JointModelRUBZ",
+        "JointModelRevoluteUnboundedUnaligned",
+    }
+)
+_PRISMATIC = frozenset(
+    {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+)
+
+
+# ---------------------------------------------------------------------- chain steps
+@dataclass(frozen=True)
+class _Const:
+    """A fixed placement (R, t): p += R_acc·t, then R_acc = R_acc·R."""
+
+    R: np.ndarray
+    t: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Revolute:
+    """Rotation about a unit axis by the input column ``src``."""
+
+    axis: np.ndarray
+    src: int
+
+
+@dataclass(frozen=True)
+class _Prismatic:
+    """Translation along a unit axis by the input column ``src``."""
+
+    axis: np.ndarray
+    src: int
+
+
+@dataclass(frozen=True)
+class _Linear:
+    """The first-order deflection block of eq (19); input columns of (δx, δy, δz, dψ, dβ, dφ).
+
+    Absent parameters (planar arms: δz, dψ, dβ) are -1.
+    """
+
+    srcs: tuple[int, int, int, int, int, int]
+
+
+_Step = _Const | _Revolute | _Prismatic | _Linear
+
+
+def _is_identity(c: _Const) -> bool:
+    return bool((c.R == np.eye(3)).all() and (c.t == 0.0).all())
+
+
+def _merge(steps: list[_Step]) -> list[_Step]:
+    """Multiply neighbouring fixed placements together and drop exact identities."""
+    out: list[_Step] = []
+    for step in steps:
+        if isinstance(step, _Const) and out and isinstance(out[-1], _Const):
+            prev = out.pop()
+            M = pin.SE3(prev.R, prev.t) * pin.SE3(step.R, step.t)
+            step = _Const(M.rotation.copy(), M.translation.copy())
+        out.append(step)
+    return [s for s in out if not (isinstance(s, _Const) and _is_identity(s))]
+
+
+def _const(M: pin.SE3) -> _Const:
+    return _Const(np.array(M.rotation), np.array(M.translation))
+
+
+def _chain_steps(arm: FlexibleArm, fid: int, linearized: bool) -> list[_Step]:
+    """The pose of frame ``fid`` in O0 as a list of steps, from the Pinocchio model.
+
+    Exact: base⁻¹ · Π (jointPlacement · motion(q)) · frame placement, every joint (actuated
+    or virtual) on the frame's chain. Linearised, as :meth:`FlexibleArm.forward_kinematics`:
+    the virtual joints are held at zero and each complete deflection block above the frame
+    becomes the eq (19) matrix at the link's distal frame O_i^I.
+    """
+    model = arm.model
+    n = len(arm.joint_names)
+    m, k = arm.deflection_shape
+    source: dict[int, int] = {int(q): j for j, q in enumerate(arm._theta_idx)}
+    for i in range(m):
+        for r in range(k):
+            source[int(arm._defl_idx[i, r])] = n + i * k + r
+    first_virtual = {
+        model.getJointId(info.joints[0]): i for i, info in enumerate(arm.extended.flexible)
+    }
+    virtual = {model.getJointId(j) for info in arm.extended.flexible for j in info.joints}
+    complete = set(arm._blocks_above(fid))
+    row_order = ROW_ORDER[arm.dofs]
+    chain: list[int] = []
+    j = model.frames[fid].parentJoint
+    while j > 0:
+        chain.append(j)
+        j = model.parents[j]
+    chain.reverse()
+    q0 = pin.neutral(model)
+    steps: list[_Step] = [_const(arm._base_inv)]
+    for j in chain:
+        jmodel = model.joints[j]
+        name = jmodel.shortname()
+        placement = model.jointPlacements[j]
+        if linearized and j in first_virtual and first_virtual[j] in complete:
+            i = first_virtual[j]
+            ideal = model.frames[arm._ideal_ids[i]].placement
+            srcs = [-1] * 6
+            for r, row in enumerate(row_order):
+                srcs[("dx", "dy", "dz", "dpsi", "dbeta", "dphi").index(row)] = n + i * k + r
+            steps += [_const(ideal), _Linear(tuple(srcs)), _const(ideal.actInv(placement))]
+            continue
+        steps.append(_const(placement))
+        if linearized and j in virtual:
+            continue
+        if name not in _REVOLUTE and name not in _PRISMATIC:
+            raise UnsupportedJointError(
+                f"joint {model.names[j]!r} is a {name}: batch kinematics supports revolute "
+                "and prismatic joints only"
+            )
+        if jmodel.idx_q not in source:
+            raise UnsupportedJointError(
+                f"joint {model.names[j]!r} on the chain of frame {model.frames[fid].name!r} "
+                "is neither actuated nor a deflection joint"
+            )
+        jdata = jmodel.createData()
+        jmodel.calc(jdata, q0)
+        S = np.asarray(jdata.S).reshape(6)
+        src = source[jmodel.idx_q]
+        if name in _REVOLUTE:
+            steps.append(_Revolute(S[3:] / np.linalg.norm(S[3:]), src))
+        else:
+            steps.append(_Prismatic(S[:3] / np.linalg.norm(S[:3]), src))
+    steps.append(_const(model.frames[fid].placement))
+    return _merge(steps)
+
+
+# ---------------------------------------------------------------------- planar programs
+# Planar ops (complex numbers: p position x + iy, r = cos + i sin of the rotation about z):
+#   ("rot", src, sign)        r ← r·e^{i·sign·q}
+#   ("crot", z)               r ← r·z, z a constant complex number
+#   ("trans", t, terms)       p ← p + r·(t + Σ u·q), terms a tuple of (u, src), u complex
+#   ("linrot", src)           r ← r·(1 + i·dφ), the rotation part of the planar eq (19) block
+_PlanarOp = tuple
+
+
+def _planar_ops(steps: list[_Step], dofs: str) -> list[_PlanarOp] | None:
+    """The steps as planar ops, or None when the chain leaves the x-y plane."""
+    ops: list[_PlanarOp] = []
+
+    def trans(t: complex, terms: tuple = ()) -> None:
+        if ops and ops[-1][0] == "trans":
+            _, t0, terms0 = ops.pop()
+            t, terms = t0 + t, terms0 + terms
+        ops.append(("trans", t, terms))
+
+    for s in steps:
+        if isinstance(s, _Const):
+            R, t = s.R, s.t
+            off = (R[0, 2], R[1, 2], R[2, 0], R[2, 1], R[2, 2] - 1.0)
+            if max(abs(v) for v in off) > PLANAR_TOL:
+                return None
+            if abs(t[2]) > PLANAR_TOL * max(1.0, float(np.abs(t).max())):
+                return None
+            if t[0] != 0.0 or t[1] != 0.0:
+                trans(complex(t[0], t[1]))
+            if not (R[0, 0] == 1.0 and R[1, 0] == 0.0):
+                ops.append(("crot", complex(R[0, 0], R[1, 0])))
+        elif isinstance(s, _Revolute):
+            if abs(abs(s.axis[2]) - 1.0) > PLANAR_TOL:
+                return None
+            ops.append(("rot", s.src, 1.0 if s.axis[2] > 0 else -1.0))
+        elif isinstance(s, _Prismatic):
+            if abs(s.axis[2]) > PLANAR_TOL:
+                return None
+            trans(0j, ((complex(s.axis[0], s.axis[1]), s.src),))
+        else:
+            if dofs != "planar":
+                return None
+            dx, dy, _, _, _, dphi = s.srcs
+            trans(0j, ((1 + 0j, dx), (1j, dy)))
+            ops.append(("linrot", dphi))
+    return [_split_terms(op) if op[0] == "trans" else op for op in ops]
+
+
+def _split_terms(op: tuple) -> tuple:
+    """("trans", t, ((u, src), ...)) as ("trans", t, real-part terms, imaginary-part terms)."""
+    _, t, terms = op
+    re_terms = tuple((u.real, src) for u, src in terms if u.real != 0.0)
+    im_terms = tuple((u.imag, src) for u, src in terms if u.imag != 0.0)
+    return ("trans", t, re_terms, im_terms)
+
+
+def _fill(part: np.ndarray, c0: float, terms: tuple, col: Callable[[int], np.ndarray]) -> None:
+    """Set ``part`` to c0 + Σ coef·q over the terms (:func:`_fill_scalar`: the same in floats)."""
+    if not terms:
+        part[:] = c0
+        return
+    for i, (coef, src) in enumerate(terms):
+        q = col(src)
+        if i == 0:
+            if coef == 1.0:
+                np.add(q, c0, out=part)
+            else:
+                np.multiply(q, coef, out=part)
+                part += c0
+        elif coef == 1.0:
+            part += q
+        else:
+            part += coef * q
+
+
+def _fill_scalar(c0: float, terms: tuple, values: list[float]) -> float:
+    """:func:`_fill` for one configuration, in the same order of operations."""
+    if not terms:
+        return c0
+    acc = 0.0
+    for i, (coef, src) in enumerate(terms):
+        q = values[src]
+        if i == 0:
+            acc = q + c0 if coef == 1.0 else q * coef + c0
+        elif coef == 1.0:
+            acc = acc + q
+        else:
+            acc = acc + coef * q
+    return acc
+
+
+def _remap(op: tuple, qmap: list[int]) -> tuple:
+    """A planar op with its input columns replaced by indices into Pinocchio's q."""
+    if op[0] in ("rot", "linrot"):
+        return (op[0], qmap[op[1]], *op[2:])
+    if op[0] == "trans":
+        return (
+            "trans",
+            op[1],
+            tuple((c, qmap[s]) for c, s in op[2]),
+            tuple((c, qmap[s]) for c, s in op[3]),
+        )
+    return op
+
+
+def _positions_only(ops: list) -> list:
+    """Drop the rotations after the last translation: they do not move the frame origin."""
+    last = max((i for i, op in enumerate(ops) if op[0] == "trans"), default=-1)
+    return ops[: last + 1]
+
+
+class _PlanarWork:
+    """Work buffers of one chunk for a planar program."""
+
+    def __init__(self, size: int) -> None:
+        self.r = np.empty(size, dtype=complex)
+        self.p = np.empty(size, dtype=complex)
+        self.z = np.empty(size, dtype=complex)
+        self.t = np.empty(size, dtype=complex)
+        self.pose = np.zeros((16, size))
+        self.pose[10] = self.pose[15] = 1.0
+        self.pos = np.zeros((3, size))
+
+
+def _run_planar(
+    ops: list[_PlanarOp], col: Callable[[int], np.ndarray], size: int, w: _PlanarWork
+) -> tuple[object, object]:
+    """Evaluate planar ops on ``size`` configurations.
+
+    Returns r and p, each None (1 and 0), a complex scalar or a (size,) complex array.
+    """
+    r: object = None
+    p: object = None
+    for op in ops:
+        kind = op[0]
+        if kind == "rot":
+            q, sign = col(op[1]), op[2]
+            z = w.z[:size] if isinstance(r, np.ndarray) else w.r[:size]
+            np.cos(q, out=z.real)
+            np.sin(q, out=z.imag)
+            if sign < 0:
+                np.negative(z.imag, out=z.imag)
+            if r is None:
+                r = z
+            elif isinstance(r, np.ndarray):
+                r *= z
+            else:
+                z *= r
+                r = z
+        elif kind == "linrot":
+            z = w.z[:size] if isinstance(r, np.ndarray) else w.r[:size]
+            z.real[:] = 1.0
+            z.imag[:] = col(op[1])
+            if r is None:
+                r = z
+            elif isinstance(r, np.ndarray):
+                r *= z
+            else:
+                z *= r
+                r = z
+        elif kind == "crot":
+            if r is None:
+                r = op[1]
+            elif isinstance(r, np.ndarray):
+                r *= op[1]
+            else:
+                r = r * op[1]
+        else:
+            t0, re_terms, im_terms = op[1], op[2], op[3]
+            if not re_terms and not im_terms:
+                step = t0 if r is None else r * t0
+            else:
+                t = w.p[:size] if p is None else w.t[:size]
+                _fill(t.real, t0.real, re_terms, col)
+                _fill(t.imag, t0.imag, im_terms, col)
+                if r is not None:
+                    t *= r
+                step = t
+            if p is None:
+                p = step
+            elif isinstance(p, np.ndarray):
+                p += step
+            else:
+                pp = w.p[:size]
+                np.add(step, p, out=pp)
+                p = pp
+    return r, p
+
+
+def _run_planar_scalar(ops: list[_PlanarOp], values: list[float]) -> tuple[complex, complex]:
+    """The same ops for one configuration, with Python complex numbers (no numpy)."""
+    import math
+
+    r = 1 + 0j
+    p = 0j
+    for op in ops:
+        kind = op[0]
+        if kind == "rot":
+            q = values[op[1]]
+            s = math.sin(q)
+            r *= complex(math.cos(q), -s if op[2] < 0 else s)
+        elif kind == "linrot":
+            r *= complex(1.0, values[op[1]])
+        elif kind == "crot":
+            r *= op[1]
+        else:
+            t = complex(
+                _fill_scalar(op[1].real, op[2], values), _fill_scalar(op[1].imag, op[3], values)
+            )
+            p += r * t
+    return r, p
+
+
+# ---------------------------------------------------------------------- spatial programs
+# Spatial ops on R (3, 3, C) and p (3, C):
+#   ("axis", a, b, src, sign)  rotation about a coordinate axis: columns a, b of R turn
+#   ("rotu", axis, src)        rotation about a general unit axis (Rodrigues)
+#   ("crot", R0)               R ← R·R0
+#   ("trans", t, terms)        p ← p + R·(t + Σ u·q), terms a tuple of (u (3,), src)
+#   ("linrot", (dψ, dβ, dφ))   R ← R·(I + [[0, −dφ, dβ], [dφ, 0, −dψ], [−dβ, dψ, 0]])
+_AXIS_COLUMNS = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
+
+
+def _spatial_ops(steps: list[_Step]) -> tuple[np.ndarray, np.ndarray, list]:
+    """Initial (R0, t0) and the remaining steps as spatial ops."""
+    R0, t0 = np.eye(3), np.zeros(3)
+    if steps and isinstance(steps[0], _Const):
+        R0, t0 = steps[0].R, steps[0].t
+        steps = steps[1:]
+    ops: list = []
+
+    def trans(t: np.ndarray, terms: tuple = ()) -> None:
+        if ops and ops[-1][0] == "trans":
+            _, t1, terms1 = ops.pop()
+            t, terms = t1 + t, terms1 + terms
+        ops.append(("trans", t, terms))
+
+    for s in steps:
+        if isinstance(s, _Const):
+            if (s.t != 0.0).any():
+                trans(s.t.copy())
+            if not (s.R == np.eye(3)).all():
+                ops.append(("crot", s.R.copy()))
+        elif isinstance(s, _Revolute):
+            hit = [a for a in range(3) if abs(abs(s.axis[a]) - 1.0) == 0.0]
+            if hit:
+                a, b = _AXIS_COLUMNS[hit[0]]
+                ops.append(("axis", a, b, s.src, 1.0 if s.axis[hit[0]] > 0 else -1.0))
+            else:
+                ops.append(("rotu", s.axis.copy(), s.src))
+        elif isinstance(s, _Prismatic):
+            trans(np.zeros(3), ((s.axis.copy(), s.src),))
+        else:
+            dx, dy, dz, dpsi, dbeta, dphi = s.srcs
+            terms = tuple((np.eye(3)[c], src) for c, src in enumerate((dx, dy, dz)) if src >= 0)
+            trans(np.zeros(3), terms)
+            ops.append(("linrot", (dpsi, dbeta, dphi)))
+    return R0, t0, ops
+
+
+class _SpatialWork:
+    """Work buffers of one chunk for a spatial program."""
+
+    def __init__(self, size: int) -> None:
+        self.R = np.empty((3, 3, size))
+        self.p = np.empty((3, size))
+        self.a = np.empty((3, size))
+        self.b = np.empty((3, size))
+        self.v = np.empty((3, size))
+        self.c = np.empty(size)
+        self.s = np.empty(size)
+        self.R2 = np.empty((3, 3, size))
+        self.pose = np.zeros((16, size))
+        self.pose[15] = 1.0
+
+
+def _run_spatial(
+    R0: np.ndarray,
+    t0: np.ndarray,
+    ops: list,
+    col: Callable[[int], np.ndarray],
+    size: int,
+    w: _SpatialWork,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Evaluate spatial ops on ``size`` configurations: R (3, 3, size), p (3, size)."""
+    R = w.R[:, :, :size]
+    p = w.p[:, :size]
+    R[:] = R0[:, :, None]
+    p[:] = t0[:, None]
+    a_buf, b_buf = w.a[:, :size], w.b[:, :size]
+    for op in ops:
+        kind = op[0]
+        if kind == "axis":
+            _, ia, ib, src, sign = op
+            q = col(src)
+            c = np.cos(q, out=w.c[:size])
+            s = np.sin(q, out=w.s[:size])
+            if sign < 0:
+                np.negative(s, out=s)
+            x, y = R[:, ia], R[:, ib]
+            np.multiply(x, s, out=a_buf)  # x·s
+            np.multiply(y, s, out=b_buf)  # y·s
+            x *= c
+            x += b_buf  # x c + y s
+            y *= c
+            y -= a_buf  # y c − x s
+        elif kind == "rotu":
+            _, u, src = op
+            q = col(src)
+            c = np.cos(q)
+            s = np.sin(q)
+            K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+            K2 = K @ K
+            omc = 1.0 - c
+            Q = np.eye(3)[:, :, None] + K[:, :, None] * s + K2[:, :, None] * omc
+            new = w.R2[:, :, :size]
+            np.einsum("ikn,kjn->ijn", R, Q, out=new)
+            R[:] = new
+        elif kind == "crot":
+            new = w.R2[:, :, :size]
+            np.einsum("ikn,kj->ijn", R, op[1], out=new)
+            R[:] = new
+        elif kind == "trans":
+            _, t, terms = op
+            for comp in range(3):
+                parts = [(u[comp], src) for u, src in terms if u[comp] != 0.0]
+                if not parts and t[comp] == 0.0:
+                    continue
+                if not parts:
+                    np.multiply(R[:, comp], t[comp], out=a_buf)
+                else:
+                    v = w.v[comp, :size]
+                    for n_part, (coef, src) in enumerate(parts):
+                        q = col(src)
+                        if n_part == 0:
+                            if coef == 1.0:
+                                np.add(q, t[comp], out=v)
+                            else:
+                                np.multiply(q, coef, out=v)
+                                v += t[comp]
+                        elif coef == 1.0:
+                            v += q
+                        else:
+                            v += coef * q
+                    np.multiply(R[:, comp], v, out=a_buf)
+                p += a_buf
+        else:
+            dpsi, dbeta, dphi = (col(src) if src >= 0 else None for src in op[1])
+            old = w.R2[:, :, :size]
+            old[:] = R
+            c0, c1, c2 = old[:, 0], old[:, 1], old[:, 2]
+            if dphi is not None:
+                R[:, 0] += np.multiply(c1, dphi, out=a_buf)
+                R[:, 1] -= np.multiply(c0, dphi, out=a_buf)
+            if dbeta is not None:
+                R[:, 0] -= np.multiply(c2, dbeta, out=a_buf)
+                R[:, 2] += np.multiply(c0, dbeta, out=a_buf)
+            if dpsi is not None:
+                R[:, 1] += np.multiply(c2, dpsi, out=a_buf)
+                R[:, 2] -= np.multiply(c1, dpsi, out=a_buf)
+    return R, p
+
+
+# ---------------------------------------------------------------------- the compiled chain
+class ChainProgram:
+    """The kinematic chain of one frame of an arm, compiled for batch evaluation.
+
+    Built from the Pinocchio model: per joint on the frame's chain, its fixed placement
+    (``model.jointPlacements``) and its motion (revolute about an axis, prismatic along an
+    axis, from the joint's motion subspace). Neighbouring fixed placements are multiplied
+    together. When every rotation is about z and every translation lies in the x-y plane
+    (the reference arm), the chain runs on complex numbers (position x + iy, rotation
+    e^{iφ}); otherwise on 3×3 rotations and 3-vectors in structure-of-arrays form.
+
+    Attributes:
+        planar: The chain runs in the plane (complex form).
+        linearized: Deflection blocks are the first-order eq (19) matrices.
+        frame_id: Pinocchio frame index of the frame.
+    """
+
+    def __init__(self, arm: FlexibleArm, frame_id: int, linearized: bool) -> None:
+        """Compile the chain of ``frame_id`` (see the class docstring).
+
+        Raises:
+            UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
+        """
+        self.frame_id = frame_id
+        self.linearized = linearized
+        model = arm.model
+        chain: list[int] = []
+        j = model.frames[frame_id].parentJoint
+        while j > 0:
+            chain.append(j)
+            j = model.parents[j]
+        #: Joint ids from the root to the frame.
+        self.chain = tuple(reversed(chain))
+        #: First virtual joint of each complete deflection block on the chain → block index.
+        self.block_at = {
+            model.getJointId(arm.extended.flexible[i].joints[0]): i
+            for i in arm._blocks_above(frame_id)
+        }
+        self.n = len(arm.joint_names)
+        self.m, self.k = arm.deflection_shape
+        steps = _chain_steps(arm, frame_id, linearized)
+        planar = _planar_ops(steps, arm.dofs)
+        self.planar = planar is not None
+        if planar is not None:
+            self._ops = planar
+            self._ops_p = _positions_only(planar)
+            qmap = [int(i) for i in arm._theta_idx] + [int(i) for i in arm._defl_idx.ravel()]
+            self._ops_q = [_remap(op, qmap) for op in planar]
+        else:
+            self._R0, self._t0, self._ops = _spatial_ops(steps)
+            self._ops_p = _positions_only(self._ops)
+
+    def _columns(self, thetas: np.ndarray, deflections: np.ndarray) -> Callable[[int], np.ndarray]:
+        n = self.n
+        flat = deflections.reshape(deflections.shape[0], -1)
+
+        def col(src: int) -> np.ndarray:
+            return thetas[:, src] if src < n else flat[:, src - n]
+
+        return col
+
+    def poses(self, thetas: np.ndarray, deflections: np.ndarray, out: np.ndarray, work) -> None:
+        """Write the (C, 4, 4) poses of one chunk of validated inputs into ``out``.
+
+        ``work`` comes from :meth:`work` with a size of at least C.
+        """
+        size = thetas.shape[0]
+        col = self._columns(thetas, deflections)
+        buf = work.pose[:, :size]
+        if self.planar:
+            r, p = _run_planar(self._ops, col, size, work)
+            r = 1.0 + 0j if r is None else r
+            p = 0j if p is None else p
+            buf[0] = buf[5] = np.real(r)
+            buf[4] = np.imag(r)
+            np.negative(buf[4], out=buf[1])
+            buf[3] = np.real(p)
+            buf[7] = np.imag(p)
+        else:
+            R, p = _run_spatial(self._R0, self._t0, self._ops, col, size, work)
+            b = buf.reshape(4, 4, size)
+            b[:3, :3] = R
+            b[:3, 3] = p
+        out.reshape(size, 16)[:] = buf.T
+
+    def positions(self, thetas: np.ndarray, deflections: np.ndarray, out: np.ndarray, work) -> None:
+        """Write the (C, 3) frame origins of one chunk of validated inputs into ``out``."""
+        size = thetas.shape[0]
+        col = self._columns(thetas, deflections)
+        if self.planar:
+            _, p = _run_planar(self._ops_p, col, size, work)
+            buf = work.pos[:, :size]
+            buf[0] = np.real(0j if p is None else p)
+            buf[1] = np.imag(0j if p is None else p)
+        else:
+            _, buf = _run_spatial(self._R0, self._t0, self._ops_p, col, size, work)
+        out[:] = buf.T
+
+    def work(self, size: int) -> object:
+        """Work buffers for chunks of up to ``size`` configurations."""
+        return _PlanarWork(size) if self.planar else _SpatialWork(size)
+
+    def pose_scalar(self, values: list[float], by_q: bool = False) -> np.ndarray:
+        """The (4, 4) pose of one configuration of a planar chain, with Python floats.
+
+        Args:
+            values: θ followed by the flattened deflection array; with ``by_q``, the
+                Pinocchio configuration q of an arm without continuous joints.
+            by_q: ``values`` is q.
+        """
+        r, p = _run_planar_scalar(self._ops_q if by_q else self._ops, values)
+        return np.array(
+            [
+                [r.real, -r.imag, 0.0, p.real],
+                [r.imag, r.real, 0.0, p.imag],
+                [0.0, 0.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
+
+
+def program(arm: FlexibleArm, frame: str | None, linearized: bool) -> ChainProgram:
+    """The compiled chain of a frame of ``arm`` (cached on the arm).
+
+    Args:
+        arm: The arm.
+        frame: Frame name; None for the tip frame.
+        linearized: First-order deflection blocks (eq 19).
+
+    Raises:
+        UnknownNameError: An unknown frame name.
+    """
+    fid = arm._tip_id if frame is None else arm.frame_id(frame)
+    cache = arm.__dict__.setdefault("_batch_programs", {})
+    key = (fid, bool(linearized))
+    if key not in cache:
+        cache[key] = ChainProgram(arm, fid, bool(linearized))
+    return cache[key]
+
+
+# ---------------------------------------------------------------------- input checks
+def _as_float(value: object, name: str, expected: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ShapeError(
+            f"{name} must be a numeric array of shape {expected}, got {reprlib.repr(value)}"
+        ) from err
+    return arr
+
+
+def _shape_text(shape: tuple[int, ...]) -> str:
+    return "(" + ", ".join(["N", *map(str, shape)]) + ")"
+
+
+def _check_finite(arr: np.ndarray, name: str, offset: int = 0) -> None:
+    """Raise NonFiniteError naming the first row (configuration) with a NaN or inf."""
+    flat = arr.reshape(arr.shape[0], -1)
+    if np.isfinite(flat).all():
+        return
+    row = int(np.argmax(~np.isfinite(flat).all(axis=1)))
+    bad = flat[row][~np.isfinite(flat[row])][0]
+    raise NonFiniteError(
+        f"{name} must be finite, got {bad} in row {row + offset}: {arr[row].tolist()}"
+    )
+
+
+def check_batch(
+    arm: FlexibleArm, thetas: object, deflections: object | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Shapes of a batch of joint angles and deflections, or a clear error.
+
+    Finiteness is checked chunk by chunk during the evaluation (see :func:`_scan_finite`).
+
+    Args:
+        arm: The arm.
+        thetas: Joint angles, shape (N, n) [rad].
+        deflections: Deflection arrays, shape (N, m, k) [m, rad]; None for zero deflection.
+
+    Returns:
+        ``thetas`` (N, n) and ``deflections`` (N, m, k) as float arrays (a zero deflection is
+        a broadcast view, not a copy).
+
+    Raises:
+        ShapeError: A wrong shape, or a different number of configurations in the two.
+    """
+    n = len(arm.joint_names)
+    m, k = arm.deflection_shape
+    th_expected = (
+        f"{_shape_text((n,))} [rad], one row per configuration ({', '.join(arm.joint_names)})"
+    )
+    th = _as_float(thetas, "thetas", th_expected)
+    if th.ndim != 2 or th.shape[1] != n:
+        raise ShapeError(f"thetas must have shape {th_expected}, got shape {th.shape}")
+    rows = ", ".join(ROW_ORDER[arm.dofs])
+    de_expected = f"{_shape_text((m, k))} (rows ({rows}) [m, rad] for links {arm.flexible_links})"
+    if deflections is None:
+        de = np.broadcast_to(np.zeros((1, m, k)), (th.shape[0], m, k))
+    else:
+        de = _as_float(deflections, "deflections", de_expected)
+        if de.ndim != 3 or de.shape[1:] != (m, k):
+            raise ShapeError(f"deflections must have shape {de_expected}, got shape {de.shape}")
+        if de.shape[0] != th.shape[0]:
+            raise ShapeError(
+                "thetas and deflections must hold the same number of configurations N: "
+                f"thetas has shape {th.shape}, deflections has shape {de.shape}"
+            )
+    return th, de
+
+
+def _check_chunk(pairs: tuple[tuple[np.ndarray, str], ...], offset: int) -> None:
+    """NonFiniteError for the earliest row of the chunk that holds a NaN or inf."""
+    bad_rows = []
+    for arr, _ in pairs:
+        flat = arr.reshape(arr.shape[0], -1)
+        ok = np.isfinite(flat).all(axis=1)
+        bad_rows.append(int(np.argmin(ok)) if not ok.all() else None)
+    if all(b is None for b in bad_rows):
+        return
+    first = min(b for b in bad_rows if b is not None)
+    arr, name = pairs[bad_rows.index(first)]
+    _check_finite(arr[first : first + 1], name, offset + first)
+
+
+def _finite(*arrays: np.ndarray) -> bool:
+    return all(np.isfinite(a).all() for a in arrays)
+
+
+def _chunk_size(chunk_size: int) -> int:
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer):
+        raise InvalidOptionError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    if chunk_size < 1:
+        raise InvalidOptionError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    return int(chunk_size)
+
+
+# ---------------------------------------------------------------------- public functions
+def forward_kinematics_batch(
+    arm: FlexibleArm,
+    thetas: object,
+    deflections: object | None = None,
+    linearized: bool = False,
+    frame: str | None = None,
+    chunk_size: int = DEFAULT_CHUNK,
+) -> np.ndarray:
+    """Poses of a frame in O0 for N configurations at once, exact or first-order.
+
+    Equal to :meth:`FlexibleArm.forward_kinematics` of each row (to 1e-15 of the largest
+    entry of each pose); no Python loop over N: the chain is evaluated on whole chunks of
+    configurations with numpy.
+
+    Args:
+        arm: The arm.
+        thetas: Joint angles, shape (N, n) [rad].
+        deflections: Deflection arrays, shape (N, m, k) [m, rad]; None for no deflection.
+        linearized: Use the first-order deflection block (eq 19).
+        frame: Frame name; None for the tip frame.
+        chunk_size: Configurations evaluated at once (bounds the working memory).
+
+    Returns:
+        The (N, 4, 4) homogeneous matrices.
+
+    Raises:
+        ShapeError: A wrong shape, or thetas and deflections of different N.
+        NonFiniteError: A NaN or inf (the message names the first bad row).
+        UnknownNameError: An unknown frame name.
+        InvalidOptionError: A chunk size below 1.
+    """
+    chunk = _chunk_size(chunk_size)
+    th, de = check_batch(arm, thetas, deflections)
+    prog = program(arm, frame, linearized)
+    count = th.shape[0]
+    out = np.empty((count, 4, 4))
+    work = prog.work(min(chunk, max(count, 1)))
+    for start in range(0, count, chunk):
+        stop = min(start + chunk, count)
+        tc, dc = th[start:stop], de[start:stop]
+        if not _finite(tc, dc):
+            _check_chunk(((tc, "thetas"), (dc, "deflections")), start)
+        prog.poses(tc, dc, out[start:stop], work)
+    return out
+
+
+def _deflection_chunk(
+    arm: FlexibleArm, thetas: np.ndarray, payloads: np.ndarray, offset: int
+) -> np.ndarray:
+    model = arm.deflection_model
+    eps = np.asarray(model.batch(thetas, payloads), dtype=float)
+    shape = (thetas.shape[0], *arm.deflection_shape)
+    if eps.shape != shape:
+        raise ShapeError(
+            f"output of deflection model {model!r} must have shape {_shape_text(shape[1:])}, "
+            f"got shape {eps.shape}"
+        )
+    if not np.isfinite(eps).all():
+        _check_finite(eps, f"output of deflection model {model!r}", offset)
+    return eps
+
+
+def _check_payload_batch(arm: FlexibleArm, thetas: object, payloads: object) -> tuple:
+    if arm.deflection_model is None:
+        raise InvalidOptionError("no deflection model attached: call arm.set_deflection_model(...)")
+    th, _ = check_batch(arm, thetas, None)
+    pl = _as_float(payloads, "payloads", "(N,) [kg], one per configuration")
+    if pl.ndim != 1:
+        raise ShapeError(
+            f"payloads must have shape (N,) [kg], one per configuration, got shape {pl.shape}"
+        )
+    if pl.shape[0] != th.shape[0]:
+        raise ShapeError(
+            "thetas and payloads must hold the same number of configurations N: "
+            f"thetas has shape {th.shape}, payloads has shape {pl.shape}"
+        )
+    return th, pl
+
+
+def deflection_batch(
+    arm: FlexibleArm, thetas: object, payloads: object, chunk_size: int = DEFAULT_CHUNK
+) -> np.ndarray:
+    """Deflections of N configurations from the arm's deflection model, chunk by chunk.
+
+    Args:
+        arm: The arm, with a deflection model attached.
+        thetas: Joint angles, shape (N, n) [rad].
+        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+        chunk_size: Configurations passed to ``arm.deflection_model.batch`` at once.
+
+    Returns:
+        The (N, m, k) deflection arrays [m, rad].
+
+    Raises:
+        InvalidOptionError: No deflection model attached, or a chunk size below 1.
+        ShapeError: A wrong shape, or thetas and payloads of different N.
+        NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
+        ParameterError: A negative payload (from the model).
+    """
+    chunk = _chunk_size(chunk_size)
+    th, pl = _check_payload_batch(arm, thetas, payloads)
+    count = th.shape[0]
+    out = np.empty((count, *arm.deflection_shape))
+    for start in range(0, count, chunk):
+        stop = min(start + chunk, count)
+        tc, pc = th[start:stop], pl[start:stop]
+        if not _finite(tc, pc):
+            _check_chunk(((tc, "thetas"), (pc, "payloads")), start)
+        out[start:stop] = _deflection_chunk(arm, tc, pc, start)
+    return out
+
+
+def tip_position_batch(
+    arm: FlexibleArm,
+    thetas: object,
+    payloads: object,
+    linearized: bool = False,
+    chunk_size: int = DEFAULT_CHUNK,
+) -> np.ndarray:
+    """Tip positions in O0 of N configurations, deflected by the arm's deflection model.
+
+    Each chunk goes through ``arm.deflection_model.batch`` and then the compiled chain
+    (positions only); equal to :meth:`FlexibleArm.tip_position` of each row.
+
+    Args:
+        arm: The arm, with a deflection model attached.
+        thetas: Joint angles, shape (N, n) [rad].
+        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+        linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
+        chunk_size: Configurations evaluated at once.
+
+    Returns:
+        The (N, 3) tip positions [m].
+
+    Raises:
+        InvalidOptionError: No deflection model attached, or a chunk size below 1.
+        ShapeError: A wrong shape, or thetas and payloads of different N.
+        NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
+        ParameterError: A negative payload (from the model).
+    """
+    chunk = _chunk_size(chunk_size)
+    th, pl = _check_payload_batch(arm, thetas, payloads)
+    prog = program(arm, None, linearized)
+    count = th.shape[0]
+    out = np.empty((count, 3))
+    work = prog.work(min(chunk, max(count, 1)))
+    for start in range(0, count, chunk):
+        stop = min(start + chunk, count)
+        tc, pc = th[start:stop], pl[start:stop]
+        if not _finite(tc, pc):
+            _check_chunk(((tc, "thetas"), (pc, "payloads")), start)
+        eps = _deflection_chunk(arm, tc, pc, start)
+        prog.positions(tc, eps, out[start:stop], work)
+    return out
