@@ -130,13 +130,18 @@ def cmd_view(args: argparse.Namespace) -> int:
             print(f"port {DEFAULT_PORT} is busy: meshcat took the next free port, {port}")
         print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
         try:
-            while True:
-                time.sleep(3600)
+            _wait_until_interrupted()
         except KeyboardInterrupt:
             print("stopped")
         return 0
     finally:
         viewer.close()
+
+
+def _wait_until_interrupted() -> None:
+    """Sleep until Ctrl-C (KeyboardInterrupt) while meshcat's server serves the viewer."""
+    while True:
+        time.sleep(3600)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -10,6 +10,7 @@ import math
 import os
 import re
 import tempfile
+import types
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -69,11 +70,13 @@ def _meshcat() -> Any:
         MissingDependencyError: meshcat is not installed.
     """
     try:
-        import meshcat
-        import meshcat.animation
-        import meshcat.geometry
-        import umsgpack
-        from pinocchio.visualize import MeshcatVisualizer
+        with warnings.catch_warnings():  # meshcat 0.3 imports a deprecated pyzmq module
+            warnings.simplefilter("ignore", DeprecationWarning)
+            import meshcat
+            import meshcat.animation
+            import meshcat.geometry
+            import umsgpack
+            from pinocchio.visualize import MeshcatVisualizer
     except ImportError as err:
         raise MissingDependencyError(
             f"the meshcat viewer needs the meshcat package ({err}): {_INSTALL_HINT}"
@@ -98,14 +101,14 @@ def _meshcat() -> Any:
                 "heightSegments": 1,
             }
 
-    class Namespace:
-        pass
-
-    ns = Namespace()
-    ns.meshcat, ns.mg, ns.Animation = meshcat, mg, meshcat.animation.Animation
-    ns.MeshcatVisualizer, ns.PlaneGeometry = MeshcatVisualizer, PlaneGeometry
-    ns.umsgpack = umsgpack
-    return ns
+    return types.SimpleNamespace(
+        meshcat=meshcat,
+        mg=mg,
+        Animation=meshcat.animation.Animation,
+        MeshcatVisualizer=MeshcatVisualizer,
+        PlaneGeometry=PlaneGeometry,
+        umsgpack=umsgpack,
+    )
 
 
 # ---------------------------------------------------------------------- input checks
@@ -476,9 +479,15 @@ class ArmViewer:
             v = np.array([1.0, -1.2, 0.7])
         return v / np.linalg.norm(v)
 
-    def _set_camera(self, points: np.ndarray, theta: np.ndarray, top: float) -> None:
-        """Frame the points, leaving the top fraction ``top`` of the view to the legend."""
-        pad = 0.06 * self.reach
+    def _set_camera(
+        self, points: np.ndarray, theta: np.ndarray, top: float, payload: float
+    ) -> None:
+        """Frame the points, leaving the top fraction ``top`` of the view to the legend.
+
+        The margin holds a deflection shown at a few times the automatic factor, the
+        payload sphere and the gravity arrow.
+        """
+        pad = 0.12 * self.reach + _payload_radius(payload)
         v = self._view_direction(theta)
         right = np.cross(-v, [0.0, 0.0, 1.0])
         if np.linalg.norm(right) < 1e-9:
@@ -561,7 +570,9 @@ class ArmViewer:
         self, factor: float, linearized: bool, payload: float, source: str
     ) -> list[str]:
         name = self.arm.model.name or "arm"
-        if factor == 1.0:
+        if factor == 0.0:
+            head = f"{name}: deflection not shown (x0)"
+        elif factor == 1.0:
             head = f"{name}: deflection to scale (x1)"
         else:
             head = f"{name}: deflection exaggerated x{_nice(factor)}, not to scale"
@@ -623,7 +634,7 @@ class ArmViewer:
         self._draw_payload(payload)
         self._place(vis, pose, payload)
         top = self._draw_legend(self._legend_lines(factor, bool(linearized), payload, source))
-        self._set_camera(np.array(pose.points), theta, top)
+        self._set_camera(np.array(pose.points), theta, top, payload)
         self._title = f"semiflex_pin: {self.arm.model.name}, deflection x{_nice(factor)}"
         return self
 
@@ -762,7 +773,7 @@ class ArmViewer:
         )
         points = [q for p in poses for q in p.points]
         points += [p.tip_exact for p in poses] + [p.tip_linearized for p in poses]
-        self._set_camera(np.array(points), flat[0], top)
+        self._set_camera(np.array(points), flat[0], top, payload)
         self._title = f"semiflex_pin: {arm.model.name} sweep, deflection x{_nice(factor)}"
         return self
 

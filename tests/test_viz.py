@@ -1,0 +1,536 @@
+"""Tests of semiflex_pin.viz: the meshcat scene, its errors, ``semiflex view``, and a browser."""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import math
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import assert_close, raises_exactly
+
+import semiflex_pin as sf
+from semiflex_pin import cli, viz
+from semiflex_pin.cli import SAMPLE_DEFLECTION, main
+
+umsgpack = pytest.importorskip("umsgpack")
+
+THETA = np.radians([20.0, 30.0])
+EPS = np.array(SAMPLE_DEFLECTION)
+FETCH = re.compile(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]*)")
+CHROMIUM_FLAGS = (
+    "--headless --no-sandbox --disable-gpu --use-gl=swiftshader --enable-unsafe-swiftshader "
+    "--disable-quic --no-first-run --disable-background-networking --disable-component-update "
+    "--disable-sync --virtual-time-budget=5000"
+).split()
+
+
+# ---------------------------------------------------------------------- helpers
+def scene(html: str) -> dict[tuple[str, str], list[dict]]:
+    """The drawing commands of a static page by (type, path), in order."""
+    out: dict[tuple[str, str], list[dict]] = {}
+    for blob in FETCH.findall(html):
+        cmd = umsgpack.unpackb(base64.b64decode(blob))
+        out.setdefault((cmd["type"], cmd.get("path", "")), []).append(cmd)
+    return out
+
+
+def transform(cmds, path: str) -> np.ndarray:
+    (cmd,) = cmds[("set_transform", "/meshcat/" + path)]
+    return np.asarray(cmd["matrix"], dtype=float).reshape(4, 4).T
+
+
+def world(arm: sf.FlexibleArm, T: np.ndarray) -> np.ndarray:
+    """A pose in O0 expressed in the model's world frame (what the viewer draws in)."""
+    base = arm.model.frames[arm.frame_id(arm.base_frame)].placement.homogeneous
+    return base @ T
+
+
+def geometry(arm: sf.FlexibleArm, name: str):
+    gm = arm.visual_model
+    return gm.geometryObjects[gm.getGeometryId(name)]
+
+
+def expected_mesh_pose(arm, theta, deflection, name, linearized=False) -> np.ndarray:
+    obj = geometry(arm, name)
+    joint = arm.model.names[obj.parentJoint]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        T = arm.forward_kinematics(theta, deflection, linearized=linearized, frame=joint)
+    return world(arm, T) @ obj.placement.homogeneous
+
+
+@pytest.fixture(scope="module")
+def view(arm):
+    """One viewer (one meshcat server) of the reference arm for the module."""
+    v = viz.ArmViewer(arm)
+    yield v
+    v.close()
+
+
+@pytest.fixture
+def no_meshcat(monkeypatch):
+    """meshcat made unimportable (and the lazy import forgotten before and after)."""
+    viz._meshcat.cache_clear()
+    monkeypatch.setitem(sys.modules, "meshcat", None)
+    try:
+        import meshcat  # noqa: F401
+    except ImportError as err:
+        reason = str(err)
+    yield (
+        f"the meshcat viewer needs the meshcat package ({reason}): "
+        "pip install meshcat (it comes with pip install semiflex_pin)"
+    )
+    monkeypatch.undo()
+    viz._meshcat.cache_clear()
+
+
+# ---------------------------------------------------------------------- lazy import
+def test_importing_the_package_does_not_import_meshcat():
+    code = (
+        "import sys, semiflex_pin, semiflex_pin.cli\n"
+        "arm = semiflex_pin.load_reference_arm()\n"
+        "arm.forward_kinematics([0.1, 0.2], arm.deflection([0.1, 0.2], 1.0))\n"
+        "semiflex_pin.cli.build_parser()\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('meshcat', 'umsgpack', 'zmq', 'tornado') or 'meshcat' in m))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_missing_meshcat_says_how_to_install(no_meshcat, arm, tmp_path, capsys):
+    with raises_exactly(sf.MissingDependencyError, no_meshcat):
+        arm.show(THETA)
+    assert main(["view", "--html", str(tmp_path / "a.html")]) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {no_meshcat}\n"
+    assert not (tmp_path / "a.html").exists()
+
+
+# ---------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("value", [-1.0, -1e-9, math.nan, math.inf, -math.inf, "big", True])
+def test_bad_exaggeration(arm, view, value):
+    msg = f"exaggerate must be a finite factor >= 0 (None: automatic), got {value!r}"
+    with raises_exactly(sf.ParameterError, msg):
+        arm.show(THETA, exaggerate=value)
+    with raises_exactly(sf.ParameterError, msg):
+        view.update(THETA, exaggerate=value)
+    with raises_exactly(sf.ParameterError, msg):
+        view.animate_sweep(exaggerate=value)
+
+
+def test_bad_theta_payload_and_deflection(arm, view):
+    msg = "theta must have shape (2,) [rad], one per joint of ('joint1', 'joint2'), got shape (1,)"
+    with raises_exactly(sf.ShapeError, msg):
+        arm.show([0.1])
+    with raises_exactly(sf.ShapeError, msg):
+        view.update([0.1])
+    with raises_exactly(sf.ParameterError, "payload must be >= 0 kg, got -1.0"):
+        arm.show(THETA, payload=-1.0)
+    with raises_exactly(
+        sf.ShapeError,
+        "deflection must have shape (2, 3) (rows (dx, dy, dphi) [m, rad] for links "
+        "('link1', 'link2')), got shape (3,)",
+    ):
+        view.update(THETA, deflection=[0.0, 0.0, 0.0])
+
+
+def test_bad_sweep_shapes(view):
+    with raises_exactly(
+        sf.ShapeError,
+        "thetas must have shape (4, 2) [rad], one column per joint of ('joint1', 'joint2'), "
+        "got shape (4, 3)",
+    ):
+        view.animate_sweep(np.zeros((4, 3)))
+    with raises_exactly(
+        sf.ShapeError, "deflections must have shape (4, 2, 3) [m, rad], got shape (2, 3)"
+    ):
+        view.animate_sweep(np.zeros((4, 2)), deflections=EPS)
+    with raises_exactly(sf.ParameterError, "fps must be a finite number > 0, got 0"):
+        view.animate_sweep(np.zeros((4, 2)), fps=0)
+
+
+def test_unwritable_html_path(view, tmp_path, capsys):
+    missing = tmp_path / "missing" / "a.html"
+    msg = f"cannot write the HTML page {str(missing)!r}: no folder {str(missing.parent)!r}"
+    with raises_exactly(sf.OutputError, msg):
+        view.save_html(missing)
+    with raises_exactly(
+        sf.OutputError, f"cannot write the HTML page {str(tmp_path)!r}: it is a folder"
+    ):
+        view.save_html(tmp_path)
+    assert main(["view", "--html", str(missing)]) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {msg}\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (
+            ["--exaggerate", "-2"],
+            "exaggerate must be a finite factor >= 0 (None: automatic), got -2.0",
+        ),
+        (
+            ["--exaggerate", "nan"],
+            "exaggerate must be a finite factor >= 0 (None: automatic), got nan",
+        ),
+        (["--payload", "-1"], "payload must be >= 0 kg, got -1.0"),
+    ],
+)
+def test_cli_bad_values_exit_2(argv, message, capsys):
+    assert main(["view", *argv]) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {message}\n"
+
+
+def test_cli_wrong_theta_count_exits_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["view", "--theta", "10"])
+    assert exc.value.code == 2
+    assert "argument --theta: expected 2 arguments" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- exaggeration
+def test_auto_exaggeration_is_a_round_factor_near_five_percent():
+    reach = 0.9
+    for d in np.logspace(-9, -1.5, 40):
+        f = viz.auto_exaggeration(d, reach)
+        mantissa = f / 10 ** math.floor(math.log10(f) + 1e-9)
+        assert round(mantissa, 9) in (1.0, 2.0, 5.0)
+        assert f * d <= 0.05 * reach * (1 + 1e-9)
+        assert f * d > 0.05 * reach / 2.5
+    assert viz.auto_exaggeration(0.0, reach) == 1.0
+    assert viz.auto_exaggeration(0.2, reach) == 1.0  # never shrinks a large deflection
+    assert viz.auto_exaggeration(1e-4, reach) == 200.0
+
+
+def test_reach(arm):
+    assert viz.arm_reach(arm) == pytest.approx(0.9, abs=1e-12)
+
+
+def test_paper_sweep_grid():
+    grid = viz.paper_sweep()
+    assert grid.shape == (6, 20, 2)
+    assert_close(np.degrees(grid[:, 0, 0]), [44, 49, 54, 59, 64, 69], atol=1e-12)
+    assert_close(np.degrees(grid[0, :, 1]), np.arange(-35, 61, 5), atol=1e-12)
+
+
+# ---------------------------------------------------------------------- the scene
+def test_two_arms_frames_payload_gravity(arm, view):
+    f = 120.0
+    v = view.update(THETA, payload=1.0, exaggerate=f, deflection=EPS, frames=True)
+    assert v is view and view.exaggeration == f
+    html = view.static_html()
+    assert "<title>semiflex_pin: semiflex_2dof, deflection x120</title>" in html
+    cmds = scene(html)
+    ghost = [p for t, p in cmds if t == "set_object" and "/semiflex/rigid/visuals/" in p]
+    solid = [p for t, p in cmds if t == "set_object" and "/semiflex/deflected/visuals/" in p]
+    # the ghost holds what a deflection moves: link2 (link1 hangs from joint1, not a block)
+    assert [p.rsplit("/", 1)[1] for p in ghost] == ["link2_0"]
+    assert sorted(p.rsplit("/", 1)[1] for p in solid) == ["base_link_0", "link1_0", "link2_0"]
+    (g,) = cmds[("set_object", ghost[0])]
+    (material,) = g["object"]["materials"]
+    assert material["transparent"] and material["opacity"] == pytest.approx(0.3)
+    # every deflection parameter scaled by the factor; the ghost is the rigid arm
+    for name in ("link1_0", "link2_0"):
+        assert_close(
+            transform(cmds, f"semiflex/deflected/visuals/{name}"),
+            expected_mesh_pose(arm, THETA, f * EPS, name),
+            atol=2e-6,
+        )
+    assert_close(
+        transform(cmds, "semiflex/rigid/visuals/link2_0"),
+        expected_mesh_pose(arm, THETA, None, "link2_0"),
+        atol=2e-6,
+    )
+    for frame in ("link1_ideal", "link1_actual", "link2_ideal", "link2_actual"):
+        assert_close(
+            transform(cmds, f"semiflex/frames/{frame}"),
+            world(arm, arm.forward_kinematics(THETA, f * EPS, frame=frame)),
+            atol=2e-6,
+        )
+    tip = world(arm, arm.forward_kinematics(THETA, f * EPS))[:3, 3]
+    assert_close(transform(cmds, "semiflex/payload")[:3, 3], tip, atol=2e-6)
+    (sphere,) = cmds[("set_object", "/meshcat/semiflex/payload")]
+    radius = sphere["object"]["geometries"][0]["radius"]
+    assert radius == pytest.approx((3 / (4 * math.pi * viz.PAYLOAD_DENSITY)) ** (1 / 3))
+    G = transform(cmds, "semiflex/gravity")  # the arrow points along its local +y
+    assert_close(G[:3, 1], [0.0, 0.0, -1.0], atol=1e-6)
+    assert_close(G[:3, 3], tip + [0.0, 0.0, -radius], atol=2e-6)
+    assert cmds[("set_property", "/meshcat/semiflex/frames")][-1]["value"] is True
+    assert ("set_object", "/meshcat" + viz._LEGEND) in cmds or (
+        "set_object",
+        viz._LEGEND,
+    ) in cmds
+
+    cmds = scene(
+        view.update(THETA, payload=8.0, exaggerate=f, deflection=EPS, frames=False).static_html()
+    )
+    assert cmds[("set_property", "/meshcat/semiflex/frames")][-1]["value"] is False
+    (sphere,) = cmds[("set_object", "/meshcat/semiflex/payload")]
+    assert sphere["object"]["geometries"][0]["radius"] == pytest.approx(2 * radius)
+    cmds = scene(view.update(THETA, payload=0.0, deflection=EPS).static_html())
+    assert ("set_object", "/meshcat/semiflex/payload") not in cmds
+
+
+def test_linearized_arm_uses_eq19_blocks(arm, view):
+    f = 2000.0  # large enough that the first-order blocks visibly shear the link
+    cmds = scene(view.update(THETA, exaggerate=f, deflection=EPS, linearized=True).static_html())
+    drawn = transform(cmds, "semiflex/deflected/visuals/link2_0")
+    lin = expected_mesh_pose(arm, THETA, f * EPS, "link2_0", linearized=True)
+    exact = expected_mesh_pose(arm, THETA, f * EPS, "link2_0")
+    assert_close(drawn, lin, atol=2e-6)
+    assert np.abs(lin - exact).max() > 1e-4
+
+
+def test_auto_factor_moves_the_tip_five_percent_of_the_reach(arm, view):
+    view.update(THETA, deflection=EPS)
+    d = np.linalg.norm(
+        arm.forward_kinematics(THETA, EPS)[:3, 3] - arm.forward_kinematics(THETA)[:3, 3]
+    )
+    assert view.exaggeration == viz.auto_exaggeration(d, 0.9) > 1
+    cmds = scene(view.static_html())
+    shown = transform(cmds, "semiflex/payload")[:3, 3]
+    rigid = world(arm, arm.forward_kinematics(THETA))[:3, 3]
+    assert 0.02 * 0.9 < np.linalg.norm(shown - rigid) <= 0.05 * 0.9
+    assert f"deflection x{view.exaggeration:g}</title>" in view.static_html()
+
+
+def test_deflection_from_the_arms_model(arm, view):
+    view.update(THETA, payload=2.0, exaggerate=100.0)
+    eps = arm.deflection(THETA, 2.0)
+    cmds = scene(view.static_html())
+    tip = world(arm, arm.forward_kinematics(THETA, 100.0 * eps))[:3, 3]
+    assert_close(transform(cmds, "semiflex/payload")[:3, 3], tip, atol=2e-6)
+
+
+def test_camera_frames_the_rigid_arm_whatever_the_factor(view):
+    view.update(THETA, deflection=EPS, exaggerate=10.0)
+    first = view._camera
+    view.update(THETA, deflection=EPS, exaggerate=1000.0)
+    assert_close(np.array(view._camera), np.array(first), atol=1e-12)
+
+
+def test_sweep_animation_and_traces(arm, view):
+    f = 50.0
+    view.animate_sweep(payload=1.0, exaggerate=f)
+    html = view.static_html()
+    assert "<title>semiflex_pin: semiflex_2dof sweep, deflection x50</title>" in html
+    cmds = scene(html)
+    (anim,) = cmds[("set_animation", "")]
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    assert "/meshcat/semiflex/deflected/visuals/link2_0" in clips
+    assert "/meshcat/semiflex/rigid/visuals/link2_0" in clips
+    assert "/meshcat/semiflex/payload" in clips
+    thetas = viz.paper_sweep().reshape(-1, 2)
+    eps = arm.deflection_model.batch(thetas, np.full(len(thetas), 1.0))
+    clip = clips["/meshcat/semiflex/payload"]
+    (position,) = [t for t in clip["tracks"] if t["name"] == ".position"]
+    assert len(position["keys"]) == 120
+    for i in (0, 57, 119):
+        tip = world(arm, arm.forward_kinematics(thetas[i], f * eps[i]))[:3, 3]
+        assert position["keys"][i]["time"] == i
+        assert_close(position["keys"][i]["value"], tip, atol=1e-9)
+    colours = {}
+    for name in ("exact", "linearized"):
+        (line,) = cmds[("set_object", f"/meshcat/semiflex/traces/{name}")]
+        obj = line["object"]
+        assert obj["object"]["type"] == "LineSegments"
+        colours[name] = obj["materials"][0]["color"]
+        pos = obj["geometries"][0]["data"]["attributes"]["position"]
+        pts = np.frombuffer(pos["array"].data, dtype=np.float32).reshape(-1, 3)
+        assert len(pts) == 6 * 19 * 2  # one stroke per theta1 row, no return strokes
+        lin = name == "linearized"
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sf.LinearizationWarning)
+            tip = world(arm, arm.forward_kinematics(thetas[1], f * eps[1], linearized=lin))
+        assert_close(pts[1], tip[:3, 3], atol=2e-6)  # end of the first segment
+    assert colours == {"exact": viz.EXACT_TRACE_COLOR, "linearized": viz.LINEARIZED_TRACE_COLOR}
+    # a later static view stops the animation and removes the traces
+    cmds = scene(view.update(THETA, deflection=EPS).static_html())
+    assert cmds[("set_animation", "")][-1]["animations"] == []
+    assert not [p for t, p in cmds if "/semiflex/traces" in p]
+
+
+def test_cli_writes_the_animated_page_atomically(tmp_path, capsys):
+    out = tmp_path / "view.html"
+    assert main(["view", "--animate", "--exaggerate", "50", "--html", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert printed == (
+        "reference arm, the paper's sweep, payload 1 kg: deflection shown x50 (not to scale)\n"
+        f"wrote {out}\n"
+    )
+    html = out.read_text()
+    assert "<title>semiflex_pin: semiflex_2dof sweep, deflection x50</title>" in html
+    assert ("set_animation", "") in scene(html)
+    assert [p.name for p in tmp_path.iterdir()] == ["view.html"]
+
+
+def test_cli_serves_and_says_when_the_port_is_busy(monkeypatch, capsys):
+    holder = socket.socket()
+    with contextlib.suppress(OSError):  # already taken by someone else: busy all the same
+        holder.bind(("127.0.0.1", viz.DEFAULT_PORT))
+        holder.listen()
+    pages = []
+
+    def serve():
+        out = capsys.readouterr().out
+        pages.append(out)
+        url = re.search(r"meshcat viewer at (\S+) ", out)
+        pages.append(url.group(1))
+        with urllib.request.urlopen(url.group(1), timeout=10) as r:
+            pages.append(r.status)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_wait_until_interrupted", serve)
+    try:
+        assert main(["view", "--exaggerate", "100"]) == 0
+    finally:
+        holder.close()
+    out, url, status = pages
+    port = int(url.split(":")[2].split("/")[0])
+    assert status == 200 and port != viz.DEFAULT_PORT
+    assert out.splitlines()[1:] == [
+        f"port {viz.DEFAULT_PORT} is busy: meshcat took the next free port, {port}",
+        f"meshcat viewer at http://127.0.0.1:{port}/static/ (Ctrl-C to stop)",
+    ]
+    assert capsys.readouterr().out == "stopped\n"
+
+
+def test_ur5_meshes(tmp_path):
+    example_robot_data = pytest.importorskip("example_robot_data")
+    ur5 = sf.FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs="spatial",
+        tip_frame="tool0",
+    )
+    theta = np.array([0.3, -1.0, 1.2, -1.5, -1.57, 0.0])
+    eps = np.zeros(ur5.deflection_shape)
+    eps[:, 1], eps[:, 2], eps[:, 5] = -1e-4, 5e-5, -3e-4
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # Pinocchio warns about a geometry it cannot show
+        v = ur5.show(theta, payload=2.0, deflection=eps, frames=False)
+    try:
+        assert len(v.deflected.visual_model.geometryObjects) == 7
+        ghost = v.rigid.visual_model.geometryObjects
+        assert [g.name for g in ghost] == [
+            "forearm_link_0",
+            "wrist_1_link_0",
+            "wrist_2_link_0",
+            "wrist_3_link_0",
+        ]
+        # ghost meshes go as triangles (a mesh file would keep its own opaque material)
+        assert all(g.meshPath == "" and g.meshColor[3] == pytest.approx(0.3) for g in ghost)
+        cmds = scene(v.static_html())
+        f = v.exaggeration
+        assert f == viz.auto_exaggeration(
+            np.linalg.norm(
+                ur5.forward_kinematics(theta, eps)[:3, 3] - ur5.forward_kinematics(theta)[:3, 3]
+            ),
+            viz.arm_reach(ur5),
+        )
+        (mesh,) = cmds[("set_object", "/meshcat/semiflex/rigid/visuals/forearm_link_0")]
+        assert mesh["object"]["geometries"][0]["type"] == "BufferGeometry"
+        assert_close(
+            transform(cmds, "semiflex/deflected/visuals/forearm_link_0"),
+            expected_mesh_pose(ur5, theta, f * eps, "forearm_link_0"),
+            atol=5e-6,
+        )
+    finally:
+        v.close()
+
+
+# ---------------------------------------------------------------------- in a real browser
+def _chromium(which=shutil.which, candidates=("/usr/bin/chromium",)) -> str:
+    """The Chromium binary; skip without it, but fail under CI (CI=true)."""
+    path = which("chromium") or next((c for c in candidates if os.path.exists(c)), None)
+    if path is None:
+        why = f"chromium is not installed (PATH, {', '.join(candidates)}): apt-get install chromium"
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{why}; CI=true needs the browser test")
+        pytest.skip(why)
+    return path
+
+
+def test_missing_chromium_skips_locally_and_fails_under_ci(monkeypatch):
+    gone = {"which": lambda name: None, "candidates": ("/nonexistent/chromium",)}
+    monkeypatch.delenv("CI", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="chromium is not installed"):
+        _chromium(**gone)
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true needs the browser test"):
+        _chromium(**gone)
+
+
+def _screenshots(pages: list[Path], size=(800, 600)) -> list[np.ndarray]:
+    """RGB screenshots of static pages, rendered by concurrent headless Chromiums."""
+    import matplotlib.image
+
+    chromium = _chromium()
+    procs = []
+    for page in pages:
+        png = page.with_suffix(".png")
+        args = [
+            chromium,
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={page.parent / (page.stem + '-ud')}",
+            f"--window-size={size[0]},{size[1]}",
+            f"--screenshot={png}",
+            page.as_uri(),
+        ]
+        procs.append((png, subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
+    images = []
+    for png, proc in procs:
+        out, err = proc.communicate(timeout=120)
+        assert png.exists(), f"chromium wrote no screenshot: {err.decode()[-2000:]}"
+        images.append(matplotlib.image.imread(png)[..., :3])
+    return images
+
+
+def _blue(img: np.ndarray) -> np.ndarray:
+    """Pixels of the deflected arm's blue link2 (URDF colour 0.35 0.55 0.85, shaded)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (b - r > 0.25) & (b > 0.45) & (g > r)
+
+
+def test_browser_renders_the_deflected_arm_and_its_exaggeration(view, tmp_path, request):
+    f = 50.0  # the automatic factor for EPS: the tip moves 4 % of the reach, then 12 %
+    pages = []
+    for factor in (f, 3 * f):
+        view.update(THETA, payload=1.0, exaggerate=factor, deflection=EPS, frames=False)
+        pages.append(view.save_html(tmp_path / f"x{factor:g}.html"))
+    start = time.perf_counter()
+    a, b = _screenshots(pages)
+    request.node.user_properties.append(("render_seconds", time.perf_counter() - start))
+    h, w, _ = a.shape
+    assert (h, w) == (600, 800)
+    # not blank: many colours, a good share of pixels unlike the background
+    colours = len(np.unique((a * 255).astype(np.uint8).reshape(-1, 3), axis=0))
+    assert colours > 500
+    background = np.median(a[-20:, :, :], axis=(0, 1))  # bottom rows: the gradient only
+    assert (np.abs(a - background).sum(axis=-1) > 0.15).mean() > 0.03
+    # the arm is in view: its blue link shows and does not touch the edges
+    for img in (a, b):
+        ys, xs = np.nonzero(_blue(img))
+        assert len(xs) > 300
+        assert xs.min() > 5 and xs.max() < w - 5 and ys.min() > 5 and ys.max() < h - 5
+    # upright: with theta = (20, 30) deg link2 rises to the right (image y grows downward)
+    ys, xs = np.nonzero(_blue(a))
+    assert np.corrcoef(xs, ys)[0, 1] < -0.5
+    # the deflected arm moves with the factor, downwards (gravity), the camera stays put
+    ya, yb = np.nonzero(_blue(a))[0].mean(), np.nonzero(_blue(b))[0].mean()
+    assert yb - ya > 5
+    overlap = (_blue(a) & _blue(b)).sum() / (_blue(a) | _blue(b)).sum()
+    assert overlap < 0.8
