@@ -138,6 +138,43 @@ def cmd_view(args: argparse.Namespace) -> int:
         viewer.close()
 
 
+def cmd_compensate(args: argparse.Namespace) -> int:
+    """Tip error of rigid, linearised-compensated and exact-compensated IK on the reference arm."""
+    from .arm import load_reference_arm
+    from .ik import tip_error
+
+    arm = load_reference_arm()
+    target = np.array(args.target, dtype=float)
+    theta0 = None if args.theta0 is None else np.radians(args.theta0)
+    rows = []
+    for label, compensate, linearized in (
+        ("rigid IK", False, False),
+        ("linearised-compensated", True, True),
+        ("exact-compensated", True, False),
+    ):
+        res = arm.solve_ik(
+            target,
+            payload=args.payload,
+            compensate=compensate,
+            linearized=linearized,
+            theta0=theta0,
+        )
+        err = tip_error(arm, res.theta, target, args.payload)
+        rows.append((label, res, float(np.linalg.norm(err))))
+    print(
+        f"reference arm, target ({target[0]:g}, {target[1]:g}) m in O0, payload "
+        f"{args.payload:g} kg; tip errors with deflection, on the exact model"
+    )
+    print(
+        f"{'':24s} {'theta1 [deg]':>14s} {'theta2 [deg]':>14s} {'tip error [m]':>14s}  iterations"
+    )
+    for label, res, err in rows:
+        t1, t2 = np.degrees(res.theta)
+        its = f"{res.iterations}" + (" (analytic)" if res.model == "rigid" else "")
+        print(f"{label:24s} {t1:14.9f} {t2:14.9f} {err:14.3e}  {its}")
+    return 0
+
+
 def _wait_until_interrupted() -> None:
     """Sleep until Ctrl-C (KeyboardInterrupt) while meshcat's server serves the viewer."""
     while True:
@@ -259,6 +296,31 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="FILE",
         help="write a self-contained page (offline, animation included) and exit",
+    )
+
+    p = add("compensate", cmd_compensate)
+    p.add_argument(
+        "--target",
+        nargs=2,
+        type=float,
+        default=[0.6, 0.3],
+        metavar=("X", "Y"),
+        help="tip target (x, y) in O0 [m] (default: 0.6 0.3)",
+    )
+    p.add_argument(
+        "--payload",
+        type=float,
+        default=3.0,
+        metavar="KG",
+        help="payload at the tip [kg] (default: 3)",
+    )
+    p.add_argument(
+        "--theta0",
+        nargs=2,
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="initial guess theta1 theta2 [deg]: picks the elbow branch (default: closest to 0)",
     )
 
     # further subcommands are added here by their features

@@ -35,6 +35,12 @@ SINGULAR_RATIO = 1e-7
 #: Largest joint step of one iteration [rad] (a trust region; prismatic joints: [m]).
 MAX_STEP = 0.5
 
+#: |Jᵀr| ≤ this · |J|·|r|: the residual is orthogonal to every feasible motion (stalled).
+STATIONARY_COSINE = 1e-6
+
+#: Consecutive iterations that shrink |r| by less than 10 % before a run counts as stalled.
+STALL_ITERATIONS = 20
+
 
 @dataclass(frozen=True)
 class IKResult:
@@ -79,8 +85,9 @@ class _Geometry:
 
     lower: np.ndarray
     upper: np.ndarray
-    reach: float  # upper bound of the tip's distance from joint 1's axis point [m]
+    reach: float  # upper bound of the tip's distance from joint 1's origin [m]
     planar: bool
+    revolute: bool = True  # every actuated joint revolute: ``reach`` is a true bound
     normal: np.ndarray = field(default_factory=lambda: np.zeros(3))
     basis: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))  # rows e1, e2
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))  # joint 1 origin
@@ -127,12 +134,13 @@ def _geometry(arm: FlexibleArm) -> _Geometry:
     kin = _kinematics(arm)
     axes = [kin.R0 @ data.J[3:, kin.theta_v[a]] for a in range(n)]
     chain = [*points, tip]
-    reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain[1:], chain[2:])))
-    reach += float(np.linalg.norm(chain[1] - chain[0])) if n > 1 else 0.0
-    reach = max(reach, float(np.linalg.norm(tip - points[0])))
+    # |tip − joint 1| ≤ the sum of the rigid segments between joint origins (revolute joints)
+    reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain[:-1], chain[1:])))
     lower, upper = _limits(arm)
     revolute = all(abs(np.linalg.norm(w) - 1.0) < 1e-9 for w in axes)
-    geo = _Geometry(lower=lower, upper=upper, reach=reach, planar=False)
+    geo = _Geometry(
+        lower=lower, upper=upper, reach=reach, planar=False, revolute=revolute, origin=points[0]
+    )
     if n >= 2 and revolute and all(np.linalg.norm(np.cross(axes[0], w)) < 1e-9 for w in axes):
         nrm = axes[0] / np.linalg.norm(axes[0])
         if abs(nrm[2]) > 1.0 - 1e-12:
@@ -146,7 +154,6 @@ def _geometry(arm: FlexibleArm) -> _Geometry:
         geo.planar = True
         geo.normal = nrm
         geo.basis = basis
-        geo.origin = points[0]
         geo.height = float(nrm @ (tip - points[0]))
         if n == 2:
             A = basis @ (points[1] - points[0])
@@ -242,7 +249,14 @@ class _Problem:
     for the linearised model.
     """
 
-    def __init__(self, arm: FlexibleArm, geo: _Geometry, target: _Target, linearized: bool) -> None:
+    def __init__(
+        self,
+        arm: FlexibleArm,
+        geo: _Geometry,
+        target: _Target,
+        linearized: bool,
+        basis: np.ndarray | None = None,
+    ) -> None:
         self.arm = arm
         self.kin = _kinematics(arm)
         self.fid = arm._tip_id
@@ -253,9 +267,10 @@ class _Problem:
         self.n = len(arm.joint_names)
         self.cols = np.concatenate([self.kin.theta_v, self.kin.defl_v])
         if self.planar:
-            self.basis = geo.basis  # (2, 3)
-            self.BR0 = geo.basis @ self.kin.R0
-            self.offset = geo.basis @ self.kin.base_inv.translation - geo.basis @ target.position
+            B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
+            self.basis = B
+            self.BR0 = B @ self.kin.R0
+            self.offset = B @ self.kin.base_inv.translation - B @ target.position
         self._last = np.zeros(3)
 
     def __call__(
@@ -388,6 +403,7 @@ class _Solver:
         self.zero = np.zeros(self.shape)
         self.lower, self.upper = geo.lower, geo.upper
         self.limited = bool(np.isfinite(geo.lower).any() or np.isfinite(geo.upper).any())
+        self._lo, self._hi = geo.lower.tolist(), geo.upper.tolist()
         self.reach = max(geo.reach, 1e-9)
 
     def _eps(self, theta: np.ndarray) -> np.ndarray:
@@ -400,6 +416,13 @@ class _Solver:
 
     def _clip(self, theta: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(theta, self.lower), self.upper)
+
+    def _at_bound(self, theta: np.ndarray) -> bool:
+        if not self.limited:
+            return False
+        return any(
+            x <= lo or x >= hi for x, lo, hi in zip(theta.tolist(), self._lo, self._hi)
+        )
 
     @staticmethod
     def _capped(step: np.ndarray) -> np.ndarray:
@@ -420,8 +443,9 @@ class _Solver:
         run = _Run(theta, eps, Jt, pos, rot, prob._last)
         D = np.zeros((self.zero.size, theta.shape[0])) if comp else None
         lam = 0.0
+        slow = 0
         prev_theta = prev_eps = None
-        at_bound = self.limited and bool(((theta <= self.lower) | (theta >= self.upper)).any())
+        at_bound = self._at_bound(theta)
         while True:
             if pos <= tol and (rot is None or rot <= rot_tol):
                 run.converged = True
@@ -436,10 +460,12 @@ class _Solver:
             else:
                 J = Jt
             run.J = J
+            if (slow or lam > 0.0) and self._stationary(J, r, rr, theta, at_bound, slow):
+                run.reason = "stalled"
+                return run
             step = self._bounded_step(J, r, lam, theta, at_bound)
-            trial = theta + self._capped(step)
-            new = self._clip(trial)
-            at_bound_new = self.limited and bool((new != trial).any())
+            new = self._clip(theta + self._capped(step))
+            at_bound_new = self._at_bound(new)
             inner_ok = True
             if comp:
                 new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
@@ -450,6 +476,7 @@ class _Solver:
             if not math.isfinite(rr_new):
                 raise NonFiniteError(f"the tip residual is not finite at theta={new.tolist()}")
             if inner_ok and rr_new < rr:
+                slow = slow + 1 if rr_new > 0.81 * rr else 0  # |r| down by less than 10 %
                 prev_theta, prev_eps = theta, eps
                 theta, eps, r, rr, Jt, Je = new, eps_new, r_new, rr_new, Jt_new, Je_new
                 pos, rot = prob.errors(r, rr)
@@ -465,6 +492,23 @@ class _Solver:
             if lam > 1e8 * scale:
                 run.reason = "stalled"
                 return run
+
+    def _stationary(
+        self,
+        J: np.ndarray,
+        r: np.ndarray,
+        rr: float,
+        theta: np.ndarray,
+        at_bound: bool,
+        slow: int,
+    ) -> bool:
+        """A local minimum of |r| off target: the projected gradient Jᵀr vanishes."""
+        if slow >= STALL_ITERATIONS:
+            return True
+        g = J.T @ r
+        if at_bound:
+            g[((theta <= self.lower) & (g > 0)) | ((theta >= self.upper) & (g < 0))] = 0.0
+        return float(g @ g) <= (STATIONARY_COSINE**2) * float(np.sum(J * J)) * rr
 
     def _bounded_step(
         self, J: np.ndarray, r: np.ndarray, lam: float, theta: np.ndarray, at_bound: bool
@@ -573,6 +617,7 @@ def _two_r_ik(
     ref = [0.0, 0.0] if theta0 is None else theta0.tolist()
     ref = [min(max(x, low), high) for x, low, high in zip(ref, lo, hi)]
     candidates = []
+    clipped = []
     acos_c = math.acos(c)
     for sign in (1.0, -1.0) if acos_c > 0.0 else (1.0,):
         phi = alpha - beta + sign * acos_c  # s2·θ2
@@ -583,11 +628,13 @@ def _two_r_ik(
         w2 = _wrap_into(s2 * phi, lo[1], hi[1], ref[1])
         if w1 is not None and w2 is not None:
             candidates.append((abs(w1 - ref[0]) + abs(w2 - ref[1]), w1, w2))
-    if not candidates:
-        raise UnreachableTargetError(
-            f"target {_fmt(target.position)} m is out of reach within the joint limits "
-            f"{_fmt(geo.lower)} to {_fmt(geo.upper)} rad of {arm.joint_names}"
-        )
+        else:
+            c1 = min(max(ref[0] + math.remainder(t1 - ref[0], 2 * math.pi), lo[0]), hi[0])
+            c2 = min(max(ref[1] + math.remainder(s2 * phi - ref[1], 2 * math.pi), lo[1]), hi[1])
+            clipped.append((abs(c1 - ref[0]) + abs(c2 - ref[1]), c1, c2))
+    if not candidates:  # the solver starts from the limits and reports the closest point
+        _, c1, c2 = min(clipped)
+        return np.array([c1, c2]), "analytic rigid IK clipped to the joint limits"
     _, w1, w2 = min(candidates)
     note = "analytic rigid IK"
     if acos_c == 0.0 or abs(c) >= 1.0 - 1e-12:
@@ -701,6 +748,7 @@ def solve_ik(
                 arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
             )
     else:
+        _check_reach(arm, geo, tgt, th0, compensate)
         run, note = _numeric_rigid(rigid, geo, th0, len(arm.joint_names))
         start_iterations = run.iterations
         if not compensate or not run.converged:
@@ -742,6 +790,30 @@ def _closest_planar(geo: _Geometry, p: np.ndarray) -> np.ndarray:
     dc = min(max(d, abs(a - b)), a + b)
     u = tau / d if d > 0 else np.array([1.0, 0.0])
     return geo.origin + geo.height * geo.normal + geo.basis.T @ (dc * u)
+
+
+def _check_reach(
+    arm: FlexibleArm, geo: _Geometry, tgt: _Target, th0: np.ndarray | None, compensate: bool
+) -> None:
+    """UnreachableTargetError when the target lies beyond the sum of the segment lengths."""
+    if not geo.revolute:
+        return
+    d = float(np.linalg.norm(tgt.position - geo.origin))
+    margin = 0.01 * geo.reach if compensate else 1e-9 * max(geo.reach, 1.0)
+    if d <= geo.reach + margin:
+        return
+    # the closest reachable position: position-only rigid IK, which stops stretched out
+    position = _Target(tgt.position, None)
+    problem = _Problem(arm, geo, position, linearized=False, basis=np.eye(3))
+    run = _Solver(arm, geo, problem, 1e-12, 1e-12, 200).run(
+        np.zeros(len(arm.joint_names)) if th0 is None else th0
+    )
+    closest = arm._base_inv.act(run.tip)
+    raise UnreachableTargetError(
+        f"target position {_fmt(tgt.position)} m is out of reach: {d:.6g} m from the origin "
+        f"of {arm.joint_names[0]}, which the arm reaches at most {geo.reach:.6g} m; the "
+        f"closest reachable position is {_fmt(closest)} m"
+    )
 
 
 def _numeric_rigid(

@@ -1,0 +1,390 @@
+"""Tests of semiflex_pin.ik: rigid and deflection-compensating inverse kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import REFERENCE_URDF, assert_close, raises_exactly
+
+import semiflex_pin as sf
+from semiflex_pin.cli import main
+from semiflex_pin.closed_forms import planar_two_link_pose
+from semiflex_pin.ik import tip_error
+
+example_robot_data = pytest.importorskip("example_robot_data")
+
+PAYLOAD = 3.0  # [kg]
+
+
+def _ur5() -> sf.FlexibleArm:
+    arm = sf.FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs="spatial",
+        tip_frame="tool0",
+    )
+    sections = {
+        "upper_arm_link": sf.TubeSection(0.06, 0.003),
+        "forearm_link": sf.TubeSection(0.05, 0.003),
+    }
+    arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium()))
+    return arm
+
+
+@pytest.fixture(scope="module")
+def ur5() -> sf.FlexibleArm:
+    """ur5 with flexible upper arm and forearm (aluminium tubes)."""
+    return _ur5()
+
+
+def _tight_arm(lower: float, upper: float) -> sf.FlexibleArm:
+    """The reference arm with joint 2 limited to [lower, upper] [rad]."""
+    text = REFERENCE_URDF.read_text()
+    i = text.index("<limit", text.index('<joint name="joint2"'))
+    j = text.index("/>", i) + 2
+    limit = f'<limit lower="{lower}" upper="{upper}" effort="50" velocity="3"/>'
+    arm = sf.FlexibleArm.from_urdf(text[:i] + limit + text[j:])
+    ref = sf.load_reference_arm()
+    model = ref.deflection_model
+    arm.set_deflection_model(sf.BeamModel(arm, model.sections, model.materials))
+    return arm
+
+
+def _random_thetas(count: int, seed: int) -> np.ndarray:
+    """Configurations of the reference arm away from the stretched/folded singularities."""
+    rng = np.random.default_rng(seed)
+    theta1 = rng.uniform(-np.pi, np.pi, count)
+    theta2 = rng.uniform(0.3, 2.6, count) * rng.choice([-1.0, 1.0], count)
+    return np.column_stack([theta1, theta2])
+
+
+# ---------------------------------------------------------------------- reference arm
+def test_rigid_ik_is_exact_and_analytic(arm):
+    for theta in _random_thetas(20, seed=1):
+        target = arm.forward_kinematics(theta)[:2, 3]
+        res = arm.solve_ik(target, compensate=False, theta0=theta)
+        assert res.converged and res.iterations == 0 and res.model == "rigid"
+        assert_close(res.theta, theta, atol=1e-12, what="the branch of theta0")
+        assert res.residual <= 1e-15
+        assert_close(res.deflection, np.zeros((2, 3)), atol=0)
+
+
+def test_theta0_picks_the_elbow_branch(arm):
+    target = np.array([0.5, 0.3])
+    up = arm.solve_ik(target, compensate=False, theta0=[0.0, 1.5])
+    down = arm.solve_ik(target, compensate=False, theta0=[1.0, -1.5])
+    assert up.theta[1] > 0 > down.theta[1]
+    for res in (up, down):
+        assert_close(arm.forward_kinematics(res.theta)[:2, 3], target, atol=1e-15)
+    default = arm.solve_ik(target, compensate=False)
+    nearest = min((up, down), key=lambda r: np.abs(r.theta).sum())
+    assert_close(default.theta, nearest.theta, atol=0)
+    assert "elbow branch closest to theta = 0" in default.message
+
+
+def test_compensated_ik_reaches_random_targets(arm):
+    thetas = _random_thetas(12, seed=2)
+    for k, theta in enumerate(thetas):
+        payload = [0.0, 1.0, 2.0, 3.0][k % 4]
+        target = arm.tip_position(theta, payload)  # reachable by the loaded arm
+        res = arm.solve_ik(target[:2], payload=payload, theta0=theta)
+        assert res.converged and res.model == "exact"
+        assert res.residual <= 1e-10
+        assert np.linalg.norm(tip_error(arm, res.theta, target, payload)) <= 1e-10
+        assert res.iterations <= 4
+        assert res.out_of_plane == 0.0
+        assert_close(res.deflection, arm.deflection(res.theta, payload), atol=0)
+        assert_close(res.theta, theta, atol=1e-8, what="back to the generating configuration")
+
+
+def test_linearized_compensation_solves_the_first_order_model(arm):
+    for theta in _random_thetas(6, seed=3):
+        target = arm.tip_position(theta, PAYLOAD, linearized=True)
+        res = arm.solve_ik(target, payload=PAYLOAD, linearized=True, theta0=theta)
+        assert res.converged and res.model == "linearized" and res.iterations <= 4
+        lin = arm.forward_kinematics(res.theta, arm.deflection(res.theta, PAYLOAD), linearized=True)
+        assert np.linalg.norm(lin[:3, 3] - target) <= 1e-10
+        # on the exact model it misses by the linearisation error: small, not zero
+        miss = np.linalg.norm(tip_error(arm, res.theta, target, PAYLOAD))
+        assert 1e-12 < miss < 1e-5
+
+
+def test_rigid_error_under_load_is_the_ignored_deflection(arm):
+    a = arm.link_lengths
+    for target in ([0.6, 0.3], [0.2, -0.5], [-0.4, 0.7]):
+        res = arm.solve_ik(target, compensate=False)
+        eps = arm.deflection(res.theta, PAYLOAD)
+        error = tip_error(arm, res.theta, target, PAYLOAD)[:2]
+        # the tip displacement caused by ε at the rigid solution, from the paper's eq (53, 54)
+        moved = planar_two_link_pose(res.theta, eps, a)[:2, 3]
+        rigid = planar_two_link_pose(res.theta, np.zeros((2, 3)), a)[:2, 3]
+        assert_close(error, moved - rigid, atol=1e-15)
+        assert np.linalg.norm(error) > 1e-5  # the load matters at 3 kg
+        comp = arm.solve_ik(target, payload=PAYLOAD)
+        assert np.linalg.norm(tip_error(arm, comp.theta, target, PAYLOAD)) <= 1e-10
+
+
+def test_payload_zero_compensation_is_the_rigid_solution_plus_self_weight(arm):
+    target = [0.55, 0.25]
+    rigid = arm.solve_ik(target, compensate=False)
+    comp = arm.solve_ik(target, payload=0.0)
+    # the links' own weight deflects them even without payload
+    assert np.abs(comp.theta - rigid.theta).max() > 1e-7
+    assert np.linalg.norm(tip_error(arm, comp.theta, target, 0.0)) <= 1e-10
+
+
+def test_spatial_reference_arm(spatial_arm):
+    theta = np.array([0.4, 0.9])
+    target = spatial_arm.tip_position(theta, PAYLOAD)
+    res = spatial_arm.solve_ik(target, payload=PAYLOAD)
+    assert res.converged and res.residual <= 1e-10 and abs(res.out_of_plane) <= 1e-10
+    assert res.deflection.shape == (2, 6)
+
+
+def test_boundary_target(arm):
+    res = arm.solve_ik([0.9, 0.0], compensate=False)
+    assert res.converged and "singular" in res.message
+    assert_close(res.theta, [0.0, 0.0], atol=0)
+
+
+# ---------------------------------------------------------------------- failures
+def test_unreachable_targets(arm):
+    with raises_exactly(
+        sf.UnreachableTargetError,
+        "target (1, 0, 0) m is out of reach: 1 m from joint 1's axis, reach [0.1, 0.9] m; "
+        "the closest reachable point is (0.9, 0, 0) m",
+    ):
+        arm.solve_ik([1.0, 0.0], compensate=False)
+    with raises_exactly(
+        sf.UnreachableTargetError,
+        "target (0.5, 0.2, 0.1) m is out of reach: 0.1 m off the arm's plane (normal (0, 0, 1) "
+        "in O0); the closest reachable point is (0.5, 0.2, 0) m",
+    ):
+        arm.solve_ik([0.5, 0.2, 0.1], compensate=False)
+    # compensating, the solver starts from the closest point and reports where it stalled
+    res = arm.solve_ik([1.0, 0.0], payload=PAYLOAD, raise_on_failure=False)
+    assert not res.converged
+    assert res.message.startswith("no solution found for target (1, 0, 0) m")
+    assert "the closest point found is (0.9, " in res.message
+    with raises_exactly(sf.UnreachableTargetError, res.message):
+        arm.solve_ik([1.0, 0.0], payload=PAYLOAD)
+
+
+def test_joint_limits_are_respected():
+    tight = _tight_arm(0.0, 0.5)
+    res = tight.solve_ik([0.88, 0.1], payload=PAYLOAD)
+    assert res.converged and 0.0 <= res.theta[1] <= 0.5
+    with raises_exactly(
+        sf.UnreachableTargetError,
+        "target (0.6, 0.3, 0) m is out of reach of the arm within the joint limits: stopped at "
+        "the limit of joint2 with position error 0.202 m; the closest point found is "
+        "(0.780273, 0.390136, 0) m",
+    ):
+        tight.solve_ik([0.6, 0.3], compensate=False)
+    res = tight.solve_ik([0.6, 0.3], payload=PAYLOAD, raise_on_failure=False)
+    assert not res.converged and res.theta[1] == 0.5
+    assert res.message.startswith("target (0.6, 0.3, 0) m is out of reach of the deflected arm")
+
+
+def test_non_convergence_is_reported(arm):
+    res = arm.solve_ik([0.5, 0.3], payload=PAYLOAD, max_iterations=1, raise_on_failure=False)
+    assert not res.converged and res.iterations == 1
+    assert res.message.startswith("no convergence within 1 iterations")
+    with raises_exactly(sf.ConvergenceError, res.message):
+        arm.solve_ik([0.5, 0.3], payload=PAYLOAD, max_iterations=1)
+
+
+def test_bad_inputs(arm, ur5):
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "a planar arm takes a position target (x, y) or (x, y, z) in O0 [m]: its tip "
+        "orientation follows from the position; got a pin.SE3",
+    ):
+        arm.solve_ik(pin.SE3.Identity())
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "a planar arm takes a position target (x, y) or (x, y, z) in O0 [m]: its tip "
+        "orientation follows from the position; got a (4, 4) pose",
+    ):
+        arm.solve_ik(np.eye(4))
+    with raises_exactly(
+        sf.ShapeError,
+        "target must be a position (x, y) or (x, y, z) in O0 [m] for a planar arm, got shape (4,)",
+    ):
+        arm.solve_ik([0.1, 0.2, 0.3, 0.4])
+    with raises_exactly(sf.NonFiniteError, "target must be finite, got nan at index 0: [nan, 0.3]"):
+        arm.solve_ik([np.nan, 0.3])
+    with raises_exactly(sf.ParameterError, "tol must be a finite number > 0 [m], got 0"):
+        arm.solve_ik([0.5, 0.3], tol=0)
+    with raises_exactly(sf.ParameterError, "rot_tol must be a finite number > 0 [rad], got -1"):
+        arm.solve_ik([0.5, 0.3], rot_tol=-1)
+    with raises_exactly(sf.ParameterError, "max_iterations must be an integer >= 1, got 0"):
+        arm.solve_ik([0.5, 0.3], max_iterations=0)
+    with raises_exactly(sf.ParameterError, "payload must be >= 0 kg, got -1.0"):
+        arm.solve_ik([0.5, 0.3], payload=-1.0)
+    with raises_exactly(
+        sf.ShapeError,
+        "theta must have shape (2,) [rad], one per joint of ('joint1', 'joint2'), got shape (3,)",
+    ):
+        arm.solve_ik([0.5, 0.3], theta0=[0.0, 1.0, 2.0])
+    bare = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    with raises_exactly(
+        sf.InvalidOptionError, "no deflection model attached: call arm.set_deflection_model(...)"
+    ):
+        bare.solve_ik([0.5, 0.3], payload=1.0)
+    assert bare.solve_ik([0.5, 0.3], compensate=False).converged  # rigid IK needs no model
+    joints = (
+        "('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', "
+        "'wrist_2_joint', 'wrist_3_joint')"
+    )
+    with raises_exactly(
+        sf.InvalidOptionError,
+        f"arm {joints} is not planar: the target must be a pose (pin.SE3 or a (4, 4) "
+        "homogeneous matrix in O0), got a position of shape (3,)",
+    ):
+        ur5.solve_ik([0.3, 0.2, 0.1])
+    with raises_exactly(
+        sf.ParameterError,
+        "target must be a rigid transform: rotation orthonormal with det +1 and last row "
+        "(0, 0, 0, 1); got |RᵀR − I| = 3, det R = 8, last row (0, 0, 0, 2)",
+    ):
+        ur5.solve_ik(2.0 * np.eye(4))
+
+
+# ---------------------------------------------------------------------- any robot
+def test_ur5_zero_deflection_is_example_robot_data_fk(ur5):
+    robot = example_robot_data.load("ur5")
+    model, data = robot.model, robot.model.createData()
+    base, tool = model.getFrameId("base_link"), model.getFrameId("tool0")
+    rng = np.random.default_rng(4)
+    for theta in rng.uniform(-np.pi, np.pi, (5, 6)):
+        pin.framesForwardKinematics(model, data, theta)
+        expected = (data.oMf[base].inverse() * data.oMf[tool]).homogeneous
+        assert_close(ur5.forward_kinematics(theta), expected, atol=1e-15)
+
+
+def test_ur5_compensated_pose_ik(ur5):
+    rng = np.random.default_rng(6)
+    for theta in rng.uniform(-np.pi, np.pi, (2, 6)):
+        eps = ur5.deflection(theta, PAYLOAD)
+        target = pin.SE3(ur5.forward_kinematics(theta, eps))  # the loaded arm's pose
+        rigid = ur5.solve_ik(target, compensate=False)
+        assert rigid.converged and rigid.residual <= 1e-9
+        assert np.linalg.norm(tip_error(ur5, rigid.theta, target, PAYLOAD)) > 1e-5
+        res = ur5.solve_ik(target, payload=PAYLOAD, theta0=rigid.theta)
+        assert res.converged and res.iterations <= 5
+        assert res.residual <= 1e-9 and res.rotation_residual <= 1e-9
+        assert np.linalg.norm(tip_error(ur5, res.theta, target, PAYLOAD)) <= 1e-9
+        T = ur5.forward_kinematics(res.theta, ur5.deflection(res.theta, PAYLOAD))
+        assert np.linalg.norm(pin.log3(T[:3, :3].T @ target.rotation)) <= 1e-9
+        lin = ur5.solve_ik(target.homogeneous, payload=PAYLOAD, linearized=True)
+        assert lin.converged and lin.residual <= 1e-9
+
+
+def test_ur5_unreachable_pose(ur5):
+    with raises_exactly(
+        sf.UnreachableTargetError,
+        "target position (2, 0, 0) m is out of reach: 2.00199 m from the origin of "
+        "shoulder_pan_joint, which the arm reaches at most 1.23958 m; the closest reachable "
+        "position is (0.949051, -0.000281845, 0.048232) m",
+    ):
+        ur5.solve_ik(pin.SE3(np.eye(3), np.array([2.0, 0.0, 0.0])), compensate=False)
+
+
+def test_panda():
+    panda = sf.FlexibleArm.from_urdf(
+        example_robot_data.load("panda").urdf,
+        flexible_links=["panda_link2", "panda_link4"],
+        dofs="spatial",
+        tip_frame="panda_hand",
+    )
+    panda.set_deflection_model(
+        sf.BeamModel(panda, sf.CircularSection(0.07), sf.Material.aluminium())
+    )
+    theta = np.array([0.3, -0.4, 0.2, -1.9, 0.1, 1.6, 0.5])
+    eps = panda.deflection(theta, 2.0)
+    target = panda.forward_kinematics(theta, eps)
+    res = panda.solve_ik(target, payload=2.0, theta0=theta + 0.05)
+    assert res.converged and res.residual <= 1e-9 and res.rotation_residual <= 1e-9
+    assert np.all(res.theta >= panda.model.lowerPositionLimit[:7])
+    assert np.all(res.theta <= panda.model.upperPositionLimit[:7])
+    J = panda.total_jacobian(res.theta, 2.0)
+    assert J.shape == (6, 7)
+
+
+def test_double_pendulum():
+    text = open(example_robot_data.load("double_pendulum").urdf).read()
+    tip = (
+        '<link name="tip"/><joint name="tip_joint" type="fixed"><parent link="link2"/>'
+        '<child link="tip"/><origin xyz="0 0 0.2" rpy="0 0 0"/></joint></robot>'
+    )
+    arm = sf.FlexibleArm.from_urdf(text.replace("</robot>", tip), dofs="spatial")
+    arm.set_deflection_model(sf.BeamModel(arm, sf.CircularSection(0.01), sf.Material.aluminium()))
+    theta = np.array([0.3, 0.5])
+    target = arm.forward_kinematics(theta)[:3, 3]
+    # its joints turn about x: a 2-vector target is ambiguous
+    with raises_exactly(
+        sf.ShapeError,
+        "this planar arm moves in the plane with normal (1, 0, 0) in O0, not in the x-y plane: "
+        "give the target as (x, y, z) in O0 [m]",
+    ):
+        arm.solve_ik(target[:2])
+    res = arm.solve_ik(target, payload=0.5)
+    assert res.converged and res.residual <= 1e-10
+    # masses off the plane twist and bend the links out of it: reported, not hidden
+    error = tip_error(arm, res.theta, target, 0.5)
+    assert_close(error[0], res.out_of_plane, atol=1e-15)
+    assert abs(res.out_of_plane) > 1e-6
+    assert "off the plane of motion" in res.message
+    assert_close(error[1:], np.zeros(2), atol=1e-10)
+
+
+def test_floating_base_is_refused():
+    urdf = (
+        '<robot name="floater"><link name="world"/><link name="base"/><link name="arm"/>'
+        '<joint name="float" type="floating"><parent link="world"/><child link="base"/></joint>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    with raises_exactly(
+        sf.UnsupportedJointError,
+        "joint 'float' is of type 'floating'; semiflex_pin supports revolute, continuous, "
+        "prismatic and fixed joints (a floating base is not supported: remove the world joint "
+        "or fix it)",
+    ):
+        sf.FlexibleArm.from_urdf(urdf, tip_frame="arm")
+
+
+def test_robot_without_the_named_links():
+    with pytest.raises(sf.UnknownNameError, match="^unknown link 'elbow_link'; links are: "):
+        sf.FlexibleArm.from_urdf(
+            example_robot_data.load("ur5").urdf, flexible_links=["elbow_link"], tip_frame="tool0"
+        )
+
+
+# ---------------------------------------------------------------------- command line
+def test_cli_compensate(capsys):
+    assert main(["compensate", "--target", "0.6", "0.3", "--payload", "3"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == (
+        "reference arm, target (0.6, 0.3) m in O0, payload 3 kg; tip errors with deflection, "
+        "on the exact model"
+    )
+    errors = {
+        line[:24].strip(): float(line.split()[-2 if "analytic" not in line else -3])
+        for line in out[2:]
+    }
+    assert errors["exact-compensated"] <= 1e-10
+    assert errors["exact-compensated"] < errors["linearised-compensated"] < errors["rigid IK"]
+    assert out[2].endswith("0 (analytic)")
+
+
+def test_cli_compensate_errors(capsys):
+    assert main(["compensate", "--target", "1", "0"]) == 2
+    assert capsys.readouterr().err == (
+        "semiflex: error: target (1, 0, 0) m is out of reach: 1 m from joint 1's axis, reach "
+        "[0.1, 0.9] m; the closest reachable point is (0.9, 0, 0) m\n"
+    )
+    assert main(["compensate", "--payload", "-2"]) == 2
+    assert capsys.readouterr().err == "semiflex: error: payload must be >= 0 kg, got -2.0\n"
