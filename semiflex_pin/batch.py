@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import reprlib
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -10,7 +11,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidOptionError, NonFiniteError, ShapeError, UnsupportedJointError
+from .arm import LINEARIZATION_WARN_ANGLE
+from .exceptions import (
+    InvalidOptionError,
+    LinearizationWarning,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    UnsupportedJointError,
+)
 from .urdf import ROW_ORDER
 
 if TYPE_CHECKING:
@@ -230,23 +239,20 @@ def _split_terms(op: tuple) -> tuple:
     return ("trans", t, re_terms, im_terms)
 
 
-def _fill(part: np.ndarray, c0: float, terms: tuple, col: Callable[[int], np.ndarray]) -> None:
-    """Set ``part`` to c0 + Σ coef·q over the terms (:func:`_fill_scalar`: the same in floats)."""
+def _fill(c0: float, terms: tuple, col: Callable[[int], np.ndarray]) -> float | np.ndarray:
+    """c0 + Σ coef·q over the terms, in the order of operations of :func:`_fill_scalar`."""
     if not terms:
-        part[:] = c0
-        return
+        return c0
+    acc = None
     for i, (coef, src) in enumerate(terms):
         q = col(src)
         if i == 0:
-            if coef == 1.0:
-                np.add(q, c0, out=part)
-            else:
-                np.multiply(q, coef, out=part)
-                part += c0
+            acc = q + c0 if coef == 1.0 else q * coef + c0
         elif coef == 1.0:
-            part += q
+            acc = acc + q
         else:
-            part += coef * q
+            acc = acc + coef * q
+    return acc
 
 
 def _fill_scalar(c0: float, terms: tuple, values: list[float]) -> float:
@@ -286,80 +292,50 @@ def _positions_only(ops: list) -> list:
 
 
 class _PlanarWork:
-    """Work buffers of one chunk for a planar program."""
+    """Output buffers of one chunk for a planar program."""
 
     def __init__(self, size: int) -> None:
-        self.r = np.empty(size, dtype=complex)
-        self.p = np.empty(size, dtype=complex)
-        self.z = np.empty(size, dtype=complex)
-        self.t = np.empty(size, dtype=complex)
         self.pose = np.zeros((16, size))
         self.pose[10] = self.pose[15] = 1.0
         self.pos = np.zeros((3, size))
 
 
-def _run_planar(
-    ops: list[_PlanarOp], col: Callable[[int], np.ndarray], size: int, w: _PlanarWork
-) -> tuple[object, object]:
-    """Evaluate planar ops on ``size`` configurations.
+# Complex numbers as (real, imaginary) pairs of floats or (C,) arrays, None for 1 (or 0 for
+# positions), multiplied with real operations only: numpy's complex multiply may fuse
+# multiply-adds in its vector loop and not in its remainder, so its result would depend on
+# where a configuration falls in a chunk; real multiplications and additions are rounded the
+# same everywhere (and as Python's complex product, used by :func:`_run_planar_scalar`).
+_Pair = tuple
 
-    Returns r and p, each None (1 and 0), a complex scalar or a (size,) complex array.
-    """
-    r: object = None
-    p: object = None
+
+def _cmul(a: _Pair | None, b: _Pair) -> _Pair:
+    """a·b, in the order of operations of Python's complex product."""
+    if a is None:
+        return b
+    return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+
+def _run_planar(
+    ops: list[_PlanarOp], col: Callable[[int], np.ndarray]
+) -> tuple[_Pair | None, _Pair | None]:
+    """Evaluate planar ops on a chunk; returns the rotation r and position p as pairs."""
+    r: _Pair | None = None
+    p: _Pair | None = None
     for op in ops:
         kind = op[0]
         if kind == "rot":
-            q, sign = col(op[1]), op[2]
-            z = w.z[:size] if isinstance(r, np.ndarray) else w.r[:size]
-            np.cos(q, out=z.real)
-            np.sin(q, out=z.imag)
-            if sign < 0:
-                np.negative(z.imag, out=z.imag)
-            if r is None:
-                r = z
-            elif isinstance(r, np.ndarray):
-                r *= z
-            else:
-                z *= r
-                r = z
+            q = col(op[1])
+            s = np.sin(q)
+            r = _cmul(r, (np.cos(q), -s if op[2] < 0 else s))
         elif kind == "linrot":
-            z = w.z[:size] if isinstance(r, np.ndarray) else w.r[:size]
-            z.real[:] = 1.0
-            z.imag[:] = col(op[1])
-            if r is None:
-                r = z
-            elif isinstance(r, np.ndarray):
-                r *= z
-            else:
-                z *= r
-                r = z
+            dphi = col(op[1])
+            r = (1.0, dphi) if r is None else (r[0] - r[1] * dphi, r[0] * dphi + r[1])
         elif kind == "crot":
-            if r is None:
-                r = op[1]
-            elif isinstance(r, np.ndarray):
-                r *= op[1]
-            else:
-                r = r * op[1]
+            r = _cmul(r, (op[1].real, op[1].imag))
         else:
-            t0, re_terms, im_terms = op[1], op[2], op[3]
-            if not re_terms and not im_terms:
-                step = t0 if r is None else r * t0
-            else:
-                t = w.p[:size] if p is None else w.t[:size]
-                _fill(t.real, t0.real, re_terms, col)
-                _fill(t.imag, t0.imag, im_terms, col)
-                if r is not None:
-                    t *= r
-                step = t
-            if p is None:
-                p = step
-            elif isinstance(p, np.ndarray):
-                p += step
-            else:
-                pp = w.p[:size]
-                np.add(step, p, out=pp)
-                p = pp
+            t = (_fill(op[1].real, op[2], col), _fill(op[1].imag, op[3], col))
+            step = _cmul(r, t)
+            p = step if p is None else (p[0] + step[0], p[1] + step[1])
     return r, p
 
 
@@ -434,6 +410,28 @@ def _spatial_ops(steps: list[_Step]) -> tuple[np.ndarray, np.ndarray, list]:
     return R0, t0, ops
 
 
+def _times(R: np.ndarray, Q: object, tmp: np.ndarray) -> None:
+    """R ← R·Q in place, Q a constant (3, 3) matrix or 3×3 nested lists of (C,) arrays.
+
+    Sums run over k = 0, 1, 2 with real multiplications and additions only (no fused
+    multiply-add), so a configuration's result does not depend on its place in the chunk.
+    """
+    tmp[:] = R
+    for j in range(3):
+        acc = None
+        for k in range(3):
+            coef = Q[k][j]
+            if isinstance(coef, float | np.floating) and coef == 0.0:
+                continue
+            term = (
+                tmp[:, k]
+                if isinstance(coef, float | np.floating) and coef == 1.0
+                else tmp[:, k] * coef
+            )
+            acc = term if acc is None else acc + term
+        R[:, j] = 0.0 if acc is None else acc
+
+
 class _SpatialWork:
     """Work buffers of one chunk for a spatial program."""
 
@@ -488,14 +486,10 @@ def _run_spatial(
             K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
             K2 = K @ K
             omc = 1.0 - c
-            Q = np.eye(3)[:, :, None] + K[:, :, None] * s + K2[:, :, None] * omc
-            new = w.R2[:, :, :size]
-            np.einsum("ikn,kjn->ijn", R, Q, out=new)
-            R[:] = new
+            Q = [[(i == j) + K[i, j] * s + K2[i, j] * omc for j in range(3)] for i in range(3)]
+            _times(R, Q, w.R2[:, :, :size])
         elif kind == "crot":
-            new = w.R2[:, :, :size]
-            np.einsum("ikn,kj->ijn", R, op[1], out=new)
-            R[:] = new
+            _times(R, op[1], w.R2[:, :, :size])
         elif kind == "trans":
             _, t, terms = op
             for comp in range(3):
@@ -607,14 +601,14 @@ class ChainProgram:
         col = self._columns(thetas, deflections)
         buf = work.pose[:, :size]
         if self.planar:
-            r, p = _run_planar(self._ops, col, size, work)
-            r = 1.0 + 0j if r is None else r
-            p = 0j if p is None else p
-            buf[0] = buf[5] = np.real(r)
-            buf[4] = np.imag(r)
+            r, p = _run_planar(self._ops, col)
+            r = (1.0, 0.0) if r is None else r
+            p = (0.0, 0.0) if p is None else p
+            buf[0] = buf[5] = r[0]
+            buf[4] = r[1]
             np.negative(buf[4], out=buf[1])
-            buf[3] = np.real(p)
-            buf[7] = np.imag(p)
+            buf[3] = p[0]
+            buf[7] = p[1]
         else:
             R, p = _run_spatial(self._R0, self._t0, self._ops, col, size, work)
             b = buf.reshape(4, 4, size)
@@ -627,10 +621,9 @@ class ChainProgram:
         size = thetas.shape[0]
         col = self._columns(thetas, deflections)
         if self.planar:
-            _, p = _run_planar(self._ops_p, col, size, work)
+            _, p = _run_planar(self._ops_p, col)
             buf = work.pos[:, :size]
-            buf[0] = np.real(0j if p is None else p)
-            buf[1] = np.imag(0j if p is None else p)
+            buf[0], buf[1] = (0.0, 0.0) if p is None else p
         else:
             _, buf = _run_spatial(self._R0, self._t0, self._ops_p, col, size, work)
         out[:] = buf.T
@@ -765,6 +758,33 @@ def _finite(*arrays: np.ndarray) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
 
+class _AngleWatch:
+    """Largest deflection angle of a batch, and the first row above the warning limit."""
+
+    def __init__(self, arm: FlexibleArm) -> None:
+        self.cols = arm._rot_cols
+        self.worst = 0.0
+        self.first = -1
+
+    def see(self, deflections: np.ndarray, offset: int) -> None:
+        if not self.cols or deflections.shape[0] == 0:
+            return
+        angles = np.abs(deflections[:, :, self.cols]).reshape(deflections.shape[0], -1)
+        largest = angles.max(axis=1)
+        self.worst = max(self.worst, float(largest.max()))
+        if self.first < 0 and self.worst > LINEARIZATION_WARN_ANGLE:
+            self.first = offset + int(np.argmax(largest > LINEARIZATION_WARN_ANGLE))
+
+    def warn(self) -> None:
+        if self.first >= 0:
+            warnings.warn(
+                f"deflection angles up to {self.worst:.3g} rad exceed {LINEARIZATION_WARN_ANGLE} "
+                f"rad (first in row {self.first}): the first-order model (eq 19) is poor there",
+                LinearizationWarning,
+                stacklevel=4,
+            )
+
+
 def _chunk_size(chunk_size: int) -> int:
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer):
         raise InvalidOptionError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
@@ -811,12 +831,16 @@ def forward_kinematics_batch(
     count = th.shape[0]
     out = np.empty((count, 4, 4))
     work = prog.work(min(chunk, max(count, 1)))
+    watch = _AngleWatch(arm)
     for start in range(0, count, chunk):
         stop = min(start + chunk, count)
         tc, dc = th[start:stop], de[start:stop]
         if not _finite(tc, dc):
             _check_chunk(((tc, "thetas"), (dc, "deflections")), start)
+        if deflections is not None:
+            watch.see(dc, start)
         prog.poses(tc, dc, out[start:stop], work)
+    watch.warn()
     return out
 
 
@@ -850,6 +874,10 @@ def _check_payload_batch(arm: FlexibleArm, thetas: object, payloads: object) -> 
             "thetas and payloads must hold the same number of configurations N: "
             f"thetas has shape {th.shape}, payloads has shape {pl.shape}"
         )
+    negative = pl < 0
+    if negative.any():
+        row = int(np.argmax(negative))
+        raise ParameterError(f"payloads must be >= 0 kg, got {pl[row]} in row {row}")
     return th, pl
 
 
@@ -871,7 +899,7 @@ def deflection_batch(
         InvalidOptionError: No deflection model attached, or a chunk size below 1.
         ShapeError: A wrong shape, or thetas and payloads of different N.
         NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
-        ParameterError: A negative payload (from the model).
+        ParameterError: A negative payload (the message names the first such row).
     """
     chunk = _chunk_size(chunk_size)
     th, pl = _check_payload_batch(arm, thetas, payloads)
@@ -912,13 +940,14 @@ def tip_position_batch(
         InvalidOptionError: No deflection model attached, or a chunk size below 1.
         ShapeError: A wrong shape, or thetas and payloads of different N.
         NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
-        ParameterError: A negative payload (from the model).
+        ParameterError: A negative payload (the message names the first such row).
     """
     chunk = _chunk_size(chunk_size)
     th, pl = _check_payload_batch(arm, thetas, payloads)
     prog = program(arm, None, linearized)
     count = th.shape[0]
     out = np.empty((count, 3))
+    watch = _AngleWatch(arm)
     work = prog.work(min(chunk, max(count, 1)))
     for start in range(0, count, chunk):
         stop = min(start + chunk, count)
@@ -926,5 +955,7 @@ def tip_position_batch(
         if not _finite(tc, pc):
             _check_chunk(((tc, "thetas"), (pc, "payloads")), start)
         eps = _deflection_chunk(arm, tc, pc, start)
+        watch.see(eps, start)
         prog.positions(tc, eps, out[start:stop], work)
+    watch.warn()
     return out

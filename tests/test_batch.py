@@ -1,0 +1,393 @@
+"""Tests of semiflex_pin.batch: vectorised kinematics equal to the single-configuration calls."""
+
+from __future__ import annotations
+
+import warnings
+
+import example_robot_data
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import REFERENCE_URDF, assert_close, raises_exactly
+
+import semiflex_pin as sf
+from semiflex_pin import batch
+from semiflex_pin.arm import linearized_block
+
+RNG = np.random.default_rng(6)
+
+#: Agreement promised by the batch functions: per configuration, the largest deviation
+#: from the single call is at most 1e-15 times the largest magnitude of the single result.
+REL = 1e-15
+
+
+def assert_rows_equal(actual: np.ndarray, expected: np.ndarray, what: str = "") -> None:
+    assert actual.shape == expected.shape, f"{what}: shape {actual.shape} != {expected.shape}"
+    n = expected.shape[0]
+    dev = np.abs(actual - expected).reshape(n, -1).max(axis=1)
+    scale = np.abs(expected).reshape(n, -1).max(axis=1)
+    worst = float((dev / np.where(scale > 0, scale, 1.0)).max()) if n else 0.0
+    assert (dev <= REL * scale).all(), f"{what}: relative deviation {worst:.3e} > {REL}"
+
+
+def inputs(arm: sf.FlexibleArm, n: int = 60, scale: float = 2e-2):
+    thetas = RNG.uniform(-np.pi, np.pi, size=(n, len(arm.joint_names)))
+    deflections = RNG.uniform(-scale, scale, size=(n, *arm.deflection_shape))
+    return thetas, deflections
+
+
+def singles(arm, thetas, deflections, linearized=False, frame=None):
+    return np.array(
+        [
+            arm.forward_kinematics(t, e, linearized=linearized, frame=frame)
+            for t, e in zip(thetas, deflections)
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def ur5() -> sf.FlexibleArm:
+    return sf.FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs="spatial",
+        tip_frame="tool0",
+    )
+
+
+#: A chain that is not planar in any coordinate axis: an unaligned revolute axis, a rotated
+#: fixed placement and a prismatic joint along an unaligned axis.
+SKEW_URDF = """<robot name="skew">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1" rpy="0.2 -0.1 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l1"/>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0.05 0" rpy="0 0.3 0"/><axis xyz="0.6 0 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l2"/>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.3 0 0.02" rpy="0 0 0"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="l3"/>
+  <joint name="tj" type="fixed"><parent link="l3"/><child link="tip"/>
+    <origin xyz="0.2 0 0" rpy="0 0 0"/></joint>
+  <link name="tip"/>
+</robot>"""
+
+#: A planar chain with a −z axis, a fixed rotation about z and an in-plane prismatic joint.
+PLANAR_URDF = """<robot name="flat">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0.05 0 0" rpy="0 0 0.4"/><axis xyz="0 0 -1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l1"/>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0 0" rpy="0 0 -0.2"/><axis xyz="0.6 0.8 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="l2"/>
+  <joint name="j3" type="continuous"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.3 0.1 0" rpy="0 0 0"/><axis xyz="0 0 1"/></joint>
+  <link name="l3"/>
+  <joint name="tj" type="fixed"><parent link="l3"/><child link="tip"/>
+    <origin xyz="0.25 0 0" rpy="0 0 0.1"/></joint>
+  <link name="tip"/>
+</robot>"""
+
+
+@pytest.fixture(scope="module")
+def skew() -> sf.FlexibleArm:
+    return sf.FlexibleArm.from_urdf(SKEW_URDF, dofs="spatial")
+
+
+@pytest.fixture(scope="module")
+def flat() -> sf.FlexibleArm:
+    return sf.FlexibleArm.from_urdf(PLANAR_URDF)
+
+
+# ---------------------------------------------------------------- forward kinematics
+@pytest.mark.parametrize("linearized", [False, True])
+@pytest.mark.parametrize("name", ["arm", "spatial_arm", "ur5", "skew", "flat"])
+def test_fk_batch_equals_single(request, name, linearized):
+    arm = request.getfixturevalue(name)
+    thetas, deflections = inputs(arm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        expected = singles(arm, thetas, deflections, linearized)
+    got = arm.forward_kinematics_batch(thetas, deflections, linearized=linearized)
+    assert_rows_equal(got, expected, f"{name} linearized={linearized}")
+
+
+def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
+    assert batch.program(arm, None, False).planar and batch.program(arm, None, True).planar
+    assert batch.program(flat, None, False).planar and batch.program(flat, None, True).planar
+    for other in (spatial_arm, ur5, skew):
+        assert not batch.program(other, None, False).planar
+        assert not batch.program(other, None, True).planar
+
+
+@pytest.mark.parametrize("linearized", [False, True])
+@pytest.mark.parametrize("frame", ["link1_actual", "link2_ideal", "link2_dy_link"])
+def test_fk_batch_of_another_frame(arm, spatial_arm, frame, linearized):
+    for a in (arm, spatial_arm):
+        thetas, deflections = inputs(a, 20)
+        expected = singles(a, thetas, deflections, linearized, frame)
+        got = a.forward_kinematics_batch(thetas, deflections, linearized=linearized, frame=frame)
+        assert_rows_equal(got, expected, frame)
+
+
+def independent_linearised(arm, theta, eps):
+    """base⁻¹·M_1·L_1·M_1⁻¹·M_2·L_2·M_2⁻¹·M_tip with Pinocchio placements at zero deflection."""
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.configuration(theta))
+    T = arm._base_inv.homogeneous
+    prev_inv = np.eye(4)
+    for i, info in enumerate(arm.extended.flexible):
+        M = data.oMf[arm.frame_id(info.ideal_frame)].homogeneous
+        T = T @ prev_inv @ M @ linearized_block(eps[i], arm.dofs)
+        prev_inv = np.linalg.inv(M)
+    return T @ prev_inv @ data.oMf[arm.frame_id(arm.tip_frame)].homogeneous
+
+
+@pytest.mark.parametrize("name", ["arm", "spatial_arm", "ur5"])
+def test_linearised_batch_equals_an_independent_product(request, name):
+    arm = request.getfixturevalue(name)
+    thetas, deflections = inputs(arm, 30)
+    got = arm.forward_kinematics_batch(thetas, deflections, linearized=True)
+    for T, theta, eps in zip(got, thetas, deflections):
+        assert_close(T, independent_linearised(arm, theta, eps), atol=1e-14)
+
+
+def test_exact_batch_equals_the_closed_form_eq_53_54(arm):
+    from semiflex_pin import closed_forms as cf
+
+    thetas, deflections = inputs(arm, 200)
+    got = arm.forward_kinematics_batch(thetas, deflections)
+    assert_close(got, cf.planar_two_link_pose(thetas, deflections, [0.5, 0.4]), atol=1e-15)
+    lin = arm.forward_kinematics_batch(thetas, deflections, linearized=True)
+    expected = cf.planar_two_link_position_linearized(thetas, deflections, [0.5, 0.4])
+    assert_close(lin[:, :2, 3], expected, atol=1e-15)
+
+
+def test_no_deflection_is_the_rigid_arm(arm):
+    thetas, _ = inputs(arm, 10)
+    rigid = arm.forward_kinematics_batch(thetas)
+    assert_rows_equal(rigid, singles(arm, thetas, np.zeros((10, 2, 3))))
+    assert_rows_equal(arm.forward_kinematics_batch(thetas, linearized=True), rigid)
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 64])
+def test_chunking_gives_the_same_result(arm, spatial_arm, chunk):
+    for a in (arm, spatial_arm):
+        thetas, deflections = inputs(a, 64)
+        payloads = RNG.uniform(0, 2, 64)
+        for linearized in (False, True):
+            one = a.forward_kinematics_batch(thetas, deflections, linearized, chunk_size=64)
+            many = a.forward_kinematics_batch(thetas, deflections, linearized, chunk_size=chunk)
+            assert np.array_equal(one, many)
+            one = a.tip_position_batch(thetas, payloads, linearized, chunk_size=64)
+            assert np.array_equal(one, a.tip_position_batch(thetas, payloads, linearized, chunk))
+        one = a.deflection_batch(thetas, payloads, chunk_size=64)
+        assert np.array_equal(one, a.deflection_batch(thetas, payloads, chunk_size=chunk))
+
+
+def test_inputs_that_numpy_converts(arm):
+    thetas, deflections = inputs(arm, 5)
+    got = arm.forward_kinematics_batch(thetas.tolist(), deflections.tolist())
+    assert np.array_equal(got, arm.forward_kinematics_batch(thetas, deflections))
+    strided = np.asfortranarray(deflections)
+    assert np.array_equal(arm.forward_kinematics_batch(thetas, strided), got)
+
+
+def test_empty_batches(arm, spatial_arm):
+    for a in (arm, spatial_arm):
+        n, (m, k) = len(a.joint_names), a.deflection_shape
+        assert a.forward_kinematics_batch(np.zeros((0, n)), np.zeros((0, m, k))).shape == (0, 4, 4)
+        assert a.deflection_batch(np.zeros((0, n)), np.zeros(0)).shape == (0, m, k)
+        assert a.tip_position_batch(np.zeros((0, n)), []).shape == (0, 3)
+
+
+def test_large_angles_warn_once_naming_the_first_row(arm):
+    thetas, deflections = inputs(arm, 6)
+    deflections[4, 1, 2] = 0.2
+    deflections[5, 0, 2] = -0.3
+    with pytest.warns(sf.LinearizationWarning) as record:
+        arm.forward_kinematics_batch(thetas, deflections, chunk_size=2)
+    assert len(record) == 1
+    assert str(record[0].message) == (
+        "deflection angles up to 0.3 rad exceed 0.1 rad (first in row 4): "
+        "the first-order model (eq 19) is poor there"
+    )
+
+
+# ---------------------------------------------------------------- deflection and tip
+@pytest.mark.parametrize("name", ["arm", "spatial_arm"])
+def test_deflection_batch_equals_single(request, name):
+    """The chunks go to the model's own vectorised kernel (BeamModel.batch): that kernel and
+    the single call (Pinocchio RNEA) sum the beam terms in different orders, so they agree
+    to a few 1e-15 of the largest deflection, not to 1e-15."""
+    arm = request.getfixturevalue(name)
+    thetas, _ = inputs(arm, 40)
+    payloads = RNG.uniform(0, 3, 40)
+    got = arm.deflection_batch(thetas, payloads, chunk_size=16)
+    assert np.array_equal(got, arm.deflection_model.batch(thetas, payloads))
+    expected = np.array([arm.deflection(t, p) for t, p in zip(thetas, payloads)])
+    scale = np.abs(expected).reshape(40, -1).max(axis=1)
+    assert (np.abs(got - expected).reshape(40, -1).max(axis=1) <= 1e-14 * scale).all()
+
+
+@pytest.mark.parametrize("linearized", [False, True])
+@pytest.mark.parametrize("name", ["arm", "spatial_arm"])
+def test_tip_position_batch_equals_single(request, name, linearized):
+    arm = request.getfixturevalue(name)
+    thetas, _ = inputs(arm, 40)
+    payloads = RNG.uniform(0, 3, 40)
+    expected = np.array([arm.tip_position(t, p, linearized) for t, p in zip(thetas, payloads)])
+    got = arm.tip_position_batch(thetas, payloads, linearized=linearized)
+    assert_rows_equal(got, expected, name)
+
+
+def test_tip_position_batch_with_a_callable_model():
+    arm = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    arm.set_deflection_model(lambda theta, payload: np.full((2, 3), 1e-4 * payload + theta[0] / 99))
+    thetas, _ = inputs(arm, 8)
+    payloads = np.linspace(0, 1, 8)
+    expected = np.array([arm.tip_position(t, p) for t, p in zip(thetas, payloads)])
+    assert_rows_equal(arm.tip_position_batch(thetas, payloads, chunk_size=3), expected)
+
+
+# ---------------------------------------------------------------- the single-call fast path
+def test_single_fk_fast_path_equals_checked_path(arm, spatial_arm):
+    for a in (arm, spatial_arm):
+        thetas, deflections = inputs(a, 10, scale=5e-3)
+        for t, e in zip(thetas, deflections):
+            for lin in (False, True):
+                fast = a.forward_kinematics(t, e, linearized=lin)
+                checked = a.forward_kinematics(t.tolist(), e.tolist(), linearized=lin)
+                assert np.array_equal(fast, checked)
+
+
+def test_single_fk_fast_path_still_rejects_and_warns(arm):
+    with raises_exactly(
+        sf.NonFiniteError,
+        "deflection must be finite, got nan at index (1, 0): [[0.0, 0.0, 0.0], [nan, 0.0, 0.0]]",
+    ):
+        arm.forward_kinematics(np.zeros(2), np.array([[0, 0, 0], [np.nan, 0, 0]], dtype=float))
+    with pytest.warns(sf.LinearizationWarning, match="deflection angle 0.2 rad exceeds 0.1 rad"):
+        arm.forward_kinematics(np.zeros(2), np.array([[0, 0, 0.0], [0, 0, -0.2]]))
+
+
+# ---------------------------------------------------------------- bad input
+def test_bad_shapes(arm):
+    th, d = np.zeros((5, 2)), np.zeros((5, 2, 3))
+    with raises_exactly(
+        sf.ShapeError,
+        "thetas must have shape (N, 2) [rad], one row per configuration (joint1, joint2), "
+        "got shape (5, 3)",
+    ):
+        arm.forward_kinematics_batch(np.zeros((5, 3)), d)
+    with raises_exactly(
+        sf.ShapeError,
+        "deflections must have shape (N, 2, 3) (rows (dx, dy, dphi) [m, rad] for links "
+        "('link1', 'link2')), got shape (5, 2, 6)",
+    ):
+        arm.forward_kinematics_batch(th, np.zeros((5, 2, 6)))
+    with raises_exactly(
+        sf.ShapeError,
+        "thetas must be a numeric array of shape (N, 2) [rad], one row per configuration "
+        "(joint1, joint2), got [['a', 'b']]",
+    ):
+        arm.forward_kinematics_batch([["a", "b"]])
+
+
+def test_batches_of_different_sizes_name_both_shapes(arm):
+    with raises_exactly(
+        sf.ShapeError,
+        "thetas and deflections must hold the same number of configurations N: "
+        "thetas has shape (5, 2), deflections has shape (4, 2, 3)",
+    ):
+        arm.forward_kinematics_batch(np.zeros((5, 2)), np.zeros((4, 2, 3)))
+    with raises_exactly(
+        sf.ShapeError,
+        "thetas and payloads must hold the same number of configurations N: "
+        "thetas has shape (5, 2), payloads has shape (4,)",
+    ):
+        arm.tip_position_batch(np.zeros((5, 2)), np.zeros(4))
+    with raises_exactly(
+        sf.ShapeError,
+        "payloads must have shape (N,) [kg], one per configuration, got shape (5, 1)",
+    ):
+        arm.deflection_batch(np.zeros((5, 2)), np.zeros((5, 1)))
+
+
+def test_non_finite_values_name_the_first_bad_row(arm):
+    th, d = np.zeros((5, 2)), np.zeros((5, 2, 3))
+    bad = th.copy()
+    bad[3, 1] = np.nan
+    with raises_exactly(sf.NonFiniteError, "thetas must be finite, got nan in row 3: [0.0, nan]"):
+        arm.forward_kinematics_batch(bad, d)
+    bad_d = d.copy()
+    bad_d[3, 0, 2] = np.inf
+    bad_d[4, 1, 1] = np.nan
+    with raises_exactly(
+        sf.NonFiniteError,
+        "deflections must be finite, got inf in row 3: [[0.0, 0.0, inf], [0.0, 0.0, 0.0]]",
+    ):
+        arm.forward_kinematics_batch(th, bad_d, chunk_size=2)
+    both = th.copy()
+    both[4, 0] = np.inf
+    with raises_exactly(
+        sf.NonFiniteError,
+        "deflections must be finite, got inf in row 3: [[0.0, 0.0, inf], [0.0, 0.0, 0.0]]",
+    ):
+        arm.forward_kinematics_batch(both, bad_d)
+    with raises_exactly(sf.NonFiniteError, "payloads must be finite, got nan in row 2: nan"):
+        arm.tip_position_batch(th, [0, 0, np.nan, 0, 0])
+
+
+def test_bad_payloads_chunk_size_and_model(arm):
+    with raises_exactly(sf.ParameterError, "payloads must be >= 0 kg, got -1.0 in row 3"):
+        arm.deflection_batch(np.zeros((5, 2)), [0, 0, 0, -1, 0], chunk_size=2)
+    with raises_exactly(sf.InvalidOptionError, "chunk_size must be an integer >= 1, got 0"):
+        arm.forward_kinematics_batch(np.zeros((5, 2)), chunk_size=0)
+    bare = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    with raises_exactly(
+        sf.InvalidOptionError, "no deflection model attached: call arm.set_deflection_model(...)"
+    ):
+        bare.tip_position_batch(np.zeros((1, 2)), [0.0])
+
+
+class _BrokenModel(sf.DeflectionModel):
+    """A model whose batch kernel returns NaN for payloads above 0.5 kg, or a wrong shape."""
+
+    def __init__(self, shape=(2, 3)):
+        self.shape = shape
+
+    def __call__(self, theta, payload=0.0):
+        return np.zeros(self.shape)
+
+    def batch(self, thetas, payloads):
+        out = np.zeros((len(thetas), *self.shape))
+        out[np.asarray(payloads) > 0.5] = np.nan
+        return out
+
+    def __repr__(self):
+        return "BrokenModel()"
+
+
+def test_bad_model_output_is_caught():
+    arm = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    arm.set_deflection_model(_BrokenModel())
+    with raises_exactly(
+        sf.NonFiniteError,
+        "output of deflection model BrokenModel() must be finite, got nan in row 2: "
+        "[[nan, nan, nan], [nan, nan, nan]]",
+    ):
+        arm.deflection_batch(np.zeros((4, 2)), [0, 0, 1, 0], chunk_size=2)
+    arm.set_deflection_model(_BrokenModel((3, 3)))
+    with raises_exactly(
+        sf.ShapeError,
+        "output of deflection model BrokenModel() must have shape (N, 2, 3), got shape (2, 3, 3)",
+    ):
+        arm.tip_position_batch(np.zeros((4, 2)), [0, 0, 1, 0], chunk_size=2)
