@@ -192,19 +192,23 @@ def paper_sweep() -> np.ndarray:
 
 
 def arm_reach(arm: FlexibleArm) -> float:
-    """Sum of the joint-to-joint distances from the base frame to the tip frame [m].
+    """Length of the polyline base frame → joint origins → tip frame of the unbent arm [m].
 
-    For the reference arm this is a1 + a2 = 0.9 m: the farthest the tip can get.
+    The farthest the tip can get from the base: a1 + a2 = 0.9 m for the reference arm.
     """
     model = arm.model
-    fid = arm.frame_id(arm.tip_frame)
-    reach = float(np.linalg.norm(model.frames[fid].placement.translation))
-    j = model.frames[fid].parentJoint
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    tip = arm.frame_id(arm.tip_frame)
+    chain = []
+    j = model.frames[tip].parentJoint
     while j > 0:
-        reach += float(np.linalg.norm(model.jointPlacements[j].translation))
+        chain.append(j)
         j = model.parents[j]
-    base = model.frames[arm.frame_id(arm.base_frame)]
-    return reach - float(np.linalg.norm(base.placement.translation))
+    points = [data.oMf[arm.frame_id(arm.base_frame)].translation]
+    points += [data.oMi[j].translation for j in reversed(chain)]
+    points.append(data.oMf[tip].translation)
+    return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())
 
 
 def _payload_radius(mass: float) -> float:
@@ -252,6 +256,8 @@ class ArmViewer:
         viewer: The ``meshcat.Visualizer`` drawn into.
         exaggeration: The display factor of the last :meth:`update` or :meth:`animate_sweep`.
         reach: Reach of the arm [m], see :func:`arm_reach`.
+        sweep_gap: Largest real (unexaggerated) distance between the exact and the
+            linearised tip over the last :meth:`animate_sweep` [m]; None before one.
     """
 
     def __init__(
@@ -284,6 +290,7 @@ class ArmViewer:
                 viewer = mc.meshcat.Visualizer()
         self.viewer = viewer
         self.exaggeration = 1.0
+        self.sweep_gap: float | None = None
         self._frames = bool(frames)
         self._title = "semiflex_pin"
         self._camera: tuple[list[float], list[float]] | None = None
@@ -343,7 +350,7 @@ class ArmViewer:
         head = 0.35 * L
         mat = mg.MeshLambertMaterial(color=0x404040)
         # meshcat cylinders lie along their local y axis: the arrow points along +y
-        shaft = mg.Cylinder(L - head, radius=0.012 * L * 4)
+        shaft = mg.Cylinder(L - head, radius=0.05 * L)
         cone = mg.Cylinder(head, radiusTop=0.0, radiusBottom=0.11 * L)
         self.viewer[f"{_GRAVITY}/shaft"].set_object(shaft, mat)
         self.viewer[f"{_GRAVITY}/head"].set_object(cone, mat)
@@ -467,14 +474,14 @@ class ArmViewer:
                 axes.append(w / np.linalg.norm(w))
         up = np.array([0.0, 0.0, 1.0])
         if axes and all(np.linalg.norm(np.cross(axes[0], a)) < 1e-6 for a in axes):
+            # planar motion: look along the joint axes, from the side where θ turns
+            # counter-clockwise, raised and turned a little to show depth
             n = axes[0]
-            if abs(n @ up) > 0.95:  # arm moving in a horizontal plane: look from above
-                return (0.25 * np.array([1.0, -1.0, 0]) + n * np.sign(n @ up)) / np.linalg.norm(
-                    0.25 * np.array([1.0, -1.0, 0]) + n * np.sign(n @ up)
-                )
-            side = np.cross(up, n)
-            side /= np.linalg.norm(side)
-            v = n + 0.3 * up + 0.3 * side
+            if abs(n @ up) > 0.95:  # a horizontal plane: look down from above, tilted
+                v = np.sign(n @ up) * up + 0.25 * np.array([1.0, -1.0, 0.0])
+            else:
+                side = np.cross(up, n)
+                v = n + 0.3 * up + 0.3 * side / np.linalg.norm(side)
         else:
             v = np.array([1.0, -1.2, 0.7])
         return v / np.linalg.norm(v)
@@ -521,15 +528,28 @@ class ArmViewer:
 
         mg = self._mc.mg
         rows = len(lines) + len(colours)
-        w_in, row_in, margin = 6.6, 0.22, 0.08
+        row_in, margin, dpi = 0.22, 0.1, 200  # [in]
         h_in = row_in * rows + 2 * margin
-        fig = Figure(figsize=(w_in, h_in), dpi=200)
+        fig = Figure(figsize=(8.0, h_in), dpi=dpi)
         FigureCanvasAgg(fig)
         fig.patch.set_alpha(0.0)
         ax = fig.add_axes((0, 0, 1, 1))
         ax.set_axis_off()
-        ax.set_xlim(0, w_in)
         ax.set_ylim(h_in, 0)
+        texts = []
+        y = margin + row_in / 2
+        for i, text in enumerate(lines):
+            style = {"fontsize": 11, "weight": "bold"} if i == 0 else {"fontsize": 9}
+            texts.append((0.12, ax.text(0.12, y, text, va="center", color="#111111", **style)))
+            y += row_in
+        for text, colour in colours:
+            ax.plot([0.12, 0.5], [y, y], color=f"#{colour:06x}", linewidth=2.5)
+            texts.append((0.6, ax.text(0.6, y, text, va="center", fontsize=9, color="#111111")))
+            y += row_in
+        renderer = fig.canvas.get_renderer()
+        w_in = max(x + t.get_window_extent(renderer).width / dpi for x, t in texts) + 0.15
+        fig.set_size_inches(w_in, h_in)
+        ax.set_xlim(0, w_in)
         box = FancyBboxPatch(
             (0.02, 0.02),
             w_in - 0.04,
@@ -541,15 +561,6 @@ class ArmViewer:
             linewidth=0.8,
         )
         ax.add_patch(box)
-        y = margin + row_in / 2
-        for i, text in enumerate(lines):
-            style = {"fontsize": 11, "weight": "bold"} if i == 0 else {"fontsize": 9}
-            ax.text(0.12, y, text, va="center", ha="left", color="#111111", **style)
-            y += row_in
-        for text, colour in colours:
-            ax.plot([0.12, 0.5], [y, y], color=f"#{colour:06x}", linewidth=2.5)
-            ax.text(0.6, y, text, va="center", ha="left", fontsize=9, color="#111111")
-            y += row_in
         buf = io.BytesIO()
         fig.savefig(buf, format="png", transparent=True)
         texture = mg.ImageTexture(mg.PngImage(buf.getvalue()))
@@ -761,12 +772,9 @@ class ArmViewer:
         top = self._draw_legend(
             self._legend_lines(factor, False, payload, source),
             [
+                (f"tip trace, exact model (deflection x{_nice(factor)})", EXACT_TRACE_COLOR),
                 (
-                    f"exact model, tip trace (from the x{_nice(factor)} deflection)",
-                    EXACT_TRACE_COLOR,
-                ),
-                (
-                    f"linearised model, tip trace (same deflection); true max gap {gap:.2g} m",
+                    f"tip trace, linearised model eq 19 (same deflection); real gap <= {gap:.2g} m",
                     LINEARIZED_TRACE_COLOR,
                 ),
             ],

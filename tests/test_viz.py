@@ -215,8 +215,9 @@ def test_auto_exaggeration_is_a_round_factor_near_five_percent():
     assert viz.auto_exaggeration(1e-4, reach) == 200.0
 
 
-def test_reach(arm):
-    assert viz.arm_reach(arm) == pytest.approx(0.9, abs=1e-12)
+def test_reach(arm, spatial_arm):
+    for a in (arm, spatial_arm):  # a1 + a2, whatever the configuration
+        assert viz.arm_reach(a) == pytest.approx(0.9, abs=1e-12)
 
 
 def test_paper_sweep_grid():
@@ -357,6 +358,14 @@ def test_sweep_animation_and_traces(arm, view):
             tip = world(arm, arm.forward_kinematics(thetas[1], f * eps[1], linearized=lin))
         assert_close(pts[1], tip[:3, 3], atol=2e-6)  # end of the first segment
     assert colours == {"exact": viz.EXACT_TRACE_COLOR, "linearized": viz.LINEARIZED_TRACE_COLOR}
+    gaps = [
+        np.linalg.norm(
+            arm.forward_kinematics(t, e, linearized=True)[:3, 3]
+            - arm.forward_kinematics(t, e)[:3, 3]
+        )
+        for t, e in zip(thetas, eps)
+    ]
+    assert view.sweep_gap == pytest.approx(max(gaps), rel=1e-12) and view.sweep_gap > 0
     # a later static view stops the animation and removes the traces
     cmds = scene(view.update(THETA, deflection=EPS).static_html())
     assert cmds[("set_animation", "")][-1]["animations"] == []
