@@ -769,11 +769,16 @@ class _AngleWatch:
     def see(self, deflections: np.ndarray, offset: int) -> None:
         if not self.cols or deflections.shape[0] == 0:
             return
-        angles = np.abs(deflections[:, :, self.cols]).reshape(deflections.shape[0], -1)
-        largest = angles.max(axis=1)
-        self.worst = max(self.worst, float(largest.max()))
-        if self.first < 0 and self.worst > LINEARIZATION_WARN_ANGLE:
-            self.first = offset + int(np.argmax(largest > LINEARIZATION_WARN_ANGLE))
+        limit = LINEARIZATION_WARN_ANGLE
+        largest = max(
+            max(-deflections[:, :, c].min(), deflections[:, :, c].max()) for c in self.cols
+        )
+        if largest <= limit and self.first >= 0:
+            return
+        self.worst = max(self.worst, float(largest))
+        if self.first < 0 and largest > limit:
+            angles = np.abs(deflections[:, :, self.cols]).reshape(deflections.shape[0], -1)
+            self.first = offset + int(np.argmax(angles.max(axis=1) > limit))
 
     def warn(self) -> None:
         if self.first >= 0:
