@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 import urllib.parse
@@ -176,9 +177,17 @@ def cmd_compensate(args: argparse.Namespace) -> int:
 
 
 def _wait_until_interrupted() -> None:
-    """Sleep until Ctrl-C (KeyboardInterrupt) while meshcat's server serves the viewer."""
-    while True:
-        time.sleep(3600)
+    """Sleep until Ctrl-C or SIGTERM (as KeyboardInterrupt) while meshcat serves the viewer."""
+
+    def stop(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)  # so `finally` stops meshcat's server
+    try:
+        while True:
+            time.sleep(3600)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def build_parser() -> argparse.ArgumentParser:

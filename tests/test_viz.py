@@ -417,6 +417,30 @@ def test_cli_serves_and_says_when_the_port_is_busy(monkeypatch, capsys):
     assert capsys.readouterr().out == "stopped\n"
 
 
+def test_cli_server_stops_on_sigterm_without_leaving_meshcat_behind():
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "semiflex_pin.cli", "view", "--exaggerate", "100"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        lines = [proc.stdout.readline()]
+        while lines[-1] and not lines[-1].startswith("meshcat viewer at"):
+            lines.append(proc.stdout.readline())  # the port may be busy: one more line
+        assert lines[-1].startswith("meshcat viewer at http://127.0.0.1:"), lines
+        children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+        assert len(children) == 1  # meshcat's server
+        proc.terminate()
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:  # a failed check: stop it the same way, meshcat included
+            proc.terminate()
+            proc.wait(timeout=20)
+    assert (proc.returncode, out, err) == (0, "stopped\n", "")
+    assert not Path(f"/proc/{children[0]}").exists()
+
+
 def test_ur5_meshes(tmp_path):
     example_robot_data = pytest.importorskip("example_robot_data")
     ur5 = sf.FlexibleArm.from_urdf(
