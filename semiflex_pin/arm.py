@@ -654,51 +654,6 @@ class FlexibleArm:
         eps = self.deflection(theta, payload)
         return self.forward_kinematics(theta, eps, linearized=linearized)[:3, 3].copy()
 
-    # ------------------------------------------------------------------ visualisation
-    def show(
-        self,
-        theta: object,
-        payload: float = 0.0,
-        exaggerate: float | None = None,
-        linearized: bool = False,
-        deflection: object | None = None,
-        frames: bool = True,
-        viewer: object | None = None,
-        open: bool = False,
-    ) -> ArmViewer:
-        """The rigid arm as a ghost and the deflected arm, exaggerated, in meshcat.
-
-        See :func:`semiflex_pin.viz.show` (meshcat is imported only here).
-
-        Args:
-            theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg] (drawn as a sphere).
-            exaggerate: Factor on every deflection parameter; None: the tip moves by about
-                5 % of the reach. Shown in the scene.
-            linearized: Draw the deflected arm with the first-order blocks (eq 19).
-            deflection: Deflection array (m, k) [m, rad]; None: from ``deflection_model``.
-            frames: Triads at each flexible link's ideal and actual frames.
-            viewer: A ``meshcat.Visualizer`` to draw into; None starts a server.
-            open: Open the viewer in the web browser.
-
-        Returns:
-            An :class:`~semiflex_pin.viz.ArmViewer` (``update``, ``animate_sweep``,
-            ``static_html``, ``save_html``, ``url``).
-        """
-        from .viz import show
-
-        return show(
-            self,
-            theta,
-            payload=payload,
-            exaggerate=exaggerate,
-            linearized=linearized,
-            deflection=deflection,
-            frames=frames,
-            viewer=viewer,
-            open=open,
-        )
-
     # ------------------------------------------------------------------ Jacobians and IK
     def jacobian(
         self,
