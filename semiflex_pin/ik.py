@@ -93,6 +93,8 @@ class _Geometry:
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))  # joint 1 origin
     height: float = 0.0  # n·(tip − origin), constant for a planar arm [m]
     two_r: tuple[np.ndarray, np.ndarray, float] | None = None  # A, B (2D), sign of axis 2
+    lean: dict = field(default_factory=dict)  # constants of the lean residual, per basis
+    floats: tuple = ()  # the 2R geometry as Python floats, for the analytic IK
 
 
 _GEOMETRY: weakref.WeakKeyDictionary[FlexibleArm, _Geometry] = weakref.WeakKeyDictionary()
@@ -258,19 +260,24 @@ class _Problem:
         basis: np.ndarray | None = None,
     ) -> None:
         self.arm = arm
-        self.kin = _kinematics(arm)
+        self.kin = kin = _kinematics(arm)
         self.fid = arm._tip_id
         self.linearized = linearized
         self.target = target
         self.planar = target.rotation is None
-        self.lean = self.planar and not linearized
         self.n = len(arm.joint_names)
-        self.cols = np.concatenate([self.kin.theta_v, self.kin.defl_v])
+        # θ is q when no joint is continuous (no cos/sin pairs): the lean path applies
+        self.lean = self.planar and not linearized and not arm._continuous.any()
+        self.q0, self.theta_q, self.defl_q = arm._q0, arm._theta_idx, arm._defl_idx
         if self.planar:
             B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
-            self.basis = B
-            self.BR0 = B @ self.kin.R0
-            self.offset = B @ self.kin.base_inv.translation - B @ target.position
+            key = id(B) if basis is not None else 0
+            const = geo.lean.get(key)
+            if const is None:
+                cols = np.concatenate([kin.theta_v, kin.defl_v])
+                const = geo.lean[key] = (B, B @ kin.R0, B @ kin.base_inv.translation, cols)
+            self.basis, self.BR0, base_offset, self.cols = const
+            self.offset = base_offset - B @ target.position
         self._last = np.zeros(3)
 
     def __call__(
@@ -279,9 +286,10 @@ class _Problem:
         """The residual r (d,) and its partials ∂r/∂θ (d, n), ∂r/∂ε (d, m·k)."""
         arm, kin = self.arm, self.kin
         if self.lean:  # few numpy calls: the reference arm's hot loop
-            J = pin.computeFrameJacobian(
-                arm.model, kin.data, arm._q(theta, eps), self.fid, pin.LOCAL_WORLD_ALIGNED
-            )
+            q = self.q0.copy()
+            q[self.theta_q] = theta
+            q[self.defl_q] = eps
+            J = pin.computeFrameJacobian(arm.model, kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
             pw = kin.data.oMf[self.fid].translation
             self._last = pw.copy()
             Jp = self.BR0 @ J[:3, self.cols]
@@ -410,26 +418,109 @@ class _Solver:
         if self.model is None:
             return self.zero
         eps = self.model(theta, self.payload)
-        if not isinstance(eps, np.ndarray) or eps.shape != self.shape or not np.isfinite(eps.sum()):
-            eps = self.arm.deflection(theta, self.payload)  # raises the model's error
-        return eps
+        if type(eps) is not np.ndarray or eps.shape != self.shape:
+            eps = self.arm.deflection(theta, self.payload)  # checked: raises the model's error
+        return eps  # a NaN shows in the residual: see _not_finite
+
+    def _not_finite(self, theta: np.ndarray) -> NonFiniteError:
+        """The error for a non-finite residual: the deflection model's own if it is the cause."""
+        if self.model is not None:
+            self.arm.deflection(theta, self.payload)  # raises NonFiniteError for a NaN output
+        return NonFiniteError(f"the tip residual is not finite at theta={theta.tolist()}")
 
     def _clip(self, theta: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(theta, self.lower), self.upper)
 
+    def fast_run(self, theta: np.ndarray) -> _Run | tuple[np.ndarray, int]:
+        """Newton–Broyden steps of the common case, with as few numpy calls as possible.
+
+        For a lean 2×2 problem (planar 2R arm, exact kinematics): undamped steps that stay
+        within the joint limits and the trust region and shrink |r|. Anything else (a
+        rejected or clipped step, a singular Jacobian) hands over to :meth:`run`.
+
+        Returns:
+            The converged run, or (θ to continue from, iterations spent) for :meth:`run`.
+        """
+        prob, model = self.problem, self.model
+        tol2 = self.tol * self.tol
+        (lo1, lo2), (hi1, hi2) = self._lo, self._hi
+        comp = model is not None
+        eps = self._eps(theta)
+        r, Jt, Je = prob(theta, eps)
+        rr = float(r @ r)
+        if not math.isfinite(rr):
+            return theta, 0
+        D = np.zeros((self.zero.size, 2)) if comp else None
+        iterations = 0
+        prev_theta = prev_eps = None
+        while rr > tol2:
+            if iterations >= self.max_iterations:
+                return theta, iterations
+            if comp:
+                if prev_theta is not None:
+                    dth = theta - prev_theta
+                    D += np.outer((eps - prev_eps).ravel() - D @ dth, dth / float(dth @ dth))
+                J = Jt + Je @ D
+            else:
+                J = Jt
+            (a, b), (c, e) = J.tolist()
+            r0, r1 = r.tolist()
+            det = a * e - b * c
+            if not abs(det) > 1e-9 * (abs(a * e) + abs(b * c)):
+                return theta, iterations
+            s0 = (b * r1 - e * r0) / det
+            s1 = (c * r0 - a * r1) / det
+            t0, t1 = theta.tolist()
+            n0, n1 = t0 + s0, t1 + s1
+            if (
+                max(abs(s0), abs(s1)) > MAX_STEP
+                or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
+                or (comp and (s0 * s0 + s1 * s1) * self.reach > 1e-3 * math.sqrt(rr))
+            ):
+                return theta, iterations  # a big or clipped step: the damped solver
+            new = np.array([n0, n1])
+            iterations += 1
+            eps_new = self._eps(new) if comp else eps
+            r_new, Jt_new, Je_new = prob(new, eps_new)
+            rr_new = float(r_new @ r_new)
+            if not rr_new < rr:  # also NaN
+                return theta, iterations
+            prev_theta, prev_eps = theta, eps
+            theta, eps, r, rr, Jt, Je = new, eps_new, r_new, rr_new, Jt_new, Je_new
+        return _Run(
+            theta,
+            eps,
+            J if iterations else Jt,
+            math.sqrt(rr),
+            None,
+            prob._last,
+            iterations=iterations,
+            converged=True,
+        )
+
     def _at_bound(self, theta: np.ndarray) -> bool:
         if not self.limited:
             return False
-        return any(
-            x <= lo or x >= hi for x, lo, hi in zip(theta.tolist(), self._lo, self._hi)
-        )
+        return any(x <= lo or x >= hi for x, lo, hi in zip(theta.tolist(), self._lo, self._hi))
 
     @staticmethod
     def _capped(step: np.ndarray) -> np.ndarray:
         big = max(map(abs, step.tolist()))
         return step * (MAX_STEP / big) if big > MAX_STEP else step
 
-    def run(self, theta: np.ndarray) -> _Run:
+    def solve(self, theta: np.ndarray) -> _Run:
+        """:meth:`fast_run` where it applies, :meth:`run` for the rest."""
+        prob = self.problem
+        if prob.lean and prob.n == 2 and prob.basis.shape[0] == 2:
+            out = self.fast_run(np.array(theta, dtype=float))
+            if isinstance(out, _Run):
+                return out
+            theta, spent = out
+            run = self.run(theta, spent)
+            return run
+        return self.run(theta)
+
+    def run(self, theta: np.ndarray, iterations: int = 0) -> _Run:
         """Solve from ``theta``; the run says whether it converged and why not."""
         prob, tol, rot_tol = self.problem, self.tol, self.rot_tol
         comp = self.model is not None
@@ -438,9 +529,9 @@ class _Solver:
         r, Jt, Je = prob(theta, eps)
         rr = float(r @ r)
         if not math.isfinite(rr):
-            raise NonFiniteError(f"the tip residual is not finite at theta={theta.tolist()}")
+            raise self._not_finite(theta)
         pos, rot = prob.errors(r, rr)
-        run = _Run(theta, eps, Jt, pos, rot, prob._last)
+        run = _Run(theta, eps, Jt, pos, rot, prob._last, iterations=iterations)
         D = np.zeros((self.zero.size, theta.shape[0])) if comp else None
         lam = 0.0
         slow = 0
@@ -474,7 +565,7 @@ class _Solver:
             r_new, Jt_new, Je_new = prob(new, eps_new)
             rr_new = float(r_new @ r_new)
             if not math.isfinite(rr_new):
-                raise NonFiniteError(f"the tip residual is not finite at theta={new.tolist()}")
+                raise self._not_finite(new)
             if inner_ok and rr_new < rr:
                 slow = slow + 1 if rr_new > 0.81 * rr else 0  # |r| down by less than 10 %
                 prev_theta, prev_eps = theta, eps
@@ -591,12 +682,20 @@ def _two_r_ik(
 ) -> tuple[np.ndarray, str]:
     """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0)."""
     assert geo.two_r is not None
-    A, B, s2 = geo.two_r
-    (ax, ay), (bx, by) = A.tolist(), B.tolist()
-    rel = target.position - geo.origin
-    off = float(geo.normal @ rel) - geo.height
-    tx, ty = (geo.basis @ rel).tolist()
-    a, b, d = math.hypot(ax, ay), math.hypot(bx, by), math.hypot(tx, ty)
+    if not geo.floats:
+        A, B, s2 = geo.two_r
+        (ax, ay), (bx, by) = A.tolist(), B.tolist()
+        geo.floats = (
+            ax, ay, math.hypot(ax, ay), math.hypot(bx, by), math.atan2(ay, ax),
+            math.atan2(by, bx), s2, geo.origin.tolist(), geo.normal.tolist(),
+            geo.basis.tolist(), geo.height, geo.lower.tolist(), geo.upper.tolist(),
+        )  # fmt: skip
+    ax, ay, a, b, alpha, beta, s2, origin, nrm, (e1, e2), height, lo, hi = geo.floats
+    rel = [x - o for x, o in zip(target.position.tolist(), origin)]
+    off = nrm[0] * rel[0] + nrm[1] * rel[1] + nrm[2] * rel[2] - height
+    tx = e1[0] * rel[0] + e1[1] * rel[1] + e1[2] * rel[2]
+    ty = e2[0] * rel[0] + e2[1] * rel[1] + e2[2] * rel[2]
+    d = math.hypot(tx, ty)
     rmin, rmax = abs(a - b), a + b
     tol = 1e-12 * max(rmax, 1.0)
     if abs(off) > 1e-9 or d > rmax + tol or d < rmin - tol:
@@ -612,8 +711,6 @@ def _two_r_ik(
         )
     c = (d * d - a * a - b * b) / (2.0 * a * b) if a * b > 0 else 1.0
     c = min(max(c, -1.0), 1.0)
-    alpha, beta = math.atan2(ay, ax), math.atan2(by, bx)
-    lo, hi = geo.lower.tolist(), geo.upper.tolist()
     ref = [0.0, 0.0] if theta0 is None else theta0.tolist()
     ref = [min(max(x, low), high) for x, low, high in zip(ref, lo, hi)]
     candidates = []
@@ -725,7 +822,8 @@ def solve_ik(
 
         if arm.deflection_model is None:
             arm.deflection(np.zeros(len(arm.joint_names)), payload)  # raises: no model
-        payload = check_payload(payload)
+        if type(payload) is not float or not 0.0 <= payload < math.inf:
+            payload = check_payload(payload)
         dm = arm.deflection_model
 
     # ---- rigid start
@@ -743,7 +841,7 @@ def solve_ik(
                 note += " of the closest reachable point"
         else:
             theta, note = _two_r_ik(arm, geo, tgt, th0)
-            run = rigid.run(theta)
+            run = rigid.solve(theta)
             return _finish(
                 arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
             )
@@ -765,7 +863,7 @@ def solve_ik(
     solver = _Solver(
         arm, geo, problem, tol, rot_tol, max_iterations, deflection=dm, payload=payload
     )
-    comp = solver.run(theta)
+    comp = solver.solve(theta)
     return _finish(
         arm,
         problem,
