@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import math
+import warnings
 import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
-from .arm import FlexibleArm, as_array
+from .arm import LINEARIZATION_WARN_ANGLE, FlexibleArm, as_array
 from .exceptions import (
     ConvergenceError,
     InvalidOptionError,
+    LinearizationWarning,
     NonFiniteError,
     ParameterError,
     ShapeError,
@@ -1018,6 +1020,15 @@ def _finish(
         start_iterations=start_iterations,
         out_of_plane=off,
     )
+    if model_name == "linearized" and arm._rot_cols and result.deflection.size:
+        worst = float(np.abs(result.deflection[:, arm._rot_cols]).max())
+        if worst > LINEARIZATION_WARN_ANGLE:
+            warnings.warn(
+                f"deflection angle {worst:.3g} rad at the solution exceeds "
+                f"{LINEARIZATION_WARN_ANGLE} rad: the first-order model (eq 19) is poor there",
+                LinearizationWarning,
+                stacklevel=4,
+            )
     if exc is not None and raise_on_failure:
         raise exc(message)
     return result

@@ -388,3 +388,34 @@ def test_cli_compensate_errors(capsys):
     )
     assert main(["compensate", "--payload", "-2"]) == 2
     assert capsys.readouterr().err == "semiflex: error: payload must be >= 0 kg, got -2.0\n"
+
+
+# ---------------------------------------------------------------------- solver paths
+def test_lean_path_equals_the_damped_solver(arm, monkeypatch):
+    targets = [arm.tip_position(theta, PAYLOAD)[:2] for theta in _random_thetas(5, seed=8)]
+    lean = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
+    monkeypatch.setattr(sf.ik._Solver, "solve", sf.ik._Solver.run)
+    damped = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
+    for a, b in zip(lean, damped):
+        assert a.converged and b.converged
+        assert_close(a.theta, b.theta, atol=1e-10)
+
+
+def test_soft_links_converge_through_the_damped_solver(arm):
+    soft = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    thin = sf.RectangularSection(width=0.04, height=0.01)  # deflections of centimetres
+    soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
+    for theta in ([0.3, 0.9], [-0.5, 2.0], [1.0, -1.5]):
+        target = soft.tip_position(theta, PAYLOAD)
+        rigid = soft.solve_ik(target, compensate=False)
+        assert np.linalg.norm(tip_error(soft, rigid.theta, target, PAYLOAD)) > 1e-2
+        res = soft.solve_ik(target, payload=PAYLOAD)
+        assert res.converged and res.residual <= 1e-10 and res.iterations <= 6
+
+
+def test_linearized_compensation_warns_for_large_angles(arm):
+    soft = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    thin = sf.RectangularSection(width=0.02, height=0.006)
+    soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
+    with pytest.warns(sf.LinearizationWarning, match="at the solution exceeds 0.1 rad"):
+        soft.solve_ik([0.7, 0.0], payload=PAYLOAD, linearized=True, raise_on_failure=False)
