@@ -190,6 +190,51 @@ def _wait_until_interrupted() -> None:
         signal.signal(signal.SIGTERM, previous)
 
 
+def cmd_map(args: argparse.Namespace) -> int:
+    """Map the linearisation error and the tip deflection over the reference arm's workspace."""
+    from .arm import load_reference_arm
+    from .workspace import error_map, write_error_map
+
+    arm = load_reference_arm()
+    emap = error_map(arm, resolution=args.resolution, payload=args.payload)
+    files = write_error_map(emap, args.out)
+    n = emap.resolution
+    print(
+        f"reference arm, payload {emap.payload:g} kg: {n} x {n} grid of (theta1, theta2) over "
+        f"[{np.degrees(emap.theta1[0]):g}, {np.degrees(emap.theta1[-1]):g}] x "
+        f"[{np.degrees(emap.theta2[0]):g}, {np.degrees(emap.theta2[-1]):g}] deg, "
+        f"evaluated in {emap.seconds:.2f} s"
+    )
+    for channel, what in (
+        ("linearization_error", "|p_lin - p_exact|"),
+        ("tip_deflection", "|p_exact - p_rigid|"),
+    ):
+        value, t1, t2 = emap.worst(channel)
+        print(
+            f"max {what} = {value:.3e} m at theta = ({np.degrees(t1):.1f}, "
+            f"{np.degrees(t2):.1f}) deg"
+        )
+    for path in files:
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Measure the speed figures (single and batch FK, deflection, IK, memory) with targets."""
+    import os
+    import subprocess
+
+    from .bench import THREAD_VARIABLES
+
+    env = dict(os.environ, **dict.fromkeys(THREAD_VARIABLES, "1"))
+    cmd = [sys.executable, "-m", "semiflex_pin.bench", "--size", str(args.size)]
+    cmd += ["--repeats", str(args.repeats)] + (["--json"] if args.json else [])
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)  # one thread from start
+    sys.stdout.write(done.stdout)
+    sys.stderr.write(done.stderr)
+    return done.returncode
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``semiflex``."""
     parser = _Parser(
@@ -330,6 +375,35 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="DEG",
         help="initial guess theta1 theta2 [deg]: picks the elbow branch (default: closest to 0)",
+    )
+
+    p = add("map", cmd_map)
+    p.add_argument(
+        "--resolution",
+        type=int,
+        default=500,
+        metavar="N",
+        help="grid points per joint, >= 2 (default: 500; 1000 takes a few seconds)",
+    )
+    p.add_argument(
+        "--payload", type=float, default=1.0, metavar="KG", help="payload at the tip (default: 1)"
+    )
+    p.add_argument(
+        "--out", default="semiflex-map", metavar="DIR", help="output folder (default: semiflex-map)"
+    )
+
+    p = add("bench", cmd_bench)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument(
+        "--size",
+        type=int,
+        default=1_000_000,
+        metavar="N",
+        help="configurations of the batch figures (default: 1000000; the memory figure "
+        "uses 10 x N)",
+    )
+    p.add_argument(
+        "--repeats", type=int, default=7, metavar="R", help="timed repeats, median (default: 7)"
     )
 
     # further subcommands are added here by their features

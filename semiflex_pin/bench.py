@@ -1,0 +1,468 @@
+"""The benchmark behind ``semiflex bench``: each speed figure, its ratio and its target."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+import timeit
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .exceptions import ParameterError
+
+if TYPE_CHECKING:
+    from .arm import FlexibleArm
+
+__all__ = [
+    "Figure",
+    "closed_form_exact",
+    "closed_form_linearized",
+    "format_table",
+    "main",
+    "run_bench",
+    "to_json",
+]
+
+#: Configurations of the batch figures (``--size``).
+DEFAULT_SIZE = 1_000_000
+#: Configurations of the peak-memory figure at the default size.
+MEMORY_SIZE = 10_000_000
+#: Timed repeats per figure; the median is reported (``--repeats``).
+DEFAULT_REPEATS = 7
+#: Environment variables that set the thread count of BLAS / OpenMP, 1 for the benchmark.
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@dataclass(frozen=True)
+class Figure:
+    """One benchmark figure.
+
+    Attributes:
+        name: What is measured.
+        value: The measurement, in ``unit`` (None: not available).
+        unit: Unit of ``value`` (``"us"``, ``"Mconf/s"``, ``"MB"``).
+        judged: What the target applies to: ``"value"``, or the name of a ratio.
+        ratio: The judged ratio (when ``judged`` is not ``"value"``).
+        target: The target, e.g. ``"<= 2"``.
+        ok: The target is met (None: not measured).
+        note: How it was measured.
+    """
+
+    name: str
+    value: float | None
+    unit: str
+    judged: str
+    ratio: float | None
+    target: str
+    ok: bool | None
+    note: str = ""
+
+
+# ---------------------------------------------------------------------- the baseline
+def closed_form_exact(thetas: np.ndarray, deflections: np.ndarray, a: tuple[float, float]):
+    """Hand-written numpy evaluation of eq (53), (54): the exact tip position (px, py) [m].
+
+    Args:
+        thetas: (N, 2) [rad].
+        deflections: (N, 2, 3) rows (δx, δy, dφ) [m, m, rad].
+        a: Link lengths (a1, a2) [m].
+    """
+    t1 = thetas[:, 0]
+    c1, s1 = np.cos(t1), np.sin(t1)
+    mid = t1 + thetas[:, 1] + deflections[:, 0, 2]
+    cm, sm = np.cos(mid), np.sin(mid)
+    u, w = a[0] + deflections[:, 0, 0], a[1] + deflections[:, 1, 0]
+    dy1, dy2 = deflections[:, 0, 1], deflections[:, 1, 1]
+    return c1 * u - s1 * dy1 + cm * w - sm * dy2, s1 * u + c1 * dy1 + sm * w + cm * dy2
+
+
+def closed_form_linearized(thetas: np.ndarray, deflections: np.ndarray, a: tuple[float, float]):
+    """Hand-written numpy evaluation of eq (57), (58): the first-order tip position [m]."""
+    t1 = thetas[:, 0]
+    t12 = t1 + thetas[:, 1]
+    c1, s1, c12, s12 = np.cos(t1), np.sin(t1), np.cos(t12), np.sin(t12)
+    dphi1 = deflections[:, 0, 2]
+    u, w = a[0] + deflections[:, 0, 0], a[1] + deflections[:, 1, 0]
+    dy1, dy2 = deflections[:, 0, 1], deflections[:, 1, 1]
+    cc, ss = c12 - dphi1 * s12, s12 + dphi1 * c12
+    return c1 * u - s1 * dy1 + cc * w - ss * dy2, s1 * u + c1 * dy1 + ss * w + cc * dy2
+
+
+# ---------------------------------------------------------------------- timing
+def _per_call(func: Callable[[], object], repeats: int, budget: float = 0.02) -> float:
+    """Median time of one call [s] over ``repeats`` timed loops, after a warm-up loop."""
+    number = 1
+    while True:  # warm-up, and a loop long enough to time (about ``budget`` seconds)
+        elapsed = timeit.timeit(func, number=number)
+        if elapsed > budget or number >= 1 << 20:
+            break
+        number *= 4
+    times = timeit.repeat(func, number=number, repeat=repeats)
+    return statistics.median(times) / number
+
+
+def _per_run(func: Callable[[], object], repeats: int) -> float:
+    """Median wall time of one call [s] over ``repeats`` calls, after one warm-up call."""
+    func()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def _check(ratio: float | None, op: str, limit: float) -> bool | None:
+    if ratio is None or not math.isfinite(ratio):
+        return None
+    return ratio <= limit if op == "<=" else ratio >= limit
+
+
+def _figure(name, value, unit, judged, ratio, op, limit, note="") -> Figure:
+    target = f"{op} {limit:g}"
+    checked = value if judged == "value" else ratio
+    return Figure(name, value, unit, judged, ratio, target, _check(checked, op, limit), note)
+
+
+# ---------------------------------------------------------------------- peak memory
+_MEMORY_SCRIPT = r"""
+import json, resource, sys
+import numpy as np
+import semiflex_pin as sf
+size, kind = int(sys.argv[1]), sys.argv[2]
+arm = sf.load_reference_arm()
+rng = np.random.default_rng(0)
+thetas = rng.uniform(-np.pi, np.pi, (size, 2))
+extra = 0
+if kind == "tip":
+    payloads = rng.uniform(0.0, 3.0, size)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    out = arm.tip_position_batch(thetas, payloads)
+    extra = thetas.nbytes + payloads.nbytes + out.nbytes
+else:
+    eps = rng.uniform(-1e-4, 1e-4, (size, 2, 3))
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    out = arm.forward_kinematics_batch(thetas, eps)
+    extra = thetas.nbytes + eps.nbytes + out.nbytes
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"peak_kb": peak, "before_kb": before, "data_bytes": extra}))
+"""
+
+
+def _peak_memory(size: int, kind: str) -> dict | None:
+    """Peak RSS of a fresh Python running one batch of ``size`` configurations."""
+    env = dict(os.environ, **dict.fromkeys(THREAD_VARIABLES, "1"))
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", _MEMORY_SCRIPT, str(size), kind],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+            check=True,
+        )
+        return json.loads(done.stdout.strip().splitlines()[-1])
+    except (subprocess.SubprocessError, OSError, ValueError, IndexError):
+        return None
+
+
+# ---------------------------------------------------------------------- the benchmark
+def _bare_pinocchio(arm: FlexibleArm):
+    """The plain URDF model for the bare call: forwardKinematics + updateFramePlacement."""
+    import pinocchio as pin
+
+    from .rig import REFERENCE_URDF, data_path
+
+    model = pin.buildModelFromUrdf(str(data_path(REFERENCE_URDF)))
+    data = model.createData()
+    fid = model.getFrameId(arm.tip_frame)
+    return model, data, fid
+
+
+def run_bench(
+    size: int = DEFAULT_SIZE,
+    repeats: int = DEFAULT_REPEATS,
+    memory_size: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict:
+    """Measure every figure of ``semiflex bench`` on the reference arm, in this process.
+
+    Everything runs in this process, one thread (numpy's elementwise loops and Pinocchio are
+    single-threaded; ``semiflex bench`` starts it with :data:`THREAD_VARIABLES` at 1 so that
+    BLAS does not spread a matrix product over cores); the peak-memory figures run in a
+    fresh subprocess.
+
+    Args:
+        size: Configurations of the batch figures, >= 1.
+        repeats: Timed repeats per figure (median reported), >= 1.
+        memory_size: Configurations of the peak-memory batch; None: 10 million scaled by
+            ``size / 1e6`` (at least 1000).
+        progress: Called with the name of each figure before it is measured.
+
+    Returns:
+        ``{"machine": {...}, "figures": [Figure as dict, ...]}``.
+
+    Raises:
+        ParameterError: ``size`` or ``repeats`` below 1.
+    """
+    for name, value in (("size", size), ("repeats", repeats)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ParameterError(f"{name} must be an integer >= 1, got {value!r}")
+    if memory_size is None:
+        memory_size = max(1000, int(MEMORY_SIZE * size / DEFAULT_SIZE))
+    say = progress or (lambda _name: None)
+    figures = _measure(size, repeats, memory_size, say)
+    threads = {k: os.environ.get(k) for k in THREAD_VARIABLES}
+    machine = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": __import__("pinocchio").__version__,
+        "cpu": platform.processor() or platform.machine(),
+        "cores_available": os.cpu_count(),
+        "single_threaded": all(v == "1" for v in threads.values()),
+        "thread_variables": threads,
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
+        "size": size,
+        "repeats": repeats,
+        "memory_size": memory_size,
+    }
+    return {"machine": machine, "figures": [asdict(f) for f in figures]}
+
+
+def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], None]) -> list:
+    import pinocchio as pin
+
+    from .arm import load_reference_arm
+
+    arm = load_reference_arm()
+    rng = np.random.default_rng(2012)
+    figures: list[Figure] = []
+    theta = np.radians([20.0, 30.0])
+    eps = np.array([[2.0e-6, -3.0e-4, -8.0e-4], [1.0e-6, -1.5e-4, -5.0e-4]])
+
+    say("single FK")
+    model, data, fid = _bare_pinocchio(arm)
+
+    def bare() -> np.ndarray:
+        pin.forwardKinematics(model, data, theta)
+        return pin.updateFramePlacement(model, data, fid).homogeneous
+
+    t_bare = _per_call(bare, repeats)
+    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
+    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    figures.append(
+        _figure(
+            "single exact FK call",
+            t_exact * 1e6,
+            "us",
+            "exact / bare Pinocchio",
+            t_exact / t_bare,
+            "<=",
+            2,
+            f"bare Pinocchio on the plain URDF (FK + tip frame + .homogeneous): "
+            f"{t_bare * 1e6:.3f} us",
+        )
+    )
+    figures.append(
+        _figure(
+            "single linearised FK call",
+            t_lin * 1e6,
+            "us",
+            "linearised / exact",
+            t_lin / t_exact,
+            "<=",
+            3,
+        )
+    )
+
+    say("batch FK")
+    thetas = rng.uniform(-np.pi, np.pi, (size, 2))
+    deflections = rng.uniform(-1.0, 1.0, (size, 2, 3)) * np.array([1e-5, 1e-3, 3e-3])
+    a = (float(arm.link_lengths[0]), float(arm.link_lengths[1]))
+    t_be = _per_run(lambda: arm.forward_kinematics_batch(thetas, deflections), repeats)
+    t_bl = _per_run(
+        lambda: arm.forward_kinematics_batch(thetas, deflections, linearized=True), repeats
+    )
+    t_ce = _per_run(lambda: closed_form_exact(thetas, deflections, a), repeats)
+    t_cl = _per_run(lambda: closed_form_linearized(thetas, deflections, a), repeats)
+    throughput = size / (t_be + t_bl) / 1e6
+    closed = size / (t_ce + t_cl) / 1e6
+    figures.append(
+        _figure(
+            "batch exact + linearised FK, (N, 4, 4) poses",
+            throughput,
+            "Mconf/s",
+            "value",
+            None,
+            ">=",
+            2,
+            f"N = {size}: exact {t_be / size * 1e9:.0f} ns + linearised {t_bl / size * 1e9:.0f} "
+            "ns per configuration",
+        )
+    )
+    figures.append(
+        _figure(
+            "batch vs hand-written closed forms",
+            throughput,
+            "Mconf/s",
+            "batch / closed forms",
+            throughput / closed,
+            ">=",
+            0.5,
+            f"numpy eq (53), (54) + (57), (58), positions only: {closed:.2f} Mconf/s "
+            f"({t_ce / size * 1e9:.0f} + {t_cl / size * 1e9:.0f} ns per configuration)",
+        )
+    )
+
+    say("deflection model + FK")
+    payload = 1.0
+    t_tip = _per_call(lambda: arm.tip_position(theta, payload), repeats)
+    t_defl = _per_call(lambda: arm.deflection(theta, payload), repeats)
+    figures.append(
+        _figure(
+            "single deflection model + exact FK (tip_position)",
+            t_tip * 1e6,
+            "us",
+            "value",
+            None,
+            "<=",
+            20,
+            f"of which the deflection model {t_defl * 1e6:.1f} us ({arm.deflection_model!r})",
+        )
+    )
+    payloads = rng.uniform(0.0, 3.0, size)
+    t_tb = _per_run(lambda: arm.tip_position_batch(thetas, payloads), repeats)
+    t_db = _per_run(lambda: arm.deflection_batch(thetas, payloads), repeats)
+    figures.append(
+        _figure(
+            "batch deflection model + exact FK (tip_position_batch)",
+            size / t_tb / 1e6,
+            "Mconf/s",
+            "value",
+            None,
+            ">=",
+            1,
+            f"N = {size}; the deflection model alone: {size / t_db / 1e6:.2f} Mconf/s",
+        )
+    )
+
+    say("compensated IK")
+    figures.append(_ik_figure(arm, rng, repeats))
+
+    say("peak memory")
+    for kind, name in (
+        ("tip", f"peak memory, tip_position_batch of {memory_size:,} configurations"),
+        ("fk", f"peak memory, forward_kinematics_batch of {memory_size:,} configurations"),
+    ):
+        mem = _peak_memory(memory_size, kind)
+        if mem is None:
+            figures.append(Figure(name, None, "MB", "value", None, "<= 2000", None, "failed"))
+            continue
+        peak = mem["peak_kb"] / 1024.0
+        note = (
+            f"fresh process; before the call {mem['before_kb'] / 1024:.0f} MB; inputs + "
+            f"output {mem['data_bytes'] / 2**20:.0f} MB"
+        )
+        if kind == "tip":
+            figures.append(_figure(name, peak, "MB", "value", None, "<=", 2000, note))
+        else:
+            work = peak - mem["before_kb"] / 1024 - (mem["data_bytes"] / 2**20)
+            note += f"; working memory beyond them about {max(work, 0.0):.0f} MB"
+            figures.append(Figure(name, peak, "MB", "value", None, "(information)", None, note))
+    return figures
+
+
+def _ik_figure(arm: FlexibleArm, rng: np.random.Generator, repeats: int) -> Figure:
+    name = "compensated IK, planar arm, 1e-10 m"
+    if not hasattr(arm, "solve_ik"):
+        return Figure(name, None, "us", "value", None, "<= 200", None, "not available")
+    thetas = rng.uniform([-1.2, 0.3], [1.2, 2.4], size=(20, 2))
+    targets = [arm.forward_kinematics(th)[:2, 3] for th in thetas]
+    failures = 0
+
+    def solve_all() -> None:
+        nonlocal failures
+        failures = 0
+        for target in targets:
+            res = arm.solve_ik(target, payload=1.0, tol=1e-10, raise_on_failure=False)
+            failures += not res.converged
+
+    per = _per_run(solve_all, repeats) / len(targets)
+    note = f"{len(targets)} targets from random θ, payload 1 kg"
+    if failures:
+        note += f"; {failures} did not converge"
+    return _figure(name, per * 1e6, "us", "value", None, "<=", 200, note)
+
+
+# ---------------------------------------------------------------------- output
+def to_json(result: dict) -> str:
+    """The result as JSON text."""
+    return json.dumps(result, indent=2, ensure_ascii=False)
+
+
+def format_table(result: dict) -> str:
+    """The result as a plain-text table: figure, value, the ratio judged, target, verdict."""
+    m = result["machine"]
+    lines = [
+        f"semiflex bench: reference arm (planar), Python {m['python']}, numpy {m['numpy']}, "
+        f"Pinocchio {m['pinocchio']}",
+        f"{'one thread' if m['single_threaded'] else 'BLAS threads not limited to 1'}, "
+        f"median of {m['repeats']} repeats after a warm-up, N = {m['size']:,}"
+        + (f", OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']}" if m["OPENBLAS_CORETYPE"] else ""),
+        "",
+    ]
+    rows = [("figure", "measured", "judged by", "target", "verdict")]
+    for f in result["figures"]:
+        value = "not available" if f["value"] is None else f"{f['value']:.3g} {f['unit']}"
+        if f["judged"] == "value":
+            judged = "the value"
+        else:
+            judged = f"{f['judged']} = {f['ratio']:.3g}"
+        verdict = {True: "meets", False: "MISSES", None: "-"}[f["ok"]]
+        rows.append((f["name"], value, judged, f["target"], verdict))
+    widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    for k, row in enumerate(rows):
+        lines.append("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())
+        if k == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    lines.append("")
+    for f in result["figures"]:
+        if f["note"]:
+            lines.append(f"- {f['name']}: {f['note']}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``python -m semiflex_pin.bench [--json] [--size N] [--repeats R]``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="semiflex bench", description=__doc__)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--size", type=int, default=DEFAULT_SIZE)
+    parser.add_argument("--repeats", type=int, default=DEFAULT_REPEATS)
+    args = parser.parse_args(argv)
+    from .exceptions import SemiflexError
+
+    try:
+        progress = (
+            None if args.json else (lambda name: print(f"measuring {name} ...", file=sys.stderr))
+        )
+        result = run_bench(args.size, args.repeats, progress=progress)
+    except SemiflexError as err:
+        print(f"semiflex: error: {err}", file=sys.stderr)
+        return 2
+    print(to_json(result) if args.json else format_table(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,310 @@
+"""Workspace error maps: linearisation error and tip deflection over a grid of joint angles."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .batch import DEFAULT_CHUNK, _check_payload_batch, _chunk_size, _deflection_chunk, program
+from .exceptions import InvalidOptionError, OutputError, ParameterError
+
+if TYPE_CHECKING:
+    from .arm import FlexibleArm
+
+__all__ = ["CHANNELS", "ErrorMap", "error_map", "joint_ranges", "write_error_map"]
+
+#: Channels of the last axis of :meth:`ErrorMap.as_array` (and of ``error_map.npy``).
+CHANNELS = (
+    "theta1",  # [rad]
+    "theta2",  # [rad]
+    "x_rigid",  # [m], tip of the rigid arm in O0
+    "y_rigid",  # [m]
+    "z_rigid",  # [m]
+    "linearization_error",  # [m], |p_lin − p_exact|
+    "tip_deflection",  # [m], |p_exact − p_rigid|
+)
+
+#: Units of :data:`CHANNELS`.
+UNITS = ("rad", "rad", "m", "m", "m", "m", "m")
+
+#: Largest grid drawn in a figure, per axis (the arrays keep the full resolution).
+PLOT_POINTS = 400
+
+
+@dataclass(frozen=True)
+class ErrorMap:
+    """Tip errors of an arm over a grid of its two joint angles.
+
+    Entry ``[i, j]`` of every grid array belongs to θ = (theta1[i], theta2[j]).
+
+    Attributes:
+        theta1: Grid of the first joint angle, shape (N,) [rad].
+        theta2: Grid of the second joint angle, shape (N,) [rad].
+        rigid: Tip position of the rigid arm in O0, shape (N, N, 3) [m].
+        linearization_error: |p_lin − p_exact|, first-order (eq 19) minus exact tip
+            position, both with the deflection of the arm's model, shape (N, N) [m].
+        tip_deflection: |p_exact − p_rigid|, how far the load moves the tip, (N, N) [m].
+        payload: Mass hanging at the tip [kg].
+        seconds: Time the evaluation took [s].
+    """
+
+    theta1: np.ndarray
+    theta2: np.ndarray
+    rigid: np.ndarray
+    linearization_error: np.ndarray
+    tip_deflection: np.ndarray
+    payload: float
+    seconds: float = field(default=0.0, compare=False)
+
+    @property
+    def resolution(self) -> int:
+        """Grid points per joint, N."""
+        return int(self.theta1.size)
+
+    def as_array(self) -> np.ndarray:
+        """All of it as one (N, N, 7) array, channels :data:`CHANNELS`."""
+        t1, t2 = np.meshgrid(self.theta1, self.theta2, indexing="ij")
+        return np.concatenate(
+            [
+                t1[..., None],
+                t2[..., None],
+                self.rigid,
+                self.linearization_error[..., None],
+                self.tip_deflection[..., None],
+            ],
+            axis=-1,
+        )
+
+    def worst(self, channel: str) -> tuple[float, float, float]:
+        """Largest value of ``linearization_error`` or ``tip_deflection`` and its (θ1, θ2).
+
+        Returns:
+            (value [m], θ1 [rad], θ2 [rad]).
+        """
+        values = getattr(self, channel)
+        i, j = np.unravel_index(int(np.argmax(values)), values.shape)
+        return float(values[i, j]), float(self.theta1[i]), float(self.theta2[j])
+
+
+def joint_ranges(arm: FlexibleArm) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The swept range of each of the two joints: its limits, clipped to [−π, π] [rad].
+
+    Continuous joints (no limits) sweep [−π, π], which covers every pose.
+
+    Raises:
+        InvalidOptionError: The arm does not have exactly two actuated joints.
+    """
+    n = len(arm.joint_names)
+    if n != 2:
+        raise InvalidOptionError(
+            f"an error map sweeps two joints; this arm has {n}: {arm.joint_names}"
+        )
+    model = arm.model
+    ranges = []
+    for k, name in enumerate(arm.joint_names):
+        joint = model.joints[model.getJointId(name)]
+        lo, hi = -math.pi, math.pi
+        if not arm._continuous[k]:
+            lo = max(lo, float(model.lowerPositionLimit[joint.idx_q]))
+            hi = min(hi, float(model.upperPositionLimit[joint.idx_q]))
+        if not hi > lo:
+            lo, hi = -math.pi, math.pi
+        ranges.append((lo, hi))
+    return ranges[0], ranges[1]
+
+
+def _resolution(resolution: object) -> int:
+    if isinstance(resolution, bool) or not isinstance(resolution, int | np.integer):
+        raise ParameterError(f"resolution must be an integer >= 2, got {resolution!r}")
+    if resolution < 2:
+        raise ParameterError(f"resolution must be an integer >= 2, got {resolution!r}")
+    return int(resolution)
+
+
+def error_map(
+    arm: FlexibleArm,
+    resolution: int = 500,
+    payload: float = 1.0,
+    chunk_size: int = DEFAULT_CHUNK,
+) -> ErrorMap:
+    """Linearisation error and tip deflection over an N × N grid of the two joint angles.
+
+    Each chunk of grid points goes through the arm's deflection model once, then through
+    the compiled chain three times (exact, first-order, rigid), positions only.
+
+    Args:
+        arm: A two-joint arm with a deflection model (e.g. the reference arm).
+        resolution: Grid points per joint N, >= 2; θ over :func:`joint_ranges`.
+        payload: Mass hanging at the tip [kg], >= 0.
+        chunk_size: Configurations evaluated at once.
+
+    Returns:
+        The map.
+
+    Raises:
+        ParameterError: A resolution below 2, or a negative payload.
+        InvalidOptionError: Not two joints, or no deflection model attached.
+    """
+    n = _resolution(resolution)
+    chunk = _chunk_size(chunk_size)
+    (lo1, hi1), (lo2, hi2) = joint_ranges(arm)
+    theta1 = np.linspace(lo1, hi1, n)
+    theta2 = np.linspace(lo2, hi2, n)
+    start_time = time.perf_counter()
+    t1, t2 = np.meshgrid(theta1, theta2, indexing="ij")
+    thetas = np.stack([t1.ravel(), t2.ravel()], axis=1)
+    thetas, loads = _check_payload_batch(arm, thetas, np.full(n * n, payload, dtype=float))
+    exact, linear = program(arm, None, False), program(arm, None, True)
+    count = n * n
+    p_exact, p_lin, p_rigid = (np.empty((count, 3)) for _ in range(3))
+    work_e, work_l = exact.work(min(chunk, count)), linear.work(min(chunk, count))
+    zero = np.zeros((1, *arm.deflection_shape))
+    for begin in range(0, count, chunk):
+        end = min(begin + chunk, count)
+        tc = thetas[begin:end]
+        eps = _deflection_chunk(arm, tc, loads[begin:end], begin)
+        exact.positions(tc, eps, p_exact[begin:end], work_e)
+        linear.positions(tc, eps, p_lin[begin:end], work_l)
+        exact.positions(tc, np.broadcast_to(zero, eps.shape), p_rigid[begin:end], work_e)
+    lin_error = np.linalg.norm(p_lin - p_exact, axis=1).reshape(n, n)
+    deflection = np.linalg.norm(p_exact - p_rigid, axis=1).reshape(n, n)
+    return ErrorMap(
+        theta1=theta1,
+        theta2=theta2,
+        rigid=p_rigid.reshape(n, n, 3),
+        linearization_error=lin_error,
+        tip_deflection=deflection,
+        payload=float(loads[0]) if count else float(payload),
+        seconds=time.perf_counter() - start_time,
+    )
+
+
+# ---------------------------------------------------------------------- figures
+def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool):
+    from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.figure import Figure
+
+    values = getattr(emap, channel)
+    step = max(1, math.ceil(emap.resolution / PLOT_POINTS))
+    idx = np.unique(np.r_[np.arange(0, emap.resolution, step), emap.resolution - 1])
+    sub = emap.rigid[np.ix_(idx, idx)]
+    X, Y, C = sub[..., 0], sub[..., 1], values[np.ix_(idx, idx)]
+    t2 = emap.theta2[idx]
+    positive = C[C > 0]
+    if log and positive.size:
+        vmax = float(positive.max())
+        norm = LogNorm(vmin=max(float(positive.min()), vmax * 1e-6), vmax=vmax)
+        C = np.clip(C, norm.vmin, None)
+    else:
+        norm = Normalize(vmin=0.0, vmax=float(C.max()) if C.size else 1.0)
+    fig = Figure(figsize=(11.0, 5.0))
+    axes = fig.subplots(1, 2, sharex=True, sharey=True)
+    mesh = None
+    for ax, keep, name in (
+        (axes[0], t2 >= 0, "θ2 ≥ 0 (elbow one way)"),
+        (axes[1], t2 <= 0, "θ2 ≤ 0 (elbow the other way)"),
+    ):
+        mesh = ax.pcolormesh(
+            X[:, keep], Y[:, keep], C[:, keep], norm=norm, shading="gouraud", cmap="viridis"
+        )
+        ax.set_title(name)
+        ax.set_xlabel("x in O0 [m]")
+        ax.set_aspect("equal")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("y in O0 [m] (up)")
+    fig.colorbar(mesh, ax=list(axes), label=label, shrink=0.9)
+    fig.suptitle(title)
+    return fig
+
+
+def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
+    """Write the map: two heat maps (PNG) at the rigid tip positions, and the raw arrays.
+
+    Files: ``linearization_error.png``, ``tip_deflection.png``, ``error_map.npy``
+    ((N, N, 7) float64, channels :data:`CHANNELS`, entry [i, j] at (θ1_i, θ2_j)) and
+    ``error_map.json`` (channels, units, payload, resolution, worst points). Each is written
+    into a temporary folder inside ``out_dir`` and moved into place with ``os.replace``.
+
+    Args:
+        emap: The map.
+        out_dir: Output folder (created if missing).
+
+    Returns:
+        The paths written.
+
+    Raises:
+        OutputError: The folder or a file cannot be written, or a figure cannot be drawn.
+    """
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".semiflex-tmp-", dir=out_dir))
+    except OSError as err:
+        raise OutputError(
+            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
+        ) from err
+    lin_worst, lin_t1, lin_t2 = emap.worst("linearization_error")
+    def_worst, def_t1, def_t2 = emap.worst("tip_deflection")
+    meta = {
+        "file": "error_map.npy",
+        "shape": [emap.resolution, emap.resolution, len(CHANNELS)],
+        "layout": "entry [i, j, c]: configuration (theta1[i], theta2[j]), channel c",
+        "channels": list(CHANNELS),
+        "units": list(UNITS),
+        "payload_kg": emap.payload,
+        "resolution": emap.resolution,
+        "theta1_range_rad": [float(emap.theta1[0]), float(emap.theta1[-1])],
+        "theta2_range_rad": [float(emap.theta2[0]), float(emap.theta2[-1])],
+        "max_linearization_error_m": {"value": lin_worst, "theta_rad": [lin_t1, lin_t2]},
+        "max_tip_deflection_m": {"value": def_worst, "theta_rad": [def_t1, def_t2]},
+        "seconds": emap.seconds,
+    }
+    try:
+        names = []
+        np.save(tmp / "error_map.npy", emap.as_array())
+        (tmp / "error_map.json").write_text(json.dumps(meta, indent=2, ensure_ascii=False) + "\n")
+        names += ["error_map.npy", "error_map.json"]
+        for channel, label, title, log in (
+            (
+                "linearization_error",
+                "|p_lin − p_exact| [m]",
+                f"Tip error of the first-order model (eq 19) vs exact, payload {emap.payload:g} kg",
+                True,
+            ),
+            (
+                "tip_deflection",
+                "|p_exact − p_rigid| [m]",
+                f"Tip deflection under self-weight and a {emap.payload:g} kg payload",
+                False,
+            ),
+        ):
+            try:
+                fig = _figure(emap, channel, label, title, log)
+                fig.savefig(tmp / f"{channel}.png", dpi=110)
+            except (OSError, MemoryError):
+                raise
+            except Exception as err:  # matplotlib failures become one clear error
+                raise OutputError(f"cannot draw the {channel} map: {err!r}") from err
+            names.append(f"{channel}.png")
+        written = []
+        for name in names:
+            os.replace(tmp / name, out_dir / name)
+            written.append(out_dir / name)
+    except OutputError:
+        raise
+    except OSError as err:
+        raise OutputError(
+            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
+        ) from err
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return written

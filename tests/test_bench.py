@@ -1,0 +1,84 @@
+"""Tests of semiflex_pin.bench: the benchmark runs and reports every figure (no timing asserted)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from helpers import assert_close
+
+from semiflex_pin import bench, cli
+
+NAMES = (
+    "single exact FK call",
+    "single linearised FK call",
+    "batch exact + linearised FK, (N, 4, 4) poses",
+    "batch vs hand-written closed forms",
+    "single deflection model + exact FK (tip_position)",
+    "batch deflection model + exact FK (tip_position_batch)",
+    "compensated IK, planar arm, 1e-10 m",
+    "peak memory, tip_position_batch of 2,000 configurations",
+    "peak memory, forward_kinematics_batch of 2,000 configurations",
+)
+TARGETS = ("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2000", "(information)")
+
+
+@pytest.fixture(scope="module")
+def result() -> dict:
+    return bench.run_bench(size=200, repeats=1, memory_size=2000)
+
+
+def test_every_figure_is_reported_with_its_target(result):
+    figures = result["figures"]
+    assert tuple(f["name"] for f in figures) == NAMES
+    assert tuple(f["target"] for f in figures) == TARGETS
+    for f in figures:
+        assert f["value"] is not None and np.isfinite(f["value"]) and f["value"] > 0, f["name"]
+        if f["judged"] != "value":
+            assert f["ratio"] > 0
+        assert f["ok"] in (True, False) or f["target"] == "(information)"
+    json.loads(bench.to_json(result))
+
+
+def test_table_prints_figures_ratios_and_targets(result):
+    text = bench.format_table(result)
+    for name, target in zip(NAMES, TARGETS):
+        line = next(row for row in text.splitlines() if row.startswith(name))
+        assert target in line
+    assert "exact / bare Pinocchio = " in text and "linearised / exact = " in text
+    assert "batch / closed forms = " in text and "median of 1 repeats" in text
+
+
+def test_closed_form_baseline_computes_the_same_positions(arm):
+    rng = np.random.default_rng(3)
+    thetas = rng.uniform(-np.pi, np.pi, (50, 2))
+    eps = rng.uniform(-1e-2, 1e-2, (50, 2, 3))
+    exact = arm.forward_kinematics_batch(thetas, eps)[:, :2, 3]
+    lin = arm.forward_kinematics_batch(thetas, eps, linearized=True)[:, :2, 3]
+    assert_close(np.stack(bench.closed_form_exact(thetas, eps, (0.5, 0.4)), -1), exact, atol=1e-15)
+    lin_cf = np.stack(bench.closed_form_linearized(thetas, eps, (0.5, 0.4)), -1)
+    assert_close(lin_cf, lin, atol=1e-15)
+
+
+def test_ik_not_available_is_reported(arm):
+    class NoIK:
+        pass
+
+    fig = bench._ik_figure(NoIK(), np.random.default_rng(0), 1)
+    assert fig.value is None and fig.note == "not available" and fig.ok is None
+
+
+def test_cli_bench_json_with_a_tiny_size(capsys):
+    assert cli.main(["bench", "--json", "--size", "100", "--repeats", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["machine"]["single_threaded"] and out["machine"]["size"] == 100
+    assert out["machine"]["memory_size"] == 1000
+    assert len(out["figures"]) == len(NAMES)
+
+
+def test_cli_bench_bad_size(capsys):
+    assert cli.main(["bench", "--size", "0"]) == 2
+    assert capsys.readouterr().err.endswith(
+        "semiflex: error: size must be an integer >= 1, got 0\n"
+    )
