@@ -210,10 +210,12 @@ def _parse_target(arm: FlexibleArm, geo: _Geometry, target: object) -> _Target:
             f"arm {arm.joint_names} is not planar: the target must be a pose (pin.SE3 or a "
             f"(4, 4) homogeneous matrix in O0), got {what} of shape {shape}"
         )
-    if isinstance(target, pin.SE3):
-        T = target.homogeneous
-    else:
-        T = as_array(target, (4, 4), "target", ", a homogeneous pose in O0")
+    T = as_array(
+        target.homogeneous if isinstance(target, pin.SE3) else target,
+        (4, 4),
+        "target",
+        ", a homogeneous pose in O0",
+    )
     R = T[:3, :3]
     err = float(np.abs(R.T @ R - np.eye(3)).max())
     if err > 1e-9 or np.linalg.det(R) < 0 or np.abs(T[3] - [0, 0, 0, 1]).max() > 0:
@@ -273,7 +275,7 @@ class _Problem:
         self.q0, self.theta_q, self.defl_q = arm._q0, arm._theta_idx, arm._defl_idx
         if self.planar:
             B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
-            key = id(B) if basis is not None else 0
+            key = 0 if basis is None else B.tobytes()
             const = geo.lean.get(key)
             if const is None:
                 cols = np.concatenate([kin.theta_v, kin.defl_v])
