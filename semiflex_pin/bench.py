@@ -138,23 +138,22 @@ _MEMORY_SCRIPT = r"""
 import json, resource, sys
 import numpy as np
 import semiflex_pin as sf
+def rss():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 size, kind = int(sys.argv[1]), sys.argv[2]
 arm = sf.load_reference_arm()
 rng = np.random.default_rng(0)
+start = rss()
 thetas = rng.uniform(-np.pi, np.pi, (size, 2))
-extra = 0
 if kind == "tip":
-    payloads = rng.uniform(0.0, 3.0, size)
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    out = arm.tip_position_batch(thetas, payloads)
-    extra = thetas.nbytes + payloads.nbytes + out.nbytes
+    second = rng.uniform(0.0, 3.0, size)
+    inputs = rss()
+    out = arm.tip_position_batch(thetas, second)
 else:
-    eps = rng.uniform(-1e-4, 1e-4, (size, 2, 3))
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    out = arm.forward_kinematics_batch(thetas, eps)
-    extra = thetas.nbytes + eps.nbytes + out.nbytes
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"peak_kb": peak, "before_kb": before, "data_bytes": extra}))
+    second = rng.uniform(-1e-4, 1e-4, (size, 2, 3))
+    inputs = rss()
+    out = arm.forward_kinematics_batch(thetas, second)
+print(json.dumps({"start": start, "inputs": inputs, "peak": rss(), "output": out.nbytes}))
 """
 
 
@@ -257,6 +256,14 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
         return pin.updateFramePlacement(model, data, fid).homogeneous
 
     t_bare = _per_call(bare, repeats)
+    q = arm.configuration(theta, eps)
+    tip = arm._tip_id
+
+    def floor() -> np.ndarray:
+        pin.forwardKinematics(arm.model, arm.data, q)
+        return pin.updateFramePlacement(arm.model, arm.data, tip).homogeneous
+
+    t_floor = _per_call(floor, repeats)
     t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
     t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
     figures.append(
@@ -269,7 +276,9 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             "<=",
             2,
             f"bare Pinocchio on the plain URDF (FK + tip frame + .homogeneous): "
-            f"{t_bare * 1e6:.3f} us",
+            f"{t_bare * 1e6:.3f} us; the same on the extended model (8 joints with the "
+            f"virtual ones, no base change, no input check): {t_floor * 1e6:.3f} us = "
+            f"{t_floor / t_bare:.2f} x bare",
         )
     )
     figures.append(
@@ -367,17 +376,19 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
         if mem is None:
             figures.append(Figure(name, None, "MB", "value", None, "<= 2000", None, "failed"))
             continue
-        peak = mem["peak_kb"] / 1024.0
+        mb = {key: value / 2**20 for key, value in mem.items()}
+        work = mb["peak"] - mb["inputs"] - mb["output"]
         note = (
-            f"fresh process; before the call {mem['before_kb'] / 1024:.0f} MB; inputs + "
-            f"output {mem['data_bytes'] / 2**20:.0f} MB"
+            f"fresh process: {mb['start']:.0f} MB after imports, inputs "
+            f"{mb['inputs'] - mb['start']:.0f} MB, output {mb['output']:.0f} MB, "
+            f"working memory beyond them about {max(work, 0.0):.0f} MB"
         )
         if kind == "tip":
-            figures.append(_figure(name, peak, "MB", "value", None, "<=", 2000, note))
+            figures.append(_figure(name, mb["peak"], "MB", "value", None, "<=", 2000, note))
         else:
-            work = peak - mem["before_kb"] / 1024 - (mem["data_bytes"] / 2**20)
-            note += f"; working memory beyond them about {max(work, 0.0):.0f} MB"
-            figures.append(Figure(name, peak, "MB", "value", None, "(information)", None, note))
+            figures.append(
+                Figure(name, mb["peak"], "MB", "value", None, "(information)", None, note)
+            )
     return figures
 
 
