@@ -39,6 +39,7 @@ from .ik import IKResult, solve_ik, tip_error
 from .jacobians import frame_jacobians, total_jacobian
 from .measured import MeasuredDeflection
 from .urdf import extend_urdf, urdf_from_dh
+from .workspace import ErrorMap, error_map, write_error_map
 
 __version__ = "0.1.0"
 
@@ -47,6 +48,7 @@ __all__ = [
     "CallableDeflection",
     "CircularSection",
     "DeflectionModel",
+    "ErrorMap",
     "Material",
     "RectangularSection",
     "Section",
@@ -73,6 +75,7 @@ __all__ = [
     "UnsupportedJointError",
     "__version__",
     "calibrate_height",
+    "error_map",
     "extend_urdf",
     "frame_jacobians",
     "load_reference_arm",
@@ -83,4 +86,5 @@ __all__ = [
     "tip_error",
     "total_jacobian",
     "urdf_from_dh",
+    "write_error_map",
 ]

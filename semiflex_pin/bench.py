@@ -139,6 +139,15 @@ import json, resource, sys
 import numpy as np
 import semiflex_pin as sf
 def rss():
+    # peak resident set of this process image: VmHWM restarts at exec, while ru_maxrss
+    # keeps the parent's peak (the benchmark process holds its own batches)
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 size, kind = int(sys.argv[1]), sys.argv[2]
 arm = sf.load_reference_arm()
