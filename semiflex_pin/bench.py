@@ -385,7 +385,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
         if mem is None:
             figures.append(Figure(name, None, "MB", "value", None, "<= 2000", None, "failed"))
             continue
-        mb = {key: value / 2**20 for key, value in mem.items()}
+        mb = {key: value / 1e6 for key, value in mem.items()}  # [MB], 10⁶ bytes
         work = mb["peak"] - mb["inputs"] - mb["output"]
         note = (
             f"fresh process: {mb['start']:.0f} MB after imports, inputs "
