@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 
 import numpy as np
@@ -26,7 +28,11 @@ TARGETS = ("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2000
 
 @pytest.fixture(scope="module")
 def result() -> dict:
-    return bench.run_bench(size=200, repeats=1, memory_size=2000)
+    """``semiflex bench --json`` with a tiny size (its own process, one thread)."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli.main(["bench", "--json", "--size", "200", "--repeats", "1"]) == 0
+    return json.loads(out.getvalue())
 
 
 def test_every_figure_is_reported_with_its_target(result):
@@ -69,12 +75,10 @@ def test_ik_not_available_is_reported(arm):
     assert fig.value is None and fig.note == "not available" and fig.ok is None
 
 
-def test_cli_bench_json_with_a_tiny_size(capsys):
-    assert cli.main(["bench", "--json", "--size", "100", "--repeats", "1"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["machine"]["single_threaded"] and out["machine"]["size"] == 100
-    assert out["machine"]["memory_size"] == 1000
-    assert len(out["figures"]) == len(NAMES)
+def test_cli_bench_json_with_a_tiny_size(result):
+    assert result["machine"]["single_threaded"] and result["machine"]["size"] == 200
+    assert result["machine"]["memory_size"] == 2000 and result["machine"]["repeats"] == 1
+    assert len(result["figures"]) == len(NAMES)
 
 
 def test_cli_bench_bad_size(capsys):
