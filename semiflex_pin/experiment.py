@@ -7,8 +7,6 @@ import json
 import math
 import os
 import re
-import shutil
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .exceptions import InvalidOptionError, OutputError, ParameterError
+from .files import atomic_output_dir, atomic_write_text
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
@@ -37,7 +36,6 @@ __all__ = [
     "Sweep",
     "SweepResult",
     "arm_for_rig",
-    "atomic_write_text",
     "calibrate_height",
     "paper_sweep",
     "reproduce",
@@ -94,35 +92,6 @@ DEFLECTION_SOURCES = ("beam", "measured")
 
 #: Shipped synthetic raw readings used by ``--deflection measured``.
 SYNTHETIC_READINGS = "semiflex_2dof_synthetic_readings.csv"
-
-
-# ---------------------------------------------------------------------- atomic output
-def atomic_write_text(path: Path, text: str) -> Path:
-    """Write a text file atomically: a temporary file next to it, then ``os.replace``.
-
-    Args:
-        path: File to write.
-        text: Its content.
-
-    Returns:
-        The path written.
-
-    Raises:
-        OutputError: The file cannot be written (the target is left untouched).
-    """
-    path = Path(path)
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as err:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-        raise OutputError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
-    return path
 
 
 # ---------------------------------------------------------------------- the sweep
@@ -736,37 +705,21 @@ def reproduce(
             readings_source=model.source,
             fit_degrees=model.degree_counts,
         )
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".semiflex-tmp-", dir=out_dir))
-    except OSError as err:
-        raise OutputError(
-            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
-        ) from err
-    try:
-        summary = result.summary()
-        written = [tmp / "sweep.csv", tmp / "summary.json"]
-        written[0].write_text(result.to_csv_text())
-        written[1].write_text(json.dumps(summary, indent=2, ensure_ascii=False) + "\n")
+    summary = result.summary()
+    with atomic_output_dir(out_dir) as staging:
+        staging.path("sweep.csv").write_text(result.to_csv_text())
+        staging.path("summary.json").write_text(
+            json.dumps(summary, indent=2, ensure_ascii=False) + "\n"
+        )
         try:
-            written += write_figures(result, tmp)
+            figures = write_figures(result, staging.tmp)
         except (OSError, MemoryError):
             raise
         except Exception as err:  # matplotlib failures become one clear error
             raise OutputError(f"cannot draw the figures: {err!r}") from err
-        files = []
-        for path in written:
-            target = out_dir / path.name
-            os.replace(path, target)
-            files.append(target)
-    except OutputError:
-        raise
-    except OSError as err:
-        raise OutputError(
-            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
-        ) from err
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        for figure in figures:
+            staging.path(figure.name)
+    files = staging.written
     return Reproduction(out_dir=out_dir, files=tuple(files), summary=summary, result=result)
 
 

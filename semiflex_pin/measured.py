@@ -268,7 +268,7 @@ def write_readings(path: str | os.PathLike, text: str) -> Path:
     Raises:
         OutputError: The file cannot be written.
     """
-    from .experiment import atomic_write_text
+    from .files import atomic_write_text
 
     return atomic_write_text(Path(path), text)
 

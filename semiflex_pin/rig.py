@@ -242,7 +242,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 1
         print(f"{out} is up to date")
         return 0
-    out.write_text(text)
+    from .files import atomic_write_text
+
+    atomic_write_text(out, text)
     print(f"wrote {out}")
     return 0
 

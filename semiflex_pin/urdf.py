@@ -110,24 +110,9 @@ class ExtendedURDF:
         Raises:
             OutputError: The file cannot be written.
         """
-        from .exceptions import OutputError
+        from .files import atomic_write_text
 
-        path = Path(path)
-        try:
-            _atomic_write_text(path, self.to_xml_string())
-        except OSError as err:
-            raise OutputError(f"cannot write URDF to {str(path)!r}: {err.strerror or err}") from err
-        return path
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+        return atomic_write_text(path, self.to_xml_string(), what="URDF to ")
 
 
 def _keep_filename(fname: str) -> str:

@@ -9,7 +9,6 @@ import io
 import math
 import os
 import re
-import tempfile
 import types
 import warnings
 from collections.abc import Sequence
@@ -29,6 +28,7 @@ from .exceptions import (
     ParameterError,
     ShapeError,
 )
+from .files import atomic_write_text
 
 if TYPE_CHECKING:  # pragma: no cover
     from .arm import FlexibleArm
@@ -831,22 +831,7 @@ class ArmViewer:
             OutputError: The file cannot be written.
         """
         path = check_html_path(path)
-        html = self.static_html()
-        tmp = None
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(html)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        except OSError as err:
-            if tmp is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(tmp)
-            raise OutputError(
-                f"cannot write the HTML page {str(path)!r}: {err.strerror or err}"
-            ) from err
-        return path
+        return atomic_write_text(path, self.static_html(), what="the HTML page ")
 
     def url(self) -> str:
         """The web address of the live viewer (meshcat's server on localhost)."""

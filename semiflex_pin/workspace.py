@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +14,7 @@ import numpy as np
 
 from .batch import DEFAULT_CHUNK, _check_payload_batch, _chunk_size, _deflection_chunk, program
 from .exceptions import InvalidOptionError, OutputError, ParameterError
+from .files import atomic_output_dir
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
@@ -244,14 +243,6 @@ def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
     Raises:
         OutputError: The folder or a file cannot be written, or a figure cannot be drawn.
     """
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".semiflex-tmp-", dir=out_dir))
-    except OSError as err:
-        raise OutputError(
-            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
-        ) from err
     lin_worst, lin_t1, lin_t2 = emap.worst("linearization_error")
     def_worst, def_t1, def_t2 = emap.worst("tip_deflection")
     meta = {
@@ -268,11 +259,11 @@ def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
         "max_tip_deflection_m": {"value": def_worst, "theta_rad": [def_t1, def_t2]},
         "seconds": emap.seconds,
     }
-    try:
-        names = []
-        np.save(tmp / "error_map.npy", emap.as_array())
-        (tmp / "error_map.json").write_text(json.dumps(meta, indent=2, ensure_ascii=False) + "\n")
-        names += ["error_map.npy", "error_map.json"]
+    with atomic_output_dir(out_dir) as staging:
+        np.save(staging.path("error_map.npy"), emap.as_array())
+        staging.path("error_map.json").write_text(
+            json.dumps(meta, indent=2, ensure_ascii=False) + "\n"
+        )
         for channel, label, title, log in (
             (
                 "linearization_error",
@@ -289,22 +280,9 @@ def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
         ):
             try:
                 fig = _figure(emap, channel, label, title, log)
-                fig.savefig(tmp / f"{channel}.png", dpi=110)
+                fig.savefig(staging.path(f"{channel}.png"), dpi=110)
             except (OSError, MemoryError):
                 raise
             except Exception as err:  # matplotlib failures become one clear error
                 raise OutputError(f"cannot draw the {channel} map: {err!r}") from err
-            names.append(f"{channel}.png")
-        written = []
-        for name in names:
-            os.replace(tmp / name, out_dir / name)
-            written.append(out_dir / name)
-    except OutputError:
-        raise
-    except OSError as err:
-        raise OutputError(
-            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
-        ) from err
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return written
+    return staging.written
