@@ -47,3 +47,28 @@ def numerical_jacobian(f, x, eps: float = 1e-6) -> np.ndarray:
         dx[idx] = eps
         J[(...,) + idx] = (np.asarray(f(x + dx)) - np.asarray(f(x - dx))) / (2 * eps)
     return J
+
+
+def ur5_arm(beam: bool = False):
+    """example-robot-data's UR5 with flexible upper arm and forearm (spatial, tip tool0).
+
+    Args:
+        beam: Attach a BeamModel of aluminium tubes (60×3 mm upper arm, 50×3 mm forearm).
+    """
+    import example_robot_data
+
+    import semiflex_pin as sf
+
+    arm = sf.FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs="spatial",
+        tip_frame="tool0",
+    )
+    if beam:
+        sections = {
+            "upper_arm_link": sf.TubeSection(0.06, 0.003),
+            "forearm_link": sf.TubeSection(0.05, 0.003),
+        }
+        arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium()))
+    return arm

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import warnings
 
-import example_robot_data
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, raises_exactly
+from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin import batch
@@ -47,12 +46,7 @@ def singles(arm, thetas, deflections, linearized=False, frame=None):
 
 @pytest.fixture(scope="module")
 def ur5() -> sf.FlexibleArm:
-    return sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        dofs="spatial",
-        tip_frame="tool0",
-    )
+    return ur5_arm()
 
 
 #: A chain that is not planar in any coordinate axis: an unaligned revolute axis, a rotated

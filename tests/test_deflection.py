@@ -8,7 +8,7 @@ import example_robot_data
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian, raises_exactly
+from helpers import assert_close, numerical_jacobian, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 import semiflex_pin.deflection as dm
@@ -41,12 +41,7 @@ def ref_spatial() -> sf.FlexibleArm:
 
 @pytest.fixture(scope="module")
 def ur5() -> sf.FlexibleArm:
-    return sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        dofs="spatial",
-        tip_frame="tool0",
-    )
+    return ur5_arm()
 
 
 @pytest.fixture(scope="module")

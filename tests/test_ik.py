@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, raises_exactly
+from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.cli import main
@@ -18,18 +18,7 @@ PAYLOAD = 3.0  # [kg]
 
 
 def _ur5() -> sf.FlexibleArm:
-    arm = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        dofs="spatial",
-        tip_frame="tool0",
-    )
-    sections = {
-        "upper_arm_link": sf.TubeSection(0.06, 0.003),
-        "forearm_link": sf.TubeSection(0.05, 0.003),
-    }
-    arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium()))
-    return arm
+    return ur5_arm(beam=True)
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exactly
+from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.jacobians import frame_jacobians, linearized_pose_derivatives, total_jacobian
@@ -15,18 +15,7 @@ example_robot_data = pytest.importorskip("example_robot_data")
 @pytest.fixture(scope="module")
 def ur5() -> sf.FlexibleArm:
     """ur5 with flexible upper arm and forearm (aluminium tubes)."""
-    arm = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        dofs="spatial",
-        tip_frame="tool0",
-    )
-    sections = {
-        "upper_arm_link": sf.TubeSection(0.06, 0.003),
-        "forearm_link": sf.TubeSection(0.05, 0.003),
-    }
-    arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium()))
-    return arm
+    return ur5_arm(beam=True)
 
 
 @pytest.fixture(scope="module")

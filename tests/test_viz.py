@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_close, raises_exactly
+from helpers import assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin import cli, viz
@@ -442,13 +442,7 @@ def test_cli_server_stops_on_sigterm_without_leaving_meshcat_behind():
 
 
 def test_ur5_meshes(tmp_path):
-    example_robot_data = pytest.importorskip("example_robot_data")
-    ur5 = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        dofs="spatial",
-        tip_frame="tool0",
-    )
+    ur5 = ur5_arm()
     theta = np.array([0.3, -1.0, 1.2, -1.5, -1.57, 0.0])
     eps = np.zeros(ur5.deflection_shape)
     eps[:, 1], eps[:, 2], eps[:, 5] = -1e-4, 5e-5, -3e-4
