@@ -27,6 +27,8 @@ BATCH_CHUNK = 8192
 #: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
 
+_FLOAT64 = np.dtype(np.float64)
+
 
 # ---------------------------------------------------------------------- input checks
 def _positive(value: object, name: str, unit: str) -> float:
@@ -759,32 +761,73 @@ class BeamModel(DeflectionModel):
         self._D = self.self_weight_compliance[:, rows].copy()
         self._K = np.array([_skew(w) for w in self._axis])
         self._K2 = self._K @ self._K
+        # the single call: one map from (−f across each O_i^I, −gravity in each O_i^I) to ε
+        k = rows.size
+        A = np.zeros((m * k, 9 * m))
+        for i in range(m):
+            A[i * k : (i + 1) * k, 6 * i : 6 * i + 6] = -self.compliance[i][rows]
+            A[i * k : (i + 1) * k, 6 * m + 3 * i : 6 * m + 3 * i + 3] = -self._D[i]
+        self._A = A
+        self._out_shape = (m, k)
+        self._theta_shape = (n,)
+        tip_t = self._tip_local.translation
+        # payload weight w (tip joint frame) → its wrench at the tip joint: (w, t × w)
+        self._payload_map = np.vstack([np.eye(3), _skew(tip_t)])
+        self._bind()
+
+    def _bind(self) -> None:
+        """Pinocchio data, buffers and live views of the single call, for ``arm.model``.
+
+        The views (numpy arrays on Pinocchio's own memory: ``data.f``, ``data.a_gf``,
+        ``data.oMi``, the external force, ``model.gravity``) are read after each pass
+        instead of building Force/SE3 objects. They stay valid while ``self._model``
+        (held here) and ``self._data`` live; a new ``arm.model`` binds again.
+        """
+        arm = self.arm
+        model = self._model = arm.model
+        data = self._data = model.createData()
+        n = len(arm.joint_names)
         self._fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self._fext.append(pin.Force.Zero())
         self._zero_v = np.zeros(model.nv)
+        self._zero_defl = np.zeros(arm.deflection_shape)
+        self._q = arm._q(np.zeros(n), self._zero_defl)
+        self._q_direct = not arm._continuous.any()  # θ written into q as it is
+        self._theta_q = arm._theta_idx
+        self._gravity = model.gravity.linear
+        self._tip_rotation = data.oMi[self._tip_joint].rotation
+        self._fext_tip = self._fext[self._tip_joint].vector
+        self._forces = tuple(data.f[j].vector for j in self._jdx)
+        self._parts = self._forces + tuple(data.a_gf[j].linear for j in self._jdx)
 
     # ------------------------------------------------------------------ single call
-    def _static_pass(self, theta: np.ndarray, payload: float) -> tuple[np.ndarray, np.ndarray]:
-        """Wrenches across each O_i^I (m, 6) and gravity in each O_i^I (m, 3), by Pinocchio."""
-        arm, model, data = self.arm, self.arm.model, self._data
-        q = arm._q(theta, np.zeros(arm.deflection_shape))
-        g = model.gravity.linear
-        self._fext[self._tip_joint] = pin.Force.Zero()
-        pin.forwardKinematics(model, data, q)  # rnea does not update data.oMi
+    def _static_pass(self, theta: np.ndarray, payload: float) -> None:
+        """Pinocchio's static RNEA pass at zero deflection, payload at the tip frame.
+
+        Afterwards ``data.f[j]`` (``self._forces``) is what each link exerts on the bodies
+        beyond its O_i^I and ``data.a_gf[j].linear`` is minus gravity in O_i^I (j the link's
+        first virtual joint): ``self._parts`` in that order.
+        """
+        if self.arm.model is not self._model:
+            self._bind()
+        model, data = self._model, self._data
+        if self._q_direct:
+            q = self._q
+            q[self._theta_q] = theta
+        else:
+            q = self.arm._q(theta, self._zero_defl)
         if payload > 0.0:
-            # payload weight at the tip frame origin, expressed in the tip's parent joint frame
-            R = data.oMi[self._tip_joint].rotation @ self._tip_local.rotation
-            weight = pin.Force(R.T @ (payload * g), np.zeros(3))
-            self._fext[self._tip_joint] = self._tip_local.act(weight)
+            # payload weight at the tip frame origin, in the tip's parent joint frame, and
+            # its moment about that joint; the rotation comes from forward kinematics
+            # (rnea does not update data.oMi)
+            pin.forwardKinematics(model, data, q)
+            # (ndarray.dot: less overhead than @ on these tiny arrays)
+            weight = self._gravity.dot(self._tip_rotation)  # Rᵀ·g
+            np.multiply(self._payload_map.dot(weight), payload, out=self._fext_tip)
+        else:
+            self._fext_tip.fill(0.0)
         pin.rnea(model, data, q, self._zero_v, self._zero_v, self._fext)
-        m = len(self._jdx)
-        wrench = np.empty((m, 6))
-        grav = np.empty((m, 3))
-        for i, j in enumerate(self._jdx):
-            wrench[i] = -data.f[j].vector  # load exerted on the link's tip by the bodies beyond
-            grav[i] = data.oMi[j].rotation.T @ g
-        return wrench, grav
 
     def wrenches(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """The load on each link's tip: force and moment about O_i^I, in O_i^I.
@@ -801,7 +844,8 @@ class BeamModel(DeflectionModel):
             Shape (m, 6): (Fx, Fy, Fz, Mx, My, Mz) [N, N·m] per link.
         """
         theta, payload = self.check_inputs(theta, payload)
-        return self._static_pass(theta, payload)[0]
+        self._static_pass(theta, payload)
+        return -np.array(self._forces)  # load exerted on the link's tip by the bodies beyond
 
     def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """Deflection of every flexible link at θ under the payload (see :class:`BeamModel`).
@@ -818,12 +862,17 @@ class BeamModel(DeflectionModel):
             NonFiniteError: A NaN or inf.
             ParameterError: A negative payload.
         """
-        theta, payload = self.check_inputs(theta, payload)
-        wrench, grav = self._static_pass(theta, payload)
-        full = np.einsum("mij,mj->mi", self.compliance, wrench) + np.einsum(
-            "mij,mj->mi", self.self_weight_compliance, grav
-        )
-        return full[:, self._rows]
+        if not (  # plain inputs skip the full checks (same errors otherwise)
+            type(theta) is np.ndarray
+            and theta.dtype is _FLOAT64
+            and theta.shape == self._theta_shape
+            and type(payload) is float
+            and 0.0 <= payload < math.inf
+            and math.isfinite(sum(theta.tolist()))
+        ):
+            theta, payload = self.check_inputs(theta, payload)
+        self._static_pass(theta, payload)
+        return self._A.dot(np.concatenate(self._parts)).reshape(self._out_shape)
 
     # ------------------------------------------------------------------ batch
     def _rotate(self, k: int, v: np.ndarray, s: np.ndarray, c: np.ndarray, inverse: bool):
