@@ -589,7 +589,8 @@ class BeamModel(DeflectionModel):
     * the wrench across O_i^I: the weight of every body beyond O_i^I (masses and centres of
       mass from the URDF inertias, joints off the chain held at their neutral value) plus the
       payload hanging at the tip frame; computed by a static RNEA pass of Pinocchio on the
-      extended model at zero deflection, ``−data.f[j]`` of the first virtual joint j of the
+      extended model at zero deflection (a private copy, the payload a point mass on one
+      extra joint at the tip frame), ``−data.f[j]`` of the first virtual joint j of the
       link (``data.f[j]`` is what the link exerts on the bodies beyond; see :meth:`wrenches`);
     * the link's own weight (the URDF mass of the link) as a uniform load w = m·g/L.
 
@@ -604,9 +605,10 @@ class BeamModel(DeflectionModel):
         The self-weight term treats the link as a uniform bar: only the link's URDF mass
         enters it, not its centre of mass (the reference rig's bars have it at mid-span);
         other bodies fixed to the link before O_i^I (e.g. a side branch) do not load it.
-        :meth:`batch` and :meth:`jacobian` use the joint placements, axes and inertias
-        captured at construction: build a new model after editing ``arm.model``. A model
-        keeps one Pinocchio ``Data``: do not share it between threads.
+        :meth:`__call__`, :meth:`batch` and :meth:`jacobian` use the joint placements, axes,
+        inertias and compliances captured at construction (the single call a private copy
+        of ``arm.model``): build a new model after editing ``arm.model`` or ``compliance``.
+        A model keeps one Pinocchio ``Data`` and buffers: do not share it between threads.
 
     Attributes:
         arm: The arm.
@@ -770,34 +772,34 @@ class BeamModel(DeflectionModel):
         self._A = A
         self._out_shape = (m, k)
         self._theta_shape = (n,)
-        tip_t = self._tip_local.translation
-        # payload weight w (tip joint frame) → its wrench at the tip joint: (w, t × w)
-        self._payload_map = np.vstack([np.eye(3), _skew(tip_t)])
         self._bind()
 
     def _bind(self) -> None:
-        """Pinocchio data, buffers and live views of the single call, for ``arm.model``.
+        """The private Pinocchio model and data of the single call, buffers and live views.
 
-        The views (numpy arrays on Pinocchio's own memory: ``data.f``, ``data.a_gf``,
-        ``data.oMi``, the external force, ``model.gravity``) are read after each pass
-        instead of building Force/SE3 objects. They stay valid while ``self._model``
-        (held here) and ``self._data`` live; a new ``arm.model`` binds again.
+        The model is a copy of ``arm.model`` with one more joint, fixed at q = 0 at the tip
+        frame, that carries the payload as a point mass: the static RNEA pass then loads
+        the arm with it, no external force to build. The views (numpy arrays on Pinocchio's
+        own memory: ``data.f``, ``data.a_gf``, the gravity of both models) are read or
+        written in place instead of building Force/SE3 objects; they stay valid while the
+        models and ``self._data`` live (held here). A new ``arm.model`` binds again.
         """
         arm = self.arm
-        model = self._model = arm.model
-        data = self._data = model.createData()
+        self._model = arm.model
+        own = self._own = pin.Model(arm.model)
+        payload_joint = own.addJoint(
+            self._tip_joint, pin.JointModelRX(), self._tip_local, "semiflex_payload"
+        )
+        self._payload_inertia = own.inertias[payload_joint]  # zero; its mass set per call
+        data = self._data = own.createData()
         n = len(arm.joint_names)
-        self._fext = pin.StdVec_Force()
-        for _ in range(model.njoints):
-            self._fext.append(pin.Force.Zero())
-        self._zero_v = np.zeros(model.nv)
+        self._zero_v = np.zeros(own.nv)
         self._zero_defl = np.zeros(arm.deflection_shape)
-        self._q = arm._q(np.zeros(n), self._zero_defl)
+        self._q = np.append(arm._q(np.zeros(n), self._zero_defl), 0.0)
         self._q_direct = not arm._continuous.any()  # θ written into q as it is
         self._theta_q = arm._theta_idx
-        self._gravity = model.gravity.linear
-        self._tip_rotation = data.oMi[self._tip_joint].rotation
-        self._fext_tip = self._fext[self._tip_joint].vector
+        self._gravity = arm.model.gravity.vector  # read at each call ...
+        self._own_gravity = own.gravity.vector  # ... into the private model
         self._forces = tuple(data.f[j].vector for j in self._jdx)
         self._parts = self._forces + tuple(data.a_gf[j].linear for j in self._jdx)
 
@@ -811,23 +813,14 @@ class BeamModel(DeflectionModel):
         """
         if self.arm.model is not self._model:
             self._bind()
-        model, data = self._model, self._data
         if self._q_direct:
             q = self._q
             q[self._theta_q] = theta
         else:
-            q = self.arm._q(theta, self._zero_defl)
-        if payload > 0.0:
-            # payload weight at the tip frame origin, in the tip's parent joint frame, and
-            # its moment about that joint; the rotation comes from forward kinematics
-            # (rnea does not update data.oMi)
-            pin.forwardKinematics(model, data, q)
-            # (ndarray.dot: less overhead than @ on these tiny arrays)
-            weight = self._gravity.dot(self._tip_rotation)  # Rᵀ·g
-            np.multiply(self._payload_map.dot(weight), payload, out=self._fext_tip)
-        else:
-            self._fext_tip.fill(0.0)
-        pin.rnea(model, data, q, self._zero_v, self._zero_v, self._fext)
+            q = np.append(self.arm._q(theta, self._zero_defl), 0.0)
+        self._own_gravity[:] = self._gravity
+        self._payload_inertia.mass = payload
+        pin.rnea(self._own, self._data, q, self._zero_v, self._zero_v)
 
     def wrenches(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """The load on each link's tip: force and moment about O_i^I, in O_i^I.
