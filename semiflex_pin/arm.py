@@ -621,12 +621,27 @@ class FlexibleArm:
             NonFiniteError: A NaN or inf in the inputs or the model output.
             ParameterError: A negative payload.
         """
-        if self.deflection_model is None:
+        model = self.deflection_model
+        if model is None:
             raise InvalidOptionError(
                 "no deflection model attached: call arm.set_deflection_model(...)"
             )
-        theta = self.check_theta(theta)
-        out = self.deflection_model(theta, payload)
+        shapes = self._fast_shapes
+        if not (  # plain θ and a plain output skip the checks (they would return them as is)
+            type(theta) is np.ndarray
+            and theta.dtype is _FLOAT64
+            and theta.shape == shapes[0]
+            and math.isfinite(sum(theta.tolist()))
+        ):
+            theta = self.check_theta(theta)
+        out = model(theta, payload)
+        if (
+            type(out) is np.ndarray
+            and out.dtype is _FLOAT64
+            and out.shape == shapes[1]
+            and math.isfinite(sum(out.ravel().tolist()))
+        ):
+            return out
         rows = ", ".join(ROW_ORDER[self.dofs])
         return as_array(
             out,
