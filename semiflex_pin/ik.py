@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import LINEARIZATION_WARN_ANGLE, FlexibleArm, as_array
+from .deflection import check_payload
 from .exceptions import (
     ConvergenceError,
     InvalidOptionError,
@@ -21,7 +22,13 @@ from .exceptions import (
     SingularityError,
     UnreachableTargetError,
 )
-from .jacobians import _exact_terms, _kinematics, _linearized_terms, pose_jacobian_rows
+from .jacobians import (
+    _exact_terms,
+    _Kinematics,
+    _kinematics,
+    _linearized_terms,
+    pose_jacobian_rows,
+)
 
 __all__ = ["IKResult", "solve_ik", "tip_error"]
 
@@ -42,6 +49,8 @@ STATIONARY_COSINE = 1e-6
 
 #: Consecutive iterations that shrink |r| by less than 10 % before a run counts as stalled.
 STALL_ITERATIONS = 20
+
+_FLOAT64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -97,6 +106,12 @@ class _Geometry:
     two_r: tuple[np.ndarray, np.ndarray, float] | None = None  # A, B (2D), sign of axis 2
     lean: dict = field(default_factory=dict)  # constants of the lean residual, per basis
     floats: tuple = ()  # the 2R geometry as Python floats, for the analytic IK
+    kin: _Kinematics | None = None  # the arm's Jacobian data (jacobians._kinematics)
+    continuous: bool = False  # some actuated joint is continuous (q holds cos, sin)
+    plain_q: bool = False  # θ and ε are q as they are (no continuous joint, nq = nv)
+    limited: bool = False  # some joint limit is finite
+    lo_hi: tuple = ()  # lower and upper limits as lists of floats
+    xy_z: float | None = None  # z of the plane of motion when it is an x-y plane of O0
 
 
 _GEOMETRY: weakref.WeakKeyDictionary[FlexibleArm, _Geometry] = weakref.WeakKeyDictionary()
@@ -145,6 +160,11 @@ def _geometry(arm: FlexibleArm) -> _Geometry:
     geo = _Geometry(
         lower=lower, upper=upper, reach=reach, planar=False, revolute=revolute, origin=points[0]
     )
+    geo.kin = kin
+    geo.continuous = bool(arm._continuous.any())
+    geo.plain_q = not geo.continuous and model.nq == model.nv
+    geo.limited = bool(np.isfinite(lower).any() or np.isfinite(upper).any())
+    geo.lo_hi = (lower.tolist(), upper.tolist())
     if n >= 2 and revolute and all(np.linalg.norm(np.cross(axes[0], w)) < 1e-9 for w in axes):
         nrm = axes[0] / np.linalg.norm(axes[0])
         if abs(nrm[2]) > 1.0 - 1e-12:
@@ -159,6 +179,8 @@ def _geometry(arm: FlexibleArm) -> _Geometry:
         geo.normal = nrm
         geo.basis = basis
         geo.height = float(nrm @ (tip - points[0]))
+        if abs(nrm[2]) >= 1.0 - 1e-12:
+            geo.xy_z = geo.origin[2] + geo.height * geo.normal[2]
         if n == 2:
             A = basis @ (points[1] - points[0])
             B = basis @ (tip - points[1])
@@ -179,6 +201,14 @@ def _fmt(v: np.ndarray) -> str:
 
 
 def _parse_target(arm: FlexibleArm, geo: _Geometry, target: object) -> _Target:
+    if geo.planar and type(target) is np.ndarray and target.dtype is _FLOAT64:
+        # plain finite positions: what the checks below return, without them
+        if target.shape == (2,) and geo.xy_z is not None:
+            x, y = target.tolist()
+            if math.isfinite(x) and math.isfinite(y):
+                return _Target(np.array([x, y, geo.xy_z]), None)
+        elif target.shape == (3,) and math.isfinite(sum(target.tolist())):
+            return _Target(target, None)
     is_pose = isinstance(target, pin.SE3) or np.shape(target) == (4, 4)
     if geo.planar:
         if is_pose:
@@ -264,14 +294,14 @@ class _Problem:
         basis: np.ndarray | None = None,
     ) -> None:
         self.arm = arm
-        self.kin = kin = _kinematics(arm)
+        self.kin = kin = geo.kin if geo.kin is not None else _kinematics(arm)
         self.fid = arm._tip_id
         self.linearized = linearized
         self.target = target
         self.planar = target.rotation is None
         self.n = len(arm.joint_names)
         # θ is q when no joint is continuous (no cos/sin pairs): the lean path applies
-        self.lean = self.planar and not linearized and not arm._continuous.any()
+        self.lean = self.planar and not linearized and not geo.continuous
         self.q0, self.theta_q, self.defl_q = arm._q0, arm._theta_idx, arm._defl_idx
         if self.planar:
             B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
@@ -279,9 +309,24 @@ class _Problem:
             const = geo.lean.get(key)
             if const is None:
                 cols = np.concatenate([kin.theta_v, kin.defl_v])
-                const = geo.lean[key] = (B, B @ kin.R0, B @ kin.base_inv.translation, cols)
-            self.basis, self.BR0, base_offset, self.cols = const
+                BR0 = B @ kin.R0
+                # the fast 2R path: the total Jacobian is BR0·J[:3]·P with P (nv, n) the
+                # identity on θ's columns and dε/dθ on ε's (needs q and v indices equal)
+                P0 = np.zeros((arm.model.nv, self.n))
+                P0[kin.theta_v, np.arange(self.n)] = 1.0
+                const = geo.lean[key] = (
+                    B,
+                    BR0,
+                    B @ kin.base_inv.translation,
+                    cols,
+                    P0,
+                    BR0.tolist(),
+                    kin.data.oMf[self.fid].translation,  # live view of Pinocchio's data
+                )
+            self.basis, self.BR0, base_offset, self.cols = const[:4]
+            self.P0, self.BR0_rows, self.translation = const[4:]
             self.offset = base_offset - B @ target.position
+            self.offset_rows = self.offset.tolist()
         self._last = np.zeros(3)
 
     def __call__(
@@ -317,6 +362,25 @@ class _Problem:
         L = pin.Jlog3(E) @ Q.T
         r = np.concatenate([p - self.target.position, pin.log3(E)])
         return r, np.vstack([Jt[:3], L @ Jt[3:]]), np.vstack([Je[:3], L @ Je[3:]])
+
+    def lean_terms(self, theta: np.ndarray, eps: np.ndarray) -> tuple:
+        """The fast 2R path's evaluation: q, r as floats, tip (world) as floats, J[:3].
+
+        ``J`` is Pinocchio's frame Jacobian in the world (LOCAL_WORLD_ALIGNED), all of q's
+        columns; ``r = BR0·p + offset`` as in :meth:`__call__`.
+        """
+        q = self.q0.copy()
+        q[self.theta_q] = theta
+        q[self.defl_q] = eps
+        J = pin.computeFrameJacobian(
+            self.arm.model, self.kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
+        )
+        p = self.translation.tolist()
+        (a0, a1, a2), (b0, b1, b2) = self.BR0_rows
+        o0, o1 = self.offset_rows
+        r0 = a0 * p[0] + a1 * p[1] + a2 * p[2] + o0
+        r1 = b0 * p[0] + b1 * p[1] + b2 * p[2] + o1
+        return q, r0, r1, p, J[:3]
 
     def errors(self, r: np.ndarray, rr: float) -> tuple[float, float | None]:
         """Position [m] and rotation [rad] residuals of a residual vector r (rr = r·r)."""
@@ -414,8 +478,8 @@ class _Solver:
         self.shape = arm.deflection_shape
         self.zero = np.zeros(self.shape)
         self.lower, self.upper = geo.lower, geo.upper
-        self.limited = bool(np.isfinite(geo.lower).any() or np.isfinite(geo.upper).any())
-        self._lo, self._hi = geo.lower.tolist(), geo.upper.tolist()
+        self.limited = geo.limited
+        self._lo, self._hi = geo.lo_hi
         self.reach = max(geo.reach, 1e-9)
 
     def _eps(self, theta: np.ndarray) -> np.ndarray:
@@ -438,9 +502,14 @@ class _Solver:
     def fast_run(self, theta: np.ndarray) -> _Run | tuple[np.ndarray, int]:
         """Newton–Broyden steps of the common case, with as few numpy calls as possible.
 
-        For a lean 2×2 problem (planar 2R arm, exact kinematics): undamped steps that stay
-        within the joint limits and the trust region and shrink |r|. Anything else (a
-        rejected or clipped step, a singular Jacobian) hands over to :meth:`run`.
+        For a lean 2×2 problem (planar 2R arm, exact kinematics, θ and ε stored in q as
+        they are): undamped steps that stay within the joint limits and the trust region
+        and shrink |r|. Anything else (a rejected or clipped step, a singular Jacobian)
+        hands over to :meth:`run`.
+
+        The total Jacobian ∂r/∂θ + ∂r/∂ε·D is BR0·J[:3]·P, P (nv, 2) the identity on θ's
+        columns and D on ε's; the secant update of D is that of P with Δq − P·Δθ, which is
+        zero on θ's rows (Δq there is Δθ).
 
         Returns:
             The converged run, or (θ to continue from, iterations spent) for :meth:`run`.
@@ -449,32 +518,32 @@ class _Solver:
         tol2 = self.tol * self.tol
         (lo1, lo2), (hi1, hi2) = self._lo, self._hi
         comp = model is not None
+        BR0 = prob.BR0
         eps = self._eps(theta)
-        r, Jt, Je = prob(theta, eps)
-        rr = float(r @ r)
+        q, r0, r1, tip, J3 = prob.lean_terms(theta, eps)
+        rr = r0 * r0 + r1 * r1
         if not math.isfinite(rr):
             return theta, 0
-        D = np.zeros((self.zero.size, 2)) if comp else None
+        P = prob.P0.copy()
+        J = BR0.dot(J3.dot(P))
         iterations = 0
-        prev_theta = prev_eps = None
+        dq = None
+        step = (0.0, 0.0)
+        t0, t1 = theta.tolist()
         while rr > tol2:
             if iterations >= self.max_iterations:
                 return theta, iterations
-            if comp:
-                if prev_theta is not None:
-                    dth = theta - prev_theta
-                    D += np.outer((eps - prev_eps).ravel() - D @ dth, dth / float(dth @ dth))
-                J = Jt + Je @ D
-            else:
-                J = Jt
+            if iterations:
+                if dq is not None:  # Broyden's rule on P (see above)
+                    dth = np.array(step)
+                    P += np.multiply.outer(dq - P.dot(dth), dth / (step[0] ** 2 + step[1] ** 2))
+                J = BR0.dot(J3.dot(P))  # the total Jacobian at θ
             (a, b), (c, e) = J.tolist()
-            r0, r1 = r.tolist()
             det = a * e - b * c
             if not abs(det) > 1e-9 * (abs(a * e) + abs(b * c)):
                 return theta, iterations
             s0 = (b * r1 - e * r0) / det
             s1 = (c * r0 - a * r1) / det
-            t0, t1 = theta.tolist()
             n0, n1 = t0 + s0, t1 + s1
             if (
                 max(abs(s0), abs(s1)) > MAX_STEP
@@ -485,22 +554,16 @@ class _Solver:
             new = np.array([n0, n1])
             iterations += 1
             eps_new = self._eps(new) if comp else eps
-            r_new, Jt_new, Je_new = prob(new, eps_new)
-            rr_new = float(r_new @ r_new)
+            q_new, n_r0, n_r1, n_tip, n_J3 = prob.lean_terms(new, eps_new)
+            rr_new = n_r0 * n_r0 + n_r1 * n_r1
             if not rr_new < rr:  # also NaN
                 return theta, iterations
-            prev_theta, prev_eps = theta, eps
-            theta, eps, r, rr, Jt, Je = new, eps_new, r_new, rr_new, Jt_new, Je_new
-        return _Run(
-            theta,
-            eps,
-            J if iterations else Jt,
-            math.sqrt(rr),
-            None,
-            prob._last,
-            iterations=iterations,
-            converged=True,
-        )
+            if comp:
+                dq, step = q_new - q, (n0 - t0, n1 - t1)
+            theta, eps, q, rr, tip, J3 = new, eps_new, q_new, rr_new, n_tip, n_J3
+            r0, r1, t0, t1 = n_r0, n_r1, n0, n1
+        prob._last = np.array(tip)
+        return _Run(theta, eps, J, math.sqrt(rr), None, prob._last, iterations, converged=True)
 
     def _at_bound(self, theta: np.ndarray) -> bool:
         if not self.limited:
@@ -515,7 +578,7 @@ class _Solver:
     def solve(self, theta: np.ndarray) -> _Run:
         """:meth:`fast_run` where it applies, :meth:`run` for the rest."""
         prob = self.problem
-        if prob.lean and prob.n == 2 and prob.basis.shape[0] == 2:
+        if prob.lean and prob.n == 2 and prob.basis.shape[0] == 2 and self.geo.plain_q:
             out = self.fast_run(np.array(theta, dtype=float))
             if isinstance(out, _Run):
                 return out
@@ -695,10 +758,11 @@ def _two_r_ik(
             geo.basis.tolist(), geo.height, geo.lower.tolist(), geo.upper.tolist(),
         )  # fmt: skip
     ax, ay, a, b, alpha, beta, s2, origin, nrm, (e1, e2), height, lo, hi = geo.floats
-    rel = [x - o for x, o in zip(target.position.tolist(), origin)]
-    off = nrm[0] * rel[0] + nrm[1] * rel[1] + nrm[2] * rel[2] - height
-    tx = e1[0] * rel[0] + e1[1] * rel[1] + e1[2] * rel[2]
-    ty = e2[0] * rel[0] + e2[1] * rel[1] + e2[2] * rel[2]
+    px, py, pz = target.position.tolist()
+    r0, r1, r2 = px - origin[0], py - origin[1], pz - origin[2]
+    off = nrm[0] * r0 + nrm[1] * r1 + nrm[2] * r2 - height
+    tx = e1[0] * r0 + e1[1] * r1 + e1[2] * r2
+    ty = e2[0] * r0 + e2[1] * r1 + e2[2] * r2
     d = math.hypot(tx, ty)
     rmin, rmax = abs(a - b), a + b
     tol = 1e-12 * max(rmax, 1.0)
@@ -715,16 +779,19 @@ def _two_r_ik(
         )
     c = (d * d - a * a - b * b) / (2.0 * a * b) if a * b > 0 else 1.0
     c = min(max(c, -1.0), 1.0)
-    ref = [0.0, 0.0] if theta0 is None else theta0.tolist()
-    ref = [min(max(x, low), high) for x, low, high in zip(ref, lo, hi)]
+    if theta0 is None:
+        ref = [min(max(0.0, lo[0]), hi[0]), min(max(0.0, lo[1]), hi[1])]
+    else:
+        ref = [min(max(x, low), high) for x, low, high in zip(theta0.tolist(), lo, hi)]
     candidates = []
     clipped = []
     acos_c = math.acos(c)
+    heading = math.atan2(ty, tx)
     for sign in (1.0, -1.0) if acos_c > 0.0 else (1.0,):
         phi = alpha - beta + sign * acos_c  # s2·θ2
         vx = ax + b * math.cos(beta + phi)
         vy = ay + b * math.sin(beta + phi)
-        t1 = math.atan2(ty, tx) - math.atan2(vy, vx) if d > 0 else ref[0]
+        t1 = heading - math.atan2(vy, vx) if d > 0 else ref[0]
         w1 = _wrap_into(t1, lo[0], hi[0], ref[0])
         w2 = _wrap_into(s2 * phi, lo[1], hi[1], ref[1])
         if w1 is not None and w2 is not None:
@@ -822,8 +889,6 @@ def solve_ik(
     model_name = "rigid" if not compensate else ("linearized" if linearized else "exact")
     dm = None
     if compensate:
-        from .deflection import check_payload
-
         if arm.deflection_model is None:
             arm.deflection(np.zeros(len(arm.joint_names)), payload)  # raises: no model
         if type(payload) is not float or not 0.0 <= payload < math.inf:
@@ -955,7 +1020,7 @@ def _finish(
     planar = tgt.rotation is None
     pos, rot = run.pos, run.rot
     tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
-    off = float(geo.normal @ (tip - tgt.position)) if planar else None
+    off = float(geo.normal.dot(tip - tgt.position)) if planar else None
     ratio = _singular_ratio(run.J)
     err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
     exc: type[Exception] | None = None
