@@ -414,7 +414,7 @@ class FlexibleArm:
                     return self._fk_linearized(theta, deflection, self._tip_id, q)
                 pin.forwardKinematics(self.model, self.data, q)
                 H = pin.updateFramePlacement(self.model, self.data, self._tip_id).homogeneous
-                return self._base_inv_h.dot(H)
+                return H if self._base_identity else self._base_inv_h.dot(H)
         theta = self.check_theta(theta)
         deflection = self.check_deflection(deflection)
         self._warn_large(deflection)
@@ -423,8 +423,8 @@ class FlexibleArm:
             return self._fk_linearized(theta, deflection, fid)
         q = self._q(theta, deflection)
         pin.forwardKinematics(self.model, self.data, q)
-        oMf = pin.updateFramePlacement(self.model, self.data, fid)
-        return self._base_inv_h.dot(oMf.homogeneous)
+        H = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+        return H if self._base_identity else self._base_inv_h.dot(H)
 
     def _setup_fast_path(self) -> None:
         """State of the unchecked single-call path of :meth:`forward_kinematics`."""
@@ -432,6 +432,8 @@ class FlexibleArm:
         self._fast_ok = not self._continuous.any()
         self._qbuf = self._q0.copy()
         self._base_inv_h = self._base_inv.homogeneous
+        # O0 is the world frame: no product (it would only turn -0.0 into 0.0)
+        self._base_identity = bool((self._base_inv_h == np.eye(4)).all())
         self._rot_q = tuple(int(j) for j in self._defl_idx[:, self._rot_cols].ravel())
         self._lin_programs: dict = {}  # frame id -> compiled linearised chain (batch.py)
 
