@@ -416,8 +416,10 @@ def _ik_figure(arm: FlexibleArm, rng: np.random.Generator, repeats: int) -> Figu
             res = arm.solve_ik(target, payload=1.0, tol=1e-10, raise_on_failure=False)
             failures += not res.converged
 
-    per = _per_run(solve_all, repeats) / len(targets)
-    note = f"{len(targets)} targets from random θ, payload 1 kg"
+    # timed like the single calls (loops of >= 20 ms): one pass over the targets is about
+    # 1 ms, too short to time alone on a shared machine
+    per = _per_call(solve_all, repeats) / len(targets)
+    note = f"{len(targets)} targets from random θ, payload 1 kg, timed in loops of >= 20 ms"
     if failures:
         note += f"; {failures} did not converge"
     return _figure(name, per * 1e6, "us", "value", None, "<=", 200, note)
