@@ -288,6 +288,28 @@ def test_batch_equals_single_and_chunking(which, ref_planar, ref_spatial, monkey
     assert beam.batch(np.zeros((0, 2)), np.zeros(0)).shape == (0,) + beam.arm.deflection_shape
 
 
+def test_single_call_reads_gravity_each_time_and_follows_a_new_model():
+    arm = sf.load_reference_arm()
+    beam = arm.deflection_model
+    theta = np.array([0.3, -0.8])
+    before = beam(theta, 1.5)
+    arm.model.gravity = pin.Motion(np.array([0.0, 0.0, -2.0 * G]), np.zeros(3))
+    assert_close(beam(theta, 1.5), 2.0 * before, atol=0, rtol=1e-15)
+    arm.model = pin.Model(arm.model)
+    arm.model.gravity = pin.Motion(np.array([0.0, 0.0, -3.0 * G]), np.zeros(3))
+    assert_close(beam(theta, 1.5), 3.0 * before, atol=0, rtol=1e-14)
+
+
+def test_continuous_joint_gives_the_revolute_deflection(ref_planar):
+    text = ref_planar.extended.source.read_text()
+    xml = text.replace('name="joint2" type="revolute"', 'name="joint2" type="continuous"')
+    arm = sf.FlexibleArm.from_urdf(xml)
+    revolute, continuous = RIG.beam_model(ref_planar), RIG.beam_model(arm)
+    for theta, P in ((np.array([0.3, 2.5]), 1.0), (np.array([-1.0, -0.4]), 0.0)):
+        assert rel_err(continuous(theta, P), revolute(theta, P)) < 1e-14
+        assert rel_err(continuous.batch(theta[None], [P])[0], continuous(theta, P)) < 5e-15
+
+
 @pytest.mark.parametrize("which", ["planar", "spatial", "ur5"])
 def test_analytic_jacobian_matches_finite_differences(which, ref_planar, ref_spatial, ur5_beam):
     beam = {
