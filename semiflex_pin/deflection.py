@@ -31,7 +31,7 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 # ---------------------------------------------------------------------- input checks
-def _positive(value: object, name: str, unit: str) -> float:
+def positive(value: object, name: str, unit: str) -> float:
     """``value`` as a finite float > 0, or a ParameterError naming it."""
     try:
         number = float(value)  # type: ignore[arg-type]
@@ -284,9 +284,9 @@ class Material:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "youngs_modulus", _positive(self.youngs_modulus, "youngs_modulus", "Pa")
+            self, "youngs_modulus", positive(self.youngs_modulus, "youngs_modulus", "Pa")
         )
-        object.__setattr__(self, "density", _positive(self.density, "density", "kg/m^3"))
+        object.__setattr__(self, "density", positive(self.density, "density", "kg/m^3"))
         nu = self.poissons_ratio
         try:
             nu_f = float(nu)
@@ -298,7 +298,7 @@ class Material:
         if self.shear_modulus is None:
             g = self.youngs_modulus / (2.0 * (1.0 + nu_f))
         else:
-            g = _positive(self.shear_modulus, "shear_modulus", "Pa")
+            g = positive(self.shear_modulus, "shear_modulus", "Pa")
         object.__setattr__(self, "shear_modulus", g)
 
     @classmethod
@@ -360,8 +360,8 @@ class RectangularSection(Section):
     height: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "width", _positive(self.width, "width", "m"))
-        object.__setattr__(self, "height", _positive(self.height, "height", "m"))
+        object.__setattr__(self, "width", positive(self.width, "width", "m"))
+        object.__setattr__(self, "height", positive(self.height, "height", "m"))
 
     @property
     def area(self) -> float:
@@ -405,7 +405,7 @@ class CircularSection(Section):
     diameter: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "diameter", _positive(self.diameter, "diameter", "m"))
+        object.__setattr__(self, "diameter", positive(self.diameter, "diameter", "m"))
 
     @property
     def area(self) -> float:
@@ -446,8 +446,8 @@ class TubeSection(Section):
     wall_thickness: float
 
     def __post_init__(self) -> None:
-        d = _positive(self.outer_diameter, "outer_diameter", "m")
-        t = _positive(self.wall_thickness, "wall_thickness", "m")
+        d = positive(self.outer_diameter, "outer_diameter", "m")
+        t = positive(self.wall_thickness, "wall_thickness", "m")
         if not t < d / 2:
             raise ParameterError(
                 f"wall_thickness must be < outer_diameter/2 = {d / 2!r} m, got {t!r}"
@@ -518,7 +518,7 @@ def beam_compliance(
         ``(C, D)``: C (6, 6) maps the tip wrench [N, N·m] to (δ, r) [m, rad]; D (6, 3)
         maps the distributed load [N/m] to (δ, r).
     """
-    L = _positive(length, "link length", "m")
+    L = positive(length, "link length", "m")
     E, G = material.youngs_modulus, material.shear_modulus
     A, Iy, Iz, J = section.area, section.iy, section.iz, section.torsion_constant
     C = np.zeros((6, 6))

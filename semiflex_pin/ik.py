@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import LINEARIZATION_WARN_ANGLE, FlexibleArm, as_array
-from .deflection import check_payload
+from .deflection import check_payload, positive
 from .exceptions import (
     ConvergenceError,
     InvalidOptionError,
@@ -255,16 +255,6 @@ def _parse_target(arm: FlexibleArm, geo: _Geometry, target: object) -> _Target:
             f"last row {_fmt(T[3])}"
         )
     return _Target(T[:3, 3].copy(), R.copy())
-
-
-def _positive(value: object, name: str, unit: str) -> float:
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        number = math.nan
-    if not (math.isfinite(number) and number > 0):
-        raise ParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
-    return number
 
 
 # ---------------------------------------------------------------------- residuals
@@ -879,8 +869,8 @@ def solve_ik(
     """
     geo = _geometry(arm)
     tgt = _parse_target(arm, geo, target)
-    tol = _positive(tol, "tol", "m")
-    rot_tol = tol if rot_tol is None else _positive(rot_tol, "rot_tol", "rad")
+    tol = positive(tol, "tol", "m")
+    rot_tol = tol if rot_tol is None else positive(rot_tol, "rot_tol", "rad")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
         raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     if max_iterations < 1:
