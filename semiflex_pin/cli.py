@@ -245,23 +245,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"semiflex_pin {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    commands: dict[str, Callable[[argparse.Namespace], int]] = {}
 
     def add(name: str, func: Callable[[argparse.Namespace], int]) -> argparse.ArgumentParser:
-        commands[name] = func
         p = sub.add_parser(name, help=func.__doc__, description=func.__doc__)
         p.set_defaults(func=func)
         return p
 
+    def add_theta(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--theta",
+            nargs=2,
+            type=float,
+            default=[20.0, 30.0],
+            metavar="DEG",
+            help="joint angles theta1 theta2 [deg] (default: 20 30)",
+        )
+
     p = add("fk", cmd_fk)
-    p.add_argument(
-        "--theta",
-        nargs=2,
-        type=float,
-        default=[20.0, 30.0],
-        metavar="DEG",
-        help="joint angles theta1 theta2 [deg] (default: 20 30)",
-    )
+    add_theta(p)
     p.add_argument(
         "--deflection",
         nargs=6,
@@ -326,14 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report")
 
     p = add("view", cmd_view)
-    p.add_argument(
-        "--theta",
-        nargs=2,
-        type=float,
-        default=[20.0, 30.0],
-        metavar="DEG",
-        help="joint angles theta1 theta2 [deg] (default: 20 30)",
-    )
+    add_theta(p)
     p.add_argument(
         "--payload", type=float, default=1.0, metavar="KG", help="payload at the tip (default: 1)"
     )
@@ -406,7 +400,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--repeats", type=int, default=7, metavar="R", help="timed repeats, median (default: 7)"
     )
 
-    # further subcommands are added here by their features
     return parser
 
 
