@@ -119,6 +119,16 @@ def _keep_filename(fname: str) -> str:
     return fname
 
 
+#: How yourdfpy is used here: no scene graph, no meshes, mesh file names kept as written.
+_URDF_OPTIONS = dict(
+    build_scene_graph=False,
+    load_meshes=False,
+    build_collision_scene_graph=False,
+    load_collision_meshes=False,
+    filename_handler=_keep_filename,
+)
+
+
 def load_urdf(source: str | os.PathLike) -> tuple[yourdfpy.URDF, Path | None]:
     """Parse a URDF file (or XML text) with yourdfpy, without loading meshes.
 
@@ -156,14 +166,7 @@ def load_urdf(source: str | os.PathLike) -> tuple[yourdfpy.URDF, Path | None]:
             f"malformed URDF {where}: root element is <{root.tag}>, expected <robot>"
         )
     try:
-        urdf = yourdfpy.URDF.load(
-            io.BytesIO(text.encode()),
-            build_scene_graph=False,
-            load_meshes=False,
-            build_collision_scene_graph=False,
-            load_collision_meshes=False,
-            filename_handler=_keep_filename,
-        )
+        urdf = yourdfpy.URDF.load(io.BytesIO(text.encode()), **_URDF_OPTIONS)
     except Exception as err:  # yourdfpy raises bare exceptions on bad content
         raise ModelLoadError(f"malformed URDF {where}: {type(err).__name__}: {err}") from err
     robot = urdf.robot
@@ -183,14 +186,7 @@ def load_urdf(source: str | os.PathLike) -> tuple[yourdfpy.URDF, Path | None]:
 def _make_urdf(robot: yourdfpy.Robot) -> yourdfpy.URDF:
     import yourdfpy
 
-    return yourdfpy.URDF(
-        robot=robot,
-        build_scene_graph=False,
-        load_meshes=False,
-        build_collision_scene_graph=False,
-        load_collision_meshes=False,
-        filename_handler=_keep_filename,
-    )
+    return yourdfpy.URDF(robot=robot, **_URDF_OPTIONS)
 
 
 def _chain(robot: yourdfpy.Robot, tip_link: str | None) -> tuple[list[yourdfpy.Joint], str, str]:
