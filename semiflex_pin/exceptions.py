@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 
 class SemiflexError(Exception):
     """Base class of every error semiflex_pin raises on purpose."""
@@ -51,11 +53,29 @@ class OutOfRangeError(SemiflexError, ValueError):
 
 
 class UnreachableTargetError(SemiflexError):
-    """An inverse-kinematics target that the arm cannot reach."""
+    """An inverse-kinematics target that the arm cannot reach.
+
+    Attributes:
+        closest: The closest reachable point found, (3,) in O0 [m]; None when the raiser
+            has none.
+    """
+
+    def __init__(self, message: str, *, closest: np.ndarray | None = None) -> None:
+        super().__init__(message)
+        self.closest = None if closest is None else np.array(closest, dtype=float)
 
 
 class ConvergenceError(SemiflexError):
-    """An iterative solver that did not converge."""
+    """An iterative solver that did not converge.
+
+    Attributes:
+        result: What the solver reached (e.g. the failed ``IKResult``); None when the
+            raiser has nothing to return.
+    """
+
+    def __init__(self, message: str, *, result: object | None = None) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 class SingularityError(SemiflexError):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,16 +62,23 @@ class IKResult:
         theta: Joint angles (n,) [rad], in ``arm.joint_names`` order.
         residual: Distance from the tip to the target position [m], in the model solved
             (rigid, linearised or exact, with ε from the deflection model at ``theta``);
-            for a planar arm, the distance within the arm's plane of motion.
+            for a planar arm, the distance within the arm's plane of motion. When
+            ``reached`` is False at a least-squares optimum, the position error that remains.
         rotation_residual: Angle between the tip and target orientations [rad] for pose
-            targets; None for position targets.
+            targets (what remains at a least-squares optimum); None for position targets.
         out_of_plane: Planar arm: signed distance of the tip from the plane of motion
             through the target [m], which the joints of a planar arm cannot change (spatial
             deflection of a planar arm, e.g. from masses off the plane); None for poses.
         iterations: Newton/Levenberg–Marquardt steps taken (0: the analytic rigid IK);
             for compensated IK, one deflection-model evaluation per iteration, not counting
             the rigid start.
-        converged: Whether both residuals are within tolerance.
+        converged: Whether the solver converged: both residuals within tolerance, or, for
+            a target with more coordinates than the arm has joints (a pose for an arm of
+            fewer than 6 joints), a least-squares optimum (see ``reached``).
+        reached: Whether the tip is on the target: position error ≤ ``tol`` (for a planar
+            arm also ``out_of_plane``) and rotation error ≤ ``rot_tol``. ``converged`` and
+            not ``reached``: θ minimises |Δp|² + (w·Δφ)², w the orientation weight
+            [m/rad], and ``residual``, ``rotation_residual`` say by how much it misses.
         message: What happened, in words (start, branch, singularity, failure reason).
         deflection: ε (m, k) [m, rad] at ``theta`` (zeros for rigid IK).
         model: ``"rigid"``, ``"linearized"`` or ``"exact"``: the kinematics solved.
@@ -82,6 +90,7 @@ class IKResult:
     rotation_residual: float | None
     iterations: int
     converged: bool
+    reached: bool
     message: str
     deflection: np.ndarray
     model: str
@@ -235,10 +244,12 @@ def _parse_target(arm: FlexibleArm, geo: _Geometry, target: object) -> _Target:
         )
     if not is_pose:
         shape = np.shape(target)
-        what = "a position" if shape in ((2,), (3,)) else "an array"
-        raise InvalidOptionError(
-            f"arm {arm.joint_names} is not planar: the target must be a pose (pin.SE3 or a "
-            f"(4, 4) homogeneous matrix in O0), got {what} of shape {shape}"
+        if shape == (3,):
+            return _Target(as_array(target, (3,), "target", " [m], position in O0"), None)
+        raise ShapeError(
+            f"target must be a position (x, y, z) in O0 [m] or a pose (pin.SE3 or a (4, 4) "
+            f"homogeneous matrix in O0) for the non-planar arm {arm.joint_names}, got shape "
+            f"{shape}"
         )
     T = as_array(
         target.homogeneous if isinstance(target, pin.SE3) else target,
@@ -270,9 +281,10 @@ def _polar(R: np.ndarray) -> np.ndarray:
 class _Problem:
     """Residual r(θ, ε) and its partials ∂r/∂θ, ∂r/∂ε for one target and one kinematics.
 
-    Planar targets: r = the in-plane coordinates of p − target (2,). Pose targets:
-    r = (p − p_target, log3(R_targetᵀ·R)) (6,), R replaced by its orthogonal polar factor
-    for the linearised model.
+    Position targets: r = the in-plane coordinates of p − target (2,) for a planar arm,
+    p − target (3,) otherwise (``basis`` the identity). Pose targets:
+    r = (p − p_target, w·log3(R_targetᵀ·R)) (6,), w the orientation weight [m/rad], R
+    replaced by its orthogonal polar factor for the linearised model.
     """
 
     def __init__(
@@ -282,6 +294,7 @@ class _Problem:
         target: _Target,
         linearized: bool,
         basis: np.ndarray | None = None,
+        weight: float = 1.0,
     ) -> None:
         self.arm = arm
         self.kin = kin = geo.kin if geo.kin is not None else _kinematics(arm)
@@ -290,6 +303,11 @@ class _Problem:
         self.target = target
         self.planar = target.rotation is None
         self.n = len(arm.joint_names)
+        self.weight = weight
+        if not self.planar:
+            self.rows = 6
+        else:
+            self.rows = 2 if basis is None else basis.shape[0]
         # θ is q when no joint is continuous (no cos/sin pairs): the lean path applies
         self.lean = self.planar and not linearized and not geo.continuous
         self.q0, self.theta_q, self.defl_q = arm._q0, arm._theta_idx, arm._defl_idx
@@ -350,7 +368,9 @@ class _Problem:
         Q = _polar(R) if self.linearized else R
         E = self.target.rotation.T @ Q
         L = pin.Jlog3(E) @ Q.T
-        r = np.concatenate([p - self.target.position, pin.log3(E)])
+        w = self.weight
+        L *= w
+        r = np.concatenate([p - self.target.position, w * pin.log3(E)])
         return r, np.vstack([Jt[:3], L @ Jt[3:]]), np.vstack([Je[:3], L @ Je[3:]])
 
     def lean_terms(self, theta: np.ndarray, eps: np.ndarray) -> tuple:
@@ -376,7 +396,7 @@ class _Problem:
         """Position [m] and rotation [rad] residuals of a residual vector r (rr = r·r)."""
         if self.planar:
             return math.sqrt(rr), None
-        return math.sqrt(float(r[:3] @ r[:3])), math.sqrt(float(r[3:] @ r[3:]))
+        return math.sqrt(float(r[:3] @ r[:3])), math.sqrt(float(r[3:] @ r[3:])) / self.weight
 
 
 def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
@@ -436,7 +456,13 @@ class _Run:
     tip: np.ndarray
     iterations: int = 0
     converged: bool = False
-    reason: str = ""
+    reason: str = ""  # why it stopped off target: "iterations", "stalled", "least-squares"
+    weight: float = 1.0  # orientation weight of the residual [m/rad]
+
+    @property
+    def cost(self) -> float:
+        """|r|² of the weighted residual [m²]: position² + (weight·rotation)²."""
+        return self.pos**2 + ((self.rot or 0.0) * self.weight) ** 2
 
 
 class _Solver:
@@ -447,6 +473,12 @@ class _Solver:
     iteration; the first step is the fixed-ε Newton step). While the second-order term of a
     step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
     with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only.
+
+    ``least_squares`` (the target has more coordinates than the arm has joints): a point
+    where the projected gradient Jᵀr of |r|² vanishes is an answer (a least-squares optimum,
+    ``reason="least-squares"``) rather than a stall, slow progress alone does not stop the
+    run, and D is the deflection model's own dε/dθ (``model.jacobian``) at every accepted
+    θ, so that the optimum found is that of the deflected arm, not of a secant estimate.
     """
 
     def __init__(
@@ -459,8 +491,10 @@ class _Solver:
         max_iterations: int,
         deflection: object | None = None,
         payload: float = 0.0,
+        least_squares: bool = False,
     ) -> None:
         self.arm, self.geo, self.problem = arm, geo, problem
+        self.least_squares = least_squares
         self.tol, self.rot_tol = tol, rot_tol
         self.max_iterations = max_iterations
         self.model = deflection
@@ -581,6 +615,7 @@ class _Solver:
         """Solve from ``theta``; the run says whether it converged and why not."""
         prob, tol, rot_tol = self.problem, self.tol, self.rot_tol
         comp = self.model is not None
+        exact_D = comp and self.least_squares
         theta = self._clip(np.array(theta, dtype=float))
         eps = self._eps(theta)
         r, Jt, Je = prob(theta, eps)
@@ -589,7 +624,12 @@ class _Solver:
             raise self._not_finite(theta)
         pos, rot = prob.errors(r, rr)
         run = _Run(theta, eps, Jt, pos, rot, prob._last, iterations=iterations)
-        D = np.zeros((self.zero.size, theta.shape[0])) if comp else None
+        run.weight = prob.weight
+        D = None
+        if exact_D:
+            D = self._model_jacobian(theta)
+        elif comp:
+            D = np.zeros((self.zero.size, theta.shape[0]))
         lam = 0.0
         slow = 0
         prev_theta = prev_eps = None
@@ -602,15 +642,18 @@ class _Solver:
                 run.reason = "iterations"
                 return run
             if comp:
-                if prev_theta is not None:
+                if prev_theta is not None and not exact_D:
                     self._broyden(D, theta - prev_theta, (eps - prev_eps).ravel())
                 J = Jt + Je @ D
             else:
                 J = Jt
             run.J = J
-            if (slow or lam > 0.0) and self._stationary(J, r, rr, theta, at_bound, slow):
-                run.reason = "stalled"
-                return run
+            if slow or lam > 0.0:
+                if self._gradient_vanishes(J, r, rr, theta, at_bound):
+                    return self._stopped(run)
+                if slow >= STALL_ITERATIONS and not self.least_squares:
+                    run.reason = "stalled"
+                    return run
             step = self._bounded_step(J, r, lam, theta, at_bound)
             new = self._clip(theta + self._capped(step))
             at_bound_new = self._at_bound(new)
@@ -630,29 +673,43 @@ class _Solver:
                 pos, rot = prob.errors(r, rr)
                 run.theta, run.eps, run.pos, run.rot, run.tip = theta, eps, pos, rot, prob._last
                 at_bound = at_bound_new
+                if exact_D:
+                    D = self._model_jacobian(theta)
                 lam = 0.0 if lam < 1e-12 else lam * 0.1
                 continue
             # rejected: more damping from the same point; the evaluation still teaches D
-            if comp:
+            if comp and not exact_D:
                 self._broyden(D, new - theta, (eps_new - eps).ravel())
             scale = float(np.sum(J * J)) or 1.0
             lam = max(10.0 * lam, 1e-6 * scale)
             if lam > 1e8 * scale:
+                if self._gradient_vanishes(J, r, rr, theta, at_bound):
+                    return self._stopped(run)
                 run.reason = "stalled"
                 return run
 
-    def _stationary(
-        self,
-        J: np.ndarray,
-        r: np.ndarray,
-        rr: float,
-        theta: np.ndarray,
-        at_bound: bool,
-        slow: int,
+    def _stopped(self, run: _Run) -> _Run:
+        """A run at a stationary point off target: a least-squares optimum or a stall."""
+        if self.least_squares:
+            run.converged = True
+            run.reason = "least-squares"
+        else:
+            run.reason = "stalled"
+        return run
+
+    def _model_jacobian(self, theta: np.ndarray) -> np.ndarray:
+        """dε/dθ of the deflection model at θ, flattened to (m·k, n)."""
+        D = np.asarray(self.model.jacobian(theta, self.payload), dtype=float)
+        if not np.isfinite(D).all():
+            raise NonFiniteError(
+                f"the deflection model's dε/dθ is not finite at theta={theta.tolist()}"
+            )
+        return D.reshape(-1, theta.shape[0])
+
+    def _gradient_vanishes(
+        self, J: np.ndarray, r: np.ndarray, rr: float, theta: np.ndarray, at_bound: bool
     ) -> bool:
-        """A local minimum of |r| off target: the projected gradient Jᵀr vanishes."""
-        if slow >= STALL_ITERATIONS:
-            return True
+        """A stationary point of |r|²: the projected gradient Jᵀr is ≈ 0 relative to |J|·|r|."""
         g = J.T @ r
         if at_bound:
             g[((theta <= self.lower) & (g > 0)) | ((theta >= self.upper) & (g < 0))] = 0.0
@@ -765,7 +822,8 @@ def _two_r_ik(
             where.append(f"{d:.6g} m from joint 1's axis, reach [{rmin:.6g}, {rmax:.6g}] m")
         raise UnreachableTargetError(
             f"target {_fmt(target.position)} m is out of reach: {' and '.join(where)}; the "
-            f"closest reachable point is {_fmt(closest)} m"
+            f"closest reachable point is {_fmt(closest)} m",
+            closest=closest,
         )
     c = (d * d - a * a - b * b) / (2.0 * a * b) if a * b > 0 else 1.0
     c = min(max(c, -1.0), 1.0)
@@ -823,6 +881,7 @@ def solve_ik(
     rot_tol: float | None = None,
     max_iterations: int = 50,
     raise_on_failure: bool = True,
+    orientation_weight: float | None = None,
 ) -> IKResult:
     """Joint angles that put the (deflected) tip on a target.
 
@@ -837,10 +896,21 @@ def solve_ik(
     analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0), otherwise
     numerical from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
 
+    Least squares: when the target has more coordinates than the arm has joints (a pose,
+    6, for an arm of fewer than 6 joints; a position, 3, for a non-planar arm of 2), θ
+    minimises |p − p_target|² + (w·|log3(R_targetᵀR)|)² over the joint limits, w =
+    ``orientation_weight`` [m/rad], with dε/dθ from ``arm.deflection_model.jacobian``
+    (exact gradient). A target the (deflected) arm reaches is reached (``reached=True``);
+    otherwise the optimum is returned with ``converged=True``, ``reached=False`` and the
+    remaining errors in ``residual``, ``rotation_residual`` and ``message``. The rigid start
+    is accepted when the deflection there accounts for its miss (|r| ≤ 2·|r(ε) − r(0)| +
+    ``tol``), else the restarts run and the best optimum is kept.
+
     Args:
         arm: The flexible arm.
-        target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a pose,
-            ``pin.SE3`` or (4, 4) homogeneous matrix in O0.
+        target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a
+            position (x, y, z) in O0 [m], or a pose, ``pin.SE3`` or (4, 4) homogeneous
+            matrix in O0.
         payload: Mass hanging at the tip frame [kg] (compensated IK only).
         compensate: Compensate the deflection (needs ``arm.deflection_model``).
         linearized: Use the first-order deflection blocks (eq 19); the orientation of a
@@ -852,20 +922,27 @@ def solve_ik(
             compensating).
         raise_on_failure: Raise when not converged (default); False returns the result
             with ``converged=False`` and the reason in ``message``.
+        orientation_weight: w [m/rad] of a pose target's orientation error in |r|²: a
+            rotation error of 1 rad weighs as much as w metres of position error. None:
+            the arm's reach (the sum of its rigid segment lengths from joint 1 to the tip,
+            or 1 m/rad if that is 0). Only a pose that the arm cannot match exactly depends
+            on it.
 
     Returns:
         The solution (see :class:`IKResult`).
 
     Raises:
-        InvalidOptionError: A pose target for a planar arm or a position target for a
-            spatial one; no deflection model attached while compensating.
+        InvalidOptionError: A pose target for a planar arm; no deflection model attached
+            while compensating.
         ShapeError: A target, ``theta0`` or payload of the wrong shape.
         NonFiniteError: A NaN or inf in the inputs or in the deflection model's output.
         ParameterError: A non-rigid pose target, a negative payload, a bad tolerance.
-        UnreachableTargetError: The target is out of reach (the message gives the closest
-            reachable point found).
+        UnreachableTargetError: The target is out of reach (the message and ``closest``
+            give the closest reachable point found); for a planar arm also a target
+            farther off its plane than the deflected tip at the in-plane solution.
         SingularityError: The solver stopped at a singular configuration off the target.
-        ConvergenceError: No convergence within ``max_iterations``.
+        ConvergenceError: No convergence within ``max_iterations`` (``result``: the
+            IKResult reached).
     """
     geo = _geometry(arm)
     tgt = _parse_target(arm, geo, target)
@@ -875,6 +952,10 @@ def solve_ik(
         raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     if max_iterations < 1:
         raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    if orientation_weight is None:
+        weight = geo.reach if geo.reach > 0.0 else 1.0
+    else:
+        weight = positive(orientation_weight, "orientation_weight", "m/rad")
     th0 = None if theta0 is None else arm.check_theta(theta0)
     model_name = "rigid" if not compensate else ("linearized" if linearized else "exact")
     dm = None
@@ -884,12 +965,25 @@ def solve_ik(
         if type(payload) is not float or not 0.0 <= payload < math.inf:
             payload = check_payload(payload)
         dm = arm.deflection_model
+    n = len(arm.joint_names)
+    # a position target of a non-planar arm: all of p − target (the identity basis)
+    basis = np.eye(3) if tgt.rotation is None and not geo.planar else None
+    rows = 6 if tgt.rotation is not None else (3 if basis is not None else 2)
+    least_squares = rows > n  # more target coordinates than joints: minimise |r|²
 
     # ---- rigid start
     start_iterations = 0
     if geo.two_r is None or not compensate:
-        rigid_problem = _Problem(arm, geo, tgt, linearized=False)
-        rigid = _Solver(arm, geo, rigid_problem, tol, rot_tol, max(max_iterations, 100))
+        rigid_problem = _Problem(arm, geo, tgt, linearized=False, basis=basis, weight=weight)
+        rigid = _Solver(
+            arm,
+            geo,
+            rigid_problem,
+            tol,
+            rot_tol,
+            max(max_iterations, 100),
+            least_squares=least_squares,
+        )
     if geo.two_r is not None:
         if compensate:
             try:
@@ -906,7 +1000,17 @@ def solve_ik(
             )
     else:
         _check_reach(arm, geo, tgt, th0, compensate)
-        run, note = _numeric_rigid(rigid, geo, th0, len(arm.joint_names))
+        explained = None
+        if compensate and least_squares:
+
+            def explained(run: _Run) -> bool:
+                # the rigid optimum misses by no more than the deflection moves the tip there
+                eps = arm.deflection(run.theta, payload)
+                bent = rigid_problem(run.theta, eps)[0]
+                straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
+                return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
+
+        run, note = _numeric_rigid(rigid, geo, th0, n, explained)
         start_iterations = run.iterations
         if not compensate or not run.converged:
             if run.converged:
@@ -918,9 +1022,17 @@ def solve_ik(
         note = f"rigid IK ({note}, {run.iterations} iterations)"
 
     # ---- compensation
-    problem = _Problem(arm, geo, tgt, linearized=linearized)
+    problem = _Problem(arm, geo, tgt, linearized=linearized, basis=basis, weight=weight)
     solver = _Solver(
-        arm, geo, problem, tol, rot_tol, max_iterations, deflection=dm, payload=payload
+        arm,
+        geo,
+        problem,
+        tol,
+        rot_tol,
+        max_iterations,
+        deflection=dm,
+        payload=payload,
+        least_squares=least_squares,
     )
     comp = solver.solve(theta)
     return _finish(
@@ -969,29 +1081,49 @@ def _check_reach(
     raise UnreachableTargetError(
         f"target position {_fmt(tgt.position)} m is out of reach: {d:.6g} m from the origin "
         f"of {arm.joint_names[0]}, which the arm reaches at most {geo.reach:.6g} m; the "
-        f"closest reachable position is {_fmt(closest)} m"
+        f"closest reachable position is {_fmt(closest)} m",
+        closest=closest,
     )
 
 
 def _numeric_rigid(
-    solver: _Solver, geo: _Geometry, theta0: np.ndarray | None, n: int
+    solver: _Solver,
+    geo: _Geometry,
+    theta0: np.ndarray | None,
+    n: int,
+    explained: Callable[[_Run], bool] | None = None,
 ) -> tuple[_Run, str]:
+    """Rigid IK from theta0 (or θ = 0), then from the seeded restarts until one is accepted.
+
+    A run is accepted when it reaches the target, or when it is a least-squares optimum
+    that ``explained`` accepts (compensated IK: the deflection there accounts for the miss).
+    Otherwise the best run (converged first, then the smallest weighted |r|²) is returned.
+    """
+
+    def accepted(run: _Run) -> bool:
+        if not run.converged:
+            return False
+        return run.reason != "least-squares" or (explained is not None and explained(run))
+
+    def lsq(run: _Run) -> str:
+        return ", a least-squares optimum" if run.reason == "least-squares" else ""
+
     first = np.zeros(n) if theta0 is None else theta0
     best = solver.run(first)
-    if best.converged:
+    if accepted(best):
         where = "theta0" if theta0 is not None else "theta = 0"
-        return best, f"rigid Levenberg–Marquardt from {where}"
+        return best, f"rigid Levenberg–Marquardt from {where}{lsq(best)}"
     total = best.iterations
     for k, start in enumerate(_restarts(geo, n)):
         run = solver.run(start)
         total += run.iterations
-        if run.converged:
+        if accepted(run):
             run.iterations = total
-            return run, f"rigid Levenberg–Marquardt, random restart {k + 1}"
-        if run.pos + (run.rot or 0.0) < best.pos + (best.rot or 0.0):
+            return run, f"rigid Levenberg–Marquardt, random restart {k + 1}{lsq(run)}"
+        if (not run.converged, run.cost) < (not best.converged, best.cost):
             best = run
     best.iterations = total
-    return best, f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts"
+    return best, f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{lsq(best)}"
 
 
 def _finish(
@@ -1010,12 +1142,38 @@ def _finish(
     planar = tgt.rotation is None
     pos, rot = run.pos, run.rot
     tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
-    off = float(geo.normal.dot(tip - tgt.position)) if planar else None
+    off = float(geo.normal.dot(tip - tgt.position)) if planar and geo.planar else None
     ratio = _singular_ratio(run.J)
     err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
+    deflected = "deflected " if model_name != "rigid" else ""
     exc: type[Exception] | None = None
-    if run.converged:
-        if run.iterations == 0:
+    converged = run.converged
+    optimum = converged and run.reason == "least-squares"
+    reached = converged and not optimum and (off is None or abs(off) <= tol)
+    message = ""
+    if converged and off is not None:
+        # the joints of a planar arm cannot move the tip across its plane: only the
+        # deflection can; a target farther off the plane than the tip gets is out of reach
+        t_off = float(geo.normal.dot(tgt.position - geo.origin)) - geo.height
+        tip_off = t_off + off
+        if abs(t_off) > abs(tip_off) + tol:
+            converged = False
+            message = (
+                f"target {_fmt(tgt.position)} m is out of reach: {t_off:.6g} m off the arm's "
+                f"plane (normal {_fmt(geo.normal)} in O0), which its joints cannot change; the "
+                f"{deflected}tip is {tip_off:.3g} m off the plane at the in-plane solution "
+                f"theta = {_fmt(run.theta)} rad; the closest reachable point is {_fmt(tip)} m"
+            )
+            exc = UnreachableTargetError
+    if exc is None and converged:
+        if optimum:
+            cost = "|Δp|²" if planar else f"|Δp|² + (w·Δφ)², w = {problem.weight:.3g} m/rad"
+            message = (
+                f"least-squares optimum in {run.iterations} iterations {note}: the "
+                f"{problem.n} joints cannot match the {problem.rows} coordinates of the target, "
+                f"which is missed by {err} (θ minimises {cost})"
+            )
+        elif run.iterations == 0:
             message = f"{note}: {err}"
         else:
             message = f"converged in {run.iterations} iterations {note}: {err}"
@@ -1026,14 +1184,13 @@ def _finish(
                 f"; the deflection moves the tip {off:.3g} m off the plane of motion, which "
                 "the joints of a planar arm cannot compensate"
             )
-    else:
+    elif exc is None:
         at_limit = [
             arm.joint_names[i]
             for i in range(len(run.theta))
             if run.theta[i] <= geo.lower[i] or run.theta[i] >= geo.upper[i]
         ]
         where = f"the closest point found is {_fmt(tip)} m"
-        deflected = "deflected " if model_name != "rigid" else ""
         if run.reason == "stalled" and at_limit:
             message = (
                 f"target {_fmt(tgt.position)} m is out of reach of the {deflected}arm within the "
@@ -1070,7 +1227,8 @@ def _finish(
         residual=pos,
         rotation_residual=rot,
         iterations=run.iterations,
-        converged=run.converged,
+        converged=converged,
+        reached=reached,
         message=message,
         deflection=np.array(run.eps, dtype=float),
         model=model_name,
@@ -1087,6 +1245,10 @@ def _finish(
                 stacklevel=4,
             )
     if exc is not None and raise_on_failure:
+        if exc is UnreachableTargetError:
+            raise UnreachableTargetError(message, closest=tip)
+        if exc is ConvergenceError:
+            raise ConvergenceError(message, result=result)
         raise exc(message)
     return result
 

@@ -227,12 +227,13 @@ def test_bad_inputs(arm, ur5):
         "('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', "
         "'wrist_2_joint', 'wrist_3_joint')"
     )
+    # issue 9: a spatial arm takes position targets (3,); a 2-vector is ambiguous there
     with raises_exactly(
-        sf.InvalidOptionError,
-        f"arm {joints} is not planar: the target must be a pose (pin.SE3 or a (4, 4) "
-        "homogeneous matrix in O0), got a position of shape (3,)",
+        sf.ShapeError,
+        "target must be a position (x, y, z) in O0 [m] or a pose (pin.SE3 or a (4, 4) "
+        f"homogeneous matrix in O0) for the non-planar arm {joints}, got shape (2,)",
     ):
-        ur5.solve_ik([0.3, 0.2, 0.1])
+        ur5.solve_ik([0.3, 0.2])
     with raises_exactly(
         sf.ParameterError,
         "target must be a rigid transform: rotation orthonormal with det +1 and last row "
