@@ -727,12 +727,13 @@ class FlexibleArm:
         rot_tol: float | None = None,
         max_iterations: int = 50,
         raise_on_failure: bool = True,
+        orientation_weight: float | None = None,
     ) -> IKResult:
         """Joint angles that put the (deflected) tip on a target: :func:`semiflex_pin.ik.solve_ik`.
 
         Args:
-            target: Planar arm: position (x, y) or (x, y, z) in O0 [m]; else ``pin.SE3`` or
-                a (4, 4) pose in O0.
+            target: Planar arm: position (x, y) or (x, y, z) in O0 [m]; else a position
+                (x, y, z) in O0 [m], ``pin.SE3`` or a (4, 4) pose in O0.
             payload: Mass hanging at the tip frame [kg].
             compensate: Compensate the deflection of ``deflection_model`` (False: rigid IK).
             linearized: Compensate with the first-order kinematics (eq 19).
@@ -741,6 +742,8 @@ class FlexibleArm:
             rot_tol: Orientation tolerance [rad] (pose targets); None: ``tol``.
             max_iterations: Most iterations.
             raise_on_failure: Raise on non-convergence (False: ``converged=False``).
+            orientation_weight: Weight of a pose's orientation error [m/rad] in the
+                least-squares cost; None: the arm's reach.
 
         Returns:
             An :class:`~semiflex_pin.ik.IKResult` (theta, residual, iterations, converged, ...).
@@ -758,6 +761,7 @@ class FlexibleArm:
             rot_tol=rot_tol,
             max_iterations=max_iterations,
             raise_on_failure=raise_on_failure,
+            orientation_weight=orientation_weight,
         )
 
     # ------------------------------------------------------------------ visualisation

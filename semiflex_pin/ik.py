@@ -682,11 +682,8 @@ class _Solver:
                 self._broyden(D, new - theta, (eps_new - eps).ravel())
             scale = float(np.sum(J * J)) or 1.0
             lam = max(10.0 * lam, 1e-6 * scale)
-            if lam > 1e8 * scale:
-                if self._gradient_vanishes(J, r, rr, theta, at_bound):
-                    return self._stopped(run)
-                run.reason = "stalled"
-                return run
+            if lam > 1e8 * scale:  # no step lowers |r|: a (numerical) local minimum
+                return self._stopped(run)
 
     def _stopped(self, run: _Run) -> _Run:
         """A run at a stationary point off target: a least-squares optimum or a stall."""
