@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -460,6 +460,15 @@ class _Run:
     weight: float = 1.0  # orientation weight of the residual [m/rad]
 
     @property
+    def on_target(self) -> bool:
+        """Both residuals within tolerance."""
+        return self.converged and self.reason != "least-squares"
+
+    def rank(self) -> tuple[bool, bool, float]:
+        """Sort key, best first: on target, converged, then the smallest cost."""
+        return (not self.on_target, not self.converged, self.cost)
+
+    @property
     def cost(self) -> float:
         """|r|² of the weighted residual [m²]: position² + (weight·rotation)²."""
         return self.pos**2 + ((self.rot or 0.0) * self.weight) ** 2
@@ -684,6 +693,50 @@ class _Solver:
             lam = max(10.0 * lam, 1e-6 * scale)
             if lam > 1e8 * scale:  # no step lowers |r|: a (numerical) local minimum
                 return self._stopped(run)
+
+    def escape(self, run: _Run) -> _Run:
+        """A second run from across the fold along the weakest direction of the Jacobian.
+
+        Near a fold of the tip map (a small singular value σ of J, right vector v) the
+        residual along v is r(θ + s·v) ≈ r + b·s + c·s² with b = J·v small, and a solution
+        can lie across the fold, where Gauss–Newton (linear in s) does not look. b and c
+        come from the residual at θ ± h·v (h = 0.1 rad); the run restarts from the
+        stationary point s ≠ 0 of |r + b·s + c·s²| with the least value, and the better of
+        the two runs is returned.
+
+        Args:
+            run: A finished run off target.
+
+        Returns:
+            The better run (on target first, then converged, then the smaller |r|²), its
+            iterations the sum of both.
+        """
+        prob, theta = self.problem, run.theta
+        _, v = np.linalg.svd(run.J)[1:]
+        v = v[-1]
+        h = 0.1
+        r0 = prob(theta, run.eps)[0]
+        rp = prob(self._clip(theta + h * v), self._eps(self._clip(theta + h * v)))[0]
+        rm = prob(self._clip(theta - h * v), self._eps(self._clip(theta - h * v)))[0]
+        b = (rp - rm) / (2.0 * h)
+        c = (rp + rm - 2.0 * r0) / (2.0 * h * h)
+        # d/ds |r0 + b s + c s²|² = 0: a cubic in s
+        cubic = [2 * c @ c, 3 * b @ c, b @ b + 2 * r0 @ c, r0 @ b]
+        roots = [z.real for z in np.roots(cubic) if abs(z.imag) <= 1e-9 * abs(z) and abs(z) > 1e-6]
+        if not roots:
+            return run
+
+        def model(z: float) -> float:
+            m = r0 + b * z + c * z * z
+            return float(m @ m)
+
+        s = min(roots, key=model)  # the stationary point across the fold (not θ itself)
+        other = self.solve(self._clip(theta + s * v))
+        other.iterations += run.iterations
+        if other.rank() < run.rank():
+            return other
+        run.iterations = other.iterations
+        return run
 
     def _stopped(self, run: _Run) -> _Run:
         """A run at a stationary point off target: a least-squares optimum or a stall."""
@@ -985,10 +1038,15 @@ def solve_ik(
         if compensate:
             try:
                 theta, note = _two_r_ik(arm, geo, tgt, th0)
-            except UnreachableTargetError:
-                closest = _Target(_closest_planar(geo, tgt.position), None)
+            except UnreachableTargetError as error:
+                closest = _Target(error.closest, None)
                 theta, note = _two_r_ik(arm, geo, closest, th0)
-                note += " of the closest reachable point"
+                shift = tgt.position - closest.position
+                across = abs(float(geo.normal.dot(shift)))
+                if float(shift @ shift) - across * across <= (1e-12 * geo.reach) ** 2:
+                    note += " of the target's projection on the plane of motion"
+                else:
+                    note += " of the closest reachable point"
         else:
             theta, note = _two_r_ik(arm, geo, tgt, th0)
             run = rigid.solve(theta)
@@ -997,8 +1055,15 @@ def solve_ik(
             )
     else:
         _check_reach(arm, geo, tgt, th0, compensate)
+        if not compensate:
+            run, note = _numeric_rigid(rigid, geo, th0, n)
+            if run.converged:
+                note = f"({note})"
+            return _finish(
+                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
+            )
         explained = None
-        if compensate and least_squares:
+        if least_squares:
 
             def explained(run: _Run) -> bool:
                 # the rigid optimum misses by no more than the deflection moves the tip there
@@ -1006,17 +1071,6 @@ def solve_ik(
                 bent = rigid_problem(run.theta, eps)[0]
                 straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
                 return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
-
-        run, note = _numeric_rigid(rigid, geo, th0, n, explained)
-        start_iterations = run.iterations
-        if not compensate or not run.converged:
-            if run.converged:
-                note = f"({note})"
-            return _finish(
-                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
-            )
-        theta = run.theta
-        note = f"rigid IK ({note}, {run.iterations} iterations)"
 
     # ---- compensation
     problem = _Problem(arm, geo, tgt, linearized=linearized, basis=basis, weight=weight)
@@ -1031,13 +1085,19 @@ def solve_ik(
         payload=payload,
         least_squares=least_squares,
     )
-    comp = solver.solve(theta)
+    if geo.two_r is not None:
+        comp = solver.solve(theta)
+        note = f"from the {note}"
+    else:
+        comp, note, start_iterations = _compensate(
+            solver, _rigid_starts(rigid, geo, th0, n, explained)
+        )
     return _finish(
         arm,
         problem,
         comp,
         model_name,
-        f"from the {note}",
+        note,
         raise_on_failure,
         geo,
         tgt,
@@ -1083,44 +1143,115 @@ def _check_reach(
     )
 
 
+def _rigid_runs(
+    solver: _Solver, geo: _Geometry, theta0: np.ndarray | None, n: int
+) -> Iterator[tuple[_Run, str]]:
+    """Rigid IK runs from theta0 (or θ = 0), then from the seeded restarts, with their start."""
+    where = "theta0" if theta0 is not None else "theta = 0"
+    yield solver.run(np.zeros(n) if theta0 is None else theta0), f"from {where}"
+    for k, start in enumerate(_restarts(geo, n)):
+        yield solver.run(start), f"random restart {k + 1}"
+
+
+def _lsq(run: _Run) -> str:
+    return ", a least-squares optimum" if run.reason == "least-squares" else ""
+
+
 def _numeric_rigid(
+    solver: _Solver, geo: _Geometry, theta0: np.ndarray | None, n: int
+) -> tuple[_Run, str]:
+    """The first rigid run on target, else the best one (see :meth:`_Run.rank`).
+
+    Returns:
+        The run, its iterations those of every run made, and how it was found.
+    """
+    total = 0
+    best: tuple[_Run, str] | None = None
+    for run, where in _rigid_runs(solver, geo, theta0, n):
+        total += run.iterations
+        if run.on_target:
+            run.iterations = total
+            return run, f"rigid Levenberg–Marquardt {where}{_lsq(run)}"
+        if best is None or run.rank() < best[0].rank():
+            best = (run, where)
+    assert best is not None
+    best[0].iterations = total
+    return best[0], f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{_lsq(best[0])}"
+
+
+def _rigid_starts(
     solver: _Solver,
     geo: _Geometry,
     theta0: np.ndarray | None,
     n: int,
-    explained: Callable[[_Run], bool] | None = None,
-) -> tuple[_Run, str]:
-    """Rigid IK from theta0 (or θ = 0), then from the seeded restarts until one is accepted.
+    explained: Callable[[_Run], bool] | None,
+) -> Iterator[tuple[np.ndarray, str, int]]:
+    """Starts of the compensated IK from the rigid IK: (θ, how it was found, rigid iterations).
 
-    A run is accepted when it reaches the target, or when it is a least-squares optimum
-    that ``explained`` accepts (compensated IK: the deflection there accounts for the miss).
-    Otherwise the best run (converged first, then the smallest weighted |r|²) is returned.
+    A target that the rigid arm reaches: its first rigid solution. A least-squares target
+    (``explained`` given): every distinct rigid optimum whose miss the deflection there
+    accounts for, in the order found. Otherwise (or when none is): the best rigid run.
     """
-
-    def accepted(run: _Run) -> bool:
-        if not run.converged:
-            return False
-        return run.reason != "least-squares" or (explained is not None and explained(run))
-
-    def lsq(run: _Run) -> str:
-        return ", a least-squares optimum" if run.reason == "least-squares" else ""
-
-    first = np.zeros(n) if theta0 is None else theta0
-    best = solver.run(first)
-    if accepted(best):
-        where = "theta0" if theta0 is not None else "theta = 0"
-        return best, f"rigid Levenberg–Marquardt from {where}{lsq(best)}"
-    total = best.iterations
-    for k, start in enumerate(_restarts(geo, n)):
-        run = solver.run(start)
+    total = 0
+    best: tuple[_Run, str] | None = None
+    used: list[np.ndarray] = []
+    for run, where in _rigid_runs(solver, geo, theta0, n):
         total += run.iterations
-        if accepted(run):
-            run.iterations = total
-            return run, f"rigid Levenberg–Marquardt, random restart {k + 1}{lsq(run)}"
-        if (not run.converged, run.cost) < (not best.converged, best.cost):
-            best = run
-    best.iterations = total
-    return best, f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{lsq(best)}"
+        if best is None or run.rank() < best[0].rank():
+            best = (run, where)
+        if explained is None:
+            if run.on_target:
+                yield (
+                    run.theta,
+                    f"rigid IK (rigid Levenberg–Marquardt {where}, {total} iterations)",
+                    total,
+                )
+                return
+            continue
+        if not (run.on_target or (run.converged and explained(run))):
+            continue
+        if any(float(np.abs(run.theta - t).max()) <= 1e-6 for t in used):
+            continue
+        used.append(run.theta)
+        how = f"rigid Levenberg–Marquardt {where}{_lsq(run)}, {total} iterations"
+        yield run.theta, f"rigid IK ({how})", total
+    if used:
+        return
+    assert best is not None
+    run = best[0]
+    how = f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{_lsq(run)}, {total} iterations"
+    # the deflection may take the tip where the rigid arm does not get
+    closest = "" if run.converged else "closest point of the "
+    yield run.theta, f"{closest}rigid IK ({how})", total
+
+
+def _compensate(
+    solver: _Solver, starts: Iterator[tuple[np.ndarray, str, int]]
+) -> tuple[_Run, str, int]:
+    """Compensated IK from each start until one is on target; else the best run.
+
+    A run that ends off target gets a second one from across the fold (:meth:`_Solver.escape`).
+
+    Returns:
+        The run (its iterations those of every compensated run made), the note on its
+        start, and the rigid iterations spent.
+    """
+    best: tuple[_Run, str] | None = None
+    iterations = 0
+    spent = 0
+    for theta, note, rigid_iterations in starts:
+        spent = rigid_iterations
+        run = solver.solve(theta)
+        if not run.on_target:
+            run = solver.escape(run)
+        iterations += run.iterations
+        if best is None or run.rank() < best[0].rank():
+            best = (run, note)
+        if run.on_target:
+            break
+    assert best is not None
+    best[0].iterations = iterations
+    return best[0], f"from the {best[1]}", spent
 
 
 def _finish(
@@ -1148,6 +1279,7 @@ def _finish(
     optimum = converged and run.reason == "least-squares"
     reached = converged and not optimum and (off is None or abs(off) <= tol)
     message = ""
+    tip_off = 0.0
     if converged and off is not None:
         # the joints of a planar arm cannot move the tip across its plane: only the
         # deflection can; a target farther off the plane than the tip gets is out of reach
@@ -1178,8 +1310,9 @@ def _finish(
             message += f"; singular configuration (σmin/σmax = {ratio:.2g})"
         if off is not None and abs(off) > tol:
             message += (
-                f"; the deflection moves the tip {off:.3g} m off the plane of motion, which "
-                "the joints of a planar arm cannot compensate"
+                f"; the deflection moves the tip {tip_off:.3g} m off the plane of motion, "
+                f"{off:.3g} m from the target across it, which the joints of a planar arm "
+                "cannot compensate"
             )
     elif exc is None:
         at_limit = [

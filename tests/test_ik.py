@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
+from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.cli import main
@@ -303,14 +303,22 @@ def test_panda():
     assert J.shape == (6, 7)
 
 
-def test_double_pendulum():
+def _double_pendulum() -> sf.FlexibleArm:
+    """example-robot-data's double_pendulum with a tip 0.2 m beyond link2, spatial blocks."""
     text = open(example_robot_data.load("double_pendulum").urdf).read()
     tip = (
         '<link name="tip"/><joint name="tip_joint" type="fixed"><parent link="link2"/>'
         '<child link="tip"/><origin xyz="0 0 0.2" rpy="0 0 0"/></joint></robot>'
     )
-    arm = sf.FlexibleArm.from_urdf(text.replace("</robot>", tip), dofs="spatial")
+    arm = sf.FlexibleArm.from_urdf(
+        text.replace("</robot>", tip), dofs="spatial", flexible_links=["link1", "link2"]
+    )
     arm.set_deflection_model(sf.BeamModel(arm, sf.CircularSection(0.01), sf.Material.aluminium()))
+    return arm
+
+
+def test_double_pendulum():
+    arm = _double_pendulum()
     theta = np.array([0.3, 0.5])
     target = arm.forward_kinematics(theta)[:3, 3]
     # its joints turn about x: a 2-vector target is ambiguous
@@ -328,6 +336,7 @@ def test_double_pendulum():
     assert abs(res.out_of_plane) > 1e-6
     assert "off the plane of motion" in res.message
     assert_close(error[1:], np.zeros(2), atol=1e-10)
+    assert res.converged and not res.reached  # issue 9: the tip misses by out_of_plane
 
 
 def test_floating_base_is_refused():
@@ -351,6 +360,266 @@ def test_robot_without_the_named_links():
         sf.FlexibleArm.from_urdf(
             example_robot_data.load("ur5").urdf, flexible_links=["elbow_link"], tip_frame="tool0"
         )
+
+
+# ---------------------------------------------------------------------- fewer than 6 joints
+FINGER = (
+    "finger_edu",
+    ["finger_upper_link", "finger_middle_link", "finger_lower_link"],
+    "finger_tip_link",
+)
+SO101 = (
+    "so101",
+    ["shoulder_link", "upper_arm_link", "lower_arm_link", "wrist_link", "gripper_link"],
+    "gripper_frame_link",
+)
+SMALL_PAYLOAD = 0.5  # [kg]
+
+
+def _robot(name: str, links: list[str], tip: str) -> sf.FlexibleArm:
+    """An example-robot-data arm, spatial blocks, aluminium tubes 20×2 mm on the given links."""
+    arm = sf.FlexibleArm.from_urdf(
+        example_robot_data.load(name).urdf, flexible_links=links, dofs="spatial", tip_frame=tip
+    )
+    arm.set_deflection_model(
+        sf.BeamModel(arm, sf.TubeSection(0.02, 0.002), sf.Material.aluminium())
+    )
+    return arm
+
+
+@pytest.fixture(scope="module")
+def finger() -> sf.FlexibleArm:
+    """finger_edu: 3 revolute joints, all three links flexible."""
+    return _robot(*FINGER)
+
+
+@pytest.fixture(scope="module")
+def so101() -> sf.FlexibleArm:
+    """so101: 5 revolute joints to the gripper frame, five links flexible."""
+    return _robot(*SO101)
+
+
+def _joint_limits(arm: sf.FlexibleArm) -> tuple[np.ndarray, np.ndarray]:
+    """The URDF limits of the actuated joints (Pinocchio's), intersected with [−π, π]."""
+    model = arm.model
+    idx = [model.joints[model.getJointId(name)].idx_q for name in arm.joint_names]
+    lower = np.maximum(model.lowerPositionLimit[idx], -np.pi)
+    upper = np.minimum(model.upperPositionLimit[idx], np.pi)
+    return lower, upper
+
+
+def _bent_poses(arm: sf.FlexibleArm, count: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(θ, T): random θ inside the joint limits, T the bent arm's exact tip pose there."""
+    lower, upper = _joint_limits(arm)
+    rng = np.random.default_rng(seed)
+    out = []
+    for theta in rng.uniform(lower, upper, (count, lower.size)):
+        eps = arm.deflection(theta, SMALL_PAYLOAD)
+        out.append((theta, arm.forward_kinematics(theta, eps)))
+    return out
+
+
+def _bent_errors(arm: sf.FlexibleArm, theta: np.ndarray, T: np.ndarray) -> tuple[float, float]:
+    """Position [m] and orientation [rad] errors of the bent arm's tip at θ from T."""
+    M = arm.forward_kinematics(theta, arm.deflection(theta, SMALL_PAYLOAD))
+    return (
+        float(np.linalg.norm(M[:3, 3] - T[:3, 3])),
+        float(np.linalg.norm(pin.log3(T[:3, :3].T @ M[:3, :3]))),
+    )
+
+
+@pytest.mark.parametrize("name", ["finger", "so101", "ur5"])
+def test_position_targets_of_spatial_arms(name, request):
+    """Issue 9, defect 6: (3,) targets were refused for every non-planar arm."""
+    arm = request.getfixturevalue(name)
+    for _theta, T in _bent_poses(arm, 4, seed=11):
+        target = T[:3, 3]
+        res = arm.solve_ik(target, payload=SMALL_PAYLOAD)
+        assert res.converged and res.reached and res.model == "exact"
+        assert res.residual <= 1e-10 and res.rotation_residual is None
+        assert res.out_of_plane is None
+        assert _bent_errors(arm, res.theta, T)[0] <= 1e-10
+        lower, upper = _joint_limits(arm)
+        assert np.all(res.theta >= lower - 1e-12) or name == "ur5"  # ur5: ±2π limits
+        rigid = arm.solve_ik(target, compensate=False)
+        assert rigid.reached and rigid.residual <= 1e-10
+        assert np.linalg.norm(tip_error(arm, rigid.theta, target, SMALL_PAYLOAD)) > 1e-6
+
+
+@pytest.mark.parametrize("name", ["finger", "so101"])
+def test_pose_targets_of_arms_with_fewer_than_six_joints(name, request):
+    """Issue 9, defect 6: the bent arm's own poses failed ("stalled at a local minimum")."""
+    arm = request.getfixturevalue(name)
+    for _theta, T in _bent_poses(arm, 3, seed=12):
+        res = arm.solve_ik(T, payload=SMALL_PAYLOAD)
+        assert res.converged and res.reached
+        assert res.residual <= 1e-10 and res.rotation_residual <= 1e-10
+        pos, rot = _bent_errors(arm, res.theta, T)
+        assert pos <= 1e-10 and rot <= 1e-10
+        assert res.message.startswith("converged in ")
+    # rigid IK cannot match the bent pose: its least-squares optimum misses by the deflection
+    rigid = arm.solve_ik(T, compensate=False)
+    assert rigid.converged and not rigid.reached
+    assert 1e-7 < rigid.residual < 1e-2
+    assert rigid.message.startswith("least-squares optimum in ")
+
+
+def _cost(arm: sf.FlexibleArm, target: np.ndarray, weight: float):
+    """The weighted residual (Δp, w·Δφ) of the bent arm as a function of θ (exact FK)."""
+
+    def residual(theta: np.ndarray) -> np.ndarray:
+        M = arm.forward_kinematics(theta, arm.deflection(theta, SMALL_PAYLOAD))
+        rot = pin.log3(target[:3, :3].T @ M[:3, :3])
+        return np.concatenate([M[:3, 3] - target[:3, 3], weight * rot])
+
+    return residual
+
+
+def test_unreachable_pose_is_the_least_squares_optimum(finger):
+    """Issue 9, defect 6: a pose the 3 joints cannot match gives its least-squares optimum."""
+    from scipy.optimize import least_squares
+
+    theta, T = _bent_poses(finger, 1, seed=13)[0]
+    target = T.copy()
+    target[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 0.1, 0.3]))  # turned 0.32 rad
+    res = finger.solve_ik(target, payload=SMALL_PAYLOAD)  # no exception: an answer
+    assert res.converged and not res.reached
+    weight = 0.338524  # the default: finger_edu's reach, the sum of its segments [m]
+    residual = _cost(finger, target, weight)
+    r = residual(res.theta)
+    assert_close(res.residual, np.linalg.norm(r[:3]), atol=1e-15)
+    assert_close(res.rotation_residual, np.linalg.norm(r[3:]) / weight, atol=1e-15)
+    assert res.residual > 1e-3 and res.rotation_residual > 1e-2
+    assert res.message.endswith(
+        "the 3 joints cannot match the 6 coordinates of the target, which is missed by "
+        f"position error {res.residual:.3g} m, rotation error {res.rotation_residual:.3g} rad "
+        "(θ minimises |Δp|² + (w·Δφ)², w = 0.339 m/rad)"
+    )
+    # an optimum of the deflected arm's cost: its finite-difference gradient vanishes, and an
+    # independent solver (scipy, finite-difference Jacobians) finds no lower cost nearby
+    J = numerical_jacobian(residual, res.theta)
+    assert np.linalg.norm(J.T @ r) <= 1e-5 * np.linalg.norm(J) * np.linalg.norm(r)
+    lower, upper = _joint_limits(finger)
+    assert np.all((res.theta > lower) & (res.theta < upper))
+    rng = np.random.default_rng(14)
+    for start in (theta, res.theta + rng.uniform(-0.1, 0.1, 3)):
+        ref = least_squares(residual, start, bounds=(lower, upper), xtol=1e-15, ftol=1e-15)
+        assert float(r @ r) <= 2.0 * ref.cost * (1.0 + 1e-9)
+        if abs(float(r @ r) - 2.0 * ref.cost) <= 1e-9 * float(r @ r):
+            assert_close(ref.x, res.theta, atol=1e-5, what="scipy's optimum")
+
+
+def test_orientation_weight_trades_orientation_for_position(finger):
+    theta, T = _bent_poses(finger, 1, seed=13)[0]
+    target = T.copy()
+    target[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 0.1, 0.3]))
+    results = [
+        finger.solve_ik(target, payload=SMALL_PAYLOAD, orientation_weight=w)
+        for w in (1e-3, 0.1, 10.0)
+    ]
+    pos = [res.residual for res in results]
+    rot = [res.rotation_residual for res in results]
+    assert pos[0] < pos[1] < pos[2] and rot[0] > rot[1] > rot[2]
+    # a vanishing weight leaves the position problem, which the bent arm reaches
+    assert pos[0] < 1e-5
+    assert results[0].message.endswith("w = 0.001 m/rad)")
+    for res, w in zip(results, (1e-3, 0.1, 10.0)):
+        J = numerical_jacobian(_cost(finger, target, w), res.theta)
+        r = _cost(finger, target, w)(res.theta)
+        assert np.linalg.norm(J.T @ r) <= 1e-5 * np.linalg.norm(J) * np.linalg.norm(r)
+    with raises_exactly(
+        sf.ParameterError, "orientation_weight must be a finite number > 0 [m/rad], got 0"
+    ):
+        finger.solve_ik(target, orientation_weight=0)
+
+
+def test_reachable_pose_does_not_depend_on_the_orientation_weight(so101):
+    theta, T = _bent_poses(so101, 1, seed=15)[0]
+    for w in (1e-2, 1.0, 100.0):
+        res = so101.solve_ik(T, payload=SMALL_PAYLOAD, orientation_weight=w)
+        assert res.reached
+        pos, rot = _bent_errors(so101, res.theta, T)
+        assert pos <= 1e-10 and rot <= 1e-10
+
+
+def test_out_of_reach_position_of_a_spatial_arm(finger):
+    with pytest.raises(sf.UnreachableTargetError) as info:
+        finger.solve_ik([3.0, 0.0, 0.0], payload=SMALL_PAYLOAD)
+    message = str(info.value)
+    assert message.startswith(
+        "target position (3, 0, 0) m is out of reach: 3.01332 m from the origin of "
+        "finger_base_to_upper_joint, which the arm reaches at most 0.338524 m; the closest "
+        "reachable position is ("
+    )
+    closest = info.value.closest
+    assert message.endswith(f"closest reachable position is {sf.ik._fmt(closest)} m")
+    # the closest point lies on the arm's reach towards the target
+    assert np.linalg.norm(closest) < 0.34
+
+
+# ---------------------------------------------------------------------- off the plane
+def test_off_plane_target_of_a_planar_arm_is_unreachable(arm):
+    """Issue 9, defect 7: it returned converged=True, blaming the deflection for 5 m."""
+    message = (
+        "target (0.6, 0.3, 5) m is out of reach: 5 m off the arm's plane (normal (0, 0, 1) "
+        "in O0), which its joints cannot change; the deflected tip is 0 m off the plane at the "
+        "in-plane solution theta = (-0.171384, 1.47069) rad; the closest reachable point is "
+        "(0.6, 0.3, 0) m"
+    )
+    with raises_exactly(sf.UnreachableTargetError, message) as info:
+        arm.solve_ik([0.6, 0.3, 5.0])
+    res = arm.solve_ik([0.6, 0.3, 5.0], raise_on_failure=False)
+    assert not res.converged and not res.reached and res.message == message
+    assert_close(res.out_of_plane, -5.0, atol=1e-15)
+    assert_close(info.value.closest, arm.tip_position(res.theta), atol=1e-15)
+    assert_close(info.value.closest, [0.6, 0.3, 0.0], atol=1e-10)
+
+
+def test_off_plane_target_that_the_deflection_explains():
+    pendulum = _double_pendulum()
+    theta = np.array([0.3, 0.5])
+    bent = pendulum.tip_position(theta, 0.5)
+    rigid = pendulum.forward_kinematics(theta)[:3, 3]
+    across = bent[0] - rigid[0]  # the deflection moves the tip off the y-z plane [m]
+    assert abs(across) > 1e-5
+    # the bent arm's own tip: reached, off the plane as the deflection puts it
+    res = pendulum.solve_ik(bent, payload=0.5, theta0=theta)
+    assert res.reached and abs(res.out_of_plane) <= 1e-10
+    assert_close(res.theta, theta, atol=1e-8)
+    assert "of the target's projection on the plane of motion" in res.message
+    # between the plane and the deflected tip: converged, the miss reported (as before)
+    res = pendulum.solve_ik(rigid + [0.5 * across, 0, 0], payload=0.5)
+    assert res.converged and not res.reached
+    assert_close(res.out_of_plane, 0.5 * across, atol=1e-7)  # ε at the new θ
+    # farther off the plane than the deflection moves the tip: out of reach
+    far = rigid + [3.0 * across, 0, 0]
+    with pytest.raises(sf.UnreachableTargetError, match="m off the arm's plane") as info:
+        pendulum.solve_ik(far, payload=0.5)
+    res = pendulum.solve_ik(far, payload=0.5, raise_on_failure=False)
+    assert not res.converged and str(info.value) == res.message
+    closest = info.value.closest  # the deflected tip at the in-plane solution
+    assert_close(closest, pendulum.tip_position(res.theta, 0.5), atol=1e-15)
+    assert_close(closest[1:], rigid[1:], atol=1e-10)
+    assert_close(closest[0], rigid[0] + across, atol=1e-7)
+
+
+# ---------------------------------------------------------------------- exception data
+def test_exceptions_carry_the_closest_point_and_the_result(arm):
+    with pytest.raises(sf.UnreachableTargetError) as info:
+        arm.solve_ik([1.0, 0.0], compensate=False)
+    assert_close(info.value.closest, [0.9, 0.0, 0.0], atol=1e-15)
+    with pytest.raises(sf.UnreachableTargetError) as info:
+        arm.solve_ik([1.0, 0.0], payload=PAYLOAD)
+    res = arm.solve_ik([1.0, 0.0], payload=PAYLOAD, raise_on_failure=False)
+    assert_close(info.value.closest, arm.tip_position(res.theta, PAYLOAD), atol=1e-15)
+    assert str(info.value) == res.message
+    with pytest.raises(sf.ConvergenceError) as info:
+        arm.solve_ik([0.5, 0.3], payload=PAYLOAD, max_iterations=1)
+    failed = info.value.result
+    assert isinstance(failed, sf.IKResult) and not failed.converged and failed.iterations == 1
+    assert str(info.value) == failed.message
+    res = arm.solve_ik([0.5, 0.3], payload=PAYLOAD, max_iterations=1, raise_on_failure=False)
+    assert_close(failed.theta, res.theta, atol=0)
 
 
 # ---------------------------------------------------------------------- command line
