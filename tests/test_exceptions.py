@@ -41,3 +41,15 @@ def test_unknown_name_error_message_is_not_quoted():
 def test_warning_is_a_user_warning():
     assert issubclass(sf.LinearizationWarning, UserWarning)
     assert not issubclass(sf.LinearizationWarning, sf.SemiflexError)
+
+
+def test_ik_errors_carry_data_and_keep_their_message():
+    plain = sf.UnreachableTargetError("target out of reach")
+    assert str(plain) == "target out of reach" and plain.closest is None
+    with_point = sf.UnreachableTargetError("target out of reach", closest=[0.9, 0, 0])
+    assert str(with_point) == "target out of reach"
+    assert with_point.closest.dtype == float and with_point.closest.tolist() == [0.9, 0.0, 0.0]
+    plain = sf.ConvergenceError("no convergence")
+    assert str(plain) == "no convergence" and plain.result is None
+    marker = object()
+    assert sf.ConvergenceError("no convergence", result=marker).result is marker

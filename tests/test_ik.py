@@ -378,9 +378,14 @@ SMALL_PAYLOAD = 0.5  # [kg]
 
 def _robot(name: str, links: list[str], tip: str) -> sf.FlexibleArm:
     """An example-robot-data arm, spatial blocks, aluminium tubes 20×2 mm on the given links."""
-    arm = sf.FlexibleArm.from_urdf(
-        example_robot_data.load(name).urdf, flexible_links=links, dofs="spatial", tip_frame=tip
-    )
+    import os
+
+    from example_robot_data.robots_loader import ROBOTS
+
+    loader = ROBOTS[name]  # its URDF, without loading the meshes (5 s for so101)
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    path = os.path.join(example_robot_data.getModelPath(sub), sub)
+    arm = sf.FlexibleArm.from_urdf(path, flexible_links=links, dofs="spatial", tip_frame=tip)
     arm.set_deflection_model(
         sf.BeamModel(arm, sf.TubeSection(0.02, 0.002), sf.Material.aluminium())
     )
