@@ -712,8 +712,9 @@ class _Solver:
             iterations the sum of both.
         """
         prob, theta = self.problem, run.theta
-        _, v = np.linalg.svd(run.J)[1:]
-        v = v[-1]
+        # the smallest singular value of the rows' space (a redundant arm's null space,
+        # its self-motion, is no fold)
+        v = np.linalg.svd(run.J)[2][min(run.J.shape) - 1]
         h = 0.1
         r0 = prob(theta, run.eps)[0]
         rp = prob(self._clip(theta + h * v), self._eps(self._clip(theta + h * v)))[0]
@@ -946,15 +947,22 @@ def solve_ik(
     analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0), otherwise
     numerical from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
 
+    When no rigid run reaches the target, the compensation starts from the closest one
+    (the deflection may take the tip where the rigid arm does not get); a compensated run
+    that ends off target gets a second run from across a fold of the tip map (the residual
+    along the Jacobian's weakest direction fitted by a parabola).
+
     Least squares: when the target has more coordinates than the arm has joints (a pose,
     6, for an arm of fewer than 6 joints; a position, 3, for a non-planar arm of 2), θ
     minimises |p − p_target|² + (w·|log3(R_targetᵀR)|)² over the joint limits, w =
     ``orientation_weight`` [m/rad], with dε/dθ from ``arm.deflection_model.jacobian``
     (exact gradient). A target the (deflected) arm reaches is reached (``reached=True``);
     otherwise the optimum is returned with ``converged=True``, ``reached=False`` and the
-    remaining errors in ``residual``, ``rotation_residual`` and ``message``. The rigid start
-    is accepted when the deflection there accounts for its miss (|r| ≤ 2·|r(ε) − r(0)| +
-    ``tol``), else the restarts run and the best optimum is kept.
+    remaining errors in ``residual``, ``rotation_residual`` and ``message``. The compensation
+    starts from each distinct rigid optimum (from ``theta0``, then the restarts) whose miss
+    the deflection there accounts for (|r| ≤ 2·|r(ε) − r(0)| + ``tol``) until one reaches
+    the target, else from the best rigid optimum; ``iterations`` counts every
+    compensated run.
 
     Args:
         arm: The flexible arm.

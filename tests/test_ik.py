@@ -78,7 +78,7 @@ def test_compensated_ik_reaches_random_targets(arm):
         payload = [0.0, 1.0, 2.0, 3.0][k % 4]
         target = arm.tip_position(theta, payload)  # reachable by the loaded arm
         res = arm.solve_ik(target[:2], payload=payload, theta0=theta)
-        assert res.converged and res.model == "exact"
+        assert res.converged and res.reached and res.model == "exact"
         assert res.residual <= 1e-10
         assert np.linalg.norm(tip_error(arm, res.theta, target, payload)) <= 1e-10
         assert res.iterations <= 4
