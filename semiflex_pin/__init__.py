@@ -16,6 +16,7 @@ from .deflection import (
     TubeSection,
 )
 from .exceptions import (
+    BeamRangeWarning,
     ConvergenceError,
     InvalidOptionError,
     LinearizationWarning,
@@ -45,6 +46,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BeamModel",
+    "BeamRangeWarning",
     "CallableDeflection",
     "CircularSection",
     "DeflectionModel",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 import math
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -12,7 +13,13 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import as_array
-from .exceptions import NonFiniteError, ParameterError, ShapeError, UnknownNameError
+from .exceptions import (
+    BeamRangeWarning,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    UnknownNameError,
+)
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
@@ -23,6 +30,23 @@ FD_STEP = 1e-6
 #: Configurations evaluated at once inside :meth:`BeamModel.batch`: bounds the memory and
 #: keeps the temporaries in cache (8192 was the fastest of 1k–100k here).
 BATCH_CHUNK = 8192
+
+#: Estimated relative error of the linear beam model above which :class:`BeamModel` warns
+#: (:class:`BeamRangeWarning`; 1 %, see :meth:`BeamModel.geometric_error`).
+BEAM_RANGE_LIMIT = 0.01
+
+#: What the :class:`BeamRangeWarning` advises.
+BEAM_RANGE_ADVICE = (
+    "use a stiffer section or a smaller load (semiflex_pin has no geometrically nonlinear "
+    "beam model yet)"
+)
+
+#: u = ½∫w'² dx = (3/5)·δ²/L: shortening of a tip-loaded cantilever per δ²/L (w: the cubic).
+SHORTENING = 3.0 / 5.0
+
+#: Δδ/δ = (2/5)·N·L²/(E·I): first-order change of a cantilever's tip deflection by an axial
+#: tip force N (compression raises it, tension lowers it), ∫N w'² dx / ∫E·I w''² dx.
+AXIAL_AMPLIFICATION = 2.0 / 5.0
 
 #: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
@@ -567,6 +591,44 @@ def beam_frame(axis: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y, np.cross(x, y)])
 
 
+def _range_map(length: float, section: Section, Rb: np.ndarray, dofs: str) -> np.ndarray:
+    """R (3, 3) with ‖R·δ‖ the estimate e of :meth:`BeamModel.geometric_error`.
+
+    R = (3/5)/L·(1 − a aᵀ) + (2/5)·(A·L/I)·a aᵀ for the tip displacement δ in the frame
+    of ``Rb`` (a = Rb's x, the beam axis): the two projections are orthogonal.
+
+    Args:
+        length: L [m].
+        section: The link's section.
+        Rb: Beam frame (columns x, y, z) in O_i^I.
+        dofs: ``"planar"`` (I about O_i^I's z, the plane's normal) or ``"spatial"``
+            (the smaller of Iy, Iz).
+    """
+    if dofs == "planar":
+        normal = Rb.T[:, 2]  # O_i^I's z in the beam frame
+        inertia = section.iy * normal[1] ** 2 + section.iz * normal[2] ** 2
+    else:
+        inertia = min(section.iy, section.iz)
+    axis = Rb[:, 0]
+    along = np.outer(axis, axis)
+    return (
+        SHORTENING / length * (np.eye(3) - along)
+        + AXIAL_AMPLIFICATION * section.area * length / inertia * along
+    )
+
+
+def _range_error(R: np.ndarray, deflection: np.ndarray) -> np.ndarray:
+    """The estimate e = ‖R·δ‖ of :meth:`BeamModel.geometric_error` for one link, (N,).
+
+    Args:
+        R: The link's map (3, t) from its translation rows (δx, δy[, δz]) [m] to the vector
+            whose norm is e (see :func:`_range_map`).
+        deflection: The link's deflection rows, shape (k, N) (the first t are used).
+    """
+    y = R @ deflection[: R.shape[1]]
+    return np.sqrt(np.einsum("rn,rn->n", y, y))
+
+
 def _skew(w: np.ndarray) -> np.ndarray:
     """The matrix [w]× with [w]×·v = w × v."""
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
@@ -734,6 +796,8 @@ class BeamModel(DeflectionModel):
         self.compliance = np.zeros((m, 6, 6))
         self.self_weight_compliance = np.zeros((m, 6, 3))
         self.beam_rotations = np.zeros((m, 3, 3))
+        translations = 2 if arm.dofs == "planar" else 3  # (δx, δy) or (δx, δy, δz) rows
+        self._range_maps = np.zeros((m, 3, translations))
         for i, info in enumerate(infos):
             length = float(arm.link_lengths[i])
             if not length > 0:
@@ -757,6 +821,9 @@ class BeamModel(DeflectionModel):
             self.compliance[i] = B @ C @ B.T
             if self.include_self_weight:
                 self.self_weight_compliance[i] = B @ D @ Rb.T * (mass / length)
+            self._range_maps[i] = _range_map(length, self.sections[info.link], Rb, arm.dofs)[
+                :, :translations
+            ]
         rows = self._rows
         self._CF = self.compliance[:, rows, :3].copy()
         self._CM = self.compliance[:, rows, 3:].copy()
@@ -769,7 +836,10 @@ class BeamModel(DeflectionModel):
         for i in range(m):
             A[i * k : (i + 1) * k, 6 * i : 6 * i + 6] = -self.compliance[i][rows]
             A[i * k : (i + 1) * k, 6 * m + 3 * i : 6 * m + 3 * i + 3] = -self._D[i]
-        self._A = A
+        # below the deflections, the vectors whose norms are the estimates of geometric_error
+        ranges = [self._range_maps[i] @ A[i * k : i * k + translations] for i in range(m)]
+        self._A = np.vstack([A, *ranges])
+        self._size = m * k
         self._out_shape = (m, k)
         self._theta_shape = (n,)
         self._bind()
@@ -864,8 +934,18 @@ class BeamModel(DeflectionModel):
             and math.isfinite(sum(theta.tolist()))
         ):
             theta, payload = self.check_inputs(theta, payload)
+        return self._single(theta, payload)
+
+    def _single(self, theta: np.ndarray, payload: float) -> np.ndarray:
+        """The deflection (m, k) at checked inputs; warns outside the linear range."""
         self._static_pass(theta, payload)
-        return self._A.dot(np.concatenate(self._parts)).reshape(self._out_shape)
+        both = self._A.dot(np.concatenate(self._parts))
+        out = both[: self._size].reshape(self._out_shape)
+        ranges = both[self._size :]  # their squares sum to Σ geometric_error², ≥ the largest²
+        if ranges.dot(ranges) > BEAM_RANGE_LIMIT**2:
+            errors = self.geometric_error(out)[:, None]
+            self._warn_range(errors, theta[None], np.array([payload]), stacklevel=4)
+        return out
 
     # ------------------------------------------------------------------ batch
     def _rotate(self, k: int, v: np.ndarray, s: np.ndarray, c: np.ndarray, inverse: bool):
@@ -886,9 +966,15 @@ class BeamModel(DeflectionModel):
         return R @ v
 
     def _batch_chunk(
-        self, thetas: np.ndarray, payloads: np.ndarray, jacobian: bool = False
+        self,
+        thetas: np.ndarray,
+        payloads: np.ndarray,
+        jacobian: bool = False,
+        errors: np.ndarray | None = None,
     ) -> np.ndarray:
         """Deflections (N, m, k) or their θ-derivatives (N, m, k, n), by vector recursions.
+
+        ``errors`` (m, N), if given, receives :meth:`geometric_error` of the deflections.
 
         Forward over the actuated joints: gravity in each joint frame. Backward: mass and
         first moment (about the joint origin, in the joint frame) of each joint's subtree,
@@ -941,9 +1027,13 @@ class BeamModel(DeflectionModel):
             s_i = RIT @ (first - self._ideal_p[i][:, None] * mass_i)
             g_i = RIT @ grav[a + 1]
             CF, CM, D = self._CF[i], self._CM[i], self._D[i]
-            if not jacobian:
-                out[:, i] = (mass_i * (CF @ g_i) + CM @ _cross(s_i, g_i) + D @ g_i).T
-                continue
+            if errors is not None or not jacobian:
+                defl = mass_i * (CF @ g_i) + CM @ _cross(s_i, g_i) + D @ g_i
+                if errors is not None:
+                    errors[i] = _range_error(self._range_maps[i], defl)
+                if not jacobian:
+                    out[:, i] = defl.T
+                    continue
             for k in range(n):
                 if k <= a:  # joint at or before the link: everything beyond turns with O_i^I
                     if not self._revolute[k]:
@@ -981,16 +1071,30 @@ class BeamModel(DeflectionModel):
             Shape (N, m, k) [m, rad].
         """
         thetas, payloads = self._check_batch(thetas, payloads)
-        return self._chunked(thetas, payloads, jacobian=False)
+        errors = np.empty((len(self._jdx), thetas.shape[0]))
+        out = self._chunked(thetas, payloads, jacobian=False, errors=errors)
+        self._warn_range(errors, thetas, payloads, stacklevel=3)
+        return out
 
-    def _chunked(self, thetas: np.ndarray, payloads: np.ndarray, jacobian: bool) -> np.ndarray:
+    def _chunked(
+        self,
+        thetas: np.ndarray,
+        payloads: np.ndarray,
+        jacobian: bool,
+        errors: np.ndarray | None = None,
+    ) -> np.ndarray:
         count = thetas.shape[0]
         m, k = self.arm.deflection_shape
         shape = (count, m, k) + ((thetas.shape[1],) if jacobian else ())
         out = np.empty(shape)
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
-            out[start:stop] = self._batch_chunk(thetas[start:stop], payloads[start:stop], jacobian)
+            out[start:stop] = self._batch_chunk(
+                thetas[start:stop],
+                payloads[start:stop],
+                jacobian,
+                None if errors is None else errors[:, start:stop],
+            )
         return out
 
     def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
@@ -1009,12 +1113,100 @@ class BeamModel(DeflectionModel):
             Shape (m, k, n) [m/rad, rad/rad].
         """
         theta, payload = self.check_inputs(theta, payload)
+        self._single(theta, payload)  # warns outside the linear range
         return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
 
     def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
-        """:meth:`jacobian` of N configurations at once, shape (N, m, k, n)."""
+        """:meth:`jacobian` of N configurations at once, shape (N, m, k, n).
+
+        Warns like :meth:`batch`.
+        """
         thetas, payloads = self._check_batch(thetas, payloads)
-        return self._chunked(thetas, payloads, jacobian=True)
+        errors = np.empty((len(self._jdx), thetas.shape[0]))
+        out = self._chunked(thetas, payloads, jacobian=True, errors=errors)
+        self._warn_range(errors, thetas, payloads, stacklevel=3)
+        return out
+
+    # ------------------------------------------------------------------ validity
+    def geometric_error(self, deflection: object) -> np.ndarray:
+        """Estimated relative error of the linear beam model, per link, from its deflection.
+
+        The linear cantilever leaves out the geometry of the bent beam. Its leading terms,
+        for a tip deflection δ⊥ across the axis, an axial deflection δa and L, A, I the
+        link's length, area and second moment (E·I, E·A the bending and axial rigidity):
+
+        * shortening: the bent centreline brings the tip back along the axis by
+          u = ½∫w'² dx = (3/5)·δ⊥²/L (w the cubic of a tip-loaded cantilever; 4/7 for a
+          uniform load, 2/3 for a tip moment), an error u/δ⊥ = (3/5)·δ⊥/L along the axis;
+        * axial load through the deflection (the lever arm that moves with it): an axial
+          force N changes δ⊥ by (2/5)·N·L²/(E·I) of itself (Rayleigh quotient
+          ∫N w'² dx / ∫E·I w''² dx for the same cubic; compression raises it, buckling at
+          N·L²/(E·I) = π²/4), across the axis. N = E·A·δa/L, the axial force that δa
+          implies: the axial tip load plus half the link's own axial weight;
+
+        so, the two at right angles::
+
+            e = hypot((3/5)·δ⊥/L, (2/5)·(A·L/I)·δa)
+
+        relative to the link's bending deflection δ⊥. I is the second moment about the
+        plane's normal (planar arms) or the smaller of Iy, Iz (spatial). For a tip-loaded
+        cantilever, e = 0.2·α with α = P·L²/(E·I): 1 % at α = 0.05, 10 % at 0.5, as a
+        geometrically exact (elastica) solution gives within 1 % there (``tests``).
+
+        Not included: the coupling through the arm (a link's deflection turning the loads
+        of the links beyond it), shear and large twist. :meth:`__call__`, :meth:`batch`,
+        :meth:`jacobian` and :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`)
+        where e exceeds :data:`BEAM_RANGE_LIMIT` (1 %).
+
+        Args:
+            deflection: A deflection array of this model, shape (m, k) or (N, m, k)
+                [m, rad].
+
+        Returns:
+            e per link, shape (m,) or (N, m) [-].
+
+        Raises:
+            ShapeError: Not of shape (m, k) or (N, m, k).
+            NonFiniteError: A NaN or inf.
+        """
+        shape = self._out_shape
+        arr = np.asarray(deflection, dtype=float) if _numeric(deflection) else None
+        if arr is None or arr.shape[-2:] != shape or arr.ndim not in (2, 3):
+            got = f"shape {arr.shape}" if arr is not None else repr(deflection)
+            raise ShapeError(
+                f"deflection must have shape {shape} or (N, {shape[0]}, {shape[1]}) [m, rad], "
+                f"got {got}"
+            )
+        arr = as_array(arr, arr.shape, "deflection", " [m, rad]")
+        rows = arr.reshape(-1, *shape).T  # (k, m, N)
+        errors = np.array([_range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
+        return errors.T.reshape(arr.shape[:-1]).copy()
+
+    def _warn_range(
+        self, errors: np.ndarray, thetas: np.ndarray, payloads: np.ndarray, stacklevel: int
+    ) -> None:
+        """One BeamRangeWarning where :meth:`geometric_error`, here (m, N), exceeds the limit."""
+        if errors.size == 0:
+            return
+        worst = errors.max(axis=0)
+        if not worst.max() > BEAM_RANGE_LIMIT:
+            return
+        row = int(np.argmax(worst))
+        link = self.arm.flexible_links[int(np.argmax(errors[:, row]))]
+        where = (
+            f"theta = [{', '.join(f'{t:.3g}' for t in thetas[row])}] rad, "
+            f"payload {payloads[row]:.6g} kg"
+        )
+        count = int((worst > BEAM_RANGE_LIMIT).sum())
+        many = f" in {count} of {len(worst)} configurations" if len(worst) > 1 else ""
+        worst_at = f", the worst at row {row}:" if len(worst) > 1 else " at"
+        warnings.warn(
+            f"link {link!r} bends beyond the range of the linear beam model{many}: estimated "
+            f"error {100 * worst[row]:.2g} % of its bending deflection (limit "
+            f"{100 * BEAM_RANGE_LIMIT:g} %){worst_at} {where}; {BEAM_RANGE_ADVICE}",
+            BeamRangeWarning,
+            stacklevel=stacklevel,
+        )
 
     def __repr__(self) -> str:
         return (

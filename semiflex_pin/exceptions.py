@@ -74,7 +74,12 @@ class LinearizationWarning(UserWarning):
     """The deflection is large enough that the first-order model (eq 19) is poor."""
 
 
+class BeamRangeWarning(UserWarning):
+    """A beam bends so far that the linear (small-deflection) beam model errs by over 1 %."""
+
+
 __all__ = [
+    "BeamRangeWarning",
     "ConvergenceError",
     "InvalidOptionError",
     "LinearizationWarning",
