@@ -38,6 +38,10 @@ def test_unknown_name_error_message_is_not_quoted():
     assert str(sf.UnknownNameError("unknown link 'x'")) == "unknown link 'x'"
 
 
-def test_warning_is_a_user_warning():
-    assert issubclass(sf.LinearizationWarning, UserWarning)
-    assert not issubclass(sf.LinearizationWarning, sf.SemiflexError)
+def test_warnings_are_user_warnings_and_exported():
+    for cls in (sf.LinearizationWarning, sf.BeamRangeWarning):
+        assert issubclass(cls, UserWarning)
+        assert not issubclass(cls, sf.SemiflexError)
+        assert cls.__name__ in exceptions.__all__ and cls.__name__ in sf.__all__
+        assert getattr(sf, cls.__name__) is getattr(exceptions, cls.__name__)
+    assert not issubclass(sf.BeamRangeWarning, sf.LinearizationWarning)
