@@ -7,6 +7,7 @@ import json
 import math
 import os
 import re
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .exceptions import InvalidOptionError, OutputError, ParameterError
+from .exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir, atomic_write_text
 
 if TYPE_CHECKING:
@@ -391,7 +392,9 @@ def calibrate_height(
     def f(h: float) -> float:
         nonlocal count
         count += 1
-        return math.log(sweep_for_height(h, rig, theta1_offset_deg).max_abs_dpx / target)
+        with warnings.catch_warnings():  # a trial bar (10 mm) may bend beyond the linear range;
+            warnings.simplefilter("ignore", BeamRangeWarning)  # the result's sweep still warns
+            return math.log(sweep_for_height(h, rig, theta1_offset_deg).max_abs_dpx / target)
 
     f_lo, f_hi = f(lo), f(hi)
     if f_lo * f_hi > 0:

@@ -121,6 +121,7 @@ def test_calibrated_height_reproduces_the_papers_max_dpx(cli_run):
     assert (summary["deflection_source"], summary["theta1_offset_deg"]) == ("beam", 40.0)
 
 
+@pytest.mark.filterwarnings("error::semiflex_pin.BeamRangeWarning")  # not for the trial bars
 def test_calibrate_height_finds_the_shipped_height():
     cal = sf.calibrate_height()
     assert cal.max_abs_dpx == pytest.approx(ex.PAPER_MAX_DPX, rel=1e-4)
