@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import abc
 import math
+import os
+import sys
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -52,6 +54,9 @@ AXIAL_AMPLIFICATION = 2.0 / 5.0
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
 
 _FLOAT64 = np.dtype(np.float64)
+
+#: This package's folder, with a trailing separator (warnings point past it).
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
 # ---------------------------------------------------------------------- input checks
@@ -591,6 +596,19 @@ def beam_frame(axis: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y, np.cross(x, y)])
 
 
+def _outside_stacklevel() -> int:
+    """The ``stacklevel`` of the first frame outside this package, for a warning.
+
+    Counted for ``warnings.warn`` called in the function that calls this one.
+    """
+    frame = sys._getframe(2)  # the caller of the caller: level 2 of warnings.warn there
+    level = 2
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(_PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    return level
+
+
 def _range_map(length: float, section: Section, Rb: np.ndarray, dofs: str) -> np.ndarray:
     """R (3, 3) with ‖R·δ‖ the estimate e of :meth:`BeamModel.geometric_error`.
 
@@ -944,7 +962,7 @@ class BeamModel(DeflectionModel):
         ranges = both[self._size :]  # their squares sum to Σ geometric_error², ≥ the largest²
         if ranges.dot(ranges) > BEAM_RANGE_LIMIT**2:
             errors = self.geometric_error(out)[:, None]
-            self._warn_range(errors, theta[None], np.array([payload]), stacklevel=4)
+            self._warn_range(errors, theta[None], np.array([payload]))
         return out
 
     # ------------------------------------------------------------------ batch
@@ -1073,7 +1091,7 @@ class BeamModel(DeflectionModel):
         thetas, payloads = self._check_batch(thetas, payloads)
         errors = np.empty((len(self._jdx), thetas.shape[0]))
         out = self._chunked(thetas, payloads, jacobian=False, errors=errors)
-        self._warn_range(errors, thetas, payloads, stacklevel=3)
+        self._warn_range(errors, thetas, payloads)
         return out
 
     def _chunked(
@@ -1124,7 +1142,7 @@ class BeamModel(DeflectionModel):
         thetas, payloads = self._check_batch(thetas, payloads)
         errors = np.empty((len(self._jdx), thetas.shape[0]))
         out = self._chunked(thetas, payloads, jacobian=True, errors=errors)
-        self._warn_range(errors, thetas, payloads, stacklevel=3)
+        self._warn_range(errors, thetas, payloads)
         return out
 
     # ------------------------------------------------------------------ validity
@@ -1182,10 +1200,12 @@ class BeamModel(DeflectionModel):
         errors = np.array([_range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
         return errors.T.reshape(arr.shape[:-1]).copy()
 
-    def _warn_range(
-        self, errors: np.ndarray, thetas: np.ndarray, payloads: np.ndarray, stacklevel: int
-    ) -> None:
-        """One BeamRangeWarning where :meth:`geometric_error`, here (m, N), exceeds the limit."""
+    def _warn_range(self, errors: np.ndarray, thetas: np.ndarray, payloads: np.ndarray) -> None:
+        """One BeamRangeWarning where :meth:`geometric_error`, here (m, N), exceeds the limit.
+
+        The warning names the first caller outside semiflex_pin (``arm.tip_position``,
+        ``solve_ik``, ... pass it on), as Python 3.12's ``skip_file_prefixes`` would.
+        """
         if errors.size == 0:
             return
         worst = errors.max(axis=0)
@@ -1205,7 +1225,7 @@ class BeamModel(DeflectionModel):
             f"error {100 * worst[row]:.2g} % of its bending deflection (limit "
             f"{100 * BEAM_RANGE_LIMIT:g} %){worst_at} {where}; {BEAM_RANGE_ADVICE}",
             BeamRangeWarning,
-            stacklevel=stacklevel,
+            stacklevel=_outside_stacklevel(),
         )
 
     def __repr__(self) -> str:

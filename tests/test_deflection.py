@@ -837,8 +837,10 @@ def test_absurd_loads_warn_through_the_arm_ik_and_jacobians():
         lambda p: sf.solve_ik(arm, target, payload=p, raise_on_failure=False),
     ]
     for call in calls:
-        with pytest.warns(sf.BeamRangeWarning, match="payload 1e\\+06 kg"):
+        with pytest.warns(sf.BeamRangeWarning, match="payload 1e\\+06 kg") as record:
             call(1e6)
+        # each names the caller's line, here, not a line inside semiflex_pin
+        assert {w.filename for w in record if w.category is sf.BeamRangeWarning} == {__file__}
     with warnings.catch_warnings():
         warnings.simplefilter("error", sf.BeamRangeWarning)
         for call in calls:
