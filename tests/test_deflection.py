@@ -909,5 +909,15 @@ def test_geometric_error_shapes_and_bad_input(ref_planar):
         sf.ShapeError, "deflection must have shape (2, 3) or (N, 2, 3) [m, rad], got 'x'"
     ):
         beam.geometric_error("x")
-    with pytest.raises(sf.NonFiniteError, match="^deflection "):
-        beam.geometric_error(np.full((2, 3), np.nan))
+    with raises_exactly(
+        sf.ShapeError,
+        "deflection must have shape (2, 3) or (N, 2, 3) [m, rad], got shape (4, 1, 2, 3)",
+    ):
+        beam.geometric_error(np.zeros((4, 1, 2, 3)))
+    bad = np.zeros((2, 3))
+    bad[1, 2] = np.nan
+    with raises_exactly(
+        sf.NonFiniteError,
+        "deflection must be finite, got nan at index (1, 2): [[0.0, 0.0, 0.0], [0.0, 0.0, nan]]",
+    ):
+        beam.geometric_error(bad)
