@@ -685,6 +685,9 @@ class BeamModel(DeflectionModel):
         The self-weight term treats the link as a uniform bar: only the link's URDF mass
         enters it, not its centre of mass (the reference rig's bars have it at mid-span);
         other bodies fixed to the link before O_i^I (e.g. a side branch) do not load it.
+        The model is linear (small deflections): :meth:`geometric_error` estimates what
+        that leaves out, and every evaluation warns (:class:`BeamRangeWarning`) where it
+        exceeds 1 % of a link's bending deflection.
         :meth:`__call__`, :meth:`batch` and :meth:`jacobian` use the joint placements, axes,
         inertias and compliances captured at construction (the single call a private copy
         of ``arm.model``): build a new model after editing ``arm.model`` or ``compliance``.
@@ -942,6 +945,10 @@ class BeamModel(DeflectionModel):
             ShapeError: ``theta`` of the wrong shape.
             NonFiniteError: A NaN or inf.
             ParameterError: A negative payload.
+
+        Warns:
+            BeamRangeWarning: A link's :meth:`geometric_error` above 1 % (likewise
+                :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
         if not (  # plain inputs skip the full checks (same errors otherwise)
             type(theta) is np.ndarray
@@ -1150,8 +1157,8 @@ class BeamModel(DeflectionModel):
         """Estimated relative error of the linear beam model, per link, from its deflection.
 
         The linear cantilever leaves out the geometry of the bent beam. Its leading terms,
-        for a tip deflection δ⊥ across the axis, an axial deflection δa and L, A, I the
-        link's length, area and second moment (E·I, E·A the bending and axial rigidity):
+        for a tip deflection δ⊥ across the axis, an axial one δa, and L, A, I the link's
+        length, area and second moment (E·I its bending, E·A its axial rigidity):
 
         * shortening: the bent centreline brings the tip back along the axis by
           u = ½∫w'² dx = (3/5)·δ⊥²/L (w the cubic of a tip-loaded cantilever; 4/7 for a
