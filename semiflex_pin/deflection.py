@@ -12,7 +12,13 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import as_array
-from .exceptions import NonFiniteError, ParameterError, ShapeError, UnknownNameError
+from .exceptions import (
+    InvalidOptionError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    UnknownNameError,
+)
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
@@ -630,6 +636,8 @@ class BeamModel(DeflectionModel):
         material: Material | Mapping[str, Material],
         timoshenko: bool = False,
         include_self_weight: bool = True,
+        nonlinear: bool = False,
+        segments: int = 8,
     ) -> None:
         """Set up the beams of every flexible link of ``arm``.
 
@@ -639,13 +647,25 @@ class BeamModel(DeflectionModel):
             material: One material for every link, or a dict link name → material.
             timoshenko: Add the Timoshenko shear deflection L/(κGA).
             include_self_weight: Load each link by its own weight.
+            nonlinear: Geometrically nonlinear statics: each link as ``segments``
+                co-rotating linear segments, solved for the equilibrium of the deformed arm
+                (:class:`semiflex_pin.nonlinear.SegmentedBeams`, held as :attr:`segmented`).
+            segments: Segments per link of the nonlinear model, an integer >= 1.
 
         Raises:
             ParameterError: A wrong section or material, a link missing from a dict, or a
                 link of zero length.
             UnknownNameError: A dict key that is not a flexible link.
+            InvalidOptionError: ``nonlinear`` not a bool, or a planar link that bends out
+                of its plane with ``nonlinear=True``.
         """
         from .arm import FlexibleArm
+        from .nonlinear import SegmentedBeams, check_segments
+
+        if not isinstance(nonlinear, (bool, np.bool_)):
+            raise InvalidOptionError(f"nonlinear must be True or False, got {nonlinear!r}")
+        self.nonlinear = bool(nonlinear)
+        self.segments = check_segments(segments)
 
         if not isinstance(arm, FlexibleArm):
             raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
@@ -657,6 +677,7 @@ class BeamModel(DeflectionModel):
         self.include_self_weight = bool(include_self_weight)
         self._rows = _ROWS[arm.dofs]
         self._setup()
+        self.segmented = SegmentedBeams(self, self.segments) if self.nonlinear else None
 
     # ------------------------------------------------------------------ set-up
     def _setup(self) -> None:
@@ -854,7 +875,10 @@ class BeamModel(DeflectionModel):
             ShapeError: ``theta`` of the wrong shape.
             NonFiniteError: A NaN or inf.
             ParameterError: A negative payload.
+            ConvergenceError: ``nonlinear=True`` and no stable equilibrium found.
         """
+        if self.segmented is not None:
+            return self.segmented.deflection(theta, payload)
         if not (  # plain inputs skip the full checks (same errors otherwise)
             type(theta) is np.ndarray
             and theta.dtype is _FLOAT64
@@ -981,6 +1005,8 @@ class BeamModel(DeflectionModel):
             Shape (N, m, k) [m, rad].
         """
         thetas, payloads = self._check_batch(thetas, payloads)
+        if self.segmented is not None:
+            return self.segmented.batch(thetas, payloads)
         return self._chunked(thetas, payloads, jacobian=False)
 
     def _chunked(self, thetas: np.ndarray, payloads: np.ndarray, jacobian: bool) -> np.ndarray:
@@ -1008,18 +1034,35 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (m, k, n) [m/rad, rad/rad].
         """
+        if self.segmented is not None:  # the implicit-function theorem at the equilibrium
+            return self.segmented.jacobian(theta, payload)
         theta, payload = self.check_inputs(theta, payload)
         return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
 
     def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n)."""
         thetas, payloads = self._check_batch(thetas, payloads)
+        if self.segmented is not None:
+            return self.segmented.batch_jacobian(thetas, payloads)
         return self._chunked(thetas, payloads, jacobian=True)
 
+    def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
+        """Each link's deformed centreline, link name → (k + 1, 4, 4) frames in O0.
+
+        See :meth:`semiflex_pin.nonlinear.SegmentedBeams.shape`.
+
+        Raises:
+            InvalidOptionError: The model is linear (``nonlinear=False``).
+        """
+        if self.segmented is None:
+            raise InvalidOptionError("shape() needs BeamModel(..., nonlinear=True)")
+        return self.segmented.shape(theta, payload)
+
     def __repr__(self) -> str:
+        extra = f", nonlinear=True, segments={self.segments}" if self.nonlinear else ""
         return (
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
-            f"include_self_weight={self.include_self_weight})"
+            f"include_self_weight={self.include_self_weight}{extra})"
         )
 
 

@@ -1,0 +1,604 @@
+"""Geometrically nonlinear beam statics: each flexible link as a chain of co-rotating segments.
+
+:class:`SegmentedBeams` is the model behind ``BeamModel(..., nonlinear=True, segments=k)``.
+Every flexible link becomes k straight beam segments of length h = L/k along its axis, each
+a *linear* beam (the compliance of :func:`~semiflex_pin.deflection.beam_compliance` for a
+segment of length h) in its own frame, which moves with everything before it: the link's
+virtual deflection joints repeated k times on a private copy of the Pinocchio model. The
+static equilibrium K·z = −g(θ, z) of that model (springs K on the virtual joints z, g the
+generalised gravity of all bodies and the payload in the deformed configuration, gravity
+keeping its direction) is found by Newton's method with the analytic tangent K + ∂g/∂z from
+``pinocchio.computeGeneralizedGravityDerivatives``, with load stepping where a full step
+fails. Its result is given back as the deflection rows of the original arm: for each link
+the exact transform from O_i^I to the deformed link end, so exact forward kinematics of
+the original arm with those rows puts the tip where the segmented model has it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg.lapack import dgesv as _dgesv
+from scipy.linalg.lapack import dposv as _dposv
+
+from .deflection import beam_compliance
+from .exceptions import ConvergenceError, InvalidOptionError, ParameterError
+from .urdf import BLOCKS, ROW_ORDER
+
+if TYPE_CHECKING:
+    from .deflection import BeamModel
+
+__all__ = ["Equilibrium", "SegmentedBeams", "check_segments"]
+
+#: Newton stops when its step is at most this fraction of the largest coordinate: with
+#: quadratic convergence the coordinates are then exact to rounding.
+STEP_TOLERANCE = 1e-10
+
+#: Newton iterations per load step before the step is declared failed.
+MAX_ITERATIONS = 30
+
+#: Smallest load increment (fraction of the full load) before giving up.
+MIN_LOAD_STEP = 1.0 / 1024.0
+
+#: Index of each deflection parameter in the 6-vector (δx, δy, δz, rx, ry, rz).
+_SIX = {name: r for r, name in enumerate(ROW_ORDER["spatial"])}
+
+_JOINT_MODELS = {
+    ("prismatic", (1.0, 0.0, 0.0)): pin.JointModelPX,
+    ("prismatic", (0.0, 1.0, 0.0)): pin.JointModelPY,
+    ("prismatic", (0.0, 0.0, 1.0)): pin.JointModelPZ,
+    ("revolute", (1.0, 0.0, 0.0)): pin.JointModelRX,
+    ("revolute", (0.0, 1.0, 0.0)): pin.JointModelRY,
+    ("revolute", (0.0, 0.0, 1.0)): pin.JointModelRZ,
+}
+
+
+def check_segments(segments: object) -> int:
+    """The number of segments per link as an int >= 1, or a ParameterError naming it."""
+    if isinstance(segments, (bool, np.bool_)) or not isinstance(segments, (int, np.integer)):
+        raise ParameterError(f"segments must be an integer >= 1, got {segments!r}")
+    if segments < 1:
+        raise ParameterError(f"segments must be an integer >= 1, got {segments!r}")
+    return int(segments)
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """A static equilibrium of the segmented model.
+
+    Attributes:
+        theta: Joint angles, shape (n,) [rad].
+        payload: Mass hanging at the tip frame [kg].
+        z: Virtual-joint coordinates, shape (m, k, b) [m, rad]: link, segment (base to tip),
+            joint of the block in chain order (``urdf.BLOCKS``).
+        q: Configuration of :attr:`SegmentedBeams.model` at the equilibrium.
+        iterations: Newton iterations in all load steps.
+        load_steps: Load increments taken (1: the full load at once).
+    """
+
+    theta: np.ndarray
+    payload: float
+    z: np.ndarray
+    q: np.ndarray
+    iterations: int
+    load_steps: int
+
+
+class SegmentedBeams:
+    """The flexible links of a :class:`~semiflex_pin.deflection.BeamModel` as k segments each.
+
+    **Model.** :attr:`model` is built with Pinocchio's API from ``arm.model``: every joint
+    is copied, and the deflection block of each flexible link (length L, axis from the
+    link's frame to O_i^I) is replaced by k blocks of the same virtual joints, one at the
+    end of each segment of length h = L/k. A segment frame has the orientation of O_i^I
+    (undeformed) and its block joints are the link's (δx, δy, dφ) or (δx, δy, δz, dφ, dβ,
+    dψ) of ``urdf.BLOCKS``; whatever the original block carried (the next joint, fixed
+    bodies, the tip frame) hangs from the last segment's block. Each segment's block has
+    the stiffness K = C(h)⁻¹, C(h) the segment's tip compliance in O_i^I (rotated from the
+    beam frame as in the linear model; planar arms keep the in-plane rows). nv of the model
+    is n + m·k·b (b = 3 planar, 6 spatial): Pinocchio's ``createData`` grows as nv³, so
+    keep k moderate on spatial arms (ur5 at k = 8: nv = 102).
+
+    **Mass.** With ``include_self_weight`` the link's URDF mass m leaves the rigid body of
+    its joint and is spread along the axis so that the total mass and the centre of mass
+    stay the URDF's: with a the axial position of the centre of mass and e its offset from
+    the axis, a fraction f = 2·min(a, L − a)/L is uniform along the axis and the rest,
+    (1 − f)·m, is a point mass at the end nearer to the centre of mass (x = L if a > L/2,
+    else x = 0); all of it sits at the lateral offset e. (A centre of mass beyond an end
+    puts all of m there, rigidly.) The uniform part of each segment is lumped as two equal
+    point masses at h/6 from either end: the one near the segment's start rides on the body
+    before the segment's block, the other on the body after it. This lumping makes the
+    segment's linear response to its own weight exactly the uniform-load formula, so for
+    any k the small-load limit of the model is the linear beam model's (exactly for a
+    centre of mass on the axis; the lateral offset e converges as 1/k²). Rotary inertia is
+    not modelled (statics only). Without ``include_self_weight`` the link's body stays
+    rigid on its joint: its weight loads the links before it, not the link itself. The
+    payload is a point mass at the tip frame, added to that frame's body at each call.
+
+    **Statics.** Gravity is ``arm.model.gravity``, read at each call (dead loads). The
+    equilibrium K·z + g(θ, z) = 0 is the stationary point of the total potential
+    ½·zᵀKz + V(θ, z); it is solved by Newton with the tangent K + ∂g/∂z (Pinocchio's
+    analytic derivatives) from z = 0, the full load first, halving the load increment
+    when a step fails (no convergence in :data:`MAX_ITERATIONS`, divergence, or an
+    equilibrium whose tangent is not positive definite, i.e. unstable), down to
+    :data:`MIN_LOAD_STEP`.
+
+    Attributes:
+        beam: The beam model (sections, materials, options).
+        segments: k, segments per flexible link.
+        model: The segmented Pinocchio model (private to this object).
+        data: Its data, created once.
+        stiffness: (m, b, b) stiffness of one segment's block per link, chain order
+            [N/m, N, N·m/rad].
+        segment_joints: (m, k, b) joint ids of the segment blocks in :attr:`model`.
+        z_q: (m·k·b,) indices of the virtual coordinates in ``q``, in the order of
+            ``Equilibrium.z.ravel()``.
+        z_v: The same in the velocity vector.
+        payload_joint: Joint of :attr:`model` whose body carries the payload (the tip
+            frame's); its inertia holds the payload of the last call.
+    """
+
+    def __init__(self, beam: BeamModel, segments: int = 8) -> None:
+        """Build the segmented model of a beam model's arm.
+
+        Args:
+            beam: A :class:`~semiflex_pin.deflection.BeamModel` (its arm, sections,
+                materials, ``timoshenko`` and ``include_self_weight``).
+            segments: Segments per flexible link, an integer >= 1.
+
+        Raises:
+            ParameterError: ``segments`` not an integer >= 1.
+            InvalidOptionError: A planar arm whose link bends out of its plane (the beam
+                frame couples the in-plane rows with out-of-plane loads).
+        """
+        self.beam = beam
+        self.segments = k = check_segments(segments)
+        arm = beam.arm
+        src = arm.model
+        dofs = arm.dofs
+        block = BLOCKS[dofs]
+        chain = tuple(suffix for suffix, _, _ in block)
+        nb = len(block)
+        rows = ROW_ORDER[dofs]
+        self._dofs = dofs
+        self._rows_in_chain = np.array([chain.index(r) for r in rows])
+        six = np.array([_SIX[r] for r in rows])
+        others = np.array([r for r in range(6) if r not in six], dtype=int)
+        infos = arm.extended.flexible
+        m = len(infos)
+        lengths = arm.link_lengths
+
+        # ---- per link: geometry of the axis, segment stiffness
+        first = {src.getJointId(info.joints[0]): i for i, info in enumerate(infos)}
+        in_block = {src.getJointId(j) for info in infos for j in info.joints}
+        self.stiffness = np.zeros((m, nb, nb))
+        self._h = lengths / k
+        self._u = np.zeros((m, 3))  # axis in O_i^I
+        self._start: list[pin.SE3] = []  # segment 1's start frame in its parent joint frame
+        self._parent = np.zeros(m, dtype=int)  # source joint carrying the link
+        for i, info in enumerate(infos):
+            j0 = src.getJointId(info.joints[0])
+            parent = src.parents[j0]
+            link_frame = src.frames[arm.frame_id(info.link)]
+            ideal = src.jointPlacements[j0]  # O_i^I in the parent joint frame
+            start = pin.SE3(ideal.rotation, link_frame.placement.translation)
+            self._u[i] = ideal.rotation.T @ (ideal.translation - start.translation) / lengths[i]
+            self._start.append(start)
+            self._parent[i] = parent
+            Rb = beam.beam_rotations[i]
+            C, _ = beam_compliance(
+                self._h[i],
+                beam.sections[info.link],
+                beam.materials[info.link],
+                beam.timoshenko,
+            )
+            B = np.zeros((6, 6))
+            B[:3, :3] = B[3:, 3:] = Rb
+            Crot = B @ C @ B.T
+            if others.size and np.abs(Crot[np.ix_(six, others)]).max() > 1e-12 * np.abs(Crot).max():
+                raise InvalidOptionError(
+                    f"nonlinear=True needs link {info.link!r} of this planar arm to bend in "
+                    f"the plane of its rows {rows}, but its beam frame (columns x, y, z in "
+                    f"O_i^I: {np.round(Rb, 6).tolist()}) couples them with out-of-plane "
+                    "loads; use dofs='spatial'"
+                )
+            K_rows = np.linalg.inv(Crot[np.ix_(six, six)])
+            K_rows = 0.5 * (K_rows + K_rows.T)
+            # rows → chain order
+            perm = self._rows_in_chain
+            K_chain = np.zeros((nb, nb))
+            K_chain[np.ix_(perm, perm)] = K_rows
+            self.stiffness[i] = K_chain
+
+        # ---- the segmented model
+        new = pin.Model()
+        new.gravity = src.gravity
+        new_of = {0: 0}
+        self.segment_joints = np.zeros((m, k, nb), dtype=int)
+        for j in range(1, src.njoints):
+            if j in first:
+                i = first[j]
+                info = infos[i]
+                prev = new_of[src.parents[j]]
+                for s in range(k):
+                    for b, (suffix, jtype, axis) in enumerate(block):
+                        if b > 0:
+                            placement = pin.SE3.Identity()
+                        elif s == 0:
+                            start = self._start[i]
+                            placement = pin.SE3(
+                                start.rotation,
+                                start.translation + self._h[i] * start.rotation @ self._u[i],
+                            )
+                        else:
+                            placement = pin.SE3(np.eye(3), self._h[i] * self._u[i])
+                        prev = new.addJoint(
+                            prev,
+                            _JOINT_MODELS[(jtype, tuple(axis))](),
+                            placement,
+                            f"{info.link}_seg{s + 1}_{suffix}",
+                        )
+                        self.segment_joints[i, s, b] = prev
+                new_of[src.getJointId(info.joints[-1])] = prev
+                continue
+            if j in in_block:
+                continue
+            new_of[j] = new.addJoint(
+                new_of[src.parents[j]], src.joints[j], src.jointPlacements[j], src.names[j]
+            )
+
+        # ---- bodies: the source bodies, the flexible links' mass spread over the segments
+        params = {jn: np.zeros(10) for jn in range(new.njoints)}
+        for j, jn in new_of.items():
+            if j > 0:
+                params[jn] = params[jn] + src.inertias[j].toDynamicParameters()
+        urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
+        for i, info in enumerate(infos):
+            inertial = urdf_links[info.link].inertial
+            mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
+            if not (beam.include_self_weight and mass > 0):
+                continue
+            link_frame = src.frames[arm.frame_id(info.link)]
+            origin = np.asarray(inertial.origin if inertial.origin is not None else np.eye(4))
+            inertia = inertial.inertia if inertial.inertia is not None else np.zeros((3, 3))
+            R = origin[:3, :3]
+            Y = pin.Inertia(mass, origin[:3, 3], R @ np.asarray(inertia) @ R.T)
+            base = new_of[self._parent[i]]
+            params[base] = params[base] - link_frame.placement.act(Y).toDynamicParameters()
+            for body, point, share in self._mass_points(i, Y.lever, link_frame.placement):
+                jn = base if body == 0 else int(self.segment_joints[i, body - 1, -1])
+                lump = pin.Inertia(mass * share, point, np.zeros((3, 3)))
+                params[jn] = params[jn] + lump.toDynamicParameters()
+        scale = max(float(np.abs(p[0])) for p in params.values()) or 1.0
+        for jn in range(1, new.njoints):
+            p = params[jn]
+            if abs(p[0]) <= 1e-12 * scale:
+                new.inertias[jn] = pin.Inertia.Zero()
+            else:
+                new.inertias[jn] = pin.Inertia.FromDynamicParameters(p)
+        self.model = new
+        self.data = new.createData()
+
+        # ---- index maps
+        tip = src.frames[arm.frame_id(arm.tip_frame)]
+        self.payload_joint = new_of[tip.parentJoint]
+        self._payload_point = tip.placement.translation.copy()
+        self._payload_body = new.inertias[self.payload_joint].copy()
+        base_frame = src.frames[arm.frame_id(arm.base_frame)]
+        self._base_inv = base_frame.placement.inverse()  # world → O0 (O0 is fixed to it)
+        self._theta_joints = [new.getJointId(name) for name in arm.joint_names]
+        self._theta_q = np.array([new.joints[j].idx_q for j in self._theta_joints])
+        self._theta_v = np.array([new.joints[j].idx_v for j in self._theta_joints])
+        self._continuous = np.array([new.joints[j].nq == 2 for j in self._theta_joints])
+        ids = self.segment_joints.ravel()
+        self.z_q = np.array([new.joints[int(j)].idx_q for j in ids], dtype=int)
+        self.z_v = np.array([new.joints[int(j)].idx_v for j in ids], dtype=int)
+        self._q0 = pin.neutral(new)
+        self._zz = np.ix_(self.z_v, self.z_v)
+        self._ztheta = np.ix_(self.z_v, self._theta_v)
+        self._K = np.zeros((ids.size, ids.size))
+        for i in range(m):
+            for s in range(k):
+                a = (i * k + s) * nb
+                self._K[a : a + nb, a : a + nb] = self.stiffness[i]
+        rot = [b for b, (_, jtype, _) in enumerate(block) if jtype == "revolute"]
+        self._rot_z = np.zeros(ids.size, dtype=bool)
+        self._rot_z.reshape(m, k, nb)[:, :, rot] = True
+        self._zshape = (m, k, nb)
+        # end-of-link offsets d_s = (k − s)·h·u of segment s = 1..k, per link (k, 3)
+        steps = (k - 1 - np.arange(k))[None, :, None]
+        self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
+
+    def _mass_points(
+        self, i: int, com: np.ndarray, link_placement: pin.SE3
+    ) -> list[tuple[int, np.ndarray, float]]:
+        """Where link i's mass goes: (body, point in that body's joint frame, share of m).
+
+        Body 0 is the joint that carries the link, body s (1..k) the end of segment s.
+        ``com`` is the centre of mass in the link frame, ``link_placement`` the link frame
+        in its joint's frame. See the class docstring for the distribution.
+        """
+        k, h, u, L = self.segments, self._h[i], self._u[i], self._h[i] * self.segments
+        start = self._start[i]
+        c = start.rotation.T @ (link_placement.act(com) - start.translation)  # in O_i^I axes
+        a = float(c @ u)
+        e = c - a * u
+
+        def at(body: int, x: float) -> np.ndarray:
+            """Point at axial position x [m] from the link's start, in the body's frame."""
+            if body == 0:
+                return start.translation + start.rotation @ (x * u + e)
+            return (x - body * h) * u + e
+
+        if a >= L:
+            return [(k, at(k, a), 1.0)]
+        if a <= 0:
+            return [(0, at(0, a), 1.0)]
+        f = 2.0 * min(a, L - a) / L
+        points = []
+        for s in range(1, k + 1):
+            points.append((s - 1, at(s - 1, (s - 1) * h + h / 6), f / (2 * k)))
+            points.append((s, at(s, s * h - h / 6), f / (2 * k)))
+        if f < 1.0:
+            points.append((k, at(k, L), 1.0 - f) if a > L / 2 else (0, at(0, 0.0), 1.0 - f))
+        return points
+
+    # ------------------------------------------------------------------ equilibrium
+    def _configure(self, theta: np.ndarray, payload: float) -> np.ndarray:
+        """``q`` with θ and z = 0; the payload on its body."""
+        q = self._q0.copy()
+        c = self._continuous
+        if c.any():
+            q[self._theta_q[~c]] = theta[~c]
+            q[self._theta_q[c]] = np.cos(theta[c])
+            q[self._theta_q[c] + 1] = np.sin(theta[c])
+        else:
+            q[self._theta_q] = theta
+        if payload > 0:
+            point = pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
+            self.model.inertias[self.payload_joint] = self._payload_body + point
+        else:
+            self.model.inertias[self.payload_joint] = self._payload_body
+        return q
+
+    def _newton(self, q: np.ndarray, z: np.ndarray) -> tuple[np.ndarray | None, int, str]:
+        """Newton from ``z`` at the current gravity: (z, iterations, "") or (None, its, why).
+
+        Each step solves the tangent system by Cholesky (LAPACK ``dposv``), by LU where the
+        tangent is not positive definite; a converged z whose tangent is not positive
+        definite is an unstable equilibrium and counts as a failure.
+        """
+        model, data, K, zq, zv = self.model, self.data, self._K, self.z_q, self.z_v
+        for it in range(1, MAX_ITERATIONS + 1):
+            q[zq] = z
+            dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
+            residual = K @ z + data.g[zv]
+            tangent = K + dg.take(zv, 0).take(zv, 1)
+            _, step, info = _dposv(tangent, residual)
+            stable = info == 0
+            if not stable:
+                _, _, step, info = _dgesv(tangent, residual)
+                if info != 0:
+                    return None, it, "the tangent stiffness is singular"
+            z = z - step
+            size = float(np.abs(step).max(initial=0.0))
+            if not math.isfinite(size) or np.abs(z[self._rot_z]).max(initial=0.0) > math.pi:
+                return None, it, "Newton's method diverged"
+            if size <= STEP_TOLERANCE * float(np.abs(z).max(initial=0.0)):
+                if not stable:
+                    return None, it, "the equilibrium found is unstable (buckling)"
+                q[zq] = z
+                return z, it, ""
+        return None, MAX_ITERATIONS, f"no convergence in {MAX_ITERATIONS} Newton iterations"
+
+    def equilibrium(self, theta: np.ndarray, payload: float = 0.0) -> Equilibrium:
+        """The static equilibrium at θ under the payload (see the class docstring).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], >= 0.
+
+        Returns:
+            The :class:`Equilibrium` (``z``, the configuration ``q``, iteration counts).
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: Bad ``theta`` or ``payload``.
+            ConvergenceError: No stable equilibrium found (buckling, snap-through, or a
+                load too large for the solver), naming the load and the configuration.
+        """
+        theta, payload = self.beam.check_inputs(theta, payload)
+        q = self._configure(theta, payload)
+        gravity = self.beam.arm.model.gravity.linear.copy()
+        z = np.zeros(self.z_q.size)
+        reached, increment, iterations, steps = 0.0, 1.0, 0, 0
+        while reached < 1.0:
+            target = min(1.0, reached + increment)
+            self.model.gravity = pin.Motion(np.concatenate([target * gravity, np.zeros(3)]))
+            new, its, why = self._newton(q, z)
+            iterations += its
+            if new is not None:
+                z, reached, steps = new, target, steps + 1
+                continue
+            increment /= 2.0
+            if increment < MIN_LOAD_STEP:
+                self.model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
+                raise ConvergenceError(
+                    f"no stable static equilibrium found for payload={payload!r} kg at "
+                    f"theta={theta.tolist()} rad (segments={self.segments}): {why} at "
+                    f"{target:.6g} of the full load (gravity and payload); the last "
+                    f"equilibrium found was at {reached:.6g}"
+                )
+        q[self.z_q] = z
+        return Equilibrium(
+            theta=theta,
+            payload=payload,
+            z=z.reshape(self._zshape),
+            q=q,
+            iterations=iterations,
+            load_steps=steps,
+        )
+
+    # ------------------------------------------------------------------ deflection rows
+    def rows(self, z: np.ndarray) -> np.ndarray:
+        """Deflection rows of the original arm from the segment coordinates.
+
+        Per link, the transform from O_i^I to the end of the last segment,
+        T = Trans(−L·u)·Π_s (Trans(h·u)·B_s) with B_s segment s's block, written as the
+        link's block parameters: (δx, δy, dφ) planar, (δx, δy, δz, dψ, dβ, dφ) spatial
+        (Trans(δ)·Rz(dφ)·Ry(dβ)·Rx(dψ)). It is composed as Π_s C_s with
+        C_s = Trans(−d_s)·B_s·Trans(d_s), d_s = (k − s)·h·u, and rotations kept as R − I,
+        so that small deflections keep their relative precision (no difference of lengths).
+
+        Args:
+            z: Segment coordinates, shape (m, k, b) [m, rad] (``Equilibrium.z``).
+
+        Returns:
+            Shape (m, 3) planar or (m, 6) spatial [m, rad].
+        """
+        z = np.asarray(z, dtype=float).reshape(self._zshape)
+        if self._dofs == "planar":  # rotations about z commute: angles add up
+            phi = z[:, :, 2]
+            d = self._d
+            s, cm1 = np.sin(phi), -2.0 * np.sin(0.5 * phi) ** 2
+            cx = z[:, :, 0] + cm1 * d[:, :, 0] - s * d[:, :, 1]
+            cy = z[:, :, 1] + s * d[:, :, 0] + cm1 * d[:, :, 1]
+            before = np.cumsum(phi, axis=1) - phi
+            sb, cb = np.sin(before), np.cos(before)
+            return np.stack(
+                [(cb * cx - sb * cy).sum(axis=1), (sb * cx + cb * cy).sum(axis=1), phi.sum(axis=1)],
+                axis=1,
+            )
+        return np.array([_spatial_rows(zi, di) for zi, di in zip(z, self._d)]).reshape(
+            z.shape[0], 6
+        )
+
+    def deflection(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """Deflection rows of the original arm at the equilibrium (see :meth:`rows`)."""
+        return self.rows(self.equilibrium(theta, payload).z)
+
+    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+        """:meth:`deflection` of N configurations (checked inputs), shape (N, m, rows)."""
+        out = np.zeros((len(thetas), *self.beam.arm.deflection_shape))
+        for a, (theta, payload) in enumerate(zip(thetas, payloads)):
+            out[a] = self.deflection(theta, float(payload))
+        return out
+
+    # ------------------------------------------------------------------ shape
+    def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
+        """Each flexible link's deformed centreline at the equilibrium, as segment frames.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
+
+        Returns:
+            Link name → (k + 1, 4, 4) poses in O0: the link's start (its frame's origin,
+            oriented as its undeformed O_i^I) and the end of each segment; the last one is
+            the deformed link end O_i^a. Positions are ``[..., :3, 3]`` [m].
+        """
+        eq = self.equilibrium(theta, payload)
+        pin.forwardKinematics(self.model, self.data, eq.q)
+        oMi = self.data.oMi
+        out = {}
+        for i, link in enumerate(self.beam.arm.flexible_links):
+            frames = [self._base_inv * oMi[int(self._parent_new[i])] * self._start[i]]
+            frames += [self._base_inv * oMi[int(j)] for j in self.segment_joints[i, :, -1]]
+            out[link] = np.array([f.homogeneous for f in frames])
+        return out
+
+    @property
+    def _parent_new(self) -> np.ndarray:
+        """Joint of :attr:`model` that carries each link (the parent of its first block)."""
+        return np.array([self.model.parents[int(j)] for j in self.segment_joints[:, 0, 0]])
+
+    # ------------------------------------------------------------------ derivative
+    def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """dε/dθ at the equilibrium, by the implicit-function theorem.
+
+        dz/dθ = −(K + ∂g/∂z)⁻¹·∂g/∂θ, both derivatives from Pinocchio at the equilibrium;
+        dε/dz from the last segment's local Jacobian: dp = R·v, and dφ = ω_z (planar) or
+        the roll-pitch-yaw rates of ω (spatial).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
+
+        Returns:
+            Shape (m, rows, n) [m/rad, rad/rad].
+        """
+        eq = self.equilibrium(theta, payload)
+        model, data = self.model, self.data
+        dg = pin.computeGeneralizedGravityDerivatives(model, data, eq.q)
+        dz = -np.linalg.solve(self._K + dg[self._zz], dg[self._ztheta])  # (nz, n)
+        pin.computeJointJacobians(model, data, eq.q)
+        eps = self.rows(eq.z)
+        m, k, nb = self._zshape
+        n = len(self._theta_v)
+        out = np.zeros((m, eps.shape[1], n))
+        for i in range(m):
+            end = int(self.segment_joints[i, -1, -1])
+            cols = self.z_v[i * k * nb : (i + 1) * k * nb]
+            J = pin.getJointJacobian(model, data, end, pin.LOCAL)[:, cols]
+            R = self._relative_rotation(eps[i])
+            dv = R @ J[:3]
+            if self._dofs == "planar":
+                de = np.vstack([dv[:2], J[5:6]])
+            else:
+                rpy = eps[i, [3, 4, 5]]
+                de = np.vstack([dv, pin.rpy.computeRpyJacobianInverse(rpy, pin.LOCAL) @ J[3:]])
+            out[i] = de @ dz[i * k * nb : (i + 1) * k * nb]
+        return out
+
+    def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+        """:meth:`jacobian` of N configurations (checked inputs), shape (N, m, rows, n)."""
+        n = len(self.beam.arm.joint_names)
+        out = np.zeros((len(thetas), *self.beam.arm.deflection_shape, n))
+        for a, (theta, payload) in enumerate(zip(thetas, payloads)):
+            out[a] = self.jacobian(theta, float(payload))
+        return out
+
+    def _relative_rotation(self, row: np.ndarray) -> np.ndarray:
+        if self._dofs == "planar":
+            return pin.rpy.rpyToMatrix(0.0, 0.0, float(row[2]))
+        return pin.rpy.rpyToMatrix(float(row[3]), float(row[4]), float(row[5]))
+
+    def __repr__(self) -> str:
+        return f"SegmentedBeams(segments={self.segments}, nv={self.model.nv})"
+
+
+def _spatial_rows(zi: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(δx, δy, δz, dψ, dβ, dφ) of Π_s C_s for one link (see :meth:`SegmentedBeams.rows`)."""
+    E = np.zeros((3, 3))
+    t = np.zeros(3)
+    for zs, ds in zip(zi, d):
+        Es = _rotation_minus_identity(zs[3], zs[4], zs[5])
+        ts = zs[:3] + Es @ ds
+        t = t + ts + E @ ts
+        E = E + Es + E @ Es
+    phi = math.atan2(E[1, 0], 1.0 + E[0, 0])
+    beta = math.atan2(-E[2, 0], math.hypot(1.0 + E[0, 0], E[1, 0]))
+    psi = math.atan2(E[2, 1], 1.0 + E[2, 2])
+    return np.array([t[0], t[1], t[2], psi, beta, phi])
+
+
+def _rotation_minus_identity(phi: float, beta: float, psi: float) -> np.ndarray:
+    """Rz(φ)·Ry(β)·Rx(ψ) − I, accurate to rounding relative to the angles."""
+    z = _axis_rotation_minus_identity(phi, 2)
+    y = _axis_rotation_minus_identity(beta, 1)
+    x = _axis_rotation_minus_identity(psi, 0)
+    zy = z + y + z @ y
+    return zy + x + zy @ x
+
+
+def _axis_rotation_minus_identity(angle: float, axis: int) -> np.ndarray:
+    s, cm1 = math.sin(angle), -2.0 * math.sin(0.5 * angle) ** 2
+    a, b = (axis + 1) % 3, (axis + 2) % 3
+    E = np.zeros((3, 3))
+    E[a, a] = E[b, b] = cm1
+    E[b, a] = s
+    E[a, b] = -s
+    return E
