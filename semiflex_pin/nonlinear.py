@@ -34,6 +34,13 @@ if TYPE_CHECKING:
 
 __all__ = ["Equilibrium", "SegmentedBeams", "check_segments"]
 
+#: Where each segment's block of virtual joints sits, as a fraction of the segment from its
+#: start. At 2/3 a segment bent to constant curvature κ puts its end at the exact arc's
+#: chord to O(h⁴) (x: h − (1 − ρ)κ²h³/2 = sin(κh)/κ + O(h⁵) for ρ = 2/3), so the tip
+#: converges as 1/k³; a block at the segment's end (ρ = 1) converges as 1/k² with about
+#: 30 times the error at k = 32 (measured on the tip-loaded elastica).
+BLOCK_AT = 2.0 / 3.0
+
 #: Newton stops when its step is at most this fraction of the largest coordinate: with
 #: quadratic convergence the coordinates are then exact to rounding.
 STEP_TOLERANCE = 1e-10
@@ -92,16 +99,20 @@ class SegmentedBeams:
     """The flexible links of a :class:`~semiflex_pin.deflection.BeamModel` as k segments each.
 
     **Model.** :attr:`model` is built with Pinocchio's API from ``arm.model``: every joint
-    is copied, and the deflection block of each flexible link (length L, axis from the
-    link's frame to O_i^I) is replaced by k blocks of the same virtual joints, one at the
-    end of each segment of length h = L/k. A segment frame has the orientation of O_i^I
-    (undeformed) and its block joints are the link's (δx, δy, dφ) or (δx, δy, δz, dφ, dβ,
-    dψ) of ``urdf.BLOCKS``; whatever the original block carried (the next joint, fixed
-    bodies, the tip frame) hangs from the last segment's block. Each segment's block has
-    the stiffness K = C(h)⁻¹, C(h) the segment's tip compliance in O_i^I (rotated from the
-    beam frame as in the linear model; planar arms keep the in-plane rows). nv of the model
-    is n + m·k·b (b = 3 planar, 6 spatial): Pinocchio's ``createData`` grows as nv³, so
-    keep k moderate on spatial arms (ur5 at k = 8: nv = 102).
+    and frame is copied, and the deflection block of each flexible link (length L, axis u
+    from the link's frame to O_i^I) is replaced by k blocks of the same virtual joints, one
+    per segment of length h = L/k, at :data:`BLOCK_AT` = 2/3 of the segment: segment s runs
+    from its start, rigidly 2h/3 along u to its block, then rigidly h/3 to its end, where
+    segment s + 1 starts. Segment frames have the orientation of O_i^I (undeformed) and the
+    block joints are the link's (δx, δy, dφ) or (δx, δy, δz, dφ, dβ, dψ) of ``urdf.BLOCKS``;
+    whatever the original block carried (the next joint, fixed bodies, frames such as the
+    tip and ``<link>_actual``) hangs from the last segment's end. A block has the
+    stiffness K = C_b⁻¹, C_b = S⁻¹·C(h)·S⁻ᵀ the segment's tip compliance C(h) in O_i^I
+    (rotated from the beam frame as in the linear model; planar arms keep the in-plane
+    rows) moved from the segment's end to the block (S: the rigid lever of length h/3),
+    so that the linear response of every segment is exactly the beam's. nv of the model is
+    n + m·k·b (b = 3 planar, 6 spatial): Pinocchio's ``createData`` grows as nv³, so keep k
+    moderate on spatial arms (ur5 at k = 8: nv = 102).
 
     **Mass.** With ``include_self_weight`` the link's URDF mass m leaves the rigid body of
     its joint and is spread along the axis so that the total mass and the centre of mass
@@ -111,7 +122,9 @@ class SegmentedBeams:
     else x = 0); all of it sits at the lateral offset e. (A centre of mass beyond an end
     puts all of m there, rigidly.) The uniform part of each segment is lumped as two equal
     point masses at h/6 from either end: the one near the segment's start rides on the body
-    before the segment's block, the other on the body after it. This lumping makes the
+    before the segment's block, the other (beyond the block) on the body after it. A
+    segment's end then carries half its weight and the fixed-end moment w·h²/12, which is
+    what makes the
     segment's linear response to its own weight exactly the uniform-load formula, so for
     any k the small-load limit of the model is the linear beam model's (exactly for a
     centre of mass on the axis; the lateral offset e converges as 1/k²). Rotary inertia is
@@ -130,7 +143,8 @@ class SegmentedBeams:
     Attributes:
         beam: The beam model (sections, materials, options).
         segments: k, segments per flexible link.
-        model: The segmented Pinocchio model (private to this object).
+        model: The segmented Pinocchio model (private to this object), with the frames of
+            ``arm.model`` (deformed with the links; ``<link>_ideal`` stays undeformed).
         data: Its data, created once.
         stiffness: (m, b, b) stiffness of one segment's block per link, chain order
             [N/m, N, N·m/rad].
@@ -180,6 +194,8 @@ class SegmentedBeams:
         self._u = np.zeros((m, 3))  # axis in O_i^I
         self._start: list[pin.SE3] = []  # segment 1's start frame in its parent joint frame
         self._parent = np.zeros(m, dtype=int)  # source joint carrying the link
+        self._rho = rho = BLOCK_AT
+        self._tail: list[pin.SE3] = []  # segment end in its block's frame
         for i, info in enumerate(infos):
             j0 = src.getJointId(info.joints[0])
             parent = src.parents[j0]
@@ -199,6 +215,12 @@ class SegmentedBeams:
             B = np.zeros((6, 6))
             B[:3, :3] = B[3:, 3:] = Rb
             Crot = B @ C @ B.T
+            # compliance at the block, (1 − ρ)·h before the segment end: C_b = S⁻¹·C·S⁻ᵀ
+            tail = (1.0 - rho) * self._h[i] * self._u[i]
+            self._tail.append(pin.SE3(np.eye(3), tail))
+            S_inv = np.eye(6)
+            S_inv[:3, 3:] = pin.skew(tail)
+            Crot = S_inv @ Crot @ S_inv.T
             if others.size and np.abs(Crot[np.ix_(six, others)]).max() > 1e-12 * np.abs(Crot).max():
                 raise InvalidOptionError(
                     f"nonlinear=True needs link {info.link!r} of this planar arm to bend in "
@@ -218,6 +240,8 @@ class SegmentedBeams:
         new = pin.Model()
         new.gravity = src.gravity
         new_of = {0: 0}
+        end_of: dict[int, pin.SE3] = {}  # link end in the frame of the joint replacing a block
+        identity = pin.SE3.Identity()
         self.segment_joints = np.zeros((m, k, nb), dtype=int)
         for j in range(1, src.njoints):
             if j in first:
@@ -232,7 +256,7 @@ class SegmentedBeams:
                             start = self._start[i]
                             placement = pin.SE3(
                                 start.rotation,
-                                start.translation + self._h[i] * start.rotation @ self._u[i],
+                                start.translation + rho * self._h[i] * start.rotation @ self._u[i],
                             )
                         else:
                             placement = pin.SE3(np.eye(3), self._h[i] * self._u[i])
@@ -244,18 +268,39 @@ class SegmentedBeams:
                         )
                         self.segment_joints[i, s, b] = prev
                 new_of[src.getJointId(info.joints[-1])] = prev
+                end_of[src.getJointId(info.joints[-1])] = self._tail[i]
                 continue
             if j in in_block:
                 continue
+            parent = src.parents[j]
             new_of[j] = new.addJoint(
-                new_of[src.parents[j]], src.joints[j], src.jointPlacements[j], src.names[j]
+                new_of[parent],
+                src.joints[j],
+                end_of.get(parent, identity) * src.jointPlacements[j],
+                src.names[j],
+            )
+
+        # ---- frames: every frame on a copied joint, a block's frames at the link's end
+        frame_of = {0: 0}
+        for f, frame in enumerate(src.frames):
+            if f == 0 or frame.parentJoint not in new_of:
+                continue
+            frame_of[f] = new.addFrame(
+                pin.Frame(
+                    frame.name,
+                    new_of[frame.parentJoint],
+                    frame_of.get(frame.parentFrame, 0),
+                    end_of.get(frame.parentJoint, identity) * frame.placement,
+                    frame.type,
+                )
             )
 
         # ---- bodies: the source bodies, the flexible links' mass spread over the segments
         params = {jn: np.zeros(10) for jn in range(new.njoints)}
         for j, jn in new_of.items():
             if j > 0:
-                params[jn] = params[jn] + src.inertias[j].toDynamicParameters()
+                Y = end_of.get(j, identity).act(src.inertias[j])
+                params[jn] = params[jn] + Y.toDynamicParameters()
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         for i, info in enumerate(infos):
             inertial = urdf_links[info.link].inertial
@@ -284,8 +329,8 @@ class SegmentedBeams:
         self.data = new.createData()
 
         # ---- index maps
-        tip = src.frames[arm.frame_id(arm.tip_frame)]
-        self.payload_joint = new_of[tip.parentJoint]
+        tip = new.frames[new.getFrameId(arm.tip_frame)]
+        self.payload_joint = tip.parentJoint
         self._payload_point = tip.placement.translation.copy()
         self._payload_body = new.inertias[self.payload_joint].copy()
         base_frame = src.frames[arm.frame_id(arm.base_frame)]
@@ -309,8 +354,8 @@ class SegmentedBeams:
         self._rot_z = np.zeros(ids.size, dtype=bool)
         self._rot_z.reshape(m, k, nb)[:, :, rot] = True
         self._zshape = (m, k, nb)
-        # end-of-link offsets d_s = (k − s)·h·u of segment s = 1..k, per link (k, 3)
-        steps = (k - 1 - np.arange(k))[None, :, None]
+        # block-to-link-end offsets d_s = (k − s + 1 − ρ)·h·u of segment s = 1..k, (m, k, 3)
+        steps = (k - rho - np.arange(k))[None, :, None]
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
 
     def _mass_points(
@@ -332,7 +377,7 @@ class SegmentedBeams:
             """Point at axial position x [m] from the link's start, in the body's frame."""
             if body == 0:
                 return start.translation + start.rotation @ (x * u + e)
-            return (x - body * h) * u + e
+            return (x - (body - 1 + self._rho) * h) * u + e
 
         if a >= L:
             return [(k, at(k, a), 1.0)]
@@ -506,7 +551,8 @@ class SegmentedBeams:
         out = {}
         for i, link in enumerate(self.beam.arm.flexible_links):
             frames = [self._base_inv * oMi[int(self._parent_new[i])] * self._start[i]]
-            frames += [self._base_inv * oMi[int(j)] for j in self.segment_joints[i, :, -1]]
+            tail = self._tail[i]
+            frames += [self._base_inv * oMi[int(j)] * tail for j in self.segment_joints[i, :, -1]]
             out[link] = np.array([f.homogeneous for f in frames])
         return out
 
@@ -543,6 +589,7 @@ class SegmentedBeams:
             end = int(self.segment_joints[i, -1, -1])
             cols = self.z_v[i * k * nb : (i + 1) * k * nb]
             J = pin.getJointJacobian(model, data, end, pin.LOCAL)[:, cols]
+            J = self._tail[i].toActionMatrixInverse() @ J  # the link end's local Jacobian
             R = self._relative_rotation(eps[i])
             dv = R @ J[:3]
             if self._dofs == "planar":
