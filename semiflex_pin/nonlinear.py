@@ -350,6 +350,13 @@ class SegmentedBeams:
             for s in range(k):
                 a = (i * k + s) * nb
                 self._K[a : a + nb, a : a + nb] = self.stiffness[i]
+        # per segment (link-major): its stiffness, and where its block sits in the tangent
+        self._K_seg = np.repeat(self.stiffness, k, axis=0)  # (m·k, b, b)
+        first_row = np.arange(m * k)[:, None, None] * nb
+        self._blocks = (
+            (first_row + np.arange(nb)[None, :, None]).repeat(nb, axis=2),
+            (first_row + np.arange(nb)[None, None, :]).repeat(nb, axis=1),
+        )
         rot = [b for b, (_, jtype, _) in enumerate(block) if jtype == "revolute"]
         self._rot_z = np.zeros(ids.size, dtype=bool)
         self._rot_z.reshape(m, k, nb)[:, :, rot] = True
@@ -410,6 +417,56 @@ class SegmentedBeams:
             self.model.inertias[self.payload_joint] = self._payload_body
         return q
 
+    # ------------------------------------------------------------------ springs
+    def strain(self, z: np.ndarray) -> np.ndarray:
+        """The strain measure of each segment's block, shape (m, k, b), chain order.
+
+        Planar: the block's coordinates (δx, δy, dφ) themselves. Spatial: (δx, δy, δz) and
+        the rotation vector of Rz(dφ)·Ry(dβ)·Rx(dψ) to second order (Baker–Campbell–
+        Hausdorff), (dφ − dβ·dψ/2, dβ + dφ·dψ/2, dψ − dφ·dβ/2) about (z, y, x): the
+        Euler angles alone would twist a rod bent in an oblique plane by dφ·dβ/2 per
+        segment (a first-order error in k of the tip's rotation).
+
+        Args:
+            z: Segment coordinates, shape (m, k, b) or flat [m, rad].
+        """
+        E = np.array(z, dtype=float).reshape(self._zshape)
+        if self._dofs == "spatial":
+            phi, beta, psi = E[..., 3].copy(), E[..., 4].copy(), E[..., 5].copy()
+            E[..., 3] -= 0.5 * beta * psi
+            E[..., 4] += 0.5 * phi * psi
+            E[..., 5] -= 0.5 * phi * beta
+        return E
+
+    def spring_energy(self, z: np.ndarray) -> float:
+        """Elastic energy ½·Σ eᵀ·K·e of the segments [J] (e: :meth:`strain`, K: stiffness)."""
+        E = self.strain(z).reshape(-1, self._zshape[2])
+        return 0.5 * float(np.einsum("ni,nij,nj->", E, self._K_seg, E))
+
+    def _springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient (nz,) and Hessian (nz, nz) of :meth:`spring_energy` at flat ``z``."""
+        if self._dofs == "planar":
+            return self._K @ z, self._K
+        Z = z.reshape(-1, 6)
+        E = self.strain(z).reshape(-1, 6)
+        phi, beta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
+        J = np.zeros((Z.shape[0], 6, 6))  # d strain / d z per segment
+        J[:, range(6), range(6)] = 1.0
+        J[:, 3, 4], J[:, 3, 5] = -0.5 * psi, -0.5 * beta
+        J[:, 4, 3], J[:, 4, 5] = 0.5 * psi, 0.5 * phi
+        J[:, 5, 3], J[:, 5, 4] = -0.5 * beta, -0.5 * phi
+        F = np.einsum("nij,nj->ni", self._K_seg, E)
+        H = np.einsum("nki,nkl,nlj->nij", J, self._K_seg, J)
+        H[:, 4, 5] -= 0.5 * F[:, 3]
+        H[:, 5, 4] -= 0.5 * F[:, 3]
+        H[:, 3, 5] += 0.5 * F[:, 4]
+        H[:, 5, 3] += 0.5 * F[:, 4]
+        H[:, 3, 4] -= 0.5 * F[:, 5]
+        H[:, 4, 3] -= 0.5 * F[:, 5]
+        tangent = np.zeros((z.size, z.size))
+        tangent[self._blocks] = H
+        return np.einsum("nji,nj->ni", J, F).ravel(), tangent
+
     def _newton(self, q: np.ndarray, z: np.ndarray) -> tuple[np.ndarray | None, int, str]:
         """Newton from ``z`` at the current gravity: (z, iterations, "") or (None, its, why).
 
@@ -417,12 +474,13 @@ class SegmentedBeams:
         tangent is not positive definite; a converged z whose tangent is not positive
         definite is an unstable equilibrium and counts as a failure.
         """
-        model, data, K, zq, zv = self.model, self.data, self._K, self.z_q, self.z_v
+        model, data, zq, zv = self.model, self.data, self.z_q, self.z_v
         for it in range(1, MAX_ITERATIONS + 1):
             q[zq] = z
             dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
-            residual = K @ z + data.g[zv]
-            tangent = K + dg.take(zv, 0).take(zv, 1)
+            force, stiffness = self._springs(z)
+            residual = force + data.g[zv]
+            tangent = stiffness + dg.take(zv, 0).take(zv, 1)
             _, step, info = _dposv(tangent, residual)
             stable = info == 0
             if not stable:
@@ -579,7 +637,7 @@ class SegmentedBeams:
         eq = self.equilibrium(theta, payload)
         model, data = self.model, self.data
         dg = pin.computeGeneralizedGravityDerivatives(model, data, eq.q)
-        dz = -np.linalg.solve(self._K + dg[self._zz], dg[self._ztheta])  # (nz, n)
+        dz = -np.linalg.solve(self._springs(eq.z.ravel())[1] + dg[self._zz], dg[self._ztheta])
         pin.computeJointJacobians(model, data, eq.q)
         eps = self.rows(eq.z)
         m, k, nb = self._zshape

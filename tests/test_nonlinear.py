@@ -1,0 +1,562 @@
+"""Tests of semiflex_pin.nonlinear: the segmented (geometrically nonlinear) beam model.
+
+The references are computed here, independently of the implementation: the elastica of a
+tip-loaded cantilever from elliptic integrals, the self-weight cantilever by a boundary-value
+solve, the linear beam model for the small-load limit, Pinocchio's potential energy for the
+energy minimum, and central finite differences for the Jacobian.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import assert_close, numerical_jacobian, raises_exactly, ur5_arm
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_bvp
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
+
+import semiflex_pin as sf
+from semiflex_pin.nonlinear import SegmentedBeams
+from semiflex_pin.rig import ReferenceRig
+
+G = 9.81
+RIG = ReferenceRig.from_json()
+L = 1.0
+# a thin strip: axial stretch P/EA is alpha * h^2 / (12 L^2) = alpha * 8e-10 of L, far below
+# the tolerances, so the inextensible elastica is the reference
+STRIP = sf.RectangularSection(width=0.02, height=1e-4)
+MATERIAL = sf.Material(youngs_modulus=70e9, density=2700.0)
+EI = MATERIAL.youngs_modulus * STRIP.iz
+ALPHAS = [0.1, 1.0, 2.0, 5.0, 10.0]
+UR5_SECTIONS = {
+    "upper_arm_link": sf.TubeSection(0.06, 0.003),
+    "forearm_link": sf.TubeSection(0.05, 0.003),
+}
+UR5_THETA = np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2])
+
+
+# ---------------------------------------------------------------------- references
+def tip_elastica(alpha: float) -> tuple[float, float, float]:
+    """Tip of a cantilever under a dead transverse tip load, α = P·L²/(E·I).
+
+    Inextensible Euler elastica with the modulus m = k² = (1 + sin θ0)/2 (θ0 the tip
+    slope) and φ1 = asin(1/√(2m)): √α = K(m) − F(φ1, m); tip x/L = √(2 sin θ0 / α),
+    deflection v/L = 1 − 2 (E(m) − E(φ1, m))/√α.
+
+    Returns:
+        (x/L, v/L, θ0) [-, -, rad].
+    """
+
+    def residual(m: float) -> float:
+        return ellipk(m) - ellipkinc(math.asin(1 / math.sqrt(2 * m)), m) - math.sqrt(alpha)
+
+    m = brentq(residual, 0.5 + 1e-16, 1 - 1e-16, xtol=1e-16, rtol=1e-15)
+    phi1 = math.asin(1 / math.sqrt(2 * m))
+    v = 1 - 2 * (ellipe(m) - ellipeinc(phi1, m)) / math.sqrt(alpha)
+    return math.sqrt(2 * (2 * m - 1) / alpha), v, math.asin(2 * m - 1)
+
+
+def uniform_elastica(beta: float):
+    """Cantilever under its own uniform weight, β = w·L³/(E·I), by solve_bvp (L = 1).
+
+    Unknowns along the arc length s: slope θ (down), bending moment M/EI, x, v (down);
+    θ' = M, M' = −β (1 − s) cos θ, x' = cos θ, v' = sin θ; θ(0) = x(0) = v(0) = 0, M(1) = 0.
+
+    Returns:
+        The scipy solution; ``sol.sol(s)`` gives (θ, M, x, v) at s.
+    """
+
+    def rhs(s, y):
+        return np.vstack([y[1], -beta * (1 - s) * np.cos(y[0]), np.cos(y[0]), np.sin(y[0])])
+
+    def jac(s, y):
+        J = np.zeros((4, 4, s.size))
+        J[0, 1] = 1.0
+        J[1, 0] = beta * (1 - s) * np.sin(y[0])
+        J[2, 0] = -np.sin(y[0])
+        J[3, 0] = np.cos(y[0])
+        return J
+
+    s = np.linspace(0.0, 1.0, 101)
+    guess = np.array(  # the linear solution
+        [
+            beta * (s**3 / 6 - s**2 / 2 + s / 2),
+            beta * (1 - s) ** 2 / 2,
+            s,
+            beta * (s**4 / 24 - s**3 / 6 + s**2 / 4),
+        ]
+    )
+    sol = solve_bvp(
+        rhs,
+        lambda a, b: np.array([a[0], b[1], a[2], a[3]]),
+        s,
+        guess,
+        fun_jac=jac,
+        tol=1e-10,
+        max_nodes=100_000,
+    )
+    assert sol.success, sol.message
+    return sol
+
+
+def test_references_reproduce_the_classical_values():
+    # Bisshopp & Drucker (1945): alpha = 1 gives v/L = 0.3017, horizontal tip 0.9436,
+    # tip slope 0.4613 rad; small loads give the linear PL^3/3EI and wL^4/8EI
+    assert_close(tip_elastica(1.0), [0.9436, 0.3017, 0.4613], atol=1e-4)
+    assert tip_elastica(0.1)[1] == pytest.approx(0.1 / 3, rel=2e-3)
+    assert uniform_elastica(1e-4).sol(1.0)[3] == pytest.approx(1e-4 / 8, rel=1e-6)
+
+
+# ---------------------------------------------------------------------- test arms
+def cantilever_urdf(mass: float) -> str:
+    """A horizontal one-link arm in the vertical plane of O0 (gravity along −y of O0).
+
+    ``world`` has z up; ``base_link`` is rotated +90° about x as in the reference rig; the
+    link (length L, mass at L/2) points along x of O0 at θ = 0; the tip frame at its end.
+    """
+    return f"""<?xml version="1.0"?>
+<robot name="cantilever">
+  <link name="world"/>
+  <joint name="world_to_base" type="fixed"><parent link="world"/><child link="base_link"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/></joint>
+  <link name="base_link"/>
+  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.2" upper="3.2" effort="1" velocity="1"/></joint>
+  <link name="link1"><inertial><origin xyz="{L / 2!r} 0 0" rpy="0 0 0"/>
+    <mass value="{mass!r}"/><inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"/>
+  </inertial></link>
+  <joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>
+    <origin xyz="{L!r} 0 0" rpy="0 0 0"/></joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+def cantilever(k: int, mass: float = 0.0, dofs: str = "planar", section=STRIP):
+    """The cantilever arm with a nonlinear beam model of k segments attached."""
+    arm = sf.FlexibleArm.from_urdf(cantilever_urdf(mass), dofs=dofs)
+    beam = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
+    arm.set_deflection_model(beam)
+    return arm, beam
+
+
+def tip(arm, payload: float, theta=(0.0,)) -> np.ndarray:
+    """Tip position in O0 by the arm's exact FK with the nonlinear rows."""
+    with warnings.catch_warnings():  # large rotations: the eq (19) warning is not ours
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        return arm.tip_position(np.array(theta), payload)
+
+
+def tip_error(k: int, alpha: float) -> float:
+    arm, _ = cantilever(k)
+    payload = alpha * EI / L**2 / G
+    x, v, _ = tip_elastica(alpha)
+    p = tip(arm, payload)
+    return math.hypot(p[0] - x * L, p[1] + v * L)
+
+
+def uniform_error(k: int, beta: float) -> float:
+    arm, _ = cantilever(k, mass=beta * EI / L**2 / G)
+    _, _, x, v = uniform_elastica(beta).sol(1.0)
+    p = tip(arm, 0.0)
+    return math.hypot(p[0] - x * L, p[1] + v * L)
+
+
+# ---------------------------------------------------------------------- accuracy
+@pytest.mark.parametrize("alpha", ALPHAS)
+def test_tip_loaded_cantilever_matches_the_elastica(alpha):
+    # k = 32: the issue asks for 2e-4 L; measured 6e-9 (alpha 0.1) to 1.0e-5 L (alpha 10)
+    assert tip_error(32, alpha) < 2e-5 * L
+
+
+@pytest.mark.parametrize("beta", ALPHAS)
+def test_self_weight_cantilever_matches_the_boundary_value_solution(beta):
+    # k = 32: measured 1.6e-9 (beta 0.1) to 8.1e-6 L (beta 10)
+    assert uniform_error(32, beta) < 2e-5 * L
+
+
+@pytest.mark.parametrize("error", [tip_error, uniform_error], ids=["tip_load", "self_weight"])
+def test_the_tip_converges_as_the_cube_of_the_segment_length(error):
+    errors = [error(k, 2.0) for k in (8, 16, 32)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert ((orders > 2.9) & (orders < 3.2)).all(), orders
+
+
+def test_shape_follows_the_elastica_along_the_link():
+    beta, k = 5.0, 16
+    arm, beam = cantilever(k, mass=beta * EI / L**2 / G)
+    shape = beam.shape(np.zeros(1), 0.0)
+    assert list(shape) == ["link1"]
+    frames = shape["link1"]
+    assert frames.shape == (k + 1, 4, 4)
+    _, _, x, v = uniform_elastica(beta).sol(np.linspace(0.0, 1.0, k + 1))
+    assert_close(frames[:, 0, 3], x * L, atol=5e-5, what="x along the link")
+    assert_close(frames[:, 1, 3], -v * L, atol=5e-5, what="y along the link")
+    assert_close(frames[0], np.eye(4), atol=1e-15, what="the clamp")
+    eps = beam(np.zeros(1), 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        end = arm.forward_kinematics(np.zeros(1), eps, frame="link1_actual")
+    assert_close(frames[-1], end, atol=1e-15, what="the last frame is O^a")
+
+
+def oblique_cantilever(k: int, gamma: float = 0.6):
+    """The spatial cantilever of a round bar, its tip load between O0's −y and −z."""
+    bar = sf.CircularSection(diameter=2e-3)
+    arm, beam = cantilever(k, dofs="spatial", section=bar)
+    down = np.array([0.0, -math.cos(gamma), -math.sin(gamma)])  # in O0
+    base = arm.model.frames[arm.frame_id("base_link")].placement.rotation
+    arm.model.gravity = pin.Motion(G * base @ down, np.zeros(3))
+    unit = MATERIAL.youngs_modulus * bar.iz / L**2 / G  # payload [kg] of alpha = 1
+    return arm, beam, down, unit
+
+
+def test_spatial_rows_bend_in_the_plane_of_an_oblique_load():
+    # a round bar (equal bending stiffness in both planes) bends in the plane of the load
+    # exactly as the planar elastica; dphi, dbeta and (second order) dpsi are all non-zero
+    alpha = 2.0
+    x, v, th0 = tip_elastica(alpha)
+    errors = []
+    for k in (8, 16, 32):
+        arm, beam, down, unit = oblique_cantilever(k)
+        errors.append(np.linalg.norm(tip(arm, alpha * unit) - [x * L, *(v * L * down[1:])]))
+    assert errors[-1] < 2e-4 * L  # measured 9.0e-5 L
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert ((orders > 1.9) & (orders < 2.1)).all(), orders  # 1/k^2 out of a principal plane
+    eps = beam(np.zeros(1), alpha * unit)
+    tangent = pin.rpy.rpyToMatrix(*eps[0, 3:])[:, 0]  # the link's x at the tip, in O0
+    assert_close(tangent, [math.cos(th0), *(math.sin(th0) * down[1:])], atol=2e-4)
+
+
+def test_spatial_rows_in_a_principal_plane_converge_as_the_planar_ones():
+    alpha = 2.0
+    x, v, _ = tip_elastica(alpha)
+    arm, beam, down, unit = oblique_cantilever(16, gamma=math.pi / 2)  # bending about y
+    p = tip(arm, alpha * unit)
+    assert np.linalg.norm(p - [x * L, *(v * L * down[1:])]) < 2e-5 * L  # measured 1.3e-5
+    assert beam(np.zeros(1), alpha * unit)[0, [1, 3, 5]] == pytest.approx([0, 0, 0], abs=1e-15)
+
+
+# ---------------------------------------------------------------------- small-load limit
+def _scaled_gravity(arm, scale: float):
+    old = arm.model.gravity.copy()
+    arm.model.gravity = pin.Motion(scale * old.linear, np.zeros(3))
+    return old
+
+
+def _limit(arm, linear, nonlinear, theta, payload, scale) -> float:
+    old = _scaled_gravity(arm, scale)
+    try:
+        a, b = nonlinear(theta, payload), linear(theta, payload)
+    finally:
+        arm.model.gravity = old
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+@pytest.mark.parametrize("k", [1, 3, 8])
+@pytest.mark.parametrize("dofs", ["planar", "spatial"])
+def test_small_loads_give_the_linear_beam_model_on_the_reference_arm(k, dofs):
+    arm = sf.load_reference_arm(dofs)
+    nonlinear = RIG.beam_model(arm, nonlinear=True, segments=k)
+    theta = np.radians([20.0, 30.0])
+    # the difference is second order: relative 3.7e-4 at the rig's loads, x 1e-2 per decade
+    assert _limit(arm, arm.deflection_model, nonlinear, theta, 3.0, 1.0) > 1e-4
+    assert _limit(arm, arm.deflection_model, nonlinear, theta, 3.0, 1e-2) < 1e-5
+    assert _limit(arm, arm.deflection_model, nonlinear, theta, 3.0, 1e-6) < 1e-9
+
+
+@pytest.mark.parametrize("k", [1, 4])
+def test_small_loads_give_the_linear_beam_model_on_ur5(k):
+    # without the links' own weight: the linear model spreads it uniformly on the axis,
+    # the nonlinear one puts it at the URDF centre of mass (off the axis on ur5)
+    arm = ur5_arm()
+    options = dict(include_self_weight=False)
+    linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), **options)
+    nonlinear = sf.BeamModel(
+        arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=k, **options
+    )
+    assert _limit(arm, linear, nonlinear, UR5_THETA, 2.0, 1e-6) < 1e-9
+
+
+def test_the_link_mass_keeps_its_total_and_centre_of_mass(spatial_arm):
+    for arm, beam in (
+        (spatial_arm, RIG.beam_model(spatial_arm, nonlinear=True, segments=3)),
+        (ur5_arm(), None),
+    ):
+        if beam is None:
+            beam = sf.BeamModel(
+                arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=5
+            )
+        seg = beam.segmented
+        theta = np.linspace(0.3, -0.6, len(arm.joint_names))
+        q = pin.neutral(seg.model)
+        for name, value in zip(arm.joint_names, theta):
+            q[seg.model.joints[seg.model.getJointId(name)].idx_q] = value
+        expected = pin.centerOfMass(arm.model, arm.model.createData(), arm.configuration(theta))
+        com = pin.centerOfMass(seg.model, seg.model.createData(), q)
+        assert_close(com, expected, atol=1e-15, what="centre of mass")
+        assert pin.computeTotalMass(seg.model) == pytest.approx(
+            pin.computeTotalMass(arm.model), rel=1e-15
+        )
+
+
+# ---------------------------------------------------------------------- equilibrium
+@pytest.mark.parametrize("case", ["reference", "spatial", "ur5"])
+def test_exact_fk_with_the_rows_is_the_segmented_tip(case):
+    if case == "ur5":
+        arm = ur5_arm()
+        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True)
+        theta, payload = UR5_THETA, 2.0
+    else:
+        arm = sf.load_reference_arm("planar" if case == "reference" else "spatial")
+        beam = RIG.beam_model(arm, nonlinear=True, segments=5)
+        theta, payload = np.radians([-35.0, 70.0]), 4.0
+    seg = beam.segmented
+    eq = seg.equilibrium(theta, payload)
+    pin.framesForwardKinematics(seg.model, seg.data, eq.q)
+    base = seg.data.oMf[seg.model.getFrameId(arm.base_frame)]
+    expected = (base.inverse() * seg.data.oMf[seg.model.getFrameId(arm.tip_frame)]).homogeneous
+    assert_close(arm.forward_kinematics(theta, beam(theta, payload)), expected, atol=1e-15)
+
+
+def test_exact_fk_with_the_rows_is_the_segmented_tip_at_large_rotations():
+    arm, beam = cantilever(6)
+    payload = 5.0 * EI / L**2 / G
+    seg = beam.segmented
+    eq = seg.equilibrium(np.array([0.4]), payload)
+    pin.framesForwardKinematics(seg.model, seg.data, eq.q)
+    expected = seg.data.oMf[seg.model.getFrameId("tip")]
+    base = seg.data.oMf[seg.model.getFrameId("base_link")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        pose = arm.forward_kinematics([0.4], beam([0.4], payload))
+    assert_close(pose, (base.inverse() * expected).homogeneous, atol=1e-15)
+    assert beam([0.4], payload)[0, 2] < -1.0  # more than 1 rad of tip rotation
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    theta=st.lists(st.floats(-3.0, 3.0), min_size=2, max_size=2),
+    payload=st.floats(0.0, 20.0),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_the_equilibrium_minimises_the_total_potential_energy(theta, payload, seed):
+    seg = _reference_segmented()
+    eq = seg.equilibrium(np.array(theta), payload)
+    model, data = seg.model, seg.model.createData()
+    m, k, b = eq.z.shape
+
+    def energy(z: np.ndarray) -> float:
+        q = eq.q.copy()
+        q[seg.z_q] = z.ravel()
+        springs = 0.5 * sum(  # planar: the strain is z itself
+            float(z[i, s] @ seg.stiffness[i] @ z[i, s]) for i in range(m) for s in range(k)
+        )
+        assert seg.spring_energy(z) == pytest.approx(springs, rel=1e-13)
+        return springs + float(pin.computePotentialEnergy(model, data, q))
+
+    rng = np.random.default_rng(seed)
+    z0 = eq.z
+    scale = np.abs(z0).max(axis=(0, 1)) + 1e-12  # per kind of coordinate
+    base = energy(z0)
+    for _ in range(5):
+        direction = rng.normal(size=z0.shape) * scale
+        for size in (1e-2, 1e-3):
+            assert energy(z0 + size * direction) > base
+            assert energy(z0 - size * direction) > base
+
+
+_SEGMENTED: dict[str, SegmentedBeams] = {}
+
+
+def _reference_segmented() -> SegmentedBeams:
+    if "ref" not in _SEGMENTED:
+        arm = sf.load_reference_arm()
+        _SEGMENTED["ref"] = RIG.beam_model(arm, nonlinear=True, segments=4).segmented
+    return _SEGMENTED["ref"]
+
+
+def test_load_stepping_reaches_what_one_full_step_cannot():
+    # alpha = 10 on 8 segments: Newton from the unloaded beam fails at the full load
+    arm, beam = cantilever(8)
+    payload = 10.0 * EI / L**2 / G
+    eq = beam.segmented.equilibrium(np.zeros(1), payload)
+    assert eq.load_steps > 1
+    x, v, _ = tip_elastica(10.0)
+    assert_close(tip(arm, payload), [x * L, -v * L, 0.0], atol=1e-3)
+
+
+def test_a_column_beyond_its_buckling_load_raises_convergence_error():
+    # the link points up; a tip load of 1.5 x Euler's pi^2 EI / 4 L^2 buckles it: the
+    # straight equilibrium is unstable, the error names the last stable load fraction,
+    # which is Euler's load to the discretisation error
+    arm, beam = cantilever(8)
+    payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
+    theta = [math.pi / 2]
+    with pytest.raises(sf.ConvergenceError) as info:
+        beam(theta, payload)
+    message = str(info.value)
+    numbers = re.fullmatch(
+        r"no stable static equilibrium found for payload=(\S+) kg at theta=\[(\S+)\] rad "
+        r"\(segments=8\): the equilibrium found is unstable \(buckling\) at (\S+) of the full "
+        r"load \(gravity and payload\); the last equilibrium found was at (\S+)",
+        message,
+    )
+    assert numbers is not None, message
+    assert float(numbers[1]) == payload and float(numbers[2]) == theta[0]
+    failed, reached = float(numbers[3]), float(numbers[4])
+    assert reached < 1 / 1.5 < failed + 2e-3
+    assert failed - reached == pytest.approx(1 / 1024, abs=1e-5)
+
+
+# ---------------------------------------------------------------------- derivative
+@pytest.mark.parametrize("case", ["reference", "spatial", "ur5"])
+def test_jacobian_matches_finite_differences(case):
+    if case == "ur5":
+        arm = ur5_arm()
+        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=3)
+        theta, payload = UR5_THETA, 2.0
+    else:
+        arm = sf.load_reference_arm("planar" if case == "reference" else "spatial")
+        beam = RIG.beam_model(arm, nonlinear=True, segments=4)
+        theta, payload = np.radians([20.0, 30.0]), 3.0
+    J = beam.jacobian(theta, payload)
+    expected = numerical_jacobian(lambda t: beam(t, payload), theta)
+    assert J.shape == (*arm.deflection_shape, len(theta))
+    assert_close(J, expected, atol=1e-9 * np.abs(expected).max(), what="dε/dθ")
+
+
+def test_jacobian_at_large_deflection_matches_finite_differences():
+    arm, beam = cantilever(6)
+    payload = 3.0 * EI / L**2 / G
+    J = beam.jacobian([0.3], payload)
+    expected = numerical_jacobian(lambda t: beam(t, payload), np.array([0.3]))
+    assert_close(J, expected, atol=1e-8 * np.abs(expected).max())
+
+
+def test_jacobian_of_an_oblique_large_deflection_matches_finite_differences():
+    arm, beam, _, unit = oblique_cantilever(4)
+    J = beam.jacobian([0.3], 3.0 * unit)
+    expected = numerical_jacobian(lambda t: beam(t, 3.0 * unit), np.array([0.3]))
+    assert_close(J, expected, atol=1e-8 * np.abs(expected).max())
+
+
+def test_spatial_equilibrium_minimises_the_total_potential_energy():
+    arm, beam, _, unit = oblique_cantilever(4)
+    seg = beam.segmented
+    eq = seg.equilibrium(np.array([0.3]), 3.0 * unit)
+    data = seg.model.createData()
+
+    def energy(z: np.ndarray) -> float:
+        q = eq.q.copy()
+        q[seg.z_q] = z.ravel()
+        return seg.spring_energy(z) + float(pin.computePotentialEnergy(seg.model, data, q))
+
+    rng = np.random.default_rng(3)
+    base = energy(eq.z)
+    scale = np.abs(eq.z).max(axis=(0, 1))
+    for _ in range(20):
+        step = 1e-3 * rng.normal(size=eq.z.shape) * scale
+        assert energy(eq.z + step) > base and energy(eq.z - step) > base
+
+
+def test_ik_compensates_the_nonlinear_deflection():
+    ref = sf.load_reference_arm()
+    ref.set_deflection_model(RIG.beam_model(ref, nonlinear=True, segments=8))
+    result = ref.solve_ik([0.6, 0.3], payload=3.0)
+    assert result.converged
+    assert np.linalg.norm(ref.tip_position(result.theta, 3.0)[:2] - [0.6, 0.3]) < 1e-10
+
+
+# ---------------------------------------------------------------------- the BeamModel face
+def test_beam_model_batch_and_batch_jacobian_are_the_single_calls():
+    ref = sf.load_reference_arm()
+    beam = RIG.beam_model(ref, nonlinear=True, segments=4)
+    thetas = np.radians([[20.0, 30.0], [-40.0, 100.0], [0.0, 0.0]])
+    payloads = np.array([3.0, 0.0, 10.0])
+    assert_close(
+        beam.batch(thetas, payloads), [beam(t, p) for t, p in zip(thetas, payloads)], atol=0
+    )
+    assert_close(
+        beam.batch_jacobian(thetas, payloads),
+        [beam.jacobian(t, p) for t, p in zip(thetas, payloads)],
+        atol=0,
+    )
+    assert beam.batch(np.zeros((0, 2)), np.zeros(0)).shape == (0, 2, 3)
+
+
+def test_beam_model_exposes_the_segmented_model():
+    ref = sf.load_reference_arm()
+    beam = RIG.beam_model(ref, nonlinear=True, segments=5)
+    assert beam.nonlinear and beam.segments == 5
+    assert isinstance(beam.segmented, SegmentedBeams)
+    assert beam.segmented.model.nv == 2 + 2 * 5 * 3
+    assert repr(beam) == (
+        "BeamModel(links=['link1', 'link2'], timoshenko=False, include_self_weight=True, "
+        "nonlinear=True, segments=5)"
+    )
+    linear = RIG.beam_model(ref)
+    assert not linear.nonlinear and linear.segmented is None
+
+
+# ---------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("segments", [0, -2, 2.5, True, "8", None])
+def test_segments_must_be_an_integer_of_at_least_one(segments):
+    ref = sf.load_reference_arm()
+    with raises_exactly(sf.ParameterError, f"segments must be an integer >= 1, got {segments!r}"):
+        RIG.beam_model(ref, nonlinear=True, segments=segments)
+
+
+@pytest.mark.parametrize("flag", ["yes", 1, None])
+def test_nonlinear_must_be_a_bool(flag):
+    ref = sf.load_reference_arm()
+    with raises_exactly(sf.InvalidOptionError, f"nonlinear must be True or False, got {flag!r}"):
+        RIG.beam_model(ref, nonlinear=flag)
+
+
+def test_a_zero_length_link_is_refused():
+    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([[0.0, 0.0, 0.0, 0.0]]))
+    with raises_exactly(
+        sf.ParameterError,
+        "link 'link1' has length 0.0 m: a beam needs its distal frame away from its own frame",
+    ):
+        sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True)
+
+
+def test_a_planar_link_that_bends_out_of_its_plane_is_refused():
+    # the link runs along its joint axis (DH d): its bending couples the planar rows with
+    # out-of-plane loads, which planar virtual joints cannot carry
+    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([[0.0, 0.5, 0.0, 0.0]]))
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "nonlinear=True needs link 'link1' of this planar arm to bend in the plane of its "
+        "rows ('dx', 'dy', 'dphi'), but its beam frame (columns x, y, z in O_i^I: "
+        "[[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]) couples them with out-of-plane "
+        "loads; use dofs='spatial'",
+    ):
+        sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True)
+
+
+def test_shape_needs_the_nonlinear_model():
+    ref = sf.load_reference_arm()
+    with raises_exactly(sf.InvalidOptionError, "shape() needs BeamModel(..., nonlinear=True)"):
+        ref.deflection_model.shape(np.zeros(2), 1.0)
+
+
+def test_bad_theta_and_payload_get_the_beam_model_errors():
+    ref = sf.load_reference_arm()
+    beam = RIG.beam_model(ref, nonlinear=True, segments=2)
+    with raises_exactly(sf.ParameterError, "payload must be >= 0 kg, got -1.0"):
+        beam(np.zeros(2), -1.0)
+    with pytest.raises(sf.ShapeError):
+        beam(np.zeros(3), 1.0)
+    with pytest.raises(sf.NonFiniteError):
+        beam.jacobian([np.nan, 0.0], 1.0)
