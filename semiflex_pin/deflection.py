@@ -627,6 +627,10 @@ class BeamModel(DeflectionModel):
         self_weight_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
             link's own weight (zero when ``include_self_weight`` is False).
         beam_rotations: (m, 3, 3) beam frame of each link in O_i^I (columns x, y, z).
+        nonlinear: Geometrically nonlinear statics (see :mod:`semiflex_pin.nonlinear`).
+        segments: Segments per link of the nonlinear model.
+        segmented: The :class:`~semiflex_pin.nonlinear.SegmentedBeams` that the calls
+            delegate to when ``nonlinear``, else None.
     """
 
     def __init__(

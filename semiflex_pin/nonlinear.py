@@ -123,19 +123,24 @@ class SegmentedBeams:
     puts all of m there, rigidly.) The uniform part of each segment is lumped as two equal
     point masses at h/6 from either end: the one near the segment's start rides on the body
     before the segment's block, the other (beyond the block) on the body after it. A
-    segment's end then carries half its weight and the fixed-end moment w·h²/12, which is
-    what makes the
-    segment's linear response to its own weight exactly the uniform-load formula, so for
-    any k the small-load limit of the model is the linear beam model's (exactly for a
-    centre of mass on the axis; the lateral offset e converges as 1/k²). Rotary inertia is
-    not modelled (statics only). Without ``include_self_weight`` the link's body stays
+    segment's end then carries half its weight and the fixed-end moment w·h²/12, which makes
+    the segment's linear response to its own weight exactly the uniform-load formula: for
+    any k the small-load limit of the model is the linear beam model's when the centre of
+    mass is on the axis at mid-span (the rig's bars); a lateral offset e (a distributed
+    moment) is lumped with a relative error of −1/(4k²) in the deflection it causes, and an
+    axial offset gives a load the linear model does not have. Rotary inertia is not
+    modelled (statics only). Without ``include_self_weight`` the link's body stays
     rigid on its joint: its weight loads the links before it, not the link itself. The
     payload is a point mass at the tip frame, added to that frame's body at each call.
 
     **Statics.** Gravity is ``arm.model.gravity``, read at each call (dead loads). The
-    equilibrium K·z + g(θ, z) = 0 is the stationary point of the total potential
-    ½·zᵀKz + V(θ, z); it is solved by Newton with the tangent K + ∂g/∂z (Pinocchio's
-    analytic derivatives) from z = 0, the full load first, halving the load increment
+    equilibrium is the stationary point of the total potential U(z) + V(θ, z), with
+    U = ½·Σ eᵀ·K·e the springs' energy on the segments' strains e (:meth:`strain`: z
+    itself for planar blocks; spatial blocks use the rotation vector of their Euler angles
+    to second order) and V the potential of gravity: ∇U(z) + g(θ, z) = 0, g the
+    generalised gravity on the virtual joints (K·z = −g for planar arms). It is solved by
+    Newton with the tangent ∇²U + ∂g/∂z (Pinocchio's analytic derivatives) from z = 0,
+    the full load first, halving the load increment
     when a step fails (no convergence in :data:`MAX_ITERATIONS`, divergence, or an
     equilibrium whose tangent is not positive definite, i.e. unstable), down to
     :data:`MIN_LOAD_STEP`.
@@ -146,8 +151,8 @@ class SegmentedBeams:
         model: The segmented Pinocchio model (private to this object), with the frames of
             ``arm.model`` (deformed with the links; ``<link>_ideal`` stays undeformed).
         data: Its data, created once.
-        stiffness: (m, b, b) stiffness of one segment's block per link, chain order
-            [N/m, N, N·m/rad].
+        stiffness: (m, b, b) stiffness of one segment's block per link, on its
+            :meth:`strain`, chain order [N/m, N, N·m/rad].
         segment_joints: (m, k, b) joint ids of the segment blocks in :attr:`model`.
         z_q: (m·k·b,) indices of the virtual coordinates in ``q``, in the order of
             ``Equilibrium.z.ravel()``.
@@ -475,6 +480,8 @@ class SegmentedBeams:
         definite is an unstable equilibrium and counts as a failure.
         """
         model, data, zq, zv = self.model, self.data, self.z_q, self.z_v
+        if not z.size:  # no flexible link
+            return z, 0, ""
         for it in range(1, MAX_ITERATIONS + 1):
             q[zq] = z
             dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
@@ -623,7 +630,8 @@ class SegmentedBeams:
     def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """dε/dθ at the equilibrium, by the implicit-function theorem.
 
-        dz/dθ = −(K + ∂g/∂z)⁻¹·∂g/∂θ, both derivatives from Pinocchio at the equilibrium;
+        dz/dθ = −(K + ∂g/∂z)⁻¹·∂g/∂θ with K the springs' Hessian (the Newton tangent), both
+        gravity derivatives from Pinocchio at the equilibrium;
         dε/dz from the last segment's local Jacobian: dp = R·v, and dφ = ω_z (planar) or
         the roll-pitch-yaw rates of ω (spatial).
 
@@ -636,12 +644,14 @@ class SegmentedBeams:
         """
         eq = self.equilibrium(theta, payload)
         model, data = self.model, self.data
+        m, k, nb = self._zshape
+        n = len(self._theta_v)
+        if not m:
+            return np.zeros((0, len(self._rows_in_chain), n))
         dg = pin.computeGeneralizedGravityDerivatives(model, data, eq.q)
         dz = -np.linalg.solve(self._springs(eq.z.ravel())[1] + dg[self._zz], dg[self._ztheta])
         pin.computeJointJacobians(model, data, eq.q)
         eps = self.rows(eq.z)
-        m, k, nb = self._zshape
-        n = len(self._theta_v)
         out = np.zeros((m, eps.shape[1], n))
         for i in range(m):
             end = int(self.segment_joints[i, -1, -1])

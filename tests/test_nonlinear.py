@@ -273,6 +273,29 @@ def test_small_loads_give_the_linear_beam_model_on_the_reference_arm(k, dofs):
     assert _limit(arm, arm.deflection_model, nonlinear, theta, 3.0, 1e-6) < 1e-9
 
 
+def test_small_loads_give_the_linear_timoshenko_beam_model():
+    arm = sf.load_reference_arm()
+    linear = RIG.beam_model(arm, timoshenko=True)
+    nonlinear = RIG.beam_model(arm, timoshenko=True, nonlinear=True, segments=3)
+    assert _limit(arm, linear, nonlinear, np.radians([-70.0, 45.0]), 5.0, 1e-6) < 1e-9
+
+
+def test_a_lateral_offset_of_the_centre_of_mass_converges_as_one_over_k_squared():
+    # the link stands up (theta = pi/2) with its centre of mass e to its side: its weight is
+    # then a distributed moment mu = w e, whose linear tip deflection is mu L^3 / 3EI and
+    # tip rotation mu L^2 / 2EI; lumping it per segment leaves -1/(4 k^2) of the former
+    e = 0.05
+    urdf = cantilever_urdf(1e-6 * EI / L**2 / G).replace(
+        f'<origin xyz="{L / 2!r} 0 0"', f'<origin xyz="{L / 2!r} {e!r} 0"'
+    )
+    mu = 1e-6 * EI / L**3 * e
+    for k in (1, 2, 4, 8):
+        arm = sf.FlexibleArm.from_urdf(urdf)
+        eps = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)([math.pi / 2], 0.0)
+        assert eps[0, 1] == pytest.approx(mu * L**3 / (3 * EI) * (1 - 1 / (4 * k**2)), rel=1e-5)
+        assert eps[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-5)
+
+
 @pytest.mark.parametrize("k", [1, 4])
 def test_small_loads_give_the_linear_beam_model_on_ur5(k):
     # without the links' own weight: the linear model spreads it uniformly on the axis,
@@ -474,6 +497,33 @@ def test_ik_compensates_the_nonlinear_deflection():
     result = ref.solve_ik([0.6, 0.3], payload=3.0)
     assert result.converged
     assert np.linalg.norm(ref.tip_position(result.theta, 3.0)[:2] - [0.6, 0.3]) < 1e-10
+
+
+def test_a_continuous_joint_gives_the_revolute_equilibrium():
+    from semiflex_pin.rig import REFERENCE_URDF, data_path
+
+    text = data_path(REFERENCE_URDF).read_text()
+    continuous = text.replace('name="joint2" type="revolute"', 'name="joint2" type="continuous"')
+    assert continuous != text
+    arm = sf.FlexibleArm.from_urdf(continuous)
+    ref = sf.load_reference_arm()
+    a = RIG.beam_model(arm, nonlinear=True, segments=3)
+    b = RIG.beam_model(ref, nonlinear=True, segments=3)
+    for theta in ([0.4, 2.9], [0.4, -2.9], [-1.0, 0.2]):
+        assert_close(a(theta, 2.0), b(theta, 2.0), atol=1e-17)
+        assert_close(a.jacobian(theta, 2.0), b.jacobian(theta, 2.0), atol=1e-15)
+
+
+@pytest.mark.parametrize("dofs", ["planar", "spatial"])
+def test_an_arm_without_flexible_links_has_empty_rows(dofs):
+    from semiflex_pin.rig import REFERENCE_URDF, data_path
+
+    arm = sf.FlexibleArm.from_urdf(data_path(REFERENCE_URDF), flexible_links=[], dofs=dofs)
+    beam = RIG.beam_model(arm, nonlinear=True, segments=2)
+    rows = 3 if dofs == "planar" else 6
+    assert beam([0.1, 0.2], 1.0).shape == (0, rows)
+    assert beam.jacobian([0.1, 0.2], 1.0).shape == (0, rows, 2)
+    assert beam.shape([0.1, 0.2], 1.0) == {}
 
 
 # ---------------------------------------------------------------------- the BeamModel face

@@ -45,6 +45,9 @@ def test_section_material_and_beam_model_come_from_the_file():
     arm = sf.load_reference_arm()
     beam = rig.beam_model(arm, timoshenko=True)
     assert beam.timoshenko and beam.sections["link2"] == rig.section()
+    nonlinear = rig.beam_model(arm, nonlinear=True, segments=4)
+    assert nonlinear.nonlinear and nonlinear.segments == 4
+    assert nonlinear.segmented.model.nv == 2 + 2 * 4 * 3
 
 
 def write_rig(tmp_path, **section):
