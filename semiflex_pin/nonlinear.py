@@ -461,7 +461,7 @@ class SegmentedBeams:
         J[:, 4, 3], J[:, 4, 5] = 0.5 * psi, 0.5 * phi
         J[:, 5, 3], J[:, 5, 4] = -0.5 * beta, -0.5 * phi
         F = np.einsum("nij,nj->ni", self._K_seg, E)
-        H = np.einsum("nki,nkl,nlj->nij", J, self._K_seg, J)
+        H = J.transpose(0, 2, 1) @ self._K_seg @ J
         H[:, 4, 5] -= 0.5 * F[:, 3]
         H[:, 5, 4] -= 0.5 * F[:, 3]
         H[:, 3, 5] += 0.5 * F[:, 4]
@@ -582,9 +582,7 @@ class SegmentedBeams:
                 [(cb * cx - sb * cy).sum(axis=1), (sb * cx + cb * cy).sum(axis=1), phi.sum(axis=1)],
                 axis=1,
             )
-        return np.array([_spatial_rows(zi, di) for zi, di in zip(z, self._d)]).reshape(
-            z.shape[0], 6
-        )
+        return _spatial_rows(z, self._d)
 
     def deflection(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """Deflection rows of the original arm at the equilibrium (see :meth:`rows`)."""
@@ -685,23 +683,31 @@ class SegmentedBeams:
         return f"SegmentedBeams(segments={self.segments}, nv={self.model.nv})"
 
 
-def _spatial_rows(zi: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """(δx, δy, δz, dψ, dβ, dφ) of Π_s C_s for one link (see :meth:`SegmentedBeams.rows`)."""
-    E = np.zeros((3, 3))
-    t = np.zeros(3)
-    for zs, ds in zip(zi, d):
-        Es = _rotation_minus_identity(zs[3], zs[4], zs[5])
-        ts = zs[:3] + Es @ ds
-        t = t + ts + E @ ts
-        E = E + Es + E @ Es
-    phi = math.atan2(E[1, 0], 1.0 + E[0, 0])
-    beta = math.atan2(-E[2, 0], math.hypot(1.0 + E[0, 0], E[1, 0]))
-    psi = math.atan2(E[2, 1], 1.0 + E[2, 2])
-    return np.array([t[0], t[1], t[2], psi, beta, phi])
+def _spatial_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(δx, δy, δz, dψ, dβ, dφ) of Π_s C_s per link (see :meth:`SegmentedBeams.rows`).
+
+    ``z`` (m, k, 6), ``d`` (m, k, 3). The C_s are kept as (R − I, t) and multiplied in
+    pairs, (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b), all links
+    and pairs at once, until one product per link is left.
+    """
+    E = _rotation_minus_identity(z[..., 3], z[..., 4], z[..., 5])  # (m, k, 3, 3)
+    t = z[..., :3] + np.einsum("mkij,mkj->mki", E, d)
+    while E.shape[1] > 1:
+        if E.shape[1] % 2:  # pad with the identity
+            E = np.concatenate([E, np.zeros_like(E[:, :1])], axis=1)
+            t = np.concatenate([t, np.zeros_like(t[:, :1])], axis=1)
+        Ea, Eb, ta, tb = E[:, 0::2], E[:, 1::2], t[:, 0::2], t[:, 1::2]
+        t = ta + tb + np.einsum("mkij,mkj->mki", Ea, tb)
+        E = Ea + Eb + Ea @ Eb
+    E, t = E[:, 0], t[:, 0]
+    phi = np.arctan2(E[:, 1, 0], 1.0 + E[:, 0, 0])
+    beta = np.arctan2(-E[:, 2, 0], np.hypot(1.0 + E[:, 0, 0], E[:, 1, 0]))
+    psi = np.arctan2(E[:, 2, 1], 1.0 + E[:, 2, 2])
+    return np.column_stack([t, psi, beta, phi])
 
 
-def _rotation_minus_identity(phi: float, beta: float, psi: float) -> np.ndarray:
-    """Rz(φ)·Ry(β)·Rx(ψ) − I, accurate to rounding relative to the angles."""
+def _rotation_minus_identity(phi: np.ndarray, beta: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """Rz(φ)·Ry(β)·Rx(ψ) − I for arrays of angles, accurate to rounding relative to them."""
     z = _axis_rotation_minus_identity(phi, 2)
     y = _axis_rotation_minus_identity(beta, 1)
     x = _axis_rotation_minus_identity(psi, 0)
@@ -709,11 +715,11 @@ def _rotation_minus_identity(phi: float, beta: float, psi: float) -> np.ndarray:
     return zy + x + zy @ x
 
 
-def _axis_rotation_minus_identity(angle: float, axis: int) -> np.ndarray:
-    s, cm1 = math.sin(angle), -2.0 * math.sin(0.5 * angle) ** 2
+def _axis_rotation_minus_identity(angle: np.ndarray, axis: int) -> np.ndarray:
+    s, cm1 = np.sin(angle), -2.0 * np.sin(0.5 * angle) ** 2
     a, b = (axis + 1) % 3, (axis + 2) % 3
-    E = np.zeros((3, 3))
-    E[a, a] = E[b, b] = cm1
-    E[b, a] = s
-    E[a, b] = -s
+    E = np.zeros((*np.shape(angle), 3, 3))
+    E[..., a, a] = E[..., b, b] = cm1
+    E[..., b, a] = s
+    E[..., a, b] = -s
     return E
