@@ -433,7 +433,8 @@ def simulate_readings(
         :data:`READING_COLUMNS`.
 
     Raises:
-        ParameterError: A Timoshenko or spatial beam model, a link not along its frame's x,
+        ParameterError: A Timoshenko, spatial or nonlinear beam model, a link not along its
+            frame's x,
             a negative noise level, or noise without a random generator.
     """
     import pinocchio as pin
@@ -444,6 +445,8 @@ def simulate_readings(
             "simulate_readings needs a planar Euler-Bernoulli beam model "
             f"(dofs={arm.dofs!r}, timoshenko={beam.timoshenko})"
         )
+    if beam.nonlinear:  # its readings would be the linear model's
+        raise ParameterError("simulate_readings needs a linear beam model, got nonlinear=True")
     if not np.allclose(beam.beam_rotations, np.eye(3), atol=1e-12):
         raise ParameterError("simulate_readings needs links along their frames' x axis")
     for what, v in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):

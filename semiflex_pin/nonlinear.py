@@ -142,8 +142,8 @@ class SegmentedBeams:
     Newton with the tangent ∇²U + ∂g/∂z (Pinocchio's analytic derivatives) from z = 0,
     the full load first, halving the load increment
     when a step fails (no convergence in :data:`MAX_ITERATIONS`, divergence, or an
-    equilibrium whose tangent is not positive definite, i.e. unstable), down to
-    :data:`MIN_LOAD_STEP`.
+    equilibrium whose tangent is not positive definite, i.e. unstable) and doubling it
+    after a success; below :data:`MIN_LOAD_STEP` it gives up.
 
     Attributes:
         beam: The beam model (sections, materials, options).
@@ -532,6 +532,7 @@ class SegmentedBeams:
             iterations += its
             if new is not None:
                 z, reached, steps = new, target, steps + 1
+                increment = min(2.0 * increment, 1.0)  # grow again after a success
                 continue
             increment /= 2.0
             if increment < MIN_LOAD_STEP:

@@ -364,3 +364,11 @@ def test_simulate_readings_rejects_noise_without_a_generator(rig_arm):
         "noise needs a random generator: pass rng=np.random.default_rng(seed)",
     ):
         ms.simulate_readings(rig_arm.deflection_model, [[50.0, 0.0]], [1.0], strain_noise=1e-6)
+
+
+def test_simulate_readings_rejects_a_nonlinear_beam_model(rig_arm):
+    beam = ReferenceRig.from_json().beam_model(rig_arm, nonlinear=True, segments=2)
+    with raises_exactly(
+        sf.ParameterError, "simulate_readings needs a linear beam model, got nonlinear=True"
+    ):
+        ms.simulate_readings(beam, [[50.0, 0.0]], [1.0])
