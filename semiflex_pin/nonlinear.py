@@ -375,7 +375,8 @@ class SegmentedBeams:
     ) -> list[tuple[int, np.ndarray, float]]:
         """Where link i's mass goes: (body, point in that body's joint frame, share of m).
 
-        Body 0 is the joint that carries the link, body s (1..k) the end of segment s.
+        Body 0 is the joint that carries the link, body s (1..k) the one after segment s's
+        block (its frame at the block, 2h/3 into the segment).
         ``com`` is the centre of mass in the link frame, ``link_placement`` the link frame
         in its joint's frame. See the class docstring for the distribution.
         """
@@ -558,11 +559,12 @@ class SegmentedBeams:
         """Deflection rows of the original arm from the segment coordinates.
 
         Per link, the transform from O_i^I to the end of the last segment,
-        T = Trans(−L·u)·Π_s (Trans(h·u)·B_s) with B_s segment s's block, written as the
-        link's block parameters: (δx, δy, dφ) planar, (δx, δy, δz, dψ, dβ, dφ) spatial
-        (Trans(δ)·Rz(dφ)·Ry(dβ)·Rx(dψ)). It is composed as Π_s C_s with
-        C_s = Trans(−d_s)·B_s·Trans(d_s), d_s = (k − s)·h·u, and rotations kept as R − I,
-        so that small deflections keep their relative precision (no difference of lengths).
+        T = Trans(−L·u)·Π_s (Trans(ρh·u)·B_s·Trans((1 − ρ)h·u)) with B_s segment s's block
+        and ρ = :data:`BLOCK_AT`, written as the link's block parameters: (δx, δy, dφ)
+        planar, (δx, δy, δz, dψ, dβ, dφ) spatial (Trans(δ)·Rz(dφ)·Ry(dβ)·Rx(dψ)). It is
+        composed as Π_s C_s with C_s = Trans(−d_s)·B_s·Trans(d_s), d_s = (k − s + 1 − ρ)·h·u
+        (the block's distance to the link's end), and rotations kept as R − I, so that small
+        deflections keep their relative precision (no difference of lengths).
 
         Args:
             z: Segment coordinates, shape (m, k, b) [m, rad] (``Equilibrium.z``).
