@@ -17,6 +17,7 @@ import pinocchio as pin
 from .arm import as_array
 from .exceptions import (
     BeamRangeWarning,
+    InvalidOptionError,
     NonFiniteError,
     ParameterError,
     ShapeError,
@@ -39,8 +40,8 @@ BEAM_RANGE_LIMIT = 0.01
 
 #: What the :class:`BeamRangeWarning` advises.
 BEAM_RANGE_ADVICE = (
-    "use a stiffer section or a smaller load (semiflex_pin has no geometrically nonlinear "
-    "beam model yet)"
+    "use a stiffer section, a smaller load, or the geometrically nonlinear model "
+    "(BeamModel(..., nonlinear=True))"
 )
 
 #: u = ½∫w'² dx = (3/5)·δ²/L: shortening of a tip-loaded cantilever per δ²/L (w: the cubic).
@@ -704,6 +705,10 @@ class BeamModel(DeflectionModel):
         self_weight_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
             link's own weight (zero when ``include_self_weight`` is False).
         beam_rotations: (m, 3, 3) beam frame of each link in O_i^I (columns x, y, z).
+        nonlinear: Geometrically nonlinear statics (see :mod:`semiflex_pin.nonlinear`).
+        segments: Segments per link of the nonlinear model.
+        segmented: The :class:`~semiflex_pin.nonlinear.SegmentedBeams` that the calls
+            delegate to when ``nonlinear``, else None.
     """
 
     def __init__(
@@ -713,6 +718,8 @@ class BeamModel(DeflectionModel):
         material: Material | Mapping[str, Material],
         timoshenko: bool = False,
         include_self_weight: bool = True,
+        nonlinear: bool = False,
+        segments: int = 8,
     ) -> None:
         """Set up the beams of every flexible link of ``arm``.
 
@@ -722,13 +729,25 @@ class BeamModel(DeflectionModel):
             material: One material for every link, or a dict link name → material.
             timoshenko: Add the Timoshenko shear deflection L/(κGA).
             include_self_weight: Load each link by its own weight.
+            nonlinear: Geometrically nonlinear statics: each link as ``segments``
+                co-rotating linear segments, solved for the equilibrium of the deformed arm
+                (:class:`semiflex_pin.nonlinear.SegmentedBeams`, held as :attr:`segmented`).
+            segments: Segments per link of the nonlinear model, an integer >= 1.
 
         Raises:
             ParameterError: A wrong section or material, a link missing from a dict, or a
                 link of zero length.
             UnknownNameError: A dict key that is not a flexible link.
+            InvalidOptionError: ``nonlinear`` not a bool, or a planar link that bends out
+                of its plane with ``nonlinear=True``.
         """
         from .arm import FlexibleArm
+        from .nonlinear import SegmentedBeams, check_segments
+
+        if not isinstance(nonlinear, (bool, np.bool_)):
+            raise InvalidOptionError(f"nonlinear must be True or False, got {nonlinear!r}")
+        self.nonlinear = bool(nonlinear)
+        self.segments = check_segments(segments)
 
         if not isinstance(arm, FlexibleArm):
             raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
@@ -740,6 +759,7 @@ class BeamModel(DeflectionModel):
         self.include_self_weight = bool(include_self_weight)
         self._rows = _ROWS[arm.dofs]
         self._setup()
+        self.segmented = SegmentedBeams(self, self.segments) if self.nonlinear else None
 
     # ------------------------------------------------------------------ set-up
     def _setup(self) -> None:
@@ -945,11 +965,14 @@ class BeamModel(DeflectionModel):
             ShapeError: ``theta`` of the wrong shape.
             NonFiniteError: A NaN or inf.
             ParameterError: A negative payload.
+            ConvergenceError: ``nonlinear=True`` and no stable equilibrium found.
 
         Warns:
-            BeamRangeWarning: A link's :meth:`geometric_error` above 1 % (likewise
-                :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
+            BeamRangeWarning: The linear model and a link's :meth:`geometric_error` above
+                1 % (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
+        if self.segmented is not None:
+            return self.segmented.deflection(theta, payload)
         if not (  # plain inputs skip the full checks (same errors otherwise)
             type(theta) is np.ndarray
             and theta.dtype is _FLOAT64
@@ -1096,6 +1119,8 @@ class BeamModel(DeflectionModel):
             Shape (N, m, k) [m, rad].
         """
         thetas, payloads = self._check_batch(thetas, payloads)
+        if self.segmented is not None:
+            return self.segmented.batch(thetas, payloads)
         errors = np.empty((len(self._jdx), thetas.shape[0]))
         out = self._chunked(thetas, payloads, jacobian=False, errors=errors)
         self._warn_range(errors, thetas, payloads)
@@ -1137,6 +1162,8 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (m, k, n) [m/rad, rad/rad].
         """
+        if self.segmented is not None:  # the implicit-function theorem at the equilibrium
+            return self.segmented.jacobian(theta, payload)
         theta, payload = self.check_inputs(theta, payload)
         self._single(theta, payload)  # warns outside the linear range
         return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
@@ -1147,6 +1174,8 @@ class BeamModel(DeflectionModel):
         Warns like :meth:`batch`.
         """
         thetas, payloads = self._check_batch(thetas, payloads)
+        if self.segmented is not None:
+            return self.segmented.batch_jacobian(thetas, payloads)
         errors = np.empty((len(self._jdx), thetas.shape[0]))
         out = self._chunked(thetas, payloads, jacobian=True, errors=errors)
         self._warn_range(errors, thetas, payloads)
@@ -1235,10 +1264,23 @@ class BeamModel(DeflectionModel):
             stacklevel=_outside_stacklevel(),
         )
 
+    def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
+        """Each link's deformed centreline, link name → (k + 1, 4, 4) frames in O0.
+
+        See :meth:`semiflex_pin.nonlinear.SegmentedBeams.shape`.
+
+        Raises:
+            InvalidOptionError: The model is linear (``nonlinear=False``).
+        """
+        if self.segmented is None:
+            raise InvalidOptionError("shape() needs BeamModel(..., nonlinear=True)")
+        return self.segmented.shape(theta, payload)
+
     def __repr__(self) -> str:
+        extra = f", nonlinear=True, segments={self.segments}" if self.nonlinear else ""
         return (
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
-            f"include_self_weight={self.include_self_weight})"
+            f"include_self_weight={self.include_self_weight}{extra})"
         )
 
 

@@ -779,8 +779,8 @@ def test_geometric_error_by_hand_in_a_rotated_beam_frame():
 
 RIG_THETA = np.radians([20.0, 30.0])
 ADVICE = (
-    "use a stiffer section or a smaller load (semiflex_pin has no geometrically nonlinear "
-    "beam model yet)"
+    "use a stiffer section, a smaller load, or the geometrically nonlinear model "
+    "(BeamModel(..., nonlinear=True))"
 )
 SINGLE_1E6 = (
     "link 'link1' bends beyond the range of the linear beam model: estimated error 4e+03 % of "
