@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
 import time
@@ -17,8 +18,29 @@ from .exceptions import SemiflexError
 SAMPLE_DEFLECTION = ((2.0e-6, -3.0e-4, -8.0e-4), (1.0e-6, -1.5e-4, -5.0e-4))
 
 
+_DIGITS = r"\d(?:_?\d)*"
+#: Every negative number that ``float`` reads: decimal, exponent, underscores, inf, nan.
+NEGATIVE_NUMBER = re.compile(
+    rf"^-(?:(?:(?:{_DIGITS})?\.{_DIGITS}|{_DIGITS}\.?)(?:[eE][-+]?{_DIGITS})?|inf(?:inity)?|nan)$",
+    re.IGNORECASE,
+)
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with exit code 2 and our ``semiflex: error:`` prefix."""
+    """argparse with exit code 2, our ``semiflex: error:`` prefix, and negative numbers.
+
+    argparse takes an argument that starts with ``-`` for an option unless it matches its
+    negative-number pattern, which before Python 3.14 knows only plain and decimal numbers
+    (``-3``, ``-0.5``), no exponent. So ``--deflection 2e-6 -3e-4 ...`` ended the list at
+    ``-3e-4`` ("expected 6 arguments"). argparse has no public setting for this; each
+    parser gets the wider pattern of :data:`NEGATIVE_NUMBER` (Python 3.14 widened its own
+    the same way) right after argparse's set-up. No option of ``semiflex`` looks like a
+    negative number, so such an argument is always a value.
+    """
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # noqa: D102
         self.print_usage(sys.stderr)

@@ -7,11 +7,12 @@ import sys
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from helpers import REFERENCE_URDF, assert_close
 
 import semiflex_pin as sf
 from semiflex_pin import closed_forms as cf
-from semiflex_pin.cli import SAMPLE_DEFLECTION, main
+from semiflex_pin.cli import NEGATIVE_NUMBER, SAMPLE_DEFLECTION, build_parser, main
 
 
 def test_fk_prints_exact_and_linearised_pose(capsys, arm):
@@ -98,3 +99,57 @@ def test_verify_paper_table(capsys):
     assert main(["verify-paper"]) == 0
     out = capsys.readouterr().out
     assert "45" in out and "NO" in out
+
+
+# ---------------------------------------------------------------------- negative numbers
+NUMERIC_OPTIONS = [  # (argv, option's dest, expected values): every numeric option
+    (["fk", "--theta", "-2e1", "-3.5E+1"], "theta", [-20.0, -35.0]),
+    (
+        ["fk", "--deflection", "2e-6", "-3e-4", "-8e-4", "1e-6", "-1.5e-4", "-5e-4"],
+        "deflection",
+        [2e-6, -3e-4, -8e-4, 1e-6, -1.5e-4, -5e-4],
+    ),
+    (["view", "--theta", "-1e1", "-.5"], "theta", [-10.0, -0.5]),
+    (["view", "--payload", "-1e-3"], "payload", -1e-3),
+    (["view", "--exaggerate", "-1e2"], "exaggerate", -100.0),
+    (["compensate", "--target", "6e-1", "-2e-1"], "target", [0.6, -0.2]),
+    (["compensate", "--payload", "-3e0"], "payload", -3.0),
+    (["compensate", "--theta0", "-4.5e1", "-1_0"], "theta0", [-45.0, -10.0]),
+    (["map", "--payload", "-1e-3"], "payload", -1e-3),
+    (["map", "--resolution", "-5"], "resolution", -5),
+    (["reproduce", "--theta1-offset", "-4e1"], "theta1_offset", -40.0),
+    (["reproduce", "--payloads", "1", "-2e0", "-inf"], "payloads", [1.0, -2.0, float("-inf")]),
+    (["bench", "--size", "-1"], "size", -1),
+    (["bench", "--repeats", "-7"], "repeats", -7),
+]
+
+
+@pytest.mark.parametrize("argv, dest, expected", NUMERIC_OPTIONS, ids=lambda v: str(v))
+def test_negative_numbers_in_any_notation_are_values(argv, dest, expected):
+    assert getattr(build_parser().parse_args(argv), dest) == expected
+
+
+def test_fk_takes_its_own_sample_in_scientific_notation(capsys):
+    assert main(["fk"]) == 0
+    default = capsys.readouterr().out
+    sample = [f"{v:g}" for row in SAMPLE_DEFLECTION for v in row]
+    assert sample == ["2e-06", "-0.0003", "-0.0008", "1e-06", "-0.00015", "-0.0005"]
+    assert main(["fk", "--deflection", "2e-6", "-3e-4", "-8e-4", "1e-6", "-1.5e-4", "-5e-4"]) == 0
+    assert capsys.readouterr().out == default
+
+
+def test_negative_payload_in_scientific_notation_gets_the_library_message(capsys):
+    assert main(["compensate", "--payload", "-3e0"]) == 2
+    with pytest.raises(sf.ParameterError) as lib:
+        sf.load_reference_arm().solve_ik([0.6, 0.3], payload=-3.0)
+    assert capsys.readouterr().err == f"semiflex: error: {lib.value}\n"
+
+
+@pytest.mark.parametrize("text", ["-3e-4", "-1.5E+2", "-.5", "-5.", "-1_000", "-inf", "-NaN"])
+def test_negative_number_pattern_takes_what_float_reads(text):
+    assert NEGATIVE_NUMBER.match(text) and float(text) < 0 or text.lower() == "-nan"
+
+
+@pytest.mark.parametrize("text", ["-h", "--theta", "-1e", "-e3", "-1x", "-", "-_1", "-1e3.5"])
+def test_negative_number_pattern_leaves_options_alone(text):
+    assert not NEGATIVE_NUMBER.match(text)
