@@ -3,7 +3,7 @@
 Evaluates the reference arm on a 300 x 300 grid of joint angles (90,000 configurations,
 vectorised: deflection model, exact, linearised and rigid kinematics), prints the worst
 points and the throughput, checks a batch against single calls, and writes the heat maps
-and the raw array.
+and the raw array into OUT_DIR/error_map/.
 
     python examples/error_map.py [OUT_DIR]     # default: $SEMIFLEX_OUT or a temp dir
 """
@@ -45,7 +45,8 @@ def main(out_dir: str | None = None) -> None:
             f"  max {channel} = {value:.3e} m at theta = "
             f"({np.degrees(t1):.1f}, {np.degrees(t2):.1f}) deg"
         )
-    for path in write_error_map(emap, out):
+    # the map's files are one result set: they replace the folder error_map/ whole
+    for path in write_error_map(emap, os.path.join(out, "error_map")):
         print(f"wrote {path}")
 
 

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .exceptions import InvalidOptionError, OutputError, ParameterError
-from .files import atomic_output_dir, atomic_write_text
+from .files import atomic_output_dir, atomic_write_text, check_output_dir
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
@@ -86,6 +86,9 @@ FIGURES: tuple[str, ...] = (
     "fig14_dpx.png",
     "fig15_dpy.png",
 )
+
+#: Files of the result set that :func:`reproduce` writes.
+RESULT_FILES: tuple[str, ...] = ("sweep.csv", "summary.json", *FIGURES)
 
 #: Sources of deflection that ``semiflex reproduce --deflection`` knows.
 DEFLECTION_SOURCES = ("beam", "measured")
@@ -641,8 +644,11 @@ def reproduce(
 ) -> Reproduction:
     """Run the paper's experiment and write ``sweep.csv``, ``summary.json`` and the figures.
 
-    Every file is first written into a temporary folder inside ``out_dir``, then moved into
-    place with ``os.replace``: a failed run leaves no half-written file.
+    The result set replaces ``out_dir`` whole or not at all: the files are written into a
+    temporary folder next to it, which then takes its place by renames; a failed run
+    leaves the previous results exactly as they were. ``out_dir`` may therefore hold only
+    an earlier result set (:data:`RESULT_FILES`); anything else is refused before the
+    sweep runs (see :func:`semiflex_pin.files.atomic_output_dir`).
 
     Args:
         out_dir: Output folder (created if missing).
@@ -662,7 +668,7 @@ def reproduce(
         ParameterError: A negative payload, or a rig with a dimension or E ≤ 0.
         MeasurementError: A measurement file that cannot be used.
         OutOfRangeError: A sweep outside the measured grid.
-        OutputError: The output folder cannot be written.
+        OutputError: The output folder cannot be written, or holds other files.
     """
     from .rig import ReferenceRig
 
@@ -680,6 +686,7 @@ def reproduce(
     if rig is None or isinstance(rig, (str, os.PathLike)):
         rig = ReferenceRig.from_json(rig)
     out_dir = Path(out_dir)
+    check_output_dir(out_dir, RESULT_FILES)  # before the sweep, not after it
     arm = arm_for_rig(rig)
     model, readings_path = _deflection_model(deflection, arm, readings)
     base = paper_sweep(theta1_offset_deg)
@@ -706,7 +713,7 @@ def reproduce(
             fit_degrees=model.degree_counts,
         )
     summary = result.summary()
-    with atomic_output_dir(out_dir) as staging:
+    with atomic_output_dir(out_dir, RESULT_FILES) as staging:
         staging.path("sweep.csv").write_text(result.to_csv_text())
         staging.path("summary.json").write_text(
             json.dumps(summary, indent=2, ensure_ascii=False) + "\n"

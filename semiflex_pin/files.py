@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import shutil
+import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from .exceptions import OutputError
@@ -43,12 +45,12 @@ def atomic_write_text(path: str | os.PathLike, text: str, what: str = "") -> Pat
 
 
 class Staging:
-    """A temporary folder inside the output folder; its files move into place at the end.
+    """The folder a result set is written into before it replaces the output folder.
 
     Attributes:
-        tmp: The temporary folder.
+        tmp: The temporary folder, next to the output folder.
         names: File names claimed with :meth:`path`, in order.
-        written: The files moved into the output folder, once the block succeeded.
+        written: The files of the output folder, once the set replaced it.
     """
 
     def __init__(self, tmp: Path) -> None:
@@ -57,44 +59,145 @@ class Staging:
         self.written: list[Path] = []
 
     def path(self, name: str) -> Path:
-        """Where to write the file ``name`` (moved into the output folder on success)."""
+        """Where to write the file ``name`` of the result set."""
         self.names.append(name)
         return self.tmp / name
 
 
+def _dir_error(out_dir: Path, reason: object) -> OutputError:
+    return OutputError(f"cannot write to output directory {str(out_dir)!r}: {reason}")
+
+
+def check_output_dir(out_dir: str | os.PathLike, names: Iterable[str] | None = None) -> Path:
+    """Check that a result set may replace the output folder, before anything is written.
+
+    A result set replaces the whole folder, so the folder may hold only files of the set
+    (an earlier run's): anything else would be lost, and is refused. The folder may not
+    exist yet. Nothing is created or changed.
+
+    Args:
+        out_dir: The output folder.
+        names: File names of the result set; None skips the check of the folder's content.
+
+    Returns:
+        The folder's real path (symbolic links resolved): where the set will be placed.
+
+    Raises:
+        OutputError: ``out_dir`` is not a folder, is the working directory or one of its
+            parents, cannot be listed, or holds something that is not in ``names``.
+    """
+    out_dir = Path(out_dir)
+    real = Path(os.path.realpath(out_dir))
+    try:
+        cwd = Path.cwd().resolve()
+    except OSError:  # a working directory that was removed has no path
+        cwd = None
+    if cwd is not None and (real == cwd or real in cwd.parents):
+        raise _dir_error(out_dir, "it is the working directory or one of its parents")
+    if os.path.lexists(real) and not real.is_dir():
+        raise _dir_error(out_dir, "it is not a directory")
+    if names is None or not real.is_dir():
+        return real
+    try:
+        entries = os.listdir(real)
+    except OSError as err:
+        raise _dir_error(out_dir, err.strerror or err) from err
+    other = sorted(set(entries) - set(names))
+    if other:
+        shown = ", ".join(other[:5]) + (f" and {len(other) - 5} more" if len(other) > 5 else "")
+        raise _dir_error(
+            out_dir,
+            f"it holds {shown}, which the result set would not keep (it replaces the whole "
+            "folder): move them away or choose another folder",
+        )
+    return real
+
+
+def _sibling(real: Path) -> Path:
+    """A new empty hidden folder next to ``real`` (the parent folders created if missing)."""
+    for _ in range(100):
+        path = real.parent / f".{real.name}.semiflex-{secrets.token_hex(4)}"
+        try:
+            os.mkdir(path)  # honours the umask, unlike mkdtemp's 0700
+        except FileNotFoundError:
+            real.parent.mkdir(parents=True, exist_ok=True)
+            os.mkdir(path)
+        except FileExistsError:
+            continue
+        return path
+    raise FileExistsError(f"no free temporary name next to {str(real)!r}")
+
+
+def _replace(out_dir: Path, real: Path, tmp: Path) -> None:
+    """Put the folder ``tmp`` in the place of ``real`` by renames; on failure keep ``real``."""
+    if not real.is_dir():
+        os.rename(tmp, real)
+        return
+    os.chmod(tmp, stat.S_IMODE(os.stat(real).st_mode))  # the folder keeps its permissions
+    old = tmp.with_name(tmp.name + ".old")
+    os.rename(real, old)
+    try:
+        os.rename(tmp, real)
+    except OSError as err:
+        try:
+            os.rename(old, real)  # the previous set goes back, untouched
+        except OSError:
+            raise _dir_error(
+                out_dir,
+                f"{err.strerror or err}; the previous results could not be put back and are "
+                f"in {str(old)!r}",
+            ) from err
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
 @contextlib.contextmanager
-def atomic_output_dir(out_dir: str | os.PathLike) -> Iterator[Staging]:
-    """Write result files so that a failed run leaves no half-written file.
+def atomic_output_dir(
+    out_dir: str | os.PathLike, names: Iterable[str] | None = None
+) -> Iterator[Staging]:
+    """Write a result set that replaces the output folder whole, or not at all.
 
-    Files are written into a temporary folder inside ``out_dir`` (created if missing) and
-    moved into place with ``os.replace`` only when the ``with`` block succeeds::
+    The files are written into a temporary folder next to ``out_dir``; when the ``with``
+    block succeeds, that folder takes the place of ``out_dir`` by renames (the previous
+    folder is renamed aside, the new one into place, the previous one removed). If
+    anything fails, the previous folder is left exactly as it was and the temporary one
+    removed::
 
-        with atomic_output_dir("results") as staging:
+        with atomic_output_dir("results", names=["table.csv"]) as staging:
             staging.path("table.csv").write_text(text)
         staging.written  # [Path("results/table.csv")]
 
+    The folder may hold only files of the result set (see :func:`check_output_dir`):
+    checked against ``names`` before the block (if given) and against the files written
+    after it. A symbolic link to a folder is followed: the set replaces the folder it
+    points to.
+
+    Args:
+        out_dir: The output folder (created if missing, with its parents).
+        names: File names of the result set, to refuse an unsuitable folder up front.
+
     Raises:
-        OutputError: The folder or a file cannot be written.
+        OutputError: The folder or a file cannot be written, a claimed file was not
+            written, or the folder holds files that are not part of the set.
     """
     out_dir = Path(out_dir)
+    real = check_output_dir(out_dir, names)
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".semiflex-tmp-", dir=out_dir))
+        tmp = _sibling(real)
     except OSError as err:
-        raise OutputError(
-            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
-        ) from err
+        raise _dir_error(out_dir, err.strerror or err) from err
     staging = Staging(tmp)
     try:
         yield staging
         for name in staging.names:
-            os.replace(tmp / name, out_dir / name)
-            staging.written.append(out_dir / name)
+            if not os.path.lexists(tmp / name):
+                raise _dir_error(out_dir, f"{name!r} was not written")
+        check_output_dir(out_dir, os.listdir(tmp))
+        _replace(out_dir, real, tmp)
+        staging.written = [out_dir / name for name in staging.names]
     except OutputError:
         raise
     except OSError as err:
-        raise OutputError(
-            f"cannot write to output directory {str(out_dir)!r}: {err.strerror or err}"
-        ) from err
+        raise _dir_error(out_dir, err.strerror or err) from err
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

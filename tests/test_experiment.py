@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 
 import numpy as np
@@ -212,6 +213,47 @@ def test_failed_figure_leaves_no_half_written_file(tmp_path, monkeypatch):
     assert calls == list(ex.FIGURES[:2])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv"]
     assert (tmp_path / "sweep.csv").read_text() == "old table\n"
+
+
+def test_a_failure_while_moving_the_results_into_place_keeps_the_previous_set(
+    tmp_path, capsys, monkeypatch, no_figures
+):
+    out = tmp_path / "results"
+    assert main(["reproduce", "--out", str(out), "--quiet", "--payloads", "0", "1"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(before) == ["summary.json", "sweep.csv"]
+    calls = []
+
+    def fail_the_second(real):
+        def move(src, dst, *args, **kwargs):
+            calls.append(dst)
+            if len(calls) == 2:
+                raise OSError(28, "No space left on device")
+            return real(src, dst, *args, **kwargs)
+
+        return move
+
+    for name in ("rename", "replace"):  # however the files are moved into place
+        monkeypatch.setattr(os, name, fail_the_second(getattr(os, name)))
+    assert main(["reproduce", "--out", str(out), "--quiet"]) == 2
+    assert capsys.readouterr().err == (
+        f"semiflex: error: cannot write to output directory '{out}': No space left on device\n"
+    )
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # not a mix
+    assert [p.name for p in tmp_path.iterdir()] == ["results"]
+
+
+def test_reproduce_refuses_a_folder_with_other_files_before_the_sweep(tmp_path, monkeypatch):
+    (tmp_path / "notes.txt").write_text("mine")
+    monkeypatch.setattr(ex, "run_sweep", lambda *a, **k: pytest.fail("the sweep ran"))
+    with raises_exactly(
+        sf.OutputError,
+        f"cannot write to output directory '{tmp_path}': it holds notes.txt, which the result "
+        "set would not keep (it replaces the whole folder): move them away or choose another "
+        "folder",
+    ):
+        sf.reproduce(tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
 
 def test_output_directory_that_cannot_be_written(tmp_path, capsys):
