@@ -1,6 +1,7 @@
 """Make two links of example-robot-data's UR5 flexible, save the extended URDF, deflect it."""
 
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import semiflex_pin as sf
 
 def main(out_dir: str | None = None) -> None:
     out = Path(out_dir or os.environ.get("SEMIFLEX_OUT") or tempfile.mkdtemp())
+    out.mkdir(parents=True, exist_ok=True)
     arm = sf.FlexibleArm.from_urdf(
         example_robot_data.load("ur5").urdf,
         flexible_links=["upper_arm_link", "forearm_link"],
@@ -36,4 +38,4 @@ def main(out_dir: str | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1] if len(sys.argv) > 1 else None)

@@ -12,6 +12,7 @@ import semiflex_pin as sf
 
 def main(out_dir: str | None = None) -> None:
     out = Path(out_dir or os.environ.get("SEMIFLEX_OUT") or tempfile.mkdtemp())
+    out.mkdir(parents=True, exist_ok=True)
     arm = sf.load_reference_arm()  # the rig's beam model is attached
     theta = np.radians([20.0, 30.0])  # [rad]
     viewer = arm.show(theta, payload=2.0)  # exaggeration chosen automatically

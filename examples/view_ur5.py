@@ -13,6 +13,7 @@ import semiflex_pin as sf
 
 def main(out_dir: str | None = None) -> None:
     out = Path(out_dir or os.environ.get("SEMIFLEX_OUT") or tempfile.mkdtemp())
+    out.mkdir(parents=True, exist_ok=True)
     ur5 = sf.FlexibleArm.from_urdf(
         example_robot_data.load("ur5").urdf,
         flexible_links=["upper_arm_link", "forearm_link"],
