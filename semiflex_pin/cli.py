@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import signal
 import sys
 import time
 import urllib.parse
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .exceptions import SemiflexError
+from .exceptions import InvalidOptionError, SemiflexError
+
+if TYPE_CHECKING:
+    from .spec import ArmSpec
 
 #: Sample deflection of the reference arm shown by ``semiflex fk`` [m, m, rad] per link.
 SAMPLE_DEFLECTION = ((2.0e-6, -3.0e-4, -8.0e-4), (1.0e-6, -1.5e-4, -5.0e-4))
@@ -51,35 +56,210 @@ def _format_pose(T: np.ndarray) -> str:
     return "\n".join("  [" + "  ".join(f"{v: .12f}" for v in row) + "]" for row in T)
 
 
-def cmd_fk(args: argparse.Namespace) -> int:
-    """Print the reference arm's tip pose, exact and linearised, for a deflection."""
-    from .arm import load_reference_arm
+# ---------------------------------------------------------------------- the arm of a command
+def _add_arm_options(p: argparse.ArgumentParser) -> None:
+    """``--robot`` / ``--urdf`` / ``--spec`` and the options that shape the arm and its beams."""
+    group = p.add_argument_group(
+        "arm", "which arm and beams (default: the bundled reference arm with the rig's bars)"
+    )
+    source = group.add_mutually_exclusive_group()
+    source.add_argument("--robot", metavar="NAME", help="a robot of example-robot-data, e.g. ur5")
+    source.add_argument("--urdf", metavar="PATH", help="a URDF file")
+    source.add_argument(
+        "--spec",
+        metavar="JSON",
+        help="an arm spec file: urdf or robot, links, tip, dofs, sections, materials "
+        "(the options below override it)",
+    )
+    group.add_argument(
+        "--links",
+        nargs="+",
+        metavar="LINK",
+        help="flexible links (default: every moving link of non-zero length on the chain)",
+    )
+    group.add_argument("--tip", metavar="FRAME", help="tip frame (default: the chain's end)")
+    group.add_argument(
+        "--dofs", metavar="planar|spatial", help="deflection rows per link (default: planar)"
+    )
+    group.add_argument(
+        "--section",
+        action="append",
+        metavar="[LINK=]SHAPE:DIMS",
+        help="beam section [m]: tube:D,T, rect:W,H or circle:D; with LINK= for that link "
+        "only (repeatable); default tube:0.05,0.003 (the reference arm: the rig's bar)",
+    )
+    group.add_argument(
+        "--material",
+        action="append",
+        metavar="[LINK=]MATERIAL",
+        help="aluminium, steel or E,RHO[,NU[,G]] [Pa, kg/m^3, -, Pa]; with LINK= for that "
+        "link only (repeatable); default aluminium (the reference arm: the rig's)",
+    )
+    group.add_argument(
+        "--timoshenko", action="store_true", help="add the shear deflection to the beams"
+    )
 
-    arm = load_reference_arm()
-    theta = np.radians(args.theta)
-    deflection = np.array(args.deflection, dtype=float).reshape(arm.deflection_shape)
+
+def arm_spec(args: argparse.Namespace) -> ArmSpec:
+    """The :class:`~semiflex_pin.spec.ArmSpec` that a command's arm options describe.
+
+    ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
+    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko`` replace its fields; ``--section``
+    and ``--material`` set the default of every link (``LINK=...``: that link's own).
+    """
+    from .spec import ArmSpec, parse_material, parse_section
+
+    spec = ArmSpec.from_json(args.spec) if args.spec else ArmSpec(urdf=args.urdf, robot=args.robot)
+    changes: dict[str, object] = {}
+    if args.links is not None:
+        changes["links"] = tuple(args.links)
+    if args.tip is not None:
+        changes["tip"] = args.tip
+    if args.dofs is not None:
+        changes["dofs"] = args.dofs
+    if args.timoshenko:
+        changes["timoshenko"] = True
+    for key, per_link, texts, parse in (
+        ("section", "sections", args.section, parse_section),
+        ("material", "materials", args.material, parse_material),
+    ):
+        own = dict(getattr(spec, per_link))
+        for text in texts or ():
+            link, sep, value = text.partition("=")
+            if sep:
+                own[link.strip()] = parse(value)
+            else:
+                changes[key] = parse(text)
+        changes[per_link] = own
+    return spec.replace(**changes)
+
+
+class _Arm:
+    """A command's arm, its spec, and what the output says about it."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        from .spec import ArmSpec
+
+        self.spec = arm_spec(args)
+        self.arm = self.spec.build()
+        #: No arm option at all: the reference arm exactly as ``load_reference_arm()``.
+        self.plain = self.spec == ArmSpec()
+        #: The reference arm's kinematics (beams aside): the paper's equations apply.
+        self.paper = (
+            self.spec.replace(
+                section=None, material=None, sections={}, materials={}, timoshenko=False
+            )
+            == ArmSpec()
+        )
+
+    def header(self) -> str:
+        arm = self.arm
+        line = f"{self.spec.label} {arm.joint_names}, links {arm.flexible_links}, "
+        line += f"a = {arm.link_lengths} m"
+        return line if self.paper else line + f", tip {arm.tip_frame!r}, {arm.dofs}"
+
+    def theta_deg(self, given: Sequence[float] | None) -> list[float]:
+        """Joint angles [deg]: as given, else 20 30 on the reference arm, else zeros."""
+        if given is not None:
+            return list(given)
+        return [20.0, 30.0] if self.spec.is_reference else [0.0] * len(self.arm.joint_names)
+
+    def beams(self) -> str | None:
+        """One line on the beams of the deflection model; None for the plain reference arm."""
+        from .spec import format_material, format_section
+
+        if self.plain:
+            return None
+        spec, links = self.spec, self.arm.flexible_links
+        groups: dict[str, list[str]] = {}
+        for link in links:
+            text = (
+                f"{format_section(spec.section_of(link))} {format_material(spec.material_of(link))}"
+            )
+            groups.setdefault(text, []).append(link)
+        line = "beams: " + "; ".join(f"{', '.join(g)}: {text}" for text, g in groups.items())
+        if spec.timoshenko:
+            line += ", with shear (Timoshenko)"
+        defaults = [
+            what
+            for what, one, own in (
+                ("section", spec.section, spec.sections),
+                ("material", spec.material, spec.materials),
+            )
+            if one is None and not all(link in own for link in links)
+        ]
+        if defaults:
+            whose = "the rig's" if spec.is_reference else "the default"
+            line += f" ({whose} {' and '.join(defaults)}: no --{' or --'.join(defaults)} given)"
+        return line
+
+
+def _array(values: Sequence[float], shape: tuple[int, ...]) -> np.ndarray:
+    """Values as an array of ``shape`` when they fill it; else flat, for the API to refuse."""
+    arr = np.array(values, dtype=float)
+    return arr.reshape(shape) if arr.size == math.prod(shape) else arr
+
+
+def _vector(v: np.ndarray) -> str:
+    return "(" + ", ".join(f"{x:.3e}" for x in v) + ")"
+
+
+def cmd_fk(args: argparse.Namespace) -> int:
+    """Print an arm's tip pose, exact and linearised, for a deflection (given or from load)."""
+    from .urdf import ROW_ORDER
+
+    a = _Arm(args)
+    arm = a.arm
+    theta_deg = a.theta_deg(args.theta)
+    theta = np.radians(theta_deg)
+    beam = args.deflection is None and (args.payload is not None or not a.plain)
+    payload = 0.0 if args.payload is None else args.payload
+    if args.deflection is not None:
+        deflection = _array(args.deflection, arm.deflection_shape)
+    elif beam:
+        deflection = arm.deflection(theta, payload)
+    else:
+        deflection = np.array(SAMPLE_DEFLECTION)
     exact = arm.forward_kinematics(theta, deflection)
     lin = arm.forward_kinematics(theta, deflection, linearized=True)
-    print(f"reference arm {arm.joint_names}, links {arm.flexible_links}, a = {arm.link_lengths} m")
-    print(f"theta = {args.theta} deg")
+    print(a.header())
+    print(f"theta = {theta_deg} deg")
+    if beam:
+        print(f"deflection from the beam model, payload {payload:g} kg at {arm.tip_frame!r}")
+        if (line := a.beams()) is not None:
+            print(line)
+    rows = ROW_ORDER[arm.dofs]
     for name, row in zip(arm.flexible_links, deflection):
-        print(
-            f"deflection {name}: dx = {row[0]:.3e} m, dy = {row[1]:.3e} m, dphi = {row[2]:.3e} rad"
+        values = ", ".join(
+            f"{n} = {v:.3e} {'m' if n in ('dx', 'dy', 'dz') else 'rad'}" for n, v in zip(rows, row)
         )
-    print("tip pose in O0, exact (eq 53, 54):")
+        print(f"deflection {name}: {values}")
+    print("tip pose in O0, exact (eq 53, 54):" if a.paper else "tip pose in O0, exact:")
     print(_format_pose(exact))
-    print("tip pose in O0, linearised (eq 57, 58):")
+    print(
+        "tip pose in O0, linearised (eq 57, 58):"
+        if a.paper
+        else "tip pose in O0, linearised (eq 19 blocks):"
+    )
     print(_format_pose(lin))
     d = lin[:3, 3] - exact[:3, 3]
-    print(f"linearised - exact: dpx = {d[0]:.3e} m, dpy = {d[1]:.3e} m")
+    if a.paper:
+        print(f"linearised - exact: dpx = {d[0]:.3e} m, dpy = {d[1]:.3e} m")
+    else:
+        print(f"linearised - exact: dp = {_vector(d)} m, |dp| = {np.linalg.norm(d):.3e} m")
+    if beam:
+        moved = exact[:3, 3] - arm.forward_kinematics(theta)[:3, 3]
+        print(f"exact - rigid: dp = {_vector(moved)} m, |dp| = {np.linalg.norm(moved):.3e} m")
     return 0
 
 
 def cmd_extend(args: argparse.Namespace) -> int:
     """Insert virtual deflection joints into a URDF and write the result."""
+    from .spec import robot_urdf
     from .urdf import extend_urdf
 
-    ext = extend_urdf(args.input, flexible_links=args.links, dofs=args.dofs, tip_frame=args.tip)
+    source = robot_urdf(args.robot) if args.robot is not None else args.input
+    ext = extend_urdf(source, flexible_links=args.links, dofs=args.dofs, tip_frame=args.tip)
     out = ext.save(args.output)
     for info in ext.flexible:
         print(f"{info.link}: {', '.join(info.joints)} at the origin of {info.distal_joint}")
@@ -128,21 +308,29 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    """Show the reference arm in meshcat: rigid ghost, exaggerated deflection, sweep animation."""
-    from .arm import load_reference_arm
+    """Show an arm in meshcat: rigid ghost, exaggerated deflection, the paper's sweep."""
     from .viz import DEFAULT_PORT, check_html_path
 
     if args.html is not None:
         check_html_path(args.html)
-    arm = load_reference_arm()
-    viewer = arm.show(np.radians(args.theta), payload=args.payload, exaggerate=args.exaggerate)
+    a = _Arm(args)
+    arm = a.arm
+    theta_deg = a.theta_deg(args.theta)
+    if args.animate and len(arm.joint_names) != 2:
+        raise InvalidOptionError(
+            f"--animate plays the paper's sweep of two joints; {a.spec.label} has "
+            f"{len(arm.joint_names)}: {arm.joint_names}"
+        )
+    viewer = arm.show(np.radians(theta_deg), payload=args.payload, exaggerate=args.exaggerate)
     if args.animate:
         viewer.animate_sweep(payload=args.payload, exaggerate=args.exaggerate)
-    what = "the paper's sweep" if args.animate else f"theta = {args.theta} deg"
+    what = "the paper's sweep" if args.animate else f"theta = {theta_deg} deg"
     print(
-        f"reference arm, {what}, payload {args.payload:g} kg: "
+        f"{a.spec.label}, {what}, payload {args.payload:g} kg: "
         f"deflection shown x{viewer.exaggeration:g} (not to scale)"
     )
+    if (line := a.beams()) is not None:
+        print(line)
     try:
         if args.html is not None:
             print(f"wrote {viewer.save_html(args.html)}")
@@ -162,12 +350,16 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_compensate(args: argparse.Namespace) -> int:
-    """Tip error of rigid, linearised-compensated and exact-compensated IK on the reference arm."""
-    from .arm import load_reference_arm
+    """Tip error of rigid, linearised-compensated and exact-compensated IK of an arm."""
     from .ik import tip_error
 
-    arm = load_reference_arm()
-    target = np.array(args.target, dtype=float)
+    a = _Arm(args)
+    arm = a.arm
+    if args.target is None and not a.spec.is_reference:
+        raise InvalidOptionError(
+            f"give the tip target of {a.spec.label} with --target X Y Z [m] in O0"
+        )
+    target = np.array([0.6, 0.3] if args.target is None else args.target, dtype=float)
     theta0 = None if args.theta0 is None else np.radians(args.theta0)
     rows = []
     for label, compensate, linearized in (
@@ -185,16 +377,18 @@ def cmd_compensate(args: argparse.Namespace) -> int:
         err = tip_error(arm, res.theta, target, args.payload)
         rows.append((label, res, float(np.linalg.norm(err))))
     print(
-        f"reference arm, target ({target[0]:g}, {target[1]:g}) m in O0, payload "
+        f"{a.spec.label}, target ({', '.join(f'{v:g}' for v in target)}) m in O0, payload "
         f"{args.payload:g} kg; tip errors with deflection, on the exact model"
     )
-    print(
-        f"{'':24s} {'theta1 [deg]':>14s} {'theta2 [deg]':>14s} {'tip error [m]':>14s}  iterations"
-    )
+    if (line := a.beams()) is not None:
+        print(line)
+    columns = "".join(f" {f'theta{k + 1} [deg]':>14s}" for k in range(len(arm.joint_names)))
+    print(f"{'':24s}{columns} {'tip error [m]':>14s}  iterations")
     for label, res, err in rows:
-        t1, t2 = np.degrees(res.theta)
-        its = f"{res.iterations}" + (" (analytic)" if res.model == "rigid" else "")
-        print(f"{label:24s} {t1:14.9f} {t2:14.9f} {err:14.3e}  {its}")
+        angles = "".join(f" {t:14.9f}" for t in np.degrees(res.theta))
+        analytic = res.model == "rigid" and res.iterations == 0
+        its = f"{res.iterations}" + (" (analytic)" if analytic else "")
+        print(f"{label:24s}{angles} {err:14.3e}  {its}")
     return 0
 
 
@@ -213,20 +407,21 @@ def _wait_until_interrupted() -> None:
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    """Map the linearisation error and the tip deflection over the reference arm's workspace."""
-    from .arm import load_reference_arm
+    """Map the linearisation error and the tip deflection over a two-joint arm's workspace."""
     from .workspace import error_map, write_error_map
 
-    arm = load_reference_arm()
-    emap = error_map(arm, resolution=args.resolution, payload=args.payload)
+    a = _Arm(args)
+    emap = error_map(a.arm, resolution=args.resolution, payload=args.payload)
     files = write_error_map(emap, args.out)
     n = emap.resolution
     print(
-        f"reference arm, payload {emap.payload:g} kg: {n} x {n} grid of (theta1, theta2) over "
+        f"{a.spec.label}, payload {emap.payload:g} kg: {n} x {n} grid of (theta1, theta2) over "
         f"[{np.degrees(emap.theta1[0]):g}, {np.degrees(emap.theta1[-1]):g}] x "
         f"[{np.degrees(emap.theta2[0]):g}, {np.degrees(emap.theta2[-1]):g}] deg, "
         f"evaluated in {emap.seconds:.2f} s"
     )
+    if (line := a.beams()) is not None:
+        print(line)
     for channel, what in (
         ("linearization_error", "|p_lin - p_exact|"),
         ("tip_deflection", "|p_exact - p_rigid|"),
@@ -276,26 +471,41 @@ def build_parser() -> argparse.ArgumentParser:
     def add_theta(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--theta",
-            nargs=2,
+            nargs="+",
             type=float,
-            default=[20.0, 30.0],
+            default=None,
             metavar="DEG",
-            help="joint angles theta1 theta2 [deg] (default: 20 30)",
+            help="joint angles [deg], one per joint (default: 20 30 on the reference arm, "
+            "else 0 for every joint)",
         )
 
     p = add("fk", cmd_fk)
     add_theta(p)
-    p.add_argument(
+    load = p.add_mutually_exclusive_group()
+    load.add_argument(
         "--deflection",
-        nargs=6,
+        nargs="+",
         type=float,
         metavar="V",
-        default=[v for row in SAMPLE_DEFLECTION for v in row],
-        help="dx1 dy1 dphi1 dx2 dy2 dphi2 [m, m, rad] (default: a sample)",
+        default=None,
+        help="deflection, row by row per flexible link: dx dy dphi (planar) or dx dy dz dpsi "
+        "dbeta dphi (spatial) [m, rad] (default on the reference arm: a sample, "
+        "dx1 dy1 dphi1 dx2 dy2 dphi2)",
     )
+    load.add_argument(
+        "--payload",
+        type=float,
+        default=None,
+        metavar="KG",
+        help="deflection from the beam model under this payload at the tip [kg] (default "
+        "for arms other than the reference arm: 0, the links' own weight)",
+    )
+    _add_arm_options(p)
 
     p = add("extend", cmd_extend)
-    p.add_argument("input", help="URDF to extend")
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("input", nargs="?", help="URDF to extend")
+    source.add_argument("--robot", metavar="NAME", help="or a robot of example-robot-data")
     p.add_argument("-o", "--output", required=True, help="extended URDF to write")
     p.add_argument(
         "--links",
@@ -367,15 +577,16 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="write a self-contained page (offline, animation included) and exit",
     )
+    _add_arm_options(p)
 
     p = add("compensate", cmd_compensate)
     p.add_argument(
         "--target",
-        nargs=2,
+        nargs="+",
         type=float,
-        default=[0.6, 0.3],
-        metavar=("X", "Y"),
-        help="tip target (x, y) in O0 [m] (default: 0.6 0.3)",
+        default=None,
+        metavar="X",
+        help="tip target X Y [Z] in O0 [m] (default on the reference arm: 0.6 0.3)",
     )
     p.add_argument(
         "--payload",
@@ -386,12 +597,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--theta0",
-        nargs=2,
+        nargs="+",
         type=float,
         default=None,
         metavar="DEG",
-        help="initial guess theta1 theta2 [deg]: picks the elbow branch (default: closest to 0)",
+        help="initial guess [deg], one per joint: picks the elbow branch (default: closest to 0)",
     )
+    _add_arm_options(p)
 
     p = add("map", cmd_map)
     p.add_argument(
@@ -407,6 +619,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", default="semiflex-map", metavar="DIR", help="output folder (default: semiflex-map)"
     )
+    _add_arm_options(p)
 
     p = add("bench", cmd_bench)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")

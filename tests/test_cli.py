@@ -71,8 +71,18 @@ def test_console_script_and_usage_errors():
         capture_output=True,
         text=True,
     )
+    assert result.returncode == 2  # one angle per joint: the API's message
+    assert result.stderr == (
+        "semiflex: error: theta must have shape (2,) [rad], one per joint of "
+        "('joint1', 'joint2'), got shape (1,)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-m", "semiflex_pin.cli", "fk", "--payload"],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 2
-    assert "semiflex fk: error: argument --theta: expected 2 arguments" in result.stderr
+    assert "semiflex fk: error: argument --payload: expected one argument" in result.stderr
     result = subprocess.run(
         [sys.executable, "-m", "semiflex_pin.cli", "--help"], capture_output=True, text=True
     )

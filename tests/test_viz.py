@@ -195,10 +195,11 @@ def test_cli_bad_values_exit_2(argv, message, capsys):
 
 
 def test_cli_wrong_theta_count_exits_2(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["view", "--theta", "10"])
-    assert exc.value.code == 2
-    assert "argument --theta: expected 2 arguments" in capsys.readouterr().err
+    assert main(["view", "--theta", "10"]) == 2  # one angle per joint, as the API says
+    assert capsys.readouterr().err == (
+        "semiflex: error: theta must have shape (2,) [rad], one per joint of "
+        "('joint1', 'joint2'), got shape (1,)\n"
+    )
 
 
 # ---------------------------------------------------------------------- exaggeration
