@@ -13,6 +13,7 @@ from helpers import REFERENCE_URDF, assert_close
 import semiflex_pin as sf
 from semiflex_pin import closed_forms as cf
 from semiflex_pin.cli import NEGATIVE_NUMBER, SAMPLE_DEFLECTION, build_parser, main
+from semiflex_pin.spec import ArmSpec, parse_material, parse_section, robot_urdf
 
 
 def test_fk_prints_exact_and_linearised_pose(capsys, arm):
@@ -163,3 +164,309 @@ def test_negative_number_pattern_takes_what_float_reads(text):
 @pytest.mark.parametrize("text", ["-h", "--theta", "-1e", "-e3", "-1x", "-", "-_1", "-1e3.5"])
 def test_negative_number_pattern_leaves_options_alone(text):
     assert not NEGATIVE_NUMBER.match(text)
+
+
+# ---------------------------------------------------------------------- any robot
+UR5 = ["--robot", "ur5", "--links", "upper_arm_link", "forearm_link", "--tip", "tool0"]
+DEFAULT_BEAMS = "(the default section and material: no --section or --material given)"
+
+
+def _pose(T):
+    return "\n".join("  [" + "  ".join(f"{v: .12f}" for v in row) + "]" for row in T)
+
+
+def _vec(v):
+    return "(" + ", ".join(f"{x:.3e}" for x in v) + ")"
+
+
+def _api_ur5(dofs="spatial", section=None, material=None):
+    import example_robot_data
+
+    arm = sf.FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs=dofs,
+        tip_frame="tool0",
+    )
+    beam = sf.BeamModel(
+        arm, section or sf.TubeSection(0.05, 0.003), material or sf.Material.aluminium()
+    )
+    arm.set_deflection_model(beam)
+    return arm
+
+
+def _expected_fk(arm, label, theta_deg, deflection, payload=None, beams=None):
+    """What ``semiflex fk`` prints for a non-reference arm, computed with the API."""
+    theta = np.radians(theta_deg)
+    units = {"dx": "m", "dy": "m", "dz": "m", "dpsi": "rad", "dbeta": "rad", "dphi": "rad"}
+    lines = [
+        f"{label} {arm.joint_names}, links {arm.flexible_links}, a = {arm.link_lengths} m, "
+        f"tip {arm.tip_frame!r}, {arm.dofs}",
+        f"theta = {theta_deg} deg",
+    ]
+    if payload is not None:
+        lines.append(f"deflection from the beam model, payload {payload:g} kg at {arm.tip_frame!r}")
+        lines.append(beams)
+    for link, names, row in zip(arm.flexible_links, arm.deflection_names, deflection):
+        short = [n[len(link) + 1 :] for n in names]
+        text = ", ".join(f"{n} = {v:.3e} {units[n]}" for n, v in zip(short, row))
+        lines.append(f"deflection {link}: {text}")
+    exact = arm.forward_kinematics(theta, deflection)
+    lin = arm.forward_kinematics(theta, deflection, linearized=True)
+    d = lin[:3, 3] - exact[:3, 3]
+    lines += ["tip pose in O0, exact:", _pose(exact)]
+    lines += ["tip pose in O0, linearised (eq 19 blocks):", _pose(lin)]
+    lines.append(f"linearised - exact: dp = {_vec(d)} m, |dp| = {np.linalg.norm(d):.3e} m")
+    if payload is not None:
+        moved = exact[:3, 3] - arm.forward_kinematics(theta)[:3, 3]
+        lines.append(f"exact - rigid: dp = {_vec(moved)} m, |dp| = {np.linalg.norm(moved):.3e} m")
+    return "\n".join(lines) + "\n"
+
+
+def test_fk_on_ur5_prints_what_the_api_computes(capsys):
+    assert main(["fk", *UR5, "--dofs", "spatial", "--payload", "1"]) == 0
+    out = capsys.readouterr().out
+    arm = _api_ur5()
+    theta_deg = [0.0] * 6
+    eps = arm.deflection(np.radians(theta_deg), 1.0)
+    beams = f"beams: upper_arm_link, forearm_link: tube:0.05,0.003 aluminium {DEFAULT_BEAMS}"
+    assert out == _expected_fk(arm, "ur5", theta_deg, eps, payload=1.0, beams=beams)
+
+
+def test_fk_on_a_urdf_with_angles_and_a_deflection(tmp_path, capsys):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(sf.urdf_from_dh([(0.1, 0.0, 0.3, 0.4), (0.0, 0.05, 0.25, -0.3)]))
+    rows = np.array(
+        [[1e-4, -2e-4, 3e-5, -4e-4, 5e-4, -6e-4], [-1e-4, 2e-4, 0.0, 1e-3, -2e-3, 3e-4]]
+    )
+    argv = ["fk", "--urdf", str(urdf), "--dofs", "spatial", "--theta", "10", "-2.5e1"]
+    assert main([*argv, "--deflection", *(f"{v:g}" for v in rows.ravel())]) == 0
+    arm = sf.FlexibleArm.from_urdf(urdf, dofs="spatial")
+    assert capsys.readouterr().out == _expected_fk(arm, str(urdf), [10.0, -25.0], rows)
+
+
+def test_a_spec_file_is_the_same_arm_as_the_options(tmp_path, capsys):
+    import json
+
+    spec = {"robot": "ur5", "links": ["upper_arm_link", "forearm_link"], "tip": "tool0"}
+    path = tmp_path / "ur5.json"
+    path.write_text(json.dumps({**spec, "dofs": "spatial", "section": "tube:0.06,0.004"}))
+    theta = ["--theta", "10", "-60", "80", "0", "30", "0", "--payload", "2"]
+    assert main(["fk", *UR5, "--dofs", "spatial", "--section", "tube:0.06,0.004", *theta]) == 0
+    by_options = capsys.readouterr().out
+    assert main(["fk", "--spec", str(path), *theta]) == 0
+    assert capsys.readouterr().out == by_options
+    assert "beams: upper_arm_link, forearm_link: tube:0.06,0.004 aluminium (the default " in (
+        by_options
+    )
+    # the options override the file: planar rows, steel forearm
+    assert main(["fk", "--spec", str(path), "--dofs", "planar", "--material",
+                 "forearm_link=steel", *theta]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    arm = _api_ur5("planar", sf.TubeSection(0.06, 0.004))
+    arm.set_deflection_model(
+        sf.BeamModel(
+            arm,
+            sf.TubeSection(0.06, 0.004),
+            {"upper_arm_link": sf.Material.aluminium(), "forearm_link": sf.Material.steel()},
+        )
+    )
+    theta_deg = [10.0, -60.0, 80.0, 0.0, 30.0, 0.0]
+    eps = arm.deflection(np.radians(theta_deg), 2.0)
+    beams = (  # the upper arm has no material of its own: the default
+        "beams: upper_arm_link: tube:0.06,0.004 aluminium; forearm_link: tube:0.06,0.004 steel "
+        "(the default material: no --material given)"
+    )
+    assert out == _expected_fk(arm, "ur5", theta_deg, eps, payload=2.0, beams=beams)
+
+
+def test_compensate_on_another_arm_prints_what_the_api_computes(capsys):
+    argv = ["compensate", "--links", "link2", "--section", "circle:0.03", "--material", "steel"]
+    assert main([*argv, "--target", "0.5", "4e-1", "--payload", "2", "--theta0", "0", "90"]) == 0
+    out = capsys.readouterr().out
+    arm = sf.FlexibleArm.from_urdf(REFERENCE_URDF, flexible_links=["link2"], tip_frame="tip")
+    arm.set_deflection_model(sf.BeamModel(arm, sf.CircularSection(0.03), sf.Material.steel()))
+    target, theta0 = np.array([0.5, 0.4]), np.radians([0.0, 90.0])
+    lines = [
+        "reference arm, target (0.5, 0.4) m in O0, payload 2 kg; tip errors with deflection, "
+        "on the exact model",
+        "beams: link2: circle:0.03 steel",
+        f"{'':24s} {'theta1 [deg]':>14s} {'theta2 [deg]':>14s} {'tip error [m]':>14s}  iterations",
+    ]
+    for label, compensate, linearized in (
+        ("rigid IK", False, False),
+        ("linearised-compensated", True, True),
+        ("exact-compensated", True, False),
+    ):
+        res = arm.solve_ik(target, 2.0, compensate, linearized, theta0=theta0)
+        err = np.linalg.norm(sf.tip_error(arm, res.theta, target, 2.0))
+        t1, t2 = np.degrees(res.theta)
+        its = f"{res.iterations}" + (" (analytic)" if label == "rigid IK" else "")
+        lines.append(f"{label:24s} {t1:14.9f} {t2:14.9f} {err:14.3e}  {its}")
+    assert out == "\n".join(lines) + "\n"
+
+
+def test_compensate_on_ur5_with_a_position_target(capsys):
+    """Needs position targets (3,) for spatial arms in solve_ik (the IK work of issue 9)."""
+    argv = ["compensate", *UR5, "--dofs", "spatial", "--payload", "2"]
+    code = main(
+        [*argv, "--target", "0.4", "-0.2", "0.3", "--theta0", "0", "-60", "80", "0", "30", "0"]
+    )
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    arm = _api_ur5()
+    target, theta0 = np.array([0.4, -0.2, 0.3]), np.radians([0, -60, 80, 0, 30, 0])
+    rows = captured.out.splitlines()
+    assert rows[0] == (
+        "ur5, target (0.4, -0.2, 0.3) m in O0, payload 2 kg; tip errors with deflection, on "
+        "the exact model"
+    )
+    assert (
+        rows[1] == f"beams: upper_arm_link, forearm_link: tube:0.05,0.003 aluminium {DEFAULT_BEAMS}"
+    )
+    assert rows[2] == f"{'':24s}" + "".join(f" {f'theta{k} [deg]':>14s}" for k in range(1, 7)) + (
+        f" {'tip error [m]':>14s}  iterations"
+    )
+    for row, (label, compensate, linearized) in zip(
+        rows[3:],
+        (("rigid IK", False, False), ("linearised-compensated", True, True),
+         ("exact-compensated", True, False)),
+    ):  # fmt: skip
+        res = arm.solve_ik(target, 2.0, compensate, linearized, theta0=theta0)
+        err = np.linalg.norm(sf.tip_error(arm, res.theta, target, 2.0))
+        angles = "".join(f" {t:14.9f}" for t in np.degrees(res.theta))
+        assert row == f"{label:24s}{angles} {err:14.3e}  {res.iterations}"
+    assert float(rows[5].split()[-2]) < 1e-9  # the exact compensation reaches the target
+
+
+def test_compensate_needs_a_target_on_other_arms(capsys):
+    assert main(["compensate", *UR5]) == 2
+    assert capsys.readouterr().err == (
+        "semiflex: error: give the tip target of ur5 with --target X Y Z [m] in O0\n"
+    )
+
+
+def test_view_on_ur5(tmp_path, capsys):
+    page = tmp_path / "ur5.html"
+    theta = ["--theta", "17", "-57", "69", "-86", "-90", "0"]
+    assert (
+        main(["view", *UR5, "--dofs", "spatial", *theta, "--payload", "3", "--html", str(page)])
+        == 0
+    )
+    out = capsys.readouterr().out.splitlines()
+    viewer = _api_ur5().show(np.radians([17, -57, 69, -86, -90, 0]), payload=3.0)
+    factor = viewer.exaggeration
+    viewer.close()
+    assert out == [
+        f"ur5, theta = [17.0, -57.0, 69.0, -86.0, -90.0, 0.0] deg, payload 3 kg: deflection "
+        f"shown x{factor:g} (not to scale)",
+        f"beams: upper_arm_link, forearm_link: tube:0.05,0.003 aluminium {DEFAULT_BEAMS}",
+        f"wrote {page}",
+    ]
+    assert f"<title>semiflex_pin: ur5, deflection x{factor:g}</title>" in page.read_text()
+
+
+def test_view_animate_needs_two_joints(tmp_path, capsys):
+    assert main(["view", *UR5, "--animate", "--html", str(tmp_path / "a.html")]) == 2
+    assert capsys.readouterr().err == (
+        "semiflex: error: --animate plays the paper's sweep of two joints; ur5 has 6: "
+        "('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', "
+        "'wrist_2_joint', 'wrist_3_joint')\n"
+    )
+    assert not any(tmp_path.iterdir())
+
+
+def test_map_on_another_two_joint_arm_and_not_on_ur5(tmp_path, capsys):
+    out = tmp_path / "map"
+    argv = ["map", "--links", "link2", "--section", "rect:0.03,0.03", "--resolution", "7"]
+    assert main([*argv, "--payload", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    arm = sf.FlexibleArm.from_urdf(REFERENCE_URDF, flexible_links=["link2"], tip_frame="tip")
+    rig_material = sf.Material(youngs_modulus=69e9, density=2700.0, poissons_ratio=0.33)
+    arm.set_deflection_model(sf.BeamModel(arm, sf.RectangularSection(0.03, 0.03), rig_material))
+    emap = sf.error_map(arm, resolution=7, payload=2.0)
+    assert printed[0].startswith("reference arm, payload 2 kg: 7 x 7 grid of (theta1, theta2)")
+    assert printed[1] == (
+        "beams: link2: rect:0.03,0.03 aluminium (the rig's material: no --material given)"
+    )
+    value, t1, t2 = emap.worst("linearization_error")
+    assert printed[2] == (
+        f"max |p_lin - p_exact| = {value:.3e} m at theta = ({np.degrees(t1):.1f}, "
+        f"{np.degrees(t2):.1f}) deg"
+    )
+    assert_close(np.load(out / "error_map.npy"), emap.as_array(), atol=0)
+    assert main(["map", *UR5, "--out", str(tmp_path / "ur5")]) == 2
+    with pytest.raises(sf.InvalidOptionError) as lib:
+        sf.error_map(_api_ur5("planar"), resolution=3)
+    assert capsys.readouterr().err == f"semiflex: error: {lib.value}\n"
+    assert not (tmp_path / "ur5").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "api"),
+    [
+        (["fk", "--robot", "ur6"], lambda: robot_urdf("ur6")),
+        (["fk", "--section", "tub:0.05"], lambda: parse_section("tub:0.05")),
+        (["view", "--material", "forearm_link=1e9"], lambda: parse_material("1e9")),
+        (["compensate", "--section", "tube:0.05,0.03"], lambda: parse_section("tube:0.05,0.03")),
+        (["map", "--spec", "no-such.json"], lambda: ArmSpec.from_json("no-such.json")),
+        (["fk", *UR5, "--dofs", "3d"], lambda: _api_ur5("3d")),
+        (["fk", "--robot", "ur5", "--tip", "tool0", "--links", "forearm"],
+         lambda: sf.FlexibleArm.from_urdf(robot_urdf("ur5"), ["forearm"], tip_frame="tool0")),
+        (["fk", *UR5, "--section", "wrist_1_link=circle:0.02"],
+         lambda: ArmSpec(robot="ur5", links=("upper_arm_link", "forearm_link"), tip="tool0",
+                         sections={"wrist_1_link": sf.CircularSection(0.02)}).build()),
+        (["fk", *UR5, "--theta", "0", "0"], lambda: _api_ur5().check_theta(np.zeros(2))),
+        (["fk", *UR5, "--deflection", "0", "0"],
+         lambda: _api_ur5("planar").check_deflection([0, 0])),
+    ],
+)  # fmt: skip
+def test_arm_errors_exit_2_with_the_api_message(argv, api, capsys):
+    with pytest.raises(sf.SemiflexError) as lib:
+        api()
+    assert main(argv) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {lib.value}\n"
+
+
+def test_one_arm_source_at_a_time(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["fk", "--robot", "ur5", "--urdf", "x.urdf"])
+    assert exc.value.code == 2
+    assert "argument --urdf: not allowed with argument --robot" in capsys.readouterr().err
+
+
+def test_extend_a_robot_by_name(tmp_path, capsys):
+    out = tmp_path / "ur5_flexible.urdf"
+    argv = ["extend", "--robot", "ur5", "--tip", "tool0", "--dofs", "spatial"]
+    assert main([*argv, "--links", "upper_arm_link", "forearm_link", "-o", str(out)]) == 0
+    ext = sf.extend_urdf(
+        robot_urdf("ur5"), ["upper_arm_link", "forearm_link"], "spatial", tip_frame="tool0"
+    )
+    assert out.read_text() == ext.to_xml_string()
+    assert capsys.readouterr().out.endswith(f"wrote {out}\n")
+
+
+def test_extend_without_tip_names_the_cli_option(tmp_path, capsys):
+    """Needs the tip-frame message of the URDF work of issue 9 (it names --tip)."""
+    with pytest.raises(sf.SemiflexError) as lib:
+        sf.extend_urdf(robot_urdf("ur5"), tip_frame=None)
+    assert main(["extend", "--robot", "ur5", "-o", str(tmp_path / "o.urdf")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"semiflex: error: {lib.value}\n"
+    assert "--tip" in err
+    assert not (tmp_path / "o.urdf").exists()
+
+
+def test_extend_of_a_urdf_where_nothing_bends_exits_2(tmp_path, capsys):
+    """Needs the TopologyError of the URDF work of issue 9 for a chain with no bending link."""
+    urdf = tmp_path / "fixed.urdf"
+    urdf.write_text(
+        '<?xml version="1.0"?>\n<robot name="fixed_only">\n  <link name="base_link"/>\n'
+        '  <joint name="j" type="fixed"><parent link="base_link"/><child link="tip"/>'
+        '<origin xyz="0.3 0 0"/></joint>\n  <link name="tip"/>\n</robot>\n'
+    )
+    with pytest.raises(sf.TopologyError) as lib:
+        sf.extend_urdf(urdf, tip_frame="tip")
+    assert main(["extend", str(urdf), "-o", str(tmp_path / "o.urdf")]) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {lib.value}\n"
+    assert not (tmp_path / "o.urdf").exists()
