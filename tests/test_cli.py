@@ -473,3 +473,15 @@ def test_extend_of_a_urdf_where_nothing_bends_exits_2(tmp_path, capsys):
     assert main(["extend", str(urdf), "-o", str(tmp_path / "o.urdf")]) == 2
     assert capsys.readouterr().err == f"semiflex: error: {lib.value}\n"
     assert not (tmp_path / "o.urdf").exists()
+
+
+def test_the_readme_shows_the_real_output_on_ur5(capsys):
+    from helpers import REPO
+
+    text = (REPO / "README.md").read_text()
+    command = "semiflex fk --robot ur5 --links upper_arm_link forearm_link --tip tool0 --dofs "
+    start = text.index(f"```bash\n{command}")
+    block = text[start:].split("```")
+    argv, shown = block[1].removeprefix("bash\n").split(), block[3].removeprefix("\n")
+    assert main(argv[1:]) == 0
+    assert capsys.readouterr().out == shown
