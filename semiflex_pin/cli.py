@@ -9,6 +9,7 @@ import signal
 import sys
 import time
 import urllib.parse
+import warnings
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
@@ -639,17 +640,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``semiflex``; library errors print one line and exit with code 2."""
+    """Run ``semiflex``; library errors print one line and exit with code 2.
+
+    Warnings (e.g. a deflection beyond the first-order model's range) print as one line
+    ``semiflex: warning: <message>`` each, a message once, instead of Python's
+    file-and-line format; the warning filters (``-W``) apply as usual.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except SemiflexError as err:
-        print(f"semiflex: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("semiflex: interrupted", file=sys.stderr)
-        return 130
+    shown: set[str] = set()
+
+    def show(message: Warning | str, *args: object, **kwargs: object) -> None:
+        if str(message) not in shown:
+            shown.add(str(message))
+            print(f"semiflex: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        try:
+            return int(args.func(args) or 0)
+        except SemiflexError as err:
+            print(f"semiflex: error: {err}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print("semiflex: interrupted", file=sys.stderr)
+            return 130
 
 
 if __name__ == "__main__":

@@ -485,3 +485,13 @@ def test_the_readme_shows_the_real_output_on_ur5(capsys):
     argv, shown = block[1].removeprefix("bash\n").split(), block[3].removeprefix("\n")
     assert main(argv[1:]) == 0
     assert capsys.readouterr().out == shown
+
+
+def test_warnings_print_as_one_line_each(capsys):
+    arm = sf.load_reference_arm()
+    eps = [[0.0, 0.0, 0.2], [0.0, 0.0, 0.0]]
+    with pytest.warns(sf.LinearizationWarning) as caught:
+        arm.forward_kinematics(np.radians([20.0, 30.0]), eps)
+    for _ in range(2):  # the exact and the linearised FK warn alike: one line, every run
+        assert main(["fk", "--deflection", "0", "0", "0.2", "0", "0", "0"]) == 0
+        assert capsys.readouterr().err == f"semiflex: warning: {caught[0].message}\n"
