@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import re
 import signal
@@ -10,7 +11,7 @@ import sys
 import time
 import urllib.parse
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -340,11 +341,12 @@ def cmd_view(args: argparse.Namespace) -> int:
         port = urllib.parse.urlparse(url).port
         if port != DEFAULT_PORT:
             print(f"port {DEFAULT_PORT} is busy: meshcat took the next free port, {port}")
-        print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
-        try:
-            _wait_until_interrupted()
-        except KeyboardInterrupt:
-            print("stopped")
+        with _sigterm_as_interrupt():  # before the URL is out: a SIGTERM may follow at once
+            try:
+                print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
+                _wait_until_interrupted()
+            except KeyboardInterrupt:
+                print("stopped")
         return 0
     finally:
         viewer.close()
@@ -393,18 +395,24 @@ def cmd_compensate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _wait_until_interrupted() -> None:
-    """Sleep until Ctrl-C or SIGTERM (as KeyboardInterrupt) while meshcat serves the viewer."""
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt inside the block, so ``finally`` stops meshcat."""
 
     def stop(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, stop)  # so `finally` stops meshcat's server
+    previous = signal.signal(signal.SIGTERM, stop)
     try:
-        while True:
-            time.sleep(3600)
+        yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _wait_until_interrupted() -> None:
+    """Sleep until Ctrl-C (or SIGTERM, see :func:`_sigterm_as_interrupt`) while meshcat serves."""
+    while True:
+        time.sleep(3600)
 
 
 def cmd_map(args: argparse.Namespace) -> int:
