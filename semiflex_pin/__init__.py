@@ -38,6 +38,7 @@ from .experiment import calibrate_height, paper_sweep, reproduce, run_sweep
 from .ik import IKResult, solve_ik, tip_error
 from .jacobians import frame_jacobians, total_jacobian
 from .measured import MeasuredDeflection
+from .spec import ArmSpec, load_arm_spec
 from .urdf import extend_urdf, urdf_from_dh
 from .workspace import ErrorMap, error_map, write_error_map
 
@@ -55,6 +56,7 @@ __all__ = [
     "TubeSection",
     "ConvergenceError",
     "FlexibleArm",
+    "ArmSpec",
     "IKResult",
     "InvalidOptionError",
     "LinearizationWarning",
@@ -78,6 +80,7 @@ __all__ = [
     "error_map",
     "extend_urdf",
     "frame_jacobians",
+    "load_arm_spec",
     "load_reference_arm",
     "paper_sweep",
     "reproduce",
