@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import re
 import signal
 import sys
@@ -447,7 +448,6 @@ def cmd_map(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Measure the speed figures (single and batch FK, deflection, IK, memory) with targets."""
-    import os
     import subprocess
 
     from .bench import THREAD_VARIABLES
@@ -673,6 +673,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except KeyboardInterrupt:
             print("semiflex: interrupted", file=sys.stderr)
             return 130
+        except BrokenPipeError:  # the reader went away (`semiflex fk | head -1`): stop quietly
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error
+            return 141  # 128 + SIGPIPE, as a shell reports it
 
 
 if __name__ == "__main__":

@@ -495,3 +495,17 @@ def test_warnings_print_as_one_line_each(capsys):
     for _ in range(2):  # the exact and the linearised FK warn alike: one line, every run
         assert main(["fk", "--deflection", "0", "0", "0.2", "0", "0", "0"]) == 0
         assert capsys.readouterr().err == f"semiflex: warning: {caught[0].message}\n"
+
+
+def test_a_closed_pipe_ends_quietly():
+    import os
+
+    read, write = os.pipe()
+    os.close(read)  # nobody reads: the first write fails with EPIPE
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "semiflex_pin.cli", "fk"], stdout=write, stderr=subprocess.PIPE
+        )
+    finally:
+        os.close(write)
+    assert (result.returncode, result.stderr) == (141, b"")
