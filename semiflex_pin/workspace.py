@@ -230,8 +230,9 @@ def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
 
     Files: ``linearization_error.png``, ``tip_deflection.png``, ``error_map.npy``
     ((N, N, 7) float64, channels :data:`CHANNELS`, entry [i, j] at (θ1_i, θ2_j)) and
-    ``error_map.json`` (channels, units, payload, resolution, worst points). Each is written
-    into a temporary folder inside ``out_dir`` and moved into place with ``os.replace``.
+    ``error_map.json`` (channels, units, payload, resolution, worst points). The set
+    replaces ``out_dir`` whole or not at all (:func:`semiflex_pin.files.atomic_output_dir`):
+    ``out_dir`` may hold only an earlier map.
 
     Args:
         emap: The map.
@@ -241,7 +242,8 @@ def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
         The paths written.
 
     Raises:
-        OutputError: The folder or a file cannot be written, or a figure cannot be drawn.
+        OutputError: The folder or a file cannot be written, holds other files, or a figure
+            cannot be drawn.
     """
     lin_worst, lin_t1, lin_t2 = emap.worst("linearization_error")
     def_worst, def_t1, def_t2 = emap.worst("tip_deflection")
