@@ -25,7 +25,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 from .deflection import (
     BeamModel,
@@ -39,6 +39,8 @@ from .exceptions import InvalidOptionError, ModelLoadError, ParameterError, Unkn
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
+
+_T = TypeVar("_T")
 
 __all__ = [
     "DEFAULT_MATERIAL",
@@ -85,7 +87,8 @@ def _shape(name: str) -> tuple[str, type[Section], tuple[str, ...]] | None:
     return None
 
 
-def _make(what: str, text: str, build: Callable[[], object]) -> object:
+def _make(what: str, text: str, build: Callable[[], _T]) -> _T:
+    """``build()``, its ParameterError prefixed with the short form it came from."""
     try:
         return build()
     except ParameterError as err:
@@ -99,7 +102,7 @@ def parse_section(text: str) -> Section:
 
     Raises:
         InvalidOptionError: Not of that form (unknown shape, wrong count, not a number).
-        ParameterError: A dimension that is not > 0, or a wall of half the diameter.
+        ParameterError: A dimension that is not > 0, or a wall of half the diameter or more.
     """
     shape, sep, dims = str(text).strip().partition(":")
     found = _shape(shape) if sep else None
@@ -114,7 +117,7 @@ def parse_section(text: str) -> Section:
             f"section {text!r}: {short} takes {count} ({', '.join(names)} [m]), got {len(parts)}"
         )
     values = [_number(part, f"section {text!r}") for part in parts]
-    return _make("section", text, lambda: cls(**dict(zip(names, values))))  # type: ignore[return-value]
+    return _make("section", text, lambda: cls(**dict(zip(names, values))))
 
 
 def _number(part: str, what: str) -> float:
@@ -141,7 +144,7 @@ def parse_material(text: str) -> Material:
     if not 2 <= len(parts) <= 4 or not all(parts):
         raise InvalidOptionError(f"material {text!r}: expected {_MATERIAL_HELP}")
     values = [_number(part, f"material {text!r}") for part in parts]
-    return _make("material", text, lambda: Material(**dict(zip(_MATERIAL_FIELDS, values))))  # type: ignore[return-value]
+    return _make("material", text, lambda: Material(**dict(zip(_MATERIAL_FIELDS, values))))
 
 
 def format_section(section: Section) -> str:
