@@ -521,10 +521,10 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=None,
         metavar="LINK",
-        help="flexible links (default: every moving link with a distal frame)",
+        help="flexible links (default: every moving link of non-zero length on the chain)",
     )
     p.add_argument("--dofs", default="planar", help="planar (dx, dy, dphi) or spatial")
-    p.add_argument("--tip", default=None, help="tip link (default: follow the single chain)")
+    p.add_argument("--tip", default=None, help="tip link (default: the chain's end)")
 
     p = add("verify-paper", cmd_verify_paper)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
