@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
+import math
 import reprlib
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from .arm import LINEARIZATION_WARN_ANGLE
+from .chunking import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
+from .deflection import check_payloads
 from .exceptions import (
     InvalidOptionError,
     LinearizationWarning,
     NonFiniteError,
-    ParameterError,
     ShapeError,
     UnsupportedJointError,
 )
@@ -28,15 +31,15 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_CHUNK",
     "ChainProgram",
+    "Work",
     "check_batch",
+    "check_payload_batch",
     "deflection_batch",
     "forward_kinematics_batch",
+    "model_deflections",
+    "program",
     "tip_position_batch",
 ]
-
-#: Configurations evaluated at once: the work arrays of one chunk stay in the L2 cache, and
-#: the memory a batch needs beyond its inputs and output is bounded by it.
-DEFAULT_CHUNK = 8192
 
 #: An off-plane entry of a fixed placement at most this large is taken as zero when the
 #: chain is tested for planarity (below the 1e-15 agreement the batch functions promise).
@@ -57,6 +60,10 @@ _REVOLUTE = frozenset(
 _PRISMATIC = frozenset(
     {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 )
+
+
+#: The pose of :meth:`ChainProgram.pose_scalar` before its entries are set.
+_IDENTITY = np.eye(4)
 
 
 # ---------------------------------------------------------------------- chain steps
@@ -184,23 +191,108 @@ def _chain_steps(arm: FlexibleArm, fid: int, linearized: bool) -> list[_Step]:
 
 
 # ---------------------------------------------------------------------- planar programs
-# Planar ops (complex numbers: p position x + iy, r = cos + i sin of the rotation about z):
-#   ("rot", src, sign)        r ← r·e^{i·sign·q}
-#   ("crot", z)               r ← r·z, z a constant complex number
-#   ("trans", t, terms)       p ← p + r·(t + Σ u·q), terms a tuple of (u, src), u complex
-#   ("linrot", src)           r ← r·(1 + i·dφ), the rotation part of the planar eq (19) block
-_PlanarOp = tuple
+# A planar chain runs on complex numbers held as (real, imaginary) pairs: p = x + iy the
+# frame origin, r = cos + i·sin its rotation about z. The same code runs on Python floats
+# (one configuration, :meth:`ChainProgram.pose_scalar`) and on (C,) arrays (a chunk): a
+# value is a float or an array, and every operation below is an elementwise + − × of them.
+# Real operations only: numpy's complex multiply may fuse multiply-adds in its vector loop and
+# not in its remainder, so its result would depend on where a configuration falls in a chunk;
+# real multiplications and additions are rounded the same everywhere, for floats and arrays.
+
+#: One value per configuration: a Python float (one configuration) or a (C,) array (a chunk).
+_Value = float | NDArray[np.float64]
+#: A complex number as (real part, imaginary part).
+_Pair = tuple[_Value, _Value]
+#: The input column ``src`` (θ then the flattened deflection) of the configuration(s).
+_Column = Callable[[int], _Value]
+#: sin or cos over the values: ``math.sin`` for floats, ``np.sin`` for arrays.
+_Trig = Callable[[Any], Any]
+#: Terms (coefficient, input column) of a sum Σ coefficient·q.
+_Terms = tuple[tuple[float, int], ...]
+
+
+@dataclass(frozen=True, slots=True)
+class _Turn:
+    """A revolute joint about ±z by the input column ``src``: r ← r·e^{i·sign·q}."""
+
+    src: int
+    sign: float
+
+    def remap(self, qmap: Sequence[int]) -> _Turn:
+        """This op with its input column replaced by ``qmap[src]``."""
+        return _Turn(qmap[self.src], self.sign)
+
+
+@dataclass(frozen=True, slots=True)
+class _FixedTurn:
+    """A fixed rotation about z: r ← r·(cos + i·sin)."""
+
+    cos: float
+    sin: float
+
+    def remap(self, qmap: Sequence[int]) -> _FixedTurn:
+        """This op (it reads no input)."""
+        return self
+
+
+@dataclass(frozen=True, slots=True)
+class _Shift:
+    """A translation p ← p + r·(x + i·y), x = x0 + Σ u·q over ``x_terms``, y likewise."""
+
+    x0: float
+    y0: float
+    x_terms: _Terms
+    y_terms: _Terms
+
+    def remap(self, qmap: Sequence[int]) -> _Shift:
+        """This op with its input columns replaced by indices into ``qmap``."""
+        return _Shift(
+            self.x0,
+            self.y0,
+            tuple((u, qmap[s]) for u, s in self.x_terms),
+            tuple((u, qmap[s]) for u, s in self.y_terms),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class _LinearTurn:
+    """The rotation part of the planar eq (19) block, dφ from ``src``: r ← r·(1 + i·dφ)."""
+
+    src: int
+
+    def remap(self, qmap: Sequence[int]) -> _LinearTurn:
+        """This op with its input column replaced by ``qmap[src]``."""
+        return _LinearTurn(qmap[self.src])
+
+
+_PlanarOp = _Turn | _FixedTurn | _Shift | _LinearTurn
+
+
+def _shift(t: complex, terms: tuple[tuple[complex, int], ...] = ()) -> _Shift:
+    """The shift p ← p + r·(t + Σ u·q) of complex t and u, split into real and imaginary parts."""
+    return _Shift(
+        t.real,
+        t.imag,
+        tuple((u.real, src) for u, src in terms if u.real != 0.0),
+        tuple((u.imag, src) for u, src in terms if u.imag != 0.0),
+    )
 
 
 def _planar_ops(steps: list[_Step], dofs: str) -> list[_PlanarOp] | None:
     """The steps as planar ops, or None when the chain leaves the x-y plane."""
     ops: list[_PlanarOp] = []
 
-    def trans(t: complex, terms: tuple = ()) -> None:
-        if ops and ops[-1][0] == "trans":
-            _, t0, terms0 = ops.pop()
-            t, terms = t0 + t, terms0 + terms
-        ops.append(("trans", t, terms))
+    def shift(op: _Shift) -> None:
+        last = ops[-1] if ops else None
+        if isinstance(last, _Shift):  # neighbouring shifts add up
+            ops[-1] = _Shift(
+                last.x0 + op.x0,
+                last.y0 + op.y0,
+                last.x_terms + op.x_terms,
+                last.y_terms + op.y_terms,
+            )
+        else:
+            ops.append(op)
 
     for s in steps:
         if isinstance(s, _Const):
@@ -211,39 +303,31 @@ def _planar_ops(steps: list[_Step], dofs: str) -> list[_PlanarOp] | None:
             if abs(t[2]) > PLANAR_TOL * max(1.0, float(np.abs(t).max())):
                 return None
             if t[0] != 0.0 or t[1] != 0.0:
-                trans(complex(t[0], t[1]))
+                shift(_shift(complex(t[0], t[1])))
             if not (R[0, 0] == 1.0 and R[1, 0] == 0.0):
-                ops.append(("crot", complex(R[0, 0], R[1, 0])))
+                ops.append(_FixedTurn(float(R[0, 0]), float(R[1, 0])))
         elif isinstance(s, _Revolute):
             if abs(abs(s.axis[2]) - 1.0) > PLANAR_TOL:
                 return None
-            ops.append(("rot", s.src, 1.0 if s.axis[2] > 0 else -1.0))
+            ops.append(_Turn(s.src, 1.0 if s.axis[2] > 0 else -1.0))
         elif isinstance(s, _Prismatic):
             if abs(s.axis[2]) > PLANAR_TOL:
                 return None
-            trans(0j, ((complex(s.axis[0], s.axis[1]), s.src),))
+            shift(_shift(0j, ((complex(s.axis[0], s.axis[1]), s.src),)))
         else:
             if dofs != "planar":
                 return None
             dx, dy, _, _, _, dphi = s.srcs
-            trans(0j, ((1 + 0j, dx), (1j, dy)))
-            ops.append(("linrot", dphi))
-    return [_split_terms(op) if op[0] == "trans" else op for op in ops]
+            shift(_shift(0j, ((1 + 0j, dx), (1j, dy))))
+            ops.append(_LinearTurn(dphi))
+    return ops
 
 
-def _split_terms(op: tuple) -> tuple:
-    """("trans", t, ((u, src), ...)) as ("trans", t, real-part terms, imaginary-part terms)."""
-    _, t, terms = op
-    re_terms = tuple((u.real, src) for u, src in terms if u.real != 0.0)
-    im_terms = tuple((u.imag, src) for u, src in terms if u.imag != 0.0)
-    return ("trans", t, re_terms, im_terms)
-
-
-def _fill(c0: float, terms: tuple, col: Callable[[int], np.ndarray]) -> float | np.ndarray:
-    """c0 + Σ coef·q over the terms, in the order of operations of :func:`_fill_scalar`."""
+def _fill(c0: float, terms: _Terms, col: _Column) -> _Value:
+    """c0 + Σ coef·q over the terms (q = ``col(src)``), floats or arrays alike."""
     if not terms:
         return c0
-    acc = None
+    acc: _Value = c0
     for i, (coef, src) in enumerate(terms):
         q = col(src)
         if i == 0:
@@ -255,162 +339,147 @@ def _fill(c0: float, terms: tuple, col: Callable[[int], np.ndarray]) -> float | 
     return acc
 
 
-def _fill_scalar(c0: float, terms: tuple, values: list[float]) -> float:
-    """:func:`_fill` for one configuration, in the same order of operations."""
-    if not terms:
-        return c0
-    acc = 0.0
-    for i, (coef, src) in enumerate(terms):
-        q = values[src]
-        if i == 0:
-            acc = q + c0 if coef == 1.0 else q * coef + c0
-        elif coef == 1.0:
-            acc = acc + q
-        else:
-            acc = acc + coef * q
-    return acc
-
-
-def _remap(op: tuple, qmap: list[int]) -> tuple:
-    """A planar op with its input columns replaced by indices into Pinocchio's q."""
-    if op[0] in ("rot", "linrot"):
-        return (op[0], qmap[op[1]], *op[2:])
-    if op[0] == "trans":
-        return (
-            "trans",
-            op[1],
-            tuple((c, qmap[s]) for c, s in op[2]),
-            tuple((c, qmap[s]) for c, s in op[3]),
-        )
-    return op
-
-
-def _positions_only(ops: list) -> list:
-    """Drop the rotations after the last translation: they do not move the frame origin."""
-    last = max((i for i, op in enumerate(ops) if op[0] == "trans"), default=-1)
-    return ops[: last + 1]
-
-
-class _PlanarWork:
-    """Output buffers of one chunk for a planar program."""
-
-    def __init__(self, size: int) -> None:
-        self.pose = np.zeros((16, size))
-        self.pose[10] = self.pose[15] = 1.0
-        self.pos = np.zeros((3, size))
-
-
-# Complex numbers as (real, imaginary) pairs of floats or (C,) arrays, None for 1 (or 0 for
-# positions), multiplied with real operations only: numpy's complex multiply may fuse
-# multiply-adds in its vector loop and not in its remainder, so its result would depend on
-# where a configuration falls in a chunk; real multiplications and additions are rounded the
-# same everywhere (and as Python's complex product, used by :func:`_run_planar_scalar`).
-_Pair = tuple
-
-
 def _cmul(a: _Pair | None, b: _Pair) -> _Pair:
-    """a·b, in the order of operations of Python's complex product."""
+    """a·b (None: 1), in the order of operations of Python's complex product."""
     if a is None:
         return b
     return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
 
 
 def _run_planar(
-    ops: list[_PlanarOp], col: Callable[[int], np.ndarray]
+    ops: Sequence[_PlanarOp], col: _Column, sin: _Trig, cos: _Trig
 ) -> tuple[_Pair | None, _Pair | None]:
-    """Evaluate planar ops on a chunk; returns the rotation r and position p as pairs."""
+    """Evaluate planar ops on one configuration (floats) or a chunk (arrays).
+
+    Args:
+        ops: The program.
+        col: Input column ``src`` of the configuration(s): a float or a (C,) array.
+        sin: ``math.sin`` for floats, ``np.sin`` for arrays.
+        cos: ``math.cos`` for floats, ``np.cos`` for arrays.
+
+    Returns:
+        The rotation r (None: 1) and the position p (None: 0) as (real, imaginary) pairs.
+    """
     r: _Pair | None = None
     p: _Pair | None = None
     for op in ops:
-        kind = op[0]
-        if kind == "rot":
-            q = col(op[1])
-            s = np.sin(q)
-            r = _cmul(r, (np.cos(q), -s if op[2] < 0 else s))
-        elif kind == "linrot":
-            dphi = col(op[1])
-            r = (1.0, dphi) if r is None else (r[0] - r[1] * dphi, r[0] * dphi + r[1])
-        elif kind == "crot":
-            r = _cmul(r, (op[1].real, op[1].imag))
-        else:
-            t = (_fill(op[1].real, op[2], col), _fill(op[1].imag, op[3], col))
+        if isinstance(op, _Turn):
+            q = col(op.src)
+            s = sin(q)
+            r = _cmul(r, (cos(q), -s if op.sign < 0 else s))
+        elif isinstance(op, _Shift):
+            t = (_fill(op.x0, op.x_terms, col), _fill(op.y0, op.y_terms, col))
             step = _cmul(r, t)
             p = step if p is None else (p[0] + step[0], p[1] + step[1])
-    return r, p
-
-
-def _run_planar_scalar(ops: list[_PlanarOp], values: list[float]) -> tuple[complex, complex]:
-    """The same ops for one configuration, with Python complex numbers (no numpy)."""
-    import math
-
-    r = 1 + 0j
-    p = 0j
-    for op in ops:
-        kind = op[0]
-        if kind == "rot":
-            q = values[op[1]]
-            s = math.sin(q)
-            r *= complex(math.cos(q), -s if op[2] < 0 else s)
-        elif kind == "linrot":
-            r *= complex(1.0, values[op[1]])
-        elif kind == "crot":
-            r *= op[1]
+        elif isinstance(op, _LinearTurn):
+            d = col(op.src)
+            r = (1.0, d) if r is None else (r[0] - r[1] * d, r[0] * d + r[1])
         else:
-            t = complex(
-                _fill_scalar(op[1].real, op[2], values), _fill_scalar(op[1].imag, op[3], values)
-            )
-            p += r * t
+            r = _cmul(r, (op.cos, op.sin))
     return r, p
 
 
 # ---------------------------------------------------------------------- spatial programs
-# Spatial ops on R (3, 3, C) and p (3, C):
-#   ("axis", a, b, src, sign)  rotation about a coordinate axis: columns a, b of R turn
-#   ("rotu", axis, src)        rotation about a general unit axis (Rodrigues)
-#   ("crot", R0)               R ← R·R0
-#   ("trans", t, terms)        p ← p + R·(t + Σ u·q), terms a tuple of (u (3,), src)
-#   ("linrot", (dψ, dβ, dφ))   R ← R·(I + [[0, −dφ, dβ], [dφ, 0, −dψ], [−dβ, dψ, 0]])
+# Spatial ops run on R (3, 3, C) and p (3, C), structure of arrays.
 _AXIS_COLUMNS = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
 
 
-def _spatial_ops(steps: list[_Step]) -> tuple[np.ndarray, np.ndarray, list]:
+@dataclass(frozen=True, slots=True, eq=False)
+class _AxisTurn:
+    """Rotation about a coordinate axis by the input column ``src``: columns a, b of R turn."""
+
+    a: int
+    b: int
+    src: int
+    sign: float
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _UnitTurn:
+    """Rotation about a general unit axis by the input column ``src`` (Rodrigues)."""
+
+    axis: NDArray[np.float64]
+    src: int
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _FixedRotation:
+    """A fixed rotation: R ← R·R0, R0 a constant (3, 3) matrix."""
+
+    R: NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Shift3:
+    """A translation p ← p + R·(t + Σ u·q), terms (u (3,), input column)."""
+
+    t: NDArray[np.float64]
+    terms: tuple[tuple[NDArray[np.float64], int], ...]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _LinearRotation:
+    """The eq (19) rotation R ← R·(I + [[0, −dφ, dβ], [dφ, 0, −dψ], [−dβ, dψ, 0]]).
+
+    ``srcs``: input columns of (dψ, dβ, dφ), -1 when absent.
+    """
+
+    srcs: tuple[int, int, int]
+
+
+_SpatialOp = _AxisTurn | _UnitTurn | _FixedRotation | _Shift3 | _LinearRotation
+
+
+def _spatial_ops(
+    steps: list[_Step],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], list[_SpatialOp]]:
     """Initial (R0, t0) and the remaining steps as spatial ops."""
     R0, t0 = np.eye(3), np.zeros(3)
     if steps and isinstance(steps[0], _Const):
         R0, t0 = steps[0].R, steps[0].t
         steps = steps[1:]
-    ops: list = []
+    ops: list[_SpatialOp] = []
 
-    def trans(t: np.ndarray, terms: tuple = ()) -> None:
-        if ops and ops[-1][0] == "trans":
-            _, t1, terms1 = ops.pop()
-            t, terms = t1 + t, terms1 + terms
-        ops.append(("trans", t, terms))
+    def shift(t: NDArray[np.float64], terms: tuple = ()) -> None:
+        last = ops[-1] if ops else None
+        if isinstance(last, _Shift3):  # neighbouring shifts add up
+            ops[-1] = _Shift3(last.t + t, last.terms + terms)
+        else:
+            ops.append(_Shift3(t, terms))
 
     for s in steps:
         if isinstance(s, _Const):
             if (s.t != 0.0).any():
-                trans(s.t.copy())
+                shift(s.t.copy())
             if not (s.R == np.eye(3)).all():
-                ops.append(("crot", s.R.copy()))
+                ops.append(_FixedRotation(s.R.copy()))
         elif isinstance(s, _Revolute):
             hit = [a for a in range(3) if abs(abs(s.axis[a]) - 1.0) == 0.0]
             if hit:
                 a, b = _AXIS_COLUMNS[hit[0]]
-                ops.append(("axis", a, b, s.src, 1.0 if s.axis[hit[0]] > 0 else -1.0))
+                ops.append(_AxisTurn(a, b, s.src, 1.0 if s.axis[hit[0]] > 0 else -1.0))
             else:
-                ops.append(("rotu", s.axis.copy(), s.src))
+                ops.append(_UnitTurn(s.axis.copy(), s.src))
         elif isinstance(s, _Prismatic):
-            trans(np.zeros(3), ((s.axis.copy(), s.src),))
+            shift(np.zeros(3), ((s.axis.copy(), s.src),))
         else:
             dx, dy, dz, dpsi, dbeta, dphi = s.srcs
             terms = tuple((np.eye(3)[c], src) for c, src in enumerate((dx, dy, dz)) if src >= 0)
-            trans(np.zeros(3), terms)
-            ops.append(("linrot", (dpsi, dbeta, dphi)))
+            shift(np.zeros(3), terms)
+            ops.append(_LinearRotation((dpsi, dbeta, dphi)))
     return R0, t0, ops
 
 
-def _times(R: np.ndarray, Q: object, tmp: np.ndarray) -> None:
+_Op = TypeVar("_Op", _PlanarOp, _SpatialOp)
+
+
+def _positions_only(ops: list[_Op]) -> list[_Op]:
+    """Drop the rotations after the last shift: they do not move the frame origin."""
+    last = max((i for i, op in enumerate(ops) if isinstance(op, _Shift | _Shift3)), default=-1)
+    return ops[: last + 1]
+
+
+def _times(R: NDArray[np.float64], Q: Any, tmp: NDArray[np.float64]) -> None:
     """R ← R·Q in place, Q a constant (3, 3) matrix or 3×3 nested lists of (C,) arrays.
 
     Sums run over k = 0, 1, 2 with real multiplications and additions only (no fused
@@ -432,6 +501,15 @@ def _times(R: np.ndarray, Q: object, tmp: np.ndarray) -> None:
         R[:, j] = 0.0 if acc is None else acc
 
 
+class _PlanarWork:
+    """Output buffers of one chunk for a planar program."""
+
+    def __init__(self, size: int) -> None:
+        self.pose = np.zeros((16, size))
+        self.pose[10] = self.pose[15] = 1.0
+        self.pos = np.zeros((3, size))
+
+
 class _SpatialWork:
     """Work buffers of one chunk for a spatial program."""
 
@@ -448,14 +526,18 @@ class _SpatialWork:
         self.pose[15] = 1.0
 
 
+#: Work buffers of one chunk, from :meth:`ChainProgram.work`.
+Work = _PlanarWork | _SpatialWork
+
+
 def _run_spatial(
-    R0: np.ndarray,
-    t0: np.ndarray,
-    ops: list,
-    col: Callable[[int], np.ndarray],
+    R0: NDArray[np.float64],
+    t0: NDArray[np.float64],
+    ops: Sequence[_SpatialOp],
+    col: Callable[[int], NDArray[np.float64]],
     size: int,
     w: _SpatialWork,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Evaluate spatial ops on ``size`` configurations: R (3, 3, size), p (3, size)."""
     R = w.R[:, :, :size]
     p = w.p[:, :size]
@@ -463,24 +545,22 @@ def _run_spatial(
     p[:] = t0[:, None]
     a_buf, b_buf = w.a[:, :size], w.b[:, :size]
     for op in ops:
-        kind = op[0]
-        if kind == "axis":
-            _, ia, ib, src, sign = op
-            q = col(src)
+        if isinstance(op, _AxisTurn):
+            q = col(op.src)
             c = np.cos(q, out=w.c[:size])
             s = np.sin(q, out=w.s[:size])
-            if sign < 0:
+            if op.sign < 0:
                 np.negative(s, out=s)
-            x, y = R[:, ia], R[:, ib]
+            x, y = R[:, op.a], R[:, op.b]
             np.multiply(x, s, out=a_buf)  # x·s
             np.multiply(y, s, out=b_buf)  # y·s
             x *= c
             x += b_buf  # x c + y s
             y *= c
             y -= a_buf  # y c − x s
-        elif kind == "rotu":
-            _, u, src = op
-            q = col(src)
+        elif isinstance(op, _UnitTurn):
+            u = op.axis
+            q = col(op.src)
             c = np.cos(q)
             s = np.sin(q)
             K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
@@ -488,12 +568,12 @@ def _run_spatial(
             omc = 1.0 - c
             Q = [[(i == j) + K[i, j] * s + K2[i, j] * omc for j in range(3)] for i in range(3)]
             _times(R, Q, w.R2[:, :, :size])
-        elif kind == "crot":
-            _times(R, op[1], w.R2[:, :, :size])
-        elif kind == "trans":
-            _, t, terms = op
+        elif isinstance(op, _FixedRotation):
+            _times(R, op.R, w.R2[:, :, :size])
+        elif isinstance(op, _Shift3):
+            t = op.t
             for comp in range(3):
-                parts = [(u[comp], src) for u, src in terms if u[comp] != 0.0]
+                parts = [(u[comp], src) for u, src in op.terms if u[comp] != 0.0]
                 if not parts and t[comp] == 0.0:
                     continue
                 if not parts:
@@ -515,7 +595,7 @@ def _run_spatial(
                     np.multiply(R[:, comp], v, out=a_buf)
                 p += a_buf
         else:
-            dpsi, dbeta, dphi = (col(src) if src >= 0 else None for src in op[1])
+            dpsi, dbeta, dphi = (col(src) if src >= 0 else None for src in op.srcs)
             old = w.R2[:, :, :size]
             old[:] = R
             c0, c1, c2 = old[:, 0], old[:, 1], old[:, 2]
@@ -574,34 +654,52 @@ class ChainProgram:
         steps = _chain_steps(arm, frame_id, linearized)
         planar = _planar_ops(steps, arm.dofs)
         self.planar = planar is not None
+        self._planar: list[_PlanarOp] = []  # the planar program, its positions-only part
+        self._planar_p: list[_PlanarOp] = []
+        self._planar_q: list[_PlanarOp] = []  # the planar program on Pinocchio's q
+        self._R0, self._t0 = np.eye(3), np.zeros(3)  # the spatial program
+        self._spatial: list[_SpatialOp] = []
+        self._spatial_p: list[_SpatialOp] = []
         if planar is not None:
-            self._ops = planar
-            self._ops_p = _positions_only(planar)
+            self._planar = planar
+            self._planar_p = _positions_only(planar)
             qmap = [int(i) for i in arm._theta_idx] + [int(i) for i in arm._defl_idx.ravel()]
-            self._ops_q = [_remap(op, qmap) for op in planar]
+            self._planar_q = [op.remap(qmap) for op in planar]
         else:
-            self._R0, self._t0, self._ops = _spatial_ops(steps)
-            self._ops_p = _positions_only(self._ops)
+            self._R0, self._t0, self._spatial = _spatial_ops(steps)
+            self._spatial_p = _positions_only(self._spatial)
 
-    def _columns(self, thetas: np.ndarray, deflections: np.ndarray) -> Callable[[int], np.ndarray]:
+    def _columns(
+        self, thetas: NDArray[np.float64], deflections: NDArray[np.float64]
+    ) -> Callable[[int], NDArray[np.float64]]:
         n = self.n
         flat = deflections.reshape(deflections.shape[0], -1)
 
-        def col(src: int) -> np.ndarray:
+        def col(src: int) -> NDArray[np.float64]:
             return thetas[:, src] if src < n else flat[:, src - n]
 
         return col
 
-    def poses(self, thetas: np.ndarray, deflections: np.ndarray, out: np.ndarray, work) -> None:
+    def poses(
+        self,
+        thetas: NDArray[np.float64],
+        deflections: NDArray[np.float64],
+        out: NDArray[np.float64],
+        work: Work,
+    ) -> None:
         """Write the (C, 4, 4) poses of one chunk of validated inputs into ``out``.
 
-        ``work`` comes from :meth:`work` with a size of at least C.
+        Args:
+            thetas: Joint angles of the chunk, shape (C, n), finite [rad].
+            deflections: Deflections of the chunk, shape (C, m, k), finite [m, rad].
+            out: Where the (C, 4, 4) poses go.
+            work: Buffers from :meth:`work` with a size of at least C.
         """
         size = thetas.shape[0]
         col = self._columns(thetas, deflections)
         buf = work.pose[:, :size]
         if self.planar:
-            r, p = _run_planar(self._ops, col)
+            r, p = _run_planar(self._planar, col, np.sin, np.cos)
             r = (1.0, 0.0) if r is None else r
             p = (0.0, 0.0) if p is None else p
             buf[0] = buf[5] = r[0]
@@ -610,45 +708,69 @@ class ChainProgram:
             buf[3] = p[0]
             buf[7] = p[1]
         else:
-            R, p = _run_spatial(self._R0, self._t0, self._ops, col, size, work)
+            assert isinstance(work, _SpatialWork)
+            R, pos = _run_spatial(self._R0, self._t0, self._spatial, col, size, work)
             b = buf.reshape(4, 4, size)
             b[:3, :3] = R
-            b[:3, 3] = p
+            b[:3, 3] = pos
         out.reshape(size, 16)[:] = buf.T
 
-    def positions(self, thetas: np.ndarray, deflections: np.ndarray, out: np.ndarray, work) -> None:
-        """Write the (C, 3) frame origins of one chunk of validated inputs into ``out``."""
+    def positions(
+        self,
+        thetas: NDArray[np.float64],
+        deflections: NDArray[np.float64],
+        out: NDArray[np.float64],
+        work: Work,
+    ) -> None:
+        """Write the (C, 3) frame origins of one chunk of validated inputs into ``out``.
+
+        Args:
+            thetas: Joint angles of the chunk, shape (C, n), finite [rad].
+            deflections: Deflections of the chunk, shape (C, m, k), finite [m, rad].
+            out: Where the (C, 3) positions go [m].
+            work: Buffers from :meth:`work` with a size of at least C.
+        """
         size = thetas.shape[0]
         col = self._columns(thetas, deflections)
         if self.planar:
-            _, p = _run_planar(self._ops_p, col)
+            assert isinstance(work, _PlanarWork)
+            _, p = _run_planar(self._planar_p, col, np.sin, np.cos)
             buf = work.pos[:, :size]
             buf[0], buf[1] = (0.0, 0.0) if p is None else p
         else:
-            _, buf = _run_spatial(self._R0, self._t0, self._ops_p, col, size, work)
+            assert isinstance(work, _SpatialWork)
+            _, buf = _run_spatial(self._R0, self._t0, self._spatial_p, col, size, work)
         out[:] = buf.T
 
-    def work(self, size: int) -> object:
+    def work(self, size: int) -> Work:
         """Work buffers for chunks of up to ``size`` configurations."""
         return _PlanarWork(size) if self.planar else _SpatialWork(size)
 
-    def pose_scalar(self, values: list[float], by_q: bool = False) -> np.ndarray:
+    def pose_scalar(self, values: list[float], by_q: bool = False) -> NDArray[np.float64]:
         """The (4, 4) pose of one configuration of a planar chain, with Python floats.
+
+        The same program as :meth:`poses`, run on floats (``math.sin``) instead of arrays.
 
         Args:
             values: θ followed by the flattened deflection array; with ``by_q``, the
                 Pinocchio configuration q of an arm without continuous joints.
             by_q: ``values`` is q.
+
+        Returns:
+            The (4, 4) homogeneous matrix.
         """
-        r, p = _run_planar_scalar(self._ops_q if by_q else self._ops, values)
-        return np.array(
-            [
-                [r.real, -r.imag, 0.0, p.real],
-                [r.imag, r.real, 0.0, p.imag],
-                [0.0, 0.0, 1.0, 0.0],
-                [0.0, 0.0, 0.0, 1.0],
-            ]
+        r, p = _run_planar(
+            self._planar_q if by_q else self._planar, values.__getitem__, math.sin, math.cos
         )
+        c, s = (1.0, 0.0) if r is None else r
+        x, y = (0.0, 0.0) if p is None else p
+        T = _IDENTITY.copy()
+        T[0, 0] = T[1, 1] = c
+        T[1, 0] = s
+        T[0, 1] = -s
+        T[0, 3] = x
+        T[1, 3] = y
+        return T
 
 
 def program(arm: FlexibleArm, frame: str | None, linearized: bool) -> ChainProgram:
@@ -659,19 +781,23 @@ def program(arm: FlexibleArm, frame: str | None, linearized: bool) -> ChainProgr
         frame: Frame name; None for the tip frame.
         linearized: First-order deflection blocks (eq 19).
 
+    Returns:
+        The chain, evaluated by :meth:`ChainProgram.poses` and :meth:`ChainProgram.positions`.
+
     Raises:
         UnknownNameError: An unknown frame name.
+        UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
     """
     fid = arm._tip_id if frame is None else arm.frame_id(frame)
     cache = arm.__dict__.setdefault("_batch_programs", {})
     key = (fid, bool(linearized))
     if key not in cache:
         cache[key] = ChainProgram(arm, fid, bool(linearized))
-    return cache[key]
+    return cast(ChainProgram, cache[key])
 
 
 # ---------------------------------------------------------------------- input checks
-def _as_float(value: object, name: str, expected: str) -> np.ndarray:
+def _as_float(value: object, name: str, expected: str) -> NDArray[np.float64]:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as err:
@@ -685,7 +811,7 @@ def _shape_text(shape: tuple[int, ...]) -> str:
     return "(" + ", ".join(["N", *map(str, shape)]) + ")"
 
 
-def _check_finite(arr: np.ndarray, name: str, offset: int = 0) -> None:
+def _check_finite(arr: NDArray[np.float64], name: str, offset: int = 0) -> None:
     """Raise NonFiniteError naming the first row (configuration) with a NaN or inf."""
     flat = arr.reshape(arr.shape[0], -1)
     if np.isfinite(flat).all():
@@ -698,11 +824,12 @@ def _check_finite(arr: np.ndarray, name: str, offset: int = 0) -> None:
 
 
 def check_batch(
-    arm: FlexibleArm, thetas: object, deflections: object | None
-) -> tuple[np.ndarray, np.ndarray]:
+    arm: FlexibleArm, thetas: ArrayLike, deflections: ArrayLike | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Shapes of a batch of joint angles and deflections, or a clear error.
 
-    Finiteness is checked chunk by chunk during the evaluation (see :func:`_scan_finite`).
+    Finiteness is not checked here: the batch functions check it chunk by chunk, as they
+    evaluate, and name the first bad row.
 
     Args:
         arm: The arm.
@@ -740,21 +867,51 @@ def check_batch(
     return th, de
 
 
-def _check_chunk(pairs: tuple[tuple[np.ndarray, str], ...], offset: int) -> None:
+def check_payload_batch(
+    arm: FlexibleArm, thetas: ArrayLike, payloads: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A batch of joint angles and payloads for the arm's deflection model, or a clear error.
+
+    The payloads go through :func:`semiflex_pin.deflection.check_payloads` (the one payload
+    check); the joint angles through :func:`check_batch` (finiteness: chunk by chunk, as
+    the batch functions evaluate).
+
+    Args:
+        arm: The arm, with a deflection model attached.
+        thetas: Joint angles, shape (N, n) [rad].
+        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+
+    Returns:
+        ``thetas`` (N, n) and ``payloads`` (N,) as float arrays.
+
+    Raises:
+        InvalidOptionError: No deflection model attached.
+        ShapeError: A wrong shape, or payloads of another length than thetas.
+        NonFiniteError: A NaN or inf in the payloads.
+        ParameterError: A negative payload.
+    """
+    if arm.deflection_model is None:
+        raise InvalidOptionError("no deflection model attached: call arm.set_deflection_model(...)")
+    th, _ = check_batch(arm, thetas, None)
+    return th, check_payloads(payloads, th.shape[0])
+
+
+def _check_chunk(pairs: tuple[tuple[NDArray[np.float64], str], ...], offset: int) -> None:
     """NonFiniteError for the earliest row of the chunk that holds a NaN or inf."""
     bad_rows = []
     for arr, _ in pairs:
         flat = arr.reshape(arr.shape[0], -1)
         ok = np.isfinite(flat).all(axis=1)
         bad_rows.append(int(np.argmin(ok)) if not ok.all() else None)
-    if all(b is None for b in bad_rows):
+    found = [b for b in bad_rows if b is not None]
+    if not found:
         return
-    first = min(b for b in bad_rows if b is not None)
+    first = min(found)
     arr, name = pairs[bad_rows.index(first)]
     _check_finite(arr[first : first + 1], name, offset + first)
 
 
-def _finite(*arrays: np.ndarray) -> bool:
+def _finite(*arrays: NDArray[np.float64]) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
 
@@ -766,7 +923,7 @@ class _AngleWatch:
         self.worst = 0.0
         self.first = -1
 
-    def see(self, deflections: np.ndarray, offset: int) -> None:
+    def see(self, deflections: NDArray[np.float64], offset: int) -> None:
         if not self.cols or deflections.shape[0] == 0:
             return
         limit = LINEARIZATION_WARN_ANGLE
@@ -790,23 +947,52 @@ class _AngleWatch:
             )
 
 
-def _chunk_size(chunk_size: int) -> int:
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer):
-        raise InvalidOptionError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    if chunk_size < 1:
-        raise InvalidOptionError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    return int(chunk_size)
+def model_deflections(
+    arm: FlexibleArm,
+    thetas: NDArray[np.float64],
+    payloads: NDArray[np.float64],
+    offset: int = 0,
+) -> NDArray[np.float64]:
+    """The arm's deflection model on one chunk of checked inputs, its output checked.
+
+    Args:
+        arm: The arm, with a deflection model attached.
+        thetas: Joint angles, shape (C, n), finite [rad] (see :func:`check_payload_batch`).
+        payloads: Payloads, shape (C,), finite, >= 0 [kg].
+        offset: Row of the chunk's first configuration in its batch (for the messages).
+
+    Returns:
+        The (C, m, k) deflection arrays [m, rad] from ``arm.deflection_model.batch``.
+
+    Raises:
+        InvalidOptionError: No deflection model attached.
+        ShapeError: A model output of the wrong shape.
+        NonFiniteError: A NaN or inf in the model output (the message names its row).
+    """
+    model = arm.deflection_model
+    if model is None:
+        raise InvalidOptionError("no deflection model attached: call arm.set_deflection_model(...)")
+    eps = np.asarray(model.batch(thetas, payloads), dtype=float)
+    shape = (thetas.shape[0], *arm.deflection_shape)
+    if eps.shape != shape:
+        raise ShapeError(
+            f"output of deflection model {model!r} must have shape {_shape_text(shape[1:])}, "
+            f"got shape {eps.shape}"
+        )
+    if not np.isfinite(eps).all():
+        _check_finite(eps, f"output of deflection model {model!r}", offset)
+    return eps
 
 
 # ---------------------------------------------------------------------- public functions
 def forward_kinematics_batch(
     arm: FlexibleArm,
-    thetas: object,
-    deflections: object | None = None,
+    thetas: ArrayLike,
+    deflections: ArrayLike | None = None,
     linearized: bool = False,
     frame: str | None = None,
     chunk_size: int = DEFAULT_CHUNK,
-) -> np.ndarray:
+) -> NDArray[np.float64]:
     """Poses of a frame in O0 for N configurations at once, exact or first-order.
 
     Equal to :meth:`FlexibleArm.forward_kinematics` of each row (to 1e-15 of the largest
@@ -830,15 +1016,14 @@ def forward_kinematics_batch(
         UnknownNameError: An unknown frame name.
         InvalidOptionError: A chunk size below 1.
     """
-    chunk = _chunk_size(chunk_size)
+    chunk = check_chunk_size(chunk_size)
     th, de = check_batch(arm, thetas, deflections)
     prog = program(arm, frame, linearized)
     count = th.shape[0]
     out = np.empty((count, 4, 4))
     work = prog.work(min(chunk, max(count, 1)))
     watch = _AngleWatch(arm)
-    for start in range(0, count, chunk):
-        stop = min(start + chunk, count)
+    for start, stop in chunk_bounds(count, chunk):
         tc, dc = th[start:stop], de[start:stop]
         if not _finite(tc, dc):
             _check_chunk(((tc, "thetas"), (dc, "deflections")), start)
@@ -849,46 +1034,9 @@ def forward_kinematics_batch(
     return out
 
 
-def _deflection_chunk(
-    arm: FlexibleArm, thetas: np.ndarray, payloads: np.ndarray, offset: int
-) -> np.ndarray:
-    model = arm.deflection_model
-    eps = np.asarray(model.batch(thetas, payloads), dtype=float)
-    shape = (thetas.shape[0], *arm.deflection_shape)
-    if eps.shape != shape:
-        raise ShapeError(
-            f"output of deflection model {model!r} must have shape {_shape_text(shape[1:])}, "
-            f"got shape {eps.shape}"
-        )
-    if not np.isfinite(eps).all():
-        _check_finite(eps, f"output of deflection model {model!r}", offset)
-    return eps
-
-
-def _check_payload_batch(arm: FlexibleArm, thetas: object, payloads: object) -> tuple:
-    if arm.deflection_model is None:
-        raise InvalidOptionError("no deflection model attached: call arm.set_deflection_model(...)")
-    th, _ = check_batch(arm, thetas, None)
-    pl = _as_float(payloads, "payloads", "(N,) [kg], one per configuration")
-    if pl.ndim != 1:
-        raise ShapeError(
-            f"payloads must have shape (N,) [kg], one per configuration, got shape {pl.shape}"
-        )
-    if pl.shape[0] != th.shape[0]:
-        raise ShapeError(
-            "thetas and payloads must hold the same number of configurations N: "
-            f"thetas has shape {th.shape}, payloads has shape {pl.shape}"
-        )
-    negative = pl < 0
-    if negative.any():
-        row = int(np.argmax(negative))
-        raise ParameterError(f"payloads must be >= 0 kg, got {pl[row]} in row {row}")
-    return th, pl
-
-
 def deflection_batch(
-    arm: FlexibleArm, thetas: object, payloads: object, chunk_size: int = DEFAULT_CHUNK
-) -> np.ndarray:
+    arm: FlexibleArm, thetas: ArrayLike, payloads: ArrayLike, chunk_size: int = DEFAULT_CHUNK
+) -> NDArray[np.float64]:
     """Deflections of N configurations from the arm's deflection model, chunk by chunk.
 
     Args:
@@ -902,30 +1050,29 @@ def deflection_batch(
 
     Raises:
         InvalidOptionError: No deflection model attached, or a chunk size below 1.
-        ShapeError: A wrong shape, or thetas and payloads of different N.
+        ShapeError: A wrong shape, or payloads of another length than thetas.
         NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
-        ParameterError: A negative payload (the message names the first such row).
+        ParameterError: A negative payload (the message names the first one).
     """
-    chunk = _chunk_size(chunk_size)
-    th, pl = _check_payload_batch(arm, thetas, payloads)
+    chunk = check_chunk_size(chunk_size)
+    th, pl = check_payload_batch(arm, thetas, payloads)
     count = th.shape[0]
     out = np.empty((count, *arm.deflection_shape))
-    for start in range(0, count, chunk):
-        stop = min(start + chunk, count)
-        tc, pc = th[start:stop], pl[start:stop]
-        if not _finite(tc, pc):
-            _check_chunk(((tc, "thetas"), (pc, "payloads")), start)
-        out[start:stop] = _deflection_chunk(arm, tc, pc, start)
+    for start, stop in chunk_bounds(count, chunk):
+        tc = th[start:stop]
+        if not _finite(tc):
+            _check_chunk(((tc, "thetas"),), start)
+        out[start:stop] = model_deflections(arm, tc, pl[start:stop], start)
     return out
 
 
 def tip_position_batch(
     arm: FlexibleArm,
-    thetas: object,
-    payloads: object,
+    thetas: ArrayLike,
+    payloads: ArrayLike,
     linearized: bool = False,
     chunk_size: int = DEFAULT_CHUNK,
-) -> np.ndarray:
+) -> NDArray[np.float64]:
     """Tip positions in O0 of N configurations, deflected by the arm's deflection model.
 
     Each chunk goes through ``arm.deflection_model.batch`` and then the compiled chain
@@ -943,23 +1090,22 @@ def tip_position_batch(
 
     Raises:
         InvalidOptionError: No deflection model attached, or a chunk size below 1.
-        ShapeError: A wrong shape, or thetas and payloads of different N.
+        ShapeError: A wrong shape, or payloads of another length than thetas.
         NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
-        ParameterError: A negative payload (the message names the first such row).
+        ParameterError: A negative payload (the message names the first one).
     """
-    chunk = _chunk_size(chunk_size)
-    th, pl = _check_payload_batch(arm, thetas, payloads)
+    chunk = check_chunk_size(chunk_size)
+    th, pl = check_payload_batch(arm, thetas, payloads)
     prog = program(arm, None, linearized)
     count = th.shape[0]
     out = np.empty((count, 3))
     watch = _AngleWatch(arm)
     work = prog.work(min(chunk, max(count, 1)))
-    for start in range(0, count, chunk):
-        stop = min(start + chunk, count)
-        tc, pc = th[start:stop], pl[start:stop]
-        if not _finite(tc, pc):
-            _check_chunk(((tc, "thetas"), (pc, "payloads")), start)
-        eps = _deflection_chunk(arm, tc, pc, start)
+    for start, stop in chunk_bounds(count, chunk):
+        tc = th[start:stop]
+        if not _finite(tc):
+            _check_chunk(((tc, "thetas"),), start)
+        eps = model_deflections(arm, tc, pl[start:stop], start)
         watch.see(eps, start)
         prog.positions(tc, eps, out[start:stop], work)
     watch.warn()

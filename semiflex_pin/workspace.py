@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .batch import DEFAULT_CHUNK, _check_payload_batch, _chunk_size, _deflection_chunk, program
+from .batch import check_payload_batch, model_deflections, program
+from .chunking import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
+from .deflection import check_payload
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
 
@@ -151,26 +153,29 @@ def error_map(
 
     Raises:
         ParameterError: A resolution below 2, or a negative payload.
-        InvalidOptionError: Not two joints, or no deflection model attached.
+        ShapeError: A payload that is not a single number.
+        NonFiniteError: A NaN or inf payload.
+        InvalidOptionError: Not two joints, no deflection model attached, or a chunk size
+            below 1.
     """
     n = _resolution(resolution)
-    chunk = _chunk_size(chunk_size)
+    chunk = check_chunk_size(chunk_size)
     (lo1, hi1), (lo2, hi2) = joint_ranges(arm)
     theta1 = np.linspace(lo1, hi1, n)
     theta2 = np.linspace(lo2, hi2, n)
     start_time = time.perf_counter()
     t1, t2 = np.meshgrid(theta1, theta2, indexing="ij")
     thetas = np.stack([t1.ravel(), t2.ravel()], axis=1)
-    thetas, loads = _check_payload_batch(arm, thetas, np.full(n * n, payload, dtype=float))
+    load = check_payload(payload)
+    thetas, loads = check_payload_batch(arm, thetas, np.full(n * n, load))
     exact, linear = program(arm, None, False), program(arm, None, True)
     count = n * n
     p_exact, p_lin, p_rigid = (np.empty((count, 3)) for _ in range(3))
     work_e, work_l = exact.work(min(chunk, count)), linear.work(min(chunk, count))
     zero = np.zeros((1, *arm.deflection_shape))
-    for begin in range(0, count, chunk):
-        end = min(begin + chunk, count)
+    for begin, end in chunk_bounds(count, chunk):
         tc = thetas[begin:end]
-        eps = _deflection_chunk(arm, tc, loads[begin:end], begin)
+        eps = model_deflections(arm, tc, loads[begin:end], begin)
         exact.positions(tc, eps, p_exact[begin:end], work_e)
         linear.positions(tc, eps, p_lin[begin:end], work_l)
         exact.positions(tc, np.broadcast_to(zero, eps.shape), p_rigid[begin:end], work_e)
@@ -182,7 +187,7 @@ def error_map(
         rigid=p_rigid.reshape(n, n, 3),
         linearization_error=lin_error,
         tip_deflection=deflection,
-        payload=float(loads[0]) if count else float(payload),
+        payload=load,
         seconds=time.perf_counter() - start_time,
     )
 

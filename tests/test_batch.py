@@ -262,6 +262,48 @@ def test_single_fk_fast_path_equals_checked_path(arm, spatial_arm):
                 assert np.array_equal(fast, checked)
 
 
+@pytest.mark.parametrize("name", ["arm", "flat"])
+@pytest.mark.parametrize("linearized", [False, True])
+def test_one_planar_program_for_one_configuration_and_for_a_chunk(request, name, linearized):
+    """pose_scalar (Python floats) runs the program of the chunks: the same bits, -0.0 too."""
+    a = request.getfixturevalue(name)
+    thetas, deflections = inputs(a, 40)
+    deflections[:3] = 0.0  # zero deflection: the signs of zero entries must agree too
+    prog = batch.program(a, None, linearized)
+    assert prog.planar
+    chunk = np.empty((len(thetas), 4, 4))
+    prog.poses(thetas, deflections, chunk, prog.work(len(thetas)))
+    for t, e, T in zip(thetas, deflections, chunk):
+        one = prog.pose_scalar(t.tolist() + e.ravel().tolist())
+        assert np.array_equal(one, T) and np.array_equal(np.signbit(one), np.signbit(T))
+    if not a._continuous.any():  # the same program on Pinocchio's q
+        for t, e, T in zip(thetas, deflections, chunk):
+            one = prog.pose_scalar(a.configuration(t, e).tolist(), by_q=True)
+            assert np.array_equal(one, T)
+
+
+def test_check_payload_batch_and_model_deflections(arm):
+    thetas = RNG.uniform(-np.pi, np.pi, (7, 2))
+    th, pl = batch.check_payload_batch(arm, thetas.tolist(), [0, 1, 2, 3, 0.5, 1, 1])
+    assert th.dtype == pl.dtype == np.float64 and th.shape == (7, 2) and pl.shape == (7,)
+    eps = batch.model_deflections(arm, th, pl, offset=10)
+    assert_close(eps, np.array([arm.deflection(t, p) for t, p in zip(th, pl)]), atol=1e-18)
+    bare = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    message = "no deflection model attached: call arm.set_deflection_model(...)"
+    with raises_exactly(sf.InvalidOptionError, message):
+        batch.check_payload_batch(bare, th, pl)
+    with raises_exactly(sf.InvalidOptionError, message):
+        batch.model_deflections(bare, th, pl)
+    broken = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    broken.set_deflection_model(_BrokenModel())
+    with raises_exactly(
+        sf.NonFiniteError,
+        "output of deflection model BrokenModel() must be finite, got nan in row 12: "
+        "[[nan, nan, nan], [nan, nan, nan]]",
+    ):
+        batch.model_deflections(broken, th[:3], np.array([0.0, 0.0, 1.0]), offset=10)
+
+
 def test_single_fk_fast_path_still_rejects_and_warns(arm):
     with raises_exactly(
         sf.NonFiniteError,
@@ -303,14 +345,12 @@ def test_batches_of_different_sizes_name_both_shapes(arm):
     ):
         arm.forward_kinematics_batch(np.zeros((5, 2)), np.zeros((4, 2, 3)))
     with raises_exactly(
-        sf.ShapeError,
-        "thetas and payloads must hold the same number of configurations N: "
-        "thetas has shape (5, 2), payloads has shape (4,)",
+        sf.ShapeError, "payloads must have shape (5,) [kg], one per configuration, got shape (4,)"
     ):
         arm.tip_position_batch(np.zeros((5, 2)), np.zeros(4))
     with raises_exactly(
         sf.ShapeError,
-        "payloads must have shape (N,) [kg], one per configuration, got shape (5, 1)",
+        "payloads must have shape (5,) [kg], one per configuration, got shape (5, 1)",
     ):
         arm.deflection_batch(np.zeros((5, 2)), np.zeros((5, 1)))
 
@@ -336,12 +376,17 @@ def test_non_finite_values_name_the_first_bad_row(arm):
         "deflections must be finite, got inf in row 3: [[0.0, 0.0, inf], [0.0, 0.0, 0.0]]",
     ):
         arm.forward_kinematics_batch(both, bad_d)
-    with raises_exactly(sf.NonFiniteError, "payloads must be finite, got nan in row 2: nan"):
+    with raises_exactly(
+        sf.NonFiniteError,
+        "payloads must be finite, got nan at index 2: [0.0, 0.0, nan, 0.0, 0.0]",
+    ):
         arm.tip_position_batch(th, [0, 0, np.nan, 0, 0])
+    with raises_exactly(sf.NonFiniteError, "thetas must be finite, got nan in row 3: [0.0, nan]"):
+        arm.deflection_batch(bad, np.zeros(5), chunk_size=2)
 
 
 def test_bad_payloads_chunk_size_and_model(arm):
-    with raises_exactly(sf.ParameterError, "payloads must be >= 0 kg, got -1.0 in row 3"):
+    with raises_exactly(sf.ParameterError, "payloads must be >= 0 kg, got -1.0 at index 3"):
         arm.deflection_batch(np.zeros((5, 2)), [0, 0, 0, -1, 0], chunk_size=2)
     with raises_exactly(sf.InvalidOptionError, "chunk_size must be an integer >= 1, got 0"):
         arm.forward_kinematics_batch(np.zeros((5, 2)), chunk_size=0)

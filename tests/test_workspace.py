@@ -86,8 +86,12 @@ def test_bad_inputs(arm, tmp_path, emap):
         error_map(arm, resolution=1)
     with raises_exactly(sf.ParameterError, "resolution must be an integer >= 2, got 2.5"):
         error_map(arm, resolution=2.5)
-    with raises_exactly(sf.ParameterError, "payloads must be >= 0 kg, got -1.0 in row 0"):
+    with raises_exactly(sf.ParameterError, "payload must be >= 0 kg, got -1.0"):
         error_map(arm, resolution=2, payload=-1.0)
+    with raises_exactly(sf.NonFiniteError, "payload must be finite [kg], got nan"):
+        error_map(arm, resolution=200, payload=float("nan"))
+    with raises_exactly(sf.InvalidOptionError, "chunk_size must be an integer >= 1, got 0"):
+        error_map(arm, resolution=2, chunk_size=0)
     dh = [(0.0, 0.0, 0.3, 0.0)] * 3
     three = sf.FlexibleArm.from_urdf(sf.urdf_from_dh(dh))
     with raises_exactly(

@@ -1,0 +1,39 @@
+"""Tests of semiflex_pin.chunking: the chunk size shared by the batch evaluations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import raises_exactly
+
+import semiflex_pin as sf
+from semiflex_pin import batch, chunking, workspace
+
+
+def test_one_default_chunk():
+    assert chunking.DEFAULT_CHUNK == 8192
+    assert batch.DEFAULT_CHUNK is chunking.DEFAULT_CHUNK  # re-exported, not a second constant
+    assert workspace.error_map.__defaults__[-1] == chunking.DEFAULT_CHUNK
+
+
+@pytest.mark.parametrize("value", [1, 7, np.int64(3), 8192])
+def test_check_chunk_size_accepts_integers(value):
+    out = chunking.check_chunk_size(value)
+    assert out == value and type(out) is int
+
+
+@pytest.mark.parametrize("value", [0, -3, 2.0, True, "8", None, np.float64(4.0)])
+def test_check_chunk_size_rejects_the_rest(value):
+    with raises_exactly(
+        sf.InvalidOptionError, f"chunk_size must be an integer >= 1, got {value!r}"
+    ):
+        chunking.check_chunk_size(value)
+
+
+@pytest.mark.parametrize(("count", "size"), [(0, 3), (1, 3), (9, 3), (10, 3), (5, 100), (7, 1)])
+def test_chunk_bounds_cover_every_row_once(count, size):
+    bounds = list(chunking.chunk_bounds(count, size))
+    rows = [i for start, stop in bounds for i in range(start, stop)]
+    assert rows == list(range(count))
+    assert all(0 < stop - start <= size for start, stop in bounds)
+    assert all(stop - start == size for start, stop in bounds[:-1])
