@@ -7,14 +7,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from .arm import FlexibleArm, linearized_block
 from .exceptions import InvalidOptionError
 from .urdf import ROW_ORDER
 
 __all__ = [
+    "JacobianData",
+    "check_wrt",
+    "exact_terms",
     "frame_jacobians",
+    "jacobian_data",
     "linearized_pose_derivatives",
+    "linearized_terms",
     "pose_jacobian_rows",
     "total_jacobian",
 ]
@@ -50,23 +56,43 @@ class _LinearChain:
 
 
 @dataclass
-class _Kinematics:
-    """Per-arm data for the Jacobians: indices, a private Pinocchio data, the base transform."""
+class JacobianData:
+    """Per-arm data of the Jacobians (from :func:`jacobian_data`, one per arm).
+
+    Attributes:
+        data: A Pinocchio data of ``arm.model`` for the exact Jacobians; after
+            :func:`exact_terms`, its ``oMf`` holds the frame placements of that call.
+        lin_data: A second Pinocchio data, for the linearised chain at zero deflection.
+        theta_v: Velocity index (column of a Pinocchio Jacobian) of each actuated joint, (n,).
+        defl_v: Velocity index of each virtual joint in deflection-array order, (m*k,).
+        R0: Rotation from the world to the base frame O0, (3, 3).
+        base_inv: The transform from the world to O0.
+        generators: dL/dε_r of the eq (19) block, (k, 4, 4), in the row order of a
+            deflection array.
+    """
 
     data: pin.Data
     lin_data: pin.Data
-    theta_v: np.ndarray  # (n,) velocity index of each actuated joint
-    defl_v: np.ndarray  # (m*k,) velocity index of each virtual joint, deflection-array order
-    R0: np.ndarray  # (3, 3) rotation of O0 w.r.t. the world, transposed (world -> O0)
-    base_inv: pin.SE3  # world -> O0
-    generators: np.ndarray  # (k, 4, 4)
-    chains: dict[int, _LinearChain] = field(default_factory=dict)
+    theta_v: NDArray[np.int_]
+    defl_v: NDArray[np.int_]
+    R0: NDArray[np.float64]
+    base_inv: pin.SE3
+    generators: NDArray[np.float64]
+    chains: dict[int, _LinearChain] = field(default_factory=dict)  # frame id -> its chain
 
 
-_CACHE: weakref.WeakKeyDictionary[FlexibleArm, _Kinematics] = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary[FlexibleArm, JacobianData] = weakref.WeakKeyDictionary()
 
 
-def _kinematics(arm: FlexibleArm) -> _Kinematics:
+def jacobian_data(arm: FlexibleArm) -> JacobianData:
+    """The Jacobian data of ``arm``: built on the first call, then the same object.
+
+    Args:
+        arm: The flexible arm.
+
+    Returns:
+        Its :class:`JacobianData` (two Pinocchio data, index maps, the base transform).
+    """
     kin = _CACHE.get(arm)
     if kin is None:
         model = arm.model
@@ -75,7 +101,7 @@ def _kinematics(arm: FlexibleArm) -> _Kinematics:
         )
         names = [j for rows in arm.deflection_names for j in rows]
         defl_v = np.array([model.joints[model.getJointId(j)].idx_v for j in names], dtype=int)
-        kin = _Kinematics(
+        kin = JacobianData(
             data=model.createData(),
             lin_data=model.createData(),
             theta_v=theta_v,
@@ -88,7 +114,7 @@ def _kinematics(arm: FlexibleArm) -> _Kinematics:
     return kin
 
 
-def _chain(arm: FlexibleArm, kin: _Kinematics, fid: int) -> _LinearChain:
+def _chain(arm: FlexibleArm, kin: JacobianData, fid: int) -> _LinearChain:
     chain = kin.chains.get(fid)
     if chain is None:
         model = arm.model
@@ -108,14 +134,28 @@ def _chain(arm: FlexibleArm, kin: _Kinematics, fid: int) -> _LinearChain:
 
 
 def _frame(arm: FlexibleArm, frame: str | None) -> int:
-    return arm._tip_id if frame is None else arm.frame_id(frame)
+    return arm.frame_id(arm.tip_frame if frame is None else frame)
 
 
 # ---------------------------------------------------------------------- exact model
-def _exact_terms(
-    arm: FlexibleArm, kin: _Kinematics, theta: np.ndarray, deflection: np.ndarray, fid: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Exact pose and Jacobians from Pinocchio, no input checks.
+def exact_terms(
+    arm: FlexibleArm,
+    kin: JacobianData,
+    theta: NDArray[np.float64],
+    deflection: NDArray[np.float64],
+    fid: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Exact pose and Jacobians of frame ``fid`` from Pinocchio, no input checks.
+
+    The unchecked core of :func:`frame_jacobians` (exact model), for loops that have
+    checked their inputs once (the IK).
+
+    Args:
+        arm: The flexible arm.
+        kin: Its :func:`jacobian_data`.
+        theta: Joint angles, shape (n,), finite [rad].
+        deflection: Deflection array (m, k), finite [m, rad].
+        fid: Pinocchio frame index (:meth:`FlexibleArm.frame_id`).
 
     Returns:
         Position (3,) and rotation (3, 3) of the frame in O0, J_theta (6, n) and
@@ -146,10 +186,17 @@ def _hat(V: np.ndarray) -> np.ndarray:
     )
 
 
-def _linearized_terms(
-    arm: FlexibleArm, kin: _Kinematics, theta: np.ndarray, deflection: np.ndarray, fid: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Linearised pose and its derivatives by the chain rule, no input checks.
+def linearized_terms(
+    arm: FlexibleArm,
+    kin: JacobianData,
+    theta: NDArray[np.float64],
+    deflection: NDArray[np.float64],
+    fid: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Linearised pose of frame ``fid`` and its derivatives by the chain rule, no input checks.
+
+    The unchecked core of :func:`linearized_pose_derivatives`; arguments as
+    :func:`exact_terms`.
 
     T = B·C_1·L_1·C_2·L_2 ⋯ C_L·L_L·C_{L+1}, with B: world → O0, C_s = F_{s-1}⁻¹·F_s the
     rigid transforms between consecutive ideal frames (F_0 = world, F_{L+1} the frame), all at
@@ -247,8 +294,8 @@ def linearized_pose_derivatives(
     """
     theta = arm.check_theta(theta)
     deflection = arm.check_deflection(deflection)
-    kin = _kinematics(arm)
-    T, dth, dde = _linearized_terms(arm, kin, theta, deflection, _frame(arm, frame))
+    kin = jacobian_data(arm)
+    T, dth, dde = linearized_terms(arm, kin, theta, deflection, _frame(arm, frame))
     return T, dth, dde.reshape(*deflection.shape, 4, 4)
 
 
@@ -289,14 +336,14 @@ def frame_jacobians(
     """
     theta = arm.check_theta(theta)
     deflection = arm.check_deflection(deflection)
-    kin = _kinematics(arm)
+    kin = jacobian_data(arm)
     fid = _frame(arm, frame)
     if linearized:
-        T, dth, dde = _linearized_terms(arm, kin, theta, deflection, fid)
+        T, dth, dde = linearized_terms(arm, kin, theta, deflection, fid)
         Jt = pose_jacobian_rows(T, dth)
         Je = pose_jacobian_rows(T, dde)
     else:
-        _, _, Jt, Je = _exact_terms(arm, kin, theta, deflection, fid)
+        _, _, Jt, Je = exact_terms(arm, kin, theta, deflection, fid)
     return Jt, Je.reshape(6, *deflection.shape)
 
 
@@ -340,3 +387,11 @@ def check_wrt(wrt: str) -> str:
     if wrt not in ("theta", "deflection"):
         raise InvalidOptionError(f"wrt must be 'theta' or 'deflection', got {wrt!r}")
     return wrt
+
+
+# The names ik.py imports today; it should import the public ones above (exact_terms,
+# JacobianData, jacobian_data, linearized_terms). Remove these once it does.
+_exact_terms = exact_terms
+_Kinematics = JacobianData
+_kinematics = jacobian_data
+_linearized_terms = linearized_terms

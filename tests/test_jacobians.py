@@ -158,3 +158,26 @@ def test_bad_inputs(arm):
         sf.InvalidOptionError, "no deflection model attached: call arm.set_deflection_model(...)"
     ):
         bare.total_jacobian([0.1, 0.2], payload=1.0)
+
+
+def test_public_unchecked_terms_equal_the_checked_calls(arms):
+    """jacobian_data, exact_terms and linearized_terms: the names ik.py builds on."""
+    from semiflex_pin import jacobians
+
+    for name, arm in arms.items():
+        kin = jacobians.jacobian_data(arm)
+        assert jacobians.jacobian_data(arm) is kin  # one per arm
+        assert kin.theta_v.shape == (len(arm.joint_names),)
+        assert kin.defl_v.shape == (int(np.prod(arm.deflection_shape)),)
+        theta, eps = _sample(arm, seed=7)
+        fid = arm.frame_id(arm.tip_frame)
+        p, R, Jt, Je = jacobians.exact_terms(arm, kin, theta, eps, fid)
+        T = arm.forward_kinematics(theta, eps)
+        assert_close(p, T[:3, 3], atol=1e-15, what=name)
+        assert_close(R, T[:3, :3], atol=1e-15, what=name)
+        Jt_ref, Je_ref = frame_jacobians(arm, theta, eps)
+        assert np.array_equal(Jt, Jt_ref) and np.array_equal(Je.reshape(Je_ref.shape), Je_ref)
+        T_lin, dth, dde = jacobians.linearized_terms(arm, kin, theta, eps, fid)
+        ref = linearized_pose_derivatives(arm, theta, eps)
+        assert np.array_equal(T_lin, ref[0]) and np.array_equal(dth, ref[1])
+        assert np.array_equal(dde.reshape(ref[2].shape), ref[2])
