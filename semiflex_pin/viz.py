@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import coal
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from .deflection import check_payload
 from .exceptions import (
@@ -176,12 +177,14 @@ def auto_exaggeration(
     return mantissa * power
 
 
-def paper_sweep() -> np.ndarray:
+def paper_sweep() -> NDArray[np.float64]:
     """The joint angles of the paper's sweep, shape (6, 20, 2) [rad].
 
     Rows: θ1 (outer loop), columns: θ2 = −35…60° (inner loop), 5° steps, in the order the
     rig ran them; θ1 as :func:`semiflex_pin.experiment.paper_sweep` reads the paper
-    (printed 4…29° plus its offset of 40°).
+    (printed 4…29° plus its offset of 40°). A sweep for ``ArmViewer(sweep=...)`` and
+    :meth:`ArmViewer.animate_sweep`; the viewer itself uses it only when its caller gave
+    no sweep (see :attr:`ArmViewer.sweep`).
     """
     from .experiment import PAPER_THETA1_DEG, PAPER_THETA2_DEG
     from .experiment import paper_sweep as sweep
@@ -189,6 +192,35 @@ def paper_sweep() -> np.ndarray:
     s = sweep()
     first = s.load_kg == s.load_kg[0]
     return s.theta[first].reshape(len(PAPER_THETA1_DEG), len(PAPER_THETA2_DEG), 2)
+
+
+def _sweep_grid(thetas: ArrayLike, arm: FlexibleArm, name: str) -> NDArray[np.float64]:
+    """Joint angles of a sweep, shape (N, n) or (rows, N, n) [rad] with N >= 1, or a clear error.
+
+    Args:
+        thetas: The sweep.
+        arm: The arm (n joints).
+        name: Name of the argument, for the messages.
+
+    Raises:
+        ShapeError: Not numeric, not of either shape, or no configuration.
+        NonFiniteError: A NaN or inf.
+    """
+    from .arm import as_array
+
+    n = len(arm.joint_names)
+    what = f" [rad], one column per joint of {arm.joint_names}"
+    try:
+        shape = np.shape(thetas)  # type: ignore[arg-type]
+    except ValueError:  # ragged
+        shape = ()
+    if len(shape) == 3:
+        grid = as_array(thetas, shape[:2] + (n,), name, what)
+    else:
+        grid = as_array(thetas, (shape[0] if shape else 1, n), name, what)
+    if grid.shape[-2] == 0:
+        raise ShapeError(f"{name} must hold at least one configuration, got shape {shape}")
+    return grid
 
 
 def arm_reach(arm: FlexibleArm) -> float:
@@ -258,6 +290,9 @@ class ArmViewer:
         reach: Reach of the arm [m], see :func:`arm_reach`.
         sweep_gap: Largest real (unexaggerated) distance between the exact and the
             linearised tip over the last :meth:`animate_sweep` [m]; None before one.
+        sweep: The configurations :meth:`animate_sweep` plays when it is given none,
+            shape (N, n) or (rows, N, n) [rad], as the caller passed them; None: the
+            paper's sweep (:func:`paper_sweep`), until the callers pass it themselves.
     """
 
     def __init__(
@@ -266,6 +301,7 @@ class ArmViewer:
         viewer: Any | None = None,
         frames: bool = True,
         open: bool = False,
+        sweep: ArrayLike | None = None,
     ) -> None:
         """Load the arm's visuals twice (ghost and deflected) into a meshcat viewer.
 
@@ -275,11 +311,15 @@ class ArmViewer:
                 localhost (port 7000, or the next free one).
             frames: Show triads at each flexible link's ideal and actual frames.
             open: Open the viewer in the web browser.
+            sweep: Default configurations of :meth:`animate_sweep`, shape (N, n) or
+                (rows, N, n) [rad] (e.g. :func:`paper_sweep` for the reference arm).
 
         Raises:
             MissingDependencyError: meshcat is not installed.
             ModelLoadError: A mesh of the URDF cannot be found.
+            ShapeError: A ``sweep`` of the wrong shape.
         """
+        self.sweep = None if sweep is None else _sweep_grid(sweep, arm, "sweep")
         mc = _meshcat()
         self._mc = mc
         self.arm = arm
@@ -668,7 +708,7 @@ class ArmViewer:
 
         Args:
             thetas: Joint angles, shape (N, n) or (rows, N, n) [rad] (rows are drawn as
-                separate strokes); None: the paper's sweep (:func:`paper_sweep`).
+                separate strokes); None: :attr:`sweep`, the viewer's default.
             payload: Mass at the tip [kg].
             deflections: Deflections, shape ``thetas.shape[:-1] + (m, k)`` [m, rad]; None
                 takes them from the arm's deflection model.
@@ -689,19 +729,12 @@ class ArmViewer:
 
         arm = self.arm
         n = len(arm.joint_names)
-        if thetas is None:
-            thetas = paper_sweep()
-        what = f" [rad], one column per joint of {arm.joint_names}"
-        try:
-            shape = np.shape(thetas)
-        except ValueError:  # ragged
-            shape = ()
-        if len(shape) == 3:
-            grid = as_array(thetas, shape[:2] + (n,), "thetas", what)
-        else:
-            grid = as_array(thetas, (shape[0] if shape else 1, n), "thetas", what)
-        if grid.shape[-2] == 0:
-            raise ShapeError(f"thetas must hold at least one configuration, got shape {shape}")
+        if thetas is not None:
+            grid = _sweep_grid(thetas, arm, "thetas")
+        elif self.sweep is not None:
+            grid = self.sweep
+        else:  # no sweep from the caller: the paper's (see the attribute's docstring)
+            grid = _sweep_grid(paper_sweep(), arm, "thetas")
         rows = grid if grid.ndim == 3 else grid[None]
         flat = rows.reshape(-1, n)
         factor = check_exaggeration(exaggerate)
@@ -851,24 +884,27 @@ class ArmViewer:
 
 def show(
     arm: FlexibleArm,
-    theta: object,
+    theta: ArrayLike,
     payload: float = 0.0,
     exaggerate: float | None = None,
     linearized: bool = False,
-    deflection: object | None = None,
+    deflection: ArrayLike | None = None,
     frames: bool = True,
     viewer: Any | None = None,
     open: bool = False,
+    sweep: ArrayLike | None = None,
 ) -> ArmViewer:
     """Show the rigid arm as a ghost and the deflected arm, exaggerated, in meshcat.
 
-    See :meth:`ArmViewer.update` for the arguments; ``viewer`` and ``open`` as in
-    :class:`ArmViewer`. The inputs are checked before a meshcat server is started.
+    See :meth:`ArmViewer.update` for the arguments; ``viewer``, ``open`` and ``sweep`` (the
+    default configurations of :meth:`ArmViewer.animate_sweep`) as in :class:`ArmViewer`.
+    The inputs are checked before a meshcat server is started.
     """
     arm.check_theta(theta)
     check_exaggeration(exaggerate)
     check_payload(payload)
     if deflection is not None:
         arm.check_deflection(deflection)
-    v = ArmViewer(arm, viewer=viewer, frames=frames, open=open)
+    grid = None if sweep is None else _sweep_grid(sweep, arm, "sweep")
+    v = ArmViewer(arm, viewer=viewer, frames=frames, open=open, sweep=grid)
     return v.update(theta, payload, exaggerate, linearized, deflection)

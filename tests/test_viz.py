@@ -372,6 +372,44 @@ def test_sweep_animation_and_traces(arm, view):
     assert not [p for t, p in cmds if "/semiflex/traces" in p]
 
 
+def test_the_callers_sweep_is_the_default_of_animate_sweep(arm, monkeypatch):
+    """A sweep given to the viewer is data: the paper's sweep is not consulted."""
+
+    def no_paper():
+        raise AssertionError("the paper's sweep was used")
+
+    monkeypatch.setattr(viz, "paper_sweep", no_paper)
+    grid = np.radians([[[10.0, 20.0], [15.0, 25.0]], [[30.0, -10.0], [35.0, -5.0]]])
+    v = viz.show(arm, THETA, payload=1.0, sweep=grid.tolist())
+    try:
+        assert isinstance(v.sweep, np.ndarray) and np.array_equal(v.sweep, grid)
+        v.animate_sweep(payload=1.0, exaggerate=20.0)
+        cmds = scene(v.static_html())
+        (anim,) = cmds[("set_animation", "")]
+        clips = {a["path"]: a["clip"] for a in anim["animations"]}
+        tracks = clips["/meshcat/semiflex/payload"]["tracks"]
+        (position,) = [t for t in tracks if t["name"] == ".position"]
+        assert len(position["keys"]) == 4
+        eps = arm.deflection(grid[1, 0], 1.0)
+        tip = world(arm, arm.forward_kinematics(grid[1, 0], 20.0 * eps))[:3, 3]
+        assert_close(position["keys"][2]["value"], tip, atol=1e-9)
+        (line,) = cmds[("set_object", "/meshcat/semiflex/traces/exact")]
+        pos = line["object"]["geometries"][0]["data"]["attributes"]["position"]
+        assert len(np.frombuffer(pos["array"].data, dtype=np.float32)) == 2 * 1 * 2 * 3
+    finally:
+        v.close()
+    with raises_exactly(
+        sf.ShapeError,
+        "sweep must have shape (3, 2) [rad], one column per joint of ('joint1', 'joint2'), "
+        "got shape (3, 1)",
+    ):
+        viz.show(arm, THETA, sweep=np.zeros((3, 1)))
+    with raises_exactly(
+        sf.ShapeError, "sweep must hold at least one configuration, got shape (0, 2)"
+    ):
+        viz.ArmViewer(arm, sweep=np.zeros((0, 2)))
+
+
 def test_cli_writes_the_animated_page_atomically(tmp_path, capsys):
     out = tmp_path / "view.html"
     assert main(["view", "--animate", "--exaggerate", "50", "--html", str(out)]) == 0
