@@ -18,6 +18,9 @@ from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir, atomic_write_text
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from .arm import FlexibleArm
     from .rig import ReferenceRig
 
@@ -464,51 +467,65 @@ def _theta1_label(result: SweepResult, t1: float) -> str:
     return f"θ1 = {t1:g}° (paper: {t1 - off:g}°)"
 
 
-def _panel_grid(
+def _grid_shape(panels: int) -> tuple[int, int]:
+    """Rows and columns of the panels of one quantity, one panel per payload.
+
+    One row for up to three panels; more go in rows of the width (2 or 3) that leaves the
+    fewest cells empty, 2 on a tie (four panels make a 2×2).
+    """
+    if panels <= 3:
+        return 1, max(panels, 1)
+    cols = min((2, 3), key=lambda c: (-panels % c, c))
+    return -(-panels // cols), cols
+
+
+def _panel_figure(
     result: SweepResult,
     rows: Sequence[tuple[str, str, str]],
     title: str,
-    path: Path,
     paper_line: float | None = None,
-) -> None:
+) -> Figure:
     """One figure against θ2: a panel per quantity and payload, a line per θ1.
 
-    Three quantities: a row each, a column per payload. One quantity: a 2×2 grid of payloads.
+    Three quantities: a row each, a column per payload. One quantity: a panel per payload,
+    in one row for up to three payloads, else in rows of two or three (see
+    :func:`_grid_shape`). Only the panels drawn get axes; the x axis is shared, and each
+    panel with no panel below it shows the θ2 ticks and label.
     """
     from matplotlib.figure import Figure
 
     cols = result.columns
     loads = np.unique(cols["load_kg"])
     t1_values = np.unique(cols["theta1_deg"])
-    if len(rows) == 1:
-        n_rows, n_cols = (len(loads) + 1) // 2, min(2, len(loads))
+    single = len(rows) == 1
+    if single:
+        n_rows, n_cols = _grid_shape(len(loads))
         size = (5.2 * n_cols + 2.4, 3.3 * n_rows + 1.0)
+        cells = [(c // n_cols, c % n_cols, rows[0], load) for c, load in enumerate(loads)]
     else:
         n_rows, n_cols = len(rows), len(loads)
         size = (3.5 * n_cols + 2.4, 2.6 * n_rows + 1.0)
+        cells = [(r, c, row, load) for r, row in enumerate(rows) for c, load in enumerate(loads)]
     fig = Figure(figsize=size)
     legend_w = 2.3 / size[0]
-    fig.subplots_adjust(
+    grid = fig.add_gridspec(
+        n_rows,
+        n_cols,
         left=0.75 / size[0],
         right=1 - legend_w,
         bottom=0.6 / size[1],
         top=1 - 0.75 / size[1],
-        wspace=0.08 if len(rows) > 1 else 0.12,
-        hspace=0.12 if len(rows) > 1 else 0.3,
+        wspace=0.12 if single else 0.08,
+        hspace=0.3 if single else 0.12,
     )
-    axes = fig.subplots(
-        n_rows, n_cols, sharex=True, sharey="row" if len(rows) > 1 else True, squeeze=False
-    )
-    panels = []
-    for c, load in enumerate(loads):
-        if len(rows) == 1:
-            panels.append((axes.flat[c], rows[0], load, c % n_cols == 0, c // n_cols == 0))
-        else:
-            for r, row in enumerate(rows):
-                panels.append((axes[r, c], row, load, c == 0, r == 0))
-    for ax in axes.flat[len(panels) :] if len(rows) == 1 else []:
-        ax.set_visible(False)
-    for ax, (key, symbol, unit), load, first_col, first_row in panels:
+    axes: dict[tuple[int, int], Axes] = {}
+    for r, c, _, _ in cells:
+        first = axes.get((0, 0))
+        row_first = axes.get((r, 0))
+        share_y = first if single else row_first
+        axes[r, c] = fig.add_subplot(grid[r, c], sharex=first, sharey=share_y)
+    for r, c, (key, symbol, unit), load in cells:
+        ax = axes[r, c]
         factor, unit_name = _scale(cols[key], unit)
         for k, t1 in enumerate(t1_values):
             sel = (cols["load_kg"] == load) & (cols["theta1_deg"] == t1)
@@ -534,15 +551,18 @@ def _panel_grid(
                 )
         ax.axhline(0.0, color="0.6", linewidth=0.7, zorder=0)
         ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.set_title(f"payload {load:g} kg", fontsize="medium")
-        if len(rows) > 1 and not first_row:
-            ax.set_title("")
-        if first_col:
+        if single or r == 0:
+            ax.set_title(f"payload {load:g} kg", fontsize="medium")
+        if c == 0:
             ax.set_ylabel(f"{symbol} [{unit_name}]")
-    for ax in axes[-1]:
-        ax.set_xlabel("θ2, link 2 relative to link 1 [deg]")
-        ax.set_xticks(np.arange(-30, 61, 15))
-    handles, labels = axes.flat[0].get_legend_handles_labels()
+        else:
+            ax.tick_params(labelleft=False)
+        if (r + 1, c) in axes:  # the panel below shows the shared θ2 axis
+            ax.tick_params(labelbottom=False)
+        else:
+            ax.set_xlabel("θ2, link 2 relative to link 1 [deg]")
+            ax.set_xticks(np.arange(-30, 61, 15))
+    handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(
         handles,
         labels,
@@ -554,7 +574,18 @@ def _panel_grid(
         frameon=False,
     )
     fig.suptitle(title, fontsize="large")
-    fig.savefig(path, dpi=100)
+    return fig
+
+
+def _panel_grid(
+    result: SweepResult,
+    rows: Sequence[tuple[str, str, str]],
+    title: str,
+    path: Path,
+    paper_line: float | None = None,
+) -> None:
+    """Write :func:`_panel_figure` of the quantities to ``path`` (PNG, 100 dpi)."""
+    _panel_figure(result, rows, title, paper_line).savefig(path, dpi=100)
 
 
 def write_figures(result: SweepResult, out_dir: Path) -> list[Path]:
