@@ -788,7 +788,7 @@ def program(arm: FlexibleArm, frame: str | None, linearized: bool) -> ChainProgr
         UnknownNameError: An unknown frame name.
         UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
     """
-    fid = arm._tip_id if frame is None else arm.frame_id(frame)
+    fid = arm.frame_id(arm.tip_frame if frame is None else frame)
     cache = arm.__dict__.setdefault("_batch_programs", {})
     key = (fid, bool(linearized))
     if key not in cache:

@@ -266,7 +266,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
 
     t_bare = _per_call(bare, repeats)
     q = arm.configuration(theta, eps)
-    tip = arm._tip_id
+    tip = arm.frame_id(arm.tip_frame)
 
     def floor() -> np.ndarray:
         pin.forwardKinematics(arm.model, arm.data, q)

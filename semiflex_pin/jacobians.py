@@ -370,10 +370,11 @@ def total_jacobian(
         The (6, n) Jacobian in O0, rows as in :func:`frame_jacobians`.
 
     Raises:
-        ShapeError: ``theta`` of the wrong shape.
-        NonFiniteError: A NaN or inf in ``theta``.
+        InvalidOptionError: No deflection model attached.
+        ShapeError: ``theta`` of the wrong shape, or a payload that is not a number.
+        NonFiniteError: A NaN or inf in ``theta`` or the payload.
         UnknownNameError: An unknown frame name.
-        ParameterError: A bad payload, or no deflection model attached.
+        ParameterError: A negative payload.
     """
     theta = arm.check_theta(theta)
     deflection = arm.deflection(theta, payload)

@@ -359,7 +359,6 @@ class ArmViewer:
                     # Pinocchio loaded (scale included) so the ghost colour applies
                     g.meshPath = ""
                 ghost.addGeometryObject(g)
-        self._ghost_model = ghost
         self.rigid = mc.MeshcatVisualizer(model, None, ghost)
         self.deflected = mc.MeshcatVisualizer(model, None, visual)
         for viz, root in ((self.rigid, _RIGID), (self.deflected, _DEFLECTED)):

@@ -181,3 +181,36 @@ def test_public_unchecked_terms_equal_the_checked_calls(arms):
         ref = linearized_pose_derivatives(arm, theta, eps)
         assert np.array_equal(T_lin, ref[0]) and np.array_equal(dth, ref[1])
         assert np.array_equal(dde.reshape(ref[2].shape), ref[2])
+
+
+def _bare():
+    return sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+
+
+@pytest.mark.parametrize(
+    ("call", "exc"),
+    [
+        (lambda a: total_jacobian(_bare(), [0.1, 0.2], 1.0), sf.InvalidOptionError),
+        (lambda a: total_jacobian(a, [0.1, 0.2], -1.0), sf.ParameterError),
+        (lambda a: total_jacobian(a, [0.1, 0.2], "heavy"), sf.ShapeError),
+        (lambda a: total_jacobian(a, [0.1, 0.2], float("nan")), sf.NonFiniteError),
+        (lambda a: total_jacobian(a, [0.1], 1.0), sf.ShapeError),
+        (lambda a: total_jacobian(a, [0.1, 0.2], 1.0, frame="nope"), sf.UnknownNameError),
+        (lambda a: frame_jacobians(a, [0.1, float("inf")]), sf.NonFiniteError),
+        (lambda a: frame_jacobians(a, [0.1, 0.2], np.zeros((2, 6))), sf.ShapeError),
+        (lambda a: frame_jacobians(a, [0.1, 0.2], frame="nope"), sf.UnknownNameError),
+        (lambda a: linearized_pose_derivatives(a, [0.1, 0.2, 0.3]), sf.ShapeError),
+        (lambda a: linearized_pose_derivatives(a, [0.1, 0.2], frame="x"), sf.UnknownNameError),
+    ],
+)
+def test_every_raised_error_is_documented(arm, call, exc):
+    """The Raises section of each function names the class it raises (total_jacobian said
+    ParameterError for a missing deflection model, which raises InvalidOptionError)."""
+    import inspect
+
+    with pytest.raises(exc) as info:
+        call(arm)
+    assert type(info.value) is exc
+    func = call.__code__.co_names[0]
+    doc = inspect.getdoc(getattr(sf.jacobians, func))
+    assert f"\n{exc.__name__}:" in "\n" + doc.split("Raises:")[1].replace("\n    ", "\n")
