@@ -71,15 +71,15 @@ _IDENTITY = np.eye(4)
 class _Const:
     """A fixed placement (R, t): p += R_acc·t, then R_acc = R_acc·R."""
 
-    R: np.ndarray
-    t: np.ndarray
+    R: NDArray[np.float64]
+    t: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class _Revolute:
     """Rotation about a unit axis by the input column ``src``."""
 
-    axis: np.ndarray
+    axis: NDArray[np.float64]
     src: int
 
 
@@ -87,18 +87,18 @@ class _Revolute:
 class _Prismatic:
     """Translation along a unit axis by the input column ``src``."""
 
-    axis: np.ndarray
+    axis: NDArray[np.float64]
     src: int
 
 
 @dataclass(frozen=True)
 class _Linear:
-    """The first-order deflection block of eq (19); input columns of (δx, δy, δz, dψ, dβ, dφ).
+    """The first-order deflection block of eq (19); six input columns, (δx, δy, δz, dψ, dβ, dφ).
 
     Absent parameters (planar arms: δz, dψ, dβ) are -1.
     """
 
-    srcs: tuple[int, int, int, int, int, int]
+    srcs: tuple[int, ...]
 
 
 _Step = _Const | _Revolute | _Prismatic | _Linear
@@ -112,8 +112,9 @@ def _merge(steps: list[_Step]) -> list[_Step]:
     """Multiply neighbouring fixed placements together and drop exact identities."""
     out: list[_Step] = []
     for step in steps:
-        if isinstance(step, _Const) and out and isinstance(out[-1], _Const):
-            prev = out.pop()
+        prev = out[-1] if out else None
+        if isinstance(step, _Const) and isinstance(prev, _Const):
+            out.pop()
             M = pin.SE3(prev.R, prev.t) * pin.SE3(step.R, step.t)
             step = _Const(M.rotation.copy(), M.translation.copy())
         out.append(step)

@@ -13,9 +13,10 @@ import time
 import timeit
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .exceptions import ParameterError
 
@@ -68,7 +69,9 @@ class Figure:
 
 
 # ---------------------------------------------------------------------- the baseline
-def closed_form_exact(thetas: np.ndarray, deflections: np.ndarray, a: tuple[float, float]):
+def closed_form_exact(
+    thetas: NDArray[np.float64], deflections: NDArray[np.float64], a: tuple[float, float]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Hand-written numpy evaluation of eq (53), (54): the exact tip position (px, py) [m].
 
     Args:
@@ -85,7 +88,9 @@ def closed_form_exact(thetas: np.ndarray, deflections: np.ndarray, a: tuple[floa
     return c1 * u - s1 * dy1 + cm * w - sm * dy2, s1 * u + c1 * dy1 + sm * w + cm * dy2
 
 
-def closed_form_linearized(thetas: np.ndarray, deflections: np.ndarray, a: tuple[float, float]):
+def closed_form_linearized(
+    thetas: NDArray[np.float64], deflections: NDArray[np.float64], a: tuple[float, float]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Hand-written numpy evaluation of eq (57), (58): the first-order tip position [m]."""
     t1 = thetas[:, 0]
     t12 = t1 + thetas[:, 1]
@@ -127,7 +132,16 @@ def _check(ratio: float | None, op: str, limit: float) -> bool | None:
     return ratio <= limit if op == "<=" else ratio >= limit
 
 
-def _figure(name, value, unit, judged, ratio, op, limit, note="") -> Figure:
+def _figure(
+    name: str,
+    value: float | None,
+    unit: str,
+    judged: str,
+    ratio: float | None,
+    op: str,
+    limit: float,
+    note: str = "",
+) -> Figure:
     target = f"{op} {limit:g}"
     checked = value if judged == "value" else ratio
     return Figure(name, value, unit, judged, ratio, target, _check(checked, op, limit), note)
@@ -184,7 +198,7 @@ def _peak_memory(size: int, kind: str) -> dict | None:
 
 
 # ---------------------------------------------------------------------- the benchmark
-def _bare_pinocchio(arm: FlexibleArm):
+def _bare_pinocchio(arm: FlexibleArm) -> tuple[Any, Any, int]:
     """The plain URDF model for the bare call: forwardKinematics + updateFramePlacement."""
     import pinocchio as pin
 
@@ -260,7 +274,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     say("single FK")
     model, data, fid = _bare_pinocchio(arm)
 
-    def bare() -> np.ndarray:
+    def bare() -> NDArray[np.float64]:
         pin.forwardKinematics(model, data, theta)
         return pin.updateFramePlacement(model, data, fid).homogeneous
 
@@ -268,7 +282,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     q = arm.configuration(theta, eps)
     tip = arm.frame_id(arm.tip_frame)
 
-    def floor() -> np.ndarray:
+    def floor() -> NDArray[np.float64]:
         pin.forwardKinematics(arm.model, arm.data, q)
         return pin.updateFramePlacement(arm.model, arm.data, tip).homogeneous
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .arm import FlexibleArm, linearized_block
 from .exceptions import InvalidOptionError
@@ -36,7 +36,7 @@ _GENERATOR_ENTRIES: dict[str, tuple[tuple[int, int, float], ...]] = {
 }
 
 
-def _generators(dofs: str) -> np.ndarray:
+def _generators(dofs: str) -> NDArray[np.float64]:
     """dL/dε_r of the eq (19) block, shape (k, 4, 4), in the row order of a deflection array."""
     names = ROW_ORDER[dofs]
     G = np.zeros((len(names), 4, 4))
@@ -52,7 +52,8 @@ class _LinearChain:
 
     blocks: list[int]  # flexible-link indices of the blocks above the frame, in chain order
     frames: list[int]  # frame ids of their ideal frames, then the frame itself
-    segment: np.ndarray  # (n,) segment s (0-based, into frames) that each joint moves; -1: none
+    #: Segment s (0-based, into frames) that each joint moves, (n,); -1: none.
+    segment: NDArray[np.int_]
 
 
 @dataclass
@@ -173,7 +174,7 @@ def exact_terms(
 
 
 # ---------------------------------------------------------------------- linearised model
-def _hat(V: np.ndarray) -> np.ndarray:
+def _hat(V: NDArray[np.float64]) -> NDArray[np.float64]:
     """4×4 matrix of a spatial twist (v, ω)."""
     v, w = V[:3], V[3:]
     return np.array(
@@ -244,7 +245,7 @@ def linearized_terms(
     return T, dtheta, ddefl.reshape(-1, 4, 4)
 
 
-def pose_jacobian_rows(T: np.ndarray, dT: np.ndarray) -> np.ndarray:
+def pose_jacobian_rows(T: NDArray[np.float64], dT: NDArray[np.float64]) -> NDArray[np.float64]:
     """Six Jacobian rows from derivatives of a 4×4 pose.
 
     Rows 0–2 are dp/dx, the derivative of the position column; rows 3–5 are
@@ -271,10 +272,10 @@ def pose_jacobian_rows(T: np.ndarray, dT: np.ndarray) -> np.ndarray:
 
 def linearized_pose_derivatives(
     arm: FlexibleArm,
-    theta: object,
-    deflection: object | None = None,
+    theta: ArrayLike,
+    deflection: ArrayLike | None = None,
     frame: str | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The linearised pose (eq 19 blocks in eq 20) and its derivatives, by the chain rule.
 
     Args:
@@ -301,11 +302,11 @@ def linearized_pose_derivatives(
 
 def frame_jacobians(
     arm: FlexibleArm,
-    theta: object,
-    deflection: object | None = None,
+    theta: ArrayLike,
+    deflection: ArrayLike | None = None,
     linearized: bool = False,
     frame: str | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Jacobians of a frame's pose in O0 w.r.t. the joint angles and the deflection parameters.
 
     Rows are (v_x, v_y, v_z, ω_x, ω_y, ω_z) in the base frame O0: the derivative of the frame
@@ -349,11 +350,11 @@ def frame_jacobians(
 
 def total_jacobian(
     arm: FlexibleArm,
-    theta: object,
+    theta: ArrayLike,
     payload: float = 0.0,
     linearized: bool = False,
     frame: str | None = None,
-) -> np.ndarray:
+) -> NDArray[np.float64]:
     """The total derivative of a frame's pose w.r.t. θ through the arm's deflection model.
 
     d/dθ f(θ, E(F, θ)) = ∂f/∂θ + ∂f/∂ε · dε/dθ (paper eq 26), with ε and dε/dθ from
@@ -377,10 +378,13 @@ def total_jacobian(
         ParameterError: A negative payload.
     """
     theta = arm.check_theta(theta)
-    deflection = arm.deflection(theta, payload)
+    deflection = arm.deflection(theta, payload)  # raises when no model is attached
+    model = arm.deflection_model
+    assert model is not None
     Jt, Je = frame_jacobians(arm, theta, deflection, linearized=linearized, frame=frame)
-    D = np.asarray(arm.deflection_model.jacobian(theta, payload), dtype=float)
-    return Jt + Je.reshape(6, -1) @ D.reshape(-1, theta.shape[0])
+    D = np.asarray(model.jacobian(theta, payload), dtype=float)
+    J: NDArray[np.float64] = Jt + Je.reshape(6, -1) @ D.reshape(-1, theta.shape[0])
+    return J
 
 
 def check_wrt(wrt: str) -> str:

@@ -84,8 +84,9 @@ def _meshcat() -> Any:
         ) from err
 
     mg = meshcat.geometry
+    Geometry: Any = mg.Geometry
 
-    class PlaneGeometry(mg.Geometry):
+    class PlaneGeometry(Geometry):
         """A rectangle in the local xy plane, facing +z [m]."""
 
         def __init__(self, width: float, height: float) -> None:
@@ -211,7 +212,7 @@ def _sweep_grid(thetas: ArrayLike, arm: FlexibleArm, name: str) -> NDArray[np.fl
     n = len(arm.joint_names)
     what = f" [rad], one column per joint of {arm.joint_names}"
     try:
-        shape = np.shape(thetas)  # type: ignore[arg-type]
+        shape = np.shape(thetas)
     except ValueError:  # ragged
         shape = ()
     if len(shape) == 3:
@@ -256,17 +257,17 @@ def _nice(f: float) -> str:
 class _Pose:
     """Everything drawn for one configuration: transforms by scene path, tip points."""
 
-    transforms: dict[str, np.ndarray]
-    tip_exact: np.ndarray
-    tip_linearized: np.ndarray
-    points: list[np.ndarray] = field(default_factory=list)
+    transforms: dict[str, NDArray[np.float64]]
+    tip_exact: NDArray[np.float64]
+    tip_linearized: NDArray[np.float64]
+    points: list[NDArray[np.float64]] = field(default_factory=list)
 
 
-def _js(values: object) -> str:
+def _js(values: ArrayLike) -> str:
     return "[" + ",".join(f"{float(v):.9g}" for v in np.ravel(values)) + "]"
 
 
-def _three(p: np.ndarray) -> list[float]:
+def _three(p: NDArray[np.float64]) -> list[float]:
     """A point of the model's world (z up) in three.js coordinates (y up), as meshcat draws it.
 
     meshcat rotates its scene by −90° about x and its camera node by +90°, so the camera's
@@ -401,7 +402,7 @@ class ArmViewer:
         self.viewer[f"{_GRAVITY}/shaft"].set_transform(Ts)
         self.viewer[f"{_GRAVITY}/head"].set_transform(Th)
 
-    def _gravity_transform(self, tip: np.ndarray, radius: float) -> np.ndarray:
+    def _gravity_transform(self, tip: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
         g = self._gravity
         n = np.linalg.norm(g)
         y = g / n if n > 0 else np.array([0.0, 0.0, -1.0])
@@ -414,11 +415,13 @@ class ArmViewer:
         T[:3, 3] = tip + y * radius
         return T
 
-    def _pose(self, theta: np.ndarray, shown: np.ndarray, linearized: bool) -> _Pose:
+    def _pose(
+        self, theta: NDArray[np.float64], shown: NDArray[np.float64], linearized: bool
+    ) -> _Pose:
         """Transforms of every scene node for joint angles and a displayed deflection."""
         arm, model = self.arm, self.arm.model
-        out: dict[str, np.ndarray] = {}
-        points: list[np.ndarray] = []
+        out: dict[str, NDArray[np.float64]] = {}
+        points: list[NDArray[np.float64]] = []
         zero = np.zeros_like(shown)
         for viz, data, defl in (
             (self.rigid, self._rigid_data, zero),
@@ -452,7 +455,9 @@ class ArmViewer:
         tip = data.oMf[self._tip_id].translation.copy()
         return _Pose(out, tip, tip_lin[:3, 3].copy(), points)
 
-    def _linearized_joints(self, theta: np.ndarray, shown: np.ndarray) -> dict[int, np.ndarray]:
+    def _linearized_joints(
+        self, theta: NDArray[np.float64], shown: NDArray[np.float64]
+    ) -> dict[int, NDArray[np.float64]]:
         arm, model = self.arm, self.arm.model
         out = {}
         with warnings.catch_warnings():
@@ -463,8 +468,8 @@ class ArmViewer:
         return out
 
     def _deflection(
-        self, theta: np.ndarray, payload: float, deflection: object | None
-    ) -> tuple[np.ndarray, str]:
+        self, theta: NDArray[np.float64], payload: float, deflection: ArrayLike | None
+    ) -> tuple[NDArray[np.float64], str]:
         arm = self.arm
         if deflection is not None:
             return arm.check_deflection(deflection), "given deflection"
@@ -473,7 +478,9 @@ class ArmViewer:
             return np.zeros(arm.deflection_shape), "no deflection model: shown rigid"
         return arm.deflection(theta, payload), f"deflection from {type(model).__name__}"
 
-    def _tip_displacement(self, theta: np.ndarray, deflection: np.ndarray) -> float:
+    def _tip_displacement(
+        self, theta: NDArray[np.float64], deflection: NDArray[np.float64]
+    ) -> float:
         arm = self.arm
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LinearizationWarning)
@@ -499,7 +506,7 @@ class ArmViewer:
         else:
             self.viewer[_PAYLOAD].delete()
 
-    def _view_direction(self, theta: np.ndarray) -> np.ndarray:
+    def _view_direction(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
         """Unit vector from the scene centre towards the camera."""
         arm, model = self.arm, self.arm.model
         data = model.createData()
@@ -526,7 +533,7 @@ class ArmViewer:
         return v / np.linalg.norm(v)
 
     def _set_camera(
-        self, points: np.ndarray, theta: np.ndarray, top: float, payload: float
+        self, points: NDArray[np.float64], theta: NDArray[np.float64], top: float, payload: float
     ) -> None:
         """Frame the points, leaving the top fraction ``top`` of the view to the legend.
 
@@ -570,7 +577,7 @@ class ArmViewer:
         row_in, margin, dpi = 0.22, 0.1, 200  # [in]
         h_in = row_in * rows + 2 * margin
         fig = Figure(figsize=(8.0, h_in), dpi=dpi)
-        FigureCanvasAgg(fig)
+        canvas = FigureCanvasAgg(fig)
         fig.patch.set_alpha(0.0)
         ax = fig.add_axes((0, 0, 1, 1))
         ax.set_axis_off()
@@ -585,7 +592,7 @@ class ArmViewer:
             ax.plot([0.12, 0.5], [y, y], color=f"#{colour:06x}", linewidth=2.5)
             texts.append((0.6, ax.text(0.6, y, text, va="center", fontsize=9, color="#111111")))
             y += row_in
-        renderer = fig.canvas.get_renderer()
+        renderer = canvas.get_renderer()
         w_in = max(x + t.get_window_extent(renderer).width / dpi for x, t in texts) + 0.15
         fig.set_size_inches(w_in, h_in)
         ax.set_xlim(0, w_in)
@@ -640,11 +647,11 @@ class ArmViewer:
     # ------------------------------------------------------------------ public API
     def update(
         self,
-        theta: object,
+        theta: ArrayLike,
         payload: float = 0.0,
         exaggerate: float | None = None,
         linearized: bool = False,
-        deflection: object | None = None,
+        deflection: ArrayLike | None = None,
         frames: bool | None = None,
     ) -> ArmViewer:
         """Show the arm at one configuration (and stop any sweep animation).
@@ -690,9 +697,9 @@ class ArmViewer:
 
     def animate_sweep(
         self,
-        thetas: object | None = None,
+        thetas: ArrayLike | None = None,
         payload: float = 0.0,
-        deflections: object | None = None,
+        deflections: ArrayLike | None = None,
         exaggerate: float | None = None,
         fps: float = 8.0,
         play: bool = True,
@@ -745,11 +752,10 @@ class ArmViewer:
             eps = as_array(deflections, grid.shape[:-1] + (m, k), "deflections", " [m, rad]")
             eps = eps.reshape(-1, m, k)
             source = "given deflection"
-        elif getattr(arm, "deflection_model", None) is None:
+        elif (model := getattr(arm, "deflection_model", None)) is None:
             eps = np.zeros((len(flat), m, k))
             source = "no deflection model: shown rigid"
         else:
-            model = arm.deflection_model
             eps = np.asarray(model.batch(flat, np.full(len(flat), payload)), dtype=float)
             source = f"deflection from {type(model).__name__}"
         if factor is None:

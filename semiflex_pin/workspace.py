@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .batch import check_payload_batch, model_deflections, program
 from .chunking import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
@@ -19,6 +20,9 @@ from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
 
 if TYPE_CHECKING:
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+
     from .arm import FlexibleArm
 
 __all__ = ["CHANNELS", "ErrorMap", "error_map", "joint_ranges", "write_error_map"]
@@ -58,11 +62,11 @@ class ErrorMap:
         seconds: Time the evaluation took [s].
     """
 
-    theta1: np.ndarray
-    theta2: np.ndarray
-    rigid: np.ndarray
-    linearization_error: np.ndarray
-    tip_deflection: np.ndarray
+    theta1: NDArray[np.float64]
+    theta2: NDArray[np.float64]
+    rigid: NDArray[np.float64]
+    linearization_error: NDArray[np.float64]
+    tip_deflection: NDArray[np.float64]
     payload: float
     seconds: float = field(default=0.0, compare=False)
 
@@ -71,7 +75,7 @@ class ErrorMap:
         """Grid points per joint, N."""
         return int(self.theta1.size)
 
-    def as_array(self) -> np.ndarray:
+    def as_array(self) -> NDArray[np.float64]:
         """All of it as one (N, N, 7) array, channels :data:`CHANNELS`."""
         t1, t2 = np.meshgrid(self.theta1, self.theta2, indexing="ij")
         return np.concatenate(
@@ -193,7 +197,7 @@ def error_map(
 
 
 # ---------------------------------------------------------------------- figures
-def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool):
+def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool) -> Figure:
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.figure import Figure
 
@@ -204,6 +208,7 @@ def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool):
     X, Y, C = sub[..., 0], sub[..., 1], values[np.ix_(idx, idx)]
     t2 = emap.theta2[idx]
     positive = C[C > 0]
+    norm: Normalize
     if log and positive.size:
         vmax = float(positive.max())
         norm = LogNorm(vmin=max(float(positive.min()), vmax * 1e-6), vmax=vmax)
@@ -212,20 +217,22 @@ def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool):
         norm = Normalize(vmin=0.0, vmax=float(C.max()) if C.size else 1.0)
     fig = Figure(figsize=(11.0, 5.0))
     axes = fig.subplots(1, 2, sharex=True, sharey=True)
-    mesh = None
+    meshes = []
     for ax, keep, name in (
         (axes[0], t2 >= 0, "θ2 ≥ 0 (elbow one way)"),
         (axes[1], t2 <= 0, "θ2 ≤ 0 (elbow the other way)"),
     ):
-        mesh = ax.pcolormesh(
-            X[:, keep], Y[:, keep], C[:, keep], norm=norm, shading="gouraud", cmap="viridis"
+        meshes.append(
+            ax.pcolormesh(
+                X[:, keep], Y[:, keep], C[:, keep], norm=norm, shading="gouraud", cmap="viridis"
+            )
         )
         ax.set_title(name)
         ax.set_xlabel("x in O0 [m]")
         ax.set_aspect("equal")
         ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("y in O0 [m] (up)")
-    fig.colorbar(mesh, ax=list(axes), label=label, shrink=0.9)
+    fig.colorbar(meshes[-1], ax=list(axes), label=label, shrink=0.9)
     fig.suptitle(title)
     return fig
 
