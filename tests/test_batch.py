@@ -276,7 +276,7 @@ def test_one_planar_program_for_one_configuration_and_for_a_chunk(request, name,
     for t, e, T in zip(thetas, deflections, chunk):
         one = prog.pose_scalar(t.tolist() + e.ravel().tolist())
         assert np.array_equal(one, T) and np.array_equal(np.signbit(one), np.signbit(T))
-    if not a._continuous.any():  # the same program on Pinocchio's q
+    if a.model.nq == a.model.nv:  # no continuous joint: the same program on Pinocchio's q
         for t, e, T in zip(thetas, deflections, chunk):
             one = prog.pose_scalar(a.configuration(t, e).tolist(), by_q=True)
             assert np.array_equal(one, T)
