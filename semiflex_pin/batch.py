@@ -519,7 +519,6 @@ class _SpatialWork:
         self.p = np.empty((3, size))
         self.a = np.empty((3, size))
         self.b = np.empty((3, size))
-        self.v = np.empty((3, size))
         self.c = np.empty(size)
         self.s = np.empty(size)
         self.R2 = np.empty((3, 3, size))
@@ -572,29 +571,11 @@ def _run_spatial(
         elif isinstance(op, _FixedRotation):
             _times(R, op.R, w.R2[:, :, :size])
         elif isinstance(op, _Shift3):
-            t = op.t
             for comp in range(3):
-                parts = [(u[comp], src) for u, src in op.terms if u[comp] != 0.0]
-                if not parts and t[comp] == 0.0:
-                    continue
-                if not parts:
-                    np.multiply(R[:, comp], t[comp], out=a_buf)
-                else:
-                    v = w.v[comp, :size]
-                    for n_part, (coef, src) in enumerate(parts):
-                        q = col(src)
-                        if n_part == 0:
-                            if coef == 1.0:
-                                np.add(q, t[comp], out=v)
-                            else:
-                                np.multiply(q, coef, out=v)
-                                v += t[comp]
-                        elif coef == 1.0:
-                            v += q
-                        else:
-                            v += coef * q
-                    np.multiply(R[:, comp], v, out=a_buf)
-                p += a_buf
+                t = float(op.t[comp])
+                parts = tuple((float(u[comp]), src) for u, src in op.terms if u[comp] != 0.0)
+                if parts or t != 0.0:  # p += R[:, comp]·(t + Σ u·q), the sum as in the plane
+                    p += np.multiply(R[:, comp], _fill(t, parts, col), out=a_buf)
         else:
             dpsi, dbeta, dphi = (col(src) if src >= 0 else None for src in op.srcs)
             old = w.R2[:, :, :size]
