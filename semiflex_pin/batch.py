@@ -146,12 +146,7 @@ def _chain_steps(arm: FlexibleArm, fid: int, linearized: bool) -> list[_Step]:
     virtual = {model.getJointId(j) for info in arm.extended.flexible for j in info.joints}
     complete = set(arm._blocks_above(fid))
     row_order = ROW_ORDER[arm.dofs]
-    chain: list[int] = []
-    j = model.frames[fid].parentJoint
-    while j > 0:
-        chain.append(j)
-        j = model.parents[j]
-    chain.reverse()
+    chain = list(model.supports[model.frames[fid].parentJoint])[1:]  # root → frame
     q0 = pin.neutral(model)
     steps: list[_Step] = [_const(arm._base_inv)]
     for j in chain:
@@ -619,13 +614,8 @@ class ChainProgram:
         self.frame_id = frame_id
         self.linearized = linearized
         model = arm.model
-        chain: list[int] = []
-        j = model.frames[frame_id].parentJoint
-        while j > 0:
-            chain.append(j)
-            j = model.parents[j]
-        #: Joint ids from the root to the frame.
-        self.chain = tuple(reversed(chain))
+        #: Joint ids from the root to the frame (Pinocchio's supports, without the universe).
+        self.chain: tuple[int, ...] = tuple(model.supports[model.frames[frame_id].parentJoint])[1:]
         #: First virtual joint of each complete deflection block on the chain → block index.
         self.block_at = {
             model.getJointId(arm.extended.flexible[i].joints[0]): i

@@ -233,13 +233,9 @@ def arm_reach(arm: FlexibleArm) -> float:
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     tip = arm.frame_id(arm.tip_frame)
-    chain = []
-    j = model.frames[tip].parentJoint
-    while j > 0:
-        chain.append(j)
-        j = model.parents[j]
+    chain = list(model.supports[model.frames[tip].parentJoint])[1:]  # root → tip
     points = [data.oMf[arm.frame_id(arm.base_frame)].translation]
-    points += [data.oMi[j].translation for j in reversed(chain)]
+    points += [data.oMi[j].translation for j in chain]
     points.append(data.oMf[tip].translation)
     return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())
 
