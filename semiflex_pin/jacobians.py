@@ -7,14 +7,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from .arm import FlexibleArm, linearized_block
 from .exceptions import InvalidOptionError
 from .urdf import ROW_ORDER
 
 __all__ = [
+    "JacobianData",
+    "check_wrt",
+    "exact_terms",
     "frame_jacobians",
+    "jacobian_data",
     "linearized_pose_derivatives",
+    "linearized_terms",
     "pose_jacobian_rows",
     "total_jacobian",
 ]
@@ -30,7 +36,7 @@ _GENERATOR_ENTRIES: dict[str, tuple[tuple[int, int, float], ...]] = {
 }
 
 
-def _generators(dofs: str) -> np.ndarray:
+def _generators(dofs: str) -> NDArray[np.float64]:
     """dL/dε_r of the eq (19) block, shape (k, 4, 4), in the row order of a deflection array."""
     names = ROW_ORDER[dofs]
     G = np.zeros((len(names), 4, 4))
@@ -46,27 +52,48 @@ class _LinearChain:
 
     blocks: list[int]  # flexible-link indices of the blocks above the frame, in chain order
     frames: list[int]  # frame ids of their ideal frames, then the frame itself
-    segment: np.ndarray  # (n,) segment s (0-based, into frames) that each joint moves; -1: none
+    #: Segment s (0-based, into frames) that each joint moves, (n,); -1: none.
+    segment: NDArray[np.int_]
 
 
 @dataclass
-class _Kinematics:
-    """Per-arm data for the Jacobians: indices, a private Pinocchio data, the base transform."""
+class JacobianData:
+    """Per-arm data of the Jacobians (from :func:`jacobian_data`, one per arm).
+
+    Attributes:
+        data: A Pinocchio data of ``arm.model`` for the exact Jacobians; after
+            :func:`exact_terms`, its ``oMf`` holds the frame placements of that call.
+        lin_data: A second Pinocchio data, for the linearised chain at zero deflection.
+        theta_v: Velocity index (column of a Pinocchio Jacobian) of each actuated joint, (n,).
+        defl_v: Velocity index of each virtual joint in deflection-array order, (m*k,).
+        R0: Rotation from the world to the base frame O0, (3, 3).
+        base_inv: The transform from the world to O0.
+        generators: dL/dε_r of the eq (19) block, (k, 4, 4), in the row order of a
+            deflection array.
+    """
 
     data: pin.Data
     lin_data: pin.Data
-    theta_v: np.ndarray  # (n,) velocity index of each actuated joint
-    defl_v: np.ndarray  # (m*k,) velocity index of each virtual joint, deflection-array order
-    R0: np.ndarray  # (3, 3) rotation of O0 w.r.t. the world, transposed (world -> O0)
-    base_inv: pin.SE3  # world -> O0
-    generators: np.ndarray  # (k, 4, 4)
-    chains: dict[int, _LinearChain] = field(default_factory=dict)
+    theta_v: NDArray[np.int_]
+    defl_v: NDArray[np.int_]
+    R0: NDArray[np.float64]
+    base_inv: pin.SE3
+    generators: NDArray[np.float64]
+    chains: dict[int, _LinearChain] = field(default_factory=dict)  # frame id -> its chain
 
 
-_CACHE: weakref.WeakKeyDictionary[FlexibleArm, _Kinematics] = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary[FlexibleArm, JacobianData] = weakref.WeakKeyDictionary()
 
 
-def _kinematics(arm: FlexibleArm) -> _Kinematics:
+def jacobian_data(arm: FlexibleArm) -> JacobianData:
+    """The Jacobian data of ``arm``: built on the first call, then the same object.
+
+    Args:
+        arm: The flexible arm.
+
+    Returns:
+        Its :class:`JacobianData` (two Pinocchio data, index maps, the base transform).
+    """
     kin = _CACHE.get(arm)
     if kin is None:
         model = arm.model
@@ -75,7 +102,7 @@ def _kinematics(arm: FlexibleArm) -> _Kinematics:
         )
         names = [j for rows in arm.deflection_names for j in rows]
         defl_v = np.array([model.joints[model.getJointId(j)].idx_v for j in names], dtype=int)
-        kin = _Kinematics(
+        kin = JacobianData(
             data=model.createData(),
             lin_data=model.createData(),
             theta_v=theta_v,
@@ -88,7 +115,7 @@ def _kinematics(arm: FlexibleArm) -> _Kinematics:
     return kin
 
 
-def _chain(arm: FlexibleArm, kin: _Kinematics, fid: int) -> _LinearChain:
+def _chain(arm: FlexibleArm, kin: JacobianData, fid: int) -> _LinearChain:
     chain = kin.chains.get(fid)
     if chain is None:
         model = arm.model
@@ -108,14 +135,28 @@ def _chain(arm: FlexibleArm, kin: _Kinematics, fid: int) -> _LinearChain:
 
 
 def _frame(arm: FlexibleArm, frame: str | None) -> int:
-    return arm._tip_id if frame is None else arm.frame_id(frame)
+    return arm.frame_id(arm.tip_frame if frame is None else frame)
 
 
 # ---------------------------------------------------------------------- exact model
-def _exact_terms(
-    arm: FlexibleArm, kin: _Kinematics, theta: np.ndarray, deflection: np.ndarray, fid: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Exact pose and Jacobians from Pinocchio, no input checks.
+def exact_terms(
+    arm: FlexibleArm,
+    kin: JacobianData,
+    theta: NDArray[np.float64],
+    deflection: NDArray[np.float64],
+    fid: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Exact pose and Jacobians of frame ``fid`` from Pinocchio, no input checks.
+
+    The unchecked core of :func:`frame_jacobians` (exact model), for loops that have
+    checked their inputs once (the IK).
+
+    Args:
+        arm: The flexible arm.
+        kin: Its :func:`jacobian_data`.
+        theta: Joint angles, shape (n,), finite [rad].
+        deflection: Deflection array (m, k), finite [m, rad].
+        fid: Pinocchio frame index (:meth:`FlexibleArm.frame_id`).
 
     Returns:
         Position (3,) and rotation (3, 3) of the frame in O0, J_theta (6, n) and
@@ -133,7 +174,7 @@ def _exact_terms(
 
 
 # ---------------------------------------------------------------------- linearised model
-def _hat(V: np.ndarray) -> np.ndarray:
+def _hat(V: NDArray[np.float64]) -> NDArray[np.float64]:
     """4×4 matrix of a spatial twist (v, ω)."""
     v, w = V[:3], V[3:]
     return np.array(
@@ -146,10 +187,17 @@ def _hat(V: np.ndarray) -> np.ndarray:
     )
 
 
-def _linearized_terms(
-    arm: FlexibleArm, kin: _Kinematics, theta: np.ndarray, deflection: np.ndarray, fid: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Linearised pose and its derivatives by the chain rule, no input checks.
+def linearized_terms(
+    arm: FlexibleArm,
+    kin: JacobianData,
+    theta: NDArray[np.float64],
+    deflection: NDArray[np.float64],
+    fid: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Linearised pose of frame ``fid`` and its derivatives by the chain rule, no input checks.
+
+    The unchecked core of :func:`linearized_pose_derivatives`; arguments as
+    :func:`exact_terms`.
 
     T = B·C_1·L_1·C_2·L_2 ⋯ C_L·L_L·C_{L+1}, with B: world → O0, C_s = F_{s-1}⁻¹·F_s the
     rigid transforms between consecutive ideal frames (F_0 = world, F_{L+1} the frame), all at
@@ -197,7 +245,7 @@ def _linearized_terms(
     return T, dtheta, ddefl.reshape(-1, 4, 4)
 
 
-def pose_jacobian_rows(T: np.ndarray, dT: np.ndarray) -> np.ndarray:
+def pose_jacobian_rows(T: NDArray[np.float64], dT: NDArray[np.float64]) -> NDArray[np.float64]:
     """Six Jacobian rows from derivatives of a 4×4 pose.
 
     Rows 0–2 are dp/dx, the derivative of the position column; rows 3–5 are
@@ -224,10 +272,10 @@ def pose_jacobian_rows(T: np.ndarray, dT: np.ndarray) -> np.ndarray:
 
 def linearized_pose_derivatives(
     arm: FlexibleArm,
-    theta: object,
-    deflection: object | None = None,
+    theta: ArrayLike,
+    deflection: ArrayLike | None = None,
     frame: str | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The linearised pose (eq 19 blocks in eq 20) and its derivatives, by the chain rule.
 
     Args:
@@ -247,18 +295,18 @@ def linearized_pose_derivatives(
     """
     theta = arm.check_theta(theta)
     deflection = arm.check_deflection(deflection)
-    kin = _kinematics(arm)
-    T, dth, dde = _linearized_terms(arm, kin, theta, deflection, _frame(arm, frame))
+    kin = jacobian_data(arm)
+    T, dth, dde = linearized_terms(arm, kin, theta, deflection, _frame(arm, frame))
     return T, dth, dde.reshape(*deflection.shape, 4, 4)
 
 
 def frame_jacobians(
     arm: FlexibleArm,
-    theta: object,
-    deflection: object | None = None,
+    theta: ArrayLike,
+    deflection: ArrayLike | None = None,
     linearized: bool = False,
     frame: str | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Jacobians of a frame's pose in O0 w.r.t. the joint angles and the deflection parameters.
 
     Rows are (v_x, v_y, v_z, ω_x, ω_y, ω_z) in the base frame O0: the derivative of the frame
@@ -289,24 +337,24 @@ def frame_jacobians(
     """
     theta = arm.check_theta(theta)
     deflection = arm.check_deflection(deflection)
-    kin = _kinematics(arm)
+    kin = jacobian_data(arm)
     fid = _frame(arm, frame)
     if linearized:
-        T, dth, dde = _linearized_terms(arm, kin, theta, deflection, fid)
+        T, dth, dde = linearized_terms(arm, kin, theta, deflection, fid)
         Jt = pose_jacobian_rows(T, dth)
         Je = pose_jacobian_rows(T, dde)
     else:
-        _, _, Jt, Je = _exact_terms(arm, kin, theta, deflection, fid)
+        _, _, Jt, Je = exact_terms(arm, kin, theta, deflection, fid)
     return Jt, Je.reshape(6, *deflection.shape)
 
 
 def total_jacobian(
     arm: FlexibleArm,
-    theta: object,
+    theta: ArrayLike,
     payload: float = 0.0,
     linearized: bool = False,
     frame: str | None = None,
-) -> np.ndarray:
+) -> NDArray[np.float64]:
     """The total derivative of a frame's pose w.r.t. θ through the arm's deflection model.
 
     d/dθ f(θ, E(F, θ)) = ∂f/∂θ + ∂f/∂ε · dε/dθ (paper eq 26), with ε and dε/dθ from
@@ -323,16 +371,20 @@ def total_jacobian(
         The (6, n) Jacobian in O0, rows as in :func:`frame_jacobians`.
 
     Raises:
-        ShapeError: ``theta`` of the wrong shape.
-        NonFiniteError: A NaN or inf in ``theta``.
+        InvalidOptionError: No deflection model attached.
+        ShapeError: ``theta`` of the wrong shape, or a payload that is not a number.
+        NonFiniteError: A NaN or inf in ``theta`` or the payload.
         UnknownNameError: An unknown frame name.
-        ParameterError: A bad payload, or no deflection model attached.
+        ParameterError: A negative payload.
     """
     theta = arm.check_theta(theta)
-    deflection = arm.deflection(theta, payload)
+    deflection = arm.deflection(theta, payload)  # raises when no model is attached
+    model = arm.deflection_model
+    assert model is not None
     Jt, Je = frame_jacobians(arm, theta, deflection, linearized=linearized, frame=frame)
-    D = np.asarray(arm.deflection_model.jacobian(theta, payload), dtype=float)
-    return Jt + Je.reshape(6, -1) @ D.reshape(-1, theta.shape[0])
+    D = np.asarray(model.jacobian(theta, payload), dtype=float)
+    J: NDArray[np.float64] = Jt + Je.reshape(6, -1) @ D.reshape(-1, theta.shape[0])
+    return J
 
 
 def check_wrt(wrt: str) -> str:
@@ -340,3 +392,11 @@ def check_wrt(wrt: str) -> str:
     if wrt not in ("theta", "deflection"):
         raise InvalidOptionError(f"wrt must be 'theta' or 'deflection', got {wrt!r}")
     return wrt
+
+
+# The names ik.py imports today; it should import the public ones above (exact_terms,
+# JacobianData, jacobian_data, linearized_terms). Remove these once it does.
+_exact_terms = exact_terms
+_Kinematics = JacobianData
+_kinematics = jacobian_data
+_linearized_terms = linearized_terms

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import coal
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from .deflection import check_payload
 from .exceptions import (
@@ -83,8 +84,9 @@ def _meshcat() -> Any:
         ) from err
 
     mg = meshcat.geometry
+    Geometry: Any = mg.Geometry
 
-    class PlaneGeometry(mg.Geometry):
+    class PlaneGeometry(Geometry):
         """A rectangle in the local xy plane, facing +z [m]."""
 
         def __init__(self, width: float, height: float) -> None:
@@ -176,12 +178,14 @@ def auto_exaggeration(
     return mantissa * power
 
 
-def paper_sweep() -> np.ndarray:
+def paper_sweep() -> NDArray[np.float64]:
     """The joint angles of the paper's sweep, shape (6, 20, 2) [rad].
 
     Rows: θ1 (outer loop), columns: θ2 = −35…60° (inner loop), 5° steps, in the order the
     rig ran them; θ1 as :func:`semiflex_pin.experiment.paper_sweep` reads the paper
-    (printed 4…29° plus its offset of 40°).
+    (printed 4…29° plus its offset of 40°). A sweep for ``ArmViewer(sweep=...)`` and
+    :meth:`ArmViewer.animate_sweep`; the viewer itself uses it only when its caller gave
+    no sweep (see :attr:`ArmViewer.sweep`).
     """
     from .experiment import PAPER_THETA1_DEG, PAPER_THETA2_DEG
     from .experiment import paper_sweep as sweep
@@ -189,6 +193,35 @@ def paper_sweep() -> np.ndarray:
     s = sweep()
     first = s.load_kg == s.load_kg[0]
     return s.theta[first].reshape(len(PAPER_THETA1_DEG), len(PAPER_THETA2_DEG), 2)
+
+
+def _sweep_grid(thetas: ArrayLike, arm: FlexibleArm, name: str) -> NDArray[np.float64]:
+    """Joint angles of a sweep, shape (N, n) or (rows, N, n) [rad] with N >= 1, or a clear error.
+
+    Args:
+        thetas: The sweep.
+        arm: The arm (n joints).
+        name: Name of the argument, for the messages.
+
+    Raises:
+        ShapeError: Not numeric, not of either shape, or no configuration.
+        NonFiniteError: A NaN or inf.
+    """
+    from .arm import as_array
+
+    n = len(arm.joint_names)
+    what = f" [rad], one column per joint of {arm.joint_names}"
+    try:
+        shape = np.shape(thetas)
+    except ValueError:  # ragged
+        shape = ()
+    if len(shape) == 3:
+        grid = as_array(thetas, shape[:2] + (n,), name, what)
+    else:
+        grid = as_array(thetas, (shape[0] if shape else 1, n), name, what)
+    if grid.shape[-2] == 0:
+        raise ShapeError(f"{name} must hold at least one configuration, got shape {shape}")
+    return grid
 
 
 def arm_reach(arm: FlexibleArm) -> float:
@@ -200,13 +233,9 @@ def arm_reach(arm: FlexibleArm) -> float:
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     tip = arm.frame_id(arm.tip_frame)
-    chain = []
-    j = model.frames[tip].parentJoint
-    while j > 0:
-        chain.append(j)
-        j = model.parents[j]
+    chain = list(model.supports[model.frames[tip].parentJoint])[1:]  # root → tip
     points = [data.oMf[arm.frame_id(arm.base_frame)].translation]
-    points += [data.oMi[j].translation for j in reversed(chain)]
+    points += [data.oMi[j].translation for j in chain]
     points.append(data.oMf[tip].translation)
     return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())
 
@@ -224,17 +253,17 @@ def _nice(f: float) -> str:
 class _Pose:
     """Everything drawn for one configuration: transforms by scene path, tip points."""
 
-    transforms: dict[str, np.ndarray]
-    tip_exact: np.ndarray
-    tip_linearized: np.ndarray
-    points: list[np.ndarray] = field(default_factory=list)
+    transforms: dict[str, NDArray[np.float64]]
+    tip_exact: NDArray[np.float64]
+    tip_linearized: NDArray[np.float64]
+    points: list[NDArray[np.float64]] = field(default_factory=list)
 
 
-def _js(values: object) -> str:
+def _js(values: ArrayLike) -> str:
     return "[" + ",".join(f"{float(v):.9g}" for v in np.ravel(values)) + "]"
 
 
-def _three(p: np.ndarray) -> list[float]:
+def _three(p: NDArray[np.float64]) -> list[float]:
     """A point of the model's world (z up) in three.js coordinates (y up), as meshcat draws it.
 
     meshcat rotates its scene by −90° about x and its camera node by +90°, so the camera's
@@ -258,6 +287,9 @@ class ArmViewer:
         reach: Reach of the arm [m], see :func:`arm_reach`.
         sweep_gap: Largest real (unexaggerated) distance between the exact and the
             linearised tip over the last :meth:`animate_sweep` [m]; None before one.
+        sweep: The configurations :meth:`animate_sweep` plays when it is given none,
+            shape (N, n) or (rows, N, n) [rad], as the caller passed them; None: the
+            paper's sweep (:func:`paper_sweep`), until the callers pass it themselves.
     """
 
     def __init__(
@@ -266,6 +298,7 @@ class ArmViewer:
         viewer: Any | None = None,
         frames: bool = True,
         open: bool = False,
+        sweep: ArrayLike | None = None,
     ) -> None:
         """Load the arm's visuals twice (ghost and deflected) into a meshcat viewer.
 
@@ -275,11 +308,15 @@ class ArmViewer:
                 localhost (port 7000, or the next free one).
             frames: Show triads at each flexible link's ideal and actual frames.
             open: Open the viewer in the web browser.
+            sweep: Default configurations of :meth:`animate_sweep`, shape (N, n) or
+                (rows, N, n) [rad] (e.g. :func:`paper_sweep` for the reference arm).
 
         Raises:
             MissingDependencyError: meshcat is not installed.
             ModelLoadError: A mesh of the URDF cannot be found.
+            ShapeError: A ``sweep`` of the wrong shape.
         """
+        self.sweep = None if sweep is None else _sweep_grid(sweep, arm, "sweep")
         mc = _meshcat()
         self._mc = mc
         self.arm = arm
@@ -319,7 +356,6 @@ class ArmViewer:
                     # Pinocchio loaded (scale included) so the ghost colour applies
                     g.meshPath = ""
                 ghost.addGeometryObject(g)
-        self._ghost_model = ghost
         self.rigid = mc.MeshcatVisualizer(model, None, ghost)
         self.deflected = mc.MeshcatVisualizer(model, None, visual)
         for viz, root in ((self.rigid, _RIGID), (self.deflected, _DEFLECTED)):
@@ -362,7 +398,7 @@ class ArmViewer:
         self.viewer[f"{_GRAVITY}/shaft"].set_transform(Ts)
         self.viewer[f"{_GRAVITY}/head"].set_transform(Th)
 
-    def _gravity_transform(self, tip: np.ndarray, radius: float) -> np.ndarray:
+    def _gravity_transform(self, tip: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
         g = self._gravity
         n = np.linalg.norm(g)
         y = g / n if n > 0 else np.array([0.0, 0.0, -1.0])
@@ -375,11 +411,13 @@ class ArmViewer:
         T[:3, 3] = tip + y * radius
         return T
 
-    def _pose(self, theta: np.ndarray, shown: np.ndarray, linearized: bool) -> _Pose:
+    def _pose(
+        self, theta: NDArray[np.float64], shown: NDArray[np.float64], linearized: bool
+    ) -> _Pose:
         """Transforms of every scene node for joint angles and a displayed deflection."""
         arm, model = self.arm, self.arm.model
-        out: dict[str, np.ndarray] = {}
-        points: list[np.ndarray] = []
+        out: dict[str, NDArray[np.float64]] = {}
+        points: list[NDArray[np.float64]] = []
         zero = np.zeros_like(shown)
         for viz, data, defl in (
             (self.rigid, self._rigid_data, zero),
@@ -413,7 +451,9 @@ class ArmViewer:
         tip = data.oMf[self._tip_id].translation.copy()
         return _Pose(out, tip, tip_lin[:3, 3].copy(), points)
 
-    def _linearized_joints(self, theta: np.ndarray, shown: np.ndarray) -> dict[int, np.ndarray]:
+    def _linearized_joints(
+        self, theta: NDArray[np.float64], shown: NDArray[np.float64]
+    ) -> dict[int, NDArray[np.float64]]:
         arm, model = self.arm, self.arm.model
         out = {}
         with warnings.catch_warnings():
@@ -424,8 +464,8 @@ class ArmViewer:
         return out
 
     def _deflection(
-        self, theta: np.ndarray, payload: float, deflection: object | None
-    ) -> tuple[np.ndarray, str]:
+        self, theta: NDArray[np.float64], payload: float, deflection: ArrayLike | None
+    ) -> tuple[NDArray[np.float64], str]:
         arm = self.arm
         if deflection is not None:
             return arm.check_deflection(deflection), "given deflection"
@@ -434,7 +474,9 @@ class ArmViewer:
             return np.zeros(arm.deflection_shape), "no deflection model: shown rigid"
         return arm.deflection(theta, payload), f"deflection from {type(model).__name__}"
 
-    def _tip_displacement(self, theta: np.ndarray, deflection: np.ndarray) -> float:
+    def _tip_displacement(
+        self, theta: NDArray[np.float64], deflection: NDArray[np.float64]
+    ) -> float:
         arm = self.arm
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LinearizationWarning)
@@ -460,7 +502,7 @@ class ArmViewer:
         else:
             self.viewer[_PAYLOAD].delete()
 
-    def _view_direction(self, theta: np.ndarray) -> np.ndarray:
+    def _view_direction(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
         """Unit vector from the scene centre towards the camera."""
         arm, model = self.arm, self.arm.model
         data = model.createData()
@@ -487,7 +529,7 @@ class ArmViewer:
         return v / np.linalg.norm(v)
 
     def _set_camera(
-        self, points: np.ndarray, theta: np.ndarray, top: float, payload: float
+        self, points: NDArray[np.float64], theta: NDArray[np.float64], top: float, payload: float
     ) -> None:
         """Frame the points, leaving the top fraction ``top`` of the view to the legend.
 
@@ -531,7 +573,7 @@ class ArmViewer:
         row_in, margin, dpi = 0.22, 0.1, 200  # [in]
         h_in = row_in * rows + 2 * margin
         fig = Figure(figsize=(8.0, h_in), dpi=dpi)
-        FigureCanvasAgg(fig)
+        canvas = FigureCanvasAgg(fig)
         fig.patch.set_alpha(0.0)
         ax = fig.add_axes((0, 0, 1, 1))
         ax.set_axis_off()
@@ -546,7 +588,7 @@ class ArmViewer:
             ax.plot([0.12, 0.5], [y, y], color=f"#{colour:06x}", linewidth=2.5)
             texts.append((0.6, ax.text(0.6, y, text, va="center", fontsize=9, color="#111111")))
             y += row_in
-        renderer = fig.canvas.get_renderer()
+        renderer = canvas.get_renderer()
         w_in = max(x + t.get_window_extent(renderer).width / dpi for x, t in texts) + 0.15
         fig.set_size_inches(w_in, h_in)
         ax.set_xlim(0, w_in)
@@ -601,11 +643,11 @@ class ArmViewer:
     # ------------------------------------------------------------------ public API
     def update(
         self,
-        theta: object,
+        theta: ArrayLike,
         payload: float = 0.0,
         exaggerate: float | None = None,
         linearized: bool = False,
-        deflection: object | None = None,
+        deflection: ArrayLike | None = None,
         frames: bool | None = None,
     ) -> ArmViewer:
         """Show the arm at one configuration (and stop any sweep animation).
@@ -651,9 +693,9 @@ class ArmViewer:
 
     def animate_sweep(
         self,
-        thetas: object | None = None,
+        thetas: ArrayLike | None = None,
         payload: float = 0.0,
-        deflections: object | None = None,
+        deflections: ArrayLike | None = None,
         exaggerate: float | None = None,
         fps: float = 8.0,
         play: bool = True,
@@ -668,7 +710,7 @@ class ArmViewer:
 
         Args:
             thetas: Joint angles, shape (N, n) or (rows, N, n) [rad] (rows are drawn as
-                separate strokes); None: the paper's sweep (:func:`paper_sweep`).
+                separate strokes); None: :attr:`sweep`, the viewer's default.
             payload: Mass at the tip [kg].
             deflections: Deflections, shape ``thetas.shape[:-1] + (m, k)`` [m, rad]; None
                 takes them from the arm's deflection model.
@@ -689,19 +731,12 @@ class ArmViewer:
 
         arm = self.arm
         n = len(arm.joint_names)
-        if thetas is None:
-            thetas = paper_sweep()
-        what = f" [rad], one column per joint of {arm.joint_names}"
-        try:
-            shape = np.shape(thetas)
-        except ValueError:  # ragged
-            shape = ()
-        if len(shape) == 3:
-            grid = as_array(thetas, shape[:2] + (n,), "thetas", what)
-        else:
-            grid = as_array(thetas, (shape[0] if shape else 1, n), "thetas", what)
-        if grid.shape[-2] == 0:
-            raise ShapeError(f"thetas must hold at least one configuration, got shape {shape}")
+        if thetas is not None:
+            grid = _sweep_grid(thetas, arm, "thetas")
+        elif self.sweep is not None:
+            grid = self.sweep
+        else:  # no sweep from the caller: the paper's (see the attribute's docstring)
+            grid = _sweep_grid(paper_sweep(), arm, "thetas")
         rows = grid if grid.ndim == 3 else grid[None]
         flat = rows.reshape(-1, n)
         factor = check_exaggeration(exaggerate)
@@ -713,11 +748,10 @@ class ArmViewer:
             eps = as_array(deflections, grid.shape[:-1] + (m, k), "deflections", " [m, rad]")
             eps = eps.reshape(-1, m, k)
             source = "given deflection"
-        elif getattr(arm, "deflection_model", None) is None:
+        elif (model := getattr(arm, "deflection_model", None)) is None:
             eps = np.zeros((len(flat), m, k))
             source = "no deflection model: shown rigid"
         else:
-            model = arm.deflection_model
             eps = np.asarray(model.batch(flat, np.full(len(flat), payload)), dtype=float)
             source = f"deflection from {type(model).__name__}"
         if factor is None:
@@ -851,24 +885,27 @@ class ArmViewer:
 
 def show(
     arm: FlexibleArm,
-    theta: object,
+    theta: ArrayLike,
     payload: float = 0.0,
     exaggerate: float | None = None,
     linearized: bool = False,
-    deflection: object | None = None,
+    deflection: ArrayLike | None = None,
     frames: bool = True,
     viewer: Any | None = None,
     open: bool = False,
+    sweep: ArrayLike | None = None,
 ) -> ArmViewer:
     """Show the rigid arm as a ghost and the deflected arm, exaggerated, in meshcat.
 
-    See :meth:`ArmViewer.update` for the arguments; ``viewer`` and ``open`` as in
-    :class:`ArmViewer`. The inputs are checked before a meshcat server is started.
+    See :meth:`ArmViewer.update` for the arguments; ``viewer``, ``open`` and ``sweep`` (the
+    default configurations of :meth:`ArmViewer.animate_sweep`) as in :class:`ArmViewer`.
+    The inputs are checked before a meshcat server is started.
     """
     arm.check_theta(theta)
     check_exaggeration(exaggerate)
     check_payload(payload)
     if deflection is not None:
         arm.check_deflection(deflection)
-    v = ArmViewer(arm, viewer=viewer, frames=frames, open=open)
+    grid = None if sweep is None else _sweep_grid(sweep, arm, "sweep")
+    v = ArmViewer(arm, viewer=viewer, frames=frames, open=open, sweep=grid)
     return v.update(theta, payload, exaggerate, linearized, deflection)

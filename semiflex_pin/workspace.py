@@ -11,12 +11,18 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
-from .batch import DEFAULT_CHUNK, _check_payload_batch, _chunk_size, _deflection_chunk, program
+from .batch import check_payload_batch, model_deflections, program
+from .chunking import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
+from .deflection import check_payload
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
 
 if TYPE_CHECKING:
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+
     from .arm import FlexibleArm
 
 __all__ = ["CHANNELS", "ErrorMap", "error_map", "joint_ranges", "write_error_map"]
@@ -56,11 +62,11 @@ class ErrorMap:
         seconds: Time the evaluation took [s].
     """
 
-    theta1: np.ndarray
-    theta2: np.ndarray
-    rigid: np.ndarray
-    linearization_error: np.ndarray
-    tip_deflection: np.ndarray
+    theta1: NDArray[np.float64]
+    theta2: NDArray[np.float64]
+    rigid: NDArray[np.float64]
+    linearization_error: NDArray[np.float64]
+    tip_deflection: NDArray[np.float64]
     payload: float
     seconds: float = field(default=0.0, compare=False)
 
@@ -69,7 +75,7 @@ class ErrorMap:
         """Grid points per joint, N."""
         return int(self.theta1.size)
 
-    def as_array(self) -> np.ndarray:
+    def as_array(self) -> NDArray[np.float64]:
         """All of it as one (N, N, 7) array, channels :data:`CHANNELS`."""
         t1, t2 = np.meshgrid(self.theta1, self.theta2, indexing="ij")
         return np.concatenate(
@@ -151,26 +157,29 @@ def error_map(
 
     Raises:
         ParameterError: A resolution below 2, or a negative payload.
-        InvalidOptionError: Not two joints, or no deflection model attached.
+        ShapeError: A payload that is not a single number.
+        NonFiniteError: A NaN or inf payload.
+        InvalidOptionError: Not two joints, no deflection model attached, or a chunk size
+            below 1.
     """
     n = _resolution(resolution)
-    chunk = _chunk_size(chunk_size)
+    chunk = check_chunk_size(chunk_size)
     (lo1, hi1), (lo2, hi2) = joint_ranges(arm)
     theta1 = np.linspace(lo1, hi1, n)
     theta2 = np.linspace(lo2, hi2, n)
     start_time = time.perf_counter()
     t1, t2 = np.meshgrid(theta1, theta2, indexing="ij")
     thetas = np.stack([t1.ravel(), t2.ravel()], axis=1)
-    thetas, loads = _check_payload_batch(arm, thetas, np.full(n * n, payload, dtype=float))
+    load = check_payload(payload)
+    thetas, loads = check_payload_batch(arm, thetas, np.full(n * n, load))
     exact, linear = program(arm, None, False), program(arm, None, True)
     count = n * n
     p_exact, p_lin, p_rigid = (np.empty((count, 3)) for _ in range(3))
     work_e, work_l = exact.work(min(chunk, count)), linear.work(min(chunk, count))
     zero = np.zeros((1, *arm.deflection_shape))
-    for begin in range(0, count, chunk):
-        end = min(begin + chunk, count)
+    for begin, end in chunk_bounds(count, chunk):
         tc = thetas[begin:end]
-        eps = _deflection_chunk(arm, tc, loads[begin:end], begin)
+        eps = model_deflections(arm, tc, loads[begin:end], begin)
         exact.positions(tc, eps, p_exact[begin:end], work_e)
         linear.positions(tc, eps, p_lin[begin:end], work_l)
         exact.positions(tc, np.broadcast_to(zero, eps.shape), p_rigid[begin:end], work_e)
@@ -182,13 +191,13 @@ def error_map(
         rigid=p_rigid.reshape(n, n, 3),
         linearization_error=lin_error,
         tip_deflection=deflection,
-        payload=float(loads[0]) if count else float(payload),
+        payload=load,
         seconds=time.perf_counter() - start_time,
     )
 
 
 # ---------------------------------------------------------------------- figures
-def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool):
+def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool) -> Figure:
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.figure import Figure
 
@@ -199,6 +208,7 @@ def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool):
     X, Y, C = sub[..., 0], sub[..., 1], values[np.ix_(idx, idx)]
     t2 = emap.theta2[idx]
     positive = C[C > 0]
+    norm: Normalize
     if log and positive.size:
         vmax = float(positive.max())
         norm = LogNorm(vmin=max(float(positive.min()), vmax * 1e-6), vmax=vmax)
@@ -207,20 +217,22 @@ def _figure(emap: ErrorMap, channel: str, label: str, title: str, log: bool):
         norm = Normalize(vmin=0.0, vmax=float(C.max()) if C.size else 1.0)
     fig = Figure(figsize=(11.0, 5.0))
     axes = fig.subplots(1, 2, sharex=True, sharey=True)
-    mesh = None
+    meshes = []
     for ax, keep, name in (
         (axes[0], t2 >= 0, "θ2 ≥ 0 (elbow one way)"),
         (axes[1], t2 <= 0, "θ2 ≤ 0 (elbow the other way)"),
     ):
-        mesh = ax.pcolormesh(
-            X[:, keep], Y[:, keep], C[:, keep], norm=norm, shading="gouraud", cmap="viridis"
+        meshes.append(
+            ax.pcolormesh(
+                X[:, keep], Y[:, keep], C[:, keep], norm=norm, shading="gouraud", cmap="viridis"
+            )
         )
         ax.set_title(name)
         ax.set_xlabel("x in O0 [m]")
         ax.set_aspect("equal")
         ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("y in O0 [m] (up)")
-    fig.colorbar(mesh, ax=list(axes), label=label, shrink=0.9)
+    fig.colorbar(meshes[-1], ax=list(axes), label=label, shrink=0.9)
     fig.suptitle(title)
     return fig
 
