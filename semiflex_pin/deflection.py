@@ -620,13 +620,14 @@ def _range_map(length: float, section: Section, Rb: np.ndarray, dofs: str) -> np
         length: L [m].
         section: The link's section.
         Rb: Beam frame (columns x, y, z) in O_i^I.
-        dofs: ``"planar"`` (I about O_i^I's z, the plane's normal) or ``"spatial"``
-            (the smaller of Iy, Iz).
+        dofs: ``"planar"`` (I about O_i^I's z, the plane's normal, unless the link runs
+            along that normal) or ``"spatial"`` (the smaller of Iy, Iz).
     """
-    if dofs == "planar":
-        normal = Rb.T[:, 2]  # O_i^I's z in the beam frame
-        inertia = section.iy * normal[1] ** 2 + section.iz * normal[2] ** 2
-    else:
+    normal = Rb.T[:, 2]  # O_i^I's z in the beam frame
+    inertia = section.iy * normal[1] ** 2 + section.iz * normal[2] ** 2
+    if dofs != "planar" or not inertia > 1e-12 * min(section.iy, section.iz):
+        # spatial, or a planar link along the plane's normal (its in-plane rows bend it
+        # about both of its axes): the weaker one
         inertia = min(section.iy, section.iz)
     axis = Rb[:, 0]
     along = np.outer(axis, axis)

@@ -777,6 +777,22 @@ def test_geometric_error_by_hand_in_a_rotated_beam_frame():
     assert axial > 0 and across > 0
 
 
+def test_geometric_error_of_a_planar_link_along_the_planes_normal_is_finite():
+    # the link runs along O^I's z (DH d): no second moment about the plane's normal, the
+    # estimate takes the weaker axis instead of dividing by zero
+    L, P = 0.5, 1.0
+    arm = one_link([0.0, L, 0.0, 0.0], gravity=[-G * 0.6, 0.0, -G * 0.8], dofs="planar")
+    beam = sf.BeamModel(arm, SECTION, ALU)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # neither a RuntimeWarning nor a BeamRangeWarning
+        d = beam([0.0], P)
+        error = beam.geometric_error(d)
+    # the planar rows (dx, dy) are all across the axis: the shortening term alone
+    expected = 0.6 * math.hypot(d[0, 0], d[0, 1]) / L
+    assert expected > 0
+    assert error == pytest.approx([expected], rel=1e-12)
+
+
 RIG_THETA = np.radians([20.0, 30.0])
 ADVICE = (
     "use a stiffer section, a smaller load, or the geometrically nonlinear model "
