@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import warnings
@@ -33,6 +34,8 @@ if TYPE_CHECKING:
 LINEARIZATION_WARN_ANGLE = 0.1
 
 _FLOAT64 = np.dtype(np.float64)
+
+logger = logging.getLogger(__name__)
 
 
 def as_array(value: object, shape: tuple[int, ...], name: str, what: str = "") -> np.ndarray:
@@ -103,6 +106,40 @@ def _default_package_dirs(source: Path | None) -> list[str]:
     return dirs
 
 
+def find_frame(model: pin.Model, name: str) -> int:
+    """Index of the frame of a Pinocchio model that a name denotes.
+
+    A name that one frame has gives that frame. Where several frames share it (a URDF may
+    name a joint and a link alike: Pinocchio then has a joint frame and a body frame of
+    that name), the link's body frame is meant.
+
+    Args:
+        model: The Pinocchio model.
+        name: A frame name (link, joint or added frame).
+
+    Returns:
+        The frame index.
+
+    Raises:
+        UnknownNameError: No frame of that name (the message lists them), or several and
+            none or more than one of them a body frame.
+    """
+    ids = [i for i, frame in enumerate(model.frames) if frame.name == name]
+    if len(ids) == 1:
+        return ids[0]
+    if not ids:
+        names = dict.fromkeys(frame.name for frame in model.frames)
+        raise UnknownNameError(f"unknown frame {name!r}; frames are: {', '.join(names)}")
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    if len(bodies) == 1:
+        return bodies[0]
+    kinds = ", ".join(f"{i} ({str(model.frames[i].type).split('.')[-1]})" for i in ids)
+    raise UnknownNameError(
+        f"frame name {name!r} is ambiguous: frames {kinds} have it, and not exactly one of "
+        "them is a link's body frame"
+    )
+
+
 class FlexibleArm:
     """A serial robot whose links bend, as a Pinocchio model with virtual deflection joints.
 
@@ -131,10 +168,24 @@ class FlexibleArm:
         """
         self.extended = extended
         self._xml = extended.to_xml_string()
+        #: Mimic joints off the chain built as independent joints (held at their neutral
+        #: value like every joint off the chain): Pinocchio couples a mimic joint only to a
+        #: joint that comes before it in its own joint order, and where that fails for a
+        #: joint off the chain, all mimic joints off the chain are built uncoupled.
+        self.independent_mimic_joints: tuple[str, ...] = ()
         try:
-            self.model: pin.Model = pin.buildModelFromXML(self._xml)
+            self.model: pin.Model = pin.buildModelFromXML(self._xml, mimic=True)
         except (RuntimeError, ValueError) as err:
-            raise ModelLoadError(f"Pinocchio cannot build the model: {err}") from err
+            off_chain = tuple(j for j in extended.mimic if j not in extended.chain)
+            if "mimic" not in str(err) or not off_chain:
+                raise ModelLoadError(f"Pinocchio cannot build the model: {err}") from err
+            xml = extended.to_xml_string(independent=off_chain)
+            try:
+                self.model = pin.buildModelFromXML(xml, mimic=True)
+            except (RuntimeError, ValueError) as err2:
+                raise ModelLoadError(f"Pinocchio cannot build the model: {err2}") from err2
+            self._xml, self.independent_mimic_joints = xml, off_chain
+            logger.info("mimic joints off the chain built as independent: %s", off_chain)
         self.data: pin.Data = self.model.createData()
         self._lin_data: pin.Data = self.model.createData()
         self._package_dirs = (
@@ -161,7 +212,7 @@ class FlexibleArm:
         self._rot_cols = [
             i for i, n in enumerate(ROW_ORDER[extended.dofs]) if n.startswith("dp") or n == "dbeta"
         ]
-        self._frame_ids = {f.name: i for i, f in enumerate(model.frames)}
+        self._frame_ids: dict[str, int] = {}  # names resolved by frame_id
         base_id = self.frame_id(extended.base_link)
         if model.frames[base_id].parentJoint != 0:
             raise TopologyError(
@@ -184,16 +235,24 @@ class FlexibleArm:
         path: str | os.PathLike,
         flexible_links: Sequence[str] | None = None,
         dofs: str = "planar",
-        tip_frame: str | None = "tip",
+        tip_frame: str | None = None,
         package_dirs: Sequence[str | os.PathLike] | None = None,
     ) -> FlexibleArm:
         """Read a serial URDF and make the chosen links flexible.
 
+        Mimic joints are built as such (coupled to the joint they follow): a mimic joint on
+        the chain is not a coordinate of ``theta``, the joint it follows is (see
+        :attr:`joint_names`).
+
         Args:
             path: URDF file (or its XML text).
-            flexible_links: Links that bend; None: every moving link with a distal frame.
+            flexible_links: Links that bend. None: every link moved by a joint of the chain
+                whose distal frame is away from its own frame (the others:
+                :attr:`skipped_links`).
             dofs: ``"planar"`` (δx, δy, dφ per link) or ``"spatial"`` (δx, δy, δz, dψ, dβ, dφ).
-            tip_frame: Name of the tip link; None follows the single chain from the root.
+            tip_frame: Name of the tip link. None: the chain's only leaf link (side
+                branches of fixed frames only are left aside); where the chain branches,
+                the error lists the candidates.
             package_dirs: Folders for ``package://`` mesh paths (see :class:`FlexibleArm`).
 
         Returns:
@@ -202,8 +261,10 @@ class FlexibleArm:
         Raises:
             ModelLoadError: Missing file or malformed URDF.
             UnknownNameError: A link name the URDF does not have.
-            TopologyError: A link with no distal frame, or a branch and no tip named.
-            InvalidOptionError: ``dofs`` not planar or spatial.
+            TopologyError: A kinematic loop, a link with no distal frame, a branch and no
+                tip named, or no link that can bend.
+            InvalidOptionError: ``dofs`` not planar or spatial; ``flexible_links`` not a
+                sequence of link names.
             UnsupportedJointError: A floating or planar joint.
         """
         extended = extend_urdf(path, flexible_links=flexible_links, dofs=dofs, tip_frame=tip_frame)
@@ -217,13 +278,22 @@ class FlexibleArm:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """Actuated joints of the chain, in the order of ``theta``."""
+        """Joints whose coordinates are ``theta``, in chain order.
+
+        The moving joints of the root-to-tip chain; a mimic joint of the chain is replaced
+        by the joint it follows (listed once, even when it is off the chain).
+        """
         return self.extended.actuated_joints
 
     @property
     def flexible_links(self) -> tuple[str, ...]:
         """Flexible links, in the order of the rows of a deflection array."""
         return tuple(info.link for info in self.extended.flexible)
+
+    @property
+    def skipped_links(self) -> dict[str, str]:
+        """Links of the chain that ``flexible_links=None`` left rigid, with the reason."""
+        return dict(self.extended.skipped)
 
     @property
     def deflection_names(self) -> tuple[tuple[str, ...], ...]:
@@ -275,17 +345,19 @@ class FlexibleArm:
         return self.extended.save(path)
 
     def frame_id(self, name: str) -> int:
-        """Pinocchio frame index of a frame name.
+        """Pinocchio frame index of a frame name: the one resolver of every name given.
+
+        A link name gives the link's body frame, also where a joint has the same name
+        (see :func:`find_frame`).
 
         Raises:
-            UnknownNameError: No such frame (the message lists them).
+            UnknownNameError: No such frame (the message lists them), or a name that
+                several frames share and none or several of them a link's.
         """
-        try:
-            return self._frame_ids[name]
-        except KeyError:
-            raise UnknownNameError(
-                f"unknown frame {name!r}; frames are: {', '.join(self._frame_ids)}"
-            ) from None
+        fid = self._frame_ids.get(name)
+        if fid is None:
+            fid = self._frame_ids[name] = find_frame(self.model, name)
+        return fid
 
     @cached_property
     def visual_model(self) -> pin.GeometryModel:
@@ -806,9 +878,10 @@ class FlexibleArm:
         )
 
     def __repr__(self) -> str:
+        skipped = f", skipped={list(self.extended.skipped)}" if self.extended.skipped else ""
         return (
             f"FlexibleArm(joints={list(self.joint_names)}, flexible_links="
-            f"{list(self.flexible_links)}, dofs={self.dofs!r}, tip={self.tip_frame!r})"
+            f"{list(self.flexible_links)}{skipped}, dofs={self.dofs!r}, tip={self.tip_frame!r})"
         )
 
 

@@ -188,11 +188,12 @@ def _bare_pinocchio(arm: FlexibleArm):
     """The plain URDF model for the bare call: forwardKinematics + updateFramePlacement."""
     import pinocchio as pin
 
+    from .arm import find_frame
     from .rig import REFERENCE_URDF, data_path
 
     model = pin.buildModelFromUrdf(str(data_path(REFERENCE_URDF)))
     data = model.createData()
-    fid = model.getFrameId(arm.tip_frame)
+    fid = find_frame(model, arm.tip_frame)
     return model, data, fid
 
 

@@ -645,7 +645,10 @@ def test_panda_with_off_chain_fingers():
 
 
 def test_zero_length_link():
-    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([[0, 0, 0.5, 0], [0, 0, 0, 0]]), dofs="planar")
+    # named: the default choice of links leaves zero-length links rigid
+    arm = sf.FlexibleArm.from_urdf(
+        sf.urdf_from_dh([[0, 0, 0.5, 0], [0, 0, 0, 0]]), ["link1", "link2"], dofs="planar"
+    )
     with raises_exactly(
         sf.ParameterError,
         "link 'link2' has length 0.0 m: a beam needs its distal frame away from its own frame",

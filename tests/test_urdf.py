@@ -157,8 +157,10 @@ def test_branch_without_tip_frame():
     example_robot_data = pytest.importorskip("example_robot_data")
     with raises_exactly(
         sf.TopologyError,
-        "link 'wrist_3_link' has 2 child joints (ee_fixed_joint, wrist_3_link-tool0_fixed_joint): "
-        "name the tip frame with tip_frame=...",
+        "the chain branches at link 'wrist_3_link' into joints ee_fixed_joint, "
+        "wrist_3_link-tool0_fixed_joint: name the tip frame (tip_frame= in Python, --tip on the "
+        "command line); candidate tip frames: ee_link, tool0 (or a link of the chain up to "
+        "'wrist_3_link')",
     ):
         sf.FlexibleArm.from_urdf(example_robot_data.load("ur5").urdf, tip_frame=None)
 
