@@ -909,6 +909,8 @@ def extend_urdf(
                 "(is it extended already?)"
             )
         existing |= new
+    root_el = robot.tree.getroot()
+    flat = not (root_el.text and "\n" in root_el.text)  # a source written on one line
     for name in flexible:
         distal = next_joint[name]
         joints, length = _insert_block(distal, name, dofs)
@@ -923,6 +925,8 @@ def extend_urdf(
                 length=length,
             )
         )
+    if flat:
+        etree.indent(root_el, space="  ")
     return ExtendedURDF(
         tree=robot.tree,
         dofs=dofs,

@@ -72,3 +72,31 @@ def ur5_arm(beam: bool = False):
         }
         arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium()))
     return arm
+
+
+def robot_urdf(name: str) -> Path:
+    """Path of an example-robot-data robot's URDF (the test is skipped without the package)."""
+    example_robot_data = pytest.importorskip("example_robot_data")
+    return Path(example_robot_data.load(name).urdf)
+
+
+def run_isolated(code: str, timeout: float = 120.0, memory: int = 2 * 1024**3):
+    """Run Python code in a fresh interpreter with its address space capped, and return it.
+
+    For code that hung with growing memory before a fix: the cap turns that into a
+    MemoryError within seconds instead of filling the machine.
+    """
+    import resource
+    import subprocess
+    import sys
+
+    def cap() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=cap,
+    )

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import copy
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, raises_exactly
+from helpers import REFERENCE_URDF, assert_close, raises_exactly, robot_urdf, run_isolated
+from lxml import etree
 
 import semiflex_pin as sf
 from semiflex_pin.urdf import extend_urdf, load_urdf
@@ -207,3 +211,299 @@ def test_bad_dh_tables():
         sf.urdf_from_dh([[0, 0, 1], [0, 0, 1]])
     with raises_exactly(sf.NonFiniteError, "DH table row 1 is not finite: [0.0, nan, 1.0, 0.0]"):
         sf.urdf_from_dh([[0, 0, 1, 0], [0, np.nan, 1, 0]])
+
+
+# ---------------------------------------------------------------- kinematic loops (issue 9, 1)
+BACK_JOINT = '<joint name="back" type="fixed"><parent link="link2"/><child link="link1"/></joint>\n'
+LOOP_MESSAGE = (
+    "the URDF has a kinematic loop through joints 'joint2' (link1 -> link2), 'back' "
+    "(link2 -> link1): semiflex_pin needs a tree (every link reached from the root by one "
+    "path); remove one of these joints"
+)
+CYCLE_MESSAGE = (
+    "the URDF has a kinematic loop through joints 'joint1' (link2 -> link1), 'joint2' "
+    "(link1 -> link2): semiflex_pin needs a tree (every link reached from the root by one "
+    "path); remove one of these joints"
+)
+
+
+def looped_reference() -> str:
+    return REFERENCE_URDF.read_text().replace("</robot>", BACK_JOINT + "</robot>")
+
+
+def cycled_reference() -> str:
+    xml = REFERENCE_URDF.read_text()
+    return xml.replace(
+        '<parent link="base_link"/><child link="link1"/>',
+        '<parent link="link2"/><child link="link1"/>',
+    )
+
+
+def diamond_reference() -> str:
+    # a four-bar written as a diamond: link2 hangs from link1 and from base_link
+    return REFERENCE_URDF.read_text().replace(
+        "</robot>",
+        '<joint name="strut" type="revolute"><parent link="base_link"/><child link="link2"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        "</robot>",
+    )
+
+
+def self_looped_reference() -> str:
+    return REFERENCE_URDF.read_text().replace(
+        "</robot>",
+        '<joint name="self" type="fixed"><parent link="tip"/><child link="tip"/></joint></robot>',
+    )
+
+
+def two_parents_reference() -> str:
+    return REFERENCE_URDF.read_text().replace(
+        "</robot>",
+        '<link name="stand"/><joint name="stand_joint" type="fixed"><parent link="stand"/>'
+        '<child link="link2"/></joint></robot>',
+    )
+
+
+LOOPS = (
+    (looped_reference, LOOP_MESSAGE),
+    (cycled_reference, CYCLE_MESSAGE),
+    (
+        diamond_reference,
+        "the URDF has a kinematic loop through joints 'joint1' (base_link -> link1), 'joint2' "
+        "(link1 -> link2), 'strut' (base_link -> link2): semiflex_pin needs a tree (every link "
+        "reached from the root by one path); remove one of these joints",
+    ),
+    (
+        self_looped_reference,
+        "the URDF has a kinematic loop through joints 'self' (tip -> tip): semiflex_pin needs a "
+        "tree (every link reached from the root by one path); remove one of these joints",
+    ),
+    (
+        two_parents_reference,
+        "link 'link2' has 2 parent joints (joint2, stand_joint): in a URDF every link but the "
+        "root has exactly one",
+    ),
+)
+
+
+def test_kinematic_loops_are_refused_at_once(tmp_path):
+    # loops hung with memory growing past 1 GB: run capped, in a fresh interpreter
+    paths = []
+    for k, (make, _) in enumerate(LOOPS):
+        paths.append(tmp_path / f"loop{k}.urdf")
+        paths[-1].write_text(make())
+    out = tmp_path / "out.urdf"
+    code = (
+        "import semiflex_pin as sf\n"
+        "from semiflex_pin.cli import main\n"
+        f"for path in {[str(p) for p in paths]!r}:\n"
+        "    try:\n"
+        "        sf.FlexibleArm.from_urdf(path)\n"
+        "    except sf.TopologyError as err:\n"
+        "        print(err)\n"
+        f"    print(main(['extend', path, '-o', {str(out)!r}, '--tip', 'tip']))\n"
+    )
+    proc = run_isolated(code)
+    messages = [message for _, message in LOOPS]
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.splitlines() == [line for m in messages for line in (m, "2")]
+    assert proc.stderr.splitlines() == [f"semiflex: error: {m}" for m in messages]
+    assert not out.exists()
+
+
+def test_loops_never_reach_yourdfpy_or_pinocchio(monkeypatch):
+    import yourdfpy
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("reached")
+
+    monkeypatch.setattr(yourdfpy.URDF, "load", refuse)
+    monkeypatch.setattr(pin, "buildModelFromXML", refuse)
+    for make, message in LOOPS[:2]:
+        with raises_exactly(sf.TopologyError, message):
+            sf.FlexibleArm.from_urdf(make())
+
+
+# ---------------------------------------------------------------- everything else kept (3)
+def _canonical(root) -> bytes:
+    """C14N of a tree (comments kept) with whitespace-only text and tails dropped."""
+    root = copy.deepcopy(root)
+    for el in root.iter():
+        if el.text is not None and not el.text.strip():
+            el.text = None
+        if el.tail is not None and not el.tail.strip():
+            el.tail = None
+    return etree.tostring(root, method="c14n", with_comments=True)
+
+
+def assert_only_blocks_inserted(source: Path | str, ext) -> None:
+    """The extended URDF is the source plus the inserted blocks, with the distal joints'
+    <parent> and <origin> as the only edits: compared as XML trees, element by element."""
+    text = source.read_bytes() if isinstance(source, Path) else source.encode()
+    original = etree.fromstring(text)
+    extended = etree.fromstring(ext.to_xml_string().encode())
+    names = {el.get("name") for el in original if el.tag in ("link", "joint")}
+    inserted = {el.get("name") for el in extended if el.tag in ("link", "joint")} - names
+    expected = set()
+    for info in ext.flexible:
+        bodies = [f"{j}_link" for j in info.joints[:-1]]
+        expected |= {info.ideal_frame, f"{info.link}_ideal_joint", *info.joints, *bodies}
+        expected.add(info.actual_frame)
+    assert inserted == expected
+    for el in list(extended):
+        if el.tag in ("link", "joint") and el.get("name") in inserted:
+            extended.remove(el)
+    for info in ext.flexible:
+        (new,) = extended.xpath("joint[@name=$n]", n=info.distal_joint)
+        (old,) = original.xpath("joint[@name=$n]", n=info.distal_joint)
+        assert new.find("parent").get("link") == info.actual_frame
+        (ideal,) = etree.fromstring(ext.to_xml_string().encode()).xpath(
+            "joint[@name=$n]", n=f"{info.link}_ideal_joint"
+        )
+        if old.find("origin") is None:
+            assert new.find("origin") is None and ideal.find("origin") is None
+        else:  # the origin moved to the fixed joint of O_i^I as written; identity left
+            assert dict(ideal.find("origin").attrib) == dict(old.find("origin").attrib)
+            assert dict(new.find("origin").attrib) == {"xyz": "0 0 0", "rpy": "0 0 0"}
+            new.replace(new.find("origin"), copy.deepcopy(old.find("origin")))
+        new.find("parent").set("link", old.find("parent").get("link"))
+    assert _canonical(extended) == _canonical(original)
+
+
+@pytest.mark.parametrize(
+    ("robot", "tip", "dofs"),
+    [
+        ("panda", "panda_hand", "planar"),
+        ("ur5", "tool0", "spatial"),
+        ("tiago", "arm_7_link", "planar"),
+    ],
+)
+def test_extend_keeps_every_element_of_real_robots(robot, tip, dofs, tmp_path):
+    path = robot_urdf(robot)
+    ext = extend_urdf(path, dofs=dofs, tip_frame=tip)
+    assert_only_blocks_inserted(path, ext)
+    # and the saved file (package:// mesh paths untouched) is that same tree
+    saved = ext.save(tmp_path / "out.urdf")
+    assert_only_blocks_inserted(path, extend_urdf(path, dofs=dofs, tip_frame=tip))
+    assert saved.read_text() == ext.to_xml_string()
+
+
+def test_extend_keeps_unknown_elements_attributes_and_comments():
+    xml = (
+        REFERENCE_URDF.read_text()
+        .replace(
+            '<joint name="joint2" type="revolute">',
+            '<joint name="joint2" type="revolute" vendor:id="7" xmlns:vendor="urn:x">\n'
+            "    <!-- the elbow -->\n"
+            '    <safety_controller k_position="100" soft_lower_limit="-2"/>\n'
+            '    <calibration rising="0.1"/>\n'
+            '    <dynamics damping="0.5" friction="0.1"/>',
+        )
+        .replace(
+            "</robot>",
+            '  <transmission name="t2"><type>SimpleTransmission</type>'
+            '<joint name="joint2"><hardwareInterface>Effort</hardwareInterface></joint>'
+            "</transmission>\n"
+            '  <gazebo reference="link2"><material>Gazebo/Blue</material></gazebo>\n'
+            "  <!-- end -->\n</robot>",
+        )
+    )
+    ext = extend_urdf(xml, dofs="spatial")
+    assert_only_blocks_inserted(xml, ext)
+    text = ext.to_xml_string()
+    assert "<!-- Generated by `python -m semiflex_pin.rig`" in text.splitlines()[1]
+
+
+def test_extended_urdf_stays_indented():
+    lines = extend_urdf(REFERENCE_URDF, flexible_links=["link1"]).to_xml_string().splitlines()
+    start = lines.index('  <link name="link1_ideal"/>')
+    assert lines[start : start + 14] == [
+        '  <link name="link1_ideal"/>',
+        '  <joint name="link1_ideal_joint" type="fixed">',
+        '    <parent link="link1"/>',
+        '    <child link="link1_ideal"/>',
+        '    <origin xyz="0.5 0 0" rpy="0 0 0"/>',
+        "  </joint>",
+        '  <link name="link1_dx_link"/>',
+        '  <joint name="link1_dx" type="prismatic">',
+        '    <parent link="link1_ideal"/>',
+        '    <child link="link1_dx_link"/>',
+        '    <origin xyz="0 0 0" rpy="0 0 0"/>',
+        '    <axis xyz="1 0 0"/>',
+        '    <limit effort="0" velocity="0" lower="-10.0" upper="10.0"/>',
+        "  </joint>",
+    ]
+    assert '  <joint name="joint2" type="revolute">' in lines
+    # a source without any indentation comes out indented
+    flat = extend_urdf(sf.urdf_from_dh([(0, 0, 0.5, 0)]).replace("\n", "").replace("  ", ""))
+    assert '\n  <link name="link1_ideal"/>\n' in flat.to_xml_string()
+
+
+# ---------------------------------------------------------------- mesh paths (4)
+STL = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+STL += "endloop\nendfacet\nendsolid t\n"
+
+
+def test_relative_mesh_paths_follow_the_saved_file(tmp_path):
+    robot = tmp_path / "robot"
+    (robot / "urdf").mkdir(parents=True)
+    (robot / "meshes").mkdir()
+    (robot / "meshes" / "bar.stl").write_text(STL)
+    (robot / "meshes" / "skin.png").write_bytes(b"")
+    absolute = robot / "meshes" / "bar.stl"
+    xml = REFERENCE_URDF.read_text()
+    visuals = (
+        '<geometry><mesh filename="../meshes/bar.stl"/></geometry>',
+        f'<geometry><mesh filename="file://{absolute}"/></geometry>',
+    )
+    xml = xml.replace('<geometry><box size="0.5 0.04631 0.04"/></geometry>', visuals[0], 1)
+    xml = xml.replace('<geometry><box size="0.4 0.04631 0.04"/></geometry>', visuals[1], 1)
+    xml = xml.replace(
+        '<material name="link1_colour">',
+        '<material name="link1_colour"><texture filename="../meshes/skin.png"/>',
+    )
+    xml = xml.replace(
+        '<geometry><box size="0.5 0.04631 0.04"/></geometry>',
+        '<geometry><mesh filename="package://robot/meshes/bar.stl"/></geometry>',
+    )
+    source = robot / "urdf" / "r.urdf"
+    source.write_text(xml)
+    arm = sf.FlexibleArm.from_urdf(source)
+    (tmp_path / "elsewhere" / "deep").mkdir(parents=True)
+    saved = arm.save_urdf(tmp_path / "elsewhere" / "deep" / "r_flex.urdf")
+
+    def files(path: Path) -> list[str]:
+        tree = etree.parse(str(path))
+        return [el.get("filename") for el in tree.iter("mesh", "texture")]
+
+    assert files(source) == [
+        "../meshes/bar.stl",
+        "../meshes/skin.png",
+        "package://robot/meshes/bar.stl",
+        f"file://{absolute}",
+    ]
+    assert files(saved) == [
+        "../../robot/meshes/bar.stl",
+        "../../robot/meshes/skin.png",
+        "package://robot/meshes/bar.stl",
+        f"file://{absolute}",
+    ]
+    for old, new in zip(files(source)[:2], files(saved)[:2]):
+        assert (saved.parent / new).resolve() == (source.parent / old).resolve()
+    # the saved file loads with its meshes from its own folder (package:// from tmp_path)
+    model = pin.buildModelFromUrdf(str(saved))
+    for kind, count in ((pin.GeometryType.VISUAL, 2), (pin.GeometryType.COLLISION, 1)):
+        dirs = [str(saved.parent), str(tmp_path)]
+        geoms = pin.buildGeomFromUrdf(model, str(saved), kind, package_dirs=dirs)
+        meshes = [g.meshPath for g in geoms.geometryObjects if g.meshPath != "BOX"]
+        assert [Path(m).resolve() for m in meshes] == [absolute.resolve()] * count
+    assert arm.extended.to_xml_string() == arm.urdf_xml  # in memory: as in the source
+
+
+def test_relative_mesh_paths_of_an_xml_string_are_kept(tmp_path):
+    xml = REFERENCE_URDF.read_text().replace(
+        '<box size="0.5 0.04631 0.04"/>', '<mesh filename="../meshes/bar.stl"/>', 1
+    )
+    (tmp_path / "sub").mkdir()
+    path = extend_urdf(xml).save(tmp_path / "sub" / "out.urdf")
+    assert 'filename="../meshes/bar.stl"' in path.read_text()
