@@ -548,6 +548,8 @@ def _check_mimic(robot: _Robot) -> None:
                 f"malformed URDF {where}: joint {joint.name!r} mimics joint {joint.mimic!r}, "
                 "which does not exist"
             )
+        if leader is joint:
+            raise ModelLoadError(f"malformed URDF {where}: joint {joint.name!r} mimics itself")
         if leader.type not in ACTUATED_TYPES or leader.mimic is not None:
             what = "a mimic joint" if leader.mimic is not None else f"a {leader.type} joint"
             raise ModelLoadError(
@@ -555,8 +557,6 @@ def _check_mimic(robot: _Robot) -> None:
                 f"is {what}: a mimic joint must follow a revolute, continuous or prismatic "
                 "joint that is not a mimic joint itself"
             )
-        if leader is joint:
-            raise ModelLoadError(f"malformed URDF {where}: joint {joint.name!r} mimics itself")
         link = leader.parent
         while link in robot.parent_joint:  # the leader must not be moved by its follower
             above = robot.parent_joint[link]

@@ -507,3 +507,263 @@ def test_relative_mesh_paths_of_an_xml_string_are_kept(tmp_path):
     (tmp_path / "sub").mkdir()
     path = extend_urdf(xml).save(tmp_path / "sub" / "out.urdf")
     assert 'filename="../meshes/bar.stl"' in path.read_text()
+
+
+# ---------------------------------------------------------------- icub_reduced (5)
+def test_empty_texture_of_icub_reduced(tmp_path):
+    path = robot_urdf("icub_reduced")
+    arm = sf.FlexibleArm.from_urdf(path, tip_frame="r_hand")
+    saved = arm.save_urdf(tmp_path / "icub_flex.urdf")
+    assert_only_blocks_inserted(path, arm.extended)
+    empty = "count(//texture[not(@filename)])"
+    assert etree.parse(str(saved)).xpath(empty) == etree.parse(str(path)).xpath(empty) > 0
+    model = pin.buildModelFromUrdf(str(path))  # Pinocchio's own reading of the source
+    data = model.createData()
+    theta = np.linspace(-0.5, 0.5, len(arm.joint_names))
+    q = pin.neutral(model)
+    for name, value in zip(arm.joint_names, theta):
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    pin.framesForwardKinematics(model, data, q)
+    base = data.oMf[model.getFrameId(arm.base_frame, pin.BODY)]
+    tip = data.oMf[model.getFrameId("r_hand", pin.BODY)]
+    assert_close(arm.forward_kinematics(theta), (base.inverse() * tip).homogeneous)
+
+
+# ---------------------------------------------------------------- bad values (9)
+AXIS = '<axis xyz="0 0 1"/>'
+MASS = '<mass value="2.50074"/>'
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            AXIS,
+            '<axis xyz="0 0 0"/>',
+            "joint 'joint1' has <axis xyz=\"0 0 0\"/>: a revolute joint needs 3 finite numbers, "
+            "not all zero",
+        ),
+        (
+            AXIS,
+            '<axis xyz="0 nan 1"/>',
+            "joint 'joint1' has <axis xyz=\"0 nan 1\"/>: a revolute joint needs 3 finite "
+            "numbers, not all zero",
+        ),
+        (
+            MASS,
+            '<mass value="-2.5"/>',
+            "link 'link1' has mass '-2.5': a mass must be a finite number >= 0 [kg]",
+        ),
+        (
+            MASS,
+            '<mass value="inf"/>',
+            "link 'link1' has mass 'inf': a mass must be a finite number >= 0 [kg]",
+        ),
+        (
+            MASS,
+            "",
+            "link 'link1' has no <mass value=...>: a mass must be a finite number >= 0 [kg]",
+        ),
+        (
+            'ixx="0.0007803592721594999"',
+            'ixx="-0.01"',
+            "link 'link1' has a negative moment of inertia ixx=-0.01: ixx, iyy and izz must be "
+            ">= 0 [kg m^2]",
+        ),
+        (
+            'ixy="0"',
+            'ixy="nan"',
+            "link 'link1' has inertia {'ixx': '0.0007803592721594999', 'ixy': 'nan', 'ixz': '0', "
+            "'iyy': '0.052432181999999994', 'iyz': '0', 'izz': '0.052545677272159495'}: expected "
+            "finite numbers ixx, iyy, izz, ixy, ixz, iyz [kg m^2]",
+        ),
+        (
+            '<origin xyz="0.5 0 0" rpy="0 0 0"/>',
+            '<origin xyz="0.5 0" rpy="0 0 0"/>',
+            "joint 'joint2' has <origin xyz=\"0.5 0\">: expected 3 finite numbers",
+        ),
+        (
+            '<origin xyz="0.25 0 0" rpy="0 0 0"/>',
+            '<origin xyz="0.25 0 0" rpy="0 nan 0"/>',
+            "link 'link1' has <origin rpy=\"0 nan 0\">: expected 3 finite numbers",
+        ),
+        (
+            '<limit lower="-3.141592653589793" upper="3.141592653589793" effort="50" '
+            'velocity="3"/>',
+            "",
+            "revolute joint 'joint1' has no <limit>: it needs <limit effort=... velocity=...> "
+            "(and lower, upper) with finite numbers",
+        ),
+    ],
+)
+def test_bad_values_name_the_joint_or_link(old, new, message):
+    xml = REFERENCE_URDF.read_text().replace(old, new, 1)
+    with raises_exactly(sf.ModelLoadError, f"malformed URDF <string>: {message}"):
+        sf.FlexibleArm.from_urdf(xml)
+
+
+def test_a_fixed_joint_may_have_a_zero_axis():
+    xml = REFERENCE_URDF.read_text().replace(
+        '<parent link="link2"/><child link="tip"/>',
+        '<parent link="link2"/><child link="tip"/><axis xyz="0 0 0"/>',
+    )
+    assert sf.FlexibleArm.from_urdf(xml).tip_frame == "tip"
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            '<parent link="link1"/><child link="link2"/>',
+            '<child link="link2"/>',
+            "joint 'joint2' has no <parent link=\"...\"/>",
+        ),
+        (
+            '<parent link="link1"/><child link="link2"/>',
+            '<parent link="link1"/><child/>',
+            "joint 'joint2' has no <child link=\"...\"/>",
+        ),
+        (
+            '<joint name="joint2" type="revolute">',
+            '<joint type="revolute">',
+            "<joint> number 3 has no name",
+        ),
+        (
+            '<joint name="joint2" type="revolute">',
+            '<joint name="joint2">',
+            "joint 'joint2' has no type",
+        ),
+        ('<link name="tip"/>', '<link name="tip"/><link name="tip"/>', "two links are named 'tip'"),
+        ('name="tip_joint"', 'name="joint2"', "two joints are named 'joint2'"),
+        (
+            AXIS,
+            AXIS + '<mimic joint="elbow"/>',
+            "joint 'joint1' mimics joint 'elbow', which does not exist",
+        ),
+        (AXIS, AXIS + '<mimic joint="joint1"/>', "joint 'joint1' mimics itself"),
+        (
+            AXIS,
+            AXIS + '<mimic joint="joint2"/>',
+            "joint 'joint1' mimics 'joint2', which it moves "
+            "itself: the followed joint must not be below its mimic",
+        ),
+        (
+            AXIS,
+            AXIS + '<mimic joint="tip_joint"/>',
+            "joint 'joint1' mimics 'tip_joint', which is a fixed joint: a mimic joint must "
+            "follow a revolute, continuous or prismatic joint that is not a mimic joint itself",
+        ),
+        (
+            AXIS,
+            AXIS + '<mimic joint="joint2" multiplier="x"/>',
+            "joint 'joint1' has <mimic multiplier=\"x\">: expected a finite number",
+        ),
+    ],
+)
+def test_malformed_joints(old, new, message):
+    xml = REFERENCE_URDF.read_text().replace(old, new, 1)
+    with raises_exactly(sf.ModelLoadError, f"malformed URDF <string>: {message}"):
+        extend_urdf(xml)
+
+
+# ---------------------------------------------------------------- messages (12)
+def test_flexible_links_given_as_a_string():
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "flexible_links must be a sequence of link names, got the string 'link1'",
+    ):
+        sf.FlexibleArm.from_urdf(REFERENCE_URDF, flexible_links="link1")
+    with raises_exactly(
+        sf.InvalidOptionError, "flexible_links must be a sequence of link names, got 3"
+    ):
+        extend_urdf(REFERENCE_URDF, flexible_links=3)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "flexible_links must be a sequence of link names, got 1 in ['link1', 1]",
+    ):
+        extend_urdf(REFERENCE_URDF, flexible_links=["link1", 1])
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "flexible_links is empty: name at least one link (None: every link of the chain of "
+        "non-zero length)",
+    ):
+        extend_urdf(REFERENCE_URDF, flexible_links=[])
+
+
+NO_BENDING = (
+    "no link of the chain from 'base_link' to 'tip' can bend (link1: length 0 m: its distal "
+    "frame (the origin of joint 'link1_to_tip') is at its own frame); name the links that bend "
+    "(flexible_links= in Python, --links on the command line)"
+)
+
+
+def test_no_link_can_bend(tmp_path, capsys):
+    from semiflex_pin.cli import main
+
+    path = tmp_path / "point.urdf"
+    path.write_text(sf.urdf_from_dh([(0.0, 0.0, 0.0, 0.3)]))
+    with raises_exactly(sf.TopologyError, NO_BENDING):
+        extend_urdf(path)
+    out = tmp_path / "out.urdf"
+    assert main(["extend", str(path), "-o", str(out)]) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {NO_BENDING}\n"
+    assert not out.exists()
+    # named, a zero-length link still gets its block (kinematics do not need a length)
+    assert extend_urdf(path, flexible_links=["link1"]).flexible[0].length == 0.0
+    fixed_only = REFERENCE_URDF.read_text().replace('type="revolute"', 'type="fixed"')
+    with raises_exactly(
+        sf.TopologyError,
+        "no link of the chain from 'world' to 'tip' can bend (no link of it is moved by a "
+        "joint and followed by another joint); name the links that bend (flexible_links= in "
+        "Python, --links on the command line)",
+    ):
+        extend_urdf(fixed_only)
+
+
+# ---------------------------------------------------------------- defaults
+def test_default_tip_is_the_only_leaf_and_markers_are_left_aside():
+    markers = (
+        '<link name="marker"/><joint name="marker_joint" type="fixed"><parent link="base_link"/>'
+        '<child link="marker"/></joint><link name="led"/><joint name="led_joint" type="fixed">'
+        '<parent link="link1"/><child link="led"/></joint></robot>'
+    )
+    xml = REFERENCE_URDF.read_text().replace("</robot>", markers)
+    ext = extend_urdf(xml)
+    assert (ext.tip_link, ext.chain) == ("tip", ("world_to_base", "joint1", "joint2", "tip_joint"))
+    assert ext.skipped == {}
+    ext = extend_urdf(robot_urdf("so100"))
+    assert ext.tip_link == "jaw"
+    assert ext.actuated_joints == (
+        "shoulder_pan",
+        "shoulder_lift",
+        "elbow_flex",
+        "wrist_flex",
+        "wrist_roll",
+        "gripper",
+    )
+
+
+def test_default_tip_where_the_chain_branches():
+    with raises_exactly(
+        sf.TopologyError,
+        "the chain branches at link 'panda_hand' into joints panda_finger_joint1, "
+        "panda_finger_joint2: name the tip frame (tip_frame= in Python, --tip on the command "
+        "line); candidate tip frames: panda_leftfinger, panda_rightfinger (or a link of the "
+        "chain up to 'panda_hand')",
+    ):
+        extend_urdf(robot_urdf("panda"))
+
+
+def test_default_links_have_a_length_and_the_others_are_reported():
+    ext = extend_urdf(robot_urdf("panda"), tip_frame="panda_hand")
+    links = [info.link for info in ext.flexible]
+    assert links == ["panda_link2", "panda_link3", "panda_link4", "panda_link6", "panda_link7"]
+    assert ext.skipped == {
+        "panda_link1": "length 0 m: its distal frame (the origin of joint 'panda_joint2') is at "
+        "its own frame",
+        "panda_link5": "length 0 m: its distal frame (the origin of joint 'panda_joint6') is at "
+        "its own frame",
+    }
+    assert all(info.length > 0 for info in ext.flexible)
+    # the reference arm: both links, nothing skipped, as before
+    assert [i.link for i in extend_urdf(REFERENCE_URDF).flexible] == ["link1", "link2"]
