@@ -7,12 +7,21 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, assert_rigid, raises_exactly
+from helpers import (
+    REFERENCE_URDF,
+    assert_close,
+    assert_rigid,
+    numerical_jacobian,
+    raises_exactly,
+    robot_urdf,
+)
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from lxml import etree
 
 import semiflex_pin as sf
 from semiflex_pin import closed_forms as cf
+from semiflex_pin.arm import find_frame
 
 RNG = np.random.default_rng(20120202)
 A = np.array([0.5, 0.4])
@@ -396,3 +405,163 @@ def test_unknown_frame(arm):
         sf.UnknownNameError, match="^unknown frame 'hand'; frames are: universe, world, "
     ):
         arm.forward_kinematics([0, 0], frame="hand")
+
+
+# ---------------------------------------------------------------- names (issue 9, defect 2)
+def test_a_name_shared_by_a_joint_and_a_link_means_the_link():
+    # so100 has a joint and a link both named "gripper"
+    path = robot_urdf("so100")
+    arm = sf.FlexibleArm.from_urdf(path, dofs="spatial", tip_frame="gripper")
+    model = pin.buildModelFromUrdf(str(path))
+    data = model.createData()
+    body = model.getFrameId("gripper", pin.BODY)
+    base = model.getFrameId(arm.base_frame, pin.BODY)
+    assert arm.model.frames[arm.frame_id("gripper")].type == pin.FrameType.BODY
+    assert arm.frame_id("gripper") == arm.model.getFrameId("gripper", pin.BODY)
+    assert arm.model.frames[arm.frame_id("wrist_roll")].type == pin.FrameType.JOINT
+
+    def rigid(theta):
+        q = pin.neutral(model)
+        for name, value in zip(arm.joint_names, theta):
+            q[model.joints[model.getJointId(name)].idx_q] = value
+        pin.framesForwardKinematics(model, data, q)
+        return (data.oMf[base].inverse() * data.oMf[body]).homogeneous
+
+    thetas = RNG.uniform(-1.5, 1.5, (6, len(arm.joint_names)))
+    expected = np.array([rigid(theta) for theta in thetas])
+    for theta, T in zip(thetas, expected):
+        for lin in (False, True):
+            assert_close(arm.forward_kinematics(theta, linearized=lin), T)
+            assert_close(arm.forward_kinematics(theta, linearized=lin, frame="gripper"), T)
+        J = arm.jacobian(theta, frame="gripper")
+        assert_close(J[:3], numerical_jacobian(lambda t: rigid(t)[:3, 3], theta), atol=1e-8)
+        assert_close(arm.jacobian(theta, linearized=True), J, atol=1e-12)
+    for lin in (False, True):
+        assert_close(arm.forward_kinematics_batch(thetas, linearized=lin), expected)
+        assert_close(arm.forward_kinematics_batch(thetas, frame="gripper"), expected)
+
+
+def test_find_frame():
+    model = pin.Model()
+    placement = pin.SE3.Identity()
+    for kind in (pin.FrameType.JOINT, pin.FrameType.OP_FRAME):
+        model.addFrame(pin.Frame("a", 0, 0, placement, kind))
+    for kind in (pin.FrameType.JOINT, pin.FrameType.BODY, pin.FrameType.OP_FRAME):
+        model.addFrame(pin.Frame("b", 0, 0, placement, kind))
+    assert find_frame(model, "b") == 4 and find_frame(model, "universe") == 0
+    with raises_exactly(
+        sf.UnknownNameError,
+        "frame name 'a' is ambiguous: frames 1 (JOINT), 2 (OP_FRAME) have it, and not "
+        "exactly one of them is a link's body frame",
+    ):
+        find_frame(model, "a")
+    with raises_exactly(sf.UnknownNameError, "unknown frame 'c'; frames are: universe, a, b"):
+        find_frame(model, "c")
+
+
+# ---------------------------------------------------------------- mimic joints (defect 3)
+MIMIC_CHAIN = """<?xml version="1.0"?>
+<robot name="mimic_chain">
+  <link name="base_link"/>
+  <joint name="j1" type="revolute">
+    <parent link="base_link"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+  <link name="l1"/>
+  <joint name="j2" type="revolute">
+    <parent link="l1"/><child link="l2"/><origin xyz="0.5 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+    <mimic joint="j1" multiplier="2.0" offset="0.1"/>
+  </joint>
+  <link name="l2"/>
+  <joint name="j3" type="revolute">
+    <parent link="l2"/><child link="l3"/><origin xyz="0.4 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+  <link name="l3"/>
+  <joint name="tip_joint" type="fixed">
+    <parent link="l3"/><child link="tip"/><origin xyz="0.3 0 0"/>
+  </joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+def _mimic_chain_pose(theta, eps):
+    """Closed form: j2 turns by 2·θ1 + 0.1 (eq 20 with the eq 27 blocks)."""
+    angles = (theta[0], 2.0 * theta[0] + 0.1, theta[1])
+    T = np.eye(4)
+    for angle, a, e in zip(angles, (0.5, 0.4, 0.3), eps):
+        T = T @ cf.dh_transform(angle, 0.0, a, 0.0) @ cf.planar_deflection_transform(e)
+    return T
+
+
+def test_mimic_joint_on_the_chain_follows_its_leader(tmp_path):
+    arm = sf.FlexibleArm.from_urdf(MIMIC_CHAIN)
+    assert arm.joint_names == ("j1", "j3")
+    assert arm.flexible_links == ("l1", "l2", "l3")
+    assert arm.extended.mimic == {"j2": "j1"}
+    assert arm.model.joints[arm.model.getJointId("j2")].shortname() == "JointModelMimic"
+    assert arm.model.nq == 2 + 9
+    for _ in range(20):
+        theta = RNG.uniform(-np.pi, np.pi, 2)
+        eps = RNG.uniform(-0.01, 0.01, (3, 3))
+        assert_close(arm.forward_kinematics(theta, eps), _mimic_chain_pose(theta, eps))
+        expected = numerical_jacobian(lambda t, e=eps: _mimic_chain_pose(t, e)[:3, 3], theta)
+        assert_close(arm.jacobian(theta, eps)[:3], expected, atol=1e-8)
+    saved = etree.parse(str(arm.save_urdf(tmp_path / "out.urdf")))
+    (mimic,) = saved.xpath("joint[@name='j2']/mimic")
+    assert dict(mimic.attrib) == {"joint": "j1", "multiplier": "2.0", "offset": "0.1"}
+    assert saved.xpath("joint[@name='j2']/parent/@link") == ["l1_actual"]
+
+
+def test_panda_fingers_are_coupled():
+    path = robot_urdf("panda")
+    hand = sf.FlexibleArm.from_urdf(path, tip_frame="panda_hand")
+    arm_joints = tuple(f"panda_joint{i}" for i in range(1, 8))
+    assert hand.joint_names == arm_joints
+    finger2 = hand.model.joints[hand.model.getJointId("panda_finger_joint2")]
+    assert finger2.shortname() == "JointModelMimic" and finger2.nq == 0
+    assert hand.model.nq == 8 + 3 * len(hand.flexible_links)  # 7 + one finger coordinate
+    # a tip on the mimic finger: its leader, off the chain, is the eighth coordinate
+    finger = sf.FlexibleArm.from_urdf(path, tip_frame="panda_rightfinger")
+    assert finger.joint_names == (*arm_joints, "panda_finger_joint1")
+    plain = pin.buildModelFromUrdf(str(path))  # fingers independent: couple them here
+    data = plain.createData()
+    for _ in range(5):
+        theta = np.append(RNG.uniform(-1.5, 1.5, 7), RNG.uniform(0.0, 0.04))
+        q = np.append(theta, theta[-1])  # finger 2 = finger 1 (multiplier 1, offset 0)
+        assert_close(
+            finger.forward_kinematics(theta),
+            _rigid_pose(plain, data, "panda_rightfinger", q, "panda_link0"),
+        )
+
+
+def test_mimic_joints_off_the_chain_that_pinocchio_cannot_couple():
+    # romeo's right-hand fingers come before their leader RHand in Pinocchio's joint order
+    path = robot_urdf("romeo")
+    with pytest.raises(ValueError, match="mimic"):
+        pin.buildModelFromUrdf(str(path), mimic=True)
+    arm = sf.FlexibleArm.from_urdf(path, tip_frame="l_sole")
+    assert "RFinger22" in arm.independent_mimic_joints
+    assert set(arm.independent_mimic_joints) == set(arm.extended.mimic)
+    plain = pin.buildModelFromUrdf(str(path))
+    theta = RNG.uniform(-0.5, 0.5, len(arm.joint_names))
+    q = pin.neutral(plain)
+    for name, value in zip(arm.joint_names, theta):
+        q[plain.joints[plain.getJointId(name)].idx_q] = value
+    pose = _rigid_pose(plain, plain.createData(), "l_sole", q, arm.base_frame)
+    assert_close(arm.forward_kinematics(theta), pose)
+
+
+# ---------------------------------------------------------------- defaults
+def test_skipped_links_are_reported():
+    arm = sf.FlexibleArm.from_urdf(robot_urdf("panda"), tip_frame="panda_hand")
+    assert list(arm.skipped_links) == ["panda_link1", "panda_link5"]
+    assert repr(arm) == (
+        "FlexibleArm(joints=['panda_joint1', 'panda_joint2', 'panda_joint3', 'panda_joint4', "
+        "'panda_joint5', 'panda_joint6', 'panda_joint7'], flexible_links=['panda_link2', "
+        "'panda_link3', 'panda_link4', 'panda_link6', 'panda_link7'], skipped=['panda_link1', "
+        "'panda_link5'], dofs='planar', tip='panda_hand')"
+    )
+    assert sf.FlexibleArm.from_urdf(REFERENCE_URDF).skipped_links == {}
