@@ -62,6 +62,9 @@ ROW_ORDER: dict[str, tuple[str, ...]] = {
 
 ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
 _PRISMATIC_LIMIT = 10.0  # [m] travel of a virtual elongation/deflection joint
+#: A link this short or shorter [m] has no length for the default choice of flexible links
+#: (URDFs write zero as 4.3e-19).
+ZERO_LENGTH = 1e-9
 _UNSUPPORTED_TYPES = ("floating", "planar")
 _TIP_HINT = "name the tip frame (tip_frame= in Python, --tip on the command line)"
 _LINKS_HINT = "name the links that bend (flexible_links= in Python, --links on the command line)"
@@ -822,8 +825,8 @@ def extend_urdf(
         source: URDF path, URDF XML text, or a yourdfpy URDF (not modified; only what
             yourdfpy keeps of it is seen).
         flexible_links: Names of the links that bend. None: every link moved by a joint of
-            the chain that has a distal frame at a non-zero distance from its own frame
-            (the others are listed in :attr:`ExtendedURDF.skipped`).
+            the chain that has a distal frame more than :data:`ZERO_LENGTH` from its own
+            frame (the others are listed in :attr:`ExtendedURDF.skipped`).
         dofs: ``"planar"`` (δx, δy, dφ) or ``"spatial"`` (all six parameters).
         tip_frame: Name of the tip link. None: the chain's only leaf link, found by
             following from the root the joints that lead to a moving joint (side branches
@@ -857,11 +860,12 @@ def extend_urdf(
             link = joint.child
             if joint.type not in ACTUATED_TYPES or link not in next_joint:
                 continue
-            if np.linalg.norm(_origin_xyz(next_joint[link])) > 0:
+            length = float(np.linalg.norm(_origin_xyz(next_joint[link])))
+            if length > ZERO_LENGTH:
                 flexible.append(link)
             else:
                 skipped[link] = (
-                    f"length 0 m: its distal frame (the origin of joint "
+                    f"length {length:g} m: its distal frame (the origin of joint "
                     f"{next_joint[link].name!r}) is at its own frame"
                 )
         if not flexible:

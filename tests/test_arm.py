@@ -21,7 +21,6 @@ from lxml import etree
 
 import semiflex_pin as sf
 from semiflex_pin import closed_forms as cf
-from semiflex_pin.arm import find_frame
 
 RNG = np.random.default_rng(20120202)
 A = np.array([0.5, 0.4])
@@ -442,6 +441,8 @@ def test_a_name_shared_by_a_joint_and_a_link_means_the_link():
 
 
 def test_find_frame():
+    from semiflex_pin.arm import find_frame
+
     model = pin.Model()
     placement = pin.SE3.Identity()
     for kind in (pin.FrameType.JOINT, pin.FrameType.OP_FRAME):

@@ -513,6 +513,11 @@ def test_relative_mesh_paths_of_an_xml_string_are_kept(tmp_path):
 def test_empty_texture_of_icub_reduced(tmp_path):
     path = robot_urdf("icub_reduced")
     arm = sf.FlexibleArm.from_urdf(path, tip_frame="r_hand")
+    # its shoulder writes a zero offset as 4.33681e-19 m: no length to bend
+    assert arm.skipped_links["r_shoulder_2"] == (
+        "length 4.33681e-19 m: its distal frame (the origin of joint 'r_shoulder_yaw') is at "
+        "its own frame"
+    )
     saved = arm.save_urdf(tmp_path / "icub_flex.urdf")
     assert_only_blocks_inserted(path, arm.extended)
     empty = "count(//texture[not(@filename)])"
