@@ -12,7 +12,13 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import as_array
-from .exceptions import NonFiniteError, ParameterError, ShapeError, UnknownNameError
+from .exceptions import (
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    UnknownNameError,
+    UnsupportedJointError,
+)
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
@@ -671,6 +677,14 @@ class BeamModel(DeflectionModel):
         pin.computeJointJacobians(model, data, q0)
         act = [model.getJointId(name) for name in arm.joint_names]
         chain_index = {j: k for k, j in enumerate(act)}
+        # mimic joints that move with theta: the vectorised recursions below do not follow them
+        ext = arm.extended
+        self._moving_mimic = tuple(
+            f
+            for f, leader in ext.mimic.items()
+            if (f in ext.chain or leader in arm.joint_names)
+            and f not in arm.independent_mimic_joints
+        )
 
         def attach(j: int) -> int:
             while j > 0 and j not in chain_index:
@@ -980,6 +994,8 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (N, m, k) [m, rad].
         """
+        if self._moving_mimic:  # the loop over the single call follows mimic joints
+            return super().batch(thetas, payloads)
         thetas, payloads = self._check_batch(thetas, payloads)
         return self._chunked(thetas, payloads, jacobian=False)
 
@@ -1009,11 +1025,21 @@ class BeamModel(DeflectionModel):
             Shape (m, k, n) [m/rad, rad/rad].
         """
         theta, payload = self.check_inputs(theta, payload)
+        self._refuse_moving_mimic()
         return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
+
+    def _refuse_moving_mimic(self) -> None:
+        if self._moving_mimic:
+            raise UnsupportedJointError(
+                f"mimic joints {list(self._moving_mimic)} move with theta: the analytic "
+                "derivative of the beam model does not follow them (the deflection itself, "
+                "single and batch, does)"
+            )
 
     def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n)."""
         thetas, payloads = self._check_batch(thetas, payloads)
+        self._refuse_moving_mimic()
         return self._chunked(thetas, payloads, jacobian=True)
 
     def __repr__(self) -> str:

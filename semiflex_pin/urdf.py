@@ -150,7 +150,7 @@ class ExtendedURDF:
         if rebase or independent:
             tree = copy.deepcopy(tree)
         if rebase:
-            _rebase_files(tree.getroot(), self.source.resolve().parent, Path(relative_to))
+            _rebase_files(tree.getroot(), self.source.absolute().parent, Path(relative_to))
         for joint in tree.getroot().findall("joint"):
             mimic = joint.find("mimic")
             if mimic is not None and joint.get("name") in independent:
@@ -381,19 +381,18 @@ def _parse(source: str | os.PathLike | yourdfpy.URDF) -> _Robot:
         raise ModelLoadError(
             f"malformed URDF {where}: root element is <{root.tag}>, expected <robot>"
         )
-    links: list[str] = []
+    links: dict[str, None] = {}  # names in file order
     for k, link in enumerate(root.findall("link")):
         name = link.get("name")
         if not name:
             raise ModelLoadError(f"malformed URDF {where}: <link> number {k + 1} has no name")
         if name in links:
             raise ModelLoadError(f"malformed URDF {where}: two links are named {name!r}")
-        links.append(name)
+        links[name] = None
         _check_origins(link, f"link {name!r}", where)
         _check_inertial(link, name, where)
     if not links:
         raise ModelLoadError(f"malformed URDF {where}: it has no <link>")
-    known = set(links)
     joints: list[_Joint] = []
     names: set[str] = set()
     for k, el in enumerate(root.findall("joint")):
@@ -414,7 +413,7 @@ def _parse(source: str | os.PathLike | yourdfpy.URDF) -> _Robot:
                 raise ModelLoadError(
                     f'malformed URDF {where}: joint {name!r} has no <{role} link="..."/>'
                 )
-            if link not in known:
+            if link not in links:
                 raise ModelLoadError(
                     f"malformed URDF {where}: joint {name!r} names {role} link {link!r}, "
                     "which does not exist"
@@ -432,7 +431,7 @@ def _parse(source: str | os.PathLike | yourdfpy.URDF) -> _Robot:
                         f'"{mimic_el.get(attr)}">: expected a finite number'
                     )
         joints.append(_Joint(name, jtype, ends["parent"], ends["child"], mimic, el))
-    robot = _Robot(etree.ElementTree(root), path, where, links, joints)
+    robot = _Robot(etree.ElementTree(root), path, where, list(links), joints)
     _check_tree(robot)
     _check_mimic(robot)
     return robot
@@ -560,6 +559,12 @@ def _check_mimic(robot: _Robot) -> None:
                 f"is {what}: a mimic joint must follow a revolute, continuous or prismatic "
                 "joint that is not a mimic joint itself"
             )
+        if (leader.type == "continuous") != (joint.type == "continuous"):
+            raise ModelLoadError(
+                f"malformed URDF {where}: {joint.type} joint {joint.name!r} mimics "
+                f"{leader.type} joint {leader.name!r}: a continuous joint can only mimic or be "
+                "mimicked by a continuous joint (their configurations differ in size)"
+            )
         link = leader.parent
         while link in robot.parent_joint:  # the leader must not be moved by its follower
             above = robot.parent_joint[link]
@@ -577,8 +582,8 @@ def parse_urdf(source: str | os.PathLike) -> tuple[etree._ElementTree, Path | No
     Checked: XML, a ``<robot>`` root, named and unique links and joints, each joint's
     ``<parent>`` and ``<child>``, its type, finite origins, a non-zero axis on moving
     joints, limits where URDF requires them, finite masses >= 0 and finite inertias with
-    ixx, iyy, izz >= 0, mimic joints that follow an existing moving joint, and a tree (no loop, one
-    parent per link, one root).
+    ixx, iyy, izz >= 0, mimic joints that follow an existing moving joint, and a tree (no
+    loop, one parent per link, one root).
 
     Args:
         source: Path of a URDF file, or the XML text itself.

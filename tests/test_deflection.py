@@ -654,3 +654,45 @@ def test_zero_length_link():
         "link 'link2' has length 0.0 m: a beam needs its distal frame away from its own frame",
     ):
         sf.BeamModel(arm, SECTION, ALU)
+
+
+def test_mimic_joint_on_the_chain():
+    # j2 turns by 2·θ1 + 0.1 (test_arm.MIMIC_CHAIN), link l2 carries 1 kg at 0.2 m
+    from test_arm import MIMIC_CHAIN
+
+    xml = MIMIC_CHAIN.replace(
+        '<link name="l2"/>',
+        '<link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/><inertia ixx="0" '
+        'iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>',
+    )
+    arm = sf.FlexibleArm.from_urdf(xml)
+    arm.model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0, 0.0, 0.0, 0.0]))  # in the plane
+    beam = sf.BeamModel(arm, SECTION, ALU)
+    thetas, payloads = RNG.uniform(-2, 2, (5, 2)), RNG.uniform(0, 3, 5)
+    g = np.array([0.0, -9.81])
+
+    def rot(a):
+        return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+    for theta, payload in zip(thetas, payloads):
+        a1, a2 = theta[0], 3.0 * theta[0] + 0.1  # absolute angles of l1 and l2
+        o1 = rot(a1) @ [0.5, 0.0]
+        com2 = o1 + rot(a2) @ [0.2, 0.0]
+        tip = o1 + rot(a2) @ [0.4, 0.0] + rot(a2 + theta[1]) @ [0.3, 0.0]
+        force = (1.0 + payload) * g
+
+        def cross(r, f):
+            return r[0] * f[1] - r[1] * f[0]
+
+        moment = cross(com2 - o1, g) + payload * cross(tip - o1, g)
+        w = beam.wrenches(theta, payload)[0]
+        assert_close(w[:2], rot(a1).T @ force, atol=1e-12)
+        assert w[5] == pytest.approx(moment, abs=1e-12)
+    single = np.stack([beam(t, p) for t, p in zip(thetas, payloads)])
+    assert rel_err(beam.batch(thetas, payloads), single) < 1e-14
+    with raises_exactly(
+        sf.UnsupportedJointError,
+        "mimic joints ['j2'] move with theta: the analytic derivative of the beam model does "
+        "not follow them (the deflection itself, single and batch, does)",
+    ):
+        beam.jacobian(thetas[0], 1.0)

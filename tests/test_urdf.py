@@ -659,6 +659,12 @@ def test_a_fixed_joint_may_have_a_zero_axis():
             "follow a revolute, continuous or prismatic joint that is not a mimic joint itself",
         ),
         (
+            '<joint name="joint2" type="revolute">',
+            '<joint name="joint2" type="continuous"><mimic joint="joint1"/>',
+            "continuous joint 'joint2' mimics revolute joint 'joint1': a continuous joint can only "
+            "mimic or be mimicked by a continuous joint (their configurations differ in size)",
+        ),
+        (
             AXIS,
             AXIS + '<mimic joint="joint2" multiplier="x"/>',
             "joint 'joint1' has <mimic multiplier=\"x\">: expected a finite number",
