@@ -22,6 +22,7 @@ from .exceptions import (
     ParameterError,
     ShapeError,
     UnknownNameError,
+    UnsupportedJointError,
 )
 
 if TYPE_CHECKING:
@@ -775,6 +776,14 @@ class BeamModel(DeflectionModel):
         pin.computeJointJacobians(model, data, q0)
         act = [model.getJointId(name) for name in arm.joint_names]
         chain_index = {j: k for k, j in enumerate(act)}
+        # mimic joints that move with theta: the vectorised recursions below do not follow them
+        ext = arm.extended
+        self._moving_mimic = tuple(
+            f
+            for f, leader in ext.mimic.items()
+            if (f in ext.chain or leader in arm.joint_names)
+            and f not in arm.independent_mimic_joints
+        )
 
         def attach(j: int) -> int:
             while j > 0 and j not in chain_index:
@@ -1119,6 +1128,8 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (N, m, k) [m, rad].
         """
+        if self._moving_mimic:  # the loop over the single call follows mimic joints
+            return super().batch(thetas, payloads)
         thetas, payloads = self._check_batch(thetas, payloads)
         if self.segmented is not None:
             return self.segmented.batch(thetas, payloads)
@@ -1166,8 +1177,17 @@ class BeamModel(DeflectionModel):
         if self.segmented is not None:  # the implicit-function theorem at the equilibrium
             return self.segmented.jacobian(theta, payload)
         theta, payload = self.check_inputs(theta, payload)
+        self._refuse_moving_mimic()
         self._single(theta, payload)  # warns outside the linear range
         return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
+
+    def _refuse_moving_mimic(self) -> None:
+        if self._moving_mimic:
+            raise UnsupportedJointError(
+                f"mimic joints {list(self._moving_mimic)} move with theta: the analytic "
+                "derivative of the beam model does not follow them (the deflection itself, "
+                "single and batch, does)"
+            )
 
     def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n).
@@ -1177,6 +1197,7 @@ class BeamModel(DeflectionModel):
         thetas, payloads = self._check_batch(thetas, payloads)
         if self.segmented is not None:
             return self.segmented.batch_jacobian(thetas, payloads)
+        self._refuse_moving_mimic()
         errors = np.empty((len(self._jdx), thetas.shape[0]))
         out = self._chunked(thetas, payloads, jacobian=True, errors=errors)
         self._warn_range(errors, thetas, payloads)

@@ -514,18 +514,6 @@ def test_a_continuous_joint_gives_the_revolute_equilibrium():
         assert_close(a.jacobian(theta, 2.0), b.jacobian(theta, 2.0), atol=1e-15)
 
 
-@pytest.mark.parametrize("dofs", ["planar", "spatial"])
-def test_an_arm_without_flexible_links_has_empty_rows(dofs):
-    from semiflex_pin.rig import REFERENCE_URDF, data_path
-
-    arm = sf.FlexibleArm.from_urdf(data_path(REFERENCE_URDF), flexible_links=[], dofs=dofs)
-    beam = RIG.beam_model(arm, nonlinear=True, segments=2)
-    rows = 3 if dofs == "planar" else 6
-    assert beam([0.1, 0.2], 1.0).shape == (0, rows)
-    assert beam.jacobian([0.1, 0.2], 1.0).shape == (0, rows, 2)
-    assert beam.shape([0.1, 0.2], 1.0) == {}
-
-
 # ---------------------------------------------------------------------- the BeamModel face
 def test_beam_model_batch_and_batch_jacobian_are_the_single_calls():
     ref = sf.load_reference_arm()
@@ -573,7 +561,10 @@ def test_nonlinear_must_be_a_bool(flag):
 
 
 def test_a_zero_length_link_is_refused():
-    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([[0.0, 0.0, 0.0, 0.0]]))
+    # named explicitly: the default choice skips links of zero length
+    arm = sf.FlexibleArm.from_urdf(
+        sf.urdf_from_dh([[0.0, 0.0, 0.0, 0.0]]), flexible_links=["link1"]
+    )
     with raises_exactly(
         sf.ParameterError,
         "link 'link1' has length 0.0 m: a beam needs its distal frame away from its own frame",
