@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
-import semiflex_pin.deflection as dm
+import semiflex_pin.deflection.beam as dm
 from semiflex_pin.rig import ReferenceRig
 
 G = 9.81

@@ -1,4 +1,4 @@
-"""Tests of semiflex_pin.nonlinear: the segmented (geometrically nonlinear) beam model.
+"""Tests of semiflex_pin.deflection.nonlinear: the segmented (geometrically nonlinear) beam model.
 
 The references are computed here, independently of the implementation: the elastica of a
 tip-loaded cantilever from elliptic integrals, the self-weight cantilever by a boundary-value
@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
-from semiflex_pin.nonlinear import SegmentedBeams
+from semiflex_pin.deflection.nonlinear import SegmentedBeams
 from semiflex_pin.rig import ReferenceRig
 
 G = 9.81

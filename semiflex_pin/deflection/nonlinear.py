@@ -25,12 +25,12 @@ import pinocchio as pin
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from .deflection import beam_compliance
-from .exceptions import ConvergenceError, InvalidOptionError, ParameterError
-from .urdf import BLOCKS, ROW_ORDER
+from ..exceptions import ConvergenceError, InvalidOptionError, ParameterError
+from ..urdf import BLOCKS, ROW_ORDER
+from .beam import beam_compliance
 
 if TYPE_CHECKING:
-    from .deflection import BeamModel
+    from .beam import BeamModel
 
 __all__ = ["Equilibrium", "SegmentedBeams", "check_segments"]
 

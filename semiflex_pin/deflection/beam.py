@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .arm import as_array
-from .exceptions import (
+from ..arm import as_array
+from ..exceptions import (
     BeamRangeWarning,
     InvalidOptionError,
     NonFiniteError,
@@ -26,7 +26,7 @@ from .exceptions import (
 )
 
 if TYPE_CHECKING:
-    from .arm import FlexibleArm
+    from ..arm import FlexibleArm
 
 #: Central finite-difference step of :meth:`DeflectionModel.jacobian` [rad] (prismatic: [m]).
 FD_STEP = 1e-6
@@ -58,7 +58,7 @@ _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
 _FLOAT64 = np.dtype(np.float64)
 
 #: This package's folder, with a trailing separator (warnings point past it).
-_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+_PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) + os.sep
 
 
 # ---------------------------------------------------------------------- input checks
@@ -743,7 +743,7 @@ class BeamModel(DeflectionModel):
             InvalidOptionError: ``nonlinear`` not a bool, or a planar link that bends out
                 of its plane with ``nonlinear=True``.
         """
-        from .arm import FlexibleArm
+        from ..arm import FlexibleArm
         from .nonlinear import SegmentedBeams, check_segments
 
         if not isinstance(nonlinear, (bool, np.bool_)):
