@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 import semiflex_pin as sf
-from semiflex_pin.experiment import SYNTHETIC_READINGS, arm_for_rig, paper_sweep
-from semiflex_pin.measured import (
+from semiflex_pin.paper.experiment import SYNTHETIC_READINGS, arm_for_rig, paper_sweep
+from semiflex_pin.paper.measured import (
     DEFAULT_DISPLACEMENT_NOISE,
     DEFAULT_STRAIN_NOISE,
     GaugeLayout,
@@ -31,7 +31,7 @@ from semiflex_pin.measured import (
     simulate_readings,
     write_readings,
 )
-from semiflex_pin.rig import ReferenceRig
+from semiflex_pin.paper.rig import ReferenceRig
 
 #: Seed of the noise: the same seed gives the same file, byte for byte.
 SEED = 2012

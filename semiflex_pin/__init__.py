@@ -35,12 +35,12 @@ from .exceptions import (
     UnreachableTargetError,
     UnsupportedJointError,
 )
-from .experiment import calibrate_height, paper_sweep, reproduce, run_sweep
-from .ik import IKResult, solve_ik, tip_error
-from .jacobians import frame_jacobians, total_jacobian
-from .measured import MeasuredDeflection
+from .ik.solver import IKResult, solve_ik, tip_error
+from .kinematics.jacobians import frame_jacobians, total_jacobian
+from .paper.experiment import calibrate_height, paper_sweep, reproduce, run_sweep
+from .paper.measured import MeasuredDeflection
 from .spec import ArmSpec, load_arm_spec
-from .urdf import extend_urdf, urdf_from_dh
+from .urdf.extend import extend_urdf, urdf_from_dh
 from .workspace import ErrorMap, error_map, write_error_map
 
 __version__ = "0.1.0"

@@ -23,12 +23,12 @@ from .exceptions import (
     TopologyError,
     UnknownNameError,
 )
-from .urdf import ROW_ORDER, ExtendedURDF, extend_urdf
+from .urdf.extend import ROW_ORDER, ExtendedURDF, extend_urdf
 
 if TYPE_CHECKING:
     from .deflection import DeflectionModel
-    from .ik import IKResult
-    from .viz import ArmViewer
+    from .ik.solver import IKResult
+    from .viz.viewer import ArmViewer
 
 #: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
 LINEARIZATION_WARN_ANGLE = 0.1
@@ -551,12 +551,13 @@ class FlexibleArm:
 
         A is the rigid chain (zero deflection) between the distal frames O_i^I and L_i the
         eq (19) block. Planar chains (the reference arm) run the compiled chain of
-        :mod:`semiflex_pin.batch` on Python floats; others compose Pinocchio's placements at
+        :mod:`semiflex_pin.kinematics.batch` on Python floats; others compose Pinocchio's
+        placements at
         zero deflection. ``q``: the configuration of the inputs when already built.
         """
         prog = self._lin_programs.get(fid)
         if prog is None:
-            from .batch import ChainProgram
+            from .kinematics.batch import ChainProgram
 
             prog = self._lin_programs[fid] = ChainProgram(self, fid, linearized=True)
         if prog.planar:
@@ -595,7 +596,7 @@ class FlexibleArm:
     ) -> np.ndarray:
         """:meth:`forward_kinematics` of N configurations at once, vectorised.
 
-        See :func:`semiflex_pin.batch.forward_kinematics_batch`.
+        See :func:`semiflex_pin.kinematics.batch.forward_kinematics_batch`.
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
@@ -607,7 +608,7 @@ class FlexibleArm:
         Returns:
             The (N, 4, 4) poses in O0.
         """
-        from .batch import DEFAULT_CHUNK, forward_kinematics_batch
+        from .kinematics.batch import DEFAULT_CHUNK, forward_kinematics_batch
 
         chunk = DEFAULT_CHUNK if chunk_size is None else chunk_size
         return forward_kinematics_batch(self, thetas, deflections, linearized, frame, chunk)
@@ -625,7 +626,7 @@ class FlexibleArm:
         Returns:
             The (N, m, k) deflection arrays [m, rad].
         """
-        from .batch import DEFAULT_CHUNK, deflection_batch
+        from .kinematics.batch import DEFAULT_CHUNK, deflection_batch
 
         chunk = DEFAULT_CHUNK if chunk_size is None else chunk_size
         return deflection_batch(self, thetas, payloads, chunk)
@@ -648,7 +649,7 @@ class FlexibleArm:
         Returns:
             The (N, 3) tip positions in O0 [m].
         """
-        from .batch import DEFAULT_CHUNK, tip_position_batch
+        from .kinematics.batch import DEFAULT_CHUNK, tip_position_batch
 
         chunk = DEFAULT_CHUNK if chunk_size is None else chunk_size
         return tip_position_batch(self, thetas, payloads, linearized, chunk)
@@ -752,7 +753,7 @@ class FlexibleArm:
         frame: str | None = None,
         wrt: str = "theta",
     ) -> np.ndarray:
-        """Jacobian of a frame's pose in O0 w.r.t. θ or ε (see :mod:`semiflex_pin.jacobians`).
+        """Jacobian of a frame's pose in O0 w.r.t. θ or ε (see :mod:`.kinematics.jacobians`).
 
         Rows (v_x, v_y, v_z, ω_x, ω_y, ω_z) in O0: the frame origin's velocity and the
         angular velocity (linearised model: vee(skew(dR·Rᵀ)) of its 3×3 block).
@@ -767,7 +768,7 @@ class FlexibleArm:
         Raises:
             InvalidOptionError: ``wrt`` neither theta nor deflection.
         """
-        from .jacobians import check_wrt, frame_jacobians
+        from .kinematics.jacobians import check_wrt, frame_jacobians
 
         check_wrt(wrt)
         jt, je = frame_jacobians(self, theta, deflection, linearized=linearized, frame=frame)
@@ -782,9 +783,9 @@ class FlexibleArm:
     ) -> np.ndarray:
         """Total derivative of the pose w.r.t. θ through the deflection model, (6, n) in O0.
 
-        ∂f/∂θ + ∂f/∂ε·dε/dθ (see :func:`semiflex_pin.jacobians.total_jacobian`).
+        ∂f/∂θ + ∂f/∂ε·dε/dθ (see :func:`semiflex_pin.kinematics.jacobians.total_jacobian`).
         """
-        from .jacobians import total_jacobian
+        from .kinematics.jacobians import total_jacobian
 
         return total_jacobian(self, theta, payload, linearized=linearized, frame=frame)
 
@@ -820,7 +821,7 @@ class FlexibleArm:
         Returns:
             An :class:`~semiflex_pin.ik.IKResult` (theta, residual, iterations, converged, ...).
         """
-        from .ik import solve_ik
+        from .ik.solver import solve_ik
 
         return solve_ik(
             self,
@@ -850,7 +851,7 @@ class FlexibleArm:
     ) -> ArmViewer:
         """The rigid arm as a ghost and the deflected arm, exaggerated, in meshcat.
 
-        See :func:`semiflex_pin.viz.show` (meshcat is imported only here).
+        See :func:`semiflex_pin.viz.viewer.show` (meshcat is imported only here).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
@@ -864,10 +865,10 @@ class FlexibleArm:
             open: Open the viewer in the web browser.
 
         Returns:
-            An :class:`~semiflex_pin.viz.ArmViewer` (``update``, ``animate_sweep``,
+            An :class:`~semiflex_pin.viz.viewer.ArmViewer` (``update``, ``animate_sweep``,
             ``static_html``, ``save_html``, ``url``).
         """
-        from .viz import show
+        from .viz.viewer import show
 
         return show(
             self,
@@ -897,9 +898,9 @@ def load_reference_arm(dofs: str = "planar") -> FlexibleArm:
 
     Returns:
         The reference arm, a1 = 0.50 m, a2 = 0.40 m, with the rig's beam model attached
-        (:meth:`semiflex_pin.rig.ReferenceRig.beam_model`: rectangular aluminium bars).
+        (:meth:`semiflex_pin.paper.rig.ReferenceRig.beam_model`: rectangular aluminium bars).
     """
-    from .rig import REFERENCE_URDF, ReferenceRig, data_path
+    from .paper.rig import REFERENCE_URDF, ReferenceRig, data_path
 
     arm = FlexibleArm.from_urdf(
         data_path(REFERENCE_URDF), flexible_links=None, dofs=dofs, tip_frame="tip"

@@ -203,7 +203,7 @@ def _bare_pinocchio(arm: FlexibleArm) -> tuple[Any, Any, int]:
     import pinocchio as pin
 
     from .arm import find_frame
-    from .rig import REFERENCE_URDF, data_path
+    from .paper.rig import REFERENCE_URDF, data_path
 
     model = pin.buildModelFromUrdf(str(data_path(REFERENCE_URDF)))
     data = model.createData()

@@ -209,7 +209,7 @@ def _vector(v: np.ndarray) -> str:
 
 def cmd_fk(args: argparse.Namespace) -> int:
     """Print an arm's tip pose, exact and linearised, for a deflection (given or from load)."""
-    from .urdf import ROW_ORDER
+    from .urdf.extend import ROW_ORDER
 
     a = _Arm(args)
     arm = a.arm
@@ -259,7 +259,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
 def cmd_extend(args: argparse.Namespace) -> int:
     """Insert virtual deflection joints into a URDF and write the result."""
     from .spec import robot_urdf
-    from .urdf import extend_urdf
+    from .urdf.extend import extend_urdf
 
     source = robot_urdf(args.robot) if args.robot is not None else args.input
     ext = extend_urdf(source, flexible_links=args.links, dofs=args.dofs, tip_frame=args.tip)
@@ -272,7 +272,7 @@ def cmd_extend(args: argparse.Namespace) -> int:
 
 def cmd_verify_paper(args: argparse.Namespace) -> int:
     """Check the paper's printed equations against their symbolic derivation."""
-    from . import audit
+    from .paper import audit
 
     entries = audit.run_audit()
     print(audit.to_json(entries) if args.json else audit.format_table(entries))
@@ -281,7 +281,7 @@ def cmd_verify_paper(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Reproduce the paper's experiment: sweep table, summary and figures 10-15."""
-    from .experiment import PAPER_MAX_DPX, PAPER_MAX_DPY, reproduce
+    from .paper.experiment import PAPER_MAX_DPX, PAPER_MAX_DPY, reproduce
 
     rep = reproduce(
         args.out,
@@ -312,7 +312,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_view(args: argparse.Namespace) -> int:
     """Show an arm in meshcat: rigid ghost, exaggerated deflection, the paper's sweep."""
-    from .viz import DEFAULT_PORT, check_html_path
+    from .viz.viewer import DEFAULT_PORT, check_html_path
 
     if args.html is not None:
         check_html_path(args.html)
@@ -355,7 +355,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def cmd_compensate(args: argparse.Namespace) -> int:
     """Tip error of rigid, linearised-compensated and exact-compensated IK of an arm."""
-    from .ik import tip_error
+    from .ik.solver import tip_error
 
     a = _Arm(args)
     arm = a.arm

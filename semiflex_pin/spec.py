@@ -215,7 +215,7 @@ class ArmSpec:
     """A flexible arm as data: the robot, its flexible links and their beams.
 
     With neither ``urdf`` nor ``robot`` it is the bundled reference arm, whose defaults are
-    its own: tip ``"tip"`` and the rig's bars (:class:`~semiflex_pin.rig.ReferenceRig`), so
+    its own: tip ``"tip"`` and the rig's bars (:class:`~semiflex_pin.paper.rig.ReferenceRig`), so
     ``ArmSpec().build()`` is :func:`~semiflex_pin.arm.load_reference_arm`'s arm.
 
     Attributes:
@@ -300,14 +300,14 @@ class ArmSpec:
             return robot_urdf(self.robot)
         if self.urdf is not None:
             return self.urdf
-        from .rig import REFERENCE_URDF, data_path
+        from .paper.rig import REFERENCE_URDF, data_path
 
         return data_path(REFERENCE_URDF)
 
     def default_section(self) -> Section:
         """The section of links given none: the rig's bar, or :data:`DEFAULT_SECTION`."""
         if self.is_reference:
-            from .rig import ReferenceRig
+            from .paper.rig import ReferenceRig
 
             return ReferenceRig.from_json().section()
         return DEFAULT_SECTION
@@ -315,7 +315,7 @@ class ArmSpec:
     def default_material(self) -> Material:
         """The material of links given none: the rig's, or :data:`DEFAULT_MATERIAL`."""
         if self.is_reference:
-            from .rig import ReferenceRig
+            from .paper.rig import ReferenceRig
 
             return ReferenceRig.from_json().material()
         return DEFAULT_MATERIAL

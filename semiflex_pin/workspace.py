@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .batch import check_payload_batch, model_deflections, program
-from .chunking import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
 from .deflection import check_payload
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
+from .kinematics.batch import check_payload_batch, model_deflections, program
+from .validation import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
 
 if TYPE_CHECKING:
     from matplotlib.colors import Normalize

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from lxml import etree
 
 import semiflex_pin as sf
-from semiflex_pin import closed_forms as cf
+from semiflex_pin.paper import closed_forms as cf
 
 RNG = np.random.default_rng(20120202)
 A = np.array([0.5, 0.4])

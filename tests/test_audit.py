@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from semiflex_pin import audit
-from semiflex_pin import closed_forms as cf
 from semiflex_pin.exceptions import MissingDependencyError
+from semiflex_pin.paper import audit
+from semiflex_pin.paper import closed_forms as cf
 
 # Verdicts of the derivation, per equation (an equation is wrong if any of its entries is).
 WRONG = {"4", "13", "15", "18", "29", "35", "37", "45", "47", "48"}
@@ -244,7 +244,7 @@ def test_missing_sympy_raises(monkeypatch):
 def test_module_imports_without_sympy():
     code = (
         "import sys; sys.modules['sympy'] = None\n"
-        "from semiflex_pin import audit\n"
+        "from semiflex_pin.paper import audit\n"
         "from semiflex_pin.exceptions import MissingDependencyError\n"
         "try:\n"
         "    audit.run_audit()\n"

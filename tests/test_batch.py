@@ -10,8 +10,8 @@ import pytest
 from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
-from semiflex_pin import batch
 from semiflex_pin.arm import linearized_block
+from semiflex_pin.kinematics import batch
 
 RNG = np.random.default_rng(6)
 
@@ -154,7 +154,7 @@ def test_linearised_batch_equals_an_independent_product(request, name):
 
 
 def test_exact_batch_equals_the_closed_form_eq_53_54(arm):
-    from semiflex_pin import closed_forms as cf
+    from semiflex_pin.paper import closed_forms as cf
 
     thetas, deflections = inputs(arm, 200)
     got = arm.forward_kinematics_batch(thetas, deflections)

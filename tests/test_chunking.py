@@ -7,7 +7,9 @@ import pytest
 from helpers import raises_exactly
 
 import semiflex_pin as sf
-from semiflex_pin import batch, chunking, workspace
+from semiflex_pin import validation as chunking
+from semiflex_pin import workspace
+from semiflex_pin.kinematics import batch
 
 
 def test_one_default_chunk():

@@ -11,8 +11,8 @@ import pytest
 from helpers import REFERENCE_URDF, assert_close
 
 import semiflex_pin as sf
-from semiflex_pin import closed_forms as cf
 from semiflex_pin.cli import NEGATIVE_NUMBER, SAMPLE_DEFLECTION, build_parser, main
+from semiflex_pin.paper import closed_forms as cf
 from semiflex_pin.spec import ArmSpec, parse_material, parse_section, robot_urdf
 
 

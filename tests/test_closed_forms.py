@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from semiflex_pin import closed_forms as cf
 from semiflex_pin.exceptions import ShapeError
+from semiflex_pin.paper import closed_forms as cf
 
 ATOL = 1e-12
 RNG_SEED = 20120202

@@ -16,7 +16,7 @@ from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
 import semiflex_pin.deflection.beam as dm
-from semiflex_pin.rig import ReferenceRig
+from semiflex_pin.paper.rig import ReferenceRig
 
 G = 9.81
 RIG = ReferenceRig.from_json()
@@ -121,7 +121,7 @@ def test_reference_link2_self_weight_and_payload():
 
 
 def arm_urdf():
-    from semiflex_pin.rig import REFERENCE_URDF, data_path
+    from semiflex_pin.paper.rig import REFERENCE_URDF, data_path
 
     return data_path(REFERENCE_URDF)
 
@@ -564,7 +564,7 @@ def test_reference_arm_has_the_rig_beam_model(ref_planar, ref_spatial):
 def test_rig_height_flows_into_the_compliance(tmp_path):
     import json
 
-    from semiflex_pin.rig import REFERENCE_RIG, data_path, reference_urdf
+    from semiflex_pin.paper.rig import REFERENCE_RIG, data_path, reference_urdf
 
     raw = json.loads(data_path(REFERENCE_RIG).read_text())
     raw["section"]["height"] = 0.02

@@ -11,9 +11,9 @@ import pytest
 from helpers import REPO, assert_close, raises_exactly
 
 import semiflex_pin as sf
-from semiflex_pin import experiment as ex
 from semiflex_pin.cli import main
-from semiflex_pin.rig import ReferenceRig
+from semiflex_pin.paper import experiment as ex
+from semiflex_pin.paper.rig import ReferenceRig
 
 RIG_JSON = REPO / "urdf" / "semiflex_2dof_rig.json"
 

@@ -9,8 +9,8 @@ from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exa
 
 import semiflex_pin as sf
 from semiflex_pin.cli import main
-from semiflex_pin.closed_forms import planar_two_link_pose
-from semiflex_pin.ik import tip_error
+from semiflex_pin.ik.solver import tip_error
+from semiflex_pin.paper.closed_forms import planar_two_link_pose
 
 example_robot_data = pytest.importorskip("example_robot_data")
 
@@ -557,7 +557,7 @@ def test_out_of_reach_position_of_a_spatial_arm(finger):
         "reachable position is ("
     )
     closest = info.value.closest
-    assert message.endswith(f"closest reachable position is {sf.ik._fmt(closest)} m")
+    assert message.endswith(f"closest reachable position is {sf.ik.solver._fmt(closest)} m")
     # the closest point lies on the arm's reach towards the target
     assert np.linalg.norm(closest) < 0.34
 
@@ -658,7 +658,7 @@ def test_cli_compensate_errors(capsys):
 def test_lean_path_equals_the_damped_solver(arm, monkeypatch):
     targets = [arm.tip_position(theta, PAYLOAD)[:2] for theta in _random_thetas(5, seed=8)]
     lean = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
-    monkeypatch.setattr(sf.ik._Solver, "solve", sf.ik._Solver.run)
+    monkeypatch.setattr(sf.ik.solver._Solver, "solve", sf.ik.solver._Solver.run)
     damped = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
     for a, b in zip(lean, damped):
         assert a.converged and b.converged

@@ -7,7 +7,11 @@ import pytest
 from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
-from semiflex_pin.jacobians import frame_jacobians, linearized_pose_derivatives, total_jacobian
+from semiflex_pin.kinematics.jacobians import (
+    frame_jacobians,
+    linearized_pose_derivatives,
+    total_jacobian,
+)
 
 example_robot_data = pytest.importorskip("example_robot_data")
 
@@ -162,7 +166,7 @@ def test_bad_inputs(arm):
 
 def test_public_unchecked_terms_equal_the_checked_calls(arms):
     """jacobian_data, exact_terms and linearized_terms: the names ik.py builds on."""
-    from semiflex_pin import jacobians
+    from semiflex_pin.kinematics import jacobians
 
     for name, arm in arms.items():
         kin = jacobians.jacobian_data(arm)
@@ -212,5 +216,5 @@ def test_every_raised_error_is_documented(arm, call, exc):
         call(arm)
     assert type(info.value) is exc
     func = call.__code__.co_names[0]
-    doc = inspect.getdoc(getattr(sf.jacobians, func))
+    doc = inspect.getdoc(getattr(sf.kinematics.jacobians, func))
     assert f"\n{exc.__name__}:" in "\n" + doc.split("Raises:")[1].replace("\n    ", "\n")

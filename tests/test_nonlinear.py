@@ -24,7 +24,7 @@ from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.nonlinear import SegmentedBeams
-from semiflex_pin.rig import ReferenceRig
+from semiflex_pin.paper.rig import ReferenceRig
 
 G = 9.81
 RIG = ReferenceRig.from_json()
@@ -500,7 +500,7 @@ def test_ik_compensates_the_nonlinear_deflection():
 
 
 def test_a_continuous_joint_gives_the_revolute_equilibrium():
-    from semiflex_pin.rig import REFERENCE_URDF, data_path
+    from semiflex_pin.paper.rig import REFERENCE_URDF, data_path
 
     text = data_path(REFERENCE_URDF).read_text()
     continuous = text.replace('name="joint2" type="revolute"', 'name="joint2" type="continuous"')

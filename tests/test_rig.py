@@ -8,7 +8,7 @@ import pytest
 from helpers import REFERENCE_URDF, raises_exactly
 
 import semiflex_pin as sf
-from semiflex_pin.rig import REFERENCE_RIG, ReferenceRig, data_path, main, reference_urdf
+from semiflex_pin.paper.rig import REFERENCE_RIG, ReferenceRig, data_path, main, reference_urdf
 
 
 def test_committed_urdf_is_generated_from_the_rig_file():

@@ -12,7 +12,7 @@ import pytest
 from helpers import REFERENCE_URDF, assert_close, raises_exactly
 
 import semiflex_pin as sf
-from semiflex_pin.rig import ReferenceRig
+from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.spec import (
     DEFAULT_MATERIAL,
     DEFAULT_SECTION,

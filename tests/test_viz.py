@@ -21,8 +21,9 @@ import pytest
 from helpers import assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
-from semiflex_pin import cli, viz
+from semiflex_pin import cli
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
+from semiflex_pin.viz import viewer as viz
 
 umsgpack = pytest.importorskip("umsgpack")
 

@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .arm import LINEARIZATION_WARN_ANGLE, FlexibleArm, as_array
-from .deflection import check_payload, positive
-from .exceptions import (
+from ..arm import LINEARIZATION_WARN_ANGLE, FlexibleArm, as_array
+from ..deflection import check_payload, positive
+from ..exceptions import (
     ConvergenceError,
     InvalidOptionError,
     LinearizationWarning,
@@ -23,7 +23,7 @@ from .exceptions import (
     SingularityError,
     UnreachableTargetError,
 )
-from .jacobians import (
+from ..kinematics.jacobians import (
     _exact_terms,
     _Kinematics,
     _kinematics,

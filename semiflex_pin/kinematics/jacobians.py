@@ -9,9 +9,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .arm import FlexibleArm, linearized_block
-from .exceptions import InvalidOptionError
-from .urdf import ROW_ORDER
+from ..arm import FlexibleArm, linearized_block
+from ..exceptions import InvalidOptionError
+from ..urdf.extend import ROW_ORDER
 
 __all__ = [
     "JacobianData",

@@ -15,14 +15,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
-from .files import atomic_output_dir, atomic_write_text, check_output_dir
+from ..exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
+from ..files import atomic_output_dir, atomic_write_text, check_output_dir
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .arm import FlexibleArm
+    from ..arm import FlexibleArm
     from .rig import ReferenceRig
 
 __all__ = [
@@ -253,7 +253,7 @@ def run_sweep(
         raise InvalidOptionError(
             f"run_sweep needs a planar arm with two joints and two flexible links, got {arm!r}"
         )
-    from .deflection import check_payloads
+    from ..deflection import check_payloads
 
     check_payloads(sweep.load_kg, len(sweep))
     thetas = sweep.theta
@@ -292,7 +292,7 @@ def run_sweep(
 def arm_for_rig(rig: ReferenceRig | None = None) -> FlexibleArm:
     """The planar reference arm built from a rig, its URDF inertias and beam model consistent.
 
-    The URDF is generated from ``rig`` (:func:`semiflex_pin.rig.reference_urdf`), so the link
+    The URDF is generated from ``rig`` (:func:`semiflex_pin.paper.rig.reference_urdf`), so the link
     masses follow the bar height; the rig's beam model is attached.
 
     Args:
@@ -301,7 +301,7 @@ def arm_for_rig(rig: ReferenceRig | None = None) -> FlexibleArm:
     Returns:
         The arm, with :attr:`FlexibleArm.deflection_model` set.
     """
-    from .arm import FlexibleArm
+    from ..arm import FlexibleArm
     from .rig import ReferenceRig, reference_urdf
 
     rig = ReferenceRig.from_json() if rig is None else rig
@@ -435,7 +435,7 @@ def write_rig_height(height: float, path: str | os.PathLike | None = None) -> Pa
         ModelLoadError: A rig file without a section height.
         OutputError: The file cannot be written.
     """
-    from .exceptions import ModelLoadError
+    from ..exceptions import ModelLoadError
     from .rig import REFERENCE_RIG, ReferenceRig, data_path
 
     if not height > 0:
@@ -711,7 +711,7 @@ def reproduce(
             f"unknown deflection source {deflection!r}; choose one of "
             f"{', '.join(DEFLECTION_SOURCES)}"
         )
-    from .deflection import check_payloads
+    from ..deflection import check_payloads
 
     count = len(payloads) if isinstance(payloads, Sequence | np.ndarray) else -1
     loads = check_payloads(payloads, count)
@@ -766,7 +766,10 @@ def reproduce(
 
 # ---------------------------------------------------------------------- python -m
 def main(argv: Sequence[str] | None = None) -> int:
-    """Calibrate the bar height to the paper's max |dpx| (``python -m semiflex_pin.experiment``)."""
+    """Calibrate the bar height to the paper's max |dpx|.
+
+    ``python -m semiflex_pin.paper.experiment [--theta1-offset DEG] [--write]``.
+    """
     from .rig import REFERENCE_URDF, ReferenceRig, data_path, reference_urdf
 
     parser = argparse.ArgumentParser(description=main.__doc__)

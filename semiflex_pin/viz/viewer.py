@@ -21,18 +21,18 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .deflection import check_payload
-from .exceptions import (
+from ..deflection import check_payload
+from ..exceptions import (
     LinearizationWarning,
     MissingDependencyError,
     OutputError,
     ParameterError,
     ShapeError,
 )
-from .files import atomic_write_text
+from ..files import atomic_write_text
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .arm import FlexibleArm
+    from ..arm import FlexibleArm
 
 #: Automatic exaggeration: the largest tip displacement is shown as this fraction of the reach.
 TIP_FRACTION = 0.05
@@ -182,13 +182,13 @@ def paper_sweep() -> NDArray[np.float64]:
     """The joint angles of the paper's sweep, shape (6, 20, 2) [rad].
 
     Rows: θ1 (outer loop), columns: θ2 = −35…60° (inner loop), 5° steps, in the order the
-    rig ran them; θ1 as :func:`semiflex_pin.experiment.paper_sweep` reads the paper
+    rig ran them; θ1 as :func:`semiflex_pin.paper.experiment.paper_sweep` reads the paper
     (printed 4…29° plus its offset of 40°). A sweep for ``ArmViewer(sweep=...)`` and
     :meth:`ArmViewer.animate_sweep`; the viewer itself uses it only when its caller gave
     no sweep (see :attr:`ArmViewer.sweep`).
     """
-    from .experiment import PAPER_THETA1_DEG, PAPER_THETA2_DEG
-    from .experiment import paper_sweep as sweep
+    from ..paper.experiment import PAPER_THETA1_DEG, PAPER_THETA2_DEG
+    from ..paper.experiment import paper_sweep as sweep
 
     s = sweep()
     first = s.load_kg == s.load_kg[0]
@@ -207,7 +207,7 @@ def _sweep_grid(thetas: ArrayLike, arm: FlexibleArm, name: str) -> NDArray[np.fl
         ShapeError: Not numeric, not of either shape, or no configuration.
         NonFiniteError: A NaN or inf.
     """
-    from .arm import as_array
+    from ..arm import as_array
 
     n = len(arm.joint_names)
     what = f" [rad], one column per joint of {arm.joint_names}"
@@ -727,7 +727,7 @@ class ArmViewer:
             ShapeError: ``thetas`` or ``deflections`` of the wrong shape.
             ParameterError: A negative or non-finite exaggeration or payload, or fps <= 0.
         """
-        from .arm import as_array
+        from ..arm import as_array
 
         arm = self.arm
         n = len(arm.joint_names)

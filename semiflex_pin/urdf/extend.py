@@ -24,7 +24,7 @@ from lxml import etree
 if TYPE_CHECKING:  # yourdfpy (and trimesh) take ~0.8 s to import: only when needed
     import yourdfpy
 
-from .exceptions import (
+from ..exceptions import (
     InvalidOptionError,
     ModelLoadError,
     NonFiniteError,
@@ -166,7 +166,7 @@ class ExtendedURDF:
         Raises:
             OutputError: The file cannot be written.
         """
-        from .files import atomic_write_text
+        from ..files import atomic_write_text
 
         path = Path(path)
         text = self.to_xml_string(relative_to=path.absolute().parent)

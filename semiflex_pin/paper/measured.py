@@ -14,12 +14,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.polynomial import Polynomial
 
-from .deflection import DeflectionModel
-from .exceptions import MeasurementError, OutOfRangeError, ParameterError, ShapeError
+from ..deflection import DeflectionModel
+from ..exceptions import MeasurementError, OutOfRangeError, ParameterError, ShapeError
 
 if TYPE_CHECKING:
-    from .arm import FlexibleArm
-    from .deflection import BeamModel
+    from ..arm import FlexibleArm
+    from ..deflection import BeamModel
 
 __all__ = [
     "DEFAULT_DISPLACEMENT_NOISE",
@@ -268,7 +268,7 @@ def write_readings(path: str | os.PathLike, text: str) -> Path:
     Raises:
         OutputError: The file cannot be written.
     """
-    from .files import atomic_write_text
+    from ..files import atomic_write_text
 
     return atomic_write_text(Path(path), text)
 

@@ -189,7 +189,7 @@ def two_link_pose(
     """End pose ``T = A1·E1·A2·E2`` of a two-link arm with planar deflection blocks, eq (32)-(43).
 
     Each entry (n, o, t, p) is written out in closed form (derived with sympy; the printed
-    eq 35 and eq 37 are wrong, see ``semiflex_pin.audit``). Abbreviations: ``u = θ2 + dφ1``
+    eq 35 and eq 37 are wrong, see ``semiflex_pin.paper.audit``). Abbreviations: ``u = θ2 + dφ1``
     (the deflection rotation of link 1 adds to the second joint angle) and ``v = dφ2``.
 
     Args:

@@ -1,6 +1,6 @@
 """How many configurations a batch evaluation processes at once: one constant, one check.
 
-The batch kinematics (:mod:`semiflex_pin.batch`, :mod:`semiflex_pin.workspace`) and the
+The batch kinematics (:mod:`semiflex_pin.kinematics.batch`, :mod:`semiflex_pin.workspace`) and the
 vectorised deflection models work through long batches in chunks, so that the work arrays
 of one chunk stay in the cache and the memory a batch needs beyond its inputs and output
 is bounded. This module sits below both (it imports only the exceptions).

@@ -13,20 +13,20 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .arm import LINEARIZATION_WARN_ANGLE
-from .chunking import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
-from .deflection import check_payloads
-from .exceptions import (
+from ..arm import LINEARIZATION_WARN_ANGLE
+from ..deflection import check_payloads
+from ..exceptions import (
     InvalidOptionError,
     LinearizationWarning,
     NonFiniteError,
     ShapeError,
     UnsupportedJointError,
 )
-from .urdf import ROW_ORDER
+from ..urdf.extend import ROW_ORDER
+from ..validation import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
 
 if TYPE_CHECKING:
-    from .arm import FlexibleArm
+    from ..arm import FlexibleArm
 
 __all__ = [
     "DEFAULT_CHUNK",

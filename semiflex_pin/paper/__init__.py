@@ -1,0 +1,7 @@
+"""The paper's layer: closed forms, the equation audit, the reference rig, the experiment.
+
+Jweeg & Al-Khafaji, *Kinematic Analysis of Semi-Flexible Robot* (2012): its closed-form
+equations (:mod:`.closed_forms`) and their symbolic audit (:mod:`.audit`), the reference rig
+and its data files (:mod:`.rig`), the measured readings (:mod:`.measured`) and the
+reproduced experiment (:mod:`.experiment`).
+"""
