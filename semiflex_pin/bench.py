@@ -202,7 +202,7 @@ def _bare_pinocchio(arm: FlexibleArm) -> tuple[Any, Any, int]:
     """The plain URDF model for the bare call: forwardKinematics + updateFramePlacement."""
     import pinocchio as pin
 
-    from .arm import find_frame
+    from .core import find_frame
     from .paper.rig import REFERENCE_URDF, data_path
 
     model = pin.buildModelFromUrdf(str(data_path(REFERENCE_URDF)))

@@ -209,7 +209,7 @@ def _vector(v: np.ndarray) -> str:
 
 def cmd_fk(args: argparse.Namespace) -> int:
     """Print an arm's tip pose, exact and linearised, for a deflection (given or from load)."""
-    from .urdf.extend import ROW_ORDER
+    from .urdf import ROW_ORDER
 
     a = _Arm(args)
     arm = a.arm
@@ -259,7 +259,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
 def cmd_extend(args: argparse.Namespace) -> int:
     """Insert virtual deflection joints into a URDF and write the result."""
     from .spec import robot_urdf
-    from .urdf.extend import extend_urdf
+    from .urdf import extend_urdf
 
     source = robot_urdf(args.robot) if args.robot is not None else args.input
     ext = extend_urdf(source, flexible_links=args.links, dofs=args.dofs, tip_frame=args.tip)
@@ -355,7 +355,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def cmd_compensate(args: argparse.Namespace) -> int:
     """Tip error of rigid, linearised-compensated and exact-compensated IK of an arm."""
-    from .ik.solver import tip_error
+    from .ik import tip_error
 
     a = _Arm(args)
     arm = a.arm

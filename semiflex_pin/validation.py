@@ -1,21 +1,146 @@
-"""How many configurations a batch evaluation processes at once: one constant, one check.
+"""Input validation shared by every layer: arrays, numbers, payloads, chunk sizes.
 
-The batch kinematics (:mod:`semiflex_pin.kinematics.batch`, :mod:`semiflex_pin.workspace`) and the
-vectorised deflection models work through long batches in chunks, so that the work arrays
-of one chunk stay in the cache and the memory a batch needs beyond its inputs and output
-is bounded. This module sits below both (it imports only the exceptions).
+The one home of the checks that the layers above share: :func:`as_array` (shape and
+finiteness of an array argument), :func:`positive`, the payload checks
+:func:`check_payload` and :func:`check_payloads`, and the chunking of long batches
+(:data:`DEFAULT_CHUNK`, :func:`check_chunk_size`, :func:`chunk_bounds`): the batch
+kinematics and the vectorised deflection models work through long batches in chunks, so
+that the work arrays of one chunk stay in the cache and the memory a batch needs beyond its
+inputs and output is bounded. It imports only the exceptions.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import sys
 from collections.abc import Iterator
 
 import numpy as np
+from numpy.typing import NDArray
 
-from .exceptions import InvalidOptionError
+from .exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
 
-__all__ = ["DEFAULT_CHUNK", "check_chunk_size", "chunk_bounds"]
+__all__ = [
+    "DEFAULT_CHUNK",
+    "as_array",
+    "check_chunk_size",
+    "check_payload",
+    "check_payloads",
+    "chunk_bounds",
+    "is_numeric",
+    "outside_stacklevel",
+    "positive",
+]
 
+#: This package's folder, with a trailing separator (warnings point past it).
+PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+# ---------------------------------------------------------------------- arrays and numbers
+def as_array(
+    value: object, shape: tuple[int, ...], name: str, what: str = ""
+) -> NDArray[np.float64]:
+    """A float array of the given shape with finite entries, or a clear error.
+
+    Args:
+        value: Anything numpy can turn into an array.
+        shape: Expected shape.
+        name: Name of the argument, for the message.
+        what: Extra words after the shape in the message (units, order).
+
+    Returns:
+        The value as a float64 array.
+
+    Raises:
+        ShapeError: Not numeric, or not of the expected shape.
+        NonFiniteError: A NaN or inf.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ShapeError(
+            f"{name} must be a numeric array of shape {shape}{what}, got {value!r}"
+        ) from err
+    if arr.shape != shape:
+        raise ShapeError(f"{name} must have shape {shape}{what}, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        index = bad[0] if len(bad) == 1 else bad
+        raise NonFiniteError(
+            f"{name} must be finite, got {arr[bad]} at index {index}: {arr.tolist()}"
+        )
+    return arr
+
+
+def is_numeric(value: object) -> bool:
+    """Whether numpy can read ``value`` as a float array."""
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def positive(value: object, name: str, unit: str) -> float:
+    """``value`` as a finite float > 0, or a ParameterError naming it."""
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        number = math.nan
+    if not (math.isfinite(number) and number > 0):
+        raise ParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
+    return number
+
+
+def check_payload(payload: object) -> float:
+    """A payload mass as a float, or a clear error.
+
+    Args:
+        payload: Mass hanging at the tip frame [kg].
+
+    Returns:
+        The payload [kg].
+
+    Raises:
+        ShapeError: Not a single number.
+        NonFiniteError: NaN or inf.
+        ParameterError: Negative.
+    """
+    arr = np.asarray(payload)
+    if arr.shape != () or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise ShapeError(f"payload must be a single number [kg], got {payload!r}")
+    value = float(arr)
+    if not math.isfinite(value):
+        raise NonFiniteError(f"payload must be finite [kg], got {value}")
+    if value < 0:
+        raise ParameterError(f"payload must be >= 0 kg, got {value}")
+    return value
+
+
+def check_payloads(payloads: object, count: int) -> np.ndarray:
+    """Payload masses of a batch as a (N,) float array, or a clear error.
+
+    Args:
+        payloads: One mass per configuration [kg].
+        count: Number of configurations N.
+
+    Returns:
+        The payloads, shape (N,) [kg].
+
+    Raises:
+        ShapeError: Not of shape (N,).
+        NonFiniteError: NaN or inf.
+        ParameterError: A negative entry.
+    """
+    arr = as_array(payloads, (count,), "payloads", " [kg], one per configuration")
+    if (arr < 0).any():
+        index = int(np.argmax(arr < 0))
+        raise ParameterError(f"payloads must be >= 0 kg, got {arr[index]} at index {index}")
+    return arr
+
+
+# ---------------------------------------------------------------------- chunks
 #: Configurations evaluated at once by default: the work arrays of one chunk stay in the L2
 #: cache (8192 was the fastest of 1k–100k here), and the memory a batch needs beyond its
 #: inputs and output is bounded by it.
@@ -55,3 +180,17 @@ def chunk_bounds(count: int, chunk_size: int) -> Iterator[tuple[int, int]]:
     """
     for start in range(0, count, chunk_size):
         yield start, min(start + chunk_size, count)
+
+
+# ---------------------------------------------------------------------- warnings
+def outside_stacklevel() -> int:
+    """The ``stacklevel`` of the first frame outside this package, for a warning.
+
+    Counted for ``warnings.warn`` called in the function that calls this one.
+    """
+    frame = sys._getframe(2)  # the caller of the caller: level 2 of warnings.warn there
+    level = 2
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    return level

@@ -13,17 +13,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .deflection import check_payload
+from .core import program
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
-from .kinematics.batch import check_payload_batch, model_deflections, program
-from .validation import DEFAULT_CHUNK, check_chunk_size, chunk_bounds
+from .kinematics.batch import check_payload_batch, model_deflections
+from .validation import DEFAULT_CHUNK, check_chunk_size, check_payload, chunk_bounds
 
 if TYPE_CHECKING:
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
 
-    from .arm import FlexibleArm
+    from .core import ArmModel
 
 __all__ = ["CHANNELS", "ErrorMap", "error_map", "joint_ranges", "write_error_map"]
 
@@ -100,7 +100,7 @@ class ErrorMap:
         return float(values[i, j]), float(self.theta1[i]), float(self.theta2[j])
 
 
-def joint_ranges(arm: FlexibleArm) -> tuple[tuple[float, float], tuple[float, float]]:
+def joint_ranges(arm: ArmModel) -> tuple[tuple[float, float], tuple[float, float]]:
     """The swept range of each of the two joints: its limits, clipped to [−π, π] [rad].
 
     Continuous joints (no limits) sweep [−π, π], which covers every pose.
@@ -118,7 +118,7 @@ def joint_ranges(arm: FlexibleArm) -> tuple[tuple[float, float], tuple[float, fl
     for k, name in enumerate(arm.joint_names):
         joint = model.joints[model.getJointId(name)]
         lo, hi = -math.pi, math.pi
-        if not arm._continuous[k]:
+        if not arm.layout.continuous_joints[k]:
             lo = max(lo, float(model.lowerPositionLimit[joint.idx_q]))
             hi = min(hi, float(model.upperPositionLimit[joint.idx_q]))
         if not hi > lo:
@@ -136,7 +136,7 @@ def _resolution(resolution: object) -> int:
 
 
 def error_map(
-    arm: FlexibleArm,
+    arm: ArmModel,
     resolution: int = 500,
     payload: float = 1.0,
     chunk_size: int = DEFAULT_CHUNK,

@@ -441,7 +441,7 @@ def test_a_name_shared_by_a_joint_and_a_link_means_the_link():
 
 
 def test_find_frame():
-    from semiflex_pin.arm import find_frame
+    from semiflex_pin.core import find_frame
 
     model = pin.Model()
     placement = pin.SE3.Identity()

@@ -10,7 +10,7 @@ import pytest
 from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
-from semiflex_pin.arm import linearized_block
+from semiflex_pin.core import linearized_block, program
 from semiflex_pin.kinematics import batch
 
 RNG = np.random.default_rng(6)
@@ -114,11 +114,11 @@ def test_fk_batch_equals_single(request, name, linearized):
 
 
 def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
-    assert batch.program(arm, None, False).planar and batch.program(arm, None, True).planar
-    assert batch.program(flat, None, False).planar and batch.program(flat, None, True).planar
+    assert program(arm, None, False).planar and program(arm, None, True).planar
+    assert program(flat, None, False).planar and program(flat, None, True).planar
     for other in (spatial_arm, ur5, skew):
-        assert not batch.program(other, None, False).planar
-        assert not batch.program(other, None, True).planar
+        assert not program(other, None, False).planar
+        assert not program(other, None, True).planar
 
 
 @pytest.mark.parametrize("linearized", [False, True])
@@ -135,7 +135,7 @@ def independent_linearised(arm, theta, eps):
     """base⁻¹·M_1·L_1·M_1⁻¹·M_2·L_2·M_2⁻¹·M_tip with Pinocchio placements at zero deflection."""
     data = arm.model.createData()
     pin.framesForwardKinematics(arm.model, data, arm.configuration(theta))
-    T = arm._base_inv.homogeneous
+    T = arm.layout.base_inverse_h
     prev_inv = np.eye(4)
     for i, info in enumerate(arm.extended.flexible):
         M = data.oMf[arm.frame_id(info.ideal_frame)].homogeneous
@@ -269,7 +269,7 @@ def test_one_planar_program_for_one_configuration_and_for_a_chunk(request, name,
     a = request.getfixturevalue(name)
     thetas, deflections = inputs(a, 40)
     deflections[:3] = 0.0  # zero deflection: the signs of zero entries must agree too
-    prog = batch.program(a, None, linearized)
+    prog = program(a, None, linearized)
     assert prog.planar
     chunk = np.empty((len(thetas), 4, 4))
     prog.poses(thetas, deflections, chunk, prog.work(len(thetas)))

@@ -70,6 +70,14 @@ def test_paper_sweep_and_the_theta1_offset():
     assert_close(sweep.theta, np.radians(np.stack([sweep.theta1_deg, sweep.theta2_deg], -1)))
 
 
+def test_paper_sweep_grid():
+    grid = ex.paper_sweep_grid()
+    assert grid.shape == (6, 20, 2)
+    assert_close(np.degrees(grid[:, 0, 0]), [44, 49, 54, 59, 64, 69], atol=1e-12)
+    assert_close(np.degrees(grid[0, :, 1]), np.arange(-35, 61, 5), atol=1e-12)
+    assert_close(np.degrees(ex.paper_sweep_grid(-40)[:, 0, 0]), np.arange(-36, -10, 5))
+
+
 def test_sweep_csv_has_exactly_the_columns(table):
     header, data = table
     assert tuple(header) == ex.SWEEP_COLUMNS == (

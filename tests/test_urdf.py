@@ -497,7 +497,8 @@ def test_relative_mesh_paths_follow_the_saved_file(tmp_path):
         geoms = pin.buildGeomFromUrdf(model, str(saved), kind, package_dirs=dirs)
         meshes = [g.meshPath for g in geoms.geometryObjects if g.meshPath != "BOX"]
         assert [Path(m).resolve() for m in meshes] == [absolute.resolve()] * count
-    assert arm.extended.to_xml_string() == arm.urdf_xml  # in memory: as in the source
+    in_memory = etree.fromstring(arm.extended.to_xml_string().encode())
+    assert [el.get("filename") for el in in_memory.iter("mesh", "texture")] == files(source)
 
 
 def test_relative_mesh_paths_of_an_xml_string_are_kept(tmp_path):

@@ -23,6 +23,7 @@ from helpers import assert_close, raises_exactly, ur5_arm
 import semiflex_pin as sf
 from semiflex_pin import cli
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
+from semiflex_pin.paper.experiment import paper_sweep_grid
 from semiflex_pin.viz import viewer as viz
 
 umsgpack = pytest.importorskip("umsgpack")
@@ -74,8 +75,8 @@ def expected_mesh_pose(arm, theta, deflection, name, linearized=False) -> np.nda
 
 @pytest.fixture(scope="module")
 def view(arm):
-    """One viewer (one meshcat server) of the reference arm for the module."""
-    v = viz.ArmViewer(arm)
+    """One viewer (one meshcat server) of the reference arm for the module, the paper's sweep."""
+    v = viz.ArmViewer(arm, sweep=paper_sweep_grid())
     yield v
     v.close()
 
@@ -222,13 +223,6 @@ def test_reach(arm, spatial_arm):
         assert viz.arm_reach(a) == pytest.approx(0.9, abs=1e-12)
 
 
-def test_paper_sweep_grid():
-    grid = viz.paper_sweep()
-    assert grid.shape == (6, 20, 2)
-    assert_close(np.degrees(grid[:, 0, 0]), [44, 49, 54, 59, 64, 69], atol=1e-12)
-    assert_close(np.degrees(grid[0, :, 1]), np.arange(-35, 61, 5), atol=1e-12)
-
-
 # ---------------------------------------------------------------------- the scene
 def test_two_arms_frames_payload_gravity(arm, view):
     f = 120.0
@@ -336,7 +330,7 @@ def test_sweep_animation_and_traces(arm, view):
     assert "/meshcat/semiflex/deflected/visuals/link2_0" in clips
     assert "/meshcat/semiflex/rigid/visuals/link2_0" in clips
     assert "/meshcat/semiflex/payload" in clips
-    thetas = viz.paper_sweep().reshape(-1, 2)
+    thetas = paper_sweep_grid().reshape(-1, 2)
     eps = arm.deflection_model.batch(thetas, np.full(len(thetas), 1.0))
     clip = clips["/meshcat/semiflex/payload"]
     (position,) = [t for t in clip["tracks"] if t["name"] == ".position"]
@@ -374,13 +368,8 @@ def test_sweep_animation_and_traces(arm, view):
     assert not [p for t, p in cmds if "/semiflex/traces" in p]
 
 
-def test_the_callers_sweep_is_the_default_of_animate_sweep(arm, monkeypatch):
-    """A sweep given to the viewer is data: the paper's sweep is not consulted."""
-
-    def no_paper():
-        raise AssertionError("the paper's sweep was used")
-
-    monkeypatch.setattr(viz, "paper_sweep", no_paper)
+def test_the_callers_sweep_is_the_default_of_animate_sweep(arm):
+    """A sweep given to the viewer is data: the viewer knows no paper's sweep."""
     grid = np.radians([[[10.0, 20.0], [15.0, 25.0]], [[30.0, -10.0], [35.0, -5.0]]])
     v = viz.show(arm, THETA, payload=1.0, sweep=grid.tolist())
     try:
@@ -410,6 +399,26 @@ def test_the_callers_sweep_is_the_default_of_animate_sweep(arm, monkeypatch):
         sf.ShapeError, "sweep must hold at least one configuration, got shape (0, 2)"
     ):
         viz.ArmViewer(arm, sweep=np.zeros((0, 2)))
+
+
+def test_no_sweep_no_animation_and_the_facade_gives_the_papers(arm):
+    """viz does not import the paper: FlexibleArm.show passes its sweep for two joints."""
+    bare = viz.show(arm, THETA)
+    try:
+        assert bare.sweep is None
+        with raises_exactly(
+            sf.InvalidOptionError,
+            "no sweep to play: pass thetas=(N, n) or (rows, N, n) [rad], or give the viewer "
+            "a sweep (show(..., sweep=...), ArmViewer(arm, sweep=...))",
+        ):
+            bare.animate_sweep(payload=1.0)
+    finally:
+        bare.close()
+    shown = arm.show(THETA)
+    try:
+        assert np.array_equal(shown.sweep, paper_sweep_grid())
+    finally:
+        shown.close()
 
 
 def test_cli_writes_the_animated_page_atomically(tmp_path, capsys):

@@ -1,24 +1,13 @@
 """Deflection models ε = E(F, q) (paper eq 25).
 
-The interface, beam sections and materials, the linear beam model and its geometrically
-nonlinear (segmented) variant.
+The interface (:mod:`.base`), beam sections and materials (:mod:`.sections`), the linear
+beam model (:mod:`.beam`) and its geometrically nonlinear, segmented variant
+(:mod:`.nonlinear`).
 """
 
-from .beam import (
-    BeamModel,
-    CallableDeflection,
-    CircularSection,
-    DeflectionModel,
-    Material,
-    RectangularSection,
-    Section,
-    TubeSection,
-    beam_compliance,
-    beam_frame,
-    check_payload,
-    check_payloads,
-    positive,
-)
+from .base import CallableDeflection, DeflectionModel
+from .beam import BeamModel, beam_compliance, beam_frame
+from .sections import CircularSection, Material, RectangularSection, Section, TubeSection
 
 __all__ = [
     "BeamModel",
@@ -31,7 +20,4 @@ __all__ = [
     "TubeSection",
     "beam_compliance",
     "beam_frame",
-    "check_payload",
-    "check_payloads",
-    "positive",
 ]

@@ -1,39 +1,36 @@
-"""Deflection models ε = E(F, q) (paper eq 25): beam theory, any callable, one interface."""
+"""The linear beam model: each flexible link a cantilever loaded by the arm's statics."""
 
 from __future__ import annotations
 
-import abc
 import math
-import os
-import sys
 import warnings
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from ..arm import as_array
 from ..exceptions import (
     BeamRangeWarning,
     InvalidOptionError,
-    NonFiniteError,
     ParameterError,
     ShapeError,
     UnknownNameError,
     UnsupportedJointError,
 )
+from ..validation import DEFAULT_CHUNK, as_array, positive
+from ..validation import is_numeric as _numeric
+from ..validation import outside_stacklevel as _outside_stacklevel
+from .base import DeflectionModel
+from .sections import Material, Section
 
 if TYPE_CHECKING:
-    from ..arm import FlexibleArm
+    from ..core import ArmModel
 
-#: Central finite-difference step of :meth:`DeflectionModel.jacobian` [rad] (prismatic: [m]).
-FD_STEP = 1e-6
 
 #: Configurations evaluated at once inside :meth:`BeamModel.batch`: bounds the memory and
 #: keeps the temporaries in cache (8192 was the fastest of 1k–100k here).
-BATCH_CHUNK = 8192
+BATCH_CHUNK = DEFAULT_CHUNK  # the one chunk constant (semiflex_pin.validation)
 
 #: Estimated relative error of the linear beam model above which :class:`BeamModel` warns
 #: (:class:`BeamRangeWarning`; 1 %, see :meth:`BeamModel.geometric_error`).
@@ -56,470 +53,6 @@ AXIAL_AMPLIFICATION = 2.0 / 5.0
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
 
 _FLOAT64 = np.dtype(np.float64)
-
-#: This package's folder, with a trailing separator (warnings point past it).
-_PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) + os.sep
-
-
-# ---------------------------------------------------------------------- input checks
-def positive(value: object, name: str, unit: str) -> float:
-    """``value`` as a finite float > 0, or a ParameterError naming it."""
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        number = math.nan
-    if not (math.isfinite(number) and number > 0):
-        raise ParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
-    return number
-
-
-def check_payload(payload: object) -> float:
-    """A payload mass as a float, or a clear error.
-
-    Args:
-        payload: Mass hanging at the tip frame [kg].
-
-    Returns:
-        The payload [kg].
-
-    Raises:
-        ShapeError: Not a single number.
-        NonFiniteError: NaN or inf.
-        ParameterError: Negative.
-    """
-    arr = np.asarray(payload)
-    if arr.shape != () or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
-        raise ShapeError(f"payload must be a single number [kg], got {payload!r}")
-    value = float(arr)
-    if not math.isfinite(value):
-        raise NonFiniteError(f"payload must be finite [kg], got {value}")
-    if value < 0:
-        raise ParameterError(f"payload must be >= 0 kg, got {value}")
-    return value
-
-
-def check_payloads(payloads: object, count: int) -> np.ndarray:
-    """Payload masses of a batch as a (N,) float array, or a clear error.
-
-    Args:
-        payloads: One mass per configuration [kg].
-        count: Number of configurations N.
-
-    Returns:
-        The payloads, shape (N,) [kg].
-
-    Raises:
-        ShapeError: Not of shape (N,).
-        NonFiniteError: NaN or inf.
-        ParameterError: A negative entry.
-    """
-    arr = as_array(payloads, (count,), "payloads", " [kg], one per configuration")
-    if (arr < 0).any():
-        index = int(np.argmax(arr < 0))
-        raise ParameterError(f"payloads must be >= 0 kg, got {arr[index]} at index {index}")
-    return arr
-
-
-# ---------------------------------------------------------------------- interface
-class DeflectionModel(abc.ABC):
-    """A deflection model ε = E(F, q) (paper eq 25): joint angles and payload to deflections.
-
-    A model returns, for joint angles θ and a payload mass hanging at the tip frame, the
-    deflection array of its arm: one row per flexible link, (δx, δy, dφ) for planar arms or
-    (δx, δy, δz, dψ, dβ, dφ) for spatial ones [m, rad], in the link's distal frame O_i^I.
-    Subclasses implement :meth:`__call__` (use :meth:`check_inputs` on its arguments);
-    :meth:`batch` and :meth:`jacobian` have generic defaults.
-
-    Attributes:
-        arm: The arm the model is built for, or None when it does not know one.
-    """
-
-    arm: FlexibleArm | None = None
-
-    @abc.abstractmethod
-    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
-        """Deflection of every flexible link.
-
-        Args:
-            theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg], >= 0.
-
-        Returns:
-            The deflection array, shape (m, k) [m, rad].
-        """
-
-    def check_inputs(self, theta: object, payload: object) -> tuple[np.ndarray, float]:
-        """Validated ``theta`` (shape (n,), finite) and ``payload`` (finite, >= 0 [kg]).
-
-        Raises:
-            ShapeError: ``theta`` of the wrong shape, ``payload`` not a number.
-            NonFiniteError: A NaN or inf.
-            ParameterError: A negative payload.
-        """
-        if self.arm is not None:
-            theta_arr = self.arm.check_theta(theta)
-        else:
-            theta_arr = np.asarray(theta, dtype=float) if _numeric(theta) else None
-            if theta_arr is None or theta_arr.ndim != 1:
-                raise ShapeError(f"theta must be a 1-D numeric array [rad], got {theta!r}")
-            theta_arr = as_array(theta_arr, theta_arr.shape, "theta", " [rad]")
-        return theta_arr, check_payload(payload)
-
-    def _check_batch(self, thetas: object, payloads: object) -> tuple[np.ndarray, np.ndarray]:
-        if self.arm is not None:
-            n = len(self.arm.joint_names)
-        else:
-            arr = np.asarray(thetas, dtype=float) if _numeric(thetas) else None
-            if arr is None or arr.ndim != 2:
-                raise ShapeError(f"thetas must be a 2-D numeric array (N, n) [rad], got {thetas!r}")
-            n = arr.shape[1]
-        arr = np.asarray(thetas, dtype=float) if _numeric(thetas) else None
-        count = arr.shape[0] if arr is not None and arr.ndim == 2 else -1
-        if count < 0:
-            raise ShapeError(
-                f"thetas must be a numeric array of shape (N, {n}) [rad], got "
-                f"{'shape ' + str(arr.shape) if arr is not None else repr(thetas)}"
-            )
-        theta_arr = as_array(arr, (count, n), "thetas", " [rad], one row per configuration")
-        return theta_arr, check_payloads(payloads, count)
-
-    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
-        """Deflections of N configurations (default: a loop over :meth:`__call__`).
-
-        Args:
-            thetas: Joint angles, shape (N, n) [rad].
-            payloads: Payload per configuration, shape (N,) [kg].
-
-        Returns:
-            Shape (N, m, k) [m, rad].
-        """
-        thetas, payloads = self._check_batch(thetas, payloads)
-        out = [np.asarray(self(t, p), dtype=float) for t, p in zip(thetas, payloads)]
-        if not out:
-            shape = self.arm.deflection_shape if self.arm is not None else (0, 0)
-            return np.zeros((0, *shape))
-        return np.stack(out)
-
-    def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
-        """dε/dθ by central finite differences, step :data:`FD_STEP` (1e-6 rad).
-
-        The truncation error is O(h²) ≈ 1e-12 relative for smooth models, the rounding
-        error about 1e-10 relative.
-
-        Args:
-            theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg].
-
-        Returns:
-            Shape (m, k, n): entry [i, r, j] is d ε[i, r] / d θ_j [m/rad, rad/rad].
-        """
-        theta, payload = self.check_inputs(theta, payload)
-        cols = []
-        for j in range(theta.size):
-            step = np.zeros_like(theta)
-            step[j] = FD_STEP
-            plus = np.asarray(self(theta + step, payload), dtype=float)
-            minus = np.asarray(self(theta - step, payload), dtype=float)
-            cols.append((plus - minus) / (2 * FD_STEP))
-        return np.stack(cols, axis=-1)
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}()"
-
-
-def _numeric(value: object) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
-
-
-class CallableDeflection(DeflectionModel):
-    """Any function ``f(theta, payload) -> (m, k)`` as a deflection model.
-
-    Example:
-        ``arm.set_deflection_model(sf.CallableDeflection(lambda th, p: 1e-4 * p * ones))``
-    """
-
-    def __init__(
-        self,
-        f: Callable[[np.ndarray, float], object],
-        shape: tuple[int, int] | None = None,
-        arm: FlexibleArm | None = None,
-    ) -> None:
-        """Wrap a function.
-
-        Args:
-            f: Called as ``f(theta, payload)`` with theta (n,) [rad] and payload [kg].
-            shape: Expected output shape (m, k); None: any 2-D array (the arm checks it
-                when the model is attached with :meth:`FlexibleArm.set_deflection_model`).
-            arm: Arm whose ``theta`` shape is checked; None: any 1-D theta.
-
-        Raises:
-            ParameterError: ``f`` is not callable.
-        """
-        if not callable(f):
-            raise ParameterError(f"f must be callable as f(theta, payload), got {f!r}")
-        self.f = f
-        self.shape = None if shape is None else tuple(int(s) for s in shape)
-        self.arm = arm
-        self.name = getattr(f, "__qualname__", None) or repr(f)
-
-    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
-        """``f(theta, payload)``, checked for shape and finiteness.
-
-        Raises:
-            ShapeError: The output is not numeric or not of the expected shape.
-            NonFiniteError: The output has a NaN or inf.
-        """
-        theta, payload = self.check_inputs(theta, payload)
-        raw = self.f(theta, payload)
-        if not _numeric(raw):
-            raise ShapeError(f"deflection function {self.name} returned {raw!r}, not an array")
-        out = np.asarray(raw, dtype=float)
-        expected = self.shape if self.shape is not None else out.shape
-        if out.ndim != 2 or out.shape != expected:
-            want = f"shape {self.shape}" if self.shape is not None else "a 2-D array (m, k)"
-            raise ShapeError(
-                f"deflection function {self.name} must return {want}, got shape {out.shape}"
-            )
-        if not np.isfinite(out).all():
-            raise NonFiniteError(
-                f"deflection function {self.name} returned a non-finite value at "
-                f"theta={theta.tolist()}, payload={payload}: {out.tolist()}"
-            )
-        return out
-
-    def __repr__(self) -> str:
-        return f"CallableDeflection({self.name})"
-
-
-# ---------------------------------------------------------------------- material, sections
-@dataclass(frozen=True)
-class Material:
-    """An isotropic linear-elastic material.
-
-    Attributes:
-        youngs_modulus: E [Pa].
-        density: ρ [kg/m³] (the beam model takes masses from the URDF; ρ is kept for the
-            rig's inertias and for checks).
-        poissons_ratio: ν [-], in (−1, 0.5).
-        shear_modulus: G [Pa]; None gives G = E / (2 (1 + ν)).
-    """
-
-    youngs_modulus: float
-    density: float
-    poissons_ratio: float = 0.33
-    shear_modulus: float | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "youngs_modulus", positive(self.youngs_modulus, "youngs_modulus", "Pa")
-        )
-        object.__setattr__(self, "density", positive(self.density, "density", "kg/m^3"))
-        nu = self.poissons_ratio
-        try:
-            nu_f = float(nu)
-        except (TypeError, ValueError):
-            nu_f = math.nan
-        if not -1.0 < nu_f < 0.5:
-            raise ParameterError(f"poissons_ratio must be in (-1, 0.5), got {nu!r}")
-        object.__setattr__(self, "poissons_ratio", nu_f)
-        if self.shear_modulus is None:
-            g = self.youngs_modulus / (2.0 * (1.0 + nu_f))
-        else:
-            g = positive(self.shear_modulus, "shear_modulus", "Pa")
-        object.__setattr__(self, "shear_modulus", g)
-
-    @classmethod
-    def aluminium(cls) -> Material:
-        """Aluminium alloy: E = 69 GPa, ρ = 2700 kg/m³, ν = 0.33."""
-        return cls(youngs_modulus=69e9, density=2700.0, poissons_ratio=0.33)
-
-    @classmethod
-    def steel(cls) -> Material:
-        """Structural steel: E = 200 GPa, ρ = 7850 kg/m³, ν = 0.30."""
-        return cls(youngs_modulus=200e9, density=7850.0, poissons_ratio=0.30)
-
-
-class Section(abc.ABC):
-    """Cross-section of a straight beam; its axes y (height) and z (width) are the beam frame's.
-
-    Properties: ``area`` A [m²], ``iy`` = ∫z² dA and ``iz`` = ∫y² dA [m⁴] (second moments
-    about the y and z axes: ``iz`` governs bending in the x-y plane), ``torsion_constant``
-    J [m⁴]; :meth:`shear_factor` gives Timoshenko's κ.
-    """
-
-    @property
-    @abc.abstractmethod
-    def area(self) -> float:
-        """A [m²]."""
-
-    @property
-    @abc.abstractmethod
-    def iy(self) -> float:
-        """Second moment about the beam frame's y axis, ∫z² dA [m⁴] (bending in x-z)."""
-
-    @property
-    @abc.abstractmethod
-    def iz(self) -> float:
-        """Second moment about the beam frame's z axis, ∫y² dA [m⁴] (bending in x-y)."""
-
-    @property
-    @abc.abstractmethod
-    def torsion_constant(self) -> float:
-        """Saint-Venant torsion constant J [m⁴] (torsional stiffness G·J/L)."""
-
-    @abc.abstractmethod
-    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
-        """Timoshenko shear coefficient κ (Cowper 1966), for Poisson's ratio ν."""
-
-
-@dataclass(frozen=True)
-class RectangularSection(Section):
-    """Solid rectangle, ``height`` along the beam frame's y and ``width`` along z.
-
-    The height lies in the bending plane x-y of the planar model.
-
-    Attributes:
-        width: Extent along z [m].
-        height: Extent along y [m].
-    """
-
-    width: float
-    height: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "width", positive(self.width, "width", "m"))
-        object.__setattr__(self, "height", positive(self.height, "height", "m"))
-
-    @property
-    def area(self) -> float:
-        """A = w·h [m²]."""
-        return self.width * self.height
-
-    @property
-    def iy(self) -> float:
-        """Iy = h·w³/12 [m⁴]."""
-        return self.height * self.width**3 / 12.0
-
-    @property
-    def iz(self) -> float:
-        """Iz = w·h³/12 [m⁴]."""
-        return self.width * self.height**3 / 12.0
-
-    @property
-    def torsion_constant(self) -> float:
-        """J = a·b³·[1/3 − 0.21 (b/a)(1 − b⁴/(12 a⁴))], a ≥ b the sides [m⁴].
-
-        Roark's Formulas for Stress and Strain (Young & Budynas, 7th ed., table 10.7,
-        case 4, written with full side lengths); within about 0.2 % of the exact series.
-        """
-        a, b = max(self.width, self.height), min(self.width, self.height)
-        return a * b**3 * (1.0 / 3.0 - 0.21 * (b / a) * (1.0 - b**4 / (12.0 * a**4)))
-
-    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
-        """κ = 10 (1 + ν) / (12 + 11 ν) (Cowper 1966); ν = 0 gives the classic 5/6."""
-        nu = poissons_ratio
-        return 10.0 * (1.0 + nu) / (12.0 + 11.0 * nu)
-
-
-@dataclass(frozen=True)
-class CircularSection(Section):
-    """Solid circle.
-
-    Attributes:
-        diameter: d [m].
-    """
-
-    diameter: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "diameter", positive(self.diameter, "diameter", "m"))
-
-    @property
-    def area(self) -> float:
-        """A = π d²/4 [m²]."""
-        return math.pi * self.diameter**2 / 4.0
-
-    @property
-    def iy(self) -> float:
-        """I = π d⁴/64 [m⁴]."""
-        return math.pi * self.diameter**4 / 64.0
-
-    @property
-    def iz(self) -> float:
-        """I = π d⁴/64 [m⁴]."""
-        return self.iy
-
-    @property
-    def torsion_constant(self) -> float:
-        """J = π d⁴/32, the polar moment (exact for a circle) [m⁴]."""
-        return math.pi * self.diameter**4 / 32.0
-
-    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
-        """κ = 6 (1 + ν) / (7 + 6 ν) (Cowper 1966); ν = 0 gives 6/7, ν = 0.3 gives 0.886."""
-        nu = poissons_ratio
-        return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
-
-
-@dataclass(frozen=True)
-class TubeSection(Section):
-    """Round tube.
-
-    Attributes:
-        outer_diameter: D [m].
-        wall_thickness: t [m], 0 < t < D/2.
-    """
-
-    outer_diameter: float
-    wall_thickness: float
-
-    def __post_init__(self) -> None:
-        d = positive(self.outer_diameter, "outer_diameter", "m")
-        t = positive(self.wall_thickness, "wall_thickness", "m")
-        if not t < d / 2:
-            raise ParameterError(
-                f"wall_thickness must be < outer_diameter/2 = {d / 2!r} m, got {t!r}"
-            )
-        object.__setattr__(self, "outer_diameter", d)
-        object.__setattr__(self, "wall_thickness", t)
-
-    @property
-    def inner_diameter(self) -> float:
-        """Inner diameter d = D − 2t [m]."""
-        return self.outer_diameter - 2.0 * self.wall_thickness
-
-    @property
-    def area(self) -> float:
-        """A = π (D² − d²)/4 [m²]."""
-        return math.pi * (self.outer_diameter**2 - self.inner_diameter**2) / 4.0
-
-    @property
-    def iy(self) -> float:
-        """I = π (D⁴ − d⁴)/64 [m⁴]."""
-        return math.pi * (self.outer_diameter**4 - self.inner_diameter**4) / 64.0
-
-    @property
-    def iz(self) -> float:
-        """I = π (D⁴ − d⁴)/64 [m⁴]."""
-        return self.iy
-
-    @property
-    def torsion_constant(self) -> float:
-        """J = π (D⁴ − d⁴)/32 (exact for a round tube) [m⁴]."""
-        return 2.0 * self.iy
-
-    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
-        """Hollow circle, m = d/D (Cowper 1966, table 1).
-
-        κ = 6 (1 + ν)(1 + m²)² / ((7 + 6ν)(1 + m²)² + (20 + 12ν) m²): 6/7 for a solid
-        bar, about 0.5 for a thin wall at ν = 0.
-        """
-        nu = poissons_ratio
-        m2 = (self.inner_diameter / self.outer_diameter) ** 2
-        return 6.0 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
 
 
 # ---------------------------------------------------------------------- beam model
@@ -596,19 +129,6 @@ def beam_frame(axis: np.ndarray) -> np.ndarray:
     y = e - (e @ x) * x
     y /= np.linalg.norm(y)
     return np.column_stack([x, y, np.cross(x, y)])
-
-
-def _outside_stacklevel() -> int:
-    """The ``stacklevel`` of the first frame outside this package, for a warning.
-
-    Counted for ``warnings.warn`` called in the function that calls this one.
-    """
-    frame = sys._getframe(2)  # the caller of the caller: level 2 of warnings.warn there
-    level = 2
-    while frame.f_back is not None and frame.f_code.co_filename.startswith(_PACKAGE_DIR):
-        frame = frame.f_back
-        level += 1
-    return level
 
 
 def _range_map(length: float, section: Section, Rb: np.ndarray, dofs: str) -> np.ndarray:
@@ -715,7 +235,7 @@ class BeamModel(DeflectionModel):
 
     def __init__(
         self,
-        arm: FlexibleArm,
+        arm: ArmModel,
         sections: Section | Mapping[str, Section],
         material: Material | Mapping[str, Material],
         timoshenko: bool = False,
@@ -743,7 +263,7 @@ class BeamModel(DeflectionModel):
             InvalidOptionError: ``nonlinear`` not a bool, or a planar link that bends out
                 of its plane with ``nonlinear=True``.
         """
-        from ..arm import FlexibleArm
+        from ..core import ArmModel
         from .nonlinear import SegmentedBeams, check_segments
 
         if not isinstance(nonlinear, (bool, np.bool_)):
@@ -751,7 +271,7 @@ class BeamModel(DeflectionModel):
         self.nonlinear = bool(nonlinear)
         self.segments = check_segments(segments)
 
-        if not isinstance(arm, FlexibleArm):
+        if not isinstance(arm, ArmModel):
             raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
         self.arm = arm
         links = arm.flexible_links
@@ -770,7 +290,7 @@ class BeamModel(DeflectionModel):
         self._data = model.createData()
         data = self._data
         n = len(arm.joint_names)
-        q0 = arm._q(np.zeros(n), np.zeros(arm.deflection_shape))
+        q0 = arm.layout.configuration(np.zeros(n), np.zeros(arm.deflection_shape))
         pin.forwardKinematics(model, data, q0)
         pin.updateFramePlacements(model, data)
         pin.computeJointJacobians(model, data, q0)
@@ -836,10 +356,11 @@ class BeamModel(DeflectionModel):
         self._beyond_mass, self._beyond_moment = beyond_mass, beyond_moment
         self._total_mass, self._total_moment = total_mass, total_moment
         # payload point: the tip frame
-        tip = model.frames[arm._tip_id]
+        tip_id = arm.layout.tip_frame_id
+        tip = model.frames[tip_id]
         self._tip_joint = tip.parentJoint
         self._tip_attach = attach(tip.parentJoint)
-        self._tip_p = frame_of(self._tip_attach).actInv(data.oMf[arm._tip_id]).translation.copy()
+        self._tip_p = frame_of(self._tip_attach).actInv(data.oMf[tip_id]).translation.copy()
         self._tip_local = tip.placement.copy()  # tip frame in its parent joint's frame
         # compliances, rotated from the beam frame into O_i^I
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
@@ -916,9 +437,9 @@ class BeamModel(DeflectionModel):
         n = len(arm.joint_names)
         self._zero_v = np.zeros(own.nv)
         self._zero_defl = np.zeros(arm.deflection_shape)
-        self._q = np.append(arm._q(np.zeros(n), self._zero_defl), 0.0)
-        self._q_direct = not arm._continuous.any()  # θ written into q as it is
-        self._theta_q = arm._theta_idx
+        self._q = np.append(arm.layout.configuration(np.zeros(n), self._zero_defl), 0.0)
+        self._q_direct = arm.layout.plain_q  # θ written into q as it is
+        self._theta_q = arm.layout.theta_q_indices
         self._gravity = arm.model.gravity.vector  # read at each call ...
         self._own_gravity = own.gravity.vector  # ... into the private model
         self._forces = tuple(data.f[j].vector for j in self._jdx)
@@ -938,7 +459,7 @@ class BeamModel(DeflectionModel):
             q = self._q
             q[self._theta_q] = theta
         else:
-            q = np.append(self.arm._q(theta, self._zero_defl), 0.0)
+            q = np.append(self.arm.layout.configuration(theta, self._zero_defl), 0.0)
         self._own_gravity[:] = self._gravity
         self._payload_inertia.mass = payload
         pin.rnea(self._own, self._data, q, self._zero_v, self._zero_v)

@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import math
 import warnings
-import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from ..arm import LINEARIZATION_WARN_ANGLE, FlexibleArm, as_array
-from ..deflection import check_payload, positive
+from ..core import LINEARIZATION_WARN_ANGLE
 from ..exceptions import (
     ConvergenceError,
     InvalidOptionError,
@@ -24,12 +23,16 @@ from ..exceptions import (
     UnreachableTargetError,
 )
 from ..kinematics.jacobians import (
-    _exact_terms,
-    _Kinematics,
-    _kinematics,
-    _linearized_terms,
+    JacobianData,
+    exact_terms,
+    jacobian_data,
+    linearized_terms,
     pose_jacobian_rows,
 )
+from ..validation import as_array, check_payload, positive
+
+if TYPE_CHECKING:
+    from ..core import ArmModel
 
 __all__ = ["IKResult", "solve_ik", "tip_error"]
 
@@ -115,7 +118,7 @@ class _Geometry:
     two_r: tuple[np.ndarray, np.ndarray, float] | None = None  # A, B (2D), sign of axis 2
     lean: dict = field(default_factory=dict)  # constants of the lean residual, per basis
     floats: tuple = ()  # the 2R geometry as Python floats, for the analytic IK
-    kin: _Kinematics | None = None  # the arm's Jacobian data (jacobians._kinematics)
+    kin: JacobianData | None = None  # the arm's Jacobian data (jacobians.jacobian_data)
     continuous: bool = False  # some actuated joint is continuous (q holds cos, sin)
     plain_q: bool = False  # θ and ε are q as they are (no continuous joint, nq = nv)
     limited: bool = False  # some joint limit is finite
@@ -123,10 +126,7 @@ class _Geometry:
     xy_z: float | None = None  # z of the plane of motion when it is an x-y plane of O0
 
 
-_GEOMETRY: weakref.WeakKeyDictionary[FlexibleArm, _Geometry] = weakref.WeakKeyDictionary()
-
-
-def _limits(arm: FlexibleArm) -> tuple[np.ndarray, np.ndarray]:
+def _limits(arm: ArmModel) -> tuple[np.ndarray, np.ndarray]:
     """Joint limits of the actuated joints; ±inf for continuous joints and for lower ≥ upper."""
     model = arm.model
     lo, hi = [], []
@@ -145,21 +145,24 @@ def _limits(arm: FlexibleArm) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo), np.array(hi)
 
 
-def _geometry(arm: FlexibleArm) -> _Geometry:
-    geo = _GEOMETRY.get(arm)
-    if geo is not None:
-        return geo
+def _geometry(arm: ArmModel) -> _Geometry:
+    """The arm's IK geometry (cached in its layout)."""
+    return arm.layout.memo(("ik", "geometry"), _build_geometry, arm)
+
+
+def _build_geometry(arm: ArmModel) -> _Geometry:
     model = arm.model
+    layout = arm.layout
     data = model.createData()
     n = len(arm.joint_names)
-    q = arm._q(np.zeros(n), np.zeros(arm.deflection_shape))
+    q = layout.configuration(np.zeros(n), np.zeros(arm.deflection_shape))
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
-    base = arm._base_inv
+    base = layout.base_inverse
     ids = [model.getJointId(name) for name in arm.joint_names]
     points = [base.act(data.oMi[j].translation) for j in ids]
-    tip = base.act(data.oMf[arm._tip_id].translation)
-    kin = _kinematics(arm)
+    tip = base.act(data.oMf[layout.tip_frame_id].translation)
+    kin = jacobian_data(arm)
     axes = [kin.R0 @ data.J[3:, kin.theta_v[a]] for a in range(n)]
     chain = [*points, tip]
     # |tip − joint 1| ≤ the sum of the rigid segments between joint origins (revolute joints)
@@ -170,7 +173,7 @@ def _geometry(arm: FlexibleArm) -> _Geometry:
         lower=lower, upper=upper, reach=reach, planar=False, revolute=revolute, origin=points[0]
     )
     geo.kin = kin
-    geo.continuous = bool(arm._continuous.any())
+    geo.continuous = not layout.plain_q
     geo.plain_q = not geo.continuous and model.nq == model.nv
     geo.limited = bool(np.isfinite(lower).any() or np.isfinite(upper).any())
     geo.lo_hi = (lower.tolist(), upper.tolist())
@@ -194,7 +197,6 @@ def _geometry(arm: FlexibleArm) -> _Geometry:
             A = basis @ (points[1] - points[0])
             B = basis @ (tip - points[1])
             geo.two_r = (A, B, float(np.sign(axes[1] @ nrm)))
-    _GEOMETRY[arm] = geo
     return geo
 
 
@@ -209,7 +211,7 @@ def _fmt(v: np.ndarray) -> str:
     return "(" + ", ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).ravel()) + ")"
 
 
-def _parse_target(arm: FlexibleArm, geo: _Geometry, target: object) -> _Target:
+def _parse_target(arm: ArmModel, geo: _Geometry, target: object) -> _Target:
     if geo.planar and type(target) is np.ndarray and target.dtype is _FLOAT64:
         # plain finite positions: what the checks below return, without them
         if target.shape == (2,) and geo.xy_z is not None:
@@ -289,7 +291,7 @@ class _Problem:
 
     def __init__(
         self,
-        arm: FlexibleArm,
+        arm: ArmModel,
         geo: _Geometry,
         target: _Target,
         linearized: bool,
@@ -297,8 +299,8 @@ class _Problem:
         weight: float = 1.0,
     ) -> None:
         self.arm = arm
-        self.kin = kin = geo.kin if geo.kin is not None else _kinematics(arm)
-        self.fid = arm._tip_id
+        self.kin = kin = geo.kin if geo.kin is not None else jacobian_data(arm)
+        self.fid = arm.layout.tip_frame_id
         self.linearized = linearized
         self.target = target
         self.planar = target.rotation is None
@@ -310,7 +312,9 @@ class _Problem:
             self.rows = 2 if basis is None else basis.shape[0]
         # θ is q when no joint is continuous (no cos/sin pairs): the lean path applies
         self.lean = self.planar and not linearized and not geo.continuous
-        self.q0, self.theta_q, self.defl_q = arm._q0, arm._theta_idx, arm._defl_idx
+        layout = arm.layout
+        self.q0 = layout.neutral
+        self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
         if self.planar:
             B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
             key = 0 if basis is None else B.tobytes()
@@ -353,11 +357,11 @@ class _Problem:
             n = self.n
             return self.BR0 @ pw + self.offset, Jp[:, :n], Jp[:, n:]
         if self.linearized:
-            T, dth, dde = _linearized_terms(arm, kin, theta, eps, self.fid)
+            T, dth, dde = linearized_terms(arm, kin, theta, eps, self.fid)
             p, R = T[:3, 3], T[:3, :3]
             Jt, Je = pose_jacobian_rows(T, dth), pose_jacobian_rows(T, dde)
         else:
-            p, R, Jt, Je = _exact_terms(arm, kin, theta, eps, self.fid)
+            p, R, Jt, Je = exact_terms(arm, kin, theta, eps, self.fid)
         self._last = np.array(p, dtype=float)
         if self.planar:
             return (
@@ -492,7 +496,7 @@ class _Solver:
 
     def __init__(
         self,
-        arm: FlexibleArm,
+        arm: ArmModel,
         geo: _Geometry,
         problem: _Problem,
         tol: float,
@@ -843,7 +847,7 @@ def _wrap_into(angle: float, lo: float, hi: float, ref: float) -> float | None:
 
 
 def _two_r_ik(
-    arm: FlexibleArm, geo: _Geometry, target: _Target, theta0: np.ndarray | None
+    arm: ArmModel, geo: _Geometry, target: _Target, theta0: np.ndarray | None
 ) -> tuple[np.ndarray, str]:
     """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0)."""
     assert geo.two_r is not None
@@ -922,7 +926,7 @@ def _restarts(geo: _Geometry, n: int) -> np.ndarray:
 
 # ---------------------------------------------------------------------- public API
 def solve_ik(
-    arm: FlexibleArm,
+    arm: ArmModel,
     target: object,
     payload: float = 0.0,
     compensate: bool = True,
@@ -1127,7 +1131,7 @@ def _closest_planar(geo: _Geometry, p: np.ndarray) -> np.ndarray:
 
 
 def _check_reach(
-    arm: FlexibleArm, geo: _Geometry, tgt: _Target, th0: np.ndarray | None, compensate: bool
+    arm: ArmModel, geo: _Geometry, tgt: _Target, th0: np.ndarray | None, compensate: bool
 ) -> None:
     """UnreachableTargetError when the target lies beyond the sum of the segment lengths."""
     if not geo.revolute:
@@ -1142,7 +1146,7 @@ def _check_reach(
     run = _Solver(arm, geo, problem, 1e-12, 1e-12, 200).run(
         np.zeros(len(arm.joint_names)) if th0 is None else th0
     )
-    closest = arm._base_inv.act(run.tip)
+    closest = arm.layout.base_inverse.act(run.tip)
     raise UnreachableTargetError(
         f"target position {_fmt(tgt.position)} m is out of reach: {d:.6g} m from the origin "
         f"of {arm.joint_names[0]}, which the arm reaches at most {geo.reach:.6g} m; the "
@@ -1263,7 +1267,7 @@ def _compensate(
 
 
 def _finish(
-    arm: FlexibleArm,
+    arm: ArmModel,
     problem: _Problem,
     run: _Run,
     model_name: str,
@@ -1373,8 +1377,9 @@ def _finish(
         start_iterations=start_iterations,
         out_of_plane=off,
     )
-    if model_name == "linearized" and arm._rot_cols and result.deflection.size:
-        worst = float(np.abs(result.deflection[:, arm._rot_cols]).max())
+    cols = list(arm.layout.rotation_columns)
+    if model_name == "linearized" and cols and result.deflection.size:
+        worst = float(np.abs(result.deflection[:, cols]).max())
         if worst > LINEARIZATION_WARN_ANGLE:
             warnings.warn(
                 f"deflection angle {worst:.3g} rad at the solution exceeds "
@@ -1391,7 +1396,7 @@ def _finish(
     return result
 
 
-def tip_error(arm: FlexibleArm, theta: object, target: object, payload: float = 0.0) -> np.ndarray:
+def tip_error(arm: ArmModel, theta: object, target: object, payload: float = 0.0) -> np.ndarray:
     """Tip position error on the exact model with ε from the deflection model [m].
 
     Args:

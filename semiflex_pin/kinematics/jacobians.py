@@ -2,21 +2,25 @@
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..arm import FlexibleArm, linearized_block
+from ..core import linearized_block
 from ..exceptions import InvalidOptionError
-from ..urdf.extend import ROW_ORDER
+from ..urdf import ROW_ORDER
+
+if TYPE_CHECKING:
+    from ..core import ArmModel
 
 __all__ = [
     "JacobianData",
     "check_wrt",
     "exact_terms",
+    "frame_jacobian",
     "frame_jacobians",
     "jacobian_data",
     "linearized_pose_derivatives",
@@ -82,46 +86,41 @@ class JacobianData:
     chains: dict[int, _LinearChain] = field(default_factory=dict)  # frame id -> its chain
 
 
-_CACHE: weakref.WeakKeyDictionary[FlexibleArm, JacobianData] = weakref.WeakKeyDictionary()
+def _jacobian_data(arm: ArmModel) -> JacobianData:
+    model = arm.model
+    layout = arm.layout
+    return JacobianData(
+        data=model.createData(),
+        lin_data=model.createData(),
+        theta_v=np.array(layout.theta_v_indices),
+        defl_v=np.array(layout.deflection_v_indices).ravel(),
+        R0=layout.base_inverse.rotation.copy(),
+        base_inv=layout.base_inverse.copy(),
+        generators=_generators(arm.dofs),
+    )
 
 
-def jacobian_data(arm: FlexibleArm) -> JacobianData:
+def jacobian_data(arm: ArmModel) -> JacobianData:
     """The Jacobian data of ``arm``: built on the first call, then the same object.
 
     Args:
         arm: The flexible arm.
 
     Returns:
-        Its :class:`JacobianData` (two Pinocchio data, index maps, the base transform).
+        Its :class:`JacobianData` (two Pinocchio data, index maps, the base transform),
+        cached in the arm's layout.
     """
-    kin = _CACHE.get(arm)
-    if kin is None:
-        model = arm.model
-        theta_v = np.array(
-            [model.joints[model.getJointId(n)].idx_v for n in arm.joint_names], dtype=int
-        )
-        names = [j for rows in arm.deflection_names for j in rows]
-        defl_v = np.array([model.joints[model.getJointId(j)].idx_v for j in names], dtype=int)
-        kin = JacobianData(
-            data=model.createData(),
-            lin_data=model.createData(),
-            theta_v=theta_v,
-            defl_v=defl_v,
-            R0=arm._base_inv.rotation.copy(),
-            base_inv=arm._base_inv.copy(),
-            generators=_generators(arm.dofs),
-        )
-        _CACHE[arm] = kin
-    return kin
+    return arm.layout.memo(("jacobians", "data"), _jacobian_data, arm)
 
 
-def _chain(arm: FlexibleArm, kin: JacobianData, fid: int) -> _LinearChain:
+def _chain(arm: ArmModel, kin: JacobianData, fid: int) -> _LinearChain:
     chain = kin.chains.get(fid)
     if chain is None:
         model = arm.model
-        blocks = arm._blocks_above(fid)
-        frames = [arm._ideal_ids[i] for i in blocks] + [fid]
-        supports = [set(model.supports[model.frames[f].parentJoint]) for f in frames]
+        layout = arm.layout
+        blocks = list(layout.blocks_above(fid))
+        frames = [layout.ideal_frame_ids[i] for i in blocks] + [fid]
+        supports = [set(layout.chain(f)) for f in frames]
         segment = np.full(len(arm.joint_names), -1, dtype=int)
         for a, name in enumerate(arm.joint_names):
             jid = model.getJointId(name)
@@ -134,13 +133,13 @@ def _chain(arm: FlexibleArm, kin: JacobianData, fid: int) -> _LinearChain:
     return chain
 
 
-def _frame(arm: FlexibleArm, frame: str | None) -> int:
-    return arm.frame_id(arm.tip_frame if frame is None else frame)
+def _frame(arm: ArmModel, frame: str | None) -> int:
+    return arm.layout.tip_frame_id if frame is None else arm.frame_id(frame)
 
 
 # ---------------------------------------------------------------------- exact model
 def exact_terms(
-    arm: FlexibleArm,
+    arm: ArmModel,
     kin: JacobianData,
     theta: NDArray[np.float64],
     deflection: NDArray[np.float64],
@@ -156,14 +155,14 @@ def exact_terms(
         kin: Its :func:`jacobian_data`.
         theta: Joint angles, shape (n,), finite [rad].
         deflection: Deflection array (m, k), finite [m, rad].
-        fid: Pinocchio frame index (:meth:`FlexibleArm.frame_id`).
+        fid: Pinocchio frame index (:meth:`~semiflex_pin.core.ArmModel.frame_id`).
 
     Returns:
         Position (3,) and rotation (3, 3) of the frame in O0, J_theta (6, n) and
         J_deflection (6, m*k), rows (linear velocity of the frame origin, angular velocity),
         both in O0.
     """
-    q = arm._q(theta, deflection)
+    q = arm.layout.configuration(theta, deflection)
     J = pin.computeFrameJacobian(arm.model, kin.data, q, fid, pin.LOCAL_WORLD_ALIGNED)
     R0 = kin.R0
     J0 = np.empty_like(J)
@@ -188,7 +187,7 @@ def _hat(V: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def linearized_terms(
-    arm: FlexibleArm,
+    arm: ArmModel,
     kin: JacobianData,
     theta: NDArray[np.float64],
     deflection: NDArray[np.float64],
@@ -211,7 +210,7 @@ def linearized_terms(
     """
     model, data = arm.model, kin.lin_data
     chain = _chain(arm, kin, fid)
-    q = arm._q(theta, np.zeros_like(deflection))
+    q = arm.layout.configuration(theta, np.zeros_like(deflection))
     pin.computeJointJacobians(model, data, q)
     F = [pin.SE3.Identity()]
     for f in chain.frames:
@@ -271,7 +270,7 @@ def pose_jacobian_rows(T: NDArray[np.float64], dT: NDArray[np.float64]) -> NDArr
 
 
 def linearized_pose_derivatives(
-    arm: FlexibleArm,
+    arm: ArmModel,
     theta: ArrayLike,
     deflection: ArrayLike | None = None,
     frame: str | None = None,
@@ -301,7 +300,7 @@ def linearized_pose_derivatives(
 
 
 def frame_jacobians(
-    arm: FlexibleArm,
+    arm: ArmModel,
     theta: ArrayLike,
     deflection: ArrayLike | None = None,
     linearized: bool = False,
@@ -348,8 +347,43 @@ def frame_jacobians(
     return Jt, Je.reshape(6, *deflection.shape)
 
 
+def frame_jacobian(
+    arm: ArmModel,
+    theta: ArrayLike,
+    deflection: ArrayLike | None = None,
+    linearized: bool = False,
+    frame: str | None = None,
+    wrt: str = "theta",
+) -> NDArray[np.float64]:
+    """One of the two Jacobians of :func:`frame_jacobians`: w.r.t. θ or w.r.t. ε.
+
+    Rows (v_x, v_y, v_z, ω_x, ω_y, ω_z) in O0: the frame origin's velocity and the
+    angular velocity (linearised model: vee(skew(dR·Rᵀ)) of its 3×3 block).
+
+    Args:
+        arm: The flexible arm.
+        theta: Joint angles, shape (n,) [rad].
+        deflection: Deflection array (m, k) [m, rad]; None: zeros.
+        linearized: Differentiate the first-order model (eq 19 blocks).
+        frame: Frame name; None for the tip frame.
+        wrt: ``"theta"`` → shape (6, n); ``"deflection"`` → shape (6, m, k).
+
+    Returns:
+        The Jacobian.
+
+    Raises:
+        InvalidOptionError: ``wrt`` neither theta nor deflection.
+        ShapeError: ``theta`` or ``deflection`` of the wrong shape.
+        NonFiniteError: A NaN or inf in the inputs.
+        UnknownNameError: An unknown frame name.
+    """
+    check_wrt(wrt)
+    jt, je = frame_jacobians(arm, theta, deflection, linearized=linearized, frame=frame)
+    return jt if wrt == "theta" else je
+
+
 def total_jacobian(
-    arm: FlexibleArm,
+    arm: ArmModel,
     theta: ArrayLike,
     payload: float = 0.0,
     linearized: bool = False,
@@ -392,11 +426,3 @@ def check_wrt(wrt: str) -> str:
     if wrt not in ("theta", "deflection"):
         raise InvalidOptionError(f"wrt must be 'theta' or 'deflection', got {wrt!r}")
     return wrt
-
-
-# The names ik.py imports today; it should import the public ones above (exact_terms,
-# JacobianData, jacobian_data, linearized_terms). Remove these once it does.
-_exact_terms = exact_terms
-_Kinematics = JacobianData
-_kinematics = jacobian_data
-_linearized_terms = linearized_terms

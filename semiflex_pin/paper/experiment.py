@@ -14,15 +14,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
+from ..core import ArmModel
 from ..exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
 from ..files import atomic_output_dir, atomic_write_text, check_output_dir
+from ..validation import check_payloads
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ..arm import FlexibleArm
     from .rig import ReferenceRig
 
 __all__ = [
@@ -42,6 +44,7 @@ __all__ = [
     "arm_for_rig",
     "calibrate_height",
     "paper_sweep",
+    "paper_sweep_grid",
     "reproduce",
     "run_sweep",
     "sweep_for_height",
@@ -160,6 +163,24 @@ def paper_sweep(theta1_offset_deg: float = DEFAULT_THETA1_OFFSET_DEG) -> Sweep:
     )
 
 
+def paper_sweep_grid(theta1_offset_deg: float = DEFAULT_THETA1_OFFSET_DEG) -> NDArray[np.float64]:
+    """The joint angles of the paper's sweep as a grid, shape (6, 20, 2) [rad].
+
+    Rows: θ1 (outer loop), columns: θ2 = −35…60° (inner loop), 5° steps, in the order the
+    rig ran them; θ1 as :func:`paper_sweep` reads the paper. The sweep that
+    ``FlexibleArm.show`` gives the viewer (:meth:`semiflex_pin.viz.ArmViewer.animate_sweep`).
+
+    Args:
+        theta1_offset_deg: Joint angle θ1 minus the printed angle [deg].
+
+    Raises:
+        ParameterError: A non-finite offset.
+    """
+    s = paper_sweep(theta1_offset_deg)
+    first = s.load_kg == s.load_kg[0]
+    return s.theta[first].reshape(len(PAPER_THETA1_DEG), len(PAPER_THETA2_DEG), 2)
+
+
 @dataclass
 class SweepResult:
     """The table of a sweep: the columns of :data:`SWEEP_COLUMNS`, one row per configuration.
@@ -217,7 +238,7 @@ class SweepResult:
 
 
 def run_sweep(
-    arm: FlexibleArm,
+    arm: ArmModel,
     sweep: Sweep | None = None,
     model: Callable | None = None,
     progress: bool = False,
@@ -226,7 +247,7 @@ def run_sweep(
 
     The deflection comes from ``model`` (default: the arm's attached
     ``arm.deflection_model``), evaluated in one batch; the tip positions from
-    :meth:`FlexibleArm.forward_kinematics` with that deflection, exact and
+    :meth:`ArmModel.forward_kinematics` with that deflection, exact and
     ``linearized=True``. ``dpx = px_lin − px_exact`` and ``dpy = py_lin − py_exact``.
 
     Args:
@@ -253,8 +274,6 @@ def run_sweep(
         raise InvalidOptionError(
             f"run_sweep needs a planar arm with two joints and two flexible links, got {arm!r}"
         )
-    from ..deflection import check_payloads
-
     check_payloads(sweep.load_kg, len(sweep))
     thetas = sweep.theta
     defl = np.asarray(model.batch(thetas, sweep.load_kg), dtype=float)
@@ -289,7 +308,7 @@ def run_sweep(
 
 
 # ---------------------------------------------------------------------- the rig and its height
-def arm_for_rig(rig: ReferenceRig | None = None) -> FlexibleArm:
+def arm_for_rig(rig: ReferenceRig | None = None) -> ArmModel:
     """The planar reference arm built from a rig, its URDF inertias and beam model consistent.
 
     The URDF is generated from ``rig`` (:func:`semiflex_pin.paper.rig.reference_urdf`), so the link
@@ -299,13 +318,13 @@ def arm_for_rig(rig: ReferenceRig | None = None) -> FlexibleArm:
         rig: The rig (default: the bundled ``urdf/semiflex_2dof_rig.json``).
 
     Returns:
-        The arm, with :attr:`FlexibleArm.deflection_model` set.
+        The arm's core model (:class:`~semiflex_pin.core.ArmModel`), with its
+        ``deflection_model`` set.
     """
-    from ..arm import FlexibleArm
     from .rig import ReferenceRig, reference_urdf
 
     rig = ReferenceRig.from_json() if rig is None else rig
-    arm = FlexibleArm.from_urdf(reference_urdf(rig), dofs="planar", tip_frame=rig.payload_frame)
+    arm = ArmModel.from_urdf(reference_urdf(rig), dofs="planar", tip_frame=rig.payload_frame)
     arm.set_deflection_model(rig.beam_model(arm))
     return arm
 
@@ -657,7 +676,7 @@ class Reproduction:
     result: SweepResult
 
 
-def _deflection_model(source: str, arm: FlexibleArm, readings: str | os.PathLike | None):
+def _deflection_model(source: str, arm: ArmModel, readings: str | os.PathLike | None):
     if source == "beam":
         return arm.deflection_model, None
     from .measured import MeasuredDeflection
@@ -711,8 +730,6 @@ def reproduce(
             f"unknown deflection source {deflection!r}; choose one of "
             f"{', '.join(DEFLECTION_SOURCES)}"
         )
-    from ..deflection import check_payloads
-
     count = len(payloads) if isinstance(payloads, Sequence | np.ndarray) else -1
     loads = check_payloads(payloads, count)
     if not loads.size:

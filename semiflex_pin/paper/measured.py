@@ -18,7 +18,7 @@ from ..deflection import DeflectionModel
 from ..exceptions import MeasurementError, OutOfRangeError, ParameterError, ShapeError
 
 if TYPE_CHECKING:
-    from ..arm import FlexibleArm
+    from ..core import ArmModel
     from ..deflection import BeamModel
 
 __all__ = [
@@ -582,7 +582,7 @@ class MeasuredDeflection(DeflectionModel):
         displacement_noise: float = DEFAULT_DISPLACEMENT_NOISE,
         max_degree: int = 2,
         threshold: float = 3.0,
-        arm: FlexibleArm | None = None,
+        arm: ArmModel | None = None,
     ) -> None:
         """Fit and interpolate readings (see :meth:`from_csv` for the arguments)."""
         for what, v in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):
@@ -689,7 +689,7 @@ class MeasuredDeflection(DeflectionModel):
         displacement_noise: float = DEFAULT_DISPLACEMENT_NOISE,
         max_degree: int = 2,
         threshold: float = 3.0,
-        arm: FlexibleArm | None = None,
+        arm: ArmModel | None = None,
     ) -> MeasuredDeflection:
         """Read a raw-readings CSV and build the model.
 

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from ..exceptions import ModelLoadError, ParameterError
 
 if TYPE_CHECKING:
-    from ..arm import FlexibleArm
+    from ..core import ArmModel
     from ..deflection import BeamModel, Material, RectangularSection
 
 #: File names of the bundled reference arm, inside the ``urdf/`` folder.
@@ -97,7 +97,7 @@ class ReferenceRig:
             poissons_ratio=self.poissons_ratio,
         )
 
-    def beam_model(self, arm: FlexibleArm, **options: bool | int) -> BeamModel:
+    def beam_model(self, arm: ArmModel, **options: bool | int) -> BeamModel:
         """The beam model of the rig's bars on ``arm`` (the reference arm, planar or spatial).
 
         Args:

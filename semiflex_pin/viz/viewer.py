@@ -21,8 +21,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..deflection import check_payload
 from ..exceptions import (
+    InvalidOptionError,
     LinearizationWarning,
     MissingDependencyError,
     OutputError,
@@ -30,9 +30,10 @@ from ..exceptions import (
     ShapeError,
 )
 from ..files import atomic_write_text
+from ..validation import as_array, check_payload
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..arm import FlexibleArm
+    from ..core import ArmModel
 
 #: Automatic exaggeration: the largest tip displacement is shown as this fraction of the reach.
 TIP_FRACTION = 0.05
@@ -178,24 +179,7 @@ def auto_exaggeration(
     return mantissa * power
 
 
-def paper_sweep() -> NDArray[np.float64]:
-    """The joint angles of the paper's sweep, shape (6, 20, 2) [rad].
-
-    Rows: θ1 (outer loop), columns: θ2 = −35…60° (inner loop), 5° steps, in the order the
-    rig ran them; θ1 as :func:`semiflex_pin.paper.experiment.paper_sweep` reads the paper
-    (printed 4…29° plus its offset of 40°). A sweep for ``ArmViewer(sweep=...)`` and
-    :meth:`ArmViewer.animate_sweep`; the viewer itself uses it only when its caller gave
-    no sweep (see :attr:`ArmViewer.sweep`).
-    """
-    from ..paper.experiment import PAPER_THETA1_DEG, PAPER_THETA2_DEG
-    from ..paper.experiment import paper_sweep as sweep
-
-    s = sweep()
-    first = s.load_kg == s.load_kg[0]
-    return s.theta[first].reshape(len(PAPER_THETA1_DEG), len(PAPER_THETA2_DEG), 2)
-
-
-def _sweep_grid(thetas: ArrayLike, arm: FlexibleArm, name: str) -> NDArray[np.float64]:
+def _sweep_grid(thetas: ArrayLike, arm: ArmModel, name: str) -> NDArray[np.float64]:
     """Joint angles of a sweep, shape (N, n) or (rows, N, n) [rad] with N >= 1, or a clear error.
 
     Args:
@@ -207,8 +191,6 @@ def _sweep_grid(thetas: ArrayLike, arm: FlexibleArm, name: str) -> NDArray[np.fl
         ShapeError: Not numeric, not of either shape, or no configuration.
         NonFiniteError: A NaN or inf.
     """
-    from ..arm import as_array
-
     n = len(arm.joint_names)
     what = f" [rad], one column per joint of {arm.joint_names}"
     try:
@@ -224,18 +206,17 @@ def _sweep_grid(thetas: ArrayLike, arm: FlexibleArm, name: str) -> NDArray[np.fl
     return grid
 
 
-def arm_reach(arm: FlexibleArm) -> float:
+def arm_reach(arm: ArmModel) -> float:
     """Length of the polyline base frame → joint origins → tip frame of the unbent arm [m].
 
     The farthest the tip can get from the base: a1 + a2 = 0.9 m for the reference arm.
     """
-    model = arm.model
+    model, layout = arm.model, arm.layout
     data = model.createData()
-    pin.framesForwardKinematics(model, data, pin.neutral(model))
-    tip = arm.frame_id(arm.tip_frame)
-    chain = list(model.supports[model.frames[tip].parentJoint])[1:]  # root → tip
-    points = [data.oMf[arm.frame_id(arm.base_frame)].translation]
-    points += [data.oMi[j].translation for j in chain]
+    pin.framesForwardKinematics(model, data, layout.neutral)
+    tip = layout.tip_frame_id
+    points = [data.oMf[layout.base_frame_id].translation]
+    points += [data.oMi[j].translation for j in layout.chain(tip)]  # root → tip
     points.append(data.oMf[tip].translation)
     return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())
 
@@ -288,13 +269,13 @@ class ArmViewer:
         sweep_gap: Largest real (unexaggerated) distance between the exact and the
             linearised tip over the last :meth:`animate_sweep` [m]; None before one.
         sweep: The configurations :meth:`animate_sweep` plays when it is given none,
-            shape (N, n) or (rows, N, n) [rad], as the caller passed them; None: the
-            paper's sweep (:func:`paper_sweep`), until the callers pass it themselves.
+            shape (N, n) or (rows, N, n) [rad], as the caller passed them, or None
+            (``FlexibleArm.show`` passes the paper's sweep for an arm of two joints).
     """
 
     def __init__(
         self,
-        arm: FlexibleArm,
+        arm: ArmModel,
         viewer: Any | None = None,
         frames: bool = True,
         open: bool = False,
@@ -309,7 +290,8 @@ class ArmViewer:
             frames: Show triads at each flexible link's ideal and actual frames.
             open: Open the viewer in the web browser.
             sweep: Default configurations of :meth:`animate_sweep`, shape (N, n) or
-                (rows, N, n) [rad] (e.g. :func:`paper_sweep` for the reference arm).
+                (rows, N, n) [rad] (e.g.
+                :func:`semiflex_pin.paper.experiment.paper_sweep_grid` for the reference arm).
 
         Raises:
             MissingDependencyError: meshcat is not installed.
@@ -724,19 +706,21 @@ class ArmViewer:
             This viewer.
 
         Raises:
+            InvalidOptionError: No ``thetas`` and no :attr:`sweep`.
             ShapeError: ``thetas`` or ``deflections`` of the wrong shape.
             ParameterError: A negative or non-finite exaggeration or payload, or fps <= 0.
         """
-        from ..arm import as_array
-
         arm = self.arm
         n = len(arm.joint_names)
         if thetas is not None:
             grid = _sweep_grid(thetas, arm, "thetas")
         elif self.sweep is not None:
             grid = self.sweep
-        else:  # no sweep from the caller: the paper's (see the attribute's docstring)
-            grid = _sweep_grid(paper_sweep(), arm, "thetas")
+        else:
+            raise InvalidOptionError(
+                "no sweep to play: pass thetas=(N, n) or (rows, N, n) [rad], or give the "
+                "viewer a sweep (show(..., sweep=...), ArmViewer(arm, sweep=...))"
+            )
         rows = grid if grid.ndim == 3 else grid[None]
         flat = rows.reshape(-1, n)
         factor = check_exaggeration(exaggerate)
@@ -884,7 +868,7 @@ class ArmViewer:
 
 
 def show(
-    arm: FlexibleArm,
+    arm: ArmModel,
     theta: ArrayLike,
     payload: float = 0.0,
     exaggerate: float | None = None,

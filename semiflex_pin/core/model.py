@@ -1,0 +1,540 @@
+"""The core model of a flexible arm: the extended Pinocchio model, its names and single FK."""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import warnings
+from collections.abc import Sequence
+from functools import cached_property
+from pathlib import Path
+from typing import Protocol, Self, runtime_checkable
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
+from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
+from ..validation import as_array
+from .chain import ChainProgram, frame_program, linearized_block
+from .layout import ArmLayout, find_frame
+
+__all__ = ["LINEARIZATION_WARN_ANGLE", "ArmModel", "DeflectionProvider"]
+
+#: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
+LINEARIZATION_WARN_ANGLE = 0.1
+
+_FLOAT64 = np.dtype(np.float64)
+
+logger = logging.getLogger(__name__)
+
+
+@runtime_checkable
+class DeflectionProvider(Protocol):
+    """What the core needs of a deflection model ε = E(F, q) (paper eq 25).
+
+    :class:`semiflex_pin.deflection.DeflectionModel` is the implementation to subclass;
+    the core only calls these three.
+    """
+
+    def __call__(self, theta: NDArray[np.float64], payload: float = 0.0) -> NDArray[np.float64]:
+        """Deflection array (m, k) [m, rad] at joint angles θ (n,) [rad] and a payload [kg]."""
+        ...
+
+    def batch(
+        self, thetas: NDArray[np.float64], payloads: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Deflections (N, m, k) of N configurations (N, n) and payloads (N,)."""
+        ...
+
+    def jacobian(self, theta: NDArray[np.float64], payload: float = 0.0) -> NDArray[np.float64]:
+        """dε/dθ, shape (m, k, n)."""
+        ...
+
+
+def _default_package_dirs(source: Path | None) -> list[str]:
+    dirs: list[str] = []
+    if source is not None:
+        here = source.resolve().parent
+        dirs += [str(p) for p in (here, *here.parents)]
+    dirs += [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    return dirs
+
+
+class ArmModel:
+    """A serial robot whose links bend, as a Pinocchio model with virtual deflection joints.
+
+    The core of :class:`semiflex_pin.FlexibleArm` (which adds batches, Jacobians, IK and the
+    viewer on top): names, frames, the configuration, single forward kinematics and the
+    attached deflection model. The layers below the façade take an ``ArmModel``.
+
+    Attributes:
+        model: Pinocchio model of the extended robot (actuated plus virtual joints).
+        data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics.
+        extended: The extended URDF and where each deflection block sits.
+        layout: Index maps, frame ids, base transform, chains and the per-arm cache
+            (:class:`~semiflex_pin.core.ArmLayout`).
+        independent_mimic_joints: Mimic joints off the chain built as independent joints
+            (held at their neutral value like every joint off the chain): Pinocchio couples
+            a mimic joint only to a joint that comes before it in its own joint order, and
+            where that fails for a joint off the chain, all mimic joints off the chain are
+            built uncoupled.
+        deflection_model: Deflection model ε = E(F, q) used by :meth:`deflection` (see
+            :meth:`set_deflection_model`), or None.
+    """
+
+    def __init__(
+        self, extended: ExtendedURDF, package_dirs: Sequence[str | os.PathLike[str]] | None = None
+    ) -> None:
+        """Build the Pinocchio model of an extended URDF.
+
+        Args:
+            extended: Output of :func:`semiflex_pin.urdf.extend_urdf`.
+            package_dirs: Folders where ``package://`` mesh paths are looked up. Default:
+                the URDF's folder and its parents, then ``ROS_PACKAGE_PATH``.
+
+        Raises:
+            ModelLoadError: Pinocchio cannot build the model.
+            TopologyError: The base frame is moved by a joint.
+        """
+        self.extended = extended
+        self._xml = extended.to_xml_string()
+        self.independent_mimic_joints: tuple[str, ...] = ()
+        try:
+            self.model: pin.Model = pin.buildModelFromXML(self._xml, mimic=True)
+        except (RuntimeError, ValueError) as err:
+            off_chain = tuple(j for j in extended.mimic if j not in extended.chain)
+            if "mimic" not in str(err) or not off_chain:
+                raise ModelLoadError(f"Pinocchio cannot build the model: {err}") from err
+            xml = extended.to_xml_string(independent=off_chain)
+            try:
+                self.model = pin.buildModelFromXML(xml, mimic=True)
+            except (RuntimeError, ValueError) as err2:
+                raise ModelLoadError(f"Pinocchio cannot build the model: {err2}") from err2
+            self._xml, self.independent_mimic_joints = xml, off_chain
+            logger.info("mimic joints off the chain built as independent: %s", off_chain)
+        self.data: pin.Data = self.model.createData()
+        self._package_dirs = (
+            [str(p) for p in package_dirs]
+            if package_dirs is not None
+            else _default_package_dirs(extended.source)
+        )
+        self._frame_ids: dict[str, int] = {}  # names resolved by frame_id
+        self.layout: ArmLayout = ArmLayout.build(self.model, self.data, extended, self.frame_id)
+        self.deflection_model: DeflectionProvider | None = None
+        # the cheap validator of forward_kinematics and deflection (see _plain_q)
+        layout = self.layout
+        self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
+        self._qbuf = layout.neutral.copy()
+        self._rot_q = tuple(
+            int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
+        )
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike[str],
+        flexible_links: Sequence[str] | None = None,
+        dofs: str = "planar",
+        tip_frame: str | None = None,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+    ) -> Self:
+        """Read a serial URDF and make the chosen links flexible.
+
+        Mimic joints are built as such (coupled to the joint they follow): a mimic joint on
+        the chain is not a coordinate of ``theta``, the joint it follows is (see
+        :attr:`joint_names`).
+
+        Args:
+            path: URDF file (or its XML text).
+            flexible_links: Links that bend. None: every link moved by a joint of the chain
+                whose distal frame is away from its own frame (the others:
+                :attr:`skipped_links`).
+            dofs: ``"planar"`` (δx, δy, dφ per link) or ``"spatial"`` (δx, δy, δz, dψ, dβ, dφ).
+            tip_frame: Name of the tip link. None: the chain's only leaf link (side
+                branches of fixed frames only are left aside); where the chain branches,
+                the error lists the candidates.
+            package_dirs: Folders for ``package://`` mesh paths (see :meth:`__init__`).
+
+        Returns:
+            The flexible arm.
+
+        Raises:
+            ModelLoadError: Missing file or malformed URDF.
+            UnknownNameError: A link name the URDF does not have.
+            TopologyError: A kinematic loop, a link with no distal frame, a branch and no
+                tip named, or no link that can bend.
+            InvalidOptionError: ``dofs`` not planar or spatial; ``flexible_links`` not a
+                sequence of link names.
+            UnsupportedJointError: A floating or planar joint.
+        """
+        extended = extend_urdf(path, flexible_links=flexible_links, dofs=dofs, tip_frame=tip_frame)
+        return cls(extended, package_dirs=package_dirs)
+
+    # ------------------------------------------------------------------ description
+    @property
+    def dofs(self) -> str:
+        """``"planar"`` or ``"spatial"``."""
+        return self.extended.dofs
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joints whose coordinates are ``theta``, in chain order.
+
+        The moving joints of the root-to-tip chain; a mimic joint of the chain is replaced
+        by the joint it follows (listed once, even when it is off the chain).
+        """
+        return self.extended.actuated_joints
+
+    @property
+    def flexible_links(self) -> tuple[str, ...]:
+        """Flexible links, in the order of the rows of a deflection array."""
+        return tuple(info.link for info in self.extended.flexible)
+
+    @property
+    def skipped_links(self) -> dict[str, str]:
+        """Links of the chain that ``flexible_links=None`` left rigid, with the reason."""
+        return dict(self.extended.skipped)
+
+    @property
+    def deflection_names(self) -> tuple[tuple[str, ...], ...]:
+        """Virtual joint names, shaped like a deflection array (m, k), e.g. ``link1_dphi``."""
+        return tuple(info.rows for info in self.extended.flexible)
+
+    @property
+    def deflection_shape(self) -> tuple[int, int]:
+        """Shape (m, k) of a deflection array: k = 3 (planar) or 6 (spatial)."""
+        return self.layout.deflection_shape
+
+    @property
+    def link_lengths(self) -> NDArray[np.float64]:
+        """Length of each flexible link, its frame to its distal frame, a_i [m]."""
+        return np.array([info.length for info in self.extended.flexible])
+
+    @property
+    def base_frame(self) -> str:
+        """Name of the base frame O0 in which poses are expressed."""
+        return self.extended.base_link
+
+    @property
+    def tip_frame(self) -> str:
+        """Name of the tip frame."""
+        return self.extended.tip_link
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """Names of all frames of the extended Pinocchio model."""
+        return tuple(f.name for f in self.model.frames)
+
+    def save_urdf(self, path: str | os.PathLike[str]) -> Path:
+        """Write the extended URDF, loadable by any URDF tool.
+
+        Args:
+            path: File to write.
+
+        Returns:
+            The path written.
+
+        Raises:
+            OutputError: The file cannot be written.
+        """
+        return self.extended.save(path)
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame index of a frame name: the one resolver of every name given.
+
+        A link name gives the link's body frame, also where a joint has the same name
+        (see :func:`~semiflex_pin.core.find_frame`).
+
+        Raises:
+            UnknownNameError: No such frame (the message lists them), or a name that
+                several frames share and none or several of them a link's.
+        """
+        fid = self._frame_ids.get(name)
+        if fid is None:
+            fid = self._frame_ids[name] = find_frame(self.model, name)
+        return fid
+
+    @cached_property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry of the extended model (built on first use).
+
+        Raises:
+            ModelLoadError: A mesh cannot be found.
+        """
+        return self._geometry(pin.GeometryType.VISUAL)
+
+    @cached_property
+    def collision_model(self) -> pin.GeometryModel:
+        """Collision geometry of the extended model (built on first use).
+
+        Raises:
+            ModelLoadError: A mesh cannot be found.
+        """
+        return self._geometry(pin.GeometryType.COLLISION)
+
+    def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
+        try:
+            return pin.buildGeomFromUrdfString(
+                self.model, self._xml, kind, package_dirs=self._package_dirs
+            )
+        except (RuntimeError, ValueError) as err:
+            raise ModelLoadError(
+                f"cannot load the {str(kind).split('.')[-1].lower()} geometry: {err} "
+                f"(package_dirs searched: {self._package_dirs})"
+            ) from err
+
+    # ------------------------------------------------------------------ inputs
+    def check_theta(self, theta: ArrayLike) -> NDArray[np.float64]:
+        """``theta`` as a float array of shape (n,), or a clear error."""
+        n = len(self.joint_names)
+        return as_array(theta, (n,), "theta", f" [rad], one per joint of {self.joint_names}")
+
+    def check_deflection(self, deflection: ArrayLike | None) -> NDArray[np.float64]:
+        """``deflection`` as a float array of shape (m, k) (None: zeros), or a clear error."""
+        if deflection is None:
+            return np.zeros(self.deflection_shape)
+        rows = ", ".join(ROW_ORDER[self.dofs])
+        return as_array(
+            deflection,
+            self.deflection_shape,
+            "deflection",
+            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
+        )
+
+    def _warn_large(self, deflection: NDArray[np.float64]) -> None:
+        cols = list(self.layout.rotation_columns)
+        if deflection.size and cols:
+            worst = np.abs(deflection[:, cols]).max()
+            if worst > LINEARIZATION_WARN_ANGLE:
+                warnings.warn(
+                    f"deflection angle {worst:.3g} rad exceeds {LINEARIZATION_WARN_ANGLE} rad: "
+                    "the first-order model (eq 19) is poor there",
+                    LinearizationWarning,
+                    stacklevel=3,
+                )
+
+    def configuration(
+        self, theta: ArrayLike, deflection: ArrayLike | None = None
+    ) -> NDArray[np.float64]:
+        """The full Pinocchio configuration ``q`` of the extended model.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad] (prismatic joints: [m]).
+            deflection: Deflection array (m, k) [m, rad]; None for zero deflection.
+
+        Returns:
+            ``q`` of shape (model.nq,); joints off the chain stay at their neutral value.
+        """
+        return self.layout.configuration(self.check_theta(theta), self.check_deflection(deflection))
+
+    def _plain_q(self, theta: object, deflection: object) -> NDArray[np.float64] | None:
+        """``q`` of plain inputs, else None (the checks then raise, warn or convert).
+
+        Plain: float64 arrays of the right shapes, finite, every deflection angle within
+        :data:`LINEARIZATION_WARN_ANGLE`, no continuous joint. The array is a buffer
+        reused by the next call.
+        """
+        if not (
+            type(theta) is np.ndarray
+            and type(deflection) is np.ndarray
+            and theta.dtype is _FLOAT64
+            and deflection.dtype is _FLOAT64
+            and theta.shape == self._shapes[0]
+            and deflection.shape == self._shapes[1]
+            and self.layout.plain_q
+        ):
+            return None
+        q = self._qbuf
+        q[self.layout.theta_q_indices] = theta
+        q[self.layout.deflection_q_indices] = deflection
+        values = q.tolist()
+        if not math.isfinite(sum(values)):
+            return None
+        for i in self._rot_q:
+            if abs(values[i]) > LINEARIZATION_WARN_ANGLE:
+                return None
+        return q
+
+    # ------------------------------------------------------------------ kinematics
+    def forward_kinematics(
+        self,
+        theta: ArrayLike,
+        deflection: ArrayLike | None = None,
+        linearized: bool = False,
+        frame: str | None = None,
+    ) -> NDArray[np.float64]:
+        """Pose of a frame in the base frame O0, exact or first-order in the deflection.
+
+        The exact model chains the DH-like joint transforms with the full deflection
+        transform of each link (paper eq 17/18, or eq 27 when planar, inside eq 20): it is
+        Pinocchio's forward kinematics of the extended model. The linearised model is the
+        same chain with each deflection block replaced by eq (19), a 4×4 that is not a rigid
+        transform, as in the paper's approximate model (eq 57, 58).
+
+        Args:
+            theta: Joint angles, shape (n,) in :attr:`joint_names` order [rad].
+            deflection: Shape (m, 3) with rows (δx, δy, dφ) for planar arms or (m, 6) with
+                rows (δx, δy, δz, dψ, dβ, dφ) for spatial ones, one row per flexible link
+                [m, rad]. None: no deflection.
+            linearized: Use the first-order deflection block (eq 19).
+            frame: Frame name; None for the tip frame.
+
+        Returns:
+            The (4, 4) homogeneous matrix of the frame in O0.
+
+        Raises:
+            ShapeError: ``theta`` or ``deflection`` of the wrong shape.
+            NonFiniteError: A NaN or inf in the inputs.
+            UnknownNameError: An unknown frame name.
+
+        Warns:
+            LinearizationWarning: A deflection angle above 0.1 rad.
+        """
+        layout = self.layout
+        q = self._plain_q(theta, deflection)
+        if q is None:  # the checks: they raise, warn, or return what the inputs hold
+            theta = self.check_theta(theta)
+            deflection = self.check_deflection(deflection)
+            self._warn_large(deflection)
+            q = layout.configuration(theta, deflection)
+        fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
+        if linearized:
+            return self._fk_linearized(
+                frame_program(self.model, layout, fid, True),
+                q,
+                theta,
+                deflection,  # type: ignore[arg-type]
+            )
+        pin.forwardKinematics(self.model, self.data, q)
+        H: NDArray[np.float64] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+        return H if layout.base_is_world else layout.base_inverse_h.dot(H)
+
+    def _fk_linearized(
+        self,
+        prog: ChainProgram,
+        q: NDArray[np.float64],
+        theta: NDArray[np.float64],
+        deflection: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """First-order pose of the program's frame: base⁻¹·A_0·L_1·A_1·…·L_j·A_j.
+
+        A is the rigid chain (zero deflection) between the distal frames O_i^I and L_i the
+        eq (19) block. Planar chains (the reference arm) run the compiled chain on Python
+        floats; others compose Pinocchio's placements at zero deflection.
+        """
+        layout = self.layout
+        if prog.planar:
+            if layout.plain_q:
+                return prog.pose_scalar(q.tolist(), by_q=True)
+            return prog.pose_scalar(theta.tolist() + deflection.ravel().tolist())
+        model = self.model
+        data = layout.memo(("core", "linearized data"), model.createData)
+        rigid = q.copy()
+        rigid[layout.deflection_q_indices] = 0.0
+        pin.forwardKinematics(model, data, rigid)
+        T = layout.base_inverse_h
+        acc = pin.SE3.Identity()  # the rigid chain since the last block, from local placements
+        for j in prog.chain:
+            i = prog.block_at.get(j)
+            if i is None:
+                acc = acc * data.liMi[j]
+                continue
+            ideal = model.frames[layout.ideal_frame_ids[i]].placement
+            T = T @ (acc * ideal).homogeneous @ linearized_block(deflection[i], self.dofs)
+            acc = ideal.actInv(data.liMi[j])
+        pose: NDArray[np.float64] = T @ (acc * model.frames[prog.frame_id].placement).homogeneous
+        return pose
+
+    # ------------------------------------------------------------------ deflection from load
+    def set_deflection_model(self, model: DeflectionProvider | None) -> None:
+        """Attach the deflection model used by :meth:`deflection` and :meth:`tip_position`.
+
+        Args:
+            model: A deflection model (a :class:`~semiflex_pin.deflection.DeflectionModel`,
+                e.g. ``BeamModel``), or None to detach.
+
+        Raises:
+            InvalidOptionError: Not a deflection model (callable, with ``batch`` and
+                ``jacobian``) nor None.
+        """
+        if model is not None and not isinstance(model, DeflectionProvider):
+            raise InvalidOptionError(
+                f"deflection model must be a DeflectionModel (callable as f(theta, payload), "
+                f"with batch and jacobian) or None, got {model!r}"
+            )
+        self.deflection_model = model
+
+    def deflection(self, theta: ArrayLike, payload: float = 0.0) -> NDArray[np.float64]:
+        """Deflection of every flexible link at θ under a payload, from the attached model.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], >= 0.
+
+        Returns:
+            The deflection array (m, k) [m, rad] (see :meth:`forward_kinematics`).
+
+        Raises:
+            InvalidOptionError: No deflection model attached.
+            ShapeError: A wrong ``theta``, or a model output of the wrong shape.
+            NonFiniteError: A NaN or inf in the inputs or the model output.
+            ParameterError: A negative payload.
+        """
+        model = self.deflection_model
+        if model is None:
+            raise InvalidOptionError(
+                "no deflection model attached: call arm.set_deflection_model(...)"
+            )
+        shapes = self._shapes
+        if not (  # plain θ and a plain output skip the checks (they would return them as is)
+            type(theta) is np.ndarray
+            and theta.dtype is _FLOAT64
+            and theta.shape == shapes[0]
+            and math.isfinite(sum(theta.tolist()))
+        ):
+            theta = self.check_theta(theta)
+        out = model(theta, payload)  # type: ignore[arg-type]
+        if (
+            type(out) is np.ndarray
+            and out.dtype is _FLOAT64
+            and out.shape == shapes[1]
+            and math.isfinite(sum(out.ravel().tolist()))
+        ):
+            return out
+        rows = ", ".join(ROW_ORDER[self.dofs])
+        return as_array(
+            out,
+            self.deflection_shape,
+            f"output of deflection model {model!r}",
+            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
+        )
+
+    def tip_position(
+        self, theta: ArrayLike, payload: float = 0.0, linearized: bool = False
+    ) -> NDArray[np.float64]:
+        """Tip position in O0 with the deflection of the attached model at θ and payload.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], >= 0.
+            linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
+
+        Returns:
+            (px, py, pz) [m] in O0.
+
+        Raises:
+            InvalidOptionError: No deflection model attached.
+        """
+        eps = self.deflection(theta, payload)
+        return self.forward_kinematics(theta, eps, linearized=linearized)[:3, 3].copy()
+
+    def __repr__(self) -> str:
+        skipped = f", skipped={list(self.extended.skipped)}" if self.extended.skipped else ""
+        return (
+            f"{type(self).__name__}(joints={list(self.joint_names)}, flexible_links="
+            f"{list(self.flexible_links)}{skipped}, dofs={self.dofs!r}, tip={self.tip_frame!r})"
+        )
