@@ -40,7 +40,7 @@ from .kinematics.jacobians import frame_jacobians, total_jacobian
 from .paper.experiment import calibrate_height, paper_sweep, reproduce, run_sweep
 from .paper.measured import MeasuredDeflection
 from .spec import ArmSpec, load_arm_spec
-from .urdf.extend import extend_urdf, urdf_from_dh
+from .urdf import extend_urdf, urdf_from_dh
 from .workspace import ErrorMap, error_map, write_error_map
 
 __version__ = "0.1.0"

@@ -12,7 +12,7 @@ from helpers import REFERENCE_URDF, assert_close, raises_exactly, robot_urdf, ru
 from lxml import etree
 
 import semiflex_pin as sf
-from semiflex_pin.urdf.extend import extend_urdf, load_urdf
+from semiflex_pin.urdf import extend_urdf, load_urdf
 
 LINKS = "world, base_link, link1, link2, tip"
 

@@ -1,4 +1,4 @@
-"""URDF editing: insert virtual deflection joints per link, and build a URDF from a DH table.
+"""URDF editing: insert virtual deflection joints per link of a checked URDF.
 
 The URDF is read, checked and edited as an lxml tree: the inserted blocks are new elements
 and the distal joint of each flexible link gets a new ``<parent>`` and an identity
@@ -8,7 +8,6 @@ and the distal joint of each flexible link gets a new ``<parent>`` and an identi
 from __future__ import annotations
 
 import copy
-import io
 import logging
 import math
 import os
@@ -26,12 +25,18 @@ if TYPE_CHECKING:  # yourdfpy (and trimesh) take ~0.8 s to import: only when nee
 
 from ..exceptions import (
     InvalidOptionError,
-    ModelLoadError,
-    NonFiniteError,
-    ShapeError,
     TopologyError,
     UnknownNameError,
-    UnsupportedJointError,
+)
+from .load import (
+    ACTUATED_TYPES,
+    Joint,
+    Robot,
+    numbers,
+    read_robot,
+    rebase_files,
+    serialise,
+    yourdfpy_load,
 )
 
 logger = logging.getLogger(__name__)
@@ -60,16 +65,12 @@ ROW_ORDER: dict[str, tuple[str, ...]] = {
     "spatial": ("dx", "dy", "dz", "dpsi", "dbeta", "dphi"),
 }
 
-ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
 _PRISMATIC_LIMIT = 10.0  # [m] travel of a virtual elongation/deflection joint
 #: A link this short or shorter [m] has no length for the default choice of flexible links
 #: (URDFs write zero as 4.3e-19).
 ZERO_LENGTH = 1e-9
-_UNSUPPORTED_TYPES = ("floating", "planar")
 _TIP_HINT = "name the tip frame (tip_frame= in Python, --tip on the command line)"
 _LINKS_HINT = "name the links that bend (flexible_links= in Python, --links on the command line)"
-#: Elements whose ``filename`` attribute is a file the URDF refers to (meshes, textures).
-_FILE_TAGS = ("mesh", "texture")
 
 
 @dataclass(frozen=True)
@@ -150,12 +151,12 @@ class ExtendedURDF:
         if rebase or independent:
             tree = copy.deepcopy(tree)
         if rebase:
-            _rebase_files(tree.getroot(), self.source.absolute().parent, Path(relative_to))
+            rebase_files(tree.getroot(), self.source.absolute().parent, Path(relative_to))
         for joint in tree.getroot().findall("joint"):
             mimic = joint.find("mimic")
             if mimic is not None and joint.get("name") in independent:
                 joint.remove(mimic)
-        return _serialise(tree)
+        return serialise(tree)
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the extended URDF to ``path`` and return the path.
@@ -178,451 +179,14 @@ class ExtendedURDF:
 
         yourdfpy drops elements it does not know: save with :meth:`save`, not through it.
         """
-        return _yourdfpy_load(self.to_xml_string().encode(), "<extended URDF>")
-
-
-def _serialise(tree: etree._ElementTree) -> str:
-    """XML text of a document: declaration, top-level comments on their own lines, robot."""
-    root = tree.getroot()
-    parts = ['<?xml version="1.0" encoding="utf-8"?>']
-    nodes = [*reversed(list(root.itersiblings(preceding=True))), root, *root.itersiblings()]
-    for node in nodes:
-        parts.append(etree.tostring(node, encoding="unicode", with_tail=False))
-    return "\n".join(parts) + "\n"
-
-
-def _rebase_files(root: etree._Element, source_dir: Path, out_dir: Path) -> None:
-    """Rewrite relative file names, in place, from ``source_dir`` to ``out_dir``.
-
-    URIs (``package://``, ``file://``) and absolute paths stay as they are.
-    """
-    out_dir = Path(os.path.abspath(out_dir))
-    for tag in _FILE_TAGS:
-        for el in root.iter(tag):
-            name = el.get("filename")
-            if not name or "://" in name or os.path.isabs(name):
-                continue
-            target = os.path.normpath(source_dir / name)
-            try:
-                new = os.path.relpath(target, out_dir)
-            except ValueError:  # another drive (Windows): no relative path exists
-                new = target
-            el.set("filename", Path(new).as_posix())
-
-
-def _keep_filename(fname: str) -> str:
-    return fname
-
-
-#: How yourdfpy is used here: no scene graph, no meshes, mesh file names kept as written.
-_URDF_OPTIONS = dict(
-    build_scene_graph=False,
-    load_meshes=False,
-    build_collision_scene_graph=False,
-    load_collision_meshes=False,
-    filename_handler=_keep_filename,
-)
-
-
-def _yourdfpy_load(data: bytes, where: str) -> yourdfpy.URDF:
-    import yourdfpy
-
-    try:
-        return yourdfpy.URDF.load(io.BytesIO(data), **_URDF_OPTIONS)
-    except Exception as err:  # yourdfpy raises bare exceptions on bad content
-        raise ModelLoadError(f"malformed URDF {where}: {type(err).__name__}: {err}") from err
-
-
-# ---------------------------------------------------------------------- reading and checking
-@dataclass(eq=False)
-class _Joint:
-    name: str
-    type: str
-    parent: str
-    child: str
-    mimic: str | None
-    element: etree._Element
-
-
-@dataclass(eq=False)
-class _Robot:
-    """A checked URDF: the document, its link names and its joints (a tree)."""
-
-    tree: etree._ElementTree
-    path: Path | None
-    where: str
-    links: list[str]
-    joints: list[_Joint]
-    root: str = ""
-    parent_joint: dict[str, _Joint] = field(default_factory=dict)
-    children: dict[str, list[_Joint]] = field(default_factory=dict)
-
-
-def _read_source(source: str | os.PathLike | yourdfpy.URDF) -> tuple[bytes, Path | None]:
-    if hasattr(source, "write_xml_string"):  # a yourdfpy URDF (its own elements only)
-        data = source.write_xml_string()  # type: ignore[union-attr]
-        return (data if isinstance(data, bytes) else data.encode()), None
-    if isinstance(source, str) and source.lstrip().startswith("<"):
-        return source.encode(), None
-    path = Path(source)  # type: ignore[arg-type]
-    if not path.is_file():
-        raise ModelLoadError(f"URDF file not found: {str(path)!r}")
-    try:
-        return path.read_bytes(), path
-    except OSError as err:
-        raise ModelLoadError(f"cannot read URDF {str(path)!r}: {err}") from err
-
-
-def _numbers(text: str | None, n: int, default: str | None = None) -> list[float] | None:
-    """``n`` finite numbers from an attribute's text, or None when it is not that."""
-    text = default if text is None else text
-    if text is None:
-        return None
-    try:
-        values = [float(v) for v in text.split()]
-    except ValueError:
-        return None
-    if len(values) != n or not all(math.isfinite(v) for v in values):
-        return None
-    return values
-
-
-def _check_origins(el: etree._Element, owner: str, where: str) -> None:
-    for origin in el.iter("origin"):
-        for attr in ("xyz", "rpy"):
-            if _numbers(origin.get(attr), 3, "0 0 0") is None:
-                raise ModelLoadError(
-                    f"malformed URDF {where}: {owner} has <origin {attr}="
-                    f'"{origin.get(attr)}">: expected 3 finite numbers'
-                )
-
-
-def _check_inertial(link: etree._Element, name: str, where: str) -> None:
-    inertial = link.find("inertial")
-    if inertial is None:
-        return
-    mass_el = inertial.find("mass")
-    text = None if mass_el is None else mass_el.get("value")
-    mass = _numbers(text, 1)
-    if mass is None or mass[0] < 0:
-        got = "no <mass value=...>" if text is None else f"mass {text!r}"
-        raise ModelLoadError(
-            f"malformed URDF {where}: link {name!r} has {got}: a mass must be a finite "
-            "number >= 0 [kg]"
-        )
-    inertia = inertial.find("inertia")
-    keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
-    values = [_numbers(None if inertia is None else inertia.get(k), 1) for k in keys]
-    if any(v is None for v in values):
-        got = "no <inertia>" if inertia is None else dict(inertia.attrib)
-        raise ModelLoadError(
-            f"malformed URDF {where}: link {name!r} has inertia {got}: expected finite "
-            f"numbers {', '.join(keys)} [kg m^2]"
-        )
-    diagonal = {key: value[0] for key, value in zip(keys[:3], values[:3])}  # type: ignore[index]
-    scale = max(abs(v) for v in diagonal.values())
-    # real robots ship inertias that are not quite positive definite, and zeros written as
-    # -5e-20: only a clearly negative moment is refused
-    negative = {k: v for k, v in diagonal.items() if v < -(1e-9 * scale + 1e-15)}
-    if negative:
-        bad = ", ".join(f"{k}={v!r}" for k, v in negative.items())
-        raise ModelLoadError(
-            f"malformed URDF {where}: link {name!r} has a negative moment of inertia {bad}: "
-            "ixx, iyy and izz must be >= 0 [kg m^2]"
-        )
-
-
-def _check_joint(el: etree._Element, name: str, jtype: str, where: str) -> None:
-    if jtype in _UNSUPPORTED_TYPES:
-        raise UnsupportedJointError(
-            f"joint {name!r} is of type {jtype!r}; semiflex_pin supports "
-            "revolute, continuous, prismatic and fixed joints (a floating base is not "
-            "supported: remove the world joint or fix it)"
-        )
-    if jtype not in (*ACTUATED_TYPES, "fixed"):
-        raise UnsupportedJointError(
-            f"joint {name!r} has unknown type {jtype!r}; expected one of "
-            "revolute, continuous, prismatic, fixed"
-        )
-    _check_origins(el, f"joint {name!r}", where)
-    if jtype == "fixed":
-        return
-    axis_el = el.find("axis")
-    text = None if axis_el is None else axis_el.get("xyz")
-    axis = _numbers(text, 3, "1 0 0")
-    if axis is None or not any(axis):
-        raise ModelLoadError(
-            f'malformed URDF {where}: joint {name!r} has <axis xyz="{text}"/>: a {jtype} '
-            "joint needs 3 finite numbers, not all zero"
-        )
-    if jtype == "continuous":
-        return
-    limit = el.find("limit")
-    for attr in ("effort", "velocity"):
-        value = None if limit is None else limit.get(attr)
-        if _numbers(value, 1) is None:
-            got = "no <limit>" if limit is None else f"<limit {attr}={value!r}>"
-            raise ModelLoadError(
-                f"malformed URDF {where}: {jtype} joint {name!r} has {got}: it needs "
-                "<limit effort=... velocity=...> (and lower, upper) with finite numbers"
-            )
-
-
-def _parse(source: str | os.PathLike | yourdfpy.URDF) -> _Robot:
-    """Read a URDF, check every element semiflex_pin relies on, and check it is a tree."""
-    data, path = _read_source(source)
-    where = repr(str(path)) if path is not None else "<string>"
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=False)
-    try:
-        root = etree.fromstring(data, parser)
-    except etree.XMLSyntaxError as err:
-        raise ModelLoadError(f"malformed URDF {where}: {err}") from err
-    if root.tag != "robot":
-        raise ModelLoadError(
-            f"malformed URDF {where}: root element is <{root.tag}>, expected <robot>"
-        )
-    links: dict[str, None] = {}  # names in file order
-    for k, link in enumerate(root.findall("link")):
-        name = link.get("name")
-        if not name:
-            raise ModelLoadError(f"malformed URDF {where}: <link> number {k + 1} has no name")
-        if name in links:
-            raise ModelLoadError(f"malformed URDF {where}: two links are named {name!r}")
-        links[name] = None
-        _check_origins(link, f"link {name!r}", where)
-        _check_inertial(link, name, where)
-    if not links:
-        raise ModelLoadError(f"malformed URDF {where}: it has no <link>")
-    joints: list[_Joint] = []
-    names: set[str] = set()
-    for k, el in enumerate(root.findall("joint")):
-        name = el.get("name")
-        if not name:
-            raise ModelLoadError(f"malformed URDF {where}: <joint> number {k + 1} has no name")
-        if name in names:
-            raise ModelLoadError(f"malformed URDF {where}: two joints are named {name!r}")
-        names.add(name)
-        jtype = el.get("type")
-        if not jtype:
-            raise ModelLoadError(f"malformed URDF {where}: joint {name!r} has no type")
-        ends = {}
-        for role in ("parent", "child"):
-            end = el.find(role)
-            link = None if end is None else end.get("link")
-            if not link:
-                raise ModelLoadError(
-                    f'malformed URDF {where}: joint {name!r} has no <{role} link="..."/>'
-                )
-            if link not in links:
-                raise ModelLoadError(
-                    f"malformed URDF {where}: joint {name!r} names {role} link {link!r}, "
-                    "which does not exist"
-                )
-            ends[role] = link
-        _check_joint(el, name, jtype, where)
-        mimic_el = el.find("mimic")
-        mimic = None
-        if mimic_el is not None and jtype != "fixed":
-            mimic = mimic_el.get("joint") or ""
-            for attr, default in (("multiplier", "1"), ("offset", "0")):
-                if _numbers(mimic_el.get(attr), 1, default) is None:
-                    raise ModelLoadError(
-                        f"malformed URDF {where}: joint {name!r} has <mimic {attr}="
-                        f'"{mimic_el.get(attr)}">: expected a finite number'
-                    )
-        joints.append(_Joint(name, jtype, ends["parent"], ends["child"], mimic, el))
-    robot = _Robot(etree.ElementTree(root), path, where, list(links), joints)
-    _check_tree(robot)
-    _check_mimic(robot)
-    return robot
-
-
-def _check_tree(robot: _Robot) -> None:
-    """Refuse loops and links with two parents; find the root and index the tree."""
-    loop = _find_loop(robot.links, robot.joints)
-    if loop is not None:
-        steps = ", ".join(f"{j.name!r} ({j.parent} -> {j.child})" for j in loop)
-        raise TopologyError(
-            f"the URDF has a kinematic loop through joints {steps}: semiflex_pin needs a "
-            "tree (every link reached from the root by one path); remove one of these joints"
-        )
-    parents: dict[str, list[_Joint]] = {name: [] for name in robot.links}
-    children: dict[str, list[_Joint]] = {name: [] for name in robot.links}
-    for joint in robot.joints:
-        parents[joint.child].append(joint)
-        children[joint.parent].append(joint)
-    for name, js in parents.items():
-        if len(js) > 1:
-            raise TopologyError(
-                f"link {name!r} has {len(js)} parent joints ({', '.join(j.name for j in js)}): "
-                "in a URDF every link but the root has exactly one"
-            )
-    roots = [name for name in robot.links if not parents[name]]
-    if len(roots) != 1:
-        raise TopologyError(f"the URDF must have exactly one root link, it has {roots}")
-    robot.root = roots[0]
-    robot.parent_joint = {name: js[0] for name, js in parents.items() if js}
-    robot.children = children
-
-
-def _find_loop(links: list[str], joints: list[_Joint]) -> list[_Joint] | None:
-    """The joints of one closed loop of the link graph (joints as undirected edges), if any.
-
-    Returned in loop order, starting at the loop's first joint in the file, in the
-    direction of that joint where the loop is a directed cycle.
-    """
-    adjacent: dict[str, list[tuple[str, int]]] = {name: [] for name in links}
-    for k, joint in enumerate(joints):
-        if joint.parent == joint.child:
-            return [joint]
-        adjacent[joint.parent].append((joint.child, k))
-        adjacent[joint.child].append((joint.parent, k))
-    up: dict[str, tuple[str, int] | None] = {}  # link -> (link above it, joint) in the search
-    for start in links:
-        if start in up:
-            continue
-        up[start] = None
-        stack = [start]
-        while stack:
-            u = stack.pop()
-            for v, k in adjacent[u]:
-                above = up[u]
-                if above is not None and above[1] == k:
-                    continue
-                if v in up:
-                    return _loop_order(joints, _loop_edges(up, u, v, k))
-                up[v] = (u, k)
-                stack.append(v)
-    return None
-
-
-def _loop_edges(up: dict[str, tuple[str, int] | None], u: str, v: str, k: int) -> list[int]:
-    """Edge indices of the loop closed by edge k between u and v, in loop order."""
-
-    def path(link: str) -> list[tuple[str, int]]:
-        out = []
-        step = up[link]
-        while step is not None:
-            out.append((link, step[1]))
-            link = step[0]
-            step = up[link]
-        out.append((link, -1))
-        return out
-
-    pu, pv = path(u), path(v)
-    on_v = {link for link, _ in pv}
-    edges_u = []
-    meet = u
-    for link, edge in pu:
-        if link in on_v:
-            meet = link
-            break
-        edges_u.append(edge)
-    edges_v = []
-    for link, edge in pv:
-        if link == meet:
-            break
-        edges_v.append(edge)
-    # u -> ... -> meet, then meet -> ... -> v, then v -> u by edge k
-    return [*edges_u, *edges_v[::-1], k]
-
-
-def _loop_order(joints: list[_Joint], edges: list[int]) -> list[_Joint]:
-    start = edges.index(min(edges))
-    forward = edges[start:] + edges[:start]
-    backward = [forward[0], *forward[:0:-1]]
-    for order in (forward, backward):
-        seq = [joints[k] for k in order]
-        if all(a.child == b.parent for a, b in zip(seq, seq[1:] + seq[:1])):
-            return seq  # a directed cycle, in its own direction
-    return [joints[k] for k in forward]
-
-
-def _check_mimic(robot: _Robot) -> None:
-    by_name = {j.name: j for j in robot.joints}
-    for joint in robot.joints:
-        if joint.mimic is None:
-            continue
-        leader = by_name.get(joint.mimic)
-        where = robot.where
-        if leader is None:
-            raise ModelLoadError(
-                f"malformed URDF {where}: joint {joint.name!r} mimics joint {joint.mimic!r}, "
-                "which does not exist"
-            )
-        if leader is joint:
-            raise ModelLoadError(f"malformed URDF {where}: joint {joint.name!r} mimics itself")
-        if leader.type not in ACTUATED_TYPES or leader.mimic is not None:
-            what = "a mimic joint" if leader.mimic is not None else f"a {leader.type} joint"
-            raise ModelLoadError(
-                f"malformed URDF {where}: joint {joint.name!r} mimics {leader.name!r}, which "
-                f"is {what}: a mimic joint must follow a revolute, continuous or prismatic "
-                "joint that is not a mimic joint itself"
-            )
-        if (leader.type == "continuous") != (joint.type == "continuous"):
-            raise ModelLoadError(
-                f"malformed URDF {where}: {joint.type} joint {joint.name!r} mimics "
-                f"{leader.type} joint {leader.name!r}: a continuous joint can only mimic or be "
-                "mimicked by a continuous joint (their configurations differ in size)"
-            )
-        link = leader.parent
-        while link in robot.parent_joint:  # the leader must not be moved by its follower
-            above = robot.parent_joint[link]
-            if above is joint:
-                raise ModelLoadError(
-                    f"malformed URDF {where}: joint {joint.name!r} mimics {leader.name!r}, "
-                    "which it moves itself: the followed joint must not be below its mimic"
-                )
-            link = above.parent
-
-
-def parse_urdf(source: str | os.PathLike) -> tuple[etree._ElementTree, Path | None]:
-    """Read and check a URDF: the lxml document as written (comments kept) and its path.
-
-    Checked: XML, a ``<robot>`` root, named and unique links and joints, each joint's
-    ``<parent>`` and ``<child>``, its type, finite origins, a non-zero axis on moving
-    joints, limits where URDF requires them, finite masses >= 0 and finite inertias with
-    ixx, iyy, izz >= 0, mimic joints that follow an existing moving joint, and a tree (no
-    loop, one parent per link, one root).
-
-    Args:
-        source: Path of a URDF file, or the XML text itself.
-
-    Returns:
-        The document and the file path (None for XML text).
-
-    Raises:
-        ModelLoadError: The file is missing or is not a valid URDF.
-        TopologyError: A kinematic loop, a link with two parent joints, several roots.
-        UnsupportedJointError: A floating, planar or unknown joint type.
-    """
-    robot = _parse(source)
-    return robot.tree, robot.path
-
-
-def load_urdf(source: str | os.PathLike) -> tuple[yourdfpy.URDF, Path | None]:
-    """Check a URDF (see :func:`parse_urdf`) and parse it with yourdfpy, without meshes.
-
-    Args:
-        source: Path of a URDF file, or the XML text itself.
-
-    Returns:
-        The parsed robot and the file path (None for XML text).
-
-    Raises:
-        ModelLoadError: The file is missing or is not a valid URDF.
-        TopologyError: A kinematic loop, a link with two parent joints, several roots.
-        UnsupportedJointError: A floating, planar or unknown joint type.
-    """
-    robot = _parse(source)
-    return _yourdfpy_load(etree.tostring(robot.tree), robot.where), robot.path
+        return yourdfpy_load(self.to_xml_string().encode(), "<extended URDF>")
 
 
 # ---------------------------------------------------------------------- the chain
-def _moving(robot: _Robot) -> dict[str, bool]:
+def _moving(robot: Robot) -> dict[str, bool]:
     """Per joint name: whether the joint or a joint below it moves."""
     moves: dict[str, bool] = {}
-    order: list[_Joint] = []
+    order: list[Joint] = []
     stack = list(robot.children[robot.root])
     while stack:
         joint = stack.pop()
@@ -635,7 +199,7 @@ def _moving(robot: _Robot) -> dict[str, bool]:
     return moves
 
 
-def _follow(robot: _Robot, link: str, moves: dict[str, bool]) -> list[_Joint]:
+def _follow(robot: Robot, link: str, moves: dict[str, bool]) -> list[Joint]:
     """The joints worth following from a link towards the tip.
 
     Those that lead to a moving joint, or all of them when none does (side branches of
@@ -646,7 +210,7 @@ def _follow(robot: _Robot, link: str, moves: dict[str, bool]) -> list[_Joint]:
     return moving or kids
 
 
-def _leaves(robot: _Robot, link: str, moves: dict[str, bool]) -> list[str]:
+def _leaves(robot: Robot, link: str, moves: dict[str, bool]) -> list[str]:
     """The tip frames reachable from a link by the rule of :func:`_follow`."""
     out: list[str] = []
     stack = [link]
@@ -659,7 +223,7 @@ def _leaves(robot: _Robot, link: str, moves: dict[str, bool]) -> list[str]:
     return out
 
 
-def _chain(robot: _Robot, tip_link: str | None) -> tuple[list[_Joint], str]:
+def _chain(robot: Robot, tip_link: str | None) -> tuple[list[Joint], str]:
     """Joints from the root link to the tip link, and the tip.
 
     With no tip named, the chain follows the single joint worth following (see
@@ -667,7 +231,7 @@ def _chain(robot: _Robot, tip_link: str | None) -> tuple[list[_Joint], str]:
     """
     if tip_link is None:
         moves = _moving(robot)
-        chain: list[_Joint] = []
+        chain: list[Joint] = []
         link = robot.root
         while True:
             follow = _follow(robot, link, moves)
@@ -696,13 +260,13 @@ def _chain(robot: _Robot, tip_link: str | None) -> tuple[list[_Joint], str]:
     return chain, tip_link
 
 
-def _origin_xyz(joint: _Joint) -> np.ndarray:
+def _origin_xyz(joint: Joint) -> np.ndarray:
     origin = joint.element.find("origin")
-    xyz = _numbers(None if origin is None else origin.get("xyz"), 3, "0 0 0")
+    xyz = numbers(None if origin is None else origin.get("xyz"), 3, "0 0 0")
     return np.array(xyz, dtype=float)
 
 
-def _theta_joints(chain: list[_Joint]) -> tuple[str, ...]:
+def _theta_joints(chain: list[Joint]) -> tuple[str, ...]:
     """The joints whose coordinates move the chain: mimic joints give way to their leader."""
     on_chain = {j.name for j in chain}
     out: list[str] = []
@@ -757,7 +321,7 @@ def _indent_of(el: etree._Element) -> tuple[str, str]:
     return ws, step or "  "
 
 
-def _insert_block(distal: _Joint, name: str, dofs: str) -> tuple[tuple[str, ...], float]:
+def _insert_block(distal: Joint, name: str, dofs: str) -> tuple[tuple[str, ...], float]:
     """Insert the ideal frame and the virtual joints of link ``name`` before its distal joint.
 
     The distal joint's origin moves to the fixed joint ``<name>_ideal_joint`` (copied as
@@ -852,7 +416,7 @@ def extend_urdf(
     if dofs not in BLOCKS:
         raise InvalidOptionError(f"dofs must be 'planar' or 'spatial', got {dofs!r}")
     names = None if flexible_links is None else _check_link_names(flexible_links)
-    robot = _parse(source)
+    robot = read_robot(source)
     chain, tip = _chain(robot, tip_frame)
     root = robot.root
     base = "base_link" if "base_link" in robot.links else root
@@ -948,83 +512,3 @@ def extend_urdf(
         skipped=skipped,
         mimic={j.name: j.mimic for j in robot.joints if j.mimic is not None},
     )
-
-
-def urdf_from_dh(
-    table: Sequence[Sequence[float]] | np.ndarray,
-    name: str = "dh_robot",
-    link_radius: float = 0.02,
-) -> str:
-    """A URDF of a serial arm of revolute joints from a Denavit–Hartenberg table.
-
-    Row i of ``table`` is (θ offset [rad], d [m], a [m], α [rad]) of joint i, so that the
-    DH frame i is A_1·…·A_i with A_i = Rot(z, θ_i + offset_i)·Trans(z, d_i)·Trans(x, a_i)·
-    Rot(x, α_i) (paper eq 10). Links are ``base_link`` (frame 0), ``link1`` … ``linkn``
-    (moved by ``joint1`` … ``jointn``), fixed frames ``frame1`` … ``frame{n-1}`` at DH frames
-    1 … n−1 and ``tip`` at DH frame n. The distal frame of ``linki`` is therefore DH frame i,
-    which is where the paper puts its deflection block (eq 20).
-
-    Args:
-        table: (n, 4) array of DH parameters, one row per joint.
-        name: Robot name written into the URDF.
-        link_radius: Radius of the cylinder visuals [m].
-
-    Returns:
-        The URDF as XML text.
-
-    Raises:
-        ShapeError: ``table`` is not of shape (n, 4) with n ≥ 1.
-        NonFiniteError: A NaN or inf in the table.
-    """
-    dh = np.asarray(table, dtype=float)
-    if dh.ndim != 2 or dh.shape[1] != 4 or dh.shape[0] < 1:
-        raise ShapeError(
-            f"DH table must have shape (n, 4) with rows (theta_offset, d, a, alpha), "
-            f"got shape {dh.shape}"
-        )
-    if not np.isfinite(dh).all():
-        row = int(np.argwhere(~np.isfinite(dh))[0, 0])
-        raise NonFiniteError(f"DH table row {row} is not finite: {dh[row].tolist()}")
-    n = dh.shape[0]
-    f = repr
-
-    def origin(xyz: Sequence[float], rpy: Sequence[float]) -> str:
-        xyz_s = " ".join(map(f, map(float, xyz)))
-        rpy_s = " ".join(map(f, map(float, rpy)))
-        return f'<origin xyz="{xyz_s}" rpy="{rpy_s}"/>'
-
-    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">']
-    parts.append('  <link name="base_link"/>')
-    parent = "base_link"
-    for i in range(n):
-        offset, d, a, alpha = dh[i]
-        k = i + 1
-        length = math.hypot(a, d)
-        visual = ""
-        if length > 0:
-            # cylinder from the link frame origin to DH frame k, along (0, 0, d) then (a, 0, 0)
-            visual = (
-                f"    <visual>{origin((a / 2, 0, d / 2), (0, math.atan2(a, d), 0))}"
-                f'<geometry><cylinder radius="{link_radius!r}" length="{length!r}"/></geometry>'
-                "</visual>\n"
-            )
-        parts.append(
-            f'  <joint name="joint{k}" type="revolute">\n'
-            f'    <parent link="{parent}"/><child link="link{k}"/>\n'
-            f"    {origin((0, 0, 0), (0, 0, offset))}\n"
-            '    <axis xyz="0 0 1"/>\n'
-            f'    <limit lower="{-math.pi!r}" upper="{math.pi!r}" effort="10" velocity="3"/>\n'
-            "  </joint>"
-        )
-        parts.append(f'  <link name="link{k}">\n{visual}  </link>')
-        frame = "tip" if k == n else f"frame{k}"
-        parts.append(
-            f'  <joint name="link{k}_to_{frame}" type="fixed">\n'
-            f'    <parent link="link{k}"/><child link="{frame}"/>\n'
-            f"    {origin((a, 0, d), (alpha, 0, 0))}\n"
-            "  </joint>"
-        )
-        parts.append(f'  <link name="{frame}"/>')
-        parent = frame
-    parts.append("</robot>\n")
-    return "\n".join(parts)

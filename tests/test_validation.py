@@ -1,4 +1,4 @@
-"""Tests of semiflex_pin.chunking: the chunk size shared by the batch evaluations."""
+"""Tests of semiflex_pin.validation: input checks and the chunk size of batch evaluations."""
 
 from __future__ import annotations
 
@@ -7,20 +7,19 @@ import pytest
 from helpers import raises_exactly
 
 import semiflex_pin as sf
-from semiflex_pin import validation as chunking
-from semiflex_pin import workspace
+from semiflex_pin import validation, workspace
 from semiflex_pin.kinematics import batch
 
 
 def test_one_default_chunk():
-    assert chunking.DEFAULT_CHUNK == 8192
-    assert batch.DEFAULT_CHUNK is chunking.DEFAULT_CHUNK  # re-exported, not a second constant
-    assert workspace.error_map.__defaults__[-1] == chunking.DEFAULT_CHUNK
+    assert validation.DEFAULT_CHUNK == 8192
+    assert batch.DEFAULT_CHUNK is validation.DEFAULT_CHUNK  # re-exported, not a second constant
+    assert workspace.error_map.__defaults__[-1] == validation.DEFAULT_CHUNK
 
 
 @pytest.mark.parametrize("value", [1, 7, np.int64(3), 8192])
 def test_check_chunk_size_accepts_integers(value):
-    out = chunking.check_chunk_size(value)
+    out = validation.check_chunk_size(value)
     assert out == value and type(out) is int
 
 
@@ -29,12 +28,12 @@ def test_check_chunk_size_rejects_the_rest(value):
     with raises_exactly(
         sf.InvalidOptionError, f"chunk_size must be an integer >= 1, got {value!r}"
     ):
-        chunking.check_chunk_size(value)
+        validation.check_chunk_size(value)
 
 
 @pytest.mark.parametrize(("count", "size"), [(0, 3), (1, 3), (9, 3), (10, 3), (5, 100), (7, 1)])
 def test_chunk_bounds_cover_every_row_once(count, size):
-    bounds = list(chunking.chunk_bounds(count, size))
+    bounds = list(validation.chunk_bounds(count, size))
     rows = [i for start, stop in bounds for i in range(start, stop)]
     assert rows == list(range(count))
     assert all(0 < stop - start <= size for start, stop in bounds)
