@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import os
 import shutil
 import subprocess
@@ -49,3 +50,78 @@ def test_layers():
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "1 kept, 0 broken" in result.stdout
+
+
+#: Private names of other libraries that are their public API.
+_FOREIGN = {("sys", "_getframe"), ("etree", "_Element"), ("etree", "_ElementTree")}
+
+
+def _own_private_names(tree: ast.Module) -> set[str]:
+    """The _names a module defines: functions, classes, attributes it assigns, variables."""
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            names.add(node.name)
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            names.add(node.attr)
+        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            names.add(node.id)
+        elif isinstance(node, ast.arg):
+            names.add(node.arg)
+    return {n for n in names if n.startswith("_")}
+
+
+def private_reads(source: str) -> list[str]:
+    """Where a module reads another module's private names.
+
+    ``from .x import _y`` (any module), and ``<expr>._y`` where ``_y`` is not a name the
+    module itself defines (its own classes' attributes and methods are its own to read):
+    ``arm._theta_idx`` in ik.py, ``jacobians._kinematics``, a base class's ``self._check``.
+    """
+    tree = ast.parse(source)
+    own = _own_private_names(tree)
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            found += [
+                f"line {node.lineno}: from {'.' * node.level}{node.module or ''} import {a.name}"
+                for a in node.names
+                if a.name.startswith("_") and not a.name.startswith("__")
+            ]
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Load):
+            attr = node.attr
+            if not attr.startswith("_") or attr.startswith("__") or attr in own:
+                continue
+            if isinstance(node.value, ast.Name) and (node.value.id, attr) in _FOREIGN:
+                continue
+            found.append(f"line {node.lineno}: {ast.unparse(node)}")
+    return found
+
+
+def test_the_scan_finds_private_reads():
+    code = (
+        "from .jacobians import _kinematics\n"
+        "from . import batch\n"
+        "def f(arm):\n"
+        "    return arm._theta_idx, batch._chunk_size, arm.public\n"
+        "class A:\n"
+        "    def __init__(self):\n"
+        "        self._mine = 1\n"
+        "    def g(self, other):\n"
+        "        return other._mine, self._mine, self._inherited\n"
+    )
+    assert private_reads(code) == [
+        "line 1: from .jacobians import _kinematics",
+        "line 4: arm._theta_idx",
+        "line 4: batch._chunk_size",
+        "line 9: self._inherited",
+    ]
+
+
+def test_no_module_reads_another_modules_private_names():
+    found = {}
+    for path in sorted((REPO / "semiflex_pin").rglob("*.py")):
+        reads = private_reads(path.read_text())
+        if reads:
+            found[str(path.relative_to(REPO))] = reads
+    assert found == {}

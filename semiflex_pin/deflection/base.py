@@ -7,6 +7,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..exceptions import NonFiniteError, ParameterError, ShapeError
 from ..validation import as_array, check_payload, check_payloads
@@ -66,7 +67,16 @@ class DeflectionModel(abc.ABC):
             theta_arr = as_array(theta_arr, theta_arr.shape, "theta", " [rad]")
         return theta_arr, check_payload(payload)
 
-    def _check_batch(self, thetas: object, payloads: object) -> tuple[np.ndarray, np.ndarray]:
+    def check_batch_inputs(
+        self, thetas: object, payloads: object
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Validated ``thetas`` (shape (N, n), finite) and ``payloads`` ((N,), >= 0 [kg]).
+
+        Raises:
+            ShapeError: A wrong shape, or thetas and payloads of different N.
+            NonFiniteError: A NaN or inf.
+            ParameterError: A negative payload.
+        """
         if self.arm is not None:
             n = len(self.arm.joint_names)
         else:
@@ -94,7 +104,7 @@ class DeflectionModel(abc.ABC):
         Returns:
             Shape (N, m, k) [m, rad].
         """
-        thetas, payloads = self._check_batch(thetas, payloads)
+        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         out = [np.asarray(self(t, p), dtype=float) for t, p in zip(thetas, payloads)]
         if not out:
             shape = self.arm.deflection_shape if self.arm is not None else (0, 0)

@@ -651,7 +651,7 @@ class BeamModel(DeflectionModel):
         """
         if self._moving_mimic:  # the loop over the single call follows mimic joints
             return super().batch(thetas, payloads)
-        thetas, payloads = self._check_batch(thetas, payloads)
+        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         if self.segmented is not None:
             return self.segmented.batch(thetas, payloads)
         errors = np.empty((len(self._jdx), thetas.shape[0]))
@@ -715,7 +715,7 @@ class BeamModel(DeflectionModel):
 
         Warns like :meth:`batch`.
         """
-        thetas, payloads = self._check_batch(thetas, payloads)
+        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         if self.segmented is not None:
             return self.segmented.batch_jacobian(thetas, payloads)
         self._refuse_moving_mimic()

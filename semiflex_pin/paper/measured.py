@@ -807,7 +807,7 @@ class MeasuredDeflection(DeflectionModel):
             OutOfRangeError: A configuration outside the grid or a payload outside the
                 measured loads (no extrapolation).
         """
-        thetas, payloads = self._check_batch(thetas, payloads)
+        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         return self._evaluate(thetas, payloads)
 
     def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
