@@ -348,12 +348,16 @@ def test_continuous_joints_take_angles():
     assert_close(arm.forward_kinematics(theta, eps), ref.forward_kinematics(theta, eps), atol=1e-15)
 
 
-def test_large_deflection_warns(arm):
+def test_large_deflection_warns_for_the_linearised_model_only(arm):
     with pytest.warns(sf.LinearizationWarning, match="deflection angle 0.2 rad exceeds 0.1 rad"):
-        arm.forward_kinematics([0, 0], [[0, 0, 0.2], [0, 0, 0]])
+        arm.forward_kinematics([0, 0], [[0, 0, 0.2], [0, 0, 0]], linearized=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        arm.forward_kinematics([0, 0], [[0.5, 0.5, 0.1], [0, 0, -0.1]])
+        arm.forward_kinematics([0, 0], [[0.5, 0.5, 0.1], [0, 0, -0.1]], linearized=True)
+        # the exact model holds at any angle: no word about eq (19) (issue 10 item 6)
+        arm.forward_kinematics([0, 0], [[0, 0, 0.2], [0, 0, 0]])
+        arm.forward_kinematics(np.zeros(2), np.array([[0, 0, 0.0], [0, 0, -0.2]]))
+        arm.forward_kinematics([0, 0], [[0, 0, 0.2], [0, 0, 0]], frame="link2_actual")
 
 
 # ---------------------------------------------------------------- bad input

@@ -207,12 +207,15 @@ def test_large_angles_warn_once_naming_the_first_row(arm):
     deflections[4, 1, 2] = 0.2
     deflections[5, 0, 2] = -0.3
     with pytest.warns(sf.LinearizationWarning) as record:
-        arm.forward_kinematics_batch(thetas, deflections, chunk_size=2)
+        arm.forward_kinematics_batch(thetas, deflections, linearized=True, chunk_size=2)
     assert len(record) == 1
     assert str(record[0].message) == (
         "deflection angles up to 0.3 rad exceed 0.1 rad (first in row 4): "
         "the first-order model (eq 19) is poor there"
     )
+    with warnings.catch_warnings():  # the exact model: no warning (issue 10 item 6)
+        warnings.simplefilter("error")
+        arm.forward_kinematics_batch(thetas, deflections, chunk_size=2)
 
 
 # ---------------------------------------------------------------- deflection and tip
@@ -311,7 +314,7 @@ def test_single_fk_fast_path_still_rejects_and_warns(arm):
     ):
         arm.forward_kinematics(np.zeros(2), np.array([[0, 0, 0], [np.nan, 0, 0]], dtype=float))
     with pytest.warns(sf.LinearizationWarning, match="deflection angle 0.2 rad exceeds 0.1 rad"):
-        arm.forward_kinematics(np.zeros(2), np.array([[0, 0, 0.0], [0, 0, -0.2]]))
+        arm.forward_kinematics(np.zeros(2), np.array([[0, 0, 0.0], [0, 0, -0.2]]), True)
 
 
 # ---------------------------------------------------------------- bad input

@@ -491,8 +491,8 @@ def test_warnings_print_as_one_line_each(capsys):
     arm = sf.load_reference_arm()
     eps = [[0.0, 0.0, 0.2], [0.0, 0.0, 0.0]]
     with pytest.warns(sf.LinearizationWarning) as caught:
-        arm.forward_kinematics(np.radians([20.0, 30.0]), eps)
-    for _ in range(2):  # the exact and the linearised FK warn alike: one line, every run
+        arm.forward_kinematics(np.radians([20.0, 30.0]), eps, linearized=True)
+    for _ in range(2):  # the linearised FK warns (not the exact one): one line, every run
         assert main(["fk", "--deflection", "0", "0", "0.2", "0", "0", "0"]) == 0
         assert capsys.readouterr().err == f"semiflex: warning: {caught[0].message}\n"
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -658,7 +660,7 @@ def test_cli_compensate_errors(capsys):
 def test_lean_path_equals_the_damped_solver(arm, monkeypatch):
     targets = [arm.tip_position(theta, PAYLOAD)[:2] for theta in _random_thetas(5, seed=8)]
     lean = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
-    monkeypatch.setattr(sf.ik.solver._Solver, "solve", sf.ik.solver._Solver.run)
+    monkeypatch.setattr(sf.ik.solver._Solver, "SPECIALISE_2R", False)
     damped = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
     for a, b in zip(lean, damped):
         assert a.converged and b.converged
@@ -683,3 +685,30 @@ def test_linearized_compensation_warns_for_large_angles(arm):
     soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
     with pytest.warns(sf.LinearizationWarning, match="at the solution exceeds 0.1 rad"):
         soft.solve_ik([0.7, 0.0], payload=PAYLOAD, linearized=True, raise_on_failure=False)
+
+
+def test_one_range_warning_at_the_solution_not_one_per_iterate(arm):
+    """1e6 kg: the iterates warned 50 times; the solve warns once, for the θ it returns."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = arm.solve_ik([0.5, 0.3], payload=1e6, raise_on_failure=False)
+    assert [w.category for w in caught] == [sf.BeamRangeWarning]
+    theta = ", ".join(f"{t:.3g}" for t in res.theta)
+    assert f"at theta = [{theta}] rad, payload 1e+06 kg" in str(caught[0].message)
+    assert caught[0].filename == __file__  # points at the caller
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(sf.UnreachableTargetError):
+            arm.solve_ik([0.5, 0.3], payload=1e6)
+    assert [w.category for w in caught] == [sf.BeamRangeWarning]
+
+
+def test_the_linearised_solution_warns_once(arm):
+    soft = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    thin = sf.RectangularSection(width=0.02, height=0.006)
+    soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        soft.solve_ik([0.7, 0.0], payload=PAYLOAD, linearized=True, raise_on_failure=False)
+    kinds = [w.category for w in caught]
+    assert kinds.count(sf.LinearizationWarning) == 1 and kinds.count(sf.BeamRangeWarning) == 1

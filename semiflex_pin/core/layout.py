@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import Any, TypeVar, cast
+from typing import Any, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -121,7 +121,7 @@ class ArmLayout:
     block_joint_ids: tuple[int, ...]
     virtual_joint_ids: frozenset[int]
     frame_chains: tuple[tuple[int, ...], ...]
-    _cache: dict[Hashable, object] = field(default_factory=dict, init=False, repr=False)
+    _cache: dict[Hashable, Any] = field(default_factory=dict, init=False, repr=False)
 
     @classmethod
     def build(
@@ -264,4 +264,4 @@ class ArmLayout:
         value = self._cache.get(key)
         if value is None:
             value = self._cache[key] = factory(*args)
-        return cast(_T, value)
+        return value  # type: ignore[no-any-return]

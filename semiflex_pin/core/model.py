@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
 from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
 from ..validation import as_array
-from .chain import ChainProgram, frame_program, linearized_block
+from .chain import ChainProgram, linearized_block
 from .layout import ArmLayout, find_frame
 
 __all__ = ["LINEARIZATION_WARN_ANGLE", "ArmModel", "DeflectionProvider"]
@@ -331,12 +331,14 @@ class ArmModel:
         """
         return self.layout.configuration(self.check_theta(theta), self.check_deflection(deflection))
 
-    def _plain_q(self, theta: object, deflection: object) -> NDArray[np.float64] | None:
+    def _plain_q(
+        self, theta: object, deflection: object, linearized: bool
+    ) -> NDArray[np.float64] | None:
         """``q`` of plain inputs, else None (the checks then raise, warn or convert).
 
-        Plain: float64 arrays of the right shapes, finite, every deflection angle within
-        :data:`LINEARIZATION_WARN_ANGLE`, no continuous joint. The array is a buffer
-        reused by the next call.
+        Plain: float64 arrays of the right shapes, finite, no continuous joint, and for the
+        linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
+        The array is a buffer reused by the next call.
         """
         if not (
             type(theta) is np.ndarray
@@ -354,9 +356,10 @@ class ArmModel:
         values = q.tolist()
         if not math.isfinite(sum(values)):
             return None
-        for i in self._rot_q:
-            if abs(values[i]) > LINEARIZATION_WARN_ANGLE:
-                return None
+        if linearized:
+            for i in self._rot_q:
+                if abs(values[i]) > LINEARIZATION_WARN_ANGLE:
+                    return None
         return q
 
     # ------------------------------------------------------------------ kinematics
@@ -392,23 +395,22 @@ class ArmModel:
             UnknownNameError: An unknown frame name.
 
         Warns:
-            LinearizationWarning: A deflection angle above 0.1 rad.
+            LinearizationWarning: ``linearized`` and a deflection angle above 0.1 rad.
         """
         layout = self.layout
-        q = self._plain_q(theta, deflection)
+        q = self._plain_q(theta, deflection, linearized)
         if q is None:  # the checks: they raise, warn, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
-            self._warn_large(deflection)
+            if linearized:
+                self._warn_large(deflection)
             q = layout.configuration(theta, deflection)
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
         if linearized:
-            return self._fk_linearized(
-                frame_program(self.model, layout, fid, True),
-                q,
-                theta,
-                deflection,  # type: ignore[arg-type]
-            )
+            prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
+            if prog.planar and layout.plain_q:  # the compiled chain on Python floats
+                return prog.pose_scalar(q.tolist(), by_q=True)
+            return self._fk_linearized(prog, q, theta, deflection)  # type: ignore[arg-type]
         pin.forwardKinematics(self.model, self.data, q)
         H: NDArray[np.float64] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
         return H if layout.base_is_world else layout.base_inverse_h.dot(H)
@@ -427,9 +429,7 @@ class ArmModel:
         floats; others compose Pinocchio's placements at zero deflection.
         """
         layout = self.layout
-        if prog.planar:
-            if layout.plain_q:
-                return prog.pose_scalar(q.tolist(), by_q=True)
+        if prog.planar:  # continuous joints: θ, not q
             return prog.pose_scalar(theta.tolist() + deflection.ravel().tolist())
         model = self.model
         data = layout.memo(("core", "linearized data"), model.createData)

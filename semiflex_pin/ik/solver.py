@@ -13,11 +13,13 @@ import pinocchio as pin
 
 from ..core import LINEARIZATION_WARN_ANGLE
 from ..exceptions import (
+    BeamRangeWarning,
     ConvergenceError,
     InvalidOptionError,
     LinearizationWarning,
     NonFiniteError,
     ParameterError,
+    SemiflexError,
     ShapeError,
     SingularityError,
     UnreachableTargetError,
@@ -478,6 +480,98 @@ class _Run:
         return self.pos**2 + ((self.rot or 0.0) * self.weight) ** 2
 
 
+class _Lean2R:
+    """The 2R specialisation of :meth:`_Solver.run`: its undamped steps in Python floats.
+
+    For a lean 2×2 problem (planar 2R arm, exact kinematics, θ and ε stored in q as they
+    are) an iteration of the loop is an undamped Newton–Broyden step; this state takes it
+    with as few numpy calls as possible while the step stays within the joint limits and
+    the trust region, needs no inner refinement and shrinks |r|. Anything else (a rejected
+    or clipped step, a singular Jacobian, the iteration limit) hands the point over to the
+    general iteration of the same loop.
+
+    The total Jacobian ∂r/∂θ + ∂r/∂ε·D is BR0·J[:3]·P, P (nv, 2) the identity on θ's
+    columns and D on ε's; the secant update of D is that of P with Δq − P·Δθ, which is
+    zero on θ's rows (Δq there is Δθ).
+    """
+
+    def __init__(self, solver: _Solver, theta: np.ndarray) -> None:
+        self.solver = solver
+        prob = solver.problem
+        self.comp = solver.model is not None
+        self.eps = solver._eps(theta)
+        self.theta = theta
+        self.q, self.r0, self.r1, self.tip, self.J3 = prob.lean_terms(theta, self.eps)
+        self.rr = self.r0 * self.r0 + self.r1 * self.r1
+        self.P = prob.P0.copy()
+        self.J = prob.BR0.dot(self.J3.dot(self.P))
+        self.dq: np.ndarray | None = None
+        self.step = (0.0, 0.0)
+        self.iterations = 0
+
+    @property
+    def finite(self) -> bool:
+        """The residual at the start is finite (else the general iteration says why)."""
+        return math.isfinite(self.rr)
+
+    def converged(self) -> bool:
+        """|r| within the tolerance."""
+        return self.rr <= self.solver.tol * self.solver.tol
+
+    def iterate(self) -> bool:
+        """Take one undamped step; False (nothing changed) where the general one must."""
+        solver, prob = self.solver, self.solver.problem
+        if self.iterations >= solver.max_iterations:
+            return False
+        if self.iterations:
+            if self.dq is not None:  # Broyden's rule on P (see the class docstring)
+                step = self.step
+                dth = np.array(step)
+                self.P += np.multiply.outer(
+                    self.dq - self.P.dot(dth), dth / (step[0] ** 2 + step[1] ** 2)
+                )
+            self.J = prob.BR0.dot(self.J3.dot(self.P))  # the total Jacobian at θ
+        (a, b), (c, e) = self.J.tolist()
+        det = a * e - b * c
+        if not abs(det) > 1e-9 * (abs(a * e) + abs(b * c)):
+            return False
+        r0, r1, rr = self.r0, self.r1, self.rr
+        s0 = (b * r1 - e * r0) / det
+        s1 = (c * r0 - a * r1) / det
+        t0, t1 = self.theta.tolist()
+        n0, n1 = t0 + s0, t1 + s1
+        (lo1, lo2), (hi1, hi2) = solver.bounds
+        if (
+            max(abs(s0), abs(s1)) > MAX_STEP
+            or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
+            or (self.comp and (s0 * s0 + s1 * s1) * solver.reach > 1e-3 * math.sqrt(rr))
+        ):
+            return False  # a big or clipped step: the damped iteration
+        new = np.array([n0, n1])
+        self.iterations += 1
+        eps_new = solver._eps(new) if self.comp else self.eps
+        q_new, n_r0, n_r1, n_tip, n_J3 = prob.lean_terms(new, eps_new)
+        rr_new = n_r0 * n_r0 + n_r1 * n_r1
+        if not rr_new < rr:  # also NaN: the general iteration evaluates it again
+            return False
+        if self.comp:
+            self.dq, self.step = q_new - self.q, (n0 - t0, n1 - t1)
+        self.theta, self.eps, self.q, self.rr, self.tip, self.J3 = (
+            new, eps_new, q_new, rr_new, n_tip, n_J3
+        )  # fmt: skip
+        self.r0, self.r1 = n_r0, n_r1
+        return True
+
+    def result(self) -> _Run:
+        """The converged run."""
+        prob = self.solver.problem
+        prob._last = np.array(self.tip)
+        return _Run(
+            self.theta, self.eps, self.J, math.sqrt(self.rr), None, prob._last,
+            self.iterations, converged=True,
+        )  # fmt: skip
+
+
 class _Solver:
     """Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·D, joint limits by clipping.
 
@@ -492,7 +586,13 @@ class _Solver:
     ``reason="least-squares"``) rather than a stall, slow progress alone does not stop the
     run, and D is the deflection model's own dε/dθ (``model.jacobian``) at every accepted
     θ, so that the optimum found is that of the deflected arm, not of a secant estimate.
+
+    A planar 2R arm's exact problem takes its undamped steps through :class:`_Lean2R`
+    (the same iteration in Python floats) while they apply.
     """
+
+    #: Use the 2R specialisation where it applies (off: the general iteration only).
+    SPECIALISE_2R = True
 
     def __init__(
         self,
@@ -517,7 +617,18 @@ class _Solver:
         self.lower, self.upper = geo.lower, geo.upper
         self.limited = geo.limited
         self._lo, self._hi = geo.lo_hi
+        #: Joint limits of a 2-joint arm as ((lower1, lower2), (upper1, upper2)) floats.
+        self.bounds = geo.lo_hi
         self.reach = max(geo.reach, 1e-9)
+        prob = problem
+        #: The 2R specialisation applies (see :class:`_Lean2R`).
+        self.lean_2r = (
+            self.SPECIALISE_2R
+            and prob.lean
+            and prob.n == 2
+            and prob.basis.shape[0] == 2
+            and geo.plain_q
+        )
 
     def _eps(self, theta: np.ndarray) -> np.ndarray:
         if self.model is None:
@@ -536,72 +647,6 @@ class _Solver:
     def _clip(self, theta: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(theta, self.lower), self.upper)
 
-    def fast_run(self, theta: np.ndarray) -> _Run | tuple[np.ndarray, int]:
-        """Newton–Broyden steps of the common case, with as few numpy calls as possible.
-
-        For a lean 2×2 problem (planar 2R arm, exact kinematics, θ and ε stored in q as
-        they are): undamped steps that stay within the joint limits and the trust region
-        and shrink |r|. Anything else (a rejected or clipped step, a singular Jacobian)
-        hands over to :meth:`run`.
-
-        The total Jacobian ∂r/∂θ + ∂r/∂ε·D is BR0·J[:3]·P, P (nv, 2) the identity on θ's
-        columns and D on ε's; the secant update of D is that of P with Δq − P·Δθ, which is
-        zero on θ's rows (Δq there is Δθ).
-
-        Returns:
-            The converged run, or (θ to continue from, iterations spent) for :meth:`run`.
-        """
-        prob, model = self.problem, self.model
-        tol2 = self.tol * self.tol
-        (lo1, lo2), (hi1, hi2) = self._lo, self._hi
-        comp = model is not None
-        BR0 = prob.BR0
-        eps = self._eps(theta)
-        q, r0, r1, tip, J3 = prob.lean_terms(theta, eps)
-        rr = r0 * r0 + r1 * r1
-        if not math.isfinite(rr):
-            return theta, 0
-        P = prob.P0.copy()
-        J = BR0.dot(J3.dot(P))
-        iterations = 0
-        dq = None
-        step = (0.0, 0.0)
-        t0, t1 = theta.tolist()
-        while rr > tol2:
-            if iterations >= self.max_iterations:
-                return theta, iterations
-            if iterations:
-                if dq is not None:  # Broyden's rule on P (see above)
-                    dth = np.array(step)
-                    P += np.multiply.outer(dq - P.dot(dth), dth / (step[0] ** 2 + step[1] ** 2))
-                J = BR0.dot(J3.dot(P))  # the total Jacobian at θ
-            (a, b), (c, e) = J.tolist()
-            det = a * e - b * c
-            if not abs(det) > 1e-9 * (abs(a * e) + abs(b * c)):
-                return theta, iterations
-            s0 = (b * r1 - e * r0) / det
-            s1 = (c * r0 - a * r1) / det
-            n0, n1 = t0 + s0, t1 + s1
-            if (
-                max(abs(s0), abs(s1)) > MAX_STEP
-                or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
-                or (comp and (s0 * s0 + s1 * s1) * self.reach > 1e-3 * math.sqrt(rr))
-            ):
-                return theta, iterations  # a big or clipped step: the damped solver
-            new = np.array([n0, n1])
-            iterations += 1
-            eps_new = self._eps(new) if comp else eps
-            q_new, n_r0, n_r1, n_tip, n_J3 = prob.lean_terms(new, eps_new)
-            rr_new = n_r0 * n_r0 + n_r1 * n_r1
-            if not rr_new < rr:  # also NaN
-                return theta, iterations
-            if comp:
-                dq, step = q_new - q, (n0 - t0, n1 - t1)
-            theta, eps, q, rr, tip, J3 = new, eps_new, q_new, rr_new, n_tip, n_J3
-            r0, r1, t0, t1 = n_r0, n_r1, n0, n1
-        prob._last = np.array(tip)
-        return _Run(theta, eps, J, math.sqrt(rr), None, prob._last, iterations, converged=True)
-
     def _at_bound(self, theta: np.ndarray) -> bool:
         if not self.limited:
             return False
@@ -612,42 +657,36 @@ class _Solver:
         big = max(map(abs, step.tolist()))
         return step * (MAX_STEP / big) if big > MAX_STEP else step
 
-    def solve(self, theta: np.ndarray) -> _Run:
-        """:meth:`fast_run` where it applies, :meth:`run` for the rest."""
-        prob = self.problem
-        if prob.lean and prob.n == 2 and prob.basis.shape[0] == 2 and self.geo.plain_q:
-            out = self.fast_run(np.array(theta, dtype=float))
-            if isinstance(out, _Run):
-                return out
-            theta, spent = out
-            run = self.run(theta, spent)
-            return run
-        return self.run(theta)
+    def run(self, theta: np.ndarray) -> _Run:
+        """Solve from ``theta``; the run says whether it converged and why not.
 
-    def run(self, theta: np.ndarray, iterations: int = 0) -> _Run:
-        """Solve from ``theta``; the run says whether it converged and why not."""
+        One loop: each iteration is a Levenberg–Marquardt step (undamped while it lowers
+        |r|); for a planar 2R arm the 2R specialisation takes it while it applies, and
+        hands its point over to the general iteration where it does not.
+        """
         prob, tol, rot_tol = self.problem, self.tol, self.rot_tol
         comp = self.model is not None
         exact_D = comp and self.least_squares
         theta = self._clip(np.array(theta, dtype=float))
-        eps = self._eps(theta)
-        r, Jt, Je = prob(theta, eps)
-        rr = float(r @ r)
-        if not math.isfinite(rr):
-            raise self._not_finite(theta)
-        pos, rot = prob.errors(r, rr)
-        run = _Run(theta, eps, Jt, pos, rot, prob._last, iterations=iterations)
-        run.weight = prob.weight
-        D = None
-        if exact_D:
-            D = self._model_jacobian(theta)
-        elif comp:
-            D = np.zeros((self.zero.size, theta.shape[0]))
+        lean = _Lean2R(self, theta) if self.lean_2r else None
+        if lean is None or not lean.finite:  # the general iteration from the start
+            lean = None
+            theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, 0)
         lam = 0.0
         slow = 0
         prev_theta = prev_eps = None
-        at_bound = self._at_bound(theta)
+        at_bound = False if lean is not None else self._at_bound(theta)
         while True:
+            if lean is not None:  # the 2R specialisation holds the point
+                if lean.converged():
+                    return lean.result()
+                if lean.iterate():
+                    continue
+                theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(
+                    lean.theta, lean.iterations
+                )
+                at_bound = self._at_bound(theta)
+                lean = None
             if pos <= tol and (rot is None or rot <= rot_tol):
                 run.converged = True
                 return run
@@ -698,6 +737,29 @@ class _Solver:
             if lam > 1e8 * scale:  # no step lowers |r|: a (numerical) local minimum
                 return self._stopped(run)
 
+    def _start(self, theta: np.ndarray, iterations: int) -> tuple:
+        """The general iteration's state at ``theta``: ε, r, rr, ∂r/∂θ, ∂r/∂ε, errors, run, D.
+
+        Raises:
+            NonFiniteError: A non-finite residual (the deflection model's error if it is
+                the cause).
+        """
+        prob = self.problem
+        eps = self._eps(theta)
+        r, Jt, Je = prob(theta, eps)
+        rr = float(r @ r)
+        if not math.isfinite(rr):
+            raise self._not_finite(theta)
+        pos, rot = prob.errors(r, rr)
+        run = _Run(theta, eps, Jt, pos, rot, prob._last, iterations=iterations)
+        run.weight = prob.weight
+        D = None
+        if self.model is not None and self.least_squares:
+            D = self._model_jacobian(theta)
+        elif self.model is not None:
+            D = np.zeros((self.zero.size, theta.shape[0]))
+        return theta, eps, r, rr, Jt, Je, pos, rot, run, D
+
     def escape(self, run: _Run) -> _Run:
         """A second run from across the fold along the weakest direction of the Jacobian.
 
@@ -736,7 +798,7 @@ class _Solver:
             return float(m @ m)
 
         s = min(roots, key=model)  # the stationary point across the fold (not θ itself)
-        other = self.solve(self._clip(theta + s * v))
+        other = self.run(self._clip(theta + s * v))
         other.iterations += run.iterations
         if other.rank() < run.rank():
             return other
@@ -1005,7 +1067,77 @@ def solve_ik(
         SingularityError: The solver stopped at a singular configuration off the target.
         ConvergenceError: No convergence within ``max_iterations`` (``result``: the
             IKResult reached).
+
+    Warns:
+        BeamRangeWarning: Once, where the deflection model warns at the solution (the
+            iterates' warnings are collected, not repeated).
+        LinearizationWarning: A deflection angle above 0.1 rad at the solution of the
+            linearised compensation.
     """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        failure: SemiflexError | None = None
+        result: IKResult | None = None
+        try:
+            result = _solve_ik(
+                arm,
+                target,
+                payload,
+                compensate,
+                linearized,
+                theta0,
+                tol,
+                rot_tol,
+                max_iterations,
+                raise_on_failure,
+                orientation_weight,
+            )
+        except SemiflexError as err:
+            failure = err
+            result = getattr(err, "result", None)
+    _warn_once(caught, arm, result, payload)
+    if failure is not None:
+        raise failure
+    assert result is not None
+    return result
+
+
+def _warn_once(
+    caught: list[warnings.WarningMessage], arm: ArmModel, result: IKResult | None, payload: float
+) -> None:
+    """Re-emit the warnings of a solve, the deflection model's range warning once.
+
+    A :class:`BeamRangeWarning` is the model's own at the solution (one more evaluation
+    there, only when an iterate warned), or the last one when there is no solution.
+    """
+    beam = [w for w in caught if issubclass(w.category, BeamRangeWarning)]
+    for w in caught:
+        if not issubclass(w.category, BeamRangeWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+    if not beam:
+        return
+    model = arm.deflection_model
+    if result is not None and model is not None:
+        model(result.theta, check_payload(payload))  # warns where the solution is beyond range
+        return
+    last = beam[-1]
+    warnings.warn_explicit(last.message, last.category, last.filename, last.lineno)
+
+
+def _solve_ik(
+    arm: ArmModel,
+    target: object,
+    payload: float,
+    compensate: bool,
+    linearized: bool,
+    theta0: object | None,
+    tol: float,
+    rot_tol: float | None,
+    max_iterations: int,
+    raise_on_failure: bool,
+    orientation_weight: float | None,
+) -> IKResult:
+    """:func:`solve_ik` without the collection of warnings."""
     geo = _geometry(arm)
     tgt = _parse_target(arm, geo, target)
     tol = positive(tol, "tol", "m")
@@ -1061,7 +1193,7 @@ def solve_ik(
                     note += " of the closest reachable point"
         else:
             theta, note = _two_r_ik(arm, geo, tgt, th0)
-            run = rigid.solve(theta)
+            run = rigid.run(theta)
             return _finish(
                 arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
             )
@@ -1098,7 +1230,7 @@ def solve_ik(
         least_squares=least_squares,
     )
     if geo.two_r is not None:
-        comp = solver.solve(theta)
+        comp = solver.run(theta)
         note = f"from the {note}"
     else:
         comp, note, start_iterations = _compensate(
@@ -1253,7 +1385,7 @@ def _compensate(
     spent = 0
     for theta, note, rigid_iterations in starts:
         spent = rigid_iterations
-        run = solver.solve(theta)
+        run = solver.run(theta)
         if not run.on_target:
             run = solver.escape(run)
         iterations += run.iterations

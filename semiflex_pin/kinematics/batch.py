@@ -263,7 +263,7 @@ def forward_kinematics_batch(
         tc, dc = th[start:stop], de[start:stop]
         if not _finite(tc, dc):
             _check_chunk(((tc, "thetas"), (dc, "deflections")), start)
-        if deflections is not None:
+        if linearized and deflections is not None:
             watch.see(dc, start)
         prog.poses(tc, dc, out[start:stop], work)
     watch.warn()
@@ -342,7 +342,8 @@ def tip_position_batch(
         if not _finite(tc):
             _check_chunk(((tc, "thetas"),), start)
         eps = model_deflections(arm, tc, pl[start:stop], start)
-        watch.see(eps, start)
+        if linearized:
+            watch.see(eps, start)
         prog.positions(tc, eps, out[start:stop], work)
     watch.warn()
     return out
