@@ -51,6 +51,14 @@ SHORTENING = 3.0 / 5.0
 #: tip force N (compression raises it, tension lowers it), ∫N w'² dx / ∫E·I w''² dx.
 AXIAL_AMPLIFICATION = 2.0 / 5.0
 
+#: Where :class:`BeamModel` puts each flexible link's own weight (``weight_placement``):
+#: at the URDF centre of mass (:func:`link_weight`), or as a uniform bar on the axis.
+WEIGHT_PLACEMENTS = ("com", "uniform")
+
+#: Axial distances of the centre of mass from mid-span and offsets from the axis below this
+#: fraction of the link length are rounding of the frames (the uniform bar, bit for bit).
+WEIGHT_ROUNDING = 1e-12
+
 #: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
 
@@ -575,6 +583,139 @@ def beam_compliance(
     return C, D
 
 
+def beam_moment_compliance(length: float, section: Section, material: Material) -> np.ndarray:
+    """Tip response of a cantilever to a uniform distributed moment, in its beam frame.
+
+    A moment μ = (μx, μy, μz) per length [N·m/m] along the whole beam leaves the section
+    at x the moment μ·(L − x) and no shear force, so (Euler–Bernoulli, r' = M/EI,
+    δ' = r × x̂): rx = μx L²/2GJ; δy = μz L³/3EIz, rz = μz L²/2EIz; δz = −μy L³/3EIy,
+    ry = μy L²/2EIy (a tip force F gives the same bending with μ × x̂ = F). There is no
+    shear deflection, Timoshenko or not, and no axial one.
+
+    Args:
+        length: L [m].
+        section: Cross-section (its y is the beam frame's y).
+        material: Material.
+
+    Returns:
+        (6, 3): the distributed moment [N·m/m] to (δ, r) [m, rad].
+    """
+    L = positive(length, "link length", "m")
+    E, G = material.youngs_modulus, material.shear_modulus
+    Iy, Iz, J = section.iy, section.iz, section.torsion_constant
+    Dm = np.zeros((6, 3))
+    Dm[3, 0] = L**2 / (2 * G * J)
+    Dm[1, 2] = L**3 / (3 * E * Iz)
+    Dm[5, 2] = L**2 / (2 * E * Iz)
+    Dm[2, 1] = -(L**3) / (3 * E * Iy)
+    Dm[4, 1] = L**2 / (2 * E * Iy)
+    return Dm
+
+
+@dataclass(frozen=True)
+class LinkWeight:
+    """How a flexible link's own weight is spread along its beam (linear and nonlinear).
+
+    With m the link's URDF mass, L its length, a the axial position of its URDF centre of
+    mass from the link's start and e the centre of mass's offset from the axis:
+
+    * a fraction f = 2·min(a, L − a)/L of m is uniform along the axis (w = f·m·g/L);
+    * the rest, (1 − f)·m, is a point mass at the end nearer to the centre of mass
+      (x = L when a > L/2, else x = 0, where the clamp carries it);
+    * all of it sits at the lateral offset e: the uniform part is then also a distributed
+      moment e × w, the point mass a moment e × (1 − f)·m·g about the link's end;
+    * a centre of mass beyond an end (a ≥ L or a ≤ 0) puts all of m rigidly at it.
+
+    Mass and centre of mass stay the URDF's. With ``placement="uniform"`` (the uniform bar:
+    a = L/2, e = 0 whatever the URDF says) f = 1. Within :data:`WEIGHT_ROUNDING`·L of
+    mid-span and of the axis the centre of mass counts as there (the rig's bars).
+
+    Attributes:
+        mass: m [kg].
+        length: L [m].
+        axis: u, the unit vector along the link in O_i^I.
+        axial: a [m].
+        offset: e, shape (3,), in O_i^I, orthogonal to u [m].
+        uniform: f [-].
+        point: Axial position of the point mass (1 − f)·m [m]: L, 0, or a beyond an end;
+            None when f = 1.
+    """
+
+    mass: float
+    length: float
+    axis: np.ndarray
+    axial: float
+    offset: np.ndarray
+    uniform: float
+    point: float | None
+
+    def gravity_compliance(
+        self, tip: np.ndarray, distributed: np.ndarray, moment: np.ndarray
+    ) -> np.ndarray:
+        """The (6, 3) map from gravity in O_i^I [m/s²] to the link's (δ, r) by this weight.
+
+        Linear superposition: (f·m/L)·(D + Dμ·[e]×) for the uniform part and its moment,
+        plus, for a point mass s·m at axial position x ≥ L, C·(I; [p]×)·s·m with
+        p = (x − L)·u + e its position from the link's end.
+
+        Args:
+            tip: C (6, 6), the link's tip compliance in O_i^I (wrench about its end).
+            distributed: D (6, 3), per uniform load [N/m] in O_i^I.
+            moment: Dμ (6, 3), per uniform distributed moment [N·m/m] in O_i^I.
+        """
+        W = distributed * (self.uniform * self.mass / self.length)
+        if self.uniform > 0 and self.offset.any():
+            W = W + moment @ _skew(self.offset) * (self.uniform * self.mass / self.length)
+        if self.point is not None and self.point >= self.length:
+            lever = (self.point - self.length) * self.axis + self.offset
+            share = (1.0 - self.uniform) * self.mass
+            W = W + (tip[:, :3] + tip[:, 3:] @ _skew(lever)) * share
+        return W
+
+
+def check_weight_placement(placement: object) -> str:
+    """``placement`` if it is one of :data:`WEIGHT_PLACEMENTS`, else an InvalidOptionError."""
+    if not isinstance(placement, str) or placement not in WEIGHT_PLACEMENTS:
+        raise InvalidOptionError(
+            f"weight_placement must be one of {', '.join(map(repr, WEIGHT_PLACEMENTS))}, "
+            f"got {placement!r}"
+        )
+    return placement
+
+
+def link_weight(
+    mass: float, com: np.ndarray, length: float, axis: np.ndarray, placement: str = "com"
+) -> LinkWeight:
+    """The :class:`LinkWeight` of a link (see there for the distribution).
+
+    Args:
+        mass: The link's mass m [kg].
+        com: Its centre of mass from the link's start, in O_i^I [m].
+        length: L [m], > 0.
+        axis: Direction of the link in O_i^I (any length > 0).
+        placement: ``"com"`` or ``"uniform"`` (:data:`WEIGHT_PLACEMENTS`).
+
+    Raises:
+        InvalidOptionError: An unknown ``placement``.
+    """
+    check_weight_placement(placement)
+    u = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    L = float(length)
+    if placement == "uniform":
+        return LinkWeight(float(mass), L, u, L / 2, np.zeros(3), 1.0, None)
+    c = np.asarray(com, dtype=float)
+    a = float(c @ u)
+    e = c - a * u
+    if np.abs(e).max() <= WEIGHT_ROUNDING * L:
+        e = np.zeros(3)
+    if abs(a - L / 2) <= WEIGHT_ROUNDING * L:
+        return LinkWeight(float(mass), L, u, L / 2, e, 1.0, None)
+    if a >= L or a <= 0:
+        return LinkWeight(float(mass), L, u, a, e, 0.0, a)
+    f = 2.0 * min(a, L - a) / L
+    return LinkWeight(float(mass), L, u, a, e, f, L if a > L / 2 else 0.0)
+
+
 def beam_frame(axis: np.ndarray) -> np.ndarray:
     """Rotation from a beam frame (x along ``axis``) to the frame ``axis`` is written in.
 
@@ -673,19 +814,29 @@ class BeamModel(DeflectionModel):
       extended model at zero deflection (a private copy, the payload a point mass on one
       extra joint at the tip frame), ``−data.f[j]`` of the first virtual joint j of the
       link (``data.f[j]`` is what the link exerts on the bodies beyond; see :meth:`wrenches`);
-    * the link's own weight (the URDF mass of the link) as a uniform load w = m·g/L.
+    * the link's own weight where its mass is (:class:`LinkWeight`, the distribution the
+      nonlinear model shares): with a the axial position of the link's URDF centre of
+      mass and e its offset from the axis, a fraction f = 2·min(a, L − a)/L of its mass m
+      as a uniform load w = f·m·g/L, the rest at the end nearer to the centre of mass (a
+      tip load when a > L/2; at the clamp, no load, when a < L/2), all at the offset e
+      (a distributed moment e × w and a tip moment); a centre of mass beyond the link's
+      end is a rigid tip load. A bar with its centre of mass at mid-span on the axis (the
+      rig's) is the uniform load w = m·g/L. ``weight_placement="uniform"`` takes that
+      uniform bar for every link whatever its centre of mass (the model before the
+      centre of mass was used; the other links' loads keep the URDF centre of mass).
 
     These go through the compliances of :func:`beam_compliance` in a beam frame (x along the
     axis, see :func:`beam_frame`; for the reference arm it is O_i^I itself), and the tip
     displacement and small-rotation vector are rotated into O_i^I. Planar rows are
-    (δx, δy, dφ), e.g. with the beam along x: δy = PL³/3EI + ML²/2EI + wL⁴/8EI; spatial rows
-    (δx, δy, δz, dψ, dβ, dφ). Gravity is ``arm.model.gravity`` (world frame), read at each
-    call.
+    (δx, δy, dφ), e.g. with the beam along x and the centre of mass at mid-span on the axis:
+    δy = PL³/3EI + ML²/2EI + wL⁴/8EI; a distributed moment μ adds μL³/3EI
+    (:func:`beam_moment_compliance`); spatial rows (δx, δy, δz, dψ, dβ, dφ). Gravity is
+    ``arm.model.gravity`` (world frame), read at each call.
 
     Notes:
-        The self-weight term treats the link as a uniform bar: only the link's URDF mass
-        enters it, not its centre of mass (the reference rig's bars have it at mid-span);
-        other bodies fixed to the link before O_i^I (e.g. a side branch) do not load it.
+        The self-weight term takes the link's URDF mass and centre of mass, not its
+        rotary inertia; other bodies fixed to the link before O_i^I (e.g. a side branch)
+        do not load it.
         The model is linear (small deflections): :meth:`geometric_error` estimates what
         that leaves out, and every evaluation warns (:class:`BeamRangeWarning`) where it
         exceeds 1 % of a link's bending deflection.
@@ -700,7 +851,10 @@ class BeamModel(DeflectionModel):
         materials: Material per flexible link.
         timoshenko: Shear deflection included.
         include_self_weight: The links' own weight included.
+        weight_placement: ``"com"`` (at the URDF centre of mass) or ``"uniform"``.
         link_masses: Mass of each flexible link, from the URDF [kg].
+        link_weights: How each link's own weight is spread (:class:`LinkWeight`; its mass
+            is 0 without ``include_self_weight``).
         compliance: (m, 6, 6) tip compliance per link in O_i^I, rows/cols (δ, r) / (F, M).
         self_weight_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
             link's own weight (zero when ``include_self_weight`` is False).
@@ -720,6 +874,7 @@ class BeamModel(DeflectionModel):
         include_self_weight: bool = True,
         nonlinear: bool = False,
         segments: int = 8,
+        weight_placement: str = "com",
     ) -> None:
         """Set up the beams of every flexible link of ``arm``.
 
@@ -733,12 +888,16 @@ class BeamModel(DeflectionModel):
                 co-rotating linear segments, solved for the equilibrium of the deformed arm
                 (:class:`semiflex_pin.nonlinear.SegmentedBeams`, held as :attr:`segmented`).
             segments: Segments per link of the nonlinear model, an integer >= 1.
+            weight_placement: ``"com"``: each link's weight at its URDF centre of mass
+                (:class:`LinkWeight`); ``"uniform"``: as a uniform bar on its axis (linear
+                model only).
 
         Raises:
             ParameterError: A wrong section or material, a link missing from a dict, or a
                 link of zero length.
             UnknownNameError: A dict key that is not a flexible link.
-            InvalidOptionError: ``nonlinear`` not a bool, or a planar link that bends out
+            InvalidOptionError: ``nonlinear`` not a bool, an unknown ``weight_placement``
+                or ``"uniform"`` with ``nonlinear=True``, or a planar link that bends out
                 of its plane with ``nonlinear=True``.
         """
         from .arm import FlexibleArm
@@ -748,6 +907,14 @@ class BeamModel(DeflectionModel):
             raise InvalidOptionError(f"nonlinear must be True or False, got {nonlinear!r}")
         self.nonlinear = bool(nonlinear)
         self.segments = check_segments(segments)
+        check_weight_placement(weight_placement)
+        if self.nonlinear and weight_placement != "com":
+            raise InvalidOptionError(
+                f"weight_placement={weight_placement!r} is a linear-model approximation; "
+                "nonlinear=True places each link's weight at its centre of mass "
+                "(weight_placement='com')"
+            )
+        self.weight_placement = str(weight_placement)
 
         if not isinstance(arm, FlexibleArm):
             raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
@@ -836,6 +1003,7 @@ class BeamModel(DeflectionModel):
         self.link_masses = np.zeros(m)
         self.compliance = np.zeros((m, 6, 6))
         self.self_weight_compliance = np.zeros((m, 6, 3))
+        self.link_weights: list[LinkWeight] = []
         self.beam_rotations = np.zeros((m, 3, 3))
         translations = 2 if arm.dofs == "planar" else 3  # (δx, δy) or (δx, δy, δz) rows
         self._range_maps = np.zeros((m, 3, translations))
@@ -852,16 +1020,32 @@ class BeamModel(DeflectionModel):
             oM_link = data.oMf[arm.frame_id(info.link)]
             oM_ideal = data.oMi[self._jdx[i]]
             axis = oM_ideal.rotation.T @ (oM_ideal.translation - oM_link.translation)
+            origin = (
+                np.asarray(inertial.origin)[:3, 3]
+                if inertial is not None and inertial.origin is not None
+                else np.zeros(3)
+            )
+            com = oM_ideal.rotation.T @ (oM_link.rotation @ origin)  # from the link's start
+            section, material = self.sections[info.link], self.materials[info.link]
             Rb = beam_frame(axis)
             self.beam_rotations[i] = Rb
-            C, D = beam_compliance(
-                length, self.sections[info.link], self.materials[info.link], self.timoshenko
-            )
+            C, D = beam_compliance(length, section, material, self.timoshenko)
             B = np.zeros((6, 6))
             B[:3, :3] = B[3:, 3:] = Rb
             self.compliance[i] = B @ C @ B.T
+            weight = link_weight(
+                mass if self.include_self_weight else 0.0,
+                com,
+                length,
+                axis,
+                self.weight_placement,
+            )
+            self.link_weights.append(weight)
             if self.include_self_weight:
-                self.self_weight_compliance[i] = B @ D @ Rb.T * (mass / length)
+                Dm = B @ beam_moment_compliance(length, section, material) @ Rb.T
+                self.self_weight_compliance[i] = weight.gravity_compliance(
+                    self.compliance[i], B @ D @ Rb.T, Dm
+                )
             self._range_maps[i] = _range_map(length, self.sections[info.link], Rb, arm.dofs)[
                 :, :translations
             ]
@@ -1278,6 +1462,8 @@ class BeamModel(DeflectionModel):
 
     def __repr__(self) -> str:
         extra = f", nonlinear=True, segments={self.segments}" if self.nonlinear else ""
+        if self.weight_placement != "com":
+            extra += f", weight_placement={self.weight_placement!r}"
         return (
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
             f"include_self_weight={self.include_self_weight}{extra})"

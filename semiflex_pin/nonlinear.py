@@ -32,7 +32,7 @@ from .urdf import BLOCKS, ROW_ORDER
 if TYPE_CHECKING:
     from .deflection import BeamModel
 
-__all__ = ["Equilibrium", "SegmentedBeams", "check_segments"]
+__all__ = ["Equilibrium", "SegmentedBeams", "check_segments", "moment_weights"]
 
 #: Where each segment's block of virtual joints sits, as a fraction of the segment from its
 #: start. At 2/3 a segment bent to constant curvature κ puts its end at the exact arc's
@@ -62,6 +62,39 @@ _JOINT_MODELS = {
     ("revolute", (0.0, 1.0, 0.0)): pin.JointModelRY,
     ("revolute", (0.0, 0.0, 1.0)): pin.JointModelRZ,
 }
+
+
+def moment_weights(segments: int) -> np.ndarray:
+    """Weights of the k + 1 segment ends (x = s·h) that lump a uniform distributed moment.
+
+    A lateral offset e of a link's mass makes its uniform weight w also a distributed moment
+    μ = e × w. A moment on the body between two blocks acts as a moment at the segment end
+    x_s = s·h, whose linear tip response is that of the continuous beam (rotation μ·x_s/EI,
+    deflection μ·(L·x_s − x_s²/2)/EI): a quadrature of μ·φ(x) with φ of degree ≤ 2. The
+    trapezoid rule (the two lumps of each segment at the offset e) misses the deflection by
+    −1/(4k²); these weights, the trapezoid with Gregory's end corrections to second
+    differences (Simpson's rule at k = 2, its 3/8 rule at k = 3), integrate quadratics
+    exactly, so that the segmented model's small-load limit is the linear model's.
+    k = 1 has two nodes only: the trapezoid (1/2, 1/2), which leaves −1/4 of the offset's
+    deflection.
+
+    Args:
+        segments: k >= 1.
+
+    Returns:
+        Shape (k + 1,), in units of h, summing to k (the total moment is kept).
+    """
+    k = check_segments(segments)
+    w = np.ones(k + 1)
+    w[[0, -1]] = 0.5
+    if k == 1:
+        return w
+    # T − (h/12)(∇f_k − Δf_0) − (h/24)(∇²f_k + Δ²f_0)
+    w[[0, 1]] += np.array([-1.0, 1.0]) / 12.0
+    w[[-1, -2]] += np.array([-1.0, 1.0]) / 12.0
+    w[[0, 1, 2]] -= np.array([1.0, -2.0, 1.0]) / 24.0
+    w[[-1, -2, -3]] -= np.array([1.0, -2.0, 1.0]) / 24.0
+    return w
 
 
 def check_segments(segments: object) -> int:
@@ -115,23 +148,26 @@ class SegmentedBeams:
     moderate on spatial arms (ur5 at k = 8: nv = 102).
 
     **Mass.** With ``include_self_weight`` the link's URDF mass m leaves the rigid body of
-    its joint and is spread along the axis so that the total mass and the centre of mass
-    stay the URDF's: with a the axial position of the centre of mass and e its offset from
-    the axis, a fraction f = 2·min(a, L − a)/L is uniform along the axis and the rest,
+    its joint and is spread as the linear model spreads it (the beam model's
+    :attr:`~semiflex_pin.deflection.BeamModel.link_weights`, a
+    :class:`~semiflex_pin.deflection.LinkWeight`), so that the total mass and the centre of
+    mass stay the URDF's: with a the axial position of the centre of mass and e its offset
+    from the axis, a fraction f = 2·min(a, L − a)/L is uniform along the axis and the rest,
     (1 − f)·m, is a point mass at the end nearer to the centre of mass (x = L if a > L/2,
     else x = 0); all of it sits at the lateral offset e. (A centre of mass beyond an end
     puts all of m there, rigidly.) The uniform part of each segment is lumped as two equal
     point masses at h/6 from either end: the one near the segment's start rides on the body
     before the segment's block, the other (beyond the block) on the body after it. A
     segment's end then carries half its weight and the fixed-end moment w·h²/12, which makes
-    the segment's linear response to its own weight exactly the uniform-load formula: for
-    any k the small-load limit of the model is the linear beam model's when the centre of
-    mass is on the axis at mid-span (the rig's bars); a lateral offset e (a distributed
-    moment) is lumped with a relative error of −1/(4k²) in the deflection it causes, and an
-    axial offset gives a load the linear model does not have. Rotary inertia is not
-    modelled (statics only). Without ``include_self_weight`` the link's body stays
-    rigid on its joint: its weight loads the links before it, not the link itself. The
-    payload is a point mass at the tip frame, added to that frame's body at each call.
+    the segment's linear response to its own weight exactly the uniform-load formula. The
+    lateral offset e (a distributed moment e × w) acts through the lumps' offsets: the
+    lumps on the body between blocks s and s + 1 sit at e·w_s/n_s (:func:`moment_weights`,
+    n_s their share of a segment's lumps), which makes its linear response exact for
+    k >= 2; k = 1 leaves −1/4 of the deflection the offset causes. So for any k (k >= 2 with
+    a lateral offset) the small-load limit of the model is the linear beam model's. Rotary
+    inertia is not modelled (statics only). Without ``include_self_weight`` the link's body
+    stays rigid on its joint: its weight loads the links before it, not the link itself.
+    The payload is a point mass at the tip frame, added to that frame's body at each call.
 
     **Statics.** Gravity is ``arm.model.gravity``, read at each call (dead loads). The
     equilibrium is the stationary point of the total potential U(z) + V(θ, z), with
@@ -309,8 +345,8 @@ class SegmentedBeams:
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         for i, info in enumerate(infos):
             inertial = urdf_links[info.link].inertial
-            mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
-            if not (beam.include_self_weight and mass > 0):
+            mass = beam.link_weights[i].mass
+            if not mass > 0:  # no mass, or include_self_weight=False
                 continue
             link_frame = src.frames[arm.frame_id(info.link)]
             origin = np.asarray(inertial.origin if inertial.origin is not None else np.eye(4))
@@ -319,7 +355,7 @@ class SegmentedBeams:
             Y = pin.Inertia(mass, origin[:3, 3], R @ np.asarray(inertia) @ R.T)
             base = new_of[self._parent[i]]
             params[base] = params[base] - link_frame.placement.act(Y).toDynamicParameters()
-            for body, point, share in self._mass_points(i, Y.lever, link_frame.placement):
+            for body, point, share in self._mass_points(i):
                 jn = base if body == 0 else int(self.segment_joints[i, body - 1, -1])
                 lump = pin.Inertia(mass * share, point, np.zeros((3, 3)))
                 params[jn] = params[jn] + lump.toDynamicParameters()
@@ -370,39 +406,41 @@ class SegmentedBeams:
         steps = (k - rho - np.arange(k))[None, :, None]
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
 
-    def _mass_points(
-        self, i: int, com: np.ndarray, link_placement: pin.SE3
-    ) -> list[tuple[int, np.ndarray, float]]:
+    def _mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where link i's mass goes: (body, point in that body's joint frame, share of m).
 
         Body 0 is the joint that carries the link, body s (1..k) the one after segment s's
-        block (its frame at the block, 2h/3 into the segment).
-        ``com`` is the centre of mass in the link frame, ``link_placement`` the link frame
-        in its joint's frame. See the class docstring for the distribution.
+        block (its frame at the block, 2h/3 into the segment). The distribution is the
+        beam model's :class:`~semiflex_pin.deflection.LinkWeight`; see the class docstring
+        for the lumping and :func:`moment_weights` for the offsets of the lumps.
         """
+        weight = self.beam.link_weights[i]
         k, h, u, L = self.segments, self._h[i], self._u[i], self._h[i] * self.segments
         start = self._start[i]
-        c = start.rotation.T @ (link_placement.act(com) - start.translation)  # in O_i^I axes
-        a = float(c @ u)
-        e = c - a * u
+        a, e, f = weight.axial, weight.offset, weight.uniform
 
-        def at(body: int, x: float) -> np.ndarray:
+        def at(body: int, x: float, offset: np.ndarray) -> np.ndarray:
             """Point at axial position x [m] from the link's start, in the body's frame."""
             if body == 0:
-                return start.translation + start.rotation @ (x * u + e)
-            return (x - (body - 1 + self._rho) * h) * u + e
+                return start.translation + start.rotation @ (x * u + offset)
+            return (x - (body - 1 + self._rho) * h) * u + offset
 
-        if a >= L:
-            return [(k, at(k, a), 1.0)]
-        if a <= 0:
-            return [(0, at(0, a), 1.0)]
-        f = 2.0 * min(a, L - a) / L
+        if f == 0.0:  # the centre of mass beyond an end: all of m rigidly there
+            body = k if a >= L else 0
+            return [(body, at(body, a, e), 1.0)]
+        # the lumps on body s carry the moment of node s: their offset is e·w_s/(h·n_s),
+        # n_s = 1 interior (two lumps of half a segment), 1/2 at the ends (one lump)
+        w = moment_weights(k)
+        lump = np.full(k + 1, 1.0)
+        lump[[0, -1]] = 0.5
+        node_offset = (w / lump)[:, None] * e
         points = []
         for s in range(1, k + 1):
-            points.append((s - 1, at(s - 1, (s - 1) * h + h / 6), f / (2 * k)))
-            points.append((s, at(s, s * h - h / 6), f / (2 * k)))
-        if f < 1.0:
-            points.append((k, at(k, L), 1.0 - f) if a > L / 2 else (0, at(0, 0.0), 1.0 - f))
+            points.append((s - 1, at(s - 1, (s - 1) * h + h / 6, node_offset[s - 1]), f / (2 * k)))
+            points.append((s, at(s, s * h - h / 6, node_offset[s]), f / (2 * k)))
+        if weight.point is not None:  # (1 − f)·m at the nearer end
+            body = k if weight.point >= L else 0
+            points.append((body, at(body, weight.point, e), 1.0 - f))
         return points
 
     # ------------------------------------------------------------------ equilibrium

@@ -97,13 +97,13 @@ class ReferenceRig:
             poissons_ratio=self.poissons_ratio,
         )
 
-    def beam_model(self, arm: FlexibleArm, **options: bool | int) -> BeamModel:
+    def beam_model(self, arm: FlexibleArm, **options: bool | int | str) -> BeamModel:
         """The beam model of the rig's bars on ``arm`` (the reference arm, planar or spatial).
 
         Args:
             arm: The arm built from the rig's URDF.
-            **options: ``timoshenko``, ``include_self_weight``, ``nonlinear``, ``segments``
-                of :class:`BeamModel`.
+            **options: ``timoshenko``, ``include_self_weight``, ``nonlinear``, ``segments``,
+                ``weight_placement`` of :class:`BeamModel`.
 
         Returns:
             A :class:`~semiflex_pin.deflection.BeamModel` with :meth:`section` and

@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
-from semiflex_pin.nonlinear import SegmentedBeams
+from semiflex_pin.nonlinear import SegmentedBeams, moment_weights
 from semiflex_pin.rig import ReferenceRig
 
 G = 9.81
@@ -280,33 +280,70 @@ def test_small_loads_give_the_linear_timoshenko_beam_model():
     assert _limit(arm, linear, nonlinear, np.radians([-70.0, 45.0]), 5.0, 1e-6) < 1e-9
 
 
-def test_a_lateral_offset_of_the_centre_of_mass_converges_as_one_over_k_squared():
+def test_a_lateral_offset_of_the_centre_of_mass_is_lumped_exactly_from_two_segments():
     # the link stands up (theta = pi/2) with its centre of mass e to its side: its weight is
     # then a distributed moment mu = w e, whose linear tip deflection is mu L^3 / 3EI and
-    # tip rotation mu L^2 / 2EI; lumping it per segment leaves -1/(4 k^2) of the former
+    # tip rotation mu L^2 / 2EI (r' = mu (L - x) / EI integrated twice, by hand here); the
+    # lumps' offsets integrate it exactly for k >= 2, k = 1 (the trapezoid) leaves -1/4
     e = 0.05
     urdf = cantilever_urdf(1e-6 * EI / L**2 / G).replace(
         f'<origin xyz="{L / 2!r} 0 0"', f'<origin xyz="{L / 2!r} {e!r} 0"'
     )
     mu = 1e-6 * EI / L**3 * e
-    for k in (1, 2, 4, 8):
-        arm = sf.FlexibleArm.from_urdf(urdf)
+    arm = sf.FlexibleArm.from_urdf(urdf)
+    linear = sf.BeamModel(arm, STRIP, MATERIAL)([math.pi / 2], 0.0)
+    assert linear[0, 1] == pytest.approx(mu * L**3 / (3 * EI), rel=1e-12)
+    assert linear[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-12)
+    for k in (1, 2, 3, 4, 8):
         eps = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)([math.pi / 2], 0.0)
-        assert eps[0, 1] == pytest.approx(mu * L**3 / (3 * EI) * (1 - 1 / (4 * k**2)), rel=1e-5)
+        lumped = 1 - 1 / 4 if k == 1 else 1.0
+        assert eps[0, 1] == pytest.approx(mu * L**3 / (3 * EI) * lumped, rel=1e-5)
         assert eps[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-5)
 
 
-@pytest.mark.parametrize("k", [1, 4])
-def test_small_loads_give_the_linear_beam_model_on_ur5(k):
-    # without the links' own weight: the linear model spreads it uniformly on the axis,
-    # the nonlinear one puts it at the URDF centre of mass (off the axis on ur5)
-    arm = ur5_arm()
-    options = dict(include_self_weight=False)
-    linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), **options)
-    nonlinear = sf.BeamModel(
-        arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=k, **options
+def test_moment_weights_integrate_quadratics_exactly():
+    assert_close(moment_weights(1), [0.5, 0.5], atol=0)
+    assert_close(moment_weights(2), [1 / 3, 4 / 3, 1 / 3], atol=1e-15)  # Simpson
+    assert_close(moment_weights(3), [3 / 8, 9 / 8, 9 / 8, 3 / 8], atol=1e-15)  # 3/8 rule
+    for k in range(2, 12):
+        x = np.arange(k + 1.0)
+        w = moment_weights(k)
+        assert [w.sum(), w @ x, w @ x**2] == pytest.approx([k, k**2 / 2, k**3 / 3], rel=1e-14)
+
+
+@pytest.mark.parametrize("k", [2, 5])
+@pytest.mark.parametrize("where", ["beyond", "before", "near_base", "near_tip"])
+def test_small_loads_give_the_linear_model_for_any_centre_of_mass(k, where):
+    # an oblique gravity, the centre of mass off the axis in y and z and: beyond the link's
+    # end (a rigid tip load), before its start (no load), nearer the base or the tip
+    com = {
+        "beyond": (1.3 * L, 0.04, -0.03),
+        "before": (-0.2, 0.03, 0.02),
+        "near_base": (0.3 * L, -0.05, 0.04),
+        "near_tip": (0.8 * L, 0.02, 0.06),
+    }[where]
+    mass = 1e-6 * EI / L**2 / G
+    urdf = cantilever_urdf(mass).replace(
+        f'<origin xyz="{L / 2!r} 0 0"', '<origin xyz="{!r} {!r} {!r}"'.format(*com)
     )
+    arm = sf.FlexibleArm.from_urdf(urdf, dofs="spatial")
+    section = sf.RectangularSection(width=0.02, height=0.015)
+    linear = sf.BeamModel(arm, section, MATERIAL)
+    nonlinear = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
+    arm.model.gravity = pin.Motion(np.array([1.0, -3.0, 2.0]), np.zeros(3))
+    assert _limit(arm, linear, nonlinear, np.array([0.7]), mass, 1e-6) < 1e-9
+
+
+@pytest.mark.parametrize("k", [2, 4, 8])
+def test_small_loads_give_the_linear_beam_model_on_ur5(k):
+    # with the links' own weight at their URDF centres of mass (the upper arm's is 0.076 m
+    # off its axis, at 61 % of its length): both models spread it alike
+    arm = ur5_arm()
+    linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium())
+    nonlinear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=k)
+    assert linear.link_weights[0].offset.any() and linear.link_weights[0].uniform < 1
     assert _limit(arm, linear, nonlinear, UR5_THETA, 2.0, 1e-6) < 1e-9
+    assert _limit(arm, linear, nonlinear, UR5_THETA, 0.0, 1e-6) < 1e-9
 
 
 def test_the_link_mass_keeps_its_total_and_centre_of_mass(spatial_arm):
