@@ -172,6 +172,16 @@ class DeflectionModel(abc.ABC):
             theta_arr = as_array(theta_arr, theta_arr.shape, "theta", " [rad]")
         return theta_arr, check_payload(payload)
 
+    def check_batch_inputs(self, thetas: object, payloads: object) -> tuple[np.ndarray, np.ndarray]:
+        """Validated ``thetas`` (shape (N, n), finite) and ``payloads`` ((N,), >= 0 [kg]).
+
+        Raises:
+            ShapeError: A wrong shape, or thetas and payloads of different N.
+            NonFiniteError: A NaN or inf.
+            ParameterError: A negative payload.
+        """
+        return self._check_batch(thetas, payloads)
+
     def _check_batch(self, thetas: object, payloads: object) -> tuple[np.ndarray, np.ndarray]:
         if self.arm is not None:
             n = len(self.arm.joint_names)

@@ -1,0 +1,297 @@
+"""The error budget of the tip position: each modelling simplification against its remedy.
+
+:func:`error_budget` evaluates, over a set of configurations, how far the tip moves when one
+simplification of the baseline model is undone and everything else is kept:
+
+* **kinematic linearisation**: the first-order deflection blocks of eq (19) instead of the
+  exact forward kinematics, both with the baseline's deflection (the paper's eq 57 minus
+  eq 53, as ``semiflex reproduce`` computes it);
+* **static linearisation**: the linear beam instead of the geometrically nonlinear one
+  (``BeamModel(..., nonlinear=True, segments=k)``, k chosen by a convergence check);
+* **shear**: Euler–Bernoulli instead of Timoshenko (``timoshenko=True``);
+* **weight placement**: each link's own weight as a uniform bar on its axis
+  (``weight_placement="uniform"``) instead of at its URDF centre of mass.
+
+The baseline is the linear Euler–Bernoulli :class:`~semiflex_pin.deflection.BeamModel` with
+the weight at the centre of mass and exact kinematics. Each error is the distance between
+the two tip positions [m], per configuration; a source's maximum and median summarise it.
+:func:`paper_budget` runs it over the paper's sweep on the reference arm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .batch import forward_kinematics_batch
+from .deflection import BeamModel
+from .exceptions import ConvergenceError, ParameterError
+from .nonlinear import check_segments
+
+if TYPE_CHECKING:
+    from .rig import ReferenceRig
+
+__all__ = [
+    "SEGMENT_TOLERANCE",
+    "SOURCES",
+    "ErrorBudget",
+    "ErrorSource",
+    "error_budget",
+    "paper_budget",
+]
+
+#: The error sources of :func:`error_budget`, in table order.
+SOURCES = (
+    "kinematic linearisation",
+    "static linearisation",
+    "shear",
+    "weight placement",
+)
+
+#: What each source compares (the remedy minus the baseline).
+COMPARED = {
+    "kinematic linearisation": "eq (19) linearised FK − exact FK, same deflection",
+    "static linearisation": "nonlinear beam − linear beam",
+    "shear": "Timoshenko − Euler–Bernoulli",
+    "weight placement": "uniform bar − weight at the centre of mass",
+}
+
+#: The nonlinear model's k is accepted when doubling it moves no tip by more than this
+#: fraction of the largest static-linearisation error (:func:`error_budget`).
+SEGMENT_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True)
+class ErrorSource:
+    """One error source: the tip error per configuration.
+
+    Attributes:
+        name: One of :data:`SOURCES`, or ``"deflection"`` for the scale (deflected minus
+            rigid tip).
+        compared: What minus what.
+        errors: Tip position distance per configuration, shape (N,) [m].
+    """
+
+    name: str
+    compared: str
+    errors: np.ndarray
+
+    @property
+    def max(self) -> float:
+        """Largest tip error over the configurations [m]."""
+        return float(self.errors.max()) if self.errors.size else 0.0
+
+    @property
+    def median(self) -> float:
+        """Median tip error over the configurations [m]."""
+        return float(np.median(self.errors)) if self.errors.size else 0.0
+
+
+@dataclass(frozen=True)
+class ErrorBudget:
+    """The result of :func:`error_budget`.
+
+    Attributes:
+        case: A label for the configurations (e.g. ``"paper sweep"``).
+        configurations: N.
+        sources: One :class:`ErrorSource` per entry of :data:`SOURCES`, in that order.
+        deflection: The scale: deflected (baseline) minus rigid tip, per configuration.
+        segments: k of the nonlinear model behind the static-linearisation errors.
+        segment_change: Largest tip change between k/2 and k segments [m] (the convergence
+            check); NaN when k was given.
+        meta: Anything else worth recording (arm, payload range, ...).
+    """
+
+    case: str
+    configurations: int
+    sources: tuple[ErrorSource, ...]
+    deflection: ErrorSource
+    segments: int
+    segment_change: float
+    meta: dict[str, object] = field(default_factory=dict)
+
+    def source(self, name: str) -> ErrorSource:
+        """The source called ``name`` (one of :data:`SOURCES`).
+
+        Raises:
+            ParameterError: An unknown name.
+        """
+        for source in self.sources:
+            if source.name == name:
+                return source
+        raise ParameterError(
+            f"no error source {name!r}; the sources are: {', '.join(map(repr, SOURCES))}"
+        )
+
+    @property
+    def dominant(self) -> ErrorSource:
+        """The source with the largest maximum."""
+        return max(self.sources, key=lambda s: s.max)
+
+    def rows(self) -> list[dict[str, object]]:
+        """One dict per source and one for the scale: case, source, compared, max, median."""
+        return [
+            {
+                "case": self.case,
+                "source": s.name,
+                "compared": s.compared,
+                "max_m": s.max,
+                "median_m": s.median,
+            }
+            for s in (*self.sources, self.deflection)
+        ]
+
+    def to_markdown(self) -> str:
+        """The budget as a Markdown table (source, what is compared, max, median [m])."""
+        lines = [
+            "| source | compared | max [m] | median [m] |",
+            "|---|---|---|---|",
+        ]
+        for s in (*self.sources, self.deflection):
+            lines.append(f"| {s.name} | {s.compared} | {s.max:.2g} | {s.median:.2g} |")
+        return "\n".join(lines) + "\n"
+
+
+def error_budget(
+    beam: BeamModel,
+    thetas: np.ndarray,
+    payloads: np.ndarray,
+    case: str = "",
+    segments: int | None = None,
+    first_segments: int = 4,
+    max_segments: int = 64,
+) -> ErrorBudget:
+    """Each error source's tip error over N configurations (see the module docstring).
+
+    The baseline and its variants are new :class:`BeamModel` objects on ``beam.arm`` with
+    ``beam``'s sections, materials and ``include_self_weight``; ``beam``'s own options
+    (timoshenko, nonlinear, weight placement) are not used. The nonlinear model's k: the
+    given ``segments``, or the first k = 2·``first_segments``, 4·``first_segments``, …
+    whose tips differ from those at k/2 by at most :data:`SEGMENT_TOLERANCE` of the
+    largest static-linearisation error (with 1/k³ convergence the error left at k is
+    about a seventh of that change).
+
+    Args:
+        beam: A beam model of the arm (sections, materials).
+        thetas: Joint angles, shape (N, n) [rad].
+        payloads: Payload per configuration, shape (N,) [kg].
+        case: A label for the configurations.
+        segments: k of the nonlinear model; None: by the convergence check.
+        first_segments: The smallest k of the check.
+        max_segments: The largest k the check may try.
+
+    Returns:
+        The :class:`ErrorBudget`.
+
+    Raises:
+        ParameterError: ``beam`` not a BeamModel, a bad ``segments``, ``first_segments``
+            or ``max_segments``.
+        ShapeError, NonFiniteError: Bad ``thetas`` or ``payloads``.
+        ConvergenceError: The convergence check reached ``max_segments`` unsatisfied, or
+            the nonlinear model found no equilibrium.
+    """
+    if not isinstance(beam, BeamModel):
+        raise ParameterError(f"beam must be a BeamModel, got {beam!r}")
+    first = check_segments(first_segments)
+    last = check_segments(max_segments)
+    if segments is not None:
+        segments = check_segments(segments)
+    if last < 2 * first:
+        raise ParameterError(
+            f"max_segments must be at least 2 * first_segments = {2 * first}, got {last}"
+        )
+    arm = beam.arm
+    thetas, payloads = beam.check_batch_inputs(thetas, payloads)
+
+    def model(**options: object) -> BeamModel:
+        return BeamModel(
+            arm,
+            beam.sections,
+            beam.materials,
+            include_self_weight=beam.include_self_weight,
+            **options,  # type: ignore[arg-type]
+        )
+
+    def tips(deflections: np.ndarray, linearized: bool = False) -> np.ndarray:
+        return forward_kinematics_batch(arm, thetas, deflections, linearized=linearized)[:, :3, 3]
+
+    def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(a - b, axis=1)
+
+    eps = model().batch(thetas, payloads)
+    tip = tips(eps)
+    rigid = tips(np.zeros_like(eps))
+
+    def nonlinear_tips(k: int) -> np.ndarray:
+        return tips(model(nonlinear=True, segments=k).batch(thetas, payloads))
+
+    if segments is not None:
+        k, change = segments, float("nan")
+        static = nonlinear_tips(k)
+    else:
+        k, coarse = first, nonlinear_tips(first)
+        change = scale = float("nan")
+        while 2 * k <= last:
+            fine = nonlinear_tips(2 * k)
+            change = float(distance(fine, coarse).max(initial=0.0))
+            scale = float(distance(fine, tip).max(initial=0.0))
+            k, coarse = 2 * k, fine
+            if change <= SEGMENT_TOLERANCE * scale:
+                break
+        else:
+            raise ConvergenceError(
+                f"the nonlinear tips did not settle up to max_segments={last}: doubling k "
+                f"from {k // 2} to {k} moved a tip by {change:.3g} m, more than "
+                f"{SEGMENT_TOLERANCE:g} of the static-linearisation error {scale:.3g} m"
+            )
+        static = coarse
+    errors = {
+        "kinematic linearisation": distance(tips(eps, linearized=True), tip),
+        "static linearisation": distance(static, tip),
+        "shear": distance(tips(model(timoshenko=True).batch(thetas, payloads)), tip),
+        "weight placement": distance(
+            tips(model(weight_placement="uniform").batch(thetas, payloads)), tip
+        ),
+    }
+    return ErrorBudget(
+        case=case,
+        configurations=len(thetas),
+        sources=tuple(ErrorSource(name, COMPARED[name], errors[name]) for name in SOURCES),
+        deflection=ErrorSource(
+            "deflection", "deflected − rigid tip (the scale)", distance(tip, rigid)
+        ),
+        segments=k,
+        segment_change=change,
+        meta={
+            "arm": repr(arm),
+            "payload_min_kg": float(payloads.min(initial=np.inf)) if payloads.size else 0.0,
+            "payload_max_kg": float(payloads.max(initial=-np.inf)) if payloads.size else 0.0,
+        },
+    )
+
+
+def paper_budget(rig: ReferenceRig | None = None, **options: object) -> ErrorBudget:
+    """:func:`error_budget` over the paper's sweep on the reference arm (planar, 0–3 kg).
+
+    Args:
+        rig: The rig (default: the bundled one).
+        **options: ``segments``, ``first_segments``, ``max_segments`` of
+            :func:`error_budget`.
+
+    Returns:
+        The budget of the 480 configurations of
+        :func:`~semiflex_pin.experiment.paper_sweep`.
+    """
+    from .experiment import arm_for_rig, paper_sweep
+
+    arm = arm_for_rig(rig)
+    sweep = paper_sweep()
+    return error_budget(
+        arm.deflection_model,
+        sweep.theta,
+        sweep.load_kg,
+        case="paper sweep",
+        **options,  # type: ignore[arg-type]
+    )
