@@ -1297,24 +1297,34 @@ class BeamModel(DeflectionModel):
                     out[:, i, :, k] = (CM @ _cross(RIT @ w, g_i)).T
         return out
 
-    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+    def batch(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.
 
         The rigid chain's frames come from the joint placements and axes that Pinocchio
         gives at set-up; the gravity wrenches are sums of the precomputed masses and first
         moments beyond each O_i^I. Equal to :meth:`__call__` to rounding. Works in chunks
-        of :data:`BATCH_CHUNK` configurations.
+        of :data:`BATCH_CHUNK` configurations. With ``nonlinear=True`` one equilibrium
+        per configuration, in ``workers`` processes if asked
+        (:func:`semiflex_pin.nonlinear.run_parallel`; equal to ``workers=1`` bit for bit).
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
             payloads: Payload per configuration, shape (N,) [kg].
+            workers: Processes for the nonlinear model's equilibria; None or 1: this
+                process. The linear model, vectorised, always runs in this process.
 
         Returns:
             Shape (N, m, k) [m, rad].
+
+        Raises:
+            ParameterError: A bad ``workers`` (not None or an integer >= 1).
         """
         thetas, payloads = self._check_batch(thetas, payloads)
+        _check_workers(workers)
         if self.segmented is not None:
-            return self.segmented.batch(thetas, payloads)
+            return self.segmented.batch(thetas, payloads, workers=workers)
         errors = np.empty((len(self._jdx), thetas.shape[0]))
         out = self._chunked(thetas, payloads, jacobian=False, errors=errors)
         self._warn_range(errors, thetas, payloads)
@@ -1362,14 +1372,17 @@ class BeamModel(DeflectionModel):
         self._single(theta, payload)  # warns outside the linear range
         return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
 
-    def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+    def batch_jacobian(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n).
 
-        Warns like :meth:`batch`.
+        Warns like :meth:`batch`; ``workers`` as there.
         """
         thetas, payloads = self._check_batch(thetas, payloads)
+        _check_workers(workers)
         if self.segmented is not None:
-            return self.segmented.batch_jacobian(thetas, payloads)
+            return self.segmented.batch_jacobian(thetas, payloads, workers=workers)
         errors = np.empty((len(self._jdx), thetas.shape[0]))
         out = self._chunked(thetas, payloads, jacobian=True, errors=errors)
         self._warn_range(errors, thetas, payloads)
@@ -1478,6 +1491,13 @@ class BeamModel(DeflectionModel):
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
             f"include_self_weight={self.include_self_weight}{extra})"
         )
+
+
+def _check_workers(workers: object) -> int | None:
+    """:func:`semiflex_pin.nonlinear.check_workers` (imported late: it imports this module)."""
+    from .nonlinear import check_workers
+
+    return check_workers(workers)
 
 
 def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> dict:

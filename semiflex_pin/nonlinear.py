@@ -16,7 +16,12 @@ the original arm with those rows puts the tip where the segmented model has it.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import multiprocessing
+import os
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -32,7 +37,15 @@ from .urdf import BLOCKS, ROW_ORDER
 if TYPE_CHECKING:
     from .deflection import BeamModel
 
-__all__ = ["Equilibrium", "SegmentedBeams", "check_segments", "moment_weights"]
+__all__ = [
+    "Equilibrium",
+    "SegmentedBeams",
+    "check_segments",
+    "check_workers",
+    "moment_weights",
+    "run_parallel",
+    "worker_environment",
+]
 
 #: Where each segment's block of virtual joints sits, as a fraction of the segment from its
 #: start. At 2/3 a segment bent to constant curvature κ puts its end at the exact arc's
@@ -95,6 +108,116 @@ def moment_weights(segments: int) -> np.ndarray:
     w[[0, 1, 2]] -= np.array([1.0, -2.0, 1.0]) / 24.0
     w[[-1, -2, -3]] -= np.array([1.0, -2.0, 1.0]) / 24.0
     return w
+
+
+#: Shares of the configurations per worker process in :func:`run_parallel` (load balance:
+#: configurations that need load steps take longer).
+CHUNKS_PER_WORKER = 4
+
+#: Environment of the worker processes: one BLAS thread each (OpenBLAS runs large Newton
+#: solves on several threads, which is slower than one when the workers fill the cores).
+WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
+def check_workers(workers: object) -> int | None:
+    """``workers`` as None or an int >= 1, or a ParameterError naming it."""
+    if workers is None:
+        return None
+    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)):
+        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
+    if workers < 1:
+        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
+    return int(workers)
+
+
+@contextlib.contextmanager
+def worker_environment() -> Iterator[None]:
+    """:data:`WORKER_ENVIRONMENT` in ``os.environ`` while worker processes start."""
+    saved = {name: os.environ.get(name) for name in WORKER_ENVIRONMENT}
+    os.environ.update(WORKER_ENVIRONMENT)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    """The start method of the workers: ``forkserver`` where the platform has it, else spawn.
+
+    The forkserver forks cheap children from a clean process (not this one and its
+    threads); it preloads ``__main__`` (its default) and this module.
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["__main__", __name__])
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+_WORKER: SegmentedBeams | None = None
+
+
+def _start_worker(solver: SegmentedBeams) -> None:
+    global _WORKER
+    _WORKER = solver
+
+
+def _work(kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    if _WORKER is None:  # pragma: no cover - only a worker started by run_parallel calls this
+        raise RuntimeError("no solver in this process: _work runs in run_parallel's workers")
+    return _WORKER.solve_many(kind, thetas, payloads, gravity)
+
+
+def run_parallel(
+    solver: SegmentedBeams,
+    kind: str,
+    thetas: np.ndarray,
+    payloads: np.ndarray,
+    gravity: np.ndarray,
+    workers: int,
+) -> np.ndarray:
+    """:meth:`SegmentedBeams.solve_many` with the configurations split over processes.
+
+    A ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes (fewer when there
+    are fewer configurations), started from Python's ``forkserver`` (``spawn`` where there
+    is none) with :data:`WORKER_ENVIRONMENT`, so each uses one BLAS thread. Each worker
+    receives a pickled copy of the solver (its model and arrays, not the arm) once, then
+    :data:`CHUNKS_PER_WORKER` consecutive shares of the configurations per worker, solved
+    in order; the results are put back in order. Every equilibrium is solved from z = 0
+    exactly as in this process, so the output equals ``workers=1`` bit for bit (as long as
+    BLAS rounds alike with one thread and with several, i.e. for models below the size
+    where OpenBLAS uses threads, about nv = 130). An error in a worker (e.g. a
+    :class:`ConvergenceError`) is raised here, the one of the first failing configuration
+    in order. Starting the pool costs about 0.1 s once the forkserver runs (the first call
+    of a session starts it: about 1 s); a forkserver started earlier by other code keeps
+    its own environment.
+
+    Args:
+        solver: The segmented model.
+        kind: ``"rows"`` or ``"jacobian"`` (see :meth:`SegmentedBeams.solve_many`).
+        thetas: Checked joint angles, shape (N, n) [rad].
+        payloads: Checked payloads, shape (N,) [kg].
+        gravity: Gravity in the world frame, (3,) [m/s²].
+        workers: Number of processes, >= 1.
+
+    Returns:
+        As :meth:`SegmentedBeams.solve_many`.
+    """
+    workers = min(int(workers), len(thetas))
+    shares = np.array_split(np.arange(len(thetas)), min(len(thetas), CHUNKS_PER_WORKER * workers))
+    with ProcessPoolExecutor(
+        workers, mp_context=_context(), initializer=_start_worker, initargs=(solver,)
+    ) as pool:
+        with worker_environment():  # the processes start at the first submits
+            futures = [
+                pool.submit(_work, kind, thetas[share], payloads[share], gravity)
+                for share in shares
+            ]
+        return np.concatenate([future.result() for future in futures])
 
 
 def check_segments(segments: object) -> int:
@@ -560,8 +683,11 @@ class SegmentedBeams:
                 load too large for the solver), naming the load and the configuration.
         """
         theta, payload = self.beam.check_inputs(theta, payload)
+        return self._solve(theta, payload, self.beam.arm.model.gravity.linear.copy())
+
+    def _solve(self, theta: np.ndarray, payload: float, gravity: np.ndarray) -> Equilibrium:
+        """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world."""
         q = self._configure(theta, payload)
-        gravity = self.beam.arm.model.gravity.linear.copy()
         z = np.zeros(self.z_q.size)
         reached, increment, iterations, steps = 0.0, 1.0, 0, 0
         while reached < 1.0:
@@ -629,12 +755,68 @@ class SegmentedBeams:
         """Deflection rows of the original arm at the equilibrium (see :meth:`rows`)."""
         return self.rows(self.equilibrium(theta, payload).z)
 
-    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
-        """:meth:`deflection` of N configurations (checked inputs), shape (N, m, rows)."""
-        out = np.zeros((len(thetas), *self.beam.arm.deflection_shape))
+    def batch(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
+        """:meth:`deflection` of N configurations (checked inputs), shape (N, m, rows).
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Payload per configuration, shape (N,) [kg].
+            workers: Processes to spread the configurations over (:func:`run_parallel`);
+                None or 1: this process.
+
+        Raises:
+            ParameterError: A bad ``workers``.
+            ConvergenceError: No equilibrium for a configuration (the first one in order).
+        """
+        return self._batch("rows", thetas, payloads, workers)
+
+    def _batch(
+        self, kind: str, thetas: np.ndarray, payloads: np.ndarray, workers: int | None
+    ) -> np.ndarray:
+        workers = check_workers(workers)
+        gravity = self.beam.arm.model.gravity.linear.copy()
+        if workers is None or workers == 1 or len(thetas) < 2:
+            return self.solve_many(kind, thetas, payloads, gravity)
+        return run_parallel(self, kind, thetas, payloads, gravity, workers)
+
+    def solve_many(
+        self, kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray
+    ) -> np.ndarray:
+        """Rows or Jacobians of N configurations in this process, under a given gravity.
+
+        What a worker process of :func:`run_parallel` runs on its share; it needs neither
+        :attr:`beam` nor the arm (a copy unpickled in a worker has neither).
+
+        Args:
+            kind: ``"rows"`` (:meth:`deflection`) or ``"jacobian"`` (:meth:`jacobian`).
+            thetas: Checked joint angles, shape (N, n) [rad].
+            payloads: Checked payloads, shape (N,) [kg].
+            gravity: Gravity in the world frame, (3,) [m/s²].
+
+        Returns:
+            Shape (N, m, rows) or (N, m, rows, n).
+        """
+        m, rows, n = self._zshape[0], self._rows_in_chain.size, self._theta_v.size
+        shape = (len(thetas), m, rows) + ((n,) if kind == "jacobian" else ())
+        out = np.zeros(shape)
         for a, (theta, payload) in enumerate(zip(thetas, payloads)):
-            out[a] = self.deflection(theta, float(payload))
+            eq = self._solve(theta, float(payload), gravity)
+            out[a] = self.rows(eq.z) if kind == "rows" else self._jacobian_at(eq)
         return out
+
+    def __getstate__(self) -> dict[str, object]:
+        """State to pickle: the solver without :attr:`beam` and :attr:`data` (rebuilt)."""
+        state = self.__dict__.copy()
+        state["beam"] = None
+        del state["data"]
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled solver; its Data is created anew."""
+        self.__dict__.update(state)
+        self.data = self.model.createData()
 
     # ------------------------------------------------------------------ shape
     def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
@@ -681,7 +863,10 @@ class SegmentedBeams:
         Returns:
             Shape (m, rows, n) [m/rad, rad/rad].
         """
-        eq = self.equilibrium(theta, payload)
+        return self._jacobian_at(self.equilibrium(theta, payload))
+
+    def _jacobian_at(self, eq: Equilibrium) -> np.ndarray:
+        """:meth:`jacobian` at an equilibrium just solved (the model's gravity is its own)."""
         model, data = self.model, self.data
         m, k, nb = self._zshape
         n = len(self._theta_v)
@@ -707,13 +892,14 @@ class SegmentedBeams:
             out[i] = de @ dz[i * k * nb : (i + 1) * k * nb]
         return out
 
-    def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
-        """:meth:`jacobian` of N configurations (checked inputs), shape (N, m, rows, n)."""
-        n = len(self.beam.arm.joint_names)
-        out = np.zeros((len(thetas), *self.beam.arm.deflection_shape, n))
-        for a, (theta, payload) in enumerate(zip(thetas, payloads)):
-            out[a] = self.jacobian(theta, float(payload))
-        return out
+    def batch_jacobian(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
+        """:meth:`jacobian` of N configurations (checked inputs), shape (N, m, rows, n).
+
+        ``workers`` as in :meth:`batch`.
+        """
+        return self._batch("jacobian", thetas, payloads, workers)
 
     def _relative_rotation(self, row: np.ndarray) -> np.ndarray:
         if self._dofs == "planar":
