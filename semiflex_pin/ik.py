@@ -458,6 +458,7 @@ class _Run:
     converged: bool = False
     reason: str = ""  # why it stopped off target: "iterations", "stalled", "least-squares"
     weight: float = 1.0  # orientation weight of the residual [m/rad]
+    limit: int = 0  # reason "iterations": the solver's max_iterations per run
 
     @property
     def on_target(self) -> bool:
@@ -649,6 +650,7 @@ class _Solver:
                 return run
             if run.iterations >= self.max_iterations:
                 run.reason = "iterations"
+                run.limit = self.max_iterations
                 return run
             if comp:
                 if prev_theta is not None and not exact_D:
@@ -817,9 +819,12 @@ class _Solver:
                 return new, False
             if ni <= max(0.1 * self.tol, 1e-3 * norm0):
                 break
-            s = _step(Jti + Jei @ D, ri, lam)
-            if s is None:
-                break
+            if self._at_bound(new):  # hold the joints that the outer step held
+                s = self._bounded_step(Jti + Jei @ D, ri, lam, new, True)
+            else:
+                s = _step(Jti + Jei @ D, ri, lam)
+                if s is None:
+                    break
             s = self._capped(s)
             new = self._clip(new + s)
             step_sq = float(s @ s)
@@ -1355,10 +1360,10 @@ def _finish(
             )
             exc = UnreachableTargetError
         else:
-            message = (
-                f"no convergence within {run.iterations} iterations ({note}): {err} above "
-                f"the tolerance; {where}"
-            )
+            within = f"{run.limit} iterations"
+            if run.iterations > run.limit:  # several runs (restarts), each up to the limit
+                within += f" per run ({run.iterations} in all)"
+            message = f"no convergence within {within} ({note}): {err} above the tolerance; {where}"
             exc = ConvergenceError
     result = IKResult(
         theta=run.theta.copy(),

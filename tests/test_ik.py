@@ -184,6 +184,19 @@ def test_non_convergence_is_reported(arm):
         arm.solve_ik([0.5, 0.3], payload=PAYLOAD, max_iterations=1)
 
 
+def test_non_convergence_states_the_iterations_per_run(ur5):
+    # a spatial arm makes a second run (across the fold, from the restarts): the message
+    # states the limit of each run and the total, not the total as the limit
+    theta = np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.1])
+    target = ur5.tip_position(theta, PAYLOAD)
+    res = ur5.solve_ik(target, payload=PAYLOAD, max_iterations=1, raise_on_failure=False)
+    assert not res.converged and res.iterations > 1
+    within = f"no convergence within 1 iterations per run ({res.iterations} in all) ("
+    assert res.message.startswith(within), res.message
+    with raises_exactly(sf.ConvergenceError, res.message):
+        ur5.solve_ik(target, payload=PAYLOAD, max_iterations=1)
+
+
 def test_bad_inputs(arm, ur5):
     with raises_exactly(
         sf.InvalidOptionError,

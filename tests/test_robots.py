@@ -462,18 +462,16 @@ def test_compensated_ik_reaches_a_bent_tip_of_a_leg_inside_the_limits():
     assert result.reached and error <= 1e-10
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=sf.ConvergenceError,
-    reason="compensated IK stalls at 9.6e-7 m with joints on their limits (torso_lift, arm_4, "
-    "arm_6): no convergence within the default iterations; 500 iterations converge (110)",
-)
 def test_compensated_ik_converges_on_tiago_with_joints_on_their_limits():
+    # the rigid solution has torso_lift, arm_4 and arm_6 on their limits; the refining
+    # Newton steps of a compensated step moved joints that the step held at a limit, and
+    # the run zig-zagged on and off the limit (110 iterations, more than the 50 allowed)
     theta = [0.14592324443687857, 0.32378730921466264, -0.3052441906174179]
     theta += [-0.3195939611893426, 1.9628023565253718, -0.2167243855260288]
     theta += [-0.03247838107191692, 0.06405546229141601]
     result, error = _ik_to_bent_tip("tiago_no_hand", theta)
     assert result.reached and error <= 1e-10
+    assert result.iterations <= 10, result.message
 
 
 # ---------------------------------------------------------------------- known message defect
