@@ -955,7 +955,9 @@ def solve_ik(
     When no rigid run reaches the target, the compensation starts from the closest one
     (the deflection may take the tip where the rigid arm does not get); a compensated run
     that ends off target gets a second run from across a fold of the tip map (the residual
-    along the Jacobian's weakest direction fitted by a parabola).
+    along the Jacobian's weakest direction fitted by a parabola). When it still ends off
+    target, the compensation starts again from the next distinct rigid solution (a start
+    next to the joint limits may run into them).
 
     Least squares: when the target has more coordinates than the arm has joints (a pose,
     6, for an arm of fewer than 6 joints; a position, 3, for a non-planar arm of 2), θ
@@ -1201,9 +1203,10 @@ def _rigid_starts(
 ) -> Iterator[tuple[np.ndarray, str, int]]:
     """Starts of the compensated IK from the rigid IK: (θ, how it was found, rigid iterations).
 
-    A target that the rigid arm reaches: its first rigid solution. A least-squares target
-    (``explained`` given): every distinct rigid optimum whose miss the deflection there
-    accounts for, in the order found. Otherwise (or when none is): the best rigid run.
+    Every distinct rigid solution on target, in the order found (the compensation from a
+    solution next to the joint limits may run into them: the next one is tried); for a
+    least-squares target (``explained`` given) also every rigid optimum whose miss the
+    deflection there accounts for. When there is none: the best rigid run.
     """
     total = 0
     best: tuple[_Run, str] | None = None
@@ -1212,16 +1215,7 @@ def _rigid_starts(
         total += run.iterations
         if best is None or run.rank() < best[0].rank():
             best = (run, where)
-        if explained is None:
-            if run.on_target:
-                yield (
-                    run.theta,
-                    f"rigid IK (rigid Levenberg–Marquardt {where}, {total} iterations)",
-                    total,
-                )
-                return
-            continue
-        if not (run.on_target or (run.converged and explained(run))):
+        if not (run.on_target or (explained is not None and run.converged and explained(run))):
             continue
         if any(float(np.abs(run.theta - t).max()) <= 1e-6 for t in used):
             continue

@@ -185,9 +185,9 @@ def test_non_convergence_is_reported(arm):
 
 
 def test_non_convergence_states_the_iterations_per_run(ur5):
-    # a spatial arm makes a second run (across the fold, from the restarts): the message
+    # a spatial arm makes more runs (across the fold, from other rigid solutions): the message
     # states the limit of each run and the total, not the total as the limit
-    theta = np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.1])
+    theta = np.array([1.0, -2.0, 2.0, 0.5, -0.8, 0.3])
     target = ur5.tip_position(theta, PAYLOAD)
     res = ur5.solve_ik(target, payload=PAYLOAD, max_iterations=1, raise_on_failure=False)
     assert not res.converged and res.iterations > 1

@@ -449,17 +449,15 @@ def test_planar_ik_reaches_a_bent_tip_on_the_other_elbow_branch():
     assert result.reached and error <= 1e-10
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=sf.UnreachableTargetError,
-    reason="the rigid IK converges, the compensation then runs into the limits of "
-    "leg_right_4/5/6_joint and calls the target out of reach within the limits (4.7e-5 m)",
-)
 def test_compensated_ik_reaches_a_bent_tip_of_a_leg_inside_the_limits():
+    # the first rigid solution has leg_right_4/5/6_joint within 1e-4 rad of their limits;
+    # the compensation from it stops on them, 4.7e-5 m short (a true local minimum of the
+    # bounded problem): the next rigid solution, from a restart, is tried
     theta = [-0.6159308455487089, -0.02654649115879154, -1.52998443801242]
     theta += [0.8012389102825066, -1.0960142687982333, -0.09963668358981931]
     result, error = _ik_to_bent_tip("talos_box", theta)
     assert result.reached and error <= 1e-10
+    assert "from the rigid IK (rigid Levenberg–Marquardt random restart" in result.message
 
 
 def test_compensated_ik_converges_on_tiago_with_joints_on_their_limits():
