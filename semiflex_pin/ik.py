@@ -848,9 +848,16 @@ def _wrap_into(angle: float, lo: float, hi: float, ref: float) -> float | None:
 
 
 def _two_r_ik(
-    arm: FlexibleArm, geo: _Geometry, target: _Target, theta0: np.ndarray | None
+    arm: FlexibleArm,
+    geo: _Geometry,
+    target: _Target,
+    theta0: np.ndarray | None,
+    branch: int = 0,
 ) -> tuple[np.ndarray, str]:
-    """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0)."""
+    """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0).
+
+    ``branch=1``: the other elbow branch (the same one where only one fits the limits).
+    """
     assert geo.two_r is not None
     if not geo.floats:
         A, B, s2 = geo.two_r
@@ -907,10 +914,12 @@ def _two_r_ik(
     if not candidates:  # the solver starts from the limits and reports the closest point
         _, c1, c2 = min(clipped)
         return np.array([c1, c2]), "analytic rigid IK clipped to the joint limits"
-    _, w1, w2 = min(candidates)
+    _, w1, w2 = sorted(candidates)[min(branch, len(candidates) - 1)]
     note = "analytic rigid IK"
     if acos_c == 0.0 or abs(c) >= 1.0 - 1e-12:
         note += " (singular: arm stretched or folded)"
+    elif len(candidates) == 2 and branch:
+        note += f", elbow branch farthest from {'theta0' if theta0 is not None else 'theta = 0'}"
     elif len(candidates) == 2:
         note += f", elbow branch closest to {'theta0' if theta0 is not None else 'theta = 0'}"
     return np.array([w1, w2]), note
@@ -949,8 +958,9 @@ def solve_ik(
     Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ (Pinocchio frame
     Jacobians, dε/dθ secant-updated from one deflection-model evaluation per iteration),
     joint limits respected by clipping, steps limited to 0.5 rad. Start: the rigid IK,
-    analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0), otherwise
-    numerical from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
+    analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0; the other
+    branch when the compensation from it does not reach the target), otherwise numerical
+    from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
 
     When no rigid run reaches the target, the compensation starts from the closest one
     (the deflection may take the tip where the rigid arm does not get); a compensated run
@@ -1051,17 +1061,19 @@ def solve_ik(
         )
     if geo.two_r is not None:
         if compensate:
+            start, suffix = tgt, ""  # the rigid IK's target, and what it is
             try:
                 theta, note = _two_r_ik(arm, geo, tgt, th0)
             except UnreachableTargetError as error:
-                closest = _Target(error.closest, None)
-                theta, note = _two_r_ik(arm, geo, closest, th0)
-                shift = tgt.position - closest.position
+                start = _Target(error.closest, None)
+                theta, note = _two_r_ik(arm, geo, start, th0)
+                shift = tgt.position - start.position
                 across = abs(float(geo.normal.dot(shift)))
                 if float(shift @ shift) - across * across <= (1e-12 * geo.reach) ** 2:
-                    note += " of the target's projection on the plane of motion"
+                    suffix = " of the target's projection on the plane of motion"
                 else:
-                    note += " of the closest reachable point"
+                    suffix = " of the closest reachable point"
+                note += suffix
         else:
             theta, note = _two_r_ik(arm, geo, tgt, th0)
             run = rigid.solve(theta)
@@ -1103,6 +1115,19 @@ def solve_ik(
     if geo.two_r is not None:
         comp = solver.solve(theta)
         note = f"from the {note}"
+        if comp.reason != "iterations" and not _reached(problem, geo, tgt, comp, tol):
+            # the deflection differs between the elbow branches: across the plane (off-plane
+            # rows), or the joint limits stop one of them; the other may reach the target
+            other_theta, other_note = _two_r_ik(arm, geo, start, th0, branch=1)
+            if not np.array_equal(other_theta, theta):
+                other = solver.solve(other_theta)
+                other.iterations += comp.iterations
+                if _branch_rank(problem, geo, tgt, other, tol) < _branch_rank(
+                    problem, geo, tgt, comp, tol
+                ):
+                    comp, note = other, f"from the {other_note}{suffix}"
+                else:
+                    comp.iterations = other.iterations
     else:
         comp, note, start_iterations = _compensate(
             solver, _rigid_starts(rigid, geo, th0, n, explained)
@@ -1119,6 +1144,35 @@ def solve_ik(
         start_iterations,
         tol,
     )
+
+
+def _off_plane(problem: _Problem, geo: _Geometry, tgt: _Target, run: _Run) -> float | None:
+    """Signed distance of the run's tip from the target across the plane of motion [m].
+
+    None unless the arm is planar and the target a position.
+    """
+    if tgt.rotation is not None or not geo.planar:
+        return None
+    tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
+    return float(geo.normal.dot(tip - tgt.position))
+
+
+def _reached(problem: _Problem, geo: _Geometry, tgt: _Target, run: _Run, tol: float) -> bool:
+    """The run is on target, for a planar arm also across the plane (see IKResult.reached)."""
+    if not run.on_target:
+        return False
+    off = _off_plane(problem, geo, tgt, run)
+    return off is None or abs(off) <= tol
+
+
+def _branch_rank(
+    problem: _Problem, geo: _Geometry, tgt: _Target, run: _Run, tol: float
+) -> tuple[bool, bool, bool]:
+    """Sort key of a planar arm's elbow branches, best first (ties keep the first branch).
+
+    Reached first, then on target in the plane, then converged.
+    """
+    return (not _reached(problem, geo, tgt, run, tol), *run.rank()[:2])
 
 
 def _closest_planar(geo: _Geometry, p: np.ndarray) -> np.ndarray:
@@ -1277,7 +1331,7 @@ def _finish(
     planar = tgt.rotation is None
     pos, rot = run.pos, run.rot
     tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
-    off = float(geo.normal.dot(tip - tgt.position)) if planar and geo.planar else None
+    off = _off_plane(problem, geo, tgt, run)
     ratio = _singular_ratio(run.J)
     err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
     deflected = "deflected " if model_name != "rigid" else ""

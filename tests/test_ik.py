@@ -593,6 +593,25 @@ def test_off_plane_target_of_a_planar_arm_is_unreachable(arm):
     assert_close(info.value.closest, [0.6, 0.3, 0.0], atol=1e-10)
 
 
+def test_planar_ik_tries_the_other_elbow_branch():
+    # the deflection across the plane differs between the two elbow branches: the bent
+    # tip at one branch is reached only from that branch, whichever is closest to θ = 0
+    pendulum = _double_pendulum()
+    rng = np.random.default_rng(4)
+    count = 40
+    theta1 = rng.uniform(-np.pi, np.pi, count)
+    theta2 = rng.uniform(0.3, 2.8, count) * rng.choice([-1.0, 1.0], count)
+    farthest = 0
+    for theta in np.column_stack([theta1, theta2]):
+        target = pendulum.tip_position(theta, 0.5)
+        res = pendulum.solve_ik(target, payload=0.5)
+        assert res.converged and res.reached, res.message
+        tip = pendulum.forward_kinematics(res.theta, pendulum.deflection(res.theta, 0.5))
+        assert np.linalg.norm(tip[:3, 3] - target) <= 1e-10
+        farthest += "elbow branch farthest from theta = 0" in res.message
+    assert 0 < farthest < count  # both branches were needed
+
+
 def test_off_plane_target_that_the_deflection_explains():
     pendulum = _double_pendulum()
     theta = np.array([0.3, 0.5])

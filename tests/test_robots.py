@@ -69,11 +69,6 @@ class Robot:
     ik_bug: tuple[type[BaseException], str] | None = None
 
 
-_BRANCH = (
-    "planar 2R IK keeps the elbow branch closest to theta = 0 and never tries the other one, "
-    "where the deflection puts the tip on the target across the plane: converged, not reached"
-)
-
 #: The robots that load. Where the chain branches, the tip is the end of the longest arm
 #: (else a foot); ``ur3`` of example-robot-data 5.0 is ur5's file.
 TABLE: dict[str, Robot] = {
@@ -101,7 +96,7 @@ TABLE: dict[str, Robot] = {
     "centauro": Robot("arm1_8"),
     "double_pendulum": Robot("link2", default_tip=True),
     "double_pendulum_continuous": Robot("link2", default_tip=True),
-    "double_pendulum_simple": Robot("link3", default_tip=True, ik_bug=(AssertionError, _BRANCH)),
+    "double_pendulum_simple": Robot("link3", default_tip=True),
     "falcon_bravo7_gripper": Robot("bravo_finger2_link"),
     "falcon_bravo7_no_ee": Robot("contact_point"),
     "finger_edu": Robot("finger_tip_link", default_tip=True),
@@ -437,16 +432,12 @@ def _ik_to_bent_tip(name: str, theta: list[float]) -> tuple[sf.IKResult, float]:
     return result, float(np.linalg.norm(tip - target))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=sf.UnreachableTargetError,
-    reason="planar 2R IK keeps the elbow branch closest to theta = 0: the target, the bent "
-    "tip at the other branch, is called out of reach, 'the closest reachable point' 1.6e-7 m "
-    "from it",
-)
 def test_planar_ik_reaches_a_bent_tip_on_the_other_elbow_branch():
+    # the branch closest to θ = 0 puts the bent tip 1.2e-6 m off the target across the
+    # plane (called out of reach); the other branch, where the target was made, reaches it
     result, error = _ik_to_bent_tip("solo8", [-1.42336155, 1.79459779])
     assert result.reached and error <= 1e-10
+    assert "elbow branch farthest from theta = 0" in result.message
 
 
 def test_compensated_ik_reaches_a_bent_tip_of_a_leg_inside_the_limits():
