@@ -106,6 +106,42 @@ def _default_package_dirs(source: Path | None) -> list[str]:
     return dirs
 
 
+def _check_chain_mimic_order(extended: ExtendedURDF, xml: str) -> None:
+    """ModelLoadError naming the mimic joints of the chain built before the joint they follow.
+
+    Pinocchio couples a mimic joint only to a joint that it builds before it (a leader off
+    the chain may come later in its joint order); a mimic joint on the chain cannot be
+    built as independent, since it moves the tip.
+
+    Args:
+        extended: The extended URDF.
+        xml: Its XML text.
+
+    Raises:
+        ModelLoadError: Such a mimic joint is on the chain.
+    """
+    try:  # the joint order, every joint built as its own
+        order = pin.buildModelFromXML(xml, mimic=False)
+    except (RuntimeError, ValueError):
+        return  # the caller reports Pinocchio's own error
+    late = [
+        (joint, extended.mimic[joint])
+        for joint in extended.chain
+        if joint in extended.mimic
+        and order.getJointId(extended.mimic[joint]) > order.getJointId(joint)
+    ]
+    if not late:
+        return
+    (joint, leader), others = late[0], late[1:]
+    also = "".join(f"; {j!r} follows {a!r} likewise" for j, a in others)
+    raise ModelLoadError(
+        f"Pinocchio cannot build the model: mimic joint {joint!r} of the chain follows "
+        f"{leader!r}, which Pinocchio builds after it (it couples a mimic joint only to a "
+        f"joint built before it){also}; choose a tip frame above {joint!r} (tip_frame= in "
+        "Python, --tip on the command line)"
+    )
+
+
 def find_frame(model: pin.Model, name: str) -> int:
     """Index of the frame of a Pinocchio model that a name denotes.
 
@@ -177,6 +213,8 @@ class FlexibleArm:
             self.model: pin.Model = pin.buildModelFromXML(self._xml, mimic=True)
         except (RuntimeError, ValueError) as err:
             off_chain = tuple(j for j in extended.mimic if j not in extended.chain)
+            if "mimic" in str(err):
+                _check_chain_mimic_order(extended, self._xml)
             if "mimic" not in str(err) or not off_chain:
                 raise ModelLoadError(f"Pinocchio cannot build the model: {err}") from err
             xml = extended.to_xml_string(independent=off_chain)

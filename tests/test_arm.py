@@ -555,6 +555,50 @@ def test_mimic_joints_off_the_chain_that_pinocchio_cannot_couple():
     assert_close(arm.forward_kinematics(theta), pose)
 
 
+LATE_LEADER = """<?xml version="1.0"?>
+<robot name="late_leader">
+  <link name="base_link"/>
+  <joint name="a_finger" type="revolute">
+    <parent link="base_link"/><child link="finger"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+    <mimic joint="b_motor" multiplier="-1.0"/>
+  </joint>
+  <link name="finger"/>
+  <joint name="tip_joint" type="fixed">
+    <parent link="finger"/><child link="tip"/><origin xyz="0.3 0 0"/>
+  </joint>
+  <link name="tip"/>
+  <joint name="b_motor" type="revolute">
+    <parent link="base_link"/><child link="motor"/><origin xyz="0 0.1 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+  <link name="motor"/>
+  <joint name="motor_tip_joint" type="fixed">
+    <parent link="motor"/><child link="motor_tip"/><origin xyz="0.2 0 0"/>
+  </joint>
+  <link name="motor_tip"/>
+</robot>
+"""
+
+
+def test_a_mimic_joint_of_the_chain_built_before_its_leader_is_refused():
+    # Pinocchio builds the sibling joints a_finger, b_motor in that order
+    with pytest.raises(ValueError, match="mimic"):
+        pin.buildModelFromXML(LATE_LEADER, mimic=True)
+    with raises_exactly(
+        sf.ModelLoadError,
+        "Pinocchio cannot build the model: mimic joint 'a_finger' of the chain follows "
+        "'b_motor', which Pinocchio builds after it (it couples a mimic joint only to a joint "
+        "built before it); choose a tip frame above 'a_finger' (tip_frame= in Python, --tip "
+        "on the command line)",
+    ):
+        sf.FlexibleArm.from_urdf(LATE_LEADER, flexible_links=["finger"], tip_frame="tip")
+    # with the tip on the leader's side, the mimic joint is off the chain: built uncoupled
+    motor = sf.FlexibleArm.from_urdf(LATE_LEADER, tip_frame="motor_tip")
+    assert motor.joint_names == ("b_motor",)
+    assert motor.independent_mimic_joints == ("a_finger",)
+
+
 # ---------------------------------------------------------------- defaults
 def test_skipped_links_are_reported():
     arm = sf.FlexibleArm.from_urdf(robot_urdf("panda"), tip_frame="panda_hand")

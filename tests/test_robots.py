@@ -463,17 +463,17 @@ def test_compensated_ik_converges_on_tiago_with_joints_on_their_limits():
     assert result.iterations <= 10, result.message
 
 
-# ---------------------------------------------------------------------- known message defect
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="a mimic joint of the chain that Pinocchio builds before the joint it follows "
-    "gives Pinocchio's 'The parent joint of the mimic joint is not in the kinematic tree', "
-    "which names neither joint",
-)
+# ---------------------------------------------------------------------- messages
 def test_a_mimic_joint_of_the_chain_before_its_leader_is_named():
-    try:
+    # Pinocchio builds the gripper's sibling joints inner_double, inner_single, joint,
+    # motor_single in that order and cannot couple a mimic joint to a later one; a mimic
+    # joint on the chain moves the tip, so it cannot be built uncoupled either
+    with raises_exactly(
+        sf.ModelLoadError,
+        "Pinocchio cannot build the model: mimic joint 'gripper_left_inner_double_joint' of "
+        "the chain follows 'gripper_left_joint', which Pinocchio builds after it (it couples a "
+        "mimic joint only to a joint built before it); 'gripper_left_fingertip_1_joint' "
+        "follows 'gripper_left_joint' likewise; choose a tip frame above "
+        "'gripper_left_inner_double_joint' (tip_frame= in Python, --tip on the command line)",
+    ):
         sf.ArmSpec(robot="talos_full", tip="gripper_left_fingertip_1_link").build()
-    except sf.ModelLoadError as err:  # refused: the message names the joints
-        assert "'gripper_left_inner_double_joint'" in str(err), str(err)
-        assert "'gripper_left_joint'" in str(err), str(err)
