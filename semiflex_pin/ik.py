@@ -121,6 +121,7 @@ class _Geometry:
     limited: bool = False  # some joint limit is finite
     lo_hi: tuple = ()  # lower and upper limits as lists of floats
     xy_z: float | None = None  # z of the plane of motion when it is an x-y plane of O0
+    flat: bool = False  # planar, and no virtual joint moves the tip across the plane
 
 
 _GEOMETRY: weakref.WeakKeyDictionary[FlexibleArm, _Geometry] = weakref.WeakKeyDictionary()
@@ -188,6 +189,15 @@ def _geometry(arm: FlexibleArm) -> _Geometry:
         geo.normal = nrm
         geo.basis = basis
         geo.height = float(nrm @ (tip - points[0]))
+        # every virtual joint's twist (world, at θ = 0, ε = 0) a motion of the plane: a
+        # rotation about the normal or a translation along the plane; the chain then stays
+        # in the plane at every θ and ε (the tip's distance across it is constant)
+        twists = data.J[:, kin.defl_v]
+        nw = kin.R0.T @ nrm
+        geo.flat = bool(
+            np.abs(nw @ twists[:3]).max(initial=0.0) <= 1e-12 * max(geo.reach, 1.0)
+            and np.abs(np.cross(twists[3:].T, nw)).max(initial=0.0) <= 1e-12
+        )
         if abs(nrm[2]) >= 1.0 - 1e-12:
             geo.xy_z = geo.origin[2] + geo.height * geo.normal[2]
         if n == 2:
@@ -852,11 +862,11 @@ def _two_r_ik(
     geo: _Geometry,
     target: _Target,
     theta0: np.ndarray | None,
-    branch: int = 0,
+    other: bool = False,
 ) -> tuple[np.ndarray, str]:
     """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0).
 
-    ``branch=1``: the other elbow branch (the same one where only one fits the limits).
+    ``other``: the other elbow branch (the same one where only one fits the limits).
     """
     assert geo.two_r is not None
     if not geo.floats:
@@ -914,11 +924,11 @@ def _two_r_ik(
     if not candidates:  # the solver starts from the limits and reports the closest point
         _, c1, c2 = min(clipped)
         return np.array([c1, c2]), "analytic rigid IK clipped to the joint limits"
-    _, w1, w2 = sorted(candidates)[min(branch, len(candidates) - 1)]
+    _, w1, w2 = max(candidates) if other else min(candidates)  # at most two
     note = "analytic rigid IK"
     if acos_c == 0.0 or abs(c) >= 1.0 - 1e-12:
         note += " (singular: arm stretched or folded)"
-    elif len(candidates) == 2 and branch:
+    elif other and len(candidates) == 2:
         note += f", elbow branch farthest from {'theta0' if theta0 is not None else 'theta = 0'}"
     elif len(candidates) == 2:
         note += f", elbow branch closest to {'theta0' if theta0 is not None else 'theta = 0'}"
@@ -1115,10 +1125,14 @@ def solve_ik(
     if geo.two_r is not None:
         comp = solver.solve(theta)
         note = f"from the {note}"
-        if comp.reason != "iterations" and not _reached(problem, geo, tgt, comp, tol):
+        if (
+            comp.reason != "iterations"
+            and not (geo.flat and comp.on_target)  # flat: the same distance across the plane
+            and not _reached(problem, geo, tgt, comp, tol)
+        ):
             # the deflection differs between the elbow branches: across the plane (off-plane
             # rows), or the joint limits stop one of them; the other may reach the target
-            other_theta, other_note = _two_r_ik(arm, geo, start, th0, branch=1)
+            other_theta, other_note = _two_r_ik(arm, geo, start, th0, other=True)
             if not np.array_equal(other_theta, theta):
                 other = solver.solve(other_theta)
                 other.iterations += comp.iterations
@@ -1146,14 +1160,13 @@ def solve_ik(
     )
 
 
-def _off_plane(problem: _Problem, geo: _Geometry, tgt: _Target, run: _Run) -> float | None:
-    """Signed distance of the run's tip from the target across the plane of motion [m].
+def _off_plane(geo: _Geometry, tgt: _Target, tip: np.ndarray) -> float | None:
+    """Signed distance of the tip (in O0) from the target across the plane of motion [m].
 
     None unless the arm is planar and the target a position.
     """
     if tgt.rotation is not None or not geo.planar:
         return None
-    tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
     return float(geo.normal.dot(tip - tgt.position))
 
 
@@ -1161,7 +1174,7 @@ def _reached(problem: _Problem, geo: _Geometry, tgt: _Target, run: _Run, tol: fl
     """The run is on target, for a planar arm also across the plane (see IKResult.reached)."""
     if not run.on_target:
         return False
-    off = _off_plane(problem, geo, tgt, run)
+    off = _off_plane(geo, tgt, problem.kin.base_inv.act(run.tip) if problem.lean else run.tip)
     return off is None or abs(off) <= tol
 
 
@@ -1331,7 +1344,7 @@ def _finish(
     planar = tgt.rotation is None
     pos, rot = run.pos, run.rot
     tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
-    off = _off_plane(problem, geo, tgt, run)
+    off = _off_plane(geo, tgt, tip)
     ratio = _singular_ratio(run.J)
     err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
     deflected = "deflected " if model_name != "rigid" else ""
