@@ -184,6 +184,19 @@ def test_non_convergence_is_reported(arm):
         arm.solve_ik([0.5, 0.3], payload=PAYLOAD, max_iterations=1)
 
 
+def test_non_convergence_states_the_iterations_per_run(ur5):
+    # a spatial arm makes more runs (across the fold, from other rigid solutions): the message
+    # states the limit of each run and the total, not the total as the limit
+    theta = np.array([1.0, -2.0, 2.0, 0.5, -0.8, 0.3])
+    target = ur5.tip_position(theta, PAYLOAD)
+    res = ur5.solve_ik(target, payload=PAYLOAD, max_iterations=1, raise_on_failure=False)
+    assert not res.converged and res.iterations > 1
+    within = f"no convergence within 1 iterations per run ({res.iterations} in all) ("
+    assert res.message.startswith(within), res.message
+    with raises_exactly(sf.ConvergenceError, res.message):
+        ur5.solve_ik(target, payload=PAYLOAD, max_iterations=1)
+
+
 def test_bad_inputs(arm, ur5):
     with raises_exactly(
         sf.InvalidOptionError,
@@ -578,6 +591,25 @@ def test_off_plane_target_of_a_planar_arm_is_unreachable(arm):
     assert_close(res.out_of_plane, -5.0, atol=1e-15)
     assert_close(info.value.closest, arm.tip_position(res.theta), atol=1e-15)
     assert_close(info.value.closest, [0.6, 0.3, 0.0], atol=1e-10)
+
+
+def test_planar_ik_tries_the_other_elbow_branch():
+    # the deflection across the plane differs between the two elbow branches: the bent
+    # tip at one branch is reached only from that branch, whichever is closest to θ = 0
+    pendulum = _double_pendulum()
+    rng = np.random.default_rng(4)
+    count = 40
+    theta1 = rng.uniform(-np.pi, np.pi, count)
+    theta2 = rng.uniform(0.3, 2.8, count) * rng.choice([-1.0, 1.0], count)
+    farthest = 0
+    for theta in np.column_stack([theta1, theta2]):
+        target = pendulum.tip_position(theta, 0.5)
+        res = pendulum.solve_ik(target, payload=0.5)
+        assert res.converged and res.reached, res.message
+        tip = pendulum.forward_kinematics(res.theta, pendulum.deflection(res.theta, 0.5))
+        assert np.linalg.norm(tip[:3, 3] - target) <= 1e-10
+        farthest += "elbow branch farthest from theta = 0" in res.message
+    assert 0 < farthest < count  # both branches were needed
 
 
 def test_off_plane_target_that_the_deflection_explains():

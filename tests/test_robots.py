@@ -69,11 +69,6 @@ class Robot:
     ik_bug: tuple[type[BaseException], str] | None = None
 
 
-_BRANCH = (
-    "planar 2R IK keeps the elbow branch closest to theta = 0 and never tries the other one, "
-    "where the deflection puts the tip on the target across the plane: converged, not reached"
-)
-
 #: The robots that load. Where the chain branches, the tip is the end of the longest arm
 #: (else a foot); ``ur3`` of example-robot-data 5.0 is ur5's file.
 TABLE: dict[str, Robot] = {
@@ -101,7 +96,7 @@ TABLE: dict[str, Robot] = {
     "centauro": Robot("arm1_8"),
     "double_pendulum": Robot("link2", default_tip=True),
     "double_pendulum_continuous": Robot("link2", default_tip=True),
-    "double_pendulum_simple": Robot("link3", default_tip=True, ik_bug=(AssertionError, _BRANCH)),
+    "double_pendulum_simple": Robot("link3", default_tip=True),
     "falcon_bravo7_gripper": Robot("bravo_finger2_link"),
     "falcon_bravo7_no_ee": Robot("contact_point"),
     "finger_edu": Robot("finger_tip_link", default_tip=True),
@@ -437,56 +432,48 @@ def _ik_to_bent_tip(name: str, theta: list[float]) -> tuple[sf.IKResult, float]:
     return result, float(np.linalg.norm(tip - target))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=sf.UnreachableTargetError,
-    reason="planar 2R IK keeps the elbow branch closest to theta = 0: the target, the bent "
-    "tip at the other branch, is called out of reach, 'the closest reachable point' 1.6e-7 m "
-    "from it",
-)
 def test_planar_ik_reaches_a_bent_tip_on_the_other_elbow_branch():
+    # the branch closest to θ = 0 puts the bent tip 1.2e-6 m off the target across the
+    # plane (called out of reach); the other branch, where the target was made, reaches it
     result, error = _ik_to_bent_tip("solo8", [-1.42336155, 1.79459779])
     assert result.reached and error <= 1e-10
+    assert "elbow branch farthest from theta = 0" in result.message
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=sf.UnreachableTargetError,
-    reason="the rigid IK converges, the compensation then runs into the limits of "
-    "leg_right_4/5/6_joint and calls the target out of reach within the limits (4.7e-5 m)",
-)
 def test_compensated_ik_reaches_a_bent_tip_of_a_leg_inside_the_limits():
+    # the first rigid solution has leg_right_4/5/6_joint within 1e-4 rad of their limits;
+    # the compensation from it stops on them, 4.7e-5 m short (a true local minimum of the
+    # bounded problem): the next rigid solution, from a restart, is tried
     theta = [-0.6159308455487089, -0.02654649115879154, -1.52998443801242]
     theta += [0.8012389102825066, -1.0960142687982333, -0.09963668358981931]
     result, error = _ik_to_bent_tip("talos_box", theta)
     assert result.reached and error <= 1e-10
+    assert "from the rigid IK (rigid Levenberg–Marquardt random restart" in result.message
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=sf.ConvergenceError,
-    reason="compensated IK stalls at 9.6e-7 m with joints on their limits (torso_lift, arm_4, "
-    "arm_6): no convergence within the default iterations; 500 iterations converge (110)",
-)
 def test_compensated_ik_converges_on_tiago_with_joints_on_their_limits():
+    # the rigid solution has torso_lift, arm_4 and arm_6 on their limits; the refining
+    # Newton steps of a compensated step moved joints that the step held at a limit, and
+    # the run zig-zagged on and off the limit (110 iterations, more than the 50 allowed)
     theta = [0.14592324443687857, 0.32378730921466264, -0.3052441906174179]
     theta += [-0.3195939611893426, 1.9628023565253718, -0.2167243855260288]
     theta += [-0.03247838107191692, 0.06405546229141601]
     result, error = _ik_to_bent_tip("tiago_no_hand", theta)
     assert result.reached and error <= 1e-10
+    assert result.iterations <= 10, result.message
 
 
-# ---------------------------------------------------------------------- known message defect
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="a mimic joint of the chain that Pinocchio builds before the joint it follows "
-    "gives Pinocchio's 'The parent joint of the mimic joint is not in the kinematic tree', "
-    "which names neither joint",
-)
+# ---------------------------------------------------------------------- messages
 def test_a_mimic_joint_of_the_chain_before_its_leader_is_named():
-    try:
+    # Pinocchio builds the gripper's sibling joints inner_double, inner_single, joint,
+    # motor_single in that order and cannot couple a mimic joint to a later one; a mimic
+    # joint on the chain moves the tip, so it cannot be built uncoupled either
+    with raises_exactly(
+        sf.ModelLoadError,
+        "Pinocchio cannot build the model: mimic joint 'gripper_left_inner_double_joint' of "
+        "the chain follows 'gripper_left_joint', which Pinocchio builds after it (it couples a "
+        "mimic joint only to a joint built before it); 'gripper_left_fingertip_1_joint' "
+        "follows 'gripper_left_joint' likewise; choose a tip frame above "
+        "'gripper_left_inner_double_joint' (tip_frame= in Python, --tip on the command line)",
+    ):
         sf.ArmSpec(robot="talos_full", tip="gripper_left_fingertip_1_link").build()
-    except sf.ModelLoadError as err:  # refused: the message names the joints
-        assert "'gripper_left_inner_double_joint'" in str(err), str(err)
-        assert "'gripper_left_joint'" in str(err), str(err)
