@@ -9,6 +9,8 @@ energy minimum, and central finite differences for the Jacobian.
 from __future__ import annotations
 
 import math
+import os
+import pickle
 import re
 import warnings
 
@@ -23,7 +25,11 @@ from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
-from semiflex_pin.deflection.nonlinear import SegmentedBeams
+from semiflex_pin.deflection.nonlinear import (
+    SegmentedBeams,
+    moment_weights,
+    worker_environment,
+)
 from semiflex_pin.paper.rig import ReferenceRig
 
 G = 9.81
@@ -280,33 +286,70 @@ def test_small_loads_give_the_linear_timoshenko_beam_model():
     assert _limit(arm, linear, nonlinear, np.radians([-70.0, 45.0]), 5.0, 1e-6) < 1e-9
 
 
-def test_a_lateral_offset_of_the_centre_of_mass_converges_as_one_over_k_squared():
+def test_a_lateral_offset_of_the_centre_of_mass_is_lumped_exactly_from_two_segments():
     # the link stands up (theta = pi/2) with its centre of mass e to its side: its weight is
     # then a distributed moment mu = w e, whose linear tip deflection is mu L^3 / 3EI and
-    # tip rotation mu L^2 / 2EI; lumping it per segment leaves -1/(4 k^2) of the former
+    # tip rotation mu L^2 / 2EI (r' = mu (L - x) / EI integrated twice, by hand here); the
+    # lumps' offsets integrate it exactly for k >= 2, k = 1 (the trapezoid) leaves -1/4
     e = 0.05
     urdf = cantilever_urdf(1e-6 * EI / L**2 / G).replace(
         f'<origin xyz="{L / 2!r} 0 0"', f'<origin xyz="{L / 2!r} {e!r} 0"'
     )
     mu = 1e-6 * EI / L**3 * e
-    for k in (1, 2, 4, 8):
-        arm = sf.FlexibleArm.from_urdf(urdf)
+    arm = sf.FlexibleArm.from_urdf(urdf)
+    linear = sf.BeamModel(arm, STRIP, MATERIAL)([math.pi / 2], 0.0)
+    assert linear[0, 1] == pytest.approx(mu * L**3 / (3 * EI), rel=1e-12)
+    assert linear[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-12)
+    for k in (1, 2, 3, 4, 8):
         eps = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)([math.pi / 2], 0.0)
-        assert eps[0, 1] == pytest.approx(mu * L**3 / (3 * EI) * (1 - 1 / (4 * k**2)), rel=1e-5)
+        lumped = 1 - 1 / 4 if k == 1 else 1.0
+        assert eps[0, 1] == pytest.approx(mu * L**3 / (3 * EI) * lumped, rel=1e-5)
         assert eps[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-5)
 
 
-@pytest.mark.parametrize("k", [1, 4])
-def test_small_loads_give_the_linear_beam_model_on_ur5(k):
-    # without the links' own weight: the linear model spreads it uniformly on the axis,
-    # the nonlinear one puts it at the URDF centre of mass (off the axis on ur5)
-    arm = ur5_arm()
-    options = dict(include_self_weight=False)
-    linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), **options)
-    nonlinear = sf.BeamModel(
-        arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=k, **options
+def test_moment_weights_integrate_quadratics_exactly():
+    assert_close(moment_weights(1), [0.5, 0.5], atol=0)
+    assert_close(moment_weights(2), [1 / 3, 4 / 3, 1 / 3], atol=1e-15)  # Simpson
+    assert_close(moment_weights(3), [3 / 8, 9 / 8, 9 / 8, 3 / 8], atol=1e-15)  # 3/8 rule
+    for k in range(2, 12):
+        x = np.arange(k + 1.0)
+        w = moment_weights(k)
+        assert [w.sum(), w @ x, w @ x**2] == pytest.approx([k, k**2 / 2, k**3 / 3], rel=1e-14)
+
+
+@pytest.mark.parametrize("k", [2, 5])
+@pytest.mark.parametrize("where", ["beyond", "before", "near_base", "near_tip"])
+def test_small_loads_give_the_linear_model_for_any_centre_of_mass(k, where):
+    # an oblique gravity, the centre of mass off the axis in y and z and: beyond the link's
+    # end (a rigid tip load), before its start (no load), nearer the base or the tip
+    com = {
+        "beyond": (1.3 * L, 0.04, -0.03),
+        "before": (-0.2, 0.03, 0.02),
+        "near_base": (0.3 * L, -0.05, 0.04),
+        "near_tip": (0.8 * L, 0.02, 0.06),
+    }[where]
+    mass = 1e-6 * EI / L**2 / G
+    urdf = cantilever_urdf(mass).replace(
+        f'<origin xyz="{L / 2!r} 0 0"', '<origin xyz="{!r} {!r} {!r}"'.format(*com)
     )
+    arm = sf.FlexibleArm.from_urdf(urdf, dofs="spatial")
+    section = sf.RectangularSection(width=0.02, height=0.015)
+    linear = sf.BeamModel(arm, section, MATERIAL)
+    nonlinear = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
+    arm.model.gravity = pin.Motion(np.array([1.0, -3.0, 2.0]), np.zeros(3))
+    assert _limit(arm, linear, nonlinear, np.array([0.7]), mass, 1e-6) < 1e-9
+
+
+@pytest.mark.parametrize("k", [2, 4, 8])
+def test_small_loads_give_the_linear_beam_model_on_ur5(k):
+    # with the links' own weight at their URDF centres of mass (the upper arm's is 0.076 m
+    # off its axis, at 61 % of its length): both models spread it alike
+    arm = ur5_arm()
+    linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium())
+    nonlinear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=k)
+    assert linear.link_weights[0].offset.any() and linear.link_weights[0].uniform < 1
     assert _limit(arm, linear, nonlinear, UR5_THETA, 2.0, 1e-6) < 1e-9
+    assert _limit(arm, linear, nonlinear, UR5_THETA, 0.0, 1e-6) < 1e-9
 
 
 def test_the_link_mass_keeps_its_total_and_centre_of_mass(spatial_arm):
@@ -529,6 +572,90 @@ def test_beam_model_batch_and_batch_jacobian_are_the_single_calls():
         atol=0,
     )
     assert beam.batch(np.zeros((0, 2)), np.zeros(0)).shape == (0, 2, 3)
+
+
+# ---------------------------------------------------------------------- worker processes
+@pytest.mark.parametrize("case", ["reference", "ur5"])
+def test_workers_give_the_same_bits_as_one_process(case, monkeypatch):
+    if case == "reference":
+        arm = sf.load_reference_arm()
+        beam = RIG.beam_model(arm, nonlinear=True, segments=4)
+        thetas = np.random.default_rng(5).uniform(-3, 3, (7, 2))
+    else:
+        arm = ur5_arm()
+        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=2)
+        thetas = np.random.default_rng(5).uniform(-3, 3, (5, 6))
+    payloads = np.linspace(0.0, 3.0, len(thetas))
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
+    one = beam.batch(thetas, payloads)
+    two = beam.batch(thetas, payloads, workers=2)
+    assert np.array_equal(two, one)
+    assert np.array_equal(beam.batch(thetas, payloads, workers=1), one)
+    assert np.array_equal(
+        beam.batch_jacobian(thetas, payloads, workers=2), beam.batch_jacobian(thetas, payloads)
+    )
+    assert np.array_equal(beam.segmented.batch(thetas, payloads, workers=3), one)
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "3"  # the caller's environment is kept
+    # more workers than configurations, and a single configuration
+    assert np.array_equal(beam.batch(thetas[:1], payloads[:1], workers=4), one[:1])
+
+
+def test_a_worker_error_is_raised_as_in_one_process():
+    arm, beam = cantilever(8)
+    payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
+    thetas = np.array([[0.0], [math.pi / 2], [0.1], [math.pi / 2 + 0.01]])
+    payloads = np.array([0.0, payload, 0.0, payload])
+    with pytest.raises(sf.ConvergenceError) as serial:
+        beam.batch(thetas, payloads)
+    with raises_exactly(sf.ConvergenceError, str(serial.value)):
+        beam.batch(thetas, payloads, workers=2)
+
+
+def test_a_pickled_solver_solves_alike_without_its_arm():
+    arm = sf.load_reference_arm()
+    seg = RIG.beam_model(arm, nonlinear=True, segments=3).segmented
+    copy = pickle.loads(pickle.dumps(seg))
+    assert copy.beam is None and copy.data is not seg.data
+    thetas, payloads = np.radians([[20.0, 30.0], [-60.0, 10.0]]), np.array([3.0, 1.0])
+    gravity = arm.model.gravity.linear
+    for kind in ("rows", "jacobian"):
+        assert np.array_equal(
+            copy.solve_many(kind, thetas, payloads, gravity),
+            seg.solve_many(kind, thetas, payloads, gravity),
+        )
+
+
+def test_the_worker_environment_is_set_and_restored(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "4")
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    with worker_environment():
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
+        assert os.environ["OMP_NUM_THREADS"] == "1"
+    assert "OPENBLAS_NUM_THREADS" not in os.environ
+    assert os.environ["OMP_NUM_THREADS"] == "4"
+
+
+@pytest.mark.parametrize("workers", [0, -2, 1.5, True, "2"])
+def test_workers_must_be_none_or_a_positive_integer(workers):
+    arm = sf.load_reference_arm()
+    message = f"workers must be None or an integer >= 1, got {workers!r}"
+    nonlinear = RIG.beam_model(arm, nonlinear=True, segments=2)
+    for call in (nonlinear.batch, nonlinear.batch_jacobian, arm.deflection_model.batch):
+        with raises_exactly(sf.ParameterError, message):
+            call(np.zeros((2, 2)), np.zeros(2), workers=workers)
+    with raises_exactly(sf.ParameterError, message):
+        nonlinear.segmented.batch(np.zeros((2, 2)), np.zeros(2), workers=workers)
+
+
+def test_the_linear_model_takes_workers_and_runs_here():
+    arm = sf.load_reference_arm()
+    thetas = np.random.default_rng(2).uniform(-3, 3, (9, 2))
+    payloads = np.full(9, 2.0)
+    beam = arm.deflection_model
+    assert np.array_equal(beam.batch(thetas, payloads, workers=2), beam.batch(thetas, payloads))
+    assert np.array_equal(
+        beam.batch_jacobian(thetas, payloads, workers=2), beam.batch_jacobian(thetas, payloads)
+    )
 
 
 def test_beam_model_exposes_the_segmented_model():

@@ -6,7 +6,14 @@ beam model (:mod:`.beam`) and its geometrically nonlinear, segmented variant
 """
 
 from .base import CallableDeflection, DeflectionModel
-from .beam import BeamModel, beam_compliance, beam_frame
+from .beam import (
+    BeamModel,
+    LinkWeight,
+    beam_compliance,
+    beam_frame,
+    beam_moment_compliance,
+    link_weight,
+)
 from .sections import CircularSection, Material, RectangularSection, Section, TubeSection
 
 __all__ = [
@@ -14,10 +21,13 @@ __all__ = [
     "CallableDeflection",
     "CircularSection",
     "DeflectionModel",
+    "LinkWeight",
     "Material",
     "RectangularSection",
     "Section",
     "TubeSection",
     "beam_compliance",
     "beam_frame",
+    "beam_moment_compliance",
+    "link_weight",
 ]

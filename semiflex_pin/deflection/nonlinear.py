@@ -16,7 +16,12 @@ the original arm with those rows puts the tip where the segmented model has it.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import multiprocessing
+import os
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -32,7 +37,15 @@ from .beam import beam_compliance
 if TYPE_CHECKING:
     from .beam import BeamModel
 
-__all__ = ["Equilibrium", "SegmentedBeams", "check_segments"]
+__all__ = [
+    "Equilibrium",
+    "SegmentedBeams",
+    "check_segments",
+    "check_workers",
+    "moment_weights",
+    "run_parallel",
+    "worker_environment",
+]
 
 #: Where each segment's block of virtual joints sits, as a fraction of the segment from its
 #: start. At 2/3 a segment bent to constant curvature κ puts its end at the exact arc's
@@ -62,6 +75,149 @@ _JOINT_MODELS = {
     ("revolute", (0.0, 1.0, 0.0)): pin.JointModelRY,
     ("revolute", (0.0, 0.0, 1.0)): pin.JointModelRZ,
 }
+
+
+def moment_weights(segments: int) -> np.ndarray:
+    """Weights of the k + 1 segment ends (x = s·h) that lump a uniform distributed moment.
+
+    A lateral offset e of a link's mass makes its uniform weight w also a distributed moment
+    μ = e × w. A moment on the body between two blocks acts as a moment at the segment end
+    x_s = s·h, whose linear tip response is that of the continuous beam (rotation μ·x_s/EI,
+    deflection μ·(L·x_s − x_s²/2)/EI): a quadrature of μ·φ(x) with φ of degree ≤ 2. The
+    trapezoid rule (the two lumps of each segment at the offset e) misses the deflection by
+    −1/(4k²); these weights, the trapezoid with Gregory's end corrections to second
+    differences (Simpson's rule at k = 2, its 3/8 rule at k = 3), integrate quadratics
+    exactly, so that the segmented model's small-load limit is the linear model's.
+    k = 1 has two nodes only: the trapezoid (1/2, 1/2), which leaves −1/4 of the offset's
+    deflection.
+
+    Args:
+        segments: k >= 1.
+
+    Returns:
+        Shape (k + 1,), in units of h, summing to k (the total moment is kept).
+    """
+    k = check_segments(segments)
+    w = np.ones(k + 1)
+    w[[0, -1]] = 0.5
+    if k == 1:
+        return w
+    # T − (h/12)(∇f_k − Δf_0) − (h/24)(∇²f_k + Δ²f_0)
+    w[[0, 1]] += np.array([-1.0, 1.0]) / 12.0
+    w[[-1, -2]] += np.array([-1.0, 1.0]) / 12.0
+    w[[0, 1, 2]] -= np.array([1.0, -2.0, 1.0]) / 24.0
+    w[[-1, -2, -3]] -= np.array([1.0, -2.0, 1.0]) / 24.0
+    return w
+
+
+#: Shares of the configurations per worker process in :func:`run_parallel` (load balance:
+#: configurations that need load steps take longer).
+CHUNKS_PER_WORKER = 4
+
+#: Environment of the worker processes: one BLAS thread each (OpenBLAS runs large Newton
+#: solves on several threads, which is slower than one when the workers fill the cores).
+WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
+def check_workers(workers: object) -> int | None:
+    """``workers`` as None or an int >= 1, or a ParameterError naming it."""
+    if workers is None:
+        return None
+    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)):
+        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
+    if workers < 1:
+        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
+    return int(workers)
+
+
+@contextlib.contextmanager
+def worker_environment() -> Iterator[None]:
+    """:data:`WORKER_ENVIRONMENT` in ``os.environ`` while worker processes start."""
+    saved = {name: os.environ.get(name) for name in WORKER_ENVIRONMENT}
+    os.environ.update(WORKER_ENVIRONMENT)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    """The start method of the workers: ``forkserver`` where the platform has it, else spawn.
+
+    The forkserver forks cheap children from a clean process (not this one and its
+    threads); it preloads ``__main__`` (its default) and this module.
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["__main__", __name__])
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+_WORKER: SegmentedBeams | None = None
+
+
+def _start_worker(solver: SegmentedBeams) -> None:
+    global _WORKER
+    _WORKER = solver
+
+
+def _work(kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    if _WORKER is None:  # pragma: no cover - only a worker started by run_parallel calls this
+        raise RuntimeError("no solver in this process: _work runs in run_parallel's workers")
+    return _WORKER.solve_many(kind, thetas, payloads, gravity)
+
+
+def run_parallel(
+    solver: SegmentedBeams,
+    kind: str,
+    thetas: np.ndarray,
+    payloads: np.ndarray,
+    gravity: np.ndarray,
+    workers: int,
+) -> np.ndarray:
+    """:meth:`SegmentedBeams.solve_many` with the configurations split over processes.
+
+    A ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes (fewer when there
+    are fewer configurations), started from Python's ``forkserver`` (``spawn`` where there
+    is none) with :data:`WORKER_ENVIRONMENT`, so each uses one BLAS thread. Each worker
+    receives a pickled copy of the solver (its model and arrays, not the arm) once, then
+    :data:`CHUNKS_PER_WORKER` consecutive shares of the configurations per worker, solved
+    in order; the results are put back in order. Every equilibrium is solved from z = 0
+    exactly as in this process, so the output equals ``workers=1`` bit for bit (as long as
+    BLAS rounds alike with one thread and with several, i.e. for models below the size
+    where OpenBLAS uses threads, about nv = 130). An error in a worker (e.g. a
+    :class:`ConvergenceError`) is raised here, the one of the first failing configuration
+    in order. Starting the pool costs about 0.1 s once the forkserver runs (the first call
+    of a session starts it: about 1 s); a forkserver started earlier by other code keeps
+    its own environment.
+
+    Args:
+        solver: The segmented model.
+        kind: ``"rows"`` or ``"jacobian"`` (see :meth:`SegmentedBeams.solve_many`).
+        thetas: Checked joint angles, shape (N, n) [rad].
+        payloads: Checked payloads, shape (N,) [kg].
+        gravity: Gravity in the world frame, (3,) [m/s²].
+        workers: Number of processes, >= 1.
+
+    Returns:
+        As :meth:`SegmentedBeams.solve_many`.
+    """
+    workers = min(int(workers), len(thetas))
+    shares = np.array_split(np.arange(len(thetas)), min(len(thetas), CHUNKS_PER_WORKER * workers))
+    with ProcessPoolExecutor(
+        workers, mp_context=_context(), initializer=_start_worker, initargs=(solver,)
+    ) as pool:
+        with worker_environment():  # the processes start at the first submits
+            futures = [
+                pool.submit(_work, kind, thetas[share], payloads[share], gravity)
+                for share in shares
+            ]
+        return np.concatenate([future.result() for future in futures])
 
 
 def check_segments(segments: object) -> int:
@@ -115,23 +271,26 @@ class SegmentedBeams:
     moderate on spatial arms (ur5 at k = 8: nv = 102).
 
     **Mass.** With ``include_self_weight`` the link's URDF mass m leaves the rigid body of
-    its joint and is spread along the axis so that the total mass and the centre of mass
-    stay the URDF's: with a the axial position of the centre of mass and e its offset from
-    the axis, a fraction f = 2·min(a, L − a)/L is uniform along the axis and the rest,
+    its joint and is spread as the linear model spreads it (the beam model's
+    :attr:`~semiflex_pin.deflection.BeamModel.link_weights`, a
+    :class:`~semiflex_pin.deflection.LinkWeight`), so that the total mass and the centre of
+    mass stay the URDF's: with a the axial position of the centre of mass and e its offset
+    from the axis, a fraction f = 2·min(a, L − a)/L is uniform along the axis and the rest,
     (1 − f)·m, is a point mass at the end nearer to the centre of mass (x = L if a > L/2,
     else x = 0); all of it sits at the lateral offset e. (A centre of mass beyond an end
     puts all of m there, rigidly.) The uniform part of each segment is lumped as two equal
     point masses at h/6 from either end: the one near the segment's start rides on the body
     before the segment's block, the other (beyond the block) on the body after it. A
     segment's end then carries half its weight and the fixed-end moment w·h²/12, which makes
-    the segment's linear response to its own weight exactly the uniform-load formula: for
-    any k the small-load limit of the model is the linear beam model's when the centre of
-    mass is on the axis at mid-span (the rig's bars); a lateral offset e (a distributed
-    moment) is lumped with a relative error of −1/(4k²) in the deflection it causes, and an
-    axial offset gives a load the linear model does not have. Rotary inertia is not
-    modelled (statics only). Without ``include_self_weight`` the link's body stays
-    rigid on its joint: its weight loads the links before it, not the link itself. The
-    payload is a point mass at the tip frame, added to that frame's body at each call.
+    the segment's linear response to its own weight exactly the uniform-load formula. The
+    lateral offset e (a distributed moment e × w) acts through the lumps' offsets: the
+    lumps on the body between blocks s and s + 1 sit at e·w_s/n_s (:func:`moment_weights`,
+    n_s their share of a segment's lumps), which makes its linear response exact for
+    k >= 2; k = 1 leaves −1/4 of the deflection the offset causes. So for any k (k >= 2 with
+    a lateral offset) the small-load limit of the model is the linear beam model's. Rotary
+    inertia is not modelled (statics only). Without ``include_self_weight`` the link's body
+    stays rigid on its joint: its weight loads the links before it, not the link itself.
+    The payload is a point mass at the tip frame, added to that frame's body at each call.
 
     **Statics.** Gravity is ``arm.model.gravity``, read at each call (dead loads). The
     equilibrium is the stationary point of the total potential U(z) + V(θ, z), with
@@ -309,8 +468,8 @@ class SegmentedBeams:
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         for i, info in enumerate(infos):
             inertial = urdf_links[info.link].inertial
-            mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
-            if not (beam.include_self_weight and mass > 0):
+            mass = beam.link_weights[i].mass
+            if not mass > 0:  # no mass, or include_self_weight=False
                 continue
             link_frame = src.frames[arm.frame_id(info.link)]
             origin = np.asarray(inertial.origin if inertial.origin is not None else np.eye(4))
@@ -319,7 +478,7 @@ class SegmentedBeams:
             Y = pin.Inertia(mass, origin[:3, 3], R @ np.asarray(inertia) @ R.T)
             base = new_of[self._parent[i]]
             params[base] = params[base] - link_frame.placement.act(Y).toDynamicParameters()
-            for body, point, share in self._mass_points(i, Y.lever, link_frame.placement):
+            for body, point, share in self._mass_points(i):
                 jn = base if body == 0 else int(self.segment_joints[i, body - 1, -1])
                 lump = pin.Inertia(mass * share, point, np.zeros((3, 3)))
                 params[jn] = params[jn] + lump.toDynamicParameters()
@@ -370,39 +529,41 @@ class SegmentedBeams:
         steps = (k - rho - np.arange(k))[None, :, None]
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
 
-    def _mass_points(
-        self, i: int, com: np.ndarray, link_placement: pin.SE3
-    ) -> list[tuple[int, np.ndarray, float]]:
+    def _mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where link i's mass goes: (body, point in that body's joint frame, share of m).
 
         Body 0 is the joint that carries the link, body s (1..k) the one after segment s's
-        block (its frame at the block, 2h/3 into the segment).
-        ``com`` is the centre of mass in the link frame, ``link_placement`` the link frame
-        in its joint's frame. See the class docstring for the distribution.
+        block (its frame at the block, 2h/3 into the segment). The distribution is the
+        beam model's :class:`~semiflex_pin.deflection.LinkWeight`; see the class docstring
+        for the lumping and :func:`moment_weights` for the offsets of the lumps.
         """
+        weight = self.beam.link_weights[i]
         k, h, u, L = self.segments, self._h[i], self._u[i], self._h[i] * self.segments
         start = self._start[i]
-        c = start.rotation.T @ (link_placement.act(com) - start.translation)  # in O_i^I axes
-        a = float(c @ u)
-        e = c - a * u
+        a, e, f = weight.axial, weight.offset, weight.uniform
 
-        def at(body: int, x: float) -> np.ndarray:
+        def at(body: int, x: float, offset: np.ndarray) -> np.ndarray:
             """Point at axial position x [m] from the link's start, in the body's frame."""
             if body == 0:
-                return start.translation + start.rotation @ (x * u + e)
-            return (x - (body - 1 + self._rho) * h) * u + e
+                return start.translation + start.rotation @ (x * u + offset)
+            return (x - (body - 1 + self._rho) * h) * u + offset
 
-        if a >= L:
-            return [(k, at(k, a), 1.0)]
-        if a <= 0:
-            return [(0, at(0, a), 1.0)]
-        f = 2.0 * min(a, L - a) / L
+        if f == 0.0:  # the centre of mass beyond an end: all of m rigidly there
+            body = k if a >= L else 0
+            return [(body, at(body, a, e), 1.0)]
+        # the lumps on body s carry the moment of node s: their offset is e·w_s/(h·n_s),
+        # n_s = 1 interior (two lumps of half a segment), 1/2 at the ends (one lump)
+        w = moment_weights(k)
+        lump = np.full(k + 1, 1.0)
+        lump[[0, -1]] = 0.5
+        node_offset = (w / lump)[:, None] * e
         points = []
         for s in range(1, k + 1):
-            points.append((s - 1, at(s - 1, (s - 1) * h + h / 6), f / (2 * k)))
-            points.append((s, at(s, s * h - h / 6), f / (2 * k)))
-        if f < 1.0:
-            points.append((k, at(k, L), 1.0 - f) if a > L / 2 else (0, at(0, 0.0), 1.0 - f))
+            points.append((s - 1, at(s - 1, (s - 1) * h + h / 6, node_offset[s - 1]), f / (2 * k)))
+            points.append((s, at(s, s * h - h / 6, node_offset[s]), f / (2 * k)))
+        if weight.point is not None:  # (1 − f)·m at the nearer end
+            body = k if weight.point >= L else 0
+            points.append((body, at(body, weight.point, e), 1.0 - f))
         return points
 
     # ------------------------------------------------------------------ equilibrium
@@ -522,8 +683,11 @@ class SegmentedBeams:
                 load too large for the solver), naming the load and the configuration.
         """
         theta, payload = self.beam.check_inputs(theta, payload)
+        return self._solve(theta, payload, self.beam.arm.model.gravity.linear.copy())
+
+    def _solve(self, theta: np.ndarray, payload: float, gravity: np.ndarray) -> Equilibrium:
+        """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world."""
         q = self._configure(theta, payload)
-        gravity = self.beam.arm.model.gravity.linear.copy()
         z = np.zeros(self.z_q.size)
         reached, increment, iterations, steps = 0.0, 1.0, 0, 0
         while reached < 1.0:
@@ -591,12 +755,68 @@ class SegmentedBeams:
         """Deflection rows of the original arm at the equilibrium (see :meth:`rows`)."""
         return self.rows(self.equilibrium(theta, payload).z)
 
-    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
-        """:meth:`deflection` of N configurations (checked inputs), shape (N, m, rows)."""
-        out = np.zeros((len(thetas), *self.beam.arm.deflection_shape))
+    def batch(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
+        """:meth:`deflection` of N configurations (checked inputs), shape (N, m, rows).
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Payload per configuration, shape (N,) [kg].
+            workers: Processes to spread the configurations over (:func:`run_parallel`);
+                None or 1: this process.
+
+        Raises:
+            ParameterError: A bad ``workers``.
+            ConvergenceError: No equilibrium for a configuration (the first one in order).
+        """
+        return self._batch("rows", thetas, payloads, workers)
+
+    def _batch(
+        self, kind: str, thetas: np.ndarray, payloads: np.ndarray, workers: int | None
+    ) -> np.ndarray:
+        workers = check_workers(workers)
+        gravity = self.beam.arm.model.gravity.linear.copy()
+        if workers is None or workers == 1 or len(thetas) < 2:
+            return self.solve_many(kind, thetas, payloads, gravity)
+        return run_parallel(self, kind, thetas, payloads, gravity, workers)
+
+    def solve_many(
+        self, kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray
+    ) -> np.ndarray:
+        """Rows or Jacobians of N configurations in this process, under a given gravity.
+
+        What a worker process of :func:`run_parallel` runs on its share; it needs neither
+        :attr:`beam` nor the arm (a copy unpickled in a worker has neither).
+
+        Args:
+            kind: ``"rows"`` (:meth:`deflection`) or ``"jacobian"`` (:meth:`jacobian`).
+            thetas: Checked joint angles, shape (N, n) [rad].
+            payloads: Checked payloads, shape (N,) [kg].
+            gravity: Gravity in the world frame, (3,) [m/s²].
+
+        Returns:
+            Shape (N, m, rows) or (N, m, rows, n).
+        """
+        m, rows, n = self._zshape[0], self._rows_in_chain.size, self._theta_v.size
+        shape = (len(thetas), m, rows) + ((n,) if kind == "jacobian" else ())
+        out = np.zeros(shape)
         for a, (theta, payload) in enumerate(zip(thetas, payloads)):
-            out[a] = self.deflection(theta, float(payload))
+            eq = self._solve(theta, float(payload), gravity)
+            out[a] = self.rows(eq.z) if kind == "rows" else self._jacobian_at(eq)
         return out
+
+    def __getstate__(self) -> dict[str, object]:
+        """State to pickle: the solver without :attr:`beam` and :attr:`data` (rebuilt)."""
+        state = self.__dict__.copy()
+        state["beam"] = None
+        del state["data"]
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled solver; its Data is created anew."""
+        self.__dict__.update(state)
+        self.data = self.model.createData()
 
     # ------------------------------------------------------------------ shape
     def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
@@ -643,7 +863,10 @@ class SegmentedBeams:
         Returns:
             Shape (m, rows, n) [m/rad, rad/rad].
         """
-        eq = self.equilibrium(theta, payload)
+        return self._jacobian_at(self.equilibrium(theta, payload))
+
+    def _jacobian_at(self, eq: Equilibrium) -> np.ndarray:
+        """:meth:`jacobian` at an equilibrium just solved (the model's gravity is its own)."""
         model, data = self.model, self.data
         m, k, nb = self._zshape
         n = len(self._theta_v)
@@ -669,13 +892,14 @@ class SegmentedBeams:
             out[i] = de @ dz[i * k * nb : (i + 1) * k * nb]
         return out
 
-    def batch_jacobian(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
-        """:meth:`jacobian` of N configurations (checked inputs), shape (N, m, rows, n)."""
-        n = len(self.beam.arm.joint_names)
-        out = np.zeros((len(thetas), *self.beam.arm.deflection_shape, n))
-        for a, (theta, payload) in enumerate(zip(thetas, payloads)):
-            out[a] = self.jacobian(theta, float(payload))
-        return out
+    def batch_jacobian(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
+        """:meth:`jacobian` of N configurations (checked inputs), shape (N, m, rows, n).
+
+        ``workers`` as in :meth:`batch`.
+        """
+        return self._batch("jacobian", thetas, payloads, workers)
 
     def _relative_rotation(self, row: np.ndarray) -> np.ndarray:
         if self._dofs == "planar":

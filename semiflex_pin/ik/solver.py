@@ -126,6 +126,7 @@ class _Geometry:
     limited: bool = False  # some joint limit is finite
     lo_hi: tuple = ()  # lower and upper limits as lists of floats
     xy_z: float | None = None  # z of the plane of motion when it is an x-y plane of O0
+    flat: bool = False  # planar, and no virtual joint moves the tip across the plane
 
 
 def _limits(arm: ArmModel) -> tuple[np.ndarray, np.ndarray]:
@@ -193,6 +194,15 @@ def _build_geometry(arm: ArmModel) -> _Geometry:
         geo.normal = nrm
         geo.basis = basis
         geo.height = float(nrm @ (tip - points[0]))
+        # every virtual joint's twist (world, at θ = 0, ε = 0) a motion of the plane: a
+        # rotation about the normal or a translation along the plane; the chain then stays
+        # in the plane at every θ and ε (the tip's distance across it is constant)
+        twists = data.J[:, kin.defl_v]
+        nw = kin.R0.T @ nrm
+        geo.flat = bool(
+            np.abs(nw @ twists[:3]).max(initial=0.0) <= 1e-12 * max(geo.reach, 1.0)
+            and np.abs(np.cross(twists[3:].T, nw)).max(initial=0.0) <= 1e-12
+        )
         if abs(nrm[2]) >= 1.0 - 1e-12:
             geo.xy_z = geo.origin[2] + geo.height * geo.normal[2]
         if n == 2:
@@ -464,6 +474,7 @@ class _Run:
     converged: bool = False
     reason: str = ""  # why it stopped off target: "iterations", "stalled", "least-squares"
     weight: float = 1.0  # orientation weight of the residual [m/rad]
+    limit: int = 0  # reason "iterations": the solver's max_iterations per run
 
     @property
     def on_target(self) -> bool:
@@ -692,6 +703,7 @@ class _Solver:
                 return run
             if run.iterations >= self.max_iterations:
                 run.reason = "iterations"
+                run.limit = self.max_iterations
                 return run
             if comp:
                 if prev_theta is not None and not exact_D:
@@ -883,9 +895,12 @@ class _Solver:
                 return new, False
             if ni <= max(0.1 * self.tol, 1e-3 * norm0):
                 break
-            s = _step(Jti + Jei @ D, ri, lam)
-            if s is None:
-                break
+            if self._at_bound(new):  # hold the joints that the outer step held
+                s = self._bounded_step(Jti + Jei @ D, ri, lam, new, True)
+            else:
+                s = _step(Jti + Jei @ D, ri, lam)
+                if s is None:
+                    break
             s = self._capped(s)
             new = self._clip(new + s)
             step_sq = float(s @ s)
@@ -909,9 +924,16 @@ def _wrap_into(angle: float, lo: float, hi: float, ref: float) -> float | None:
 
 
 def _two_r_ik(
-    arm: ArmModel, geo: _Geometry, target: _Target, theta0: np.ndarray | None
+    arm: ArmModel,
+    geo: _Geometry,
+    target: _Target,
+    theta0: np.ndarray | None,
+    other: bool = False,
 ) -> tuple[np.ndarray, str]:
-    """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0)."""
+    """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0).
+
+    ``other``: the other elbow branch (the same one where only one fits the limits).
+    """
     assert geo.two_r is not None
     if not geo.floats:
         A, B, s2 = geo.two_r
@@ -968,10 +990,12 @@ def _two_r_ik(
     if not candidates:  # the solver starts from the limits and reports the closest point
         _, c1, c2 = min(clipped)
         return np.array([c1, c2]), "analytic rigid IK clipped to the joint limits"
-    _, w1, w2 = min(candidates)
+    _, w1, w2 = max(candidates) if other else min(candidates)  # at most two
     note = "analytic rigid IK"
     if acos_c == 0.0 or abs(c) >= 1.0 - 1e-12:
         note += " (singular: arm stretched or folded)"
+    elif other and len(candidates) == 2:
+        note += f", elbow branch farthest from {'theta0' if theta0 is not None else 'theta = 0'}"
     elif len(candidates) == 2:
         note += f", elbow branch closest to {'theta0' if theta0 is not None else 'theta = 0'}"
     return np.array([w1, w2]), note
@@ -1010,13 +1034,16 @@ def solve_ik(
     Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ (Pinocchio frame
     Jacobians, dε/dθ secant-updated from one deflection-model evaluation per iteration),
     joint limits respected by clipping, steps limited to 0.5 rad. Start: the rigid IK,
-    analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0), otherwise
-    numerical from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
+    analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0; the other
+    branch when the compensation from it does not reach the target), otherwise numerical
+    from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
 
     When no rigid run reaches the target, the compensation starts from the closest one
     (the deflection may take the tip where the rigid arm does not get); a compensated run
     that ends off target gets a second run from across a fold of the tip map (the residual
-    along the Jacobian's weakest direction fitted by a parabola).
+    along the Jacobian's weakest direction fitted by a parabola). When it still ends off
+    target, the compensation starts again from the next distinct rigid solution (a start
+    next to the joint limits may run into them).
 
     Least squares: when the target has more coordinates than the arm has joints (a pose,
     6, for an arm of fewer than 6 joints; a position, 3, for a non-planar arm of 2), θ
@@ -1180,17 +1207,19 @@ def _solve_ik(
         )
     if geo.two_r is not None:
         if compensate:
+            start, suffix = tgt, ""  # the rigid IK's target, and what it is
             try:
                 theta, note = _two_r_ik(arm, geo, tgt, th0)
             except UnreachableTargetError as error:
-                closest = _Target(error.closest, None)
-                theta, note = _two_r_ik(arm, geo, closest, th0)
-                shift = tgt.position - closest.position
+                start = _Target(error.closest, None)
+                theta, note = _two_r_ik(arm, geo, start, th0)
+                shift = tgt.position - start.position
                 across = abs(float(geo.normal.dot(shift)))
                 if float(shift @ shift) - across * across <= (1e-12 * geo.reach) ** 2:
-                    note += " of the target's projection on the plane of motion"
+                    suffix = " of the target's projection on the plane of motion"
                 else:
-                    note += " of the closest reachable point"
+                    suffix = " of the closest reachable point"
+                note += suffix
         else:
             theta, note = _two_r_ik(arm, geo, tgt, th0)
             run = rigid.run(theta)
@@ -1232,6 +1261,23 @@ def _solve_ik(
     if geo.two_r is not None:
         comp = solver.run(theta)
         note = f"from the {note}"
+        if (
+            comp.reason != "iterations"
+            and not (geo.flat and comp.on_target)  # flat: the same distance across the plane
+            and not _reached(problem, geo, tgt, comp, tol)
+        ):
+            # the deflection differs between the elbow branches: across the plane (off-plane
+            # rows), or the joint limits stop one of them; the other may reach the target
+            other_theta, other_note = _two_r_ik(arm, geo, start, th0, other=True)
+            if not np.array_equal(other_theta, theta):
+                other = solver.run(other_theta)
+                other.iterations += comp.iterations
+                if _branch_rank(problem, geo, tgt, other, tol) < _branch_rank(
+                    problem, geo, tgt, comp, tol
+                ):
+                    comp, note = other, f"from the {other_note}{suffix}"
+                else:
+                    comp.iterations = other.iterations
     else:
         comp, note, start_iterations = _compensate(
             solver, _rigid_starts(rigid, geo, th0, n, explained)
@@ -1248,6 +1294,34 @@ def _solve_ik(
         start_iterations,
         tol,
     )
+
+
+def _off_plane(geo: _Geometry, tgt: _Target, tip: np.ndarray) -> float | None:
+    """Signed distance of the tip (in O0) from the target across the plane of motion [m].
+
+    None unless the arm is planar and the target a position.
+    """
+    if tgt.rotation is not None or not geo.planar:
+        return None
+    return float(geo.normal.dot(tip - tgt.position))
+
+
+def _reached(problem: _Problem, geo: _Geometry, tgt: _Target, run: _Run, tol: float) -> bool:
+    """The run is on target, for a planar arm also across the plane (see IKResult.reached)."""
+    if not run.on_target:
+        return False
+    off = _off_plane(geo, tgt, problem.kin.base_inv.act(run.tip) if problem.lean else run.tip)
+    return off is None or abs(off) <= tol
+
+
+def _branch_rank(
+    problem: _Problem, geo: _Geometry, tgt: _Target, run: _Run, tol: float
+) -> tuple[bool, bool, bool]:
+    """Sort key of a planar arm's elbow branches, best first (ties keep the first branch).
+
+    Reached first, then on target in the plane, then converged.
+    """
+    return (not _reached(problem, geo, tgt, run, tol), *run.rank()[:2])
 
 
 def _closest_planar(geo: _Geometry, p: np.ndarray) -> np.ndarray:
@@ -1332,9 +1406,10 @@ def _rigid_starts(
 ) -> Iterator[tuple[np.ndarray, str, int]]:
     """Starts of the compensated IK from the rigid IK: (θ, how it was found, rigid iterations).
 
-    A target that the rigid arm reaches: its first rigid solution. A least-squares target
-    (``explained`` given): every distinct rigid optimum whose miss the deflection there
-    accounts for, in the order found. Otherwise (or when none is): the best rigid run.
+    Every distinct rigid solution on target, in the order found (the compensation from a
+    solution next to the joint limits may run into them: the next one is tried); for a
+    least-squares target (``explained`` given) also every rigid optimum whose miss the
+    deflection there accounts for. When there is none: the best rigid run.
     """
     total = 0
     best: tuple[_Run, str] | None = None
@@ -1343,16 +1418,7 @@ def _rigid_starts(
         total += run.iterations
         if best is None or run.rank() < best[0].rank():
             best = (run, where)
-        if explained is None:
-            if run.on_target:
-                yield (
-                    run.theta,
-                    f"rigid IK (rigid Levenberg–Marquardt {where}, {total} iterations)",
-                    total,
-                )
-                return
-            continue
-        if not (run.on_target or (run.converged and explained(run))):
+        if not (run.on_target or (explained is not None and run.converged and explained(run))):
             continue
         if any(float(np.abs(run.theta - t).max()) <= 1e-6 for t in used):
             continue
@@ -1414,7 +1480,7 @@ def _finish(
     planar = tgt.rotation is None
     pos, rot = run.pos, run.rot
     tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
-    off = float(geo.normal.dot(tip - tgt.position)) if planar and geo.planar else None
+    off = _off_plane(geo, tgt, tip)
     ratio = _singular_ratio(run.J)
     err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
     deflected = "deflected " if model_name != "rigid" else ""
@@ -1491,10 +1557,10 @@ def _finish(
             )
             exc = UnreachableTargetError
         else:
-            message = (
-                f"no convergence within {run.iterations} iterations ({note}): {err} above "
-                f"the tolerance; {where}"
-            )
+            within = f"{run.limit} iterations"
+            if run.iterations > run.limit:  # several runs (restarts), each up to the limit
+                within += f" per run ({run.iterations} in all)"
+            message = f"no convergence within {within} ({note}): {err} above the tolerance; {where}"
             exc = ConvergenceError
     result = IKResult(
         theta=run.theta.copy(),
