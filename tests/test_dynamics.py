@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian
+from helpers import assert_close, numerical_jacobian, raises_exactly
 from scipy.optimize import brentq
 
 import semiflex_pin as sf
@@ -581,3 +581,151 @@ def test_a_step_that_does_not_converge_is_halved_with_a_warning(reference):
     )
     assert sim.dt == pytest.approx(0.3 / 34)
     assert np.isfinite(sim.z).all()
+
+
+# ---------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("inertial, mass", [(False, 1.0), (True, 0.0)], ids=["none", "massless"])
+def test_a_flexible_link_without_mass_is_refused(inertial, mass):
+    arm = sf.FlexibleArm.from_urdf(link_urdf(mass, (1e-3, 1e-3, 1e-3), inertial=inertial))
+    beam = sf.BeamModel(arm, STRIP, MATERIAL)
+    with raises_exactly(
+        sf.ParameterError,
+        "flexible link 'link1' has no <inertial> with a mass > 0 in the URDF: its vibration "
+        "needs its mass [kg] and inertia [kg·m²]",
+    ):
+        modes(beam, [0.0])
+
+
+def test_an_arm_without_a_beam_model_is_refused():
+    arm, beam = cantilever()
+    arm.set_deflection_model(None)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "no deflection model attached: call arm.set_deflection_model(sf.BeamModel(...)) first",
+    ):
+        modes(arm, [0.0])
+    arm.set_deflection_model(lambda theta, payload: np.zeros((1, 3)))
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "vibration needs a BeamModel attached to the arm (sections and materials of the "
+        f"links), got {arm.deflection_model!r}",
+    ):
+        simulate(arm, [0.0], 1.0)
+    with raises_exactly(sf.InvalidOptionError, "expected a FlexibleArm or a BeamModel, got 42"):
+        modes(42, [0.0])
+    weightless = sf.BeamModel(arm, STRIP, MATERIAL, include_self_weight=False)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "vibration needs the links' mass on their segments: build the BeamModel with "
+        "include_self_weight=True",
+    ):
+        modes(weightless, [0.0])
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"duration": 0.0}, "duration must be a finite number > 0 [s], got 0.0"),
+        ({"duration": -1}, "duration must be a finite number > 0 [s], got -1"),
+        ({"duration": math.nan}, "duration must be a finite number > 0 [s], got nan"),
+        ({"dt": 0.0}, "dt must be a finite number > 0 [s], got 0.0"),
+        ({"dt": -1e-3}, "dt must be a finite number > 0 [s], got -0.001"),
+        ({"damping_ratio": -0.1}, "damping_ratio must be a finite number >= 0 [-], got -0.1"),
+        ({"damping_ratio": "x"}, "damping_ratio must be a finite number >= 0 [-], got 'x'"),
+        ({"frequency_error": 0.5}, "frequency_error must be in (0, 0.1], got 0.5"),
+        ({"tolerance": 0.1}, "tolerance must be in (0, 1e-3], got 0.1"),
+        ({"accurate_modes": 0}, "accurate_modes must be an integer from 1 to 24, got 0"),
+        ({"segments": 0}, "segments must be an integer >= 1, got 0"),
+    ],
+)
+def test_bad_simulation_parameters_are_refused(reference, options, message):
+    args = {"duration": 0.1, **options}
+    duration = args.pop("duration")
+    with raises_exactly(sf.ParameterError, message):
+        simulate(reference, THETA_REF, duration, **{"segments": 4, **args})
+
+
+def test_a_step_too_large_for_the_first_mode_is_refused(reference):
+    dyn = dynamics_of(reference, 4)
+    omega = 2 * math.pi * dyn.modes(THETA_REF, 3.0, count=1).frequencies[0]
+    default = dyn.simulate(THETA_REF, 0.01, 3.0).dt
+    # the midpoint rule's frequency is (2/dt)·atan(ω·dt/2): 0.1 % low at ω·dt = x
+    x = brentq(lambda x: 1 - 2 / x * math.atan(x / 2) - 1e-3, 0.01, 1.0, xtol=1e-15)
+    with raises_exactly(
+        sf.ParameterError,
+        f"dt=0.02 s is too large: the first mode ({omega / (2 * math.pi):.6g} Hz) needs "
+        f"dt <= {0.5 * math.pi / omega:.6g} s (4 steps per period; the default step is "
+        f"{x / omega:.6g} s)",
+    ):
+        dyn.simulate(THETA_REF, 1.0, 3.0, dt=0.02)
+    assert default == pytest.approx(0.01 / math.ceil(0.01 * omega / x), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "options, error, message",
+    [
+        (
+            {"start": "rest"},
+            sf.InvalidOptionError,
+            "start must be 'undeformed' or 'equilibrium', got 'rest'",
+        ),
+        (
+            {"damping": "viscous"},
+            sf.InvalidOptionError,
+            "damping must be 'modal' or 'rayleigh', got 'viscous'",
+        ),
+    ],
+)
+def test_bad_simulation_options_are_refused(reference, options, error, message):
+    with raises_exactly(error, message):
+        simulate(reference, THETA_REF, 0.1, segments=4, **options)
+
+
+def test_a_bad_prescribed_motion_is_refused(reference):
+    with raises_exactly(
+        sf.ShapeError,
+        "theta(t) must return an array of shape (2,) [rad] (or a tuple (theta, theta_dot, "
+        "theta_ddot) of them), got [0.1] at t=0.0 s",
+    ):
+        simulate(reference, lambda t: [0.1], 0.1, segments=4)
+    with raises_exactly(sf.NonFiniteError, "theta(t) returned [0.1, nan] at t=0.05 s"):
+        simulate(reference, lambda t: [0.1, 0.2 if t < 0.05 else math.nan], 0.1, segments=4)
+    with raises_exactly(
+        sf.ShapeError,
+        "theta must have shape (2,) [rad], one per joint of ('joint1', 'joint2'), got shape (3,)",
+    ):
+        simulate(reference, [0.1, 0.2, 0.3], 0.1, segments=4)
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"count": 0}, "count must be an integer from 1 to 24, got 0"),
+        ({"count": 2.0}, "count must be an integer from 1 to 24, got 2.0"),
+        ({"count": 25}, "count must be an integer from 1 to 24, got 25"),
+        (
+            {"joint_stiffness": -1.0},
+            "joint_stiffness must be one number or 2 numbers, each finite and > 0 [N·m/rad], "
+            "got -1.0",
+        ),
+        (
+            {"joint_stiffness": [1.0, 2.0, 3.0]},
+            "joint_stiffness must be one number or 2 numbers, each finite and > 0 [N·m/rad], "
+            "got [1.0, 2.0, 3.0]",
+        ),
+        ({"payload": -1.0}, "payload must be >= 0 kg, got -1.0"),
+    ],
+)
+def test_bad_mode_parameters_are_refused(reference, options, message):
+    with raises_exactly(sf.ParameterError, message):
+        modes(reference, THETA_REF, segments=4, **options)
+
+
+def test_joints_too_soft_to_hold_the_arm_are_refused():
+    # an upright stiff bar on a weak joint spring topples: no stable equilibrium
+    section = sf.RectangularSection(width=0.05, height=0.05)
+    arm, beam = cantilever(section, gravity=True)
+    with pytest.raises(
+        sf.SingularityError, match=re.escape("is unstable with joint stiffness [1.0]")
+    ):
+        modes(arm, [math.pi / 2], count=1, segments=4, joint_stiffness=1.0)
