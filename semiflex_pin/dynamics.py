@@ -886,16 +886,20 @@ class _Run:
         planar = dyn._planar
         K = dyn._K
         rnea = pin.rnea
-        P = WK @ (z + h * zd)
+        zh = z + h * zd
+        P = WK @ zh
         if WD is not None:
             P += WD @ zd
         dv = -P if self.WN is None else -(P + self.WN)
-        limit = self.tol * self.vscale
-        prev = math.inf
+        # sizes in the 2-norm, compared squared (dot products are the cheapest reductions)
+        tol2 = self.tol * self.tol
+        limit2 = tol2 * self.vscale * self.vscale
+        prev2 = math.inf
         rho = 0.0
+        hh = 0.5 * h
         for it in range(1, MAX_ITERATIONS + 1):
             vm = zd + 0.5 * dv
-            zm = z + h * vm
+            zm = zh + hh * dv
             q[zq] = zm
             v[zv] = vm
             a[zv] = dv * inv_dt
@@ -906,29 +910,29 @@ class _Run:
             c = W @ r
             evaluated = dv
             dv = dv - c
-            size = float(np.abs(c).max())
-            if not math.isfinite(size):
+            size2 = float(c @ c)
+            if not math.isfinite(size2):
                 self.evaluations += it
                 return None
-            if size <= limit:  # the error left is below ρ/(1 − ρ)·size < size
+            if size2 <= limit2:  # the error left is below ρ/(1 − ρ)·|c| < |c|
                 break
-            limit = max(limit, self.tol * float(np.abs(dv).max()))  # this step's velocity
+            limit2 = max(limit2, tol2 * float(dv @ dv))  # this step's own velocity
             if it > 1:
-                rho = size / prev
+                rho = math.sqrt(size2 / prev2)
                 if rho >= 0.5:
                     self.evaluations += it
                     return None
-                if rho * size <= (1.0 - rho) * limit:
+                if rho * rho * size2 <= (1.0 - rho) ** 2 * limit2:
                     break
-            prev = size
+            prev2 = size2
         else:
             self.evaluations += it
             return None
         self.evaluations += it
         self.WN = c - evaluated - P  # W·(nonlinear remainder) for the next predictor
         zd_new = zd + dv
-        z_new = z + dt * (zd + 0.5 * dv)
-        self.vscale = max(self.vscale, float(np.abs(zd_new).max()))
+        z_new = zh + h * zd_new
+        self.vscale = max(self.vscale, math.sqrt(float(zd_new @ zd_new)))
         if rho > RHO_REFRESH:
             self.refresh(t + dt, z_new)
         return z_new, zd_new
