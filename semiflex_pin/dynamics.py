@@ -64,7 +64,7 @@ FREQUENCY_ERROR = 1e-3
 MAX_OMEGA_DT = 0.5 * math.pi
 
 #: Relative tolerance of the implicit solve on the velocity (:meth:`SegmentedDynamics.simulate`).
-TOLERANCE = 1e-10
+TOLERANCE = 1e-8
 
 #: Iterations per step before the iteration matrix is refreshed, then the step halved.
 MAX_ITERATIONS = 8
@@ -72,6 +72,13 @@ MAX_ITERATIONS = 8
 #: Contraction rate of the simplified Newton iteration above which the iteration matrix is
 #: rebuilt at the current configuration (it was built at another one).
 RHO_REFRESH = 1e-3
+
+#: A step may stop after one iteration on the contraction measured on a recent step, at
+#: most this many steps in a row (then one step measures it again).
+CHECK_EVERY = 16
+
+#: Smallest contraction estimate kept (a step that converged to rounding measures ~0).
+RHO_FLOOR = 1e-6
 
 #: Step halvings allowed inside one step before giving up.
 MAX_HALVINGS = 8
@@ -600,15 +607,19 @@ class SegmentedDynamics:
         the equation above at t + dt/2 with z̈ = (ż_{n+1} − ż_n)/dt. It is A-stable (the
         stiff axial and high bending modes, kHz here, need no small step: the step is set
         by the modes that must be accurate) and for a linear undamped system conserves
-        the energy exactly; on the nonlinear arm the energy stays bounded (measured:
-        3e-7 relative drift over 100 periods of the first mode at ω₁·dt = 0.25, see the
-        tests). Each step is solved by a simplified Newton iteration with a fixed iteration
-        matrix M_zz + dt/2·D + dt²/4·K_t (built at the start, rebuilt when the iteration's
-        contraction exceeds :data:`RHO_REFRESH`), from a predictor that solves the linear
-        part exactly with the previous step's nonlinear remainder; it stops when the
-        estimated error ρ·|Δ|/(1 − ρ) is below ``tolerance`` times the largest velocity
-        so far (about two RNEA calls per step). Where it does not converge even with a
-        fresh matrix, the step is halved there (a :class:`DynamicsWarning`).
+        the energy exactly; on the nonlinear arm the energy error stays small and bounded
+        (reference arm, 100 periods of the first mode from the undeformed arm: 3e-7 of
+        the vibration energy at the default step, 5e-7 at ω₁·dt = 0.25). Explicit or
+        semi-implicit schemes would need a step below 2/ω_max, 1e-5 s for the axial modes
+        of the reference arm at k = 4. Each step is solved by a simplified Newton iteration
+        with a fixed iteration matrix M_zz + dt/2·D + dt²/4·K_t (built at the start,
+        rebuilt when the iteration's contraction ρ exceeds :data:`RHO_REFRESH`), from a
+        predictor that solves the linear part exactly with the previous step's nonlinear
+        remainder; it stops when the estimated error ρ·|Δ|/(1 − ρ) (ρ of this step, or of
+        one of the last :data:`CHECK_EVERY` steps) is below ``tolerance`` times the
+        largest velocity so far: about one RNEA call per step when the joints are held.
+        Where it does not converge even with a fresh matrix, the step is halved there
+        (a :class:`DynamicsWarning`).
 
         **Step.** By default the largest step that keeps the midpoint rule's frequency
         error, 1 − (2/x)·atan(x/2) with x = ω·dt, below ``frequency_error`` for the
@@ -799,6 +810,8 @@ class _Run:
         self.ops: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
         self.WN: np.ndarray | None = None
         self.held = getattr(motion, "held", False)
+        self.rho = 1.0  # contraction of the last step that took two iterations or more
+        self.fresh = CHECK_EVERY  # steps accepted on that estimate since
         self.evaluations = 0
         self.warned = False
 
@@ -914,15 +927,21 @@ class _Run:
             if not math.isfinite(size2):
                 self.evaluations += it
                 return None
+            if it > 1:
+                rho = math.sqrt(size2 / prev2)
+                self.rho, self.fresh = max(rho, RHO_FLOOR), 0
+                if rho >= 0.5 and size2 > limit2:
+                    self.evaluations += it
+                    return None
             if size2 <= limit2:  # the error left is below ρ/(1 − ρ)·|c| < |c|
                 break
             limit2 = max(limit2, tol2 * float(dv @ dv))  # this step's own velocity
-            if it > 1:
-                rho = math.sqrt(size2 / prev2)
-                if rho >= 0.5:
-                    self.evaluations += it
-                    return None
-                if rho * rho * size2 <= (1.0 - rho) ** 2 * limit2:
+            known = rho if it > 1 else self.rho
+            if (it > 1 or self.fresh < CHECK_EVERY) and known < 1.0:
+                # the contraction (of this step, or measured on a recent one) bounds the
+                # error left by ρ/(1 − ρ)·|c|
+                if known * known * size2 <= (1.0 - known) ** 2 * limit2:
+                    self.fresh += it == 1
                     break
             prev2 = size2
         else:

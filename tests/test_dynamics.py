@@ -476,8 +476,8 @@ def vibration(reference, payload: float, **options) -> tuple[Simulation, np.ndar
 def test_undamped_vibration_conserves_energy(reference):
     # 100 periods of the first mode from the undeformed arm (all modes excited, the axial
     # ones at kHz included), default step (ω₁·dt = 0.11); relative to the vibration energy
-    # E(0) − E(equilibrium). Measured: 1.3e-7 without payload, 7.4e-7 with 3 kg; at the
-    # step of 0.5 % frequency error (ω₁·dt = 0.25): 8.0e-7 and 2.5e-6.
+    # E(0) − E(equilibrium). Measured: 3.3e-7 without payload, 7.2e-7 with 3 kg; at the
+    # step of 0.4 % frequency error (ω₁·dt = 0.22): 4.7e-7 and 2.1e-6.
     dyn = dynamics_of(reference, 4)
     f1 = dyn.modes(THETA_REF, count=1).frequencies[0]
     sim = dyn.simulate(THETA_REF, 100 / f1)
@@ -569,17 +569,18 @@ def test_a_motion_with_its_derivatives_gives_the_same_run(reference):
 
 def test_a_step_that_does_not_converge_is_halved_with_a_warning(reference):
     dyn = dynamics_of(reference, 4)
+    # 1 rad at 10 Hz (63 rad/s): the iteration matrix has no centrifugal or Coriolis terms
     violent = 2 * math.pi * 10.0
 
     with pytest.warns(DynamicsWarning) as record:
-        sim = dyn.simulate(lambda t: THETA_REF + 0.5 * np.sin(violent * t), 0.3, 3.0, dt=0.009)
+        sim = dyn.simulate(lambda t: THETA_REF + np.sin(violent * t), 0.3, 3.0, dt=0.005)
     assert len(record) == 1
     assert re.fullmatch(
-        r"the implicit step did not converge at t=[0-9.e-]+ s with dt=0\.00882353 s: "
+        r"the implicit step did not converge at t=[0-9.e-]+ s with dt=0\.005 s: "
         r"halving it where needed",
         str(record[0].message),
     )
-    assert sim.dt == pytest.approx(0.3 / 34)
+    assert sim.dt == pytest.approx(0.005)
     assert np.isfinite(sim.z).all()
 
 
