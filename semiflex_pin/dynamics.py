@@ -532,7 +532,7 @@ class SegmentedDynamics:
         K = self.tangent(eq.q, joints=stiff is not None)
         if stiff is not None:
             K[:n, :n] += np.diag(stiff)
-        w2, vectors = scipy.linalg.eigh(K, M, subset_by_index=[0, count - 1])
+        w2, vectors = scipy.linalg.eigh(K, M, subset_by_index=[0, count - 1], check_finite=False)
         if w2[0] <= 0:
             raise SingularityError(
                 f"the equilibrium at theta={eq.theta.tolist()} rad is unstable with joint "
@@ -541,36 +541,40 @@ class SegmentedDynamics:
             )
         frequencies = np.sqrt(w2) / (2 * math.pi)
         names = tuple(self.arm.joint_names) if stiff is not None else ()
-        # centreline: positions and frame Jacobians at the equilibrium
+        # centreline: positions and frame Jacobians at the equilibrium, all links at once
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, eq.q)
         pin.updateFramePlacements(model, data)
         R0 = self._base_inv.rotation
+        frames = np.concatenate([self._start_frames[:, None], self._end_frames], axis=1)
+        J = np.array(
+            [
+                pin.getFrameJacobian(model, data, int(f), pin.LOCAL_WORLD_ALIGNED)
+                for f in frames.flat
+            ]
+        )[:, :, rows]  # (m·(k + 1), 6, d)
+        moved = (J.reshape(-1, d) @ vectors).reshape(
+            len(J), 2, 3, count
+        )  # (point, lin/ang, xyz, c)
+        moved = np.einsum("ij,pajc->capi", R0, moved)  # (c, lin/ang, point, xyz) in O0
+        size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)
+        length = float(np.max(self.arm.link_lengths))
+        by_d = size[:, 0] > 1e-9 * length * size[:, 1]
+        scale = 1.0 / np.where(by_d, size[:, 0], size[:, 1])
+        flat = moved.reshape(count, 2, -1)
+        ref = np.where(by_d[:, None], flat[:, 0], flat[:, 1])
+        scale *= np.sign(ref[np.arange(count), np.argmax(np.abs(ref), axis=1)])
+        vectors *= scale
+        moved *= scale[:, None, None, None]
+        points = frames.shape[1]
         disp, rot, line = {}, {}, {}
         for i, link in enumerate(self.arm.flexible_links):
-            frames = [int(self._start_frames[i]), *self._end_frames[i].tolist()]
-            J = np.array(
-                [
-                    pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:, rows]
-                    for f in frames
-                ]
-            )  # (k + 1, 6, d)
-            disp[link] = np.einsum("ij,pjd,dc->cpi", R0, J[:, :3], vectors)
-            rot[link] = np.einsum("ij,pjd,dc->cpi", R0, J[:, 3:], vectors)
-            line[link] = np.array([self._base_inv.act(data.oMf[f].translation) for f in frames])
-        length = float(np.max(self.arm.link_lengths))
-        for c in range(count):
-            big_d = max(float(np.linalg.norm(v[c], axis=1).max()) for v in disp.values())
-            big_r = max(float(np.linalg.norm(v[c], axis=1).max()) for v in rot.values())
-            scale = 1.0 / big_d if big_d > 1e-9 * length * big_r else 1.0 / big_r
-            ref = np.concatenate(
-                [v[c].ravel() for v in (disp if scale * big_d > 0.5 else rot).values()]
+            part = slice(i * points, (i + 1) * points)
+            disp[link] = moved[:, 0, part]
+            rot[link] = moved[:, 1, part]
+            line[link] = np.array(
+                [self._base_inv.act(data.oMf[int(f)].translation) for f in frames[i]]
             )
-            if ref[np.argmax(np.abs(ref))] < 0:
-                scale = -scale
-            vectors[:, c] *= scale
-            for v in (*disp.values(), *rot.values()):
-                v[c] *= scale
         return Modes(
             frequencies=frequencies,
             shapes=disp,
