@@ -436,21 +436,31 @@ class SegmentedDynamics:
         z = np.asarray(z, dtype=float).ravel()
         if self._planar:
             return self._K @ z, self._K
-        Z = z.reshape(-1, 6)
-        E = self.segmented.strain(z).reshape(-1, 6)
-        phi, beta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
-        J = np.zeros((Z.shape[0], 6, 6))  # d strain / d z per segment
-        J[:, range(6), range(6)] = 1.0
-        J[:, 3, 4], J[:, 3, 5] = -0.5 * psi, -0.5 * beta
-        J[:, 4, 3], J[:, 4, 5] = 0.5 * psi, 0.5 * phi
-        J[:, 5, 3], J[:, 5, 4] = -0.5 * beta, -0.5 * phi
-        F = np.einsum("nij,nj->ni", self._K_seg, E)
+        J, F = self._strain_terms(z)
         H = J.transpose(0, 2, 1) @ self._K_seg @ J
         for a, b, c, sign in ((4, 5, 3, -1), (3, 5, 4, 1), (3, 4, 5, -1)):
             H[:, a, b] += sign * 0.5 * F[:, c]
             H[:, b, a] += sign * 0.5 * F[:, c]
-        tangent = scipy.linalg.block_diag(*H)
-        return np.einsum("nji,nj->ni", J, F).ravel(), tangent
+        return np.einsum("nji,nj->ni", J, F).ravel(), scipy.linalg.block_diag(*H)
+
+    def spring_force(self, z: np.ndarray) -> np.ndarray:
+        """The spring force ∂U/∂z (d,) alone (see :meth:`springs`)."""
+        if self._planar:
+            return self._K @ z
+        J, F = self._strain_terms(z)
+        return np.einsum("nji,nj->ni", J, F).ravel()
+
+    def _strain_terms(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The strain Jacobian (m·k, 6, 6) and the segments' forces K·e (m·k, 6), spatial blocks."""
+        Z = z.reshape(-1, 6)
+        E = self.segmented.strain(z).reshape(-1, 6)
+        phi, beta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
+        J = np.zeros((Z.shape[0], 6, 6))
+        J[:, range(6), range(6)] = 1.0
+        J[:, 3, 4], J[:, 3, 5] = -0.5 * psi, -0.5 * beta
+        J[:, 4, 3], J[:, 4, 5] = 0.5 * psi, 0.5 * phi
+        J[:, 5, 3], J[:, 5, 4] = -0.5 * beta, -0.5 * phi
+        return J, np.einsum("nij,nj->ni", self._K_seg, E)
 
     def tangent(self, q: np.ndarray, joints: bool = False) -> np.ndarray:
         """Tangent stiffness at q [N/m, N, N·m/rad]: springs' Hessian + ∂g/∂q.
@@ -921,7 +931,7 @@ class _Run:
             v[zv] = vm
             a[zv] = dv * inv_dt
             r = rnea(model, data, q, v, a)[zv]
-            r += K @ zm if planar else dyn.springs(zm)[0]
+            r += K @ zm if planar else dyn.spring_force(zm)
             if D is not None:
                 r += D @ vm
             c = W @ r

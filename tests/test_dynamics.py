@@ -730,3 +730,23 @@ def test_joints_too_soft_to_hold_the_arm_are_refused():
         sf.SingularityError, match=re.escape("is unstable with joint stiffness [1.0]")
     ):
         modes(arm, [math.pi / 2], count=1, segments=4, joint_stiffness=1.0)
+
+
+def test_the_spatial_reference_arm_vibrates_in_its_plane_as_the_planar_one():
+    planar = dynamics_of(sf.load_reference_arm("planar"), 4)
+    spatial_arm = sf.load_reference_arm("spatial")
+    spatial = dynamics_of(spatial_arm, 4)
+    inplane = planar.modes(THETA_REF, 3.0, count=3).frequencies
+    result = spatial.modes(THETA_REF, 3.0, count=8)
+    shares = strain_shares(spatial, result)
+    found = result.frequencies[shares["dy"] + shares["dphi"] + shares["dx"] > 0.99][:3]
+    assert_close(found, inplane, atol=1e-9 * inplane.max())
+    # out of the plane the bars are 40 mm wide against 46.31 mm high: lower frequencies
+    out = result.frequencies[shares["dz"] + shares["dbeta"] + shares["dpsi"] > 0.99][:2]
+    assert (out < inplane[:2]).all()
+    # and the spatial springs conserve the energy too (30 periods from the undeformed arm)
+    sim = spatial.simulate(THETA_REF, 30 / inplane[0], 3.0)
+    energy = sim.energy()
+    eq = spatial.equilibrium(THETA_REF, 3.0)
+    rest = spatial.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
+    assert np.abs(energy - energy[0]).max() < 2e-6 * (energy[0] - rest)  # measured 9e-7
