@@ -286,6 +286,12 @@ class SegmentedDynamics:
                     f"flexible link {info.link!r}: its mass is not on its own segments "
                     f"(shares {np.round(shares, 9).tolist()}); vibration cannot be modelled"
                 )
+            if max(shares[0], shares[-1]) >= 1.0 - 1e-9:
+                raise ParameterError(
+                    f"flexible link {info.link!r} has its centre of mass beyond its ends "
+                    "(its whole mass sits rigidly at one end): its segments carry no mass, "
+                    "so its vibration cannot be modelled"
+                )
             I_s = self._section_inertia(i, info.link, mass, links[info.link].inertial)
             self.section_inertia[i] = I_s
             first = model.jointPlacements[int(seg.segment_joints[i, 0, 0])].rotation
@@ -327,6 +333,12 @@ class SegmentedDynamics:
             self._K[a * nb : (a + 1) * nb, a * nb : (a + 1) * nb] = seg.stiffness[a // k]
         self._K_seg = np.repeat(seg.stiffness, k, axis=0)  # (m·k, b, b)
         self._payload = 0.0
+        M = self.mass_matrix(self._q0)[np.ix_(self._zv, self._zv)]
+        if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
+            raise SingularityError(
+                "the joint-space inertia of the segments is singular (a segment without "
+                "mass or rotary inertia): vibration cannot be modelled"
+            )
 
     # ------------------------------------------------------------------ set-up helpers
     def _section_inertia(self, i: int, link: str, mass: float, inertial: object) -> np.ndarray:

@@ -750,3 +750,28 @@ def test_the_spatial_reference_arm_vibrates_in_its_plane_as_the_planar_one():
     eq = spatial.equilibrium(THETA_REF, 3.0)
     rest = spatial.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
     assert np.abs(energy - energy[0]).max() < 2e-6 * (energy[0] - rest)  # measured 9e-7
+
+
+def test_a_link_with_its_mass_beyond_its_ends_is_refused():
+    arm = sf.FlexibleArm.from_urdf(link_urdf(1.0, (1e-3, 1e-1, 1e-1), com=(-0.1, 0.0, 0.0)))
+    with raises_exactly(
+        sf.ParameterError,
+        "flexible link 'link1' has its centre of mass beyond its ends (its whole mass sits "
+        "rigidly at one end): its segments carry no mass, so its vibration cannot be modelled",
+    ):
+        SegmentedDynamics(sf.BeamModel(arm, STRIP, MATERIAL), 4)
+    arm = sf.FlexibleArm.from_urdf(link_urdf(1.0, (1e-3, 1e-1, 1e-1), com=(1.2, 0.0, 0.0)))
+    with pytest.raises(sf.ParameterError, match="has its centre of mass beyond its ends"):
+        SegmentedDynamics(sf.BeamModel(arm, STRIP, MATERIAL), 4)
+
+
+def test_segments_without_rotary_inertia_are_refused(monkeypatch):
+    # without the sections' rotary inertia the last segment is a point mass on three joints
+    monkeypatch.setattr(SegmentedDynamics, "_section_inertia", lambda *args: np.zeros((3, 3)))
+    arm, beam = cantilever()
+    with raises_exactly(
+        sf.SingularityError,
+        "the joint-space inertia of the segments is singular (a segment without mass or "
+        "rotary inertia): vibration cannot be modelled",
+    ):
+        SegmentedDynamics(beam, 4)
