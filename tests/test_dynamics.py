@@ -245,7 +245,8 @@ def test_the_joint_space_inertia_of_the_segments_is_positive_definite(reference)
         M = dyn.mass_matrix(q)[zz]
         d = np.sqrt(np.diag(M))
         scaled = M / np.outer(d, d)
-        # measured: condition number of the diagonally scaled matrix 2e3 (k=1) to 6e5 (k=8)
+        # measured: condition number of the diagonally scaled matrix 1.9e2 (k=1), 5.2e4 (k=4),
+        # 6.5e5 (k=8)
         assert np.linalg.cond(scaled) < 1e7
         np.linalg.cholesky(M)
 
