@@ -98,8 +98,17 @@ class BeamRangeWarning(UserWarning):
     """A beam bends so far that the linear (small-deflection) beam model errs by over 1 %."""
 
 
+class DynamicsWarning(UserWarning):
+    """A dynamics input was completed or adjusted.
+
+    Rotary inertia taken from the beam section, or a time step halved where the implicit
+    solve did not converge.
+    """
+
+
 __all__ = [
     "BeamRangeWarning",
+    "DynamicsWarning",
     "ConvergenceError",
     "InvalidOptionError",
     "LinearizationWarning",

@@ -20,13 +20,14 @@ from scipy.optimize import brentq
 
 import semiflex_pin as sf
 from semiflex_pin.dynamics import (
-    DynamicsWarning,
     SegmentedDynamics,
     Simulation,
     dynamics_of,
     modes,
     simulate,
 )
+from semiflex_pin.exceptions import DynamicsWarning
+from semiflex_pin.paper.rig import ReferenceRig
 
 G = 9.81
 L = 1.0
@@ -220,7 +221,7 @@ def test_a_placeholder_inertia_takes_the_rotary_inertia_from_the_section():
 
 
 def test_the_reference_rig_sections_carry_their_box_rotary_inertia(reference):
-    rig = sf.rig.ReferenceRig.from_json()
+    rig = ReferenceRig.from_json()
     dyn = dynamics_of(reference, 4)
     for i in range(2):
         m = rig.link_mass(i)

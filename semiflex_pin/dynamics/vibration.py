@@ -1,7 +1,7 @@
 """Vibration of the bent arm: natural frequencies, mode shapes and time simulation.
 
-The segmented links of :class:`~semiflex_pin.nonlinear.SegmentedBeams` (each flexible link
-as k co-rotating linear beam segments, springs on the virtual joints) become a dynamic
+The segmented links of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` (each
+flexible link as k co-rotating linear beam segments, springs on the virtual joints) become a dynamic
 model: :class:`SegmentedDynamics` copies the segmented Pinocchio model, keeps its masses
 (so that gravity and the static equilibria are exactly those of the statics) and gives
 every body its share of the link's rotary inertia, so that Pinocchio's CRBA, RNEA and ABA
@@ -23,16 +23,18 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
 from scipy.optimize import brentq
 
-from .deflection import BeamModel, positive
-from .exceptions import (
+from ..core import ArmModel
+from ..deflection.beam import BeamModel
+from ..deflection.nonlinear import Equilibrium, SegmentedBeams, check_segments
+from ..exceptions import (
     ConvergenceError,
+    DynamicsWarning,
     InvalidOptionError,
     NonFiniteError,
     ParameterError,
@@ -40,13 +42,9 @@ from .exceptions import (
     SingularityError,
     TopologyError,
 )
-from .nonlinear import Equilibrium, SegmentedBeams, check_segments
-
-if TYPE_CHECKING:
-    from .arm import FlexibleArm
+from ..validation import positive
 
 __all__ = [
-    "DynamicsWarning",
     "Modes",
     "SegmentedDynamics",
     "Simulation",
@@ -85,14 +83,6 @@ MAX_HALVINGS = 8
 
 #: Time step [s] of the central differences that give θ̇ and θ̈ of a prescribed motion.
 DIFF_STEP = 2.0**-13
-
-
-class DynamicsWarning(UserWarning):
-    """A dynamics input was completed or adjusted.
-
-    Rotary inertia taken from the beam section, or a time step halved where the implicit
-    solve did not converge.
-    """
 
 
 # ---------------------------------------------------------------------- results
@@ -386,7 +376,7 @@ class SegmentedDynamics:
 
     # ------------------------------------------------------------------ state
     @property
-    def arm(self) -> FlexibleArm:
+    def arm(self) -> ArmModel:
         """The arm."""
         return self.beam.arm
 
@@ -1019,11 +1009,9 @@ _CACHE_SIZE = 4
 
 
 def _beam_of(arm_or_beam: object) -> BeamModel:
-    from .arm import FlexibleArm
-
     if isinstance(arm_or_beam, BeamModel):
         return arm_or_beam
-    if isinstance(arm_or_beam, FlexibleArm):
+    if isinstance(arm_or_beam, ArmModel):
         model = arm_or_beam.deflection_model
         if model is None:
             raise InvalidOptionError(
