@@ -1161,3 +1161,19 @@ def test_mimic_joint_on_the_chain():
         "not follow them (the deflection itself, single and batch, does)",
     ):
         beam.jacobian(thetas[0], 1.0)
+
+
+@pytest.mark.parametrize(
+    "com", [(0.5, 0.0, 0.0), (0.3, 0.02, -0.01), (0.8, 0.0, 0.0), (1.2, 0.0, 0.0)]
+)
+def test_the_link_weight_inertia_is_its_distribution_about_the_centre_of_mass(com):
+    # a uniform part f·m on [0, L] and a point mass (1 − f)·m at an end, all on the line
+    # through the centre of mass along u: the transverse inertia by quadrature
+    L, m = 1.0, 0.4
+    weight = dm.link_weight(m, np.array(com), L, np.array([2.0, 0.0, 0.0]))
+    a = com[0]
+    f = weight.uniform
+    rod = f * m / L * (((L - a) ** 3 - (0 - a) ** 3) / 3)  # ∫ (x − a)² dx · f·m/L
+    point = 0.0 if weight.point is None else (1 - f) * m * (weight.point - a) ** 2
+    expected = (rod + point) * np.diag([0.0, 1.0, 1.0]) if f > 0 else np.zeros((3, 3))
+    assert_close(weight.inertia(), expected, atol=1e-15, what="inertia")

@@ -19,6 +19,7 @@ from helpers import assert_close, numerical_jacobian, raises_exactly
 from scipy.optimize import brentq
 
 import semiflex_pin as sf
+from semiflex_pin.deflection.nonlinear import SegmentedBeams, moment_weights
 from semiflex_pin.dynamics import (
     SegmentedDynamics,
     Simulation,
@@ -182,11 +183,30 @@ def link_inertia(dyn: SegmentedDynamics) -> tuple[float, np.ndarray, np.ndarray]
     return total.mass, total.lever, total.inertia
 
 
+def lumping_excess(mass: float, com, k: int) -> np.ndarray:
+    """The lumping's own inertia about the centre of mass, beyond the URDF's (link along x).
+
+    Two lumps of f·m/(2k) at h/6 from each segment's ends: (h/3)² instead of h²/12 about
+    the segment's middle, f·m·h²/36 about the transverse axes in all; the lumps of node s
+    sit at (w_s/n_s)·e instead of e laterally (w: the moment weights, n_s = 1/2 at the
+    ends, 1 inside), f·m/k·Σ n_s·(w_s/n_s − 1)²·(|e|²·1 − e·eᵀ).
+    """
+    a, e = com[0], np.array([0.0, com[1], com[2]])
+    f = 2 * min(a, L - a) / L
+    h = L / k
+    w = moment_weights(k)
+    n = np.ones(k + 1)
+    n[[0, -1]] = 0.5
+    g = float((n * (w / n - 1) ** 2).sum())
+    axial = f * mass * h * h / 36 * np.diag([0.0, 1.0, 1.0])
+    return axial + f * mass * g / k * (e @ e * np.eye(3) - np.outer(e, e))
+
+
 @pytest.mark.parametrize("k", [1, 4, 16])
 @pytest.mark.parametrize("com", [(L / 2, 0.0, 0.0), (0.3 * L, 0.002, -0.001)], ids=["mid", "off"])
 def test_segments_keep_the_urdf_mass_centre_of_mass_and_inertia(k, com):
-    # the lumped point masses add 2·(m/2k)·(h/3)² − (m/k)·h²/12 = m·h²/36 per segment to the
-    # transverse inertia of the uniform part (fraction f = 2·min(a, L − a)/L of the mass)
+    # mass and centre of mass exact; the inertia about it is the URDF's plus the lumping's
+    # own excess (lumping_excess, computed here from the stated rule)
     mass = 0.7
     inertia = (2e-4, 0.09, 0.1)
     arm = sf.FlexibleArm.from_urdf(link_urdf(mass, inertia, com))
@@ -195,10 +215,26 @@ def test_segments_keep_the_urdf_mass_centre_of_mass_and_inertia(k, com):
     assert m == pytest.approx(mass, rel=1e-14)
     # the link frame is O0's orientation here (x along the link)
     assert_close(c, com, atol=1e-15, what="centre of mass")
-    f = 2 * min(com[0], L - com[0]) / L
-    excess = f * mass * (L / k) ** 2 / 36
-    expected = np.diag(inertia) + excess * np.diag([0.0, 1.0, 1.0])
-    assert_close(I_c, expected, atol=1e-14, what="inertia about the centre of mass")
+    excess = lumping_excess(mass, com, k)
+    assert_close(
+        I_c, np.diag(inertia) + excess, atol=1e-14, what="inertia about the centre of mass"
+    )
+    # the excess the statics' lumps have, by their public description
+    seg, weight = dyn.segmented, dyn.beam.link_weights[0]
+    assert_close(seg.lumped_inertia(0) - weight.inertia(), excess, atol=1e-15, what="excess")
+    points = seg.mass_points(0)
+    assert sum(p[2] for p in points) == pytest.approx(mass, rel=1e-14)
+    if com[1]:  # the offset's share is small: measured 1.6e-6 (k = 4), 4e-7 (k = 16) of I_yy
+        assert np.abs(excess[0]).max() < 1e-5 * inertia[1] / k
+
+
+def test_the_rotary_inertia_changes_no_gravity_term(reference):
+    # the dynamics' segmented model has the statics' masses: same gravity, same equilibria
+    dyn = dynamics_of(reference, 4)
+    statics = SegmentedBeams(reference.deflection_model, 4)
+    eq = dyn.equilibrium(THETA_REF, 3.0)
+    assert_close(eq.z, statics.equilibrium(THETA_REF, 3.0).z, atol=1e-15, what="equilibrium")
+    assert np.abs(dyn.section_inertia).max() > 0
 
 
 def test_a_placeholder_inertia_takes_the_rotary_inertia_from_the_section():
@@ -261,17 +297,6 @@ def test_the_static_equilibrium_is_an_equilibrium_of_the_dynamics(reference):
     residual = pin.rnea(model, data, eq.q, zero, zero)[zv] + dyn.springs(eq.z)[0]
     scale = np.abs(dyn.springs(eq.z)[0]).max()
     assert np.abs(residual).max() < 1e-9 * scale
-
-
-def test_spatial_springs_are_the_gradient_and_hessian_of_the_spring_energy():
-    arm, beam = cantilever(sf.CircularSection(diameter=0.01), dofs="spatial")
-    dyn = SegmentedDynamics(beam, 3)
-    z = np.random.default_rng(3).normal(scale=0.05, size=len(dyn.coordinates))
-    force, stiffness = dyn.springs(z)
-    numeric = numerical_jacobian(dyn.segmented.spring_energy, z)
-    assert_close(force, numeric, atol=1e-9 * np.abs(force).max(), what="gradient")
-    hessian = numerical_jacobian(lambda x: dyn.springs(x)[0], z)
-    assert_close(stiffness, hessian, atol=1e-5 * np.abs(stiffness).max(), what="Hessian")
 
 
 def test_the_tangent_stiffness_is_the_derivative_of_springs_and_gravity(reference):

@@ -374,6 +374,79 @@ def test_the_link_mass_keeps_its_total_and_centre_of_mass(spatial_arm):
         )
 
 
+def _total_inertia(seg: SegmentedBeams) -> pin.Inertia:
+    """The whole segmented model's inertia in the world at θ = 0, z = 0."""
+    data = seg.model.createData()
+    pin.forwardKinematics(seg.model, data, seg.configuration(np.zeros(2)))
+    total = pin.Inertia.Zero()
+    for j in range(1, seg.model.njoints):
+        total = total + data.oMi[j].act(seg.model.inertias[j])
+    return total
+
+
+def test_the_lumps_are_the_link_mass_and_the_section_inertia_is_spread_over_them():
+    ref = sf.load_reference_arm()
+    beam = RIG.beam_model(ref)
+    plain = SegmentedBeams(beam, 3)
+    I_s = np.array([np.diag([1e-5, 2e-5, 3e-5]), np.diag([4e-6, 5e-6, 6e-6])])
+    rotary = SegmentedBeams(beam, 3, section_inertia=I_s)
+    for i in range(2):
+        points = rotary.mass_points(i)
+        joints = {p[0] for p in points}
+        assert joints <= {int(rotary.carriers[i]), *rotary.segment_joints[i, :, -1].tolist()}
+        assert sum(p[2] for p in points) == pytest.approx(RIG.link_mass(i), rel=1e-14)
+    a, b = _total_inertia(plain), _total_inertia(rotary)
+    assert b.mass == pytest.approx(a.mass, rel=1e-15)
+    assert_close(b.lever, a.lever, atol=1e-15, what="centre of mass")
+    # O_i^I of both links is the world's orientation turned by the base (θ = 0)
+    data = rotary.model.createData()
+    pin.framesForwardKinematics(rotary.model, data, rotary.configuration(np.zeros(2)))
+    R = [data.oMf[int(rotary.segment_frames[i, 0])].rotation for i in range(2)]
+    expected = sum(R[i] @ I_s[i] @ R[i].T for i in range(2))
+    assert_close(b.inertia - a.inertia, expected, atol=1e-15, what="rotary inertia")
+    # the lumps' inertia about the link's centre of mass: the bar's plus m·h²/36 (mid-span)
+    h = ref.link_lengths[0] / 3
+    excess = RIG.link_mass(0) * h * h / 36 * np.diag([0.0, 1.0, 1.0])
+    assert_close(plain.lumped_inertia(0) - beam.link_weights[0].inertia(), excess, atol=1e-15)
+    with raises_exactly(
+        sf.ShapeError,
+        "section_inertia must have shape (2, 3, 3) [kg·m²] (one per flexible link), got (3, 3)",
+    ):
+        SegmentedBeams(beam, 3, section_inertia=np.eye(3))
+
+
+def test_segment_frames_and_the_payload_reset():
+    ref = sf.load_reference_arm()
+    seg = SegmentedBeams(RIG.beam_model(ref), 4)
+    data = seg.model.createData()
+    pin.framesForwardKinematics(seg.model, data, seg.configuration(np.zeros(2)))
+    for i, link in enumerate(ref.flexible_links):
+        frames = seg.segment_frames[i]
+        assert [seg.model.frames[int(f)].name for f in frames] == [f"{link}_start"] + [
+            f"{link}_seg{s}_end" for s in range(1, 5)
+        ]
+        start = data.oMf[int(frames[0])]
+        along = [start.actInv(data.oMf[int(f)]).translation for f in frames]
+        L = ref.link_lengths[i]
+        assert_close(np.array(along), np.outer(np.linspace(0, L, 5), [1, 0, 0]), atol=1e-15)
+    empty = pin.computeTotalMass(seg.model)
+    seg.set_payload(2.5)
+    assert pin.computeTotalMass(seg.model) == pytest.approx(empty + 2.5, rel=1e-15)
+    seg.set_payload(0.0)
+    assert pin.computeTotalMass(seg.model) == pytest.approx(empty, rel=1e-15)
+
+
+def test_spatial_springs_are_the_gradient_and_hessian_of_the_spring_energy(spatial_arm):
+    seg = SegmentedBeams(RIG.beam_model(spatial_arm), 3)
+    z = np.random.default_rng(3).normal(scale=0.05, size=seg.z_q.size)
+    force, stiffness = seg.springs(z)
+    assert_close(seg.spring_force(z), force, atol=0, what="force alone")
+    numeric = numerical_jacobian(seg.spring_energy, z)
+    assert_close(force, numeric, atol=1e-9 * np.abs(force).max(), what="gradient")
+    hessian = numerical_jacobian(lambda x: seg.springs(x)[0], z)
+    assert_close(stiffness, hessian, atol=1e-5 * np.abs(stiffness).max(), what="Hessian")
+
+
 # ---------------------------------------------------------------------- equilibrium
 @pytest.mark.parametrize("case", ["reference", "spatial", "ur5"])
 def test_exact_fk_with_the_rows_is_the_segmented_tip(case):

@@ -184,6 +184,21 @@ class LinkWeight:
     uniform: float
     point: float | None
 
+    def inertia(self) -> np.ndarray:
+        """Inertia of this distribution about its centre of mass, in O_i^I axes [kg·m²].
+
+        All of it lies on the line through the centre of mass along u, so it is
+        S·(1 − u·uᵀ) with S = f·m·(L²/12 + (L/2 − a)²) + (1 − f)·m·(x_p − a)², x_p the
+        point mass's position (:attr:`point`); 0 when all of m sits at one point.
+        """
+        if self.uniform == 0.0:
+            return np.zeros((3, 3))
+        L, a, m, f = self.length, self.axial, self.mass, self.uniform
+        spread = f * m * (L * L / 12 + (L / 2 - a) ** 2)
+        if self.point is not None:
+            spread += (1.0 - f) * m * (self.point - a) ** 2
+        return spread * (np.eye(3) - np.outer(self.axis, self.axis))
+
     def gravity_compliance(
         self, tip: np.ndarray, distributed: np.ndarray, moment: np.ndarray
     ) -> np.ndarray:

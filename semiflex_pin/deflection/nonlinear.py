@@ -30,7 +30,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from ..exceptions import ConvergenceError, InvalidOptionError, ParameterError
+from ..exceptions import ConvergenceError, InvalidOptionError, ParameterError, ShapeError
 from ..urdf import BLOCKS, ROW_ORDER
 from .beam import beam_compliance
 
@@ -287,10 +287,16 @@ class SegmentedBeams:
     lumps on the body between blocks s and s + 1 sit at e·w_s/n_s (:func:`moment_weights`,
     n_s their share of a segment's lumps), which makes its linear response exact for
     k >= 2; k = 1 leaves −1/4 of the deflection the offset causes. So for any k (k >= 2 with
-    a lateral offset) the small-load limit of the model is the linear beam model's. Rotary
-    inertia is not modelled (statics only). Without ``include_self_weight`` the link's body
-    stays rigid on its joint: its weight loads the links before it, not the link itself.
-    The payload is a point mass at the tip frame, added to that frame's body at each call.
+    a lateral offset) the small-load limit of the model is the linear beam model's.
+    :meth:`mass_points` lists the lumps. The lumps are point masses: by default the model
+    has no rotary inertia (statics need none); ``section_inertia`` gives each link's
+    sections a rotary inertia I_s, of which every lump of share w of the link's mass
+    carries w·I_s (it changes no gravity term, so the equilibria stay the same). Mass and
+    centre of mass are the URDF's; the inertia about the centre of mass is I_s plus the
+    lumps' own, :meth:`lumped_inertia` (dynamics: :mod:`semiflex_pin.dynamics`). Without
+    ``include_self_weight`` the link's body stays rigid on its joint: its weight loads the
+    links before it, not the link itself. The payload is a point mass at the tip frame,
+    added to that frame's body at each call (:meth:`set_payload`).
 
     **Statics.** Gravity is ``arm.model.gravity``, read at each call (dead loads). The
     equilibrium is the stationary point of the total potential U(z) + V(θ, z), with
@@ -313,25 +319,42 @@ class SegmentedBeams:
         stiffness: (m, b, b) stiffness of one segment's block per link, on its
             :meth:`strain`, chain order [N/m, N, N·m/rad].
         segment_joints: (m, k, b) joint ids of the segment blocks in :attr:`model`.
+        segment_frames: (m, k + 1) frame ids in :attr:`model` of each link's centreline
+            points: ``<link>_start`` (the link's start, oriented as its undeformed O_i^I)
+            and ``<link>_seg<s>_end`` (the end of segment s, s = 1..k, same orientation
+            when undeformed); the last one is the deformed link end O_i^a.
+        carriers: (m,) joint of :attr:`model` that carries each link (the parent of its
+            first block): body 0 of :meth:`mass_points`.
         z_q: (m·k·b,) indices of the virtual coordinates in ``q``, in the order of
             ``Equilibrium.z.ravel()``.
         z_v: The same in the velocity vector.
         payload_joint: Joint of :attr:`model` whose body carries the payload (the tip
             frame's); its inertia holds the payload of the last call.
+        section_inertia: (m, 3, 3) rotary inertia I_s of each link's sections in O_i^I
+            axes [kg·m²] (zeros by default).
     """
 
-    def __init__(self, beam: BeamModel, segments: int = 8) -> None:
+    def __init__(
+        self,
+        beam: BeamModel,
+        segments: int = 8,
+        section_inertia: np.ndarray | None = None,
+    ) -> None:
         """Build the segmented model of a beam model's arm.
 
         Args:
             beam: A :class:`~semiflex_pin.deflection.BeamModel` (its arm, sections,
                 materials, ``timoshenko`` and ``include_self_weight``).
             segments: Segments per flexible link, an integer >= 1.
+            section_inertia: None (point masses only), or (m, 3, 3) the rotary inertia
+                of each flexible link's sections about the centre of mass, in O_i^I axes
+                [kg·m²], spread over the link's lumps by their share of its mass.
 
         Raises:
             ParameterError: ``segments`` not an integer >= 1.
             InvalidOptionError: A planar arm whose link bends out of its plane (the beam
                 frame couples the in-plane rows with out-of-plane loads).
+            ShapeError: ``section_inertia`` not of shape (m, 3, 3).
         """
         self.beam = beam
         self.segments = k = check_segments(segments)
@@ -349,6 +372,15 @@ class SegmentedBeams:
         infos = arm.extended.flexible
         m = len(infos)
         lengths = arm.link_lengths
+        if section_inertia is None:
+            self.section_inertia = np.zeros((m, 3, 3))
+        else:
+            self.section_inertia = np.array(section_inertia, dtype=float)
+            if self.section_inertia.shape != (m, 3, 3):
+                raise ShapeError(
+                    f"section_inertia must have shape ({m}, 3, 3) [kg·m²] (one per flexible "
+                    f"link), got {self.section_inertia.shape}"
+                )
 
         # ---- per link: geometry of the axis, segment stiffness
         first = {src.getJointId(info.joints[0]): i for i, info in enumerate(infos)}
@@ -458,6 +490,26 @@ class SegmentedBeams:
                     frame.type,
                 )
             )
+        self.carriers = np.array([new_of[int(p)] for p in self._parent], dtype=int)
+        self.segment_frames = np.zeros((m, k + 1), dtype=int)
+        for i, info in enumerate(infos):
+            self.segment_frames[i, 0] = new.addFrame(
+                pin.Frame(
+                    f"{info.link}_start",
+                    int(self.carriers[i]),
+                    self._start[i],
+                    pin.FrameType.OP_FRAME,
+                )
+            )
+            for s in range(k):
+                self.segment_frames[i, s + 1] = new.addFrame(
+                    pin.Frame(
+                        f"{info.link}_seg{s + 1}_end",
+                        int(self.segment_joints[i, s, -1]),
+                        self._tail[i],
+                        pin.FrameType.OP_FRAME,
+                    )
+                )
 
         # ---- bodies: the source bodies, the flexible links' mass spread over the segments
         params = {jn: np.zeros(10) for jn in range(new.njoints)}
@@ -476,11 +528,13 @@ class SegmentedBeams:
             inertia = inertial.inertia if inertial.inertia is not None else np.zeros((3, 3))
             R = origin[:3, :3]
             Y = pin.Inertia(mass, origin[:3, 3], R @ np.asarray(inertia) @ R.T)
-            base = new_of[self._parent[i]]
+            base = int(self.carriers[i])
             params[base] = params[base] - link_frame.placement.act(Y).toDynamicParameters()
-            for body, point, share in self._mass_points(i):
-                jn = base if body == 0 else int(self.segment_joints[i, body - 1, -1])
-                lump = pin.Inertia(mass * share, point, np.zeros((3, 3)))
+            I_s = self.section_inertia[i]
+            R0 = self._start[i].rotation  # O_i^I in the carrier's frame
+            for jn, point, lump_mass in self.mass_points(i):
+                I_b = R0 @ I_s @ R0.T if jn == base else I_s  # segment bodies: O_i^I axes
+                lump = pin.Inertia(lump_mass, point, lump_mass / mass * I_b)
                 params[jn] = params[jn] + lump.toDynamicParameters()
         scale = max(float(np.abs(p[0])) for p in params.values()) or 1.0
         for jn in range(1, new.njoints):
@@ -529,13 +583,66 @@ class SegmentedBeams:
         steps = (k - rho - np.arange(k))[None, :, None]
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
 
-    def _mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
+    def mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
+        """Where flexible link i's mass goes: (joint, point, mass) per point mass.
+
+        ``joint`` is the joint of :attr:`model` whose body carries the lump: the link's
+        carrier (:attr:`carriers`, point in its frame) or the last joint of segment s's
+        block (``segment_joints[i, s - 1, -1]``, frame at the block, 2h/3 into the
+        segment, axes of O_i^I). The distribution is the beam model's
+        :class:`~semiflex_pin.deflection.LinkWeight`; see the class docstring for the
+        lumping and :func:`moment_weights` for the offsets of the lumps. Empty when the
+        link has no mass on its beam (``include_self_weight=False`` or no inertial).
+
+        Args:
+            i: Index of the flexible link, 0 to m − 1.
+
+        Returns:
+            (joint id, point [m] (3,), mass [kg]) per lump; the masses sum to the link's.
+        """
+        mass = self.beam.link_weights[i].mass
+        if not mass > 0:
+            return []
+        joints = [int(self.carriers[i])] + [int(j) for j in self.segment_joints[i, :, -1]]
+        return [(joints[body], point, mass * share) for body, point, share in self._lumps(i)]
+
+    def lumped_inertia(self, i: int) -> np.ndarray:
+        """Inertia of link i's point masses about the link's centre of mass [kg·m²].
+
+        In O_i^I axes, undeformed; the lumps of :meth:`mass_points` without the rotary
+        inertia of the sections. For a link of mass m with the centre of mass at axial
+        position a and lateral offset e (:class:`~semiflex_pin.deflection.LinkWeight`, a
+        fraction f of m uniform) it is the continuous distribution's
+        :meth:`~semiflex_pin.deflection.LinkWeight.inertia` plus the lumping's own
+        excess f·m·(h²/36·(1 − u·uᵀ) + (g_k/k)·(|e|²·1 − e·eᵀ)): two lumps of m/(2k) at
+        h/6 from a segment's ends spread it by (h/3)² instead of h²/12, and the moment
+        weights w_s (:func:`moment_weights`) move the lumps of node s by (w_s/n_s − 1)·e
+        off the centre of mass's line, g_k = Σ_s n_s·(w_s/n_s − 1)² (n_s = 1/2 at the
+        ends, 1 inside: g_1 = 0, g_2 = 2/9, g_3 = 3/32, g_4 = 1/8, g_k = 35/288 for k >= 5).
+
+        Args:
+            i: Index of the flexible link, 0 to m − 1.
+        """
+        weight = self.beam.link_weights[i]
+        if not weight.mass > 0:
+            return np.zeros((3, 3))
+        start, step = self._start[i], self._h[i] * self._u[i]
+        total = pin.Inertia.Zero()
+        for body, point, share in self._lumps(i):
+            # from the link's start in O_i^I axes: body 0 is the carrier's frame, body s
+            # sits at (s − 1 + ρ)·h·u with the axes of O_i^I
+            if body == 0:
+                x = start.rotation.T @ (point - start.translation)
+            else:
+                x = point + (body - 1 + self._rho) * step
+            total = total + pin.Inertia(weight.mass * share, x, np.zeros((3, 3)))
+        return np.array(total.inertia)
+
+    def _lumps(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where link i's mass goes: (body, point in that body's joint frame, share of m).
 
         Body 0 is the joint that carries the link, body s (1..k) the one after segment s's
-        block (its frame at the block, 2h/3 into the segment). The distribution is the
-        beam model's :class:`~semiflex_pin.deflection.LinkWeight`; see the class docstring
-        for the lumping and :func:`moment_weights` for the offsets of the lumps.
+        block (its frame at the block, 2h/3 into the segment). See :meth:`mass_points`.
         """
         weight = self.beam.link_weights[i]
         k, h, u, L = self.segments, self._h[i], self._u[i], self._h[i] * self.segments
@@ -569,7 +676,25 @@ class SegmentedBeams:
     # ------------------------------------------------------------------ equilibrium
     def _configure(self, theta: np.ndarray, payload: float) -> np.ndarray:
         """``q`` with θ and z = 0; the payload on its body."""
+        self.set_payload(payload)
+        return self.configuration(theta)
+
+    def configuration(self, theta: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
+        """``q`` of :attr:`model` from checked joint angles θ (n,) [rad] and coordinates z.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            z: Virtual coordinates in the order of :attr:`z_q` (any shape of that size)
+                [m, rad]; None: zero (undeformed).
+        """
         q = self._q0.copy()
+        self.set_theta(q, theta)
+        if z is not None:
+            q[self.z_q] = np.ravel(z)
+        return q
+
+    def set_theta(self, q: np.ndarray, theta: np.ndarray) -> None:
+        """Write joint angles θ (n,) [rad] into ``q`` in place (continuous joints: cos, sin)."""
         c = self._continuous
         if c.any():
             q[self._theta_q[~c]] = theta[~c]
@@ -577,12 +702,18 @@ class SegmentedBeams:
             q[self._theta_q[c] + 1] = np.sin(theta[c])
         else:
             q[self._theta_q] = theta
+
+    def set_payload(self, payload: float) -> None:
+        """Put a point mass at the tip frame, replacing the last one (0: none).
+
+        Args:
+            payload: Checked mass [kg], >= 0.
+        """
         if payload > 0:
             point = pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
             self.model.inertias[self.payload_joint] = self._payload_body + point
         else:
             self.model.inertias[self.payload_joint] = self._payload_body
-        return q
 
     # ------------------------------------------------------------------ springs
     def strain(self, z: np.ndarray) -> np.ndarray:
@@ -610,10 +741,18 @@ class SegmentedBeams:
         E = self.strain(z).reshape(-1, self._zshape[2])
         return 0.5 * float(np.einsum("ni,nij,nj->", E, self._K_seg, E))
 
-    def _springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient (nz,) and Hessian (nz, nz) of :meth:`spring_energy` at flat ``z``."""
+    def spring_force(self, z: np.ndarray) -> np.ndarray:
+        """Gradient ∂U/∂z (nz,) of :meth:`spring_energy` at flat ``z`` alone [N, N·m].
+
+        What :meth:`springs` gives first, without the Hessian (cheaper on spatial arms).
+        """
         if self._dofs == "planar":
-            return self._K @ z, self._K
+            return self._K @ z
+        J, F = self._strain_terms(z)
+        return np.einsum("nji,nj->ni", J, F).ravel()
+
+    def _strain_terms(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Spatial blocks: the strain Jacobian (m·k, 6, 6) and the forces K·e (m·k, 6)."""
         Z = z.reshape(-1, 6)
         E = self.strain(z).reshape(-1, 6)
         phi, beta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
@@ -622,7 +761,24 @@ class SegmentedBeams:
         J[:, 3, 4], J[:, 3, 5] = -0.5 * psi, -0.5 * beta
         J[:, 4, 3], J[:, 4, 5] = 0.5 * psi, 0.5 * phi
         J[:, 5, 3], J[:, 5, 4] = -0.5 * beta, -0.5 * phi
-        F = np.einsum("nij,nj->ni", self._K_seg, E)
+        return J, np.einsum("nij,nj->ni", self._K_seg, E)
+
+    def springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient (nz,) and Hessian (nz, nz) of :meth:`spring_energy` at flat ``z``.
+
+        U = ½·Σ eᵀ·K·e on the segments' strains e (:meth:`strain`): K·z and K for planar
+        blocks; spatial blocks add the second-order terms of the rotation vector.
+
+        Args:
+            z: Virtual coordinates, flat (nz,) in the order of :attr:`z_q` [m, rad].
+
+        Returns:
+            (∂U/∂z [N, N·m], ∂²U/∂z² [N/m, N, N·m/rad]); the planar Hessian is the model's
+            own array (do not modify it).
+        """
+        if self._dofs == "planar":
+            return self._K @ z, self._K
+        J, F = self._strain_terms(z)
         H = J.transpose(0, 2, 1) @ self._K_seg @ J
         H[:, 4, 5] -= 0.5 * F[:, 3]
         H[:, 5, 4] -= 0.5 * F[:, 3]
@@ -647,7 +803,7 @@ class SegmentedBeams:
         for it in range(1, MAX_ITERATIONS + 1):
             q[zq] = z
             dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
-            force, stiffness = self._springs(z)
+            force, stiffness = self.springs(z)
             residual = force + data.g[zv]
             tangent = stiffness + dg.take(zv, 0).take(zv, 1)
             _, step, info = _dposv(tangent, residual)
@@ -832,20 +988,12 @@ class SegmentedBeams:
             the deformed link end O_i^a. Positions are ``[..., :3, 3]`` [m].
         """
         eq = self.equilibrium(theta, payload)
-        pin.forwardKinematics(self.model, self.data, eq.q)
-        oMi = self.data.oMi
-        out = {}
-        for i, link in enumerate(self.beam.arm.flexible_links):
-            frames = [self._base_inv * oMi[int(self._parent_new[i])] * self._start[i]]
-            tail = self._tail[i]
-            frames += [self._base_inv * oMi[int(j)] * tail for j in self.segment_joints[i, :, -1]]
-            out[link] = np.array([f.homogeneous for f in frames])
-        return out
-
-    @property
-    def _parent_new(self) -> np.ndarray:
-        """Joint of :attr:`model` that carries each link (the parent of its first block)."""
-        return np.array([self.model.parents[int(j)] for j in self.segment_joints[:, 0, 0]])
+        pin.framesForwardKinematics(self.model, self.data, eq.q)
+        oMf = self.data.oMf
+        return {
+            link: np.array([(self._base_inv * oMf[int(f)]).homogeneous for f in frames])
+            for link, frames in zip(self.beam.arm.flexible_links, self.segment_frames)
+        }
 
     # ------------------------------------------------------------------ derivative
     def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
@@ -873,7 +1021,7 @@ class SegmentedBeams:
         if not m:
             return np.zeros((0, len(self._rows_in_chain), n))
         dg = pin.computeGeneralizedGravityDerivatives(model, data, eq.q)
-        dz = -np.linalg.solve(self._springs(eq.z.ravel())[1] + dg[self._zz], dg[self._ztheta])
+        dz = -np.linalg.solve(self.springs(eq.z.ravel())[1] + dg[self._zz], dg[self._ztheta])
         pin.computeJointJacobians(model, data, eq.q)
         eps = self.rows(eq.z)
         out = np.zeros((m, eps.shape[1], n))

@@ -1,12 +1,11 @@
 """Vibration of the bent arm: natural frequencies, mode shapes and time simulation.
 
 The segmented links of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` (each
-flexible link as k co-rotating linear beam segments, springs on the virtual joints) become a dynamic
-model: :class:`SegmentedDynamics` copies the segmented Pinocchio model, keeps its masses
-(so that gravity and the static equilibria are exactly those of the statics) and gives
-every body its share of the link's rotary inertia, so that Pinocchio's CRBA, RNEA and ABA
-on that model are the arm's dynamics; the springs (and dampers) of the virtual joints
-enter as generalised forces.
+flexible link as k co-rotating linear beam segments, springs on the virtual joints) become a
+dynamic model: :class:`SegmentedDynamics` builds it with the sections' rotary inertia on the
+statics' point masses (so that gravity and the static equilibria are exactly those of the
+statics), so that Pinocchio's CRBA, RNEA and ABA on that model are the arm's dynamics; the
+springs (and dampers) of the virtual joints enter as generalised forces.
 
 * :func:`modes`: natural frequencies and mode shapes about the static equilibrium, the
   actuated joints locked (or on springs), from the generalised eigenproblem of the
@@ -40,7 +39,6 @@ from ..exceptions import (
     ParameterError,
     ShapeError,
     SingularityError,
-    TopologyError,
 )
 from ..validation import positive
 
@@ -177,23 +175,26 @@ class Simulation:
 class SegmentedDynamics:
     """The dynamic model of a beam model's arm with k segments per flexible link.
 
-    **Mass.** The bodies of :class:`SegmentedBeams` keep their masses and centres of mass
-    exactly: the link's URDF mass lumped along its axis as the statics do it (a fraction
-    f = 2·min(a, L − a)/L uniform, two equal point masses per segment at h/6 from its
-    ends, the rest at the end nearer to the centre of mass at axial position a, all at
-    the centre of mass's lateral offset), so gravity, its derivatives and the equilibria
-    are the statics' own. In addition every body carrying a share w_b of the link's mass
-    gets the rotary inertia w_b·I_s of the link's cross-sections, I_s = I_c − S·(1 − u·uᵀ):
-    I_c the URDF inertia about the centre of mass, u the link's axis and
-    S = f·m·(L²/12 + (L/2 − a)²) + (1 − f)·m·(x_p − a)² the axial spread of the mass
-    (x_p the end with the point mass). Total mass and centre of mass are the URDF's; the
-    inertia about the centre of mass is the URDF's plus the lumping's own spread,
-    f·m·L²/(36·k²)·(1 − u·uᵀ) (2·(m/2k)·(h/3)² per segment instead of (m/k)·h²/12):
-    relative 1/(3k²) of a slender link's transverse inertia (0.5 % at k = 8), exact as
-    k → ∞. Where the URDF inertia is smaller than the spread of its mass along the axis
-    (I_s not positive definite, e.g. a placeholder inertia), I_s is taken from the beam
-    section instead, m/A·(I_y + I_z, I_y, I_z) in the beam frame, with a
-    :class:`DynamicsWarning`. The payload is a point mass at the tip frame.
+    **Mass.** The model is that of :class:`SegmentedBeams` (built here with the sections'
+    rotary inertia): its point masses are the statics' own
+    (:meth:`SegmentedBeams.mass_points`, the link's URDF mass spread as the beam model's
+    :class:`~semiflex_pin.deflection.LinkWeight` and lumped two per segment), so gravity,
+    its derivatives and the equilibria are the statics'. Every lump carrying a share w of
+    the link's mass also carries w·I_s, the rotary inertia of the link's cross-sections,
+    I_s = I_c − I_w: I_c the URDF inertia about the centre of mass, I_w the inertia of the
+    continuous distribution about it (:meth:`~semiflex_pin.deflection.LinkWeight.inertia`,
+    its spread along the axis). Preserved exactly: the total mass and the centre of mass
+    (the URDF's, with the default ``weight_placement="com"``). The inertia about the
+    centre of mass is I_c plus the lumping's own excess,
+    Δ = :meth:`SegmentedBeams.lumped_inertia` − I_w
+    = f·m·(h²/36·(1 − u·uᵀ) + (g_k/k)·(|e|²·1 − e·eᵀ)) (f the uniform fraction, e the
+    centre of mass's lateral offset, g_k of the moment weights, see
+    :meth:`SegmentedBeams.lumped_inertia`): relative 1/(3k²) of a slender link's
+    transverse inertia (0.5 % at k = 8), and O(e²/k) from an offset, both → 0 as k → ∞.
+    Where I_s is not positive definite (a URDF inertia smaller than the spread of its mass
+    along the axis, e.g. a placeholder), I_s is taken from the beam section instead,
+    m/A·(I_y + I_z, I_y, I_z) in the beam frame, with a :class:`DynamicsWarning`. The
+    payload is a point mass at the tip frame (:meth:`SegmentedBeams.set_payload`).
 
     **Conditioning.** The virtual joints of one block (δx, δy, dφ or the six spatial ones)
     sit at one point with massless bodies between them, and the body after each block
@@ -206,15 +207,15 @@ class SegmentedDynamics:
 
     **Springs.** The virtual joints of each segment carry the segment's stiffness
     (``SegmentedBeams.stiffness``, on :meth:`SegmentedBeams.strain`) as the generalised
-    force −∂U/∂z; optional viscous damping −D·ż (modal or Rayleigh, see :meth:`simulate`).
+    force −∂U/∂z (:meth:`SegmentedBeams.springs`); optional viscous damping −D·ż (modal
+    or Rayleigh, see :meth:`simulate`).
 
     Attributes:
         beam: The beam model.
-        segmented: The :class:`SegmentedBeams` (its own instance) giving the equilibria,
-            the springs and the deflection rows.
-        model: The dynamic Pinocchio model (a copy of ``segmented.model`` with the rotary
-            inertia and frames ``<link>_seg<s>_end`` at the segment ends).
-        data: Its data.
+        segmented: The :class:`SegmentedBeams` (its own instance, with the rotary inertia)
+            giving the model, the equilibria, the springs and the deflection rows.
+        model: ``segmented.model``, the dynamic Pinocchio model.
+        data: ``segmented.data``.
         coordinates: Names of the virtual joints, in the order of ``segmented.z_v``.
         section_inertia: (m, 3, 3) rotary inertia I_s of each link's cross-sections in
             O_i^I axes [kg·m²].
@@ -230,8 +231,10 @@ class SegmentedDynamics:
         Raises:
             InvalidOptionError: ``beam`` is not a BeamModel, or leaves the links' own
                 weight out (``include_self_weight=False``: the links would have no mass).
-            ParameterError: ``segments`` not an integer >= 1, or a flexible link without
-                an inertial (or of zero mass) in the URDF.
+            ParameterError: ``segments`` not an integer >= 1, a flexible link without
+                an inertial (or of zero mass) in the URDF, or with its centre of mass
+                beyond its ends.
+            SingularityError: A joint-space inertia of the segments that is singular.
         """
         if not isinstance(beam, BeamModel):
             raise InvalidOptionError(
@@ -244,86 +247,44 @@ class SegmentedDynamics:
             )
         k = check_segments(segments)
         arm = beam.arm
+        if arm is None:  # a BeamModel unpickled without its arm
+            raise InvalidOptionError(f"vibration needs a BeamModel with its arm, got {beam!r}")
+        self._arm = arm
         links = {link.name: link for link in arm.extended.urdf.robot.links}
         infos = arm.extended.flexible
-        for info in infos:
+        for i, info in enumerate(infos):
             inertial = links[info.link].inertial
             if inertial is None or not inertial.mass or float(inertial.mass) <= 0:
                 raise ParameterError(
                     f"flexible link {info.link!r} has no <inertial> with a mass > 0 in the "
                     "URDF: its vibration needs its mass [kg] and inertia [kg·m²]"
                 )
-        self.beam = beam
-        self.segmented = seg = SegmentedBeams(beam, k)
-        src, base = arm.model, seg.model
-        model = pin.Model(base)
-        m = len(infos)
-        self.section_inertia = np.zeros((m, 3, 3))
-        self._end_frames = np.zeros((m, k), dtype=int)
-        self._start_frames = np.zeros(m, dtype=int)
-        for i, info in enumerate(infos):
-            j0 = src.getJointId(info.joints[0])
-            mass = float(links[info.link].inertial.mass)
-            bodies = [int(base.parents[int(seg.segment_joints[i, 0, 0])])]
-            bodies += [int(j) for j in seg.segment_joints[i, :, -1]]
-            # the link's share on each body: what the segmented model added to it
-            shares = np.array([base.inertias[b].mass for b in bodies])
-            shares[0] -= src.inertias[int(src.parents[j0])].mass - mass
-            shares[-1] -= src.inertias[src.getJointId(info.joints[-1])].mass
-            shares /= mass
-            if abs(shares.sum() - 1.0) > 1e-9 or shares.min() < -1e-9:
-                raise TopologyError(
-                    f"flexible link {info.link!r}: its mass is not on its own segments "
-                    f"(shares {np.round(shares, 9).tolist()}); vibration cannot be modelled"
-                )
-            if max(shares[0], shares[-1]) >= 1.0 - 1e-9:
+            if beam.link_weights[i].uniform == 0.0:
                 raise ParameterError(
                     f"flexible link {info.link!r} has its centre of mass beyond its ends "
                     "(its whole mass sits rigidly at one end): its segments carry no mass, "
                     "so its vibration cannot be modelled"
                 )
-            I_s = self._section_inertia(i, info.link, mass, links[info.link].inertial)
-            self.section_inertia[i] = I_s
-            first = model.jointPlacements[int(seg.segment_joints[i, 0, 0])].rotation
-            for b, share in zip(bodies, shares):
-                I_b = first @ I_s @ first.T if b == bodies[0] else I_s
-                p = model.inertias[b].toDynamicParameters()
-                p[4:] += share * I_b[[0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2]]
-                model.inertias[b] = pin.Inertia.FromDynamicParameters(p)
-            end = base.frames[base.getFrameId(info.actual_frame)].placement
-            for s in range(k):
-                self._end_frames[i, s] = model.addFrame(
-                    pin.Frame(
-                        f"{info.link}_seg{s + 1}_end",
-                        int(seg.segment_joints[i, s, -1]),
-                        end,
-                        pin.FrameType.OP_FRAME,
-                    )
-                )
-            self._start_frames[i] = model.getFrameId(info.link)
-        self.model = model
-        self.data = model.createData()
+        self.beam = beam
+        inertias = [
+            self._section_inertia(i, info.link, links[info.link].inertial)
+            for i, info in enumerate(infos)
+        ]
+        self.section_inertia = np.array(inertias).reshape(len(infos), 3, 3)
+        self.segmented = seg = SegmentedBeams(beam, k, section_inertia=self.section_inertia)
+        self.model = model = seg.model
+        self.data = seg.data
         self.coordinates = tuple(model.names[int(j)] for j in seg.segment_joints.ravel())
         self._zq, self._zv = seg.z_q, seg.z_v
         theta_joints = [model.getJointId(name) for name in arm.joint_names]
-        self._theta_q = np.array([model.joints[j].idx_q for j in theta_joints], dtype=int)
         self._theta_v = np.array([model.joints[j].idx_v for j in theta_joints], dtype=int)
-        self._continuous = np.array([model.joints[j].nq == 2 for j in theta_joints], dtype=bool)
-        self._q0 = pin.neutral(model)
         self._tip = model.getFrameId(arm.tip_frame)
-        self._payload_point = model.frames[self._tip].placement.translation.copy()
-        self._payload_body = model.inertias[seg.payload_joint].copy()
         base_frame = model.frames[model.getFrameId(arm.base_frame)]
         self._base_inv = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
-        nz = self._zv.size
         self._planar = arm.dofs == "planar"
-        self._K = np.zeros((nz, nz))
-        nb = seg.segment_joints.shape[2]
-        for a in range(m * k):
-            self._K[a * nb : (a + 1) * nb, a * nb : (a + 1) * nb] = seg.stiffness[a // k]
-        self._K_seg = np.repeat(seg.stiffness, k, axis=0)  # (m·k, b, b)
-        self._payload = 0.0
-        M = self.mass_matrix(self._q0)[np.ix_(self._zv, self._zv)]
+        self._K = seg.springs(np.zeros(self._zv.size))[1] if self._planar else None
+        M = self.mass_matrix(seg.configuration(np.zeros(len(theta_joints))))
+        M = M[np.ix_(self._zv, self._zv)]
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
             raise SingularityError(
                 "the joint-space inertia of the segments is singular (a segment without "
@@ -331,37 +292,31 @@ class SegmentedDynamics:
             )
 
     # ------------------------------------------------------------------ set-up helpers
-    def _section_inertia(self, i: int, link: str, mass: float, inertial: object) -> np.ndarray:
+    def _section_inertia(self, i: int, link: str, inertial: object) -> np.ndarray:
         """Rotary inertia I_s of link i's cross-sections in O_i^I axes (class docstring)."""
-        arm, beam = self.beam.arm, self.beam
+        arm, beam = self._arm, self.beam
         src = arm.model
         info = arm.extended.flexible[i]
-        j0 = src.getJointId(info.joints[0])
-        ideal = src.jointPlacements[j0]  # O_i^I in the parent joint's frame
+        weight = beam.link_weights[i]
+        ideal = src.jointPlacements[src.getJointId(info.joints[0])]  # O_i^I, parent frame
         placement = src.frames[arm.frame_id(link)].placement  # the link frame, same joint
-        L = float(arm.link_lengths[i])
-        R0 = ideal.rotation
-        u = R0.T @ (ideal.translation - placement.translation) / L
-        origin = np.asarray(inertial.origin if inertial.origin is not None else np.eye(4))
-        inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)))
-        R = R0.T @ placement.rotation @ origin[:3, :3]
+        origin = getattr(inertial, "origin", None)
+        inertia = getattr(inertial, "inertia", None)
+        origin = np.asarray(origin if origin is not None else np.eye(4))
+        inertia = np.asarray(inertia if inertia is not None else np.zeros((3, 3)))
+        R = ideal.rotation.T @ placement.rotation @ origin[:3, :3]
         I_c = R @ inertia @ R.T
-        a = float(u @ (R0.T @ (placement.act(origin[:3, 3]) - placement.translation)))
-        if 0.0 < a < L:
-            f = 2.0 * min(a, L - a) / L
-            end = L if a > L / 2 else 0.0
-            spread = f * mass * (L * L / 12 + (L / 2 - a) ** 2) + (1 - f) * mass * (end - a) ** 2
-        else:
-            spread = 0.0
-        I_s = I_c - spread * (np.eye(3) - np.outer(u, u))
+        I_w = weight.inertia()
+        I_s = I_c - I_w
         I_s = 0.5 * (I_s + I_s.T)
+        L, mass = weight.length, weight.mass
         if np.linalg.eigvalsh(I_s).min() > 1e-9 * mass * L * L:
             return I_s
         section = beam.sections[link]
         Rb = beam.beam_rotations[i]
         iy, iz = section.iy, section.iz
         I_b = mass / section.area * np.diag([iy + iz, iy, iz])
-        I_s_section = Rb @ I_b @ Rb.T
+        spread = float(np.linalg.eigvalsh(I_w).max())
         warnings.warn(
             f"link {link!r}: its URDF inertia about the centre of mass (principal moments "
             f"{np.round(np.linalg.eigvalsh(I_c), 12).tolist()} kg·m²) is not larger than the "
@@ -372,13 +327,13 @@ class SegmentedDynamics:
             DynamicsWarning,
             stacklevel=4,
         )
-        return I_s_section
+        return np.asarray(Rb @ I_b @ Rb.T)
 
     # ------------------------------------------------------------------ state
     @property
     def arm(self) -> ArmModel:
         """The arm."""
-        return self.beam.arm
+        return self._arm
 
     def set_load(self, payload: float) -> None:
         """Gravity of ``arm.model`` and the payload on the model (both read at each call).
@@ -386,30 +341,12 @@ class SegmentedDynamics:
         Args:
             payload: Mass at the tip frame [kg] (checked by the caller).
         """
-        self.model.gravity = self.beam.arm.model.gravity
-        joint = self.segmented.payload_joint
-        if payload > 0:
-            point = pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
-            self.model.inertias[joint] = self._payload_body + point
-        else:
-            self.model.inertias[joint] = self._payload_body
-        self._payload = payload
+        self.model.gravity = self._arm.model.gravity
+        self.segmented.set_payload(payload)
 
     def configuration(self, theta: np.ndarray, z: np.ndarray) -> np.ndarray:
         """``q`` of :attr:`model` from joint angles θ (n,) [rad] and coordinates z (d,)."""
-        q = self._q0.copy()
-        self._set_theta(q, theta)
-        q[self._zq] = z
-        return q
-
-    def _set_theta(self, q: np.ndarray, theta: np.ndarray) -> None:
-        c = self._continuous
-        if c.any():
-            q[self._theta_q[~c]] = theta[~c]
-            q[self._theta_q[c]] = np.cos(theta[c])
-            q[self._theta_q[c] + 1] = np.sin(theta[c])
-        else:
-            q[self._theta_q] = theta
+        return self.segmented.configuration(theta, z)
 
     def equilibrium(self, theta: object, payload: object = 0.0) -> Equilibrium:
         """The static equilibrium (:meth:`SegmentedBeams.equilibrium`), the load set here too.
@@ -430,39 +367,8 @@ class SegmentedDynamics:
         return np.triu(M) + np.triu(M, 1).T
 
     def springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Spring force ∂U/∂z (d,) and stiffness ∂²U/∂z² (d, d) at coordinates z.
-
-        U = ½·Σ eᵀ·K·e on the segments' strains e (:meth:`SegmentedBeams.strain`): K·z for
-        planar blocks; spatial blocks add the second-order terms of the rotation vector.
-        """
-        z = np.asarray(z, dtype=float).ravel()
-        if self._planar:
-            return self._K @ z, self._K
-        J, F = self._strain_terms(z)
-        H = J.transpose(0, 2, 1) @ self._K_seg @ J
-        for a, b, c, sign in ((4, 5, 3, -1), (3, 5, 4, 1), (3, 4, 5, -1)):
-            H[:, a, b] += sign * 0.5 * F[:, c]
-            H[:, b, a] += sign * 0.5 * F[:, c]
-        return np.einsum("nji,nj->ni", J, F).ravel(), scipy.linalg.block_diag(*H)
-
-    def spring_force(self, z: np.ndarray) -> np.ndarray:
-        """The spring force ∂U/∂z (d,) alone (see :meth:`springs`)."""
-        if self._planar:
-            return self._K @ z
-        J, F = self._strain_terms(z)
-        return np.einsum("nji,nj->ni", J, F).ravel()
-
-    def _strain_terms(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The strain Jacobian (m·k, 6, 6) and the segments' forces K·e (m·k, 6), spatial blocks."""
-        Z = z.reshape(-1, 6)
-        E = self.segmented.strain(z).reshape(-1, 6)
-        phi, beta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
-        J = np.zeros((Z.shape[0], 6, 6))
-        J[:, range(6), range(6)] = 1.0
-        J[:, 3, 4], J[:, 3, 5] = -0.5 * psi, -0.5 * beta
-        J[:, 4, 3], J[:, 4, 5] = 0.5 * psi, 0.5 * phi
-        J[:, 5, 3], J[:, 5, 4] = -0.5 * beta, -0.5 * phi
-        return J, np.einsum("nij,nj->ni", self._K_seg, E)
+        """Spring force ∂U/∂z (d,) and stiffness ∂²U/∂z² (d, d): :meth:`SegmentedBeams.springs`."""
+        return self.segmented.springs(np.asarray(z, dtype=float).ravel())
 
     def tangent(self, q: np.ndarray, joints: bool = False) -> np.ndarray:
         """Tangent stiffness at q [N/m, N, N·m/rad]: springs' Hessian + ∂g/∂q.
@@ -558,7 +464,7 @@ class SegmentedDynamics:
         pin.computeJointJacobians(model, data, eq.q)
         pin.updateFramePlacements(model, data)
         R0 = self._base_inv.rotation
-        frames = np.concatenate([self._start_frames[:, None], self._end_frames], axis=1)
+        frames = self.segmented.segment_frames
         J = np.array(
             [
                 pin.getFrameJacobian(model, data, int(f), pin.LOCAL_WORLD_ALIGNED)
@@ -740,7 +646,7 @@ class SegmentedDynamics:
         q = self.configuration(theta0, z0)
         for a in range(steps + 1):
             if not run.held:
-                self._set_theta(q, thetas[a])
+                self.segmented.set_theta(q, thetas[a])
             q[self._zq] = Z[a]
             pin.forwardKinematics(model, data, q)
             tip[a] = self._base_inv.act(
@@ -766,7 +672,7 @@ class SegmentedDynamics:
         arm = self.arm
         n = len(arm.joint_names)
         if not callable(theta):
-            fixed = arm.check_theta(theta)
+            fixed = arm.check_theta(theta)  # type: ignore[arg-type]
             zero = np.zeros(n)
 
             def held(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -818,7 +724,7 @@ class _Run:
         K0: np.ndarray,
     ) -> None:
         self.dyn, self.motion, self.dt, self.D, self.tol = dyn, motion, dt, damping, tol
-        self.q = dyn._q0.copy()
+        self.q = pin.neutral(dyn.model)
         self.v = np.zeros(dyn.model.nv)
         self.a = np.zeros(dyn.model.nv)
         self.vscale = omega1 * float(np.max(dyn.arm.link_lengths)) * 1e-6
@@ -866,7 +772,7 @@ class _Run:
     def set_prescribed(self, t: float) -> None:
         dyn = self.dyn
         theta, theta_dot, theta_ddot = self.motion(t)
-        dyn._set_theta(self.q, theta)
+        dyn.segmented.set_theta(self.q, theta)
         self.v[dyn._theta_v] = theta_dot
         self.a[dyn._theta_v] = theta_ddot
 
@@ -912,8 +818,8 @@ class _Run:
         if not self.held:
             self.set_prescribed(t + h)
         D = self.D
-        planar = dyn._planar
         K = dyn._K
+        spring_force = dyn.segmented.spring_force
         rnea = pin.rnea
         zh = z + h * zd
         P = WK @ zh
@@ -933,7 +839,7 @@ class _Run:
             v[zv] = vm
             a[zv] = dv * inv_dt
             r = rnea(model, data, q, v, a)[zv]
-            r += K @ zm if planar else dyn.spring_force(zm)
+            r += K @ zm if K is not None else spring_force(zm)
             if D is not None:
                 r += D @ vm
             c = W @ r
