@@ -2,8 +2,8 @@
 
 :class:`FlexibleArm` is :class:`~semiflex_pin.core.ArmModel` (names, frames, single
 forward kinematics, the deflection model) plus one-line delegates to the layers above the
-core, so that ``arm.solve_ik(...)`` or ``arm.show(...)`` work without those layers
-depending on this class. :func:`load_reference_arm` builds the paper's arm.
+core, so that ``arm.solve_ik(...)``, ``arm.modes(...)`` or ``arm.show(...)`` work without
+those layers depending on this class. :func:`load_reference_arm` builds the paper's arm.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .core import ArmModel, find_frame
 from .deflection import CallableDeflection, DeflectionModel
+from .dynamics import Modes, Simulation, modes, simulate
 from .exceptions import InvalidOptionError
 from .ik import IKResult, solve_ik
 from .kinematics import batch, jacobians
@@ -35,7 +36,8 @@ class FlexibleArm(ArmModel):
     Pinocchio objects stay reachable as :attr:`model`, :attr:`data`, :attr:`visual_model`
     and :attr:`collision_model`; :meth:`configuration` gives the full Pinocchio ``q``.
     Everything of :class:`~semiflex_pin.core.ArmModel`, plus the batch kinematics, the
-    Jacobians, the compensating IK and the meshcat viewer as methods.
+    Jacobians, the compensating IK, the vibration (modes, simulation) and the meshcat viewer
+    as methods.
     """
 
     def set_deflection_model(
@@ -141,6 +143,34 @@ class FlexibleArm(ArmModel):
             max_iterations,
             raise_on_failure,
             orientation_weight,
+        )
+
+    # ------------------------------------------------------------------ vibration
+    def modes(
+        self,
+        theta: ArrayLike,
+        payload: float = 0.0,
+        count: int = 3,
+        segments: int | None = None,
+        joint_stiffness: ArrayLike | None = None,
+    ) -> Modes:
+        """:func:`semiflex_pin.dynamics.modes` of this arm (its attached BeamModel)."""
+        return modes(self, theta, payload, count, segments, joint_stiffness)
+
+    def simulate(
+        self,
+        theta: ArrayLike | Callable[[float], Any],
+        duration: float,
+        payload: float = 0.0,
+        damping_ratio: float = 0.0,
+        segments: int | None = None,
+        start: str = "undeformed",
+        dt: float | None = None,
+        **options: Any,
+    ) -> Simulation:
+        """:func:`semiflex_pin.dynamics.simulate` of this arm (its attached BeamModel)."""
+        return simulate(
+            self, theta, duration, payload, damping_ratio, segments, start, dt, **options
         )
 
     # ------------------------------------------------------------------ visualisation

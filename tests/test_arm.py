@@ -614,3 +614,32 @@ def test_skipped_links_are_reported():
         "'panda_link5'], dofs='planar', tip='panda_hand')"
     )
     assert sf.FlexibleArm.from_urdf(REFERENCE_URDF).skipped_links == {}
+
+
+def test_modes_and_simulate_delegate_to_the_dynamics_of_the_attached_beam_model():
+    ref = sf.load_reference_arm()
+    theta = np.radians([20.0, 30.0])
+    found = ref.modes(theta, payload=3.0, count=2, segments=4)
+    direct = sf.modes(ref.deflection_model, theta, payload=3.0, count=2, segments=4)
+    assert np.array_equal(found.frequencies, direct.frequencies)
+    assert found.frequencies.shape == (2,) and (np.diff(found.frequencies) > 0).all()
+    sim = ref.simulate(theta, 0.02, payload=3.0, segments=2, start="equilibrium")
+    assert isinstance(sim, sf.Simulation) and sim.tip.shape == (len(sim.time), 3)
+    assert sim.time[-1] == pytest.approx(0.02)
+
+
+def test_modes_and_simulate_need_an_attached_beam_model():
+    ref = sf.load_reference_arm()
+    ref.set_deflection_model(None)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "no deflection model attached: call arm.set_deflection_model(sf.BeamModel(...)) first",
+    ):
+        ref.modes([0.3, 0.5])
+    ref.set_deflection_model(lambda theta, payload: np.zeros((2, 3)))
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "vibration needs a BeamModel attached to the arm (sections and materials of the "
+        f"links), got {ref.deflection_model!r}",
+    ):
+        ref.simulate([0.3, 0.5], 1.0)
