@@ -78,10 +78,14 @@ class FlexibleArm(ArmModel):
         )
 
     def deflection_batch(
-        self, thetas: ArrayLike, payloads: ArrayLike, chunk_size: int = DEFAULT_CHUNK
+        self,
+        thetas: ArrayLike,
+        payloads: ArrayLike,
+        chunk_size: int = DEFAULT_CHUNK,
+        workers: int | None = None,
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.deflection_batch` of this arm."""
-        return batch.deflection_batch(self, thetas, payloads, chunk_size)
+        return batch.deflection_batch(self, thetas, payloads, chunk_size, workers)
 
     def tip_position_batch(
         self,
@@ -89,9 +93,10 @@ class FlexibleArm(ArmModel):
         payloads: ArrayLike,
         linearized: bool = False,
         chunk_size: int = DEFAULT_CHUNK,
+        workers: int | None = None,
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.tip_position_batch` of this arm."""
-        return batch.tip_position_batch(self, thetas, payloads, linearized, chunk_size)
+        return batch.tip_position_batch(self, thetas, payloads, linearized, chunk_size, workers)
 
     # ------------------------------------------------------------------ Jacobians and IK
     def jacobian(

@@ -101,13 +101,26 @@ def _add_arm_options(p: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--timoshenko", action="store_true", help="add the shear deflection to the beams"
     )
+    group.add_argument(
+        "--nonlinear",
+        action="store_true",
+        help="geometrically nonlinear beams: the equilibrium of the deformed arm",
+    )
+    group.add_argument(
+        "--segments",
+        type=_count,
+        default=None,
+        metavar="K",
+        help="segments per link of --nonlinear (default: 8)",
+    )
 
 
 def arm_spec(args: argparse.Namespace) -> ArmSpec:
     """The :class:`~semiflex_pin.spec.ArmSpec` that a command's arm options describe.
 
     ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
-    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko`` replace its fields; ``--section``
+    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``
+    replace its fields; ``--section``
     and ``--material`` set the default of every link (``LINK=...``: that link's own).
     """
     from .spec import ArmSpec, parse_material, parse_section
@@ -122,6 +135,10 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         changes["dofs"] = args.dofs
     if args.timoshenko:
         changes["timoshenko"] = True
+    if args.nonlinear:
+        changes["nonlinear"] = True
+    if args.segments is not None:
+        changes["segments"] = args.segments
     for key, per_link, texts, parse in (
         ("section", "sections", args.section, parse_section),
         ("material", "materials", args.material, parse_material),
@@ -150,7 +167,13 @@ class _Arm:
         #: The reference arm's kinematics (beams aside): the paper's equations apply.
         self.paper = (
             self.spec.replace(
-                section=None, material=None, sections={}, materials={}, timoshenko=False
+                section=None,
+                material=None,
+                sections={},
+                materials={},
+                timoshenko=False,
+                nonlinear=False,
+                segments=None,
             )
             == ArmSpec()
         )
@@ -183,6 +206,9 @@ class _Arm:
         line = "beams: " + "; ".join(f"{', '.join(g)}: {text}" for text, g in groups.items())
         if spec.timoshenko:
             line += ", with shear (Timoshenko)"
+        model = self.arm.deflection_model
+        if spec.nonlinear and model is not None:
+            line += f", nonlinear ({getattr(model, 'segments', '?')} segments per link)"
         defaults = [
             what
             for what, one, own in (
@@ -195,6 +221,21 @@ class _Arm:
             whose = "the rig's" if spec.is_reference else "the default"
             line += f" ({whose} {' and '.join(defaults)}: no --{' or --'.join(defaults)} given)"
         return line
+
+
+def _count(text: str) -> int | float | str:
+    """An integer option's text as an int; else as given (a float, or the text).
+
+    The library then refuses a value that is not an integer with its own message (e.g.
+    ``workers must be None or an integer >= 1, got 1.5``).
+    """
+    try:
+        return int(text)
+    except ValueError:
+        try:
+            return float(text)
+        except ValueError:
+            return text
 
 
 def _array(values: Sequence[float], shape: tuple[int, ...]) -> np.ndarray:
@@ -291,21 +332,30 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         payloads=args.payloads,
         readings=args.readings,
         progress=not args.quiet,
+        segments=args.segments,
+        workers=args.workers,
     )
     if args.quiet:
         return 0
     s = rep.summary
-    source = {"beam": "beam model", "measured": f"measured readings ({s.get('readings_source')})"}
+    source = {
+        "beam": "beam model",
+        "nonlinear": f"nonlinear beam model ({s.get('segments')} segments per link)",
+        "measured": f"measured readings ({s.get('readings_source')})",
+    }
     print(
         f"paper's sweep: {s['configurations']} configurations, deflection from the "
-        f"{source[args.deflection]}, bar height {s['bar_height_m'] * 1e3:g} mm, "
-        f"theta1 = printed angle {args.theta1_offset:+g} deg"
+        f"{source.get(args.deflection, args.deflection)}, bar height "
+        f"{s['bar_height_m'] * 1e3:g} mm, theta1 = printed angle {args.theta1_offset:+g} deg"
     )
     for key, paper in (("dpx", PAPER_MAX_DPX), ("dpy", PAPER_MAX_DPY)):
-        print(
+        line = (
             f"max |{key}| = {s[f'max_abs_{key}_m']:.3e} m   paper {paper:.1e} m   "
             f"ratio {s[f'ratio_{key}']:.3f}"
         )
+        if f"linear_max_abs_{key}_m" in s:
+            line += f"   linear beam model {s[f'linear_max_abs_{key}_m']:.3e} m"
+        print(line)
     print(f"wrote {len(rep.files)} files to {rep.out_dir}/: {', '.join(f.name for f in rep.files)}")
     return 0
 
@@ -421,7 +471,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     from .workspace import error_map, write_error_map
 
     a = _Arm(args)
-    emap = error_map(a.arm, resolution=args.resolution, payload=args.payload)
+    emap = error_map(a.arm, resolution=args.resolution, payload=args.payload, workers=args.workers)
     files = write_error_map(emap, args.out)
     n = emap.resolution
     print(
@@ -488,6 +538,16 @@ def build_parser() -> argparse.ArgumentParser:
             "else 0 for every joint)",
         )
 
+    def add_workers(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--workers",
+            type=_count,
+            default=None,
+            metavar="N",
+            help="processes for the deflection model's batch: the nonlinear beam model's "
+            "equilibria (default: this process; the linear model is vectorised and ignores it)",
+        )
+
     p = add("fk", cmd_fk)
     add_theta(p)
     load = p.add_mutually_exclusive_group()
@@ -540,8 +600,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--deflection",
         default="beam",
         metavar="SOURCE",
-        help="beam (the rig's beam model, default) or measured (eq 59, 60 on raw readings)",
+        help="beam (the rig's beam model, default), nonlinear (the same beams, geometrically "
+        "nonlinear) or measured (eq 59, 60 on raw readings)",
     )
+    p.add_argument(
+        "--segments",
+        type=_count,
+        default=None,
+        metavar="K",
+        help="segments per link of --deflection nonlinear (default: 8)",
+    )
+    add_workers(p)
     p.add_argument(
         "--theta1-offset",
         type=float,
@@ -628,6 +697,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", default="semiflex-map", metavar="DIR", help="output folder (default: semiflex-map)"
     )
+    add_workers(p)
     _add_arm_options(p)
 
     p = add("bench", cmd_bench)

@@ -35,6 +35,7 @@ from .deflection import (
     Section,
     TubeSection,
 )
+from .deflection.nonlinear import check_segments
 from .exceptions import InvalidOptionError, ModelLoadError, ParameterError, UnknownNameError
 
 if TYPE_CHECKING:
@@ -231,6 +232,9 @@ class ArmSpec:
         sections: Section per link name, over ``section``.
         materials: Material per link name, over ``material``.
         timoshenko: Add the shear deflection (see :class:`~semiflex_pin.deflection.BeamModel`).
+        nonlinear: Geometrically nonlinear beams (``BeamModel(..., nonlinear=True)``).
+        segments: Segments per link of the nonlinear beams; None: the model's default (8).
+            Only with ``nonlinear``.
     """
 
     urdf: Path | None = None
@@ -243,6 +247,8 @@ class ArmSpec:
     sections: Mapping[str, Section] = field(default_factory=dict)
     materials: Mapping[str, Material] = field(default_factory=dict)
     timoshenko: bool = False
+    nonlinear: bool = False
+    segments: int | None = None
 
     def __post_init__(self) -> None:
         if self.urdf is not None and self.robot is not None:
@@ -252,6 +258,15 @@ class ArmSpec:
             )
         if self.urdf is not None:
             object.__setattr__(self, "urdf", Path(self.urdf))
+        if not isinstance(self.nonlinear, bool):
+            raise InvalidOptionError(f"nonlinear must be True or False, got {self.nonlinear!r}")
+        if self.segments is not None:
+            if not self.nonlinear:
+                raise InvalidOptionError(
+                    f"segments={self.segments!r} needs nonlinear beams: nonlinear=True "
+                    "(on the command line: --nonlinear)"
+                )
+            object.__setattr__(self, "segments", check_segments(self.segments))
         if self.links is not None:
             if isinstance(self.links, str) or not all(isinstance(n, str) for n in self.links):
                 raise InvalidOptionError(
@@ -361,7 +376,10 @@ class ArmSpec:
         materials = {link: self.material_of(link) for link in links}
         sections.update(self.sections)  # a link that does not bend: BeamModel says so
         materials.update(self.materials)
-        beam = BeamModel(arm, sections, materials, timoshenko=self.timoshenko)
+        nonlinear = {"nonlinear": True} if self.nonlinear else {}
+        if self.segments is not None:
+            nonlinear["segments"] = self.segments
+        beam = BeamModel(arm, sections, materials, timoshenko=self.timoshenko, **nonlinear)
         arm.set_deflection_model(beam)
         return arm
 
@@ -401,9 +419,12 @@ class ArmSpec:
         if "urdf" in fields:
             path = Path(str(fields["urdf"]))
             fields["urdf"] = path if base is None or path.is_absolute() else base / path
-        if "timoshenko" in raw:
-            fields["timoshenko"] = _typed(
-                raw["timoshenko"], bool, f"{where}: 'timoshenko'", "true or false"
+        for key in ("timoshenko", "nonlinear"):
+            if key in raw:
+                fields[key] = _typed(raw[key], bool, f"{where}: {key!r}", "true or false")
+        if "segments" in raw:
+            fields["segments"] = _typed(
+                raw["segments"], int, f"{where}: 'segments'", "an integer >= 1"
             )
         if "section" in raw:
             fields["section"] = _section(raw["section"], f"{where}: 'section'")
@@ -471,6 +492,8 @@ _KEYS = (
     "section",
     "material",
     "timoshenko",
+    "nonlinear",
+    "segments",
 )
 
 

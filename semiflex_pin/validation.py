@@ -27,6 +27,7 @@ __all__ = [
     "check_chunk_size",
     "check_payload",
     "check_payloads",
+    "check_workers",
     "chunk_bounds",
     "is_numeric",
     "outside_stacklevel",
@@ -166,6 +167,27 @@ def check_chunk_size(chunk_size: object) -> int:
     ):
         raise InvalidOptionError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     return int(chunk_size)
+
+
+def check_workers(workers: object) -> int | None:
+    """``workers`` (processes of a batch) as None or an int >= 1, or a ParameterError naming it.
+
+    Args:
+        workers: None (the calling process) or the number of processes.
+
+    Returns:
+        None or the number as a Python int.
+
+    Raises:
+        ParameterError: Not None and not an integer >= 1 (bools are not integers here).
+    """
+    if workers is None:
+        return None
+    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)):
+        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
+    if workers < 1:
+        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
+    return int(workers)
 
 
 def chunk_bounds(count: int, chunk_size: int) -> Iterator[tuple[int, int]]:

@@ -17,7 +17,13 @@ from .core import program
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
 from .kinematics.batch import check_payload_batch, model_deflections
-from .validation import DEFAULT_CHUNK, check_chunk_size, check_payload, chunk_bounds
+from .validation import (
+    DEFAULT_CHUNK,
+    check_chunk_size,
+    check_payload,
+    check_workers,
+    chunk_bounds,
+)
 
 if TYPE_CHECKING:
     from matplotlib.colors import Normalize
@@ -140,6 +146,7 @@ def error_map(
     resolution: int = 500,
     payload: float = 1.0,
     chunk_size: int = DEFAULT_CHUNK,
+    workers: int | None = None,
 ) -> ErrorMap:
     """Linearisation error and tip deflection over an N × N grid of the two joint angles.
 
@@ -151,12 +158,15 @@ def error_map(
         resolution: Grid points per joint N, >= 2; θ over :func:`joint_ranges`.
         payload: Mass hanging at the tip [kg], >= 0.
         chunk_size: Configurations evaluated at once.
+        workers: Passed to the deflection model's batch of each chunk (processes of the
+            nonlinear beam model), as in :func:`semiflex_pin.kinematics.deflection_batch`.
 
     Returns:
         The map.
 
     Raises:
-        ParameterError: A resolution below 2, or a negative payload.
+        ParameterError: A resolution below 2, a negative payload, or ``workers`` not None
+            or an integer >= 1.
         ShapeError: A payload that is not a single number.
         NonFiniteError: A NaN or inf payload.
         InvalidOptionError: Not two joints, no deflection model attached, or a chunk size
@@ -164,6 +174,7 @@ def error_map(
     """
     n = _resolution(resolution)
     chunk = check_chunk_size(chunk_size)
+    workers = check_workers(workers)
     (lo1, hi1), (lo2, hi2) = joint_ranges(arm)
     theta1 = np.linspace(lo1, hi1, n)
     theta2 = np.linspace(lo2, hi2, n)
@@ -179,7 +190,7 @@ def error_map(
     zero = np.zeros((1, *arm.deflection_shape))
     for begin, end in chunk_bounds(count, chunk):
         tc = thetas[begin:end]
-        eps = model_deflections(arm, tc, loads[begin:end], begin)
+        eps = model_deflections(arm, tc, loads[begin:end], begin, workers)
         exact.positions(tc, eps, p_exact[begin:end], work_e)
         linear.positions(tc, eps, p_lin[begin:end], work_l)
         exact.positions(tc, np.broadcast_to(zero, eps.shape), p_rigid[begin:end], work_e)

@@ -12,6 +12,7 @@ from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
 import semiflex_pin as sf
 from semiflex_pin.core import linearized_block, program
 from semiflex_pin.kinematics import batch
+from semiflex_pin.paper.rig import ReferenceRig
 
 RNG = np.random.default_rng(6)
 
@@ -252,6 +253,63 @@ def test_tip_position_batch_with_a_callable_model():
     payloads = np.linspace(0, 1, 8)
     expected = np.array([arm.tip_position(t, p) for t, p in zip(thetas, payloads)])
     assert_rows_equal(arm.tip_position_batch(thetas, payloads, chunk_size=3), expected)
+
+
+class _Counting(sf.DeflectionModel):
+    """A model whose batch takes no workers; it records how its batch is called."""
+
+    def __init__(self, arm):
+        self.arm, self.calls = arm, []
+
+    def __call__(self, theta, payload=0.0):
+        return np.full((2, 3), 1e-5 * (payload + theta[0]))
+
+    def batch(self, thetas, payloads):  # the interface before workers existed
+        self.calls.append(len(thetas))
+        return np.stack([self(t, p) for t, p in zip(thetas, payloads)])
+
+
+def test_workers_pass_through_to_the_models_batch():
+    arm = sf.load_reference_arm()  # its own: the models change below
+    nonlinear = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=2)
+    arm.set_deflection_model(nonlinear)
+    thetas, _ = inputs(arm, 6)
+    payloads = np.linspace(0, 3, 6)
+    one = nonlinear.batch(thetas, payloads)
+    seen = []
+    real = nonlinear.batch
+    arm.deflection_model.batch = lambda th, pl, workers=None: (
+        seen.append(workers) or real(th, pl, workers=workers)
+    )
+    assert np.array_equal(arm.deflection_batch(thetas, payloads, chunk_size=4, workers=2), one)
+    assert seen == [2, 2]  # each chunk, over two processes
+    tips = arm.tip_position_batch(thetas, payloads, workers=2)
+    assert seen == [2, 2, 2]
+    expected = np.array([arm.tip_position(t, p) for t, p in zip(thetas, payloads)])
+    assert_rows_equal(tips, expected)
+    assert batch.deflection_batch(arm, thetas, payloads) is not None and seen[-1] is None
+    # a model whose batch takes no workers: None and 1 are fine, more is refused
+    model = _Counting(arm)
+    arm.set_deflection_model(model)
+    assert not batch.takes_workers(model) and batch.takes_workers(nonlinear)
+    assert_close(arm.deflection_batch(thetas, payloads, workers=1), model.batch(thetas, payloads))
+    with raises_exactly(
+        sf.InvalidOptionError,
+        f"workers=2: the batch of deflection model {model!r} takes no workers "
+        "(batch(thetas, payloads)); pass workers=None or 1",
+    ):
+        arm.tip_position_batch(thetas, payloads, workers=2)
+    with raises_exactly(sf.ParameterError, "workers must be None or an integer >= 1, got True"):
+        arm.deflection_batch(thetas, payloads, workers=True)
+    # the generic loop (CallableDeflection) refuses more than one process
+    arm.set_deflection_model(lambda theta, payload: np.zeros((2, 3)))
+    with raises_exactly(
+        sf.InvalidOptionError,
+        f"workers=3: deflection model {arm.deflection_model!r} evaluates its batch in this "
+        "process only; pass workers=None or 1 (BeamModel(..., nonlinear=True) runs over "
+        "processes)",
+    ):
+        arm.deflection_batch(thetas, payloads, workers=3)
 
 
 # ---------------------------------------------------------------- the single-call fast path

@@ -13,6 +13,7 @@ from helpers import REFERENCE_URDF, assert_close
 import semiflex_pin as sf
 from semiflex_pin.cli import NEGATIVE_NUMBER, SAMPLE_DEFLECTION, build_parser, main
 from semiflex_pin.paper import closed_forms as cf
+from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.spec import ArmSpec, parse_material, parse_section, robot_urdf
 
 
@@ -509,3 +510,86 @@ def test_a_closed_pipe_ends_quietly():
     finally:
         os.close(write)
     assert (result.returncode, result.stderr) == (141, b"")
+
+
+# ---------------------------------------------------------------------- nonlinear beams
+def test_fk_on_ur5_with_nonlinear_beams_prints_what_the_api_computes(capsys):
+    theta = ["--theta", "10", "-60", "80", "0", "30", "0", "--payload", "2"]
+    argv = ["fk", *UR5, "--dofs", "spatial", "--nonlinear", "--segments", "4", *theta]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    arm = _api_ur5()
+    beam = sf.BeamModel(
+        arm, sf.TubeSection(0.05, 0.003), sf.Material.aluminium(), nonlinear=True, segments=4
+    )
+    arm.set_deflection_model(beam)
+    theta_deg = [10.0, -60.0, 80.0, 0.0, 30.0, 0.0]
+    eps = arm.deflection(np.radians(theta_deg), 2.0)
+    assert not np.allclose(eps, _api_ur5().deflection(np.radians(theta_deg), 2.0), atol=1e-9)
+    beams = (
+        "beams: upper_arm_link, forearm_link: tube:0.05,0.003 aluminium, nonlinear "
+        f"(4 segments per link) {DEFAULT_BEAMS}"
+    )
+    assert out == _expected_fk(arm, "ur5", theta_deg, eps, payload=2.0, beams=beams)
+
+
+def test_nonlinear_in_a_spec_file_is_the_option(tmp_path, capsys):
+    import json
+
+    path = tmp_path / "ref.json"
+    urdf = str(REFERENCE_URDF)
+    path.write_text(json.dumps({"urdf": urdf, "tip": "tip", "nonlinear": True, "segments": 3}))
+    assert main(["fk", "--spec", str(path), "--payload", "1"]) == 0
+    by_file = capsys.readouterr().out
+    argv = ["fk", "--urdf", urdf, "--tip", "tip", "--nonlinear", "--segments", "3"]
+    assert main([*argv, "--payload", "1"]) == 0
+    assert capsys.readouterr().out == by_file
+    assert ", nonlinear (3 segments per link)" in by_file
+
+
+def test_compensate_with_nonlinear_beams_reaches_the_target(capsys):
+    assert main(["compensate", "--nonlinear", "--segments", "4"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].startswith("beams: link1, link2: rect:0.04,")
+    assert ", nonlinear (4 segments per link) (the rig's section" in out[1]
+    exact = out[-1].split()
+    assert exact[0] == "exact-compensated" and float(exact[3]) < 1e-10
+
+
+def test_map_workers_and_nonlinear_print_what_the_api_computes(tmp_path, capsys):
+    argv = ["map", "--nonlinear", "--segments", "2", "--resolution", "4", "--payload", "2"]
+    assert main([*argv, "--out", str(tmp_path / "two"), "--workers", "2"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    arm = sf.load_reference_arm()
+    arm.set_deflection_model(ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=2))
+    emap = sf.error_map(arm, resolution=4, payload=2.0)
+    value, t1, t2 = emap.worst("linearization_error")
+    assert printed[2] == (
+        f"max |p_lin - p_exact| = {value:.3e} m at theta = ({np.degrees(t1):.1f}, "
+        f"{np.degrees(t2):.1f}) deg"
+    )
+    assert np.array_equal(np.load(tmp_path / "two" / "error_map.npy"), emap.as_array())
+
+
+@pytest.mark.parametrize(
+    ("argv", "api"),
+    [
+        (["fk", "--nonlinear", "--segments", "0"],
+         lambda: ArmSpec(nonlinear=True, segments=0)),
+        (["fk", "--nonlinear", "--segments", "2.5"],
+         lambda: ArmSpec(nonlinear=True, segments=2.5)),
+        (["view", "--segments", "4"], lambda: ArmSpec(segments=4)),
+        (["fk", *UR5, "--nonlinear"],
+         lambda: ArmSpec(robot="ur5", links=("upper_arm_link", "forearm_link"), tip="tool0",
+                         nonlinear=True).build()),
+        (["map", "--workers", "0", "--resolution", "2"],
+         lambda: sf.error_map(sf.load_reference_arm(), resolution=2, workers=0)),
+        (["map", "--workers", "two", "--resolution", "2"],
+         lambda: sf.error_map(sf.load_reference_arm(), resolution=2, workers="two")),
+    ],
+)  # fmt: skip
+def test_nonlinear_and_workers_errors_exit_2_with_the_api_message(argv, api, tmp_path, capsys):
+    with pytest.raises(sf.SemiflexError) as lib:
+        api()
+    assert main([*argv, *(["--out", str(tmp_path / "m")] if argv[0] == "map" else [])]) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {lib.value}\n"

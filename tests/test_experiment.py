@@ -119,6 +119,67 @@ def test_run_sweep_with_another_model_and_errors(arm):
         sf.run_sweep(arm, ex.Sweep(np.array([44.0]), np.array([0.0]), np.array([-1.0])))
 
 
+def test_run_sweep_passes_workers_to_the_model(arm):
+    rig = ReferenceRig.from_json()
+    nonlinear = rig.beam_model(arm, nonlinear=True, segments=2)
+    sweep = ex.Sweep(np.array([44.0, 60.0, 69.0]), np.array([-35.0, 10.0, 60.0]), np.ones(3) * 3)
+    one = sf.run_sweep(arm, sweep, nonlinear)
+    two = sf.run_sweep(arm, sweep, nonlinear, workers=2)
+    assert all(np.array_equal(one.columns[c], two.columns[c]) for c in ex.SWEEP_COLUMNS)
+    eps = nonlinear.batch(sweep.theta, sweep.load_kg)  # the model's own rows, in the table
+    assert np.array_equal(one.columns["dy2"], eps[:, 1, 1])
+    model = sf.CallableDeflection(lambda th, p: np.full((2, 3), 1e-3 * (1 + p)))
+    assert np.array_equal(
+        sf.run_sweep(arm, sweep, model, workers=1).table(), sf.run_sweep(arm, sweep, model).table()
+    )
+    with raises_exactly(
+        sf.InvalidOptionError,
+        f"workers=2: deflection model {model!r} evaluates its batch in this process only; "
+        "pass workers=None or 1 (BeamModel(..., nonlinear=True) runs over processes)",
+    ):
+        sf.run_sweep(arm, sweep, model, workers=2)
+    with raises_exactly(sf.ParameterError, "workers must be None or an integer >= 1, got 0"):
+        sf.run_sweep(arm, sweep, nonlinear, workers=0)
+
+
+def test_reproduce_with_the_nonlinear_model(tmp_path, capsys, no_figures):
+    out = tmp_path / "nl"
+    argv = ["reproduce", "--out", str(out), "--deflection", "nonlinear", "--segments", "4"]
+    assert main([*argv, "--workers", "2", "--payloads", "0", "3"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["deflection_source"] == "nonlinear" and summary["segments"] == 4
+    # independently: the sweep's configurations through the rig's two models
+    rig = ReferenceRig.from_json()
+    arm = ex.arm_for_rig(rig)
+    base = ex.paper_sweep()
+    first = base.load_kg == 0
+    sweep = ex.Sweep(
+        np.tile(base.theta1_deg[first], 2),
+        np.tile(base.theta2_deg[first], 2),
+        np.repeat([0.0, 3.0], first.sum()),
+    )
+    lin = sf.run_sweep(arm, sweep)
+    nl = sf.run_sweep(arm, sweep, rig.beam_model(arm, nonlinear=True, segments=4))
+    assert summary["max_abs_dpx_m"] == nl.max_abs_dpx
+    assert summary["max_abs_dpy_m"] == nl.max_abs_dpy
+    assert summary["linear_max_abs_dpx_m"] == lin.max_abs_dpx
+    assert summary["linear_max_abs_dpy_m"] == lin.max_abs_dpy
+    assert nl.max_abs_dpx != lin.max_abs_dpx  # the models differ, within 1 % at the rig's loads
+    assert abs(nl.max_abs_dpx / lin.max_abs_dpx - 1) < 1e-2
+    assert printed[0] == (
+        f"paper's sweep: {len(sweep)} configurations, deflection from the nonlinear beam "
+        "model (4 segments per link), bar height 46.31 mm, theta1 = printed angle +40 deg"
+    )
+    assert printed[1] == (
+        f"max |dpx| = {nl.max_abs_dpx:.3e} m   paper 6.3e-08 m   ratio "
+        f"{nl.max_abs_dpx / ex.PAPER_MAX_DPX:.3f}   linear beam model {lin.max_abs_dpx:.3e} m"
+    )
+    assert printed[2].endswith(f"   linear beam model {lin.max_abs_dpy:.3e} m")
+    data = np.loadtxt(out / "sweep.csv", delimiter=",", skiprows=1)
+    assert_close(data[:, -2], nl.columns["dpx"], atol=0)
+
+
 # ---------------------------------------------------------------------- calibration
 def test_calibrated_height_reproduces_the_papers_max_dpx(cli_run):
     summary = json.loads((cli_run / "summary.json").read_text())
@@ -282,7 +343,25 @@ def test_output_directory_that_cannot_be_written(tmp_path, capsys):
             ["--deflection", "fem"],
             {"deflection": "fem"},
             sf.InvalidOptionError,
-            "unknown deflection source 'fem'; choose one of beam, measured",
+            "unknown deflection source 'fem'; choose one of beam, nonlinear, measured",
+        ),
+        (
+            ["--deflection", "beam", "--segments", "4"],
+            {"deflection": "beam", "segments": 4},
+            sf.InvalidOptionError,
+            "segments=4 is for deflection='nonlinear', got deflection='beam'",
+        ),
+        (
+            ["--deflection", "nonlinear", "--segments", "0"],
+            {"deflection": "nonlinear", "segments": 0},
+            sf.ParameterError,
+            "segments must be an integer >= 1, got 0",
+        ),
+        (
+            ["--workers", "1.5"],
+            {"workers": 1.5},
+            sf.ParameterError,
+            "workers must be None or an integer >= 1, got 1.5",
         ),
         (
             ["--payloads", "0", "-1"],

@@ -230,11 +230,29 @@ def test_a_default_beam_for_robots():
          "section must be a Section or None, got 'tube:0.05,0.003'"),
         ({"materials": {"link1": "steel"}}, sf.ParameterError,
          "materials['link1'] must be a Material, got 'steel'"),
+        ({"nonlinear": "yes"}, sf.InvalidOptionError,
+         "nonlinear must be True or False, got 'yes'"),
+        ({"segments": 4}, sf.InvalidOptionError,
+         "segments=4 needs nonlinear beams: nonlinear=True (on the command line: --nonlinear)"),
+        ({"nonlinear": True, "segments": 0}, sf.ParameterError,
+         "segments must be an integer >= 1, got 0"),
     ],
 )  # fmt: skip
 def test_bad_specs(fields, exc, message):
     with raises_exactly(exc, message):
         ArmSpec(**fields)
+
+
+def test_nonlinear_beams_from_a_spec():
+    arm = ArmSpec(nonlinear=True, segments=3).build()
+    beam = arm.deflection_model
+    assert beam.nonlinear and beam.segments == 3
+    assert ArmSpec(nonlinear=True).build().deflection_model.segments == 8
+    ref = sf.load_reference_arm()
+    rig = ReferenceRig.from_json()
+    expected = rig.beam_model(ref, nonlinear=True, segments=3)(np.radians([20, 30]), 2.0)
+    assert np.array_equal(beam(np.radians([20, 30]), 2.0), expected)
+    assert not ArmSpec().build().deflection_model.nonlinear
 
 
 def test_beams_for_links_that_do_not_bend_are_refused():
@@ -318,7 +336,12 @@ def test_the_rig_file_material_and_a_relative_urdf(tmp_path, monkeypatch):
          "quotes (line 1, column 2)"),
         ([1], sf.ModelLoadError, ": expected a JSON object, got list"),
         ({"robot": "ur5", "lnks": []}, sf.ModelLoadError, ": unknown key 'lnks'; the keys are "
-         "description, urdf, robot, tip, dofs, links, section, material, timoshenko"),
+         "description, urdf, robot, tip, dofs, links, section, material, timoshenko, nonlinear, "
+         "segments"),
+        ({"robot": "ur5", "nonlinear": "yes"}, sf.ModelLoadError, ": 'nonlinear' must be true "
+         "or false, got 'yes'"),
+        ({"robot": "ur5", "nonlinear": True, "segments": 2.5}, sf.ModelLoadError,
+         ": 'segments' must be an integer >= 1, got 2.5"),
         ({"tip": "tool0"}, sf.ModelLoadError, ': name the robot with "urdf": PATH or "robot": '
          "NAME (one of them)"),
         ({"robot": "ur5", "urdf": "x.urdf"}, sf.ModelLoadError, ': name the robot with "urdf": '

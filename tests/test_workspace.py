@@ -11,6 +11,7 @@ from helpers import REFERENCE_URDF, assert_close, raises_exactly
 
 import semiflex_pin as sf
 from semiflex_pin import cli
+from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.workspace import CHANNELS, error_map, joint_ranges, write_error_map
 
 
@@ -92,6 +93,8 @@ def test_bad_inputs(arm, tmp_path, emap):
         error_map(arm, resolution=200, payload=float("nan"))
     with raises_exactly(sf.InvalidOptionError, "chunk_size must be an integer >= 1, got 0"):
         error_map(arm, resolution=2, chunk_size=0)
+    with raises_exactly(sf.ParameterError, "workers must be None or an integer >= 1, got 0"):
+        error_map(arm, resolution=2, workers=0)
     dh = [(0.0, 0.0, 0.3, 0.0)] * 3
     three = sf.FlexibleArm.from_urdf(sf.urdf_from_dh(dh))
     with raises_exactly(
@@ -119,3 +122,15 @@ def test_cli_map_rejects_a_resolution_of_one(tmp_path, capsys):
         "semiflex: error: resolution must be an integer >= 2, got 1\n"
     )
     assert not any(tmp_path.iterdir())
+
+
+def test_workers_reach_the_nonlinear_model():
+    arm = sf.load_reference_arm()
+    arm.set_deflection_model(ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=2))
+    one = error_map(arm, resolution=4, payload=3.0, chunk_size=5)
+    two = error_map(arm, resolution=4, payload=3.0, chunk_size=5, workers=2)
+    assert np.array_equal(one.as_array(), two.as_array())
+    thetas = np.stack(np.meshgrid(one.theta1, one.theta2, indexing="ij"), -1).reshape(-1, 2)
+    tips = arm.tip_position_batch(thetas, np.full(16, 3.0))
+    rigid = arm.forward_kinematics_batch(thetas)[:, :3, 3]
+    assert_close(one.tip_deflection.ravel(), np.linalg.norm(tips - rigid, axis=1), atol=1e-15)

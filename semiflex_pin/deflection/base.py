@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..exceptions import NonFiniteError, ParameterError, ShapeError
-from ..validation import as_array, check_payload, check_payloads
+from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
+from ..validation import as_array, check_payload, check_payloads, check_workers
 from ..validation import is_numeric as _numeric
 
 if TYPE_CHECKING:
@@ -94,22 +94,46 @@ class DeflectionModel(abc.ABC):
         theta_arr = as_array(arr, (count, n), "thetas", " [rad], one row per configuration")
         return theta_arr, check_payloads(payloads, count)
 
-    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+    def batch(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
         """Deflections of N configurations (default: a loop over :meth:`__call__`).
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
             payloads: Payload per configuration, shape (N,) [kg].
+            workers: None or 1: the loop runs in this process, the only place it runs (a
+                wrapped function need not survive pickling); more is refused.
 
         Returns:
             Shape (N, m, k) [m, rad].
+
+        Raises:
+            ParameterError: ``workers`` not None or an integer >= 1.
+            InvalidOptionError: ``workers`` > 1.
         """
+        self.check_in_process(workers)
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
         out = [np.asarray(self(t, p), dtype=float) for t, p in zip(thetas, payloads)]
         if not out:
             shape = self.arm.deflection_shape if self.arm is not None else (0, 0)
             return np.zeros((0, *shape))
         return np.stack(out)
+
+    def check_in_process(self, workers: object) -> None:
+        """Accept ``workers`` of a model whose batch runs only in the calling process.
+
+        Raises:
+            ParameterError: ``workers`` not None or an integer >= 1.
+            InvalidOptionError: ``workers`` > 1 (the message names the model).
+        """
+        count = check_workers(workers)
+        if count is not None and count > 1:
+            raise InvalidOptionError(
+                f"workers={count}: deflection model {self!r} evaluates its batch in this "
+                "process only; pass workers=None or 1 (BeamModel(..., nonlinear=True) runs "
+                "over processes)"
+            )
 
     def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """dε/dθ by central finite differences, step :data:`FD_STEP` (1e-6 rad).

@@ -19,7 +19,7 @@ from ..exceptions import (
     UnknownNameError,
     UnsupportedJointError,
 )
-from ..validation import DEFAULT_CHUNK, as_array, positive
+from ..validation import DEFAULT_CHUNK, as_array, check_workers, positive
 from ..validation import is_numeric as _numeric
 from ..validation import outside_stacklevel as _outside_stacklevel
 from .base import DeflectionModel
@@ -845,7 +845,7 @@ class BeamModel(DeflectionModel):
         Raises:
             ParameterError: A bad ``workers`` (not None or an integer >= 1).
         """
-        _check_workers(workers)
+        check_workers(workers)
         if self._moving_mimic:  # the loop over the single call follows mimic joints
             return super().batch(thetas, payloads)
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
@@ -915,7 +915,7 @@ class BeamModel(DeflectionModel):
         Warns like :meth:`batch`; ``workers`` as there.
         """
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
-        _check_workers(workers)
+        check_workers(workers)
         if self.segmented is not None:
             return self.segmented.batch_jacobian(thetas, payloads, workers=workers)
         self._refuse_moving_mimic()
@@ -1027,13 +1027,6 @@ class BeamModel(DeflectionModel):
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
             f"include_self_weight={self.include_self_weight}{extra})"
         )
-
-
-def _check_workers(workers: object) -> int | None:
-    """:func:`.nonlinear.check_workers` (imported late: that module imports this one)."""
-    from .nonlinear import check_workers
-
-    return check_workers(workers)
 
 
 def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> dict:

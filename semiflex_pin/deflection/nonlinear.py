@@ -32,6 +32,7 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from ..exceptions import ConvergenceError, InvalidOptionError, ParameterError
 from ..urdf import BLOCKS, ROW_ORDER
+from ..validation import check_workers
 from .beam import beam_compliance
 
 if TYPE_CHECKING:
@@ -117,17 +118,6 @@ CHUNKS_PER_WORKER = 4
 #: Environment of the worker processes: one BLAS thread each (OpenBLAS runs large Newton
 #: solves on several threads, which is slower than one when the workers fill the cores).
 WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-
-
-def check_workers(workers: object) -> int | None:
-    """``workers`` as None or an int >= 1, or a ParameterError naming it."""
-    if workers is None:
-        return None
-    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)):
-        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
-    if workers < 1:
-        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
-    return int(workers)
 
 
 @contextlib.contextmanager

@@ -7,6 +7,7 @@ program and the arm's deflection model, and name the first bad row of a failed c
 
 from __future__ import annotations
 
+import inspect
 import reprlib
 import warnings
 from typing import TYPE_CHECKING
@@ -17,7 +18,13 @@ from numpy.typing import ArrayLike, NDArray
 from ..core import LINEARIZATION_WARN_ANGLE, program
 from ..exceptions import InvalidOptionError, LinearizationWarning, NonFiniteError, ShapeError
 from ..urdf import ROW_ORDER
-from ..validation import DEFAULT_CHUNK, check_chunk_size, check_payloads, chunk_bounds
+from ..validation import (
+    DEFAULT_CHUNK,
+    check_chunk_size,
+    check_payloads,
+    check_workers,
+    chunk_bounds,
+)
 
 if TYPE_CHECKING:
     from ..core import ArmModel
@@ -27,7 +34,9 @@ __all__ = [
     "check_payload_batch",
     "deflection_batch",
     "forward_kinematics_batch",
+    "model_batch",
     "model_deflections",
+    "takes_workers",
     "tip_position_batch",
 ]
 
@@ -183,11 +192,49 @@ class _AngleWatch:
             )
 
 
+def takes_workers(model: object) -> bool:
+    """Whether ``model.batch`` takes a ``workers=`` keyword (or any keyword)."""
+    try:
+        params = inspect.signature(model.batch).parameters  # type: ignore[attr-defined]
+    except (TypeError, ValueError, AttributeError):
+        return False
+    return "workers" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
+
+
+def model_batch(
+    model: object, thetas: NDArray[np.float64], payloads: NDArray[np.float64], workers: int | None
+) -> object:
+    """``model.batch(thetas, payloads)``, with ``workers=`` where it goes.
+
+    Args:
+        model: A deflection model.
+        thetas: Joint angles, shape (N, n) [rad].
+        payloads: Payloads, shape (N,) [kg].
+        workers: Checked (:func:`semiflex_pin.validation.check_workers`); None: not passed,
+            nor 1 to a model whose batch takes only thetas and payloads.
+
+    Returns:
+        What the model's batch returns (unchecked).
+
+    Raises:
+        InvalidOptionError: ``workers`` > 1 for a model whose batch takes no ``workers``.
+    """
+    if workers is not None and takes_workers(model):
+        return model.batch(thetas, payloads, workers=workers)  # type: ignore[attr-defined]
+    if workers is None or workers == 1:
+        return model.batch(thetas, payloads)  # type: ignore[attr-defined]
+    raise InvalidOptionError(
+        f"workers={workers}: the batch of deflection model {model!r} takes no workers "
+        "(batch(thetas, payloads)); pass workers=None or 1"
+    )
+
+
 def model_deflections(
     arm: ArmModel,
     thetas: NDArray[np.float64],
     payloads: NDArray[np.float64],
     offset: int = 0,
+    workers: int | None = None,
 ) -> NDArray[np.float64]:
     """The arm's deflection model on one chunk of checked inputs, its output checked.
 
@@ -196,19 +243,21 @@ def model_deflections(
         thetas: Joint angles, shape (C, n), finite [rad] (see :func:`check_payload_batch`).
         payloads: Payloads, shape (C,), finite, >= 0 [kg].
         offset: Row of the chunk's first configuration in its batch (for the messages).
+        workers: Checked ``workers`` for ``model.batch`` (see :func:`model_batch`).
 
     Returns:
         The (C, m, k) deflection arrays [m, rad] from ``arm.deflection_model.batch``.
 
     Raises:
-        InvalidOptionError: No deflection model attached.
+        InvalidOptionError: No deflection model attached, or ``workers`` > 1 for a model
+            whose batch takes no ``workers``.
         ShapeError: A model output of the wrong shape.
         NonFiniteError: A NaN or inf in the model output (the message names its row).
     """
     model = arm.deflection_model
     if model is None:
         raise InvalidOptionError("no deflection model attached: call arm.set_deflection_model(...)")
-    eps = np.asarray(model.batch(thetas, payloads), dtype=float)
+    eps = np.asarray(model_batch(model, thetas, payloads, workers), dtype=float)
     shape = (thetas.shape[0], *arm.deflection_shape)
     if eps.shape != shape:
         raise ShapeError(
@@ -271,7 +320,11 @@ def forward_kinematics_batch(
 
 
 def deflection_batch(
-    arm: ArmModel, thetas: ArrayLike, payloads: ArrayLike, chunk_size: int = DEFAULT_CHUNK
+    arm: ArmModel,
+    thetas: ArrayLike,
+    payloads: ArrayLike,
+    chunk_size: int = DEFAULT_CHUNK,
+    workers: int | None = None,
 ) -> NDArray[np.float64]:
     """Deflections of N configurations from the arm's deflection model, chunk by chunk.
 
@@ -280,6 +333,11 @@ def deflection_batch(
         thetas: Joint angles, shape (N, n) [rad].
         payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
         chunk_size: Configurations passed to ``arm.deflection_model.batch`` at once.
+        workers: Passed to ``arm.deflection_model.batch(..., workers=)`` of each chunk:
+            processes for the nonlinear :class:`~semiflex_pin.deflection.BeamModel`; the
+            linear one and :class:`~semiflex_pin.paper.measured.MeasuredDeflection`
+            ignore it, the generic loop (e.g. :class:`~semiflex_pin.deflection.\
+CallableDeflection`) refuses more than 1. None: not passed.
 
     Returns:
         The (N, m, k) deflection arrays [m, rad].
@@ -288,9 +346,11 @@ def deflection_batch(
         InvalidOptionError: No deflection model attached, or a chunk size below 1.
         ShapeError: A wrong shape, or payloads of another length than thetas.
         NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
-        ParameterError: A negative payload (the message names the first one).
+        ParameterError: A negative payload (the message names the first one), or
+            ``workers`` not None or an integer >= 1.
     """
     chunk = check_chunk_size(chunk_size)
+    workers = check_workers(workers)
     th, pl = check_payload_batch(arm, thetas, payloads)
     count = th.shape[0]
     out = np.empty((count, *arm.deflection_shape))
@@ -298,7 +358,7 @@ def deflection_batch(
         tc = th[start:stop]
         if not _finite(tc):
             _check_chunk(((tc, "thetas"),), start)
-        out[start:stop] = model_deflections(arm, tc, pl[start:stop], start)
+        out[start:stop] = model_deflections(arm, tc, pl[start:stop], start, workers)
     return out
 
 
@@ -308,6 +368,7 @@ def tip_position_batch(
     payloads: ArrayLike,
     linearized: bool = False,
     chunk_size: int = DEFAULT_CHUNK,
+    workers: int | None = None,
 ) -> NDArray[np.float64]:
     """Tip positions in O0 of N configurations, deflected by the arm's deflection model.
 
@@ -320,6 +381,7 @@ def tip_position_batch(
         payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
         linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
         chunk_size: Configurations evaluated at once.
+        workers: Passed to the deflection model's batch, as in :func:`deflection_batch`.
 
     Returns:
         The (N, 3) tip positions [m].
@@ -328,9 +390,11 @@ def tip_position_batch(
         InvalidOptionError: No deflection model attached, or a chunk size below 1.
         ShapeError: A wrong shape, or payloads of another length than thetas.
         NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
-        ParameterError: A negative payload (the message names the first one).
+        ParameterError: A negative payload (the message names the first one), or
+            ``workers`` not None or an integer >= 1.
     """
     chunk = check_chunk_size(chunk_size)
+    workers = check_workers(workers)
     th, pl = check_payload_batch(arm, thetas, payloads)
     prog = program(arm, None, linearized)
     count = th.shape[0]
@@ -341,7 +405,7 @@ def tip_position_batch(
         tc = th[start:stop]
         if not _finite(tc):
             _check_chunk(((tc, "thetas"),), start)
-        eps = model_deflections(arm, tc, pl[start:stop], start)
+        eps = model_deflections(arm, tc, pl[start:stop], start, workers)
         if linearized:
             watch.see(eps, start)
         prog.positions(tc, eps, out[start:stop], work)

@@ -17,9 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core import ArmModel
+from ..deflection.nonlinear import check_segments
 from ..exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
 from ..files import atomic_output_dir, atomic_write_text, check_output_dir
-from ..validation import check_payloads
+from ..kinematics.batch import model_batch
+from ..validation import check_payloads, check_workers
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -98,7 +100,10 @@ FIGURES: tuple[str, ...] = (
 RESULT_FILES: tuple[str, ...] = ("sweep.csv", "summary.json", *FIGURES)
 
 #: Sources of deflection that ``semiflex reproduce --deflection`` knows.
-DEFLECTION_SOURCES = ("beam", "measured")
+DEFLECTION_SOURCES = ("beam", "nonlinear", "measured")
+
+#: Segments per link of ``deflection="nonlinear"`` when none are given.
+DEFAULT_SEGMENTS = 8
 
 #: Shipped synthetic raw readings used by ``--deflection measured``.
 SYNTHETIC_READINGS = "semiflex_2dof_synthetic_readings.csv"
@@ -242,6 +247,7 @@ def run_sweep(
     sweep: Sweep | None = None,
     model: Callable | None = None,
     progress: bool = False,
+    workers: int | None = None,
 ) -> SweepResult:
     """Deflection and tip position, exact (eq 53, 54) and linearised (eq 57, 58), per configuration.
 
@@ -255,12 +261,15 @@ def run_sweep(
         sweep: The configurations (default: :func:`paper_sweep`).
         model: A deflection model, ``model.batch(thetas, payloads) -> (N, 2, 3)``.
         progress: Show a tqdm progress bar when the sweep takes more than a second.
+        workers: Passed to ``model.batch(..., workers=)``: processes of the nonlinear beam
+            model (see :func:`semiflex_pin.kinematics.batch.model_batch`); None: not passed.
 
     Returns:
         The table.
 
     Raises:
-        ParameterError: No deflection model given and none attached, or a negative payload.
+        ParameterError: No deflection model given and none attached, a negative payload,
+            or ``workers`` not None or an integer >= 1.
         InvalidOptionError: An arm that is not planar with two joints and two flexible links.
     """
     sweep = paper_sweep() if sweep is None else sweep
@@ -274,9 +283,10 @@ def run_sweep(
         raise InvalidOptionError(
             f"run_sweep needs a planar arm with two joints and two flexible links, got {arm!r}"
         )
+    workers = check_workers(workers)
     check_payloads(sweep.load_kg, len(sweep))
     thetas = sweep.theta
-    defl = np.asarray(model.batch(thetas, sweep.load_kg), dtype=float)
+    defl = np.asarray(model_batch(model, thetas, sweep.load_kg, workers), dtype=float)
     n = len(sweep)
     exact = np.empty((n, 2))
     lin = np.empty((n, 2))
@@ -676,9 +686,17 @@ class Reproduction:
     result: SweepResult
 
 
-def _deflection_model(source: str, arm: ArmModel, readings: str | os.PathLike | None):
+def _deflection_model(
+    source: str,
+    arm: ArmModel,
+    readings: str | os.PathLike | None,
+    rig: ReferenceRig,
+    segments: int,
+):
     if source == "beam":
         return arm.deflection_model, None
+    if source == "nonlinear":
+        return rig.beam_model(arm, nonlinear=True, segments=segments), None
     from .measured import MeasuredDeflection
     from .rig import data_path
 
@@ -694,6 +712,8 @@ def reproduce(
     payloads: Sequence[float] = PAPER_PAYLOADS_KG,
     readings: str | os.PathLike | None = None,
     progress: bool = False,
+    segments: int | None = None,
+    workers: int | None = None,
 ) -> Reproduction:
     """Run the paper's experiment and write ``sweep.csv``, ``summary.json`` and the figures.
 
@@ -705,20 +725,31 @@ def reproduce(
 
     Args:
         out_dir: Output folder (created if missing).
-        deflection: ``"beam"`` (the rig's beam model) or ``"measured"`` (the paper's method
-            on the raw readings, by default the shipped SYNTHETIC readings).
+        deflection: ``"beam"`` (the rig's linear beam model), ``"nonlinear"`` (the rig's
+            beam model with ``nonlinear=True``: the equilibrium of the deformed arm; the
+            summary adds the linear model's maxima as ``linear_max_abs_dpx_m`` and
+            ``linear_max_abs_dpy_m``) or ``"measured"`` (the paper's method on the raw
+            readings, by default the shipped SYNTHETIC readings).
         theta1_offset_deg: Joint angle θ1 minus the paper's printed angle [deg].
         rig: Rig, or rig JSON file (default: the bundled one).
         payloads: Payloads of the sweep [kg] (default: 0, 1, 2, 3).
         readings: Raw-readings CSV for ``deflection="measured"``.
         progress: Show a progress bar on sweeps that take more than a second.
+        segments: Segments per link of ``deflection="nonlinear"`` (default
+            :data:`DEFAULT_SEGMENTS`, 8); only with that source.
+        workers: Processes of the deflection model's batch (:func:`run_sweep`); the
+            nonlinear model spreads its equilibria over them, the linear and measured ones
+            ignore it.
 
     Returns:
         What was written.
 
     Raises:
-        InvalidOptionError: An unknown deflection source.
-        ParameterError: A negative payload, or a rig with a dimension or E ≤ 0.
+        InvalidOptionError: An unknown deflection source, or ``segments`` with a source
+            other than ``"nonlinear"``.
+        ParameterError: A negative payload, a rig with a dimension or E ≤ 0, ``segments``
+            not an integer >= 1, or ``workers`` not None or an integer >= 1.
+        ConvergenceError: No equilibrium of the nonlinear model for a configuration.
         MeasurementError: A measurement file that cannot be used.
         OutOfRangeError: A sweep outside the measured grid.
         OutputError: The output folder cannot be written, or holds other files.
@@ -730,6 +761,12 @@ def reproduce(
             f"unknown deflection source {deflection!r}; choose one of "
             f"{', '.join(DEFLECTION_SOURCES)}"
         )
+    if segments is not None and deflection != "nonlinear":
+        raise InvalidOptionError(
+            f"segments={segments!r} is for deflection='nonlinear', got deflection={deflection!r}"
+        )
+    workers = check_workers(workers)
+    segments = check_segments(DEFAULT_SEGMENTS if segments is None else segments)
     count = len(payloads) if isinstance(payloads, Sequence | np.ndarray) else -1
     loads = check_payloads(payloads, count)
     if not loads.size:
@@ -739,7 +776,7 @@ def reproduce(
     out_dir = Path(out_dir)
     check_output_dir(out_dir, RESULT_FILES)  # before the sweep, not after it
     arm = arm_for_rig(rig)
-    model, readings_path = _deflection_model(deflection, arm, readings)
+    model, readings_path = _deflection_model(deflection, arm, readings, rig, segments)
     base = paper_sweep(theta1_offset_deg)
     sel = np.isin(base.load_kg, PAPER_PAYLOADS_KG[:1])
     n_geom = int(sel.sum())
@@ -749,7 +786,14 @@ def reproduce(
         load_kg=np.repeat(loads, n_geom),
         theta1_offset_deg=base.theta1_offset_deg,
     )
-    result = run_sweep(arm, sweep, model, progress=progress)
+    result = run_sweep(arm, sweep, model, progress=progress, workers=workers)
+    if deflection == "nonlinear":
+        linear = run_sweep(arm, sweep, arm.deflection_model)
+        result.meta.update(
+            segments=segments,
+            linear_max_abs_dpx_m=linear.max_abs_dpx,
+            linear_max_abs_dpy_m=linear.max_abs_dpy,
+        )
     result.meta.update(
         deflection_source=deflection,
         bar_height_m=rig.height,

@@ -16,6 +16,7 @@ from numpy.polynomial import Polynomial
 
 from ..deflection import DeflectionModel
 from ..exceptions import MeasurementError, OutOfRangeError, ParameterError, ShapeError
+from ..validation import check_workers
 
 if TYPE_CHECKING:
     from ..core import ArmModel
@@ -790,12 +791,16 @@ class MeasuredDeflection(DeflectionModel):
         powers = payloads[:, None] ** np.arange(coef.shape[-1])
         return np.einsum("nmqd,nd->nmq", coef, powers)
 
-    def batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+    def batch(
+        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+    ) -> np.ndarray:
         """Deflection for many configurations at once (vectorised).
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
             payloads: Payload per configuration, shape (N,) [kg].
+            workers: Accepted and ignored, as by the linear :class:`BeamModel`: the
+                interpolation is vectorised and runs in this process.
 
         Returns:
             Shape (N, m, 3): (δx [m], δy [m], dφ [rad]) per configuration and link.
@@ -806,7 +811,9 @@ class MeasuredDeflection(DeflectionModel):
             ParameterError: A negative payload.
             OutOfRangeError: A configuration outside the grid or a payload outside the
                 measured loads (no extrapolation).
+            ParameterError: ``workers`` not None or an integer >= 1.
         """
+        check_workers(workers)
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
         return self._evaluate(thetas, payloads)
 
