@@ -391,6 +391,9 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     say("compensated IK")
     figures.append(_ik_figure(arm, rng, repeats))
 
+    say("nonlinear beams")
+    figures += _nonlinear_figures(size, repeats)
+
     say("peak memory")
     for kind, name in (
         ("tip", f"peak memory, tip_position_batch of {memory_size:,} configurations"),
@@ -438,6 +441,125 @@ def _ik_figure(arm: FlexibleArm, rng: np.random.Generator, repeats: int) -> Figu
     if failures:
         note += f"; {failures} did not converge"
     return _figure(name, per * 1e6, "us", "value", None, "<=", 200, note)
+
+
+#: Configurations of the nonlinear figures at the default ``--size`` (10⁶): the paper's
+#: sweep (480) for the time per configuration, 10⁴ for the speed-up of ``workers=2``.
+NONLINEAR_SWEEP, NONLINEAR_WORKERS = 480, 10_000
+#: Load parameter α = P·L²/(E·I) and segments of the cantilever figure.
+CANTILEVER_ALPHA, CANTILEVER_SEGMENTS = 5.0, 32
+
+
+def _scaled(count: int, size: int, least: int) -> int:
+    """``count`` at the default size, scaled down with ``size`` (at least ``least``)."""
+    return max(least, min(count, count * size // DEFAULT_SIZE))
+
+
+def alpha_cantilever(
+    alpha: float = CANTILEVER_ALPHA, segments: int = CANTILEVER_SEGMENTS
+) -> tuple[FlexibleArm, float]:
+    """A massless one-link cantilever (:func:`~semiflex_pin.urdf.urdf_from_dh`) with a tip load.
+
+    The link (1 m, steel strip 20 mm × 2 mm) points along x at θ = 0 with gravity along −y
+    of its base, so the payload bends it in the plane of the planar rows; the payload is
+    the mass whose weight P gives P·L²/(E·I) = ``alpha``.
+
+    Args:
+        alpha: The load parameter α [-].
+        segments: Segments of the nonlinear beam model attached.
+
+    Returns:
+        The arm, with ``BeamModel(..., nonlinear=True, segments=segments,
+        include_self_weight=False)`` attached, and the payload [kg].
+    """
+    import pinocchio as pin
+
+    from .arm import FlexibleArm
+    from .deflection import BeamModel, Material, RectangularSection
+    from .urdf import urdf_from_dh
+
+    length, g = 1.0, 9.81
+    arm = FlexibleArm.from_urdf(urdf_from_dh([[0.0, 0.0, length, 0.0]]), dofs="planar")
+    arm.model.gravity = pin.Motion(np.array([0.0, -g, 0.0, 0.0, 0.0, 0.0]))
+    section, material = RectangularSection(width=0.02, height=0.002), Material.steel()
+    beam = BeamModel(
+        arm, section, material, include_self_weight=False, nonlinear=True, segments=segments
+    )
+    arm.set_deflection_model(beam)
+    ei = material.youngs_modulus * section.iz
+    return arm, alpha * ei / (length**2 * g)
+
+
+def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
+    """The three figures of the nonlinear beam model (issue 11): see :func:`run_bench`."""
+    import warnings
+
+    from .arm import load_reference_arm
+    from .exceptions import BeamRangeWarning, LinearizationWarning
+    from .paper.experiment import paper_sweep
+    from .paper.rig import ReferenceRig
+
+    arm = load_reference_arm()
+    beam = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=8)
+    sweep = paper_sweep()
+    count = _scaled(NONLINEAR_SWEEP, size, 8)
+    pick = np.linspace(0, len(sweep) - 1, count).round().astype(int)
+    thetas, payloads = sweep.theta[pick], sweep.load_kg[pick]
+    figures = []
+    t_sweep = _per_run(lambda: beam.batch(thetas, payloads), repeats) / count
+    figures.append(
+        _figure(
+            "nonlinear beam, reference arm, k = 8, per configuration",
+            t_sweep * 1e3,
+            "ms",
+            "value",
+            None,
+            "<=",
+            0.3,
+            f"{count} configurations of the paper's sweep (payload 0-3 kg), one process, "
+            "model built once",
+        )
+    )
+    cantilever, payload = alpha_cantilever()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", (BeamRangeWarning, LinearizationWarning))
+        model = cantilever.deflection_model
+        t_cant = _per_call(lambda: model(np.zeros(1), payload), repeats)
+    figures.append(
+        _figure(
+            f"nonlinear cantilever, alpha = {CANTILEVER_ALPHA:g}, k = {CANTILEVER_SEGMENTS}",
+            t_cant * 1e3,
+            "ms",
+            "value",
+            None,
+            "<=",
+            5,
+            f"one tip-loaded link from urdf_from_dh, payload {payload:.4g} kg, one solve "
+            "from the straight beam",
+        )
+    )
+    many = _scaled(NONLINEAR_WORKERS, size, 16)
+    rng = np.random.default_rng(11)
+    thetas = rng.uniform(-np.pi, np.pi, (many, 2))
+    payloads = rng.uniform(0.0, 3.0, many)
+    runs = min(repeats, 3)  # 1.5 s per run at 10⁴ configurations
+    beam.batch(thetas[:4], payloads[:4], workers=2)  # warm the forkserver
+    t_one = _per_run(lambda: beam.batch(thetas, payloads, workers=1), runs)
+    t_two = _per_run(lambda: beam.batch(thetas, payloads, workers=2), runs)
+    figures.append(
+        _figure(
+            f"nonlinear beam batch, workers=2 vs 1, {many:,} configurations",
+            many / t_two,
+            "conf/s",
+            "workers=1 / workers=2 time",
+            t_one / t_two,
+            ">=",
+            1.7,
+            f"reference arm, k = 8: {t_one:.3g} s in one process, {t_two:.3g} s in two "
+            f"(pool start included; {os.cpu_count()} cores), median of {runs}",
+        )
+    )
+    return figures
 
 
 # ---------------------------------------------------------------------- output

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from helpers import assert_close
 
+import semiflex_pin as sf
 from semiflex_pin import bench, cli
 
 NAMES = (
@@ -20,10 +21,16 @@ NAMES = (
     "single deflection model + exact FK (tip_position)",
     "batch deflection model + exact FK (tip_position_batch)",
     "compensated IK, planar arm, 1e-10 m",
+    "nonlinear beam, reference arm, k = 8, per configuration",
+    "nonlinear cantilever, alpha = 5, k = 32",
+    "nonlinear beam batch, workers=2 vs 1, 16 configurations",
     "peak memory, tip_position_batch of 2,000 configurations",
     "peak memory, forward_kinematics_batch of 2,000 configurations",
 )
-TARGETS = ("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2000", "(information)")
+TARGETS = (
+    *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200"),
+    *("<= 0.3", "<= 5", ">= 1.7", "<= 2000", "(information)"),
+)
 
 
 @pytest.fixture(scope="module")
@@ -86,3 +93,22 @@ def test_cli_bench_bad_size(capsys):
     assert capsys.readouterr().err.endswith(
         "semiflex: error: size must be an integer >= 1, got 0\n"
     )
+
+
+def test_the_nonlinear_figures_scale_with_the_size():
+    assert bench._scaled(bench.NONLINEAR_WORKERS, bench.DEFAULT_SIZE, 16) == 10_000
+    assert bench._scaled(bench.NONLINEAR_SWEEP, bench.DEFAULT_SIZE, 8) == 480
+    assert bench._scaled(bench.NONLINEAR_WORKERS, 200, 16) == 16
+    assert bench._scaled(bench.NONLINEAR_WORKERS, 10**8, 16) == 10_000
+
+
+def test_the_cantilever_of_the_bench_is_tip_loaded_at_alpha():
+    # at a small alpha the tip follows the linear cantilever: v = P·L³/(3·E·I) = alpha·L/3
+    arm, payload = bench.alpha_cantilever(alpha=1e-3, segments=4)
+    eps = arm.deflection(np.zeros(1), payload)
+    assert arm.link_lengths[0] == 1.0
+    assert eps[0, 1] == pytest.approx(-1e-3 / 3, rel=1e-3)  # gravity along -y bends it down
+    assert eps[0, 2] == pytest.approx(-1e-3 / 2, rel=1e-3)  # slope P·L²/(2·E·I)
+    section = sf.RectangularSection(width=0.02, height=0.002)
+    ei = sf.Material.steel().youngs_modulus * section.iz
+    assert payload * 9.81 * 1.0**2 / ei == pytest.approx(1e-3, rel=1e-12)
