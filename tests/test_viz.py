@@ -24,6 +24,7 @@ import semiflex_pin as sf
 from semiflex_pin import cli
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
 from semiflex_pin.paper.experiment import paper_sweep_grid
+from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.viz import viewer as viz
 
 umsgpack = pytest.importorskip("umsgpack")
@@ -366,6 +367,67 @@ def test_sweep_animation_and_traces(arm, view):
     cmds = scene(view.update(THETA, deflection=EPS).static_html())
     assert cmds[("set_animation", "")][-1]["animations"] == []
     assert not [p for t, p in cmds if "/semiflex/traces" in p]
+
+
+def test_a_nonlinear_model_draws_the_links_bent_along_its_centreline():
+    arm = sf.load_reference_arm()
+    rig = ReferenceRig.from_json()
+    k, f, payload = 4, 300.0, 3.0
+    arm.set_deflection_model(rig.beam_model(arm, nonlinear=True, segments=k))
+    v = viz.ArmViewer(arm)
+    try:
+        v.update(THETA, payload=payload, exaggerate=f)
+        cmds = scene(v.static_html())
+        eps = arm.deflection(THETA, payload)
+        shape = arm.deflection_model.shape(THETA, payload)
+        for link in ("link1", "link2"):
+            # the straight visual is hidden, k boxes of the rig's bar section are drawn
+            node = f"/meshcat/semiflex/deflected/visuals/{link}_0"
+            assert cmds[("set_property", node)][-1] == {
+                "type": "set_property", "path": node, "property": "visible", "value": False
+            }  # fmt: skip
+            frames = v.centrelines[link]
+            assert frames.shape == (k + 1, 4, 4)
+            # ends: the link's start and its end as the exaggerated rows put them
+            end = world(arm, arm.forward_kinematics(THETA, f * eps, frame=f"{link}_actual"))
+            assert_close(frames[-1], end, atol=1e-12)
+            length = arm.link_lengths[int(link[-1]) - 1]
+            ideal = world(arm, arm.forward_kinematics(THETA, f * eps, frame=f"{link}_ideal"))
+            assert_close(frames[0][:3, 3], ideal[:3, 3] - length * ideal[:3, 0], atol=1e-12)
+            # the middle frames leave the straight link f times as far as the real ones
+            real_ideal = world(arm, arm.forward_kinematics(THETA, eps, frame=f"{link}_ideal"))
+            for j in range(1, k):
+                real = np.linalg.inv(real_ideal) @ world(arm, shape[link][j])
+                shown = np.linalg.inv(ideal) @ frames[j]
+                straight = np.array([-(1 - j / k) * length, 0.0, 0.0])
+                assert_close(shown[:3, 3] - straight, f * (real[:3, 3] - straight), atol=1e-12)
+            for j in range(k):
+                (box,) = cmds[("set_object", f"/meshcat/semiflex/bent/{link}/{j}")]
+                size = [box["object"]["geometries"][0][d] for d in ("width", "height", "depth")]
+                assert_close(size, [1.0, rig.height, rig.width], atol=1e-15)
+                T = transform(cmds, f"semiflex/bent/{link}/{j}")
+                chord = frames[j + 1, :3, 3] - frames[j, :3, 3]
+                assert_close(T[:3, 0], chord, atol=1e-12)  # along the chord, its length
+                assert_close(T[:3, 3], (frames[j, :3, 3] + frames[j + 1, :3, 3]) / 2, atol=1e-12)
+                assert abs(T[:3, 1] @ chord) < 1e-12 and np.linalg.norm(T[:3, 1]) == (
+                    pytest.approx(1.0)
+                )
+        # at f = 1 the centreline is the model's shape itself
+        v.update(THETA, payload=payload, exaggerate=1.0)
+        for link in ("link1", "link2"):
+            assert_close(v.centrelines[link], world(arm, shape[link]), atol=1e-14)
+        # a given deflection draws straight links again
+        cmds = scene(v.update(THETA, deflection=EPS).static_html())
+        assert not [p for t, p in cmds if "/semiflex/bent" in p] and v.centrelines == {}
+        node = "/meshcat/semiflex/deflected/visuals/link2_0"
+        assert cmds[("set_property", node)][-1]["value"] is True
+        # the sweep animation moves the boxes too
+        v.animate_sweep(THETA[None], payload=payload, exaggerate=f)
+        cmds = scene(v.static_html())
+        (anim,) = cmds[("set_animation", "")]
+        assert "/meshcat/semiflex/bent/link2/3" in {a["path"] for a in anim["animations"]}
+    finally:
+        v.close()
 
 
 def test_the_callers_sweep_is_the_default_of_animate_sweep(arm):

@@ -58,6 +58,9 @@ _FRAMES = f"{ROOT}/frames"
 _PAYLOAD = f"{ROOT}/payload"
 _GRAVITY = f"{ROOT}/gravity"
 _TRACES = f"{ROOT}/traces"
+_BENT = f"{ROOT}/bent"
+#: Colour of the bent links drawn along the nonlinear model's centreline.
+BENT_COLOR = 0x1F77B4
 _CAMERA = "/Cameras/default/rotated/<object>"
 _LEGEND = f"{_CAMERA}/semiflex_legend"
 _FETCH = "data:application/octet-binary;base64,"
@@ -238,6 +241,81 @@ class _Pose:
     tip_exact: NDArray[np.float64]
     tip_linearized: NDArray[np.float64]
     points: list[NDArray[np.float64]] = field(default_factory=list)
+    bent: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+
+
+def exaggerate_centreline(
+    frames: NDArray[np.float64], ideal: NDArray[np.float64], factor: float
+) -> NDArray[np.float64]:
+    """A link's segment frames with their departure from the straight link scaled.
+
+    Each frame F_j (j = 0 … k) is written in the link's undeformed distal frame O_i^I,
+    G_j = ideal⁻¹·F_j; the straight link would put it at s_j = (1 − j/k)·c (c the start,
+    G_0's origin) with O_i^I's orientation. The shown frame keeps s_j + f·(t_j − s_j) and
+    the rotation exp(f·log R_j): for the last frame, the link end, that is the deflection
+    row scaled by f (planar rows exactly), as the deflected arm is drawn.
+
+    Args:
+        frames: (k + 1, 4, 4) segment frames, from ``BeamModel.shape`` (any one frame).
+        ideal: (4, 4) the undeformed distal frame O_i^I in that same frame.
+        factor: The display factor f.
+
+    Returns:
+        (k + 1, 4, 4) frames in O_i^I coordinates, exaggerated.
+    """
+    inv = np.linalg.inv(ideal)
+    local = inv @ frames
+    k = len(frames) - 1
+    start = local[0, :3, 3]
+    out = np.empty_like(local)
+    for j, G in enumerate(local):
+        straight = (1.0 - j / k) * start
+        out[j] = np.eye(4)
+        out[j, :3, 3] = straight + factor * (G[:3, 3] - straight)
+        out[j, :3, :3] = pin.exp3(factor * pin.log3(G[:3, :3]))
+    return out
+
+
+def _section_size(section: object, fallback: float) -> tuple[float, float]:
+    """Extent of a beam section along the beam's y and z [m] (a bar's height and width)."""
+    for y, z in (("height", "width"), ("outer_diameter", "outer_diameter")):
+        if hasattr(section, y) and hasattr(section, z):
+            return float(getattr(section, y)), float(getattr(section, z))
+    if hasattr(section, "diameter"):
+        return float(section.diameter), float(section.diameter)  # type: ignore[attr-defined]
+    return fallback, fallback
+
+
+def segment_boxes(
+    frames: NDArray[np.float64], beam_rotation: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Transforms of k unit boxes, one along each chord of the centreline frames.
+
+    Box j runs from frame j to frame j + 1: centred on the chord's midpoint, its x axis
+    along the chord and scaled to its length (a box of unit length in x), its y axis the
+    beam's y (the section's height) of the two frames' mean orientation, made
+    perpendicular to the chord.
+
+    Args:
+        frames: (k + 1, 4, 4) frames of the centreline, oriented as O_i^I.
+        beam_rotation: (3, 3) the beam frame in O_i^I (columns x, y, z), as
+            ``BeamModel.beam_rotations[i]``.
+
+    Returns:
+        (k, 4, 4) transforms.
+    """
+    out = np.tile(np.eye(4), (len(frames) - 1, 1, 1))
+    for j in range(len(frames) - 1):
+        a, b = frames[j, :3, 3], frames[j + 1, :3, 3]
+        chord = b - a
+        length = float(np.linalg.norm(chord))
+        x = chord / length if length > 0 else frames[j, :3, :3] @ beam_rotation[:, 0]
+        y = (frames[j, :3, :3] + frames[j + 1, :3, :3]) @ beam_rotation[:, 1]
+        y = y - (y @ x) * x
+        y /= np.linalg.norm(y)
+        out[j, :3, :3] = np.column_stack([x * length, y, np.cross(x, y)])
+        out[j, :3, 3] = (a + b) / 2
+    return out
 
 
 def _js(values: ArrayLike) -> str:
@@ -268,6 +346,14 @@ class ArmViewer:
         reach: Reach of the arm [m], see :func:`arm_reach`.
         sweep_gap: Largest real (unexaggerated) distance between the exact and the
             linearised tip over the last :meth:`animate_sweep` [m]; None before one.
+        centrelines: With a nonlinear beam model attached (``BeamModel(...,
+            nonlinear=True)``): each flexible link's centreline as drawn by the last
+            :meth:`update` (or the first sample of :meth:`animate_sweep`), link name →
+            (k + 1, 4, 4) frames in the scene (the model's ``shape`` with its departure
+            from the straight link exaggerated, see :func:`exaggerate_centreline`); the
+            link is drawn as k boxes of its section along it (``semiflex/bent/LINK/j``)
+            instead of its own visuals. Empty when the links are drawn straight (linear
+            model, a given deflection, or the linearised view).
         sweep: The configurations :meth:`animate_sweep` plays when it is given none,
             shape (N, n) or (rows, N, n) [rad], as the caller passed them, or None
             (``FlexibleArm.show`` passes the paper's sweep for an arm of two joints).
@@ -309,6 +395,7 @@ class ArmViewer:
                 viewer = mc.meshcat.Visualizer()
         self.viewer = viewer
         self.exaggeration = 1.0
+        self.centrelines: dict[str, NDArray[np.float64]] = {}
         self.sweep_gap: float | None = None
         self._frames = bool(frames)
         self._title = "semiflex_pin"
@@ -345,6 +432,17 @@ class ArmViewer:
             viz.loadViewerModel(rootNodeName=root)
         self._rigid_data = model.createData()
         self._defl_data = model.createData()
+        #: Scene nodes of each flexible link's own visuals in the deflected arm (hidden
+        #: while the link is drawn bent).
+        self._link_nodes = {
+            link: [
+                self.deflected.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+                for obj in visual.geometryObjects
+                if model.frames[obj.parentFrame].name == link
+            ]
+            for link in arm.flexible_links
+        }
+        self._bent_drawn: int | None = None
 
         self._frame_names = [
             name for link in arm.flexible_links for name in (f"{link}_ideal", f"{link}_actual")
@@ -394,9 +492,17 @@ class ArmViewer:
         return T
 
     def _pose(
-        self, theta: NDArray[np.float64], shown: NDArray[np.float64], linearized: bool
+        self,
+        theta: NDArray[np.float64],
+        shown: NDArray[np.float64],
+        linearized: bool,
+        bent: tuple[dict[str, NDArray[np.float64]], NDArray[np.float64], float] | None = None,
     ) -> _Pose:
-        """Transforms of every scene node for joint angles and a displayed deflection."""
+        """Transforms of every scene node for joint angles and a displayed deflection.
+
+        ``bent``: (segment frames per link in O0, the real deflection, the factor) of a
+        nonlinear beam model, to draw each flexible link along its centreline.
+        """
         arm, model = self.arm, self.arm.model
         out: dict[str, NDArray[np.float64]] = {}
         points: list[NDArray[np.float64]] = []
@@ -431,7 +537,49 @@ class ArmViewer:
                     T = data.oMf[arm.frame_id(name)].homogeneous
                 out[f"{_FRAMES}/{name}"] = T
         tip = data.oMf[self._tip_id].translation.copy()
-        return _Pose(out, tip, tip_lin[:3, 3].copy(), points)
+        boxes: dict[str, NDArray[np.float64]] = {}
+        if bent is not None:
+            shapes, real, factor = bent
+            rotations = self.arm.deflection_model.beam_rotations  # type: ignore[union-attr]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", LinearizationWarning)
+                for i, (link, frames) in enumerate(shapes.items()):
+                    ideal = arm.forward_kinematics(theta, real, frame=f"{link}_ideal")
+                    local = exaggerate_centreline(frames, ideal, factor)
+                    shown_ideal = data.oMf[arm.frame_id(f"{link}_ideal")].homogeneous
+                    world = shown_ideal @ local
+                    for j, T in enumerate(segment_boxes(world, rotations[i])):
+                        out[f"{_BENT}/{link}/{j}"] = T
+                    boxes[link] = world
+        return _Pose(out, tip, tip_lin[:3, 3].copy(), points, boxes)
+
+    def _bent_model(self, deflection: ArrayLike | None, linearized: bool) -> Any | None:
+        """The arm's nonlinear beam model when the view draws its centreline, else None.
+
+        The links are drawn bent with the arm's own model (``deflection`` None) and the
+        exact kinematics; a given deflection or the linearised view keeps straight links.
+        """
+        model = getattr(self.arm, "deflection_model", None)
+        if deflection is not None or linearized or not getattr(model, "nonlinear", False):
+            return None
+        return model
+
+    def _draw_bent(self, model: Any | None) -> None:
+        """Create (or remove) the boxes of the bent links and hide (or show) the straight ones."""
+        vis, mg = self.viewer, self._mc.mg
+        segments = None if model is None else int(model.segments)
+        if segments != self._bent_drawn:
+            vis[_BENT].delete()
+            if model is not None:
+                material = mg.MeshLambertMaterial(color=BENT_COLOR)
+                for link in self.arm.flexible_links:
+                    h, w = _section_size(model.sections[link], 0.02 * self.reach)
+                    for j in range(segments):  # type: ignore[arg-type]
+                        vis[f"{_BENT}/{link}/{j}"].set_object(mg.Box([1.0, h, w]), material)
+            self._bent_drawn = segments
+        for nodes in self._link_nodes.values():
+            for node in nodes:
+                vis[node].set_property("visible", model is None)
 
     def _linearized_joints(
         self, theta: NDArray[np.float64], shown: NDArray[np.float64]
@@ -660,11 +808,18 @@ class ArmViewer:
             factor = auto_exaggeration(self._tip_displacement(theta, eps), self.reach)
         if frames is not None:
             self._frames = bool(frames)
-        pose = self._pose(theta, factor * eps, bool(linearized))
+        bent_model = self._bent_model(deflection, bool(linearized))
+        bent = None
+        if bent_model is not None:
+            bent = (bent_model.shape(theta, payload), eps, factor)
+            source += f", links bent along its centreline ({bent_model.segments} segments)"
+        pose = self._pose(theta, factor * eps, bool(linearized), bent)
         self.exaggeration = factor
+        self.centrelines = pose.bent
         vis = self.viewer
         vis.set_animation(self._mc.Animation(), play=False)
         vis[_TRACES].delete()
+        self._draw_bent(bent_model)
         vis[_FRAMES].set_property("visible", self._frames)
         self._draw_payload(payload)
         self._place(vis, pose, payload)
@@ -741,12 +896,25 @@ class ArmViewer:
         if factor is None:
             worst = max(self._tip_displacement(t, e) for t, e in zip(flat, eps))
             factor = auto_exaggeration(worst, self.reach)
-        poses = [self._pose(t, factor * e, False) for t, e in zip(flat, eps)]
+        bent_model = self._bent_model(deflections, False)
+        poses = [
+            self._pose(
+                t,
+                factor * e,
+                False,
+                None if bent_model is None else (bent_model.shape(t, payload), e, factor),
+            )
+            for t, e in zip(flat, eps)
+        ]
         self.exaggeration = factor
+        self.centrelines = poses[0].bent
+        if bent_model is not None:
+            source += f", links bent along its centreline ({bent_model.segments} segments)"
 
         vis, mc = self.viewer, self._mc
         mg = mc.mg
         vis[_TRACES].delete()
+        self._draw_bent(bent_model)
         vis[_FRAMES].set_property("visible", self._frames)
         self._draw_payload(payload)
         self._place(vis, poses[0], payload)
