@@ -3,7 +3,9 @@
 The links are aluminium tubes (beam model, gravity -z of the base, payload at tool0). A pose
 target is solved by rigid IK (deflection ignored), then by IK that compensates the
 deflection with the linearised and with the exact kinematics; each solution is evaluated on
-the exact model with the deflection at that configuration.
+the exact model with the deflection at that configuration. Then the same with the
+geometrically nonlinear beams (``BeamModel(..., nonlinear=True, segments=8)``): how far the
+linear model's compensation is off on the nonlinear arm, and the nonlinear compensation.
 """
 
 from __future__ import annotations
@@ -19,8 +21,12 @@ import semiflex_pin as sf
 PAYLOAD = 5.0  # [kg] at tool0
 
 
-def load_ur5() -> sf.FlexibleArm:
-    """ur5 with flexible upper_arm_link and forearm_link (aluminium tubes)."""
+def load_ur5(nonlinear: bool = False) -> sf.FlexibleArm:
+    """ur5 with flexible upper_arm_link and forearm_link (aluminium tubes).
+
+    Args:
+        nonlinear: Geometrically nonlinear beams, 8 segments per link.
+    """
     arm = sf.FlexibleArm.from_urdf(
         example_robot_data.load("ur5").urdf,
         flexible_links=["upper_arm_link", "forearm_link"],
@@ -31,7 +37,8 @@ def load_ur5() -> sf.FlexibleArm:
         "upper_arm_link": sf.TubeSection(outer_diameter=0.06, wall_thickness=0.003),
         "forearm_link": sf.TubeSection(outer_diameter=0.05, wall_thickness=0.003),
     }
-    arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium()))
+    options = {"nonlinear": True, "segments": 8} if nonlinear else {}
+    arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium(), **options))
     return arm
 
 
@@ -71,6 +78,20 @@ def main() -> None:
                     f"dpsi dbeta dphi = {np.array2string(row[3:] * 1e3, precision=4)} mrad"
                 )
     print(f"joint angles of the exact compensation [deg]: {np.degrees(res.theta).round(4)}")
+
+    bent = load_ur5(nonlinear=True)
+    print(f"\nnonlinear beams: {bent.deflection_model!r}")
+    pos, rot = pose_error(bent, res.theta, target)
+    label = "linear model compensation"
+    print(f"{label:24s} tool error {pos:.3e} m, {rot:.3e} rad on the nonlinear arm")
+    start = time.perf_counter()
+    res = bent.solve_ik(target, payload=PAYLOAD)
+    ms = (time.perf_counter() - start) * 1e3
+    pos, rot = pose_error(bent, res.theta, target)
+    print(
+        f"{'nonlinear-compensated':24s} tool error {pos:.3e} m, {rot:.3e} rad  "
+        f"({res.iterations} iterations, {ms:.1f} ms)"
+    )
 
 
 if __name__ == "__main__":

@@ -744,3 +744,46 @@ def test_the_linearised_solution_warns_once(arm):
         soft.solve_ik([0.7, 0.0], payload=PAYLOAD, linearized=True, raise_on_failure=False)
     kinds = [w.category for w in caught]
     assert kinds.count(sf.LinearizationWarning) == 1 and kinds.count(sf.BeamRangeWarning) == 1
+
+
+# ---------------------------------------------------------------------- nonlinear beams
+def test_ik_converges_with_the_nonlinear_model_on_the_reference_arm():
+    from semiflex_pin.paper.rig import ReferenceRig
+
+    ref, lin = sf.load_reference_arm(), sf.load_reference_arm()
+    beam = ReferenceRig.from_json().beam_model(ref, nonlinear=True, segments=8)
+    ref.set_deflection_model(beam)
+    for target, payload in (([0.6, 0.3], 3.0), ([0.2, -0.55], 1.0)):
+        res = ref.solve_ik(target, payload=payload, tol=1e-10)
+        assert res.converged
+        # checked independently: exact FK with the nonlinear model's rows at the solution
+        tip = ref.forward_kinematics(res.theta, beam(res.theta, payload))[:2, 3]
+        assert np.linalg.norm(tip - target) < 1e-10
+        # the linear model's compensation misses on the nonlinear arm by more
+        theta = lin.solve_ik(target, payload=payload, tol=1e-10).theta
+        tip = ref.forward_kinematics(theta, beam(theta, payload))[:2, 3]
+        assert np.linalg.norm(tip - target) > 1e-9
+
+
+def test_ik_converges_with_the_nonlinear_model_on_ur5():
+    arm = ur5_arm()
+    sections = {
+        "upper_arm_link": sf.TubeSection(0.06, 0.003),
+        "forearm_link": sf.TubeSection(0.05, 0.003),
+    }
+    beam = sf.BeamModel(arm, sections, sf.Material.aluminium(), nonlinear=True, segments=8)
+    arm.set_deflection_model(beam)
+    payload = 5.0
+    target = pin.SE3(pin.rpy.rpyToMatrix(np.pi, 0.0, np.pi / 2), np.array([0.45, 0.25, 0.35]))
+    res = arm.solve_ik(target, payload=payload, tol=1e-10)
+    assert res.converged
+    T = pin.SE3(arm.forward_kinematics(res.theta, beam(res.theta, payload)))
+    assert np.linalg.norm(T.translation - target.translation) < 1e-10
+    assert np.linalg.norm(pin.log3(target.rotation.T @ T.rotation)) < 1e-9
+    # the position-only target too
+    res = arm.solve_ik(target.translation, payload=payload, tol=1e-10)
+    tip = arm.forward_kinematics(res.theta, beam(res.theta, payload))[:3, 3]
+    assert res.converged and np.linalg.norm(tip - target.translation) < 1e-10
+    # the nonlinear deflection is not the linear one there
+    linear = sf.BeamModel(arm, sections, sf.Material.aluminium())
+    assert np.abs(linear(res.theta, payload) - beam(res.theta, payload)).max() > 1e-7

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 from helpers import raises_exactly
@@ -14,7 +16,22 @@ from semiflex_pin.kinematics import batch
 def test_one_default_chunk():
     assert validation.DEFAULT_CHUNK == 8192
     assert batch.DEFAULT_CHUNK is validation.DEFAULT_CHUNK  # re-exported, not a second constant
-    assert workspace.error_map.__defaults__[-1] == validation.DEFAULT_CHUNK
+    default = inspect.signature(workspace.error_map).parameters["chunk_size"].default
+    assert default is validation.DEFAULT_CHUNK
+
+
+@pytest.mark.parametrize("value", [None, 1, 2, np.int64(3)])
+def test_check_workers_accepts_none_and_positive_integers(value):
+    out = validation.check_workers(value)
+    assert out == value and (out is None or type(out) is int)
+
+
+@pytest.mark.parametrize("value", [0, -1, 2.0, True, np.bool_(True), "2"])
+def test_check_workers_rejects_the_rest(value):
+    with raises_exactly(
+        sf.ParameterError, f"workers must be None or an integer >= 1, got {value!r}"
+    ):
+        validation.check_workers(value)
 
 
 @pytest.mark.parametrize("value", [1, 7, np.int64(3), 8192])
