@@ -35,7 +35,7 @@ from .exceptions import (
     UnreachableTargetError,
     UnsupportedJointError,
 )
-from .ik.solver import IKResult, solve_ik, tip_error
+from .ik import IKResult, solve_ik, tip_error
 from .kinematics.jacobians import frame_jacobians, total_jacobian
 from .paper.experiment import calibrate_height, paper_sweep, reproduce, run_sweep
 from .paper.measured import MeasuredDeflection

@@ -11,7 +11,7 @@ from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exa
 
 import semiflex_pin as sf
 from semiflex_pin.cli import main
-from semiflex_pin.ik.solver import tip_error
+from semiflex_pin.ik import tip_error
 from semiflex_pin.paper.closed_forms import planar_two_link_pose
 
 example_robot_data = pytest.importorskip("example_robot_data")
@@ -559,7 +559,7 @@ def test_out_of_reach_position_of_a_spatial_arm(finger):
         "reachable position is ("
     )
     closest = info.value.closest
-    assert message.endswith(f"closest reachable position is {sf.ik.solver._fmt(closest)} m")
+    assert message.endswith(f"closest reachable position is {sf.ik.targets.fmt(closest)} m")
     # the closest point lies on the arm's reach towards the target
     assert np.linalg.norm(closest) < 0.34
 
@@ -660,7 +660,7 @@ def test_cli_compensate_errors(capsys):
 def test_lean_path_equals_the_damped_solver(arm, monkeypatch):
     targets = [arm.tip_position(theta, PAYLOAD)[:2] for theta in _random_thetas(5, seed=8)]
     lean = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
-    monkeypatch.setattr(sf.ik.solver._Solver, "SPECIALISE_2R", False)
+    monkeypatch.setattr(sf.ik.solver.Solver, "SPECIALISE_2R", False)
     damped = [arm.solve_ik(t, payload=PAYLOAD) for t in targets]
     for a, b in zip(lean, damped):
         assert a.converged and b.converged

@@ -1,48 +1,36 @@
-"""Inverse kinematics, rigid and deflection-compensating: θ that puts the bent tip on target."""
+"""The IK solver: the residual of a target and Levenberg–Marquardt on the total Jacobian.
+
+:class:`Problem` is the residual r(θ, ε) of one target and its partials; :class:`Solver`
+runs the one iteration loop (the 2R specialisation inside it); a :class:`Run` is its
+outcome.
+"""
 
 from __future__ import annotations
 
 import math
-import warnings
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from ..core import LINEARIZATION_WARN_ANGLE
-from ..exceptions import (
-    BeamRangeWarning,
-    ConvergenceError,
-    InvalidOptionError,
-    LinearizationWarning,
-    NonFiniteError,
-    ParameterError,
-    SemiflexError,
-    ShapeError,
-    SingularityError,
-    UnreachableTargetError,
-)
-from ..kinematics.jacobians import (
-    JacobianData,
-    exact_terms,
-    jacobian_data,
-    linearized_terms,
-    pose_jacobian_rows,
-)
-from ..validation import as_array, check_payload, positive
+from ..exceptions import NonFiniteError
+from ..kinematics.jacobians import exact_terms, jacobian_data, linearized_terms, pose_jacobian_rows
+from .targets import Geometry, Target
 
 if TYPE_CHECKING:
     from ..core import ArmModel
 
-__all__ = ["IKResult", "solve_ik", "tip_error"]
-
-#: Random restarts of the numerical rigid IK when the first start does not converge.
-RESTARTS = 12
-
-#: Seed of the restart configurations (the solver is deterministic).
-RESTART_SEED = 0
+__all__ = [
+    "MAX_STEP",
+    "SINGULAR_RATIO",
+    "STALL_ITERATIONS",
+    "STATIONARY_COSINE",
+    "Problem",
+    "Run",
+    "Solver",
+    "singular_ratio",
+]
 
 #: A Jacobian whose smallest/largest singular value is below this is reported as singular.
 SINGULAR_RATIO = 1e-7
@@ -56,221 +44,6 @@ STATIONARY_COSINE = 1e-6
 #: Consecutive iterations that shrink |r| by less than 10 % before a run counts as stalled.
 STALL_ITERATIONS = 20
 
-_FLOAT64 = np.dtype(np.float64)
-
-
-@dataclass(frozen=True)
-class IKResult:
-    """The outcome of :func:`solve_ik`.
-
-    Attributes:
-        theta: Joint angles (n,) [rad], in ``arm.joint_names`` order.
-        residual: Distance from the tip to the target position [m], in the model solved
-            (rigid, linearised or exact, with ε from the deflection model at ``theta``);
-            for a planar arm, the distance within the arm's plane of motion. When
-            ``reached`` is False at a least-squares optimum, the position error that remains.
-        rotation_residual: Angle between the tip and target orientations [rad] for pose
-            targets (what remains at a least-squares optimum); None for position targets.
-        out_of_plane: Planar arm: signed distance of the tip from the plane of motion
-            through the target [m], which the joints of a planar arm cannot change (spatial
-            deflection of a planar arm, e.g. from masses off the plane); None for poses.
-        iterations: Newton/Levenberg–Marquardt steps taken (0: the analytic rigid IK);
-            for compensated IK, one deflection-model evaluation per iteration, not counting
-            the rigid start.
-        converged: Whether the solver converged: both residuals within tolerance, or, for
-            a target with more coordinates than the arm has joints (a pose for an arm of
-            fewer than 6 joints), a least-squares optimum (see ``reached``).
-        reached: Whether the tip is on the target: position error ≤ ``tol`` (for a planar
-            arm also ``out_of_plane``) and rotation error ≤ ``rot_tol``. ``converged`` and
-            not ``reached``: θ minimises |Δp|² + (w·Δφ)², w the orientation weight
-            [m/rad], and ``residual``, ``rotation_residual`` say by how much it misses.
-        message: What happened, in words (start, branch, singularity, failure reason).
-        deflection: ε (m, k) [m, rad] at ``theta`` (zeros for rigid IK).
-        model: ``"rigid"``, ``"linearized"`` or ``"exact"``: the kinematics solved.
-        start_iterations: Steps of the rigid IK that gave the start (0 when analytic).
-    """
-
-    theta: np.ndarray
-    residual: float
-    rotation_residual: float | None
-    iterations: int
-    converged: bool
-    reached: bool
-    message: str
-    deflection: np.ndarray
-    model: str
-    start_iterations: int = 0
-    out_of_plane: float | None = None
-
-
-# ---------------------------------------------------------------------- arm geometry
-@dataclass
-class _Geometry:
-    """Rigid geometry of an arm at θ = 0, ε = 0, in O0, and its joint limits."""
-
-    lower: np.ndarray
-    upper: np.ndarray
-    reach: float  # upper bound of the tip's distance from joint 1's origin [m]
-    planar: bool
-    revolute: bool = True  # every actuated joint revolute: ``reach`` is a true bound
-    normal: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    basis: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))  # rows e1, e2
-    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))  # joint 1 origin
-    height: float = 0.0  # n·(tip − origin), constant for a planar arm [m]
-    two_r: tuple[np.ndarray, np.ndarray, float] | None = None  # A, B (2D), sign of axis 2
-    lean: dict = field(default_factory=dict)  # constants of the lean residual, per basis
-    floats: tuple = ()  # the 2R geometry as Python floats, for the analytic IK
-    kin: JacobianData | None = None  # the arm's Jacobian data (jacobians.jacobian_data)
-    continuous: bool = False  # some actuated joint is continuous (q holds cos, sin)
-    plain_q: bool = False  # θ and ε are q as they are (no continuous joint, nq = nv)
-    limited: bool = False  # some joint limit is finite
-    lo_hi: tuple = ()  # lower and upper limits as lists of floats
-    xy_z: float | None = None  # z of the plane of motion when it is an x-y plane of O0
-
-
-def _limits(arm: ArmModel) -> tuple[np.ndarray, np.ndarray]:
-    """Joint limits of the actuated joints; ±inf for continuous joints and for lower ≥ upper."""
-    model = arm.model
-    lo, hi = [], []
-    for name in arm.joint_names:
-        joint = model.joints[model.getJointId(name)]
-        if joint.nq != 1:
-            lo.append(-math.inf)
-            hi.append(math.inf)
-            continue
-        a = float(model.lowerPositionLimit[joint.idx_q])
-        b = float(model.upperPositionLimit[joint.idx_q])
-        if not a < b:  # e.g. lower = upper = 0 written by URDF exporters: no usable limit
-            a, b = -math.inf, math.inf
-        lo.append(a)
-        hi.append(b)
-    return np.array(lo), np.array(hi)
-
-
-def _geometry(arm: ArmModel) -> _Geometry:
-    """The arm's IK geometry (cached in its layout)."""
-    return arm.layout.memo(("ik", "geometry"), _build_geometry, arm)
-
-
-def _build_geometry(arm: ArmModel) -> _Geometry:
-    model = arm.model
-    layout = arm.layout
-    data = model.createData()
-    n = len(arm.joint_names)
-    q = layout.configuration(np.zeros(n), np.zeros(arm.deflection_shape))
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    base = layout.base_inverse
-    ids = [model.getJointId(name) for name in arm.joint_names]
-    points = [base.act(data.oMi[j].translation) for j in ids]
-    tip = base.act(data.oMf[layout.tip_frame_id].translation)
-    kin = jacobian_data(arm)
-    axes = [kin.R0 @ data.J[3:, kin.theta_v[a]] for a in range(n)]
-    chain = [*points, tip]
-    # |tip − joint 1| ≤ the sum of the rigid segments between joint origins (revolute joints)
-    reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain[:-1], chain[1:])))
-    lower, upper = _limits(arm)
-    revolute = all(abs(np.linalg.norm(w) - 1.0) < 1e-9 for w in axes)
-    geo = _Geometry(
-        lower=lower, upper=upper, reach=reach, planar=False, revolute=revolute, origin=points[0]
-    )
-    geo.kin = kin
-    geo.continuous = not layout.plain_q
-    geo.plain_q = not geo.continuous and model.nq == model.nv
-    geo.limited = bool(np.isfinite(lower).any() or np.isfinite(upper).any())
-    geo.lo_hi = (lower.tolist(), upper.tolist())
-    if n >= 2 and revolute and all(np.linalg.norm(np.cross(axes[0], w)) < 1e-9 for w in axes):
-        nrm = axes[0] / np.linalg.norm(axes[0])
-        if abs(nrm[2]) > 1.0 - 1e-12:
-            e1, e2 = (np.eye(3)[0], np.eye(3)[1]) if nrm[2] > 0 else (np.eye(3)[1], np.eye(3)[0])
-        else:
-            seed = np.eye(3)[int(np.argmin(np.abs(nrm)))]
-            e1 = seed - (seed @ nrm) * nrm
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(nrm, e1)
-        basis = np.vstack([e1, e2])
-        geo.planar = True
-        geo.normal = nrm
-        geo.basis = basis
-        geo.height = float(nrm @ (tip - points[0]))
-        if abs(nrm[2]) >= 1.0 - 1e-12:
-            geo.xy_z = geo.origin[2] + geo.height * geo.normal[2]
-        if n == 2:
-            A = basis @ (points[1] - points[0])
-            B = basis @ (tip - points[1])
-            geo.two_r = (A, B, float(np.sign(axes[1] @ nrm)))
-    return geo
-
-
-# ---------------------------------------------------------------------- targets
-@dataclass
-class _Target:
-    position: np.ndarray  # (3,) in O0
-    rotation: np.ndarray | None  # (3, 3) in O0, pose targets only
-
-
-def _fmt(v: np.ndarray) -> str:
-    return "(" + ", ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).ravel()) + ")"
-
-
-def _parse_target(arm: ArmModel, geo: _Geometry, target: object) -> _Target:
-    if geo.planar and type(target) is np.ndarray and target.dtype is _FLOAT64:
-        # plain finite positions: what the checks below return, without them
-        if target.shape == (2,) and geo.xy_z is not None:
-            x, y = target.tolist()
-            if math.isfinite(x) and math.isfinite(y):
-                return _Target(np.array([x, y, geo.xy_z]), None)
-        elif target.shape == (3,) and math.isfinite(sum(target.tolist())):
-            return _Target(target, None)
-    is_pose = isinstance(target, pin.SE3) or np.shape(target) == (4, 4)
-    if geo.planar:
-        if is_pose:
-            what = "a pin.SE3" if isinstance(target, pin.SE3) else "a (4, 4) pose"
-            raise InvalidOptionError(
-                f"a planar arm takes a position target (x, y) or (x, y, z) in O0 [m]: its "
-                f"tip orientation follows from the position; got {what}"
-            )
-        shape = np.shape(target)
-        if shape == (2,):
-            if abs(geo.normal[2]) < 1.0 - 1e-12:
-                raise ShapeError(
-                    f"this planar arm moves in the plane with normal {_fmt(geo.normal)} in O0, "
-                    "not in the x-y plane: give the target as (x, y, z) in O0 [m]"
-                )
-            xy = as_array(target, (2,), "target", " [m], position (x, y) in O0")
-            z = geo.origin[2] + geo.height * geo.normal[2]
-            return _Target(np.array([xy[0], xy[1], z]), None)
-        if shape == (3,):
-            return _Target(as_array(target, (3,), "target", " [m], position in O0"), None)
-        raise ShapeError(
-            f"target must be a position (x, y) or (x, y, z) in O0 [m] for a planar arm, "
-            f"got shape {shape}"
-        )
-    if not is_pose:
-        shape = np.shape(target)
-        if shape == (3,):
-            return _Target(as_array(target, (3,), "target", " [m], position in O0"), None)
-        raise ShapeError(
-            f"target must be a position (x, y, z) in O0 [m] or a pose (pin.SE3 or a (4, 4) "
-            f"homogeneous matrix in O0) for the non-planar arm {arm.joint_names}, got shape "
-            f"{shape}"
-        )
-    T = as_array(
-        target.homogeneous if isinstance(target, pin.SE3) else target,
-        (4, 4),
-        "target",
-        ", a homogeneous pose in O0",
-    )
-    R = T[:3, :3]
-    err = float(np.abs(R.T @ R - np.eye(3)).max())
-    if err > 1e-9 or np.linalg.det(R) < 0 or np.abs(T[3] - [0, 0, 0, 1]).max() > 0:
-        raise ParameterError(
-            f"target must be a rigid transform: rotation orthonormal with det +1 and last row "
-            f"(0, 0, 0, 1); got |RᵀR − I| = {err:.3g}, det R = {np.linalg.det(R):.6g}, "
-            f"last row {_fmt(T[3])}"
-        )
-    return _Target(T[:3, 3].copy(), R.copy())
-
 
 # ---------------------------------------------------------------------- residuals
 def _polar(R: np.ndarray) -> np.ndarray:
@@ -282,7 +55,7 @@ def _polar(R: np.ndarray) -> np.ndarray:
     return Q
 
 
-class _Problem:
+class Problem:
     """Residual r(θ, ε) and its partials ∂r/∂θ, ∂r/∂ε for one target and one kinematics.
 
     Position targets: r = the in-plane coordinates of p − target (2,) for a planar arm,
@@ -294,8 +67,8 @@ class _Problem:
     def __init__(
         self,
         arm: ArmModel,
-        geo: _Geometry,
-        target: _Target,
+        geo: Geometry,
+        target: Target,
         linearized: bool,
         basis: np.ndarray | None = None,
         weight: float = 1.0,
@@ -437,7 +210,7 @@ def _damped_step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
     return step
 
 
-def _singular_ratio(J: np.ndarray) -> float:
+def singular_ratio(J: np.ndarray) -> float:
     """σmin/σmax of a Jacobian (closed form for 2×2)."""
     if J.shape == (2, 2):
         (a, b), (c, e) = J.tolist()
@@ -451,7 +224,7 @@ def _singular_ratio(J: np.ndarray) -> float:
 
 
 @dataclass
-class _Run:
+class Run:
     """State and outcome of one solver run."""
 
     theta: np.ndarray
@@ -481,7 +254,7 @@ class _Run:
 
 
 class _Lean2R:
-    """The 2R specialisation of :meth:`_Solver.run`: its undamped steps in Python floats.
+    """The 2R specialisation of :meth:`Solver.run`: its undamped steps in Python floats.
 
     For a lean 2×2 problem (planar 2R arm, exact kinematics, θ and ε stored in q as they
     are) an iteration of the loop is an undamped Newton–Broyden step; this state takes it
@@ -495,7 +268,7 @@ class _Lean2R:
     zero on θ's rows (Δq there is Δθ).
     """
 
-    def __init__(self, solver: _Solver, theta: np.ndarray) -> None:
+    def __init__(self, solver: Solver, theta: np.ndarray) -> None:
         self.solver = solver
         prob = solver.problem
         self.comp = solver.model is not None
@@ -562,17 +335,17 @@ class _Lean2R:
         self.r0, self.r1 = n_r0, n_r1
         return True
 
-    def result(self) -> _Run:
+    def result(self) -> Run:
         """The converged run."""
         prob = self.solver.problem
         prob._last = np.array(self.tip)
-        return _Run(
+        return Run(
             self.theta, self.eps, self.J, math.sqrt(self.rr), None, prob._last,
             self.iterations, converged=True,
         )  # fmt: skip
 
 
-class _Solver:
+class Solver:
     """Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·D, joint limits by clipping.
 
     D approximates dε/dθ: zero for rigid IK; for compensated IK it starts at zero and is
@@ -597,8 +370,8 @@ class _Solver:
     def __init__(
         self,
         arm: ArmModel,
-        geo: _Geometry,
-        problem: _Problem,
+        geo: Geometry,
+        problem: Problem,
         tol: float,
         rot_tol: float,
         max_iterations: int,
@@ -657,7 +430,7 @@ class _Solver:
         big = max(map(abs, step.tolist()))
         return step * (MAX_STEP / big) if big > MAX_STEP else step
 
-    def run(self, theta: np.ndarray) -> _Run:
+    def run(self, theta: np.ndarray) -> Run:
         """Solve from ``theta``; the run says whether it converged and why not.
 
         One loop: each iteration is a Levenberg–Marquardt step (undamped while it lowers
@@ -751,7 +524,7 @@ class _Solver:
         if not math.isfinite(rr):
             raise self._not_finite(theta)
         pos, rot = prob.errors(r, rr)
-        run = _Run(theta, eps, Jt, pos, rot, prob._last, iterations=iterations)
+        run = Run(theta, eps, Jt, pos, rot, prob._last, iterations=iterations)
         run.weight = prob.weight
         D = None
         if self.model is not None and self.least_squares:
@@ -760,7 +533,7 @@ class _Solver:
             D = np.zeros((self.zero.size, theta.shape[0]))
         return theta, eps, r, rr, Jt, Je, pos, rot, run, D
 
-    def escape(self, run: _Run) -> _Run:
+    def escape(self, run: Run) -> Run:
         """A second run from across the fold along the weakest direction of the Jacobian.
 
         Near a fold of the tip map (a small singular value σ of J, right vector v) the
@@ -805,7 +578,7 @@ class _Solver:
         run.iterations = other.iterations
         return run
 
-    def _stopped(self, run: _Run) -> _Run:
+    def _stopped(self, run: Run) -> Run:
         """A run at a stationary point off target: a least-squares optimum or a stall."""
         if self.least_squares:
             run.converged = True
@@ -890,665 +663,3 @@ class _Solver:
             new = self._clip(new + s)
             step_sq = float(s @ s)
         return new, True
-
-
-# ---------------------------------------------------------------------- rigid starts
-def _wrap_into(angle: float, lo: float, hi: float, ref: float) -> float | None:
-    """The angle + 2πk within [lo, hi] closest to ref; None when no k fits."""
-    two_pi = 2.0 * math.pi
-    a = ref + math.remainder(angle - ref, two_pi)
-    if lo <= a <= hi:
-        return a
-    for b in (a - two_pi, a + two_pi) if a > ref else (a + two_pi, a - two_pi):
-        if lo <= b <= hi:
-            return b
-    for b in (a - 2 * two_pi, a + 2 * two_pi):  # far from ref, still within the limits
-        if lo <= b <= hi:
-            return b
-    return None
-
-
-def _two_r_ik(
-    arm: ArmModel, geo: _Geometry, target: _Target, theta0: np.ndarray | None
-) -> tuple[np.ndarray, str]:
-    """Analytic IK of a planar 2R arm: the elbow branch closest to theta0 (or to θ = 0)."""
-    assert geo.two_r is not None
-    if not geo.floats:
-        A, B, s2 = geo.two_r
-        (ax, ay), (bx, by) = A.tolist(), B.tolist()
-        geo.floats = (
-            ax, ay, math.hypot(ax, ay), math.hypot(bx, by), math.atan2(ay, ax),
-            math.atan2(by, bx), s2, geo.origin.tolist(), geo.normal.tolist(),
-            geo.basis.tolist(), geo.height, geo.lower.tolist(), geo.upper.tolist(),
-        )  # fmt: skip
-    ax, ay, a, b, alpha, beta, s2, origin, nrm, (e1, e2), height, lo, hi = geo.floats
-    px, py, pz = target.position.tolist()
-    r0, r1, r2 = px - origin[0], py - origin[1], pz - origin[2]
-    off = nrm[0] * r0 + nrm[1] * r1 + nrm[2] * r2 - height
-    tx = e1[0] * r0 + e1[1] * r1 + e1[2] * r2
-    ty = e2[0] * r0 + e2[1] * r1 + e2[2] * r2
-    d = math.hypot(tx, ty)
-    rmin, rmax = abs(a - b), a + b
-    tol = 1e-12 * max(rmax, 1.0)
-    if abs(off) > 1e-9 or d > rmax + tol or d < rmin - tol:
-        closest = _closest_planar(geo, target.position)
-        where = []
-        if abs(off) > 1e-9:
-            where.append(f"{off:.6g} m off the arm's plane (normal {_fmt(geo.normal)} in O0)")
-        if d > rmax + tol or d < rmin - tol:
-            where.append(f"{d:.6g} m from joint 1's axis, reach [{rmin:.6g}, {rmax:.6g}] m")
-        raise UnreachableTargetError(
-            f"target {_fmt(target.position)} m is out of reach: {' and '.join(where)}; the "
-            f"closest reachable point is {_fmt(closest)} m",
-            closest=closest,
-        )
-    c = (d * d - a * a - b * b) / (2.0 * a * b) if a * b > 0 else 1.0
-    c = min(max(c, -1.0), 1.0)
-    if theta0 is None:
-        ref = [min(max(0.0, lo[0]), hi[0]), min(max(0.0, lo[1]), hi[1])]
-    else:
-        ref = [min(max(x, low), high) for x, low, high in zip(theta0.tolist(), lo, hi)]
-    candidates = []
-    clipped = []
-    acos_c = math.acos(c)
-    heading = math.atan2(ty, tx)
-    for sign in (1.0, -1.0) if acos_c > 0.0 else (1.0,):
-        phi = alpha - beta + sign * acos_c  # s2·θ2
-        vx = ax + b * math.cos(beta + phi)
-        vy = ay + b * math.sin(beta + phi)
-        t1 = heading - math.atan2(vy, vx) if d > 0 else ref[0]
-        w1 = _wrap_into(t1, lo[0], hi[0], ref[0])
-        w2 = _wrap_into(s2 * phi, lo[1], hi[1], ref[1])
-        if w1 is not None and w2 is not None:
-            candidates.append((abs(w1 - ref[0]) + abs(w2 - ref[1]), w1, w2))
-        else:
-            c1 = min(max(ref[0] + math.remainder(t1 - ref[0], 2 * math.pi), lo[0]), hi[0])
-            c2 = min(max(ref[1] + math.remainder(s2 * phi - ref[1], 2 * math.pi), lo[1]), hi[1])
-            clipped.append((abs(c1 - ref[0]) + abs(c2 - ref[1]), c1, c2))
-    if not candidates:  # the solver starts from the limits and reports the closest point
-        _, c1, c2 = min(clipped)
-        return np.array([c1, c2]), "analytic rigid IK clipped to the joint limits"
-    _, w1, w2 = min(candidates)
-    note = "analytic rigid IK"
-    if acos_c == 0.0 or abs(c) >= 1.0 - 1e-12:
-        note += " (singular: arm stretched or folded)"
-    elif len(candidates) == 2:
-        note += f", elbow branch closest to {'theta0' if theta0 is not None else 'theta = 0'}"
-    return np.array([w1, w2]), note
-
-
-def _restarts(geo: _Geometry, n: int) -> np.ndarray:
-    rng = np.random.default_rng(RESTART_SEED)
-    lo = np.where(np.isfinite(geo.lower), geo.lower, -math.pi)
-    hi = np.where(np.isfinite(geo.upper), geo.upper, math.pi)
-    lo, hi = np.maximum(lo, -math.pi), np.minimum(hi, math.pi)
-    hi = np.where(hi > lo, hi, lo)
-    return rng.uniform(lo, hi, size=(RESTARTS, n))
-
-
-# ---------------------------------------------------------------------- public API
-def solve_ik(
-    arm: ArmModel,
-    target: object,
-    payload: float = 0.0,
-    compensate: bool = True,
-    linearized: bool = False,
-    theta0: object | None = None,
-    tol: float = 1e-10,
-    rot_tol: float | None = None,
-    max_iterations: int = 50,
-    raise_on_failure: bool = True,
-    orientation_weight: float | None = None,
-) -> IKResult:
-    """Joint angles that put the (deflected) tip on a target.
-
-    With ``compensate=False`` this is rigid IK (deflection ignored). With ``compensate=True``
-    it solves f(θ, E(F, θ)) = target (paper eq 26): the tip deflected by ε from
-    ``arm.deflection_model`` at that θ and payload reaches the target, in the exact
-    (``linearized=False``) or first-order (eq 19) kinematics.
-
-    Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ (Pinocchio frame
-    Jacobians, dε/dθ secant-updated from one deflection-model evaluation per iteration),
-    joint limits respected by clipping, steps limited to 0.5 rad. Start: the rigid IK,
-    analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0), otherwise
-    numerical from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
-
-    When no rigid run reaches the target, the compensation starts from the closest one
-    (the deflection may take the tip where the rigid arm does not get); a compensated run
-    that ends off target gets a second run from across a fold of the tip map (the residual
-    along the Jacobian's weakest direction fitted by a parabola).
-
-    Least squares: when the target has more coordinates than the arm has joints (a pose,
-    6, for an arm of fewer than 6 joints; a position, 3, for a non-planar arm of 2), θ
-    minimises |p − p_target|² + (w·|log3(R_targetᵀR)|)² over the joint limits, w =
-    ``orientation_weight`` [m/rad], with dε/dθ from ``arm.deflection_model.jacobian``
-    (exact gradient). A target the (deflected) arm reaches is reached (``reached=True``);
-    otherwise the optimum is returned with ``converged=True``, ``reached=False`` and the
-    remaining errors in ``residual``, ``rotation_residual`` and ``message``. The compensation
-    starts from each distinct rigid optimum (from ``theta0``, then the restarts) whose miss
-    the deflection there accounts for (|r| ≤ 2·|r(ε) − r(0)| + ``tol``) until one reaches
-    the target, else from the best rigid optimum; ``iterations`` counts every
-    compensated run.
-
-    Args:
-        arm: The flexible arm.
-        target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a
-            position (x, y, z) in O0 [m], or a pose, ``pin.SE3`` or (4, 4) homogeneous
-            matrix in O0.
-        payload: Mass hanging at the tip frame [kg] (compensated IK only).
-        compensate: Compensate the deflection (needs ``arm.deflection_model``).
-        linearized: Use the first-order deflection blocks (eq 19); the orientation of a
-            pose target is then compared with the orthogonal polar factor of the 3×3 block.
-        theta0: Initial guess / preferred branch, shape (n,) [rad].
-        tol: Tolerance on the tip position error [m].
-        rot_tol: Tolerance on the orientation error [rad] (pose targets); None: ``tol``.
-        max_iterations: Most iterations per run (deflection-model evaluations when
-            compensating).
-        raise_on_failure: Raise when not converged (default); False returns the result
-            with ``converged=False`` and the reason in ``message``.
-        orientation_weight: w [m/rad] of a pose target's orientation error in |r|²: a
-            rotation error of 1 rad weighs as much as w metres of position error. None:
-            the arm's reach (the sum of its rigid segment lengths from joint 1 to the tip,
-            or 1 m/rad if that is 0). Only a pose that the arm cannot match exactly depends
-            on it.
-
-    Returns:
-        The solution (see :class:`IKResult`).
-
-    Raises:
-        InvalidOptionError: A pose target for a planar arm; no deflection model attached
-            while compensating.
-        ShapeError: A target, ``theta0`` or payload of the wrong shape.
-        NonFiniteError: A NaN or inf in the inputs or in the deflection model's output.
-        ParameterError: A non-rigid pose target, a negative payload, a bad tolerance.
-        UnreachableTargetError: The target is out of reach (the message and ``closest``
-            give the closest reachable point found); for a planar arm also a target
-            farther off its plane than the deflected tip at the in-plane solution.
-        SingularityError: The solver stopped at a singular configuration off the target.
-        ConvergenceError: No convergence within ``max_iterations`` (``result``: the
-            IKResult reached).
-
-    Warns:
-        BeamRangeWarning: Once, where the deflection model warns at the solution (the
-            iterates' warnings are collected, not repeated).
-        LinearizationWarning: A deflection angle above 0.1 rad at the solution of the
-            linearised compensation.
-    """
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        failure: SemiflexError | None = None
-        result: IKResult | None = None
-        try:
-            result = _solve_ik(
-                arm,
-                target,
-                payload,
-                compensate,
-                linearized,
-                theta0,
-                tol,
-                rot_tol,
-                max_iterations,
-                raise_on_failure,
-                orientation_weight,
-            )
-        except SemiflexError as err:
-            failure = err
-            result = getattr(err, "result", None)
-    _warn_once(caught, arm, result, payload)
-    if failure is not None:
-        raise failure
-    assert result is not None
-    return result
-
-
-def _warn_once(
-    caught: list[warnings.WarningMessage], arm: ArmModel, result: IKResult | None, payload: float
-) -> None:
-    """Re-emit the warnings of a solve, the deflection model's range warning once.
-
-    A :class:`BeamRangeWarning` is the model's own at the solution (one more evaluation
-    there, only when an iterate warned), or the last one when there is no solution.
-    """
-    beam = [w for w in caught if issubclass(w.category, BeamRangeWarning)]
-    for w in caught:
-        if not issubclass(w.category, BeamRangeWarning):
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
-    if not beam:
-        return
-    model = arm.deflection_model
-    if result is not None and model is not None:
-        model(result.theta, check_payload(payload))  # warns where the solution is beyond range
-        return
-    last = beam[-1]
-    warnings.warn_explicit(last.message, last.category, last.filename, last.lineno)
-
-
-def _solve_ik(
-    arm: ArmModel,
-    target: object,
-    payload: float,
-    compensate: bool,
-    linearized: bool,
-    theta0: object | None,
-    tol: float,
-    rot_tol: float | None,
-    max_iterations: int,
-    raise_on_failure: bool,
-    orientation_weight: float | None,
-) -> IKResult:
-    """:func:`solve_ik` without the collection of warnings."""
-    geo = _geometry(arm)
-    tgt = _parse_target(arm, geo, target)
-    tol = positive(tol, "tol", "m")
-    rot_tol = tol if rot_tol is None else positive(rot_tol, "rot_tol", "rad")
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
-        raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
-    if max_iterations < 1:
-        raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
-    if orientation_weight is None:
-        weight = geo.reach if geo.reach > 0.0 else 1.0
-    else:
-        weight = positive(orientation_weight, "orientation_weight", "m/rad")
-    th0 = None if theta0 is None else arm.check_theta(theta0)
-    model_name = "rigid" if not compensate else ("linearized" if linearized else "exact")
-    dm = None
-    if compensate:
-        if arm.deflection_model is None:
-            arm.deflection(np.zeros(len(arm.joint_names)), payload)  # raises: no model
-        if type(payload) is not float or not 0.0 <= payload < math.inf:
-            payload = check_payload(payload)
-        dm = arm.deflection_model
-    n = len(arm.joint_names)
-    # a position target of a non-planar arm: all of p − target (the identity basis)
-    basis = np.eye(3) if tgt.rotation is None and not geo.planar else None
-    rows = 6 if tgt.rotation is not None else (3 if basis is not None else 2)
-    least_squares = rows > n  # more target coordinates than joints: minimise |r|²
-
-    # ---- rigid start
-    start_iterations = 0
-    if geo.two_r is None or not compensate:
-        rigid_problem = _Problem(arm, geo, tgt, linearized=False, basis=basis, weight=weight)
-        rigid = _Solver(
-            arm,
-            geo,
-            rigid_problem,
-            tol,
-            rot_tol,
-            max(max_iterations, 100),
-            least_squares=least_squares,
-        )
-    if geo.two_r is not None:
-        if compensate:
-            try:
-                theta, note = _two_r_ik(arm, geo, tgt, th0)
-            except UnreachableTargetError as error:
-                closest = _Target(error.closest, None)
-                theta, note = _two_r_ik(arm, geo, closest, th0)
-                shift = tgt.position - closest.position
-                across = abs(float(geo.normal.dot(shift)))
-                if float(shift @ shift) - across * across <= (1e-12 * geo.reach) ** 2:
-                    note += " of the target's projection on the plane of motion"
-                else:
-                    note += " of the closest reachable point"
-        else:
-            theta, note = _two_r_ik(arm, geo, tgt, th0)
-            run = rigid.run(theta)
-            return _finish(
-                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
-            )
-    else:
-        _check_reach(arm, geo, tgt, th0, compensate)
-        if not compensate:
-            run, note = _numeric_rigid(rigid, geo, th0, n)
-            if run.converged:
-                note = f"({note})"
-            return _finish(
-                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
-            )
-        explained = None
-        if least_squares:
-
-            def explained(run: _Run) -> bool:
-                # the rigid optimum misses by no more than the deflection moves the tip there
-                eps = arm.deflection(run.theta, payload)
-                bent = rigid_problem(run.theta, eps)[0]
-                straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
-                return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
-
-    # ---- compensation
-    problem = _Problem(arm, geo, tgt, linearized=linearized, basis=basis, weight=weight)
-    solver = _Solver(
-        arm,
-        geo,
-        problem,
-        tol,
-        rot_tol,
-        max_iterations,
-        deflection=dm,
-        payload=payload,
-        least_squares=least_squares,
-    )
-    if geo.two_r is not None:
-        comp = solver.run(theta)
-        note = f"from the {note}"
-    else:
-        comp, note, start_iterations = _compensate(
-            solver, _rigid_starts(rigid, geo, th0, n, explained)
-        )
-    return _finish(
-        arm,
-        problem,
-        comp,
-        model_name,
-        note,
-        raise_on_failure,
-        geo,
-        tgt,
-        start_iterations,
-        tol,
-    )
-
-
-def _closest_planar(geo: _Geometry, p: np.ndarray) -> np.ndarray:
-    """The point of a planar 2R arm's rigid workspace (an annulus) closest to ``p`` [m]."""
-    assert geo.two_r is not None
-    A, B, _ = geo.two_r
-    a, b = float(np.hypot(*A)), float(np.hypot(*B))
-    tau = geo.basis @ (p - geo.origin)
-    d = float(np.hypot(*tau))
-    dc = min(max(d, abs(a - b)), a + b)
-    u = tau / d if d > 0 else np.array([1.0, 0.0])
-    return geo.origin + geo.height * geo.normal + geo.basis.T @ (dc * u)
-
-
-def _check_reach(
-    arm: ArmModel, geo: _Geometry, tgt: _Target, th0: np.ndarray | None, compensate: bool
-) -> None:
-    """UnreachableTargetError when the target lies beyond the sum of the segment lengths."""
-    if not geo.revolute:
-        return
-    d = float(np.linalg.norm(tgt.position - geo.origin))
-    margin = 0.01 * geo.reach if compensate else 1e-9 * max(geo.reach, 1.0)
-    if d <= geo.reach + margin:
-        return
-    # the closest reachable position: position-only rigid IK, which stops stretched out
-    position = _Target(tgt.position, None)
-    problem = _Problem(arm, geo, position, linearized=False, basis=np.eye(3))
-    run = _Solver(arm, geo, problem, 1e-12, 1e-12, 200).run(
-        np.zeros(len(arm.joint_names)) if th0 is None else th0
-    )
-    closest = arm.layout.base_inverse.act(run.tip)
-    raise UnreachableTargetError(
-        f"target position {_fmt(tgt.position)} m is out of reach: {d:.6g} m from the origin "
-        f"of {arm.joint_names[0]}, which the arm reaches at most {geo.reach:.6g} m; the "
-        f"closest reachable position is {_fmt(closest)} m",
-        closest=closest,
-    )
-
-
-def _rigid_runs(
-    solver: _Solver, geo: _Geometry, theta0: np.ndarray | None, n: int
-) -> Iterator[tuple[_Run, str]]:
-    """Rigid IK runs from theta0 (or θ = 0), then from the seeded restarts, with their start."""
-    where = "theta0" if theta0 is not None else "theta = 0"
-    yield solver.run(np.zeros(n) if theta0 is None else theta0), f"from {where}"
-    for k, start in enumerate(_restarts(geo, n)):
-        yield solver.run(start), f"random restart {k + 1}"
-
-
-def _lsq(run: _Run) -> str:
-    return ", a least-squares optimum" if run.reason == "least-squares" else ""
-
-
-def _numeric_rigid(
-    solver: _Solver, geo: _Geometry, theta0: np.ndarray | None, n: int
-) -> tuple[_Run, str]:
-    """The first rigid run on target, else the best one (see :meth:`_Run.rank`).
-
-    Returns:
-        The run, its iterations those of every run made, and how it was found.
-    """
-    total = 0
-    best: tuple[_Run, str] | None = None
-    for run, where in _rigid_runs(solver, geo, theta0, n):
-        total += run.iterations
-        if run.on_target:
-            run.iterations = total
-            return run, f"rigid Levenberg–Marquardt {where}{_lsq(run)}"
-        if best is None or run.rank() < best[0].rank():
-            best = (run, where)
-    assert best is not None
-    best[0].iterations = total
-    return best[0], f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{_lsq(best[0])}"
-
-
-def _rigid_starts(
-    solver: _Solver,
-    geo: _Geometry,
-    theta0: np.ndarray | None,
-    n: int,
-    explained: Callable[[_Run], bool] | None,
-) -> Iterator[tuple[np.ndarray, str, int]]:
-    """Starts of the compensated IK from the rigid IK: (θ, how it was found, rigid iterations).
-
-    A target that the rigid arm reaches: its first rigid solution. A least-squares target
-    (``explained`` given): every distinct rigid optimum whose miss the deflection there
-    accounts for, in the order found. Otherwise (or when none is): the best rigid run.
-    """
-    total = 0
-    best: tuple[_Run, str] | None = None
-    used: list[np.ndarray] = []
-    for run, where in _rigid_runs(solver, geo, theta0, n):
-        total += run.iterations
-        if best is None or run.rank() < best[0].rank():
-            best = (run, where)
-        if explained is None:
-            if run.on_target:
-                yield (
-                    run.theta,
-                    f"rigid IK (rigid Levenberg–Marquardt {where}, {total} iterations)",
-                    total,
-                )
-                return
-            continue
-        if not (run.on_target or (run.converged and explained(run))):
-            continue
-        if any(float(np.abs(run.theta - t).max()) <= 1e-6 for t in used):
-            continue
-        used.append(run.theta)
-        how = f"rigid Levenberg–Marquardt {where}{_lsq(run)}, {total} iterations"
-        yield run.theta, f"rigid IK ({how})", total
-    if used:
-        return
-    assert best is not None
-    run = best[0]
-    how = f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{_lsq(run)}, {total} iterations"
-    # the deflection may take the tip where the rigid arm does not get
-    closest = "" if run.converged else "closest point of the "
-    yield run.theta, f"{closest}rigid IK ({how})", total
-
-
-def _compensate(
-    solver: _Solver, starts: Iterator[tuple[np.ndarray, str, int]]
-) -> tuple[_Run, str, int]:
-    """Compensated IK from each start until one is on target; else the best run.
-
-    A run that ends off target gets a second one from across the fold (:meth:`_Solver.escape`).
-
-    Returns:
-        The run (its iterations those of every compensated run made), the note on its
-        start, and the rigid iterations spent.
-    """
-    best: tuple[_Run, str] | None = None
-    iterations = 0
-    spent = 0
-    for theta, note, rigid_iterations in starts:
-        spent = rigid_iterations
-        run = solver.run(theta)
-        if not run.on_target:
-            run = solver.escape(run)
-        iterations += run.iterations
-        if best is None or run.rank() < best[0].rank():
-            best = (run, note)
-        if run.on_target:
-            break
-    assert best is not None
-    best[0].iterations = iterations
-    return best[0], f"from the {best[1]}", spent
-
-
-def _finish(
-    arm: ArmModel,
-    problem: _Problem,
-    run: _Run,
-    model_name: str,
-    note: str,
-    raise_on_failure: bool,
-    geo: _Geometry,
-    tgt: _Target,
-    start_iterations: int,
-    tol: float,
-) -> IKResult:
-    """The IKResult of a run, its message, and the exception for a failed one."""
-    planar = tgt.rotation is None
-    pos, rot = run.pos, run.rot
-    tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
-    off = float(geo.normal.dot(tip - tgt.position)) if planar and geo.planar else None
-    ratio = _singular_ratio(run.J)
-    err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
-    deflected = "deflected " if model_name != "rigid" else ""
-    exc: type[Exception] | None = None
-    converged = run.converged
-    optimum = converged and run.reason == "least-squares"
-    reached = converged and not optimum and (off is None or abs(off) <= tol)
-    message = ""
-    tip_off = 0.0
-    if converged and off is not None:
-        # the joints of a planar arm cannot move the tip across its plane: only the
-        # deflection can; a target farther off the plane than the tip gets is out of reach
-        t_off = float(geo.normal.dot(tgt.position - geo.origin)) - geo.height
-        tip_off = t_off + off
-        if abs(t_off) > abs(tip_off) + tol:
-            converged = False
-            message = (
-                f"target {_fmt(tgt.position)} m is out of reach: {t_off:.6g} m off the arm's "
-                f"plane (normal {_fmt(geo.normal)} in O0), which its joints cannot change; the "
-                f"{deflected}tip is {tip_off:.3g} m off the plane at the in-plane solution "
-                f"theta = {_fmt(run.theta)} rad; the closest reachable point is {_fmt(tip)} m"
-            )
-            exc = UnreachableTargetError
-    if exc is None and converged:
-        if optimum:
-            cost = "|Δp|²" if planar else f"|Δp|² + (w·Δφ)², w = {problem.weight:.3g} m/rad"
-            message = (
-                f"least-squares optimum in {run.iterations} iterations {note}: the "
-                f"{problem.n} joints cannot match the {problem.rows} coordinates of the target, "
-                f"which is missed by {err} (θ minimises {cost})"
-            )
-        elif run.iterations == 0:
-            message = f"{note}: {err}"
-        else:
-            message = f"converged in {run.iterations} iterations {note}: {err}"
-        if ratio < SINGULAR_RATIO:
-            message += f"; singular configuration (σmin/σmax = {ratio:.2g})"
-        if off is not None and abs(off) > tol:
-            message += (
-                f"; the deflection moves the tip {tip_off:.3g} m off the plane of motion, "
-                f"{off:.3g} m from the target across it, which the joints of a planar arm "
-                "cannot compensate"
-            )
-    elif exc is None:
-        at_limit = [
-            arm.joint_names[i]
-            for i in range(len(run.theta))
-            if run.theta[i] <= geo.lower[i] or run.theta[i] >= geo.upper[i]
-        ]
-        where = f"the closest point found is {_fmt(tip)} m"
-        if run.reason == "stalled" and at_limit:
-            message = (
-                f"target {_fmt(tgt.position)} m is out of reach of the {deflected}arm within the "
-                f"joint limits: stopped at the limit of {', '.join(at_limit)} with {err}; {where}"
-            )
-            exc = UnreachableTargetError
-        elif ratio < SINGULAR_RATIO and planar:
-            message = (
-                f"target {_fmt(tgt.position)} m is out of reach of the {deflected}arm: stopped "
-                f"at a singular configuration theta = {_fmt(run.theta)} rad with {err}; {where}"
-            )
-            exc = UnreachableTargetError
-        elif ratio < SINGULAR_RATIO:
-            message = (
-                f"stopped at a singular configuration theta = {_fmt(run.theta)} rad "
-                f"(σmin/σmax = {ratio:.2g}) with {err}; {where}"
-            )
-            exc = SingularityError
-        elif run.reason == "stalled":
-            message = (
-                f"no solution found for target {_fmt(tgt.position)} m ({note}): the solver "
-                f"stalled at a local minimum with {err}, the target is probably out of reach "
-                f"of the {deflected}arm; {where}"
-            )
-            exc = UnreachableTargetError
-        else:
-            message = (
-                f"no convergence within {run.iterations} iterations ({note}): {err} above "
-                f"the tolerance; {where}"
-            )
-            exc = ConvergenceError
-    result = IKResult(
-        theta=run.theta.copy(),
-        residual=pos,
-        rotation_residual=rot,
-        iterations=run.iterations,
-        converged=converged,
-        reached=reached,
-        message=message,
-        deflection=np.array(run.eps, dtype=float),
-        model=model_name,
-        start_iterations=start_iterations,
-        out_of_plane=off,
-    )
-    cols = list(arm.layout.rotation_columns)
-    if model_name == "linearized" and cols and result.deflection.size:
-        worst = float(np.abs(result.deflection[:, cols]).max())
-        if worst > LINEARIZATION_WARN_ANGLE:
-            warnings.warn(
-                f"deflection angle {worst:.3g} rad at the solution exceeds "
-                f"{LINEARIZATION_WARN_ANGLE} rad: the first-order model (eq 19) is poor there",
-                LinearizationWarning,
-                stacklevel=4,
-            )
-    if exc is not None and raise_on_failure:
-        if exc is UnreachableTargetError:
-            raise UnreachableTargetError(message, closest=tip)
-        if exc is ConvergenceError:
-            raise ConvergenceError(message, result=result)
-        raise exc(message)
-    return result
-
-
-def tip_error(arm: ArmModel, theta: object, target: object, payload: float = 0.0) -> np.ndarray:
-    """Tip position error on the exact model with ε from the deflection model [m].
-
-    Args:
-        arm: The flexible arm, with a deflection model attached.
-        theta: Joint angles, shape (n,) [rad].
-        target: Target position (2,) or (3,) in O0, or a pose (its position is used).
-        payload: Mass hanging at the tip frame [kg].
-
-    Returns:
-        p(θ, E(F, θ)) − target, shape (3,) [m] in O0 (for a 2-vector target the z error
-        is the tip's z).
-    """
-    theta = arm.check_theta(theta)
-    if isinstance(target, pin.SE3):
-        t = target.translation
-    elif np.shape(target) == (4, 4):
-        t = as_array(target, (4, 4), "target", ", a homogeneous pose in O0")[:3, 3]
-    elif np.shape(target) == (2,):
-        t = np.append(as_array(target, (2,), "target", " [m], position (x, y) in O0"), 0.0)
-    else:
-        t = as_array(target, (3,), "target", " [m], position in O0")
-    eps = arm.deflection(theta, payload)
-    return arm.forward_kinematics(theta, eps)[:3, 3] - t

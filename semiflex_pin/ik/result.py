@@ -1,0 +1,198 @@
+"""The outcome of the IK: :class:`IKResult`, its message and the error of a failed solve."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..core import LINEARIZATION_WARN_ANGLE
+from ..exceptions import (
+    ConvergenceError,
+    LinearizationWarning,
+    SingularityError,
+    UnreachableTargetError,
+)
+from .solver import SINGULAR_RATIO, Problem, Run, singular_ratio
+from .targets import Geometry, Target, fmt
+
+if TYPE_CHECKING:
+    from ..core import ArmModel
+
+__all__ = ["IKResult", "finish"]
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """The outcome of :func:`solve_ik`.
+
+    Attributes:
+        theta: Joint angles (n,) [rad], in ``arm.joint_names`` order.
+        residual: Distance from the tip to the target position [m], in the model solved
+            (rigid, linearised or exact, with ε from the deflection model at ``theta``);
+            for a planar arm, the distance within the arm's plane of motion. When
+            ``reached`` is False at a least-squares optimum, the position error that remains.
+        rotation_residual: Angle between the tip and target orientations [rad] for pose
+            targets (what remains at a least-squares optimum); None for position targets.
+        out_of_plane: Planar arm: signed distance of the tip from the plane of motion
+            through the target [m], which the joints of a planar arm cannot change (spatial
+            deflection of a planar arm, e.g. from masses off the plane); None for poses.
+        iterations: Newton/Levenberg–Marquardt steps taken (0: the analytic rigid IK);
+            for compensated IK, one deflection-model evaluation per iteration, not counting
+            the rigid start.
+        converged: Whether the solver converged: both residuals within tolerance, or, for
+            a target with more coordinates than the arm has joints (a pose for an arm of
+            fewer than 6 joints), a least-squares optimum (see ``reached``).
+        reached: Whether the tip is on the target: position error ≤ ``tol`` (for a planar
+            arm also ``out_of_plane``) and rotation error ≤ ``rot_tol``. ``converged`` and
+            not ``reached``: θ minimises |Δp|² + (w·Δφ)², w the orientation weight
+            [m/rad], and ``residual``, ``rotation_residual`` say by how much it misses.
+        message: What happened, in words (start, branch, singularity, failure reason).
+        deflection: ε (m, k) [m, rad] at ``theta`` (zeros for rigid IK).
+        model: ``"rigid"``, ``"linearized"`` or ``"exact"``: the kinematics solved.
+        start_iterations: Steps of the rigid IK that gave the start (0 when analytic).
+    """
+
+    theta: np.ndarray
+    residual: float
+    rotation_residual: float | None
+    iterations: int
+    converged: bool
+    reached: bool
+    message: str
+    deflection: np.ndarray
+    model: str
+    start_iterations: int = 0
+    out_of_plane: float | None = None
+
+
+def finish(
+    arm: ArmModel,
+    problem: Problem,
+    run: Run,
+    model_name: str,
+    note: str,
+    raise_on_failure: bool,
+    geo: Geometry,
+    tgt: Target,
+    start_iterations: int,
+    tol: float,
+) -> IKResult:
+    """The IKResult of a run, its message, and the exception for a failed one."""
+    planar = tgt.rotation is None
+    pos, rot = run.pos, run.rot
+    tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
+    off = float(geo.normal.dot(tip - tgt.position)) if planar and geo.planar else None
+    ratio = singular_ratio(run.J)
+    err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
+    deflected = "deflected " if model_name != "rigid" else ""
+    exc: type[Exception] | None = None
+    converged = run.converged
+    optimum = converged and run.reason == "least-squares"
+    reached = converged and not optimum and (off is None or abs(off) <= tol)
+    message = ""
+    tip_off = 0.0
+    if converged and off is not None:
+        # the joints of a planar arm cannot move the tip across its plane: only the
+        # deflection can; a target farther off the plane than the tip gets is out of reach
+        t_off = float(geo.normal.dot(tgt.position - geo.origin)) - geo.height
+        tip_off = t_off + off
+        if abs(t_off) > abs(tip_off) + tol:
+            converged = False
+            message = (
+                f"target {fmt(tgt.position)} m is out of reach: {t_off:.6g} m off the arm's "
+                f"plane (normal {fmt(geo.normal)} in O0), which its joints cannot change; the "
+                f"{deflected}tip is {tip_off:.3g} m off the plane at the in-plane solution "
+                f"theta = {fmt(run.theta)} rad; the closest reachable point is {fmt(tip)} m"
+            )
+            exc = UnreachableTargetError
+    if exc is None and converged:
+        if optimum:
+            cost = "|Δp|²" if planar else f"|Δp|² + (w·Δφ)², w = {problem.weight:.3g} m/rad"
+            message = (
+                f"least-squares optimum in {run.iterations} iterations {note}: the "
+                f"{problem.n} joints cannot match the {problem.rows} coordinates of the target, "
+                f"which is missed by {err} (θ minimises {cost})"
+            )
+        elif run.iterations == 0:
+            message = f"{note}: {err}"
+        else:
+            message = f"converged in {run.iterations} iterations {note}: {err}"
+        if ratio < SINGULAR_RATIO:
+            message += f"; singular configuration (σmin/σmax = {ratio:.2g})"
+        if off is not None and abs(off) > tol:
+            message += (
+                f"; the deflection moves the tip {tip_off:.3g} m off the plane of motion, "
+                f"{off:.3g} m from the target across it, which the joints of a planar arm "
+                "cannot compensate"
+            )
+    elif exc is None:
+        at_limit = [
+            arm.joint_names[i]
+            for i in range(len(run.theta))
+            if run.theta[i] <= geo.lower[i] or run.theta[i] >= geo.upper[i]
+        ]
+        where = f"the closest point found is {fmt(tip)} m"
+        if run.reason == "stalled" and at_limit:
+            message = (
+                f"target {fmt(tgt.position)} m is out of reach of the {deflected}arm within the "
+                f"joint limits: stopped at the limit of {', '.join(at_limit)} with {err}; {where}"
+            )
+            exc = UnreachableTargetError
+        elif ratio < SINGULAR_RATIO and planar:
+            message = (
+                f"target {fmt(tgt.position)} m is out of reach of the {deflected}arm: stopped "
+                f"at a singular configuration theta = {fmt(run.theta)} rad with {err}; {where}"
+            )
+            exc = UnreachableTargetError
+        elif ratio < SINGULAR_RATIO:
+            message = (
+                f"stopped at a singular configuration theta = {fmt(run.theta)} rad "
+                f"(σmin/σmax = {ratio:.2g}) with {err}; {where}"
+            )
+            exc = SingularityError
+        elif run.reason == "stalled":
+            message = (
+                f"no solution found for target {fmt(tgt.position)} m ({note}): the solver "
+                f"stalled at a local minimum with {err}, the target is probably out of reach "
+                f"of the {deflected}arm; {where}"
+            )
+            exc = UnreachableTargetError
+        else:
+            message = (
+                f"no convergence within {run.iterations} iterations ({note}): {err} above "
+                f"the tolerance; {where}"
+            )
+            exc = ConvergenceError
+    result = IKResult(
+        theta=run.theta.copy(),
+        residual=pos,
+        rotation_residual=rot,
+        iterations=run.iterations,
+        converged=converged,
+        reached=reached,
+        message=message,
+        deflection=np.array(run.eps, dtype=float),
+        model=model_name,
+        start_iterations=start_iterations,
+        out_of_plane=off,
+    )
+    cols = list(arm.layout.rotation_columns)
+    if model_name == "linearized" and cols and result.deflection.size:
+        worst = float(np.abs(result.deflection[:, cols]).max())
+        if worst > LINEARIZATION_WARN_ANGLE:
+            warnings.warn(
+                f"deflection angle {worst:.3g} rad at the solution exceeds "
+                f"{LINEARIZATION_WARN_ANGLE} rad: the first-order model (eq 19) is poor there",
+                LinearizationWarning,
+                stacklevel=4,
+            )
+    if exc is not None and raise_on_failure:
+        if exc is UnreachableTargetError:
+            raise UnreachableTargetError(message, closest=tip)
+        if exc is ConvergenceError:
+            raise ConvergenceError(message, result=result)
+        raise exc(message)
+    return result

@@ -1,0 +1,461 @@
+"""Inverse kinematics, rigid and deflection-compensating: θ that puts the bent tip on target."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import (
+    BeamRangeWarning,
+    ParameterError,
+    SemiflexError,
+    UnreachableTargetError,
+)
+from ..validation import as_array, check_payload, positive
+from .result import IKResult, finish
+from .solver import Problem, Run, Solver
+from .targets import (
+    RESTARTS,
+    Geometry,
+    Target,
+    fmt,
+    geometry,
+    parse_target,
+    restarts,
+    two_r_ik,
+)
+
+if TYPE_CHECKING:
+    from ..core import ArmModel
+
+__all__ = ["solve_ik", "tip_error"]
+
+
+def solve_ik(
+    arm: ArmModel,
+    target: object,
+    payload: float = 0.0,
+    compensate: bool = True,
+    linearized: bool = False,
+    theta0: object | None = None,
+    tol: float = 1e-10,
+    rot_tol: float | None = None,
+    max_iterations: int = 50,
+    raise_on_failure: bool = True,
+    orientation_weight: float | None = None,
+) -> IKResult:
+    """Joint angles that put the (deflected) tip on a target.
+
+    With ``compensate=False`` this is rigid IK (deflection ignored). With ``compensate=True``
+    it solves f(θ, E(F, θ)) = target (paper eq 26): the tip deflected by ε from
+    ``arm.deflection_model`` at that θ and payload reaches the target, in the exact
+    (``linearized=False``) or first-order (eq 19) kinematics.
+
+    Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ (Pinocchio frame
+    Jacobians, dε/dθ secant-updated from one deflection-model evaluation per iteration),
+    joint limits respected by clipping, steps limited to 0.5 rad. Start: the rigid IK,
+    analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0), otherwise
+    numerical from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
+
+    When no rigid run reaches the target, the compensation starts from the closest one
+    (the deflection may take the tip where the rigid arm does not get); a compensated run
+    that ends off target gets a second run from across a fold of the tip map (the residual
+    along the Jacobian's weakest direction fitted by a parabola).
+
+    Least squares: when the target has more coordinates than the arm has joints (a pose,
+    6, for an arm of fewer than 6 joints; a position, 3, for a non-planar arm of 2), θ
+    minimises |p − p_target|² + (w·|log3(R_targetᵀR)|)² over the joint limits, w =
+    ``orientation_weight`` [m/rad], with dε/dθ from ``arm.deflection_model.jacobian``
+    (exact gradient). A target the (deflected) arm reaches is reached (``reached=True``);
+    otherwise the optimum is returned with ``converged=True``, ``reached=False`` and the
+    remaining errors in ``residual``, ``rotation_residual`` and ``message``. The compensation
+    starts from each distinct rigid optimum (from ``theta0``, then the restarts) whose miss
+    the deflection there accounts for (|r| ≤ 2·|r(ε) − r(0)| + ``tol``) until one reaches
+    the target, else from the best rigid optimum; ``iterations`` counts every
+    compensated run.
+
+    Args:
+        arm: The flexible arm.
+        target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a
+            position (x, y, z) in O0 [m], or a pose, ``pin.SE3`` or (4, 4) homogeneous
+            matrix in O0.
+        payload: Mass hanging at the tip frame [kg] (compensated IK only).
+        compensate: Compensate the deflection (needs ``arm.deflection_model``).
+        linearized: Use the first-order deflection blocks (eq 19); the orientation of a
+            pose target is then compared with the orthogonal polar factor of the 3×3 block.
+        theta0: Initial guess / preferred branch, shape (n,) [rad].
+        tol: Tolerance on the tip position error [m].
+        rot_tol: Tolerance on the orientation error [rad] (pose targets); None: ``tol``.
+        max_iterations: Most iterations per run (deflection-model evaluations when
+            compensating).
+        raise_on_failure: Raise when not converged (default); False returns the result
+            with ``converged=False`` and the reason in ``message``.
+        orientation_weight: w [m/rad] of a pose target's orientation error in |r|²: a
+            rotation error of 1 rad weighs as much as w metres of position error. None:
+            the arm's reach (the sum of its rigid segment lengths from joint 1 to the tip,
+            or 1 m/rad if that is 0). Only a pose that the arm cannot match exactly depends
+            on it.
+
+    Returns:
+        The solution (see :class:`IKResult`).
+
+    Raises:
+        InvalidOptionError: A pose target for a planar arm; no deflection model attached
+            while compensating.
+        ShapeError: A target, ``theta0`` or payload of the wrong shape.
+        NonFiniteError: A NaN or inf in the inputs or in the deflection model's output.
+        ParameterError: A non-rigid pose target, a negative payload, a bad tolerance.
+        UnreachableTargetError: The target is out of reach (the message and ``closest``
+            give the closest reachable point found); for a planar arm also a target
+            farther off its plane than the deflected tip at the in-plane solution.
+        SingularityError: The solver stopped at a singular configuration off the target.
+        ConvergenceError: No convergence within ``max_iterations`` (``result``: the
+            IKResult reached).
+
+    Warns:
+        BeamRangeWarning: Once, where the deflection model warns at the solution (the
+            iterates' warnings are collected, not repeated).
+        LinearizationWarning: A deflection angle above 0.1 rad at the solution of the
+            linearised compensation.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        failure: SemiflexError | None = None
+        result: IKResult | None = None
+        try:
+            result = _solve_ik(
+                arm,
+                target,
+                payload,
+                compensate,
+                linearized,
+                theta0,
+                tol,
+                rot_tol,
+                max_iterations,
+                raise_on_failure,
+                orientation_weight,
+            )
+        except SemiflexError as err:
+            failure = err
+            result = getattr(err, "result", None)
+    _warn_once(caught, arm, result, payload)
+    if failure is not None:
+        raise failure
+    assert result is not None
+    return result
+
+
+def _warn_once(
+    caught: list[warnings.WarningMessage], arm: ArmModel, result: IKResult | None, payload: float
+) -> None:
+    """Re-emit the warnings of a solve, the deflection model's range warning once.
+
+    A :class:`BeamRangeWarning` is the model's own at the solution (one more evaluation
+    there, only when an iterate warned), or the last one when there is no solution.
+    """
+    beam = [w for w in caught if issubclass(w.category, BeamRangeWarning)]
+    for w in caught:
+        if not issubclass(w.category, BeamRangeWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+    if not beam:
+        return
+    model = arm.deflection_model
+    if result is not None and model is not None:
+        model(result.theta, check_payload(payload))  # warns where the solution is beyond range
+        return
+    last = beam[-1]
+    warnings.warn_explicit(last.message, last.category, last.filename, last.lineno)
+
+
+def _solve_ik(
+    arm: ArmModel,
+    target: object,
+    payload: float,
+    compensate: bool,
+    linearized: bool,
+    theta0: object | None,
+    tol: float,
+    rot_tol: float | None,
+    max_iterations: int,
+    raise_on_failure: bool,
+    orientation_weight: float | None,
+) -> IKResult:
+    """:func:`solve_ik` without the collection of warnings."""
+    geo = geometry(arm)
+    tgt = parse_target(arm, geo, target)
+    tol = positive(tol, "tol", "m")
+    rot_tol = tol if rot_tol is None else positive(rot_tol, "rot_tol", "rad")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
+        raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    if max_iterations < 1:
+        raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    if orientation_weight is None:
+        weight = geo.reach if geo.reach > 0.0 else 1.0
+    else:
+        weight = positive(orientation_weight, "orientation_weight", "m/rad")
+    th0 = None if theta0 is None else arm.check_theta(theta0)
+    model_name = "rigid" if not compensate else ("linearized" if linearized else "exact")
+    dm = None
+    if compensate:
+        if arm.deflection_model is None:
+            arm.deflection(np.zeros(len(arm.joint_names)), payload)  # raises: no model
+        if type(payload) is not float or not 0.0 <= payload < math.inf:
+            payload = check_payload(payload)
+        dm = arm.deflection_model
+    n = len(arm.joint_names)
+    # a position target of a non-planar arm: all of p − target (the identity basis)
+    basis = np.eye(3) if tgt.rotation is None and not geo.planar else None
+    rows = 6 if tgt.rotation is not None else (3 if basis is not None else 2)
+    least_squares = rows > n  # more target coordinates than joints: minimise |r|²
+
+    # ---- rigid start
+    start_iterations = 0
+    if geo.two_r is None or not compensate:
+        rigid_problem = Problem(arm, geo, tgt, linearized=False, basis=basis, weight=weight)
+        rigid = Solver(
+            arm,
+            geo,
+            rigid_problem,
+            tol,
+            rot_tol,
+            max(max_iterations, 100),
+            least_squares=least_squares,
+        )
+    if geo.two_r is not None:
+        if compensate:
+            try:
+                theta, note = two_r_ik(arm, geo, tgt, th0)
+            except UnreachableTargetError as error:
+                closest = Target(error.closest, None)
+                theta, note = two_r_ik(arm, geo, closest, th0)
+                shift = tgt.position - closest.position
+                across = abs(float(geo.normal.dot(shift)))
+                if float(shift @ shift) - across * across <= (1e-12 * geo.reach) ** 2:
+                    note += " of the target's projection on the plane of motion"
+                else:
+                    note += " of the closest reachable point"
+        else:
+            theta, note = two_r_ik(arm, geo, tgt, th0)
+            run = rigid.run(theta)
+            return finish(
+                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
+            )
+    else:
+        _check_reach(arm, geo, tgt, th0, compensate)
+        if not compensate:
+            run, note = _numeric_rigid(rigid, geo, th0, n)
+            if run.converged:
+                note = f"({note})"
+            return finish(
+                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
+            )
+        explained = None
+        if least_squares:
+
+            def explained(run: Run) -> bool:
+                # the rigid optimum misses by no more than the deflection moves the tip there
+                eps = arm.deflection(run.theta, payload)
+                bent = rigid_problem(run.theta, eps)[0]
+                straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
+                return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
+
+    # ---- compensation
+    problem = Problem(arm, geo, tgt, linearized=linearized, basis=basis, weight=weight)
+    solver = Solver(
+        arm,
+        geo,
+        problem,
+        tol,
+        rot_tol,
+        max_iterations,
+        deflection=dm,
+        payload=payload,
+        least_squares=least_squares,
+    )
+    if geo.two_r is not None:
+        comp = solver.run(theta)
+        note = f"from the {note}"
+    else:
+        comp, note, start_iterations = _compensate(
+            solver, _rigid_starts(rigid, geo, th0, n, explained)
+        )
+    return finish(
+        arm,
+        problem,
+        comp,
+        model_name,
+        note,
+        raise_on_failure,
+        geo,
+        tgt,
+        start_iterations,
+        tol,
+    )
+
+
+def _check_reach(
+    arm: ArmModel, geo: Geometry, tgt: Target, th0: np.ndarray | None, compensate: bool
+) -> None:
+    """UnreachableTargetError when the target lies beyond the sum of the segment lengths."""
+    if not geo.revolute:
+        return
+    d = float(np.linalg.norm(tgt.position - geo.origin))
+    margin = 0.01 * geo.reach if compensate else 1e-9 * max(geo.reach, 1.0)
+    if d <= geo.reach + margin:
+        return
+    # the closest reachable position: position-only rigid IK, which stops stretched out
+    position = Target(tgt.position, None)
+    problem = Problem(arm, geo, position, linearized=False, basis=np.eye(3))
+    run = Solver(arm, geo, problem, 1e-12, 1e-12, 200).run(
+        np.zeros(len(arm.joint_names)) if th0 is None else th0
+    )
+    closest = arm.layout.base_inverse.act(run.tip)
+    raise UnreachableTargetError(
+        f"target position {fmt(tgt.position)} m is out of reach: {d:.6g} m from the origin "
+        f"of {arm.joint_names[0]}, which the arm reaches at most {geo.reach:.6g} m; the "
+        f"closest reachable position is {fmt(closest)} m",
+        closest=closest,
+    )
+
+
+def _rigid_runs(
+    solver: Solver, geo: Geometry, theta0: np.ndarray | None, n: int
+) -> Iterator[tuple[Run, str]]:
+    """Rigid IK runs from theta0 (or θ = 0), then from the seeded restarts, with their start."""
+    where = "theta0" if theta0 is not None else "theta = 0"
+    yield solver.run(np.zeros(n) if theta0 is None else theta0), f"from {where}"
+    for k, start in enumerate(restarts(geo, n)):
+        yield solver.run(start), f"random restart {k + 1}"
+
+
+def _lsq(run: Run) -> str:
+    return ", a least-squares optimum" if run.reason == "least-squares" else ""
+
+
+def _numeric_rigid(
+    solver: Solver, geo: Geometry, theta0: np.ndarray | None, n: int
+) -> tuple[Run, str]:
+    """The first rigid run on target, else the best one (see :meth:`Run.rank`).
+
+    Returns:
+        The run, its iterations those of every run made, and how it was found.
+    """
+    total = 0
+    best: tuple[Run, str] | None = None
+    for run, where in _rigid_runs(solver, geo, theta0, n):
+        total += run.iterations
+        if run.on_target:
+            run.iterations = total
+            return run, f"rigid Levenberg–Marquardt {where}{_lsq(run)}"
+        if best is None or run.rank() < best[0].rank():
+            best = (run, where)
+    assert best is not None
+    best[0].iterations = total
+    return best[0], f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{_lsq(best[0])}"
+
+
+def _rigid_starts(
+    solver: Solver,
+    geo: Geometry,
+    theta0: np.ndarray | None,
+    n: int,
+    explained: Callable[[Run], bool] | None,
+) -> Iterator[tuple[np.ndarray, str, int]]:
+    """Starts of the compensated IK from the rigid IK: (θ, how it was found, rigid iterations).
+
+    A target that the rigid arm reaches: its first rigid solution. A least-squares target
+    (``explained`` given): every distinct rigid optimum whose miss the deflection there
+    accounts for, in the order found. Otherwise (or when none is): the best rigid run.
+    """
+    total = 0
+    best: tuple[Run, str] | None = None
+    used: list[np.ndarray] = []
+    for run, where in _rigid_runs(solver, geo, theta0, n):
+        total += run.iterations
+        if best is None or run.rank() < best[0].rank():
+            best = (run, where)
+        if explained is None:
+            if run.on_target:
+                yield (
+                    run.theta,
+                    f"rigid IK (rigid Levenberg–Marquardt {where}, {total} iterations)",
+                    total,
+                )
+                return
+            continue
+        if not (run.on_target or (run.converged and explained(run))):
+            continue
+        if any(float(np.abs(run.theta - t).max()) <= 1e-6 for t in used):
+            continue
+        used.append(run.theta)
+        how = f"rigid Levenberg–Marquardt {where}{_lsq(run)}, {total} iterations"
+        yield run.theta, f"rigid IK ({how})", total
+    if used:
+        return
+    assert best is not None
+    run = best[0]
+    how = f"rigid Levenberg–Marquardt, {RESTARTS + 1} starts{_lsq(run)}, {total} iterations"
+    # the deflection may take the tip where the rigid arm does not get
+    closest = "" if run.converged else "closest point of the "
+    yield run.theta, f"{closest}rigid IK ({how})", total
+
+
+def _compensate(
+    solver: Solver, starts: Iterator[tuple[np.ndarray, str, int]]
+) -> tuple[Run, str, int]:
+    """Compensated IK from each start until one is on target; else the best run.
+
+    A run that ends off target gets a second one from across the fold (:meth:`Solver.escape`).
+
+    Returns:
+        The run (its iterations those of every compensated run made), the note on its
+        start, and the rigid iterations spent.
+    """
+    best: tuple[Run, str] | None = None
+    iterations = 0
+    spent = 0
+    for theta, note, rigid_iterations in starts:
+        spent = rigid_iterations
+        run = solver.run(theta)
+        if not run.on_target:
+            run = solver.escape(run)
+        iterations += run.iterations
+        if best is None or run.rank() < best[0].rank():
+            best = (run, note)
+        if run.on_target:
+            break
+    assert best is not None
+    best[0].iterations = iterations
+    return best[0], f"from the {best[1]}", spent
+
+
+def tip_error(arm: ArmModel, theta: object, target: object, payload: float = 0.0) -> np.ndarray:
+    """Tip position error on the exact model with ε from the deflection model [m].
+
+    Args:
+        arm: The flexible arm, with a deflection model attached.
+        theta: Joint angles, shape (n,) [rad].
+        target: Target position (2,) or (3,) in O0, or a pose (its position is used).
+        payload: Mass hanging at the tip frame [kg].
+
+    Returns:
+        p(θ, E(F, θ)) − target, shape (3,) [m] in O0 (for a 2-vector target the z error
+        is the tip's z).
+    """
+    theta = arm.check_theta(theta)
+    if isinstance(target, pin.SE3):
+        t = target.translation
+    elif np.shape(target) == (4, 4):
+        t = as_array(target, (4, 4), "target", ", a homogeneous pose in O0")[:3, 3]
+    elif np.shape(target) == (2,):
+        t = np.append(as_array(target, (2,), "target", " [m], position (x, y) in O0"), 0.0)
+    else:
+        t = as_array(target, (3,), "target", " [m], position in O0")
+    eps = arm.deflection(theta, payload)
+    return arm.forward_kinematics(theta, eps)[:3, 3] - t
