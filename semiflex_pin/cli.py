@@ -13,7 +13,7 @@ import time
 import urllib.parse
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -46,11 +46,11 @@ class _Parser(argparse.ArgumentParser):
     negative number, so such an argument is always a value.
     """
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
 
-    def error(self, message: str) -> None:  # noqa: D102
+    def error(self, message: str) -> NoReturn:  # noqa: D102
         self.print_usage(sys.stderr)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
@@ -298,7 +298,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     source = {"beam": "beam model", "measured": f"measured readings ({s.get('readings_source')})"}
     print(
         f"paper's sweep: {s['configurations']} configurations, deflection from the "
-        f"{source[args.deflection]}, bar height {s['bar_height_m'] * 1e3:g} mm, "
+        f"{source[args.deflection]}, bar height {float(s['bar_height_m']) * 1e3:g} mm, "  # type: ignore[arg-type]
         f"theta1 = printed angle {args.theta1_offset:+g} deg"
     )
     for key, paper in (("dpx", PAPER_MAX_DPX), ("dpy", PAPER_MAX_DPY)):
@@ -388,11 +388,11 @@ def cmd_compensate(args: argparse.Namespace) -> int:
         print(line)
     columns = "".join(f" {f'theta{k + 1} [deg]':>14s}" for k in range(len(arm.joint_names)))
     print(f"{'':24s}{columns} {'tip error [m]':>14s}  iterations")
-    for label, res, err in rows:
+    for label, res, error in rows:
         angles = "".join(f" {t:14.9f}" for t in np.degrees(res.theta))
         analytic = res.model == "rigid" and res.iterations == 0
         its = f"{res.iterations}" + (" (analytic)" if analytic else "")
-        print(f"{label:24s}{angles} {err:14.3e}  {its}")
+        print(f"{label:24s}{angles} {error:14.3e}  {its}")
     return 0
 
 

@@ -161,8 +161,8 @@ def format_material(material: Material) -> str:
         if material == make():
             return name
     values = [material.youngs_modulus, material.density, material.poissons_ratio]
-    if material != Material(*values):  # a shear modulus of its own
-        values.append(material.shear_modulus)
+    if material != Material(*values):  # a shear modulus of its own (set: never None here)
+        values.append(float(material.shear_modulus or 0.0))
     return ",".join(repr(v) for v in values)
 
 
@@ -474,7 +474,7 @@ _KEYS = (
 )
 
 
-def _typed(value: object, kind: type, where: str, what: str) -> object:
+def _typed(value: object, kind: type[_T], where: str, what: str) -> _T:
     if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
         raise ModelLoadError(f"{where} must be {what}, got {value!r}")
     return value
@@ -493,6 +493,7 @@ def _section(raw: object, where: str) -> Section:
                 f'"outer_diameter": ..., "wall_thickness": ...}} (shapes tube, rectangular, '
                 f"circular), got {raw!r}"
             )
+        assert isinstance(raw, dict)  # found: a dict with a known shape
         short, cls, names = found
         keys = sorted(set(raw) - {"shape"})
         if keys != sorted(names):

@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -125,3 +126,15 @@ def test_no_module_reads_another_modules_private_names():
         if reads:
             found[str(path.relative_to(REPO))] = reads
     assert found == {}
+
+
+def test_mypy():
+    """The package type-checks (settings in pyproject.toml: every module, typed defs)."""
+    cache = Path(tempfile.gettempdir()) / "semiflex_pin-mypy-cache"  # not in the checkout
+    result = subprocess.run(
+        [_tool("mypy"), "--cache-dir", str(cache), "semiflex_pin"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -46,11 +46,12 @@ def linearized_block(row: ArrayLike, dofs: str) -> NDArray[np.float64]:
         The (4, 4) matrix [[1, −dφ, dβ, δx], [dφ, 1, −dψ, δy], [−dβ, dψ, 1, δz], [0, 0, 0, 1]]
         (not a rigid transform).
     """
+    values = np.asarray(row, dtype=float).tolist()
     if dofs == "planar":
-        dx, dy, dphi = row
+        dx, dy, dphi = values
         dz = dpsi = dbeta = 0.0
     else:
-        dx, dy, dz, dpsi, dbeta, dphi = row
+        dx, dy, dz, dpsi, dbeta, dphi = values
     return np.array(
         [
             [1.0, -dphi, dbeta, dx],

@@ -61,7 +61,7 @@ def find_frame(model: pin.Model, name: str) -> int:
 
 
 def _frozen(values: object, dtype: type) -> NDArray[Any]:
-    arr = np.array(values, dtype=dtype)
+    arr: NDArray[Any] = np.array(values, dtype=dtype)
     arr.flags.writeable = False
     return arr
 
@@ -264,4 +264,4 @@ class ArmLayout:
         value = self._cache.get(key)
         if value is None:
             value = self._cache[key] = factory(*args)
-        return value  # type: ignore[no-any-return]
+        return value

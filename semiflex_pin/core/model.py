@@ -497,7 +497,7 @@ class ArmModel:
             and math.isfinite(sum(theta.tolist()))
         ):
             theta = self.check_theta(theta)
-        out = model(theta, payload)  # type: ignore[arg-type]
+        out = model(theta, payload)
         if (
             type(out) is np.ndarray
             and out.dtype is _FLOAT64

@@ -7,7 +7,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import NonFiniteError, ParameterError, ShapeError
 from ..validation import as_array, check_payload, check_payloads
@@ -50,7 +50,7 @@ class DeflectionModel(abc.ABC):
             The deflection array, shape (m, k) [m, rad].
         """
 
-    def check_inputs(self, theta: object, payload: object) -> tuple[np.ndarray, float]:
+    def check_inputs(self, theta: ArrayLike, payload: object) -> tuple[NDArray[np.float64], float]:
         """Validated ``theta`` (shape (n,), finite) and ``payload`` (finite, >= 0 [kg]).
 
         Raises:
@@ -59,12 +59,11 @@ class DeflectionModel(abc.ABC):
             ParameterError: A negative payload.
         """
         if self.arm is not None:
-            theta_arr = self.arm.check_theta(theta)
-        else:
-            theta_arr = np.asarray(theta, dtype=float) if _numeric(theta) else None
-            if theta_arr is None or theta_arr.ndim != 1:
-                raise ShapeError(f"theta must be a 1-D numeric array [rad], got {theta!r}")
-            theta_arr = as_array(theta_arr, theta_arr.shape, "theta", " [rad]")
+            return self.arm.check_theta(theta), check_payload(payload)
+        raw = np.asarray(theta, dtype=float) if _numeric(theta) else None
+        if raw is None or raw.ndim != 1:
+            raise ShapeError(f"theta must be a 1-D numeric array [rad], got {theta!r}")
+        theta_arr = as_array(raw, raw.shape, "theta", " [rad]")
         return theta_arr, check_payload(payload)
 
     def check_batch_inputs(

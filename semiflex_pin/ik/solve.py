@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import (
     BeamRangeWarning,
@@ -38,11 +39,11 @@ __all__ = ["solve_ik", "tip_error"]
 
 def solve_ik(
     arm: ArmModel,
-    target: object,
+    target: ArrayLike | pin.SE3,
     payload: float = 0.0,
     compensate: bool = True,
     linearized: bool = False,
-    theta0: object | None = None,
+    theta0: ArrayLike | None = None,
     tol: float = 1e-10,
     rot_tol: float | None = None,
     max_iterations: int = 50,
@@ -175,11 +176,11 @@ def _warn_once(
 
 def _solve_ik(
     arm: ArmModel,
-    target: object,
+    target: ArrayLike | pin.SE3,
     payload: float,
     compensate: bool,
     linearized: bool,
-    theta0: object | None,
+    theta0: ArrayLike | None,
     tol: float,
     rot_tol: float | None,
     max_iterations: int,
@@ -232,6 +233,7 @@ def _solve_ik(
             try:
                 theta, note = two_r_ik(arm, geo, tgt, th0)
             except UnreachableTargetError as error:
+                assert error.closest is not None  # two_r_ik gives it
                 closest = Target(error.closest, None)
                 theta, note = two_r_ik(arm, geo, closest, th0)
                 shift = tgt.position - closest.position
@@ -435,7 +437,9 @@ def _compensate(
     return best[0], f"from the {best[1]}", spent
 
 
-def tip_error(arm: ArmModel, theta: object, target: object, payload: float = 0.0) -> np.ndarray:
+def tip_error(
+    arm: ArmModel, theta: ArrayLike, target: ArrayLike | pin.SE3, payload: float = 0.0
+) -> NDArray[np.float64]:
     """Tip position error on the exact model with ε from the deflection model [m].
 
     Args:

@@ -13,13 +13,20 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from ..exceptions import NonFiniteError
-from ..kinematics.jacobians import exact_terms, jacobian_data, linearized_terms, pose_jacobian_rows
+from ..kinematics.jacobians import (
+    JacobianData,
+    exact_terms,
+    jacobian_data,
+    linearized_terms,
+    pose_jacobian_rows,
+)
 from .targets import Geometry, Target
 
 if TYPE_CHECKING:
-    from ..core import ArmModel
+    from ..core import ArmModel, DeflectionProvider
 
 __all__ = [
     "MAX_STEP",
@@ -53,6 +60,38 @@ def _polar(R: np.ndarray) -> np.ndarray:
         U[:, -1] = -U[:, -1]
         Q = U @ Vt
     return Q
+
+
+@dataclass(frozen=True)
+class _PlanarConstants:
+    """The constant parts of a planar residual r = B·(p − target), per arm and basis B.
+
+    The total Jacobian of the 2R specialisation is BR0·J[:3]·P with P (nv, n) the identity
+    on θ's columns and dε/dθ on ε's (q and v indices equal); ``P0`` is its start.
+    """
+
+    basis: NDArray[np.float64]
+    BR0: NDArray[np.float64]
+    base_offset: NDArray[np.float64]
+    cols: NDArray[np.intp]
+    P0: NDArray[np.float64]
+    BR0_rows: list[list[float]]
+
+    @classmethod
+    def of(cls, arm: ArmModel, kin: JacobianData, B: NDArray[np.float64]) -> _PlanarConstants:
+        """The constants of basis ``B`` (d, 3) on ``arm``."""
+        n = len(arm.joint_names)
+        BR0 = B @ kin.R0
+        P0 = np.zeros((arm.model.nv, n))
+        P0[kin.theta_v, np.arange(n)] = 1.0
+        return cls(
+            basis=B,
+            BR0=BR0,
+            base_offset=B @ kin.base_inv.translation,
+            cols=np.concatenate([kin.theta_v, kin.defl_v]),
+            P0=P0,
+            BR0_rows=BR0.tolist(),
+        )
 
 
 class Problem:
@@ -90,29 +129,17 @@ class Problem:
         layout = arm.layout
         self.q0 = layout.neutral
         self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
+        #: Planar targets: the (d, 3) basis of the residual rows (in-plane, or all of p).
+        self.basis: NDArray[np.float64] = np.eye(3)
         if self.planar:
             B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
-            key = 0 if basis is None else B.tobytes()
-            const = geo.lean.get(key)
+            const = geo.lean.get(0 if basis is None else B.tobytes())
             if const is None:
-                cols = np.concatenate([kin.theta_v, kin.defl_v])
-                BR0 = B @ kin.R0
-                # the fast 2R path: the total Jacobian is BR0·J[:3]·P with P (nv, n) the
-                # identity on θ's columns and dε/dθ on ε's (needs q and v indices equal)
-                P0 = np.zeros((arm.model.nv, self.n))
-                P0[kin.theta_v, np.arange(self.n)] = 1.0
-                const = geo.lean[key] = (
-                    B,
-                    BR0,
-                    B @ kin.base_inv.translation,
-                    cols,
-                    P0,
-                    BR0.tolist(),
-                    kin.data.oMf[self.fid].translation,  # live view of Pinocchio's data
-                )
-            self.basis, self.BR0, base_offset, self.cols = const[:4]
-            self.P0, self.BR0_rows, self.translation = const[4:]
-            self.offset = base_offset - B @ target.position
+                const = _PlanarConstants.of(arm, kin, B)
+                geo.lean[0 if basis is None else B.tobytes()] = const
+            self.basis, self.BR0, self.cols = const.basis, const.BR0, const.cols
+            self.P0, self.BR0_rows = const.P0, const.BR0_rows
+            self.offset = const.base_offset - B @ target.position
             self.offset_rows = self.offset.tolist()
         self._last = np.zeros(3)
 
@@ -145,6 +172,7 @@ class Problem:
                 (self.basis @ Je[:3]),
             )
         Q = _polar(R) if self.linearized else R
+        assert self.target.rotation is not None  # a pose target
         E = self.target.rotation.T @ Q
         L = pin.Jlog3(E) @ Q.T
         w = self.weight
@@ -164,7 +192,7 @@ class Problem:
         J = pin.computeFrameJacobian(
             self.arm.model, self.kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
         )
-        p = self.translation.tolist()
+        p = self.kin.data.oMf[self.fid].translation.tolist()
         (a0, a1, a2), (b0, b1, b2) = self.BR0_rows
         o0, o1 = self.offset_rows
         r0 = a0 * p[0] + a1 * p[1] + a2 * p[2] + o0
@@ -375,7 +403,7 @@ class Solver:
         tol: float,
         rot_tol: float,
         max_iterations: int,
-        deflection: object | None = None,
+        deflection: DeflectionProvider | None = None,
         payload: float = 0.0,
         least_squares: bool = False,
     ) -> None:
@@ -589,6 +617,7 @@ class Solver:
 
     def _model_jacobian(self, theta: np.ndarray) -> np.ndarray:
         """dε/dθ of the deflection model at θ, flattened to (m·k, n)."""
+        assert self.model is not None
         D = np.asarray(self.model.jacobian(theta, self.payload), dtype=float)
         if not np.isfinite(D).all():
             raise NonFiniteError(

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidOptionError, ParameterError, ShapeError, UnreachableTargetError
 from ..kinematics.jacobians import JacobianData, jacobian_data
@@ -156,7 +157,7 @@ def fmt(v: np.ndarray) -> str:
     return "(" + ", ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).ravel()) + ")"
 
 
-def parse_target(arm: ArmModel, geo: Geometry, target: object) -> Target:
+def parse_target(arm: ArmModel, geo: Geometry, target: ArrayLike | pin.SE3) -> Target:
     """The target of :func:`~semiflex_pin.ik.solve_ik` checked against the arm's geometry.
 
     Raises:

@@ -8,7 +8,7 @@ import math
 import os
 import re
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,10 +16,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..core import ArmModel
+from ..core import ArmModel, DeflectionProvider
 from ..exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
 from ..files import atomic_output_dir, atomic_write_text, check_output_dir
 from ..validation import check_payloads
+from .measured import MeasuredDeflection
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -240,7 +241,7 @@ class SweepResult:
 def run_sweep(
     arm: ArmModel,
     sweep: Sweep | None = None,
-    model: Callable | None = None,
+    model: DeflectionProvider | None = None,
     progress: bool = False,
 ) -> SweepResult:
     """Deflection and tip position, exact (eq 53, 54) and linearised (eq 57, 58), per configuration.
@@ -676,10 +677,11 @@ class Reproduction:
     result: SweepResult
 
 
-def _deflection_model(source: str, arm: ArmModel, readings: str | os.PathLike | None):
+def _deflection_model(
+    source: str, arm: ArmModel, readings: str | os.PathLike[str] | None
+) -> tuple[DeflectionProvider | None, Path | None]:
     if source == "beam":
         return arm.deflection_model, None
-    from .measured import MeasuredDeflection
     from .rig import data_path
 
     path = Path(readings) if readings is not None else data_path(SYNTHETIC_READINGS)
@@ -758,6 +760,7 @@ def reproduce(
         link_lengths_m=list(rig.lengths),
     )
     if readings_path is not None:
+        assert isinstance(model, MeasuredDeflection)
         result.meta.update(
             readings_file=str(readings_path),
             readings_source=model.source,

@@ -440,6 +440,7 @@ def simulate_readings(
     import pinocchio as pin
 
     arm = beam.arm
+    assert arm is not None  # a BeamModel knows its arm
     if arm.dofs != "planar" or beam.timoshenko:
         raise ParameterError(
             "simulate_readings needs a planar Euler-Bernoulli beam model "
@@ -449,9 +450,9 @@ def simulate_readings(
         raise ParameterError("simulate_readings needs a linear beam model, got nonlinear=True")
     if not np.allclose(beam.beam_rotations, np.eye(3), atol=1e-12):
         raise ParameterError("simulate_readings needs links along their frames' x axis")
-    for what, v in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):
-        if not v >= 0:
-            raise ParameterError(f"{what} must be >= 0, got {v!r}")
+    for what, level in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):
+        if not level >= 0:
+            raise ParameterError(f"{what} must be >= 0, got {level!r}")
     if (strain_noise > 0 or displacement_noise > 0) and rng is None:
         raise ParameterError("noise needs a random generator: pass rng=np.random.default_rng(seed)")
     theta_deg = np.asarray(theta_deg, dtype=float)
@@ -472,7 +473,7 @@ def simulate_readings(
             section, material = beam.sections[link], beam.materials[link]
             E = material.youngs_modulus
             g_local = data.oMf[ideal[i]].rotation.T @ g
-            weight = beam.link_masses[i] / L * g_local if beam.include_self_weight else 0 * g
+            weight = beam.link_masses[i] / L * g_local if beam.include_self_weight else 0.0 * g
             xs = (layout.gauge1 * L, layout.gauge2 * L)
             x3 = layout.gauge3 * L
             upper, lower, v = cantilever_readings(
@@ -505,9 +506,11 @@ def simulate_readings(
     out = {c: np.array(v) for c, v in cols.items()}
     count = len(rows_link)
     if strain_noise > 0:
+        assert rng is not None
         for c in ("strain_upper_1", "strain_lower_1", "strain_upper_2", "strain_lower_2"):
             out[c] = out[c] + rng.normal(0.0, strain_noise, count)
     if displacement_noise > 0:
+        assert rng is not None
         for c in ("defl_gauge3_m", "defl_tip_m"):
             out[c] = out[c] + rng.normal(0.0, displacement_noise, count)
     return np.array(rows_theta).reshape(count, -1), np.array(rows_link), out

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..exceptions import ModelLoadError, ParameterError
 
@@ -97,7 +97,7 @@ class ReferenceRig:
             poissons_ratio=self.poissons_ratio,
         )
 
-    def beam_model(self, arm: ArmModel, **options: bool | int) -> BeamModel:
+    def beam_model(self, arm: ArmModel, **options: Any) -> BeamModel:
         """The beam model of the rig's bars on ``arm`` (the reference arm, planar or spatial).
 
         Args:

@@ -147,10 +147,9 @@ class ExtendedURDF:
             The XML text, with an XML declaration.
         """
         tree = self.tree
-        rebase = relative_to is not None and self.source is not None
-        if rebase or independent:
+        if (relative_to is not None and self.source is not None) or independent:
             tree = copy.deepcopy(tree)
-        if rebase:
+        if relative_to is not None and self.source is not None:
             rebase_files(tree.getroot(), self.source.absolute().parent, Path(relative_to))
         for joint in tree.getroot().findall("joint"):
             mimic = joint.find("mimic")
@@ -314,7 +313,7 @@ def _sub(parent: etree._Element, tag: str, **attrib: str) -> etree._Element:
 def _indent_of(el: etree._Element) -> tuple[str, str]:
     """The whitespace before an element and one indentation step, as the source has them."""
     prev = el.getprevious()
-    ws = prev.tail if prev is not None else el.getparent().text  # type: ignore[union-attr]
+    ws = prev.tail if prev is not None else el.getparent().text
     if not ws or "\n" not in ws or ws.strip():
         return "", ""
     step = ws.rsplit("\n", 1)[1]
@@ -360,7 +359,7 @@ def _insert_block(distal: Joint, name: str, dofs: str) -> tuple[tuple[str, ...],
             etree.indent(item, space=step, level=1)
             item.tail = ws
         el.addprevious(item)
-    el.find("parent").set("link", f"{name}_actual")  # type: ignore[union-attr]
+    el.find("parent").set("link", f"{name}_actual")
     if origin is not None:
         origin.attrib.clear()
         origin.set("xyz", "0 0 0")

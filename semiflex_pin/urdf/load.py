@@ -121,11 +121,11 @@ class Robot:
 
 def _read_source(source: str | os.PathLike | yourdfpy.URDF) -> tuple[bytes, Path | None]:
     if hasattr(source, "write_xml_string"):  # a yourdfpy URDF (its own elements only)
-        data = source.write_xml_string()  # type: ignore[union-attr]
+        data = source.write_xml_string()
         return (data if isinstance(data, bytes) else data.encode()), None
     if isinstance(source, str) and source.lstrip().startswith("<"):
         return source.encode(), None
-    path = Path(source)  # type: ignore[arg-type]
+    path = Path(source)
     if not path.is_file():
         raise ModelLoadError(f"URDF file not found: {str(path)!r}")
     try:
@@ -176,9 +176,9 @@ def _check_inertial(link: etree._Element, name: str, where: str) -> None:
     keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
     values = [numbers(None if inertia is None else inertia.get(k), 1) for k in keys]
     if any(v is None for v in values):
-        got = "no <inertia>" if inertia is None else dict(inertia.attrib)
+        shown: object = "no <inertia>" if inertia is None else dict(inertia.attrib)
         raise ModelLoadError(
-            f"malformed URDF {where}: link {name!r} has inertia {got}: expected finite "
+            f"malformed URDF {where}: link {name!r} has inertia {shown}: expected finite "
             f"numbers {', '.join(keys)} [kg m^2]"
         )
     diagonal = {key: value[0] for key, value in zip(keys[:3], values[:3])}  # type: ignore[index]
