@@ -100,3 +100,57 @@ def run_isolated(code: str, timeout: float = 120.0, memory: int = 2 * 1024**3):
         timeout=timeout,
         preexec_fn=cap,
     )
+
+
+#: A 2R arm whose joint 2 axis is skewed off z: not planar (test_batch, test_chain).
+SKEW_URDF = """<robot name="skew">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1" rpy="0.2 -0.1 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l1"/>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0.05 0" rpy="0 0.3 0"/><axis xyz="0.6 0 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l2"/>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.3 0 0.02" rpy="0 0 0"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="l3"/>
+  <joint name="tj" type="fixed"><parent link="l3"/><child link="tip"/>
+    <origin xyz="0.2 0 0" rpy="0 0 0"/></joint>
+  <link name="tip"/>
+</robot>"""
+
+#: A planar chain with a −z axis, a fixed rotation about z and an in-plane prismatic joint.
+PLANAR_URDF = """<robot name="flat">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0.05 0 0" rpy="0 0 0.4"/><axis xyz="0 0 -1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l1"/>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0 0" rpy="0 0 -0.2"/><axis xyz="0.6 0.8 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="l2"/>
+  <joint name="j3" type="continuous"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.3 0.1 0" rpy="0 0 0"/><axis xyz="0 0 1"/></joint>
+  <link name="l3"/>
+  <joint name="tj" type="fixed"><parent link="l3"/><child link="tip"/>
+    <origin xyz="0.25 0 0" rpy="0 0 0.1"/></joint>
+  <link name="tip"/>
+</robot>"""
+
+
+def skew_arm():
+    """The skewed arm of :data:`SKEW_URDF`, spatial rows."""
+    import semiflex_pin as sf
+
+    return sf.FlexibleArm.from_urdf(SKEW_URDF, dofs="spatial")
+
+
+def flat_arm():
+    """The planar arm of :data:`PLANAR_URDF`."""
+    import semiflex_pin as sf
+
+    return sf.FlexibleArm.from_urdf(PLANAR_URDF)

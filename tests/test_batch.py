@@ -7,10 +7,10 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
+from helpers import REFERENCE_URDF, assert_close, flat_arm, raises_exactly, skew_arm, ur5_arm
 
 import semiflex_pin as sf
-from semiflex_pin.core import linearized_block, program
+from semiflex_pin.core import linearized_block
 from semiflex_pin.kinematics import batch
 
 RNG = np.random.default_rng(6)
@@ -51,53 +51,14 @@ def ur5() -> sf.FlexibleArm:
 
 #: A chain that is not planar in any coordinate axis: an unaligned revolute axis, a rotated
 #: fixed placement and a prismatic joint along an unaligned axis.
-SKEW_URDF = """<robot name="skew">
-  <link name="base"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.1" rpy="0.2 -0.1 0.3"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l1"/>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0.4 0.05 0" rpy="0 0.3 0"/><axis xyz="0.6 0 0.8"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l2"/>
-  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/>
-    <origin xyz="0.3 0 0.02" rpy="0 0 0"/><axis xyz="0 0.6 0.8"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-  <link name="l3"/>
-  <joint name="tj" type="fixed"><parent link="l3"/><child link="tip"/>
-    <origin xyz="0.2 0 0" rpy="0 0 0"/></joint>
-  <link name="tip"/>
-</robot>"""
-
-#: A planar chain with a −z axis, a fixed rotation about z and an in-plane prismatic joint.
-PLANAR_URDF = """<robot name="flat">
-  <link name="base"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <origin xyz="0.05 0 0" rpy="0 0 0.4"/><axis xyz="0 0 -1"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l1"/>
-  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0.4 0 0" rpy="0 0 -0.2"/><axis xyz="0.6 0.8 0"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-  <link name="l2"/>
-  <joint name="j3" type="continuous"><parent link="l2"/><child link="l3"/>
-    <origin xyz="0.3 0.1 0" rpy="0 0 0"/><axis xyz="0 0 1"/></joint>
-  <link name="l3"/>
-  <joint name="tj" type="fixed"><parent link="l3"/><child link="tip"/>
-    <origin xyz="0.25 0 0" rpy="0 0 0.1"/></joint>
-  <link name="tip"/>
-</robot>"""
-
-
 @pytest.fixture(scope="module")
 def skew() -> sf.FlexibleArm:
-    return sf.FlexibleArm.from_urdf(SKEW_URDF, dofs="spatial")
+    return skew_arm()
 
 
 @pytest.fixture(scope="module")
 def flat() -> sf.FlexibleArm:
-    return sf.FlexibleArm.from_urdf(PLANAR_URDF)
+    return flat_arm()
 
 
 # ---------------------------------------------------------------- forward kinematics
@@ -111,14 +72,6 @@ def test_fk_batch_equals_single(request, name, linearized):
         expected = singles(arm, thetas, deflections, linearized)
     got = arm.forward_kinematics_batch(thetas, deflections, linearized=linearized)
     assert_rows_equal(got, expected, f"{name} linearized={linearized}")
-
-
-def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
-    assert program(arm, None, False).planar and program(arm, None, True).planar
-    assert program(flat, None, False).planar and program(flat, None, True).planar
-    for other in (spatial_arm, ur5, skew):
-        assert not program(other, None, False).planar
-        assert not program(other, None, True).planar
 
 
 @pytest.mark.parametrize("linearized", [False, True])
@@ -263,26 +216,6 @@ def test_single_fk_fast_path_equals_checked_path(arm, spatial_arm):
                 fast = a.forward_kinematics(t, e, linearized=lin)
                 checked = a.forward_kinematics(t.tolist(), e.tolist(), linearized=lin)
                 assert np.array_equal(fast, checked)
-
-
-@pytest.mark.parametrize("name", ["arm", "flat"])
-@pytest.mark.parametrize("linearized", [False, True])
-def test_one_planar_program_for_one_configuration_and_for_a_chunk(request, name, linearized):
-    """pose_scalar (Python floats) runs the program of the chunks: the same bits, -0.0 too."""
-    a = request.getfixturevalue(name)
-    thetas, deflections = inputs(a, 40)
-    deflections[:3] = 0.0  # zero deflection: the signs of zero entries must agree too
-    prog = program(a, None, linearized)
-    assert prog.planar
-    chunk = np.empty((len(thetas), 4, 4))
-    prog.poses(thetas, deflections, chunk, prog.work(len(thetas)))
-    for t, e, T in zip(thetas, deflections, chunk):
-        one = prog.pose_scalar(t.tolist() + e.ravel().tolist())
-        assert np.array_equal(one, T) and np.array_equal(np.signbit(one), np.signbit(T))
-    if a.model.nq == a.model.nv:  # no continuous joint: the same program on Pinocchio's q
-        for t, e, T in zip(thetas, deflections, chunk):
-            one = prog.pose_scalar(a.configuration(t, e).tolist(), by_q=True)
-            assert np.array_equal(one, T)
 
 
 def test_check_payload_batch_and_model_deflections(arm):
