@@ -124,8 +124,7 @@ def solve_ik(
         LinearizationWarning: A deflection angle above 0.1 rad at the solution of the
             linearised compensation.
     """
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with warnings.catch_warnings(record=True) as caught:  # the caller's filters apply
         failure: SemiflexError | None = None
         result: IKResult | None = None
         try:
@@ -145,7 +144,8 @@ def solve_ik(
         except SemiflexError as err:
             failure = err
             result = getattr(err, "result", None)
-    _warn_once(caught, arm, result, payload)
+    if caught:
+        _warn_once(caught, arm, result, payload)
     if failure is not None:
         raise failure
     assert result is not None

@@ -62,6 +62,10 @@ def _polar(R: np.ndarray) -> np.ndarray:
     return Q
 
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 @dataclass(frozen=True)
 class _PlanarConstants:
     """The constant parts of a planar residual r = B·(p − target), per arm and basis B.
@@ -76,6 +80,9 @@ class _PlanarConstants:
     cols: NDArray[np.intp]
     P0: NDArray[np.float64]
     BR0_rows: list[list[float]]
+    #: The tip's position, a numpy view of Pinocchio's data of the Jacobians (the IK tests
+    #: compare every solution with an independent FK: a binding that returned copies fails).
+    translation: NDArray[np.float64]
 
     @classmethod
     def of(cls, arm: ArmModel, kin: JacobianData, B: NDArray[np.float64]) -> _PlanarConstants:
@@ -91,6 +98,7 @@ class _PlanarConstants:
             cols=np.concatenate([kin.theta_v, kin.defl_v]),
             P0=P0,
             BR0_rows=BR0.tolist(),
+            translation=kin.data.oMf[arm.layout.tip_frame_id].translation,
         )
 
 
@@ -130,7 +138,7 @@ class Problem:
         self.q0 = layout.neutral
         self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
         #: Planar targets: the (d, 3) basis of the residual rows (in-plane, or all of p).
-        self.basis: NDArray[np.float64] = np.eye(3)
+        self.basis: NDArray[np.float64] = _EYE3
         if self.planar:
             B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
             const = geo.lean.get(0 if basis is None else B.tobytes())
@@ -141,6 +149,7 @@ class Problem:
             self.P0, self.BR0_rows = const.P0, const.BR0_rows
             self.offset = const.base_offset - B @ target.position
             self.offset_rows = self.offset.tolist()
+            self.translation = const.translation
         self._last = np.zeros(3)
 
     def __call__(
@@ -192,7 +201,7 @@ class Problem:
         J = pin.computeFrameJacobian(
             self.arm.model, self.kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
         )
-        p = self.kin.data.oMf[self.fid].translation.tolist()
+        p = self.translation.tolist()
         (a0, a1, a2), (b0, b1, b2) = self.BR0_rows
         o0, o1 = self.offset_rows
         r0 = a0 * p[0] + a1 * p[1] + a2 * p[2] + o0
@@ -296,10 +305,23 @@ class _Lean2R:
     zero on θ's rows (Δq there is Δθ).
     """
 
+    __slots__ = (
+        "BR0", "J", "J3", "P", "bounds", "comp", "deflect", "dq", "eps", "evaluate",
+        "iterations", "max_iterations", "q", "r0", "r1", "reach", "rr", "solver", "step",
+        "theta", "tip", "tol2",
+    )  # fmt: skip
+
     def __init__(self, solver: Solver, theta: np.ndarray) -> None:
         self.solver = solver
         prob = solver.problem
         self.comp = solver.model is not None
+        self.tol2 = solver.tol * solver.tol
+        self.max_iterations = solver.max_iterations
+        self.bounds = solver.bounds
+        self.reach = solver.reach
+        self.BR0 = prob.BR0
+        self.evaluate = prob.lean_terms
+        self.deflect = solver._eps
         self.eps = solver._eps(theta)
         self.theta = theta
         self.q, self.r0, self.r1, self.tip, self.J3 = prob.lean_terms(theta, self.eps)
@@ -317,21 +339,19 @@ class _Lean2R:
 
     def converged(self) -> bool:
         """|r| within the tolerance."""
-        return self.rr <= self.solver.tol * self.solver.tol
+        return self.rr <= self.tol2
 
     def iterate(self) -> bool:
         """Take one undamped step; False (nothing changed) where the general one must."""
-        solver, prob = self.solver, self.solver.problem
-        if self.iterations >= solver.max_iterations:
+        if self.iterations >= self.max_iterations:
             return False
         if self.iterations:
+            P = self.P
             if self.dq is not None:  # Broyden's rule on P (see the class docstring)
                 step = self.step
                 dth = np.array(step)
-                self.P += np.multiply.outer(
-                    self.dq - self.P.dot(dth), dth / (step[0] ** 2 + step[1] ** 2)
-                )
-            self.J = prob.BR0.dot(self.J3.dot(self.P))  # the total Jacobian at θ
+                P += np.multiply.outer(self.dq - P.dot(dth), dth / (step[0] ** 2 + step[1] ** 2))
+            self.J = self.BR0.dot(self.J3.dot(P))  # the total Jacobian at θ
         (a, b), (c, e) = self.J.tolist()
         det = a * e - b * c
         if not abs(det) > 1e-9 * (abs(a * e) + abs(b * c)):
@@ -341,21 +361,22 @@ class _Lean2R:
         s1 = (c * r0 - a * r1) / det
         t0, t1 = self.theta.tolist()
         n0, n1 = t0 + s0, t1 + s1
-        (lo1, lo2), (hi1, hi2) = solver.bounds
+        (lo1, lo2), (hi1, hi2) = self.bounds
+        comp = self.comp
         if (
             max(abs(s0), abs(s1)) > MAX_STEP
             or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
-            or (self.comp and (s0 * s0 + s1 * s1) * solver.reach > 1e-3 * math.sqrt(rr))
+            or (comp and (s0 * s0 + s1 * s1) * self.reach > 1e-3 * math.sqrt(rr))
         ):
             return False  # a big or clipped step: the damped iteration
         new = np.array([n0, n1])
         self.iterations += 1
-        eps_new = solver._eps(new) if self.comp else self.eps
-        q_new, n_r0, n_r1, n_tip, n_J3 = prob.lean_terms(new, eps_new)
+        eps_new = self.deflect(new) if comp else self.eps
+        q_new, n_r0, n_r1, n_tip, n_J3 = self.evaluate(new, eps_new)
         rr_new = n_r0 * n_r0 + n_r1 * n_r1
         if not rr_new < rr:  # also NaN: the general iteration evaluates it again
             return False
-        if self.comp:
+        if comp:
             self.dq, self.step = q_new - self.q, (n0 - t0, n1 - t1)
         self.theta, self.eps, self.q, self.rr, self.tip, self.J3 = (
             new, eps_new, q_new, rr_new, n_tip, n_J3
@@ -448,6 +469,12 @@ class Solver:
     def _clip(self, theta: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(theta, self.lower), self.upper)
 
+    def _outside(self, theta: np.ndarray) -> bool:
+        """Some joint beyond its limits (within them: no clip needed)."""
+        if not self.limited:
+            return False
+        return any(x < lo or x > hi for x, lo, hi in zip(theta.tolist(), self._lo, self._hi))
+
     def _at_bound(self, theta: np.ndarray) -> bool:
         if not self.limited:
             return False
@@ -468,7 +495,9 @@ class Solver:
         prob, tol, rot_tol = self.problem, self.tol, self.rot_tol
         comp = self.model is not None
         exact_D = comp and self.least_squares
-        theta = self._clip(np.array(theta, dtype=float))
+        theta = np.array(theta, dtype=float)
+        if self._outside(theta):
+            theta = self._clip(theta)
         lean = _Lean2R(self, theta) if self.lean_2r else None
         if lean is None or not lean.finite:  # the general iteration from the start
             lean = None
