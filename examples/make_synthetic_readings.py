@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import semiflex_pin as sf
-from semiflex_pin.paper.experiment import SYNTHETIC_READINGS, arm_for_rig, paper_sweep
+from semiflex_pin.paper.experiment import SYNTHETIC_READINGS, arm_for_rig
 from semiflex_pin.paper.measured import (
     DEFAULT_DISPLACEMENT_NOISE,
     DEFAULT_STRAIN_NOISE,
@@ -32,6 +32,7 @@ from semiflex_pin.paper.measured import (
     write_readings,
 )
 from semiflex_pin.paper.rig import ReferenceRig
+from semiflex_pin.paper.sweep import paper_sweep
 
 #: Seed of the noise: the same seed gives the same file, byte for byte.
 SEED = 2012

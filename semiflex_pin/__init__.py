@@ -37,8 +37,9 @@ from .exceptions import (
 )
 from .ik import IKResult, solve_ik, tip_error
 from .kinematics.jacobians import frame_jacobians, total_jacobian
-from .paper.experiment import calibrate_height, paper_sweep, reproduce, run_sweep
+from .paper.experiment import calibrate_height, reproduce
 from .paper.measured import MeasuredDeflection
+from .paper.sweep import paper_sweep, run_sweep
 from .spec import ArmSpec, load_arm_spec
 from .urdf import extend_urdf, urdf_from_dh
 from .workspace import ErrorMap, error_map, write_error_map

@@ -20,8 +20,8 @@ from .deflection import CallableDeflection, DeflectionModel
 from .exceptions import InvalidOptionError
 from .ik import IKResult, solve_ik
 from .kinematics import batch, jacobians
-from .paper.experiment import paper_sweep_grid
 from .paper.rig import REFERENCE_URDF, ReferenceRig, data_path
+from .paper.sweep import paper_sweep_grid
 from .validation import DEFAULT_CHUNK
 from .viz import ArmViewer, show
 

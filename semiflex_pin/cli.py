@@ -281,7 +281,8 @@ def cmd_verify_paper(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Reproduce the paper's experiment: sweep table, summary and figures 10-15."""
-    from .paper.experiment import PAPER_MAX_DPX, PAPER_MAX_DPY, reproduce
+    from .paper.experiment import reproduce
+    from .paper.sweep import PAPER_MAX_DPX, PAPER_MAX_DPY
 
     rep = reproduce(
         args.out,

@@ -1,4 +1,4 @@
-"""Tests of semiflex_pin.experiment and ``semiflex reproduce``: sweep, calibration, outputs."""
+"""Tests of semiflex_pin.paper.experiment and ``semiflex reproduce``: calibration, outputs."""
 
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ from helpers import REPO, assert_close, raises_exactly
 import semiflex_pin as sf
 from semiflex_pin.cli import main
 from semiflex_pin.paper import experiment as ex
+from semiflex_pin.paper import figures
+from semiflex_pin.paper import sweep as sw
 from semiflex_pin.paper.rig import ReferenceRig
 
 RIG_JSON = REPO / "urdf" / "semiflex_2dof_rig.json"
@@ -55,32 +57,9 @@ def _rig_file(tmp_path, **changes):
 
 
 # ---------------------------------------------------------------------- sweep
-def test_paper_sweep_and_the_theta1_offset():
-    sweep = sf.paper_sweep()
-    assert len(sweep) == 480
-    assert_close(np.unique(sweep.theta1_deg), np.arange(44, 70, 5))
-    assert_close(np.unique(sweep.figure_theta1_deg), np.arange(4, 30, 5))
-    assert_close(np.unique(sweep.theta2_deg), np.arange(-35, 61, 5))
-    assert_close(np.unique(sweep.load_kg), [0, 1, 2, 3])
-    # the rig's order: payload, then θ1, then θ2
-    assert_close(sweep.theta2_deg[:3], [-35, -30, -25])
-    assert (sweep.theta1_deg[0], sweep.theta1_deg[20], sweep.load_kg[120]) == (44, 49, 1)
-    other = sf.paper_sweep(theta1_offset_deg=-40)
-    assert_close(np.unique(other.theta1_deg), np.arange(-36, -10, 5))
-    assert_close(sweep.theta, np.radians(np.stack([sweep.theta1_deg, sweep.theta2_deg], -1)))
-
-
-def test_paper_sweep_grid():
-    grid = ex.paper_sweep_grid()
-    assert grid.shape == (6, 20, 2)
-    assert_close(np.degrees(grid[:, 0, 0]), [44, 49, 54, 59, 64, 69], atol=1e-12)
-    assert_close(np.degrees(grid[0, :, 1]), np.arange(-35, 61, 5), atol=1e-12)
-    assert_close(np.degrees(ex.paper_sweep_grid(-40)[:, 0, 0]), np.arange(-36, -10, 5))
-
-
 def test_sweep_csv_has_exactly_the_columns(table):
     header, data = table
-    assert tuple(header) == ex.SWEEP_COLUMNS == (
+    assert tuple(header) == sw.SWEEP_COLUMNS == (
         "theta1_deg", "theta2_deg", "load_kg", "dx1", "dy1", "dphi1", "dx2", "dy2", "dphi2",
         "px_exact", "py_exact", "px_lin", "py_lin", "dpx", "dpy",
     )  # fmt: skip
@@ -104,26 +83,11 @@ def test_every_row_agrees_with_the_arm(table):
         assert col["dpy"][r] == lin[1] - exact[1]
 
 
-def test_run_sweep_with_another_model_and_errors(arm):
-    model = sf.CallableDeflection(lambda th, p: np.full((2, 3), 1e-3 * (1 + p)))
-    sweep = ex.Sweep(np.array([44.0]), np.array([10.0]), np.array([2.0]))
-    result = sf.run_sweep(arm, sweep, model)
-    assert result.columns["dy2"][0] == pytest.approx(3e-3)
-    bare = sf.FlexibleArm.from_urdf(REPO / "urdf" / "semiflex_2dof.urdf")
-    with raises_exactly(
-        sf.ParameterError,
-        "the arm has no deflection model attached: pass model=... or attach one",
-    ):
-        sf.run_sweep(bare, sweep)
-    with raises_exactly(sf.ParameterError, "payloads must be >= 0 kg, got -1.0 at index 0"):
-        sf.run_sweep(arm, ex.Sweep(np.array([44.0]), np.array([0.0]), np.array([-1.0])))
-
-
 # ---------------------------------------------------------------------- calibration
 def test_calibrated_height_reproduces_the_papers_max_dpx(cli_run):
     summary = json.loads((cli_run / "summary.json").read_text())
     assert summary["bar_height_m"] == ReferenceRig.from_json().height
-    assert abs(summary["max_abs_dpx_m"] / ex.PAPER_MAX_DPX - 1) < 0.05
+    assert abs(summary["max_abs_dpx_m"] / sw.PAPER_MAX_DPX - 1) < 0.05
     assert summary["ratio_dpx"] == summary["max_abs_dpx_m"] / 6.3e-8
     assert summary["ratio_dpy"] == summary["max_abs_dpy_m"] / 2.9e-8
     assert summary["paper_max_abs_dpx_m"] == 6.3e-8 and summary["paper_max_abs_dpy_m"] == 2.9e-8
@@ -133,12 +97,12 @@ def test_calibrated_height_reproduces_the_papers_max_dpx(cli_run):
 @pytest.mark.filterwarnings("error::semiflex_pin.BeamRangeWarning")  # not for the trial bars
 def test_calibrate_height_finds_the_shipped_height():
     cal = sf.calibrate_height()
-    assert cal.max_abs_dpx == pytest.approx(ex.PAPER_MAX_DPX, rel=1e-4)
+    assert cal.max_abs_dpx == pytest.approx(sw.PAPER_MAX_DPX, rel=1e-4)
     assert cal.height == pytest.approx(ReferenceRig.from_json().height, abs=1e-5)
     # max |dpx| falls with the height (stiffer bars): the root is unique in the bracket
     lower = ex.sweep_for_height(0.9 * cal.height).max_abs_dpx
     upper = ex.sweep_for_height(1.1 * cal.height).max_abs_dpx
-    assert lower > ex.PAPER_MAX_DPX > upper
+    assert lower > sw.PAPER_MAX_DPX > upper
 
 
 def test_calibration_rebuilds_masses_with_the_height():
@@ -173,8 +137,8 @@ def test_write_rig_height_changes_only_the_height(tmp_path):
 # ---------------------------------------------------------------------- reproduce
 def test_reproduce_writes_every_file(cli_run):
     names = sorted(p.name for p in cli_run.iterdir())
-    assert names == sorted(["sweep.csv", "summary.json", *ex.FIGURES])
-    for name in ex.FIGURES:
+    assert names == sorted(["sweep.csv", "summary.json", *figures.FIGURES])
+    for name in figures.FIGURES:
         assert (cli_run / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -214,12 +178,12 @@ def test_failed_figure_leaves_no_half_written_file(tmp_path, monkeypatch):
         if len(calls) == 2:
             raise RuntimeError("renderer exploded")
 
-    monkeypatch.setattr(ex, "_panel_grid", second_figure_fails)
+    monkeypatch.setattr(figures, "_panel_grid", second_figure_fails)
     with raises_exactly(
         sf.OutputError, "cannot draw the figures: RuntimeError('renderer exploded')"
     ):
         sf.reproduce(tmp_path)
-    assert calls == list(ex.FIGURES[:2])
+    assert calls == list(figures.FIGURES[:2])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv"]
     assert (tmp_path / "sweep.csv").read_text() == "old table\n"
 
@@ -342,46 +306,3 @@ def test_bad_measurement_file(tmp_path, capsys):
     args = ["reproduce", "--out", str(tmp_path / "cli"), "--deflection", "measured"]
     assert main([*args, "--readings", str(bad)]) == 2
     assert capsys.readouterr().err == f"semiflex: error: {message}\n"
-
-
-def _panels_without_one_below(fig):
-    """The axes of a figure that have no axes directly below them in their grid."""
-    cells = {}
-    for ax in fig.axes:
-        spec = ax.get_subplotspec()
-        cells[spec.rowspan.start, spec.colspan.start] = ax
-    return [ax for (r, c), ax in cells.items() if (r + 1, c) not in cells]
-
-
-def _shown_x_tick_labels(ax):
-    return [t.get_text() for t in ax.get_xticklabels() if t.get_visible() and t.get_text()]
-
-
-@pytest.mark.parametrize("loads", [[1.0, 2.0, 3.0], [0.0, 1.0, 2.0, 3.0], [0.5, 1, 1.5, 2, 3]])
-def test_figure_grids_have_no_empty_panel_and_label_every_bottom_one(arm, loads):
-    """reproduce with three payloads: three panels (no empty fourth), each with θ2 ticks."""
-    full = ex.paper_sweep()
-    t1, t2 = np.meshgrid(np.unique(full.theta1_deg)[:2], np.unique(full.theta2_deg)[::4])
-    load, t1 = np.meshgrid(loads, t1.ravel(), indexing="ij")
-    _, t2 = np.meshgrid(loads, t2.ravel(), indexing="ij")
-    sweep = ex.Sweep(t1.ravel(), t2.ravel(), load.ravel(), full.theta1_offset_deg)
-    result = ex.run_sweep(arm, sweep)
-    one = [("dpx", "Δpx", "m")]
-    three = [("dy1", "δy1", "m"), ("dx1", "δx1", "m"), ("dphi1", "dφ1", "rad")]
-    for rows in (one, three):
-        fig = ex._panel_figure(result, rows, "title", paper_line=1e-8)
-        fig.draw_without_rendering()
-        assert len(fig.axes) == len(loads) * len(rows)
-        for ax in fig.axes:
-            assert ax.get_visible() and len(ax.lines) >= 2  # one line per θ1 at least
-        bottom = _panels_without_one_below(fig)
-        if rows is three:  # a column per payload
-            assert len(bottom) == len(loads)
-        for ax in bottom:
-            assert _shown_x_tick_labels(ax), ax.get_title()
-            assert ax.get_xlabel() == "θ2, link 2 relative to link 1 [deg]"
-        for ax in set(fig.axes) - set(bottom):
-            assert not _shown_x_tick_labels(ax) and ax.get_xlabel() == ""
-    if len(loads) == 3:  # one row of three, as wide as the three-quantity figures' grid
-        spec = ex._panel_figure(result, one, "title").axes[2].get_subplotspec()
-        assert spec.get_gridspec().get_geometry() == (1, 3)

@@ -12,8 +12,9 @@ from helpers import REPO, assert_close, raises_exactly
 import semiflex_pin as sf
 from semiflex_pin.deflection import beam_compliance
 from semiflex_pin.paper import measured as ms
-from semiflex_pin.paper.experiment import arm_for_rig, paper_sweep
+from semiflex_pin.paper.experiment import arm_for_rig
 from semiflex_pin.paper.rig import ReferenceRig
+from semiflex_pin.paper.sweep import paper_sweep
 
 SHIPPED = REPO / "urdf" / "semiflex_2dof_synthetic_readings.csv"
 

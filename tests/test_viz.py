@@ -23,7 +23,7 @@ from helpers import assert_close, raises_exactly, ur5_arm
 import semiflex_pin as sf
 from semiflex_pin import cli
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
-from semiflex_pin.paper.experiment import paper_sweep_grid
+from semiflex_pin.paper.sweep import paper_sweep_grid
 from semiflex_pin.viz import viewer as viz
 
 umsgpack = pytest.importorskip("umsgpack")

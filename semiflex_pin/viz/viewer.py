@@ -291,7 +291,7 @@ class ArmViewer:
             open: Open the viewer in the web browser.
             sweep: Default configurations of :meth:`animate_sweep`, shape (N, n) or
                 (rows, N, n) [rad] (e.g.
-                :func:`semiflex_pin.paper.experiment.paper_sweep_grid` for the reference arm).
+                :func:`semiflex_pin.paper.sweep.paper_sweep_grid` for the reference arm).
 
         Raises:
             MissingDependencyError: meshcat is not installed.
