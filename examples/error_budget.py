@@ -23,7 +23,7 @@ import numpy as np
 
 import semiflex_pin as sf
 from semiflex_pin.paper.budget import SOURCES, ErrorBudget, error_budget, paper_budget
-from semiflex_pin.paper.experiment import PAPER_MAX_DPX
+from semiflex_pin.paper.sweep import PAPER_MAX_DPX
 
 UR5_CONFIGURATIONS = 400
 UR5_SEED = 0

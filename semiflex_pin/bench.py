@@ -496,8 +496,8 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
 
     from .arm import load_reference_arm
     from .exceptions import BeamRangeWarning, LinearizationWarning
-    from .paper.experiment import paper_sweep
     from .paper.rig import ReferenceRig
+    from .paper.sweep import paper_sweep
 
     arm = load_reference_arm()
     beam = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=8)
@@ -524,6 +524,7 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", (BeamRangeWarning, LinearizationWarning))
         model = cantilever.deflection_model
+        assert model is not None  # alpha_cantilever attaches its beam model
         t_cant = _per_call(lambda: model(np.zeros(1), payload), repeats)
     figures.append(
         _figure(

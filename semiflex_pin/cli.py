@@ -13,7 +13,7 @@ import time
 import urllib.parse
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -46,11 +46,11 @@ class _Parser(argparse.ArgumentParser):
     negative number, so such an argument is always a value.
     """
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
 
-    def error(self, message: str) -> None:  # noqa: D102
+    def error(self, message: str) -> NoReturn:  # noqa: D102
         self.print_usage(sys.stderr)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
@@ -322,7 +322,8 @@ def cmd_verify_paper(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Reproduce the paper's experiment: sweep table, summary and figures 10-15."""
-    from .paper.experiment import PAPER_MAX_DPX, PAPER_MAX_DPY, reproduce
+    from .paper.experiment import reproduce
+    from .paper.sweep import PAPER_MAX_DPX, PAPER_MAX_DPY
 
     rep = reproduce(
         args.out,
@@ -343,10 +344,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         "nonlinear": f"nonlinear beam model ({s.get('segments')} segments per link)",
         "measured": f"measured readings ({s.get('readings_source')})",
     }
+    height = s["bar_height_m"]
+    assert isinstance(height, float)  # reproduce writes the rig's height [m]
     print(
         f"paper's sweep: {s['configurations']} configurations, deflection from the "
-        f"{source.get(args.deflection, args.deflection)}, bar height "
-        f"{s['bar_height_m'] * 1e3:g} mm, theta1 = printed angle {args.theta1_offset:+g} deg"
+        f"{source.get(args.deflection, args.deflection)}, bar height {height * 1e3:g} mm, "
+        f"theta1 = printed angle {args.theta1_offset:+g} deg"
     )
     for key, paper in (("dpx", PAPER_MAX_DPX), ("dpy", PAPER_MAX_DPY)):
         line = (
@@ -438,11 +441,11 @@ def cmd_compensate(args: argparse.Namespace) -> int:
         print(line)
     columns = "".join(f" {f'theta{k + 1} [deg]':>14s}" for k in range(len(arm.joint_names)))
     print(f"{'':24s}{columns} {'tip error [m]':>14s}  iterations")
-    for label, res, err in rows:
+    for label, res, error in rows:
         angles = "".join(f" {t:14.9f}" for t in np.degrees(res.theta))
         analytic = res.model == "rigid" and res.iterations == 0
         its = f"{res.iterations}" + (" (analytic)" if analytic else "")
-        print(f"{label:24s}{angles} {err:14.3e}  {its}")
+        print(f"{label:24s}{angles} {error:14.3e}  {its}")
     return 0
 
 

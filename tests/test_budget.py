@@ -16,8 +16,9 @@ from helpers import raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.paper.budget import SEGMENT_TOLERANCE, SOURCES, error_budget, paper_budget
-from semiflex_pin.paper.experiment import arm_for_rig, paper_sweep, run_sweep
+from semiflex_pin.paper.experiment import arm_for_rig
 from semiflex_pin.paper.rig import ReferenceRig
+from semiflex_pin.paper.sweep import paper_sweep, run_sweep
 
 RIG = ReferenceRig.from_json()
 

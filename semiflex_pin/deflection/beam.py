@@ -93,6 +93,7 @@ def beam_compliance(
     """
     L = positive(length, "link length", "m")
     E, G = material.youngs_modulus, material.shear_modulus
+    assert G is not None  # Material.__post_init__ sets it (None: from E and ν)
     A, Iy, Iz, J = section.area, section.iy, section.iz, section.torsion_constant
     C = np.zeros((6, 6))
     C[0, 0] = L / (E * A)
@@ -137,6 +138,7 @@ def beam_moment_compliance(length: float, section: Section, material: Material) 
     """
     L = positive(length, "link length", "m")
     E, G = material.youngs_modulus, material.shear_modulus
+    assert G is not None  # Material.__post_init__ sets it (None: from E and ν)
     Iy, Iz, J = section.iy, section.iz, section.torsion_constant
     Dm = np.zeros((6, 3))
     Dm[3, 0] = L**2 / (2 * G * J)
@@ -402,6 +404,8 @@ class BeamModel(DeflectionModel):
         segmented: The :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` that the calls
             delegate to when ``nonlinear``, else None.
     """
+
+    arm: ArmModel  # always an arm (the base class allows None)
 
     def __init__(
         self,
@@ -728,7 +732,9 @@ class BeamModel(DeflectionModel):
         return out
 
     # ------------------------------------------------------------------ batch
-    def _rotate(self, k: int, v: np.ndarray, s: np.ndarray, c: np.ndarray, inverse: bool):
+    def _rotate(
+        self, k: int, v: np.ndarray, s: np.ndarray, c: np.ndarray, inverse: bool
+    ) -> np.ndarray:
         """Rotate column vectors (3, N) by joint k's placement and motion, or back.
 
         Forward (``inverse=False``): from the frame of joint k (after motion) into the frame of

@@ -448,7 +448,7 @@ class SegmentedBeams:
                             placement = pin.SE3(np.eye(3), self._h[i] * self._u[i])
                         prev = new.addJoint(
                             prev,
-                            _JOINT_MODELS[(jtype, tuple(axis))](),
+                            _JOINT_MODELS[(jtype, axis)](),
                             placement,
                             f"{info.link}_seg{s + 1}_{suffix}",
                         )

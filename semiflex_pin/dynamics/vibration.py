@@ -26,6 +26,7 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
+from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
 from ..core import ArmModel
@@ -348,7 +349,7 @@ class SegmentedDynamics:
         """``q`` of :attr:`model` from joint angles θ (n,) [rad] and coordinates z (d,)."""
         return self.segmented.configuration(theta, z)
 
-    def equilibrium(self, theta: object, payload: object = 0.0) -> Equilibrium:
+    def equilibrium(self, theta: ArrayLike, payload: object = 0.0) -> Equilibrium:
         """The static equilibrium (:meth:`SegmentedBeams.equilibrium`), the load set here too.
 
         Args:
@@ -408,7 +409,7 @@ class SegmentedDynamics:
     # ------------------------------------------------------------------ modes
     def modes(
         self,
-        theta: object,
+        theta: ArrayLike,
         payload: object = 0.0,
         count: int = 3,
         joint_stiffness: object = None,
@@ -960,7 +961,7 @@ def dynamics_of(arm_or_beam: object, segments: int | None = None) -> SegmentedDy
 
 def modes(
     arm_or_beam: object,
-    theta: object,
+    theta: ArrayLike,
     payload: object = 0.0,
     count: int = 3,
     segments: int | None = None,

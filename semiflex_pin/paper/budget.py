@@ -29,7 +29,8 @@ from ..deflection import BeamModel
 from ..deflection.nonlinear import check_segments
 from ..exceptions import ConvergenceError, ParameterError
 from ..kinematics import forward_kinematics_batch
-from .experiment import arm_for_rig, paper_sweep
+from .experiment import arm_for_rig
+from .sweep import paper_sweep
 
 if TYPE_CHECKING:
     from .rig import ReferenceRig
@@ -283,12 +284,14 @@ def paper_budget(rig: ReferenceRig | None = None, **options: object) -> ErrorBud
 
     Returns:
         The budget of the 480 configurations of
-        :func:`~semiflex_pin.paper.experiment.paper_sweep`.
+        :func:`~semiflex_pin.paper.sweep.paper_sweep`.
     """
     arm = arm_for_rig(rig)
+    beam = arm.deflection_model
+    assert isinstance(beam, BeamModel)  # arm_for_rig attaches the rig's beam model
     sweep = paper_sweep()
     return error_budget(
-        arm.deflection_model,
+        beam,
         sweep.theta,
         sweep.load_kg,
         case="paper sweep",

@@ -282,7 +282,7 @@ def _section_size(section: object, fallback: float) -> tuple[float, float]:
         if hasattr(section, y) and hasattr(section, z):
             return float(getattr(section, y)), float(getattr(section, z))
     if hasattr(section, "diameter"):
-        return float(section.diameter), float(section.diameter)  # type: ignore[attr-defined]
+        return float(section.diameter), float(section.diameter)
     return fallback, fallback
 
 
@@ -377,7 +377,7 @@ class ArmViewer:
             open: Open the viewer in the web browser.
             sweep: Default configurations of :meth:`animate_sweep`, shape (N, n) or
                 (rows, N, n) [rad] (e.g.
-                :func:`semiflex_pin.paper.experiment.paper_sweep_grid` for the reference arm).
+                :func:`semiflex_pin.paper.sweep.paper_sweep_grid` for the reference arm).
 
         Raises:
             MissingDependencyError: meshcat is not installed.
