@@ -22,6 +22,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -507,7 +508,7 @@ class SegmentedDynamics:
     # ------------------------------------------------------------------ simulation
     def simulate(
         self,
-        theta: object,
+        theta: ArrayLike | Callable[[float], object],
         duration: float,
         payload: object = 0.0,
         damping_ratio: float = 0.0,
@@ -592,7 +593,7 @@ class SegmentedDynamics:
         tol = positive(tolerance, "tolerance", "-")
         if tol > 1e-3:
             raise ParameterError(f"tolerance must be in (0, 1e-3], got {tolerance!r}")
-        motion = self._motion(theta)
+        motion, held = self._motion(theta)
         theta0, theta_dot0, _ = motion(0.0)
         eq = self.equilibrium(theta0, payload)
         d = self._zv.size
@@ -631,7 +632,7 @@ class SegmentedDynamics:
             w1, w2_ = omega[0], omega[min(1, d - 1)]
             D = 2 * zeta * (w1 * w2_ / (w1 + w2_)) * M0 + 2 * zeta / (w1 + w2_) * K0
         z0 = np.zeros(d) if start == "undeformed" else eq.z.ravel().copy()
-        run = _Run(self, motion, step, D, tol, omega[0], M0, K0)
+        run = _Run(self, motion, held, step, D, tol, omega[0], M0, K0)
         Z, V, evaluations = run.integrate(z0, np.zeros(d), steps)
         time = np.linspace(0.0, duration, steps + 1)
         thetas = np.empty((steps + 1, len(theta0)))
@@ -667,20 +668,23 @@ class SegmentedDynamics:
         )
 
     def _motion(
-        self, theta: object
-    ) -> Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The motion t ↦ (θ, θ̇, θ̈) of held joints or a prescribed motion (see :meth:`simulate`)."""
+        self, theta: ArrayLike | Callable[[float], object]
+    ) -> tuple[Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]], bool]:
+        """The motion t ↦ (θ, θ̇, θ̈) of held joints or a prescribed motion (see :meth:`simulate`).
+
+        Returns:
+            The motion, and whether the joints are held (θ constant).
+        """
         arm = self.arm
         n = len(arm.joint_names)
         if not callable(theta):
-            fixed = arm.check_theta(theta)  # type: ignore[arg-type]
+            fixed = arm.check_theta(theta)
             zero = np.zeros(n)
 
             def held(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 return fixed, zero, zero
 
-            held.held = True  # type: ignore[attr-defined]
-            return held
+            return held, True
 
         def value(t: float, out: object) -> np.ndarray:
             try:
@@ -707,7 +711,7 @@ class SegmentedDynamics:
 
         first = motion(0.0)
         arm.check_theta(first[0])
-        return motion
+        return motion, False
 
 
 class _Run:
@@ -717,6 +721,7 @@ class _Run:
         self,
         dyn: SegmentedDynamics,
         motion: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]],
+        held: bool,
         dt: float,
         damping: np.ndarray | None,
         tol: float,
@@ -732,7 +737,7 @@ class _Run:
         self.M, self.K = M0, K0
         self.ops: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
         self.WN: np.ndarray | None = None
-        self.held = getattr(motion, "held", False)
+        self.held = held  # the joints held: θ constant, θ̇ = θ̈ = 0
         self.rho = 1.0  # contraction of the last step that took two iterations or more
         self.fresh = CHECK_EVERY  # steps accepted on that estimate since
         self.evaluations = 0
@@ -886,10 +891,10 @@ def _midpoint_step(error: float) -> float:
     return float(brentq(lambda x: 1.0 - 2.0 / x * math.atan(0.5 * x) - error, 1e-6, 20.0))
 
 
-def _non_negative(value: object, name: str, unit: str) -> float:
+def _non_negative(value: float, name: str, unit: str) -> float:
     """``value`` as a finite float >= 0, or a ParameterError naming it."""
     try:
-        number = float(value)  # type: ignore[arg-type]
+        number = float(value)
     except (TypeError, ValueError):
         number = math.nan
     if not (math.isfinite(number) and number >= 0):
@@ -992,14 +997,14 @@ def modes(
 
 def simulate(
     arm_or_beam: object,
-    theta: object,
+    theta: ArrayLike | Callable[[float], object],
     duration: float,
     payload: object = 0.0,
     damping_ratio: float = 0.0,
     segments: int | None = None,
     start: str = "undeformed",
     dt: float | None = None,
-    **options: object,
+    **options: Any,
 ) -> Simulation:
     """Simulate the vibrating arm, joints held at θ or following θ(t).
 
@@ -1024,5 +1029,5 @@ def simulate(
         damping_ratio,
         start,
         dt,
-        **options,  # type: ignore[arg-type]
+        **options,
     )

@@ -27,7 +27,9 @@ from ..validation import (
 )
 
 if TYPE_CHECKING:
-    from ..core import ArmModel
+    from collections.abc import Callable
+
+    from ..core import ArmModel, DeflectionProvider
 
 __all__ = [
     "check_batch",
@@ -192,17 +194,20 @@ class _AngleWatch:
             )
 
 
-def takes_workers(model: object) -> bool:
+def takes_workers(model: DeflectionProvider) -> bool:
     """Whether ``model.batch`` takes a ``workers=`` keyword (or any keyword)."""
     try:
-        params = inspect.signature(model.batch).parameters  # type: ignore[attr-defined]
+        params = inspect.signature(model.batch).parameters
     except (TypeError, ValueError, AttributeError):
         return False
     return "workers" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
 def model_batch(
-    model: object, thetas: NDArray[np.float64], payloads: NDArray[np.float64], workers: int | None
+    model: DeflectionProvider,
+    thetas: NDArray[np.float64],
+    payloads: NDArray[np.float64],
+    workers: int | None,
 ) -> object:
     """``model.batch(thetas, payloads)``, with ``workers=`` where it goes.
 
@@ -220,9 +225,10 @@ def model_batch(
         InvalidOptionError: ``workers`` > 1 for a model whose batch takes no ``workers``.
     """
     if workers is not None and takes_workers(model):
-        return model.batch(thetas, payloads, workers=workers)  # type: ignore[attr-defined]
+        batch: Callable[..., object] = model.batch  # its signature takes workers=
+        return batch(thetas, payloads, workers=workers)
     if workers is None or workers == 1:
-        return model.batch(thetas, payloads)  # type: ignore[attr-defined]
+        return model.batch(thetas, payloads)
     raise InvalidOptionError(
         f"workers={workers}: the batch of deflection model {model!r} takes no workers "
         "(batch(thetas, payloads)); pass workers=None or 1"

@@ -21,7 +21,7 @@ the two tip positions [m], per configuration; a source's maximum and median summ
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -207,13 +207,13 @@ def error_budget(
     arm = beam.arm
     thetas, payloads = beam.check_batch_inputs(thetas, payloads)
 
-    def model(**options: object) -> BeamModel:
+    def model(**options: Any) -> BeamModel:
         return BeamModel(
             arm,
             beam.sections,
             beam.materials,
             include_self_weight=beam.include_self_weight,
-            **options,  # type: ignore[arg-type]
+            **options,
         )
 
     def tips(deflections: np.ndarray, linearized: bool = False) -> np.ndarray:
@@ -274,7 +274,7 @@ def error_budget(
     )
 
 
-def paper_budget(rig: ReferenceRig | None = None, **options: object) -> ErrorBudget:
+def paper_budget(rig: ReferenceRig | None = None, **options: Any) -> ErrorBudget:
     """:func:`error_budget` over the paper's sweep on the reference arm (planar, 0–3 kg).
 
     Args:
@@ -295,5 +295,5 @@ def paper_budget(rig: ReferenceRig | None = None, **options: object) -> ErrorBud
         sweep.theta,
         sweep.load_kg,
         case="paper sweep",
-        **options,  # type: ignore[arg-type]
+        **options,
     )

@@ -496,12 +496,14 @@ class ArmViewer:
         theta: NDArray[np.float64],
         shown: NDArray[np.float64],
         linearized: bool,
-        bent: tuple[dict[str, NDArray[np.float64]], NDArray[np.float64], float] | None = None,
+        bent: tuple[dict[str, NDArray[np.float64]], NDArray[np.float64], float, NDArray[np.float64]]
+        | None = None,
     ) -> _Pose:
         """Transforms of every scene node for joint angles and a displayed deflection.
 
-        ``bent``: (segment frames per link in O0, the real deflection, the factor) of a
-        nonlinear beam model, to draw each flexible link along its centreline.
+        ``bent``: (segment frames per link in O0, the real deflection, the factor, the beam
+        frames (m, 3, 3) of the links) of a nonlinear beam model, to draw each flexible link
+        along its centreline.
         """
         arm, model = self.arm, self.arm.model
         out: dict[str, NDArray[np.float64]] = {}
@@ -539,8 +541,7 @@ class ArmViewer:
         tip = data.oMf[self._tip_id].translation.copy()
         boxes: dict[str, NDArray[np.float64]] = {}
         if bent is not None:
-            shapes, real, factor = bent
-            rotations = self.arm.deflection_model.beam_rotations  # type: ignore[union-attr]
+            shapes, real, factor, rotations = bent
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", LinearizationWarning)
                 for i, (link, frames) in enumerate(shapes.items()):
@@ -574,7 +575,7 @@ class ArmViewer:
                 material = mg.MeshLambertMaterial(color=BENT_COLOR)
                 for link in self.arm.flexible_links:
                     h, w = _section_size(model.sections[link], 0.02 * self.reach)
-                    for j in range(segments):  # type: ignore[arg-type]
+                    for j in range(int(model.segments)):
                         vis[f"{_BENT}/{link}/{j}"].set_object(mg.Box([1.0, h, w]), material)
             self._bent_drawn = segments
         for nodes in self._link_nodes.values():
@@ -811,7 +812,7 @@ class ArmViewer:
         bent_model = self._bent_model(deflection, bool(linearized))
         bent = None
         if bent_model is not None:
-            bent = (bent_model.shape(theta, payload), eps, factor)
+            bent = (bent_model.shape(theta, payload), eps, factor, bent_model.beam_rotations)
             source += f", links bent along its centreline ({bent_model.segments} segments)"
         pose = self._pose(theta, factor * eps, bool(linearized), bent)
         self.exaggeration = factor
@@ -902,7 +903,9 @@ class ArmViewer:
                 t,
                 factor * e,
                 False,
-                None if bent_model is None else (bent_model.shape(t, payload), e, factor),
+                None
+                if bent_model is None
+                else (bent_model.shape(t, payload), e, factor, bent_model.beam_rotations),
             )
             for t, e in zip(flat, eps)
         ]
