@@ -290,110 +290,6 @@ class Run:
         return self.pos**2 + ((self.rot or 0.0) * self.weight) ** 2
 
 
-class _Lean2R:
-    """The 2R specialisation of :meth:`Solver.run`: its undamped steps in Python floats.
-
-    For a lean 2×2 problem (planar 2R arm, exact kinematics, θ and ε stored in q as they
-    are) an iteration of the loop is an undamped Newton–Broyden step; this state takes it
-    with as few numpy calls as possible while the step stays within the joint limits and
-    the trust region, needs no inner refinement and shrinks |r|. Anything else (a rejected
-    or clipped step, a singular Jacobian, the iteration limit) hands the point over to the
-    general iteration of the same loop.
-
-    The total Jacobian ∂r/∂θ + ∂r/∂ε·D is BR0·J[:3]·P, P (nv, 2) the identity on θ's
-    columns and D on ε's; the secant update of D is that of P with Δq − P·Δθ, which is
-    zero on θ's rows (Δq there is Δθ).
-    """
-
-    __slots__ = (
-        "BR0", "J", "J3", "P", "bounds", "comp", "deflect", "dq", "eps", "evaluate",
-        "iterations", "max_iterations", "q", "r0", "r1", "reach", "rr", "solver", "step",
-        "theta", "tip", "tol2",
-    )  # fmt: skip
-
-    def __init__(self, solver: Solver, theta: np.ndarray) -> None:
-        self.solver = solver
-        prob = solver.problem
-        self.comp = solver.model is not None
-        self.tol2 = solver.tol * solver.tol
-        self.max_iterations = solver.max_iterations
-        self.bounds = solver.bounds
-        self.reach = solver.reach
-        self.BR0 = prob.BR0
-        self.evaluate = prob.lean_terms
-        self.deflect = solver._eps
-        self.eps = solver._eps(theta)
-        self.theta = theta
-        self.q, self.r0, self.r1, self.tip, self.J3 = prob.lean_terms(theta, self.eps)
-        self.rr = self.r0 * self.r0 + self.r1 * self.r1
-        self.P = prob.P0.copy()
-        self.J = prob.BR0.dot(self.J3.dot(self.P))
-        self.dq: np.ndarray | None = None
-        self.step = (0.0, 0.0)
-        self.iterations = 0
-
-    @property
-    def finite(self) -> bool:
-        """The residual at the start is finite (else the general iteration says why)."""
-        return math.isfinite(self.rr)
-
-    def converged(self) -> bool:
-        """|r| within the tolerance."""
-        return self.rr <= self.tol2
-
-    def iterate(self) -> bool:
-        """Take one undamped step; False (nothing changed) where the general one must."""
-        if self.iterations >= self.max_iterations:
-            return False
-        if self.iterations:
-            P = self.P
-            if self.dq is not None:  # Broyden's rule on P (see the class docstring)
-                step = self.step
-                dth = np.array(step)
-                P += np.multiply.outer(self.dq - P.dot(dth), dth / (step[0] ** 2 + step[1] ** 2))
-            self.J = self.BR0.dot(self.J3.dot(P))  # the total Jacobian at θ
-        (a, b), (c, e) = self.J.tolist()
-        det = a * e - b * c
-        if not abs(det) > 1e-9 * (abs(a * e) + abs(b * c)):
-            return False
-        r0, r1, rr = self.r0, self.r1, self.rr
-        s0 = (b * r1 - e * r0) / det
-        s1 = (c * r0 - a * r1) / det
-        t0, t1 = self.theta.tolist()
-        n0, n1 = t0 + s0, t1 + s1
-        (lo1, lo2), (hi1, hi2) = self.bounds
-        comp = self.comp
-        if (
-            max(abs(s0), abs(s1)) > MAX_STEP
-            or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
-            or (comp and (s0 * s0 + s1 * s1) * self.reach > 1e-3 * math.sqrt(rr))
-        ):
-            return False  # a big or clipped step: the damped iteration
-        new = np.array([n0, n1])
-        self.iterations += 1
-        eps_new = self.deflect(new) if comp else self.eps
-        q_new, n_r0, n_r1, n_tip, n_J3 = self.evaluate(new, eps_new)
-        rr_new = n_r0 * n_r0 + n_r1 * n_r1
-        if not rr_new < rr:  # also NaN: the general iteration evaluates it again
-            return False
-        if comp:
-            self.dq, self.step = q_new - self.q, (n0 - t0, n1 - t1)
-        self.theta, self.eps, self.q, self.rr, self.tip, self.J3 = (
-            new, eps_new, q_new, rr_new, n_tip, n_J3
-        )  # fmt: skip
-        self.r0, self.r1 = n_r0, n_r1
-        return True
-
-    def result(self) -> Run:
-        """The converged run."""
-        prob = self.solver.problem
-        prob._last = np.array(self.tip)
-        return Run(
-            self.theta, self.eps, self.J, math.sqrt(self.rr), None, prob._last,
-            self.iterations, converged=True,
-        )  # fmt: skip
-
-
 class Solver:
     """Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·D, joint limits by clipping.
 
@@ -409,8 +305,14 @@ class Solver:
     run, and D is the deflection model's own dε/dθ (``model.jacobian``) at every accepted
     θ, so that the optimum found is that of the deflected arm, not of a secant estimate.
 
-    A planar 2R arm's exact problem takes its undamped steps through :class:`_Lean2R`
-    (the same iteration in Python floats) while they apply.
+    The 2R specialisation (a planar 2R arm's exact problem, θ and ε stored in q as they
+    are): an iteration is an undamped Newton–Broyden step taken in Python floats with as
+    few numpy calls as possible, while the step stays within the joint limits and the trust
+    region, needs no inner refinement and shrinks |r|. Anything else (a rejected or clipped
+    step, a singular Jacobian, the iteration limit) hands the point over to the general
+    iteration of the same loop. Its total Jacobian ∂r/∂θ + ∂r/∂ε·D is BR0·J[:3]·P, P
+    (nv, 2) the identity on θ's columns and D on ε's; the secant update of D is that of P
+    with Δq − P·Δθ, which is zero on θ's rows (Δq there is Δθ).
     """
 
     #: Use the 2R specialisation where it applies (off: the general iteration only).
@@ -443,7 +345,7 @@ class Solver:
         self.bounds = geo.lo_hi
         self.reach = max(geo.reach, 1e-9)
         prob = problem
-        #: The 2R specialisation applies (see :class:`_Lean2R`).
+        #: The 2R specialisation applies (see the class docstring).
         self.lean_2r = (
             self.SPECIALISE_2R
             and prob.lean
@@ -498,25 +400,70 @@ class Solver:
         theta = np.array(theta, dtype=float)
         if self._outside(theta):
             theta = self._clip(theta)
-        lean = _Lean2R(self, theta) if self.lean_2r else None
-        if lean is None or not lean.finite:  # the general iteration from the start
-            lean = None
+        iterations = 0
+        lean = self.lean_2r
+        if lean:  # the 2R specialisation's state: q, r, the tip, J[:3] and P
+            eps = self._eps(theta)
+            q, r0, r1, tip, J3 = prob.lean_terms(theta, eps)
+            rr = r0 * r0 + r1 * r1
+            lean = math.isfinite(rr)  # else the general iteration says why
+            BR0, tol2, reach = prob.BR0, tol * tol, self.reach
+            (lo1, lo2), (hi1, hi2) = self.bounds
+            P = prob.P0.copy()
+            J = BR0.dot(J3.dot(P))
+            dq: np.ndarray | None = None
+            moved = (0.0, 0.0)  # the last step Δθ
+        if not lean:
             theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, 0)
+            at_bound = self._at_bound(theta)
         lam = 0.0
         slow = 0
         prev_theta = prev_eps = None
-        at_bound = False if lean is not None else self._at_bound(theta)
         while True:
-            if lean is not None:  # the 2R specialisation holds the point
-                if lean.converged():
-                    return lean.result()
-                if lean.iterate():
+            if lean:  # the 2R specialisation: an undamped Newton–Broyden step in floats
+                if rr <= tol2:
+                    prob._last = np.array(tip)
+                    return Run(
+                        theta, eps, J, math.sqrt(rr), None, prob._last, iterations, converged=True
+                    )
+                handover = iterations >= self.max_iterations
+                if not handover:
+                    if iterations:
+                        if dq is not None:  # Broyden's rule on P (see the class docstring)
+                            dth = np.array(moved)
+                            P += np.multiply.outer(
+                                dq - P.dot(dth), dth / (moved[0] ** 2 + moved[1] ** 2)
+                            )
+                        J = BR0.dot(J3.dot(P))  # the total Jacobian at θ
+                    (a, b), (c, e) = J.tolist()
+                    det = a * e - b * c
+                    handover = not abs(det) > 1e-9 * (abs(a * e) + abs(b * c))
+                if not handover:
+                    s0 = (b * r1 - e * r0) / det
+                    s1 = (c * r0 - a * r1) / det
+                    t0, t1 = theta.tolist()
+                    n0, n1 = t0 + s0, t1 + s1
+                    handover = (  # a big or clipped step: the damped iteration
+                        max(abs(s0), abs(s1)) > MAX_STEP
+                        or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
+                        or (comp and (s0 * s0 + s1 * s1) * reach > 1e-3 * math.sqrt(rr))
+                    )
+                if not handover:
+                    new = np.array([n0, n1])
+                    iterations += 1
+                    eps_new = self._eps(new) if comp else eps
+                    q_new, n_r0, n_r1, n_tip, n_J3 = prob.lean_terms(new, eps_new)
+                    rr_new = n_r0 * n_r0 + n_r1 * n_r1
+                    handover = not rr_new < rr  # also NaN: the general iteration sees it
+                if not handover:
+                    if comp:
+                        dq, moved = q_new - q, (n0 - t0, n1 - t1)
+                    theta, eps, q, rr, tip, J3 = new, eps_new, q_new, rr_new, n_tip, n_J3
+                    r0, r1 = n_r0, n_r1
                     continue
-                theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(
-                    lean.theta, lean.iterations
-                )
+                lean = False  # the point goes to the general iteration
+                theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
                 at_bound = self._at_bound(theta)
-                lean = None
             if pos <= tol and (rot is None or rot <= rot_tol):
                 run.converged = True
                 return run
