@@ -20,7 +20,6 @@ from .deflection import CallableDeflection, DeflectionModel
 from .exceptions import InvalidOptionError
 from .ik import IKResult, solve_ik
 from .kinematics import batch, jacobians
-from .paper.rig import REFERENCE_URDF, ReferenceRig, data_path
 from .paper.sweep import paper_sweep_grid
 from .validation import DEFAULT_CHUNK
 from .viz import ArmViewer, show
@@ -174,6 +173,10 @@ def load_reference_arm(dofs: str = "planar") -> FlexibleArm:
         The reference arm, a1 = 0.50 m, a2 = 0.40 m, with the rig's beam model attached
         (:meth:`semiflex_pin.paper.rig.ReferenceRig.beam_model`: rectangular aluminium bars).
     """
+    # imported here: ``python -m semiflex_pin.paper.rig`` runs that module as __main__,
+    # which must not be imported with the package before (runpy warns)
+    from .paper.rig import REFERENCE_URDF, ReferenceRig, data_path
+
     arm = FlexibleArm.from_urdf(
         data_path(REFERENCE_URDF), flexible_links=None, dofs=dofs, tip_frame="tip"
     )

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 from helpers import REFERENCE_URDF, raises_exactly
@@ -72,3 +74,16 @@ def test_bad_rig_files(tmp_path):
         sf.ModelLoadError, f"rig file {str(bad)!r} is malformed: KeyError('section')"
     ):
         ReferenceRig.from_json(bad)
+
+
+def test_python_dash_m_runs_without_a_runpy_warning():
+    """``python -m semiflex_pin.paper.rig``: the package does not import the module first."""
+    done = subprocess.run(
+        [sys.executable, "-m", "semiflex_pin.paper.rig", "--check"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
+    assert done.stdout.endswith("is up to date\n")
