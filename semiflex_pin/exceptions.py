@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 
@@ -14,7 +16,20 @@ class ModelLoadError(SemiflexError):
 
 
 class UnknownNameError(SemiflexError, KeyError):
-    """A link, frame or joint name that the model does not have."""
+    """A link, frame or joint name that the model does not have.
+
+    Attributes:
+        name: The name given; None when the raiser has none.
+        candidates: The names that would do (all of them, or the closest), in the order
+            the message lists them; empty when the raiser has none.
+    """
+
+    def __init__(
+        self, message: str, *, name: str | None = None, candidates: Sequence[str] = ()
+    ) -> None:
+        super().__init__(message)
+        self.name = name
+        self.candidates = tuple(candidates)
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""

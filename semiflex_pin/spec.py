@@ -196,7 +196,9 @@ def robot_urdf(name: str) -> Path:
         close = difflib.get_close_matches(str(name), ROBOTS, n=5, cutoff=0.5)
         hint = f"closest: {', '.join(close)}" if close else f"e.g. {', '.join(sorted(ROBOTS)[:8])}"
         raise UnknownNameError(
-            f"example-robot-data has no robot {name!r} ({hint}; {len(ROBOTS)} robots in all)"
+            f"example-robot-data has no robot {name!r} ({hint}; {len(ROBOTS)} robots in all)",
+            name=str(name),
+            candidates=close,
         )
     loader = ROBOTS[name]
     if not loader.urdf_filename:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import inspect
 
+import pytest
+from helpers import REFERENCE_URDF
+
 import semiflex_pin as sf
 from semiflex_pin import exceptions
 
@@ -57,3 +60,32 @@ def test_ik_errors_carry_data_and_keep_their_message():
     assert str(plain) == "no convergence" and plain.result is None
     marker = object()
     assert sf.ConvergenceError("no convergence", result=marker).result is marker
+
+
+def test_unknown_name_errors_carry_the_name_and_the_candidates(arm):
+    plain = sf.UnknownNameError("unknown link 'x'")
+    assert plain.name is None and plain.candidates == ()
+    with pytest.raises(sf.UnknownNameError) as info:
+        arm.frame_id("nope")
+    assert info.value.name == "nope"
+    assert info.value.candidates == tuple(dict.fromkeys(arm.frame_names))
+    assert (
+        str(info.value) == f"unknown frame 'nope'; frames are: {', '.join(info.value.candidates)}"
+    )
+    links = ("world", "base_link", "link1", "link2", "tip")
+    with pytest.raises(sf.UnknownNameError) as info:
+        sf.extend_urdf(REFERENCE_URDF, flexible_links=["link3"])
+    assert (info.value.name, info.value.candidates) == ("link3", links)
+    with pytest.raises(sf.UnknownNameError) as info:
+        sf.extend_urdf(REFERENCE_URDF, tip_frame="hand")
+    assert (info.value.name, info.value.candidates) == ("hand", links)
+
+
+def test_an_unknown_robot_names_the_closest_ones():
+    pytest.importorskip("example_robot_data")
+    from semiflex_pin.spec import robot_urdf
+
+    with pytest.raises(sf.UnknownNameError) as info:
+        robot_urdf("ur6")
+    assert info.value.name == "ur6" and "ur5" in info.value.candidates
+    assert f"closest: {', '.join(info.value.candidates)}" in str(info.value)

@@ -48,15 +48,18 @@ def find_frame(model: pin.Model, name: str) -> int:
     if len(ids) == 1:
         return ids[0]
     if not ids:
-        names = dict.fromkeys(frame.name for frame in model.frames)
-        raise UnknownNameError(f"unknown frame {name!r}; frames are: {', '.join(names)}")
+        names = tuple(dict.fromkeys(frame.name for frame in model.frames))
+        raise UnknownNameError(
+            f"unknown frame {name!r}; frames are: {', '.join(names)}", name=name, candidates=names
+        )
     bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
     if len(bodies) == 1:
         return bodies[0]
     kinds = ", ".join(f"{i} ({str(model.frames[i].type).split('.')[-1]})" for i in ids)
     raise UnknownNameError(
         f"frame name {name!r} is ambiguous: frames {kinds} have it, and not exactly one of "
-        "them is a link's body frame"
+        "them is a link's body frame",
+        name=name,
     )
 
 

@@ -248,7 +248,9 @@ def _chain(robot: Robot, tip_link: str | None) -> tuple[list[Joint], str]:
     if tip_link not in robot.links:
         raise UnknownNameError(
             f"tip frame {tip_link!r} is not a link of this URDF; links are: "
-            f"{', '.join(robot.links)}"
+            f"{', '.join(robot.links)}",
+            name=tip_link,
+            candidates=robot.links,
         )
     chain = []
     link = tip_link
@@ -455,7 +457,9 @@ def extend_urdf(
         for name in flexible:
             if name not in robot.links:
                 raise UnknownNameError(
-                    f"unknown link {name!r}; links are: {', '.join(robot.links)}"
+                    f"unknown link {name!r}; links are: {', '.join(robot.links)}",
+                    name=name,
+                    candidates=robot.links,
                 )
             if name not in next_joint:
                 raise TopologyError(
