@@ -673,6 +673,25 @@ def test_workers_give_the_same_bits_as_one_process(case, monkeypatch):
     assert np.array_equal(beam.batch(thetas[:1], payloads[:1], workers=4), one[:1])
 
 
+def test_the_worker_pool_serves_the_next_call_on_the_same_solver_only():
+    from semiflex_pin.deflection import nonlinear
+
+    arm = sf.load_reference_arm()
+    beam = RIG.beam_model(arm, nonlinear=True, segments=2)
+    other = RIG.beam_model(arm, nonlinear=True, segments=3)
+    thetas, payloads = np.radians([[20.0, 30.0], [-60.0, 10.0], [5.0, 5.0]]), np.ones(3)
+    first = beam.batch(thetas, payloads, workers=2)
+    pool = nonlinear.worker_pool()
+    assert pool is not None
+    assert np.array_equal(beam.batch(thetas, payloads, workers=2), first)
+    assert nonlinear.worker_pool() is pool  # kept: same solver, same size
+    assert np.array_equal(other.batch(thetas, payloads, workers=2), other.batch(thetas, payloads))
+    assert nonlinear.worker_pool() not in (None, pool)  # another solver: a new pool
+    nonlinear.shutdown_workers()
+    assert nonlinear.worker_pool() is None
+    assert np.array_equal(beam.batch(thetas, payloads, workers=2), first)  # starts again
+
+
 def test_a_worker_error_is_raised_as_in_one_process():
     arm, beam = cantilever(8)
     payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G

@@ -20,8 +20,10 @@ import contextlib
 import math
 import multiprocessing
 import os
+import weakref
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -45,6 +47,8 @@ __all__ = [
     "check_workers",
     "moment_weights",
     "run_parallel",
+    "shutdown_workers",
+    "worker_pool",
     "worker_environment",
 ]
 
@@ -177,14 +181,16 @@ def run_parallel(
     is none) with :data:`WORKER_ENVIRONMENT`, so each uses one BLAS thread. Each worker
     receives a pickled copy of the solver (its model and arrays, not the arm) once, then
     :data:`CHUNKS_PER_WORKER` consecutive shares of the configurations per worker, solved
-    in order; the results are put back in order. Every equilibrium is solved from z = 0
-    exactly as in this process, so the output equals ``workers=1`` bit for bit (as long as
-    BLAS rounds alike with one thread and with several, i.e. for models below the size
-    where OpenBLAS uses threads, about nv = 130). An error in a worker (e.g. a
-    :class:`ConvergenceError`) is raised here, the one of the first failing configuration
-    in order. Starting the pool costs about 0.1 s once the forkserver runs (the first call
-    of a session starts it: about 1 s); a forkserver started earlier by other code keeps
-    its own environment.
+    in order; the results are put back in order. The pool stays up for the next call on
+    the same solver with the same ``workers`` (:func:`shutdown_workers` stops it; the
+    solver's model is the one captured at its construction, as for every call). Every
+    equilibrium is solved from z = 0 exactly as in this process, so the output equals
+    ``workers=1`` bit for bit (as long as BLAS rounds alike with one thread and with
+    several, i.e. for models below the size where OpenBLAS uses threads, about nv = 130).
+    An error in a worker (e.g. a :class:`ConvergenceError`) is raised here, the one of the
+    first failing configuration in order. Starting the pool costs about 0.1 s once the
+    forkserver runs (the first call of a session starts it: about 1 s), once per solver
+    and size; a forkserver started earlier by other code keeps its own environment.
 
     Args:
         solver: The segmented model.
@@ -199,15 +205,56 @@ def run_parallel(
     """
     workers = min(int(workers), len(thetas))
     shares = np.array_split(np.arange(len(thetas)), min(len(thetas), CHUNKS_PER_WORKER * workers))
-    with ProcessPoolExecutor(
-        workers, mp_context=_context(), initializer=_start_worker, initargs=(solver,)
-    ) as pool:
-        with worker_environment():  # the processes start at the first submits
+    pool = _pool(solver, workers)
+    try:
+        with worker_environment():  # a new pool's processes start at the first submits
             futures = [
                 pool.submit(_work, kind, thetas[share], payloads[share], gravity)
                 for share in shares
             ]
         return np.concatenate([future.result() for future in futures])
+    except BrokenProcessPool:
+        shutdown_workers()  # the next call starts a new pool
+        raise
+
+
+#: The pool of the last :func:`run_parallel` call, the solver it serves (weakly) and its size.
+_POOL: tuple[ProcessPoolExecutor, weakref.ref[SegmentedBeams], int] | None = None
+
+
+def _pool(solver: SegmentedBeams, workers: int) -> ProcessPoolExecutor:
+    """The worker pool for ``solver``: the last one when it serves the same solver and size.
+
+    Keeping it saves starting processes and pickling the solver at every call (about 0.1 s
+    of a 1 s batch here); a call for another solver or size shuts it down first.
+    """
+    global _POOL
+    if _POOL is not None:
+        pool, served, size = _POOL
+        if served() is solver and size == workers:
+            return pool
+        shutdown_workers()
+    pool = ProcessPoolExecutor(
+        workers, mp_context=_context(), initializer=_start_worker, initargs=(solver,)
+    )
+    _POOL = (pool, weakref.ref(solver), workers)
+    return pool
+
+
+def worker_pool() -> ProcessPoolExecutor | None:
+    """The pool :func:`run_parallel` keeps for its next call, or None when none runs."""
+    return None if _POOL is None else _POOL[0]
+
+
+def shutdown_workers() -> None:
+    """Stop the worker processes that :func:`run_parallel` keeps between calls (if any).
+
+    They also stop when the interpreter exits; call this to free them earlier.
+    """
+    global _POOL
+    if _POOL is not None:
+        _POOL[0].shutdown(wait=True)
+        _POOL = None
 
 
 def check_segments(segments: object) -> int:
