@@ -154,3 +154,9 @@ def flat_arm():
     import semiflex_pin as sf
 
     return sf.FlexibleArm.from_urdf(PLANAR_URDF)
+
+
+def random_inputs(rng, arm, n: int = 60, scale: float = 2e-2):
+    """n random joint angles in [-π, π] [rad] and deflections in [-scale, scale] [m, rad]."""
+    thetas = rng.uniform(-np.pi, np.pi, (n, len(arm.joint_names)))
+    return thetas, rng.uniform(-scale, scale, (n, *arm.deflection_shape))

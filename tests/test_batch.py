@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, flat_arm, raises_exactly, skew_arm, ur5_arm
+from helpers import REFERENCE_URDF, assert_close, raises_exactly, random_inputs, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.core import linearized_block
@@ -30,12 +30,6 @@ def assert_rows_equal(actual: np.ndarray, expected: np.ndarray, what: str = "") 
     assert (dev <= REL * scale).all(), f"{what}: relative deviation {worst:.3e} > {REL}"
 
 
-def inputs(arm: sf.FlexibleArm, n: int = 60, scale: float = 2e-2):
-    thetas = RNG.uniform(-np.pi, np.pi, size=(n, len(arm.joint_names)))
-    deflections = RNG.uniform(-scale, scale, size=(n, *arm.deflection_shape))
-    return thetas, deflections
-
-
 def singles(arm, thetas, deflections, linearized=False, frame=None):
     return np.array(
         [
@@ -50,24 +44,12 @@ def ur5() -> sf.FlexibleArm:
     return ur5_arm()
 
 
-#: A chain that is not planar in any coordinate axis: an unaligned revolute axis, a rotated
-#: fixed placement and a prismatic joint along an unaligned axis.
-@pytest.fixture(scope="module")
-def skew() -> sf.FlexibleArm:
-    return skew_arm()
-
-
-@pytest.fixture(scope="module")
-def flat() -> sf.FlexibleArm:
-    return flat_arm()
-
-
 # ---------------------------------------------------------------- forward kinematics
 @pytest.mark.parametrize("linearized", [False, True])
 @pytest.mark.parametrize("name", ["arm", "spatial_arm", "ur5", "skew", "flat"])
 def test_fk_batch_equals_single(request, name, linearized):
     arm = request.getfixturevalue(name)
-    thetas, deflections = inputs(arm)
+    thetas, deflections = random_inputs(RNG, arm)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sf.LinearizationWarning)
         expected = singles(arm, thetas, deflections, linearized)
@@ -79,7 +61,7 @@ def test_fk_batch_equals_single(request, name, linearized):
 @pytest.mark.parametrize("frame", ["link1_actual", "link2_ideal", "link2_dy_link"])
 def test_fk_batch_of_another_frame(arm, spatial_arm, frame, linearized):
     for a in (arm, spatial_arm):
-        thetas, deflections = inputs(a, 20)
+        thetas, deflections = random_inputs(RNG, a, 20)
         expected = singles(a, thetas, deflections, linearized, frame)
         got = a.forward_kinematics_batch(thetas, deflections, linearized=linearized, frame=frame)
         assert_rows_equal(got, expected, frame)
@@ -101,7 +83,7 @@ def independent_linearised(arm, theta, eps):
 @pytest.mark.parametrize("name", ["arm", "spatial_arm", "ur5"])
 def test_linearised_batch_equals_an_independent_product(request, name):
     arm = request.getfixturevalue(name)
-    thetas, deflections = inputs(arm, 30)
+    thetas, deflections = random_inputs(RNG, arm, 30)
     got = arm.forward_kinematics_batch(thetas, deflections, linearized=True)
     for T, theta, eps in zip(got, thetas, deflections):
         assert_close(T, independent_linearised(arm, theta, eps), atol=1e-14)
@@ -110,7 +92,7 @@ def test_linearised_batch_equals_an_independent_product(request, name):
 def test_exact_batch_equals_the_closed_form_eq_53_54(arm):
     from semiflex_pin.paper import closed_forms as cf
 
-    thetas, deflections = inputs(arm, 200)
+    thetas, deflections = random_inputs(RNG, arm, 200)
     got = arm.forward_kinematics_batch(thetas, deflections)
     assert_close(got, cf.planar_two_link_pose(thetas, deflections, [0.5, 0.4]), atol=1e-15)
     lin = arm.forward_kinematics_batch(thetas, deflections, linearized=True)
@@ -119,7 +101,7 @@ def test_exact_batch_equals_the_closed_form_eq_53_54(arm):
 
 
 def test_no_deflection_is_the_rigid_arm(arm):
-    thetas, _ = inputs(arm, 10)
+    thetas, _ = random_inputs(RNG, arm, 10)
     rigid = arm.forward_kinematics_batch(thetas)
     assert_rows_equal(rigid, singles(arm, thetas, np.zeros((10, 2, 3))))
     assert_rows_equal(arm.forward_kinematics_batch(thetas, linearized=True), rigid)
@@ -128,7 +110,7 @@ def test_no_deflection_is_the_rigid_arm(arm):
 @pytest.mark.parametrize("chunk", [1, 7, 64])
 def test_chunking_gives_the_same_result(arm, spatial_arm, chunk):
     for a in (arm, spatial_arm):
-        thetas, deflections = inputs(a, 64)
+        thetas, deflections = random_inputs(RNG, a, 64)
         payloads = RNG.uniform(0, 2, 64)
         for linearized in (False, True):
             one = a.forward_kinematics_batch(thetas, deflections, linearized, chunk_size=64)
@@ -141,7 +123,7 @@ def test_chunking_gives_the_same_result(arm, spatial_arm, chunk):
 
 
 def test_inputs_that_numpy_converts(arm):
-    thetas, deflections = inputs(arm, 5)
+    thetas, deflections = random_inputs(RNG, arm, 5)
     got = arm.forward_kinematics_batch(thetas.tolist(), deflections.tolist())
     assert np.array_equal(got, arm.forward_kinematics_batch(thetas, deflections))
     strided = np.asfortranarray(deflections)
@@ -157,7 +139,7 @@ def test_empty_batches(arm, spatial_arm):
 
 
 def test_large_angles_warn_once_naming_the_first_row(arm):
-    thetas, deflections = inputs(arm, 6)
+    thetas, deflections = random_inputs(RNG, arm, 6)
     deflections[4, 1, 2] = 0.2
     deflections[5, 0, 2] = -0.3
     with pytest.warns(sf.LinearizationWarning) as record:
@@ -179,7 +161,7 @@ def test_deflection_batch_equals_single(request, name):
     the single call (Pinocchio RNEA) sum the beam terms in different orders, so they agree
     to a few 1e-15 of the largest deflection, not to 1e-15."""
     arm = request.getfixturevalue(name)
-    thetas, _ = inputs(arm, 40)
+    thetas, _ = random_inputs(RNG, arm, 40)
     payloads = RNG.uniform(0, 3, 40)
     got = arm.deflection_batch(thetas, payloads, chunk_size=16)
     assert np.array_equal(got, arm.deflection_model.batch(thetas, payloads))
@@ -192,7 +174,7 @@ def test_deflection_batch_equals_single(request, name):
 @pytest.mark.parametrize("name", ["arm", "spatial_arm"])
 def test_tip_position_batch_equals_single(request, name, linearized):
     arm = request.getfixturevalue(name)
-    thetas, _ = inputs(arm, 40)
+    thetas, _ = random_inputs(RNG, arm, 40)
     payloads = RNG.uniform(0, 3, 40)
     expected = np.array([arm.tip_position(t, p, linearized) for t, p in zip(thetas, payloads)])
     got = arm.tip_position_batch(thetas, payloads, linearized=linearized)
@@ -202,7 +184,7 @@ def test_tip_position_batch_equals_single(request, name, linearized):
 def test_tip_position_batch_with_a_callable_model():
     arm = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
     arm.set_deflection_model(lambda theta, payload: np.full((2, 3), 1e-4 * payload + theta[0] / 99))
-    thetas, _ = inputs(arm, 8)
+    thetas, _ = random_inputs(RNG, arm, 8)
     payloads = np.linspace(0, 1, 8)
     expected = np.array([arm.tip_position(t, p) for t, p in zip(thetas, payloads)])
     assert_rows_equal(arm.tip_position_batch(thetas, payloads, chunk_size=3), expected)
@@ -226,7 +208,7 @@ def test_workers_pass_through_to_the_models_batch():
     arm = sf.load_reference_arm()  # its own: the models change below
     nonlinear = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=2)
     arm.set_deflection_model(nonlinear)
-    thetas, _ = inputs(arm, 6)
+    thetas, _ = random_inputs(RNG, arm, 6)
     payloads = np.linspace(0, 3, 6)
     one = nonlinear.batch(thetas, payloads)
     seen = []
@@ -268,7 +250,7 @@ def test_workers_pass_through_to_the_models_batch():
 # ---------------------------------------------------------------- the single-call fast path
 def test_single_fk_fast_path_equals_checked_path(arm, spatial_arm):
     for a in (arm, spatial_arm):
-        thetas, deflections = inputs(a, 10, scale=5e-3)
+        thetas, deflections = random_inputs(RNG, a, 10, scale=5e-3)
         for t, e in zip(thetas, deflections):
             for lin in (False, True):
                 fast = a.forward_kinematics(t, e, linearized=lin)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import flat_arm, skew_arm, ur5_arm
+from helpers import random_inputs, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.core import linearized_block, program
@@ -15,21 +15,6 @@ RNG = np.random.default_rng(16)
 @pytest.fixture(scope="module")
 def ur5() -> sf.FlexibleArm:
     return ur5_arm()
-
-
-@pytest.fixture(scope="module")
-def skew() -> sf.FlexibleArm:
-    return skew_arm()
-
-
-@pytest.fixture(scope="module")
-def flat() -> sf.FlexibleArm:
-    return flat_arm()
-
-
-def inputs(arm: sf.FlexibleArm, n: int, scale: float = 2e-2):
-    thetas = RNG.uniform(-np.pi, np.pi, (n, len(arm.joint_names)))
-    return thetas, RNG.uniform(-scale, scale, (n, *arm.deflection_shape))
 
 
 def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
@@ -45,7 +30,7 @@ def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
 def test_one_planar_program_for_one_configuration_and_for_a_chunk(request, name, linearized):
     """pose_scalar (Python floats) runs the program of the chunks: the same bits, -0.0 too."""
     a = request.getfixturevalue(name)
-    thetas, deflections = inputs(a, 40)
+    thetas, deflections = random_inputs(RNG, a, 40)
     deflections[:3] = 0.0  # zero deflection: the signs of zero entries must agree too
     prog = program(a, None, linearized)
     assert prog.planar
@@ -78,7 +63,7 @@ def test_linearized_block_is_eq_19():
 
 def test_the_single_linearised_fk_runs_the_compiled_chain(arm):
     """One program for the single call and the batches: the same bits."""
-    thetas, deflections = inputs(arm, 5, 1e-3)
+    thetas, deflections = random_inputs(RNG, arm, 5, 1e-3)
     prog = program(arm, None, True)
     chunk = np.empty((5, 4, 4))
     prog.poses(thetas, deflections, chunk, prog.work(5))
