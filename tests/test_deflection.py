@@ -1155,12 +1155,12 @@ def test_mimic_joint_on_the_chain():
         assert w[5] == pytest.approx(moment, abs=1e-12)
     single = np.stack([beam(t, p) for t, p in zip(thetas, payloads)])
     assert rel_err(beam.batch(thetas, payloads), single) < 1e-14
-    with raises_exactly(
-        sf.UnsupportedJointError,
-        "mimic joints ['j2'] move with theta: the analytic derivative of the beam model does "
-        "not follow them (the deflection itself, single and batch, does)",
-    ):
-        beam.jacobian(thetas[0], 1.0)
+    # the derivative follows the mimic joint (d angle of j2 / d theta1 = 2)
+    for theta, payload in zip(thetas, payloads):
+        J = beam.jacobian(theta, payload)
+        Jn = numerical_jacobian(lambda t, p=payload: beam(t, p), theta, eps=1e-6)
+        assert rel_err(J, Jn) < 1e-7
+    assert_close(beam.batch_jacobian(thetas, payloads)[0], beam.jacobian(thetas[0], payloads[0]))
 
 
 @pytest.mark.parametrize(

@@ -17,13 +17,13 @@ from ..exceptions import (
     ParameterError,
     ShapeError,
     UnknownNameError,
-    UnsupportedJointError,
 )
 from ..validation import DEFAULT_CHUNK, as_array, check_workers, positive
 from ..validation import is_numeric as _numeric
 from ..validation import outside_stacklevel as _outside_stacklevel
 from .base import DeflectionModel
 from .sections import Material, Section
+from .statics import Statics, StaticsFunction
 
 if TYPE_CHECKING:
     from ..core import ArmModel
@@ -334,13 +334,6 @@ def _skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of column vectors, shape (3, N)."""
-    return np.stack(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
 class BeamModel(DeflectionModel):
     """Each flexible link as a linear Euler–Bernoulli cantilever loaded by the arm's statics.
 
@@ -350,10 +343,10 @@ class BeamModel(DeflectionModel):
 
     * the wrench across O_i^I: the weight of every body beyond O_i^I (masses and centres of
       mass from the URDF inertias, joints off the chain held at their neutral value) plus the
-      payload hanging at the tip frame; computed by a static RNEA pass of Pinocchio on the
-      extended model at zero deflection (a private copy, the payload a point mass on one
-      extra joint at the tip frame), ``−data.f[j]`` of the first virtual joint j of the
-      link (``data.f[j]`` is what the link exerts on the bodies beyond; see :meth:`wrenches`);
+      payload hanging at the tip frame, at zero deflection (what Pinocchio's static RNEA
+      gives as ``−data.f[j]``, j the link's first virtual joint; see :meth:`wrenches`),
+      by the statics compiled at construction (:mod:`semiflex_pin.deflection.statics`: one
+      computation for the single call, batches and Jacobians);
     * the link's own weight where its mass is (:class:`LinkWeight`, the distribution the
       nonlinear model shares): with a the axial position of the link's URDF centre of
       mass and e its offset from the axis, a fraction f = 2·min(a, L − a)/L of its mass m
@@ -381,9 +374,8 @@ class BeamModel(DeflectionModel):
         that leaves out, and every evaluation warns (:class:`BeamRangeWarning`) where it
         exceeds 1 % of a link's bending deflection.
         :meth:`__call__`, :meth:`batch` and :meth:`jacobian` use the joint placements, axes,
-        inertias and compliances captured at construction (the single call a private copy
-        of ``arm.model``): build a new model after editing ``arm.model`` or ``compliance``.
-        A model keeps one Pinocchio ``Data`` and buffers: do not share it between threads.
+        inertias and compliances captured at construction: build a new model after editing
+        ``arm.model`` (other than its gravity) or ``compliance``.
 
     Attributes:
         arm: The arm.
@@ -475,81 +467,14 @@ class BeamModel(DeflectionModel):
     def _setup(self) -> None:
         arm = self.arm
         model = arm.model
-        self._data = model.createData()
-        data = self._data
+        data = model.createData()
         n = len(arm.joint_names)
         q0 = arm.layout.configuration(np.zeros(n), np.zeros(arm.deflection_shape))
         pin.forwardKinematics(model, data, q0)
         pin.updateFramePlacements(model, data)
-        pin.computeJointJacobians(model, data, q0)
-        act = [model.getJointId(name) for name in arm.joint_names]
-        chain_index = {j: k for k, j in enumerate(act)}
-        # mimic joints that move with theta: the vectorised recursions below do not follow them
-        ext = arm.extended
-        self._moving_mimic = tuple(
-            f
-            for f, leader in ext.mimic.items()
-            if (f in ext.chain or leader in arm.joint_names)
-            and f not in arm.independent_mimic_joints
-        )
-
-        def attach(j: int) -> int:
-            while j > 0 and j not in chain_index:
-                j = model.parents[j]
-            return chain_index.get(j, -1)
-
-        def frame_of(a: int) -> pin.SE3:
-            return data.oMi[act[a]] if a >= 0 else pin.SE3.Identity()
-
-        # motion of each actuated joint: revolute about an axis or prismatic along it
-        self._revolute = np.zeros(n, dtype=bool)
-        self._axis = np.zeros((n, 3))
-        self._rel_R = np.zeros((n, 3, 3))
-        self._rel_p = np.zeros((n, 3))
-        for k, j in enumerate(act):
-            col = pin.getJointJacobian(model, data, j, pin.LOCAL)[:, model.joints[j].idx_v]
-            self._revolute[k] = np.linalg.norm(col[3:]) > 0.5
-            self._axis[k] = col[3:] if self._revolute[k] else col[:3]
-            rel = frame_of(k - 1).actInv(data.oMi[j])
-            self._rel_R[k], self._rel_p[k] = rel.rotation, rel.translation
-        # per flexible link: first virtual joint, O_i^I relative to its actuated joint
         infos = arm.extended.flexible
         m = len(infos)
-        self._jdx = [model.getJointId(info.joints[0]) for info in infos]
-        self._link_attach = np.array([attach(j) for j in self._jdx], dtype=int)
-        self._ideal_R = np.zeros((m, 3, 3))
-        self._ideal_p = np.zeros((m, 3))
-        for i, j in enumerate(self._jdx):
-            rel = frame_of(int(self._link_attach[i])).actInv(data.oMi[j])
-            self._ideal_R[i], self._ideal_p[i] = rel.rotation, rel.translation
-        # bodies: mass and first moment attached to each actuated joint (index a + 1, 0 = world),
-        # split by "beyond O_i^I" per link
-        beyond_mass = np.zeros((m, n + 1))
-        beyond_moment = np.zeros((m, n + 1, 3))
-        total_mass = np.zeros(n + 1)
-        total_moment = np.zeros((n + 1, 3))
-        for j in range(1, model.njoints):
-            inertia = model.inertias[j]
-            if inertia.mass == 0.0:
-                continue
-            a = attach(j)
-            com = frame_of(a).actInv(data.oMi[j].act(inertia.lever))
-            total_mass[a + 1] += inertia.mass
-            total_moment[a + 1] += inertia.mass * com
-            support = set(model.supports[j])
-            for i, jdx in enumerate(self._jdx):
-                if jdx in support:
-                    beyond_mass[i, a + 1] += inertia.mass
-                    beyond_moment[i, a + 1] += inertia.mass * com
-        self._beyond_mass, self._beyond_moment = beyond_mass, beyond_moment
-        self._total_mass, self._total_moment = total_mass, total_moment
-        # payload point: the tip frame
-        tip_id = arm.layout.tip_frame_id
-        tip = model.frames[tip_id]
-        self._tip_joint = tip.parentJoint
-        self._tip_attach = attach(tip.parentJoint)
-        self._tip_p = frame_of(self._tip_attach).actInv(data.oMf[tip_id]).translation.copy()
-        self._tip_local = tip.placement.copy()  # tip frame in its parent joint's frame
+        first_virtual = [model.getJointId(info.joints[0]) for info in infos]
         # compliances, rotated from the beam frame into O_i^I
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         self.link_masses = np.zeros(m)
@@ -570,7 +495,7 @@ class BeamModel(DeflectionModel):
             mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
             self.link_masses[i] = mass
             oM_link = data.oMf[arm.frame_id(info.link)]
-            oM_ideal = data.oMi[self._jdx[i]]
+            oM_ideal = data.oMi[first_virtual[i]]
             axis = oM_ideal.rotation.T @ (oM_ideal.translation - oM_link.translation)
             origin = (
                 np.asarray(inertial.origin)[:3, 3]
@@ -601,80 +526,69 @@ class BeamModel(DeflectionModel):
             self._range_maps[i] = _range_map(length, self.sections[info.link], Rb, arm.dofs)[
                 :, :translations
             ]
-        rows = self._rows
-        self._CF = self.compliance[:, rows, :3].copy()
-        self._CM = self.compliance[:, rows, 3:].copy()
-        self._D = self.self_weight_compliance[:, rows].copy()
-        self._K = np.array([_skew(w) for w in self._axis])
-        self._K2 = self._K @ self._K
-        # the single call: one map from (−f across each O_i^I, −gravity in each O_i^I) to ε
-        k = rows.size
-        A = np.zeros((m * k, 9 * m))
-        for i in range(m):
-            A[i * k : (i + 1) * k, 6 * i : 6 * i + 6] = -self.compliance[i][rows]
-            A[i * k : (i + 1) * k, 6 * m + 3 * i : 6 * m + 3 * i + 3] = -self._D[i]
-        # below the deflections, the vectors whose norms are the estimates of geometric_error
-        ranges = [self._range_maps[i] @ A[i * k : i * k + translations] for i in range(m)]
-        self._A = np.vstack([A, *ranges])
-        self._size = m * k
-        self._out_shape = (m, k)
-        self._theta_shape = (n,)
-        self._bind()
-
-    def _bind(self) -> None:
-        """The private Pinocchio model and data of the single call, buffers and live views.
-
-        The model is a copy of ``arm.model`` with one more joint, fixed at q = 0 at the tip
-        frame, that carries the payload as a point mass: the static RNEA pass then loads
-        the arm with it, no external force to build. The views (numpy arrays on Pinocchio's
-        own memory: ``data.f``, ``data.a_gf``, the gravity of both models) are read or
-        written in place instead of building Force/SE3 objects; they stay valid while the
-        models and ``self._data`` live (held here). A new ``arm.model`` binds again.
-        """
-        arm = self.arm
-        self._model = arm.model
-        own = self._own = pin.Model(arm.model)
-        payload_joint = own.addJoint(
-            self._tip_joint, pin.JointModelRX(), self._tip_local, "semiflex_payload"
+        self._statics = Statics(
+            model,
+            arm.layout,
+            first_virtual,
+            self.compliance,
+            self.self_weight_compliance,
+            self._range_maps,
+            self._rows,
         )
-        self._payload_inertia = own.inertias[payload_joint]  # zero; its mass set per call
-        data = self._data = own.createData()
-        n = len(arm.joint_names)
-        self._zero_v = np.zeros(own.nv)
-        self._zero_defl = np.zeros(arm.deflection_shape)
-        self._q = np.append(arm.layout.configuration(np.zeros(n), self._zero_defl), 0.0)
-        self._q_direct = arm.layout.plain_q  # θ written into q as it is
-        self._theta_q = arm.layout.theta_q_indices
-        self._gravity = arm.model.gravity.vector  # read at each call ...
-        self._own_gravity = own.gravity.vector  # ... into the private model
-        self._forces = tuple(data.f[j].vector for j in self._jdx)
-        self._parts = self._forces + tuple(data.a_gf[j].linear for j in self._jdx)
+        self._out_shape = (m, self._rows.size)
+        self._size = m * self._rows.size
+        self._theta_shape = (n,)
 
-    # ------------------------------------------------------------------ single call
-    def _static_pass(self, theta: np.ndarray, payload: float) -> None:
-        """Pinocchio's static RNEA pass at zero deflection, payload at the tip frame.
+    # ------------------------------------------------------------------ the statics
+    def _gravity(self) -> list[float]:
+        """Gravity of ``arm.model`` in the world frame [m/s²], read at each call."""
+        gravity: list[float] = self.arm.model.gravity.linear.tolist()
+        return gravity
 
-        Afterwards ``data.f[j]`` (``self._forces``) is what each link exerts on the bodies
-        beyond its O_i^I and ``data.a_gf[j].linear`` is minus gravity in O_i^I (j the link's
-        first virtual joint): ``self._parts`` in that order.
+    def _evaluate(
+        self, function: StaticsFunction, theta: np.ndarray, payload: float
+    ) -> tuple[float, ...]:
+        """A compiled function of the statics at one checked configuration; warns out of range.
+
+        Its values start with the deflection rows and the squared range estimates.
         """
-        if self.arm.model is not self._model:
-            self._bind()
-        if self._q_direct:
-            q = self._q
-            q[self._theta_q] = theta
-        else:
-            q = np.append(self.arm.layout.configuration(theta, self._zero_defl), 0.0)
-        self._own_gravity[:] = self._gravity
-        self._payload_inertia.mass = payload
-        pin.rnea(self._own, self._data, q, self._zero_v, self._zero_v)
+        values = function(theta.tolist(), payload, *self._gravity(), math.sin, math.cos)
+        ranges = values[self._size : self._size + self._out_shape[0]]
+        if max(ranges) > BEAM_RANGE_LIMIT**2:
+            errors = np.sqrt(np.array(ranges))[:, None]
+            self._warn_range(errors, theta[None], np.array([payload]))
+        return values
+
+    def _chunked(
+        self, function: StaticsFunction, thetas: np.ndarray, payloads: np.ndarray, out: np.ndarray
+    ) -> None:
+        """A compiled function over N checked configurations, in chunks of :data:`BATCH_CHUNK`.
+
+        ``out`` (N, ...) receives the values after the deflection rows and range estimates
+        (the Jacobian), or the deflection rows when there are none; warns out of range.
+        """
+        count = thetas.shape[0]
+        m, size = self._out_shape[0], self._size
+        errors = np.empty((m, count))
+        flat = out.reshape(count, int(np.prod(out.shape[1:])))
+        gravity = self._gravity()
+        for start in range(0, count, BATCH_CHUNK):
+            stop = min(start + BATCH_CHUNK, count)
+            rows = np.ascontiguousarray(thetas[start:stop].T)
+            values = function(rows, payloads[start:stop], *gravity, np.sin, np.cos)
+            chunk = np.empty((len(values), stop - start))
+            for r, value in enumerate(values):
+                chunk[r] = value
+            np.sqrt(chunk[size : size + m], out=errors[:, start:stop])
+            flat[start:stop] = (chunk[size + m :] if len(values) > size + m else chunk[:size]).T
+        self._warn_range(errors, thetas, payloads)
 
     def wrenches(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """The load on each link's tip: force and moment about O_i^I, in O_i^I.
 
-        It is the weight of everything beyond O_i^I plus the payload, ``−data.f[j]`` of
-        Pinocchio's static RNEA pass (j: the link's first virtual joint, whose frame is
-        O_i^I at zero deflection; ``data.f[j]`` is what the link exerts on the bodies beyond).
+        It is the weight of everything beyond O_i^I plus the payload (the wrench that the
+        bodies beyond exert on the link; Pinocchio's static RNEA gives it as ``−data.f[j]``,
+        j the link's first virtual joint, at zero deflection).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
@@ -684,8 +598,10 @@ class BeamModel(DeflectionModel):
             Shape (m, 6): (Fx, Fy, Fz, Mx, My, Mz) [N, N·m] per link.
         """
         theta, payload = self.check_inputs(theta, payload)
-        self._static_pass(theta, payload)
-        return -np.array(self._forces)  # load exerted on the link's tip by the bodies beyond
+        values = self._statics.wrenches(
+            theta.tolist(), payload, *self._gravity(), math.sin, math.cos
+        )
+        return np.array(values).reshape(-1, 6)
 
     def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """Deflection of every flexible link at θ under the payload (see :class:`BeamModel`).
@@ -718,139 +634,18 @@ class BeamModel(DeflectionModel):
             and math.isfinite(sum(theta.tolist()))
         ):
             theta, payload = self.check_inputs(theta, payload)
-        return self._single(theta, payload)
-
-    def _single(self, theta: np.ndarray, payload: float) -> np.ndarray:
-        """The deflection (m, k) at checked inputs; warns outside the linear range."""
-        self._static_pass(theta, payload)
-        both = self._A.dot(np.concatenate(self._parts))
-        out = both[: self._size].reshape(self._out_shape)
-        ranges = both[self._size :]  # their squares sum to Σ geometric_error², ≥ the largest²
-        if ranges.dot(ranges) > BEAM_RANGE_LIMIT**2:
-            errors = self.geometric_error(out)[:, None]
-            self._warn_range(errors, theta[None], np.array([payload]))
-        return out
-
-    # ------------------------------------------------------------------ batch
-    def _rotate(
-        self, k: int, v: np.ndarray, s: np.ndarray, c: np.ndarray, inverse: bool
-    ) -> np.ndarray:
-        """Rotate column vectors (3, N) by joint k's placement and motion, or back.
-
-        Forward (``inverse=False``): from the frame of joint k (after motion) into the frame of
-        the previous actuated joint, v ↦ R_rel·Rot(θ)·v. Backward: v ↦ Rot(θ)ᵀ·R_relᵀ·v.
-        Rot(θ) = I + sin θ K + (1 − cos θ) K² (Rodrigues).
-        """
-        K, K2, R = self._K[k], self._K2[k], self._rel_R[k]
-        if inverse:
-            v = R.T @ v
-            if self._revolute[k]:
-                v = v - s * (K @ v) + (1.0 - c) * (K2 @ v)
-            return v
-        if self._revolute[k]:
-            v = v + s * (K @ v) + (1.0 - c) * (K2 @ v)
-        return R @ v
-
-    def _batch_chunk(
-        self,
-        thetas: np.ndarray,
-        payloads: np.ndarray,
-        jacobian: bool = False,
-        errors: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Deflections (N, m, k) or their θ-derivatives (N, m, k, n), by vector recursions.
-
-        ``errors`` (m, N), if given, receives :meth:`geometric_error` of the deflections.
-
-        Forward over the actuated joints: gravity in each joint frame. Backward: mass and
-        first moment (about the joint origin, in the joint frame) of each joint's subtree,
-        payload included. Then per link: gravity g_i and first moment s_i of the bodies
-        beyond O_i^I, in O_i^I; the load is F = M·g_i, M = s_i × g_i. Vectors are stored
-        as (3, N) columns so that every operation runs on contiguous rows.
-        """
-        count, n = thetas.shape
-        th = np.ascontiguousarray(thetas.T)
-        sin, cos = np.sin(th), np.cos(th)
-        s_of, c_of = list(sin), list(cos)
-        # gravity in the world (index 0) and in each actuated joint frame (index k + 1)
-        grav = [np.repeat(self.arm.model.gravity.linear[:, None], count, axis=1)]
-        for k in range(n):
-            grav.append(self._rotate(k, grav[-1], s_of[k], c_of[k], inverse=True))
-        # subtree of each actuated joint: mass (N,) and first moment (3, N) in its frame;
-        # child_first[a + 1]: the subtree of joint a + 1 in the frame of a (a = -1: world)
-        sub_mass: list = [None] * (n + 1)
-        sub_first: list = [None] * (n + 1)
-        child_first: list = [None] * (n + 1)
-        for b in range(n, 0, -1):  # b = k + 1
-            k = b - 1
-            mass = np.full(count, self._total_mass[b])
-            first = np.repeat(self._total_moment[b][:, None], count, axis=1)
-            if self._tip_attach == k:
-                mass = mass + payloads
-                first = first + self._tip_p[:, None] * payloads
-            if b < n:
-                mass = mass + sub_mass[b + 1]
-                first = first + child_first[b + 1]
-            sub_mass[b], sub_first[b] = mass, first
-            moved = self._rotate(k, first, s_of[k], c_of[k], inverse=False)
-            if self._revolute[k]:
-                child_first[b] = moved + self._rel_p[k][:, None] * mass
-            else:
-                offset = self._rel_p[k][:, None] + (self._rel_R[k] @ self._axis[k])[:, None] * th[k]
-                child_first[b] = moved + offset * mass
-        m = len(self._jdx)
-        rows = self._rows
-        out = np.empty((count, m, rows.size) + ((n,) if jacobian else ()))
-        for i in range(m):
-            a = int(self._link_attach[i])
-            mass_i = self._beyond_mass[i].sum() + payloads
-            first = np.repeat(self._beyond_moment[i, a + 1][:, None], count, axis=1)
-            if self._tip_attach == a:
-                first = first + self._tip_p[:, None] * payloads
-            if a + 1 < n:
-                first = first + child_first[a + 2]
-            RIT = self._ideal_R[i].T
-            s_i = RIT @ (first - self._ideal_p[i][:, None] * mass_i)
-            g_i = RIT @ grav[a + 1]
-            CF, CM, D = self._CF[i], self._CM[i], self._D[i]
-            if errors is not None or not jacobian:
-                defl = mass_i * (CF @ g_i) + CM @ _cross(s_i, g_i) + D @ g_i
-                if errors is not None:
-                    errors[i] = _range_error(self._range_maps[i], defl)
-                if not jacobian:
-                    out[:, i] = defl.T
-                    continue
-            for k in range(n):
-                if k <= a:  # joint at or before the link: everything beyond turns with O_i^I
-                    if not self._revolute[k]:
-                        out[:, i, :, k] = 0.0
-                        continue
-                    w = np.repeat(self._axis[k][:, None], count, axis=1)
-                    for j in range(k + 1, a + 1):
-                        w = self._rotate(j, w, s_of[j], c_of[j], inverse=True)
-                    dg = -_cross(RIT @ w, g_i)
-                    out[:, i, :, k] = (mass_i * (CF @ dg) + CM @ _cross(s_i, dg) + D @ dg).T
-                else:  # joint beyond O_i^I: its subtree moves relative to O_i^I
-                    if self._revolute[k]:
-                        axis = np.repeat(self._axis[k][:, None], count, axis=1)
-                        w = _cross(axis, sub_first[k + 1])
-                    else:
-                        w = self._axis[k][:, None] * sub_mass[k + 1]
-                    for j in range(k, a, -1):
-                        w = self._rotate(j, w, s_of[j], c_of[j], inverse=False)
-                    out[:, i, :, k] = (CM @ _cross(RIT @ w, g_i)).T
-        return out
+        values = self._evaluate(self._statics.deflection, theta, payload)
+        return np.array(values[: self._size]).reshape(self._out_shape)
 
     def batch(
         self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
     ) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.
 
-        The rigid chain's frames come from the joint placements and axes that Pinocchio
-        gives at set-up; the gravity wrenches are sums of the precomputed masses and first
-        moments beyond each O_i^I. Equal to :meth:`__call__` to rounding. Works in chunks
-        of :data:`BATCH_CHUNK` configurations. With ``nonlinear=True`` one equilibrium
-        per configuration, in ``workers`` processes if asked
+        The compiled statics of the single call (:mod:`semiflex_pin.deflection.statics`)
+        run on numpy arrays, in chunks of :data:`BATCH_CHUNK` configurations: equal to
+        :meth:`__call__` to rounding. With ``nonlinear=True`` one equilibrium per
+        configuration, in ``workers`` processes if asked
         (:func:`semiflex_pin.deflection.nonlinear.run_parallel`; equal to ``workers=1`` bit
         for bit).
 
@@ -867,44 +662,19 @@ class BeamModel(DeflectionModel):
             ParameterError: A bad ``workers`` (not None or an integer >= 1).
         """
         check_workers(workers)
-        if self._moving_mimic:  # the loop over the single call follows mimic joints
-            return super().batch(thetas, payloads)
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
         if self.segmented is not None:
             return self.segmented.batch(thetas, payloads, workers=workers)
-        errors = np.empty((len(self._jdx), thetas.shape[0]))
-        out = self._chunked(thetas, payloads, jacobian=False, errors=errors)
-        self._warn_range(errors, thetas, payloads)
-        return out
-
-    def _chunked(
-        self,
-        thetas: np.ndarray,
-        payloads: np.ndarray,
-        jacobian: bool,
-        errors: np.ndarray | None = None,
-    ) -> np.ndarray:
-        count = thetas.shape[0]
-        m, k = self.arm.deflection_shape
-        shape = (count, m, k) + ((thetas.shape[1],) if jacobian else ())
-        out = np.empty(shape)
-        for start in range(0, count, BATCH_CHUNK):
-            stop = min(start + BATCH_CHUNK, count)
-            out[start:stop] = self._batch_chunk(
-                thetas[start:stop],
-                payloads[start:stop],
-                jacobian,
-                None if errors is None else errors[:, start:stop],
-            )
+        out = np.empty((thetas.shape[0],) + self._out_shape)
+        self._chunked(self._statics.deflection, thetas, payloads, out)
         return out
 
     def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """dε/dθ, analytic (exact derivative of the linear beam model).
 
-        A joint k at or before link i turns gravity in O_i^I: dg_i/dθ_k = −ω_k × g_i (ω_k
-        its axis in O_i^I; a prismatic one changes nothing). A joint beyond O_i^I moves its
-        subtree: the first moment about O_i^I changes by ω_k × (S_k − M_k p_k) (revolute) or
-        M_k·u_k (prismatic), S_k, M_k the first moment and mass of the subtree.
+        The compiled statics carry the derivatives of every operation along (forward mode):
+        a joint at or before link i turns gravity in O_i^I, a joint beyond O_i^I moves the
+        bodies beyond it (mimic joints by their multiplier).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
@@ -916,17 +686,9 @@ class BeamModel(DeflectionModel):
         if self.segmented is not None:  # the implicit-function theorem at the equilibrium
             return self.segmented.jacobian(theta, payload)
         theta, payload = self.check_inputs(theta, payload)
-        self._refuse_moving_mimic()
-        self._single(theta, payload)  # warns outside the linear range
-        return self._batch_chunk(theta[None], np.array([payload]), jacobian=True)[0]
-
-    def _refuse_moving_mimic(self) -> None:
-        if self._moving_mimic:
-            raise UnsupportedJointError(
-                f"mimic joints {list(self._moving_mimic)} move with theta: the analytic "
-                "derivative of the beam model does not follow them (the deflection itself, "
-                "single and batch, does)"
-            )
+        values = self._evaluate(self._statics.jacobian, theta, payload)
+        start = self._size + self._out_shape[0]
+        return np.array(values[start:]).reshape(self._out_shape + self._theta_shape)
 
     def batch_jacobian(
         self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
@@ -939,10 +701,8 @@ class BeamModel(DeflectionModel):
         check_workers(workers)
         if self.segmented is not None:
             return self.segmented.batch_jacobian(thetas, payloads, workers=workers)
-        self._refuse_moving_mimic()
-        errors = np.empty((len(self._jdx), thetas.shape[0]))
-        out = self._chunked(thetas, payloads, jacobian=True, errors=errors)
-        self._warn_range(errors, thetas, payloads)
+        out = np.empty((thetas.shape[0],) + self._out_shape + self._theta_shape)
+        self._chunked(self._statics.jacobian, thetas, payloads, out)
         return out
 
     # ------------------------------------------------------------------ validity

@@ -1,0 +1,535 @@
+"""The gravity statics of an arm compiled into straight-line code: one configuration or many.
+
+The beam model loads each flexible link by the weight of everything beyond its distal frame
+O_i^I (and the payload at the tip frame), on the undeformed arm. :class:`Statics` builds
+that computation once per model, at set-up, from the Pinocchio model: the tree of the
+joints that move with θ (actuated joints, and mimic joints that follow them), every body
+lumped onto the nearest moving joint at or above it, the payload point. Its recursion —
+gravity into every moving frame (root to tip), mass and first moment of every subtree (tip
+to root), the wrench across each O_i^I and the deflection rows ``C·wrench + D·g`` — runs
+once, at set-up, on symbolic scalars (:class:`_Sym`) that record each multiplication and
+addition as one line of Python, drop the terms with a zero coefficient and carry their
+derivatives d/dθ_k along (forward mode). The recorded lines, less the ones no output needs,
+are compiled into three functions: the deflection rows with the squared range estimates
+of :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`, the same with the Jacobian,
+and the wrenches. They take the joint angles, the payload and gravity and run on Python
+floats (one configuration, ``math.sin``) and on numpy (C,) arrays (a chunk, ``np.sin``)
+alike: the single call, the batch, the Jacobian and the batch Jacobian are one computation.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..core import ArmLayout
+
+__all__ = ["Statics", "StaticsFunction", "moving_joints"]
+
+#: A compiled function: (θ rows, payload, gx, gy, gz, sin, cos) → a tuple of values
+#: (floats for one configuration, (C,) arrays or floats for a chunk).
+StaticsFunction = Callable[..., tuple[Any, ...]]
+
+#: A compile-time value: a constant, or the name of a local of the generated code.
+_Term = float | str
+
+
+class _Code:
+    """Straight-line code being recorded: one line per operation, constants folded."""
+
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str, tuple[str, ...]]] = []  # (name, expression, uses)
+        self.known: dict[str, str] = {}  # expression → the name that holds it
+
+    def emit(self, expr: str, uses: tuple[str, ...]) -> str:
+        """A local holding ``expr`` (the existing one when the same expression came before)."""
+        name = self.known.get(expr)
+        if name is None:
+            name = self.known[expr] = f"t{len(self.lines)}"
+            self.lines.append((name, expr, uses))
+        return name
+
+    @staticmethod
+    def text(x: _Term) -> str:
+        return x if isinstance(x, str) else f"({x!r})" if x < 0 else repr(x)
+
+    @staticmethod
+    def names(*xs: _Term) -> tuple[str, ...]:
+        return tuple(x for x in xs if isinstance(x, str))
+
+    def add(self, a: _Term, b: _Term) -> _Term:
+        if isinstance(a, float) and isinstance(b, float):
+            return a + b
+        if isinstance(a, float) and a == 0.0:
+            return b
+        if isinstance(b, float) and b == 0.0:
+            return a
+        return self.emit(f"{self.text(a)} + {self.text(b)}", self.names(a, b))
+
+    def sub(self, a: _Term, b: _Term) -> _Term:
+        if isinstance(a, float) and isinstance(b, float):
+            return a - b
+        if isinstance(b, float) and b == 0.0:
+            return a
+        if isinstance(a, float) and a == 0.0:
+            return self.neg(b)
+        return self.emit(f"{self.text(a)} - {self.text(b)}", self.names(a, b))
+
+    def neg(self, a: _Term) -> _Term:
+        if isinstance(a, float):
+            return -a
+        return self.emit(f"-{a}", (a,))
+
+    def mul(self, a: _Term, b: _Term) -> _Term:
+        if isinstance(a, float) and isinstance(b, float):
+            return a * b
+        if isinstance(b, float):
+            a, b = b, a
+        if isinstance(a, float):
+            if a == 0.0:
+                return 0.0
+            if a == 1.0:
+                return b
+            if a == -1.0:
+                return self.neg(b)
+        return self.emit(f"{self.text(a)} * {self.text(b)}", self.names(a, b))
+
+    def call(self, func: str, a: _Term) -> str:
+        return self.emit(f"{func}({self.text(a)})", self.names(a))
+
+    def source(self, outputs: Sequence[_Term], name: str) -> str:
+        """The source of function ``name`` returning ``outputs``, from the lines they need.
+
+        The lines no output needs are left out, and a local whose value is used for the last
+        time gives its name to the next result: on arrays, each intermediate is freed as
+        soon as it is used up, and a chunk's temporaries stay few (and in cache).
+        """
+        needed = set(self.names(*outputs))
+        kept: list[tuple[str, str, tuple[str, ...]]] = []
+        for line in reversed(self.lines):
+            if line[0] in needed:
+                kept.append(line)
+                needed.update(line[2])
+        kept.reverse()
+        last: dict[str, int] = {}
+        for index, (_, _, uses) in enumerate(kept):
+            for x in uses:
+                last[x] = index
+        for x in self.names(*outputs):
+            last[x] = len(kept)  # outputs live to the end
+        slot: dict[str, str] = {}  # local → the name it is given
+        free: list[str] = []
+        body = []
+        for index, (local, expr, uses) in enumerate(kept):
+            for x in dict.fromkeys(uses):
+                if x in slot:
+                    expr = _rename(expr, x, slot[x])
+                    if last[x] == index:
+                        free.append(slot[x])
+            slot[local] = free.pop() if free else f"r{len(slot)}"
+            body.append(f"    {slot[local]} = {expr}\n")
+        values = ", ".join(slot.get(x, x) if isinstance(x, str) else self.text(x) for x in outputs)
+        return f"def {name}(th, P, gx, gy, gz, sin, cos):\n{''.join(body)}    return ({values},)\n"
+
+
+def _rename(expr: str, old: str, new: str) -> str:
+    """``expr`` with the local ``old`` (a whole word) renamed ``new``."""
+    return re.sub(rf"\b{old}\b", new, expr)
+
+
+def _define(name: str, source: str) -> StaticsFunction:
+    """The function ``name`` that ``source`` (from :meth:`_Code.source`) defines."""
+    namespace: dict[str, Any] = {}
+    exec(compile(source, f"<semiflex_pin statics: {name}>", "exec"), namespace)
+    function: StaticsFunction = namespace[name]
+    return function
+
+
+@dataclass(frozen=True, slots=True)
+class _Sym:
+    """A scalar of the recorded code and its nonzero derivatives d/dθ_k (forward mode)."""
+
+    code: _Code
+    v: _Term
+    d: tuple[tuple[int, _Term], ...] = ()
+
+    def _lift(self, other: _Sym | float) -> _Sym:
+        return other if isinstance(other, _Sym) else _Sym(self.code, float(other))
+
+    def __add__(self, other: _Sym | float) -> _Sym:
+        b = self._lift(other)
+        c = self.code
+        da, db = dict(self.d), dict(b.d)
+        d = ((k, c.add(da.get(k, 0.0), db.get(k, 0.0))) for k in sorted(da.keys() | db.keys()))
+        return _Sym(c, c.add(self.v, b.v), _nonzero(d))
+
+    __radd__ = __add__
+
+    def __sub__(self, other: _Sym | float) -> _Sym:
+        b = self._lift(other)
+        c = self.code
+        da, db = dict(self.d), dict(b.d)
+        d = ((k, c.sub(da.get(k, 0.0), db.get(k, 0.0))) for k in sorted(da.keys() | db.keys()))
+        return _Sym(c, c.sub(self.v, b.v), _nonzero(d))
+
+    def __neg__(self) -> _Sym:
+        c = self.code
+        return _Sym(c, c.neg(self.v), tuple((k, c.neg(x)) for k, x in self.d))
+
+    def __mul__(self, other: _Sym | float) -> _Sym:
+        b = self._lift(other)
+        c = self.code
+        da, db = dict(self.d), dict(b.d)
+        d = (
+            (k, c.add(c.mul(self.v, db.get(k, 0.0)), c.mul(da.get(k, 0.0), b.v)))
+            for k in sorted(da.keys() | db.keys())
+        )
+        return _Sym(c, c.mul(self.v, b.v), _nonzero(d))
+
+    __rmul__ = __mul__
+
+    def derivative(self, k: int) -> _Term:
+        """d/dθ_k (0.0 where it is zero)."""
+        return dict(self.d).get(k, 0.0)
+
+
+def _nonzero(d: Any) -> tuple[tuple[int, _Term], ...]:
+    return tuple((k, x) for k, x in d if not (isinstance(x, float) and x == 0.0))
+
+
+_Vec = tuple[_Sym, _Sym, _Sym]
+
+
+def _const(code: _Code, v: NDArray[np.float64]) -> _Vec:
+    return (_Sym(code, float(v[0])), _Sym(code, float(v[1])), _Sym(code, float(v[2])))
+
+
+def _matvec(R: NDArray[np.float64], v: _Vec) -> _Vec:
+    """R·v, R a constant (3, 3) matrix (zero entries skipped)."""
+    out = []
+    for r in range(3):
+        acc = _Sym(v[0].code, 0.0)
+        for j in range(3):
+            if R[r, j] != 0.0:
+                acc = acc + (v[j] if R[r, j] == 1.0 else float(R[r, j]) * v[j])
+        out.append(acc)
+    return out[0], out[1], out[2]
+
+
+def _add(a: _Vec, b: _Vec) -> _Vec:
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+def _scale(a: _Vec, s: _Sym) -> _Vec:
+    return a[0] * s, a[1] * s, a[2] * s
+
+
+def _cross(a: _Vec, b: _Vec) -> _Vec:
+    return (
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    )
+
+
+@dataclass(frozen=True)
+class MovingJoint:
+    """A joint that moves with θ, as the statics sees it.
+
+    Attributes:
+        joint_id: Pinocchio joint index.
+        parent: Index in the moving-joint list of the nearest moving joint above it (-1: none).
+        rotation: Orientation of its frame (at the value of its motion for θ = 0) in the
+            parent's frame.
+        translation: Its origin in the parent's frame [m].
+        revolute: It turns about ``axis`` (else it slides along it).
+        axis: Unit axis of the motion in its own frame.
+        source: The column of θ that drives it.
+        multiplier: Its motion per unit of that θ (1; a mimic joint's multiplier).
+    """
+
+    joint_id: int
+    parent: int
+    rotation: NDArray[np.float64]
+    translation: NDArray[np.float64]
+    revolute: bool
+    axis: NDArray[np.float64]
+    source: int
+    multiplier: float
+
+
+def moving_joints(model: pin.Model, layout: ArmLayout) -> list[MovingJoint]:
+    """The joints of ``model`` that move with θ, parents first (see :class:`MovingJoint`).
+
+    An actuated joint moves with its own θ, a mimic joint with the θ of the joint it follows
+    (by its multiplier; its offset is part of :attr:`MovingJoint.rotation`). Every other joint
+    (virtual joints at zero deflection, joints off the chain) stays at its neutral value.
+    """
+    data = model.createData()
+    q0 = layout.configuration(
+        np.zeros(len(layout.theta_q_indices)), np.zeros(layout.deflection_shape)
+    )
+    pin.forwardKinematics(model, data, q0)
+    column = {int(q): k for k, q in enumerate(layout.theta_q_indices)}
+    index: dict[int, int] = {}
+    out: list[MovingJoint] = []
+    for j in range(1, model.njoints):
+        jmodel = model.joints[j]
+        multiplier = 1.0
+        if jmodel.shortname() == "JointModelMimic":
+            multiplier = float(jmodel.extract().scaling)
+        elif jmodel.nq == 0:
+            continue
+        source = column.get(int(jmodel.idx_q))
+        if source is None or multiplier == 0.0:
+            continue
+        jdata = jmodel.createData()
+        jmodel.calc(jdata, q0)
+        S = np.asarray(jdata.S).reshape(6, -1)[:, 0] / multiplier
+        revolute = bool(np.linalg.norm(S[3:]) > 0.5)
+        axis = S[3:] if revolute else S[:3]
+        parent = int(model.parents[j])
+        while parent > 0 and parent not in index:
+            parent = int(model.parents[parent])
+        above = data.oMi[parent] if parent > 0 else pin.SE3.Identity()
+        rel = above.actInv(data.oMi[j])
+        index[j] = len(out)
+        out.append(
+            MovingJoint(
+                j,
+                index.get(parent, -1),
+                rel.rotation.copy(),
+                rel.translation.copy(),
+                revolute,
+                axis / np.linalg.norm(axis),
+                source,
+                multiplier,
+            )
+        )
+    return out
+
+
+class Statics:
+    """The loads and deflection rows of the linear beam model, compiled (module docstring).
+
+    Attributes:
+        deflection: (θ rows, P, gx, gy, gz, sin, cos) → the m·k deflection rows, then the m
+            squared range estimates e_i².
+        jacobian: The same, then the m·k·n derivatives dε/dθ (order link, row, joint).
+        wrenches: The same arguments → the m·6 wrench rows (F, M) across each O_i^I.
+        sources: The generated code of the three, by name (for reading and debugging).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        layout: ArmLayout,
+        first_virtual: Sequence[int],
+        compliance: NDArray[np.float64],
+        self_weight: NDArray[np.float64],
+        range_maps: NDArray[np.float64],
+        rows: NDArray[np.intp],
+    ) -> None:
+        """Compile the statics of ``model``.
+
+        Args:
+            model: The arm's Pinocchio model (extended, with its virtual joints).
+            layout: Its layout.
+            first_virtual: First virtual joint of each flexible link (its frame is O_i^I at
+                zero deflection).
+            compliance: (m, 6, 6) tip compliance of each link in O_i^I.
+            self_weight: (m, 6, 3) map from gravity in O_i^I to the link's own-weight (δ, r).
+            range_maps: (m, 3, t) map from a link's translation rows to the vector whose norm
+                is its range estimate.
+            rows: The rows of the 6-vector (δ, r) that a deflection array keeps.
+        """
+        data = model.createData()
+        n = len(layout.theta_q_indices)
+        q0 = layout.configuration(np.zeros(n), np.zeros(layout.deflection_shape))
+        pin.forwardKinematics(model, data, q0)
+        pin.updateFramePlacements(model, data)
+        joints = moving_joints(model, layout)
+        index = {mj.joint_id: a for a, mj in enumerate(joints)}
+
+        def attach(j: int) -> int:
+            while j > 0 and j not in index:
+                j = int(model.parents[j])
+            return index.get(j, -1)
+
+        def frame(a: int) -> pin.SE3:
+            return data.oMi[joints[a].joint_id] if a >= 0 else pin.SE3.Identity()
+
+        code = _Code()
+        th = [_Sym(code, code.emit(f"th[{k}]", ()), ((k, 1.0),)) for k in range(n)]
+        payload = _Sym(code, "P")
+        g_world: _Vec = (_Sym(code, "gx"), _Sym(code, "gy"), _Sym(code, "gz"))
+
+        # the motion of each moving joint: (sin, cos) of its angle, or its displacement
+        motion: list[tuple[_Sym, _Sym]] = []
+        for mj in joints:
+            q = th[mj.source] * mj.multiplier
+            if mj.revolute:
+                sv, cv = code.call("sin", q.v), code.call("cos", q.v)
+                s = _Sym(code, sv, _nonzero((k, code.mul(cv, x)) for k, x in q.d))
+                c = _Sym(code, cv, _nonzero((k, code.neg(code.mul(sv, x))) for k, x in q.d))
+                motion.append((s, c))
+            else:
+                motion.append((q, q))
+
+        def turn(a: int, v: _Vec, inverse: bool) -> _Vec:
+            """Joint a's motion applied to v (its frame → before its motion), or undone."""
+            mj = joints[a]
+            if not mj.revolute:
+                return v
+            s, c = motion[a]
+            if inverse:
+                s = -s
+            u = mj.axis
+            hit = [i for i in range(3) if abs(u[i]) == 1.0]
+            if hit:  # about a coordinate axis: the other two components turn
+                i = hit[0]
+                x, y = (i + 1) % 3, (i + 2) % 3
+                if u[i] < 0:
+                    s = -s
+                out = list(v)
+                out[x] = c * v[x] - s * v[y]
+                out[y] = s * v[x] + c * v[y]
+                return out[0], out[1], out[2]
+            # Rodrigues: c·v + s·(u × v) + (1 − c)·(u·v)·u
+            uv = _matvec(np.outer(u, u), v)
+            cross = _cross(_const(code, u), v)
+            omc = _Sym(code, 1.0) - c
+            return (
+                c * v[0] + s * cross[0] + omc * uv[0],
+                c * v[1] + s * cross[1] + omc * uv[1],
+                c * v[2] + s * cross[2] + omc * uv[2],
+            )
+
+        # gravity in the frame of each moving joint (after its motion), root to tip
+        grav: list[_Vec] = []
+        for a, mj in enumerate(joints):
+            above = g_world if mj.parent < 0 else grav[mj.parent]
+            grav.append(turn(a, _matvec(mj.rotation.T, above), inverse=True))
+
+        # bodies: mass and first moment lumped on each moving joint, payload at the tip frame
+        bodies: list[tuple[int, int, float, NDArray[np.float64]]] = []  # (joint, attach, m, com)
+        for j in range(1, model.njoints):
+            inertia = model.inertias[j]
+            if inertia.mass != 0.0:
+                a = attach(j)
+                com = frame(a).actInv(data.oMi[j].act(inertia.lever))
+                bodies.append((j, a, float(inertia.mass), np.array(com)))
+        tip_id = layout.tip_frame_id
+        tip_joint = int(model.frames[tip_id].parentJoint)
+        tip_attach = attach(tip_joint)
+        tip_p = np.array(frame(tip_attach).actInv(data.oMf[tip_id]).translation)
+        supports = {j: {int(s) for s in model.supports[j]} for j in range(model.njoints)}
+
+        def lumped(a: int, beyond: int | None) -> tuple[float, NDArray[np.float64]]:
+            """Mass and first moment of the bodies on joint a (beyond joint ``beyond``)."""
+            mass, first = 0.0, np.zeros(3)
+            for j, att, m, com in bodies:
+                if att == a and (beyond is None or beyond in supports[j]):
+                    mass += m
+                    first = first + m * com
+            return mass, first
+
+        # mass and first moment (about its origin, in its frame) of each moving subtree,
+        # and of the same in the frame of its parent (``moved``), tip to root
+        sub_mass: list[_Sym] = [_Sym(code, 0.0)] * len(joints)
+        moved: list[_Vec] = [_const(code, np.zeros(3))] * len(joints)
+        for a in range(len(joints) - 1, -1, -1):
+            mass0, first0 = lumped(a, None)
+            mass = _Sym(code, mass0)
+            first = _const(code, first0)
+            if tip_attach == a:
+                mass = mass + payload
+                first = _add(first, _scale(_const(code, tip_p), payload))
+            for child in range(a + 1, len(joints)):
+                if joints[child].parent == a:
+                    first = _add(first, moved[child])
+                    mass = mass + sub_mass[child]
+            sub_mass[a] = mass
+            mj = joints[a]
+            offset = _const(code, mj.translation)
+            if not mj.revolute:
+                along = mj.rotation @ mj.axis
+                offset = _add(offset, _scale(_const(code, along), motion[a][0]))
+            moved[a] = _add(
+                _matvec(mj.rotation, turn(a, first, inverse=False)), _scale(offset, mass)
+            )
+
+        # per link: the wrench across O_i^I and the deflection rows
+        m = len(first_virtual)
+        k = len(rows)
+        defl: list[_Sym] = []
+        ranges: list[_Sym] = []
+        wrench: list[_Sym] = []
+        for i, jdx in enumerate(first_virtual):
+            a = attach(int(jdx))
+            ideal = frame(a).actInv(data.oMi[int(jdx)])
+            RIT = ideal.rotation.T
+            mass0 = sum(mm for j, _, mm, _ in bodies if int(jdx) in supports[j])
+            mass = _Sym(code, float(mass0)) + payload
+            _, first0 = lumped(a, int(jdx))
+            first = _const(code, first0)
+            if tip_attach == a:
+                first = _add(first, _scale(_const(code, tip_p), payload))
+            for child in range(a + 1, len(joints)):
+                if joints[child].parent == a and int(jdx) in supports[joints[child].joint_id]:
+                    first = _add(first, moved[child])
+            lever = _add(first, _scale(_const(code, -ideal.translation), mass))
+            g_i = _matvec(RIT, g_world if a < 0 else grav[a])
+            s_i = _matvec(RIT, lever)
+            force = _scale(g_i, mass)
+            moment = _cross(s_i, g_i)
+            wrench += [*force, *moment]
+            load = (*force, *moment, *g_i)
+            C = np.hstack([compliance[i], self_weight[i]])[rows]
+            link_rows = []
+            for r in range(k):
+                acc = _Sym(code, 0.0)
+                for col in range(9):
+                    if C[r, col] != 0.0:
+                        acc = acc + float(C[r, col]) * load[col]
+                link_rows.append(acc)
+            defl += link_rows
+            R = range_maps[i]
+            sq = _Sym(code, 0.0)
+            for r in range(3):
+                y = _Sym(code, 0.0)
+                for col in range(R.shape[1]):
+                    if R[r, col] != 0.0:
+                        y = y + float(R[r, col]) * link_rows[col]
+                sq = sq + y * y
+            ranges.append(sq)
+        values = [x.v for x in defl] + [x.v for x in ranges]
+        derivatives = [x.derivative(j) for x in defl for j in range(n)]
+        self.shape = (m, k)
+        self.sources = {
+            "deflection": code.source(values, "deflection"),
+            "jacobian": code.source(values + derivatives, "jacobian"),
+            "wrenches": code.source([x.v for x in wrench], "wrenches"),
+        }
+        self._define()
+
+    def _define(self) -> None:
+        self.deflection = _define("deflection", self.sources["deflection"])
+        self.jacobian = _define("jacobian", self.sources["jacobian"])
+        self.wrenches = _define("wrenches", self.sources["wrenches"])
+
+    def __getstate__(self) -> dict[str, object]:
+        """State to pickle: the shape and the sources (the functions are defined anew)."""
+        return {"shape": self.shape, "sources": self.sources}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a pickled program: define its functions from their sources."""
+        self.shape = state["shape"]
+        self.sources = state["sources"]
+        self._define()
