@@ -1,0 +1,181 @@
+"""Tests of semiflex_pin.deflection.statics: the compiled statics of the beam model.
+
+The oracle is Pinocchio's own static RNEA pass, run here on a copy of each arm's model with
+the payload as a body at the tip frame: ``data.f[j]`` at a link's first virtual joint j is
+what the link exerts on the bodies beyond O_i^I, so minus it is the load across O_i^I, and
+the linear deflection is the compliance times that load plus the self-weight term.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+import re
+
+import example_robot_data
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import PLANAR_URDF, SKEW_URDF, assert_close, numerical_jacobian, ur5_arm
+from test_arm import MIMIC_CHAIN
+
+import semiflex_pin as sf
+from semiflex_pin.deflection.statics import Statics, moving_joints
+
+ALU = sf.Material.aluminium()
+RNG = np.random.default_rng(11)
+#: Gravity with a component along every axis of the world [m/s²].
+OBLIQUE = np.array([1.3, -4.1, -8.7])
+
+
+def with_masses(urdf: str) -> str:
+    """``urdf`` with an inertial, off the link's axis, on every empty link ``l<i>``."""
+
+    def inertial(match: re.Match) -> str:
+        i = int(match.group(2))
+        return (
+            f'<link name="{match.group(1)}"><inertial><origin xyz="{0.1 * i} {0.02 * i} '
+            f'{-0.01 * i}"/><mass value="{0.4 + 0.3 * i}"/><inertia ixx="1e-3" ixy="0" '
+            'ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link>'
+        )
+
+    return re.sub(r'<link name="(l(\d))"/>', inertial, urdf)
+
+
+def _arm(which: str) -> tuple[sf.FlexibleArm, sf.BeamModel]:
+    if which in ("planar", "spatial"):
+        arm = sf.load_reference_arm(which)
+        return arm, arm.deflection_model
+    if which == "ur5":
+        arm = ur5_arm()
+        return arm, sf.BeamModel(arm, sf.TubeSection(0.08, 0.004), ALU)
+    if which == "panda":  # fingers off the chain, lumped at their neutral value
+        arm = sf.FlexibleArm.from_urdf(
+            example_robot_data.load("panda").urdf,
+            flexible_links=["panda_link2", "panda_link4"],
+            dofs="spatial",
+            tip_frame="panda_hand",
+        )
+        return arm, sf.BeamModel(arm, sf.CircularSection(0.1), ALU)
+    urdf = {"skew": SKEW_URDF, "flat": PLANAR_URDF, "mimic": MIMIC_CHAIN}[which]
+    arm = sf.FlexibleArm.from_urdf(
+        with_masses(urdf), dofs="spatial" if which == "skew" else "planar"
+    )
+    arm.model.gravity = pin.Motion(OBLIQUE, np.zeros(3))  # planar arms: partly in the plane
+    return arm, sf.BeamModel(arm, sf.RectangularSection(0.05, 0.02), ALU)
+
+
+ROBOTS = ["planar", "spatial", "ur5", "panda", "skew", "flat", "mimic"]
+
+
+@pytest.fixture(scope="module", params=ROBOTS)
+def robot(request) -> tuple[sf.FlexibleArm, sf.BeamModel]:
+    return _arm(request.param)
+
+
+def rnea_loads(arm: sf.FlexibleArm, theta, payload) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio's loads across each O_i^I, (m, 6), and gravity in each O_i^I, (m, 3)."""
+    model = pin.Model(arm.model)
+    tip = model.frames[arm.frame_id(arm.tip_frame)]
+    model.appendBodyToJoint(
+        tip.parentJoint,
+        pin.Inertia(payload, tip.placement.translation, np.zeros((3, 3))),
+        pin.SE3.Identity(),
+    )
+    data = model.createData()
+    zero = np.zeros(model.nv)
+    q = arm.configuration(theta)
+    pin.rnea(model, data, q, zero, zero)
+    pin.forwardKinematics(model, data, q)  # data.oMi (RNEA leaves it alone)
+    loads, gravity = [], []
+    for info in arm.extended.flexible:
+        j = model.getJointId(info.joints[0])
+        loads.append(-data.f[j].vector)
+        gravity.append(data.oMi[j].rotation.T @ model.gravity.linear)
+    return np.array(loads), np.array(gravity)
+
+
+def scale_err(a, b) -> float:
+    """Largest deviation relative to the largest entry of b."""
+    return float(np.abs(np.asarray(a) - b).max() / np.abs(b).max())
+
+
+def test_wrenches_and_deflections_equal_pinocchios_rnea(robot):
+    arm, beam = robot
+    n = len(arm.joint_names)
+    rows = [0, 1, 5] if arm.dofs == "planar" else slice(None)
+    for payload in (0.0, 2.3):
+        for theta in RNG.uniform(-2.5, 2.5, (4, n)):
+            loads, gravity = rnea_loads(arm, theta, payload)
+            assert scale_err(beam.wrenches(theta, payload), loads) < 1e-13
+            expected = (
+                np.einsum("mij,mj->mi", beam.compliance, loads)
+                + np.einsum("mij,mj->mi", beam.self_weight_compliance, gravity)
+            )[:, rows]
+            assert scale_err(beam(theta, payload), expected) < 1e-13
+
+
+def test_jacobians_match_finite_differences(robot):
+    arm, beam = robot
+    n = len(arm.joint_names)
+    thetas, payloads = RNG.uniform(-2.5, 2.5, (3, n)), np.array([0.0, 1.0, 2.7])
+    batch = beam.batch_jacobian(thetas, payloads)
+    for theta, payload, J in zip(thetas, payloads, batch):
+        expected = numerical_jacobian(lambda t, p=payload: beam(t, p), theta, eps=1e-6)
+        assert scale_err(J, expected) < 1e-7
+        assert_close(beam.jacobian(theta, payload), J, atol=0, rtol=1e-15)
+
+
+def test_floats_and_arrays_run_the_same_code(robot):
+    # one configuration (floats, math.sin) and a chunk (arrays, np.sin): the same lines
+    arm, beam = robot
+    n = len(arm.joint_names)
+    thetas, payloads = RNG.uniform(-3, 3, (40, n)), RNG.uniform(0, 3, 40)
+    single = np.stack([beam(t, p) for t, p in zip(thetas, payloads)])
+    batch = beam.batch(thetas, payloads)
+    for a, b in zip(batch, single):
+        assert scale_err(a, b) <= 2e-16
+
+
+def test_the_program_reads_gravity_at_each_call():
+    arm, beam = _arm("skew")
+    theta, payload = np.array([0.3, -0.7, 0.1]), 1.2
+    before = beam(theta, payload)
+    arm.model.gravity = pin.Motion(2.0 * OBLIQUE, np.zeros(3))
+    try:
+        assert_close(beam(theta, payload), 2.0 * before, atol=0, rtol=1e-14)
+        assert_close(beam.batch(theta[None], [payload])[0], 2.0 * before, atol=0, rtol=1e-14)
+    finally:
+        arm.model.gravity = pin.Motion(OBLIQUE, np.zeros(3))
+
+
+def test_moving_joints_follow_mimic_multipliers():
+    arm, _ = _arm("mimic")
+    joints = moving_joints(arm.model, arm.layout)
+    names = [arm.model.names[mj.joint_id] for mj in joints]
+    assert names == ["j1", "j2", "j3"]
+    assert [mj.source for mj in joints] == [0, 0, 1]
+    assert [mj.multiplier for mj in joints] == [1.0, 2.0, 1.0]
+    assert [mj.parent for mj in joints] == [-1, 0, 1]
+    # j2's offset of 0.1 rad is in its placement at theta = 0
+    assert_close(
+        joints[1].rotation[:2, :2],
+        [[math.cos(0.1), -math.sin(0.1)], [math.sin(0.1), math.cos(0.1)]],
+    )
+
+
+def test_a_pickled_program_gives_the_same_values():
+    arm, beam = _arm("skew")
+    program = Statics(
+        arm.model,
+        arm.layout,
+        [arm.model.getJointId(info.joints[0]) for info in arm.extended.flexible],
+        beam.compliance,
+        beam.self_weight_compliance,
+        np.zeros((len(arm.flexible_links), 3, 3)),
+        np.arange(6),
+    )
+    copy = pickle.loads(pickle.dumps(program))
+    args = ([0.2, -0.4, 0.05], 1.5, *OBLIQUE.tolist(), math.sin, math.cos)
+    assert copy.jacobian(*args) == program.jacobian(*args)
+    assert copy.sources == program.sources
