@@ -1,20 +1,17 @@
 """Deflection models ε = E(F, q) (paper eq 25).
 
-The interface (:mod:`.base`), beam sections and materials (:mod:`.sections`), the linear
-beam model (:mod:`.beam`) and its geometrically nonlinear, segmented variant
-(:mod:`.nonlinear`).
+The interface (:mod:`.base`); beam sections and materials (:mod:`.sections`), cantilever
+compliances (:mod:`.compliance`) and the spread of a link's own weight (:mod:`.weight`);
+the linear beam model (:mod:`.beam`), its compiled statics (:mod:`.statics`) and the
+estimate of its range (:mod:`.linear_range`); the geometrically nonlinear, segmented
+variant (:mod:`.nonlinear`) and its worker processes (:mod:`.workers`).
 """
 
 from .base import CallableDeflection, DeflectionModel
-from .beam import (
-    BeamModel,
-    LinkWeight,
-    beam_compliance,
-    beam_frame,
-    beam_moment_compliance,
-    link_weight,
-)
+from .beam import BeamModel
+from .compliance import beam_compliance, beam_frame, beam_moment_compliance
 from .sections import CircularSection, Material, RectangularSection, Section, TubeSection
+from .weight import LinkWeight, link_weight
 
 __all__ = [
     "BeamModel",

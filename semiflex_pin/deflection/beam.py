@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -18,320 +17,58 @@ from ..exceptions import (
     ShapeError,
     UnknownNameError,
 )
-from ..validation import DEFAULT_CHUNK, as_array, check_workers, positive
+from ..validation import DEFAULT_CHUNK, as_array, check_workers
 from ..validation import is_numeric as _numeric
 from ..validation import outside_stacklevel as _outside_stacklevel
 from .base import DeflectionModel
+from .compliance import beam_compliance, beam_frame, beam_moment_compliance
+from .linear_range import (
+    AXIAL_AMPLIFICATION,
+    BEAM_RANGE_ADVICE,
+    BEAM_RANGE_LIMIT,
+    SHORTENING,
+    range_error,
+    range_map,
+)
 from .sections import Material, Section
 from .statics import Statics, StaticsFunction
+from .weight import (
+    WEIGHT_PLACEMENTS,
+    WEIGHT_ROUNDING,
+    LinkWeight,
+    check_weight_placement,
+    link_weight,
+)
 
 if TYPE_CHECKING:
     from ..core import ArmModel
+
+__all__ = [  # the beam model, and the names it was the home of (importable from here)
+    "AXIAL_AMPLIFICATION",
+    "BATCH_CHUNK",
+    "BEAM_RANGE_ADVICE",
+    "BEAM_RANGE_LIMIT",
+    "SHORTENING",
+    "WEIGHT_PLACEMENTS",
+    "WEIGHT_ROUNDING",
+    "BeamModel",
+    "LinkWeight",
+    "beam_compliance",
+    "beam_frame",
+    "beam_moment_compliance",
+    "check_weight_placement",
+    "link_weight",
+]
 
 
 #: Configurations evaluated at once inside :meth:`BeamModel.batch`: bounds the memory and
 #: keeps the temporaries in cache (8192 was the fastest of 1k–100k here).
 BATCH_CHUNK = DEFAULT_CHUNK  # the one chunk constant (semiflex_pin.validation)
 
-#: Estimated relative error of the linear beam model above which :class:`BeamModel` warns
-#: (:class:`BeamRangeWarning`; 1 %, see :meth:`BeamModel.geometric_error`).
-BEAM_RANGE_LIMIT = 0.01
-
-#: What the :class:`BeamRangeWarning` advises.
-BEAM_RANGE_ADVICE = (
-    "use a stiffer section, a smaller load, or the geometrically nonlinear model "
-    "(BeamModel(..., nonlinear=True))"
-)
-
-#: u = ½∫w'² dx = (3/5)·δ²/L: shortening of a tip-loaded cantilever per δ²/L (w: the cubic).
-SHORTENING = 3.0 / 5.0
-
-#: Δδ/δ = (2/5)·N·L²/(E·I): first-order change of a cantilever's tip deflection by an axial
-#: tip force N (compression raises it, tension lowers it), ∫N w'² dx / ∫E·I w''² dx.
-AXIAL_AMPLIFICATION = 2.0 / 5.0
-
-#: Where :class:`BeamModel` puts each flexible link's own weight (``weight_placement``):
-#: at the URDF centre of mass (:func:`link_weight`), or as a uniform bar on the axis.
-WEIGHT_PLACEMENTS = ("com", "uniform")
-
-#: Axial distances of the centre of mass from mid-span and offsets from the axis below this
-#: fraction of the link length are rounding of the frames (the uniform bar, bit for bit).
-WEIGHT_ROUNDING = 1e-12
-
 #: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
 
 _FLOAT64 = np.dtype(np.float64)
-
-
-# ---------------------------------------------------------------------- beam model
-def beam_compliance(
-    length: float, section: Section, material: Material, timoshenko: bool = False
-) -> tuple[np.ndarray, np.ndarray]:
-    """Tip compliance of a cantilever clamped at x = 0, in its beam frame (x along the axis).
-
-    Euler–Bernoulli, linear (e.g. Gere & Timoshenko, *Mechanics of Materials*, table G-1):
-
-    * tip load (Fx, Fy, Fz, Mx, My, Mz) → (δx, δy, δz, rx, ry, rz):
-      δx = L/EA·Fx; δy = L³/3EIz·Fy + L²/2EIz·Mz, rz = L²/2EIz·Fy + L/EIz·Mz;
-      δz = L³/3EIy·Fz − L²/2EIy·My, ry = −L²/2EIy·Fz + L/EIy·My (the signs follow from
-      ry = −dδz/dx); torsion rx = L/GJ·Mx;
-    * uniform load per length (qx, qy, qz) → the same rows: δx = qx L²/2EA,
-      δy = qy L⁴/8EIz, rz = qy L³/6EIz, δz = qz L⁴/8EIy, ry = −qz L³/6EIy;
-    * ``timoshenko``: shear deflection L/(κGA)·F for a tip force and qL²/(2κGA) for a
-      uniform load, added to δy and δz (section rotations unchanged).
-
-    Args:
-        length: L [m].
-        section: Cross-section (its y is the beam frame's y).
-        material: Material.
-        timoshenko: Add the shear terms.
-
-    Returns:
-        ``(C, D)``: C (6, 6) maps the tip wrench [N, N·m] to (δ, r) [m, rad]; D (6, 3)
-        maps the distributed load [N/m] to (δ, r).
-    """
-    L = positive(length, "link length", "m")
-    E, G = material.youngs_modulus, material.shear_modulus
-    assert G is not None  # Material.__post_init__ sets it (None: from E and ν)
-    A, Iy, Iz, J = section.area, section.iy, section.iz, section.torsion_constant
-    C = np.zeros((6, 6))
-    C[0, 0] = L / (E * A)
-    C[1, 1] = L**3 / (3 * E * Iz)
-    C[1, 5] = C[5, 1] = L**2 / (2 * E * Iz)
-    C[5, 5] = L / (E * Iz)
-    C[2, 2] = L**3 / (3 * E * Iy)
-    C[2, 4] = C[4, 2] = -(L**2) / (2 * E * Iy)
-    C[4, 4] = L / (E * Iy)
-    C[3, 3] = L / (G * J)
-    D = np.zeros((6, 3))
-    D[0, 0] = L**2 / (2 * E * A)
-    D[1, 1] = L**4 / (8 * E * Iz)
-    D[5, 1] = L**3 / (6 * E * Iz)
-    D[2, 2] = L**4 / (8 * E * Iy)
-    D[4, 2] = -(L**3) / (6 * E * Iy)
-    if timoshenko:
-        shear = 1.0 / (section.shear_factor(material.poissons_ratio) * G * A)
-        C[1, 1] += L * shear
-        C[2, 2] += L * shear
-        D[1, 1] += L**2 / 2 * shear
-        D[2, 2] += L**2 / 2 * shear
-    return C, D
-
-
-def beam_moment_compliance(length: float, section: Section, material: Material) -> np.ndarray:
-    """Tip response of a cantilever to a uniform distributed moment, in its beam frame.
-
-    A moment μ = (μx, μy, μz) per length [N·m/m] along the whole beam leaves the section
-    at x the moment μ·(L − x) and no shear force, so (Euler–Bernoulli, r' = M/EI,
-    δ' = r × x̂): rx = μx L²/2GJ; δy = μz L³/3EIz, rz = μz L²/2EIz; δz = −μy L³/3EIy,
-    ry = μy L²/2EIy (a tip force F gives the same bending with μ × x̂ = F). There is no
-    shear deflection, Timoshenko or not, and no axial one.
-
-    Args:
-        length: L [m].
-        section: Cross-section (its y is the beam frame's y).
-        material: Material.
-
-    Returns:
-        (6, 3): the distributed moment [N·m/m] to (δ, r) [m, rad].
-    """
-    L = positive(length, "link length", "m")
-    E, G = material.youngs_modulus, material.shear_modulus
-    assert G is not None  # Material.__post_init__ sets it (None: from E and ν)
-    Iy, Iz, J = section.iy, section.iz, section.torsion_constant
-    Dm = np.zeros((6, 3))
-    Dm[3, 0] = L**2 / (2 * G * J)
-    Dm[1, 2] = L**3 / (3 * E * Iz)
-    Dm[5, 2] = L**2 / (2 * E * Iz)
-    Dm[2, 1] = -(L**3) / (3 * E * Iy)
-    Dm[4, 1] = L**2 / (2 * E * Iy)
-    return Dm
-
-
-@dataclass(frozen=True)
-class LinkWeight:
-    """How a flexible link's own weight is spread along its beam (linear and nonlinear).
-
-    With m the link's URDF mass, L its length, a the axial position of its URDF centre of
-    mass from the link's start and e the centre of mass's offset from the axis:
-
-    * a fraction f = 2·min(a, L − a)/L of m is uniform along the axis (w = f·m·g/L);
-    * the rest, (1 − f)·m, is a point mass at the end nearer to the centre of mass
-      (x = L when a > L/2, else x = 0, where the clamp carries it);
-    * all of it sits at the lateral offset e: the uniform part is then also a distributed
-      moment e × w, the point mass a moment e × (1 − f)·m·g about the link's end;
-    * a centre of mass beyond an end (a ≥ L or a ≤ 0) puts all of m rigidly at it.
-
-    Mass and centre of mass stay the URDF's. With ``placement="uniform"`` (the uniform bar:
-    a = L/2, e = 0 whatever the URDF says) f = 1. Within :data:`WEIGHT_ROUNDING`·L of
-    mid-span and of the axis the centre of mass counts as there (the rig's bars).
-
-    Attributes:
-        mass: m [kg].
-        length: L [m].
-        axis: u, the unit vector along the link in O_i^I.
-        axial: a [m].
-        offset: e, shape (3,), in O_i^I, orthogonal to u [m].
-        uniform: f [-].
-        point: Axial position of the point mass (1 − f)·m [m]: L, 0, or a beyond an end;
-            None when f = 1.
-    """
-
-    mass: float
-    length: float
-    axis: np.ndarray
-    axial: float
-    offset: np.ndarray
-    uniform: float
-    point: float | None
-
-    def inertia(self) -> np.ndarray:
-        """Inertia of this distribution about its centre of mass, in O_i^I axes [kg·m²].
-
-        All of it lies on the line through the centre of mass along u, so it is
-        S·(1 − u·uᵀ) with S = f·m·(L²/12 + (L/2 − a)²) + (1 − f)·m·(x_p − a)², x_p the
-        point mass's position (:attr:`point`); 0 when all of m sits at one point.
-        """
-        if self.uniform == 0.0:
-            return np.zeros((3, 3))
-        L, a, m, f = self.length, self.axial, self.mass, self.uniform
-        spread = f * m * (L * L / 12 + (L / 2 - a) ** 2)
-        if self.point is not None:
-            spread += (1.0 - f) * m * (self.point - a) ** 2
-        return spread * (np.eye(3) - np.outer(self.axis, self.axis))
-
-    def gravity_compliance(
-        self, tip: np.ndarray, distributed: np.ndarray, moment: np.ndarray
-    ) -> np.ndarray:
-        """The (6, 3) map from gravity in O_i^I [m/s²] to the link's (δ, r) by this weight.
-
-        Linear superposition: (f·m/L)·(D + Dμ·[e]×) for the uniform part and its moment,
-        plus, for a point mass s·m at axial position x ≥ L, C·(I; [p]×)·s·m with
-        p = (x − L)·u + e its position from the link's end.
-
-        Args:
-            tip: C (6, 6), the link's tip compliance in O_i^I (wrench about its end).
-            distributed: D (6, 3), per uniform load [N/m] in O_i^I.
-            moment: Dμ (6, 3), per uniform distributed moment [N·m/m] in O_i^I.
-        """
-        W = distributed * (self.uniform * self.mass / self.length)
-        if self.uniform > 0 and self.offset.any():
-            W = W + moment @ _skew(self.offset) * (self.uniform * self.mass / self.length)
-        if self.point is not None and self.point >= self.length:
-            lever = (self.point - self.length) * self.axis + self.offset
-            share = (1.0 - self.uniform) * self.mass
-            W = W + (tip[:, :3] + tip[:, 3:] @ _skew(lever)) * share
-        return W
-
-
-def check_weight_placement(placement: object) -> str:
-    """``placement`` if it is one of :data:`WEIGHT_PLACEMENTS`, else an InvalidOptionError."""
-    if not isinstance(placement, str) or placement not in WEIGHT_PLACEMENTS:
-        raise InvalidOptionError(
-            f"weight_placement must be one of {', '.join(map(repr, WEIGHT_PLACEMENTS))}, "
-            f"got {placement!r}"
-        )
-    return placement
-
-
-def link_weight(
-    mass: float, com: np.ndarray, length: float, axis: np.ndarray, placement: str = "com"
-) -> LinkWeight:
-    """The :class:`LinkWeight` of a link (see there for the distribution).
-
-    Args:
-        mass: The link's mass m [kg].
-        com: Its centre of mass from the link's start, in O_i^I [m].
-        length: L [m], > 0.
-        axis: Direction of the link in O_i^I (any length > 0).
-        placement: ``"com"`` or ``"uniform"`` (:data:`WEIGHT_PLACEMENTS`).
-
-    Raises:
-        InvalidOptionError: An unknown ``placement``.
-    """
-    check_weight_placement(placement)
-    u = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    L = float(length)
-    if placement == "uniform":
-        return LinkWeight(float(mass), L, u, L / 2, np.zeros(3), 1.0, None)
-    c = np.asarray(com, dtype=float)
-    a = float(c @ u)
-    e = c - a * u
-    if np.abs(e).max() <= WEIGHT_ROUNDING * L:
-        e = np.zeros(3)
-    if abs(a - L / 2) <= WEIGHT_ROUNDING * L:
-        return LinkWeight(float(mass), L, u, L / 2, e, 1.0, None)
-    if a >= L or a <= 0:
-        return LinkWeight(float(mass), L, u, a, e, 0.0, a)
-    f = 2.0 * min(a, L - a) / L
-    return LinkWeight(float(mass), L, u, a, e, f, L if a > L / 2 else 0.0)
-
-
-def beam_frame(axis: np.ndarray) -> np.ndarray:
-    """Rotation from a beam frame (x along ``axis``) to the frame ``axis`` is written in.
-
-    The beam's y and z complete x from the frame's own axes: with e_a the frame axis most
-    aligned with the beam axis and (e_a, e_b, e_c) cyclic, y is e_b made orthogonal to x and
-    z = x × y. A beam along the frame's x gets the frame itself.
-
-    Args:
-        axis: Beam direction, shape (3,), any length > 0.
-
-    Returns:
-        R (3, 3) with columns (x, y, z) of the beam frame.
-    """
-    x = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    a = int(np.argmax(np.abs(x)))
-    e = np.zeros(3)
-    e[(a + 1) % 3] = 1.0
-    y = e - (e @ x) * x
-    y /= np.linalg.norm(y)
-    return np.column_stack([x, y, np.cross(x, y)])
-
-
-def _range_map(length: float, section: Section, Rb: np.ndarray, dofs: str) -> np.ndarray:
-    """R (3, 3) with ‖R·δ‖ the estimate e of :meth:`BeamModel.geometric_error`.
-
-    R = (3/5)/L·(1 − a aᵀ) + (2/5)·(A·L/I)·a aᵀ for the tip displacement δ in the frame
-    of ``Rb`` (a = Rb's x, the beam axis): the two projections are orthogonal.
-
-    Args:
-        length: L [m].
-        section: The link's section.
-        Rb: Beam frame (columns x, y, z) in O_i^I.
-        dofs: ``"planar"`` (I about O_i^I's z, the plane's normal, unless the link runs
-            along that normal) or ``"spatial"`` (the smaller of Iy, Iz).
-    """
-    normal = Rb.T[:, 2]  # O_i^I's z in the beam frame
-    inertia = section.iy * normal[1] ** 2 + section.iz * normal[2] ** 2
-    if dofs != "planar" or not inertia > 1e-12 * min(section.iy, section.iz):
-        # spatial, or a planar link along the plane's normal (its in-plane rows bend it
-        # about both of its axes): the weaker one
-        inertia = min(section.iy, section.iz)
-    axis = Rb[:, 0]
-    along = np.outer(axis, axis)
-    return (
-        SHORTENING / length * (np.eye(3) - along)
-        + AXIAL_AMPLIFICATION * section.area * length / inertia * along
-    )
-
-
-def _range_error(R: np.ndarray, deflection: np.ndarray) -> np.ndarray:
-    """The estimate e = ‖R·δ‖ of :meth:`BeamModel.geometric_error` for one link, (N,).
-
-    Args:
-        R: The link's map (3, t) from its translation rows (δx, δy[, δz]) [m] to the vector
-            whose norm is e (see :func:`_range_map`).
-        deflection: The link's deflection rows, shape (k, N) (the first t are used).
-    """
-    y = R @ deflection[: R.shape[1]]
-    return np.sqrt(np.einsum("rn,rn->n", y, y))
-
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    """The matrix [w]× with [w]×·v = w × v."""
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 class BeamModel(DeflectionModel):
@@ -523,7 +260,7 @@ class BeamModel(DeflectionModel):
                 self.self_weight_compliance[i] = weight.gravity_compliance(
                     self.compliance[i], B @ D @ Rb.T, Dm
                 )
-            self._range_maps[i] = _range_map(length, self.sections[info.link], Rb, arm.dofs)[
+            self._range_maps[i] = range_map(length, self.sections[info.link], Rb, arm.dofs)[
                 :, :translations
             ]
         self._statics = Statics(
@@ -757,7 +494,7 @@ class BeamModel(DeflectionModel):
             )
         arr = as_array(arr, arr.shape, "deflection", " [m, rad]")
         rows = arr.reshape(-1, *shape).T  # (k, m, N)
-        errors = np.array([_range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
+        errors = np.array([range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
         return errors.T.reshape(arr.shape[:-1]).copy()
 
     def _warn_range(self, errors: np.ndarray, thetas: np.ndarray, payloads: np.ndarray) -> None:

@@ -35,7 +35,7 @@ from scipy.linalg.lapack import dposv as _dposv
 from ..exceptions import ConvergenceError, InvalidOptionError, ParameterError, ShapeError
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import check_workers
-from .beam import beam_compliance
+from .compliance import beam_compliance
 
 if TYPE_CHECKING:
     from .beam import BeamModel
