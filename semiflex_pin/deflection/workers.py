@@ -1,0 +1,176 @@
+"""Worker processes for the nonlinear beam model's batches: a kept pool, one BLAS thread each.
+
+:func:`run_parallel` spreads the equilibria of
+:meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.solve_many` over processes; the
+pool stays up for the next call on the same solver and size (:func:`shutdown_workers`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import weakref
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .nonlinear import SegmentedBeams
+
+__all__ = [
+    "CHUNKS_PER_WORKER",
+    "WORKER_ENVIRONMENT",
+    "run_parallel",
+    "shutdown_workers",
+    "worker_environment",
+    "worker_pool",
+]
+
+
+#: Shares of the configurations per worker process in :func:`run_parallel` (load balance:
+#: configurations that need load steps take longer).
+CHUNKS_PER_WORKER = 4
+
+#: Environment of the worker processes: one BLAS thread each (OpenBLAS runs large Newton
+#: solves on several threads, which is slower than one when the workers fill the cores).
+WORKER_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
+@contextlib.contextmanager
+def worker_environment() -> Iterator[None]:
+    """:data:`WORKER_ENVIRONMENT` in ``os.environ`` while worker processes start."""
+    saved = {name: os.environ.get(name) for name in WORKER_ENVIRONMENT}
+    os.environ.update(WORKER_ENVIRONMENT)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _context(solver_module: str) -> multiprocessing.context.BaseContext:
+    """The start method of the workers: ``forkserver`` where the platform has it, else spawn.
+
+    The forkserver forks cheap children from a clean process (not this one and its
+    threads); it preloads ``__main__`` (its default), this module and the solver's.
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["__main__", __name__, solver_module])
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+_WORKER: SegmentedBeams | None = None
+
+
+def _start_worker(solver: SegmentedBeams) -> None:
+    global _WORKER
+    _WORKER = solver
+
+
+def _work(kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    if _WORKER is None:  # pragma: no cover - only a worker started by run_parallel calls this
+        raise RuntimeError("no solver in this process: _work runs in run_parallel's workers")
+    return _WORKER.solve_many(kind, thetas, payloads, gravity)
+
+
+def run_parallel(
+    solver: SegmentedBeams,
+    kind: str,
+    thetas: np.ndarray,
+    payloads: np.ndarray,
+    gravity: np.ndarray,
+    workers: int,
+) -> np.ndarray:
+    """:meth:`SegmentedBeams.solve_many` with the configurations split over processes.
+
+    A ``concurrent.futures.ProcessPoolExecutor`` of ``workers`` processes (fewer when there
+    are fewer configurations), started from Python's ``forkserver`` (``spawn`` where there
+    is none) with :data:`WORKER_ENVIRONMENT`, so each uses one BLAS thread. Each worker
+    receives a pickled copy of the solver (its model and arrays, not the arm) once, then
+    :data:`CHUNKS_PER_WORKER` consecutive shares of the configurations per worker, solved
+    in order; the results are put back in order. The pool stays up for the next call on
+    the same solver with the same ``workers`` (:func:`shutdown_workers` stops it; the
+    solver's model is the one captured at its construction, as for every call). Every
+    equilibrium is solved from z = 0 exactly as in this process, so the output equals
+    ``workers=1`` bit for bit (as long as BLAS rounds alike with one thread and with
+    several, i.e. for models below the size where OpenBLAS uses threads, about nv = 130).
+    An error in a worker (e.g. a :class:`ConvergenceError`) is raised here, the one of the
+    first failing configuration in order. Starting the pool costs about 0.1 s once the
+    forkserver runs (the first call of a session starts it: about 1 s), once per solver
+    and size; a forkserver started earlier by other code keeps its own environment.
+
+    Args:
+        solver: The segmented model.
+        kind: ``"rows"`` or ``"jacobian"`` (see :meth:`SegmentedBeams.solve_many`).
+        thetas: Checked joint angles, shape (N, n) [rad].
+        payloads: Checked payloads, shape (N,) [kg].
+        gravity: Gravity in the world frame, (3,) [m/s²].
+        workers: Number of processes, >= 1.
+
+    Returns:
+        As :meth:`SegmentedBeams.solve_many`.
+    """
+    workers = min(int(workers), len(thetas))
+    shares = np.array_split(np.arange(len(thetas)), min(len(thetas), CHUNKS_PER_WORKER * workers))
+    pool = _pool(solver, workers)
+    try:
+        with worker_environment():  # a new pool's processes start at the first submits
+            futures = [
+                pool.submit(_work, kind, thetas[share], payloads[share], gravity)
+                for share in shares
+            ]
+        return np.concatenate([future.result() for future in futures])
+    except BrokenProcessPool:
+        shutdown_workers()  # the next call starts a new pool
+        raise
+
+
+#: The pool of the last :func:`run_parallel` call, the solver it serves (weakly) and its size.
+_POOL: tuple[ProcessPoolExecutor, weakref.ref[SegmentedBeams], int] | None = None
+
+
+def _pool(solver: SegmentedBeams, workers: int) -> ProcessPoolExecutor:
+    """The worker pool for ``solver``: the last one when it serves the same solver and size.
+
+    Keeping it saves starting processes and pickling the solver at every call (about 0.1 s
+    of a 1 s batch here); a call for another solver or size shuts it down first.
+    """
+    global _POOL
+    if _POOL is not None:
+        pool, served, size = _POOL
+        if served() is solver and size == workers:
+            return pool
+        shutdown_workers()
+    pool = ProcessPoolExecutor(
+        workers,
+        mp_context=_context(type(solver).__module__),
+        initializer=_start_worker,
+        initargs=(solver,),
+    )
+    _POOL = (pool, weakref.ref(solver), workers)
+    return pool
+
+
+def worker_pool() -> ProcessPoolExecutor | None:
+    """The pool :func:`run_parallel` keeps for its next call, or None when none runs."""
+    return None if _POOL is None else _POOL[0]
+
+
+def shutdown_workers() -> None:
+    """Stop the worker processes that :func:`run_parallel` keeps between calls (if any).
+
+    They also stop when the interpreter exits; call this to free them earlier.
+    """
+    global _POOL
+    if _POOL is not None:
+        _POOL[0].shutdown(wait=True)
+        _POOL = None
