@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from helpers import flat_arm, skew_arm
+from helpers import flat_arm, skew_arm, ur5_arm
 
 import semiflex_pin as sf
 
@@ -30,3 +30,27 @@ def skew() -> sf.FlexibleArm:
 def flat() -> sf.FlexibleArm:
     """A planar chain with a -z axis and an in-plane prismatic joint (helpers.PLANAR_URDF)."""
     return flat_arm()
+
+
+@pytest.fixture(scope="module")
+def ref_planar() -> sf.FlexibleArm:
+    """A private planar reference arm (the tests attach their own models)."""
+    return sf.load_reference_arm("planar")
+
+
+@pytest.fixture(scope="module")
+def ref_spatial() -> sf.FlexibleArm:
+    """A private spatial reference arm."""
+    return sf.load_reference_arm("spatial")
+
+
+@pytest.fixture(scope="module")
+def ur5() -> sf.FlexibleArm:
+    """ur5 from example-robot-data, its two long links flexible (helpers.ur5_arm)."""
+    return ur5_arm()
+
+
+@pytest.fixture(scope="module")
+def ur5_beam(ur5) -> sf.BeamModel:
+    """A beam model of :func:`ur5`: an 80 x 4 mm aluminium tube."""
+    return sf.BeamModel(ur5, sf.TubeSection(0.08, 0.004), sf.Material.aluminium())

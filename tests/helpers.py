@@ -160,3 +160,14 @@ def random_inputs(rng, arm, n: int = 60, scale: float = 2e-2):
     """n random joint angles in [-π, π] [rad] and deflections in [-scale, scale] [m, rad]."""
     thetas = rng.uniform(-np.pi, np.pi, (n, len(arm.joint_names)))
     return thetas, rng.uniform(-scale, scale, (n, *arm.deflection_shape))
+
+
+def one_link(dh_row, gravity, dofs="planar"):
+    """A massless one-link arm from a DH row, with its own gravity vector (world frame)."""
+    import pinocchio as pin
+
+    import semiflex_pin as sf
+
+    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([dh_row]), dofs=dofs)
+    arm.model.gravity = pin.Motion(np.array(gravity, dtype=float), np.zeros(3))
+    return arm

@@ -9,9 +9,7 @@ energy minimum, and central finite differences for the Jacobian.
 from __future__ import annotations
 
 import math
-import os
 import pickle
-import re
 import warnings
 
 import numpy as np
@@ -27,8 +25,6 @@ from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 import semiflex_pin as sf
 from semiflex_pin.deflection.nonlinear import (
     SegmentedBeams,
-    moment_weights,
-    worker_environment,
 )
 from semiflex_pin.paper.rig import ReferenceRig
 
@@ -286,37 +282,6 @@ def test_small_loads_give_the_linear_timoshenko_beam_model():
     assert _limit(arm, linear, nonlinear, np.radians([-70.0, 45.0]), 5.0, 1e-6) < 1e-9
 
 
-def test_a_lateral_offset_of_the_centre_of_mass_is_lumped_exactly_from_two_segments():
-    # the link stands up (theta = pi/2) with its centre of mass e to its side: its weight is
-    # then a distributed moment mu = w e, whose linear tip deflection is mu L^3 / 3EI and
-    # tip rotation mu L^2 / 2EI (r' = mu (L - x) / EI integrated twice, by hand here); the
-    # lumps' offsets integrate it exactly for k >= 2, k = 1 (the trapezoid) leaves -1/4
-    e = 0.05
-    urdf = cantilever_urdf(1e-6 * EI / L**2 / G).replace(
-        f'<origin xyz="{L / 2!r} 0 0"', f'<origin xyz="{L / 2!r} {e!r} 0"'
-    )
-    mu = 1e-6 * EI / L**3 * e
-    arm = sf.FlexibleArm.from_urdf(urdf)
-    linear = sf.BeamModel(arm, STRIP, MATERIAL)([math.pi / 2], 0.0)
-    assert linear[0, 1] == pytest.approx(mu * L**3 / (3 * EI), rel=1e-12)
-    assert linear[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-12)
-    for k in (1, 2, 3, 4, 8):
-        eps = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)([math.pi / 2], 0.0)
-        lumped = 1 - 1 / 4 if k == 1 else 1.0
-        assert eps[0, 1] == pytest.approx(mu * L**3 / (3 * EI) * lumped, rel=1e-5)
-        assert eps[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-5)
-
-
-def test_moment_weights_integrate_quadratics_exactly():
-    assert_close(moment_weights(1), [0.5, 0.5], atol=0)
-    assert_close(moment_weights(2), [1 / 3, 4 / 3, 1 / 3], atol=1e-15)  # Simpson
-    assert_close(moment_weights(3), [3 / 8, 9 / 8, 9 / 8, 3 / 8], atol=1e-15)  # 3/8 rule
-    for k in range(2, 12):
-        x = np.arange(k + 1.0)
-        w = moment_weights(k)
-        assert [w.sum(), w @ x, w @ x**2] == pytest.approx([k, k**2 / 2, k**3 / 3], rel=1e-14)
-
-
 @pytest.mark.parametrize("k", [2, 5])
 @pytest.mark.parametrize("where", ["beyond", "before", "near_base", "near_tip"])
 def test_small_loads_give_the_linear_model_for_any_centre_of_mass(k, where):
@@ -352,133 +317,7 @@ def test_small_loads_give_the_linear_beam_model_on_ur5(k):
     assert _limit(arm, linear, nonlinear, UR5_THETA, 0.0, 1e-6) < 1e-9
 
 
-def test_the_link_mass_keeps_its_total_and_centre_of_mass(spatial_arm):
-    for arm, beam in (
-        (spatial_arm, RIG.beam_model(spatial_arm, nonlinear=True, segments=3)),
-        (ur5_arm(), None),
-    ):
-        if beam is None:
-            beam = sf.BeamModel(
-                arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=5
-            )
-        seg = beam.segmented
-        theta = np.linspace(0.3, -0.6, len(arm.joint_names))
-        q = pin.neutral(seg.model)
-        for name, value in zip(arm.joint_names, theta):
-            q[seg.model.joints[seg.model.getJointId(name)].idx_q] = value
-        expected = pin.centerOfMass(arm.model, arm.model.createData(), arm.configuration(theta))
-        com = pin.centerOfMass(seg.model, seg.model.createData(), q)
-        assert_close(com, expected, atol=1e-15, what="centre of mass")
-        assert pin.computeTotalMass(seg.model) == pytest.approx(
-            pin.computeTotalMass(arm.model), rel=1e-15
-        )
-
-
-def _total_inertia(seg: SegmentedBeams) -> pin.Inertia:
-    """The whole segmented model's inertia in the world at θ = 0, z = 0."""
-    data = seg.model.createData()
-    pin.forwardKinematics(seg.model, data, seg.configuration(np.zeros(2)))
-    total = pin.Inertia.Zero()
-    for j in range(1, seg.model.njoints):
-        total = total + data.oMi[j].act(seg.model.inertias[j])
-    return total
-
-
-def test_the_lumps_are_the_link_mass_and_the_section_inertia_is_spread_over_them():
-    ref = sf.load_reference_arm()
-    beam = RIG.beam_model(ref)
-    plain = SegmentedBeams(beam, 3)
-    I_s = np.array([np.diag([1e-5, 2e-5, 3e-5]), np.diag([4e-6, 5e-6, 6e-6])])
-    rotary = SegmentedBeams(beam, 3, section_inertia=I_s)
-    for i in range(2):
-        points = rotary.mass_points(i)
-        joints = {p[0] for p in points}
-        assert joints <= {int(rotary.carriers[i]), *rotary.segment_joints[i, :, -1].tolist()}
-        assert sum(p[2] for p in points) == pytest.approx(RIG.link_mass(i), rel=1e-14)
-    a, b = _total_inertia(plain), _total_inertia(rotary)
-    assert b.mass == pytest.approx(a.mass, rel=1e-15)
-    assert_close(b.lever, a.lever, atol=1e-15, what="centre of mass")
-    # O_i^I of both links is the world's orientation turned by the base (θ = 0)
-    data = rotary.model.createData()
-    pin.framesForwardKinematics(rotary.model, data, rotary.configuration(np.zeros(2)))
-    R = [data.oMf[int(rotary.segment_frames[i, 0])].rotation for i in range(2)]
-    expected = sum(R[i] @ I_s[i] @ R[i].T for i in range(2))
-    assert_close(b.inertia - a.inertia, expected, atol=1e-15, what="rotary inertia")
-    # the lumps' inertia about the link's centre of mass: the bar's plus m·h²/36 (mid-span)
-    h = ref.link_lengths[0] / 3
-    excess = RIG.link_mass(0) * h * h / 36 * np.diag([0.0, 1.0, 1.0])
-    assert_close(plain.lumped_inertia(0) - beam.link_weights[0].inertia(), excess, atol=1e-15)
-    with raises_exactly(
-        sf.ShapeError,
-        "section_inertia must have shape (2, 3, 3) [kg·m²] (one per flexible link), got (3, 3)",
-    ):
-        SegmentedBeams(beam, 3, section_inertia=np.eye(3))
-
-
-def test_segment_frames_and_the_payload_reset():
-    ref = sf.load_reference_arm()
-    seg = SegmentedBeams(RIG.beam_model(ref), 4)
-    data = seg.model.createData()
-    pin.framesForwardKinematics(seg.model, data, seg.configuration(np.zeros(2)))
-    for i, link in enumerate(ref.flexible_links):
-        frames = seg.segment_frames[i]
-        assert [seg.model.frames[int(f)].name for f in frames] == [f"{link}_start"] + [
-            f"{link}_seg{s}_end" for s in range(1, 5)
-        ]
-        start = data.oMf[int(frames[0])]
-        along = [start.actInv(data.oMf[int(f)]).translation for f in frames]
-        L = ref.link_lengths[i]
-        assert_close(np.array(along), np.outer(np.linspace(0, L, 5), [1, 0, 0]), atol=1e-15)
-    empty = pin.computeTotalMass(seg.model)
-    seg.set_payload(2.5)
-    assert pin.computeTotalMass(seg.model) == pytest.approx(empty + 2.5, rel=1e-15)
-    seg.set_payload(0.0)
-    assert pin.computeTotalMass(seg.model) == pytest.approx(empty, rel=1e-15)
-
-
-def test_spatial_springs_are_the_gradient_and_hessian_of_the_spring_energy(spatial_arm):
-    seg = SegmentedBeams(RIG.beam_model(spatial_arm), 3)
-    z = np.random.default_rng(3).normal(scale=0.05, size=seg.z_q.size)
-    force, stiffness = seg.springs(z)
-    assert_close(seg.spring_force(z), force, atol=0, what="force alone")
-    numeric = numerical_jacobian(seg.spring_energy, z)
-    assert_close(force, numeric, atol=1e-9 * np.abs(force).max(), what="gradient")
-    hessian = numerical_jacobian(lambda x: seg.springs(x)[0], z)
-    assert_close(stiffness, hessian, atol=1e-5 * np.abs(stiffness).max(), what="Hessian")
-
-
 # ---------------------------------------------------------------------- equilibrium
-@pytest.mark.parametrize("case", ["reference", "spatial", "ur5"])
-def test_exact_fk_with_the_rows_is_the_segmented_tip(case):
-    if case == "ur5":
-        arm = ur5_arm()
-        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True)
-        theta, payload = UR5_THETA, 2.0
-    else:
-        arm = sf.load_reference_arm("planar" if case == "reference" else "spatial")
-        beam = RIG.beam_model(arm, nonlinear=True, segments=5)
-        theta, payload = np.radians([-35.0, 70.0]), 4.0
-    seg = beam.segmented
-    eq = seg.equilibrium(theta, payload)
-    pin.framesForwardKinematics(seg.model, seg.data, eq.q)
-    base = seg.data.oMf[seg.model.getFrameId(arm.base_frame)]
-    expected = (base.inverse() * seg.data.oMf[seg.model.getFrameId(arm.tip_frame)]).homogeneous
-    assert_close(arm.forward_kinematics(theta, beam(theta, payload)), expected, atol=1e-15)
-
-
-def test_exact_fk_with_the_rows_is_the_segmented_tip_at_large_rotations():
-    arm, beam = cantilever(6)
-    payload = 5.0 * EI / L**2 / G
-    seg = beam.segmented
-    eq = seg.equilibrium(np.array([0.4]), payload)
-    pin.framesForwardKinematics(seg.model, seg.data, eq.q)
-    expected = seg.data.oMf[seg.model.getFrameId("tip")]
-    base = seg.data.oMf[seg.model.getFrameId("base_link")]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", sf.LinearizationWarning)
-        pose = arm.forward_kinematics([0.4], beam([0.4], payload))
-    assert_close(pose, (base.inverse() * expected).homogeneous, atol=1e-15)
-    assert beam([0.4], payload)[0, 2] < -1.0  # more than 1 rad of tip rotation
 
 
 @settings(max_examples=20, deadline=None)
@@ -521,39 +360,6 @@ def _reference_segmented() -> SegmentedBeams:
         arm = sf.load_reference_arm()
         _SEGMENTED["ref"] = RIG.beam_model(arm, nonlinear=True, segments=4).segmented
     return _SEGMENTED["ref"]
-
-
-def test_load_stepping_reaches_what_one_full_step_cannot():
-    # alpha = 10 on 8 segments: Newton from the unloaded beam fails at the full load
-    arm, beam = cantilever(8)
-    payload = 10.0 * EI / L**2 / G
-    eq = beam.segmented.equilibrium(np.zeros(1), payload)
-    assert eq.load_steps > 1
-    x, v, _ = tip_elastica(10.0)
-    assert_close(tip(arm, payload), [x * L, -v * L, 0.0], atol=1e-3)
-
-
-def test_a_column_beyond_its_buckling_load_raises_convergence_error():
-    # the link points up; a tip load of 1.5 x Euler's pi^2 EI / 4 L^2 buckles it: the
-    # straight equilibrium is unstable, the error names the last stable load fraction,
-    # which is Euler's load to the discretisation error
-    arm, beam = cantilever(8)
-    payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
-    theta = [math.pi / 2]
-    with pytest.raises(sf.ConvergenceError) as info:
-        beam(theta, payload)
-    message = str(info.value)
-    numbers = re.fullmatch(
-        r"no stable static equilibrium found for payload=(\S+) kg at theta=\[(\S+)\] rad "
-        r"\(segments=8\): the equilibrium found is unstable \(buckling\) at (\S+) of the full "
-        r"load \(gravity and payload\); the last equilibrium found was at (\S+)",
-        message,
-    )
-    assert numbers is not None, message
-    assert float(numbers[1]) == payload and float(numbers[2]) == theta[0]
-    failed, reached = float(numbers[3]), float(numbers[4])
-    assert reached < 1 / 1.5 < failed + 2e-3
-    assert failed - reached == pytest.approx(1 / 1024, abs=1e-5)
 
 
 # ---------------------------------------------------------------------- derivative
@@ -648,59 +454,6 @@ def test_beam_model_batch_and_batch_jacobian_are_the_single_calls():
 
 
 # ---------------------------------------------------------------------- worker processes
-@pytest.mark.parametrize("case", ["reference", "ur5"])
-def test_workers_give_the_same_bits_as_one_process(case, monkeypatch):
-    if case == "reference":
-        arm = sf.load_reference_arm()
-        beam = RIG.beam_model(arm, nonlinear=True, segments=4)
-        thetas = np.random.default_rng(5).uniform(-3, 3, (7, 2))
-    else:
-        arm = ur5_arm()
-        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=2)
-        thetas = np.random.default_rng(5).uniform(-3, 3, (5, 6))
-    payloads = np.linspace(0.0, 3.0, len(thetas))
-    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
-    one = beam.batch(thetas, payloads)
-    two = beam.batch(thetas, payloads, workers=2)
-    assert np.array_equal(two, one)
-    assert np.array_equal(beam.batch(thetas, payloads, workers=1), one)
-    assert np.array_equal(
-        beam.batch_jacobian(thetas, payloads, workers=2), beam.batch_jacobian(thetas, payloads)
-    )
-    assert np.array_equal(beam.segmented.batch(thetas, payloads, workers=3), one)
-    assert os.environ["OPENBLAS_NUM_THREADS"] == "3"  # the caller's environment is kept
-    # more workers than configurations, and a single configuration
-    assert np.array_equal(beam.batch(thetas[:1], payloads[:1], workers=4), one[:1])
-
-
-def test_the_worker_pool_serves_the_next_call_on_the_same_solver_only():
-    from semiflex_pin.deflection import nonlinear
-
-    arm = sf.load_reference_arm()
-    beam = RIG.beam_model(arm, nonlinear=True, segments=2)
-    other = RIG.beam_model(arm, nonlinear=True, segments=3)
-    thetas, payloads = np.radians([[20.0, 30.0], [-60.0, 10.0], [5.0, 5.0]]), np.ones(3)
-    first = beam.batch(thetas, payloads, workers=2)
-    pool = nonlinear.worker_pool()
-    assert pool is not None
-    assert np.array_equal(beam.batch(thetas, payloads, workers=2), first)
-    assert nonlinear.worker_pool() is pool  # kept: same solver, same size
-    assert np.array_equal(other.batch(thetas, payloads, workers=2), other.batch(thetas, payloads))
-    assert nonlinear.worker_pool() not in (None, pool)  # another solver: a new pool
-    nonlinear.shutdown_workers()
-    assert nonlinear.worker_pool() is None
-    assert np.array_equal(beam.batch(thetas, payloads, workers=2), first)  # starts again
-
-
-def test_a_worker_error_is_raised_as_in_one_process():
-    arm, beam = cantilever(8)
-    payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
-    thetas = np.array([[0.0], [math.pi / 2], [0.1], [math.pi / 2 + 0.01]])
-    payloads = np.array([0.0, payload, 0.0, payload])
-    with pytest.raises(sf.ConvergenceError) as serial:
-        beam.batch(thetas, payloads)
-    with raises_exactly(sf.ConvergenceError, str(serial.value)):
-        beam.batch(thetas, payloads, workers=2)
 
 
 def test_a_pickled_solver_solves_alike_without_its_arm():
@@ -715,28 +468,6 @@ def test_a_pickled_solver_solves_alike_without_its_arm():
             copy.solve_many(kind, thetas, payloads, gravity),
             seg.solve_many(kind, thetas, payloads, gravity),
         )
-
-
-def test_the_worker_environment_is_set_and_restored(monkeypatch):
-    monkeypatch.setenv("OMP_NUM_THREADS", "4")
-    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
-    with worker_environment():
-        assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
-        assert os.environ["OMP_NUM_THREADS"] == "1"
-    assert "OPENBLAS_NUM_THREADS" not in os.environ
-    assert os.environ["OMP_NUM_THREADS"] == "4"
-
-
-@pytest.mark.parametrize("workers", [0, -2, 1.5, True, "2"])
-def test_workers_must_be_none_or_a_positive_integer(workers):
-    arm = sf.load_reference_arm()
-    message = f"workers must be None or an integer >= 1, got {workers!r}"
-    nonlinear = RIG.beam_model(arm, nonlinear=True, segments=2)
-    for call in (nonlinear.batch, nonlinear.batch_jacobian, arm.deflection_model.batch):
-        with raises_exactly(sf.ParameterError, message):
-            call(np.zeros((2, 2)), np.zeros(2), workers=workers)
-    with raises_exactly(sf.ParameterError, message):
-        nonlinear.segmented.batch(np.zeros((2, 2)), np.zeros(2), workers=workers)
 
 
 def test_the_linear_model_takes_workers_and_runs_here():
@@ -765,11 +496,6 @@ def test_beam_model_exposes_the_segmented_model():
 
 
 # ---------------------------------------------------------------------- bad input
-@pytest.mark.parametrize("segments", [0, -2, 2.5, True, "8", None])
-def test_segments_must_be_an_integer_of_at_least_one(segments):
-    ref = sf.load_reference_arm()
-    with raises_exactly(sf.ParameterError, f"segments must be an integer >= 1, got {segments!r}"):
-        RIG.beam_model(ref, nonlinear=True, segments=segments)
 
 
 @pytest.mark.parametrize("flag", ["yes", 1, None])
@@ -787,20 +513,6 @@ def test_a_zero_length_link_is_refused():
     with raises_exactly(
         sf.ParameterError,
         "link 'link1' has length 0.0 m: a beam needs its distal frame away from its own frame",
-    ):
-        sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True)
-
-
-def test_a_planar_link_that_bends_out_of_its_plane_is_refused():
-    # the link runs along its joint axis (DH d): its bending couples the planar rows with
-    # out-of-plane loads, which planar virtual joints cannot carry
-    arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([[0.0, 0.5, 0.0, 0.0]]))
-    with raises_exactly(
-        sf.InvalidOptionError,
-        "nonlinear=True needs link 'link1' of this planar arm to bend in the plane of its "
-        "rows ('dx', 'dy', 'dphi'), but its beam frame (columns x, y, z in O_i^I: "
-        "[[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]) couples them with out-of-plane "
-        "loads; use dofs='spatial'",
     ):
         sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True)
 

@@ -1,0 +1,75 @@
+"""Tests of semiflex_pin.deflection.compliance: cantilever compliances by the hand formulas."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from helpers import assert_close, one_link
+from test_beam import ALU, RIG, SECTION, G
+
+import semiflex_pin as sf
+
+
+@pytest.mark.filterwarnings("ignore::semiflex_pin.BeamRangeWarning")  # -1.1: 1.1 % estimated
+@pytest.mark.parametrize("angle", [0.0, 0.4, -1.1])
+def test_single_massless_link_tip_load(angle):
+    L, P = 0.7, 2.5
+    arm = one_link([0.0, 0.0, L, 0.0], gravity=[0.0, -G, 0.0])
+    beam = sf.BeamModel(arm, SECTION, ALU)
+    E, A, Iz = ALU.youngs_modulus, SECTION.area, SECTION.iz
+    fx, fy = -P * G * math.sin(angle), -P * G * math.cos(angle)
+    expected = [[fx * L / (E * A), fy * L**3 / (3 * E * Iz), fy * L**2 / (2 * E * Iz)]]
+    assert_close(beam([angle], P), expected, atol=0, rtol=1e-13)
+    assert_close(beam.wrenches([angle], P), [[fx, fy, 0, 0, 0, 0]], atol=1e-13)
+    assert_close(beam([angle], 0.0), np.zeros((1, 3)), atol=0)  # massless: no self-weight
+
+
+def test_beam_along_z_uses_the_section_height_along_the_beam_y():
+    # link along the z axis of its frame (DH d = L); gravity along -x of the world:
+    # beam frame x = z, y = x, z = y of O^I (cyclic), so the load is along beam -y and
+    # bends about beam z with Iz = w h^3 / 12 (h along O^I x).
+    L, P = 0.5, 1.5
+    arm = one_link([0.0, L, 0.0, 0.0], gravity=[-G, 0.0, 0.0], dofs="spatial")
+    beam = sf.BeamModel(arm, SECTION, ALU)
+    assert_close(beam.beam_rotations[0], [[0, 1, 0], [0, 0, 1], [1, 0, 0]], atol=1e-15)
+    E, Iz = ALU.youngs_modulus, SECTION.iz
+    F = P * G
+    # (dx, dy, dz, dpsi, dbeta, dphi): tip moves -x, turns about -y
+    expected = [[-F * L**3 / (3 * E * Iz), 0, 0, 0, -F * L**2 / (2 * E * Iz), 0]]
+    assert_close(beam([0.0], P), expected, atol=1e-20, rtol=1e-13)
+
+
+def test_spatial_out_of_plane_signs():
+    # link along x, gravity along -z of O^I: dz = -F L^3/3EIy, dbeta = +F L^2/2EIy
+    L, P = 0.6, 1.0
+    arm = one_link([0.0, 0.0, L, 0.0], gravity=[0.0, 0.0, -G], dofs="spatial")
+    beam = sf.BeamModel(arm, SECTION, ALU, timoshenko=False)
+    E, Iy, F = ALU.youngs_modulus, SECTION.iy, P * G
+    expected = [[0, 0, -F * L**3 / (3 * E * Iy), 0, F * L**2 / (2 * E * Iy), 0]]
+    assert_close(beam([0.3], P), expected, atol=1e-22, rtol=1e-13)
+
+
+def test_timoshenko_adds_exactly_the_shear_terms(ref_planar):
+    theta, P = np.radians([14.0, 20.0]), 1.0
+    eb = RIG.beam_model(ref_planar)
+    ti = RIG.beam_model(ref_planar, timoshenko=True)
+    kappa = RIG.section().shear_factor(RIG.poissons_ratio)
+    GA = RIG.material().shear_modulus * RIG.area
+    w = eb.wrenches(theta, P)
+    grav = np.array([[-G * math.sin(a), -G * math.cos(a)] for a in np.cumsum(theta)])
+    diff = ti(theta, P) - eb(theta, P)
+    for i, L in enumerate(RIG.lengths):
+        qy = RIG.link_mass(i) * grav[i, 1] / L
+        expected_dy = L / (kappa * GA) * w[i, 1] + qy * L**2 / (2 * kappa * GA)
+        assert_close(diff[i], [0.0, expected_dy, 0.0], atol=1e-22, rtol=1e-9)
+    no_self = RIG.beam_model(ref_planar, timoshenko=True, include_self_weight=False)
+    base = RIG.beam_model(ref_planar, include_self_weight=False)
+    d = no_self(theta, P) - base(theta, P)
+    assert_close(
+        d[:, 1],
+        [L / (kappa * GA) * w[i, 1] for i, L in enumerate(RIG.lengths)],
+        atol=1e-22,
+        rtol=1e-9,
+    )
