@@ -171,3 +171,31 @@ def one_link(dh_row, gravity, dofs="planar"):
     arm = sf.FlexibleArm.from_urdf(sf.urdf_from_dh([dh_row]), dofs=dofs)
     arm.model.gravity = pin.Motion(np.array(gravity, dtype=float), np.zeros(3))
     return arm
+
+
+def payload_model(arm, payload: float):
+    """A copy of ``arm.model`` with the payload [kg] as a point body at the tip frame."""
+    import pinocchio as pin
+
+    model = pin.Model(arm.model)
+    tip = model.frames[arm.frame_id(arm.tip_frame)]
+    model.appendBodyToJoint(
+        tip.parentJoint,
+        pin.Inertia(payload, tip.placement.translation, np.zeros((3, 3))),
+        pin.SE3.Identity(),
+    )
+    return model
+
+
+def panda_arm():
+    """panda from example-robot-data, links 2 and 4 flexible, spatial, tip ``panda_hand``."""
+    import example_robot_data
+
+    import semiflex_pin as sf
+
+    return sf.FlexibleArm.from_urdf(
+        example_robot_data.load("panda").urdf,
+        flexible_links=["panda_link2", "panda_link4"],
+        dofs="spatial",
+        tip_frame="panda_hand",
+    )

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 
-import example_robot_data
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian, raises_exactly
+from helpers import assert_close, numerical_jacobian, panda_arm, payload_model, raises_exactly
 
 import semiflex_pin as sf
 import semiflex_pin.deflection.beam as dm
@@ -101,13 +100,7 @@ def test_payload_term_is_compliance_times_payload_weight(which, ref_planar, ref_
 # ---------------------------------------------------------------------- vs Pinocchio
 def gravity_with_payload(arm: sf.FlexibleArm, theta, payload) -> np.ndarray:
     """Generalised gravity of the extended model at zero deflection, payload as a body."""
-    model = pin.Model(arm.model)
-    tip = model.frames[arm.frame_id(arm.tip_frame)]
-    model.appendBodyToJoint(
-        tip.parentJoint,
-        pin.Inertia(payload, tip.placement.translation, np.zeros((3, 3))),
-        pin.SE3.Identity(),
-    )
+    model = payload_model(arm, payload)
     return pin.computeGeneralizedGravity(model, model.createData(), arm.configuration(theta))
 
 
@@ -383,12 +376,7 @@ def test_arm_deflection_and_tip_position(ref_planar):
 
 def test_panda_with_off_chain_fingers():
     # fingers off the chain (tip panda_hand) are lumped at their neutral value in batch
-    arm = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("panda").urdf,
-        flexible_links=["panda_link2", "panda_link4"],
-        dofs="spatial",
-        tip_frame="panda_hand",
-    )
+    arm = panda_arm()
     beam = sf.BeamModel(arm, sf.CircularSection(0.1), ALU)
     thetas = RNG.uniform(-2, 2, (8, 7))
     payloads = RNG.uniform(0, 3, 8)

@@ -7,7 +7,14 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exactly, ur5_arm
+from helpers import (
+    REFERENCE_URDF,
+    assert_close,
+    numerical_jacobian,
+    panda_arm,
+    raises_exactly,
+    ur5_arm,
+)
 
 import semiflex_pin as sf
 from semiflex_pin.cli import main
@@ -298,12 +305,7 @@ def test_ur5_unreachable_pose(ur5):
 
 
 def test_panda():
-    panda = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("panda").urdf,
-        flexible_links=["panda_link2", "panda_link4"],
-        dofs="spatial",
-        tip_frame="panda_hand",
-    )
+    panda = panda_arm()
     panda.set_deflection_model(
         sf.BeamModel(panda, sf.CircularSection(0.07), sf.Material.aluminium())
     )

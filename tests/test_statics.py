@@ -12,11 +12,18 @@ import math
 import pickle
 import re
 
-import example_robot_data
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import PLANAR_URDF, SKEW_URDF, assert_close, numerical_jacobian, ur5_arm
+from helpers import (
+    PLANAR_URDF,
+    SKEW_URDF,
+    assert_close,
+    numerical_jacobian,
+    panda_arm,
+    payload_model,
+    ur5_arm,
+)
 from test_arm import MIMIC_CHAIN
 
 import semiflex_pin as sf
@@ -50,12 +57,7 @@ def _arm(which: str) -> tuple[sf.FlexibleArm, sf.BeamModel]:
         arm = ur5_arm()
         return arm, sf.BeamModel(arm, sf.TubeSection(0.08, 0.004), ALU)
     if which == "panda":  # fingers off the chain, lumped at their neutral value
-        arm = sf.FlexibleArm.from_urdf(
-            example_robot_data.load("panda").urdf,
-            flexible_links=["panda_link2", "panda_link4"],
-            dofs="spatial",
-            tip_frame="panda_hand",
-        )
+        arm = panda_arm()
         return arm, sf.BeamModel(arm, sf.CircularSection(0.1), ALU)
     urdf = {"skew": SKEW_URDF, "flat": PLANAR_URDF, "mimic": MIMIC_CHAIN}[which]
     arm = sf.FlexibleArm.from_urdf(
@@ -75,13 +77,7 @@ def robot(request) -> tuple[sf.FlexibleArm, sf.BeamModel]:
 
 def rnea_loads(arm: sf.FlexibleArm, theta, payload) -> tuple[np.ndarray, np.ndarray]:
     """Pinocchio's loads across each O_i^I, (m, 6), and gravity in each O_i^I, (m, 3)."""
-    model = pin.Model(arm.model)
-    tip = model.frames[arm.frame_id(arm.tip_frame)]
-    model.appendBodyToJoint(
-        tip.parentJoint,
-        pin.Inertia(payload, tip.placement.translation, np.zeros((3, 3))),
-        pin.SE3.Identity(),
-    )
+    model = payload_model(arm, payload)
     data = model.createData()
     zero = np.zeros(model.nv)
     q = arm.configuration(theta)

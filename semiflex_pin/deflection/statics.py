@@ -162,21 +162,20 @@ class _Sym:
     def _lift(self, other: _Sym | float) -> _Sym:
         return other if isinstance(other, _Sym) else _Sym(self.code, float(other))
 
-    def __add__(self, other: _Sym | float) -> _Sym:
+    def _combine(self, other: _Sym | float, op: Callable[[_Term, _Term], _Term]) -> _Sym:
+        """The sum or difference (``op``: the recording add or sub), derivatives alike."""
         b = self._lift(other)
-        c = self.code
         da, db = dict(self.d), dict(b.d)
-        d = ((k, c.add(da.get(k, 0.0), db.get(k, 0.0))) for k in sorted(da.keys() | db.keys()))
-        return _Sym(c, c.add(self.v, b.v), _nonzero(d))
+        d = ((k, op(da.get(k, 0.0), db.get(k, 0.0))) for k in sorted(da.keys() | db.keys()))
+        return _Sym(self.code, op(self.v, b.v), _nonzero(d))
+
+    def __add__(self, other: _Sym | float) -> _Sym:
+        return self._combine(other, self.code.add)
 
     __radd__ = __add__
 
     def __sub__(self, other: _Sym | float) -> _Sym:
-        b = self._lift(other)
-        c = self.code
-        da, db = dict(self.d), dict(b.d)
-        d = ((k, c.sub(da.get(k, 0.0), db.get(k, 0.0))) for k in sorted(da.keys() | db.keys()))
-        return _Sym(c, c.sub(self.v, b.v), _nonzero(d))
+        return self._combine(other, self.code.sub)
 
     def __neg__(self) -> _Sym:
         c = self.code
