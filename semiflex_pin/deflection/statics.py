@@ -19,7 +19,6 @@ alike: the single call, the batch, the Jacobian and the batch Jacobian are one c
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -41,18 +40,25 @@ _Term = float | str
 
 
 class _Code:
-    """Straight-line code being recorded: one line per operation, constants folded."""
+    """Straight-line code being recorded: one line per operation, constants folded.
 
-    def __init__(self) -> None:
-        self.lines: list[tuple[str, str, tuple[str, ...]]] = []  # (name, expression, uses)
-        self.known: dict[str, str] = {}  # expression → the name that holds it
+    A line is (local, form, operands): ``form`` a format string with ``{0}``, ``{1}`` where
+    the operands go (locals of the code, the function's inputs, constants).
+    """
 
-    def emit(self, expr: str, uses: tuple[str, ...]) -> str:
-        """A local holding ``expr`` (the existing one when the same expression came before)."""
-        name = self.known.get(expr)
+    def __init__(self, derivatives: bool) -> None:
+        #: Whether the recording carries d/dθ along (the Jacobian), or values only.
+        self.derivatives = derivatives
+        self.lines: list[tuple[str, str, tuple[_Term, ...]]] = []
+        self.known: dict[str, str] = {}  # expression → the local that holds it
+
+    def emit(self, form: str, *operands: _Term) -> str:
+        """A local holding ``form`` of ``operands`` (the same local for the same expression)."""
+        key = form.format(*map(self.text, operands))
+        name = self.known.get(key)
         if name is None:
-            name = self.known[expr] = f"t{len(self.lines)}"
-            self.lines.append((name, expr, uses))
+            name = self.known[key] = f"t{len(self.lines)}"
+            self.lines.append((name, form, operands))
         return name
 
     @staticmethod
@@ -70,7 +76,7 @@ class _Code:
             return b
         if isinstance(b, float) and b == 0.0:
             return a
-        return self.emit(f"{self.text(a)} + {self.text(b)}", self.names(a, b))
+        return self.emit("{0} + {1}", a, b)
 
     def sub(self, a: _Term, b: _Term) -> _Term:
         if isinstance(a, float) and isinstance(b, float):
@@ -79,12 +85,12 @@ class _Code:
             return a
         if isinstance(a, float) and a == 0.0:
             return self.neg(b)
-        return self.emit(f"{self.text(a)} - {self.text(b)}", self.names(a, b))
+        return self.emit("{0} - {1}", a, b)
 
     def neg(self, a: _Term) -> _Term:
         if isinstance(a, float):
             return -a
-        return self.emit(f"-{a}", (a,))
+        return self.emit("-{0}", a)
 
     def mul(self, a: _Term, b: _Term) -> _Term:
         if isinstance(a, float) and isinstance(b, float):
@@ -98,10 +104,10 @@ class _Code:
                 return b
             if a == -1.0:
                 return self.neg(b)
-        return self.emit(f"{self.text(a)} * {self.text(b)}", self.names(a, b))
+        return self.emit("{0} * {1}", a, b)
 
     def call(self, func: str, a: _Term) -> str:
-        return self.emit(f"{func}({self.text(a)})", self.names(a))
+        return self.emit(func + "({0})", a)
 
     def source(self, outputs: Sequence[_Term], name: str) -> str:
         """The source of function ``name`` returning ``outputs``, from the lines they need.
@@ -111,36 +117,30 @@ class _Code:
         soon as it is used up, and a chunk's temporaries stay few (and in cache).
         """
         needed = set(self.names(*outputs))
-        kept: list[tuple[str, str, tuple[str, ...]]] = []
+        kept: list[tuple[str, str, tuple[_Term, ...]]] = []
         for line in reversed(self.lines):
             if line[0] in needed:
                 kept.append(line)
-                needed.update(line[2])
+                needed.update(self.names(*line[2]))
         kept.reverse()
         last: dict[str, int] = {}
-        for index, (_, _, uses) in enumerate(kept):
-            for x in uses:
+        for index, (_, _, operands) in enumerate(kept):
+            for x in self.names(*operands):
                 last[x] = index
         for x in self.names(*outputs):
             last[x] = len(kept)  # outputs live to the end
         slot: dict[str, str] = {}  # local → the name it is given
         free: list[str] = []
         body = []
-        for index, (local, expr, uses) in enumerate(kept):
-            for x in dict.fromkeys(uses):
-                if x in slot:
-                    expr = _rename(expr, x, slot[x])
-                    if last[x] == index:
-                        free.append(slot[x])
+        for index, (local, form, operands) in enumerate(kept):
+            texts = [slot.get(x, x) if isinstance(x, str) else self.text(x) for x in operands]
+            for x in dict.fromkeys(self.names(*operands)):
+                if x in slot and last[x] == index:
+                    free.append(slot[x])
             slot[local] = free.pop() if free else f"r{len(slot)}"
-            body.append(f"    {slot[local]} = {expr}\n")
+            body.append(f"    {slot[local]} = {form.format(*texts)}\n")
         values = ", ".join(slot.get(x, x) if isinstance(x, str) else self.text(x) for x in outputs)
         return f"def {name}(th, P, gx, gy, gz, sin, cos):\n{''.join(body)}    return ({values},)\n"
-
-
-def _rename(expr: str, old: str, new: str) -> str:
-    """``expr`` with the local ``old`` (a whole word) renamed ``new``."""
-    return re.sub(rf"\b{old}\b", new, expr)
 
 
 def _define(name: str, source: str) -> StaticsFunction:
@@ -348,6 +348,44 @@ class Statics:
                 is its range estimate.
             rows: The rows of the 6-vector (δ, r) that a deflection array keeps.
         """
+        self._args = (  # copies: the Jacobian is recorded from them at its first use
+            pin.Model(model),
+            layout,
+            tuple(int(j) for j in first_virtual),
+            np.array(compliance, dtype=float),
+            np.array(self_weight, dtype=float),
+            np.array(range_maps, dtype=float),
+            np.array(rows),
+        )
+        code, values, _, wrenches, self.shape = self._record(False)
+        self.sources = {
+            "deflection": code.source(values, "deflection"),
+            "wrenches": code.source(wrenches, "wrenches"),
+        }
+        self.deflection = _define("deflection", self.sources["deflection"])
+        self.wrenches = _define("wrenches", self.sources["wrenches"])
+        self._jacobian: StaticsFunction | None = None
+
+    @property
+    def jacobian(self) -> StaticsFunction:
+        """The values of :attr:`deflection`, then dε/dθ (compiled at the first use)."""
+        if self._jacobian is None:
+            code, values, slopes, _, _ = self._record(True)
+            self.sources["jacobian"] = code.source(values + slopes, "jacobian")
+            self._jacobian = _define("jacobian", self.sources["jacobian"])
+        return self._jacobian
+
+    def _record(
+        self, derivatives: bool
+    ) -> tuple[_Code, list[_Term], list[_Term], list[_Term], tuple[int, int]]:
+        """Run the recursion on symbolic scalars (the module docstring).
+
+        Returns:
+            The recorded code; its deflection rows and squared range estimates; their
+            derivatives (link, row, joint; empty without ``derivatives``); the wrench rows;
+            the deflection shape (m, k).
+        """
+        model, layout, first_virtual, compliance, self_weight, range_maps, rows = self._args
         data = model.createData()
         n = len(layout.theta_q_indices)
         q0 = layout.configuration(np.zeros(n), np.zeros(layout.deflection_shape))
@@ -364,8 +402,11 @@ class Statics:
         def frame(a: int) -> pin.SE3:
             return data.oMi[joints[a].joint_id] if a >= 0 else pin.SE3.Identity()
 
-        code = _Code()
-        th = [_Sym(code, code.emit(f"th[{k}]", ()), ((k, 1.0),)) for k in range(n)]
+        code = _Code(derivatives)
+        th = [
+            _Sym(code, code.emit(f"th[{k}]"), ((k, 1.0),) if code.derivatives else ())
+            for k in range(n)
+        ]
         payload = _Sym(code, "P")
         g_world: _Vec = (_Sym(code, "gx"), _Sym(code, "gy"), _Sym(code, "gz"))
 
@@ -509,26 +550,19 @@ class Statics:
                 sq = sq + y * y
             ranges.append(sq)
         values = [x.v for x in defl] + [x.v for x in ranges]
-        derivatives = [x.derivative(j) for x in defl for j in range(n)]
-        self.shape = (m, k)
-        self.sources = {
-            "deflection": code.source(values, "deflection"),
-            "jacobian": code.source(values + derivatives, "jacobian"),
-            "wrenches": code.source([x.v for x in wrench], "wrenches"),
-        }
-        self._define()
-
-    def _define(self) -> None:
-        self.deflection = _define("deflection", self.sources["deflection"])
-        self.jacobian = _define("jacobian", self.sources["jacobian"])
-        self.wrenches = _define("wrenches", self.sources["wrenches"])
+        slopes = [x.derivative(j) for x in defl for j in range(n)]
+        wrench_rows = [x.v for x in wrench]
+        return code, values, slopes if derivatives else [], wrench_rows, (m, k)
 
     def __getstate__(self) -> dict[str, object]:
         """State to pickle: the shape and the sources (the functions are defined anew)."""
+        self.jacobian  # noqa: B018 (compiled now: the copy has no model to record from)
         return {"shape": self.shape, "sources": self.sources}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Restore a pickled program: define its functions from their sources."""
         self.shape = state["shape"]
         self.sources = state["sources"]
-        self._define()
+        self.deflection = _define("deflection", self.sources["deflection"])
+        self.wrenches = _define("wrenches", self.sources["wrenches"])
+        self._jacobian = _define("jacobian", self.sources["jacobian"])
