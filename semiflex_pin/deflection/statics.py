@@ -11,10 +11,11 @@ once, at set-up, on symbolic scalars (:class:`_Sym`) that record each multiplica
 addition as one line of Python, drop the terms with a zero coefficient and carry their
 derivatives d/dθ_k along (forward mode). The recorded lines, less the ones no output needs,
 are compiled into three functions: the deflection rows with the squared range estimates
-of :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`, the same with the Jacobian,
-and the wrenches. They take the joint angles, the payload and gravity and run on Python
-floats (one configuration, ``math.sin``) and on numpy (C,) arrays (a chunk, ``np.sin``)
-alike: the single call, the batch, the Jacobian and the batch Jacobian are one computation.
+of :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`, the wrenches, and (recorded
+with the derivatives at its first use) the same rows with the Jacobian. They take the
+joint angles, the payload and gravity and run on Python floats (one configuration,
+``math.sin``) and on numpy (C,) arrays (a chunk, ``np.sin``) alike: the single call, the
+batch, the Jacobian and the batch Jacobian are one computation.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from numpy.typing import NDArray
 
 from ..core import ArmLayout
 
-__all__ = ["Statics", "StaticsFunction", "moving_joints"]
+__all__ = ["MovingJoint", "Statics", "StaticsFunction", "moving_joints"]
 
 #: A compiled function: (θ rows, payload, gx, gy, gz, sin, cos) → a tuple of values
 #: (floats for one configuration, (C,) arrays or floats for a chunk).
