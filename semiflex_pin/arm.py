@@ -23,7 +23,7 @@ from .ik import IKResult, solve_ik
 from .kinematics import batch, jacobians
 from .paper.sweep import paper_sweep_grid
 from .validation import DEFAULT_CHUNK
-from .viz import ArmViewer, show
+from .viz import ArmViewer, show, show_modes, show_simulation
 
 __all__ = ["FlexibleArm", "find_frame", "load_reference_arm"]
 
@@ -196,6 +196,34 @@ class FlexibleArm(ArmModel):
         return show(
             self, theta, payload, exaggerate, linearized, deflection, frames, viewer, open, sweep
         )
+
+    def show_modes(
+        self,
+        theta: ArrayLike,
+        payload: float = 0.0,
+        count: int = 3,
+        segments: int | None = None,
+        which: Any = None,
+        amplitude: float | None = None,
+        viewer: Any | None = None,
+        open: bool = False,
+        **options: Any,
+    ) -> ArmViewer:
+        """:func:`semiflex_pin.viz.show_modes` of this arm: its modes at θ, animated."""
+        return show_modes(
+            self, theta, payload, count, segments, which, amplitude, viewer, open, **options
+        )
+
+    def show_simulation(
+        self,
+        simulation: Simulation,
+        exaggerate: float | None = None,
+        viewer: Any | None = None,
+        open: bool = False,
+        **options: Any,
+    ) -> ArmViewer:
+        """:func:`semiflex_pin.viz.show_simulation` of this arm: a simulated motion, animated."""
+        return show_simulation(self, simulation, exaggerate, viewer, open, **options)
 
 
 def load_reference_arm(dofs: str = "planar") -> FlexibleArm:

@@ -21,10 +21,12 @@ import pytest
 from helpers import assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
-from semiflex_pin import cli
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
+from semiflex_pin.cli import view as cli_view
 from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.paper.sweep import paper_sweep_grid
+from semiflex_pin.viz import drawing
+from semiflex_pin.viz import scene as viz_scene
 from semiflex_pin.viz import viewer as viz
 
 umsgpack = pytest.importorskip("umsgpack")
@@ -85,7 +87,7 @@ def view(arm):
 @pytest.fixture
 def no_meshcat(monkeypatch):
     """meshcat made unimportable (and the lazy import forgotten before and after)."""
-    viz._meshcat.cache_clear()
+    viz_scene.meshcat_modules.cache_clear()
     monkeypatch.setitem(sys.modules, "meshcat", None)
     try:
         import meshcat  # noqa: F401
@@ -96,7 +98,7 @@ def no_meshcat(monkeypatch):
         "pip install meshcat (it comes with pip install semiflex_pin)"
     )
     monkeypatch.undo()
-    viz._meshcat.cache_clear()
+    viz_scene.meshcat_modules.cache_clear()
 
 
 # ---------------------------------------------------------------------- lazy import
@@ -267,9 +269,9 @@ def test_two_arms_frames_payload_gravity(arm, view):
     assert_close(G[:3, 1], [0.0, 0.0, -1.0], atol=1e-6)
     assert_close(G[:3, 3], tip + [0.0, 0.0, -radius], atol=2e-6)
     assert cmds[("set_property", "/meshcat/semiflex/frames")][-1]["value"] is True
-    assert ("set_object", "/meshcat" + viz._LEGEND) in cmds or (
+    assert ("set_object", "/meshcat" + drawing.LEGEND_NODE) in cmds or (
         "set_object",
-        viz._LEGEND,
+        drawing.LEGEND_NODE,
     ) in cmds
 
     cmds = scene(
@@ -315,9 +317,9 @@ def test_deflection_from_the_arms_model(arm, view):
 
 def test_camera_frames_the_rigid_arm_whatever_the_factor(view):
     view.update(THETA, deflection=EPS, exaggerate=10.0)
-    first = view._camera
+    first = view.camera
     view.update(THETA, deflection=EPS, exaggerate=1000.0)
-    assert_close(np.array(view._camera), np.array(first), atol=1e-12)
+    assert_close(np.array(view.camera), np.array(first), atol=1e-12)
 
 
 def test_sweep_animation_and_traces(arm, view):
@@ -513,7 +515,7 @@ def test_cli_serves_and_says_when_the_port_is_busy(monkeypatch, capsys):
             pages.append(r.status)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "_wait_until_interrupted", serve)
+    monkeypatch.setattr(cli_view, "wait_until_interrupted", serve)
     try:
         assert main(["view", "--exaggerate", "100"]) == 0
     finally:

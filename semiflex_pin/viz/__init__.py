@@ -1,5 +1,10 @@
-"""Meshcat views of a flexible arm: its rigid ghost and its exaggerated deflected shape."""
+"""Meshcat views of a flexible arm: its rigid ghost, its exaggerated deflected shape, its vibration.
 
-from .viewer import ArmViewer, show
+:mod:`.viewer` (:class:`ArmViewer`, :func:`show`, :func:`show_modes`,
+:func:`show_simulation`) draws with the parts of :mod:`.scene`; :mod:`.animation` gives the
+frames of the vibration animations.
+"""
 
-__all__ = ["ArmViewer", "show"]
+from .viewer import ArmViewer, show, show_modes, show_simulation
+
+__all__ = ["ArmViewer", "show", "show_modes", "show_simulation"]

@@ -1,0 +1,273 @@
+"""What the commands share: the parser class, the arm options and their arm, number parsing."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NoReturn
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..spec import ArmSpec
+
+_DIGITS = r"\d(?:_?\d)*"
+#: Every negative number that ``float`` reads: decimal, exponent, underscores, inf, nan.
+NEGATIVE_NUMBER = re.compile(
+    rf"^-(?:(?:(?:{_DIGITS})?\.{_DIGITS}|{_DIGITS}\.?)(?:[eE][-+]?{_DIGITS})?|inf(?:inity)?|nan)$",
+    re.IGNORECASE,
+)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with exit code 2, our ``semiflex: error:`` prefix, and negative numbers.
+
+    argparse takes an argument that starts with ``-`` for an option unless it matches its
+    negative-number pattern, which before Python 3.14 knows only plain and decimal numbers
+    (``-3``, ``-0.5``), no exponent. So ``--deflection 2e-6 -3e-4 ...`` ended the list at
+    ``-3e-4`` ("expected 6 arguments"). argparse has no public setting for this; each
+    parser gets the wider pattern of :data:`NEGATIVE_NUMBER` (Python 3.14 widened its own
+    the same way) right after argparse's set-up. No option of ``semiflex`` looks like a
+    negative number, so such an argument is always a value.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def format_pose(T: np.ndarray) -> str:
+    """A 4 x 4 pose, one bracketed row a line, 12 decimals."""
+    return "\n".join("  [" + "  ".join(f"{v: .12f}" for v in row) + "]" for row in T)
+
+
+# ---------------------------------------------------------------------- the arm of a command
+def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
+    """``--robot`` / ``--urdf`` / ``--spec`` and the options that shape the arm and its beams.
+
+    Args:
+        p: The command's parser.
+        nonlinear: Offer ``--nonlinear`` and its ``--segments`` (the vibration commands
+            always segment the links and have their own ``--segments``).
+    """
+    group = p.add_argument_group(
+        "arm", "which arm and beams (default: the bundled reference arm with the rig's bars)"
+    )
+    source = group.add_mutually_exclusive_group()
+    source.add_argument("--robot", metavar="NAME", help="a robot of example-robot-data, e.g. ur5")
+    source.add_argument("--urdf", metavar="PATH", help="a URDF file")
+    source.add_argument(
+        "--spec",
+        metavar="JSON",
+        help="an arm spec file: urdf or robot, links, tip, dofs, sections, materials "
+        "(the options below override it)",
+    )
+    group.add_argument(
+        "--links",
+        nargs="+",
+        metavar="LINK",
+        help="flexible links (default: every moving link of non-zero length on the chain)",
+    )
+    group.add_argument("--tip", metavar="FRAME", help="tip frame (default: the chain's end)")
+    group.add_argument(
+        "--dofs", metavar="planar|spatial", help="deflection rows per link (default: planar)"
+    )
+    group.add_argument(
+        "--section",
+        action="append",
+        metavar="[LINK=]SHAPE:DIMS",
+        help="beam section [m]: tube:D,T, rect:W,H or circle:D; with LINK= for that link "
+        "only (repeatable); default tube:0.05,0.003 (the reference arm: the rig's bar)",
+    )
+    group.add_argument(
+        "--material",
+        action="append",
+        metavar="[LINK=]MATERIAL",
+        help="aluminium, steel or E,RHO[,NU[,G]] [Pa, kg/m^3, -, Pa]; with LINK= for that "
+        "link only (repeatable); default aluminium (the reference arm: the rig's)",
+    )
+    group.add_argument(
+        "--timoshenko", action="store_true", help="add the shear deflection to the beams"
+    )
+    if not nonlinear:
+        p.set_defaults(nonlinear=False, segments=None)
+        return
+    group.add_argument(
+        "--nonlinear",
+        action="store_true",
+        help="geometrically nonlinear beams: the equilibrium of the deformed arm",
+    )
+    group.add_argument(
+        "--segments",
+        type=count,
+        default=None,
+        metavar="K",
+        help="segments per link of --nonlinear (default: 8)",
+    )
+
+
+def arm_spec(args: argparse.Namespace) -> ArmSpec:
+    """The :class:`~semiflex_pin.spec.ArmSpec` that a command's arm options describe.
+
+    ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
+    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``
+    replace its fields; ``--section``
+    and ``--material`` set the default of every link (``LINK=...``: that link's own).
+    """
+    from ..spec import ArmSpec, parse_material, parse_section
+
+    spec = ArmSpec.from_json(args.spec) if args.spec else ArmSpec(urdf=args.urdf, robot=args.robot)
+    changes: dict[str, object] = {}
+    if args.links is not None:
+        changes["links"] = tuple(args.links)
+    if args.tip is not None:
+        changes["tip"] = args.tip
+    if args.dofs is not None:
+        changes["dofs"] = args.dofs
+    if args.timoshenko:
+        changes["timoshenko"] = True
+    if args.nonlinear:
+        changes["nonlinear"] = True
+    if args.segments is not None:
+        changes["segments"] = args.segments
+    for key, per_link, texts, parse in (
+        ("section", "sections", args.section, parse_section),
+        ("material", "materials", args.material, parse_material),
+    ):
+        own = dict(getattr(spec, per_link))
+        for text in texts or ():
+            link, sep, value = text.partition("=")
+            if sep:
+                own[link.strip()] = parse(value)
+            else:
+                changes[key] = parse(text)
+        changes[per_link] = own
+    return spec.replace(**changes)
+
+
+class CommandArm:
+    """A command's arm, its spec, and what the output says about it."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        from ..spec import ArmSpec
+
+        self.spec = arm_spec(args)
+        self.arm = self.spec.build()
+        #: No arm option at all: the reference arm exactly as ``load_reference_arm()``.
+        self.plain = self.spec == ArmSpec()
+        #: The reference arm's kinematics (beams aside): the paper's equations apply.
+        self.paper = (
+            self.spec.replace(
+                section=None,
+                material=None,
+                sections={},
+                materials={},
+                timoshenko=False,
+                nonlinear=False,
+                segments=None,
+            )
+            == ArmSpec()
+        )
+
+    def header(self) -> str:
+        """The first line of a command's output: the arm, its joints, links and lengths."""
+        arm = self.arm
+        line = f"{self.spec.label} {arm.joint_names}, links {arm.flexible_links}, "
+        line += f"a = {arm.link_lengths} m"
+        return line if self.paper else line + f", tip {arm.tip_frame!r}, {arm.dofs}"
+
+    def theta_deg(self, given: Sequence[float] | None) -> list[float]:
+        """Joint angles [deg]: as given, else 20 30 on the reference arm, else zeros."""
+        if given is not None:
+            return list(given)
+        return [20.0, 30.0] if self.spec.is_reference else [0.0] * len(self.arm.joint_names)
+
+    def beams(self) -> str | None:
+        """One line on the beams of the deflection model; None for the plain reference arm."""
+        from ..spec import format_material, format_section
+
+        if self.plain:
+            return None
+        spec, links = self.spec, self.arm.flexible_links
+        groups: dict[str, list[str]] = {}
+        for link in links:
+            text = (
+                f"{format_section(spec.section_of(link))} {format_material(spec.material_of(link))}"
+            )
+            groups.setdefault(text, []).append(link)
+        line = "beams: " + "; ".join(f"{', '.join(g)}: {text}" for text, g in groups.items())
+        if spec.timoshenko:
+            line += ", with shear (Timoshenko)"
+        model = self.arm.deflection_model
+        if spec.nonlinear and model is not None:
+            line += f", nonlinear ({getattr(model, 'segments', '?')} segments per link)"
+        defaults = [
+            what
+            for what, one, own in (
+                ("section", spec.section, spec.sections),
+                ("material", spec.material, spec.materials),
+            )
+            if one is None and not all(link in own for link in links)
+        ]
+        if defaults:
+            whose = "the rig's" if spec.is_reference else "the default"
+            line += f" ({whose} {' and '.join(defaults)}: no --{' or --'.join(defaults)} given)"
+        return line
+
+
+def count(text: str) -> int | float | str:
+    """An integer option's text as an int; else as given (a float, or the text).
+
+    The library then refuses a value that is not an integer with its own message (e.g.
+    ``workers must be None or an integer >= 1, got 1.5``).
+    """
+    try:
+        return int(text)
+    except ValueError:
+        try:
+            return float(text)
+        except ValueError:
+            return text
+
+
+def array_of(values: Sequence[float], shape: tuple[int, ...]) -> np.ndarray:
+    """Values as an array of ``shape`` when they fill it; else flat, for the API to refuse."""
+    arr = np.array(values, dtype=float)
+    return arr.reshape(shape) if arr.size == math.prod(shape) else arr
+
+
+def vector_text(v: np.ndarray) -> str:
+    """A vector as ``(x, y, z)``, 3 significant digits in exponent notation."""
+    return "(" + ", ".join(f"{x:.3e}" for x in v) + ")"
+
+
+def add_theta(p: argparse.ArgumentParser) -> None:
+    """``--theta DEG...``: the joint angles of a command."""
+    p.add_argument(
+        "--theta",
+        nargs="+",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="joint angles [deg], one per joint (default: 20 30 on the reference arm, "
+        "else 0 for every joint)",
+    )
+
+
+def add_workers(p: argparse.ArgumentParser) -> None:
+    """``--workers N``: processes of the deflection model's batch."""
+    p.add_argument(
+        "--workers",
+        type=count,
+        default=None,
+        metavar="N",
+        help="processes for the deflection model's batch: the nonlinear beam model's "
+        "equilibria (default: this process; the linear model is vectorised and ignores it)",
+    )

@@ -1,0 +1,101 @@
+"""``semiflex view``: the meshcat viewer, served until interrupted or written as a page."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import time
+import urllib.parse
+from collections.abc import Iterator
+
+import numpy as np
+
+from ..exceptions import InvalidOptionError
+from .options import CommandArm, add_arm_options, add_theta
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """Show an arm in meshcat: rigid ghost, exaggerated deflection, the paper's sweep."""
+    from ..viz.viewer import DEFAULT_PORT, check_html_path
+
+    if args.html is not None:
+        check_html_path(args.html)
+    a = CommandArm(args)
+    arm = a.arm
+    theta_deg = a.theta_deg(args.theta)
+    if args.animate and len(arm.joint_names) != 2:
+        raise InvalidOptionError(
+            f"--animate plays the paper's sweep of two joints; {a.spec.label} has "
+            f"{len(arm.joint_names)}: {arm.joint_names}"
+        )
+    viewer = arm.show(np.radians(theta_deg), payload=args.payload, exaggerate=args.exaggerate)
+    if args.animate:
+        viewer.animate_sweep(payload=args.payload, exaggerate=args.exaggerate)
+    what = "the paper's sweep" if args.animate else f"theta = {theta_deg} deg"
+    print(
+        f"{a.spec.label}, {what}, payload {args.payload:g} kg: "
+        f"deflection shown x{viewer.exaggeration:g} (not to scale)"
+    )
+    if (line := a.beams()) is not None:
+        print(line)
+    try:
+        if args.html is not None:
+            print(f"wrote {viewer.save_html(args.html)}")
+            return 0
+        url = viewer.url()
+        port = urllib.parse.urlparse(url).port
+        if port != DEFAULT_PORT:
+            print(f"port {DEFAULT_PORT} is busy: meshcat took the next free port, {port}")
+        with sigterm_as_interrupt():  # before the URL is out: a SIGTERM may follow at once
+            try:
+                print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
+                wait_until_interrupted()
+            except KeyboardInterrupt:
+                print("stopped")
+        return 0
+    finally:
+        viewer.close()
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt inside the block, so ``finally`` stops meshcat."""
+
+    def stop(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def wait_until_interrupted() -> None:
+    """Sleep until Ctrl-C (or SIGTERM, see :func:`sigterm_as_interrupt`) while meshcat serves."""
+    while True:
+        time.sleep(3600)
+
+
+def view_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``semiflex view``."""
+    add_theta(p)
+    p.add_argument(
+        "--payload", type=float, default=1.0, metavar="KG", help="payload at the tip (default: 1)"
+    )
+    p.add_argument(
+        "--exaggerate",
+        type=float,
+        default=None,
+        metavar="F",
+        help="factor on the deflection (default: automatic, the tip moves 5%% of the reach)",
+    )
+    p.add_argument("--animate", action="store_true", help="play the paper's sweep, with tip traces")
+    p.add_argument(
+        "--html",
+        default=None,
+        metavar="FILE",
+        help="write a self-contained page (offline, animation included) and exit",
+    )
+    add_arm_options(p)
