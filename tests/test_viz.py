@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_close, raises_exactly, ur5_arm
+from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
@@ -37,7 +37,7 @@ FETCH = re.compile(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]*)")
 CHROMIUM_FLAGS = (
     "--headless --no-sandbox --disable-gpu --use-gl=swiftshader --enable-unsafe-swiftshader "
     "--disable-quic --no-first-run --disable-background-networking --disable-component-update "
-    "--disable-sync --virtual-time-budget=5000"
+    "--disable-sync"
 ).split()
 
 
@@ -614,17 +614,23 @@ def test_missing_chromium_skips_locally_and_fails_under_ci(monkeypatch):
         _chromium(**gone)
 
 
-def _screenshots(pages: list[Path], size=(800, 600)) -> list[np.ndarray]:
-    """RGB screenshots of static pages, rendered by concurrent headless Chromiums."""
+def _screenshots(
+    pages: list[Path], size=(800, 600), budgets: list[int] | None = None
+) -> list[np.ndarray]:
+    """RGB screenshots of static pages, rendered by concurrent headless Chromiums.
+
+    ``budgets``: virtual time [ms] each page runs before its screenshot (default 5000).
+    """
     import matplotlib.image
 
     chromium = _chromium()
     procs = []
-    for page in pages:
+    for i, page in enumerate(pages):
         png = page.with_suffix(".png")
         args = [
             chromium,
             *CHROMIUM_FLAGS,
+            f"--virtual-time-budget={5000 if budgets is None else budgets[i]}",
             f"--user-data-dir={page.parent / (page.stem + '-ud')}",
             f"--window-size={size[0]},{size[1]}",
             f"--screenshot={png}",
@@ -674,3 +680,170 @@ def test_browser_renders_the_deflected_arm_and_its_exaggeration(view, tmp_path, 
     assert yb - ya > 5
     overlap = (_blue(a) & _blue(b)).sum() / (_blue(a) | _blue(b)).sum()
     assert overlap < 0.8
+
+
+# ---------------------------------------------------------------------- vibration animations
+def clips_of(html: str) -> dict[str, dict]:
+    """The animation clips of a static page by scene path."""
+    (anim,) = scene(html)[("set_animation", "")]
+    return {a["path"]: a["clip"] for a in anim["animations"]}
+
+
+def track(clip: dict, name: str) -> list[dict]:
+    (found,) = [t for t in clip["tracks"] if t["name"] == name]
+    return found["keys"]
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    """three.js quaternion (x, y, z, w) as a rotation matrix."""
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_the_mode_animation_moves_the_segment_boxes_by_the_mode_shape(arm, view):
+    k, a, F = 4, 1e-4, 8  # a small amplitude: the shown shape is linear in it
+    view.animate_modes(THETA, payload=3.0, count=2, segments=k, amplitude=a, frames_per_cycle=F)
+    found = view.modes
+    assert_close(found.frequencies, sf.dynamics.modes(arm, THETA, 3.0, 2, k).frequencies)
+    html = view.static_html()
+    assert "<title>semiflex_pin: semiflex_2dof modes, amplitude 0.0001 m</title>" in html
+    clips = clips_of(html)
+    base = world(arm, np.eye(4))
+    for link in ("link1", "link2"):
+        node = f"/meshcat/semiflex/deflected/visuals/{link}_0"  # drawn bent, not straight
+        assert scene(html)[("set_property", node)][-1]["value"] is False
+        for j in range(k):
+            keys = track(clips[f"/meshcat/semiflex/bent/{link}/{j}"], ".position")
+            assert len(keys) == 2 * 2 * F  # two modes, two cycles each
+            for w in (1, 2):
+                quarter = (w - 1) * 2 * F + F // 4
+                mid = found.centreline[link][j : j + 2] + a * found.shapes[link][w - 1][j : j + 2]
+                expected = (base @ np.append(mid.mean(axis=0), 1.0))[:3]
+                assert_close(keys[quarter]["value"], expected, atol=5e-8)
+                rest = (base @ np.append(found.centreline[link][j : j + 2].mean(axis=0), 1))[:3]
+                assert_close(keys[quarter - F // 4]["value"], rest, atol=1e-9)
+            # unit boxes: the scale key is the chord's length, the rotation is orthonormal
+            scale = track(clips[f"/meshcat/semiflex/bent/{link}/{j}"], ".scale")
+            chord = np.diff(found.centreline[link][j : j + 2], axis=0)
+            assert scale[0]["value"] == pytest.approx([np.linalg.norm(chord), 1, 1], rel=1e-9)
+            R = quaternion_matrix(
+                track(clips[f"/meshcat/semiflex/bent/{link}/{j}"], ".quaternion")[0]["value"]
+            )
+            x = (base[:3, :3] @ chord.ravel()) / np.linalg.norm(chord)
+            assert_close(R[:, 0], x, atol=1e-9)
+    # the payload rides on the tip: at rest at phase 0, moved at the quarter period
+    keys = track(clips["/meshcat/semiflex/payload"], ".position")
+    tip = world(arm, arm.forward_kinematics(THETA, arm.deflection(THETA, 3.0)))
+    assert np.linalg.norm(np.array(keys[0]["value"]) - tip[:3, 3]) < 1e-4  # k = 4 vs 8
+    assert np.linalg.norm(np.subtract(keys[F // 4]["value"], keys[0]["value"])) > 0.5 * a
+
+
+def test_the_mode_animation_legend_and_choice_of_modes(arm, view):
+    view.animate_modes(THETA, count=3, segments=2, which=[3, 1], cycles=1, frames_per_cycle=4)
+    assert view.frames.mode.tolist() == [3] * 4 + [1] * 4
+    assert view.exaggeration == 1.0
+    assert view.frames.fps == 4.0
+    amplitude = 0.1 * viz.arm_reach(arm)
+    assert f"amplitude {amplitude:.3g} m</title>" in view.static_html()
+    with raises_exactly(
+        sf.ParameterError, "which must list mode numbers from 1 to 2 (1 = lowest), got [3]"
+    ):
+        view.animate_modes(THETA, count=2, segments=2, which=[3])
+
+
+def test_the_simulation_animation_plays_the_simulated_tip(arm, view):
+    sim = arm.simulate(THETA, 0.02, payload=2.0, segments=2, dt=1e-3)
+    view.animate_simulation(sim, exaggerate=1.0, slow_motion=40.0, fps=25.0)  # 1 ms a frame
+    html = view.static_html()
+    assert "<title>semiflex_pin: semiflex_2dof simulation, deflection x1</title>" in html
+    keys = track(clips_of(html)["/meshcat/semiflex/payload"], ".position")
+    assert len(keys) == len(view.frames.time) == 21
+    for j, t in ((0, 0.0), (5, 0.005), (10, 0.01), (20, 0.02)):
+        (a,) = np.nonzero(np.isclose(sim.time, t, atol=1e-12))[0]
+        assert_close(keys[j]["value"], world(arm, np.eye(4))[:3, :3] @ sim.tip[a], atol=1e-9)
+    (line,) = scene(html)[("set_object", "/meshcat/semiflex/traces/exact")]
+    pos = line["object"]["geometries"][0]["data"]["attributes"]["position"]
+    assert len(np.frombuffer(pos["array"].data, dtype=np.float32)) == 2 * 20 * 3
+    # automatic factor: the largest tip displacement from the rigid arm as 5 % of the reach
+    view.animate_simulation(sim)
+    rigid = np.array([arm.forward_kinematics(t)[:3, 3] for t in sim.theta])
+    worst = np.linalg.norm(sim.tip - rigid, axis=1).max()
+    assert view.exaggeration == viz.auto_exaggeration(worst, viz.arm_reach(arm)) > 1
+    assert_close(view.frames.z[-1], view.exaggeration * sim.z[-1], atol=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:link 'upper_arm_link'")
+def test_vibration_animation_errors(arm, view, ur5_beam):
+    with raises_exactly(sf.InvalidOptionError, "expected a Simulation, got 1.0"):
+        view.animate_simulation(1.0)
+    sim = ur5_beam.simulate(np.zeros(6), 0.002, segments=1, dt=1e-3)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "the simulation is of another arm ('ur5', joints ('shoulder_pan_joint', "
+        "'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', 'wrist_2_joint', "
+        "'wrist_3_joint'), links ('upper_arm_link', 'forearm_link')), not of 'semiflex_2dof'",
+    ):
+        view.animate_simulation(sim)
+    bare = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "no deflection model attached: call arm.set_deflection_model(sf.BeamModel(...)) first",
+    ):
+        sf.viz.show_modes(bare, THETA)
+    with raises_exactly(sf.ShapeError, "theta must have shape (2,) [rad], one per joint of "
+                        "('joint1', 'joint2'), got shape (1,)"):  # fmt: skip
+        arm.show_modes([0.1])
+
+
+@pytest.fixture(scope="module")
+def ur5_beam():
+    return ur5_arm(beam=True)
+
+
+def test_the_facade_one_liners(arm, tmp_path):
+    v = arm.show_modes(THETA, payload=1.0, count=1, segments=2, cycles=1)
+    try:
+        assert v.frames.mode.tolist() == [1] * 24 and v.modes.frequencies.shape == (1,)
+        assert ("set_animation", "") in scene(v.save_html(tmp_path / "m.html").read_text())
+    finally:
+        v.close()
+    sim = arm.simulate(THETA, 0.01, segments=2, dt=1e-3)
+    v = arm.show_simulation(sim, exaggerate=10.0, slow_motion=40.0)
+    try:
+        assert v.exaggeration == 10.0 and len(v.frames.time) == 11
+    finally:
+        v.close()
+
+
+def test_browser_plays_the_mode_animation(view, tmp_path):
+    # one page, three screenshots a third of the displayed period apart: the mode's
+    # sin(phase) differs in at least two of them, so the blue bent links must move
+    view.animate_modes(THETA, payload=1.0, count=1, segments=4, period=3.0, cycles=1)
+    page = view.save_html(tmp_path / "modes.html")
+    pages = [page.with_name(f"modes{i}.html") for i in range(3)]
+    for p in pages:
+        p.write_bytes(page.read_bytes())
+    shots = _screenshots(pages, budgets=[4000, 5000, 6000])
+    masks = [_bent_blue(img) for img in shots]
+    for mask in masks:  # the arm is in view, drawn as the bent links' boxes
+        ys, xs = np.nonzero(mask)
+        assert len(xs) > 300
+        assert xs.min() > 5 and xs.max() < 795 and ys.min() > 5 and ys.max() < 595
+    moved = max(
+        (masks[i] ^ masks[j]).sum() / (masks[i] | masks[j]).sum()
+        for i in range(3)
+        for j in range(i + 1, 3)
+    )
+    assert moved > 0.1
+
+
+def _bent_blue(img: np.ndarray) -> np.ndarray:
+    """Pixels of the bent links' boxes (0x1F77B4, shaded)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (b - r > 0.3) & (b > 0.4) & (g > r)
