@@ -372,17 +372,17 @@ def _point(p: np.ndarray) -> str:
 
 
 def _simulation_figure(arm: ArmModel, sim: Any, what: str) -> Figure:
-    """The tip's coordinates over time (left) and its path in the plane of most motion."""
+    """The tip's deflection over time (left) and its path in the plane of most motion."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     left, right = fig.subplots(1, 2)
     tip = sim.tip
+    rigid = np.array([arm.forward_kinematics(t)[:3, 3] for t in sim.theta])
     for i, c in enumerate("xyz"):
-        moved = tip[:, i] - tip[0, i]
-        left.plot(sim.time, moved * 1e3, label=f"{c} - {tip[0, i]:.4f} m")
+        left.plot(sim.time, (tip[:, i] - rigid[:, i]) * 1e3, label=c)
     left.set_xlabel("time [s]")
-    left.set_ylabel("tip displacement from its start [mm]")
+    left.set_ylabel("tip minus the rigid arm's tip, in O0 [mm]")
     left.legend(loc="best", fontsize=8)
     left.grid(True, alpha=0.3)
     spread = np.ptp(tip, axis=0)
