@@ -160,3 +160,84 @@ def random_inputs(rng, arm, n: int = 60, scale: float = 2e-2):
     """n random joint angles in [-π, π] [rad] and deflections in [-scale, scale] [m, rad]."""
     thetas = rng.uniform(-np.pi, np.pi, (n, len(arm.joint_names)))
     return thetas, rng.uniform(-scale, scale, (n, *arm.deflection_shape))
+
+
+# ---------------------------------------------------------------------- the CLI
+#: The arm options of ``semiflex`` for example-robot-data's UR5 with two flexible links.
+UR5 = ["--robot", "ur5", "--links", "upper_arm_link", "forearm_link", "--tip", "tool0"]
+
+
+#: What the CLI says of beams given no --section or --material.
+DEFAULT_BEAMS = "(the default section and material: no --section or --material given)"
+
+
+def pose_text(T) -> str:
+    """A pose as the CLI prints it."""
+    return "\n".join("  [" + "  ".join(f"{v: .12f}" for v in row) + "]" for row in T)
+
+
+def vector_text(v) -> str:
+    """A vector as the CLI prints it."""
+    return "(" + ", ".join(f"{x:.3e}" for x in v) + ")"
+
+
+def cli_ur5(dofs="spatial", section=None, material=None):
+    """The UR5 that the options :data:`UR5` describe, built with the API (tube beams)."""
+    import example_robot_data
+
+    import semiflex_pin as sf
+
+    arm = sf.FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs=dofs,
+        tip_frame="tool0",
+    )
+    beam = sf.BeamModel(
+        arm, section or sf.TubeSection(0.05, 0.003), material or sf.Material.aluminium()
+    )
+    arm.set_deflection_model(beam)
+    return arm
+
+
+def expected_fk(arm, label, theta_deg, deflection, payload=None, beams=None):
+    """What ``semiflex fk`` prints for a non-reference arm, computed with the API."""
+    theta = np.radians(theta_deg)
+    units = {"dx": "m", "dy": "m", "dz": "m", "dpsi": "rad", "dbeta": "rad", "dphi": "rad"}
+    lines = [
+        f"{label} {arm.joint_names}, links {arm.flexible_links}, a = {arm.link_lengths} m, "
+        f"tip {arm.tip_frame!r}, {arm.dofs}",
+        f"theta = {theta_deg} deg",
+    ]
+    if payload is not None:
+        lines.append(f"deflection from the beam model, payload {payload:g} kg at {arm.tip_frame!r}")
+        lines.append(beams)
+    for link, names, row in zip(arm.flexible_links, arm.deflection_names, deflection):
+        short = [n[len(link) + 1 :] for n in names]
+        text = ", ".join(f"{n} = {v:.3e} {units[n]}" for n, v in zip(short, row))
+        lines.append(f"deflection {link}: {text}")
+    exact = arm.forward_kinematics(theta, deflection)
+    lin = arm.forward_kinematics(theta, deflection, linearized=True)
+    d = lin[:3, 3] - exact[:3, 3]
+    lines += ["tip pose in O0, exact:", pose_text(exact)]
+    lines += ["tip pose in O0, linearised (eq 19 blocks):", pose_text(lin)]
+    lines.append(f"linearised - exact: dp = {vector_text(d)} m, |dp| = {np.linalg.norm(d):.3e} m")
+    if payload is not None:
+        moved = exact[:3, 3] - arm.forward_kinematics(theta)[:3, 3]
+        lines.append(
+            f"exact - rigid: dp = {vector_text(moved)} m, |dp| = {np.linalg.norm(moved):.3e} m"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def page_commands(html: str) -> dict[tuple[str, str], list[dict]]:
+    """The drawing commands of a static meshcat page by (type, path), in order."""
+    import base64
+
+    import umsgpack
+
+    out: dict[tuple[str, str], list[dict]] = {}
+    for blob in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]*)", html):
+        cmd = umsgpack.unpackb(base64.b64decode(blob))
+        out.setdefault((cmd["type"], cmd.get("path", "")), []).append(cmd)
+    return out

@@ -2,27 +2,23 @@
 
 from __future__ import annotations
 
-import base64
-import contextlib
 import math
 import os
 import re
 import shutil
-import socket
 import subprocess
 import sys
 import time
-import urllib.request
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
+from helpers import page_commands as scene
 
 import semiflex_pin as sf
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
-from semiflex_pin.cli import view as cli_view
 from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.paper.sweep import paper_sweep_grid
 from semiflex_pin.viz import drawing
@@ -42,15 +38,6 @@ CHROMIUM_FLAGS = (
 
 
 # ---------------------------------------------------------------------- helpers
-def scene(html: str) -> dict[tuple[str, str], list[dict]]:
-    """The drawing commands of a static page by (type, path), in order."""
-    out: dict[tuple[str, str], list[dict]] = {}
-    for blob in FETCH.findall(html):
-        cmd = umsgpack.unpackb(base64.b64decode(blob))
-        out.setdefault((cmd["type"], cmd.get("path", "")), []).append(cmd)
-    return out
-
-
 def transform(cmds, path: str) -> np.ndarray:
     (cmd,) = cmds[("set_transform", "/meshcat/" + path)]
     return np.asarray(cmd["matrix"], dtype=float).reshape(4, 4).T
@@ -180,50 +167,7 @@ def test_unwritable_html_path(view, tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize(
-    "argv, message",
-    [
-        (
-            ["--exaggerate", "-2"],
-            "exaggerate must be a finite factor >= 0 (None: automatic), got -2.0",
-        ),
-        (
-            ["--exaggerate", "nan"],
-            "exaggerate must be a finite factor >= 0 (None: automatic), got nan",
-        ),
-        (["--payload", "-1"], "payload must be >= 0 kg, got -1.0"),
-    ],
-)
-def test_cli_bad_values_exit_2(argv, message, capsys):
-    assert main(["view", *argv]) == 2
-    assert capsys.readouterr().err == f"semiflex: error: {message}\n"
-
-
-def test_cli_wrong_theta_count_exits_2(capsys):
-    assert main(["view", "--theta", "10"]) == 2  # one angle per joint, as the API says
-    assert capsys.readouterr().err == (
-        "semiflex: error: theta must have shape (2,) [rad], one per joint of "
-        "('joint1', 'joint2'), got shape (1,)\n"
-    )
-
-
 # ---------------------------------------------------------------------- exaggeration
-def test_auto_exaggeration_is_a_round_factor_near_five_percent():
-    reach = 0.9
-    for d in np.logspace(-9, -1.5, 40):
-        f = viz.auto_exaggeration(d, reach)
-        mantissa = f / 10 ** math.floor(math.log10(f) + 1e-9)
-        assert round(mantissa, 9) in (1.0, 2.0, 5.0)
-        assert f * d <= 0.05 * reach * (1 + 1e-9)
-        assert f * d > 0.05 * reach / 2.5
-    assert viz.auto_exaggeration(0.0, reach) == 1.0
-    assert viz.auto_exaggeration(0.2, reach) == 1.0  # never shrinks a large deflection
-    assert viz.auto_exaggeration(1e-4, reach) == 200.0
-
-
-def test_reach(arm, spatial_arm):
-    for a in (arm, spatial_arm):  # a1 + a2, whatever the configuration
-        assert viz.arm_reach(a) == pytest.approx(0.9, abs=1e-12)
 
 
 # ---------------------------------------------------------------------- the scene
@@ -483,75 +427,6 @@ def test_no_sweep_no_animation_and_the_facade_gives_the_papers(arm):
         assert np.array_equal(shown.sweep, paper_sweep_grid())
     finally:
         shown.close()
-
-
-def test_cli_writes_the_animated_page_atomically(tmp_path, capsys):
-    out = tmp_path / "view.html"
-    assert main(["view", "--animate", "--exaggerate", "50", "--html", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert printed == (
-        "reference arm, the paper's sweep, payload 1 kg: deflection shown x50 (not to scale)\n"
-        f"wrote {out}\n"
-    )
-    html = out.read_text()
-    assert "<title>semiflex_pin: semiflex_2dof sweep, deflection x50</title>" in html
-    assert ("set_animation", "") in scene(html)
-    assert [p.name for p in tmp_path.iterdir()] == ["view.html"]
-
-
-def test_cli_serves_and_says_when_the_port_is_busy(monkeypatch, capsys):
-    holder = socket.socket()
-    with contextlib.suppress(OSError):  # already taken by someone else: busy all the same
-        holder.bind(("127.0.0.1", viz.DEFAULT_PORT))
-        holder.listen()
-    pages = []
-
-    def serve():
-        out = capsys.readouterr().out
-        pages.append(out)
-        url = re.search(r"meshcat viewer at (\S+) ", out)
-        pages.append(url.group(1))
-        with urllib.request.urlopen(url.group(1), timeout=10) as r:
-            pages.append(r.status)
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(cli_view, "wait_until_interrupted", serve)
-    try:
-        assert main(["view", "--exaggerate", "100"]) == 0
-    finally:
-        holder.close()
-    out, url, status = pages
-    port = int(url.split(":")[2].split("/")[0])
-    assert status == 200 and port != viz.DEFAULT_PORT
-    assert out.splitlines()[1:] == [
-        f"port {viz.DEFAULT_PORT} is busy: meshcat took the next free port, {port}",
-        f"meshcat viewer at http://127.0.0.1:{port}/static/ (Ctrl-C to stop)",
-    ]
-    assert capsys.readouterr().out == "stopped\n"
-
-
-def test_cli_server_stops_on_sigterm_without_leaving_meshcat_behind():
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "semiflex_pin.cli", "view", "--exaggerate", "100"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        lines = [proc.stdout.readline()]
-        while lines[-1] and not lines[-1].startswith("meshcat viewer at"):
-            lines.append(proc.stdout.readline())  # the port may be busy: one more line
-        assert lines[-1].startswith("meshcat viewer at http://127.0.0.1:"), lines
-        children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
-        assert len(children) == 1  # meshcat's server
-        proc.terminate()
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:  # a failed check: stop it the same way, meshcat included
-            proc.terminate()
-            proc.wait(timeout=20)
-    assert (proc.returncode, out, err) == (0, "stopped\n", "")
-    assert not Path(f"/proc/{children[0]}").exists()
 
 
 def test_ur5_meshes(tmp_path):
