@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..exceptions import InvalidOptionError, OutputError
-from .options import CommandArm, add_arm_options, add_theta, count
+from .options import CommandArm, add_arm_options, add_exaggerate, add_payload, add_theta, count
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -234,9 +234,7 @@ def modes_options(p: argparse.ArgumentParser) -> None:
         "repeatable; the other joints at --theta (default on an arm of two joints: "
         "--grid 1 0 90 4 --grid 2 -90 90 5, else --theta alone)",
     )
-    p.add_argument(
-        "--payload", type=float, default=0.0, metavar="KG", help="payload at the tip (default: 0)"
-    )
+    add_payload(p, 0.0)
     p.add_argument(
         "--count", type=count, default=3, metavar="C", help="modes per configuration (default: 3)"
     )
@@ -419,9 +417,7 @@ def simulate_options(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="simulated time [s] (default: 1)",
     )
-    p.add_argument(
-        "--payload", type=float, default=0.0, metavar="KG", help="payload at the tip (default: 0)"
-    )
+    add_payload(p, 0.0)
     p.add_argument(
         "--damping-ratio",
         type=float,
@@ -456,11 +452,5 @@ def simulate_options(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="write the motion, animated in slow motion, as a self-contained page",
     )
-    p.add_argument(
-        "--exaggerate",
-        type=float,
-        default=None,
-        metavar="F",
-        help="factor on the deflection in the page (default: automatic, 5%% of the reach)",
-    )
+    add_exaggerate(p)
     add_arm_options(p, nonlinear=False)

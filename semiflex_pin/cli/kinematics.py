@@ -10,6 +10,7 @@ from ..exceptions import InvalidOptionError
 from .options import (
     CommandArm,
     add_arm_options,
+    add_payload,
     add_theta,
     add_workers,
     array_of,
@@ -236,9 +237,7 @@ def map_options(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="grid points per joint, >= 2 (default: 500; 1000 takes a few seconds)",
     )
-    p.add_argument(
-        "--payload", type=float, default=1.0, metavar="KG", help="payload at the tip (default: 1)"
-    )
+    add_payload(p, 1.0)
     p.add_argument(
         "--out", default="semiflex-map", metavar="DIR", help="output folder (default: semiflex-map)"
     )

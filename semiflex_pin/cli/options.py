@@ -271,3 +271,25 @@ def add_workers(p: argparse.ArgumentParser) -> None:
         help="processes for the deflection model's batch: the nonlinear beam model's "
         "equilibria (default: this process; the linear model is vectorised and ignores it)",
     )
+
+
+def add_payload(p: argparse.ArgumentParser, default: float) -> None:
+    """``--payload KG``: the mass at the tip [kg]."""
+    p.add_argument(
+        "--payload",
+        type=float,
+        default=default,
+        metavar="KG",
+        help=f"payload at the tip (default: {default:g})",
+    )
+
+
+def add_exaggerate(p: argparse.ArgumentParser) -> None:
+    """``--exaggerate F``: the display factor on the deflection."""
+    p.add_argument(
+        "--exaggerate",
+        type=float,
+        default=None,
+        metavar="F",
+        help="factor on the deflection (default: automatic, the tip moves 5%% of the reach)",
+    )

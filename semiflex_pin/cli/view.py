@@ -12,7 +12,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..exceptions import InvalidOptionError
-from .options import CommandArm, add_arm_options, add_theta
+from .options import CommandArm, add_arm_options, add_exaggerate, add_payload, add_theta
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -81,16 +81,8 @@ def wait_until_interrupted() -> None:
 def view_options(p: argparse.ArgumentParser) -> None:
     """The options of ``semiflex view``."""
     add_theta(p)
-    p.add_argument(
-        "--payload", type=float, default=1.0, metavar="KG", help="payload at the tip (default: 1)"
-    )
-    p.add_argument(
-        "--exaggerate",
-        type=float,
-        default=None,
-        metavar="F",
-        help="factor on the deflection (default: automatic, the tip moves 5%% of the reach)",
-    )
+    add_payload(p, 1.0)
+    add_exaggerate(p)
     p.add_argument("--animate", action="store_true", help="play the paper's sweep, with tip traces")
     p.add_argument(
         "--html",
