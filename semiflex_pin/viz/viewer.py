@@ -355,9 +355,12 @@ class ArmViewer(ArmScene):
         )
         name = arm.model.name or "arm"
         degrees = ", ".join(f"{v:g}" for v in np.round(np.degrees(theta), 3))
+        several = len(set(frames.mode.tolist())) > 1
+        order, each = ("one after another, ", " each") if several else ("", "")
         lines = [
             f"{name}: vibration modes, amplitude {amplitude:.3g} m, not to scale",
-            f"{listed} (one after another, {cycles} cycles each, each cycle shown in {period:g} s)",
+            f"{listed} ({order}{cycles} cycle{'s' if cycles != 1 else ''}{each}, "
+            f"each cycle shown in {period:g} s)",
             f"about the static equilibrium at theta = ({degrees}) deg, payload {payload:g} kg "
             f"(to scale); {dyn.segmented.segments} segments per link; translucent: rigid arm",
         ]
