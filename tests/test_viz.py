@@ -2,29 +2,27 @@
 
 from __future__ import annotations
 
-import base64
-import contextlib
 import math
 import os
 import re
 import shutil
-import socket
 import subprocess
 import sys
 import time
-import urllib.request
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_close, raises_exactly, ur5_arm
+from helpers import REFERENCE_URDF, assert_close, raises_exactly, ur5_arm
+from helpers import page_commands as scene
 
 import semiflex_pin as sf
-from semiflex_pin import cli
 from semiflex_pin.cli import SAMPLE_DEFLECTION, main
 from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.paper.sweep import paper_sweep_grid
+from semiflex_pin.viz import drawing
+from semiflex_pin.viz import scene as viz_scene
 from semiflex_pin.viz import viewer as viz
 
 umsgpack = pytest.importorskip("umsgpack")
@@ -35,20 +33,11 @@ FETCH = re.compile(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]*)")
 CHROMIUM_FLAGS = (
     "--headless --no-sandbox --disable-gpu --use-gl=swiftshader --enable-unsafe-swiftshader "
     "--disable-quic --no-first-run --disable-background-networking --disable-component-update "
-    "--disable-sync --virtual-time-budget=5000"
+    "--disable-sync"
 ).split()
 
 
 # ---------------------------------------------------------------------- helpers
-def scene(html: str) -> dict[tuple[str, str], list[dict]]:
-    """The drawing commands of a static page by (type, path), in order."""
-    out: dict[tuple[str, str], list[dict]] = {}
-    for blob in FETCH.findall(html):
-        cmd = umsgpack.unpackb(base64.b64decode(blob))
-        out.setdefault((cmd["type"], cmd.get("path", "")), []).append(cmd)
-    return out
-
-
 def transform(cmds, path: str) -> np.ndarray:
     (cmd,) = cmds[("set_transform", "/meshcat/" + path)]
     return np.asarray(cmd["matrix"], dtype=float).reshape(4, 4).T
@@ -85,7 +74,7 @@ def view(arm):
 @pytest.fixture
 def no_meshcat(monkeypatch):
     """meshcat made unimportable (and the lazy import forgotten before and after)."""
-    viz._meshcat.cache_clear()
+    viz_scene.meshcat_modules.cache_clear()
     monkeypatch.setitem(sys.modules, "meshcat", None)
     try:
         import meshcat  # noqa: F401
@@ -96,7 +85,7 @@ def no_meshcat(monkeypatch):
         "pip install meshcat (it comes with pip install semiflex_pin)"
     )
     monkeypatch.undo()
-    viz._meshcat.cache_clear()
+    viz_scene.meshcat_modules.cache_clear()
 
 
 # ---------------------------------------------------------------------- lazy import
@@ -178,50 +167,7 @@ def test_unwritable_html_path(view, tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize(
-    "argv, message",
-    [
-        (
-            ["--exaggerate", "-2"],
-            "exaggerate must be a finite factor >= 0 (None: automatic), got -2.0",
-        ),
-        (
-            ["--exaggerate", "nan"],
-            "exaggerate must be a finite factor >= 0 (None: automatic), got nan",
-        ),
-        (["--payload", "-1"], "payload must be >= 0 kg, got -1.0"),
-    ],
-)
-def test_cli_bad_values_exit_2(argv, message, capsys):
-    assert main(["view", *argv]) == 2
-    assert capsys.readouterr().err == f"semiflex: error: {message}\n"
-
-
-def test_cli_wrong_theta_count_exits_2(capsys):
-    assert main(["view", "--theta", "10"]) == 2  # one angle per joint, as the API says
-    assert capsys.readouterr().err == (
-        "semiflex: error: theta must have shape (2,) [rad], one per joint of "
-        "('joint1', 'joint2'), got shape (1,)\n"
-    )
-
-
 # ---------------------------------------------------------------------- exaggeration
-def test_auto_exaggeration_is_a_round_factor_near_five_percent():
-    reach = 0.9
-    for d in np.logspace(-9, -1.5, 40):
-        f = viz.auto_exaggeration(d, reach)
-        mantissa = f / 10 ** math.floor(math.log10(f) + 1e-9)
-        assert round(mantissa, 9) in (1.0, 2.0, 5.0)
-        assert f * d <= 0.05 * reach * (1 + 1e-9)
-        assert f * d > 0.05 * reach / 2.5
-    assert viz.auto_exaggeration(0.0, reach) == 1.0
-    assert viz.auto_exaggeration(0.2, reach) == 1.0  # never shrinks a large deflection
-    assert viz.auto_exaggeration(1e-4, reach) == 200.0
-
-
-def test_reach(arm, spatial_arm):
-    for a in (arm, spatial_arm):  # a1 + a2, whatever the configuration
-        assert viz.arm_reach(a) == pytest.approx(0.9, abs=1e-12)
 
 
 # ---------------------------------------------------------------------- the scene
@@ -267,9 +213,9 @@ def test_two_arms_frames_payload_gravity(arm, view):
     assert_close(G[:3, 1], [0.0, 0.0, -1.0], atol=1e-6)
     assert_close(G[:3, 3], tip + [0.0, 0.0, -radius], atol=2e-6)
     assert cmds[("set_property", "/meshcat/semiflex/frames")][-1]["value"] is True
-    assert ("set_object", "/meshcat" + viz._LEGEND) in cmds or (
+    assert ("set_object", "/meshcat" + drawing.LEGEND_NODE) in cmds or (
         "set_object",
-        viz._LEGEND,
+        drawing.LEGEND_NODE,
     ) in cmds
 
     cmds = scene(
@@ -315,9 +261,9 @@ def test_deflection_from_the_arms_model(arm, view):
 
 def test_camera_frames_the_rigid_arm_whatever_the_factor(view):
     view.update(THETA, deflection=EPS, exaggerate=10.0)
-    first = view._camera
+    first = view.camera
     view.update(THETA, deflection=EPS, exaggerate=1000.0)
-    assert_close(np.array(view._camera), np.array(first), atol=1e-12)
+    assert_close(np.array(view.camera), np.array(first), atol=1e-12)
 
 
 def test_sweep_animation_and_traces(arm, view):
@@ -483,75 +429,6 @@ def test_no_sweep_no_animation_and_the_facade_gives_the_papers(arm):
         shown.close()
 
 
-def test_cli_writes_the_animated_page_atomically(tmp_path, capsys):
-    out = tmp_path / "view.html"
-    assert main(["view", "--animate", "--exaggerate", "50", "--html", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert printed == (
-        "reference arm, the paper's sweep, payload 1 kg: deflection shown x50 (not to scale)\n"
-        f"wrote {out}\n"
-    )
-    html = out.read_text()
-    assert "<title>semiflex_pin: semiflex_2dof sweep, deflection x50</title>" in html
-    assert ("set_animation", "") in scene(html)
-    assert [p.name for p in tmp_path.iterdir()] == ["view.html"]
-
-
-def test_cli_serves_and_says_when_the_port_is_busy(monkeypatch, capsys):
-    holder = socket.socket()
-    with contextlib.suppress(OSError):  # already taken by someone else: busy all the same
-        holder.bind(("127.0.0.1", viz.DEFAULT_PORT))
-        holder.listen()
-    pages = []
-
-    def serve():
-        out = capsys.readouterr().out
-        pages.append(out)
-        url = re.search(r"meshcat viewer at (\S+) ", out)
-        pages.append(url.group(1))
-        with urllib.request.urlopen(url.group(1), timeout=10) as r:
-            pages.append(r.status)
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(cli, "_wait_until_interrupted", serve)
-    try:
-        assert main(["view", "--exaggerate", "100"]) == 0
-    finally:
-        holder.close()
-    out, url, status = pages
-    port = int(url.split(":")[2].split("/")[0])
-    assert status == 200 and port != viz.DEFAULT_PORT
-    assert out.splitlines()[1:] == [
-        f"port {viz.DEFAULT_PORT} is busy: meshcat took the next free port, {port}",
-        f"meshcat viewer at http://127.0.0.1:{port}/static/ (Ctrl-C to stop)",
-    ]
-    assert capsys.readouterr().out == "stopped\n"
-
-
-def test_cli_server_stops_on_sigterm_without_leaving_meshcat_behind():
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "semiflex_pin.cli", "view", "--exaggerate", "100"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        lines = [proc.stdout.readline()]
-        while lines[-1] and not lines[-1].startswith("meshcat viewer at"):
-            lines.append(proc.stdout.readline())  # the port may be busy: one more line
-        assert lines[-1].startswith("meshcat viewer at http://127.0.0.1:"), lines
-        children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
-        assert len(children) == 1  # meshcat's server
-        proc.terminate()
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:  # a failed check: stop it the same way, meshcat included
-            proc.terminate()
-            proc.wait(timeout=20)
-    assert (proc.returncode, out, err) == (0, "stopped\n", "")
-    assert not Path(f"/proc/{children[0]}").exists()
-
-
 def test_ur5_meshes(tmp_path):
     ur5 = ur5_arm()
     theta = np.array([0.3, -1.0, 1.2, -1.5, -1.57, 0.0])
@@ -612,17 +489,23 @@ def test_missing_chromium_skips_locally_and_fails_under_ci(monkeypatch):
         _chromium(**gone)
 
 
-def _screenshots(pages: list[Path], size=(800, 600)) -> list[np.ndarray]:
-    """RGB screenshots of static pages, rendered by concurrent headless Chromiums."""
+def _screenshots(
+    pages: list[Path], size=(800, 600), budgets: list[int] | None = None
+) -> list[np.ndarray]:
+    """RGB screenshots of static pages, rendered by concurrent headless Chromiums.
+
+    ``budgets``: virtual time [ms] each page runs before its screenshot (default 5000).
+    """
     import matplotlib.image
 
     chromium = _chromium()
     procs = []
-    for page in pages:
+    for i, page in enumerate(pages):
         png = page.with_suffix(".png")
         args = [
             chromium,
             *CHROMIUM_FLAGS,
+            f"--virtual-time-budget={5000 if budgets is None else budgets[i]}",
             f"--user-data-dir={page.parent / (page.stem + '-ud')}",
             f"--window-size={size[0]},{size[1]}",
             f"--screenshot={png}",
@@ -672,3 +555,170 @@ def test_browser_renders_the_deflected_arm_and_its_exaggeration(view, tmp_path, 
     assert yb - ya > 5
     overlap = (_blue(a) & _blue(b)).sum() / (_blue(a) | _blue(b)).sum()
     assert overlap < 0.8
+
+
+# ---------------------------------------------------------------------- vibration animations
+def clips_of(html: str) -> dict[str, dict]:
+    """The animation clips of a static page by scene path."""
+    (anim,) = scene(html)[("set_animation", "")]
+    return {a["path"]: a["clip"] for a in anim["animations"]}
+
+
+def track(clip: dict, name: str) -> list[dict]:
+    (found,) = [t for t in clip["tracks"] if t["name"] == name]
+    return found["keys"]
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    """three.js quaternion (x, y, z, w) as a rotation matrix."""
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_the_mode_animation_moves_the_segment_boxes_by_the_mode_shape(arm, view):
+    k, a, F = 4, 1e-4, 8  # a small amplitude: the shown shape is linear in it
+    view.animate_modes(THETA, payload=3.0, count=2, segments=k, amplitude=a, frames_per_cycle=F)
+    found = view.modes
+    assert_close(found.frequencies, sf.dynamics.modes(arm, THETA, 3.0, 2, k).frequencies)
+    html = view.static_html()
+    assert "<title>semiflex_pin: semiflex_2dof modes, amplitude 0.0001 m</title>" in html
+    clips = clips_of(html)
+    base = world(arm, np.eye(4))
+    for link in ("link1", "link2"):
+        node = f"/meshcat/semiflex/deflected/visuals/{link}_0"  # drawn bent, not straight
+        assert scene(html)[("set_property", node)][-1]["value"] is False
+        for j in range(k):
+            keys = track(clips[f"/meshcat/semiflex/bent/{link}/{j}"], ".position")
+            assert len(keys) == 2 * 2 * F  # two modes, two cycles each
+            for w in (1, 2):
+                quarter = (w - 1) * 2 * F + F // 4
+                mid = found.centreline[link][j : j + 2] + a * found.shapes[link][w - 1][j : j + 2]
+                expected = (base @ np.append(mid.mean(axis=0), 1.0))[:3]
+                assert_close(keys[quarter]["value"], expected, atol=5e-8)
+                rest = (base @ np.append(found.centreline[link][j : j + 2].mean(axis=0), 1))[:3]
+                assert_close(keys[quarter - F // 4]["value"], rest, atol=1e-9)
+            # unit boxes: the scale key is the chord's length, the rotation is orthonormal
+            scale = track(clips[f"/meshcat/semiflex/bent/{link}/{j}"], ".scale")
+            chord = np.diff(found.centreline[link][j : j + 2], axis=0)
+            assert scale[0]["value"] == pytest.approx([np.linalg.norm(chord), 1, 1], rel=1e-9)
+            R = quaternion_matrix(
+                track(clips[f"/meshcat/semiflex/bent/{link}/{j}"], ".quaternion")[0]["value"]
+            )
+            x = (base[:3, :3] @ chord.ravel()) / np.linalg.norm(chord)
+            assert_close(R[:, 0], x, atol=1e-9)
+    # the payload rides on the tip: at rest at phase 0, moved at the quarter period
+    keys = track(clips["/meshcat/semiflex/payload"], ".position")
+    tip = world(arm, arm.forward_kinematics(THETA, arm.deflection(THETA, 3.0)))
+    assert np.linalg.norm(np.array(keys[0]["value"]) - tip[:3, 3]) < 1e-4  # k = 4 vs 8
+    assert np.linalg.norm(np.subtract(keys[F // 4]["value"], keys[0]["value"])) > 0.5 * a
+
+
+def test_the_mode_animation_legend_and_choice_of_modes(arm, view):
+    view.animate_modes(THETA, count=3, segments=2, which=[3, 1], cycles=1, frames_per_cycle=4)
+    assert view.frames.mode.tolist() == [3] * 4 + [1] * 4
+    assert view.exaggeration == 1.0
+    assert view.frames.fps == 4.0
+    amplitude = 0.1 * viz.arm_reach(arm)
+    assert f"amplitude {amplitude:.3g} m</title>" in view.static_html()
+    with raises_exactly(
+        sf.ParameterError, "which must list mode numbers from 1 to 2 (1 = lowest), got [3]"
+    ):
+        view.animate_modes(THETA, count=2, segments=2, which=[3])
+
+
+def test_the_simulation_animation_plays_the_simulated_tip(arm, view):
+    sim = arm.simulate(THETA, 0.02, payload=2.0, segments=2, dt=1e-3)
+    view.animate_simulation(sim, exaggerate=1.0, slow_motion=40.0, fps=25.0)  # 1 ms a frame
+    html = view.static_html()
+    assert "<title>semiflex_pin: semiflex_2dof simulation, deflection x1</title>" in html
+    keys = track(clips_of(html)["/meshcat/semiflex/payload"], ".position")
+    assert len(keys) == len(view.frames.time) == 21
+    for j, t in ((0, 0.0), (5, 0.005), (10, 0.01), (20, 0.02)):
+        (a,) = np.nonzero(np.isclose(sim.time, t, atol=1e-12))[0]
+        assert_close(keys[j]["value"], world(arm, np.eye(4))[:3, :3] @ sim.tip[a], atol=1e-9)
+    (line,) = scene(html)[("set_object", "/meshcat/semiflex/traces/exact")]
+    pos = line["object"]["geometries"][0]["data"]["attributes"]["position"]
+    assert len(np.frombuffer(pos["array"].data, dtype=np.float32)) == 2 * 20 * 3
+    # automatic factor: the largest tip displacement from the rigid arm as 5 % of the reach
+    view.animate_simulation(sim)
+    rigid = np.array([arm.forward_kinematics(t)[:3, 3] for t in sim.theta])
+    worst = np.linalg.norm(sim.tip - rigid, axis=1).max()
+    assert view.exaggeration == viz.auto_exaggeration(worst, viz.arm_reach(arm)) > 1
+    assert_close(view.frames.z[-1], view.exaggeration * sim.z[-1], atol=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:link 'upper_arm_link'")
+def test_vibration_animation_errors(arm, view, ur5_beam):
+    with raises_exactly(sf.InvalidOptionError, "expected a Simulation, got 1.0"):
+        view.animate_simulation(1.0)
+    sim = ur5_beam.simulate(np.zeros(6), 0.002, segments=1, dt=1e-3)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "the simulation is of another arm ('ur5', joints ('shoulder_pan_joint', "
+        "'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', 'wrist_2_joint', "
+        "'wrist_3_joint'), links ('upper_arm_link', 'forearm_link')), not of 'semiflex_2dof'",
+    ):
+        view.animate_simulation(sim)
+    bare = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "no deflection model attached: call arm.set_deflection_model(sf.BeamModel(...)) first",
+    ):
+        sf.viz.show_modes(bare, THETA)
+    with raises_exactly(sf.ShapeError, "theta must have shape (2,) [rad], one per joint of "
+                        "('joint1', 'joint2'), got shape (1,)"):  # fmt: skip
+        arm.show_modes([0.1])
+
+
+@pytest.fixture(scope="module")
+def ur5_beam():
+    return ur5_arm(beam=True)
+
+
+def test_the_facade_one_liners(arm, tmp_path):
+    v = arm.show_modes(THETA, payload=1.0, count=1, segments=2, cycles=1)
+    try:
+        assert v.frames.mode.tolist() == [1] * 24 and v.modes.frequencies.shape == (1,)
+        assert ("set_animation", "") in scene(v.save_html(tmp_path / "m.html").read_text())
+    finally:
+        v.close()
+    sim = arm.simulate(THETA, 0.01, segments=2, dt=1e-3)
+    v = arm.show_simulation(sim, exaggerate=10.0, slow_motion=40.0)
+    try:
+        assert v.exaggeration == 10.0 and len(v.frames.time) == 11
+    finally:
+        v.close()
+
+
+def test_browser_plays_the_mode_animation(view, tmp_path):
+    # one page, three screenshots a third of the displayed period apart: the mode's
+    # sin(phase) differs in at least two of them, so the blue bent links must move
+    view.animate_modes(THETA, payload=1.0, count=1, segments=4, period=3.0, cycles=1)
+    page = view.save_html(tmp_path / "modes.html")
+    pages = [page.with_name(f"modes{i}.html") for i in range(3)]
+    for p in pages:
+        p.write_bytes(page.read_bytes())
+    shots = _screenshots(pages, budgets=[4000, 5000, 6000])
+    masks = [_bent_blue(img) for img in shots]
+    for mask in masks:  # the arm is in view, drawn as the bent links' boxes
+        ys, xs = np.nonzero(mask)
+        assert len(xs) > 300
+        assert xs.min() > 5 and xs.max() < 795 and ys.min() > 5 and ys.max() < 595
+    moved = max(
+        (masks[i] ^ masks[j]).sum() / (masks[i] | masks[j]).sum()
+        for i in range(3)
+        for j in range(i + 1, 3)
+    )
+    assert moved > 0.1
+
+
+def _bent_blue(img: np.ndarray) -> np.ndarray:
+    """Pixels of the bent links' boxes (0x1F77B4, shaded)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (b - r > 0.3) & (b > 0.4) & (g > r)
