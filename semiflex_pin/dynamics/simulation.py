@@ -1,0 +1,361 @@
+"""Time simulation of the segmented arm, joints held or following a prescribed motion.
+
+:func:`run_simulation` sets a run up (the step from the accuracy of the lowest modes, the
+damping, the start) and integrates it with :class:`~.integrator.Collocation`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+from numpy.typing import ArrayLike
+
+from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
+from ..validation import positive
+from .integrator import STAGES, Collocation, Motion, collocation_step
+from .model import SegmentedDynamics, dynamics_of
+
+__all__ = ["Simulation", "motion_of", "run_simulation", "simulate"]
+
+#: Default relative error of the first mode's frequency that sets the default time step
+#: (:func:`~.integrator.frequency_error`).
+FREQUENCY_ERROR = 1e-3
+
+#: Largest ω₁·dt accepted for a step given by the caller: beyond it the first mode has
+#: fewer than 4 steps per period.
+MAX_OMEGA_DT = 0.5 * math.pi
+
+#: Relative tolerance of the implicit solve on the velocity (:class:`~.integrator.Collocation`).
+TOLERANCE = 1e-8
+
+#: Time step [s] of the central differences that give θ̇ and θ̈ of a prescribed motion.
+DIFF_STEP = 2.0**-13
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """A simulated motion.
+
+    Attributes:
+        time: (N,) sample times [s], 0 to the duration, one per step.
+        theta: (N, n) joint angles [rad].
+        z: (N, d) virtual-joint coordinates of the segments [m, rad] (order of
+            :attr:`SegmentedBeams.z_v`).
+        z_dot: (N, d) their velocities [m/s, rad/s].
+        theta_dot: (N, n) joint velocities [rad/s].
+        tip: (N, 3) tip position in O0 [m].
+        dt: Time step [s].
+        iterations: Residual evaluations (RNEA calls) of the whole run.
+        dynamics: The model that produced it.
+        payload: Mass at the tip frame [kg].
+    """
+
+    time: np.ndarray
+    theta: np.ndarray
+    z: np.ndarray
+    z_dot: np.ndarray
+    theta_dot: np.ndarray
+    tip: np.ndarray
+    dt: float
+    iterations: int
+    dynamics: SegmentedDynamics = field(repr=False)
+    payload: float = 0.0
+
+    @cached_property
+    def deflection(self) -> np.ndarray:
+        """(N, m, rows) deflection rows of the original arm per sample [m, rad].
+
+        The rows of :meth:`SegmentedBeams.rows` (the exact transform from O_i^I to the
+        deformed link end), computed on first access.
+        """
+        seg = self.dynamics.segmented
+        return np.array([seg.rows(z) for z in self.z])
+
+    def energy(self) -> np.ndarray:
+        """(N,) mechanical energy per sample [J]: kinetic, gravity and springs.
+
+        Conserved when the joints are held and there is no damping.
+        """
+        dyn = self.dynamics
+        dyn.set_load(self.payload)
+        return np.array(
+            [
+                dyn.energy(theta, z, theta_dot, z_dot)
+                for theta, z, theta_dot, z_dot in zip(
+                    self.theta, self.z, self.theta_dot, self.z_dot
+                )
+            ]
+        )
+
+
+def run_simulation(
+    dyn: SegmentedDynamics,
+    theta: ArrayLike | Callable[[float], object],
+    duration: float,
+    payload: object = 0.0,
+    damping_ratio: float = 0.0,
+    start: str = "undeformed",
+    dt: float | None = None,
+    damping: str = "modal",
+    frequency_error: float = FREQUENCY_ERROR,
+    accurate_modes: int = 1,
+    tolerance: float = TOLERANCE,
+    stages: int = 1,
+) -> Simulation:
+    """Motion of the segments with the joints held at θ or following θ(t).
+
+    **Equations.** With the actuated coordinates prescribed (held: θ̇ = θ̈ = 0), the
+    virtual coordinates z obey
+    M_zz·z̈ + h_z(q, q̇) + M_zθ·θ̈ + ∂U/∂z + D·ż = 0, the first three terms being the
+    z rows of Pinocchio's RNEA at (q, q̇, q̈) (inertia, Coriolis, centrifugal and
+    gravity), U the springs' energy (:meth:`SegmentedDynamics.springs`), D the damping.
+
+    **Integrator.** Gauss–Legendre collocation (:class:`~.integrator.Collocation`):
+    ``stages=1``, the default, is the implicit midpoint rule; ``stages=2`` the
+    fourth-order method. Both are A-stable (the stiff axial and high bending modes, kHz
+    here, need no small step: the step is set by the modes that must be accurate;
+    explicit or semi-implicit schemes would need a step below 2/ω_max, 1e-5 s for the
+    axial modes of the reference arm at k = 4), without numerical damping, and conserve
+    a linear undamped system's energy exactly. Two stages take steps 8× longer for 0.1 %
+    on the first mode (frequency error (ω·dt)⁴/720 instead of (ω·dt)²/12) for twice the
+    RNEA calls per iteration: 3–4× faster. The midpoint rule stays the default for its
+    energy behaviour on the nonlinear arm: it puts the unresolved stiff modes at the
+    Nyquist frequency (R(i∞) = −1), while two stages put them at a low numerical
+    frequency (R(i∞) = +1) where they exchange energy with the first modes through the
+    nonlinear terms. Reference arm at k = 4, 100 periods of the first mode from the
+    undeformed arm, 3 kg: energy error 7e-7 of the vibration energy (midpoint), 7e-6
+    (two stages, ω₁·dt = 0.92). Each step is solved by a simplified Newton iteration
+    with a fixed iteration matrix, about one iteration per step when the joints are
+    held; where it does not converge even with a fresh matrix, the step is halved there
+    (a :class:`~semiflex_pin.exceptions.DynamicsWarning`).
+
+    **Step.** By default the largest step that keeps the method's frequency error
+    (:func:`~.integrator.frequency_error`, 1 − arg R(iω·dt)/(ω·dt)) below
+    ``frequency_error`` for the ``accurate_modes`` lowest modes at the start (the
+    highest retained frequency sets it); the duration is then split into equal steps,
+    one sample per step (give a smaller ``dt`` for a finer trace).
+
+    **Damping.** ``damping="modal"``: every mode of the start configuration gets the
+    ratio ζ, D = M·Φ·diag(2ζω)·Φᵀ·M (Φ mass-normalised); ``"rayleigh"``:
+    D = α·M + β·K_t with ratio ζ at the two lowest modes. D is built once, at the start.
+
+    Args:
+        dyn: The model.
+        theta: Joint angles (n,) [rad] held fixed, or a function t ↦ θ(t) [s → rad]
+            (it may return (θ, θ̇, θ̈) with the derivatives [rad/s, rad/s²]; otherwise
+            they are central differences with step :data:`DIFF_STEP`, so θ is also
+            called slightly outside [0, duration]).
+        duration: Simulated time [s], > 0.
+        payload: Mass at the tip frame [kg], >= 0.
+        damping_ratio: ζ >= 0 (0: undamped).
+        start: ``"undeformed"`` (z = 0, at rest: released under its weight) or
+            ``"equilibrium"`` (the static equilibrium at θ(0), at rest).
+        dt: Time step [s], None for the default; at most π/(2·ω₁).
+        damping: ``"modal"`` or ``"rayleigh"``.
+        frequency_error: Relative frequency error of the default step, in (0, 0.1].
+        accurate_modes: Number of lowest modes the default step resolves, >= 1.
+        tolerance: Relative tolerance of the implicit solve, in (0, 1e-3].
+        stages: Gauss–Legendre stages: 1 (the midpoint rule) or 2 (fourth order).
+
+    Returns:
+        The :class:`Simulation`, one sample per step, from t = 0 to ``duration``.
+
+    Raises:
+        ParameterError: A non-positive duration or step, a step too large
+            (ω₁·dt > π/2), a negative damping ratio, bad options.
+        InvalidOptionError: ``start`` or ``damping`` not one of their values.
+        ShapeError, NonFiniteError: A bad θ (or θ(t) at some t).
+        ConvergenceError: No static equilibrium at θ(0), or a step that does not
+            converge even after :data:`~.integrator.MAX_HALVINGS` halvings.
+    """
+    duration = positive(duration, "duration", "s")
+    zeta = _non_negative(damping_ratio, "damping_ratio", "-")
+    if start not in ("undeformed", "equilibrium"):
+        raise InvalidOptionError(f"start must be 'undeformed' or 'equilibrium', got {start!r}")
+    if damping not in ("modal", "rayleigh"):
+        raise InvalidOptionError(f"damping must be 'modal' or 'rayleigh', got {damping!r}")
+    e = positive(frequency_error, "frequency_error", "-")
+    if e > 0.1:
+        raise ParameterError(f"frequency_error must be in (0, 0.1], got {frequency_error!r}")
+    tol = positive(tolerance, "tolerance", "-")
+    if tol > 1e-3:
+        raise ParameterError(f"tolerance must be in (0, 1e-3], got {tolerance!r}")
+    if isinstance(stages, (bool, np.bool_)) or stages not in STAGES:
+        raise ParameterError(f"stages must be 1 or 2, got {stages!r}")
+    motion, held = motion_of(dyn, theta)
+    theta0, theta_dot0, _ = motion(0.0)
+    eq = dyn.equilibrium(theta0, payload)
+    d = dyn.z_v.size
+    if (
+        isinstance(accurate_modes, (bool, np.bool_))
+        or not isinstance(accurate_modes, (int, np.integer))
+        or not 1 <= accurate_modes <= d
+    ):
+        raise ParameterError(
+            f"accurate_modes must be an integer from 1 to {d}, got {accurate_modes!r}"
+        )
+    zz = np.ix_(dyn.z_v, dyn.z_v)
+    M0 = dyn.mass_matrix(eq.q)[zz]
+    K0 = dyn.tangent(eq.q)
+    w2, Phi = scipy.linalg.eigh(K0, M0)
+    omega = np.sqrt(np.maximum(w2, 0.0))
+    largest = collocation_step(e, stages) / omega[accurate_modes - 1]
+    if dt is None:
+        step = largest
+    else:
+        step = positive(dt, "dt", "s")
+        if omega[0] * step > MAX_OMEGA_DT:
+            raise ParameterError(
+                f"dt={dt!r} s is too large: the first mode ({omega[0] / (2 * math.pi):.6g} "
+                f"Hz) needs dt <= {MAX_OMEGA_DT / omega[0]:.6g} s (4 steps per period; "
+                f"the default step is {largest:.6g} s)"
+            )
+    steps = max(1, math.ceil(duration / step - 1e-9))
+    step = duration / steps
+    if zeta == 0:
+        D = None
+    elif damping == "modal":
+        MPhi = M0 @ Phi
+        D = (MPhi * (2 * zeta * omega)) @ MPhi.T
+    else:
+        w1, w2_ = omega[0], omega[min(1, d - 1)]
+        D = 2 * zeta * (w1 * w2_ / (w1 + w2_)) * M0 + 2 * zeta / (w1 + w2_) * K0
+    z0 = np.zeros(d) if start == "undeformed" else eq.z.ravel().copy()
+    run = Collocation(dyn, motion, held, step, D, tol, omega[0], M0, K0, stages)
+    Z, V, evaluations = run.integrate(z0, np.zeros(d), steps)
+    time = np.linspace(0.0, duration, steps + 1)
+    thetas = np.empty((steps + 1, len(theta0)))
+    theta_dots = np.empty_like(thetas)
+    thetas[0], theta_dots[0] = theta0, theta_dot0
+    for a in range(1, steps + 1):
+        if run.held:
+            thetas[a], theta_dots[a] = theta0, theta_dot0
+        else:
+            thetas[a], theta_dots[a], _ = motion(float(time[a]))
+    tip = np.empty((steps + 1, 3))
+    model, data = dyn.model, dyn.data
+    q = dyn.configuration(theta0, z0)
+    for a in range(steps + 1):
+        if not run.held:
+            dyn.segmented.set_theta(q, thetas[a])
+        q[dyn.z_q] = Z[a]
+        pin.forwardKinematics(model, data, q)
+        tip[a] = dyn.base_inverse.act(
+            pin.updateFramePlacement(model, data, dyn.tip_frame_id).translation
+        )
+    return Simulation(
+        time=time,
+        theta=thetas,
+        z=Z,
+        z_dot=V,
+        theta_dot=theta_dots,
+        tip=tip,
+        dt=step,
+        iterations=evaluations,
+        dynamics=dyn,
+        payload=eq.payload,
+    )
+
+
+def motion_of(
+    dyn: SegmentedDynamics, theta: ArrayLike | Callable[[float], object]
+) -> tuple[Motion, bool]:
+    """The motion t ↦ (θ, θ̇, θ̈) of held joints or a prescribed motion (see :meth:`simulate`).
+
+    Returns:
+        The motion, and whether the joints are held (θ constant).
+    """
+    arm = dyn.arm
+    n = len(arm.joint_names)
+    if not callable(theta):
+        fixed = arm.check_theta(theta)
+        zero = np.zeros(n)
+
+        def held(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return fixed, zero, zero
+
+        return held, True
+
+    def value(t: float, out: object) -> np.ndarray:
+        try:
+            arr = np.asarray(out, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.shape != (n,):
+            raise ShapeError(
+                f"theta(t) must return an array of shape ({n},) [rad] (or a tuple "
+                f"(theta, theta_dot, theta_ddot) of them), got {out!r} at t={t!r} s"
+            )
+        if not np.isfinite(arr).all():
+            raise NonFiniteError(f"theta(t) returned {arr.tolist()} at t={t!r} s")
+        return arr
+
+    def motion(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = theta(t)
+        if isinstance(out, tuple) and len(out) == 3:
+            return value(t, out[0]), value(t, out[1]), value(t, out[2])
+        mid = value(t, out)
+        h = DIFF_STEP
+        after, before = value(t + h, theta(t + h)), value(t - h, theta(t - h))
+        return mid, (after - before) / (2 * h), (after - 2 * mid + before) / (h * h)
+
+    first = motion(0.0)
+    arm.check_theta(first[0])
+    return motion, False
+
+
+def _non_negative(value: float, name: str, unit: str) -> float:
+    """``value`` as a finite float >= 0, or a ParameterError naming it."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not (math.isfinite(number) and number >= 0):
+        raise ParameterError(f"{name} must be a finite number >= 0 [{unit}], got {value!r}")
+    return number
+
+
+def simulate(
+    arm_or_beam: object,
+    theta: ArrayLike | Callable[[float], object],
+    duration: float,
+    payload: object = 0.0,
+    damping_ratio: float = 0.0,
+    segments: int | None = None,
+    start: str = "undeformed",
+    dt: float | None = None,
+    **options: Any,
+) -> Simulation:
+    """Simulate the vibrating arm, joints held at θ or following θ(t).
+
+    See :func:`run_simulation` (``options``: ``damping``,
+    ``frequency_error``, ``accurate_modes``, ``tolerance``, ``stages``).
+
+    Args:
+        arm_or_beam: A FlexibleArm with a BeamModel attached, or the BeamModel.
+        theta: Joint angles (n,) [rad], or a function t ↦ θ(t).
+        duration: Simulated time [s].
+        payload: Mass at the tip frame [kg].
+        damping_ratio: ζ >= 0.
+        segments: Segments per flexible link (None: the beam model's).
+        start: ``"undeformed"`` or ``"equilibrium"``.
+        dt: Time step [s] (None: from the accuracy of the lowest mode).
+        **options: More keywords of :meth:`SegmentedDynamics.simulate`.
+    """
+    return run_simulation(
+        dynamics_of(arm_or_beam, segments),
+        theta,
+        duration,
+        payload,
+        damping_ratio,
+        start,
+        dt,
+        **options,
+    )
