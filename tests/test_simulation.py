@@ -1,0 +1,251 @@
+"""Tests of semiflex_pin.dynamics.simulation: the time simulation of the vibrating arm.
+
+The references are independent of the implementation: energy conservation, the first
+mode's frequency from modes and the integrator's frequency error in closed form, the
+logarithmic decrement of the damping, the static deflection of a slow move.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+
+import numpy as np
+import pytest
+from helpers import assert_close, raises_exactly
+from scipy.optimize import brentq
+from vibration_cases import (
+    THETA_REF,
+)
+
+import semiflex_pin as sf
+from semiflex_pin.dynamics import (
+    Simulation,
+    dynamics_of,
+    simulate,
+)
+from semiflex_pin.exceptions import DynamicsWarning
+
+
+@pytest.fixture(scope="module")
+def reference() -> sf.FlexibleArm:
+    """A private reference arm with the rig's beam model."""
+    return sf.load_reference_arm()
+
+
+# ---------------------------------------------------------------------- simulation
+END = np.radians([50.0, -20.0])
+
+
+def quintic(duration: float):
+    """θ(t) from THETA_REF to END along a quintic of the given duration, then held."""
+
+    def theta(t: float) -> np.ndarray:
+        s = min(max(t / duration, 0.0), 1.0)
+        return THETA_REF + (END - THETA_REF) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+
+    return theta
+
+
+def crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Times of the upward zero crossings of y(t), by linear interpolation."""
+    i = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    return t[i] - y[i] * (t[i + 1] - t[i]) / (y[i + 1] - y[i])
+
+
+def vibration(reference, payload: float, **options) -> tuple[Simulation, np.ndarray, float]:
+    """Free vibration from the undeformed arm: the run, the tip signal along mode 1, f1."""
+    dyn = dynamics_of(reference, 4)
+    first = dyn.modes(THETA_REF, payload, count=1)
+    f1 = first.frequencies[0]
+    sim = dyn.simulate(THETA_REF, options.pop("periods", 20) / f1, payload, **options)
+    tip_eq = first.centreline["link2"][-1]
+    direction = first.shapes["link2"][0, -1]
+    return sim, (sim.tip - tip_eq) @ direction, f1
+
+
+def test_undamped_vibration_conserves_energy(reference):
+    # 100 periods of the first mode from the undeformed arm (all modes excited, the axial
+    # ones at kHz included), default step (ω₁·dt = 0.11); relative to the vibration energy
+    # E(0) − E(equilibrium). Measured: 3.3e-7 without payload, 7.2e-7 with 3 kg; at the
+    # step of 0.4 % frequency error (ω₁·dt = 0.22): 4.7e-7 and 2.1e-6.
+    dyn = dynamics_of(reference, 4)
+    f1 = dyn.modes(THETA_REF, count=1).frequencies[0]
+    sim = dyn.simulate(THETA_REF, 100 / f1)
+    energy = sim.energy()
+    eq = dyn.equilibrium(THETA_REF)
+    rest = dyn.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
+    vibration_energy = energy[0] - rest
+    assert vibration_energy > 0
+    assert np.abs(energy - energy[0]).max() < 1e-6 * vibration_energy
+
+
+def test_free_vibration_has_the_frequency_of_the_first_mode(reference):
+    sim, y, f1 = vibration(reference, 3.0)
+    up = crossings(sim.time, y)
+    f = (len(up) - 1) / (up[-1] - up[0])
+    assert f == pytest.approx(f1, rel=5e-3)
+    # the midpoint rule's own shift at the default step is −0.1 %: measured −0.11 %
+    assert f / f1 - 1 == pytest.approx(-1e-3, abs=3e-4)
+
+
+@pytest.mark.parametrize("damping", ["modal", "rayleigh"])
+def test_damping_decays_the_first_mode_at_its_ratio(reference, damping):
+    zeta = 0.02
+    sim, y, f1 = vibration(reference, 3.0, damping_ratio=zeta, damping=damping, periods=10)
+    peaks = [y[i] for i in range(1, len(y) - 1) if y[i - 1] < y[i] >= y[i + 1] and y[i] > 0]
+    decrement = math.log(peaks[1] / peaks[-1]) / (len(peaks) - 2)
+    assert decrement / math.sqrt(4 * math.pi**2 + decrement**2) == pytest.approx(zeta, rel=0.03)
+
+
+def test_the_equilibrium_start_stays_at_rest(reference):
+    dyn = dynamics_of(reference, 4)
+    sim = dyn.simulate(THETA_REF, 0.1, 3.0, start="equilibrium")
+    eq = dyn.equilibrium(THETA_REF, 3.0)
+    assert np.abs(sim.z - eq.z.ravel()).max() < 1e-9 * np.abs(eq.z).max()
+    assert_close(sim.deflection[-1], dyn.segmented.deflection(THETA_REF, 3.0), atol=1e-15)
+
+
+def test_outputs_follow_the_arm(reference):
+    dyn = dynamics_of(reference, 4)
+    sim = simulate(reference, THETA_REF, 0.05, payload=3.0, segments=4)
+    N = len(sim.time)
+    assert sim.time[0] == 0.0 and sim.time[-1] == pytest.approx(0.05)
+    assert sim.theta.shape == (N, 2) and sim.z.shape == (N, 24) and sim.tip.shape == (N, 3)
+    assert sim.deflection.shape == (N, 2, 3)
+    assert_close(sim.theta, np.tile(THETA_REF, (N, 1)), atol=0)
+    assert_close(sim.z[0], np.zeros(24), atol=0)
+    # the tip is where exact FK of the original arm with the deflection rows puts it
+    for a in (0, N // 2, N - 1):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sf.LinearizationWarning)
+            T = reference.forward_kinematics(sim.theta[a], sim.deflection[a])
+        assert_close(sim.tip[a], T[:3, 3], atol=1e-12, what=f"tip at sample {a}")
+    assert sim.dynamics is dyn
+
+
+def test_a_slow_move_reproduces_the_static_deflection(reference):
+    dyn = dynamics_of(reference, 4)
+    move = quintic(3.0)
+    sim = dyn.simulate(move, 4.0, 3.0, damping_ratio=0.1, start="equilibrium")
+    assert_close(sim.theta[-1], END, atol=1e-15)
+    static = dyn.segmented.deflection(END, 3.0)
+    # measured: 6e-11 at the end (1 s after the move), 3e-4 in the middle of the move
+    assert np.abs(sim.deflection[-1] - static).max() < 1e-8 * np.abs(static).max()
+    mid = np.argmin(np.abs(sim.time - 1.5))
+    moving = dyn.segmented.deflection(sim.theta[mid], 3.0)
+    assert np.abs(sim.deflection[mid] - moving).max() < 2e-3 * np.abs(moving).max()
+    assert_close(sim.theta[mid], move(sim.time[mid]), atol=1e-15)
+
+
+def test_a_motion_with_its_derivatives_gives_the_same_run(reference):
+    dyn = dynamics_of(reference, 4)
+    w = 2 * math.pi * 2.0
+
+    def plain(t):
+        return THETA_REF + 0.1 * np.sin(w * t)
+
+    def exact(t):
+        return (
+            plain(t),
+            0.1 * w * np.cos(w * t) * np.ones(2),
+            -0.1 * w * w * np.sin(w * t) * np.ones(2),
+        )
+
+    a = dyn.simulate(plain, 0.2, 1.0)
+    b = dyn.simulate(exact, 0.2, 1.0)
+    assert_close(a.theta_dot, b.theta_dot, atol=1e-6)
+    assert_close(a.z, b.z, atol=1e-6 * np.abs(b.z).max())  # central differences: 2e-7
+
+
+def test_a_step_that_does_not_converge_is_halved_with_a_warning(reference):
+    dyn = dynamics_of(reference, 4)
+    # 1 rad at 10 Hz (63 rad/s): the iteration matrix has no centrifugal or Coriolis terms
+    violent = 2 * math.pi * 10.0
+
+    with pytest.warns(DynamicsWarning) as record:
+        sim = dyn.simulate(lambda t: THETA_REF + np.sin(violent * t), 0.3, 3.0, dt=0.005)
+    assert len(record) == 1
+    assert re.fullmatch(
+        r"the implicit step did not converge at t=[0-9.e-]+ s with dt=0\.005 s: "
+        r"halving it where needed",
+        str(record[0].message),
+    )
+    assert sim.dt == pytest.approx(0.005)
+    assert np.isfinite(sim.z).all()
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"duration": 0.0}, "duration must be a finite number > 0 [s], got 0.0"),
+        ({"duration": -1}, "duration must be a finite number > 0 [s], got -1"),
+        ({"duration": math.nan}, "duration must be a finite number > 0 [s], got nan"),
+        ({"dt": 0.0}, "dt must be a finite number > 0 [s], got 0.0"),
+        ({"dt": -1e-3}, "dt must be a finite number > 0 [s], got -0.001"),
+        ({"damping_ratio": -0.1}, "damping_ratio must be a finite number >= 0 [-], got -0.1"),
+        ({"damping_ratio": "x"}, "damping_ratio must be a finite number >= 0 [-], got 'x'"),
+        ({"frequency_error": 0.5}, "frequency_error must be in (0, 0.1], got 0.5"),
+        ({"tolerance": 0.1}, "tolerance must be in (0, 1e-3], got 0.1"),
+        ({"accurate_modes": 0}, "accurate_modes must be an integer from 1 to 24, got 0"),
+        ({"segments": 0}, "segments must be an integer >= 1, got 0"),
+    ],
+)
+def test_bad_simulation_parameters_are_refused(reference, options, message):
+    args = {"duration": 0.1, **options}
+    duration = args.pop("duration")
+    with raises_exactly(sf.ParameterError, message):
+        simulate(reference, THETA_REF, duration, **{"segments": 4, **args})
+
+
+def test_a_step_too_large_for_the_first_mode_is_refused(reference):
+    dyn = dynamics_of(reference, 4)
+    omega = 2 * math.pi * dyn.modes(THETA_REF, 3.0, count=1).frequencies[0]
+    default = dyn.simulate(THETA_REF, 0.01, 3.0).dt
+    # the midpoint rule's frequency is (2/dt)·atan(ω·dt/2): 0.1 % low at ω·dt = x
+    x = brentq(lambda x: 1 - 2 / x * math.atan(x / 2) - 1e-3, 0.01, 1.0, xtol=1e-15)
+    with raises_exactly(
+        sf.ParameterError,
+        f"dt=0.02 s is too large: the first mode ({omega / (2 * math.pi):.6g} Hz) needs "
+        f"dt <= {0.5 * math.pi / omega:.6g} s (4 steps per period; the default step is "
+        f"{x / omega:.6g} s)",
+    ):
+        dyn.simulate(THETA_REF, 1.0, 3.0, dt=0.02)
+    assert default == pytest.approx(0.01 / math.ceil(0.01 * omega / x), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "options, error, message",
+    [
+        (
+            {"start": "rest"},
+            sf.InvalidOptionError,
+            "start must be 'undeformed' or 'equilibrium', got 'rest'",
+        ),
+        (
+            {"damping": "viscous"},
+            sf.InvalidOptionError,
+            "damping must be 'modal' or 'rayleigh', got 'viscous'",
+        ),
+    ],
+)
+def test_bad_simulation_options_are_refused(reference, options, error, message):
+    with raises_exactly(error, message):
+        simulate(reference, THETA_REF, 0.1, segments=4, **options)
+
+
+def test_a_bad_prescribed_motion_is_refused(reference):
+    with raises_exactly(
+        sf.ShapeError,
+        "theta(t) must return an array of shape (2,) [rad] (or a tuple (theta, theta_dot, "
+        "theta_ddot) of them), got [0.1] at t=0.0 s",
+    ):
+        simulate(reference, lambda t: [0.1], 0.1, segments=4)
+    with raises_exactly(sf.NonFiniteError, "theta(t) returned [0.1, nan] at t=0.05 s"):
+        simulate(reference, lambda t: [0.1, 0.2 if t < 0.05 else math.nan], 0.1, segments=4)
+    with raises_exactly(
+        sf.ShapeError,
+        "theta must have shape (2,) [rad], one per joint of ('joint1', 'joint2'), got shape (3,)",
+    ):
+        simulate(reference, [0.1, 0.2, 0.3], 0.1, segments=4)
