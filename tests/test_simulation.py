@@ -90,6 +90,34 @@ def test_free_vibration_has_the_frequency_of_the_first_mode(reference):
     assert f / f1 - 1 == pytest.approx(-1e-3, abs=3e-4)
 
 
+def test_two_stages_ring_at_the_first_mode_with_8_times_longer_steps(reference):
+    # the two-stage method at the default step (0.1 %): its shift is the Padé
+    # approximant's, 1 − 2·atan2(x/2, 1 − x²/12)/x at x = ω₁·dt (computed here);
+    # measured −0.10 %, 6.8 samples per period
+    sim, y, f1 = vibration(reference, 3.0, stages=2)
+    midpoint = dynamics_of(reference, 4).simulate(THETA_REF, 0.1, 3.0).dt
+    assert sim.dt > 8 * midpoint
+    x = 2 * math.pi * f1 * sim.dt
+    shift = 2 * math.atan2(x / 2, 1 - x * x / 12) / x - 1
+    up = crossings(sim.time, y)
+    f = (len(up) - 1) / (up[-1] - up[0])
+    assert f == pytest.approx(f1, rel=5e-3)
+    assert f / f1 - 1 == pytest.approx(shift, abs=3e-4)
+
+
+def test_two_stages_keep_the_energy_error_small(reference):
+    # 100 periods from the undeformed arm at the default step: the stiff modes, which
+    # the steps do not resolve, get a low numerical frequency and exchange some energy
+    # with the first modes (the midpoint rule: 7.2e-7). Measured 7.4e-6 with 3 kg.
+    dyn = dynamics_of(reference, 4)
+    f1 = dyn.modes(THETA_REF, 3.0, count=1).frequencies[0]
+    sim = dyn.simulate(THETA_REF, 100 / f1, 3.0, stages=2)
+    energy = sim.energy()
+    eq = dyn.equilibrium(THETA_REF, 3.0)
+    rest = dyn.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
+    assert np.abs(energy - energy[0]).max() < 1.5e-5 * (energy[0] - rest)
+
+
 @pytest.mark.parametrize("damping", ["modal", "rayleigh"])
 def test_damping_decays_the_first_mode_at_its_ratio(reference, damping):
     zeta = 0.02
@@ -125,10 +153,11 @@ def test_outputs_follow_the_arm(reference):
     assert sim.dynamics is dyn
 
 
-def test_a_slow_move_reproduces_the_static_deflection(reference):
+@pytest.mark.parametrize("stages", [1, 2])
+def test_a_slow_move_reproduces_the_static_deflection(reference, stages):
     dyn = dynamics_of(reference, 4)
     move = quintic(3.0)
-    sim = dyn.simulate(move, 4.0, 3.0, damping_ratio=0.1, start="equilibrium")
+    sim = dyn.simulate(move, 4.0, 3.0, damping_ratio=0.1, start="equilibrium", stages=stages)
     assert_close(sim.theta[-1], END, atol=1e-15)
     static = dyn.segmented.deflection(END, 3.0)
     # measured: 6e-11 at the end (1 s after the move), 3e-4 in the middle of the move
@@ -190,6 +219,8 @@ def test_a_step_that_does_not_converge_is_halved_with_a_warning(reference):
         ({"tolerance": 0.1}, "tolerance must be in (0, 1e-3], got 0.1"),
         ({"accurate_modes": 0}, "accurate_modes must be an integer from 1 to 24, got 0"),
         ({"segments": 0}, "segments must be an integer >= 1, got 0"),
+        ({"stages": 3}, "stages must be 1 or 2, got 3"),
+        ({"stages": True}, "stages must be 1 or 2, got True"),
     ],
 )
 def test_bad_simulation_parameters_are_refused(reference, options, message):
