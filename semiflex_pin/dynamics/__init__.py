@@ -13,6 +13,17 @@ links of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` as a dynamic
 
 from .modal import Modes, modes
 from .model import SegmentedDynamics, dynamics_of
+from .residual import Residual, ResidualStudy, residual_vibration
 from .simulation import Simulation, simulate
 
-__all__ = ["Modes", "SegmentedDynamics", "Simulation", "dynamics_of", "modes", "simulate"]
+__all__ = [
+    "Modes",
+    "Residual",
+    "ResidualStudy",
+    "SegmentedDynamics",
+    "Simulation",
+    "dynamics_of",
+    "modes",
+    "residual_vibration",
+    "simulate",
+]

@@ -131,7 +131,7 @@ def run_simulation(
     frequency (R(i∞) = +1) where they exchange energy with the first modes through the
     nonlinear terms. Reference arm at k = 4, 100 periods of the first mode from the
     undeformed arm, 3 kg: energy error 7e-7 of the vibration energy (midpoint), 7e-6
-    (two stages, ω₁·dt = 0.92). Each step is solved by a simplified Newton iteration
+    (two stages, ω₁·dt = 0.93). Each step is solved by a simplified Newton iteration
     with a fixed iteration matrix, about one iteration per step when the joints are
     held; where it does not converge even with a fresh matrix, the step is halved there
     (a :class:`~semiflex_pin.exceptions.DynamicsWarning`).
