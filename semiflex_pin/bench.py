@@ -394,6 +394,9 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     say("nonlinear beams")
     figures += _nonlinear_figures(size, repeats)
 
+    say("vibration")
+    figures += _dynamics_figures(repeats)
+
     say("peak memory")
     for kind, name in (
         ("tip", f"peak memory, tip_position_batch of {memory_size:,} configurations"),
@@ -558,6 +561,77 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
             1.7,
             f"reference arm, k = 8: {t_one:.3g} s in one process, {t_two:.3g} s in two "
             f"(pool start included; {os.cpu_count()} cores), median of {runs}",
+        )
+    )
+    return figures
+
+
+#: Segments per link of the modes figure and of the simulation figure (issue 12).
+MODES_SEGMENTS, SIMULATION_SEGMENTS = 8, 4
+#: Simulated time of the simulation figure [s].
+SIMULATED_TIME = 1.0
+
+
+def ring_frequency(time: NDArray[np.float64], signal: NDArray[np.float64]) -> float:
+    """Mean frequency [Hz] of a signal from its upward zero crossings (linear interpolation)."""
+    i = np.nonzero((signal[:-1] < 0) & (signal[1:] >= 0))[0]
+    up = time[i] - signal[i] * (time[i + 1] - time[i]) / (signal[i + 1] - signal[i])
+    return float((len(up) - 1) / (up[-1] - up[0]))
+
+
+def _dynamics_figures(repeats: int) -> list[Figure]:
+    """The two figures of the vibration (issue 12): modes at k = 8, simulation at k = 4."""
+    from .arm import load_reference_arm
+    from .dynamics import dynamics_of
+
+    arm = load_reference_arm()
+    theta, payload = np.radians([20.0, 30.0]), 3.0
+    t_modes = _per_call(
+        lambda: arm.modes(theta, payload=payload, count=3, segments=MODES_SEGMENTS), repeats
+    )
+    figures = [
+        _figure(
+            f"modes, reference arm, k = {MODES_SEGMENTS}",
+            t_modes * 1e3,
+            "ms",
+            "value",
+            None,
+            "<=",
+            1,
+            f"arm.modes(theta=(20, 30) deg, payload={payload:g} kg, count=3, "
+            f"segments={MODES_SEGMENTS}): the static equilibrium, CRBA, the tangent "
+            "stiffness, the eigenproblem and the shapes; model built once",
+        )
+    ]
+    dyn = dynamics_of(arm, SIMULATION_SEGMENTS)
+    first = dyn.modes(theta, payload, count=1)
+    f1 = float(first.frequencies[0])
+
+    def run(stages: int) -> Any:
+        return dyn.simulate(theta, SIMULATED_TIME, payload, stages=stages)
+
+    t_two = _per_run(lambda: run(2), repeats)
+    t_one = _per_run(lambda: run(1), min(repeats, 3))
+    sim = run(2)
+    direction = first.shapes[arm.flexible_links[-1]][0, -1]
+    rest = first.centreline[arm.flexible_links[-1]][-1]
+    f_sim = ring_frequency(sim.time, (sim.tip - rest) @ direction)
+    figures.append(
+        _figure(
+            f"simulation, reference arm, k = {SIMULATION_SEGMENTS}, speed-up over real time",
+            SIMULATED_TIME / t_two,
+            "x",
+            "value",
+            None,
+            ">=",
+            50,
+            f"arm.simulate(theta=(20, 30) deg, {SIMULATED_TIME:g} s, payload={payload:g} kg, "
+            f"segments={SIMULATION_SEGMENTS}, stages=2): released from the undeformed arm, "
+            f"two-stage Gauss-Legendre at the default step (0.1 % on the first mode): "
+            f"{len(sim.time) - 1} steps of {sim.dt * 1e3:.2f} ms, {sim.iterations} RNEA "
+            f"calls, {t_two * 1e3:.1f} ms; the tip rings at {f_sim:.3f} Hz, modes "
+            f"{f1:.3f} Hz ({(f_sim / f1 - 1) * 100:+.2f} %); the midpoint rule "
+            f"(stages=1, the default) at its 0.1 % step: {SIMULATED_TIME / t_one:.0f} x",
         )
     )
     return figures

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
 
 import numpy as np
 import pytest
@@ -24,12 +25,14 @@ NAMES = (
     "nonlinear beam, reference arm, k = 8, per configuration",
     "nonlinear cantilever, alpha = 5, k = 32",
     "nonlinear beam batch, workers=2 vs 1, 16 configurations",
+    "modes, reference arm, k = 8",
+    "simulation, reference arm, k = 4, speed-up over real time",
     "peak memory, tip_position_batch of 2,000 configurations",
     "peak memory, forward_kinematics_batch of 2,000 configurations",
 )
 TARGETS = (
     *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200"),
-    *("<= 0.3", "<= 5", ">= 1.7", "<= 2000", "(information)"),
+    *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50", "<= 2000", "(information)"),
 )
 
 
@@ -112,3 +115,26 @@ def test_the_cantilever_of_the_bench_is_tip_loaded_at_alpha():
     section = sf.RectangularSection(width=0.02, height=0.002)
     ei = sf.Material.steel().youngs_modulus * section.iz
     assert payload * 9.81 * 1.0**2 / ei == pytest.approx(1e-3, rel=1e-12)
+
+
+def test_the_vibration_figures_say_what_was_timed(result):
+    figures = {f["name"]: f for f in result["figures"]}
+    modes = figures["modes, reference arm, k = 8"]
+    assert modes["unit"] == "ms" and modes["note"].startswith(
+        "arm.modes(theta=(20, 30) deg, payload=3 kg, count=3, segments=8)"
+    )
+    sim = figures["simulation, reference arm, k = 4, speed-up over real time"]
+    assert sim["unit"] == "x" and sim["note"].startswith(
+        "arm.simulate(theta=(20, 30) deg, 1 s, payload=3 kg, segments=4, stages=2)"
+    )
+    # the accuracy the step was chosen for is reported with it: the simulated tip's
+    # frequency against the modes', within the 0.5 % of issue 12
+    shift = float(re.search(r"\(([+-][0-9.]+) %\)", sim["note"]).group(1))
+    assert abs(shift) < 0.5
+
+
+def test_the_ring_frequency_of_a_sampled_sine():
+    t = np.linspace(0.0, 1.0, 171)  # 6.8 samples per period, as the simulation figure
+    assert bench.ring_frequency(t, np.sin(2 * np.pi * 25.0 * t + 0.3)) == pytest.approx(
+        25.0, rel=1e-3
+    )
