@@ -172,7 +172,7 @@ def test_damping_decays_the_residual_at_its_ratio():
 def test_a_slow_move_leaves_almost_no_residual(study):
     slow = residual_vibration(sf.load_reference_arm(), duration=3.0, shapers=(), settle=0.2)
     fast = study.moves["unshaped"].amplitude_exact
-    # measured: a 3 s move leaves 1/400 of the 0.5 s move's residual
+    # measured: a 3 s move leaves 1/165 of the 0.5 s move's residual (0.19 um)
     assert slow.moves["unshaped"].amplitude_exact < 1e-2 * fast
 
 
