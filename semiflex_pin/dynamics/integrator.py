@@ -199,7 +199,7 @@ class Collocation:
         """Rebuild the iteration matrices at the configuration (θ(t), z)."""
         dyn = self.dyn
         q = dyn.configuration(self.motion(t)[0], z)
-        self.M = dyn.mass_matrix(q)[np.ix_(dyn.z_v, dyn.z_v)]
+        self.M = dyn.inertia(q)
         self.K = dyn.tangent(q)
         self.ops.clear()
         self.WN = None

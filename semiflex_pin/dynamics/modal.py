@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 from numpy.typing import ArrayLike
+from scipy.linalg.lapack import dsygvx
 
 from ..deflection.nonlinear import Equilibrium
 from ..exceptions import ParameterError, SingularityError
@@ -94,11 +94,18 @@ def natural_modes(
     if not 1 <= count <= d:
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload)
-    M = dyn.mass_matrix(eq.q)[np.ix_(rows, rows)]
+    M = dyn.inertia(eq.q, joints=stiff is not None)
     K = dyn.tangent(eq.q, joints=stiff is not None)
     if stiff is not None:
         K[:n, :n] += np.diag(stiff)
-    w2, vectors = scipy.linalg.eigh(K, M, subset_by_index=[0, count - 1], check_finite=False)
+    # LAPACK's dsygvx directly (scipy.linalg.eigh's own checks cost as much as the solve)
+    w2, vectors, _, _, info = dsygvx(K, M, range="I", il=1, iu=count)
+    if info != 0:
+        raise SingularityError(
+            f"the generalised eigenproblem of the modes at theta={eq.theta.tolist()} rad "
+            f"failed (LAPACK dsygvx info={info})"
+        )
+    w2, vectors = w2[:count], vectors[:, :count]
     if w2[0] <= 0:
         raise SingularityError(
             f"the equilibrium at theta={eq.theta.tolist()} rad is unstable with joint "
@@ -128,14 +135,15 @@ def natural_modes(
     vectors *= scale
     moved *= scale[:, None, None, None]
     points = frames.shape[1]
+    base = dyn.base_inverse
+    at = base.rotation @ np.array([data.oMf[int(f)].translation for f in frames.flat]).T
+    centre = (at + base.translation[:, None]).T.reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):
         part = slice(i * points, (i + 1) * points)
         disp[link] = moved[:, 0, part]
         rot[link] = moved[:, 1, part]
-        line[link] = np.array(
-            [dyn.base_inverse.act(data.oMf[int(f)].translation) for f in frames[i]]
-        )
+        line[link] = centre[i]
     return Modes(
         frequencies=frequencies,
         shapes=disp,

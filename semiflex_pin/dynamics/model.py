@@ -149,8 +149,14 @@ class SegmentedDynamics:
         self.base_inverse = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
         self._planar = arm.dofs == "planar"
         self.linear_stiffness = seg.springs(np.zeros(self.z_v.size))[1] if self._planar else None
-        M = self.mass_matrix(seg.configuration(np.zeros(len(theta_joints))))
-        M = M[np.ix_(self.z_v, self.z_v)]
+        both = np.concatenate([self.theta_v, self.z_v])
+        self._blocks = {False: np.ix_(self.z_v, self.z_v), True: np.ix_(both, both)}
+        # (min, max) index pairs: CRBA fills the upper triangle of the whole matrix
+        self._upper = {
+            joints: (np.minimum.outer(r, r), np.maximum.outer(r, r))
+            for joints, r in ((False, self.z_v), (True, both))
+        }
+        M = self.inertia(seg.configuration(np.zeros(len(theta_joints))))
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
             raise SingularityError(
                 "the joint-space inertia of the segments is singular (a segment without "
@@ -232,6 +238,14 @@ class SegmentedDynamics:
         M = pin.crba(self.model, self.data, q)
         return np.triu(M) + np.triu(M, 1).T
 
+    def inertia(self, q: np.ndarray, joints: bool = False) -> np.ndarray:
+        """The rows and columns of :meth:`mass_matrix` of :meth:`coordinate_rows`.
+
+        Returns:
+            (d, d) on the virtual joints, or (n + d, n + d) with ``joints``.
+        """
+        return np.asarray(pin.crba(self.model, self.data, q)[self._upper[joints]])
+
     def springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Spring force ∂U/∂z (d,) and stiffness ∂²U/∂z² (d, d): :meth:`SegmentedBeams.springs`."""
         return self.segmented.springs(np.asarray(z, dtype=float).ravel())
@@ -251,7 +265,7 @@ class SegmentedDynamics:
         """
         rows = self.coordinate_rows(joints)
         dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, q)
-        K = dg[np.ix_(rows, rows)]
+        K = dg[self._blocks[joints]]
         n = rows.size - self.z_v.size
         K[n:, n:] += self.springs(q[self.z_q])[1]
         return 0.5 * (K + K.T)

@@ -83,7 +83,8 @@ class Shaper:
         return float(self.times[-1])
 
 
-def _shaper_inputs(frequency: float, damping_ratio: float) -> tuple[float, float, float]:
+def _shaper(name: str, order: int, frequency: float, damping_ratio: float) -> Shaper:
+    """The ZV (order 1) or ZVD (order 2) shaper: binomial(n, i)·Kⁱ/(1 + K)ⁿ at i·T_d/2."""
     f = positive(frequency, "frequency", "Hz")
     try:
         zeta = float(damping_ratio)
@@ -92,7 +93,10 @@ def _shaper_inputs(frequency: float, damping_ratio: float) -> tuple[float, float
     if not (0.0 <= zeta < 1.0):
         raise ParameterError(f"damping_ratio must be in [0, 1) [-], got {damping_ratio!r}")
     root = math.sqrt(1.0 - zeta * zeta)
-    return f, zeta, math.exp(-zeta * math.pi / root) if zeta else 1.0
+    K = math.exp(-zeta * math.pi / root)
+    i = np.arange(order + 1)
+    amplitudes = np.array([math.comb(order, j) for j in i]) * K**i / (1.0 + K) ** order
+    return Shaper(name, i * (0.5 / (f * root)), amplitudes, f, zeta)
 
 
 def zv_shaper(frequency: float, damping_ratio: float = 0.0) -> Shaper:
@@ -105,9 +109,7 @@ def zv_shaper(frequency: float, damping_ratio: float = 0.0) -> Shaper:
     Raises:
         ParameterError: A frequency <= 0 or a ratio outside [0, 1).
     """
-    f, zeta, K = _shaper_inputs(frequency, damping_ratio)
-    half = 0.5 / (f * math.sqrt(1.0 - zeta * zeta))
-    return Shaper("ZV", np.array([0.0, half]), np.array([1.0, K]) / (1.0 + K), f, zeta)
+    return _shaper("ZV", 1, frequency, damping_ratio)
 
 
 def zvd_shaper(frequency: float, damping_ratio: float = 0.0) -> Shaper:
@@ -120,10 +122,7 @@ def zvd_shaper(frequency: float, damping_ratio: float = 0.0) -> Shaper:
     Raises:
         ParameterError: A frequency <= 0 or a ratio outside [0, 1).
     """
-    f, zeta, K = _shaper_inputs(frequency, damping_ratio)
-    half = 0.5 / (f * math.sqrt(1.0 - zeta * zeta))
-    amplitudes = np.array([1.0, 2.0 * K, K * K]) / (1.0 + K) ** 2
-    return Shaper("ZVD", np.array([0.0, half, 2.0 * half]), amplitudes, f, zeta)
+    return _shaper("ZVD", 2, frequency, damping_ratio)
 
 
 def quintic(start: ArrayLike, goal: ArrayLike, duration: float) -> Motion:

@@ -201,8 +201,7 @@ def run_simulation(
         raise ParameterError(
             f"accurate_modes must be an integer from 1 to {d}, got {accurate_modes!r}"
         )
-    zz = np.ix_(dyn.z_v, dyn.z_v)
-    M0 = dyn.mass_matrix(eq.q)[zz]
+    M0 = dyn.inertia(eq.q)
     K0 = dyn.tangent(eq.q)
     w2, Phi = scipy.linalg.eigh(K0, M0)
     omega = np.sqrt(np.maximum(w2, 0.0))
