@@ -106,9 +106,9 @@ def test_two_stages_ring_at_the_first_mode_with_8_times_longer_steps(reference):
 
 
 def test_two_stages_keep_the_energy_error_small(reference):
-    # 100 periods from the undeformed arm at the default step: the stiff modes, which
-    # the steps do not resolve, get a low numerical frequency and exchange some energy
-    # with the first modes (the midpoint rule: 7.2e-7). Measured 7.4e-6 with 3 kg.
+    # 100 periods from the undeformed arm at the default step: the higher modes, which
+    # the steps do not resolve, get low numerical frequencies and exchange some energy
+    # with the first mode (the midpoint rule: 7.2e-7). Measured 7.4e-6 with 3 kg.
     dyn = dynamics_of(reference, 4)
     f1 = dyn.modes(THETA_REF, 3.0, count=1).frequencies[0]
     sim = dyn.simulate(THETA_REF, 100 / f1, 3.0, stages=2)

@@ -16,10 +16,11 @@ accuracy of the lowest modes alone. Their frequency error is
 1 − arg R(iω·dt)/(ω·dt), R the stability function: x²/12 for the midpoint rule and
 x⁴/720 for two stages (x = ω·dt), so for 0.1 % on the first mode the two-stage method
 takes steps 8× longer (ω₁·dt = 0.93 instead of 0.11) for two RNEA calls per iteration
-instead of one: about 4× fewer calls per simulated second. The price: the stiff modes the
-step does not resolve get a low numerical frequency (R(i∞) = +1, the midpoint rule's is
-−1, the Nyquist frequency), where the nonlinear terms let them exchange a little energy
-with the first modes (see :func:`~.simulation.run_simulation`).
+instead of one: about 4× fewer calls per simulated second. The price: at such steps the
+modes above the first are not resolved, and two stages fold them to low numerical
+frequencies (R(ix) → +1 as x → ∞; the midpoint rule's → −1, the Nyquist frequency), where
+the nonlinear terms let them exchange a little energy with the first mode (see
+:func:`~.simulation.run_simulation`).
 """
 
 from __future__ import annotations

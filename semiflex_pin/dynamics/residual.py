@@ -309,8 +309,8 @@ def residual_vibration(
     arm = dyn.arm
     a, b = arm.check_theta(start), arm.check_theta(goal)
     path = quintic(a, b, duration)
-    shapes = np.linspace(0.0, 1.0, PATH_POINTS)
-    f_path = [dyn.modes(path(s * duration)[0], payload, count=1).frequencies[0] for s in shapes]
+    fractions = np.linspace(0.0, 1.0, PATH_POINTS)
+    f_path = [dyn.modes(path(s * duration)[0], payload, count=1).frequencies[0] for s in fractions]
     freqs = {"start": float(f_path[0]), "goal": float(f_path[-1]), "mean": float(np.mean(f_path))}
     f_shaper = freqs[frequency]
     build = {"ZV": zv_shaper, "ZVD": zvd_shaper}

@@ -126,12 +126,15 @@ def run_simulation(
     a linear undamped system's energy exactly. Two stages take steps 8× longer for 0.1 %
     on the first mode (frequency error (ω·dt)⁴/720 instead of (ω·dt)²/12) for twice the
     RNEA calls per iteration: 3–4× faster. The midpoint rule stays the default for its
-    energy behaviour on the nonlinear arm: it puts the unresolved stiff modes at the
-    Nyquist frequency (R(i∞) = −1), while two stages put them at a low numerical
-    frequency (R(i∞) = +1) where they exchange energy with the first modes through the
-    nonlinear terms. Reference arm at k = 4, 100 periods of the first mode from the
-    undeformed arm, 3 kg: energy error 7e-7 of the vibration energy (midpoint), 7e-6
-    (two stages, ω₁·dt = 0.93). Each step is solved by a simplified Newton iteration
+    energy behaviour on the nonlinear arm: it puts the modes its step does not resolve
+    near the Nyquist frequency (R(ix) → −1), while two stages fold them to low numerical
+    frequencies (R(ix) → +1) where they exchange energy with the first mode through the
+    nonlinear terms: on the reference arm at k = 4 with 3 kg and ω₁·dt = 0.93, the second
+    and third modes (172 and 671 Hz, ω·dt = 6.4 and 25) run at 49 and 13 Hz, near twice
+    and half the first mode's 25 Hz. Over 100
+    periods of the first mode from the undeformed arm the energy error is 7e-7 of the
+    vibration energy with the midpoint rule, 7e-6 with two stages; started in the first
+    mode alone, 1.5e-6 and 1.5e-7. Each step is solved by a simplified Newton iteration
     with a fixed iteration matrix, about one iteration per step when the joints are
     held; where it does not converge even with a fresh matrix, the step is halved there
     (a :class:`~semiflex_pin.exceptions.DynamicsWarning`).
