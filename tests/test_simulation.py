@@ -118,6 +118,18 @@ def test_two_stages_keep_the_energy_error_small(reference):
     assert np.abs(energy - energy[0]).max() < 1.5e-5 * (energy[0] - rest)
 
 
+def test_two_stages_on_the_spatial_springs_conserve_the_energy_too():
+    # the spatial arm's springs are nonlinear in z (spring_force at every stage): 30
+    # periods from the undeformed arm; measured 6.7e-6 (the midpoint rule: 9.3e-7)
+    spatial = dynamics_of(sf.load_reference_arm("spatial"), 4)
+    f1 = spatial.modes(THETA_REF, 3.0, count=1).frequencies[0]
+    sim = spatial.simulate(THETA_REF, 30 / f1, 3.0, stages=2)
+    energy = sim.energy()
+    eq = spatial.equilibrium(THETA_REF, 3.0)
+    rest = spatial.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
+    assert np.abs(energy - energy[0]).max() < 1.5e-5 * (energy[0] - rest)
+
+
 @pytest.mark.parametrize("damping", ["modal", "rayleigh"])
 def test_damping_decays_the_first_mode_at_its_ratio(reference, damping):
     zeta = 0.02
