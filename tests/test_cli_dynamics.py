@@ -8,12 +8,12 @@ import re
 
 import numpy as np
 import pytest
-from helpers import assert_close, numerical_jacobian
+from helpers import assert_close
 
 import semiflex_pin as sf
 from semiflex_pin.cli import main
-from semiflex_pin.cli.dynamics import DEFAULT_GRID, quintic_move
-from semiflex_pin.dynamics import modes, simulate
+from semiflex_pin.cli.dynamics import DEFAULT_GRID
+from semiflex_pin.dynamics import modes, quintic, simulate
 from semiflex_pin.spec import ArmSpec
 
 UR5 = ["--robot", "ur5", "--links", "upper_arm_link", "forearm_link", "--tip", "tool0"]
@@ -220,7 +220,7 @@ def test_simulate_a_quintic_move_from_equilibrium_with_a_page(arm, tmp_path, cap
     argv = ["simulate", "--to", "25", "20", "--move-time", "0.01", "--duration", "0.02"]
     argv += ["--segments", "2", "--start", "equilibrium", "--out", str(out), "--html", str(page)]
     assert main([*argv, "--exaggerate", "20"]) == 0
-    move = quintic_move(np.radians([20, 30]), np.radians([25, 20]), 0.01)
+    move = quintic(np.radians([20, 30]), np.radians([25, 20]), 0.01)
     sim = simulate(arm, move, 0.02, segments=2, start="equilibrium")
     what = "quintic move from [20, 30] to [25, 20] deg in 0.01 s"
     lines = expected_simulation(arm, sim, what, 0.0, "equilibrium", [REFERENCE_HEADER])
@@ -230,21 +230,6 @@ def test_simulate_a_quintic_move_from_equilibrium_with_a_page(arm, tmp_path, cap
         page.read_text()
     )
     assert_close(sim.theta[-1], np.radians([25, 20]), atol=1e-15)
-
-
-def test_the_quintic_move_starts_and_ends_at_rest():
-    a, b, T = np.array([0.1, -0.2]), np.array([0.5, 0.3]), 0.4
-    move = quintic_move(a, b, T)
-    for t, theta in ((-1.0, a), (0.0, a), (T, b), (2 * T, b)):
-        p, v, acc = move(t)
-        assert_close(p, theta, atol=1e-15)
-        assert_close(v, np.zeros(2), atol=1e-15) and assert_close(acc, np.zeros(2), atol=1e-12)
-    assert_close(move(T / 2)[0], (a + b) / 2, atol=1e-15)
-    for t in (0.05, 0.17, 0.33):  # the derivatives are those of the position
-        dv = numerical_jacobian(lambda s: move(float(s[0]))[0], np.array([t]))[:, 0]
-        da = numerical_jacobian(lambda s: move(float(s[0]))[1], np.array([t]))[:, 0]
-        assert_close(move(t)[1], dv, atol=1e-7)
-        assert_close(move(t)[2], da, atol=1e-5)
 
 
 @pytest.mark.filterwarnings("ignore:link 'upper_arm_link'")

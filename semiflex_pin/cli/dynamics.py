@@ -271,32 +271,9 @@ def modes_options(p: argparse.ArgumentParser) -> None:
 
 
 # ---------------------------------------------------------------------- simulate
-def quintic_move(
-    start: np.ndarray, end: np.ndarray, move_time: float
-) -> Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """The quintic point-to-point motion t ↦ (θ, θ̇, θ̈), at rest at both ends.
-
-    θ(t) = θ0 + (θ1 − θ0)·(10τ³ − 15τ⁴ + 6τ⁵), τ = t / T clipped to [0, 1].
-
-    Args:
-        start: θ0 [rad].
-        end: θ1 [rad].
-        move_time: T [s], > 0 (checked by the caller).
-    """
-    delta = end - start
-
-    def motion(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        tau = min(max(t / move_time, 0.0), 1.0)
-        s = tau**3 * (10 - 15 * tau + 6 * tau**2)
-        ds = 30 * tau**2 * (1 - tau) ** 2 / move_time
-        dds = 60 * tau * (1 - tau) * (1 - 2 * tau) / move_time**2
-        return start + s * delta, ds * delta, dds * delta
-
-    return motion
-
-
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate the vibrating arm: joints held or a quintic move; tip trace figure and CSV."""
+    from ..dynamics import quintic
     from ..validation import positive
 
     html = _html_path(args.html)
@@ -314,7 +291,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if args.move_time is None:
             raise InvalidOptionError("--to needs --move-time T [s] (the duration of the move)")
         move_time = positive(args.move_time, "move_time", "s")
-        theta = quintic_move(theta0, end, move_time)
+        theta = quintic(theta0, end, move_time)
         what = (
             f"quintic move from {_degrees(theta_deg)} to {_degrees(args.to)} deg in {move_time:g} s"
         )

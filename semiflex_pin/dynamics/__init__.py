@@ -13,7 +13,7 @@ links of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` as a dynamic
 
 from .modal import Modes, modes
 from .model import SegmentedDynamics, dynamics_of
-from .residual import Residual, ResidualStudy, residual_vibration
+from .residual import Residual, ResidualStudy, quintic, residual_vibration
 from .simulation import Simulation, simulate
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "Simulation",
     "dynamics_of",
     "modes",
+    "quintic",
     "residual_vibration",
     "simulate",
 ]
