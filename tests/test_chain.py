@@ -25,15 +25,15 @@ def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
         assert not program(other, None, True).planar
 
 
-@pytest.mark.parametrize("name", ["arm", "flat"])
+@pytest.mark.parametrize("name", ["arm", "flat", "spatial_arm", "ur5", "skew"])
 @pytest.mark.parametrize("linearized", [False, True])
-def test_one_planar_program_for_one_configuration_and_for_a_chunk(request, name, linearized):
+def test_one_program_for_one_configuration_and_for_a_chunk(request, name, linearized):
     """pose_scalar (Python floats) runs the program of the chunks: the same bits, -0.0 too."""
     a = request.getfixturevalue(name)
     thetas, deflections = random_inputs(RNG, a, 40)
     deflections[:3] = 0.0  # zero deflection: the signs of zero entries must agree too
     prog = program(a, None, linearized)
-    assert prog.planar
+    assert prog.planar == (name in ("arm", "flat"))
     chunk = np.empty((len(thetas), 4, 4))
     prog.poses(thetas, deflections, chunk, prog.work(len(thetas)))
     for t, e, T in zip(thetas, deflections, chunk):
@@ -61,8 +61,10 @@ def test_linearized_block_is_eq_19():
     assert np.array_equal(linearized_block((dx, dy, dphi), "planar"), planar)
 
 
-def test_the_single_linearised_fk_runs_the_compiled_chain(arm):
-    """One program for the single call and the batches: the same bits."""
+@pytest.mark.parametrize("name", ["arm", "spatial_arm", "ur5", "skew"])
+def test_the_single_linearised_fk_runs_the_compiled_chain(request, name):
+    """One program for the single call and the batches: the same bits, planar or spatial."""
+    arm = request.getfixturevalue(name)
     thetas, deflections = random_inputs(RNG, arm, 5, 1e-3)
     prog = program(arm, None, True)
     chunk = np.empty((5, 4, 4))

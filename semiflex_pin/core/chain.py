@@ -606,6 +606,110 @@ def _run_spatial(
     return R, p
 
 
+# One configuration of a spatial chain runs the same ops on Python floats: R a flat list of
+# nine floats by columns (R[3j + i] = R_ij), p a list of three. Every product and sum is the
+# one of :func:`_run_spatial`, in its order, so a single call and a chunk agree to the bit.
+#: A spatial op lowered to Python floats: a kind (one of the ``_K_*`` below) and its data.
+_ScalarOp = tuple[Any, ...]
+_K_AXIS, _K_UNIT, _K_FIXED, _K_SHIFT, _K_LINEAR = range(5)
+
+
+def _scalar_ops(ops: Sequence[_SpatialOp], qmap: Sequence[int] | None) -> list[_ScalarOp]:
+    """The spatial ops with Python floats for their constants (input columns via ``qmap``)."""
+    src: Callable[[int], int] = (lambda s: s) if qmap is None else qmap.__getitem__
+    out: list[_ScalarOp] = []
+    for op in ops:
+        if isinstance(op, _AxisTurn):
+            out.append((_K_AXIS, 3 * op.a, 3 * op.b, src(op.src), op.sign < 0))
+        elif isinstance(op, _UnitTurn):
+            u = op.axis
+            K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+            out.append((_K_UNIT, K.tolist(), (K @ K).tolist(), src(op.src)))
+        elif isinstance(op, _FixedRotation):
+            # per column j of R·R0: the terms (3k, R0_kj) of its sum, zeros left out
+            columns = tuple(
+                tuple((3 * k, float(op.R[k, j])) for k in range(3) if op.R[k, j] != 0.0)
+                for j in range(3)
+            )
+            out.append((_K_FIXED, columns))
+        elif isinstance(op, _Shift3):
+            comps = []
+            for comp in range(3):
+                t = float(op.t[comp])
+                parts = tuple((float(u[comp]), src(s)) for u, s in op.terms if u[comp] != 0.0)
+                if parts or t != 0.0:
+                    comps.append((3 * comp, t, parts))
+            out.append((_K_SHIFT, tuple(comps)))
+        else:
+            out.append((_K_LINEAR, *(src(s) if s >= 0 else -1 for s in op.srcs)))
+    return out
+
+
+def _run_spatial_scalar(
+    R: list[_Value], p: list[_Value], ops: Sequence[_ScalarOp], col: Callable[[int], float]
+) -> None:
+    """:func:`_run_spatial` on one configuration: R (9 floats by columns) and p, in place.
+
+    The values are Python floats throughout (typed as :data:`_Value`, what :func:`_fill`
+    returns).
+    """
+    sin, cos = math.sin, math.cos
+    for op in ops:
+        kind = op[0]
+        if kind == _K_AXIS:  # columns a, b of R turn: x c + y s, y c − x s
+            _, a, b, src, negative = op
+            q = col(src)
+            c = cos(q)
+            s = -sin(q) if negative else sin(q)
+            x0, x1, x2, y0, y1, y2 = R[a], R[a + 1], R[a + 2], R[b], R[b + 1], R[b + 2]
+            R[a], R[a + 1], R[a + 2] = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
+            R[b], R[b + 1], R[b + 2] = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s
+        elif kind == _K_SHIFT:  # p += R[:, comp]·(t + Σ u·q)
+            for a, t, parts in op[1]:
+                f = _fill(t, parts, col)
+                p[0] += R[a] * f
+                p[1] += R[a + 1] * f
+                p[2] += R[a + 2] * f
+        elif kind == _K_FIXED or kind == _K_UNIT:
+            if kind == _K_FIXED:
+                columns = op[1]
+            else:  # Rodrigues: every term kept, as the chunk's arrays are
+                _, K, K2, src = op
+                q = col(src)
+                c, s = cos(q), sin(q)
+                omc = 1.0 - c
+                columns = tuple(
+                    tuple((3 * k, (k == j) + K[k][j] * s + K2[k][j] * omc) for k in range(3))
+                    for j in range(3)
+                )
+            old = R[:]
+            for j, terms in enumerate(columns):
+                i = 3 * j
+                if not terms:
+                    R[i] = R[i + 1] = R[i + 2] = 0.0
+                    continue
+                k, coef = terms[0]  # x·1.0 is x: the bits of the chunk's skipped product
+                a0, a1, a2 = old[k] * coef, old[k + 1] * coef, old[k + 2] * coef
+                for k, coef in terms[1:]:
+                    a0, a1, a2 = a0 + old[k] * coef, a1 + old[k + 1] * coef, a2 + old[k + 2] * coef
+                R[i], R[i + 1], R[i + 2] = a0, a1, a2
+        else:  # eq (19): R ← R·(I + [[0, −dφ, dβ], [dφ, 0, −dψ], [−dβ, dψ, 0]])
+            _, spsi, sbeta, sphi = op
+            c0, c1, c2 = R[0:3], R[3:6], R[6:9]
+            if sphi >= 0:
+                d = col(sphi)
+                R[0], R[1], R[2] = R[0] + c1[0] * d, R[1] + c1[1] * d, R[2] + c1[2] * d
+                R[3], R[4], R[5] = R[3] - c0[0] * d, R[4] - c0[1] * d, R[5] - c0[2] * d
+            if sbeta >= 0:
+                d = col(sbeta)
+                R[0], R[1], R[2] = R[0] - c2[0] * d, R[1] - c2[1] * d, R[2] - c2[2] * d
+                R[6], R[7], R[8] = R[6] + c0[0] * d, R[7] + c0[1] * d, R[8] + c0[2] * d
+            if spsi >= 0:
+                d = col(spsi)
+                R[3], R[4], R[5] = R[3] + c2[0] * d, R[4] + c2[1] * d, R[5] + c2[2] * d
+                R[6], R[7], R[8] = R[6] - c1[0] * d, R[7] - c1[1] * d, R[8] - c1[2] * d
+
+
 # ---------------------------------------------------------------------- the compiled chain
 class ChainProgram:
     """The kinematic chain of one frame of an arm, compiled for batch evaluation.
@@ -656,15 +760,21 @@ class ChainProgram:
         self._R0, self._t0 = np.eye(3), np.zeros(3)  # the spatial program
         self._spatial: list[_SpatialOp] = []
         self._spatial_p: list[_SpatialOp] = []
+        self._scalar: list[_ScalarOp] = []  # the spatial program on floats, on θ and on q
+        self._scalar_q: list[_ScalarOp] = []
+        qmap = [int(i) for i in layout.theta_q_indices]
+        qmap += [int(i) for i in layout.deflection_q_indices.ravel()]
         if planar is not None:
             self._planar = planar
             self._planar_p = _positions_only(planar)
-            qmap = [int(i) for i in layout.theta_q_indices]
-            qmap += [int(i) for i in layout.deflection_q_indices.ravel()]
             self._planar_q = [op.remap(qmap) for op in planar]
         else:
             self._R0, self._t0, self._spatial = _spatial_ops(steps)
             self._spatial_p = _positions_only(self._spatial)
+            self._scalar = _scalar_ops(self._spatial, None)
+            self._scalar_q = _scalar_ops(self._spatial, qmap)
+        #: R0 by columns and t0 as floats, where the spatial program on floats starts.
+        self._start = (self._R0.T.ravel().tolist(), self._t0.tolist())
 
     def _columns(
         self, thetas: NDArray[np.float64], deflections: NDArray[np.float64]
@@ -744,9 +854,10 @@ class ChainProgram:
         return _PlanarWork(size) if self.planar else _SpatialWork(size)
 
     def pose_scalar(self, values: list[float], by_q: bool = False) -> NDArray[np.float64]:
-        """The (4, 4) pose of one configuration of a planar chain, with Python floats.
+        """The (4, 4) pose of one configuration, with Python floats.
 
-        The same program as :meth:`poses`, run on floats (``math.sin``) instead of arrays.
+        The same program as :meth:`poses`, run on floats (``math.sin``) instead of arrays,
+        in the same order of operations: the same bits as a chunk.
 
         Args:
             values: θ followed by the flattened deflection array; with ``by_q``, the
@@ -756,11 +867,22 @@ class ChainProgram:
         Returns:
             The (4, 4) homogeneous matrix.
         """
-        r, p = _run_planar(
-            self._planar_q if by_q else self._planar, values.__getitem__, math.sin, math.cos
-        )
+        col = values.__getitem__
+        if not self.planar:
+            R: list[_Value] = [*self._start[0]]
+            p: list[_Value] = [*self._start[1]]
+            _run_spatial_scalar(R, p, self._scalar_q if by_q else self._scalar, col)
+            return np.array(
+                [
+                    [R[0], R[3], R[6], p[0]],
+                    [R[1], R[4], R[7], p[1]],
+                    [R[2], R[5], R[8], p[2]],
+                    [0.0, 0.0, 0.0, 1.0],
+                ]
+            )
+        r, pl = _run_planar(self._planar_q if by_q else self._planar, col, math.sin, math.cos)
         c, s = (1.0, 0.0) if r is None else r
-        x, y = (0.0, 0.0) if p is None else p
+        x, y = (0.0, 0.0) if pl is None else pl
         T = _IDENTITY.copy()
         T[0, 0] = T[1, 1] = c
         T[1, 0] = s

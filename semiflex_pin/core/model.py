@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
 from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
 from ..validation import as_array
-from .chain import ChainProgram, linearized_block
+from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
 
 __all__ = ["LINEARIZATION_WARN_ANGLE", "ArmModel", "DeflectionProvider"]
@@ -446,46 +446,13 @@ class ArmModel:
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
         if linearized:
             prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
-            if prog.planar and layout.plain_q:  # the compiled chain on Python floats
+            if layout.plain_q:  # the compiled chain on Python floats
                 return prog.pose_scalar(q.tolist(), by_q=True)
-            return self._fk_linearized(prog, q, theta, deflection)  # type: ignore[arg-type]
+            values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
+            return prog.pose_scalar(values)  # continuous joints: θ, not q
         pin.forwardKinematics(self.model, self.data, q)
         H: NDArray[np.float64] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
         return H if layout.base_is_world else layout.base_inverse_h.dot(H)
-
-    def _fk_linearized(
-        self,
-        prog: ChainProgram,
-        q: NDArray[np.float64],
-        theta: NDArray[np.float64],
-        deflection: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """First-order pose of the program's frame: base⁻¹·A_0·L_1·A_1·…·L_j·A_j.
-
-        A is the rigid chain (zero deflection) between the distal frames O_i^I and L_i the
-        eq (19) block. Planar chains (the reference arm) run the compiled chain on Python
-        floats; others compose Pinocchio's placements at zero deflection.
-        """
-        layout = self.layout
-        if prog.planar:  # continuous joints: θ, not q
-            return prog.pose_scalar(theta.tolist() + deflection.ravel().tolist())
-        model = self.model
-        data = layout.memo(("core", "linearized data"), model.createData)
-        rigid = q.copy()
-        rigid[layout.deflection_q_indices] = 0.0
-        pin.forwardKinematics(model, data, rigid)
-        T = layout.base_inverse_h
-        acc = pin.SE3.Identity()  # the rigid chain since the last block, from local placements
-        for j in prog.chain:
-            i = prog.block_at.get(j)
-            if i is None:
-                acc = acc * data.liMi[j]
-                continue
-            ideal = model.frames[layout.ideal_frame_ids[i]].placement
-            T = T @ (acc * ideal).homogeneous @ linearized_block(deflection[i], self.dofs)
-            acc = ideal.actInv(data.liMi[j])
-        pose: NDArray[np.float64] = T @ (acc * model.frames[prog.frame_id].placement).homogeneous
-        return pose
 
     # ------------------------------------------------------------------ deflection from load
     def set_deflection_model(self, model: DeflectionProvider | None) -> None:
