@@ -273,7 +273,9 @@ def test_saved_extended_urdf_gives_identical_fk(tmp_path_factory, theta, values)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sf.LinearizationWarning)
         expected = arm.forward_kinematics(theta, eps)
-    assert np.array_equal(_rigid_pose(plain, data, "tip", q), expected)
+    # the single FK folds the base transform into the model once (not per call): the
+    # products are grouped otherwise, so the last bit may differ
+    assert_close(_rigid_pose(plain, data, "tip", q), expected, atol=1e-15)
 
 
 def test_saved_urdf_keeps_the_rest_of_the_robot(tmp_path, arm):

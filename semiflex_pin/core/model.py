@@ -27,6 +27,10 @@ __all__ = ["LINEARIZATION_WARN_ANGLE", "ArmModel", "DeflectionProvider"]
 LINEARIZATION_WARN_ANGLE = 0.1
 
 _FLOAT64 = np.dtype(np.float64)
+_NDARRAY = np.ndarray
+# Pinocchio's calls of the single exact FK, looked up once
+_forward_kinematics = pin.forwardKinematics
+_update_frame_placement = pin.updateFramePlacement
 
 logger = logging.getLogger(__name__)
 
@@ -52,6 +56,26 @@ class DeflectionProvider(Protocol):
     def jacobian(self, theta: NDArray[np.float64], payload: float = 0.0) -> NDArray[np.float64]:
         """dε/dθ, shape (m, k, n)."""
         ...
+
+
+def _in_base_frame(model: pin.Model, layout: ArmLayout) -> pin.Model:
+    """A copy of ``model`` whose universe is the base frame O0.
+
+    The transform world → O0 premultiplies the placement of every joint and frame attached
+    to the universe: Pinocchio's placements of the copy are those of ``model`` in O0 (the
+    product a pose in O0 needs, made once here instead of once per call).
+    """
+    folded = pin.Model(model)
+    base = layout.base_inverse
+    for j in range(1, folded.njoints):
+        if folded.parents[j] == 0:
+            folded.jointPlacements[j] = base * folded.jointPlacements[j]
+    for f in range(folded.nframes):
+        frame = folded.frames[f]
+        if frame.parentJoint == 0:
+            frame.placement = base * frame.placement
+            folded.frames[f] = frame
+    return folded
 
 
 def _default_package_dirs(source: Path | None) -> list[str]:
@@ -108,7 +132,9 @@ class ArmModel:
 
     Attributes:
         model: Pinocchio model of the extended robot (actuated plus virtual joints).
-        data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics.
+        data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics
+            (its placements in O0: :meth:`forward_kinematics` runs the model with the
+            base transform folded into the placements on the universe).
         extended: The extended URDF and where each deflection block sits.
         layout: Index maps, frame ids, base transform, chains and the per-arm cache
             (:class:`~semiflex_pin.core.ArmLayout`).
@@ -166,9 +192,20 @@ class ArmModel:
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
+        #: What _plain_q needs, None when θ is not in q as it is (continuous joints): the
+        #: shapes of θ and ε, the q buffer, where θ and ε go in it, the buffer as floats.
+        self._plain = (
+            (*self._shapes, self._qbuf, layout.theta_q_indices, layout.deflection_q_indices)
+            + (self._qbuf.data,)
+            if layout.plain_q
+            else None
+        )
         self._rot_q = tuple(
             int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
         )
+        #: The model of the single exact FK: :attr:`model` with the base transform folded
+        #: into the placements on the universe, so that Pinocchio gives poses in O0.
+        self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -378,25 +415,24 @@ class ArmModel:
         linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
         The array is a buffer reused by the next call.
         """
-        if not (
-            type(theta) is np.ndarray
-            and type(deflection) is np.ndarray
-            and theta.dtype is _FLOAT64
-            and deflection.dtype is _FLOAT64
-            and theta.shape == self._shapes[0]
-            and deflection.shape == self._shapes[1]
-            and self.layout.plain_q
+        plain = self._plain
+        if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
+            return None
+        theta_shape, deflection_shape, q, theta_q, deflection_q, floats = plain
+        if (
+            theta.dtype is not _FLOAT64
+            or deflection.dtype is not _FLOAT64
+            or theta.shape != theta_shape
+            or deflection.shape != deflection_shape
         ):
             return None
-        q = self._qbuf
-        q[self.layout.theta_q_indices] = theta
-        q[self.layout.deflection_q_indices] = deflection
-        values = q.tolist()
-        if not math.isfinite(sum(values)):
+        q[theta_q] = theta
+        q[deflection_q] = deflection
+        if not math.isfinite(sum(floats)):  # a NaN or inf makes the sum NaN or inf
             return None
         if linearized:
             for i in self._rot_q:
-                if abs(values[i]) > LINEARIZATION_WARN_ANGLE:
+                if abs(floats[i]) > LINEARIZATION_WARN_ANGLE:
                     return None
         return q
 
@@ -435,14 +471,14 @@ class ArmModel:
         Warns:
             LinearizationWarning: ``linearized`` and a deflection angle above 0.1 rad.
         """
-        layout = self.layout
         q = self._plain_q(theta, deflection, linearized)
         if q is None:  # the checks: they raise, warn, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
             if linearized:
                 self._warn_large(deflection)
-            q = layout.configuration(theta, deflection)
+            q = self.layout.configuration(theta, deflection)
+        layout = self.layout
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
         if linearized:
             prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
@@ -450,9 +486,10 @@ class ArmModel:
                 return prog.pose_scalar(q.tolist(), by_q=True)
             values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
             return prog.pose_scalar(values)  # continuous joints: θ, not q
-        pin.forwardKinematics(self.model, self.data, q)
-        H: NDArray[np.float64] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
-        return H if layout.base_is_world else layout.base_inverse_h.dot(H)
+        model, data = self._fk_model, self.data
+        _forward_kinematics(model, data, q)
+        H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
+        return H
 
     # ------------------------------------------------------------------ deflection from load
     def set_deflection_model(self, model: DeflectionProvider | None) -> None:
