@@ -83,6 +83,9 @@ _PRISMATIC = frozenset(
 )
 
 
+#: Arrays of floats (inputs, outputs and buffers of a chunk).
+_Floats = NDArray[np.float64]
+
 #: The pose of :meth:`ChainProgram.pose_scalar` before its entries are set.
 _IDENTITY = np.eye(4)
 
@@ -787,13 +790,7 @@ class ChainProgram:
 
         return col
 
-    def poses(
-        self,
-        thetas: NDArray[np.float64],
-        deflections: NDArray[np.float64],
-        out: NDArray[np.float64],
-        work: Work,
-    ) -> None:
+    def poses(self, thetas: _Floats, deflections: _Floats, out: _Floats, work: Work) -> None:
         """Write the (C, 4, 4) poses of one chunk of validated inputs into ``out``.
 
         Args:
@@ -802,52 +799,48 @@ class ChainProgram:
             out: Where the (C, 4, 4) poses go.
             work: Buffers from :meth:`work` with a size of at least C.
         """
-        size = thetas.shape[0]
-        col = self._columns(thetas, deflections)
-        buf = work.pose[:, :size]
-        if self.planar:
-            r, p = _run_planar(self._planar, col, np.sin, np.cos)
-            r = (1.0, 0.0) if r is None else r
-            p = (0.0, 0.0) if p is None else p
-            buf[0] = buf[5] = r[0]
-            buf[4] = r[1]
-            np.negative(buf[4], out=buf[1])
-            buf[3] = p[0]
-            buf[7] = p[1]
-        else:
-            assert isinstance(work, _SpatialWork)
-            R, pos = _run_spatial(self._R0, self._t0, self._spatial, col, size, work)
-            b = buf.reshape(4, 4, size)
-            b[:3, :3] = R
-            b[:3, 3] = pos
-        out.reshape(size, 16)[:] = buf.T
+        self._chunk(thetas, deflections, out, work, False)
 
-    def positions(
-        self,
-        thetas: NDArray[np.float64],
-        deflections: NDArray[np.float64],
-        out: NDArray[np.float64],
-        work: Work,
-    ) -> None:
-        """Write the (C, 3) frame origins of one chunk of validated inputs into ``out``.
+    def positions(self, thetas: _Floats, deflections: _Floats, out: _Floats, work: Work) -> None:
+        """Write the (C, 3) frame origins [m] of one chunk into ``out``, as :meth:`poses`.
 
-        Args:
-            thetas: Joint angles of the chunk, shape (C, n), finite [rad].
-            deflections: Deflections of the chunk, shape (C, m, k), finite [m, rad].
-            out: Where the (C, 3) positions go [m].
-            work: Buffers from :meth:`work` with a size of at least C.
+        The program without the rotations after its last translation.
         """
+        self._chunk(thetas, deflections, out, work, True)
+
+    def _chunk(
+        self, thetas: _Floats, deflections: _Floats, out: _Floats, work: Work, origin: bool
+    ) -> None:
+        """:meth:`poses` (``origin`` False) or :meth:`positions` (True) of one chunk."""
         size = thetas.shape[0]
         col = self._columns(thetas, deflections)
         if self.planar:
             assert isinstance(work, _PlanarWork)
-            _, p = _run_planar(self._planar_p, col, np.sin, np.cos)
-            buf = work.pos[:, :size]
-            buf[0], buf[1] = (0.0, 0.0) if p is None else p
+            r, p = _run_planar(self._planar_p if origin else self._planar, col, np.sin, np.cos)
+            x, y = (0.0, 0.0) if p is None else p
+            if origin:
+                buf = work.pos[:, :size]
+                buf[0], buf[1] = x, y
+            else:
+                c, s = (1.0, 0.0) if r is None else r
+                buf = work.pose[:, :size]
+                buf[0] = buf[5] = c
+                buf[4] = s
+                np.negative(buf[4], out=buf[1])
+                buf[3] = x
+                buf[7] = y
         else:
             assert isinstance(work, _SpatialWork)
-            _, buf = _run_spatial(self._R0, self._t0, self._spatial_p, col, size, work)
-        out[:] = buf.T
+            ops = self._spatial_p if origin else self._spatial
+            R, pos = _run_spatial(self._R0, self._t0, ops, col, size, work)
+            if origin:
+                buf = pos
+            else:
+                buf = work.pose[:, :size]
+                b = buf.reshape(4, 4, size)
+                b[:3, :3] = R
+                b[:3, 3] = pos
+        out.reshape(size, 3 if origin else 16)[:] = buf.T
 
     def work(self, size: int) -> Work:
         """Work buffers for chunks of up to ``size`` configurations."""

@@ -308,10 +308,10 @@ class ArmModel:
         """Write the extended URDF, loadable by any URDF tool.
 
         Args:
-            path: File to write.
+            path: The URDF file to write.
 
         Returns:
-            The path written.
+            Its path.
 
         Raises:
             OutputError: The file cannot be written.

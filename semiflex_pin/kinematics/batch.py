@@ -27,7 +27,7 @@ from ..validation import (
 )
 
 if TYPE_CHECKING:
-    from collections.abc import Callable
+    from collections.abc import Callable, Iterator
 
     from ..core import ArmModel, DeflectionProvider
 
@@ -275,6 +275,34 @@ def model_deflections(
     return eps
 
 
+def _deflection_chunks(
+    arm: ArmModel,
+    thetas: ArrayLike,
+    payloads: ArrayLike,
+    chunk_size: int,
+    workers: int | None,
+) -> tuple[int, Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64]]]]:
+    """The checked batch, chunk by chunk through the arm's deflection model.
+
+    The arguments are checked here (the chunk's joint angles as its turn comes).
+
+    Returns:
+        N, and an iterator of (start, stop, θ (C, n), ε (C, m, k)) per chunk.
+    """
+    chunk = check_chunk_size(chunk_size)
+    workers = check_workers(workers)
+    th, pl = check_payload_batch(arm, thetas, payloads)
+
+    def chunks() -> Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64]]]:
+        for start, stop in chunk_bounds(th.shape[0], chunk):
+            tc = th[start:stop]
+            if not _finite(tc):
+                _check_chunk(((tc, "thetas"),), start)
+            yield start, stop, tc, model_deflections(arm, tc, pl[start:stop], start, workers)
+
+    return th.shape[0], chunks()
+
+
 # ---------------------------------------------------------------------- public functions
 def forward_kinematics_batch(
     arm: ArmModel,
@@ -355,16 +383,10 @@ CallableDeflection`) refuses more than 1. None: not passed.
         ParameterError: A negative payload (the message names the first one), or
             ``workers`` not None or an integer >= 1.
     """
-    chunk = check_chunk_size(chunk_size)
-    workers = check_workers(workers)
-    th, pl = check_payload_batch(arm, thetas, payloads)
-    count = th.shape[0]
+    count, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
     out = np.empty((count, *arm.deflection_shape))
-    for start, stop in chunk_bounds(count, chunk):
-        tc = th[start:stop]
-        if not _finite(tc):
-            _check_chunk(((tc, "thetas"),), start)
-        out[start:stop] = model_deflections(arm, tc, pl[start:stop], start, workers)
+    for start, stop, _, eps in chunks:
+        out[start:stop] = eps
     return out
 
 
@@ -394,24 +416,16 @@ def tip_position_batch(
 
     Raises:
         InvalidOptionError: No deflection model attached, or a chunk size below 1.
-        ShapeError: A wrong shape, or payloads of another length than thetas.
-        NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
-        ParameterError: A negative payload (the message names the first one), or
-            ``workers`` not None or an integer >= 1.
+        ShapeError, NonFiniteError, ParameterError: As :func:`deflection_batch` (the same
+            checks of the same inputs).
+        UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
     """
-    chunk = check_chunk_size(chunk_size)
-    workers = check_workers(workers)
-    th, pl = check_payload_batch(arm, thetas, payloads)
+    count, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
     prog = program(arm, None, linearized)
-    count = th.shape[0]
     out = np.empty((count, 3))
     watch = _AngleWatch(arm)
-    work = prog.work(min(chunk, max(count, 1)))
-    for start, stop in chunk_bounds(count, chunk):
-        tc = th[start:stop]
-        if not _finite(tc):
-            _check_chunk(((tc, "thetas"),), start)
-        eps = model_deflections(arm, tc, pl[start:stop], start, workers)
+    work = prog.work(min(check_chunk_size(chunk_size), max(count, 1)))
+    for start, stop, tc, eps in chunks:
         if linearized:
             watch.see(eps, start)
         prog.positions(tc, eps, out[start:stop], work)

@@ -29,6 +29,9 @@ __all__ = [
     "total_jacobian",
 ]
 
+#: Float arrays (θ, ε, poses, Jacobians).
+_Floats = NDArray[np.float64]
+
 #: Derivative of the eq (19) block w.r.t. each deflection parameter, by name.
 _GENERATOR_ENTRIES: dict[str, tuple[tuple[int, int, float], ...]] = {
     "dx": ((0, 3, 1.0),),
@@ -133,18 +136,20 @@ def _chain(arm: ArmModel, kin: JacobianData, fid: int) -> _LinearChain:
     return chain
 
 
-def _frame(arm: ArmModel, frame: str | None) -> int:
-    return arm.layout.tip_frame_id if frame is None else arm.frame_id(frame)
+def _checked(
+    arm: ArmModel, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], JacobianData, int]:
+    """Checked θ and ε (None: zeros), the arm's Jacobian data and the frame id (None: tip)."""
+    theta = arm.check_theta(theta)
+    deflection = arm.check_deflection(deflection)
+    fid = arm.layout.tip_frame_id if frame is None else arm.frame_id(frame)
+    return theta, deflection, jacobian_data(arm), fid
 
 
 # ---------------------------------------------------------------------- exact model
 def exact_terms(
-    arm: ArmModel,
-    kin: JacobianData,
-    theta: NDArray[np.float64],
-    deflection: NDArray[np.float64],
-    fid: int,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    arm: ArmModel, kin: JacobianData, theta: _Floats, deflection: _Floats, fid: int
+) -> tuple[_Floats, _Floats, _Floats, _Floats]:
     """Exact pose and Jacobians of frame ``fid`` from Pinocchio, no input checks.
 
     The unchecked core of :func:`frame_jacobians` (exact model), for loops that have
@@ -187,12 +192,8 @@ def _hat(V: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def linearized_terms(
-    arm: ArmModel,
-    kin: JacobianData,
-    theta: NDArray[np.float64],
-    deflection: NDArray[np.float64],
-    fid: int,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    arm: ArmModel, kin: JacobianData, theta: _Floats, deflection: _Floats, fid: int
+) -> tuple[_Floats, _Floats, _Floats]:
     """Linearised pose of frame ``fid`` and its derivatives by the chain rule, no input checks.
 
     The unchecked core of :func:`linearized_pose_derivatives`; arguments as
@@ -292,10 +293,8 @@ def linearized_pose_derivatives(
         NonFiniteError: A NaN or inf in the inputs.
         UnknownNameError: An unknown frame name.
     """
-    theta = arm.check_theta(theta)
-    deflection = arm.check_deflection(deflection)
-    kin = jacobian_data(arm)
-    T, dth, dde = linearized_terms(arm, kin, theta, deflection, _frame(arm, frame))
+    theta, deflection, kin, fid = _checked(arm, theta, deflection, frame)
+    T, dth, dde = linearized_terms(arm, kin, theta, deflection, fid)
     return T, dth, dde.reshape(*deflection.shape, 4, 4)
 
 
@@ -334,10 +333,7 @@ def frame_jacobians(
         NonFiniteError: A NaN or inf in the inputs.
         UnknownNameError: An unknown frame name.
     """
-    theta = arm.check_theta(theta)
-    deflection = arm.check_deflection(deflection)
-    kin = jacobian_data(arm)
-    fid = _frame(arm, frame)
+    theta, deflection, kin, fid = _checked(arm, theta, deflection, frame)
     if linearized:
         T, dth, dde = linearized_terms(arm, kin, theta, deflection, fid)
         Jt = pose_jacobian_rows(T, dth)
