@@ -640,8 +640,9 @@ def _scalar_ops(ops: Sequence[_SpatialOp], qmap: Sequence[int] | None) -> list[_
             for comp in range(3):
                 t = float(op.t[comp])
                 parts = tuple((float(u[comp]), src(s)) for u, s in op.terms if u[comp] != 0.0)
-                if parts or t != 0.0:
-                    comps.append((3 * comp, t, parts))
+                if parts or t != 0.0:  # one term u = 1 (a joint's or δ's own axis): its column
+                    one = parts[0][1] if len(parts) == 1 and parts[0][0] == 1.0 else -1
+                    comps.append((3 * comp, t, one, parts))
             out.append((_K_SHIFT, tuple(comps)))
         else:
             out.append((_K_LINEAR, *(src(s) if s >= 0 else -1 for s in op.srcs)))
@@ -668,8 +669,8 @@ def _run_spatial_scalar(
             R[a], R[a + 1], R[a + 2] = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
             R[b], R[b + 1], R[b + 2] = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s
         elif kind == _K_SHIFT:  # p += R[:, comp]·(t + Σ u·q)
-            for a, t, parts in op[1]:
-                f = _fill(t, parts, col)
+            for a, t, one, parts in op[1]:
+                f = col(one) + t if one >= 0 else _fill(t, parts, col)  # _fill's first term
                 p[0] += R[a] * f
                 p[1] += R[a + 1] * f
                 p[2] += R[a + 2] * f
