@@ -82,12 +82,6 @@ class ChainProgram:
         """
         self.frame_id = frame_id
         self.linearized = linearized
-        #: Joint ids from the root to the frame (Pinocchio's supports, without the universe).
-        self.chain: tuple[int, ...] = layout.chain(frame_id)
-        #: First virtual joint of each complete deflection block on the chain → block index.
-        self.block_at = {
-            layout.first_virtual_joint_ids[i]: i for i in layout.blocks_above(frame_id)
-        }
         self.n = len(layout.joint_names)
         self.m, self.k = layout.deflection_shape
         steps = chain_steps(model, layout, frame_id, linearized)
