@@ -8,10 +8,10 @@ linearised FK of :class:`~semiflex_pin.core.ArmModel` and the batch kinematics
 
 Modules: :mod:`.steps` reads the chain from the Pinocchio model; :mod:`.planar` and
 :mod:`.spatial` compile and run its program (complex numbers in the x-y plane, rotations
-and vectors otherwise); :mod:`.program` is the compiled chain of a frame.
+and vectors otherwise); :mod:`.compiled` is the compiled chain of a frame.
 """
 
-from .program import ChainProgram, Work, frame_program, program
+from .compiled import ChainProgram, Work, frame_program, program
 from .steps import PLANAR_TOL, linearized_block
 
 __all__ = [
