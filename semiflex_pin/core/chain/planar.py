@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -55,6 +55,14 @@ class Shift:
     y0: float
     x_terms: Terms
     y_terms: Terms
+    #: The input column of x's (y's) only term when its coefficient is 1, else -1.
+    x_one: int = field(init=False, repr=False, compare=False)
+    y_one: int = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name, terms in (("x_one", self.x_terms), ("y_one", self.y_terms)):
+            one = terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else -1
+            object.__setattr__(self, name, one)
 
     def remap(self, qmap: Sequence[int]) -> Shift:
         """This op with its input columns replaced by indices into ``qmap``."""
@@ -159,14 +167,20 @@ def run_planar(
     r: _Pair | None = None
     p: _Pair | None = None
     for op in ops:
+        # the products of _cmul written out where a program spends its time (Turn, Shift)
         if isinstance(op, _Turn):
             q = col(op.src)
             s = sin(q)
-            r = _cmul(r, (cos(q), -s if op.sign < 0 else s))
-        elif isinstance(op, Shift):
-            t = (fill(op.x0, op.x_terms, col), fill(op.y0, op.y_terms, col))
-            step = _cmul(r, t)
-            p = step if p is None else (p[0] + step[0], p[1] + step[1])
+            c = cos(q)
+            if op.sign < 0:
+                s = -s
+            r = (c, s) if r is None else (r[0] * c - r[1] * s, r[0] * s + r[1] * c)
+        elif isinstance(op, Shift):  # a single unit term: fill's first step, col + c0
+            x = col(op.x_one) + op.x0 if op.x_one >= 0 else fill(op.x0, op.x_terms, col)
+            y = col(op.y_one) + op.y0 if op.y_one >= 0 else fill(op.y0, op.y_terms, col)
+            if r is not None:
+                x, y = r[0] * x - r[1] * y, r[0] * y + r[1] * x
+            p = (x, y) if p is None else (p[0] + x, p[1] + y)
         elif isinstance(op, _LinearTurn):
             d = col(op.src)
             r = (1.0, d) if r is None else (r[0] - r[1] * d, r[0] * d + r[1])
