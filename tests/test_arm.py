@@ -337,6 +337,27 @@ def test_exact_fk_updates_native_data(arm):
     theta = np.array([0.2, 0.4])
     T = arm.forward_kinematics(theta, [[0, 1e-3, 0], [0, 0, 0]])
     assert_close(arm.data.oMf[arm.frame_id("tip")].translation[0], T[0, 3], atol=1e-15)
+    # the data holds the poses in O0 (the base of the reference arm is not the world)
+    assert not arm.layout.base_is_world
+    assert np.array_equal(arm.data.oMf[arm.frame_id("tip")].homogeneous, T)
+
+
+@pytest.mark.parametrize("dofs", ["planar", "spatial"])
+def test_exact_fk_of_every_frame_is_its_world_pose_seen_from_the_base(dofs):
+    """base⁻¹·oMf of Pinocchio on the arm's own model, every frame, base frame included."""
+    arm = _spatial() if dofs == "spatial" else _planar()
+    model, data = arm.model, arm.model.createData()
+    for _ in range(5):
+        theta = RNG.uniform(-np.pi, np.pi, 2)
+        eps = RNG.uniform(-0.05, 0.05, arm.deflection_shape)
+        pin.framesForwardKinematics(model, data, arm.configuration(theta, eps))
+        base = data.oMf[arm.frame_id(arm.base_frame)].inverse()
+        for name in dict.fromkeys(arm.frame_names):
+            expected = (base * data.oMf[arm.frame_id(name)]).homogeneous
+            got = arm.forward_kinematics(theta, eps, frame=name)
+            assert_close(got, expected, atol=1e-15, what=name)
+    base_pose = arm.forward_kinematics(theta, eps, frame=arm.base_frame)
+    assert_close(base_pose, np.eye(4), atol=1e-16)
 
 
 def test_continuous_joints_take_angles():
