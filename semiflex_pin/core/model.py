@@ -188,15 +188,20 @@ class ArmModel:
         self._frame_ids: dict[str, int] = {}  # names resolved by frame_id
         self.layout: ArmLayout = ArmLayout.build(self.model, self.data, extended, self.frame_id)
         self.deflection_model: DeflectionProvider | None = None
-        # the cheap validator of forward_kinematics and deflection (see _plain_q)
+        # the cheap validator of forward_kinematics (_plain_q); deflection reads the shapes
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
         #: What _plain_q needs, None when θ is not in q as it is (continuous joints): the
         #: shapes of θ and ε, the q buffer, where θ and ε go in it, the buffer as floats.
         self._plain = (
-            (*self._shapes, self._qbuf, layout.theta_q_indices, layout.deflection_q_indices)
-            + (self._qbuf.data,)
+            (
+                *self._shapes,
+                self._qbuf,
+                layout.theta_q_indices,
+                layout.deflection_q_indices,
+                self._qbuf.data,
+            )
             if layout.plain_q
             else None
         )

@@ -51,7 +51,11 @@ Work = PlanarWork | SpatialWork
 
 # ---------------------------------------------------------------------- the compiled chain
 class ChainProgram:
-    """The kinematic chain of one frame of an arm, compiled for batch evaluation.
+    """The kinematic chain of one frame of an arm, compiled once for every evaluation.
+
+    Chunks of configurations run it on numpy arrays (:meth:`poses`, :meth:`positions`), a
+    single configuration on Python floats (:meth:`pose_scalar`), in the same order of
+    operations: a single call and a chunk agree to the bit.
 
     Built from the Pinocchio model: per joint on the frame's chain, its fixed placement
     (``model.jointPlacements``) and its motion (revolute about an axis, prismatic along an
