@@ -46,7 +46,7 @@ from .spec import ArmSpec, load_arm_spec
 from .urdf import extend_urdf, urdf_from_dh
 from .workspace import ErrorMap, error_map, write_error_map
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "BeamModel",

@@ -358,9 +358,9 @@ class ArmSpec:
             :meth:`material_of` for every flexible link.
 
         Raises:
-            ModelLoadError, UnknownNameError, TopologyError, InvalidOptionError,
-            UnsupportedJointError: As :meth:`~semiflex_pin.arm.FlexibleArm.from_urdf`,
-            and an unknown robot (:func:`robot_urdf`).
+            ModelLoadError: As :meth:`~semiflex_pin.arm.FlexibleArm.from_urdf` (which also
+                raises UnknownNameError, TopologyError, InvalidOptionError and
+                UnsupportedJointError), and an unknown robot (:func:`robot_urdf`).
             UnknownNameError: ``sections`` or ``materials`` names a link that does not bend.
             ParameterError: A flexible link of zero length (no beam).
         """

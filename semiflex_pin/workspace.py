@@ -107,7 +107,7 @@ class ErrorMap:
 
 
 def joint_ranges(arm: ArmModel) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The swept range of each of the two joints: its limits, clipped to [−π, π] [rad].
+    """The swept range of each of the two joints: its limits [rad], clipped to [−π, π].
 
     Continuous joints (no limits) sweep [−π, π], which covers every pose.
 

@@ -476,15 +476,15 @@ def test_extend_of_a_urdf_where_nothing_bends_exits_2(tmp_path, capsys):
     assert not (tmp_path / "o.urdf").exists()
 
 
-def test_the_readme_shows_the_real_output_on_ur5(capsys):
+def test_the_docs_show_the_real_output_on_ur5(capsys):
     from helpers import REPO
 
-    text = (REPO / "README.md").read_text()
+    text = (REPO / "docs" / "robot.md").read_text()
     command = "semiflex fk --robot ur5 --links upper_arm_link forearm_link --tip tool0 --dofs "
-    start = text.index(f"```bash\n{command}")
-    block = text[start:].split("```")
-    argv, shown = block[1].removeprefix("bash\n").split(), block[3].removeprefix("\n")
-    assert main(argv[1:]) == 0
+    start = text.index(f"```console\n$ {command}")
+    block = text[start:].split("```")[1].removeprefix("console\n$ ")
+    line, shown = block.split("\n", 1)
+    assert main(line.split()[1:]) == 0
     assert capsys.readouterr().out == shown
 
 

@@ -12,9 +12,11 @@ from helpers import REPO
 
 EXAMPLES = sorted((REPO / "examples").glob("*.py"))
 
-#: Scripts the README's examples table shows with a folder argument, ``examples/x.py [DIR]``.
+#: Scripts the examples page's table shows with a folder argument, ``examples/x.py [DIR]``.
 TAKES_DIR = set(
-    re.findall(r"^\| `examples/(\w+\.py) \[DIR\]` \|", (REPO / "README.md").read_text(), re.M)
+    re.findall(
+        r"^\| `examples/(\w+\.py) \[DIR\]` \|", (REPO / "docs" / "examples.md").read_text(), re.M
+    )
 )
 
 
