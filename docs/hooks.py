@@ -1,7 +1,8 @@
 """The site's generated parts: mkdocs hooks, and the generators of their committed data.
 
-mkdocs runs :func:`on_page_markdown` for every page (``hooks:`` in ``mkdocs.yml``); it
-replaces the markers
+mkdocs runs these hooks for every page (``hooks:`` in ``mkdocs.yml``):
+:func:`on_page_content` shows the docstrings' Sphinx roles (``:class:`X```) as plain code,
+and :func:`on_page_markdown` replaces the markers
 
 - ``<!-- generated: cli-reference -->`` by the reference of every ``semiflex`` subcommand,
   read from the argparse parser (``semiflex_pin.cli.build_parser``);
@@ -143,14 +144,10 @@ def bench_tables(data: dict) -> str:
         f"{m['repeats']} repeats after a warm-up, "
         f"{'one thread' if m['single_threaded'] else 'BLAS threads not limited'}).",
         "",
-        "| | |",
-        "|---|---|",
-        f"| machine | {s['cpu']}, {s['cores']} cores ({s['system']}) |",
-        f"| load average (1, 5, 15 min) | before {load}"
-        + (f"; after {after}" if after else "")
-        + " |",
-        f"| versions | semiflex_pin {s['semiflex_pin']} (commit {s['commit']}), Python "
-        f"{m['python']}, numpy {m['numpy']}, Pinocchio {m['pinocchio']} |",
+        f"- **machine**: {s['cpu']}, {s['cores']} cores ({s['system']})",
+        f"- **load average** (1, 5, 15 min): before {load}" + (f"; after {after}" if after else ""),
+        f"- **versions**: semiflex_pin {s['semiflex_pin']} (commit {s['commit']}), Python "
+        f"{m['python']}, numpy {m['numpy']}, Pinocchio {m['pinocchio']}",
         "",
         "| figure | measured | judged by | target | verdict |",
         "|---|---|---|---|---|",
@@ -210,6 +207,23 @@ def examples_gallery() -> str:
 
 
 # ---------------------------------------------------------------------- mkdocs
+#: A Sphinx role in a docstring as mkdocstrings renders it: ``:class:<code>~a.b.C</code>``.
+SPHINX_ROLE = re.compile(r":(?:class|meth|func|attr|mod|data|exc|obj):<code>(~?)([^<]+)</code>")
+
+
+def plain_roles(html: str) -> str:
+    """``:class:`~a.b.C``` of the docstrings as the code ``C`` (``a.b.C`` without the ``~``)."""
+    return SPHINX_ROLE.sub(
+        lambda m: f"<code>{m.group(2).rsplit('.', 1)[-1] if m.group(1) else m.group(2)}</code>",
+        html,
+    )
+
+
+def on_page_content(html: str, page: Any, config: Any, files: Any) -> str:
+    """Show the docstrings' Sphinx roles as plain code (mkdocs hook)."""
+    return plain_roles(html)
+
+
 def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
     """Fill in the generated parts of a page (mkdocs hook)."""
     if CLI_MARKER in markdown:

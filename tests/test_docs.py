@@ -265,6 +265,9 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
     assert len(pages) > 10
     html = "\n".join(p.read_text() for p in pages)
     assert "fonts.googleapis.com" not in html and "fonts.gstatic.com" not in html
+    loaded = re.findall(r'(?:<script[^>]*src|<link[^>]*href|<img[^>]*src)="(https?://[^"]+)"', html)
+    assert not loaded, f"the site loads from the network: {sorted(set(loaded))}"
+    assert ":class:<code>" not in html and ":func:<code>" not in html  # the roles made plain
     cli = (site / "cli" / "index.html").read_text()
     assert "semiflex fk" in cli and "usage: semiflex reproduce" in cli
     assert "semiflex_pin.arm.FlexibleArm" in (site / "api" / "arm" / "index.html").read_text()
