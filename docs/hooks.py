@@ -6,6 +6,8 @@ and :func:`on_page_markdown` replaces the markers
 
 - ``<!-- generated: cli-reference -->`` by the reference of every ``semiflex`` subcommand,
   read from the argparse parser (``semiflex_pin.cli.build_parser``);
+- ``<!-- generated: api PACKAGE -->`` by a mkdocstrings directive for each public module
+  of the package (a module added or split shows up by itself);
 - ``<!-- generated: examples -->`` by the source of every ``examples/*.py``;
 - ``<!-- generated: bench -->`` by the tables of ``docs/data/bench.json``, the output of
   ``semiflex bench --json`` with the machine, the date and the versions it ran with.
@@ -41,6 +43,8 @@ ERRATA_PAGE = DOCS / "errata.md"
 CLI_MARKER = "<!-- generated: cli-reference -->"
 BENCH_MARKER = "<!-- generated: bench -->"
 EXAMPLES_MARKER = "<!-- generated: examples -->"
+#: ``<!-- generated: api semiflex_pin.x -->``: a ``:::`` directive per public module of x.
+API_MARKER = re.compile(r"<!-- generated: api ([\w.]+) -->")
 ERRATA_BEGIN = "<!-- errata:begin -->"
 ERRATA_END = "<!-- errata:end -->"
 #: Width of the argparse help in the CLI reference [characters].
@@ -206,6 +210,25 @@ def examples_gallery() -> str:
     return "\n".join(parts)
 
 
+# ---------------------------------------------------------------------- API pages
+def api_modules(package: str) -> list[str]:
+    """The public modules of ``package`` (no ``_private`` ones), in alphabetical order."""
+    import importlib
+    import pkgutil
+
+    paths = importlib.import_module(package).__path__
+    return [
+        f"{package}.{info.name}"
+        for info in sorted(pkgutil.iter_modules(paths), key=lambda i: i.name)
+        if not info.name.startswith("_")
+    ]
+
+
+def api_directives(package: str) -> str:
+    """A mkdocstrings ``:::`` directive for each public module of ``package``."""
+    return "\n\n".join(f"::: {name}" for name in api_modules(package)) + "\n"
+
+
 # ---------------------------------------------------------------------- mkdocs
 #: A Sphinx role in a docstring as mkdocstrings renders it: ``:class:<code>~a.b.C</code>``.
 SPHINX_ROLE = re.compile(r":(?:class|meth|func|attr|mod|data|exc|obj):<code>(~?)([^<]+)</code>")
@@ -228,6 +251,7 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
     """Fill in the generated parts of a page (mkdocs hook)."""
     if CLI_MARKER in markdown:
         markdown = markdown.replace(CLI_MARKER, cli_reference())
+    markdown = API_MARKER.sub(lambda m: api_directives(m.group(1)), markdown)
     if EXAMPLES_MARKER in markdown:
         markdown = markdown.replace(EXAMPLES_MARKER, examples_gallery())
     if BENCH_MARKER in markdown:

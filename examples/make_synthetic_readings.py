@@ -66,7 +66,7 @@ def make_readings_text(seed: int = SEED) -> str:
         f"{rig.youngs_modulus / 1e9:g} GPa) plus Gaussian gauge noise: strain sigma = "
         f"{STRAIN_NOISE * 1e6:g} microstrain, deflection sigma = {DISPLACEMENT_NOISE * 1e6:g} um.\n"
         "Angles are the joint angles of the kinematics (theta1 = paper's printed angle + 40 deg).\n"
-        "Columns: see the README, section 'Measured deflection'."
+        "Columns: see docs/paper.md, section 'Measured deflection'."
     )
     return readings_csv_text(theta, link, columns, comment=comment, source="SYNTHETIC")
 

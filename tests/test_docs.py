@@ -20,6 +20,7 @@ import importlib.util
 import io
 import json
 import os
+import pkgutil
 import re
 import subprocess
 import sys
@@ -28,6 +29,8 @@ from pathlib import Path
 
 import pytest
 from helpers import REPO
+
+import semiflex_pin as sf
 
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
 SKIP = re.compile(r"^<!-- skip: (.*\S) -->$")
@@ -271,6 +274,12 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
     cli = (site / "cli" / "index.html").read_text()
     assert "semiflex fk" in cli and "usage: semiflex reproduce" in cli
     assert "semiflex_pin.arm.FlexibleArm" in (site / "api" / "arm" / "index.html").read_text()
+    api = "\n".join(p.read_text() for p in (site / "api").rglob("*.html"))
+    modules = [m.name for m in pkgutil.walk_packages(sf.__path__, "semiflex_pin.")]
+    public = [m for m in modules if not m.startswith("semiflex_pin.cli") and "._" not in m]
+    assert len(public) > 30
+    missing = [m for m in public if f'id="{m}"' not in api]
+    assert not missing, f"modules without an API page (docs/api/*.md): {missing}"
 
 
 def test_the_cli_reference_covers_every_subcommand():
