@@ -219,7 +219,7 @@ def _m(phi: float) -> float:
 @settings(max_examples=200, deadline=None)
 @given(st.lists(angle, min_size=2, max_size=2), st.lists(small, min_size=6, max_size=6))
 def test_exact_minus_linearised_is_second_order(theta, values):
-    """Derived bound for the planar 2-link arm (see the README).
+    """Derived bound for the planar 2-link arm (see docs/concepts.md).
 
     The tip position difference is R1·(E1 − L1)·A2·(δ2, 1): only the rotation part of
     E1 − L1 is non-zero and has norm m(dφ1) ≤ dφ1²/2·sqrt(1 + dφ1²/9), so
