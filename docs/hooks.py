@@ -212,16 +212,16 @@ def examples_gallery() -> str:
 
 # ---------------------------------------------------------------------- API pages
 def api_modules(package: str) -> list[str]:
-    """The public modules of ``package`` (no ``_private`` ones), in alphabetical order."""
+    """The public modules of ``package``, subpackages' included, in alphabetical order.
+
+    A subpackage comes before its modules; ``_private`` modules are left out.
+    """
     import importlib
     import pkgutil
 
     paths = importlib.import_module(package).__path__
-    return [
-        f"{package}.{info.name}"
-        for info in sorted(pkgutil.iter_modules(paths), key=lambda i: i.name)
-        if not info.name.startswith("_")
-    ]
+    names = [info.name for info in pkgutil.walk_packages(paths, f"{package}.")]
+    return sorted(n for n in names if not any(p.startswith("_") for p in n.split(".")))
 
 
 def api_directives(package: str) -> str:

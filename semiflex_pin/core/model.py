@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
 from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
 from ..validation import as_array
-from .chain import ChainProgram, linearized_block
+from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
 
 __all__ = ["LINEARIZATION_WARN_ANGLE", "ArmModel", "DeflectionProvider"]
@@ -27,6 +27,10 @@ __all__ = ["LINEARIZATION_WARN_ANGLE", "ArmModel", "DeflectionProvider"]
 LINEARIZATION_WARN_ANGLE = 0.1
 
 _FLOAT64 = np.dtype(np.float64)
+_NDARRAY = np.ndarray
+# Pinocchio's calls of the single exact FK, looked up once
+_forward_kinematics = pin.forwardKinematics
+_update_frame_placement = pin.updateFramePlacement
 
 logger = logging.getLogger(__name__)
 
@@ -52,6 +56,26 @@ class DeflectionProvider(Protocol):
     def jacobian(self, theta: NDArray[np.float64], payload: float = 0.0) -> NDArray[np.float64]:
         """dε/dθ, shape (m, k, n)."""
         ...
+
+
+def _in_base_frame(model: pin.Model, layout: ArmLayout) -> pin.Model:
+    """A copy of ``model`` whose universe is the base frame O0.
+
+    The transform world → O0 premultiplies the placement of every joint and frame attached
+    to the universe: Pinocchio's placements of the copy are those of ``model`` in O0 (the
+    product a pose in O0 needs, made once here instead of once per call).
+    """
+    folded = pin.Model(model)
+    base = layout.base_inverse
+    for j in range(1, folded.njoints):
+        if folded.parents[j] == 0:
+            folded.jointPlacements[j] = base * folded.jointPlacements[j]
+    for f in range(folded.nframes):
+        frame = folded.frames[f]
+        if frame.parentJoint == 0:
+            frame.placement = base * frame.placement
+            folded.frames[f] = frame
+    return folded
 
 
 def _default_package_dirs(source: Path | None) -> list[str]:
@@ -108,7 +132,9 @@ class ArmModel:
 
     Attributes:
         model: Pinocchio model of the extended robot (actuated plus virtual joints).
-        data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics.
+        data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics
+            (its placements in O0: :meth:`forward_kinematics` runs the model with the
+            base transform folded into the placements on the universe).
         extended: The extended URDF and where each deflection block sits.
         layout: Index maps, frame ids, base transform, chains and the per-arm cache
             (:class:`~semiflex_pin.core.ArmLayout`).
@@ -162,13 +188,29 @@ class ArmModel:
         self._frame_ids: dict[str, int] = {}  # names resolved by frame_id
         self.layout: ArmLayout = ArmLayout.build(self.model, self.data, extended, self.frame_id)
         self.deflection_model: DeflectionProvider | None = None
-        # the cheap validator of forward_kinematics and deflection (see _plain_q)
+        # the cheap validator of forward_kinematics (_plain_q); deflection reads the shapes
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
+        #: What _plain_q needs, None when θ is not in q as it is (continuous joints): the
+        #: shapes of θ and ε, the q buffer, where θ and ε go in it, the buffer as floats.
+        self._plain = (
+            (
+                *self._shapes,
+                self._qbuf,
+                layout.theta_q_indices,
+                layout.deflection_q_indices,
+                self._qbuf.data,
+            )
+            if layout.plain_q
+            else None
+        )
         self._rot_q = tuple(
             int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
         )
+        #: The model of the single exact FK: :attr:`model` with the base transform folded
+        #: into the placements on the universe, so that Pinocchio gives poses in O0.
+        self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -271,10 +313,10 @@ class ArmModel:
         """Write the extended URDF, loadable by any URDF tool.
 
         Args:
-            path: File to write.
+            path: The URDF file to write.
 
         Returns:
-            The path written.
+            Its path.
 
         Raises:
             OutputError: The file cannot be written.
@@ -378,25 +420,24 @@ class ArmModel:
         linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
         The array is a buffer reused by the next call.
         """
-        if not (
-            type(theta) is np.ndarray
-            and type(deflection) is np.ndarray
-            and theta.dtype is _FLOAT64
-            and deflection.dtype is _FLOAT64
-            and theta.shape == self._shapes[0]
-            and deflection.shape == self._shapes[1]
-            and self.layout.plain_q
+        plain = self._plain
+        if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
+            return None
+        theta_shape, deflection_shape, q, theta_q, deflection_q, floats = plain
+        if (
+            theta.dtype is not _FLOAT64
+            or deflection.dtype is not _FLOAT64
+            or theta.shape != theta_shape
+            or deflection.shape != deflection_shape
         ):
             return None
-        q = self._qbuf
-        q[self.layout.theta_q_indices] = theta
-        q[self.layout.deflection_q_indices] = deflection
-        values = q.tolist()
-        if not math.isfinite(sum(values)):
+        q[theta_q] = theta
+        q[deflection_q] = deflection
+        if not math.isfinite(sum(floats)):  # a NaN or inf makes the sum NaN or inf
             return None
         if linearized:
             for i in self._rot_q:
-                if abs(values[i]) > LINEARIZATION_WARN_ANGLE:
+                if abs(floats[i]) > LINEARIZATION_WARN_ANGLE:
                     return None
         return q
 
@@ -435,57 +476,25 @@ class ArmModel:
         Warns:
             LinearizationWarning: ``linearized`` and a deflection angle above 0.1 rad.
         """
-        layout = self.layout
         q = self._plain_q(theta, deflection, linearized)
         if q is None:  # the checks: they raise, warn, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
             if linearized:
                 self._warn_large(deflection)
-            q = layout.configuration(theta, deflection)
+            q = self.layout.configuration(theta, deflection)
+        layout = self.layout
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
         if linearized:
             prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
-            if prog.planar and layout.plain_q:  # the compiled chain on Python floats
+            if layout.plain_q:  # the compiled chain on Python floats
                 return prog.pose_scalar(q.tolist(), by_q=True)
-            return self._fk_linearized(prog, q, theta, deflection)  # type: ignore[arg-type]
-        pin.forwardKinematics(self.model, self.data, q)
-        H: NDArray[np.float64] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
-        return H if layout.base_is_world else layout.base_inverse_h.dot(H)
-
-    def _fk_linearized(
-        self,
-        prog: ChainProgram,
-        q: NDArray[np.float64],
-        theta: NDArray[np.float64],
-        deflection: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """First-order pose of the program's frame: base⁻¹·A_0·L_1·A_1·…·L_j·A_j.
-
-        A is the rigid chain (zero deflection) between the distal frames O_i^I and L_i the
-        eq (19) block. Planar chains (the reference arm) run the compiled chain on Python
-        floats; others compose Pinocchio's placements at zero deflection.
-        """
-        layout = self.layout
-        if prog.planar:  # continuous joints: θ, not q
-            return prog.pose_scalar(theta.tolist() + deflection.ravel().tolist())
-        model = self.model
-        data = layout.memo(("core", "linearized data"), model.createData)
-        rigid = q.copy()
-        rigid[layout.deflection_q_indices] = 0.0
-        pin.forwardKinematics(model, data, rigid)
-        T = layout.base_inverse_h
-        acc = pin.SE3.Identity()  # the rigid chain since the last block, from local placements
-        for j in prog.chain:
-            i = prog.block_at.get(j)
-            if i is None:
-                acc = acc * data.liMi[j]
-                continue
-            ideal = model.frames[layout.ideal_frame_ids[i]].placement
-            T = T @ (acc * ideal).homogeneous @ linearized_block(deflection[i], self.dofs)
-            acc = ideal.actInv(data.liMi[j])
-        pose: NDArray[np.float64] = T @ (acc * model.frames[prog.frame_id].placement).homogeneous
-        return pose
+            values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
+            return prog.pose_scalar(values)  # continuous joints: θ, not q
+        model, data = self._fk_model, self.data
+        _forward_kinematics(model, data, q)
+        H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
+        return H
 
     # ------------------------------------------------------------------ deflection from load
     def set_deflection_model(self, model: DeflectionProvider | None) -> None:
