@@ -197,7 +197,7 @@ def arm_reach(arm: ArmModel) -> float:
 
 
 def payload_radius(mass: float) -> float:
-    """Radius of the steel payload sphere of a mass [kg] [m] (:data:`PAYLOAD_DENSITY`)."""
+    """Radius [m] of the steel payload sphere of a mass [kg] (:data:`PAYLOAD_DENSITY`)."""
     return (3.0 * mass / (4.0 * math.pi * PAYLOAD_DENSITY)) ** (1.0 / 3.0)
 
 
