@@ -67,7 +67,8 @@ def test_the_wheel_holds_the_package_and_its_data(wheel):
     for name in DATA:
         assert f"semiflex_pin/models/{name}" in names
     assert "semiflex_pin/py.typed" in names
-    assert any(n.startswith("semiflex_pin/cli") for n in names)
+    sources = {p.relative_to(REPO).as_posix() for p in (REPO / "semiflex_pin").rglob("*.py")}
+    assert sorted(sources - set(names)) == []  # every module, subpackages included
     meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
     text = zipfile.ZipFile(wheel).read(meta).decode()
     assert f"Version: {sf.__version__}" in text and "Project-URL: Paper," in text
