@@ -23,14 +23,9 @@ import numpy as np
 
 import semiflex_pin as sf
 from semiflex_pin.paper.experiment import SYNTHETIC_READINGS, arm_for_rig
-from semiflex_pin.paper.measured import (
-    DEFAULT_DISPLACEMENT_NOISE,
-    DEFAULT_STRAIN_NOISE,
-    GaugeLayout,
-    readings_csv_text,
-    simulate_readings,
-    write_readings,
-)
+from semiflex_pin.paper.gauges import GaugeLayout, simulate_readings
+from semiflex_pin.paper.measured import DEFAULT_DISPLACEMENT_NOISE, DEFAULT_STRAIN_NOISE
+from semiflex_pin.paper.readings import readings_csv_text, write_readings
 from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.paper.sweep import paper_sweep
 

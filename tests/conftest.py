@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from helpers import flat_arm, skew_arm, ur5_arm
 
 import semiflex_pin as sf
+from semiflex_pin.core import ArmModel
+from semiflex_pin.paper.experiment import arm_for_rig
+from semiflex_pin.paper.rig import ReferenceRig
+from semiflex_pin.paper.sweep import paper_sweep
 
 
 @pytest.fixture(scope="session")
@@ -54,3 +59,16 @@ def ur5() -> sf.FlexibleArm:
 def ur5_beam(ur5) -> sf.BeamModel:
     """A beam model of :func:`ur5`: an 80 x 4 mm aluminium tube."""
     return sf.BeamModel(ur5, sf.TubeSection(0.08, 0.004), sf.Material.aluminium())
+
+
+@pytest.fixture(scope="module")
+def rig_arm() -> ArmModel:
+    """The arm of the paper's reference rig (its beam model as the deflection model)."""
+    return arm_for_rig(ReferenceRig.from_json())
+
+
+@pytest.fixture(scope="module")
+def sweep_theta():
+    """The paper's sweep: joint angles, shape (480, 2) [deg], and payloads (480,) [kg]."""
+    sweep = paper_sweep()
+    return np.stack([sweep.theta1_deg, sweep.theta2_deg], axis=-1), sweep.load_kg

@@ -280,3 +280,44 @@ def page_commands(html: str) -> dict[tuple[str, str], list[dict]]:
         cmd = umsgpack.unpackb(base64.b64decode(blob))
         out.setdefault((cmd["type"], cmd.get("path", "")), []).append(cmd)
     return out
+
+
+#: The shipped SYNTHETIC raw readings of the paper's sweep.
+SYNTHETIC_READINGS_CSV = REPO / "urdf" / "semiflex_2dof_synthetic_readings.csv"
+
+
+def load_script(path: Path):
+    """A Python file (e.g. an example) imported as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def write_file(tmp_path: Path, text: str, name: str = "r.csv") -> Path:
+    """``text`` written to ``tmp_path / name``."""
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def small_readings_csv(
+    loads=(0.0, 1.0, 2.0), thetas=((10.0, 0.0), (10.0, 20.0), (30.0, 0.0), (30.0, 20.0))
+) -> str:
+    """A tiny readings file: linear in the load, deflections known in closed form."""
+    from semiflex_pin.paper.readings import READING_COLUMNS
+
+    header = ["theta1_deg", "theta2_deg", *READING_COLUMNS]
+    lines = ["# test readings", ",".join(header)]
+    for t1, t2 in thetas:
+        for load in loads:
+            for link, length in (("link1", 0.5), ("link2", 0.4)):
+                tip = -1e-4 * (1 + load) * (1 + t1 / 100 + t2 / 1000)
+                g3 = 0.5 * tip
+                strain = 1e-6 * (load + 1)
+                row = [t1, t2, load, link, length, 0.25 * length, 0.75 * length, 0.8 * length]
+                row += [strain + 5e-6, strain - 5e-6, strain + 2e-6, strain - 2e-6, g3, tip]
+                lines.append(",".join(str(v) for v in row))
+    return "\n".join(lines) + "\n"
