@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from helpers import flat_arm, skew_arm, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.core import ArmModel
+from semiflex_pin.paper.audit import AuditEntry, run_audit
 from semiflex_pin.paper.experiment import arm_for_rig
 from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.paper.sweep import paper_sweep
@@ -72,3 +75,13 @@ def sweep_theta():
     """The paper's sweep: joint angles, shape (480, 2) [deg], and payloads (480,) [kg]."""
     sweep = paper_sweep()
     return np.stack([sweep.theta1_deg, sweep.theta2_deg], axis=-1), sweep.load_kg
+
+
+@pytest.fixture(scope="session")
+def audit_entries() -> list[AuditEntry]:
+    """The entries of the paper's equation audit (semiflex_pin.paper.audit.run_audit)."""
+    start = time.perf_counter()
+    result = run_audit()
+    elapsed = time.perf_counter() - start
+    assert elapsed < 60, f"audit took {elapsed:.1f} s"
+    return result

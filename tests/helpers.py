@@ -321,3 +321,7 @@ def small_readings_csv(
                 row += [strain + 5e-6, strain - 5e-6, strain + 2e-6, strain - 2e-6, g3, tip]
                 lines.append(",".join(str(v) for v in row))
     return "\n".join(lines) + "\n"
+
+
+#: Equations of the paper that the symbolic audit finds misprinted (any entry wrong).
+AUDIT_WRONG = frozenset({"4", "13", "15", "18", "29", "35", "37", "45", "47", "48"})
