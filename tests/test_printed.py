@@ -51,9 +51,8 @@ def _numeric_locals(planar: bool) -> dict[str, float]:
     return out
 
 
-@pytest.mark.parametrize("form", EQ32_43 + EQ44_55, ids=lambda f: f.equation)
-def test_printed_two_link_forms_numerically(form):
-    planar = int(form.equation) >= 44
+def _printed_at(form, planar: bool):
+    """The test point (floats and sympy Floats), the print's value there, θ and (δx, δy, dφ)."""
     values = _numeric_locals(planar)
     v = {k: sp.Float(x) for k, x in values.items()}
     printed = float(sp.sympify(form.printed, locals=v))
@@ -62,6 +61,13 @@ def test_printed_two_link_forms_numerically(form):
         (values["dx1"], values["dy1"], values["dphi1"]),
         (values["dx2"], values["dy2"], values["dphi2"]),
     )
+    return values, v, printed, theta, defl
+
+
+@pytest.mark.parametrize("form", EQ32_43 + EQ44_55, ids=lambda f: f.equation)
+def test_printed_two_link_forms_numerically(form):
+    planar = int(form.equation) >= 44
+    values, v, printed, theta, defl = _printed_at(form, planar)
     a = (values["a1"], values["a2"])
     if planar:
         pose = cf.planar_two_link_pose(theta, defl, a)
@@ -78,13 +84,6 @@ def test_printed_two_link_forms_numerically(form):
 
 @pytest.mark.parametrize("form", EQ57_58, ids=lambda f: f.equation)
 def test_printed_linearized_forms_numerically(form):
-    values = _numeric_locals(planar=True)
-    v = {k: sp.Float(x) for k, x in values.items()}
-    printed = float(sp.sympify(form.printed, locals=v))
-    theta = (values["theta1"], values["theta2"])
-    defl = (
-        (values["dx1"], values["dy1"], values["dphi1"]),
-        (values["dx2"], values["dy2"], values["dphi2"]),
-    )
+    values, _, printed, theta, defl = _printed_at(form, planar=True)
     pos = cf.planar_two_link_position_linearized(theta, defl, (values["a1"], values["a2"]))
     assert printed == pytest.approx(pos["xy".index(form.quantity[2])], abs=1e-12)
