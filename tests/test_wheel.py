@@ -1,6 +1,7 @@
 """The built wheel, installed in a fresh virtual environment, runs the README's first command.
 
-``pip wheel . --no-deps`` builds the wheel (without build isolation: setuptools and wheel
+``pip wheel --no-deps`` builds the wheel from a copy of the checkout (so that no
+``build/`` is left in it, nor read from it), without build isolation: setuptools and wheel
 come from the test environment, no index needed). The fresh environment installs that
 wheel alone (``--no-deps``) and reaches the dependencies through a ``.pth`` file naming the
 test environment's site-packages (``site.addsitedir``, after the fresh environment's own
@@ -14,6 +15,7 @@ wheel.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -26,6 +28,7 @@ from helpers import REPO
 
 import semiflex_pin as sf
 
+NOT_SOURCES = (".git", ".venv", "build", "dist", "site", "*.egg-info", "__pycache__", ".*_cache")
 DATA = ("semiflex_2dof.urdf", "semiflex_2dof_rig.json", "semiflex_2dof_synthetic_readings.csv")
 
 
@@ -38,9 +41,13 @@ def run(cmd: list[str], **kwargs) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
-    build = tmp_path_factory.mktemp("build")  # setuptools' build folder, not the checkout's
+    build = tmp_path_factory.mktemp("build")
+    # a copy of the checkout's sources: setuptools writes its build/ beside pyproject.toml,
+    # and a stale build/lib there (a module since moved) would end up in the wheel
+    source = build / "source"
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(*NOT_SOURCES))
     env = dict(os.environ, PIP_NO_INDEX="1", TMPDIR=str(build))
-    cmd = [sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "--no-build-isolation"]
+    cmd = [sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--no-build-isolation"]
     run([*cmd, "-q", "-w", str(out)], env=env, cwd=build)
     (path,) = out.glob("semiflex_pin-*.whl")
     return path
