@@ -1,7 +1,7 @@
 """The built wheel, installed in a fresh virtual environment, runs the README's first command.
 
 ``pip wheel --no-deps`` builds the wheel from a copy of the checkout (so that no
-``build/`` is left in it, nor read from it), without build isolation: setuptools and wheel
+``build/`` is left in it, nor read from it), without build isolation (setuptools and wheel
 come from the test environment, no index needed). The fresh environment installs that
 wheel alone (``--no-deps``) and reaches the dependencies through a ``.pth`` file naming the
 test environment's site-packages (``site.addsitedir``, after the fresh environment's own
