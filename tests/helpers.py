@@ -325,3 +325,56 @@ def small_readings_csv(
 
 #: Equations of the paper that the symbolic audit finds misprinted (any entry wrong).
 AUDIT_WRONG = frozenset({"4", "13", "15", "18", "29", "35", "37", "45", "47", "48"})
+
+
+def one_link_urdf(
+    length: float,
+    mass: float,
+    com=None,
+    inertia=(1e-9, 1e-9, 1e-9),
+    *,
+    inertial: bool = True,
+    upright: bool = True,
+    name: str = "cantilever",
+) -> str:
+    """A one-link arm: ``joint1`` about z of ``base_link``, ``link1`` along x to ``tip``.
+
+    Args:
+        length: The tip frame's distance along x [m].
+        mass: link1's mass [kg].
+        com: link1's centre of mass [m] (default: mid-span on the axis).
+        inertia: link1's (ixx, iyy, izz) about its centre of mass [kg m²].
+        inertial: False: link1 has no ``<inertial>``.
+        upright: a ``world`` root with ``base_link`` turned +90° about x as in the reference
+            rig (the link in the vertical plane of O0, gravity along −y of O0); False:
+            ``base_link`` is the root.
+        name: The robot's name.
+    """
+    x, y, z = (float(c) for c in (com if com is not None else (length / 2, 0.0, 0.0)))
+    ixx, iyy, izz = (float(c) for c in inertia)
+    body = (
+        f'<inertial><origin xyz="{x!r} {y!r} {z!r}" rpy="0 0 0"/><mass value="{mass!r}"/>'
+        f'<inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/>'
+        "</inertial>"
+        if inertial
+        else ""
+    )
+    root = (
+        '<link name="world"/>\n  <joint name="world_to_base" type="fixed"><parent link="world"/>'
+        '<child link="base_link"/>\n    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>'
+        "</joint>\n  "
+        if upright
+        else ""
+    )
+    return f"""<?xml version="1.0"?>
+<robot name="{name}">
+  {root}<link name="base_link"/>
+  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.2" upper="3.2" effort="1" velocity="1"/></joint>
+  <link name="link1">{body}</link>
+  <joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>
+    <origin xyz="{length!r} 0 0" rpy="0 0 0"/></joint>
+  <link name="tip"/>
+</robot>
+"""

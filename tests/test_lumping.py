@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, raises_exactly, ur5_arm
-from test_nonlinear import EI, MATERIAL, RIG, STRIP, UR5_SECTIONS, G, L, cantilever_urdf
+from helpers import assert_close, one_link_urdf, raises_exactly, ur5_arm
+from test_nonlinear import EI, MATERIAL, RIG, STRIP, UR5_SECTIONS, G, L
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.lumping import moment_weights
@@ -21,9 +21,7 @@ def test_a_lateral_offset_of_the_centre_of_mass_is_lumped_exactly_from_two_segme
     # tip rotation mu L^2 / 2EI (r' = mu (L - x) / EI integrated twice, by hand here); the
     # lumps' offsets integrate it exactly for k >= 2, k = 1 (the trapezoid) leaves -1/4
     e = 0.05
-    urdf = cantilever_urdf(1e-6 * EI / L**2 / G).replace(
-        f'<origin xyz="{L / 2!r} 0 0"', f'<origin xyz="{L / 2!r} {e!r} 0"'
-    )
+    urdf = one_link_urdf(L, 1e-6 * EI / L**2 / G, (L / 2, e, 0.0))
     mu = 1e-6 * EI / L**3 * e
     arm = sf.FlexibleArm.from_urdf(urdf)
     linear = sf.BeamModel(arm, STRIP, MATERIAL)([math.pi / 2], 0.0)

@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian, raises_exactly, ur5_arm
+from helpers import assert_close, numerical_jacobian, one_link_urdf, raises_exactly, ur5_arm
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_bvp
@@ -117,34 +117,9 @@ def test_references_reproduce_the_classical_values():
 
 
 # ---------------------------------------------------------------------- test arms
-def cantilever_urdf(mass: float) -> str:
-    """A horizontal one-link arm in the vertical plane of O0 (gravity along −y of O0).
-
-    ``world`` has z up; ``base_link`` is rotated +90° about x as in the reference rig; the
-    link (length L, mass at L/2) points along x of O0 at θ = 0; the tip frame at its end.
-    """
-    return f"""<?xml version="1.0"?>
-<robot name="cantilever">
-  <link name="world"/>
-  <joint name="world_to_base" type="fixed"><parent link="world"/><child link="base_link"/>
-    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/></joint>
-  <link name="base_link"/>
-  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-3.2" upper="3.2" effort="1" velocity="1"/></joint>
-  <link name="link1"><inertial><origin xyz="{L / 2!r} 0 0" rpy="0 0 0"/>
-    <mass value="{mass!r}"/><inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"/>
-  </inertial></link>
-  <joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>
-    <origin xyz="{L!r} 0 0" rpy="0 0 0"/></joint>
-  <link name="tip"/>
-</robot>
-"""
-
-
 def cantilever(k: int, mass: float = 0.0, dofs: str = "planar", section=STRIP):
     """The cantilever arm with a nonlinear beam model of k segments attached."""
-    arm = sf.FlexibleArm.from_urdf(cantilever_urdf(mass), dofs=dofs)
+    arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, mass), dofs=dofs)
     beam = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
     arm.set_deflection_model(beam)
     return arm, beam
@@ -294,9 +269,7 @@ def test_small_loads_give_the_linear_model_for_any_centre_of_mass(k, where):
         "near_tip": (0.8 * L, 0.02, 0.06),
     }[where]
     mass = 1e-6 * EI / L**2 / G
-    urdf = cantilever_urdf(mass).replace(
-        f'<origin xyz="{L / 2!r} 0 0"', '<origin xyz="{!r} {!r} {!r}"'.format(*com)
-    )
+    urdf = one_link_urdf(L, mass, com)
     arm = sf.FlexibleArm.from_urdf(urdf, dofs="spatial")
     section = sf.RectangularSection(width=0.02, height=0.015)
     linear = sf.BeamModel(arm, section, MATERIAL)

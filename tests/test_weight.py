@@ -7,35 +7,18 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian, raises_exactly
+from helpers import assert_close, numerical_jacobian, one_link_urdf, raises_exactly
 from test_beam import ALU, RIG, RNG, SECTION, G, rel_err
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.weight import link_weight
 
 
-def one_link_urdf(length: float, mass: float, com) -> str:
-    """A one-link arm along x of its base (joint about z), its centre of mass at ``com``."""
-    x, y, z = (float(c) for c in com)
-    return f"""<?xml version="1.0"?>
-<robot name="heavy">
-  <link name="base_link"/>
-  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-3.2" upper="3.2" effort="1" velocity="1"/></joint>
-  <link name="link1"><inertial><origin xyz="{x!r} {y!r} {z!r}" rpy="0 0 0"/>
-    <mass value="{mass!r}"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>
-  </inertial></link>
-  <joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>
-    <origin xyz="{length!r} 0 0" rpy="0 0 0"/></joint>
-  <link name="tip"/>
-</robot>
-"""
-
-
 def heavy_link(com, gravity, dofs="planar", length=0.6, mass=3.0, **options):
     """(arm, beam) of a one-link arm with its mass at ``com`` and its own gravity."""
-    arm = sf.FlexibleArm.from_urdf(one_link_urdf(length, mass, com), dofs=dofs)
+    arm = sf.FlexibleArm.from_urdf(
+        one_link_urdf(length, mass, com, (1e-3,) * 3, upright=False, name="heavy"), dofs=dofs
+    )
     arm.model.gravity = pin.Motion(np.array(gravity, dtype=float), np.zeros(3))
     return arm, sf.BeamModel(arm, SECTION, ALU, **options)
 

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+from helpers import one_link_urdf
 from scipy.optimize import brentq
 
 import semiflex_pin as sf
@@ -60,30 +61,8 @@ def link_urdf(
     com: tuple[float, float, float] = (L / 2, 0.0, 0.0),
     inertial: bool = True,
 ) -> str:
-    """A one-link arm along x of O0 (base_link rotated +90° about x as in the rig)."""
-    ixx, iyy, izz = inertia
-    body = (
-        f'<inertial><origin xyz="{com[0]!r} {com[1]!r} {com[2]!r}" rpy="0 0 0"/>'
-        f'<mass value="{mass!r}"/><inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" '
-        f'iyz="0" izz="{izz!r}"/></inertial>'
-        if inertial
-        else ""
-    )
-    return f"""<?xml version="1.0"?>
-<robot name="cantilever">
-  <link name="world"/>
-  <joint name="world_to_base" type="fixed"><parent link="world"/><child link="base_link"/>
-    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/></joint>
-  <link name="base_link"/>
-  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-3.2" upper="3.2" effort="1" velocity="1"/></joint>
-  <link name="link1">{body}</link>
-  <joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>
-    <origin xyz="{L!r} 0 0" rpy="0 0 0"/></joint>
-  <link name="tip"/>
-</robot>
-"""
+    """The one-link bar of length L (the rig's upright base), see helpers.one_link_urdf."""
+    return one_link_urdf(L, mass, com, inertia, inertial=inertial)
 
 
 def box_inertia(mass: float, section: sf.RectangularSection) -> tuple[float, float, float]:
