@@ -1,7 +1,7 @@
 """Input validation shared by every layer: arrays, numbers, payloads, chunk sizes.
 
 The one home of the checks that the layers above share: :func:`as_array` (shape and
-finiteness of an array argument), :func:`positive`, the payload checks
+finiteness of an array argument), :func:`positive`, :func:`non_negative`, the payload checks
 :func:`check_payload` and :func:`check_payloads`, and the chunking of long batches
 (:data:`DEFAULT_CHUNK`, :func:`check_chunk_size`, :func:`chunk_bounds`): the batch
 kinematics and the vectorised deflection models work through long batches in chunks, so
@@ -30,6 +30,7 @@ __all__ = [
     "check_workers",
     "chunk_bounds",
     "is_numeric",
+    "non_negative",
     "outside_stacklevel",
     "positive",
 ]
@@ -91,6 +92,17 @@ def positive(value: object, name: str, unit: str) -> float:
         number = math.nan
     if not (math.isfinite(number) and number > 0):
         raise ParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
+    return number
+
+
+def non_negative(value: object, name: str, unit: str) -> float:
+    """``value`` as a finite float >= 0, or a ParameterError naming it."""
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        number = math.nan
+    if not (math.isfinite(number) and number >= 0):
+        raise ParameterError(f"{name} must be a finite number >= 0 [{unit}], got {value!r}")
     return number
 
 

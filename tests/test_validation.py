@@ -34,6 +34,20 @@ def test_check_workers_rejects_the_rest(value):
         validation.check_workers(value)
 
 
+@pytest.mark.parametrize("value", [0, 0.0, 2, 0.25, np.float64(3.5), "1.5"])
+def test_non_negative_accepts_finite_numbers_from_zero(value):
+    out = validation.non_negative(value, "ratio", "-")
+    assert out == float(value) and type(out) is float
+
+
+@pytest.mark.parametrize("value", [-0.1, -1, float("nan"), float("inf"), "x", None, [1.0]])
+def test_non_negative_rejects_the_rest(value):
+    with raises_exactly(
+        sf.ParameterError, f"ratio must be a finite number >= 0 [-], got {value!r}"
+    ):
+        validation.non_negative(value, "ratio", "-")
+
+
 @pytest.mark.parametrize("value", [1, 7, np.int64(3), 8192])
 def test_check_chunk_size_accepts_integers(value):
     out = validation.check_chunk_size(value)

@@ -18,7 +18,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
-from ..validation import positive
+from ..validation import non_negative, positive
 from .integrator import STAGES, Collocation, Motion, collocation_step
 from .model import SegmentedDynamics, dynamics_of
 
@@ -179,7 +179,7 @@ def run_simulation(
             converge even after :data:`~.integrator.MAX_HALVINGS` halvings.
     """
     duration = positive(duration, "duration", "s")
-    zeta = _non_negative(damping_ratio, "damping_ratio", "-")
+    zeta = non_negative(damping_ratio, "damping_ratio", "-")
     if start not in ("undeformed", "equilibrium"):
         raise InvalidOptionError(f"start must be 'undeformed' or 'equilibrium', got {start!r}")
     if damping not in ("modal", "rayleigh"):
@@ -311,17 +311,6 @@ def motion_of(
     first = motion(0.0)
     arm.check_theta(first[0])
     return motion, False
-
-
-def _non_negative(value: float, name: str, unit: str) -> float:
-    """``value`` as a finite float >= 0, or a ParameterError naming it."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
-    if not (math.isfinite(number) and number >= 0):
-        raise ParameterError(f"{name} must be a finite number >= 0 [{unit}], got {value!r}")
-    return number
 
 
 def simulate(
