@@ -53,9 +53,6 @@ SAMPLES_PER_PERIOD = 40
 #: Configurations along the move for the mean first-mode frequency.
 PATH_POINTS = 9
 
-#: The shapers of :func:`residual_vibration` by name.
-SHAPERS = ("ZV", "ZVD")
-
 Motion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
@@ -125,6 +122,16 @@ def zvd_shaper(frequency: float, damping_ratio: float = 0.0) -> Shaper:
     return _shaper("ZVD", 2, frequency, damping_ratio)
 
 
+#: The shaper builders of :func:`residual_vibration` by name.
+SHAPER_BUILDERS: dict[str, Callable[[float, float], Shaper]] = {
+    "ZV": zv_shaper,
+    "ZVD": zvd_shaper,
+}
+
+#: The shapers of :func:`residual_vibration` by name.
+SHAPERS = tuple(SHAPER_BUILDERS)
+
+
 def quintic(start: ArrayLike, goal: ArrayLike, duration: float) -> Motion:
     """The rest-to-rest quintic move t ↦ (θ, θ̇, θ̈) from ``start`` to ``goal``.
 
@@ -158,9 +165,10 @@ def quintic(start: ArrayLike, goal: ArrayLike, duration: float) -> Motion:
 def shaped(move: Motion, shaper: Shaper) -> Motion:
     """The move convolved with the shaper: Σ_i A_i·move(t − t_i) (and its derivatives)."""
     pairs = list(zip(shaper.times.tolist(), shaper.amplitudes.tolist()))
+    n = len(move(0.0)[0])
 
     def motion(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        total = np.zeros((3, len(move(0.0)[0])))
+        total = np.zeros((3, n))
         for ti, w in pairs:
             total += w * np.array(move(t - ti))
         return total[0], total[1], total[2]
@@ -305,6 +313,8 @@ def residual_vibration(
             raise InvalidOptionError(f"shapers must be from {list(SHAPERS)}, got {name!r}")
     if frequency not in ("goal", "mean"):
         raise InvalidOptionError(f"frequency must be 'goal' or 'mean', got {frequency!r}")
+    settle = positive(settle, "settle", "s")
+    user_step = None if dt is None else positive(dt, "dt", "s")
     dyn = dynamics_of(arm_or_beam, segments)
     arm = dyn.arm
     a, b = arm.check_theta(start), arm.check_theta(goal)
@@ -313,16 +323,14 @@ def residual_vibration(
     f_path = [dyn.modes(path(s * duration)[0], payload, count=1).frequencies[0] for s in fractions]
     freqs = {"start": float(f_path[0]), "goal": float(f_path[-1]), "mean": float(np.mean(f_path))}
     f_shaper = freqs[frequency]
-    build = {"ZV": zv_shaper, "ZVD": zvd_shaper}
-    made = [build[name](f_shaper, damping_ratio) for name in shapers]
+    made = [SHAPER_BUILDERS[name](f_shaper, damping_ratio) for name in shapers]
     period = 1.0 / freqs["goal"]
-    settle = positive(settle, "settle", "s")
     if settle < 2 * period:
         raise ParameterError(
             f"settle must be at least two periods of the first mode ({2 * period:.6g} s), "
             f"got {settle!r}"
         )
-    step = period / SAMPLES_PER_PERIOD if dt is None else positive(dt, "dt", "s")
+    step = period / SAMPLES_PER_PERIOD if user_step is None else user_step
     seg = dyn.segmented
     static_rows = seg.deflection(b, payload)
     with warnings.catch_warnings():
@@ -331,6 +339,7 @@ def residual_vibration(
             forward_kinematics_batch(arm, b[None], static_rows[None], linearized=lin)[0, :3, 3]
             for lin in (False, True)
         ]
+    omega = 2 * math.pi * freqs["goal"]
     moves = {}
     for name, motion, extra in [("unshaped", path, 0.0)] + [
         (sh.name, shaped(path, sh), sh.duration) for sh in made
@@ -358,7 +367,6 @@ def residual_vibration(
         last = sim.time >= sim.time[-1] - period
         a0, a1 = float(exact[first].max()), float(exact[last].max())
         span = float(sim.time[last].mean() - sim.time[first].mean())
-        omega = 2 * math.pi * freqs["goal"]
         moves[name] = Residual(
             name=name,
             move_time=end,
