@@ -607,12 +607,15 @@ def _dynamics_figures(repeats: int) -> list[Figure]:
     first = dyn.modes(theta, payload, count=1)
     f1 = float(first.frequencies[0])
 
+    last: dict[int, Any] = {}  # the last run per stage count (the timed runs' result)
+
     def run(stages: int) -> Any:
-        return dyn.simulate(theta, SIMULATED_TIME, payload, stages=stages)
+        last[stages] = dyn.simulate(theta, SIMULATED_TIME, payload, stages=stages)
+        return last[stages]
 
     t_two = _per_run(lambda: run(2), repeats)
     t_one = _per_run(lambda: run(1), min(repeats, 3))
-    sim = run(2)
+    sim = last[2]
     direction = first.shapes[arm.flexible_links[-1]][0, -1]
     rest = first.centreline[arm.flexible_links[-1]][-1]
     f_sim = ring_frequency(sim.time, (sim.tip - rest) @ direction)
