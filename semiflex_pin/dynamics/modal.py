@@ -63,9 +63,9 @@ def natural_modes(
     """Natural frequencies and mode shapes of ``dyn`` about the static equilibrium at θ.
 
     Small vibrations about the equilibrium z* (:meth:`SegmentedDynamics.equilibrium`) solve
-    K_t·φ = ω²·M·φ (``scipy.linalg.eigh``), M the joint-space inertia (CRBA) and
-    K_t the tangent stiffness: the springs' Hessian plus the geometric stiffness of
-    gravity ∂g/∂z, both at z*. The actuated joints are locked, or with
+    K_t·φ = ω²·M·φ (LAPACK's ``dsygvx``, the ``count`` lowest), M the joint-space inertia
+    (CRBA) and K_t the tangent stiffness: the springs' Hessian plus the geometric stiffness
+    of gravity ∂g/∂z, both at z*. The actuated joints are locked, or with
     ``joint_stiffness`` free on torsional springs about θ (their servo holds the
     static torque; K_t then has the joints' rows too, ∂g/∂θ included).
 
@@ -89,9 +89,11 @@ def natural_modes(
     stiff = None if joint_stiffness is None else _joint_stiffness(joint_stiffness, n)
     rows = dyn.coordinate_rows(stiff is not None)
     d = rows.size
-    if isinstance(count, (bool, np.bool_)) or not isinstance(count, (int, np.integer)):
-        raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
-    if not 1 <= count <= d:
+    if (
+        isinstance(count, (bool, np.bool_))
+        or not isinstance(count, (int, np.integer))
+        or not 1 <= count <= d
+    ):
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload)
     M = dyn.inertia(eq.q, joints=stiff is not None)
@@ -135,9 +137,8 @@ def natural_modes(
     vectors *= scale
     moved *= scale[:, None, None, None]
     points = frames.shape[1]
-    base = dyn.base_inverse
-    at = base.rotation @ np.array([data.oMf[int(f)].translation for f in frames.flat]).T
-    centre = (at + base.translation[:, None]).T.reshape(-1, points, 3)
+    at = R0 @ np.array([data.oMf[int(f)].translation for f in frames.flat]).T
+    centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):
         part = slice(i * points, (i + 1) * points)
