@@ -26,6 +26,7 @@ from semiflex_pin.dynamics import (
     SegmentedDynamics,
     dynamics_of,
     modes,
+    residual_vibration,
     simulate,
 )
 from semiflex_pin.exceptions import DynamicsWarning
@@ -124,6 +125,26 @@ def test_a_placeholder_inertia_takes_the_rotary_inertia_from_the_section():
         f"(m/A·(Iy + Iz, Iy, Iz) = {np.round(section, 12).tolist()} kg·m²)"
     )
     assert_close(dyn.section_inertia[0], np.diag(section), atol=1e-20)
+
+
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda arm, beam: SegmentedDynamics(beam, 4),
+        lambda arm, beam: arm.simulate([0.3], 0.002, segments=4, dt=0.001),
+        lambda arm, beam: residual_vibration(
+            arm, [0.1], [0.3], 0.5, 0.0, shapers=(), settle=2.5, segments=2
+        ),
+    ],
+    ids=["SegmentedDynamics", "arm.simulate", "residual_vibration"],
+)
+def test_the_placeholder_inertia_warning_points_at_the_caller(build):
+    arm = sf.FlexibleArm.from_urdf(link_urdf(BEAM_MASS, (1e-9, 1e-9, 1e-9)))
+    beam = sf.BeamModel(arm, STRIP, MATERIAL)
+    arm.set_deflection_model(beam)
+    with pytest.warns(DynamicsWarning) as record:
+        build(arm, beam)
+    assert [r.filename for r in record if r.category is DynamicsWarning] == [__file__]
 
 
 def test_the_reference_rig_sections_carry_their_box_rotary_inertia(reference):

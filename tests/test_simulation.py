@@ -213,6 +213,7 @@ def test_a_step_that_does_not_converge_is_halved_with_a_warning(reference):
         r"halving it where needed",
         str(record[0].message),
     )
+    assert record[0].filename == __file__  # the caller's line, however deep the halving
     assert sim.dt == pytest.approx(0.005)
     assert np.isfinite(sim.z).all()
 

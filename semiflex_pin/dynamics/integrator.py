@@ -35,6 +35,7 @@ import pinocchio as pin
 from scipy.optimize import brentq
 
 from ..exceptions import ConvergenceError, DynamicsWarning, ParameterError
+from ..validation import outside_stacklevel
 from .model import SegmentedDynamics
 
 __all__ = [
@@ -249,7 +250,7 @@ class Collocation:
                 f"the implicit step did not converge at t={t:.6g} s with dt={dt:.6g} s: "
                 "halving it where needed",
                 DynamicsWarning,
-                stacklevel=6,
+                stacklevel=outside_stacklevel(),
             )
             self.warned = True
         half = 0.5 * dt

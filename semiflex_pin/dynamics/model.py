@@ -23,6 +23,7 @@ from ..core import ArmModel
 from ..deflection.beam import BeamModel
 from ..deflection.nonlinear import Equilibrium, SegmentedBeams, check_segments
 from ..exceptions import DynamicsWarning, InvalidOptionError, ParameterError, SingularityError
+from ..validation import outside_stacklevel
 
 if TYPE_CHECKING:
     from .modal import Modes
@@ -197,7 +198,7 @@ class SegmentedDynamics:
             f"beam section instead (m/A·(Iy + Iz, Iy, Iz) = "
             f"{np.round(np.diag(I_b), 12).tolist()} kg·m²)",
             DynamicsWarning,
-            stacklevel=4,
+            stacklevel=outside_stacklevel(),
         )
         return np.asarray(Rb @ I_b @ Rb.T)
 
