@@ -272,8 +272,8 @@ class BeamModel(DeflectionModel):
             self._range_maps,
             self._rows,
         )
-        self._out_shape = (m, self._rows.size)
-        self._size = m * self._rows.size
+        self._out_shape = self._statics.shape
+        self._size = self._out_shape[0] * self._out_shape[1]
         self._theta_shape = (n,)
 
     # ------------------------------------------------------------------ the statics
