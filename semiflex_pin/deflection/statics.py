@@ -47,9 +47,7 @@ class _Code:
     the operands go (locals of the code, the function's inputs, constants).
     """
 
-    def __init__(self, derivatives: bool) -> None:
-        #: Whether the recording carries d/dθ along (the Jacobian), or values only.
-        self.derivatives = derivatives
+    def __init__(self) -> None:
         self.lines: list[tuple[str, str, tuple[_Term, ...]]] = []
         self.known: dict[str, str] = {}  # expression → the local that holds it
 
@@ -403,10 +401,9 @@ class Statics:
         def frame(a: int) -> pin.SE3:
             return data.oMi[joints[a].joint_id] if a >= 0 else pin.SE3.Identity()
 
-        code = _Code(derivatives)
+        code = _Code()
         th = [
-            _Sym(code, code.emit(f"th[{k}]"), ((k, 1.0),) if code.derivatives else ())
-            for k in range(n)
+            _Sym(code, code.emit(f"th[{k}]"), ((k, 1.0),) if derivatives else ()) for k in range(n)
         ]
         payload = _Sym(code, "P")
         g_world: _Vec = (_Sym(code, "gx"), _Sym(code, "gy"), _Sym(code, "gz"))
