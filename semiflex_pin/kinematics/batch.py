@@ -281,13 +281,14 @@ def _deflection_chunks(
     payloads: ArrayLike,
     chunk_size: int,
     workers: int | None,
-) -> tuple[int, Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64]]]]:
+) -> tuple[int, int, Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64]]]]:
     """The checked batch, chunk by chunk through the arm's deflection model.
 
     The arguments are checked here (the chunk's joint angles as its turn comes).
 
     Returns:
-        N, and an iterator of (start, stop, θ (C, n), ε (C, m, k)) per chunk.
+        N, the checked chunk size, and an iterator of (start, stop, θ (C, n), ε (C, m, k))
+        per chunk.
     """
     chunk = check_chunk_size(chunk_size)
     workers = check_workers(workers)
@@ -300,7 +301,7 @@ def _deflection_chunks(
                 _check_chunk(((tc, "thetas"),), start)
             yield start, stop, tc, model_deflections(arm, tc, pl[start:stop], start, workers)
 
-    return th.shape[0], chunks()
+    return th.shape[0], chunk, chunks()
 
 
 # ---------------------------------------------------------------------- public functions
@@ -383,7 +384,7 @@ CallableDeflection`) refuses more than 1. None: not passed.
         ParameterError: A negative payload (the message names the first one), or
             ``workers`` not None or an integer >= 1.
     """
-    count, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
+    count, _, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
     out = np.empty((count, *arm.deflection_shape))
     for start, stop, _, eps in chunks:
         out[start:stop] = eps
@@ -420,11 +421,11 @@ def tip_position_batch(
             checks of the same inputs).
         UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
     """
-    count, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
+    count, chunk, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
     prog = program(arm, None, linearized)
     out = np.empty((count, 3))
     watch = _AngleWatch(arm)
-    work = prog.work(min(check_chunk_size(chunk_size), max(count, 1)))
+    work = prog.work(min(chunk, max(count, 1)))
     for start, stop, tc, eps in chunks:
         if linearized:
             watch.see(eps, start)
