@@ -147,7 +147,9 @@ def test_the_program_reads_gravity_at_each_call():
 
 def test_moving_joints_follow_mimic_multipliers():
     arm, _ = _arm("mimic")
-    joints = moving_joints(arm.model, arm.layout)
+    data = arm.model.createData()
+    pin.forwardKinematics(arm.model, data, arm.layout.neutral)
+    joints = moving_joints(arm.model, arm.layout, data)
     names = [arm.model.names[mj.joint_id] for mj in joints]
     assert names == ["j1", "j2", "j3"]
     assert [mj.source for mj in joints] == [0, 0, 1]

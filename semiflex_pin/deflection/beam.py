@@ -206,8 +206,7 @@ class BeamModel(DeflectionModel):
         model = arm.model
         data = model.createData()
         n = len(arm.joint_names)
-        q0 = arm.layout.configuration(np.zeros(n), np.zeros(arm.deflection_shape))
-        pin.forwardKinematics(model, data, q0)
+        pin.forwardKinematics(model, data, arm.layout.neutral)
         pin.updateFramePlacements(model, data)
         infos = arm.extended.flexible
         m = len(infos)

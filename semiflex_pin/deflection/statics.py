@@ -262,18 +262,20 @@ class MovingJoint:
     multiplier: float
 
 
-def moving_joints(model: pin.Model, layout: ArmLayout) -> list[MovingJoint]:
+def moving_joints(model: pin.Model, layout: ArmLayout, data: pin.Data) -> list[MovingJoint]:
     """The joints of ``model`` that move with θ, parents first (see :class:`MovingJoint`).
 
     An actuated joint moves with its own θ, a mimic joint with the θ of the joint it follows
     (by its multiplier; its offset is part of :attr:`MovingJoint.rotation`). Every other joint
     (virtual joints at zero deflection, joints off the chain) stays at its neutral value.
+
+    Args:
+        model: The arm's Pinocchio model.
+        layout: Its layout.
+        data: A data of ``model`` after ``pin.forwardKinematics`` at ``layout.neutral``
+            (θ = 0, zero deflection).
     """
-    data = model.createData()
-    q0 = layout.configuration(
-        np.zeros(len(layout.theta_q_indices)), np.zeros(layout.deflection_shape)
-    )
-    pin.forwardKinematics(model, data, q0)
+    q0 = layout.neutral
     column = {int(q): k for k, q in enumerate(layout.theta_q_indices)}
     index: dict[int, int] = {}
     out: list[MovingJoint] = []
@@ -387,10 +389,9 @@ class Statics:
         model, layout, first_virtual, compliance, self_weight, range_maps, rows = self._args
         data = model.createData()
         n = len(layout.theta_q_indices)
-        q0 = layout.configuration(np.zeros(n), np.zeros(layout.deflection_shape))
-        pin.forwardKinematics(model, data, q0)
+        pin.forwardKinematics(model, data, layout.neutral)
         pin.updateFramePlacements(model, data)
-        joints = moving_joints(model, layout)
+        joints = moving_joints(model, layout, data)
         index = {mj.joint_id: a for a, mj in enumerate(joints)}
 
         def attach(j: int) -> int:
