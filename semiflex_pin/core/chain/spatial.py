@@ -41,9 +41,13 @@ class _AxisTurn:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class _UnitTurn:
-    """Rotation about a general unit axis by the input column ``src`` (Rodrigues)."""
+    """Rotation about a general unit axis by the input column ``src`` (Rodrigues).
 
-    axis: NDArray[np.float64]
+    ``K`` is the axis's skew matrix (3, 3), ``K2`` = K·K: the rotation is I + K s + K2 (1 − c).
+    """
+
+    K: NDArray[np.float64]
+    K2: NDArray[np.float64]
     src: int
 
 
@@ -104,7 +108,9 @@ def spatial_ops(
                 a, b = _AXIS_COLUMNS[hit[0]]
                 ops.append(_AxisTurn(a, b, s.src, 1.0 if s.axis[hit[0]] > 0 else -1.0))
             else:
-                ops.append(_UnitTurn(s.axis.copy(), s.src))
+                u = s.axis
+                K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+                ops.append(_UnitTurn(K, K @ K, s.src))
         elif isinstance(s, Prismatic):
             shift(np.zeros(3), ((s.axis.copy(), s.src),))
         else:
@@ -181,12 +187,10 @@ def run_spatial(
             y *= c
             y -= a_buf  # y c − x s
         elif isinstance(op, _UnitTurn):
-            u = op.axis
             q = col(op.src)
             c = np.cos(q)
             s = np.sin(q)
-            K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-            K2 = K @ K
+            K, K2 = op.K, op.K2
             omc = 1.0 - c
             Q = [[(i == j) + K[i, j] * s + K2[i, j] * omc for j in range(3)] for i in range(3)]
             _times(R, Q, w.R2[:, :, :size])
@@ -231,9 +235,7 @@ def scalar_ops(ops: Sequence[SpatialOp], qmap: Sequence[int] | None) -> list[Sca
         if isinstance(op, _AxisTurn):
             out.append((_K_AXIS, 3 * op.a, 3 * op.b, src(op.src), op.sign < 0))
         elif isinstance(op, _UnitTurn):
-            u = op.axis
-            K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-            out.append((_K_UNIT, K.tolist(), (K @ K).tolist(), src(op.src)))
+            out.append((_K_UNIT, op.K.tolist(), op.K2.tolist(), src(op.src)))
         elif isinstance(op, _FixedRotation):
             # per column j of R·R0: the terms (3k, R0_kj) of its sum, zeros left out
             columns = tuple(
