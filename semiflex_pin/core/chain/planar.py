@@ -7,7 +7,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .steps import PLANAR_TOL, Column, Const, Prismatic, Revolute, Step, Terms, Trig, Value, fill
+from .steps import (
+    PLANAR_TOL,
+    Column,
+    Const,
+    Prismatic,
+    Revolute,
+    Step,
+    Terms,
+    Trig,
+    Value,
+    fill,
+    unit_column,
+)
 
 __all__ = ["PlanarOp", "PlanarWork", "Shift", "planar_ops", "run_planar"]
 
@@ -61,8 +73,7 @@ class Shift:
 
     def __post_init__(self) -> None:
         for name, terms in (("x_one", self.x_terms), ("y_one", self.y_terms)):
-            one = terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else -1
-            object.__setattr__(self, name, one)
+            object.__setattr__(self, name, unit_column(terms))
 
     def remap(self, qmap: Sequence[int]) -> Shift:
         """This op with its input columns replaced by indices into ``qmap``."""

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .steps import Const, Prismatic, Revolute, Step, Value, fill
+from .steps import Const, Prismatic, Revolute, Step, Value, fill, unit_column
 
 __all__ = [
     "ScalarOp",
@@ -249,8 +249,7 @@ def scalar_ops(ops: Sequence[SpatialOp], qmap: Sequence[int] | None) -> list[Sca
                 t = float(op.t[comp])
                 parts = tuple((float(u[comp]), src(s)) for u, s in op.terms if u[comp] != 0.0)
                 if parts or t != 0.0:  # one term u = 1 (a joint's or δ's own axis): its column
-                    one = parts[0][1] if len(parts) == 1 and parts[0][0] == 1.0 else -1
-                    comps.append((3 * comp, t, one, parts))
+                    comps.append((3 * comp, t, unit_column(parts), parts))
             out.append((_K_SHIFT, tuple(comps)))
         else:
             out.append((_K_LINEAR, *(src(s) if s >= 0 else -1 for s in op.srcs)))

@@ -33,6 +33,7 @@ __all__ = [
     "chain_steps",
     "fill",
     "linearized_block",
+    "unit_column",
 ]
 
 
@@ -226,3 +227,11 @@ def fill(c0: float, terms: Terms, col: Column) -> Value:
         else:
             acc = acc + coef * q
     return acc
+
+
+def unit_column(terms: Terms) -> int:
+    """The input column of the only term of ``terms`` when its coefficient is 1, else -1.
+
+    Such a sum c0 + q is ``col(src) + c0``, :func:`fill`'s first term, without the call.
+    """
+    return terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else -1
