@@ -99,6 +99,8 @@ class ChainProgram:
         self._spatial_p: list[SpatialOp] = []
         self._scalar: list[ScalarOp] = []  # the spatial program on floats, on θ and on q
         self._scalar_q: list[ScalarOp] = []
+        #: R0 by columns and t0 as floats, where the spatial program on floats starts.
+        self._start: tuple[list[float], list[float]] = ([], [])
         qmap = [int(i) for i in layout.theta_q_indices]
         qmap += [int(i) for i in layout.deflection_q_indices.ravel()]
         if planar is not None:
@@ -110,8 +112,7 @@ class ChainProgram:
             self._spatial_p = _positions_only(self._spatial)
             self._scalar = scalar_ops(self._spatial, None)
             self._scalar_q = scalar_ops(self._spatial, qmap)
-        #: R0 by columns and t0 as floats, where the spatial program on floats starts.
-        self._start = (self._R0.T.ravel().tolist(), self._t0.tolist())
+            self._start = (self._R0.T.ravel().tolist(), self._t0.tolist())
 
     def _columns(
         self, thetas: NDArray[np.float64], deflections: NDArray[np.float64]
