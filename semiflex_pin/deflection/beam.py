@@ -206,8 +206,7 @@ class BeamModel(DeflectionModel):
         model = arm.model
         data = model.createData()
         n = len(arm.joint_names)
-        q0 = arm.layout.configuration(np.zeros(n), np.zeros(arm.deflection_shape))
-        pin.forwardKinematics(model, data, q0)
+        pin.forwardKinematics(model, data, arm.layout.neutral)
         pin.updateFramePlacements(model, data)
         infos = arm.extended.flexible
         m = len(infos)
@@ -272,8 +271,8 @@ class BeamModel(DeflectionModel):
             self._range_maps,
             self._rows,
         )
-        self._out_shape = (m, self._rows.size)
-        self._size = m * self._rows.size
+        self._out_shape = self._statics.shape
+        self._size = self._out_shape[0] * self._out_shape[1]
         self._theta_shape = (n,)
 
     # ------------------------------------------------------------------ the statics
