@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
 import time
 
 import numpy as np
@@ -9,6 +12,7 @@ import pytest
 from helpers import flat_arm, skew_arm, ur5_arm
 
 import semiflex_pin as sf
+from semiflex_pin import cli
 from semiflex_pin.core import ArmModel
 from semiflex_pin.paper.audit import AuditEntry, run_audit
 from semiflex_pin.paper.experiment import arm_for_rig
@@ -85,3 +89,12 @@ def audit_entries() -> list[AuditEntry]:
     elapsed = time.perf_counter() - start
     assert elapsed < 60, f"audit took {elapsed:.1f} s"
     return result
+
+
+@pytest.fixture(scope="session")
+def bench_result() -> dict:
+    """``semiflex bench --json`` with a tiny size (N = 200, one repeat), parsed."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli.main(["bench", "--json", "--size", "200", "--repeats", "1"]) == 0
+    return json.loads(out.getvalue())

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import re
 
@@ -36,17 +34,8 @@ TARGETS = (
 )
 
 
-@pytest.fixture(scope="module")
-def result() -> dict:
-    """``semiflex bench --json`` with a tiny size (its own process, one thread)."""
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert cli.main(["bench", "--json", "--size", "200", "--repeats", "1"]) == 0
-    return json.loads(out.getvalue())
-
-
-def test_every_figure_is_reported_with_its_target(result):
-    figures = result["figures"]
+def test_every_figure_is_reported_with_its_target(bench_result):
+    figures = bench_result["figures"]
     assert tuple(f["name"] for f in figures) == NAMES
     assert tuple(f["target"] for f in figures) == TARGETS
     for f in figures:
@@ -54,11 +43,11 @@ def test_every_figure_is_reported_with_its_target(result):
         if f["judged"] != "value":
             assert f["ratio"] > 0
         assert f["ok"] in (True, False) or f["target"] == "(information)"
-    json.loads(bench.to_json(result))
+    json.loads(bench.to_json(bench_result))
 
 
-def test_table_prints_figures_ratios_and_targets(result):
-    text = bench.format_table(result)
+def test_table_prints_figures_ratios_and_targets(bench_result):
+    text = bench.format_table(bench_result)
     for name, target in zip(NAMES, TARGETS):
         line = next(row for row in text.splitlines() if row.startswith(name))
         assert target in line
@@ -85,10 +74,11 @@ def test_ik_not_available_is_reported(arm):
     assert fig.value is None and fig.note == "not available" and fig.ok is None
 
 
-def test_cli_bench_json_with_a_tiny_size(result):
-    assert result["machine"]["single_threaded"] and result["machine"]["size"] == 200
-    assert result["machine"]["memory_size"] == 2000 and result["machine"]["repeats"] == 1
-    assert len(result["figures"]) == len(NAMES)
+def test_cli_bench_json_with_a_tiny_size(bench_result):
+    machine = bench_result["machine"]
+    assert machine["single_threaded"] and machine["size"] == 200
+    assert machine["memory_size"] == 2000 and machine["repeats"] == 1
+    assert len(bench_result["figures"]) == len(NAMES)
 
 
 def test_cli_bench_bad_size(capsys):
@@ -117,8 +107,8 @@ def test_the_cantilever_of_the_bench_is_tip_loaded_at_alpha():
     assert payload * 9.81 * 1.0**2 / ei == pytest.approx(1e-3, rel=1e-12)
 
 
-def test_the_vibration_figures_say_what_was_timed(result):
-    figures = {f["name"]: f for f in result["figures"]}
+def test_the_vibration_figures_say_what_was_timed(bench_result):
+    figures = {f["name"]: f for f in bench_result["figures"]}
     modes = figures["modes, reference arm, k = 8"]
     assert modes["unit"] == "ms" and modes["note"].startswith(
         "arm.modes(theta=(20, 30) deg, payload=3 kg, count=3, segments=8)"

@@ -306,15 +306,12 @@ def test_the_errata_page_is_up_to_date(capsys):
     assert "| 15 | b22 |" in page
 
 
-def test_the_bench_data_holds_every_figure_the_bench_measures(capsys):
-    from semiflex_pin.cli import main
-
-    assert main(["bench", "--json", "--size", "200", "--repeats", "1"]) == 0
-    today = json.loads(capsys.readouterr().out)
+def test_the_bench_data_holds_every_figure_the_bench_measures(bench_result):
     docs = hooks()
     data = json.loads(docs.BENCH_DATA.read_text())
     shown = {docs.figure_key(f["name"]) for f in data["figures"]}
-    missing = [f["name"] for f in today["figures"] if docs.figure_key(f["name"]) not in shown]
+    today = [f["name"] for f in bench_result["figures"]]
+    missing = [name for name in today if docs.figure_key(name) not in shown]
     assert not missing, f"not in {docs.BENCH_DATA.name}: {missing}; run: python docs/hooks.py bench"
     stamp = data["stamp"]
     assert {"date", "cpu", "cores", "load_average", "semiflex_pin", "commit"} <= set(stamp)
