@@ -140,6 +140,8 @@ def figure_key(name: str) -> str:
 
 def bench_tables(data: dict) -> str:
     """Markdown of a stamped benchmark result: the stamp, the figures, their notes."""
+    from semiflex_pin.bench import figure_cells
+
     s, m = data["stamp"], data["machine"]
     load = ", ".join(f"{x:g}" for x in s["load_average"])
     after = ", ".join(f"{x:g}" for x in s.get("load_average_after", []))
@@ -156,11 +158,9 @@ def bench_tables(data: dict) -> str:
         "| figure | measured | judged by | target | verdict |",
         "|---|---|---|---|---|",
     ]
+    verdicts: dict[bool | None, str] = {True: "meets", False: "**misses**", None: "–"}
     for f in data["figures"]:
-        value = "not available" if f["value"] is None else f"{f['value']:.3g} {f['unit']}"
-        judged = "the value" if f["judged"] == "value" else f"{f['judged']} = {f['ratio']:.3g}"
-        verdict = {True: "meets", False: "**misses**", None: "–"}[f["ok"]]
-        lines.append(f"| {f['name']} | {value} | {judged} | {f['target']} | {verdict} |")
+        lines.append("| " + " | ".join(figure_cells(f, verdicts)) + " |")
     lines += ["", "How each was measured:", ""]
     lines += [f"- **{f['name']}**: {f['note']}" for f in data["figures"] if f["note"]]
     return "\n".join(lines) + "\n"

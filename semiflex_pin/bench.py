@@ -27,6 +27,7 @@ __all__ = [
     "Figure",
     "closed_form_exact",
     "closed_form_linearized",
+    "figure_cells",
     "format_table",
     "main",
     "run_bench",
@@ -643,6 +644,23 @@ def to_json(result: dict) -> str:
     return json.dumps(result, indent=2, ensure_ascii=False)
 
 
+def figure_cells(figure: dict[str, Any], verdicts: dict[bool | None, str]) -> list[str]:
+    """A figure of the result as its table row: name, measured, judged by, target, verdict.
+
+    Args:
+        figure: One entry of the result's ``figures``.
+        verdicts: The verdict's text for ``ok`` True (met), False (missed) and None (no
+            target to meet, or not measured).
+
+    Returns:
+        The five cells, the measured value "not available" when there is none.
+    """
+    f = figure
+    value = "not available" if f["value"] is None else f"{f['value']:.3g} {f['unit']}"
+    judged = "the value" if f["judged"] == "value" else f"{f['judged']} = {f['ratio']:.3g}"
+    return [f["name"], value, judged, f["target"], verdicts[f["ok"]]]
+
+
 def format_table(result: dict) -> str:
     """The result as a plain-text table: figure, value, the ratio judged, target, verdict."""
     m = result["machine"]
@@ -654,15 +672,9 @@ def format_table(result: dict) -> str:
         + (f", OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']}" if m["OPENBLAS_CORETYPE"] else ""),
         "",
     ]
-    rows = [("figure", "measured", "judged by", "target", "verdict")]
-    for f in result["figures"]:
-        value = "not available" if f["value"] is None else f"{f['value']:.3g} {f['unit']}"
-        if f["judged"] == "value":
-            judged = "the value"
-        else:
-            judged = f"{f['judged']} = {f['ratio']:.3g}"
-        verdict = {True: "meets", False: "MISSES", None: "-"}[f["ok"]]
-        rows.append((f["name"], value, judged, f["target"], verdict))
+    rows = [["figure", "measured", "judged by", "target", "verdict"]]
+    verdicts: dict[bool | None, str] = {True: "meets", False: "MISSES", None: "-"}
+    rows += [figure_cells(f, verdicts) for f in result["figures"]]
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     for k, row in enumerate(rows):
         lines.append("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())
