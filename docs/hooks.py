@@ -14,10 +14,11 @@ and :func:`on_page_markdown` replaces the markers
 
 The errata page is committed whole (readable on GitHub too): the part between
 ``<!-- errata:begin -->`` and ``<!-- errata:end -->`` is the table of
-``semiflex verify-paper --json``. Regenerate the data::
+the paper's equation audit (``semiflex verify-paper``, ``semiflex_pin.paper.audit.run_audit``).
+Regenerate the data::
 
     python docs/hooks.py bench      # runs `semiflex bench --json` (about a minute)
-    python docs/hooks.py errata     # runs `semiflex verify-paper --json`
+    python docs/hooks.py errata     # runs the audit (`semiflex verify-paper`)
 
 ``tests/test_docs.py`` checks that the errata page is up to date and that the bench data
 holds every figure the benchmark measures today.
@@ -34,7 +35,10 @@ import subprocess
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from semiflex_pin.paper.audit import AuditEntry
 
 DOCS = Path(__file__).resolve().parent
 REPO = DOCS.parent
@@ -49,12 +53,6 @@ ERRATA_BEGIN = "<!-- errata:begin -->"
 ERRATA_END = "<!-- errata:end -->"
 #: Width of the argparse help in the CLI reference [characters].
 HELP_WIDTH = 96
-
-
-def semiflex() -> list[str]:
-    """The ``semiflex`` command of this Python's environment."""
-    script = Path(sys.executable).parent / "semiflex"
-    return [str(script)] if script.exists() else ["semiflex"]
 
 
 # ---------------------------------------------------------------------- the CLI reference
@@ -120,9 +118,8 @@ def machine_stamp() -> dict[str, Any]:
 def write_bench_data(path: Path = BENCH_DATA, extra: list[str] | None = None) -> dict:
     """Run ``semiflex bench --json`` and write its result, stamped, to ``path``."""
     before = machine_stamp()
-    done = subprocess.run(
-        [*semiflex(), "bench", "--json", *(extra or [])], capture_output=True, text=True
-    )
+    command = [sys.executable, "-m", "semiflex_pin.cli", "bench", "--json", *(extra or [])]
+    done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode:
         raise SystemExit(f"semiflex bench failed:\n{done.stderr}")
     result = json.loads(done.stdout)
@@ -167,11 +164,10 @@ def bench_tables(data: dict) -> str:
 
 
 # ---------------------------------------------------------------------- errata
-def errata_table(audit_json: str) -> str:
-    """The generated part of the errata page, from ``semiflex verify-paper --json``."""
-    from semiflex_pin.paper.audit import AuditEntry, errata_markdown
+def errata_table(entries: list[AuditEntry]) -> str:
+    """The generated part of the errata page, from the audit's entries (``run_audit()``)."""
+    from semiflex_pin.paper.audit import errata_markdown
 
-    entries = [AuditEntry(**e) for e in json.loads(audit_json)]
     wrong = [e for e in entries if not e.matches]
     right = {e.equation for e in entries if e.matches} - {e.equation for e in wrong}
     right = sorted(right, key=lambda eq: (len(eq), eq))
@@ -182,19 +178,11 @@ def errata_table(audit_json: str) -> str:
     )
 
 
-def errata_page(page: str, audit_json: str) -> str:
-    """``page`` with its generated part replaced by the table of ``audit_json``."""
+def errata_page(page: str, entries: list[AuditEntry]) -> str:
+    """``page`` with its generated part replaced by the table of the audit's ``entries``."""
     head, rest = page.split(ERRATA_BEGIN, 1)
     _, tail = rest.split(ERRATA_END, 1)
-    return f"{head}{ERRATA_BEGIN}\n{errata_table(audit_json)}{ERRATA_END}{tail}"
-
-
-def verify_paper_json() -> str:
-    """The output of ``semiflex verify-paper --json``."""
-    done = subprocess.run(
-        [*semiflex(), "verify-paper", "--json"], capture_output=True, text=True, check=True
-    )
-    return done.stdout
+    return f"{head}{ERRATA_BEGIN}\n{errata_table(entries)}{ERRATA_END}{tail}"
 
 
 # ---------------------------------------------------------------------- examples
@@ -268,7 +256,9 @@ def main(argv: list[str] | None = None) -> int:
         write_bench_data(extra=extra)
         print(f"wrote {BENCH_DATA.relative_to(REPO)}")
     else:
-        ERRATA_PAGE.write_text(errata_page(ERRATA_PAGE.read_text(), verify_paper_json()))
+        from semiflex_pin.paper.audit import run_audit
+
+        ERRATA_PAGE.write_text(errata_page(ERRATA_PAGE.read_text(), run_audit()))
         print(f"wrote {ERRATA_PAGE.relative_to(REPO)}")
     return 0
 

@@ -295,14 +295,10 @@ def test_the_cli_reference_covers_every_subcommand():
     assert docs.CLI_MARKER in (REPO / "docs" / "cli.md").read_text()
 
 
-def test_the_errata_page_is_up_to_date(capsys):
-    from semiflex_pin.cli import main
-
-    assert main(["verify-paper", "--json"]) == 0
-    audit = capsys.readouterr().out
+def test_the_errata_page_is_up_to_date(audit_entries):
     docs = hooks()
     page = docs.ERRATA_PAGE.read_text()
-    assert page == docs.errata_page(page, audit), "run: python docs/hooks.py errata"
+    assert page == docs.errata_page(page, audit_entries), "run: python docs/hooks.py errata"
     assert "| 15 | b22 |" in page
 
 
