@@ -16,11 +16,9 @@ Any other language is an error: a block either runs or says why not.
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import io
 import json
 import os
-import pkgutil
 import re
 import subprocess
 import sys
@@ -28,9 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from helpers import REPO
-
-import semiflex_pin as sf
+from helpers import REPO, load_script
 
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
 SKIP = re.compile(r"^<!-- skip: (.*\S) -->$")
@@ -244,11 +240,8 @@ def test_skipped_block(block):
 
 
 # ---------------------------------------------------------------------- the site
-def hooks():
-    spec = importlib.util.spec_from_file_location("docs_hooks", REPO / "docs" / "hooks.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+#: The site's mkdocs hooks and generators (docs/hooks.py).
+HOOKS = load_script(REPO / "docs" / "hooks.py")
 
 
 def test_the_site_builds_strictly_and_offline(tmp_path):
@@ -275,8 +268,8 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
     assert "semiflex fk" in cli and "usage: semiflex reproduce" in cli
     assert "semiflex_pin.arm.FlexibleArm" in (site / "api" / "arm" / "index.html").read_text()
     api = "\n".join(p.read_text() for p in (site / "api").rglob("*.html"))
-    modules = [m.name for m in pkgutil.walk_packages(sf.__path__, "semiflex_pin.")]
-    public = [m for m in modules if not m.startswith("semiflex_pin.cli") and "._" not in m]
+    modules = HOOKS.api_modules("semiflex_pin")
+    public = [m for m in modules if not m.startswith("semiflex_pin.cli")]
     assert len(public) > 30
     missing = [m for m in public if f'id="{m}"' not in api]
     assert not missing, f"modules without an API page (docs/api/*.md): {missing}"
@@ -284,36 +277,37 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
 
 def test_the_cli_reference_covers_every_subcommand():
     from semiflex_pin.cli import build_parser
+    from semiflex_pin.cli.parser import COMMANDS
 
-    docs = hooks()
-    text = docs.cli_reference()
-    names = list(docs.subcommands(build_parser()))
+    text = HOOKS.cli_reference()
+    names = [name for name, _, _ in COMMANDS]
+    assert list(HOOKS.subcommands(build_parser())) == names
     assert {"fk", "extend", "verify-paper", "reproduce", "view", "compensate", "map"} <= set(names)
     for name in names:
         assert f"## semiflex {name}\n" in text
         assert f"usage: semiflex {name}" in text
-    assert docs.CLI_MARKER in (REPO / "docs" / "cli.md").read_text()
+    assert HOOKS.CLI_MARKER in (REPO / "docs" / "cli.md").read_text()
 
 
 def test_the_errata_page_is_up_to_date(audit_entries):
-    docs = hooks()
-    page = docs.ERRATA_PAGE.read_text()
-    assert page == docs.errata_page(page, audit_entries), "run: python docs/hooks.py errata"
+    page = HOOKS.ERRATA_PAGE.read_text()
+    assert page == HOOKS.errata_page(page, audit_entries), "run: python docs/hooks.py errata"
     assert "| 15 | b22 |" in page
 
 
 def test_the_bench_data_holds_every_figure_the_bench_measures(bench_result):
-    docs = hooks()
-    data = json.loads(docs.BENCH_DATA.read_text())
-    shown = {docs.figure_key(f["name"]) for f in data["figures"]}
+    data = json.loads(HOOKS.BENCH_DATA.read_text())
+    shown = {HOOKS.figure_key(f["name"]) for f in data["figures"]}
     today = [f["name"] for f in bench_result["figures"]]
-    missing = [name for name in today if docs.figure_key(name) not in shown]
-    assert not missing, f"not in {docs.BENCH_DATA.name}: {missing}; run: python docs/hooks.py bench"
+    missing = [name for name in today if HOOKS.figure_key(name) not in shown]
+    assert not missing, (
+        f"not in {HOOKS.BENCH_DATA.name}: {missing}; run: python docs/hooks.py bench"
+    )
     stamp = data["stamp"]
     assert {"date", "cpu", "cores", "load_average", "semiflex_pin", "commit"} <= set(stamp)
     assert {"python", "numpy", "pinocchio"} <= set(data["machine"])
-    text = docs.bench_tables(data)
+    text = HOOKS.bench_tables(data)
     assert stamp["date"] in text and data["machine"]["pinocchio"] in text
     for f in data["figures"]:
         assert f"| {f['name']} |" in text
-    assert docs.BENCH_MARKER in (REPO / "docs" / "performance.md").read_text()
+    assert HOOKS.BENCH_MARKER in (REPO / "docs" / "performance.md").read_text()
