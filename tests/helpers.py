@@ -49,11 +49,12 @@ def numerical_jacobian(f, x, eps: float = 1e-6) -> np.ndarray:
     return J
 
 
-def ur5_arm(beam: bool = False):
-    """example-robot-data's UR5 with flexible upper arm and forearm (spatial, tip tool0).
+def ur5_arm(beam: bool = False, dofs: str = "spatial"):
+    """example-robot-data's UR5 with flexible upper arm and forearm (tip tool0).
 
     Args:
         beam: Attach a BeamModel of aluminium tubes (60×3 mm upper arm, 50×3 mm forearm).
+        dofs: The deflection blocks, "spatial" or "planar".
     """
     import example_robot_data
 
@@ -62,7 +63,7 @@ def ur5_arm(beam: bool = False):
     arm = sf.FlexibleArm.from_urdf(
         example_robot_data.load("ur5").urdf,
         flexible_links=["upper_arm_link", "forearm_link"],
-        dofs="spatial",
+        dofs=dofs,
         tip_frame="tool0",
     )
     if beam:
@@ -222,16 +223,9 @@ def vector_text(v) -> str:
 
 def cli_ur5(dofs="spatial", section=None, material=None):
     """The UR5 that the options :data:`UR5` describe, built with the API (tube beams)."""
-    import example_robot_data
-
     import semiflex_pin as sf
 
-    arm = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        dofs=dofs,
-        tip_frame="tool0",
-    )
+    arm = ur5_arm(dofs=dofs)
     beam = sf.BeamModel(
         arm, section or sf.TubeSection(0.05, 0.003), material or sf.Material.aluminium()
     )
