@@ -175,7 +175,9 @@ class ArmScene:
             ]
             for link in arm.flexible_links
         }
-        self._bent_drawn: tuple[int | None, int] = (None, 0)
+        #: (segments, sections) of the bent links' boxes drawn, None before any: the
+        #: sections object itself is kept (compared with ``is``; an id could be reused).
+        self._bent_drawn: tuple[int | None, Any] | None = None
 
         self._frame_names = [
             name for link in arm.flexible_links for name in (f"{link}_ideal", f"{link}_actual")
@@ -306,7 +308,8 @@ class ArmScene:
             sections: Link name → beam section (its size sets the boxes').
         """
         vis, mg = self.viewer, self.mc.mg
-        if (segments, id(sections)) != self._bent_drawn:
+        drawn = self._bent_drawn
+        if drawn is None or drawn[0] != segments or drawn[1] is not sections:
             vis[BENT_NODE].delete()
             if segments is not None:
                 material = mg.MeshLambertMaterial(color=BENT_COLOR)
@@ -314,7 +317,7 @@ class ArmScene:
                     h, w = section_size(sections[link], 0.02 * self.reach)
                     for j in range(segments):
                         vis[f"{BENT_NODE}/{link}/{j}"].set_object(mg.Box([1.0, h, w]), material)
-            self._bent_drawn = (segments, id(sections))
+            self._bent_drawn = (segments, sections)
         for nodes in self._link_nodes.values():
             for node in nodes:
                 vis[node].set_property("visible", segments is None)
