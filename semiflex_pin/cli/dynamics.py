@@ -169,6 +169,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
             ).savefig(p, dpi=110)
         written = _write(args.out, files)
     if html is not None:
+        base = np.array(theta_deg, dtype=float)
+        same = [m for c, m in zip(configs, found) if np.array_equal(c, base)]
         viewer = arm.show_modes(
             np.radians(theta_deg),
             args.payload,
@@ -176,6 +178,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
             args.dynamic_segments,
             which=args.mode,
             amplitude=args.amplitude,
+            found=same[0] if same else None,
         )
         try:
             written.append(viewer.save_html(html))

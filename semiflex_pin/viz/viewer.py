@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..dynamics import SegmentedDynamics, Simulation, dynamics_of, modes
+from ..dynamics import Modes, SegmentedDynamics, Simulation, dynamics_of, modes
 from ..exceptions import InvalidOptionError, LinearizationWarning, ParameterError
 from ..validation import as_array, check_payload
 from .animation import (
@@ -67,6 +67,8 @@ __all__ = [
     "auto_exaggeration",
     "check_exaggeration",
     "check_html_path",
+    "check_simulation",
+    "mode_animation",
     "show",
     "show_modes",
     "show_simulation",
@@ -341,31 +343,23 @@ class ArmViewer(ArmScene):
             ShapeError, ParameterError: Bad inputs (see :func:`~semiflex_pin.dynamics.modes`
                 and :func:`~semiflex_pin.viz.animation.mode_frames`).
         """
-        arm = self.arm
-        theta = arm.check_theta(theta)
-        payload = check_payload(payload)
-        if amplitude is None:
-            amplitude = MODE_FRACTION * self.reach
-        found = modes(arm, theta, payload, count, segments, joint_stiffness)
-        frames = mode_frames(found, which, amplitude, frames_per_cycle, cycles, period)
-        dyn = dynamics_of(arm, segments)
-        self.modes = found
-        listed = ", ".join(
-            f"mode {w}: {found.frequencies[w - 1]:.4g} Hz" for w in dict.fromkeys(frames.mode)
+        theta, payload, amplitude, found, frames = mode_animation(
+            self.arm,
+            theta,
+            payload,
+            count,
+            segments,
+            which,
+            amplitude,
+            joint_stiffness,
+            cycles,
+            period,
+            frames_per_cycle,
+            self.reach,
         )
-        name = arm.model.name or "arm"
-        degrees = ", ".join(f"{v:g}" for v in np.round(np.degrees(theta), 3))
-        several = len(set(frames.mode.tolist())) > 1
-        order, each = ("one after another, ", " each") if several else ("", "")
-        lines = [
-            f"{name}: vibration modes, amplitude {amplitude:.3g} m, not to scale",
-            f"{listed} ({order}{cycles} cycle{'s' if cycles != 1 else ''}{each}, "
-            f"each cycle shown in {period:g} s)",
-            f"about the static equilibrium at theta = ({degrees}) deg, payload {payload:g} kg "
-            f"(to scale); {dyn.segmented.segments} segments per link; translucent: rigid arm",
-        ]
-        title = f"semiflex_pin: {name} modes, amplitude {amplitude:.3g} m"
-        return self._play(dyn, frames, payload, lines, title, play, repetitions, 1.0)
+        return self._play_modes(
+            theta, payload, amplitude, found, frames, segments, cycles, period, play, repetitions
+        )
 
     def animate_simulation(
         self,
@@ -400,19 +394,7 @@ class ArmViewer(ArmScene):
             ParameterError: A bad factor, slow motion or rate.
         """
         arm = self.arm
-        if not isinstance(simulation, Simulation):
-            raise InvalidOptionError(f"expected a Simulation, got {simulation!r}")
-        sim_arm = simulation.dynamics.arm
-        if (sim_arm.joint_names, sim_arm.flexible_links, sim_arm.deflection_shape) != (
-            arm.joint_names,
-            arm.flexible_links,
-            arm.deflection_shape,
-        ):
-            raise InvalidOptionError(
-                f"the simulation is of another arm ({sim_arm.model.name!r}, joints "
-                f"{sim_arm.joint_names}, links {sim_arm.flexible_links}), not of "
-                f"{arm.model.name!r}"
-            )
+        check_simulation(arm, simulation)
         factor = check_exaggeration(exaggerate)
         if factor is None:
             rigid = np.array([arm.forward_kinematics(t)[:3, 3] for t in simulation.theta])
@@ -481,6 +463,38 @@ class ArmViewer(ArmScene):
         self.title = title
         return self
 
+    def _play_modes(
+        self,
+        theta: NDArray[np.float64],
+        payload: float,
+        amplitude: float,
+        found: Modes,
+        frames: Frames,
+        segments: int | None,
+        cycles: int,
+        period: float,
+        play: bool,
+        repetitions: int,
+    ) -> ArmViewer:
+        """Play the frames of modes made by :func:`mode_animation` (its legend, its title)."""
+        arm = self.arm
+        dyn = dynamics_of(arm, segments)
+        self.modes = found
+        shown = list(dict.fromkeys(frames.mode.tolist()))
+        listed = ", ".join(f"mode {w}: {found.frequencies[w - 1]:.4g} Hz" for w in shown)
+        name = arm.model.name or "arm"
+        degrees = ", ".join(f"{v:g}" for v in np.round(np.degrees(theta), 3))
+        order, each = ("one after another, ", " each") if len(shown) > 1 else ("", "")
+        lines = [
+            f"{name}: vibration modes, amplitude {amplitude:.3g} m, not to scale",
+            f"{listed} ({order}{cycles} cycle{'s' if cycles != 1 else ''}{each}, "
+            f"each cycle shown in {period:g} s)",
+            f"about the static equilibrium at theta = ({degrees}) deg, payload {payload:g} kg "
+            f"(to scale); {dyn.segmented.segments} segments per link; translucent: rigid arm",
+        ]
+        title = f"semiflex_pin: {name} modes, amplitude {amplitude:.3g} m"
+        return self._play(dyn, frames, payload, lines, title, play, repetitions, 1.0)
+
     def _segmented_pose(
         self, dyn: SegmentedDynamics, theta: NDArray[np.float64], z: NDArray[np.float64]
     ) -> Pose:
@@ -489,6 +503,83 @@ class ArmViewer(ArmScene):
         base_inv = np.linalg.inv(self.base)
         shapes = {link: base_inv @ F for link, F in centreline(dyn, theta, z).items()}
         return self.pose(theta, rows, False, (shapes, rows, 1.0, dyn.beam.beam_rotations))
+
+
+def mode_animation(
+    arm: ArmModel,
+    theta: ArrayLike,
+    payload: float = 0.0,
+    count: int = 3,
+    segments: int | None = None,
+    which: Sequence[int] | int | None = None,
+    amplitude: float | None = None,
+    joint_stiffness: ArrayLike | None = None,
+    cycles: int = 2,
+    period: float = 1.0,
+    frames_per_cycle: int = FRAMES_PER_CYCLE,
+    reach: float | None = None,
+    found: Modes | None = None,
+) -> tuple[NDArray[np.float64], float, float, Modes, Frames]:
+    """The checked inputs, the modes and the frames of :meth:`ArmViewer.animate_modes`.
+
+    Everything the animation needs before it is drawn, so that bad inputs fail before a
+    meshcat server is started.
+
+    Args:
+        arm: The arm.
+        theta: Joint angles (n,) [rad].
+        payload: Mass at the tip frame [kg].
+        count: Number of modes computed (the lowest).
+        segments: Segments per flexible link (None: the beam model's).
+        which: Mode numbers to play (1 = lowest), in order; None: all ``count``.
+        amplitude: Largest centreline displacement shown [m]; None:
+            :data:`~semiflex_pin.viz.animation.MODE_FRACTION` of the reach.
+        joint_stiffness: None (joints locked) or joint stiffnesses [N·m/rad].
+        cycles: Cycles of each mode.
+        period: Displayed period of a cycle [s].
+        frames_per_cycle: Frames per cycle, a multiple of 4.
+        reach: The arm's reach [m] (None: :func:`arm_reach`), the scale of the default
+            amplitude.
+        found: The :func:`~semiflex_pin.dynamics.modes` of these inputs, already computed;
+            None computes them.
+
+    Returns:
+        θ (n,) [rad], the payload [kg], the amplitude [m], the modes and the frames.
+
+    Raises:
+        InvalidOptionError: The arm has no BeamModel.
+        ShapeError, ParameterError: Bad inputs.
+    """
+    theta = arm.check_theta(theta)
+    payload = check_payload(payload)
+    if amplitude is None:
+        amplitude = MODE_FRACTION * (arm_reach(arm) if reach is None else reach)
+    if found is None:
+        found = modes(arm, theta, payload, count, segments, joint_stiffness)
+    frames = mode_frames(found, which, amplitude, frames_per_cycle, cycles, period)
+    return theta, payload, amplitude, found, frames
+
+
+def check_simulation(arm: ArmModel, simulation: object) -> Simulation:
+    """The simulation, checked to be a :class:`~semiflex_pin.dynamics.Simulation` of ``arm``.
+
+    Raises:
+        InvalidOptionError: Not a Simulation, or one of another arm.
+    """
+    if not isinstance(simulation, Simulation):
+        raise InvalidOptionError(f"expected a Simulation, got {simulation!r}")
+    sim_arm = simulation.dynamics.arm
+    if (sim_arm.joint_names, sim_arm.flexible_links, sim_arm.deflection_shape) != (
+        arm.joint_names,
+        arm.flexible_links,
+        arm.deflection_shape,
+    ):
+        raise InvalidOptionError(
+            f"the simulation is of another arm ({sim_arm.model.name!r}, joints "
+            f"{sim_arm.joint_names}, links {sim_arm.flexible_links}), not of "
+            f"{arm.model.name!r}"
+        )
+    return simulation
 
 
 def show(
@@ -534,13 +625,30 @@ def show_modes(
     """A viewer playing the arm's vibration modes at θ (:meth:`ArmViewer.animate_modes`).
 
     ``options``: ``joint_stiffness``, ``cycles``, ``period``, ``frames_per_cycle``,
-    ``play``, ``repetitions``; ``viewer`` and ``open`` as in :class:`ArmViewer`. The modes
-    are computed once before a meshcat server is started (bad inputs fail there).
+    ``play``, ``repetitions``, and ``found``: the modes of these inputs if already computed
+    (see :func:`mode_animation`); ``viewer`` and ``open`` as in :class:`ArmViewer`. The
+    modes and the frames are computed once, before a meshcat server is started (bad inputs
+    fail there).
     """
-    modes(arm, theta, payload, count, segments, options.get("joint_stiffness"))
+    play = options.pop("play", True)
+    repetitions = options.pop("repetitions", 1000)
+    theta, payload, amplitude, found, frames = mode_animation(
+        arm, theta, payload, count, segments, which, amplitude, **options
+    )
     v = ArmViewer(arm, viewer=viewer, frames=False, open=open)
     try:
-        return v.animate_modes(theta, payload, count, segments, which, amplitude, **options)
+        return v._play_modes(
+            theta,
+            payload,
+            amplitude,
+            found,
+            frames,
+            segments,
+            options.get("cycles", 2),
+            options.get("period", 1.0),
+            play,
+            repetitions,
+        )
     except Exception:
         v.close()
         raise
@@ -559,6 +667,7 @@ def show_simulation(
     ``options``: ``slow_motion``, ``fps``, ``play``, ``repetitions``; ``viewer`` and
     ``open`` as in :class:`ArmViewer`.
     """
+    check_simulation(arm, simulation)
     check_exaggeration(exaggerate)
     v = ArmViewer(arm, viewer=viewer, frames=False, open=open)
     try:
