@@ -322,6 +322,42 @@ class ArmScene:
             for node in nodes:
                 vis[node].set_property("visible", segments is None)
 
+    def draw_pose(self, segments: int | None, sections: Any, payload: float, pose: Pose) -> None:
+        """Draw a pose in the scene: no traces, the bent links' boxes, the triads, the payload.
+
+        Args:
+            segments: Segments per link of the bent links (None: straight), see
+                :meth:`draw_bent`.
+            sections: Link name → beam section of the bent links.
+            payload: Mass at the tip [kg] (its sphere).
+            pose: The pose placed (:meth:`pose`).
+        """
+        vis = self.viewer
+        vis[TRACES_NODE].delete()
+        self.draw_bent(segments, sections)
+        vis[FRAMES_NODE].set_property("visible", self.show_frames)
+        self.draw_payload(payload)
+        self.place(vis, pose, payload)
+
+    def set_animation(
+        self, poses: Sequence[Pose], payload: float, fps: float, play: bool, repetitions: int
+    ) -> None:
+        """Make the poses, one per frame, the scene's animation.
+
+        Args:
+            poses: The pose of each frame (:meth:`pose`).
+            payload: Mass at the tip [kg].
+            fps: Frames per second.
+            play: Start playing when the page opens.
+            repetitions: How many times the animation loops.
+        """
+        vis = self.viewer
+        anim = self.mc.Animation(default_framerate=fps)
+        for i, pose in enumerate(poses):
+            with anim.at_frame(vis, i) as frame:
+                self.place(frame, pose, payload, animated=True)
+        vis.set_animation(anim, play=bool(play), repetitions=int(repetitions))
+
     @staticmethod
     def bent_of(model: Any | None) -> tuple[int | None, Any]:
         """(segments, sections) of :meth:`_draw_bent` for a nonlinear beam model or None."""

@@ -33,10 +33,8 @@ from .drawing import (
     BENT_COLOR,
     DEFAULT_PORT,
     EXACT_TRACE_COLOR,
-    FRAMES_NODE,
     GHOST_RGBA,
     LINEARIZED_TRACE_COLOR,
-    TRACES_NODE,
     ArmScene,
 )
 from .scene import (
@@ -152,13 +150,8 @@ class ArmViewer(ArmScene):
         pose = self.pose(theta, factor * eps, bool(linearized), bent)
         self.exaggeration = factor
         self.centrelines = pose.bent
-        vis = self.viewer
-        vis.set_animation(self.mc.Animation(), play=False)
-        vis[TRACES_NODE].delete()
-        self.draw_bent(*self.bent_of(bent_model))
-        vis[FRAMES_NODE].set_property("visible", self.show_frames)
-        self.draw_payload(payload)
-        self.place(vis, pose, payload)
+        self.viewer.set_animation(self.mc.Animation(), play=False)
+        self.draw_pose(*self.bent_of(bent_model), payload, pose)
         top = self.draw_legend(self.legend_lines(factor, bool(linearized), payload, source))
         self.frame_view(np.array(pose.points), theta, top, payload)
         self.title = f"semiflex_pin: {self.arm.model.name}, deflection x{nice(factor)}"
@@ -249,12 +242,7 @@ class ArmViewer(ArmScene):
         if bent_model is not None:
             source += f", links bent along its centreline ({bent_model.segments} segments)"
 
-        vis, mc = self.viewer, self.mc
-        vis[TRACES_NODE].delete()
-        self.draw_bent(*self.bent_of(bent_model))
-        vis[FRAMES_NODE].set_property("visible", self.show_frames)
-        self.draw_payload(payload)
-        self.place(vis, poses[0], payload)
+        self.draw_pose(*self.bent_of(bent_model), payload, poses[0])
         C = rows.shape[1]
         for name, colour, attr, size in (
             ("linearized", LINEARIZED_TRACE_COLOR, "tip_linearized", 0.006),
@@ -262,11 +250,7 @@ class ArmViewer(ArmScene):
         ):
             pts = np.array([getattr(p, attr) for p in poses]).reshape(len(rows), C, 3)
             self.draw_trace(name, colour, pts, size)
-        anim = mc.Animation(default_framerate=fps)
-        for i, pose in enumerate(poses):
-            with anim.at_frame(vis, i) as frame:
-                self.place(frame, pose, payload, animated=True)
-        vis.set_animation(anim, play=bool(play), repetitions=int(repetitions))
+        self.set_animation(poses, payload, fps, play, repetitions)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LinearizationWarning)
             gap = max(
@@ -442,20 +426,11 @@ class ArmViewer(ArmScene):
         self.frames = frames
         self.exaggeration = factor
         self.centrelines = poses[0].bent
-        vis, mc = self.viewer, self.mc
-        vis[TRACES_NODE].delete()
-        self.draw_bent(dyn.segmented.segments, dyn.beam.sections)
-        vis[FRAMES_NODE].set_property("visible", self.show_frames)
-        self.draw_payload(payload)
-        self.place(vis, poses[0], payload)
+        self.draw_pose(dyn.segmented.segments, dyn.beam.sections, payload, poses[0])
         if trace:
             tips = np.array([p.tip_exact for p in poses])
             self.draw_trace("exact", EXACT_TRACE_COLOR, tips[None], 0.008)
-        anim = mc.Animation(default_framerate=frames.fps)
-        for i, pose in enumerate(poses):
-            with anim.at_frame(vis, i) as frame:
-                self.place(frame, pose, payload, animated=True)
-        vis.set_animation(anim, play=bool(play), repetitions=int(repetitions))
+        self.set_animation(poses, payload, frames.fps, play, repetitions)
         top = self.draw_legend(lines)
         points = [q for p in poses for q in p.points]
         points += [F[:, :3, 3] for p in poses for F in p.bent.values()]
