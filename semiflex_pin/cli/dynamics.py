@@ -11,7 +11,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..exceptions import InvalidOptionError, OutputError
-from .options import CommandArm, add_arm_options, add_exaggerate, add_payload, add_theta, count
+from .options import (
+    CommandArm,
+    add_arm_options,
+    add_exaggerate,
+    add_payload,
+    add_theta,
+    count,
+    html_path,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -35,10 +43,12 @@ def _segments_option(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _html_path(text: str | None) -> Path | None:
-    from ..viz.scene import check_html_path
-
-    return None if text is None else check_html_path(text)
+def _save_page(viewer: Any, path: Path) -> Path:
+    """Write a viewer's page to ``path`` and stop its meshcat server (also on failure)."""
+    try:
+        return Path(viewer.save_html(path))
+    finally:
+        viewer.close()
 
 
 def _degrees(values: Sequence[float]) -> str:
@@ -123,7 +133,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     """Natural frequencies of an arm over a grid of configurations, and its modes animated."""
     from ..dynamics import dynamics_of, modes
 
-    html = _html_path(args.html)
+    html = html_path(args.html)
     a = CommandArm(args)
     arm = a.arm
     theta_deg = a.theta_deg(args.theta)
@@ -180,10 +190,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
             amplitude=args.amplitude,
             found=same[0] if same else None,
         )
-        try:
-            written.append(viewer.save_html(html))
-        finally:
-            viewer.close()
+        written.append(_save_page(viewer, html))
     if not args.csv:
         for path in written:
             print(f"wrote {path}")
@@ -279,7 +286,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from ..dynamics import quintic
     from ..validation import positive
 
-    html = _html_path(args.html)
+    html = html_path(args.html)
     a = CommandArm(args)
     arm = a.arm
     theta_deg = a.theta_deg(args.theta)
@@ -335,11 +342,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     }
     written = _write(args.out, files)
     if html is not None:
-        viewer = arm.show_simulation(sim, exaggerate=args.exaggerate)
-        try:
-            written.append(viewer.save_html(html))
-        finally:
-            viewer.close()
+        written.append(_save_page(arm.show_simulation(sim, exaggerate=args.exaggerate), html))
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -7,6 +7,7 @@ import math
 import re
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
@@ -293,3 +294,15 @@ def add_exaggerate(p: argparse.ArgumentParser) -> None:
         metavar="F",
         help="factor on the deflection (default: automatic, the tip moves 5%% of the reach)",
     )
+
+
+def html_path(text: str | None) -> Path | None:
+    """An ``--html`` value checked before any work (None: no page asked for).
+
+    Raises:
+        OutputError: The page cannot be written there (see
+            :func:`semiflex_pin.viz.scene.check_html_path`).
+    """
+    from ..viz.scene import check_html_path
+
+    return None if text is None else check_html_path(text)

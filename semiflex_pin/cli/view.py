@@ -12,15 +12,21 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..exceptions import InvalidOptionError
-from .options import CommandArm, add_arm_options, add_exaggerate, add_payload, add_theta
+from .options import (
+    CommandArm,
+    add_arm_options,
+    add_exaggerate,
+    add_payload,
+    add_theta,
+    html_path,
+)
 
 
 def cmd_view(args: argparse.Namespace) -> int:
     """Show an arm in meshcat: rigid ghost, exaggerated deflection, the paper's sweep."""
-    from ..viz.viewer import DEFAULT_PORT, check_html_path
+    from ..viz.viewer import DEFAULT_PORT
 
-    if args.html is not None:
-        check_html_path(args.html)
+    html = html_path(args.html)
     a = CommandArm(args)
     arm = a.arm
     theta_deg = a.theta_deg(args.theta)
@@ -40,8 +46,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     if (line := a.beams()) is not None:
         print(line)
     try:
-        if args.html is not None:
-            print(f"wrote {viewer.save_html(args.html)}")
+        if html is not None:
+            print(f"wrote {viewer.save_html(html)}")
             return 0
         url = viewer.url()
         port = urllib.parse.urlparse(url).port
