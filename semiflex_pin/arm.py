@@ -8,7 +8,7 @@ those layers depending on this class. :func:`load_reference_arm` builds the pape
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -203,7 +203,7 @@ class FlexibleArm(ArmModel):
         payload: float = 0.0,
         count: int = 3,
         segments: int | None = None,
-        which: Any = None,
+        which: Sequence[int] | int | None = None,
         amplitude: float | None = None,
         viewer: Any | None = None,
         open: bool = False,

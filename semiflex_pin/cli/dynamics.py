@@ -213,8 +213,7 @@ def _modes_figure(
     names = arm.joint_names
     if len(joints) >= 2:
         shape = [len(v) for v in values]
-        grid = first.reshape(shape)
-        grid = grid.reshape(shape[0], shape[1], -1)[:, :, 0]  # further joints: their first
+        grid = first.reshape(shape[0], shape[1], -1)[:, :, 0]  # further joints: their first
         mesh = ax.pcolormesh(values[1], values[0], grid, shading="nearest", cmap="viridis")
         fig.colorbar(mesh, ax=ax, label="first natural frequency [Hz]")
         ax.set_xlabel(f"{names[joints[1]]} [deg]")

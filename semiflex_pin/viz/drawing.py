@@ -26,9 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..dynamics import Modes
 from ..exceptions import LinearizationWarning
 from ..files import atomic_write_text
-from .animation import (
-    Frames,
-)
+from .animation import Frames
 from .scene import (
     Pose,
     arm_reach,
@@ -108,7 +106,7 @@ class ArmScene:
             open: Open the viewer in the web browser.
             sweep: Default configurations of :meth:`animate_sweep`, shape (N, n) or
                 (rows, N, n) [rad] (e.g.
-                :func:`semiflex_pin.paper.sweep.papersweep_grid` for the reference arm).
+                :func:`semiflex_pin.paper.sweep.paper_sweep_grid` for the reference arm).
 
         Raises:
             MissingDependencyError: meshcat is not installed.
@@ -360,7 +358,7 @@ class ArmScene:
 
     @staticmethod
     def bent_of(model: Any | None) -> tuple[int | None, Any]:
-        """(segments, sections) of :meth:`_draw_bent` for a nonlinear beam model or None."""
+        """(segments, sections) of :meth:`draw_bent` for a nonlinear beam model or None."""
         return (None, None) if model is None else (int(model.segments), model.sections)
 
     def _linearized_joints(

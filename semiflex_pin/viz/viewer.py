@@ -4,7 +4,7 @@
 configurations (:meth:`ArmViewer.animate_sweep`), a vibration mode
 (:meth:`ArmViewer.animate_modes`) or a simulated motion
 (:meth:`ArmViewer.animate_simulation`); the frames of the last two come from
-:mod:`.animation`, the scene's parts from :mod:`.scene`.
+:mod:`.animation`, the scene from :class:`~.drawing.ArmScene` (its parts from :mod:`.scene`).
 """
 
 from __future__ import annotations
