@@ -676,6 +676,30 @@ def test_vibration_animation_errors(arm, view, ur5_beam):
         arm.show_modes([0.1])
 
 
+def test_show_modes_and_show_simulation_check_before_a_server_starts(arm, monkeypatch):
+    def no_server(*args, **kwargs):
+        raise AssertionError("a viewer was made before the inputs were checked")
+
+    monkeypatch.setattr(viz, "ArmViewer", no_server)
+    with raises_exactly(sf.ParameterError, "amplitude must be a finite number > 0 [m], got -1.0"):
+        sf.viz.show_modes(arm, THETA, count=1, segments=2, amplitude=-1.0)
+    with raises_exactly(
+        sf.ParameterError, "which must list mode numbers from 1 to 1 (1 = lowest), got [2]"
+    ):
+        arm.show_modes(THETA, count=1, segments=2, which=[2])
+    with raises_exactly(sf.InvalidOptionError, "expected a Simulation, got 1.0"):
+        arm.show_simulation(1.0)
+
+
+def test_show_modes_plays_modes_already_computed(arm):
+    found = arm.modes(THETA, 1.0, 1, 2)
+    v = arm.show_modes(THETA, 1.0, 1, 2, cycles=1, found=found)
+    try:
+        assert v.modes is found and v.frames.mode.tolist() == [1] * 24
+    finally:
+        v.close()
+
+
 @pytest.fixture(scope="module")
 def ur5_beam():
     return ur5_arm(beam=True)
