@@ -498,25 +498,10 @@ def mode_animation(
     """The checked inputs, the modes and the frames of :meth:`ArmViewer.animate_modes`.
 
     Everything the animation needs before it is drawn, so that bad inputs fail before a
-    meshcat server is started.
-
-    Args:
-        arm: The arm.
-        theta: Joint angles (n,) [rad].
-        payload: Mass at the tip frame [kg].
-        count: Number of modes computed (the lowest).
-        segments: Segments per flexible link (None: the beam model's).
-        which: Mode numbers to play (1 = lowest), in order; None: all ``count``.
-        amplitude: Largest centreline displacement shown [m]; None:
-            :data:`~semiflex_pin.viz.animation.MODE_FRACTION` of the reach.
-        joint_stiffness: None (joints locked) or joint stiffnesses [N·m/rad].
-        cycles: Cycles of each mode.
-        period: Displayed period of a cycle [s].
-        frames_per_cycle: Frames per cycle, a multiple of 4.
-        reach: The arm's reach [m] (None: :func:`arm_reach`), the scale of the default
-            amplitude.
-        found: The :func:`~semiflex_pin.dynamics.modes` of these inputs, already computed;
-            None computes them.
+    meshcat server is started. See :meth:`ArmViewer.animate_modes` for the arguments, and:
+    ``reach``, the arm's reach [m] (None: :func:`arm_reach`), the scale of the default
+    amplitude; ``found``, the :func:`~semiflex_pin.dynamics.modes` of these inputs if
+    already computed (None computes them).
 
     Returns:
         θ (n,) [rad], the payload [kg], the amplitude [m], the modes and the frames.
