@@ -26,9 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..dynamics import Modes
 from ..exceptions import LinearizationWarning
 from ..files import atomic_write_text
-from .animation import (
-    Frames,
-)
+from .animation import Frames
 from .scene import (
     Pose,
     arm_reach,
@@ -108,7 +106,7 @@ class ArmScene:
             open: Open the viewer in the web browser.
             sweep: Default configurations of :meth:`animate_sweep`, shape (N, n) or
                 (rows, N, n) [rad] (e.g.
-                :func:`semiflex_pin.paper.sweep.papersweep_grid` for the reference arm).
+                :func:`semiflex_pin.paper.sweep.paper_sweep_grid` for the reference arm).
 
         Raises:
             MissingDependencyError: meshcat is not installed.
@@ -175,7 +173,9 @@ class ArmScene:
             ]
             for link in arm.flexible_links
         }
-        self._bent_drawn: tuple[int | None, int] = (None, 0)
+        #: (segments, sections) of the bent links' boxes drawn, None before any: the
+        #: sections object itself is kept (compared with ``is``; an id could be reused).
+        self._bent_drawn: tuple[int | None, Any] | None = None
 
         self._frame_names = [
             name for link in arm.flexible_links for name in (f"{link}_ideal", f"{link}_actual")
@@ -306,7 +306,8 @@ class ArmScene:
             sections: Link name → beam section (its size sets the boxes').
         """
         vis, mg = self.viewer, self.mc.mg
-        if (segments, id(sections)) != self._bent_drawn:
+        drawn = self._bent_drawn
+        if drawn is None or drawn[0] != segments or drawn[1] is not sections:
             vis[BENT_NODE].delete()
             if segments is not None:
                 material = mg.MeshLambertMaterial(color=BENT_COLOR)
@@ -314,14 +315,50 @@ class ArmScene:
                     h, w = section_size(sections[link], 0.02 * self.reach)
                     for j in range(segments):
                         vis[f"{BENT_NODE}/{link}/{j}"].set_object(mg.Box([1.0, h, w]), material)
-            self._bent_drawn = (segments, id(sections))
+            self._bent_drawn = (segments, sections)
         for nodes in self._link_nodes.values():
             for node in nodes:
                 vis[node].set_property("visible", segments is None)
 
+    def draw_pose(self, segments: int | None, sections: Any, payload: float, pose: Pose) -> None:
+        """Draw a pose in the scene: no traces, the bent links' boxes, the triads, the payload.
+
+        Args:
+            segments: Segments per link of the bent links (None: straight), see
+                :meth:`draw_bent`.
+            sections: Link name → beam section of the bent links.
+            payload: Mass at the tip [kg] (its sphere).
+            pose: The pose placed (:meth:`pose`).
+        """
+        vis = self.viewer
+        vis[TRACES_NODE].delete()
+        self.draw_bent(segments, sections)
+        vis[FRAMES_NODE].set_property("visible", self.show_frames)
+        self.draw_payload(payload)
+        self.place(vis, pose, payload)
+
+    def set_animation(
+        self, poses: Sequence[Pose], payload: float, fps: float, play: bool, repetitions: int
+    ) -> None:
+        """Make the poses, one per frame, the scene's animation.
+
+        Args:
+            poses: The pose of each frame (:meth:`pose`).
+            payload: Mass at the tip [kg].
+            fps: Frames per second.
+            play: Start playing when the page opens.
+            repetitions: How many times the animation loops.
+        """
+        vis = self.viewer
+        anim = self.mc.Animation(default_framerate=fps)
+        for i, pose in enumerate(poses):
+            with anim.at_frame(vis, i) as frame:
+                self.place(frame, pose, payload, animated=True)
+        vis.set_animation(anim, play=bool(play), repetitions=int(repetitions))
+
     @staticmethod
     def bent_of(model: Any | None) -> tuple[int | None, Any]:
-        """(segments, sections) of :meth:`_draw_bent` for a nonlinear beam model or None."""
+        """(segments, sections) of :meth:`draw_bent` for a nonlinear beam model or None."""
         return (None, None) if model is None else (int(model.segments), model.sections)
 
     def _linearized_joints(

@@ -4,7 +4,7 @@
 configurations (:meth:`ArmViewer.animate_sweep`), a vibration mode
 (:meth:`ArmViewer.animate_modes`) or a simulated motion
 (:meth:`ArmViewer.animate_simulation`); the frames of the last two come from
-:mod:`.animation`, the scene's parts from :mod:`.scene`.
+:mod:`.animation`, the scene from :class:`~.drawing.ArmScene` (its parts from :mod:`.scene`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..dynamics import SegmentedDynamics, Simulation, dynamics_of, modes
+from ..dynamics import Modes, SegmentedDynamics, Simulation, dynamics_of, modes
 from ..exceptions import InvalidOptionError, LinearizationWarning, ParameterError
 from ..validation import as_array, check_payload
 from .animation import (
@@ -33,10 +33,8 @@ from .drawing import (
     BENT_COLOR,
     DEFAULT_PORT,
     EXACT_TRACE_COLOR,
-    FRAMES_NODE,
     GHOST_RGBA,
     LINEARIZED_TRACE_COLOR,
-    TRACES_NODE,
     ArmScene,
 )
 from .scene import (
@@ -67,6 +65,8 @@ __all__ = [
     "auto_exaggeration",
     "check_exaggeration",
     "check_html_path",
+    "check_simulation",
+    "mode_animation",
     "show",
     "show_modes",
     "show_simulation",
@@ -150,13 +150,8 @@ class ArmViewer(ArmScene):
         pose = self.pose(theta, factor * eps, bool(linearized), bent)
         self.exaggeration = factor
         self.centrelines = pose.bent
-        vis = self.viewer
-        vis.set_animation(self.mc.Animation(), play=False)
-        vis[TRACES_NODE].delete()
-        self.draw_bent(*self.bent_of(bent_model))
-        vis[FRAMES_NODE].set_property("visible", self.show_frames)
-        self.draw_payload(payload)
-        self.place(vis, pose, payload)
+        self.viewer.set_animation(self.mc.Animation(), play=False)
+        self.draw_pose(*self.bent_of(bent_model), payload, pose)
         top = self.draw_legend(self.legend_lines(factor, bool(linearized), payload, source))
         self.frame_view(np.array(pose.points), theta, top, payload)
         self.title = f"semiflex_pin: {self.arm.model.name}, deflection x{nice(factor)}"
@@ -247,12 +242,7 @@ class ArmViewer(ArmScene):
         if bent_model is not None:
             source += f", links bent along its centreline ({bent_model.segments} segments)"
 
-        vis, mc = self.viewer, self.mc
-        vis[TRACES_NODE].delete()
-        self.draw_bent(*self.bent_of(bent_model))
-        vis[FRAMES_NODE].set_property("visible", self.show_frames)
-        self.draw_payload(payload)
-        self.place(vis, poses[0], payload)
+        self.draw_pose(*self.bent_of(bent_model), payload, poses[0])
         C = rows.shape[1]
         for name, colour, attr, size in (
             ("linearized", LINEARIZED_TRACE_COLOR, "tip_linearized", 0.006),
@@ -260,11 +250,7 @@ class ArmViewer(ArmScene):
         ):
             pts = np.array([getattr(p, attr) for p in poses]).reshape(len(rows), C, 3)
             self.draw_trace(name, colour, pts, size)
-        anim = mc.Animation(default_framerate=fps)
-        for i, pose in enumerate(poses):
-            with anim.at_frame(vis, i) as frame:
-                self.place(frame, pose, payload, animated=True)
-        vis.set_animation(anim, play=bool(play), repetitions=int(repetitions))
+        self.set_animation(poses, payload, fps, play, repetitions)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LinearizationWarning)
             gap = max(
@@ -341,31 +327,23 @@ class ArmViewer(ArmScene):
             ShapeError, ParameterError: Bad inputs (see :func:`~semiflex_pin.dynamics.modes`
                 and :func:`~semiflex_pin.viz.animation.mode_frames`).
         """
-        arm = self.arm
-        theta = arm.check_theta(theta)
-        payload = check_payload(payload)
-        if amplitude is None:
-            amplitude = MODE_FRACTION * self.reach
-        found = modes(arm, theta, payload, count, segments, joint_stiffness)
-        frames = mode_frames(found, which, amplitude, frames_per_cycle, cycles, period)
-        dyn = dynamics_of(arm, segments)
-        self.modes = found
-        listed = ", ".join(
-            f"mode {w}: {found.frequencies[w - 1]:.4g} Hz" for w in dict.fromkeys(frames.mode)
+        theta, payload, amplitude, found, frames = mode_animation(
+            self.arm,
+            theta,
+            payload,
+            count,
+            segments,
+            which,
+            amplitude,
+            joint_stiffness,
+            cycles,
+            period,
+            frames_per_cycle,
+            self.reach,
         )
-        name = arm.model.name or "arm"
-        degrees = ", ".join(f"{v:g}" for v in np.round(np.degrees(theta), 3))
-        several = len(set(frames.mode.tolist())) > 1
-        order, each = ("one after another, ", " each") if several else ("", "")
-        lines = [
-            f"{name}: vibration modes, amplitude {amplitude:.3g} m, not to scale",
-            f"{listed} ({order}{cycles} cycle{'s' if cycles != 1 else ''}{each}, "
-            f"each cycle shown in {period:g} s)",
-            f"about the static equilibrium at theta = ({degrees}) deg, payload {payload:g} kg "
-            f"(to scale); {dyn.segmented.segments} segments per link; translucent: rigid arm",
-        ]
-        title = f"semiflex_pin: {name} modes, amplitude {amplitude:.3g} m"
-        return self._play(dyn, frames, payload, lines, title, play, repetitions, 1.0)
+        return self._play_modes(
+            theta, payload, amplitude, found, frames, segments, cycles, period, play, repetitions
+        )
 
     def animate_simulation(
         self,
@@ -400,19 +378,7 @@ class ArmViewer(ArmScene):
             ParameterError: A bad factor, slow motion or rate.
         """
         arm = self.arm
-        if not isinstance(simulation, Simulation):
-            raise InvalidOptionError(f"expected a Simulation, got {simulation!r}")
-        sim_arm = simulation.dynamics.arm
-        if (sim_arm.joint_names, sim_arm.flexible_links, sim_arm.deflection_shape) != (
-            arm.joint_names,
-            arm.flexible_links,
-            arm.deflection_shape,
-        ):
-            raise InvalidOptionError(
-                f"the simulation is of another arm ({sim_arm.model.name!r}, joints "
-                f"{sim_arm.joint_names}, links {sim_arm.flexible_links}), not of "
-                f"{arm.model.name!r}"
-            )
+        check_simulation(arm, simulation)
         factor = check_exaggeration(exaggerate)
         if factor is None:
             rigid = np.array([arm.forward_kinematics(t)[:3, 3] for t in simulation.theta])
@@ -460,26 +426,49 @@ class ArmViewer(ArmScene):
         self.frames = frames
         self.exaggeration = factor
         self.centrelines = poses[0].bent
-        vis, mc = self.viewer, self.mc
-        vis[TRACES_NODE].delete()
-        self.draw_bent(dyn.segmented.segments, dyn.beam.sections)
-        vis[FRAMES_NODE].set_property("visible", self.show_frames)
-        self.draw_payload(payload)
-        self.place(vis, poses[0], payload)
+        self.draw_pose(dyn.segmented.segments, dyn.beam.sections, payload, poses[0])
         if trace:
             tips = np.array([p.tip_exact for p in poses])
             self.draw_trace("exact", EXACT_TRACE_COLOR, tips[None], 0.008)
-        anim = mc.Animation(default_framerate=frames.fps)
-        for i, pose in enumerate(poses):
-            with anim.at_frame(vis, i) as frame:
-                self.place(frame, pose, payload, animated=True)
-        vis.set_animation(anim, play=bool(play), repetitions=int(repetitions))
+        self.set_animation(poses, payload, frames.fps, play, repetitions)
         top = self.draw_legend(lines)
         points = [q for p in poses for q in p.points]
         points += [F[:, :3, 3] for p in poses for F in p.bent.values()]
         self.frame_view(np.vstack(points), frames.theta[0], top, payload)
         self.title = title
         return self
+
+    def _play_modes(
+        self,
+        theta: NDArray[np.float64],
+        payload: float,
+        amplitude: float,
+        found: Modes,
+        frames: Frames,
+        segments: int | None,
+        cycles: int,
+        period: float,
+        play: bool,
+        repetitions: int,
+    ) -> ArmViewer:
+        """Play the frames of modes made by :func:`mode_animation` (its legend, its title)."""
+        arm = self.arm
+        dyn = dynamics_of(arm, segments)
+        self.modes = found
+        shown = list(dict.fromkeys(frames.mode.tolist()))
+        listed = ", ".join(f"mode {w}: {found.frequencies[w - 1]:.4g} Hz" for w in shown)
+        name = arm.model.name or "arm"
+        degrees = ", ".join(f"{v:g}" for v in np.round(np.degrees(theta), 3))
+        order, each = ("one after another, ", " each") if len(shown) > 1 else ("", "")
+        lines = [
+            f"{name}: vibration modes, amplitude {amplitude:.3g} m, not to scale",
+            f"{listed} ({order}{cycles} cycle{'s' if cycles != 1 else ''}{each}, "
+            f"each cycle shown in {period:g} s)",
+            f"about the static equilibrium at theta = ({degrees}) deg, payload {payload:g} kg "
+            f"(to scale); {dyn.segmented.segments} segments per link; translucent: rigid arm",
+        ]
+        title = f"semiflex_pin: {name} modes, amplitude {amplitude:.3g} m"
+        return self._play(dyn, frames, payload, lines, title, play, repetitions, 1.0)
 
     def _segmented_pose(
         self, dyn: SegmentedDynamics, theta: NDArray[np.float64], z: NDArray[np.float64]
@@ -489,6 +478,68 @@ class ArmViewer(ArmScene):
         base_inv = np.linalg.inv(self.base)
         shapes = {link: base_inv @ F for link, F in centreline(dyn, theta, z).items()}
         return self.pose(theta, rows, False, (shapes, rows, 1.0, dyn.beam.beam_rotations))
+
+
+def mode_animation(
+    arm: ArmModel,
+    theta: ArrayLike,
+    payload: float = 0.0,
+    count: int = 3,
+    segments: int | None = None,
+    which: Sequence[int] | int | None = None,
+    amplitude: float | None = None,
+    joint_stiffness: ArrayLike | None = None,
+    cycles: int = 2,
+    period: float = 1.0,
+    frames_per_cycle: int = FRAMES_PER_CYCLE,
+    reach: float | None = None,
+    found: Modes | None = None,
+) -> tuple[NDArray[np.float64], float, float, Modes, Frames]:
+    """The checked inputs, the modes and the frames of :meth:`ArmViewer.animate_modes`.
+
+    Everything the animation needs before it is drawn, so that bad inputs fail before a
+    meshcat server is started. See :meth:`ArmViewer.animate_modes` for the arguments, and:
+    ``reach``, the arm's reach [m] (None: :func:`arm_reach`), the scale of the default
+    amplitude; ``found``, the :func:`~semiflex_pin.dynamics.modes` of these inputs if
+    already computed (None computes them).
+
+    Returns:
+        θ (n,) [rad], the payload [kg], the amplitude [m], the modes and the frames.
+
+    Raises:
+        InvalidOptionError: The arm has no BeamModel.
+        ShapeError, ParameterError: Bad inputs.
+    """
+    theta = arm.check_theta(theta)
+    payload = check_payload(payload)
+    if amplitude is None:
+        amplitude = MODE_FRACTION * (arm_reach(arm) if reach is None else reach)
+    if found is None:
+        found = modes(arm, theta, payload, count, segments, joint_stiffness)
+    frames = mode_frames(found, which, amplitude, frames_per_cycle, cycles, period)
+    return theta, payload, amplitude, found, frames
+
+
+def check_simulation(arm: ArmModel, simulation: object) -> Simulation:
+    """The simulation, checked to be a :class:`~semiflex_pin.dynamics.Simulation` of ``arm``.
+
+    Raises:
+        InvalidOptionError: Not a Simulation, or one of another arm.
+    """
+    if not isinstance(simulation, Simulation):
+        raise InvalidOptionError(f"expected a Simulation, got {simulation!r}")
+    sim_arm = simulation.dynamics.arm
+    if (sim_arm.joint_names, sim_arm.flexible_links, sim_arm.deflection_shape) != (
+        arm.joint_names,
+        arm.flexible_links,
+        arm.deflection_shape,
+    ):
+        raise InvalidOptionError(
+            f"the simulation is of another arm ({sim_arm.model.name!r}, joints "
+            f"{sim_arm.joint_names}, links {sim_arm.flexible_links}), not of "
+            f"{arm.model.name!r}"
+        )
+    return simulation
 
 
 def show(
@@ -534,13 +585,30 @@ def show_modes(
     """A viewer playing the arm's vibration modes at θ (:meth:`ArmViewer.animate_modes`).
 
     ``options``: ``joint_stiffness``, ``cycles``, ``period``, ``frames_per_cycle``,
-    ``play``, ``repetitions``; ``viewer`` and ``open`` as in :class:`ArmViewer`. The modes
-    are computed once before a meshcat server is started (bad inputs fail there).
+    ``play``, ``repetitions``, and ``found``: the modes of these inputs if already computed
+    (see :func:`mode_animation`); ``viewer`` and ``open`` as in :class:`ArmViewer`. The
+    modes and the frames are computed once, before a meshcat server is started (bad inputs
+    fail there).
     """
-    modes(arm, theta, payload, count, segments, options.get("joint_stiffness"))
+    play = options.pop("play", True)
+    repetitions = options.pop("repetitions", 1000)
+    theta, payload, amplitude, found, frames = mode_animation(
+        arm, theta, payload, count, segments, which, amplitude, **options
+    )
     v = ArmViewer(arm, viewer=viewer, frames=False, open=open)
     try:
-        return v.animate_modes(theta, payload, count, segments, which, amplitude, **options)
+        return v._play_modes(
+            theta,
+            payload,
+            amplitude,
+            found,
+            frames,
+            segments,
+            options.get("cycles", 2),
+            options.get("period", 1.0),
+            play,
+            repetitions,
+        )
     except Exception:
         v.close()
         raise
@@ -559,6 +627,7 @@ def show_simulation(
     ``options``: ``slow_motion``, ``fps``, ``play``, ``repetitions``; ``viewer`` and
     ``open`` as in :class:`ArmViewer`.
     """
+    check_simulation(arm, simulation)
     check_exaggeration(exaggerate)
     v = ArmViewer(arm, viewer=viewer, frames=False, open=open)
     try:
