@@ -5,6 +5,7 @@ Virtual deflection joints inserted per link of any serial URDF, exact and first-
 """
 
 from .arm import FlexibleArm, load_reference_arm
+from .core import Payload, Wrench
 from .deflection import (
     BeamModel,
     CallableDeflection,
@@ -76,6 +77,7 @@ __all__ = [
     "OutOfRangeError",
     "OutputError",
     "ParameterError",
+    "Payload",
     "SemiflexError",
     "ShapeError",
     "SingularityError",
@@ -83,6 +85,7 @@ __all__ = [
     "UnknownNameError",
     "UnreachableTargetError",
     "UnsupportedJointError",
+    "Wrench",
     "__version__",
     "calibrate_height",
     "error_map",

@@ -8,6 +8,7 @@ by the single linearised FK and the batch kinematics.
 
 from .chain import PLANAR_TOL, ChainProgram, Work, frame_program, linearized_block, program
 from .layout import ArmLayout, find_frame
+from .loads import EXPRESSED, BoundWrench, Payload, Wrench, as_payload, bind_wrenches
 from .model import LINEARIZATION_WARN_ANGLE, ArmModel, DeflectionProvider
 
 __all__ = [
@@ -15,9 +16,15 @@ __all__ = [
     "PLANAR_TOL",
     "ArmLayout",
     "ArmModel",
+    "BoundWrench",
     "ChainProgram",
     "DeflectionProvider",
+    "EXPRESSED",
+    "Payload",
     "Work",
+    "Wrench",
+    "as_payload",
+    "bind_wrenches",
     "find_frame",
     "frame_program",
     "linearized_block",
