@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .core import ArmModel, find_frame
+from .core import ArmModel, Payload, Wrench, find_frame
 from .deflection import CallableDeflection, DeflectionModel
 from .dynamics import Modes, Simulation, modes, simulate
 from .exceptions import InvalidOptionError
@@ -72,32 +72,48 @@ class FlexibleArm(ArmModel):
         linearized: bool = False,
         frame: str | None = None,
         chunk_size: int = DEFAULT_CHUNK,
+        joint_deflections: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.forward_kinematics_batch` of this arm."""
         return batch.forward_kinematics_batch(
-            self, thetas, deflections, linearized, frame, chunk_size
+            self, thetas, deflections, linearized, frame, chunk_size, joint_deflections
         )
 
     def deflection_batch(
         self,
         thetas: ArrayLike,
-        payloads: ArrayLike,
+        payloads: ArrayLike | Payload,
         chunk_size: int = DEFAULT_CHUNK,
         workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.deflection_batch` of this arm."""
-        return batch.deflection_batch(self, thetas, payloads, chunk_size, workers)
+        return batch.deflection_batch(self, thetas, payloads, chunk_size, workers, loads)
+
+    def joint_deflection_batch(
+        self,
+        thetas: ArrayLike,
+        payloads: ArrayLike | Payload,
+        chunk_size: int = DEFAULT_CHUNK,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
+    ) -> NDArray[np.float64]:
+        """:func:`semiflex_pin.kinematics.batch.joint_deflection_batch` of this arm."""
+        return batch.joint_deflection_batch(self, thetas, payloads, chunk_size, workers, loads)
 
     def tip_position_batch(
         self,
         thetas: ArrayLike,
-        payloads: ArrayLike,
+        payloads: ArrayLike | Payload,
         linearized: bool = False,
         chunk_size: int = DEFAULT_CHUNK,
         workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.tip_position_batch` of this arm."""
-        return batch.tip_position_batch(self, thetas, payloads, linearized, chunk_size, workers)
+        return batch.tip_position_batch(
+            self, thetas, payloads, linearized, chunk_size, workers, loads
+        )
 
     # ------------------------------------------------------------------ Jacobians and IK
     def jacobian(
@@ -114,12 +130,13 @@ class FlexibleArm(ArmModel):
     def total_jacobian(
         self,
         theta: ArrayLike,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         linearized: bool = False,
         frame: str | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.jacobians.total_jacobian` of this arm."""
-        return jacobians.total_jacobian(self, theta, payload, linearized, frame)
+        return jacobians.total_jacobian(self, theta, payload, linearized, frame, loads)
 
     def solve_ik(
         self,

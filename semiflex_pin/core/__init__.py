@@ -8,7 +8,15 @@ by the single linearised FK and the batch kinematics.
 
 from .chain import PLANAR_TOL, ChainProgram, Work, frame_program, linearized_block, program
 from .layout import ArmLayout, find_frame
-from .loads import EXPRESSED, BoundWrench, Payload, Wrench, as_payload, bind_wrenches
+from .loads import (
+    EXPRESSED,
+    BoundWrench,
+    Payload,
+    Wrench,
+    as_payload,
+    batch_payloads,
+    bind_wrenches,
+)
 from .model import LINEARIZATION_WARN_ANGLE, ArmModel, DeflectionProvider
 
 __all__ = [
@@ -24,6 +32,7 @@ __all__ = [
     "Work",
     "Wrench",
     "as_payload",
+    "batch_payloads",
     "bind_wrenches",
     "find_frame",
     "frame_program",

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ParameterError, ShapeError, UnknownNameError
-from ..validation import as_array, check_payload, is_numeric
+from ..validation import as_array, check_payload, check_payloads, is_numeric
 
 __all__ = [
     "EXPRESSED",
@@ -37,6 +37,7 @@ __all__ = [
     "Payload",
     "Wrench",
     "as_payload",
+    "batch_payloads",
     "bind_wrenches",
 ]
 
@@ -176,6 +177,34 @@ def as_payload(payload: object) -> Payload:
     if isinstance(payload, (bool, np.bool_, str, bytes)):
         raise ShapeError(f"payload must be a mass [kg] or a Payload, got {payload!r}")
     return Payload(check_payload(payload))
+
+
+def batch_payloads(payloads: object, count: int) -> tuple[NDArray[np.float64], Payload | None]:
+    """The payloads of a batch of ``count`` configurations: their masses and the one body.
+
+    Args:
+        payloads: (N,) masses [kg], one mass for every row, or one :class:`Payload` (the
+            same body for every row).
+        count: The batch size N.
+
+    Returns:
+        The masses, shape (N,) [kg], and the :class:`Payload` when one with a centre of mass
+        or an inertia was given (None: point masses at the tip frame).
+
+    Raises:
+        ShapeError: Neither one number, a Payload nor N numbers.
+        NonFiniteError: A NaN or inf.
+        ParameterError: A negative mass (the message names the first).
+    """
+    if isinstance(payloads, Payload):
+        return np.full(count, payloads.mass), None if payloads.is_point else payloads
+    if isinstance(payloads, (bool, np.bool_, str, bytes)):
+        raise ShapeError(
+            f"payloads must be ({count},) masses [kg], one mass or a Payload, got {payloads!r}"
+        )
+    if is_numeric(payloads) and np.asarray(payloads).ndim == 0:
+        return np.full(count, check_payload(payloads)), None
+    return check_payloads(payloads, count), None
 
 
 @dataclass(frozen=True, init=False, eq=False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 import os
@@ -20,8 +21,15 @@ from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
 from ..validation import as_array
 from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
+from .loads import Payload, Wrench
 
-__all__ = ["LINEARIZATION_WARN_ANGLE", "ArmModel", "DeflectionProvider"]
+__all__ = [
+    "LINEARIZATION_WARN_ANGLE",
+    "ArmModel",
+    "DeflectionProvider",
+    "check_takes_loads",
+    "takes_loads",
+]
 
 #: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
 LINEARIZATION_WARN_ANGLE = 0.1
@@ -40,22 +48,47 @@ class DeflectionProvider(Protocol):
     """What the core needs of a deflection model ε = E(F, q) (paper eq 25).
 
     :class:`semiflex_pin.deflection.DeflectionModel` is the implementation to subclass;
-    the core only calls these three.
+    the core calls these three, passes ``loads`` (a sequence of :class:`Wrench`) only where
+    some are given, and asks for ``joint_deflection`` and ``joint_stiffness`` where the
+    model has them (a DeflectionModel does; without them the joints are rigid).
     """
 
-    def __call__(self, theta: NDArray[np.float64], payload: float = 0.0) -> NDArray[np.float64]:
+    def __call__(
+        self, theta: NDArray[np.float64], payload: float | Payload = 0.0
+    ) -> NDArray[np.float64]:
         """Deflection array (m, k) [m, rad] at joint angles θ (n,) [rad] and a payload [kg]."""
         ...
 
-    def batch(
-        self, thetas: NDArray[np.float64], payloads: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
+    def batch(self, thetas: NDArray[np.float64], payloads: object) -> NDArray[np.float64]:
         """Deflections (N, m, k) of N configurations (N, n) and payloads (N,)."""
         ...
 
-    def jacobian(self, theta: NDArray[np.float64], payload: float = 0.0) -> NDArray[np.float64]:
+    def jacobian(
+        self, theta: NDArray[np.float64], payload: float | Payload = 0.0
+    ) -> NDArray[np.float64]:
         """dε/dθ, shape (m, k, n)."""
         ...
+
+
+def takes_loads(model: object) -> bool:
+    """Whether a deflection model's ``__call__`` takes ``loads`` (a third argument)."""
+    try:
+        params = list(inspect.signature(model).parameters.values())  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False
+    if any(p.kind is p.VAR_POSITIONAL for p in params) or any(p.name == "loads" for p in params):
+        return True
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    return len(positional) >= 3
+
+
+def check_takes_loads(model: object) -> None:
+    """An InvalidOptionError naming a deflection model whose call takes no ``loads``."""
+    if not takes_loads(model):
+        raise InvalidOptionError(
+            f"deflection model {model!r} takes no external loads (its call has no loads "
+            "argument); use one that does, e.g. sf.BeamModel"
+        )
 
 
 def _in_base_frame(model: pin.Model, layout: ArmLayout) -> pin.Model:
@@ -373,6 +406,16 @@ class ArmModel:
         n = len(self.joint_names)
         return as_array(theta, (n,), "theta", f" [rad], one per joint of {self.joint_names}")
 
+    def check_joint_deflection(self, joint_deflection: ArrayLike) -> NDArray[np.float64]:
+        """``joint_deflection`` as a float array of shape (n,), or a clear error."""
+        n = len(self.joint_names)
+        return as_array(
+            joint_deflection,
+            (n,),
+            "joint_deflection",
+            f" [rad, m], one per joint of {self.joint_names}",
+        )
+
     def check_deflection(self, deflection: ArrayLike | None) -> NDArray[np.float64]:
         """``deflection`` as a float array of shape (m, k) (None: zeros), or a clear error."""
         if deflection is None:
@@ -448,6 +491,7 @@ class ArmModel:
         deflection: ArrayLike | None = None,
         linearized: bool = False,
         frame: str | None = None,
+        joint_deflection: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
         """Pose of a frame in the base frame O0, exact or first-order in the deflection.
 
@@ -464,6 +508,8 @@ class ArmModel:
                 [m, rad]. None: no deflection.
             linearized: Use the first-order deflection block (eq 19).
             frame: Frame name; None for the tip frame.
+            joint_deflection: Deflection Δθ of the compliant joints, shape (n,) [rad, m]
+                (:meth:`joint_deflection`): the joints sit at θ + Δθ. None: rigid joints.
 
         Returns:
             The (4, 4) homogeneous matrix of the frame in O0.
@@ -476,6 +522,8 @@ class ArmModel:
         Warns:
             LinearizationWarning: ``linearized`` and a deflection angle above 0.1 rad.
         """
+        if joint_deflection is not None:
+            theta = self.check_theta(theta) + self.check_joint_deflection(joint_deflection)
         q = self._plain_q(theta, deflection, linearized)
         if q is None:  # the checks: they raise, warn, or return what the inputs hold
             theta = self.check_theta(theta)
@@ -515,27 +563,39 @@ class ArmModel:
             )
         self.deflection_model = model
 
-    def deflection(self, theta: ArrayLike, payload: float = 0.0) -> NDArray[np.float64]:
-        """Deflection of every flexible link at θ under a payload, from the attached model.
+    def attached_model(self) -> DeflectionProvider:
+        """The attached deflection model, or an InvalidOptionError saying how to attach one."""
+        model = self.deflection_model
+        if model is None:
+            raise InvalidOptionError(
+                "no deflection model attached: call arm.set_deflection_model(...)"
+            )
+        return model
+
+    def deflection(
+        self, theta: ArrayLike, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> NDArray[np.float64]:
+        """Deflection of every flexible link at θ under the loads, from the attached model.
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg], >= 0.
+            payload: Mass hanging at the tip frame [kg], >= 0, or a :class:`Payload`
+                (a rigid body held at the tip frame).
+            loads: External wrenches (:class:`Wrench`) at frames of the arm.
 
         Returns:
             The deflection array (m, k) [m, rad] (see :meth:`forward_kinematics`).
 
         Raises:
-            InvalidOptionError: No deflection model attached.
+            InvalidOptionError: No deflection model attached, or one that cannot take the
+                loads given.
             ShapeError: A wrong ``theta``, or a model output of the wrong shape.
             NonFiniteError: A NaN or inf in the inputs or the model output.
             ParameterError: A negative payload.
         """
         model = self.deflection_model
         if model is None:
-            raise InvalidOptionError(
-                "no deflection model attached: call arm.set_deflection_model(...)"
-            )
+            model = self.attached_model()
         shapes = self._shapes
         if not (  # plain θ and a plain output skip the checks (they would return them as is)
             type(theta) is np.ndarray
@@ -544,7 +604,11 @@ class ArmModel:
             and math.isfinite(sum(theta.tolist()))
         ):
             theta = self.check_theta(theta)
-        out = model(theta, payload)
+        if loads:
+            check_takes_loads(model)
+            out = model(theta, payload, loads)  # type: ignore[call-arg]
+        else:
+            out = model(theta, payload)
         if (
             type(out) is np.ndarray
             and out.dtype is _FLOAT64
@@ -560,15 +624,57 @@ class ArmModel:
             f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
         )
 
-    def tip_position(
-        self, theta: ArrayLike, payload: float = 0.0, linearized: bool = False
+    def joint_deflection(
+        self, theta: ArrayLike, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
     ) -> NDArray[np.float64]:
-        """Tip position in O0 with the deflection of the attached model at θ and payload.
+        """Deflection Δθ of the compliant joints at θ under the loads, from the attached model.
+
+        Δθ = K⁻¹·τ, τ the static torque that gravity, the payload and the wrenches exert
+        about each joint: the joint's link side sits at θ + Δθ while its motor holds θ
+        (:meth:`forward_kinematics` with ``joint_deflection=``). Zeros for a model without
+        compliant joints.
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg], >= 0.
+            payload: Mass [kg] or :class:`Payload` at the tip frame.
+            loads: External wrenches (:class:`Wrench`).
+
+        Returns:
+            Δθ, shape (n,) [rad, m for prismatic joints], in :attr:`joint_names` order.
+
+        Raises:
+            InvalidOptionError: No deflection model attached.
+        """
+        model = self.attached_model()
+        theta = self.check_theta(theta)
+        joint = getattr(model, "joint_deflection", None)
+        if joint is None:  # a model of the bare protocol: no compliant joints
+            return np.zeros(theta.shape[0])
+        out = joint(theta, payload, loads) if loads else joint(theta, payload)
+        return as_array(
+            out,
+            self._shapes[0],
+            f"joint deflection of deflection model {model!r}",
+            f" [rad, m], one per joint of {self.joint_names}",
+        )
+
+    def tip_position(
+        self,
+        theta: ArrayLike,
+        payload: float | Payload = 0.0,
+        linearized: bool = False,
+        loads: Sequence[Wrench] = (),
+    ) -> NDArray[np.float64]:
+        """Tip position in O0 with the deflections of the attached model at θ and the loads.
+
+        The links bend by :meth:`deflection` and the compliant joints give by
+        :meth:`joint_deflection` (when the model has any).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass [kg] or :class:`Payload` at the tip frame.
             linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
+            loads: External wrenches (:class:`Wrench`).
 
         Returns:
             (px, py, pz) [m] in O0.
@@ -576,7 +682,11 @@ class ArmModel:
         Raises:
             InvalidOptionError: No deflection model attached.
         """
-        eps = self.deflection(theta, payload)
+        eps = self.deflection(theta, payload, loads)
+        model = self.deflection_model
+        if getattr(model, "joint_stiffness", None) is not None:
+            dtheta = self.joint_deflection(theta, payload, loads)
+            theta = self.check_theta(theta) + dtheta
         return self.forward_kinematics(theta, eps, linearized=linearized)[:3, 3].copy()
 
     def __repr__(self) -> str:

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
+from ..core.loads import Payload, Wrench
 from ..exceptions import (
     BeamRangeWarning,
     InvalidOptionError,
@@ -139,13 +140,14 @@ class BeamModel(DeflectionModel):
     def __init__(
         self,
         arm: ArmModel,
-        sections: Section | Mapping[str, Section],
-        material: Material | Mapping[str, Material],
+        sections: Section | Mapping[str, Section] | None = None,
+        material: Material | Mapping[str, Material] | None = None,
         timoshenko: bool = False,
         include_self_weight: bool = True,
         nonlinear: bool = False,
         segments: int = 8,
         weight_placement: str = "com",
+        joint_stiffness: float | Mapping[str, float] | None = None,
     ) -> None:
         """Set up the beams of every flexible link of ``arm``.
 
@@ -163,6 +165,9 @@ class BeamModel(DeflectionModel):
             weight_placement: ``"com"``: each link's weight at its URDF centre of mass
                 (:class:`LinkWeight`); ``"uniform"``: as a uniform bar on its axis (linear
                 model only).
+            joint_stiffness: Stiffness of the actuated joints [N·m/rad, N/m for prismatic
+                joints]: one number for every joint, or a dict joint name → stiffness;
+                None: rigid joints.
 
         Raises:
             ParameterError: A wrong section or material, a link missing from a dict, or a
@@ -191,6 +196,8 @@ class BeamModel(DeflectionModel):
         if not isinstance(arm, ArmModel):
             raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
         self.arm = arm
+        if joint_stiffness is not None:
+            raise InvalidOptionError("joint_stiffness is not yet supported")
         links = arm.flexible_links
         self.sections = _per_link(sections, Section, "sections", links)
         self.materials = _per_link(material, Material, "material", links)
@@ -339,12 +346,15 @@ class BeamModel(DeflectionModel):
         )
         return np.array(values).reshape(-1, 6)
 
-    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def __call__(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """Deflection of every flexible link at θ under the payload (see :class:`BeamModel`).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg], >= 0.
+            payload: Mass hanging at the tip frame [kg], >= 0, or a Payload.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`) at frames of the arm.
 
         Returns:
             Shape (m, 3) planar or (m, 6) spatial [m, rad], in each O_i^I.
@@ -359,6 +369,9 @@ class BeamModel(DeflectionModel):
             BeamRangeWarning: The linear model and a link's :meth:`geometric_error` above
                 1 % (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
+        if loads or isinstance(payload, Payload):
+            self.refuse_loads(loads)
+            payload = self.point_mass(payload)
         if self.segmented is not None:
             return self.segmented.deflection(theta, payload)
         if not (  # plain inputs skip the full checks (same errors otherwise)
@@ -374,7 +387,11 @@ class BeamModel(DeflectionModel):
         return np.array(values[: self._size]).reshape(self._out_shape)
 
     def batch(
-        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.
 
@@ -390,6 +407,7 @@ class BeamModel(DeflectionModel):
             payloads: Payload per configuration, shape (N,) [kg].
             workers: Processes for the nonlinear model's equilibria; None or 1: this
                 process. The linear model, vectorised, always runs in this process.
+            loads: External wrenches; one with (N, 3) rows gives one wrench per row.
 
         Returns:
             Shape (N, m, k) [m, rad].
@@ -398,6 +416,7 @@ class BeamModel(DeflectionModel):
             ParameterError: A bad ``workers`` (not None or an integer >= 1).
         """
         check_workers(workers)
+        self.refuse_loads(loads)
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
         if self.segmented is not None:
             return self.segmented.batch(thetas, payloads, workers=workers)
@@ -405,7 +424,9 @@ class BeamModel(DeflectionModel):
         self._chunked(self._statics.deflection, thetas, payloads, out)
         return out
 
-    def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def jacobian(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """dε/dθ, analytic (exact derivative of the linear beam model).
 
         The compiled statics carry the derivatives of every operation along (forward mode):
@@ -414,11 +435,14 @@ class BeamModel(DeflectionModel):
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg].
+            payload: Mass hanging at the tip frame [kg], or a Payload.
+            loads: External wrenches.
 
         Returns:
             Shape (m, k, n) [m/rad, rad/rad].
         """
+        self.refuse_loads(loads)
+        payload = self.point_mass(payload)
         if self.segmented is not None:  # the implicit-function theorem at the equilibrium
             return self.segmented.jacobian(theta, payload)
         theta, payload = self.check_inputs(theta, payload)
@@ -427,12 +451,17 @@ class BeamModel(DeflectionModel):
         return np.array(values[start:]).reshape(self._out_shape + self._theta_shape)
 
     def batch_jacobian(
-        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n).
 
-        Warns like :meth:`batch`; ``workers`` as there.
+        Warns like :meth:`batch`; ``workers`` and ``loads`` as there.
         """
+        self.refuse_loads(loads)
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
         check_workers(workers)
         if self.segmented is not None:

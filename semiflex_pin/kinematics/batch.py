@@ -15,19 +15,26 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..core import LINEARIZATION_WARN_ANGLE, program
+from ..core import (
+    LINEARIZATION_WARN_ANGLE,
+    Payload,
+    Wrench,
+    batch_payloads,
+    bind_wrenches,
+    program,
+)
 from ..exceptions import InvalidOptionError, LinearizationWarning, NonFiniteError, ShapeError
 from ..urdf import ROW_ORDER
 from ..validation import (
     DEFAULT_CHUNK,
+    as_array,
     check_chunk_size,
-    check_payloads,
     check_workers,
     chunk_bounds,
 )
 
 if TYPE_CHECKING:
-    from collections.abc import Callable, Iterator
+    from collections.abc import Callable, Iterator, Sequence
 
     from ..core import ArmModel, DeflectionProvider
 
@@ -36,8 +43,10 @@ __all__ = [
     "check_payload_batch",
     "deflection_batch",
     "forward_kinematics_batch",
+    "joint_deflection_batch",
     "model_batch",
     "model_deflections",
+    "model_joint_deflections",
     "takes_workers",
     "tip_position_batch",
 ]
@@ -115,21 +124,22 @@ def check_batch(
 
 
 def check_payload_batch(
-    arm: ArmModel, thetas: ArrayLike, payloads: ArrayLike
+    arm: ArmModel, thetas: ArrayLike, payloads: object
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A batch of joint angles and payloads for the arm's deflection model, or a clear error.
 
-    The payloads go through :func:`semiflex_pin.validation.check_payloads` (the one payload
-    check); the joint angles through :func:`check_batch` (finiteness: chunk by chunk, as
-    the batch functions evaluate).
+    The payloads go through :func:`semiflex_pin.core.batch_payloads` (the one payload
+    check of a batch); the joint angles through :func:`check_batch` (finiteness: chunk by
+    chunk, as the batch functions evaluate).
 
     Args:
         arm: The arm, with a deflection model attached.
         thetas: Joint angles, shape (N, n) [rad].
-        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg], one
+            mass for every row, or one :class:`~semiflex_pin.Payload`.
 
     Returns:
-        ``thetas`` (N, n) and ``payloads`` (N,) as float arrays.
+        ``thetas`` (N, n) and the payload masses (N,) as float arrays.
 
     Raises:
         InvalidOptionError: No deflection model attached.
@@ -140,7 +150,7 @@ def check_payload_batch(
     if arm.deflection_model is None:
         raise InvalidOptionError("no deflection model attached: call arm.set_deflection_model(...)")
     th, _ = check_batch(arm, thetas, None)
-    return th, check_payloads(payloads, th.shape[0])
+    return th, batch_payloads(payloads, th.shape[0])[0]
 
 
 def _check_chunk(pairs: tuple[tuple[NDArray[np.float64], str], ...], offset: int) -> None:
@@ -196,60 +206,77 @@ class _AngleWatch:
 
 def takes_workers(model: DeflectionProvider) -> bool:
     """Whether ``model.batch`` takes a ``workers=`` keyword (or any keyword)."""
+    return _takes_keyword(model.batch, "workers")
+
+
+def _takes_keyword(function: object, name: str) -> bool:
     try:
-        params = inspect.signature(model.batch).parameters
+        params = inspect.signature(function).parameters  # type: ignore[arg-type]
     except (TypeError, ValueError, AttributeError):
         return False
-    return "workers" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
+    return name in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
 def model_batch(
     model: DeflectionProvider,
     thetas: NDArray[np.float64],
-    payloads: NDArray[np.float64],
+    payloads: object,
     workers: int | None,
+    loads: Sequence[Wrench] = (),
 ) -> object:
-    """``model.batch(thetas, payloads)``, with ``workers=`` where it goes.
+    """``model.batch(thetas, payloads)``, with ``workers=`` and ``loads=`` where they go.
 
     Args:
         model: A deflection model.
         thetas: Joint angles, shape (N, n) [rad].
-        payloads: Payloads, shape (N,) [kg].
+        payloads: Payloads, shape (N,) [kg], or one Payload for every row.
         workers: Checked (:func:`semiflex_pin.validation.check_workers`); None: not passed,
             nor 1 to a model whose batch takes only thetas and payloads.
+        loads: External wrenches (rows of the chunk); passed only when not empty.
 
     Returns:
         What the model's batch returns (unchecked).
 
     Raises:
-        InvalidOptionError: ``workers`` > 1 for a model whose batch takes no ``workers``.
+        InvalidOptionError: ``workers`` > 1 for a model whose batch takes no ``workers``,
+            or loads for a model whose batch takes none.
     """
+    batch: Callable[..., object] = model.batch
+    options: dict[str, object] = {}
+    if loads:
+        if not _takes_keyword(batch, "loads"):
+            raise InvalidOptionError(
+                f"the batch of deflection model {model!r} takes no external loads (no loads "
+                "argument); use one that does, e.g. sf.BeamModel"
+            )
+        options["loads"] = loads
     if workers is not None and takes_workers(model):
-        batch: Callable[..., object] = model.batch  # its signature takes workers=
-        return batch(thetas, payloads, workers=workers)
-    if workers is None or workers == 1:
-        return model.batch(thetas, payloads)
-    raise InvalidOptionError(
-        f"workers={workers}: the batch of deflection model {model!r} takes no workers "
-        "(batch(thetas, payloads)); pass workers=None or 1"
-    )
+        options["workers"] = workers
+    elif workers is not None and workers != 1:
+        raise InvalidOptionError(
+            f"workers={workers}: the batch of deflection model {model!r} takes no workers "
+            "(batch(thetas, payloads)); pass workers=None or 1"
+        )
+    return batch(thetas, payloads, **options)
 
 
 def model_deflections(
     arm: ArmModel,
     thetas: NDArray[np.float64],
-    payloads: NDArray[np.float64],
+    payloads: object,
     offset: int = 0,
     workers: int | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """The arm's deflection model on one chunk of checked inputs, its output checked.
 
     Args:
         arm: The arm, with a deflection model attached.
         thetas: Joint angles, shape (C, n), finite [rad] (see :func:`check_payload_batch`).
-        payloads: Payloads, shape (C,), finite, >= 0 [kg].
+        payloads: Payloads, shape (C,), finite, >= 0 [kg], or one Payload.
         offset: Row of the chunk's first configuration in its batch (for the messages).
         workers: Checked ``workers`` for ``model.batch`` (see :func:`model_batch`).
+        loads: External wrenches of the chunk (rows per configuration: the chunk's rows).
 
     Returns:
         The (C, m, k) deflection arrays [m, rad] from ``arm.deflection_model.batch``.
@@ -263,7 +290,7 @@ def model_deflections(
     model = arm.deflection_model
     if model is None:
         raise InvalidOptionError("no deflection model attached: call arm.set_deflection_model(...)")
-    eps = np.asarray(model_batch(model, thetas, payloads, workers), dtype=float)
+    eps = np.asarray(model_batch(model, thetas, payloads, workers, loads), dtype=float)
     shape = (thetas.shape[0], *arm.deflection_shape)
     if eps.shape != shape:
         raise ShapeError(
@@ -275,33 +302,106 @@ def model_deflections(
     return eps
 
 
+def model_joint_deflections(
+    arm: ArmModel,
+    thetas: NDArray[np.float64],
+    payloads: object,
+    workers: int | None = None,
+    loads: Sequence[Wrench] = (),
+) -> NDArray[np.float64] | None:
+    """The joint deflections Δθ (C, n) of the arm's model on one checked chunk, or None.
+
+    None when the model has no compliant joint (``joint_stiffness`` None or missing).
+
+    Args:
+        arm: The arm, with a deflection model attached.
+        thetas: Joint angles, shape (C, n), finite [rad].
+        payloads: Payloads (C,) [kg], or one Payload.
+        workers: Checked ``workers``, passed on.
+        loads: External wrenches of the chunk.
+
+    Raises:
+        ShapeError: An output of the wrong shape.
+        NonFiniteError: A NaN or inf in it.
+    """
+    model = arm.deflection_model
+    if getattr(model, "joint_stiffness", None) is None:
+        return None
+    joint: Callable[..., object] = model.joint_deflection_batch  # type: ignore[union-attr]
+    out = joint(thetas, payloads, workers=workers, loads=loads)
+    n = len(arm.joint_names)
+    return as_array(
+        out,
+        (thetas.shape[0], n),
+        f"joint deflections of deflection model {model!r}",
+        f" [rad, m], one row per configuration of joints {arm.joint_names}",
+    )
+
+
+def _chunk_loads(bound: Sequence[object], start: int, stop: int, count: int) -> tuple[Wrench, ...]:
+    """The wrenches of rows start:stop of a batch of ``count`` (constant ones as they are)."""
+    out = []
+    for b in bound:
+        w = b.wrench  # type: ignore[attr-defined]
+        if w.count is None or (start == 0 and stop == count):
+            out.append(w)
+        else:
+            out.append(Wrench(w.frame, w.force[start:stop], w.torque[start:stop], w.expressed))
+    return tuple(out)
+
+
 def _deflection_chunks(
     arm: ArmModel,
     thetas: ArrayLike,
-    payloads: ArrayLike,
+    payloads: object,
     chunk_size: int,
     workers: int | None,
-) -> tuple[int, int, Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64]]]]:
+    loads: Sequence[Wrench] = (),
+    joints: bool = False,
+) -> tuple[
+    int,
+    int,
+    Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]],
+]:
     """The checked batch, chunk by chunk through the arm's deflection model.
 
     The arguments are checked here (the chunk's joint angles as its turn comes).
 
+    Args:
+        arm: The arm, with a deflection model attached.
+        thetas: Joint angles (N, n) [rad].
+        payloads: Payloads, as :func:`deflection_batch` takes them.
+        chunk_size: Configurations per chunk.
+        workers: Passed to the model's batch.
+        loads: External wrenches.
+        joints: Also the joint deflections of each chunk (None where the model has no
+            compliant joint).
+
     Returns:
-        N, the checked chunk size, and an iterator of (start, stop, θ (C, n), ε (C, m, k))
-        per chunk.
+        N, the checked chunk size, and an iterator of (start, stop, θ (C, n), ε (C, m, k),
+        Δθ (C, n) or None) per chunk.
     """
     chunk = check_chunk_size(chunk_size)
     workers = check_workers(workers)
-    th, pl = check_payload_batch(arm, thetas, payloads)
+    th, masses = check_payload_batch(arm, thetas, payloads)
+    count = th.shape[0]
+    body = payloads if isinstance(payloads, Payload) and not payloads.is_point else None
+    bound = bind_wrenches(arm, loads, count) if loads else ()
 
-    def chunks() -> Iterator[tuple[int, int, NDArray[np.float64], NDArray[np.float64]]]:
-        for start, stop in chunk_bounds(th.shape[0], chunk):
+    def chunks() -> Iterator[
+        tuple[int, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]
+    ]:
+        for start, stop in chunk_bounds(count, chunk):
             tc = th[start:stop]
             if not _finite(tc):
                 _check_chunk(((tc, "thetas"),), start)
-            yield start, stop, tc, model_deflections(arm, tc, pl[start:stop], start, workers)
+            pc = body if body is not None else masses[start:stop]
+            lc = _chunk_loads(bound, start, stop, count)
+            eps = model_deflections(arm, tc, pc, start, workers, lc)
+            dth = model_joint_deflections(arm, tc, pc, workers, lc) if joints else None
+            yield start, stop, tc, eps, dth
 
-    return th.shape[0], chunk, chunks()
+    return count, chunk, chunks()
 
 
 # ---------------------------------------------------------------------- public functions
@@ -312,6 +412,7 @@ def forward_kinematics_batch(
     linearized: bool = False,
     frame: str | None = None,
     chunk_size: int = DEFAULT_CHUNK,
+    joint_deflections: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """Poses of a frame in O0 for N configurations at once, exact or first-order.
 
@@ -326,6 +427,8 @@ def forward_kinematics_batch(
         linearized: Use the first-order deflection block (eq 19).
         frame: Frame name; None for the tip frame.
         chunk_size: Configurations evaluated at once (bounds the working memory).
+        joint_deflections: Deflections Δθ of the compliant joints, shape (N, n) [rad, m]
+            (:func:`joint_deflection_batch`): the joints sit at θ + Δθ. None: rigid joints.
 
     Returns:
         The (N, 4, 4) homogeneous matrices.
@@ -338,6 +441,8 @@ def forward_kinematics_batch(
     """
     chunk = check_chunk_size(chunk_size)
     th, de = check_batch(arm, thetas, deflections)
+    if joint_deflections is not None:
+        th = th + _check_joint_rows(arm, joint_deflections, th.shape[0])
     prog = program(arm, frame, linearized)
     count = th.shape[0]
     out = np.empty((count, 4, 4))
@@ -354,63 +459,124 @@ def forward_kinematics_batch(
     return out
 
 
+def _check_joint_rows(
+    arm: ArmModel, joint_deflections: ArrayLike, count: int
+) -> NDArray[np.float64]:
+    """Joint deflections (N, n) of a batch of N, shape-checked (finiteness: by the chunks)."""
+    n = len(arm.joint_names)
+    names = ", ".join(arm.joint_names)
+    expected = f"{_shape_text((n,))} [rad, m], one row per configuration ({names})"
+    arr = _as_float(joint_deflections, "joint_deflections", expected)
+    if arr.shape != (count, n):
+        raise ShapeError(f"joint_deflections must have shape {expected}, got shape {arr.shape}")
+    return arr
+
+
 def deflection_batch(
     arm: ArmModel,
     thetas: ArrayLike,
-    payloads: ArrayLike,
+    payloads: object,
     chunk_size: int = DEFAULT_CHUNK,
     workers: int | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """Deflections of N configurations from the arm's deflection model, chunk by chunk.
 
     Args:
         arm: The arm, with a deflection model attached.
         thetas: Joint angles, shape (N, n) [rad].
-        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg], one
+            mass for every row, or one :class:`~semiflex_pin.Payload` for every row.
         chunk_size: Configurations passed to ``arm.deflection_model.batch`` at once.
         workers: Passed to ``arm.deflection_model.batch(..., workers=)`` of each chunk:
             processes for the nonlinear :class:`~semiflex_pin.deflection.BeamModel`; the
             linear one and :class:`~semiflex_pin.paper.measured.MeasuredDeflection`
             ignore it, the generic loop (e.g. :class:`~semiflex_pin.deflection.\
 CallableDeflection`) refuses more than 1. None: not passed.
+        loads: External wrenches (:class:`~semiflex_pin.Wrench`); one with (N, 3) force
+            or torque rows gives one wrench per configuration.
 
     Returns:
         The (N, m, k) deflection arrays [m, rad].
 
     Raises:
-        InvalidOptionError: No deflection model attached, or a chunk size below 1.
+        InvalidOptionError: No deflection model attached, a chunk size below 1, or loads
+            the model cannot take.
         ShapeError: A wrong shape, or payloads of another length than thetas.
         NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
         ParameterError: A negative payload (the message names the first one), or
             ``workers`` not None or an integer >= 1.
+        UnknownNameError: A wrench at a frame the arm does not have.
     """
-    count, _, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
+    count, _, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers, loads)
     out = np.empty((count, *arm.deflection_shape))
-    for start, stop, _, eps in chunks:
+    for start, stop, _, eps, _ in chunks:
         out[start:stop] = eps
+    return out
+
+
+def joint_deflection_batch(
+    arm: ArmModel,
+    thetas: ArrayLike,
+    payloads: object,
+    chunk_size: int = DEFAULT_CHUNK,
+    workers: int | None = None,
+    loads: Sequence[Wrench] = (),
+) -> NDArray[np.float64]:
+    """Joint deflections Δθ of N configurations from the arm's deflection model.
+
+    Zeros for a model without compliant joints; arguments and errors as
+    :func:`deflection_batch`.
+
+    Returns:
+        The (N, n) joint deflections [rad, m], in ``arm.joint_names`` order.
+    """
+    chunk = check_chunk_size(chunk_size)
+    workers = check_workers(workers)
+    th, masses = check_payload_batch(arm, thetas, payloads)
+    count = th.shape[0]
+    out = np.zeros((count, len(arm.joint_names)))
+    model = arm.deflection_model
+    body = payloads if isinstance(payloads, Payload) and not payloads.is_point else None
+    bound = bind_wrenches(arm, loads, count) if loads else ()
+    if getattr(model, "joint_stiffness", None) is None:
+        return out
+    for start, stop in chunk_bounds(count, chunk):
+        tc = th[start:stop]
+        if not _finite(tc):
+            _check_chunk(((tc, "thetas"),), start)
+        pc = body if body is not None else masses[start:stop]
+        dth = model_joint_deflections(arm, tc, pc, workers, _chunk_loads(bound, start, stop, count))
+        assert dth is not None
+        out[start:stop] = dth
     return out
 
 
 def tip_position_batch(
     arm: ArmModel,
     thetas: ArrayLike,
-    payloads: ArrayLike,
+    payloads: object,
     linearized: bool = False,
     chunk_size: int = DEFAULT_CHUNK,
     workers: int | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """Tip positions in O0 of N configurations, deflected by the arm's deflection model.
 
-    Each chunk goes through ``arm.deflection_model.batch`` and then the compiled chain
-    (positions only); equal to :meth:`~semiflex_pin.core.ArmModel.tip_position` of each row.
+    Each chunk goes through ``arm.deflection_model.batch`` (and its
+    ``joint_deflection_batch`` when it has compliant joints: the joints then sit at
+    θ + Δθ) and then the compiled chain (positions only); equal to
+    :meth:`~semiflex_pin.core.ArmModel.tip_position` of each row.
 
     Args:
         arm: The arm, with a deflection model attached.
         thetas: Joint angles, shape (N, n) [rad].
-        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+        payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg], one
+            mass for every row, or one Payload.
         linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
         chunk_size: Configurations evaluated at once.
         workers: Passed to the deflection model's batch, as in :func:`deflection_batch`.
+        loads: External wrenches, as in :func:`deflection_batch`.
 
     Returns:
         The (N, 3) tip positions [m].
@@ -421,14 +587,16 @@ def tip_position_batch(
             checks of the same inputs).
         UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
     """
-    count, chunk, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers)
+    count, chunk, chunks = _deflection_chunks(
+        arm, thetas, payloads, chunk_size, workers, loads, joints=True
+    )
     prog = program(arm, None, linearized)
     out = np.empty((count, 3))
     watch = _AngleWatch(arm)
     work = prog.work(min(chunk, max(count, 1)))
-    for start, stop, tc, eps in chunks:
+    for start, stop, tc, eps, dth in chunks:
         if linearized:
             watch.see(eps, start)
-        prog.positions(tc, eps, out[start:stop], work)
+        prog.positions(tc if dth is None else tc + dth, eps, out[start:stop], work)
     watch.warn()
     return out

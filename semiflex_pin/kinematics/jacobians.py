@@ -14,7 +14,9 @@ from ..exceptions import InvalidOptionError
 from ..urdf import ROW_ORDER
 
 if TYPE_CHECKING:
-    from ..core import ArmModel
+    from collections.abc import Sequence
+
+    from ..core import ArmModel, Payload, Wrench
 
 __all__ = [
     "JacobianData",
@@ -381,39 +383,52 @@ def frame_jacobian(
 def total_jacobian(
     arm: ArmModel,
     theta: ArrayLike,
-    payload: float = 0.0,
+    payload: float | Payload = 0.0,
     linearized: bool = False,
     frame: str | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """The total derivative of a frame's pose w.r.t. θ through the arm's deflection model.
 
-    d/dθ f(θ, E(F, θ)) = ∂f/∂θ + ∂f/∂ε · dε/dθ (paper eq 26), with ε and dε/dθ from
-    ``arm.deflection_model`` for the payload [kg] at the tip.
+    d/dθ f(θ + Δθ(θ), E(F, θ)) = ∂f/∂θ · (I + dΔθ/dθ) + ∂f/∂ε · dε/dθ (paper eq 26, with
+    the compliant joints), with ε, dε/dθ, Δθ and dΔθ/dθ from ``arm.deflection_model`` under
+    the payload and the loads; ∂f/∂θ and ∂f/∂ε at (θ + Δθ, ε). Without compliant joints
+    Δθ = 0.
 
     Args:
         arm: The flexible arm, with a deflection model attached.
         theta: Joint angles, shape (n,) [rad].
-        payload: Mass hanging at the tip frame [kg].
+        payload: Mass hanging at the tip frame [kg], or a :class:`~semiflex_pin.Payload`.
         linearized: Use the first-order kinematics for ∂f/∂θ and ∂f/∂ε.
         frame: Frame name; None for the tip frame.
+        loads: External wrenches (:class:`~semiflex_pin.Wrench`).
 
     Returns:
         The (6, n) Jacobian in O0, rows as in :func:`frame_jacobians`.
 
     Raises:
-        InvalidOptionError: No deflection model attached.
+        InvalidOptionError: No deflection model attached, or loads it cannot take.
         ShapeError: ``theta`` of the wrong shape, or a payload that is not a number.
         NonFiniteError: A NaN or inf in ``theta`` or the payload.
         UnknownNameError: An unknown frame name.
         ParameterError: A negative payload.
     """
     theta = arm.check_theta(theta)
-    deflection = arm.deflection(theta, payload)  # raises when no model is attached
-    model = arm.deflection_model
-    assert model is not None
-    Jt, Je = frame_jacobians(arm, theta, deflection, linearized=linearized, frame=frame)
-    D = np.asarray(model.jacobian(theta, payload), dtype=float)
-    J: NDArray[np.float64] = Jt + Je.reshape(6, -1) @ D.reshape(-1, theta.shape[0])
+    deflection = arm.deflection(theta, payload, loads)  # raises when no model is attached
+    model = arm.attached_model()
+    extra = (loads,) if loads else ()
+    D = np.asarray(model.jacobian(theta, payload, *extra), dtype=float)
+    n = theta.shape[0]
+    at = theta
+    joints = getattr(model, "joint_stiffness", None) is not None
+    if joints:
+        at = theta + arm.joint_deflection(theta, payload, loads)
+    Jt, Je = frame_jacobians(arm, at, deflection, linearized=linearized, frame=frame)
+    J: NDArray[np.float64] = Jt + Je.reshape(6, -1) @ D.reshape(-1, n)
+    if joints:
+        joint_jacobian = model.joint_jacobian  # type: ignore[attr-defined]
+        Dj = np.asarray(joint_jacobian(theta, payload, *extra), dtype=float)
+        J = J + Jt @ Dj
     return J
 
 

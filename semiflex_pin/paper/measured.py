@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.polynomial import Polynomial
 
+from ..core import Payload, Wrench
 from ..deflection import DeflectionModel
 from ..exceptions import MeasurementError, OutOfRangeError, ParameterError, ShapeError
 from ..validation import check_workers
@@ -362,15 +363,20 @@ class MeasuredDeflection(DeflectionModel):
         return np.einsum("nmqd,nd->nmq", coef, powers)
 
     def batch(
-        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """Deflection for many configurations at once (vectorised).
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
-            payloads: Payload per configuration, shape (N,) [kg].
+            payloads: Payload per configuration, shape (N,) [kg], or one mass for every row.
             workers: Accepted and ignored, as by the linear :class:`BeamModel`: the
                 interpolation is vectorised and runs in this process.
+            loads: Refused unless empty: the readings were taken under payloads only.
 
         Returns:
             Shape (N, m, 3): (δx [m], δy [m], dφ [rad]) per configuration and link.
@@ -382,17 +388,23 @@ class MeasuredDeflection(DeflectionModel):
             OutOfRangeError: A configuration outside the grid or a payload outside the
                 measured loads (no extrapolation).
             ParameterError: ``workers`` not None or an integer >= 1.
+            InvalidOptionError: Non-empty ``loads``, or a Payload with a centre of mass or
+                an inertia.
         """
         check_workers(workers)
+        self.refuse_loads(loads)
         thetas, payloads = self.check_batch_inputs(thetas, payloads)
         return self._evaluate(thetas, payloads)
 
-    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def __call__(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """Deflection at one configuration.
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Payload hanging at the tip [kg].
+            payload: Payload hanging at the tip [kg] (a point Payload counts as its mass).
+            loads: Refused unless empty: the readings were taken under payloads only.
 
         Returns:
             Shape (m, 3): (δx [m], δy [m], dφ [rad]) per link.
@@ -402,6 +414,9 @@ class MeasuredDeflection(DeflectionModel):
             NonFiniteError: A NaN or inf.
             ParameterError: A negative payload.
             OutOfRangeError: Outside the measured grid or loads (no extrapolation).
+            InvalidOptionError: Non-empty ``loads``, or a Payload with a centre of mass or
+                an inertia.
         """
+        self.refuse_loads(loads)
         theta, payload = self.check_inputs(theta, payload)
         return self._evaluate(theta[None, :], np.array([payload]))[0]
