@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..core.loads import Payload, Wrench, batch_payloads, bind_wrenches
+from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenches
 from ..exceptions import (
     InvalidOptionError,
     NonFiniteError,
@@ -295,6 +295,7 @@ class DeflectionModel(abc.ABC):
             Shape (n,), in the order of ``arm.joint_names``.
         """
         theta = self.check_inputs(theta, 0.0)[0]
+        as_payload(payload)
         self.check_loads(loads)
         return np.zeros(theta.shape[0])
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import warnings
 from collections.abc import Mapping, Sequence
@@ -9,20 +10,23 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
-from ..core.loads import Payload, Wrench
+from ..core.loads import Payload, Wrench, batch_payloads, bind_wrenches
 from ..exceptions import (
     BeamRangeWarning,
     InvalidOptionError,
+    NonFiniteError,
     ParameterError,
     ShapeError,
     UnknownNameError,
 )
-from ..validation import DEFAULT_CHUNK, as_array, check_workers
+from ..validation import DEFAULT_CHUNK, as_array, check_payload, check_workers
 from ..validation import is_numeric as _numeric
 from ..validation import outside_stacklevel as _outside_stacklevel
+from .attached import AttachedBody, check_merged_inertias, frame_links, link_attachments
 from .base import DeflectionModel
-from .compliance import beam_compliance, beam_frame, beam_moment_compliance
+from .compliance import beam_compliance, beam_frame, beam_moment_compliance, point_compliance
 from .linear_range import (
     AXIAL_AMPLIFICATION,
     BEAM_RANGE_ADVICE,
@@ -32,7 +36,7 @@ from .linear_range import (
     range_map,
 )
 from .sections import Material, Section
-from .statics import Statics, StaticsFunction
+from .statics import PLAIN, BeamPoint, Signature, Statics, StaticsFunction, moving_joints
 from .weight import (
     WEIGHT_PLACEMENTS,
     WEIGHT_ROUNDING,
@@ -170,12 +174,19 @@ class BeamModel(DeflectionModel):
                 None: rigid joints.
 
         Raises:
-            ParameterError: A wrong section or material, a link missing from a dict, or a
-                link of zero length.
-            UnknownNameError: A dict key that is not a flexible link.
+            ParameterError: A wrong section or material, a link missing from a dict, a
+                link of zero length, a joint stiffness that is not a number > 0 or is
+                given to a mimic joint, or ``arm.model``'s body inertias edited after the
+                arm was built (they are no longer the URDF's).
+            NonFiniteError: A joint stiffness that is NaN or inf.
+            UnknownNameError: A dict key that is not a flexible link, or a joint stiffness
+                for a joint that is not an actuated joint (the message names the closest).
             InvalidOptionError: ``nonlinear`` not a bool, an unknown ``weight_placement``
-                or ``"uniform"`` with ``nonlinear=True``, or a planar link that bends out
-                of its plane with ``nonlinear=True``.
+                or ``"uniform"`` with ``nonlinear=True``, a planar link that bends out
+                of its plane with ``nonlinear=True``, or ``joint_stiffness`` with
+                ``nonlinear=True`` (not yet supported).
+            TopologyError: A joint that moves with θ (a mimic joint) hangs off a flexible
+                link before its distal frame.
         """
         from ..core import ArmModel
         from .nonlinear import SegmentedBeams, check_segments
@@ -196,8 +207,12 @@ class BeamModel(DeflectionModel):
         if not isinstance(arm, ArmModel):
             raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
         self.arm = arm
-        if joint_stiffness is not None:
-            raise InvalidOptionError("joint_stiffness is not yet supported")
+        self._joint_stiffness = _joint_stiffness(arm, joint_stiffness)
+        if self.nonlinear and self._joint_stiffness is not None:
+            raise InvalidOptionError(
+                "joint_stiffness is not yet supported by nonlinear=True; use the linear "
+                "model (nonlinear=False) for compliant joints"
+            )
         links = arm.flexible_links
         self.sections = _per_link(sections, Section, "sections", links)
         self.materials = _per_link(material, Material, "material", links)
@@ -218,8 +233,20 @@ class BeamModel(DeflectionModel):
         infos = arm.extended.flexible
         m = len(infos)
         first_virtual = [model.getJointId(info.joints[0]) for info in infos]
+        moving = {model.names[mj.joint_id] for mj in moving_joints(model, arm.layout, data)}
+        attachments = link_attachments(arm, data, moving) if m else []
+        frame_link = frame_links(model) if m else []
+        carriers = {
+            int(model.frames[fid].parentJoint)
+            for fid, name in enumerate(frame_link)
+            if any(name in att.links for att in attachments)
+        }
+        check_merged_inertias(arm, data, carriers)
         # compliances, rotated from the beam frame into O_i^I
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
+        self.body_compliance = np.zeros((m, 6, 3))
+        self.attached_bodies: list[tuple[AttachedBody, ...]] = [att.bodies for att in attachments]
+        beam_points: dict[int, BeamPoint] = {}
         self.link_masses = np.zeros(m)
         self.compliance = np.zeros((m, 6, 6))
         self.self_weight_compliance = np.zeros((m, 6, 3))
@@ -269,92 +296,219 @@ class BeamModel(DeflectionModel):
             self._range_maps[i] = range_map(length, self.sections[info.link], Rb, arm.dofs)[
                 :, :translations
             ]
+            beam = (length, Rb, section, material, self.timoshenko)
+            for piece in attachments[i].bodies:
+                self.body_compliance[i] += point_compliance(piece.com, *beam)[:, :3] * piece.mass
+            for fid, name in enumerate(frame_link):
+                if name in attachments[i].links:
+                    origin = oM_ideal.actInv(data.oMf[fid]).translation
+                    beam_points[fid] = BeamPoint(i, point_compliance(origin, *beam))
+        stiffness = self._joint_stiffness
         self._statics = Statics(
             model,
             arm.layout,
             first_virtual,
             self.compliance,
-            self.self_weight_compliance,
+            self.self_weight_compliance + self.body_compliance,
             self._range_maps,
             self._rows,
+            None if stiffness is None else 1.0 / stiffness,
+            beam_points,
         )
-        self._out_shape = self._statics.shape
+        self._out_shape = (m, len(self._rows))
         self._size = self._out_shape[0] * self._out_shape[1]
         self._theta_shape = (n,)
+        self._joints = self._statics.joints
 
     # ------------------------------------------------------------------ the statics
+    @property
+    def joint_stiffness(self) -> np.ndarray | None:
+        """Stiffness of each joint of θ, shape (n,) [N·m/rad, N/m], inf where rigid.
+
+        None when no joint is compliant (``joint_stiffness=None``).
+        """
+        return None if self._joint_stiffness is None else self._joint_stiffness.copy()
+
     def _gravity(self) -> list[float]:
         """Gravity of ``arm.model`` in the world frame [m/s²], read at each call."""
         gravity: list[float] = self.arm.model.gravity.linear.tolist()
         return gravity
 
+    def _loads(
+        self, payload: object, loads: object, count: int | None
+    ) -> tuple[float | np.ndarray, Signature, list[float | np.ndarray]]:
+        """The payload mass(es), the signature and the extra inputs X of checked loads.
+
+        Args:
+            payload: A mass or a Payload (``count`` None), or a batch's payloads.
+            loads: The wrenches.
+            count: The batch size; None for one configuration.
+
+        Returns:
+            The mass (one configuration) or the (N,) masses; the :data:`Signature`; the
+            inputs X (floats, or (N,) arrays for the wrenches with rows per configuration).
+        """
+        if count is None:
+            body = payload if isinstance(payload, Payload) and not payload.is_point else None
+            mass: float | np.ndarray = (
+                payload.mass if isinstance(payload, Payload) else check_payload(payload)
+            )
+        else:
+            mass, body = batch_payloads(payload, count)
+        bound = bind_wrenches(self.arm, loads, count) if loads else ()
+        signature: Signature = (body is not None, tuple((b.frame_id, b.local) for b in bound))
+        X: list[float | np.ndarray] = [] if body is None else body.first_moment.tolist()
+        for b in bound:
+            for values in (b.force, b.torque):
+                X += (
+                    values.tolist()
+                    if values.ndim == 1
+                    else [np.ascontiguousarray(c) for c in values.T]
+                )
+        if signature != PLAIN and self.segmented is not None:
+            raise InvalidOptionError(
+                "loads (wrenches) and payload bodies are not yet supported by "
+                "nonlinear=True; use the linear model (nonlinear=False)"
+            )
+        return mass, signature, X
+
     def _evaluate(
-        self, function: StaticsFunction, theta: np.ndarray, payload: float
+        self,
+        function: StaticsFunction,
+        theta: np.ndarray,
+        payload: float,
+        X: list[float | np.ndarray] | None = None,
+        warn: bool = True,
     ) -> tuple[float, ...]:
         """A compiled function of the statics at one checked configuration; warns out of range.
 
         Its values start with the deflection rows and the squared range estimates.
         """
-        values = function(theta.tolist(), payload, *self._gravity(), math.sin, math.cos)
+        args = (theta.tolist(), payload, *self._gravity(), math.sin, math.cos)
+        values = function(*args) if X is None else function(*args, X)
         ranges = values[self._size : self._size + self._out_shape[0]]
-        if max(ranges) > BEAM_RANGE_LIMIT**2:
+        if warn and ranges and max(ranges) > BEAM_RANGE_LIMIT**2:
             errors = np.sqrt(np.array(ranges))[:, None]
             self._warn_range(errors, theta[None], np.array([payload]))
         return values
 
     def _chunked(
-        self, function: StaticsFunction, thetas: np.ndarray, payloads: np.ndarray, out: np.ndarray
+        self,
+        function: StaticsFunction,
+        thetas: np.ndarray,
+        payloads: np.ndarray,
+        out: np.ndarray,
+        start_at: int,
+        X: list[float | np.ndarray] | None = None,
+        warn: bool = True,
     ) -> None:
         """A compiled function over N checked configurations, in chunks of :data:`BATCH_CHUNK`.
 
-        ``out`` (N, ...) receives the values after the deflection rows and range estimates
-        (the Jacobian), or the deflection rows when there are none; warns out of range.
+        ``out`` (N, ...) receives the values from ``start_at`` on (as many as it holds per
+        configuration); warns out of range.
         """
         count = thetas.shape[0]
         m, size = self._out_shape[0], self._size
         errors = np.empty((m, count))
         flat = out.reshape(count, int(np.prod(out.shape[1:])))
+        width = flat.shape[1]
+        needed = max(start_at + width, size + m)  # the values to read: these and the ranges
         gravity = self._gravity()
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
             rows = np.ascontiguousarray(thetas[start:stop].T)
-            values = function(rows, payloads[start:stop], *gravity, np.sin, np.cos)
-            chunk = np.empty((len(values), stop - start))
-            for r, value in enumerate(values):
+            args = (rows, payloads[start:stop], *gravity, np.sin, np.cos)
+            if X is None:
+                values = function(*args)
+            else:
+                chunk_X = [x if isinstance(x, float) else x[start:stop] for x in X]
+                values = function(*args, chunk_X)
+            chunk = np.empty((needed, stop - start))
+            for r, value in enumerate(values[:needed]):
                 chunk[r] = value
             np.sqrt(chunk[size : size + m], out=errors[:, start:stop])
-            flat[start:stop] = (chunk[size + m :] if len(values) > size + m else chunk[:size]).T
-        self._warn_range(errors, thetas, payloads)
+            flat[start:stop] = chunk[start_at : start_at + width].T
+        if warn:
+            self._warn_range(errors, thetas, payloads)
 
-    def wrenches(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def _single(
+        self,
+        theta: ArrayLike,
+        payload: object,
+        loads: object,
+        jacobian: bool,
+        warn: bool = True,
+    ) -> tuple[tuple[float, ...], np.ndarray]:
+        """The values of the compiled statics at one configuration, and the checked θ."""
+        theta_arr = self.arm.check_theta(theta)
+        mass, signature, X = self._loads(payload, loads, None)
+        program = self._statics.program(signature)
+        function = program.jacobian if jacobian else program.deflection
+        values = self._evaluate(
+            function, theta_arr, float(mass), X if signature != PLAIN else None, warn
+        )
+        return values, theta_arr
+
+    def _batched(
+        self,
+        thetas: object,
+        payloads: object,
+        loads: object,
+        shape: tuple[int, ...],
+        start_at: int,
+        jacobian: bool,
+        warn: bool = True,
+    ) -> np.ndarray:
+        """The compiled statics over a batch: out (N, *shape) from value ``start_at`` on."""
+        thetas_arr = self.check_thetas(thetas)
+        count = thetas_arr.shape[0]
+        masses, signature, X = self._loads(payloads, loads, count)
+        program = self._statics.program(signature)
+        function = program.jacobian if jacobian else program.deflection
+        out = np.empty((count, *shape))
+        plain = signature == PLAIN
+        self._chunked(
+            function, thetas_arr, np.asarray(masses), out, start_at, None if plain else X, warn
+        )
+        return out
+
+    def wrenches(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """The load on each link's tip: force and moment about O_i^I, in O_i^I.
 
-        It is the weight of everything beyond O_i^I plus the payload (the wrench that the
-        bodies beyond exert on the link; Pinocchio's static RNEA gives it as ``−data.f[j]``,
-        j the link's first virtual joint, at zero deflection).
+        It is the weight of everything beyond O_i^I, the payload and the wrenches beyond
+        O_i^I (the wrench that the bodies beyond exert on the link; Pinocchio's static RNEA
+        gives it as ``−data.f[j]``, j the link's first virtual joint, at zero deflection,
+        with the wrenches as external forces).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg].
+            payload: Mass hanging at the tip frame [kg], or a Payload.
+            loads: External wrenches.
 
         Returns:
             Shape (m, 6): (Fx, Fy, Fz, Mx, My, Mz) [N, N·m] per link.
         """
-        theta, payload = self.check_inputs(theta, payload)
-        values = self._statics.wrenches(
-            theta.tolist(), payload, *self._gravity(), math.sin, math.cos
-        )
+        theta_arr = self.arm.check_theta(theta)
+        mass, signature, X = self._loads(payload, loads, None)
+        function = self._statics.program(signature).wrenches
+        args = (theta_arr.tolist(), float(mass), *self._gravity(), math.sin, math.cos)
+        values = function(*args) if signature == PLAIN else function(*args, X)
         return np.array(values).reshape(-1, 6)
 
     def __call__(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
     ) -> np.ndarray:
-        """Deflection of every flexible link at θ under the payload (see :class:`BeamModel`).
+        """Deflection of every flexible link at θ under the loads (see :class:`BeamModel`).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg], >= 0, or a Payload.
-            loads: External wrenches (:class:`~semiflex_pin.Wrench`) at frames of the arm.
+            payload: Mass hanging at the tip frame [kg], >= 0, or a Payload (a body held
+                at the tip frame: its weight acts at its centre of mass).
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`) at frames of the arm:
+                one beyond a link's O_i^I loads its tip, one at a frame on a link before
+                O_i^I the link where it acts.
 
         Returns:
             Shape (m, 3) planar or (m, 6) spatial [m, rad], in each O_i^I.
@@ -363,27 +517,28 @@ class BeamModel(DeflectionModel):
             ShapeError: ``theta`` of the wrong shape.
             NonFiniteError: A NaN or inf.
             ParameterError: A negative payload.
+            UnknownNameError: A wrench at a frame the arm does not have.
             ConvergenceError: ``nonlinear=True`` and no stable equilibrium found.
 
         Warns:
             BeamRangeWarning: The linear model and a link's :meth:`geometric_error` above
                 1 % (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
-        if loads or isinstance(payload, Payload):
-            self.refuse_loads(loads)
-            payload = self.point_mass(payload)
         if self.segmented is not None:
-            return self.segmented.deflection(theta, payload)
-        if not (  # plain inputs skip the full checks (same errors otherwise)
-            type(theta) is np.ndarray
+            self._loads(payload, loads, None)  # refuses what the nonlinear model cannot take
+            return self.segmented.deflection(theta, self.point_mass(payload))
+        if (  # plain inputs skip the full checks (same errors otherwise)
+            not loads
+            and type(theta) is np.ndarray
             and theta.dtype is _FLOAT64
             and theta.shape == self._theta_shape
             and type(payload) is float
             and 0.0 <= payload < math.inf
             and math.isfinite(sum(theta.tolist()))
         ):
-            theta, payload = self.check_inputs(theta, payload)
-        values = self._evaluate(self._statics.deflection, theta, payload)
+            values = self._evaluate(self._statics.deflection, theta, payload)
+        else:
+            values = self._single(theta, payload, loads, False)[0]
         return np.array(values[: self._size]).reshape(self._out_shape)
 
     def batch(
@@ -404,7 +559,8 @@ class BeamModel(DeflectionModel):
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
-            payloads: Payload per configuration, shape (N,) [kg].
+            payloads: Payload per configuration, shape (N,) [kg], one mass for every row,
+                or one Payload for every row.
             workers: Processes for the nonlinear model's equilibria; None or 1: this
                 process. The linear model, vectorised, always runs in this process.
             loads: External wrenches; one with (N, 3) rows gives one wrench per row.
@@ -416,13 +572,11 @@ class BeamModel(DeflectionModel):
             ParameterError: A bad ``workers`` (not None or an integer >= 1).
         """
         check_workers(workers)
-        self.refuse_loads(loads)
-        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         if self.segmented is not None:
-            return self.segmented.batch(thetas, payloads, workers=workers)
-        out = np.empty((thetas.shape[0],) + self._out_shape)
-        self._chunked(self._statics.deflection, thetas, payloads, out)
-        return out
+            thetas, masses = self.check_batch_inputs(thetas, payloads)
+            self._loads(payloads, loads, thetas.shape[0])
+            return self.segmented.batch(thetas, masses, workers=workers)
+        return self._batched(thetas, payloads, loads, self._out_shape, 0, False)
 
     def jacobian(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
@@ -430,8 +584,9 @@ class BeamModel(DeflectionModel):
         """dε/dθ, analytic (exact derivative of the linear beam model).
 
         The compiled statics carry the derivatives of every operation along (forward mode):
-        a joint at or before link i turns gravity in O_i^I, a joint beyond O_i^I moves the
-        bodies beyond it (mimic joints by their multiplier).
+        a joint at or before link i turns gravity (and the world wrenches) in O_i^I, a
+        joint beyond O_i^I moves the bodies and the wrenches beyond it (mimic joints by
+        their multiplier).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
@@ -441,14 +596,13 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (m, k, n) [m/rad, rad/rad].
         """
-        self.refuse_loads(loads)
-        payload = self.point_mass(payload)
         if self.segmented is not None:  # the implicit-function theorem at the equilibrium
-            return self.segmented.jacobian(theta, payload)
-        theta, payload = self.check_inputs(theta, payload)
-        values = self._evaluate(self._statics.jacobian, theta, payload)
-        start = self._size + self._out_shape[0]
-        return np.array(values[start:]).reshape(self._out_shape + self._theta_shape)
+            self._loads(payload, loads, None)
+            return self.segmented.jacobian(theta, self.point_mass(payload))
+        values, _ = self._single(theta, payload, loads, True)
+        start = self._size + self._out_shape[0] + self._joints
+        size = self._size * self._theta_shape[0]
+        return np.array(values[start : start + size]).reshape(self._out_shape + self._theta_shape)
 
     def batch_jacobian(
         self,
@@ -461,14 +615,81 @@ class BeamModel(DeflectionModel):
 
         Warns like :meth:`batch`; ``workers`` and ``loads`` as there.
         """
-        self.refuse_loads(loads)
-        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         check_workers(workers)
         if self.segmented is not None:
-            return self.segmented.batch_jacobian(thetas, payloads, workers=workers)
-        out = np.empty((thetas.shape[0],) + self._out_shape + self._theta_shape)
-        self._chunked(self._statics.jacobian, thetas, payloads, out)
-        return out
+            thetas, masses = self.check_batch_inputs(thetas, payloads)
+            self._loads(payloads, loads, thetas.shape[0])
+            return self.segmented.batch_jacobian(thetas, masses, workers=workers)
+        start = self._size + self._out_shape[0] + self._joints
+        shape = self._out_shape + self._theta_shape
+        return self._batched(thetas, payloads, loads, shape, start, True)
+
+    # ------------------------------------------------------------------ compliant joints
+    def joint_deflection(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
+        """Deflection Δθ = K⁻¹·τ of the compliant joints, shape (n,) [rad, m].
+
+        τ is the static torque (force, for a prismatic joint) that gravity, the payload and
+        the wrenches exert about each joint on the undeformed arm at θ: the axis component
+        of the load of the subtree beyond the joint (a mimic joint adds its multiplier
+        times its own to the joint it follows), i.e. minus Pinocchio's generalised static
+        torque. The joint's link side sits at θ + Δθ while its motor holds θ. Zeros for
+        a model without compliant joints.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], or a Payload.
+            loads: External wrenches.
+
+        Returns:
+            Shape (n,), in the order of ``arm.joint_names``.
+        """
+        if not self._joints:
+            return super().joint_deflection(theta, payload, loads)
+        values, _ = self._single(theta, payload, loads, False, warn=False)
+        start = self._size + self._out_shape[0]
+        return np.array(values[start : start + self._joints])
+
+    def joint_deflection_batch(
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
+    ) -> np.ndarray:
+        """:meth:`joint_deflection` of N configurations, shape (N, n); ``workers`` ignored."""
+        check_workers(workers)
+        if not self._joints:
+            return super().joint_deflection_batch(thetas, payloads, workers, loads)
+        start = self._size + self._out_shape[0]
+        return self._batched(thetas, payloads, loads, self._theta_shape, start, False, False)
+
+    def joint_jacobian(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
+        """dΔθ/dθ, analytic, shape (n, n): entry [a, j] is dΔθ_a/dθ_j."""
+        if not self._joints:
+            return super().joint_jacobian(theta, payload, loads)
+        values, _ = self._single(theta, payload, loads, True, warn=False)
+        n = self._theta_shape[0]
+        start = self._size + self._out_shape[0] + self._joints + self._size * n
+        return np.array(values[start : start + n * n]).reshape(n, n)
+
+    def joint_jacobian_batch(
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
+    ) -> np.ndarray:
+        """:meth:`joint_jacobian` of N configurations, shape (N, n, n)."""
+        check_workers(workers)
+        if not self._joints:
+            return super().joint_jacobian_batch(thetas, payloads, workers, loads)
+        n = self._theta_shape[0]
+        start = self._size + self._out_shape[0] + self._joints + self._size * n
+        return self._batched(thetas, payloads, loads, (n, n), start, True, False)
 
     # ------------------------------------------------------------------ validity
     def geometric_error(self, deflection: object) -> np.ndarray:
@@ -576,7 +797,12 @@ class BeamModel(DeflectionModel):
 
 
 def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> dict:
-    """One value for all links, or a dict link → value, as a dict over ``links``."""
+    """One value for all links, or a dict link → value, as a dict over ``links``.
+
+    None is no value, which an arm without flexible links needs.
+    """
+    if value is None and not links:
+        return {}
     if isinstance(value, kind):
         return {link: value for link in links}
     if isinstance(value, Mapping):
@@ -599,3 +825,60 @@ def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> d
     raise ParameterError(
         f"{name} must be a {kind.__name__} or a dict link name -> {kind.__name__}, got {value!r}"
     )
+
+
+def _joint_stiffness(arm: ArmModel, value: object) -> np.ndarray | None:
+    """The stiffness of each joint of θ [N·m/rad, N/m] (inf: rigid), or None: all rigid.
+
+    Args:
+        arm: The arm.
+        value: None, one number for every actuated joint, or a dict joint name → number.
+
+    Raises:
+        ParameterError: Not a number > 0 (bools and strings are not numbers), a dict key
+            that is not a string, or a mimic joint named.
+        NonFiniteError: NaN or inf.
+        UnknownNameError: A name that is not an actuated joint (the closest named).
+    """
+    if value is None:
+        return None
+    names = arm.joint_names
+    if isinstance(value, Mapping):
+        out = np.full(len(names), math.inf)
+        for name, k in value.items():
+            if name in arm.extended.mimic:
+                leader = arm.extended.mimic[name]
+                raise ParameterError(
+                    f"joint_stiffness names mimic joint {name!r}, which follows {leader!r} "
+                    f"and has no actuator of its own: give the stiffness of {leader!r} (the "
+                    "generalised torque of the joint it follows includes its own)"
+                )
+            if not isinstance(name, str) or name not in names:
+                close = difflib.get_close_matches(str(name), names, n=3, cutoff=0.4)
+                hint = f"the closest: {', '.join(map(repr, close))}" if close else "none is close"
+                raise UnknownNameError(
+                    f"joint_stiffness names {name!r}, which is not an actuated joint of the "
+                    f"arm ({hint}); actuated joints are: {', '.join(names)}",
+                    name=str(name),
+                    candidates=close or names,
+                )
+            out[names.index(name)] = _stiffness(k, f"joint_stiffness[{name!r}]")
+        return None if np.isinf(out).all() else out
+    return np.full(len(names), _stiffness(value, "joint_stiffness"))
+
+
+def _stiffness(value: object, name: str) -> float:
+    """A joint stiffness: a finite number > 0 [N·m/rad or N/m], or a clear error."""
+    unit = "[N·m/rad, N/m for a prismatic joint]"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ParameterError(
+            f"{name} must be a number > 0 {unit}, or a dict joint name -> number, got {value!r}"
+        )
+    number = float(value)
+    if not math.isfinite(number):
+        raise NonFiniteError(
+            f"{name} must be finite {unit} (leave a rigid joint out), got {number}"
+        )
+    if number <= 0:
+        raise ParameterError(f"{name} must be > 0 {unit}, got {value!r}")
+    return number

@@ -6,8 +6,19 @@ import numpy as np
 
 from ..validation import positive
 from .sections import Material, Section
+from .weight import skew
 
-__all__ = ["beam_compliance", "beam_frame", "beam_moment_compliance"]
+__all__ = [
+    "POINT_ROUNDING",
+    "beam_compliance",
+    "beam_frame",
+    "beam_moment_compliance",
+    "point_compliance",
+]
+
+#: A load within this fraction of the length of a beam's clamp is at the clamp (no load),
+#: within it of the beam's end at the end (the rounding of the frames).
+POINT_ROUNDING = 1e-12
 
 
 def beam_compliance(
@@ -114,3 +125,60 @@ def beam_frame(axis: np.ndarray) -> np.ndarray:
     y = e - (e @ x) * x
     y /= np.linalg.norm(y)
     return np.column_stack([x, y, np.cross(x, y)])
+
+
+def point_compliance(
+    position: np.ndarray,
+    length: float,
+    rotation: np.ndarray,
+    section: Section,
+    material: Material,
+    timoshenko: bool = False,
+) -> np.ndarray:
+    """Tip response of a cantilever to a wrench at a point rigidly on it, in its tip frame.
+
+    The cantilever is clamped at x = 0 and has its tip at x = L (the frame the result is
+    in: the tip's). A point p (in that frame) at the axial position a = L + (p·u) from the
+    clamp and the lateral offset e from the axis (u the axis) carries a force F and a free
+    torque M. Linear superposition, exact for the linear cantilever:
+
+    * 0 < a < L: the beam from the clamp to a is a cantilever of length a loaded at its
+      end by (F, M + e × F) (:func:`beam_compliance` of length a, Timoshenko alike), and
+      the rest of the beam, unloaded, follows rigidly: r = r_a, δ = δ_a + r_a × (L − a)·u;
+    * a ≥ L: the load rides rigidly on the tip: C(L)·(F, M + p × F);
+    * a ≤ 0: at the clamp, nothing (within :data:`POINT_ROUNDING`·L of either end counts
+      as there).
+
+    Args:
+        position: p [m], shape (3,), in the tip frame.
+        length: L [m].
+        rotation: The beam frame in the tip frame (columns x = u, y, z, see
+            :func:`beam_frame`).
+        section: Cross-section.
+        material: Material.
+        timoshenko: Add the shear terms.
+
+    Returns:
+        (6, 6): (F, M) [N, N·m] at p, in tip-frame axes → the tip's (δ, r) [m, rad].
+    """
+    p = np.asarray(position, dtype=float)
+    L = float(length)
+    R = np.asarray(rotation, dtype=float)
+    u = R[:, 0]
+    a = L + float(p @ u)
+    out = np.zeros((6, 6))
+    if a <= POINT_ROUNDING * L:
+        return out
+    B = np.zeros((6, 6))
+    B[:3, :3] = B[3:, 3:] = R
+    lever = np.eye(6)
+    if a >= L * (1.0 - POINT_ROUNDING):
+        lever[3:, :3] = skew(p)
+        C, _ = beam_compliance(L, section, material, timoshenko)
+        return B @ C @ B.T @ lever
+    e = p - (a - L) * u
+    lever[3:, :3] = skew(e)
+    C, _ = beam_compliance(a, section, material, timoshenko)
+    transfer = np.eye(6)
+    transfer[:3, 3:] = -skew((L - a) * u)
+    return transfer @ B @ C @ B.T @ lever

@@ -20,7 +20,8 @@ batch, the Jacobian and the batch Jacobian are one computation.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,7 +31,16 @@ from numpy.typing import NDArray
 
 from ..core import ArmLayout
 
-__all__ = ["MovingJoint", "Statics", "StaticsFunction", "moving_joints"]
+__all__ = [
+    "PLAIN",
+    "BeamPoint",
+    "MovingJoint",
+    "Program",
+    "Signature",
+    "Statics",
+    "StaticsFunction",
+    "moving_joints",
+]
 
 #: A compiled function: (θ rows, payload, gx, gy, gz, sin, cos) → a tuple of values
 #: (floats for one configuration, (C,) arrays or floats for a chunk).
@@ -108,7 +118,7 @@ class _Code:
     def call(self, func: str, a: _Term) -> str:
         return self.emit(func + "({0})", a)
 
-    def source(self, outputs: Sequence[_Term], name: str) -> str:
+    def source(self, outputs: Sequence[_Term], name: str, extra: bool = False) -> str:
         """The source of function ``name`` returning ``outputs``, from the lines they need.
 
         The lines no output needs are left out, and a local whose value is used for the last
@@ -139,7 +149,8 @@ class _Code:
             slot[local] = free.pop() if free else f"r{len(slot)}"
             body.append(f"    {slot[local]} = {form.format(*texts)}\n")
         values = ", ".join(slot.get(x, x) if isinstance(x, str) else self.text(x) for x in outputs)
-        return f"def {name}(th, P, gx, gy, gz, sin, cos):\n{''.join(body)}    return ({values},)\n"
+        args = "th, P, gx, gy, gz, sin, cos" + (", X" if extra else "")
+        return f"def {name}({args}):\n{''.join(body)}    return ({values},)\n"
 
 
 def _define(name: str, source: str) -> StaticsFunction:
@@ -222,6 +233,10 @@ def _matvec(R: NDArray[np.float64], v: _Vec) -> _Vec:
 
 def _add(a: _Vec, b: _Vec) -> _Vec:
     return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+def _sub(a: _Vec, b: _Vec) -> _Vec:
+    return a[0] - b[0], a[1] - b[1], a[2] - b[2]
 
 
 def _scale(a: _Vec, s: _Sym) -> _Vec:
@@ -315,15 +330,99 @@ def moving_joints(model: pin.Model, layout: ArmLayout, data: pin.Data) -> list[M
     return out
 
 
+#: The key of a compiled program: a payload body (its first moment as inputs) or a point
+#: mass, and the external wrenches as (frame id, expressed in the frame's own axes).
+Signature = tuple[bool, tuple[tuple[int, bool], ...]]
+
+#: The signature of the plain call: a point payload, no wrench.
+PLAIN: Signature = (False, ())
+
+
+@dataclass(frozen=True)
+class BeamPoint:
+    """A frame rigidly on a flexible link between its start and O_i^I, as the statics sees it.
+
+    Attributes:
+        link: The flexible link (row index of a deflection array).
+        compliance: (6, 6) map from a wrench at the frame's origin (force, free torque), in
+            O_i^I axes [N, N·m], to the link's tip (δ, r) in O_i^I [m, rad].
+    """
+
+    link: int
+    compliance: NDArray[np.float64]
+
+
+class Program:
+    """The compiled statics of one :data:`Signature` (see :class:`Statics`).
+
+    Each function takes (θ rows, P, gx, gy, gz, sin, cos), plus ``X`` when the signature has
+    a payload body or wrenches: the payload's first moment m·c in the tip frame [kg·m] (3
+    values, when it has a body), then force [N] and torque [N·m] of each wrench (6 values
+    each, in the frame the signature says), floats or (C,) arrays.
+
+    Attributes:
+        signature: Its signature.
+        deflection: → the m·k deflection rows, the m squared range estimates e_i², then
+            (with compliant joints) the n joint deflections Δθ.
+        wrenches: → the m·6 wrench rows (F, M) across each O_i^I.
+        sources: The generated code, by name (for reading and debugging).
+    """
+
+    def __init__(self, statics: Statics, signature: Signature) -> None:
+        self.signature = signature
+        self._statics: Statics | None = statics
+        code, values, _, wrenches = statics.record(signature, False)
+        extra = signature != PLAIN
+        self.sources = {
+            "deflection": code.source(values, "deflection", extra),
+            "wrenches": code.source(wrenches, "wrenches", extra),
+        }
+        self.deflection = _define("deflection", self.sources["deflection"])
+        self.wrenches = _define("wrenches", self.sources["wrenches"])
+        self._jacobian: StaticsFunction | None = None
+
+    @property
+    def jacobian(self) -> StaticsFunction:
+        """The values of :attr:`deflection`, then dε/dθ (link, row, joint), then dΔθ/dθ.
+
+        Compiled at the first use.
+        """
+        if self._jacobian is None:
+            assert self._statics is not None  # only a restored program has none, compiled
+            code, values, slopes, _ = self._statics.record(self.signature, True)
+            source = code.source(values + slopes, "jacobian", self.signature != PLAIN)
+            self.sources["jacobian"] = source
+            self._jacobian = _define("jacobian", source)
+        return self._jacobian
+
+    def __getstate__(self) -> dict[str, object]:
+        """State to pickle: the signature and the sources (the functions are defined anew)."""
+        self.jacobian  # noqa: B018 (compiled now)
+        return {"signature": self.signature, "sources": self.sources}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a pickled program: define its functions from their sources."""
+        self.signature = state["signature"]
+        self.sources = state["sources"]
+        self.deflection = _define("deflection", self.sources["deflection"])
+        self.wrenches = _define("wrenches", self.sources["wrenches"])
+        self._jacobian = _define("jacobian", self.sources["jacobian"])
+        self._statics = None  # a restored program is complete: nothing left to record
+
+
 class Statics:
     """The loads and deflection rows of the linear beam model, compiled (module docstring).
 
+    One :class:`Program` per :data:`Signature` (:meth:`program`, compiled at its first use
+    and kept, behind a lock); the plain one (point payload, no wrench) at construction.
+
     Attributes:
-        deflection: (θ rows, P, gx, gy, gz, sin, cos) → the m·k deflection rows, then the m
-            squared range estimates e_i².
-        jacobian: The same, then the m·k·n derivatives dε/dθ (order link, row, joint).
-        wrenches: The same arguments → the m·6 wrench rows (F, M) across each O_i^I.
-        sources: The generated code of the three, by name (for reading and debugging).
+        deflection: The plain program's :attr:`Program.deflection`.
+        jacobian: The plain program's :attr:`Program.jacobian`.
+        wrenches: The plain program's :attr:`Program.wrenches`.
+        sources: The plain program's generated code, by name.
+        shape: The deflection shape (m, k).
+        joints: Joint deflections in the outputs: n with compliant joints, else 0.
     """
 
     def __init__(
@@ -335,6 +434,8 @@ class Statics:
         self_weight: NDArray[np.float64],
         range_maps: NDArray[np.float64],
         rows: NDArray[np.intp],
+        joint_compliance: NDArray[np.float64] | None = None,
+        beam_points: Mapping[int, BeamPoint] | None = None,
     ) -> None:
         """Compile the statics of ``model``.
 
@@ -344,12 +445,17 @@ class Statics:
             first_virtual: First virtual joint of each flexible link (its frame is O_i^I at
                 zero deflection).
             compliance: (m, 6, 6) tip compliance of each link in O_i^I.
-            self_weight: (m, 6, 3) map from gravity in O_i^I to the link's own-weight (δ, r).
+            self_weight: (m, 6, 3) map from gravity in O_i^I to the (δ, r) by the weight of
+                the link and of the bodies fixed on it before O_i^I.
             range_maps: (m, 3, t) map from a link's translation rows to the vector whose norm
                 is its range estimate.
             rows: The rows of the 6-vector (δ, r) that a deflection array keeps.
+            joint_compliance: (n,) compliance 1/K of each θ's joint [rad/(N·m), m/N], 0 for
+                a rigid one; None: rigid joints (no joint deflection in the outputs).
+            beam_points: The frames on a flexible link before its O_i^I, by frame id (a
+                wrench there loads the link where it acts).
         """
-        self._args = (  # copies: the Jacobian is recorded from them at its first use
+        self._args = (  # copies: every program is recorded from them at its first use
             pin.Model(model),
             layout,
             tuple(int(j) for j in first_virtual),
@@ -357,36 +463,58 @@ class Statics:
             np.array(self_weight, dtype=float),
             np.array(range_maps, dtype=float),
             np.array(rows),
+            None if joint_compliance is None else np.array(joint_compliance, dtype=float),
+            dict(beam_points or {}),
         )
-        code, values, _, wrenches, self.shape = self._record(False)
-        self.sources = {
-            "deflection": code.source(values, "deflection"),
-            "wrenches": code.source(wrenches, "wrenches"),
-        }
-        self.deflection = _define("deflection", self.sources["deflection"])
-        self.wrenches = _define("wrenches", self.sources["wrenches"])
-        self._jacobian: StaticsFunction | None = None
+        self.shape = (len(self._args[2]), len(self._args[6]))
+        self.joints = 0 if joint_compliance is None else len(layout.theta_q_indices)
+        self._lock = threading.Lock()
+        self._programs: dict[Signature, Program] = {}
+        plain = self.program(PLAIN)
+        self.deflection = plain.deflection
+        self.wrenches = plain.wrenches
+        self.sources = plain.sources
 
     @property
     def jacobian(self) -> StaticsFunction:
-        """The values of :attr:`deflection`, then dε/dθ (compiled at the first use)."""
-        if self._jacobian is None:
-            code, values, slopes, _, _ = self._record(True)
-            self.sources["jacobian"] = code.source(values + slopes, "jacobian")
-            self._jacobian = _define("jacobian", self.sources["jacobian"])
-        return self._jacobian
+        """The plain program's Jacobian (compiled at the first use)."""
+        return self.program(PLAIN).jacobian
 
-    def _record(
-        self, derivatives: bool
-    ) -> tuple[_Code, list[_Term], list[_Term], list[_Term], tuple[int, int]]:
+    def program(self, signature: Signature) -> Program:
+        """The compiled program of ``signature`` (recorded at its first use, then kept)."""
+        found = self._programs.get(signature)
+        if found is None:
+            with self._lock:
+                found = self._programs.get(signature)
+                if found is None:
+                    found = self._programs[signature] = Program(self, signature)
+        return found
+
+    def record(
+        self, signature: Signature, derivatives: bool
+    ) -> tuple[_Code, list[_Term], list[_Term], list[_Term]]:
         """Run the recursion on symbolic scalars (the module docstring).
 
+        Args:
+            signature: What the program takes beyond θ, P and gravity.
+            derivatives: Record dε/dθ and dΔθ/dθ too.
+
         Returns:
-            The recorded code; its deflection rows and squared range estimates; their
-            derivatives (link, row, joint; empty without ``derivatives``); the wrench rows;
-            the deflection shape (m, k).
+            The recorded code; its deflection rows, squared range estimates and joint
+            deflections; their derivatives (empty without ``derivatives``); the wrench rows.
         """
-        model, layout, first_virtual, compliance, self_weight, range_maps, rows = self._args
+        (
+            model,
+            layout,
+            first_virtual,
+            compliance,
+            self_weight,
+            range_maps,
+            rows,
+            joint_compliance,
+            beam_points,
+        ) = self._args
+        body, wrench_keys = signature
         data = model.createData()
         n = len(layout.theta_q_indices)
         pin.forwardKinematics(model, data, layout.neutral)
@@ -408,6 +536,11 @@ class Statics:
         ]
         payload = _Sym(code, "P")
         g_world: _Vec = (_Sym(code, "gx"), _Sym(code, "gy"), _Sym(code, "gz"))
+        inputs = [
+            _Sym(code, code.emit(f"X[{i}]"))
+            for i in range((3 if body else 0) + 6 * len(wrench_keys))
+        ]
+        zero: _Vec = _const(code, np.zeros(3))
 
         # the motion of each moving joint: (sin, cos) of its angle, or its displacement
         motion: list[tuple[_Sym, _Sym]] = []
@@ -450,11 +583,16 @@ class Statics:
                 c * v[2] + s * cross[2] + omc * uv[2],
             )
 
+        def down(v_world: _Vec) -> list[_Vec]:
+            """A world vector in the frame of each moving joint (after its motion)."""
+            out: list[_Vec] = []
+            for a, mj in enumerate(joints):
+                above = v_world if mj.parent < 0 else out[mj.parent]
+                out.append(turn(a, _matvec(mj.rotation.T, above), inverse=True))
+            return out
+
         # gravity in the frame of each moving joint (after its motion), root to tip
-        grav: list[_Vec] = []
-        for a, mj in enumerate(joints):
-            above = g_world if mj.parent < 0 else grav[mj.parent]
-            grav.append(turn(a, _matvec(mj.rotation.T, above), inverse=True))
+        grav = down(g_world)
 
         # bodies: mass and first moment lumped on each moving joint, payload at the tip frame
         bodies: list[tuple[int, int, float, NDArray[np.float64]]] = []  # (joint, attach, m, com)
@@ -467,8 +605,33 @@ class Statics:
         tip_id = layout.tip_frame_id
         tip_joint = int(model.frames[tip_id].parentJoint)
         tip_attach = attach(tip_joint)
-        tip_p = np.array(frame(tip_attach).actInv(data.oMf[tip_id]).translation)
+        tip_at = frame(tip_attach).actInv(data.oMf[tip_id])
+        tip_p = np.array(tip_at.translation)
         supports = {j: {int(s) for s in model.supports[j]} for j in range(model.njoints)}
+        # the payload's first moment about the tip frame's origin, in the attach frame
+        tip_first = _matvec(tip_at.rotation, (inputs[0], inputs[1], inputs[2])) if body else zero
+
+        # external wrenches: force and torque about the origin of the moving joint they ride
+        # on, in its frame; the free torque alone in O_i^I for a frame on a beam
+        external: list[tuple[int, int, int, _Vec, _Vec, _Vec]] = []  # (fid, joint, a, F, T, T0)
+        offset = 3 if body else 0
+        for w, (fid, local) in enumerate(wrench_keys):
+            F_in = (inputs[offset + 6 * w], inputs[offset + 6 * w + 1], inputs[offset + 6 * w + 2])
+            T_in = (
+                inputs[offset + 6 * w + 3],
+                inputs[offset + 6 * w + 4],
+                inputs[offset + 6 * w + 5],
+            )
+            j = int(model.frames[fid].parentJoint)
+            a = attach(j)
+            at = frame(a).actInv(data.oMf[fid])
+            if local:
+                F_a, T0 = _matvec(at.rotation, F_in), _matvec(at.rotation, T_in)
+            else:
+                F_a = F_in if a < 0 else down(F_in)[a]
+                T0 = T_in if a < 0 else down(T_in)[a]
+            T_a = _add(T0, _cross(_const(code, at.translation), F_a))
+            external.append((fid, j, a, F_a, T_a, T0))
 
         def lumped(a: int, beyond: int | None) -> tuple[float, NDArray[np.float64]]:
             """Mass and first moment of the bodies on joint a (beyond joint ``beyond``)."""
@@ -479,33 +642,53 @@ class Statics:
                     first = first + m * com
             return mass, first
 
-        # mass and first moment (about its origin, in its frame) of each moving subtree,
-        # and of the same in the frame of its parent (``moved``), tip to root
+        def lumped_external(a: int, beyond: int | None) -> tuple[_Vec, _Vec]:
+            """Force and torque of the wrenches on joint a (beyond joint ``beyond``)."""
+            F, T = zero, zero
+            for _, j, att, F_a, T_a, _ in external:
+                if att == a and (beyond is None or beyond in supports[j]):
+                    F, T = _add(F, F_a), _add(T, T_a)
+            return F, T
+
+        # mass, first moment and external wrench (about its origin, in its frame) of each
+        # moving subtree, and the same in the frame of its parent (``moved``), tip to root
         sub_mass: list[_Sym] = [_Sym(code, 0.0)] * len(joints)
-        moved: list[_Vec] = [_const(code, np.zeros(3))] * len(joints)
+        sub_first: list[_Vec] = [zero] * len(joints)
+        sub_force: list[_Vec] = [zero] * len(joints)
+        sub_torque: list[_Vec] = [zero] * len(joints)
+        moved: list[_Vec] = [zero] * len(joints)
+        moved_force: list[_Vec] = [zero] * len(joints)
+        moved_torque: list[_Vec] = [zero] * len(joints)
         for a in range(len(joints) - 1, -1, -1):
             mass0, first0 = lumped(a, None)
             mass = _Sym(code, mass0)
             first = _const(code, first0)
+            force, torque = lumped_external(a, None)
             if tip_attach == a:
                 mass = mass + payload
-                first = _add(first, _scale(_const(code, tip_p), payload))
+                first = _add(_add(first, _scale(_const(code, tip_p), payload)), tip_first)
             for child in range(a + 1, len(joints)):
                 if joints[child].parent == a:
                     first = _add(first, moved[child])
                     mass = mass + sub_mass[child]
-            sub_mass[a] = mass
+                    force = _add(force, moved_force[child])
+                    torque = _add(torque, moved_torque[child])
+            sub_mass[a], sub_first[a], sub_force[a], sub_torque[a] = mass, first, force, torque
             mj = joints[a]
-            offset = _const(code, mj.translation)
+            origin = _const(code, mj.translation)
             if not mj.revolute:
                 along = mj.rotation @ mj.axis
-                offset = _add(offset, _scale(_const(code, along), motion[a][0]))
+                origin = _add(origin, _scale(_const(code, along), motion[a][0]))
             moved[a] = _add(
-                _matvec(mj.rotation, turn(a, first, inverse=False)), _scale(offset, mass)
+                _matvec(mj.rotation, turn(a, first, inverse=False)), _scale(origin, mass)
+            )
+            moved_force[a] = _matvec(mj.rotation, turn(a, force, inverse=False))
+            moved_torque[a] = _add(
+                _matvec(mj.rotation, turn(a, torque, inverse=False)),
+                _cross(origin, moved_force[a]),
             )
 
         # per link: the wrench across O_i^I and the deflection rows
-        m = len(first_virtual)
         k = len(rows)
         defl: list[_Sym] = []
         ranges: list[_Sym] = []
@@ -518,16 +701,23 @@ class Statics:
             mass = _Sym(code, float(mass0)) + payload
             _, first0 = lumped(a, int(jdx))
             first = _const(code, first0)
+            force_a, torque_a = lumped_external(a, int(jdx))
             if tip_attach == a:
-                first = _add(first, _scale(_const(code, tip_p), payload))
+                first = _add(_add(first, _scale(_const(code, tip_p), payload)), tip_first)
             for child in range(a + 1, len(joints)):
                 if joints[child].parent == a and int(jdx) in supports[joints[child].joint_id]:
                     first = _add(first, moved[child])
+                    force_a = _add(force_a, moved_force[child])
+                    torque_a = _add(torque_a, moved_torque[child])
             lever = _add(first, _scale(_const(code, -ideal.translation), mass))
             g_i = _matvec(RIT, g_world if a < 0 else grav[a])
             s_i = _matvec(RIT, lever)
-            force = _scale(g_i, mass)
-            moment = _cross(s_i, g_i)
+            ext_force = _matvec(RIT, force_a)
+            ext_torque = _matvec(
+                RIT, _sub(torque_a, _cross(_const(code, ideal.translation), force_a))
+            )
+            force = _add(_scale(g_i, mass), ext_force)
+            moment = _add(_cross(s_i, g_i), ext_torque)
             wrench += [*force, *moment]
             load = (*force, *moment, *g_i)
             C = np.hstack([compliance[i], self_weight[i]])[rows]
@@ -538,6 +728,18 @@ class Statics:
                     if C[r, col] != 0.0:
                         acc = acc + float(C[r, col]) * load[col]
                 link_rows.append(acc)
+            # wrenches at frames on the link before O_i^I: where they act
+            for fid, _, att, F_a, _, T0 in external:
+                point = beam_points.get(fid)
+                if point is None or point.link != i:
+                    continue
+                assert att == a  # the frame rides on the link's own body
+                on_beam = (*_matvec(RIT, F_a), *_matvec(RIT, T0))
+                Cp = point.compliance[rows]
+                for r in range(k):
+                    for col in range(6):
+                        if Cp[r, col] != 0.0:
+                            link_rows[r] = link_rows[r] + float(Cp[r, col]) * on_beam[col]
             defl += link_rows
             R = range_maps[i]
             sq = _Sym(code, 0.0)
@@ -548,20 +750,40 @@ class Statics:
                         y = y + float(R[r, col]) * link_rows[col]
                 sq = sq + y * y
             ranges.append(sq)
-        values = [x.v for x in defl] + [x.v for x in ranges]
+
+        # compliant joints: Δθ = K⁻¹·τ, τ the axis component of each subtree's load
+        dtheta: list[_Sym] = []
+        if joint_compliance is not None:
+            tau = [_Sym(code, 0.0)] * n
+            for a, mj in enumerate(joints):
+                if mj.revolute:
+                    load_a = _add(_cross(sub_first[a], grav[a]), sub_torque[a])
+                else:
+                    load_a = _add(_scale(grav[a], sub_mass[a]), sub_force[a])
+                component = _Sym(code, 0.0)
+                for r in range(3):
+                    if mj.axis[r] != 0.0:
+                        component = component + float(mj.axis[r]) * load_a[r]
+                tau[mj.source] = tau[mj.source] + mj.multiplier * component
+            dtheta = [float(c) * t for c, t in zip(joint_compliance, tau)]
+        values = [x.v for x in defl] + [x.v for x in ranges] + [x.v for x in dtheta]
         slopes = [x.derivative(j) for x in defl for j in range(n)]
+        slopes += [x.derivative(j) for x in dtheta for j in range(n)]
         wrench_rows = [x.v for x in wrench]
-        return code, values, slopes if derivatives else [], wrench_rows, (m, k)
+        return code, values, slopes if derivatives else [], wrench_rows
 
     def __getstate__(self) -> dict[str, object]:
-        """State to pickle: the shape and the sources (the functions are defined anew)."""
-        self.jacobian  # noqa: B018 (compiled now: the copy has no model to record from)
-        return {"shape": self.shape, "sources": self.sources}
+        """State to pickle: what the programs are recorded from, and the programs so far."""
+        return {"args": self._args, "programs": dict(self._programs), "joints": self.joints}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        """Restore a pickled program: define its functions from their sources."""
-        self.shape = state["shape"]
-        self.sources = state["sources"]
-        self.deflection = _define("deflection", self.sources["deflection"])
-        self.wrenches = _define("wrenches", self.sources["wrenches"])
-        self._jacobian = _define("jacobian", self.sources["jacobian"])
+        """Restore a pickled statics (a new lock; the programs defined from their sources)."""
+        self._args = state["args"]
+        self.shape = (len(self._args[2]), len(self._args[6]))
+        self.joints = state["joints"]
+        self._lock = threading.Lock()
+        self._programs = state["programs"]
+        plain = self.program(PLAIN)
+        self.deflection = plain.deflection
+        self.wrenches = plain.wrenches
+        self.sources = plain.sources
