@@ -174,18 +174,63 @@ def one_link(dh_row, gravity, dofs="planar"):
     return arm
 
 
-def payload_model(arm, payload: float):
-    """A copy of ``arm.model`` with the payload [kg] as a point body at the tip frame."""
+def payload_model(arm, payload):
+    """A copy of ``arm.model`` with the payload as a body at the tip frame.
+
+    ``payload`` is a mass [kg] (a point at the tip frame's origin) or an ``sf.Payload``
+    (its mass at its centre of mass in the tip frame).
+    """
     import pinocchio as pin
 
+    import semiflex_pin as sf
+
+    body = payload if isinstance(payload, sf.Payload) else sf.Payload(payload)
     model = pin.Model(arm.model)
     tip = model.frames[arm.frame_id(arm.tip_frame)]
     model.appendBodyToJoint(
         tip.parentJoint,
-        pin.Inertia(payload, tip.placement.translation, np.zeros((3, 3))),
+        pin.Inertia(body.mass, tip.placement.act(body.com), np.zeros((3, 3))),
         pin.SE3.Identity(),
     )
     return model
+
+
+def external_forces(arm, model, data, loads):
+    """Pinocchio's ``fext`` of ``sf.Wrench`` loads: one force per joint, in its local frame.
+
+    ``data`` holds the placements of ``pinocchio.framesForwardKinematics``. A wrench at a
+    frame is its force at the frame's origin and its free torque, moved to the origin of
+    the frame's parent joint, in the world (``expressed="world"``) or the frame's axes.
+    """
+    import pinocchio as pin
+
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    for w in loads:
+        fid = arm.frame_id(w.frame)
+        joint = model.frames[fid].parentJoint
+        oMf, oMj = data.oMf[fid], data.oMi[joint]
+        F, T = np.array(w.force, dtype=float), np.array(w.torque, dtype=float)
+        if w.expressed == "local":
+            F, T = oMf.rotation @ F, oMf.rotation @ T
+        T = T + np.cross(oMf.translation - oMj.translation, F)
+        fext[joint] += pin.Force(oMj.rotation.T @ F, oMj.rotation.T @ T)
+    return fext
+
+
+def random_wrenches(rng, arm, count: int = 3, scale: float = 20.0):
+    """``count`` random ``sf.Wrench`` at random frames of the arm, world or local."""
+    import semiflex_pin as sf
+
+    names = [f.name for f in arm.model.frames][1:]
+    return [
+        sf.Wrench(
+            names[int(rng.integers(len(names)))],
+            rng.normal(size=3) * scale,
+            rng.normal(size=3) * scale / 10,
+            "world" if rng.random() < 0.5 else "local",
+        )
+        for _ in range(count)
+    ]
 
 
 def panda_arm():

@@ -444,3 +444,152 @@ def test_mimic_joint_on_the_chain():
         Jn = numerical_jacobian(lambda t, p=payload: beam(t, p), theta, eps=1e-6)
         assert rel_err(J, Jn) < 1e-7
     assert_close(beam.batch_jacobian(thetas, payloads)[0], beam.jacobian(thetas[0], payloads[0]))
+
+
+# ---------------------------------------------------------------------- loads where they act
+def cantilever_tip(a, offset, F, M, L, section, material):
+    """Tip (δx, δy, δz, rx, ry, rz) of a cantilever along x under F at (a, e_y, e_z).
+
+    The closed forms of Euler–Bernoulli bending, axial stretch and Saint-Venant torsion for
+    a force F and a free torque M at axial position a [m] (0 < a: on the beam; a >= L: rigid
+    at the tip) and lateral offset (e_y, e_z), in the beam frame; nothing at a <= 0.
+    """
+    E, G_ = material.youngs_modulus, material.shear_modulus
+    A, Iy, Iz, J = section.area, section.iy, section.iz, section.torsion_constant
+    F, M = np.asarray(F, float), np.asarray(M, float)
+    if a <= 0:
+        return np.zeros(6)
+    at = min(a, L)
+    lever = np.array([a - at, offset[0], offset[1]])
+    Mx, My, Mz = M + np.cross(lever, F)
+    dx = F[0] * at / (E * A)
+    v = F[1] * at**3 / (3 * E * Iz) + Mz * at**2 / (2 * E * Iz)
+    rz = F[1] * at**2 / (2 * E * Iz) + Mz * at / (E * Iz)
+    w = F[2] * at**3 / (3 * E * Iy) - My * at**2 / (2 * E * Iy)
+    ry = -F[2] * at**2 / (2 * E * Iy) + My * at / (E * Iy)
+    rx = Mx * at / (G_ * J)
+    rest = L - at
+    return np.array([dx, v + rz * rest, w - ry * rest, rx, ry, rz])
+
+
+def branchy_urdf(length=0.5) -> str:
+    """A one-link arm whose massless link1 carries a motor, a camera beyond its end, a hub
+    behind its start and a side branch on a joint off the chain, and a marker frame."""
+
+    def body(name, mass, xyz="0 0 0"):
+        return (
+            f'<link name="{name}"><inertial><origin xyz="{xyz}"/><mass value="{mass}"/>'
+            '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>'
+            "</link>"
+        )
+
+    def fixed(name, child, xyz, parent="link1"):
+        return (
+            f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz}" rpy="0.3 -0.2 0.5"/></joint>'
+        )
+
+    return f"""<?xml version="1.0"?>
+<robot name="branchy">
+  <link name="world"/>
+  <joint name="world_to_base" type="fixed"><parent link="world"/><child link="base_link"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/></joint>
+  <link name="base_link"/>
+  <joint name="joint1" type="revolute"><parent link="base_link"/><child link="link1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="link1"/>
+  {fixed("motor_joint", "motor", "0.3 0 0.04")}{body("motor", 1.0, "0.01 0.02 0")}
+  {fixed("camera_joint", "camera", f"{length + 0.05} 0.02 0")}{body("camera", 0.4)}
+  {fixed("hub_joint", "hub", "-0.05 0 0")}{body("hub", 2.0)}
+  {fixed("marker_joint", "marker", "0.2 0 -0.03")}<link name="marker"/>
+  <joint name="side_joint" type="revolute"><parent link="link1"/><child link="side"/>
+    <origin xyz="0.1 0.03 0"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  {body("side", 0.6, "0.05 0 0.02")}
+  <joint name="tip_joint" type="fixed"><parent link="link1"/><child link="tip"/>
+    <origin xyz="{length} 0 0"/></joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+def in_link1(arm, frame, point=(0.0, 0.0, 0.0)):
+    """A point of a frame in link1's frame at the neutral configuration [m]."""
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.layout.neutral)
+    link = data.oMf[arm.frame_id("link1")]
+    return link.actInv(data.oMf[arm.frame_id(frame)].act(np.asarray(point, float)))
+
+
+def test_bodies_fixed_on_a_link_load_it_where_they_are():
+    # each body a point load at its centre of mass: the motor on the beam, the side branch
+    # (its joint held at neutral) on the beam, the camera beyond the end rigidly at the tip,
+    # the hub behind the clamp nothing; by superposition of the closed forms
+    L = 0.5
+    arm = sf.FlexibleArm.from_urdf(branchy_urdf(L), flexible_links=["link1"], dofs="spatial")
+    beam = sf.BeamModel(arm, SECTION, ALU)
+    theta = np.array([0.4])
+    g = np.array([math.sin(0.4), math.cos(0.4), 0.0]) * -G  # gravity in link1's frame
+    pieces = {"motor": (1.0, (0.01, 0.02, 0)), "side": (0.6, (0.05, 0, 0.02))}
+    pieces |= {"camera": (0.4, (0, 0, 0)), "hub": (2.0, (0, 0, 0))}
+    expected = np.zeros(6)
+    for name, (mass, com) in pieces.items():
+        p = in_link1(arm, name, com)
+        expected += cantilever_tip(p[0], p[1:], mass * g, np.zeros(3), L, SECTION, ALU)
+    assert rel_err(beam(theta, 0.0)[0], expected) < 1e-12
+    # Pinocchio merged them into joint1's body; the pieces sum to it
+    merged = arm.model.inertias[arm.model.getJointId("joint1")]
+    assert math.isclose(merged.mass, 3.4, rel_tol=1e-12)  # the side branch is a joint of its own
+    assert sorted(b.link for b in beam.attachments[0].bodies) == ["camera", "motor", "side"]
+    # a wrench at the marker frame (on the beam) and a torque at the tip frame (beyond)
+    force, torque = np.array([5.0, -40.0, 12.0]), np.array([0.0, 0.0, 3.0])
+    loads = [sf.Wrench("marker", force, expressed="local"), sf.Wrench("tip", torque=torque)]
+    marker = marker_rotation(arm)
+    p = in_link1(arm, "marker")
+    tip_torque = np.linalg.inv(link1_rotation(arm, theta)) @ torque  # world → link1
+    expected += cantilever_tip(p[0], p[1:], marker @ force, np.zeros(3), L, SECTION, ALU)
+    expected += cantilever_tip(L, (0, 0), np.zeros(3), tip_torque, L, SECTION, ALU)
+    assert rel_err(beam(theta, 0.0, loads)[0], expected) < 1e-12
+
+
+def marker_rotation(arm):
+    """The marker frame's axes in link1's frame."""
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.layout.neutral)
+    return data.oMf[arm.frame_id("link1")].actInv(data.oMf[arm.frame_id("marker")]).rotation
+
+
+def link1_rotation(arm, theta):
+    """link1's axes in the world at θ."""
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.configuration(theta))
+    return data.oMf[arm.frame_id("link1")].rotation
+
+
+def motor_urdf(mass=1.0, at=0.3) -> str:
+    """The reference arm with a motor of ``mass`` [kg] fixed on link1 at ``at`` [m]."""
+    text = arm_urdf().read_text()
+    motor = (
+        f'<joint name="motor_joint" type="fixed"><parent link="link1"/><child link="motor"/>'
+        f'<origin xyz="{at} 0 0"/></joint><link name="motor"><inertial><origin xyz="0 0 0"/>'
+        f'<mass value="{mass}"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" '
+        'izz="1e-4"/></inertial></link>\n</robot>'
+    )
+    return text.replace("</robot>", motor)
+
+
+def test_a_motor_on_link1_of_the_reference_arm():
+    # 1 kg at 0.3 m of link1: Pinocchio merges it into joint1's body (3.5 kg at 0.264 m);
+    # the beam feels it as a point load at 0.3 m, and link2 not at all
+    plain = sf.FlexibleArm.from_urdf(arm_urdf(), tip_frame="tip")
+    motor = sf.FlexibleArm.from_urdf(motor_urdf(), tip_frame="tip")
+    merged = motor.model.inertias[1]
+    assert math.isclose(merged.mass, 3.50074) and abs(merged.lever[0] - 0.26428) < 1e-5
+    theta = np.radians([20.0, 30.0])
+    before, after = RIG.beam_model(plain)(theta, 1.0), RIG.beam_model(motor)(theta, 1.0)
+    g = -G * np.array([math.sin(theta[0]), math.cos(theta[0]), 0.0])
+    section = RIG.section()
+    material = RIG.material()
+    load = cantilever_tip(0.3, (0, 0), g, np.zeros(3), RIG.lengths[0], section, material)
+    assert rel_err(after[0] - before[0], load[[0, 1, 5]]) < 1e-10
+    assert_close(after[1], before[1], atol=0)

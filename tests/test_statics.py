@@ -19,15 +19,17 @@ from helpers import (
     PLANAR_URDF,
     SKEW_URDF,
     assert_close,
+    external_forces,
     numerical_jacobian,
     panda_arm,
     payload_model,
+    random_wrenches,
     ur5_arm,
 )
 from test_arm import MIMIC_CHAIN
 
 import semiflex_pin as sf
-from semiflex_pin.deflection.statics import Statics, moving_joints
+from semiflex_pin.deflection.statics import PLAIN, Statics, moving_joints
 
 ALU = sf.Material.aluminium()
 RNG = np.random.default_rng(11)
@@ -75,20 +77,28 @@ def robot(request) -> tuple[sf.FlexibleArm, sf.BeamModel]:
     return _arm(request.param)
 
 
-def rnea_loads(arm: sf.FlexibleArm, theta, payload) -> tuple[np.ndarray, np.ndarray]:
-    """Pinocchio's loads across each O_i^I, (m, 6), and gravity in each O_i^I, (m, 3)."""
+def rnea_loads(
+    arm: sf.FlexibleArm, theta, payload, wrenches=()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pinocchio's static RNEA on the undeformed arm, the wrenches as external forces.
+
+    Returns:
+        The loads across each O_i^I (m, 6), gravity in each O_i^I (m, 3), and the
+        generalised static torque at the columns of θ (n,).
+    """
     model = payload_model(arm, payload)
     data = model.createData()
     zero = np.zeros(model.nv)
     q = arm.configuration(theta)
-    pin.rnea(model, data, q, zero, zero)
-    pin.forwardKinematics(model, data, q)  # data.oMi (RNEA leaves it alone)
+    pin.framesForwardKinematics(model, data, q)
+    fext = external_forces(arm, model, data, wrenches)
+    tau = pin.rnea(model, data, q, zero, zero, fext)
     loads, gravity = [], []
     for info in arm.extended.flexible:
         j = model.getJointId(info.joints[0])
         loads.append(-data.f[j].vector)
         gravity.append(data.oMi[j].rotation.T @ model.gravity.linear)
-    return np.array(loads), np.array(gravity)
+    return np.array(loads), np.array(gravity), tau[arm.layout.theta_v_indices]
 
 
 def scale_err(a, b) -> float:
@@ -102,7 +112,7 @@ def test_wrenches_and_deflections_equal_pinocchios_rnea(robot):
     rows = [0, 1, 5] if arm.dofs == "planar" else slice(None)
     for payload in (0.0, 2.3):
         for theta in RNG.uniform(-2.5, 2.5, (4, n)):
-            loads, gravity = rnea_loads(arm, theta, payload)
+            loads, gravity, _ = rnea_loads(arm, theta, payload)
             assert scale_err(beam.wrenches(theta, payload), loads) < 1e-13
             expected = (
                 np.einsum("mij,mj->mi", beam.compliance, loads)
@@ -177,3 +187,143 @@ def test_a_pickled_program_gives_the_same_values():
     args = ([0.2, -0.4, 0.05], 1.5, *OBLIQUE.tolist(), math.sin, math.cos)
     assert copy.jacobian(*args) == program.jacobian(*args)
     assert copy.sources == program.sources
+
+
+def test_wrenches_payload_bodies_and_joint_torques_equal_pinocchios_rnea(robot):
+    # the external wrenches at random frames (world or local) and an offset payload body as
+    # Pinocchio's external forces and a body at the tip; the joint deflections against
+    # minus its generalised static torque over each joint's stiffness
+    arm, beam = robot
+    n = len(arm.joint_names)
+    stiffness = 1e4 * (1.0 + np.arange(n))
+    sections = beam.sections or sf.CircularSection(0.05)
+    materials = beam.materials or ALU
+    compliant = sf.BeamModel(
+        arm, sections, materials, joint_stiffness=dict(zip(arm.joint_names, stiffness))
+    )
+    rows = [0, 1, 5] if arm.dofs == "planar" else slice(None)
+    for payload in (0.0, sf.Payload(2.3, com=(0.04, -0.03, 0.02))):
+        for theta in RNG.uniform(-2.5, 2.5, (3, n)):
+            loads = random_wrenches(RNG, arm)
+            across, gravity, tau = rnea_loads(arm, theta, payload, loads)
+            assert scale_err(compliant.wrenches(theta, payload, loads), across) < 1e-13
+            dtheta = compliant.joint_deflection(theta, payload, loads)
+            assert scale_err(dtheta, -tau / stiffness) < 1e-13
+            # the frames beyond every O_i^I: the deflection is the compliance times the load
+            beyond = [w for w in loads if not any(arm.frame_id(w.frame) in p for p in on_beams(beam))]
+            across, gravity, _ = rnea_loads(arm, theta, payload, beyond)
+            expected = (
+                np.einsum("mij,mj->mi", beam.compliance, across)
+                + np.einsum(
+                    "mij,mj->mi", beam.self_weight_compliance + beam.body_compliance, gravity
+                )
+            )[:, rows]
+            assert scale_err(compliant(theta, payload, beyond), expected) < 1e-13
+
+
+def on_beams(beam: sf.BeamModel) -> list[set[int]]:
+    """The frames on each flexible link before its O_i^I (the links' attachments)."""
+    from semiflex_pin.deflection.attached import frame_links
+
+    names = frame_links(beam.arm.model)
+    return [
+        {fid for fid, name in enumerate(names) if name in links}
+        for links in (att.links for att in beam.attachments)
+    ]
+
+
+def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
+    arm, beam = robot
+    n = len(arm.joint_names)
+    compliant = sf.BeamModel(
+        arm, beam.sections or sf.CircularSection(0.05), beam.materials or ALU, joint_stiffness=3e4
+    )
+    payload = sf.Payload(1.7, com=(0.02, 0.05, -0.03))
+    for theta in RNG.uniform(-2.5, 2.5, (2, n)):
+        loads = random_wrenches(RNG, arm)
+        J = compliant.jacobian(theta, payload, loads)
+        expected = numerical_jacobian(lambda t: compliant(t, payload, loads), theta)
+        assert scale_err(J, expected) < 1e-7
+        Jj = compliant.joint_jacobian(theta, payload, loads)
+        expected = numerical_jacobian(
+            lambda t: compliant.joint_deflection(t, payload, loads), theta
+        )
+        assert scale_err(Jj, expected) < 1e-7
+        batch = [w.row(0) for w in loads]  # one configuration of a batch
+        assert_close(
+            compliant.batch_jacobian(theta[None], payload, loads=batch)[0], J, atol=0, rtol=1e-14
+        )
+        assert_close(
+            compliant.joint_jacobian_batch(theta[None], payload, loads=batch)[0], Jj, atol=0, rtol=1e-14
+        )
+
+
+def test_rows_of_wrenches_run_as_the_single_calls(robot):
+    # one wrench per configuration of a batch: the chunk's columns of the same program
+    arm, beam = robot
+    n = len(arm.joint_names)
+    compliant = sf.BeamModel(
+        arm, beam.sections or sf.CircularSection(0.05), beam.materials or ALU, joint_stiffness=3e4
+    )
+    count = 7
+    thetas = RNG.uniform(-3, 3, (count, n))
+    frame = arm.tip_frame
+    forces, torques = RNG.normal(size=(count, 3)) * 30, RNG.normal(size=(count, 3))
+    loads = [sf.Wrench(frame, forces, torques, "local"), sf.Wrench(arm.base_frame, (1, 2, 3))]
+    batch = compliant.batch(thetas, 1.5, loads=loads)
+    joints = compliant.joint_deflection_batch(thetas, 1.5, loads=loads)
+    for r in range(count):
+        single = [sf.Wrench(frame, forces[r], torques[r], "local"), loads[1]]
+        assert scale_err(batch[r], compliant(thetas[r], 1.5, single)) <= 2e-16
+        assert scale_err(joints[r], compliant.joint_deflection(thetas[r], 1.5, single)) <= 2e-16
+
+
+def test_a_point_payload_runs_the_plain_program():
+    arm, beam = _arm("skew")
+    theta = np.array([0.3, -0.7, 0.1])
+    assert_close(beam(theta, sf.Payload(1.2)), beam(theta, 1.2), atol=0)
+    assert list(beam_programs(beam)) == [PLAIN]
+    beam(theta, sf.Payload(1.2, com=(0.0, 0.0, 0.1)))
+    beam(theta, 1.2, [sf.Wrench("tip", (1.0, 0.0, 0.0))])
+    beam(theta, 1.2, [sf.Wrench("tip", (2.0, 0.0, 0.0))])  # the same signature: no new program
+    tip = arm.frame_id("tip")
+    assert list(beam_programs(beam)) == [PLAIN, (True, ()), (False, ((tip, False),))]
+
+
+def beam_programs(beam: sf.BeamModel) -> dict:
+    """The compiled programs of a beam model's statics, by signature."""
+    return beam.statics.programs
+
+
+def test_programs_compile_once_from_many_threads():
+    import threading
+
+    arm, beam = _arm("flat")
+    theta = np.array([0.3, 0.1, -0.7])
+    loads = [sf.Wrench("l2", (0.0, 3.0, 0.0), (0.0, 0.0, 1.0), "local")]
+    barrier = threading.Barrier(4)
+    results = []
+
+    def work() -> None:
+        barrier.wait()
+        results.append(beam(theta, 1.0, loads))
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(beam_programs(beam)) == 2
+    for r in results[1:]:
+        assert_close(r, results[0], atol=0)
+
+
+def test_a_pickled_statics_compiles_new_signatures():
+    arm, beam = _arm("skew")
+    copy = pickle.loads(pickle.dumps(beam.statics))
+    tip = arm.frame_id("tip")
+    signature = (True, ((tip, True),))
+    args = ([0.2, -0.4, 0.05], 1.5, *OBLIQUE.tolist(), math.sin, math.cos, [0.1] * 9)
+    assert copy.program(signature).jacobian(*args) == beam.statics.program(signature).jacobian(
+        *args
+    )

@@ -694,12 +694,8 @@ def test_flexible_links_given_as_a_string():
         "flexible_links must be a sequence of link names, got 1 in ['link1', 1]",
     ):
         extend_urdf(REFERENCE_URDF, flexible_links=["link1", 1])
-    with raises_exactly(
-        sf.InvalidOptionError,
-        "flexible_links is empty: name at least one link (None: every link of the chain of "
-        "non-zero length)",
-    ):
-        extend_urdf(REFERENCE_URDF, flexible_links=[])
+    rigid = extend_urdf(REFERENCE_URDF, flexible_links=[])  # no link bends: a rigid arm
+    assert rigid.flexible == () and rigid.actuated_joints == ("joint1", "joint2")
 
 
 NO_BENDING = (

@@ -24,7 +24,7 @@ from ..exceptions import (
 from ..validation import DEFAULT_CHUNK, as_array, check_payload, check_workers
 from ..validation import is_numeric as _numeric
 from ..validation import outside_stacklevel as _outside_stacklevel
-from .attached import AttachedBody, check_merged_inertias, frame_links, link_attachments
+from .attached import LinkAttachments, check_merged_inertias, frame_links, link_attachments
 from .base import DeflectionModel
 from .compliance import beam_compliance, beam_frame, beam_moment_compliance, point_compliance
 from .linear_range import (
@@ -133,6 +133,13 @@ class BeamModel(DeflectionModel):
         self_weight_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
             link's own weight (zero when ``include_self_weight`` is False).
         beam_rotations: (m, 3, 3) beam frame of each link in O_i^I (columns x, y, z).
+        attachments: What rides on each link before its O_i^I
+            (:class:`~semiflex_pin.deflection.attached.LinkAttachments`): the links fixed
+            to it and their bodies.
+        body_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
+            bodies fixed on the link before O_i^I (each a point load where its centre of
+            mass is: :func:`~semiflex_pin.deflection.compliance.point_compliance`).
+        statics: The compiled statics (:class:`~semiflex_pin.deflection.statics.Statics`).
         nonlinear: Geometrically nonlinear statics (see :mod:`semiflex_pin.deflection.nonlinear`).
         segments: Segments per link of the nonlinear model.
         segmented: The :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` that the calls
@@ -245,7 +252,7 @@ class BeamModel(DeflectionModel):
         # compliances, rotated from the beam frame into O_i^I
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         self.body_compliance = np.zeros((m, 6, 3))
-        self.attached_bodies: list[tuple[AttachedBody, ...]] = [att.bodies for att in attachments]
+        self.attachments: list[LinkAttachments] = attachments
         beam_points: dict[int, BeamPoint] = {}
         self.link_masses = np.zeros(m)
         self.compliance = np.zeros((m, 6, 6))
@@ -304,7 +311,7 @@ class BeamModel(DeflectionModel):
                     origin = oM_ideal.actInv(data.oMf[fid]).translation
                     beam_points[fid] = BeamPoint(i, point_compliance(origin, *beam))
         stiffness = self._joint_stiffness
-        self._statics = Statics(
+        self.statics = Statics(
             model,
             arm.layout,
             first_virtual,
@@ -318,7 +325,7 @@ class BeamModel(DeflectionModel):
         self._out_shape = (m, len(self._rows))
         self._size = self._out_shape[0] * self._out_shape[1]
         self._theta_shape = (n,)
-        self._joints = self._statics.joints
+        self._joints = self.statics.joints
 
     # ------------------------------------------------------------------ the statics
     @property
@@ -442,7 +449,7 @@ class BeamModel(DeflectionModel):
         """The values of the compiled statics at one configuration, and the checked θ."""
         theta_arr = self.arm.check_theta(theta)
         mass, signature, X = self._loads(payload, loads, None)
-        program = self._statics.program(signature)
+        program = self.statics.program(signature)
         function = program.jacobian if jacobian else program.deflection
         values = self._evaluate(
             function, theta_arr, float(mass), X if signature != PLAIN else None, warn
@@ -463,7 +470,7 @@ class BeamModel(DeflectionModel):
         thetas_arr = self.check_thetas(thetas)
         count = thetas_arr.shape[0]
         masses, signature, X = self._loads(payloads, loads, count)
-        program = self._statics.program(signature)
+        program = self.statics.program(signature)
         function = program.jacobian if jacobian else program.deflection
         out = np.empty((count, *shape))
         plain = signature == PLAIN
@@ -492,7 +499,7 @@ class BeamModel(DeflectionModel):
         """
         theta_arr = self.arm.check_theta(theta)
         mass, signature, X = self._loads(payload, loads, None)
-        function = self._statics.program(signature).wrenches
+        function = self.statics.program(signature).wrenches
         args = (theta_arr.tolist(), float(mass), *self._gravity(), math.sin, math.cos)
         values = function(*args) if signature == PLAIN else function(*args, X)
         return np.array(values).reshape(-1, 6)
@@ -536,7 +543,7 @@ class BeamModel(DeflectionModel):
             and 0.0 <= payload < math.inf
             and math.isfinite(sum(theta.tolist()))
         ):
-            values = self._evaluate(self._statics.deflection, theta, payload)
+            values = self._evaluate(self.statics.deflection, theta, payload)
         else:
             values = self._single(theta, payload, loads, False)[0]
         return np.array(values[: self._size]).reshape(self._out_shape)

@@ -150,7 +150,8 @@ class _Code:
             body.append(f"    {slot[local]} = {form.format(*texts)}\n")
         values = ", ".join(slot.get(x, x) if isinstance(x, str) else self.text(x) for x in outputs)
         args = "th, P, gx, gy, gz, sin, cos" + (", X" if extra else "")
-        return f"def {name}({args}):\n{''.join(body)}    return ({values},)\n"
+        result = f"({values},)" if values else "()"
+        return f"def {name}({args}):\n{''.join(body)}    return {result}\n"
 
 
 def _define(name: str, source: str) -> StaticsFunction:
@@ -479,6 +480,11 @@ class Statics:
     def jacobian(self) -> StaticsFunction:
         """The plain program's Jacobian (compiled at the first use)."""
         return self.program(PLAIN).jacobian
+
+    @property
+    def programs(self) -> dict[Signature, Program]:
+        """The programs compiled so far, by signature, in the order they were (a copy)."""
+        return dict(self._programs)
 
     def program(self, signature: Signature) -> Program:
         """The compiled program of ``signature`` (recorded at its first use, then kept)."""

@@ -396,7 +396,8 @@ def extend_urdf(
             yourdfpy keeps of it is seen).
         flexible_links: Names of the links that bend. None: every link moved by a joint of
             the chain that has a distal frame more than :data:`ZERO_LENGTH` from its own
-            frame (the others are listed in :attr:`ExtendedURDF.skipped`).
+            frame (the others are listed in :attr:`ExtendedURDF.skipped`). Empty: no link
+            bends (a rigid arm, e.g. for compliant joints alone).
         dofs: ``"planar"`` (δx, δy, dφ) or ``"spatial"`` (all six parameters).
         tip_frame: Name of the tip link. None: the chain's only leaf link, found by
             following from the root the joints that lead to a moving joint (side branches
@@ -449,11 +450,6 @@ def extend_urdf(
             logger.info("flexible links by default: %s; skipped %s", flexible, skipped)
     else:
         flexible = names
-        if not flexible:
-            raise InvalidOptionError(
-                "flexible_links is empty: name at least one link (None: every link of the "
-                "chain of non-zero length)"
-            )
         for name in flexible:
             if name not in robot.links:
                 raise UnknownNameError(
