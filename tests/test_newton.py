@@ -23,24 +23,41 @@ def test_load_stepping_reaches_what_one_full_step_cannot():
     assert_close(tip(arm, payload), [x * L, -v * L, 0.0], atol=1e-3)
 
 
-def test_a_column_beyond_its_buckling_load_raises_convergence_error():
-    # the link points up; a tip load of 1.5 x Euler's pi^2 EI / 4 L^2 buckles it: the
-    # straight equilibrium is unstable, the error names the last stable load fraction,
-    # which is Euler's load to the discretisation error
+BUCKLING = re.compile(
+    r"no stable static equilibrium found for payload=(\S+) kg at theta=\[(\S+)\] rad "
+    r"\(segments=8\): the load buckles the undeformed arm \(its tangent stiffness loses "
+    r"positive definiteness at (\S+) of the full load \(gravity and payload\), in a mode "
+    r"mostly of link 'link1'\); an equilibrium past buckling, folded over, is not taken"
+)
+
+
+@pytest.mark.parametrize("lean_deg", [0.0, 0.5, 1.0, 10.0])
+def test_a_column_beyond_its_buckling_load_raises_convergence_error(lean_deg):
+    # the link points (nearly) up; a tip load of 1.5 x Euler's pi^2 EI / 4 L^2 buckles it.
+    # Leaning by 0.5 deg, Newton from the straight link used to jump to a folded-over
+    # equilibrium (dphi = -1.7 rad at 90.5 deg, +1.7 rad at 91 deg) and return it; now the
+    # error names the fraction of the load at which the undeformed column buckles: Euler's
+    # load over the axial component of the tip load, 1 / (1.5 cos(lean)), to the
+    # discretisation error of 8 segments
     arm, beam = cantilever(8)
     payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
-    theta = [math.pi / 2]
+    theta = [math.pi / 2 + math.radians(lean_deg)]
     with pytest.raises(sf.ConvergenceError) as info:
         beam(theta, payload)
-    message = str(info.value)
-    numbers = re.fullmatch(
-        r"no stable static equilibrium found for payload=(\S+) kg at theta=\[(\S+)\] rad "
-        r"\(segments=8\): the equilibrium found is unstable \(buckling\) at (\S+) of the full "
-        r"load \(gravity and payload\); the last equilibrium found was at (\S+)",
-        message,
-    )
-    assert numbers is not None, message
+    numbers = BUCKLING.fullmatch(str(info.value))
+    assert numbers is not None, str(info.value)
     assert float(numbers[1]) == payload and float(numbers[2]) == theta[0]
-    failed, reached = float(numbers[3]), float(numbers[4])
-    assert reached < 1 / 1.5 < failed + 2e-3
-    assert failed - reached == pytest.approx(1 / 1024, abs=1e-5)
+    expected = 1 / (1.5 * math.cos(math.radians(lean_deg)))
+    assert float(numbers[3]) == pytest.approx(expected, rel=2e-3)
+
+
+def test_the_same_load_hanging_down_is_solved():
+    # in tension the column is stiffened, not buckled: leaning by gamma, the tip load is a
+    # tension N = P cos(gamma) and a transverse F = P sin(gamma), whose linear tip slope on
+    # the tensioned cantilever is (F / N) (1 - sech(kL)), k^2 = N / EI
+    arm, beam = cantilever(8)
+    payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
+    gamma = math.radians(0.5)
+    eps = beam([-math.pi / 2 + gamma], payload)
+    kL = math.sqrt(payload * G * math.cos(gamma) / EI) * L
+    assert -eps[0, 2] == pytest.approx(math.tan(gamma) * (1 - 1 / math.cosh(kL)), rel=2e-3)

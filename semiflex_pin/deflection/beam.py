@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,7 +41,7 @@ from .weight import (
 )
 
 if TYPE_CHECKING:
-    from ..core import ArmModel
+    from ..core import ArmModel, Wrench
 
 __all__ = [  # the beam model, and the names it was the home of (importable from here)
     "AXIAL_AMPLIFICATION",
@@ -339,12 +339,15 @@ class BeamModel(DeflectionModel):
         )
         return np.array(values).reshape(-1, 6)
 
-    def __call__(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def __call__(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """Deflection of every flexible link at θ under the payload (see :class:`BeamModel`).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
             payload: Mass hanging at the tip frame [kg], >= 0.
+            loads: External wrenches (``nonlinear=True``: at the deformed arm).
 
         Returns:
             Shape (m, 3) planar or (m, 6) spatial [m, rad], in each O_i^I.
@@ -360,7 +363,7 @@ class BeamModel(DeflectionModel):
                 1 % (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
         if self.segmented is not None:
-            return self.segmented.deflection(theta, payload)
+            return self.segmented.deflection(theta, payload, loads)
         if not (  # plain inputs skip the full checks (same errors otherwise)
             type(theta) is np.ndarray
             and theta.dtype is _FLOAT64
@@ -374,7 +377,11 @@ class BeamModel(DeflectionModel):
         return np.array(values[: self._size]).reshape(self._out_shape)
 
     def batch(
-        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.
 
@@ -390,6 +397,7 @@ class BeamModel(DeflectionModel):
             payloads: Payload per configuration, shape (N,) [kg].
             workers: Processes for the nonlinear model's equilibria; None or 1: this
                 process. The linear model, vectorised, always runs in this process.
+            loads: External wrenches, (N, 3) rows for one per configuration.
 
         Returns:
             Shape (N, m, k) [m, rad].
@@ -398,14 +406,16 @@ class BeamModel(DeflectionModel):
             ParameterError: A bad ``workers`` (not None or an integer >= 1).
         """
         check_workers(workers)
-        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         if self.segmented is not None:
-            return self.segmented.batch(thetas, payloads, workers=workers)
+            return self.segmented.batch(thetas, payloads, workers, loads)
+        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         out = np.empty((thetas.shape[0],) + self._out_shape)
         self._chunked(self._statics.deflection, thetas, payloads, out)
         return out
 
-    def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def jacobian(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """dε/dθ, analytic (exact derivative of the linear beam model).
 
         The compiled statics carry the derivatives of every operation along (forward mode):
@@ -415,28 +425,33 @@ class BeamModel(DeflectionModel):
         Args:
             theta: Joint angles, shape (n,) [rad].
             payload: Mass hanging at the tip frame [kg].
+            loads: External wrenches.
 
         Returns:
             Shape (m, k, n) [m/rad, rad/rad].
         """
         if self.segmented is not None:  # the implicit-function theorem at the equilibrium
-            return self.segmented.jacobian(theta, payload)
+            return self.segmented.jacobian(theta, payload, loads)
         theta, payload = self.check_inputs(theta, payload)
         values = self._evaluate(self._statics.jacobian, theta, payload)
         start = self._size + self._out_shape[0]
         return np.array(values[start:]).reshape(self._out_shape + self._theta_shape)
 
     def batch_jacobian(
-        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n).
 
         Warns like :meth:`batch`; ``workers`` as there.
         """
-        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         check_workers(workers)
         if self.segmented is not None:
-            return self.segmented.batch_jacobian(thetas, payloads, workers=workers)
+            return self.segmented.batch_jacobian(thetas, payloads, workers, loads)
+        thetas, payloads = self.check_batch_inputs(thetas, payloads)
         out = np.empty((thetas.shape[0],) + self._out_shape + self._theta_shape)
         self._chunked(self._statics.jacobian, thetas, payloads, out)
         return out
@@ -524,7 +539,9 @@ class BeamModel(DeflectionModel):
             stacklevel=_outside_stacklevel(),
         )
 
-    def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
+    def shape(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> dict[str, np.ndarray]:
         """Each link's deformed centreline, link name → (k + 1, 4, 4) frames in O0.
 
         See :meth:`semiflex_pin.deflection.nonlinear.SegmentedBeams.shape`.
@@ -534,7 +551,7 @@ class BeamModel(DeflectionModel):
         """
         if self.segmented is None:
             raise InvalidOptionError("shape() needs BeamModel(..., nonlinear=True)")
-        return self.segmented.shape(theta, payload)
+        return self.segmented.shape(theta, payload, loads)
 
     def __repr__(self) -> str:
         extra = f", nonlinear=True, segments={self.segments}" if self.nonlinear else ""

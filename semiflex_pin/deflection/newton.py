@@ -1,24 +1,38 @@
 """Newton's method with load stepping for the static equilibrium of a segmented model.
 
-The equilibrium ∇U(z) + g(θ, z) = 0 of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams`
-(springs U on the virtual joints z, g the generalised gravity), from z = 0: Newton with the
-tangent ∇²U + ∂g/∂z (Pinocchio's analytic derivatives), the full load first, the load
-increment halved where a step fails and doubled after a success.
+The equilibrium ∇U(x) + τ(θ, x) = 0 of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams`
+(springs U on the unknowns x: the virtual joints z of the segments, and the deflections Δθ
+of compliant joints; τ the generalised static torque of gravity and the external wrenches),
+from x = 0: Newton with the tangent ∇²U + ∂τ/∂x (Pinocchio's analytic derivatives), the full
+load first, the load increment halved where a step fails and doubled after a success. A
+load beyond the buckling load of the undeformed arm is refused (:func:`critical_load`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
+from scipy.linalg.lapack import dpotrf as _dpotrf
 
 from ..exceptions import ConvergenceError
 
-__all__ = ["MAX_ITERATIONS", "MIN_LOAD_STEP", "STEP_TOLERANCE", "newton", "solve_equilibrium"]
+__all__ = [
+    "BUCKLED",
+    "MAX_ITERATIONS",
+    "MIN_LOAD_STEP",
+    "STEP_TOLERANCE",
+    "StaticProblem",
+    "critical_load",
+    "newton",
+    "solve_equilibrium",
+]
 
 #: Newton stops when its step is at most this fraction of the largest coordinate: with
 #: quadratic convergence the coordinates are then exact to rounding.
@@ -30,111 +44,219 @@ MAX_ITERATIONS = 30
 #: Smallest load increment (fraction of the full load) before giving up.
 MIN_LOAD_STEP = 1.0 / 1024.0
 
-#: The springs at flat coordinates z: (∂U/∂z, ∂²U/∂z²).
+#: What :func:`newton` gives as its reason when the tangent at its start is not stable.
+BUCKLED = "the tangent stiffness at the start is not positive definite"
+
+#: The springs at flat unknowns x: (∂U/∂x, ∂²U/∂x²).
 Springs = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+#: The static torque and its derivative at q under a load factor (gravity as set on the
+#: model): (τ (nv,), ∂τ/∂q (nv, nv)).
+Forces = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class StaticProblem:
+    """One static equilibrium to solve.
+
+    Attributes:
+        model: The segmented model.
+        data: Its data.
+        q: Its configuration, with θ set; receives x (in place).
+        x_v: Indices of the unknowns in the velocity vector.
+        springs: The springs' gradient and Hessian at x.
+        angles: (nx,) mask of the rotational unknowns (beyond π: diverged).
+        x_q: Indices of the unknowns in ``q`` (``q[x_q] = x``), or None when ``place``
+            writes them.
+        place: Writes x into ``q`` (compliant joints: θ + Δθ), or None (``x_q``).
+        forces: The static torque with external wrenches (:data:`Forces`); None: gravity
+            alone (``computeGeneralizedGravityDerivatives``).
+        symmetric: The tangent is symmetric (conservative loads): Cholesky tells its
+            stability; else the LU step, and the real eigenvalues (:func:`stable`).
+        groups: (name, indices in x) of each part of the unknowns (a link's segments, a
+            joint), named by the buckling error.
+    """
+
+    model: pin.Model
+    data: pin.Data
+    q: np.ndarray
+    x_v: np.ndarray
+    springs: Springs
+    angles: np.ndarray
+    x_q: np.ndarray | None = None
+    place: Callable[[np.ndarray, np.ndarray], None] | None = None
+    forces: Forces | None = None
+    symmetric: bool = True
+    groups: Sequence[tuple[str, np.ndarray]] = ()
+
+    def write(self, x: np.ndarray) -> None:
+        """Put the unknowns x into :attr:`q`."""
+        if self.place is None:
+            self.q[self.x_q] = x
+        else:
+            self.place(self.q, x)
+
+    def tangent(self, x: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
+        """Residual ∇U + τ (nx,) and tangent ∇²U + ∂τ/∂x (nx, nx) at x (load as set)."""
+        self.write(x)
+        if self.forces is None:
+            dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.q)
+            tau = self.data.g
+        else:
+            tau, dg = self.forces(self.q, factor)
+        force, stiffness = self.springs(x)
+        x_v = self.x_v
+        return force + tau[x_v], stiffness + dg.take(x_v, 0).take(x_v, 1)
+
+
+def stable(tangent: np.ndarray, symmetric: bool) -> bool:
+    """Whether an equilibrium with this tangent stiffness is statically stable.
+
+    Symmetric: positive definite. Otherwise (follower loads, dead torques): positive
+    definite symmetric part (sufficient), or else no real eigenvalue <= 0 (no divergence).
+    """
+    _, info = _dpotrf(tangent if symmetric else 0.5 * (tangent + tangent.T), lower=0)
+    if info == 0:
+        return True
+    if symmetric:
+        return False
+    values = np.linalg.eigvals(tangent)
+    real = values[np.abs(values.imag) <= 1e-9 * np.abs(values).max()].real
+    return bool(real.size == 0 or real.min() > 0)
 
 
 def newton(
-    model: pin.Model,
-    data: pin.Data,
-    q: np.ndarray,
-    z: np.ndarray,
-    z_q: np.ndarray,
-    z_v: np.ndarray,
-    springs: Springs,
-    angles: np.ndarray,
+    problem: StaticProblem, z: np.ndarray, factor: float = 1.0, check_start: bool = False
 ) -> tuple[np.ndarray | None, int, str]:
     """Newton from ``z`` at the model's gravity: (z, iterations, "") or (None, its, why).
 
     Each step solves the tangent system by Cholesky (LAPACK ``dposv``), by LU where the
-    tangent is not positive definite; a converged z whose tangent is not positive
-    definite is an unstable equilibrium and counts as a failure.
+    tangent is not positive definite or not symmetric; a converged z whose tangent is not
+    stable (:func:`stable`) is an unstable equilibrium and counts as a failure.
 
     Args:
-        model: The segmented model.
-        data: Its data.
-        q: Its configuration, with θ set; receives z (in place).
-        z: Start, flat (nz,) [m, rad].
-        z_q: Indices of z in ``q``.
-        z_v: Indices of z in the velocity vector.
-        springs: The springs' gradient and Hessian at z.
-        angles: (nz,) mask of the rotational coordinates (beyond π: diverged).
+        problem: The equilibrium to solve.
+        z: Start, flat (nx,) [m, rad].
+        factor: Load factor of the external wrenches (gravity is scaled on the model).
+        check_start: Give up at once, with the reason :data:`BUCKLED`, when the tangent
+            at the start is not stable.
     """
     if not z.size:  # no flexible link
         return z, 0, ""
+    symmetric = problem.symmetric
+    angles = problem.angles
     for it in range(1, MAX_ITERATIONS + 1):
-        q[z_q] = z
-        dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
-        force, stiffness = springs(z)
-        residual = force + data.g[z_v]
-        tangent = stiffness + dg.take(z_v, 0).take(z_v, 1)
-        _, step, info = _dposv(tangent, residual)
-        stable = info == 0
-        if not stable:
+        residual, tangent = problem.tangent(z, factor)
+        if symmetric:
+            _, step, info = _dposv(tangent, residual)
+            positive = info == 0
+            if not positive:
+                _, _, step, info = _dgesv(tangent, residual)
+                if info != 0:
+                    return None, it, "the tangent stiffness is singular"
+        else:
             _, _, step, info = _dgesv(tangent, residual)
             if info != 0:
                 return None, it, "the tangent stiffness is singular"
+        if check_start and it == 1 and not (positive if symmetric else stable(tangent, False)):
+            return None, it, BUCKLED
         z = z - step
         size = float(np.abs(step).max(initial=0.0))
         if not math.isfinite(size) or np.abs(z[angles]).max(initial=0.0) > math.pi:
             return None, it, "Newton's method diverged"
         if size <= STEP_TOLERANCE * float(np.abs(z).max(initial=0.0)):
-            if not stable:
+            if not (positive if symmetric else stable(tangent, False)):
                 return None, it, "the equilibrium found is unstable (buckling)"
-            q[z_q] = z
+            problem.write(z)
             return z, it, ""
     return None, MAX_ITERATIONS, f"no convergence in {MAX_ITERATIONS} Newton iterations"
 
 
-def solve_equilibrium(
-    model: pin.Model,
-    data: pin.Data,
-    q: np.ndarray,
-    z_q: np.ndarray,
-    z_v: np.ndarray,
-    springs: Springs,
-    angles: np.ndarray,
-    gravity: np.ndarray,
-    where: str,
-) -> tuple[np.ndarray, int, int]:
-    """The equilibrium from z = 0 by :func:`newton` with load stepping (module docstring).
+def critical_load(problem: StaticProblem, gravity: np.ndarray) -> tuple[float, str]:
+    """The load factor at which the undeformed arm buckles, and the part that buckles.
+
+    At x = 0 the tangent is K + λ·G, K the springs' and G the geometric stiffness of the
+    full load (gravity and wrenches, linear in their factor λ); the smallest λ > 0 with
+    det(K + λ·G) = 0 is the linear buckling load of the undeformed arm. The part named is
+    the group of :attr:`StaticProblem.groups` with the largest share of the buckling
+    mode's strain energy.
 
     Args:
-        model: The segmented model.
-        data: Its data.
-        q: Its configuration, with θ set; holds the equilibrium afterwards.
-        z_q: Indices of z in ``q``.
-        z_v: Indices of z in the velocity vector.
-        springs: The springs' gradient and Hessian at z.
-        angles: (nz,) mask of the rotational coordinates.
+        problem: The equilibrium problem.
+        gravity: The full gravity (3,) [m/s²]; the model's gravity is left at it.
+
+    Returns:
+        (λ, name of the part); (inf, "") when the undeformed arm does not buckle.
+    """
+    model = problem.model
+    model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
+    x0 = np.zeros(problem.x_v.size)
+    _, tangent = problem.tangent(x0, 1.0)
+    K = problem.springs(x0)[1]
+    G = tangent - K
+    if problem.symmetric:
+        mu, modes = scipy.linalg.eigh(-0.5 * (G + G.T), K)
+    else:
+        mu, modes = scipy.linalg.eig(-G, K)
+        real = np.abs(mu.imag) <= 1e-9 * np.abs(mu).max()
+        mu, modes = mu[real].real, modes[:, real].real
+    if not mu.size or mu.max() <= 0:
+        return math.inf, ""
+    top = int(np.argmax(mu))
+    mode = modes[:, top]
+    shares = [float(mode[idx] @ K[np.ix_(idx, idx)] @ mode[idx]) for _, idx in problem.groups]
+    name = problem.groups[int(np.argmax(shares))][0] if shares else ""
+    return 1.0 / float(mu[top]), name
+
+
+def solve_equilibrium(
+    problem: StaticProblem, gravity: np.ndarray, where: str, what: str = "gravity and payload"
+) -> tuple[np.ndarray, int, int]:
+    """The equilibrium from x = 0 by :func:`newton` with load stepping (module docstring).
+
+    Args:
+        problem: The equilibrium problem.
         gravity: Gravity in the world frame, (3,) [m/s²]; the model's gravity is set to
             fractions of it and left at the full load.
         where: The load and configuration, for the error message.
+        what: What the load is made of, for the error message.
 
     Returns:
-        (z flat [m, rad], Newton iterations in all load steps, load steps taken).
+        (x flat [m, rad], Newton iterations in all load steps, load steps taken).
 
     Raises:
-        ConvergenceError: No stable equilibrium found above :data:`MIN_LOAD_STEP`.
+        ConvergenceError: The undeformed arm buckles under the full load (an equilibrium
+            past buckling, folded over, is not taken; the message names the part that
+            buckles and the critical fraction of the load), or no stable equilibrium found
+            above :data:`MIN_LOAD_STEP`.
     """
-    z = np.zeros(len(z_q))
+    model = problem.model
+    z = np.zeros(problem.x_v.size)
     reached, increment, iterations, steps = 0.0, 1.0, 0, 0
     while reached < 1.0:
         target = min(1.0, reached + increment)
         model.gravity = pin.Motion(np.concatenate([target * gravity, np.zeros(3)]))
-        new, its, why = newton(model, data, q, z, z_q, z_v, springs, angles)
+        new, its, why = newton(problem, z, target, check_start=steps == 0 and target == 1.0)
         iterations += its
         if new is not None:
             z, reached, steps = new, target, steps + 1
             increment = min(2.0 * increment, 1.0)  # grow again after a success
             continue
+        if why == BUCKLED:
+            factor, part = critical_load(problem, gravity)
+            raise ConvergenceError(
+                f"no stable static equilibrium found for {where}: the load buckles the "
+                f"undeformed arm (its tangent stiffness loses positive definiteness at "
+                f"{factor:.6g} of the full load ({what}), in a mode mostly of {part}); an "
+                "equilibrium past buckling, folded over, is not taken"
+            )
         increment /= 2.0
         if increment < MIN_LOAD_STEP:
             model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
             raise ConvergenceError(
                 f"no stable static equilibrium found for {where}: {why} at "
-                f"{target:.6g} of the full load (gravity and payload); the last "
+                f"{target:.6g} of the full load ({what}); the last "
                 f"equilibrium found was at {reached:.6g}"
             )
-    q[z_q] = z
+    problem.write(z)
     return z, iterations, steps

@@ -16,20 +16,30 @@ the original arm with those rows puts the tip where the segmented model has it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ShapeError
+from ..core.loads import Payload, Wrench, as_payload, bind_wrenches
+from ..exceptions import InvalidOptionError, ShapeError
 from ..urdf import BLOCKS, ROW_ORDER
-from ..validation import check_workers
+from ..validation import check_payloads, check_workers, is_numeric
 from .compliance import beam_compliance
 from .link_ends import link_end_rows
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
-from .newton import MAX_ITERATIONS, MIN_LOAD_STEP, STEP_TOLERANCE, solve_equilibrium
-from .segments import block_stiffness, segmented_model
+from .newton import (
+    MAX_ITERATIONS,
+    MIN_LOAD_STEP,
+    STEP_TOLERANCE,
+    StaticProblem,
+    solve_equilibrium,
+)
+from .segments import beam_riders, block_stiffness, body_placement, segmented_model
 from .springs import BlockSprings
 from .workers import (
     run_parallel,
@@ -47,6 +57,7 @@ __all__ = [
     "MIN_LOAD_STEP",
     "STEP_TOLERANCE",
     "Equilibrium",
+    "SegmentLoad",
     "SegmentedBeams",
     "check_segments",
     "check_workers",
@@ -63,13 +74,18 @@ class Equilibrium:
     """A static equilibrium of the segmented model.
 
     Attributes:
-        theta: Joint angles, shape (n,) [rad].
-        payload: Mass hanging at the tip frame [kg].
+        theta: Joint angles, shape (n,) [rad] (the motor side of compliant joints).
+        payload: Mass of the payload at the tip frame [kg].
         z: Virtual-joint coordinates, shape (m, k, b) [m, rad]: link, segment (base to tip),
             joint of the block in chain order (``urdf.BLOCKS``).
-        q: Configuration of :attr:`SegmentedBeams.model` at the equilibrium.
+        q: Configuration of :attr:`SegmentedBeams.model` at the equilibrium (compliant
+            joints at θ + Δθ).
         iterations: Newton iterations in all load steps.
         load_steps: Load increments taken (1: the full load at once).
+        joint_deflection: Δθ of each joint, shape (n,) [rad, m] (zeros where rigid).
+        body: The payload as a :class:`~semiflex_pin.Payload` with a centre of mass or an
+            inertia, or None (a point mass of ``payload``).
+        loads: The external wrenches it is under (bound to :attr:`SegmentedBeams.model`).
     """
 
     theta: np.ndarray
@@ -78,6 +94,48 @@ class Equilibrium:
     q: np.ndarray
     iterations: int
     load_steps: int
+    joint_deflection: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    body: Payload | None = None
+    loads: tuple[SegmentLoad, ...] = ()
+
+    @property
+    def payload_body(self) -> float | Payload:
+        """The payload as :meth:`SegmentedBeams.set_payload` takes it (a mass or a body)."""
+        return self.payload if self.body is None else self.body
+
+
+@dataclass(frozen=True)
+class SegmentLoad:
+    """An external wrench bound to a frame of :attr:`SegmentedBeams.model`.
+
+    Attributes:
+        frame: Frame id in the segmented model.
+        local: Expressed in the frame's axes (a follower load), else in the world frame
+            (a dead load).
+        force: (3,) or (N, 3) one row per configuration [N].
+        torque: (3,) or (N, 3) [N·m].
+        label: The wrench's repr, for messages.
+    """
+
+    frame: int
+    local: bool
+    force: np.ndarray
+    torque: np.ndarray
+    label: str
+
+    def row(self, index: int) -> SegmentLoad:
+        """The load of configuration ``index`` (itself when it is one for all)."""
+        if self.force.ndim == 1:
+            return self
+        return SegmentLoad(
+            self.frame, self.local, self.force[index], self.torque[index], self.label
+        )
+
+    def take(self, rows: np.ndarray) -> SegmentLoad:
+        """The loads of some configurations of a batch (itself when it is one for all)."""
+        if self.force.ndim == 1:
+            return self
+        return SegmentLoad(self.frame, self.local, self.force[rows], self.torque[rows], self.label)
 
 
 class SegmentedBeams:
@@ -234,6 +292,19 @@ class SegmentedBeams:
                 C, beam.beam_rotations[i], tail, dofs, self._rows_in_chain, info.link
             )
 
+        robot = arm.extended.urdf.robot
+        urdf_links = {link.name: link for link in robot.links}
+        riders = beam_riders(
+            src,
+            infos,
+            urdf_links,
+            {joint.name: joint.parent for joint in robot.joints},
+            k,
+            self._start,
+            self._h,
+            self._u,
+            self._parent,
+        )
         topology = segmented_model(
             src,
             infos,
@@ -244,30 +315,39 @@ class SegmentedBeams:
             self._u,
             self._tail,
             self._parent,
+            riders,
         )
         new, new_of, end_of = topology.model, topology.joint_map, topology.link_end
         identity = pin.SE3.Identity()
         self.segment_joints = topology.segment_joints
         self.segment_frames = topology.segment_frames
         self.carriers = topology.carriers
+        self.riders = {src.frames[f].name: (infos[i].link, s) for i, s, _, f in riders.bodies}
+        self._frame_map = topology.frame_map
+        self._ideal_frames = {arm.frame_id(info.ideal_frame): info.link for info in infos} | {
+            int(src.frames[arm.frame_id(info.ideal_frame)].parentFrame): info.link for info in infos
+        }
 
-        # ---- bodies: the source bodies, the flexible links' mass spread over the segments
+        # ---- bodies: the source bodies, the flexible links' mass spread over the segments,
+        # the bodies fixed along a link on the segment they sit on
         params = {jn: np.zeros(10) for jn in range(new.njoints)}
         for j, jn in new_of.items():
             if j > 0:
                 Y = end_of.get(j, identity).act(src.inertias[j])
                 params[jn] = params[jn] + Y.toDynamicParameters()
-        urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
+        for i, s, name, f in riders.bodies:
+            Y = src.frames[f].placement.act(_urdf_inertia(urdf_links[name].inertial))
+            base = int(self.carriers[i])
+            body = int(self.segment_joints[i, s - 1, -1])
+            moved = body_placement(self._start[i], self._h[i], self._u[i], s).actInv(Y)
+            params[base] = params[base] - Y.toDynamicParameters()
+            params[body] = params[body] + moved.toDynamicParameters()
         for i, info in enumerate(infos):
-            inertial = urdf_links[info.link].inertial
             mass = beam.link_weights[i].mass
             if not mass > 0:  # no mass, or include_self_weight=False
                 continue
             link_frame = src.frames[arm.frame_id(info.link)]
-            origin = np.asarray(inertial.origin if inertial.origin is not None else np.eye(4))
-            inertia = inertial.inertia if inertial.inertia is not None else np.zeros((3, 3))
-            R = origin[:3, :3]
-            Y = pin.Inertia(mass, origin[:3, 3], R @ np.asarray(inertia) @ R.T)
+            Y = _urdf_inertia(urdf_links[info.link].inertial, mass)
             base = int(self.carriers[i])
             params[base] = params[base] - link_frame.placement.act(Y).toDynamicParameters()
             I_s = self.section_inertia[i]
@@ -289,6 +369,7 @@ class SegmentedBeams:
         # ---- index maps
         tip = new.frames[new.getFrameId(arm.tip_frame)]
         self.payload_joint = tip.parentJoint
+        self._tip_placement = tip.placement.copy()
         self._payload_point = tip.placement.translation.copy()
         self._payload_body = new.inertias[self.payload_joint].copy()
         base_frame = src.frames[arm.frame_id(arm.base_frame)]
@@ -311,6 +392,40 @@ class SegmentedBeams:
         # block-to-link-end offsets d_s = (k − s + 1 − ρ)·h·u of segment s = 1..k, (m, k, 3)
         steps = (k - BLOCK_AT - np.arange(k))[None, :, None]
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
+
+        # ---- compliant joints: unknowns x = (Δθ of the compliant joints, z)
+        stiffness = getattr(beam, "joint_stiffness", None)
+        n = len(self._theta_joints)
+        self.joint_stiffness = None if stiffness is None else np.array(stiffness, dtype=float)
+        compliant = (
+            np.zeros(n, dtype=bool)
+            if self.joint_stiffness is None
+            else np.isfinite(self.joint_stiffness)
+        )
+        self.compliant = np.flatnonzero(compliant)
+        nc, nz = self.compliant.size, ids.size
+        self._kc = np.zeros(nc) if self.joint_stiffness is None else self.joint_stiffness[compliant]
+        self._x_v = np.concatenate([self._theta_v[self.compliant], self.z_v]).astype(int)
+        revolute = np.array(
+            [
+                "JointModelP" not in new.joints[self._theta_joints[c]].shortname()
+                for c in self.compliant
+            ],
+            dtype=bool,
+        )
+        self._x_angles = np.concatenate([revolute, self._rot_z])
+        self._x_matrix = None  # planar: the constant Hessian of the springs on x
+        if nc and dofs == "planar":
+            self._x_matrix = np.zeros((nc + nz, nc + nz))
+            self._x_matrix[range(nc), range(nc)] = self._kc
+            self._x_matrix[nc:, nc:] = self._springs.matrix
+        self._groups = [
+            (f"joint {arm.joint_names[c]!r}", np.array([a])) for a, c in enumerate(self.compliant)
+        ] + [
+            (f"link {info.link!r}", nc + np.arange(i * k * nb, (i + 1) * k * nb))
+            for i, info in enumerate(infos)
+        ]
+        self._lock = threading.RLock()
 
     def mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where flexible link i's mass goes: (joint, point, mass) per point mass.
@@ -364,17 +479,84 @@ class SegmentedBeams:
             self.beam.link_weights[i], self.segments, self._h[i], self._u[i], self._start[i]
         )
 
-    # ------------------------------------------------------------------ equilibrium
-    def _configure(self, theta: np.ndarray, payload: float) -> np.ndarray:
-        """``q`` with θ and z = 0; the payload on its body."""
-        self.set_payload(payload)
-        return self.configuration(theta)
+    # ------------------------------------------------------------------ inputs
+    def check_payload(self, payload: object) -> float | Payload:
+        """A payload as the solver takes it: a mass [kg], or a Payload with a body.
 
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: Not a mass >= 0 nor a Payload.
+        """
+        if type(payload) is float and 0.0 <= payload < math.inf:
+            return payload
+        body = as_payload(payload)
+        return body.mass if body.is_point else body
+
+    def check_batch_payloads(self, payloads: object, count: int) -> np.ndarray | Payload:
+        """The payloads of a batch: (N,) masses [kg], or one Payload with a body for all.
+
+        Args:
+            payloads: (N,) masses, one mass for every row, or one Payload.
+            count: N.
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: Bad payloads.
+        """
+        if isinstance(payloads, Payload):
+            return np.full(count, payloads.mass) if payloads.is_point else payloads
+        if is_numeric(payloads) and np.asarray(payloads).ndim == 0:
+            return np.full(count, as_payload(payloads).mass)
+        return check_payloads(payloads, count)
+
+    def bind(self, loads: object, count: int | None = None) -> tuple[SegmentLoad, ...]:
+        """External wrenches bound to frames of :attr:`model` (by ``core.bind_wrenches``).
+
+        Args:
+            loads: A sequence of :class:`~semiflex_pin.Wrench` (None or empty: none).
+            count: The batch size, None for a single configuration.
+
+        Raises:
+            ParameterError, UnknownNameError, ShapeError: As ``bind_wrenches``.
+            InvalidOptionError: A wrench at a frame the segmented model does not have: a
+                link's ``<link>_ideal`` frame (the undeformed link end) or a frame between
+                a link's virtual joints.
+        """
+        if not loads:
+            return ()
+        arm = self.beam.arm
+        out = []
+        for bound in bind_wrenches(arm, loads, count):
+            name = arm.model.frames[bound.frame_id].name
+            link = self._ideal_frames.get(bound.frame_id)
+            if link is not None:
+                raise InvalidOptionError(
+                    f"wrench frame {name!r} is the undeformed end O_i^I of link {link!r}, "
+                    "which the nonlinear model does not load: put the wrench at "
+                    f"'{link}_actual' (the deformed end) or a frame beyond it"
+                )
+            frame = self._frame_map.get(bound.frame_id)
+            if frame is None:
+                raise InvalidOptionError(
+                    f"wrench frame {name!r} sits between the virtual deflection joints of a "
+                    "link, which the nonlinear model replaces by its segments: put the wrench "
+                    "at the link's '<link>_actual' frame or a frame beyond it"
+                )
+            out.append(
+                SegmentLoad(
+                    frame,
+                    bound.local,
+                    np.asarray(bound.force, dtype=float),
+                    np.asarray(bound.torque, dtype=float),
+                    repr(bound.wrench),
+                )
+            )
+        return tuple(out)
+
+    # ------------------------------------------------------------------ equilibrium
     def configuration(self, theta: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """``q`` of :attr:`model` from checked joint angles θ (n,) [rad] and coordinates z.
 
         Args:
-            theta: Joint angles, shape (n,) [rad].
+            theta: Joint angles, shape (n,) [rad] (of the link side, for compliant joints).
             z: Virtual coordinates in the order of :attr:`z_q` (any shape of that size)
                 [m, rad]; None: zero (undeformed).
         """
@@ -394,13 +576,20 @@ class SegmentedBeams:
         else:
             q[self._theta_q] = theta
 
-    def set_payload(self, payload: float) -> None:
-        """Put a point mass at the tip frame, replacing the last one (0: none).
+    def set_payload(self, payload: float | Payload) -> None:
+        """Put the payload on the tip frame's body, replacing the last one (0: none).
 
         Args:
-            payload: Checked mass [kg], >= 0.
+            payload: A checked mass [kg] >= 0 (a point mass at the tip frame), or a
+                :class:`~semiflex_pin.Payload` (its mass at its centre of mass in the tip
+                frame, with its inertia).
         """
-        if payload > 0:
+        if isinstance(payload, Payload):
+            Y = pin.Inertia(payload.mass, payload.com, payload.inertia)
+            self.model.inertias[self.payload_joint] = self._payload_body + self._tip_placement.act(
+                Y
+            )
+        elif payload > 0:
             point = pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
             self.model.inertias[self.payload_joint] = self._payload_body + point
         else:
@@ -423,38 +612,168 @@ class SegmentedBeams:
         """Gradient and Hessian of :meth:`spring_energy` at flat ``z`` (:class:`BlockSprings`)."""
         return self._springs.gradient_and_hessian(z)
 
-    def equilibrium(self, theta: np.ndarray, payload: float = 0.0) -> Equilibrium:
-        """The static equilibrium at θ under the payload (see the class docstring).
+    def joint_springs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient and Hessian of the springs on x = (Δθ of the compliant joints, z).
+
+        The segments' :meth:`springs` and K_j·Δθ_j of each compliant joint j.
+        """
+        nc = self.compliant.size
+        fz, Hz = self.springs(x[nc:])
+        force = np.concatenate([self._kc * x[:nc], fz])
+        if self._x_matrix is not None:
+            return force, self._x_matrix
+        H = np.zeros((x.size, x.size))
+        H[range(nc), range(nc)] = self._kc
+        H[nc:, nc:] = Hz
+        return force, H
+
+    def static_torque(
+        self, q: np.ndarray, loads: Sequence[SegmentLoad], factor: float = 1.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Generalised static torque τ = g − Σ Jᵀ·w and ∂τ/∂q at q, loads times ``factor``.
+
+        Gravity as set on :attr:`model`. A local wrench (a follower load) is constant in
+        its joint's frame: Pinocchio's ``computeStaticTorqueDerivatives`` differentiates
+        it as it is. A world wrench (a dead load) turns in that frame as the frame turns:
+        with (f, t) its force and torque in the frame's axes and J = (J_v; J_ω) the
+        frame's local Jacobian, it adds −(J_vᵀ·[f]×·J_ω + J_ωᵀ·[t]×·J_ω) to ∂τ/∂q.
+
+        Args:
+            q: Configuration of :attr:`model`.
+            loads: One wrench per entry, (3,) rows.
+            factor: Load factor of the wrenches.
+
+        Returns:
+            (τ (nv,) [N, N·m], ∂τ/∂q (nv, nv)); τ is ``data.tau``.
+        """
+        model, data = self.model, self.data
+        fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        dead = []
+        if not all(load.local for load in loads):
+            pin.computeJointJacobians(model, data, q)
+        for load in loads:
+            frame = model.frames[load.frame]
+            if load.local:
+                f, t = load.force, load.torque
+            else:
+                R = pin.updateFramePlacement(model, data, load.frame).rotation
+                f, t = R.T @ load.force, R.T @ load.torque
+                dead.append((pin.getFrameJacobian(model, data, load.frame, pin.LOCAL), f, t))
+            j = frame.parentJoint
+            fext[j] = fext[j] + frame.placement.act(pin.Force(factor * f, factor * t))
+        dtau = np.array(pin.computeStaticTorqueDerivatives(model, data, q, fext))
+        for J, f, t in dead:
+            dtau -= factor * (J[:3].T @ pin.skew(f) @ J[3:] + J[3:].T @ pin.skew(t) @ J[3:])
+        return data.tau, dtau
+
+    # ------------------------------------------------------------------ equilibrium
+    def equilibrium(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> Equilibrium:
+        """The static equilibrium at θ under the payload and the loads (class docstring).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg], >= 0.
+            payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`), one row each.
 
         Returns:
-            The :class:`Equilibrium` (``z``, the configuration ``q``, iteration counts).
+            The :class:`Equilibrium` (``z``, Δθ, the configuration ``q``, iteration counts).
 
         Raises:
             ShapeError, NonFiniteError, ParameterError: Bad ``theta`` or ``payload``.
+            UnknownNameError, InvalidOptionError: A wrench at a frame the arm or the
+                segmented model does not have (:meth:`bind`).
             ConvergenceError: No stable equilibrium found (buckling, snap-through, or a
                 load too large for the solver), naming the load and the configuration.
         """
-        theta, payload = self.beam.check_inputs(theta, payload)
-        return self._solve(theta, payload, self.beam.arm.model.gravity.linear.copy())
+        theta = self.beam.check_inputs(theta, 0.0)[0]
+        body = self.check_payload(payload)
+        bound = self.bind(loads)
+        with self._lock:
+            return self._solve(theta, body, self.beam.arm.model.gravity.linear.copy(), bound)
 
-    def _solve(self, theta: np.ndarray, payload: float, gravity: np.ndarray) -> Equilibrium:
+    def _solve(
+        self,
+        theta: np.ndarray,
+        payload: float | Payload,
+        gravity: np.ndarray,
+        loads: tuple[SegmentLoad, ...] = (),
+    ) -> Equilibrium:
         """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world."""
-        q = self._configure(theta, payload)
-        where = f"payload={payload!r} kg at theta={theta.tolist()} rad (segments={self.segments})"
-        z, iterations, steps = solve_equilibrium(
-            self.model, self.data, q, self.z_q, self.z_v, self.springs, self._rot_z, gravity, where
-        )
+        self.set_payload(payload)
+        q = self.configuration(theta)
+        problem = self._problem(q, theta, loads)
+        mass = payload.mass if isinstance(payload, Payload) else payload
+        text = f"{payload!r}" if isinstance(payload, Payload) else f"{payload!r} kg"
+        where = f"payload={text} at theta={theta.tolist()} rad (segments={self.segments})"
+        what = "gravity and payload"
+        if loads:
+            where += f" under loads [{', '.join(load.label for load in loads)}]"
+            what = "gravity, payload and loads"
+        x, iterations, steps = solve_equilibrium(problem, gravity, where, what)
+        nc = self.compliant.size
+        joints = np.zeros(theta.size)
+        joints[self.compliant] = x[:nc]
         return Equilibrium(
             theta=theta,
-            payload=payload,
-            z=z.reshape(self._zshape),
+            payload=mass,
+            z=x[nc:].reshape(self._zshape),
             q=q,
             iterations=iterations,
             load_steps=steps,
+            joint_deflection=joints,
+            body=payload if isinstance(payload, Payload) else None,
+            loads=loads,
+        )
+
+    def _problem(
+        self, q: np.ndarray, theta: np.ndarray, loads: tuple[SegmentLoad, ...]
+    ) -> StaticProblem:
+        """The :class:`StaticProblem` at θ (``q``: its configuration, θ set) under the loads."""
+        forces = None
+        symmetric = True
+        if loads:
+
+            def forces(q: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
+                return self.static_torque(q, loads, factor)
+
+            # dead forces are conservative; follower loads and (spatial) dead torques not
+            symmetric = not any(load.local for load in loads) and (
+                self._dofs == "planar" or not any(load.torque.any() for load in loads)
+            )
+        if not self.compliant.size:
+            return StaticProblem(
+                self.model,
+                self.data,
+                q,
+                self.z_v,
+                self.springs,
+                self._rot_z,
+                x_q=self.z_q,
+                forces=forces,
+                symmetric=symmetric,
+                groups=self._groups,
+            )
+        nc = self.compliant.size
+
+        def place(q: np.ndarray, x: np.ndarray) -> None:
+            link_side = theta.copy()
+            link_side[self.compliant] += x[:nc]
+            self.set_theta(q, link_side)
+            q[self.z_q] = x[nc:]
+
+        return StaticProblem(
+            self.model,
+            self.data,
+            q,
+            self._x_v,
+            self.joint_springs,
+            self._x_angles,
+            place=place,
+            forces=forces,
+            symmetric=symmetric,
+            groups=self._groups,
         )
 
     # ------------------------------------------------------------------ deflection rows
@@ -477,121 +796,229 @@ class SegmentedBeams:
         """
         return link_end_rows(np.asarray(z, dtype=float).reshape(self._zshape), self._d)
 
-    def deflection(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def deflection(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """Deflection rows of the original arm at the equilibrium (see :meth:`rows`)."""
-        return self.rows(self.equilibrium(theta, payload).z)
+        return self.rows(self.equilibrium(theta, payload, loads).z)
+
+    def joint_deflection(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
+        """Δθ (n,) [rad, m] of the joints at the equilibrium (zeros where rigid).
+
+        Without compliant joints: zeros, after the input checks (no equilibrium solved).
+        """
+        if not self.compliant.size:
+            theta = self.beam.check_inputs(theta, 0.0)[0]
+            self.check_payload(payload)
+            self.bind(loads)
+            return np.zeros(theta.size)
+        return self.equilibrium(theta, payload, loads).joint_deflection.copy()
 
     def batch(
-        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
-        """:meth:`deflection` of N configurations (checked inputs), shape (N, m, rows).
+        """:meth:`deflection` of N configurations, shape (N, m, rows).
 
         Args:
-            thetas: Joint angles, shape (N, n) [rad].
-            payloads: Payload per configuration, shape (N,) [kg].
+            thetas: Joint angles, shape (N, n) [rad] (checked by the beam model).
+            payloads: (N,) masses [kg], one mass for every row, or one Payload.
             workers: Processes to spread the configurations over (:func:`run_parallel`);
                 None or 1: this process.
+            loads: External wrenches; (N, 3) rows give one per configuration.
 
         Raises:
             ParameterError: A bad ``workers``.
             ConvergenceError: No equilibrium for a configuration (the first one in order).
         """
-        return self._batch("rows", thetas, payloads, workers)
+        return self._batch("rows", thetas, payloads, workers, loads)
+
+    def joint_deflection_batch(
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
+    ) -> np.ndarray:
+        """:meth:`joint_deflection` of N configurations, shape (N, n); as :meth:`batch`."""
+        return self._batch("joints", thetas, payloads, workers, loads)
 
     def _batch(
-        self, kind: str, thetas: np.ndarray, payloads: np.ndarray, workers: int | None
+        self,
+        kind: str,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None,
+        loads: Sequence[Wrench],
     ) -> np.ndarray:
         workers = check_workers(workers)
+        count = np.shape(thetas)[0] if is_numeric(thetas) and np.ndim(thetas) == 2 else 0
+        bodies = self.check_batch_payloads(payloads, count)
+        masses = bodies if isinstance(bodies, np.ndarray) else np.full(count, bodies.mass)
+        thetas, _ = self.beam.check_batch_inputs(thetas, masses)
+        bound = self.bind(loads, len(thetas))
         gravity = self.beam.arm.model.gravity.linear.copy()
+        if kind in ("joints", "joint_jacobian") and not self.compliant.size:
+            n = thetas.shape[1]
+            return np.zeros((len(thetas), n) + ((n,) if kind == "joint_jacobian" else ()))
         if workers is None or workers == 1 or len(thetas) < 2:
-            return self.solve_many(kind, thetas, payloads, gravity)
-        return run_parallel(self, kind, thetas, payloads, gravity, workers)
+            return self.solve_many(kind, thetas, bodies, gravity, bound)
+        return run_parallel(self, kind, thetas, bodies, gravity, workers, bound)
 
     def solve_many(
-        self, kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray
+        self,
+        kind: str,
+        thetas: np.ndarray,
+        payloads: np.ndarray | Payload,
+        gravity: np.ndarray,
+        loads: tuple[SegmentLoad, ...] = (),
     ) -> np.ndarray:
-        """Rows or Jacobians of N configurations in this process, under a given gravity.
+        """Rows, Δθ or Jacobians of N configurations in this process, under a given gravity.
 
         What a worker process of :func:`run_parallel` runs on its share; it needs neither
         :attr:`beam` nor the arm (a copy unpickled in a worker has neither).
 
         Args:
-            kind: ``"rows"`` (:meth:`deflection`) or ``"jacobian"`` (:meth:`jacobian`).
+            kind: ``"rows"`` (:meth:`deflection`), ``"joints"`` (:meth:`joint_deflection`),
+                ``"jacobian"`` (:meth:`jacobian`) or ``"joint_jacobian"``
+                (:meth:`joint_jacobian`).
             thetas: Checked joint angles, shape (N, n) [rad].
-            payloads: Checked payloads, shape (N,) [kg].
+            payloads: Checked payloads, shape (N,) [kg], or one Payload for all.
             gravity: Gravity in the world frame, (3,) [m/s²].
+            loads: Bound wrenches, (3,) or (N, 3) rows.
 
         Returns:
-            Shape (N, m, rows) or (N, m, rows, n).
+            Shape (N, m, rows), (N, n), (N, m, rows, n) or (N, n, n).
         """
         m, rows, n = self._zshape[0], self._rows_in_chain.size, self._theta_v.size
-        shape = (len(thetas), m, rows) + ((n,) if kind == "jacobian" else ())
-        out = np.zeros(shape)
-        for a, (theta, payload) in enumerate(zip(thetas, payloads)):
-            eq = self._solve(theta, float(payload), gravity)
-            out[a] = self.rows(eq.z) if kind == "rows" else self._jacobian_at(eq)
+        shape = {
+            "rows": (m, rows),
+            "joints": (n,),
+            "jacobian": (m, rows, n),
+            "joint_jacobian": (n, n),
+        }[kind]
+        out = np.zeros((len(thetas), *shape))
+        per_row = any(load.force.ndim == 2 for load in loads)
+        with self._lock:
+            for a, theta in enumerate(thetas):
+                body = payloads if isinstance(payloads, Payload) else float(payloads[a])
+                row = tuple(load.row(a) for load in loads) if per_row else loads
+                eq = self._solve(theta, body, gravity, row)
+                if kind == "rows":
+                    out[a] = self.rows(eq.z)
+                elif kind == "joints":
+                    out[a] = eq.joint_deflection
+                else:
+                    eps, joints = self._jacobians_at(eq)
+                    out[a] = eps if kind == "jacobian" else joints
         return out
 
     def __getstate__(self) -> dict[str, object]:
-        """State to pickle: the solver without :attr:`beam` and :attr:`data` (rebuilt)."""
+        """State to pickle: the solver without :attr:`beam`, :attr:`data` and its lock."""
         state = self.__dict__.copy()
         state["beam"] = None
         del state["data"]
+        del state["_lock"]
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled solver; its Data is created anew."""
+        """Restore a pickled solver; its Data and lock are created anew."""
         self.__dict__.update(state)
         self.data = self.model.createData()
+        self._lock = threading.RLock()
 
     # ------------------------------------------------------------------ shape
-    def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
+    def shape(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> dict[str, np.ndarray]:
         """Each flexible link's deformed centreline at the equilibrium, as segment frames.
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg].
+            payload: Mass at the tip frame [kg], or a Payload.
+            loads: External wrenches.
 
         Returns:
             Link name → (k + 1, 4, 4) poses in O0: the link's start (its frame's origin,
             oriented as its undeformed O_i^I) and the end of each segment; the last one is
-            the deformed link end O_i^a. Positions are ``[..., :3, 3]`` [m].
+            the deformed link end O_i^a. Positions are ``[..., :3, 3]`` [m]. Compliant
+            joints are at θ + Δθ.
         """
-        eq = self.equilibrium(theta, payload)
-        pin.framesForwardKinematics(self.model, self.data, eq.q)
-        oMf = self.data.oMf
-        return {
-            link: np.array([(self._base_inv * oMf[int(f)]).homogeneous for f in frames])
-            for link, frames in zip(self.beam.arm.flexible_links, self.segment_frames)
-        }
+        theta = self.beam.check_inputs(theta, 0.0)[0]
+        body = self.check_payload(payload)
+        bound = self.bind(loads)
+        with self._lock:
+            eq = self._solve(theta, body, self.beam.arm.model.gravity.linear.copy(), bound)
+            pin.framesForwardKinematics(self.model, self.data, eq.q)
+            oMf = self.data.oMf
+            return {
+                link: np.array([(self._base_inv * oMf[int(f)]).homogeneous for f in frames])
+                for link, frames in zip(self.beam.arm.flexible_links, self.segment_frames)
+            }
 
     # ------------------------------------------------------------------ derivative
-    def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
+    def jacobian(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
         """dε/dθ at the equilibrium, by the implicit-function theorem.
 
-        dz/dθ = −(K + ∂g/∂z)⁻¹·∂g/∂θ with K the springs' Hessian (the Newton tangent), both
-        gravity derivatives from Pinocchio at the equilibrium;
+        With x = (Δθ of the compliant joints, z) and F(θ, x) = ∇U(x) + τ(θ, x) = 0:
+        dx/dθ = −(∂F/∂x)⁻¹·∂τ/∂θ, ∂F/∂x the Newton tangent (springs' Hessian plus ∂τ/∂x),
+        both derivatives of the static torque (gravity and the wrenches, dead loads with
+        their extra term, :meth:`static_torque`) from Pinocchio at the equilibrium;
         dε/dz from the last segment's local Jacobian: dp = R·v, and dφ = ω_z (planar) or
         the roll-pitch-yaw rates of ω (spatial).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg].
+            payload: Mass at the tip frame [kg], or a Payload.
+            loads: External wrenches.
 
         Returns:
             Shape (m, rows, n) [m/rad, rad/rad].
         """
-        return self._jacobian_at(self.equilibrium(theta, payload))
+        with self._lock:
+            return self._jacobians_at(self.equilibrium(theta, payload, loads))[0]
 
-    def _jacobian_at(self, eq: Equilibrium) -> np.ndarray:
-        """:meth:`jacobian` at an equilibrium just solved (the model's gravity is its own)."""
+    def joint_jacobian(
+        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
+        """dΔθ/dθ (n, n) at the equilibrium (:meth:`jacobian`); zeros without compliant joints."""
+        if not self.compliant.size:
+            n = self.joint_deflection(theta, payload, loads).size
+            return np.zeros((n, n))
+        with self._lock:
+            return self._jacobians_at(self.equilibrium(theta, payload, loads))[1]
+
+    def _jacobians_at(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
+        """dε/dθ and dΔθ/dθ at an equilibrium just solved (the model's load is its own)."""
         model, data = self.model, self.data
         m, k, nb = self._zshape
         n = len(self._theta_v)
+        nc = self.compliant.size
+        joints = np.zeros((n, n))
+        if not m and not nc:
+            return np.zeros((0, len(self._rows_in_chain), n)), joints
+        x_v = self._x_v
+        if eq.loads:
+            _, dg = self.static_torque(eq.q, eq.loads)
+        else:
+            dg = pin.computeGeneralizedGravityDerivatives(model, data, eq.q)
+        if nc:
+            x = np.concatenate([eq.joint_deflection[self.compliant], eq.z.ravel()])
+            hessian = self.joint_springs(x)[1]
+        else:
+            hessian = self.springs(eq.z.ravel())[1]
+        dx = -np.linalg.solve(hessian + dg[np.ix_(x_v, x_v)], dg[np.ix_(x_v, self._theta_v)])
+        joints[self.compliant] = dx[:nc]
+        dz = dx[nc:]
         if not m:
-            return np.zeros((0, len(self._rows_in_chain), n))
-        dg = pin.computeGeneralizedGravityDerivatives(model, data, eq.q)
-        dz = -np.linalg.solve(self.springs(eq.z.ravel())[1] + dg[self._zz], dg[self._ztheta])
+            return np.zeros((0, len(self._rows_in_chain), n)), joints
         pin.computeJointJacobians(model, data, eq.q)
         eps = self.rows(eq.z)
         out = np.zeros((m, eps.shape[1], n))
@@ -608,16 +1035,27 @@ class SegmentedBeams:
                 rpy = eps[i, [3, 4, 5]]
                 de = np.vstack([dv, pin.rpy.computeRpyJacobianInverse(rpy, pin.LOCAL) @ J[3:]])
             out[i] = de @ dz[i * k * nb : (i + 1) * k * nb]
-        return out
+        return out, joints
 
     def batch_jacobian(
-        self, thetas: np.ndarray, payloads: np.ndarray, workers: int | None = None
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
-        """:meth:`jacobian` of N configurations (checked inputs), shape (N, m, rows, n).
+        """:meth:`jacobian` of N configurations, shape (N, m, rows, n); as :meth:`batch`."""
+        return self._batch("jacobian", thetas, payloads, workers, loads)
 
-        ``workers`` as in :meth:`batch`.
-        """
-        return self._batch("jacobian", thetas, payloads, workers)
+    def joint_jacobian_batch(
+        self,
+        thetas: np.ndarray,
+        payloads: object,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
+    ) -> np.ndarray:
+        """:meth:`joint_jacobian` of N configurations, shape (N, n, n); as :meth:`batch`."""
+        return self._batch("joint_jacobian", thetas, payloads, workers, loads)
 
     def _relative_rotation(self, row: np.ndarray) -> np.ndarray:
         if self._dofs == "planar":
@@ -626,3 +1064,20 @@ class SegmentedBeams:
 
     def __repr__(self) -> str:
         return f"SegmentedBeams(segments={self.segments}, nv={self.model.nv})"
+
+
+def _urdf_inertia(inertial: object, mass: float | None = None) -> pin.Inertia:
+    """A URDF ``<inertial>`` (yourdfpy) as a Pinocchio inertia in its link's frame.
+
+    Args:
+        inertial: The link's inertial (``mass``, ``origin`` 4×4, ``inertia`` 3×3).
+        mass: Its mass [kg] (None: the inertial's own).
+    """
+    origin = getattr(inertial, "origin", None)
+    inertia = getattr(inertial, "inertia", None)
+    origin = np.asarray(origin if origin is not None else np.eye(4))
+    inertia = np.asarray(inertia if inertia is not None else np.zeros((3, 3)))
+    R = origin[:3, :3]
+    if mass is None:
+        mass = float(getattr(inertial, "mass", 0.0) or 0.0)
+    return pin.Inertia(mass, origin[:3, 3], R @ inertia @ R.T)

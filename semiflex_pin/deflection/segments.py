@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -16,7 +17,16 @@ from .lumping import BLOCK_AT
 if TYPE_CHECKING:
     from ..urdf import FlexibleLinkInfo
 
-__all__ = ["JOINT_MODELS", "SegmentedTopology", "block_stiffness", "segmented_model"]
+__all__ = [
+    "JOINT_MODELS",
+    "Riders",
+    "SegmentedTopology",
+    "beam_riders",
+    "block_stiffness",
+    "body_placement",
+    "ride_body",
+    "segmented_model",
+]
 
 #: Index of each deflection parameter in the 6-vector (δx, δy, δz, rx, ry, rz).
 _SIX = {name: r for r, name in enumerate(ROW_ORDER["spatial"])}
@@ -33,6 +43,139 @@ JOINT_MODELS = {
 
 
 @dataclass(frozen=True)
+class Riders:
+    """What is fixed to a flexible link along its length, and the segment body it rides on.
+
+    The bodies, frames and side-branch joints of a link's carrier that belong to the link
+    (the link itself and the URDF links fixed to it, not its ``<link>_ideal`` frame), keyed
+    by where they sit along its axis: ``(i, s)`` is flexible link i and body s of its
+    segments, 0 the carrier (before the first block), s = 1..k the body after segment s's
+    block (:func:`ride_body`).
+
+    Attributes:
+        frames: Frame of ``src`` → (i, s), s >= 1 only (the others stay on the carrier).
+        joints: Joint of ``src`` (a side branch off the link) → (i, s), s >= 1 only.
+        bodies: (i, s, URDF link name, its BODY frame in ``src``) per URDF link fixed to a
+            flexible link with a mass, s >= 1 only (by its centre of mass); the flexible
+            link's own mass is lumped on its segments instead.
+    """
+
+    frames: dict[int, tuple[int, int]]
+    joints: dict[int, tuple[int, int]]
+    bodies: list[tuple[int, int, str, int]]
+
+
+def ride_body(x: float, h: float, segments: int) -> int:
+    """The body a point at axial position x [m] from the link's start rides on.
+
+    Body 0 (the carrier) reaches to the first block at ρ·h, body s (s = 1..k) from segment
+    s's block at (s − 1 + ρ)·h to the next one (ρ = :data:`BLOCK_AT`); the last one to
+    the link's end and beyond.
+    """
+    s = math.floor(x / h - BLOCK_AT + 1e-9) + 1
+    return min(max(s, 0), segments)
+
+
+def body_placement(start: pin.SE3, h: float, u: np.ndarray, body: int) -> pin.SE3:
+    """Placement of segment body s >= 1 (undeformed) in the frame of the link's carrier.
+
+    Args:
+        start: The link's start frame (O_i^I's orientation) in its carrier's frame.
+        h: Segment length [m].
+        u: Unit axis in O_i^I.
+        body: s, 1 to k.
+    """
+    return pin.SE3(
+        start.rotation, start.translation + (body - 1 + BLOCK_AT) * h * start.rotation @ u
+    )
+
+
+def beam_riders(
+    src: pin.Model,
+    infos: Sequence[FlexibleLinkInfo],
+    links: Mapping[str, object],
+    joint_parents: Mapping[str, str],
+    segments: int,
+    start_frames: Sequence[pin.SE3],
+    h: np.ndarray,
+    u: np.ndarray,
+    parents: np.ndarray,
+) -> Riders:
+    """The :class:`Riders` of every flexible link.
+
+    A frame on link i's carrier belongs to the link when its chain of parent frames reaches
+    the link's BODY frame (not through ``<link>_ideal``); it rides by its origin, a URDF
+    link's body by its centre of mass, a side-branch joint (a joint of ``src`` off the
+    chain whose URDF parent link belongs to the link) by its origin.
+
+    Args:
+        src: The arm's model.
+        infos: The flexible links.
+        links: URDF link name → its yourdfpy link (``inertial``).
+        joint_parents: URDF joint name → its parent link's name.
+        segments: k.
+        start_frames: Each link's start frame in its carrier's frame.
+        h: (m,) segment lengths [m].
+        u: (m, 3) unit axes in O_i^I.
+        parents: (m,) joint of ``src`` carrying each link.
+    """
+    frames: dict[int, tuple[int, int]] = {}
+    joints: dict[int, tuple[int, int]] = {}
+    bodies: list[tuple[int, int, str, int]] = []
+    in_block = {src.getJointId(j) for info in infos for j in info.joints}
+    for i, info in enumerate(infos):
+        carrier = int(parents[i])
+        start = start_frames[i]
+
+        def along(point: np.ndarray, start: pin.SE3 = start, axis: np.ndarray = u[i]) -> float:
+            """Axial position [m] from the link's start of a point in the carrier's frame."""
+            return float(axis @ (start.rotation.T @ (np.asarray(point) - start.translation)))
+
+        own = src.getFrameId(info.link, pin.BODY)
+        ideal = src.getFrameId(info.ideal_frame)
+        excluded = {ideal, int(src.frames[ideal].parentFrame)}
+        on_link: set[int] = set()
+        for f, frame in enumerate(src.frames):
+            if frame.parentJoint != carrier or f in excluded:
+                continue
+            walk, seen = f, 0
+            while walk != own and walk not in excluded and seen < len(src.frames):
+                parent = int(src.frames[walk].parentFrame)
+                if parent == walk or src.frames[parent].parentJoint != carrier:
+                    break
+                walk, seen = parent, seen + 1
+            if walk == own:
+                on_link.add(f)
+        for f in sorted(on_link):
+            frame = src.frames[f]
+            s = ride_body(along(frame.placement.translation), h[i], segments)
+            if s >= 1:
+                frames[f] = (i, s)
+            if frame.type != pin.FrameType.BODY or f == own:
+                continue
+            inertial = getattr(links.get(frame.name), "inertial", None)
+            if inertial is None or not getattr(inertial, "mass", None):
+                continue
+            origin = getattr(inertial, "origin", None)
+            com = np.zeros(3) if origin is None else np.asarray(origin)[:3, 3]
+            s = ride_body(along(frame.placement.act(com)), h[i], segments)
+            if s >= 1:
+                bodies.append((i, s, frame.name, f))
+        body_frames = {
+            src.frames[f].name for f in on_link if src.frames[f].type == pin.FrameType.BODY
+        }
+        for j in range(1, src.njoints):
+            if src.parents[j] != carrier or j in in_block:
+                continue
+            if joint_parents.get(src.names[j]) not in body_frames:
+                continue
+            s = ride_body(along(src.jointPlacements[j].translation), h[i], segments)
+            if s >= 1:
+                joints[j] = (i, s)
+    return Riders(frames, joints, bodies)
+
+
+@dataclass(frozen=True)
 class SegmentedTopology:
     """What :func:`segmented_model` builds.
 
@@ -41,6 +184,7 @@ class SegmentedTopology:
         joint_map: Joint of ``src`` → its copy (a block's last joint: the last segment's).
         link_end: Link end in the frame of the joint that replaces a block, by the block's
             last joint in ``src``.
+        frame_map: Frame of ``src`` → its copy (frames inside a block have none).
         segment_joints: (m, k, b) joint ids of the segment blocks.
         segment_frames: (m, k + 1) frame ids of each link's centreline points.
         carriers: (m,) joint carrying each link.
@@ -49,6 +193,7 @@ class SegmentedTopology:
     model: pin.Model
     joint_map: dict[int, int]
     link_end: dict[int, pin.SE3]
+    frame_map: dict[int, int]
     segment_joints: np.ndarray
     segment_frames: np.ndarray
     carriers: np.ndarray
@@ -64,12 +209,15 @@ def segmented_model(
     u: np.ndarray,
     tails: Sequence[pin.SE3],
     parents: np.ndarray,
+    riders: Riders | None = None,
 ) -> SegmentedTopology:
     """The joints and frames of the segmented model (no bodies yet).
 
     Every joint and frame of ``src`` is copied, and the deflection block of each flexible
     link is replaced by k blocks of the same virtual joints, at :data:`BLOCK_AT` of each
-    segment (see :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams`).
+    segment (see :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams`); the frames and
+    side-branch joints of :class:`Riders` hang from the segment body they sit on. Joints
+    are added depth-first (Pinocchio's algorithms need each subtree contiguous).
 
     Args:
         src: The arm's model.
@@ -81,66 +229,94 @@ def segmented_model(
         u: (m, 3) unit axes in O_i^I.
         tails: Segment end in its block's frame, per link.
         parents: (m,) joint of ``src`` carrying each link.
+        riders: What rides on the segments (None: nothing).
     """
+    riders = riders if riders is not None else Riders({}, {}, [])
     first = {src.getJointId(info.joints[0]): i for i, info in enumerate(infos)}
-    in_block = {src.getJointId(j) for info in infos for j in info.joints}
     m, k, nb = len(infos), segments, len(block)
+    children: dict[int, list[int]] = {j: [] for j in range(src.njoints)}
+    for j in range(1, src.njoints):
+        children[int(src.parents[j])].append(j)
+    on_body: dict[tuple[int, int], list[int]] = {}
+    for j, key in riders.joints.items():
+        on_body.setdefault(key, []).append(j)
     new = pin.Model()
     new.gravity = src.gravity
     new_of = {0: 0}
     end_of: dict[int, pin.SE3] = {}  # link end in the frame of the joint replacing a block
     identity = pin.SE3.Identity()
     segment_joints = np.zeros((m, k, nb), dtype=int)
-    for j in range(1, src.njoints):
-        if j in first:
-            i = first[j]
-            info = infos[i]
-            prev = new_of[src.parents[j]]
-            for s in range(k):
-                for b, (suffix, jtype, axis) in enumerate(block):
-                    if b > 0:
-                        placement = pin.SE3.Identity()
-                    elif s == 0:
-                        start = start_frames[i]
-                        placement = pin.SE3(
-                            start.rotation,
-                            start.translation + BLOCK_AT * h[i] * start.rotation @ u[i],
-                        )
-                    else:
-                        placement = pin.SE3(np.eye(3), h[i] * u[i])
-                    prev = new.addJoint(
-                        prev,
-                        JOINT_MODELS[(jtype, axis)](),
-                        placement,
-                        f"{info.link}_seg{s + 1}_{suffix}",
-                    )
-                    segment_joints[i, s, b] = prev
-            new_of[src.getJointId(info.joints[-1])] = prev
-            end_of[src.getJointId(info.joints[-1])] = tails[i]
-            continue
-        if j in in_block:
-            continue
-        parent = src.parents[j]
-        new_of[j] = new.addJoint(
-            new_of[parent],
-            src.joints[j],
-            end_of.get(parent, identity) * src.jointPlacements[j],
-            src.names[j],
-        )
 
-    # ---- frames: every frame on a copied joint, a block's frames at the link's end
+    # depth-first, one node per joint to add: (src joint, -1, 0, new parent, placement)
+    # or (link i, segment s, joint b of the block, new parent, unused)
+    Node = tuple[int, int, int, int, pin.SE3]
+
+    def copies(j: int, parent: int, at: pin.SE3) -> list[Node]:
+        """The children of ``src`` joint j, hung from ``parent`` (``at``: j's end there)."""
+        out: list[Node] = []
+        for c in children[j]:
+            if c in riders.joints:
+                continue  # added by the segment body it rides on
+            if c in first:
+                out.append((first[c], 0, 0, parent, identity))
+            else:
+                out.append((c, -1, 0, parent, at * src.jointPlacements[c]))
+        return out
+
+    stack = list(reversed(copies(0, 0, identity)))
+    while stack:
+        i, s, b, parent, placement = stack.pop()
+        if s < 0:  # a joint of src
+            jn = new.addJoint(parent, src.joints[i], placement, src.names[i])
+            new_of[i] = jn
+            stack.extend(reversed(copies(i, jn, identity)))
+            continue
+        info = infos[i]
+        suffix, jtype, axis = block[b]
+        if b > 0:
+            placement = pin.SE3.Identity()
+        elif s == 0:
+            start = start_frames[i]
+            placement = pin.SE3(
+                start.rotation, start.translation + BLOCK_AT * h[i] * start.rotation @ u[i]
+            )
+        else:
+            placement = pin.SE3(np.eye(3), h[i] * u[i])
+        jn = new.addJoint(
+            parent, JOINT_MODELS[(jtype, axis)](), placement, f"{info.link}_seg{s + 1}_{suffix}"
+        )
+        segment_joints[i, s, b] = jn
+        if b < nb - 1:
+            stack.append((i, s, b + 1, jn, identity))
+            continue
+        later: list[Node] = []
+        if s < k - 1:
+            later.append((i, s + 1, 0, jn, identity))
+        else:
+            j_last = src.getJointId(info.joints[-1])
+            new_of[j_last] = jn
+            end_of[j_last] = tails[i]
+            later.extend(copies(j_last, jn, tails[i]))
+        inverse = body_placement(start_frames[i], h[i], u[i], s + 1).inverse()
+        for c in on_body.get((i, s + 1), []):
+            later.append((c, -1, 0, jn, inverse * src.jointPlacements[c]))
+        stack.extend(reversed(later))
+
+    # ---- frames: every frame on a copied joint, a block's frames at the link's end, the
+    # riders' on their segment body
     frame_of = {0: 0}
     for f, frame in enumerate(src.frames):
         if f == 0 or frame.parentJoint not in new_of:
             continue
+        if f in riders.frames:
+            i, s = riders.frames[f]
+            joint = int(segment_joints[i, s - 1, -1])
+            placement = body_placement(start_frames[i], h[i], u[i], s).actInv(frame.placement)
+        else:
+            joint = new_of[frame.parentJoint]
+            placement = end_of.get(frame.parentJoint, identity) * frame.placement
         frame_of[f] = new.addFrame(
-            pin.Frame(
-                frame.name,
-                new_of[frame.parentJoint],
-                frame_of.get(frame.parentFrame, 0),
-                end_of.get(frame.parentJoint, identity) * frame.placement,
-                frame.type,
-            )
+            pin.Frame(frame.name, joint, frame_of.get(frame.parentFrame, 0), placement, frame.type)
         )
     carriers = np.array([new_of[int(p)] for p in parents], dtype=int)
     segment_frames = np.zeros((m, k + 1), dtype=int)
@@ -162,7 +338,9 @@ def segmented_model(
                     pin.FrameType.OP_FRAME,
                 )
             )
-    return SegmentedTopology(new, new_of, end_of, segment_joints, segment_frames, carriers)
+    return SegmentedTopology(
+        new, new_of, end_of, frame_of, segment_joints, segment_frames, carriers
+    )
 
 
 def block_stiffness(

@@ -18,8 +18,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..core.loads import Payload
+
 if TYPE_CHECKING:
-    from .nonlinear import SegmentedBeams
+    from .nonlinear import SegmentedBeams, SegmentLoad
 
 __all__ = [
     "CHUNKS_PER_WORKER",
@@ -76,19 +78,26 @@ def _start_worker(solver: SegmentedBeams) -> None:
     _WORKER = solver
 
 
-def _work(kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+def _work(
+    kind: str,
+    thetas: np.ndarray,
+    payloads: np.ndarray | Payload,
+    gravity: np.ndarray,
+    loads: tuple[SegmentLoad, ...],
+) -> np.ndarray:
     if _WORKER is None:  # pragma: no cover - only a worker started by run_parallel calls this
         raise RuntimeError("no solver in this process: _work runs in run_parallel's workers")
-    return _WORKER.solve_many(kind, thetas, payloads, gravity)
+    return _WORKER.solve_many(kind, thetas, payloads, gravity, loads)
 
 
 def run_parallel(
     solver: SegmentedBeams,
     kind: str,
     thetas: np.ndarray,
-    payloads: np.ndarray,
+    payloads: np.ndarray | Payload,
     gravity: np.ndarray,
     workers: int,
+    loads: tuple[SegmentLoad, ...] = (),
 ) -> np.ndarray:
     """:meth:`SegmentedBeams.solve_many` with the configurations split over processes.
 
@@ -110,11 +119,13 @@ def run_parallel(
 
     Args:
         solver: The segmented model.
-        kind: ``"rows"`` or ``"jacobian"`` (see :meth:`SegmentedBeams.solve_many`).
+        kind: ``"rows"``, ``"joints"``, ``"jacobian"`` or ``"joint_jacobian"`` (see
+            :meth:`SegmentedBeams.solve_many`).
         thetas: Checked joint angles, shape (N, n) [rad].
-        payloads: Checked payloads, shape (N,) [kg].
+        payloads: Checked payloads, shape (N,) [kg], or one Payload for all.
         gravity: Gravity in the world frame, (3,) [m/s²].
         workers: Number of processes, >= 1.
+        loads: Bound wrenches (their rows per configuration split with the shares).
 
     Returns:
         As :meth:`SegmentedBeams.solve_many`.
@@ -125,7 +136,14 @@ def run_parallel(
     try:
         with worker_environment():  # a new pool's processes start at the first submits
             futures = [
-                pool.submit(_work, kind, thetas[share], payloads[share], gravity)
+                pool.submit(
+                    _work,
+                    kind,
+                    thetas[share],
+                    payloads if isinstance(payloads, Payload) else payloads[share],
+                    gravity,
+                    tuple(load.take(share) for load in loads),
+                )
                 for share in shares
             ]
         return np.concatenate([future.result() for future in futures])
