@@ -125,10 +125,13 @@ def cantilever(k: int, mass: float = 0.0, dofs: str = "planar", section=STRIP):
     return arm, beam
 
 
-def tip(arm, payload: float, theta=(0.0,)) -> np.ndarray:
+def tip(arm, payload, theta=(0.0,), loads=()) -> np.ndarray:
     """Tip position in O0 by the arm's exact FK with the nonlinear rows."""
     with warnings.catch_warnings():  # large rotations: the eq (19) warning is not ours
         warnings.simplefilter("ignore", sf.LinearizationWarning)
+        if loads:  # the arm's own tip_position takes loads with issue 17's arm API
+            eps = arm.deflection_model(np.array(theta), payload, loads)
+            return arm.forward_kinematics(np.array(theta), eps)[:3, 3]
         return arm.tip_position(np.array(theta), payload)
 
 
@@ -407,6 +410,290 @@ def test_a_continuous_joint_gives_the_revolute_equilibrium():
     for theta in ([0.4, 2.9], [0.4, -2.9], [-1.0, 0.2]):
         assert_close(a(theta, 2.0), b(theta, 2.0), atol=1e-17)
         assert_close(a.jacobian(theta, 2.0), b.jacobian(theta, 2.0), atol=1e-15)
+
+
+# ---------------------------------------------------------------------- bodies along a link
+def motor_urdf(a: float, mass: float, inertia: float = 1e-12, branch: bool = False) -> str:
+    """The massless horizontal cantilever with a motor of ``mass`` fixed at x = a on link1.
+
+    ``branch``: the motor on a revolute side branch at a (held at neutral) instead of a
+    fixed joint. Gravity of ``arm.model`` must be set along −y (the root is ``base_link``).
+    """
+    kind = "revolute" if branch else "fixed"
+    limit = (
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>' if branch else ""
+    )
+    extra = f"""  <joint name="motor_joint" type="{kind}">
+    <parent link="link1"/><child link="motor"/>
+    <origin xyz="{a!r} 0 0" rpy="0 0 0"/>{limit}</joint>
+  <link name="motor"><inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mass!r}"/>
+    <inertia ixx="{inertia!r}" ixy="0" ixz="0" iyy="{inertia!r}" iyz="0" izz="{inertia!r}"/>
+  </inertial></link>
+</robot>"""
+    return one_link_urdf(L, 1e-9 * mass, upright=False).replace("</robot>", extra)
+
+
+def motor_arm(a: float, mass: float, k: int, branch: bool = False, inertia: float = 1e-12):
+    arm = sf.FlexibleArm.from_urdf(motor_urdf(a, mass, inertia, branch), tip_frame="tip")
+    arm.model.gravity = pin.Motion(np.array([0.0, -G, 0.0]), np.zeros(3))
+    beam = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)
+    arm.set_deflection_model(beam)
+    return arm, beam
+
+
+@pytest.mark.parametrize("branch", [False, True], ids=["fixed", "side_branch"])
+def test_a_body_fixed_along_the_link_loads_it_where_it_sits(branch):
+    # a motor of weight P at a = 0.3 L (Pinocchio merges a fixed child into joint1's body):
+    # the linear cantilever under a point load at a, P a^2 (3L - a) / 6EI and P a^2 / 2EI at
+    # the tip, exactly when a is a segment end (k = 10), within (2h/3 / a)^2 otherwise
+    # (the piece of its segment before the motor stays straight); it used to sit at the
+    # clamp and bend nothing
+    a, mass = 0.3 * L, 1e-8
+    P = mass * G
+    deflection = P * a**2 * (3 * L - a) / (6 * EI)
+    slope = P * a**2 / (2 * EI)
+    for k, tol in ((10, 1e-7), (32, 1e-2)):
+        arm, beam = motor_arm(a, mass, k, branch)
+        assert beam.segmented.riders == (
+            {} if branch else {"motor": ("link1", 3 if k == 10 else 9)}
+        )
+        eps = beam(np.zeros(1), 0.0)
+        assert -eps[0, 1] == pytest.approx(deflection, rel=tol)
+        assert -eps[0, 2] == pytest.approx(slope, rel=tol)
+
+
+def test_a_heavy_body_along_the_link_bends_it_as_the_elastica_up_to_it():
+    # beyond the motor the link is straight: the elastica of length a under the tip load
+    # P (alpha = P a^2 / EI), continued by a straight piece L - a at its tip slope; the
+    # motor's frame rides on the bent link to the elastica's end
+    a, alpha, k = 0.3 * L, 2.0, 40
+    arm, beam = motor_arm(a, alpha * EI / a**2 / G, k)
+    x, v, th0 = tip_elastica(alpha)
+    expected = [x * a + (L - a) * math.cos(th0), -(v * a + (L - a) * math.sin(th0)), 0.0]
+    error = np.linalg.norm(tip(arm, 0.0) - expected)
+    assert error < 2e-5 * L  # measured 9.4e-6 L
+    seg = beam.segmented
+    eq = seg.equilibrium(np.zeros(1))
+    data = seg.model.createData()
+    pin.framesForwardKinematics(seg.model, data, eq.q)
+    motor = data.oMf[seg.model.getFrameId("motor")]
+    assert_close(motor.translation, [x * a, -v * a, 0.0], atol=2e-5 * L)
+    assert_close(pin.log3(motor.rotation), [0.0, 0.0, -th0], atol=1e-4)
+
+
+# ---------------------------------------------------------------------- payload body
+def cantilever_bvp(force, moment=lambda tip: 0.0, length: float = L, ei: float = EI):
+    """A planar cantilever along x under a tip force and moment that may turn with the tip.
+
+    The inextensible elastica by solve_bvp with the tip slope θ_L as an unknown parameter:
+    EI θ'' = −(cos θ F_y − sin θ F_x), x' = cos θ, y' = sin θ, θ(0) = x(0) = y(0) = 0,
+    EI θ'(L) = M(θ_L), θ(L) = θ_L, with F = force(θ_L) (N, 2 components) and
+    M = moment(θ_L) [N·m], by continuation in the load.
+
+    Returns:
+        (x_L, y_L, θ_L) [m, m, rad].
+    """
+    s = np.linspace(0.0, length, 201)
+    y = np.zeros((4, s.size))
+    y[2] = s
+    p = np.array([0.0])
+    for scale in np.linspace(0.1, 1.0, 10):
+
+        def rhs(t, y, p, scale=scale):
+            f = scale * np.asarray(force(p[0]))
+            return np.vstack(
+                [
+                    y[1],
+                    -(np.cos(y[0]) * f[1] - np.sin(y[0]) * f[0]) / ei,
+                    np.cos(y[0]),
+                    np.sin(y[0]),
+                ]
+            )
+
+        def bc(ya, yb, p, scale=scale):
+            return np.array([ya[0], ya[2], ya[3], yb[1] - scale * moment(p[0]) / ei, yb[0] - p[0]])
+
+        sol = solve_bvp(rhs, bc, s, y, p=p, tol=1e-10, max_nodes=100_000)
+        assert sol.success, sol.message
+        s, y, p = sol.x, sol.y, sol.p
+    return float(y[2, -1]), float(y[3, -1]), float(p[0])
+
+
+def rotate(angle: float, v) -> np.ndarray:
+    c, s_ = math.cos(angle), math.sin(angle)
+    return np.array([c * v[0] - s_ * v[1], s_ * v[0] + c * v[1]])
+
+
+def test_the_boundary_value_reference_is_the_elastica():
+    x, v, th0 = tip_elastica(2.0)
+    P = 2.0 * EI / L**2
+    assert cantilever_bvp(lambda t: (0.0, -P)) == pytest.approx((x * L, -v * L, -th0), abs=1e-8)
+
+
+def test_a_payload_with_an_offset_centre_of_mass_loads_the_tip_with_its_moment():
+    # the payload's centre of mass c ahead of the tip (in the tip frame): its weight P at
+    # the tip plus the moment of P at the lever c turned with the tip; small loads give
+    # the linear P L^3 / 3EI + P c L^2 / 2EI and P L^2 / 2EI + P c L / EI
+    c = np.array([0.2 * L, 0.05 * L])
+    arm, beam = cantilever(32)
+    small = 1e-6 * EI / L**2 / G
+    payload = sf.Payload(small, com=(*c, 0.0), inertia=np.diag([1e-3, 2e-3, 3e-3]))
+    eps = beam(np.zeros(1), payload)
+    P = small * G
+    assert -eps[0, 1] == pytest.approx(P * L**3 / (3 * EI) + P * c[0] * L**2 / (2 * EI), rel=1e-5)
+    assert -eps[0, 2] == pytest.approx(P * L**2 / (2 * EI) + P * c[0] * L / EI, rel=1e-5)
+    # large: the elastica with that moment, the weight dead
+    P = 2.0 * EI / L**2
+    payload = sf.Payload(P / G, com=(*c, 0.0))
+    x, y, th = cantilever_bvp(lambda t: (0.0, -P), lambda t: float(rotate(t, c)[0] * -P))
+    assert np.linalg.norm(tip(arm, payload) - [x, y, 0.0]) < 2e-5 * L  # measured 1.8e-6 L
+    assert beam(np.zeros(1), payload)[0, 2] == pytest.approx(th, abs=1e-4)
+    # a point Payload is its mass
+    assert_close(beam(np.zeros(1), sf.Payload(1e-5)), beam(np.zeros(1), 1e-5), atol=0)
+
+
+# ---------------------------------------------------------------------- external wrenches
+ALPHAS_WRENCH = [0.5, 2.0, 5.0]
+
+
+def flat_cantilever(k: int):
+    """The massless horizontal cantilever, no gravity in its plane (world = O0)."""
+    arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, 0.0, upright=False))
+    beam = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)
+    arm.set_deflection_model(beam)
+    return arm, beam
+
+
+@pytest.mark.parametrize("alpha", ALPHAS_WRENCH)
+def test_a_dead_tip_force_bends_the_cantilever_as_the_elastica(alpha):
+    # a world force keeps its direction: the elastica by elliptic integrals
+    arm, _ = flat_cantilever(32)
+    P = alpha * EI / L**2
+    x, v, _ = tip_elastica(alpha)
+    error = np.linalg.norm(
+        tip(arm, 0.0, loads=[sf.Wrench("tip", force=(0.0, -P, 0.0))]) - [x * L, -v * L, 0.0]
+    )
+    assert error < 2e-5 * L  # measured 1.5e-7 (alpha 0.5), 1.6e-6 (2), 4.8e-6 L (5)
+
+
+@pytest.mark.parametrize("alpha", ALPHAS_WRENCH)
+def test_a_follower_tip_force_bends_the_cantilever_as_its_boundary_value_solution(alpha):
+    # a local force stays across the bent tip: the elastica with F = R(theta_L) (0, -P)
+    arm, _ = flat_cantilever(32)
+    P = alpha * EI / L**2
+    x, y, _ = cantilever_bvp(lambda t: rotate(t, (0.0, -P)))
+    load = sf.Wrench("tip", force=(0.0, -P, 0.0), expressed="local")
+    error = np.linalg.norm(tip(arm, 0.0, loads=[load]) - [x, y, 0.0])
+    assert error < 2e-5 * L  # measured 1.7e-7 (alpha 0.5), 4.1e-6 (2), 1.4e-5 L (5)
+
+
+@pytest.mark.parametrize("expressed", ["world", "local"])
+def test_a_tip_moment_bends_the_cantilever_into_a_circular_arc(expressed):
+    # planar: a moment about the plane's normal is the same dead or following; the link
+    # bends at the constant curvature M / EI (one and a half radians here)
+    arm, _ = flat_cantilever(16)
+    kappa = 1.5 / L
+    load = sf.Wrench("tip", torque=(0.0, 0.0, kappa * EI), expressed=expressed)
+    p = tip(arm, 0.0, loads=[load])
+    assert_close(
+        p, [math.sin(kappa * L) / kappa, (1 - math.cos(kappa * L)) / kappa, 0.0], atol=2e-5
+    )
+
+
+def _static_residual(seg, eq, loads) -> np.ndarray:
+    """∂U/∂z + the z rows of Pinocchio's static torque with fext built here from loads."""
+    model, data = seg.model, seg.model.createData()
+    pin.framesForwardKinematics(model, data, eq.q)
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    for w in loads:
+        fid = model.getFrameId(w.frame)
+        frame = model.frames[fid]
+        R = np.eye(3) if w.expressed == "local" else data.oMf[fid].rotation
+        F = frame.placement.act(pin.Force(R.T @ w.force, R.T @ w.torque))
+        fext[frame.parentJoint] = fext[frame.parentJoint] + F
+    tau = pin.computeStaticTorque(model, data, eq.q, fext)
+    return seg.springs(eq.z.ravel())[0] + tau[seg.z_v]
+
+
+def spatial_loads():
+    return [
+        sf.Wrench("tip", force=(0.0, -20.0, 12.0), torque=(1.0, -0.5, 2.0), expressed="local"),
+        sf.Wrench("link2_actual", force=(5.0, 8.0, -3.0), torque=(0.4, 1.0, -0.3)),
+    ]
+
+
+@pytest.mark.parametrize("dofs", ["planar", "spatial"])
+def test_the_loaded_equilibrium_balances_pinocchios_static_torque(dofs):
+    arm = sf.load_reference_arm(dofs)
+    beam = RIG.beam_model(arm, nonlinear=True, segments=4)
+    loads = spatial_loads()
+    eq = beam.segmented.equilibrium(np.radians([20.0, 30.0]), 3.0, loads)
+    residual = _static_residual(beam.segmented, eq, loads)
+    assert np.abs(residual).max() < 1e-9 * np.abs(beam.segmented.springs(eq.z.ravel())[0]).max()
+
+
+@pytest.mark.parametrize("dofs", ["planar", "spatial"])
+def test_jacobian_under_dead_and_follower_loads_matches_finite_differences(dofs):
+    arm = sf.load_reference_arm(dofs)
+    beam = RIG.beam_model(arm, nonlinear=True, segments=4)
+    loads = spatial_loads()
+    theta = np.radians([20.0, 30.0])
+    J = beam.jacobian(theta, 3.0, loads)
+    expected = numerical_jacobian(lambda t: beam(t, 3.0, loads), theta)
+    assert_close(J, expected, atol=1e-8 * np.abs(expected).max(), what="dε/dθ")
+
+
+def test_a_follower_load_turns_with_the_arm():
+    # without gravity, a local tip force turns with the joint: the deflection does not
+    # depend on theta; a world force's does
+    arm, beam = flat_cantilever(8)
+    P = 1.0 * EI / L**2
+    local = [sf.Wrench("tip", force=(0.0, -P, 0.0), expressed="local")]
+    world = [sf.Wrench("tip", force=(0.0, -P, 0.0))]
+    assert_close(beam([0.7], 0.0, local), beam([0.0], 0.0, local), atol=1e-13)
+    assert np.abs(beam.jacobian([0.7], 0.0, local)).max() < 1e-9
+    assert np.abs(beam([0.7], 0.0, world) - beam([0.0], 0.0, world)).max() > 1e-2
+
+
+def test_a_batch_with_one_wrench_per_configuration_is_the_single_calls():
+    arm = sf.load_reference_arm()
+    beam = RIG.beam_model(arm, nonlinear=True, segments=4)
+    thetas = np.radians([[20.0, 30.0], [-40.0, 100.0], [0.0, 0.0]])
+    forces = np.array([[0.0, -30.0, 0.0], [10.0, 5.0, 0.0], [0.0, 0.0, 0.0]])
+    loads = [
+        sf.Wrench("tip", force=forces, expressed="local"),
+        sf.Wrench("link1_actual", (3.0, 0, 0)),
+    ]
+    body = sf.Payload(2.0, com=(0.05, 0.0, 0.0))
+    single = [beam(t, body, [loads[0].row(a), loads[1]]) for a, t in enumerate(thetas)]
+    assert_close(beam.batch(thetas, body, loads=loads), single, atol=0)
+    assert_close(
+        beam.batch_jacobian(thetas, body, loads=loads),
+        [beam.jacobian(t, body, [loads[0].row(a), loads[1]]) for a, t in enumerate(thetas)],
+        atol=0,
+    )
+    assert_close(beam.batch(thetas, 2.0), beam.batch(thetas, np.full(3, 2.0)), atol=0)
+
+
+def test_wrenches_at_frames_the_segments_replace_are_refused():
+    arm = sf.load_reference_arm()
+    beam = RIG.beam_model(arm, nonlinear=True, segments=2)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "wrench frame 'link1_ideal' is the undeformed end O_i^I of link 'link1', which the "
+        "nonlinear model does not load: put the wrench at 'link1_actual' (the deformed end) "
+        "or a frame beyond it",
+    ):
+        beam(np.zeros(2), 0.0, [sf.Wrench("link1_ideal", (1.0, 0, 0))])
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "wrench frame 'link2_dx_link' sits between the virtual deflection joints of a link, "
+        "which the nonlinear model replaces by its segments: put the wrench at the link's "
+        "'<link>_actual' frame or a frame beyond it",
+    ):
+        beam(np.zeros(2), 0.0, [sf.Wrench("link2_dx_link", (1.0, 0, 0))])
+    with pytest.raises(sf.UnknownNameError):
+        beam(np.zeros(2), 0.0, [sf.Wrench("tipp", (1.0, 0, 0))])
 
 
 # ---------------------------------------------------------------------- the BeamModel face
