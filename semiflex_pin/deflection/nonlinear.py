@@ -25,10 +25,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..core.loads import Payload, Wrench, as_payload, bind_wrenches
+from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenches
 from ..exceptions import InvalidOptionError, ShapeError
 from ..urdf import BLOCKS, ROW_ORDER
-from ..validation import check_payloads, check_workers, is_numeric
+from ..validation import check_workers
 from .compliance import beam_compliance
 from .link_ends import link_end_rows
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
@@ -491,22 +491,6 @@ class SegmentedBeams:
         body = as_payload(payload)
         return body.mass if body.is_point else body
 
-    def check_batch_payloads(self, payloads: object, count: int) -> np.ndarray | Payload:
-        """The payloads of a batch: (N,) masses [kg], or one Payload with a body for all.
-
-        Args:
-            payloads: (N,) masses, one mass for every row, or one Payload.
-            count: N.
-
-        Raises:
-            ShapeError, NonFiniteError, ParameterError: Bad payloads.
-        """
-        if isinstance(payloads, Payload):
-            return np.full(count, payloads.mass) if payloads.is_point else payloads
-        if is_numeric(payloads) and np.asarray(payloads).ndim == 0:
-            return np.full(count, as_payload(payloads).mass)
-        return check_payloads(payloads, count)
-
     def bind(self, loads: object, count: int | None = None) -> tuple[SegmentLoad, ...]:
         """External wrenches bound to frames of :attr:`model` (by ``core.bind_wrenches``).
 
@@ -857,10 +841,9 @@ class SegmentedBeams:
         loads: Sequence[Wrench],
     ) -> np.ndarray:
         workers = check_workers(workers)
-        count = np.shape(thetas)[0] if is_numeric(thetas) and np.ndim(thetas) == 2 else 0
-        bodies = self.check_batch_payloads(payloads, count)
-        masses = bodies if isinstance(bodies, np.ndarray) else np.full(count, bodies.mass)
-        thetas, _ = self.beam.check_batch_inputs(thetas, masses)
+        thetas = self.beam.check_thetas(thetas)
+        masses, body = batch_payloads(payloads, len(thetas))
+        bodies = masses if body is None else body
         bound = self.bind(loads, len(thetas))
         gravity = self.beam.arm.model.gravity.linear.copy()
         if kind in ("joints", "joint_jacobian") and not self.compliant.size:
