@@ -190,8 +190,7 @@ class BeamModel(DeflectionModel):
                 for a joint that is not an actuated joint (the message names the closest).
             InvalidOptionError: ``nonlinear`` not a bool, an unknown ``weight_placement``
                 or ``"uniform"`` with ``nonlinear=True``, a planar link that bends out
-                of its plane with ``nonlinear=True``, or ``joint_stiffness`` with
-                ``nonlinear=True`` (not yet supported).
+                of its plane with ``nonlinear=True``.
             TopologyError: A joint that moves with θ (a mimic joint) hangs off a flexible
                 link before its distal frame.
         """
@@ -215,11 +214,6 @@ class BeamModel(DeflectionModel):
             raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
         self.arm = arm
         self._joint_stiffness = _joint_stiffness(arm, joint_stiffness)
-        if self.nonlinear and self._joint_stiffness is not None:
-            raise InvalidOptionError(
-                "joint_stiffness is not yet supported by nonlinear=True; use the linear "
-                "model (nonlinear=False) for compliant joints"
-            )
         links = arm.flexible_links
         self.sections = _per_link(sections, Section, "sections", links)
         self.materials = _per_link(material, Material, "material", links)
@@ -372,11 +366,6 @@ class BeamModel(DeflectionModel):
                     if values.ndim == 1
                     else [np.ascontiguousarray(c) for c in values.T]
                 )
-        if signature != PLAIN and self.segmented is not None:
-            raise InvalidOptionError(
-                "loads (wrenches) and payload bodies are not yet supported by "
-                "nonlinear=True; use the linear model (nonlinear=False)"
-            )
         return mass, signature, X
 
     def _evaluate(
@@ -532,8 +521,7 @@ class BeamModel(DeflectionModel):
                 1 % (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
         if self.segmented is not None:
-            self._loads(payload, loads, None)  # refuses what the nonlinear model cannot take
-            return self.segmented.deflection(theta, self.point_mass(payload))
+            return self.segmented.deflection(theta, payload, loads)
         if (  # plain inputs skip the full checks (same errors otherwise)
             not loads
             and type(theta) is np.ndarray
@@ -580,9 +568,7 @@ class BeamModel(DeflectionModel):
         """
         check_workers(workers)
         if self.segmented is not None:
-            thetas, masses = self.check_batch_inputs(thetas, payloads)
-            self._loads(payloads, loads, thetas.shape[0])
-            return self.segmented.batch(thetas, masses, workers=workers)
+            return self.segmented.batch(thetas, payloads, workers, loads)
         return self._batched(thetas, payloads, loads, self._out_shape, 0, False)
 
     def jacobian(
@@ -604,8 +590,7 @@ class BeamModel(DeflectionModel):
             Shape (m, k, n) [m/rad, rad/rad].
         """
         if self.segmented is not None:  # the implicit-function theorem at the equilibrium
-            self._loads(payload, loads, None)
-            return self.segmented.jacobian(theta, self.point_mass(payload))
+            return self.segmented.jacobian(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, True)
         start = self._size + self._out_shape[0] + self._joints
         size = self._size * self._theta_shape[0]
@@ -624,9 +609,7 @@ class BeamModel(DeflectionModel):
         """
         check_workers(workers)
         if self.segmented is not None:
-            thetas, masses = self.check_batch_inputs(thetas, payloads)
-            self._loads(payloads, loads, thetas.shape[0])
-            return self.segmented.batch_jacobian(thetas, masses, workers=workers)
+            return self.segmented.batch_jacobian(thetas, payloads, workers, loads)
         start = self._size + self._out_shape[0] + self._joints
         shape = self._out_shape + self._theta_shape
         return self._batched(thetas, payloads, loads, shape, start, True)
@@ -652,6 +635,8 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (n,), in the order of ``arm.joint_names``.
         """
+        if self.segmented is not None:  # solved in the same equilibrium as the segments
+            return self.segmented.joint_deflection(theta, payload, loads)
         if not self._joints:
             return super().joint_deflection(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, False, warn=False)
@@ -667,6 +652,8 @@ class BeamModel(DeflectionModel):
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, shape (N, n); ``workers`` ignored."""
         check_workers(workers)
+        if self.segmented is not None:
+            return self.segmented.joint_deflection_batch(thetas, payloads, workers, loads)
         if not self._joints:
             return super().joint_deflection_batch(thetas, payloads, workers, loads)
         start = self._size + self._out_shape[0]
@@ -676,6 +663,8 @@ class BeamModel(DeflectionModel):
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
     ) -> np.ndarray:
         """dΔθ/dθ, analytic, shape (n, n): entry [a, j] is dΔθ_a/dθ_j."""
+        if self.segmented is not None:
+            return self.segmented.joint_jacobian(theta, payload, loads)
         if not self._joints:
             return super().joint_jacobian(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, True, warn=False)
@@ -692,6 +681,8 @@ class BeamModel(DeflectionModel):
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, shape (N, n, n)."""
         check_workers(workers)
+        if self.segmented is not None:
+            return self.segmented.joint_jacobian_batch(thetas, payloads, workers, loads)
         if not self._joints:
             return super().joint_jacobian_batch(thetas, payloads, workers, loads)
         n = self._theta_shape[0]
@@ -781,7 +772,9 @@ class BeamModel(DeflectionModel):
             stacklevel=_outside_stacklevel(),
         )
 
-    def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
+    def shape(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> dict[str, np.ndarray]:
         """Each link's deformed centreline, link name → (k + 1, 4, 4) frames in O0.
 
         See :meth:`semiflex_pin.deflection.nonlinear.SegmentedBeams.shape`.
@@ -791,7 +784,7 @@ class BeamModel(DeflectionModel):
         """
         if self.segmented is None:
             raise InvalidOptionError("shape() needs BeamModel(..., nonlinear=True)")
-        return self.segmented.shape(theta, payload)
+        return self.segmented.shape(theta, payload, loads)
 
     def __repr__(self) -> str:
         extra = f", nonlinear=True, segments={self.segments}" if self.nonlinear else ""
