@@ -13,7 +13,19 @@ Short forms, used on the command line and accepted in JSON files:
   beam's z, height along its y: the bending plane of the planar model), ``circle:D``, all
   in [m] (:func:`parse_section`);
 * material ``aluminium``, ``steel``, or ``E,RHO[,NU[,G]]`` in [Pa, kg/m³, -, Pa]
-  (:func:`parse_material`).
+  (:func:`parse_material`);
+* payload centre of mass ``X,Y,Z`` in the tip frame [m] (:func:`parse_vector`), payload
+  inertia ``IXX,IYY,IZZ[,IXY,IXZ,IYZ]`` about it in tip-frame axes [kg·m²]
+  (:func:`parse_inertia`);
+* wrench ``FRAME[@world|@local]:FX,FY,FZ[,TX,TY,TZ]`` [N, N·m] (:func:`parse_wrench`;
+  ``@world``, the default, a dead load in the world frame of the model, ``@local`` in the
+  frame's own axes);
+* joint stiffness ``K`` for every actuated joint or ``JOINT=K`` for one [N·m/rad, N/m
+  for a prismatic joint] (:func:`parse_joint_stiffness`).
+
+Besides the arm, a spec holds the arm's load case where it belongs to the arm (the tool it
+carries, the forces the task puts on it): the payload's mass, centre of mass and inertia,
+the wrenches, and the joints' stiffness (passed to the beam model).
 """
 
 from __future__ import annotations
@@ -22,11 +34,14 @@ import dataclasses
 import difflib
 import json
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
+import numpy as np
+
+from .core import Payload, Wrench
 from .deflection import (
     BeamModel,
     CircularSection,
@@ -36,7 +51,15 @@ from .deflection import (
     TubeSection,
 )
 from .deflection.nonlinear import check_segments
-from .exceptions import InvalidOptionError, ModelLoadError, ParameterError, UnknownNameError
+from .exceptions import (
+    InvalidOptionError,
+    ModelLoadError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    UnknownNameError,
+)
+from .validation import check_payload
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
@@ -48,11 +71,18 @@ __all__ = [
     "DEFAULT_SECTION",
     "MATERIALS",
     "ArmSpec",
+    "format_inertia",
     "format_material",
     "format_section",
+    "format_vector",
+    "format_wrench",
     "load_arm_spec",
+    "parse_inertia",
+    "parse_joint_stiffness",
     "parse_material",
     "parse_section",
+    "parse_vector",
+    "parse_wrench",
     "robot_urdf",
 ]
 
@@ -78,6 +108,11 @@ _SHAPES: tuple[tuple[str, tuple[str, ...], type[Section], tuple[str, ...]], ...]
 _SHAPE_HELP = "tube:D,T, rect:W,H or circle:D [m]"
 _MATERIAL_HELP = "aluminium, steel or E,RHO[,NU[,G]] [Pa, kg/m^3, -, Pa]"
 _MATERIAL_FIELDS = ("youngs_modulus", "density", "poissons_ratio", "shear_modulus")
+_INERTIA_HELP = "IXX,IYY,IZZ[,IXY,IXZ,IYZ] [kg·m²]"
+_WRENCH_HELP = "FRAME[@world|@local]:FX,FY,FZ[,TX,TY,TZ] [N, N·m]"
+_STIFFNESS_HELP = "K or JOINT=K [N·m/rad, N/m for a prismatic joint]"
+#: The load errors of the library that a short form's message is prefixed to.
+_LOAD_ERRORS = (ParameterError, ShapeError, NonFiniteError)
 
 
 # ---------------------------------------------------------------------- short forms
@@ -167,6 +202,156 @@ def format_material(material: Material) -> str:
     return ",".join(repr(v) for v in values)
 
 
+def _numbers(
+    text: str, what: str, counts: tuple[int, ...], expected: str, numbers: str | None = None
+) -> list[float]:
+    """The comma-separated numbers of a short form (or of its part ``numbers``)."""
+    parts = [part.strip() for part in str(text if numbers is None else numbers).split(",")]
+    if len(parts) not in counts:
+        raise InvalidOptionError(f"{what} {text!r}: expected {expected}, got {len(parts)} numbers")
+    return [_number(part, f"{what} {text!r}") for part in parts]
+
+
+def _load(what: str, text: str, build: Callable[[], _T]) -> _T:
+    """``build()``, a load error of the library prefixed with the short form it came from."""
+    try:
+        return build()
+    except _LOAD_ERRORS as err:
+        raise type(err)(f"{what} {text!r}: {err}") from err
+
+
+def parse_vector(
+    text: str, what: str = "payload com", unit: str = "m"
+) -> tuple[float, float, float]:
+    """A point or vector from its short form ``X,Y,Z`` (e.g. a payload's centre of mass [m]).
+
+    Args:
+        text: The short form.
+        what: What it is, for the messages.
+        unit: Its unit, for the messages.
+
+    Raises:
+        InvalidOptionError: Not three comma-separated numbers.
+        NonFiniteError: A NaN or inf.
+    """
+    x, y, z = _numbers(text, what, (3,), f"X,Y,Z [{unit}]")
+    values = (x, y, z)
+    if not all(np.isfinite(values)):
+        raise NonFiniteError(f"{what} {text!r}: the numbers must be finite")
+    return values
+
+
+def parse_inertia(text: str) -> np.ndarray:
+    """A payload inertia from its short form ``IXX,IYY,IZZ[,IXY,IXZ,IYZ]`` [kg·m²].
+
+    The moments and products of inertia about the payload's centre of mass in tip-frame
+    axes; the products default to zero (principal axes along the tip frame's).
+
+    Returns:
+        The (3, 3) inertia matrix, checked as :class:`~semiflex_pin.Payload` checks it.
+
+    Raises:
+        InvalidOptionError: Not 3 or 6 comma-separated numbers.
+        ParameterError: An inertia that no rigid body has.
+        NonFiniteError: A NaN or inf.
+    """
+    values = _numbers(text, "payload inertia", (3, 6), _INERTIA_HELP)
+    ixx, iyy, izz, ixy, ixz, iyz = (*values, 0.0, 0.0, 0.0)[:6]
+    matrix = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
+    return _load("payload inertia", text, lambda: Payload(0.0, inertia=matrix).inertia.copy())
+
+
+def parse_wrench(text: str) -> Wrench:
+    """A wrench from its short form ``FRAME[@world|@local]:FX,FY,FZ[,TX,TY,TZ]``.
+
+    The force [N] acts at the frame's origin, the torque [N·m] (default zero) is a free
+    moment; ``@world`` (the default) gives both in the world frame of the arm's model (a
+    dead load), ``@local`` in the frame's own axes (see :class:`~semiflex_pin.Wrench`).
+    A frame name may contain ``:`` but not ``@``.
+
+    Examples:
+        ``tool0@local:0,0,-50`` (a drill pushing back along the tool's axis),
+        ``forearm_link:0,0,-20,0,1.5,0``.
+
+    Raises:
+        InvalidOptionError: Not of that form.
+        NonFiniteError: A NaN or inf.
+    """
+    frame, sep, numbers = str(text).rpartition(":")
+    if not sep or not frame.strip():
+        raise InvalidOptionError(f"wrench {text!r}: expected {_WRENCH_HELP}")
+    frame, at, expressed = frame.strip().partition("@")
+    if not at:
+        expressed = "world"
+    elif expressed not in ("world", "local"):
+        raise InvalidOptionError(
+            f"wrench {text!r}: {'@' + expressed!r} is neither @world nor @local; expected "
+            f"{_WRENCH_HELP}"
+        )
+    if not frame:
+        raise InvalidOptionError(f"wrench {text!r}: expected {_WRENCH_HELP}")
+    values = _numbers(text, "wrench", (3, 6), _WRENCH_HELP, numbers)
+    force, torque = values[:3], (values[3:] or [0.0, 0.0, 0.0])
+    return _load("wrench", text, lambda: Wrench(frame, force, torque, expressed))
+
+
+def parse_joint_stiffness(texts: Sequence[str]) -> tuple[float | None, dict[str, float]]:
+    """Joint stiffnesses from their short forms: ``K`` for every joint, ``JOINT=K`` for one.
+
+    Args:
+        texts: The short forms, in order: a later ``K`` replaces an earlier one, a
+            ``JOINT=K`` sets that joint's stiffness over ``K``.
+
+    Returns:
+        The stiffness of every actuated joint (None: not given) and those of single joints,
+        [N·m/rad, N/m for a prismatic joint] (``inf``: a rigid joint). The beam model checks
+        the values and the joint names.
+
+    Raises:
+        InvalidOptionError: Not of that form.
+    """
+    every: float | None = None
+    own: dict[str, float] = {}
+    for text in texts:
+        joint, sep, value = str(text).partition("=")
+        if sep and not joint.strip():
+            raise InvalidOptionError(f"joint stiffness {text!r}: expected {_STIFFNESS_HELP}")
+        number = _number((value if sep else text).strip(), f"joint stiffness {text!r}")
+        if sep:
+            own[joint.strip()] = number
+        else:
+            every = number
+    return every, own
+
+
+def format_vector(v: Sequence[float] | np.ndarray) -> str:
+    """A vector as ``(x, y, z)``, each number as short as ``:g`` writes it."""
+    return "(" + ", ".join(f"{float(x):.12g}" for x in v) + ")"
+
+
+def format_inertia(inertia: np.ndarray) -> str:
+    """An inertia's short form ``IXX,IYY,IZZ[,IXY,IXZ,IYZ]`` (:func:`parse_inertia` reads it)."""
+    m = np.asarray(inertia, dtype=float)
+    values = [m[0, 0], m[1, 1], m[2, 2]]
+    if m[0, 1] or m[0, 2] or m[1, 2]:
+        values += [m[0, 1], m[0, 2], m[1, 2]]
+    return ",".join(f"{float(v):.12g}" for v in values)
+
+
+def format_wrench(wrench: Wrench) -> str:
+    """A wrench's short form, e.g. ``tool0@local:0,0,-50`` (:func:`parse_wrench` reads it).
+
+    A wrench with one row per configuration has no short form: its ``repr``.
+    """
+    if wrench.count is not None:
+        return repr(wrench)
+    values = [*wrench.force.tolist()]
+    if wrench.torque.any():
+        values += wrench.torque.tolist()
+    numbers = ",".join(f"{v:.12g}" for v in values)
+    return f"{wrench.frame}{'@local' if wrench.expressed == 'local' else ''}:{numbers}"
+
+
 # ---------------------------------------------------------------------- example-robot-data
 def robot_urdf(name: str) -> Path:
     """The URDF file of a robot of example-robot-data, found without loading the robot.
@@ -237,6 +422,16 @@ class ArmSpec:
         nonlinear: Geometrically nonlinear beams (``BeamModel(..., nonlinear=True)``).
         segments: Segments per link of the nonlinear beams; None: the model's default (8).
             Only with ``nonlinear``.
+        payload: Payload mass at the tip frame [kg]; None: the command's own default (a
+            command's ``--payload`` replaces it).
+        payload_com: The payload's centre of mass in the tip frame [m]; None: at the tip
+            frame's origin.
+        payload_inertia: The payload's inertia about its centre of mass in tip-frame axes,
+            (3, 3) [kg·m²]; None: a point mass.
+        wrenches: External wrenches on the arm (:class:`~semiflex_pin.Wrench`).
+        joint_stiffness: Stiffness of every actuated joint [N·m/rad, N/m for a prismatic
+            joint]; None: rigid joints, but for those in ``joint_stiffnesses``.
+        joint_stiffnesses: Stiffness per joint name, over ``joint_stiffness``.
     """
 
     urdf: Path | None = None
@@ -251,6 +446,12 @@ class ArmSpec:
     timoshenko: bool = False
     nonlinear: bool = False
     segments: int | None = None
+    payload: float | None = None
+    payload_com: tuple[float, float, float] | None = None
+    payload_inertia: tuple[tuple[float, ...], ...] | None = None
+    wrenches: tuple[Wrench, ...] = ()
+    joint_stiffness: float | None = None
+    joint_stiffnesses: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.urdf is not None and self.robot is not None:
@@ -293,6 +494,39 @@ class ArmSpec:
                         f"{name}[{link!r}] must be a {kind.__name__}, got {value!r}"
                     )
             object.__setattr__(self, name, dict(mapping))
+        self._check_loads()
+
+    def _check_loads(self) -> None:
+        """Check and normalise the load fields (payload, its body, wrenches, joints)."""
+        if self.payload is not None:
+            if isinstance(self.payload, bool):
+                raise ShapeError(f"payload must be a single number [kg], got {self.payload!r}")
+            object.__setattr__(self, "payload", check_payload(self.payload))
+        if self.payload_com is not None or self.payload_inertia is not None:
+            body = Payload(0.0, com=_or_zero(self.payload_com), inertia=self.payload_inertia)
+            if self.payload_com is not None:
+                object.__setattr__(self, "payload_com", tuple(body.com.tolist()))
+            if self.payload_inertia is not None:
+                rows = tuple(tuple(row) for row in body.inertia.tolist())
+                object.__setattr__(self, "payload_inertia", rows)
+        if isinstance(self.wrenches, Wrench) or not isinstance(self.wrenches, (list, tuple)):
+            raise ParameterError(f"wrenches must be a sequence of sf.Wrench, got {self.wrenches!r}")
+        for k, wrench in enumerate(self.wrenches):
+            if not isinstance(wrench, Wrench):
+                raise ParameterError(f"wrenches[{k}] must be an sf.Wrench, got {wrench!r}")
+        object.__setattr__(self, "wrenches", tuple(self.wrenches))
+        if self.joint_stiffness is not None and not _is_number(self.joint_stiffness):
+            raise ParameterError(
+                f"joint_stiffness must be a number [N·m/rad] or None, got {self.joint_stiffness!r}"
+            )
+        if not isinstance(self.joint_stiffnesses, Mapping):
+            raise ParameterError("joint_stiffnesses must be a dict joint name -> stiffness")
+        for joint, value in self.joint_stiffnesses.items():
+            if not isinstance(joint, str) or not _is_number(value):
+                raise ParameterError(
+                    f"joint_stiffnesses[{joint!r}] must be a number [N·m/rad], got {value!r}"
+                )
+        object.__setattr__(self, "joint_stiffnesses", dict(self.joint_stiffnesses))
 
     # ------------------------------------------------------------------ what it names
     @property
@@ -349,6 +583,57 @@ class ArmSpec:
             return self.materials[link]
         return self.material if self.material is not None else self.default_material()
 
+    # ------------------------------------------------------------------ loads
+    def payload_of(self, mass: float | None = None, default: float = 0.0) -> float | Payload:
+        """The payload of a call: a mass [kg], or a :class:`~semiflex_pin.Payload` body.
+
+        Args:
+            mass: The mass given to the command (its ``--payload``); None: :attr:`payload`,
+                else ``default``.
+            default: The mass when neither gives one [kg].
+
+        Returns:
+            The mass as a float when the spec has neither a centre of mass nor an inertia
+            (a point mass at the tip frame's origin), else the Payload body.
+
+        Raises:
+            ShapeError, NonFiniteError, ParameterError: A mass that is not a number >= 0.
+        """
+        if mass is None:
+            mass = self.payload if self.payload is not None else default
+        if self.payload_com is None and self.payload_inertia is None:
+            return mass
+        return Payload(mass, com=_or_zero(self.payload_com), inertia=self.payload_inertia)
+
+    @property
+    def has_loads(self) -> bool:
+        """A payload body, a wrench or a compliant joint beyond a plain payload mass."""
+        return (
+            self.payload_com is not None
+            or self.payload_inertia is not None
+            or bool(self.wrenches)
+            or self.joint_stiffness is not None
+            or bool(self.joint_stiffnesses)
+        )
+
+    def joint_stiffness_of(self, joint_names: Sequence[str]) -> float | dict[str, float] | None:
+        """The ``joint_stiffness`` argument of the beam model for an arm's actuated joints.
+
+        Args:
+            joint_names: The arm's actuated joints (``arm.joint_names``).
+
+        Returns:
+            None (rigid joints), the one number of :attr:`joint_stiffness`, or a dict joint
+            name -> stiffness: :attr:`joint_stiffness` for every joint (when given) with
+            :attr:`joint_stiffnesses` over it.
+        """
+        if not self.joint_stiffnesses:
+            return self.joint_stiffness
+        every = (
+            {} if self.joint_stiffness is None else dict.fromkeys(joint_names, self.joint_stiffness)
+        )
+        return {**every, **self.joint_stiffnesses}
+
     # ------------------------------------------------------------------ building
     def build(self) -> FlexibleArm:
         """The flexible arm, with a :class:`~semiflex_pin.deflection.BeamModel` attached.
@@ -378,19 +663,20 @@ class ArmSpec:
         materials = {link: self.material_of(link) for link in links}
         sections.update(self.sections)  # a link that does not bend: BeamModel says so
         materials.update(self.materials)
-        if self.segments is None:  # the model's own default
-            beam = BeamModel(
-                arm, sections, materials, timoshenko=self.timoshenko, nonlinear=self.nonlinear
-            )
-        else:
-            beam = BeamModel(
-                arm,
-                sections,
-                materials,
-                timoshenko=self.timoshenko,
-                nonlinear=self.nonlinear,
-                segments=self.segments,
-            )
+        options: dict[str, object] = {}
+        if self.segments is not None:  # else the model's own default
+            options["segments"] = self.segments
+        stiffness = self.joint_stiffness_of(arm.joint_names)
+        if stiffness is not None:
+            options["joint_stiffness"] = stiffness
+        beam = BeamModel(
+            arm,
+            sections,
+            materials,
+            timoshenko=self.timoshenko,
+            nonlinear=self.nonlinear,
+            **options,  # type: ignore[arg-type]
+        )
         arm.set_deflection_model(beam)
         return arm
 
@@ -465,7 +751,11 @@ class ArmSpec:
                 if "material" in entry:
                     materials[entry["name"]] = _material(entry["material"], f"{at}.material")
             fields.update(links=tuple(links), sections=sections, materials=materials)
-        return cls(**fields)  # type: ignore[arg-type]
+        fields.update(_json_loads(raw, where))
+        try:
+            return cls(**fields)  # type: ignore[arg-type]
+        except _LOAD_ERRORS as err:  # a payload or a stiffness of the wrong kind
+            raise type(err)(f"{where}: {err}") from err
 
     @classmethod
     def from_json(cls, path: str | os.PathLike) -> ArmSpec:
@@ -505,7 +795,124 @@ _KEYS = (
     "timoshenko",
     "nonlinear",
     "segments",
+    "payload",
+    "payload_com",
+    "payload_inertia",
+    "wrenches",
+    "joint_stiffness",
 )
+
+_WRENCH_KEYS = ("frame", "force", "torque", "expressed")
+
+
+def _json_loads(raw: dict[str, object], where: str) -> dict[str, object]:
+    """The load fields of a JSON spec: payload, its body, wrenches, joint stiffness."""
+    fields: dict[str, object] = {}
+    if "payload" in raw:
+        fields["payload"] = _json_number(raw["payload"], f"{where}: 'payload'", "a mass [kg]")
+    if "payload_com" in raw:
+        value = raw["payload_com"]
+        at = f"{where}: 'payload_com'"
+        if isinstance(value, str):
+            text = value
+            fields["payload_com"] = _prefixed(at, lambda: parse_vector(text))
+        elif isinstance(value, list) and len(value) == 3:
+            fields["payload_com"] = tuple(_json_number(v, at, "[x, y, z] [m]") for v in value)
+        else:
+            raise ModelLoadError(f'{at} must be [x, y, z] [m] or "X,Y,Z", got {value!r}')
+    if "payload_inertia" in raw:
+        fields["payload_inertia"] = _json_inertia(raw["payload_inertia"], where)
+    if "wrenches" in raw:
+        entries = _typed(raw["wrenches"], list, f"{where}: 'wrenches'", "a list")
+        fields["wrenches"] = tuple(
+            _json_wrench(entry, f"{where}: wrenches[{k}]") for k, entry in enumerate(entries)
+        )
+    if "joint_stiffness" in raw:
+        value = raw["joint_stiffness"]
+        at = f"{where}: 'joint_stiffness'"
+        if isinstance(value, dict):
+            fields["joint_stiffnesses"] = {
+                str(joint): _json_number(k, f"{at}[{joint!r}]", "a stiffness [N·m/rad]")
+                for joint, k in value.items()
+            }
+        else:
+            what = "a stiffness [N·m/rad] for every joint or {joint: stiffness}"
+            fields["joint_stiffness"] = _json_number(value, at, what)
+    return fields
+
+
+def _json_number(value: object, where: str, what: str) -> float:
+    if not _is_number(value):
+        raise ModelLoadError(f"{where} must be {what}, got {value!r}")
+    return float(value)  # type: ignore[arg-type]
+
+
+def _prefixed(where: str, build: Callable[[], _T]) -> _T:
+    """``build()``, a library error prefixed with where in the file it came from."""
+    try:
+        return build()
+    except (InvalidOptionError, *_LOAD_ERRORS) as err:
+        raise type(err)(f"{where}: {err}") from err
+
+
+def _json_inertia(value: object, where: str) -> tuple[tuple[float, ...], ...]:
+    """A payload inertia from JSON: short form, 3 or 6 numbers, or a 3 x 3 matrix."""
+    at = f"{where}: 'payload_inertia'"
+    if isinstance(value, str):
+        matrix = _prefixed(at, lambda: parse_inertia(value))
+        return tuple(tuple(row) for row in matrix.tolist())
+    expected = (
+        f"{at} must be [IXX, IYY, IZZ], [IXX, IYY, IZZ, IXY, IXZ, IYZ], a 3 x 3 matrix [kg·m²] "
+        f'or "{_INERTIA_HELP.split(" ")[0]}", got {value!r}'
+    )
+    if not isinstance(value, list):
+        raise ModelLoadError(expected)
+    if len(value) in (3, 6) and all(_is_number(v) for v in value):
+        text = ",".join(repr(float(v)) for v in value)
+        matrix = _prefixed(at, lambda: parse_inertia(text))
+        return tuple(tuple(row) for row in matrix.tolist())
+    if len(value) == 3 and all(
+        isinstance(row, list) and len(row) == 3 and all(_is_number(v) for v in row) for row in value
+    ):
+        rows = tuple(tuple(float(v) for v in row) for row in value)
+        _prefixed(at, lambda: Payload(0.0, inertia=rows))
+        return rows
+    raise ModelLoadError(expected)
+
+
+def _json_wrench(entry: object, where: str) -> Wrench:
+    """A wrench from JSON: its short form, or ``{"frame": ..., "force": [...], ...}``."""
+    if isinstance(entry, str):
+        return _prefixed(where, lambda: parse_wrench(entry))
+    if not isinstance(entry, dict) or not isinstance(entry.get("frame"), str):
+        raise ModelLoadError(
+            f'{where}: expected "{_WRENCH_HELP.split(" ")[0]}" or {{"frame": ..., "force": '
+            f'[FX, FY, FZ], "torque": [TX, TY, TZ], "expressed": "world" | "local"}}, got '
+            f"{entry!r}"
+        )
+    extra = [key for key in entry if key not in _WRENCH_KEYS]
+    if extra:
+        raise ModelLoadError(
+            f"{where}: unknown key {extra[0]!r}; a wrench has {', '.join(_WRENCH_KEYS)}"
+        )
+    vectors = {}
+    for key, unit in (("force", "N"), ("torque", "N·m")):
+        value = entry.get(key, [0.0, 0.0, 0.0])
+        if not (isinstance(value, list) and len(value) == 3 and all(map(_is_number, value))):
+            raise ModelLoadError(f"{where}: {key!r} must be 3 numbers [{unit}], got {value!r}")
+        vectors[key] = [float(v) for v in value]
+    frame, expressed = entry["frame"], entry.get("expressed", "world")
+    return _prefixed(where, lambda: Wrench(frame, vectors["force"], vectors["torque"], expressed))
+
+
+def _or_zero(com: Sequence[float] | None) -> Sequence[float]:
+    return (0.0, 0.0, 0.0) if com is None else com
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
 
 
 def _typed(value: object, kind: type[_T], where: str, what: str) -> _T:

@@ -139,7 +139,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
     theta_deg = a.theta_deg(args.theta)
     joints, values, configs = grid_of(arm, theta_deg, args.grid)
     found = [
-        modes(arm, np.radians(c), args.payload, args.count, args.dynamic_segments) for c in configs
+        modes(arm, np.radians(c), a.payload, args.count, args.dynamic_segments, loads=a.loads)
+        for c in configs
     ]
     freqs = np.array([m.frequencies for m in found])
     k = dynamics_of(arm, args.dynamic_segments).segmented.segments
@@ -155,8 +156,10 @@ def cmd_modes(args: argparse.Namespace) -> int:
         print(a.header())
         if (line := a.beams()) is not None:
             print(line)
+        if (line := a.loads_line()) is not None:
+            print(line)
         print(
-            f"modes about the static equilibrium, payload {args.payload:g} kg, {k} segments "
+            f"modes about the static equilibrium, payload {a.mass:g} kg, {k} segments "
             f"per link, joints locked: {len(configs)} configurations"
         )
         print(
@@ -175,7 +178,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
         files: dict[str, Callable[[Path], object]] = {"modes.csv": lambda p: p.write_text(csv)}
         if values:
             files["first_mode.png"] = lambda p: _modes_figure(
-                arm, joints, values, freqs[:, 0], args.payload, k
+                arm, joints, values, freqs[:, 0], a.mass, k
             ).savefig(p, dpi=110)
         written = _write(args.out, files)
     if html is not None:
@@ -183,12 +186,13 @@ def cmd_modes(args: argparse.Namespace) -> int:
         same = [m for c, m in zip(configs, found) if np.array_equal(c, base)]
         viewer = arm.show_modes(
             np.radians(theta_deg),
-            args.payload,
+            a.payload,
             args.count,
             args.dynamic_segments,
             which=args.mode,
             amplitude=args.amplitude,
             found=same[0] if same else None,
+            loads=a.loads,
         )
         written.append(_save_page(viewer, html))
     if not args.csv:
@@ -307,7 +311,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     sim = arm.simulate(
         theta,
         args.duration,
-        payload=args.payload,
+        payload=a.payload,
+        loads=a.loads,
         damping_ratio=args.damping_ratio,
         segments=args.dynamic_segments,
         start=args.start,
@@ -320,9 +325,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(a.header())
     if (line := a.beams()) is not None:
         print(line)
+    if (line := a.loads_line()) is not None:
+        print(line)
     k = sim.dynamics.segmented.segments
     print(
-        f"{what}, payload {sim.payload:g} kg, damping ratio {args.damping_ratio:g}, start "
+        f"{what}, payload {a.mass:g} kg, damping ratio {args.damping_ratio:g}, start "
         f"{args.start}: {sim.time[-1]:g} s in {len(sim.time) - 1} steps of dt = {sim.dt:.4e} s, "
         f"{k} segments per link"
     )
@@ -337,7 +344,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     )
     files: dict[str, Callable[[Path], object]] = {
         "simulation.csv": lambda p: p.write_text(csv),
-        "tip_trace.png": lambda p: _simulation_figure(arm, sim, what).savefig(p, dpi=110),
+        "tip_trace.png": lambda p: _simulation_figure(arm, sim, what, a.mass).savefig(p, dpi=110),
     }
     written = _write(args.out, files)
     if html is not None:
@@ -351,7 +358,7 @@ def _point(p: np.ndarray) -> str:
     return "(" + ", ".join(f"{v:.6f}" for v in p) + ")"
 
 
-def _simulation_figure(arm: ArmModel, sim: Any, what: str) -> Figure:
+def _simulation_figure(arm: ArmModel, sim: Any, what: str, mass: float) -> Figure:
     """The tip's deflection over time (left) and its path in the plane of most motion."""
     from matplotlib.figure import Figure
 
@@ -374,7 +381,7 @@ def _simulation_figure(arm: ArmModel, sim: Any, what: str) -> Figure:
     right.set_ylabel(f"tip {'xyz'[j]} in O0 [m]")
     right.legend(loc="best", fontsize=8)
     right.grid(True, alpha=0.3)
-    fig.suptitle(f"{arm.model.name}: {what}, payload {sim.payload:g} kg", fontsize=10)
+    fig.suptitle(f"{arm.model.name}: {what}, payload {mass:g} kg", fontsize=10)
     return fig
 
 

@@ -31,20 +31,31 @@ def cmd_fk(args: argparse.Namespace) -> int:
     theta_deg = a.theta_deg(args.theta)
     theta = np.radians(theta_deg)
     beam = args.deflection is None and (args.payload is not None or not a.plain)
-    payload = 0.0 if args.payload is None else args.payload
+    joints = None
     if args.deflection is not None:
+        if a.spec.has_loads:
+            raise InvalidOptionError(
+                "--deflection gives the links' deflection itself: it takes no loads or "
+                "joint stiffness (--payload-com, --payload-inertia, --wrench, "
+                "--joint-stiffness, or their keys in the spec file)"
+            )
         deflection = array_of(args.deflection, arm.deflection_shape)
     elif beam:
-        deflection = arm.deflection(theta, payload)
+        deflection = arm.deflection(theta, a.payload, loads=a.loads)
+        model = arm.deflection_model
+        if model is not None and model.joint_stiffness is not None:
+            joints = arm.joint_deflection(theta, a.payload, loads=a.loads)
     else:
         deflection = np.array(SAMPLE_DEFLECTION)
-    exact = arm.forward_kinematics(theta, deflection)
-    lin = arm.forward_kinematics(theta, deflection, linearized=True)
+    exact = arm.forward_kinematics(theta, deflection, joint_deflection=joints)
+    lin = arm.forward_kinematics(theta, deflection, linearized=True, joint_deflection=joints)
     print(a.header())
     print(f"theta = {theta_deg} deg")
     if beam:
-        print(f"deflection from the beam model, payload {payload:g} kg at {arm.tip_frame!r}")
+        print(f"deflection from the beam model, payload {a.mass:g} kg at {arm.tip_frame!r}")
         if (line := a.beams()) is not None:
+            print(line)
+        if (line := a.loads_line()) is not None:
             print(line)
     rows = ROW_ORDER[arm.dofs]
     for name, row in zip(arm.flexible_links, deflection):
@@ -52,6 +63,9 @@ def cmd_fk(args: argparse.Namespace) -> int:
             f"{n} = {v:.3e} {'m' if n in ('dx', 'dy', 'dz') else 'rad'}" for n, v in zip(rows, row)
         )
         print(f"deflection {name}: {values}")
+    if joints is not None:
+        values = ", ".join(f"{n} = {v:.3e}" for n, v in zip(arm.joint_names, joints))
+        print(f"joint deflection [rad, m for a prismatic joint]: {values}")
     print("tip pose in O0, exact (eq 53, 54):" if a.paper else "tip pose in O0, exact:")
     print(format_pose(exact))
     print(
@@ -91,8 +105,10 @@ def fk_options(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="KG",
         help="deflection from the beam model under this payload at the tip [kg] (default "
-        "for arms other than the reference arm: 0, the links' own weight)",
+        "for arms other than the reference arm: an arm spec's payload, else 0, the links' "
+        "own weight)",
     )
+    p.set_defaults(payload_default=0.0)
     add_arm_options(p)
 
 
@@ -147,18 +163,21 @@ def cmd_compensate(args: argparse.Namespace) -> int:
     ):
         res = arm.solve_ik(
             target,
-            payload=args.payload,
+            payload=a.payload,
             compensate=compensate,
             linearized=linearized,
             theta0=theta0,
+            loads=a.loads,
         )
-        err = tip_error(arm, res.theta, target, args.payload)
+        err = tip_error(arm, res.theta, target, a.payload, loads=a.loads)
         rows.append((label, res, float(np.linalg.norm(err))))
     print(
         f"{a.spec.label}, target ({', '.join(f'{v:g}' for v in target)}) m in O0, payload "
-        f"{args.payload:g} kg; tip errors with deflection, on the exact model"
+        f"{a.mass:g} kg; tip errors with deflection, on the exact model"
     )
     if (line := a.beams()) is not None:
+        print(line)
+    if (line := a.loads_line()) is not None:
         print(line)
     columns = "".join(f" {f'theta{k + 1} [deg]':>14s}" for k in range(len(arm.joint_names)))
     print(f"{'':24s}{columns} {'tip error [m]':>14s}  iterations")
@@ -180,13 +199,7 @@ def compensate_options(p: argparse.ArgumentParser) -> None:
         metavar="X",
         help="tip target X Y [Z] in O0 [m] (default on the reference arm: 0.6 0.3)",
     )
-    p.add_argument(
-        "--payload",
-        type=float,
-        default=3.0,
-        metavar="KG",
-        help="payload at the tip [kg] (default: 3)",
-    )
+    add_payload(p, 3.0)
     p.add_argument(
         "--theta0",
         nargs="+",
@@ -203,16 +216,20 @@ def cmd_map(args: argparse.Namespace) -> int:
     from ..workspace import error_map, write_error_map
 
     a = CommandArm(args)
-    emap = error_map(a.arm, resolution=args.resolution, payload=args.payload, workers=args.workers)
+    emap = error_map(
+        a.arm, resolution=args.resolution, payload=a.payload, workers=args.workers, loads=a.loads
+    )
     files = write_error_map(emap, args.out)
     n = emap.resolution
     print(
-        f"{a.spec.label}, payload {emap.payload:g} kg: {n} x {n} grid of (theta1, theta2) over "
+        f"{a.spec.label}, payload {a.mass:g} kg: {n} x {n} grid of (theta1, theta2) over "
         f"[{np.degrees(emap.theta1[0]):g}, {np.degrees(emap.theta1[-1]):g}] x "
         f"[{np.degrees(emap.theta2[0]):g}, {np.degrees(emap.theta2[-1]):g}] deg, "
         f"evaluated in {emap.seconds:.2f} s"
     )
     if (line := a.beams()) is not None:
+        print(line)
+    if (line := a.loads_line()) is not None:
         print(line)
     for channel, what in (
         ("linearization_error", "|p_lin - p_exact|"),

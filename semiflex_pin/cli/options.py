@@ -13,14 +13,18 @@ from typing import TYPE_CHECKING, Any, NoReturn
 import numpy as np
 
 if TYPE_CHECKING:
+    from ..core import Payload, Wrench
     from ..spec import ArmSpec
 
 _DIGITS = r"\d(?:_?\d)*"
-#: Every negative number that ``float`` reads: decimal, exponent, underscores, inf, nan.
-NEGATIVE_NUMBER = re.compile(
-    rf"^-(?:(?:(?:{_DIGITS})?\.{_DIGITS}|{_DIGITS}\.?)(?:[eE][-+]?{_DIGITS})?|inf(?:inity)?|nan)$",
-    re.IGNORECASE,
+_UNSIGNED = (
+    rf"(?:(?:(?:{_DIGITS})?\.{_DIGITS}|{_DIGITS}\.?)(?:[eE][-+]?{_DIGITS})?|inf(?:inity)?|nan)"
 )
+#: Every negative number that ``float`` reads: decimal, exponent, underscores, inf, nan.
+NEGATIVE_NUMBER = re.compile(rf"^-{_UNSIGNED}$", re.IGNORECASE)
+#: A comma-separated list of such numbers whose first is negative (``-0.1,0,0.05``: the
+#: short forms of ``--payload-com`` and ``--payload-inertia``), or a single one.
+NEGATIVE_NUMBERS = re.compile(rf"^-{_UNSIGNED}(?:,\s*[-+]?{_UNSIGNED})*$", re.IGNORECASE)
 
 
 class Parser(argparse.ArgumentParser):
@@ -31,13 +35,15 @@ class Parser(argparse.ArgumentParser):
     (``-3``, ``-0.5``), no exponent. So ``--deflection 2e-6 -3e-4 ...`` ended the list at
     ``-3e-4`` ("expected 6 arguments"). argparse has no public setting for this; each
     parser gets the wider pattern of :data:`NEGATIVE_NUMBER` (Python 3.14 widened its own
-    the same way) right after argparse's set-up. No option of ``semiflex`` looks like a
-    negative number, so such an argument is always a value.
+    the same way) right after argparse's set-up; it also takes a comma-separated list of
+    numbers that starts with a negative one (:data:`NEGATIVE_NUMBERS`, e.g.
+    ``--payload-com -0.1,0,0.05``). No option of ``semiflex`` looks like a negative number,
+    so such an argument is always a value.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._negative_number_matcher = NEGATIVE_NUMBER
+        self._negative_number_matcher = NEGATIVE_NUMBERS
 
     def error(self, message: str) -> NoReturn:  # noqa: D102
         self.print_usage(sys.stderr)
@@ -97,6 +103,7 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
     group.add_argument(
         "--timoshenko", action="store_true", help="add the shear deflection to the beams"
     )
+    add_load_options(p)
     if not nonlinear:
         p.set_defaults(nonlinear=False, segments=None)
         return
@@ -114,15 +121,60 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
     )
 
 
+def add_load_options(p: argparse.ArgumentParser) -> None:
+    """The load options of every arm command: the payload's body, wrenches, joint stiffness."""
+    group = p.add_argument_group(
+        "loads",
+        "beyond gravity and the payload mass (--payload): the payload's body, external "
+        "wrenches, compliant joints (an arm spec file holds the same keys)",
+    )
+    group.add_argument(
+        "--payload-com",
+        metavar="X,Y,Z",
+        help="the payload's centre of mass in the tip frame [m] (default: the tip frame's origin)",
+    )
+    group.add_argument(
+        "--payload-inertia",
+        metavar="IXX,IYY,IZZ[,IXY,IXZ,IYZ]",
+        help="the payload's inertia about its centre of mass, in tip-frame axes [kg*m^2] "
+        "(default: a point mass)",
+    )
+    group.add_argument(
+        "--wrench",
+        action="append",
+        metavar="FRAME[@local]:FX,FY,FZ[,TX,TY,TZ]",
+        help="a force [N] at the frame's origin and a free torque [N*m], in the world frame "
+        "(a dead load) or with @local in the frame's own axes (it turns with the frame); "
+        "repeatable, added to a spec file's",
+    )
+    group.add_argument(
+        "--joint-stiffness",
+        action="append",
+        metavar="[JOINT=]K",
+        help="stiffness of every actuated joint, or with JOINT= of that joint only "
+        "(repeatable) [N*m/rad, N/m for a prismatic joint]; the joint's link side then sits "
+        "at theta + dtheta under the load (default: rigid joints)",
+    )
+
+
 def arm_spec(args: argparse.Namespace) -> ArmSpec:
     """The :class:`~semiflex_pin.spec.ArmSpec` that a command's arm options describe.
 
     ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
-    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``
-    replace its fields; ``--section``
-    and ``--material`` set the default of every link (``LINK=...``: that link's own).
+    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``,
+    ``--payload-com``, ``--payload-inertia`` replace its fields; ``--section``,
+    ``--material`` and ``--joint-stiffness`` set the default of every link or joint
+    (``NAME=...``: that one's own); each ``--wrench`` is added to the file's wrenches.
     """
-    from ..spec import ArmSpec, parse_material, parse_section
+    from ..spec import (
+        ArmSpec,
+        parse_inertia,
+        parse_joint_stiffness,
+        parse_material,
+        parse_section,
+        parse_vector,
+        parse_wrench,
+    )
 
     spec = ArmSpec.from_json(args.spec) if args.spec else ArmSpec(urdf=args.urdf, robot=args.robot)
     changes: dict[str, object] = {}
@@ -150,6 +202,18 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
             else:
                 changes[key] = parse(text)
         changes[per_link] = own
+    if args.payload_com is not None:
+        changes["payload_com"] = parse_vector(args.payload_com)
+    if args.payload_inertia is not None:
+        inertia = parse_inertia(args.payload_inertia)
+        changes["payload_inertia"] = tuple(tuple(row) for row in inertia.tolist())
+    if args.wrench:
+        changes["wrenches"] = (*spec.wrenches, *(parse_wrench(text) for text in args.wrench))
+    if args.joint_stiffness:
+        every, own_joints = parse_joint_stiffness(args.joint_stiffness)
+        if every is not None:
+            changes["joint_stiffness"] = every
+        changes["joint_stiffnesses"] = {**spec.joint_stiffnesses, **own_joints}
     return spec.replace(**changes)
 
 
@@ -163,7 +227,7 @@ class CommandArm:
         self.arm = self.spec.build()
         #: No arm option at all: the reference arm exactly as ``load_reference_arm()``.
         self.plain = self.spec == ArmSpec()
-        #: The reference arm's kinematics (beams aside): the paper's equations apply.
+        #: The reference arm's kinematics (beams and loads aside): the paper's equations apply.
         self.paper = (
             self.spec.replace(
                 section=None,
@@ -173,9 +237,26 @@ class CommandArm:
                 timoshenko=False,
                 nonlinear=False,
                 segments=None,
+                payload=None,
+                payload_com=None,
+                payload_inertia=None,
+                wrenches=(),
+                joint_stiffness=None,
+                joint_stiffnesses={},
             )
             == ArmSpec()
         )
+        #: The payload of the command's calls: ``--payload``, else the spec's, else the
+        #: command's default; a Payload body when the spec gives a centre of mass or inertia.
+        self.payload: float | Payload = self.spec.payload_of(args.payload, args.payload_default)
+        #: The wrenches of the command's calls.
+        self.loads: tuple[Wrench, ...] = self.spec.wrenches
+
+    @property
+    def mass(self) -> float:
+        """The payload's mass [kg]."""
+        payload = self.payload
+        return payload if isinstance(payload, float) else payload.mass
 
     def header(self) -> str:
         """The first line of a command's output: the arm, its joints, links and lengths."""
@@ -183,6 +264,30 @@ class CommandArm:
         line = f"{self.spec.label} {arm.joint_names}, links {arm.flexible_links}, "
         line += f"a = {arm.link_lengths} m"
         return line if self.paper else line + f", tip {arm.tip_frame!r}, {arm.dofs}"
+
+    def loads_line(self) -> str | None:
+        """One line on the loads beyond the payload mass; None when there are none.
+
+        The payload's centre of mass and inertia, each wrench in its short form, and the
+        joints' stiffness (and the joints it is on).
+        """
+        from ..spec import format_inertia, format_vector, format_wrench
+
+        spec, parts = self.spec, []
+        if spec.payload_com is not None:
+            parts.append(f"payload centre of mass {format_vector(spec.payload_com)} m")
+        if spec.payload_inertia is not None:
+            parts.append(f"payload inertia {format_inertia(np.array(spec.payload_inertia))} kg*m^2")
+        if spec.wrenches:
+            wrenches = ", ".join(format_wrench(w) for w in spec.wrenches)
+            parts.append(f"wrench{'es' if len(spec.wrenches) > 1 else ''} {wrenches} [N, N*m]")
+        stiffness = spec.joint_stiffness_of(self.arm.joint_names)
+        if isinstance(stiffness, dict):
+            joints = ", ".join(f"{j} {k:g}" for j, k in stiffness.items())
+            parts.append(f"joint stiffness {joints} [N*m/rad]")
+        elif stiffness is not None:
+            parts.append(f"joint stiffness {stiffness:g} N*m/rad on every joint")
+        return "loads: " + "; ".join(parts) if parts else None
 
     def theta_deg(self, given: Sequence[float] | None) -> list[float]:
         """Joint angles [deg]: as given, else 20 30 on the reference arm, else zeros."""
@@ -275,14 +380,19 @@ def add_workers(p: argparse.ArgumentParser) -> None:
 
 
 def add_payload(p: argparse.ArgumentParser, default: float) -> None:
-    """``--payload KG``: the mass at the tip [kg]."""
+    """``--payload KG``: the mass at the tip [kg]; without it, the spec's, else ``default``.
+
+    The option's value is None when not given; ``args.payload_default`` holds ``default``
+    (:class:`CommandArm` resolves the payload).
+    """
     p.add_argument(
         "--payload",
         type=float,
-        default=default,
+        default=None,
         metavar="KG",
-        help=f"payload at the tip (default: {default:g})",
+        help=f"payload mass at the tip [kg] (default: an arm spec's payload, else {default:g})",
     )
+    p.set_defaults(payload_default=default)
 
 
 def add_exaggerate(p: argparse.ArgumentParser) -> None:

@@ -35,15 +35,19 @@ def cmd_view(args: argparse.Namespace) -> int:
             f"--animate plays the paper's sweep of two joints; {a.spec.label} has "
             f"{len(arm.joint_names)}: {arm.joint_names}"
         )
-    viewer = arm.show(np.radians(theta_deg), payload=args.payload, exaggerate=args.exaggerate)
+    viewer = arm.show(
+        np.radians(theta_deg), payload=a.payload, exaggerate=args.exaggerate, loads=a.loads
+    )
     if args.animate:
-        viewer.animate_sweep(payload=args.payload, exaggerate=args.exaggerate)
+        viewer.animate_sweep(payload=a.payload, exaggerate=args.exaggerate, loads=a.loads)
     what = "the paper's sweep" if args.animate else f"theta = {theta_deg} deg"
     print(
-        f"{a.spec.label}, {what}, payload {args.payload:g} kg: "
+        f"{a.spec.label}, {what}, payload {a.mass:g} kg: "
         f"deflection shown x{viewer.exaggeration:g} (not to scale)"
     )
     if (line := a.beams()) is not None:
+        print(line)
+    if (line := a.loads_line()) is not None:
         print(line)
     try:
         if html is not None:
