@@ -51,6 +51,9 @@ class IKResult:
             [m/rad], and ``residual``, ``rotation_residual`` say by how much it misses.
         message: What happened, in words (start, branch, singularity, failure reason).
         deflection: ε (m, k) [m, rad] at ``theta`` (zeros for rigid IK).
+        joint_deflection: Δθ (n,) [rad, m for a prismatic joint] of the deflection
+            model's compliant joints at ``theta``: the joints' link sides sit at
+            ``theta + joint_deflection`` (zeros for rigid IK and rigid joints).
         model: ``"rigid"``, ``"linearized"`` or ``"exact"``: the kinematics solved.
         start_iterations: Steps of the rigid IK that gave the start (0 when analytic).
     """
@@ -66,6 +69,7 @@ class IKResult:
     model: str
     start_iterations: int = 0
     out_of_plane: float | None = None
+    joint_deflection: np.ndarray | None = None
 
 
 def finish(
@@ -166,6 +170,7 @@ def finish(
                 within += f" per run ({run.iterations} in all)"
             message = f"no convergence within {within} ({note}): {err} above the tolerance; {where}"
             exc = ConvergenceError
+    eps, dtheta = problem.split(np.asarray(run.eps, dtype=float))
     result = IKResult(
         theta=run.theta.copy(),
         residual=pos,
@@ -174,10 +179,11 @@ def finish(
         converged=converged,
         reached=reached,
         message=message,
-        deflection=np.array(run.eps, dtype=float),
+        deflection=np.array(eps, dtype=float),
         model=model_name,
         start_iterations=start_iterations,
         out_of_plane=off,
+        joint_deflection=np.zeros(problem.n) if dtheta is None else dtheta.copy(),
     )
     cols = list(arm.layout.rotation_columns)
     if model_name == "linearized" and cols and result.deflection.size:

@@ -4,20 +4,21 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ..core import Payload, Wrench, as_payload, bind_wrenches
 from ..exceptions import (
     BeamRangeWarning,
     ParameterError,
     SemiflexError,
     UnreachableTargetError,
 )
-from ..validation import as_array, check_payload, positive
+from ..validation import as_array, positive
 from .result import IKResult, finish
 from .solver import Problem, Run, Solver
 from .targets import (
@@ -38,10 +39,22 @@ if TYPE_CHECKING:
 __all__ = ["solve_ik", "tip_error"]
 
 
+def _checked_payload(payload: object) -> float | Payload:
+    """A payload argument checked: a mass as a float, a body as its Payload (a point one: its mass).
+
+    Raises:
+        ShapeError: Neither a single number nor a Payload.
+        NonFiniteError: A NaN or inf.
+        ParameterError: A negative mass.
+    """
+    body = as_payload(payload)
+    return body.mass if body.is_point else body
+
+
 def solve_ik(
     arm: ArmModel,
     target: ArrayLike | pin.SE3,
-    payload: float = 0.0,
+    payload: float | Payload = 0.0,
     compensate: bool = True,
     linearized: bool = False,
     theta0: ArrayLike | None = None,
@@ -50,16 +63,20 @@ def solve_ik(
     max_iterations: int = 50,
     raise_on_failure: bool = True,
     orientation_weight: float | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> IKResult:
     """Joint angles that put the (deflected) tip on a target.
 
     With ``compensate=False`` this is rigid IK (deflection ignored). With ``compensate=True``
-    it solves f(θ, E(F, θ)) = target (paper eq 26): the tip deflected by ε from
-    ``arm.deflection_model`` at that θ and payload reaches the target, in the exact
-    (``linearized=False``) or first-order (eq 19) kinematics.
+    it solves f(θ + Δθ(θ), E(F, θ)) = target (paper eq 26): the tip deflected by ε from
+    ``arm.deflection_model`` at that θ, payload and ``loads`` reaches the target, in the
+    exact (``linearized=False``) or first-order (eq 19) kinematics; a model with compliant
+    joints (``joint_stiffness``) also moves each joint's link side to θ + Δθ (the motors
+    hold θ, the returned angles).
 
-    Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ (Pinocchio frame
-    Jacobians, dε/dθ secant-updated from one deflection-model evaluation per iteration),
+    Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ·(I + dΔθ/dθ) + ∂r/∂ε·dε/dθ
+    (Pinocchio frame Jacobians, dε/dθ and dΔθ/dθ secant-updated from one deflection-model
+    evaluation per iteration),
     joint limits respected by clipping, steps limited to 0.5 rad. Start: the rigid IK,
     analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0; the other
     branch when the compensation from it does not reach the target), otherwise numerical
@@ -89,7 +106,8 @@ def solve_ik(
         target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a
             position (x, y, z) in O0 [m], or a pose, ``pin.SE3`` or (4, 4) homogeneous
             matrix in O0.
-        payload: Mass hanging at the tip frame [kg] (compensated IK only).
+        payload: Mass hanging at the tip frame [kg], or a :class:`~semiflex_pin.Payload`
+            body (compensated IK only).
         compensate: Compensate the deflection (needs ``arm.deflection_model``).
         linearized: Use the first-order deflection blocks (eq 19); the orientation of a
             pose target is then compared with the orthogonal polar factor of the 3×3 block.
@@ -105,16 +123,21 @@ def solve_ik(
             the arm's reach (the sum of its rigid segment lengths from joint 1 to the tip,
             or 1 m/rad if that is 0). Only a pose that the arm cannot match exactly depends
             on it.
+        loads: External wrenches (:class:`~semiflex_pin.Wrench`, compensated IK only: the
+            rigid IK ignores them, but their frames are checked).
 
     Returns:
-        The solution (see :class:`IKResult`).
+        The solution (see :class:`IKResult`; ``deflection`` and ``joint_deflection`` at
+        the solution).
 
     Raises:
         InvalidOptionError: A pose target for a planar arm; no deflection model attached
             while compensating.
         ShapeError: A target, ``theta0`` or payload of the wrong shape.
         NonFiniteError: A NaN or inf in the inputs or in the deflection model's output.
-        ParameterError: A non-rigid pose target, a negative payload, a bad tolerance.
+        ParameterError: A non-rigid pose target, a negative payload, a bad tolerance,
+            ``loads`` not a sequence of Wrench.
+        UnknownNameError: A wrench at a frame the arm does not have.
         UnreachableTargetError: The target is out of reach (the message and ``closest``
             give the closest reachable point found); for a planar arm also a target
             farther off its plane than the deflected tip at the in-plane solution.
@@ -144,12 +167,13 @@ def solve_ik(
                 max_iterations,
                 raise_on_failure,
                 orientation_weight,
+                loads,
             )
         except SemiflexError as err:
             failure = err
             result = getattr(err, "result", None)
     if caught:
-        _warn_once(caught, arm, result, payload)
+        _warn_once(caught, arm, result, payload, loads)
     if failure is not None:
         raise failure
     assert result is not None
@@ -157,7 +181,11 @@ def solve_ik(
 
 
 def _warn_once(
-    caught: list[warnings.WarningMessage], arm: ArmModel, result: IKResult | None, payload: float
+    caught: list[warnings.WarningMessage],
+    arm: ArmModel,
+    result: IKResult | None,
+    payload: object,
+    loads: Sequence[Wrench],
 ) -> None:
     """Re-emit the warnings of a solve, the deflection model's range warning once.
 
@@ -172,7 +200,8 @@ def _warn_once(
         return
     model = arm.deflection_model
     if result is not None and model is not None:
-        model(result.theta, check_payload(payload))  # warns where the solution is beyond range
+        # warns where the solution is beyond range
+        model(result.theta, _checked_payload(payload), tuple(loads))
         return
     last = beam[-1]
     warnings.warn_explicit(last.message, last.category, last.filename, last.lineno)
@@ -190,9 +219,11 @@ def _solve_ik(
     max_iterations: int,
     raise_on_failure: bool,
     orientation_weight: float | None,
+    loads: Sequence[Wrench],
 ) -> IKResult:
     """:func:`solve_ik` without the collection of warnings."""
     geo = geometry(arm)
+    loads = tuple(w.wrench for w in bind_wrenches(arm, loads))  # checked once
     tgt = parse_target(arm, geo, target)
     tol = positive(tol, "tol", "m")
     rot_tol = tol if rot_tol is None else positive(rot_tol, "rot_tol", "rad")
@@ -207,12 +238,14 @@ def _solve_ik(
     th0 = None if theta0 is None else arm.check_theta(theta0)
     model_name = "rigid" if not compensate else ("linearized" if linearized else "exact")
     dm = None
+    joints = False
     if compensate:
         if arm.deflection_model is None:
             arm.deflection(np.zeros(len(arm.joint_names)), payload)  # raises: no model
         if type(payload) is not float or not 0.0 <= payload < math.inf:
-            payload = check_payload(payload)
+            payload = _checked_payload(payload)
         dm = arm.deflection_model
+        joints = dm is not None and dm.joint_stiffness is not None
     n = len(arm.joint_names)
     # a position target of a non-planar arm: all of p − target (the identity basis)
     basis = np.eye(3) if tgt.rotation is None and not geo.planar else None
@@ -268,13 +301,18 @@ def _solve_ik(
 
             def explained(run: Run) -> bool:
                 # the rigid optimum misses by no more than the deflection moves the tip there
-                eps = arm.deflection(run.theta, payload)
-                bent = rigid_problem(run.theta, eps)[0]
+                eps = arm.deflection(run.theta, payload, loads)
+                moved = run.theta
+                if joints:
+                    moved = run.theta + arm.joint_deflection(run.theta, payload, loads)
+                bent = rigid_problem(moved, eps)[0]
                 straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
                 return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
 
     # ---- compensation
-    problem = Problem(arm, geo, tgt, linearized=linearized, basis=basis, weight=weight)
+    problem = Problem(
+        arm, geo, tgt, linearized=linearized, basis=basis, weight=weight, joints=joints
+    )
     solver = Solver(
         arm,
         geo,
@@ -285,6 +323,7 @@ def _solve_ik(
         deflection=dm,
         payload=payload,
         least_squares=least_squares,
+        loads=loads,
     )
     if geo.two_r is not None:
         comp = solver.run(theta)
@@ -471,19 +510,25 @@ def _compensate(
 
 
 def tip_error(
-    arm: ArmModel, theta: ArrayLike, target: ArrayLike | pin.SE3, payload: float = 0.0
+    arm: ArmModel,
+    theta: ArrayLike,
+    target: ArrayLike | pin.SE3,
+    payload: float | Payload = 0.0,
+    loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
-    """Tip position error on the exact model with ε from the deflection model [m].
+    """Tip position error on the exact model with ε and Δθ from the deflection model [m].
 
     Args:
         arm: The flexible arm, with a deflection model attached.
-        theta: Joint angles, shape (n,) [rad].
+        theta: Joint angles (the motors'), shape (n,) [rad].
         target: Target position (2,) or (3,) in O0, or a pose (its position is used).
-        payload: Mass hanging at the tip frame [kg].
+        payload: Mass hanging at the tip frame [kg], or a :class:`~semiflex_pin.Payload`.
+        loads: External wrenches (:class:`~semiflex_pin.Wrench`).
 
     Returns:
-        p(θ, E(F, θ)) − target, shape (3,) [m] in O0 (for a 2-vector target the z error
-        is the tip's z).
+        p(θ + Δθ, E(F, θ)) − target, shape (3,) [m] in O0 (for a 2-vector target the z
+        error is the tip's z); Δθ the joint deflection of the model's compliant joints
+        (zero without).
     """
     theta = arm.check_theta(theta)
     if isinstance(target, pin.SE3):
@@ -494,5 +539,6 @@ def tip_error(
         t = np.append(as_array(target, (2,), "target", " [m], position (x, y) in O0"), 0.0)
     else:
         t = as_array(target, (3,), "target", " [m], position in O0")
-    eps = arm.deflection(theta, payload)
-    return arm.forward_kinematics(theta, eps)[:3, 3] - t
+    eps = arm.deflection(theta, payload, loads)
+    dtheta = arm.joint_deflection(theta, payload, loads)
+    return arm.forward_kinematics(theta, eps, joint_deflection=dtheta)[:3, 3] - t

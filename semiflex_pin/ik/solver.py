@@ -8,6 +8,7 @@ outcome.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -15,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..core import Payload, Wrench
 from ..exceptions import NonFiniteError
 from ..kinematics.jacobians import (
     JacobianData,
@@ -109,6 +111,10 @@ class Problem:
     p − target (3,) otherwise (``basis`` the identity). Pose targets:
     r = (p − p_target, w·log3(R_targetᵀ·R)) (6,), w the orientation weight [m/rad], R
     replaced by its orthogonal polar factor for the linearised model.
+
+    With compliant joints (``joints``), the deflection state is s = (ε flattened, Δθ)
+    (m·k + n,): the joints sit at θ + Δθ, r(θ, s) = r₀(θ + Δθ, ε), ∂r/∂θ = ∂r₀/∂θ and
+    ∂r/∂s = (∂r₀/∂ε, ∂r₀/∂θ), both at θ + Δθ. The solver treats s as it treats ε.
     """
 
     def __init__(
@@ -119,6 +125,7 @@ class Problem:
         linearized: bool,
         basis: np.ndarray | None = None,
         weight: float = 1.0,
+        joints: bool = False,
     ) -> None:
         self.arm = arm
         self.kin = kin = geo.kin if geo.kin is not None else jacobian_data(arm)
@@ -137,6 +144,10 @@ class Problem:
         layout = arm.layout
         self.q0 = layout.neutral
         self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
+        #: The deflection state holds the joint deflection Δθ after ε (see the class docstring).
+        self.joints = joints
+        self.shape = arm.deflection_shape
+        self.size = self.shape[0] * self.shape[1]
         #: Planar targets: the (d, 3) basis of the residual rows (in-plane, or all of p).
         self.basis: NDArray[np.float64] = _EYE3
         if self.planar:
@@ -152,10 +163,29 @@ class Problem:
             self.translation = const.translation
         self._last = np.zeros(3)
 
+    def split(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """ε (m, k) and Δθ (n,) of a deflection state (Δθ None without compliant joints)."""
+        if not self.joints:
+            return state, None
+        return state[: self.size].reshape(self.shape), state[self.size :]
+
     def __call__(
         self, theta: np.ndarray, eps: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The residual r (d,) and its partials ∂r/∂θ (d, n), ∂r/∂ε (d, m·k)."""
+        """The residual r (d,) and its partials ∂r/∂θ (d, n), ∂r/∂ε (d, m·k).
+
+        With compliant joints ``eps`` is the state s and the last partial ∂r/∂s (d, m·k + n).
+        """
+        if self.joints:
+            deflection, dtheta = eps[: self.size].reshape(self.shape), eps[self.size :]
+            r, Jt, Je = self.terms(theta + dtheta, deflection)
+            return r, Jt, np.hstack([Je, Jt])
+        return self.terms(theta, eps)
+
+    def terms(
+        self, theta: np.ndarray, eps: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The residual and its partials at the joint positions ``theta`` and ε (m, k)."""
         arm, kin = self.arm, self.kin
         if self.lean:  # few numpy calls: the reference arm's hot loop
             q = self.q0.copy()
@@ -193,11 +223,16 @@ class Problem:
         """The fast 2R path's evaluation: q, r as floats, tip (world) as floats, J[:3].
 
         ``J`` is Pinocchio's frame Jacobian in the world (LOCAL_WORLD_ALIGNED), all of q's
-        columns; ``r = BR0·p + offset`` as in :meth:`__call__`.
+        columns; ``r = BR0·p + offset`` as in :meth:`__call__`. With compliant joints
+        ``eps`` is the state s, and q holds θ + Δθ.
         """
         q = self.q0.copy()
-        q[self.theta_q] = theta
-        q[self.defl_q] = eps
+        if self.joints:
+            q[self.theta_q] = theta + eps[self.size :]
+            q[self.defl_q] = eps[: self.size].reshape(self.shape)
+        else:
+            q[self.theta_q] = theta
+            q[self.defl_q] = eps
         J = pin.computeFrameJacobian(
             self.arm.model, self.kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
         )
@@ -300,11 +335,19 @@ class Solver:
     step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
     with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only.
 
+    Loads and compliant joints: ε comes from the deflection model with the payload (a mass
+    or a Payload body) and ``loads``; when the model has compliant joints
+    (``model.joint_stiffness`` not None), the deflection state is (ε, Δθ) (see
+    :class:`Problem`), D approximates d(ε, Δθ)/dθ, and the total Jacobian ∂r/∂θ + ∂r/∂s·D
+    is ∂r₀/∂θ·(I + dΔθ/dθ) + ∂r₀/∂ε·dε/dθ, that of :func:`~semiflex_pin.kinematics.
+    total_jacobian`.
+
     ``least_squares`` (the target has more coordinates than the arm has joints): a point
     where the projected gradient Jᵀr of |r|² vanishes is an answer (a least-squares optimum,
     ``reason="least-squares"``) rather than a stall, slow progress alone does not stop the
-    run, and D is the deflection model's own dε/dθ (``model.jacobian``) at every accepted
-    θ, so that the optimum found is that of the deflected arm, not of a secant estimate.
+    run, and D is the deflection model's own dε/dθ (``model.jacobian``, with
+    ``model.joint_jacobian`` for Δθ) at every accepted θ, so that the optimum found is that
+    of the deflected arm, not of a secant estimate.
 
     The 2R specialisation (a planar 2R arm's exact problem, θ and ε stored in q as they
     are): an iteration is an undamped Newton–Broyden step taken in Python floats with as
@@ -313,7 +356,9 @@ class Solver:
     step, a singular Jacobian, the iteration limit) hands the point over to the general
     iteration of the same loop. Its total Jacobian ∂r/∂θ + ∂r/∂ε·D is BR0·J[:3]·P, P
     (nv, 2) the identity on θ's columns and D on ε's; the secant update of D is that of P
-    with Δq − P·Δθ, which is zero on θ's rows (Δq there is Δθ).
+    with Δq − P·Δθ, which is zero on θ's rows (Δq there is Δθ). With compliant joints q
+    holds θ + Δθ(θ): P's θ rows start at the identity, and the same update learns
+    I + dΔθ/dθ there.
     """
 
     #: Use the 2R specialisation where it applies (off: the general iteration only).
@@ -328,8 +373,9 @@ class Solver:
         rot_tol: float,
         max_iterations: int,
         deflection: DeflectionProvider | None = None,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         least_squares: bool = False,
+        loads: Sequence[Wrench] = (),
     ) -> None:
         self.arm, self.geo, self.problem = arm, geo, problem
         self.least_squares = least_squares
@@ -337,7 +383,12 @@ class Solver:
         self.max_iterations = max_iterations
         self.model = deflection
         self.payload = payload
-        self.shape = arm.deflection_shape
+        self.loads = tuple(loads)
+        #: The deflection state holds Δθ after ε (the problem's ``joints``).
+        self.joints = problem.joints
+        self.shape: tuple[int, ...] = arm.deflection_shape
+        if self.joints:
+            self.shape = (problem.size + problem.n,)
         self.zero = np.zeros(self.shape)
         self.lower, self.upper = geo.lower, geo.upper
         self.limited = geo.limited
@@ -356,17 +407,24 @@ class Solver:
         )
 
     def _eps(self, theta: np.ndarray) -> np.ndarray:
+        """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints."""
         if self.model is None:
             return self.zero
-        eps = self.model(theta, self.payload)
-        if type(eps) is not np.ndarray or eps.shape != self.shape:
-            eps = self.arm.deflection(theta, self.payload)  # checked: raises the model's error
-        return eps  # a NaN shows in the residual: see _not_finite
+        model, payload, loads = self.model, self.payload, self.loads
+        eps = model(theta, payload, loads) if loads else model(theta, payload)
+        if type(eps) is not np.ndarray or eps.shape != self.arm.deflection_shape:
+            eps = self.arm.deflection(theta, payload, loads)  # checked: raises the model's error
+        if not self.joints:
+            return eps  # a NaN shows in the residual: see _not_finite
+        dtheta = self.arm.joint_deflection(theta, payload, loads)
+        return np.concatenate([eps.ravel(), dtheta])
 
     def _not_finite(self, theta: np.ndarray) -> NonFiniteError:
         """The error for a non-finite residual: the deflection model's own if it is the cause."""
-        if self.model is not None:
-            self.arm.deflection(theta, self.payload)  # raises NonFiniteError for a NaN output
+        if self.model is not None:  # raises NonFiniteError for a NaN output
+            self.arm.deflection(theta, self.payload, self.loads)
+            if self.joints:
+                self.arm.joint_deflection(theta, self.payload, self.loads)
         return NonFiniteError(f"the tip residual is not finite at theta={theta.tolist()}")
 
     def _clip(self, theta: np.ndarray) -> np.ndarray:
@@ -594,14 +652,23 @@ class Solver:
         return run
 
     def _model_jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """dε/dθ of the deflection model at θ, flattened to (m·k, n)."""
-        assert self.model is not None
-        D = np.asarray(self.model.jacobian(theta, self.payload), dtype=float)
+        """dε/dθ of the deflection model at θ, flattened to (m·k, n).
+
+        With compliant joints d(ε, Δθ)/dθ, (m·k + n, n).
+        """
+        model = self.model
+        assert model is not None
+        n = theta.shape[0]
+        D = np.asarray(model.jacobian(theta, self.payload, self.loads), dtype=float)
+        D = D.reshape(-1, n)
+        if self.joints:
+            G = np.asarray(model.joint_jacobian(theta, self.payload, self.loads), dtype=float)
+            D = np.vstack([D, G.reshape(n, n)])
         if not np.isfinite(D).all():
             raise NonFiniteError(
                 f"the deflection model's dε/dθ is not finite at theta={theta.tolist()}"
             )
-        return D.reshape(-1, theta.shape[0])
+        return D
 
     def _gradient_vanishes(
         self, J: np.ndarray, r: np.ndarray, rr: float, theta: np.ndarray, at_bound: bool
