@@ -13,6 +13,7 @@ from .deflection import (
     DeflectionModel,
     Material,
     RectangularSection,
+    RelativeDeflection,
     Section,
     TubeSection,
 )
@@ -58,6 +59,7 @@ __all__ = [
     "ErrorMap",
     "Material",
     "RectangularSection",
+    "RelativeDeflection",
     "Section",
     "TubeSection",
     "ConvergenceError",

@@ -141,7 +141,7 @@ class FlexibleArm(ArmModel):
     def solve_ik(
         self,
         target: ArrayLike | pin.SE3,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         compensate: bool = True,
         linearized: bool = False,
         theta0: ArrayLike | None = None,
@@ -150,6 +150,7 @@ class FlexibleArm(ArmModel):
         max_iterations: int = 50,
         raise_on_failure: bool = True,
         orientation_weight: float | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> IKResult:
         """:func:`semiflex_pin.ik.solve_ik` of this arm."""
         return solve_ik(
@@ -164,6 +165,7 @@ class FlexibleArm(ArmModel):
             max_iterations,
             raise_on_failure,
             orientation_weight,
+            loads,
         )
 
     # ------------------------------------------------------------------ vibration

@@ -4,12 +4,14 @@ The interface (:mod:`.base`); beam sections and materials (:mod:`.sections`), ca
 compliances (:mod:`.compliance`) and the spread of a link's own weight (:mod:`.weight`);
 the linear beam model (:mod:`.beam`), its compiled statics (:mod:`.statics`) and the
 estimate of its range (:mod:`.linear_range`); the geometrically nonlinear, segmented
-variant (:mod:`.nonlinear`) and its worker processes (:mod:`.workers`).
+variant (:mod:`.nonlinear`) and its worker processes (:mod:`.workers`); any model's
+deflections relative to a reference shape (:mod:`.relative`).
 """
 
 from .base import CallableDeflection, DeflectionModel
 from .beam import BeamModel
 from .compliance import beam_compliance, beam_frame, beam_moment_compliance
+from .relative import RelativeDeflection
 from .sections import CircularSection, Material, RectangularSection, Section, TubeSection
 from .weight import LinkWeight, link_weight
 
@@ -21,6 +23,7 @@ __all__ = [
     "LinkWeight",
     "Material",
     "RectangularSection",
+    "RelativeDeflection",
     "Section",
     "TubeSection",
     "beam_compliance",

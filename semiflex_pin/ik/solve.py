@@ -201,7 +201,7 @@ def _warn_once(
     model = arm.deflection_model
     if result is not None and model is not None:
         # warns where the solution is beyond range
-        model(result.theta, _checked_payload(payload), tuple(loads))
+        arm.deflection(result.theta, _checked_payload(payload), loads)
         return
     last = beam[-1]
     warnings.warn_explicit(last.message, last.category, last.filename, last.lineno)
@@ -210,7 +210,7 @@ def _warn_once(
 def _solve_ik(
     arm: ArmModel,
     target: ArrayLike | pin.SE3,
-    payload: float,
+    payload: float | Payload,
     compensate: bool,
     linearized: bool,
     theta0: ArrayLike | None,
@@ -223,8 +223,8 @@ def _solve_ik(
 ) -> IKResult:
     """:func:`solve_ik` without the collection of warnings."""
     geo = geometry(arm)
-    loads = tuple(w.wrench for w in bind_wrenches(arm, loads))  # checked once
     tgt = parse_target(arm, geo, target)
+    loads = tuple(w.wrench for w in bind_wrenches(arm, loads))  # checked once
     tol = positive(tol, "tol", "m")
     rot_tol = tol if rot_tol is None else positive(rot_tol, "rot_tol", "rad")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
@@ -245,7 +245,7 @@ def _solve_ik(
         if type(payload) is not float or not 0.0 <= payload < math.inf:
             payload = _checked_payload(payload)
         dm = arm.deflection_model
-        joints = dm is not None and dm.joint_stiffness is not None
+        joints = getattr(dm, "joint_stiffness", None) is not None
     n = len(arm.joint_names)
     # a position target of a non-planar arm: all of p − target (the identity basis)
     basis = np.eye(3) if tgt.rotation is None and not geo.planar else None

@@ -410,10 +410,13 @@ class Solver:
         """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints."""
         if self.model is None:
             return self.zero
-        model, payload, loads = self.model, self.payload, self.loads
-        eps = model(theta, payload, loads) if loads else model(theta, payload)
-        if type(eps) is not np.ndarray or eps.shape != self.arm.deflection_shape:
-            eps = self.arm.deflection(theta, payload, loads)  # checked: raises the model's error
+        payload, loads = self.payload, self.loads
+        if loads:  # the arm's checked call: it refuses a model that takes no loads
+            eps = self.arm.deflection(theta, payload, loads)
+        else:
+            eps = self.model(theta, payload)
+            if type(eps) is not np.ndarray or eps.shape != self.arm.deflection_shape:
+                eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
         if not self.joints:
             return eps  # a NaN shows in the residual: see _not_finite
         dtheta = self.arm.joint_deflection(theta, payload, loads)
@@ -659,11 +662,11 @@ class Solver:
         model = self.model
         assert model is not None
         n = theta.shape[0]
-        D = np.asarray(model.jacobian(theta, self.payload, self.loads), dtype=float)
-        D = D.reshape(-1, n)
+        extra = (self.loads,) if self.loads else ()
+        D = np.asarray(model.jacobian(theta, self.payload, *extra), dtype=float).reshape(-1, n)
         if self.joints:
-            G = np.asarray(model.joint_jacobian(theta, self.payload, self.loads), dtype=float)
-            D = np.vstack([D, G.reshape(n, n)])
+            G = getattr(model, "joint_jacobian")(theta, self.payload, *extra)  # noqa: B009
+            D = np.vstack([D, np.asarray(G, dtype=float).reshape(n, n)])
         if not np.isfinite(D).all():
             raise NonFiniteError(
                 f"the deflection model's dε/dθ is not finite at theta={theta.tolist()}"
