@@ -789,3 +789,116 @@ def test_ik_converges_with_the_nonlinear_model_on_ur5():
     # the nonlinear deflection is not the linear one there
     linear = sf.BeamModel(arm, sections, sf.Material.aluminium())
     assert np.abs(linear(res.theta, payload) - beam(res.theta, payload)).max() > 1e-7
+
+
+# ---------------------------------------------------------------------- loads and joints
+class JointSprings(sf.DeflectionModel):
+    """A beam model's ε with joint springs K on every joint: Δθ = −K⁻¹·g(θ), g Pinocchio's
+    generalised gravity of the rigid URDF (the links' weight only), dΔθ/dθ = −K⁻¹·∂g/∂θ.
+
+    Independent of the library's joint compliance: the solver's joint path against it."""
+
+    def __init__(self, beam, urdf, stiffness):
+        self.beam, self.arm, self.stiffness = beam, beam.arm, stiffness
+        self.rigid = pin.buildModelFromUrdf(str(urdf))
+        self.data = self.rigid.createData()
+
+    def __call__(self, theta, payload=0.0, loads=()):
+        return self.beam(theta, payload, loads)
+
+    def jacobian(self, theta, payload=0.0, loads=()):
+        return self.beam.jacobian(theta, payload, loads)
+
+    @property
+    def joint_stiffness(self):
+        return np.full(len(self.arm.joint_names), self.stiffness)
+
+    def joint_deflection(self, theta, payload=0.0, loads=()):
+        g = pin.computeGeneralizedGravity(self.rigid, self.data, np.asarray(theta, dtype=float))
+        return -np.array(g) / self.stiffness
+
+    def joint_jacobian(self, theta, payload=0.0, loads=()):
+        q = np.asarray(theta, dtype=float)
+        return -pin.computeGeneralizedGravityDerivatives(self.rigid, self.data, q) / self.stiffness
+
+
+def _springs(arm, urdf, stiffness):
+    model = JointSprings(arm.deflection_model, urdf, stiffness)
+    arm.set_deflection_model(model)
+    return arm, model
+
+
+def _bent_tip(arm, model, theta, payload):
+    """The tip pose with the model's ε and Δθ, computed in the test (Pinocchio's FK)."""
+    eps, dtheta = model(theta, payload), model.joint_deflection(theta, payload)
+    return arm.forward_kinematics(np.asarray(theta) + dtheta, eps)
+
+
+@pytest.mark.parametrize("specialise", [True, False])
+def test_compensated_ik_with_compliant_joints_reference_arm(monkeypatch, specialise):
+    monkeypatch.setattr(sf.ik.solver.Solver, "SPECIALISE_2R", specialise)
+    arm, model = _springs(sf.load_reference_arm(), REFERENCE_URDF, 2e2)
+    for theta in _random_thetas(6, seed=21):
+        target = _bent_tip(arm, model, theta, PAYLOAD)[:2, 3]
+        rigid_joints = np.linalg.norm(
+            arm.forward_kinematics(theta, model(theta, PAYLOAD))[:2, 3] - target
+        )
+        assert rigid_joints > 1e-4  # the joints' give matters
+        res = arm.solve_ik(target, payload=PAYLOAD, theta0=theta + 0.05)
+        assert res.converged and res.reached
+        miss = np.linalg.norm(_bent_tip(arm, model, res.theta, PAYLOAD)[:2, 3] - target)
+        assert miss <= 1e-10
+        assert np.linalg.norm(tip_error(arm, res.theta, target, PAYLOAD)) <= 1e-10
+        assert_close(res.joint_deflection, model.joint_deflection(res.theta, PAYLOAD), atol=0)
+        assert_close(res.deflection, model(res.theta, PAYLOAD), atol=0)
+
+
+def test_compensated_ik_with_compliant_joints_ur5():
+    arm, model = _springs(_ur5(), example_robot_data.load("ur5").urdf, 2e4)
+    rng = np.random.default_rng(22)
+    for theta in rng.uniform(-np.pi, np.pi, (2, 6)):
+        target = pin.SE3(_bent_tip(arm, model, theta, PAYLOAD))
+        res = arm.solve_ik(target, payload=PAYLOAD, theta0=theta + 0.05)
+        assert res.converged and res.reached
+        T = _bent_tip(arm, model, res.theta, PAYLOAD)
+        assert np.linalg.norm(T[:3, 3] - target.translation) <= 1e-10
+        assert np.linalg.norm(pin.log3(T[:3, :3].T @ target.rotation)) <= 1e-10
+        position = arm.solve_ik(target.translation, payload=PAYLOAD, theta0=theta + 0.05)
+        assert position.converged and position.reached
+        T = _bent_tip(arm, model, position.theta, PAYLOAD)
+        assert np.linalg.norm(T[:3, 3] - target.translation) <= 1e-10
+
+
+def test_least_squares_with_compliant_joints():
+    """finger_edu (3 joints), a pose it cannot match: the optimum of the bent arm's cost with
+    the joints' give (the solver's exact gradient includes dΔθ/dθ)."""
+    import os
+
+    from example_robot_data.robots_loader import ROBOTS
+
+    loader = ROBOTS[FINGER[0]]
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    arm, model = _springs(
+        _robot(*FINGER), os.path.join(example_robot_data.getModelPath(sub), sub), 5.0
+    )
+    theta = np.array([0.3, 0.6, -0.9])
+    T = _bent_tip(arm, model, theta, SMALL_PAYLOAD)
+    assert np.linalg.norm(model.joint_deflection(theta, SMALL_PAYLOAD)) > 1e-3
+    reached = arm.solve_ik(T, payload=SMALL_PAYLOAD, theta0=theta + 0.05)
+    assert reached.converged and reached.reached
+    M = _bent_tip(arm, model, reached.theta, SMALL_PAYLOAD)
+    assert np.linalg.norm(M[:3, 3] - T[:3, 3]) <= 1e-10
+    target = T.copy()
+    target[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 0.1, 0.3]))
+    res = arm.solve_ik(target, payload=SMALL_PAYLOAD, theta0=theta)
+    assert res.converged and not res.reached
+    weight = 0.338524  # finger_edu's reach [m]
+
+    def residual(th):
+        M = _bent_tip(arm, model, th, SMALL_PAYLOAD)
+        rot = pin.log3(target[:3, :3].T @ M[:3, :3])
+        return np.concatenate([M[:3, 3] - target[:3, 3], weight * rot])
+
+    r = residual(res.theta)
+    J = numerical_jacobian(residual, res.theta)
+    assert np.linalg.norm(J.T @ r) <= 1e-5 * np.linalg.norm(J) * np.linalg.norm(r)
