@@ -6,6 +6,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -13,14 +14,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .core import program
+from .core import Payload, Wrench, as_payload, bind_wrenches, program
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
-from .kinematics.batch import check_payload_batch, model_deflections
+from .kinematics.batch import check_payload_batch, model_deflections, model_joint_deflections
 from .validation import (
     DEFAULT_CHUNK,
     check_chunk_size,
-    check_payload,
     check_workers,
     chunk_bounds,
 )
@@ -64,7 +64,7 @@ class ErrorMap:
         linearization_error: |p_lin − p_exact|, first-order (eq 19) minus exact tip
             position, both with the deflection of the arm's model, shape (N, N) [m].
         tip_deflection: |p_exact − p_rigid|, how far the load moves the tip, (N, N) [m].
-        payload: Mass hanging at the tip [kg].
+        payload: Mass hanging at the tip [kg] (of the payload body, if one was given).
         seconds: Time the evaluation took [s].
     """
 
@@ -144,22 +144,27 @@ def _resolution(resolution: object) -> int:
 def error_map(
     arm: ArmModel,
     resolution: int = 500,
-    payload: float = 1.0,
+    payload: float | Payload = 1.0,
     chunk_size: int = DEFAULT_CHUNK,
     workers: int | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> ErrorMap:
     """Linearisation error and tip deflection over an N × N grid of the two joint angles.
 
-    Each chunk of grid points goes through the arm's deflection model once, then through
-    the compiled chain three times (exact, first-order, rigid), positions only.
+    Each chunk of grid points goes through the arm's deflection model once (its links'
+    deflection, and its joints' when it has compliant ones: the joints then sit at
+    θ + Δθ), then through the compiled chain three times (exact, first-order, rigid at θ),
+    positions only.
 
     Args:
         arm: A two-joint arm with a deflection model (e.g. the reference arm).
         resolution: Grid points per joint N, >= 2; θ over :func:`joint_ranges`.
-        payload: Mass hanging at the tip [kg], >= 0.
+        payload: Mass hanging at the tip [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
         chunk_size: Configurations evaluated at once.
         workers: Passed to the deflection model's batch of each chunk (processes of the
             nonlinear beam model), as in :func:`semiflex_pin.kinematics.deflection_batch`.
+        loads: External wrenches (:class:`~semiflex_pin.Wrench`), the same at every grid
+            point.
 
     Returns:
         The map.
@@ -171,6 +176,7 @@ def error_map(
         NonFiniteError: A NaN or inf payload.
         InvalidOptionError: Not two joints, no deflection model attached, or a chunk size
             below 1.
+        UnknownNameError: A wrench at a frame the arm does not have.
     """
     n = _resolution(resolution)
     chunk = check_chunk_size(chunk_size)
@@ -181,8 +187,10 @@ def error_map(
     start_time = time.perf_counter()
     t1, t2 = np.meshgrid(theta1, theta2, indexing="ij")
     thetas = np.stack([t1.ravel(), t2.ravel()], axis=1)
-    load = check_payload(payload)
-    thetas, loads = check_payload_batch(arm, thetas, np.full(n * n, load))
+    body = payload if isinstance(payload, Payload) and not payload.is_point else None
+    load = as_payload(payload).mass
+    thetas, masses = check_payload_batch(arm, thetas, np.full(n * n, load))
+    wrenches = tuple(w.wrench for w in bind_wrenches(arm, loads))
     exact, linear = program(arm, None, False), program(arm, None, True)
     count = n * n
     p_exact, p_lin, p_rigid = (np.empty((count, 3)) for _ in range(3))
@@ -190,9 +198,12 @@ def error_map(
     zero = np.zeros((1, *arm.deflection_shape))
     for begin, end in chunk_bounds(count, chunk):
         tc = thetas[begin:end]
-        eps = model_deflections(arm, tc, loads[begin:end], begin, workers)
-        exact.positions(tc, eps, p_exact[begin:end], work_e)
-        linear.positions(tc, eps, p_lin[begin:end], work_l)
+        pc = body if body is not None else masses[begin:end]
+        eps = model_deflections(arm, tc, pc, begin, workers, wrenches)
+        dth = model_joint_deflections(arm, tc, pc, workers, wrenches)
+        moved = tc if dth is None else tc + dth
+        exact.positions(moved, eps, p_exact[begin:end], work_e)
+        linear.positions(moved, eps, p_lin[begin:end], work_l)
         exact.positions(tc, np.broadcast_to(zero, eps.shape), p_rigid[begin:end], work_e)
     lin_error = np.linalg.norm(p_lin - p_exact, axis=1).reshape(n, n)
     deflection = np.linalg.norm(p_exact - p_rigid, axis=1).reshape(n, n)
