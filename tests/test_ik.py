@@ -902,3 +902,86 @@ def test_least_squares_with_compliant_joints():
     r = residual(res.theta)
     J = numerical_jacobian(residual, res.theta)
     assert np.linalg.norm(J.T @ r) <= 1e-5 * np.linalg.norm(J) * np.linalg.norm(r)
+
+
+DRILL = 50.0  # [N], the drill pushing back along the tool's axis
+JOINT_STIFFNESS = 2e4  # [N·m/rad], a harmonic drive
+
+
+def _drilling_arm(arm: sf.FlexibleArm) -> sf.FlexibleArm:
+    """``arm`` with its beams' sections and materials and compliant joints, K = 2e4 N·m/rad."""
+    beam = arm.deflection_model
+    arm.set_deflection_model(
+        sf.BeamModel(arm, beam.sections, beam.materials, joint_stiffness=JOINT_STIFFNESS)
+    )
+    return arm
+
+
+def _loaded_tip(arm, theta, payload, loads):
+    """The tip pose with ε and Δθ of the attached model at θ: FK computed here."""
+    model = arm.deflection_model
+    eps = model(theta, payload, loads)
+    dtheta = model.joint_deflection(theta, payload, loads)
+    return arm.forward_kinematics(np.asarray(theta) + dtheta, eps)
+
+
+@pytest.mark.parametrize("specialise", [True, False])
+def test_drilling_with_compliant_joints_reference_arm(monkeypatch, specialise):
+    """Issue 17: compensating IK with joint compliance and a 50 N drilling force, ≤ 1e-10 m."""
+    monkeypatch.setattr(sf.ik.solver.Solver, "SPECIALISE_2R", specialise)
+    arm = _drilling_arm(sf.load_reference_arm())
+    drill = [sf.Wrench("tip", force=(-DRILL, 0.0, 0.0), expressed="local")]  # along link 2
+    for target, payload in (([0.6, 0.3], 2.0), ([0.2, -0.5], 0.0), ([-0.4, 0.7], 3.0)):
+        res = arm.solve_ik(target, payload=payload, loads=drill)
+        assert res.converged and res.reached
+        miss = np.linalg.norm(_loaded_tip(arm, res.theta, payload, drill)[:2, 3] - target)
+        assert miss <= 1e-10
+        assert np.linalg.norm(tip_error(arm, res.theta, target, payload, loads=drill)) <= 1e-10
+        model = arm.deflection_model
+        assert_close(res.joint_deflection, model.joint_deflection(res.theta, payload, drill), 0)
+        assert_close(res.deflection, model(res.theta, payload, drill), atol=0)
+        # what the compensation is worth: the joints' give and the force, ignored
+        rigid_joints = arm.forward_kinematics(res.theta, res.deflection)[:2, 3]
+        assert np.linalg.norm(rigid_joints - target) > 1e-4
+        unloaded = _loaded_tip(arm, res.theta, payload, ())[:2, 3]
+        assert np.linalg.norm(unloaded - target) > 1e-6
+
+
+def test_drilling_with_compliant_joints_ur5(ur5):
+    """Issue 17: ur5, pose and position targets, 50 N at tool0 along its axis, K = 2e4."""
+    arm = _drilling_arm(_ur5())
+    drill = [sf.Wrench("tool0", force=(0.0, 0.0, -DRILL), expressed="local")]
+    rng = np.random.default_rng(23)
+    for theta in rng.uniform(-np.pi, np.pi, (2, 6)):
+        target = pin.SE3(arm.forward_kinematics(theta))  # where the drill is to go
+        res = arm.solve_ik(target, payload=1.0, loads=drill, theta0=theta)
+        assert res.converged and res.reached
+        T = _loaded_tip(arm, res.theta, 1.0, drill)
+        assert np.linalg.norm(T[:3, 3] - target.translation) <= 1e-10
+        assert np.linalg.norm(pin.log3(T[:3, :3].T @ target.rotation)) <= 1e-10
+        assert np.linalg.norm(np.abs(res.theta - theta)) > 1e-4  # it compensated
+        position = arm.solve_ik(target.translation, payload=1.0, loads=drill, theta0=theta)
+        assert position.converged and position.reached
+        T = _loaded_tip(arm, position.theta, 1.0, drill)
+        assert np.linalg.norm(T[:3, 3] - target.translation) <= 1e-10
+        error = tip_error(arm, position.theta, target.translation, 1.0, loads=drill)
+        assert np.linalg.norm(error) <= 1e-10
+
+
+def test_payload_bodies_and_bad_loads():
+    arm = _drilling_arm(sf.load_reference_arm())
+    tool = sf.Payload(1.5, com=(0.1, 0.0, 0.0), inertia=np.diag([1e-3, 4e-3, 4e-3]))
+    res = arm.solve_ik([0.6, 0.3], payload=tool)
+    assert np.linalg.norm(_loaded_tip(arm, res.theta, tool, ())[:2, 3] - [0.6, 0.3]) <= 1e-10
+    point = arm.solve_ik([0.6, 0.3], payload=sf.Payload(1.5))
+    assert_close(point.theta, arm.solve_ik([0.6, 0.3], payload=1.5).theta, atol=0)
+    assert np.abs(point.theta - res.theta).max() > 1e-6  # the centre of mass matters
+    with pytest.raises(sf.UnknownNameError) as lib:
+        sf.core.bind_wrenches(arm, [sf.Wrench("tipp", force=(1, 0, 0))])
+    for compensate in (True, False):  # the rigid IK checks them too
+        with raises_exactly(sf.UnknownNameError, str(lib.value)):
+            arm.solve_ik([0.6, 0.3], loads=[sf.Wrench("tipp", (1, 0, 0))], compensate=compensate)
+    with raises_exactly(sf.ParameterError, "loads must be a sequence of sf.Wrench, got 5"):
+        arm.solve_ik([0.6, 0.3], loads=5)
+    with raises_exactly(sf.ShapeError, "payload must be a mass [kg] or a Payload, got 'x'"):
+        arm.solve_ik([0.6, 0.3], payload="x")

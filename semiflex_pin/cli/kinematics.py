@@ -42,8 +42,7 @@ def cmd_fk(args: argparse.Namespace) -> int:
         deflection = array_of(args.deflection, arm.deflection_shape)
     elif beam:
         deflection = arm.deflection(theta, a.payload, loads=a.loads)
-        model = arm.deflection_model
-        if model is not None and model.joint_stiffness is not None:
+        if getattr(arm.deflection_model, "joint_stiffness", None) is not None:
             joints = arm.joint_deflection(theta, a.payload, loads=a.loads)
     else:
         deflection = np.array(SAMPLE_DEFLECTION)
