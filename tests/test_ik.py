@@ -908,12 +908,14 @@ DRILL = 50.0  # [N], the drill pushing back along the tool's axis
 JOINT_STIFFNESS = 2e4  # [N·m/rad], a harmonic drive
 
 
-def _drilling_arm(arm: sf.FlexibleArm) -> sf.FlexibleArm:
-    """``arm`` with its beams' sections and materials and compliant joints, K = 2e4 N·m/rad."""
+def _drilling_arm(arm: sf.FlexibleArm, nonlinear: bool = False) -> sf.FlexibleArm:
+    """``arm`` with its beams' sections and materials and compliant joints, K = 2e4 N·m/rad,
+    linear or nonlinear (8 segments per link) beams."""
     beam = arm.deflection_model
-    arm.set_deflection_model(
-        sf.BeamModel(arm, beam.sections, beam.materials, joint_stiffness=JOINT_STIFFNESS)
+    model = sf.BeamModel(
+        arm, beam.sections, beam.materials, nonlinear=nonlinear, joint_stiffness=JOINT_STIFFNESS
     )
+    arm.set_deflection_model(model)
     return arm
 
 
@@ -925,11 +927,11 @@ def _loaded_tip(arm, theta, payload, loads):
     return arm.forward_kinematics(np.asarray(theta) + dtheta, eps)
 
 
-@pytest.mark.parametrize("specialise", [True, False])
-def test_drilling_with_compliant_joints_reference_arm(monkeypatch, specialise):
+@pytest.mark.parametrize(("specialise", "nonlinear"), [(True, False), (False, False), (True, True)])
+def test_drilling_with_compliant_joints_reference_arm(monkeypatch, specialise, nonlinear):
     """Issue 17: compensating IK with joint compliance and a 50 N drilling force, ≤ 1e-10 m."""
     monkeypatch.setattr(sf.ik.solver.Solver, "SPECIALISE_2R", specialise)
-    arm = _drilling_arm(sf.load_reference_arm())
+    arm = _drilling_arm(sf.load_reference_arm(), nonlinear)
     drill = [sf.Wrench("tip", force=(-DRILL, 0.0, 0.0), expressed="local")]  # along link 2
     for target, payload in (([0.6, 0.3], 2.0), ([0.2, -0.5], 0.0), ([-0.4, 0.7], 3.0)):
         res = arm.solve_ik(target, payload=payload, loads=drill)
@@ -945,11 +947,16 @@ def test_drilling_with_compliant_joints_reference_arm(monkeypatch, specialise):
         assert np.linalg.norm(rigid_joints - target) > 1e-4
         unloaded = _loaded_tip(arm, res.theta, payload, ())[:2, 3]
         assert np.linalg.norm(unloaded - target) > 1e-6
+        if nonlinear:  # the other model's solution misses the hole
+            other = _drilling_arm(sf.load_reference_arm(), nonlinear=False)
+            theta = other.solve_ik(target, payload=payload, loads=drill).theta
+            assert np.linalg.norm(_loaded_tip(arm, theta, payload, drill)[:2, 3] - target) > 1e-8
 
 
-def test_drilling_with_compliant_joints_ur5(ur5):
+@pytest.mark.parametrize("nonlinear", [False, True])
+def test_drilling_with_compliant_joints_ur5(nonlinear):
     """Issue 17: ur5, pose and position targets, 50 N at tool0 along its axis, K = 2e4."""
-    arm = _drilling_arm(_ur5())
+    arm = _drilling_arm(_ur5(), nonlinear)
     drill = [sf.Wrench("tool0", force=(0.0, 0.0, -DRILL), expressed="local")]
     rng = np.random.default_rng(23)
     for theta in rng.uniform(-np.pi, np.pi, (2, 6)):
@@ -966,6 +973,11 @@ def test_drilling_with_compliant_joints_ur5(ur5):
         assert np.linalg.norm(T[:3, 3] - target.translation) <= 1e-10
         error = tip_error(arm, position.theta, target.translation, 1.0, loads=drill)
         assert np.linalg.norm(error) <= 1e-10
+        if nonlinear:  # the nonlinear equilibrium is not the linear one there
+            linear = sf.BeamModel(
+                arm, arm.deflection_model.sections, arm.deflection_model.materials
+            )
+            assert np.abs(linear(res.theta, 1.0, drill) - res.deflection).max() > 1e-7
 
 
 def test_payload_bodies_and_bad_loads():
