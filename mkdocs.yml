@@ -55,6 +55,7 @@ nav:
   - The paper's experiment: paper.md
   - Errata in the paper: errata.md
   - Compensating IK: ik.md
+  - Loads and joints: loads.md
   - Batches and maps: batches.md
   - Dynamics: dynamics.md
   - Visualisation: visualisation.md
