@@ -145,3 +145,53 @@ def test_bad_input(paper):
         "'static linearisation', 'shear', 'weight placement'",
     ):
         paper.source("friction")
+
+
+def test_joint_compliance_is_the_tip_shift_of_the_joints_giving():
+    """Δθ = −K⁻¹·g(θ) from Pinocchio's generalised gravity of the rig URDF with the payload
+    added to the body of the tip frame (computed here), the tip at θ + Δθ against θ."""
+    import pinocchio as pin
+
+    from semiflex_pin.paper.budget import JOINT_COMPLIANCE
+    from semiflex_pin.paper.rig import REFERENCE_URDF, data_path
+
+    arm = arm_for_rig()
+    sweep = paper_sweep()
+    rows = [0, 77, 203, 479]
+    stiffness = {"joint1": 2e4, "joint2": 1e4}
+    budget = error_budget(
+        arm.deflection_model,
+        sweep.theta[rows],
+        sweep.load_kg[rows],
+        segments=4,
+        joint_stiffness=stiffness,
+    )
+    assert [s.name for s in budget.sources] == [*SOURCES, JOINT_COMPLIANCE]
+    k = np.array([stiffness["joint1"], stiffness["joint2"]])
+    linear = RIG.beam_model(arm)
+    for i, row in enumerate(rows):
+        theta, payload = sweep.theta[row], float(sweep.load_kg[row])
+        rigid = pin.buildModelFromUrdf(str(data_path(REFERENCE_URDF)))
+        tip = rigid.frames[rigid.getFrameId("tip")]
+        rigid.inertias[tip.parentJoint] += pin.Inertia(
+            payload, tip.placement.translation, np.zeros((3, 3))
+        )
+        g = pin.computeGeneralizedGravity(rigid, rigid.createData(), theta)
+        eps = linear(theta, payload)
+        expected = np.linalg.norm(_tip(arm, theta - g / k, eps) - _tip(arm, theta, eps))
+        assert budget.source(JOINT_COMPLIANCE).errors[i] == pytest.approx(expected, rel=1e-10)
+        assert expected > 1e-5  # harmonic drives move the tip more than the beams' shear
+    assert "joint compliance | joints at θ + K⁻¹·τ − rigid joints" in budget.to_markdown()
+    with raises_exactly(
+        sf.ParameterError,
+        "no error source 'x'; the sources are: "
+        "'kinematic linearisation', 'static linearisation', 'shear', "
+        "'weight placement', 'joint compliance'",
+    ):
+        budget.source("x")
+    with pytest.raises(sf.UnknownNameError) as lib:
+        sf.BeamModel(arm, linear.sections, linear.materials, joint_stiffness={"joint3": 1.0})
+    with raises_exactly(sf.UnknownNameError, str(lib.value)):
+        error_budget(
+            arm.deflection_model, np.zeros((1, 2)), np.zeros(1), joint_stiffness={"joint3": 1.0}
+        )

@@ -10,7 +10,10 @@ simplification of the baseline model is undone and everything else is kept:
   (``BeamModel(..., nonlinear=True, segments=k)``, k chosen by a convergence check);
 * **shear**: Euler–Bernoulli instead of Timoshenko (``timoshenko=True``);
 * **weight placement**: each link's own weight as a uniform bar on its axis
-  (``weight_placement="uniform"``) instead of at its URDF centre of mass.
+  (``weight_placement="uniform"``) instead of at its URDF centre of mass;
+* **joint compliance** (only when a ``joint_stiffness`` is given): the joints at θ + Δθ,
+  Δθ = K⁻¹·τ of the baseline with that stiffness (``BeamModel(...,
+  joint_stiffness=K)``), instead of rigid joints, with the same link deflection.
 
 The baseline is the linear Euler–Bernoulli :class:`~semiflex_pin.deflection.BeamModel` with
 the weight at the centre of mass and exact kinematics. Each error is the distance between
@@ -20,6 +23,7 @@ the two tip positions [m], per configuration; a source's maximum and median summ
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -36,6 +40,7 @@ if TYPE_CHECKING:
     from .rig import ReferenceRig
 
 __all__ = [
+    "JOINT_COMPLIANCE",
     "SEGMENT_TOLERANCE",
     "SOURCES",
     "ErrorBudget",
@@ -52,8 +57,12 @@ SOURCES = (
     "weight placement",
 )
 
+#: The source :func:`error_budget` adds after :data:`SOURCES` when given a joint stiffness.
+JOINT_COMPLIANCE = "joint compliance"
+
 #: What each source compares (the remedy minus the baseline).
 COMPARED = {
+    JOINT_COMPLIANCE: "joints at θ + K⁻¹·τ − rigid joints, same link deflection",
     "kinematic linearisation": "eq (19) linearised FK − exact FK, same deflection",
     "static linearisation": "nonlinear beam − linear beam",
     "shear": "Timoshenko − Euler–Bernoulli",
@@ -70,8 +79,8 @@ class ErrorSource:
     """One error source: the tip error per configuration.
 
     Attributes:
-        name: One of :data:`SOURCES`, or ``"deflection"`` for the scale (deflected minus
-            rigid tip).
+        name: One of :data:`SOURCES`, :data:`JOINT_COMPLIANCE`, or ``"deflection"`` for
+            the scale (deflected minus rigid tip).
         compared: What minus what.
         errors: Tip position distance per configuration, shape (N,) [m].
     """
@@ -98,7 +107,8 @@ class ErrorBudget:
     Attributes:
         case: A label for the configurations (e.g. ``"paper sweep"``).
         configurations: N.
-        sources: One :class:`ErrorSource` per entry of :data:`SOURCES`, in that order.
+        sources: One :class:`ErrorSource` per entry of :data:`SOURCES`, in that order, and
+            :data:`JOINT_COMPLIANCE` last when the budget was given a joint stiffness.
         deflection: The scale: deflected (baseline) minus rigid tip, per configuration.
         segments: k of the nonlinear model behind the static-linearisation errors.
         segment_change: Largest tip change between k/2 and k segments [m] (the convergence
@@ -115,7 +125,7 @@ class ErrorBudget:
     meta: dict[str, object] = field(default_factory=dict)
 
     def source(self, name: str) -> ErrorSource:
-        """The source called ``name`` (one of :data:`SOURCES`).
+        """The source called ``name`` (one of :attr:`sources`).
 
         Raises:
             ParameterError: An unknown name.
@@ -123,9 +133,8 @@ class ErrorBudget:
         for source in self.sources:
             if source.name == name:
                 return source
-        raise ParameterError(
-            f"no error source {name!r}; the sources are: {', '.join(map(repr, SOURCES))}"
-        )
+        names = ", ".join(repr(s.name) for s in self.sources)
+        raise ParameterError(f"no error source {name!r}; the sources are: {names}")
 
     @property
     def dominant(self) -> ErrorSource:
@@ -164,6 +173,7 @@ def error_budget(
     segments: int | None = None,
     first_segments: int = 4,
     max_segments: int = 64,
+    joint_stiffness: float | Mapping[str, float] | None = None,
 ) -> ErrorBudget:
     """Each error source's tip error over N configurations (see the module docstring).
 
@@ -183,13 +193,16 @@ def error_budget(
         segments: k of the nonlinear model; None: by the convergence check.
         first_segments: The smallest k of the check.
         max_segments: The largest k the check may try.
+        joint_stiffness: Stiffness of the actuated joints [N·m/rad, N/m], one number or a
+            dict joint name → stiffness, as ``BeamModel(..., joint_stiffness=)``: adds the
+            :data:`JOINT_COMPLIANCE` source. None: rigid joints, no such source.
 
     Returns:
         The :class:`ErrorBudget`.
 
     Raises:
-        ParameterError: ``beam`` not a BeamModel, a bad ``segments``, ``first_segments``
-            or ``max_segments``.
+        ParameterError: ``beam`` not a BeamModel, a bad ``segments``, ``first_segments``,
+            ``max_segments`` or ``joint_stiffness`` (as BeamModel raises it).
         ShapeError, NonFiniteError: Bad ``thetas`` or ``payloads``.
         ConvergenceError: The convergence check reached ``max_segments`` unsatisfied, or
             the nonlinear model found no equilibrium.
@@ -216,8 +229,14 @@ def error_budget(
             **options,
         )
 
-    def tips(deflections: np.ndarray, linearized: bool = False) -> np.ndarray:
-        return forward_kinematics_batch(arm, thetas, deflections, linearized=linearized)[:, :3, 3]
+    joints = None if joint_stiffness is None else model(joint_stiffness=joint_stiffness)
+
+    def tips(
+        deflections: np.ndarray, linearized: bool = False, dthetas: np.ndarray | None = None
+    ) -> np.ndarray:
+        return forward_kinematics_batch(
+            arm, thetas, deflections, linearized=linearized, joint_deflections=dthetas
+        )[:, :3, 3]
 
     def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.linalg.norm(a - b, axis=1)
@@ -257,10 +276,15 @@ def error_budget(
             tips(model(weight_placement="uniform").batch(thetas, payloads)), tip
         ),
     }
+    names = SOURCES
+    if joints is not None:
+        dthetas = joints.joint_deflection_batch(thetas, payloads)
+        errors[JOINT_COMPLIANCE] = distance(tips(eps, dthetas=dthetas), tip)
+        names = (*SOURCES, JOINT_COMPLIANCE)
     return ErrorBudget(
         case=case,
         configurations=len(thetas),
-        sources=tuple(ErrorSource(name, COMPARED[name], errors[name]) for name in SOURCES),
+        sources=tuple(ErrorSource(name, COMPARED[name], errors[name]) for name in names),
         deflection=ErrorSource(
             "deflection", "deflected − rigid tip (the scale)", distance(tip, rigid)
         ),
@@ -279,8 +303,8 @@ def paper_budget(rig: ReferenceRig | None = None, **options: Any) -> ErrorBudget
 
     Args:
         rig: The rig (default: the bundled one).
-        **options: ``segments``, ``first_segments``, ``max_segments`` of
-            :func:`error_budget`.
+        **options: ``segments``, ``first_segments``, ``max_segments``, ``joint_stiffness``
+            of :func:`error_budget`.
 
     Returns:
         The budget of the 480 configurations of
