@@ -139,3 +139,86 @@ def test_bad_models():
         arm.check_theta([0.0])
     with raises_exactly(sf.ShapeError, str(exc.value)):
         sf.RelativeDeflection(arm.deflection_model, [0.0])
+
+
+def stress_free_joints_tip(arm, reference, joint_reference, theta, eps, dtheta):
+    """:func:`stress_free_tip` with the joints too: the URDF's joint j at q is the real joint
+    at q + Δθ_ref[j] (the calibration read the joints' give as an offset), so the real arm's
+    placement of joint j is the URDF's times the joint's own motion by −Δθ_ref[j]; the real
+    link sides sit at θ + Δθ(θ) and the links bend by the absolute ε."""
+    model = pin.Model(arm.model)
+    for info, row in zip(arm.extended.flexible, reference):
+        jid = model.getJointId(info.joints[0])
+        model.jointPlacements[jid] = model.jointPlacements[jid] * block(row).inverse()
+    for name, offset in zip(arm.joint_names, joint_reference):
+        jid = model.getJointId(name)
+        joint = model.joints[jid]
+        motion, q = joint.createData(), np.zeros(model.nq)
+        q[joint.idx_q] = -offset  # calc reads the joint's own entry of a full configuration
+        joint.calc(motion, q)
+        model.jointPlacements[jid] = model.jointPlacements[jid] * motion.M
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, arm.configuration(np.asarray(theta) + dtheta, eps))
+    base = data.oMf[model.getFrameId(arm.base_frame)]
+    return (base.inverse() * data.oMf[model.getFrameId(arm.tip_frame)]).homogeneous
+
+
+@pytest.mark.parametrize("case", ["reference", "ur5"])
+@pytest.mark.parametrize("nonlinear", [False, True])
+def test_compliant_joints_and_wrenches_relative_to_the_reference(case, nonlinear):
+    """Joint springs and a tool force at the reference (a calibration pose with the tool
+    pressing), the arm used through ``arm.set_deflection_model`` as any model."""
+    arm, theta_ref, theta = ARMS[case]
+    if case == "ur5":  # a calibration pose with the arm out: the joints carry torque
+        theta_ref = np.radians([0.0, -45.0, 30.0, -60.0, 20.0, 0.0])
+    bars = arm.deflection_model
+    beam = sf.BeamModel(
+        arm, bars.sections, bars.materials, nonlinear=nonlinear, joint_stiffness=2e4
+    )
+    frame = arm.tip_frame
+    press = [sf.Wrench(frame, force=(0.0, 0.0, -20.0))]
+    drill = [sf.Wrench(frame, force=(-30.0, 10.0, 0.0), expressed="local")]
+    user = arm  # the module's arm: its model is swapped, and restored at the end
+    rel = sf.RelativeDeflection(beam, theta_ref, payload_ref=1.0, loads_ref=press)
+    assert np.abs(rel.joint_reference).max() > 1e-5 and rel.loads_ref == tuple(press)
+    try:
+        user.set_deflection_model(rel)
+        # at the reference: the URDF's tip, exactly
+        assert_close(
+            user.deflection(theta_ref, 1.0, loads=press), np.zeros(arm.deflection_shape), atol=1e-15
+        )
+        assert_close(
+            user.joint_deflection(theta_ref, 1.0, loads=press),
+            np.zeros(len(arm.joint_names)),
+            atol=0,
+        )
+        rigid = arm.forward_kinematics(theta_ref)[:3, 3]
+        assert_close(user.tip_position(theta_ref, 1.0, loads=press), rigid, atol=2e-15)
+        # elsewhere: the stress-free arm built here, bent and given by the absolute loads
+        eps, dtheta = beam(theta, 2.5, drill), beam.joint_deflection(theta, 2.5, drill)
+        expected = stress_free_joints_tip(
+            arm, rel.reference, rel.joint_reference, theta, eps, dtheta
+        )
+        assert_close(user.tip_position(theta, 2.5, loads=drill), expected[:3, 3], atol=2e-15)
+        assert_close(rel.joint_deflection(theta, 2.5, drill), dtheta - rel.joint_reference, atol=0)
+        twice = arm.forward_kinematics(theta, eps, joint_deflection=dtheta)[:3, 3]
+        assert np.linalg.norm(twice - expected[:3, 3]) > 1e-4  # the sag and give counted twice
+        # the total Jacobian and the compensating IK take it as any model
+        J = user.total_jacobian(theta, 2.5, loads=drill)
+        Jn = numerical_jacobian(lambda t: user.tip_position(t, 2.5, loads=drill), theta)
+        assert_close(J[:3], Jn, atol=1e-9, rtol=1e-6)
+        target = user.tip_position(theta, 2.5, loads=drill)
+        res = user.solve_ik(
+            target[:2] if case == "reference" else target,
+            payload=2.5,
+            loads=drill,
+            theta0=theta + 0.05,
+        )
+        eps = beam(res.theta, 2.5, drill)
+        dtheta = beam.joint_deflection(res.theta, 2.5, drill)
+        tip = stress_free_joints_tip(
+            arm, rel.reference, rel.joint_reference, res.theta, eps, dtheta
+        )
+        assert np.linalg.norm(tip[:3, 3] - target) <= 1e-10
+    finally:
+        user.set_deflection_model(bars)
