@@ -991,9 +991,13 @@ def load_arm_spec(path: str | os.PathLike) -> FlexibleArm:
     example-robot-data name), one of them; optional ``"tip"``, ``"dofs"``, ``"links"``
     (names, or objects with a ``"name"`` and their own ``"section"`` / ``"material"``),
     ``"section"`` and ``"material"`` (for every link without its own; defaults
-    :data:`DEFAULT_SECTION`, :data:`DEFAULT_MATERIAL`), ``"timoshenko"`` and a free
-    ``"description"``. A section is a short form or ``{"shape": "tube" | "rectangular" |
-    "circular", <dimensions> [m]}``; a material a short form or an object as in
+    :data:`DEFAULT_SECTION`, :data:`DEFAULT_MATERIAL`), ``"timoshenko"``, ``"nonlinear"``,
+    ``"segments"`` and a free ``"description"``; the load case: ``"payload"`` [kg],
+    ``"payload_com"``, ``"payload_inertia"``, ``"wrenches"`` and ``"joint_stiffness"`` (the
+    short forms of the module docstring, or JSON numbers, lists and objects; the joint
+    stiffness goes to the beam model, the rest is read by :meth:`ArmSpec.from_json`). A
+    section is a short form or ``{"shape": "tube" | "rectangular" | "circular",
+    <dimensions> [m]}``; a material a short form or an object as in
     ``urdf/semiflex_2dof_rig.json``.
 
     Args:
