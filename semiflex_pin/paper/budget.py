@@ -276,7 +276,7 @@ def error_budget(
             tips(model(weight_placement="uniform").batch(thetas, payloads)), tip
         ),
     }
-    names = SOURCES
+    names: tuple[str, ...] = SOURCES
     if joints is not None:
         dthetas = joints.joint_deflection_batch(thetas, payloads)
         errors[JOINT_COMPLIANCE] = distance(tips(eps, dthetas=dthetas), tip)
