@@ -172,28 +172,36 @@ class FlexibleArm(ArmModel):
     def modes(
         self,
         theta: ArrayLike,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         count: int = 3,
         segments: int | None = None,
         joint_stiffness: ArrayLike | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> Modes:
-        """:func:`semiflex_pin.dynamics.modes` of this arm (its attached BeamModel)."""
-        return modes(self, theta, payload, count, segments, joint_stiffness)
+        """:func:`semiflex_pin.dynamics.modes` of this arm (its attached BeamModel).
+
+        ``joint_stiffness`` is deprecated: the beam model's is the one place for it.
+        """
+        return modes(self, theta, payload, count, segments, joint_stiffness, loads)
 
     def simulate(
         self,
         theta: ArrayLike | Callable[[float], Any],
         duration: float,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         damping_ratio: float = 0.0,
         segments: int | None = None,
         start: str = "undeformed",
         dt: float | None = None,
+        loads: Sequence[Wrench | Callable[[float], Any]] | Callable[[float], Any] = (),
         **options: Any,
     ) -> Simulation:
-        """:func:`semiflex_pin.dynamics.simulate` of this arm (its attached BeamModel)."""
+        """:func:`semiflex_pin.dynamics.simulate` of this arm (its attached BeamModel).
+
+        ``loads``: wrenches, or functions t ↦ Wrench or a sequence of Wrenches.
+        """
         return simulate(
-            self, theta, duration, payload, damping_ratio, segments, start, dt, **options
+            self, theta, duration, payload, damping_ratio, segments, start, dt, loads, **options
         )
 
     # ------------------------------------------------------------------ visualisation

@@ -61,6 +61,7 @@ __all__ = [
     "SegmentedBeams",
     "check_segments",
     "check_workers",
+    "joint_forces",
     "moment_weights",
     "run_parallel",
     "shutdown_workers",
@@ -631,23 +632,14 @@ class SegmentedBeams:
             (τ (nv,) [N, N·m], ∂τ/∂q (nv, nv)); τ is ``data.tau``.
         """
         model, data = self.model, self.data
-        fext = [pin.Force.Zero() for _ in range(model.njoints)]
-        dead = []
         if not all(load.local for load in loads):
             pin.computeJointJacobians(model, data, q)
-        for load in loads:
-            frame = model.frames[load.frame]
-            if load.local:
-                f, t = load.force, load.torque
-            else:
-                R = pin.updateFramePlacement(model, data, load.frame).rotation
-                f, t = R.T @ load.force, R.T @ load.torque
-                dead.append((pin.getFrameJacobian(model, data, load.frame, pin.LOCAL), f, t))
-            j = frame.parentJoint
-            fext[j] = fext[j] + frame.placement.act(pin.Force(factor * f, factor * t))
+        fext, local = joint_forces(model, data, loads, factor)
         dtau = np.array(pin.computeStaticTorqueDerivatives(model, data, q, fext))
-        for J, f, t in dead:
-            dtau -= factor * (J[:3].T @ pin.skew(f) @ J[3:] + J[3:].T @ pin.skew(t) @ J[3:])
+        for load, (f, t) in zip(loads, local):
+            if not load.local:
+                J = pin.getFrameJacobian(model, data, load.frame, pin.LOCAL)
+                dtau -= factor * (J[:3].T @ pin.skew(f) @ J[3:] + J[3:].T @ pin.skew(t) @ J[3:])
         return data.tau, dtau
 
     # ------------------------------------------------------------------ equilibrium
@@ -1047,6 +1039,41 @@ class SegmentedBeams:
 
     def __repr__(self) -> str:
         return f"SegmentedBeams(segments={self.segments}, nv={self.model.nv})"
+
+
+def joint_forces(
+    model: pin.Model, data: pin.Data, loads: Sequence[SegmentLoad], factor: float = 1.0
+) -> tuple[list[pin.Force], list[tuple[np.ndarray, np.ndarray]]]:
+    """External wrenches as the joint forces of Pinocchio's ``rnea`` (``fext``).
+
+    A local wrench (:attr:`SegmentLoad.local`) is constant in its frame's axes; a world
+    wrench is turned into them with the frame's rotation, read from ``data.oMi`` (the
+    caller has run the forward kinematics of the configuration: ``forwardKinematics`` or
+    ``computeJointJacobians``).
+
+    Args:
+        model: The model the loads are bound to.
+        data: Its data, with the joint placements of the configuration.
+        loads: One wrench per entry, (3,) rows.
+        factor: Load factor.
+
+    Returns:
+        ``fext`` (one Force per joint, in the joint's frame, times ``factor``), and each
+        wrench's (force [N], torque [N·m]) in its frame's axes (unscaled).
+    """
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    local = []
+    for load in loads:
+        frame = model.frames[load.frame]
+        j = frame.parentJoint
+        if load.local:
+            f, t = load.force, load.torque
+        else:
+            R = data.oMi[j].rotation @ frame.placement.rotation
+            f, t = R.T @ load.force, R.T @ load.torque
+        local.append((f, t))
+        fext[j] = fext[j] + frame.placement.act(pin.Force(factor * f, factor * t))
+    return fext, local
 
 
 def _urdf_inertia(inertial: object, mass: float | None = None) -> pin.Inertia:

@@ -1,8 +1,10 @@
 """The implicit integrator of the simulation: Gauss–Legendre collocation on the segments.
 
-With the actuated coordinates prescribed, the virtual coordinates z of
-:class:`~.model.SegmentedDynamics` obey r(t, z, ż, z̈) = 0, r the z rows of Pinocchio's
-RNEA plus the springs and the dampers. :class:`Collocation` integrates it with the
+With the actuated coordinates prescribed (the motor side of compliant joints), the
+coordinates x of :class:`~.model.SegmentedDynamics` (the compliant joints' deflection
+Δθ, then the virtual coordinates z; written z below) obey r(t, z, ż, z̈) = 0, r their rows
+of Pinocchio's RNEA (with the external wrenches as its ``fext``) plus the springs and the
+dampers. :class:`Collocation` integrates it with the
 s-stage Gauss–Legendre collocation method (s = 1: the implicit midpoint rule; s = 2: the
 fourth-order method), solving each step's stage equations by a simplified Newton
 iteration.
@@ -36,6 +38,7 @@ from scipy.optimize import brentq
 
 from ..exceptions import ConvergenceError, DynamicsWarning, ParameterError
 from ..validation import outside_stacklevel
+from ..deflection.nonlinear import SegmentLoad
 from .model import SegmentedDynamics
 
 __all__ = [
@@ -66,6 +69,10 @@ MAX_HALVINGS = 8
 STAGES = (1, 2)
 
 Motion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+#: The external wrenches at a time t [s]: bound to the dynamic model (constant wrenches: a
+#: function returning the same tuple).
+LoadsAt = Callable[[float], tuple[SegmentLoad, ...]]
 
 
 @cache
@@ -138,6 +145,8 @@ class Collocation:
         M0: np.ndarray,
         K0: np.ndarray,
         stages: int = 1,
+        loads: LoadsAt | None = None,
+        constant_loads: bool = True,
     ) -> None:
         """Set up a run.
 
@@ -152,6 +161,9 @@ class Collocation:
             M0: (d, d) inertia of the first iteration matrix.
             K0: (d, d) tangent stiffness of the first iteration matrix.
             stages: Gauss–Legendre stages, 1 or 2.
+            loads: t ↦ the bound external wrenches at t; None: no wrenches.
+            constant_loads: ``loads`` returns the same wrenches at every t (they are then
+                read once when the joints are held).
         """
         self.A, self.b, self.c = gauss_legendre(stages)
         self.A2 = self.A @ self.A
@@ -163,6 +175,16 @@ class Collocation:
         self.q = [pin.neutral(dyn.model) for _ in range(stages)]
         self.v = [np.zeros(nv) for _ in range(stages)]
         self.a = [np.zeros(nv) for _ in range(stages)]
+        # the coordinates x: z alone, or (Δθ of the compliant joints, z); the compliant
+        # joints' q, v and a are the prescribed motor side plus x (their offsets per stage)
+        nc = dyn.compliant.size
+        self.nc = nc
+        self.x_q = np.concatenate([dyn.theta_q[dyn.compliant], dyn.z_q]).astype(int)
+        self.x_v = dyn.x_v
+        self.offsets = [np.zeros((3, nc)) for _ in range(stages)]  # θ, θ̇, θ̈ of x's joints
+        self.loads = loads
+        self.stage_loads: list[tuple[SegmentLoad, ...]] = [() for _ in range(stages)]
+        self.fext: list[list[pin.Force] | None] = [None for _ in range(stages)]
         self.vscale = omega1 * float(np.max(dyn.arm.link_lengths)) * 1e-6
         self.M, self.K = M0, K0
         self.ops: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
@@ -175,6 +197,7 @@ class Collocation:
         if held:
             for i in range(stages):
                 self.set_prescribed(i, 0.0)
+        self.constant_loads = bool(constant_loads)
 
     def operators(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """W, and W times the linear terms in z_n and ż_n, for a step dt (cached).
@@ -200,9 +223,9 @@ class Collocation:
     def refresh(self, t: float, z: np.ndarray) -> None:
         """Rebuild the iteration matrices at the configuration (θ(t), z)."""
         dyn = self.dyn
-        q = dyn.configuration(self.motion(t)[0], z)
-        self.M = dyn.inertia(q)
-        self.K = dyn.tangent(q)
+        q = dyn.place(self.motion(t)[0], z)
+        self.M = dyn.dynamic_inertia(q)
+        self.K = dyn.dynamic_tangent(q, self.loads(t) if self.loads is not None else ())
         self.ops.clear()
         self.WN = None
 
@@ -223,12 +246,49 @@ class Collocation:
         return Z, V, self.evaluations
 
     def set_prescribed(self, i: int, t: float) -> None:
-        """θ, θ̇, θ̈ of the prescribed motion at t into stage i's buffers."""
+        """θ, θ̇, θ̈ of the prescribed motion and the wrenches at t into stage i's buffers."""
         dyn = self.dyn
         theta, theta_dot, theta_ddot = self.motion(t)
         dyn.segmented.set_theta(self.q[i], theta)
         self.v[i][dyn.theta_v] = theta_dot
         self.a[i][dyn.theta_v] = theta_ddot
+        if self.nc:
+            c = dyn.compliant
+            self.offsets[i] = np.array([theta[c], theta_dot[c], theta_ddot[c]])
+        self.set_loads(i, t)
+
+    def set_loads(self, i: int, t: float) -> None:
+        """The wrenches at t for stage i; their ``fext`` too when all are local (constant)."""
+        if self.loads is None:
+            return
+        loads = self.loads(t)
+        self.stage_loads[i] = loads
+        local = all(load.local for load in loads)
+        self.fext[i] = self.dyn.external_forces(self.q[i], loads) if local else None
+
+    def residual(self, i: int) -> np.ndarray:
+        """RNEA of stage i's buffers (q, v, a set), with its wrenches, on the rows of x."""
+        model, data = self.dyn.model, self.dyn.data
+        q, v, a = self.q[i], self.v[i], self.a[i]
+        if self.loads is None or not self.stage_loads[i]:
+            return pin.rnea(model, data, q, v, a)[self.x_v]
+        fext = self.fext[i]
+        if fext is None:  # world wrenches turn in the joint frames as the arm moves
+            fext = self.dyn.external_forces(q, self.stage_loads[i])
+        return pin.rnea(model, data, q, v, a, fext)[self.x_v]
+
+    def place(self, i: int, x: np.ndarray, xd: np.ndarray, xdd: np.ndarray) -> None:
+        """The coordinates x, ẋ, ẍ into stage i's q, v, a (compliant joints: plus θ's)."""
+        if self.nc:
+            off = self.offsets[i]
+            pad = np.zeros(x.size - self.nc)
+            self.q[i][self.x_q] = x + np.concatenate([off[0], pad])
+            self.v[i][self.x_v] = xd + np.concatenate([off[1], pad])
+            self.a[i][self.x_v] = xdd + np.concatenate([off[2], pad])
+        else:
+            self.q[i][self.x_q] = x
+            self.v[i][self.x_v] = xd
+            self.a[i][self.x_v] = xdd
 
     def advance(
         self, t: float, dt: float, z: np.ndarray, zd: np.ndarray, depth: int
@@ -264,15 +324,20 @@ class Collocation:
         """The collocation step, or None when the iteration does not converge."""
         dyn = self.dyn
         model, data = dyn.model, dyn.data
-        zq, zv = dyn.z_q, dyn.z_v
+        zq, zv = self.x_q, self.x_v
         s, d = self.s, z.size
         W, Pz, Pv = self.operators(dt)
         if not self.held:
             for i in range(s):
                 self.set_prescribed(i, t + float(self.c[i]) * dt)
+        elif self.loads is not None and not self.constant_loads:
+            for i in range(s):
+                self.set_loads(i, t + float(self.c[i]) * dt)
+        # the fast path (rnea inline) without compliant joints and wrenches
+        plain = not self.nc and self.loads is None
         D = self.D
         K = dyn.linear_stiffness
-        spring_force = dyn.segmented.spring_force
+        spring_force = dyn.spring_force
         rnea = pin.rnea
         A, A2 = self.A, self.A2
         inv_dt = 1.0 / dt
@@ -292,13 +357,17 @@ class Collocation:
         quarter = 0.25 * dt
         for it in range(1, MAX_ITERATIONS + 1):
             if s == 1:  # the midpoint rule: A = [[1/2]], its own few array operations
-                q, v, a = self.q[0], self.v[0], self.a[0]
                 vm = zd + 0.5 * U
                 zm = zh + quarter * U
-                q[zq] = zm
-                v[zv] = vm
-                a[zv] = U * inv_dt
-                r = rnea(model, data, q, v, a)[zv]
+                if plain:
+                    q, v, a = self.q[0], self.v[0], self.a[0]
+                    q[zq] = zm
+                    v[zv] = vm
+                    a[zv] = U * inv_dt
+                    r = rnea(model, data, q, v, a)[zv]
+                else:
+                    self.place(0, zm, vm, U * inv_dt)
+                    r = self.residual(0)
                 r += K @ zm if K is not None else spring_force(zm)
                 if D is not None:
                     r += D @ vm
@@ -309,11 +378,8 @@ class Collocation:
                 As = Us * inv_dt
                 R = np.empty((s, d))
                 for i in range(s):
-                    q, v, a = self.q[i], self.v[i], self.a[i]
-                    q[zq] = Zs[i]
-                    v[zv] = Vs[i]
-                    a[zv] = As[i]
-                    R[i] = rnea(model, data, q, v, a)[zv]
+                    self.place(i, Zs[i], Vs[i], As[i])
+                    R[i] = self.residual(i)
                 if K is not None:
                     R += Zs @ K  # K is symmetric
                 else:

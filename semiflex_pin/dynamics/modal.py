@@ -2,21 +2,24 @@
 
 The generalised eigenproblem of the tangent stiffness (springs plus the geometric stiffness
 of gravity, ∂g/∂z) and the joint-space inertia (CRBA) of :class:`~.model.SegmentedDynamics`,
-the actuated joints locked (or on springs).
+the actuated joints locked, or on the beam model's joint springs.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 from numpy.typing import ArrayLike
 from scipy.linalg.lapack import dsygvx
 
 from ..deflection.nonlinear import Equilibrium
-from ..exceptions import ParameterError, SingularityError
+from ..exceptions import InvalidOptionError, ParameterError, SingularityError
+from ..validation import outside_stacklevel
 from .model import SegmentedDynamics, dynamics_of
 
 __all__ = ["Modes", "modes", "natural_modes"]
@@ -59,35 +62,66 @@ def natural_modes(
     payload: object = 0.0,
     count: int = 3,
     joint_stiffness: object = None,
+    loads: object = (),
 ) -> Modes:
     """Natural frequencies and mode shapes of ``dyn`` about the static equilibrium at θ.
 
-    Small vibrations about the equilibrium z* (:meth:`SegmentedDynamics.equilibrium`) solve
+    Small vibrations about the equilibrium x* (:meth:`SegmentedDynamics.equilibrium`) solve
     K_t·φ = ω²·M·φ (LAPACK's ``dsygvx``, the ``count`` lowest), M the joint-space inertia
-    (CRBA) and K_t the tangent stiffness: the springs' Hessian plus the geometric stiffness
-    of gravity ∂g/∂z, both at z*. The actuated joints are locked, or with
-    ``joint_stiffness`` free on torsional springs about θ (their servo holds the
-    static torque; K_t then has the joints' rows too, ∂g/∂θ included).
+    (CRBA, the payload body's mass, centre of mass and inertia included) and K_t the
+    tangent stiffness: the springs' Hessian plus the geometric stiffness of the static
+    load ∂τ/∂x (gravity and the wrenches), both at x*. The joints of the beam model's
+    ``joint_stiffness`` (``BeamModel(..., joint_stiffness=...)``) are coordinates on their
+    springs (their link side at θ + Δθ in the equilibrium, θ the motor side, held); the
+    other joints are locked. Under a follower wrench (``expressed="local"``) or a
+    spatial dead torque K_t is not symmetric: the eigenproblem is then solved as a
+    general one (scipy's ``eig``), and refused when a mode's ω² is not real and positive
+    (flutter or divergence).
 
     Args:
         dyn: The model.
         theta: Joint angles, shape (n,) [rad].
-        payload: Mass at the tip frame [kg], >= 0.
+        payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
         count: Number of modes, 1 to the number of coordinates.
-        joint_stiffness: None (locked joints), or one stiffness or one per joint,
-            each > 0 [N·m/rad, N/m for prismatic joints].
+        joint_stiffness: Deprecated (a :class:`DeprecationWarning`): one stiffness or one
+            per joint, each > 0 [N·m/rad], for a beam model without ``joint_stiffness``:
+            every joint on a spring about the equilibrium at θ, the servo holding the
+            static torque (no joint deflection). Give the stiffness to the beam model
+            instead; both at once are refused.
+        loads: External wrenches (:class:`~semiflex_pin.Wrench`).
 
     Returns:
         The :class:`Modes`.
 
     Raises:
         ShapeError, NonFiniteError, ParameterError: Bad inputs.
+        InvalidOptionError: ``joint_stiffness`` given with a beam model that has its own.
+        UnknownNameError: A wrench at a frame the arm does not have.
         ConvergenceError: No stable equilibrium at θ (see :meth:`equilibrium`).
-        SingularityError: The equilibrium with joint springs is unstable.
+        SingularityError: The equilibrium is unstable (with joint springs, or under the
+            wrenches).
     """
     n = len(dyn.theta_v)
-    stiff = None if joint_stiffness is None else _joint_stiffness(joint_stiffness, n)
-    rows = dyn.coordinate_rows(stiff is not None)
+    if joint_stiffness is None:
+        stiff = dyn.joint_stiffness
+    else:
+        if dyn.joint_stiffness is not None:
+            raise InvalidOptionError(
+                f"joint_stiffness={joint_stiffness!r} given to modes, and the beam model has "
+                f"its own joint_stiffness ({dyn.joint_stiffness.tolist()} N·m/rad): give it "
+                "once, to the beam model (BeamModel(..., joint_stiffness=...))"
+            )
+        warnings.warn(
+            "modes(joint_stiffness=...) is deprecated: give the stiffness to the beam model "
+            "(BeamModel(..., joint_stiffness=...)), whose joints also deflect under the "
+            "static load; this argument keeps them at theta (the servo holding the static "
+            "torque)",
+            DeprecationWarning,
+            stacklevel=outside_stacklevel(),
+        )
+        stiff = _joint_stiffness(joint_stiffness, n)
+    joints = np.zeros(0, dtype=int) if stiff is None else np.flatnonzero(np.isfinite(stiff))
+    rows = dyn.coordinate_rows(joints)
     d = rows.size
     if (
         isinstance(count, (bool, np.bool_))
@@ -95,19 +129,13 @@ def natural_modes(
         or not 1 <= count <= d
     ):
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
-    eq = dyn.equilibrium(theta, payload)
-    M = dyn.inertia(eq.q, joints=stiff is not None)
-    K = dyn.tangent(eq.q, joints=stiff is not None)
-    if stiff is not None:
-        K[:n, :n] += np.diag(stiff)
-    # LAPACK's dsygvx directly (scipy.linalg.eigh's own checks cost as much as the solve)
-    w2, vectors, _, _, info = dsygvx(K, M, range="I", il=1, iu=count)
-    if info != 0:
-        raise SingularityError(
-            f"the generalised eigenproblem of the modes at theta={eq.theta.tolist()} rad "
-            f"failed (LAPACK dsygvx info={info})"
-        )
-    w2, vectors = w2[:count], vectors[:, :count]
+    eq = dyn.equilibrium(theta, payload, loads)
+    M = dyn.inertia(eq.q, joints)
+    K = dyn.tangent(eq.q, joints, eq.loads)
+    nc = joints.size
+    if nc:
+        K[:nc, :nc] += np.diag(np.asarray(stiff)[joints])
+    w2, vectors = _eigen(K, M, count, eq, stiff)
     if w2[0] <= 0:
         raise SingularityError(
             f"the equilibrium at theta={eq.theta.tolist()} rad is unstable with joint "
@@ -115,7 +143,7 @@ def natural_modes(
             f"eigenvalue is {w2[0]:.6g} 1/s²"
         )
     frequencies = np.sqrt(w2) / (2 * math.pi)
-    names = tuple(dyn.arm.joint_names) if stiff is not None else ()
+    names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
     # centreline: positions and frame Jacobians at the equilibrium, all links at once
     model, data = dyn.model, dyn.data
     pin.computeJointJacobians(model, data, eq.q)
@@ -150,7 +178,7 @@ def natural_modes(
         shapes=disp,
         rotations=rot,
         vectors=vectors,
-        coordinates=names + dyn.coordinates,
+        coordinates=names + dyn.coordinates[dyn.compliant.size :],
         centreline=line,
         equilibrium=eq,
     )
@@ -163,6 +191,7 @@ def modes(
     count: int = 3,
     segments: int | None = None,
     joint_stiffness: object = None,
+    loads: object = (),
 ) -> Modes:
     """Natural frequencies [Hz] and mode shapes of the arm about its static equilibrium.
 
@@ -171,10 +200,12 @@ def modes(
     Args:
         arm_or_beam: A FlexibleArm with a BeamModel attached, or the BeamModel.
         theta: Joint angles, shape (n,) [rad].
-        payload: Mass at the tip frame [kg], >= 0.
+        payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
         count: Number of modes.
         segments: Segments per flexible link (None: the beam model's).
-        joint_stiffness: None (joints locked) or joint stiffnesses [N·m/rad].
+        joint_stiffness: Deprecated: see :func:`natural_modes` (the beam model's
+            ``joint_stiffness`` is the one place for it).
+        loads: External wrenches (:class:`~semiflex_pin.Wrench`).
 
     Example:
         >>> import semiflex_pin as sf
@@ -184,7 +215,39 @@ def modes(
         >>> m.frequencies.round(1).tolist()  # doctest: +SKIP
         [25.0, 172.1]
     """
-    return natural_modes(dynamics_of(arm_or_beam, segments), theta, payload, count, joint_stiffness)
+    return natural_modes(
+        dynamics_of(arm_or_beam, segments), theta, payload, count, joint_stiffness, loads
+    )
+
+
+def _eigen(
+    K: np.ndarray, M: np.ndarray, count: int, eq: Equilibrium, stiff: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``count`` lowest ω² [1/s²] and vectors of K·φ = ω²·M·φ (see :func:`natural_modes`)."""
+    scale = float(np.abs(K).max()) or 1.0
+    if float(np.abs(K - K.T).max()) <= 1e-12 * scale:
+        # LAPACK's dsygvx directly (scipy.linalg.eigh's own checks cost as much as the solve)
+        w2, vectors, _, _, info = dsygvx(0.5 * (K + K.T), M, range="I", il=1, iu=count)
+        if info != 0:
+            raise SingularityError(
+                f"the generalised eigenproblem of the modes at theta={eq.theta.tolist()} rad "
+                f"failed (LAPACK dsygvx info={info})"
+            )
+        return w2[:count], vectors[:, :count]
+    values, vectors = scipy.linalg.eig(K, M)
+    order = np.argsort(values.real)
+    values, vectors = values[order], vectors[:, order]
+    w2 = values.real[:count]
+    bad = np.abs(values.imag[:count]) > 1e-9 * np.abs(values[:count])
+    if bad.any() or not w2[0] > 0:
+        loads = ", ".join(load.label for load in eq.loads)
+        raise SingularityError(
+            f"the equilibrium at theta={eq.theta.tolist()} rad under loads [{loads}] has no "
+            f"real vibration modes (lowest eigenvalues {values[:count].tolist()} 1/s²: "
+            "flutter or divergence under the follower load)"
+        )
+    vectors = vectors[:, :count].real
+    return w2, vectors / np.linalg.norm(vectors, axis=0)
 
 
 def _joint_stiffness(value: object, n: int) -> np.ndarray:

@@ -19,9 +19,15 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..core import ArmModel
+from ..core import ArmModel, Payload
 from ..deflection.beam import BeamModel
-from ..deflection.nonlinear import Equilibrium, SegmentedBeams, check_segments
+from ..deflection.nonlinear import (
+    Equilibrium,
+    SegmentedBeams,
+    SegmentLoad,
+    check_segments,
+    joint_forces,
+)
 from ..exceptions import DynamicsWarning, InvalidOptionError, ParameterError, SingularityError
 from ..validation import outside_stacklevel
 
@@ -55,7 +61,19 @@ class SegmentedDynamics:
     Where I_s is not positive definite (a URDF inertia smaller than the spread of its mass
     along the axis, e.g. a placeholder), I_s is taken from the beam section instead,
     m/A·(I_y + I_z, I_y, I_z) in the beam frame, with a :class:`DynamicsWarning`. The
-    payload is a point mass at the tip frame (:meth:`SegmentedBeams.set_payload`).
+    payload is a mass at the tip frame or a :class:`~semiflex_pin.Payload` body (its mass
+    at its centre of mass, with its rotational inertia: :meth:`SegmentedBeams.set_payload`),
+    so that it enters the mass matrix and the statics alike.
+
+    **Compliant joints.** With ``BeamModel(joint_stiffness=...)`` the joints with a finite
+    stiffness k_j are dynamic coordinates too: θ is the motor side (held or prescribed),
+    the link side is at θ + Δθ and the spring k_j·Δθ acts between them (the rotor's own
+    inertia is not modelled). The coordinates x of the dynamics are then (Δθ of the
+    compliant joints, z), in :attr:`x_v` (:attr:`coordinates` names them).
+
+    **Wrenches.** External wrenches (:class:`~semiflex_pin.Wrench`, bound by
+    :meth:`bind`) enter as Pinocchio's external forces (:meth:`external_forces`), dead
+    (world) or follower (local) loads as in the statics.
 
     **Conditioning.** The virtual joints of one block (δx, δy, dφ or the six spatial ones)
     sit at one point with massless bodies between them, and the body after each block
@@ -77,15 +95,26 @@ class SegmentedDynamics:
             giving the model, the equilibria, the springs and the deflection rows.
         model: ``segmented.model``, the dynamic Pinocchio model.
         data: ``segmented.data``.
-        coordinates: Names of the virtual joints, in the order of ``segmented.z_v``.
+        coordinates: Names of the dynamic coordinates x: the compliant joints (in
+            :attr:`compliant` order), then the virtual joints in the order of
+            ``segmented.z_v``.
+        compliant: Indices in θ of the joints with a finite stiffness (empty: rigid).
+        continuous_compliant: Names of the compliant joints that are continuous (two
+            entries in ``q``; :meth:`simulate` refuses them).
+        joint_stiffness: (n,) stiffness of the joints [N·m/rad, N/m], inf where rigid,
+            or None (the beam model's ``joint_stiffness``).
         section_inertia: (m, 3, 3) rotary inertia I_s of each link's cross-sections in
             O_i^I axes [kg·m²].
         z_q, z_v: Indices of the virtual joints in ``q`` and in ``v`` of :attr:`model`.
         theta_v: Indices of the actuated joints in ``v``.
+        theta_q: Indices of the actuated joints in ``q`` (the first of a continuous joint's
+            two).
+        x_v: Indices in ``v`` of the coordinates x: ``theta_v[compliant]``, then ``z_v``.
         tip_frame_id: The arm's tip frame in :attr:`model`.
         base_inverse: The world → O0 placement (O0 is fixed).
-        linear_stiffness: (d, d) the springs' constant stiffness for planar arms (their
-            springs are linear in z), None for spatial arms (use :meth:`springs`).
+        linear_stiffness: The springs' constant stiffness on x (the compliant joints' k,
+            then the segments') for planar arms (their springs are linear in x), None for
+            spatial arms (use :meth:`spring_force`).
     """
 
     def __init__(self, beam: BeamModel, segments: int = 8) -> None:
@@ -141,23 +170,33 @@ class SegmentedDynamics:
         self.segmented = seg = SegmentedBeams(beam, k, section_inertia=self.section_inertia)
         self.model = model = seg.model
         self.data = seg.data
-        self.coordinates = tuple(model.names[int(j)] for j in seg.segment_joints.ravel())
         self.z_q, self.z_v = seg.z_q, seg.z_v
         theta_joints = [model.getJointId(name) for name in arm.joint_names]
         self.theta_v = np.array([model.joints[j].idx_v for j in theta_joints], dtype=int)
+        self.theta_q = np.array([model.joints[j].idx_q for j in theta_joints], dtype=int)
+        self.compliant = np.asarray(seg.compliant, dtype=int)
+        self.joint_stiffness = seg.joint_stiffness
+        self.continuous_compliant = [
+            arm.joint_names[c] for c in self.compliant if model.joints[theta_joints[c]].nq == 2
+        ]
+        self.x_v = self.coordinate_rows(self.compliant)
+        self.coordinates = tuple(arm.joint_names[c] for c in self.compliant) + tuple(
+            model.names[int(j)] for j in seg.segment_joints.ravel()
+        )
         self.tip_frame_id = model.getFrameId(arm.tip_frame)
         base_frame = model.frames[model.getFrameId(arm.base_frame)]
         self.base_inverse = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
         self._planar = arm.dofs == "planar"
-        self.linear_stiffness = seg.springs(np.zeros(self.z_v.size))[1] if self._planar else None
-        both = np.concatenate([self.theta_v, self.z_v])
-        self._blocks = {False: np.ix_(self.z_v, self.z_v), True: np.ix_(both, both)}
-        # (min, max) index pairs: CRBA fills the upper triangle of the whole matrix
-        self._upper = {
-            joints: (np.minimum.outer(r, r), np.maximum.outer(r, r))
-            for joints, r in ((False, self.z_v), (True, both))
-        }
-        M = self.inertia(seg.configuration(np.zeros(len(theta_joints))))
+        self.linear_stiffness = None
+        if self._planar:  # planar springs are linear in x: their constant matrix
+            nc = self.compliant.size
+            K = np.zeros((nc + self.z_v.size,) * 2)
+            if nc:
+                K[range(nc), range(nc)] = np.asarray(seg.joint_stiffness)[self.compliant]
+            K[nc:, nc:] = seg.springs(np.zeros(self.z_v.size))[1]
+            self.linear_stiffness = K
+        self._upper: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+        M = self.inertia(seg.configuration(np.zeros(len(theta_joints))), self.compliant)
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
             raise SingularityError(
                 "the joint-space inertia of the segments is singular (a segment without "
@@ -208,30 +247,51 @@ class SegmentedDynamics:
         """The arm."""
         return self._arm
 
-    def set_load(self, payload: float) -> None:
+    def set_load(self, payload: float | Payload) -> None:
         """Gravity of ``arm.model`` and the payload on the model (both read at each call).
 
         Args:
-            payload: Mass at the tip frame [kg] (checked by the caller).
+            payload: Mass at the tip frame [kg] or a :class:`~semiflex_pin.Payload` body
+                (checked by the caller: :meth:`SegmentedBeams.check_payload`).
         """
         self.model.gravity = self._arm.model.gravity
         self.segmented.set_payload(payload)
+
+    def bind(self, loads: object) -> tuple[SegmentLoad, ...]:
+        """External wrenches bound to frames of :attr:`model` (:meth:`SegmentedBeams.bind`)."""
+        return self.segmented.bind(loads)
 
     def configuration(self, theta: np.ndarray, z: np.ndarray) -> np.ndarray:
         """``q`` of :attr:`model` from joint angles θ (n,) [rad] and coordinates z (d,)."""
         return self.segmented.configuration(theta, z)
 
-    def equilibrium(self, theta: ArrayLike, payload: object = 0.0) -> Equilibrium:
+    def place(self, theta: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``q`` of :attr:`model` at the motor angles θ (n,) [rad] and the coordinates x.
+
+        The compliant joints' link side at θ + Δθ (the first entries of x), then z.
+        """
+        nc = self.compliant.size
+        link = np.array(theta, dtype=float)
+        link[self.compliant] += x[:nc]
+        return self.segmented.configuration(link, x[nc:])
+
+    def equilibrium(
+        self, theta: ArrayLike, payload: object = 0.0, loads: object = ()
+    ) -> Equilibrium:
         """The static equilibrium (:meth:`SegmentedBeams.equilibrium`), the load set here too.
 
         Args:
-            theta: Joint angles, shape (n,) [rad].
-            payload: Mass at the tip frame [kg], >= 0.
+            theta: Joint angles, shape (n,) [rad] (the motor side of compliant joints).
+            payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`).
         """
-        theta, payload = self.beam.check_inputs(theta, payload)
-        eq = self.segmented.equilibrium(theta, payload)
-        self.set_load(payload)
+        eq = self.segmented.equilibrium(theta, payload, loads)
+        self.set_load(eq.payload_body)
         return eq
+
+    def state(self, eq: Equilibrium) -> np.ndarray:
+        """The coordinates x (Δθ of the compliant joints, z) of an equilibrium, flat."""
+        return np.concatenate([eq.joint_deflection[self.compliant], eq.z.ravel()])
 
     # ------------------------------------------------------------------ matrices
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -239,53 +299,115 @@ class SegmentedDynamics:
         M = pin.crba(self.model, self.data, q)
         return np.triu(M) + np.triu(M, 1).T
 
-    def inertia(self, q: np.ndarray, joints: bool = False) -> np.ndarray:
+    def inertia(self, q: np.ndarray, joints: ArrayLike = ()) -> np.ndarray:
         """The rows and columns of :meth:`mass_matrix` of :meth:`coordinate_rows`.
 
+        Args:
+            q: Configuration of :attr:`model`.
+            joints: Indices in θ of the joints whose rows come first (e.g.
+                :attr:`compliant`); empty: the virtual joints alone.
+
         Returns:
-            (d, d) on the virtual joints, or (n + d, n + d) with ``joints``.
+            (d, d) on the virtual joints, or (j + d, j + d) with ``joints``.
         """
-        return np.asarray(pin.crba(self.model, self.data, q)[self._upper[joints]])
+        key = tuple(int(j) for j in np.ravel(joints))
+        if key not in self._upper:
+            # (min, max) index pairs: CRBA fills the upper triangle of the whole matrix
+            r = self.coordinate_rows(key)
+            self._upper[key] = (np.minimum.outer(r, r), np.maximum.outer(r, r))
+        return np.asarray(pin.crba(self.model, self.data, q)[self._upper[key]])
 
     def springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Spring force ∂U/∂z (d,) and stiffness ∂²U/∂z² (d, d): :meth:`SegmentedBeams.springs`."""
         return self.segmented.springs(np.asarray(z, dtype=float).ravel())
 
-    def tangent(self, q: np.ndarray, joints: bool = False) -> np.ndarray:
-        """Tangent stiffness at q [N/m, N, N·m/rad]: springs' Hessian + ∂g/∂q.
+    def tangent(
+        self, q: np.ndarray, joints: ArrayLike = (), loads: tuple[SegmentLoad, ...] = ()
+    ) -> np.ndarray:
+        """Tangent stiffness at q [N/m, N, N·m/rad]: springs' Hessian + ∂τ/∂q.
 
-        The geometric stiffness of gravity ∂g/∂q is Pinocchio's
-        ``computeGeneralizedGravityDerivatives`` at q (load as set).
+        τ is the static torque: gravity (Pinocchio's
+        ``computeGeneralizedGravityDerivatives`` at q, load as set) and the wrenches
+        (:meth:`SegmentedBeams.static_torque`, their stiffness included). The joints'
+        own springs are not in it (the caller adds them).
 
         Args:
             q: Configuration of :attr:`model`.
-            joints: Include the actuated joints' rows and columns (first).
+            joints: Indices in θ of the joints whose rows and columns come first.
+            loads: Bound wrenches.
 
         Returns:
-            (d, d) on the virtual joints, or (n + d, n + d) with ``joints``.
+            (d, d) on the virtual joints, or (j + d, j + d) with ``joints``; symmetric
+            (its symmetric part) without wrenches, as it is with them (a follower load or
+            a spatial dead torque makes it unsymmetric).
         """
         rows = self.coordinate_rows(joints)
-        dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, q)
-        K = dg[self._blocks[joints]]
+        if loads:
+            dg = self.segmented.static_torque(q, loads)[1]
+        else:
+            dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, q)
+        K = np.array(dg[np.ix_(rows, rows)])
         n = rows.size - self.z_v.size
         K[n:, n:] += self.springs(q[self.z_q])[1]
-        return 0.5 * (K + K.T)
+        return K if loads else 0.5 * (K + K.T)
 
-    def coordinate_rows(self, joints: bool) -> np.ndarray:
-        """Indices in ``v`` of the virtual joints, after the actuated ones with ``joints``."""
-        return np.concatenate([self.theta_v, self.z_v]) if joints else self.z_v
+    def coordinate_rows(self, joints: ArrayLike = ()) -> np.ndarray:
+        """Indices in ``v`` of the virtual joints, after those of ``joints`` (indices in θ)."""
+        picked = self.theta_v[np.asarray(joints, dtype=int).ravel()]
+        return np.concatenate([picked, self.z_v]).astype(int)
+
+    def dynamic_inertia(self, q: np.ndarray) -> np.ndarray:
+        """The inertia on the coordinates x (:attr:`x_v`) at q: :meth:`inertia`."""
+        return self.inertia(q, self.compliant)
+
+    def dynamic_tangent(self, q: np.ndarray, loads: tuple[SegmentLoad, ...] = ()) -> np.ndarray:
+        """The tangent stiffness on x at q: :meth:`tangent` plus the compliant joints' k."""
+        K = self.tangent(q, self.compliant, loads)
+        nc = self.compliant.size
+        if nc:
+            K[range(nc), range(nc)] += np.asarray(self.joint_stiffness)[self.compliant]
+        return K
+
+    def external_forces(self, q: np.ndarray, loads: tuple[SegmentLoad, ...]) -> list[pin.Force]:
+        """The wrenches at q as Pinocchio's ``fext`` (:func:`~.nonlinear.joint_forces`).
+
+        Runs the forward kinematics of q first when a wrench is in world axes.
+        """
+        if not all(load.local for load in loads):
+            pin.forwardKinematics(self.model, self.data, q)
+        return joint_forces(self.model, self.data, loads)[0]
 
     def energy(
-        self, theta: np.ndarray, z: np.ndarray, theta_dot: np.ndarray, z_dot: np.ndarray
+        self, theta: np.ndarray, x: np.ndarray, theta_dot: np.ndarray, x_dot: np.ndarray
     ) -> float:
-        """Kinetic + gravity + spring energy at a state [J] (load as set)."""
-        q = self.configuration(theta, z)
+        """Kinetic + gravity + spring energy at a state [J] (load as set).
+
+        Args:
+            theta, theta_dot: Motor angles and rates (n,) [rad, rad/s].
+            x, x_dot: The coordinates (Δθ of the compliant joints, z) and their rates.
+
+        The springs are the segments' and the compliant joints' ½·k·Δθ²; the work of
+        external wrenches is not in it.
+        """
+        nc = self.compliant.size
+        x = np.asarray(x, dtype=float).ravel()
+        q = self.place(theta, x)
         v = np.zeros(self.model.nv)
         v[self.theta_v] = theta_dot
-        v[self.z_v] = z_dot
+        v[self.x_v] += x_dot
         T = pin.computeKineticEnergy(self.model, self.data, q, v)
         V = pin.computePotentialEnergy(self.model, self.data, q)
-        return float(T + V + self.segmented.spring_energy(z))
+        joints = 0.0
+        if nc:
+            k = np.asarray(self.joint_stiffness)[self.compliant]
+            joints = 0.5 * float(k @ (x[:nc] * x[:nc]))
+        return float(T + V + self.segmented.spring_energy(x[nc:]) + joints)
+
+    def spring_force(self, x: np.ndarray) -> np.ndarray:
+        """The springs' force on the coordinates x [N, N·m]: segments and compliant joints."""
+        if not self.compliant.size:
+            return self.segmented.spring_force(x)
+        return self.segmented.joint_springs(x)[0]
 
     # ------------------------------------------------------------------ modes, simulation
     def modes(
@@ -294,6 +416,7 @@ class SegmentedDynamics:
         payload: object = 0.0,
         count: int = 3,
         joint_stiffness: object = None,
+        loads: object = (),
     ) -> Modes:
         """Natural frequencies and mode shapes about the static equilibrium at θ.
 
@@ -301,7 +424,7 @@ class SegmentedDynamics:
         """
         from .modal import natural_modes
 
-        return natural_modes(self, theta, payload, count, joint_stiffness)
+        return natural_modes(self, theta, payload, count, joint_stiffness, loads)
 
     def simulate(
         self,

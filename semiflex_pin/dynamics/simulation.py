@@ -7,22 +7,24 @@ damping, the start) and integrates it with :class:`~.integrator.Collocation`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from ..core import Payload, Wrench
+from ..deflection.nonlinear import SegmentLoad
 from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
 from ..validation import non_negative, positive
 from .integrator import STAGES, Collocation, Motion, collocation_step
 from .model import SegmentedDynamics, dynamics_of
 
-__all__ = ["Simulation", "motion_of", "run_simulation", "simulate"]
+__all__ = ["Simulation", "loads_of", "motion_of", "run_simulation", "simulate"]
 
 #: Default relative error of the first mode's frequency that sets the default time step
 #: (:func:`~.integrator.frequency_error`).
@@ -49,12 +51,16 @@ class Simulation:
         z: (N, d) virtual-joint coordinates of the segments [m, rad] (order of
             :attr:`SegmentedBeams.z_v`).
         z_dot: (N, d) their velocities [m/s, rad/s].
-        theta_dot: (N, n) joint velocities [rad/s].
+        theta_dot: (N, n) joint velocities [rad/s] (the motor side of compliant joints).
         tip: (N, 3) tip position in O0 [m].
         dt: Time step [s].
         iterations: Residual evaluations (RNEA calls) of the whole run.
         dynamics: The model that produced it.
-        payload: Mass at the tip frame [kg].
+        payload: Mass of the payload at the tip frame [kg].
+        joint_deflection: (N, n) Δθ of the joints [rad, m]: the link side of a compliant
+            joint is at θ + Δθ (zeros where rigid).
+        joint_deflection_dot: (N, n) its rate [rad/s, m/s].
+        payload_body: The payload as given: a mass [kg] or a :class:`~semiflex_pin.Payload`.
     """
 
     time: np.ndarray
@@ -67,6 +73,9 @@ class Simulation:
     iterations: int
     dynamics: SegmentedDynamics = field(repr=False)
     payload: float = 0.0
+    joint_deflection: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    joint_deflection_dot: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    payload_body: float | Payload = 0.0
 
     @cached_property
     def deflection(self) -> np.ndarray:
@@ -81,16 +90,20 @@ class Simulation:
     def energy(self) -> np.ndarray:
         """(N,) mechanical energy per sample [J]: kinetic, gravity and springs.
 
-        Conserved when the joints are held and there is no damping.
+        The springs include the compliant joints'; the work of external wrenches is not in
+        it. Conserved when the joints are held and there is no damping and no wrench.
         """
         dyn = self.dynamics
-        dyn.set_load(self.payload)
+        dyn.set_load(self.payload_body)
+        c = dyn.compliant
+        joints = self.joint_deflection[:, c] if c.size else np.zeros((len(self.z), 0))
+        rates = self.joint_deflection_dot[:, c] if c.size else joints
+        x = np.hstack([joints, self.z])
+        xd = np.hstack([rates, self.z_dot])
         return np.array(
             [
-                dyn.energy(theta, z, theta_dot, z_dot)
-                for theta, z, theta_dot, z_dot in zip(
-                    self.theta, self.z, self.theta_dot, self.z_dot
-                )
+                dyn.energy(theta, xa, theta_dot, xda)
+                for theta, xa, theta_dot, xda in zip(self.theta, x, self.theta_dot, xd)
             ]
         )
 
@@ -108,14 +121,26 @@ def run_simulation(
     accurate_modes: int = 1,
     tolerance: float = TOLERANCE,
     stages: int = 1,
+    loads: object = (),
 ) -> Simulation:
     """Motion of the segments with the joints held at θ or following θ(t).
 
     **Equations.** With the actuated coordinates prescribed (held: θ̇ = θ̈ = 0), the
     virtual coordinates z obey
-    M_zz·z̈ + h_z(q, q̇) + M_zθ·θ̈ + ∂U/∂z + D·ż = 0, the first three terms being the
+    M_zz·z̈ + h_z(q, q̇) + M_zθ·θ̈ + ∂U/∂z + D·ż = J_zᵀ·w, the first three terms being the
     z rows of Pinocchio's RNEA at (q, q̇, q̈) (inertia, Coriolis, centrifugal and
-    gravity), U the springs' energy (:meth:`SegmentedDynamics.springs`), D the damping.
+    gravity; the payload body's mass and inertia included), U the springs' energy
+    (:meth:`SegmentedDynamics.springs`), D the damping, w the external wrenches (their
+    frames' Jacobians J, Pinocchio's ``fext``). The compliant joints of the beam model
+    (``BeamModel(joint_stiffness=...)``) are coordinates too: θ(t) is their motor side,
+    their link side θ + Δθ, and the spring k·Δθ acts between them (the same equation on
+    Δθ's rows).
+
+    **Wrenches.** ``loads`` is a :class:`~semiflex_pin.Wrench` or a sequence of them
+    (constant: a dead load when ``expressed="world"``, a follower load when ``"local"``),
+    or a function t ↦ a Wrench or a sequence of Wrenches [s → N, N·m] (a time-varying
+    load, such as a cutting force or an impact), or a sequence mixing both. A function is
+    called at every stage time of every step (and at t = 0 for the start).
 
     **Integrator.** Gauss–Legendre collocation (:class:`~.integrator.Collocation`):
     ``stages=1``, the default, is the implicit midpoint rule; ``stages=2`` the
@@ -156,7 +181,7 @@ def run_simulation(
             they are central differences with step :data:`DIFF_STEP`, so θ is also
             called slightly outside [0, duration]).
         duration: Simulated time [s], > 0.
-        payload: Mass at the tip frame [kg], >= 0.
+        payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
         damping_ratio: ζ >= 0 (0: undamped).
         start: ``"undeformed"`` (z = 0, at rest: released under its weight) or
             ``"equilibrium"`` (the static equilibrium at θ(0), at rest).
@@ -166,6 +191,8 @@ def run_simulation(
         accurate_modes: Number of lowest modes the default step resolves, >= 1.
         tolerance: Relative tolerance of the implicit solve, in (0, 1e-3].
         stages: Gauss–Legendre stages: 1 (the midpoint rule) or 2 (fourth order).
+        loads: External wrenches: Wrenches, functions t ↦ Wrench(es), or a sequence of
+            both (see **Wrenches**).
 
     Returns:
         The :class:`Simulation`, one sample per step, from t = 0 to ``duration``.
@@ -173,8 +200,10 @@ def run_simulation(
     Raises:
         ParameterError: A non-positive duration or step, a step too large
             (ω₁·dt > π/2), a negative damping ratio, bad options.
-        InvalidOptionError: ``start`` or ``damping`` not one of their values.
+        InvalidOptionError: ``start`` or ``damping`` not one of their values, a compliant
+            continuous joint (not simulated).
         ShapeError, NonFiniteError: A bad θ (or θ(t) at some t).
+        UnknownNameError: A wrench at a frame the arm does not have.
         ConvergenceError: No static equilibrium at θ(0), or a step that does not
             converge even after :data:`~.integrator.MAX_HALVINGS` halvings.
     """
@@ -192,10 +221,29 @@ def run_simulation(
         raise ParameterError(f"tolerance must be in (0, 1e-3], got {tolerance!r}")
     if isinstance(stages, (bool, np.bool_)) or stages not in STAGES:
         raise ParameterError(f"stages must be 1 or 2, got {stages!r}")
+    if dyn.continuous_compliant:
+        raise InvalidOptionError(
+            f"simulate does not take compliant continuous joints "
+            f"({', '.join(map(repr, dyn.continuous_compliant))}): give them no joint_stiffness"
+        )
     motion, held = motion_of(dyn, theta)
     theta0, theta_dot0, _ = motion(0.0)
-    eq = dyn.equilibrium(theta0, payload)
-    d = dyn.z_v.size
+    wrenches_at, constant = loads_of(loads)
+    eq = dyn.equilibrium(theta0, payload, () if wrenches_at is None else wrenches_at(0.0))
+    loads_at = None
+    if wrenches_at is not None:
+        if constant:
+            bound = eq.loads
+
+            def loads_at(t: float) -> tuple[SegmentLoad, ...]:
+                return bound
+
+        else:
+
+            def loads_at(t: float) -> tuple[SegmentLoad, ...]:
+                return dyn.bind(wrenches_at(t))
+
+    d = dyn.x_v.size
     if (
         isinstance(accurate_modes, (bool, np.bool_))
         or not isinstance(accurate_modes, (int, np.integer))
@@ -204,9 +252,11 @@ def run_simulation(
         raise ParameterError(
             f"accurate_modes must be an integer from 1 to {d}, got {accurate_modes!r}"
         )
-    M0 = dyn.inertia(eq.q)
-    K0 = dyn.tangent(eq.q)
-    w2, Phi = scipy.linalg.eigh(K0, M0)
+    M0 = dyn.dynamic_inertia(eq.q)
+    K0 = dyn.dynamic_tangent(eq.q, eq.loads)
+    # the step and the damping from the symmetric part (a follower load makes K0
+    # unsymmetric; the iteration matrix takes it as it is)
+    w2, Phi = scipy.linalg.eigh(0.5 * (K0 + K0.T), M0)
     omega = np.sqrt(np.maximum(w2, 0.0))
     largest = collocation_step(e, stages) / omega[accurate_modes - 1]
     if dt is None:
@@ -229,11 +279,12 @@ def run_simulation(
     else:
         w1, w2_ = omega[0], omega[min(1, d - 1)]
         D = 2 * zeta * (w1 * w2_ / (w1 + w2_)) * M0 + 2 * zeta / (w1 + w2_) * K0
-    z0 = np.zeros(d) if start == "undeformed" else eq.z.ravel().copy()
-    run = Collocation(dyn, motion, held, step, D, tol, omega[0], M0, K0, stages)
-    Z, V, evaluations = run.integrate(z0, np.zeros(d), steps)
+    x0 = np.zeros(d) if start == "undeformed" else dyn.state(eq)
+    run = Collocation(dyn, motion, held, step, D, tol, omega[0], M0, K0, stages, loads_at, constant)
+    X, V, evaluations = run.integrate(x0, np.zeros(d), steps)
     time = np.linspace(0.0, duration, steps + 1)
-    thetas = np.empty((steps + 1, len(theta0)))
+    n = len(theta0)
+    thetas = np.empty((steps + 1, n))
     theta_dots = np.empty_like(thetas)
     thetas[0], theta_dots[0] = theta0, theta_dot0
     for a in range(1, steps + 1):
@@ -241,13 +292,15 @@ def run_simulation(
             thetas[a], theta_dots[a] = theta0, theta_dot0
         else:
             thetas[a], theta_dots[a], _ = motion(float(time[a]))
+    nc = dyn.compliant.size
+    joints = np.zeros((steps + 1, n))
+    joint_rates = np.zeros((steps + 1, n))
+    joints[:, dyn.compliant] = X[:, :nc]
+    joint_rates[:, dyn.compliant] = V[:, :nc]
     tip = np.empty((steps + 1, 3))
     model, data = dyn.model, dyn.data
-    q = dyn.configuration(theta0, z0)
     for a in range(steps + 1):
-        if not run.held:
-            dyn.segmented.set_theta(q, thetas[a])
-        q[dyn.z_q] = Z[a]
+        q = dyn.place(thetas[a], X[a])
         pin.forwardKinematics(model, data, q)
         tip[a] = dyn.base_inverse.act(
             pin.updateFramePlacement(model, data, dyn.tip_frame_id).translation
@@ -255,15 +308,79 @@ def run_simulation(
     return Simulation(
         time=time,
         theta=thetas,
-        z=Z,
-        z_dot=V,
+        z=X[:, nc:],
+        z_dot=V[:, nc:],
         theta_dot=theta_dots,
         tip=tip,
         dt=step,
         iterations=evaluations,
         dynamics=dyn,
         payload=eq.payload,
+        joint_deflection=joints,
+        joint_deflection_dot=joint_rates,
+        payload_body=eq.payload_body,
     )
+
+
+def loads_of(loads: object) -> tuple[Callable[[float], tuple[Wrench, ...]] | None, bool]:
+    """The wrenches of a simulation at time t, from ``loads`` (see :func:`run_simulation`).
+
+    Args:
+        loads: None or empty (none), a Wrench, a function t ↦ Wrench(es), or a sequence of
+            Wrenches and such functions.
+
+    Returns:
+        t ↦ the wrenches at t [s] (None: no wrenches), and whether they are constant.
+
+    Raises:
+        ParameterError: An item that is neither a Wrench nor a function, or a function
+            that returns neither a Wrench nor a sequence of them (named with its t).
+    """
+    if loads is None:
+        return None, True
+    if isinstance(loads, Wrench) or callable(loads):
+        items: tuple[object, ...] = (loads,)
+    elif isinstance(loads, (str, bytes)) or not isinstance(loads, Iterable):
+        raise ParameterError(
+            f"loads must be a sequence of sf.Wrench or functions t -> Wrench, got {loads!r}"
+        )
+    else:
+        items = tuple(loads)
+    if not items:
+        return None, True
+    for index, item in enumerate(items):
+        if not (isinstance(item, Wrench) or callable(item)):
+            raise ParameterError(
+                f"loads[{index}] must be an sf.Wrench or a function t -> Wrench(es), got {item!r}"
+            )
+    if all(isinstance(item, Wrench) for item in items):
+        fixed = cast(tuple[Wrench, ...], items)
+        return (lambda t: fixed), True
+
+    def at(t: float) -> tuple[Wrench, ...]:
+        out: list[Wrench] = []
+        for item in items:
+            if isinstance(item, Wrench):
+                out.append(item)
+                continue
+            value = cast(Callable[[float], object], item)(t)
+            if isinstance(value, Wrench):
+                out.append(value)
+            elif (
+                isinstance(value, (list, tuple))
+                and value
+                and all(isinstance(w, Wrench) for w in value)
+            ):
+                out.extend(value)
+            else:
+                raise ParameterError(
+                    f"a loads function must return an sf.Wrench or a sequence of them, got "
+                    f"{value!r} at t={t!r} s"
+                )
+        return tuple(out)
+
+    at(0.0)  # a bad function fails before the run
+    return at, False
 
 
 def motion_of(
@@ -322,22 +439,27 @@ def simulate(
     segments: int | None = None,
     start: str = "undeformed",
     dt: float | None = None,
+    loads: object = (),
     **options: Any,
 ) -> Simulation:
     """Simulate the vibrating arm, joints held at θ or following θ(t).
 
     See :func:`run_simulation` (``options``: ``damping``,
-    ``frequency_error``, ``accurate_modes``, ``tolerance``, ``stages``).
+    ``frequency_error``, ``accurate_modes``, ``tolerance``, ``stages``). The payload
+    body, the wrenches and the beam model's compliant joints are those of
+    :func:`run_simulation`.
 
     Args:
         arm_or_beam: A FlexibleArm with a BeamModel attached, or the BeamModel.
         theta: Joint angles (n,) [rad], or a function t ↦ θ(t).
         duration: Simulated time [s].
-        payload: Mass at the tip frame [kg].
+        payload: Mass at the tip frame [kg], or a :class:`~semiflex_pin.Payload` body.
         damping_ratio: ζ >= 0.
         segments: Segments per flexible link (None: the beam model's).
         start: ``"undeformed"`` or ``"equilibrium"``.
         dt: Time step [s] (None: from the accuracy of the lowest mode).
+        loads: External wrenches: :class:`~semiflex_pin.Wrench`, functions t ↦ Wrench or
+            a sequence of Wrenches, or a sequence of both.
         **options: More keywords of :meth:`SegmentedDynamics.simulate`.
     """
     return run_simulation(
@@ -348,5 +470,6 @@ def simulate(
         damping_ratio,
         start,
         dt,
+        loads=loads,
         **options,
     )
