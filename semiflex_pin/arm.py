@@ -208,7 +208,7 @@ class FlexibleArm(ArmModel):
     def show(
         self,
         theta: ArrayLike,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         exaggerate: float | None = None,
         linearized: bool = False,
         deflection: ArrayLike | None = None,
@@ -216,18 +216,29 @@ class FlexibleArm(ArmModel):
         viewer: Any | None = None,
         open: bool = False,
         sweep: ArrayLike | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> ArmViewer:
         """:func:`semiflex_pin.viz.show` of this arm; ``sweep`` None: the paper's for 2 joints."""
         if sweep is None and len(self.joint_names) == 2:
             sweep = paper_sweep_grid()
         return show(
-            self, theta, payload, exaggerate, linearized, deflection, frames, viewer, open, sweep
+            self,
+            theta,
+            payload,
+            exaggerate,
+            linearized,
+            deflection,
+            frames,
+            viewer,
+            open,
+            sweep,
+            loads,
         )
 
     def show_modes(
         self,
         theta: ArrayLike,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         count: int = 3,
         segments: int | None = None,
         which: Sequence[int] | int | None = None,

@@ -82,12 +82,24 @@ def test_the_centreline_at_the_equilibrium_is_the_beam_models_shape(reference, f
         assert_close((inv @ line[link])[:, :3, 3], found.centreline[link], atol=1e-12)
 
 
-def test_modes_on_joint_springs_move_the_joints_too(reference):
-    m = modes(reference, THETA, 1.0, count=2, segments=2, joint_stiffness=2e4)
+def test_modes_on_joint_springs_move_the_joints_too():
+    # the beam model's compliant joints: the motor side stays at theta, the link side
+    # at theta + dtheta* + A·sin·phi_theta
+    arm = sf.load_reference_arm()
+    rig = arm.deflection_model
+    arm.set_deflection_model(
+        sf.BeamModel(arm, rig.sections, rig.materials, joint_stiffness=2e4)
+    )
+    m = modes(arm, THETA, 1.0, count=2, segments=2)
+    assert m.coordinates[:2] == ("joint1", "joint2")
+    assert m.joints.tolist() == [0, 1]
     frames = an.mode_frames(m, 1, 0.01, frames_per_cycle=4, cycles=1)
-    assert_close(frames.theta[1], m.equilibrium.theta + 0.01 * m.vectors[:2, 0], atol=1e-15)
+    rest = m.equilibrium.joint_deflection
+    assert np.abs(rest).max() > 1e-5  # the joints give under the arm's weight
+    assert_close(frames.theta[1], THETA, atol=0.0)
+    assert_close(frames.joint_deflection[1], rest + 0.01 * m.vectors[:2, 0], atol=1e-15)
+    assert_close(frames.joint_deflection[0], rest, atol=0.0)
     assert_close(frames.z[1], np.ravel(m.equilibrium.z) + 0.01 * m.vectors[2:, 0], atol=1e-15)
-    assert np.abs(frames.theta[1] - THETA).max() > 0
 
 
 def test_simulation_frames_resample_the_motion_in_slow_motion(reference):

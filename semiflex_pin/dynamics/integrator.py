@@ -36,9 +36,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import brentq
 
+from ..deflection.nonlinear import SegmentLoad
 from ..exceptions import ConvergenceError, DynamicsWarning, ParameterError
 from ..validation import outside_stacklevel
-from ..deflection.nonlinear import SegmentLoad
 from .model import SegmentedDynamics
 
 __all__ = [

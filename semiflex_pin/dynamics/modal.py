@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -45,6 +45,8 @@ class Modes:
             O0 [m].
         equilibrium: The static equilibrium (of :class:`SegmentedBeams`) the modes are
             about.
+        joints: Indices in θ of the joints on springs, whose rows lead :attr:`vectors`
+            (empty: joints locked).
     """
 
     frequencies: np.ndarray
@@ -54,6 +56,7 @@ class Modes:
     coordinates: tuple[str, ...]
     centreline: dict[str, np.ndarray]
     equilibrium: Equilibrium
+    joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 def natural_modes(
@@ -181,6 +184,7 @@ def natural_modes(
         coordinates=names + dyn.coordinates[dyn.compliant.size :],
         centreline=line,
         equilibrium=eq,
+        joints=joints,
     )
 
 

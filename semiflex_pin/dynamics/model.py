@@ -382,12 +382,14 @@ class SegmentedDynamics:
     ) -> float:
         """Kinetic + gravity + spring energy at a state [J] (load as set).
 
-        Args:
-            theta, theta_dot: Motor angles and rates (n,) [rad, rad/s].
-            x, x_dot: The coordinates (Δθ of the compliant joints, z) and their rates.
-
         The springs are the segments' and the compliant joints' ½·k·Δθ²; the work of
         external wrenches is not in it.
+
+        Args:
+            theta: Motor angles (n,) [rad].
+            x: The coordinates (Δθ of the compliant joints, z) [rad, m].
+            theta_dot: Motor rates (n,) [rad/s].
+            x_dot: The rates of x [rad/s, m/s].
         """
         nc = self.compliant.size
         x = np.asarray(x, dtype=float).ravel()

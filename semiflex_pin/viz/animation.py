@@ -64,6 +64,8 @@ class Frames:
             phase over 2π of a mode (frame j of a cycle: j / F).
         mode: (N,) the mode number shown (1 = lowest) of a mode animation; zeros for a
             simulation.
+        joint_deflection: (N, n) Δθ of the joints shown [rad, m] (the link side of a
+            compliant joint at θ + Δθ; exaggerated as z), or None (rigid joints).
     """
 
     theta: NDArray[np.float64]
@@ -71,6 +73,7 @@ class Frames:
     fps: float
     time: NDArray[np.float64]
     mode: NDArray[np.int64]
+    joint_deflection: NDArray[np.float64] | None = None
 
 
 def _count(value: object, name: str, smallest: int) -> int:
@@ -108,8 +111,8 @@ def mode_frames(
 ) -> Frames:
     """Frames of modes oscillating about their equilibrium, one mode after another.
 
-    Frame j of a cycle shows z* + A·sin(2π·j/F)·φ (and θ* + A·sin(2π·j/F)·φ_θ when the
-    joints are on springs), F = ``frames_per_cycle``.
+    Frame j of a cycle shows z* + A·sin(2π·j/F)·φ (and the joints' Δθ* + A·sin(2π·j/F)·φ_θ
+    when they are on springs, θ the motor side held), F = ``frames_per_cycle``.
 
     Args:
         modes: The :class:`~semiflex_pin.dynamics.Modes`.
@@ -139,22 +142,27 @@ def mode_frames(
     eq = modes.equilibrium
     n = len(eq.theta)
     z0 = np.ravel(eq.z)
-    joints = len(modes.coordinates) - z0.size  # n when the joints are on springs, else 0
+    joints = np.asarray(modes.joints, dtype=int)  # the joints on springs, in θ
+    nj = joints.size
+    rest = np.zeros(n) if eq.joint_deflection.size != n else eq.joint_deflection
     phase = np.tile(np.arange(F) / F, C)
     s = np.sin(2 * math.pi * phase)
-    thetas, zs, numbers = [], [], []
+    dthetas, zs, numbers = [], [], []
     for w in chosen:
         v = modes.vectors[:, w - 1]
-        dtheta = v[:joints] if joints else np.zeros(n)
-        thetas.append(eq.theta + a * s[:, None] * dtheta)
-        zs.append(z0 + a * s[:, None] * v[joints:])
+        shape = np.zeros(n)
+        shape[joints] = v[:nj]
+        dthetas.append(rest + a * s[:, None] * shape)
+        zs.append(z0 + a * s[:, None] * v[nj:])
         numbers.append(np.full(len(s), w))
+    dtheta = np.concatenate(dthetas)
     return Frames(
-        theta=np.concatenate(thetas),
+        theta=np.tile(eq.theta, (len(dtheta), 1)),
         z=np.concatenate(zs),
         fps=F / T,
         time=np.tile(phase, len(chosen)),
         mode=np.concatenate(numbers).astype(np.int64),
+        joint_deflection=dtheta if (nj or rest.any()) else None,
     )
 
 
@@ -189,12 +197,14 @@ def simulation_frames(
     def resample(values: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.column_stack([np.interp(shown, t, col) for col in values.T])
 
+    joints = simulation.joint_deflection
     return Frames(
         theta=resample(simulation.theta),
         z=f * resample(simulation.z),
         fps=rate,
         time=shown,
         mode=np.zeros(len(shown), dtype=np.int64),
+        joint_deflection=f * resample(joints) if joints.size and joints.any() else None,
     )
 
 

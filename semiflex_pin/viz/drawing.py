@@ -45,7 +45,7 @@ from .scene import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..core import ArmModel
+    from ..core import ArmModel, Payload, Wrench
 
 __all__ = ["ArmScene"]
 
@@ -231,22 +231,27 @@ class ArmScene:
         linearized: bool,
         bent: tuple[dict[str, NDArray[np.float64]], NDArray[np.float64], float, NDArray[np.float64]]
         | None = None,
+        joints: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> Pose:
         """Transforms of every scene node for joint angles and a displayed deflection.
 
         ``bent``: (segment frames per link in O0, the real deflection, the factor, the beam
         frames (m, 3, 3) of the links) of a nonlinear beam model, to draw each flexible link
-        along its centreline.
+        along its centreline. ``joints``: (the real joint deflection Δθ, the displayed
+        one) of compliant joints [rad, m]: the deflected arm is drawn at θ + the displayed
+        Δθ; None: rigid joints.
         """
         arm, model = self.arm, self.arm.model
         out: dict[str, NDArray[np.float64]] = {}
         points: list[NDArray[np.float64]] = []
         zero = np.zeros_like(shown)
-        for viz, data, defl in (
-            (self.rigid, self._rigid_data, zero),
-            (self.deflected, self._defl_data, shown),
+        real_theta = theta if joints is None else theta + joints[0]
+        rigid_theta, theta = theta, (theta if joints is None else theta + joints[1])
+        for viz, data, defl, angles in (
+            (self.rigid, self._rigid_data, zero, rigid_theta),
+            (self.deflected, self._defl_data, shown, theta),
         ):
-            q = arm.configuration(theta, defl)
+            q = arm.configuration(angles, defl)
             pin.forwardKinematics(model, data, q)
             pin.updateFramePlacements(model, data)
             if viz is self.rigid:  # the camera frames the rigid arm: it stays put
@@ -278,7 +283,7 @@ class ArmScene:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", LinearizationWarning)
                 for i, (link, frames) in enumerate(shapes.items()):
-                    ideal = arm.forward_kinematics(theta, real, frame=f"{link}_ideal")
+                    ideal = arm.forward_kinematics(real_theta, real, frame=f"{link}_ideal")
                     local = exaggerate_centreline(frames, ideal, factor)
                     shown_ideal = data.oMf[arm.frame_id(f"{link}_ideal")].homogeneous
                     world = shown_ideal @ local
@@ -374,25 +379,45 @@ class ArmScene:
         return out
 
     def deflection_of(
-        self, theta: NDArray[np.float64], payload: float, deflection: ArrayLike | None
-    ) -> tuple[NDArray[np.float64], str]:
-        """The deflection to show (given, from the arm's model, or zero) and what it is."""
+        self,
+        theta: NDArray[np.float64],
+        payload: float | Payload,
+        deflection: ArrayLike | None,
+        loads: Sequence[Wrench] = (),
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+        """The deflection to show (given, from the arm's model, or zero) and what it is.
+
+        Returns:
+            The links' deflection (m, k), the joints' Δθ (n,) (zeros unless the arm's
+            model has compliant joints and no deflection is given), and its source.
+        """
         arm = self.arm
+        zero = np.zeros(len(arm.joint_names))
         if deflection is not None:
-            return arm.check_deflection(deflection), "given deflection"
+            return arm.check_deflection(deflection), zero, "given deflection"
         model = getattr(arm, "deflection_model", None)
         if model is None:
-            return np.zeros(arm.deflection_shape), "no deflection model: shown rigid"
-        return arm.deflection(theta, payload), f"deflection from {type(model).__name__}"
+            return np.zeros(arm.deflection_shape), zero, "no deflection model: shown rigid"
+        eps = arm.deflection(theta, payload, loads)
+        joints = arm.joint_deflection(theta, payload, loads)
+        source = f"deflection from {type(model).__name__}"
+        if joints.any():
+            source += ", compliant joints at theta + dtheta"
+        return eps, joints, source
 
     def tip_displacement(
-        self, theta: NDArray[np.float64], deflection: NDArray[np.float64]
+        self,
+        theta: NDArray[np.float64],
+        deflection: NDArray[np.float64],
+        joints: NDArray[np.float64] | None = None,
     ) -> float:
-        """Distance of the exact deflected tip from the rigid tip [m]."""
+        """Distance of the exact deflected tip (joints at θ + Δθ) from the rigid tip [m]."""
         arm = self.arm
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LinearizationWarning)
-            p = arm.forward_kinematics(theta, deflection)[:3, 3]
+            p = arm.forward_kinematics(theta if joints is None else theta + joints, deflection)[
+                :3, 3
+            ]
         p0 = arm.forward_kinematics(theta)[:3, 3]
         return float(np.linalg.norm(p - p0))
 

@@ -21,8 +21,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ..core import Payload
 from ..exceptions import MissingDependencyError, OutputError, ParameterError, ShapeError
-from ..validation import as_array
+from ..validation import as_array, check_payload
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..core import ArmModel
@@ -194,6 +195,24 @@ def arm_reach(arm: ArmModel) -> float:
     points += [data.oMi[j].translation for j in layout.chain(tip)]  # root → tip
     points.append(data.oMf[tip].translation)
     return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())
+
+
+def payload_parts(payload: object) -> tuple[float | Payload, float]:
+    """A view's payload as the deflection models take it, and its mass [kg] (the sphere).
+
+    Args:
+        payload: A mass [kg] >= 0 or a :class:`~semiflex_pin.Payload`.
+
+    Returns:
+        The mass, or the Payload when it has a centre of mass or an inertia; its mass.
+
+    Raises:
+        ShapeError, NonFiniteError, ParameterError: Neither a mass >= 0 nor a Payload.
+    """
+    if isinstance(payload, Payload):
+        return (payload.mass if payload.is_point else payload), payload.mass
+    mass = check_payload(payload)
+    return mass, mass
 
 
 def payload_radius(mass: float) -> float:

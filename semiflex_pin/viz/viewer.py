@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..core import Payload, Wrench, bind_wrenches
 from ..dynamics import Modes, SegmentedDynamics, Simulation, dynamics_of, modes
 from ..exceptions import InvalidOptionError, LinearizationWarning, ParameterError
-from ..validation import as_array, check_payload
+from ..validation import as_array
 from .animation import (
     FRAMES_PER_CYCLE,
     MODE_FRACTION,
@@ -46,6 +47,7 @@ from .scene import (
     check_exaggeration,
     check_html_path,
     nice,
+    payload_parts,
     sweep_grid,
 )
 
@@ -113,12 +115,15 @@ class ArmViewer(ArmScene):
         linearized: bool = False,
         deflection: ArrayLike | None = None,
         frames: bool | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> ArmViewer:
         """Show the arm at one configuration (and stop any sweep animation).
 
         Args:
             theta: Joint angles, shape (n,) in ``arm.joint_names`` order [rad].
-            payload: Mass hanging at the tip frame [kg]; drawn as a steel sphere.
+            payload: Mass hanging at the tip frame [kg], or a :class:`~semiflex_pin.Payload`
+                (its mass, its centre of mass and inertia load the arm); drawn as a steel
+                sphere of its mass at the tip frame.
             exaggerate: Factor applied to every deflection parameter before display; None
                 chooses it so the tip moves by about 5 % of the reach (see
                 :func:`auto_exaggeration`). It is written in the scene.
@@ -126,6 +131,9 @@ class ArmViewer(ArmScene):
             deflection: Deflection array (m, k) [m, rad]; None takes it from the arm's
                 deflection model for this payload (zero if the arm has none).
             frames: Show the ideal and actual frame triads; None keeps the current choice.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`) on the arm; with a
+                model of compliant joints, the joints are drawn at θ + Δθ (Δθ exaggerated
+                by the same factor).
 
         Returns:
             This viewer.
@@ -136,24 +144,26 @@ class ArmViewer(ArmScene):
         """
         theta = self.arm.check_theta(theta)
         factor = check_exaggeration(exaggerate)
-        payload = check_payload(payload)
-        eps, source = self.deflection_of(theta, payload, deflection)
+        body, mass = payload_parts(payload)
+        eps, dtheta, source = self.deflection_of(theta, body, deflection, loads)
         if factor is None:
-            factor = auto_exaggeration(self.tip_displacement(theta, eps), self.reach)
+            factor = auto_exaggeration(self.tip_displacement(theta, eps, dtheta), self.reach)
         if frames is not None:
             self.show_frames = bool(frames)
         bent_model = self.bent_model(deflection, bool(linearized))
         bent = None
         if bent_model is not None:
-            bent = (bent_model.shape(theta, payload), eps, factor, bent_model.beam_rotations)
+            shape = bent_model.shape(theta, body, loads)
+            bent = (shape, eps, factor, bent_model.beam_rotations)
             source += f", links bent along its centreline ({bent_model.segments} segments)"
-        pose = self.pose(theta, factor * eps, bool(linearized), bent)
+        joints = (dtheta, factor * dtheta) if dtheta.any() else None
+        pose = self.pose(theta, factor * eps, bool(linearized), bent, joints)
         self.exaggeration = factor
         self.centrelines = pose.bent
         self.viewer.set_animation(self.mc.Animation(), play=False)
-        self.draw_pose(*self.bent_of(bent_model), payload, pose)
-        top = self.draw_legend(self.legend_lines(factor, bool(linearized), payload, source))
-        self.frame_view(np.array(pose.points), theta, top, payload)
+        self.draw_pose(*self.bent_of(bent_model), mass, pose)
+        top = self.draw_legend(self.legend_lines(factor, bool(linearized), mass, source))
+        self.frame_view(np.array(pose.points), theta, top, mass)
         self.title = f"semiflex_pin: {self.arm.model.name}, deflection x{nice(factor)}"
         return self
 
@@ -166,6 +176,7 @@ class ArmViewer(ArmScene):
         fps: float = 8.0,
         play: bool = True,
         repetitions: int = 1000,
+        loads: Sequence[Wrench] = (),
     ) -> ArmViewer:
         """Play a sweep of configurations as a meshcat animation, with the tip traces.
 
@@ -177,14 +188,17 @@ class ArmViewer(ArmScene):
         Args:
             thetas: Joint angles, shape (N, n) or (rows, N, n) [rad] (rows are drawn as
                 separate strokes); None: :attr:`sweep`, the viewer's default.
-            payload: Mass at the tip [kg].
+            payload: Mass at the tip [kg], or a :class:`~semiflex_pin.Payload`.
             deflections: Deflections, shape ``thetas.shape[:-1] + (m, k)`` [m, rad]; None
-                takes them from the arm's deflection model.
+                takes them from the arm's deflection model (with compliant joints, the
+                joints drawn at θ + Δθ, Δθ exaggerated as the links).
             exaggerate: One factor for the whole sweep; None: automatic, from the largest
                 tip displacement of the sweep.
             fps: Samples per second of the animation.
             play: Start playing when the page opens.
             repetitions: How many times the animation loops.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`), the same for every
+                sample.
 
         Returns:
             This viewer.
@@ -208,10 +222,11 @@ class ArmViewer(ArmScene):
         rows = grid if grid.ndim == 3 else grid[None]
         flat = rows.reshape(-1, n)
         factor = check_exaggeration(exaggerate)
-        payload = check_payload(payload)
+        body, payload = payload_parts(payload)
         if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
             raise ParameterError(f"fps must be a finite number > 0, got {fps!r}")
         m, k = arm.deflection_shape
+        dthetas = np.zeros((len(flat), n))
         if deflections is not None:
             eps = as_array(deflections, grid.shape[:-1] + (m, k), "deflections", " [m, rad]")
             eps = eps.reshape(-1, m, k)
@@ -220,10 +235,14 @@ class ArmViewer(ArmScene):
             eps = np.zeros((len(flat), m, k))
             source = "no deflection model: shown rigid"
         else:
-            eps = np.asarray(model.batch(flat, np.full(len(flat), payload)), dtype=float)
+            payloads = body if isinstance(body, Payload) else np.full(len(flat), payload)
+            eps = np.asarray(model.batch(flat, payloads, loads=loads), dtype=float)
+            dthetas = np.array([arm.joint_deflection(t, body, loads) for t in flat])
             source = f"deflection from {type(model).__name__}"
+            if dthetas.any():
+                source += ", compliant joints at theta + dtheta"
         if factor is None:
-            worst = max(self.tip_displacement(t, e) for t, e in zip(flat, eps))
+            worst = max(self.tip_displacement(t, e, j) for t, e, j in zip(flat, eps, dthetas))
             factor = auto_exaggeration(worst, self.reach)
         bent_model = self.bent_model(deflections, False)
         poses = [
@@ -233,9 +252,10 @@ class ArmViewer(ArmScene):
                 False,
                 None
                 if bent_model is None
-                else (bent_model.shape(t, payload), e, factor, bent_model.beam_rotations),
+                else (bent_model.shape(t, body, loads), e, factor, bent_model.beam_rotations),
+                (j, factor * j) if j.any() else None,
             )
-            for t, e in zip(flat, eps)
+            for t, e, j in zip(flat, eps, dthetas)
         ]
         self.exaggeration = factor
         self.centrelines = poses[0].bent
@@ -293,6 +313,7 @@ class ArmViewer(ArmScene):
         frames_per_cycle: int = FRAMES_PER_CYCLE,
         play: bool = True,
         repetitions: int = 1000,
+        loads: Sequence[Wrench] = (),
     ) -> ArmViewer:
         """Play the arm's vibration modes at θ, one after another, exaggerated.
 
@@ -312,12 +333,14 @@ class ArmViewer(ArmScene):
             which: Mode numbers to play (1 = lowest), in order; None: all ``count``.
             amplitude: Largest centreline displacement shown [m]; None:
                 :data:`~semiflex_pin.viz.animation.MODE_FRACTION` of the reach.
-            joint_stiffness: None (joints locked) or joint stiffnesses [N·m/rad].
+            joint_stiffness: Deprecated (see :func:`~semiflex_pin.dynamics.modes`): the
+                beam model's ``joint_stiffness`` puts the joints on springs.
             cycles: Cycles of each mode.
             period: Displayed period of a cycle [s].
             frames_per_cycle: Frames per cycle, a multiple of 4.
             play: Start playing when the page opens.
             repetitions: How many times the animation loops.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`).
 
         Returns:
             This viewer.
@@ -340,6 +363,7 @@ class ArmViewer(ArmScene):
             period,
             frames_per_cycle,
             self.reach,
+            loads=loads,
         )
         return self._play_modes(
             theta, payload, amplitude, found, frames, segments, cycles, period, play, repetitions
@@ -392,7 +416,7 @@ class ArmViewer(ArmScene):
             f"{name}: simulated motion, deflection exaggerated x{nice(factor)}, not to scale",
             f"{duration:g} s shown in slow motion x{slow_motion:g}, "
             f"{'joints held' if held else 'prescribed joint motion'}, "
-            f"payload {simulation.payload:g} kg; "
+            f"payload {simulation.payload:g} kg{_loaded(simulation.payload_body)}; "
             f"{simulation.dynamics.segmented.segments} segments per link",
             "red: tip trace (as drawn); translucent: rigid arm",
         ]
@@ -422,7 +446,12 @@ class ArmViewer(ArmScene):
         trace: bool = False,
     ) -> ArmViewer:
         """Draw the frames of a vibration animation as the scene's animation."""
-        poses = [self._segmented_pose(dyn, t, z) for t, z in zip(frames.theta, frames.z)]
+        joints = frames.joint_deflection
+        if joints is None:
+            joints = np.zeros_like(frames.theta)
+        poses = [
+            self._segmented_pose(dyn, t, z, j) for t, z, j in zip(frames.theta, frames.z, joints)
+        ]
         self.frames = frames
         self.exaggeration = factor
         self.centrelines = poses[0].bent
@@ -471,13 +500,28 @@ class ArmViewer(ArmScene):
         return self._play(dyn, frames, payload, lines, title, play, repetitions, 1.0)
 
     def _segmented_pose(
-        self, dyn: SegmentedDynamics, theta: NDArray[np.float64], z: NDArray[np.float64]
+        self,
+        dyn: SegmentedDynamics,
+        theta: NDArray[np.float64],
+        z: NDArray[np.float64],
+        dtheta: NDArray[np.float64],
     ) -> Pose:
-        """The pose of the arm whose segments are at z: its rows, its links bent along them."""
+        """The pose of the arm whose segments are at z: its rows, its links bent along them.
+
+        The joints' link side at θ + Δθ (``dtheta``, shown as it is); the ghost at θ.
+        """
         rows = dyn.segmented.rows(z)
         base_inv = np.linalg.inv(self.base)
-        shapes = {link: base_inv @ F for link, F in centreline(dyn, theta, z).items()}
-        return self.pose(theta, rows, False, (shapes, rows, 1.0, dyn.beam.beam_rotations))
+        shapes = {link: base_inv @ F for link, F in centreline(dyn, theta + dtheta, z).items()}
+        joints = (dtheta, dtheta) if dtheta.any() else None
+        return self.pose(theta, rows, False, (shapes, rows, 1.0, dyn.beam.beam_rotations), joints)
+
+
+def _loaded(payload: float | Payload) -> str:
+    """`` (centre of mass ..., inertia)`` for a payload body; empty for a mass."""
+    if not isinstance(payload, Payload) or payload.is_point:
+        return ""
+    return f" (a body: centre of mass {tuple(np.round(payload.com, 6).tolist())} m)"
 
 
 def mode_animation(
@@ -494,6 +538,7 @@ def mode_animation(
     frames_per_cycle: int = FRAMES_PER_CYCLE,
     reach: float | None = None,
     found: Modes | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> tuple[NDArray[np.float64], float, float, Modes, Frames]:
     """The checked inputs, the modes and the frames of :meth:`ArmViewer.animate_modes`.
 
@@ -501,23 +546,24 @@ def mode_animation(
     meshcat server is started. See :meth:`ArmViewer.animate_modes` for the arguments, and:
     ``reach``, the arm's reach [m] (None: :func:`arm_reach`), the scale of the default
     amplitude; ``found``, the :func:`~semiflex_pin.dynamics.modes` of these inputs if
-    already computed (None computes them).
+    already computed (None computes them); ``loads``, the external wrenches.
 
     Returns:
-        θ (n,) [rad], the payload [kg], the amplitude [m], the modes and the frames.
+        θ (n,) [rad], the payload's mass [kg], the amplitude [m], the modes and the
+        frames.
 
     Raises:
         InvalidOptionError: The arm has no BeamModel.
         ShapeError, ParameterError: Bad inputs.
     """
     theta = arm.check_theta(theta)
-    payload = check_payload(payload)
+    body, mass = payload_parts(payload)
     if amplitude is None:
         amplitude = MODE_FRACTION * (arm_reach(arm) if reach is None else reach)
     if found is None:
-        found = modes(arm, theta, payload, count, segments, joint_stiffness)
+        found = modes(arm, theta, body, count, segments, joint_stiffness, loads)
     frames = mode_frames(found, which, amplitude, frames_per_cycle, cycles, period)
-    return theta, payload, amplitude, found, frames
+    return theta, mass, amplitude, found, frames
 
 
 def check_simulation(arm: ArmModel, simulation: object) -> Simulation:
@@ -553,21 +599,29 @@ def show(
     viewer: Any | None = None,
     open: bool = False,
     sweep: ArrayLike | None = None,
+    loads: Sequence[Wrench] = (),
 ) -> ArmViewer:
     """Show the rigid arm as a ghost and the deflected arm, exaggerated, in meshcat.
 
-    See :meth:`ArmViewer.update` for the arguments; ``viewer``, ``open`` and ``sweep`` (the
-    default configurations of :meth:`ArmViewer.animate_sweep`) as in :class:`ArmViewer`.
-    The inputs are checked before a meshcat server is started.
+    See :meth:`ArmViewer.update` for the arguments (``payload`` a mass or a
+    :class:`~semiflex_pin.Payload`, ``loads`` the external wrenches); ``viewer``, ``open``
+    and ``sweep`` (the default configurations of :meth:`ArmViewer.animate_sweep`) as in
+    :class:`ArmViewer`. The inputs are checked before a meshcat server is started.
     """
     arm.check_theta(theta)
     check_exaggeration(exaggerate)
-    check_payload(payload)
+    payload_parts(payload)
+    if loads:
+        bind_wrenches(arm, loads)
     if deflection is not None:
         arm.check_deflection(deflection)
     grid = None if sweep is None else sweep_grid(sweep, arm, "sweep")
     v = ArmViewer(arm, viewer=viewer, frames=frames, open=open, sweep=grid)
-    return v.update(theta, payload, exaggerate, linearized, deflection)
+    try:
+        return v.update(theta, payload, exaggerate, linearized, deflection, loads=loads)
+    except Exception:
+        v.close()
+        raise
 
 
 def show_modes(
@@ -584,11 +638,11 @@ def show_modes(
 ) -> ArmViewer:
     """A viewer playing the arm's vibration modes at θ (:meth:`ArmViewer.animate_modes`).
 
-    ``options``: ``joint_stiffness``, ``cycles``, ``period``, ``frames_per_cycle``,
-    ``play``, ``repetitions``, and ``found``: the modes of these inputs if already computed
-    (see :func:`mode_animation`); ``viewer`` and ``open`` as in :class:`ArmViewer`. The
-    modes and the frames are computed once, before a meshcat server is started (bad inputs
-    fail there).
+    ``options``: ``joint_stiffness`` (deprecated), ``cycles``, ``period``,
+    ``frames_per_cycle``, ``play``, ``repetitions``, ``loads`` (the external wrenches) and
+    ``found``: the modes of these inputs if already computed (see :func:`mode_animation`);
+    ``viewer`` and ``open`` as in :class:`ArmViewer`. The modes and the frames are
+    computed once, before a meshcat server is started (bad inputs fail there).
     """
     play = options.pop("play", True)
     repetitions = options.pop("repetitions", 1000)
