@@ -87,9 +87,7 @@ def test_modes_on_joint_springs_move_the_joints_too():
     # at theta + dtheta* + A·sin·phi_theta
     arm = sf.load_reference_arm()
     rig = arm.deflection_model
-    arm.set_deflection_model(
-        sf.BeamModel(arm, rig.sections, rig.materials, joint_stiffness=2e4)
-    )
+    arm.set_deflection_model(sf.BeamModel(arm, rig.sections, rig.materials, joint_stiffness=2e4))
     m = modes(arm, THETA, 1.0, count=2, segments=2)
     assert m.coordinates[:2] == ("joint1", "joint2")
     assert m.joints.tolist() == [0, 1]

@@ -185,7 +185,7 @@ class Collocation:
         self.loads = loads
         self.stage_loads: list[tuple[SegmentLoad, ...]] = [() for _ in range(stages)]
         self.fext: list[list[pin.Force] | None] = [None for _ in range(stages)]
-        self.vscale = omega1 * float(np.max(dyn.arm.link_lengths)) * 1e-6
+        self.vscale = omega1 * dyn.length * 1e-6
         self.M, self.K = M0, K0
         self.ops: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
         self.WN: np.ndarray | None = None

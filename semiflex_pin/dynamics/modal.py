@@ -34,7 +34,9 @@ class Modes:
         shapes: Link name → (count, k + 1, 3): displacement in O0 of the link's centreline
             points (its start and the end of each segment) per mode, each mode scaled so
             that its largest centreline displacement is 1 (modes that do not move the
-            centreline, such as pure torsion, are scaled by their largest rotation instead).
+            centreline, such as pure torsion, are scaled by their largest rotation instead;
+            an arm without flexible links: its tip's displacement). Empty without
+            flexible links.
         rotations: Link name → (count, k + 1, 3): small rotation vectors in O0 of the same
             points, same scaling [rad per unit of ``shapes``].
         vectors: (d, count) the mode vectors on :attr:`coordinates`, same scaling [m, rad].
@@ -153,13 +155,15 @@ def natural_modes(
     pin.updateFramePlacements(model, data)
     R0 = dyn.base_inverse.rotation
     frames = dyn.segmented.segment_frames
-    J = np.array(
-        [pin.getFrameJacobian(model, data, int(f), pin.LOCAL_WORLD_ALIGNED) for f in frames.flat]
-    )[:, :, rows]  # (m·(k + 1), 6, d)
+    # the centreline points; an arm without flexible links: its tip frame
+    ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
+    J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])[
+        :, :, rows
+    ]  # (m·(k + 1), 6, d)
     moved = (J.reshape(-1, d) @ vectors).reshape(len(J), 2, 3, count)  # (point, lin/ang, xyz, c)
     moved = np.einsum("ij,pajc->capi", R0, moved)  # (c, lin/ang, point, xyz) in O0
     size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)
-    length = float(np.max(dyn.arm.link_lengths))
+    length = dyn.length
     by_d = size[:, 0] > 1e-9 * length * size[:, 1]
     scale = 1.0 / np.where(by_d, size[:, 0], size[:, 1])
     flat = moved.reshape(count, 2, -1)
@@ -167,8 +171,8 @@ def natural_modes(
     scale *= np.sign(ref[np.arange(count), np.argmax(np.abs(ref), axis=1)])
     vectors *= scale
     moved *= scale[:, None, None, None]
-    points = frames.shape[1]
-    at = R0 @ np.array([data.oMf[int(f)].translation for f in frames.flat]).T
+    points = frames.shape[1] if frames.size else 1
+    at = R0 @ np.array([data.oMf[f].translation for f in ids]).T
     centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):

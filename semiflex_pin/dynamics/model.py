@@ -111,6 +111,8 @@ class SegmentedDynamics:
             two).
         x_v: Indices in ``v`` of the coordinates x: ``theta_v[compliant]``, then ``z_v``.
         tip_frame_id: The arm's tip frame in :attr:`model`.
+        length: The longest flexible link [m] (without flexible links: the tip's distance
+            from the base at θ = 0), the length scale of the modes and the integrator.
         base_inverse: The world → O0 placement (O0 is fixed).
         linear_stiffness: The springs' constant stiffness on x (the compliant joints' k,
             then the segments') for planar arms (their springs are linear in x), None for
@@ -184,6 +186,7 @@ class SegmentedDynamics:
             model.names[int(j)] for j in seg.segment_joints.ravel()
         )
         self.tip_frame_id = model.getFrameId(arm.tip_frame)
+        self.length = self._length()
         base_frame = model.frames[model.getFrameId(arm.base_frame)]
         self.base_inverse = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
         self._planar = arm.dofs == "planar"
@@ -204,6 +207,23 @@ class SegmentedDynamics:
             )
 
     # ------------------------------------------------------------------ set-up helpers
+    def _length(self) -> float:
+        """The longest flexible link [m]; without one, the tip's reach at θ = 0 (or 1 m)."""
+        lengths = self._arm.link_lengths
+        if len(lengths):
+            return float(np.max(lengths))
+        seg = self.segmented
+        q = seg.configuration(np.zeros(len(self._arm.joint_names)))
+        pin.framesForwardKinematics(self.model, self.data, q)
+        base = self.model.frames[self.model.getFrameId(self._arm.base_frame)]
+        reach = float(
+            np.linalg.norm(
+                self.data.oMf[self.tip_frame_id].translation
+                - self.data.oMf[self.model.getFrameId(base.name)].translation
+            )
+        )
+        return reach if reach > 0 else 1.0
+
     def _section_inertia(self, i: int, link: str, inertial: object) -> np.ndarray:
         """Rotary inertia I_s of link i's cross-sections in O_i^I axes (class docstring)."""
         arm, beam = self._arm, self.beam
