@@ -191,7 +191,9 @@ def test_rigid_arm_on_joint_springs_modes_match_the_closed_form(rigid_arm):
     for force in (np.zeros(3), FORCE):
         loads = [sf.Wrench("tip", force)] if force.any() else []
         # the equilibrium k·Δθ + τ(θ + Δθ) = 0 and the eigenproblem of M and diag(k) + ∂τ/∂q
-        dtheta = fsolve(lambda x: k * x + closed_form(THETA + x, force)[1], np.zeros(2), xtol=1e-14)
+        dtheta = fsolve(
+            lambda x, f=force: k * x + closed_form(THETA + x, f)[1], np.zeros(2), xtol=1e-14
+        )
         M, _, H = closed_form(THETA + dtheta, force)
         w2 = np.linalg.eigvals(np.linalg.solve(M, np.diag(k) + H)).real
         expected = np.sqrt(np.sort(w2)) / (2 * math.pi)

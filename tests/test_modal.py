@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -138,20 +139,22 @@ def test_gravity_geometric_stiffness_of_a_vertical_cantilever(tension):
 
 
 def test_joint_springs_make_a_pendulum():
-    # a very stiff bar hanging from a joint on a torsional spring: the first mode is the
-    # pendulum, ω² = (k_j + (m·L/2 + M·L)·g) / (I_c + m·L²/4 + M·L²) (the lumping adds
+    # a very stiff bar hanging from a joint on a torsional spring (the beam model's joint
+    # stiffness): the first mode is the pendulum,
+    # ω² = (k_j + (m·L/2 + M·L)·g) / (I_c + m·L²/4 + M·L²) (the lumping adds
     # m·L²/(36·k²) to I_c, 2e-4 of the inertia at k = 16)
     section = sf.RectangularSection(width=0.05, height=0.05)
-    arm, beam = cantilever(section, gravity=True)
     m = MATERIAL.density * section.area * L
     M, kj = 2.0, 50.0
-    result = modes(arm, [-math.pi / 2], payload=M, count=2, segments=16, joint_stiffness=kj)
+    arm, beam = cantilever(section, gravity=True, joint_stiffness=kj)
+    result = modes(arm, [-math.pi / 2], payload=M, count=2, segments=16)
     inertia = box_inertia(m, section)[2] + m * L * L / 4 + M * L * L
     expected = math.sqrt((kj + (m * L / 2 + M * L) * G) / inertia) / (2 * math.pi)
     assert result.frequencies[0] == pytest.approx(expected, rel=2e-4)
     assert result.coordinates[0] == "joint1"
     assert abs(result.vectors[0, 0]) > 0  # the joint moves in it
-    locked = modes(arm, [-math.pi / 2], payload=M, count=1, segments=16)
+    rigid, _ = cantilever(section, gravity=True)
+    locked = modes(rigid, [-math.pi / 2], payload=M, count=1, segments=16)
     assert locked.frequencies[0] > 20 * result.frequencies[0]
 
 
@@ -221,18 +224,28 @@ def test_spatial_cantilever_twists_and_stretches_at_the_rod_frequencies():
     ],
 )
 def test_bad_mode_parameters_are_refused(reference, options, message):
-    with raises_exactly(sf.ParameterError, message):
-        modes(reference, THETA_REF, segments=4, **options)
+    # the deprecated joint_stiffness argument is still checked
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        with raises_exactly(sf.ParameterError, message):
+            modes(reference, THETA_REF, segments=4, **options)
 
 
 def test_joints_too_soft_to_hold_the_arm_are_refused():
-    # an upright stiff bar on a weak joint spring topples: no stable equilibrium
+    # an upright stiff bar on a weak joint spring topples: no stable equilibrium, with the
+    # deprecated argument (springs about theta) or the beam model's stiffness (its statics)
     section = sf.RectangularSection(width=0.05, height=0.05)
     arm, beam = cantilever(section, gravity=True)
-    with pytest.raises(
-        sf.SingularityError, match=re.escape("is unstable with joint stiffness [1.0]")
+    with (
+        pytest.raises(
+            sf.SingularityError, match=re.escape("is unstable with joint stiffness [1.0]")
+        ),
+        pytest.warns(DeprecationWarning),
     ):
         modes(arm, [math.pi / 2], count=1, segments=4, joint_stiffness=1.0)
+    soft, _ = cantilever(section, gravity=True, joint_stiffness=1.0)
+    with pytest.raises(sf.ConvergenceError, match=re.escape("in a mode mostly of joint 'joint1'")):
+        modes(soft, [math.pi / 2], count=1, segments=4)
 
 
 def test_the_spatial_reference_arm_vibrates_in_its_plane_as_the_planar_one():
