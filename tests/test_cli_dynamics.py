@@ -283,3 +283,126 @@ def test_simulate_errors_exit_2_with_the_api_message(arm, argv, kwargs, tmp_path
     expected = api_message(lambda: simulate(arm, np.radians([20, 30]), **options))
     assert capsys.readouterr().err == f"semiflex: error: {expected}\n"
     assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------------- loads
+LOAD_OPTIONS = [
+    "--payload", "1.5",
+    "--payload-com", "0.05,0,0.02",
+    "--payload-inertia", "0.003,0.002,0.004",
+    "--wrench", "tip:10,0,-20",
+    "--wrench", "tip@local:0,5,0,0,0,0.5",
+    "--joint-stiffness", "2e4",
+    "--joint-stiffness", "joint2=8e3",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def loaded():
+    """The reference arm, payload and wrenches that LOAD_OPTIONS describe, built by the API."""
+    arm = sf.load_reference_arm()
+    rig = arm.deflection_model
+    arm.set_deflection_model(
+        sf.BeamModel(
+            arm, rig.sections, rig.materials, joint_stiffness={"joint1": 2e4, "joint2": 8e3}
+        )
+    )
+    payload = sf.Payload(1.5, com=(0.05, 0.0, 0.02), inertia=np.diag([0.003, 0.002, 0.004]))
+    loads = [
+        sf.Wrench("tip", (10.0, 0.0, -20.0)),
+        sf.Wrench("tip", (0.0, 5.0, 0.0), (0.0, 0.0, 0.5), expressed="local"),
+    ]
+    return arm, payload, loads
+
+
+def test_modes_with_a_payload_body_wrenches_and_joint_stiffness_is_the_apis(loaded, capsys):
+    arm, payload, loads = loaded
+    argv = ["modes", "--grid", "2", "0", "30", "2", "--segments", "2", "--count", "3"]
+    assert main([*argv, *LOAD_OPTIONS, "--csv"]) == 0
+    rows = list(csv.reader(capsys.readouterr().out.splitlines()))
+    for row, t2 in zip(rows[1:], (0.0, 30.0)):
+        found = arm.modes(np.radians([20.0, t2]), payload, 3, 2, loads=loads)
+        assert found.coordinates[:2] == ("joint1", "joint2")
+        assert row == [f"{v:.10g}" for v in (20.0, t2, *found.frequencies)]
+    # each load changes the frequencies: none of the options is dropped
+    plain = modes(sf.load_reference_arm(), np.radians([20.0, 0.0]), 1.5, 3, 2).frequencies
+    assert np.abs(np.array(rows[1][2:], dtype=float) / plain - 1).max() > 0.05
+    assert main([*argv, *LOAD_OPTIONS]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[2].startswith("loads: payload centre of mass (0.05, 0, 0.02) m; payload inertia ")
+    assert out[2].endswith("; joint stiffness joint1 20000, joint2 8000 [N*m/rad]")
+    assert out[3] == (
+        "modes about the static equilibrium, payload 1.5 kg, 2 segments per link, compliant "
+        "joints on their springs: 2 configurations"
+    )
+
+
+@pytest.mark.parametrize("option", ["--payload-com", "--wrench", "--joint-stiffness"])
+def test_modes_each_load_option_reaches_the_api(option, capsys):
+    values = {
+        "--payload-com": ("0.1,0.05,0", {"payload": sf.Payload(2.0, com=(0.1, 0.05, 0.0))}),
+        "--wrench": ("tip:0,0,-30", {"loads": [sf.Wrench("tip", (0.0, 0.0, -30.0))]}),
+        "--joint-stiffness": ("joint1=5e3", {}),
+    }
+    text, kwargs = values[option]
+    arm = sf.load_reference_arm()
+    if option == "--joint-stiffness":
+        rig = arm.deflection_model
+        arm.set_deflection_model(
+            sf.BeamModel(arm, rig.sections, rig.materials, joint_stiffness={"joint1": 5e3})
+        )
+    argv = ["modes", "--grid", "1", "20", "20", "1", "--segments", "2", "--count", "2", "--csv"]
+    assert main([*argv, "--payload", "2", option, text]) == 0
+    row = list(csv.reader(capsys.readouterr().out.splitlines()))[1]
+    options = {"payload": 2.0} | kwargs
+    found = arm.modes(np.radians([20.0, 30.0]), count=2, segments=2, **options)
+    assert row == [f"{v:.10g}" for v in (20.0, 30.0, *found.frequencies)]
+    plain = modes(sf.load_reference_arm(), np.radians([20.0, 30.0]), 2.0, 2, 2).frequencies
+    assert np.abs(found.frequencies / plain - 1).max() > 1e-5  # a wrench: 1.5e-4
+
+
+def test_simulate_with_a_payload_body_wrenches_and_joint_stiffness_is_the_apis(
+    loaded, tmp_path, capsys
+):
+    arm, payload, loads = loaded
+    out = tmp_path / "sim"
+    argv = ["simulate", "--duration", "0.02", "--segments", "2", "--dt", "1e-3"]
+    assert main([*argv, *LOAD_OPTIONS, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    sim = arm.simulate(np.radians([20, 30]), 0.02, payload, segments=2, dt=1e-3, loads=loads)
+    assert np.abs(sim.joint_deflection).max() > 1e-5  # the joints give and swing
+    lines = expected_simulation(
+        arm, sim, "held at theta = [20, 30] deg", 0.0, "undeformed", [REFERENCE_HEADER]
+    )
+    assert printed[0] == lines[0]
+    assert printed[2].startswith("loads: payload centre of mass (0.05, 0, 0.02) m")
+    assert printed[3:6] == lines[1:]
+    rows = list(csv.reader((out / "simulation.csv").read_text().splitlines()))
+    for row, t, theta, tip in zip(rows[1:], sim.time, sim.theta, sim.tip):
+        assert row == [f"{v:.10g}" for v in (t, *theta, *tip)]
+
+
+@pytest.mark.parametrize("option", ["--payload-com", "--wrench", "--joint-stiffness"])
+def test_simulate_each_load_option_reaches_the_api(option, tmp_path, capsys):
+    arm = sf.load_reference_arm()
+    kwargs: dict = {"payload": 2.0}
+    if option == "--payload-com":
+        text, kwargs["payload"] = "0.1,0.05,0", sf.Payload(2.0, com=(0.1, 0.05, 0.0))
+    elif option == "--wrench":
+        text, kwargs["loads"] = "tip:0,0,-30", [sf.Wrench("tip", (0.0, 0.0, -30.0))]
+    else:
+        text = "joint1=5e3"
+        rig = arm.deflection_model
+        arm.set_deflection_model(
+            sf.BeamModel(arm, rig.sections, rig.materials, joint_stiffness={"joint1": 5e3})
+        )
+    out = tmp_path / "o"
+    argv = ["simulate", "--duration", "0.01", "--segments", "1", "--dt", "1e-3", "--payload", "2"]
+    assert main([*argv, option, text, "--out", str(out)]) == 0
+    capsys.readouterr()
+    sim = arm.simulate(np.radians([20, 30]), 0.01, segments=1, dt=1e-3, **kwargs)
+    plain = simulate(sf.load_reference_arm(), np.radians([20, 30]), 0.01, 2.0, segments=1, dt=1e-3)
+    assert np.abs(sim.tip - plain.tip).max() > 1e-6
+    rows = list(csv.reader((out / "simulation.csv").read_text().splitlines()))
+    for row, t, theta, tip in zip(rows[1:], sim.time, sim.theta, sim.tip):
+        assert row == [f"{v:.10g}" for v in (t, *theta, *tip)]
