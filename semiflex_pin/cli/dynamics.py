@@ -159,10 +159,10 @@ def cmd_modes(args: argparse.Namespace) -> int:
         if (line := a.loads_line()) is not None:
             print(line)
         stiff = getattr(arm.deflection_model, "joint_stiffness", None)
-        joints = "joints locked" if stiff is None else "compliant joints on their springs"
+        springs = "joints locked" if stiff is None else "compliant joints on their springs"
         print(
             f"modes about the static equilibrium, payload {a.mass:g} kg, {k} segments "
-            f"per link, {joints}: {len(configs)} configurations"
+            f"per link, {springs}: {len(configs)} configurations"
         )
         print(
             "".join(f"{f'theta{j + 1} [deg]':>14s}" for j in range(n))

@@ -12,14 +12,14 @@ springs (and dampers) of the virtual joints enter as generalised forces. Its mod
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..core import ArmModel, Payload
+from ..core import ArmModel, Payload, Wrench
 from ..deflection.beam import BeamModel
 from ..deflection.nonlinear import (
     Equilibrium,
@@ -305,7 +305,9 @@ class SegmentedDynamics:
             payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
             loads: External wrenches (:class:`~semiflex_pin.Wrench`).
         """
-        eq = self.segmented.equilibrium(theta, payload, loads)
+        eq = self.segmented.equilibrium(
+            cast("np.ndarray", theta), payload, cast("Sequence[Wrench]", loads or ())
+        )
         self.set_load(eq.payload_body)
         return eq
 

@@ -110,7 +110,7 @@ class ArmViewer(ArmScene):
     def update(
         self,
         theta: ArrayLike,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         exaggerate: float | None = None,
         linearized: bool = False,
         deflection: ArrayLike | None = None,
@@ -170,7 +170,7 @@ class ArmViewer(ArmScene):
     def animate_sweep(
         self,
         thetas: ArrayLike | None = None,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         deflections: ArrayLike | None = None,
         exaggerate: float | None = None,
         fps: float = 8.0,
@@ -302,7 +302,7 @@ class ArmViewer(ArmScene):
     def animate_modes(
         self,
         theta: ArrayLike,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         count: int = 3,
         segments: int | None = None,
         which: Sequence[int] | int | None = None,
@@ -527,7 +527,7 @@ def _loaded(payload: float | Payload) -> str:
 def mode_animation(
     arm: ArmModel,
     theta: ArrayLike,
-    payload: float = 0.0,
+    payload: float | Payload = 0.0,
     count: int = 3,
     segments: int | None = None,
     which: Sequence[int] | int | None = None,
@@ -591,7 +591,7 @@ def check_simulation(arm: ArmModel, simulation: object) -> Simulation:
 def show(
     arm: ArmModel,
     theta: ArrayLike,
-    payload: float = 0.0,
+    payload: float | Payload = 0.0,
     exaggerate: float | None = None,
     linearized: bool = False,
     deflection: ArrayLike | None = None,
@@ -627,7 +627,7 @@ def show(
 def show_modes(
     arm: ArmModel,
     theta: ArrayLike,
-    payload: float = 0.0,
+    payload: float | Payload = 0.0,
     count: int = 3,
     segments: int | None = None,
     which: Sequence[int] | int | None = None,
