@@ -327,12 +327,13 @@ class SegmentedDynamics:
         Args:
             q: Configuration of :attr:`model`.
             joints: Indices in θ of the joints whose rows come first (e.g.
-                :attr:`compliant`); empty: the virtual joints alone.
+                :attr:`compliant`), or True for every joint; empty or False: the virtual
+                joints alone.
 
         Returns:
             (d, d) on the virtual joints, or (j + d, j + d) with ``joints``.
         """
-        key = tuple(int(j) for j in np.ravel(joints))
+        key = tuple(int(j) for j in self.joint_indices(joints))
         if key not in self._upper:
             # (min, max) index pairs: CRBA fills the upper triangle of the whole matrix
             r = self.coordinate_rows(key)
@@ -355,7 +356,8 @@ class SegmentedDynamics:
 
         Args:
             q: Configuration of :attr:`model`.
-            joints: Indices in θ of the joints whose rows and columns come first.
+            joints: Indices in θ of the joints whose rows and columns come first (True:
+                every joint).
             loads: Bound wrenches.
 
         Returns:
@@ -375,8 +377,14 @@ class SegmentedDynamics:
 
     def coordinate_rows(self, joints: ArrayLike = ()) -> np.ndarray:
         """Indices in ``v`` of the virtual joints, after those of ``joints`` (indices in θ)."""
-        picked = self.theta_v[np.asarray(joints, dtype=int).ravel()]
+        picked = self.theta_v[self.joint_indices(joints)]
         return np.concatenate([picked, self.z_v]).astype(int)
+
+    def joint_indices(self, joints: ArrayLike | bool) -> np.ndarray:
+        """Indices in θ of ``joints``: indices as given, True every joint, False none."""
+        if isinstance(joints, (bool, np.bool_)):
+            return np.arange(self.theta_v.size if joints else 0)
+        return np.asarray(joints, dtype=int).ravel()
 
     def dynamic_inertia(self, q: np.ndarray) -> np.ndarray:
         """The inertia on the coordinates x (:attr:`x_v`) at q: :meth:`inertia`."""
