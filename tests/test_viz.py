@@ -746,3 +746,37 @@ def _bent_blue(img: np.ndarray) -> np.ndarray:
     """Pixels of the bent links' boxes (0x1F77B4, shaded)."""
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     return (b - r > 0.3) & (b > 0.4) & (g > r)
+
+
+def test_a_payload_body_wrenches_and_compliant_joints_are_drawn():
+    # the deflected arm at theta + f·dtheta with the links at f·eps, both under the body and
+    # the wrench; the ghost at theta
+    arm = sf.load_reference_arm()
+    rig = arm.deflection_model
+    arm.set_deflection_model(sf.BeamModel(arm, rig.sections, rig.materials, joint_stiffness=2e4))
+    body = sf.Payload(2.0, com=(0.05, 0.0, 0.0), inertia=np.diag([2e-3, 2e-3, 3e-3]))
+    loads = [sf.Wrench("tip", (0.0, 0.0, -40.0))]
+    eps = arm.deflection(THETA, body, loads)
+    dtheta = arm.joint_deflection(THETA, body, loads)
+    assert np.abs(dtheta).max() > 1e-4
+    f = 50.0
+    v = arm.show(THETA, body, exaggerate=f, loads=loads)
+    try:
+        cmds = scene(v.static_html())
+    finally:
+        v.close()
+    tip = world(arm, arm.forward_kinematics(THETA + f * dtheta, f * eps))[:3, 3]
+    assert_close(transform(cmds, "semiflex/payload")[:3, 3], tip, atol=2e-6)
+    assert_close(
+        transform(cmds, "semiflex/deflected/visuals/link2_0"),
+        expected_mesh_pose(arm, THETA + f * dtheta, f * eps, "link2_0"),
+        atol=2e-6,
+    )
+    assert_close(
+        transform(cmds, "semiflex/rigid/visuals/link2_0"),
+        expected_mesh_pose(arm, THETA, None, "link2_0"),
+        atol=2e-6,
+    )
+    (sphere,) = cmds[("set_object", "/meshcat/semiflex/payload")]
+    radius = sphere["object"]["geometries"][0]["radius"]
+    assert radius == pytest.approx((3 * 2.0 / (4 * math.pi * viz.PAYLOAD_DENSITY)) ** (1 / 3))
