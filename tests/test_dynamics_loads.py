@@ -148,8 +148,11 @@ def bodies() -> list[tuple[int, float, np.ndarray, float]]:
     return out
 
 
-def closed_form(q: np.ndarray, force: np.ndarray):
-    """M(q), the static torque τ(q) = g − Jᵀ·F and its Hessian ∂τ/∂q of the planar 2R."""
+def closed_form(q: np.ndarray, force: np.ndarray, local: bool = False):
+    """M(q), the static torque τ(q) = g − Jᵀ·F and its derivative ∂τ/∂q of the planar 2R.
+
+    ``local``: F is in the tip frame's axes (a follower force, F_world = R(q1 + q2)·F).
+    """
 
     def rot(a: float) -> np.ndarray:
         return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
@@ -179,10 +182,10 @@ def closed_form(q: np.ndarray, force: np.ndarray):
     tip = elbow + rot(q12) @ np.array([A2, 0.0])
     Jt = np.column_stack([perp @ tip, perp @ (tip - elbow)])
     dJt = [np.column_stack([-tip, -(tip - elbow)]), np.column_stack([-(tip - elbow)] * 2)]
-    F = force[:2]
+    F = rot(q12) @ force[:2] if local else force[:2]
     tau -= Jt.T @ F
     for a in range(2):
-        H[:, a] -= dJt[a].T @ F
+        H[:, a] -= dJt[a].T @ F + (Jt.T @ perp @ F if local else 0.0)
     return M, tau, H
 
 
@@ -205,6 +208,27 @@ def test_rigid_arm_on_joint_springs_modes_match_the_closed_form(rigid_arm):
         statics = rigid_arm.joint_deflection(THETA, BODY, loads)
         assert_close(statics, -closed_form(THETA, force)[1] / k, atol=1e-14)
     assert abs(dtheta).max() > 5e-3  # the springs give visibly
+
+
+def test_a_follower_force_gives_the_modes_of_the_unsymmetric_eigenproblem(rigid_arm):
+    # a force turning with the tip frame: ∂τ/∂q is not symmetric (not conservative)
+    k = np.array(K_JOINTS)
+    force = np.array([-30.0, 50.0, 0.0])
+    dtheta = fsolve(
+        lambda x: k * x + closed_form(THETA + x, force, True)[1], np.zeros(2), xtol=1e-14
+    )
+    M, _, H = closed_form(THETA + dtheta, force, True)
+    assert abs(H[0, 1] - H[1, 0]) > 1.0
+    w2 = np.linalg.eigvals(np.linalg.solve(M, np.diag(k) + H))
+    assert np.abs(w2.imag).max() == 0.0
+    expected = np.sqrt(np.sort(w2.real)) / (2 * math.pi)
+    found = rigid_arm.modes(
+        THETA, BODY, count=2, loads=[sf.Wrench("tip", force, expressed="local")]
+    )
+    assert_close(found.equilibrium.joint_deflection, dtheta, atol=1e-12)
+    assert_close(found.frequencies, expected, rtol=1e-10)
+    dead = rigid_arm.modes(THETA, BODY, count=2, loads=[sf.Wrench("tip", force)])
+    assert np.abs(dead.frequencies / found.frequencies - 1).max() > 1e-3
 
 
 def payload_model(arm: sf.FlexibleArm) -> pin.Model:
