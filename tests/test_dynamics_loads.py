@@ -312,16 +312,16 @@ def test_a_wrench_as_a_function_of_time_matches_an_independent_integration():
         tau = -k * (q - theta) + length * (math.cos(q) * fy - math.sin(q) * fx) + tz
         return [v, tau / inertia]
 
-    sim = arm.simulate([theta], 1.0, dt=1e-3, stages=2, loads=loads)
+    sim = arm.simulate([theta], 1.0, dt=1e-3, stages=2, loads=loads, tolerance=1e-10)
     ref = solve_ivp(rate, (0.0, 1.0), [theta, 0.0], t_eval=sim.time, rtol=1e-12, atol=1e-14)
     dtheta = ref.y[0] - theta
     assert np.abs(dtheta).max() > 0.1
-    assert_close(sim.joint_deflection[:, 0], dtheta, atol=1e-7)
+    # measured 1.3e-9 rad of 0.72 (9.7e-8 at the default tolerance of the implicit solve)
+    assert_close(sim.joint_deflection[:, 0], dtheta, atol=1e-8)
     # one function among constant wrenches: the same
     fixed = sf.Wrench("tip", (0.0, 0.0, 0.0))
-    mixed = arm.simulate(
-        [theta], 0.1, dt=1e-3, stages=2, loads=[fixed, lambda t: loads(t)[0], lambda t: loads(t)[1]]
-    )
+    parts = [fixed, lambda t: loads(t)[0], lambda t: loads(t)[1]]
+    mixed = arm.simulate([theta], 0.1, dt=1e-3, stages=2, loads=parts, tolerance=1e-10)
     assert_close(mixed.joint_deflection, sim.joint_deflection[:101], atol=1e-15)
 
 
