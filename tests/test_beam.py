@@ -526,7 +526,9 @@ def test_bodies_fixed_on_a_link_load_it_where_they_are():
     # (its joint held at neutral) on the beam, the camera beyond the end rigidly at the tip,
     # the hub behind the clamp nothing; by superposition of the closed forms
     L = 0.5
-    arm = sf.FlexibleArm.from_urdf(branchy_urdf(L), flexible_links=["link1"], dofs="spatial")
+    arm = sf.FlexibleArm.from_urdf(
+        branchy_urdf(L), flexible_links=["link1"], dofs="spatial", tip_frame="tip"
+    )
     beam = sf.BeamModel(arm, SECTION, ALU)
     theta = np.array([0.4])
     g = np.array([math.sin(0.4), math.cos(0.4), 0.0]) * -G  # gravity in link1's frame
@@ -540,7 +542,9 @@ def test_bodies_fixed_on_a_link_load_it_where_they_are():
     # Pinocchio merged them into joint1's body; the pieces sum to it
     merged = arm.model.inertias[arm.model.getJointId("joint1")]
     assert math.isclose(merged.mass, 3.4, rel_tol=1e-12)  # the side branch is a joint of its own
-    assert sorted(b.link for b in beam.attachments[0].bodies) == ["camera", "motor", "side"]
+    # every body fixed on link1 is attached (the hub too: behind the clamp, it loads nothing)
+    attached = sorted(b.link for b in beam.attachments[0].bodies)
+    assert attached == ["camera", "hub", "motor", "side"]
     # a wrench at the marker frame (on the beam) and a torque at the tip frame (beyond)
     force, torque = np.array([5.0, -40.0, 12.0]), np.array([0.0, 0.0, 3.0])
     loads = [sf.Wrench("marker", force, expressed="local"), sf.Wrench("tip", torque=torque)]
