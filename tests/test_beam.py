@@ -597,3 +597,109 @@ def test_a_motor_on_link1_of_the_reference_arm():
     load = cantilever_tip(0.3, (0, 0), g, np.zeros(3), RIG.lengths[0], section, material)
     assert rel_err(after[0] - before[0], load[[0, 1, 5]]) < 1e-10
     assert_close(after[1], before[1], atol=0)
+
+
+#: The moving side branch of :func:`moving_branch_urdf`: its joint's origin on link1 [m],
+#: its body's mass [kg] and centre of mass in its own frame [m], and the lens frame on it.
+BRANCH_AT, BRANCH_MASS = np.array([0.2, 0.03, 0.01]), 0.8
+BRANCH_COM, BRANCH_LENS = np.array([0.06, 0.0, 0.03]), np.array([0.1, 0.0, 0.02])
+
+
+def moving_branch_urdf(leader: bool) -> str:
+    """The reference arm with a side branch on link1 (before its end) that moves with θ.
+
+    ``leader`` False: the branch's joint ``side_cam`` (about link1's y) is a mimic of
+    joint2 (multiplier 0.5, offset 0.1 rad); True: the branch's joint ``hand`` is a joint of
+    θ, and joint2 a mimic of it (romeo's hand: the chain's joints follow a joint off it).
+    """
+    text = arm_urdf().read_text()
+    name = "hand" if leader else "side_cam"
+    mimic = "" if leader else '<mimic joint="joint2" multiplier="0.5" offset="0.1"/>'
+    x, y, z = BRANCH_AT
+    branch = (
+        f'<joint name="{name}" type="revolute"><parent link="link1"/><child link="side_arm"/>'
+        f'<origin xyz="{x} {y} {z}"/><axis xyz="0 1 0"/>{mimic}'
+        '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        '<link name="side_arm"><inertial><origin xyz="{} {} {}"/><mass value="{}"/>'.format(
+            *BRANCH_COM, BRANCH_MASS
+        )
+        + '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>'
+        '<joint name="lens_joint" type="fixed"><parent link="side_arm"/><child link="lens"/>'
+        '<origin xyz="{} {} {}"/></joint><link name="lens"/>\n</robot>'.format(*BRANCH_LENS)
+    )
+    if leader:
+        text = text.replace(
+            '<axis xyz="0 0 1"/>\n    <limit lower="-3.141592653589793" upper="3.141592653589793" '
+            'effort="50" velocity="3"/>\n  </joint>\n  <link name="link2">',
+            '<axis xyz="0 0 1"/><mimic joint="hand"/>\n    <limit lower="-3.141592653589793" '
+            'upper="3.141592653589793" effort="50" velocity="3"/>\n  </joint>\n'
+            '  <link name="link2">',
+        )
+        assert '<mimic joint="hand"/>' in text
+    return text.replace("</robot>", branch)
+
+
+@pytest.mark.parametrize("leader", [False, True], ids=["mimic", "joint-of-theta"])
+def test_a_branch_that_moves_with_theta_loads_the_link_where_it_is(leader):
+    # a rigid branch turning about link1's y by φ(θ) on a joint at p on the beam: at θ it
+    # loads link1 at p by its weight and the moment of its weight about p (and a wrench at
+    # a frame on it likewise); superposition on the plain reference arm, closed forms
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(leader), tip_frame="tip", dofs="spatial")
+    plain = sf.FlexibleArm.from_urdf(arm_urdf(), tip_frame="tip", dofs="spatial")
+    assert arm.joint_names == (("joint1", "hand") if leader else ("joint1", "joint2"))
+    branch = "hand" if leader else "side_cam"
+    assert arm.model.joints[arm.model.getJointId(branch)].shortname() == (
+        "JointModelRY" if leader else "JointModelMimic"
+    )
+    beam, beam0 = RIG.beam_model(arm), RIG.beam_model(plain)
+    (hung,) = beam.attachments[0].branches
+    assert hung.joint == branch and beam.attachments[1].branches == ()
+    assert_close(hung.origin, BRANCH_AT - [RIG.lengths[0], 0, 0], atol=1e-15)  # in O_1^I
+    theta = np.radians([20.0, 30.0])
+    phi = theta[1] if leader else 0.5 * theta[1] + 0.1
+    Ry = np.array(
+        [[math.cos(phi), 0, math.sin(phi)], [0, 1, 0], [-math.sin(phi), 0, math.cos(phi)]]
+    )
+    R1 = np.array(  # link1's axes in the world (base turned by π/2 about x, joint1 about z)
+        [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
+    ) @ np.array(
+        [
+            [math.cos(theta[0]), -math.sin(theta[0]), 0],
+            [math.sin(theta[0]), math.cos(theta[0]), 0],
+            [0, 0, 1],
+        ]
+    )
+    F = BRANCH_MASS * R1.T @ np.array([0.0, 0.0, -G])  # the branch's weight in link1's frame
+    push = np.array([4.0, -25.0, 9.0])  # at the lens, in the world
+    F_lens = R1.T @ push
+    section, material, L = RIG.section(), RIG.material(), RIG.lengths[0]
+    weight = cantilever_tip(
+        BRANCH_AT[0], BRANCH_AT[1:], F, np.cross(Ry @ BRANCH_COM, F), L, section, material
+    )
+    lens = cantilever_tip(
+        BRANCH_AT[0],
+        BRANCH_AT[1:],
+        F_lens,
+        np.cross(Ry @ BRANCH_LENS, F_lens),
+        L,
+        section,
+        material,
+    )
+    loads = [sf.Wrench("lens", push)]
+    for P, extra, wrench in ((1.0, (), np.zeros(6)), (0.5, loads, lens)):
+        got, base = beam(theta, P, extra), beam0(theta, P)
+        assert rel_err(got[0] - base[0], weight + wrench) < 1e-10
+        if not extra:
+            assert_close(got[1], base[1], atol=0)  # the branch is not beyond link1's end
+    # its placement moves with θ: the Jacobian has it (finite differences), batches agree
+    J = beam.jacobian(theta, 0.5, loads)
+    assert_close(
+        J, numerical_jacobian(lambda t: beam(t, 0.5, loads), theta), atol=1e-9 * abs(J).max()
+    )
+    thetas = theta + RNG.uniform(-1, 1, (4, 2))
+    assert_close(
+        beam.batch(thetas, 0.5, loads=loads),
+        np.array([beam(t, 0.5, loads) for t in thetas]),
+        atol=1e-18,
+        rtol=1e-12,
+    )

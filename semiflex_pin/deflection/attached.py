@@ -2,7 +2,9 @@
 
 A flexible link's beam carries, besides its own weight and the wrench across O_i^I, the
 bodies fixed to it before O_i^I (motors, cameras on fixed joints; side branches whose joints
-are held at their neutral value) and the wrenches at frames there, each where it acts.
+are held at their neutral value), the side branches that move with θ (a hand on an actuated
+or mimic joint off the chain: :class:`AttachedBranch`) and the wrenches at frames there,
+each where it acts.
 Pinocchio merges every body fixed to a joint into one inertia, which keeps the mass and the
 centre of mass but loses where each piece sits along the link: :func:`link_attachments`
 takes each piece from the extended URDF instead (its own ``<inertial>``, placed by
@@ -20,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..exceptions import ParameterError, TopologyError
+from ..exceptions import ParameterError
 
 if TYPE_CHECKING:
     from ..core import ArmModel
@@ -28,6 +30,7 @@ if TYPE_CHECKING:
 __all__ = [
     "INERTIA_MATCH",
     "AttachedBody",
+    "AttachedBranch",
     "LinkAttachments",
     "check_merged_inertias",
     "frame_links",
@@ -54,17 +57,40 @@ class AttachedBody:
 
 
 @dataclass(frozen=True)
+class AttachedBranch:
+    """A joint that moves with θ and hangs off a flexible link before its O_i^I.
+
+    The subtree beyond it (its bodies, the payload or wrenches there) is a rigid body at a
+    given θ, whose placement on the link depends on θ: it loads the link at the joint's
+    origin by the force and the moment (about that origin) that the statics computes at θ,
+    derivatives included.
+
+    Attributes:
+        joint: Its name (a joint of ``arm.model``).
+        joint_id: Its Pinocchio joint index.
+        origin: Its origin in O_i^I at zero deflection [m].
+    """
+
+    joint: str
+    joint_id: int
+    origin: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
 class LinkAttachments:
-    """The URDF links rigidly on one flexible link before O_i^I, and their bodies.
+    """The URDF links rigidly on one flexible link before O_i^I, their bodies and branches.
 
     Attributes:
         links: The link itself, the links fixed to it (also through joints off the chain
             held at their neutral value) and ``<link>_ideal`` (at O_i^I).
         bodies: The bodies of those links with a mass, but the link's own.
+        branches: The joints that move with θ hanging off those links
+            (:class:`AttachedBranch`).
     """
 
     links: frozenset[str]
     bodies: tuple[AttachedBody, ...]
+    branches: tuple[AttachedBranch, ...] = ()
 
 
 def frame_links(model: pin.Model) -> list[str | None]:
@@ -96,11 +122,11 @@ def frame_links(model: pin.Model) -> list[str | None]:
 def link_attachments(
     arm: ArmModel, data: pin.Data, moving: Collection[str]
 ) -> list[LinkAttachments]:
-    """The links and bodies rigidly on each flexible link before its O_i^I.
+    """The links and bodies rigidly on each flexible link before its O_i^I, and its branches.
 
     Walks the extended URDF from each flexible link through the joints that do not move
     with θ, leaving out ``<link>_ideal``'s subtree (the virtual joints and everything beyond
-    O_i^I).
+    O_i^I); a joint that moves with θ ends the walk as an :class:`AttachedBranch`.
 
     Args:
         arm: The arm.
@@ -111,10 +137,6 @@ def link_attachments(
 
     Returns:
         One :class:`LinkAttachments` per flexible link, in row order.
-
-    Raises:
-        TopologyError: A joint that moves with θ (a mimic joint) hangs off a flexible link
-            before its O_i^I: its bodies would load the beam at a place that moves.
     """
     robot = arm.extended.urdf.robot
     children: dict[str, list[object]] = {}
@@ -127,6 +149,7 @@ def link_attachments(
         oM_ideal = data.oMi[first]
         links = {info.link}
         bodies = []
+        branches = []
         todo = [info.link]
         while todo:
             parent = todo.pop()
@@ -136,12 +159,10 @@ def link_attachments(
                     links.add(child)
                     continue
                 if name in moving:
-                    raise TopologyError(
-                        f"joint {name!r} moves with the joints and hangs off flexible link "
-                        f"{info.link!r} before its distal frame: the linear beam model "
-                        "cannot load the link by a branch that moves on it; make the "
-                        "branch rigid (a fixed joint) or hang it beyond the distal frame"
-                    )
+                    jid = model.getJointId(name)
+                    origin = oM_ideal.actInv(data.oMi[jid]).translation.copy()
+                    branches.append(AttachedBranch(name, int(jid), origin))
+                    continue
                 links.add(child)
                 todo.append(child)
                 inertial = inertials.get(child)
@@ -154,7 +175,7 @@ def link_attachments(
                 )
                 placed = oM_ideal.actInv(data.oMf[model.getFrameId(child, pin.FrameType.BODY)])
                 bodies.append(AttachedBody(child, float(inertial.mass), placed.act(origin)))
-        out.append(LinkAttachments(frozenset(links), tuple(bodies)))
+        out.append(LinkAttachments(frozenset(links), tuple(bodies), tuple(branches)))
     return out
 
 

@@ -110,8 +110,10 @@ class BeamModel(DeflectionModel):
 
     Notes:
         The self-weight term takes the link's URDF mass and centre of mass, not its
-        rotary inertia; other bodies fixed to the link before O_i^I (e.g. a side branch)
-        do not load it.
+        rotary inertia. The bodies fixed to the link before O_i^I load it as point loads
+        where their centres of mass are; a side branch that moves with θ (a joint of θ or
+        a mimic joint hanging off the link before O_i^I) loads it at its joint's origin by
+        the weight and wrenches of everything beyond that joint, placed at θ.
         The model is linear (small deflections): :meth:`geometric_error` estimates what
         that leaves out, and every evaluation warns (:class:`BeamRangeWarning`) where it
         exceeds 1 % of a link's bending deflection.
@@ -191,8 +193,6 @@ class BeamModel(DeflectionModel):
             InvalidOptionError: ``nonlinear`` not a bool, an unknown ``weight_placement``
                 or ``"uniform"`` with ``nonlinear=True``, a planar link that bends out
                 of its plane with ``nonlinear=True``.
-            TopologyError: A joint that moves with θ (a mimic joint) hangs off a flexible
-                link before its distal frame.
         """
         from ..core import ArmModel
         from .nonlinear import SegmentedBeams, check_segments
@@ -248,6 +248,7 @@ class BeamModel(DeflectionModel):
         self.body_compliance = np.zeros((m, 6, 3))
         self.attachments: list[LinkAttachments] = attachments
         beam_points: dict[int, BeamPoint] = {}
+        branch_points: dict[int, BeamPoint] = {}
         self.link_masses = np.zeros(m)
         self.compliance = np.zeros((m, 6, 6))
         self.self_weight_compliance = np.zeros((m, 6, 3))
@@ -304,6 +305,10 @@ class BeamModel(DeflectionModel):
                 if name in attachments[i].links:
                     origin = oM_ideal.actInv(data.oMf[fid]).translation
                     beam_points[fid] = BeamPoint(i, point_compliance(origin, *beam))
+            for branch in attachments[i].branches:
+                branch_points[branch.joint_id] = BeamPoint(
+                    i, point_compliance(branch.origin, *beam)
+                )
         stiffness = self._joint_stiffness
         self.statics = Statics(
             model,
@@ -315,6 +320,7 @@ class BeamModel(DeflectionModel):
             self._rows,
             None if stiffness is None else 1.0 / stiffness,
             beam_points,
+            branch_points,
         )
         self._out_shape = (m, len(self._rows))
         self._size = self._out_shape[0] * self._out_shape[1]

@@ -437,6 +437,7 @@ class Statics:
         rows: NDArray[np.intp],
         joint_compliance: NDArray[np.float64] | None = None,
         beam_points: Mapping[int, BeamPoint] | None = None,
+        branch_points: Mapping[int, BeamPoint] | None = None,
     ) -> None:
         """Compile the statics of ``model``.
 
@@ -455,6 +456,9 @@ class Statics:
                 a rigid one; None: rigid joints (no joint deflection in the outputs).
             beam_points: The frames on a flexible link before its O_i^I, by frame id (a
                 wrench there loads the link where it acts).
+            branch_points: The joints that move with θ and hang off a flexible link before
+                its O_i^I, by Pinocchio joint id, each with the compliance at its origin:
+                the weight and the wrenches of its subtree, at θ, load the link there.
         """
         self._args = (  # copies: every program is recorded from them at its first use
             pin.Model(model),
@@ -466,6 +470,7 @@ class Statics:
             np.array(rows),
             None if joint_compliance is None else np.array(joint_compliance, dtype=float),
             dict(beam_points or {}),
+            dict(branch_points or {}),
         )
         self.shape = (len(self._args[2]), len(self._args[6]))
         self.joints = 0 if joint_compliance is None else len(layout.theta_q_indices)
@@ -519,6 +524,7 @@ class Statics:
             rows,
             joint_compliance,
             beam_points,
+            branch_points,
         ) = self._args
         body, wrench_keys = signature
         data = model.createData()
@@ -696,6 +702,15 @@ class Statics:
 
         # per link: the wrench across O_i^I and the deflection rows
         k = len(rows)
+
+        def on_beam(link_rows: list[_Sym], point: BeamPoint, load: Sequence[_Sym]) -> None:
+            """Add to a link's rows the response to a wrench (F, torque) at a beam point."""
+            Cp = point.compliance[rows]
+            for r in range(k):
+                for col in range(6):
+                    if Cp[r, col] != 0.0:
+                        link_rows[r] = link_rows[r] + float(Cp[r, col]) * load[col]
+
         defl: list[_Sym] = []
         ranges: list[_Sym] = []
         wrench: list[_Sym] = []
@@ -740,12 +755,22 @@ class Statics:
                 if point is None or point.link != i:
                     continue
                 assert att == a  # the frame rides on the link's own body
-                on_beam = (*_matvec(RIT, F_a), *_matvec(RIT, T0))
-                Cp = point.compliance[rows]
-                for r in range(k):
-                    for col in range(6):
-                        if Cp[r, col] != 0.0:
-                            link_rows[r] = link_rows[r] + float(Cp[r, col]) * on_beam[col]
+                on_beam(link_rows, point, (*_matvec(RIT, F_a), *_matvec(RIT, T0)))
+            # side branches moving with θ off the link before O_i^I: the weight and the
+            # wrenches of the subtree beyond each joint, placed at θ, at the joint's origin
+            g_a = g_world if a < 0 else grav[a]
+            for c, mj in enumerate(joints):
+                point = branch_points.get(mj.joint_id)
+                if point is None or point.link != i:
+                    continue
+                assert mj.parent == a  # the branch hangs off the link's own body
+                p = _const(code, mj.translation)
+                F_c = _add(_scale(g_a, sub_mass[c]), moved_force[c])
+                T_c = _add(
+                    _cross(_sub(moved[c], _scale(p, sub_mass[c])), g_a),
+                    _sub(moved_torque[c], _cross(p, moved_force[c])),
+                )
+                on_beam(link_rows, point, (*_matvec(RIT, F_c), *_matvec(RIT, T_c)))
             defl += link_rows
             R = range_maps[i]
             sq = _Sym(code, 0.0)
