@@ -337,7 +337,7 @@ def test_the_rig_file_material_and_a_relative_urdf(tmp_path, monkeypatch):
         ([1], sf.ModelLoadError, ": expected a JSON object, got list"),
         ({"robot": "ur5", "lnks": []}, sf.ModelLoadError, ": unknown key 'lnks'; the keys are "
          "description, urdf, robot, tip, dofs, links, section, material, timoshenko, nonlinear, "
-         "segments"),
+         "segments, payload, payload_com, payload_inertia, wrenches, joint_stiffness"),
         ({"robot": "ur5", "nonlinear": "yes"}, sf.ModelLoadError, ": 'nonlinear' must be true "
          "or false, got 'yes'"),
         ({"robot": "ur5", "nonlinear": True, "segments": 2.5}, sf.ModelLoadError,
