@@ -210,7 +210,9 @@ def test_wrenches_payload_bodies_and_joint_torques_equal_pinocchios_rnea(robot):
             dtheta = compliant.joint_deflection(theta, payload, loads)
             assert scale_err(dtheta, -tau / stiffness) < 1e-13
             # the frames beyond every O_i^I: the deflection is the compliance times the load
-            beyond = [w for w in loads if not any(arm.frame_id(w.frame) in p for p in on_beams(beam))]
+            beyond = [
+                w for w in loads if not any(arm.frame_id(w.frame) in p for p in on_beams(beam))
+            ]
             across, gravity, _ = rnea_loads(arm, theta, payload, beyond)
             expected = (
                 np.einsum("mij,mj->mi", beam.compliance, across)
@@ -242,11 +244,11 @@ def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
     for theta in RNG.uniform(-2.5, 2.5, (2, n)):
         loads = random_wrenches(RNG, arm)
         J = compliant.jacobian(theta, payload, loads)
-        expected = numerical_jacobian(lambda t: compliant(t, payload, loads), theta)
+        expected = numerical_jacobian(lambda t, w=loads: compliant(t, payload, w), theta)
         assert scale_err(J, expected) < 1e-7
         Jj = compliant.joint_jacobian(theta, payload, loads)
         expected = numerical_jacobian(
-            lambda t: compliant.joint_deflection(t, payload, loads), theta
+            lambda t, w=loads: compliant.joint_deflection(t, payload, w), theta
         )
         assert scale_err(Jj, expected) < 1e-7
         batch = [w.row(0) for w in loads]  # one configuration of a batch
@@ -254,7 +256,10 @@ def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
             compliant.batch_jacobian(theta[None], payload, loads=batch)[0], J, atol=0, rtol=1e-14
         )
         assert_close(
-            compliant.joint_jacobian_batch(theta[None], payload, loads=batch)[0], Jj, atol=0, rtol=1e-14
+            compliant.joint_jacobian_batch(theta[None], payload, loads=batch)[0],
+            Jj,
+            atol=0,
+            rtol=1e-14,
         )
 
 

@@ -759,16 +759,16 @@ class Statics:
             # side branches moving with θ off the link before O_i^I: the weight and the
             # wrenches of the subtree beyond each joint, placed at θ, at the joint's origin
             g_a = g_world if a < 0 else grav[a]
-            for c, mj in enumerate(joints):
+            for b, mj in enumerate(joints):
                 point = branch_points.get(mj.joint_id)
                 if point is None or point.link != i:
                     continue
                 assert mj.parent == a  # the branch hangs off the link's own body
                 p = _const(code, mj.translation)
-                F_c = _add(_scale(g_a, sub_mass[c]), moved_force[c])
+                F_c = _add(_scale(g_a, sub_mass[b]), moved_force[b])
                 T_c = _add(
-                    _cross(_sub(moved[c], _scale(p, sub_mass[c])), g_a),
-                    _sub(moved_torque[c], _cross(p, moved_force[c])),
+                    _cross(_sub(moved[b], _scale(p, sub_mass[b])), g_a),
+                    _sub(moved_torque[b], _cross(p, moved_force[b])),
                 )
                 on_beam(link_rows, point, (*_matvec(RIT, F_c), *_matvec(RIT, T_c)))
             defl += link_rows
