@@ -218,3 +218,47 @@ def test_every_raised_error_is_documented(arm, call, exc):
     func = call.__code__.co_names[0]
     doc = inspect.getdoc(getattr(sf.kinematics.jacobians, func))
     assert f"\n{exc.__name__}:" in "\n" + doc.split("Raises:")[1].replace("\n    ", "\n")
+
+
+@pytest.mark.parametrize("name", ["planar", "spatial", "ur5"])
+@pytest.mark.parametrize("nonlinear", [False, True], ids=["linear", "nonlinear"])
+@pytest.mark.parametrize("linearized", [False, True])
+def test_total_jacobian_with_compliant_joints_a_wrench_and_a_payload_body(
+    name, nonlinear, linearized
+):
+    # dΔθ/dθ and dε/dθ under a wrench and a payload with a centre of mass off the tip,
+    # against central differences of the pose the arm gives (FK at θ + Δθ with ε)
+    if name == "ur5":
+        arm = ur5_arm()
+        sections, material, tool = sf.TubeSection(0.08, 0.004), sf.Material.aluminium(), "tool0"
+    else:
+        arm = sf.load_reference_arm(dofs=name)
+        beam = arm.deflection_model
+        sections, material, tool = beam.sections, beam.materials, "tip"
+    n = len(arm.joint_names)
+    stiffness = dict(zip(arm.joint_names, 2e4 * (1.0 + np.arange(n))))
+    arm.set_deflection_model(
+        sf.BeamModel(
+            arm, sections, material, nonlinear=nonlinear, segments=4, joint_stiffness=stiffness
+        )
+    )
+    payload = sf.Payload(1.5, com=(0.03, 0.02, 0.05), inertia=np.diag([0.01, 0.02, 0.02]))
+    force = (20.0, -50.0, 0.0) if name == "planar" else (20.0, -50.0, 15.0)
+    torque = (0.0, 0.0, 2.0) if name == "planar" else (1.0, -2.0, 2.0)
+    loads = [sf.Wrench(tool, force, torque, expressed="local")]
+    theta, _ = _sample(arm, seed=11)
+
+    def pose(t):
+        return arm.forward_kinematics(
+            t,
+            arm.deflection(t, payload, loads),
+            linearized=linearized,
+            joint_deflection=arm.joint_deflection(t, payload, loads),
+        )
+
+    J = arm.total_jacobian(theta, payload, linearized=linearized, loads=loads)
+    assert_close(J, fd_rows(pose, theta), atol=1e-8, what="total Jacobian")
+    # the joints' give is in it: it is not the Jacobian of the bent links on rigid joints
+    bent = arm.deflection(theta, payload, loads)
+    rigid_joints = arm.jacobian(theta, bent, linearized=linearized)
+    assert np.abs(J - rigid_joints).max() > 1e-5
