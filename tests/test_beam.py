@@ -703,3 +703,151 @@ def test_a_branch_that_moves_with_theta_loads_the_link_where_it_is(leader):
         atol=1e-18,
         rtol=1e-12,
     )
+
+
+# ---------------------------------------------------------------------- compliant joints
+def two_r_torques(theta, payload, com=(0.0, 0.0)):
+    """Static torques (what holds the arm) of the rigid reference 2R in its vertical plane.
+
+    The rig's bars (mass m_i at mid-span of a_i), a payload at the tip with its centre of
+    mass at ``com`` (x along link2, y across, in the plane) [kg, m]; gravity along −y of O0.
+    """
+    (a1, a2), (m1, m2) = RIG.lengths, (RIG.link_mass(0), RIG.link_mass(1))
+    t1, t12 = theta[0], theta[0] + theta[1]
+    # x of each centre of mass in O0 (the lever arm of its weight)
+    x_payload = a1 * math.cos(t1) + (a2 + com[0]) * math.cos(t12) - com[1] * math.sin(t12)
+    x2 = a1 * math.cos(t1) + a2 / 2 * math.cos(t12)
+    tau1 = G * (m1 * a1 / 2 * math.cos(t1) + m2 * x2 + payload * x_payload)
+    x_payload2 = x_payload - a1 * math.cos(t1)
+    tau2 = G * (m2 * a2 / 2 * math.cos(t12) + payload * x_payload2)
+    return np.array([tau1, tau2])
+
+
+def test_joint_springs_on_a_rigid_planar_2r_give_tau_over_k():
+    # no link bends (flexible_links=[], no section or material): Δθ = −τ/k, the joint's
+    # static torque over its stiffness, in closed form; the tip is the 2R's at θ + Δθ
+    arm = sf.FlexibleArm.from_urdf(arm_urdf(), flexible_links=[], tip_frame="tip")
+    k = np.array([2e4, 8e3])
+    model = sf.BeamModel(arm, joint_stiffness={"joint1": k[0], "joint2": k[1]})
+    arm.set_deflection_model(model)
+    (a1, a2) = RIG.lengths
+    payloads = (0.0, 3.0, sf.Payload(3.0, com=(0.05, 0.02, 0.0)))
+    for theta in RNG.uniform(-3, 3, (4, 2)):
+        for payload in payloads:
+            mass = payload.mass if isinstance(payload, sf.Payload) else payload
+            com = tuple(payload.com[:2]) if isinstance(payload, sf.Payload) else (0.0, 0.0)
+            expected = -two_r_torques(theta, mass, com) / k
+            dtheta = arm.joint_deflection(theta, payload)
+            assert_close(dtheta, expected, atol=1e-12 * abs(expected).max(), rtol=0)
+            t = theta + expected
+            tip = [
+                a1 * math.cos(t[0]) + a2 * math.cos(t.sum()),
+                a1 * math.sin(t[0]) + a2 * math.sin(t.sum()),
+            ]
+            assert_close(arm.tip_position(theta, payload)[:2], tip, atol=1e-12, rtol=0)
+            assert arm.deflection(theta, payload).shape == (0, 3)
+        # its derivative, and the batch
+        J = arm.attached_model().joint_jacobian(theta, 3.0)
+        assert_close(
+            J, numerical_jacobian(lambda t: arm.joint_deflection(t, 3.0), theta), atol=1e-11
+        )
+    thetas = RNG.uniform(-3, 3, (5, 2))
+    assert_close(
+        arm.joint_deflection_batch(thetas, 3.0),
+        [-two_r_torques(t, 3.0) / k for t in thetas],
+        atol=1e-12 * 3.0 * G / k.min(),
+        rtol=0,
+    )
+    # the nonlinear model solves the joints in the equilibrium of the deflected arm: its Δθ
+    # balances the closed-form torque at θ + Δθ
+    nonlinear = sf.BeamModel(arm, nonlinear=True, joint_stiffness={"joint1": k[0], "joint2": k[1]})
+    for theta in RNG.uniform(-3, 3, (3, 2)):
+        dtheta = nonlinear.joint_deflection(theta, 3.0)
+        residual = k * dtheta + two_r_torques(theta + dtheta, 3.0)
+        assert abs(residual).max() < 1e-9 * abs(k * dtheta).max()
+        assert abs(dtheta + two_r_torques(theta, 3.0) / k).max() > 1e-8  # not the linear Δθ
+
+
+def frame_tip_displacement(theta, payload, stiffness, elements=8):
+    """Tip displacement (dx, dy) in O0 of the reference 2R as a linear planar frame [m].
+
+    An independent solution by the direct stiffness method: each link ``elements``
+    Euler–Bernoulli frame elements (axial E·A, bending E·I about z, cubic Hermite shapes:
+    nodal values exact under the consistent loads of a uniform load), the rig's bars
+    loaded by their weight (uniform, along −y of O0) and the payload at the tip; joint 1
+    a rotational spring from the base node to the ground (its translations fixed), joint 2
+    a rotational spring between link1's end node and link2's start node (translations
+    shared). Small displacements: all loads on the undeformed arm.
+    """
+    section, material = RIG.section(), RIG.material()
+    EA, EI = material.youngs_modulus * section.area, material.youngs_modulus * section.iz
+    e = elements
+    nodes = 2 * (e + 1)  # link1: 0..e, link2: e+1..2e+1 (node e+1 is at node e)
+    K, f = np.zeros((3 * nodes, 3 * nodes)), np.zeros(3 * nodes)
+    for link, angle in enumerate((theta[0], theta[0] + theta[1])):
+        h, w = RIG.lengths[link] / e, RIG.link_mass(link) * G / RIG.lengths[link]
+        c, s = math.cos(angle), math.sin(angle)
+        T = np.zeros((6, 6))  # O0 → element axes, per node (dx, dy, rotation)
+        for b in (0, 3):
+            T[b : b + 2, b : b + 2] = [[c, s], [-s, c]]
+            T[b + 2, b + 2] = 1.0
+        local = np.zeros((6, 6))
+        local[np.ix_([0, 3], [0, 3])] = EA / h * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        local[np.ix_([1, 2, 4, 5], [1, 2, 4, 5])] = (EI / h**3) * np.array(
+            [
+                [12, 6 * h, -12, 6 * h],
+                [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                [-12, -6 * h, 12, -6 * h],
+                [6 * h, 2 * h * h, -6 * h, 4 * h * h],
+            ]
+        )
+        qa, qt = T[:2, :2] @ np.array([0.0, -w])  # the weight per length, axial and across
+        consistent = np.array([qa * h / 2, qt * h / 2, qt * h * h / 12] * 2) * [1, 1, 1, 1, 1, -1]
+        for element in range(e):
+            at = 3 * (link * (e + 1) + element)
+            dofs = np.arange(at, at + 6)
+            K[np.ix_(dofs, dofs)] += T.T @ local @ T
+            f[dofs] += T.T @ consistent
+    f[3 * (nodes - 1) + 1] -= payload * G
+    K[2, 2] += stiffness[0]
+    spring = [3 * e + 2, 3 * (e + 1) + 2]
+    K[np.ix_(spring, spring)] += stiffness[1] * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    # the unknowns: every dof but the base's translations, link2's first node's shared
+    unknown: dict[int, int] = {}
+    for dof in range(3 * nodes):
+        node, component = divmod(dof, 3)
+        if node == 0 and component < 2:
+            continue
+        if node == e + 1 and component < 2:
+            unknown[dof] = unknown[3 * e + component]
+        else:
+            unknown[dof] = len(set(unknown.values()))
+    P = np.zeros((3 * nodes, len(set(unknown.values()))))
+    for dof, column in unknown.items():
+        P[dof, column] = 1.0
+    u = P @ np.linalg.solve(P.T @ K @ P, P.T @ f)
+    return u[3 * (nodes - 1) : 3 * (nodes - 1) + 2]
+
+
+@pytest.mark.parametrize(("nonlinear", "tolerance"), [(False, 1e-3), (True, 2e-3)])
+def test_links_and_joints_together_match_a_frame_with_joint_springs(nonlinear, tolerance):
+    # the bending links on compliant joints (harmonic drives: 4e4 and 2e4 N·m/rad) against
+    # the linear frame of frame_tip_displacement. What is left is of second order in the
+    # deflection (the model's rows and Δθ go through exact kinematics, e.g. the tip's
+    # shortening a·Δθ²/2 when the arm is stretched out): about |Δθ| ≈ 5e-4 of it here
+    arm = sf.load_reference_arm("planar")
+    stiffness = (4e4, 2e4)
+    model = RIG.beam_model(
+        arm, nonlinear=nonlinear, segments=16, joint_stiffness=dict(zip(arm.joint_names, stiffness))
+    )
+    arm.set_deflection_model(model)
+    payload = 1.0
+    thetas = np.vstack([np.zeros(2), np.radians([20.0, 30.0]), RNG.uniform(-3, 3, (5, 2))])
+    for theta in thetas:
+        moved = arm.tip_position(theta, payload) - arm.forward_kinematics(theta)[:3, 3]
+        expected = frame_tip_displacement(theta, payload, stiffness)
+        assert np.linalg.norm(moved[:2] - expected) < tolerance * np.linalg.norm(expected)
+        # both the links and the joints give a good part of it
+        bent = arm.forward_kinematics(theta, arm.deflection(theta, payload))[:3, 3]
+        links = np.linalg.norm(bent - arm.forward_kinematics(theta)[:3, 3])
+        assert 0.1 < links / np.linalg.norm(expected) < 0.9
