@@ -851,3 +851,40 @@ def test_links_and_joints_together_match_a_frame_with_joint_springs(nonlinear, t
         bent = arm.forward_kinematics(theta, arm.deflection(theta, payload))[:3, 3]
         links = np.linalg.norm(bent - arm.forward_kinematics(theta)[:3, 3])
         assert 0.1 < links / np.linalg.norm(expected) < 0.9
+
+
+def test_an_offset_payload_twists_a_tube_as_saint_venant_torsion():
+    # a horizontal massless tube, a payload whose centre of mass is e across the link
+    # (horizontal, along z of the tip frame): its weight twists the tube by the torque
+    # m·g·e about the axis, dψ = T·L/(G·J), J = π(D⁴ − d⁴)/32 (Saint-Venant, round tube),
+    # and bends it as the same weight at the tip; no twist without the offset
+    from helpers import one_link_urdf
+
+    L, D, t = 0.6, 0.05, 0.003
+    tube, material = sf.TubeSection(D, t), sf.Material.aluminium()
+    J = math.pi * (D**4 - (D - 2 * t) ** 4) / 32
+    E, G_shear = material.youngs_modulus, material.shear_modulus
+    I = math.pi * (D**4 - (D - 2 * t) ** 4) / 64
+    arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, 0.0), dofs="spatial")
+    beam = sf.BeamModel(arm, tube, material)
+    mass, e = 4.0, 0.12
+    payload = sf.Payload(mass, com=(0.0, 0.0, e), inertia=np.diag([0.02, 0.01, 0.01]))
+    rows = beam(np.zeros(1), payload)[0]
+    twist = mass * G * e * L / (G_shear * J)
+    assert rows[3] == pytest.approx(twist, rel=1e-12, abs=0)
+    assert -rows[1] == pytest.approx(mass * G * L**3 / (3 * E * I), rel=1e-12, abs=0)
+    assert beam(np.zeros(1), mass)[0, 3] == 0.0
+    # turned by θ in its vertical plane, the lever stays horizontal: the torque is e times
+    # the weight's component across the axis
+    assert beam([0.7], payload)[0, 3] == pytest.approx(twist * math.cos(0.7), rel=1e-12, abs=0)
+    # the nonlinear model: small loads, the same twist (the lever turns with the twist,
+    # a relative change of about dψ²/2 ≈ 1e-6 here)
+    nonlinear = sf.BeamModel(arm, tube, material, nonlinear=True, segments=8)
+    assert nonlinear(np.zeros(1), payload)[0, 3] == pytest.approx(twist, rel=1e-4)
+    # a torque about the axis alone (a wrench, in the tip's axes) twists it linearly, at
+    # any angle: 0.4 rad
+    torque = 0.4 * G_shear * J / L
+    loads = [sf.Wrench("tip", torque=(torque, 0.0, 0.0), expressed="local")]
+    for model in (beam, nonlinear):
+        rows = model(np.zeros(1), 0.0, loads)[0]
+        assert rows[3] == pytest.approx(0.4, rel=1e-9)
