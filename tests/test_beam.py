@@ -864,7 +864,7 @@ def test_an_offset_payload_twists_a_tube_as_saint_venant_torsion():
     tube, material = sf.TubeSection(D, t), sf.Material.aluminium()
     J = math.pi * (D**4 - (D - 2 * t) ** 4) / 32
     E, G_shear = material.youngs_modulus, material.shear_modulus
-    I = math.pi * (D**4 - (D - 2 * t) ** 4) / 64
+    EI = E * math.pi * (D**4 - (D - 2 * t) ** 4) / 64
     arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, 0.0), dofs="spatial")
     beam = sf.BeamModel(arm, tube, material)
     mass, e = 4.0, 0.12
@@ -872,7 +872,7 @@ def test_an_offset_payload_twists_a_tube_as_saint_venant_torsion():
     rows = beam(np.zeros(1), payload)[0]
     twist = mass * G * e * L / (G_shear * J)
     assert rows[3] == pytest.approx(twist, rel=1e-12, abs=0)
-    assert -rows[1] == pytest.approx(mass * G * L**3 / (3 * E * I), rel=1e-12, abs=0)
+    assert -rows[1] == pytest.approx(mass * G * L**3 / (3 * EI), rel=1e-12, abs=0)
     assert beam(np.zeros(1), mass)[0, 3] == 0.0
     # turned by θ in its vertical plane, the lever stays horizontal: the torque is e times
     # the weight's component across the axis
