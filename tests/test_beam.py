@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -888,3 +889,159 @@ def test_an_offset_payload_twists_a_tube_as_saint_venant_torsion():
     for model in (beam, nonlinear):
         rows = model(np.zeros(1), 0.0, loads)[0]
         assert rows[3] == pytest.approx(0.4, rel=1e-9)
+
+
+#: Bad joint stiffnesses for the reference arm: (joint_stiffness, error, message).
+UNIT = "[N·m/rad, N/m for a prismatic joint]"
+BAD_STIFFNESS = [
+    (0, sf.ParameterError, f"joint_stiffness must be > 0 {UNIT}, got 0"),
+    (-2e4, sf.ParameterError, f"joint_stiffness must be > 0 {UNIT}, got -20000.0"),
+    ({"joint1": 0.0}, sf.ParameterError, f"joint_stiffness['joint1'] must be > 0 {UNIT}, got 0.0"),
+    ({"joint2": -1}, sf.ParameterError, f"joint_stiffness['joint2'] must be > 0 {UNIT}, got -1"),
+    (
+        math.nan,
+        sf.NonFiniteError,
+        f"joint_stiffness must be finite {UNIT} (leave a rigid joint out), got nan",
+    ),
+    (
+        {"joint1": math.inf},
+        sf.NonFiniteError,
+        f"joint_stiffness['joint1'] must be finite {UNIT} (leave a rigid joint out), got inf",
+    ),
+    (
+        "stiff",
+        sf.ParameterError,
+        f"joint_stiffness must be a number > 0 {UNIT}, or a dict joint name -> number, got 'stiff'",
+    ),
+    (
+        {"jiont2": 1e4},
+        sf.UnknownNameError,
+        "joint_stiffness names 'jiont2', which is not an actuated joint of the arm (the "
+        "closest: 'joint2', 'joint1'); actuated joints are: joint1, joint2",
+    ),
+    (
+        {1: 1e4},
+        sf.ParameterError,
+        "joint_stiffness keys must be joint names (strings), got 1; actuated joints are: "
+        "joint1, joint2",
+    ),
+]
+
+
+def assert_unchanged(arm, before):
+    """The arm still has its model, gravity and tip (``before`` from :func:`arm_state`)."""
+    model, gravity, tip = before
+    assert arm.deflection_model is model
+    assert_close(arm.model.gravity.linear, gravity, atol=0)
+    assert_close(arm.tip_position([0.3, -0.4], 1.0), tip, atol=0)
+
+
+def arm_state(arm):
+    return arm.deflection_model, arm.model.gravity.linear.copy(), arm.tip_position([0.3, -0.4], 1.0)
+
+
+@pytest.mark.parametrize(("stiffness", "error", "message"), BAD_STIFFNESS)
+def test_a_bad_joint_stiffness_is_named_and_the_arm_left_unchanged(stiffness, error, message):
+    arm = sf.load_reference_arm("planar")
+    before = arm_state(arm)
+    with raises_exactly(error, message):
+        RIG.beam_model(arm, joint_stiffness=stiffness)
+    assert_unchanged(arm, before)
+
+
+def test_a_stiffness_on_a_mimic_joint_names_the_joint_it_follows():
+    # a mimic joint has no actuator: the joint it follows carries its torque (times its
+    # multiplier) and gives by the same Δθ (the mimic by its multiplier times it)
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(False), tip_frame="tip", dofs="spatial")
+    arm.set_deflection_model(RIG.beam_model(arm))
+    before = arm_state(arm)
+    with raises_exactly(
+        sf.ParameterError,
+        "joint_stiffness names mimic joint 'side_cam', which follows 'joint2' and has no "
+        "actuator of its own: give the stiffness of 'joint2' (the generalised torque of the "
+        "joint it follows includes its own)",
+    ):
+        RIG.beam_model(arm, joint_stiffness={"joint1": 2e4, "side_cam": 1e4})
+    assert_unchanged(arm, before)
+
+
+@pytest.mark.parametrize(
+    ("make", "error", "message"),
+    [
+        (
+            lambda: {"loads": [sf.Wrench("tpi", (0.0, -50.0, 0.0))]},
+            sf.UnknownNameError,
+            "wrench frame 'tpi' is not a frame of the arm (the closest: 'tip')",
+        ),
+        (
+            lambda: {"loads": [sf.Wrench("link_2", (0.0, -50.0, 0.0))]},
+            sf.UnknownNameError,
+            "wrench frame 'link_2' is not a frame of the arm (the closest: 'link2', 'link1', "
+            "'link2_dy')",
+        ),
+        (
+            lambda: {"loads": [sf.Wrench("tip", (0.0, math.nan, 0.0))]},
+            sf.NonFiniteError,
+            "wrench force at 'tip' must be finite, got nan at index 1: [0.0, nan, 0.0]",
+        ),
+        (
+            lambda: {"loads": [sf.Wrench("tip", torque=(0.0, 0.0, -math.inf), expressed="local")]},
+            sf.NonFiniteError,
+            "wrench torque at 'tip' must be finite, got -inf at index 2: [0.0, 0.0, -inf]",
+        ),
+        (
+            lambda: {"payload": sf.Payload(1.0, inertia=np.diag([1.0, 1.0, -0.5]))},
+            sf.ParameterError,
+            "payload inertia must be positive semi-definite, got [[1.0, 0.0, 0.0], "
+            "[0.0, 1.0, 0.0], [0.0, 0.0, -0.5]] (principal moments [-0.5, 1.0, 1.0] kg·m²)",
+        ),
+        (
+            lambda: {"payload": sf.Payload(1.0, inertia=np.diag([1.0, 1.0, 3.0]))},
+            sf.ParameterError,
+            "payload inertia breaks the triangle inequality of a rigid body: principal "
+            "moments [1.0, 1.0, 3.0] kg·m², and 1 + 1 < 3",
+        ),
+    ],
+    ids=["frame", "frame-closest", "nan-force", "inf-torque", "inertia-psd", "inertia-triangle"],
+)
+def test_bad_loads_are_named_and_the_arm_left_unchanged(make, error, message):
+    # every call that takes loads: the deflection, the joints', the tip, the Jacobian (a
+    # Payload is refused where it is made, before any call)
+    arm = sf.load_reference_arm("planar")
+    arm.set_deflection_model(RIG.beam_model(arm, joint_stiffness=2e4))
+    before = arm_state(arm)
+    for call in (arm.deflection, arm.joint_deflection, arm.tip_position, arm.total_jacobian):
+        with raises_exactly(error, message):
+            call([0.3, -0.4], **{"payload": 1.0, **make()})
+        assert_unchanged(arm, before)
+
+
+def test_a_soft_joint_past_buckling_is_refused_not_folded_over():
+    # a rigid arm standing up on a soft joint 1 (20 N·m/rad, below the ~28 N·m/rad of
+    # gravity's overturning stiffness): the nonlinear model refuses it, naming the joint,
+    # rather than returning a folded-over equilibrium; the arm is left as it was
+    arm = sf.FlexibleArm.from_urdf(arm_urdf(), flexible_links=[], tip_frame="tip")
+    arm.set_deflection_model(sf.BeamModel(arm, nonlinear=True, joint_stiffness=20.0))
+    theta = [math.pi / 2 + 0.01, 0.0]
+    fine = arm.joint_deflection([0.3, -0.4], 0.0)
+    with pytest.raises(sf.ConvergenceError) as info:
+        arm.joint_deflection(theta, 0.0)
+    found = re.fullmatch(
+        r"no stable static equilibrium found for payload=0\.0 kg at theta=\[1\.5807963267948966, "
+        r"0\.0\] rad \(segments=8\): the load buckles the undeformed arm \(its tangent "
+        r"stiffness loses positive definiteness at (\S+) of the full load \(gravity and "
+        r"payload\), in a mode mostly of joint 'joint1'\); an equilibrium past buckling, "
+        r"folded over, is not taken",
+        str(info.value),
+    )
+    assert found is not None, str(info.value)
+    # the critical fraction: det(K − λ·H) = 0, H gravity's overturning stiffness of the
+    # upright 2R (first moments of the bodies beyond each joint), both joints at 20
+    (a1, a2), (m1, m2) = RIG.lengths, (RIG.link_mass(0), RIG.link_mass(1))
+    S1, S2 = m1 * a1 / 2 + m2 * (a1 + a2 / 2), m2 * a2 / 2
+    H = G * math.cos(0.01) * np.array([[S1, S2], [S2, S2]])
+    assert float(found[1]) == pytest.approx(1 / np.linalg.eigvals(H / 20.0).max(), rel=1e-5)
+    assert_close(arm.joint_deflection([0.3, -0.4], 0.0), fine, atol=0)
+    # stiffer than gravity's overturning, it stands
+    arm.set_deflection_model(sf.BeamModel(arm, nonlinear=True, joint_stiffness=60.0))
+    assert abs(arm.joint_deflection(theta, 0.0)[0]) < 0.1

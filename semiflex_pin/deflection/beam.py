@@ -852,6 +852,11 @@ def _joint_stiffness(arm: ArmModel, value: object) -> np.ndarray | None:
     if isinstance(value, Mapping):
         out = np.full(len(names), math.inf)
         for name, k in value.items():
+            if not isinstance(name, str):
+                raise ParameterError(
+                    f"joint_stiffness keys must be joint names (strings), got {name!r}; "
+                    f"actuated joints are: {', '.join(names)}"
+                )
             if name in arm.extended.mimic:
                 leader = arm.extended.mimic[name]
                 raise ParameterError(
@@ -859,13 +864,13 @@ def _joint_stiffness(arm: ArmModel, value: object) -> np.ndarray | None:
                     f"and has no actuator of its own: give the stiffness of {leader!r} (the "
                     "generalised torque of the joint it follows includes its own)"
                 )
-            if not isinstance(name, str) or name not in names:
-                close = difflib.get_close_matches(str(name), names, n=3, cutoff=0.4)
+            if name not in names:
+                close = difflib.get_close_matches(name, names, n=3, cutoff=0.4)
                 hint = f"the closest: {', '.join(map(repr, close))}" if close else "none is close"
                 raise UnknownNameError(
                     f"joint_stiffness names {name!r}, which is not an actuated joint of the "
                     f"arm ({hint}); actuated joints are: {', '.join(names)}",
-                    name=str(name),
+                    name=name,
                     candidates=close or names,
                 )
             out[names.index(name)] = _stiffness(k, f"joint_stiffness[{name!r}]")
