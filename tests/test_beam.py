@@ -1045,3 +1045,36 @@ def test_a_soft_joint_past_buckling_is_refused_not_folded_over():
     # stiffer than gravity's overturning, it stands
     arm.set_deflection_model(sf.BeamModel(arm, nonlinear=True, joint_stiffness=60.0))
     assert abs(arm.joint_deflection(theta, 0.0)[0]) < 0.1
+
+
+@pytest.mark.parametrize("leader", [False, True], ids=["mimic", "joint-of-theta"])
+def test_the_nonlinear_model_holds_a_branch_on_mimic_joints(leader):
+    # Pinocchio's gravity derivatives do not take mimic joints: the segmented model holds
+    # them as joints of their own, set from the joint they follow. Under loads a million
+    # times smaller (linear range), with the branch's joint at a segment end (k = 5, 10),
+    # the branch loads link1 as in the linear model; derivatives by finite differences,
+    # also where the mimic follows a compliant joint (its torque on the leader's spring)
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(leader), tip_frame="tip", dofs="spatial")
+    plain = sf.FlexibleArm.from_urdf(arm_urdf(), tip_frame="tip", dofs="spatial")
+    for a in (arm, plain):
+        a.model.gravity = pin.Motion(np.array([0.0, 0.0, -G * 1e-6]), np.zeros(3))
+    theta = np.radians([20.0, 30.0])
+    loads = [sf.Wrench("lens", (4e-6, -25e-6, 9e-6))]
+    linear = RIG.beam_model(arm)(theta, 0.5e-6, loads) - RIG.beam_model(plain)(theta, 0.5e-6)
+    for k in (5, 10):
+        nonlinear = RIG.beam_model(arm, nonlinear=True, segments=k)(theta, 0.5e-6, loads)
+        nonlinear -= RIG.beam_model(plain, nonlinear=True, segments=k)(theta, 0.5e-6)
+        assert rel_err(nonlinear, linear) < 1e-8
+    arm.model.gravity = pin.Motion(np.array([0.0, 0.0, -G]), np.zeros(3))
+    loads = [sf.Wrench("lens", (4.0, -25.0, 9.0))]
+    model = RIG.beam_model(arm, nonlinear=True, segments=4, joint_stiffness=2e3)
+    J = model.jacobian(theta, 0.5, loads)
+    assert rel_err(J, numerical_jacobian(lambda t: model(t, 0.5, loads), theta)) < 1e-7
+    Jj = model.joint_jacobian(theta, 0.5, loads)
+    expected = numerical_jacobian(lambda t: model.joint_deflection(t, 0.5, loads), theta)
+    assert rel_err(Jj, expected) < 1e-7
+    # the leader's spring carries the mimic's torque: the linear Δθ (statics on the
+    # undeformed arm) to the order of Δθ itself (1e-2 rad here; without the mimic's
+    # torque on it, Δθ2 is off by a quarter)
+    linear = RIG.beam_model(arm, joint_stiffness=2e3).joint_deflection(theta, 0.5, loads)
+    assert rel_err(model.joint_deflection(theta, 0.5, loads), linear) < 1e-2

@@ -75,6 +75,10 @@ class StaticProblem:
             stability; else the LU step, and the real eigenvalues (:func:`stable`).
         groups: (name, indices in x) of each part of the unknowns (a link's segments, a
             joint), named by the buckling error.
+        coupling: (nv, nx) velocity of the model per unit rate of each unknown, where an
+            unknown moves more than its own joint (a compliant joint that a mimic joint
+            follows): the residual is ∇U + Cᵀ·τ and the tangent ∇²U + Cᵀ·(∂τ/∂q)·C. None:
+            each unknown moves its own joint (``x_v``).
     """
 
     model: pin.Model
@@ -88,6 +92,7 @@ class StaticProblem:
     forces: Forces | None = None
     symmetric: bool = True
     groups: Sequence[tuple[str, np.ndarray]] = ()
+    coupling: np.ndarray | None = None
 
     def write(self, x: np.ndarray) -> None:
         """Put the unknowns x into :attr:`q`."""
@@ -105,6 +110,9 @@ class StaticProblem:
         else:
             tau, dg = self.forces(self.q, factor)
         force, stiffness = self.springs(x)
+        C = self.coupling
+        if C is not None:
+            return force + C.T @ tau, stiffness + C.T @ dg @ C
         x_v = self.x_v
         return force + tau[x_v], stiffness + dg.take(x_v, 0).take(x_v, 1)
 

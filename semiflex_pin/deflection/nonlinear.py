@@ -39,7 +39,7 @@ from .newton import (
     StaticProblem,
     solve_equilibrium,
 )
-from .segments import beam_riders, block_stiffness, body_placement, segmented_model
+from .segments import beam_riders, block_stiffness, body_placement, mimic_copy, segmented_model
 from .springs import BlockSprings
 from .workers import (
     run_parallel,
@@ -419,6 +419,7 @@ class SegmentedBeams:
             self._x_matrix = np.zeros((nc + nz, nc + nz))
             self._x_matrix[range(nc), range(nc)] = self._kc
             self._x_matrix[nc:, nc:] = self._springs.matrix
+        self._mimic_setup(new_of, nc + nz)
         self._groups = [
             (f"joint {arm.joint_names[c]!r}", np.array([a])) for a, c in enumerate(self.compliant)
         ] + [
@@ -426,6 +427,57 @@ class SegmentedBeams:
             for i, info in enumerate(infos)
         ]
         self._lock = threading.RLock()
+
+    def _mimic_setup(self, new_of: dict[int, int], nx: int) -> None:
+        """The mimic joints of the arm, independent in :attr:`model`, and how θ moves them.
+
+        Each is set to scaling·θ_leader + offset (:meth:`set_theta`; a leader that is not a
+        joint of θ stays at its neutral value). The map from θ rates to the model's
+        velocity (:attr:`_theta_map`, the leader's column gets the mimic's scaling) enters
+        ∂τ/∂θ; where a mimic follows a compliant joint, the unknowns' coupling of
+        :class:`~semiflex_pin.deflection.newton.StaticProblem` (``_x_coupling``).
+        """
+        arm = self.beam.arm
+        src, new = arm.model, self.model
+        column = {int(q): c for c, q in enumerate(arm.layout.theta_q_indices)}
+        neutral = arm.layout.neutral
+        q_idx, v_idx, cols, gains, consts = [], [], [], [], []
+        for j in range(1, src.njoints):
+            if src.joints[j].shortname() != "JointModelMimic" or j not in new_of:
+                continue
+            copy = mimic_copy(src, j)
+            jn = new.joints[new_of[j]]
+            col = column.get(copy.leader_q, -1)
+            q_idx.append(jn.idx_q)
+            v_idx.append(jn.idx_v)
+            cols.append(max(col, 0))
+            gains.append(copy.scaling if col >= 0 else 0.0)
+            leader = 0.0 if col >= 0 else float(neutral[copy.leader_q])
+            consts.append(copy.offset + copy.scaling * leader)
+        self._mimic_q = np.array(q_idx, dtype=int)
+        self._mimic_v = np.array(v_idx, dtype=int)
+        self._mimic_col = np.array(cols, dtype=int)
+        self._mimic_gain = np.array(gains, dtype=float)
+        self._mimic_const = np.array(consts, dtype=float)
+        n = self._theta_v.size
+        self._theta_map: np.ndarray | None = None
+        self._x_coupling: np.ndarray | None = None
+        if not self._mimic_gain.any():
+            return
+        self._theta_map = np.zeros((new.nv, n))
+        self._theta_map[self._theta_v, np.arange(n)] = 1.0
+        np.add.at(self._theta_map, (self._mimic_v, self._mimic_col), self._mimic_gain)
+        position = {int(c): a for a, c in enumerate(self.compliant)}
+        follows = [
+            (v, position[int(c)], g)
+            for v, c, g in zip(self._mimic_v, self._mimic_col, self._mimic_gain)
+            if g != 0.0 and int(c) in position
+        ]
+        if follows:
+            self._x_coupling = np.zeros((new.nv, nx))
+            self._x_coupling[self._x_v, np.arange(nx)] = 1.0
+            for v, a, g in follows:
+                self._x_coupling[v, a] += g
 
     def mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where flexible link i's mass goes: (joint, point, mass) per point mass.
@@ -559,6 +611,8 @@ class SegmentedBeams:
             q[self._theta_q[c] + 1] = np.sin(theta[c])
         else:
             q[self._theta_q] = theta
+        if self._mimic_q.size:  # mimic joints follow (independent joints in the model)
+            q[self._mimic_q] = self._mimic_const + self._mimic_gain * theta[self._mimic_col]
 
     def set_payload(self, payload: float | Payload) -> None:
         """Put the payload on the tip frame's body, replacing the last one (0: none).
@@ -758,6 +812,7 @@ class SegmentedBeams:
             forces=forces,
             symmetric=symmetric,
             groups=self._groups,
+            coupling=self._x_coupling,
         )
 
     # ------------------------------------------------------------------ deflection rows
@@ -997,7 +1052,16 @@ class SegmentedBeams:
             hessian = self.joint_springs(x)[1]
         else:
             hessian = self.springs(eq.z.ravel())[1]
-        dx = -np.linalg.solve(hessian + dg[np.ix_(x_v, x_v)], dg[np.ix_(x_v, self._theta_v)])
+        if self._x_coupling is not None:  # a mimic joint follows a compliant joint
+            C = self._x_coupling
+            tangent, by_theta = C.T @ dg @ C, C.T @ dg
+        else:
+            tangent, by_theta = dg[np.ix_(x_v, x_v)], dg[x_v]
+        if self._theta_map is not None:  # mimic joints move with θ
+            by_theta = by_theta @ self._theta_map
+        else:
+            by_theta = by_theta[:, self._theta_v]
+        dx = -np.linalg.solve(hessian + tangent, by_theta)
         joints[self.compliant] = dx[:nc]
         dz = dx[nc:]
         if not m:

@@ -19,11 +19,13 @@ if TYPE_CHECKING:
 
 __all__ = [
     "JOINT_MODELS",
+    "MimicCopy",
     "Riders",
     "SegmentedTopology",
     "beam_riders",
     "block_stiffness",
     "body_placement",
+    "mimic_copy",
     "ride_body",
     "segmented_model",
 ]
@@ -199,6 +201,57 @@ class SegmentedTopology:
     carriers: np.ndarray
 
 
+@dataclass(frozen=True)
+class MimicCopy:
+    """A mimic joint of ``src`` as the independent joint that replaces it in the copy.
+
+    Pinocchio's gravity derivatives do not take mimic joints: the segmented model holds each
+    as a joint of its own, set to ``scaling · q_leader + offset`` with the joint it follows
+    (:meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.set_theta`).
+
+    Attributes:
+        joint: The mimic joint in ``src``.
+        leader_q: Index in ``src``'s q of the joint it follows.
+        scaling: Its motion per unit of the leader's.
+        offset: Its value when the leader's is 0 [rad, m].
+        model: The independent joint model (revolute or prismatic about the same axis).
+    """
+
+    joint: int
+    leader_q: int
+    scaling: float
+    offset: float
+    model: object
+
+
+def mimic_copy(src: pin.Model, j: int) -> MimicCopy:
+    """The :class:`MimicCopy` of mimic joint ``j`` of ``src``.
+
+    Its axis and kind are read from its motion subspace at the neutral configuration
+    (scaling times the axis of the joint it moves by).
+
+    Raises:
+        InvalidOptionError: A mimic joint that neither turns nor slides about one axis.
+    """
+    jmodel = src.joints[j]
+    mimic = jmodel.extract()
+    scaling, offset = float(mimic.scaling), float(mimic.offset)
+    jdata = jmodel.createData()
+    jmodel.calc(jdata, pin.neutral(src))
+    S = np.asarray(jdata.S).reshape(6, -1)
+    if S.shape[1] != 1 or scaling == 0.0:
+        raise InvalidOptionError(
+            f"mimic joint {src.names[j]!r} is not a revolute or prismatic joint with a "
+            "non-zero multiplier: the nonlinear beam model cannot hold it"
+        )
+    motion = S[:, 0] / scaling
+    turns = bool(np.linalg.norm(motion[3:]) > 0.5)
+    axis = motion[3:] if turns else motion[:3]
+    axis = axis / np.linalg.norm(axis)
+    kind = pin.JointModelRevoluteUnaligned if turns else pin.JointModelPrismaticUnaligned
+    return MimicCopy(j, int(jmodel.idx_q), scaling, offset, kind(axis))
+
+
 def segmented_model(
     src: pin.Model,
     infos: Sequence[FlexibleLinkInfo],
@@ -216,8 +269,9 @@ def segmented_model(
     Every joint and frame of ``src`` is copied, and the deflection block of each flexible
     link is replaced by k blocks of the same virtual joints, at :data:`BLOCK_AT` of each
     segment (see :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams`); the frames and
-    side-branch joints of :class:`Riders` hang from the segment body they sit on. Joints
-    are added depth-first (Pinocchio's algorithms need each subtree contiguous).
+    side-branch joints of :class:`Riders` hang from the segment body they sit on; a mimic
+    joint becomes an independent joint (:func:`mimic_copy`). Joints are added depth-first
+    (Pinocchio's algorithms need each subtree contiguous).
 
     Args:
         src: The arm's model.
@@ -266,8 +320,11 @@ def segmented_model(
     stack = list(reversed(copies(0, 0, identity)))
     while stack:
         i, s, b, parent, placement = stack.pop()
-        if s < 0:  # a joint of src
-            jn = new.addJoint(parent, src.joints[i], placement, src.names[i])
+        if s < 0:  # a joint of src (a mimic joint as an independent one)
+            jmodel = src.joints[i]
+            if jmodel.shortname() == "JointModelMimic":
+                jmodel = mimic_copy(src, i).model
+            jn = new.addJoint(parent, jmodel, placement, src.names[i])
             new_of[i] = jn
             stack.extend(reversed(copies(i, jn, identity)))
             continue
