@@ -1078,3 +1078,19 @@ def test_the_nonlinear_model_holds_a_branch_on_mimic_joints(leader):
     # torque on it, Δθ2 is off by a quarter)
     linear = RIG.beam_model(arm, joint_stiffness=2e3).joint_deflection(theta, 0.5, loads)
     assert rel_err(model.joint_deflection(theta, 0.5, loads), linear) < 1e-2
+
+
+def test_vibration_refuses_mimic_joints_that_follow_a_joint_of_theta():
+    # the segmented model holds them as joints of their own: right in the statics, but
+    # the dynamics' velocities would leave their motion with θ out (it used to fail in
+    # Pinocchio with a RuntimeError)
+    from semiflex_pin.dynamics import modes
+
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(False), tip_frame="tip", dofs="spatial")
+    arm.set_deflection_model(RIG.beam_model(arm))
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "vibration of an arm with mimic joints that follow a joint of theta (side_cam) is not "
+        "modelled: their inertia would be missing from the joints they follow",
+    ):
+        modes(arm, [0.3, 0.2], 1.0, count=2, segments=2)

@@ -219,6 +219,11 @@ class SegmentedBeams:
             frame's); its inertia holds the payload of the last call.
         section_inertia: (m, 3, 3) rotary inertia I_s of each link's sections in O_i^I
             axes [kg·m²] (zeros by default).
+        moving_mimic_joints: The mimic joints that follow a joint of θ: :attr:`model`
+            holds every mimic joint as a joint of its own (Pinocchio's gravity derivatives
+            take no mimic joint), set by :meth:`set_theta`; the statics couple them to the
+            joint they follow (∂τ/∂θ, the compliant joints' equilibrium), a velocity of
+            :attr:`model` does not.
     """
 
     def __init__(
@@ -441,7 +446,7 @@ class SegmentedBeams:
         src, new = arm.model, self.model
         column = {int(q): c for c, q in enumerate(arm.layout.theta_q_indices)}
         neutral = arm.layout.neutral
-        q_idx, v_idx, cols, gains, consts = [], [], [], [], []
+        q_idx, v_idx, cols, gains, consts, moving = [], [], [], [], [], []
         for j in range(1, src.njoints):
             if src.joints[j].shortname() != "JointModelMimic" or j not in new_of:
                 continue
@@ -452,8 +457,11 @@ class SegmentedBeams:
             v_idx.append(jn.idx_v)
             cols.append(max(col, 0))
             gains.append(copy.scaling if col >= 0 else 0.0)
+            if col >= 0:
+                moving.append(src.names[j])
             leader = 0.0 if col >= 0 else float(neutral[copy.leader_q])
             consts.append(copy.offset + copy.scaling * leader)
+        self.moving_mimic_joints: tuple[str, ...] = tuple(moving)
         self._mimic_q = np.array(q_idx, dtype=int)
         self._mimic_v = np.array(v_idx, dtype=int)
         self._mimic_col = np.array(cols, dtype=int)

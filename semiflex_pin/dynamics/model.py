@@ -97,7 +97,8 @@ class SegmentedDynamics:
 
         Raises:
             InvalidOptionError: ``beam`` is not a BeamModel, or leaves the links' own
-                weight out (``include_self_weight=False``: the links would have no mass).
+                weight out (``include_self_weight=False``: the links would have no mass),
+                or the arm has mimic joints that follow a joint of θ.
             ParameterError: ``segments`` not an integer >= 1, a flexible link without
                 an inertial (or of zero mass) in the URDF, or with its centre of mass
                 beyond its ends.
@@ -139,6 +140,12 @@ class SegmentedDynamics:
         ]
         self.section_inertia = np.array(inertias).reshape(len(infos), 3, 3)
         self.segmented = seg = SegmentedBeams(beam, k, section_inertia=self.section_inertia)
+        if seg.moving_mimic_joints:  # their motion with θ is not in the velocities here
+            raise InvalidOptionError(
+                f"vibration of an arm with mimic joints that follow a joint of theta "
+                f"({', '.join(seg.moving_mimic_joints)}) is not modelled: their inertia "
+                "would be missing from the joints they follow"
+            )
         self.model = model = seg.model
         self.data = seg.data
         self.coordinates = tuple(model.names[int(j)] for j in seg.segment_joints.ravel())
