@@ -180,7 +180,9 @@ class BeamModel(DeflectionModel):
                 model only).
             joint_stiffness: Stiffness of the actuated joints [N·m/rad, N/m for prismatic
                 joints]: one number for every joint, or a dict joint name → stiffness;
-                None: rigid joints.
+                None: rigid joints. A mimic joint has no stiffness of its own: it gives
+                with the joint it follows (its multiplier times that joint's Δθ), whose
+                torque includes the mimic's own times its multiplier.
 
         Raises:
             ParameterError: A wrong section or material, a link missing from a dict, a
