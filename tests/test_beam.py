@@ -606,19 +606,22 @@ BRANCH_AT, BRANCH_MASS = np.array([0.2, 0.03, 0.01]), 0.8
 BRANCH_COM, BRANCH_LENS = np.array([0.06, 0.0, 0.03]), np.array([0.1, 0.0, 0.02])
 
 
-def moving_branch_urdf(leader: bool) -> str:
+def moving_branch_urdf(leader: bool, prismatic: bool = False) -> str:
     """The reference arm with a side branch on link1 (before its end) that moves with θ.
 
     ``leader`` False: the branch's joint ``side_cam`` (about link1's y) is a mimic of
-    joint2 (multiplier 0.5, offset 0.1 rad); True: the branch's joint ``hand`` is a joint of
-    θ, and joint2 a mimic of it (romeo's hand: the chain's joints follow a joint off it).
+    joint2 (multiplier 0.5, offset 0.1 rad; ``prismatic``: sliding along link1's y,
+    0.05 m/rad and 0.01 m); True: the branch's joint ``hand`` is a joint of θ, and joint2
+    a mimic of it (romeo's hand: the chain's joints follow a joint off it).
     """
     text = arm_urdf().read_text()
     name = "hand" if leader else "side_cam"
-    mimic = "" if leader else '<mimic joint="joint2" multiplier="0.5" offset="0.1"/>'
+    gain, offset = (0.05, 0.01) if prismatic else (0.5, 0.1)
+    mimic = "" if leader else f'<mimic joint="joint2" multiplier="{gain}" offset="{offset}"/>'
+    kind = "prismatic" if prismatic else "revolute"
     x, y, z = BRANCH_AT
     branch = (
-        f'<joint name="{name}" type="revolute"><parent link="link1"/><child link="side_arm"/>'
+        f'<joint name="{name}" type="{kind}"><parent link="link1"/><child link="side_arm"/>'
         f'<origin xyz="{x} {y} {z}"/><axis xyz="0 1 0"/>{mimic}'
         '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
         '<link name="side_arm"><inertial><origin xyz="{} {} {}"/><mass value="{}"/>'.format(
@@ -640,12 +643,21 @@ def moving_branch_urdf(leader: bool) -> str:
     return text.replace("</robot>", branch)
 
 
-@pytest.mark.parametrize("leader", [False, True], ids=["mimic", "joint-of-theta"])
-def test_a_branch_that_moves_with_theta_loads_the_link_where_it_is(leader):
-    # a rigid branch turning about link1's y by φ(θ) on a joint at p on the beam: at θ it
-    # loads link1 at p by its weight and the moment of its weight about p (and a wrench at
-    # a frame on it likewise); superposition on the plain reference arm, closed forms
-    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(leader), tip_frame="tip", dofs="spatial")
+BRANCHES = pytest.mark.parametrize(
+    ("leader", "prismatic"),
+    [(False, False), (True, False), (False, True)],
+    ids=["mimic", "joint-of-theta", "prismatic-mimic"],
+)
+
+
+@BRANCHES
+def test_a_branch_that_moves_with_theta_loads_the_link_where_it_is(leader, prismatic):
+    # a rigid branch turning about link1's y by φ(θ) (or sliding along it by s(θ)) on a
+    # joint at p on the beam: at θ it loads link1 at p by its weight and the moment of its
+    # weight about p (and a wrench at a frame on it likewise); superposition on the plain
+    # reference arm, closed forms
+    urdf = moving_branch_urdf(leader, prismatic)
+    arm = sf.FlexibleArm.from_urdf(urdf, tip_frame="tip", dofs="spatial")
     plain = sf.FlexibleArm.from_urdf(arm_urdf(), tip_frame="tip", dofs="spatial")
     assert arm.joint_names == (("joint1", "hand") if leader else ("joint1", "joint2"))
     branch = "hand" if leader else "side_cam"
@@ -655,12 +667,20 @@ def test_a_branch_that_moves_with_theta_loads_the_link_where_it_is(leader):
     beam, beam0 = RIG.beam_model(arm), RIG.beam_model(plain)
     (hung,) = beam.attachments[0].branches
     assert hung.joint == branch and beam.attachments[1].branches == ()
-    assert_close(hung.origin, BRANCH_AT - [RIG.lengths[0], 0, 0], atol=1e-15)  # in O_1^I
+    at_zero = [0.0, 0.01 if prismatic else 0.0, 0.0]  # the joint's origin at θ = 0, in O_1^I
+    assert_close(hung.origin, BRANCH_AT + at_zero - [RIG.lengths[0], 0, 0], atol=1e-15)
     theta = np.radians([20.0, 30.0])
     phi = theta[1] if leader else 0.5 * theta[1] + 0.1
     Ry = np.array(
         [[math.cos(phi), 0, math.sin(phi)], [0, 1, 0], [-math.sin(phi), 0, math.cos(phi)]]
     )
+
+    def placed(point):
+        """A point of the branch, from its joint's origin in link1's axes, at θ [m]."""
+        if prismatic:
+            return point + (0.05 * theta[1] + 0.01) * np.array([0.0, 1.0, 0.0])
+        return Ry @ point
+
     R1 = np.array(  # link1's axes in the world (base turned by π/2 about x, joint1 about z)
         [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
     ) @ np.array(
@@ -675,13 +695,13 @@ def test_a_branch_that_moves_with_theta_loads_the_link_where_it_is(leader):
     F_lens = R1.T @ push
     section, material, L = RIG.section(), RIG.material(), RIG.lengths[0]
     weight = cantilever_tip(
-        BRANCH_AT[0], BRANCH_AT[1:], F, np.cross(Ry @ BRANCH_COM, F), L, section, material
+        BRANCH_AT[0], BRANCH_AT[1:], F, np.cross(placed(BRANCH_COM), F), L, section, material
     )
     lens = cantilever_tip(
         BRANCH_AT[0],
         BRANCH_AT[1:],
         F_lens,
-        np.cross(Ry @ BRANCH_LENS, F_lens),
+        np.cross(placed(BRANCH_LENS), F_lens),
         L,
         section,
         material,
@@ -1047,14 +1067,15 @@ def test_a_soft_joint_past_buckling_is_refused_not_folded_over():
     assert abs(arm.joint_deflection(theta, 0.0)[0]) < 0.1
 
 
-@pytest.mark.parametrize("leader", [False, True], ids=["mimic", "joint-of-theta"])
-def test_the_nonlinear_model_holds_a_branch_on_mimic_joints(leader):
+@BRANCHES
+def test_the_nonlinear_model_holds_a_branch_on_mimic_joints(leader, prismatic):
     # Pinocchio's gravity derivatives do not take mimic joints: the segmented model holds
     # them as joints of their own, set from the joint they follow. Under loads a million
     # times smaller (linear range), with the branch's joint at a segment end (k = 5, 10),
     # the branch loads link1 as in the linear model; derivatives by finite differences,
     # also where the mimic follows a compliant joint (its torque on the leader's spring)
-    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(leader), tip_frame="tip", dofs="spatial")
+    urdf = moving_branch_urdf(leader, prismatic)
+    arm = sf.FlexibleArm.from_urdf(urdf, tip_frame="tip", dofs="spatial")
     plain = sf.FlexibleArm.from_urdf(arm_urdf(), tip_frame="tip", dofs="spatial")
     for a in (arm, plain):
         a.model.gravity = pin.Motion(np.array([0.0, 0.0, -G * 1e-6]), np.zeros(3))

@@ -68,7 +68,8 @@ class AttachedBranch:
     Attributes:
         joint: Its name (a joint of ``arm.model``).
         joint_id: Its Pinocchio joint index.
-        origin: Its origin in O_i^I at zero deflection [m].
+        origin: Its origin in O_i^I at θ = 0 and zero deflection [m] (a mimic joint at
+            its offset): where it loads the link.
     """
 
     joint: str
