@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -526,7 +527,9 @@ def test_bodies_fixed_on_a_link_load_it_where_they_are():
     # (its joint held at neutral) on the beam, the camera beyond the end rigidly at the tip,
     # the hub behind the clamp nothing; by superposition of the closed forms
     L = 0.5
-    arm = sf.FlexibleArm.from_urdf(branchy_urdf(L), flexible_links=["link1"], dofs="spatial")
+    arm = sf.FlexibleArm.from_urdf(
+        branchy_urdf(L), flexible_links=["link1"], dofs="spatial", tip_frame="tip"
+    )
     beam = sf.BeamModel(arm, SECTION, ALU)
     theta = np.array([0.4])
     g = np.array([math.sin(0.4), math.cos(0.4), 0.0]) * -G  # gravity in link1's frame
@@ -540,7 +543,9 @@ def test_bodies_fixed_on_a_link_load_it_where_they_are():
     # Pinocchio merged them into joint1's body; the pieces sum to it
     merged = arm.model.inertias[arm.model.getJointId("joint1")]
     assert math.isclose(merged.mass, 3.4, rel_tol=1e-12)  # the side branch is a joint of its own
-    assert sorted(b.link for b in beam.attachments[0].bodies) == ["camera", "motor", "side"]
+    # every body fixed on link1 is attached (the hub too: behind the clamp, it loads nothing)
+    attached = sorted(b.link for b in beam.attachments[0].bodies)
+    assert attached == ["camera", "hub", "motor", "side"]
     # a wrench at the marker frame (on the beam) and a torque at the tip frame (beyond)
     force, torque = np.array([5.0, -40.0, 12.0]), np.array([0.0, 0.0, 3.0])
     loads = [sf.Wrench("marker", force, expressed="local"), sf.Wrench("tip", torque=torque)]
@@ -593,3 +598,520 @@ def test_a_motor_on_link1_of_the_reference_arm():
     load = cantilever_tip(0.3, (0, 0), g, np.zeros(3), RIG.lengths[0], section, material)
     assert rel_err(after[0] - before[0], load[[0, 1, 5]]) < 1e-10
     assert_close(after[1], before[1], atol=0)
+
+
+#: The moving side branch of :func:`moving_branch_urdf`: its joint's origin on link1 [m],
+#: its body's mass [kg] and centre of mass in its own frame [m], and the lens frame on it.
+BRANCH_AT, BRANCH_MASS = np.array([0.2, 0.03, 0.01]), 0.8
+BRANCH_COM, BRANCH_LENS = np.array([0.06, 0.0, 0.03]), np.array([0.1, 0.0, 0.02])
+
+
+def moving_branch_urdf(leader: bool, prismatic: bool = False) -> str:
+    """The reference arm with a side branch on link1 (before its end) that moves with θ.
+
+    ``leader`` False: the branch's joint ``side_cam`` (about link1's y) is a mimic of
+    joint2 (multiplier 0.5, offset 0.1 rad; ``prismatic``: sliding along link1's y,
+    0.05 m/rad and 0.01 m); True: the branch's joint ``hand`` is a joint of θ, and joint2
+    a mimic of it (romeo's hand: the chain's joints follow a joint off it).
+    """
+    text = arm_urdf().read_text()
+    name = "hand" if leader else "side_cam"
+    gain, offset = (0.05, 0.01) if prismatic else (0.5, 0.1)
+    mimic = "" if leader else f'<mimic joint="joint2" multiplier="{gain}" offset="{offset}"/>'
+    kind = "prismatic" if prismatic else "revolute"
+    x, y, z = BRANCH_AT
+    branch = (
+        f'<joint name="{name}" type="{kind}"><parent link="link1"/><child link="side_arm"/>'
+        f'<origin xyz="{x} {y} {z}"/><axis xyz="0 1 0"/>{mimic}'
+        '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        '<link name="side_arm"><inertial><origin xyz="{} {} {}"/><mass value="{}"/>'.format(
+            *BRANCH_COM, BRANCH_MASS
+        )
+        + '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>'
+        '<joint name="lens_joint" type="fixed"><parent link="side_arm"/><child link="lens"/>'
+        '<origin xyz="{} {} {}"/></joint><link name="lens"/>\n</robot>'.format(*BRANCH_LENS)
+    )
+    if leader:
+        text = text.replace(
+            '<axis xyz="0 0 1"/>\n    <limit lower="-3.141592653589793" upper="3.141592653589793" '
+            'effort="50" velocity="3"/>\n  </joint>\n  <link name="link2">',
+            '<axis xyz="0 0 1"/><mimic joint="hand"/>\n    <limit lower="-3.141592653589793" '
+            'upper="3.141592653589793" effort="50" velocity="3"/>\n  </joint>\n'
+            '  <link name="link2">',
+        )
+        assert '<mimic joint="hand"/>' in text
+    return text.replace("</robot>", branch)
+
+
+BRANCHES = pytest.mark.parametrize(
+    ("leader", "prismatic"),
+    [(False, False), (True, False), (False, True)],
+    ids=["mimic", "joint-of-theta", "prismatic-mimic"],
+)
+
+
+@BRANCHES
+def test_a_branch_that_moves_with_theta_loads_the_link_where_it_is(leader, prismatic):
+    # a rigid branch turning about link1's y by φ(θ) (or sliding along it by s(θ)) on a
+    # joint at p on the beam: at θ it loads link1 at p by its weight and the moment of its
+    # weight about p (and a wrench at a frame on it likewise); superposition on the plain
+    # reference arm, closed forms
+    urdf = moving_branch_urdf(leader, prismatic)
+    arm = sf.FlexibleArm.from_urdf(urdf, tip_frame="tip", dofs="spatial")
+    plain = sf.FlexibleArm.from_urdf(arm_urdf(), tip_frame="tip", dofs="spatial")
+    assert arm.joint_names == (("joint1", "hand") if leader else ("joint1", "joint2"))
+    branch = "hand" if leader else "side_cam"
+    assert arm.model.joints[arm.model.getJointId(branch)].shortname() == (
+        "JointModelRY" if leader else "JointModelMimic"
+    )
+    beam, beam0 = RIG.beam_model(arm), RIG.beam_model(plain)
+    (hung,) = beam.attachments[0].branches
+    assert hung.joint == branch and beam.attachments[1].branches == ()
+    at_zero = [0.0, 0.01 if prismatic else 0.0, 0.0]  # the joint's origin at θ = 0, in O_1^I
+    assert_close(hung.origin, BRANCH_AT + at_zero - [RIG.lengths[0], 0, 0], atol=1e-15)
+    theta = np.radians([20.0, 30.0])
+    phi = theta[1] if leader else 0.5 * theta[1] + 0.1
+    Ry = np.array(
+        [[math.cos(phi), 0, math.sin(phi)], [0, 1, 0], [-math.sin(phi), 0, math.cos(phi)]]
+    )
+
+    def placed(point):
+        """A point of the branch, from its joint's origin in link1's axes, at θ [m]."""
+        if prismatic:
+            return point + (0.05 * theta[1] + 0.01) * np.array([0.0, 1.0, 0.0])
+        return Ry @ point
+
+    R1 = np.array(  # link1's axes in the world (base turned by π/2 about x, joint1 about z)
+        [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
+    ) @ np.array(
+        [
+            [math.cos(theta[0]), -math.sin(theta[0]), 0],
+            [math.sin(theta[0]), math.cos(theta[0]), 0],
+            [0, 0, 1],
+        ]
+    )
+    F = BRANCH_MASS * R1.T @ np.array([0.0, 0.0, -G])  # the branch's weight in link1's frame
+    push = np.array([4.0, -25.0, 9.0])  # at the lens, in the world
+    F_lens = R1.T @ push
+    section, material, L = RIG.section(), RIG.material(), RIG.lengths[0]
+    weight = cantilever_tip(
+        BRANCH_AT[0], BRANCH_AT[1:], F, np.cross(placed(BRANCH_COM), F), L, section, material
+    )
+    lens = cantilever_tip(
+        BRANCH_AT[0],
+        BRANCH_AT[1:],
+        F_lens,
+        np.cross(placed(BRANCH_LENS), F_lens),
+        L,
+        section,
+        material,
+    )
+    loads = [sf.Wrench("lens", push)]
+    for P, extra, wrench in ((1.0, (), np.zeros(6)), (0.5, loads, lens)):
+        got, base = beam(theta, P, extra), beam0(theta, P)
+        assert rel_err(got[0] - base[0], weight + wrench) < 1e-10
+        if not extra:
+            assert_close(got[1], base[1], atol=0)  # the branch is not beyond link1's end
+    # its placement moves with θ: the Jacobian has it (finite differences), batches agree
+    J = beam.jacobian(theta, 0.5, loads)
+    assert_close(
+        J, numerical_jacobian(lambda t: beam(t, 0.5, loads), theta), atol=1e-9 * abs(J).max()
+    )
+    thetas = theta + RNG.uniform(-1, 1, (4, 2))
+    assert_close(
+        beam.batch(thetas, 0.5, loads=loads),
+        np.array([beam(t, 0.5, loads) for t in thetas]),
+        atol=1e-18,
+        rtol=1e-12,
+    )
+
+
+# ---------------------------------------------------------------------- compliant joints
+def two_r_torques(theta, payload, com=(0.0, 0.0)):
+    """Static torques (what holds the arm) of the rigid reference 2R in its vertical plane.
+
+    The rig's bars (mass m_i at mid-span of a_i), a payload at the tip with its centre of
+    mass at ``com`` (x along link2, y across, in the plane) [kg, m]; gravity along −y of O0.
+    """
+    (a1, a2), (m1, m2) = RIG.lengths, (RIG.link_mass(0), RIG.link_mass(1))
+    t1, t12 = theta[0], theta[0] + theta[1]
+    # x of each centre of mass in O0 (the lever arm of its weight)
+    x_payload = a1 * math.cos(t1) + (a2 + com[0]) * math.cos(t12) - com[1] * math.sin(t12)
+    x2 = a1 * math.cos(t1) + a2 / 2 * math.cos(t12)
+    tau1 = G * (m1 * a1 / 2 * math.cos(t1) + m2 * x2 + payload * x_payload)
+    x_payload2 = x_payload - a1 * math.cos(t1)
+    tau2 = G * (m2 * a2 / 2 * math.cos(t12) + payload * x_payload2)
+    return np.array([tau1, tau2])
+
+
+def test_joint_springs_on_a_rigid_planar_2r_give_tau_over_k():
+    # no link bends (flexible_links=[], no section or material): Δθ = −τ/k, the joint's
+    # static torque over its stiffness, in closed form; the tip is the 2R's at θ + Δθ
+    arm = sf.FlexibleArm.from_urdf(arm_urdf(), flexible_links=[], tip_frame="tip")
+    k = np.array([2e4, 8e3])
+    model = sf.BeamModel(arm, joint_stiffness={"joint1": k[0], "joint2": k[1]})
+    arm.set_deflection_model(model)
+    (a1, a2) = RIG.lengths
+    payloads = (0.0, 3.0, sf.Payload(3.0, com=(0.05, 0.02, 0.0)))
+    for theta in RNG.uniform(-3, 3, (4, 2)):
+        for payload in payloads:
+            mass = payload.mass if isinstance(payload, sf.Payload) else payload
+            com = tuple(payload.com[:2]) if isinstance(payload, sf.Payload) else (0.0, 0.0)
+            expected = -two_r_torques(theta, mass, com) / k
+            dtheta = arm.joint_deflection(theta, payload)
+            assert_close(dtheta, expected, atol=1e-12 * abs(expected).max(), rtol=0)
+            t = theta + expected
+            tip = [
+                a1 * math.cos(t[0]) + a2 * math.cos(t.sum()),
+                a1 * math.sin(t[0]) + a2 * math.sin(t.sum()),
+            ]
+            assert_close(arm.tip_position(theta, payload)[:2], tip, atol=1e-12, rtol=0)
+            assert arm.deflection(theta, payload).shape == (0, 3)
+        # its derivative, and the batch
+        J = arm.attached_model().joint_jacobian(theta, 3.0)
+        assert_close(
+            J, numerical_jacobian(lambda t: arm.joint_deflection(t, 3.0), theta), atol=1e-11
+        )
+    thetas = RNG.uniform(-3, 3, (5, 2))
+    assert_close(
+        arm.joint_deflection_batch(thetas, 3.0),
+        [-two_r_torques(t, 3.0) / k for t in thetas],
+        atol=1e-12 * 3.0 * G / k.min(),
+        rtol=0,
+    )
+    # the nonlinear model solves the joints in the equilibrium of the deflected arm: its Δθ
+    # balances the closed-form torque at θ + Δθ
+    nonlinear = sf.BeamModel(arm, nonlinear=True, joint_stiffness={"joint1": k[0], "joint2": k[1]})
+    for theta in RNG.uniform(-3, 3, (3, 2)):
+        dtheta = nonlinear.joint_deflection(theta, 3.0)
+        residual = k * dtheta + two_r_torques(theta + dtheta, 3.0)
+        assert abs(residual).max() < 1e-9 * abs(k * dtheta).max()
+        assert abs(dtheta + two_r_torques(theta, 3.0) / k).max() > 1e-8  # not the linear Δθ
+
+
+def frame_tip_displacement(theta, payload, stiffness, elements=8):
+    """Tip displacement (dx, dy) in O0 of the reference 2R as a linear planar frame [m].
+
+    An independent solution by the direct stiffness method: each link ``elements``
+    Euler–Bernoulli frame elements (axial E·A, bending E·I about z, cubic Hermite shapes:
+    nodal values exact under the consistent loads of a uniform load), the rig's bars
+    loaded by their weight (uniform, along −y of O0) and the payload at the tip; joint 1
+    a rotational spring from the base node to the ground (its translations fixed), joint 2
+    a rotational spring between link1's end node and link2's start node (translations
+    shared). Small displacements: all loads on the undeformed arm.
+    """
+    section, material = RIG.section(), RIG.material()
+    EA, EI = material.youngs_modulus * section.area, material.youngs_modulus * section.iz
+    e = elements
+    nodes = 2 * (e + 1)  # link1: 0..e, link2: e+1..2e+1 (node e+1 is at node e)
+    K, f = np.zeros((3 * nodes, 3 * nodes)), np.zeros(3 * nodes)
+    for link, angle in enumerate((theta[0], theta[0] + theta[1])):
+        h, w = RIG.lengths[link] / e, RIG.link_mass(link) * G / RIG.lengths[link]
+        c, s = math.cos(angle), math.sin(angle)
+        T = np.zeros((6, 6))  # O0 → element axes, per node (dx, dy, rotation)
+        for b in (0, 3):
+            T[b : b + 2, b : b + 2] = [[c, s], [-s, c]]
+            T[b + 2, b + 2] = 1.0
+        local = np.zeros((6, 6))
+        local[np.ix_([0, 3], [0, 3])] = EA / h * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        local[np.ix_([1, 2, 4, 5], [1, 2, 4, 5])] = (EI / h**3) * np.array(
+            [
+                [12, 6 * h, -12, 6 * h],
+                [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                [-12, -6 * h, 12, -6 * h],
+                [6 * h, 2 * h * h, -6 * h, 4 * h * h],
+            ]
+        )
+        qa, qt = T[:2, :2] @ np.array([0.0, -w])  # the weight per length, axial and across
+        consistent = np.array([qa * h / 2, qt * h / 2, qt * h * h / 12] * 2) * [1, 1, 1, 1, 1, -1]
+        for element in range(e):
+            at = 3 * (link * (e + 1) + element)
+            dofs = np.arange(at, at + 6)
+            K[np.ix_(dofs, dofs)] += T.T @ local @ T
+            f[dofs] += T.T @ consistent
+    f[3 * (nodes - 1) + 1] -= payload * G
+    K[2, 2] += stiffness[0]
+    spring = [3 * e + 2, 3 * (e + 1) + 2]
+    K[np.ix_(spring, spring)] += stiffness[1] * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    # the unknowns: every dof but the base's translations, link2's first node's shared
+    unknown: dict[int, int] = {}
+    for dof in range(3 * nodes):
+        node, component = divmod(dof, 3)
+        if node == 0 and component < 2:
+            continue
+        if node == e + 1 and component < 2:
+            unknown[dof] = unknown[3 * e + component]
+        else:
+            unknown[dof] = len(set(unknown.values()))
+    P = np.zeros((3 * nodes, len(set(unknown.values()))))
+    for dof, column in unknown.items():
+        P[dof, column] = 1.0
+    u = P @ np.linalg.solve(P.T @ K @ P, P.T @ f)
+    return u[3 * (nodes - 1) : 3 * (nodes - 1) + 2]
+
+
+@pytest.mark.parametrize(("nonlinear", "tolerance"), [(False, 1e-3), (True, 2e-3)])
+def test_links_and_joints_together_match_a_frame_with_joint_springs(nonlinear, tolerance):
+    # the bending links on compliant joints (harmonic drives: 4e4 and 2e4 N·m/rad) against
+    # the linear frame of frame_tip_displacement. What is left is of second order in the
+    # deflection (the model's rows and Δθ go through exact kinematics, e.g. the tip's
+    # shortening a·Δθ²/2 when the arm is stretched out): about |Δθ| ≈ 5e-4 of it here
+    arm = sf.load_reference_arm("planar")
+    stiffness = (4e4, 2e4)
+    model = RIG.beam_model(
+        arm, nonlinear=nonlinear, segments=16, joint_stiffness=dict(zip(arm.joint_names, stiffness))
+    )
+    arm.set_deflection_model(model)
+    payload = 1.0
+    thetas = np.vstack([np.zeros(2), np.radians([20.0, 30.0]), RNG.uniform(-3, 3, (5, 2))])
+    for theta in thetas:
+        moved = arm.tip_position(theta, payload) - arm.forward_kinematics(theta)[:3, 3]
+        expected = frame_tip_displacement(theta, payload, stiffness)
+        assert np.linalg.norm(moved[:2] - expected) < tolerance * np.linalg.norm(expected)
+        # both the links and the joints give a good part of it
+        bent = arm.forward_kinematics(theta, arm.deflection(theta, payload))[:3, 3]
+        links = np.linalg.norm(bent - arm.forward_kinematics(theta)[:3, 3])
+        assert 0.1 < links / np.linalg.norm(expected) < 0.9
+
+
+def test_an_offset_payload_twists_a_tube_as_saint_venant_torsion():
+    # a horizontal massless tube, a payload whose centre of mass is e across the link
+    # (horizontal, along z of the tip frame): its weight twists the tube by the torque
+    # m·g·e about the axis, dψ = T·L/(G·J), J = π(D⁴ − d⁴)/32 (Saint-Venant, round tube),
+    # and bends it as the same weight at the tip; no twist without the offset
+    from helpers import one_link_urdf
+
+    L, D, t = 0.6, 0.05, 0.003
+    tube, material = sf.TubeSection(D, t), sf.Material.aluminium()
+    J = math.pi * (D**4 - (D - 2 * t) ** 4) / 32
+    E, G_shear = material.youngs_modulus, material.shear_modulus
+    EI = E * math.pi * (D**4 - (D - 2 * t) ** 4) / 64
+    arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, 0.0), dofs="spatial")
+    beam = sf.BeamModel(arm, tube, material)
+    mass, e = 4.0, 0.12
+    payload = sf.Payload(mass, com=(0.0, 0.0, e), inertia=np.diag([0.02, 0.01, 0.01]))
+    rows = beam(np.zeros(1), payload)[0]
+    twist = mass * G * e * L / (G_shear * J)
+    assert rows[3] == pytest.approx(twist, rel=1e-12, abs=0)
+    assert -rows[1] == pytest.approx(mass * G * L**3 / (3 * EI), rel=1e-12, abs=0)
+    assert beam(np.zeros(1), mass)[0, 3] == 0.0
+    # turned by θ in its vertical plane, the lever stays horizontal: the torque is e times
+    # the weight's component across the axis
+    assert beam([0.7], payload)[0, 3] == pytest.approx(twist * math.cos(0.7), rel=1e-12, abs=0)
+    # the nonlinear model: small loads, the same twist (the lever turns with the twist,
+    # a relative change of about dψ²/2 ≈ 1e-6 here)
+    nonlinear = sf.BeamModel(arm, tube, material, nonlinear=True, segments=8)
+    assert nonlinear(np.zeros(1), payload)[0, 3] == pytest.approx(twist, rel=1e-4)
+    # a torque about the axis alone (a wrench, in the tip's axes) twists it linearly, at
+    # any angle: 0.4 rad
+    torque = 0.4 * G_shear * J / L
+    loads = [sf.Wrench("tip", torque=(torque, 0.0, 0.0), expressed="local")]
+    for model in (beam, nonlinear):
+        rows = model(np.zeros(1), 0.0, loads)[0]
+        assert rows[3] == pytest.approx(0.4, rel=1e-9)
+
+
+#: Bad joint stiffnesses for the reference arm: (joint_stiffness, error, message).
+UNIT = "[N·m/rad, N/m for a prismatic joint]"
+BAD_STIFFNESS = [
+    (0, sf.ParameterError, f"joint_stiffness must be > 0 {UNIT}, got 0"),
+    (-2e4, sf.ParameterError, f"joint_stiffness must be > 0 {UNIT}, got -20000.0"),
+    ({"joint1": 0.0}, sf.ParameterError, f"joint_stiffness['joint1'] must be > 0 {UNIT}, got 0.0"),
+    ({"joint2": -1}, sf.ParameterError, f"joint_stiffness['joint2'] must be > 0 {UNIT}, got -1"),
+    (
+        math.nan,
+        sf.NonFiniteError,
+        f"joint_stiffness must be finite {UNIT} (leave a rigid joint out), got nan",
+    ),
+    (
+        {"joint1": math.inf},
+        sf.NonFiniteError,
+        f"joint_stiffness['joint1'] must be finite {UNIT} (leave a rigid joint out), got inf",
+    ),
+    (
+        "stiff",
+        sf.ParameterError,
+        f"joint_stiffness must be a number > 0 {UNIT}, or a dict joint name -> number, got 'stiff'",
+    ),
+    (
+        {"jiont2": 1e4},
+        sf.UnknownNameError,
+        "joint_stiffness names 'jiont2', which is not an actuated joint of the arm (the "
+        "closest: 'joint2', 'joint1'); actuated joints are: joint1, joint2",
+    ),
+    (
+        {1: 1e4},
+        sf.ParameterError,
+        "joint_stiffness keys must be joint names (strings), got 1; actuated joints are: "
+        "joint1, joint2",
+    ),
+]
+
+
+def assert_unchanged(arm, before):
+    """The arm still has its model, gravity and tip (``before`` from :func:`arm_state`)."""
+    model, gravity, tip = before
+    assert arm.deflection_model is model
+    assert_close(arm.model.gravity.linear, gravity, atol=0)
+    assert_close(arm.tip_position([0.3, -0.4], 1.0), tip, atol=0)
+
+
+def arm_state(arm):
+    return arm.deflection_model, arm.model.gravity.linear.copy(), arm.tip_position([0.3, -0.4], 1.0)
+
+
+@pytest.mark.parametrize(("stiffness", "error", "message"), BAD_STIFFNESS)
+def test_a_bad_joint_stiffness_is_named_and_the_arm_left_unchanged(stiffness, error, message):
+    arm = sf.load_reference_arm("planar")
+    before = arm_state(arm)
+    with raises_exactly(error, message):
+        RIG.beam_model(arm, joint_stiffness=stiffness)
+    assert_unchanged(arm, before)
+
+
+def test_a_stiffness_on_a_mimic_joint_names_the_joint_it_follows():
+    # a mimic joint has no actuator: the joint it follows carries its torque (times its
+    # multiplier) and gives by the same Δθ (the mimic by its multiplier times it)
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(False), tip_frame="tip", dofs="spatial")
+    arm.set_deflection_model(RIG.beam_model(arm))
+    before = arm_state(arm)
+    with raises_exactly(
+        sf.ParameterError,
+        "joint_stiffness names mimic joint 'side_cam', which follows 'joint2' and has no "
+        "actuator of its own: give the stiffness of 'joint2' (the generalised torque of the "
+        "joint it follows includes its own)",
+    ):
+        RIG.beam_model(arm, joint_stiffness={"joint1": 2e4, "side_cam": 1e4})
+    assert_unchanged(arm, before)
+
+
+@pytest.mark.parametrize(
+    ("make", "error", "message"),
+    [
+        (
+            lambda: {"loads": [sf.Wrench("tpi", (0.0, -50.0, 0.0))]},
+            sf.UnknownNameError,
+            "wrench frame 'tpi' is not a frame of the arm (the closest: 'tip')",
+        ),
+        (
+            lambda: {"loads": [sf.Wrench("link_2", (0.0, -50.0, 0.0))]},
+            sf.UnknownNameError,
+            "wrench frame 'link_2' is not a frame of the arm (the closest: 'link2', 'link1', "
+            "'link2_dy')",
+        ),
+        (
+            lambda: {"loads": [sf.Wrench("tip", (0.0, math.nan, 0.0))]},
+            sf.NonFiniteError,
+            "wrench force at 'tip' must be finite, got nan at index 1: [0.0, nan, 0.0]",
+        ),
+        (
+            lambda: {"loads": [sf.Wrench("tip", torque=(0.0, 0.0, -math.inf), expressed="local")]},
+            sf.NonFiniteError,
+            "wrench torque at 'tip' must be finite, got -inf at index 2: [0.0, 0.0, -inf]",
+        ),
+        (
+            lambda: {"payload": sf.Payload(1.0, inertia=np.diag([1.0, 1.0, -0.5]))},
+            sf.ParameterError,
+            "payload inertia must be positive semi-definite, got [[1.0, 0.0, 0.0], "
+            "[0.0, 1.0, 0.0], [0.0, 0.0, -0.5]] (principal moments [-0.5, 1.0, 1.0] kg·m²)",
+        ),
+        (
+            lambda: {"payload": sf.Payload(1.0, inertia=np.diag([1.0, 1.0, 3.0]))},
+            sf.ParameterError,
+            "payload inertia breaks the triangle inequality of a rigid body: principal "
+            "moments [1.0, 1.0, 3.0] kg·m², and 1 + 1 < 3",
+        ),
+    ],
+    ids=["frame", "frame-closest", "nan-force", "inf-torque", "inertia-psd", "inertia-triangle"],
+)
+def test_bad_loads_are_named_and_the_arm_left_unchanged(make, error, message):
+    # every call that takes loads: the deflection, the joints', the tip, the Jacobian (a
+    # Payload is refused where it is made, before any call)
+    arm = sf.load_reference_arm("planar")
+    arm.set_deflection_model(RIG.beam_model(arm, joint_stiffness=2e4))
+    before = arm_state(arm)
+    for call in (arm.deflection, arm.joint_deflection, arm.tip_position, arm.total_jacobian):
+        with raises_exactly(error, message):
+            call([0.3, -0.4], **{"payload": 1.0, **make()})
+        assert_unchanged(arm, before)
+
+
+def test_a_soft_joint_past_buckling_is_refused_not_folded_over():
+    # a rigid arm standing up on a soft joint 1 (20 N·m/rad, below the ~28 N·m/rad of
+    # gravity's overturning stiffness): the nonlinear model refuses it, naming the joint,
+    # rather than returning a folded-over equilibrium; the arm is left as it was
+    arm = sf.FlexibleArm.from_urdf(arm_urdf(), flexible_links=[], tip_frame="tip")
+    arm.set_deflection_model(sf.BeamModel(arm, nonlinear=True, joint_stiffness=20.0))
+    theta = [math.pi / 2 + 0.01, 0.0]
+    fine = arm.joint_deflection([0.3, -0.4], 0.0)
+    with pytest.raises(sf.ConvergenceError) as info:
+        arm.joint_deflection(theta, 0.0)
+    found = re.fullmatch(
+        r"no stable static equilibrium found for payload=0\.0 kg at theta=\[1\.5807963267948966, "
+        r"0\.0\] rad \(segments=8\): the load buckles the undeformed arm \(its tangent "
+        r"stiffness loses positive definiteness at (\S+) of the full load \(gravity and "
+        r"payload\), in a mode mostly of joint 'joint1'\); an equilibrium past buckling, "
+        r"folded over, is not taken",
+        str(info.value),
+    )
+    assert found is not None, str(info.value)
+    # the critical fraction: det(K − λ·H) = 0, H gravity's overturning stiffness of the
+    # upright 2R (first moments of the bodies beyond each joint), both joints at 20
+    (a1, a2), (m1, m2) = RIG.lengths, (RIG.link_mass(0), RIG.link_mass(1))
+    S1, S2 = m1 * a1 / 2 + m2 * (a1 + a2 / 2), m2 * a2 / 2
+    H = G * math.cos(0.01) * np.array([[S1, S2], [S2, S2]])
+    assert float(found[1]) == pytest.approx(1 / np.linalg.eigvals(H / 20.0).max(), rel=1e-5)
+    assert_close(arm.joint_deflection([0.3, -0.4], 0.0), fine, atol=0)
+    # stiffer than gravity's overturning, it stands
+    arm.set_deflection_model(sf.BeamModel(arm, nonlinear=True, joint_stiffness=60.0))
+    assert abs(arm.joint_deflection(theta, 0.0)[0]) < 0.1
+
+
+@BRANCHES
+def test_the_nonlinear_model_holds_a_branch_on_mimic_joints(leader, prismatic):
+    # Pinocchio's gravity derivatives do not take mimic joints: the segmented model holds
+    # them as joints of their own, set from the joint they follow. Under loads a million
+    # times smaller (linear range), with the branch's joint at a segment end (k = 5, 10),
+    # the branch loads link1 as in the linear model; derivatives by finite differences,
+    # also where the mimic follows a compliant joint (its torque on the leader's spring)
+    urdf = moving_branch_urdf(leader, prismatic)
+    arm = sf.FlexibleArm.from_urdf(urdf, tip_frame="tip", dofs="spatial")
+    plain = sf.FlexibleArm.from_urdf(arm_urdf(), tip_frame="tip", dofs="spatial")
+    for a in (arm, plain):
+        a.model.gravity = pin.Motion(np.array([0.0, 0.0, -G * 1e-6]), np.zeros(3))
+    theta = np.radians([20.0, 30.0])
+    loads = [sf.Wrench("lens", (4e-6, -25e-6, 9e-6))]
+    linear = RIG.beam_model(arm)(theta, 0.5e-6, loads) - RIG.beam_model(plain)(theta, 0.5e-6)
+    for k in (5, 10):
+        nonlinear = RIG.beam_model(arm, nonlinear=True, segments=k)(theta, 0.5e-6, loads)
+        nonlinear -= RIG.beam_model(plain, nonlinear=True, segments=k)(theta, 0.5e-6)
+        assert rel_err(nonlinear, linear) < 1e-8
+    arm.model.gravity = pin.Motion(np.array([0.0, 0.0, -G]), np.zeros(3))
+    loads = [sf.Wrench("lens", (4.0, -25.0, 9.0))]
+    model = RIG.beam_model(arm, nonlinear=True, segments=4, joint_stiffness=2e3)
+    J = model.jacobian(theta, 0.5, loads)
+    assert rel_err(J, numerical_jacobian(lambda t: model(t, 0.5, loads), theta)) < 1e-7
+    Jj = model.joint_jacobian(theta, 0.5, loads)
+    expected = numerical_jacobian(lambda t: model.joint_deflection(t, 0.5, loads), theta)
+    assert rel_err(Jj, expected) < 1e-7
+    # the leader's spring carries the mimic's torque: the linear Δθ (statics on the
+    # undeformed arm) to the order of Δθ itself (1e-2 rad here; without the mimic's
+    # torque on it, Δθ2 is off by a quarter)
+    linear = RIG.beam_model(arm, joint_stiffness=2e3).joint_deflection(theta, 0.5, loads)
+    assert rel_err(model.joint_deflection(theta, 0.5, loads), linear) < 1e-2
+
+
+def test_vibration_refuses_mimic_joints_that_follow_a_joint_of_theta():
+    # the segmented model holds them as joints of their own: right in the statics, but
+    # the dynamics' velocities would leave their motion with θ out (it used to fail in
+    # Pinocchio with a RuntimeError)
+    from semiflex_pin.dynamics import modes
+
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(False), tip_frame="tip", dofs="spatial")
+    arm.set_deflection_model(RIG.beam_model(arm))
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "vibration of an arm with mimic joints that follow a joint of theta (side_cam) is not "
+        "modelled: their inertia would be missing from the joints they follow",
+    ):
+        modes(arm, [0.3, 0.2], 1.0, count=2, segments=2)

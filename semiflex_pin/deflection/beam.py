@@ -110,8 +110,10 @@ class BeamModel(DeflectionModel):
 
     Notes:
         The self-weight term takes the link's URDF mass and centre of mass, not its
-        rotary inertia; other bodies fixed to the link before O_i^I (e.g. a side branch)
-        do not load it.
+        rotary inertia. The bodies fixed to the link before O_i^I load it as point loads
+        where their centres of mass are; a side branch that moves with θ (a joint of θ or
+        a mimic joint hanging off the link before O_i^I) loads it at its joint's origin by
+        the weight and wrenches of everything beyond that joint, placed at θ.
         The model is linear (small deflections): :meth:`geometric_error` estimates what
         that leaves out, and every evaluation warns (:class:`BeamRangeWarning`) where it
         exceeds 1 % of a link's bending deflection.
@@ -178,7 +180,9 @@ class BeamModel(DeflectionModel):
                 model only).
             joint_stiffness: Stiffness of the actuated joints [N·m/rad, N/m for prismatic
                 joints]: one number for every joint, or a dict joint name → stiffness;
-                None: rigid joints.
+                None: rigid joints. A mimic joint has no stiffness of its own: it gives
+                with the joint it follows (its multiplier times that joint's Δθ), whose
+                torque includes the mimic's own times its multiplier.
 
         Raises:
             ParameterError: A wrong section or material, a link missing from a dict, a
@@ -191,8 +195,6 @@ class BeamModel(DeflectionModel):
             InvalidOptionError: ``nonlinear`` not a bool, an unknown ``weight_placement``
                 or ``"uniform"`` with ``nonlinear=True``, a planar link that bends out
                 of its plane with ``nonlinear=True``.
-            TopologyError: A joint that moves with θ (a mimic joint) hangs off a flexible
-                link before its distal frame.
         """
         from ..core import ArmModel
         from .nonlinear import SegmentedBeams, check_segments
@@ -248,6 +250,7 @@ class BeamModel(DeflectionModel):
         self.body_compliance = np.zeros((m, 6, 3))
         self.attachments: list[LinkAttachments] = attachments
         beam_points: dict[int, BeamPoint] = {}
+        branch_points: dict[int, BeamPoint] = {}
         self.link_masses = np.zeros(m)
         self.compliance = np.zeros((m, 6, 6))
         self.self_weight_compliance = np.zeros((m, 6, 3))
@@ -304,6 +307,10 @@ class BeamModel(DeflectionModel):
                 if name in attachments[i].links:
                     origin = oM_ideal.actInv(data.oMf[fid]).translation
                     beam_points[fid] = BeamPoint(i, point_compliance(origin, *beam))
+            for branch in attachments[i].branches:
+                branch_points[branch.joint_id] = BeamPoint(
+                    i, point_compliance(branch.origin, *beam)
+                )
         stiffness = self._joint_stiffness
         self.statics = Statics(
             model,
@@ -315,6 +322,7 @@ class BeamModel(DeflectionModel):
             self._rows,
             None if stiffness is None else 1.0 / stiffness,
             beam_points,
+            branch_points,
         )
         self._out_shape = (m, len(self._rows))
         self._size = self._out_shape[0] * self._out_shape[1]
@@ -846,6 +854,11 @@ def _joint_stiffness(arm: ArmModel, value: object) -> np.ndarray | None:
     if isinstance(value, Mapping):
         out = np.full(len(names), math.inf)
         for name, k in value.items():
+            if not isinstance(name, str):
+                raise ParameterError(
+                    f"joint_stiffness keys must be joint names (strings), got {name!r}; "
+                    f"actuated joints are: {', '.join(names)}"
+                )
             if name in arm.extended.mimic:
                 leader = arm.extended.mimic[name]
                 raise ParameterError(
@@ -853,13 +866,13 @@ def _joint_stiffness(arm: ArmModel, value: object) -> np.ndarray | None:
                     f"and has no actuator of its own: give the stiffness of {leader!r} (the "
                     "generalised torque of the joint it follows includes its own)"
                 )
-            if not isinstance(name, str) or name not in names:
-                close = difflib.get_close_matches(str(name), names, n=3, cutoff=0.4)
+            if name not in names:
+                close = difflib.get_close_matches(name, names, n=3, cutoff=0.4)
                 hint = f"the closest: {', '.join(map(repr, close))}" if close else "none is close"
                 raise UnknownNameError(
                     f"joint_stiffness names {name!r}, which is not an actuated joint of the "
                     f"arm ({hint}); actuated joints are: {', '.join(names)}",
-                    name=str(name),
+                    name=name,
                     candidates=close or names,
                 )
             out[names.index(name)] = _stiffness(k, f"joint_stiffness[{name!r}]")
