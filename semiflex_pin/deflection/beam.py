@@ -32,6 +32,7 @@ from .linear_range import (
 )
 from .sections import Material, Section
 from .statics import Statics, StaticsFunction
+from .validity import LinearValidity
 from .weight import (
     WEIGHT_PLACEMENTS,
     WEIGHT_ROUNDING,
@@ -107,9 +108,12 @@ class BeamModel(DeflectionModel):
         The self-weight term takes the link's URDF mass and centre of mass, not its
         rotary inertia; other bodies fixed to the link before O_i^I (e.g. a side branch)
         do not load it.
-        The model is linear (small deflections): :meth:`geometric_error` estimates what
-        that leaves out, and every evaluation warns (:class:`BeamRangeWarning`) where it
-        exceeds 1 % of a link's bending deflection.
+        The model is linear beams whose rows go through exact kinematics (small
+        deflections; a fully linear frame, the same rows through the first-order
+        kinematics, differs from it by a further 1.5-3 % on spatial arms at loads near
+        its range): :meth:`geometric_error` measures what that leaves out at the tip,
+        and every evaluation warns (:class:`BeamRangeWarning`) where it exceeds 1 % of
+        the tip deflection.
         :meth:`__call__`, :meth:`batch` and :meth:`jacobian` use the joint placements, axes,
         inertias and compliances captured at construction: build a new model after editing
         ``arm.model`` (other than its gravity) or ``compliance``.
@@ -218,8 +222,7 @@ class BeamModel(DeflectionModel):
         self.self_weight_compliance = np.zeros((m, 6, 3))
         self.link_weights: list[LinkWeight] = []
         self.beam_rotations = np.zeros((m, 3, 3))
-        translations = 2 if arm.dofs == "planar" else 3  # (δx, δy) or (δx, δy, δz) rows
-        self._range_maps = np.zeros((m, 3, translations))
+        self._range_maps = np.zeros((m, 4, len(self._rows)))  # the bound's map per link
         for i, info in enumerate(infos):
             length = float(arm.link_lengths[i])
             if not length > 0:
@@ -260,7 +263,7 @@ class BeamModel(DeflectionModel):
                     self.compliance[i], B @ D @ Rb.T, Dm
                 )
             self._range_maps[i] = range_map(length, self.sections[info.link], Rb, arm.dofs)[
-                :, :translations
+                :, self._rows
             ]
         self._statics = Statics(
             model,
@@ -274,6 +277,9 @@ class BeamModel(DeflectionModel):
         self._out_shape = self._statics.shape
         self._size = self._out_shape[0] * self._out_shape[1]
         self._theta_shape = (n,)
+        # the bound Σ b_i can pass the limit only if a squared term passes (limit / m)²
+        self._range_floor = (BEAM_RANGE_LIMIT / max(m, 1)) ** 2
+        self._validity = LinearValidity(self)
 
     # ------------------------------------------------------------------ the statics
     def _gravity(self) -> list[float]:
@@ -286,13 +292,18 @@ class BeamModel(DeflectionModel):
     ) -> tuple[float, ...]:
         """A compiled function of the statics at one checked configuration; warns out of range.
 
-        Its values start with the deflection rows and the squared range estimates.
+        Its values start with the deflection rows and the squared terms of the range bound.
         """
         values = function(theta.tolist(), payload, *self._gravity(), math.sin, math.cos)
         ranges = values[self._size : self._size + self._out_shape[0]]
-        if max(ranges) > BEAM_RANGE_LIMIT**2:
-            errors = np.sqrt(np.array(ranges))[:, None]
-            self._warn_range(errors, theta[None], np.array([payload]))
+        if max(ranges) > self._range_floor:
+            terms = np.sqrt(np.array(ranges))
+            if terms.sum() > BEAM_RANGE_LIMIT:
+                rows = np.array(values[: self._size]).reshape((1,) + self._out_shape)
+                self._validity.warn(
+                    1, np.zeros(1, int), terms.sum(keepdims=True), theta[None],
+                    np.array([payload]), rows, terms[None],
+                )  # fmt: skip
         return values
 
     def _chunked(
@@ -300,12 +311,13 @@ class BeamModel(DeflectionModel):
     ) -> None:
         """A compiled function over N checked configurations, in chunks of :data:`BATCH_CHUNK`.
 
-        ``out`` (N, ...) receives the values after the deflection rows and range estimates
+        ``out`` (N, ...) receives the values after the deflection rows and range-bound terms
         (the Jacobian), or the deflection rows when there are none; warns out of range.
         """
         count = thetas.shape[0]
         m, size = self._out_shape[0], self._size
-        errors = np.empty((m, count))
+        terms = np.empty((m, count))
+        flagged: list[np.ndarray] = []  # the deflection rows of the configurations flagged
         flat = out.reshape(count, int(np.prod(out.shape[1:])))
         gravity = self._gravity()
         for start in range(0, count, BATCH_CHUNK):
@@ -315,9 +327,18 @@ class BeamModel(DeflectionModel):
             chunk = np.empty((len(values), stop - start))
             for r, value in enumerate(values):
                 chunk[r] = value
-            np.sqrt(chunk[size : size + m], out=errors[:, start:stop])
+            np.sqrt(chunk[size : size + m], out=terms[:, start:stop])
             flat[start:stop] = (chunk[size + m :] if len(values) > size + m else chunk[:size]).T
-        self._warn_range(errors, thetas, payloads)
+            over = terms[:, start:stop].sum(axis=0) > BEAM_RANGE_LIMIT
+            if over.any():
+                flagged.append(chunk[:size, over].T.reshape((-1,) + self._out_shape))
+        if flagged:
+            bounds = terms.sum(axis=0)
+            index = np.flatnonzero(bounds > BEAM_RANGE_LIMIT)
+            self._validity.warn(
+                count, index, bounds[index], thetas[index], payloads[index],
+                np.concatenate(flagged), terms[:, index].T,
+            )  # fmt: skip
 
     def wrenches(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """The load on each link's tip: force and moment about O_i^I, in O_i^I.
@@ -356,8 +377,8 @@ class BeamModel(DeflectionModel):
             ConvergenceError: ``nonlinear=True`` and no stable equilibrium found.
 
         Warns:
-            BeamRangeWarning: The linear model and a link's :meth:`geometric_error` above
-                1 % (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
+            BeamRangeWarning: The linear model and its :meth:`geometric_error` above 1 %
+                (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
         if self.segmented is not None:
             return self.segmented.deflection(theta, payload)
@@ -442,42 +463,70 @@ class BeamModel(DeflectionModel):
         return out
 
     # ------------------------------------------------------------------ validity
-    def geometric_error(self, deflection: object) -> np.ndarray:
-        """Estimated relative error of the linear beam model, per link, from its deflection.
+    def geometric_error(self, theta: np.ndarray, payload: float = 0.0) -> float:
+        """Estimated error of the linear beam model at θ: its tip error over the tip deflection.
 
-        The linear cantilever leaves out the geometry of the bent beam. Its leading terms,
-        for a tip deflection δ⊥ across the axis, an axial one δa, and L, A, I the link's
-        length, area and second moment (E·I its bending, E·A its axial rigidity):
+        The linear model is *linear beams whose rows go through exact kinematics*: it
+        leaves out the geometry of the bent arm (each beam's shortening, axial loads acting
+        through its deflection, torsion turning its bending, every link's deflection moving
+        the loads of the others). Its error is measured where the user meets it, at the tip
+        frame: e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)|, p the tip position by
+        exact forward kinematics, ε_lin this model's rows and ε_nl those of the
+        geometrically nonlinear model of the same beams at
+        :data:`~semiflex_pin.deflection.validity.VALIDITY_SEGMENTS` = 3 segments per link
+        (:mod:`semiflex_pin.deflection.validity`; against k = 32 the ratio is 0.97-1.03 on
+        random spatial arms, torsion included). It costs one nonlinear solve (about
+        50 linear calls; the first one builds the solver). :meth:`__call__`, :meth:`batch`,
+        :meth:`jacobian` and :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`) where
+        it exceeds :data:`BEAM_RANGE_LIMIT` (1 %), and solve it only where the free
+        :meth:`error_bound` exceeds the limit.
 
-        * shortening: the bent centreline brings the tip back along the axis by
-          u = ½∫w'² dx = (3/5)·δ⊥²/L (w the cubic of a tip-loaded cantilever; 4/7 for a
-          uniform load, 2/3 for a tip moment), an error u/δ⊥ = (3/5)·δ⊥/L along the axis;
-        * axial load through the deflection (the lever arm that moves with it): an axial
-          force N changes δ⊥ by (2/5)·N·L²/(E·I) of itself (Rayleigh quotient
-          ∫N w'² dx / ∫E·I w''² dx for the same cubic; compression raises it, buckling at
-          N·L²/(E·I) = π²/4), across the axis. N = E·A·δa/L, the axial force that δa
-          implies: the axial tip load plus half the link's own axial weight;
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
 
-        so, the two at right angles::
+        Returns:
+            e [-]: inf where the nonlinear model finds no stable equilibrium (buckling, or a
+            load too large); the bound where the nonlinear model does not apply (mimic
+            joints, a planar link that bends out of its plane).
+        """
+        theta, payload = self.check_inputs(theta, payload)
+        values = self._statics.deflection(
+            theta.tolist(), payload, *self._gravity(), math.sin, math.cos
+        )
+        rows = np.array(values[: self._size]).reshape(self._out_shape)
+        bound = float(np.sqrt(np.array(values[self._size :])).sum())
+        return self._validity.estimate(theta, payload, rows, bound)[0]
 
-            e = hypot((3/5)·δ⊥/L, (2/5)·(A·L/I)·δa)
+    def geometric_error_batch(self, thetas: np.ndarray, payloads: np.ndarray) -> np.ndarray:
+        """:meth:`geometric_error` of N configurations, shape (N,) (one solve each).
 
-        relative to the link's bending deflection δ⊥. I is the second moment about the
-        plane's normal (planar arms) or the smaller of Iy, Iz (spatial). For a tip-loaded
-        cantilever, e = 0.2·α with α = P·L²/(E·I): 1 % at α = 0.05, 10 % at 0.5, as a
-        geometrically exact (elastica) solution gives within 1 % there (``tests``).
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Payload per configuration, shape (N,) [kg].
+        """
+        thetas, payloads = self.check_batch_inputs(thetas, payloads)
+        return np.array([self.geometric_error(t, float(p)) for t, p in zip(thetas, payloads)])
 
-        Not included: the coupling through the arm (a link's deflection turning the loads
-        of the links beyond it), shear and large twist. :meth:`__call__`, :meth:`batch`,
-        :meth:`jacobian` and :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`)
-        where e exceeds :data:`BEAM_RANGE_LIMIT` (1 %).
+    def error_bound(self, deflection: object) -> float | np.ndarray:
+        """The cheap bound b on :meth:`geometric_error`, from this model's deflection rows.
+
+        b = F·Σ_i hypot((3/5)·δ⊥/L, (2/5)·(A·L/I)·δa, c_t·ψ) over the flexible links, for
+        each link's tip deflection δ⊥ across its axis, δa along it, twist ψ [rad], and L,
+        A, I its length, area and second moment (about the plane's normal for planar arms,
+        the smaller of Iy, Iz for spatial ones): the shortening of the bent beam, the axial
+        force N = E·A·δa/L acting through the deflection, and torsion
+        (:mod:`semiflex_pin.deflection.linear_range`; F = 6, c_t = 1). It comes with the
+        rows out of the compiled statics (free); every evaluation solves the nonlinear
+        estimate only where b exceeds :data:`BEAM_RANGE_LIMIT`. It was above the estimate in
+        every one of 2400 random spatial configurations (by a median 3.3 times).
 
         Args:
             deflection: A deflection array of this model, shape (m, k) or (N, m, k)
                 [m, rad].
 
         Returns:
-            e per link, shape (m,) or (N, m) [-].
+            b [-], a float or shape (N,).
 
         Raises:
             ShapeError: Not of shape (m, k) or (N, m, k).
@@ -493,36 +542,9 @@ class BeamModel(DeflectionModel):
             )
         arr = as_array(arr, arr.shape, "deflection", " [m, rad]")
         rows = arr.reshape(-1, *shape).T  # (k, m, N)
-        errors = np.array([range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
-        return errors.T.reshape(arr.shape[:-1]).copy()
-
-    def _warn_range(self, errors: np.ndarray, thetas: np.ndarray, payloads: np.ndarray) -> None:
-        """One BeamRangeWarning where :meth:`geometric_error`, here (m, N), exceeds the limit.
-
-        The warning names the first caller outside semiflex_pin (``arm.tip_position``,
-        ``solve_ik``, ... pass it on), as Python 3.12's ``skip_file_prefixes`` would.
-        """
-        if errors.size == 0:
-            return
-        worst = errors.max(axis=0)
-        if not worst.max() > BEAM_RANGE_LIMIT:
-            return
-        row = int(np.argmax(worst))
-        link = self.arm.flexible_links[int(np.argmax(errors[:, row]))]
-        where = (
-            f"theta = [{', '.join(f'{t:.3g}' for t in thetas[row])}] rad, "
-            f"payload {payloads[row]:.6g} kg"
-        )
-        count = int((worst > BEAM_RANGE_LIMIT).sum())
-        many = f" in {count} of {len(worst)} configurations" if len(worst) > 1 else ""
-        worst_at = f", the worst at row {row}:" if len(worst) > 1 else " at"
-        warnings.warn(
-            f"link {link!r} bends beyond the range of the linear beam model{many}: estimated "
-            f"error {100 * worst[row]:.2g} % of its bending deflection (limit "
-            f"{100 * BEAM_RANGE_LIMIT:g} %){worst_at} {where}; {BEAM_RANGE_ADVICE}",
-            BeamRangeWarning,
-            stacklevel=_outside_stacklevel(),
-        )
+        terms = np.array([range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
+        bounds = terms.reshape(-1, rows.shape[2]).sum(axis=0)
+        return float(bounds[0]) if arr.ndim == 2 else bounds
 
     def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
         """Each link's deformed centreline, link name → (k + 1, 4, 4) frames in O0.

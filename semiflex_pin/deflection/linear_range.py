@@ -1,9 +1,10 @@
-"""The range of the linear beam model: an estimate of what its linearity leaves out.
+"""The range of the linear beam model: the cheap bound that decides when to measure it.
 
-The estimate e = hypot((3/5)·δ⊥/L, (2/5)·(A·L/I)·δa) of
-:meth:`~semiflex_pin.deflection.BeamModel.geometric_error`, per link, from its deflection
-rows, and the :class:`~semiflex_pin.exceptions.BeamRangeWarning` where it exceeds
-:data:`BEAM_RANGE_LIMIT`.
+The linear model's error e (the tip error relative to the tip deflection, see
+:mod:`semiflex_pin.deflection.validity`) is measured by a nonlinear solve only where the
+bound b = F·Σ_i hypot((3/5)·δ⊥/L, (2/5)·(A·L/I)·δa, c_t·ψ) over the flexible links i says
+it may exceed :data:`BEAM_RANGE_LIMIT`; b comes out of the compiled statics with the rows
+(:func:`range_map`), so that the calls that stay in range pay nothing for the check.
 """
 
 from __future__ import annotations
@@ -16,13 +17,16 @@ __all__ = [
     "AXIAL_AMPLIFICATION",
     "BEAM_RANGE_ADVICE",
     "BEAM_RANGE_LIMIT",
+    "BOUND_FACTOR",
     "SHORTENING",
+    "TWIST_WEIGHT",
     "range_error",
     "range_map",
 ]
 
-#: Estimated relative error of the linear beam model above which it warns
-#: (:class:`BeamRangeWarning`; 1 %, see :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`).
+#: Estimated tip error of the linear beam model, relative to the tip deflection, above which
+#: it warns (:class:`BeamRangeWarning`; 1 %, see
+#: :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`).
 BEAM_RANGE_LIMIT = 0.01
 
 #: What the :class:`BeamRangeWarning` advises.
@@ -38,12 +42,21 @@ SHORTENING = 3.0 / 5.0
 #: tip force N (compression raises it, tension lowers it), ∫N w'² dx / ∫E·I w''² dx.
 AXIAL_AMPLIFICATION = 2.0 / 5.0
 
+#: c_t: weight of a link's twist ψ [rad] (its rotation about its own axis) in the bound.
+TWIST_WEIGHT = 1.0
+
+#: F: the factor that makes the bound conservative. With F = 1, the sum over the links came
+#: within a factor 3.5 of the measured error e from below on 2400 random spatial
+#: configurations (tests/test_validity.py): F = 6 keeps a margin of 1.7 over the worst.
+BOUND_FACTOR = 6.0
+
 
 def range_map(length: float, section: Section, Rb: np.ndarray, dofs: str) -> np.ndarray:
-    """R (3, 3) with ‖R·δ‖ the estimate e of a link's range (the module docstring).
+    """R (4, 6) with ‖R·(δ, r)‖ a link's term of the bound b (the module docstring).
 
-    R = (3/5)/L·(1 − a aᵀ) + (2/5)·(A·L/I)·a aᵀ for the tip displacement δ in the frame
-    of ``Rb`` (a = Rb's x, the beam axis): the two projections are orthogonal.
+    Rows 0-2: F·((3/5)/L·(1 − a aᵀ) + (2/5)·(A·L/I)·a aᵀ) on the tip displacement δ, the two
+    projections orthogonal; row 3: F·c_t·aᵀ on the small rotation r (its twist ψ = a·r),
+    all in the frame of ``Rb`` (a = Rb's x, the beam axis).
 
     Args:
         length: L [m].
@@ -60,19 +73,22 @@ def range_map(length: float, section: Section, Rb: np.ndarray, dofs: str) -> np.
         inertia = min(section.iy, section.iz)
     axis = Rb[:, 0]
     along = np.outer(axis, axis)
-    return (
+    R = np.zeros((4, 6))
+    R[:3, :3] = (
         SHORTENING / length * (np.eye(3) - along)
         + AXIAL_AMPLIFICATION * section.area * length / inertia * along
     )
+    R[3, 3:] = TWIST_WEIGHT * axis
+    return BOUND_FACTOR * R
 
 
 def range_error(R: np.ndarray, deflection: np.ndarray) -> np.ndarray:
-    """The estimate e = ‖R·δ‖ of a link's range (the module docstring), shape (N,).
+    """A link's term ‖R·ε‖ of the bound b (the module docstring), shape (N,).
 
     Args:
-        R: The link's map (3, t) from its translation rows (δx, δy[, δz]) [m] to the vector
-            whose norm is e (see :func:`range_map`).
-        deflection: The link's deflection rows, shape (k, N) (the first t are used).
+        R: The link's map (4, c) from its deflection rows to the vector whose norm is its
+            term (the columns of :func:`range_map` for the rows that the arm keeps).
+        deflection: The link's deflection rows, shape (c, N) [m, rad].
     """
-    y = R @ deflection[: R.shape[1]]
+    y = R @ deflection
     return np.sqrt(np.einsum("rn,rn->n", y, y))

@@ -10,8 +10,8 @@ to root), the wrench across each O_i^I and the deflection rows ``C·wrench + D·
 once, at set-up, on symbolic scalars (:class:`_Sym`) that record each multiplication and
 addition as one line of Python, drop the terms with a zero coefficient and carry their
 derivatives d/dθ_k along (forward mode). The recorded lines, less the ones no output needs,
-are compiled into three functions: the deflection rows with the squared range estimates
-of :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`, the wrenches, and (recorded
+are compiled into three functions: the deflection rows with the squared terms of the range
+bound (:meth:`~semiflex_pin.deflection.BeamModel.error_bound`), the wrenches, and (recorded
 with the derivatives at its first use) the same rows with the Jacobian. They take the
 joint angles, the payload and gravity and run on Python floats (one configuration,
 ``math.sin``) and on numpy (C,) arrays (a chunk, ``np.sin``) alike: the single call, the
@@ -320,7 +320,7 @@ class Statics:
 
     Attributes:
         deflection: (θ rows, P, gx, gy, gz, sin, cos) → the m·k deflection rows, then the m
-            squared range estimates e_i².
+            squared terms b_i² of the range bound.
         jacobian: The same, then the m·k·n derivatives dε/dθ (order link, row, joint).
         wrenches: The same arguments → the m·6 wrench rows (F, M) across each O_i^I.
         sources: The generated code of the three, by name (for reading and debugging).
@@ -345,8 +345,8 @@ class Statics:
                 zero deflection).
             compliance: (m, 6, 6) tip compliance of each link in O_i^I.
             self_weight: (m, 6, 3) map from gravity in O_i^I to the link's own-weight (δ, r).
-            range_maps: (m, 3, t) map from a link's translation rows to the vector whose norm
-                is its range estimate.
+            range_maps: (m, r, c) map from a link's first c deflection rows to the vector
+                whose norm is its term of the range bound.
             rows: The rows of the 6-vector (δ, r) that a deflection array keeps.
         """
         self._args = (  # copies: the Jacobian is recorded from them at its first use
@@ -382,7 +382,7 @@ class Statics:
         """Run the recursion on symbolic scalars (the module docstring).
 
         Returns:
-            The recorded code; its deflection rows and squared range estimates; their
+            The recorded code; its deflection rows and squared range-bound terms; their
             derivatives (link, row, joint; empty without ``derivatives``); the wrench rows;
             the deflection shape (m, k).
         """
@@ -541,7 +541,7 @@ class Statics:
             defl += link_rows
             R = range_maps[i]
             sq = _Sym(code, 0.0)
-            for r in range(3):
+            for r in range(R.shape[0]):
                 y = _Sym(code, 0.0)
                 for col in range(R.shape[1]):
                     if R[r, col] != 0.0:

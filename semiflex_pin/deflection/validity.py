@@ -1,0 +1,219 @@
+"""How far the linear beam model is off, measured by a cheap nonlinear solve, and its warning.
+
+The linear beam model (:class:`~semiflex_pin.deflection.BeamModel`) is *linear beams whose
+rows go through exact kinematics*: each link's deflection rows come from linear cantilevers
+loaded on the undeformed arm, and the arm's exact forward kinematics turns them into the
+tip pose. What that leaves out (the bent beam's shortening, axial loads acting through the
+deflection, torsion turning the bending, every link's deflection moving the loads of the
+others) is what the geometrically nonlinear model
+(``BeamModel(..., nonlinear=True, segments=k)``) adds.
+
+**The error measured.** The linear model's error is the tip error relative to the tip
+deflection: e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)|, with p the tip frame's
+position by exact forward kinematics, ε_lin the linear rows and ε_nl the nonlinear ones:
+the share of the deflection that the user compensates for (IK, a tool offset) that is
+wrong. Its estimate (:meth:`LinearValidity.estimate`) takes ε_nl from the nonlinear model
+at :data:`VALIDITY_SEGMENTS` = 3 segments per link. Against the same model at k = 32, on
+480 random spatial configurations with e ≥ 1 % (the reference arm under tilted gravity,
+so that link 1 carries torsion, and upright; ur5 with soft tubes; a skewed 3-link arm), the
+ratio estimate / e lies between 0.97 and 1.03 (``tests/test_validity.py``).
+
+**When it runs.** The solve costs about 50 linear calls, so it runs only where a cheap
+bound, free in the compiled statics (:func:`~semiflex_pin.deflection.linear_range.range_map`),
+says e may exceed :data:`~semiflex_pin.deflection.linear_range.BEAM_RANGE_LIMIT`; the
+bound was measured to be above e in every one of the configurations above. At most
+:data:`MAX_CHECKS` configurations of one batch are solved (those of the largest bound).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import warnings
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..exceptions import BeamRangeWarning, ConvergenceError, InvalidOptionError
+from ..validation import outside_stacklevel
+from .linear_range import BEAM_RANGE_ADVICE, BEAM_RANGE_LIMIT
+
+if TYPE_CHECKING:
+    from .beam import BeamModel
+    from .nonlinear import SegmentedBeams
+
+__all__ = ["MAX_CHECKS", "VALIDITY_SEGMENTS", "LinearValidity", "tip_error"]
+
+#: Segments per link of the nonlinear solve behind the estimate: its ratio to the k = 32
+#: solve is 0.97-1.03 (k = 2: 0.91-1.09; k = 4: 0.98-1.01; module docstring).
+VALIDITY_SEGMENTS = 3
+
+#: Configurations of one call whose estimate is solved at most (those of the largest
+#: bound); the warning says how many more the bound flagged.
+MAX_CHECKS = 256
+
+
+def tip_error(
+    arm: object, theta: np.ndarray, linear: np.ndarray, nonlinear: np.ndarray
+) -> tuple[float, int]:
+    """The linear rows' tip error relative to the tip deflection, and the link most to blame.
+
+    Args:
+        arm: The arm (an :class:`~semiflex_pin.core.ArmModel`).
+        theta: Joint angles, shape (n,) [rad].
+        linear: The linear model's rows ε_lin, shape (m, k) [m, rad].
+        nonlinear: The nonlinear rows ε_nl, shape (m, k) [m, rad].
+
+    Returns:
+        e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)| (0 where neither moves the
+        tip), and the index of the link whose own nonlinear rows move the tip the most
+        from p(θ, ε_lin).
+    """
+    fk = arm.forward_kinematics  # type: ignore[attr-defined]
+    p_lin = fk(theta, linear)[:3, 3]
+    p_nl = fk(theta, nonlinear)[:3, 3]
+    deflection = float(np.linalg.norm(p_nl - fk(theta)[:3, 3]))
+    error = float(np.linalg.norm(p_lin - p_nl))
+    moved = []
+    for i in range(linear.shape[0]):
+        rows = linear.copy()
+        rows[i] = nonlinear[i]
+        moved.append(float(np.linalg.norm(fk(theta, rows)[:3, 3] - p_lin)))
+    value = error / deflection if deflection > 0 else (0.0 if error == 0 else math.inf)
+    return value, int(np.argmax(moved))
+
+
+class LinearValidity:
+    """The estimate of a beam model's linear error and its :class:`BeamRangeWarning`.
+
+    Holds the nonlinear model at :data:`VALIDITY_SEGMENTS` segments per link of the same
+    beams (built at its first use; none where the nonlinear model does not apply: mimic
+    joints, or a planar link that bends out of its plane, whose estimate is then the
+    cheap bound). Safe to call from several threads (one solve at a time); pickles
+    without the solver, which is rebuilt when needed.
+
+    Attributes:
+        beam: The beam model.
+        segments: Segments per link of the solve.
+    """
+
+    def __init__(self, beam: BeamModel, segments: int = VALIDITY_SEGMENTS) -> None:
+        """Set up the estimate of ``beam`` (nothing is built yet).
+
+        Args:
+            beam: The beam model whose linear rows are checked.
+            segments: Segments per link of the nonlinear solve.
+        """
+        self.beam = beam
+        self.segments = int(segments)
+        self._solver: SegmentedBeams | None = None
+        self._unavailable = False
+        self._lock = threading.Lock()
+
+    def __getstate__(self) -> dict[str, object]:
+        """State to pickle: without the lock and the solver (rebuilt when needed)."""
+        return {"beam": self.beam, "segments": self.segments}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled estimate."""
+        self.__init__(state["beam"], state["segments"])  # type: ignore[misc, arg-type]
+
+    def _segmented(self) -> SegmentedBeams | None:
+        """The solver, built at the first call (under the lock); None where unavailable."""
+        if self._solver is None and not self._unavailable:
+            from .nonlinear import SegmentedBeams
+
+            model = self.beam.arm.model
+            if any(j.shortname() == "JointModelMimic" for j in model.joints):
+                self._unavailable = True  # Pinocchio's gravity derivatives refuse them
+            else:
+                try:
+                    self._solver = SegmentedBeams(self.beam, self.segments)
+                except InvalidOptionError:  # a planar link bending out of its plane
+                    self._unavailable = True
+        return self._solver
+
+    def estimate(
+        self, theta: np.ndarray, payload: float, rows: np.ndarray, bound: float
+    ) -> tuple[float, int | None]:
+        """The estimated error e (module docstring) at one checked configuration.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
+            rows: The linear model's rows there, shape (m, k) [m, rad].
+            bound: The cheap bound there (the estimate where no solve is possible).
+
+        Returns:
+            (e, link): e [-] (inf where the nonlinear model finds no stable equilibrium:
+            buckling or a load too large), and the index of the link most to blame (None
+            where there was no solve).
+        """
+        with self._lock:
+            solver = self._segmented()
+            if solver is None:
+                return bound, None
+            try:
+                nonlinear = solver.rows(solver.equilibrium(theta, payload).z)
+            except ConvergenceError:
+                return math.inf, None
+        return tip_error(self.beam.arm, theta, rows, nonlinear)
+
+    def warn(
+        self,
+        count: int,
+        index: np.ndarray,
+        bounds: np.ndarray,
+        thetas: np.ndarray,
+        payloads: np.ndarray,
+        rows: np.ndarray,
+        terms: np.ndarray,
+    ) -> None:
+        """One BeamRangeWarning where the estimate exceeds the limit, among flagged rows.
+
+        The configurations flagged by the cheap bound are solved, the largest bounds
+        first, at most :data:`MAX_CHECKS` of them. The warning names the first caller
+        outside semiflex_pin (``arm.tip_position``, ``solve_ik``, ... pass it on), as
+        Python 3.12's ``skip_file_prefixes`` would.
+
+        Args:
+            count: N, the configurations of the call.
+            index: (F,) their row numbers in the call of the flagged configurations.
+            bounds: (F,) the cheap bound of each.
+            thetas: (F, n) their joint angles [rad].
+            payloads: (F,) their payloads [kg].
+            rows: (F, m, k) their linear rows [m, rad].
+            terms: (F, m) each link's term of the bound (names the link where no solve
+                does).
+        """
+        order = np.argsort(-bounds, kind="stable")[:MAX_CHECKS]
+        found: list[tuple[float, int, int]] = []  # (estimate, flagged row, link)
+        for a in sorted(order.tolist()):
+            e, link = self.estimate(thetas[a], float(payloads[a]), rows[a], float(bounds[a]))
+            if e > BEAM_RANGE_LIMIT:
+                found.append((e, a, int(np.argmax(terms[a])) if link is None else link))
+        if not found:
+            return
+        worst, a, link = max(found, key=lambda f: f[0])
+        row = int(index[a])
+        name = self.beam.arm.flexible_links[link]
+        where = (
+            f"theta = [{', '.join(f'{t:.3g}' for t in thetas[a])}] rad, "
+            f"payload {payloads[a]:.6g} kg"
+        )
+        unchecked = len(bounds) - len(order)
+        many = f" in {len(found)} of {count} configurations" if count > 1 else ""
+        if unchecked:
+            many += f" (and {unchecked} more that the bound flags, not checked)"
+        worst_at = f", the worst at row {row}:" if count > 1 else " at"
+        what = (
+            f"estimated tip error {100 * worst:.2g} % of the tip deflection"
+            if math.isfinite(worst)
+            else "the bent arm has no stable equilibrium near it (buckling or a load too large)"
+        )
+        warnings.warn(
+            f"link {name!r} bends beyond the range of the linear beam model{many}: {what} "
+            f"(limit {100 * BEAM_RANGE_LIMIT:g} %){worst_at} {where}; {BEAM_RANGE_ADVICE}",
+            BeamRangeWarning,
+            stacklevel=outside_stacklevel(),
+        )
