@@ -207,13 +207,14 @@ class LinearValidity:
             many += f" (and {unchecked} more that the bound flags, not checked)"
         worst_at = f", the worst at row {row}:" if count > 1 else " at"
         what = (
-            f"estimated tip error {100 * worst:.2g} % of the tip deflection"
+            f"estimated tip error {100 * worst:.2g} % of the tip deflection (limit "
+            f"{100 * BEAM_RANGE_LIMIT:g} %)"
             if math.isfinite(worst)
-            else "the bent arm has no stable equilibrium near it (buckling or a load too large)"
+            else "the bent arm has no stable equilibrium near it (buckling, or a load too large)"
         )
         warnings.warn(
-            f"link {name!r} bends beyond the range of the linear beam model{many}: {what} "
-            f"(limit {100 * BEAM_RANGE_LIMIT:g} %){worst_at} {where}; {BEAM_RANGE_ADVICE}",
+            f"link {name!r} bends beyond the range of the linear beam model{many}: {what}"
+            f"{worst_at} {where}; {BEAM_RANGE_ADVICE}",
             BeamRangeWarning,
             stacklevel=outside_stacklevel(),
         )
