@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import threading
 import warnings
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,6 +40,7 @@ from ..validation import outside_stacklevel
 from .linear_range import BEAM_RANGE_ADVICE, BEAM_RANGE_LIMIT
 
 if TYPE_CHECKING:
+    from ..core.loads import Payload, Wrench
     from .beam import BeamModel
     from .nonlinear import SegmentedBeams
 
@@ -54,7 +56,12 @@ MAX_CHECKS = 256
 
 
 def tip_error(
-    arm: object, theta: np.ndarray, linear: np.ndarray, nonlinear: np.ndarray
+    arm: object,
+    theta: np.ndarray,
+    linear: np.ndarray,
+    nonlinear: np.ndarray,
+    linear_joints: np.ndarray | None = None,
+    nonlinear_joints: np.ndarray | None = None,
 ) -> tuple[float, int]:
     """The linear rows' tip error relative to the tip deflection, and the link most to blame.
 
@@ -63,22 +70,27 @@ def tip_error(
         theta: Joint angles, shape (n,) [rad].
         linear: The linear model's rows ε_lin, shape (m, k) [m, rad].
         nonlinear: The nonlinear rows ε_nl, shape (m, k) [m, rad].
+        linear_joints: The linear model's joint deflections Δθ_lin, shape (n,) [rad, m]
+            (None: rigid joints).
+        nonlinear_joints: The nonlinear model's Δθ_nl, shape (n,) [rad, m].
 
     Returns:
-        e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)| (0 where neither moves the
-        tip), and the index of the link whose own nonlinear rows move the tip the most
-        from p(θ, ε_lin).
+        e = |p(θ, ε_lin, Δθ_lin) − p(θ, ε_nl, Δθ_nl)| / |p(θ, ε_nl, Δθ_nl) − p(θ, 0, 0)|
+        (0 where neither moves the tip), and the index of the link whose own nonlinear
+        rows move the tip the most from p(θ, ε_lin, Δθ_lin).
     """
     fk = arm.forward_kinematics  # type: ignore[attr-defined]
-    p_lin = fk(theta, linear)[:3, 3]
-    p_nl = fk(theta, nonlinear)[:3, 3]
+    p_lin = fk(theta, linear, joint_deflection=linear_joints)[:3, 3]
+    p_nl = fk(theta, nonlinear, joint_deflection=nonlinear_joints)[:3, 3]
     deflection = float(np.linalg.norm(p_nl - fk(theta)[:3, 3]))
     error = float(np.linalg.norm(p_lin - p_nl))
     moved = []
     for i in range(linear.shape[0]):
         rows = linear.copy()
         rows[i] = nonlinear[i]
-        moved.append(float(np.linalg.norm(fk(theta, rows)[:3, 3] - p_lin)))
+        moved.append(
+            float(np.linalg.norm(fk(theta, rows, joint_deflection=linear_joints)[:3, 3] - p_lin))
+        )
     value = error / deflection if deflection > 0 else (0.0 if error == 0 else math.inf)
     return value, int(np.argmax(moved))
 
@@ -134,14 +146,22 @@ class LinearValidity:
         return self._solver
 
     def estimate(
-        self, theta: np.ndarray, payload: float, rows: np.ndarray, bound: float
+        self,
+        theta: np.ndarray,
+        payload: float | Payload,
+        loads: Sequence[Wrench],
+        rows: np.ndarray,
+        joints: np.ndarray | None,
+        bound: float,
     ) -> tuple[float, int | None]:
         """The estimated error e (module docstring) at one checked configuration.
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg].
+            payload: Mass hanging at the tip frame [kg], or a Payload.
+            loads: The wrenches there (one row each).
             rows: The linear model's rows there, shape (m, k) [m, rad].
+            joints: Its joint deflections Δθ, shape (n,) [rad, m] (None: rigid joints).
             bound: The cheap bound there (the estimate where no solve is possible).
 
         Returns:
@@ -151,23 +171,28 @@ class LinearValidity:
         """
         with self._lock:
             solver = self._segmented()
-            if solver is None:
-                return bound, None
-            try:
-                nonlinear = solver.rows(solver.equilibrium(theta, payload).z)
-            except ConvergenceError:
-                return math.inf, None
-        return tip_error(self.beam.arm, theta, rows, nonlinear)
+        if solver is None:
+            return bound, None
+        try:
+            eq = solver.equilibrium(theta, payload, loads)
+        except ConvergenceError:
+            return math.inf, None
+        except InvalidOptionError:  # a wrench at a frame the segmented model does not have
+            return bound, None
+        nonlinear_joints = eq.joint_deflection if joints is not None else None
+        return tip_error(self.beam.arm, theta, rows, solver.rows(eq.z), joints, nonlinear_joints)
 
     def warn(
         self,
         count: int,
         index: np.ndarray,
-        bounds: np.ndarray,
-        thetas: np.ndarray,
-        payloads: np.ndarray,
-        rows: np.ndarray,
         terms: np.ndarray,
+        thetas: np.ndarray,
+        masses: np.ndarray,
+        rows: np.ndarray,
+        joints: np.ndarray | None,
+        body: Payload | None,
+        loads: Sequence[Wrench],
     ) -> None:
         """One BeamRangeWarning where the estimate exceeds the limit, among flagged rows.
 
@@ -179,17 +204,27 @@ class LinearValidity:
         Args:
             count: N, the configurations of the call.
             index: (F,) their row numbers in the call of the flagged configurations.
-            bounds: (F,) the cheap bound of each.
+            terms: (F, m) each link's term of the bound (their sum is the bound; names the
+                link where no solve does).
             thetas: (F, n) their joint angles [rad].
-            payloads: (F,) their payloads [kg].
+            masses: (F,) their payload masses [kg].
             rows: (F, m, k) their linear rows [m, rad].
-            terms: (F, m) each link's term of the bound (names the link where no solve
-                does).
+            joints: (F, n) their linear joint deflections [rad, m] (None: rigid joints).
+            body: The payload body of the call (None: point masses of ``masses``).
+            loads: The wrenches of the call (rows per configuration of the whole call).
         """
+        bounds = terms.sum(axis=1)
         order = np.argsort(-bounds, kind="stable")[:MAX_CHECKS]
         found: list[tuple[float, int, int]] = []  # (estimate, flagged row, link)
         for a in sorted(order.tolist()):
-            e, link = self.estimate(thetas[a], float(payloads[a]), rows[a], float(bounds[a]))
+            e, link = self.estimate(
+                thetas[a],
+                float(masses[a]) if body is None else body,
+                [w.row(int(index[a])) for w in loads],
+                rows[a],
+                None if joints is None else joints[a],
+                float(bounds[a]),
+            )
             if e > BEAM_RANGE_LIMIT:
                 found.append((e, a, int(np.argmax(terms[a])) if link is None else link))
         if not found:
@@ -197,10 +232,10 @@ class LinearValidity:
         worst, a, link = max(found, key=lambda f: f[0])
         row = int(index[a])
         name = self.beam.arm.flexible_links[link]
-        where = (
-            f"theta = [{', '.join(f'{t:.3g}' for t in thetas[a])}] rad, "
-            f"payload {payloads[a]:.6g} kg"
-        )
+        load = f"payload {masses[a]:.6g} kg" if body is None else f"payload {body!r}"
+        if loads:
+            load += f", loads [{', '.join(repr(w.row(row)) for w in loads)}]"
+        where = f"theta = [{', '.join(f'{t:.3g}' for t in thetas[a])}] rad, {load}"
         unchecked = len(bounds) - len(order)
         many = f" in {len(found)} of {count} configurations" if count > 1 else ""
         if unchecked:
