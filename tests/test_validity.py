@@ -1,159 +1,399 @@
-"""Tests of semiflex_pin.deflection.validity: the linear beam model's error, measured.
+"""Tests of semiflex_pin.deflection.validity: the linear beam model's error, measured, and
+its BeamRangeWarning.
 
-The estimate (the nonlinear model at 3 segments per link) is checked against the same
-beams solved with many more segments (k = 16 here, k = 32 in the study), which converges
-to the elastica (tests/test_nonlinear.py), on random spatial arms that carry torsion.
+The estimate (the nonlinear model at 3 segments per link) is checked against an elastica
+solved here (one link, its elliptic-integral form too) and against the same beams solved at
+k = 32 segments on random spatial arms that carry torsion, payload bodies and wrenches
+(the study of examples/validity_study.py, which prints its distribution).
 """
 
 from __future__ import annotations
 
-import gc
+import importlib.util
 import math
+import threading
 import warnings
 
 import numpy as np
-import pinocchio as pin
 import pytest
-from helpers import skew_arm, ur5_arm
+from helpers import REPO, assert_close, one_link
+from scipy.integrate import solve_bvp
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
+from test_beam import ALU, RIG, SECTION, G
 
 import semiflex_pin as sf
-from semiflex_pin.deflection.validity import tip_error
-
-ALU = sf.Material.aluminium()
-G = 9.81
+from semiflex_pin.deflection.validity import MAX_CHECKS, LinearValidity, tip_error
 
 
-def log_uniform(rng, low: float, high: float) -> float:
-    return float(np.exp(rng.uniform(np.log(low), np.log(high))))
+def study_module():
+    """examples/validity_study.py as a module."""
+    spec = importlib.util.spec_from_file_location(
+        "validity_study", REPO / "examples" / "validity_study.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def tilted_gravity(rng, max_tilt: float, upright: float) -> np.ndarray:
-    """Gravity [m/s²] tilted off −z by up to ``max_tilt`` [rad] (−z itself with probability
-    ``upright``), in a random azimuth."""
-    tilt = 0.0 if rng.random() < upright else rng.uniform(0.0, max_tilt)
-    azimuth = rng.uniform(0.0, 2.0 * np.pi)
-    return G * np.array(
-        [np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)]
+# ---------------------------------------------------------------- the study (k = 32)
+@pytest.mark.slow
+def test_the_estimate_lands_within_1_3_of_a_32_segment_solve_and_is_silent_below_1_percent():
+    # >= 100 random spatial configurations (reference arm with torsion, upright; ur5),
+    # under payload bodies off the tip frame and random dead and follower tip wrenches
+    study = study_module()
+    result = study.measure(40, 32, seed=2017)
+    true, estimate, warned = result["true"], result["estimate"], result["warned"]
+    assert true.size >= 100
+    above = true >= 0.01
+    assert above.sum() >= 0.3 * true.size and (~above).sum() >= 0.1 * true.size
+    ratio = estimate[above] / true[above]
+    assert 1 / 1.3 <= ratio.min() and ratio.max() <= 1.3, np.percentile(ratio, [0, 50, 100])
+    assert 0.97 <= ratio.min() and ratio.max() <= 1.03  # as measured (docs)
+    for family in range(3):  # every family has cases on both sides of 1 %
+        mine = result["family"] == family
+        assert (mine & above).sum() >= 5
+    assert not warned[~above].any()  # silent below 1 %
+    assert warned[above].all()
+    # the cheap bound is above the estimate wherever it decides (it gates the solve)
+    assert (result["bound"] >= np.minimum(estimate, 0.01)).all()
+    print("\n" + study.report(result))
+
+
+# ---------------------------------------------------------------- against the elastica
+def elastica_tip(transverse: float, compression: float, length: float, ei: float, ea: float):
+    """Tip (x, y) of a clamped extensible elastica under dead tip loads, by solve_bvp.
+
+    The beam starts along +x at the origin; the tip load is ``transverse`` along +y and
+    ``compression`` along −x [N]. State (θ, θ', x, y) over the arc length s of the
+    unstretched beam: E·I·θ' is the moment of the tip load about the point at s, so
+    θ'' = (Fx sin θ − Fy cos θ)·λ/(E·I), x' = λ cos θ, y' = λ sin θ with the stretch
+    λ = 1 + (axial force)/(E·A); θ(0) = 0, θ'(L) = 0, x(0) = y(0) = 0.
+    """
+    fx, fy = -compression, transverse
+
+    def rhs(s, y):
+        th = y[0]
+        stretch = 1.0 + (fx * np.cos(th) + fy * np.sin(th)) / ea
+        return np.vstack(
+            [
+                y[1],
+                (fx * np.sin(th) - fy * np.cos(th)) * stretch / ei,
+                stretch * np.cos(th),
+                stretch * np.sin(th),
+            ]
+        )
+
+    def bc(a, b):
+        return np.array([a[0], b[1], a[2], a[3]])
+
+    s = np.linspace(0.0, length, 101)
+    guess = np.zeros((4, s.size))
+    guess[2] = s
+    sol = solve_bvp(rhs, bc, s, guess, tol=1e-10, max_nodes=100_000)
+    assert sol.success, sol.message
+    return float(sol.y[2, -1]), float(sol.y[3, -1])
+
+
+def elliptic_tip(alpha: float):
+    """Tip (x, y)/L of the inextensible elastica with a transverse tip load, α = P·L²/(E·I).
+
+    Classical solution (e.g. Bisshopp & Drucker 1945): with the tip angle φ0,
+    m = (1 + sin φ0)/2 and sin φ1 = 1/√(2m): √α = K(m) − F(φ1, m),
+    x/L = √(2 sin φ0 / α), y/L = 1 − (2/√α)·(E(m) − E(φ1, m)).
+    """
+
+    def amplitude(phi0):
+        m = (1.0 + math.sin(phi0)) / 2.0
+        return math.asin(1.0 / math.sqrt(2.0 * m)), m
+
+    def residual(phi0):
+        phi1, m = amplitude(phi0)
+        return ellipk(m) - ellipkinc(phi1, m) - math.sqrt(alpha)
+
+    phi0 = brentq(residual, 1e-12, math.pi / 2 - 1e-12, xtol=1e-15)
+    phi1, m = amplitude(phi0)
+    x = math.sqrt(2.0 * math.sin(phi0) / alpha)
+    y = 1.0 - 2.0 / math.sqrt(alpha) * (ellipe(m) - ellipeinc(phi1, m))
+    return x, y
+
+
+@pytest.mark.parametrize("alpha", [0.05, 1.0, 5.0])
+def test_the_elastica_reference_equals_the_elliptic_integral_solution(alpha):
+    x, y = elastica_tip(alpha, 0.0, 1.0, 1.0, math.inf)
+    assert_close([x, y], elliptic_tip(alpha), atol=1e-11, what=f"alpha={alpha}")
+
+
+def estimate_and_true_error(beam, angle: float, alpha: float) -> tuple[float, float]:
+    """geometric_error and the true error of the linear model (the elastica, solved here).
+
+    The one massless link of ``beam`` points ``angle`` above the horizontal; the payload
+    makes α = P⊥·L²/(E·I) for the weight's component P⊥ across the link (the rest
+    compresses it). The true error is |tip_elastica − tip_linear| / |tip_elastica − tip_0|.
+    """
+    L, E = float(beam.arm.link_lengths[0]), ALU.youngs_modulus
+    ei, ea = E * SECTION.iz, E * SECTION.area
+    weight = alpha * ei / (L**2 * math.cos(angle))
+    deflection = beam([angle], weight / G)
+    x, y = elastica_tip(-weight * math.cos(angle), weight * math.sin(angle), L, ei, ea)
+    dx, dy = deflection[0, :2]
+    true = math.hypot(x - (L + dx), y - dy) / math.hypot(x - L, y)
+    return float(beam.geometric_error([angle], weight / G)), true
+
+
+@pytest.mark.filterwarnings("ignore::semiflex_pin.BeamRangeWarning")  # loads beyond 1 %
+@pytest.mark.parametrize("angle", [0.0, 0.6, 1.2])
+def test_geometric_error_predicts_the_elastica(angle):
+    # a tip-loaded cantilever (angle 0), and one also compressed by the load (0.6, 1.2 rad)
+    arm = one_link([0.0, 0.0, 0.7, 0.0], gravity=[0.0, -G, 0.0])
+    beam = sf.BeamModel(arm, SECTION, ALU)
+    for alpha in (0.01, 0.05, 0.1, 0.5, 1.0):
+        estimate, true = estimate_and_true_error(beam, angle, alpha)
+        if true <= 0.2:  # up to 20 %: within 5 % of the true error
+            assert estimate / true == pytest.approx(1.0, abs=0.05), (alpha, estimate, true)
+    if angle == 0.0:  # the issue's 1 % at α = 0.05, 10 % at α = 0.5
+        assert estimate_and_true_error(beam, angle, 0.05)[1] == pytest.approx(0.01, rel=0.02)
+        assert estimate_and_true_error(beam, angle, 0.5)[1] == pytest.approx(0.1, rel=0.03)
+
+
+# ---------------------------------------------------------------- the warning
+RIG_THETA = np.radians([20.0, 30.0])
+
+ADVICE = (
+    "use a stiffer section, a smaller load, or the geometrically nonlinear model "
+    "(BeamModel(..., nonlinear=True))"
+)
+
+SINGLE_1E6 = (
+    "link 'link1' bends beyond the range of the linear beam model: the bent arm has no stable "
+    "equilibrium near it (buckling, or a load too large) at theta = [0.349, 0.524] rad, "
+    "payload 1e+06 kg; " + ADVICE
+)
+
+BATCH_1E6 = (
+    "link 'link1' bends beyond the range of the linear beam model in 2 of 3 configurations: "
+    "the bent arm has no stable equilibrium near it (buckling, or a load too large), the "
+    "worst at row 1: theta = [0.349, 0.524] rad, payload 1e+06 kg; " + ADVICE
+)
+
+
+def one_warning(record) -> str:
+    """The text of the only BeamRangeWarning in ``record``, raised at this test file."""
+    found = [w for w in record if issubclass(w.category, sf.BeamRangeWarning)]
+    assert len(found) == 1, [str(w.message) for w in found]
+    assert found[0].filename == __file__  # stacklevel: the caller's line
+    return str(found[0].message)
+
+
+def test_absurd_loads_warn_in_every_path(ref_planar):
+    # issue 9: 1e6 kg gave dy = -30 m on the 0.5 m link without a word
+    beam = RIG.beam_model(ref_planar)
+    thetas = np.array([RIG_THETA, RIG_THETA, [math.pi / 2, 0.0]])
+    payloads = np.array([3.0, 1e6, 1e6])  # the last: arm straight up, only compressed
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        beam(RIG_THETA, 1e6)
+    assert one_warning(record) == SINGLE_1E6
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        beam.jacobian(RIG_THETA, 1e6)
+    assert one_warning(record) == SINGLE_1E6
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        beam.batch(thetas, payloads)
+    assert one_warning(record) == BATCH_1E6
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        beam.batch_jacobian(thetas, payloads)
+    assert one_warning(record) == BATCH_1E6
+    # straight up there is no bending, only compression far beyond buckling (N L²/EI ≈ 107)
+    with pytest.warns(sf.BeamRangeWarning, match="no stable equilibrium"):
+        upright = beam(np.array([math.pi / 2, 0.0]), 1e6)
+    assert abs(upright[:, 1]).max() < 1e-12
+
+
+def test_an_upright_arm_below_buckling_is_silent(ref_planar):
+    # the old per-link estimate warned "8 %" here, where the tip error is about zero
+    beam = RIG.beam_model(ref_planar)
+    upright = np.array([math.pi / 2, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sf.BeamRangeWarning)
+        for payload in (10.0, 100.0, 1000.0):
+            rows = beam(upright, payload)
+            if payload > 100.0:  # the bound flags it: the solve clears it
+                assert beam.error_bound(rows) > 0.01
+            assert beam.geometric_error(upright, payload) < 1e-12
+
+
+@pytest.mark.filterwarnings("ignore::semiflex_pin.LinearizationWarning")  # 106 rad at 1e6 kg
+def test_absurd_loads_warn_through_the_arm_ik_and_jacobians():
+    arm = sf.load_reference_arm()
+    target = arm.tip_position(RIG_THETA)[:2]
+    calls = [
+        lambda p: arm.deflection(RIG_THETA, p),
+        lambda p: arm.tip_position(RIG_THETA, p),
+        lambda p: arm.deflection_batch(np.array([RIG_THETA]), [p]),
+        lambda p: arm.tip_position_batch(np.array([RIG_THETA]), [p]),
+        lambda p: sf.total_jacobian(arm, RIG_THETA, p),
+        lambda p: sf.solve_ik(arm, target, payload=p, raise_on_failure=False),
+    ]
+    for call in calls:
+        with pytest.warns(sf.BeamRangeWarning, match="payload 1e\\+06 kg") as record:
+            call(1e6)
+        # each names the caller's line, here, not a line inside semiflex_pin
+        assert {w.filename for w in record if w.category is sf.BeamRangeWarning} == {__file__}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sf.BeamRangeWarning)
+        for call in calls:
+            call(3.0)
+
+
+@pytest.mark.parametrize("dofs", ["planar", "spatial"])
+def test_the_rig_loads_stay_in_range_over_the_paper_sweep(dofs):
+    # the rig's own loads (0-3 kg) never warn, and the bound never asks for a solve
+    arm = sf.load_reference_arm(dofs)
+    beam = arm.deflection_model
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sf.BeamRangeWarning)
+        for offset in (40.0, -40.0):
+            sweep = sf.paper_sweep(offset)
+            if dofs == "planar":
+                sf.run_sweep(arm, sweep)
+            deflections = beam.batch(sweep.theta, sweep.load_kg)
+            for theta, payload in zip(sweep.theta[::37], sweep.load_kg[::37]):
+                beam(theta, float(payload))
+                beam.jacobian(theta, float(payload))
+            assert beam.error_bound(deflections).max() < 0.01
+    assert beam._validity._solver is None  # never built
+
+
+def spatial_beam():
+    """The spatial reference arm on a soft 20 × 10 mm bar (link 1 twists under tilted g)."""
+    arm = sf.load_reference_arm("spatial")
+    return sf.BeamModel(arm, sf.RectangularSection(0.02, 0.01), ALU)
+
+
+def test_payload_bodies_and_wrenches_enter_the_estimate():
+    beam = spatial_beam()
+    arm, tip = beam.arm, beam.arm.tip_frame
+    theta = np.array([0.3, 0.5])
+    body = sf.Payload(0.1, com=(0.0, 0.2, 0.0))
+    push = [sf.Wrench(tip, (0.0, 0.0, -50.0))]
+    twist = [sf.Wrench(tip, torque=(2.0, 0.0, 0.0), expressed="local")]
+    reference = sf.BeamModel(arm, beam.sections, ALU, nonlinear=True, segments=16)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.BeamRangeWarning)
+        for payload, loads in [(0.1, []), (body, []), (0.1, push), (body, twist)]:
+            rows = beam(theta, payload, loads)
+            true = tip_error(arm, theta, rows, reference(theta, payload, loads))[0]
+            estimate = beam.geometric_error(theta, payload, loads)
+            assert estimate / true == pytest.approx(1.0, abs=0.03), (payload, loads)
+            assert true > 0.01
+    # the push raises the error from about 2 % to about 9 %, and the warning names it
+    assert beam.geometric_error(theta, 0.1, push) > 4 * beam.geometric_error(theta, 0.1)
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        beam(theta, body, push)
+    assert one_warning(record) == (
+        "link 'link1' bends beyond the range of the linear beam model: estimated tip error "
+        "9.1 % of the tip deflection (limit 1 %) at theta = [0.3, 0.5] rad, payload "
+        "Payload(0.1, com=(0.0, 0.2, 0.0)), loads [Wrench('tip', force=(0.0, 0.0, -50.0), "
+        "expressed='world')]; " + ADVICE
     )
 
 
-def spatial_cases():
-    """(name, arm, sections, sample) per family; sample(rng) -> (theta, payload, gravity).
-
-    * the spatial reference arm with a soft bar (20 × 10 mm) under gravity tilted out of
-      its plane, so that link 1 carries link 2's out-of-plane load as torsion;
-    * the same arm near upright, compressed (a 25 × 2 mm tube);
-    * ur5 with soft tubes (30 × 1.5, 25 × 1.5 mm), whose shoulder and elbow offsets load
-      its links in torsion, a fifth of the samples near upright;
-    * a 3-link arm whose joint axes are skewed (no plane), links of a 12 mm round bar.
-    """
-    ref = sf.load_reference_arm("spatial")
-
-    def ref_tilted(rng):
-        theta = rng.uniform(-np.pi, np.pi, 2)
-        return theta, log_uniform(rng, 0.2, 20.0), tilted_gravity(rng, 1.2, 0.15)
-
-    def ref_upright(rng):
-        theta = np.array([np.pi / 2 + rng.normal(0.0, 0.3), rng.normal(0.0, 0.5)])
-        return theta, log_uniform(rng, 0.2, 20.0), np.array([0.0, 0.0, -G])
-
-    ur5 = ur5_arm()
-    soft = {
-        "upper_arm_link": sf.TubeSection(0.03, 0.0015),
-        "forearm_link": sf.TubeSection(0.025, 0.0015),
-    }
-
-    def ur5_random(rng):
-        theta = rng.uniform(-np.pi, np.pi, 6)
-        if rng.random() < 0.2:
-            theta[1], theta[2] = -np.pi / 2 + rng.normal(0.0, 0.2), rng.normal(0.0, 0.3)
-        return theta, log_uniform(rng, 0.5, 50.0), np.array([0.0, 0.0, -G])
-
-    skew = skew_arm()
-
-    def skew_random(rng):
-        theta = rng.uniform(-3.0, 3.0, 3)
-        theta[2] = rng.uniform(-0.2, 0.2)  # the prismatic joint [m]
-        return theta, log_uniform(rng, 0.5, 50.0), tilted_gravity(rng, 1.5, 0.0)
-
-    return [
-        ("reference, tilted gravity", ref, sf.RectangularSection(0.02, 0.01), ref_tilted),
-        ("reference, upright", ref, sf.TubeSection(0.025, 0.002), ref_upright),
-        ("ur5", ur5, soft, ur5_random),
-        ("skewed 3-link", skew, sf.CircularSection(0.012), skew_random),
-    ]
+def test_a_batch_checks_each_row_with_its_own_wrench():
+    beam = spatial_beam()
+    tip = beam.arm.tip_frame
+    thetas = np.array([[0.3, 0.5]] * 3)
+    forces = np.array([[0.0, 0.0, -0.01], [0.0, 0.0, -50.0], [0.0, 0.0, -0.01]])
+    loads = [sf.Wrench(tip, forces)]
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        batch = beam.batch(thetas, 0.01, loads=loads)
+    text = one_warning(record)
+    assert " in 1 of 3 configurations" in text or " in 3 of 3 configurations" in text
+    assert "the worst at row 1:" in text and "force=(0.0, 0.0, -50.0)" in text
+    each = beam.geometric_error_batch(thetas, 0.01, loads)
+    expected = [beam.geometric_error(t, 0.01, [loads[0].row(a)]) for a, t in enumerate(thetas)]
+    assert_close(each, expected, atol=0, rtol=1e-12)
+    assert each[1] > 0.05
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.BeamRangeWarning)
+        assert_close(batch[1], beam(thetas[1], 0.01, [loads[0].row(1)]), atol=0, rtol=1e-12)
 
 
-def measure(count: int, segments: int, seed: int) -> dict[str, np.ndarray]:
-    """Per configuration: the true error (nonlinear at ``segments``), the estimate, the bound.
-
-    ``count`` configurations of each family of :func:`spatial_cases`; the arms' gravity is
-    restored afterwards. Returns arrays ``true``, ``estimate``, ``bound``, ``warned`` and
-    ``kinematic`` (the first-order kinematics of the linear rows against their exact
-    kinematics, relative to the tip deflection).
-    """
-    rng = np.random.default_rng(seed)
-    out: dict[str, list] = {k: [] for k in ("true", "estimate", "bound", "warned", "kinematic")}
-    for _, arm, sections, sample in spatial_cases():
-        gravity = arm.model.gravity.copy()
-        linear = sf.BeamModel(arm, sections, ALU)
-        reference = sf.BeamModel(arm, sections, ALU, nonlinear=True, segments=segments)
-        for _ in range(count):
-            theta, payload, g = sample(rng)
-            arm.model.gravity = pin.Motion(g, np.zeros(3))
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                rows = linear(theta, payload)
-            try:
-                true = tip_error(arm, theta, rows, reference(theta, payload))[0]
-            except sf.ConvergenceError:
-                continue  # beyond buckling: no reference
-            out["true"].append(true)
-            out["estimate"].append(linear.geometric_error(theta, payload))
-            out["bound"].append(linear.error_bound(rows))
-            out["warned"].append(any(w.category is sf.BeamRangeWarning for w in caught))
-            exact = arm.forward_kinematics(theta, rows)[:3, 3]
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", sf.LinearizationWarning)  # angles > 0.1 rad
-                first = arm.forward_kinematics(theta, rows, linearized=True)[:3, 3]
-            rigid = arm.forward_kinematics(theta)[:3, 3]
-            out["kinematic"].append(np.linalg.norm(first - exact) / np.linalg.norm(exact - rigid))
-        arm.model.gravity = gravity
-        del reference  # its Data grows as nv³ (k = 32: about 2 GB)
-        gc.collect()
-    return {k: np.array(v) for k, v in out.items()}
+def test_compliant_joints_enter_the_tip_error():
+    # with soft joints the tip deflection grows and the beams' error shares less of it
+    arm = sf.load_reference_arm("spatial")
+    section = sf.RectangularSection(0.02, 0.01)
+    theta = np.array([0.3, 0.5])
+    rigid = sf.BeamModel(arm, section, ALU)
+    soft = sf.BeamModel(arm, section, ALU, joint_stiffness=2e3)
+    reference = sf.BeamModel(arm, section, ALU, nonlinear=True, segments=16, joint_stiffness=2e3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.BeamRangeWarning)
+        rows, joints = soft(theta, 2.0), soft.joint_deflection(theta, 2.0)
+        eq = reference.segmented.equilibrium(theta, 2.0)
+        true = tip_error(arm, theta, rows, reference.segmented.rows(eq.z), joints,
+                         eq.joint_deflection)[0]  # fmt: skip
+        estimate = soft.geometric_error(theta, 2.0)
+        assert estimate / true == pytest.approx(1.0, abs=0.03)
+        # the joints turn the links and their loads: not the rigid-joint estimate
+        assert abs(estimate / rigid.geometric_error(theta, 2.0) - 1.0) > 0.05
 
 
-def check_study(result: dict[str, np.ndarray], ratio: float) -> None:
-    """The estimate within ``ratio`` of the truth at and above 1 %, the bound above it,
-    and the warning where (and only where) the estimate passes 1 %."""
-    true, estimate = result["true"], result["estimate"]
-    above = true >= 0.01
-    assert above.sum() >= 0.3 * true.size and (~above).sum() >= 0.1 * true.size
-    r = estimate[above] / true[above]
-    assert 1 / ratio <= r.min() and r.max() <= ratio, np.percentile(r, [0, 50, 100])
-    # the bound is above the estimate wherever it matters (it decides when to solve)
-    assert (result["bound"] >= np.minimum(estimate, 0.01)).all()
-    assert (result["warned"] == (estimate > 0.01)).all()
-    assert not result["warned"][true < 0.0095].any()  # silent below 1 %
-    assert result["warned"][true > 0.0105].all()
+@pytest.mark.parametrize("which", ["planar", "spatial", "ur5"])
+def test_single_and_batch_warn_alike_at_the_limit(which, ref_planar, ref_spatial, ur5_beam):
+    beam = {"planar": ref_planar, "spatial": ref_spatial}.get(which)
+    beam = RIG.beam_model(beam) if beam is not None else ur5_beam
+    n = len(beam.arm.joint_names)
+    theta = np.random.default_rng(3).uniform(-1.5, 1.5, n)
+    limit = brentq(lambda p: beam.geometric_error(theta, p) - 0.01, 0.0, 1e5, xtol=1e-9)
+    assert_close(
+        beam.geometric_error_batch(np.array([theta, theta]), [limit, 2 * limit]),
+        [beam.geometric_error(theta, p) for p in (limit, 2 * limit)],
+        atol=0,
+        rtol=1e-12,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sf.BeamRangeWarning)
+        beam(theta, limit * (1 - 1e-4))
+        beam.batch(np.array([theta]), [limit * (1 - 1e-4)])
+    with pytest.warns(sf.BeamRangeWarning, match=r"estimated tip error 1 % .*\(limit 1 %\)") as one:
+        beam(theta, limit * (1 + 1e-4))
+    with pytest.warns(sf.BeamRangeWarning) as batch:  # a batch of one: the same text
+        beam.batch(np.array([theta]), [limit * (1 + 1e-4)])
+    assert one_warning(batch) == one_warning(one)
 
 
-def test_the_estimate_is_within_10_percent_of_a_16_segment_solve():
-    # 40 random spatial configurations; the study below does 400 against k = 32
-    result = measure(10, 16, seed=11)
-    check_study(result, ratio=1.1)
+def test_a_large_batch_solves_at_most_max_checks_and_says_so(ref_planar):
+    beam = RIG.beam_model(ref_planar)
+    count = MAX_CHECKS + 4
+    thetas = np.tile(RIG_THETA, (count, 1))
+    payloads = np.linspace(400.0, 500.0, count)  # all far beyond 1 %, all solvable
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        beam.batch(thetas, payloads)
+    text = one_warning(record)
+    assert f"in {MAX_CHECKS} of {count} configurations (and 4 more that the bound flags, " in text
+    assert f"the worst at row {count - 1}:" in text
 
 
-@pytest.mark.slow
-def test_study_against_32_segments():
-    # the measurement behind the docs' figures: >= 100 configurations against k = 32
-    result = measure(100, 32, seed=2017)
-    check_study(result, ratio=1.1)
-    above = result["true"] >= 0.01
-    r = result["estimate"][above] / result["true"][above]
-    print("\nestimate / true (true >= 1 %):", above.sum(), "of", above.size, "configurations")
-    print("  min, 5 %, median, 95 %, max:", np.percentile(r, [0, 5, 50, 95, 100]).round(3))
-    print("  bound / estimate:", np.percentile(result["bound"][above] / result["estimate"][above], [0, 50, 100]).round(2))
-    k = result["kinematic"][above]
-    print("  first-order kinematics of the rows vs exact:", np.percentile(k, [0, 5, 50, 95, 100]).round(4))
+def test_the_estimate_pickles_without_its_solver_and_runs_in_threads():
+    beam = spatial_beam()
+    theta = np.array([0.3, 0.5])
+    expected = beam.geometric_error(theta, 1.0)
+    assert beam._validity._solver is not None
+    state = beam._validity.__getstate__()
+    assert set(state) == {"beam", "segments"}  # no solver, no lock
+    copy = LinearValidity(spatial_beam())
+    copy.__setstate__({"beam": spatial_beam(), "segments": 3})
+    assert copy._solver is None
+    assert copy.beam.geometric_error(theta, 1.0) == pytest.approx(expected, rel=1e-12)
+    results: dict[int, float] = {}
+
+    def run(i: int) -> None:
+        results[i] = beam.geometric_error(theta, 1.0 + 0.5 * (i % 2))
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    alone = {p: beam.geometric_error(theta, p) for p in (1.0, 1.5)}
+    for i, value in results.items():
+        assert value == pytest.approx(alone[1.0 + 0.5 * (i % 2)], rel=1e-12)
