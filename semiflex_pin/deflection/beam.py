@@ -862,8 +862,9 @@ class BeamModel(DeflectionModel):
             )
         arr = as_array(arr, arr.shape, "deflection", " [m, rad]")
         rows = arr.reshape(-1, *shape).T  # (k, m, N)
-        terms = np.array([range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
-        bounds = terms.reshape(-1, rows.shape[2]).sum(axis=0)
+        bounds = np.zeros(rows.shape[2])
+        for i, R in enumerate(self._range_maps):
+            bounds += range_error(R, rows[:, i])
         return float(bounds[0]) if arr.ndim == 2 else bounds
 
     def shape(
