@@ -195,18 +195,14 @@ def report(result: dict[str, np.ndarray]) -> str:
             lines.append(
                 f"  {name}: {mine.sum()} >= 1 %, ratio {ratio.min():.3f} to {ratio.max():.3f}"
             )
-    edge = above & (true < 0.02)
+    frame = result["frame"]
     for family, name in enumerate(names):
-        mine = result["family"] == family
-        if (mine & above).any():
-            frame = result["frame"]
+        mine = (result["family"] == family) & above
+        if mine.any():
             lines.append(
-                f"fully linear frame vs the exact kinematics of the rows, {name}: median "
-                f"{np.median(frame[mine & above]):.2%} where e >= 1 %"
-                + (
-                    f", {np.median(frame[mine & edge]):.2%} where 1 % <= e < 2 %"
-                    if (mine & edge).any()
-                    else ""
+                f"fully linear frame vs the exact kinematics of the rows, {name} (e >= 1 %): "
+                "median {:.2%}, 95th percentile {:.2%}, max {:.2%}".format(
+                    *np.percentile(frame[mine], [50, 95, 100])
                 )
             )
     return "\n".join(lines)
