@@ -2,10 +2,12 @@
 
 The interface (:mod:`.base`); beam sections and materials (:mod:`.sections`), cantilever
 compliances (:mod:`.compliance`) and the spread of a link's own weight (:mod:`.weight`);
-the linear beam model (:mod:`.beam`), its compiled statics (:mod:`.statics`) and the
-estimate of its range (:mod:`.linear_range`); the geometrically nonlinear, segmented
-variant (:mod:`.nonlinear`) and its worker processes (:mod:`.workers`); any model's
-deflections relative to a reference shape (:mod:`.relative`).
+the linear beam model (:mod:`.beam`: linear beams whose rows go through exact kinematics),
+its compiled statics (:mod:`.statics`), the cheap bound on its range
+(:mod:`.linear_range`) and the measured range with its warning (:mod:`.validity`); the
+geometrically nonlinear, segmented variant (:mod:`.nonlinear`) and its worker processes
+(:mod:`.workers`); any model's deflections relative to a reference shape
+(:mod:`.relative`).
 """
 
 from .base import CallableDeflection, DeflectionModel
