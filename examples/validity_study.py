@@ -187,6 +187,9 @@ def report(result: dict[str, np.ndarray]) -> str:
         ),
         f"warned: {warned.sum()}; below 1 % and warned: {(warned & ~above).sum()}; "
         f"at or above 1 % and silent: {(~warned & above).sum()}",
+        "cheap bound / true error where true >= 1 %: min {:.2f}, median {:.2f}".format(
+            *np.percentile(result["bound"][above] / true[above], [0, 50])
+        ),
     ]
     for family, name in enumerate(names):
         mine = (result["family"] == family) & above

@@ -111,11 +111,13 @@ class BeamModel(DeflectionModel):
         rotary inertia; other bodies fixed to the link before O_i^I (e.g. a side branch)
         do not load it.
         The model is linear beams whose rows go through exact kinematics (small
-        deflections; a fully linear frame, the same rows through the first-order
-        kinematics, differs from it by a further 1.5-3 % on spatial arms at loads near
-        its range): :meth:`geometric_error` measures what that leaves out at the tip,
-        and every evaluation warns (:class:`BeamRangeWarning`) where it exceeds 1 % of
-        the tip deflection.
+        deflections). A fully linear frame, the same rows with the tip displacement to
+        first order, differs from it by a median 1.3 % of the tip deflection on the
+        spatial reference arm under tilted gravity and 0.6 % on a soft ur5, where the
+        model's own error is 1 % or more (``examples/validity_study.py``).
+        :meth:`geometric_error` measures what the model leaves out at the tip, and every
+        evaluation warns (:class:`BeamRangeWarning`) where it exceeds 1 % of the tip
+        deflection.
         :meth:`__call__`, :meth:`batch` and :meth:`jacobian` use the joint placements, axes,
         inertias and compliances captured at construction: build a new model after editing
         ``arm.model`` (other than its gravity) or ``compliance``.
@@ -781,9 +783,11 @@ class BeamModel(DeflectionModel):
         exact forward kinematics, ε_lin this model's rows and ε_nl those of the
         geometrically nonlinear model of the same beams at
         :data:`~semiflex_pin.deflection.validity.VALIDITY_SEGMENTS` = 3 segments per link
-        (:mod:`semiflex_pin.deflection.validity`; against k = 32 the ratio is 0.97-1.03 on
-        random spatial arms, torsion included). It costs one nonlinear solve (about
-        50 linear calls; the first one builds the solver). :meth:`__call__`, :meth:`batch`,
+        (:mod:`semiflex_pin.deflection.validity`; against k = 32 the ratio is 0.98-1.02 on
+        random spatial arms, torsion, payload bodies and wrenches included), under the same
+        payload, wrenches and joint stiffness. It costs one nonlinear solve (about 70 to
+        150 linear calls on the reference arm; the first one builds the solver).
+        :meth:`__call__`, :meth:`batch`,
         :meth:`jacobian` and :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`) where
         it exceeds :data:`BEAM_RANGE_LIMIT` (1 %), and solve it only where the free
         :meth:`error_bound` exceeds the limit.
@@ -838,8 +842,9 @@ class BeamModel(DeflectionModel):
         force N = E·A·δa/L acting through the deflection, and torsion
         (:mod:`semiflex_pin.deflection.linear_range`; F = 6, c_t = 1). It comes with the
         rows out of the compiled statics (free); every evaluation solves the nonlinear
-        estimate only where b exceeds :data:`BEAM_RANGE_LIMIT`. It was above the estimate in
-        every one of 2400 random spatial configurations (by a median 3.3 times).
+        estimate only where b exceeds :data:`BEAM_RANGE_LIMIT`. It was above the estimate
+        wherever it decides (the estimate above 1 %, or the bound below it) in the 120
+        random spatial configurations of ``examples/validity_study.py``.
 
         Args:
             deflection: A deflection array of this model, shape (m, k) or (N, m, k)

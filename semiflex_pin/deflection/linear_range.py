@@ -46,8 +46,9 @@ AXIAL_AMPLIFICATION = 2.0 / 5.0
 TWIST_WEIGHT = 1.0
 
 #: F: the factor that makes the bound conservative. With F = 1, the sum over the links came
-#: within a factor 3.5 of the measured error e from below on 2400 random spatial
-#: configurations (tests/test_validity.py): F = 6 keeps a margin of 1.7 over the worst.
+#: within a factor 3.2 of the measured error e from below on the 87 random spatial
+#: configurations with e >= 1 % of examples/validity_study.py: F = 6 keeps a margin of 1.9
+#: over the worst (a median 5).
 BOUND_FACTOR = 6.0
 
 

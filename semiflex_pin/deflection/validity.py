@@ -13,15 +13,20 @@ deflection: e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)|, 
 position by exact forward kinematics, ε_lin the linear rows and ε_nl the nonlinear ones:
 the share of the deflection that the user compensates for (IK, a tool offset) that is
 wrong. Its estimate (:meth:`LinearValidity.estimate`) takes ε_nl from the nonlinear model
-at :data:`VALIDITY_SEGMENTS` = 3 segments per link. Against the same model at k = 32, on
-480 random spatial configurations with e ≥ 1 % (the reference arm under tilted gravity,
-so that link 1 carries torsion, and upright; ur5 with soft tubes; a skewed 3-link arm), the
-ratio estimate / e lies between 0.97 and 1.03 (``tests/test_validity.py``).
+at :data:`VALIDITY_SEGMENTS` = 3 segments per link, under the same payload (a body too),
+wrenches and joint stiffness (the joint deflections Δθ enter both tips). Against the same
+model at k = 32, on 120 random spatial configurations (the reference arm with spatial rows
+under gravity tilted out of its plane, so that link 1 carries torsion, and near upright;
+ur5 with soft tubes; payload bodies off the tip frame, random dead and follower tip
+wrenches), the ratio estimate / e lies between 0.984 and 1.017 (median 0.998) on the 87
+with e ≥ 1 %, and the warning is silent on the others (``examples/validity_study.py``,
+asserted in ``tests/test_validity.py``).
 
-**When it runs.** The solve costs about 50 linear calls, so it runs only where a cheap
-bound, free in the compiled statics (:func:`~semiflex_pin.deflection.linear_range.range_map`),
-says e may exceed :data:`~semiflex_pin.deflection.linear_range.BEAM_RANGE_LIMIT`; the
-bound was measured to be above e in every one of the configurations above. At most
+**When it runs.** The solve costs about 70 (planar) to 150 (spatial) linear calls on the
+reference arm, so it runs only where a cheap bound, free in the compiled statics
+(:func:`~semiflex_pin.deflection.linear_range.range_map`), says e may exceed
+:data:`~semiflex_pin.deflection.linear_range.BEAM_RANGE_LIMIT`; the bound was above e by
+at least 1.9 times in every one of the configurations above with e ≥ 1 %. At most
 :data:`MAX_CHECKS` configurations of one batch are solved (those of the largest bound).
 """
 
@@ -47,7 +52,7 @@ if TYPE_CHECKING:
 __all__ = ["MAX_CHECKS", "VALIDITY_SEGMENTS", "LinearValidity", "tip_error"]
 
 #: Segments per link of the nonlinear solve behind the estimate: its ratio to the k = 32
-#: solve is 0.97-1.03 (k = 2: 0.91-1.09; k = 4: 0.98-1.01; module docstring).
+#: solve is 0.98-1.02 (module docstring).
 VALIDITY_SEGMENTS = 3
 
 #: Configurations of one call whose estimate is solved at most (those of the largest
