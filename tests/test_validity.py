@@ -23,7 +23,12 @@ from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 from test_beam import ALU, RIG, SECTION, G
 
 import semiflex_pin as sf
-from semiflex_pin.deflection.validity import MAX_CHECKS, LinearValidity, tip_error
+from semiflex_pin.deflection.validity import (
+    MAX_CHECKS,
+    LinearValidity,
+    deferred_check,
+    tip_error,
+)
 
 
 def study_module():
@@ -397,3 +402,34 @@ def test_the_estimate_pickles_without_its_solver_and_runs_in_threads():
     alone = {p: beam.geometric_error(theta, p) for p in (1.0, 1.5)}
     for i, value in results.items():
         assert value == pytest.approx(alone[1.0 + 0.5 * (i % 2)], rel=1e-12)
+
+
+def test_a_deferred_check_flags_by_the_bound_and_ik_measures_once_at_its_solution():
+    beam = spatial_beam()
+    arm = beam.arm
+    arm.set_deflection_model(beam)
+    theta = np.array([0.3, 0.5])
+    with deferred_check():
+        with pytest.warns(sf.BeamRangeWarning) as record:
+            beam(theta, 0.1)
+        assert beam._validity._solver is None  # no solve
+    assert one_warning(record) == (
+        "link 'link1' may bend beyond the range of the linear beam model: its bound 0.14 "
+        "passes the limit 0.01 (not measured: deferred_check)"
+    )
+    # solve_ik defers its iterates and measures at its solution: one measured warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.BeamRangeWarning)
+        target = arm.tip_position(theta, 0.1)
+    calls = []
+    original = beam._validity.estimate
+
+    def counted(*args, **kwargs):
+        calls.append(args[0])
+        return original(*args, **kwargs)
+
+    beam._validity.estimate = counted
+    with pytest.warns(sf.BeamRangeWarning) as record:
+        result = sf.solve_ik(arm, target, payload=0.1, theta0=theta + 0.2)
+    assert "estimated tip error 1.9 % of the tip deflection" in one_warning(record)
+    assert len(calls) == 1 and np.array_equal(calls[0], result.theta)

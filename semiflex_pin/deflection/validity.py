@@ -35,7 +35,8 @@ from __future__ import annotations
 import math
 import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -49,7 +50,7 @@ if TYPE_CHECKING:
     from .beam import BeamModel
     from .nonlinear import SegmentedBeams
 
-__all__ = ["MAX_CHECKS", "VALIDITY_SEGMENTS", "LinearValidity", "tip_error"]
+__all__ = ["MAX_CHECKS", "VALIDITY_SEGMENTS", "LinearValidity", "deferred_check", "tip_error"]
 
 #: Segments per link of the nonlinear solve behind the estimate: its ratio to the k = 32
 #: solve is 0.98-1.02 (module docstring).
@@ -58,6 +59,27 @@ VALIDITY_SEGMENTS = 3
 #: Configurations of one call whose estimate is solved at most (those of the largest
 #: bound); the warning says how many more the bound flagged.
 MAX_CHECKS = 256
+
+
+_DEFERRED = threading.local()  # .on: this thread's checks are deferred (deferred_check)
+
+
+@contextmanager
+def deferred_check() -> Iterator[None]:
+    """Within it, this thread's evaluations flag by the cheap bound alone, with no solve.
+
+    For a caller that evaluates the model many times and checks once at its result
+    (``solve_ik`` re-evaluates at its solution, outside the context, where an iterate
+    was flagged): a configuration whose bound passes the limit gets a BeamRangeWarning
+    that says it was not measured, instead of the nonlinear solve. Nests; other threads
+    are not affected.
+    """
+    previous = getattr(_DEFERRED, "on", False)
+    _DEFERRED.on = True
+    try:
+        yield
+    finally:
+        _DEFERRED.on = previous
 
 
 def tip_error(
@@ -219,6 +241,16 @@ class LinearValidity:
             loads: The wrenches of the call (rows per configuration of the whole call).
         """
         bounds = terms.sum(axis=1)
+        if getattr(_DEFERRED, "on", False):
+            a = int(np.argmax(bounds))
+            warnings.warn(
+                f"link {self.beam.arm.flexible_links[int(np.argmax(terms[a]))]!r} may bend "
+                f"beyond the range of the linear beam model: its bound {bounds[a]:.2g} passes "
+                f"the limit {BEAM_RANGE_LIMIT:g} (not measured: deferred_check)",
+                BeamRangeWarning,
+                stacklevel=outside_stacklevel(),
+            )
+            return
         order = np.argsort(-bounds, kind="stable")[:MAX_CHECKS]
         found: list[tuple[float, int, int]] = []  # (estimate, flagged row, link)
         for a in sorted(order.tolist()):

@@ -12,6 +12,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..core import Payload, Wrench, as_payload, bind_wrenches
+from ..deflection.validity import deferred_check
 from ..exceptions import (
     BeamRangeWarning,
     ParameterError,
@@ -155,20 +156,21 @@ def solve_ik(
         failure: SemiflexError | None = None
         result: IKResult | None = None
         try:
-            result = _solve_ik(
-                arm,
-                target,
-                payload,
-                compensate,
-                linearized,
-                theta0,
-                tol,
-                rot_tol,
-                max_iterations,
-                raise_on_failure,
-                orientation_weight,
-                loads,
-            )
+            with deferred_check():  # the iterates flag by the bound; measured at the end
+                result = _solve_ik(
+                    arm,
+                    target,
+                    payload,
+                    compensate,
+                    linearized,
+                    theta0,
+                    tol,
+                    rot_tol,
+                    max_iterations,
+                    raise_on_failure,
+                    orientation_weight,
+                    loads,
+                )
         except SemiflexError as err:
             failure = err
             result = getattr(err, "result", None)
