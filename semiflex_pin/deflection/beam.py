@@ -512,7 +512,7 @@ class BeamModel(DeflectionModel):
             float(mass),
             X if signature != PLAIN else None,
             warn,
-            payload if signature[0] else None,  # type: ignore[arg-type]
+            payload if isinstance(payload, Payload) and signature[0] else None,
             loads or (),  # type: ignore[arg-type]
         )
         return values, theta_arr
@@ -543,7 +543,7 @@ class BeamModel(DeflectionModel):
             start_at,
             None if plain else X,
             warn,
-            payloads if signature[0] else None,  # type: ignore[arg-type]
+            payloads if isinstance(payloads, Payload) and signature[0] else None,
             loads or (),  # type: ignore[arg-type]
         )
         return out

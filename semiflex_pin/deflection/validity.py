@@ -37,7 +37,7 @@ import threading
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -153,9 +153,13 @@ class LinearValidity:
         """State to pickle: without the lock and the solver (rebuilt when needed)."""
         return {"beam": self.beam, "segments": self.segments}
 
-    def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled estimate."""
-        self.__init__(state["beam"], state["segments"])  # type: ignore[misc, arg-type]
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a pickled estimate (its solver is built again at its first use)."""
+        self.beam = state["beam"]
+        self.segments = int(state["segments"])
+        self._solver = None
+        self._unavailable = False
+        self._lock = threading.Lock()
 
     def _segmented(self) -> SegmentedBeams | None:
         """The solver, built at the first call (under the lock); None where unavailable."""
