@@ -34,7 +34,7 @@ from .linear_range import (
 )
 from .sections import Material, Section
 from .statics import PLAIN, BeamPoint, Signature, Statics, StaticsFunction, moving_joints
-from .validity import LinearValidity
+from .validity import LinearValidity, fallback
 from .weight import (
     WEIGHT_PLACEMENTS,
     WEIGHT_ROUNDING,
@@ -799,15 +799,17 @@ class BeamModel(DeflectionModel):
 
         Returns:
             e [-]: inf where the nonlinear model finds no stable equilibrium (buckling, or a
-            load too large); the bound where the nonlinear model does not apply (mimic
-            joints, a planar link that bends out of its plane).
+            load too large); where the nonlinear model does not apply (mimic joints, a
+            planar link that bends out of its plane, a wrench at a frame the segmented
+            model does not have), the bound's largest term without its factor
+            (:func:`~semiflex_pin.deflection.validity.fallback`).
         """
         values, theta_arr = self._single(theta, payload, loads, False, warn=False)
         m, k = self._out_shape
         rows = np.array(values[: m * k]).reshape(m, k)
-        bound = float(np.sqrt(np.array(values[m * k : m * k + m])).sum())
+        terms = np.sqrt(np.array(values[m * k : m * k + m]))
         joints = np.array(values[m * k + m : m * k + m + self._joints]) if self._joints else None
-        return self._validity.estimate(theta_arr, payload, loads, rows, joints, bound)[0]
+        return self._validity.estimate(theta_arr, payload, loads, rows, joints, fallback(terms))[0]
 
     def geometric_error_batch(
         self, thetas: np.ndarray, payloads: object, loads: Sequence[Wrench] = ()

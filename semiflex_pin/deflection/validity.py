@@ -43,14 +43,21 @@ import numpy as np
 
 from ..exceptions import BeamRangeWarning, ConvergenceError, InvalidOptionError
 from ..validation import outside_stacklevel
-from .linear_range import BEAM_RANGE_ADVICE, BEAM_RANGE_LIMIT
+from .linear_range import BEAM_RANGE_ADVICE, BEAM_RANGE_LIMIT, BOUND_FACTOR
 
 if TYPE_CHECKING:
     from ..core.loads import Payload, Wrench
     from .beam import BeamModel
     from .nonlinear import SegmentedBeams
 
-__all__ = ["MAX_CHECKS", "VALIDITY_SEGMENTS", "LinearValidity", "deferred_check", "tip_error"]
+__all__ = [
+    "MAX_CHECKS",
+    "VALIDITY_SEGMENTS",
+    "LinearValidity",
+    "deferred_check",
+    "fallback",
+    "tip_error",
+]
 
 #: Segments per link of the nonlinear solve behind the estimate: its ratio to the k = 32
 #: solve is 0.98-1.02 (module docstring).
@@ -80,6 +87,19 @@ def deferred_check() -> Iterator[None]:
         yield
     finally:
         _DEFERRED.on = previous
+
+
+def fallback(terms: np.ndarray) -> float:
+    """The estimate where the nonlinear model does not apply: the bound's largest term / F.
+
+    It is the per-link estimate of the earlier releases (good to a factor of about 2), for
+    mimic joints, a planar link that bends out of its plane, or a wrench at a frame that
+    the segmented model does not have.
+
+    Args:
+        terms: (m,) each link's term of the bound at one configuration.
+    """
+    return float(np.max(terms, initial=0.0)) / BOUND_FACTOR
 
 
 def tip_error(
@@ -127,8 +147,8 @@ class LinearValidity:
 
     Holds the nonlinear model at :data:`VALIDITY_SEGMENTS` segments per link of the same
     beams (built at its first use; none where the nonlinear model does not apply: mimic
-    joints, or a planar link that bends out of its plane, whose estimate is then the
-    cheap bound). Safe to call from several threads (one solve at a time); pickles
+    joints, or a planar link that bends out of its plane, whose estimate is then
+    :func:`fallback`). Safe to call from several threads (one solve at a time); pickles
     without the solver, which is rebuilt when needed.
 
     Attributes:
@@ -183,7 +203,7 @@ class LinearValidity:
         loads: Sequence[Wrench],
         rows: np.ndarray,
         joints: np.ndarray | None,
-        bound: float,
+        fallback: float,
     ) -> tuple[float, int | None]:
         """The estimated error e (module docstring) at one checked configuration.
 
@@ -193,7 +213,7 @@ class LinearValidity:
             loads: The wrenches there (one row each).
             rows: The linear model's rows there, shape (m, k) [m, rad].
             joints: Its joint deflections Δθ, shape (n,) [rad, m] (None: rigid joints).
-            bound: The cheap bound there (the estimate where no solve is possible).
+            fallback: The estimate where no solve is possible (:func:`fallback`).
 
         Returns:
             (e, link): e [-] (inf where the nonlinear model finds no stable equilibrium:
@@ -203,13 +223,13 @@ class LinearValidity:
         with self._lock:
             solver = self._segmented()
         if solver is None:
-            return bound, None
+            return fallback, None
         try:
             eq = solver.equilibrium(theta, payload, loads)
         except ConvergenceError:
             return math.inf, None
         except InvalidOptionError:  # a wrench at a frame the segmented model does not have
-            return bound, None
+            return fallback, None
         nonlinear_joints = eq.joint_deflection if joints is not None else None
         return tip_error(self.beam.arm, theta, rows, solver.rows(eq.z), joints, nonlinear_joints)
 
@@ -264,7 +284,7 @@ class LinearValidity:
                 [w.row(int(index[a])) for w in loads],
                 rows[a],
                 None if joints is None else joints[a],
-                float(bounds[a]),
+                fallback(terms[a]),
             )
             if e > BEAM_RANGE_LIMIT:
                 found.append((e, a, int(np.argmax(terms[a])) if link is None else link))
