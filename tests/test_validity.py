@@ -23,10 +23,12 @@ from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 from test_beam import ALU, RIG, SECTION, G
 
 import semiflex_pin as sf
+from semiflex_pin.deflection.linear_range import BOUND_FACTOR
 from semiflex_pin.deflection.validity import (
     MAX_CHECKS,
     LinearValidity,
     deferred_check,
+    fallback,
     tip_error,
 )
 
@@ -433,3 +435,23 @@ def test_a_deferred_check_flags_by_the_bound_and_ik_measures_once_at_its_solutio
         result = sf.solve_ik(arm, target, payload=0.1, theta0=theta + 0.2)
     assert "estimated tip error 1.9 % of the tip deflection" in one_warning(record)
     assert len(calls) == 1 and np.array_equal(calls[0], result.theta)
+
+
+def test_without_a_solve_the_estimate_is_the_largest_term_of_the_bound_over_its_factor():
+    # a wrench at link1's undeformed end O_1^I, which the segmented model does not carry
+    beam = spatial_beam()
+    theta = np.array([0.3, 0.5])
+    loads = [sf.Wrench("link1_ideal", (0.0, 0.0, -20.0))]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sf.BeamRangeWarning)
+        rows = beam(theta, 0.1, loads)
+    terms = []
+    for i in range(rows.shape[0]):
+        one = np.zeros_like(rows)
+        one[i] = rows[i]
+        terms.append(beam.error_bound(one))
+    expected = max(terms) / BOUND_FACTOR
+    assert beam.geometric_error(theta, 0.1, loads) == pytest.approx(expected, rel=1e-12)
+    assert fallback(np.array(terms)) == pytest.approx(expected, rel=1e-12)
+    with pytest.warns(sf.BeamRangeWarning, match="estimated tip error 2.8 % "):
+        beam(theta, 0.1, loads)
