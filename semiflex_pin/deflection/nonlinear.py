@@ -28,7 +28,7 @@ import pinocchio as pin
 from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenches
 from ..exceptions import InvalidOptionError, ShapeError
 from ..urdf import BLOCKS, ROW_ORDER
-from ..validation import check_workers
+from ..validation import as_array, check_workers
 from .compliance import beam_compliance
 from .link_ends import link_end_rows
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
@@ -652,7 +652,11 @@ class SegmentedBeams:
 
     # ------------------------------------------------------------------ equilibrium
     def equilibrium(
-        self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
+        self,
+        theta: np.ndarray,
+        payload: object = 0.0,
+        loads: Sequence[Wrench] = (),
+        gravity: np.ndarray | None = None,
     ) -> Equilibrium:
         """The static equilibrium at θ under the payload and the loads (class docstring).
 
@@ -660,6 +664,8 @@ class SegmentedBeams:
             theta: Joint angles, shape (n,) [rad].
             payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
             loads: External wrenches (:class:`~semiflex_pin.Wrench`), one row each.
+            gravity: Gravity in the world frame, shape (3,) [m/s²]; None: that of
+                ``arm.model``.
 
         Returns:
             The :class:`Equilibrium` (``z``, Δθ, the configuration ``q``, iteration counts).
@@ -674,8 +680,13 @@ class SegmentedBeams:
         theta = self.beam.check_inputs(theta, 0.0)[0]
         body = self.check_payload(payload)
         bound = self.bind(loads)
+        g = (
+            self.beam.arm.model.gravity.linear.copy()
+            if gravity is None
+            else as_array(gravity, (3,), "gravity", " [m/s²]")
+        )
         with self._lock:
-            return self._solve(theta, body, self.beam.arm.model.gravity.linear.copy(), bound)
+            return self._solve(theta, body, g, bound)
 
     def _solve(
         self,

@@ -41,16 +41,18 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..core.loads import Wrench
 from ..exceptions import BeamRangeWarning, ConvergenceError, InvalidOptionError
 from ..validation import outside_stacklevel
 from .linear_range import BEAM_RANGE_ADVICE, BEAM_RANGE_LIMIT, BOUND_FACTOR
 
 if TYPE_CHECKING:
-    from ..core.loads import Payload, Wrench
+    from ..core.loads import Payload
     from .beam import BeamModel
     from .nonlinear import SegmentedBeams
 
 __all__ = [
+    "LINEAR_SCALE",
     "MAX_CHECKS",
     "VALIDITY_SEGMENTS",
     "LinearValidity",
@@ -62,6 +64,10 @@ __all__ = [
 #: Segments per link of the nonlinear solve behind the estimate: its ratio to the k = 32
 #: solve is 0.98-1.02 (module docstring).
 VALIDITY_SEGMENTS = 3
+
+#: s: the load factor of the second, near-linear solve whose rows / s are the segmented
+#: model's linear rows (its quadratic terms are then s·e of them: 1e-3 of the estimate).
+LINEAR_SCALE = 1e-3
 
 #: Configurations of one call whose estimate is solved at most (those of the largest
 #: bound); the warning says how many more the bound flagged.
@@ -224,14 +230,26 @@ class LinearValidity:
             solver = self._segmented()
         if solver is None:
             return fallback, None
+        gravity = self.beam.arm.model.gravity.linear.copy()
+        small = [
+            Wrench(w.frame, LINEAR_SCALE * w.force, LINEAR_SCALE * w.torque, w.expressed)
+            for w in loads
+        ]
         try:
-            eq = solver.equilibrium(theta, payload, loads)
+            eq = solver.equilibrium(theta, payload, loads, gravity)
+            eq0 = solver.equilibrium(theta, payload, small, LINEAR_SCALE * gravity)
         except ConvergenceError:
             return math.inf, None
         except InvalidOptionError:  # a wrench at a frame the segmented model does not have
             return fallback, None
-        nonlinear_joints = eq.joint_deflection if joints is not None else None
-        return tip_error(self.beam.arm, theta, rows, solver.rows(eq.z), joints, nonlinear_joints)
+        # the segmented model's nonlinear correction, added to the linear rows
+        nonlinear = rows + solver.rows(eq.z) - solver.rows(eq0.z) / LINEAR_SCALE
+        nonlinear_joints = (
+            None
+            if joints is None
+            else joints + eq.joint_deflection - eq0.joint_deflection / LINEAR_SCALE
+        )
+        return tip_error(self.beam.arm, theta, rows, nonlinear, joints, nonlinear_joints)
 
     def warn(
         self,
