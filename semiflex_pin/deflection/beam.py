@@ -780,15 +780,15 @@ class BeamModel(DeflectionModel):
         through its deflection, torsion turning its bending, every link's deflection moving
         the loads of the others). Its error is measured where the user meets it, at the tip
         frame: e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)|, p the tip position by
-        exact forward kinematics, ε_lin this model's rows and ε_nl those of the
-        geometrically nonlinear model of the same beams at
+        exact forward kinematics, ε_lin this model's rows and ε_nl = ε_lin plus the
+        nonlinear correction of the geometrically nonlinear model of the same beams at
         :data:`~semiflex_pin.deflection.validity.VALIDITY_SEGMENTS` = 3 segments per link
+        under the same payload, wrenches and joint stiffness
         (:mod:`semiflex_pin.deflection.validity`; against k = 32 the ratio is 0.98-1.02 on
-        random spatial arms, torsion, payload bodies and wrenches included), under the same
-        payload, wrenches and joint stiffness. It costs one nonlinear solve (about 70 to
-        150 linear calls on the reference arm; the first one builds the solver).
-        :meth:`__call__`, :meth:`batch`,
-        :meth:`jacobian` and :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`) where
+        random spatial arms, torsion, payload bodies and wrenches included). It costs two
+        nonlinear solves (about 180 to 290 linear calls on the reference arm; the first
+        one builds the solver). :meth:`__call__`, :meth:`batch`, :meth:`jacobian` and
+        :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`) where
         it exceeds :data:`BEAM_RANGE_LIMIT` (1 %), and solve it only where the free
         :meth:`error_bound` exceeds the limit.
 

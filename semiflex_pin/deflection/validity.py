@@ -12,18 +12,22 @@ others) is what the geometrically nonlinear model
 deflection: e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)|, with p the tip frame's
 position by exact forward kinematics, ε_lin the linear rows and ε_nl the nonlinear ones:
 the share of the deflection that the user compensates for (IK, a tool offset) that is
-wrong. Its estimate (:meth:`LinearValidity.estimate`) takes ε_nl from the nonlinear model
-at :data:`VALIDITY_SEGMENTS` = 3 segments per link, under the same payload (a body too),
-wrenches and joint stiffness (the joint deflections Δθ enter both tips). Against the same
+wrong. Its estimate (:meth:`LinearValidity.estimate`) takes ε_nl = ε_lin + c, with c the
+nonlinear correction of the nonlinear model at :data:`VALIDITY_SEGMENTS` = 3 segments per
+link: its rows at the load minus its rows at :data:`LINEAR_SCALE` of the load, divided by
+that scale (its linear rows), so that what the two models differ by at small loads (e.g. a
+body on a link lumped at the segments) is not taken for nonlinearity. The same payload (a
+body too), wrenches and joint stiffness load both (the joint deflections Δθ enter both
+tips, corrected alike). Against the same
 model at k = 32, on 120 random spatial configurations (the reference arm with spatial rows
 under gravity tilted out of its plane, so that link 1 carries torsion, and near upright;
 ur5 with soft tubes; payload bodies off the tip frame, random dead and follower tip
-wrenches), the ratio estimate / e lies between 0.984 and 1.017 (median 0.998) on the 87
+wrenches), the ratio estimate / e lies between 0.983 and 1.016 (median 0.997) on the 87
 with e ≥ 1 %, and the warning is silent on the others (``examples/validity_study.py``,
 asserted in ``tests/test_validity.py``).
 
-**When it runs.** The solve costs about 70 (planar) to 150 (spatial) linear calls on the
-reference arm, so it runs only where a cheap bound, free in the compiled statics
+**When it runs.** The two solves cost about 180 (planar) to 290 (spatial) linear calls on
+the reference arm (2 to 4 ms here), so they run only where a cheap bound, free in the compiled statics
 (:func:`~semiflex_pin.deflection.linear_range.range_map`), says e may exceed
 :data:`~semiflex_pin.deflection.linear_range.BEAM_RANGE_LIMIT`; the bound was above e by
 at least 1.9 times in every one of the configurations above with e ≥ 1 %. At most
