@@ -27,8 +27,8 @@ with e ≥ 1 %, and the warning is silent on the others (``examples/validity_stu
 asserted in ``tests/test_validity.py``).
 
 **When it runs.** The two solves cost about 180 (planar) to 290 (spatial) linear calls on
-the reference arm (2 to 4 ms here), so they run only where a cheap bound, free in the compiled statics
-(:func:`~semiflex_pin.deflection.linear_range.range_map`), says e may exceed
+the reference arm (2 to 4 ms here), so they run only where a cheap bound, free in the
+compiled statics (:func:`~semiflex_pin.deflection.linear_range.range_map`), says e may exceed
 :data:`~semiflex_pin.deflection.linear_range.BEAM_RANGE_LIMIT`; the bound was above e by
 at least 1.9 times in every one of the configurations above with e ≥ 1 %. At most
 :data:`MAX_CHECKS` configurations of one batch are solved (those of the largest bound).
