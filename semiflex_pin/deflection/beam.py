@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import warnings
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
@@ -14,7 +13,6 @@ from numpy.typing import ArrayLike
 
 from ..core.loads import Payload, Wrench, batch_payloads, bind_wrenches
 from ..exceptions import (
-    BeamRangeWarning,
     InvalidOptionError,
     NonFiniteError,
     ParameterError,
@@ -23,7 +21,6 @@ from ..exceptions import (
 )
 from ..validation import DEFAULT_CHUNK, as_array, check_payload, check_workers
 from ..validation import is_numeric as _numeric
-from ..validation import outside_stacklevel as _outside_stacklevel
 from .attached import LinkAttachments, check_merged_inertias, frame_links, link_attachments
 from .base import DeflectionModel
 from .compliance import beam_compliance, beam_frame, beam_moment_compliance, point_compliance
@@ -37,6 +34,7 @@ from .linear_range import (
 )
 from .sections import Material, Section
 from .statics import PLAIN, BeamPoint, Signature, Statics, StaticsFunction, moving_joints
+from .validity import LinearValidity, fallback
 from .weight import (
     WEIGHT_PLACEMENTS,
     WEIGHT_ROUNDING,
@@ -114,9 +112,14 @@ class BeamModel(DeflectionModel):
         where their centres of mass are; a side branch that moves with θ (a joint of θ or
         a mimic joint hanging off the link before O_i^I) loads it at its joint's origin by
         the weight and wrenches of everything beyond that joint, placed at θ.
-        The model is linear (small deflections): :meth:`geometric_error` estimates what
-        that leaves out, and every evaluation warns (:class:`BeamRangeWarning`) where it
-        exceeds 1 % of a link's bending deflection.
+        The model is linear beams whose rows go through exact kinematics (small
+        deflections). A fully linear frame, the same rows with the tip displacement to
+        first order, differs from it by a median 1.3 % of the tip deflection on the
+        spatial reference arm under tilted gravity and 0.6 % on a soft ur5, where the
+        model's own error is 1 % or more (``examples/validity_study.py``).
+        :meth:`geometric_error` measures what the model leaves out at the tip, and every
+        evaluation warns (:class:`BeamRangeWarning`) where it exceeds 1 % of the tip
+        deflection.
         :meth:`__call__`, :meth:`batch` and :meth:`jacobian` use the joint placements, axes,
         inertias and compliances captured at construction: build a new model after editing
         ``arm.model`` (other than its gravity) or ``compliance``.
@@ -256,8 +259,7 @@ class BeamModel(DeflectionModel):
         self.self_weight_compliance = np.zeros((m, 6, 3))
         self.link_weights: list[LinkWeight] = []
         self.beam_rotations = np.zeros((m, 3, 3))
-        translations = 2 if arm.dofs == "planar" else 3  # (δx, δy) or (δx, δy, δz) rows
-        self._range_maps = np.zeros((m, 3, translations))
+        self._range_maps = np.zeros((m, 4, len(self._rows)))  # the bound's map per link
         for i, info in enumerate(infos):
             length = float(arm.link_lengths[i])
             if not length > 0:
@@ -298,7 +300,7 @@ class BeamModel(DeflectionModel):
                     self.compliance[i], B @ D @ Rb.T, Dm
                 )
             self._range_maps[i] = range_map(length, self.sections[info.link], Rb, arm.dofs)[
-                :, :translations
+                :, self._rows
             ]
             beam = (length, Rb, section, material, self.timoshenko)
             for piece in attachments[i].bodies:
@@ -328,6 +330,9 @@ class BeamModel(DeflectionModel):
         self._size = self._out_shape[0] * self._out_shape[1]
         self._theta_shape = (n,)
         self._joints = self.statics.joints
+        # the bound Σ b_i can pass the limit only if a squared term passes (limit / m)²
+        self._range_floor = (BEAM_RANGE_LIMIT / max(m, 1)) ** 2
+        self._validity = LinearValidity(self)
 
     # ------------------------------------------------------------------ the statics
     @property
@@ -383,17 +388,26 @@ class BeamModel(DeflectionModel):
         payload: float,
         X: list[float | np.ndarray] | None = None,
         warn: bool = True,
+        body: Payload | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> tuple[float, ...]:
         """A compiled function of the statics at one checked configuration; warns out of range.
 
-        Its values start with the deflection rows and the squared range estimates.
+        Its values start with the deflection rows, the squared terms of the range bound and
+        (compliant joints) the joint deflections; ``body`` and ``loads`` are the payload
+        body and the wrenches behind ``X``, for :meth:`_check_range`.
         """
         args = (theta.tolist(), payload, *self._gravity(), math.sin, math.cos)
         values = function(*args) if X is None else function(*args, X)
         ranges = values[self._size : self._size + self._out_shape[0]]
-        if warn and ranges and max(ranges) > BEAM_RANGE_LIMIT**2:
-            errors = np.sqrt(np.array(ranges))[:, None]
-            self._warn_range(errors, theta[None], np.array([payload]))
+        if warn and ranges and max(ranges) > self._range_floor:
+            terms = np.sqrt(np.array(ranges))
+            if terms.sum() > BEAM_RANGE_LIMIT:
+                width = self._size + len(ranges) + self._joints
+                self._check_range(
+                    terms[None], theta[None], np.array([payload]),
+                    np.array([values[:width]]), body, loads,
+                )  # fmt: skip
         return values
 
     def _chunked(
@@ -405,18 +419,23 @@ class BeamModel(DeflectionModel):
         start_at: int,
         X: list[float | np.ndarray] | None = None,
         warn: bool = True,
+        body: Payload | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> None:
         """A compiled function over N checked configurations, in chunks of :data:`BATCH_CHUNK`.
 
         ``out`` (N, ...) receives the values from ``start_at`` on (as many as it holds per
-        configuration); warns out of range.
+        configuration); warns out of range (:meth:`_check_range`; ``body`` and ``loads`` as
+        in :meth:`_evaluate`).
         """
         count = thetas.shape[0]
         m, size = self._out_shape[0], self._size
-        errors = np.empty((m, count))
+        terms = np.empty((m, count))
+        flagged: list[np.ndarray] = []  # rows, bound terms and Δθ of the flagged ones
         flat = out.reshape(count, int(np.prod(out.shape[1:])))
         width = flat.shape[1]
-        needed = max(start_at + width, size + m)  # the values to read: these and the ranges
+        own = size + m + self._joints  # rows, bound terms, joint deflections
+        needed = max(start_at + width, own)  # the values to read
         gravity = self._gravity()
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
@@ -430,10 +449,57 @@ class BeamModel(DeflectionModel):
             chunk = np.empty((needed, stop - start))
             for r, value in enumerate(values[:needed]):
                 chunk[r] = value
-            np.sqrt(chunk[size : size + m], out=errors[:, start:stop])
+            np.sqrt(chunk[size : size + m], out=terms[:, start:stop])
             flat[start:stop] = chunk[start_at : start_at + width].T
-        if warn:
-            self._warn_range(errors, thetas, payloads)
+            if warn:
+                over = terms[:, start:stop].sum(axis=0) > BEAM_RANGE_LIMIT
+                if over.any():
+                    flagged.append(chunk[:own, over].T)
+        if flagged:
+            bounds = terms.sum(axis=0)
+            index = np.flatnonzero(bounds > BEAM_RANGE_LIMIT)
+            self._check_range(
+                terms[:, index].T, thetas[index], payloads[index], np.concatenate(flagged),
+                body, loads, index, count,
+            )  # fmt: skip
+
+    def _check_range(
+        self,
+        terms: np.ndarray,
+        thetas: np.ndarray,
+        masses: np.ndarray,
+        values: np.ndarray,
+        body: Payload | None,
+        loads: Sequence[Wrench],
+        index: np.ndarray | None = None,
+        count: int = 1,
+    ) -> None:
+        """Measure the error where the bound flags it; one BeamRangeWarning above the limit.
+
+        Args:
+            terms: (F, m) each link's term of the bound at the F flagged configurations.
+            thetas: (F, n) their joint angles [rad].
+            masses: (F,) their payload masses [kg].
+            values: (F, ≥ m·k + m + joints) their values of the compiled statics.
+            body: The payload body (None: point masses).
+            loads: The wrenches of the call (rows per configuration of the whole call).
+            index: (F,) their row numbers in the call (None: the single one, 0).
+            count: N, the configurations of the call.
+        """
+        m, k = self._out_shape
+        rows = values[:, : m * k].reshape(-1, m, k)
+        joints = values[:, m * k + m : m * k + m + self._joints] if self._joints else None
+        self._validity.warn(
+            count,
+            np.zeros(1, int) if index is None else index,
+            terms,
+            thetas,
+            masses,
+            rows,
+            joints,
+            body,
+            loads,
+        )
 
     def _single(
         self,
@@ -449,7 +515,13 @@ class BeamModel(DeflectionModel):
         program = self.statics.program(signature)
         function = program.jacobian if jacobian else program.deflection
         values = self._evaluate(
-            function, theta_arr, float(mass), X if signature != PLAIN else None, warn
+            function,
+            theta_arr,
+            float(mass),
+            X if signature != PLAIN else None,
+            warn,
+            payload if isinstance(payload, Payload) and signature[0] else None,
+            loads or (),  # type: ignore[arg-type]
         )
         return values, theta_arr
 
@@ -472,7 +544,15 @@ class BeamModel(DeflectionModel):
         out = np.empty((count, *shape))
         plain = signature == PLAIN
         self._chunked(
-            function, thetas_arr, np.asarray(masses), out, start_at, None if plain else X, warn
+            function,
+            thetas_arr,
+            np.asarray(masses),
+            out,
+            start_at,
+            None if plain else X,
+            warn,
+            payloads if isinstance(payloads, Payload) and signature[0] else None,
+            loads or (),  # type: ignore[arg-type]
         )
         return out
 
@@ -525,8 +605,8 @@ class BeamModel(DeflectionModel):
             ConvergenceError: ``nonlinear=True`` and no stable equilibrium found.
 
         Warns:
-            BeamRangeWarning: The linear model and a link's :meth:`geometric_error` above
-                1 % (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
+            BeamRangeWarning: The linear model and its :meth:`geometric_error` above 1 %
+                (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
         if self.segmented is not None:
             return self.segmented.deflection(theta, payload, loads)
@@ -698,42 +778,90 @@ class BeamModel(DeflectionModel):
         return self._batched(thetas, payloads, loads, (n, n), start, True, False)
 
     # ------------------------------------------------------------------ validity
-    def geometric_error(self, deflection: object) -> np.ndarray:
-        """Estimated relative error of the linear beam model, per link, from its deflection.
+    def geometric_error(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> float:
+        """Estimated error of the linear beam model at θ: its tip error over the tip deflection.
 
-        The linear cantilever leaves out the geometry of the bent beam. Its leading terms,
-        for a tip deflection δ⊥ across the axis, an axial one δa, and L, A, I the link's
-        length, area and second moment (E·I its bending, E·A its axial rigidity):
+        The linear model is *linear beams whose rows go through exact kinematics*: it
+        leaves out the geometry of the bent arm (each beam's shortening, axial loads acting
+        through its deflection, torsion turning its bending, every link's deflection moving
+        the loads of the others). Its error is measured where the user meets it, at the tip
+        frame: e = |p(θ, ε_lin) − p(θ, ε_nl)| / |p(θ, ε_nl) − p(θ, 0)|, p the tip position by
+        exact forward kinematics, ε_lin this model's rows and ε_nl = ε_lin plus the
+        nonlinear correction of the geometrically nonlinear model of the same beams at
+        :data:`~semiflex_pin.deflection.validity.VALIDITY_SEGMENTS` = 3 segments per link
+        under the same payload, wrenches and joint stiffness
+        (:mod:`semiflex_pin.deflection.validity`; against k = 32 the ratio is 0.98-1.02 on
+        random spatial arms, torsion, payload bodies and wrenches included). It costs two
+        nonlinear solves (about 180 to 290 linear calls on the reference arm; the first
+        one builds the solver). :meth:`__call__`, :meth:`batch`, :meth:`jacobian` and
+        :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`) where
+        it exceeds :data:`BEAM_RANGE_LIMIT` (1 %), and solve it only where the free
+        :meth:`error_bound` exceeds the limit.
 
-        * shortening: the bent centreline brings the tip back along the axis by
-          u = ½∫w'² dx = (3/5)·δ⊥²/L (w the cubic of a tip-loaded cantilever; 4/7 for a
-          uniform load, 2/3 for a tip moment), an error u/δ⊥ = (3/5)·δ⊥/L along the axis;
-        * axial load through the deflection (the lever arm that moves with it): an axial
-          force N changes δ⊥ by (2/5)·N·L²/(E·I) of itself (Rayleigh quotient
-          ∫N w'² dx / ∫E·I w''² dx for the same cubic; compression raises it, buckling at
-          N·L²/(E·I) = π²/4), across the axis. N = E·A·δa/L, the axial force that δa
-          implies: the axial tip load plus half the link's own axial weight;
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], or a Payload.
+            loads: External wrenches.
 
-        so, the two at right angles::
+        Returns:
+            e [-]: inf where the nonlinear model finds no stable equilibrium (buckling, or a
+            load too large); where the nonlinear model does not apply (mimic joints, a
+            planar link that bends out of its plane, a wrench at a frame the segmented
+            model does not have), the bound's largest term without its factor
+            (:func:`~semiflex_pin.deflection.validity.fallback`).
+        """
+        values, theta_arr = self._single(theta, payload, loads, False, warn=False)
+        m, k = self._out_shape
+        rows = np.array(values[: m * k]).reshape(m, k)
+        terms = np.sqrt(np.array(values[m * k : m * k + m]))
+        joints = np.array(values[m * k + m : m * k + m + self._joints]) if self._joints else None
+        return self._validity.estimate(theta_arr, payload, loads, rows, joints, fallback(terms))[0]
 
-            e = hypot((3/5)·δ⊥/L, (2/5)·(A·L/I)·δa)
+    def geometric_error_batch(
+        self, thetas: np.ndarray, payloads: object, loads: Sequence[Wrench] = ()
+    ) -> np.ndarray:
+        """:meth:`geometric_error` of N configurations, shape (N,) (one solve each).
 
-        relative to the link's bending deflection δ⊥. I is the second moment about the
-        plane's normal (planar arms) or the smaller of Iy, Iz (spatial). For a tip-loaded
-        cantilever, e = 0.2·α with α = P·L²/(E·I): 1 % at α = 0.05, 10 % at 0.5, as a
-        geometrically exact (elastica) solution gives within 1 % there (``tests``).
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Payload per configuration, shape (N,) [kg], one mass or one Payload.
+            loads: External wrenches; one with (N, 3) rows gives one wrench per row.
+        """
+        thetas_arr = self.check_thetas(thetas)
+        masses, body = batch_payloads(payloads, thetas_arr.shape[0])
+        return np.array(
+            [
+                self.geometric_error(
+                    theta,
+                    float(masses[a]) if body is None else body,
+                    [w.row(a) for w in loads],
+                )
+                for a, theta in enumerate(thetas_arr)
+            ]
+        )
 
-        Not included: the coupling through the arm (a link's deflection turning the loads
-        of the links beyond it), shear and large twist. :meth:`__call__`, :meth:`batch`,
-        :meth:`jacobian` and :meth:`batch_jacobian` warn (:class:`BeamRangeWarning`)
-        where e exceeds :data:`BEAM_RANGE_LIMIT` (1 %).
+    def error_bound(self, deflection: object) -> float | np.ndarray:
+        """The cheap bound b on :meth:`geometric_error`, from this model's deflection rows.
+
+        b = F·Σ_i hypot((3/5)·δ⊥/L, (2/5)·(A·L/I)·δa, c_t·ψ) over the flexible links, for
+        each link's tip deflection δ⊥ across its axis, δa along it, twist ψ [rad], and L,
+        A, I its length, area and second moment (about the plane's normal for planar arms,
+        the smaller of Iy, Iz for spatial ones): the shortening of the bent beam, the axial
+        force N = E·A·δa/L acting through the deflection, and torsion
+        (:mod:`semiflex_pin.deflection.linear_range`; F = 6, c_t = 1). It comes with the
+        rows out of the compiled statics (free); every evaluation solves the nonlinear
+        estimate only where b exceeds :data:`BEAM_RANGE_LIMIT`. It was above the estimate
+        wherever it decides (the estimate above 1 %, or the bound below it) in the 120
+        random spatial configurations of ``examples/validity_study.py``.
 
         Args:
             deflection: A deflection array of this model, shape (m, k) or (N, m, k)
                 [m, rad].
 
         Returns:
-            e per link, shape (m,) or (N, m) [-].
+            b [-], a float or shape (N,).
 
         Raises:
             ShapeError: Not of shape (m, k) or (N, m, k).
@@ -749,36 +877,10 @@ class BeamModel(DeflectionModel):
             )
         arr = as_array(arr, arr.shape, "deflection", " [m, rad]")
         rows = arr.reshape(-1, *shape).T  # (k, m, N)
-        errors = np.array([range_error(R, rows[:, i]) for i, R in enumerate(self._range_maps)])
-        return errors.T.reshape(arr.shape[:-1]).copy()
-
-    def _warn_range(self, errors: np.ndarray, thetas: np.ndarray, payloads: np.ndarray) -> None:
-        """One BeamRangeWarning where :meth:`geometric_error`, here (m, N), exceeds the limit.
-
-        The warning names the first caller outside semiflex_pin (``arm.tip_position``,
-        ``solve_ik``, ... pass it on), as Python 3.12's ``skip_file_prefixes`` would.
-        """
-        if errors.size == 0:
-            return
-        worst = errors.max(axis=0)
-        if not worst.max() > BEAM_RANGE_LIMIT:
-            return
-        row = int(np.argmax(worst))
-        link = self.arm.flexible_links[int(np.argmax(errors[:, row]))]
-        where = (
-            f"theta = [{', '.join(f'{t:.3g}' for t in thetas[row])}] rad, "
-            f"payload {payloads[row]:.6g} kg"
-        )
-        count = int((worst > BEAM_RANGE_LIMIT).sum())
-        many = f" in {count} of {len(worst)} configurations" if len(worst) > 1 else ""
-        worst_at = f", the worst at row {row}:" if len(worst) > 1 else " at"
-        warnings.warn(
-            f"link {link!r} bends beyond the range of the linear beam model{many}: estimated "
-            f"error {100 * worst[row]:.2g} % of its bending deflection (limit "
-            f"{100 * BEAM_RANGE_LIMIT:g} %){worst_at} {where}; {BEAM_RANGE_ADVICE}",
-            BeamRangeWarning,
-            stacklevel=_outside_stacklevel(),
-        )
+        bounds = np.zeros(rows.shape[2])
+        for i, R in enumerate(self._range_maps):
+            bounds += range_error(R, rows[:, i])
+        return float(bounds[0]) if arr.ndim == 2 else bounds
 
     def shape(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()

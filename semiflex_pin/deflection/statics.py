@@ -10,8 +10,8 @@ to root), the wrench across each O_i^I and the deflection rows ``C·wrench + D·
 once, at set-up, on symbolic scalars (:class:`_Sym`) that record each multiplication and
 addition as one line of Python, drop the terms with a zero coefficient and carry their
 derivatives d/dθ_k along (forward mode). The recorded lines, less the ones no output needs,
-are compiled into three functions: the deflection rows with the squared range estimates
-of :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`, the wrenches, and (recorded
+are compiled into three functions: the deflection rows with the squared terms of the range
+bound (:meth:`~semiflex_pin.deflection.BeamModel.error_bound`), the wrenches, and (recorded
 with the derivatives at its first use) the same rows with the Jacobian. They take the
 joint angles, the payload and gravity and run on Python floats (one configuration,
 ``math.sin``) and on numpy (C,) arrays (a chunk, ``np.sin``) alike: the single call, the
@@ -363,7 +363,7 @@ class Program:
 
     Attributes:
         signature: Its signature.
-        deflection: → the m·k deflection rows, the m squared range estimates e_i², then
+        deflection: → the m·k deflection rows, the m squared terms b_i² of the range bound, then
             (with compliant joints) the n joint deflections Δθ.
         wrenches: → the m·6 wrench rows (F, M) across each O_i^I.
         sources: The generated code, by name (for reading and debugging).
@@ -449,8 +449,8 @@ class Statics:
             compliance: (m, 6, 6) tip compliance of each link in O_i^I.
             self_weight: (m, 6, 3) map from gravity in O_i^I to the (δ, r) by the weight of
                 the link and of the bodies fixed on it before O_i^I.
-            range_maps: (m, 3, t) map from a link's translation rows to the vector whose norm
-                is its range estimate.
+            range_maps: (m, r, c) map from a link's first c deflection rows to the vector
+                whose norm is its term of the range bound.
             rows: The rows of the 6-vector (δ, r) that a deflection array keeps.
             joint_compliance: (n,) compliance 1/K of each θ's joint [rad/(N·m), m/N], 0 for
                 a rigid one; None: rigid joints (no joint deflection in the outputs).
@@ -511,7 +511,7 @@ class Statics:
             derivatives: Record dε/dθ and dΔθ/dθ too.
 
         Returns:
-            The recorded code; its deflection rows, squared range estimates and joint
+            The recorded code; its deflection rows, squared range-bound terms and joint
             deflections; their derivatives (empty without ``derivatives``); the wrench rows.
         """
         (
@@ -774,7 +774,7 @@ class Statics:
             defl += link_rows
             R = range_maps[i]
             sq = _Sym(code, 0.0)
-            for r in range(3):
+            for r in range(R.shape[0]):
                 y = _Sym(code, 0.0)
                 for col in range(R.shape[1]):
                     if R[r, col] != 0.0:
