@@ -31,8 +31,11 @@ __all__ = [
     "chunk_bounds",
     "is_numeric",
     "non_negative",
+    "not_real",
     "outside_stacklevel",
     "positive",
+    "real_array",
+    "real_number",
 ]
 
 #: This package's folder, with a trailing separator (warnings point past it).
@@ -40,13 +43,54 @@ PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
 # ---------------------------------------------------------------------- arrays and numbers
+#: Kinds of numpy dtype that hold real numbers (signed and unsigned integers, floats).
+_REAL_KINDS = "iuf"
+
+#: Types that numpy reads as numbers but that are not real numbers of a quantity.
+_NOT_REAL = (str, bytes, bool, np.bool_, complex, np.complexfloating)
+
+
+def real_array(value: object) -> NDArray[np.float64] | None:
+    """``value`` as a float64 array when it holds real numbers only, else None.
+
+    Refused (None): what numpy cannot turn into numbers, and what it would turn into numbers
+    by a guess: complex values (numpy drops the imaginary part with only a warning), bools
+    (``True`` is not 1.0 m), strings (``'0.05'`` is text, not a number).
+
+    Args:
+        value: Anything array-like: a number, nested sequences, an array.
+
+    Returns:
+        The float64 array (``value`` itself when it is one), or None.
+    """
+    if isinstance(value, _NOT_REAL):
+        return None
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        return None
+    kind = raw.dtype.kind
+    if kind not in _REAL_KINDS:
+        if kind != "O":  # bool, complex, str, bytes, datetime, void: no real numbers
+            return None
+        if not all(  # an object array: its entries one by one (Fraction, Decimal convert)
+            hasattr(x, "__float__") and not isinstance(x, _NOT_REAL) for x in raw.flat
+        ):
+            return None
+    try:
+        return raw.astype(np.float64, copy=False)
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
 def as_array(
     value: object, shape: tuple[int, ...], name: str, what: str = ""
 ) -> NDArray[np.float64]:
     """A float array of the given shape with finite entries, or a clear error.
 
     Args:
-        value: Anything numpy can turn into an array.
+        value: Real numbers that numpy can turn into an array (see :func:`real_array`:
+            no complex values, bools or strings).
         shape: Expected shape.
         name: Name of the argument, for the message.
         what: Extra words after the shape in the message (units, order).
@@ -55,15 +99,12 @@ def as_array(
         The value as a float64 array.
 
     Raises:
-        ShapeError: Not numeric, or not of the expected shape.
+        ShapeError: Not real numbers, or not of the expected shape.
         NonFiniteError: A NaN or inf.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ShapeError(
-            f"{name} must be a numeric array of shape {shape}{what}, got {value!r}"
-        ) from err
+    arr = real_array(value)
+    if arr is None:
+        raise not_real(value, name, f"{shape}{what}")
     if arr.shape != shape:
         raise ShapeError(f"{name} must have shape {shape}{what}, got shape {arr.shape}")
     if not np.isfinite(arr).all():
@@ -75,33 +116,68 @@ def as_array(
     return arr
 
 
-def is_numeric(value: object) -> bool:
-    """Whether numpy can read ``value`` as a float array."""
+def not_real(value: object, name: str, expected: str, shown: str | None = None) -> ShapeError:
+    """The error for a ``value`` that :func:`real_array` refuses.
+
+    Args:
+        value: The value.
+        name: Name of the argument.
+        expected: Its expected shape and what follows it in the message, e.g. ``"(2,) [rad]"``.
+        shown: How the message shows the value (default: its repr).
+    """
+    shown = repr(value) if shown is None else shown
+    if _has_complex(value):
+        return ShapeError(
+            f"{name} must be real numbers of shape {expected}, got complex values (the "
+            f"imaginary part would be lost): {shown}"
+        )
+    return ShapeError(f"{name} must be a numeric array of shape {expected}, got {shown}")
+
+
+def _has_complex(value: object) -> bool:
+    """Whether ``value`` is or holds a complex number (False when numpy cannot read it)."""
     try:
-        np.asarray(value, dtype=float)
+        raw = np.asarray(value)
     except (TypeError, ValueError):
         return False
-    return True
+    if raw.dtype.kind == "O":
+        return any(isinstance(x, (complex, np.complexfloating)) for x in raw.flat)
+    return raw.dtype.kind == "c"
+
+
+def is_numeric(value: object) -> bool:
+    """Whether ``value`` holds real numbers only (see :func:`real_array`)."""
+    return real_array(value) is not None
+
+
+def real_number(value: object) -> float | None:
+    """``value`` as a float when it is one real number, else None.
+
+    A Python or numpy integer or float, or a 0-d array of one; not a bool, a string, a
+    complex number or a sequence (see :func:`real_array`). An integer too large for a
+    float is None.
+    """
+    arr = real_array(value)
+    if arr is None or arr.ndim != 0:
+        return None
+    return float(arr)
 
 
 def positive(value: object, name: str, unit: str) -> float:
-    """``value`` as a finite float > 0, or a ParameterError naming it."""
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        number = math.nan
-    if not (math.isfinite(number) and number > 0):
+    """``value`` as a finite float > 0, or a ParameterError naming it.
+
+    A bool, a string or a complex number is not a number here (see :func:`real_number`).
+    """
+    number = real_number(value)
+    if number is None or not (math.isfinite(number) and number > 0):
         raise ParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
     return number
 
 
 def non_negative(value: object, name: str, unit: str) -> float:
-    """``value`` as a finite float >= 0, or a ParameterError naming it."""
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        number = math.nan
-    if not (math.isfinite(number) and number >= 0):
+    """``value`` as a finite float >= 0, or a ParameterError naming it (as :func:`positive`)."""
+    number = real_number(value)
+    if number is None or not (math.isfinite(number) and number >= 0):
         raise ParameterError(f"{name} must be a finite number >= 0 [{unit}], got {value!r}")
     return number
 

@@ -137,6 +137,9 @@ def test_a_spec_file_is_the_same_arm_as_the_options(tmp_path, capsys):
     [
         (["fk", "--robot", "ur6"], lambda: robot_urdf("ur6")),
         (["fk", "--section", "tub:0.05"], lambda: parse_section("tub:0.05")),
+        (["fk", "--section", "circle:1e-80"], lambda: parse_section("circle:1e-80")),
+        (["fk", "--section", "tube:0.05,1e-300"], lambda: parse_section("tube:0.05,1e-300")),
+        (["fk", "--material", "1e-300,2700"], lambda: parse_material("1e-300,2700")),
         (["view", "--material", "forearm_link=1e9"], lambda: parse_material("1e9")),
         (["compensate", "--section", "tube:0.05,0.03"], lambda: parse_section("tube:0.05,0.03")),
         (["map", "--spec", "no-such.json"], lambda: ArmSpec.from_json("no-such.json")),

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import assert_close, one_link
+from helpers import assert_close, one_link, one_link_urdf, raises_exactly
 from test_beam import ALU, RIG, SECTION, G
 
 import semiflex_pin as sf
@@ -73,3 +73,43 @@ def test_timoshenko_adds_exactly_the_shear_terms(ref_planar):
         atol=1e-22,
         rtol=1e-9,
     )
+
+
+# ---------------------------------------------------------------------- ranges (issue 19)
+@pytest.mark.parametrize(
+    ("length", "term", "value", "trouble"),
+    [
+        (1e100, "L⁴/(8·E·Iz)", "inf m²/N", "overflows"),
+        (1e-100, "L⁴/(8·E·Iz)", "0 m²/N", "underflows"),
+    ],
+)
+def test_a_compliance_out_of_the_normal_floats_is_refused_at_set_up_naming_the_link(
+    length, term, value, trouble
+):
+    with raises_exactly(
+        sf.ParameterError,
+        f"link 'link1': its compliance {term} = {value} {trouble} (length {length!r} m, "
+        f"{SECTION!r}, E = {ALU.youngs_modulus!r} Pa, G = {ALU.shear_modulus!r} Pa); a "
+        "compliance must be a normal float, 2.225e-308 to 1.798e+308",
+    ):
+        sf.deflection.beam_compliance(length, SECTION, ALU, name="link 'link1'")
+
+
+def test_a_section_of_the_users_that_underflows_is_refused_by_the_beam_model():
+    from test_sections import _Tiny
+
+    arm = one_link([0.0, 0.0, 0.5, 0.0], gravity=[0.0, -G, 0.0])
+    with raises_exactly(
+        sf.ParameterError,
+        "link 'link1': _Tiny() has area A = 1e-320 m^2, which underflows: a section's area, "
+        "second moments and torsion constant must be normal floats from 2.225e-308 to "
+        "1.798e+308",
+    ):
+        sf.BeamModel(arm, _Tiny(), ALU)
+
+
+@pytest.mark.parametrize("nonlinear", [False, True])
+def test_a_link_too_long_for_a_finite_compliance_is_refused_by_the_beam_model(nonlinear):
+    arm = sf.FlexibleArm.from_urdf(one_link_urdf(1e100, 1.0))
+    with pytest.raises(sf.ParameterError, match=r"^link 'link1': its compliance .* overflows"):
+        sf.BeamModel(arm, SECTION, ALU, nonlinear=nonlinear)

@@ -89,3 +89,122 @@ def test_material():
 def test_bad_section_and_material(make, exc, message):
     with raises_exactly(exc, message):
         make()
+
+
+# ---------------------------------------------------------------------- ranges (issue 19)
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: sf.CircularSection(True), "diameter must be a finite number > 0 [m], got True"),
+        (
+            lambda: sf.CircularSection("0.05"),
+            "diameter must be a finite number > 0 [m], got '0.05'",
+        ),
+        (
+            lambda: sf.RectangularSection(0.04, 1 + 0j),
+            "height must be a finite number > 0 [m], got (1+0j)",
+        ),
+        (
+            lambda: sf.CircularSection(1e-80),  # I = 5e-322 m^4: a NameError in the statics
+            "diameter must be from 1e-09 to 1000 m (a nanometre to a kilometre), got 1e-80",
+        ),
+        (
+            lambda: sf.TubeSection(0.05, 1e-300),  # A = 0 by cancellation: ZeroDivisionError
+            "wall_thickness must be from 1e-09 to 1000 m (a nanometre to a kilometre), got 1e-300",
+        ),
+        (
+            lambda: sf.CircularSection(1e200),  # d**2 overflows: a raw OverflowError
+            "diameter must be from 1e-09 to 1000 m (a nanometre to a kilometre), got 1e+200",
+        ),
+        (
+            lambda: sf.Material(1e-300, 2700.0),  # 1e307 m deflections, "inf %"
+            "youngs_modulus must be from 1000 to 1e+13 Pa (soft gels to diamond), got 1e-300",
+        ),
+        (
+            lambda: sf.Material(1e20, 2700.0),
+            "youngs_modulus must be from 1000 to 1e+13 Pa (soft gels to diamond), got 1e+20",
+        ),
+        (
+            lambda: sf.Material(69e9, 2700.0, shear_modulus=1.0),
+            "shear_modulus must be from 1000 to 1e+13 Pa (soft gels to diamond), got 1.0",
+        ),
+        (
+            lambda: sf.Material(1e13, 2700.0, poissons_ratio=-0.9999),
+            f"shear_modulus E / (2 (1 + nu)) = {1e13 / (2.0 * (1.0 - 0.9999))!r} Pa (E = "
+            "10000000000000.0 Pa, nu = -0.9999) must be from 1000 to 1e+13 Pa: give it",
+        ),
+        (
+            lambda: sf.Material(True, 2700.0),
+            "youngs_modulus must be a finite number > 0 [Pa], got True",
+        ),
+        (
+            lambda: sf.Material(69e9, "2700"),
+            "density must be a finite number > 0 [kg/m^3], got '2700'",
+        ),
+        (
+            lambda: sf.Material(69e9, 1e-310),
+            "density must be a normal float > 0 [kg/m^3], got 1e-310",
+        ),
+        (
+            lambda: sf.Material(69e9, 2700.0, False),
+            "poissons_ratio must be in (-1, 0.5), got False",
+        ),
+        (
+            lambda: sf.Material(69e9, 2700.0, "0.3"),
+            "poissons_ratio must be in (-1, 0.5), got '0.3'",
+        ),
+    ],
+)
+def test_sections_and_materials_outside_their_physical_range_are_refused(make, message):
+    with raises_exactly(sf.ParameterError, message):
+        make()
+
+
+def test_the_ends_of_the_ranges_are_accepted_with_finite_properties():
+    lo, hi = sf.deflection.sections.DIMENSION_RANGE
+    for section in (
+        sf.CircularSection(lo),
+        sf.CircularSection(hi),
+        sf.RectangularSection(lo, hi),
+        sf.TubeSection(hi, lo),  # the thinnest wall on the widest tube
+        sf.TubeSection(2.5 * lo, lo),
+    ):
+        values = [section.area, section.iy, section.iz, section.torsion_constant]
+        assert all(sf.deflection.sections.NORMAL_RANGE[0] < v < math.inf for v in values)
+    for E in sf.deflection.sections.MODULUS_RANGE:
+        assert sf.Material(E, 2700.0, shear_modulus=1e6).youngs_modulus == E
+
+
+def test_a_thin_tube_keeps_its_area_and_second_moment_without_cancellation():
+    # t = 1e-9 m on D = 1 m: D^2 - d^2 in floats keeps ~7 digits; pi t (D - t) keeps all
+    D, t = 1.0, 1e-9
+    tube = sf.TubeSection(D, t)
+    from fractions import Fraction
+
+    exact_area = Fraction(D) ** 2 - (Fraction(D) - 2 * Fraction(t)) ** 2  # times pi/4
+    assert tube.area == pytest.approx(math.pi / 4 * float(exact_area), rel=1e-15)
+    d = Fraction(D) - 2 * Fraction(t)
+    exact_i = Fraction(D) ** 4 - d**4  # times pi/64
+    assert tube.iy == pytest.approx(math.pi / 64 * float(exact_i), rel=1e-15)
+
+
+class _Tiny(sf.Section):
+    """A section of the user's whose area underflows (as a too small shape would)."""
+
+    area = 1e-320
+    iy = iz = torsion_constant = 1e-12
+
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        return 5.0 / 6.0
+
+    def __repr__(self) -> str:
+        return "_Tiny()"
+
+
+def test_check_properties_names_a_property_that_is_not_a_normal_float():
+    with raises_exactly(
+        sf.ParameterError,
+        "_Tiny() has area A = 1e-320 m^2, which underflows: a section's area, second moments "
+        "and torsion constant must be normal floats from 2.225e-308 to 1.798e+308",
+    ):
+        _Tiny().check_properties()

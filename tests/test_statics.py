@@ -177,3 +177,25 @@ def test_a_pickled_program_gives_the_same_values():
     args = ([0.2, -0.4, 0.05], 1.5, *OBLIQUE.tolist(), math.sin, math.cos)
     assert copy.jacobian(*args) == program.jacobian(*args)
     assert copy.sources == program.sources
+
+
+@pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan])
+def test_non_finite_constants_compile_to_floats_not_to_unknown_names(value):
+    # repr(inf) is 'inf', a NameError in the generated code (issue 19); set-up checks
+    # refuse such compliances, and the code writer still writes every float validly
+    arm, beam = _arm("planar")
+    compliance = beam.compliance.copy()
+    compliance[0, 1, 1] = value
+    program = Statics(
+        arm.model,
+        arm.layout,
+        [arm.model.getJointId(info.joints[0]) for info in arm.extended.flexible],
+        compliance,
+        beam.self_weight_compliance,
+        np.zeros((len(arm.flexible_links), 3, 2)),
+        np.array([0, 1, 5]),
+    )
+    rows = program.deflection([0.2, -0.4], 1.5, 0.0, -9.81, 0.0, math.sin, math.cos)
+    dy = rows[1]  # link 1's dy: C[1, 1] times a nonzero shear force
+    assert math.isnan(dy) if math.isnan(value) else math.isinf(dy)
+    assert all(math.isfinite(v) for v in rows[3:6])  # link 2 keeps its finite compliance

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import warnings
 
 import numpy as np
 import pytest
@@ -34,18 +35,90 @@ def test_check_workers_rejects_the_rest(value):
         validation.check_workers(value)
 
 
-@pytest.mark.parametrize("value", [0, 0.0, 2, 0.25, np.float64(3.5), "1.5"])
+@pytest.mark.parametrize(
+    "value", [0, 0.0, 2, 0.25, np.float64(3.5), np.float32(0.5), np.int64(4), np.array(1.5)]
+)
 def test_non_negative_accepts_finite_numbers_from_zero(value):
     out = validation.non_negative(value, "ratio", "-")
     assert out == float(value) and type(out) is float
 
 
-@pytest.mark.parametrize("value", [-0.1, -1, float("nan"), float("inf"), "x", None, [1.0]])
+#: Not a real number, though float() or numpy would read them as one (issue 19).
+NOT_NUMBERS = [True, False, np.bool_(True), "1.5", b"2", 1 + 0j, np.complex128(2.0), 10**400]
+
+
+@pytest.mark.parametrize(
+    "value", [-0.1, -1, float("nan"), float("inf"), "x", None, [1.0], np.array([1.0])] + NOT_NUMBERS
+)
 def test_non_negative_rejects_the_rest(value):
     with raises_exactly(
         sf.ParameterError, f"ratio must be a finite number >= 0 [-], got {value!r}"
     ):
         validation.non_negative(value, "ratio", "-")
+
+
+@pytest.mark.parametrize("value", [0.0, -2.0, *NOT_NUMBERS])
+def test_positive_rejects_non_positive_values_bools_strings_and_complex(value):
+    with raises_exactly(
+        sf.ParameterError, f"length must be a finite number > 0 [m], got {value!r}"
+    ):
+        validation.positive(value, "length", "m")
+
+
+def test_real_array_reads_real_numbers_only():
+    from fractions import Fraction
+
+    assert validation.real_array([1, 2.5]).tolist() == [1.0, 2.5]
+    assert validation.real_array([Fraction(1, 2), 1]).tolist() == [0.5, 1.0]
+    arr = np.arange(3.0)
+    assert validation.real_array(arr) is arr  # no copy of a float array
+    for value in (
+        [1 + 1j, 2.0],
+        np.array([1.0 + 0j]),
+        [np.complex128(1.0), 2.0],
+        ["1", "2"],
+        np.array([True, False]),
+        np.array([None, 1.0]),
+        [[1.0, 2.0], [3.0]],
+        None,
+        "x",
+    ):
+        assert validation.real_array(value) is None, value
+        assert not validation.is_numeric(value)
+
+
+def test_as_array_refuses_complex_input_instead_of_dropping_its_imaginary_part():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning either: an error
+        with raises_exactly(
+            sf.ShapeError,
+            "theta must be real numbers of shape (2,) [rad], got complex values (the "
+            "imaginary part would be lost): [(0.1+1j), 0.2]",
+        ):
+            validation.as_array([0.1 + 1j, 0.2], (2,), "theta", " [rad]")
+        with raises_exactly(
+            sf.ShapeError, "theta must be a numeric array of shape (2,) [rad], got ['0.1', '0.2']"
+        ):
+            validation.as_array(["0.1", "0.2"], (2,), "theta", " [rad]")
+
+
+@pytest.mark.parametrize("theta", [np.array([0.3 + 0.5j, 0.2]), [0.3 + 0j, 0.2]])
+def test_complex_joint_angles_are_refused_by_the_arm_and_its_fast_paths(theta):
+    arm = sf.load_reference_arm()
+    message = (
+        "theta must be real numbers of shape (2,) [rad], one per joint of ('joint1', "
+        f"'joint2'), got complex values (the imaginary part would be lost): {theta!r}"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for call in (
+            arm.deflection,
+            arm.tip_position,
+            arm.forward_kinematics,
+            arm.deflection_model,
+        ):
+            with raises_exactly(sf.ShapeError, message):
+                call(theta)
 
 
 @pytest.mark.parametrize("value", [1, 7, np.int64(3), 8192])

@@ -242,7 +242,9 @@ class BeamModel(DeflectionModel):
             section, material = self.sections[info.link], self.materials[info.link]
             Rb = beam_frame(axis)
             self.beam_rotations[i] = Rb
-            C, D = beam_compliance(length, section, material, self.timoshenko)
+            C, D = beam_compliance(
+                length, section, material, self.timoshenko, name=f"link {info.link!r}"
+            )
             B = np.zeros((6, 6))
             B[:3, :3] = B[3:, 3:] = Rb
             self.compliance[i] = B @ C @ B.T
@@ -255,7 +257,8 @@ class BeamModel(DeflectionModel):
             )
             self.link_weights.append(weight)
             if self.include_self_weight:
-                Dm = B @ beam_moment_compliance(length, section, material) @ Rb.T
+                Dm = beam_moment_compliance(length, section, material, f"link {info.link!r}")
+                Dm = B @ Dm @ Rb.T
                 self.self_weight_compliance[i] = weight.gravity_compliance(
                     self.compliance[i], B @ D @ Rb.T, Dm
                 )

@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 import numpy as np
 
+from ..exceptions import ParameterError
 from ..validation import positive
-from .sections import Material, Section
+from .sections import NORMAL_RANGE, Material, Section
 
-__all__ = ["beam_compliance", "beam_frame", "beam_moment_compliance"]
+__all__ = ["beam_compliance", "beam_frame", "beam_moment_compliance", "compliance_entry"]
 
 
 def beam_compliance(
-    length: float, section: Section, material: Material, timoshenko: bool = False
+    length: float,
+    section: Section,
+    material: Material,
+    timoshenko: bool = False,
+    name: str = "beam",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Tip compliance of a cantilever clamped at x = 0, in its beam frame (x along the axis).
 
@@ -26,45 +34,109 @@ def beam_compliance(
     * ``timoshenko``: shear deflection L/(κGA)·F for a tip force and qL²/(2κGA) for a
       uniform load, added to δy and δz (section rotations unchanged).
 
+    Every entry is checked (see :func:`compliance_entry`): a compliance that overflows or
+    underflows the normal floats (a link of 1e100 m, or of 1e-100 m) is refused.
+
     Args:
         length: L [m].
         section: Cross-section (its y is the beam frame's y).
         material: Material.
         timoshenko: Add the shear terms.
+        name: What the beam is, for the messages (e.g. ``"link 'link1'"``).
 
     Returns:
         ``(C, D)``: C (6, 6) maps the tip wrench [N, N·m] to (δ, r) [m, rad]; D (6, 3)
         maps the distributed load [N/m] to (δ, r).
+
+    Raises:
+        ParameterError: A length that is not > 0, a section whose properties are not
+            normal floats (:meth:`Section.check_properties`), or a compliance entry out of
+            the normal floats; the message names ``name`` and the value.
     """
     L = positive(length, "link length", "m")
     E, G = material.youngs_modulus, material.shear_modulus
     assert G is not None  # Material.__post_init__ sets it (None: from E and ν)
-    A, Iy, Iz, J = section.area, section.iy, section.iz, section.torsion_constant
+    A, Iy, Iz, J = _properties(section, name)
+
+    def entry(label: str, unit: str, make: Callable[[], float]) -> float:
+        return compliance_entry(make, label, unit, name, L, section, material)
+
     C = np.zeros((6, 6))
-    C[0, 0] = L / (E * A)
-    C[1, 1] = L**3 / (3 * E * Iz)
-    C[1, 5] = C[5, 1] = L**2 / (2 * E * Iz)
-    C[5, 5] = L / (E * Iz)
-    C[2, 2] = L**3 / (3 * E * Iy)
-    C[2, 4] = C[4, 2] = -(L**2) / (2 * E * Iy)
-    C[4, 4] = L / (E * Iy)
-    C[3, 3] = L / (G * J)
+    C[0, 0] = entry("L/(E·A)", "m/N", lambda: L / (E * A))
+    C[1, 1] = entry("L³/(3·E·Iz)", "m/N", lambda: L**3 / (3 * E * Iz))
+    C[1, 5] = C[5, 1] = entry("L²/(2·E·Iz)", "1/N", lambda: L**2 / (2 * E * Iz))
+    C[5, 5] = entry("L/(E·Iz)", "1/(N·m)", lambda: L / (E * Iz))
+    C[2, 2] = entry("L³/(3·E·Iy)", "m/N", lambda: L**3 / (3 * E * Iy))
+    C[2, 4] = C[4, 2] = -entry("L²/(2·E·Iy)", "1/N", lambda: L**2 / (2 * E * Iy))
+    C[4, 4] = entry("L/(E·Iy)", "1/(N·m)", lambda: L / (E * Iy))
+    C[3, 3] = entry("L/(G·J)", "1/(N·m)", lambda: L / (G * J))
     D = np.zeros((6, 3))
-    D[0, 0] = L**2 / (2 * E * A)
-    D[1, 1] = L**4 / (8 * E * Iz)
-    D[5, 1] = L**3 / (6 * E * Iz)
-    D[2, 2] = L**4 / (8 * E * Iy)
-    D[4, 2] = -(L**3) / (6 * E * Iy)
+    D[0, 0] = entry("L²/(2·E·A)", "m²/N", lambda: L**2 / (2 * E * A))
+    D[1, 1] = entry("L⁴/(8·E·Iz)", "m²/N", lambda: L**4 / (8 * E * Iz))
+    D[5, 1] = entry("L³/(6·E·Iz)", "m/N", lambda: L**3 / (6 * E * Iz))
+    D[2, 2] = entry("L⁴/(8·E·Iy)", "m²/N", lambda: L**4 / (8 * E * Iy))
+    D[4, 2] = -entry("L³/(6·E·Iy)", "m/N", lambda: L**3 / (6 * E * Iy))
     if timoshenko:
-        shear = 1.0 / (section.shear_factor(material.poissons_ratio) * G * A)
-        C[1, 1] += L * shear
+        kappa = section.shear_factor(material.poissons_ratio)
+        shear = entry("1/(κ·G·A)", "1/N", lambda: 1.0 / (kappa * G * A))
+        C[1, 1] += entry("L/(κ·G·A)", "m/N", lambda: L * shear)
         C[2, 2] += L * shear
-        D[1, 1] += L**2 / 2 * shear
+        D[1, 1] += entry("L²/(2·κ·G·A)", "m²/N", lambda: L**2 / 2 * shear)
         D[2, 2] += L**2 / 2 * shear
     return C, D
 
 
-def beam_moment_compliance(length: float, section: Section, material: Material) -> np.ndarray:
+def compliance_entry(
+    make: Callable[[], float],
+    label: str,
+    unit: str,
+    name: str,
+    length: float,
+    section: Section,
+    material: Material,
+) -> float:
+    """One compliance term, ``make()``, checked to be a normal float (magnitude in range).
+
+    Args:
+        make: Computes the term (an overflow there counts as an infinite term).
+        label: Its formula, e.g. ``"L³/(3·E·Iz)"``.
+        unit: Its unit.
+        name: The beam, for the message.
+        length: L [m], for the message.
+        section: The section, for the message.
+        material: The material, for the message.
+
+    Raises:
+        ParameterError: The term overflows (inf) or underflows (below 2.2e-308).
+    """
+    try:
+        value = float(make())
+    except (OverflowError, ZeroDivisionError):
+        value = math.inf
+    lo, hi = NORMAL_RANGE
+    if not lo <= abs(value) <= hi:
+        trouble = "underflows" if abs(value) < lo else "overflows"
+        raise ParameterError(
+            f"{name}: its compliance {label} = {value:.4g} {unit} {trouble} (length "
+            f"{length!r} m, {section!r}, E = {material.youngs_modulus!r} Pa, G = "
+            f"{material.shear_modulus!r} Pa); a compliance must be a normal float, "
+            f"{lo:.4g} to {hi:.4g}"
+        )
+    return value
+
+
+def _properties(section: Section, name: str) -> tuple[float, float, float, float]:
+    """A, Iy, Iz, J of ``section``, checked (:meth:`Section.check_properties`)."""
+    try:
+        section.check_properties()
+    except ParameterError as err:
+        raise ParameterError(f"{name}: {err}") from err
+    return section.area, section.iy, section.iz, section.torsion_constant
+
+
+def beam_moment_compliance(
+    length: float, section: Section, material: Material, name: str = "beam"
+) -> np.ndarray:
     """Tip response of a cantilever to a uniform distributed moment, in its beam frame.
 
     A moment μ = (μx, μy, μz) per length [N·m/m] along the whole beam leaves the section
@@ -77,20 +149,28 @@ def beam_moment_compliance(length: float, section: Section, material: Material) 
         length: L [m].
         section: Cross-section (its y is the beam frame's y).
         material: Material.
+        name: What the beam is, for the messages.
 
     Returns:
         (6, 3): the distributed moment [N·m/m] to (δ, r) [m, rad].
+
+    Raises:
+        ParameterError: As :func:`beam_compliance`.
     """
     L = positive(length, "link length", "m")
     E, G = material.youngs_modulus, material.shear_modulus
     assert G is not None  # Material.__post_init__ sets it (None: from E and ν)
-    Iy, Iz, J = section.iy, section.iz, section.torsion_constant
+    _, Iy, Iz, J = _properties(section, name)
+
+    def entry(label: str, unit: str, make: Callable[[], float]) -> float:
+        return compliance_entry(make, label, unit, name, L, section, material)
+
     Dm = np.zeros((6, 3))
-    Dm[3, 0] = L**2 / (2 * G * J)
-    Dm[1, 2] = L**3 / (3 * E * Iz)
-    Dm[5, 2] = L**2 / (2 * E * Iz)
-    Dm[2, 1] = -(L**3) / (3 * E * Iy)
-    Dm[4, 1] = L**2 / (2 * E * Iy)
+    Dm[3, 0] = entry("L²/(2·G·J)", "1/N", lambda: L**2 / (2 * G * J))
+    Dm[1, 2] = entry("L³/(3·E·Iz)", "m/N", lambda: L**3 / (3 * E * Iz))
+    Dm[5, 2] = entry("L²/(2·E·Iz)", "1/N", lambda: L**2 / (2 * E * Iz))
+    Dm[2, 1] = -entry("L³/(3·E·Iy)", "m/N", lambda: L**3 / (3 * E * Iy))
+    Dm[4, 1] = entry("L²/(2·E·Iy)", "1/N", lambda: L**2 / (2 * E * Iy))
     return Dm
 
 

@@ -228,7 +228,11 @@ class SegmentedBeams:
             tail = (1.0 - BLOCK_AT) * self._h[i] * self._u[i]
             self._tail.append(pin.SE3(np.eye(3), tail))
             C, _ = beam_compliance(
-                self._h[i], beam.sections[info.link], beam.materials[info.link], beam.timoshenko
+                self._h[i],
+                beam.sections[info.link],
+                beam.materials[info.link],
+                beam.timoshenko,
+                name=f"link {info.link!r} (a segment of {k})",
             )
             self.stiffness[i] = block_stiffness(
                 C, beam.beam_rotations[i], tail, dofs, self._rows_in_chain, info.link

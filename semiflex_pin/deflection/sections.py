@@ -1,15 +1,69 @@
-"""Beam cross-sections and materials of the flexible links."""
+"""Beam cross-sections and materials of the flexible links.
+
+Both are checked at construction against their physical (and floating-point) ranges: a
+material's moduli within :data:`MODULUS_RANGE`, a section's dimensions within
+:data:`DIMENSION_RANGE` and its area, second moments and torsion constant finite normal
+floats > 0 (:data:`NORMAL_RANGE`), so that the compliances and the compiled statics built
+from them are finite numbers with a physical meaning.
+"""
 
 from __future__ import annotations
 
 import abc
 import math
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..exceptions import ParameterError
-from ..validation import positive
+from ..validation import positive, real_number
 
-__all__ = ["CircularSection", "Material", "RectangularSection", "Section", "TubeSection"]
+__all__ = [
+    "DIMENSION_RANGE",
+    "MODULUS_RANGE",
+    "NORMAL_RANGE",
+    "CircularSection",
+    "Material",
+    "RectangularSection",
+    "Section",
+    "TubeSection",
+]
+
+#: Elastic moduli (E and G) a :class:`Material` takes [Pa]: from soft gels and elastomers
+#: (about 1 kPa to 10 MPa) to diamond (about 1.2e12 Pa), with a decade of margin. Outside
+#: it the beam formulas give deflections of no physical meaning (E = 1e-300 Pa: 1e307 m).
+MODULUS_RANGE = (1e3, 1e13)
+
+#: Dimensions a section takes [m]: from a nanometre (a carbon nanotube) to a kilometre.
+#: Outside it the beam formulas lose their meaning long before they lose their digits
+#: (a 1e-300 m tube wall would give deflections of 1e292 m).
+DIMENSION_RANGE = (1e-9, 1e3)
+
+#: The positive normal floats (float64): a section property outside it has underflowed
+#: (a subnormal or zero loses its digits, and 1/I overflows) or overflowed.
+NORMAL_RANGE = (sys.float_info.min, sys.float_info.max)
+
+
+def _dimension(value: object, name: str) -> float:
+    """A section dimension within :data:`DIMENSION_RANGE` [m], or a ParameterError naming it."""
+    number = positive(value, name, "m")
+    lo, hi = DIMENSION_RANGE
+    if not lo <= number <= hi:
+        raise ParameterError(
+            f"{name} must be from {lo:g} to {hi:g} m (a nanometre to a kilometre), got {value!r}"
+        )
+    return number
+
+
+def _modulus(value: object, name: str) -> float:
+    """An elastic modulus within :data:`MODULUS_RANGE` [Pa], or a ParameterError naming it."""
+    number = positive(value, name, "Pa")
+    lo, hi = MODULUS_RANGE
+    if not lo <= number <= hi:
+        raise ParameterError(
+            f"{name} must be from {lo:g} to {hi:g} Pa (soft gels to diamond), got {value!r}"
+        )
+    return number
 
 
 @dataclass(frozen=True)
@@ -30,22 +84,26 @@ class Material:
     shear_modulus: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "youngs_modulus", positive(self.youngs_modulus, "youngs_modulus", "Pa")
-        )
-        object.__setattr__(self, "density", positive(self.density, "density", "kg/m^3"))
+        object.__setattr__(self, "youngs_modulus", _modulus(self.youngs_modulus, "youngs_modulus"))
+        density = positive(self.density, "density", "kg/m^3")
+        if density < NORMAL_RANGE[0]:
+            raise ParameterError(f"density must be a normal float > 0 [kg/m^3], got {density!r}")
+        object.__setattr__(self, "density", density)
         nu = self.poissons_ratio
-        try:
-            nu_f = float(nu)
-        except (TypeError, ValueError):
-            nu_f = math.nan
-        if not -1.0 < nu_f < 0.5:
+        nu_f = real_number(nu)
+        if nu_f is None or not -1.0 < nu_f < 0.5:
             raise ParameterError(f"poissons_ratio must be in (-1, 0.5), got {nu!r}")
         object.__setattr__(self, "poissons_ratio", nu_f)
         if self.shear_modulus is None:
             g = self.youngs_modulus / (2.0 * (1.0 + nu_f))
+            lo, hi = MODULUS_RANGE
+            if not lo <= g <= hi:  # nu near -1 (auxetic limit) and E near the top of the range
+                raise ParameterError(
+                    f"shear_modulus E / (2 (1 + nu)) = {g!r} Pa (E = {self.youngs_modulus!r} "
+                    f"Pa, nu = {nu_f!r}) must be from {lo:g} to {hi:g} Pa: give it"
+                )
         else:
-            g = positive(self.shear_modulus, "shear_modulus", "Pa")
+            g = _modulus(self.shear_modulus, "shear_modulus")
         object.__setattr__(self, "shear_modulus", g)
 
     @classmethod
@@ -91,6 +149,38 @@ class Section(abc.ABC):
     def shear_factor(self, poissons_ratio: float = 0.0) -> float:
         """Timoshenko shear coefficient κ (Cowper 1966), for Poisson's ratio ν."""
 
+    def check_properties(self) -> None:
+        """Refuse dimensions whose properties leave the positive normal floats.
+
+        The area, both second moments and the torsion constant must each be a finite
+        normal float > 0 (:data:`NORMAL_RANGE`): a property that underflows (to a
+        subnormal or zero, e.g. ``CircularSection(1e-80)``, whose I is 5e-322 m⁴, or a
+        tube wall too thin to change the diameter in floating point) or overflows makes
+        the compliances infinite or meaningless. Each section calls it at construction.
+
+        Raises:
+            ParameterError: A property out of that range, named with its value.
+        """
+        lo, hi = NORMAL_RANGE
+        getters: tuple[tuple[str, str, Callable[[], float]], ...] = (
+            ("area A", "m^2", lambda: self.area),
+            ("second moment iy", "m^4", lambda: self.iy),
+            ("second moment iz", "m^4", lambda: self.iz),
+            ("torsion constant J", "m^4", lambda: self.torsion_constant),
+        )
+        for what, unit, get in getters:
+            try:
+                value = float(get())
+            except OverflowError:
+                value = math.inf
+            if not lo <= value <= hi:
+                trouble = "overflows" if value > hi else "underflows"
+                raise ParameterError(
+                    f"{self!r} has {what} = {value!r} {unit}, which {trouble}: a section's "
+                    f"area, second moments and torsion constant must be normal floats from "
+                    f"{lo:.4g} to {hi:.4g}"
+                )
+
 
 @dataclass(frozen=True)
 class RectangularSection(Section):
@@ -107,8 +197,9 @@ class RectangularSection(Section):
     height: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "width", positive(self.width, "width", "m"))
-        object.__setattr__(self, "height", positive(self.height, "height", "m"))
+        object.__setattr__(self, "width", _dimension(self.width, "width"))
+        object.__setattr__(self, "height", _dimension(self.height, "height"))
+        self.check_properties()
 
     @property
     def area(self) -> float:
@@ -152,7 +243,8 @@ class CircularSection(Section):
     diameter: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "diameter", positive(self.diameter, "diameter", "m"))
+        object.__setattr__(self, "diameter", _dimension(self.diameter, "diameter"))
+        self.check_properties()
 
     @property
     def area(self) -> float:
@@ -193,14 +285,15 @@ class TubeSection(Section):
     wall_thickness: float
 
     def __post_init__(self) -> None:
-        d = positive(self.outer_diameter, "outer_diameter", "m")
-        t = positive(self.wall_thickness, "wall_thickness", "m")
+        d = _dimension(self.outer_diameter, "outer_diameter")
+        t = _dimension(self.wall_thickness, "wall_thickness")
         if not t < d / 2:
             raise ParameterError(
                 f"wall_thickness must be < outer_diameter/2 = {d / 2!r} m, got {t!r}"
             )
         object.__setattr__(self, "outer_diameter", d)
         object.__setattr__(self, "wall_thickness", t)
+        self.check_properties()
 
     @property
     def inner_diameter(self) -> float:
@@ -209,13 +302,14 @@ class TubeSection(Section):
 
     @property
     def area(self) -> float:
-        """A = π (D² − d²)/4 [m²]."""
-        return math.pi * (self.outer_diameter**2 - self.inner_diameter**2) / 4.0
+        """A = π (D² − d²)/4 = π·t·(D − t) [m²] (the second form: no cancellation)."""
+        t = self.wall_thickness
+        return math.pi * t * (self.outer_diameter - t)
 
     @property
     def iy(self) -> float:
-        """I = π (D⁴ − d⁴)/64 [m⁴]."""
-        return math.pi * (self.outer_diameter**4 - self.inner_diameter**4) / 64.0
+        """I = π (D⁴ − d⁴)/64 = A·(D² + d²)/16 [m⁴] (no cancellation for a thin wall)."""
+        return self.area * (self.outer_diameter**2 + self.inner_diameter**2) / 16.0
 
     @property
     def iz(self) -> float:

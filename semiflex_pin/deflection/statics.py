@@ -20,6 +20,7 @@ batch, the Jacobian and the batch Jacobian are one computation.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -62,7 +63,16 @@ class _Code:
 
     @staticmethod
     def text(x: _Term) -> str:
-        return x if isinstance(x, str) else f"({x!r})" if x < 0 else repr(x)
+        """A term as source: a local's name, or a constant that reads back as the same float.
+
+        ``repr`` does that for finite floats; an infinity or a NaN (which set-up checks
+        refuse before they get here) is written ``float('inf')``, not as a bare name.
+        """
+        if isinstance(x, str):
+            return x
+        if not math.isfinite(x):
+            return f"float({repr(x)!r})"
+        return f"({x!r})" if x < 0 else repr(x)
 
     @staticmethod
     def names(*xs: _Term) -> tuple[str, ...]:

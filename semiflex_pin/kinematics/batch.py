@@ -24,6 +24,8 @@ from ..validation import (
     check_payloads,
     check_workers,
     chunk_bounds,
+    not_real,
+    real_array,
 )
 
 if TYPE_CHECKING:
@@ -45,12 +47,9 @@ __all__ = [
 
 # ---------------------------------------------------------------------- input checks
 def _as_float(value: object, name: str, expected: str) -> NDArray[np.float64]:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ShapeError(
-            f"{name} must be a numeric array of shape {expected}, got {reprlib.repr(value)}"
-        ) from err
+    arr = real_array(value)  # real numbers only: no complex values, bools or strings
+    if arr is None:
+        raise not_real(value, name, expected, reprlib.repr(value))
     return arr
 
 
