@@ -101,6 +101,22 @@ class OutputError(SemiflexError, OSError):
     """An output file or directory that cannot be written."""
 
 
+class MemoryBudgetError(SemiflexError, MemoryError):
+    """A call that would allocate more memory than the budget (:mod:`semiflex_pin.memory`).
+
+    Raised before anything is allocated, with what reduces the need.
+
+    Attributes:
+        estimate: What the call would allocate [bytes].
+        budget: The budget in force [bytes].
+    """
+
+    def __init__(self, message: str, *, estimate: float, budget: float) -> None:
+        super().__init__(message)
+        self.estimate = float(estimate)
+        self.budget = float(budget)
+
+
 class MissingDependencyError(SemiflexError, ImportError):
     """An optional dependency (meshcat, sympy, ...) that is not installed."""
 
@@ -111,6 +127,14 @@ class LinearizationWarning(UserWarning):
 
 class BeamRangeWarning(UserWarning):
     """A beam bends so far that the linear (small-deflection) beam model errs by over 1 %."""
+
+
+class TargetWarning(UserWarning):
+    """An IK target was adjusted.
+
+    A pose's rotation orthonormal to a few digits only (float32, printed) is replaced by the
+    nearest rotation.
+    """
 
 
 class DynamicsWarning(UserWarning):
@@ -128,6 +152,7 @@ __all__ = [
     "InvalidOptionError",
     "LinearizationWarning",
     "MeasurementError",
+    "MemoryBudgetError",
     "MissingDependencyError",
     "ModelLoadError",
     "NonFiniteError",
@@ -137,6 +162,7 @@ __all__ = [
     "SemiflexError",
     "ShapeError",
     "SingularityError",
+    "TargetWarning",
     "TopologyError",
     "UnknownNameError",
     "UnreachableTargetError",

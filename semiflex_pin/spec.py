@@ -447,6 +447,10 @@ class ArmSpec:
             for k, entry in enumerate(entries):
                 at = f"{where}: links[{k}]"
                 if isinstance(entry, str):
+                    if entry in links:
+                        raise ModelLoadError(
+                            f"{at}: link {entry!r} is listed twice; list each link once"
+                        )
                     links.append(entry)
                     continue
                 if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
@@ -458,6 +462,10 @@ class ArmSpec:
                 if extra:
                     raise ModelLoadError(
                         f"{at}: unknown key {extra[0]!r}; a link has name, section, material"
+                    )
+                if entry["name"] in links:
+                    raise ModelLoadError(
+                        f"{at}: link {entry['name']!r} is listed twice; list each link once"
                     )
                 links.append(entry["name"])
                 if "section" in entry:
@@ -483,13 +491,37 @@ class ArmSpec:
         except (OSError, UnicodeDecodeError) as err:
             raise ModelLoadError(f"cannot read arm spec {str(path)!r}: {err}") from err
         try:
-            raw = json.loads(text)
+            raw = json.loads(text, object_pairs_hook=_unique_keys)
         except json.JSONDecodeError as err:
             raise ModelLoadError(
                 f"arm spec {str(path)!r} is not valid JSON: {err.msg} (line {err.lineno}, "
                 f"column {err.colno})"
             ) from err
+        except _DuplicateKeyError as err:
+            raise ModelLoadError(
+                f"arm spec {str(path)!r}: the key {err.key!r} appears twice in one object "
+                f"(in {err.keys}); JSON would keep the last one silently: give it once"
+            ) from None
         return cls.from_dict(raw, base=path.parent, where=f"arm spec {str(path)!r}")
+
+
+class _DuplicateKeyError(Exception):
+    """A key given twice in one JSON object (raised by :func:`_unique_keys`)."""
+
+    def __init__(self, key: str, keys: list[str]) -> None:
+        super().__init__(key)
+        self.key = key
+        self.keys = "{" + ", ".join(json.dumps(k) for k in keys) + "}"
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict[str, object]:
+    """``json.loads``' object hook: the object as a dict, a repeated key refused."""
+    out: dict[str, object] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKeyError(key, [k for k, _ in pairs])
+        out[key] = value
+    return out
 
 
 #: Keys of a JSON spec file.

@@ -31,7 +31,14 @@ if TYPE_CHECKING:
 
     from .core import ArmModel
 
-__all__ = ["CHANNELS", "ErrorMap", "error_map", "joint_ranges", "write_error_map"]
+__all__ = [
+    "CHANNELS",
+    "MAP_FILES",
+    "ErrorMap",
+    "error_map",
+    "joint_ranges",
+    "write_error_map",
+]
 
 #: Channels of the last axis of :meth:`ErrorMap.as_array` (and of ``error_map.npy``).
 CHANNELS = (
@@ -46,6 +53,9 @@ CHANNELS = (
 
 #: Units of :data:`CHANNELS`.
 UNITS = ("rad", "rad", "m", "m", "m", "m", "m")
+
+#: The files :func:`write_error_map` writes (``semiflex map`` checks ``--out`` for them first).
+MAP_FILES = ("error_map.npy", "error_map.json", "linearization_error.png", "tip_deflection.png")
 
 #: Largest grid drawn in a figure, per axis (the arrays keep the full resolution).
 PLOT_POINTS = 400
@@ -284,7 +294,7 @@ def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
         "max_tip_deflection_m": {"value": def_worst, "theta_rad": [def_t1, def_t2]},
         "seconds": emap.seconds,
     }
-    with atomic_output_dir(out_dir) as staging:
+    with atomic_output_dir(out_dir, MAP_FILES) as staging:
         np.save(staging.path("error_map.npy"), emap.as_array())
         staging.path("error_map.json").write_text(
             json.dumps(meta, indent=2, ensure_ascii=False) + "\n"

@@ -4,6 +4,7 @@ The commands' own tests are in test_cli_<group>.py, one per module of the subpac
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -240,3 +241,28 @@ def test_nonlinear_and_workers_errors_exit_2_with_the_api_message(argv, api, tmp
         api()
     assert main([*argv, *(["--out", str(tmp_path / "m")] if argv[0] == "map" else [])]) == 2
     assert capsys.readouterr().err == f"semiflex: error: {lib.value}\n"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--section", "link1=circle:0.05", "--section", "link2=circle:0.04",
+          "--section", "link1=circle:0.03"],
+         "--section is given twice for link 'link1': 'link1=circle:0.05' and "
+         "'link1=circle:0.03'; give it once"),
+        (["--material", "steel", "--material", "link1=steel", "--material", "aluminium"],
+         "--material is given twice for every link (no LINK=): 'steel' and 'aluminium'; give "
+         "it once"),
+    ],
+)  # fmt: skip
+def test_a_repeated_section_or_material_is_refused_not_last_wins(argv, message, capsys):
+    assert main(["fk", *argv]) == 2
+    assert capsys.readouterr().err == f"semiflex: error: {message}\n"
+
+
+def test_a_spec_files_link_section_may_be_overridden_once_by_the_options(tmp_path, capsys):
+    spec = tmp_path / "arm.json"
+    links = [{"name": "link2", "section": "circle:0.05"}]
+    spec.write_text(json.dumps({"urdf": str(REFERENCE_URDF), "links": links}))
+    assert main(["fk", "--spec", str(spec), "--section", "link2=circle:0.04"]) == 0
+    assert "link2: circle:0.04 " in capsys.readouterr().out

@@ -283,3 +283,30 @@ def test_simulate_errors_exit_2_with_the_api_message(arm, argv, kwargs, tmp_path
     expected = api_message(lambda: simulate(arm, np.radians([20, 30]), **options))
     assert capsys.readouterr().err == f"semiflex: error: {expected}\n"
     assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------------- --out first (issue 19)
+@pytest.mark.parametrize(
+    ("argv", "computes"),
+    [
+        (["simulate", "--segments", "1"], "semiflex_pin.arm.FlexibleArm.simulate"),
+        (["modes", "--segments", "1"], "semiflex_pin.dynamics.modes"),
+    ],
+)
+def test_an_unusable_out_folder_is_refused_before_any_work(
+    argv, computes, tmp_path, monkeypatch, capsys
+):
+    def fail(*args, **kwargs):
+        raise AssertionError("computed before checking --out")
+
+    monkeypatch.setattr(computes, fail)
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main([*argv, "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"semiflex: error: cannot write to output directory {str(out)!r}: it holds notes.txt, "
+        "which the result set would not keep (it replaces the whole folder): move them away "
+        "or choose another folder\n"
+    )
+    assert (out / "notes.txt").read_text() == "mine"

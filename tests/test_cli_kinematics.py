@@ -270,3 +270,19 @@ def test_map_workers_and_nonlinear_print_what_the_api_computes(tmp_path, capsys)
         f"{np.degrees(t2):.1f}) deg"
     )
     assert np.array_equal(np.load(tmp_path / "two" / "error_map.npy"), emap.as_array())
+
+
+def test_map_refuses_an_unusable_out_folder_before_the_map(tmp_path, monkeypatch, capsys):
+    def fail(*args, **kwargs):
+        raise AssertionError("mapped before checking --out")
+
+    monkeypatch.setattr("semiflex_pin.workspace.error_map", fail)
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main(["map", "--resolution", "3", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"semiflex: error: cannot write to output directory {str(out)!r}: it holds notes.txt, "
+        "which the result set would not keep (it replaces the whole folder): move them away "
+        "or choose another folder\n"
+    )

@@ -258,8 +258,8 @@ def test_bad_inputs(arm, ur5):
         ur5.solve_ik([0.3, 0.2])
     with raises_exactly(
         sf.ParameterError,
-        "target must be a rigid transform: rotation orthonormal with det +1 and last row "
-        "(0, 0, 0, 1); got |RᵀR − I| = 3, det R = 8, last row (0, 0, 0, 2)",
+        "target must be a rigid transform: rotation orthonormal (|RᵀR − I| <= 1e-06) with "
+        "det +1 and last row (0, 0, 0, 1); got |RᵀR − I| = 3, det R = 8, last row (0, 0, 0, 2)",
     ):
         ur5.solve_ik(2.0 * np.eye(4))
 
@@ -292,6 +292,38 @@ def test_ur5_compensated_pose_ik(ur5):
         assert np.linalg.norm(pin.log3(T[:3, :3].T @ target.rotation)) <= 1e-9
         lin = ur5.solve_ik(target.homogeneous, payload=PAYLOAD, linearized=True)
         assert lin.converged and lin.residual <= 1e-9
+
+
+@pytest.mark.parametrize("rounding", ["float32", "printed"])
+def test_a_pose_target_orthonormal_to_a_few_digits_is_solved_for_the_nearest_rotation(
+    ur5, rounding
+):
+    # issue 19: a float32 pose (|RᵀR − I| ~ 1e-7) or one printed with 7 decimals was refused
+    theta = np.array([0.3, -1.0, 1.2, -0.4, 0.8, 0.2])
+    eps = ur5.deflection(theta, PAYLOAD)
+    exact = ur5.forward_kinematics(theta, eps)
+    given = exact.astype(np.float32) if rounding == "float32" else np.round(exact, 7)
+    R = np.asarray(given, dtype=float)[:3, :3]
+    assert 1e-9 < np.abs(R.T @ R - np.eye(3)).max() <= 1e-6
+    U, _, Vt = np.linalg.svd(R)  # the nearest rotation (orthogonal Procrustes), in the test
+    nearest = U @ Vt
+    with pytest.warns(sf.TargetWarning, match=r"^the target's rotation is orthonormal to") as w:
+        res = ur5.solve_ik(given, payload=PAYLOAD, theta0=theta + 0.01)
+    assert w[0].filename == __file__  # the warning points at the caller
+    assert res.converged and res.rotation_residual <= 1e-9
+    T = ur5.forward_kinematics(res.theta, ur5.deflection(res.theta, PAYLOAD))
+    assert np.linalg.norm(pin.log3(T[:3, :3].T @ nearest)) <= 1e-9
+    assert np.linalg.norm(T[:3, 3] - np.asarray(given, dtype=float)[:3, 3]) <= 1e-9
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a float64 rotation: taken as it is, no warning
+        assert ur5.solve_ik(exact, payload=PAYLOAD, theta0=theta + 0.01).converged
+
+
+def test_a_pose_target_beyond_the_tolerance_is_still_refused(ur5):
+    T = np.eye(4)
+    T[:3, :3] = pin.exp3(np.array([0.2, -0.1, 0.4])) * (1.0 + 1e-6)  # |RᵀR − I| = 2e-6
+    with pytest.raises(sf.ParameterError, match=r"got \|RᵀR − I\| = 2e-06, det R = 1"):
+        ur5.solve_ik(T)
 
 
 def test_ur5_unreachable_pose(ur5):

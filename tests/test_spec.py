@@ -376,6 +376,25 @@ def test_the_rig_file_material_and_a_relative_urdf(tmp_path, monkeypatch):
          "poissons_ratio, shear_modulus [Pa] (and a name), got youngs_modulus"),
         ({"robot": "ur5", "material": {"youngs_modulus": -1, "density": 1}}, sf.ParameterError,
          ": 'material': youngs_modulus must be a finite number > 0 [Pa], got -1"),
+        # issue 19: no silent last-wins, no numbers from strings or bools
+        ('{"robot": "ur5", "tip": "tool0", "robot": "panda"}', sf.ModelLoadError,
+         ': the key \'robot\' appears twice in one object (in {"robot", "tip", "robot"}); JSON '
+         "would keep the last one silently: give it once"),
+        ('{"robot": "ur5", "links": [{"name": "forearm_link", "section": "circle:0.05", '
+         '"section": "circle:0.02"}]}', sf.ModelLoadError,
+         ': the key \'section\' appears twice in one object (in {"name", "section", '
+         '"section"}); JSON would keep the last one silently: give it once'),
+        ({"robot": "ur5", "links": ["forearm_link", {"name": "forearm_link"}]},
+         sf.ModelLoadError, ": links[1]: link 'forearm_link' is listed twice; list each link "
+         "once"),
+        ({"robot": "ur5", "links": ["upper_arm_link", "upper_arm_link"]},
+         sf.ModelLoadError, ": links[1]: link 'upper_arm_link' is listed twice; list each link "
+         "once"),
+        ({"robot": "ur5", "material": {"youngs_modulus": "69e9", "density": 2700}},
+         sf.ParameterError, ": 'material': youngs_modulus must be a finite number > 0 [Pa], "
+         "got '69e9'"),
+        ({"robot": "ur5", "section": {"shape": "circular", "diameter": True}}, sf.ParameterError,
+         ": 'section': diameter must be a finite number > 0 [m], got True"),
     ],
 )  # fmt: skip
 def test_bad_spec_files(tmp_path, raw, exc, message):

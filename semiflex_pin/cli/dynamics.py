@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..exceptions import InvalidOptionError, OutputError
+from ..files import atomic_output_dir, check_output_dir
 from .options import (
     CommandArm,
     add_arm_options,
@@ -25,6 +26,12 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ..core import ArmModel
+
+#: The files ``semiflex modes --out`` writes (the figure only for a grid with an axis).
+MODES_FILES = ("modes.csv", "first_mode.png")
+
+#: The files ``semiflex simulate`` writes into ``--out``.
+SIMULATE_FILES = ("simulation.csv", "tip_trace.png")
 
 #: Default grid of ``semiflex modes`` on an arm of two joints: (joint, start, stop, points)
 #: [deg].
@@ -57,8 +64,6 @@ def _degrees(values: Sequence[float]) -> str:
 
 def _write(out: str, files: dict[str, Callable[[Path], object]]) -> list[Path]:
     """Write a result set into ``out`` (replacing it whole, see ``atomic_output_dir``)."""
-    from ..files import atomic_output_dir
-
     with atomic_output_dir(out, names=list(files)) as staging:
         for name, write in files.items():
             try:
@@ -134,6 +139,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
     from ..dynamics import dynamics_of, modes
 
     html = html_path(args.html)
+    if args.out is not None:  # before the modes, not after them
+        check_output_dir(args.out, MODES_FILES)
     a = CommandArm(args)
     arm = a.arm
     theta_deg = a.theta_deg(args.theta)
@@ -172,9 +179,10 @@ def cmd_modes(args: argparse.Namespace) -> int:
         )
     written: list[Path] = []
     if args.out is not None:
-        files: dict[str, Callable[[Path], object]] = {"modes.csv": lambda p: p.write_text(csv)}
+        csv_name, figure_name = MODES_FILES
+        files: dict[str, Callable[[Path], object]] = {csv_name: lambda p: p.write_text(csv)}
         if values:
-            files["first_mode.png"] = lambda p: _modes_figure(
+            files[figure_name] = lambda p: _modes_figure(
                 arm, joints, values, freqs[:, 0], args.payload, k
             ).savefig(p, dpi=110)
         written = _write(args.out, files)
@@ -286,6 +294,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from ..validation import positive
 
     html = html_path(args.html)
+    check_output_dir(args.out, SIMULATE_FILES)  # before the simulation, not after it
     a = CommandArm(args)
     arm = a.arm
     theta_deg = a.theta_deg(args.theta)
@@ -335,9 +344,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "tip range [m]: "
         + ", ".join(f"{c} [{lo[i]:.6f}, {hi[i]:.6f}]" for i, c in enumerate("xyz"))
     )
+    csv_name, figure_name = SIMULATE_FILES
     files: dict[str, Callable[[Path], object]] = {
-        "simulation.csv": lambda p: p.write_text(csv),
-        "tip_trace.png": lambda p: _simulation_figure(arm, sim, what).savefig(p, dpi=110),
+        csv_name: lambda p: p.write_text(csv),
+        figure_name: lambda p: _simulation_figure(arm, sim, what).savefig(p, dpi=110),
     }
     written = _write(args.out, files)
     if html is not None:

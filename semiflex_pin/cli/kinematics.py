@@ -200,8 +200,10 @@ def compensate_options(p: argparse.ArgumentParser) -> None:
 
 def cmd_map(args: argparse.Namespace) -> int:
     """Map the linearisation error and the tip deflection over a two-joint arm's workspace."""
-    from ..workspace import error_map, write_error_map
+    from ..files import check_output_dir
+    from ..workspace import MAP_FILES, error_map, write_error_map
 
+    check_output_dir(args.out, MAP_FILES)  # before the map, not after it
     a = CommandArm(args)
     emap = error_map(a.arm, resolution=args.resolution, payload=args.payload, workers=args.workers)
     files = write_error_map(emap, args.out)

@@ -120,8 +120,15 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
     ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
     ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``
     replace its fields; ``--section``
-    and ``--material`` set the default of every link (``LINK=...``: that link's own).
+    and ``--material`` set the default of every link (``LINK=...``: that link's own), each
+    once: a second ``--section`` for the same link (or a second default) is refused, not
+    taken silently over the first.
+
+    Raises:
+        InvalidOptionError: ``--section`` or ``--material`` given twice for one link, or
+            twice without ``LINK=``.
     """
+    from ..exceptions import InvalidOptionError
     from ..spec import ArmSpec, parse_material, parse_section
 
     spec = ArmSpec.from_json(args.spec) if args.spec else ArmSpec(urdf=args.urdf, robot=args.robot)
@@ -143,10 +150,19 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         ("material", "materials", args.material, parse_material),
     ):
         own = dict(getattr(spec, per_link))
+        given: dict[str, str] = {}  # link ('' for the default) -> its option's text
         for text in texts or ():
             link, sep, value = text.partition("=")
+            name = link.strip() if sep else ""
+            if name in given:
+                whose = f"link {name!r}" if name else "every link (no LINK=)"
+                raise InvalidOptionError(
+                    f"--{key} is given twice for {whose}: {given[name]!r} and {text!r}; "
+                    "give it once"
+                )
+            given[name] = text
             if sep:
-                own[link.strip()] = parse(value)
+                own[name] = parse(value)
             else:
                 changes[key] = parse(text)
         changes[per_link] = own

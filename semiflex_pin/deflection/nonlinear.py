@@ -288,7 +288,7 @@ class SegmentedBeams:
             else:
                 new.inertias[jn] = pin.Inertia.FromDynamicParameters(p)
         self.model = new
-        self.data = new.createData()
+        self.data = pin.Data(new)  # not createData(), which copies it: twice the peak
 
         # ---- index maps
         tip = new.frames[new.getFrameId(arm.tip_frame)]
@@ -546,7 +546,7 @@ class SegmentedBeams:
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore a pickled solver; its Data is created anew."""
         self.__dict__.update(state)
-        self.data = self.model.createData()
+        self.data = pin.Data(self.model)
 
     # ------------------------------------------------------------------ shape
     def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:

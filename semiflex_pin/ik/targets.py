@@ -8,6 +8,7 @@ a target against it; :func:`two_r_ik` solves a planar 2R arm in closed form.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -15,15 +16,23 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..exceptions import InvalidOptionError, ParameterError, ShapeError, UnreachableTargetError
+from ..exceptions import (
+    InvalidOptionError,
+    ParameterError,
+    ShapeError,
+    TargetWarning,
+    UnreachableTargetError,
+)
 from ..kinematics.jacobians import JacobianData, jacobian_data
-from ..validation import as_array
+from ..validation import as_array, outside_stacklevel
 
 if TYPE_CHECKING:
     from ..core import ArmModel
 
 __all__ = [
+    "ORTHONORMALITY_TOLERANCE",
     "RESTARTS",
+    "ROUNDING_TOLERANCE",
     "RESTART_SEED",
     "Geometry",
     "Target",
@@ -35,6 +44,14 @@ __all__ = [
     "restarts",
     "two_r_ik",
 ]
+
+#: Largest |RᵀR − I| of a pose target's rotation accepted (float32 poses and poses printed
+#: with 6 or more decimals are within it); the rotation is then replaced by the nearest
+#: rotation (SVD), with a :class:`~semiflex_pin.exceptions.TargetWarning`.
+ORTHONORMALITY_TOLERANCE = 1e-6
+
+#: |RᵀR − I| of a rotation computed in float64 (rounding only): taken as it is, no warning.
+ROUNDING_TOLERANCE = 1e-12
 
 #: Random restarts of the numerical rigid IK when the first start does not converge.
 RESTARTS = 12
@@ -175,7 +192,12 @@ def parse_target(arm: ArmModel, geo: Geometry, target: ArrayLike | pin.SE3) -> T
         InvalidOptionError: A pose target for a planar arm.
         ShapeError: A target of the wrong shape (or a 2-vector off the x-y plane).
         NonFiniteError: A NaN or inf.
-        ParameterError: A pose that is not a rigid transform.
+        ParameterError: A pose that is not a rigid transform (its rotation orthonormal
+            within :data:`ORTHONORMALITY_TOLERANCE`, det +1).
+
+    Warns:
+        TargetWarning: A pose whose rotation is orthonormal to more than rounding
+            (:data:`ROUNDING_TOLERANCE`) only: it is replaced by the nearest rotation.
     """
     if geo.planar and type(target) is np.ndarray and target.dtype is _FLOAT64:
         # plain finite positions: what the checks below return, without them
@@ -226,12 +248,27 @@ def parse_target(arm: ArmModel, geo: Geometry, target: ArrayLike | pin.SE3) -> T
     )
     R = T[:3, :3]
     err = float(np.abs(R.T @ R - np.eye(3)).max())
-    if err > 1e-9 or np.linalg.det(R) < 0 or np.abs(T[3] - [0, 0, 0, 1]).max() > 0:
+    if (
+        err > ORTHONORMALITY_TOLERANCE
+        or np.linalg.det(R) < 0
+        or np.abs(T[3] - [0, 0, 0, 1]).max() > 0
+    ):
         raise ParameterError(
-            f"target must be a rigid transform: rotation orthonormal with det +1 and last row "
-            f"(0, 0, 0, 1); got |RᵀR − I| = {err:.3g}, det R = {np.linalg.det(R):.6g}, "
-            f"last row {fmt(T[3])}"
+            f"target must be a rigid transform: rotation orthonormal (|RᵀR − I| <= "
+            f"{ORTHONORMALITY_TOLERANCE:g}) with det +1 and last row (0, 0, 0, 1); got "
+            f"|RᵀR − I| = {err:.3g}, det R = {np.linalg.det(R):.6g}, last row {fmt(T[3])}"
         )
+    if err > ROUNDING_TOLERANCE:
+        U, _, Vt = np.linalg.svd(R)
+        nearest = U @ Vt  # det +1: R is within 1e-6 of a rotation (det R > 0 above)
+        warnings.warn(
+            f"the target's rotation is orthonormal to |RᵀR − I| = {err:.3g} only (float32 or "
+            f"printed digits?): solving for the nearest rotation (SVD), which differs from it "
+            f"by {float(np.abs(nearest - R).max()):.3g}",
+            TargetWarning,
+            stacklevel=outside_stacklevel(),
+        )
+        R = nearest
     return Target(T[:3, 3].copy(), R.copy())
 
 
