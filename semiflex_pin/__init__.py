@@ -24,6 +24,7 @@ from .exceptions import (
     InvalidOptionError,
     LinearizationWarning,
     MeasurementError,
+    MemoryBudgetError,
     MissingDependencyError,
     ModelLoadError,
     NonFiniteError,
@@ -41,6 +42,7 @@ from .exceptions import (
 )
 from .ik import IKResult, solve_ik, tip_error
 from .kinematics.jacobians import frame_jacobians, total_jacobian
+from .memory import get_memory_budget, memory_budget, set_memory_budget
 from .paper.experiment import calibrate_height, reproduce
 from .paper.measured import MeasuredDeflection
 from .paper.sweep import paper_sweep, run_sweep
@@ -72,6 +74,7 @@ __all__ = [
     "LinearizationWarning",
     "MeasuredDeflection",
     "MeasurementError",
+    "MemoryBudgetError",
     "MissingDependencyError",
     "ModelLoadError",
     "NonFiniteError",
@@ -93,12 +96,15 @@ __all__ = [
     "error_map",
     "extend_urdf",
     "frame_jacobians",
+    "get_memory_budget",
     "load_arm_spec",
     "load_reference_arm",
+    "memory_budget",
     "modes",
     "paper_sweep",
     "reproduce",
     "run_sweep",
+    "set_memory_budget",
     "simulate",
     "solve_ik",
     "tip_error",
