@@ -13,6 +13,7 @@ from .deflection import (
     DeflectionModel,
     Material,
     RectangularSection,
+    RelativeDeflection,
     Section,
     TubeSection,
 )
@@ -61,6 +62,7 @@ __all__ = [
     "ErrorMap",
     "Material",
     "RectangularSection",
+    "RelativeDeflection",
     "Section",
     "TubeSection",
     "ConvergenceError",
