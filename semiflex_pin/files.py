@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import secrets
 import shutil
 import stat
@@ -113,10 +114,67 @@ def check_output_dir(out_dir: str | os.PathLike, names: Iterable[str] | None = N
     return real
 
 
+#: Marker in the name of a staging folder: ``.<out>.semiflex-<pid>-<hex>`` next to ``<out>``.
+STAGING_MARK = "semiflex"
+
+
+def _staging_name(real: Path) -> re.Pattern[str]:
+    """The names of the staging folders of ``real``: ``.<name>.semiflex-[<pid>-]<hex>``.
+
+    The pid is that of the process writing it (absent in versions before it was added).
+    A name ending in ``.old`` (a previous result set renamed aside) does not match.
+    """
+    return re.compile(rf"^\.{re.escape(real.name)}\.{STAGING_MARK}-(?:(\d+)-)?[0-9a-f]{{8}}$")
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process of this id runs (or may: one of another user counts as running)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True
+    return True
+
+
+def remove_stale_staging(out_dir: str | os.PathLike) -> list[Path]:
+    """Remove the staging folders that runs killed before they finished left next to a folder.
+
+    A run that is killed (SIGKILL, a power cut; the CLI cleans up on SIGINT and SIGTERM)
+    leaves its hidden staging folder ``.<out>.semiflex-<pid>-<hex>`` behind. The next
+    result set written to the same ``out_dir`` removes those whose process no longer runs
+    (and those of versions that did not write the pid), never a running one's, and never a
+    ``.old`` folder (a previous result set renamed aside, which may be the only copy).
+
+    Args:
+        out_dir: The output folder.
+
+    Returns:
+        The folders removed.
+    """
+    real = Path(os.path.realpath(out_dir))
+    pattern = _staging_name(real)
+    try:
+        entries = os.listdir(real.parent)
+    except OSError:
+        return []
+    removed = []
+    for entry in entries:
+        match = pattern.match(entry)
+        if match is None or (match.group(1) is not None and _alive(int(match.group(1)))):
+            continue
+        path = real.parent / entry
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
 def _sibling(real: Path) -> Path:
     """A new empty hidden folder next to ``real`` (the parent folders created if missing)."""
     for _ in range(100):
-        path = real.parent / f".{real.name}.semiflex-{secrets.token_hex(4)}"
+        path = real.parent / f".{real.name}.{STAGING_MARK}-{os.getpid()}-{secrets.token_hex(4)}"
         try:
             os.mkdir(path)  # honours the umask, unlike mkdtemp's 0700
         except FileNotFoundError:
@@ -170,7 +228,8 @@ def atomic_output_dir(
     The folder may hold only files of the result set (see :func:`check_output_dir`):
     checked against ``names`` before the block (if given) and against the files written
     after it. A symbolic link to a folder is followed: the set replaces the folder it
-    points to.
+    points to. Staging folders of the same output left by killed runs are removed first
+    (:func:`remove_stale_staging`).
 
     Args:
         out_dir: The output folder (created if missing, with its parents).
@@ -182,6 +241,7 @@ def atomic_output_dir(
     """
     out_dir = Path(out_dir)
     real = check_output_dir(out_dir, names)
+    remove_stale_staging(out_dir)
     try:
         tmp = _sibling(real)
     except OSError as err:

@@ -5,8 +5,11 @@ The commands' own tests are in test_cli_<group>.py, one per module of the subpac
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -266,3 +269,71 @@ def test_a_spec_files_link_section_may_be_overridden_once_by_the_options(tmp_pat
     spec.write_text(json.dumps({"urdf": str(REFERENCE_URDF), "links": links}))
     assert main(["fk", "--spec", str(spec), "--section", "link2=circle:0.04"]) == 0
     assert "link2: circle:0.04 " in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------- SIGTERM (issue 19)
+#: Run the CLI with ``Path.write_text`` pausing once a staging folder holds a file, so that
+#: the test can send a signal while the result set is half written.
+PAUSED_CLI = """
+import pathlib, sys, time
+write = pathlib.Path.write_text
+def paused(self, *args, **kwargs):
+    count = write(self, *args, **kwargs)
+    if ".semiflex-" in str(self):
+        print("staged", flush=True)
+        time.sleep(120)
+    return count
+pathlib.Path.write_text = paused
+from semiflex_pin.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize(
+    "argv", [["map", "--resolution", "3"], ["reproduce", "--quiet"]], ids=["map", "reproduce"]
+)
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_killed_run_removes_its_staging_folder(argv, signum, tmp_path):
+    out = tmp_path / "results"
+    stale = tmp_path / ".results.semiflex-0123abcd"  # left by a version without the pid
+    stale.mkdir()
+    (stale / "error_map.npy").write_bytes(b"x" * 1000)
+    run = subprocess.Popen(
+        [sys.executable, "-c", PAUSED_CLI, *argv, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    try:
+        assert run.stdout.readline() == "staged\n"
+        assert not stale.exists()  # the stale folder of the same output went first
+        (staging,) = [p for p in tmp_path.iterdir() if p.name.startswith(".results.semiflex-")]
+        assert staging.name.startswith(f".results.semiflex-{run.pid}-")
+        run.send_signal(signum)
+        _, err = run.communicate(timeout=60)
+    finally:
+        run.kill()
+    if signum == signal.SIGTERM:
+        assert (run.returncode, err) == (143, "semiflex: terminated\n")
+    else:
+        assert (run.returncode, err) == (130, "semiflex: interrupted\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no staging folder, no output
+
+
+def test_a_running_runs_staging_folder_and_a_previous_set_are_kept(tmp_path):
+    from semiflex_pin.files import atomic_output_dir, remove_stale_staging
+
+    out = tmp_path / "results"
+    mine = tmp_path / f".results.semiflex-{os.getpid()}-0123abcd"  # a live process's
+    dead = tmp_path / ".results.semiflex-999999999-0123abcd"  # no such process
+    old = tmp_path / ".results.semiflex-999999999-0123abcd.old"  # a set renamed aside
+    other = tmp_path / ".other.semiflex-999999999-0123abcd"  # another output's
+    for folder in (mine, dead, old, other):
+        folder.mkdir()
+    assert remove_stale_staging(out) == [dead]
+    with atomic_output_dir(out, ["a.txt"]) as staging:
+        staging.path("a.txt").write_text("a")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [mine.name, old.name, other.name, "results"]
+    )

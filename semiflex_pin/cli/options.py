@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import re
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -432,3 +435,29 @@ def html_path(text: str | None) -> Path | None:
     from ..viz.scene import check_html_path
 
     return None if text is None else check_html_path(text)
+
+
+class Terminated(KeyboardInterrupt):
+    """A SIGTERM (``kill``, ``timeout``), raised as an interrupt (:func:`sigterm_as_interrupt`)."""
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` (a KeyboardInterrupt) inside the block.
+
+    So a SIGTERM unwinds like Ctrl-C: ``finally`` blocks run (the staging folder of a
+    result set is removed, a meshcat server stops). Outside the main thread (where Python
+    cannot set signal handlers) the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 
 from ..exceptions import SemiflexError
 from . import bench, dynamics, kinematics, paper, view
-from .options import Parser
+from .options import Parser, Terminated, sigterm_as_interrupt
 
 #: The subcommands in the order of ``semiflex --help``: name, function, its options.
 COMMANDS: tuple[
@@ -56,7 +56,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Warnings (e.g. a deflection beyond the first-order model's range) print as one line
     ``semiflex: warning: <message>`` each, a message once, instead of Python's
-    file-and-line format; the warning filters (``-W``) apply as usual.
+    file-and-line format; the warning filters (``-W``) apply as usual. SIGTERM (``kill``,
+    ``timeout``) stops a command as Ctrl-C does, its staging folder removed, and exits with
+    143.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -67,13 +69,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             shown.add(str(message))
             print(f"semiflex: warning: {message}", file=sys.stderr)
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), sigterm_as_interrupt():
         warnings.showwarning = show
         try:
             return int(args.func(args) or 0)
         except SemiflexError as err:
             print(f"semiflex: error: {err}", file=sys.stderr)
             return 2
+        except Terminated:  # SIGTERM: unwound like Ctrl-C (staging folders removed)
+            print("semiflex: terminated", file=sys.stderr)
+            return 143  # 128 + SIGTERM, as a shell reports it
         except KeyboardInterrupt:
             print("semiflex: interrupted", file=sys.stderr)
             return 130

@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
 import time
 import urllib.parse
-from collections.abc import Iterator
 
 import numpy as np
 
@@ -19,6 +16,7 @@ from .options import (
     add_payload,
     add_theta,
     html_path,
+    sigterm_as_interrupt,
 )
 
 
@@ -66,20 +64,6 @@ def cmd_view(args: argparse.Namespace) -> int:
         return 0
     finally:
         viewer.close()
-
-
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt inside the block, so ``finally`` stops meshcat."""
-
-    def stop(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def wait_until_interrupted() -> None:
