@@ -42,9 +42,11 @@ from .exceptions import InvalidOptionError, MemoryBudgetError
 __all__ = [
     "DATA_BYTES_PER_NV3",
     "DEFAULT_FRACTION",
+    "array_bytes",
     "ENVIRONMENT_VARIABLE",
     "FALLBACK_BUDGET",
     "UNITS",
+    "WORKER_PROCESS_BYTES",
     "check_memory",
     "data_bytes",
     "default_memory_budget",
@@ -68,6 +70,10 @@ FALLBACK_BUDGET = 4 * 2**30
 #: Bytes per nv³ of one ``pinocchio.Data`` (pin 4.1: four nv×nv×nv float64 tensors,
 #: d2tau_dqdq, d2tau_dvdv, d2tau_dqdv, d2tau_dadq, are 32 B·nv³; measured 33 with the rest).
 DATA_BYTES_PER_NV3 = 33.0
+
+#: Memory of one worker process before its work [bytes]: Python with numpy, scipy and
+#: pinocchio imported (measured 136 MiB peak RSS here), rounded up.
+WORKER_PROCESS_BYTES = 160 * 2**20
 
 #: Units of a budget string, lower case: SI (powers of 1000) and binary (powers of 1024);
 #: a single letter (``k``, ``m``, ``g``, ``t``) is binary, as in ``ulimit`` or Docker.
@@ -199,7 +205,9 @@ def set_memory_budget(value: object) -> None:
 
 @contextlib.contextmanager
 def memory_budget(value: object) -> Iterator[float]:
-    """The memory budget of one call, for the calls in a ``with`` block::
+    """The memory budget of one call, for the calls in a ``with`` block.
+
+    For example::
 
         with sf.memory_budget("32GiB"):
             sf.simulate(arm, theta, 600.0)
@@ -228,6 +236,11 @@ def memory_budget(value: object) -> Iterator[float]:
 def data_bytes(nv: int) -> float:
     """Memory of one ``pinocchio.Data`` of a model with nv velocity coordinates [bytes]."""
     return DATA_BYTES_PER_NV3 * float(nv) ** 3
+
+
+def array_bytes(*shapes: tuple[int, ...]) -> float:
+    """Memory of float64 arrays of these shapes [bytes]."""
+    return float(sum(8.0 * math.prod(shape) for shape in shapes))
 
 
 def format_bytes(size: float) -> str:

@@ -17,7 +17,12 @@ from numpy.typing import NDArray
 from .core import Payload, Wrench, as_payload, bind_wrenches, program
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
-from .kinematics.batch import check_payload_batch, model_deflections, model_joint_deflections
+from .kinematics.batch import (
+    check_batch_memory,
+    check_payload_batch,
+    model_deflections,
+    model_joint_deflections,
+)
 from .validation import (
     DEFAULT_CHUNK,
     check_chunk_size,
@@ -56,6 +61,11 @@ UNITS = ("rad", "rad", "m", "m", "m", "m", "m")
 
 #: The files :func:`write_error_map` writes (``semiflex map`` checks ``--out`` for them first).
 MAP_FILES = ("error_map.npy", "error_map.json", "linearization_error.png", "tip_deflection.png")
+
+#: Floats per grid point that :func:`error_map` allocates (checked against the memory
+#: budget before it does): the grid and its angles (6), the masses (2), three tip positions
+#: (9), two maps (2) and the difference of two positions (3).
+MAP_ROW_FLOATS = 22
 
 #: Largest grid drawn in a figure, per axis (the arrays keep the full resolution).
 PLOT_POINTS = 400
@@ -191,6 +201,10 @@ def error_map(
     n = _resolution(resolution)
     chunk = check_chunk_size(chunk_size)
     workers = check_workers(workers)
+    # the grid, its angles and masses, three tip positions and two maps, their differences
+    check_batch_memory(
+        n * n, chunk, MAP_ROW_FLOATS, f"error_map(resolution={n})", "a lower resolution"
+    )
     (lo1, hi1), (lo2, hi2) = joint_ranges(arm)
     theta1 = np.linspace(lo1, hi1, n)
     theta2 = np.linspace(lo2, hi2, n)

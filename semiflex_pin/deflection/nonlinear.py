@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenches
 from ..exceptions import InvalidOptionError, ShapeError
+from ..memory import check_memory, data_bytes
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import check_workers
 from .compliance import beam_compliance
@@ -256,6 +257,13 @@ class SegmentedBeams:
         self._rows_in_chain = np.array([chain.index(r) for r in rows])
         infos = arm.extended.flexible
         m = len(infos)
+        nv = src.nv + m * (k - 1) * nb  # each link's block of nb joints, k times
+        check_memory(
+            data_bytes(nv),
+            f"the segmented model of {k} segments per flexible link (nv = {nv}; its "
+            "pinocchio Data grows as nv³)",
+            f"fewer segments (each adds {m * nb} to nv)",
+        )
         lengths = arm.link_lengths
         if section_inertia is None:
             self.section_inertia = np.zeros((m, 3, 3))

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core.loads import Payload
+from ..memory import WORKER_PROCESS_BYTES, check_memory, data_bytes
 
 if TYPE_CHECKING:
     from .nonlinear import SegmentedBeams, SegmentLoad
@@ -131,6 +132,13 @@ def run_parallel(
         As :meth:`SegmentedBeams.solve_many`.
     """
     workers = min(int(workers), len(thetas))
+    nv = solver.model.nv
+    check_memory(
+        workers * (WORKER_PROCESS_BYTES + data_bytes(nv)),
+        f"workers={workers}: {workers} worker processes, each with its own copy of the "
+        f"segmented model (nv = {nv}) and its pinocchio Data",
+        "fewer workers, or fewer segments",
+    )
     shares = np.array_split(np.arange(len(thetas)), min(len(thetas), CHUNKS_PER_WORKER * workers))
     pool = _pool(solver, workers)
     try:

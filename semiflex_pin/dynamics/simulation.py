@@ -18,11 +18,12 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
+from ..memory import array_bytes, check_memory
 from ..validation import non_negative, positive
 from .integrator import STAGES, Collocation, Motion, collocation_step
 from .model import SegmentedDynamics, dynamics_of
 
-__all__ = ["Simulation", "motion_of", "run_simulation", "simulate"]
+__all__ = ["Simulation", "motion_of", "run_simulation", "simulate", "simulation_bytes"]
 
 #: Default relative error of the first mode's frequency that sets the default time step
 #: (:func:`~.integrator.frequency_error`).
@@ -175,6 +176,8 @@ def run_simulation(
             (ω₁·dt > π/2), a negative damping ratio, bad options.
         InvalidOptionError: ``start`` or ``damping`` not one of their values.
         ShapeError, NonFiniteError: A bad θ (or θ(t) at some t).
+        MemoryBudgetError: Samples that would exceed the memory budget
+            (:mod:`semiflex_pin.memory`), refused before they are allocated.
         ConvergenceError: No static equilibrium at θ(0), or a step that does not
             converge even after :data:`~.integrator.MAX_HALVINGS` halvings.
     """
@@ -221,6 +224,12 @@ def run_simulation(
             )
     steps = max(1, math.ceil(duration / step - 1e-9))
     step = duration / steps
+    check_memory(
+        simulation_bytes(steps, d, len(theta0)),
+        f"simulate: keeping all {steps + 1} samples of {d} coordinates (a duration of "
+        f"{duration:g} s in steps of {step:.3g} s)",
+        "a shorter duration, or a larger dt (fewer, longer steps)",
+    )
     if zeta == 0:
         D = None
     elif damping == "modal":
@@ -264,6 +273,15 @@ def run_simulation(
         dynamics=dyn,
         payload=eq.payload,
     )
+
+
+def simulation_bytes(steps: int, coordinates: int, joints: int) -> float:
+    """Memory of a simulation's samples [bytes]: what :func:`run_simulation` allocates.
+
+    Its steps + 1 samples of z and ż (``coordinates`` each), θ and θ̇ (``joints`` each),
+    the tip (3) and the time, in float64 (the model and its Data exist before it).
+    """
+    return array_bytes((steps + 1, 2 * coordinates + 2 * joints + 4))
 
 
 def motion_of(

@@ -24,6 +24,7 @@ from ..core import (
     program,
 )
 from ..exceptions import InvalidOptionError, LinearizationWarning, NonFiniteError, ShapeError
+from ..memory import array_bytes, check_memory
 from ..urdf import ROW_ORDER
 from ..validation import (
     DEFAULT_CHUNK,
@@ -41,7 +42,9 @@ if TYPE_CHECKING:
     from ..core import ArmModel, DeflectionProvider
 
 __all__ = [
+    "CHUNK_ROW_BYTES",
     "check_batch",
+    "check_batch_memory",
     "check_payload_batch",
     "deflection_batch",
     "forward_kinematics_batch",
@@ -64,6 +67,42 @@ def _as_float(value: object, name: str, expected: str) -> NDArray[np.float64]:
 
 def _shape_text(shape: tuple[int, ...]) -> str:
     return "(" + ", ".join(["N", *map(str, shape)]) + ")"
+
+
+#: Working memory of a batch per configuration of a chunk [bytes]: the chain program's
+#: intermediates (measured here: 0.3 to 0.8 KiB per configuration), rounded up.
+CHUNK_ROW_BYTES = 1024
+
+
+def check_batch_memory(
+    count: int,
+    chunk: int,
+    row_floats: int,
+    what: str,
+    advice: str = "split the configurations over several calls",
+) -> float:
+    """Refuse a batch whose arrays would exceed the memory budget, before allocating them.
+
+    The estimate: ``row_floats`` float64 per configuration for the whole batch (its output
+    and the arrays kept beside it), and :data:`CHUNK_ROW_BYTES` per configuration of one
+    chunk (the work of one chunk at a time).
+
+    Args:
+        count: N, the configurations.
+        chunk: Configurations per chunk.
+        row_floats: Floats per configuration allocated for the whole batch.
+        what: The call, for the message.
+        advice: The option that reduces the need.
+
+    Returns:
+        The estimate [bytes].
+
+    Raises:
+        MemoryBudgetError: Above the budget (:func:`semiflex_pin.memory.check_memory`).
+    """
+    estimate = array_bytes((count, row_floats)) + CHUNK_ROW_BYTES * min(chunk, count)
+    check_memory(estimate, f"{what} of {count} configurations", advice)
+    return estimate
 
 
 def _check_finite(arr: NDArray[np.float64], name: str, offset: int = 0) -> None:
@@ -444,6 +483,7 @@ def forward_kinematics_batch(
         th = th + _check_joint_rows(arm, joint_deflections, th.shape[0])
     prog = program(arm, frame, linearized)
     count = th.shape[0]
+    check_batch_memory(count, chunk, 16, "forward_kinematics_batch")
     out = np.empty((count, 4, 4))
     work = prog.work(min(chunk, max(count, 1)))
     watch = _AngleWatch(arm)
@@ -507,8 +547,10 @@ CallableDeflection`) refuses more than 1. None: not passed.
             ``workers`` not None or an integer >= 1.
         UnknownNameError: A wrench at a frame the arm does not have.
     """
-    count, _, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers, loads)
-    out = np.empty((count, *arm.deflection_shape))
+    count, chunk, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers, loads)
+    m, k = arm.deflection_shape
+    check_batch_memory(count, chunk, m * k + 1, "deflection_batch")  # + the payload masses
+    out = np.empty((count, m, k))
     for start, stop, _, eps, _ in chunks:
         out[start:stop] = eps
     return out
@@ -534,7 +576,9 @@ def joint_deflection_batch(
     workers = check_workers(workers)
     th, masses = check_payload_batch(arm, thetas, payloads)
     count = th.shape[0]
-    out = np.zeros((count, len(arm.joint_names)))
+    n = len(arm.joint_names)
+    check_batch_memory(count, chunk, n + 1, "joint_deflection_batch")  # + the payload masses
+    out = np.zeros((count, n))
     model = arm.deflection_model
     body = payloads if isinstance(payloads, Payload) and not payloads.is_point else None
     bound = bind_wrenches(arm, loads, count) if loads else ()
@@ -589,6 +633,7 @@ def tip_position_batch(
     count, chunk, chunks = _deflection_chunks(
         arm, thetas, payloads, chunk_size, workers, loads, joints=True
     )
+    check_batch_memory(count, chunk, 3 + 1, "tip_position_batch")  # + the payload masses
     prog = program(arm, None, linearized)
     out = np.empty((count, 3))
     watch = _AngleWatch(arm)
