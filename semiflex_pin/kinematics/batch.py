@@ -43,6 +43,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CHUNK_ROW_BYTES",
+    "batch_count",
     "check_batch",
     "check_batch_memory",
     "check_payload_batch",
@@ -72,6 +73,12 @@ def _shape_text(shape: tuple[int, ...]) -> str:
 #: Working memory of a batch per configuration of a chunk [bytes]: the chain program's
 #: intermediates (measured here: 0.3 to 0.8 KiB per configuration), rounded up.
 CHUNK_ROW_BYTES = 1024
+
+
+def batch_count(thetas: ArrayLike) -> int:
+    """N of a batch of joint angles (N, n) before it is converted; 0 for another shape."""
+    shape = np.shape(thetas)
+    return int(shape[0]) if len(shape) == 2 else 0
 
 
 def check_batch_memory(
@@ -478,12 +485,12 @@ def forward_kinematics_batch(
         InvalidOptionError: A chunk size below 1.
     """
     chunk = check_chunk_size(chunk_size)
+    check_batch_memory(batch_count(thetas), chunk, 16, "forward_kinematics_batch")
     th, de = check_batch(arm, thetas, deflections)
     if joint_deflections is not None:
         th = th + _check_joint_rows(arm, joint_deflections, th.shape[0])
     prog = program(arm, frame, linearized)
     count = th.shape[0]
-    check_batch_memory(count, chunk, 16, "forward_kinematics_batch")
     out = np.empty((count, 4, 4))
     work = prog.work(min(chunk, max(count, 1)))
     watch = _AngleWatch(arm)
@@ -547,9 +554,11 @@ CallableDeflection`) refuses more than 1. None: not passed.
             ``workers`` not None or an integer >= 1.
         UnknownNameError: A wrench at a frame the arm does not have.
     """
-    count, chunk, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers, loads)
     m, k = arm.deflection_shape
-    check_batch_memory(count, chunk, m * k + 1, "deflection_batch")  # + the payload masses
+    check_batch_memory(  # before the inputs are converted: + the payload masses
+        batch_count(thetas), check_chunk_size(chunk_size), m * k + 1, "deflection_batch"
+    )
+    count, _, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers, loads)
     out = np.empty((count, m, k))
     for start, stop, _, eps, _ in chunks:
         out[start:stop] = eps
@@ -574,10 +583,10 @@ def joint_deflection_batch(
     """
     chunk = check_chunk_size(chunk_size)
     workers = check_workers(workers)
+    n = len(arm.joint_names)
+    check_batch_memory(batch_count(thetas), chunk, n + 1, "joint_deflection_batch")
     th, masses = check_payload_batch(arm, thetas, payloads)
     count = th.shape[0]
-    n = len(arm.joint_names)
-    check_batch_memory(count, chunk, n + 1, "joint_deflection_batch")  # + the payload masses
     out = np.zeros((count, n))
     model = arm.deflection_model
     body = payloads if isinstance(payloads, Payload) and not payloads.is_point else None
@@ -630,10 +639,12 @@ def tip_position_batch(
             checks of the same inputs).
         UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
     """
+    check_batch_memory(  # before the inputs are converted: + the payload masses
+        batch_count(thetas), check_chunk_size(chunk_size), 3 + 1, "tip_position_batch"
+    )
     count, chunk, chunks = _deflection_chunks(
         arm, thetas, payloads, chunk_size, workers, loads, joints=True
     )
-    check_batch_memory(count, chunk, 3 + 1, "tip_position_batch")  # + the payload masses
     prog = program(arm, None, linearized)
     out = np.empty((count, 3))
     watch = _AngleWatch(arm)
