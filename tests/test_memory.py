@@ -103,7 +103,7 @@ def test_the_default_is_half_the_machines_memory_and_the_budget_can_be_raised(mo
 def test_a_long_simulation_is_refused_before_it_allocates(arm, monkeypatch):
     theta = np.radians([20.0, 30.0])
     tracemalloc.start()
-    with pytest.raises(sf.MemoryBudgetError) as info:  # the default budget
+    with pytest.raises(sf.MemoryBudgetError):  # the default budget
         sf.simulate(arm, theta, 1e5)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
