@@ -204,7 +204,7 @@ def set_memory_budget(value: object) -> None:
 
 
 @contextlib.contextmanager
-def memory_budget(value: object) -> Iterator[float]:
+def memory_budget(value: object, source: str | None = None) -> Iterator[float]:
     """The memory budget of one call, for the calls in a ``with`` block.
 
     For example::
@@ -217,6 +217,8 @@ def memory_budget(value: object) -> Iterator[float]:
 
     Args:
         value: Bytes or a size (see :func:`parse_budget`), or ``"unlimited"``.
+        source: How the value was given, for the messages (default
+            ``memory_budget(<value>)``; the CLI's ``--memory-budget``).
 
     Yields:
         The budget [bytes].
@@ -224,8 +226,9 @@ def memory_budget(value: object) -> Iterator[float]:
     Raises:
         InvalidOptionError: A value :func:`parse_budget` does not read.
     """
-    budget = parse_budget(value)
-    token = _BLOCK.set((budget, f"memory_budget({value!r})"))
+    budget = parse_budget(value, "memory budget" if source is None else source)
+    given = f"memory_budget({value!r})" if source is None else f"{source} {value}"
+    token = _BLOCK.set((budget, given))
     try:
         yield budget
     finally:
@@ -274,7 +277,8 @@ def check_memory(estimate: float, what: str, advice: str) -> None:
     raise MemoryBudgetError(
         f"{what} needs about {format_bytes(estimate)}, more than the memory budget of "
         f"{format_bytes(budget)} ({source}): {advice}; or raise the budget "
-        f"(sf.set_memory_budget, 'with sf.memory_budget(...)', or {ENVIRONMENT_VARIABLE})",
+        f"(sf.set_memory_budget, 'with sf.memory_budget(...)', {ENVIRONMENT_VARIABLE}, or "
+        "semiflex --memory-budget)",
         estimate=estimate,
         budget=budget,
     )

@@ -27,8 +27,8 @@ from semiflex_pin.workspace import MAP_ROW_FLOATS
 
 ROOT = Path(__file__).resolve().parents[1]
 RAISE = (
-    "or raise the budget (sf.set_memory_budget, 'with sf.memory_budget(...)', or "
-    "SEMIFLEX_MEMORY_BUDGET)"
+    "or raise the budget (sf.set_memory_budget, 'with sf.memory_budget(...)', "
+    "SEMIFLEX_MEMORY_BUDGET, or semiflex --memory-budget)"
 )
 
 
@@ -294,3 +294,22 @@ def test_an_error_maps_estimate_is_within_a_factor_2_of_the_measured_peak(arm):
     peak, _ = traced_peak(lambda: sf.error_map(arm, resolution=400))
     estimate = 8 * 400**2 * MAP_ROW_FLOATS + CHUNK_ROW_BYTES * DEFAULT_CHUNK
     assert estimate / 2 <= peak <= 2 * estimate
+
+
+def test_the_cli_takes_a_budget_option(tmp_path, capsys):
+    from semiflex_pin.cli import main
+
+    out = str(tmp_path / "map")
+    assert main(["map", "--resolution", "20000", "--memory-budget", "1GiB", "--out", out]) == 2
+    assert capsys.readouterr().err == (
+        "semiflex: error: error_map(resolution=20000) of 400000000 configurations needs about "
+        "65.6 GiB, more than the memory budget of 1 GiB (--memory-budget 1GiB): a lower "
+        f"resolution; {RAISE}\n"
+    )
+    assert main(["map", "--resolution", "3", "--memory-budget", "lots", "--out", out]) == 2
+    assert capsys.readouterr().err == (
+        "semiflex: error: --memory-budget must be a number of bytes > 0, a size such as "
+        "'8GiB', '512MB' or '2e9', or 'unlimited', got 'lots'\n"
+    )
+    assert main(["map", "--resolution", "3", "--memory-budget", "unlimited", "--out", out]) == 0
+    assert sf.get_memory_budget() == 0.5 * memory.machine_memory()  # the block is over

@@ -142,3 +142,50 @@ def test_chunk_bounds_cover_every_row_once(count, size):
     assert rows == list(range(count))
     assert all(0 < stop - start <= size for start, stop in bounds)
     assert all(stop - start == size for start, stop in bounds[:-1])
+
+
+# ---------------------------------------------------------------------- batches (issue 19)
+@pytest.mark.parametrize("payload", [2.0, 2, np.float64(2.0), np.array(2.0)])
+def test_a_batch_broadcasts_one_scalar_payload_to_every_row(payload):
+    arm = sf.load_reference_arm()
+    thetas = np.radians([[10.0, 20.0], [30.0, -40.0], [50.0, 60.0]])
+    every = np.full(3, 2.0)
+    singles = np.array([arm.deflection(t, 2.0) for t in thetas])
+    assert np.array_equal(
+        arm.deflection_batch(thetas, payload), arm.deflection_batch(thetas, every)
+    )
+    assert (
+        np.abs(arm.deflection_batch(thetas, payload) - singles).max()
+        <= 1e-15 * np.abs(singles).max()
+    )
+    assert np.array_equal(
+        arm.tip_position_batch(thetas, payload), arm.tip_position_batch(thetas, every)
+    )
+    assert np.array_equal(
+        arm.joint_deflection_batch(thetas, payload), arm.joint_deflection_batch(thetas, every)
+    )
+
+
+@pytest.mark.parametrize(
+    ("payload", "message"),
+    [
+        (2 + 0j, "payloads must be real numbers of shape (3,) [kg], one per configuration, got "
+         "complex values (the imaginary part would be lost): (2+0j)"),
+        (True, "payloads must be (3,) masses [kg], one mass or a Payload, got True"),
+        ("2.0", "payloads must be (3,) masses [kg], one mass or a Payload, got '2.0'"),
+    ],
+)  # fmt: skip
+def test_a_batch_refuses_complex_bool_and_string_payloads(payload, message):
+    arm = sf.load_reference_arm()
+    thetas = np.radians([[10.0, 20.0], [30.0, -40.0], [50.0, 60.0]])
+    with raises_exactly(sf.ShapeError, message):
+        arm.deflection_batch(thetas, payload)
+
+
+def test_a_batch_refuses_complex_joint_angles():
+    arm = sf.load_reference_arm()
+    thetas = np.array([[0.1, 0.2], [0.3, 0.4 + 1e-3j]])
+    with pytest.raises(sf.ShapeError, match=r"got complex values \(the imaginary part would"):
+        arm.deflection_batch(thetas, 1.0)
+    with pytest.raises(sf.ShapeError, match=r"got complex values \(the imaginary part would"):
+        arm.forward_kinematics_batch(thetas)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
 
 from ..exceptions import SemiflexError
+from ..memory import memory_budget
 from . import bench, dynamics, kinematics, paper, view
 from .options import Parser, Terminated, sigterm_as_interrupt
 
@@ -48,6 +50,12 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=func.__doc__, description=func.__doc__)
         p.set_defaults(func=func)
         options(p)
+        p.add_argument(
+            "--memory-budget",
+            metavar="SIZE",
+            help="most memory one computation may allocate, e.g. 32GiB, 512MB, 2e9 or "
+            "unlimited (default: $SEMIFLEX_MEMORY_BUDGET, else half of this machine's memory)",
+        )
     return parser
 
 
@@ -72,7 +80,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings(), sigterm_as_interrupt():
         warnings.showwarning = show
         try:
-            return int(args.func(args) or 0)
+            with contextlib.ExitStack() as stack:
+                if getattr(args, "memory_budget", None) is not None:
+                    stack.enter_context(memory_budget(args.memory_budget, "--memory-budget"))
+                return int(args.func(args) or 0)
         except SemiflexError as err:
             print(f"semiflex: error: {err}", file=sys.stderr)
             return 2
