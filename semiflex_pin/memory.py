@@ -14,7 +14,7 @@ call allocates, not what the process holds.
 The budget, the first that is set of:
 
 1. ``with memory_budget(value):`` — for the calls in the block (in this thread, or
-   asyncio task, only);
+   asyncio task, only); ``semiflex --memory-budget SIZE`` runs its command in one;
 2. :func:`set_memory_budget` ``(value)`` — for the process;
 3. the environment variable ``SEMIFLEX_MEMORY_BUDGET`` (:data:`ENVIRONMENT_VARIABLE`),
    read at each check;
