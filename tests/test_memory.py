@@ -313,3 +313,19 @@ def test_the_cli_takes_a_budget_option(tmp_path, capsys):
     )
     assert main(["map", "--resolution", "3", "--memory-budget", "unlimited", "--out", out]) == 0
     assert sf.get_memory_budget() == 0.5 * memory.machine_memory()  # the block is over
+
+
+def test_a_simulations_deflection_rows_are_checked_before_they_are_computed(arm):
+    sim = sf.simulate(arm, np.radians([20.0, 30.0]), 0.05, segments=1)
+    samples = sim.z.shape[0]
+    err = refused(lambda: sim.deflection, "1kB")
+    assert err.estimate == 8 * samples * 2 * 3  # (N, m, rows) of the planar arm
+    assert str(err) == (
+        f"Simulation.deflection: the deflection rows of {samples} samples needs about "
+        f"{err.estimate / 2**10:.3g} KiB, more than the memory budget of 1000 B "
+        "(memory_budget('1kB')): the rows of a slice of the samples "
+        f"(dynamics.segmented.rows(z) per sample); {RAISE}"
+    )
+    rows = sim.deflection  # within the default budget
+    assert rows.shape == (samples, 2, 3)
+    assert np.array_equal(rows[-1], sim.dynamics.segmented.rows(sim.z[-1]))

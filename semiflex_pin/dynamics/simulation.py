@@ -75,9 +75,18 @@ class Simulation:
 
         The rows of :meth:`SegmentedBeams.rows` (the exact transform from O_i^I to the
         deformed link end), computed on first access.
+
+        Raises:
+            MemoryBudgetError: Rows beyond the memory budget (:mod:`semiflex_pin.memory`).
         """
         seg = self.dynamics.segmented
-        return np.array([seg.rows(z) for z in self.z])
+        rows = seg.rows(self.z[0])
+        check_memory(
+            array_bytes((len(self.z), *rows.shape)),
+            f"Simulation.deflection: the deflection rows of {len(self.z)} samples",
+            "the rows of a slice of the samples (dynamics.segmented.rows(z) per sample)",
+        )
+        return np.array([rows, *(seg.rows(z) for z in self.z[1:])])
 
     def energy(self) -> np.ndarray:
         """(N,) mechanical energy per sample [J]: kinetic, gravity and springs.
