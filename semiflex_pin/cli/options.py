@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import re
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -165,7 +168,14 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
     ``--payload-com``, ``--payload-inertia`` replace its fields; ``--section``,
     ``--material`` and ``--joint-stiffness`` set the default of every link or joint
     (``NAME=...``: that one's own); each ``--wrench`` is added to the file's wrenches.
+    ``--section`` and ``--material`` are given once per link: a second one for the same link
+    (or a second default) is refused, not taken silently over the first.
+
+    Raises:
+        InvalidOptionError: ``--section`` or ``--material`` given twice for one link, or
+            twice without ``LINK=``.
     """
+    from ..exceptions import InvalidOptionError
     from ..spec import (
         ArmSpec,
         parse_inertia,
@@ -195,10 +205,19 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         ("material", "materials", args.material, parse_material),
     ):
         own = dict(getattr(spec, per_link))
+        given: dict[str, str] = {}  # link ('' for the default) -> its option's text
         for text in texts or ():
             link, sep, value = text.partition("=")
+            name = link.strip() if sep else ""
+            if name in given:
+                whose = f"link {name!r}" if name else "every link (no LINK=)"
+                raise InvalidOptionError(
+                    f"--{key} is given twice for {whose}: {given[name]!r} and {text!r}; "
+                    "give it once"
+                )
+            given[name] = text
             if sep:
-                own[link.strip()] = parse(value)
+                own[name] = parse(value)
             else:
                 changes[key] = parse(text)
         changes[per_link] = own
@@ -416,3 +435,29 @@ def html_path(text: str | None) -> Path | None:
     from ..viz.scene import check_html_path
 
     return None if text is None else check_html_path(text)
+
+
+class Terminated(KeyboardInterrupt):
+    """A SIGTERM (``kill``, ``timeout``), raised as an interrupt (:func:`sigterm_as_interrupt`)."""
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` (a KeyboardInterrupt) inside the block.
+
+    So a SIGTERM unwinds like Ctrl-C: ``finally`` blocks run (the staging folder of a
+    result set is removed, a meshcat server stops). Outside the main thread (where Python
+    cannot set signal handlers) the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenches
 from ..exceptions import InvalidOptionError, ShapeError
+from ..memory import check_memory, data_bytes
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import as_array, check_workers
 from .compliance import beam_compliance
@@ -262,6 +263,13 @@ class SegmentedBeams:
         self._rows_in_chain = np.array([chain.index(r) for r in rows])
         infos = arm.extended.flexible
         m = len(infos)
+        nv = src.nv + m * (k - 1) * nb  # each link's block of nb joints, k times
+        check_memory(
+            data_bytes(nv),
+            f"the segmented model of {k} segments per flexible link (nv = {nv}; its "
+            "pinocchio Data grows as nv³)",
+            f"fewer segments (each adds {m * nb} to nv)",
+        )
         lengths = arm.link_lengths
         if section_inertia is None:
             self.section_inertia = np.zeros((m, 3, 3))
@@ -292,7 +300,11 @@ class SegmentedBeams:
             tail = (1.0 - BLOCK_AT) * self._h[i] * self._u[i]
             self._tail.append(pin.SE3(np.eye(3), tail))
             C, _ = beam_compliance(
-                self._h[i], beam.sections[info.link], beam.materials[info.link], beam.timoshenko
+                self._h[i],
+                beam.sections[info.link],
+                beam.materials[info.link],
+                beam.timoshenko,
+                name=f"link {info.link!r} (a segment of {k})",
             )
             self.stiffness[i] = block_stiffness(
                 C, beam.beam_rotations[i], tail, dofs, self._rows_in_chain, info.link
@@ -370,7 +382,7 @@ class SegmentedBeams:
             else:
                 new.inertias[jn] = pin.Inertia.FromDynamicParameters(p)
         self.model = new
-        self.data = new.createData()
+        self.data = pin.Data(new)  # not createData(), which copies it: twice the peak
 
         # ---- index maps
         tip = new.frames[new.getFrameId(arm.tip_frame)]
@@ -978,7 +990,7 @@ class SegmentedBeams:
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore a pickled solver; its Data and lock are created anew."""
         self.__dict__.update(state)
-        self.data = self.model.createData()
+        self.data = pin.Data(self.model)
         self._lock = threading.RLock()
 
     # ------------------------------------------------------------------ shape
