@@ -44,7 +44,7 @@ from .paper.experiment import calibrate_height, reproduce
 from .paper.measured import MeasuredDeflection
 from .paper.sweep import paper_sweep, run_sweep
 from .spec import ArmSpec, load_arm_spec
-from .urdf import extend_urdf, urdf_from_dh
+from .urdf import extend_urdf, urdf_from_dh, urdf_from_model
 from .workspace import ErrorMap, error_map, write_error_map
 
 __version__ = "0.2.0"
@@ -102,5 +102,6 @@ __all__ = [
     "tip_error",
     "total_jacobian",
     "urdf_from_dh",
+    "urdf_from_model",
     "write_error_map",
 ]

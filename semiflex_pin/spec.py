@@ -227,6 +227,8 @@ class ArmSpec:
         links: The flexible links; None: the library's default (see
             :meth:`~semiflex_pin.arm.FlexibleArm.from_urdf`).
         tip: The tip frame; None: the library's default (``"tip"`` for the reference arm).
+        base: The base frame O0 in which poses are expressed; None: the library's default
+            (see :meth:`~semiflex_pin.arm.FlexibleArm.from_urdf`).
         dofs: ``"planar"`` or ``"spatial"`` deflection rows.
         section: Beam section of every flexible link without one in ``sections``; None:
             :data:`DEFAULT_SECTION` (the reference arm: the rig's bar).
@@ -243,6 +245,7 @@ class ArmSpec:
     robot: str | None = None
     links: tuple[str, ...] | None = None
     tip: str | None = None
+    base: str | None = None
     dofs: str = "planar"
     section: Section | None = None
     material: Material | None = None
@@ -371,7 +374,7 @@ class ArmSpec:
         else:  # the reference arm's tip, or the library's default
             tip = {"tip_frame": "tip"} if self.is_reference else {}
         arm = FlexibleArm.from_urdf(
-            self.urdf_path(), flexible_links=self.links, dofs=self.dofs, **tip
+            self.urdf_path(), flexible_links=self.links, dofs=self.dofs, base_frame=self.base, **tip
         )
         links = arm.flexible_links
         sections = {link: self.section_of(link) for link in links}
@@ -424,7 +427,7 @@ class ArmSpec:
                 f'{where}: name the robot with "urdf": PATH or "robot": NAME (one of them)'
             )
         fields: dict[str, object] = {}
-        for key in ("urdf", "robot", "tip", "dofs"):
+        for key in ("urdf", "robot", "tip", "base", "dofs"):
             if key in raw:
                 fields[key] = _typed(raw[key], str, f"{where}: {key!r}", "a string")
         if "urdf" in fields:
@@ -498,6 +501,7 @@ _KEYS = (
     "urdf",
     "robot",
     "tip",
+    "base",
     "dofs",
     "links",
     "section",
@@ -581,7 +585,7 @@ def load_arm_spec(path: str | os.PathLike) -> FlexibleArm:
         }
 
     Keys: ``"urdf"`` (a path, relative to the spec file's folder) or ``"robot"`` (an
-    example-robot-data name), one of them; optional ``"tip"``, ``"dofs"``, ``"links"``
+    example-robot-data name), one of them; optional ``"tip"``, ``"base"``, ``"dofs"``, ``"links"``
     (names, or objects with a ``"name"`` and their own ``"section"`` / ``"material"``),
     ``"section"`` and ``"material"`` (for every link without its own; defaults
     :data:`DEFAULT_SECTION`, :data:`DEFAULT_MATERIAL`), ``"timoshenko"`` and a free

@@ -7,9 +7,11 @@ import argparse
 import numpy as np
 
 from ..exceptions import InvalidOptionError
+from ..urdf import SIMULATOR_MASS
 from .options import (
     CommandArm,
     add_arm_options,
+    add_base,
     add_payload,
     add_theta,
     add_workers,
@@ -102,10 +104,22 @@ def cmd_extend(args: argparse.Namespace) -> int:
     from ..urdf import extend_urdf
 
     source = robot_urdf(args.robot) if args.robot is not None else args.input
-    ext = extend_urdf(source, flexible_links=args.links, dofs=args.dofs, tip_frame=args.tip)
-    out = ext.save(args.output)
+    ext = extend_urdf(
+        source,
+        flexible_links=args.links,
+        dofs=args.dofs,
+        tip_frame=args.tip,
+        base_frame=args.base,
+    )
+    out = ext.save(args.output, tiny_mass=args.tiny_mass, meshes=args.meshes)
     for info in ext.flexible:
         print(f"{info.link}: {', '.join(info.joints)} at the origin of {info.distal_joint}")
+    if args.tiny_mass > 0:
+        filled = ext.massless_links()
+        print(
+            f"tiny mass: {len(filled)} massless links weigh {args.tiny_mass:g} kg each, "
+            f"the file's robot {len(filled) * args.tiny_mass:g} kg more than the model"
+        )
     print(f"wrote {out}")
     return 0
 
@@ -125,6 +139,23 @@ def extend_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--dofs", default="planar", help="planar (dx, dy, dphi) or spatial")
     p.add_argument("--tip", default=None, help="tip link (default: the chain's end)")
+    add_base(p)
+    p.add_argument(
+        "--tiny-mass",
+        type=float,
+        default=0.0,
+        metavar="KG",
+        help="mass of every massless link in the file (virtual links included), for MuJoCo, "
+        f"PyBullet and Gazebo, e.g. {SIMULATOR_MASS:g} (default: 0, the model's exact copy)",
+    )
+    p.add_argument(
+        "--meshes",
+        default="keep",
+        metavar="keep|absolute|copy",
+        help="mesh file names: as the source writes them (relative ones rewritten for the "
+        "output folder), absolute paths (package:// resolved), or copies in OUT_meshes/ "
+        "beside the file (default: keep)",
+    )
 
 
 def cmd_compensate(args: argparse.Namespace) -> int:

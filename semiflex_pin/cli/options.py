@@ -77,6 +77,7 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
         help="flexible links (default: every moving link of non-zero length on the chain)",
     )
     group.add_argument("--tip", metavar="FRAME", help="tip frame (default: the chain's end)")
+    add_base(group)
     group.add_argument(
         "--dofs", metavar="planar|spatial", help="deflection rows per link (default: planar)"
     )
@@ -114,13 +115,24 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
     )
 
 
+def add_base(p: Any) -> None:
+    """``--base FRAME``: the base frame O0 of the arm (``p``: a parser or an argument group)."""
+    p.add_argument(
+        "--base",
+        metavar="FRAME",
+        default=None,
+        help="base frame O0 in which poses are given: the root link or a link fixed to it "
+        "above the first moving joint (default: the link the first moving joint is mounted on)",
+    )
+
+
 def arm_spec(args: argparse.Namespace) -> ArmSpec:
     """The :class:`~semiflex_pin.spec.ArmSpec` that a command's arm options describe.
 
     ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
-    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``
-    replace its fields; ``--section``
-    and ``--material`` set the default of every link (``LINK=...``: that link's own).
+    ``--links``, ``--tip``, ``--base``, ``--dofs``, ``--timoshenko``, ``--nonlinear``,
+    ``--segments`` replace its fields; ``--section`` and ``--material`` set the default of
+    every link (``LINK=...``: that link's own).
     """
     from ..spec import ArmSpec, parse_material, parse_section
 
@@ -130,6 +142,8 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         changes["links"] = tuple(args.links)
     if args.tip is not None:
         changes["tip"] = args.tip
+    if args.base is not None:
+        changes["base"] = args.base
     if args.dofs is not None:
         changes["dofs"] = args.dofs
     if args.timoshenko:

@@ -16,7 +16,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
-from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
+from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array
 from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
@@ -76,15 +76,6 @@ def _in_base_frame(model: pin.Model, layout: ArmLayout) -> pin.Model:
             frame.placement = base * frame.placement
             folded.frames[f] = frame
     return folded
-
-
-def _default_package_dirs(source: Path | None) -> list[str]:
-    dirs: list[str] = []
-    if source is not None:
-        here = source.resolve().parent
-        dirs += [str(p) for p in (here, *here.parents)]
-    dirs += [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
-    return dirs
 
 
 def _check_chain_mimic_order(extended: ExtendedURDF, xml: str) -> None:
@@ -183,7 +174,7 @@ class ArmModel:
         self._package_dirs = (
             [str(p) for p in package_dirs]
             if package_dirs is not None
-            else _default_package_dirs(extended.source)
+            else default_package_dirs(extended.source)
         )
         self._frame_ids: dict[str, int] = {}  # names resolved by frame_id
         self.layout: ArmLayout = ArmLayout.build(self.model, self.data, extended, self.frame_id)
@@ -221,6 +212,7 @@ class ArmModel:
         dofs: str = "planar",
         tip_frame: str | None = None,
         package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        base_frame: str | None = None,
     ) -> Self:
         """Read a serial URDF and make the chosen links flexible.
 
@@ -238,6 +230,10 @@ class ArmModel:
                 branches of fixed frames only are left aside); where the chain branches,
                 the error lists the candidates.
             package_dirs: Folders for ``package://`` mesh paths (see :meth:`__init__`).
+            base_frame: Name of the base frame O0 in which poses are expressed: the root
+                link or a link fixed to it along the chain, above its first moving joint.
+                None: the link on which the chain's first moving joint is mounted (the
+                root when the chain starts with a moving joint); no name is special.
 
         Returns:
             The flexible arm.
@@ -246,13 +242,72 @@ class ArmModel:
             ModelLoadError: Missing file or malformed URDF.
             UnknownNameError: A link name the URDF does not have.
             TopologyError: A kinematic loop, a link with no distal frame, a branch and no
-                tip named, or no link that can bend.
+                tip named, no link that can bend, or a base frame off the chain's root
+                path.
             InvalidOptionError: ``dofs`` not planar or spatial; ``flexible_links`` not a
                 sequence of link names.
             UnsupportedJointError: A floating or planar joint.
         """
-        extended = extend_urdf(path, flexible_links=flexible_links, dofs=dofs, tip_frame=tip_frame)
+        extended = extend_urdf(
+            path,
+            flexible_links=flexible_links,
+            dofs=dofs,
+            tip_frame=tip_frame,
+            base_frame=base_frame,
+        )
         return cls(extended, package_dirs=package_dirs)
+
+    @classmethod
+    def from_model(
+        cls,
+        model: pin.Model,
+        flexible_links: Sequence[str] | None = None,
+        dofs: str = "planar",
+        tip_frame: str | None = None,
+        base_frame: str | None = None,
+        visual_model: pin.GeometryModel | None = None,
+        collision_model: pin.GeometryModel | None = None,
+    ) -> Self:
+        """Make the chosen links of an existing Pinocchio model flexible.
+
+        For a ``pin.Model`` built in code or by another parser (``pin.buildModelFromMJCF``,
+        SDF): it is written as a URDF (:func:`~semiflex_pin.urdf.urdf_from_model`: every
+        frame a link, inertias, limits, mimic joints, the geometry given) and goes through
+        :meth:`from_urdf`'s pipeline, so the arm equals the one :meth:`from_urdf` builds
+        from the same robot. The model's gravity is kept; ``model`` is not modified.
+
+        Args:
+            model: The Pinocchio model (revolute, continuous, prismatic joints and frames).
+            flexible_links: Links (frame names) that bend; None: as :meth:`from_urdf`.
+            dofs: ``"planar"`` or ``"spatial"``.
+            tip_frame: Name of the tip frame; None: as :meth:`from_urdf`.
+            base_frame: Name of the base frame O0; None: as :meth:`from_urdf`.
+            visual_model: Its visual geometry (meshes, boxes, spheres, cylinders), for
+                :attr:`visual_model` and the viewer; None: none.
+            collision_model: Its collision geometry likewise; None: none.
+
+        Returns:
+            The flexible arm.
+
+        Raises:
+            UnsupportedJointError: Joints that a URDF cannot describe (floating, planar,
+                spherical, composite, ...), all named.
+            ModelLoadError: Frames that share a link name, a geometry that is not a mesh,
+                box, sphere or cylinder.
+            UnknownNameError, TopologyError, InvalidOptionError: As :meth:`from_urdf`.
+        """
+        if not isinstance(model, pin.Model):
+            raise InvalidOptionError(f"model must be a pinocchio.Model, got {model!r}")
+        xml = urdf_from_model(model, visual_model, collision_model)
+        arm = cls.from_urdf(
+            xml,
+            flexible_links=flexible_links,
+            dofs=dofs,
+            tip_frame=tip_frame,
+            base_frame=base_frame,
+        )
+        arm.model.gravity = pin.Motion(model.gravity)
+        return arm
 
     # ------------------------------------------------------------------ description
     @property
@@ -309,19 +364,34 @@ class ArmModel:
         """Names of all frames of the extended Pinocchio model."""
         return tuple(f.name for f in self.model.frames)
 
-    def save_urdf(self, path: str | os.PathLike[str]) -> Path:
+    def save_urdf(
+        self, path: str | os.PathLike[str], *, tiny_mass: float = 0.0, meshes: str = "keep"
+    ) -> Path:
         """Write the extended URDF, loadable by any URDF tool.
 
         Args:
             path: The URDF file to write.
+            tiny_mass: Mass [kg] written on every massless link (the virtual bodies among
+                them; :meth:`~semiflex_pin.urdf.ExtendedURDF.massless_links`), for MuJoCo,
+                PyBullet and Gazebo (:data:`~semiflex_pin.urdf.SIMULATOR_MASS` suits all
+                three); the file's robot weighs that much more per link. 0: the model's
+                exact copy.
+            meshes: ``"keep"`` (relative names rewritten for the new folder, ``package://``
+                kept), ``"absolute"`` (absolute paths, ``package://`` resolved in the arm's
+                package folders) or ``"copy"`` (copies in ``<stem>_meshes`` beside the file).
 
         Returns:
             Its path.
 
         Raises:
             OutputError: The file cannot be written.
+            ParameterError: ``tiny_mass`` not a finite number >= 0.
+            InvalidOptionError: ``meshes`` not keep, absolute or copy.
+            ModelLoadError: A mesh file that cannot be found (absolute, copy).
         """
-        return self.extended.save(path)
+        return self.extended.save(
+            path, tiny_mass=tiny_mass, meshes=meshes, package_dirs=self._package_dirs
+        )
 
     def frame_id(self, name: str) -> int:
         """Pinocchio frame index of a frame name: the one resolver of every name given.

@@ -25,6 +25,7 @@ if TYPE_CHECKING:  # yourdfpy (and trimesh) take ~0.8 s to import: only when nee
 
 from ..exceptions import (
     InvalidOptionError,
+    OutputError,
     TopologyError,
     UnknownNameError,
 )
@@ -32,11 +33,21 @@ from .load import (
     ACTUATED_TYPES,
     Joint,
     Robot,
+    indent_of,
     numbers,
     read_robot,
     rebase_files,
     serialise,
     yourdfpy_load,
+)
+from .write import (
+    absolute_files,
+    check_meshes,
+    check_tiny_mass,
+    copy_files,
+    default_package_dirs,
+    fill_massless,
+    massless_links,
 )
 
 logger = logging.getLogger(__name__)
@@ -66,10 +77,16 @@ ROW_ORDER: dict[str, tuple[str, ...]] = {
 }
 
 _PRISMATIC_LIMIT = 10.0  # [m] travel of a virtual elongation/deflection joint
+#: Effort [N or N·m] and velocity [m/s or rad/s] limits of a virtual joint: bounds no load
+#: or motion reaches, so that tools which enforce limits (a time parameterisation, an
+#: effort clamp) leave the joint free. Not used by the model's kinematics or statics.
+VIRTUAL_EFFORT_LIMIT = 1e6
+VIRTUAL_VELOCITY_LIMIT = 1e3
 #: A link this short or shorter [m] has no length for the default choice of flexible links
 #: (URDFs write zero as 4.3e-19).
 ZERO_LENGTH = 1e-9
 _TIP_HINT = "name the tip frame (tip_frame= in Python, --tip on the command line)"
+_BASE_HINT = "base_frame= in Python, --base on the command line"
 _LINKS_HINT = "name the links that bend (flexible_links= in Python, --links on the command line)"
 
 
@@ -129,7 +146,13 @@ class ExtendedURDF:
     mimic: dict[str, str] = field(default_factory=dict)
 
     def to_xml_string(
-        self, relative_to: str | os.PathLike | None = None, independent: Sequence[str] = ()
+        self,
+        relative_to: str | os.PathLike | None = None,
+        independent: Sequence[str] = (),
+        *,
+        tiny_mass: float = 0.0,
+        meshes: str = "keep",
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
     ) -> str:
         """The extended URDF as XML text.
 
@@ -142,35 +165,121 @@ class ExtendedURDF:
                 given as XML text.
             independent: Mimic joints written without their ``<mimic>`` element (a model
                 built from the text has them as independent joints).
+            tiny_mass: Mass [kg] written on every massless link (virtual bodies, ideal
+                frames, source links without mass: :meth:`massless_links`; see
+                :func:`semiflex_pin.urdf.write.fill_massless`), for clients that refuse or
+                misread massless bodies (MuJoCo, PyBullet, Gazebo); 0: none, the text is
+                the model's exact copy.
+            meshes: ``"keep"`` (file names as above) or ``"absolute"`` (every mesh and
+                texture as the absolute path of its file: ``package://`` resolved through
+                ``package_dirs``); ``"copy"`` needs a file (:meth:`save`).
+            package_dirs: Folders for ``package://`` names. None: the source's folder and
+                its parents, then ``ROS_PACKAGE_PATH``.
 
         Returns:
             The XML text, with an XML declaration.
+
+        Raises:
+            ParameterError: ``tiny_mass`` not a finite number >= 0.
+            InvalidOptionError: ``meshes`` not keep or absolute.
+            ModelLoadError: ``meshes="absolute"`` and a file that cannot be found.
         """
+        check_meshes(meshes, ("keep", "absolute"))
+        tree = self._edited(relative_to, independent, tiny_mass, meshes, package_dirs)[0]
+        return serialise(tree)
+
+    def _edited(
+        self,
+        relative_to: str | os.PathLike | None,
+        independent: Sequence[str],
+        tiny_mass: float,
+        meshes: str,
+        package_dirs: Sequence[str | os.PathLike[str]] | None,
+        folder: str = "",
+    ) -> tuple[etree._ElementTree, dict[str, Path]]:
+        """The document to write (a copy when edited) and the files to copy (``folder``)."""
+        mass = check_tiny_mass(tiny_mass)
         tree = self.tree
-        if (relative_to is not None and self.source is not None) or independent:
+        rebase = relative_to is not None and self.source is not None and meshes == "keep"
+        if rebase or independent or mass > 0 or meshes != "keep":
             tree = copy.deepcopy(tree)
-        if relative_to is not None and self.source is not None:
-            rebase_files(tree.getroot(), self.source.absolute().parent, Path(relative_to))
-        for joint in tree.getroot().findall("joint"):
+        root = tree.getroot()
+        source_dir = None if self.source is None else self.source.absolute().parent
+        dirs = (
+            default_package_dirs(self.source)
+            if package_dirs is None
+            else [str(d) for d in package_dirs]
+        )
+        copies: dict[str, Path] = {}
+        if rebase:
+            assert source_dir is not None and relative_to is not None
+            rebase_files(root, source_dir, Path(relative_to))
+        elif meshes == "absolute":
+            absolute_files(root, source_dir, dirs)
+        elif meshes == "copy":
+            copies = copy_files(root, source_dir, dirs, folder)
+        for joint in root.findall("joint"):
             mimic = joint.find("mimic")
             if mimic is not None and joint.get("name") in independent:
                 joint.remove(mimic)
-        return serialise(tree)
+        if mass > 0:
+            fill_massless(root, mass)
+        return tree, copies
 
-    def save(self, path: str | os.PathLike) -> Path:
+    def massless_links(self) -> tuple[str, ...]:
+        """The links that ``tiny_mass`` gives a mass (see :meth:`to_xml_string`).
+
+        Every link without an ``<inertial>`` or with a zero mass, except a root link named
+        ``world``: the written robot weighs ``tiny_mass`` x their number more.
+        """
+        return tuple(massless_links(self.tree.getroot()))
+
+    def save(
+        self,
+        path: str | os.PathLike,
+        *,
+        tiny_mass: float = 0.0,
+        meshes: str = "keep",
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+    ) -> Path:
         """Write the extended URDF to ``path`` and return the path.
 
-        Relative mesh and texture file names are rewritten for the folder of ``path``
-        (see :meth:`to_xml_string`).
+        Args:
+            path: The URDF file to write.
+            tiny_mass: Mass [kg] of each massless link in the file (see
+                :meth:`to_xml_string`; :data:`~semiflex_pin.urdf.write.SIMULATOR_MASS` suits
+                MuJoCo, PyBullet and Gazebo); 0: the model's exact copy.
+            meshes: ``"keep"``: relative mesh and texture names are rewritten for the folder
+                of ``path`` (``package://`` names stay); ``"absolute"``: every file name is
+                the absolute path of its file; ``"copy"``: the files are copied into the
+                folder ``<stem>_meshes`` beside ``path`` and named relative to it.
+            package_dirs: Folders for ``package://`` names (see :meth:`to_xml_string`).
 
         Raises:
-            OutputError: The file cannot be written.
+            OutputError: The file (or a copy) cannot be written.
+            ParameterError, InvalidOptionError, ModelLoadError: As :meth:`to_xml_string`.
         """
+        import shutil
+
         from ..files import atomic_write_text
 
+        check_meshes(meshes)
         path = Path(path)
-        text = self.to_xml_string(relative_to=path.absolute().parent)
-        return atomic_write_text(path, text, what="URDF to ")
+        folder = f"{path.stem}_meshes"
+        tree, copies = self._edited(
+            path.absolute().parent, (), tiny_mass, meshes, package_dirs, folder
+        )
+        if copies:
+            target = path.parent / folder
+            try:
+                target.mkdir(exist_ok=True)
+                for name, source in copies.items():
+                    shutil.copyfile(source, target / name)
+            except OSError as err:
+                raise OutputError(
+                    f"cannot copy the meshes of the URDF to {str(target)!r}: {err.strerror or err}"
+                ) from err
+        return atomic_write_text(path, serialise(tree), what="URDF to ")
 
     @cached_property
     def urdf(self) -> yourdfpy.URDF:
@@ -261,6 +370,42 @@ def _chain(robot: Robot, tip_link: str | None) -> tuple[list[Joint], str]:
     return chain, tip_link
 
 
+def _root_path(chain: list[Joint], root: str, flexible: Sequence[str]) -> list[str]:
+    """The chain's root path: the root link and the links fixed to it along the chain.
+
+    It ends at the link on which the first moving joint, or the first deflection block, is
+    mounted.
+    """
+    path = [root]
+    bending = set(flexible)
+    for joint in chain:
+        if joint.type in ACTUATED_TYPES or joint.parent in bending:
+            break
+        path.append(joint.child)
+    return path
+
+
+def _base_frame(robot: Robot, path: list[str], name: str | None) -> str:
+    """The base frame O0: ``name`` checked to be on the chain's root ``path``, else its end."""
+    if name is None:
+        return path[-1]
+    if not isinstance(name, str):
+        raise InvalidOptionError(f"base_frame must be a link name or None, got {name!r}")
+    if name not in robot.links:
+        raise UnknownNameError(
+            f"base frame {name!r} is not a link of this URDF; links are: {', '.join(robot.links)}",
+            name=name,
+            candidates=robot.links,
+        )
+    if name not in path:
+        raise TopologyError(
+            f"base frame {name!r} is not on the chain's root path: O0 must be the root link or "
+            "a link fixed to it above the chain's first moving joint and first deflection "
+            f"block, one of {', '.join(path)} ({_BASE_HINT})"
+        )
+    return name
+
+
 def _origin_xyz(joint: Joint) -> np.ndarray:
     origin = joint.element.find("origin")
     xyz = numbers(None if origin is None else origin.get("xyz"), 3, "0 0 0")
@@ -312,16 +457,6 @@ def _sub(parent: etree._Element, tag: str, **attrib: str) -> etree._Element:
     return etree.SubElement(parent, tag, attrib)
 
 
-def _indent_of(el: etree._Element) -> tuple[str, str]:
-    """The whitespace before an element and one indentation step, as the source has them."""
-    prev = el.getprevious()
-    ws = prev.tail if prev is not None else el.getparent().text
-    if not ws or "\n" not in ws or ws.strip():
-        return "", ""
-    step = ws.rsplit("\n", 1)[1]
-    return ws, step or "  "
-
-
 def _insert_block(distal: Joint, name: str, dofs: str) -> tuple[tuple[str, ...], float]:
     """Insert the ideal frame and the virtual joints of link ``name`` before its distal joint.
 
@@ -329,7 +464,7 @@ def _insert_block(distal: Joint, name: str, dofs: str) -> tuple[tuple[str, ...],
     written); the distal joint is re-parented to ``<name>_actual`` with an identity origin.
     """
     el = distal.element
-    ws, step = _indent_of(el)
+    ws, step = indent_of(el)
     origin = el.find("origin")
     length = float(np.linalg.norm(_origin_xyz(distal)))
     block = BLOCKS[dofs]
@@ -353,7 +488,14 @@ def _insert_block(distal: Joint, name: str, dofs: str) -> tuple[tuple[str, ...],
         _sub(joint, "child", link=body)
         _sub(joint, "origin", xyz="0 0 0", rpy="0 0 0")
         _sub(joint, "axis", xyz=" ".join(f"{a:g}" for a in axis))
-        _sub(joint, "limit", effort="0", velocity="0", lower=repr(-lim), upper=repr(lim))
+        _sub(
+            joint,
+            "limit",
+            effort=repr(VIRTUAL_EFFORT_LIMIT),
+            velocity=repr(VIRTUAL_VELOCITY_LIMIT),
+            lower=repr(-lim),
+            upper=repr(lim),
+        )
         new += [_element("link", ws, name=body), joint]
         parent = body
     for item in new:
@@ -374,6 +516,7 @@ def extend_urdf(
     flexible_links: Sequence[str] | None = None,
     dofs: str = "planar",
     tip_frame: str | None = None,
+    base_frame: str | None = None,
 ) -> ExtendedURDF:
     """Insert a block of virtual deflection joints at the distal frame of each flexible link.
 
@@ -401,6 +544,11 @@ def extend_urdf(
         tip_frame: Name of the tip link. None: the chain's only leaf link, found by
             following from the root the joints that lead to a moving joint (side branches
             of fixed frames only, e.g. markers, are left aside).
+        base_frame: Name of the base frame O0, in which poses are expressed: a link of the
+            chain's root path, i.e. the root link or a link fixed to it along the chain,
+            down to the link on which the chain's first moving joint (or first deflection
+            block) is mounted. None: that last link (the root link itself when the chain
+            starts with a moving joint). No link name (``base_link``) is special.
 
     Returns:
         The extended URDF and where each block went.
@@ -411,7 +559,7 @@ def extend_urdf(
             sequence of link names, or a link named twice.
         UnknownNameError: A link name that the URDF does not have.
         TopologyError: A kinematic loop, a link with no distal frame, a branch with no tip
-            named, or no link that can bend.
+            named, no link that can bend, or a base frame off the chain's root path.
         UnsupportedJointError: A floating or planar joint.
     """
     if dofs not in BLOCKS:
@@ -420,7 +568,6 @@ def extend_urdf(
     robot = read_robot(source)
     chain, tip = _chain(robot, tip_frame)
     root = robot.root
-    base = "base_link" if "base_link" in robot.links else root
     # distal frame of each link on the chain: the next joint of the chain
     next_joint = {joint.parent: joint for joint in chain}
     skipped: dict[str, str] = {}
@@ -470,6 +617,7 @@ def extend_urdf(
             raise InvalidOptionError(f"flexible_links names a link twice: {flexible}")
         order = {j.parent: k for k, j in enumerate(chain)}
         flexible.sort(key=order.__getitem__)
+    base = _base_frame(robot, _root_path(chain, root, flexible), base_frame)
 
     existing = set(robot.links) | {j.name for j in robot.joints}
     infos = []

@@ -22,8 +22,10 @@ from ..exceptions import ModelLoadError, TopologyError, UnsupportedJointError
 
 __all__ = [
     "ACTUATED_TYPES",
+    "FILE_TAGS",
     "Joint",
     "Robot",
+    "indent_of",
     "load_urdf",
     "numbers",
     "parse_urdf",
@@ -36,7 +38,8 @@ __all__ = [
 #: Joint types that move (a coordinate of theta, or a mimic of one).
 ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
 _UNSUPPORTED_TYPES = ("floating", "planar")
-_FILE_TAGS = ("mesh", "texture")
+#: Elements whose ``filename`` names a file (meshes, textures).
+FILE_TAGS = ("mesh", "texture")
 
 
 def serialise(tree: etree._ElementTree) -> str:
@@ -55,7 +58,7 @@ def rebase_files(root: etree._Element, source_dir: Path, out_dir: Path) -> None:
     URIs (``package://``, ``file://``) and absolute paths stay as they are.
     """
     out_dir = Path(os.path.abspath(out_dir))
-    for tag in _FILE_TAGS:
+    for tag in FILE_TAGS:
         for el in root.iter(tag):
             name = el.get("filename")
             if not name or "://" in name or os.path.isabs(name):
@@ -66,6 +69,16 @@ def rebase_files(root: etree._Element, source_dir: Path, out_dir: Path) -> None:
             except ValueError:  # another drive (Windows): no relative path exists
                 new = target
             el.set("filename", Path(new).as_posix())
+
+
+def indent_of(el: etree._Element) -> tuple[str, str]:
+    """The whitespace before an element and one indentation step, as the source has them."""
+    prev = el.getprevious()
+    ws = prev.tail if prev is not None else el.getparent().text
+    if not ws or "\n" not in ws or ws.strip():
+        return "", ""
+    step = ws.rsplit("\n", 1)[1]
+    return ws, step or "  "
 
 
 def _keep_filename(fname: str) -> str:
