@@ -336,7 +336,7 @@ def test_the_rig_file_material_and_a_relative_urdf(tmp_path, monkeypatch):
          "quotes (line 1, column 2)"),
         ([1], sf.ModelLoadError, ": expected a JSON object, got list"),
         ({"robot": "ur5", "lnks": []}, sf.ModelLoadError, ": unknown key 'lnks'; the keys are "
-         "description, urdf, robot, tip, dofs, links, section, material, timoshenko, nonlinear, "
+         "description, urdf, robot, tip, base, dofs, links, section, material, timoshenko, nonlinear, "
          "segments"),
         ({"robot": "ur5", "nonlinear": "yes"}, sf.ModelLoadError, ": 'nonlinear' must be true "
          "or false, got 'yes'"),

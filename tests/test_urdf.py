@@ -430,7 +430,7 @@ def test_extended_urdf_stays_indented():
         '    <child link="link1_dx_link"/>',
         '    <origin xyz="0 0 0" rpy="0 0 0"/>',
         '    <axis xyz="1 0 0"/>',
-        '    <limit effort="0" velocity="0" lower="-10.0" upper="10.0"/>',
+        '    <limit effort="1000000.0" velocity="1000.0" lower="-10.0" upper="10.0"/>',
         "  </joint>",
     ]
     assert '  <joint name="joint2" type="revolute">' in lines
