@@ -129,7 +129,7 @@ def add_base(p: Any) -> None:
         metavar="FRAME",
         default=None,
         help="base frame O0 in which poses are given: the root link or a link fixed to it "
-        "above the first moving joint (default: the link the first moving joint is mounted on)",
+        "(default: the link the chain's first moving joint is mounted on)",
     )
 
 

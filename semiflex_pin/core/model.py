@@ -264,9 +264,10 @@ class ArmModel:
                 the error lists the candidates.
             package_dirs: Folders for ``package://`` mesh paths (see :meth:`__init__`).
             base_frame: Name of the base frame O0 in which poses are expressed: the root
-                link or a link fixed to it along the chain, above its first moving joint.
-                None: the link on which the chain's first moving joint is mounted (the
-                root when the chain starts with a moving joint); no name is special.
+                link or a link fixed to it (along the chain, or a marker beside it), not
+                below a flexible link. None: the link on which the chain's first moving
+                joint is mounted (the root when the chain starts with a moving joint); no
+                name (``base_link``) is special.
 
         Returns:
             The flexible arm.
@@ -275,8 +276,8 @@ class ArmModel:
             ModelLoadError: Missing file or malformed URDF.
             UnknownNameError: A link name the URDF does not have.
             TopologyError: A kinematic loop, a link with no distal frame, a branch and no
-                tip named, no link that can bend, or a base frame off the chain's root
-                path.
+                tip named, no link that can bend, or a base frame that a joint or a
+                deflection moves.
             InvalidOptionError: ``dofs`` not planar or spatial; ``flexible_links`` not a
                 sequence of link names.
             UnsupportedJointError: A floating or planar joint.

@@ -385,8 +385,33 @@ def _root_path(chain: list[Joint], root: str, flexible: Sequence[str]) -> list[s
     return path
 
 
-def _base_frame(robot: Robot, path: list[str], name: str | None) -> str:
-    """The base frame O0: ``name`` checked to be on the chain's root ``path``, else its end."""
+def _fixed_to_root(
+    robot: Robot, chain: list[Joint], path: list[str], flexible: Sequence[str]
+) -> list[str]:
+    """The links that no joint and no deflection moves: the root path, then the others.
+
+    The links reached from the root through fixed joints only, not through the distal
+    joint of a flexible link (its deflection block moves what hangs below it): the chain's
+    root ``path`` first, then side branches (markers fixed to the base) in file order.
+    """
+    bending = set(flexible)
+    chain_links = {joint.child for joint in chain}
+    fixed = list(path)
+    seen = set(path)
+    todo = list(path)
+    while todo:
+        link = todo.pop(0)
+        for joint in robot.children.get(link, ()):
+            distal = link in bending and joint.child in chain_links
+            if joint.type == "fixed" and joint.child not in seen and not distal:
+                seen.add(joint.child)
+                fixed.append(joint.child)
+                todo.append(joint.child)
+    return fixed
+
+
+def _base_frame(robot: Robot, path: list[str], fixed: list[str], name: str | None) -> str:
+    """The base frame O0: ``name`` checked to be fixed to the root, else the root path's end."""
     if name is None:
         return path[-1]
     if not isinstance(name, str):
@@ -397,11 +422,11 @@ def _base_frame(robot: Robot, path: list[str], name: str | None) -> str:
             name=name,
             candidates=robot.links,
         )
-    if name not in path:
+    if name not in fixed:
         raise TopologyError(
-            f"base frame {name!r} is not on the chain's root path: O0 must be the root link or "
-            "a link fixed to it above the chain's first moving joint and first deflection "
-            f"block, one of {', '.join(path)} ({_BASE_HINT})"
+            f"base frame {name!r} is moved by a joint or a deflection: O0 must be the root "
+            "link or a link fixed to it (by fixed joints, not below a flexible link), one of "
+            f"{', '.join(fixed)} ({_BASE_HINT})"
         )
     return name
 
@@ -545,11 +570,12 @@ def extend_urdf(
         tip_frame: Name of the tip link. None: the chain's only leaf link, found by
             following from the root the joints that lead to a moving joint (side branches
             of fixed frames only, e.g. markers, are left aside).
-        base_frame: Name of the base frame O0, in which poses are expressed: a link of the
-            chain's root path, i.e. the root link or a link fixed to it along the chain,
-            down to the link on which the chain's first moving joint (or first deflection
-            block) is mounted. None: that last link (the root link itself when the chain
-            starts with a moving joint). No link name (``base_link``) is special.
+        base_frame: Name of the base frame O0, in which poses are expressed: the root link
+            or a link fixed to it by fixed joints (along the chain or a marker beside it),
+            not below a flexible link's deflection block. None: the end of the chain's root
+            path, the link on which the chain's first moving joint (or first deflection
+            block) is mounted (the root link itself when the chain starts with a moving
+            joint). No link name (``base_link``) is special.
 
     Returns:
         The extended URDF and where each block went.
@@ -560,7 +586,8 @@ def extend_urdf(
             sequence of link names, or a link named twice.
         UnknownNameError: A link name that the URDF does not have.
         TopologyError: A kinematic loop, a link with no distal frame, a branch with no tip
-            named, no link that can bend, or a base frame off the chain's root path.
+            named, no link that can bend, or a base frame that a joint or a deflection
+            moves.
         UnsupportedJointError: A floating or planar joint.
     """
     if dofs not in BLOCKS:
@@ -613,7 +640,8 @@ def extend_urdf(
             raise InvalidOptionError(f"flexible_links names a link twice: {flexible}")
         order = {j.parent: k for k, j in enumerate(chain)}
         flexible.sort(key=order.__getitem__)
-    base = _base_frame(robot, _root_path(chain, root, flexible), base_frame)
+    path = _root_path(chain, root, flexible)
+    base = _base_frame(robot, path, _fixed_to_root(robot, chain, path, flexible), base_frame)
 
     existing = set(robot.links) | {j.name for j in robot.joints}
     infos = []
