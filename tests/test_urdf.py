@@ -577,8 +577,8 @@ MASS = '<mass value="2.50074"/>'
             ">= 0 [kg m^2]",
         ),
         (
-            'ixy="0"',
-            'ixy="nan"',
+            'ixx="0.0007803592721594999" ixy="0"',
+            'ixx="0.0007803592721594999" ixy="nan"',
             "link 'link1' has inertia {'ixx': '0.0007803592721594999', 'ixy': 'nan', 'ixz': '0', "
             "'iyy': '0.052432181999999994', 'iyz': '0', 'izz': '0.052545677272159495'}: expected "
             "finite numbers ixx, iyy, izz, ixy, ixz, iyz [kg m^2]",

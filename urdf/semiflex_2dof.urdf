@@ -7,6 +7,11 @@
     <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
   </joint>
   <link name="base_link">
+    <inertial>
+      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
+      <mass value="3.4577220492000005"/>
+      <inertia ixx="0.009686216157118526" ixy="0" ixz="0" iyy="0.009686216157118526" iyz="0" izz="0.018450373101117055"/>
+    </inertial>
     <visual>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
       <geometry><box size="0.17893 0.17893 0.04"/></geometry>

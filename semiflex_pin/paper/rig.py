@@ -81,6 +81,15 @@ class ReferenceRig:
         """Mass of bar i, ρ·A·L [kg]."""
         return self.density * self.area * self.lengths[i]
 
+    @property
+    def base_side(self) -> float:
+        """Side of the square base plate [m]: 3·h + 0.04, its thickness the bars' width."""
+        return 3 * self.height + 0.04
+
+    def base_mass(self) -> float:
+        """Mass of the base plate, ρ·side²·w [kg] (fixed: it loads neither the arm nor its joints)."""
+        return self.density * self.base_side**2 * self.width
+
     def section(self) -> RectangularSection:
         """The bars' cross-section: height in the plane of motion (the link's y), width along z."""
         from ..deflection import RectangularSection
@@ -145,11 +154,15 @@ class ReferenceRig:
 def reference_urdf(rig: ReferenceRig) -> str:
     """The URDF of the reference arm, inertias computed from the rig.
 
-    The root link ``world`` has z up; ``base_link`` is the paper's frame O0, rotated +90°
+    The root link ``world`` has z up (URDF clients take a root of that name for the world
+    itself); ``base_link`` is the paper's frame O0, rotated +90°
     about x so that its x is horizontal and its y points up: the arm moves in the
     vertical x-y plane of O0 and gravity acts along −y of O0. Each bar of length L, height
     h (along the link's y) and width w (along z, the joint axis) has its centre of mass at
-    L/2 and the box inertia m/12·(h²+w², L²+w², L²+h²).
+    L/2 and the box inertia m/12·(h²+w², L²+w², L²+h²). ``base_link`` carries the base
+    plate (:attr:`ReferenceRig.base_side` square, w thick, of the bars' material, centred
+    w below O0), so that the file has no massless body for Gazebo's converter to cut; fixed
+    to the world, it changes no deflection, pose or joint torque.
 
     Args:
         rig: The rig dimensions and material.
@@ -160,6 +173,9 @@ def reference_urdf(rig: ReferenceRig) -> str:
     r = repr
     h, w = rig.height, rig.width
     lim = rig.joint_limit
+    side, base_mass = rig.base_side, rig.base_mass()
+    base_ixx = base_mass / 12 * (side * side + w * w)  # = iyy; izz = m/12 (2 side²)
+    base_izz = base_mass / 12 * (2 * side * side)
     colours = ("0.75 0.75 0.78 1", "0.35 0.55 0.85 1")
     out = [
         '<?xml version="1.0"?>',
@@ -172,9 +188,15 @@ def reference_urdf(rig: ReferenceRig) -> str:
         '    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>',
         "  </joint>",
         '  <link name="base_link">',
+        "    <inertial>",
+        f'      <origin xyz="0 0 {r(-w)}" rpy="0 0 0"/>',
+        f'      <mass value="{r(base_mass)}"/>',
+        f'      <inertia ixx="{r(base_ixx)}" ixy="0" ixz="0" iyy="{r(base_ixx)}" iyz="0" '
+        f'izz="{r(base_izz)}"/>',
+        "    </inertial>",
         "    <visual>",
         f'      <origin xyz="0 0 {r(-w)}" rpy="0 0 0"/>',
-        f'      <geometry><box size="{r(3 * h + 0.04)} {r(3 * h + 0.04)} {r(w)}"/></geometry>',
+        f'      <geometry><box size="{r(side)} {r(side)} {r(w)}"/></geometry>',
         '      <material name="base_grey"><color rgba="0.2 0.2 0.2 1"/></material>',
         "    </visual>",
         "  </link>",
