@@ -210,7 +210,9 @@ def test_wrenches_payload_bodies_and_joint_torques_equal_pinocchios_rnea(robot):
             dtheta = compliant.joint_deflection(theta, payload, loads)
             assert scale_err(dtheta, -tau / stiffness) < 1e-13
             # the frames beyond every O_i^I: the deflection is the compliance times the load
-            beyond = [w for w in loads if not any(arm.frame_id(w.frame) in p for p in on_beams(beam))]
+            beyond = [
+                w for w in loads if not any(arm.frame_id(w.frame) in p for p in on_beams(beam))
+            ]
             across, gravity, _ = rnea_loads(arm, theta, payload, beyond)
             expected = (
                 np.einsum("mij,mj->mi", beam.compliance, across)
@@ -254,7 +256,10 @@ def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
             compliant.batch_jacobian(theta[None], payload, loads=batch)[0], J, atol=0, rtol=1e-14
         )
         assert_close(
-            compliant.joint_jacobian_batch(theta[None], payload, loads=batch)[0], Jj, atol=0, rtol=1e-14
+            compliant.joint_jacobian_batch(theta[None], payload, loads=batch)[0],
+            Jj,
+            atol=0,
+            rtol=1e-14,
         )
 
 

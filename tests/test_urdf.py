@@ -510,6 +510,122 @@ def test_relative_mesh_paths_of_an_xml_string_are_kept(tmp_path):
     assert 'filename="../meshes/bar.stl"' in path.read_text()
 
 
+def _meshed_robot(tmp_path: Path) -> Path:
+    """The reference arm with meshes named three ways and a texture, in ``tmp_path/robot``."""
+    robot = tmp_path / "robot"
+    for folder in ("urdf", "meshes", "other"):
+        (robot / folder).mkdir(parents=True)
+    (robot / "meshes" / "bar.stl").write_text(STL)
+    (robot / "other" / "bar.stl").write_text(STL.replace("solid", "solid other", 1))
+    (robot / "meshes" / "skin.png").write_bytes(b"png")
+    xml = REFERENCE_URDF.read_text()
+    box1 = '<geometry><box size="0.5 0.04631 0.04"/></geometry>'
+    box2 = '<geometry><box size="0.4 0.04631 0.04"/></geometry>'
+    xml = xml.replace(box1, '<geometry><mesh filename="../meshes/bar.stl"/></geometry>', 1)
+    xml = xml.replace(
+        box1, '<geometry><mesh filename="package://robot/meshes/bar.stl"/></geometry>'
+    )
+    xml = xml.replace(box2, '<geometry><mesh filename="../other/bar.stl"/></geometry>', 1)
+    xml = xml.replace(
+        '<material name="link1_colour">',
+        '<material name="link1_colour"><texture filename="../meshes/skin.png"/>',
+    )
+    source = robot / "urdf" / "r.urdf"
+    source.write_text(xml)
+    return source
+
+
+def _files(path: Path) -> list[str]:
+    return [el.get("filename") for el in etree.parse(str(path)).iter("mesh", "texture")]
+
+
+def test_meshes_written_as_absolute_paths_or_copies(tmp_path):
+    source = _meshed_robot(tmp_path)
+    arm = sf.FlexibleArm.from_urdf(source)  # package:// found in a parent of the file
+    robot = tmp_path / "robot"
+    bar, other, skin = (
+        robot / "meshes" / "bar.stl",
+        robot / "other" / "bar.stl",
+        robot / "meshes" / "skin.png",
+    )
+    out = tmp_path / "out"
+    out.mkdir()
+    absolute = arm.save_urdf(out / "abs.urdf", meshes="absolute")
+    assert _files(absolute) == [str(p.resolve()) for p in (bar, skin, bar, other)]
+    text = arm.extended.to_xml_string(meshes="absolute")
+    assert _files(absolute) == [
+        el.get("filename") for el in etree.fromstring(text.encode()).iter("mesh", "texture")
+    ]
+    copied = arm.save_urdf(out / "cp.urdf", meshes="copy")
+    names = ["cp_meshes/bar.stl", "cp_meshes/skin.png", "cp_meshes/bar.stl", "cp_meshes/bar_2.stl"]
+    assert _files(copied) == names
+    for name, original in zip(names, (bar, skin, bar, other)):
+        assert (out / name).read_bytes() == original.read_bytes()
+    model = pin.buildModelFromUrdf(str(copied))
+    # (Pinocchio looks relative names up in its package_dirs, not in the file's folder)
+    geoms = pin.buildGeomFromUrdf(model, str(copied), pin.GeometryType.VISUAL, package_dirs=[str(out)])
+    assert len(geoms.geometryObjects) == 3
+
+
+def test_bad_mesh_options_and_missing_meshes(tmp_path):
+    source = _meshed_robot(tmp_path)
+    arm = sf.FlexibleArm.from_urdf(source)
+    with raises_exactly(
+        sf.InvalidOptionError, "meshes must be 'keep', 'absolute' or 'copy', got 'zip'"
+    ):
+        arm.save_urdf(tmp_path / "x.urdf", meshes="zip")
+    with raises_exactly(sf.InvalidOptionError, "meshes must be 'keep' or 'absolute', got 'copy'"):
+        arm.extended.to_xml_string(meshes="copy")
+    (tmp_path / "robot" / "other" / "bar.stl").unlink()
+    folder = tmp_path / "robot" / "urdf"
+    with pytest.raises(sf.ModelLoadError) as err:
+        arm.save_urdf(tmp_path / "x.urdf", meshes="absolute")
+    assert str(err.value).startswith(
+        f"cannot find the mesh file '../other/bar.stl' of link 'link2': relative names are "
+        f"looked up in {str(folder)!r}, package:// names in package_dirs ["
+    )
+    assert not (tmp_path / "x.urdf").exists()
+
+
+def test_tiny_mass_fills_exactly_the_massless_links():
+    ext = extend_urdf(REFERENCE_URDF, dofs="spatial")
+    filled = ext.massless_links()
+    assert filled == (
+        *(
+            f"link1_{s}"
+            for s in ("ideal", "dx_link", "dy_link", "dz_link", "dphi_link", "dbeta_link", "actual")
+        ),
+        *(
+            f"link2_{s}"
+            for s in ("ideal", "dx_link", "dy_link", "dz_link", "dphi_link", "dbeta_link", "actual")
+        ),
+        "tip",
+    )  # not the root `world`, which clients take for the world itself
+    plain = pin.buildModelFromXML(ext.to_xml_string())
+    heavy = pin.buildModelFromXML(ext.to_xml_string(tiny_mass=2e-5))
+    assert sum(i.mass for i in heavy.inertias) == pytest.approx(
+        sum(i.mass for i in plain.inertias) + 2e-5 * len(filled), rel=1e-15
+    )
+    root = etree.fromstring(ext.to_xml_string(tiny_mass=2e-5).encode())
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if link.get("name") in filled:
+            assert inertial.find("mass").get("value") == "2e-05"
+            assert inertial.find("inertia").get("ixx") == "2e-09"  # 2e-5 kg x (1 cm)^2
+        elif link.get("name") == "world":
+            assert inertial is None
+    assert ext.to_xml_string() == extend_urdf(REFERENCE_URDF, dofs="spatial").to_xml_string()
+
+
+@pytest.mark.parametrize("mass", [-1.0, float("nan"), float("inf"), True, "1e-5", None])
+def test_bad_tiny_masses(mass):
+    with raises_exactly(
+        sf.ParameterError,
+        f"tiny_mass must be a finite number >= 0 [kg] (0: massless links stay massless), got {mass!r}",
+    ):
+        extend_urdf(REFERENCE_URDF).to_xml_string(tiny_mass=mass)
+
+
 # ---------------------------------------------------------------- icub_reduced (5)
 def test_empty_texture_of_icub_reduced(tmp_path):
     path = robot_urdf("icub_reduced")

@@ -19,6 +19,7 @@ import math
 import os
 import urllib.parse
 from collections.abc import Sequence
+from numbers import Real
 from pathlib import Path
 
 from lxml import etree
@@ -181,11 +182,9 @@ def copy_files(
 
 def check_tiny_mass(mass: object) -> float:
     """``mass`` as a float >= 0 [kg], or ParameterError."""
-    try:
-        value = float(mass)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        value = math.nan
-    if isinstance(mass, bool) or not (math.isfinite(value) and value >= 0):
+    real = isinstance(mass, Real) and not isinstance(mass, bool)
+    value = float(mass) if real else math.nan  # type: ignore[arg-type]
+    if not (math.isfinite(value) and value >= 0):
         raise ParameterError(
             f"tiny_mass must be a finite number >= 0 [kg] (0: massless links stay massless), "
             f"got {mass!r}"
