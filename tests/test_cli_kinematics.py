@@ -270,3 +270,24 @@ def test_map_workers_and_nonlinear_print_what_the_api_computes(tmp_path, capsys)
         f"{np.degrees(t2):.1f}) deg"
     )
     assert np.array_equal(np.load(tmp_path / "two" / "error_map.npy"), emap.as_array())
+
+
+def test_extend_for_simulators_states_the_tiny_mass(tmp_path, capsys):
+    out = tmp_path / "ur5_sim.urdf"
+    argv = ["extend", "--robot", "ur5", "--tip", "tool0", "--dofs", "spatial", "-o", str(out)]
+    links = ["--links", "upper_arm_link", "forearm_link"]
+    assert main([*argv, *links, "--tiny-mass", "1e-5", "--meshes", "absolute"]) == 0
+    ext = sf.extend_urdf(
+        robot_urdf("ur5"), ["upper_arm_link", "forearm_link"], "spatial", tip_frame="tool0"
+    )
+    assert out.read_text() == ext.to_xml_string(tiny_mass=1e-5, meshes="absolute")
+    n = len(ext.massless_links())
+    assert f"tiny mass: {n} massless links weigh 1e-05 kg each, the file's robot " in (
+        capsys.readouterr().out
+    )
+    assert main([*argv, *links, "--meshes", "zip"]) == 2
+    assert capsys.readouterr().err == (
+        "semiflex: error: meshes must be 'keep', 'absolute' or 'copy', got 'zip'\n"
+    )
+    assert main([*argv, *links, "--tiny-mass", "-1"]) == 2
+    assert "tiny_mass must be a finite number >= 0 [kg]" in capsys.readouterr().err
