@@ -299,3 +299,19 @@ def test_from_model_refuses_what_a_urdf_cannot_describe():
         sf.FlexibleArm.from_model(model)
     with raises_exactly(sf.InvalidOptionError, "model must be a pinocchio.Model, got 'ur5'"):
         sf.FlexibleArm.from_model("ur5")
+
+
+def test_from_model_keeps_the_models_gravity():
+    erd = pytest.importorskip("example_robot_data")
+    model = pin.Model(erd.load("ur5").model)
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -1.62]), np.zeros(3))  # on the Moon
+    kw = {"flexible_links": ["upper_arm_link", "forearm_link"], "tip_frame": "tool0"}
+    moon = sf.FlexibleArm.from_model(model, **kw)
+    earth = sf.FlexibleArm.from_model(erd.load("ur5").model, **kw)
+    assert_close(moon.model.gravity.linear, [0.0, 0.0, -1.62], atol=0)
+    section = sf.TubeSection(0.1, 0.005)
+    for a in (moon, earth):
+        a.set_deflection_model(sf.BeamModel(a, section, sf.Material.aluminium()))
+    theta = np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2])
+    # linear beams, no payload: the deflection scales with g
+    assert_close(moon.deflection(theta), earth.deflection(theta) * 1.62 / 9.81, rtol=1e-9)

@@ -341,6 +341,7 @@ class ArmModel:
             base_frame=base_frame,
         )
         arm.model.gravity = pin.Motion(model.gravity)
+        arm._fk_model.gravity = pin.Motion(model.gravity)  # the same object when O0 is the world
         return arm
 
     # ------------------------------------------------------------------ description
