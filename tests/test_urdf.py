@@ -563,7 +563,9 @@ def test_meshes_written_as_absolute_paths_or_copies(tmp_path):
         assert (out / name).read_bytes() == original.read_bytes()
     model = pin.buildModelFromUrdf(str(copied))
     # (Pinocchio looks relative names up in its package_dirs, not in the file's folder)
-    geoms = pin.buildGeomFromUrdf(model, str(copied), pin.GeometryType.VISUAL, package_dirs=[str(out)])
+    geoms = pin.buildGeomFromUrdf(
+        model, str(copied), pin.GeometryType.VISUAL, package_dirs=[str(out)]
+    )
     assert len(geoms.geometryObjects) == 3
 
 
