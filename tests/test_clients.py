@@ -100,6 +100,23 @@ def test_the_file_has_mass_and_usable_limits_everywhere(written):
     assert sum(i.mass for i in model.inertias) == pytest.approx(written.mass, rel=1e-12)
 
 
+def test_yourdfpy_loads_it_with_its_meshes_and_poses(written, tmp_path):
+    import yourdfpy
+
+    urdf = yourdfpy.URDF.load(str(written.path))
+    assert len(urdf.scene.geometry) > 0
+    arm = written.arm
+    for theta, eps in written.samples:
+        values = written.joint_values(theta, eps)
+        urdf.update_cfg({name: values[name] for name in urdf.actuated_joint_names})
+        pose = urdf.get_transform(arm.tip_frame, arm.base_frame)
+        assert_close(pose, arm.forward_kinematics(theta, eps), atol=1e-15)
+    if written.source.suffix == ".urdf" and "package://" in written.source.read_text():
+        # package:// names kept: yourdfpy loads the file without a mesh, and without a word
+        kept = yourdfpy.URDF.load(str(arm.save_urdf(tmp_path / "kept.urdf")))
+        assert len(kept.scene.geometry) == 0
+
+
 def _mj_pose(mujoco, model, data, body: str) -> np.ndarray:
     b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
     assert b >= 0, body
