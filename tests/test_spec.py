@@ -348,6 +348,8 @@ def test_the_rig_file_material_and_a_relative_urdf(tmp_path, monkeypatch):
         ({"robot": "ur5", "urdf": "x.urdf"}, sf.ModelLoadError, ': name the robot with "urdf": '
          'PATH or "robot": NAME (one of them)'),
         ({"robot": 5}, sf.ModelLoadError, ": 'robot' must be a string, got 5"),
+        ({"robot": "ur5", "base": ["world"]}, sf.ModelLoadError, ": 'base' must be a string, "
+         "got ['world']"),
         ({"robot": "ur5", "timoshenko": 1}, sf.ModelLoadError, ": 'timoshenko' must be true or "
          "false, got 1"),
         ({"robot": "ur5", "links": "forearm_link"}, sf.ModelLoadError, ": 'links' must be a "
