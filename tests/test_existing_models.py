@@ -7,6 +7,8 @@ robot, not against the arm run twice.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -315,3 +317,27 @@ def test_from_model_keeps_the_models_gravity():
     theta = np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2])
     # linear beams, no payload: the deflection scales with g
     assert_close(moon.deflection(theta), earth.deflection(theta) * 1.62 / 9.81, rtol=1e-9)
+
+
+def test_from_model_of_a_published_mjcf_matches_mujoco():
+    """pybullet_data's pusher.xml (a 7-joint arm): Pinocchio's MJCF parser, then from_model,
+    against MuJoCo's own forward kinematics of the same file."""
+    mujoco = pytest.importorskip("mujoco")
+    pybullet_data = pytest.importorskip("pybullet_data")
+    path = Path(pybullet_data.getDataPath()) / "mjcf" / "pusher.xml"
+    arm = sf.FlexibleArm.from_model(pin.buildModelFromMJCF(str(path)), tip_frame="fingertip")
+    assert arm.base_frame == "world" and len(arm.joint_names) == 7
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    tip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "fingertip")
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        theta = rng.uniform(-1.0, 1.0, 7)
+        for name, value in zip(arm.joint_names, theta, strict=True):
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            data.qpos[model.jnt_qposadr[j]] = value
+        mujoco.mj_kinematics(model, data)
+        expected = np.eye(4)
+        expected[:3, :3] = data.xmat[tip].reshape(3, 3)
+        expected[:3, 3] = data.xpos[tip]
+        assert_close(arm.forward_kinematics(theta), expected, atol=1e-14)
