@@ -40,6 +40,27 @@ def test_rig_values_and_masses():
     assert masses == pytest.approx([rig.link_mass(0), rig.link_mass(1)], rel=1e-15)
 
 
+def test_the_base_plate_has_mass_and_changes_nothing_of_the_arm():
+    """No massless body above the arm (Gazebo's converter refused the file with one)."""
+    rig = ReferenceRig.from_json()
+    side = 3 * rig.height + 0.04
+    assert rig.base_mass() == pytest.approx(2700.0 * side * side * 0.04, rel=1e-15)
+    arm = sf.load_reference_arm()
+    model = arm.model
+    # fixed to the world: Pinocchio puts it on the universe, its weight is no joint's load
+    assert model.frames[model.getFrameId("base_link")].parentJoint == 0
+    assert model.inertias[0].mass == pytest.approx(rig.base_mass(), rel=1e-15)
+    bare = sf.FlexibleArm.from_urdf(
+        REFERENCE_URDF.read_text().replace(
+            f'<mass value="{rig.base_mass()!r}"/>', '<mass value="0"/>', 1
+        ),
+        tip_frame="tip",
+    )
+    bare.set_deflection_model(rig.beam_model(bare))
+    theta = [0.4, -0.7]
+    assert (arm.deflection(theta, 1.0) == bare.deflection(theta, 1.0)).all()
+
+
 def test_section_material_and_beam_model_come_from_the_file():
     rig = ReferenceRig.from_json()
     assert rig.section() == sf.RectangularSection(width=rig.width, height=rig.height)
