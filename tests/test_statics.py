@@ -244,11 +244,11 @@ def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
     for theta in RNG.uniform(-2.5, 2.5, (2, n)):
         loads = random_wrenches(RNG, arm)
         J = compliant.jacobian(theta, payload, loads)
-        expected = numerical_jacobian(lambda t: compliant(t, payload, loads), theta)
+        expected = numerical_jacobian(lambda t, w=loads: compliant(t, payload, w), theta)
         assert scale_err(J, expected) < 1e-7
         Jj = compliant.joint_jacobian(theta, payload, loads)
         expected = numerical_jacobian(
-            lambda t: compliant.joint_deflection(t, payload, loads), theta
+            lambda t, w=loads: compliant.joint_deflection(t, payload, w), theta
         )
         assert scale_err(Jj, expected) < 1e-7
         batch = [w.row(0) for w in loads]  # one configuration of a batch
