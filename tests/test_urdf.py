@@ -623,7 +623,8 @@ def test_tiny_mass_fills_exactly_the_massless_links():
 def test_bad_tiny_masses(mass):
     with raises_exactly(
         sf.ParameterError,
-        f"tiny_mass must be a finite number >= 0 [kg] (0: massless links stay massless), got {mass!r}",
+        "tiny_mass must be a finite number >= 0 [kg] (0: massless links stay massless), "
+        f"got {mass!r}",
     ):
         extend_urdf(REFERENCE_URDF).to_xml_string(tiny_mass=mass)
 

@@ -87,7 +87,7 @@ class ReferenceRig:
         return 3 * self.height + 0.04
 
     def base_mass(self) -> float:
-        """Mass of the base plate, ρ·side²·w [kg] (fixed: it loads neither the arm nor its joints)."""
+        """Mass of the base plate, ρ·side²·w [kg] (fixed: it loads no joint and no link)."""
         return self.density * self.base_side**2 * self.width
 
     def section(self) -> RectangularSection:
