@@ -86,6 +86,7 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
         help="flexible links (default: every moving link of non-zero length on the chain)",
     )
     group.add_argument("--tip", metavar="FRAME", help="tip frame (default: the chain's end)")
+    add_base(group)
     group.add_argument(
         "--dofs", metavar="planar|spatial", help="deflection rows per link (default: planar)"
     )
@@ -121,6 +122,17 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
         default=None,
         metavar="K",
         help="segments per link of --nonlinear (default: 8)",
+    )
+
+
+def add_base(p: Any) -> None:
+    """``--base FRAME``: the base frame O0 of the arm (``p``: a parser or an argument group)."""
+    p.add_argument(
+        "--base",
+        metavar="FRAME",
+        default=None,
+        help="base frame O0 in which poses are given: the root link or a link fixed to it "
+        "(default: the link the chain's first moving joint is mounted on)",
     )
 
 
@@ -164,10 +176,10 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
     """The :class:`~semiflex_pin.spec.ArmSpec` that a command's arm options describe.
 
     ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
-    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``,
-    ``--payload-com``, ``--payload-inertia`` replace its fields; ``--section``,
-    ``--material`` and ``--joint-stiffness`` set the default of every link or joint
-    (``NAME=...``: that one's own); each ``--wrench`` is added to the file's wrenches.
+    ``--links``, ``--tip``, ``--base``, ``--dofs``, ``--timoshenko``, ``--nonlinear``,
+    ``--segments``, ``--payload-com``, ``--payload-inertia`` replace its fields;
+    ``--section``, ``--material`` and ``--joint-stiffness`` set the default of every link or
+    joint (``NAME=...``: that one's own); each ``--wrench`` is added to the file's wrenches.
     ``--section`` and ``--material`` are given once per link: a second one for the same link
     (or a second default) is refused, not taken silently over the first.
 
@@ -192,6 +204,8 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         changes["links"] = tuple(args.links)
     if args.tip is not None:
         changes["tip"] = args.tip
+    if args.base is not None:
+        changes["base"] = args.base
     if args.dofs is not None:
         changes["dofs"] = args.dofs
     if args.timoshenko:
