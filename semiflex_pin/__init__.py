@@ -16,7 +16,7 @@ from .deflection import (
     Section,
     TubeSection,
 )
-from .dynamics import Modes, Simulation, modes, simulate
+from .dynamics import DynamicsModel, Modes, Simulation, dynamics_model, modes, simulate
 from .exceptions import (
     BeamRangeWarning,
     ConvergenceError,
@@ -61,6 +61,7 @@ __all__ = [
     "Section",
     "TubeSection",
     "ConvergenceError",
+    "DynamicsModel",
     "DynamicsWarning",
     "FlexibleArm",
     "Modes",
@@ -88,6 +89,7 @@ __all__ = [
     "Wrench",
     "__version__",
     "calibrate_height",
+    "dynamics_model",
     "error_map",
     "extend_urdf",
     "frame_jacobians",

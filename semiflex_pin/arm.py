@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .core import ArmModel, find_frame
 from .deflection import CallableDeflection, DeflectionModel
-from .dynamics import Modes, Simulation, modes, simulate
+from .dynamics import DynamicsModel, Modes, Simulation, dynamics_model, modes, simulate
 from .exceptions import InvalidOptionError
 from .ik import IKResult, solve_ik
 from .kinematics import batch, jacobians
@@ -176,6 +176,42 @@ class FlexibleArm(ArmModel):
         return simulate(
             self, theta, duration, payload, damping_ratio, segments, start, dt, **options
         )
+
+    def dynamics_model(
+        self,
+        segments: int | None = None,
+        payload: float = 0.0,
+        damping_ratio: float = 0.0,
+        theta: ArrayLike | None = None,
+        damping: str = "modal",
+    ) -> DynamicsModel:
+        """The dynamic model that :meth:`modes` and :meth:`simulate` use, as a Pinocchio model.
+
+        For a simulator or an optimal-control library: ``arm.model`` has massless virtual
+        joints (its ABA is ill-posed); this model has each flexible link as ``segments``
+        segments carrying the link's mass and rotary inertia, and returns the springs and
+        dampers as the generalised force ``generalized_force(q, v)`` to add to the
+        torques. See :func:`semiflex_pin.dynamics.dynamics_model`.
+
+        Args:
+            segments: Segments per flexible link (None: the beam model's, 8 by default).
+            payload: Mass at the tip frame [kg], >= 0, a point mass on the model.
+            damping_ratio: ζ >= 0 of the damping (0: none).
+            theta: Joint angles (n,) [rad] whose modes set the damping; needed when
+                ``damping_ratio`` > 0.
+            damping: ``"modal"`` or ``"rayleigh"``.
+
+        Returns:
+            The :class:`~semiflex_pin.dynamics.DynamicsModel`: ``.model`` (a new
+            ``pin.Model``), the indices ``theta_q``, ``theta_v``, ``z_q``, ``z_v``,
+            ``generalized_force(q, v)``, ``stiffness``, ``damping``.
+
+        Raises:
+            InvalidOptionError: No BeamModel attached, a bad ``damping``, or a damping
+                ratio > 0 without ``theta``.
+            ParameterError: A bad ``segments``, payload or damping ratio.
+        """
+        return dynamics_model(self, segments, payload, damping_ratio, theta, damping)
 
     # ------------------------------------------------------------------ visualisation
     def show(

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
 from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
-from ..validation import as_array
+from ..validation import as_array, is_numeric
 from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
 
@@ -410,6 +410,133 @@ class ArmModel:
             ``q`` of shape (model.nq,); joints off the chain stay at their neutral value.
         """
         return self.layout.configuration(self.check_theta(theta), self.check_deflection(deflection))
+
+    # ------------------------------------------------------------------ q and v of other tools
+    @property
+    def joint_indices(self) -> dict[str, tuple[int, int]]:
+        """Where each joint angle θ sits in Pinocchio's ``q`` and ``v`` of :attr:`model`.
+
+        Returns:
+            Joint name → (idx_q, idx_v), in :attr:`joint_names` order. A continuous joint
+            holds (cos θ, sin θ) at idx_q and idx_q + 1 (one velocity at idx_v).
+        """
+        layout = self.layout
+        return {
+            name: (int(iq), int(iv))
+            for name, iq, iv in zip(
+                self.joint_names, layout.theta_q_indices, layout.theta_v_indices
+            )
+        }
+
+    @property
+    def deflection_indices(self) -> dict[str, dict[str, tuple[int, int]]]:
+        """Where the virtual joints sit in Pinocchio's ``q`` and ``v`` of :attr:`model`.
+
+        Returns:
+            Flexible link → deflection parameter (``dx``, ``dy``, ``dphi`` planar; ``dx``,
+            ``dy``, ``dz``, ``dpsi``, ``dbeta``, ``dphi`` spatial, the row order of a
+            deflection array) → (idx_q, idx_v); the joint is ``<link>_<parameter>``.
+            Every virtual joint has one coordinate and one velocity, [m] or [rad].
+        """
+        layout = self.layout
+        names = ROW_ORDER[self.dofs]
+        return {
+            link: {
+                name: (int(iq), int(iv)) for name, iq, iv in zip(names, q_row, v_row, strict=True)
+            }
+            for link, q_row, v_row in zip(
+                self.flexible_links, layout.deflection_q_indices, layout.deflection_v_indices
+            )
+        }
+
+    def _rigid_q_indices(self) -> NDArray[np.intp]:
+        """Indices in ``q`` of :attr:`model` of the rigid robot's coordinates, in order."""
+        keep = np.ones(self.model.nq, dtype=bool)
+        keep[self.layout.deflection_q_indices] = False
+        return np.flatnonzero(keep)
+
+    def embed(self, q: ArrayLike, deflection: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Write a deflection into a configuration: the ``q`` of :attr:`model`.
+
+        The configuration of another tool (a planner, a controller) of the rigid robot
+        becomes the configuration of the extended model, its joints off the chain (e.g. a
+        gripper's fingers) kept as they are (:meth:`configuration` sets them neutral). The
+        rigid robot's ``q`` is :attr:`model`'s without the virtual joints' entries, which
+        is Pinocchio's ``q`` of the source URDF (the joints of the same names in the same
+        order); for an arm whose joints are all on the chain and not continuous, it is θ
+        itself. The inverse is :meth:`split` (θ and ε) or :meth:`rigid_configuration`.
+
+        Args:
+            q: The rigid robot's configuration, shape (model.nq − m·k,) [rad, m]; or a
+                ``q`` of :attr:`model`, shape (model.nq,), whose deflection entries are
+                replaced.
+            deflection: Deflection array (m, k) [m, rad] (see :meth:`forward_kinematics`);
+                None: zero deflection.
+
+        Returns:
+            A new ``q`` of shape (model.nq,).
+
+        Raises:
+            ShapeError: ``q`` of neither length, or a wrong ``deflection``.
+            NonFiniteError: A NaN or inf in ``q`` or ``deflection``.
+        """
+        eps = self.check_deflection(deflection)
+        nq = self.model.nq
+        rigid = self._rigid_q_indices()
+        shape = np.shape(q) if is_numeric(q) else None
+        what = (
+            f" [rad, m] (the rigid robot's configuration, or ({nq},) for a q of arm.model "
+            f"with its {eps.size} deflection entries)"
+        )
+        if shape == (nq,):
+            full = as_array(q, (nq,), "q", what).copy()
+        else:
+            full = self.layout.neutral.copy()
+            full[rigid] = as_array(q, (rigid.size,), "q", what)
+        full[self.layout.deflection_q_indices] = eps
+        return full
+
+    def split(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The joint angles θ and the deflection ε held in a ``q`` of :attr:`model`.
+
+        The inverse of :meth:`configuration` (and of :meth:`embed`, with
+        :meth:`rigid_configuration` for the joints off the chain).
+
+        Args:
+            q: A configuration of :attr:`model`, shape (model.nq,).
+
+        Returns:
+            θ (n,) [rad] in :attr:`joint_names` order (a continuous joint's angle from its
+            (cos, sin), in (−π, π]), and the deflection array (m, k) [m, rad].
+
+        Raises:
+            ShapeError: ``q`` not of shape (model.nq,).
+            NonFiniteError: A NaN or inf in ``q``.
+        """
+        layout = self.layout
+        full = as_array(q, (self.model.nq,), "q", " [rad, m] (a configuration of arm.model)")
+        idx = layout.theta_q_indices
+        theta = full[idx]
+        if not layout.plain_q:
+            c = layout.continuous_joints
+            theta[c] = np.arctan2(full[idx[c] + 1], full[idx[c]])
+        return theta, full[layout.deflection_q_indices]
+
+    def rigid_configuration(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The rigid robot's configuration in a ``q`` of :attr:`model` (see :meth:`embed`).
+
+        Args:
+            q: A configuration of :attr:`model`, shape (model.nq,).
+
+        Returns:
+            ``q`` without the virtual joints' entries, shape (model.nq − m·k,).
+
+        Raises:
+            ShapeError: ``q`` not of shape (model.nq,).
+            NonFiniteError: A NaN or inf in ``q``.
+        """
+        full = as_array(q, (self.model.nq,), "q", " [rad, m] (a configuration of arm.model)")
+        return full[self._rigid_q_indices()]
 
     def _plain_q(
         self, theta: object, deflection: object, linearized: bool

@@ -22,7 +22,7 @@ from ..validation import non_negative, positive
 from .integrator import STAGES, Collocation, Motion, collocation_step
 from .model import SegmentedDynamics, dynamics_of
 
-__all__ = ["Simulation", "motion_of", "run_simulation", "simulate"]
+__all__ = ["Simulation", "damping_matrix", "motion_of", "run_simulation", "simulate"]
 
 #: Default relative error of the first mode's frequency that sets the default time step
 #: (:func:`~.integrator.frequency_error`).
@@ -221,14 +221,7 @@ def run_simulation(
             )
     steps = max(1, math.ceil(duration / step - 1e-9))
     step = duration / steps
-    if zeta == 0:
-        D = None
-    elif damping == "modal":
-        MPhi = M0 @ Phi
-        D = (MPhi * (2 * zeta * omega)) @ MPhi.T
-    else:
-        w1, w2_ = omega[0], omega[min(1, d - 1)]
-        D = 2 * zeta * (w1 * w2_ / (w1 + w2_)) * M0 + 2 * zeta / (w1 + w2_) * K0
+    D = damping_matrix(M0, K0, Phi, omega, zeta, damping)
     z0 = np.zeros(d) if start == "undeformed" else eq.z.ravel().copy()
     run = Collocation(dyn, motion, held, step, D, tol, omega[0], M0, K0, stages)
     Z, V, evaluations = run.integrate(z0, np.zeros(d), steps)
@@ -264,6 +257,39 @@ def run_simulation(
         dynamics=dyn,
         payload=eq.payload,
     )
+
+
+def damping_matrix(
+    M: np.ndarray,
+    K: np.ndarray,
+    Phi: np.ndarray,
+    omega: np.ndarray,
+    ratio: float,
+    kind: str = "modal",
+) -> np.ndarray | None:
+    """The viscous damping D (d, d) of the virtual coordinates (see :func:`run_simulation`).
+
+    ``"modal"``: every mode gets the ratio ζ, D = M·Φ·diag(2ζω)·Φᵀ·M; ``"rayleigh"``:
+    D = α·M + β·K with ratio ζ at the two lowest modes.
+
+    Args:
+        M: (d, d) inertia of the virtual coordinates [kg, kg·m, kg·m²].
+        K: (d, d) tangent stiffness [N/m, N, N·m/rad].
+        Phi: (d, d) mass-normalised mode shapes (columns), ascending.
+        omega: (d,) their angular frequencies [rad/s].
+        ratio: ζ >= 0 (checked by the caller).
+        kind: ``"modal"`` or ``"rayleigh"`` (checked by the caller).
+
+    Returns:
+        D [N·s/m, N·s, N·m·s/rad], or None for ζ = 0.
+    """
+    if ratio == 0:
+        return None
+    if kind == "modal":
+        MPhi = M @ Phi
+        return np.asarray((MPhi * (2 * ratio * omega)) @ MPhi.T)
+    w1, w2 = omega[0], omega[min(1, omega.size - 1)]
+    return np.asarray(2 * ratio * (w1 * w2 / (w1 + w2)) * M + 2 * ratio / (w1 + w2) * K)
 
 
 def motion_of(

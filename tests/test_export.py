@@ -1,0 +1,236 @@
+"""Tests of semiflex_pin.dynamics.export: the dynamic model as a plain Pinocchio model.
+
+The references are computed here with Pinocchio's own algorithms on the exported model
+(ABA on the model with the joints locked by ``buildReducedModel``, one implicit midpoint
+step solved by scipy), finite differences of the springs' energy, the URDF's masses, and
+the arm's own exact kinematics.
+"""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import REFERENCE_URDF, assert_close, numerical_jacobian, raises_exactly
+from vibration_cases import THETA_REF
+
+import semiflex_pin as sf
+from semiflex_pin.dynamics import DynamicsModel, dynamics_model, simulate
+
+
+@pytest.fixture(scope="module")
+def reference() -> sf.FlexibleArm:
+    """A private reference arm with the rig's beam model."""
+    return sf.load_reference_arm()
+
+
+def held_acceleration(dm: DynamicsModel, theta: np.ndarray):
+    """z ↦ z̈ of the joints held at θ: ABA on the model with the joints locked.
+
+    ``pin.buildReducedModel`` locks the actuated joints at θ; what is left are the virtual
+    coordinates, in the model's joint order (checked by name here).
+    """
+    model = dm.model
+    q_ref = dm.configuration(theta)
+    locked = [model.getJointId(name) for name in dm.joint_names]
+    reduced = pin.buildReducedModel(model, locked, q_ref)
+    assert tuple(reduced.names)[1:] == dm.coordinates
+    data = reduced.createData()
+
+    def acceleration(z: np.ndarray, zd: np.ndarray) -> np.ndarray:
+        q = dm.configuration(theta, z)
+        v = np.zeros(model.nv)
+        v[dm.z_v] = zd
+        tau = dm.generalized_force(q, v)[dm.z_v]
+        return pin.aba(reduced, data, z, zd, tau).copy()
+
+    return acceleration
+
+
+def midpoint_step(acceleration, z0: np.ndarray, zd0: np.ndarray, dt: float):
+    """One implicit midpoint step: U = dt·z̈((z0 + z1)/2, (ż0 + ż1)/2), by Newton's method.
+
+    The Newton matrix is a finite-difference Jacobian of the residual; the iteration stops
+    when the residual is at rounding level.
+    """
+
+    def residual(U: np.ndarray) -> np.ndarray:
+        zm = z0 + 0.5 * dt * zd0 + 0.25 * dt * U
+        vm = zd0 + 0.5 * U
+        return U - dt * acceleration(zm, vm)
+
+    U = dt * acceleration(z0, zd0)
+    for _ in range(20):
+        r = residual(U)
+        if np.abs(r).max() <= 1e-14 * np.abs(U).max():
+            break
+        U = U - np.linalg.solve(numerical_jacobian(residual, U, eps=1e-8), r)
+    else:
+        raise AssertionError(f"Newton did not converge: residual {np.abs(r).max():.3e}")
+    return z0 + dt * zd0 + 0.5 * dt * U, zd0 + U
+
+
+@pytest.mark.parametrize("damping_ratio", [0.0, 0.05])
+def test_aba_with_the_springs_makes_the_same_step_as_simulate(reference, damping_ratio):
+    # the joints held at θ, released from the undeformed arm (z = ż = 0) under 3 kg: one
+    # step of simulate against one implicit midpoint step of Pinocchio's ABA on the
+    # exported model (joints locked), the springs and dampers as τ
+    dt = 2e-4
+    dm = reference.dynamics_model(
+        segments=4, payload=3.0, damping_ratio=damping_ratio, theta=THETA_REF
+    )
+    sim = simulate(
+        reference,
+        THETA_REF,
+        dt,
+        payload=3.0,
+        damping_ratio=damping_ratio,
+        segments=4,
+        dt=dt,
+        tolerance=1e-12,
+    )
+    assert sim.time.size == 2
+    d = len(dm.coordinates)
+    z1, zd1 = midpoint_step(held_acceleration(dm, THETA_REF), np.zeros(d), np.zeros(d), dt)
+    assert np.abs(zd1).max() > 1e-4  # it moves: released under its weight
+    assert_close(sim.z_dot[1], zd1, atol=1e-12 * np.abs(zd1).max(), what="velocity")
+    assert_close(sim.z[1], z1, atol=1e-12 * np.abs(z1).max(), what="position")
+
+
+def test_the_model_holds_the_urdf_masses_and_the_payload(reference):
+    dm = reference.dynamics_model(segments=4, payload=3.0)
+    urdf_mass = sum(
+        float(link.inertial.mass)
+        for link in reference.extended.urdf.robot.links
+        if link.inertial is not None and link.inertial.mass
+    )
+    total = sum(dm.model.inertias[j].mass for j in range(1, dm.model.njoints))
+    assert total == pytest.approx(urdf_mass + 3.0, rel=1e-12)
+    assert dm.payload == 3.0
+    assert_close(dm.model.gravity.linear, reference.model.gravity.linear, atol=0)
+
+
+def test_the_model_is_well_posed_where_arm_model_is_not(reference):
+    dm = reference.dynamics_model(segments=4, payload=3.0)
+    q = dm.configuration(THETA_REF)
+    v = np.zeros(dm.model.nv)
+    data = dm.model.createData()
+    M = pin.crba(dm.model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    assert np.linalg.eigvalsh(M).min() > 0
+    a = pin.aba(dm.model, data, q, v, dm.generalized_force(q, v))
+    assert np.isfinite(a).all()
+    # the joints free (no torque) too: ABA = M⁻¹·(τ − h)
+    h = pin.nonLinearEffects(dm.model, data, q, v)
+    assert_close(a, np.linalg.solve(M, dm.generalized_force(q, v) - h), atol=1e-9 * np.abs(a).max())
+    rigid = reference.model
+    q_arm = reference.configuration(THETA_REF)
+    a_arm = pin.aba(rigid, rigid.createData(), q_arm, np.zeros(rigid.nv), np.zeros(rigid.nv))
+    assert not np.isfinite(a_arm).all()  # what the export is for
+
+
+def test_the_indices_name_the_joints_and_coordinates(reference):
+    dm = reference.dynamics_model(segments=3)
+    model = dm.model
+    for name, iq, iv in zip(dm.joint_names, dm.theta_q, dm.theta_v, strict=True):
+        joint = model.joints[model.getJointId(name)]
+        assert (joint.idx_q, joint.idx_v) == (iq, iv)
+    for name, iq, iv in zip(dm.coordinates, dm.z_q, dm.z_v, strict=True):
+        joint = model.joints[model.getJointId(name)]
+        assert (joint.idx_q, joint.idx_v) == (iq, iv)
+    assert len(dm.coordinates) == 2 * 3 * 3
+    assert dm.coordinates[:3] == ("link1_seg1_dx", "link1_seg1_dy", "link1_seg1_dphi")
+    assert sorted([*dm.theta_v, *dm.z_v]) == list(range(model.nv))
+    theta = np.array([0.3, -0.2])
+    z = np.linspace(-1e-3, 1e-3, len(dm.coordinates))
+    q = dm.configuration(theta, z)
+    assert_close(q[dm.theta_q], theta, atol=0)
+    assert_close(q[dm.z_q], z, atol=0)
+
+
+@pytest.mark.parametrize("dofs", ["planar", "spatial"])
+def test_the_spring_force_is_minus_the_gradient_of_the_spring_energy(dofs):
+    arm = sf.load_reference_arm(dofs=dofs)
+    dm = arm.dynamics_model(segments=2)
+    d = len(dm.coordinates)
+    z = np.random.default_rng(7).uniform(-0.02, 0.02, d)
+    q = dm.configuration(THETA_REF, z)
+
+    def energy(zz):
+        return dm.spring_energy(dm.configuration(THETA_REF, zz))
+
+    tau = dm.generalized_force(q, np.zeros(dm.model.nv))
+    grad = numerical_jacobian(energy, z, eps=1e-7)
+    assert_close(tau[dm.z_v], -grad, atol=1e-7 * np.abs(grad).max())
+    assert_close(tau[dm.theta_v], np.zeros(2), atol=0)
+    if dofs == "planar":
+        assert_close(dm.stiffness @ z, grad, atol=1e-7 * np.abs(grad).max())
+    else:
+        assert dm.stiffness is None
+
+
+def test_the_damping_force_is_minus_d_times_the_velocity(reference):
+    dm = reference.dynamics_model(segments=2, damping_ratio=0.02, theta=THETA_REF)
+    undamped = reference.dynamics_model(segments=2)
+    q = dm.configuration(THETA_REF, np.full(len(dm.coordinates), 1e-4))
+    v = np.random.default_rng(3).normal(size=dm.model.nv)
+    diff = dm.generalized_force(q, v) - undamped.generalized_force(q, v)
+    assert_close(diff[dm.z_v], -dm.damping @ v[dm.z_v], atol=1e-12 * np.abs(diff).max())
+    assert dm.damping_ratio == 0.02 and undamped.damping is None
+    assert_close(dm.damping, dm.damping.T, atol=1e-12 * np.abs(dm.damping).max())
+
+
+def test_the_deflection_rows_give_the_tip_of_the_segmented_model(reference):
+    dm = reference.dynamics_model(segments=4)
+    z = np.random.default_rng(5).uniform(-2e-3, 2e-3, len(dm.coordinates))
+    q = dm.configuration(THETA_REF, z)
+    data = dm.model.createData()
+    pin.framesForwardKinematics(dm.model, data, q)
+    tip_world = data.oMf[dm.model.getFrameId(reference.tip_frame)]
+    tip = reference.layout.base_inverse * tip_world  # the arm's poses are in O0
+    eps = dm.deflection(q)
+    assert eps.shape == reference.deflection_shape
+    assert_close(reference.forward_kinematics(THETA_REF, eps), tip.homogeneous, atol=1e-14)
+
+
+def test_the_model_is_a_copy_and_pickles(reference):
+    dm = reference.dynamics_model(segments=2, payload=1.0)
+    again = reference.dynamics_model(segments=2, payload=0.0)
+    assert dm.model is not again.model
+    masses = [dm.model.inertias[j].mass for j in range(dm.model.njoints)]
+    assert sum(masses) == pytest.approx(sum(again.model.inertias[j].mass for j in range(again.model.njoints)) + 1.0)
+    back = pickle.loads(pickle.dumps(dm))
+    q = dm.configuration(THETA_REF, np.full(len(dm.coordinates), 1e-3))
+    v = np.ones(dm.model.nv)
+    assert_close(back.generalized_force(q, v), dm.generalized_force(q, v), atol=0)
+    assert back.model.nv == dm.model.nv
+
+
+def test_bad_options_are_refused(reference):
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "damping_ratio=0.02 needs theta, the joint angles [rad] whose modes set the damping",
+    ):
+        reference.dynamics_model(damping_ratio=0.02)
+    with raises_exactly(
+        sf.InvalidOptionError, "damping must be 'modal' or 'rayleigh', got 'viscous'"
+    ):
+        reference.dynamics_model(damping="viscous")
+    with raises_exactly(
+        sf.ParameterError, "damping_ratio must be a finite number >= 0 [-], got -0.1"
+    ):
+        dynamics_model(reference, damping_ratio=-0.1)
+    bare = sf.FlexibleArm.from_urdf(REFERENCE_URDF, tip_frame="tip")
+    with pytest.raises(sf.InvalidOptionError, match="no deflection model attached"):
+        bare.dynamics_model()
+    dm = reference.dynamics_model(segments=2)
+    with raises_exactly(
+        sf.ShapeError, "q must have shape (14,) (a configuration of the dynamics model), got shape (3,)"
+    ):
+        dm.generalized_force(np.zeros(3), np.zeros(14))
+    with raises_exactly(
+        sf.ShapeError, "v must have shape (14,) (a velocity of the dynamics model), got shape (2,)"
+    ):
+        dm.generalized_force(np.zeros(14), np.zeros(2))
