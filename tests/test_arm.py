@@ -21,6 +21,7 @@ from lxml import etree
 
 import semiflex_pin as sf
 from semiflex_pin.paper import closed_forms as cf
+from semiflex_pin.urdf import ROW_ORDER
 
 RNG = np.random.default_rng(20120202)
 A = np.array([0.5, 0.4])
@@ -666,3 +667,280 @@ def test_modes_and_simulate_need_an_attached_beam_model():
         f"links), got {ref.deflection_model!r}",
     ):
         ref.simulate([0.3, 0.5], 1.0)
+
+
+# ---------------------------------------------------------------- arm.model in other tools
+def _panda_fingers_arm() -> sf.FlexibleArm:
+    return sf.FlexibleArm.from_urdf(
+        robot_urdf("panda"),
+        flexible_links=["panda_link3", "panda_link5"],
+        dofs="spatial",
+        tip_frame="panda_hand",
+    )
+
+
+def test_the_index_maps_name_the_joints_of_arm_model(arm, spatial_arm):
+    for a in (arm, spatial_arm):
+        model = a.model
+        for name, (iq, iv) in a.joint_indices.items():
+            joint = model.joints[model.getJointId(name)]
+            assert (joint.idx_q, joint.idx_v) == (iq, iv)
+        assert list(a.deflection_indices) == list(a.flexible_links)
+        for link, dofs in a.deflection_indices.items():
+            assert tuple(dofs) == ROW_ORDER[a.dofs]
+            for dof, (iq, iv) in dofs.items():
+                joint = model.joints[model.getJointId(f"{link}_{dof}")]
+                assert (joint.idx_q, joint.idx_v) == (iq, iv)
+    assert arm.deflection_indices["link1"] == {"dx": (1, 1), "dy": (2, 2), "dphi": (3, 3)}
+    assert arm.joint_indices == {"joint1": (0, 0), "joint2": (4, 4)}
+    # a deflection written through the index map is the one forward_kinematics takes
+    theta, eps = np.radians([20.0, 30.0]), np.array([[2e-6, -3e-4, -8e-4], [1e-6, -1.5e-4, -5e-4]])
+    q = pin.neutral(arm.model)
+    for j, (iq, _) in enumerate(arm.joint_indices.values()):
+        q[iq] = theta[j]
+    for i, dofs in enumerate(arm.deflection_indices.values()):
+        for k, (iq, _) in enumerate(dofs.values()):
+            q[iq] = eps[i, k]
+    assert_close(q, arm.configuration(theta, eps), atol=0)
+
+
+@pytest.mark.parametrize("robot", ["reference", "ur5", "panda"])
+def test_the_rigid_configuration_is_that_of_the_source_urdf(robot):
+    if robot == "reference":
+        arm, path = _planar(), REFERENCE_URDF
+    elif robot == "ur5":
+        path = robot_urdf("ur5")
+        arm = sf.FlexibleArm.from_urdf(
+            path, flexible_links=["upper_arm_link", "forearm_link"], dofs="spatial", tip_frame="tool0"
+        )
+    else:
+        arm, path = _panda_fingers_arm(), robot_urdf("panda")
+    rigid = pin.buildModelFromUrdf(str(path), mimic=True)
+    q_rigid = pin.randomConfiguration(rigid, -np.ones(rigid.nq), np.ones(rigid.nq))
+    eps = RNG.uniform(-1e-3, 1e-3, arm.deflection_shape)
+    q = arm.embed(q_rigid, eps)
+    assert q.shape == (arm.model.nq,)
+    assert_close(arm.rigid_configuration(q), q_rigid, atol=0)
+    theta, back = arm.split(q)
+    assert_close(back, eps, atol=0)
+    # every joint of the source keeps its coordinate, by name
+    for j in range(1, rigid.njoints):
+        joint, name = rigid.joints[j], rigid.names[j]
+        mine = arm.model.joints[arm.model.getJointId(name)]
+        assert_close(q[mine.idx_q : mine.idx_q + mine.nq], q_rigid[joint.idx_q : joint.idx_q + joint.nq], atol=0)
+    # the tip of the deflected arm, from the rigid robot's q
+    assert_close(arm.forward_kinematics(theta, eps), arm.forward_kinematics(theta, arm.split(q)[1]), atol=0)
+    data = rigid.createData()
+    pin.framesForwardKinematics(rigid, data, q_rigid)
+    base = data.oMf[rigid.getFrameId(arm.base_frame)].inverse()
+    rigid_tip = (base * data.oMf[rigid.getFrameId(arm.tip_frame)]).homogeneous
+    assert_close(arm.forward_kinematics(theta), rigid_tip, atol=1e-12)
+    # a q of arm.model: its deflection entries replaced, the rest kept
+    assert_close(arm.embed(q, None), arm.embed(q_rigid), atol=0)
+
+
+def test_embed_keeps_the_joints_off_the_chain_that_configuration_sets_neutral():
+    arm = _panda_fingers_arm()
+    fingers = arm.model.joints[arm.model.getJointId("panda_finger_joint1")]
+    q_rigid = np.array([0.1, -0.3, 0.2, -1.5, 0.0, 1.2, 0.4, 0.03])
+    q = arm.embed(q_rigid)
+    assert q[fingers.idx_q] == 0.03
+    theta, _ = arm.split(q)
+    assert arm.configuration(theta)[fingers.idx_q] == pin.neutral(arm.model)[fingers.idx_q]
+    assert_close(arm.rigid_configuration(arm.configuration(theta))[:7], q_rigid[:7], atol=0)
+
+
+def test_split_reads_continuous_joints_as_angles():
+    xml = REFERENCE_URDF.read_text().replace(
+        'name="joint2" type="revolute"', 'name="joint2" type="continuous"'
+    )
+    arm = sf.FlexibleArm.from_urdf(xml)
+    theta, eps = np.array([0.3, 2.5]), np.array([[1e-4, -2e-4, 1e-3], [0, 1e-4, -2e-3]])
+    q = arm.configuration(theta, eps)
+    iq = arm.joint_indices["joint2"][0]
+    assert_close(q[iq : iq + 2], [np.cos(2.5), np.sin(2.5)], atol=0)
+    back_theta, back_eps = arm.split(q)
+    assert_close(back_theta, theta, atol=1e-15)
+    assert_close(back_eps, eps, atol=0)
+    assert arm.rigid_configuration(q).shape == (3,)  # joint1, cos and sin of joint2
+
+
+def test_embed_and_split_refuse_bad_configurations(arm):
+    with raises_exactly(
+        sf.ShapeError,
+        "q must have shape (2,) [rad, m] (the rigid robot's configuration, or (8,) for a q "
+        "of arm.model with its 6 deflection entries), got shape (3,)",
+    ):
+        arm.embed([0.1, 0.2, 0.3])
+    with raises_exactly(
+        sf.NonFiniteError, "q must be finite, got nan at index 1: [0.1, nan]"
+    ):
+        arm.embed([0.1, np.nan])
+    with raises_exactly(
+        sf.ShapeError,
+        "deflection must have shape (2, 3) (rows (dx, dy, dphi) [m, rad] for links "
+        "('link1', 'link2')), got shape (3,)",
+    ):
+        arm.embed([0.1, 0.2], [0.0, 0.0, 0.0])
+    message = "q must have shape (8,) [rad, m] (a configuration of arm.model), got shape (2,)"
+    with raises_exactly(sf.ShapeError, message):
+        arm.split([0.1, 0.2])
+    with raises_exactly(sf.ShapeError, message):
+        arm.rigid_configuration([0.1, 0.2])
+
+
+def _potential_gravity(arm, theta, eps) -> np.ndarray:
+    """The generalised gravity ∂V/∂(θ, ε) by central differences of the potential energy.
+
+    V = −Σ m_b·g·c_b over the URDF's links, c_b the centre of mass of link b placed by
+    ``arm.forward_kinematics`` (poses in O0, gravity turned into O0): virtual work, no
+    Pinocchio dynamics.
+    """
+    g = arm.layout.base_inverse.rotation @ arm.model.gravity.linear
+    bodies = [
+        (link.name, float(link.inertial.mass), np.append(link.inertial.origin[:3, 3], 1.0))
+        for link in arm.extended.urdf.robot.links
+        if link.inertial is not None and link.inertial.mass and link.name in arm.frame_names
+    ]
+
+    def potential(x):
+        th, ep = x[: theta.size], x[theta.size :].reshape(eps.shape)
+        return -sum(
+            mass * g @ (arm.forward_kinematics(th, ep, frame=name) @ com)[:3]
+            for name, mass, com in bodies
+        )
+
+    return numerical_jacobian(potential, np.concatenate([theta, eps.ravel()]), eps=1e-6)
+
+
+def test_rnea_on_arm_model_is_the_gravity_of_the_deflected_arm(ur5):
+    # every row, the virtual joints' included: the generalised force that holds the bent
+    # arm still is the derivative of its potential energy
+    _, arm = ur5
+    theta = np.array([0.4, -1.1, 1.3, -0.6, 0.8, 0.2])
+    eps = RNG.uniform(-2e-2, 2e-2, (2, 6))
+    q = arm.embed(theta, eps)
+    data = arm.model.createData()
+    tau = pin.rnea(arm.model, data, q, np.zeros(arm.model.nv), np.zeros(arm.model.nv))
+    expected = _potential_gravity(arm, theta, eps)
+    rows = np.concatenate([arm.layout.theta_v_indices, arm.layout.deflection_v_indices.ravel()])
+    assert np.abs(tau[arm.layout.deflection_v_indices]).max() > 1.0  # the links carry load
+    assert_close(tau[rows], expected, atol=1e-7 * np.abs(expected).max())
+
+
+def test_rnea_on_arm_model_moves_the_joints_as_the_bent_rigid_robot(ur5):
+    # inertia, Coriolis and gravity of the joints with the links held bent: the rigid
+    # robot with the deflection frozen into its geometry (Pinocchio's buildReducedModel
+    # locks the virtual joints at ε)
+    _, arm = ur5
+    theta = np.array([0.4, -1.1, 1.3, -0.6, 0.8, 0.2])
+    eps = RNG.uniform(-2e-2, 2e-2, (2, 6))
+    q = arm.embed(theta, eps)
+    bent = pin.buildReducedModel(arm.model, sorted(arm.layout.virtual_joint_ids), q)
+    assert tuple(bent.names)[1:] == arm.joint_names
+    v_theta, a_theta = RNG.normal(size=6), RNG.normal(size=6)
+    v, a = np.zeros(arm.model.nv), np.zeros(arm.model.nv)
+    v[arm.layout.theta_v_indices], a[arm.layout.theta_v_indices] = v_theta, a_theta
+    tau = pin.rnea(arm.model, arm.model.createData(), q, v, a)[arm.layout.theta_v_indices]
+    expected = pin.rnea(bent, bent.createData(), arm.rigid_configuration(q), v_theta, a_theta)
+    assert_close(tau, expected, atol=1e-12 * np.abs(expected).max())
+
+
+def _rotation_rate(f, x, h=1e-7) -> np.ndarray:
+    """(3, len(x)) angular velocity per unit rate of x of the rotation f(x), central differences."""
+    R = f(x)
+    out = np.zeros((3, x.size))
+    for i in range(x.size):
+        dx = np.zeros_like(x)
+        dx[i] = h
+        W = (f(x + dx) - f(x - dx)) @ R.T / (2 * h)
+        out[:, i] = [W[2, 1], W[0, 2], W[1, 0]]
+    return out
+
+
+@pytest.mark.parametrize("robot", ["reference", "ur5"])
+def test_frame_jacobians_of_arm_model_are_the_derivatives_of_forward_kinematics(
+    robot, spatial_arm, ur5
+):
+    arm = spatial_arm if robot == "reference" else ur5[1]  # the reference: O0 is not the world
+    n = len(arm.joint_names)
+    theta = RNG.uniform(-1.5, 1.5, n)
+    eps = RNG.uniform(-1e-2, 1e-2, arm.deflection_shape)
+    q = arm.embed(theta, eps)
+    data = arm.model.createData()
+    R0 = arm.layout.base_inverse.rotation  # world → O0
+    cols = np.concatenate([arm.layout.theta_v_indices, arm.layout.deflection_v_indices.ravel()])
+    x = np.concatenate([theta, eps.ravel()])
+
+    def pose(xx, frame):
+        return arm.forward_kinematics(xx[:n], xx[n:].reshape(eps.shape), frame=frame)
+
+    for frame in (arm.tip_frame, f"{arm.flexible_links[-1]}_actual"):
+        J = pin.computeFrameJacobian(
+            arm.model, data, q, arm.frame_id(frame), pin.LOCAL_WORLD_ALIGNED
+        )[:, cols]
+        linear = numerical_jacobian(lambda xx: pose(xx, frame)[:3, 3], x, eps=1e-7)
+        angular = _rotation_rate(lambda xx: pose(xx, frame)[:3, :3], x)
+        assert_close(R0 @ J[:3], linear, atol=1e-8, what=f"{frame} linear")
+        assert_close(R0 @ J[3:], angular, atol=1e-8, what=f"{frame} angular")
+
+
+def _ur5_pair(arm, first: str, second: str):
+    """A copy of the UR5's collision model with one collision pair, and its data."""
+    geom = arm.collision_model.copy()
+    names = [g.name for g in geom.geometryObjects]
+    geom.addCollisionPair(pin.CollisionPair(names.index(first), names.index(second)))
+    return geom, geom.createData()
+
+
+def test_collision_distances_on_arm_model_follow_the_deflection(ur5):
+    # the elbow folded: the wrist is 25 mm from the upper arm. A deflection of the upper
+    # arm that translates everything beyond it by s along the witness direction n (s < 0:
+    # towards) shortens the distance by exactly |s| (the witness pair shortens by |s|, no
+    # other pair by more), and beyond contact Pinocchio reports the collision
+    _, arm = ur5
+    geom, gdata = _ur5_pair(arm, "upper_arm_link_0", "wrist_2_link_0")
+    data = arm.model.createData()
+    theta = np.array([0.0, -1.0, 2.6, 0.0, 0.0, 0.0])
+    pin.computeDistances(arm.model, data, geom, gdata, arm.embed(theta))
+    result = gdata.distanceResults[0]
+    d0 = result.min_distance
+    assert 0.02 < d0 < 0.03
+    p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
+    n = (p2 - p1) / np.linalg.norm(p2 - p1)  # from the upper arm towards the wrist
+    assert np.linalg.norm(p2 - p1) == pytest.approx(d0, rel=1e-9)
+    R_ideal = arm.forward_kinematics(theta, frame="upper_arm_link_ideal")[:3, :3]
+
+    def deflected(s: float) -> np.ndarray:
+        eps = np.zeros((2, 6))
+        eps[0, :3] = R_ideal.T @ (s * n)  # (dx, dy, dz) of the upper arm, in O_1^I
+        return arm.embed(theta, eps)
+
+    for s in (-0.25 * d0, -0.5 * d0, -0.9 * d0):
+        pin.computeDistances(arm.model, data, geom, gdata, deflected(s))
+        assert gdata.distanceResults[0].min_distance == pytest.approx(d0 + s, abs=1e-9)
+    assert not pin.computeCollisions(arm.model, data, geom, gdata, deflected(-0.5 * d0), True)
+    assert pin.computeCollisions(arm.model, data, geom, gdata, deflected(-1.5 * d0), True)
+    assert gdata.collisionResults[0].isCollision()
+
+
+def test_arm_model_needs_an_armature_for_aba(arm):
+    # the virtual joints have no body of their own: link2's carry nothing, and link1's dphi
+    # turns the same bodies about the same axis as joint2, so CRBA is singular and ABA NaN;
+    # an armature on the virtual joints (Jiminy's fix) makes ABA = (M + diag(armature))⁻¹·(τ − h)
+    theta, eps = np.radians([20.0, 30.0]), np.array([[2e-6, -3e-4, -8e-4], [1e-6, -1.5e-4, -5e-4]])
+    q, zero = arm.embed(theta, eps), np.zeros(arm.model.nv)
+    M = pin.crba(arm.model, arm.model.createData(), q)
+    assert np.linalg.matrix_rank(np.triu(M) + np.triu(M, 1).T) < arm.model.nv
+    assert not np.isfinite(pin.aba(arm.model, arm.model.createData(), q, zero, zero)).all()
+    model = pin.Model(arm.model)
+    virtual = [iv for dofs in arm.deflection_indices.values() for _, iv in dofs.values()]
+    model.armature[virtual] = 1e-3
+    data = model.createData()
+    tau = RNG.normal(size=model.nv)
+    v = RNG.normal(size=model.nv)
+    a = pin.aba(model, data, q, v, tau)
+    M = pin.crba(arm.model, arm.model.createData(), q)
+    M = np.triu(M) + np.triu(M, 1).T + np.diag(model.armature)
+    h = pin.nonLinearEffects(arm.model, arm.model.createData(), q, v)
+    assert_close(a, np.linalg.solve(M, tau - h), atol=1e-9 * np.abs(a).max())

@@ -706,10 +706,12 @@ def test_soft_links_converge_through_the_damped_solver(arm):
     thin = sf.RectangularSection(width=0.04, height=0.01)  # deflections of centimetres
     soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
     for theta in ([0.3, 0.9], [-0.5, 2.0], [1.0, -1.5]):
-        target = soft.tip_position(theta, PAYLOAD)
-        rigid = soft.solve_ik(target, compensate=False)
-        assert np.linalg.norm(tip_error(soft, rigid.theta, target, PAYLOAD)) > 1e-2
-        res = soft.solve_ik(target, payload=PAYLOAD)
+        # beyond the linear beam's range on purpose (1.7-2.7 % error): it says so
+        with pytest.warns(sf.BeamRangeWarning, match="bends beyond the range of the linear"):
+            target = soft.tip_position(theta, PAYLOAD)
+            rigid = soft.solve_ik(target, compensate=False)
+            assert np.linalg.norm(tip_error(soft, rigid.theta, target, PAYLOAD)) > 1e-2
+            res = soft.solve_ik(target, payload=PAYLOAD)
         assert res.converged and res.residual <= 1e-10 and res.iterations <= 6
 
 
@@ -717,7 +719,10 @@ def test_linearized_compensation_warns_for_large_angles(arm):
     soft = sf.FlexibleArm.from_urdf(REFERENCE_URDF)
     thin = sf.RectangularSection(width=0.02, height=0.006)
     soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
-    with pytest.warns(sf.LinearizationWarning, match="at the solution exceeds 0.1 rad"):
+    with (
+        pytest.warns(sf.BeamRangeWarning, match="estimated error 17 % of its bending"),
+        pytest.warns(sf.LinearizationWarning, match="at the solution exceeds 0.1 rad"),
+    ):
         soft.solve_ik([0.7, 0.0], payload=PAYLOAD, linearized=True, raise_on_failure=False)
 
 
