@@ -73,7 +73,28 @@ class FlexibleArm(ArmModel):
         frame: str | None = None,
         chunk_size: int = DEFAULT_CHUNK,
     ) -> NDArray[np.float64]:
-        """:func:`semiflex_pin.kinematics.batch.forward_kinematics_batch` of this arm."""
+        """Poses of a frame in O0 for N configurations at once, exact or first-order.
+
+        Equal to :meth:`forward_kinematics` of each row (to 1e-15 of the largest entry of
+        each pose), with no Python loop over N: the compiled chain runs on whole chunks of
+        configurations with numpy (:func:`semiflex_pin.kinematics.batch.forward_kinematics_batch`).
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            deflections: Deflection arrays, shape (N, m, k) [m, rad]; None for no deflection.
+            linearized: Use the first-order deflection block (eq 19).
+            frame: Frame name; None for the tip frame.
+            chunk_size: Configurations evaluated at once (bounds the working memory).
+
+        Returns:
+            The (N, 4, 4) homogeneous matrices.
+
+        Raises:
+            ShapeError: A wrong shape, or thetas and deflections of different N.
+            NonFiniteError: A NaN or inf (the message names the first bad row).
+            UnknownNameError: An unknown frame name.
+            InvalidOptionError: A chunk size below 1.
+        """
         return batch.forward_kinematics_batch(
             self, thetas, deflections, linearized, frame, chunk_size
         )
@@ -85,7 +106,27 @@ class FlexibleArm(ArmModel):
         chunk_size: int = DEFAULT_CHUNK,
         workers: int | None = None,
     ) -> NDArray[np.float64]:
-        """:func:`semiflex_pin.kinematics.batch.deflection_batch` of this arm."""
+        """Deflections of N configurations from the attached deflection model, chunk by chunk.
+
+        Equal to :meth:`deflection` of each row
+        (:func:`semiflex_pin.kinematics.batch.deflection_batch`).
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+            chunk_size: Configurations passed to the model's ``batch`` at once.
+            workers: Processes for the nonlinear ``BeamModel`` (the linear one ignores
+                it; a ``CallableDeflection`` refuses more than 1); None: not passed.
+
+        Returns:
+            The (N, m, k) deflection arrays [m, rad].
+
+        Raises:
+            InvalidOptionError: No deflection model attached, or a chunk size below 1.
+            ShapeError: A wrong shape, or payloads of another length than thetas.
+            NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
+            ParameterError: A negative payload, or a bad ``workers``.
+        """
         return batch.deflection_batch(self, thetas, payloads, chunk_size, workers)
 
     def tip_position_batch(
@@ -96,7 +137,27 @@ class FlexibleArm(ArmModel):
         chunk_size: int = DEFAULT_CHUNK,
         workers: int | None = None,
     ) -> NDArray[np.float64]:
-        """:func:`semiflex_pin.kinematics.batch.tip_position_batch` of this arm."""
+        """Tip positions in O0 of N configurations, deflected by the attached model.
+
+        Equal to :meth:`tip_position` of each row: each chunk goes through the deflection
+        model's ``batch`` and then the compiled chain
+        (:func:`semiflex_pin.kinematics.batch.tip_position_batch`).
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+            linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
+            chunk_size: Configurations evaluated at once.
+            workers: Passed to the deflection model's batch, as in :meth:`deflection_batch`.
+
+        Returns:
+            The (N, 3) tip positions [m].
+
+        Raises:
+            InvalidOptionError: No deflection model attached, or a chunk size below 1.
+            ShapeError, NonFiniteError, ParameterError: As :meth:`deflection_batch`.
+            UnsupportedJointError: A joint on the chain neither revolute nor prismatic.
+        """
         return batch.tip_position_batch(self, thetas, payloads, linearized, chunk_size, workers)
 
     # ------------------------------------------------------------------ Jacobians and IK
@@ -108,7 +169,28 @@ class FlexibleArm(ArmModel):
         frame: str | None = None,
         wrt: str = "theta",
     ) -> NDArray[np.float64]:
-        """:func:`semiflex_pin.kinematics.jacobians.frame_jacobian` of this arm."""
+        """Jacobian of a frame's pose in O0 w.r.t. θ or w.r.t. the deflection ε.
+
+        Rows (v_x, v_y, v_z, ω_x, ω_y, ω_z) in O0: the frame origin's velocity and the
+        angular velocity (linearised model: vee(skew(dR·Rᵀ)) of its 3×3 block); see
+        :func:`semiflex_pin.kinematics.jacobians.frame_jacobian`.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            deflection: Deflection array (m, k) [m, rad]; None: zeros.
+            linearized: Differentiate the first-order model (eq 19 blocks).
+            frame: Frame name; None for the tip frame.
+            wrt: ``"theta"`` → shape (6, n); ``"deflection"`` → shape (6, m, k).
+
+        Returns:
+            The Jacobian.
+
+        Raises:
+            InvalidOptionError: ``wrt`` neither theta nor deflection.
+            ShapeError: ``theta`` or ``deflection`` of the wrong shape.
+            NonFiniteError: A NaN or inf in the inputs.
+            UnknownNameError: An unknown frame name.
+        """
         return jacobians.frame_jacobian(self, theta, deflection, linearized, frame, wrt)
 
     def total_jacobian(
@@ -118,7 +200,28 @@ class FlexibleArm(ArmModel):
         linearized: bool = False,
         frame: str | None = None,
     ) -> NDArray[np.float64]:
-        """:func:`semiflex_pin.kinematics.jacobians.total_jacobian` of this arm."""
+        """Total derivative of a frame's pose w.r.t. θ through the attached deflection model.
+
+        d/dθ f(θ, E(F, θ)) = ∂f/∂θ + ∂f/∂ε · dε/dθ (paper eq 26), with ε and dε/dθ from
+        the deflection model for the payload at the tip
+        (:func:`semiflex_pin.kinematics.jacobians.total_jacobian`).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg].
+            linearized: Use the first-order kinematics for ∂f/∂θ and ∂f/∂ε.
+            frame: Frame name; None for the tip frame.
+
+        Returns:
+            The (6, n) Jacobian in O0, rows as in :meth:`jacobian`.
+
+        Raises:
+            InvalidOptionError: No deflection model attached.
+            ShapeError: ``theta`` of the wrong shape, or a payload that is not a number.
+            NonFiniteError: A NaN or inf in ``theta`` or the payload.
+            UnknownNameError: An unknown frame name.
+            ParameterError: A negative payload.
+        """
         return jacobians.total_jacobian(self, theta, payload, linearized, frame)
 
     def solve_ik(
@@ -134,7 +237,48 @@ class FlexibleArm(ArmModel):
         raise_on_failure: bool = True,
         orientation_weight: float | None = None,
     ) -> IKResult:
-        """:func:`semiflex_pin.ik.solve_ik` of this arm."""
+        """Joint angles that put the (deflected) tip on a target.
+
+        ``compensate=True`` solves f(θ, E(F, θ)) = target (paper eq 26): the tip, deflected
+        by the attached model at that θ and payload, reaches the target; ``False`` is rigid
+        IK. Levenberg–Marquardt on the total Jacobian from the rigid solution, joint limits
+        respected; a pose target an arm of fewer than 6 joints cannot match is solved in
+        least squares. The method in full: :func:`semiflex_pin.ik.solve_ik`.
+
+        Args:
+            target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a
+                position (x, y, z) in O0 [m], or a pose, ``pin.SE3`` or (4, 4) homogeneous
+                matrix in O0.
+            payload: Mass hanging at the tip frame [kg] (compensated IK only).
+            compensate: Compensate the deflection (needs a deflection model).
+            linearized: Use the first-order deflection blocks (eq 19).
+            theta0: Initial guess / preferred branch, shape (n,) [rad].
+            tol: Tolerance on the tip position error [m].
+            rot_tol: Tolerance on the orientation error [rad] (pose targets); None: ``tol``.
+            max_iterations: Most iterations per run.
+            raise_on_failure: Raise when not converged (default); False returns the
+                result with ``converged=False`` and the reason in ``message``.
+            orientation_weight: w [m/rad] of a pose target's orientation error in the
+                least squares; None: the arm's reach.
+
+        Returns:
+            The solution, an :class:`~semiflex_pin.ik.IKResult` (``theta``, ``converged``,
+            ``reached``, ``residual``, ...).
+
+        Raises:
+            InvalidOptionError: A pose target for a planar arm; no deflection model
+                attached while compensating.
+            ShapeError, NonFiniteError, ParameterError: Bad inputs.
+            UnreachableTargetError: The target is out of reach (``closest``: the closest
+                reachable point found).
+            SingularityError: The solver stopped at a singular configuration off the target.
+            ConvergenceError: No convergence within ``max_iterations``.
+
+        Warns:
+            BeamRangeWarning: Once, where the deflection model warns at the solution.
+            LinearizationWarning: A deflection angle above 0.1 rad at the solution of the
+                linearised compensation.
+        """
         return solve_ik(
             self,
             target,
@@ -158,7 +302,29 @@ class FlexibleArm(ArmModel):
         segments: int | None = None,
         joint_stiffness: ArrayLike | None = None,
     ) -> Modes:
-        """:func:`semiflex_pin.dynamics.modes` of this arm (its attached BeamModel)."""
+        """Natural frequencies [Hz] and mode shapes about the static equilibrium at θ.
+
+        The segmented dynamic model of the attached ``BeamModel`` (:meth:`dynamics_model`),
+        K_t·φ = ω²·M·φ with the tangent stiffness (springs and the geometric stiffness of
+        gravity) at the equilibrium; the joints locked, or on springs with
+        ``joint_stiffness`` (:func:`semiflex_pin.dynamics.modes`).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass at the tip frame [kg], >= 0.
+            count: Number of modes (the lowest).
+            segments: Segments per flexible link (None: the beam model's, 8 by default).
+            joint_stiffness: None (joints locked), or one stiffness or one per joint
+                [N·m/rad, N/m for prismatic joints].
+
+        Returns:
+            The :class:`~semiflex_pin.dynamics.Modes` (``frequencies``, ``shapes``, ...).
+
+        Raises:
+            InvalidOptionError: No BeamModel attached.
+            ShapeError, NonFiniteError, ParameterError: Bad inputs.
+            ConvergenceError: No stable equilibrium at θ.
+        """
         return modes(self, theta, payload, count, segments, joint_stiffness)
 
     def simulate(
@@ -172,7 +338,35 @@ class FlexibleArm(ArmModel):
         dt: float | None = None,
         **options: Any,
     ) -> Simulation:
-        """:func:`semiflex_pin.dynamics.simulate` of this arm (its attached BeamModel)."""
+        """Simulate the vibrating arm, joints held at θ or following θ(t).
+
+        The segmented dynamic model of the attached ``BeamModel`` (:meth:`dynamics_model`)
+        integrated by Gauss–Legendre collocation (:func:`semiflex_pin.dynamics.simulate`;
+        the method, the step and the damping:
+        :func:`semiflex_pin.dynamics.simulation.run_simulation`).
+
+        Args:
+            theta: Joint angles (n,) [rad] held fixed, or a function t ↦ θ(t) [s → rad]
+                (it may return (θ, θ̇, θ̈)).
+            duration: Simulated time [s], > 0.
+            payload: Mass at the tip frame [kg], >= 0.
+            damping_ratio: ζ >= 0 (0: undamped).
+            segments: Segments per flexible link (None: the beam model's).
+            start: ``"undeformed"`` (released under its weight) or ``"equilibrium"``.
+            dt: Time step [s]; None: from the accuracy of the lowest mode.
+            **options: ``damping`` (``"modal"`` or ``"rayleigh"``), ``frequency_error``,
+                ``accurate_modes``, ``tolerance``, ``stages`` (1 or 2).
+
+        Returns:
+            The :class:`~semiflex_pin.dynamics.Simulation` (``time``, ``theta``, ``z``,
+            ``tip``, ``deflection``, ``energy()``), one sample per step.
+
+        Raises:
+            InvalidOptionError: No BeamModel attached, a bad ``start`` or ``damping``.
+            ParameterError: A bad duration, step, damping ratio or option.
+            ShapeError, NonFiniteError: A bad θ (or θ(t) at some t).
+            ConvergenceError: No static equilibrium at θ(0), or a step that does not converge.
+        """
         return simulate(
             self, theta, duration, payload, damping_ratio, segments, start, dt, **options
         )
@@ -226,7 +420,34 @@ class FlexibleArm(ArmModel):
         open: bool = False,
         sweep: ArrayLike | None = None,
     ) -> ArmViewer:
-        """:func:`semiflex_pin.viz.show` of this arm; ``sweep`` None: the paper's for 2 joints."""
+        """Show the rigid arm as a ghost and the deflected arm, exaggerated, in meshcat.
+
+        See :func:`semiflex_pin.viz.show` and :class:`~semiflex_pin.viz.ArmViewer`.
+        The inputs are checked before a meshcat server is started.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg]; drawn as a steel sphere.
+            exaggerate: Factor on every deflection parameter for display; None: the tip
+                moves by about 5 % of the reach.
+            linearized: Draw the deflected arm with the first-order blocks (eq 19).
+            deflection: Deflection array (m, k) [m, rad]; None: from the attached model
+                for this payload (zero without one).
+            frames: Show triads at each flexible link's ideal and actual frames.
+            viewer: A ``meshcat.Visualizer`` to share; None starts a meshcat server on
+                localhost.
+            open: Open the viewer in the web browser.
+            sweep: Default configurations of ``animate_sweep``, (N, n) or (rows, N, n)
+                [rad]; None: the paper's sweep for an arm of two joints.
+
+        Returns:
+            The :class:`~semiflex_pin.viz.ArmViewer`.
+
+        Raises:
+            ShapeError: ``theta``, ``deflection`` or ``sweep`` of the wrong shape.
+            ParameterError: A negative or non-finite exaggeration or payload.
+            MissingDependencyError: meshcat is not installed.
+        """
         if sweep is None and len(self.joint_names) == 2:
             sweep = paper_sweep_grid()
         return show(
@@ -245,7 +466,33 @@ class FlexibleArm(ArmModel):
         open: bool = False,
         **options: Any,
     ) -> ArmViewer:
-        """:func:`semiflex_pin.viz.show_modes` of this arm: its modes at θ, animated."""
+        """A meshcat viewer playing the arm's vibration modes at θ, exaggerated.
+
+        The modes of :meth:`modes`, each oscillating about the static equilibrium; see
+        :meth:`semiflex_pin.viz.ArmViewer.animate_modes`. The modes and the frames are
+        computed before a meshcat server is started (bad inputs fail there).
+
+        Args:
+            theta: Joint angles (n,) [rad].
+            payload: Mass at the tip frame [kg].
+            count: Number of modes computed (the lowest).
+            segments: Segments per flexible link (None: the beam model's).
+            which: Mode numbers to play (1 = lowest), in order; None: all ``count``.
+            amplitude: Largest centreline displacement shown [m]; None: a fraction of
+                the reach.
+            viewer: A ``meshcat.Visualizer`` to share; None starts a meshcat server.
+            open: Open the viewer in the web browser.
+            **options: ``joint_stiffness``, ``cycles``, ``period``,
+                ``frames_per_cycle``, ``play``, ``repetitions``, and ``found`` (the
+                modes of these inputs, if already computed).
+
+        Returns:
+            The :class:`~semiflex_pin.viz.ArmViewer`.
+
+        Raises:
+            InvalidOptionError: No BeamModel attached.
+            ShapeError, ParameterError: Bad inputs.
+        """
         return show_modes(
             self, theta, payload, count, segments, which, amplitude, viewer, open, **options
         )
@@ -258,7 +505,26 @@ class FlexibleArm(ArmModel):
         open: bool = False,
         **options: Any,
     ) -> ArmViewer:
-        """:func:`semiflex_pin.viz.show_simulation` of this arm: a simulated motion, animated."""
+        """A meshcat viewer playing a simulated motion of this arm, slowed down.
+
+        See :meth:`semiflex_pin.viz.ArmViewer.animate_simulation`.
+
+        Args:
+            simulation: The :class:`~semiflex_pin.dynamics.Simulation` of this arm
+                (:meth:`simulate`).
+            exaggerate: Factor on the deflection; None: automatic.
+            viewer: A ``meshcat.Visualizer`` to share; None starts a meshcat server.
+            open: Open the viewer in the web browser.
+            **options: ``slow_motion`` (displayed seconds per simulated second), ``fps``,
+                ``play``, ``repetitions``.
+
+        Returns:
+            The :class:`~semiflex_pin.viz.ArmViewer`.
+
+        Raises:
+            InvalidOptionError: Not a Simulation, or one of another arm.
+            ParameterError: A bad factor, slow motion or rate.
+        """
         return show_simulation(self, simulation, exaggerate, viewer, open, **options)
 
 

@@ -711,7 +711,10 @@ def test_the_rigid_configuration_is_that_of_the_source_urdf(robot):
     elif robot == "ur5":
         path = robot_urdf("ur5")
         arm = sf.FlexibleArm.from_urdf(
-            path, flexible_links=["upper_arm_link", "forearm_link"], dofs="spatial", tip_frame="tool0"
+            path,
+            flexible_links=["upper_arm_link", "forearm_link"],
+            dofs="spatial",
+            tip_frame="tool0",
         )
     else:
         arm, path = _panda_fingers_arm(), robot_urdf("panda")
@@ -727,9 +730,15 @@ def test_the_rigid_configuration_is_that_of_the_source_urdf(robot):
     for j in range(1, rigid.njoints):
         joint, name = rigid.joints[j], rigid.names[j]
         mine = arm.model.joints[arm.model.getJointId(name)]
-        assert_close(q[mine.idx_q : mine.idx_q + mine.nq], q_rigid[joint.idx_q : joint.idx_q + joint.nq], atol=0)
+        assert_close(
+            q[mine.idx_q : mine.idx_q + mine.nq],
+            q_rigid[joint.idx_q : joint.idx_q + joint.nq],
+            atol=0,
+        )
     # the tip of the deflected arm, from the rigid robot's q
-    assert_close(arm.forward_kinematics(theta, eps), arm.forward_kinematics(theta, arm.split(q)[1]), atol=0)
+    assert_close(
+        arm.forward_kinematics(theta, eps), arm.forward_kinematics(theta, arm.split(q)[1]), atol=0
+    )
     data = rigid.createData()
     pin.framesForwardKinematics(rigid, data, q_rigid)
     base = data.oMf[rigid.getFrameId(arm.base_frame)].inverse()
@@ -772,9 +781,7 @@ def test_embed_and_split_refuse_bad_configurations(arm):
         "of arm.model with its 6 deflection entries), got shape (3,)",
     ):
         arm.embed([0.1, 0.2, 0.3])
-    with raises_exactly(
-        sf.NonFiniteError, "q must be finite, got nan at index 1: [0.1, nan]"
-    ):
+    with raises_exactly(sf.NonFiniteError, "q must be finite, got nan at index 1: [0.1, nan]"):
         arm.embed([0.1, np.nan])
     with raises_exactly(
         sf.ShapeError,
@@ -879,8 +886,8 @@ def test_frame_jacobians_of_arm_model_are_the_derivatives_of_forward_kinematics(
         J = pin.computeFrameJacobian(
             arm.model, data, q, arm.frame_id(frame), pin.LOCAL_WORLD_ALIGNED
         )[:, cols]
-        linear = numerical_jacobian(lambda xx: pose(xx, frame)[:3, 3], x, eps=1e-7)
-        angular = _rotation_rate(lambda xx: pose(xx, frame)[:3, :3], x)
+        linear = numerical_jacobian(lambda xx, f=frame: pose(xx, f)[:3, 3], x, eps=1e-7)
+        angular = _rotation_rate(lambda xx, f=frame: pose(xx, f)[:3, :3], x)
         assert_close(R0 @ J[:3], linear, atol=1e-8, what=f"{frame} linear")
         assert_close(R0 @ J[3:], angular, atol=1e-8, what=f"{frame} angular")
 
@@ -944,3 +951,36 @@ def test_arm_model_needs_an_armature_for_aba(arm):
     M = np.triu(M) + np.triu(M, 1).T + np.diag(model.armature)
     h = pin.nonLinearEffects(arm.model, arm.model.createData(), q, v)
     assert_close(a, np.linalg.solve(M, tau - h), atol=1e-9 * np.abs(a).max())
+
+
+# ---------------------------------------------------------------- the API page (issue 19)
+def _public_methods():
+    import inspect
+
+    for name, member in inspect.getmembers(sf.FlexibleArm):
+        function = getattr(member, "__func__", member)
+        if not name.startswith("_") and inspect.isfunction(function):
+            yield name, function
+
+
+@pytest.mark.parametrize("name", [name for name, _ in _public_methods()])
+def test_every_method_of_the_arm_documents_its_arguments_and_result(name):
+    # the API page shows these docstrings (inherited methods included): each says what the
+    # call does and names every argument, not "<function> of this arm"
+    import inspect
+
+    function = dict(_public_methods())[name]
+    doc = inspect.getdoc(function)
+    assert doc and not doc.startswith(":"), doc
+    assert "of this arm." not in doc.splitlines()[0]
+    signature = inspect.signature(function)
+    args = doc.split("\nArgs:\n", 1)[1].split("\n\n", 1)[0] if "\nArgs:\n" in doc else ""
+    documented = {
+        line.split(":")[0].strip().split(" ")[0].lstrip("*")
+        for line in args.splitlines()
+        if line.startswith("    ") and not line.startswith("     ")
+    }
+    expected = {p for p in signature.parameters if p not in ("self", "cls")}
+    assert documented == expected
+    if signature.return_annotation not in ("None", None):
+        assert "\nReturns:\n" in doc

@@ -200,7 +200,9 @@ def test_the_model_is_a_copy_and_pickles(reference):
     again = reference.dynamics_model(segments=2, payload=0.0)
     assert dm.model is not again.model
     masses = [dm.model.inertias[j].mass for j in range(dm.model.njoints)]
-    assert sum(masses) == pytest.approx(sum(again.model.inertias[j].mass for j in range(again.model.njoints)) + 1.0)
+    assert sum(masses) == pytest.approx(
+        sum(again.model.inertias[j].mass for j in range(again.model.njoints)) + 1.0
+    )
     back = pickle.loads(pickle.dumps(dm))
     q = dm.configuration(THETA_REF, np.full(len(dm.coordinates), 1e-3))
     v = np.ones(dm.model.nv)
@@ -227,7 +229,8 @@ def test_bad_options_are_refused(reference):
         bare.dynamics_model()
     dm = reference.dynamics_model(segments=2)
     with raises_exactly(
-        sf.ShapeError, "q must have shape (14,) (a configuration of the dynamics model), got shape (3,)"
+        sf.ShapeError,
+        "q must have shape (14,) (a configuration of the dynamics model), got shape (3,)",
     ):
         dm.generalized_force(np.zeros(3), np.zeros(14))
     with raises_exactly(

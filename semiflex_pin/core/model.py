@@ -329,6 +329,12 @@ class ArmModel:
         A link name gives the link's body frame, also where a joint has the same name
         (see :func:`~semiflex_pin.core.find_frame`).
 
+        Args:
+            name: A frame name (link, joint or added frame, e.g. ``link1_actual``).
+
+        Returns:
+            The index in ``model.frames``.
+
         Raises:
             UnknownNameError: No such frame (the message lists them), or a name that
                 several frames share and none or several of them a link's.
@@ -369,12 +375,34 @@ class ArmModel:
 
     # ------------------------------------------------------------------ inputs
     def check_theta(self, theta: ArrayLike) -> NDArray[np.float64]:
-        """``theta`` as a float array of shape (n,), or a clear error."""
+        """``theta`` as a float array of shape (n,), or a clear error.
+
+        Args:
+            theta: Joint angles, one per joint of :attr:`joint_names` [rad].
+
+        Returns:
+            The angles as a new float64 array (n,).
+
+        Raises:
+            ShapeError: Not numeric, or not of shape (n,).
+            NonFiniteError: A NaN or inf.
+        """
         n = len(self.joint_names)
         return as_array(theta, (n,), "theta", f" [rad], one per joint of {self.joint_names}")
 
     def check_deflection(self, deflection: ArrayLike | None) -> NDArray[np.float64]:
-        """``deflection`` as a float array of shape (m, k) (None: zeros), or a clear error."""
+        """``deflection`` as a float array of shape (m, k) (None: zeros), or a clear error.
+
+        Args:
+            deflection: Deflection array, one row per flexible link [m, rad], or None.
+
+        Returns:
+            The deflection as a float64 array (m, k).
+
+        Raises:
+            ShapeError: Not numeric, or not of shape (m, k).
+            NonFiniteError: A NaN or inf.
+        """
         if deflection is None:
             return np.zeros(self.deflection_shape)
         rows = ", ".join(ROW_ORDER[self.dofs])

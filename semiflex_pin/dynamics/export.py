@@ -104,7 +104,7 @@ class DynamicsModel:
         """
         n, d = len(self.joint_names), len(self.coordinates)
         th = as_array(theta, (n,), "theta", f" [rad], one per joint of {self.joint_names}")
-        zz = None if z is None else as_array(z, (d,), "z", f" [m, rad], one per coordinate")
+        zz = None if z is None else as_array(z, (d,), "z", " [m, rad], one per coordinate")
         return self._segmented.configuration(th, zz)
 
     def _z(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -206,7 +206,7 @@ def dynamics_model(
     dyn = dynamics_of(arm_or_beam, segments)
     arm = dyn.arm
     D = None
-    if zeta > 0:
+    if theta is not None and zeta > 0:
         eq = dyn.equilibrium(theta, payload)  # checks θ and the payload, sets the load
         M0, K0 = dyn.inertia(eq.q), dyn.tangent(eq.q)
         w2, Phi = scipy.linalg.eigh(K0, M0)
