@@ -7,7 +7,8 @@ and :func:`on_page_markdown` replaces the markers
 - ``<!-- generated: cli-reference -->`` by the reference of every ``semiflex`` subcommand,
   read from the argparse parser (``semiflex_pin.cli.build_parser``);
 - ``<!-- generated: api PACKAGE -->`` by a mkdocstrings directive for each public module
-  of the package (a module added or split shows up by itself);
+  of the package (a module added or split shows up by itself; the internal machinery of
+  :data:`INTERNAL_PACKAGES` stays out);
 - ``<!-- generated: examples -->`` by the source of every ``examples/*.py``;
 - ``<!-- generated: bench -->`` by the tables of ``docs/data/bench.json``, the output of
   ``semiflex bench --json`` with the machine, the date and the versions it ran with.
@@ -199,17 +200,33 @@ def examples_gallery() -> str:
 
 
 # ---------------------------------------------------------------------- API pages
+#: Packages of internal machinery: importable and documented in the source, but not part of
+#: the API a user calls, so without API pages (the compiled chains behind the linearised
+#: FK and the batches: ``ChainProgram``, ``Work``, the planar and spatial kernels).
+INTERNAL_PACKAGES = ("semiflex_pin.core.chain",)
+
+
+def is_internal(module: str) -> bool:
+    """Whether ``module`` is, or is inside, one of :data:`INTERNAL_PACKAGES`."""
+    return any(module == p or module.startswith(f"{p}.") for p in INTERNAL_PACKAGES)
+
+
 def api_modules(package: str) -> list[str]:
     """The public modules of ``package``, subpackages' included, in alphabetical order.
 
-    A subpackage comes before its modules; ``_private`` modules are left out.
+    A subpackage comes before its modules; ``_private`` modules and the
+    :data:`INTERNAL_PACKAGES` are left out.
     """
     import importlib
     import pkgutil
 
     paths = importlib.import_module(package).__path__
     names = [info.name for info in pkgutil.walk_packages(paths, f"{package}.")]
-    return sorted(n for n in names if not any(p.startswith("_") for p in n.split(".")))
+    return sorted(
+        n
+        for n in names
+        if not any(p.startswith("_") for p in n.split(".")) and not is_internal(n)
+    )
 
 
 def api_directives(package: str) -> str:

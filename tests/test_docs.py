@@ -266,8 +266,27 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
     assert ":class:<code>" not in html and ":func:<code>" not in html  # the roles made plain
     cli = (site / "cli" / "index.html").read_text()
     assert "semiflex fk" in cli and "usage: semiflex reproduce" in cli
-    assert "semiflex_pin.arm.FlexibleArm" in (site / "api" / "arm" / "index.html").read_text()
+    arm_page = (site / "api" / "arm" / "index.html").read_text()
+    assert "semiflex_pin.arm.FlexibleArm" in arm_page
+    # every method a user calls, the inherited ones included, with its docstring
+    for method in (
+        "from_urdf",
+        "forward_kinematics",
+        "deflection",
+        "tip_position",
+        "configuration",
+        "save_urdf",
+        "embed",
+        "split",
+        "deflection_indices",
+        "solve_ik",
+        "dynamics_model",
+    ):
+        assert f'id="semiflex_pin.arm.FlexibleArm.{method}"' in arm_page, method
+    assert "of this arm</p>" not in arm_page
     api = "\n".join(p.read_text() for p in (site / "api").rglob("*.html"))
+    # the compiled chains are internal: no page
+    assert 'id="semiflex_pin.core.chain' not in api and "ChainProgram" not in api
     modules = HOOKS.api_modules("semiflex_pin")
     public = [m for m in modules if not m.startswith("semiflex_pin.cli")]
     assert len(public) > 30

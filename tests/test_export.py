@@ -165,8 +165,17 @@ def test_the_spring_force_is_minus_the_gradient_of_the_spring_energy(dofs):
     grad = numerical_jacobian(energy, z, eps=1e-7)
     assert_close(tau[dm.z_v], -grad, atol=1e-7 * np.abs(grad).max())
     assert_close(tau[dm.theta_v], np.zeros(2), atol=0)
+    # its derivative, the springs' stiffness an optimal-control solver needs
+    def force(zz):
+        return dm.generalized_force(dm.configuration(THETA_REF, zz), np.zeros(dm.model.nv))
+
+    K = dm.spring_stiffness(q)
+    dforce = numerical_jacobian(force, z, eps=1e-7)[dm.z_v]
+    assert_close(-K, dforce, atol=1e-6 * np.abs(K).max())
+    assert_close(K, K.T, atol=1e-9 * np.abs(K).max())
     if dofs == "planar":
         assert_close(dm.stiffness @ z, grad, atol=1e-7 * np.abs(grad).max())
+        assert_close(K, dm.stiffness, atol=0)
     else:
         assert dm.stiffness is None
 

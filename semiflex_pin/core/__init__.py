@@ -2,8 +2,9 @@
 
 :class:`ArmModel` (names, frames, configuration, single forward kinematics, the attached
 deflection model) is what the layers above take; :class:`ArmLayout` its immutable index
-maps and the one per-arm cache; :class:`ChainProgram` the compiled chain of a frame, shared
-by the single linearised FK and the batch kinematics.
+maps and the one per-arm cache. The compiled chain of a frame, shared by the single
+linearised FK and the batch kinematics, is internal machinery (``core.chain``, re-exported
+here for the layers above; not part of the public API).
 """
 
 from .chain import PLANAR_TOL, ChainProgram, Work, frame_program, linearized_block, program

@@ -146,6 +146,18 @@ class DynamicsModel:
         tau[self.z_v] = force
         return tau
 
+    def spring_stiffness(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The springs' stiffness ∂²U/∂z² (d, d) at ``q`` [N/m, N, N·m/rad].
+
+        The derivatives of :meth:`generalized_force` that an optimal-control solver
+        needs: ∂τ_z/∂z = −∂²U/∂z² and ∂τ_z/∂ż = −D (the joints' rows and columns are 0);
+        constant (:attr:`stiffness`) for planar arms.
+
+        Args:
+            q: A configuration of :attr:`model`, shape (model.nq,).
+        """
+        return self._segmented.springs(self._z(q))[1]
+
     def deflection(self, q: ArrayLike) -> NDArray[np.float64]:
         """The arm's deflection array (m, k) at ``q``: each link's end relative to O_i^I.
 
