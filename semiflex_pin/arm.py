@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .core import ArmModel, find_frame
+from .core import ArmModel, Payload, Wrench, find_frame
 from .deflection import CallableDeflection, DeflectionModel
 from .dynamics import DynamicsModel, Modes, Simulation, dynamics_model, modes, simulate
 from .exceptions import InvalidOptionError
@@ -72,6 +72,7 @@ class FlexibleArm(ArmModel):
         linearized: bool = False,
         frame: str | None = None,
         chunk_size: int = DEFAULT_CHUNK,
+        joint_deflections: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
         """Poses of a frame in O0 for N configurations at once, exact or first-order.
 
@@ -85,6 +86,8 @@ class FlexibleArm(ArmModel):
             linearized: Use the first-order deflection block (eq 19).
             frame: Frame name; None for the tip frame.
             chunk_size: Configurations evaluated at once (bounds the working memory).
+            joint_deflections: Deflections Δθ of the compliant joints, shape (N, n)
+                [rad, m]: the joints sit at θ + Δθ. None: rigid joints.
 
         Returns:
             The (N, 4, 4) homogeneous matrices.
@@ -96,15 +99,16 @@ class FlexibleArm(ArmModel):
             InvalidOptionError: A chunk size below 1.
         """
         return batch.forward_kinematics_batch(
-            self, thetas, deflections, linearized, frame, chunk_size
+            self, thetas, deflections, linearized, frame, chunk_size, joint_deflections
         )
 
     def deflection_batch(
         self,
         thetas: ArrayLike,
-        payloads: ArrayLike,
+        payloads: ArrayLike | Payload,
         chunk_size: int = DEFAULT_CHUNK,
         workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """Deflections of N configurations from the attached deflection model, chunk by chunk.
 
@@ -113,52 +117,98 @@ class FlexibleArm(ArmModel):
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
-            payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+            payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg], one
+                mass for every row, or one :class:`~semiflex_pin.Payload` for every row.
             chunk_size: Configurations passed to the model's ``batch`` at once.
             workers: Processes for the nonlinear ``BeamModel`` (the linear one ignores
                 it; a ``CallableDeflection`` refuses more than 1); None: not passed.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`); one with (N, 3)
+                force or torque rows gives one wrench per configuration.
 
         Returns:
             The (N, m, k) deflection arrays [m, rad].
 
         Raises:
-            InvalidOptionError: No deflection model attached, or a chunk size below 1.
+            InvalidOptionError: No deflection model attached, a chunk size below 1, or
+                loads the model cannot take.
             ShapeError: A wrong shape, or payloads of another length than thetas.
             NonFiniteError: A NaN or inf in the inputs or the model output (first bad row).
             ParameterError: A negative payload, or a bad ``workers``.
+            UnknownNameError: A wrench at a frame the arm does not have.
         """
-        return batch.deflection_batch(self, thetas, payloads, chunk_size, workers)
+        return batch.deflection_batch(self, thetas, payloads, chunk_size, workers, loads)
+
+    def joint_deflection_batch(
+        self,
+        thetas: ArrayLike,
+        payloads: ArrayLike | Payload,
+        chunk_size: int = DEFAULT_CHUNK,
+        workers: int | None = None,
+        loads: Sequence[Wrench] = (),
+    ) -> NDArray[np.float64]:
+        """Joint deflections Δθ = K⁻¹τ of N configurations from the attached model.
+
+        Equal to :meth:`joint_deflection` of each row; zeros for a model without
+        compliant joints (``joint_stiffness`` of the ``BeamModel``)
+        (:func:`semiflex_pin.kinematics.batch.joint_deflection_batch`).
+
+        Args:
+            thetas: Joint angles, shape (N, n) [rad].
+            payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg], one
+                mass for every row, or one :class:`~semiflex_pin.Payload` for every row.
+            chunk_size: Configurations passed to the model at once.
+            workers: As in :meth:`deflection_batch`.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`); one with (N, 3)
+                force or torque rows gives one wrench per configuration.
+
+        Returns:
+            The (N, n) joint deflections [rad, m], in :attr:`joint_names` order.
+
+        Raises:
+            InvalidOptionError: No deflection model attached, or a chunk size below 1.
+            ShapeError, NonFiniteError, ParameterError, UnknownNameError: As
+                :meth:`deflection_batch`.
+        """
+        return batch.joint_deflection_batch(self, thetas, payloads, chunk_size, workers, loads)
 
     def tip_position_batch(
         self,
         thetas: ArrayLike,
-        payloads: ArrayLike,
+        payloads: ArrayLike | Payload,
         linearized: bool = False,
         chunk_size: int = DEFAULT_CHUNK,
         workers: int | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """Tip positions in O0 of N configurations, deflected by the attached model.
 
         Equal to :meth:`tip_position` of each row: each chunk goes through the deflection
-        model's ``batch`` and then the compiled chain
+        model's ``batch`` (and its joint deflections Δθ when it has compliant joints: the
+        joints then sit at θ + Δθ) and then the compiled chain
         (:func:`semiflex_pin.kinematics.batch.tip_position_batch`).
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
-            payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg].
+            payloads: Mass hanging at the tip frame per configuration, shape (N,) [kg], one
+                mass for every row, or one :class:`~semiflex_pin.Payload` for every row.
             linearized: Use the first-order deflection block (eq 19), as eq (57, 58).
             chunk_size: Configurations evaluated at once.
             workers: Passed to the deflection model's batch, as in :meth:`deflection_batch`.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`); one with (N, 3)
+                force or torque rows gives one wrench per configuration.
 
         Returns:
             The (N, 3) tip positions [m].
 
         Raises:
             InvalidOptionError: No deflection model attached, or a chunk size below 1.
-            ShapeError, NonFiniteError, ParameterError: As :meth:`deflection_batch`.
+            ShapeError, NonFiniteError, ParameterError, UnknownNameError: As
+                :meth:`deflection_batch`.
             UnsupportedJointError: A joint on the chain neither revolute nor prismatic.
         """
-        return batch.tip_position_batch(self, thetas, payloads, linearized, chunk_size, workers)
+        return batch.tip_position_batch(
+            self, thetas, payloads, linearized, chunk_size, workers, loads
+        )
 
     # ------------------------------------------------------------------ Jacobians and IK
     def jacobian(
@@ -196,38 +246,41 @@ class FlexibleArm(ArmModel):
     def total_jacobian(
         self,
         theta: ArrayLike,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         linearized: bool = False,
         frame: str | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """Total derivative of a frame's pose w.r.t. θ through the attached deflection model.
 
-        d/dθ f(θ, E(F, θ)) = ∂f/∂θ + ∂f/∂ε · dε/dθ (paper eq 26), with ε and dε/dθ from
-        the deflection model for the payload at the tip
+        d/dθ f(θ + Δθ, E(F, θ)) = ∂f/∂θ·(I + dΔθ/dθ) + ∂f/∂ε · dε/dθ (paper eq 26, with the
+        compliant joints' Δθ when the model has them), with ε, Δθ and their derivatives
+        from the deflection model for the payload and loads
         (:func:`semiflex_pin.kinematics.jacobians.total_jacobian`).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
-            payload: Mass hanging at the tip frame [kg].
+            payload: Mass hanging at the tip frame [kg], or a :class:`~semiflex_pin.Payload`.
             linearized: Use the first-order kinematics for ∂f/∂θ and ∂f/∂ε.
             frame: Frame name; None for the tip frame.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`) on the arm.
 
         Returns:
             The (6, n) Jacobian in O0, rows as in :meth:`jacobian`.
 
         Raises:
-            InvalidOptionError: No deflection model attached.
+            InvalidOptionError: No deflection model attached, or loads it cannot take.
             ShapeError: ``theta`` of the wrong shape, or a payload that is not a number.
             NonFiniteError: A NaN or inf in ``theta`` or the payload.
             UnknownNameError: An unknown frame name.
             ParameterError: A negative payload.
         """
-        return jacobians.total_jacobian(self, theta, payload, linearized, frame)
+        return jacobians.total_jacobian(self, theta, payload, linearized, frame, loads)
 
     def solve_ik(
         self,
         target: ArrayLike | pin.SE3,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         compensate: bool = True,
         linearized: bool = False,
         theta0: ArrayLike | None = None,
@@ -236,6 +289,7 @@ class FlexibleArm(ArmModel):
         max_iterations: int = 50,
         raise_on_failure: bool = True,
         orientation_weight: float | None = None,
+        loads: Sequence[Wrench] = (),
     ) -> IKResult:
         """Joint angles that put the (deflected) tip on a target.
 
@@ -249,7 +303,8 @@ class FlexibleArm(ArmModel):
             target: Planar arm: tip position (x, y) or (x, y, z) in O0 [m]. Other arms: a
                 position (x, y, z) in O0 [m], or a pose, ``pin.SE3`` or (4, 4) homogeneous
                 matrix in O0.
-            payload: Mass hanging at the tip frame [kg] (compensated IK only).
+            payload: Mass hanging at the tip frame [kg], or a :class:`~semiflex_pin.Payload`
+                (compensated IK only).
             compensate: Compensate the deflection (needs a deflection model).
             linearized: Use the first-order deflection blocks (eq 19).
             theta0: Initial guess / preferred branch, shape (n,) [rad].
@@ -260,6 +315,8 @@ class FlexibleArm(ArmModel):
                 result with ``converged=False`` and the reason in ``message``.
             orientation_weight: w [m/rad] of a pose target's orientation error in the
                 least squares; None: the arm's reach.
+            loads: External wrenches (:class:`~semiflex_pin.Wrench`; compensated IK only:
+                the rigid IK ignores them, but their frames are checked).
 
         Returns:
             The solution, an :class:`~semiflex_pin.ik.IKResult` (``theta``, ``converged``,
@@ -291,6 +348,7 @@ class FlexibleArm(ArmModel):
             max_iterations,
             raise_on_failure,
             orientation_weight,
+            loads,
         )
 
     # ------------------------------------------------------------------ vibration

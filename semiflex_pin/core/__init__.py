@@ -9,7 +9,15 @@ here for the layers above; not part of the public API).
 
 from .chain import PLANAR_TOL, ChainProgram, Work, frame_program, linearized_block, program
 from .layout import ArmLayout, find_frame
-from .loads import EXPRESSED, BoundWrench, Payload, Wrench, as_payload, bind_wrenches
+from .loads import (
+    EXPRESSED,
+    BoundWrench,
+    Payload,
+    Wrench,
+    as_payload,
+    batch_payloads,
+    bind_wrenches,
+)
 from .model import LINEARIZATION_WARN_ANGLE, ArmModel, DeflectionProvider
 
 __all__ = [
@@ -25,6 +33,7 @@ __all__ = [
     "Work",
     "Wrench",
     "as_payload",
+    "batch_payloads",
     "bind_wrenches",
     "find_frame",
     "frame_program",
