@@ -165,6 +165,7 @@ def test_the_spring_force_is_minus_the_gradient_of_the_spring_energy(dofs):
     grad = numerical_jacobian(energy, z, eps=1e-7)
     assert_close(tau[dm.z_v], -grad, atol=1e-7 * np.abs(grad).max())
     assert_close(tau[dm.theta_v], np.zeros(2), atol=0)
+
     # its derivative, the springs' stiffness an optimal-control solver needs
     def force(zz):
         return dm.generalized_force(dm.configuration(THETA_REF, zz), np.zeros(dm.model.nv))
@@ -246,3 +247,76 @@ def test_bad_options_are_refused(reference):
         sf.ShapeError, "v must have shape (14,) (a velocity of the dynamics model), got shape (2,)"
     ):
         dm.generalized_force(np.zeros(14), np.zeros(2))
+
+
+@pytest.fixture(scope="module")
+def compliant() -> sf.FlexibleArm:
+    """The reference arm with joint 2 compliant (800 N·m/rad), joint 1 rigid, 4 segments."""
+    from semiflex_pin.paper.rig import ReferenceRig
+
+    arm = sf.load_reference_arm()
+    beam = ReferenceRig.from_json().beam_model(
+        arm, nonlinear=True, segments=4, joint_stiffness={"joint2": 800.0}
+    )
+    arm.set_deflection_model(beam)
+    return arm
+
+
+def test_the_compliant_joints_springs_hold_the_beam_models_equilibrium(compliant):
+    # the static equilibrium of the beam model (segmented statics, Newton in
+    # deflection/nonlinear.py) against Pinocchio's RNEA on the exported model: with the
+    # motors at θ and the link side of joint 2 at θ + Δθ, the springs (joint 2's and the
+    # segments') hold gravity and the payload on every row but the rigid joint 1's,
+    # whose motor torque is that row of RNEA; ABA then gives zero acceleration
+    arm, payload = compliant, 3.0
+    dm = arm.dynamics_model(payload=payload)
+    assert dm.joint_stiffness is not None
+    assert dm.joint_stiffness[1] == 800.0 and dm.joint_stiffness[0] == np.inf
+    eq = arm.deflection_model.segmented.equilibrium(THETA_REF, payload)
+    dtheta = arm.joint_deflection(THETA_REF, payload)
+    assert dtheta[0] == 0.0 and abs(dtheta[1]) > 1e-3  # joint 2 gives by milliradians
+    assert_close(dtheta, eq.joint_deflection, atol=0)
+    q = dm.configuration(THETA_REF + dtheta, eq.z.ravel())
+    zero = np.zeros(dm.model.nv)
+    data = dm.model.createData()
+    gravity = pin.rnea(dm.model, data, q, zero, zero)
+    spring = dm.generalized_force(q, zero, motor=THETA_REF)
+    j1, j2 = dm.theta_v
+    assert_close(spring[j2], -800.0 * dtheta[1], atol=1e-12 * abs(spring[j2]))
+    assert spring[j1] == 0.0
+    rows = np.r_[j2, dm.z_v]
+    assert_close(spring[rows], gravity[rows], atol=1e-12 * np.abs(gravity[rows]).max())
+    tau = np.zeros(dm.model.nv)
+    tau[j1] = gravity[j1]
+    acc = pin.aba(dm.model, data, q, zero, tau + spring)
+    assert np.abs(acc).max() < 1e-12 * np.abs(pin.aba(dm.model, data, q, zero, tau)).max()
+    # the tip of the exported model there is the arm's loaded tip
+    pin.framesForwardKinematics(dm.model, data, q)
+    tip = (arm.layout.base_inverse * data.oMf[dm.model.getFrameId(arm.tip_frame)]).translation
+    assert_close(tip, arm.tip_position(THETA_REF, payload), atol=1e-14)
+
+
+def test_the_joint_spring_force_is_minus_the_gradient_of_its_energy(compliant):
+    dm = compliant.dynamics_model()
+    motor = np.array([0.1, -0.4])
+    z = np.random.default_rng(11).uniform(-1e-3, 1e-3, len(dm.coordinates))
+
+    def energy(theta):
+        return dm.spring_energy(dm.configuration(theta, z), motor=motor)
+
+    theta = np.array([0.12, -0.37])
+    q = dm.configuration(theta, z)
+    tau = dm.generalized_force(q, np.zeros(dm.model.nv), motor=motor)
+    grad = numerical_jacobian(energy, theta, eps=1e-6)
+    assert_close(tau[dm.theta_v], -grad, atol=1e-8 * np.abs(grad).max())
+    assert energy(theta) == pytest.approx(
+        dm.spring_energy(q, motor=theta) + 0.5 * 800.0 * 0.03**2, rel=1e-12
+    )
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "joints ['joint2'] are compliant: give motor=, the motors' angles (n,) [rad, m], "
+        "one per joint of ('joint1', 'joint2')",
+    ):
+        dm.generalized_force(q, np.zeros(dm.model.nv))
+    with pytest.raises(sf.ShapeError, match="^motor"):
+        dm.spring_energy(q, motor=[0.1])

@@ -5,11 +5,12 @@
 link as k segments with their mass and rotary inertia, springs on the virtual joints), as
 a :class:`DynamicsModel`: a ``pin.Model`` of its own (the payload on it), the indices of θ
 and of the virtual coordinates z in ``q`` and ``v``, and the springs and dampers as the
-generalised force τ_spring(q, v), which Pinocchio has no field for. A simulator or an
-optimal-control library (crocoddyl, pink, ...) takes the model with
-``pin.aba(model, data, q, v, tau + dm.generalized_force(q, v))``; the model's joint-space
-inertia is positive definite (unlike that of ``arm.model``, whose virtual joints carry no
-mass).
+generalised force τ_spring(q, v), which Pinocchio has no field for; with a beam model
+of compliant joints (``BeamModel(joint_stiffness=...)``) the joints' springs too, about the
+motors' angles. A simulator or an optimal-control library (crocoddyl, pink, ...) takes the
+model with ``pin.aba(model, data, q, v, tau + dm.generalized_force(q, v))``; the model's
+joint-space inertia is positive definite (unlike that of ``arm.model``, whose virtual joints
+carry no mass).
 """
 
 from __future__ import annotations
@@ -47,7 +48,16 @@ class DynamicsModel:
 
     M, h Pinocchio's (``crba``, ``nonLinearEffects``: inertia, Coriolis, centrifugal,
     gravity; ``aba`` solves them), U the springs' energy (:meth:`spring_energy`), D the
-    damping (:attr:`damping`) and τ the motors' torques on θ (0 on z). With the joints
+    damping (:attr:`damping`) and τ the motors' torques on θ (0 on z).
+
+    **Compliant joints.** When the beam model has ``joint_stiffness``, a compliant joint j
+    of :attr:`model` is its link side, at θ_j + Δθ_j, and its spring K_j (between the
+    motor, held at the motor angle θ_m,j, and the link side) adds −K_j·(q_j − θ_m,j) to
+    row ``theta_v[j]`` of τ_spring and ½·K_j·(q_j − θ_m,j)² to U (:attr:`joint_stiffness`;
+    ``motor=`` of :meth:`generalized_force` and :meth:`spring_energy`); a rigid joint's
+    row stays 0 (its motor torque is τ). The joints are undamped. The static equilibrium
+    of the beam model at θ (``beam.joint_deflection(θ)``, ``beam.deflection(θ)``) is an
+    equilibrium of this model with the motors at θ. With the joints
     held (θ̇ = θ̈ = 0, what :func:`~semiflex_pin.dynamics.simulate` integrates for a
     fixed θ), the z rows alone: lock the joints with ``pin.buildReducedModel(model,
     [joint ids of θ], q)``.
@@ -71,6 +81,8 @@ class DynamicsModel:
             (strains of the Euler angles, nonlinear: use :meth:`generalized_force`).
         damping: (d, d) viscous damping D on ż [N·s/m, N·s, N·m·s/rad], or None.
         damping_ratio: ζ of :attr:`damping` (0: none).
+        joint_stiffness: (n,) stiffness K_j of each joint's spring [N·m/rad, N/m for
+            prismatic joints], inf where the joint is rigid; None without compliant joints.
     """
 
     model: pin.Model
@@ -85,7 +97,9 @@ class DynamicsModel:
     stiffness: NDArray[np.float64] | None
     damping: NDArray[np.float64] | None
     damping_ratio: float
+    joint_stiffness: NDArray[np.float64] | None
     _segmented: SegmentedBeams = field(repr=False)
+    _continuous: NDArray[np.bool_] = field(repr=False)
 
     def configuration(self, theta: ArrayLike, z: ArrayLike | None = None) -> NDArray[np.float64]:
         """The ``q`` of :attr:`model` of joint angles θ and virtual coordinates z.
@@ -107,28 +121,74 @@ class DynamicsModel:
         zz = None if z is None else as_array(z, (d,), "z", " [m, rad], one per coordinate")
         return self._segmented.configuration(th, zz)
 
-    def _z(self, q: ArrayLike) -> NDArray[np.float64]:
-        full = as_array(q, (self.model.nq,), "q", " (a configuration of the dynamics model)")
-        return full[self.z_q]
+    def _q(self, q: ArrayLike) -> NDArray[np.float64]:
+        return as_array(q, (self.model.nq,), "q", " (a configuration of the dynamics model)")
 
-    def spring_energy(self, q: ArrayLike) -> float:
-        """Elastic energy U of the segments' springs at ``q`` [J].
+    def _z(self, q: ArrayLike) -> NDArray[np.float64]:
+        return self._q(q)[self.z_q]
+
+    def _joint_stretch(
+        self, q: NDArray[np.float64], motor: ArrayLike | None
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+        """The compliant joints (indices into θ) and their springs' stretch q_j − θ_m,j.
+
+        A continuous joint's angle is read from its (cos, sin) and the stretch wrapped
+        to (−π, π]. Empty without compliant joints (``motor`` then only checked).
+        """
+        names = self.joint_names
+        compliant = self._segmented.compliant
+        if motor is None:
+            if compliant.size:
+                raise InvalidOptionError(
+                    f"joints {[names[c] for c in compliant]} are compliant: give motor=, the "
+                    f"motors' angles (n,) [rad, m], one per joint of {names}"
+                )
+            return compliant, np.zeros(0)
+        th = as_array(motor, (len(names),), "motor", f" [rad, m], one per joint of {names}")
+        cont = self._continuous[compliant]
+        iq = self.theta_q[compliant]
+        side = q[iq].copy()
+        side[cont] = np.arctan2(q[iq[cont] + 1], q[iq[cont]])
+        stretch = side - th[compliant]
+        stretch[cont] = np.arctan2(np.sin(stretch[cont]), np.cos(stretch[cont]))
+        return compliant, stretch
+
+    def spring_energy(self, q: ArrayLike, motor: ArrayLike | None = None) -> float:
+        """Elastic energy U of the segments' springs (and the joints') at ``q`` [J].
 
         Args:
             q: A configuration of :attr:`model`, shape (model.nq,).
-        """
-        return self._segmented.spring_energy(self._z(q))
+            motor: The motors' angles θ_m (n,) [rad, m]: needed when the joints are
+                compliant (:attr:`joint_stiffness`), whose springs' energy
+                ½·K_j·(q_j − θ_m,j)² is added; checked and unused otherwise.
 
-    def generalized_force(self, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+        Raises:
+            ShapeError, NonFiniteError: A bad ``q`` or ``motor``.
+            InvalidOptionError: Compliant joints and no ``motor``.
+        """
+        full = self._q(q)
+        compliant, stretch = self._joint_stretch(full, motor)
+        energy = self._segmented.spring_energy(full[self.z_q])
+        if compliant.size:
+            assert self.joint_stiffness is not None
+            energy += 0.5 * float(np.sum(self.joint_stiffness[compliant] * stretch**2))
+        return energy
+
+    def generalized_force(
+        self, q: ArrayLike, v: ArrayLike, motor: ArrayLike | None = None
+    ) -> NDArray[np.float64]:
         """τ_spring(q, v): the springs' and dampers' generalised force (model.nv,).
 
-        −∂U/∂z − D·ż on the virtual coordinates' rows, 0 on the joints' rows: add it to
-        the motors' torques in ``pin.aba``, ``pin.rnea`` (subtract) or a simulator's
+        −∂U/∂z − D·ż on the virtual coordinates' rows; −K_j·(q_j − θ_m,j) on a compliant
+        joint's row (its spring to the motor at θ_m,j); 0 on a rigid joint's row. Add it
+        to the motors' torques in ``pin.aba``, ``pin.rnea`` (subtract) or a simulator's
         dynamics.
 
         Args:
             q: A configuration of :attr:`model`, shape (model.nq,).
             v: A velocity, shape (model.nv,) [m/s, rad/s].
+            motor: The motors' angles θ_m (n,) [rad, m], needed when the joints are
+                compliant (:attr:`joint_stiffness`); checked and unused otherwise.
 
         Returns:
             [N, N·m] per velocity coordinate.
@@ -136,22 +196,28 @@ class DynamicsModel:
         Raises:
             ShapeError: A wrong shape.
             NonFiniteError: A NaN or inf.
+            InvalidOptionError: Compliant joints and no ``motor``.
         """
-        z = self._z(q)
+        full = self._q(q)
+        compliant, stretch = self._joint_stretch(full, motor)
         vel = as_array(v, (self.model.nv,), "v", " (a velocity of the dynamics model)")
         tau = np.zeros(self.model.nv)
-        force = -self._segmented.spring_force(z)
+        force = -self._segmented.spring_force(full[self.z_q])
         if self.damping is not None:
             force -= self.damping @ vel[self.z_v]
         tau[self.z_v] = force
+        if compliant.size:
+            assert self.joint_stiffness is not None
+            tau[self.theta_v[compliant]] = -self.joint_stiffness[compliant] * stretch
         return tau
 
     def spring_stiffness(self, q: ArrayLike) -> NDArray[np.float64]:
         """The springs' stiffness ∂²U/∂z² (d, d) at ``q`` [N/m, N, N·m/rad].
 
         The derivatives of :meth:`generalized_force` that an optimal-control solver
-        needs: ∂τ_z/∂z = −∂²U/∂z² and ∂τ_z/∂ż = −D (the joints' rows and columns are 0);
-        constant (:attr:`stiffness`) for planar arms.
+        needs: ∂τ_z/∂z = −∂²U/∂z² and ∂τ_z/∂ż = −D; constant (:attr:`stiffness`) for
+        planar arms. The joints' rows are uncoupled from z: a compliant joint's
+        ∂τ_j/∂q_j = −K_j (:attr:`joint_stiffness`), 0 for a rigid one.
 
         Args:
             q: A configuration of :attr:`model`, shape (model.nq,).
@@ -229,12 +295,14 @@ def dynamics_model(
         dyn.set_load(mass)
     model = pin.Model(dyn.model)  # the load as just set
     stiffness = dyn.linear_stiffness
+    joints = [model.getJointId(j) for j in arm.joint_names]
+    seg = dyn.segmented
     return DynamicsModel(
         model=model,
         segments=dyn.segmented.segments,
         payload=float(mass),
         joint_names=tuple(arm.joint_names),
-        theta_q=_frozen([model.joints[model.getJointId(j)].idx_q for j in arm.joint_names]),
+        theta_q=_frozen([model.joints[j].idx_q for j in joints]),
         theta_v=_frozen(dyn.theta_v),
         coordinates=tuple(dyn.coordinates),
         z_q=_frozen(dyn.z_q),
@@ -242,5 +310,11 @@ def dynamics_model(
         stiffness=None if stiffness is None else np.array(stiffness),
         damping=D,
         damping_ratio=zeta,
-        _segmented=dyn.segmented,
+        joint_stiffness=(
+            None
+            if not seg.compliant.size or seg.joint_stiffness is None
+            else np.array(seg.joint_stiffness)
+        ),
+        _segmented=seg,
+        _continuous=_frozen([model.joints[j].nq == 2 for j in joints], bool),
     )
