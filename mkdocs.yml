@@ -56,7 +56,7 @@ nav:
   - Errata in the paper: errata.md
   - Compensating IK: ik.md
   - Batches and maps: batches.md
-  - Vibration and simulation: dynamics.md
+  - "Dynamics: vibration and simulation": dynamics.md
   - Visualisation: visualisation.md
   - Your own robot: robot.md
   - The model in other tools: pinocchio.md
@@ -73,7 +73,7 @@ nav:
       - Deflection models: api/deflection.md
       - Inverse kinematics: api/ik.md
       - Error maps: api/workspace.md
-      - "semiflex_pin.dynamics": api/dynamics.md
+      - "Dynamics API: semiflex_pin.dynamics": api/dynamics.md
       - The paper: api/paper.md
       - Viewer: api/viz.md
       - Arm specs: api/spec.md
