@@ -37,6 +37,19 @@ def raises_exactly(exc_type: type[BaseException], message: str):
     return pytest.raises(exc_type, match="^" + re.escape(message) + "$")
 
 
+def public_methods(cls: type):
+    """(name, function) of every public method of ``cls``, the inherited ones included.
+
+    Class methods and static methods as their functions; properties are left out.
+    """
+    import inspect
+
+    for name, member in inspect.getmembers(cls):
+        function = getattr(member, "__func__", member)
+        if not name.startswith("_") and inspect.isfunction(function):
+            yield name, function
+
+
 def numerical_jacobian(f, x, eps: float = 1e-6) -> np.ndarray:
     """Central finite-difference Jacobian of f at x, shape f(x).shape + x.shape."""
     x = np.asarray(x, dtype=float)

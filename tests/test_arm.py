@@ -12,6 +12,7 @@ from helpers import (
     assert_close,
     assert_rigid,
     numerical_jacobian,
+    public_methods,
     raises_exactly,
     robot_urdf,
 )
@@ -954,22 +955,13 @@ def test_arm_model_needs_an_armature_for_aba(arm):
 
 
 # ---------------------------------------------------------------- the API page (issue 19)
-def _public_methods():
-    import inspect
-
-    for name, member in inspect.getmembers(sf.FlexibleArm):
-        function = getattr(member, "__func__", member)
-        if not name.startswith("_") and inspect.isfunction(function):
-            yield name, function
-
-
-@pytest.mark.parametrize("name", [name for name, _ in _public_methods()])
+@pytest.mark.parametrize("name", [name for name, _ in public_methods(sf.FlexibleArm)])
 def test_every_method_of_the_arm_documents_its_arguments_and_result(name):
     # the API page shows these docstrings (inherited methods included): each says what the
     # call does and names every argument, not "<function> of this arm"
     import inspect
 
-    function = dict(_public_methods())[name]
+    function = dict(public_methods(sf.FlexibleArm))[name]
     doc = inspect.getdoc(function)
     assert doc and not doc.startswith(":"), doc
     assert "of this arm." not in doc.splitlines()[0]

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from helpers import REPO, load_script
+from helpers import REPO, load_script, public_methods
 
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
 SKIP = re.compile(r"^<!-- skip: (.*\S) -->$")
@@ -268,21 +268,16 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
     assert "semiflex fk" in cli and "usage: semiflex reproduce" in cli
     arm_page = (site / "api" / "arm" / "index.html").read_text()
     assert "semiflex_pin.arm.FlexibleArm" in arm_page
-    # every method a user calls, the inherited ones included, with its docstring
-    for method in (
-        "from_urdf",
-        "forward_kinematics",
-        "deflection",
-        "tip_position",
-        "configuration",
-        "save_urdf",
-        "embed",
-        "split",
-        "deflection_indices",
-        "solve_ik",
-        "dynamics_model",
-    ):
-        assert f'id="semiflex_pin.arm.FlexibleArm.{method}"' in arm_page, method
+    # every method a user calls, the inherited ones included (tests/test_arm.py checks
+    # that each docstring documents its arguments and result), and the index maps
+    import semiflex_pin as sf
+
+    methods = [name for name, _ in public_methods(sf.FlexibleArm)]
+    assert {"from_urdf", "forward_kinematics", "deflection", "tip_position"} <= set(methods)
+    assert {"configuration", "save_urdf", "embed", "split", "dynamics_model"} <= set(methods)
+    shown = [*methods, "joint_indices", "deflection_indices"]
+    missing = [m for m in shown if f'id="semiflex_pin.arm.FlexibleArm.{m}"' not in arm_page]
+    assert not missing, f"FlexibleArm members without an entry on its API page: {missing}"
     assert "of this arm</p>" not in arm_page
     api = "\n".join(p.read_text() for p in (site / "api").rglob("*.html"))
     # the compiled chains are internal: no page
@@ -292,6 +287,32 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
     assert len(public) > 30
     missing = [m for m in public if f'id="{m}"' not in api]
     assert not missing, f"modules without an API page (docs/api/*.md): {missing}"
+
+
+def test_the_nav_names_every_page_apart():
+    # one "Dynamics" guide and one dynamics API entry, told apart by their titles
+    import yaml
+
+    def entries(items):
+        for item in items:
+            if isinstance(item, str):
+                continue
+            ((title, target),) = item.items()
+            if isinstance(target, list):
+                yield from entries(target)
+            else:
+                yield title, target
+
+    pages = list(entries(yaml.safe_load((REPO / "mkdocs.yml").read_text())["nav"]))
+    titles = [title.lower() for title, _ in pages]
+    assert len(set(titles)) == len(titles), sorted(titles)
+    nav = dict(pages)
+    assert [t for t in nav if "dynamics" in t.lower()] == [
+        "Dynamics: vibration and simulation",
+        "Dynamics API: semiflex_pin.dynamics",
+    ]
+    assert nav["Dynamics: vibration and simulation"] == "dynamics.md"
+    assert nav["Dynamics API: semiflex_pin.dynamics"] == "api/dynamics.md"
 
 
 def test_the_cli_reference_covers_every_subcommand():
