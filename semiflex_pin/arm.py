@@ -443,7 +443,9 @@ class FlexibleArm(ArmModel):
         joints (its ABA is ill-posed); this model has each flexible link as ``segments``
         segments carrying the link's mass and rotary inertia, and returns the springs and
         dampers as the generalised force ``generalized_force(q, v)`` to add to the
-        torques. See :func:`semiflex_pin.dynamics.dynamics_model`.
+        torques; with a beam model of compliant joints (``joint_stiffness``), the joints'
+        springs to their motors too (``generalized_force(q, v, motor=θ_m)``). See
+        :func:`semiflex_pin.dynamics.dynamics_model`.
 
         Args:
             segments: Segments per flexible link (None: the beam model's, 8 by default).
@@ -456,7 +458,8 @@ class FlexibleArm(ArmModel):
         Returns:
             The :class:`~semiflex_pin.dynamics.DynamicsModel`: ``.model`` (a new
             ``pin.Model``), the indices ``theta_q``, ``theta_v``, ``z_q``, ``z_v``,
-            ``generalized_force(q, v)``, ``stiffness``, ``damping``.
+            ``generalized_force(q, v, motor=None)``, ``stiffness``, ``damping``,
+            ``joint_stiffness``.
 
         Raises:
             InvalidOptionError: No BeamModel attached, a bad ``damping``, or a damping

@@ -252,6 +252,9 @@ def dynamics_model(
     ``"rayleigh"`` is α·M + β·K with ratio ζ at the two lowest modes (see
     :func:`~.simulation.damping_matrix`); it is built once, at θ.
 
+    The compliant joints of the beam model (``BeamModel(joint_stiffness=...)``) keep
+    their springs (:attr:`DynamicsModel.joint_stiffness`); the damping acts on z only.
+
     Args:
         arm_or_beam: A :class:`~semiflex_pin.arm.FlexibleArm` with a BeamModel attached,
             or the BeamModel.
