@@ -31,8 +31,8 @@ from .simulation import damping_matrix
 __all__ = ["DynamicsModel", "dynamics_model"]
 
 
-def _frozen(values: object, dtype: type = np.intp) -> NDArray[np.intp]:
-    arr: NDArray[np.intp] = np.array(values, dtype=dtype)
+def _frozen(values: object) -> NDArray[np.intp]:
+    arr: NDArray[np.intp] = np.array(values, dtype=np.intp)
     arr.flags.writeable = False
     return arr
 
@@ -319,5 +319,5 @@ def dynamics_model(
             else np.array(seg.joint_stiffness)
         ),
         _segmented=seg,
-        _continuous=_frozen([model.joints[j].nq == 2 for j in joints], bool),
+        _continuous=np.array([model.joints[j].nq == 2 for j in joints], dtype=bool),
     )
