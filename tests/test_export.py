@@ -320,3 +320,26 @@ def test_the_joint_spring_force_is_minus_the_gradient_of_its_energy(compliant):
         dm.generalized_force(q, np.zeros(dm.model.nv))
     with pytest.raises(sf.ShapeError, match="^motor"):
         dm.spring_energy(q, motor=[0.1])
+
+
+def test_a_continuous_joints_spring_stretch_is_wrapped():
+    # a continuous joint is (cos, sin) in q: the stretch to the motor is the angle between
+    # them in (-π, π], whatever turn the motor's angle is given in
+    from semiflex_pin.paper.rig import ReferenceRig
+
+    xml = REFERENCE_URDF.read_text().replace(
+        'name="joint2" type="revolute"', 'name="joint2" type="continuous"'
+    )
+    arm = sf.FlexibleArm.from_urdf(xml, tip_frame="tip")
+    beam = ReferenceRig.from_json().beam_model(arm, joint_stiffness={"joint2": 800.0})
+    arm.set_deflection_model(beam)
+    dm = arm.dynamics_model(segments=2)
+    iq = dm.theta_q[1]
+    q = dm.configuration([0.3, 3.1])
+    assert_close(q[iq : iq + 2], [np.cos(3.1), np.sin(3.1)], atol=0)
+    zero = np.zeros(dm.model.nv)
+    for motor, stretch in ((3.1 - 2 * np.pi + 0.01, -0.01), (-3.1, 6.2 - 2 * np.pi)):
+        tau = dm.generalized_force(q, zero, motor=[0.3, motor])[dm.theta_v]
+        assert_close(tau, [0.0, -800.0 * stretch], atol=1e-9)
+        energy = dm.spring_energy(q, motor=[0.3, motor]) - dm.spring_energy(q, motor=[0.3, 3.1])
+        assert energy == pytest.approx(400.0 * stretch**2, rel=1e-9)
