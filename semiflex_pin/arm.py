@@ -432,7 +432,7 @@ class FlexibleArm(ArmModel):
     def dynamics_model(
         self,
         segments: int | None = None,
-        payload: float = 0.0,
+        payload: float | Payload = 0.0,
         damping_ratio: float = 0.0,
         theta: ArrayLike | None = None,
         damping: str = "modal",
@@ -449,7 +449,8 @@ class FlexibleArm(ArmModel):
 
         Args:
             segments: Segments per flexible link (None: the beam model's, 8 by default).
-            payload: Mass at the tip frame [kg], >= 0, a point mass on the model.
+            payload: Mass at the tip frame [kg], >= 0, a point mass on the model; or a
+                :class:`~semiflex_pin.Payload` (at its centre of mass, with its inertia).
             damping_ratio: ζ >= 0 of the damping (0: none).
             theta: Joint angles (n,) [rad] whose modes set the damping; needed when
                 ``damping_ratio`` > 0.

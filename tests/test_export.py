@@ -247,6 +247,10 @@ def test_bad_options_are_refused(reference):
         sf.ShapeError, "v must have shape (14,) (a velocity of the dynamics model), got shape (2,)"
     ):
         dm.generalized_force(np.zeros(14), np.zeros(2))
+    with raises_exactly(sf.ParameterError, "payload must be >= 0 kg, got -1.0"):
+        reference.dynamics_model(segments=2, payload=-1.0)
+    with raises_exactly(sf.ShapeError, "payload must be a mass [kg] or a Payload, got True"):
+        reference.dynamics_model(segments=2, payload=True)
 
 
 @pytest.fixture(scope="module")
@@ -343,3 +347,32 @@ def test_a_continuous_joints_spring_stretch_is_wrapped():
         assert_close(tau, [0.0, -800.0 * stretch], atol=1e-9)
         energy = dm.spring_energy(q, motor=[0.3, motor]) - dm.spring_energy(q, motor=[0.3, 3.1])
         assert energy == pytest.approx(400.0 * stretch**2, rel=1e-9)
+
+
+def test_a_payload_body_sits_at_its_centre_of_mass_with_its_inertia(reference):
+    # sf.Payload: its mass at its centre of mass in the tip frame, with its inertia; the
+    # model's centre of mass and kinetic energy against the point mass and the body
+    # placed by hand (the tip frame's pose from Pinocchio's frame placement)
+    com, inertia = np.array([0.02, -0.01, 0.005]), np.diag([2e-3, 3e-3, 4e-3])
+    body = sf.Payload(3.0, com=tuple(com), inertia=inertia)
+    point = reference.dynamics_model(segments=2, payload=3.0)
+    dm = reference.dynamics_model(segments=2, payload=body)
+    assert dm.payload is body and point.payload == 3.0
+    z = np.random.default_rng(2).uniform(-1e-3, 1e-3, len(dm.coordinates))
+    q = dm.configuration(THETA_REF, z)
+    d0, d1 = point.model.createData(), dm.model.createData()
+    c0, c1 = pin.centerOfMass(point.model, d0, q), pin.centerOfMass(dm.model, d1, q)
+    pin.framesForwardKinematics(dm.model, d1, q)
+    tip = d1.oMf[dm.model.getFrameId(reference.tip_frame)]
+    total = sum(dm.model.inertias[j].mass for j in range(1, dm.model.njoints))
+    assert_close(c1 - c0, 3.0 * tip.rotation @ com / total, atol=1e-15)
+    # the body's rotation about its centre of mass adds ½·ωᵀ·I·ω to the kinetic energy
+    v = np.zeros(dm.model.nv)
+    v[dm.theta_v] = [0.0, 1.5]
+    J = pin.computeFrameJacobian(dm.model, d1, q, dm.model.getFrameId(reference.tip_frame))
+    omega = J[3:] @ v  # in the tip frame
+    vel = J[:3] @ v + np.cross(omega, com)  # the centre of mass's velocity, tip axes
+    T0 = pin.computeKineticEnergy(point.model, d0, q, v)
+    T1 = pin.computeKineticEnergy(dm.model, d1, q, v)
+    extra = 0.5 * 3.0 * (vel @ vel - (J[:3] @ v) @ (J[:3] @ v)) + 0.5 * omega @ inertia @ omega
+    assert T1 - T0 == pytest.approx(extra, rel=1e-12)

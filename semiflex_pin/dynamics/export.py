@@ -22,9 +22,10 @@ import pinocchio as pin
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..core import Payload
 from ..deflection.nonlinear import SegmentedBeams
 from ..exceptions import InvalidOptionError
-from ..validation import as_array, check_payload, non_negative
+from ..validation import as_array, non_negative
 from .model import dynamics_of
 from .simulation import damping_matrix
 
@@ -66,9 +67,11 @@ class DynamicsModel:
         model: The Pinocchio model, a copy owned by this object: the arm's joints and
             frames (same names; gravity of ``arm.model``), each flexible link as
             :attr:`segments` segments of virtual joints (``<link>_seg<s>_dx``, ...), the
-            payload as a point mass at the tip frame.
+            payload on the tip frame's body (a point mass at the tip frame, or a
+            :class:`~semiflex_pin.Payload` at its centre of mass with its inertia).
         segments: Segments per flexible link, k.
-        payload: Mass at the tip frame [kg].
+        payload: The payload on the model: a mass [kg] at the tip frame, or a
+            :class:`~semiflex_pin.Payload` with a centre of mass or an inertia.
         joint_names: The actuated joints, θ's order.
         theta_q: (n,) index in ``q`` of each θ (a continuous joint: of its cos; its sin
             follows).
@@ -87,7 +90,7 @@ class DynamicsModel:
 
     model: pin.Model
     segments: int
-    payload: float
+    payload: float | Payload
     joint_names: tuple[str, ...]
     theta_q: NDArray[np.intp]
     theta_v: NDArray[np.intp]
@@ -259,7 +262,9 @@ def dynamics_model(
         arm_or_beam: A :class:`~semiflex_pin.arm.FlexibleArm` with a BeamModel attached,
             or the BeamModel.
         segments: Segments per flexible link (None: the beam model's, 8 by default).
-        payload: Mass at the tip frame [kg], >= 0, a point mass on the model.
+        payload: Mass at the tip frame [kg], >= 0, a point mass on the model; or a
+            :class:`~semiflex_pin.Payload` (its mass at its centre of mass in the tip
+            frame, with its inertia).
         damping_ratio: ζ >= 0 (0: no damping).
         theta: Joint angles (n,) [rad] of the configuration whose modes set the damping;
             needed when ``damping_ratio`` > 0, unused otherwise.
@@ -287,15 +292,15 @@ def dynamics_model(
     dyn = dynamics_of(arm_or_beam, segments)
     arm = dyn.arm
     D = None
+    body = dyn.segmented.check_payload(payload)
     if theta is not None and zeta > 0:
-        eq = dyn.equilibrium(theta, payload)  # checks θ and the payload, sets the load
+        eq = dyn.segmented.equilibrium(arm.check_theta(theta), body)
+        dyn.set_load(body)
         M0, K0 = dyn.inertia(eq.q), dyn.tangent(eq.q)
         w2, Phi = scipy.linalg.eigh(K0, M0)
         D = damping_matrix(M0, K0, Phi, np.sqrt(np.maximum(w2, 0.0)), zeta, damping)
-        mass = eq.payload
     else:
-        mass = check_payload(payload)
-        dyn.set_load(mass)
+        dyn.set_load(body)
     model = pin.Model(dyn.model)  # the load as just set
     stiffness = dyn.linear_stiffness
     joints = [model.getJointId(j) for j in arm.joint_names]
@@ -303,7 +308,7 @@ def dynamics_model(
     return DynamicsModel(
         model=model,
         segments=dyn.segmented.segments,
-        payload=float(mass),
+        payload=body,
         joint_names=tuple(arm.joint_names),
         theta_q=_frozen([model.joints[j].idx_q for j in joints]),
         theta_v=_frozen(dyn.theta_v),

@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..core import ArmModel
+from ..core import ArmModel, Payload
 from ..deflection.beam import BeamModel
 from ..deflection.nonlinear import Equilibrium, SegmentedBeams, check_segments
 from ..exceptions import DynamicsWarning, InvalidOptionError, ParameterError, SingularityError
@@ -208,11 +208,12 @@ class SegmentedDynamics:
         """The arm."""
         return self._arm
 
-    def set_load(self, payload: float) -> None:
+    def set_load(self, payload: float | Payload) -> None:
         """Gravity of ``arm.model`` and the payload on the model (both read at each call).
 
         Args:
-            payload: Mass at the tip frame [kg] (checked by the caller).
+            payload: Mass at the tip frame [kg], or a :class:`~semiflex_pin.Payload`
+                (checked by the caller).
         """
         self.model.gravity = self._arm.model.gravity
         self.segmented.set_payload(payload)
