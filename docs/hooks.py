@@ -223,9 +223,7 @@ def api_modules(package: str) -> list[str]:
     paths = importlib.import_module(package).__path__
     names = [info.name for info in pkgutil.walk_packages(paths, f"{package}.")]
     return sorted(
-        n
-        for n in names
-        if not any(p.startswith("_") for p in n.split(".")) and not is_internal(n)
+        n for n in names if not any(p.startswith("_") for p in n.split(".")) and not is_internal(n)
     )
 
 
