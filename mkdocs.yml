@@ -57,9 +57,10 @@ nav:
   - Compensating IK: ik.md
   - Loads and joints: loads.md
   - Batches and maps: batches.md
-  - Dynamics: dynamics.md
+  - "Dynamics: vibration and simulation": dynamics.md
   - Visualisation: visualisation.md
   - Your own robot: robot.md
+  - The model in other tools: pinocchio.md
   - Performance: performance.md
   - CLI reference: cli.md
   - Examples: examples.md
@@ -73,7 +74,7 @@ nav:
       - Deflection models: api/deflection.md
       - Inverse kinematics: api/ik.md
       - Error maps: api/workspace.md
-      - Dynamics: api/dynamics.md
+      - "Dynamics API: semiflex_pin.dynamics": api/dynamics.md
       - The paper: api/paper.md
       - Viewer: api/viz.md
       - Arm specs: api/spec.md

@@ -406,6 +406,8 @@ def test_simulate_each_load_option_reaches_the_api(option, tmp_path, capsys):
     rows = list(csv.reader((out / "simulation.csv").read_text().splitlines()))
     for row, t, theta, tip in zip(rows[1:], sim.time, sim.theta, sim.tip):
         assert row == [f"{v:.10g}" for v in (t, *theta, *tip)]
+
+
 # ---------------------------------------------------------------------- --out first (issue 19)
 @pytest.mark.parametrize(
     ("argv", "computes"),

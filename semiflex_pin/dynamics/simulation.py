@@ -27,6 +27,7 @@ from .model import SegmentedDynamics, dynamics_of
 
 __all__ = [
     "Simulation",
+    "damping_matrix",
     "loads_of",
     "motion_of",
     "run_simulation",
@@ -296,14 +297,7 @@ def run_simulation(
         f"{duration:g} s in steps of {step:.3g} s)",
         "a shorter duration, or a larger dt (fewer, longer steps)",
     )
-    if zeta == 0:
-        D = None
-    elif damping == "modal":
-        MPhi = M0 @ Phi
-        D = (MPhi * (2 * zeta * omega)) @ MPhi.T
-    else:
-        w1, w2_ = omega[0], omega[min(1, d - 1)]
-        D = 2 * zeta * (w1 * w2_ / (w1 + w2_)) * M0 + 2 * zeta / (w1 + w2_) * K0
+    D = damping_matrix(M0, K0, Phi, omega, zeta, damping)
     x0 = np.zeros(d) if start == "undeformed" else dyn.state(eq)
     run = Collocation(dyn, motion, held, step, D, tol, omega[0], M0, K0, stages, loads_at, constant)
     X, V, evaluations = run.integrate(x0, np.zeros(d), steps)
@@ -406,6 +400,8 @@ def loads_of(loads: object) -> tuple[Callable[[float], tuple[Wrench, ...]] | Non
 
     at(0.0)  # a bad function fails before the run
     return at, False
+
+
 def simulation_bytes(steps: int, coordinates: int, joints: int) -> float:
     """Memory of a simulation's samples [bytes]: what :func:`run_simulation` allocates.
 
@@ -413,6 +409,39 @@ def simulation_bytes(steps: int, coordinates: int, joints: int) -> float:
     the tip (3) and the time, in float64 (the model and its Data exist before it).
     """
     return array_bytes((steps + 1, 2 * coordinates + 2 * joints + 4))
+
+
+def damping_matrix(
+    M: np.ndarray,
+    K: np.ndarray,
+    Phi: np.ndarray,
+    omega: np.ndarray,
+    ratio: float,
+    kind: str = "modal",
+) -> np.ndarray | None:
+    """The viscous damping D (d, d) of the virtual coordinates (see :func:`run_simulation`).
+
+    ``"modal"``: every mode gets the ratio ζ, D = M·Φ·diag(2ζω)·Φᵀ·M; ``"rayleigh"``:
+    D = α·M + β·K with ratio ζ at the two lowest modes.
+
+    Args:
+        M: (d, d) inertia of the virtual coordinates [kg, kg·m, kg·m²].
+        K: (d, d) tangent stiffness [N/m, N, N·m/rad].
+        Phi: (d, d) mass-normalised mode shapes (columns), ascending.
+        omega: (d,) their angular frequencies [rad/s].
+        ratio: ζ >= 0 (checked by the caller).
+        kind: ``"modal"`` or ``"rayleigh"`` (checked by the caller).
+
+    Returns:
+        D [N·s/m, N·s, N·m·s/rad], or None for ζ = 0.
+    """
+    if ratio == 0:
+        return None
+    if kind == "modal":
+        MPhi = M @ Phi
+        return np.asarray((MPhi * (2 * ratio * omega)) @ MPhi.T)
+    w1, w2 = omega[0], omega[min(1, omega.size - 1)]
+    return np.asarray(2 * ratio * (w1 * w2 / (w1 + w2)) * M + 2 * ratio / (w1 + w2) * K)
 
 
 def motion_of(
