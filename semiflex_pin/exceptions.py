@@ -59,6 +59,14 @@ class ParameterError(SemiflexError, ValueError):
     """A physical parameter out of its range (negative payload, non-positive E or length, ...)."""
 
 
+class OutOfPlaneError(ParameterError):
+    """A load with a part out of a planar arm's plane, which its in-plane rows would drop.
+
+    A force along the plane's normal, a torque about an axis in the plane, or a weight (of
+    the payload, of a body of the URDF) whose centre of mass is off the plane.
+    """
+
+
 class MeasurementError(SemiflexError, ValueError):
     """A measurement file that cannot be used (missing column, NaN, too few loads, ...)."""
 
@@ -131,6 +139,7 @@ __all__ = [
     "MissingDependencyError",
     "ModelLoadError",
     "NonFiniteError",
+    "OutOfPlaneError",
     "OutOfRangeError",
     "OutputError",
     "ParameterError",

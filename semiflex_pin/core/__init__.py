@@ -10,32 +10,42 @@ from .chain import PLANAR_TOL, ChainProgram, Work, frame_program, linearized_blo
 from .layout import ArmLayout, find_frame
 from .loads import (
     EXPRESSED,
+    PLANE_TOL,
     BoundWrench,
+    LoadPlane,
     Payload,
     Wrench,
+    arm_gravity,
     as_payload,
     batch_payloads,
     bind_wrenches,
+    load_plane,
+    planar_payload,
 )
 from .model import LINEARIZATION_WARN_ANGLE, ArmModel, DeflectionProvider
 
 __all__ = [
     "LINEARIZATION_WARN_ANGLE",
     "PLANAR_TOL",
+    "PLANE_TOL",
     "ArmLayout",
     "ArmModel",
     "BoundWrench",
     "ChainProgram",
     "DeflectionProvider",
     "EXPRESSED",
+    "LoadPlane",
     "Payload",
     "Work",
     "Wrench",
+    "arm_gravity",
     "as_payload",
     "batch_payloads",
     "bind_wrenches",
     "find_frame",
     "frame_program",
+    "load_plane",
     "linearized_block",
+    "planar_payload",
     "program",
 ]

@@ -25,20 +25,28 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import ParameterError, ShapeError, UnknownNameError
+from ..exceptions import OutOfPlaneError, ParameterError, ShapeError, UnknownNameError
+from ..urdf import ROW_ORDER
 from ..validation import as_array, check_payload, check_payloads, is_numeric
+from .layout import ArmLayout
 
 __all__ = [
     "EXPRESSED",
     "INERTIA_TOL",
+    "PLANE_TOL",
     "BoundWrench",
+    "LoadPlane",
     "Payload",
     "Wrench",
+    "arm_gravity",
     "as_payload",
     "batch_payloads",
     "bind_wrenches",
+    "load_plane",
+    "planar_payload",
 ]
 
 #: The frames a wrench may be expressed in.
@@ -47,6 +55,16 @@ EXPRESSED = ("world", "local")
 #: Relative tolerance of the inertia checks (symmetry, positive semi-definiteness, triangle
 #: inequality), relative to the largest entry.
 INERTIA_TOL = 1e-9
+
+#: Relative tolerance of the in-plane check of a planar arm's loads
+#: (:class:`LoadPlane`): a force along the plane's normal is refused beyond this fraction of
+#: the force's magnitude, a moment about an axis in the plane beyond this fraction of
+#: |torque| + L·|force| (L the arm's size), gravity along the normal beyond this fraction of
+#: |g|, a centre of mass off the plane beyond this fraction of L. 1e-6 passes the round-off
+#: of loads computed in float32 (6e-8 per operation) and of the URDF's geometry, and what
+#: it lets through changes a deflection by 1e-6 of the load's own, far below the model's
+#: accuracy.
+PLANE_TOL = 1e-6
 
 
 def _read_only(arr: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -322,12 +340,15 @@ def _rows(value: object, name: str, unit: str) -> NDArray[np.float64]:
 
 
 class _Frames(Protocol):
-    """What :func:`bind_wrenches` needs of an arm: its frame resolver and frame names."""
+    """What :func:`bind_wrenches` needs of an arm: its frames and its plane (if planar)."""
 
     def frame_id(self, name: str) -> int: ...  # noqa: D102
 
     @property
     def frame_names(self) -> tuple[str, ...]: ...  # noqa: D102
+
+    @property
+    def load_plane(self) -> LoadPlane | None: ...  # noqa: D102
 
 
 @dataclass(frozen=True)
@@ -366,6 +387,8 @@ def bind_wrenches(arm: _Frames, loads: object, count: int | None = None) -> tupl
         UnknownNameError: A frame the arm does not have (the message names the closest).
         ShapeError: A wrench with rows per configuration in a single call, or with a number
             of rows other than the batch's.
+        OutOfPlaneError: On a planar arm, a wrench (any of its rows) with a part out of
+            the arm's plane (:meth:`LoadPlane.check_wrench`).
     """
     if loads is None:
         return ()
@@ -387,12 +410,49 @@ def bind_wrenches(arm: _Frames, loads: object, count: int | None = None) -> tupl
                     "takes one configuration: give force and torque as 3 numbers"
                 )
             raise ShapeError(f"{item!r} has {rows} rows, but the batch has {count} configurations")
-        out.append(
-            BoundWrench(
-                _frame(arm, item.frame), item.expressed == "local", item.force, item.torque, item
-            )
+        bound = BoundWrench(
+            _frame(arm, item.frame), item.expressed == "local", item.force, item.torque, item
         )
+        plane = arm.load_plane
+        if plane is not None:
+            plane.check_wrench(bound, item.frame)
+        out.append(bound)
     return tuple(out)
+
+
+def planar_payload(arm: _Frames, payload: object) -> None:
+    """Refuse, on a planar arm, a payload whose centre of mass is off its plane.
+
+    Args:
+        arm: The arm.
+        payload: A :class:`Payload`, a mass [kg] or a batch's masses, checked already (a
+            point mass sits at the tip frame's origin: refused when that is off the plane).
+
+    Raises:
+        OutOfPlaneError: Its centre of mass off the plane (its weight's moment is out of it).
+    """
+    plane = arm.load_plane
+    if plane is None:
+        return
+    if isinstance(payload, Payload):
+        plane.check_payload(payload)
+    elif plane.offsets[plane.tip_frame_id] != 0.0:
+        heaviest = float(np.max(payload, initial=0.0))
+        if heaviest > 0:
+            plane.check_payload(Payload(heaviest))
+
+
+def arm_gravity(arm: _Gravity) -> NDArray[np.float64]:
+    """Gravity of ``arm.model`` in its world frame [m/s²], read now: the one place it is read.
+
+    Raises:
+        OutOfPlaneError: On a planar arm, a gravity with a part along the plane's normal.
+    """
+    gravity: NDArray[np.float64] = arm.model.gravity.linear
+    plane = arm.load_plane
+    if plane is not None:
+        plane.check_gravity(gravity)
+    return gravity
 
 
 def _frame(arm: _Frames, name: str) -> int:
@@ -408,3 +468,207 @@ def _frame(arm: _Frames, name: str) -> int:
                 candidates=close or err.candidates,
             ) from None
         raise
+
+
+# ---------------------------------------------------------------------- planar arms
+def _text(values: NDArray[np.float64]) -> str:
+    """A vector as ``(a, b, c)`` with 6 significant digits (no negative zeros)."""
+    return "(" + ", ".join(f"{v:.6g}" for v in np.asarray(values, dtype=float) + 0.0) + ")"
+
+
+@dataclass(frozen=True, eq=False)
+class LoadPlane:
+    """The plane of a planar arm, where every load must lie (see :func:`load_plane`).
+
+    A planar arm's deflection rows (δx, δy, dφ) are in each O_i^I's x-y plane: a load
+    with a part out of that plane (a force along the normal, a torque about an axis in
+    the plane, a weight whose centre of mass is off the plane) would be dropped by them.
+    Every moving joint of the arm turns about the normal (or slides across it), so the
+    normal's components in any frame of the arm, and the distance of any frame from the
+    plane, are the same at every θ and every planar deflection: they are taken once, at
+    θ = 0.
+
+    Attributes:
+        normal: The plane's unit normal in the world frame of ``arm.model``.
+        normals: (nframes, 3) the normal in each frame's own axes.
+        offsets: (nframes,) signed distance of each frame's origin from the plane [m].
+        origin: A point of the plane in the world frame [m] (O_1^I at θ = 0).
+        length: The arm's size [m] (the farthest frame from :attr:`origin`): the lever
+            the tolerance of a moment is taken at.
+        tip_frame_id: Pinocchio index of the tip frame (the payload's frame).
+        rows: The planar rows' names, for the messages.
+    """
+
+    normal: NDArray[np.float64]
+    normals: NDArray[np.float64]
+    offsets: NDArray[np.float64]
+    origin: NDArray[np.float64]
+    length: float
+    tip_frame_id: int
+    rows: tuple[str, ...]
+
+    def _refuse(self, what: str, part: str, normal: NDArray[np.float64], axes: str) -> None:
+        raise OutOfPlaneError(
+            f"{what} is not in the plane of this planar arm (normal {_text(np.round(normal, 12))} "
+            f"in {axes}): {part}, which its in-plane rows ({', '.join(self.rows)}) would "
+            "drop; load the arm with dofs='spatial' to take it"
+        )
+
+    def check_wrench(self, bound: BoundWrench, frame: str) -> None:
+        """Refuse a wrench (every row of it) with a part out of the plane.
+
+        Its force along the normal, and its moment about axes in the plane at the plane:
+        its torque's in-plane part plus its force's moment from its frame's distance to
+        the plane.
+        """
+        fid = bound.frame_id
+        n = self.normals[fid] if bound.local else self.normal
+        force = np.atleast_2d(bound.force)
+        torque = np.atleast_2d(bound.torque)
+        along = force @ n
+        inplane_force = force - along[:, None] * n
+        moment = torque - (torque @ n)[:, None] * n + self.offsets[fid] * np.cross(n, inplane_force)
+        size = np.linalg.norm(force, axis=1)
+        scale = np.linalg.norm(torque, axis=1) + self.length * size
+        bad_force = np.abs(along) > PLANE_TOL * size
+        bad_moment = np.linalg.norm(moment, axis=1) > PLANE_TOL * scale
+        bad = np.flatnonzero(bad_force | bad_moment)
+        if not bad.size:
+            return
+        r = int(bad[0])
+        what = repr(bound.wrench) + (f" (row {r})" if bound.force.ndim == 2 else "")
+        parts = []
+        if bad_force[r]:
+            parts.append(f"its force has {along[r] + 0.0:.6g} N along the normal")
+        if bad_moment[r]:
+            lever = ""
+            if abs(self.offsets[fid]) * size[r] > PLANE_TOL * scale[r]:
+                lever = f" (its frame is {self.offsets[fid] + 0.0:.6g} m off the plane)"
+            parts.append(f"it has a moment {_text(moment[r])} N·m about axes in the plane{lever}")
+        axes = f"the axes of frame {frame!r}" if bound.local else "the world frame"
+        self._refuse(what, " and ".join(parts), n, axes)
+
+    def check_payload(self, body: Payload) -> None:
+        """Refuse a payload body whose centre of mass is off the plane (its weight's moment)."""
+        n = self.normals[self.tip_frame_id]
+        off = float(self.offsets[self.tip_frame_id] + body.com @ n)
+        if body.mass > 0 and abs(off) > PLANE_TOL * (self.length + float(np.linalg.norm(body.com))):
+            self._refuse(
+                repr(body),
+                f"its centre of mass is {off + 0.0:.6g} m off the plane (its weight's moment "
+                "is out of the plane)",
+                n,
+                "the tip frame's axes",
+            )
+
+    def check_gravity(self, gravity: NDArray[np.float64]) -> None:
+        """Refuse a gravity (world frame [m/s²]) with a part along the normal."""
+        g = gravity.tolist()
+        n0, n1, n2 = self.normal.tolist()
+        along = g[0] * n0 + g[1] * n1 + g[2] * n2
+        if along * along > PLANE_TOL**2 * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]):
+            self._refuse(
+                f"gravity {_text(gravity)} m/s² (arm.model.gravity.linear)",
+                f"it has {along + 0.0:.6g} m/s² along the normal",
+                self.normal,
+                "the world frame",
+            )
+
+    def check_body(self, name: str, mass: float, com: NDArray[np.float64]) -> None:
+        """Refuse a body of the URDF whose centre of mass is off the plane.
+
+        Args:
+            name: The URDF link the body is.
+            mass: Its mass [kg].
+            com: Its centre of mass in the world frame at θ = 0 [m].
+        """
+        off = float((com - self.origin) @ self.normal)
+        if mass > 0 and abs(off) > PLANE_TOL * self.length:
+            self._refuse(
+                f"the body of link {name!r} ({mass:.6g} kg)",
+                f"its centre of mass is {off + 0.0:.6g} m off the plane (its weight's moment "
+                "is out of the plane)",
+                self.normal,
+                "the world frame",
+            )
+
+
+class _Gravity(Protocol):
+    """What :func:`arm_gravity` needs of an arm."""
+
+    @property
+    def model(self) -> pin.Model: ...  # noqa: D102
+
+    @property
+    def load_plane(self) -> LoadPlane | None: ...  # noqa: D102
+
+
+class _Arm(Protocol):
+    """What :func:`load_plane` needs of an arm."""
+
+    @property
+    def dofs(self) -> str: ...  # noqa: D102
+
+    @property
+    def model(self) -> pin.Model: ...  # noqa: D102
+
+    @property
+    def layout(self) -> ArmLayout: ...  # noqa: D102
+
+
+def load_plane(arm: _Arm) -> LoadPlane | None:
+    """The plane of a planar arm whose loads must lie in it, or None (nothing to check).
+
+    None for a spatial arm, an arm without flexible links (its joints' deflection takes
+    every load), and a planar arm whose links do not all bend in one plane (O_i^I's z
+    axes not parallel, O_i^I off one plane, or a moving joint that turns about another
+    axis or slides along the normal): each link's rows are then in its own plane, which
+    moves with θ.
+
+    Args:
+        arm: The arm (an :class:`~semiflex_pin.core.ArmModel`).
+    """
+    layout = arm.layout
+    if arm.dofs != "planar" or not layout.ideal_frame_ids:
+        return None
+    model = arm.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, layout.neutral)
+    first = data.oMf[layout.ideal_frame_ids[0]]
+    normal = np.array(first.rotation[:, 2])
+    origin = np.array(first.translation)
+    points = np.array([f.translation for f in data.oMf])
+    length = max(float(np.linalg.norm(points - origin, axis=1).max()), 1e-3)
+    for fid in layout.ideal_frame_ids:
+        placement = data.oMf[fid]
+        if (
+            np.linalg.norm(np.cross(placement.rotation[:, 2], normal)) > PLANE_TOL
+            or abs(float((placement.translation - origin) @ normal)) > PLANE_TOL * length
+        ):
+            return None
+    theta_q = {int(q) for q in layout.theta_q_indices}
+    for j in range(1, model.njoints):
+        jmodel = model.joints[j]
+        mimic = jmodel.shortname() == "JointModelMimic"
+        if j in layout.virtual_joint_ids or not (mimic or int(jmodel.idx_q) in theta_q):
+            continue
+        jdata = jmodel.createData()
+        jmodel.calc(jdata, layout.neutral)
+        rotation = data.oMi[j].rotation
+        for column in np.asarray(jdata.S).reshape(6, -1).T:
+            linear, angular = rotation @ column[:3], rotation @ column[3:]
+            if (
+                np.linalg.norm(np.cross(angular, normal)) > PLANE_TOL * np.linalg.norm(angular)
+                or abs(float(linear @ normal)) > PLANE_TOL * np.linalg.norm(linear)
+            ):
+                return None
+    normals = np.array([f.rotation.T @ normal for f in data.oMf])
+    return LoadPlane(
+        normal=_read_only(normal),
+        normals=_read_only(normals),
+        offsets=_read_only((points - origin) @ normal),
+        origin=_read_only(origin),
+        length=length,
+        tip_frame_id=int(layout.tip_frame_id),
+        rows=ROW_ORDER["planar"],
+    )

@@ -21,7 +21,7 @@ from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
 from ..validation import as_array
 from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
-from .loads import Payload, Wrench
+from .loads import LoadPlane, Payload, Wrench, load_plane
 
 __all__ = [
     "LINEARIZATION_WARN_ANGLE",
@@ -371,6 +371,15 @@ class ArmModel:
             fid = self._frame_ids[name] = find_frame(self.model, name)
         return fid
 
+    @property
+    def load_plane(self) -> LoadPlane | None:
+        """The plane a planar arm's loads must lie in (:func:`~semiflex_pin.core.load_plane`).
+
+        None when there is nothing to check (a spatial arm, no flexible link, links that
+        do not all bend in one plane). Built on first use, from ``model`` at θ = 0.
+        """
+        return self.layout.memo(("loads", "plane"), _plane_of, self)[0]
+
     @cached_property
     def visual_model(self) -> pin.GeometryModel:
         """Visual geometry of the extended model (built on first use).
@@ -695,3 +704,8 @@ class ArmModel:
             f"{type(self).__name__}(joints={list(self.joint_names)}, flexible_links="
             f"{list(self.flexible_links)}{skipped}, dofs={self.dofs!r}, tip={self.tip_frame!r})"
         )
+
+
+def _plane_of(arm: ArmModel) -> tuple[LoadPlane | None]:
+    """:func:`load_plane` in a tuple (the layout's cache keeps no None)."""
+    return (load_plane(arm),)

@@ -12,7 +12,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..core.loads import Payload, Wrench, batch_payloads, bind_wrenches
+from ..core.loads import (
+    Payload,
+    Wrench,
+    arm_gravity,
+    batch_payloads,
+    bind_wrenches,
+    planar_payload,
+)
 from ..exceptions import (
     BeamRangeWarning,
     InvalidOptionError,
@@ -245,6 +252,9 @@ class BeamModel(DeflectionModel):
             if any(name in att.links for att in attachments)
         }
         check_merged_inertias(arm, data, carriers)
+        if m:
+            first = model.frames[arm.frame_id(infos[0].link)].parentJoint
+            _check_planar_bodies(arm, data, first)
         # compliances, rotated from the beam frame into O_i^I
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         self.body_compliance = np.zeros((m, 6, 3))
@@ -339,8 +349,8 @@ class BeamModel(DeflectionModel):
         return None if self._joint_stiffness is None else self._joint_stiffness.copy()
 
     def _gravity(self) -> list[float]:
-        """Gravity of ``arm.model`` in the world frame [m/s²], read at each call."""
-        gravity: list[float] = self.arm.model.gravity.linear.tolist()
+        """Gravity of ``arm.model`` in the world frame [m/s²], read (and checked) at each call."""
+        gravity: list[float] = arm_gravity(self.arm).tolist()
         return gravity
 
     def _loads(
@@ -364,6 +374,7 @@ class BeamModel(DeflectionModel):
             )
         else:
             mass, body = batch_payloads(payload, count)
+        planar_payload(self.arm, mass if body is None else body)
         bound = bind_wrenches(self.arm, loads, count) if loads else ()
         signature: Signature = (body is not None, tuple((b.frame_id, b.local) for b in bound))
         X: list[float | np.ndarray] = [] if body is None else body.first_moment.tolist()
@@ -802,6 +813,37 @@ class BeamModel(DeflectionModel):
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
             f"include_self_weight={self.include_self_weight}{extra})"
         )
+
+
+def _check_planar_bodies(arm: ArmModel, data: pin.Data, carrier: int) -> None:
+    """Refuse, on a planar arm, a URDF body that loads the links from off the plane.
+
+    Every URDF link with a mass, moved by joint ``carrier`` (the first flexible link's) or
+    beyond it: its weight's moment about axes in the plane would be dropped by the rows.
+
+    Args:
+        arm: The arm.
+        data: Data of ``arm.model`` after the frames' placements at θ = 0.
+        carrier: The joint that carries the first flexible link.
+
+    Raises:
+        OutOfPlaneError: A body's centre of mass off the plane.
+    """
+    plane = arm.load_plane
+    if plane is None:
+        return
+    model = arm.model
+    beyond = set(model.subtrees[carrier])
+    names = set(arm.frame_names)
+    for link in arm.extended.urdf.robot.links:
+        inertial = link.inertial
+        if inertial is None or not inertial.mass or link.name not in names:
+            continue
+        fid = arm.frame_id(link.name)
+        if model.frames[fid].parentJoint not in beyond:
+            continue
+        origin = np.zeros(3) if inertial.origin is None else np.asarray(inertial.origin)[:3, 3]
+        plane.check_body(link.name, float(inertial.mass), data.oMf[fid].act(origin))
 
 
 def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> dict:

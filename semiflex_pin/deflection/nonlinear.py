@@ -25,7 +25,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenches
+from ..core.loads import (
+    Payload,
+    Wrench,
+    arm_gravity,
+    as_payload,
+    batch_payloads,
+    bind_wrenches,
+    planar_payload,
+)
 from ..exceptions import InvalidOptionError, ShapeError
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import check_workers
@@ -548,8 +556,10 @@ class SegmentedBeams:
             ShapeError, NonFiniteError, ParameterError: Not a mass >= 0 nor a Payload.
         """
         if type(payload) is float and 0.0 <= payload < math.inf:
+            planar_payload(self.beam.arm, payload)
             return payload
         body = as_payload(payload)
+        planar_payload(self.beam.arm, body)
         return body.mass if body.is_point else body
 
     def bind(self, loads: object, count: int | None = None) -> tuple[SegmentLoad, ...]:
@@ -729,7 +739,7 @@ class SegmentedBeams:
         body = self.check_payload(payload)
         bound = self.bind(loads)
         with self._lock:
-            return self._solve(theta, body, self.beam.arm.model.gravity.linear.copy(), bound)
+            return self._solve(theta, body, arm_gravity(self.beam.arm).copy(), bound)
 
     def _solve(
         self,
@@ -899,8 +909,9 @@ class SegmentedBeams:
         thetas = self.beam.check_thetas(thetas)
         masses, body = batch_payloads(payloads, len(thetas))
         bodies = masses if body is None else body
+        planar_payload(self.beam.arm, bodies)
         bound = self.bind(loads, len(thetas))
-        gravity = self.beam.arm.model.gravity.linear.copy()
+        gravity = arm_gravity(self.beam.arm).copy()
         if kind in ("joints", "joint_jacobian") and not self.compliant.size:
             n = thetas.shape[1]
             return np.zeros((len(thetas), n) + ((n,) if kind == "joint_jacobian" else ()))
@@ -991,7 +1002,7 @@ class SegmentedBeams:
         body = self.check_payload(payload)
         bound = self.bind(loads)
         with self._lock:
-            eq = self._solve(theta, body, self.beam.arm.model.gravity.linear.copy(), bound)
+            eq = self._solve(theta, body, arm_gravity(self.beam.arm).copy(), bound)
             pin.framesForwardKinematics(self.model, self.data, eq.q)
             oMf = self.data.oMf
             return {
