@@ -218,19 +218,38 @@ def external_forces(arm, model, data, loads):
 
 
 def random_wrenches(rng, arm, count: int = 3, scale: float = 20.0):
-    """``count`` random ``sf.Wrench`` at random frames of the arm, world or local."""
+    """``count`` random ``sf.Wrench`` at random frames of the arm, world or local.
+
+    On a planar arm (one with ``arm.load_plane``) they lie in its plane, as it requires:
+    at frames on the plane, forces across its normal and torques about it.
+    """
     import semiflex_pin as sf
 
+    plane = arm.load_plane
     names = [f.name for f in arm.model.frames][1:]
-    return [
-        sf.Wrench(
-            names[int(rng.integers(len(names)))],
-            rng.normal(size=3) * scale,
-            rng.normal(size=3) * scale / 10,
-            "world" if rng.random() < 0.5 else "local",
-        )
-        for _ in range(count)
-    ]
+    if plane is not None:
+        names = [n for n in names if abs(plane.offsets[arm.frame_id(n)]) < 1e-12]
+    out = []
+    for _ in range(count):
+        name = names[int(rng.integers(len(names)))]
+        force, torque = rng.normal(size=3) * scale, rng.normal(size=3) * scale / 10
+        expressed = "world" if rng.random() < 0.5 else "local"
+        if plane is not None:
+            n = plane.normals[arm.frame_id(name)] if expressed == "local" else plane.normal
+            force, torque = force - (force @ n) * n, (torque @ n) * n
+        out.append(sf.Wrench(name, force, torque, expressed))
+    return out
+
+
+def in_plane_payload(arm, payload):
+    """A payload body moved into a planar arm's plane (its com's normal part removed)."""
+    import semiflex_pin as sf
+
+    plane = arm.load_plane
+    if plane is None or not isinstance(payload, sf.Payload):
+        return payload
+    n = plane.normals[plane.tip_frame_id]
+    return sf.Payload(payload.mass, payload.com - (payload.com @ n) * n, payload.inertia)
 
 
 def panda_arm():

@@ -89,7 +89,7 @@ def test_wrench_rows_broadcast_and_are_checked():
 
 def test_wrenches_bind_to_frames_by_name():
     arm = sf.load_reference_arm()
-    (bound,) = bind_wrenches(arm, [sf.Wrench("tip", force=(0, -50, 0))])
+    (bound,) = bind_wrenches(arm, [sf.Wrench("tip", force=(0, 0, -50))])
     assert bound.frame_id == arm.frame_id("tip") and not bound.local
     assert bind_wrenches(arm, None) == ()
     with pytest.raises(sf.UnknownNameError) as info:

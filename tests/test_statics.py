@@ -20,6 +20,7 @@ from helpers import (
     SKEW_URDF,
     assert_close,
     external_forces,
+    in_plane_payload,
     numerical_jacobian,
     panda_arm,
     payload_model,
@@ -35,16 +36,23 @@ ALU = sf.Material.aluminium()
 RNG = np.random.default_rng(11)
 #: Gravity with a component along every axis of the world [m/s²].
 OBLIQUE = np.array([1.3, -4.1, -8.7])
+#: Gravity oblique in the x-y plane, the plane of the planar chains (flat, mimic) [m/s²]:
+#: a planar arm refuses gravity along its normal.
+IN_PLANE = np.array([1.3, -4.1, 0.0])
 
 
-def with_masses(urdf: str) -> str:
-    """``urdf`` with an inertial, off the link's axis, on every empty link ``l<i>``."""
+def with_masses(urdf: str, planar: bool = False) -> str:
+    """``urdf`` with an inertial, off the link's axis, on every empty link ``l<i>``.
+
+    ``planar``: the centres of mass in the x-y plane (a planar arm refuses bodies off it).
+    """
 
     def inertial(match: re.Match) -> str:
         i = int(match.group(2))
+        z = 0.0 if planar else -0.01 * i
         return (
             f'<link name="{match.group(1)}"><inertial><origin xyz="{0.1 * i} {0.02 * i} '
-            f'{-0.01 * i}"/><mass value="{0.4 + 0.3 * i}"/><inertia ixx="1e-3" ixy="0" '
+            f'{z}"/><mass value="{0.4 + 0.3 * i}"/><inertia ixx="1e-3" ixy="0" '
             'ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link>'
         )
 
@@ -62,10 +70,11 @@ def _arm(which: str) -> tuple[sf.FlexibleArm, sf.BeamModel]:
         arm = panda_arm()
         return arm, sf.BeamModel(arm, sf.CircularSection(0.1), ALU)
     urdf = {"skew": SKEW_URDF, "flat": PLANAR_URDF, "mimic": MIMIC_CHAIN}[which]
+    planar = which != "skew"
     arm = sf.FlexibleArm.from_urdf(
-        with_masses(urdf), dofs="spatial" if which == "skew" else "planar"
+        with_masses(urdf, planar), dofs="planar" if planar else "spatial"
     )
-    arm.model.gravity = pin.Motion(OBLIQUE, np.zeros(3))  # planar arms: partly in the plane
+    arm.model.gravity = pin.Motion(IN_PLANE if planar else OBLIQUE, np.zeros(3))
     return arm, sf.BeamModel(arm, sf.RectangularSection(0.05, 0.02), ALU)
 
 
@@ -202,7 +211,7 @@ def test_wrenches_payload_bodies_and_joint_torques_equal_pinocchios_rnea(robot):
         arm, sections, materials, joint_stiffness=dict(zip(arm.joint_names, stiffness))
     )
     rows = [0, 1, 5] if arm.dofs == "planar" else slice(None)
-    for payload in (0.0, sf.Payload(2.3, com=(0.04, -0.03, 0.02))):
+    for payload in (0.0, in_plane_payload(arm, sf.Payload(2.3, com=(0.04, -0.03, 0.02)))):
         for theta in RNG.uniform(-2.5, 2.5, (3, n)):
             loads = random_wrenches(RNG, arm)
             across, gravity, tau = rnea_loads(arm, theta, payload, loads)
@@ -240,7 +249,7 @@ def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
     compliant = sf.BeamModel(
         arm, beam.sections or sf.CircularSection(0.05), beam.materials or ALU, joint_stiffness=3e4
     )
-    payload = sf.Payload(1.7, com=(0.02, 0.05, -0.03))
+    payload = in_plane_payload(arm, sf.Payload(1.7, com=(0.02, 0.05, -0.03)))
     for theta in RNG.uniform(-2.5, 2.5, (2, n)):
         loads = random_wrenches(RNG, arm)
         J = compliant.jacobian(theta, payload, loads)
@@ -274,7 +283,13 @@ def test_rows_of_wrenches_run_as_the_single_calls(robot):
     thetas = RNG.uniform(-3, 3, (count, n))
     frame = arm.tip_frame
     forces, torques = RNG.normal(size=(count, 3)) * 30, RNG.normal(size=(count, 3))
-    loads = [sf.Wrench(frame, forces, torques, "local"), sf.Wrench(arm.base_frame, (1, 2, 3))]
+    push = np.array([1.0, 2.0, 3.0])
+    plane = arm.load_plane
+    if plane is not None:  # a planar arm takes loads in its plane only
+        n = plane.normals[arm.frame_id(frame)]
+        forces, torques = forces - np.outer(forces @ n, n), np.outer(torques @ n, n)
+        push -= (push @ plane.normal) * plane.normal
+    loads = [sf.Wrench(frame, forces, torques, "local"), sf.Wrench(arm.base_frame, push)]
     batch = compliant.batch(thetas, 1.5, loads=loads)
     joints = compliant.joint_deflection_batch(thetas, 1.5, loads=loads)
     for r in range(count):
