@@ -615,7 +615,14 @@ def _static_residual(seg, eq, loads) -> np.ndarray:
     return seg.springs(eq.z.ravel())[0] + tau[seg.z_v]
 
 
-def spatial_loads():
+def spatial_loads(dofs: str = "spatial"):
+    """A follower and a dead wrench; their in-plane parts for the planar arm (normal: the
+    tip's z, the world's y), which refuses the others."""
+    if dofs == "planar":
+        return [
+            sf.Wrench("tip", force=(0.0, -20.0, 0.0), torque=(0.0, 0.0, 2.0), expressed="local"),
+            sf.Wrench("link2_actual", force=(5.0, 0.0, -3.0), torque=(0.0, 1.0, 0.0)),
+        ]
     return [
         sf.Wrench("tip", force=(0.0, -20.0, 12.0), torque=(1.0, -0.5, 2.0), expressed="local"),
         sf.Wrench("link2_actual", force=(5.0, 8.0, -3.0), torque=(0.4, 1.0, -0.3)),
@@ -626,7 +633,7 @@ def spatial_loads():
 def test_the_loaded_equilibrium_balances_pinocchios_static_torque(dofs):
     arm = sf.load_reference_arm(dofs)
     beam = RIG.beam_model(arm, nonlinear=True, segments=4)
-    loads = spatial_loads()
+    loads = spatial_loads(dofs)
     eq = beam.segmented.equilibrium(np.radians([20.0, 30.0]), 3.0, loads)
     residual = _static_residual(beam.segmented, eq, loads)
     assert np.abs(residual).max() < 1e-9 * np.abs(beam.segmented.springs(eq.z.ravel())[0]).max()
@@ -636,7 +643,7 @@ def test_the_loaded_equilibrium_balances_pinocchios_static_torque(dofs):
 def test_jacobian_under_dead_and_follower_loads_matches_finite_differences(dofs):
     arm = sf.load_reference_arm(dofs)
     beam = RIG.beam_model(arm, nonlinear=True, segments=4)
-    loads = spatial_loads()
+    loads = spatial_loads(dofs)
     theta = np.radians([20.0, 30.0])
     J = beam.jacobian(theta, 3.0, loads)
     expected = numerical_jacobian(lambda t: beam(t, 3.0, loads), theta)

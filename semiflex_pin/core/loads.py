@@ -442,16 +442,23 @@ def planar_payload(arm: _Frames, payload: object) -> None:
             plane.check_payload(Payload(heaviest))
 
 
-def arm_gravity(arm: _Gravity) -> NDArray[np.float64]:
+def arm_gravity(arm: _Gravity, payload: object = 0.0) -> NDArray[np.float64]:
     """Gravity of ``arm.model`` in its world frame [m/s²], read now: the one place it is read.
 
+    Args:
+        arm: The arm.
+        payload: The call's payload (a mass [kg], a batch's masses or a :class:`Payload`):
+            gravity along a planar arm's normal is harmless only when nothing it bends
+            has a mass.
+
     Raises:
-        OutOfPlaneError: On a planar arm, a gravity with a part along the plane's normal.
+        OutOfPlaneError: On a planar arm, a gravity with a part along the plane's normal
+            that acts on a mass (the links', the bodies' or the payload's).
     """
     gravity: NDArray[np.float64] = arm.model.gravity.linear
     plane = arm.load_plane
     if plane is not None:
-        plane.check_gravity(gravity)
+        plane.check_gravity(gravity, payload)
     return gravity
 
 
@@ -493,6 +500,8 @@ class LoadPlane:
         normals: (nframes, 3) the normal in each frame's own axes.
         offsets: (nframes,) signed distance of each frame's origin from the plane [m].
         origin: A point of the plane in the world frame [m] (O_1^I at θ = 0).
+        mass: The mass the flexible links carry, their own included [kg]: the bodies of
+            the joint that moves the first flexible link and of every joint beyond it.
         length: The arm's size [m] (the farthest frame from :attr:`origin`): the lever
             the tolerance of a moment is taken at.
         tip_frame_id: Pinocchio index of the tip frame (the payload's frame).
@@ -503,6 +512,7 @@ class LoadPlane:
     normals: NDArray[np.float64]
     offsets: NDArray[np.float64]
     origin: NDArray[np.float64]
+    mass: float
     length: float
     tip_frame_id: int
     rows: tuple[str, ...]
@@ -561,12 +571,21 @@ class LoadPlane:
                 "the tip frame's axes",
             )
 
-    def check_gravity(self, gravity: NDArray[np.float64]) -> None:
-        """Refuse a gravity (world frame [m/s²]) with a part along the normal."""
+    def check_gravity(self, gravity: NDArray[np.float64], payload: object = 0.0) -> None:
+        """Refuse a gravity (world frame [m/s²]) with a part along the normal on a mass.
+
+        Args:
+            gravity: The gravity.
+            payload: A mass [kg], masses or a :class:`Payload`: with no mass on the links
+                (:attr:`mass` zero) and none in the payload, gravity loads nothing.
+        """
         g = gravity.tolist()
         n0, n1, n2 = self.normal.tolist()
         along = g[0] * n0 + g[1] * n1 + g[2] * n2
-        if along * along > PLANE_TOL**2 * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]):
+        if along * along <= PLANE_TOL**2 * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]):
+            return
+        mass = payload.mass if isinstance(payload, Payload) else np.max(payload, initial=0.0)
+        if self.mass > 0 or mass > 0:
             self._refuse(
                 f"gravity {_text(gravity)} m/s² (arm.model.gravity.linear)",
                 f"it has {along + 0.0:.6g} m/s² along the normal",
@@ -663,11 +682,16 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
             ):
                 return None
     normals = np.array([f.rotation.T @ normal for f in data.oMf])
+    first_link = model.frames[layout.ideal_frame_ids[0]].parentJoint  # O_1^I's link's joint
+    while first_link in layout.virtual_joint_ids:
+        first_link = model.parents[first_link]
+    mass = sum(model.inertias[j].mass for j in model.subtrees[first_link])
     return LoadPlane(
         normal=_read_only(normal),
         normals=_read_only(normals),
         offsets=_read_only((points - origin) @ normal),
         origin=_read_only(origin),
+        mass=float(mass),
         length=length,
         tip_frame_id=int(layout.tip_frame_id),
         rows=ROW_ORDER["planar"],

@@ -348,9 +348,13 @@ class BeamModel(DeflectionModel):
         """
         return None if self._joint_stiffness is None else self._joint_stiffness.copy()
 
-    def _gravity(self) -> list[float]:
-        """Gravity of ``arm.model`` in the world frame [m/s²], read (and checked) at each call."""
-        gravity: list[float] = arm_gravity(self.arm).tolist()
+    def _gravity(self, payload: object) -> list[float]:
+        """Gravity of ``arm.model`` in the world frame [m/s²], read (and checked) at each call.
+
+        Args:
+            payload: The call's payload mass(es) [kg] (see :func:`~semiflex_pin.core.arm_gravity`).
+        """
+        gravity: list[float] = arm_gravity(self.arm, payload).tolist()
         return gravity
 
     def _loads(
@@ -399,7 +403,7 @@ class BeamModel(DeflectionModel):
 
         Its values start with the deflection rows and the squared range estimates.
         """
-        args = (theta.tolist(), payload, *self._gravity(), math.sin, math.cos)
+        args = (theta.tolist(), payload, *self._gravity(payload), math.sin, math.cos)
         values = function(*args) if X is None else function(*args, X)
         ranges = values[self._size : self._size + self._out_shape[0]]
         if warn and ranges and max(ranges) > BEAM_RANGE_LIMIT**2:
@@ -428,7 +432,7 @@ class BeamModel(DeflectionModel):
         flat = out.reshape(count, int(np.prod(out.shape[1:])))
         width = flat.shape[1]
         needed = max(start_at + width, size + m)  # the values to read: these and the ranges
-        gravity = self._gravity()
+        gravity = self._gravity(payloads)
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
             rows = np.ascontiguousarray(thetas[start:stop].T)
@@ -508,7 +512,7 @@ class BeamModel(DeflectionModel):
         theta_arr = self.arm.check_theta(theta)
         mass, signature, X = self._loads(payload, loads, None)
         function = self.statics.program(signature).wrenches
-        args = (theta_arr.tolist(), float(mass), *self._gravity(), math.sin, math.cos)
+        args = (theta_arr.tolist(), float(mass), *self._gravity(mass), math.sin, math.cos)
         values = function(*args) if signature == PLAIN else function(*args, X)
         return np.array(values).reshape(-1, 6)
 
