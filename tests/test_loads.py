@@ -106,3 +106,160 @@ def test_wrenches_bind_to_frames_by_name():
     with pytest.raises(sf.ParameterError) as info:
         bind_wrenches(arm, [(0, 0, 1)])
     assert str(info.value) == "loads[0] must be an sf.Wrench, got (0, 0, 1)"
+
+
+# ---------------------------------------------------------------------- planar arms
+#: The advice that ends every refusal of a load out of a planar arm's plane.
+OUT = "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to take it"
+#: The reference arm's plane: its normal is world y (O0's z, each O_i^I's z).
+WORLD = "is not in the plane of this planar arm (normal (0, -1, 0) in the world frame)"
+LOCAL = "is not in the plane of this planar arm (normal (0, 0, 1) in the axes of frame 'tip')"
+TIP_AXES = "is not in the plane of this planar arm (normal (0, 0, 1) in the tip frame's axes)"
+THETA = np.radians([20.0, 30.0])
+
+PUSH_ALONG_NORMAL = sf.Wrench("tip", (0, 50, 0))
+TWIST_IN_PLANE = sf.Wrench("tip", torque=(5, 0, 0))
+TWIST_LOCAL = sf.Wrench("tip", torque=(5, 0, 0), expressed="local")
+OFF_PLANE_BODY = sf.Payload(1.0, com=(0, 0, 0.1))
+#: (payload, loads, message) of each load out of the reference arm's plane.
+OUT_OF_PLANE = {
+    "force along the normal": (
+        1.0,
+        [PUSH_ALONG_NORMAL],
+        f"{PUSH_ALONG_NORMAL!r} {WORLD}: its force has -50 N along the normal, {OUT}",
+    ),
+    "torque about an in-plane axis": (
+        1.0,
+        [TWIST_IN_PLANE],
+        f"{TWIST_IN_PLANE!r} {WORLD}: it has a moment (5, 0, 0) N·m about axes in the plane, "
+        f"{OUT}",
+    ),
+    "local torque about an in-plane axis": (
+        1.0,
+        [TWIST_LOCAL],
+        f"{TWIST_LOCAL!r} {LOCAL}: it has a moment (5, 0, 0) N·m about axes in the plane, {OUT}",
+    ),
+    "payload com off the plane": (
+        OFF_PLANE_BODY,
+        [],
+        f"Payload(1.0, com=(0.0, 0.0, 0.1)) {TIP_AXES}: its centre of mass is 0.1 m off the "
+        f"plane (its weight's moment is out of the plane), {OUT}",
+    ),
+}
+
+
+def _calls(arm: sf.FlexibleArm, payload, loads) -> dict:
+    """Every call of an arm that takes loads, single and batch, at THETA."""
+    thetas = np.stack([THETA, -THETA])
+    batch_payload = payload if isinstance(payload, sf.Payload) else [payload, payload]
+    return {
+        "deflection": lambda: arm.deflection(THETA, payload, loads=loads),
+        "joint_deflection": lambda: arm.joint_deflection(THETA, payload, loads=loads),
+        "tip_position": lambda: arm.tip_position(THETA, payload, loads=loads),
+        "deflection_batch": lambda: arm.deflection_batch(thetas, batch_payload, loads=loads),
+        "tip_position_batch": lambda: arm.tip_position_batch(thetas, batch_payload, loads=loads),
+        "jacobian": lambda: arm.deflection_model.jacobian(THETA, payload, loads),
+        "total_jacobian": lambda: arm.total_jacobian(THETA, payload, loads=loads),
+    }
+
+
+def _planar(nonlinear: bool) -> sf.FlexibleArm:
+    arm = sf.load_reference_arm()
+    beam = arm.deflection_model
+    arm.set_deflection_model(
+        sf.BeamModel(
+            arm, beam.sections, beam.materials, nonlinear=nonlinear, joint_stiffness=2e4
+        )
+    )
+    return arm
+
+
+@pytest.fixture(scope="module", params=[False, True], ids=["linear", "nonlinear"])
+def planar(request) -> sf.FlexibleArm:
+    return _planar(request.param)
+
+
+@pytest.mark.parametrize("case", list(OUT_OF_PLANE))
+def test_a_planar_arm_refuses_loads_out_of_its_plane(planar, case):
+    payload, loads, message = OUT_OF_PLANE[case]
+    for name, call in _calls(planar, payload, loads).items():
+        with pytest.raises(sf.OutOfPlaneError) as info:
+            call()
+        assert str(info.value) == message, name
+    assert issubclass(sf.OutOfPlaneError, sf.ParameterError)
+
+
+def test_a_planar_arm_refuses_gravity_along_its_normal(planar):
+    before = planar.model.gravity.linear.copy()
+    try:
+        for gravity, along in (([0.0, -9.81, 0.0], "9.81"), ([0.0, 0.5, -9.8], "-0.5")):
+            planar.model.gravity.linear = np.array(gravity)
+            shown = f"({gravity[0]:g}, {gravity[1]:g}, {gravity[2]:g})"
+            message = (
+                f"gravity {shown} m/s² (arm.model.gravity.linear) {WORLD}: it has {along} "
+                f"m/s² along the normal, {OUT}"
+            )
+            for name, call in _calls(planar, 1.0, []).items():
+                with pytest.raises(sf.OutOfPlaneError) as info:
+                    call()
+                assert str(info.value) == message, name
+    finally:
+        planar.model.gravity.linear = before
+    planar.deflection(THETA, 1.0)  # the arm is left as it was
+
+
+def test_a_batch_checks_every_row_of_a_wrench(planar):
+    thetas = np.stack([THETA, -THETA, THETA])
+    forces = np.array([[0.0, 0.0, -10.0], [0.0, 0.0, -20.0], [0.0, 3.0, -30.0]])
+    rows = sf.Wrench("tip", forces)
+    with pytest.raises(sf.OutOfPlaneError) as info:
+        planar.deflection_batch(thetas, 1.0, loads=[rows])
+    assert str(info.value) == (
+        f"{rows!r} (row 2) {WORLD}: its force has -3 N along the normal, {OUT}"
+    )
+    with pytest.raises(sf.OutOfPlaneError):
+        planar.tip_position_batch(thetas, 1.0, loads=[rows])
+    with pytest.raises(sf.OutOfPlaneError):
+        planar.deflection_model.batch_jacobian(thetas, 1.0, loads=[rows])
+    planar.deflection_batch(thetas[:2], 1.0, loads=[sf.Wrench("tip", forces[:2])])
+
+
+def test_in_plane_loads_and_round_off_are_taken(planar):
+    # in the plane: accepted; the round-off of loads computed in float32 (two roundings of
+    # its epsilon, 1.2e-7 of the load, off the plane) too, and the rows do not see it
+    push = sf.Wrench("tip", (3.0, 0.0, -50.0), (0.0, 2.0, 0.0))
+    body = sf.Payload(1.0, com=(0.05, 0.02, 0.0), inertia=np.diag([1e-3, 2e-3, 3e-3]))
+    tilt = 2 * np.finfo(np.float32).eps  # 1.2e-7
+    rough = sf.Wrench("tip", (3.0, 50.0 * float(tilt), -50.0), (2.0 * float(tilt), 2.0, 0.0))
+    rough_body = sf.Payload(1.0, com=(0.05, 0.02, 0.1 * float(tilt)), inertia=body.inertia)
+    exact = planar.deflection(THETA, body, loads=[push])
+    assert np.abs(exact).max() > 1e-5
+    np.testing.assert_allclose(
+        planar.deflection(THETA, rough_body, loads=[rough]), exact, rtol=1e-6, atol=0
+    )
+    planar.model.gravity.linear = np.array([0.0, 9.81 * float(tilt), -9.81])
+    try:
+        np.testing.assert_allclose(
+            planar.deflection(THETA, body, loads=[push]), exact, rtol=1e-6, atol=0
+        )
+    finally:
+        planar.model.gravity.linear = np.array([0.0, 0.0, -9.81])
+
+
+def test_a_spatial_arm_takes_loads_out_of_the_plane():
+    arm = sf.load_reference_arm("spatial")
+    assert arm.load_plane is None
+    for payload, loads, _ in OUT_OF_PLANE.values():
+        assert np.abs(arm.deflection(THETA, payload, loads=loads)[:, 2:5]).max() > 0
+
+
+def test_gravity_along_the_normal_of_a_massless_planar_arm_loads_nothing():
+    # a horizontal planar arm with no mass on its links and no payload: nothing to drop
+    urdf = sf.urdf_from_dh([[0.0, 0.0, 0.6, 0.0]])
+    arm = sf.FlexibleArm.from_urdf(urdf)
+    beam = sf.BeamModel(arm, sf.RectangularSection(0.02, 0.002), sf.Material.steel())
+    assert arm.load_plane is not None and arm.load_plane.mass == 0.0
+    assert arm.model.gravity.linear.tolist() == [0.0, 0.0, -9.81]  # along the normal
+    assert np.abs(beam([0.3], 0.0, [sf.Wrench("tip", (0.0, -0.5, 0.0))])).max() > 0
+    with pytest.raises(sf.OutOfPlaneError, match="it has -9.81 m/s² along the normal"):
+        beam([0.3], 0.1)
