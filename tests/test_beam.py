@@ -1115,3 +1115,67 @@ def test_vibration_refuses_mimic_joints_that_follow_a_joint_of_theta():
         "modelled: their inertia would be missing from the joints they follow",
     ):
         modes(arm, [0.3, 0.2], 1.0, count=2, segments=2)
+
+
+# ---------------------------------------------------------------------- planar arms' plane
+def planar_urdf(com_z: float = 0.0) -> str:
+    """A planar 2R (axes along z, links along x) with masses, a tool frame 5 cm off the
+    plane, and link 2's centre of mass ``com_z`` off it [m]."""
+    inertia = '<inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>'
+    return f"""<robot name="plane">
+  <link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l1"><inertial><origin xyz="0.25 0 0"/><mass value="1.0"/>{inertia}</inertial></link>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <link name="l2"><inertial><origin xyz="0.2 0 {com_z}"/><mass value="0.8"/>{inertia}</inertial></link>
+  <joint name="tj" type="fixed"><parent link="l2"/><child link="tip"/>
+    <origin xyz="0.4 0 0"/></joint>
+  <link name="tip"/>
+  <joint name="toolj" type="fixed"><parent link="l2"/><child link="tool"/>
+    <origin xyz="0.4 0 0.05"/></joint>
+  <link name="tool"/>
+</robot>"""
+
+
+OUT_OF_PLANE_ADVICE = (
+    "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to "
+    "take it"
+)
+
+
+@pytest.mark.parametrize("nonlinear", [False, True])
+def test_a_planar_arm_refuses_urdf_bodies_off_its_plane_at_set_up(nonlinear):
+    arm = sf.FlexibleArm.from_urdf(planar_urdf(com_z=0.03), tip_frame="tip")
+    with raises_exactly(
+        sf.OutOfPlaneError,
+        "the body of link 'l2' (0.8 kg) is not in the plane of this planar arm (normal "
+        "(0, 0, 1) in the world frame): its centre of mass is 0.03 m off the plane (its "
+        f"weight's moment is out of the plane), {OUT_OF_PLANE_ADVICE}",
+    ):
+        sf.BeamModel(arm, SECTION, ALU, nonlinear=nonlinear)
+    spatial = sf.FlexibleArm.from_urdf(planar_urdf(com_z=0.03), dofs="spatial", tip_frame="tip")
+    d = sf.BeamModel(spatial, SECTION, ALU, nonlinear=nonlinear)([0.3, 0.4], 0.0)
+    # the weight 3 cm off the plane twists link 1 and bends link 2 out of the plane
+    assert np.abs(d[:, 2:5]).max() > 1e-7
+    sf.BeamModel(sf.FlexibleArm.from_urdf(planar_urdf(), tip_frame="tip"), SECTION, ALU)
+
+
+def test_a_wrench_at_a_frame_off_the_plane_is_refused_for_its_moment():
+    # an in-plane force at the tool frame, 5 cm off the plane: its moment about axes in the
+    # plane twists the links; a torque about the normal there is in the plane
+    arm = sf.FlexibleArm.from_urdf(planar_urdf(), tip_frame="tip")
+    beam = sf.BeamModel(arm, SECTION, ALU)
+    arm.model.gravity.linear = np.array([0.0, -9.81, 0.0])  # in the plane x-y
+    push = sf.Wrench("tool", (0.0, -10.0, 0.0))
+    with raises_exactly(
+        sf.OutOfPlaneError,
+        f"{push!r} is not in the plane of this planar arm (normal (0, 0, 1) in the world "
+        "frame): it has a moment (0.5, 0, 0) N·m about axes in the plane (its frame is "
+        f"0.05 m off the plane), {OUT_OF_PLANE_ADVICE}",
+    ):
+        beam([0.3, 0.4], 1.0, [push])
+    twist = [sf.Wrench("tool", torque=(0.0, 0.0, 2.0)), sf.Wrench("tip", (0.0, -10.0, 0.0))]
+    assert np.abs(beam([0.3, 0.4], 1.0, twist)).max() > 0

@@ -997,3 +997,19 @@ def test_payload_bodies_and_bad_loads():
         arm.solve_ik([0.6, 0.3], loads=5)
     with raises_exactly(sf.ShapeError, "payload must be a mass [kg] or a Payload, got 'x'"):
         arm.solve_ik([0.6, 0.3], payload="x")
+
+
+def test_the_compensating_ik_of_a_planar_arm_refuses_loads_out_of_its_plane():
+    from test_loads import OUT_OF_PLANE, THETA
+
+    arm = sf.load_reference_arm()
+    target = arm.tip_position(THETA)[:2]
+    for payload, loads, message in OUT_OF_PLANE.values():
+        for call in (
+            lambda p=payload, w=loads: arm.solve_ik(target, p, loads=w),
+            lambda p=payload, w=loads: sf.tip_error(arm, THETA, target, p, loads=w),
+        ):
+            with pytest.raises(sf.OutOfPlaneError) as info:
+                call()
+            assert str(info.value) == message
+    assert arm.solve_ik(target, 1.0, loads=[sf.Wrench("tip", (0, 0, -50))]).reached

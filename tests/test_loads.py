@@ -260,6 +260,6 @@ def test_gravity_along_the_normal_of_a_massless_planar_arm_loads_nothing():
     beam = sf.BeamModel(arm, sf.RectangularSection(0.02, 0.002), sf.Material.steel())
     assert arm.load_plane is not None and arm.load_plane.mass == 0.0
     assert arm.model.gravity.linear.tolist() == [0.0, 0.0, -9.81]  # along the normal
-    assert np.abs(beam([0.3], 0.0, [sf.Wrench("tip", (0.0, -0.5, 0.0))])).max() > 0
+    assert np.abs(beam([0.3], 0.0, [sf.Wrench("tip", (0.0, -0.05, 0.0))])).max() > 0
     with pytest.raises(sf.OutOfPlaneError, match="it has -9.81 m/s² along the normal"):
         beam([0.3], 0.1)

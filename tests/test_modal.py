@@ -266,3 +266,31 @@ def test_the_spatial_reference_arm_vibrates_in_its_plane_as_the_planar_one():
     eq = spatial.equilibrium(THETA_REF, 3.0)
     rest = spatial.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
     assert np.abs(energy - energy[0]).max() < 2e-6 * (energy[0] - rest)  # measured 9e-7
+
+
+def test_the_modes_of_a_planar_arm_refuse_loads_out_of_its_plane():
+    from test_loads import OUT_OF_PLANE, THETA
+
+    arm = sf.load_reference_arm()
+    for payload, loads, message in OUT_OF_PLANE.values():
+        with pytest.raises(sf.OutOfPlaneError) as info:
+            arm.modes(THETA, payload, segments=2, loads=loads)
+        assert str(info.value) == message
+    arm.model.gravity.linear = np.array([0.0, -9.81, 0.0])
+    with pytest.raises(sf.OutOfPlaneError, match="it has 9.81 m/s² along the normal"):
+        arm.modes(THETA, 1.0, segments=2)
+
+
+def test_planar_modes_see_only_the_payload_inertia_about_the_normal():
+    # the products of inertia with the normal (the tip's z) and the moments about axes in
+    # the plane do not enter a planar arm's modes: only the mass and I_zz
+    from test_loads import THETA
+
+    arm = sf.load_reference_arm()
+    base = np.diag([1e-3, 2e-3, 3e-3])
+    tilted = base + np.array([[5e-3, 0, 4e-4], [0, 5e-3, -3e-4], [4e-4, -3e-4, 0]])
+    one = arm.modes(THETA, sf.Payload(1.0, com=(0.05, 0.0, 0.0), inertia=base), segments=2)
+    two = arm.modes(THETA, sf.Payload(1.0, com=(0.05, 0.0, 0.0), inertia=tilted), segments=2)
+    assert_close(two.frequencies, one.frequencies, atol=0, rtol=1e-12)
+    turned = sf.Payload(1.0, com=(0.05, 0.0, 0.0), inertia=np.diag([2e-3, 3e-3, 4e-3]))
+    assert np.abs(arm.modes(THETA, turned, segments=2).frequencies - one.frequencies).max() > 0

@@ -222,3 +222,18 @@ def test_compliant_joints_and_wrenches_relative_to_the_reference(case, nonlinear
         assert np.linalg.norm(tip[:3, 3] - target) <= 1e-10
     finally:
         user.set_deflection_model(bars)
+
+
+def test_a_planar_reference_shape_refuses_loads_out_of_the_plane():
+    from test_loads import OUT_OF_PLANE, THETA
+
+    arm = sf.load_reference_arm()
+    beam = arm.deflection_model
+    for payload, loads, message in OUT_OF_PLANE.values():
+        with pytest.raises(sf.OutOfPlaneError) as info:
+            sf.RelativeDeflection(beam, THETA, payload, loads)
+        assert str(info.value) == message
+        relative = sf.RelativeDeflection(beam, np.zeros(2))
+        with pytest.raises(sf.OutOfPlaneError) as info:
+            relative(THETA, payload, loads)
+        assert str(info.value) == message

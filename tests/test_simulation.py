@@ -293,3 +293,24 @@ def test_a_bad_prescribed_motion_is_refused(reference):
         "theta must have shape (2,) [rad], one per joint of ('joint1', 'joint2'), got shape (3,)",
     ):
         simulate(reference, [0.1, 0.2, 0.3], 0.1, segments=4)
+
+
+def test_a_planar_simulation_refuses_loads_out_of_its_plane_when_they_come():
+    from test_loads import OUT, OUT_OF_PLANE, THETA, WORLD
+
+    arm = sf.load_reference_arm()
+    for payload, loads, message in OUT_OF_PLANE.values():
+        with pytest.raises(sf.OutOfPlaneError) as info:
+            arm.simulate(THETA, 0.01, payload, segments=2, loads=loads)
+        assert str(info.value) == message
+
+    def push(t: float) -> sf.Wrench:  # in the plane at first, then across it
+        return sf.Wrench("tip", (0.0, 50.0 if t > 2e-3 else 0.0, -10.0))
+
+    with pytest.raises(sf.OutOfPlaneError) as info:
+        arm.simulate(THETA, 0.01, 1.0, segments=2, loads=push)
+    assert str(info.value) == (
+        f"{push(1.0)!r} {WORLD}: its force has -50 N along the normal, {OUT}"
+    )
+    sim = arm.simulate(THETA, 0.01, 1.0, segments=2, loads=lambda t: push(0.0))
+    assert np.isfinite(sim.deflection).all()
