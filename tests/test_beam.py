@@ -1130,7 +1130,8 @@ def planar_urdf(com_z: float = 0.0) -> str:
   <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
     <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/>
     <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <link name="l2"><inertial><origin xyz="0.2 0 {com_z}"/><mass value="0.8"/>{inertia}</inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0 {com_z}"/><mass value="0.8"/>{inertia}
+    </inertial></link>
   <joint name="tj" type="fixed"><parent link="l2"/><child link="tip"/>
     <origin xyz="0.4 0 0"/></joint>
   <link name="tip"/>
@@ -1141,8 +1142,7 @@ def planar_urdf(com_z: float = 0.0) -> str:
 
 
 OUT_OF_PLANE_ADVICE = (
-    "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to "
-    "take it"
+    "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to take it"
 )
 
 

@@ -110,7 +110,9 @@ def test_wrenches_bind_to_frames_by_name():
 
 # ---------------------------------------------------------------------- planar arms
 #: The advice that ends every refusal of a load out of a planar arm's plane.
-OUT = "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to take it"
+OUT = (
+    "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to take it"
+)
 #: The reference arm's plane: its normal is world y (O0's z, each O_i^I's z).
 WORLD = "is not in the plane of this planar arm (normal (0, -1, 0) in the world frame)"
 LOCAL = "is not in the plane of this planar arm (normal (0, 0, 1) in the axes of frame 'tip')"
@@ -131,8 +133,7 @@ OUT_OF_PLANE = {
     "torque about an in-plane axis": (
         1.0,
         [TWIST_IN_PLANE],
-        f"{TWIST_IN_PLANE!r} {WORLD}: it has a moment (5, 0, 0) N·m about axes in the plane, "
-        f"{OUT}",
+        f"{TWIST_IN_PLANE!r} {WORLD}: it has a moment (5, 0, 0) N·m about axes in the plane, {OUT}",
     ),
     "local torque about an in-plane axis": (
         1.0,
@@ -167,9 +168,7 @@ def _planar(nonlinear: bool) -> sf.FlexibleArm:
     arm = sf.load_reference_arm()
     beam = arm.deflection_model
     arm.set_deflection_model(
-        sf.BeamModel(
-            arm, beam.sections, beam.materials, nonlinear=nonlinear, joint_stiffness=2e4
-        )
+        sf.BeamModel(arm, beam.sections, beam.materials, nonlinear=nonlinear, joint_stiffness=2e4)
     )
     return arm
 

@@ -20,6 +20,7 @@ Conventions:
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -420,6 +421,11 @@ def bind_wrenches(arm: _Frames, loads: object, count: int | None = None) -> tupl
     return tuple(out)
 
 
+def _heaviest(masses: object) -> float:
+    """The largest of checked masses [kg] (one or a batch's), 0 for none."""
+    return float(np.max(np.asarray(masses, dtype=float), initial=0.0))
+
+
 def planar_payload(arm: _Frames, payload: object) -> None:
     """Refuse, on a planar arm, a payload whose centre of mass is off its plane.
 
@@ -436,13 +442,13 @@ def planar_payload(arm: _Frames, payload: object) -> None:
         return
     if isinstance(payload, Payload):
         plane.check_payload(payload)
-    elif plane.offsets[plane.tip_frame_id] != 0.0:
-        heaviest = float(np.max(payload, initial=0.0))
+    elif plane.tip_off_plane:
+        heaviest = _heaviest(payload)
         if heaviest > 0:
             plane.check_payload(Payload(heaviest))
 
 
-def arm_gravity(arm: _Gravity, payload: object = 0.0) -> NDArray[np.float64]:
+def arm_gravity(arm: _Gravity, payload: object = 0.0) -> list[float]:
     """Gravity of ``arm.model`` in its world frame [m/s²], read now: the one place it is read.
 
     Args:
@@ -451,11 +457,14 @@ def arm_gravity(arm: _Gravity, payload: object = 0.0) -> NDArray[np.float64]:
             gravity along a planar arm's normal is harmless only when nothing it bends
             has a mass.
 
+    Returns:
+        Its three components (Python floats).
+
     Raises:
         OutOfPlaneError: On a planar arm, a gravity with a part along the plane's normal
             that acts on a mass (the links', the bodies' or the payload's).
     """
-    gravity: NDArray[np.float64] = arm.model.gravity.linear
+    gravity: list[float] = arm.model.gravity.linear.tolist()
     plane = arm.load_plane
     if plane is not None:
         plane.check_gravity(gravity, payload)
@@ -506,6 +515,9 @@ class LoadPlane:
             the tolerance of a moment is taken at.
         tip_frame_id: Pinocchio index of the tip frame (the payload's frame).
         rows: The planar rows' names, for the messages.
+        unit: :attr:`normal` as Python floats (the check of gravity at each call).
+        tip_off_plane: The tip frame's origin is not exactly on the plane (a point
+            payload there is then checked too).
     """
 
     normal: NDArray[np.float64]
@@ -516,6 +528,8 @@ class LoadPlane:
     length: float
     tip_frame_id: int
     rows: tuple[str, ...]
+    unit: tuple[float, float, float]
+    tip_off_plane: bool
 
     def _refuse(self, what: str, part: str, normal: NDArray[np.float64], axes: str) -> None:
         raise OutOfPlaneError(
@@ -533,6 +547,8 @@ class LoadPlane:
         """
         fid = bound.frame_id
         n = self.normals[fid] if bound.local else self.normal
+        if bound.force.ndim == 1 and self._in_plane(bound, n):
+            return
         force = np.atleast_2d(bound.force)
         torque = np.atleast_2d(bound.torque)
         along = force @ n
@@ -558,6 +574,23 @@ class LoadPlane:
         axes = f"the axes of frame {frame!r}" if bound.local else "the world frame"
         self._refuse(what, " and ".join(parts), n, axes)
 
+    def _in_plane(self, bound: BoundWrench, normal: NDArray[np.float64]) -> bool:
+        """The test of :meth:`check_wrench` for one row, on Python floats (a single call)."""
+        n0, n1, n2 = normal.tolist()
+        f0, f1, f2 = bound.force.tolist()
+        t0, t1, t2 = bound.torque.tolist()
+        h = float(self.offsets[bound.frame_id])
+        along = f0 * n0 + f1 * n1 + f2 * n2
+        size = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+        if abs(along) > PLANE_TOL * size:
+            return False
+        spin = t0 * n0 + t1 * n1 + t2 * n2  # moment: t - (t·n)·n + h·n × f
+        m0 = t0 - spin * n0 + h * (n1 * f2 - n2 * f1)
+        m1 = t1 - spin * n1 + h * (n2 * f0 - n0 * f2)
+        m2 = t2 - spin * n2 + h * (n0 * f1 - n1 * f0)
+        scale = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2) + self.length * size
+        return math.sqrt(m0 * m0 + m1 * m1 + m2 * m2) <= PLANE_TOL * scale
+
     def check_payload(self, body: Payload) -> None:
         """Refuse a payload body whose centre of mass is off the plane (its weight's moment)."""
         n = self.normals[self.tip_frame_id]
@@ -571,23 +604,23 @@ class LoadPlane:
                 "the tip frame's axes",
             )
 
-    def check_gravity(self, gravity: NDArray[np.float64], payload: object = 0.0) -> None:
+    def check_gravity(self, gravity: list[float], payload: object = 0.0) -> None:
         """Refuse a gravity (world frame [m/s²]) with a part along the normal on a mass.
 
         Args:
-            gravity: The gravity.
+            gravity: Its three components.
             payload: A mass [kg], masses or a :class:`Payload`: with no mass on the links
                 (:attr:`mass` zero) and none in the payload, gravity loads nothing.
         """
-        g = gravity.tolist()
-        n0, n1, n2 = self.normal.tolist()
-        along = g[0] * n0 + g[1] * n1 + g[2] * n2
-        if along * along <= PLANE_TOL**2 * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]):
+        g0, g1, g2 = gravity
+        n0, n1, n2 = self.unit
+        along = g0 * n0 + g1 * n1 + g2 * n2
+        if along * along <= PLANE_TOL**2 * (g0 * g0 + g1 * g1 + g2 * g2):
             return
-        mass = payload.mass if isinstance(payload, Payload) else np.max(payload, initial=0.0)
+        mass = payload.mass if isinstance(payload, Payload) else _heaviest(payload)
         if self.mass > 0 or mass > 0:
             self._refuse(
-                f"gravity {_text(gravity)} m/s² (arm.model.gravity.linear)",
+                f"gravity {_text(np.array(gravity))} m/s² (arm.model.gravity.linear)",
                 f"it has {along + 0.0:.6g} m/s² along the normal",
                 self.normal,
                 "the world frame",
@@ -676,12 +709,12 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
         rotation = data.oMi[j].rotation
         for column in np.asarray(jdata.S).reshape(6, -1).T:
             linear, angular = rotation @ column[:3], rotation @ column[3:]
-            if (
-                np.linalg.norm(np.cross(angular, normal)) > PLANE_TOL * np.linalg.norm(angular)
-                or abs(float(linear @ normal)) > PLANE_TOL * np.linalg.norm(linear)
-            ):
+            if np.linalg.norm(np.cross(angular, normal)) > PLANE_TOL * np.linalg.norm(
+                angular
+            ) or abs(float(linear @ normal)) > PLANE_TOL * np.linalg.norm(linear):
                 return None
     normals = np.array([f.rotation.T @ normal for f in data.oMf])
+    offsets = (points - origin) @ normal
     first_link = model.frames[layout.ideal_frame_ids[0]].parentJoint  # O_1^I's link's joint
     while first_link in layout.virtual_joint_ids:
         first_link = model.parents[first_link]
@@ -689,10 +722,12 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
     return LoadPlane(
         normal=_read_only(normal),
         normals=_read_only(normals),
-        offsets=_read_only((points - origin) @ normal),
+        offsets=_read_only(offsets),
         origin=_read_only(origin),
         mass=float(mass),
         length=length,
         tip_frame_id=int(layout.tip_frame_id),
         rows=ROW_ORDER["planar"],
+        unit=(float(normal[0]), float(normal[1]), float(normal[2])),
+        tip_off_plane=bool(offsets[layout.tip_frame_id] != 0.0),
     )

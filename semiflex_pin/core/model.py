@@ -371,14 +371,14 @@ class ArmModel:
             fid = self._frame_ids[name] = find_frame(self.model, name)
         return fid
 
-    @property
+    @cached_property
     def load_plane(self) -> LoadPlane | None:
         """The plane a planar arm's loads must lie in (:func:`~semiflex_pin.core.load_plane`).
 
         None when there is nothing to check (a spatial arm, no flexible link, links that
         do not all bend in one plane). Built on first use, from ``model`` at θ = 0.
         """
-        return self.layout.memo(("loads", "plane"), _plane_of, self)[0]
+        return load_plane(self)
 
     @cached_property
     def visual_model(self) -> pin.GeometryModel:
@@ -704,8 +704,3 @@ class ArmModel:
             f"{type(self).__name__}(joints={list(self.joint_names)}, flexible_links="
             f"{list(self.flexible_links)}{skipped}, dofs={self.dofs!r}, tip={self.tip_frame!r})"
         )
-
-
-def _plane_of(arm: ArmModel) -> tuple[LoadPlane | None]:
-    """:func:`load_plane` in a tuple (the layout's cache keeps no None)."""
-    return (load_plane(arm),)

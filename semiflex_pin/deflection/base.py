@@ -9,7 +9,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenches
+from ..core.loads import (
+    LoadPlane,
+    Payload,
+    Wrench,
+    as_payload,
+    batch_payloads,
+    bind_wrenches,
+)
 from ..exceptions import (
     InvalidOptionError,
     NonFiniteError,
@@ -338,6 +345,7 @@ class _NoFrames:
     """An arm without frames, for the checks of a model that knows no arm."""
 
     frame_names: tuple[str, ...] = ()
+    load_plane: LoadPlane | None = None  # no arm, no plane to check
 
     def frame_id(self, name: str) -> int:
         raise UnknownNameError(f"the deflection model knows no arm to find frame {name!r} on")

@@ -354,8 +354,7 @@ class BeamModel(DeflectionModel):
         Args:
             payload: The call's payload mass(es) [kg] (see :func:`~semiflex_pin.core.arm_gravity`).
         """
-        gravity: list[float] = arm_gravity(self.arm, payload).tolist()
-        return gravity
+        return arm_gravity(self.arm, payload)
 
     def _loads(
         self, payload: object, loads: object, count: int | None

@@ -739,7 +739,7 @@ class SegmentedBeams:
         body = self.check_payload(payload)
         bound = self.bind(loads)
         with self._lock:
-            return self._solve(theta, body, arm_gravity(self.beam.arm, body).copy(), bound)
+            return self._solve(theta, body, np.array(arm_gravity(self.beam.arm, body)), bound)
 
     def _solve(
         self,
@@ -911,7 +911,7 @@ class SegmentedBeams:
         bodies = masses if body is None else body
         planar_payload(self.beam.arm, bodies)
         bound = self.bind(loads, len(thetas))
-        gravity = arm_gravity(self.beam.arm, bodies).copy()
+        gravity = np.array(arm_gravity(self.beam.arm, bodies))
         if kind in ("joints", "joint_jacobian") and not self.compliant.size:
             n = thetas.shape[1]
             return np.zeros((len(thetas), n) + ((n,) if kind == "joint_jacobian" else ()))
@@ -1002,7 +1002,7 @@ class SegmentedBeams:
         body = self.check_payload(payload)
         bound = self.bind(loads)
         with self._lock:
-            eq = self._solve(theta, body, arm_gravity(self.beam.arm, body).copy(), bound)
+            eq = self._solve(theta, body, np.array(arm_gravity(self.beam.arm, body)), bound)
             pin.framesForwardKinematics(self.model, self.data, eq.q)
             oMf = self.data.oMf
             return {
