@@ -139,9 +139,10 @@ def test_geometric_error_by_hand_in_a_rotated_beam_frame():
 
 def test_geometric_error_of_a_planar_link_along_the_planes_normal_is_finite():
     # the link runs along O^I's z (DH d): no second moment about the plane's normal, the
-    # estimate takes the weaker axis instead of dividing by zero
+    # estimate takes the weaker axis instead of dividing by zero (gravity in the plane: a
+    # planar arm refuses it along its normal)
     L, P = 0.5, 1.0
-    arm = one_link([0.0, L, 0.0, 0.0], gravity=[-G * 0.6, 0.0, -G * 0.8], dofs="planar")
+    arm = one_link([0.0, L, 0.0, 0.0], gravity=[-G * 0.6, -G * 0.8, 0.0], dofs="planar")
     beam = sf.BeamModel(arm, SECTION, ALU)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # neither a RuntimeWarning nor a BeamRangeWarning
