@@ -242,7 +242,8 @@ def test_total_jacobian_with_compliant_joints_a_wrench_and_a_payload_body(
             arm, sections, material, nonlinear=nonlinear, segments=4, joint_stiffness=stiffness
         )
     )
-    payload = sf.Payload(1.5, com=(0.03, 0.02, 0.05), inertia=np.diag([0.01, 0.02, 0.02]))
+    com = (0.03, 0.02, 0.0 if name == "planar" else 0.05)  # a planar arm: in its plane
+    payload = sf.Payload(1.5, com=com, inertia=np.diag([0.01, 0.02, 0.02]))
     force = (20.0, -50.0, 0.0) if name == "planar" else (20.0, -50.0, 15.0)
     torque = (0.0, 0.0, 2.0) if name == "planar" else (1.0, -2.0, 2.0)
     loads = [sf.Wrench(tool, force, torque, expressed="local")]

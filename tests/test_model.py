@@ -80,7 +80,9 @@ def test_segments_keep_the_urdf_mass_centre_of_mass_and_inertia(k, com):
     # own excess (lumping_excess, computed here from the stated rule)
     mass = 0.7
     inertia = (2e-4, 0.09, 0.1)
-    arm = sf.FlexibleArm.from_urdf(link_urdf(mass, inertia, com))
+    # a centre of mass off the x-y plane: spatial blocks (a planar arm refuses it)
+    dofs = "spatial" if com[2] else "planar"
+    arm = sf.FlexibleArm.from_urdf(link_urdf(mass, inertia, com), dofs=dofs)
     dyn = SegmentedDynamics(sf.BeamModel(arm, STRIP, MATERIAL), k)
     m, c, I_c = link_inertia(dyn)
     assert m == pytest.approx(mass, rel=1e-14)
