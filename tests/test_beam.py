@@ -1147,20 +1147,34 @@ OUT_OF_PLANE_ADVICE = (
 
 
 @pytest.mark.parametrize("nonlinear", [False, True])
-def test_a_planar_arm_refuses_urdf_bodies_off_its_plane_at_set_up(nonlinear):
+def test_a_planar_arm_refuses_gravity_on_urdf_bodies_off_its_plane(nonlinear):
     arm = sf.FlexibleArm.from_urdf(planar_urdf(com_z=0.03), tip_frame="tip")
-    with raises_exactly(
-        sf.OutOfPlaneError,
+    beam = sf.BeamModel(arm, SECTION, ALU, nonlinear=nonlinear)  # FK needs no gravity
+    arm.model.gravity.linear = np.array([0.0, -9.81, 0.0])  # in the plane x-y
+    message = (
         "the body of link 'l2' (0.8 kg) is not in the plane of this planar arm (normal "
-        "(0, 0, 1) in the world frame): its centre of mass is 0.03 m off the plane (its "
-        f"weight's moment is out of the plane), {OUT_OF_PLANE_ADVICE}",
+        "(0, 0, 1) in the world frame): its centre of mass is 0.03 m off the plane (under "
+        "gravity (0, -9.81, 0) m/s², its weight's moment is out of the plane), "
+        f"{OUT_OF_PLANE_ADVICE}"
+    )
+    for call in (
+        lambda: beam([0.3, 0.4], 0.0),
+        lambda: beam.batch(np.array([[0.3, 0.4]]), [0.0]),
+        lambda: beam.jacobian([0.3, 0.4], 1.0),
     ):
-        sf.BeamModel(arm, SECTION, ALU, nonlinear=nonlinear)
+        with raises_exactly(sf.OutOfPlaneError, message):
+            call()
+    arm.model.gravity.linear = np.zeros(3)  # no weight: the wrenches alone are in the plane
+    assert np.abs(beam([0.3, 0.4], 1.0, [sf.Wrench("tip", (0.0, -10.0, 0.0))])).max() > 0
     spatial = sf.FlexibleArm.from_urdf(planar_urdf(com_z=0.03), dofs="spatial", tip_frame="tip")
+    spatial.model.gravity.linear = np.array([0.0, -9.81, 0.0])
     d = sf.BeamModel(spatial, SECTION, ALU, nonlinear=nonlinear)([0.3, 0.4], 0.0)
     # the weight 3 cm off the plane twists link 1 and bends link 2 out of the plane
     assert np.abs(d[:, 2:5]).max() > 1e-7
-    sf.BeamModel(sf.FlexibleArm.from_urdf(planar_urdf(), tip_frame="tip"), SECTION, ALU)
+    flat = sf.FlexibleArm.from_urdf(planar_urdf(), tip_frame="tip")
+    flat.model.gravity.linear = np.array([0.0, -9.81, 0.0])
+    assert flat.load_plane.body is None
+    assert np.abs(sf.BeamModel(flat, SECTION, ALU, nonlinear=nonlinear)([0.3, 0.4], 0.0)).max() > 0
 
 
 def test_a_wrench_at_a_frame_off_the_plane_is_refused_for_its_moment():

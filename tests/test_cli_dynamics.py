@@ -288,7 +288,7 @@ def test_simulate_errors_exit_2_with_the_api_message(arm, argv, kwargs, tmp_path
 # ---------------------------------------------------------------------- loads
 LOAD_OPTIONS = [
     "--payload", "1.5",
-    "--payload-com", "0.05,0,0.02",
+    "--payload-com", "0.05,0.02,0",
     "--payload-inertia", "0.003,0.002,0.004",
     "--wrench", "tip:10,0,-20",
     "--wrench", "tip@local:0,5,0,0,0,0.5",
@@ -307,7 +307,8 @@ def loaded():
             arm, rig.sections, rig.materials, joint_stiffness={"joint1": 2e4, "joint2": 8e3}
         )
     )
-    payload = sf.Payload(1.5, com=(0.05, 0.0, 0.02), inertia=np.diag([0.003, 0.002, 0.004]))
+    # the centre of mass in the planar arm's plane (the tip's x-y), which it requires
+    payload = sf.Payload(1.5, com=(0.05, 0.02, 0.0), inertia=np.diag([0.003, 0.002, 0.004]))
     loads = [
         sf.Wrench("tip", (10.0, 0.0, -20.0)),
         sf.Wrench("tip", (0.0, 5.0, 0.0), (0.0, 0.0, 0.5), expressed="local"),
@@ -329,7 +330,7 @@ def test_modes_with_a_payload_body_wrenches_and_joint_stiffness_is_the_apis(load
     assert np.abs(np.array(rows[1][2:], dtype=float) / plain - 1).max() > 0.05
     assert main([*argv, *LOAD_OPTIONS]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[2].startswith("loads: payload centre of mass (0.05, 0, 0.02) m; payload inertia ")
+    assert out[2].startswith("loads: payload centre of mass (0.05, 0.02, 0) m; payload inertia ")
     assert out[2].endswith("; joint stiffness joint1 20000, joint2 8000 [N*m/rad]")
     assert out[3] == (
         "modes about the static equilibrium, payload 1.5 kg, 2 segments per link, compliant "
@@ -375,7 +376,7 @@ def test_simulate_with_a_payload_body_wrenches_and_joint_stiffness_is_the_apis(
         arm, sim, "held at theta = [20, 30] deg", 0.0, "undeformed", [REFERENCE_HEADER]
     )
     assert printed[0] == lines[0]
-    assert printed[2].startswith("loads: payload centre of mass (0.05, 0, 0.02) m")
+    assert printed[2].startswith("loads: payload centre of mass (0.05, 0.02, 0) m")
     assert printed[3:6] == lines[1:]
     rows = list(csv.reader((out / "simulation.csv").read_text().splitlines()))
     for row, t, theta, tip in zip(rows[1:], sim.time, sim.theta, sim.tip):

@@ -15,6 +15,10 @@ Conventions:
     * ``expressed="local"``: in the axes of the frame itself; it turns with the frame (on a
       nonlinear beam, a follower load).
     * The force acts at the frame's origin; the torque is a free moment.
+
+A planar arm takes loads in its plane only (:class:`LoadPlane`, :data:`PLANE_TOL`):
+:func:`bind_wrenches`, :func:`planar_payload` and :func:`arm_gravity` (the one place a
+call reads gravity) refuse the others with :class:`~semiflex_pin.OutOfPlaneError`.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import OutOfPlaneError, ParameterError, ShapeError, UnknownNameError
-from ..urdf import ROW_ORDER
+from ..urdf import ROW_ORDER, ExtendedURDF
 from ..validation import as_array, check_payload, check_payloads, is_numeric
 from .layout import ArmLayout
 
@@ -516,6 +520,9 @@ class LoadPlane:
         tip_frame_id: Pinocchio index of the tip frame (the payload's frame).
         rows: The planar rows' names, for the messages.
         unit: :attr:`normal` as Python floats (the check of gravity at each call).
+        body: The first body of the URDF that the flexible links carry with its centre of
+            mass off the plane, (link name, mass [kg], distance [m]); None: none. Gravity
+            on it is refused (its weight's moment is out of the plane).
         tip_off_plane: The tip frame's origin is not exactly on the plane (a point
             payload there is then checked too).
     """
@@ -530,6 +537,7 @@ class LoadPlane:
     rows: tuple[str, ...]
     unit: tuple[float, float, float]
     tip_off_plane: bool
+    body: tuple[str, float, float] | None
 
     def _refuse(self, what: str, part: str, normal: NDArray[np.float64], axes: str) -> None:
         raise OutOfPlaneError(
@@ -611,35 +619,31 @@ class LoadPlane:
             gravity: Its three components.
             payload: A mass [kg], masses or a :class:`Payload`: with no mass on the links
                 (:attr:`mass` zero) and none in the payload, gravity loads nothing.
+
+        Raises:
+            OutOfPlaneError: Gravity along the normal on a mass, or any gravity on a body
+                off the plane (:attr:`body`).
         """
         g0, g1, g2 = gravity
         n0, n1, n2 = self.unit
         along = g0 * n0 + g1 * n1 + g2 * n2
-        if along * along <= PLANE_TOL**2 * (g0 * g0 + g1 * g1 + g2 * g2):
-            return
+        size = g0 * g0 + g1 * g1 + g2 * g2
+        if along * along <= PLANE_TOL**2 * size:
+            if self.body is None or size == 0.0:
+                return
+            name, mass, off = self.body
+            self._refuse(
+                f"the body of link {name!r} ({mass:.6g} kg)",
+                f"its centre of mass is {off + 0.0:.6g} m off the plane (under gravity "
+                f"{_text(np.array(gravity))} m/s², its weight's moment is out of the plane)",
+                self.normal,
+                "the world frame",
+            )
         mass = payload.mass if isinstance(payload, Payload) else _heaviest(payload)
         if self.mass > 0 or mass > 0:
             self._refuse(
                 f"gravity {_text(np.array(gravity))} m/s² (arm.model.gravity.linear)",
                 f"it has {along + 0.0:.6g} m/s² along the normal",
-                self.normal,
-                "the world frame",
-            )
-
-    def check_body(self, name: str, mass: float, com: NDArray[np.float64]) -> None:
-        """Refuse a body of the URDF whose centre of mass is off the plane.
-
-        Args:
-            name: The URDF link the body is.
-            mass: Its mass [kg].
-            com: Its centre of mass in the world frame at θ = 0 [m].
-        """
-        off = float((com - self.origin) @ self.normal)
-        if mass > 0 and abs(off) > PLANE_TOL * self.length:
-            self._refuse(
-                f"the body of link {name!r} ({mass:.6g} kg)",
-                f"its centre of mass is {off + 0.0:.6g} m off the plane (its weight's moment "
-                "is out of the plane)",
                 self.normal,
                 "the world frame",
             )
@@ -666,6 +670,11 @@ class _Arm(Protocol):
 
     @property
     def layout(self) -> ArmLayout: ...  # noqa: D102
+
+    @property
+    def extended(self) -> ExtendedURDF: ...  # noqa: D102
+
+    def frame_id(self, name: str) -> int: ...  # noqa: D102
 
 
 def load_plane(arm: _Arm) -> LoadPlane | None:
@@ -718,7 +727,21 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
     first_link = model.frames[layout.ideal_frame_ids[0]].parentJoint  # O_1^I's link's joint
     while first_link in layout.virtual_joint_ids:
         first_link = model.parents[first_link]
-    mass = sum(model.inertias[j].mass for j in model.subtrees[first_link])
+    carried = set(model.subtrees[first_link])
+    mass = sum(model.inertias[j].mass for j in carried)
+    body = None
+    for link in arm.extended.urdf.robot.links:  # the URDF's bodies, before any merging
+        inertial = link.inertial
+        if inertial is None or not inertial.mass or not model.existFrame(link.name):
+            continue
+        fid = arm.frame_id(link.name)
+        if model.frames[fid].parentJoint not in carried:
+            continue
+        com = np.zeros(3) if inertial.origin is None else np.asarray(inertial.origin)[:3, 3]
+        off = float((data.oMf[fid].act(com) - origin) @ normal)
+        if abs(off) > PLANE_TOL * length:
+            body = (str(link.name), float(inertial.mass), off)
+            break
     return LoadPlane(
         normal=_read_only(normal),
         normals=_read_only(normals),
@@ -730,4 +753,5 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
         rows=ROW_ORDER["planar"],
         unit=(float(normal[0]), float(normal[1]), float(normal[2])),
         tip_off_plane=bool(offsets[layout.tip_frame_id] != 0.0),
+        body=body,
     )

@@ -252,9 +252,6 @@ class BeamModel(DeflectionModel):
             if any(name in att.links for att in attachments)
         }
         check_merged_inertias(arm, data, carriers)
-        if m:
-            first = model.frames[arm.frame_id(infos[0].link)].parentJoint
-            _check_planar_bodies(arm, data, first)
         # compliances, rotated from the beam frame into O_i^I
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         self.body_compliance = np.zeros((m, 6, 3))
@@ -816,37 +813,6 @@ class BeamModel(DeflectionModel):
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
             f"include_self_weight={self.include_self_weight}{extra})"
         )
-
-
-def _check_planar_bodies(arm: ArmModel, data: pin.Data, carrier: int) -> None:
-    """Refuse, on a planar arm, a URDF body that loads the links from off the plane.
-
-    Every URDF link with a mass, moved by joint ``carrier`` (the first flexible link's) or
-    beyond it: its weight's moment about axes in the plane would be dropped by the rows.
-
-    Args:
-        arm: The arm.
-        data: Data of ``arm.model`` after the frames' placements at θ = 0.
-        carrier: The joint that carries the first flexible link.
-
-    Raises:
-        OutOfPlaneError: A body's centre of mass off the plane.
-    """
-    plane = arm.load_plane
-    if plane is None:
-        return
-    model = arm.model
-    beyond = set(model.subtrees[carrier])
-    names = set(arm.frame_names)
-    for link in arm.extended.urdf.robot.links:
-        inertial = link.inertial
-        if inertial is None or not inertial.mass or link.name not in names:
-            continue
-        fid = arm.frame_id(link.name)
-        if model.frames[fid].parentJoint not in beyond:
-            continue
-        origin = np.zeros(3) if inertial.origin is None else np.asarray(inertial.origin)[:3, 3]
-        plane.check_body(link.name, float(inertial.mass), data.oMf[fid].act(origin))
 
 
 def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> dict:
