@@ -21,7 +21,7 @@ from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, u
 from ..validation import as_array, is_numeric
 from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
-from .loads import Payload, Wrench
+from .loads import LoadPlane, Payload, Wrench, load_plane
 
 __all__ = [
     "LINEARIZATION_WARN_ANGLE",
@@ -448,6 +448,15 @@ class ArmModel:
         if fid is None:
             fid = self._frame_ids[name] = find_frame(self.model, name)
         return fid
+
+    @cached_property
+    def load_plane(self) -> LoadPlane | None:
+        """The plane a planar arm's loads must lie in (:func:`~semiflex_pin.core.load_plane`).
+
+        None when there is nothing to check (a spatial arm, no flexible link, links that
+        do not all bend in one plane). Built on first use, from ``model`` at θ = 0.
+        """
+        return load_plane(self)
 
     @cached_property
     def visual_model(self) -> pin.GeometryModel:

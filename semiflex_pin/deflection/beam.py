@@ -11,7 +11,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..core.loads import Payload, Wrench, batch_payloads, bind_wrenches
+from ..core.loads import (
+    Payload,
+    Wrench,
+    arm_gravity,
+    batch_payloads,
+    bind_wrenches,
+    planar_payload,
+)
 from ..exceptions import (
     InvalidOptionError,
     NonFiniteError,
@@ -346,10 +353,13 @@ class BeamModel(DeflectionModel):
         """
         return None if self._joint_stiffness is None else self._joint_stiffness.copy()
 
-    def _gravity(self) -> list[float]:
-        """Gravity of ``arm.model`` in the world frame [m/s²], read at each call."""
-        gravity: list[float] = self.arm.model.gravity.linear.tolist()
-        return gravity
+    def _gravity(self, payload: object) -> list[float]:
+        """Gravity of ``arm.model`` in the world frame [m/s²], read (and checked) at each call.
+
+        Args:
+            payload: The call's payload mass(es) [kg] (see :func:`~semiflex_pin.core.arm_gravity`).
+        """
+        return arm_gravity(self.arm, payload)
 
     def _loads(
         self, payload: object, loads: object, count: int | None
@@ -372,6 +382,7 @@ class BeamModel(DeflectionModel):
             )
         else:
             mass, body = batch_payloads(payload, count)
+        planar_payload(self.arm, mass if body is None else body)
         bound = bind_wrenches(self.arm, loads, count) if loads else ()
         signature: Signature = (body is not None, tuple((b.frame_id, b.local) for b in bound))
         X: list[float | np.ndarray] = [] if body is None else body.first_moment.tolist()
@@ -400,7 +411,7 @@ class BeamModel(DeflectionModel):
         (compliant joints) the joint deflections; ``body`` and ``loads`` are the payload
         body and the wrenches behind ``X``, for :meth:`_check_range`.
         """
-        args = (theta.tolist(), payload, *self._gravity(), math.sin, math.cos)
+        args = (theta.tolist(), payload, *self._gravity(payload), math.sin, math.cos)
         values = function(*args) if X is None else function(*args, X)
         ranges = values[self._size : self._size + self._out_shape[0]]
         if warn and ranges and max(ranges) > self._range_floor:
@@ -439,7 +450,7 @@ class BeamModel(DeflectionModel):
         width = flat.shape[1]
         own = size + m + self._joints  # rows, bound terms, joint deflections
         needed = max(start_at + width, own)  # the values to read
-        gravity = self._gravity()
+        gravity = self._gravity(payloads)
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
             rows = np.ascontiguousarray(thetas[start:stop].T)
@@ -580,7 +591,7 @@ class BeamModel(DeflectionModel):
         theta_arr = self.arm.check_theta(theta)
         mass, signature, X = self._loads(payload, loads, None)
         function = self.statics.program(signature).wrenches
-        args = (theta_arr.tolist(), float(mass), *self._gravity(), math.sin, math.cos)
+        args = (theta_arr.tolist(), float(mass), *self._gravity(mass), math.sin, math.cos)
         values = function(*args) if signature == PLAIN else function(*args, X)
         return np.array(values).reshape(-1, 6)
 
