@@ -600,8 +600,9 @@ def test_out_of_reach_position_of_a_spatial_arm(finger):
     with pytest.raises(sf.UnreachableTargetError) as info:
         finger.solve_ik([3.0, 0.0, 0.0], payload=SMALL_PAYLOAD)
     message = str(info.value)
+    # O0 is finger_base_link, on which the first joint sits (issue 19, item 6)
     assert message.startswith(
-        "target position (3, 0, 0) m is out of reach: 3.01332 m from the origin of "
+        "target position (3, 0, 0) m is out of reach: 3 m from the origin of "
         "finger_base_to_upper_joint, which the arm reaches at most 0.338524 m; the closest "
         "reachable position is ("
     )
@@ -752,7 +753,7 @@ def test_linearized_compensation_warns_for_large_angles(arm):
     thin = sf.RectangularSection(width=0.02, height=0.006)
     soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
     with (
-        pytest.warns(sf.BeamRangeWarning, match="estimated error 17 % of its bending"),
+        pytest.warns(sf.BeamRangeWarning, match="estimated tip error 14 % of the tip deflection"),
         pytest.warns(sf.LinearizationWarning, match="at the solution exceeds 0.1 rad"),
     ):
         soft.solve_ik([0.7, 0.0], payload=PAYLOAD, linearized=True, raise_on_failure=False)
