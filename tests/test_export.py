@@ -27,24 +27,32 @@ def reference() -> sf.FlexibleArm:
 
 
 def held_acceleration(dm: DynamicsModel, theta: np.ndarray):
-    """z ↦ z̈ of the joints held at θ: ABA on the model with the joints locked.
+    """x ↦ ẍ of the motors held at θ: ABA on the model with the rigid joints locked.
 
-    ``pin.buildReducedModel`` locks the actuated joints at θ; what is left are the virtual
-    coordinates, in the model's joint order (checked by name here).
+    ``pin.buildReducedModel`` locks the rigid joints at θ; what is left are the
+    coordinates x (the compliant joints' link side and the virtual joints), in the model's
+    joint order, mapped to x's by name here. The motors are at rest (θ̇_m = 0).
     """
     model = dm.model
     q_ref = dm.configuration(theta)
-    locked = [model.getJointId(name) for name in dm.joint_names]
+    rigid = [i for i in range(len(dm.joint_names)) if i not in dm.compliant]
+    locked = [model.getJointId(dm.joint_names[i]) for i in rigid]
     reduced = pin.buildReducedModel(model, locked, q_ref)
-    assert tuple(reduced.names)[1:] == dm.coordinates
+    names = tuple(reduced.names)[1:]
+    assert sorted(names) == sorted(dm.coordinates)
+    assert reduced.nq == reduced.nv == len(names)  # one q and one v per coordinate
+    order = np.array([dm.coordinates.index(name) for name in names])
     data = reduced.createData()
+    still = np.zeros(len(dm.joint_names))
 
-    def acceleration(z: np.ndarray, zd: np.ndarray) -> np.ndarray:
-        q = dm.configuration(theta, z)
+    def acceleration(x: np.ndarray, xd: np.ndarray) -> np.ndarray:
+        q = dm.configuration(theta, x)
         v = np.zeros(model.nv)
-        v[dm.z_v] = zd
-        tau = dm.generalized_force(q, v)[dm.z_v]
-        return pin.aba(reduced, data, z, zd, tau).copy()
+        v[dm.x_v] = xd
+        tau = dm.generalized_force(q, v, motor=theta, motor_velocity=still)[dm.x_v]
+        out = np.empty_like(x)
+        out[order] = pin.aba(reduced, data, q[dm.x_q][order], xd[order], tau[order])
+        return out
 
     return acceleration
 
@@ -97,6 +105,29 @@ def test_aba_with_the_springs_makes_the_same_step_as_simulate(reference, damping
     assert np.abs(zd1).max() > 1e-4  # it moves: released under its weight
     assert_close(sim.z_dot[1], zd1, atol=1e-12 * np.abs(zd1).max(), what="velocity")
     assert_close(sim.z[1], z1, atol=1e-12 * np.abs(z1).max(), what="position")
+
+
+@pytest.mark.parametrize("damping_ratio", [0.0, 0.05])
+def test_aba_with_the_joint_springs_makes_the_same_step_as_simulate(compliant, damping_ratio):
+    # the compliant joint 2 is a coordinate of simulate (its link side at θ + Δθ, the
+    # spring to the motor held at θ): one step of simulate against one implicit midpoint
+    # step of ABA on the exported model with the rigid joint 1 locked, the segments' and
+    # the joint's springs and the dampers (on ẋ = (Δθ̇, ż)) as τ
+    dt = 2e-4
+    dm = compliant.dynamics_model(payload=3.0, damping_ratio=damping_ratio, theta=THETA_REF)
+    assert dm.coordinates[0] == "joint2" and dm.x_v[0] == dm.theta_v[1]
+    assert_close(dm.x_v[1:], dm.z_v, atol=0)
+    sim = simulate(
+        compliant, THETA_REF, dt, payload=3.0, damping_ratio=damping_ratio, dt=dt, tolerance=1e-12
+    )
+    d = len(dm.coordinates)
+    x1, xd1 = midpoint_step(held_acceleration(dm, THETA_REF), np.zeros(d), np.zeros(d), dt)
+    assert abs(xd1[0]) > 1e-4  # joint 2 gives under the weight
+    scale = np.abs(xd1).max()
+    assert_close(sim.joint_deflection_dot[1], [0.0, xd1[0]], atol=1e-12 * scale, what="dΔθ/dt")
+    assert_close(sim.z_dot[1], xd1[1:], atol=1e-12 * scale, what="velocity")
+    assert_close(sim.joint_deflection[1], [0.0, x1[0]], atol=1e-12 * np.abs(x1).max())
+    assert_close(sim.z[1], x1[1:], atol=1e-12 * np.abs(x1).max(), what="position")
 
 
 def test_the_model_holds_the_urdf_masses_and_the_payload(reference):
@@ -280,7 +311,11 @@ def test_the_compliant_joints_springs_hold_the_beam_models_equilibrium(compliant
     dtheta = arm.joint_deflection(THETA_REF, payload)
     assert dtheta[0] == 0.0 and abs(dtheta[1]) > 1e-3  # joint 2 gives by milliradians
     assert_close(dtheta, eq.joint_deflection, atol=0)
-    q = dm.configuration(THETA_REF + dtheta, eq.z.ravel())
+    x = np.r_[dtheta[1], eq.z.ravel()]  # the coordinates: Δθ of joint 2, then z
+    assert dm.coordinates[0] == "joint2"
+    q = dm.configuration(THETA_REF, x)  # the motors at θ, joint 2's link side at θ + Δθ
+    assert_close(q[dm.theta_q], THETA_REF + dtheta, atol=0)
+    assert_close(dm.state(q, motor=THETA_REF), x, atol=1e-15)
     zero = np.zeros(dm.model.nv)
     data = dm.model.createData()
     gravity = pin.rnea(dm.model, data, q, zero, zero)
@@ -303,19 +338,37 @@ def test_the_compliant_joints_springs_hold_the_beam_models_equilibrium(compliant
 def test_the_joint_spring_force_is_minus_the_gradient_of_its_energy(compliant):
     dm = compliant.dynamics_model()
     motor = np.array([0.1, -0.4])
-    z = np.random.default_rng(11).uniform(-1e-3, 1e-3, len(dm.coordinates))
+    z = np.random.default_rng(11).uniform(-1e-3, 1e-3, len(dm.z_v))
+    q0 = dm.configuration(motor, np.r_[0.0, z])
 
-    def energy(theta):
-        return dm.spring_energy(dm.configuration(theta, z), motor=motor)
+    def energy(theta):  # the joints' angles in q moved, the motors and z kept
+        q = q0.copy()
+        q[dm.theta_q] = theta
+        return dm.spring_energy(q, motor=motor)
 
     theta = np.array([0.12, -0.37])
-    q = dm.configuration(theta, z)
+    q = q0.copy()
+    q[dm.theta_q] = theta
     tau = dm.generalized_force(q, np.zeros(dm.model.nv), motor=motor)
     grad = numerical_jacobian(energy, theta, eps=1e-6)
     assert_close(tau[dm.theta_v], -grad, atol=1e-8 * np.abs(grad).max())
+    assert tau[dm.theta_v[0]] == 0.0  # the rigid joint 1: its motor's torque is τ
+    assert_close(tau[dm.theta_v[1]], -800.0 * 0.03, atol=1e-12)
     assert energy(theta) == pytest.approx(
         dm.spring_energy(q, motor=theta) + 0.5 * 800.0 * 0.03**2, rel=1e-12
     )
+    # on all of x = (Δθ of joint 2, z): τ_spring = −∂U/∂x, ∂²U/∂x² its derivative
+    x = dm.state(q, motor=motor)
+    assert_close(x, np.r_[0.03, z], atol=1e-15)
+
+    def energy_x(xx):
+        return dm.spring_energy(dm.configuration(motor, xx), motor=motor)
+
+    grad_x = numerical_jacobian(energy_x, x, eps=1e-7)
+    assert_close(tau[dm.x_v], -grad_x, atol=1e-7 * np.abs(grad_x).max())
+    K = dm.spring_stiffness(q)
+    assert K[0, 0] == 800.0 and not K[0, 1:].any()
+    assert_close(K, dm.stiffness, atol=0)  # planar: constant
     with raises_exactly(
         sf.InvalidOptionError,
         "joints ['joint2'] are compliant: give motor=, the motors' angles (n,) [rad, m], "
@@ -324,6 +377,27 @@ def test_the_joint_spring_force_is_minus_the_gradient_of_its_energy(compliant):
         dm.generalized_force(q, np.zeros(dm.model.nv))
     with pytest.raises(sf.ShapeError, match="^motor"):
         dm.spring_energy(q, motor=[0.1])
+
+
+def test_a_compliant_joints_damping_acts_on_its_rate_to_the_motor(compliant):
+    dm = compliant.dynamics_model(damping_ratio=0.02, theta=THETA_REF)
+    undamped = compliant.dynamics_model()
+    assert dm.damping.shape == (len(dm.coordinates),) * 2
+    q = dm.configuration(THETA_REF, np.full(len(dm.coordinates), 1e-4))
+    v = np.random.default_rng(3).normal(size=dm.model.nv)
+    rates = np.array([0.3, -0.7])
+    diff = dm.generalized_force(
+        q, v, motor=THETA_REF, motor_velocity=rates
+    ) - undamped.generalized_force(q, v, motor=THETA_REF)
+    xd = v[dm.x_v] - np.r_[rates[1], np.zeros(len(dm.z_v))]
+    assert_close(diff[dm.x_v], -dm.damping @ xd, atol=1e-12 * np.abs(diff).max())
+    assert diff[dm.theta_v[0]] == 0.0
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "joints ['joint2'] are compliant and damped: give motor_velocity=, the motors' rates "
+        "(n,) [rad/s, m/s], one per joint of ('joint1', 'joint2') (zeros for held motors)",
+    ):
+        dm.generalized_force(q, v, motor=THETA_REF)
 
 
 def test_a_continuous_joints_spring_stretch_is_wrapped():
@@ -349,10 +423,12 @@ def test_a_continuous_joints_spring_stretch_is_wrapped():
         assert energy == pytest.approx(400.0 * stretch**2, rel=1e-9)
 
 
-def test_a_payload_body_sits_at_its_centre_of_mass_with_its_inertia(reference):
+def test_a_payload_body_sits_at_its_centre_of_mass_with_its_inertia():
     # sf.Payload: its mass at its centre of mass in the tip frame, with its inertia; the
     # model's centre of mass and kinetic energy against the point mass and the body
-    # placed by hand (the tip frame's pose from Pinocchio's frame placement)
+    # placed by hand (the tip frame's pose from Pinocchio's frame placement); a spatial
+    # arm, which takes a centre of mass off the arm's plane
+    reference = sf.load_reference_arm(dofs="spatial")
     com, inertia = np.array([0.02, -0.01, 0.005]), np.diag([2e-3, 3e-3, 4e-3])
     body = sf.Payload(3.0, com=tuple(com), inertia=inertia)
     point = reference.dynamics_model(segments=2, payload=3.0)

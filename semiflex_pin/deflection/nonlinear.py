@@ -681,6 +681,21 @@ class SegmentedBeams:
         """Gradient and Hessian of :meth:`spring_energy` at flat ``z`` (:class:`BlockSprings`)."""
         return self._springs.gradient_and_hessian(z)
 
+    def joint_spring_energy(self, x: np.ndarray) -> float:
+        """Elastic energy U(x) [J] on x = (Δθ of the compliant joints, z).
+
+        The segments' :meth:`spring_energy` and ½·K_j·Δθ_j² of each compliant joint j.
+        """
+        nc = self.compliant.size
+        return self.spring_energy(x[nc:]) + 0.5 * float(self._kc @ (x[:nc] * x[:nc]))
+
+    def joint_spring_force(self, x: np.ndarray) -> np.ndarray:
+        """Gradient ∂U/∂x of :meth:`joint_spring_energy` alone [N, N·m] (no Hessian)."""
+        nc = self.compliant.size
+        if not nc:
+            return self.spring_force(x)
+        return np.concatenate([self._kc * x[:nc], self.spring_force(x[nc:])])
+
     def joint_springs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gradient and Hessian of the springs on x = (Δθ of the compliant joints, z).
 

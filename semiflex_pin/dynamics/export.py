@@ -2,15 +2,15 @@
 
 :func:`dynamics_model` hands out the model that :func:`~.modal.modes` and
 :func:`~.simulation.simulate` integrate (:class:`~.model.SegmentedDynamics`: each flexible
-link as k segments with their mass and rotary inertia, springs on the virtual joints), as
-a :class:`DynamicsModel`: a ``pin.Model`` of its own (the payload on it), the indices of θ
-and of the virtual coordinates z in ``q`` and ``v``, and the springs and dampers as the
-generalised force τ_spring(q, v), which Pinocchio has no field for; with a beam model
-of compliant joints (``BeamModel(joint_stiffness=...)``) the joints' springs too, about the
-motors' angles. A simulator or an optimal-control library (crocoddyl, pink, ...) takes the
-model with ``pin.aba(model, data, q, v, tau + dm.generalized_force(q, v))``; the model's
-joint-space inertia is positive definite (unlike that of ``arm.model``, whose virtual joints
-carry no mass).
+link as k segments with their mass and rotary inertia, springs on the virtual joints; the
+compliant joints of ``BeamModel(joint_stiffness=...)`` with their springs to the motors),
+as a :class:`DynamicsModel`: a ``pin.Model`` of its own (the payload on it), the indices
+of the joints and of the dynamic coordinates x = (Δθ of the compliant joints, z) in ``q``
+and ``v``, and the springs and dampers as the generalised force τ_spring, which Pinocchio
+has no field for. A simulator or an optimal-control library (crocoddyl, pink, ...) takes
+the model with ``pin.aba(model, data, q, v, tau + dm.generalized_force(q, v, ...))``; the
+model's joint-space inertia is positive definite (unlike that of ``arm.model``, whose
+virtual joints carry no mass).
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from ..core import Payload
@@ -27,7 +26,7 @@ from ..deflection.nonlinear import SegmentedBeams
 from ..exceptions import InvalidOptionError
 from ..validation import as_array, non_negative
 from .model import dynamics_of
-from .simulation import damping_matrix
+from .simulation import damping_matrix, start_modes
 
 __all__ = ["DynamicsModel", "dynamics_model"]
 
@@ -42,26 +41,38 @@ def _frozen(values: object) -> NDArray[np.intp]:
 class DynamicsModel:
     """The segmented arm's dynamics as a Pinocchio model, its springs and its damping.
 
-    The equations of motion of :attr:`model` with the generalised force of the springs
-    and dampers are
+    **Coordinates.** θ_m are the motors' angles (n,), one per joint of
+    :attr:`joint_names`. The dynamic coordinates x (:attr:`coordinates`) are those of
+    :func:`~semiflex_pin.dynamics.modes` and :func:`~semiflex_pin.dynamics.simulate`:
+    the deflections Δθ of the compliant joints (``BeamModel(joint_stiffness=...)``,
+    :attr:`compliant`), then the virtual coordinates z of the segments. In ``q`` of
+    :attr:`model`:
 
-        M(q)·v̇ + h(q, v) = τ + τ_spring(q, v),   τ_spring = (0 on θ; −∂U/∂z − D·ż on z),
+    - ``q[theta_q[j]]`` is joint j's angle: the motor's θ_m,j for a rigid joint, the
+      link side θ_m,j + Δθ_j for a compliant one (a continuous joint: its cos, the sin
+      next);
+    - ``q[z_q]`` are z; ``x_q`` = (``theta_q[compliant]``, ``z_q``), ``x_v`` likewise
+      in ``v``.
+
+    :meth:`configuration` builds ``q`` from θ_m and x, :meth:`state` reads x back.
+
+    **Equations.** With the generalised force of the springs and dampers,
+
+        M(q)·v̇ + h(q, v) = τ + τ_spring(q, v; θ_m, θ̇_m),
+        τ_spring = −∂U/∂x − D·ẋ on the rows ``x_v``, 0 on the rigid joints' rows,
 
     M, h Pinocchio's (``crba``, ``nonLinearEffects``: inertia, Coriolis, centrifugal,
-    gravity; ``aba`` solves them), U the springs' energy (:meth:`spring_energy`), D the
-    damping (:attr:`damping`) and τ the motors' torques on θ (0 on z).
-
-    **Compliant joints.** When the beam model has ``joint_stiffness``, a compliant joint j
-    of :attr:`model` is its link side, at θ_j + Δθ_j, and its spring K_j (between the
-    motor, held at the motor angle θ_m,j, and the link side) adds −K_j·(q_j − θ_m,j) to
-    row ``theta_v[j]`` of τ_spring and ½·K_j·(q_j − θ_m,j)² to U (:attr:`joint_stiffness`;
-    ``motor=`` of :meth:`generalized_force` and :meth:`spring_energy`); a rigid joint's
-    row stays 0 (its motor torque is τ). The joints are undamped. The static equilibrium
-    of the beam model at θ (``beam.joint_deflection(θ)``, ``beam.deflection(θ)``) is an
-    equilibrium of this model with the motors at θ. With the joints
-    held (θ̇ = θ̈ = 0, what :func:`~semiflex_pin.dynamics.simulate` integrates for a
-    fixed θ), the z rows alone: lock the joints with ``pin.buildReducedModel(model,
-    [joint ids of θ], q)``.
+    gravity; ``aba`` solves them), U(x) the springs' energy (:meth:`spring_energy`: the
+    segments' and ½·K_j·Δθ_j² of each compliant joint, Δθ_j = q_j − θ_m,j), D the
+    damping on ẋ = (q̇_j − θ̇_m,j of the compliant joints, ż) (:attr:`damping`), and τ
+    the motors' torques on the rigid joints' rows (0 elsewhere: a compliant joint's motor
+    acts through its spring). These are the equations ``simulate`` integrates for x
+    with θ_m(t) prescribed; the static equilibrium of the beam model at θ
+    (``beam.joint_deflection(θ)``, ``beam.deflection(θ)``) is an equilibrium of this
+    model with the motors at θ. With the motors held (θ̇_m = θ̈_m = 0, ``simulate`` for
+    a fixed θ), lock the rigid joints (``pin.buildReducedModel(model, [joint ids of the
+    rigid joints], q)``): what is left are the coordinates x (in the model's joint
+    order).
 
     Attributes:
         model: The Pinocchio model, a copy owned by this object: the arm's joints and
@@ -73,16 +84,20 @@ class DynamicsModel:
         payload: The payload on the model: a mass [kg] at the tip frame, or a
             :class:`~semiflex_pin.Payload` with a centre of mass or an inertia.
         joint_names: The actuated joints, θ's order.
-        theta_q: (n,) index in ``q`` of each θ (a continuous joint: of its cos; its sin
-            follows).
-        theta_v: (n,) index in ``v`` of each θ.
-        coordinates: (d,) names of the virtual joints, d = m·k·b (b = 3 planar, 6 spatial).
-        z_q: (d,) index in ``q`` of each virtual coordinate [m, rad].
+        theta_q: (n,) index in ``q`` of each joint (a continuous joint: of its cos; its
+            sin follows): the motor side of a rigid joint, the link side of a compliant one.
+        theta_v: (n,) index in ``v`` of each joint.
+        compliant: (c,) indices in θ of the compliant joints (empty: all rigid).
+        coordinates: (c + d,) names of the coordinates x: the compliant joints, then the
+            virtual joints, d = m·k·b (b = 3 planar, 6 spatial).
+        x_q: (c + d,) index in ``q`` of each coordinate.
+        x_v: (c + d,) index in ``v`` of each coordinate.
+        z_q: (d,) index in ``q`` of each virtual coordinate [m, rad] (the last d of x).
         z_v: (d,) index in ``v`` of each.
-        stiffness: (d, d) the springs' constant stiffness on z for planar arms (their
-            springs are linear: ∂U/∂z = K·z) [N/m, N, N·m/rad]; None for spatial arms
-            (strains of the Euler angles, nonlinear: use :meth:`generalized_force`).
-        damping: (d, d) viscous damping D on ż [N·s/m, N·s, N·m·s/rad], or None.
+        stiffness: (c + d, c + d) the springs' constant stiffness ∂²U/∂x² for planar arms
+            (their springs are linear: ∂U/∂x = K·x) [N/m, N, N·m/rad]; None for spatial
+            arms (strains of the Euler angles, nonlinear: :meth:`spring_stiffness`).
+        damping: (c + d, c + d) viscous damping D on ẋ [N·s/m, N·s, N·m·s/rad], or None.
         damping_ratio: ζ of :attr:`damping` (0: none).
         joint_stiffness: (n,) stiffness K_j of each joint's spring [N·m/rad, N/m for
             prismatic joints], inf where the joint is rigid; None without compliant joints.
@@ -94,7 +109,10 @@ class DynamicsModel:
     joint_names: tuple[str, ...]
     theta_q: NDArray[np.intp]
     theta_v: NDArray[np.intp]
+    compliant: NDArray[np.intp]
     coordinates: tuple[str, ...]
+    x_q: NDArray[np.intp]
+    x_v: NDArray[np.intp]
     z_q: NDArray[np.intp]
     z_v: NDArray[np.intp]
     stiffness: NDArray[np.float64] | None
@@ -104,49 +122,66 @@ class DynamicsModel:
     _segmented: SegmentedBeams = field(repr=False)
     _continuous: NDArray[np.bool_] = field(repr=False)
 
-    def configuration(self, theta: ArrayLike, z: ArrayLike | None = None) -> NDArray[np.float64]:
-        """The ``q`` of :attr:`model` of joint angles θ and virtual coordinates z.
+    def configuration(self, theta: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
+        """The ``q`` of :attr:`model` of the motors' angles θ_m and the coordinates x.
 
         Args:
-            theta: Joint angles, shape (n,) [rad].
-            z: Virtual coordinates, shape (d,) in :attr:`coordinates` order [m, rad];
-                None: zero (the undeformed arm).
+            theta: The motors' angles θ_m, shape (n,) [rad, m].
+            x: The coordinates, shape (c + d,) in :attr:`coordinates` order: Δθ of the
+                compliant joints [rad, m], then z [m, rad]; None: zero (the undeformed
+                arm, the link sides at the motors).
 
         Returns:
-            ``q`` (model.nq,).
+            ``q`` (model.nq,): a compliant joint at θ_m + Δθ, a rigid one at θ_m.
 
         Raises:
             ShapeError: A wrong shape.
             NonFiniteError: A NaN or inf.
         """
         n, d = len(self.joint_names), len(self.coordinates)
-        th = as_array(theta, (n,), "theta", f" [rad], one per joint of {self.joint_names}")
-        zz = None if z is None else as_array(z, (d,), "z", " [m, rad], one per coordinate")
-        return self._segmented.configuration(th, zz)
+        th = as_array(theta, (n,), "theta", f" [rad, m], one per joint of {self.joint_names}")
+        if x is None:
+            return self._segmented.configuration(th)
+        xx = as_array(x, (d,), "x", f" [rad, m], one per coordinate of {self.coordinates[:3]}...")
+        link = th.copy()
+        link[self.compliant] += xx[: self.compliant.size]
+        return self._segmented.configuration(link, xx[self.compliant.size :])
+
+    def state(self, q: ArrayLike, motor: ArrayLike | None = None) -> NDArray[np.float64]:
+        """The coordinates x (c + d,) at ``q``: Δθ = q_j − θ_m,j of the compliant joints, z.
+
+        Args:
+            q: A configuration of :attr:`model`, shape (model.nq,).
+            motor: The motors' angles θ_m (n,) [rad, m]: needed when joints are compliant
+                (a continuous joint's Δθ wrapped to (−π, π]); checked and unused otherwise.
+
+        Raises:
+            ShapeError, NonFiniteError: A bad ``q`` or ``motor``.
+            InvalidOptionError: Compliant joints and no ``motor``.
+        """
+        full = self._q(q)
+        return np.concatenate([self._joint_stretch(full, motor), full[self.z_q]])
 
     def _q(self, q: ArrayLike) -> NDArray[np.float64]:
         return as_array(q, (self.model.nq,), "q", " (a configuration of the dynamics model)")
 
-    def _z(self, q: ArrayLike) -> NDArray[np.float64]:
-        return self._q(q)[self.z_q]
-
     def _joint_stretch(
         self, q: NDArray[np.float64], motor: ArrayLike | None
-    ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-        """The compliant joints (indices into θ) and their springs' stretch q_j − θ_m,j.
+    ) -> NDArray[np.float64]:
+        """The compliant joints' Δθ = q_j − θ_m,j (c,), in :attr:`compliant` order.
 
-        A continuous joint's angle is read from its (cos, sin) and the stretch wrapped
-        to (−π, π]. Empty without compliant joints (``motor`` then only checked).
+        A continuous joint's angle is read from its (cos, sin) and Δθ wrapped to (−π, π].
+        Empty without compliant joints (``motor`` then only checked).
         """
         names = self.joint_names
-        compliant = self._segmented.compliant
+        compliant = self.compliant
         if motor is None:
             if compliant.size:
                 raise InvalidOptionError(
                     f"joints {[names[c] for c in compliant]} are compliant: give motor=, the "
                     f"motors' angles (n,) [rad, m], one per joint of {names}"
                 )
-            return compliant, np.zeros(0)
+            return np.zeros(0)
         th = as_array(motor, (len(names),), "motor", f" [rad, m], one per joint of {names}")
         cont = self._continuous[compliant]
         iq = self.theta_q[compliant]
@@ -154,78 +189,91 @@ class DynamicsModel:
         side[cont] = np.arctan2(q[iq[cont] + 1], q[iq[cont]])
         stretch = side - th[compliant]
         stretch[cont] = np.arctan2(np.sin(stretch[cont]), np.cos(stretch[cont]))
-        return compliant, stretch
+        return stretch
 
     def spring_energy(self, q: ArrayLike, motor: ArrayLike | None = None) -> float:
-        """Elastic energy U of the segments' springs (and the joints') at ``q`` [J].
+        """Elastic energy U(x) of the segments' and the compliant joints' springs [J].
 
         Args:
             q: A configuration of :attr:`model`, shape (model.nq,).
-            motor: The motors' angles θ_m (n,) [rad, m]: needed when the joints are
-                compliant (:attr:`joint_stiffness`), whose springs' energy
-                ½·K_j·(q_j − θ_m,j)² is added; checked and unused otherwise.
+            motor: The motors' angles θ_m (n,) [rad, m]: needed when joints are compliant
+                (their springs' energy ½·K_j·(q_j − θ_m,j)²); checked and unused otherwise.
 
         Raises:
             ShapeError, NonFiniteError: A bad ``q`` or ``motor``.
             InvalidOptionError: Compliant joints and no ``motor``.
         """
-        full = self._q(q)
-        compliant, stretch = self._joint_stretch(full, motor)
-        energy = self._segmented.spring_energy(full[self.z_q])
-        if compliant.size:
-            assert self.joint_stiffness is not None
-            energy += 0.5 * float(np.sum(self.joint_stiffness[compliant] * stretch**2))
-        return energy
+        return self._segmented.joint_spring_energy(self.state(q, motor))
 
     def generalized_force(
-        self, q: ArrayLike, v: ArrayLike, motor: ArrayLike | None = None
+        self,
+        q: ArrayLike,
+        v: ArrayLike,
+        motor: ArrayLike | None = None,
+        motor_velocity: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
-        """τ_spring(q, v): the springs' and dampers' generalised force (model.nv,).
+        """τ_spring: the springs' and dampers' generalised force (model.nv,) [N, N·m].
 
-        −∂U/∂z − D·ż on the virtual coordinates' rows; −K_j·(q_j − θ_m,j) on a compliant
-        joint's row (its spring to the motor at θ_m,j); 0 on a rigid joint's row. Add it
-        to the motors' torques in ``pin.aba``, ``pin.rnea`` (subtract) or a simulator's
-        dynamics.
+        −∂U/∂x − D·ẋ on the rows :attr:`x_v` (a compliant joint's row: its spring
+        −K_j·(q_j − θ_m,j) to the motor at θ_m,j, and its share of the damping), 0 on a
+        rigid joint's row (its motor's torque is τ there). Add it to the motors' torques
+        in ``pin.aba``, ``pin.rnea`` (subtract) or a simulator's dynamics.
 
         Args:
             q: A configuration of :attr:`model`, shape (model.nq,).
             v: A velocity, shape (model.nv,) [m/s, rad/s].
-            motor: The motors' angles θ_m (n,) [rad, m], needed when the joints are
-                compliant (:attr:`joint_stiffness`); checked and unused otherwise.
-
-        Returns:
-            [N, N·m] per velocity coordinate.
+            motor: The motors' angles θ_m (n,) [rad, m], needed when joints are compliant;
+                checked and unused otherwise.
+            motor_velocity: The motors' rates θ̇_m (n,) [rad/s, m/s], needed when joints
+                are compliant and damped (ẋ_j = q̇_j − θ̇_m,j; zeros for held motors);
+                checked and unused otherwise.
 
         Raises:
             ShapeError: A wrong shape.
             NonFiniteError: A NaN or inf.
-            InvalidOptionError: Compliant joints and no ``motor``.
+            InvalidOptionError: Compliant joints and no ``motor``, or compliant damped
+                joints and no ``motor_velocity``.
         """
-        full = self._q(q)
-        compliant, stretch = self._joint_stretch(full, motor)
+        x = self.state(q, motor)
         vel = as_array(v, (self.model.nv,), "v", " (a velocity of the dynamics model)")
-        tau = np.zeros(self.model.nv)
-        force = -self._segmented.spring_force(full[self.z_q])
+        names, nc = self.joint_names, self.compliant.size
+        rates = None
+        if motor_velocity is not None:
+            rates = as_array(
+                motor_velocity,
+                (len(names),),
+                "motor_velocity",
+                f" [rad/s, m/s], one per joint of {names}",
+            )
+        force = -self._segmented.joint_spring_force(x)
         if self.damping is not None:
-            force -= self.damping @ vel[self.z_v]
-        tau[self.z_v] = force
-        if compliant.size:
-            assert self.joint_stiffness is not None
-            tau[self.theta_v[compliant]] = -self.joint_stiffness[compliant] * stretch
+            xd = vel[self.x_v]
+            if nc:
+                if rates is None:
+                    raise InvalidOptionError(
+                        f"joints {[names[c] for c in self.compliant]} are compliant and damped: "
+                        f"give motor_velocity=, the motors' rates (n,) [rad/s, m/s], one per "
+                        f"joint of {names} (zeros for held motors)"
+                    )
+                xd[:nc] -= rates[self.compliant]
+            force -= self.damping @ xd
+        tau = np.zeros(self.model.nv)
+        tau[self.x_v] = force
         return tau
 
     def spring_stiffness(self, q: ArrayLike) -> NDArray[np.float64]:
-        """The springs' stiffness ∂²U/∂z² (d, d) at ``q`` [N/m, N, N·m/rad].
+        """The springs' stiffness ∂²U/∂x² (c + d, c + d) at ``q`` [N/m, N, N·m/rad].
 
         The derivatives of :meth:`generalized_force` that an optimal-control solver
-        needs: ∂τ_z/∂z = −∂²U/∂z² and ∂τ_z/∂ż = −D; constant (:attr:`stiffness`) for
-        planar arms. The joints' rows are uncoupled from z: a compliant joint's
-        ∂τ_j/∂q_j = −K_j (:attr:`joint_stiffness`), 0 for a rigid one.
+        needs: ∂τ_x/∂x = −∂²U/∂x² and ∂τ_x/∂ẋ = −D; constant (:attr:`stiffness`) for
+        planar arms. The compliant joints' block is diagonal, K_j (whatever the motors'
+        angles); the rigid joints' rows of τ_spring are 0.
 
         Args:
             q: A configuration of :attr:`model`, shape (model.nq,).
         """
-        return self._segmented.springs(self._z(q))[1]
+        x = np.concatenate([np.zeros(self.compliant.size), self._q(q)[self.z_q]])
+        return self._segmented.joint_springs(x)[1]
 
     def deflection(self, q: ArrayLike) -> NDArray[np.float64]:
         """The arm's deflection array (m, k) at ``q``: each link's end relative to O_i^I.
@@ -237,7 +285,7 @@ class DynamicsModel:
         Args:
             q: A configuration of :attr:`model`, shape (model.nq,).
         """
-        return self._segmented.rows(self._z(q))
+        return self._segmented.rows(self._q(q)[self.z_q])
 
 
 def dynamics_model(
@@ -255,8 +303,9 @@ def dynamics_model(
     ``"rayleigh"`` is α·M + β·K with ratio ζ at the two lowest modes (see
     :func:`~.simulation.damping_matrix`); it is built once, at θ.
 
-    The compliant joints of the beam model (``BeamModel(joint_stiffness=...)``) keep
-    their springs (:attr:`DynamicsModel.joint_stiffness`); the damping acts on z only.
+    The compliant joints of the beam model (``BeamModel(joint_stiffness=...)``) are
+    coordinates of x with their springs (:attr:`DynamicsModel.joint_stiffness`), damped
+    with the segments as in ``simulate`` (D on ẋ = (Δθ̇, ż)).
 
     Args:
         arm_or_beam: A :class:`~semiflex_pin.arm.FlexibleArm` with a BeamModel attached,
@@ -293,26 +342,28 @@ def dynamics_model(
     arm = dyn.arm
     D = None
     body = dyn.segmented.check_payload(payload)
-    if theta is not None and zeta > 0:
-        eq = dyn.segmented.equilibrium(arm.check_theta(theta), body)
-        dyn.set_load(body)
-        M0, K0 = dyn.inertia(eq.q), dyn.tangent(eq.q)
-        w2, Phi = scipy.linalg.eigh(K0, M0)
-        D = damping_matrix(M0, K0, Phi, np.sqrt(np.maximum(w2, 0.0)), zeta, damping)
+    if theta is not None and zeta > 0:  # the damping of simulate started at θ
+        eq = dyn.equilibrium(arm.check_theta(theta), body)
+        M0, K0, Phi, omega = start_modes(dyn, eq)
+        D = damping_matrix(M0, K0, Phi, omega, zeta, damping)
     else:
         dyn.set_load(body)
     model = pin.Model(dyn.model)  # the load as just set
     stiffness = dyn.linear_stiffness
     joints = [model.getJointId(j) for j in arm.joint_names]
     seg = dyn.segmented
+    x_q = np.concatenate([dyn.theta_q[dyn.compliant], dyn.z_q])
     return DynamicsModel(
         model=model,
-        segments=dyn.segmented.segments,
+        segments=seg.segments,
         payload=body,
         joint_names=tuple(arm.joint_names),
-        theta_q=_frozen([model.joints[j].idx_q for j in joints]),
+        theta_q=_frozen(dyn.theta_q),
         theta_v=_frozen(dyn.theta_v),
+        compliant=_frozen(dyn.compliant),
         coordinates=tuple(dyn.coordinates),
+        x_q=_frozen(x_q),
+        x_v=_frozen(dyn.x_v),
         z_q=_frozen(dyn.z_q),
         z_v=_frozen(dyn.z_v),
         stiffness=None if stiffness is None else np.array(stiffness),
@@ -320,8 +371,8 @@ def dynamics_model(
         damping_ratio=zeta,
         joint_stiffness=(
             None
-            if not seg.compliant.size or seg.joint_stiffness is None
-            else np.array(seg.joint_stiffness)
+            if not dyn.compliant.size or dyn.joint_stiffness is None
+            else np.array(dyn.joint_stiffness)
         ),
         _segmented=seg,
         _continuous=np.array([model.joints[j].nq == 2 for j in joints], dtype=bool),

@@ -428,7 +428,6 @@ class SegmentedDynamics:
             theta_dot: Motor rates (n,) [rad/s].
             x_dot: The rates of x [rad/s, m/s].
         """
-        nc = self.compliant.size
         x = np.asarray(x, dtype=float).ravel()
         q = self.place(theta, x)
         v = np.zeros(self.model.nv)
@@ -436,17 +435,15 @@ class SegmentedDynamics:
         v[self.x_v] += x_dot
         T = pin.computeKineticEnergy(self.model, self.data, q, v)
         V = pin.computePotentialEnergy(self.model, self.data, q)
-        joints = 0.0
-        if nc:
-            k = np.asarray(self.joint_stiffness)[self.compliant]
-            joints = 0.5 * float(k @ (x[:nc] * x[:nc]))
-        return float(T + V + self.segmented.spring_energy(x[nc:]) + joints)
+        return float(T + V + self.spring_energy(x))
+
+    def spring_energy(self, x: np.ndarray) -> float:
+        """The springs' energy U(x) [J] (:meth:`SegmentedBeams.joint_spring_energy`)."""
+        return self.segmented.joint_spring_energy(x)
 
     def spring_force(self, x: np.ndarray) -> np.ndarray:
-        """The springs' force on the coordinates x [N, N·m]: segments and compliant joints."""
-        if not self.compliant.size:
-            return self.segmented.spring_force(x)
-        return self.segmented.joint_springs(x)[0]
+        """The springs' force ∂U/∂x [N, N·m] (:meth:`SegmentedBeams.joint_spring_force`)."""
+        return self.segmented.joint_spring_force(x)
 
     # ------------------------------------------------------------------ modes, simulation
     def modes(

@@ -18,7 +18,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ..core import Payload, Wrench
-from ..deflection.nonlinear import SegmentLoad
+from ..deflection.nonlinear import Equilibrium, SegmentLoad
 from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
 from ..memory import array_bytes, check_memory
 from ..validation import non_negative, positive
@@ -33,6 +33,7 @@ __all__ = [
     "run_simulation",
     "simulate",
     "simulation_bytes",
+    "start_modes",
 ]
 
 #: Default relative error of the first mode's frequency that sets the default time step
@@ -272,12 +273,7 @@ def run_simulation(
         raise ParameterError(
             f"accurate_modes must be an integer from 1 to {d}, got {accurate_modes!r}"
         )
-    M0 = dyn.dynamic_inertia(eq.q)
-    K0 = dyn.dynamic_tangent(eq.q, eq.loads)
-    # the step and the damping from the symmetric part (a follower load makes K0
-    # unsymmetric; the iteration matrix takes it as it is)
-    w2, Phi = scipy.linalg.eigh(0.5 * (K0 + K0.T), M0)
-    omega = np.sqrt(np.maximum(w2, 0.0))
+    M0, K0, Phi, omega = start_modes(dyn, eq)
     largest = collocation_step(e, stages) / omega[accurate_modes - 1]
     if dt is None:
         step = largest
@@ -409,6 +405,28 @@ def simulation_bytes(steps: int, coordinates: int, joints: int) -> float:
     the tip (3) and the time, in float64 (the model and its Data exist before it).
     """
     return array_bytes((steps + 1, 2 * coordinates + 2 * joints + 4))
+
+
+def start_modes(
+    dyn: SegmentedDynamics, eq: Equilibrium
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The inertia, tangent stiffness and modes on x at the equilibrium a motion starts from.
+
+    The step and the damping come from the symmetric part of the tangent (a follower load
+    makes it unsymmetric; the iteration matrix takes it as it is).
+
+    Args:
+        dyn: The model, its load set (:meth:`SegmentedDynamics.equilibrium`).
+        eq: The static equilibrium.
+
+    Returns:
+        M0 (d, d) [kg, kg·m, kg·m²], K0 (d, d) [N/m, N, N·m/rad], the mass-normalised mode
+        shapes Φ (d, d) and the angular frequencies ω (d,) [rad/s], lowest first.
+    """
+    M0 = dyn.dynamic_inertia(eq.q)
+    K0 = dyn.dynamic_tangent(eq.q, eq.loads)
+    w2, Phi = scipy.linalg.eigh(0.5 * (K0 + K0.T), M0)
+    return M0, K0, Phi, np.sqrt(np.maximum(w2, 0.0))
 
 
 def damping_matrix(
