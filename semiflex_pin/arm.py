@@ -456,8 +456,10 @@ class FlexibleArm(ArmModel):
         joints (its ABA is ill-posed); this model has each flexible link as ``segments``
         segments carrying the link's mass and rotary inertia, and returns the springs and
         dampers as the generalised force ``generalized_force(q, v)`` to add to the
-        torques; with a beam model of compliant joints (``joint_stiffness``), the joints'
-        springs to their motors too (``generalized_force(q, v, motor=θ_m)``). See
+        torques; with a beam model of compliant joints (``joint_stiffness``), a compliant
+        joint's entry of ``q`` is its link side θ_m + Δθ, Δθ a coordinate of x (as in
+        :meth:`modes` and :meth:`simulate`), and its spring to the motor is in the force
+        (``generalized_force(q, v, motor=θ_m, motor_velocity=θ̇_m)``). See
         :func:`semiflex_pin.dynamics.dynamics_model`.
 
         Args:
@@ -471,9 +473,10 @@ class FlexibleArm(ArmModel):
 
         Returns:
             The :class:`~semiflex_pin.dynamics.DynamicsModel`: ``.model`` (a new
-            ``pin.Model``), the indices ``theta_q``, ``theta_v``, ``z_q``, ``z_v``,
-            ``generalized_force(q, v, motor=None)``, ``stiffness``, ``damping``,
-            ``joint_stiffness``.
+            ``pin.Model``), the indices ``theta_q``, ``theta_v``, ``x_q``, ``x_v``,
+            ``z_q``, ``z_v``, ``configuration(theta, x)``, ``state(q, motor)``,
+            ``generalized_force(q, v, motor=None, motor_velocity=None)``, ``stiffness``,
+            ``damping``, ``joint_stiffness``.
 
         Raises:
             InvalidOptionError: No BeamModel attached, a bad ``damping``, or a damping

@@ -324,11 +324,11 @@ def test_the_compliant_joints_springs_hold_the_beam_models_equilibrium(compliant
     assert_close(spring[j2], -800.0 * dtheta[1], atol=1e-12 * abs(spring[j2]))
     assert spring[j1] == 0.0
     rows = np.r_[j2, dm.z_v]
-    assert_close(spring[rows], gravity[rows], atol=1e-12 * np.abs(gravity[rows]).max())
+    assert_close(spring[rows], gravity[rows], atol=1e-13 * np.abs(gravity[rows]).max())
     tau = np.zeros(dm.model.nv)
     tau[j1] = gravity[j1]
     acc = pin.aba(dm.model, data, q, zero, tau + spring)
-    assert np.abs(acc).max() < 1e-12 * np.abs(pin.aba(dm.model, data, q, zero, tau)).max()
+    assert np.abs(acc).max() < 1e-13 * np.abs(pin.aba(dm.model, data, q, zero, tau)).max()
     # the tip of the exported model there is the arm's loaded tip
     pin.framesForwardKinematics(dm.model, data, q)
     tip = (arm.layout.base_inverse * data.oMf[dm.model.getFrameId(arm.tip_frame)]).translation
