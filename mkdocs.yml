@@ -77,4 +77,4 @@ nav:
       - Viewer: api/viz.md
       - Arm specs: api/spec.md
       - Benchmark: api/bench.md
-      - Validation, files, exceptions: api/support.md
+      - Validation, files, threads, exceptions: api/support.md

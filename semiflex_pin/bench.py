@@ -584,6 +584,8 @@ def _dynamics_figures(repeats: int) -> list[Figure]:
     """The two figures of the vibration (issue 12): modes at k = 8, simulation at k = 4."""
     from .arm import load_reference_arm
     from .dynamics import dynamics_of
+    from .dynamics.modal import natural_modes
+    from .dynamics.simulation import run_simulation
 
     arm = load_reference_arm()
     theta, payload = np.radians([20.0, 30.0]), 3.0
@@ -605,13 +607,13 @@ def _dynamics_figures(repeats: int) -> list[Figure]:
         )
     ]
     dyn = dynamics_of(arm, SIMULATION_SEGMENTS)
-    first = dyn.modes(theta, payload, count=1)
+    first = natural_modes(dyn, theta, payload, count=1)
     f1 = float(first.frequencies[0])
 
     last: dict[int, Any] = {}  # the last run per stage count (the timed runs' result)
 
     def run(stages: int) -> Any:
-        last[stages] = dyn.simulate(theta, SIMULATED_TIME, payload, stages=stages)
+        last[stages] = run_simulation(dyn, theta, SIMULATED_TIME, payload, stages=stages)
         return last[stages]
 
     t_two = _per_run(lambda: run(2), repeats)

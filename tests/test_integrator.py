@@ -18,6 +18,7 @@ from vibration_cases import THETA_REF
 import semiflex_pin as sf
 from semiflex_pin.dynamics import dynamics_of
 from semiflex_pin.dynamics.integrator import collocation_step, frequency_error, gauss_legendre
+from semiflex_pin.dynamics.simulation import run_simulation
 
 
 @pytest.mark.parametrize("stages", [1, 2])
@@ -78,11 +79,12 @@ def test_the_methods_converge_at_their_orders(reference):
 
     T = 0.08
     options = {"start": "equilibrium", "tolerance": 1e-12}
-    ref = dyn.simulate(move, T, 1.0, dt=T / 1280, stages=2, **options)
+    ref = run_simulation(dyn, move, T, 1.0, dt=T / 1280, stages=2, **options)
     for stages, order in ((1, 2), (2, 4)):
         errors = [
             np.abs(
-                dyn.simulate(move, T, 1.0, dt=T / n, stages=stages, **options).tip[-1] - ref.tip[-1]
+                run_simulation(dyn, move, T, 1.0, dt=T / n, stages=stages, **options).tip[-1]
+                - ref.tip[-1]
             ).max()
             for n in (20, 40, 80)
         ]

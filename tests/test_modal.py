@@ -37,6 +37,8 @@ from semiflex_pin.dynamics import (
     dynamics_of,
     modes,
 )
+from semiflex_pin.dynamics.modal import natural_modes
+from semiflex_pin.dynamics.simulation import run_simulation
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +61,7 @@ def bending_errors(k: int) -> np.ndarray:
     dyn = SegmentedDynamics(beam, k)
     out = []
     for mu in MUS:
-        result = dyn.modes(np.zeros(1), mu * BEAM_MASS, count=12)
+        result = natural_modes(dyn, np.zeros(1), mu * BEAM_MASS, count=12)
         out.append(bending(result, 3) / cantilever_frequencies(mu) - 1)
     return np.array(out)
 
@@ -158,7 +160,7 @@ def test_joint_springs_make_a_pendulum():
 def spatial_modes(section, count: int, k: int = 16):
     arm, beam = cantilever(section, dofs="spatial")
     dyn = SegmentedDynamics(beam, k)
-    result = dyn.modes(np.zeros(1), count=count)
+    result = natural_modes(dyn, np.zeros(1), count=count)
     return dyn, result, strain_shares(dyn, result)
 
 
@@ -239,8 +241,8 @@ def test_the_spatial_reference_arm_vibrates_in_its_plane_as_the_planar_one():
     planar = dynamics_of(sf.load_reference_arm("planar"), 4)
     spatial_arm = sf.load_reference_arm("spatial")
     spatial = dynamics_of(spatial_arm, 4)
-    inplane = planar.modes(THETA_REF, 3.0, count=3).frequencies
-    result = spatial.modes(THETA_REF, 3.0, count=8)
+    inplane = natural_modes(planar, THETA_REF, 3.0, count=3).frequencies
+    result = natural_modes(spatial, THETA_REF, 3.0, count=8)
     shares = strain_shares(spatial, result)
     found = result.frequencies[shares["dy"] + shares["dphi"] + shares["dx"] > 0.99][:3]
     assert_close(found, inplane, atol=1e-9 * inplane.max())
@@ -248,7 +250,7 @@ def test_the_spatial_reference_arm_vibrates_in_its_plane_as_the_planar_one():
     out = result.frequencies[shares["dz"] + shares["dbeta"] + shares["dpsi"] > 0.99][:2]
     assert (out < inplane[:2]).all()
     # and the spatial springs conserve the energy too (30 periods from the undeformed arm)
-    sim = spatial.simulate(THETA_REF, 30 / inplane[0], 3.0)
+    sim = run_simulation(spatial, THETA_REF, 30 / inplane[0], 3.0)
     energy = sim.energy()
     eq = spatial.equilibrium(THETA_REF, 3.0)
     rest = spatial.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))

@@ -25,6 +25,8 @@ from semiflex_pin.dynamics import (
     dynamics_of,
     simulate,
 )
+from semiflex_pin.dynamics.modal import natural_modes
+from semiflex_pin.dynamics.simulation import run_simulation
 from semiflex_pin.exceptions import DynamicsWarning
 
 
@@ -57,9 +59,9 @@ def crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 def vibration(reference, payload: float, **options) -> tuple[Simulation, np.ndarray, float]:
     """Free vibration from the undeformed arm: the run, the tip signal along mode 1, f1."""
     dyn = dynamics_of(reference, 4)
-    first = dyn.modes(THETA_REF, payload, count=1)
+    first = natural_modes(dyn, THETA_REF, payload, count=1)
     f1 = first.frequencies[0]
-    sim = dyn.simulate(THETA_REF, options.pop("periods", 20) / f1, payload, **options)
+    sim = run_simulation(dyn, THETA_REF, options.pop("periods", 20) / f1, payload, **options)
     tip_eq = first.centreline["link2"][-1]
     direction = first.shapes["link2"][0, -1]
     return sim, (sim.tip - tip_eq) @ direction, f1
@@ -71,8 +73,8 @@ def test_undamped_vibration_conserves_energy(reference):
     # E(0) − E(equilibrium). Measured: 3.3e-7 without payload, 7.2e-7 with 3 kg; at the
     # step of 0.4 % frequency error (ω₁·dt = 0.22): 4.7e-7 and 2.1e-6.
     dyn = dynamics_of(reference, 4)
-    f1 = dyn.modes(THETA_REF, count=1).frequencies[0]
-    sim = dyn.simulate(THETA_REF, 100 / f1)
+    f1 = natural_modes(dyn, THETA_REF, count=1).frequencies[0]
+    sim = run_simulation(dyn, THETA_REF, 100 / f1)
     energy = sim.energy()
     eq = dyn.equilibrium(THETA_REF)
     rest = dyn.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
@@ -95,7 +97,7 @@ def test_two_stages_ring_at_the_first_mode_with_8_times_longer_steps(reference):
     # approximant's, 1 − 2·atan2(x/2, 1 − x²/12)/x at x = ω₁·dt (computed here);
     # measured −0.10 %, 6.8 samples per period
     sim, y, f1 = vibration(reference, 3.0, stages=2)
-    midpoint = dynamics_of(reference, 4).simulate(THETA_REF, 0.1, 3.0).dt
+    midpoint = run_simulation(dynamics_of(reference, 4), THETA_REF, 0.1, 3.0).dt
     assert sim.dt > 8 * midpoint
     x = 2 * math.pi * f1 * sim.dt
     shift = 2 * math.atan2(x / 2, 1 - x * x / 12) / x - 1
@@ -110,8 +112,8 @@ def test_two_stages_keep_the_energy_error_small(reference):
     # the steps do not resolve, get low numerical frequencies and exchange some energy
     # with the first mode (the midpoint rule: 7.2e-7). Measured 7.4e-6 with 3 kg.
     dyn = dynamics_of(reference, 4)
-    f1 = dyn.modes(THETA_REF, 3.0, count=1).frequencies[0]
-    sim = dyn.simulate(THETA_REF, 100 / f1, 3.0, stages=2)
+    f1 = natural_modes(dyn, THETA_REF, 3.0, count=1).frequencies[0]
+    sim = run_simulation(dyn, THETA_REF, 100 / f1, 3.0, stages=2)
     energy = sim.energy()
     eq = dyn.equilibrium(THETA_REF, 3.0)
     rest = dyn.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
@@ -122,8 +124,8 @@ def test_two_stages_on_the_spatial_springs_conserve_the_energy_too():
     # the spatial arm's springs are nonlinear in z (spring_force at every stage): 30
     # periods from the undeformed arm; measured 6.7e-6 (the midpoint rule: 9.3e-7)
     spatial = dynamics_of(sf.load_reference_arm("spatial"), 4)
-    f1 = spatial.modes(THETA_REF, 3.0, count=1).frequencies[0]
-    sim = spatial.simulate(THETA_REF, 30 / f1, 3.0, stages=2)
+    f1 = natural_modes(spatial, THETA_REF, 3.0, count=1).frequencies[0]
+    sim = run_simulation(spatial, THETA_REF, 30 / f1, 3.0, stages=2)
     energy = sim.energy()
     eq = spatial.equilibrium(THETA_REF, 3.0)
     rest = spatial.energy(THETA_REF, eq.z.ravel(), np.zeros(2), np.zeros(eq.z.size))
@@ -141,7 +143,7 @@ def test_damping_decays_the_first_mode_at_its_ratio(reference, damping):
 
 def test_the_equilibrium_start_stays_at_rest(reference):
     dyn = dynamics_of(reference, 4)
-    sim = dyn.simulate(THETA_REF, 0.1, 3.0, start="equilibrium")
+    sim = run_simulation(dyn, THETA_REF, 0.1, 3.0, start="equilibrium")
     eq = dyn.equilibrium(THETA_REF, 3.0)
     assert np.abs(sim.z - eq.z.ravel()).max() < 1e-9 * np.abs(eq.z).max()
     assert_close(sim.deflection[-1], dyn.segmented.deflection(THETA_REF, 3.0), atol=1e-15)
@@ -169,7 +171,7 @@ def test_outputs_follow_the_arm(reference):
 def test_a_slow_move_reproduces_the_static_deflection(reference, stages):
     dyn = dynamics_of(reference, 4)
     move = quintic(3.0)
-    sim = dyn.simulate(move, 4.0, 3.0, damping_ratio=0.1, start="equilibrium", stages=stages)
+    sim = run_simulation(dyn, move, 4.0, 3.0, damping_ratio=0.1, start="equilibrium", stages=stages)
     assert_close(sim.theta[-1], END, atol=1e-15)
     static = dyn.segmented.deflection(END, 3.0)
     # measured: 6e-11 at the end (1 s after the move), 3e-4 in the middle of the move
@@ -194,8 +196,8 @@ def test_a_motion_with_its_derivatives_gives_the_same_run(reference):
             -0.1 * w * w * np.sin(w * t) * np.ones(2),
         )
 
-    a = dyn.simulate(plain, 0.2, 1.0)
-    b = dyn.simulate(exact, 0.2, 1.0)
+    a = run_simulation(dyn, plain, 0.2, 1.0)
+    b = run_simulation(dyn, exact, 0.2, 1.0)
     assert_close(a.theta_dot, b.theta_dot, atol=1e-6)
     assert_close(a.z, b.z, atol=1e-6 * np.abs(b.z).max())  # central differences: 2e-7
 
@@ -206,7 +208,7 @@ def test_a_step_that_does_not_converge_is_halved_with_a_warning(reference):
     violent = 2 * math.pi * 10.0
 
     with pytest.warns(DynamicsWarning) as record:
-        sim = dyn.simulate(lambda t: THETA_REF + np.sin(violent * t), 0.3, 3.0, dt=0.005)
+        sim = run_simulation(dyn, lambda t: THETA_REF + np.sin(violent * t), 0.3, 3.0, dt=0.005)
     assert len(record) == 1
     assert re.fullmatch(
         r"the implicit step did not converge at t=[0-9.e-]+ s with dt=0\.005 s: "
@@ -245,8 +247,8 @@ def test_bad_simulation_parameters_are_refused(reference, options, message):
 
 def test_a_step_too_large_for_the_first_mode_is_refused(reference):
     dyn = dynamics_of(reference, 4)
-    omega = 2 * math.pi * dyn.modes(THETA_REF, 3.0, count=1).frequencies[0]
-    default = dyn.simulate(THETA_REF, 0.01, 3.0).dt
+    omega = 2 * math.pi * natural_modes(dyn, THETA_REF, 3.0, count=1).frequencies[0]
+    default = run_simulation(dyn, THETA_REF, 0.01, 3.0).dt
     # the midpoint rule's frequency is (2/dt)·atan(ω·dt/2): 0.1 % low at ω·dt = x
     x = brentq(lambda x: 1 - 2 / x * math.atan(x / 2) - 1e-3, 0.01, 1.0, xtol=1e-15)
     with raises_exactly(
@@ -255,7 +257,7 @@ def test_a_step_too_large_for_the_first_mode_is_refused(reference):
         f"dt <= {0.5 * math.pi / omega:.6g} s (4 steps per period; the default step is "
         f"{x / omega:.6g} s)",
     ):
-        dyn.simulate(THETA_REF, 1.0, 3.0, dt=0.02)
+        run_simulation(dyn, THETA_REF, 1.0, 3.0, dt=0.02)
     assert default == pytest.approx(0.01 / math.ceil(0.01 * omega / x), rel=1e-12)
 
 

@@ -10,6 +10,7 @@ constants), so that no layer keeps a per-arm cache of its own.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -19,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import TopologyError, UnknownNameError
+from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF
 
 __all__ = ["ArmLayout", "find_frame"]
@@ -125,6 +127,15 @@ class ArmLayout:
     virtual_joint_ids: frozenset[int]
     frame_chains: tuple[tuple[int, ...], ...]
     _cache: dict[Hashable, Any] = field(default_factory=dict, init=False, repr=False)
+    _lock: threading.RLock = field(default_factory=new_lock, init=False, repr=False)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The state to pickle: the layout without its cache (rebuilt on use) and lock."""
+        return state_without(self, "_cache", "_lock")
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore a pickled layout with an empty cache and a new lock."""
+        self.__dict__.update(state, _cache={}, _lock=new_lock())
 
     @classmethod
     def build(
@@ -254,7 +265,10 @@ class ArmLayout:
         """The arm's cached object under ``key``, made by ``factory(*args)`` on first use.
 
         The one per-arm cache: compiled chains, Jacobian data, IK constants. A key names
-        its owner first, e.g. ``("chain", frame_id, linearized)``.
+        its owner first, e.g. ``("chain", frame_id, linearized)``. Safe from several
+        threads: the first call of a key builds its object once (holding the layout's
+        lock, which a factory may take again), the others wait for it. The cache is not
+        pickled: a copy of the arm builds its objects anew on use.
 
         Args:
             key: A hashable key.
@@ -266,5 +280,8 @@ class ArmLayout:
         """
         value = self._cache.get(key)
         if value is None:
-            value = self._cache[key] = factory(*args)
+            with self._lock:
+                value = self._cache.get(key)
+                if value is None:
+                    value = self._cache[key] = factory(*args)
         return value

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import threading
 import warnings
 from collections.abc import Sequence
 from functools import cached_property
@@ -16,6 +17,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
+from ..threads import state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, extend_urdf
 from ..validation import as_array
 from .chain import ChainProgram
@@ -33,6 +35,12 @@ _forward_kinematics = pin.forwardKinematics
 _update_frame_placement = pin.updateFramePlacement
 
 logger = logging.getLogger(__name__)
+
+#: What ``_plain_q`` needs: the shapes of θ and ε, the q buffer, the indices of θ and ε
+#: in it, the buffer as floats.
+_Plain = tuple[
+    tuple[int], tuple[int, int], NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], memoryview
+]
 
 
 @runtime_checkable
@@ -192,25 +200,42 @@ class ArmModel:
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
-        #: What _plain_q needs, None when θ is not in q as it is (continuous joints): the
-        #: shapes of θ and ε, the q buffer, where θ and ε go in it, the buffer as floats.
-        self._plain = (
-            (
-                *self._shapes,
-                self._qbuf,
-                layout.theta_q_indices,
-                layout.deflection_q_indices,
-                self._qbuf.data,
-            )
-            if layout.plain_q
-            else None
-        )
+        self._plain = self._plain_inputs()
         self._rot_q = tuple(
             int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
         )
         #: The model of the single exact FK: :attr:`model` with the base transform folded
         #: into the placements on the universe, so that Pinocchio gives poses in O0.
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
+        #: Held while :attr:`data` and the q buffer are in use (semiflex_pin.threads).
+        self._lock = threading.Lock()
+
+    def _plain_inputs(self) -> _Plain | None:
+        """What _plain_q needs, None when θ is not in q as it is (continuous joints).
+
+        The shapes of θ and ε, the q buffer, where θ and ε go in it, the buffer as floats.
+        """
+        layout = self.layout
+        if not layout.plain_q:
+            return None
+        q = self._qbuf
+        return (*self._shapes, q, layout.theta_q_indices, layout.deflection_q_indices, q.data)
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, object]:
+        """The state to pickle: no lock, Data, float view or geometry (made anew or on use)."""
+        return state_without(self, "_lock", "data", "_plain", "visual_model", "collision_model")
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled arm: its own Data and lock, made anew.
+
+        Only this object's own state is used here (its deflection model may not be
+        restored yet when a pickle holds both).
+        """
+        self.__dict__.update(state)
+        self.data = self.model.createData()
+        self._plain = self._plain_inputs()
+        self._lock = threading.Lock()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -418,7 +443,7 @@ class ArmModel:
 
         Plain: float64 arrays of the right shapes, finite, no continuous joint, and for the
         linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
-        The array is a buffer reused by the next call.
+        The array is a buffer reused by the next call: call and use it holding the lock.
         """
         plain = self._plain
         if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
@@ -476,25 +501,27 @@ class ArmModel:
         Warns:
             LinearizationWarning: ``linearized`` and a deflection angle above 0.1 rad.
         """
-        q = self._plain_q(theta, deflection, linearized)
-        if q is None:  # the checks: they raise, warn, or return what the inputs hold
-            theta = self.check_theta(theta)
-            deflection = self.check_deflection(deflection)
-            if linearized:
-                self._warn_large(deflection)
-            q = self.layout.configuration(theta, deflection)
         layout = self.layout
-        fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-        if linearized:
-            prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
-            if layout.plain_q:  # the compiled chain on Python floats
-                return prog.pose_scalar(q.tolist(), by_q=True)
-            values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
-            return prog.pose_scalar(values)  # continuous joints: θ, not q
-        model, data = self._fk_model, self.data
-        _forward_kinematics(model, data, q)
-        H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
-        return H
+        with self._lock:  # the q buffer and data
+            q = self._plain_q(theta, deflection, linearized)
+            if q is None:  # the checks: they raise, warn, or return what the inputs hold
+                theta = self.check_theta(theta)
+                deflection = self.check_deflection(deflection)
+                if linearized:
+                    self._warn_large(deflection)
+                q = layout.configuration(theta, deflection)
+            fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
+            if not linearized:
+                model, data = self._fk_model, self.data
+                _forward_kinematics(model, data, q)
+                H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
+                return H
+            if layout.plain_q:  # the compiled chain on Python floats, of q
+                values = q.tolist()
+            else:  # continuous joints: of θ, not q
+                values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
+        prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
+        return prog.pose_scalar(values, by_q=layout.plain_q)
 
     # ------------------------------------------------------------------ deflection from load
     def set_deflection_model(self, model: DeflectionProvider | None) -> None:
@@ -506,12 +533,24 @@ class ArmModel:
 
         Raises:
             InvalidOptionError: Not a deflection model (callable, with ``batch`` and
-                ``jacobian``) nor None.
+                ``jacobian``) nor None, or a model built for another arm (its ``arm`` is
+                another object: a model of another arm, even of an equal one or of a copy,
+                has that arm's indices, gravity and loads; a model whose ``arm`` is None,
+                e.g. a plain ``CallableDeflection``, fits any arm of its shape).
         """
         if model is not None and not isinstance(model, DeflectionProvider):
             raise InvalidOptionError(
                 f"deflection model must be a DeflectionModel (callable as f(theta, payload), "
                 f"with batch and jacobian) or None, got {model!r}"
+            )
+        owner = getattr(model, "arm", None)
+        if owner is not None and owner is not self:
+            same = (
+                " (another object with the same description)" if repr(owner) == repr(self) else ""
+            )
+            raise InvalidOptionError(
+                f"deflection model {model!r} was built for arm {owner!r}, not for this arm "
+                f"{self!r}{same}: build the model with this arm (e.g. BeamModel(arm, ...))"
             )
         self.deflection_model = model
 

@@ -441,6 +441,13 @@ class BeamModel(DeflectionModel):
         self._chunked(self._statics.jacobian, thetas, payloads, out)
         return out
 
+    # ------------------------------------------------------------------ pickling
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled model; its nonlinear solver is linked to it again."""
+        self.__dict__.update(state)
+        if self.segmented is not None:
+            self.segmented.beam = self
+
     # ------------------------------------------------------------------ validity
     def geometric_error(self, deflection: object) -> np.ndarray:
         """Estimated relative error of the linear beam model, per link, from its deflection.

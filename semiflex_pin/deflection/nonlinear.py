@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ShapeError
+from ..threads import locked, new_lock, state_without
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import check_workers
 from .compliance import beam_compliance
@@ -145,6 +146,10 @@ class SegmentedBeams:
         model: The segmented Pinocchio model (private to this object), with the frames of
             ``arm.model`` (deformed with the links; ``<link>_ideal`` stays undeformed).
         data: Its data, created once.
+        lock: Held while :attr:`data` and the payload body of :attr:`model` are in use:
+            every public call takes it, so that threads may share the solver
+            (:mod:`semiflex_pin.threads`); hold it around :meth:`set_payload` and the
+            Pinocchio calls that follow it.
         stiffness: (m, b, b) stiffness of one segment's block per link, on its
             :meth:`strain`, chain order [N/m, N, N·m/rad].
         segment_joints: (m, k, b) joint ids of the segment blocks in :attr:`model`.
@@ -285,6 +290,8 @@ class SegmentedBeams:
                 new.inertias[jn] = pin.Inertia.FromDynamicParameters(p)
         self.model = new
         self.data = new.createData()
+        #: Held while :attr:`data` and the payload body of :attr:`model` are in use.
+        self.lock = new_lock()
 
         # ---- index maps
         tip = new.frames[new.getFrameId(arm.tip_frame)]
@@ -441,6 +448,7 @@ class SegmentedBeams:
         theta, payload = self.beam.check_inputs(theta, payload)
         return self._solve(theta, payload, self.beam.arm.model.gravity.linear.copy())
 
+    @locked
     def _solve(self, theta: np.ndarray, payload: float, gravity: np.ndarray) -> Equilibrium:
         """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world."""
         q = self._configure(theta, payload)
@@ -507,6 +515,7 @@ class SegmentedBeams:
             return self.solve_many(kind, thetas, payloads, gravity)
         return run_parallel(self, kind, thetas, payloads, gravity, workers)
 
+    @locked
     def solve_many(
         self, kind: str, thetas: np.ndarray, payloads: np.ndarray, gravity: np.ndarray
     ) -> np.ndarray:
@@ -533,18 +542,24 @@ class SegmentedBeams:
         return out
 
     def __getstate__(self) -> dict[str, object]:
-        """State to pickle: the solver without :attr:`beam` and :attr:`data` (rebuilt)."""
-        state = self.__dict__.copy()
+        """State to pickle: the solver without :attr:`beam`, :attr:`data` and its lock.
+
+        The beam model that holds the solver links it again when it is restored
+        (:class:`~semiflex_pin.deflection.BeamModel`); a solver pickled alone (for a worker
+        process) has no :attr:`beam`.
+        """
+        state = state_without(self, "data", "lock")
         state["beam"] = None
-        del state["data"]
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled solver; its Data is created anew."""
+        """Restore a pickled solver; its Data and lock are created anew."""
         self.__dict__.update(state)
         self.data = self.model.createData()
+        self.lock = new_lock()
 
     # ------------------------------------------------------------------ shape
+    @locked
     def shape(self, theta: np.ndarray, payload: float = 0.0) -> dict[str, np.ndarray]:
         """Each flexible link's deformed centreline at the equilibrium, as segment frames.
 
@@ -566,6 +581,7 @@ class SegmentedBeams:
         }
 
     # ------------------------------------------------------------------ derivative
+    @locked
     def jacobian(self, theta: np.ndarray, payload: float = 0.0) -> np.ndarray:
         """dε/dθ at the equilibrium, by the implicit-function theorem.
 
@@ -584,7 +600,7 @@ class SegmentedBeams:
         return self._jacobian_at(self.equilibrium(theta, payload))
 
     def _jacobian_at(self, eq: Equilibrium) -> np.ndarray:
-        """:meth:`jacobian` at an equilibrium just solved (the model's gravity is its own)."""
+        """:meth:`jacobian` at an equilibrium just solved (its load still set: lock held)."""
         model, data = self.model, self.data
         m, k, nb = self._zshape
         n = len(self._theta_v)

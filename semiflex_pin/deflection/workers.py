@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..threads import new_lock
+
 if TYPE_CHECKING:
     from .nonlinear import SegmentedBeams
 
@@ -121,21 +123,24 @@ def run_parallel(
     """
     workers = min(int(workers), len(thetas))
     shares = np.array_split(np.arange(len(thetas)), min(len(thetas), CHUNKS_PER_WORKER * workers))
-    pool = _pool(solver, workers)
-    try:
-        with worker_environment():  # a new pool's processes start at the first submits
-            futures = [
-                pool.submit(_work, kind, thetas[share], payloads[share], gravity)
-                for share in shares
-            ]
-        return np.concatenate([future.result() for future in futures])
-    except BrokenProcessPool:
-        shutdown_workers()  # the next call starts a new pool
-        raise
+    with _POOL_LOCK:  # one batch at a time on the kept pool (threads may call at once)
+        pool = _pool(solver, workers)
+        try:
+            with worker_environment():  # a new pool's processes start at the first submits
+                futures = [
+                    pool.submit(_work, kind, thetas[share], payloads[share], gravity)
+                    for share in shares
+                ]
+            return np.concatenate([future.result() for future in futures])
+        except BrokenProcessPool:
+            shutdown_workers()  # the next call starts a new pool
+            raise
 
 
 #: The pool of the last :func:`run_parallel` call, the solver it serves (weakly) and its size.
 _POOL: tuple[ProcessPoolExecutor, weakref.ref[SegmentedBeams], int] | None = None
+#: Held while the kept pool is used, started or stopped.
+_POOL_LOCK = new_lock()
 
 
 def _pool(solver: SegmentedBeams, workers: int) -> ProcessPoolExecutor:
@@ -171,6 +176,7 @@ def shutdown_workers() -> None:
     They also stop when the interpreter exits; call this to free them earlier.
     """
     global _POOL
-    if _POOL is not None:
-        _POOL[0].shutdown(wait=True)
-        _POOL = None
+    with _POOL_LOCK:
+        if _POOL is not None:
+            _POOL[0].shutdown(wait=True)
+            _POOL = None

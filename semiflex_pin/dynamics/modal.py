@@ -17,6 +17,7 @@ from scipy.linalg.lapack import dsygvx
 
 from ..deflection.nonlinear import Equilibrium
 from ..exceptions import ParameterError, SingularityError
+from ..threads import locked
 from .model import SegmentedDynamics, dynamics_of
 
 __all__ = ["Modes", "modes", "natural_modes"]
@@ -53,6 +54,7 @@ class Modes:
     equilibrium: Equilibrium
 
 
+@locked
 def natural_modes(
     dyn: SegmentedDynamics,
     theta: ArrayLike,

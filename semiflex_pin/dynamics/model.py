@@ -11,9 +11,8 @@ springs (and dampers) of the virtual joints enter as generalised forces. Its mod
 
 from __future__ import annotations
 
+import threading
 import warnings
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -23,13 +22,10 @@ from ..core import ArmModel
 from ..deflection.beam import BeamModel
 from ..deflection.nonlinear import Equilibrium, SegmentedBeams, check_segments
 from ..exceptions import DynamicsWarning, InvalidOptionError, ParameterError, SingularityError
+from ..threads import new_lock
 from ..validation import outside_stacklevel
 
-if TYPE_CHECKING:
-    from .modal import Modes
-    from .simulation import Simulation
-
-__all__ = ["SegmentedDynamics", "dynamics_of"]
+__all__ = ["KEPT_DYNAMICS", "SegmentedDynamics", "dynamics_of"]
 
 
 # ---------------------------------------------------------------------- the model
@@ -208,6 +204,17 @@ class SegmentedDynamics:
         """The arm."""
         return self._arm
 
+    @property
+    def lock(self) -> threading.RLock:
+        """The lock of :attr:`segmented`, held while :attr:`data` and the load are in use.
+
+        :func:`~semiflex_pin.dynamics.modal.natural_modes` and
+        :func:`~semiflex_pin.dynamics.simulation.run_simulation` hold it for their whole
+        run; code of its own that calls :meth:`set_load` and Pinocchio on :attr:`model`
+        from several threads holds it likewise (:mod:`semiflex_pin.threads`).
+        """
+        return self.segmented.lock
+
     def set_load(self, payload: float) -> None:
         """Gravity of ``arm.model`` and the payload on the model (both read at each call).
 
@@ -287,45 +294,31 @@ class SegmentedDynamics:
         V = pin.computePotentialEnergy(self.model, self.data, q)
         return float(T + V + self.segmented.spring_energy(z))
 
-    # ------------------------------------------------------------------ modes, simulation
-    def modes(
-        self,
-        theta: ArrayLike,
-        payload: object = 0.0,
-        count: int = 3,
-        joint_stiffness: object = None,
-    ) -> Modes:
-        """Natural frequencies and mode shapes about the static equilibrium at θ.
-
-        See :func:`semiflex_pin.dynamics.modal.natural_modes` (the arguments after ``dyn``).
-        """
-        from .modal import natural_modes
-
-        return natural_modes(self, theta, payload, count, joint_stiffness)
-
-    def simulate(
-        self,
-        theta: ArrayLike | Callable[[float], object],
-        duration: float,
-        payload: object = 0.0,
-        damping_ratio: float = 0.0,
-        start: str = "undeformed",
-        dt: float | None = None,
-        **options: Any,
-    ) -> Simulation:
-        """Motion of the segments with the joints held at θ or following θ(t).
-
-        See :func:`semiflex_pin.dynamics.simulation.run_simulation` (the arguments after
-        ``dyn``).
-        """
-        from .simulation import run_simulation
-
-        return run_simulation(self, theta, duration, payload, damping_ratio, start, dt, **options)
-
 
 # ---------------------------------------------------------------------- the cache
-_CACHE: dict[tuple[int, int], SegmentedDynamics] = {}
-_CACHE_SIZE = 4
+#: Dynamic models kept per arm (in its layout's cache): the last few beam models' ones.
+KEPT_DYNAMICS = 4
+
+
+class _Kept:
+    """The dynamic models of an arm's beam models, the last :data:`KEPT_DYNAMICS` built.
+
+    Keyed on the beam model object itself (held here, so it cannot be freed and its id
+    reused while its entry lives) and the number of segments.
+    """
+
+    def __init__(self) -> None:
+        self.entries: list[tuple[BeamModel, int, SegmentedDynamics]] = []
+        self.lock = new_lock()
+
+    def get(self, beam: BeamModel, k: int) -> SegmentedDynamics:
+        with self.lock:  # one build per beam model and k, whichever thread asks first
+            for entry in self.entries:
+                if entry[0] is beam and entry[1] == k:
+                    return entry[2]
+            dyn = SegmentedDynamics(beam, k)
+            self.entries = [*self.entries, (beam, k, dyn)][-KEPT_DYNAMICS:]
+            return dyn
 
 
 def beam_of(arm_or_beam: object) -> BeamModel:
@@ -355,6 +348,9 @@ def beam_of(arm_or_beam: object) -> BeamModel:
 def dynamics_of(arm_or_beam: object, segments: int | None = None) -> SegmentedDynamics:
     """The :class:`SegmentedDynamics` of an arm's beam model (the last few are kept).
 
+    Kept in the arm's cache (``arm.layout.memo``), keyed on the beam model object and
+    ``segments``: the last :data:`KEPT_DYNAMICS` built for the arm's beam models.
+
     Args:
         arm_or_beam: A :class:`~semiflex_pin.arm.FlexibleArm` with a BeamModel attached,
             or the BeamModel.
@@ -366,12 +362,4 @@ def dynamics_of(arm_or_beam: object, segments: int | None = None) -> SegmentedDy
     """
     beam = beam_of(arm_or_beam)
     k = beam.segments if segments is None else check_segments(segments)
-    key = (id(beam), k)
-    found = _CACHE.get(key)
-    if found is not None and found.beam is beam:
-        return found
-    dyn = SegmentedDynamics(beam, k)
-    _CACHE[key] = dyn
-    while len(_CACHE) > _CACHE_SIZE:
-        del _CACHE[next(iter(_CACHE))]
-    return dyn
+    return beam.arm.layout.memo(("dynamics",), _Kept).get(beam, k)

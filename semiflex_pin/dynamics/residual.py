@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 from ..exceptions import InvalidOptionError, LinearizationWarning, ParameterError
 from ..kinematics.batch import forward_kinematics_batch
 from ..validation import positive
+from .modal import natural_modes
 from .model import dynamics_of
 from .simulation import Simulation, run_simulation
 
@@ -320,7 +321,10 @@ def residual_vibration(
     a, b = arm.check_theta(start), arm.check_theta(goal)
     path = quintic(a, b, duration)
     fractions = np.linspace(0.0, 1.0, PATH_POINTS)
-    f_path = [dyn.modes(path(s * duration)[0], payload, count=1).frequencies[0] for s in fractions]
+    f_path = [
+        natural_modes(dyn, path(s * duration)[0], payload, count=1).frequencies[0]
+        for s in fractions
+    ]
     freqs = {"start": float(f_path[0]), "goal": float(f_path[-1]), "mean": float(np.mean(f_path))}
     f_shaper = freqs[frequency]
     made = [SHAPER_BUILDERS[name](f_shaper, damping_ratio) for name in shapers]

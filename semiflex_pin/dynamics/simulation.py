@@ -18,6 +18,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
+from ..threads import locked
 from ..validation import non_negative, positive
 from .integrator import STAGES, Collocation, Motion, collocation_step
 from .model import SegmentedDynamics, dynamics_of
@@ -95,6 +96,7 @@ class Simulation:
         )
 
 
+@locked
 def run_simulation(
     dyn: SegmentedDynamics,
     theta: ArrayLike | Callable[[float], object],

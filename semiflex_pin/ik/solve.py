@@ -17,6 +17,8 @@ from ..exceptions import (
     SemiflexError,
     UnreachableTargetError,
 )
+from ..kinematics.jacobians import jacobian_data
+from ..threads import new_lock
 from ..validation import as_array, check_payload, positive
 from .result import IKResult, finish
 from .solver import Problem, Run, Solver
@@ -36,6 +38,10 @@ if TYPE_CHECKING:
     from ..core import ArmModel
 
 __all__ = ["solve_ik", "tip_error"]
+
+#: Held by :func:`solve_ik` around its ``warnings.catch_warnings`` (which swaps the
+#: process-wide warning filters and is not safe from several threads at once).
+_WARNINGS_LOCK = new_lock()
 
 
 def solve_ik(
@@ -128,7 +134,9 @@ def solve_ik(
         LinearizationWarning: A deflection angle above 0.1 rad at the solution of the
             linearised compensation.
     """
-    with warnings.catch_warnings(record=True) as caught:  # the caller's filters apply
+    # the arm's Jacobian data held for the whole solve (its loops read Pinocchio's data
+    # after each call); catch_warnings changes the process-wide filters: one at a time
+    with _WARNINGS_LOCK, jacobian_data(arm).lock, warnings.catch_warnings(record=True) as caught:
         failure: SemiflexError | None = None
         result: IKResult | None = None
         try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -11,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..core import linearized_block
 from ..exceptions import InvalidOptionError
+from ..threads import new_lock
 from ..urdf import ROW_ORDER
 
 if TYPE_CHECKING:
@@ -77,6 +79,9 @@ class JacobianData:
         base_inv: The transform from the world to O0.
         generators: dL/dε_r of the eq (19) block, (k, 4, 4), in the row order of a
             deflection array.
+        lock: Held while :attr:`data` and :attr:`lin_data` are in use
+            (:func:`exact_terms` and :func:`linearized_terms` take it; a loop that reads
+            ``data`` after them, as the IK does, holds it around both).
     """
 
     data: pin.Data
@@ -87,6 +92,7 @@ class JacobianData:
     base_inv: pin.SE3
     generators: NDArray[np.float64]
     chains: dict[int, _LinearChain] = field(default_factory=dict)  # frame id -> its chain
+    lock: threading.RLock = field(default_factory=new_lock)
 
 
 def _jacobian_data(arm: ArmModel) -> JacobianData:
@@ -168,12 +174,13 @@ def exact_terms(
         both in O0.
     """
     q = arm.layout.configuration(theta, deflection)
-    J = pin.computeFrameJacobian(arm.model, kin.data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+    with kin.lock:
+        J = pin.computeFrameJacobian(arm.model, kin.data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        M = kin.base_inv * kin.data.oMf[fid]
     R0 = kin.R0
     J0 = np.empty_like(J)
     J0[:3] = R0 @ J[:3]
     J0[3:] = R0 @ J[3:]
-    M = kin.base_inv * kin.data.oMf[fid]
     return M.translation, M.rotation, J0[:, kin.theta_v], J0[:, kin.defl_v]
 
 
@@ -212,10 +219,12 @@ def linearized_terms(
     model, data = arm.model, kin.lin_data
     chain = _chain(arm, kin, fid)
     q = arm.layout.configuration(theta, np.zeros_like(deflection))
-    pin.computeJointJacobians(model, data, q)
-    F = [pin.SE3.Identity()]
-    for f in chain.frames:
-        F.append(pin.updateFramePlacement(model, data, f).copy())
+    with kin.lock:
+        pin.computeJointJacobians(model, data, q)
+        F = [pin.SE3.Identity()]
+        for f in chain.frames:
+            F.append(pin.updateFramePlacement(model, data, f).copy())
+        Jw = data.J[:, kin.theta_v]  # the actuated joints' world twists (a copy)
     nseg = len(chain.frames)  # L + 1
     C = [(F[s].actInv(F[s + 1])).homogeneous for s in range(nseg)]
     Lb = [linearized_block(deflection[i], arm.dofs) for i in chain.blocks]
@@ -230,12 +239,11 @@ def linearized_terms(
     n = len(arm.joint_names)
     k = kin.generators.shape[0]
     dtheta = np.zeros((n, 4, 4))
-    Jw = data.J
     for a in range(n):
         s = chain.segment[a]
         if s < 0:
             continue
-        Xi = _hat(Jw[:, kin.theta_v[a]])
+        Xi = _hat(Jw[:, a])
         dtheta[a] = X[s] @ F[s].inverse().homogeneous @ Xi @ F[s + 1].homogeneous @ Y[s]
     ddefl = np.zeros((deflection.shape[0], k, 4, 4))
     for s, i in enumerate(chain.blocks):

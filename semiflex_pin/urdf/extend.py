@@ -172,6 +172,19 @@ class ExtendedURDF:
         text = self.to_xml_string(relative_to=path.absolute().parent)
         return atomic_write_text(path, text, what="URDF to ")
 
+    def __getstate__(self) -> dict[str, object]:
+        """The state to pickle: the document as XML bytes, without the parsed :attr:`urdf`."""
+        state = {name: value for name, value in self.__dict__.items() if name != "urdf"}
+        state["tree"] = etree.tostring(self.tree, encoding="utf-8")
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled extended URDF: the document parsed again, as it was."""
+        data = state["tree"]
+        assert isinstance(data, bytes)
+        parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=False)
+        self.__dict__.update(state, tree=etree.fromstring(data, parser).getroottree())
+
     @cached_property
     def urdf(self) -> yourdfpy.URDF:
         """The extended robot parsed by yourdfpy, on first use.
