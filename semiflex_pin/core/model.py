@@ -223,16 +223,32 @@ class ArmModel:
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, object]:
-        """The state to pickle: no lock, Data, float view or geometry (made anew or on use)."""
-        return state_without(self, "_lock", "data", "_plain", "visual_model", "collision_model")
+        """The state to pickle: the URDF text and gravity instead of the Pinocchio model.
+
+        No lock, Data, float view or geometry either (made anew, or on use). Pinocchio
+        4.1 pickles a mimic joint wrongly (its ``nvExtended`` comes back as −1, and the
+        model's kinematics then crash): the model is built again from the URDF text it
+        was built from, with the gravity of :attr:`model` (as a beam model's captured
+        data, other edits of :attr:`model` are not carried over).
+        """
+        state = state_without(
+            self, "_lock", "data", "_plain", "visual_model", "collision_model", "model", "_fk_model"
+        )
+        state["gravity"] = self.model.gravity.vector.copy()
+        return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled arm: its own Data and lock, made anew.
+        """Restore a pickled arm: its Pinocchio model built again, its own Data and lock.
 
         Only this object's own state is used here (its deflection model may not be
         restored yet when a pickle holds both).
         """
+        gravity = state.pop("gravity")
         self.__dict__.update(state)
+        self.model = pin.buildModelFromXML(self._xml, mimic=True)
+        self.model.gravity = pin.Motion(np.asarray(gravity))
+        layout = self.layout
+        self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
         self.data = self.model.createData()
         self._plain = self._plain_inputs()
         self._lock = threading.Lock()
