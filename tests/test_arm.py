@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import warnings
 
 import numpy as np
@@ -666,3 +667,43 @@ def test_modes_and_simulate_need_an_attached_beam_model():
         f"links), got {ref.deflection_model!r}",
     ):
         ref.simulate([0.3, 0.5], 1.0)
+
+
+def test_a_deflection_model_of_another_arm_is_refused():
+    arm, other = sf.load_reference_arm(), sf.load_reference_arm()
+    own = arm.deflection_model
+    theta = np.radians([20.0, 30.0])
+    # the other arm's gravity turned: its model, attached here, would give its deflections
+    other.model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))
+    foreign = sf.BeamModel(other, own.sections, own.materials)
+    assert not np.allclose(foreign(theta, 3.0), own(theta, 3.0), atol=1e-5)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        f"deflection model {foreign!r} was built for arm {other!r}, not for this arm {arm!r} "
+        "(another object with the same description): build the model with this arm (e.g. "
+        "BeamModel(arm, ...))",
+    ):
+        arm.set_deflection_model(foreign)
+    assert arm.deflection_model is own
+    ur5 = sf.FlexibleArm.from_urdf(
+        robot_urdf("ur5"), flexible_links=["upper_arm_link"], tip_frame="tool0"
+    )
+    with raises_exactly(
+        sf.InvalidOptionError,
+        f"deflection model {own!r} was built for arm {arm!r}, not for this arm {ur5!r}: build "
+        "the model with this arm (e.g. BeamModel(arm, ...))",
+    ):
+        ur5.set_deflection_model(own)
+    # a model that knows no arm fits any arm of its shape
+    free = sf.CallableDeflection(lambda t, p: np.full((2, 3), 1e-6 * p))
+    assert free.arm is None
+    arm.set_deflection_model(free)
+    assert_close(arm.deflection(theta, 2.0), np.full((2, 3), 2e-6), atol=0)
+    # a pickled arm keeps its model, and its model is another arm's for the original
+    arm.set_deflection_model(own)
+    twin = pickle.loads(pickle.dumps(arm))
+    assert twin.deflection_model.arm is twin
+    twin.set_deflection_model(twin.deflection_model)
+    with pytest.raises(sf.InvalidOptionError, match="was built for arm"):
+        arm.set_deflection_model(twin.deflection_model)
+    assert np.array_equal(twin.deflection(theta, 3.0), arm.deflection(theta, 3.0))

@@ -6,6 +6,9 @@ box inertia of the rig's sections, finite differences of the tangent stiffness.
 
 from __future__ import annotations
 
+import gc
+import weakref
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -29,6 +32,8 @@ from semiflex_pin.dynamics import (
     residual_vibration,
     simulate,
 )
+from semiflex_pin.dynamics.modal import natural_modes
+from semiflex_pin.dynamics.model import KEPT_DYNAMICS
 from semiflex_pin.exceptions import DynamicsWarning
 from semiflex_pin.paper.rig import ReferenceRig
 
@@ -272,3 +277,37 @@ def test_segments_without_rotary_inertia_are_refused(monkeypatch):
         "rotary inertia): vibration cannot be modelled",
     ):
         SegmentedDynamics(beam, 4)
+
+
+# ---------------------------------------------------------------------- the cache
+def test_the_dynamics_are_kept_per_arm_and_beam_model_object():
+    arm, beam = cantilever()
+    dyn = dynamics_of(arm, 2)
+    assert dynamics_of(beam, 2) is dyn and dynamics_of(arm, 3) is not dyn
+    # a new beam model (a stiffer strip) of the same arm gets its own dynamics, as built
+    # directly, even where the freed model's id is given to the new one
+    stiffer = sf.RectangularSection(width=0.02, height=2e-3)
+    expected = natural_modes(SegmentedDynamics(sf.BeamModel(arm, stiffer, MATERIAL), 2), [0.0])
+    old = natural_modes(dyn, [0.0]).frequencies
+    del dyn, beam
+    arm.set_deflection_model(sf.BeamModel(arm, stiffer, MATERIAL))
+    found = dynamics_of(arm, 2)
+    assert found.beam is arm.deflection_model
+    assert np.array_equal(natural_modes(found, [0.0]).frequencies, expected.frequencies)
+    assert not np.allclose(expected.frequencies, old)
+    # the last KEPT_DYNAMICS are kept: the first is built anew after as many others
+    first = arm.deflection_model
+    others = [sf.BeamModel(arm, stiffer, MATERIAL) for _ in range(KEPT_DYNAMICS)]
+    for other in others:
+        dynamics_of(other, 2)
+    assert dynamics_of(first, 2) is not found
+
+
+def test_the_dynamics_keep_no_freed_arm_alive():
+    # a module-level cache kept the last beam models (and their arms) alive
+    arm, beam = cantilever()
+    dynamics_of(arm, 2)
+    gone = weakref.ref(beam), weakref.ref(arm)
+    del arm, beam
+    gc.collect()
+    assert gone[0]() is None and gone[1]() is None
