@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
-from helpers import SYNTHETIC_READINGS_CSV, panda_arm, robot_urdf, ur5_arm
+from helpers import REFERENCE_URDF, SYNTHETIC_READINGS_CSV, panda_arm, robot_urdf, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.paper.measured import MeasuredDeflection
@@ -94,6 +94,16 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
         ReferenceRig.from_json().beam_model(nonlinear, nonlinear=True, segments=2)
     )
     ur5 = ur5_arm(beam=True)
+    compliant = _reference(joint_stiffness={"joint1": 4e3, "joint2": 2.5e3})
+    relative = sf.load_reference_arm()
+    relative.set_deflection_model(
+        sf.RelativeDeflection(
+            ReferenceRig.from_json().beam_model(relative, joint_stiffness=3e3),
+            np.radians([10.0, -5.0]),
+            payload_ref=0.5,
+        )
+    )
+    loaded = _reference(nonlinear=True, segments=1, joint_stiffness=5e3)
     kinds = {  # name: (weight, maker of one call)
         "fk": (24, lambda th, p, a: lambda: a.forward_kinematics(th, a.deflection(th, p))),
         "fk lin": (
@@ -137,7 +147,78 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
         "ur5 jacobian": (1, lambda th, p, a: lambda: ur5.total_jacobian(th6(th), p)),
         "nonlinear": (0.6, lambda th, p, a: lambda: nonlinear.deflection(th, p)),
         "nonlinear tip": (0.4, lambda th, p, a: lambda: nonlinear.tip_position(th, p)),
+        # issue 17: wrenches, payload bodies and compliant joints, on the same arms
+        "loads": (4, lambda th, p, a: lambda: compliant.deflection(th, p, wrenches(th))),
+        "joint deflection": (
+            4,
+            lambda th, p, a: lambda: compliant.joint_deflection(th, body(p), wrenches(th)),
+        ),
+        "fk joint deflection": (
+            3,
+            lambda th, p, a: (
+                lambda: compliant.forward_kinematics(
+                    th,
+                    compliant.deflection(th, p),
+                    joint_deflection=compliant.joint_deflection(th, p),
+                )
+            ),
+        ),
+        "tip loads": (
+            3,
+            lambda th, p, a: lambda: compliant.tip_position(th, p, False, wrenches(th)),
+        ),
+        "total jacobian loads": (
+            1,
+            lambda th, p, a: lambda: compliant.total_jacobian(th, p, loads=wrenches(th)),
+        ),
+        "joint batch loads": (
+            1,
+            lambda th, p, a: (
+                lambda: compliant.joint_deflection_batch(
+                    th + np.linspace(0, 1, 8)[:, None], np.full(8, p), loads=row_wrenches(th)
+                )
+            ),
+        ),
+        "tip batch loads": (
+            1,
+            lambda th, p, a: (
+                lambda: compliant.tip_position_batch(
+                    th + np.linspace(0, 1, 8)[:, None], body(p), loads=row_wrenches(th)
+                )
+            ),
+        ),
+        "ik loads": (
+            1,
+            lambda th, p, a: (
+                lambda: compliant.solve_ik(
+                    compliant.forward_kinematics(th)[:2, 3] * 0.98, p, loads=wrenches(th)
+                )
+            ),
+        ),
+        "relative": (2, lambda th, p, a: lambda: relative.tip_position(th, p, False, wrenches(th))),
+        "relative joints": (1, lambda th, p, a: lambda: relative.joint_deflection(th, p)),
+        "nonlinear loads": (
+            0.3,
+            lambda th, p, a: lambda: loaded.tip_position(th, body(p), False, wrenches(th)),
+        ),
+        "nonlinear joints": (
+            0.2,
+            lambda th, p, a: lambda: loaded.joint_deflection(th, p, wrenches(th)),
+        ),
     }
+
+    def wrenches(th: np.ndarray) -> list[sf.Wrench]:
+        return [
+            sf.Wrench("tip", (2.0 * th[0], -3.0, 0.0), (0.0, 0.0, 0.5 * th[1]), "local"),
+            sf.Wrench("link2", (0.0, -1.0 - th[1] ** 2, 0.0)),
+        ]
+
+    def row_wrenches(th: np.ndarray) -> list[sf.Wrench]:
+        forces = np.outer(np.linspace(-1.0, 1.0, 8), [1.0, 2.0 + th[0], 0.0])
+        return [sf.Wrench("tip", forces)]
+
+    def body(p: float) -> sf.Payload:
+        return sf.Payload(p, com=(0.02, -0.01, 0.0), inertia=np.diag([1e-3, 2e-3, 3e-3]) * p)
 
     def th6(th: np.ndarray) -> np.ndarray:
         return np.array([th[0], -1.2 + th[1], 1.0, th[0] * th[1], 0.4, -th[1]])
@@ -248,6 +329,21 @@ def _mimic_off_chain() -> sf.FlexibleArm:
     return _with_tubes(arm)
 
 
+def _rigid_links() -> sf.FlexibleArm:
+    arm = sf.FlexibleArm.from_urdf(REFERENCE_URDF, flexible_links=[])
+    arm.set_deflection_model(sf.BeamModel(arm, joint_stiffness=3e3))
+    return arm
+
+
+def _relative(**options) -> sf.FlexibleArm:
+    arm = sf.load_reference_arm()
+    beam = ReferenceRig.from_json().beam_model(arm, **options)
+    arm.set_deflection_model(
+        sf.RelativeDeflection(beam, np.radians([10.0, -5.0]), payload_ref=sf.Payload(0.5))
+    )
+    return arm
+
+
 #: Every kind of arm and model of the test suite's fixtures, and what each is checked on.
 #: (builder, joint angles [rad] inside a MeasuredDeflection's grid, payload [kg], modes)
 ARMS = {
@@ -264,6 +360,27 @@ ARMS = {
     "panda, linear tubes": (lambda: _with_tubes(panda_arm()), False),
     "panda to a finger (a mimic joint on the chain)": (_mimic_on_chain, False),
     "romeo (independent mimic joints)": (_mimic_off_chain, False),
+    "reference arm, linear beams and compliant joints": (
+        lambda: _reference(joint_stiffness={"joint1": 4e3, "joint2": 2.5e3}),
+        False,
+    ),
+    "reference arm, nonlinear beams and compliant joints": (
+        lambda: _reference(nonlinear=True, segments=2, joint_stiffness=4e3),
+        False,
+    ),
+    "reference arm, rigid links and compliant joints": (_rigid_links, False),
+    "ur5, linear tubes and compliant joints": (
+        lambda: _with_tubes(ur5_arm(), joint_stiffness=2e4),
+        False,
+    ),
+    "reference arm, RelativeDeflection of linear beams": (
+        lambda: _relative(joint_stiffness=3e3),
+        False,
+    ),
+    "reference arm, RelativeDeflection of nonlinear beams": (
+        lambda: _relative(nonlinear=True, segments=1),
+        False,
+    ),
     "reference arm, CallableDeflection": (_callable, False),
     "reference arm, MeasuredDeflection": (_measured, False),
 }
@@ -280,11 +397,14 @@ def _results(arm: sf.FlexibleArm, modes: bool) -> list:
     thetas = np.radians(np.resize([50.5, 12.25, 69.0, 60.0], (3, n)))
     payload, payloads = 1.3, np.array([0.0, 1.3, 3.0])
     eps = arm.deflection(theta, payload)
+    body = sf.Payload(payload, com=(0.01, 0.02, -0.01), inertia=np.diag([1e-3, 2e-3, 3e-3]))
+    loads = [sf.Wrench(arm.tip_frame, (1.0, -2.0, 0.5), (0.1, 0.0, 0.2), "local")]
+    row_loads = [sf.Wrench(arm.tip_frame, np.outer([1.0, -0.5, 2.0], [0.5, -1.0, 0.25]))]
     target = arm.tip_position(theta, payload)[: 2 if arm.dofs == "planar" else 3]
     calls = [
         lambda: arm.forward_kinematics(theta, eps),
         lambda: arm.forward_kinematics(theta, eps, linearized=True),
-        lambda: arm.forward_kinematics(theta, eps, frame=arm.flexible_links[-1]),
+        lambda: arm.forward_kinematics(theta, eps, frame=arm.joint_names[-1]),
         lambda: eps,
         lambda: arm.deflection_batch(thetas, payloads),
         lambda: arm.tip_position_batch(thetas, payloads, linearized=True),
@@ -294,6 +414,14 @@ def _results(arm: sf.FlexibleArm, modes: bool) -> list:
         lambda: arm.total_jacobian(theta, payload),
         lambda: arm.deflection_model.jacobian(theta, payload),
         lambda: ik(arm.solve_ik(target, payload, theta0=theta + 0.05, raise_on_failure=False)),
+        # issue 17: wrenches, payload bodies and compliant joints
+        lambda: arm.deflection(theta, body, loads),
+        lambda: arm.joint_deflection(theta, body, loads),
+        lambda: arm.forward_kinematics(theta, eps, joint_deflection=arm.joint_deflection(theta)),
+        lambda: arm.deflection_batch(thetas, body, loads=row_loads),
+        lambda: arm.joint_deflection_batch(thetas, payloads, loads=row_loads),
+        lambda: arm.tip_position_batch(thetas, payloads, loads=loads),
+        lambda: arm.total_jacobian(theta, body, loads=loads),
     ]
     if modes:
         calls.append(lambda: ik(arm.modes(theta, payload, count=2, segments=2)))
@@ -306,8 +434,8 @@ def _results(arm: sf.FlexibleArm, modes: bool) -> list:
     for call in calls:
         try:
             out.append(call())
-        except sf.UnsupportedJointError as err:
-            out.append(str(err))
+        except (sf.UnsupportedJointError, sf.InvalidOptionError, TypeError) as err:
+            out.append(f"{type(err).__name__}: {err}")  # what the model does not take
     return out
 
 
@@ -327,9 +455,13 @@ def test_an_arm_and_its_model_survive_pickle_and_deepcopy_bit_for_bit(name):
         for copied in (pickle.loads(pickle.dumps(arm)), copy.deepcopy(arm)):
             assert type(copied) is type(arm)
             assert copied.deflection_model.arm in (copied, None)
-            segmented = getattr(copied.deflection_model, "segmented", None)
+            model = copied.deflection_model
+            if isinstance(model, sf.RelativeDeflection):
+                assert model.model.arm is copied and model.arm is copied
+                model = model.model
+            segmented = getattr(model, "segmented", None)
             if segmented is not None:
-                assert segmented.beam is copied.deflection_model
+                assert segmented.beam is model
             assert copied.independent_mimic_joints == arm.independent_mimic_joints
             assert copied.extended.to_xml_string() == arm.extended.to_xml_string()
             found = _results(copied, modes)

@@ -181,7 +181,7 @@ class _AngleWatch:
         self.first = -1
 
     def see(self, deflections: NDArray[np.float64], offset: int) -> None:
-        if not self.cols or deflections.shape[0] == 0:
+        if not self.cols or deflections.size == 0:  # no configuration, or no flexible link
             return
         limit = LINEARIZATION_WARN_ANGLE
         largest = max(
