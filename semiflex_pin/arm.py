@@ -22,7 +22,7 @@ from .exceptions import InvalidOptionError
 from .ik import IKResult, solve_ik
 from .kinematics import batch, jacobians
 from .paper.sweep import paper_sweep_grid
-from .validation import DEFAULT_CHUNK
+from .validation import DEFAULT_CHUNK, Workers
 from .viz import ArmViewer, show, show_modes, show_simulation
 
 __all__ = ["FlexibleArm", "find_frame", "load_reference_arm"]
@@ -84,7 +84,7 @@ class FlexibleArm(ArmModel):
         thetas: ArrayLike,
         payloads: ArrayLike | Payload,
         chunk_size: int = DEFAULT_CHUNK,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.deflection_batch` of this arm."""
@@ -95,7 +95,7 @@ class FlexibleArm(ArmModel):
         thetas: ArrayLike,
         payloads: ArrayLike | Payload,
         chunk_size: int = DEFAULT_CHUNK,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.joint_deflection_batch` of this arm."""
@@ -107,7 +107,7 @@ class FlexibleArm(ArmModel):
         payloads: ArrayLike | Payload,
         linearized: bool = False,
         chunk_size: int = DEFAULT_CHUNK,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """:func:`semiflex_pin.kinematics.batch.tip_position_batch` of this arm."""

@@ -15,6 +15,8 @@ import math
 import os
 import sys
 from collections.abc import Iterator
+from concurrent.futures import Executor
+from typing import TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +25,7 @@ from .exceptions import InvalidOptionError, NonFiniteError, ParameterError, Shap
 
 __all__ = [
     "DEFAULT_CHUNK",
+    "Workers",
     "as_array",
     "check_chunk_size",
     "check_payload",
@@ -181,24 +184,37 @@ def check_chunk_size(chunk_size: object) -> int:
     return int(chunk_size)
 
 
-def check_workers(workers: object) -> int | None:
-    """``workers`` (processes of a batch) as None or an int >= 1, or a ParameterError naming it.
+#: What a ``workers=`` argument takes: None or 1 (this process), a number of worker
+#: processes, or any :class:`concurrent.futures.Executor` (e.g. a dask.distributed client's
+#: ``get_executor()``) that runs the shares of a batch.
+Workers: TypeAlias = int | Executor | None
+
+
+def check_workers(workers: object) -> int | Executor | None:
+    """``workers`` as None, an int >= 1 or an Executor, or a ParameterError naming it.
 
     Args:
-        workers: None (the calling process) or the number of processes.
+        workers: None (the calling process), the number of processes, or a
+            :class:`concurrent.futures.Executor` to run the shares of a batch on.
 
     Returns:
-        None or the number as a Python int.
+        None, the number as a Python int, or the executor itself.
 
     Raises:
-        ParameterError: Not None and not an integer >= 1 (bools are not integers here).
+        ParameterError: Not None, not an integer >= 1 (bools are not integers here) and
+            not an Executor.
     """
-    if workers is None:
-        return None
-    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)):
-        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
-    if workers < 1:
-        raise ParameterError(f"workers must be None or an integer >= 1, got {workers!r}")
+    if workers is None or isinstance(workers, Executor):
+        return workers
+    if (
+        isinstance(workers, (bool, np.bool_))
+        or not isinstance(workers, (int, np.integer))
+        or workers < 1
+    ):
+        raise ParameterError(
+            "workers must be None, an integer >= 1 or a concurrent.futures.Executor, "
+            f"got {workers!r}"
+        )
     return int(workers)
 
 

@@ -18,12 +18,7 @@ from .core import Payload, Wrench, as_payload, bind_wrenches, program
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
 from .kinematics.batch import check_payload_batch, model_deflections, model_joint_deflections
-from .validation import (
-    DEFAULT_CHUNK,
-    check_chunk_size,
-    check_workers,
-    chunk_bounds,
-)
+from .validation import DEFAULT_CHUNK, Workers, check_chunk_size, check_workers, chunk_bounds
 
 if TYPE_CHECKING:
     from matplotlib.colors import Normalize
@@ -146,7 +141,7 @@ def error_map(
     resolution: int = 500,
     payload: float | Payload = 1.0,
     chunk_size: int = DEFAULT_CHUNK,
-    workers: int | None = None,
+    workers: Workers = None,
     loads: Sequence[Wrench] = (),
 ) -> ErrorMap:
     """Linearisation error and tip deflection over an N × N grid of the two joint angles.

@@ -234,7 +234,10 @@ def test_workers_pass_through_to_the_models_batch():
         "(batch(thetas, payloads)); pass workers=None or 1",
     ):
         arm.tip_position_batch(thetas, payloads, workers=2)
-    with raises_exactly(sf.ParameterError, "workers must be None or an integer >= 1, got True"):
+    with raises_exactly(
+        sf.ParameterError,
+        "workers must be None, an integer >= 1 or a concurrent.futures.Executor, got True",
+    ):
         arm.deflection_batch(thetas, payloads, workers=True)
     # the generic loop (CallableDeflection) refuses more than one process
     arm.set_deflection_model(lambda theta, payload: np.zeros((2, 3)))

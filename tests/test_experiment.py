@@ -302,7 +302,7 @@ def test_output_directory_that_cannot_be_written(tmp_path, capsys):
             ["--workers", "1.5"],
             {"workers": 1.5},
             sf.ParameterError,
-            "workers must be None or an integer >= 1, got 1.5",
+            "workers must be None, an integer >= 1 or a concurrent.futures.Executor, got 1.5",
         ),
         (
             ["--payloads", "0", "-1"],

@@ -149,7 +149,10 @@ def test_batch_equals_calls_and_the_model_plugs_into_an_arm(shipped):
     assert_close(shipped.batch(thetas, loads), batch, atol=0)
     # workers: accepted and ignored (vectorised, in this process), checked
     assert np.array_equal(model.batch(thetas, loads, workers=2), batch)
-    with raises_exactly(sf.ParameterError, "workers must be None or an integer >= 1, got 0"):
+    with raises_exactly(
+        sf.ParameterError,
+        "workers must be None, an integer >= 1 or a concurrent.futures.Executor, got 0",
+    ):
         model.batch(thetas, loads, workers=0)
 
 

@@ -68,5 +68,8 @@ def test_run_sweep_passes_workers_to_the_model(arm):
         "pass workers=None or 1 (BeamModel(..., nonlinear=True) runs over processes)",
     ):
         sf.run_sweep(arm, sweep, model, workers=2)
-    with raises_exactly(sf.ParameterError, "workers must be None or an integer >= 1, got 0"):
+    with raises_exactly(
+        sf.ParameterError,
+        "workers must be None, an integer >= 1 or a concurrent.futures.Executor, got 0",
+    ):
         sf.run_sweep(arm, sweep, nonlinear, workers=0)

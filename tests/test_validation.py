@@ -29,7 +29,8 @@ def test_check_workers_accepts_none_and_positive_integers(value):
 @pytest.mark.parametrize("value", [0, -1, 2.0, True, np.bool_(True), "2"])
 def test_check_workers_rejects_the_rest(value):
     with raises_exactly(
-        sf.ParameterError, f"workers must be None or an integer >= 1, got {value!r}"
+        sf.ParameterError,
+        f"workers must be None, an integer >= 1 or a concurrent.futures.Executor, got {value!r}",
     ):
         validation.check_workers(value)
 

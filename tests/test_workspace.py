@@ -93,7 +93,10 @@ def test_bad_inputs(arm, tmp_path, emap):
         error_map(arm, resolution=200, payload=float("nan"))
     with raises_exactly(sf.InvalidOptionError, "chunk_size must be an integer >= 1, got 0"):
         error_map(arm, resolution=2, chunk_size=0)
-    with raises_exactly(sf.ParameterError, "workers must be None or an integer >= 1, got 0"):
+    with raises_exactly(
+        sf.ParameterError,
+        "workers must be None, an integer >= 1 or a concurrent.futures.Executor, got 0",
+    ):
         error_map(arm, resolution=2, workers=0)
     dh = [(0.0, 0.0, 0.3, 0.0)] * 3
     three = sf.FlexibleArm.from_urdf(sf.urdf_from_dh(dh))

@@ -332,7 +332,7 @@ def count(text: str) -> int | float | str:
     """An integer option's text as an int; else as given (a float, or the text).
 
     The library then refuses a value that is not an integer with its own message (e.g.
-    ``workers must be None or an integer >= 1, got 1.5``).
+    ``workers must be None, an integer >= 1 or a concurrent.futures.Executor, got 1.5``).
     """
     try:
         return int(text)

@@ -17,7 +17,7 @@ from ..exceptions import (
     ShapeError,
     UnknownNameError,
 )
-from ..validation import as_array, check_payload, check_workers
+from ..validation import Workers, as_array, check_payload, check_workers
 from ..validation import is_numeric as _numeric
 
 if TYPE_CHECKING:
@@ -189,13 +189,14 @@ class DeflectionModel(abc.ABC):
         """Accept ``workers`` of a model whose batch runs only in the calling process.
 
         Raises:
-            ParameterError: ``workers`` not None or an integer >= 1.
-            InvalidOptionError: ``workers`` > 1 (the message names the model).
+            ParameterError: ``workers`` not None, an integer >= 1 or an Executor.
+            InvalidOptionError: ``workers`` > 1 or an Executor (the message names the
+                model).
         """
         count = check_workers(workers)
-        if count is not None and count > 1:
+        if count is not None and count != 1:
             raise InvalidOptionError(
-                f"workers={count}: deflection model {self!r} evaluates its batch in this "
+                f"workers={count!r}: deflection model {self!r} evaluates its batch in this "
                 "process only; pass workers=None or 1 (BeamModel(..., nonlinear=True) runs "
                 "over processes)"
             )
@@ -205,7 +206,7 @@ class DeflectionModel(abc.ABC):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """Deflections of N configurations (default: a loop over :meth:`__call__`).
@@ -303,7 +304,7 @@ class DeflectionModel(abc.ABC):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, shape (N, n): zeros here."""
@@ -323,7 +324,7 @@ class DeflectionModel(abc.ABC):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, shape (N, n, n): zeros here."""

@@ -21,7 +21,7 @@ from ..exceptions import (
     ShapeError,
     UnknownNameError,
 )
-from ..validation import DEFAULT_CHUNK, as_array, check_payload, check_workers
+from ..validation import DEFAULT_CHUNK, Workers, as_array, check_payload, check_workers
 from ..validation import is_numeric as _numeric
 from ..validation import outside_stacklevel as _outside_stacklevel
 from .attached import LinkAttachments, check_merged_inertias, frame_links, link_attachments
@@ -540,7 +540,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.
@@ -556,7 +556,9 @@ class BeamModel(DeflectionModel):
             thetas: Joint angles, shape (N, n) [rad].
             payloads: Payload per configuration, shape (N,) [kg], one mass for every row,
                 or one Payload for every row.
-            workers: Processes for the nonlinear model's equilibria; None or 1: this
+            workers: Processes for the nonlinear model's equilibria, or a
+                :class:`concurrent.futures.Executor` to run them on
+                (:func:`semiflex_pin.deflection.workers.run_on_executor`); None or 1: this
                 process. The linear model, vectorised, always runs in this process.
             loads: External wrenches; one with (N, 3) rows gives one wrench per row.
 
@@ -600,7 +602,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n).
@@ -647,7 +649,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, shape (N, n); ``workers`` ignored."""
@@ -676,7 +678,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, shape (N, n, n)."""

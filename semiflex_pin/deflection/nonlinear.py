@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -28,7 +29,7 @@ from ..core.loads import Payload, Wrench, as_payload, batch_payloads, bind_wrenc
 from ..exceptions import InvalidOptionError, ShapeError
 from ..threads import new_lock, state_without
 from ..urdf import BLOCKS, ROW_ORDER
-from ..validation import check_workers
+from ..validation import Workers, check_workers
 from .compliance import beam_compliance
 from .link_ends import link_end_rows
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
@@ -42,6 +43,7 @@ from .newton import (
 from .segments import beam_riders, block_stiffness, body_placement, segmented_model
 from .springs import BlockSprings
 from .workers import (
+    run_on_executor,
     run_parallel,
     shutdown_workers,
     worker_environment,
@@ -809,7 +811,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`deflection` of N configurations, shape (N, m, rows).
@@ -831,7 +833,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, shape (N, n); as :meth:`batch`."""
@@ -842,7 +844,7 @@ class SegmentedBeams:
         kind: str,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None,
+        workers: Workers,
         loads: Sequence[Wrench],
     ) -> np.ndarray:
         workers = check_workers(workers)
@@ -856,6 +858,8 @@ class SegmentedBeams:
             return np.zeros((len(thetas), n) + ((n,) if kind == "joint_jacobian" else ()))
         if workers is None or workers == 1 or len(thetas) < 2:
             return self.solve_many(kind, thetas, bodies, gravity, bound)
+        if isinstance(workers, Executor):
+            return run_on_executor(self, kind, thetas, bodies, gravity, workers, bound)
         return run_parallel(self, kind, thetas, bodies, gravity, workers, bound)
 
     def solve_many(
@@ -1032,7 +1036,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`jacobian` of N configurations, shape (N, m, rows, n); as :meth:`batch`."""
@@ -1042,7 +1046,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, shape (N, n, n); as :meth:`batch`."""

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..core.loads import Payload, Wrench, bind_wrenches
 from ..exceptions import ParameterError
+from ..validation import Workers
 from .base import DeflectionModel
 from .link_ends import relative_rows, relative_rows_jacobian
 
@@ -129,7 +130,7 @@ class RelativeDeflection(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`__call__` of N configurations, (N, m, k), from the model's own batch."""
@@ -163,7 +164,7 @@ class RelativeDeflection(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, (N, n)."""
@@ -182,7 +183,7 @@ class RelativeDeflection(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, (N, n, n), the model's."""

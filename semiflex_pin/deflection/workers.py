@@ -1,18 +1,25 @@
-"""Worker processes for the nonlinear beam model's batches: a kept pool, one BLAS thread each.
+"""Worker processes for the nonlinear beam model's batches: a kept pool, or any Executor.
 
 :func:`run_parallel` spreads the equilibria of
 :meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.solve_many` over processes; the
 pool stays up for the next call on the same solver and size (:func:`shutdown_workers`).
+:func:`run_on_executor` does the same on a user's :class:`concurrent.futures.Executor`
+(a process or thread pool, a dask.distributed client's ``get_executor()``): the shares go
+as data, the solver once per worker process.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import math
 import multiprocessing
 import os
+import pickle
 import weakref
+from collections import OrderedDict
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING
 
@@ -26,7 +33,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CHUNKS_PER_WORKER",
+    "EXECUTOR_SHARE",
     "WORKER_ENVIRONMENT",
+    "run_on_executor",
+    "run_share",
     "run_parallel",
     "shutdown_workers",
     "worker_environment",
@@ -37,6 +47,17 @@ __all__ = [
 #: Shares of the configurations per worker process in :func:`run_parallel` (load balance:
 #: configurations that need load steps take longer).
 CHUNKS_PER_WORKER = 4
+
+#: Configurations per task that :func:`run_on_executor` submits (a nonlinear equilibrium
+#: takes about 1 to 10 ms: a task of 0.1 to 3 s, long beside a cluster's cost per task).
+EXECUTOR_SHARE = 256
+
+#: Solvers that :func:`run_on_executor` sent to this process, by the SHA-256 of their
+#: pickle, the most recent last (at most :data:`_KEPT` of them).
+_SOLVERS: OrderedDict[str, SegmentedBeams] = OrderedDict()
+_KEPT = 4
+#: Held while :data:`_SOLVERS` changes (a thread pool's tasks share this process's).
+_SOLVERS_LOCK = new_lock()
 
 #: Environment of the worker processes: one BLAS thread each (OpenBLAS runs large Newton
 #: solves on several threads, which is slower than one when the workers fill the cores).
@@ -89,6 +110,113 @@ def _work(
     if _WORKER is None:  # pragma: no cover - only a worker started by run_parallel calls this
         raise RuntimeError("no solver in this process: _work runs in run_parallel's workers")
     return _WORKER.solve_many(kind, thetas, payloads, gravity, loads)
+
+
+def run_share(
+    token: str,
+    blob: bytes | None,
+    kind: str,
+    thetas: np.ndarray,
+    payloads: np.ndarray | Payload,
+    gravity: np.ndarray,
+    loads: tuple[SegmentLoad, ...],
+) -> np.ndarray | None:
+    """One share of :func:`run_on_executor`, in whatever process the executor runs it.
+
+    Returns:
+        The share's :meth:`SegmentedBeams.solve_many`, or None when this process does not
+        hold the solver ``token`` yet and ``blob`` (its pickle) was not sent.
+    """
+    with _SOLVERS_LOCK:
+        solver = _SOLVERS.get(token)
+        if solver is None:
+            if blob is None:
+                return None
+            solver = _SOLVERS[token] = pickle.loads(blob)
+            while len(_SOLVERS) > _KEPT:
+                _SOLVERS.popitem(last=False)
+        _SOLVERS.move_to_end(token)
+    return solver.solve_many(kind, thetas, payloads, gravity, loads)
+
+
+def run_on_executor(
+    solver: SegmentedBeams,
+    kind: str,
+    thetas: np.ndarray,
+    payloads: np.ndarray | Payload,
+    gravity: np.ndarray,
+    executor: Executor,
+    loads: tuple[SegmentLoad, ...] = (),
+) -> np.ndarray:
+    """:meth:`SegmentedBeams.solve_many` with the configurations split over an Executor.
+
+    The configurations go in consecutive shares of :data:`EXECUTOR_SHARE`, each submitted
+    as data (its joint angles, payloads and wrench rows) with the SHA-256 of the solver's
+    pickle (its model and arrays, not the arm), made once per call. A share that lands on
+    a process that does not hold that solver yet comes back empty; the shares that did are
+    submitted again, 2, then 4, 8, ... of them with the pickle, which the process that
+    runs them keeps (its last few solvers): the solver travels a few times per worker
+    process, not once per share or configuration, and not at all to the processes that
+    hold it from an earlier call. Every equilibrium
+    is solved from z = 0 as in this process: the output equals ``workers=1`` bit for bit
+    (with one BLAS thread per worker, as dask's workers and :func:`run_parallel` have).
+
+    Args:
+        solver: The segmented model.
+        kind: As :meth:`SegmentedBeams.solve_many`.
+        thetas: Checked joint angles, shape (N, n) [rad].
+        payloads: Checked payloads, shape (N,) [kg], or one Payload for all.
+        gravity: Gravity in the world frame, (3,) [m/s²].
+        executor: Any :class:`concurrent.futures.Executor` whose workers can import this
+            package (e.g. ``dask.distributed.Client(...).get_executor()``); it is not shut
+            down.
+        loads: Bound wrenches (their rows per configuration split with the shares).
+
+    Returns:
+        As :meth:`SegmentedBeams.solve_many`, in the order of ``thetas``.
+
+    Raises:
+        ConvergenceError: As :meth:`SegmentedBeams.solve_many`, for the first share in
+            order that fails.
+    """
+    with solver.lock:  # its payload body changes while a call on it runs
+        solver.set_payload(0.0)  # the same pickle, whatever the last call left there
+        blob = pickle.dumps(solver, protocol=pickle.HIGHEST_PROTOCOL)
+    token = hashlib.sha256(blob).hexdigest()
+    count = len(thetas)
+    shares = np.array_split(np.arange(count), max(1, math.ceil(count / EXECUTOR_SHARE)))
+
+    def submit(share: np.ndarray, sent: bytes | None) -> Future[np.ndarray | None]:
+        return executor.submit(
+            run_share,
+            token,
+            sent,
+            kind,
+            thetas[share],
+            payloads if isinstance(payloads, Payload) else payloads[share],
+            gravity,
+            tuple(load.take(share) for load in loads),
+        )
+
+    results: list[np.ndarray | BaseException | None] = [None] * len(shares)
+    pending = list(range(len(shares)))
+    carriers = 0  # shares of this round sent with the pickle: 0, then 2, 4, 8, ...
+    while pending:
+        futures = [submit(shares[i], blob if j < carriers else None) for j, i in enumerate(pending)]
+        missed = []
+        for i, future in zip(pending, futures):
+            try:
+                results[i] = future.result()
+            except Exception as err:  # raised below, the first in order
+                results[i] = err
+            if results[i] is None:  # that process does not hold the solver yet
+                missed.append(i)
+        pending = missed
+        carriers = min(len(pending), max(2, 2 * carriers))
+    for result in results:
+        if isinstance(result, BaseException):
+            raise result
+    return np.concatenate(results)  # type: ignore[arg-type]
 
 
 def run_parallel(

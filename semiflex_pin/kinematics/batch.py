@@ -27,6 +27,7 @@ from ..exceptions import InvalidOptionError, LinearizationWarning, NonFiniteErro
 from ..urdf import ROW_ORDER
 from ..validation import (
     DEFAULT_CHUNK,
+    Workers,
     as_array,
     check_chunk_size,
     check_workers,
@@ -221,7 +222,7 @@ def model_batch(
     model: DeflectionProvider,
     thetas: NDArray[np.float64],
     payloads: object,
-    workers: int | None,
+    workers: Workers,
     loads: Sequence[Wrench] = (),
 ) -> object:
     """``model.batch(thetas, payloads)``, with ``workers=`` and ``loads=`` where they go.
@@ -254,7 +255,7 @@ def model_batch(
         options["workers"] = workers
     elif workers is not None and workers != 1:
         raise InvalidOptionError(
-            f"workers={workers}: the batch of deflection model {model!r} takes no workers "
+            f"workers={workers!r}: the batch of deflection model {model!r} takes no workers "
             "(batch(thetas, payloads)); pass workers=None or 1"
         )
     return batch(thetas, payloads, **options)
@@ -265,7 +266,7 @@ def model_deflections(
     thetas: NDArray[np.float64],
     payloads: object,
     offset: int = 0,
-    workers: int | None = None,
+    workers: Workers = None,
     loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """The arm's deflection model on one chunk of checked inputs, its output checked.
@@ -306,7 +307,7 @@ def model_joint_deflections(
     arm: ArmModel,
     thetas: NDArray[np.float64],
     payloads: object,
-    workers: int | None = None,
+    workers: Workers = None,
     loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64] | None:
     """The joint deflections Δθ (C, n) of the arm's model on one checked chunk, or None.
@@ -355,7 +356,7 @@ def _deflection_chunks(
     thetas: ArrayLike,
     payloads: object,
     chunk_size: int,
-    workers: int | None,
+    workers: Workers,
     loads: Sequence[Wrench] = (),
     joints: bool = False,
 ) -> tuple[
@@ -477,7 +478,7 @@ def deflection_batch(
     thetas: ArrayLike,
     payloads: object,
     chunk_size: int = DEFAULT_CHUNK,
-    workers: int | None = None,
+    workers: Workers = None,
     loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """Deflections of N configurations from the arm's deflection model, chunk by chunk.
@@ -489,10 +490,13 @@ def deflection_batch(
             mass for every row, or one :class:`~semiflex_pin.Payload` for every row.
         chunk_size: Configurations passed to ``arm.deflection_model.batch`` at once.
         workers: Passed to ``arm.deflection_model.batch(..., workers=)`` of each chunk:
-            processes for the nonlinear :class:`~semiflex_pin.deflection.BeamModel`; the
+            a number of processes, or any :class:`concurrent.futures.Executor` (e.g. a
+            dask.distributed client's ``get_executor()``), for the nonlinear
+            :class:`~semiflex_pin.deflection.BeamModel` (equal to ``workers=1`` bit for
+            bit; the shares go as data, the solver once per worker process); the
             linear one and :class:`~semiflex_pin.paper.measured.MeasuredDeflection`
             ignore it, the generic loop (e.g. :class:`~semiflex_pin.deflection.\
-CallableDeflection`) refuses more than 1. None: not passed.
+CallableDeflection`) refuses more than 1 or an executor. None: not passed.
         loads: External wrenches (:class:`~semiflex_pin.Wrench`); one with (N, 3) force
             or torque rows gives one wrench per configuration.
 
@@ -520,7 +524,7 @@ def joint_deflection_batch(
     thetas: ArrayLike,
     payloads: object,
     chunk_size: int = DEFAULT_CHUNK,
-    workers: int | None = None,
+    workers: Workers = None,
     loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """Joint deflections Δθ of N configurations from the arm's deflection model.
@@ -558,7 +562,7 @@ def tip_position_batch(
     payloads: object,
     linearized: bool = False,
     chunk_size: int = DEFAULT_CHUNK,
-    workers: int | None = None,
+    workers: Workers = None,
     loads: Sequence[Wrench] = (),
 ) -> NDArray[np.float64]:
     """Tip positions in O0 of N configurations, deflected by the arm's deflection model.

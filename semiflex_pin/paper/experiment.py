@@ -22,7 +22,7 @@ from ..core import ArmModel, DeflectionProvider
 from ..deflection.nonlinear import check_segments
 from ..exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
 from ..files import atomic_output_dir, atomic_write_text, check_output_dir
-from ..validation import check_payloads, check_workers
+from ..validation import Workers, check_payloads, check_workers
 from .figures import FIGURES, write_figures
 from .measured import MeasuredDeflection
 from .sweep import (
@@ -271,7 +271,7 @@ def reproduce(
     readings: str | os.PathLike | None = None,
     progress: bool = False,
     segments: int | None = None,
-    workers: int | None = None,
+    workers: Workers = None,
 ) -> Reproduction:
     """Run the paper's experiment and write ``sweep.csv``, ``summary.json`` and the figures.
 

@@ -18,7 +18,7 @@ from numpy.polynomial import Polynomial
 from ..core import Payload, Wrench
 from ..deflection import DeflectionModel
 from ..exceptions import MeasurementError, OutOfRangeError, ParameterError, ShapeError
-from ..validation import check_workers
+from ..validation import Workers, check_workers
 from .readings import Readings, read_readings
 
 if TYPE_CHECKING:
@@ -366,7 +366,7 @@ class MeasuredDeflection(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """Deflection for many configurations at once (vectorised).

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import InvalidOptionError, ParameterError
 from ..kinematics.batch import model_batch
-from ..validation import check_payloads, check_workers
+from ..validation import Workers, check_payloads, check_workers
 
 if TYPE_CHECKING:
     from ..core import ArmModel, DeflectionProvider
@@ -204,7 +204,7 @@ def run_sweep(
     sweep: Sweep | None = None,
     model: DeflectionProvider | None = None,
     progress: bool = False,
-    workers: int | None = None,
+    workers: Workers = None,
 ) -> SweepResult:
     """Deflection and tip position, exact (eq 53, 54) and linearised (eq 57, 58), per configuration.
 
