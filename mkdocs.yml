@@ -56,6 +56,7 @@ nav:
   - Errata in the paper: errata.md
   - Compensating IK: ik.md
   - Batches and maps: batches.md
+  - Threads, processes and clusters: parallel.md
   - Dynamics: dynamics.md
   - Visualisation: visualisation.md
   - Your own robot: robot.md
