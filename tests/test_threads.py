@@ -458,6 +458,7 @@ def test_an_arm_and_its_model_survive_pickle_and_deepcopy_bit_for_bit(name):
             model = copied.deflection_model
             if isinstance(model, sf.RelativeDeflection):
                 assert model.model.arm is copied and model.arm is copied
+                assert not model.reference.flags.writeable  # read-only, as the original's
                 model = model.model
             segmented = getattr(model, "segmented", None)
             if segmented is not None:

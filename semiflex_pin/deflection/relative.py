@@ -109,6 +109,12 @@ class RelativeDeflection(DeflectionModel):
             np.asarray(model.joint_deflection(self.theta_ref, payload_ref, *extra), dtype=float)
         )
 
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled or copied model; its reference arrays read-only again."""
+        self.__dict__.update(state)
+        for name in ("theta_ref", "reference", "joint_reference"):
+            setattr(self, name, _read_only(getattr(self, name)))
+
     # ------------------------------------------------------------------ links
     def __call__(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()

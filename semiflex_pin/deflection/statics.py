@@ -386,15 +386,20 @@ class Program:
     def jacobian(self) -> StaticsFunction:
         """The values of :attr:`deflection`, then dε/dθ (link, row, joint), then dΔθ/dθ.
 
-        Compiled at the first use.
+        Compiled at the first use (once: threads that ask at the same time wait for it).
         """
-        if self._jacobian is None:
-            assert self._statics is not None  # only a restored program has none, compiled
-            code, values, slopes, _ = self._statics.record(self.signature, True)
-            source = code.source(values + slopes, "jacobian", self.signature != PLAIN)
-            self.sources["jacobian"] = source
-            self._jacobian = _define("jacobian", source)
-        return self._jacobian
+        found = self._jacobian
+        if found is None:
+            statics = self._statics
+            assert statics is not None  # only a restored program has none, compiled
+            with statics._lock:  # the lock of the programs' cache, of this module
+                found = self._jacobian
+                if found is None:
+                    code, values, slopes, _ = statics.record(self.signature, True)
+                    source = code.source(values + slopes, "jacobian", self.signature != PLAIN)
+                    self.sources["jacobian"] = source
+                    found = self._jacobian = _define("jacobian", source)
+        return found
 
     def __getstate__(self) -> dict[str, object]:
         """State to pickle: the signature and the sources (the functions are defined anew)."""
