@@ -19,7 +19,15 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
-from helpers import REFERENCE_URDF, SYNTHETIC_READINGS_CSV, panda_arm, robot_urdf, ur5_arm
+from helpers import (
+    REFERENCE_URDF,
+    SYNTHETIC_READINGS_CSV,
+    flat_arm,
+    panda_arm,
+    robot_urdf,
+    skew_arm,
+    ur5_arm,
+)
 
 import semiflex_pin as sf
 from semiflex_pin.paper.measured import MeasuredDeflection
@@ -381,6 +389,14 @@ ARMS = {
         lambda: _relative(nonlinear=True, segments=1),
         False,
     ),
+    "skewed axes and a prismatic joint, tubes and compliant joints": (
+        lambda: _with_tubes(skew_arm(), joint_stiffness=5e3),
+        False,
+    ),
+    "planar, prismatic and continuous joints, nonlinear tubes": (
+        lambda: _with_tubes(flat_arm(), nonlinear=True, segments=1),
+        False,
+    ),
     "reference arm, CallableDeflection": (_callable, False),
     "reference arm, MeasuredDeflection": (_measured, False),
 }
@@ -400,7 +416,7 @@ def _results(arm: sf.FlexibleArm, modes: bool) -> list:
     body = sf.Payload(payload, com=(0.01, 0.02, -0.01), inertia=np.diag([1e-3, 2e-3, 3e-3]))
     loads = [sf.Wrench(arm.tip_frame, (1.0, -2.0, 0.5), (0.1, 0.0, 0.2), "local")]
     row_loads = [sf.Wrench(arm.tip_frame, np.outer([1.0, -0.5, 2.0], [0.5, -1.0, 0.25]))]
-    target = arm.tip_position(theta, payload)[: 2 if arm.dofs == "planar" else 3]
+    target = arm.tip_position(theta, payload)  # (x, y, z): planar and spatial arms take it
     calls = [
         lambda: arm.forward_kinematics(theta, eps),
         lambda: arm.forward_kinematics(theta, eps, linearized=True),
