@@ -25,6 +25,7 @@ from .exceptions import (
     InvalidOptionError,
     LinearizationWarning,
     MeasurementError,
+    MemoryBudgetError,
     MissingDependencyError,
     ModelLoadError,
     NonFiniteError,
@@ -34,6 +35,7 @@ from .exceptions import (
     SemiflexError,
     ShapeError,
     SingularityError,
+    TargetWarning,
     TopologyError,
     UnknownNameError,
     UnreachableTargetError,
@@ -41,11 +43,12 @@ from .exceptions import (
 )
 from .ik import IKResult, solve_ik, tip_error
 from .kinematics.jacobians import frame_jacobians, total_jacobian
+from .memory import get_memory_budget, memory_budget, set_memory_budget
 from .paper.experiment import calibrate_height, reproduce
 from .paper.measured import MeasuredDeflection
 from .paper.sweep import paper_sweep, run_sweep
 from .spec import ArmSpec, load_arm_spec
-from .urdf import extend_urdf, urdf_from_dh
+from .urdf import extend_urdf, urdf_from_dh, urdf_from_model
 from .workspace import ErrorMap, error_map, write_error_map
 
 __version__ = "0.2.0"
@@ -73,6 +76,7 @@ __all__ = [
     "LinearizationWarning",
     "MeasuredDeflection",
     "MeasurementError",
+    "MemoryBudgetError",
     "MissingDependencyError",
     "ModelLoadError",
     "NonFiniteError",
@@ -83,6 +87,7 @@ __all__ = [
     "SemiflexError",
     "ShapeError",
     "SingularityError",
+    "TargetWarning",
     "TopologyError",
     "UnknownNameError",
     "UnreachableTargetError",
@@ -93,16 +98,20 @@ __all__ = [
     "error_map",
     "extend_urdf",
     "frame_jacobians",
+    "get_memory_budget",
     "load_arm_spec",
     "load_reference_arm",
+    "memory_budget",
     "modes",
     "paper_sweep",
     "reproduce",
     "run_sweep",
+    "set_memory_budget",
     "simulate",
     "solve_ik",
     "tip_error",
     "total_jacobian",
     "urdf_from_dh",
+    "urdf_from_model",
     "write_error_map",
 ]

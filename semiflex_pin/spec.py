@@ -412,6 +412,8 @@ class ArmSpec:
         links: The flexible links; None: the library's default (see
             :meth:`~semiflex_pin.arm.FlexibleArm.from_urdf`).
         tip: The tip frame; None: the library's default (``"tip"`` for the reference arm).
+        base: The base frame O0 in which poses are expressed; None: the library's default
+            (see :meth:`~semiflex_pin.arm.FlexibleArm.from_urdf`).
         dofs: ``"planar"`` or ``"spatial"`` deflection rows.
         section: Beam section of every flexible link without one in ``sections``; None:
             :data:`DEFAULT_SECTION` (the reference arm: the rig's bar).
@@ -438,6 +440,7 @@ class ArmSpec:
     robot: str | None = None
     links: tuple[str, ...] | None = None
     tip: str | None = None
+    base: str | None = None
     dofs: str = "planar"
     section: Section | None = None
     material: Material | None = None
@@ -656,7 +659,7 @@ class ArmSpec:
         else:  # the reference arm's tip, or the library's default
             tip = {"tip_frame": "tip"} if self.is_reference else {}
         arm = FlexibleArm.from_urdf(
-            self.urdf_path(), flexible_links=self.links, dofs=self.dofs, **tip
+            self.urdf_path(), flexible_links=self.links, dofs=self.dofs, base_frame=self.base, **tip
         )
         links = arm.flexible_links
         sections = {link: self.section_of(link) for link in links}
@@ -710,7 +713,7 @@ class ArmSpec:
                 f'{where}: name the robot with "urdf": PATH or "robot": NAME (one of them)'
             )
         fields: dict[str, object] = {}
-        for key in ("urdf", "robot", "tip", "dofs"):
+        for key in ("urdf", "robot", "tip", "base", "dofs"):
             if key in raw:
                 fields[key] = _typed(raw[key], str, f"{where}: {key!r}", "a string")
         if "urdf" in fields:
@@ -733,6 +736,10 @@ class ArmSpec:
             for k, entry in enumerate(entries):
                 at = f"{where}: links[{k}]"
                 if isinstance(entry, str):
+                    if entry in links:
+                        raise ModelLoadError(
+                            f"{at}: link {entry!r} is listed twice; list each link once"
+                        )
                     links.append(entry)
                     continue
                 if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
@@ -744,6 +751,10 @@ class ArmSpec:
                 if extra:
                     raise ModelLoadError(
                         f"{at}: unknown key {extra[0]!r}; a link has name, section, material"
+                    )
+                if entry["name"] in links:
+                    raise ModelLoadError(
+                        f"{at}: link {entry['name']!r} is listed twice; list each link once"
                     )
                 links.append(entry["name"])
                 if "section" in entry:
@@ -773,13 +784,37 @@ class ArmSpec:
         except (OSError, UnicodeDecodeError) as err:
             raise ModelLoadError(f"cannot read arm spec {str(path)!r}: {err}") from err
         try:
-            raw = json.loads(text)
+            raw = json.loads(text, object_pairs_hook=_unique_keys)
         except json.JSONDecodeError as err:
             raise ModelLoadError(
                 f"arm spec {str(path)!r} is not valid JSON: {err.msg} (line {err.lineno}, "
                 f"column {err.colno})"
             ) from err
+        except _DuplicateKeyError as err:
+            raise ModelLoadError(
+                f"arm spec {str(path)!r}: the key {err.key!r} appears twice in one object "
+                f"(in {err.keys}); JSON would keep the last one silently: give it once"
+            ) from None
         return cls.from_dict(raw, base=path.parent, where=f"arm spec {str(path)!r}")
+
+
+class _DuplicateKeyError(Exception):
+    """A key given twice in one JSON object (raised by :func:`_unique_keys`)."""
+
+    def __init__(self, key: str, keys: list[str]) -> None:
+        super().__init__(key)
+        self.key = key
+        self.keys = "{" + ", ".join(json.dumps(k) for k in keys) + "}"
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict[str, object]:
+    """``json.loads``' object hook: the object as a dict, a repeated key refused."""
+    out: dict[str, object] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKeyError(key, [k for k, _ in pairs])
+        out[key] = value
+    return out
 
 
 #: Keys of a JSON spec file.
@@ -788,6 +823,7 @@ _KEYS = (
     "urdf",
     "robot",
     "tip",
+    "base",
     "dofs",
     "links",
     "section",
@@ -988,7 +1024,7 @@ def load_arm_spec(path: str | os.PathLike) -> FlexibleArm:
         }
 
     Keys: ``"urdf"`` (a path, relative to the spec file's folder) or ``"robot"`` (an
-    example-robot-data name), one of them; optional ``"tip"``, ``"dofs"``, ``"links"``
+    example-robot-data name), one of them; optional ``"tip"``, ``"base"``, ``"dofs"``, ``"links"``
     (names, or objects with a ``"name"`` and their own ``"section"`` / ``"material"``),
     ``"section"`` and ``"material"`` (for every link without its own; defaults
     :data:`DEFAULT_SECTION`, :data:`DEFAULT_MATERIAL`), ``"timoshenko"``, ``"nonlinear"``,

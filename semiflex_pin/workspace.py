@@ -17,8 +17,19 @@ from numpy.typing import NDArray
 from .core import Payload, Wrench, as_payload, bind_wrenches, program
 from .exceptions import InvalidOptionError, OutputError, ParameterError
 from .files import atomic_output_dir
-from .kinematics.batch import check_payload_batch, model_deflections, model_joint_deflections
-from .validation import DEFAULT_CHUNK, Workers, check_chunk_size, check_workers, chunk_bounds
+from .kinematics.batch import (
+    check_batch_memory,
+    check_payload_batch,
+    model_deflections,
+    model_joint_deflections,
+)
+from .validation import (
+    DEFAULT_CHUNK,
+    Workers,
+    check_chunk_size,
+    check_workers,
+    chunk_bounds,
+)
 
 if TYPE_CHECKING:
     from matplotlib.colors import Normalize
@@ -26,7 +37,14 @@ if TYPE_CHECKING:
 
     from .core import ArmModel
 
-__all__ = ["CHANNELS", "ErrorMap", "error_map", "joint_ranges", "write_error_map"]
+__all__ = [
+    "CHANNELS",
+    "MAP_FILES",
+    "ErrorMap",
+    "error_map",
+    "joint_ranges",
+    "write_error_map",
+]
 
 #: Channels of the last axis of :meth:`ErrorMap.as_array` (and of ``error_map.npy``).
 CHANNELS = (
@@ -41,6 +59,14 @@ CHANNELS = (
 
 #: Units of :data:`CHANNELS`.
 UNITS = ("rad", "rad", "m", "m", "m", "m", "m")
+
+#: The files :func:`write_error_map` writes (``semiflex map`` checks ``--out`` for them first).
+MAP_FILES = ("error_map.npy", "error_map.json", "linearization_error.png", "tip_deflection.png")
+
+#: Floats per grid point that :func:`error_map` allocates (checked against the memory
+#: budget before it does): the grid and its angles (6), the masses (2), three tip positions
+#: (9), two maps (2) and the difference of two positions (3).
+MAP_ROW_FLOATS = 22
 
 #: Largest grid drawn in a figure, per axis (the arrays keep the full resolution).
 PLOT_POINTS = 400
@@ -176,6 +202,10 @@ def error_map(
     n = _resolution(resolution)
     chunk = check_chunk_size(chunk_size)
     workers = check_workers(workers)
+    # the grid, its angles and masses, three tip positions and two maps, their differences
+    check_batch_memory(
+        n * n, chunk, MAP_ROW_FLOATS, f"error_map(resolution={n})", "a lower resolution"
+    )
     (lo1, hi1), (lo2, hi2) = joint_ranges(arm)
     theta1 = np.linspace(lo1, hi1, n)
     theta2 = np.linspace(lo2, hi2, n)
@@ -290,7 +320,7 @@ def write_error_map(emap: ErrorMap, out_dir: str | os.PathLike) -> list[Path]:
         "max_tip_deflection_m": {"value": def_worst, "theta_rad": [def_t1, def_t2]},
         "seconds": emap.seconds,
     }
-    with atomic_output_dir(out_dir) as staging:
+    with atomic_output_dir(out_dir, MAP_FILES) as staging:
         np.save(staging.path("error_map.npy"), emap.as_array())
         staging.path("error_map.json").write_text(
             json.dumps(meta, indent=2, ensure_ascii=False) + "\n"

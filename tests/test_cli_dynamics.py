@@ -406,3 +406,28 @@ def test_simulate_each_load_option_reaches_the_api(option, tmp_path, capsys):
     rows = list(csv.reader((out / "simulation.csv").read_text().splitlines()))
     for row, t, theta, tip in zip(rows[1:], sim.time, sim.theta, sim.tip):
         assert row == [f"{v:.10g}" for v in (t, *theta, *tip)]
+# ---------------------------------------------------------------------- --out first (issue 19)
+@pytest.mark.parametrize(
+    ("argv", "computes"),
+    [
+        (["simulate", "--segments", "1"], "semiflex_pin.arm.FlexibleArm.simulate"),
+        (["modes", "--segments", "1"], "semiflex_pin.dynamics.modes"),
+    ],
+)
+def test_an_unusable_out_folder_is_refused_before_any_work(
+    argv, computes, tmp_path, monkeypatch, capsys
+):
+    def fail(*args, **kwargs):
+        raise AssertionError("computed before checking --out")
+
+    monkeypatch.setattr(computes, fail)
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main([*argv, "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"semiflex: error: cannot write to output directory {str(out)!r}: it holds notes.txt, "
+        "which the result set would not keep (it replaces the whole folder): move them away "
+        "or choose another folder\n"
+    )
+    assert (out / "notes.txt").read_text() == "mine"

@@ -189,6 +189,28 @@ def test_a_pickled_program_gives_the_same_values():
     assert copy.sources == program.sources
 
 
+@pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan])
+def test_non_finite_constants_compile_to_floats_not_to_unknown_names(value):
+    # repr(inf) is 'inf', a NameError in the generated code (issue 19); set-up checks
+    # refuse such compliances, and the code writer still writes every float validly
+    arm, beam = _arm("planar")
+    compliance = beam.compliance.copy()
+    compliance[0, 1, 1] = value
+    program = Statics(
+        arm.model,
+        arm.layout,
+        [arm.model.getJointId(info.joints[0]) for info in arm.extended.flexible],
+        compliance,
+        beam.self_weight_compliance,
+        np.zeros((len(arm.flexible_links), 3, 2)),
+        np.array([0, 1, 5]),
+    )
+    rows = program.deflection([0.2, -0.4], 1.5, 0.0, -9.81, 0.0, math.sin, math.cos)
+    dy = rows[1]  # link 1's dy: C[1, 1] times a nonzero shear force
+    assert math.isnan(dy) if math.isnan(value) else math.isinf(dy)
+    assert all(math.isfinite(v) for v in rows[3:6])  # link 2 keeps its finite compliance
+
+
 def test_wrenches_payload_bodies_and_joint_torques_equal_pinocchios_rnea(robot):
     # the external wrenches at random frames (world or local) and an offset payload body as
     # Pinocchio's external forces and a body at the tip; the joint deflections against
@@ -210,7 +232,9 @@ def test_wrenches_payload_bodies_and_joint_torques_equal_pinocchios_rnea(robot):
             dtheta = compliant.joint_deflection(theta, payload, loads)
             assert scale_err(dtheta, -tau / stiffness) < 1e-13
             # the frames beyond every O_i^I: the deflection is the compliance times the load
-            beyond = [w for w in loads if not any(arm.frame_id(w.frame) in p for p in on_beams(beam))]
+            beyond = [
+                w for w in loads if not any(arm.frame_id(w.frame) in p for p in on_beams(beam))
+            ]
             across, gravity, _ = rnea_loads(arm, theta, payload, beyond)
             expected = (
                 np.einsum("mij,mj->mi", beam.compliance, across)
@@ -242,11 +266,11 @@ def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
     for theta in RNG.uniform(-2.5, 2.5, (2, n)):
         loads = random_wrenches(RNG, arm)
         J = compliant.jacobian(theta, payload, loads)
-        expected = numerical_jacobian(lambda t: compliant(t, payload, loads), theta)
+        expected = numerical_jacobian(lambda t, w=loads: compliant(t, payload, w), theta)
         assert scale_err(J, expected) < 1e-7
         Jj = compliant.joint_jacobian(theta, payload, loads)
         expected = numerical_jacobian(
-            lambda t: compliant.joint_deflection(t, payload, loads), theta
+            lambda t, w=loads: compliant.joint_deflection(t, payload, w), theta
         )
         assert scale_err(Jj, expected) < 1e-7
         batch = [w.row(0) for w in loads]  # one configuration of a batch
@@ -254,7 +278,10 @@ def test_jacobians_with_loads_and_joints_match_finite_differences(robot):
             compliant.batch_jacobian(theta[None], payload, loads=batch)[0], J, atol=0, rtol=1e-14
         )
         assert_close(
-            compliant.joint_jacobian_batch(theta[None], payload, loads=batch)[0], Jj, atol=0, rtol=1e-14
+            compliant.joint_jacobian_batch(theta[None], payload, loads=batch)[0],
+            Jj,
+            atol=0,
+            rtol=1e-14,
         )
 
 

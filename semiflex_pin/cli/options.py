@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import re
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -83,6 +86,7 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
         help="flexible links (default: every moving link of non-zero length on the chain)",
     )
     group.add_argument("--tip", metavar="FRAME", help="tip frame (default: the chain's end)")
+    add_base(group)
     group.add_argument(
         "--dofs", metavar="planar|spatial", help="deflection rows per link (default: planar)"
     )
@@ -118,6 +122,17 @@ def add_arm_options(p: argparse.ArgumentParser, nonlinear: bool = True) -> None:
         default=None,
         metavar="K",
         help="segments per link of --nonlinear (default: 8)",
+    )
+
+
+def add_base(p: Any) -> None:
+    """``--base FRAME``: the base frame O0 of the arm (``p``: a parser or an argument group)."""
+    p.add_argument(
+        "--base",
+        metavar="FRAME",
+        default=None,
+        help="base frame O0 in which poses are given: the root link or a link fixed to it "
+        "(default: the link the chain's first moving joint is mounted on)",
     )
 
 
@@ -161,11 +176,18 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
     """The :class:`~semiflex_pin.spec.ArmSpec` that a command's arm options describe.
 
     ``--spec FILE`` (or ``--robot`` / ``--urdf``, or the reference arm) gives the base;
-    ``--links``, ``--tip``, ``--dofs``, ``--timoshenko``, ``--nonlinear``, ``--segments``,
-    ``--payload-com``, ``--payload-inertia`` replace its fields; ``--section``,
-    ``--material`` and ``--joint-stiffness`` set the default of every link or joint
-    (``NAME=...``: that one's own); each ``--wrench`` is added to the file's wrenches.
+    ``--links``, ``--tip``, ``--base``, ``--dofs``, ``--timoshenko``, ``--nonlinear``,
+    ``--segments``, ``--payload-com``, ``--payload-inertia`` replace its fields;
+    ``--section``, ``--material`` and ``--joint-stiffness`` set the default of every link or
+    joint (``NAME=...``: that one's own); each ``--wrench`` is added to the file's wrenches.
+    ``--section`` and ``--material`` are given once per link: a second one for the same link
+    (or a second default) is refused, not taken silently over the first.
+
+    Raises:
+        InvalidOptionError: ``--section`` or ``--material`` given twice for one link, or
+            twice without ``LINK=``.
     """
+    from ..exceptions import InvalidOptionError
     from ..spec import (
         ArmSpec,
         parse_inertia,
@@ -182,6 +204,8 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         changes["links"] = tuple(args.links)
     if args.tip is not None:
         changes["tip"] = args.tip
+    if args.base is not None:
+        changes["base"] = args.base
     if args.dofs is not None:
         changes["dofs"] = args.dofs
     if args.timoshenko:
@@ -195,10 +219,19 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         ("material", "materials", args.material, parse_material),
     ):
         own = dict(getattr(spec, per_link))
+        given: dict[str, str] = {}  # link ('' for the default) -> its option's text
         for text in texts or ():
             link, sep, value = text.partition("=")
+            name = link.strip() if sep else ""
+            if name in given:
+                whose = f"link {name!r}" if name else "every link (no LINK=)"
+                raise InvalidOptionError(
+                    f"--{key} is given twice for {whose}: {given[name]!r} and {text!r}; "
+                    "give it once"
+                )
+            given[name] = text
             if sep:
-                own[link.strip()] = parse(value)
+                own[name] = parse(value)
             else:
                 changes[key] = parse(text)
         changes[per_link] = own
@@ -416,3 +449,29 @@ def html_path(text: str | None) -> Path | None:
     from ..viz.scene import check_html_path
 
     return None if text is None else check_html_path(text)
+
+
+class Terminated(KeyboardInterrupt):
+    """A SIGTERM (``kill``, ``timeout``), raised as an interrupt (:func:`sigterm_as_interrupt`)."""
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` (a KeyboardInterrupt) inside the block.
+
+    So a SIGTERM unwinds like Ctrl-C: ``finally`` blocks run (the staging folder of a
+    result set is removed, a meshcat server stops). Outside the main thread (where Python
+    cannot set signal handlers) the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -10,8 +10,8 @@ to root), the wrench across each O_i^I and the deflection rows ``C·wrench + D·
 once, at set-up, on symbolic scalars (:class:`_Sym`) that record each multiplication and
 addition as one line of Python, drop the terms with a zero coefficient and carry their
 derivatives d/dθ_k along (forward mode). The recorded lines, less the ones no output needs,
-are compiled into three functions: the deflection rows with the squared range estimates
-of :meth:`~semiflex_pin.deflection.BeamModel.geometric_error`, the wrenches, and (recorded
+are compiled into three functions: the deflection rows with the squared terms of the range
+bound (:meth:`~semiflex_pin.deflection.BeamModel.error_bound`), the wrenches, and (recorded
 with the derivatives at its first use) the same rows with the Jacobian. They take the
 joint angles, the payload and gravity and run on Python floats (one configuration,
 ``math.sin``) and on numpy (C,) arrays (a chunk, ``np.sin``) alike: the single call, the
@@ -20,6 +20,7 @@ batch, the Jacobian and the batch Jacobian are one computation.
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -72,7 +73,16 @@ class _Code:
 
     @staticmethod
     def text(x: _Term) -> str:
-        return x if isinstance(x, str) else f"({x!r})" if x < 0 else repr(x)
+        """A term as source: a local's name, or a constant that reads back as the same float.
+
+        ``repr`` does that for finite floats; an infinity or a NaN (which set-up checks
+        refuse before they get here) is written ``float('inf')``, not as a bare name.
+        """
+        if isinstance(x, str):
+            return x
+        if not math.isfinite(x):
+            return f"float({repr(x)!r})"
+        return f"({x!r})" if x < 0 else repr(x)
 
     @staticmethod
     def names(*xs: _Term) -> tuple[str, ...]:
@@ -363,7 +373,7 @@ class Program:
 
     Attributes:
         signature: Its signature.
-        deflection: → the m·k deflection rows, the m squared range estimates e_i², then
+        deflection: → the m·k deflection rows, the m squared terms b_i² of the range bound, then
             (with compliant joints) the n joint deflections Δθ.
         wrenches: → the m·6 wrench rows (F, M) across each O_i^I.
         sources: The generated code, by name (for reading and debugging).
@@ -442,6 +452,7 @@ class Statics:
         rows: NDArray[np.intp],
         joint_compliance: NDArray[np.float64] | None = None,
         beam_points: Mapping[int, BeamPoint] | None = None,
+        branch_points: Mapping[int, BeamPoint] | None = None,
     ) -> None:
         """Compile the statics of ``model``.
 
@@ -453,13 +464,16 @@ class Statics:
             compliance: (m, 6, 6) tip compliance of each link in O_i^I.
             self_weight: (m, 6, 3) map from gravity in O_i^I to the (δ, r) by the weight of
                 the link and of the bodies fixed on it before O_i^I.
-            range_maps: (m, 3, t) map from a link's translation rows to the vector whose norm
-                is its range estimate.
+            range_maps: (m, r, c) map from a link's first c deflection rows to the vector
+                whose norm is its term of the range bound.
             rows: The rows of the 6-vector (δ, r) that a deflection array keeps.
             joint_compliance: (n,) compliance 1/K of each θ's joint [rad/(N·m), m/N], 0 for
                 a rigid one; None: rigid joints (no joint deflection in the outputs).
             beam_points: The frames on a flexible link before its O_i^I, by frame id (a
                 wrench there loads the link where it acts).
+            branch_points: The joints that move with θ and hang off a flexible link before
+                its O_i^I, by Pinocchio joint id, each with the compliance at its origin:
+                the weight and the wrenches of its subtree, at θ, load the link there.
         """
         self._args = (  # copies: every program is recorded from them at its first use
             pin.Model(model),
@@ -471,6 +485,7 @@ class Statics:
             np.array(rows),
             None if joint_compliance is None else np.array(joint_compliance, dtype=float),
             dict(beam_points or {}),
+            dict(branch_points or {}),
         )
         self.shape = (len(self._args[2]), len(self._args[6]))
         self.joints = 0 if joint_compliance is None else len(layout.theta_q_indices)
@@ -511,7 +526,7 @@ class Statics:
             derivatives: Record dε/dθ and dΔθ/dθ too.
 
         Returns:
-            The recorded code; its deflection rows, squared range estimates and joint
+            The recorded code; its deflection rows, squared range-bound terms and joint
             deflections; their derivatives (empty without ``derivatives``); the wrench rows.
         """
         (
@@ -524,6 +539,7 @@ class Statics:
             rows,
             joint_compliance,
             beam_points,
+            branch_points,
         ) = self._args
         body, wrench_keys = signature
         data = model.createData()
@@ -701,6 +717,15 @@ class Statics:
 
         # per link: the wrench across O_i^I and the deflection rows
         k = len(rows)
+
+        def on_beam(link_rows: list[_Sym], point: BeamPoint, load: Sequence[_Sym]) -> None:
+            """Add to a link's rows the response to a wrench (F, torque) at a beam point."""
+            Cp = point.compliance[rows]
+            for r in range(k):
+                for col in range(6):
+                    if Cp[r, col] != 0.0:
+                        link_rows[r] = link_rows[r] + float(Cp[r, col]) * load[col]
+
         defl: list[_Sym] = []
         ranges: list[_Sym] = []
         wrench: list[_Sym] = []
@@ -745,16 +770,26 @@ class Statics:
                 if point is None or point.link != i:
                     continue
                 assert att == a  # the frame rides on the link's own body
-                on_beam = (*_matvec(RIT, F_a), *_matvec(RIT, T0))
-                Cp = point.compliance[rows]
-                for r in range(k):
-                    for col in range(6):
-                        if Cp[r, col] != 0.0:
-                            link_rows[r] = link_rows[r] + float(Cp[r, col]) * on_beam[col]
+                on_beam(link_rows, point, (*_matvec(RIT, F_a), *_matvec(RIT, T0)))
+            # side branches moving with θ off the link before O_i^I: the weight and the
+            # wrenches of the subtree beyond each joint, placed at θ, at the joint's origin
+            g_a = g_world if a < 0 else grav[a]
+            for b, mj in enumerate(joints):
+                point = branch_points.get(mj.joint_id)
+                if point is None or point.link != i:
+                    continue
+                assert mj.parent == a  # the branch hangs off the link's own body
+                p = _const(code, mj.translation)
+                F_c = _add(_scale(g_a, sub_mass[b]), moved_force[b])
+                T_c = _add(
+                    _cross(_sub(moved[b], _scale(p, sub_mass[b])), g_a),
+                    _sub(moved_torque[b], _cross(p, moved_force[b])),
+                )
+                on_beam(link_rows, point, (*_matvec(RIT, F_c), *_matvec(RIT, T_c)))
             defl += link_rows
             R = range_maps[i]
             sq = _Sym(code, 0.0)
-            for r in range(3):
+            for r in range(R.shape[0]):
                 y = _Sym(code, 0.0)
                 for col in range(R.shape[1]):
                     if R[r, col] != 0.0:

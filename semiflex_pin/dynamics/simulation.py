@@ -20,12 +20,20 @@ from numpy.typing import ArrayLike
 from ..core import Payload, Wrench
 from ..deflection.nonlinear import SegmentLoad
 from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
+from ..memory import array_bytes, check_memory
 from ..threads import locked
 from ..validation import non_negative, positive
 from .integrator import STAGES, Collocation, Motion, collocation_step
 from .model import SegmentedDynamics, dynamics_of
 
-__all__ = ["Simulation", "loads_of", "motion_of", "run_simulation", "simulate"]
+__all__ = [
+    "Simulation",
+    "loads_of",
+    "motion_of",
+    "run_simulation",
+    "simulate",
+    "simulation_bytes",
+]
 
 #: Default relative error of the first mode's frequency that sets the default time step
 #: (:func:`~.integrator.frequency_error`).
@@ -84,9 +92,18 @@ class Simulation:
 
         The rows of :meth:`SegmentedBeams.rows` (the exact transform from O_i^I to the
         deformed link end), computed on first access.
+
+        Raises:
+            MemoryBudgetError: Rows beyond the memory budget (:mod:`semiflex_pin.memory`).
         """
         seg = self.dynamics.segmented
-        return np.array([seg.rows(z) for z in self.z])
+        rows = seg.rows(self.z[0])
+        check_memory(
+            array_bytes((len(self.z), *rows.shape)),
+            f"Simulation.deflection: the deflection rows of {len(self.z)} samples",
+            "the rows of a slice of the samples (dynamics.segmented.rows(z) per sample)",
+        )
+        return np.array([rows, *(seg.rows(z) for z in self.z[1:])])
 
     def energy(self) -> np.ndarray:
         """(N,) mechanical energy per sample [J]: kinetic, gravity and springs.
@@ -206,6 +223,8 @@ def run_simulation(
             continuous joint (not simulated).
         ShapeError, NonFiniteError: A bad θ (or θ(t) at some t).
         UnknownNameError: A wrench at a frame the arm does not have.
+        MemoryBudgetError: Samples that would exceed the memory budget
+            (:mod:`semiflex_pin.memory`), refused before they are allocated.
         ConvergenceError: No static equilibrium at θ(0), or a step that does not
             converge even after :data:`~.integrator.MAX_HALVINGS` halvings.
     """
@@ -273,6 +292,12 @@ def run_simulation(
             )
     steps = max(1, math.ceil(duration / step - 1e-9))
     step = duration / steps
+    check_memory(
+        simulation_bytes(steps, d, len(theta0)),
+        f"simulate: keeping all {steps + 1} samples of {d} coordinates (a duration of "
+        f"{duration:g} s in steps of {step:.3g} s)",
+        "a shorter duration, or a larger dt (fewer, longer steps)",
+    )
     if zeta == 0:
         D = None
     elif damping == "modal":
@@ -383,6 +408,15 @@ def loads_of(loads: object) -> tuple[Callable[[float], tuple[Wrench, ...]] | Non
 
     at(0.0)  # a bad function fails before the run
     return at, False
+
+
+def simulation_bytes(steps: int, coordinates: int, joints: int) -> float:
+    """Memory of a simulation's samples [bytes]: what :func:`run_simulation` allocates.
+
+    Its steps + 1 samples of z and ż (``coordinates`` each), θ and θ̇ (``joints`` each),
+    the tip (3) and the time, in float64 (the model and its Data exist before it).
+    """
+    return array_bytes((steps + 1, 2 * coordinates + 2 * joints + 4))
 
 
 def motion_of(

@@ -24,6 +24,7 @@ from ..core import (
     program,
 )
 from ..exceptions import InvalidOptionError, LinearizationWarning, NonFiniteError, ShapeError
+from ..memory import array_bytes, check_memory
 from ..urdf import ROW_ORDER
 from ..validation import (
     DEFAULT_CHUNK,
@@ -32,6 +33,8 @@ from ..validation import (
     check_chunk_size,
     check_workers,
     chunk_bounds,
+    not_real,
+    real_array,
 )
 
 if TYPE_CHECKING:
@@ -40,7 +43,10 @@ if TYPE_CHECKING:
     from ..core import ArmModel, DeflectionProvider
 
 __all__ = [
+    "CHUNK_ROW_BYTES",
+    "batch_count",
     "check_batch",
+    "check_batch_memory",
     "check_payload_batch",
     "deflection_batch",
     "forward_kinematics_batch",
@@ -55,17 +61,56 @@ __all__ = [
 
 # ---------------------------------------------------------------------- input checks
 def _as_float(value: object, name: str, expected: str) -> NDArray[np.float64]:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ShapeError(
-            f"{name} must be a numeric array of shape {expected}, got {reprlib.repr(value)}"
-        ) from err
+    arr = real_array(value)  # real numbers only: no complex values, bools or strings
+    if arr is None:
+        raise not_real(value, name, expected, reprlib.repr(value))
     return arr
 
 
 def _shape_text(shape: tuple[int, ...]) -> str:
     return "(" + ", ".join(["N", *map(str, shape)]) + ")"
+
+
+#: Working memory of a batch per configuration of a chunk [bytes]: the chain program's
+#: intermediates (measured here: 0.3 to 0.8 KiB per configuration), rounded up.
+CHUNK_ROW_BYTES = 1024
+
+
+def batch_count(thetas: ArrayLike) -> int:
+    """N of a batch of joint angles (N, n) before it is converted; 0 for another shape."""
+    shape = np.shape(thetas)
+    return int(shape[0]) if len(shape) == 2 else 0
+
+
+def check_batch_memory(
+    count: int,
+    chunk: int,
+    row_floats: int,
+    what: str,
+    advice: str = "split the configurations over several calls",
+) -> float:
+    """Refuse a batch whose arrays would exceed the memory budget, before allocating them.
+
+    The estimate: ``row_floats`` float64 per configuration for the whole batch (its output
+    and the arrays kept beside it), and :data:`CHUNK_ROW_BYTES` per configuration of one
+    chunk (the work of one chunk at a time).
+
+    Args:
+        count: N, the configurations.
+        chunk: Configurations per chunk.
+        row_floats: Floats per configuration allocated for the whole batch.
+        what: The call, for the message.
+        advice: The option that reduces the need.
+
+    Returns:
+        The estimate [bytes].
+
+    Raises:
+        MemoryBudgetError: Above the budget (:func:`semiflex_pin.memory.check_memory`).
+    """
+    estimate = array_bytes((count, row_floats)) + CHUNK_ROW_BYTES * min(chunk, count)
+    check_memory(estimate, f"{what} of {count} configurations", advice)
+    return estimate
 
 
 def _check_finite(arr: NDArray[np.float64], name: str, offset: int = 0) -> None:
@@ -441,6 +486,7 @@ def forward_kinematics_batch(
         InvalidOptionError: A chunk size below 1.
     """
     chunk = check_chunk_size(chunk_size)
+    check_batch_memory(batch_count(thetas), chunk, 16, "forward_kinematics_batch")
     th, de = check_batch(arm, thetas, deflections)
     if joint_deflections is not None:
         th = th + _check_joint_rows(arm, joint_deflections, th.shape[0])
@@ -512,8 +558,12 @@ CallableDeflection`) refuses more than 1 or an executor. None: not passed.
             ``workers`` not None or an integer >= 1.
         UnknownNameError: A wrench at a frame the arm does not have.
     """
+    m, k = arm.deflection_shape
+    check_batch_memory(  # before the inputs are converted: + the payload masses
+        batch_count(thetas), check_chunk_size(chunk_size), m * k + 1, "deflection_batch"
+    )
     count, _, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers, loads)
-    out = np.empty((count, *arm.deflection_shape))
+    out = np.empty((count, m, k))
     for start, stop, _, eps, _ in chunks:
         out[start:stop] = eps
     return out
@@ -537,9 +587,11 @@ def joint_deflection_batch(
     """
     chunk = check_chunk_size(chunk_size)
     workers = check_workers(workers)
+    n = len(arm.joint_names)
+    check_batch_memory(batch_count(thetas), chunk, n + 1, "joint_deflection_batch")
     th, masses = check_payload_batch(arm, thetas, payloads)
     count = th.shape[0]
-    out = np.zeros((count, len(arm.joint_names)))
+    out = np.zeros((count, n))
     model = arm.deflection_model
     body = payloads if isinstance(payloads, Payload) and not payloads.is_point else None
     bound = bind_wrenches(arm, loads, count) if loads else ()
@@ -591,6 +643,9 @@ def tip_position_batch(
             checks of the same inputs).
         UnsupportedJointError: A joint on the chain that is neither revolute nor prismatic.
     """
+    check_batch_memory(  # before the inputs are converted: + the payload masses
+        batch_count(thetas), check_chunk_size(chunk_size), 3 + 1, "tip_position_batch"
+    )
     count, chunk, chunks = _deflection_chunks(
         arm, thetas, payloads, chunk_size, workers, loads, joints=True
     )
