@@ -7,9 +7,12 @@ The rule of the package (see the *Threads and processes* page of the documentati
 * an object that keeps scratch state between calls (a Pinocchio ``Data``, a ``q``
   buffer, a model whose payload body is set per call) holds a lock, :func:`new_lock`,
   and every use of that state is made holding it: threads share the object and its one
-  ``Data`` (a ``pin.Data`` costs about 33 B·nv³, so none is made per thread or per
-  call), and the calls on it run one at a time (Pinocchio's Python calls hold the
-  interpreter lock anyway: threads give no speed-up on one arm's Pinocchio calls);
+  ``Data`` (a ``pin.Data`` costs about 33 B·nv³, so none is made per call), and the
+  calls on it run one at a time (Pinocchio's Python calls hold the interpreter lock
+  anyway: threads give no speed-up on one arm's Pinocchio calls). The one exception is
+  the arm's single forward kinematics, the cheapest call, where a lock would cost about
+  10 %: the thread that built the arm uses ``arm.data`` and its ``q`` buffer, any other
+  thread a pair of its own made at its first call (``ArmModel._thread_buffers``);
 * every arm and deflection model pickles (and deep-copies): a lock, a ``Data``, compiled
   code and other caches are left out of the pickled state (:func:`state_without`) and
   made anew when it is loaded, so that a copy gives the bits of the original.

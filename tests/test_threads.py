@@ -282,6 +282,23 @@ def test_threads_sharing_arms_get_the_results_of_sequential_calls():
     assert not wrong, f"calls whose results differ from the sequential ones: {wrong}"
 
 
+def test_each_thread_has_its_own_data_and_the_arm_data_is_the_builders():
+    # the single FK takes no lock: the thread that built the arm writes arm.data, every
+    # other thread a Data of its own, made at its first call
+    arm = sf.load_reference_arm()
+    tip = arm.layout.tip_frame_id
+    mine = arm.forward_kinematics(np.radians([20.0, 30.0]))
+    theirs = np.radians([-70.0, 45.0])
+    kept = arm.data.oMf[tip].homogeneous.copy()
+    found: list[np.ndarray] = []
+    thread = threading.Thread(target=lambda: found.append(arm.forward_kinematics(theirs)))
+    thread.start()
+    thread.join()
+    assert np.array_equal(arm.data.oMf[tip].homogeneous, kept)  # untouched by the thread
+    assert np.array_equal(found[0], arm.forward_kinematics(theirs))
+    assert not np.array_equal(found[0], mine)
+
+
 # ---------------------------------------------------------------------- pickling
 def module_level_deflection(theta: np.ndarray, payload: float) -> np.ndarray:
     """A picklable deflection function of the reference arm (2 links, planar rows)."""

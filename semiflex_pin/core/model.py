@@ -44,6 +44,8 @@ _update_frame_placement = pin.updateFramePlacement
 
 logger = logging.getLogger(__name__)
 
+_get_ident = threading.get_ident
+
 #: What ``_plain_q`` needs: the shapes of θ and ε, the q buffer, the indices of θ and ε
 #: in it, the buffer as floats.
 _Plain = tuple[
@@ -165,8 +167,9 @@ class ArmModel:
     Attributes:
         model: Pinocchio model of the extended robot (actuated plus virtual joints).
         data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics
-            (its placements in O0: :meth:`forward_kinematics` runs the model with the
-            base transform folded into the placements on the universe).
+            made in the thread that built (or unpickled) the arm (its placements in O0:
+            :meth:`forward_kinematics` runs the model with the base transform folded into
+            the placements on the universe); other threads use their own.
         extended: The extended URDF and where each deflection block sits.
         layout: Index maps, frame ids, base transform, chains and the per-arm cache
             (:class:`~semiflex_pin.core.ArmLayout`).
@@ -224,45 +227,74 @@ class ArmModel:
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
-        self._plain = self._plain_inputs()
+        self._plain = self._plain_inputs(self._qbuf)
         self._rot_q = tuple(
             int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
         )
         #: The model of the single exact FK: :attr:`model` with the base transform folded
         #: into the placements on the universe, so that Pinocchio gives poses in O0.
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
-        #: Held while :attr:`data` and the q buffer are in use (semiflex_pin.threads).
-        self._lock = threading.Lock()
+        self._own_thread()
 
-    def _plain_inputs(self) -> _Plain | None:
+    def _own_thread(self) -> None:
+        """Make the calling thread the owner of :attr:`data` and the q buffer.
+
+        The single FK writes into a Pinocchio ``Data`` and a ``q`` buffer: the thread that
+        built (or unpickled) the arm uses :attr:`data` and :attr:`_qbuf`, any other thread
+        its own pair, made at its first call (:meth:`_thread_buffers`), so that no two
+        threads share one and no lock is taken (semiflex_pin.threads).
+        """
+        self._owner = _get_ident()
+        self._local = threading.local()
+
+    def _plain_inputs(self, q: NDArray[np.float64]) -> _Plain | None:
         """What _plain_q needs, None when θ is not in q as it is (continuous joints).
 
-        The shapes of θ and ε, the q buffer, where θ and ε go in it, the buffer as floats.
+        The shapes of θ and ε, the q buffer ``q``, where θ and ε go in it, ``q`` as floats.
         """
         layout = self.layout
         if not layout.plain_q:
             return None
-        q = self._qbuf
         return (*self._shapes, q, layout.theta_q_indices, layout.deflection_q_indices, q.data)
+
+    def _thread_buffers(self) -> tuple[_Plain | None, pin.Data]:
+        """The calling thread's q buffer inputs and Data (:meth:`_own_thread`)."""
+        if _get_ident() == self._owner:
+            return self._plain, self.data
+        local = self._local  # another thread: its own pair
+        try:
+            found: tuple[_Plain | None, pin.Data] = local.buffers
+        except AttributeError:
+            q = self.layout.neutral.copy()
+            found = local.buffers = (self._plain_inputs(q), self._fk_model.createData())
+        return found
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, object]:
         """The state to pickle: the URDF text and gravity instead of the Pinocchio model.
 
-        No lock, Data, float view or geometry either (made anew, or on use). Pinocchio
+        No Data, thread buffers, float view or geometry either (made anew, or on use). Pinocchio
         4.1 pickles a mimic joint wrongly (its ``nvExtended`` comes back as −1, and the
         model's kinematics then crash): the model is built again from the URDF text it
         was built from, with the gravity of :attr:`model` (as a beam model's captured
         data, other edits of :attr:`model` are not carried over).
         """
         state = state_without(
-            self, "_lock", "data", "_plain", "visual_model", "collision_model", "model", "_fk_model"
+            self,
+            "_owner",
+            "_local",
+            "data",
+            "_plain",
+            "visual_model",
+            "collision_model",
+            "model",
+            "_fk_model",
         )
         state["gravity"] = self.model.gravity.vector.copy()
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled arm: its Pinocchio model built again, its own Data and lock.
+        """Restore a pickled arm: its Pinocchio model built again, its own Data.
 
         Only this object's own state is used here (its deflection model may not be
         restored yet when a pickle holds both).
@@ -274,8 +306,8 @@ class ArmModel:
         layout = self.layout
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
         self.data = self.model.createData()
-        self._plain = self._plain_inputs()
-        self._lock = threading.Lock()
+        self._plain = self._plain_inputs(self._qbuf)
+        self._own_thread()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -568,15 +600,15 @@ class ArmModel:
         return self.layout.configuration(self.check_theta(theta), self.check_deflection(deflection))
 
     def _plain_q(
-        self, theta: object, deflection: object, linearized: bool
+        self, theta: object, deflection: object, linearized: bool, plain: _Plain | None
     ) -> NDArray[np.float64] | None:
         """``q`` of plain inputs, else None (the checks then raise, warn or convert).
 
         Plain: float64 arrays of the right shapes, finite, no continuous joint, and for the
         linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
-        The array is a buffer reused by the next call: call and use it holding the lock.
+        The array is the buffer of ``plain`` (the calling thread's,
+        :meth:`_thread_buffers`), reused by its next call.
         """
-        plain = self._plain
         if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
             return None
         theta_shape, deflection_shape, q, theta_q, deflection_q, floats = plain
@@ -638,24 +670,27 @@ class ArmModel:
         if joint_deflection is not None:
             theta = self.check_theta(theta) + self.check_joint_deflection(joint_deflection)
         layout = self.layout
-        with self._lock:  # the q buffer and data
-            q = self._plain_q(theta, deflection, linearized)
-            if q is None:  # the checks: they raise, warn, or return what the inputs hold
-                theta = self.check_theta(theta)
-                deflection = self.check_deflection(deflection)
-                if linearized:
-                    self._warn_large(deflection)
-                q = layout.configuration(theta, deflection)
-            fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-            if not linearized:
-                model, data = self._fk_model, self.data
-                _forward_kinematics(model, data, q)
-                H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
-                return H
-            if layout.plain_q:  # the compiled chain on Python floats, of q
-                values = q.tolist()
-            else:  # continuous joints: of θ, not q
-                values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
+        if _get_ident() == self._owner:  # this thread's q buffer and Data: no lock
+            plain, data = self._plain, self.data
+        else:
+            plain, data = self._thread_buffers()
+        q = self._plain_q(theta, deflection, linearized, plain)
+        if q is None:  # the checks: they raise, warn, or return what the inputs hold
+            theta = self.check_theta(theta)
+            deflection = self.check_deflection(deflection)
+            if linearized:
+                self._warn_large(deflection)
+            q = layout.configuration(theta, deflection)
+        fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
+        if not linearized:
+            model = self._fk_model
+            _forward_kinematics(model, data, q)
+            H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
+            return H
+        if layout.plain_q:  # the compiled chain on Python floats, of q
+            values = q.tolist()
+        else:  # continuous joints: of θ, not q
+            values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
         prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
         return prog.pose_scalar(values, by_q=layout.plain_q)
 
