@@ -286,6 +286,8 @@ def test_map_refuses_an_unusable_out_folder_before_the_map(tmp_path, monkeypatch
         "which the result set would not keep (it replaces the whole folder): move them away "
         "or choose another folder\n"
     )
+
+
 def test_extend_for_simulators_states_the_tiny_mass(tmp_path, capsys):
     out = tmp_path / "ur5_sim.urdf"
     argv = ["extend", "--robot", "ur5", "--tip", "tool0", "--dofs", "spatial", "-o", str(out)]

@@ -50,7 +50,7 @@ def test_layers():
         [_tool("lint-imports"), "--no-cache"], cwd=REPO, capture_output=True, text=True
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "1 kept, 0 broken" in result.stdout
+    assert "2 kept, 0 broken" in result.stdout  # the layers, and inside dynamics
 
 
 #: Private names of other libraries that are their public API.
