@@ -57,6 +57,7 @@ nav:
   - Compensating IK: ik.md
   - Loads and joints: loads.md
   - Batches and maps: batches.md
+  - Threads, processes and clusters: parallel.md
   - "Dynamics: vibration and simulation": dynamics.md
   - Visualisation: visualisation.md
   - Your own robot: robot.md
@@ -79,4 +80,4 @@ nav:
       - Viewer: api/viz.md
       - Arm specs: api/spec.md
       - Benchmark: api/bench.md
-      - Validation, files, exceptions: api/support.md
+      - Validation, files, threads, exceptions: api/support.md

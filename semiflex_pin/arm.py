@@ -22,7 +22,7 @@ from .exceptions import InvalidOptionError
 from .ik import IKResult, solve_ik
 from .kinematics import batch, jacobians
 from .paper.sweep import paper_sweep_grid
-from .validation import DEFAULT_CHUNK
+from .validation import DEFAULT_CHUNK, Workers
 from .viz import ArmViewer, show, show_modes, show_simulation
 
 __all__ = ["FlexibleArm", "find_frame", "load_reference_arm"]
@@ -107,7 +107,7 @@ class FlexibleArm(ArmModel):
         thetas: ArrayLike,
         payloads: ArrayLike | Payload,
         chunk_size: int = DEFAULT_CHUNK,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """Deflections of N configurations from the attached deflection model, chunk by chunk.
@@ -143,7 +143,7 @@ class FlexibleArm(ArmModel):
         thetas: ArrayLike,
         payloads: ArrayLike | Payload,
         chunk_size: int = DEFAULT_CHUNK,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """Joint deflections Δθ = K⁻¹τ of N configurations from the attached model.
@@ -177,7 +177,7 @@ class FlexibleArm(ArmModel):
         payloads: ArrayLike | Payload,
         linearized: bool = False,
         chunk_size: int = DEFAULT_CHUNK,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> NDArray[np.float64]:
         """Tip positions in O0 of N configurations, deflected by the attached model.

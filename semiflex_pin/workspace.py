@@ -25,6 +25,7 @@ from .kinematics.batch import (
 )
 from .validation import (
     DEFAULT_CHUNK,
+    Workers,
     check_chunk_size,
     check_workers,
     chunk_bounds,
@@ -166,7 +167,7 @@ def error_map(
     resolution: int = 500,
     payload: float | Payload = 1.0,
     chunk_size: int = DEFAULT_CHUNK,
-    workers: int | None = None,
+    workers: Workers = None,
     loads: Sequence[Wrench] = (),
 ) -> ErrorMap:
     """Linearisation error and tip deflection over an N × N grid of the two joint angles.

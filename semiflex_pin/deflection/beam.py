@@ -26,7 +26,7 @@ from ..exceptions import (
     ShapeError,
     UnknownNameError,
 )
-from ..validation import DEFAULT_CHUNK, as_array, check_payload, check_workers
+from ..validation import DEFAULT_CHUNK, Workers, as_array, check_payload, check_workers
 from ..validation import is_numeric as _numeric
 from .attached import LinkAttachments, check_merged_inertias, frame_links, link_attachments
 from .base import DeflectionModel
@@ -642,7 +642,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.
@@ -658,7 +658,9 @@ class BeamModel(DeflectionModel):
             thetas: Joint angles, shape (N, n) [rad].
             payloads: Payload per configuration, shape (N,) [kg], one mass for every row,
                 or one Payload for every row.
-            workers: Processes for the nonlinear model's equilibria; None or 1: this
+            workers: Processes for the nonlinear model's equilibria, or a
+                :class:`concurrent.futures.Executor` to run them on
+                (:func:`semiflex_pin.deflection.workers.run_on_executor`); None or 1: this
                 process. The linear model, vectorised, always runs in this process.
             loads: External wrenches; one with (N, 3) rows gives one wrench per row.
 
@@ -702,7 +704,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`jacobian` of N configurations at once, shape (N, m, k, n).
@@ -749,7 +751,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, shape (N, n); ``workers`` ignored."""
@@ -778,7 +780,7 @@ class BeamModel(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, shape (N, n, n)."""
@@ -790,6 +792,13 @@ class BeamModel(DeflectionModel):
         n = self._theta_shape[0]
         start = self._size + self._out_shape[0] + self._joints + self._size * n
         return self._batched(thetas, payloads, loads, (n, n), start, True, False)
+
+    # ------------------------------------------------------------------ pickling
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled model; its nonlinear solver is linked to it again."""
+        self.__dict__.update(state)
+        if self.segmented is not None:
+            self.segmented.beam = self
 
     # ------------------------------------------------------------------ validity
     def geometric_error(

@@ -17,8 +17,8 @@ the original arm with those rows puts the tip where the segmented model has it.
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -36,8 +36,9 @@ from ..core.loads import (
 )
 from ..exceptions import InvalidOptionError, ShapeError
 from ..memory import check_memory, data_bytes
+from ..threads import new_lock, state_without
 from ..urdf import BLOCKS, ROW_ORDER
-from ..validation import as_array, check_workers
+from ..validation import Workers, as_array, check_workers
 from .compliance import beam_compliance
 from .link_ends import link_end_rows
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
@@ -51,6 +52,7 @@ from .newton import (
 from .segments import beam_riders, block_stiffness, body_placement, mimic_copy, segmented_model
 from .springs import BlockSprings
 from .workers import (
+    run_on_executor,
     run_parallel,
     shutdown_workers,
     worker_environment,
@@ -213,6 +215,10 @@ class SegmentedBeams:
         model: The segmented Pinocchio model (private to this object), with the frames of
             ``arm.model`` (deformed with the links; ``<link>_ideal`` stays undeformed).
         data: Its data, created once.
+        lock: Held while :attr:`data` and the payload body of :attr:`model` are in use:
+            every public call takes it, so that threads may share the solver
+            (:mod:`semiflex_pin.threads`); hold it around :meth:`set_payload` and the
+            Pinocchio calls that follow it.
         stiffness: (m, b, b) stiffness of one segment's block per link, on its
             :meth:`strain`, chain order [N/m, N, N·m/rad].
         segment_joints: (m, k, b) joint ids of the segment blocks in :attr:`model`.
@@ -391,6 +397,8 @@ class SegmentedBeams:
                 new.inertias[jn] = pin.Inertia.FromDynamicParameters(p)
         self.model = new
         self.data = pin.Data(new)  # not createData(), which copies it: twice the peak
+        #: Held while :attr:`data` and the payload body of :attr:`model` are in use.
+        self.lock = new_lock()
 
         # ---- index maps
         tip = new.frames[new.getFrameId(arm.tip_frame)]
@@ -452,7 +460,6 @@ class SegmentedBeams:
             (f"link {info.link!r}", nc + np.arange(i * k * nb, (i + 1) * k * nb))
             for i, info in enumerate(infos)
         ]
-        self._lock = threading.RLock()
 
     def _mimic_setup(self, new_of: dict[int, int], nx: int) -> None:
         """The mimic joints of the arm, independent in :attr:`model`, and how θ moves them.
@@ -776,7 +783,7 @@ class SegmentedBeams:
             if gravity is None
             else as_array(gravity, (3,), "gravity", " [m/s²]")
         )
-        with self._lock:
+        with self.lock:
             return self._solve(theta, body, g, bound)
 
     def _solve(
@@ -907,7 +914,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`deflection` of N configurations, shape (N, m, rows).
@@ -929,7 +936,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, shape (N, n); as :meth:`batch`."""
@@ -940,7 +947,7 @@ class SegmentedBeams:
         kind: str,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None,
+        workers: Workers,
         loads: Sequence[Wrench],
     ) -> np.ndarray:
         workers = check_workers(workers)
@@ -955,6 +962,8 @@ class SegmentedBeams:
             return np.zeros((len(thetas), n) + ((n,) if kind == "joint_jacobian" else ()))
         if workers is None or workers == 1 or len(thetas) < 2:
             return self.solve_many(kind, thetas, bodies, gravity, bound)
+        if isinstance(workers, Executor):
+            return run_on_executor(self, kind, thetas, bodies, gravity, workers, bound)
         return run_parallel(self, kind, thetas, bodies, gravity, workers, bound)
 
     def solve_many(
@@ -991,7 +1000,7 @@ class SegmentedBeams:
         }[kind]
         out = np.zeros((len(thetas), *shape))
         per_row = any(load.force.ndim == 2 for load in loads)
-        with self._lock:
+        with self.lock:
             for a, theta in enumerate(thetas):
                 body = payloads if isinstance(payloads, Payload) else float(payloads[a])
                 row = tuple(load.row(a) for load in loads) if per_row else loads
@@ -1006,18 +1015,21 @@ class SegmentedBeams:
         return out
 
     def __getstate__(self) -> dict[str, object]:
-        """State to pickle: the solver without :attr:`beam`, :attr:`data` and its lock."""
-        state = self.__dict__.copy()
+        """State to pickle: the solver without :attr:`beam`, :attr:`data` and its lock.
+
+        The beam model that holds the solver links it again when it is restored
+        (:class:`~semiflex_pin.deflection.BeamModel`); a solver pickled alone (for a worker
+        process) has no :attr:`beam`.
+        """
+        state = state_without(self, "data", "lock")
         state["beam"] = None
-        del state["data"]
-        del state["_lock"]
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore a pickled solver; its Data and lock are created anew."""
         self.__dict__.update(state)
         self.data = pin.Data(self.model)
-        self._lock = threading.RLock()
+        self.lock = new_lock()
 
     # ------------------------------------------------------------------ shape
     def shape(
@@ -1039,7 +1051,7 @@ class SegmentedBeams:
         theta = self.beam.check_inputs(theta, 0.0)[0]
         body = self.check_payload(payload)
         bound = self.bind(loads)
-        with self._lock:
+        with self.lock:
             eq = self._solve(theta, body, np.array(arm_gravity(self.beam.arm, body)), bound)
             pin.framesForwardKinematics(self.model, self.data, eq.q)
             oMf = self.data.oMf
@@ -1069,7 +1081,7 @@ class SegmentedBeams:
         Returns:
             Shape (m, rows, n) [m/rad, rad/rad].
         """
-        with self._lock:
+        with self.lock:
             return self._jacobians_at(self.equilibrium(theta, payload, loads))[0]
 
     def joint_jacobian(
@@ -1079,7 +1091,7 @@ class SegmentedBeams:
         if not self.compliant.size:
             n = self.joint_deflection(theta, payload, loads).size
             return np.zeros((n, n))
-        with self._lock:
+        with self.lock:
             return self._jacobians_at(self.equilibrium(theta, payload, loads))[1]
 
     def _jacobians_at(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
@@ -1137,7 +1149,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`jacobian` of N configurations, shape (N, m, rows, n); as :meth:`batch`."""
@@ -1147,7 +1159,7 @@ class SegmentedBeams:
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, shape (N, n, n); as :meth:`batch`."""

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..core.loads import Payload, Wrench, bind_wrenches
 from ..exceptions import ParameterError
+from ..validation import Workers
 from .base import DeflectionModel
 from .link_ends import relative_rows, relative_rows_jacobian
 
@@ -108,6 +109,12 @@ class RelativeDeflection(DeflectionModel):
             np.asarray(model.joint_deflection(self.theta_ref, payload_ref, *extra), dtype=float)
         )
 
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled or copied model; its reference arrays read-only again."""
+        self.__dict__.update(state)
+        for name in ("theta_ref", "reference", "joint_reference"):
+            setattr(self, name, _read_only(getattr(self, name)))
+
     # ------------------------------------------------------------------ links
     def __call__(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
@@ -129,7 +136,7 @@ class RelativeDeflection(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`__call__` of N configurations, (N, m, k), from the model's own batch."""
@@ -163,7 +170,7 @@ class RelativeDeflection(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, (N, n)."""
@@ -182,7 +189,7 @@ class RelativeDeflection(DeflectionModel):
         self,
         thetas: np.ndarray,
         payloads: object,
-        workers: int | None = None,
+        workers: Workers = None,
         loads: Sequence[Wrench] = (),
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, (N, n, n), the model's."""

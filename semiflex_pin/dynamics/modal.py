@@ -19,6 +19,7 @@ from scipy.linalg.lapack import dsygvx
 
 from ..deflection.nonlinear import Equilibrium
 from ..exceptions import InvalidOptionError, ParameterError, SingularityError
+from ..threads import locked
 from ..validation import outside_stacklevel
 from .model import SegmentedDynamics, dynamics_of
 
@@ -61,6 +62,7 @@ class Modes:
     joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
+@locked
 def natural_modes(
     dyn: SegmentedDynamics,
     theta: ArrayLike,

@@ -21,6 +21,7 @@ from ..core import Payload, Wrench
 from ..deflection.nonlinear import Equilibrium, SegmentLoad
 from ..exceptions import InvalidOptionError, NonFiniteError, ParameterError, ShapeError
 from ..memory import array_bytes, check_memory
+from ..threads import locked
 from ..validation import non_negative, positive
 from .integrator import STAGES, Collocation, Motion, collocation_step
 from .model import SegmentedDynamics, dynamics_of
@@ -127,6 +128,7 @@ class Simulation:
         )
 
 
+@locked
 def run_simulation(
     dyn: SegmentedDynamics,
     theta: ArrayLike | Callable[[float], object],
