@@ -40,7 +40,14 @@ from .newton import (
     StaticProblem,
     solve_equilibrium,
 )
-from .segments import beam_riders, block_stiffness, body_placement, mimic_copy, segmented_model
+from .segments import (
+    beam_riders,
+    block_compliance,
+    block_stiffness,
+    body_placement,
+    mimic_copy,
+    segmented_model,
+)
 from .springs import BlockSprings
 from .workers import (
     run_parallel,
@@ -1065,26 +1072,12 @@ class SegmentedBeams:
         joints = np.zeros((n, n))
         if not m and not nc:
             return np.zeros((0, len(self._rows_in_chain), n)), joints
-        x_v = self._x_v
-        if eq.loads:
-            _, dg = self.static_torque(eq.q, eq.loads)
-        else:
-            dg = pin.computeGeneralizedGravityDerivatives(model, data, eq.q)
-        if nc:
-            x = np.concatenate([eq.joint_deflection[self.compliant], eq.z.ravel()])
-            hessian = self.joint_springs(x)[1]
-        else:
-            hessian = self.springs(eq.z.ravel())[1]
-        if self._x_coupling is not None:  # a mimic joint follows a compliant joint
-            C = self._x_coupling
-            tangent, by_theta = C.T @ dg @ C, C.T @ dg
-        else:
-            tangent, by_theta = dg[np.ix_(x_v, x_v)], dg[x_v]
+        tangent, by_theta = self._tangent(eq)
         if self._theta_map is not None:  # mimic joints move with θ
             by_theta = by_theta @ self._theta_map
         else:
             by_theta = by_theta[:, self._theta_v]
-        dx = -np.linalg.solve(hessian + tangent, by_theta)
+        dx = -np.linalg.solve(tangent, by_theta)
         joints[self.compliant] = dx[:nc]
         dz = dx[nc:]
         if not m:
@@ -1106,6 +1099,105 @@ class SegmentedBeams:
                 de = np.vstack([dv, pin.rpy.computeRpyJacobianInverse(rpy, pin.LOCAL) @ J[3:]])
             out[i] = de @ dz[i * k * nb : (i + 1) * k * nb]
         return out, joints
+
+    def _tangent(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
+        """The Newton tangent ∂F/∂x (nx, nx) and ∂τ/∂q on the unknowns' rows (nx, nv).
+
+        At an equilibrium just solved (the model's load is its own): the springs' Hessian
+        plus ∂τ/∂x (through the coupling where a mimic joint follows a compliant joint).
+        """
+        x_v = self._x_v
+        if eq.loads:
+            _, dg = self.static_torque(eq.q, eq.loads)
+        else:
+            dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, eq.q)
+        hessian = self.joint_springs(self._unknowns(eq))[1]
+        if self._x_coupling is not None:  # a mimic joint follows a compliant joint
+            C = self._x_coupling
+            return hessian + C.T @ dg @ C, C.T @ dg
+        return hessian + dg[np.ix_(x_v, x_v)], dg[x_v]
+
+    def _unknowns(self, eq: Equilibrium) -> np.ndarray:
+        """The unknowns x = (Δθ of the compliant joints, z) of an equilibrium, flat."""
+        return np.concatenate([eq.joint_deflection[self.compliant], eq.z.ravel()])
+
+    def compliance_sensitivity(
+        self,
+        theta: np.ndarray,
+        payload: object,
+        loads: Sequence[Wrench],
+        link_compliance: np.ndarray,
+        joint_compliance: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, Equilibrium]:
+        """The tip pose at the equilibrium and its derivative w.r.t. compliance parameters.
+
+        Each parameter p changes the segments' compliance C(h) (beam frame) of some links by
+        dC/dp and the joints' compliances 1/K_j by d(1/K_j)/dp. The equilibrium
+        F(x, p) = ∇U(x; p) + τ(x) = 0 moves by the implicit-function theorem,
+        dx/dp = −(∂F/∂x)⁻¹·∂F/∂p, with ∂F/∂x the Newton tangent and ∂F/∂p the springs'
+        change: per segment (∂e/∂z)ᵀ·(dK/dp)·e, dK/dp = −K·(dC_b/dp)·K
+        (:func:`~semiflex_pin.deflection.segments.block_compliance`, linear in C), and
+        (dK_j/dp)·Δθ_j = −K_j²·(d(1/K_j)/dp)·Δθ_j for a compliant joint. The tip frame
+        moves by its Jacobian on the unknowns. No finite differences: every term is
+        Pinocchio's or closed form.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass at the tip frame [kg], or a Payload.
+            loads: External wrenches, one row each.
+            link_compliance: (p, m, 6, 6) dC(h)/dp of each link's segment, beam frame.
+            joint_compliance: (p, n) d(1/K_j)/dp of each joint (rigid joints: 0).
+
+        Returns:
+            (pose (4, 4) of the tip frame in O0, J (6, p) its derivative: rows (v, ω) in
+            O0 as :func:`~semiflex_pin.kinematics.jacobians.frame_jacobians`, the
+            :class:`Equilibrium`).
+
+        Raises:
+            ConvergenceError: No stable equilibrium (as :meth:`equilibrium`).
+            InvalidOptionError: A joint compliance changed for a joint that is rigid here.
+        """
+        link_compliance = np.asarray(link_compliance, dtype=float)
+        joint_compliance = np.asarray(joint_compliance, dtype=float)
+        p = joint_compliance.shape[0]
+        m, k, nb = self._zshape
+        nc = self.compliant.size
+        rigid = np.ones(joint_compliance.shape[1], dtype=bool)
+        rigid[self.compliant] = False
+        if np.any(joint_compliance[:, rigid]):
+            raise InvalidOptionError(
+                "compliance_sensitivity: a joint compliance changes for a joint that is "
+                "rigid in this model; give it a finite joint_stiffness"
+            )
+        with self._lock:
+            eq = self.equilibrium(theta, payload, loads)
+            tangent, _ = self._tangent(eq)
+            x = self._unknowns(eq)
+            dF = np.zeros((x.size, p))
+            for a in range(p):
+                dK = np.zeros((m, nb, nb))
+                for i in range(m):
+                    dC = link_compliance[a, i]
+                    if dC.any():
+                        tail = (1.0 - BLOCK_AT) * self._h[i] * self._u[i]
+                        rotation = self.beam.beam_rotations[i]
+                        dCb = block_compliance(dC, rotation, tail, self._dofs, self._rows_in_chain)
+                        K = self.stiffness[i]
+                        dK[i] = -K @ dCb @ K
+                if m:
+                    dF[nc:, a] = self._springs.force_derivative(x[nc:], dK)
+                dF[:nc, a] = -(self._kc**2) * joint_compliance[a, self.compliant] * x[:nc]
+            dx = -np.linalg.solve(tangent, dF)
+            model, data = self.model, self.data
+            pin.computeJointJacobians(model, data, eq.q)
+            pin.updateFramePlacements(model, data)
+            fid = model.getFrameId(self.beam.arm.tip_frame)
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            J = J @ self._x_coupling if self._x_coupling is not None else J[:, self._x_v]
+            R0 = self._base_inv.rotation
+            J = np.vstack([R0 @ J[:3], R0 @ J[3:]]) @ dx
+            pose = (self._base_inv * data.oMf[fid]).homogeneous
+        return pose, J, eq
 
     def batch_jacobian(
         self,

@@ -23,6 +23,7 @@ __all__ = [
     "Riders",
     "SegmentedTopology",
     "beam_riders",
+    "block_compliance",
     "block_stiffness",
     "body_placement",
     "mimic_copy",
@@ -400,6 +401,48 @@ def segmented_model(
     )
 
 
+def block_compliance(
+    compliance: np.ndarray,
+    beam_rotation: np.ndarray,
+    tail: np.ndarray,
+    dofs: str,
+    rows_in_chain: np.ndarray,
+) -> np.ndarray:
+    """Compliance C_b of one segment's block on its joints in chain order (linear in C).
+
+    C_b = S⁻¹·C·S⁻ᵀ is the segment's tip compliance C (its beam frame rotated into O_i^I)
+    moved from the segment's end to the block, ``tail`` before it (S: the rigid lever),
+    restricted to the rows of ``ROW_ORDER`` (planar arms: the in-plane rows). Linear in
+    C, so that it also maps a derivative dC to dC_b (the identification's sensitivities).
+
+    Args:
+        compliance: (6, 6) tip compliance of the segment in its beam frame.
+        beam_rotation: The beam frame in O_i^I (columns x, y, z).
+        tail: The block's offset from the segment end, in O_i^I [m].
+        dofs: ``"planar"`` or ``"spatial"``.
+        rows_in_chain: Position in the block's chain order of each row of ``ROW_ORDER``.
+
+    Returns:
+        (b, b) in chain order.
+    """
+    rows = ROW_ORDER[dofs]
+    six = np.array([_SIX[r] for r in rows])
+    Crot = _block_frame(compliance, beam_rotation, tail)
+    C_chain = np.zeros((len(rows), len(rows)))  # rows → chain order
+    C_chain[np.ix_(rows_in_chain, rows_in_chain)] = Crot[np.ix_(six, six)]
+    return C_chain
+
+
+def _block_frame(compliance: np.ndarray, beam_rotation: np.ndarray, tail: np.ndarray) -> np.ndarray:
+    """S⁻¹·B·C·Bᵀ·S⁻ᵀ: the (6, 6) compliance moved to the block, in O_i^I axes."""
+    B = np.zeros((6, 6))
+    B[:3, :3] = B[3:, 3:] = beam_rotation
+    Crot = B @ compliance @ B.T
+    S_inv = np.eye(6)
+    S_inv[:3, 3:] = pin.skew(tail)
+    return S_inv @ Crot @ S_inv.T
+
+
 def block_stiffness(
     compliance: np.ndarray,
     beam_rotation: np.ndarray,
@@ -410,9 +453,7 @@ def block_stiffness(
 ) -> np.ndarray:
     """Stiffness K = C_b⁻¹ of one segment's block, on its joints in chain order.
 
-    C_b = S⁻¹·C·S⁻ᵀ is the segment's tip compliance C (its beam frame rotated into O_i^I)
-    moved from the segment's end to the block, ``tail`` before it (S: the rigid lever);
-    planar arms keep the in-plane rows.
+    C_b is :func:`block_compliance`; planar arms keep the in-plane rows.
 
     Args:
         compliance: (6, 6) tip compliance of the segment in its beam frame.
@@ -429,12 +470,7 @@ def block_stiffness(
     rows = ROW_ORDER[dofs]
     six = np.array([_SIX[r] for r in rows])
     others = np.array([r for r in range(6) if r not in six], dtype=int)
-    B = np.zeros((6, 6))
-    B[:3, :3] = B[3:, 3:] = beam_rotation
-    Crot = B @ compliance @ B.T
-    S_inv = np.eye(6)
-    S_inv[:3, 3:] = pin.skew(tail)
-    Crot = S_inv @ Crot @ S_inv.T
+    Crot = _block_frame(compliance, beam_rotation, tail)
     if others.size and np.abs(Crot[np.ix_(six, others)]).max() > 1e-12 * np.abs(Crot).max():
         raise InvalidOptionError(
             f"nonlinear=True needs link {link!r} of this planar arm to bend in "
@@ -442,8 +478,6 @@ def block_stiffness(
             f"O_i^I: {np.round(beam_rotation, 6).tolist()}) couples them with out-of-plane "
             "loads; use dofs='spatial'"
         )
-    K_rows = np.linalg.inv(Crot[np.ix_(six, six)])
-    K_rows = 0.5 * (K_rows + K_rows.T)
-    K_chain = np.zeros((len(rows), len(rows)))  # rows → chain order
-    K_chain[np.ix_(rows_in_chain, rows_in_chain)] = K_rows
-    return K_chain
+    C_chain = block_compliance(compliance, beam_rotation, tail, dofs, rows_in_chain)
+    K_chain = np.linalg.inv(C_chain)
+    return 0.5 * (K_chain + K_chain.T)

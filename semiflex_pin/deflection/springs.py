@@ -78,6 +78,25 @@ class BlockSprings:
         J, F = self._strain_terms(z)
         return np.einsum("nji,nj->ni", J, F).ravel()
 
+    def force_derivative(self, z: np.ndarray, d_stiffness: np.ndarray) -> np.ndarray:
+        """∂(∂U/∂z)/∂p (nz,) at flat ``z`` for a change dK/dp of each link's block stiffness.
+
+        U = ½·Σ eᵀ·K·e, so ∂U/∂z = Σ (∂e/∂z)ᵀ·K·e and its derivative w.r.t. a parameter p
+        that changes K (not z) is Σ (∂e/∂z)ᵀ·(dK/dp)·e, one term per segment.
+
+        Args:
+            z: Virtual coordinates, flat (nz,) [m, rad].
+            d_stiffness: (m, b, b) dK/dp of one segment's block per link, chain order.
+        """
+        m, k, nb = self.shape
+        per_segment = np.repeat(np.asarray(d_stiffness, dtype=float), k, axis=0)
+        E = self.strain(z).reshape(-1, nb)
+        F = np.einsum("nij,nj->ni", per_segment, E)
+        if self.dofs == "planar":
+            return F.ravel()
+        J, _ = self._strain_terms(z)
+        return np.einsum("nji,nj->ni", J, F).ravel()
+
     def _strain_terms(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Spatial blocks: the strain Jacobian (m·k, 6, 6) and the forces K·e (m·k, 6)."""
         Z = z.reshape(-1, 6)
