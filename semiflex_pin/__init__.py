@@ -41,6 +41,7 @@ from .exceptions import (
     UnreachableTargetError,
     UnsupportedJointError,
 )
+from .identification import IdentificationResult, Measurements, identify
 from .ik import IKResult, solve_ik, tip_error
 from .kinematics.jacobians import frame_jacobians, total_jacobian
 from .memory import get_memory_budget, memory_budget, set_memory_budget
@@ -73,9 +74,11 @@ __all__ = [
     "Simulation",
     "ArmSpec",
     "IKResult",
+    "IdentificationResult",
     "InvalidOptionError",
     "LinearizationWarning",
     "MeasuredDeflection",
+    "Measurements",
     "MeasurementError",
     "MemoryBudgetError",
     "MissingDependencyError",
@@ -101,6 +104,7 @@ __all__ = [
     "extend_urdf",
     "frame_jacobians",
     "get_memory_budget",
+    "identify",
     "load_arm_spec",
     "load_reference_arm",
     "memory_budget",

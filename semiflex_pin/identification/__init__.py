@@ -7,8 +7,16 @@ derivative w.r.t. the compliances, the seam of a design of experiments). Paramet
 :mod:`.parameters`.
 """
 
+from .fit import CONDITION_LIMIT, IdentificationResult, identify
 from .measurements import Measurements
 from .parameters import parameter_names
 from .sensitivity import sensitivity
 
-__all__ = ["Measurements", "parameter_names", "sensitivity"]
+__all__ = [
+    "CONDITION_LIMIT",
+    "IdentificationResult",
+    "Measurements",
+    "identify",
+    "parameter_names",
+    "sensitivity",
+]

@@ -425,8 +425,8 @@ def _reference(reference: Sequence[int | None], thetas: np.ndarray) -> np.ndarra
                 f"reference[{a}] = {r} is not another row (0 to {count - 1}, -1 for none)"
             )
         out[a] = int(r)
-    for a in np.flatnonzero(out >= 0):
-        r = out[a]
+    for a in np.flatnonzero(out >= 0).tolist():
+        r = int(out[a])
         if out[r] >= 0:
             raise MeasurementError(
                 f"row {a}'s reference row {r} has a reference of its own (row {out[r]}); a "

@@ -119,7 +119,7 @@ class Evaluator:
         if (params.joints >= 0).any():
             unit = params.make(nominal.sections, 1.0, nonlinear=False)
             torque = _batch(unit, "joints", self.thetas, self.payloads, self.loads)
-            for a in np.flatnonzero(params.joints >= 0):
+            for a in np.flatnonzero(params.joints >= 0).tolist():
                 self._tau[a] = torque[:, params.joints[a]]
         for kind in KINDS:
             listed = [a for a, k in enumerate(params.kinds) if k == kind]
@@ -130,7 +130,7 @@ class Evaluator:
             )
             change = _batch(doubled, "rows", self.thetas, self.payloads, self.loads) - self._eps0
             for a in listed:
-                i = params.links[a]
+                i = int(params.links[a])
                 self._E[a, :, i] = change[:, i] / self._compliance0[a]
 
     def __call__(self, compliances: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -147,7 +147,7 @@ class Evaluator:
         dc = c - self._compliance0
         eps = self._eps0 + np.tensordot(dc, self._E, axes=1)
         dth = self._dth0.copy()
-        for a in np.flatnonzero(params.joints >= 0):
+        for a in np.flatnonzero(params.joints >= 0).tolist():
             dth[:, params.joints[a]] += dc[a] * self._tau[a]
         count, p = self.thetas.shape[0], params.count
         poses = np.zeros((count, 4, 4))
@@ -157,7 +157,7 @@ class Evaluator:
             poses[r] = arm.forward_kinematics(at, eps[r])
             Jt, Je = frame_jacobians(arm, at, eps[r])
             for a in range(p):
-                j, i = params.joints[a], params.links[a]
+                j, i = int(params.joints[a]), int(params.links[a])
                 if j >= 0:
                     J[r, :, a] = Jt[:, j] * self._tau[a, r]
                 else:
