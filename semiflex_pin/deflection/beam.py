@@ -633,6 +633,8 @@ class BeamModel(DeflectionModel):
         payloads: object,
         workers: int | None = None,
         loads: Sequence[Wrench] = (),
+        *,
+        check_range: bool = True,
     ) -> np.ndarray:
         """Deflections of N configurations at once, vectorised with numpy.
 
@@ -650,6 +652,8 @@ class BeamModel(DeflectionModel):
             workers: Processes for the nonlinear model's equilibria; None or 1: this
                 process. The linear model, vectorised, always runs in this process.
             loads: External wrenches; one with (N, 3) rows gives one wrench per row.
+            check_range: False skips the linear model's range check and its warning
+                (the identification evaluates trial models, whose fit the χ² judges).
 
         Returns:
             Shape (N, m, k) [m, rad].
@@ -660,7 +664,7 @@ class BeamModel(DeflectionModel):
         check_workers(workers)
         if self.segmented is not None:
             return self.segmented.batch(thetas, payloads, workers, loads)
-        return self._batched(thetas, payloads, loads, self._out_shape, 0, False)
+        return self._batched(thetas, payloads, loads, self._out_shape, 0, False, bool(check_range))
 
     def jacobian(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()

@@ -30,6 +30,9 @@ CONDITION_LIMIT = 1e8
 #: compliances' (linear model; the nonlinear one: 1e-9, its equilibria are solved to 1e-10).
 _TOLERANCE = {False: 1e-11, True: 1e-9}
 
+#: Gauss–Newton iterations on the registration and tool offset alone, before the full fit.
+_NUISANCE_ITERATIONS = 10
+
 _NUISANCE = (
     *("registration.rx", "registration.ry", "registration.rz"),
     *("registration.x", "registration.y", "registration.z", "tool.x", "tool.y", "tool.z"),
@@ -154,6 +157,15 @@ class _Problem:
         R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
         state.rotation = R
         state.translation = mt - R @ mp
+        p = self.params.count
+        for _ in range(_NUISANCE_ITERATIONS):  # the tool offset too, at nominal compliances
+            pred, A = self.predict(evaluator, state)
+            rw, Aw = self.whiten(self.y - pred), self.whiten(A[:, p:])
+            norms = _norms(Aw)
+            step = np.linalg.lstsq(Aw / norms, rw, rcond=None)[0]
+            state = state.moved(np.concatenate([np.zeros(p), step / norms]), p, self.tools)
+            if np.linalg.norm(step) <= 1e-9 * max(np.linalg.norm(rw), 1e-300):
+                break
         return state
 
 
@@ -188,6 +200,12 @@ def _check_identifiable(B: np.ndarray, names: Sequence[str]) -> tuple[float, np.
     return cond, norms
 
 
+def _norms(B: np.ndarray) -> np.ndarray:
+    """Column norms of B, 1 where a column is zero (the step leaves that unknown alone)."""
+    norms = np.linalg.norm(B, axis=0)
+    return np.where(norms > 0, norms, 1.0)
+
+
 def _bounds(problem: _Problem, c: np.ndarray) -> None:
     """Refuse compliances that are not > 0 (a stiffness <= 0 or infinite), named."""
     for a, name in enumerate(problem.params.names):
@@ -213,14 +231,15 @@ def _gauss_newton(
     tolerance = _TOLERANCE[nonlinear]
     pred, A = problem.predict(evaluator, state)
     rw, Aw = problem.whiten(problem.y - pred), problem.whiten(A)
-    cond, norms = _check_identifiable(Aw, problem.names)
+    norms = _norms(Aw)
     damping = 1e-3
     for it in range(1, iterations + 1):
         B = Aw / norms
         step_s = np.linalg.lstsq(B, rw, rcond=None)[0]
         size = np.linalg.norm(step_s)
         scale = np.linalg.norm(state.c * norms[:p])
-        if size <= tolerance * scale:
+        if size <= tolerance * scale:  # identifiable at the solution (the start may not be:
+            cond, _ = _check_identifiable(Aw, problem.names)  # a tool offset not yet found)
             return state, rw, Aw, cond, it
         if not nonlinear:
             state = state.moved(step_s / norms, p, problem.tools)
@@ -239,15 +258,15 @@ def _gauss_newton(
                         break
                 damping *= 10.0
             else:  # no decrease: at the minimum to the solver's precision
-                if ((state.c + step_s[:p] / norms[:p]) > 0).all():
-                    return state, rw, Aw, cond, it
                 _bounds(problem, state.c + step_s[:p] / norms[:p])
+                cond, _ = _check_identifiable(Aw, problem.names)
+                return state, rw, Aw, cond, it
             rw, Aw = problem.whiten(problem.y - pred), problem.whiten(A)
-            norms = np.linalg.norm(Aw, axis=0)
+            norms = _norms(Aw)
             continue
         pred, A = problem.predict(evaluator, state)
         rw, Aw = problem.whiten(problem.y - pred), problem.whiten(A)
-        norms = np.linalg.norm(Aw, axis=0)
+        norms = _norms(Aw)
     raise ConvergenceError(
         f"identify: no convergence in {iterations} Gauss–Newton iterations (last step "
         f"{size:.3g} of {scale:.3g} in scaled compliances)"

@@ -66,7 +66,7 @@ def _batch(
     for index, payload in group_rows(payloads):
         rows = _rows_of(loads, index)
         if kind == "rows":
-            values = model.batch(thetas[index], payload, loads=rows)
+            values = model.batch(thetas[index], payload, loads=rows, check_range=False)
         else:
             values = model.joint_deflection_batch(thetas[index], payload, loads=rows)
         if out is None:
@@ -102,6 +102,7 @@ class Evaluator:
         self.loads = tuple(loads)
         self.nonlinear = bool(nonlinear)
         self._compliance0 = 1.0 / params.nominal  # 0 for a rigid joint
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if not self.nonlinear:
             self._linear_basis()
 
@@ -140,8 +141,13 @@ class Evaluator:
         d/dc_a [m·N, ...].
         """
         c = np.asarray(compliances, dtype=float)
-        if self.nonlinear:
-            return self._nonlinear(c)
+        if self._last is not None and np.array_equal(self._last[0], c):
+            return self._last[1], self._last[2]  # the registration's fit asks again
+        poses, J = self._nonlinear(c) if self.nonlinear else self._linear(c)
+        self._last = (c.copy(), poses, J)
+        return poses, J
+
+    def _linear(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         params = self.params
         arm = params.model.arm
         dc = c - self._compliance0
