@@ -164,7 +164,7 @@ class _Problem:
             norms = _norms(Aw)
             step = np.linalg.lstsq(Aw / norms, rw, rcond=None)[0]
             state = state.moved(np.concatenate([np.zeros(p), step / norms]), p, self.tools)
-            if np.linalg.norm(step) <= 1e-9 * max(np.linalg.norm(rw), 1e-300):
+            if float(np.linalg.norm(step)) <= 1e-9 * max(float(np.linalg.norm(rw)), 1e-300):
                 break
         return state
 
