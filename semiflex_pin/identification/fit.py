@@ -33,6 +33,10 @@ _TOLERANCE = {False: 1e-11, True: 1e-9}
 #: Gauss–Newton iterations on the registration and tool offset alone, before the full fit.
 _NUISANCE_ITERATIONS = 10
 
+#: A Gauss–Newton step this small (relative, scaled) that does not lower the cost is the
+#: cost's rounding: converged.
+_ROUNDING = 1e-7
+
 _NUISANCE = (
     *("registration.rx", "registration.ry", "registration.rz"),
     *("registration.x", "registration.y", "registration.z", "tool.x", "tool.y", "tool.z"),
@@ -120,7 +124,12 @@ class _Problem:
 
     def predict(self, evaluator: Evaluator, state: _State) -> tuple[np.ndarray, np.ndarray]:
         """Predicted observations (nobs,) and their derivative (nobs, p + nuisance)."""
-        poses, J = evaluator(state.c)
+        return self.observe(*evaluator(state.c), state)
+
+    def observe(
+        self, poses: np.ndarray, J: np.ndarray, state: _State
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The observations and their derivative from tip poses (N, 4, 4) and J (N, 6, p)."""
         pos, Rtip = poses[:, :3, 3], poses[:, :3, :3]
         Jv, Jw = J[:, :3], J[:, 3:]
         ax = self.axes
@@ -200,6 +209,19 @@ def _check_identifiable(B: np.ndarray, names: Sequence[str]) -> tuple[float, np.
     return cond, norms
 
 
+def _structural(problem: _Problem, linear: Evaluator, state: _State) -> None:
+    """Refuse what the measurements cannot separate to first order in the deflections.
+
+    The weighted sensitivity of the undeformed arm (every compliance at 0, the nuisance
+    parameters as they are: :meth:`Evaluator.first_order`): two parameters that move the tips
+    alike to first order (a planar arm in one posture: a joint's spring and the bending
+    of the link beyond it both move the tip across that link) are told apart only by
+    the deflections' second-order geometry, which is no identification.
+    """
+    _, A = problem.observe(*linear.first_order(), state)
+    _check_identifiable(problem.whiten(A), problem.names)
+
+
 def _norms(B: np.ndarray) -> np.ndarray:
     """Column norms of B, 1 where a column is zero (the step leaves that unknown alone)."""
     norms = np.linalg.norm(B, axis=0)
@@ -222,51 +244,62 @@ def _bounds(problem: _Problem, c: np.ndarray) -> None:
 def _gauss_newton(
     problem: _Problem, evaluator: Evaluator, state: _State, nonlinear: bool, iterations: int
 ) -> tuple[_State, np.ndarray, np.ndarray, float, int]:
-    """Gauss–Newton (linear model) or Levenberg–Marquardt (nonlinear) to convergence.
+    """Gauss–Newton with Levenberg–Marquardt damping where a full step fails, to convergence.
+
+    Each iteration tries the Gauss–Newton step (no damping while steps succeed) and
+    accepts it if the weighted cost does not grow; otherwise it damps, (BᵀB + λI)·δ =
+    Bᵀr in columns scaled to unit norm, λ ×10 per failure. The nonlinear model also
+    refuses trial compliances <= 0 (no such beam). Converged when the Gauss–Newton step
+    is below :data:`_TOLERANCE` of the compliances (scaled), or no step lowers the cost.
 
     Returns:
         (state, whitened residual, whitened sensitivity, condition number, iterations).
+
+    Raises:
+        ParameterError: At the minimum, a compliance <= 0 (:func:`_bounds`).
+        MeasurementError: Not identifiable at the solution (:func:`_check_identifiable`).
+        ConvergenceError: Not converged in ``iterations``.
     """
     p = problem.params.count
     tolerance = _TOLERANCE[nonlinear]
     pred, A = problem.predict(evaluator, state)
     rw, Aw = problem.whiten(problem.y - pred), problem.whiten(A)
-    norms = _norms(Aw)
-    damping = 1e-3
+    damping = 0.0
+    size = scale = math.nan
     for it in range(1, iterations + 1):
+        norms = _norms(Aw)
         B = Aw / norms
         step_s = np.linalg.lstsq(B, rw, rcond=None)[0]
-        size = np.linalg.norm(step_s)
-        scale = np.linalg.norm(state.c * norms[:p])
+        size = float(np.linalg.norm(step_s))
+        scale = float(np.linalg.norm(state.c * norms[:p]))
         if size <= tolerance * scale:  # identifiable at the solution (the start may not be:
             cond, _ = _check_identifiable(Aw, problem.names)  # a tool offset not yet found)
             return state, rw, Aw, cond, it
-        if not nonlinear:
-            state = state.moved(step_s / norms, p, problem.tools)
-        else:
-            cost = float(rw @ rw)
-            for _ in range(12):
-                normal = B.T @ B
-                trial_s = np.linalg.solve(normal + damping * np.eye(normal.shape[0]), B.T @ rw)
-                trial = state.moved(trial_s / norms, p, problem.tools)
-                if (trial.c > 0).all():
-                    t_pred, t_A = problem.predict(evaluator, trial)
-                    t_rw = problem.whiten(problem.y - t_pred)
-                    if float(t_rw @ t_rw) <= cost:
-                        state, damping = trial, max(damping / 10.0, 1e-9)
-                        pred, A = t_pred, t_A
-                        break
-                damping *= 10.0
-            else:  # no decrease: at the minimum to the solver's precision
-                _bounds(problem, state.c + step_s[:p] / norms[:p])
-                cond, _ = _check_identifiable(Aw, problem.names)
-                return state, rw, Aw, cond, it
-            rw, Aw = problem.whiten(problem.y - pred), problem.whiten(A)
-            norms = _norms(Aw)
-            continue
-        pred, A = problem.predict(evaluator, state)
-        rw, Aw = problem.whiten(problem.y - pred), problem.whiten(A)
-        norms = _norms(Aw)
+        cost = float(rw @ rw)
+        normal, gradient = B.T @ B, B.T @ rw
+        for _ in range(16):
+            trial_s = (
+                step_s
+                if damping == 0.0
+                else np.linalg.solve(normal + damping * np.eye(normal.shape[0]), gradient)
+            )
+            trial = state.moved(trial_s / norms, p, problem.tools)
+            if not nonlinear or (trial.c > 0).all():
+                t_pred, t_A = problem.predict(evaluator, trial)
+                t_rw = problem.whiten(problem.y - t_pred)
+                if float(t_rw @ t_rw) <= cost:
+                    state, pred, A, rw = trial, t_pred, t_A, t_rw
+                    damping = 0.0 if damping <= 1e-6 else damping / 10.0
+                    break
+                if damping == 0.0 and size <= _ROUNDING * scale:  # the cost's rounding
+                    cond, _ = _check_identifiable(Aw, problem.names)
+                    return state, rw, Aw, cond, it
+            damping = max(10.0 * damping, 1e-4)
+        else:  # no step lowers the cost: at the minimum to the model's precision
+            _bounds(problem, state.c + step_s[:p] / norms[:p])
+            cond, _ = _check_identifiable(Aw, problem.names)
+            return state, rw, Aw, cond, it
+        Aw = problem.whiten(A)
     raise ConvergenceError(
         f"identify: no convergence in {iterations} Gauss–Newton iterations (last step "
         f"{size:.3g} of {scale:.3g} in scaled compliances)"
@@ -364,6 +397,7 @@ def identify(
     rows = (thetas, measurements.payloads, measurements.loads)
     linear = Evaluator(params, *rows, nonlinear=False)
     state = problem.start(linear, 1.0 / params.nominal)
+    _structural(problem, linear, state)
     state, rw, Aw, cond, its = _gauss_newton(problem, linear, state, False, max_iterations)
     _bounds(problem, state.c)
     if nl:
@@ -397,8 +431,6 @@ class IdentificationResult:
         nuisance: Absolute mode: ``"rotation"`` (3, 3) and ``"translation"`` (3,) [m]
             of the base in the tracker frame (tracker = R·base + t), ``"tool"`` (3,) [m]
             the tool point in the tip frame; {} in differential mode.
-        model: A new :class:`~semiflex_pin.BeamModel` with the identified values, ready
-            for ``arm.set_deflection_model``.
         nonlinear: Whether the nonlinear model was fitted.
         iterations: Gauss–Newton iterations taken.
     """
@@ -462,8 +494,22 @@ class IdentificationResult:
                 "tool": state.tool.copy(),
             }
         )
-        self.model: BeamModel = params.build(values, nonlinear=nonlinear)
-        self._model_params = ParameterSet(self.model, self.names)
+        self._params = params
+        self._compliances = c.copy()
+        self._model: BeamModel | None = None
+
+    @property
+    def model(self) -> BeamModel:
+        """A new BeamModel with the identified values (built on first use)."""
+        if self._model is None:
+            values = 1.0 / self._compliances
+            params = self._params
+            self._model = (
+                params.nonlinear_model(values)
+                if self.nonlinear
+                else params.build(values, nonlinear=False)
+            )
+        return self._model
 
     def predict(
         self,
@@ -490,13 +536,13 @@ class IdentificationResult:
         thetas = self.model.check_thetas(arr[None] if single else arr)
         count = thetas.shape[0]
         evaluator = Evaluator(
-            self._model_params,
+            self._params,
             thetas,
             payload_rows(payload, count),
             load_rows(loads, count),
             self.nonlinear,
         )
-        poses, J = evaluator(1.0 / self._model_params.nominal)
+        poses, J = evaluator(self._compliances)
         A = J[:, :3, :]
         var = np.einsum("rxa,ab,rxb->rx", A, self.compliance_covariance, A)
         tips, std = poses[:, :3, 3], np.sqrt(np.maximum(var, 0.0))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -194,6 +195,57 @@ class ParameterSet:
                 self.links[a] = links.index(owner)
                 nominal.append(_link_values(model, owner)[kind])
         self.nominal = np.array(nominal)
+        self._lock = threading.RLock()
+        self._linear: tuple[BeamModel, BeamModel | None, dict[str, BeamModel]] | None = None
+        self._nonlinear: tuple[np.ndarray, BeamModel] | None = None
+
+    def linear_models(self) -> tuple[BeamModel, BeamModel | None, dict[str, BeamModel]]:
+        """The linear models the sensitivities need, built once (thread-safe).
+
+        Returns:
+            (the nominal model made linear; the same with unit stiffness on every joint,
+            whose Δθ is the static joint torque, or None without joint parameters; per
+            link kind listed, the nominal with that stiffness of the listed links halved).
+        """
+        with self._lock:
+            if self._linear is None:
+                model = self.model
+                joints = _joint_values(model)
+                base = self.make(model.sections, joints, nonlinear=False)
+                unit = (
+                    self.make(model.sections, 1.0, nonlinear=False)
+                    if (self.joints >= 0).any()
+                    else None
+                )
+                halved = {
+                    kind: self.make(self.scaled_sections(kind, 0.5), joints, nonlinear=False)
+                    for kind in KINDS
+                    if kind in self.kinds
+                }
+                self._linear = (base, unit, halved)
+            return self._linear
+
+    def nonlinear_model(self, values: np.ndarray) -> BeamModel:
+        """:meth:`build` with ``nonlinear=True``, the last one kept (thread-safe)."""
+        with self._lock:
+            last = self._nonlinear
+            if last is not None and np.array_equal(last[0], values):
+                return last[1]
+            model = self.build(values, nonlinear=True)
+            self._nonlinear = (np.array(values, dtype=float), model)
+            return model
+
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle without the lock and the cached models."""
+        state = self.__dict__.copy()
+        del state["_lock"]
+        state["_linear"] = state["_nonlinear"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore, with a new lock."""
+        self.__dict__.update(state)
+        self._lock = threading.RLock()
 
     @property
     def count(self) -> int:
@@ -211,14 +263,8 @@ class ParameterSet:
             A new :class:`BeamModel` on the same arm (the nominal one is not touched).
         """
         model = self.model
-        arm = model.arm
         by_link: dict[str, dict[str, float]] = {}
-        joint_values: dict[str, float] = {}
-        stiffness = model.joint_stiffness
-        if stiffness is not None:
-            joint_values = {
-                name: float(k) for name, k in zip(arm.joint_names, stiffness) if math.isfinite(k)
-            }
+        joint_values = _joint_values(model) or {}
         for a, name in enumerate(self.names):
             owner, kind = name.rsplit(".", 1)
             if kind == "k":
@@ -277,6 +323,15 @@ class ParameterSet:
             else:
                 out[name] = _link_values(model, owner)[kind]
         return out
+
+
+def _joint_values(model: BeamModel) -> dict[str, float] | None:
+    """The finite joint stiffnesses of a model by joint name, or None: all rigid."""
+    stiffness = model.joint_stiffness
+    if stiffness is None:
+        return None
+    names = model.arm.joint_names
+    return {name: float(k) for name, k in zip(names, stiffness) if math.isfinite(k)} or None
 
 
 def _link_values(model: BeamModel, link: str) -> dict[str, float]:

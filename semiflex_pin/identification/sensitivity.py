@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Payload, Wrench
 from ..deflection import BeamModel, beam_compliance
+from ..exceptions import InvalidOptionError
 from ..kinematics.jacobians import frame_jacobians
 from .parameters import KINDS, ParameterSet, check_beam_model
 
@@ -108,29 +109,21 @@ class Evaluator:
 
     def _linear_basis(self) -> None:
         params = self.params
-        nominal = params.model
-        arm = nominal.arm
-        base = params.make(nominal.sections, _joint_dict(nominal), nonlinear=False)
+        base, unit, halved = params.linear_models()
+        shape = params.model.arm.deflection_shape
         count, p = self.thetas.shape[0], params.count
-        shape = arm.deflection_shape
-        self._eps0 = _batch(base, "rows", self.thetas, self.payloads, self.loads)
-        self._dth0 = _batch(base, "joints", self.thetas, self.payloads, self.loads)
+        rows = (self.thetas, self.payloads, self.loads)
+        self._eps0 = _batch(base, "rows", *rows)
+        self._dth0 = _batch(base, "joints", *rows)
         self._E = np.zeros((p, count, *shape))
         self._tau = np.zeros((p, count))
-        if (params.joints >= 0).any():
-            unit = params.make(nominal.sections, 1.0, nonlinear=False)
-            torque = _batch(unit, "joints", self.thetas, self.payloads, self.loads)
+        if unit is not None:
+            torque = _batch(unit, "joints", *rows)
             for a in np.flatnonzero(params.joints >= 0).tolist():
                 self._tau[a] = torque[:, params.joints[a]]
-        for kind in KINDS:
-            listed = [a for a, k in enumerate(params.kinds) if k == kind]
-            if not listed:
-                continue
-            doubled = params.make(
-                params.scaled_sections(kind, 0.5), _joint_dict(nominal), nonlinear=False
-            )
-            change = _batch(doubled, "rows", self.thetas, self.payloads, self.loads) - self._eps0
-            for a in listed:
+        for kind, model in halved.items():
+            change = _batch(model, "rows", *rows) - self._eps0
+            for a in [a for a, k in enumerate(params.kinds) if k == kind]:
                 i = int(params.links[a])
                 self._E[a, :, i] = change[:, i] / self._compliance0[a]
 
@@ -147,14 +140,32 @@ class Evaluator:
         self._last = (c.copy(), poses, J)
         return poses, J
 
+    def first_order(self) -> tuple[np.ndarray, np.ndarray]:
+        """Poses and derivatives (as :meth:`__call__`) of the undeformed arm: to first order.
+
+        The linear model's columns at zero deflection (every compliance, listed or not,
+        at 0): what the parameters do to first order, free of the second-order geometry
+        of the deflections (the identifiability check's matrix).
+        """
+        if self.nonlinear:
+            raise InvalidOptionError("first_order() is the linear model's")
+        count = self.thetas.shape[0]
+        shape = self.params.model.arm.deflection_shape
+        return self._linear_at(np.zeros((count, *shape)), np.zeros_like(self.thetas))
+
     def _linear(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         params = self.params
-        arm = params.model.arm
         dc = c - self._compliance0
         eps = self._eps0 + np.tensordot(dc, self._E, axes=1)
         dth = self._dth0.copy()
         for a in np.flatnonzero(params.joints >= 0).tolist():
             dth[:, params.joints[a]] += dc[a] * self._tau[a]
+        return self._linear_at(eps, dth)
+
+    def _linear_at(self, eps: np.ndarray, dth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Poses and their derivative at deflections ε (N, m, k) and Δθ (N, n)."""
+        params = self.params
+        arm = params.model.arm
         count, p = self.thetas.shape[0], params.count
         poses = np.zeros((count, 4, 4))
         J = np.zeros((count, 6, p))
@@ -172,7 +183,7 @@ class Evaluator:
 
     def _nonlinear(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         params = self.params
-        model = params.build(1.0 / c, nonlinear=True)
+        model = params.nonlinear_model(1.0 / c)
         assert model.segmented is not None
         arm = model.arm
         p, m, n = params.count, len(arm.flexible_links), len(arm.joint_names)
@@ -197,14 +208,6 @@ class Evaluator:
                 self.thetas[r], self.payloads[r], rows, dC, dK
             )
         return poses, J
-
-
-def _joint_dict(model: BeamModel) -> dict[str, float] | None:
-    stiffness = model.joint_stiffness
-    if stiffness is None:
-        return None
-    names = model.arm.joint_names
-    return {name: float(k) for name, k in zip(names, stiffness) if np.isfinite(k)}
 
 
 def sensitivity(
