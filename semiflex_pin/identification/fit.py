@@ -33,9 +33,9 @@ _TOLERANCE = {False: 1e-11, True: 1e-9}
 #: Gauss–Newton iterations on the registration and tool offset alone, before the full fit.
 _NUISANCE_ITERATIONS = 10
 
-#: A Gauss–Newton step this small (relative, scaled) that does not lower the cost is the
-#: cost's rounding: converged.
-_ROUNDING = 1e-7
+#: A Gauss–Newton step this small (relative, scaled) is taken without testing the cost:
+#: the quadratic model holds there, and the cost's rounding would stop it short.
+_TRUSTED = 1e-3
 
 _NUISANCE = (
     *("registration.rx", "registration.ry", "registration.rz"),
@@ -246,8 +246,9 @@ def _gauss_newton(
 ) -> tuple[_State, np.ndarray, np.ndarray, float, int]:
     """Gauss–Newton with Levenberg–Marquardt damping where a full step fails, to convergence.
 
-    Each iteration tries the Gauss–Newton step (no damping while steps succeed) and
-    accepts it if the weighted cost does not grow; otherwise it damps, (BᵀB + λI)·δ =
+    A Gauss–Newton step below :data:`_TRUSTED` of the compliances (scaled) is taken as
+    it is; a larger one (no damping while steps succeed) is accepted if the weighted cost
+    does not grow, else damped, (BᵀB + λI)·δ =
     Bᵀr in columns scaled to unit norm, λ ×10 per failure. The nonlinear model also
     refuses trial compliances <= 0 (no such beam). Converged when the Gauss–Newton step
     is below :data:`_TOLERANCE` of the compliances (scaled), or no step lowers the cost.
@@ -275,6 +276,13 @@ def _gauss_newton(
         if size <= tolerance * scale:  # identifiable at the solution (the start may not be:
             cond, _ = _check_identifiable(Aw, problem.names)  # a tool offset not yet found)
             return state, rw, Aw, cond, it
+        if size <= _TRUSTED * scale and (
+            not nonlinear or (state.c + step_s[:p] / norms[:p] > 0).all()
+        ):
+            state = state.moved(step_s / norms, p, problem.tools)  # the quadratic model holds
+            pred, A = problem.predict(evaluator, state)
+            rw, Aw = problem.whiten(problem.y - pred), problem.whiten(A)
+            continue
         cost = float(rw @ rw)
         normal, gradient = B.T @ B, B.T @ rw
         for _ in range(16):
@@ -291,9 +299,6 @@ def _gauss_newton(
                     state, pred, A, rw = trial, t_pred, t_A, t_rw
                     damping = 0.0 if damping <= 1e-6 else damping / 10.0
                     break
-                if damping == 0.0 and size <= _ROUNDING * scale:  # the cost's rounding
-                    cond, _ = _check_identifiable(Aw, problem.names)
-                    return state, rw, Aw, cond, it
             damping = max(10.0 * damping, 1e-4)
         else:  # no step lowers the cost: at the minimum to the model's precision
             _bounds(problem, state.c + step_s[:p] / norms[:p])
@@ -354,7 +359,7 @@ def identify(
       through exact kinematics: Gauss–Newton from the closed-form first step to
       convergence (a relative step of 1e-11);
     * nonlinear model (``nonlinear=True``, or the attached model's): Levenberg–Marquardt
-      from the linear model's fit, with the implicit-function derivative of the
+      from the linear model's fit (from the nominal values where that one fails), with the implicit-function derivative of the
       equilibrium.
 
     The covariance is (AᵀWA)⁻¹ at the solution, times the residual variance
@@ -396,10 +401,15 @@ def identify(
     nl = model.nonlinear if nonlinear is None else bool(nonlinear)
     rows = (thetas, measurements.payloads, measurements.loads)
     linear = Evaluator(params, *rows, nonlinear=False)
-    state = problem.start(linear, 1.0 / params.nominal)
-    _structural(problem, linear, state)
-    state, rw, Aw, cond, its = _gauss_newton(problem, linear, state, False, max_iterations)
-    _bounds(problem, state.c)
+    start = problem.start(linear, 1.0 / params.nominal)
+    _structural(problem, linear, start)
+    try:
+        state, rw, Aw, cond, its = _gauss_newton(problem, linear, start, False, max_iterations)
+        _bounds(problem, state.c)
+    except (ParameterError, ConvergenceError):
+        if not nl or not (start.c > 0).all():
+            raise
+        state, its = start, 0  # the nonlinear fit starts from the nominal values instead
     if nl:
         evaluator = Evaluator(params, *rows, nonlinear=True)
         state, rw, Aw, cond, more = _gauss_newton(problem, evaluator, state, True, max_iterations)
