@@ -276,10 +276,12 @@ def test_identify_is_thread_safe(planar):
 def test_coverage_residuals_and_prediction_over_200_seeds(planar):
     """Linear model, 12 loaded rows and their references, σ = 20 µm, seeds 0..199.
 
-    Over the 600 intervals (3 parameters × 200 seeds) the 95 % intervals cover the truth
-    570 times (95.0 %); the residual RMS over σ of a difference (σ·√2) is 0.96 pooled
-    (√(21/24) = 0.94 expected); held-out prediction errors over predict's std have RMS
-    1.00 (3 poses × 2 axes × 200 seeds).
+    Measured once with these seeds: the 95 % intervals of the 600 (3 parameters × 200
+    seeds) cover the truth 582 times (97.0 %, the top of the band; seeds 300..399 give
+    standardised compliance errors of sd 1.01-1.02, so the std are not too large); the
+    residual RMS over σ of a difference (σ·√2) is 0.946 pooled (√(21/24) = 0.935
+    expected); held-out prediction errors over predict's std have RMS 0.92 (3 poses × 2
+    axes × 200 seeds).
     """
     arm, truth = planar
     covered = 0
@@ -516,8 +518,8 @@ def test_unknown_parameter_names_the_valid_ones(planar):
     with pytest.raises(UnknownNameError) as err:
         sf.identify(arm, meas, ["joint2.K"])
     assert str(err.value) == (
-        f"unknown parameter 'joint2.K' (the closest: 'joint2.k', 'joint1.k', 'link2.EA'); valid names "
-        f"are: {valid}"
+        "unknown parameter 'joint2.K' (the closest: 'joint2.k', 'joint1.k', 'link2.EA'); "
+        f"valid names are: {valid}"
     )
     with pytest.raises(UnknownNameError) as err:  # a planar link does not bend out of plane
         sf.identify(arm, meas, ["link2.EIy"])

@@ -359,8 +359,8 @@ def identify(
       through exact kinematics: Gauss–Newton from the closed-form first step to
       convergence (a relative step of 1e-11);
     * nonlinear model (``nonlinear=True``, or the attached model's): Levenberg–Marquardt
-      from the linear model's fit (from the nominal values where that one fails), with the implicit-function derivative of the
-      equilibrium.
+      from the linear model's fit (from the nominal values where that one fails), with
+      the implicit-function derivative of the equilibrium.
 
     The covariance is (AᵀWA)⁻¹ at the solution, times the residual variance
     χ²/(ν) when σ is not given (then σ is estimated); stiffness std by the delta method,
