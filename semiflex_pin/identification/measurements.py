@@ -403,7 +403,7 @@ def _sigma(sigma: object, count: int) -> np.ndarray | None:
     if not (arr > 0).all():
         bad = np.argwhere(~(arr > 0))[0]
         raise MeasurementError(
-            f"sigma must be > 0 [m], got {arr[tuple(bad)]!r} at row {int(bad[0])}, axis "
+            f"sigma must be > 0 [m], got {float(arr[tuple(bad)])!r} at row {int(bad[0])}, axis "
             f"{_AXES[int(bad[1])]}"
         )
     return arr
