@@ -74,6 +74,7 @@ nav:
       - Deflection models: api/deflection.md
       - Inverse kinematics: api/ik.md
       - Error maps: api/workspace.md
+      - Identification: api/identification.md
       - "Dynamics API: semiflex_pin.dynamics": api/dynamics.md
       - The paper: api/paper.md
       - Viewer: api/viz.md
