@@ -604,3 +604,15 @@ def test_theta_columns_must_match_the_arm(planar):
         "column 'theta_joint_2' names no joint of the arm (did you mean 'theta_joint2'?); "
         "its joints are: joint1, joint2"
     )
+
+
+def test_sensitivity_seam(ur5):
+    """The seam a design of experiments uses: tips and d tip / d compliance, rows x, y, z."""
+    arm, _ = ur5
+    thetas = np.random.default_rng(17).uniform(-1, 1, (5, 6))
+    tips, A = sensitivity(arm, thetas, 2.0, parameters=UR5_NAMES[:3])
+    assert tips.shape == (5, 3) and A.shape == (15, 3)
+    np.testing.assert_allclose(tips, [arm.tip_position(t, 2.0) for t in thetas], atol=1e-15)
+    every_tips, every = sensitivity(arm, thetas, 2.0)  # every finite parameter
+    assert every.shape == (15, len(parameter_names(arm.deflection_model)))
+    np.testing.assert_allclose(every[:, :3], A, rtol=1e-12, atol=0)

@@ -256,3 +256,15 @@ def test_csv_theta_columns_are_checked_against_the_arm(tmp_path):
     with pytest.raises(MeasurementError) as err:
         sf.identify(arm, sf.Measurements.from_csv(path), ["link1.EIz"])
     assert str(err.value) == "missing column(s) 'theta_joint2'"
+
+
+def test_take_keeps_the_rows():
+    thetas, tips = rows()
+    wrench = sf.Wrench("tip", force=np.arange(12.0).reshape(4, 3))
+    m = sf.Measurements(thetas, tips, [1.0, 2.0, 3.0, 4.0], [wrench], sigma=1e-5)
+    part = m.take([3, 1])
+    np.testing.assert_array_equal(part.thetas, thetas[[3, 1]])
+    np.testing.assert_array_equal(part.tips, tips[[3, 1]])
+    assert part.payloads == (4.0, 2.0)
+    np.testing.assert_array_equal(part.loads[0].force, wrench.force[[3, 1]])
+    np.testing.assert_array_equal(part.sigma, np.full((2, 3), 1e-5))
