@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -432,7 +433,8 @@ class IdentificationResult:
         residuals: (L, 3) measured minus fitted [m] of the fitted rows (differential:
             of the loaded-minus-reference differences; planar differential: z is 0).
         rows: (L,) the measurement rows of ``residuals``.
-        rms: RMS of the residuals over the fitted axes [m].
+        rms: RMS of the residuals over the fitted axes [m] (a differential residual
+            carries the noise of both rows: σ·√2 for equal σ).
         sigma: The σ estimated from the residuals [m] when none was given, else None.
         chi2: χ² of the whitened residuals when σ was given, else None.
         dof: Degrees of freedom ν (values fitted minus unknowns).
@@ -507,19 +509,21 @@ class IdentificationResult:
         self._params = params
         self._compliances = c.copy()
         self._model: BeamModel | None = None
+        self._lock = threading.Lock()
 
     @property
     def model(self) -> BeamModel:
-        """A new BeamModel with the identified values (built on first use)."""
-        if self._model is None:
-            values = 1.0 / self._compliances
-            params = self._params
-            self._model = (
-                params.nonlinear_model(values)
-                if self.nonlinear
-                else params.build(values, nonlinear=False)
-            )
-        return self._model
+        """A new BeamModel with the identified values (built on first use, thread-safe)."""
+        with self._lock:
+            if self._model is None:
+                values = 1.0 / self._compliances
+                params = self._params
+                self._model = (
+                    params.nonlinear_model(values)
+                    if self.nonlinear
+                    else params.build(values, nonlinear=False)
+                )
+            return self._model
 
     def predict(
         self,
