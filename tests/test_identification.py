@@ -47,8 +47,10 @@ def truth_tips(arm, model, thetas, payloads, loads=(), tool=None):
 
 # ---------------------------------------------------------------------- the planar arm
 PLANAR_NAMES = ["joint1.k", "joint2.k", "link1.EIz"]
-# the truth's link1: the nominal area (EA is not identified) with another height
-PLANAR_TRUE_SECTION = sf.RectangularSection(0.03 * 0.006 / 0.0065, 0.0065)
+# 30 x 12 mm strips, within the linear beam model's range under these loads; the truth's
+# link1: the nominal area (EA is not identified) with another height
+PLANAR_SECTION = sf.RectangularSection(0.03, 0.012)
+PLANAR_TRUE_SECTION = sf.RectangularSection(0.03 * 0.012 / 0.013, 0.013)
 PLANAR_TRUE = np.array([2.5e3, 0.8e3, E * PLANAR_TRUE_SECTION.iz])
 
 
@@ -56,10 +58,8 @@ PLANAR_TRUE = np.array([2.5e3, 0.8e3, E * PLANAR_TRUE_SECTION.iz])
 def planar():
     """(arm with the nominal model attached, the linear truth)."""
     arm = sf.load_reference_arm("planar")
-    nominal = sf.BeamModel(
-        arm, sf.RectangularSection(0.03, 0.006), MAT, joint_stiffness={"joint1": 2e3, "joint2": 1e3}
-    )
-    sections = {"link1": PLANAR_TRUE_SECTION, "link2": sf.RectangularSection(0.03, 0.006)}
+    nominal = sf.BeamModel(arm, PLANAR_SECTION, MAT, joint_stiffness={"joint1": 2e3, "joint2": 1e3})
+    sections = {"link1": PLANAR_TRUE_SECTION, "link2": PLANAR_SECTION}
     truth = sf.BeamModel(arm, sections, MAT, joint_stiffness={"joint1": 2.5e3, "joint2": 0.8e3})
     arm.set_deflection_model(nominal)
     return arm, truth
@@ -277,10 +277,9 @@ def test_coverage_residuals_and_prediction_over_200_seeds(planar):
     """Linear model, 12 loaded rows and their references, σ = 20 µm, seeds 0..199.
 
     Measured once with these seeds: the 95 % intervals of the 600 (3 parameters × 200
-    seeds) cover the truth 582 times (97.0 %, the top of the band; seeds 300..399 give
-    standardised compliance errors of sd 1.01-1.02, so the std are not too large); the
-    residual RMS over σ of a difference (σ·√2) is 0.946 pooled (√(21/24) = 0.935
-    expected); held-out prediction errors over predict's std have RMS 0.92 (3 poses × 2
+    seeds) cover the truth 576 times (96.0 %); the residual RMS over σ of a difference
+    (σ·√2) is 0.944 pooled (√(21/24) = 0.935 expected with 3 parameters fitted to 24
+    values); held-out prediction errors over predict's std have RMS 0.936 (3 poses × 2
     axes × 200 seeds).
     """
     arm, truth = planar
@@ -339,7 +338,7 @@ def soft():
     section = sf.RectangularSection(0.03, 0.006)
     joints = {"joint1": 2e3, "joint2": 1e3}
     truth_sections = {
-        "link1": PLANAR_TRUE_SECTION,
+        "link1": sf.RectangularSection(0.03 * 0.006 / 0.0065, 0.0065),
         "link2": section,
     }
     truth_joints = {"joint1": 2.5e3, "joint2": 0.8e3}
@@ -412,6 +411,7 @@ def _stiffness_model(arm, base, link_values, joint_values, nonlinear):
     )
 
 
+@pytest.mark.filterwarnings("ignore::semiflex_pin.BeamRangeWarning")  # its loads are large
 @pytest.mark.parametrize("nonlinear", [False, True])
 @pytest.mark.parametrize("robot", ["planar", "ur5"])
 def test_sensitivity_matches_central_differences(robot, nonlinear, request):
