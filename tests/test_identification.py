@@ -297,7 +297,7 @@ def test_coverage_residuals_and_prediction_over_200_seeds(planar):
         thetas, payloads, _ = planar_rows(rng, 3)
         tip, tip_std = result.predict(thetas, payloads)
         error = tip - truth_tips(arm, truth, thetas, payloads)
-        normalised += list((error / tip_std)[:, :2].ravel())
+        normalised += list((error[:, :2] / tip_std[:, :2]).ravel())  # planar: x, y
     assert 0.93 * 600 <= covered <= 0.97 * 600, covered
     ratio = np.sqrt(squares / values) / (SIGMA * np.sqrt(2))
     assert 0.9 <= ratio <= 1.1, ratio
