@@ -616,3 +616,31 @@ def test_sensitivity_seam(ur5):
     every_tips, every = sensitivity(arm, thetas, 2.0)  # every finite parameter
     assert every.shape == (15, len(parameter_names(arm.deflection_model)))
     np.testing.assert_allclose(every[:, :3], A, rtol=1e-12, atol=0)
+
+
+def test_rows_sharing_a_reference_are_correlated(planar):
+    """Three loaded rows per unloaded reference: χ² = rᵀ·Σ⁻¹·r with the reference's σ² shared."""
+    arm, truth = planar
+    rng = np.random.default_rng(18)
+    poses, payloads, torque = planar_rows(rng, 6)
+    thetas = np.vstack([np.repeat(poses, 3, axis=0), poses])  # 18 loaded rows, 6 references
+    masses = np.concatenate([np.tile([1.0, 2.0, 3.0], 6), np.zeros(6)])
+    torques = np.vstack([np.repeat(torque, 3, axis=0), np.zeros((6, 3))])
+    wrench = sf.Wrench("tip", torque=torques)
+    tips = truth_tips(arm, truth, thetas, masses, [wrench])
+    sigma = rng.uniform(1e-5, 3e-5, (24, 3))
+    tips = tips + sigma * rng.standard_normal(tips.shape)
+    reference = [18 + a // 3 for a in range(18)] + [-1] * 6
+    meas = sf.Measurements(thetas, tips, masses, [wrench], sigma, reference=reference)
+    result = sf.identify(arm, meas, PLANAR_NAMES)
+    chi2 = 0.0
+    for x in range(2):
+        cov = np.diag(sigma[:18, x] ** 2)
+        for a in range(18):
+            for b in range(18):
+                if reference[a] == reference[b]:
+                    cov[a, b] += sigma[reference[a], x] ** 2
+        r = result.residuals[:, x]
+        chi2 += float(r @ np.linalg.solve(cov, r))
+    assert result.chi2 == pytest.approx(chi2, rel=1e-10)
+    assert result.dof == 36 - 3

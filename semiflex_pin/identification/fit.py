@@ -98,30 +98,46 @@ class _Problem:
         self.names = list(params.names) + list(_NUISANCE[: self.nuisance])
         self.sigma_given = measurements.sigma is not None
         sigma = measurements.sigma if measurements.sigma is not None else np.ones((count, 3))
-        self._cholesky = self._noise(sigma)
+        self._noise(sigma)
 
-    def _noise(self, sigma: np.ndarray) -> np.ndarray:
-        """Cholesky factor of the observations' covariance (σ = 1 when unknown)."""
+    def _noise(self, sigma: np.ndarray) -> None:
+        """The whitening of the observations (σ = 1 when unknown).
+
+        Independent observations (absolute, or each differential row with its own
+        reference) have a diagonal covariance; the rows that share a reference are
+        correlated through its noise, per axis: diag(σ_rows²) + σ_ref²·11ᵀ, whitened by
+        the Cholesky factor of that small block.
+        """
         na = len(self.axes)
-        size = self.rows.size * na
-        cov = np.zeros((size, size))
-        s_rows = sigma[self.rows][:, self.axes]
-        cov[range(size), range(size)] = (s_rows**2).ravel()
-        if self.differential:
-            s_refs = sigma[self.refs][:, self.axes]
-            for a in range(self.rows.size):
-                shared = np.flatnonzero(self.refs == self.refs[a])
-                for x in range(na):
-                    cov[a * na + x, shared * na + x] += s_refs[a, x] ** 2
-        return np.linalg.cholesky(cov)
+        rows = sigma[self.rows][:, self.axes] ** 2  # (L, na) variances
+        self._scale = np.sqrt(rows.ravel())  # diagonal part (updated below when shared)
+        self._blocks: list[tuple[np.ndarray, np.ndarray]] = []  # (indices, Cholesky)
+        if not self.differential:
+            return
+        refs = sigma[self.refs][:, self.axes] ** 2
+        self._scale = np.sqrt((rows + refs).ravel())
+        for ref in np.unique(self.refs):
+            members = np.flatnonzero(self.refs == ref)
+            if members.size < 2:
+                continue
+            for x in range(na):
+                index = members * na + x
+                cov = np.diag(rows[members, x]) + refs[members[0], x]
+                self._blocks.append((index, np.linalg.cholesky(cov)))
 
     def whiten(self, v: np.ndarray) -> np.ndarray:
-        """L⁻¹·v, L the Cholesky factor of the covariance."""
-        return scipy.linalg.solve_triangular(self._cholesky, v, lower=True)
+        """L⁻¹·v, L the Cholesky factor of the observations' covariance."""
+        out = v / (self._scale if v.ndim == 1 else self._scale[:, None])
+        for index, L in self._blocks:
+            out[index] = scipy.linalg.solve_triangular(L, v[index], lower=True)
+        return out
 
     def colour(self, w: np.ndarray) -> np.ndarray:
         """L·w: a whitened vector back in metres."""
-        return self._cholesky @ w
+        out = w * self._scale
+        for index, L in self._blocks:
+            out[index] = L @ w[index]
+        return out
 
     def predict(self, evaluator: Evaluator, state: _State) -> tuple[np.ndarray, np.ndarray]:
         """Predicted observations (nobs,) and their derivative (nobs, p + nuisance)."""
