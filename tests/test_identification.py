@@ -644,3 +644,17 @@ def test_rows_sharing_a_reference_are_correlated(planar):
         chi2 += float(r @ np.linalg.solve(cov, r))
     assert result.chi2 == pytest.approx(chi2, rel=1e-10)
     assert result.dof == 36 - 3
+
+
+def test_bad_options(planar):
+    arm, truth = planar
+    meas = differential(arm, truth, np.random.default_rng(19), 4)
+    with pytest.raises(InvalidOptionError) as err:
+        sf.identify(arm, meas, PLANAR_NAMES, nonlinear="yes")
+    assert str(err.value) == "nonlinear must be None, True or False, got 'yes'"
+    with pytest.raises(ParameterError) as err:
+        sf.identify(arm, meas, PLANAR_NAMES, max_iterations=0)
+    assert str(err.value) == "max_iterations must be an integer >= 1, got 0"
+    with pytest.raises(ParameterError) as err:
+        sf.identify(arm, meas.tips, PLANAR_NAMES)
+    assert str(err.value).startswith("measurements must be a sf.Measurements, got array(")

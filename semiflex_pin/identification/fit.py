@@ -15,7 +15,13 @@ from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Wrench
 from ..deflection import BeamModel
-from ..exceptions import ConvergenceError, MeasurementError, ParameterError, ShapeError
+from ..exceptions import (
+    ConvergenceError,
+    InvalidOptionError,
+    MeasurementError,
+    ParameterError,
+    ShapeError,
+)
 from .measurements import Measurements, load_rows, payload_rows
 from .parameters import ParameterSet, check_beam_model
 from .sensitivity import Evaluator
@@ -394,15 +400,25 @@ def identify(
         The :class:`IdentificationResult`.
 
     Raises:
-        InvalidOptionError: No BeamModel attached, or a Timoshenko one.
+        InvalidOptionError: No BeamModel attached, a Timoshenko one, or ``nonlinear``
+            not None or a bool.
         UnknownNameError: An unknown parameter name (the valid ones listed).
         MeasurementError: Fewer measured values than unknowns, a parameter or combination
             the measurements cannot separate (named, with the condition number), a θ
             column that names no joint.
-        ParameterError: A fit that leaves the physical bounds (a stiffness <= 0), named.
+        ParameterError: A fit that leaves the physical bounds (a stiffness <= 0), named;
+            ``measurements`` not a Measurements; a bad ``max_iterations``.
         ConvergenceError: No convergence.
     """
     model = check_beam_model(arm.attached_model(), "identify")
+    if nonlinear is not None and not isinstance(nonlinear, (bool, np.bool_)):
+        raise InvalidOptionError(f"nonlinear must be None, True or False, got {nonlinear!r}")
+    if (
+        isinstance(max_iterations, (bool, np.bool_))
+        or not isinstance(max_iterations, (int, np.integer))
+        or max_iterations < 1
+    ):
+        raise ParameterError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     if not isinstance(measurements, Measurements):
         raise ParameterError(f"measurements must be a sf.Measurements, got {measurements!r}")
     params = ParameterSet(model, parameters)
