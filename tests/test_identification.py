@@ -658,3 +658,21 @@ def test_bad_options(planar):
     with pytest.raises(ParameterError) as err:
         sf.identify(arm, meas.tips, PLANAR_NAMES)
     assert str(err.value).startswith("measurements must be a sf.Measurements, got array(")
+
+
+def test_nonlinear_zero_noise_recovers_every_parameter_ur5():
+    """The spatial nonlinear model (k = 3): 12 parameters, registration and tool offset."""
+    arm = ur5_arm()
+    arm.set_deflection_model(
+        sf.BeamModel(
+            arm, UR5_NOMINAL_SECTIONS, MAT, joint_stiffness=2e4, nonlinear=True, segments=3
+        )
+    )
+    truth = sf.BeamModel(
+        arm, UR5_TRUE_SECTIONS, MAT, joint_stiffness=UR5_TRUE_K, nonlinear=True, segments=3
+    )
+    meas = ur5_absolute(arm, truth, np.random.default_rng(20), 30, noise=False)
+    result = sf.identify(arm, meas, UR5_NAMES)
+    assert result.nonlinear
+    assert np.abs(relative_errors(result, UR5_NAMES, ur5_true_values())).max() < 1e-8
+    np.testing.assert_allclose(result.nuisance["tool"], UR5_TOOL, atol=1e-11)
