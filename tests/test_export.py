@@ -137,7 +137,7 @@ def test_the_model_holds_the_urdf_masses_and_the_payload(reference):
         for link in reference.extended.urdf.robot.links
         if link.inertial is not None and link.inertial.mass
     )
-    total = sum(dm.model.inertias[j].mass for j in range(1, dm.model.njoints))
+    total = sum(dm.model.inertias[j].mass for j in range(dm.model.njoints))  # the base plate on 0
     assert total == pytest.approx(urdf_mass + 3.0, rel=1e-12)
     assert dm.payload == 3.0
     assert_close(dm.model.gravity.linear, reference.model.gravity.linear, atol=0)

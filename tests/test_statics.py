@@ -220,6 +220,9 @@ def test_non_finite_constants_compile_to_floats_not_to_unknown_names(value):
     assert all(math.isfinite(v) for v in rows[3:6])  # link 2 keeps its finite compliance
 
 
+# random wrenches of tens of newtons bend some links past the linear range: the test
+# checks the statics' wrenches and torques, not the range
+@pytest.mark.filterwarnings("ignore::semiflex_pin.BeamRangeWarning")
 def test_wrenches_payload_bodies_and_joint_torques_equal_pinocchios_rnea(robot):
     # the external wrenches at random frames (world or local) and an offset payload body as
     # Pinocchio's external forces and a body at the tip; the joint deflections against

@@ -297,6 +297,7 @@ def segmented_model(
         on_body.setdefault(key, []).append(j)
     new = pin.Model()
     new.gravity = src.gravity
+    new.inertias[0] = src.inertias[0]  # bodies fixed to the base: they move nothing
     new_of = {0: 0}
     end_of: dict[int, pin.SE3] = {}  # link end in the frame of the joint replacing a block
     identity = pin.SE3.Identity()
