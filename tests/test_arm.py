@@ -983,8 +983,9 @@ def test_a_deflection_model_of_another_arm_is_refused():
     arm, other = sf.load_reference_arm(), sf.load_reference_arm()
     own = arm.deflection_model
     theta = np.radians([20.0, 30.0])
-    # the other arm's gravity turned: its model, attached here, would give its deflections
-    other.model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))
+    # the other arm's gravity turned in its plane: its model, attached here, would give its
+    # deflections
+    other.model.gravity = pin.Motion(np.array([-5.0, 0.0, -8.0]), np.zeros(3))  # in its plane
     foreign = sf.BeamModel(other, own.sections, own.materials)
     assert not np.allclose(foreign(theta, 3.0), own(theta, 3.0), atol=1e-5)
     with raises_exactly(

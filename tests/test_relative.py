@@ -105,10 +105,11 @@ def test_batch_and_jacobian(case):
 
 
 def test_ik_with_the_reference_shape_reaches_the_target():
-    arm, theta_ref, theta = ARMS["ur5"]
-    beam = arm.deflection_model
-    ur5 = ur5_arm()
-    ur5.set_deflection_model(sf.RelativeDeflection(beam, theta_ref, payload_ref=0.0))
+    _, theta_ref, theta = ARMS["ur5"]
+    ur5 = ur5_arm(beam=True)  # a model built for another arm object would be refused
+    ur5.set_deflection_model(
+        sf.RelativeDeflection(ur5.deflection_model, theta_ref, payload_ref=0.0)
+    )
     target = ur5.tip_position(theta, 2.0)
     res = ur5.solve_ik(target, payload=2.0, theta0=theta + 0.1)
     eps = ur5.deflection_model.model(res.theta, 2.0)

@@ -18,6 +18,7 @@ import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from helpers import (
     REFERENCE_URDF,
@@ -218,11 +219,11 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
     def wrenches(th: np.ndarray) -> list[sf.Wrench]:
         return [
             sf.Wrench("tip", (2.0 * th[0], -3.0, 0.0), (0.0, 0.0, 0.5 * th[1]), "local"),
-            sf.Wrench("link2", (0.0, -1.0 - th[1] ** 2, 0.0)),
+            sf.Wrench("link2", (0.0, 0.0, -1.0 - th[1] ** 2)),  # in the plane (x, z)
         ]
 
     def row_wrenches(th: np.ndarray) -> list[sf.Wrench]:
-        forces = np.outer(np.linspace(-1.0, 1.0, 8), [1.0, 2.0 + th[0], 0.0])
+        forces = np.outer(np.linspace(-1.0, 1.0, 8), [1.0, 0.0, 2.0 + th[0]])
         return [sf.Wrench("tip", forces)]
 
     def body(p: float) -> sf.Payload:
@@ -369,6 +370,13 @@ def _relative(**options) -> sf.FlexibleArm:
     return arm
 
 
+def _flat_upright() -> sf.FlexibleArm:
+    """The planar arm of PLANAR_URDF with gravity in its plane (its normal is world z)."""
+    arm = flat_arm()
+    arm.model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3))
+    return arm
+
+
 #: Every kind of arm and model of the test suite's fixtures, and what each is checked on.
 #: (builder, joint angles [rad] inside a MeasuredDeflection's grid, payload [kg], modes)
 ARMS = {
@@ -411,7 +419,7 @@ ARMS = {
         False,
     ),
     "planar, prismatic and continuous joints, nonlinear tubes": (
-        lambda: _with_tubes(flat_arm(), nonlinear=True, segments=1),
+        lambda: _with_tubes(_flat_upright(), nonlinear=True, segments=1),
         False,
     ),
     "reference arm, CallableDeflection": (_callable, False),
@@ -430,9 +438,12 @@ def _results(arm: sf.FlexibleArm, modes: bool) -> list:
     thetas = np.radians(np.resize([50.5, 12.25, 69.0, 60.0], (3, n)))
     payload, payloads = 1.3, np.array([0.0, 1.3, 3.0])
     eps = arm.deflection(theta, payload)
-    body = sf.Payload(payload, com=(0.01, 0.02, -0.01), inertia=np.diag([1e-3, 2e-3, 3e-3]))
-    loads = [sf.Wrench(arm.tip_frame, (1.0, -2.0, 0.5), (0.1, 0.0, 0.2), "local")]
-    row_loads = [sf.Wrench(arm.tip_frame, np.outer([1.0, -0.5, 2.0], [0.5, -1.0, 0.25]))]
+    body = sf.Payload(payload, com=(0.01, 0.02, 0.0), inertia=np.diag([1e-3, 2e-3, 3e-3]))
+    loads = [sf.Wrench(arm.tip_frame, (1.0, -2.0, 0.0), (0.0, 0.0, 0.2), "local")]  # planar too
+    direction = np.array([0.5, -1.0, 0.25])
+    if arm.load_plane is not None:  # a planar arm takes forces in its plane only
+        direction = direction - (direction @ arm.load_plane.normal) * arm.load_plane.normal
+    row_loads = [sf.Wrench(arm.tip_frame, np.outer([1.0, -0.5, 2.0], direction))]
     target = arm.tip_position(theta, payload)  # (x, y, z): planar and spatial arms take it
     calls = [
         lambda: arm.forward_kinematics(theta, eps),

@@ -123,7 +123,9 @@ def _loaded_model():
     thetas = rng.uniform(-2.5, 2.5, (9, 2))
     payloads = np.linspace(0.0, 3.0, len(thetas))
     loads = [
-        sf.Wrench("tip", np.outer(np.linspace(-1, 1, len(thetas)), [1.0, -2.0, 0.0])),
+        sf.Wrench(
+            "tip", np.outer(np.linspace(-1, 1, len(thetas)), [1.0, 0.0, -2.0])
+        ),  # in the plane (x, z)
         sf.Wrench("link2", (0.0, -1.5, 0.0), expressed="local"),
     ]
     return arm, beam, thetas, payloads, loads
