@@ -42,7 +42,13 @@ from .exceptions import (
     UnreachableTargetError,
     UnsupportedJointError,
 )
-from .identification import IdentificationResult, Measurements, identify
+from .identification import (
+    ExperimentDesign,
+    IdentificationResult,
+    Measurements,
+    design_experiment,
+    identify,
+)
 from .ik import IKResult, solve_ik, tip_error
 from .kinematics.jacobians import frame_jacobians, total_jacobian
 from .memory import get_memory_budget, memory_budget, set_memory_budget
@@ -74,6 +80,7 @@ __all__ = [
     "Modes",
     "Simulation",
     "ArmSpec",
+    "ExperimentDesign",
     "IKResult",
     "IdentificationResult",
     "InvalidOptionError",
@@ -101,6 +108,7 @@ __all__ = [
     "Wrench",
     "__version__",
     "calibrate_height",
+    "design_experiment",
     "dynamics_model",
     "error_map",
     "extend_urdf",

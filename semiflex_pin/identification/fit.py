@@ -26,7 +26,7 @@ from .measurements import Measurements, load_rows, payload_rows
 from .parameters import ParameterSet, check_beam_model
 from .sensitivity import Evaluator
 
-__all__ = ["CONDITION_LIMIT", "IdentificationResult", "identify"]
+__all__ = ["CONDITION_LIMIT", "IdentificationResult", "arm_thetas", "check_identifiable", "identify"]
 
 #: Largest condition number of the weighted sensitivity, columns scaled to unit norm, that
 #: a fit accepts: beyond it a combination of the parameters is not identifiable (its std
@@ -201,7 +201,7 @@ class _Problem:
         return state
 
 
-def _check_identifiable(B: np.ndarray, names: Sequence[str]) -> tuple[float, np.ndarray]:
+def check_identifiable(B: np.ndarray, names: Sequence[str]) -> tuple[float, np.ndarray]:
     """Column norms of the weighted sensitivity and its scaled condition number, or refuse.
 
     Raises:
@@ -242,7 +242,7 @@ def _structural(problem: _Problem, linear: Evaluator, state: _State) -> None:
     the deflections' second-order geometry, which is no identification.
     """
     _, A = problem.observe(*linear.first_order(), state)
-    _check_identifiable(problem.whiten(A), problem.names)
+    check_identifiable(problem.whiten(A), problem.names)
 
 
 def _norms(B: np.ndarray) -> np.ndarray:
@@ -281,7 +281,7 @@ def _gauss_newton(
 
     Raises:
         ParameterError: At the minimum, a compliance <= 0 (:func:`_bounds`).
-        MeasurementError: Not identifiable at the solution (:func:`_check_identifiable`).
+        MeasurementError: Not identifiable at the solution (:func:`check_identifiable`).
         ConvergenceError: Not converged in ``iterations``.
     """
     p = problem.params.count
@@ -297,7 +297,7 @@ def _gauss_newton(
         size = float(np.linalg.norm(step_s))
         scale = float(np.linalg.norm(state.c * norms[:p]))
         if size <= tolerance * scale:  # identifiable at the solution (the start may not be:
-            cond, _ = _check_identifiable(Aw, problem.names)  # a tool offset not yet found)
+            cond, _ = check_identifiable(Aw, problem.names)  # a tool offset not yet found)
             return state, rw, Aw, cond, it
         if size <= _TRUSTED * scale and (
             not nonlinear or (state.c + step_s[:p] / norms[:p] > 0).all()
@@ -325,7 +325,7 @@ def _gauss_newton(
             damping = max(10.0 * damping, 1e-4)
         else:  # no step lowers the cost: at the minimum to the model's precision
             _bounds(problem, state.c + step_s[:p] / norms[:p])
-            cond, _ = _check_identifiable(Aw, problem.names)
+            cond, _ = check_identifiable(Aw, problem.names)
             return state, rw, Aw, cond, it
         Aw = problem.whiten(A)
     raise ConvergenceError(
@@ -334,7 +334,7 @@ def _gauss_newton(
     )
 
 
-def _arm_thetas(arm: ArmModel, measurements: Measurements) -> np.ndarray:
+def arm_thetas(arm: ArmModel, measurements: Measurements) -> np.ndarray:
     """The measured θ in the arm's joint order, or a clear error naming a joint column."""
     import difflib
 
@@ -422,7 +422,7 @@ def identify(
     if not isinstance(measurements, Measurements):
         raise ParameterError(f"measurements must be a sf.Measurements, got {measurements!r}")
     params = ParameterSet(model, parameters)
-    thetas = _arm_thetas(arm, measurements)
+    thetas = arm_thetas(arm, measurements)
     model.check_thetas(thetas)
     problem = _Problem(params, measurements, thetas)
     unknowns = len(problem.names)

@@ -177,8 +177,14 @@ class Measurements:
 
     # ------------------------------------------------------------------ CSV
     @classmethod
-    def from_csv(cls, path: str | Path) -> Measurements:
+    def from_csv(cls, path: str | Path, tips: bool = True) -> Measurements:
         """Read measurements from a CSV file of the columns in the class docstring.
+
+        Args:
+            path: The file.
+            tips: Whether the tip columns ``x``, ``y``, ``z`` are required; False: a
+                template of poses to measure (:func:`~semiflex_pin.design_experiment`'s
+                candidates), without them: the tips are then 0 (placeholders).
 
         Raises:
             MeasurementError: A missing, extra or misspelt column (named, with the
@@ -195,7 +201,7 @@ class Measurements:
         data = rows[1:]
         if not data:
             raise MeasurementError(f"{path}: no data row below the header")
-        columns = _check_columns(header, path)
+        columns = _check_columns(header, path, tips)
 
         def column(name: str) -> np.ndarray:
             k = header.index(name)
@@ -215,7 +221,11 @@ class Measurements:
 
         joints = columns["joints"]
         thetas = np.column_stack([column(f"theta_{j}") for j in joints])
-        tips = np.column_stack([column(a) for a in _AXES])
+        measured = (
+            np.column_stack([column(a) for a in _AXES])
+            if tips or "x" in header
+            else np.zeros((len(data), 3))
+        )
         sigma: object = None
         if "sigma" in header:
             sigma = np.repeat(column("sigma")[:, None], 3, axis=1)
@@ -269,14 +279,19 @@ class Measurements:
                     "index (an integer, -1 or empty for none)"
                 )
             reference = [int(r) for r in ref]
-        return cls(thetas, tips, payloads, loads, sigma, orientations, reference, joints)
+        return cls(thetas, measured, payloads, loads, sigma, orientations, reference, joints)
 
-    def to_csv(self, path: str | Path, joint_names: Sequence[str] | None = None) -> Path:
+    def to_csv(
+        self, path: str | Path, joint_names: Sequence[str] | None = None, tips: bool = True
+    ) -> Path:
         """Write the measurements as a CSV file :meth:`from_csv` reads back.
 
         Args:
             path: The file.
             joint_names: Names of the θ columns; None: :attr:`joint_names` (required then).
+            tips: Whether to write the tip columns ``x``, ``y``, ``z``; False: a template
+                of the poses and loads to measure (read back with ``from_csv(path,
+                tips=False)``).
 
         Raises:
             MeasurementError: No joint names known, or a number of names that is not n.
@@ -287,9 +302,11 @@ class Measurements:
                 f"to_csv needs the {self.thetas.shape[1]} joint names of the theta columns "
                 f"(joint_names=arm.joint_names), got {names!r}"
             )
-        header = [f"theta_{j}" for j in names] + list(_AXES)
+        header = [f"theta_{j}" for j in names]
         cols: list[np.ndarray] = [self.thetas[:, j] for j in range(len(names))]
-        cols += [self.tips[:, a] for a in range(3)]
+        if tips:
+            header += list(_AXES)
+            cols += [self.tips[:, a] for a in range(3)]
         if self.sigma is not None:
             header += [f"sigma_{a}" for a in _AXES]
             cols += [self.sigma[:, a] for a in range(3)]
@@ -450,7 +467,7 @@ def _take(w: Wrench, index: np.ndarray) -> Wrench:
     return Wrench(w.frame, w.force[index], w.torque[index], w.expressed)
 
 
-def _check_columns(header: list[str], path: Path) -> dict[str, list[str]]:
+def _check_columns(header: list[str], path: Path, tips: bool = True) -> dict[str, list[str]]:
     """The θ joints and wrench frames of a CSV header, or a MeasurementError naming a column."""
     seen: set[str] = set()
     for name in header:
@@ -473,7 +490,7 @@ def _check_columns(header: list[str], path: Path) -> dict[str, list[str]]:
                 f"{path}: unknown column {name!r}{hint}; columns are theta_<joint>, "
                 f"{', '.join(COLUMNS)} and wrench_<frame>_<{'|'.join(_WRENCH)}>"
             )
-    need = [*_AXES]
+    need = [*_AXES] if tips else []
     if not joints:
         need.append("theta_<joint>")
     groups = [
