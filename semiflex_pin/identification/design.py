@@ -17,10 +17,10 @@ Method: a greedy pass (each step adds the candidate that best improves the crite
 chosen), then exchange refinement (Fedorov: swap a chosen row for a candidate while that
 improves the criterion, the best swap first) to a local optimum.
 
-The design covers the compliances: differential measurements (whose σ is that of a
-loaded-minus-unloaded difference, √2 times the tracker's), or absolute ones whose
-registration and tool offset are known; an absolute fit identifies those nuisance
-parameters too, which the design does not include.
+The design covers the compliances: differential measurements (``differential=True``:
+each row against an unloaded reference at its pose), or absolute ones whose registration
+and tool offset are known; an absolute fit identifies those nuisance parameters too,
+which the design does not include.
 """
 
 from __future__ import annotations
@@ -71,6 +71,7 @@ class ExperimentDesign:
             summed tip variance at the test poses [m²].
         method: ``"greedy + exchange"``.
         exchanges: Swaps the exchange refinement made.
+        differential: Whether each row is measured against an unloaded reference.
     """
 
     def __init__(
@@ -87,6 +88,7 @@ class ExperimentDesign:
         criterion: str,
         objective: float,
         exchanges: int,
+        differential: bool,
     ) -> None:
         """Store the design (see :func:`design_experiment`)."""
         self.rows = rows
@@ -108,17 +110,43 @@ class ExperimentDesign:
         self.objective = objective
         self.method = "greedy + exchange"
         self.exchanges = exchanges
+        self.differential = differential
         self._joint_names = tuple(arm.joint_names)
 
     @property
     def template(self) -> Measurements:
-        """The chosen rows as :class:`Measurements` whose tips are placeholders (0) to measure."""
+        """The chosen rows as :class:`Measurements` whose tips are placeholders (0) to measure.
+
+        Differential: the ``count`` loaded rows, then their unloaded references at the
+        same poses (``reference[a] = count + a``).
+        """
+        count = self.rows.size
+        if not self.differential:
+            return Measurements(
+                self.thetas,
+                np.zeros((count, 3)),
+                self.payloads,
+                self.loads,
+                self.sigma,
+                joint_names=self._joint_names,
+            )
+        zeros = np.zeros((count, 3))
+        loads = [
+            Wrench(
+                w.frame,
+                np.vstack([np.broadcast_to(w.force, (count, 3)), zeros]),
+                np.vstack([np.broadcast_to(w.torque, (count, 3)), zeros]),
+                w.expressed,
+            )
+            for w in self.loads
+        ]
         return Measurements(
-            self.thetas,
-            np.zeros((self.rows.size, 3)),
-            self.payloads,
-            self.loads,
-            self.sigma,
+            np.vstack([self.thetas, self.thetas]),
+            np.zeros((2 * count, 3)),
+            [*self.payloads, *([0.0] * count)],
+            loads,
+            np.vstack([self.sigma, self.sigma]),
+            reference=[count + a for a in range(count)] + [-1] * count,
             joint_names=self._joint_names,
         )
 
@@ -179,8 +207,7 @@ def _candidates(
             ) from None
         if thetas.ndim != 2 or thetas.shape[0] == 0:
             raise ShapeError(
-                f"candidates must have shape (N, {len(arm.joint_names)}) [rad], got "
-                f"{thetas.shape}"
+                f"candidates must have shape (N, {len(arm.joint_names)}) [rad], got {thetas.shape}"
             )
         rows, wrenches = payload_rows(payloads, thetas.shape[0]), load_rows(loads, thetas.shape[0])
         given = sigma
@@ -279,6 +306,7 @@ def design_experiment(
     test_payloads: object = 0.0,
     test_loads: Sequence[Wrench] = (),
     tool: ArrayLike = (0.0, 0.0, 0.0),
+    differential: bool = False,
 ) -> ExperimentDesign:
     """Pick the ``count`` candidate measurements that identify ``parameters`` best.
 
@@ -304,6 +332,10 @@ def design_experiment(
         tool: The measured point in the tip frame [m] (a tracker's reflector); the
             design and the test-pose tips are of that point. A point on the last joint's
             axis cannot see that joint's spring.
+        differential: Each chosen row is measured against an unloaded reference at
+            its pose (:class:`Measurements` ``reference``): the row's derivative is the
+            loaded minus the unloaded one (the links' own weight deflects both), its
+            noise σ·√2; the template then lists the references too.
 
     Returns:
         The :class:`ExperimentDesign`.
@@ -318,6 +350,8 @@ def design_experiment(
         UnknownNameError: An unknown parameter name (the valid ones listed).
         ShapeError, NonFiniteError: Bad candidates.
     """
+    if not isinstance(differential, (bool, np.bool_)):
+        raise InvalidOptionError(f"differential must be True or False, got {differential!r}")
     if criterion not in CRITERIA:
         raise InvalidOptionError(
             f"unknown criterion {criterion!r}; expected one of {', '.join(map(repr, CRITERIA))}"
@@ -346,10 +380,19 @@ def design_experiment(
     # identifiable from all the candidates, to first order (as identify checks it)
     linear = Evaluator(params, thetas, rows, wrenches, nonlinear=False)
     J0 = _point_rows(*linear.first_order(), point)
-    check_identifiable((J0 / sig[:, :, None]).reshape(3 * N, p), params.names)
     evaluator = linear if not model.nonlinear else Evaluator(params, thetas, rows, wrenches, True)
     A = _point_rows(*evaluator(1.0 / params.nominal), point)
-    B = A.reshape(N, 3, p) / sig[:, :, None]  # whitened
+    if differential:  # minus the unloaded reference at the same pose, its σ² added
+        bare = Evaluator(params, thetas, (0.0,) * N, (), nonlinear=False)
+        J0 = J0 - _point_rows(*bare.first_order(), point)
+        if model.nonlinear:
+            bare = Evaluator(params, thetas, (0.0,) * N, (), nonlinear=True)
+        A = A - _point_rows(*bare(1.0 / params.nominal), point)
+        noise = sig * np.sqrt(2.0)
+    else:
+        noise = sig
+    check_identifiable((J0 / noise[:, :, None]).reshape(3 * N, p), params.names)
+    B = A / noise[:, :, None]  # whitened
     norms = np.linalg.norm(B.reshape(3 * N, p), axis=0)
     B = B / norms  # columns scaled to unit norm: the criteria are scale-invariant
     test = None
@@ -383,9 +426,7 @@ def design_experiment(
         var = np.einsum("ia,ab,ib->i", test, covariance, test)
         test_std = np.sqrt(np.maximum(var, 0.0)).reshape(-1, 3)
     objective = (
-        float(np.linalg.slogdet(covariance)[1])
-        if criterion == "D"
-        else float(np.sum(test_std**2))  # type: ignore[operator]
+        float(np.linalg.slogdet(covariance)[1]) if criterion == "D" else float(np.sum(test_std**2))  # type: ignore[operator]
     )
     return ExperimentDesign(
         arm,
@@ -400,4 +441,5 @@ def design_experiment(
         criterion,
         objective,
         exchanges,
+        bool(differential),
     )

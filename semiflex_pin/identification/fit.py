@@ -26,7 +26,13 @@ from .measurements import Measurements, load_rows, payload_rows
 from .parameters import ParameterSet, check_beam_model
 from .sensitivity import Evaluator
 
-__all__ = ["CONDITION_LIMIT", "IdentificationResult", "arm_thetas", "check_identifiable", "identify"]
+__all__ = [
+    "CONDITION_LIMIT",
+    "IdentificationResult",
+    "arm_thetas",
+    "check_identifiable",
+    "identify",
+]
 
 #: Largest condition number of the weighted sensitivity, columns scaled to unit norm, that
 #: a fit accepts: beyond it a combination of the parameters is not identifiable (its std
