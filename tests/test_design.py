@@ -51,7 +51,7 @@ def point_jacobian(arm, names, thetas, payloads, loads, tool):
     base = arm.deflection_model
     k0 = 2e4
     out = np.zeros((thetas.shape[0], 3, len(names)))
-    for a, name in enumerate(names):
+    for a in range(len(names)):
         for sign in (1.0, -1.0):
             c = 1.0 / k0 * (1.0 + sign * 1e-4)
             stiffness = {n[:-2]: (1.0 / c if b == a else k0) for b, n in enumerate(names)}

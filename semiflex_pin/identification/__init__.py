@@ -2,8 +2,9 @@
 
 :class:`Measurements` (tips measured under known loads, from arrays or a CSV file),
 :func:`identify` (weighted least squares on the compliances, linear or nonlinear beam
-model, with the covariance of the result) and and :func:`design_experiment` (the measurements to take), :func:`sensitivity` (the tips and their
-derivative w.r.t. the compliances, the seam of a design of experiments). Parameter names:
+model, with the covariance of the result), :func:`design_experiment` (the measurements
+to take) and :func:`sensitivity` (the tips and their derivative w.r.t. the compliances,
+the seam of a design of experiments). Parameter names:
 :mod:`.parameters`.
 """
 

@@ -1,10 +1,12 @@
 """Design of experiments: the measurements that identify the stiffnesses best.
 
 From candidate configurations with their loads, :func:`design_experiment` picks ``count``
-distinct rows to measure. Each row is one measured point (x, y, z: the tip frame's origin, or a
-tool point in it) with independent noise σ per axis; the covariance of the compliances c = 1/value identified from the chosen rows
-is, to first order, Σ = (Σ_r A_rᵀ W_r A_r)⁻¹ with A_r = d tip_r / d c at the nominal
-values (the derivative :func:`~semiflex_pin.identification.sensitivity` gives) and W_r = diag(1/σ_r²).
+distinct rows to measure. Each row is one measured point (x, y, z: the tip frame's
+origin, or a tool point in it) with independent noise σ per axis; the covariance of the
+compliances c = 1/value identified from the chosen rows is, to first order,
+Σ = (Σ_r A_rᵀ W_r A_r)⁻¹ with A_r = d point_r / d c at the nominal values (the
+derivative :func:`~semiflex_pin.identification.sensitivity` gives, moved to the point)
+and W_r = diag(1/σ_r²).
 
 Criteria:
 
@@ -234,7 +236,7 @@ def _tool(tool: ArrayLike) -> np.ndarray:
 
 
 def _point_rows(poses: np.ndarray, J: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """d (tip + R·point) / d c (N, 3, p) from tip poses (N, 4, 4) and their J (N, 6, p)."""
+    """d(tip + R·point)/dc (N, 3, p) of tip poses (N, 4, 4) and their J (N, 6, p)."""
     u = poses[:, :3, :3] @ point  # (N, 3): the point's offset in O0
     skew = np.zeros((u.shape[0], 3, 3))
     skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -u[:, 2], u[:, 1], -u[:, 0]
