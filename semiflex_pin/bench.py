@@ -398,6 +398,9 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     say("vibration")
     figures += _dynamics_figures(repeats)
 
+    say("identification")
+    figures += _identification_figures(repeats)
+
     say("peak memory")
     for kind, name in (
         ("tip", f"peak memory, tip_position_batch of {memory_size:,} configurations"),
@@ -640,6 +643,86 @@ def _dynamics_figures(repeats: int) -> list[Figure]:
             f"(stages=1, the default) at its 0.1 % step: {SIMULATED_TIME / t_one:.0f} x",
         )
     )
+    return figures
+
+
+#: Measurements of the identification figures, and segments of the nonlinear one.
+IDENTIFY_ROWS, IDENTIFY_SEGMENTS = 100, 4
+
+
+def _identification_figures(repeats: int) -> list[Figure]:
+    """The two figures of the calibration (issue 18): 12 ur5 stiffnesses, 100 measurements.
+
+    The measurements are the tracker's (a reflector off tool0, σ = 20 µm, absolute: the
+    registration and tool offset fitted too) at random postures under random payloads
+    and tool wrenches, made by the attached model at true values 10-30 % off nominal.
+    """
+    import example_robot_data
+
+    from .arm import FlexibleArm
+    from .core import Wrench
+    from .deflection import BeamModel, Material, TubeSection
+    from .identification import Measurements, identify, parameter_names
+    from .identification.parameters import ParameterSet
+    from .identification.sensitivity import Evaluator
+
+    arm = FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        tip_frame="tool0",
+        dofs="spatial",
+    )
+    sections = {
+        "upper_arm_link": TubeSection(0.06, 0.003),
+        "forearm_link": TubeSection(0.05, 0.003),
+    }
+    rng = np.random.default_rng(18)
+    count = IDENTIFY_ROWS
+    thetas = rng.uniform(-np.pi, np.pi, (count, 6))
+    payloads = rng.choice([0.0, 2.0, 5.0], count)
+    loads = [Wrench("tool0", rng.normal(0, 100, (count, 3)), rng.normal(0, 10, (count, 3)))]
+    tool, sigma = np.array([0.05, 0.02, 0.1]), 2e-5
+    figures = []
+    for nonlinear in (False, True):
+        kw: dict[str, Any] = {"segments": IDENTIFY_SEGMENTS} if nonlinear else {}
+        model = BeamModel(
+            arm, sections, Material.aluminium(), joint_stiffness=2e4, nonlinear=nonlinear, **kw
+        )
+        arm.set_deflection_model(model)
+        names = [n for n in parameter_names(model) if not n.endswith(".EA")]
+        params = ParameterSet(model, names)
+        truth = params.nominal * rng.uniform(0.7, 1.3, params.count)
+        evaluator = Evaluator(params, thetas, payloads.tolist(), loads, nonlinear)
+        poses, _ = evaluator(1.0 / truth)
+        tips = poses[:, :3, 3] + poses[:, :3, :3] @ tool
+        tips += sigma * rng.standard_normal(tips.shape)
+        meas = Measurements(thetas, tips, payloads, loads, sigma)
+        last: list[Any] = []
+
+        def run(meas: Measurements = meas, names: list[str] = names) -> None:
+            last[:] = [identify(arm, meas, names)]
+
+        t = _per_run(run, min(repeats, 3) if nonlinear else repeats)
+        result = last[0]
+        worst = max(
+            abs(result.parameters[n] / v - 1.0) / (result.std[n] / v) for n, v in zip(names, truth)
+        )
+        label = f"nonlinear k={IDENTIFY_SEGMENTS}" if nonlinear else "linear"
+        figures.append(
+            _figure(
+                f"identify {len(names)} parameters from {count} measurements, {label}",
+                t,
+                "s",
+                "value",
+                None,
+                "<=",
+                10 if nonlinear else 1,
+                f"ur5, 6 joint springs and EIy, EIz, GJ of 2 links, absolute (registration "
+                f"and tool offset fitted), sigma = 20 um: {result.iterations} Gauss-Newton "
+                f"iterations, chi2/nu = {result.chi2 / result.dof:.3f}, worst error "
+                f"{worst:.2f} std",
+            )
+        )
     return figures
 
 

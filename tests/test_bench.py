@@ -25,12 +25,15 @@ NAMES = (
     "nonlinear beam batch, workers=2 vs 1, 16 configurations",
     "modes, reference arm, k = 8",
     "simulation, reference arm, k = 4, speed-up over real time",
+    "identify 12 parameters from 100 measurements, linear",
+    "identify 12 parameters from 100 measurements, nonlinear k=4",
     "peak memory, tip_position_batch of 2,000 configurations",
     "peak memory, forward_kinematics_batch of 2,000 configurations",
 )
 TARGETS = (
     *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200"),
-    *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50", "<= 2000", "(information)"),
+    *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50", "<= 1", "<= 10", "<= 2000"),
+    "(information)",
 )
 
 

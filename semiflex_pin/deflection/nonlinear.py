@@ -1207,7 +1207,7 @@ class SegmentedBeams:
                 "compliance_sensitivity: a joint compliance changes for a joint that is "
                 "rigid in this model; give it a finite joint_stiffness"
             )
-        with self._lock:
+        with self.lock:
             eq = self.equilibrium(theta, payload, loads)
             tangent, _ = self._tangent(eq)
             x = self._unknowns(eq)
