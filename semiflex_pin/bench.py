@@ -699,7 +699,9 @@ def _identification_figures(repeats: int) -> list[Figure]:
         meas = Measurements(thetas, tips, payloads, loads, sigma)
         last: list[Any] = []
 
-        def run(meas: Measurements = meas, names: list[str] = names) -> None:
+        def run(
+            meas: Measurements = meas, names: list[str] = names, last: list[Any] = last
+        ) -> None:
             last[:] = [identify(arm, meas, names)]
 
         t = _per_run(run, min(repeats, 3) if nonlinear else repeats)
