@@ -11,7 +11,8 @@ Short forms, used on the command line and accepted in JSON files:
 
 * section ``tube:D,T`` (outer diameter, wall thickness), ``rect:W,H`` (width along the
   beam's z, height along its y: the bending plane of the planar model), ``circle:D``, all
-  in [m] (:func:`parse_section`);
+  in [m] (:func:`parse_section`); ``props:A,IY,IZ,J`` gives the section's properties
+  themselves [m², m⁴, m⁴, m⁴] (what ``semiflex identify`` writes for an identified link);
 * material ``aluminium``, ``steel``, or ``E,RHO[,NU[,G]]`` in [Pa, kg/m³, -, Pa]
   (:func:`parse_material`);
 * payload centre of mass ``X,Y,Z`` in the tip frame [m] (:func:`parse_vector`), payload
@@ -59,6 +60,7 @@ from .exceptions import (
     ShapeError,
     UnknownNameError,
 )
+from .identification.parameters import StiffnessSection
 from .validation import check_payload
 
 if TYPE_CHECKING:
@@ -104,6 +106,13 @@ _SHAPES: tuple[tuple[str, tuple[str, ...], type[Section], tuple[str, ...]], ...]
     ("tube", (), TubeSection, ("outer_diameter", "wall_thickness")),
     ("rect", ("rectangular",), RectangularSection, ("width", "height")),
     ("circle", ("circular",), CircularSection, ("diameter",)),
+    # the section properties themselves (an identified link: semiflex identify writes it)
+    (
+        "props",
+        ("properties",),
+        StiffnessSection,
+        ("a", "second_moment_y", "second_moment_z", "torsion"),
+    ),
 )
 _SHAPE_HELP = "tube:D,T, rect:W,H or circle:D [m]"
 _MATERIAL_HELP = "aluminium, steel or E,RHO[,NU[,G]] [Pa, kg/m^3, -, Pa]"
@@ -796,6 +805,97 @@ class ArmSpec:
                 f"(in {err.keys}); JSON would keep the last one silently: give it once"
             ) from None
         return cls.from_dict(raw, base=path.parent, where=f"arm spec {str(path)!r}")
+
+    def to_dict(self, joint_names: Sequence[str] | None = None) -> dict[str, object]:
+        """The content of a JSON spec file that :meth:`from_dict` reads back as this spec.
+
+        The reference arm is written as its URDF file with its tip and the rig's section
+        and material, which builds the same arm. Sections and materials are short forms
+        (an identified link's section: ``props:A,IY,IZ,J``).
+
+        Args:
+            joint_names: The arm's actuated joints; needed only when the spec has both a
+                ``joint_stiffness`` for every joint and ``joint_stiffnesses`` of its own
+                (a file holds one or the other: the dict of every joint is written).
+
+        Raises:
+            InvalidOptionError: Both joint stiffness fields and no ``joint_names``; a wrench
+                with one row per configuration (no file form).
+        """
+        out: dict[str, object] = {}
+        if self.robot is not None:
+            out["robot"] = self.robot
+        else:
+            out["urdf"] = str(self.urdf_path().resolve())
+        tip = self.tip if self.tip is not None else ("tip" if self.is_reference else None)
+        for key, value in (("tip", tip), ("base", self.base), ("dofs", self.dofs)):
+            if value is not None:
+                out[key] = value
+        section = self.section if self.section is not None or not self.is_reference else None
+        material = self.material if self.material is not None or not self.is_reference else None
+        if self.is_reference:
+            section = self.default_section() if section is None else section
+            material = self.default_material() if material is None else material
+        if self.links is not None or self.sections or self.materials:
+            names = list(self.links or ())
+            names += [n for n in (*self.sections, *self.materials) if n not in names]
+            entries: list[object] = []
+            for name in names:
+                entry: dict[str, object] = {"name": name}
+                if name in self.sections:
+                    entry["section"] = format_section(self.sections[name])
+                if name in self.materials:
+                    entry["material"] = format_material(self.materials[name])
+                entries.append(entry if len(entry) > 1 else name)
+            if self.links is None:
+                raise InvalidOptionError(
+                    "to_dict: a spec with sections or materials of its own links needs "
+                    "links (the file's links list holds them)"
+                )
+            out["links"] = entries
+        if section is not None:
+            out["section"] = format_section(section)
+        if material is not None:
+            out["material"] = format_material(material)
+        for key in ("timoshenko", "nonlinear"):
+            if getattr(self, key):
+                out[key] = True
+        if self.segments is not None:
+            out["segments"] = self.segments
+        if self.payload is not None:
+            out["payload"] = self.payload
+        if self.payload_com is not None:
+            out["payload_com"] = list(self.payload_com)
+        if self.payload_inertia is not None:
+            out["payload_inertia"] = [list(row) for row in self.payload_inertia]
+        if self.wrenches:
+            many = [w for w in self.wrenches if w.count is not None]
+            if many:
+                raise InvalidOptionError(
+                    f"to_dict: {many[0]!r} has one row per configuration; a spec file holds "
+                    "one wrench for every configuration"
+                )
+            out["wrenches"] = [format_wrench(w) for w in self.wrenches]
+        if self.joint_stiffnesses:
+            own = dict(self.joint_stiffnesses)
+            if self.joint_stiffness is not None:
+                if joint_names is None:
+                    raise InvalidOptionError(
+                        "to_dict: joint_stiffness for every joint and joint_stiffnesses of "
+                        "some: give joint_names to write the stiffness of each joint"
+                    )
+                own = {j: own.get(j, self.joint_stiffness) for j in joint_names}
+            out["joint_stiffness"] = own
+        elif self.joint_stiffness is not None:
+            out["joint_stiffness"] = self.joint_stiffness
+        return out
+
+    def to_json(self, path: str | os.PathLike, joint_names: Sequence[str] | None = None) -> Path:
+        """Write the spec as a JSON file :meth:`from_json` reads back (see :meth:`to_dict`)."""
+        from .files import atomic_write_text
+
+        text = json.dumps(self.to_dict(joint_names), indent=2) + "\n"
+        return atomic_write_text(path, text, "arm spec to ")
 
 
 class _DuplicateKeyError(Exception):

@@ -409,3 +409,55 @@ def test_bad_spec_files(tmp_path, raw, exc, message):
 def test_missing_spec_file(tmp_path):
     with raises_exactly(sf.ModelLoadError, f"arm spec file not found: '{tmp_path / 'no.json'}'"):
         load_arm_spec(tmp_path / "no.json")
+
+
+# ---------------------------------------------------------------------- writing (issue 18)
+def test_to_json_round_trips_an_identified_arm(tmp_path):
+    """A spec with identified link properties and joint stiffnesses writes and reads back."""
+    from semiflex_pin.identification.parameters import StiffnessSection
+
+    spec = ArmSpec(
+        robot="ur5",
+        links=("upper_arm_link", "forearm_link"),
+        tip="tool0",
+        dofs="spatial",
+        sections={"forearm_link": StiffnessSection(4.4e-4, 1.3e-7, 1.25e-7, 2.6e-7)},
+        materials={"upper_arm_link": sf.Material.steel()},
+        joint_stiffness=2e4,
+        joint_stiffnesses={"elbow_joint": 1.234567891234e4},
+        wrenches=(sf.Wrench("tool0", [1.0, 2.0, 3.0], [0.0, 0.0, 0.5], "local"),),
+        payload=2.0,
+        payload_com=(0.1, 0.0, 0.02),
+        nonlinear=True,
+        segments=3,
+    )
+    arm = spec.build()
+    path = spec.to_json(tmp_path / "arm.json", arm.joint_names)
+    raw = json.loads(path.read_text())
+    assert raw["links"][1] == {
+        "name": "forearm_link",
+        "section": "props:0.00044,1.3e-07,1.25e-07,2.6e-07",
+    }
+    back = ArmSpec.from_json(path)
+    assert back.sections["forearm_link"] == spec.sections["forearm_link"]
+    assert back.joint_stiffnesses["elbow_joint"] == 1.234567891234e4
+    assert (
+        back.replace(joint_stiffness=2e4, joint_stiffnesses={"elbow_joint": 1.234567891234e4})
+        == spec
+    )
+    model = back.build().deflection_model
+    assert model.joint_stiffness.tolist() == [2e4, 2e4, 1.234567891234e4, 2e4, 2e4, 2e4]
+    with pytest.raises(sf.InvalidOptionError, match="^to_dict: joint_stiffness for every joint"):
+        spec.to_dict()
+
+
+def test_to_json_writes_the_reference_arm_as_its_urdf(tmp_path):
+    spec = ArmSpec(joint_stiffness=3e3)
+    back = ArmSpec.from_json(spec.to_json(tmp_path / "ref.json"))
+    a, b = spec.build(), back.build()
+    theta = np.radians([20.0, 30.0])
+    np.testing.assert_array_equal(a.tip_position(theta, 1.5), b.tip_position(theta, 1.5))
+    assert back.tip == "tip" and back.joint_stiffness == 3e3
+    from semiflex_pin.identification.parameters import StiffnessSection
+
+    assert parse_section("props:1e-4,2e-8,3e-8,4e-8") == StiffnessSection(1e-4, 2e-8, 3e-8, 4e-8)
