@@ -140,18 +140,20 @@ def joint_ranges(arm: ArmModel) -> tuple[tuple[float, float], tuple[float, float
         raise InvalidOptionError(
             f"an error map sweeps two joints; this arm has {n}: {arm.joint_names}"
         )
+    return joint_range(arm, 0), joint_range(arm, 1)
+
+
+def joint_range(arm: ArmModel, k: int) -> tuple[float, float]:
+    """The range of actuated joint k: its limits [rad], clipped to [−π, π] (continuous: ±π)."""
     model = arm.model
-    ranges = []
-    for k, name in enumerate(arm.joint_names):
-        joint = model.joints[model.getJointId(name)]
+    joint = model.joints[model.getJointId(arm.joint_names[k])]
+    lo, hi = -math.pi, math.pi
+    if not arm.layout.continuous_joints[k]:
+        lo = max(lo, float(model.lowerPositionLimit[joint.idx_q]))
+        hi = min(hi, float(model.upperPositionLimit[joint.idx_q]))
+    if not hi > lo:
         lo, hi = -math.pi, math.pi
-        if not arm.layout.continuous_joints[k]:
-            lo = max(lo, float(model.lowerPositionLimit[joint.idx_q]))
-            hi = min(hi, float(model.upperPositionLimit[joint.idx_q]))
-        if not hi > lo:
-            lo, hi = -math.pi, math.pi
-        ranges.append((lo, hi))
-    return ranges[0], ranges[1]
+    return lo, hi
 
 
 def _resolution(resolution: object) -> int:

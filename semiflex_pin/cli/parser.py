@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 
 from ..exceptions import SemiflexError
 from ..memory import memory_budget
-from . import bench, dynamics, kinematics, paper, view
+from . import bench, dynamics, identification, kinematics, paper, view
 from .options import Parser, Terminated, sigterm_as_interrupt
 
 #: The subcommands in the order of ``semiflex --help``: name, function, its options.
@@ -32,6 +32,12 @@ COMMANDS: tuple[
     ("map", kinematics.cmd_map, kinematics.map_options),
     ("modes", dynamics.cmd_modes, dynamics.modes_options),
     ("simulate", dynamics.cmd_simulate, dynamics.simulate_options),
+    ("identify", identification.cmd_identify, identification.identify_options),
+    (
+        "design-experiment",
+        identification.cmd_design_experiment,
+        identification.design_experiment_options,
+    ),
     ("bench", bench.cmd_bench, bench.bench_options),
 )
 
