@@ -346,7 +346,7 @@ def design_experiment(
         InvalidOptionError: An unknown criterion; ``"test-pose"`` without test poses, or
             test poses where the working loads deflect nothing.
         ParameterError: A ``count`` that is not an integer from the number of parameters
-            to the number of candidates.
+            to the number of candidates; a parameter rigid (infinite) in the model.
         MeasurementError: Candidates that cannot identify the parameters (named, as
             :func:`~semiflex_pin.identify` refuses them); no σ.
         UnknownNameError: An unknown parameter name (the valid ones listed).
@@ -366,6 +366,13 @@ def design_experiment(
     model = check_beam_model(arm.attached_model(), "design_experiment")
     params = ParameterSet(model, parameters)
     p = params.count
+    rigid = [n for n, v in zip(params.names, params.nominal) if not np.isfinite(v)]
+    if rigid:
+        raise ParameterError(
+            f"design_experiment linearises at the nominal values, and {', '.join(rigid)} "
+            "is rigid (infinite) in the attached model: give it a nominal stiffness "
+            "(BeamModel joint_stiffness)"
+        )
     thetas, rows, wrenches, sig = _candidates(arm, candidates, payloads, loads, sigma)
     model.check_thetas(thetas)
     N = thetas.shape[0]
