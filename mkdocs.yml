@@ -56,6 +56,7 @@ nav:
   - Errata in the paper: errata.md
   - Compensating IK: ik.md
   - Loads and joints: loads.md
+  - Calibrating a real arm: calibration.md
   - Batches and maps: batches.md
   - Threads, processes and clusters: parallel.md
   - "Dynamics: vibration and simulation": dynamics.md
