@@ -70,7 +70,7 @@ def planar_rows(rng, count):
     thetas = rng.uniform(-2.0, 2.0, (count, 2))
     payloads = rng.uniform(0.5, 3.0, count)
     torque = np.zeros((count, 3))
-    torque[:, 2] = rng.uniform(-5.0, 5.0, count)
+    torque[:, 1] = rng.uniform(-5.0, 5.0, count)  # about the plane's normal (y)
     return thetas, payloads, torque
 
 
@@ -355,7 +355,7 @@ def soft_measurements(arm, truth, rng, count, noise=True):
     thetas = rng.uniform(-2.0, 2.0, (count, 2))
     payloads = rng.uniform(0.5, 3.0, count)
     torque = np.zeros((count, 3))
-    torque[:, 2] = rng.uniform(-5.0, 5.0, count)
+    torque[:, 1] = rng.uniform(-5.0, 5.0, count)  # about the plane's normal (y)
     loaded = truth_tips(arm, truth, thetas, payloads, [sf.Wrench("tip", torque=torque)])
     unloaded = truth_tips(arm, truth, thetas, np.zeros(count))
     tips = np.vstack([loaded, unloaded])
@@ -426,7 +426,8 @@ def test_sensitivity_matches_central_differences(robot, nonlinear, request):
     own.set_deflection_model(model)
     rng = np.random.default_rng(11)
     thetas = rng.uniform(-1.0, 1.0, (3, len(arm.joint_names)))
-    payloads = [1.0, 2.0, sf.Payload(1.5, com=(0.01, 0.02, 0.03))]
+    com = (0.01, 0.02, 0.03) if robot == "ur5" else (0.01, 0.02, 0.0)  # planar: in its plane
+    payloads = [1.0, 2.0, sf.Payload(1.5, com=com)]
     tips, A = sensitivity(own, thetas, payloads, parameters=names)
     expected = np.array([own.tip_position(t, p) for t, p in zip(thetas, payloads)])
     np.testing.assert_allclose(tips, expected, atol=1e-15)
@@ -463,9 +464,18 @@ def test_sensitivity_matches_central_differences(robot, nonlinear, request):
 
 # ---------------------------------------------------------------------- bad input
 def test_unidentifiable_combination_is_refused(planar):
-    """Under tip loads, a planar arm's joint2 spring and link2's bending move the tip alike."""
+    """Under tip masses, a planar arm's joint2 spring and link2's bending move the tip alike
+    (a tip torque bends link2 otherwise: it would separate them)."""
     arm, truth = planar
-    meas = differential(arm, truth, np.random.default_rng(12), 8)
+    thetas, payloads, _ = planar_rows(np.random.default_rng(12), 8)
+    loaded = truth_tips(arm, truth, thetas, payloads)
+    unloaded = truth_tips(arm, truth, thetas, np.zeros(8))
+    meas = sf.Measurements(
+        np.vstack([thetas, thetas]),
+        np.vstack([loaded, unloaded]),
+        np.concatenate([payloads, np.zeros(8)]),
+        reference=list(range(8, 16)) + [-1] * 8,
+    )
     pattern = (
         r"the measurements cannot separate (joint2\.k, link2\.EIz|link2\.EIz, joint2\.k): "
         r"the combination [-+]1·\S+ [-+]1·\S+ \(of compliances scaled by their effect\) "
