@@ -155,7 +155,7 @@ def cmd_design_experiment(args: argparse.Namespace) -> int:
             "give the candidates with --candidates CSV or --grid STEPS (one of them)"
         )
     if args.candidates is not None:
-        candidates: object = Measurements.from_csv(args.candidates, tips=False)
+        candidates: Measurements | np.ndarray = Measurements.from_csv(args.candidates, tips=False)
         payloads: object = 0.0
         loads: tuple[Wrench, ...] = ()
     else:
@@ -179,7 +179,7 @@ def cmd_design_experiment(args: argparse.Namespace) -> int:
     tool = (0.0, 0.0, 0.0) if args.tool is None else parse_vector(args.tool, "tool")
     design = design_experiment(
         arm,
-        candidates,  # type: ignore[arg-type]
+        candidates,
         args.count,
         args.params,
         criterion=args.criterion,
@@ -191,7 +191,7 @@ def cmd_design_experiment(args: argparse.Namespace) -> int:
         differential=args.differential,
     )
     print(a.header())
-    count = len(candidates) if not isinstance(candidates, Measurements) else candidates.count
+    count = candidates.count if isinstance(candidates, Measurements) else np.shape(candidates)[0]
     print(
         f"{design.rows.size} of {count} candidates, criterion {design.criterion} "
         f"({design.method}, {design.exchanges} exchanges)"

@@ -408,7 +408,7 @@ def design_experiment(
     G = None
     if test_poses is not None:
         if isinstance(test_poses, Measurements):
-            t_thetas = arm_thetas(arm, test_poses)
+            t_thetas: ArrayLike = arm_thetas(arm, test_poses)
             t_payloads: object = test_poses.payloads
             t_loads: Sequence[Wrench] = test_poses.loads
         else:
