@@ -286,3 +286,34 @@ def test_candidates_as_measurements(ur5):
     assert a.rows.tolist() == b.rows.tolist()
     np.testing.assert_array_equal(a.thetas, thetas[a.rows])
     assert "ExperimentDesign(8 rows, D, worst relative std" in repr(a)
+
+
+def test_nonlinear_model_designs_alike():
+    """Stiff strips: the nonlinear model's derivative (k = 4) gives the linear design's rows
+    and std within 2 %."""
+    arm = sf.load_reference_arm("planar")
+    rng = np.random.default_rng(3)
+    thetas, payloads = rng.uniform(-2, 2, (20, 2)), rng.uniform(0.5, 3, 20)
+    names = ["joint1.k", "joint2.k", "link1.EIz"]
+    designs = []
+    for nonlinear in (False, True):
+        extra = {"segments": 4} if nonlinear else {}
+        arm.set_deflection_model(
+            sf.BeamModel(
+                arm,
+                sf.RectangularSection(0.03, 0.02),
+                MAT,
+                joint_stiffness={"joint1": 2e4, "joint2": 1e4},
+                nonlinear=nonlinear,
+                **extra,
+            )
+        )
+        designs.append(
+            sf.design_experiment(
+                arm, thetas, 5, names, sigma=SIGMA, payloads=payloads, differential=True
+            )
+        )
+    linear, nonlinear = designs
+    assert linear.rows.tolist() == nonlinear.rows.tolist()
+    for n in names:
+        assert nonlinear.std[n] == pytest.approx(linear.std[n], rel=0.02)
