@@ -717,7 +717,15 @@ class ArmSpec:
             raise ModelLoadError(
                 f"{where}: unknown key {unknown[0]!r}; the keys are {', '.join(_KEYS)}"
             )
-        if ("urdf" in raw) == ("robot" in raw):
+        reference = raw.get("reference_arm", False)
+        if "reference_arm" in raw:
+            _typed(reference, bool, f"{where}: 'reference_arm'", "true or false")
+        if reference and ("urdf" in raw or "robot" in raw):
+            raise ModelLoadError(
+                f'{where}: "reference_arm": true is the bundled reference arm; give no '
+                '"urdf" or "robot" with it'
+            )
+        if not reference and ("urdf" in raw) == ("robot" in raw):
             raise ModelLoadError(
                 f'{where}: name the robot with "urdf": PATH or "robot": NAME (one of them)'
             )
@@ -809,9 +817,9 @@ class ArmSpec:
     def to_dict(self, joint_names: Sequence[str] | None = None) -> dict[str, object]:
         """The content of a JSON spec file that :meth:`from_dict` reads back as this spec.
 
-        The reference arm is written as its URDF file with its tip and the rig's section
-        and material, which builds the same arm. Sections and materials are short forms
-        (an identified link's section: ``props:A,IY,IZ,J``).
+        The bundled reference arm is ``"reference_arm": true``; a URDF path is written
+        absolute. Sections and materials are short forms (an identified link's section:
+        ``props:A,IY,IZ,J``).
 
         Args:
             joint_names: The arm's actuated joints; needed only when the spec has both a
@@ -825,17 +833,14 @@ class ArmSpec:
         out: dict[str, object] = {}
         if self.robot is not None:
             out["robot"] = self.robot
+        elif self.urdf is not None:
+            out["urdf"] = str(Path(self.urdf).resolve())
         else:
-            out["urdf"] = str(self.urdf_path().resolve())
-        tip = self.tip if self.tip is not None else ("tip" if self.is_reference else None)
-        for key, value in (("tip", tip), ("base", self.base), ("dofs", self.dofs)):
+            out["reference_arm"] = True
+        for key, value in (("tip", self.tip), ("base", self.base), ("dofs", self.dofs)):
             if value is not None:
                 out[key] = value
-        section = self.section if self.section is not None or not self.is_reference else None
-        material = self.material if self.material is not None or not self.is_reference else None
-        if self.is_reference:
-            section = self.default_section() if section is None else section
-            material = self.default_material() if material is None else material
+        section, material = self.section, self.material
         if self.links is not None or self.sections or self.materials:
             names = list(self.links or ())
             names += [n for n in (*self.sections, *self.materials) if n not in names]
@@ -920,6 +925,7 @@ def _unique_keys(pairs: list[tuple[str, object]]) -> dict[str, object]:
 #: Keys of a JSON spec file.
 _KEYS = (
     "description",
+    "reference_arm",
     "urdf",
     "robot",
     "tip",
@@ -1124,7 +1130,8 @@ def load_arm_spec(path: str | os.PathLike) -> FlexibleArm:
         }
 
     Keys: ``"urdf"`` (a path, relative to the spec file's folder) or ``"robot"`` (an
-    example-robot-data name), one of them; optional ``"tip"``, ``"base"``, ``"dofs"``, ``"links"``
+    example-robot-data name), one of them, or ``"reference_arm": true`` (the bundled
+    reference arm, its own defaults); optional ``"tip"``, ``"base"``, ``"dofs"``, ``"links"``
     (names, or objects with a ``"name"`` and their own ``"section"`` / ``"material"``),
     ``"section"`` and ``"material"`` (for every link without its own; defaults
     :data:`DEFAULT_SECTION`, :data:`DEFAULT_MATERIAL`), ``"timoshenko"``, ``"nonlinear"``,

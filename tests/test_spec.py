@@ -336,9 +336,9 @@ def test_the_rig_file_material_and_a_relative_urdf(tmp_path, monkeypatch):
          "quotes (line 1, column 2)"),
         ([1], sf.ModelLoadError, ": expected a JSON object, got list"),
         ({"robot": "ur5", "lnks": []}, sf.ModelLoadError, ": unknown key 'lnks'; the keys are "
-         "description, urdf, robot, tip, base, dofs, links, section, material, timoshenko, "
-         "nonlinear, segments, payload, payload_com, payload_inertia, wrenches, "
-         "joint_stiffness"),
+         "description, reference_arm, urdf, robot, tip, base, dofs, links, section, "
+         "material, timoshenko, nonlinear, segments, payload, payload_com, payload_inertia, "
+         "wrenches, joint_stiffness"),
         ({"robot": "ur5", "nonlinear": "yes"}, sf.ModelLoadError, ": 'nonlinear' must be true "
          "or false, got 'yes'"),
         ({"robot": "ur5", "nonlinear": True, "segments": 2.5}, sf.ModelLoadError,
@@ -451,13 +451,28 @@ def test_to_json_round_trips_an_identified_arm(tmp_path):
         spec.to_dict()
 
 
-def test_to_json_writes_the_reference_arm_as_its_urdf(tmp_path):
-    spec = ArmSpec(joint_stiffness=3e3)
-    back = ArmSpec.from_json(spec.to_json(tmp_path / "ref.json"))
-    a, b = spec.build(), back.build()
+def test_to_json_writes_the_reference_arm_as_itself(tmp_path):
+    spec = ArmSpec(joint_stiffness=3e3, sections={"link1": sf.RectangularSection(0.03, 0.02)})
+    spec = spec.replace(links=("link1", "link2"))
+    path = spec.to_json(tmp_path / "ref.json")
+    raw = json.loads(path.read_text())
+    assert raw["reference_arm"] is True and "urdf" not in raw
+    back = ArmSpec.from_json(path)
+    assert back == spec and back.is_reference
     theta = np.radians([20.0, 30.0])
-    np.testing.assert_array_equal(a.tip_position(theta, 1.5), b.tip_position(theta, 1.5))
-    assert back.tip == "tip" and back.joint_stiffness == 3e3
+    np.testing.assert_array_equal(
+        spec.build().tip_position(theta, 1.5), back.build().tip_position(theta, 1.5)
+    )
     from semiflex_pin.identification.parameters import StiffnessSection
 
     assert parse_section("props:1e-4,2e-8,3e-8,4e-8") == StiffnessSection(1e-4, 2e-8, 3e-8, 4e-8)
+    with raises_exactly(
+        sf.ModelLoadError,
+        'arm spec: "reference_arm": true is the bundled reference arm; give no "urdf" or '
+        '"robot" with it',
+    ):
+        ArmSpec.from_dict({"reference_arm": True, "robot": "ur5"})
+    with raises_exactly(
+        sf.ModelLoadError, "arm spec: 'reference_arm' must be true or false, got 1"
+    ):
+        ArmSpec.from_dict({"reference_arm": 1, "robot": "ur5"})
