@@ -336,9 +336,9 @@ def test_the_rig_file_material_and_a_relative_urdf(tmp_path, monkeypatch):
          "quotes (line 1, column 2)"),
         ([1], sf.ModelLoadError, ": expected a JSON object, got list"),
         ({"robot": "ur5", "lnks": []}, sf.ModelLoadError, ": unknown key 'lnks'; the keys are "
-         "description, urdf, robot, tip, base, dofs, links, section, material, timoshenko, "
-         "nonlinear, segments, payload, payload_com, payload_inertia, wrenches, "
-         "joint_stiffness"),
+         "description, reference_arm, urdf, robot, tip, base, dofs, links, section, "
+         "material, timoshenko, nonlinear, segments, payload, payload_com, payload_inertia, "
+         "wrenches, joint_stiffness"),
         ({"robot": "ur5", "nonlinear": "yes"}, sf.ModelLoadError, ": 'nonlinear' must be true "
          "or false, got 'yes'"),
         ({"robot": "ur5", "nonlinear": True, "segments": 2.5}, sf.ModelLoadError,
@@ -409,3 +409,70 @@ def test_bad_spec_files(tmp_path, raw, exc, message):
 def test_missing_spec_file(tmp_path):
     with raises_exactly(sf.ModelLoadError, f"arm spec file not found: '{tmp_path / 'no.json'}'"):
         load_arm_spec(tmp_path / "no.json")
+
+
+# ---------------------------------------------------------------------- writing (issue 18)
+def test_to_json_round_trips_an_identified_arm(tmp_path):
+    """A spec with identified link properties and joint stiffnesses writes and reads back."""
+    from semiflex_pin.identification.parameters import StiffnessSection
+
+    spec = ArmSpec(
+        robot="ur5",
+        links=("upper_arm_link", "forearm_link"),
+        tip="tool0",
+        dofs="spatial",
+        sections={"forearm_link": StiffnessSection(4.4e-4, 1.3e-7, 1.25e-7, 2.6e-7)},
+        materials={"upper_arm_link": sf.Material.steel()},
+        joint_stiffness=2e4,
+        joint_stiffnesses={"elbow_joint": 1.234567891234e4},
+        wrenches=(sf.Wrench("tool0", [1.0, 2.0, 3.0], [0.0, 0.0, 0.5], "local"),),
+        payload=2.0,
+        payload_com=(0.1, 0.0, 0.02),
+        nonlinear=True,
+        segments=3,
+    )
+    arm = spec.build()
+    path = spec.to_json(tmp_path / "arm.json", arm.joint_names)
+    raw = json.loads(path.read_text())
+    assert raw["links"][1] == {
+        "name": "forearm_link",
+        "section": "props:0.00044,1.3e-07,1.25e-07,2.6e-07",
+    }
+    back = ArmSpec.from_json(path)
+    assert back.sections["forearm_link"] == spec.sections["forearm_link"]
+    assert back.joint_stiffnesses["elbow_joint"] == 1.234567891234e4
+    assert (
+        back.replace(joint_stiffness=2e4, joint_stiffnesses={"elbow_joint": 1.234567891234e4})
+        == spec
+    )
+    model = back.build().deflection_model
+    assert model.joint_stiffness.tolist() == [2e4, 2e4, 1.234567891234e4, 2e4, 2e4, 2e4]
+    with pytest.raises(sf.InvalidOptionError, match="^to_dict: joint_stiffness for every joint"):
+        spec.to_dict()
+
+
+def test_to_json_writes_the_reference_arm_as_itself(tmp_path):
+    spec = ArmSpec(joint_stiffness=3e3, sections={"link1": sf.RectangularSection(0.03, 0.02)})
+    spec = spec.replace(links=("link1", "link2"))
+    path = spec.to_json(tmp_path / "ref.json")
+    raw = json.loads(path.read_text())
+    assert raw["reference_arm"] is True and "urdf" not in raw
+    back = ArmSpec.from_json(path)
+    assert back == spec and back.is_reference
+    theta = np.radians([20.0, 30.0])
+    np.testing.assert_array_equal(
+        spec.build().tip_position(theta, 1.5), back.build().tip_position(theta, 1.5)
+    )
+    from semiflex_pin.identification.parameters import StiffnessSection
+
+    assert parse_section("props:1e-4,2e-8,3e-8,4e-8") == StiffnessSection(1e-4, 2e-8, 3e-8, 4e-8)
+    with raises_exactly(
+        sf.ModelLoadError,
+        'arm spec: "reference_arm": true is the bundled reference arm; give no "urdf" or '
+        '"robot" with it',
+    ):
+        ArmSpec.from_dict({"reference_arm": True, "robot": "ur5"})
+    with raises_exactly(
+        sf.ModelLoadError, "arm spec: 'reference_arm' must be true or false, got 1"
+    ):
+        ArmSpec.from_dict({"reference_arm": 1, "robot": "ur5"})
