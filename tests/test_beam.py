@@ -1177,6 +1177,7 @@ def test_a_planar_arm_refuses_gravity_on_urdf_bodies_off_its_plane(nonlinear):
     assert np.abs(sf.BeamModel(flat, SECTION, ALU, nonlinear=nonlinear)([0.3, 0.4], 0.0)).max() > 0
 
 
+@pytest.mark.filterwarnings("ignore::semiflex_pin.BeamRangeWarning")
 def test_a_wrench_at_a_frame_off_the_plane_is_refused_for_its_moment():
     # an in-plane force at the tool frame, 5 cm off the plane: its moment about axes in the
     # plane twists the links; a torque about the normal there is in the plane

@@ -649,6 +649,7 @@ def test_planar_ik_tries_the_other_elbow_branch():
     assert 0 < farthest < count  # both branches were needed
 
 
+@pytest.mark.filterwarnings("ignore::semiflex_pin.BeamRangeWarning")
 def test_off_plane_target_that_the_deflection_explains():
     pendulum = _double_pendulum()
     theta = np.array([0.3, 0.5])

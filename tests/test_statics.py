@@ -141,6 +141,9 @@ def test_jacobians_match_finite_differences(robot):
         assert_close(beam.jacobian(theta, payload), J, atol=0, rtol=1e-15)
 
 
+# random payloads of up to 3 kg bend the skewed arm's links a little past the linear
+# range: the test compares code paths, not the range
+@pytest.mark.filterwarnings("ignore::semiflex_pin.BeamRangeWarning")
 def test_floats_and_arrays_run_the_same_code(robot):
     # one configuration (floats, math.sin) and a chunk (arrays, np.sin): the same lines
     arm, beam = robot
