@@ -160,6 +160,8 @@ def real_number(value: object) -> float | None:
     complex number or a sequence (see :func:`real_array`). An integer too large for a
     float is None.
     """
+    if type(value) is float:  # the common case, without an array
+        return value
     arr = real_array(value)
     if arr is None or arr.ndim != 0:
         return None

@@ -234,7 +234,8 @@ def _solve_ik(
     """:func:`solve_ik` without the collection of warnings."""
     geo = geometry(arm)
     tgt = parse_target(arm, geo, target)
-    loads = tuple(w.wrench for w in bind_wrenches(arm, loads))  # checked once
+    if not (type(loads) is tuple and not loads):  # checked once (none: nothing to check)
+        loads = tuple(w.wrench for w in bind_wrenches(arm, loads))
     tol = positive(tol, "tol", "m")
     rot_tol = tol if rot_tol is None else positive(rot_tol, "rot_tol", "rad")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
