@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, TypeVar
 
 import numpy as np
@@ -212,7 +213,7 @@ class ArmLayout:
             frame_chains=chains,
         )
 
-    @property
+    @cached_property  # read on every call of the hot paths
     def deflection_shape(self) -> tuple[int, int]:
         """Shape (m, k) of a deflection array."""
         m, k = self.deflection_q_indices.shape
