@@ -340,6 +340,12 @@ class BeamModel(DeflectionModel):
         self._size = self._out_shape[0] * self._out_shape[1]
         self._theta_shape = (n,)
         self._joints = self.statics.joints
+        # where each quantity starts in the compiled statics' values: the rows (_size), the
+        # squared bound terms (m), the joint deflections (_joints), then in the Jacobian
+        # programs dε/dθ (_size·n) and dΔθ/dθ (n·n)
+        self._at_joints = self._size + m
+        self._at_jacobian = self._at_joints + self._joints
+        self._at_joint_jacobian = self._at_jacobian + self._size * n
         # the bound Σ b_i can pass the limit only if a squared term passes (limit / m)²
         self._range_floor = (BEAM_RANGE_LIMIT / max(m, 1)) ** 2
         self._validity = LinearValidity(self)
@@ -413,11 +419,11 @@ class BeamModel(DeflectionModel):
         """
         args = (theta.tolist(), payload, *self._gravity(payload), math.sin, math.cos)
         values = function(*args) if X is None else function(*args, X)
-        ranges = values[self._size : self._size + self._out_shape[0]]
+        ranges = values[self._size : self._at_joints]
         if warn and ranges and max(ranges) > self._range_floor:
             terms = np.sqrt(np.array(ranges))
             if terms.sum() > BEAM_RANGE_LIMIT:
-                width = self._size + len(ranges) + self._joints
+                width = self._at_jacobian  # rows, bound terms and Δθ
                 self._check_range(
                     terms[None], theta[None], np.array([payload]),
                     np.array([values[:width]]), body, loads,
@@ -448,8 +454,7 @@ class BeamModel(DeflectionModel):
         flagged: list[np.ndarray] = []  # rows, bound terms and Δθ of the flagged ones
         flat = out.reshape(count, int(np.prod(out.shape[1:])))
         width = flat.shape[1]
-        own = size + m + self._joints  # rows, bound terms, joint deflections
-        needed = max(start_at + width, own)  # the values to read
+        needed = max(start_at + width, self._at_jacobian)  # these, and rows, terms and Δθ
         gravity = self._gravity(payloads)
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
@@ -468,7 +473,7 @@ class BeamModel(DeflectionModel):
             if warn:
                 over = terms[:, start:stop].sum(axis=0) > BEAM_RANGE_LIMIT
                 if over.any():
-                    flagged.append(chunk[:own, over].T)
+                    flagged.append(chunk[: self._at_jacobian, over].T)
         if flagged:
             bounds = terms.sum(axis=0)
             index = np.flatnonzero(bounds > BEAM_RANGE_LIMIT)
@@ -700,9 +705,8 @@ class BeamModel(DeflectionModel):
         if self.segmented is not None:  # the implicit-function theorem at the equilibrium
             return self.segmented.jacobian(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, True)
-        start = self._size + self._out_shape[0] + self._joints
-        size = self._size * self._theta_shape[0]
-        return np.array(values[start : start + size]).reshape(self._out_shape + self._theta_shape)
+        start, stop = self._at_jacobian, self._at_joint_jacobian
+        return np.array(values[start:stop]).reshape(self._out_shape + self._theta_shape)
 
     def batch_jacobian(
         self,
@@ -718,9 +722,8 @@ class BeamModel(DeflectionModel):
         check_workers(workers)
         if self.segmented is not None:
             return self.segmented.batch_jacobian(thetas, payloads, workers, loads)
-        start = self._size + self._out_shape[0] + self._joints
         shape = self._out_shape + self._theta_shape
-        return self._batched(thetas, payloads, loads, shape, start, True)
+        return self._batched(thetas, payloads, loads, shape, self._at_jacobian, True)
 
     # ------------------------------------------------------------------ compliant joints
     def joint_deflection(
@@ -748,8 +751,7 @@ class BeamModel(DeflectionModel):
         if not self._joints:
             return super().joint_deflection(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, False, warn=False)
-        start = self._size + self._out_shape[0]
-        return np.array(values[start : start + self._joints])
+        return np.array(values[self._at_joints : self._at_jacobian])
 
     def joint_deflection_batch(
         self,
@@ -764,8 +766,9 @@ class BeamModel(DeflectionModel):
             return self.segmented.joint_deflection_batch(thetas, payloads, workers, loads)
         if not self._joints:
             return super().joint_deflection_batch(thetas, payloads, workers, loads)
-        start = self._size + self._out_shape[0]
-        return self._batched(thetas, payloads, loads, self._theta_shape, start, False, False)
+        return self._batched(
+            thetas, payloads, loads, self._theta_shape, self._at_joints, False, False
+        )
 
     def joint_jacobian(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
@@ -777,7 +780,7 @@ class BeamModel(DeflectionModel):
             return super().joint_jacobian(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, True, warn=False)
         n = self._theta_shape[0]
-        start = self._size + self._out_shape[0] + self._joints + self._size * n
+        start = self._at_joint_jacobian
         return np.array(values[start : start + n * n]).reshape(n, n)
 
     def joint_jacobian_batch(
@@ -794,8 +797,7 @@ class BeamModel(DeflectionModel):
         if not self._joints:
             return super().joint_jacobian_batch(thetas, payloads, workers, loads)
         n = self._theta_shape[0]
-        start = self._size + self._out_shape[0] + self._joints + self._size * n
-        return self._batched(thetas, payloads, loads, (n, n), start, True, False)
+        return self._batched(thetas, payloads, loads, (n, n), self._at_joint_jacobian, True, False)
 
     # ------------------------------------------------------------------ pickling
     def __setstate__(self, state: dict[str, object]) -> None:
