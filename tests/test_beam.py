@@ -789,6 +789,43 @@ def test_joint_springs_on_a_rigid_planar_2r_give_tau_over_k():
         assert abs(dtheta + two_r_torques(theta, 3.0) / k).max() > 1e-8  # not the linear Δθ
 
 
+@pytest.mark.parametrize("nonlinear", [False, True], ids=["linear", "nonlinear"])
+def test_deformation_is_the_deflection_and_the_joint_deflection_from_one_solve(nonlinear):
+    # arm.deformation = (arm.deflection, arm.joint_deflection) bit for bit, with one
+    # evaluation of the statics (linear) or one equilibrium (nonlinear) instead of two
+    arm = sf.load_reference_arm()
+    beam = arm.deflection_model
+    model = sf.BeamModel(
+        arm, beam.sections, beam.materials, nonlinear=nonlinear, joint_stiffness=2e4
+    )
+    arm.set_deflection_model(model)
+    theta = np.radians([20.0, 30.0])
+    loads = [sf.Wrench("tip", (5.0, 0.0, -20.0))]
+    for payload, extra in ((2.0, ()), (sf.Payload(1.0, com=(0.02, 0.01, 0.0)), loads)):
+        eps, dtheta = arm.deformation(theta, payload, *extra)
+        assert np.array_equal(eps, arm.deflection(theta, payload, *extra))
+        assert np.array_equal(dtheta, arm.joint_deflection(theta, payload, *extra))
+        assert abs(dtheta).max() > 1e-6  # the joints give
+        tip = arm.forward_kinematics(theta, eps, joint_deflection=dtheta)[:3, 3]
+        assert np.array_equal(arm.tip_position(theta, payload, False, *extra), tip)
+    solves = []
+    if nonlinear:
+        segmented = model.segmented
+        inner = segmented._solve
+        segmented._solve = lambda *a: solves.append(1) or inner(*a)
+    else:
+        inner = model._evaluate
+        model._evaluate = lambda *a, **k: solves.append(1) or inner(*a, **k)
+    arm.deformation(theta, 2.0)
+    arm.tip_position(theta, 2.0)
+    assert len(solves) == 2
+    # a model without compliant joints: zeros, and the deflection of one call
+    plain = sf.load_reference_arm()
+    eps, dtheta = plain.deformation(theta, 2.0)
+    assert np.array_equal(eps, plain.deflection(theta, 2.0))
+    assert np.array_equal(dtheta, np.zeros(2))
+
+
 def frame_tip_displacement(theta, payload, stiffness, elements=8):
     """Tip displacement (dx, dy) in O0 of the reference 2R as a linear planar frame [m].
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -470,7 +470,7 @@ def arm_gravity(arm: _Gravity, payload: object = 0.0) -> list[float]:
     """
     gravity: list[float] = arm.model.gravity.linear.tolist()
     plane = arm.load_plane
-    if plane is not None:
+    if plane is not None and gravity != plane.accepted_gravity[0]:
         plane.check_gravity(gravity, payload)
     return gravity
 
@@ -538,6 +538,9 @@ class LoadPlane:
     unit: tuple[float, float, float]
     tip_off_plane: bool
     body: tuple[str, float, float] | None
+    #: [the last gravity :meth:`check_gravity` found in the plane and on no body off it]:
+    #: it holds for any payload, so :func:`arm_gravity` checks a gravity once.
+    accepted_gravity: list[list[float] | None] = field(default_factory=lambda: [None])
 
     def _refuse(self, what: str, part: str, normal: NDArray[np.float64], axes: str) -> None:
         raise OutOfPlaneError(
@@ -630,6 +633,7 @@ class LoadPlane:
         size = g0 * g0 + g1 * g1 + g2 * g2
         if along * along <= PLANE_TOL**2 * size:
             if self.body is None or size == 0.0:
+                self.accepted_gravity[0] = list(gravity)
                 return
             name, mass, off = self.body
             self._refuse(

@@ -845,30 +845,46 @@ class ArmModel:
         """
         if joint_deflection is not None:
             theta = self.check_theta(theta) + self.check_joint_deflection(joint_deflection)
+        if not linearized:
+            H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
+            return H
         layout = self.layout
-        if _get_ident() == self._owner:  # this thread's q buffer and Data: no lock
-            plain, data = self._plain, self.data
-        else:
-            plain, data = self._thread_buffers()
-        q = self._plain_q(theta, deflection, linearized, plain)
+        plain = self._plain if _get_ident() == self._owner else self._thread_buffers()[0]
+        q = self._plain_q(theta, deflection, True, plain)
         if q is None:  # the checks: they raise, warn, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
-            if linearized:
-                self._warn_large(deflection)
+            self._warn_large(deflection)
             q = layout.configuration(theta, deflection)
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-        if not linearized:
-            model = self._fk_model
-            _forward_kinematics(model, data, q)
-            H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
-            return H
         if layout.plain_q:  # the compiled chain on Python floats, of q
             values = q.tolist()
         else:  # continuous joints: of θ, not q
             values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
         prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
         return prog.pose_scalar(values, by_q=layout.plain_q)
+
+    def _placement(
+        self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
+    ) -> pin.SE3:
+        """The exact pose of a frame (None: the tip's) in O0, as Pinocchio's SE3.
+
+        It is this thread's Data's (:meth:`_thread_buffers`): valid until its next call.
+        """
+        if _get_ident() == self._owner:  # this thread's q buffer and Data: no lock
+            plain, data = self._plain, self.data
+        else:
+            plain, data = self._thread_buffers()
+        q = self._plain_q(theta, deflection, False, plain)
+        if q is None:  # the checks: they raise, or return what the inputs hold
+            q = self.layout.configuration(
+                self.check_theta(theta), self.check_deflection(deflection)
+            )
+        fid = self.layout.tip_frame_id if frame is None else self.frame_id(frame)
+        model = self._fk_model
+        _forward_kinematics(model, data, q)
+        placement: pin.SE3 = _update_frame_placement(model, data, fid)
+        return placement
 
     # ------------------------------------------------------------------ deflection from load
     def set_deflection_model(self, model: DeflectionProvider | None) -> None:
@@ -938,36 +954,14 @@ class ArmModel:
             NonFiniteError: A NaN or inf in the inputs or the model output.
             ParameterError: A negative payload.
         """
-        model = self.deflection_model
-        if model is None:
-            model = self.attached_model()
-        shapes = self._shapes
-        if not (  # plain θ and a plain output skip the checks (they would return them as is)
-            type(theta) is np.ndarray
-            and theta.dtype is _FLOAT64
-            and theta.shape == shapes[0]
-            and math.isfinite(sum(theta.tolist()))
-        ):
-            theta = self.check_theta(theta)
+        model = self.attached_model()
+        theta = self._checked_theta(theta)
         if loads:
             check_takes_loads(model)
             out = model(theta, payload, loads)  # type: ignore[call-arg]
         else:
             out = model(theta, payload)
-        if (
-            type(out) is np.ndarray
-            and out.dtype is _FLOAT64
-            and out.shape == shapes[1]
-            and math.isfinite(sum(out.ravel().tolist()))
-        ):
-            return out
-        rows = ", ".join(ROW_ORDER[self.dofs])
-        return as_array(
-            out,
-            self.deflection_shape,
-            f"output of deflection model {model!r}",
-            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
-        )
+        return self._checked_rows(out, model)
 
     def joint_deflection(
         self, theta: ArrayLike, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
@@ -996,6 +990,74 @@ class ArmModel:
         if joint is None:  # a model of the bare protocol: no compliant joints
             return np.zeros(theta.shape[0])
         out = joint(theta, payload, loads) if loads else joint(theta, payload)
+        return self._checked_joints(out, model)
+
+    def deformation(
+        self, theta: ArrayLike, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`deflection` and :meth:`joint_deflection` at θ together, from one solve.
+
+        A model with compliant joints gives both from the same statics (one evaluation of
+        the linear model, one equilibrium of the nonlinear one) through its own
+        ``deformation``; a model without it is called twice.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass [kg] or :class:`Payload` at the tip frame.
+            loads: External wrenches (:class:`Wrench`).
+
+        Returns:
+            (ε (m, k) [m, rad], Δθ (n,) [rad, m]): ``forward_kinematics(theta, ε,
+            joint_deflection=Δθ)`` is the deformed arm (Δθ zeros without compliant joints).
+
+        Raises:
+            InvalidOptionError, ShapeError, NonFiniteError, ParameterError: As
+                :meth:`deflection`.
+        """
+        model = self.attached_model()
+        both = getattr(model, "deformation", None)
+        if both is None or getattr(model, "joint_stiffness", None) is None:
+            return self.deflection(theta, payload, loads), self.joint_deflection(
+                theta, payload, loads
+            )
+        theta = self._checked_theta(theta)
+        if loads:
+            check_takes_loads(model)
+            eps, dtheta = both(theta, payload, loads)
+        else:
+            eps, dtheta = both(theta, payload)
+        return self._checked_rows(eps, model), self._checked_joints(dtheta, model)
+
+    def _checked_theta(self, theta: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`check_theta`, with plain θ (float64, (n,), finite) passed as it is."""
+        if (
+            type(theta) is _NDARRAY
+            and theta.dtype is _FLOAT64
+            and theta.shape == self._shapes[0]
+            and math.isfinite(sum(theta.tolist()))
+        ):
+            return theta
+        return self.check_theta(theta)
+
+    def _checked_rows(self, out: object, model: object) -> NDArray[np.float64]:
+        """A deflection model's output as the (m, k) rows, or the error naming the model."""
+        if (
+            type(out) is _NDARRAY
+            and out.dtype is _FLOAT64
+            and out.shape == self._shapes[1]
+            and math.isfinite(sum(out.ravel().tolist()))
+        ):
+            return out
+        rows = ", ".join(ROW_ORDER[self.dofs])
+        return as_array(
+            out,
+            self.deflection_shape,
+            f"output of deflection model {model!r}",
+            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
+        )
+
+    def _checked_joints(self, out: object, model: object) -> NDArray[np.float64]:
+        """A deflection model's joint deflection as (n,), or the error naming the model."""
         return as_array(
             out,
             self._shapes[0],
@@ -1013,7 +1075,8 @@ class ArmModel:
         """Tip position in O0 with the deflections of the attached model at θ and the loads.
 
         The links bend by :meth:`deflection` and the compliant joints give by
-        :meth:`joint_deflection` (when the model has any).
+        :meth:`joint_deflection` (when the model has any; both from one solve,
+        :meth:`deformation`).
 
         Args:
             theta: Joint angles, shape (n,) [rad].
@@ -1027,12 +1090,18 @@ class ArmModel:
         Raises:
             InvalidOptionError: No deflection model attached.
         """
-        eps = self.deflection(theta, payload, loads)
-        model = self.deflection_model
-        if getattr(model, "joint_stiffness", None) is not None:
-            dtheta = self.joint_deflection(theta, payload, loads)
-            theta = self.check_theta(theta) + dtheta
-        return self.forward_kinematics(theta, eps, linearized=linearized)[:3, 3].copy()
+        model = self.attached_model()
+        if getattr(model, "joint_stiffness", None) is None:
+            eps = self.deflection(theta, payload, loads)
+            dtheta = None
+        else:
+            eps, dtheta = self.deformation(theta, payload, loads)
+        if linearized or dtheta is not None:
+            pose = self.forward_kinematics(
+                theta, eps, linearized=linearized, joint_deflection=dtheta
+            )
+            return pose[:3, 3].copy()
+        return np.array(self._placement(theta, eps, None).translation)
 
     def __repr__(self) -> str:
         skipped = f", skipped={list(self.extended.skipped)}" if self.extended.skipped else ""

@@ -307,6 +307,24 @@ class DeflectionModel(abc.ABC):
         self.check_loads(loads)
         return np.zeros(theta.shape[0])
 
+    def deformation(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The links' and the joints' deflection together: ``(self(...), joint_deflection(...))``.
+
+        This default calls both; a model that solves them together (one statics for the
+        links and the joints) overrides it to solve once.
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass hanging at the tip frame [kg], or a Payload.
+            loads: External wrenches.
+
+        Returns:
+            (ε (m, k) [m, rad], Δθ (n,) [rad, m]).
+        """
+        return self(theta, payload, loads), self.joint_deflection(theta, payload, loads)
+
     def joint_deflection_batch(
         self,
         thetas: np.ndarray,

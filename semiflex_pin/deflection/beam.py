@@ -753,6 +753,24 @@ class BeamModel(DeflectionModel):
         values, _ = self._single(theta, payload, loads, False, warn=False)
         return np.array(values[self._at_joints : self._at_jacobian])
 
+    def deformation(
+        self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`__call__` and :meth:`joint_deflection` from one statics.
+
+        One evaluation of the compiled statics (linear), or one equilibrium (nonlinear):
+        the same values as the two calls, at half the cost; warns like :meth:`__call__`.
+        Arguments and result as :meth:`DeflectionModel.deformation`.
+        """
+        if self.segmented is not None:
+            eq = self.segmented.equilibrium(theta, payload, loads)
+            return self.segmented.rows(eq.z), eq.joint_deflection.copy()
+        if not self._joints:
+            return self(theta, payload, loads), super().joint_deflection(theta, payload, loads)
+        values, _ = self._single(theta, payload, loads, False)
+        eps = np.array(values[: self._size]).reshape(self._out_shape)
+        return eps, np.array(values[self._at_joints : self._at_jacobian])
+
     def joint_deflection_batch(
         self,
         thetas: np.ndarray,

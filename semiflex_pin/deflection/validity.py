@@ -39,8 +39,7 @@ from __future__ import annotations
 import math
 import threading
 import warnings
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -81,22 +80,24 @@ MAX_CHECKS = 256
 _DEFERRED = threading.local()  # .on: this thread's checks are deferred (deferred_check)
 
 
-@contextmanager
-def deferred_check() -> Iterator[None]:
+class deferred_check:  # noqa: N801 (a context manager, used as a function)
     """Within it, this thread's evaluations flag by the cheap bound alone, with no solve.
 
     For a caller that evaluates the model many times and checks once at its result
     (``solve_ik`` re-evaluates at its solution, outside the context, where an iterate
     was flagged): a configuration whose bound passes the limit gets a BeamRangeWarning
     that says it was not measured, instead of the nonlinear solve. Nests; other threads
-    are not affected.
+    are not affected. (A class, not a generator: it is entered on every IK solve.)
     """
-    previous = getattr(_DEFERRED, "on", False)
-    _DEFERRED.on = True
-    try:
-        yield
-    finally:
-        _DEFERRED.on = previous
+
+    __slots__ = ("_previous",)
+
+    def __enter__(self) -> None:
+        self._previous = getattr(_DEFERRED, "on", False)
+        _DEFERRED.on = True
+
+    def __exit__(self, *exc: object) -> None:
+        _DEFERRED.on = self._previous
 
 
 def fallback(terms: np.ndarray) -> float:

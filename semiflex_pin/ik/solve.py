@@ -312,11 +312,8 @@ def _solve_ik(
 
             def explained(run: Run) -> bool:
                 # the rigid optimum misses by no more than the deflection moves the tip there
-                eps = arm.deflection(run.theta, payload, loads)
-                moved = run.theta
-                if joints:
-                    moved = run.theta + arm.joint_deflection(run.theta, payload, loads)
-                bent = rigid_problem(moved, eps)[0]
+                eps, dtheta = arm.deformation(run.theta, payload, loads)
+                bent = rigid_problem(run.theta + dtheta, eps)[0]
                 straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
                 return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
 
@@ -550,6 +547,5 @@ def tip_error(
         t = np.append(as_array(target, (2,), "target", " [m], position (x, y) in O0"), 0.0)
     else:
         t = as_array(target, (3,), "target", " [m], position in O0")
-    eps = arm.deflection(theta, payload, loads)
-    dtheta = arm.joint_deflection(theta, payload, loads)
+    eps, dtheta = arm.deformation(theta, payload, loads)
     return arm.forward_kinematics(theta, eps, joint_deflection=dtheta)[:3, 3] - t

@@ -411,23 +411,20 @@ class Solver:
         if self.model is None:
             return self.zero
         payload, loads = self.payload, self.loads
+        if self.joints:  # one statics for both
+            eps, dtheta = self.arm.deformation(theta, payload, loads)
+            return np.concatenate([eps.ravel(), dtheta])
         if loads:  # the arm's checked call: it refuses a model that takes no loads
-            eps = self.arm.deflection(theta, payload, loads)
-        else:
-            eps = self.model(theta, payload)
-            if type(eps) is not np.ndarray or eps.shape != self.arm.deflection_shape:
-                eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
-        if not self.joints:
-            return eps  # a NaN shows in the residual: see _not_finite
-        dtheta = self.arm.joint_deflection(theta, payload, loads)
-        return np.concatenate([eps.ravel(), dtheta])
+            return self.arm.deflection(theta, payload, loads)
+        eps = self.model(theta, payload)
+        if type(eps) is not np.ndarray or eps.shape != self.shape:
+            eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
+        return eps  # a NaN shows in the residual: see _not_finite
 
     def _not_finite(self, theta: np.ndarray) -> NonFiniteError:
         """The error for a non-finite residual: the deflection model's own if it is the cause."""
         if self.model is not None:  # raises NonFiniteError for a NaN output
-            self.arm.deflection(theta, self.payload, self.loads)
-            if self.joints:
-                self.arm.joint_deflection(theta, self.payload, self.loads)
+            self.arm.deformation(theta, self.payload, self.loads)
         return NonFiniteError(f"the tip residual is not finite at theta={theta.tolist()}")
 
     def _clip(self, theta: np.ndarray) -> np.ndarray:

@@ -422,15 +422,17 @@ def total_jacobian(
         ParameterError: A negative payload.
     """
     theta = arm.check_theta(theta)
-    deflection = arm.deflection(theta, payload, loads)  # raises when no model is attached
-    model = arm.attached_model()
+    model = arm.attached_model()  # raises when no model is attached
+    joints = getattr(model, "joint_stiffness", None) is not None
+    at = theta
+    if joints:
+        deflection, dtheta = arm.deformation(theta, payload, loads)
+        at = theta + dtheta
+    else:
+        deflection = arm.deflection(theta, payload, loads)
     extra = (loads,) if loads else ()
     D = np.asarray(model.jacobian(theta, payload, *extra), dtype=float)
     n = theta.shape[0]
-    at = theta
-    joints = getattr(model, "joint_stiffness", None) is not None
-    if joints:
-        at = theta + arm.joint_deflection(theta, payload, loads)
     Jt, Je = frame_jacobians(arm, at, deflection, linearized=linearized, frame=frame)
     J: NDArray[np.float64] = Jt + Je.reshape(6, -1) @ D.reshape(-1, n)
     if joints:
