@@ -1052,3 +1052,22 @@ def test_the_compensating_ik_of_a_planar_arm_refuses_loads_out_of_its_plane():
                 call()
             assert str(info.value) == message
     assert arm.solve_ik(target, 1.0, loads=[sf.Wrench("tip", (0, 0, -50))]).reached
+
+
+def test_the_minimum_norm_step_of_a_redundant_position_target_is_lstsq():
+    # J·δ = −r for a (3, n) J, n > 3: the cofactor solve of J·Jᵀ gives numpy's lstsq
+    # (the minimum-norm solution) to round-off, and hands a near-singular J to lstsq
+    from semiflex_pin.ik.solver import MIN_NORM_DET, min_norm_step
+
+    rng = np.random.default_rng(7)
+    for n in (4, 6, 9):
+        J, r = rng.normal(size=(3, n)), rng.normal(size=3)
+        expected = -np.linalg.lstsq(J, r, rcond=None)[0]
+        step = min_norm_step(J, r)
+        assert step is not None
+        assert np.allclose(step, expected, rtol=1e-12, atol=1e-14)
+        assert np.allclose(J @ step, -r, rtol=0, atol=1e-13)
+    J = rng.normal(size=(3, 6))
+    J[2] = J[0] + 1e-7 * J[1]  # det(J·Jᵀ)/its diagonal ~ 1e-14: refused, lstsq's step
+    assert min_norm_step(J, r) is None
+    assert MIN_NORM_DET == 1e-10

@@ -194,7 +194,7 @@ class Problem:
             J = pin.computeFrameJacobian(arm.model, kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
             pw = kin.data.oMf[self.fid].translation
             self._last = pw.copy()
-            Jp = self.BR0 @ J[:3, self.cols]
+            Jp = self.BR0.dot(J[:3].take(self.cols, axis=1))
             n = self.n
             return self.BR0 @ pw + self.offset, Jp[:, :n], Jp[:, n:]
         if self.linearized:
@@ -267,10 +267,41 @@ def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
             if s[-1] <= 1e-13 * s[0]:
                 return None
             return -np.linalg.solve(J, r)
+        if d == 3 and n > 3:
+            step = min_norm_step(J, r)
+            if step is not None:
+                return step
         return -np.linalg.lstsq(J, r, rcond=None)[0]
     A = J.T @ J
     A[np.diag_indices(n)] += lam
     return -np.linalg.solve(A, J.T @ r)
+
+
+#: Smallest det(J·Jᵀ)/(its diagonal's product) that :func:`min_norm_step` takes (about
+#: cond(J) <= 1e5); below it the SVD of ``lstsq`` gives the step.
+MIN_NORM_DET = 1e-10
+
+
+def min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray | None:
+    """The minimum-norm δ of J·δ = −r for a (3, n) J of full row rank: −Jᵀ·(J·Jᵀ)⁻¹·r.
+
+    The 3×3 system is solved by its cofactors on Python floats (the step of a
+    position target on a redundant arm: ``lstsq``'s SVD costs 6× more). None when J·Jᵀ is
+    near singular (:data:`MIN_NORM_DET`).
+    """
+    (a, b, c), (_, e, f), (_, _, i) = J.dot(J.T).tolist()
+    A, B, C = e * i - f * f, c * f - b * i, b * f - c * e  # cofactors (symmetric)
+    E, F, K = a * i - c * c, b * c - a * f, a * e - b * b
+    det = a * A + b * B + c * C
+    if not det > MIN_NORM_DET * a * e * i:  # also NaN
+        return None
+    r0, r1, r2 = r.tolist()
+    y = np.array(
+        [(A * r0 + B * r1 + C * r2) / det, (B * r0 + E * r1 + F * r2) / det,
+         (C * r0 + F * r1 + K * r2) / det]
+    )  # fmt: skip
+    step: np.ndarray = -J.T.dot(y)
+    return step
 
 
 def _damped_step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
