@@ -392,6 +392,9 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     say("compensated IK")
     figures.append(_ik_figure(arm, rng, repeats))
 
+    say("ur5")
+    figures += _ur5_figures(repeats)
+
     say("nonlinear beams")
     figures += _nonlinear_figures(size, repeats)
 
@@ -448,6 +451,110 @@ def _ik_figure(arm: FlexibleArm, rng: np.random.Generator, repeats: int) -> Figu
     if failures:
         note += f"; {failures} did not converge"
     return _figure(name, per * 1e6, "us", "value", None, "<=", 200, note)
+
+
+#: Flexible links of the bench's ur5 (example-robot-data) and their aluminium tubes
+#: (outer diameter, wall [m]); segments of its nonlinear IK figure.
+UR5_LINKS = {"upper_arm_link": (0.06, 0.003), "forearm_link": (0.05, 0.003)}
+UR5_SEGMENTS = 4
+
+
+def ur5_urdf() -> str:
+    """Path of example-robot-data's ur5 URDF."""
+    import example_robot_data
+
+    path: str = example_robot_data.load("ur5").urdf
+    return path
+
+
+def bench_ur5(nonlinear: bool = False) -> FlexibleArm:
+    """The bench's ur5: example-robot-data's, upper arm and forearm aluminium tubes.
+
+    Args:
+        nonlinear: Attach the nonlinear beam model at :data:`UR5_SEGMENTS` segments.
+    """
+    from .arm import FlexibleArm
+    from .deflection import BeamModel, Material, TubeSection
+
+    arm = FlexibleArm.from_urdf(
+        ur5_urdf(), flexible_links=list(UR5_LINKS), dofs="spatial", tip_frame="tool0"
+    )
+    sections = {name: TubeSection(d, t) for name, (d, t) in UR5_LINKS.items()}
+    arm.set_deflection_model(
+        BeamModel(arm, sections, Material.aluminium(), nonlinear=nonlinear, segments=UR5_SEGMENTS)
+    )
+    return arm
+
+
+def _ur5_figures(repeats: int) -> list[Figure]:
+    """ur5: linearised FK against exact, and compensated IK against bare Pinocchio FK."""
+    import pinocchio as pin
+
+    from .core import find_frame
+
+    arm = bench_ur5()
+    rng = np.random.default_rng(5)
+    theta = rng.uniform(-1.0, 1.0, 6)
+    payload = 1.0
+    eps = arm.deflection(theta, payload)
+    model = pin.buildModelFromUrdf(ur5_urdf())
+    data, fid = model.createData(), find_frame(model, arm.tip_frame)
+
+    def bare() -> NDArray[np.float64]:
+        pin.forwardKinematics(model, data, theta)
+        return pin.updateFramePlacement(model, data, fid).homogeneous
+
+    t_bare = _per_call(bare, repeats)
+    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
+    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    targets = [arm.tip_position(t, payload) for t in rng.uniform(-1.0, 1.0, (10, 6))]
+
+    def solve(on: FlexibleArm) -> Callable[[], None]:
+        def run() -> None:
+            for target in targets:
+                on.solve_ik(target, payload=payload, tol=1e-10, raise_on_failure=False)
+
+        return run
+
+    t_ik = _per_call(solve(arm), repeats) / len(targets)
+    nonlinear = bench_ur5(nonlinear=True)
+    t_nl = _per_call(solve(nonlinear), min(repeats, 3)) / len(targets)
+    bare_note = (
+        f"bare Pinocchio FK of the plain ur5 (FK + tool0 + .homogeneous): {t_bare * 1e6:.2f} us"
+    )
+    return [
+        _figure(
+            "ur5: single linearised FK call",
+            t_lin * 1e6,
+            "us",
+            "linearised / exact",
+            t_lin / t_exact,
+            "<=",
+            2,
+            f"exact {t_exact * 1e6:.2f} us = {t_exact / t_bare:.2f} x bare; {bare_note}",
+        ),
+        _figure(
+            "ur5: compensated IK, 1e-10 m",
+            t_ik * 1e6,
+            "us",
+            "IK / bare Pinocchio FK",
+            t_ik / t_bare,
+            "<=",
+            100,
+            f"{len(targets)} position targets from random θ, payload {payload:g} kg; {bare_note}",
+        ),
+        _figure(
+            f"ur5: compensated IK, nonlinear k = {UR5_SEGMENTS}",
+            t_nl * 1e3,
+            "ms",
+            "value",
+            None,
+            "<=",
+            1,
+            f"the same targets, BeamModel(nonlinear=True, segments={UR5_SEGMENTS}): "
+            f"{t_nl / t_bare:.0f} x bare",
+        ),
+    ]
 
 
 #: Configurations of the nonlinear figures at the default ``--size`` (10⁶): the paper's

@@ -20,6 +20,9 @@ NAMES = (
     "single deflection model + exact FK (tip_position)",
     "batch deflection model + exact FK (tip_position_batch)",
     "compensated IK, planar arm, 1e-10 m",
+    "ur5: single linearised FK call",
+    "ur5: compensated IK, 1e-10 m",
+    "ur5: compensated IK, nonlinear k = 4",
     "nonlinear beam, reference arm, k = 8, per configuration",
     "nonlinear cantilever, alpha = 5, k = 32",
     "nonlinear beam batch, workers=2 vs 1, 16 configurations",
@@ -31,7 +34,7 @@ NAMES = (
     "peak memory, forward_kinematics_batch of 2,000 configurations",
 )
 TARGETS = (
-    *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200"),
+    *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2", "<= 100", "<= 1"),
     *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50", "<= 1", "<= 10", "<= 2000"),
     "(information)",
 )
