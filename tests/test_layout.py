@@ -136,4 +136,4 @@ def test_build_refuses_a_moving_base(arm):
     with raises_exactly(
         sf.TopologyError, "base frame 'link1' is moved by a joint; it must be fixed"
     ):
-        ArmLayout.build(arm.model, arm.model.createData(), moved, arm.frame_id)
+        ArmLayout.build(arm.model, moved, arm.frame_id)

@@ -2,7 +2,9 @@
 
 :class:`ArmModel` (names, frames, configuration, single forward kinematics, the attached
 deflection model) is what the layers above take; :class:`ArmLayout` its immutable index
-maps and the one per-arm cache. The compiled chain of a frame, shared by the single
+maps and the one per-arm cache; :mod:`.pinocchio_data` the one seam between the
+arm's kinematics and Pinocchio's ``Data`` (at most one per model and thread, none for a
+large model). The compiled chain of a frame, shared by the single
 linearised FK and the batch kinematics, is internal machinery (``core.chain``, re-exported
 here for the layers above; not part of the public API).
 """
@@ -24,8 +26,19 @@ from .loads import (
     planar_payload,
 )
 from .model import LINEARIZATION_WARN_ANGLE, ArmModel, DeflectionProvider
+from .pinocchio_data import (
+    DATA_LIMIT,
+    Placements,
+    aligned_frame_jacobian,
+    frame_placement,
+    joint_twists,
+    new_data,
+    placements,
+    uses_data,
+)
 
 __all__ = [
+    "DATA_LIMIT",
     "LINEARIZATION_WARN_ANGLE",
     "PLANAR_TOL",
     "PLANE_TOL",
@@ -37,16 +50,23 @@ __all__ = [
     "EXPRESSED",
     "LoadPlane",
     "Payload",
+    "Placements",
     "Work",
     "Wrench",
+    "aligned_frame_jacobian",
     "arm_gravity",
     "as_payload",
     "batch_payloads",
     "bind_wrenches",
     "find_frame",
+    "frame_placement",
     "frame_program",
+    "joint_twists",
     "load_plane",
     "linearized_block",
+    "new_data",
+    "placements",
     "planar_payload",
     "program",
+    "uses_data",
 ]

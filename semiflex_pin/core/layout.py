@@ -142,15 +142,13 @@ class ArmLayout:
     def build(
         cls,
         model: pin.Model,
-        data: pin.Data,
         extended: ExtendedURDF,
         frame_id: Callable[[str], int],
     ) -> ArmLayout:
-        """The layout of an extended model.
+        """The layout of an extended model (no Pinocchio ``Data`` needed).
 
         Args:
             model: The Pinocchio model built from ``extended``.
-            data: A Pinocchio data of ``model`` (its frame placements are overwritten).
             extended: The extended URDF.
             frame_id: The arm's name resolver (see :func:`find_frame`).
 
@@ -170,8 +168,9 @@ class ArmLayout:
                 f"base frame {extended.base_link!r} is moved by a joint; it must be fixed"
             )
         neutral = pin.neutral(model)
-        pin.framesForwardKinematics(model, data, neutral)
-        base_inverse = data.oMf[base_id].inverse()
+        # the base frame hangs on the universe: its placement is the one in the world
+        # (Pinocchio's oMf = oMi[0]·placement, oMi[0] the identity)
+        base_inverse = (pin.SE3.Identity() * model.frames[base_id].placement).inverse()
         base_h = base_inverse.homogeneous.copy()
         base_h.flags.writeable = False
         neutral.flags.writeable = False

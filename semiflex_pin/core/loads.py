@@ -37,6 +37,7 @@ from ..exceptions import OutOfPlaneError, ParameterError, ShapeError, UnknownNam
 from ..urdf import ROW_ORDER, ExtendedURDF
 from ..validation import as_array, check_payload, check_payloads, is_numeric
 from .layout import ArmLayout
+from .pinocchio_data import placements
 
 __all__ = [
     "EXPRESSED",
@@ -676,6 +677,8 @@ class _Arm(Protocol):
 
     def frame_id(self, name: str) -> int: ...  # noqa: D102
 
+    def thread_data(self) -> pin.Data | None: ...  # noqa: D102
+
 
 def load_plane(arm: _Arm) -> LoadPlane | None:
     """The plane of a planar arm whose loads must lie in it, or None (nothing to check).
@@ -693,8 +696,7 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
     if arm.dofs != "planar" or not layout.ideal_frame_ids:
         return None
     model = arm.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, layout.neutral)
+    data = placements(model, layout.neutral, arm.thread_data())  # the arm's Data, if any
     first = data.oMf[layout.ideal_frame_ids[0]]
     normal = np.array(first.rotation[:, 2])
     origin = np.array(first.translation)

@@ -17,13 +17,19 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import InvalidOptionError, LinearizationWarning, ModelLoadError
-from ..threads import state_without
+from ..exceptions import (
+    InvalidOptionError,
+    LinearizationWarning,
+    ModelLoadError,
+    UnsupportedJointError,
+)
+from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric
 from .chain import ChainProgram
 from .layout import ArmLayout, find_frame
 from .loads import LoadPlane, Payload, Wrench, load_plane
+from .pinocchio_data import frame_placement, new_data, uses_data
 
 __all__ = [
     "LINEARIZATION_WARN_ANGLE",
@@ -166,10 +172,15 @@ class ArmModel:
 
     Attributes:
         model: Pinocchio model of the extended robot (actuated plus virtual joints).
-        data: Pinocchio data of :attr:`model`, holding the last exact forward kinematics
-            made in the thread that built (or unpickled) the arm (its placements in O0:
+        data: Pinocchio data of :attr:`model` (a property, made on first use): the Data of
+            the thread that built (or unpickled) the arm (:meth:`thread_data`), holding the
+            last exact forward kinematics made in that thread (its placements in O0:
             :meth:`forward_kinematics` runs the model with the base transform folded into
-            the placements on the universe); other threads use their own.
+            the placements on the universe) or the last Jacobian (in the world); other
+            threads use their own. A Data costs about 33 B·nv³: the arm's own calls on a
+            model above :data:`~semiflex_pin.core.pinocchio_data.DATA_LIMIT` (128 MiB, nv
+            > 161) run without one, and reading ``data`` on such a model allocates it,
+            after the memory budget's check.
         extended: The extended URDF and where each deflection block sits.
         layout: Index maps, frame ids, base transform, chains and the per-arm cache
             (:class:`~semiflex_pin.core.ArmLayout`).
@@ -214,14 +225,16 @@ class ArmModel:
                 raise ModelLoadError(f"Pinocchio cannot build the model: {err2}") from err2
             self._xml, self.independent_mimic_joints = xml, off_chain
             logger.info("mimic joints off the chain built as independent: %s", off_chain)
-        self.data: pin.Data = self.model.createData()
+        self._data: pin.Data | None = None  # made on first use (the data property)
+        #: The model's Data is small enough for the arm's calls to use (uses_data).
+        self._uses_data = uses_data(self.model)
         self._package_dirs = (
             [str(p) for p in package_dirs]
             if package_dirs is not None
             else default_package_dirs(extended.source)
         )
         self._frame_ids: dict[str, int] = {}  # names resolved by frame_id
-        self.layout: ArmLayout = ArmLayout.build(self.model, self.data, extended, self.frame_id)
+        self.layout: ArmLayout = ArmLayout.build(self.model, extended, self.frame_id)
         self.deflection_model: DeflectionProvider | None = None
         # the cheap validator of forward_kinematics (_plain_q); deflection reads the shapes
         layout = self.layout
@@ -246,6 +259,47 @@ class ArmModel:
         """
         self._owner = _get_ident()
         self._local = threading.local()
+        self._lock = new_lock()  # held while the owner's Data is made
+
+    @property
+    def data(self) -> pin.Data:
+        """The Pinocchio data of :attr:`model` of the thread that built the arm.
+
+        Made on first use, after the memory budget's check (see the class docstring).
+
+        Raises:
+            MemoryBudgetError: A Data of this model above the memory budget.
+        """
+        data = self._data
+        if data is None:
+            with self._lock:
+                data = self._data
+                if data is None:
+                    data = self._data = new_data(self.model, "arm.data")
+        return data
+
+    def thread_data(self) -> pin.Data | None:
+        """The calling thread's Pinocchio data of :attr:`model`, None for a large model.
+
+        The one Data per model and thread that the arm's calls share (the single FK, the
+        Jacobians, the IK, the set-up of the deflection models): :attr:`data` in the thread
+        that built the arm, a Data of its own in any other thread (made at its first use).
+        None when the model's Data would exceed
+        :data:`~semiflex_pin.core.pinocchio_data.DATA_LIMIT`: the calls then run without
+        one (:mod:`semiflex_pin.core.pinocchio_data`). A call that reads the Data after a
+        Pinocchio call of its own reads it before any other call of this thread writes it.
+
+        Returns:
+            The Data, or None.
+
+        Raises:
+            MemoryBudgetError: A Data of this model above the memory budget.
+        """
+        if not self._uses_data:
+            return None
+        if _get_ident() == self._owner:
+            return self.data
+        return self._thread_buffers()[1]
 
     def _plain_inputs(self, q: NDArray[np.float64]) -> _Plain | None:
         """What _plain_q needs, None when θ is not in q as it is (continuous joints).
@@ -257,16 +311,21 @@ class ArmModel:
             return None
         return (*self._shapes, q, layout.theta_q_indices, layout.deflection_q_indices, q.data)
 
-    def _thread_buffers(self) -> tuple[_Plain | None, pin.Data]:
-        """The calling thread's q buffer inputs and Data (:meth:`_own_thread`)."""
+    def _thread_buffers(self) -> tuple[_Plain | None, pin.Data | None]:
+        """The calling thread's q buffer inputs and Data (:meth:`_own_thread`).
+
+        The Data is None in the owner thread before its first use, and in every thread for
+        a model that runs without one (:meth:`thread_data`).
+        """
         if _get_ident() == self._owner:
-            return self._plain, self.data
+            return self._plain, self._data
         local = self._local  # another thread: its own pair
         try:
-            found: tuple[_Plain | None, pin.Data] = local.buffers
+            found: tuple[_Plain | None, pin.Data | None] = local.buffers
         except AttributeError:
             q = self.layout.neutral.copy()
-            found = local.buffers = (self._plain_inputs(q), self._fk_model.createData())
+            data = new_data(self.model, "a thread's Data") if self._uses_data else None
+            found = local.buffers = (self._plain_inputs(q), data)
         return found
 
     # ------------------------------------------------------------------ pickling
@@ -283,7 +342,8 @@ class ArmModel:
             self,
             "_owner",
             "_local",
-            "data",
+            "_lock",
+            "_data",
             "_plain",
             "visual_model",
             "collision_model",
@@ -294,7 +354,7 @@ class ArmModel:
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled arm: its Pinocchio model built again, its own Data.
+        """Restore a pickled arm: its Pinocchio model built again (its Data on first use).
 
         Only this object's own state is used here (its deflection model may not be
         restored yet when a pickle holds both).
@@ -305,7 +365,7 @@ class ArmModel:
         self.model.gravity = pin.Motion(np.asarray(gravity))
         layout = self.layout
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
-        self.data = self.model.createData()
+        self._data = None
         self._plain = self._plain_inputs(self._qbuf)
         self._own_thread()
 
@@ -847,7 +907,7 @@ class ArmModel:
             theta = self.check_theta(theta) + self.check_joint_deflection(joint_deflection)
         layout = self.layout
         if _get_ident() == self._owner:  # this thread's q buffer and Data: no lock
-            plain, data = self._plain, self.data
+            plain, data = self._plain, self._data
         else:
             plain, data = self._thread_buffers()
         q = self._plain_q(theta, deflection, linearized, plain)
@@ -859,6 +919,10 @@ class ArmModel:
             q = layout.configuration(theta, deflection)
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
         if not linearized:
+            if data is None:  # the owner's first call, or a model without a Data
+                data = self.thread_data()
+                if data is None:
+                    return self._pose_without_data(q, theta, deflection, fid)
             model = self._fk_model
             _forward_kinematics(model, data, q)
             H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
@@ -869,6 +933,36 @@ class ArmModel:
             values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
         prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
         return prog.pose_scalar(values, by_q=layout.plain_q)
+
+    def _exact_chain(self, fid: int) -> tuple[ChainProgram | None]:
+        """The exact compiled chain of frame ``fid``, in a tuple; (None,) where it has none.
+
+        A chain with a joint the compiled chain does not take (a mimic joint on it) has none.
+        """
+        try:
+            return (ChainProgram(self.model, self.layout, fid, False),)
+        except UnsupportedJointError:
+            return (None,)
+
+    def _pose_without_data(
+        self, q: NDArray[np.float64], theta: object, deflection: object, fid: int
+    ) -> NDArray[np.float64]:
+        """The exact pose of frame ``fid`` in O0 of a model that runs without a Data.
+
+        Its exact compiled chain (:class:`~semiflex_pin.core.ChainProgram`, equal to
+        Pinocchio's forward kinematics to round-off), or where it has none the recursion of
+        :func:`~semiflex_pin.core.pinocchio_data.frame_placement` on the model in O0.
+        Arguments as in :meth:`forward_kinematics` once checked: ``q`` the configuration,
+        θ and ε the checked inputs where ``q`` is not plain.
+        """
+        layout = self.layout
+        (prog,) = layout.memo(("chain", fid, "exact pose"), self._exact_chain, fid)
+        if prog is None:
+            return frame_placement(self._fk_model, q, fid).homogeneous.copy()
+        if layout.plain_q:
+            return prog.pose_scalar(q.tolist(), by_q=True)
+        values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
+        return prog.pose_scalar(values)
 
     # ------------------------------------------------------------------ deflection from load
     def set_deflection_model(self, model: DeflectionProvider | None) -> None:

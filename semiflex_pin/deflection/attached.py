@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from ..exceptions import ParameterError
 
 if TYPE_CHECKING:
-    from ..core import ArmModel
+    from ..core import ArmModel, Placements
 
 __all__ = [
     "INERTIA_MATCH",
@@ -121,7 +121,7 @@ def frame_links(model: pin.Model) -> list[str | None]:
 
 
 def link_attachments(
-    arm: ArmModel, data: pin.Data, moving: Collection[str]
+    arm: ArmModel, data: Placements, moving: Collection[str]
 ) -> list[LinkAttachments]:
     """The links and bodies rigidly on each flexible link before its O_i^I, and its branches.
 
@@ -131,8 +131,8 @@ def link_attachments(
 
     Args:
         arm: The arm.
-        data: A data of ``arm.model`` after ``pin.framesForwardKinematics`` at
-            ``arm.layout.neutral``.
+        data: The placements of ``arm.model`` at ``arm.layout.neutral``
+            (:func:`~semiflex_pin.core.placements`).
         moving: Names of the joints that move with θ (actuated, and mimic joints that
             follow them).
 
@@ -180,12 +180,13 @@ def link_attachments(
     return out
 
 
-def check_merged_inertias(arm: ArmModel, data: pin.Data, joints: Collection[int]) -> None:
+def check_merged_inertias(arm: ArmModel, data: Placements, joints: Collection[int]) -> None:
     """Check that the URDF inertials of each joint's links sum to Pinocchio's merged one.
 
     Args:
         arm: The arm.
-        data: A data of ``arm.model`` after ``pin.framesForwardKinematics`` at neutral.
+        data: The placements of ``arm.model`` at neutral (not read: the inertias are
+            compared in each joint's frame).
         joints: The Pinocchio joint ids to check.
 
     Raises:

@@ -8,9 +8,9 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..core import placements
 from ..core.loads import (
     Payload,
     Wrench,
@@ -239,10 +239,10 @@ class BeamModel(DeflectionModel):
     def _setup(self) -> None:
         arm = self.arm
         model = arm.model
-        data = model.createData()
+        # the placements at θ = 0, once: on the thread's Data of the arm (None: a large
+        # model, without one)
+        data = placements(model, arm.layout.neutral, arm.thread_data())
         n = len(arm.joint_names)
-        pin.forwardKinematics(model, data, arm.layout.neutral)
-        pin.updateFramePlacements(model, data)
         infos = arm.extended.flexible
         m = len(infos)
         first_virtual = [model.getJointId(info.joints[0]) for info in infos]
@@ -335,6 +335,7 @@ class BeamModel(DeflectionModel):
             None if stiffness is None else 1.0 / stiffness,
             beam_points,
             branch_points,
+            data,
         )
         self._out_shape = (m, len(self._rows))
         self._size = self._out_shape[0] * self._out_shape[1]

@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ..core import ArmLayout
+from ..core import ArmLayout, Placements, placements
 
 __all__ = [
     "PLAIN",
@@ -288,7 +288,7 @@ class MovingJoint:
     multiplier: float
 
 
-def moving_joints(model: pin.Model, layout: ArmLayout, data: pin.Data) -> list[MovingJoint]:
+def moving_joints(model: pin.Model, layout: ArmLayout, placed: Placements) -> list[MovingJoint]:
     """The joints of ``model`` that move with θ, parents first (see :class:`MovingJoint`).
 
     An actuated joint moves with its own θ, a mimic joint with the θ of the joint it follows
@@ -298,8 +298,8 @@ def moving_joints(model: pin.Model, layout: ArmLayout, data: pin.Data) -> list[M
     Args:
         model: The arm's Pinocchio model.
         layout: Its layout.
-        data: A data of ``model`` after ``pin.forwardKinematics`` at ``layout.neutral``
-            (θ = 0, zero deflection).
+        placed: The placements of ``model`` at ``layout.neutral`` (θ = 0, zero deflection):
+            :func:`~semiflex_pin.core.placements`, or a Data after ``pin.forwardKinematics``.
     """
     q0 = layout.neutral
     column = {int(q): k for k, q in enumerate(layout.theta_q_indices)}
@@ -323,8 +323,8 @@ def moving_joints(model: pin.Model, layout: ArmLayout, data: pin.Data) -> list[M
         parent = int(model.parents[j])
         while parent > 0 and parent not in index:
             parent = int(model.parents[parent])
-        above = data.oMi[parent] if parent > 0 else pin.SE3.Identity()
-        rel = above.actInv(data.oMi[j])
+        above = placed.oMi[parent] if parent > 0 else pin.SE3.Identity()
+        rel = above.actInv(placed.oMi[j])
         index[j] = len(out)
         out.append(
             MovingJoint(
@@ -453,6 +453,7 @@ class Statics:
         joint_compliance: NDArray[np.float64] | None = None,
         beam_points: Mapping[int, BeamPoint] | None = None,
         branch_points: Mapping[int, BeamPoint] | None = None,
+        placed: Placements | None = None,
     ) -> None:
         """Compile the statics of ``model``.
 
@@ -474,6 +475,9 @@ class Statics:
             branch_points: The joints that move with θ and hang off a flexible link before
                 its O_i^I, by Pinocchio joint id, each with the compliance at its origin:
                 the weight and the wrenches of its subtree, at θ, load the link there.
+            placed: The placements of ``model`` at ``layout.neutral``, where every program
+                is recorded from (the arm's, :func:`~semiflex_pin.core.placements`); None:
+                computed here, without a Pinocchio Data.
         """
         self._args = (  # copies: every program is recorded from them at its first use
             pin.Model(model),
@@ -486,6 +490,7 @@ class Statics:
             None if joint_compliance is None else np.array(joint_compliance, dtype=float),
             dict(beam_points or {}),
             dict(branch_points or {}),
+            placements(model, layout.neutral, None) if placed is None else placed,
         )
         self.shape = (len(self._args[2]), len(self._args[6]))
         self.joints = 0 if joint_compliance is None else len(layout.theta_q_indices)
@@ -540,12 +545,10 @@ class Statics:
             joint_compliance,
             beam_points,
             branch_points,
+            data,  # the placements at neutral (a Data's oMi and oMf)
         ) = self._args
         body, wrench_keys = signature
-        data = model.createData()
         n = len(layout.theta_q_indices)
-        pin.forwardKinematics(model, data, layout.neutral)
-        pin.updateFramePlacements(model, data)
         joints = moving_joints(model, layout, data)
         index = {mj.joint_id: a for a, mj in enumerate(joints)}
 

@@ -82,9 +82,6 @@ class _PlanarConstants:
     cols: NDArray[np.intp]
     P0: NDArray[np.float64]
     BR0_rows: list[list[float]]
-    #: The tip's position, a numpy view of Pinocchio's data of the Jacobians (the IK tests
-    #: compare every solution with an independent FK: a binding that returned copies fails).
-    translation: NDArray[np.float64]
 
     @classmethod
     def of(cls, arm: ArmModel, kin: JacobianData, B: NDArray[np.float64]) -> _PlanarConstants:
@@ -100,7 +97,6 @@ class _PlanarConstants:
             cols=np.concatenate([kin.theta_v, kin.defl_v]),
             P0=P0,
             BR0_rows=BR0.tolist(),
-            translation=kin.data.oMf[arm.layout.tip_frame_id].translation,
         )
 
 
@@ -140,7 +136,9 @@ class Problem:
         else:
             self.rows = 2 if basis is None else basis.shape[0]
         # θ is q when no joint is continuous (no cos/sin pairs): the lean path applies
-        self.lean = self.planar and not linearized and not geo.continuous
+        #: The thread's Pinocchio data of the arm (None: a large model, without one).
+        self.data = data = arm.thread_data()
+        self.lean = self.planar and not linearized and not geo.continuous and data is not None
         layout = arm.layout
         self.q0 = layout.neutral
         self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
@@ -160,7 +158,10 @@ class Problem:
             self.P0, self.BR0_rows = const.P0, const.BR0_rows
             self.offset = const.base_offset - B @ target.position
             self.offset_rows = self.offset.tolist()
-            self.translation = const.translation
+            if data is not None:
+                #: The tip's position, a numpy view of the thread's Data (the IK tests compare
+                #: every solution with an independent FK: a binding that returned copies fails).
+                self.translation = data.oMf[self.fid].translation
         self._last = np.zeros(3)
 
     def split(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -191,8 +192,8 @@ class Problem:
             q = self.q0.copy()
             q[self.theta_q] = theta
             q[self.defl_q] = eps
-            J = pin.computeFrameJacobian(arm.model, kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
-            pw = kin.data.oMf[self.fid].translation
+            J = pin.computeFrameJacobian(arm.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
+            pw = self.data.oMf[self.fid].translation
             self._last = pw.copy()
             Jp = self.BR0 @ J[:3, self.cols]
             n = self.n
@@ -234,7 +235,7 @@ class Problem:
             q[self.theta_q] = theta
             q[self.defl_q] = eps
         J = pin.computeFrameJacobian(
-            self.arm.model, self.kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
+            self.arm.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
         )
         p = self.translation.tolist()
         (a0, a1, a2), (b0, b1, b2) = self.BR0_rows

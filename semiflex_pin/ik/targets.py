@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..core import joint_twists, placements
 from ..exceptions import (
     InvalidOptionError,
     ParameterError,
@@ -115,17 +116,17 @@ def geometry(arm: ArmModel) -> Geometry:
 def _build_geometry(arm: ArmModel) -> Geometry:
     model = arm.model
     layout = arm.layout
-    data = model.createData()
     n = len(arm.joint_names)
     q = layout.configuration(np.zeros(n), np.zeros(arm.deflection_shape))
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    base = layout.base_inverse
-    ids = [model.getJointId(name) for name in arm.joint_names]
-    points = [base.act(data.oMi[j].translation) for j in ids]
-    tip = base.act(data.oMf[layout.tip_frame_id].translation)
     kin = jacobian_data(arm)
-    axes = [kin.R0 @ data.J[3:, kin.theta_v[a]] for a in range(n)]
+    data = arm.thread_data()  # the thread's Data of the arm (None: a large model)
+    placed = placements(model, q, data)
+    # the world twists of the actuated joints, then of the virtual joints
+    twists, _ = joint_twists(model, q, kin.theta_joints + kin.defl_joints, [], data)
+    base = layout.base_inverse
+    points = [base.act(placed.oMi[j].translation) for j in kin.theta_joints]
+    tip = base.act(placed.oMf[layout.tip_frame_id].translation)
+    axes = [kin.R0 @ twists[3:, a] for a in range(n)]
     chain = [*points, tip]
     # |tip − joint 1| ≤ the sum of the rigid segments between joint origins (revolute joints)
     reach = float(sum(np.linalg.norm(b - a) for a, b in zip(chain[:-1], chain[1:])))
@@ -156,7 +157,7 @@ def _build_geometry(arm: ArmModel) -> Geometry:
         # every virtual joint's twist (world, at θ = 0, ε = 0) a motion of the plane: a
         # rotation about the normal or a translation along the plane; the chain then stays
         # in the plane at every θ and ε (the tip's distance across it is constant)
-        twists = data.J[:, kin.defl_v]
+        twists = twists[:, n:]
         nw = kin.R0.T @ nrm
         geo.flat = bool(
             np.abs(nw @ twists[:3]).max(initial=0.0) <= 1e-12 * max(geo.reach, 1.0)

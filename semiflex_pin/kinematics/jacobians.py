@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..core import linearized_block
+from ..core import aligned_frame_jacobian, joint_twists, linearized_block
 from ..exceptions import InvalidOptionError
 from ..threads import new_lock
 from ..urdf import ROW_ORDER
@@ -71,25 +71,28 @@ class _LinearChain:
 class JacobianData:
     """Per-arm data of the Jacobians (from :func:`jacobian_data`, one per arm).
 
+    The Pinocchio data of the calls is the calling thread's Data of the arm
+    (:meth:`~semiflex_pin.core.ArmModel.thread_data`, shared with its single FK; None for
+    a model that runs without one): after :func:`exact_terms` its ``oMf`` holds the frame
+    placements of that call, until the thread's next kinematics call.
+
     Attributes:
-        data: A Pinocchio data of ``arm.model`` for the exact Jacobians; after
-            :func:`exact_terms`, its ``oMf`` holds the frame placements of that call.
-        lin_data: A second Pinocchio data, for the linearised chain at zero deflection.
         theta_v: Velocity index (column of a Pinocchio Jacobian) of each actuated joint, (n,).
         defl_v: Velocity index of each virtual joint in deflection-array order, (m*k,).
+        theta_joints: Pinocchio joint id of each actuated joint, (n,).
+        defl_joints: Joint id of each virtual joint in deflection-array order, (m*k,).
         R0: Rotation from the world to the base frame O0, (3, 3).
         base_inv: The transform from the world to O0.
         generators: dL/dε_r of the eq (19) block, (k, 4, 4), in the row order of a
             deflection array.
-        lock: Held while :attr:`data` and :attr:`lin_data` are in use
-            (:func:`exact_terms` and :func:`linearized_terms` take it; a loop that reads
-            ``data`` after them, as the IK does, holds it around both).
+        lock: Held by a loop that keeps per-arm state across calls (the IK holds it for a
+            whole solve); the Jacobians themselves need no lock (each thread has its Data).
     """
 
-    data: pin.Data
-    lin_data: pin.Data
     theta_v: NDArray[np.int_]
     defl_v: NDArray[np.int_]
+    theta_joints: list[int]
+    defl_joints: list[int]
     R0: NDArray[np.float64]
     base_inv: pin.SE3
     generators: NDArray[np.float64]
@@ -101,10 +104,10 @@ def _jacobian_data(arm: ArmModel) -> JacobianData:
     model = arm.model
     layout = arm.layout
     return JacobianData(
-        data=model.createData(),
-        lin_data=model.createData(),
         theta_v=np.array(layout.theta_v_indices),
         defl_v=np.array(layout.deflection_v_indices).ravel(),
+        theta_joints=[int(model.getJointId(name)) for name in arm.joint_names],
+        defl_joints=[int(model.getJointId(j)) for row in arm.deflection_names for j in row],
         R0=layout.base_inverse.rotation.copy(),
         base_inv=layout.base_inverse.copy(),
         generators=_generators(arm.dofs),
@@ -118,8 +121,8 @@ def jacobian_data(arm: ArmModel) -> JacobianData:
         arm: The flexible arm.
 
     Returns:
-        Its :class:`JacobianData` (two Pinocchio data, index maps, the base transform),
-        cached in the arm's layout.
+        Its :class:`JacobianData` (index maps, the base transform), cached in the arm's
+        layout.
     """
     return arm.layout.memo(("jacobians", "data"), _jacobian_data, arm)
 
@@ -161,7 +164,9 @@ def exact_terms(
     """Exact pose and Jacobians of frame ``fid`` from Pinocchio, no input checks.
 
     The unchecked core of :func:`frame_jacobians` (exact model), for loops that have
-    checked their inputs once (the IK).
+    checked their inputs once (the IK). Pinocchio's ``computeFrameJacobian`` on the
+    thread's Data, or for a model without one the recursion of
+    :func:`semiflex_pin.core.aligned_frame_jacobian` (equal to round-off).
 
     Args:
         arm: The flexible arm.
@@ -176,9 +181,8 @@ def exact_terms(
         both in O0.
     """
     q = arm.layout.configuration(theta, deflection)
-    with kin.lock:
-        J = pin.computeFrameJacobian(arm.model, kin.data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-        M = kin.base_inv * kin.data.oMf[fid]
+    J, oMf = aligned_frame_jacobian(arm.model, q, fid, arm.thread_data())
+    M = kin.base_inv * oMf
     R0 = kin.R0
     J0 = np.empty_like(J)
     J0[:3] = R0 @ J[:3]
@@ -218,15 +222,11 @@ def linearized_terms(
         T (4, 4), dT/dθ (n, 4, 4) and dT/dε (m*k, 4, 4) (rows of blocks not above the frame
         are zero).
     """
-    model, data = arm.model, kin.lin_data
     chain = _chain(arm, kin, fid)
     q = arm.layout.configuration(theta, np.zeros_like(deflection))
-    with kin.lock:
-        pin.computeJointJacobians(model, data, q)
-        F = [pin.SE3.Identity()]
-        for f in chain.frames:
-            F.append(pin.updateFramePlacement(model, data, f).copy())
-        Jw = data.J[:, kin.theta_v]  # the actuated joints' world twists (a copy)
+    # the actuated joints' world twists and the frames, at ε = 0
+    Jw, placed = joint_twists(arm.model, q, kin.theta_joints, chain.frames, arm.thread_data())
+    F = [pin.SE3.Identity(), *placed]
     nseg = len(chain.frames)  # L + 1
     C = [(F[s].actInv(F[s + 1])).homogeneous for s in range(nseg)]
     Lb = [linearized_block(deflection[i], arm.dofs) for i in chain.blocks]

@@ -147,7 +147,7 @@ def simulate_readings(
             frame's x,
             a negative noise level, or noise without a random generator.
     """
-    import pinocchio as pin
+    from ..core import placements
 
     arm = beam.arm
     assert arm is not None  # a BeamModel knows its arm
@@ -169,7 +169,6 @@ def simulate_readings(
     payloads = np.asarray(payloads, dtype=float)
     links = arm.flexible_links
     lengths = arm.link_lengths
-    data = arm.model.createData()
     g = arm.model.gravity.linear
     ideal = [arm.frame_id(info.ideal_frame) for info in arm.extended.flexible]
     rows_theta, rows_link = [], []
@@ -177,7 +176,7 @@ def simulate_readings(
     for theta_d, payload in zip(theta_deg, payloads):
         theta = np.radians(theta_d)
         wrench = beam.wrenches(theta, float(payload))
-        pin.framesForwardKinematics(arm.model, data, arm.configuration(theta))
+        data = placements(arm.model, arm.configuration(theta), arm.thread_data())
         for i, link in enumerate(links):
             L = float(lengths[i])
             section, material = beam.sections[link], beam.materials[link]

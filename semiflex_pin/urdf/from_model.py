@@ -88,15 +88,15 @@ def _check_joints(model: pin.Model) -> dict[int, tuple[str, np.ndarray]]:
     kinds: dict[int, tuple[str, np.ndarray]] = {}
     bad: list[str] = []
     mimics = dict(zip(model.mimicking_joints, model.mimicked_joints, strict=True))
-    data = model.createData() if mimics else None
-    if data is not None:
-        pin.forwardKinematics(model, data, pin.neutral(model))
+    neutral = pin.neutral(model) if mimics else None
     for j in range(1, model.njoints):
         if j in mimics:
-            assert data is not None
             leader = _kind(model, mimics[j])
-            scaling = float(model.joints[j].extract().scaling)
-            motion = np.asarray(data.joints[j].S, dtype=float).ravel() / scaling
+            joint = model.joints[j]
+            scaling = float(joint.extract().scaling)
+            jdata = joint.createData()  # the joint's own data: no model Data (33 B·nv³)
+            joint.calc(jdata, neutral)
+            motion = np.asarray(jdata.S, dtype=float).ravel() / scaling
             if isinstance(leader, str):
                 bad.append(f"{model.names[j]!r} (mimic of a {leader} joint)")
             elif np.any(motion[3:]) and not np.any(motion[:3]):

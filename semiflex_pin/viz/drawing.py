@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ..core import placements
 from ..dynamics import Modes
 from ..exceptions import LinearizationWarning
 from ..files import atomic_write_text
@@ -156,13 +157,15 @@ class ArmScene:
                     # Pinocchio loaded (scale included) so the ghost colour applies
                     g.meshPath = ""
                 ghost.addGeometryObject(g)
-        self.rigid = mc.MeshcatVisualizer(model, None, ghost)
-        self.deflected = mc.MeshcatVisualizer(model, None, visual)
+        # the visualisers only load and name the scene's nodes (the transforms come from
+        # the arm's placements): they share the arm's Data instead of one each (33 B·nv³;
+        # a model without one gives them the empty model's)
+        unused = arm.thread_data() or pin.Data(pin.Model())
+        self.rigid = mc.MeshcatVisualizer(model, None, ghost, data=unused)
+        self.deflected = mc.MeshcatVisualizer(model, None, visual, data=unused)
         for viz, root in ((self.rigid, RIGID_NODE), (self.deflected, DEFLECTED_NODE)):
             viz.initViewer(viewer=viewer)
             viz.loadViewerModel(rootNodeName=root)
-        self._rigid_data = model.createData()
-        self._defl_data = model.createData()
         #: Scene nodes of each flexible link's own visuals in the deflected arm (hidden
         #: while the link is drawn bent).
         self._link_nodes = {
@@ -247,26 +250,20 @@ class ArmScene:
         zero = np.zeros_like(shown)
         real_theta = theta if joints is None else theta + joints[0]
         rigid_theta, theta = theta, (theta if joints is None else theta + joints[1])
-        for viz, data, defl, angles in (
-            (self.rigid, self._rigid_data, zero, rigid_theta),
-            (self.deflected, self._defl_data, shown, theta),
-        ):
-            q = arm.configuration(angles, defl)
-            pin.forwardKinematics(model, data, q)
-            pin.updateFramePlacements(model, data)
+        for viz, defl, angles in ((self.rigid, zero, rigid_theta), (self.deflected, shown, theta)):
+            data = placements(model, arm.configuration(angles, defl), arm.thread_data())
             if viz is self.rigid:  # the camera frames the rigid arm: it stays put
                 points += [data.oMi[j].translation.copy() for j in range(model.njoints)]
                 points.append(data.oMf[self._tip_id].translation.copy())
             if viz is self.deflected and linearized:
-                placements = self._linearized_joints(theta, shown)
+                joint_poses = self._linearized_joints(theta, shown)
             else:
-                placements = {j: data.oMi[j].homogeneous for j in range(model.njoints)}
+                joint_poses = {j: data.oMi[j].homogeneous for j in range(model.njoints)}
             for obj in viz.visual_model.geometryObjects:
-                T = placements[obj.parentJoint] @ obj.placement.homogeneous
+                T = joint_poses[obj.parentJoint] @ obj.placement.homogeneous
                 if obj.meshPath:  # meshcat scales a mesh file itself, not a shape
                     T = T @ np.diag([*np.asarray(obj.meshScale, dtype=float), 1.0])
                 out[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = T
-        data = self._defl_data
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LinearizationWarning)
             tip_lin = self.base @ arm.forward_kinematics(theta, shown, linearized=True)

@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..core import Payload
+from ..core import Payload, joint_twists, placements
 from ..exceptions import MissingDependencyError, OutputError, ParameterError, ShapeError
 from ..validation import as_array, check_payload
 
@@ -188,8 +188,7 @@ def arm_reach(arm: ArmModel) -> float:
     The farthest the tip can get from the base: a1 + a2 = 0.9 m for the reference arm.
     """
     model, layout = arm.model, arm.layout
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, layout.neutral)
+    data = placements(model, layout.neutral, arm.thread_data())
     tip = layout.tip_frame_id
     points = [data.oMf[layout.base_frame_id].translation]
     points += [data.oMi[j].translation for j in layout.chain(tip)]  # root → tip
@@ -334,13 +333,12 @@ def view_direction(arm: ArmModel, theta: NDArray[np.float64]) -> NDArray[np.floa
     above, tilted; a spatial arm from (1, −1.2, 0.7).
     """
     model = arm.model
-    data = model.createData()
     q = arm.configuration(theta, None)
-    J = pin.computeJointJacobians(model, data, q)
+    joints = [model.getJointId(name) for name in arm.joint_names]
+    J, _ = joint_twists(model, q, joints, [], arm.thread_data())
     axes = []
-    for name in arm.joint_names:
-        jm = model.joints[model.getJointId(name)]
-        w = J[3:, jm.idx_v]
+    for a in range(len(joints)):
+        w = J[3:, a]
         if np.linalg.norm(w) > 1e-9:
             axes.append(w / np.linalg.norm(w))
     up = np.array([0.0, 0.0, 1.0])
