@@ -24,12 +24,20 @@ from ..exceptions import TopologyError, UnknownNameError
 from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF
 
-__all__ = ["ArmLayout", "find_frame"]
+__all__ = ["ArmLayout", "find_frame", "frame_index"]
 
 _T = TypeVar("_T")
 
 
-def find_frame(model: pin.Model, name: str) -> int:
+def frame_index(model: pin.Model) -> dict[str, tuple[int, ...]]:
+    """The frame ids of each frame name of a Pinocchio model, for :func:`find_frame`."""
+    index: dict[str, list[int]] = {}
+    for i, frame in enumerate(model.frames):
+        index.setdefault(frame.name, []).append(i)
+    return {name: tuple(ids) for name, ids in index.items()}
+
+
+def find_frame(model: pin.Model, name: str, index: dict[str, tuple[int, ...]] | None = None) -> int:
     """Index of the frame of a Pinocchio model that a name denotes.
 
     A name that one frame has gives that frame. Where several frames share it (a URDF may
@@ -39,6 +47,8 @@ def find_frame(model: pin.Model, name: str) -> int:
     Args:
         model: The Pinocchio model.
         name: A frame name (link, joint or added frame).
+        index: The model's :func:`frame_index`, where a caller resolves many names (one
+            pass over the frames instead of one per name); None: the frames are searched.
 
     Returns:
         The frame index.
@@ -47,7 +57,10 @@ def find_frame(model: pin.Model, name: str) -> int:
         UnknownNameError: No frame of that name (the message lists them), or several and
             none or more than one of them a body frame.
     """
-    ids = [i for i, frame in enumerate(model.frames) if frame.name == name]
+    if index is None:
+        ids = [i for i, frame in enumerate(model.frames) if frame.name == name]
+    else:
+        ids = list(index.get(name, ()))
     if len(ids) == 1:
         return ids[0]
     if not ids:
@@ -174,9 +187,12 @@ class ArmLayout:
         base_h = base_inverse.homogeneous.copy()
         base_h.flags.writeable = False
         neutral.flags.writeable = False
-        chains = tuple(
-            tuple(int(j) for j in model.supports[frame.parentJoint])[1:] for frame in model.frames
-        )
+        # the joints from the root to each joint (Pinocchio's supports, without the
+        # universe), each from its parent's: one pass over the joints
+        joint_chains: list[tuple[int, ...]] = [()]
+        for j in range(1, model.njoints):
+            joint_chains.append((*joint_chains[model.parents[j]], j))
+        chains = tuple(joint_chains[frame.parentJoint] for frame in model.frames)
         return cls(
             dofs=extended.dofs,
             joint_names=tuple(extended.actuated_joints),

@@ -27,7 +27,7 @@ from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric
 from .chain import ChainProgram
-from .layout import ArmLayout, find_frame
+from .layout import ArmLayout, find_frame, frame_index
 from .loads import LoadPlane, Payload, Wrench, load_plane
 from .pinocchio_data import frame_placement, new_data, uses_data
 
@@ -234,6 +234,7 @@ class ArmModel:
             else default_package_dirs(extended.source)
         )
         self._frame_ids: dict[str, int] = {}  # names resolved by frame_id
+        self._frame_index: dict[str, tuple[int, ...]] | None = None  # frame ids by name
         self.layout: ArmLayout = ArmLayout.build(self.model, extended, self.frame_id)
         self.deflection_model: DeflectionProvider | None = None
         # the cheap validator of forward_kinematics (_plain_q); deflection reads the shapes
@@ -579,7 +580,10 @@ class ArmModel:
         """
         fid = self._frame_ids.get(name)
         if fid is None:
-            fid = self._frame_ids[name] = find_frame(self.model, name)
+            index = self._frame_index
+            if index is None:  # one pass over the frames for every name to come
+                index = self._frame_index = frame_index(self.model)
+            fid = self._frame_ids[name] = find_frame(self.model, name, index)
         return fid
 
     @cached_property

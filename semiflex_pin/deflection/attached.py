@@ -195,11 +195,14 @@ def check_merged_inertias(arm: ArmModel, data: Placements, joints: Collection[in
     """
     model = arm.model
     inertials = {link.name: link.inertial for link in arm.extended.urdf.robot.links}
-    for j in sorted(set(joints)):
+    wanted = set(joints)
+    bodies: dict[int, list[pin.Frame]] = {j: [] for j in wanted}  # one pass over the frames
+    for f in model.frames:
+        if f.type == pin.FrameType.BODY and f.parentJoint in wanted:
+            bodies[f.parentJoint].append(f)
+    for j in sorted(wanted):
         mass, first, names = 0.0, np.zeros(3), []
-        for f in model.frames:
-            if f.type != pin.FrameType.BODY or f.parentJoint != j:
-                continue
+        for f in bodies[j]:
             inertial = inertials.get(f.name)
             if inertial is None or not inertial.mass:
                 continue
