@@ -56,7 +56,7 @@ from .paper.experiment import calibrate_height, reproduce
 from .paper.measured import MeasuredDeflection
 from .paper.sweep import paper_sweep, run_sweep
 from .spec import ArmSpec, load_arm_spec
-from .urdf import extend_urdf, urdf_from_dh, urdf_from_model
+from .urdf import extend_urdf, serial_chain_urdf, urdf_from_dh, urdf_from_model
 from .workspace import ErrorMap, error_map, write_error_map
 
 __version__ = "0.2.0"
@@ -122,6 +122,7 @@ __all__ = [
     "paper_sweep",
     "reproduce",
     "run_sweep",
+    "serial_chain_urdf",
     "set_memory_budget",
     "simulate",
     "solve_ik",

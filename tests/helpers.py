@@ -449,3 +449,18 @@ def one_link_urdf(
   <link name="tip"/>
 </robot>
 """
+
+
+def without_data(build):
+    """What ``build()`` returns, its arm's calls run without a Pinocchio Data.
+
+    As on a model whose Data exceeds ``semiflex_pin.core.pinocchio_data.DATA_LIMIT``
+    (decided when the arm is built): the forward kinematics, placements and Jacobians of
+    the seam's own recursion and of the compiled chains.
+    """
+    from unittest import mock
+
+    from semiflex_pin.core import pinocchio_data
+
+    with mock.patch.object(pinocchio_data, "DATA_LIMIT", -1):
+        return build()

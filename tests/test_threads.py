@@ -28,6 +28,7 @@ from helpers import (
     robot_urdf,
     skew_arm,
     ur5_arm,
+    without_data,
 )
 
 import semiflex_pin as sf
@@ -103,6 +104,7 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
         ReferenceRig.from_json().beam_model(nonlinear, nonlinear=True, segments=2)
     )
     ur5 = ur5_arm(beam=True)
+    bare = without_data(lambda: ur5_arm(beam=True))  # as a large model: no pinocchio Data
     compliant = _reference(joint_stiffness={"joint1": 4e3, "joint2": 2.5e3})
     relative = sf.load_reference_arm()
     relative.set_deflection_model(
@@ -154,6 +156,18 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
         ),
         "ur5 tip": (4, lambda th, p, a: lambda: ur5.tip_position(th6(th), p)),
         "ur5 jacobian": (1, lambda th, p, a: lambda: ur5.total_jacobian(th6(th), p)),
+        "ur5 fk, no Data": (
+            3,
+            lambda th, p, a: lambda: bare.forward_kinematics(th6(th), ur5_eps(th)),
+        ),
+        "ur5 tip, no Data": (2, lambda th, p, a: lambda: bare.tip_position(th6(th), p)),
+        "ur5 jacobian, no Data": (1, lambda th, p, a: lambda: bare.total_jacobian(th6(th), p)),
+        "ur5 ik, no Data": (
+            0.3,
+            lambda th, p, a: (
+                lambda: bare.solve_ik(bare.tip_position(th6(th), p), p, theta0=th6(th) + 0.05)
+            ),
+        ),
         "nonlinear": (0.6, lambda th, p, a: lambda: nonlinear.deflection(th, p)),
         "nonlinear tip": (0.4, lambda th, p, a: lambda: nonlinear.tip_position(th, p)),
         # issue 17: wrenches, payload bodies and compliant joints, on the same arms

@@ -179,7 +179,7 @@ class ArmModel:
             the placements on the universe) or the last Jacobian (in the world); other
             threads use their own. A Data costs about 33 B·nv³: the arm's own calls on a
             model above :data:`~semiflex_pin.core.pinocchio_data.DATA_LIMIT` (128 MiB, nv
-            > 161) run without one, and reading ``data`` on such a model allocates it,
+            > 159) run without one, and reading ``data`` on such a model allocates it,
             after the memory budget's check.
         extended: The extended URDF and where each deflection block sits.
         layout: Index maps, frame ids, base transform, chains and the per-arm cache

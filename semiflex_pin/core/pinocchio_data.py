@@ -48,8 +48,8 @@ __all__ = [
 ]
 
 #: The largest ``pinocchio.Data`` the arm's kinematics allocates [bytes]: 128 MiB, a model
-#: of nv <= 161 (a 20-link spatial chain, nv = 140, has one; a 40-link one, nv = 280, runs
-#: without). Below it Pinocchio with a Data is the fastest path (a Data of nv = 160 takes
+#: of nv <= 159 (a 20-link spatial chain, nv = 140, has one; a 40-link one, nv = 280, runs
+#: without). Below it Pinocchio with a Data is the fastest path (a Data of nv = 159 takes
 #: about 0.15 s to allocate); above it the Data's nv³ cost dominates the arm's memory.
 DATA_LIMIT = 128 * 2**20
 

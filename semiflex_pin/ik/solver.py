@@ -193,7 +193,7 @@ class Problem:
             q[self.theta_q] = theta
             q[self.defl_q] = eps
             J = pin.computeFrameJacobian(arm.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
-            pw = self.data.oMf[self.fid].translation
+            pw = self.translation  # the view of the data's oMf[fid]: the call's tip
             self._last = pw.copy()
             Jp = self.BR0 @ J[:3, self.cols]
             n = self.n
