@@ -1,9 +1,13 @@
 """The memory budget: what a call will allocate, estimated and checked before it allocates.
 
 Some calls allocate memory that grows fast with their arguments: every ``pinocchio.Data``
-of a segmented model costs about 33 B·nv³ (:data:`DATA_BYTES_PER_NV3`; pin 4.1 allocates four
-nv×nv×nv tensors in each, so ``segments=100`` on the reference arm, nv = 602, needs 7 GB),
-a simulation keeps every step (a 1e5 s run of the reference arm: 25 GiB), a batch's output
+costs about 33 B·nv³ (:data:`DATA_BYTES_PER_NV3`; pin 4.1 allocates four nv×nv×nv tensors
+in each, so ``segments=100`` on the reference arm, nv = 602, needs 7 GB): an arm makes one
+per thread, on first use, only while it is within
+:data:`~semiflex_pin.core.pinocchio_data.DATA_LIMIT` (128 MiB; a larger arm runs without
+one, its memory O(nv²): a 40-link spatial chain, nv = 280, 15 MB instead of 720 MB a Data),
+and ``arm.data`` of a larger one is checked here before it is made; a simulation keeps
+every step (a 1e5 s run of the reference arm: 25 GiB), a batch's output
 grows with its N, and each worker process builds its own model. Without a check such a call
 fails after minutes with a bare ``MemoryError``, or makes the machine swap. So each of them
 estimates what it will allocate first and calls :func:`check_memory`, which raises a
@@ -237,7 +241,11 @@ def memory_budget(value: object, source: str | None = None) -> Iterator[float]:
 
 # ---------------------------------------------------------------------- estimates, check
 def data_bytes(nv: int) -> float:
-    """Memory of one ``pinocchio.Data`` of a model with nv velocity coordinates [bytes]."""
+    """Memory of one ``pinocchio.Data`` of a model with nv velocity coordinates [bytes].
+
+    Pin 4.1's Data, its four nv³ tensors: the seam :mod:`semiflex_pin.core.pinocchio_data`
+    decides from it whether an arm's calls use a Data, and checks it before making one.
+    """
     return DATA_BYTES_PER_NV3 * float(nv) ** 3
 
 

@@ -12,7 +12,10 @@ The rule of the package (see the *Threads and processes* page of the documentati
   anyway: threads give no speed-up on one arm's Pinocchio calls). The one exception is
   the arm's single forward kinematics, the cheapest call, where a lock would cost about
   10 %: the thread that built the arm uses ``arm.data`` and its ``q`` buffer, any other
-  thread a pair of its own made at its first call (``ArmModel._thread_buffers``);
+  thread a pair of its own made at its first call (``ArmModel._thread_buffers``); the
+  arm's other calls on its model (Jacobians, IK, the deflection models' set-up) share that
+  thread's Data (``ArmModel.thread_data``: one Data per model and thread, none for a
+  large model);
 * every arm and deflection model pickles (and deep-copies): a lock, a ``Data``, compiled
   code and other caches are left out of the pickled state (:func:`state_without`) and
   made anew when it is loaded, so that a copy gives the bits of the original.

@@ -894,3 +894,55 @@ def test_default_links_have_a_length_and_the_others_are_reported():
     assert all(info.length > 0 for info in ext.flexible)
     # the reference arm: both links, nothing skipped, as before
     assert [i.link for i in extend_urdf(REFERENCE_URDF).flexible] == ["link1", "link2"]
+
+
+# ---------------------------------------------------------------------- the generated chain
+def test_serial_chain_urdf_is_a_chain_of_bars_turning_about_its_axes_in_turn():
+    # independent: the pose of each joint by the product of its origin and axis rotations
+    xml = sf.serial_chain_urdf(5, length=0.3, mass=2.0, axes="zyx")
+    model = pin.buildModelFromXML(xml)
+    assert [model.names[j] for j in range(1, model.njoints)] == [f"joint{i}" for i in range(1, 6)]
+    theta = np.array([0.3, -0.7, 1.1, 0.2, -0.4])
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, theta)
+
+    def turn(axis: str, a: float) -> np.ndarray:
+        c, s = np.cos(a), np.sin(a)
+        return {
+            "x": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]),
+            "y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]),
+        }[axis]
+
+    R, p = np.eye(3), np.zeros(3)
+    for i, axis in enumerate("zyxzy"):
+        p = p + (R @ [0.3, 0.0, 0.0] if i else 0.0)
+        R = R @ turn(axis, theta[i])
+        assert_close(data.oMi[i + 1].translation, p, atol=1e-15)
+        assert_close(data.oMi[i + 1].rotation, R, atol=1e-15)
+        inertia = model.inertias[i + 1]
+        assert inertia.mass == 2.0 and np.array_equal(inertia.lever, [0.15, 0.0, 0.0])
+        # a thin rod about its middle, across it: m L²/12
+        assert_close(np.diag(inertia.inertia), [0.0, 2.0 * 0.09 / 12, 2.0 * 0.09 / 12], atol=1e-15)
+    assert_close(data.oMf[model.getFrameId("tip")].translation, p + R @ [0.3, 0, 0], atol=1e-15)
+    arm = sf.FlexibleArm.from_urdf(sf.serial_chain_urdf(20), dofs="spatial")
+    assert arm.flexible_links == tuple(f"link{i}" for i in range(1, 21))
+    assert arm.model.nv == 140 and arm.tip_frame == "tip"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"links": 0}, "links must be an integer >= 1, got 0"),
+        ({"links": 2.0}, "links must be an integer >= 1, got 2.0"),
+        ({"links": True}, "links must be an integer >= 1, got True"),
+        ({"links": 2, "length": 0.0}, "length must be a finite number > 0 [m], got 0.0"),
+        ({"links": 2, "length": np.inf}, "length must be a finite number > 0 [m], got inf"),
+        ({"links": 2, "mass": -1.0}, "mass must be a finite number >= 0 [kg], got -1.0"),
+        ({"links": 2, "axes": ""}, "axes must be a non-empty string of x, y and z, got ''"),
+        ({"links": 2, "axes": "zw"}, "axes must be a non-empty string of x, y and z, got 'zw'"),
+    ],
+)
+def test_serial_chain_urdf_refuses_bad_arguments(kwargs, message):
+    with raises_exactly(sf.ParameterError, message):
+        sf.serial_chain_urdf(**kwargs)
