@@ -953,7 +953,7 @@ class ArmModel:
     ) -> NDArray[np.float64]:
         """The exact pose of frame ``fid`` in O0 of a model that runs without a Data.
 
-        Its exact compiled chain (:class:`~semiflex_pin.core.ChainProgram`, equal to
+        Its exact compiled chain (``core.chain``, equal to
         Pinocchio's forward kinematics to round-off), or where it has none the recursion of
         :func:`~semiflex_pin.core.pinocchio_data.frame_placement` on the model in O0.
         Arguments as in :meth:`forward_kinematics` once checked: ``q`` the configuration,

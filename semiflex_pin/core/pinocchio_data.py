@@ -15,9 +15,10 @@ forward kinematics, frame placements and Jacobians without one:
   and otherwise a small recursion of their own on joint-level data
   (``jmodel.createData()``, a few hundred bytes): the placements oMi = oMi[parent]·
   jointPlacement·M(q) as Pinocchio composes them, the Jacobian columns from each joint's
-  motion subspace (equal to Pinocchio's to round-off, 1e-15 relative);
+  motion subspace (equal to Pinocchio's to round-off: 1e-15 relative for placements,
+  1e-14 for Jacobians);
 * the arm's single exact FK of a large model runs its compiled chain
-  (:class:`~semiflex_pin.core.ChainProgram`, exact) instead (``ArmModel.forward_kinematics``).
+  (the internal ``core.chain``, exact) instead (``ArmModel.forward_kinematics``).
 
 When Pinocchio's allocation without the tensors is released (upstream PR
 stack-of-tasks/pinocchio#2953, ``NO_TENSORS``, not in pin 4.1), this module is what
