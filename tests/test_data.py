@@ -216,29 +216,29 @@ def test_the_seams_recursion_is_pinocchios_to_round_off_on_every_frame(pair):
             assert _relative_error(F.homogeneous, tip) <= (0.0 if given else 1e-15)
 
 
-def test_the_statics_recorded_from_its_own_placements_are_the_beam_models(pair):
-    # Statics without placements computes them without a Data: the same program values
+def test_the_statics_recorded_without_a_data_are_those_recorded_with_one(pair):
+    # Statics without placements computes them by the seam's recursion: its programs give
+    # the values of the programs recorded from Pinocchio's placements on a Data
     name, arm, _ = pair
-    if name == "prismatic mimic branch":
-        pytest.skip("its branch points are the beam model's, not given here")
     beam = arm.deflection_model
-    statics = beam.statics
-    first = [arm.model.getJointId(info.joints[0]) for info in arm.extended.flexible]
-    alone = Statics(
-        arm.model,
+    model, m = arm.model, len(arm.flexible_links)
+    rows = np.arange(6) if arm.dofs == "spatial" else np.array([0, 1, 5])
+    args = (
+        model,
         arm.layout,
-        first,
+        [model.getJointId(info.joints[0]) for info in arm.extended.flexible],
         beam.compliance,
         beam.self_weight_compliance + beam.body_compliance,
-        beam._range_maps,
-        beam._rows,
-        None,
-        {},
-        {},
+        np.zeros((m, 3, len(rows))),
+        rows,
     )
+    alone = Statics(*args)
+    recorded = Statics(*args, placed=placements(model, arm.layout.neutral, pin.Data(model)))
     n = len(arm.joint_names)
-    args = (RNG.uniform(-2, 2, n).tolist(), 1.5, 0.0, 0.0, -9.81, np.sin, np.cos)
-    assert _relative_error(alone.deflection(*args), statics.deflection(*args)) <= 1e-14
+    for _ in range(3):
+        values = (RNG.uniform(-2, 2, n).tolist(), 1.5, 0.0, 0.0, -9.81, np.sin, np.cos)
+        assert _relative_error(alone.deflection(*values), recorded.deflection(*values)) <= 1e-14
+        assert _relative_error(alone.jacobian(*values), recorded.jacobian(*values)) <= 1e-14
 
 
 # ---------------------------------------------------------------------- how many Data
