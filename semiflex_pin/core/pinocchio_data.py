@@ -109,25 +109,59 @@ class Placements:
 
 
 def _joint_placements(
-    model: pin.Model, q: NDArray[np.float64], joints: list[int] | range
+    model: pin.Model,
+    q: NDArray[np.float64],
+    joints: list[int] | range,
+    motions: dict[int, NDArray[np.float64]] | None = None,
 ) -> dict[int, pin.SE3]:
     """OMi of ``joints`` (each after its parent: a chain from the root, or every joint).
 
     Pinocchio's composition (``forwardKinematics``): liMi = jointPlacement·M(q) of the
-    joint's own data, oMi = oMi[parent]·liMi (liMi itself on the universe).
+    joint's own data, oMi = oMi[parent]·liMi (liMi itself on the universe). ``motions``,
+    when given, receives each joint's motion subspace S (6, c) in its own frame (a mimic
+    joint's times its multiplier).
     """
     out: dict[int, pin.SE3] = {0: _IDENTITY}
-    parents, placements_ = model.parents, model.jointPlacements
+    parents = list(model.parents)
+    placements_ = list(model.jointPlacements)
+    joint_models = list(model.joints)
     for j in joints:
         if j == 0:
             continue
-        jmodel = model.joints[j]
+        jmodel = joint_models[j]
         jdata = jmodel.createData()
         jmodel.calc(jdata, q)
         local = placements_[j] * jdata.M
         parent = parents[j]
         out[j] = out[parent] * local if parent > 0 else local
+        if motions is not None:
+            motions[j] = np.asarray(jdata.S, dtype=float).reshape(6, -1)
     return out
+
+
+def _twists(
+    oMi: dict[int, pin.SE3],
+    motions: dict[int, NDArray[np.float64]],
+    joints: list[int],
+    origin: NDArray[np.float64],
+) -> tuple[list[int], NDArray[np.float64]]:
+    """Each motion column of ``joints`` in the world's axes, at the point ``origin``.
+
+    [R·v + (p − origin) × R·ω; R·ω] of the joint's placement (R, p) and motion (v, ω),
+    every joint at once.
+
+    Returns:
+        The joint of each column, and the columns (6, c).
+    """
+    owners = [j for j in joints for _ in range(motions[j].shape[1])]
+    if not owners:
+        return owners, np.zeros((6, 0))
+    S = np.concatenate([motions[j] for j in joints], axis=1).T  # (c, 6)
+    R = np.array([oMi[j].rotation for j in owners])  # (c, 3, 3)
+    p = np.array([oMi[j].translation for j in owners]) - origin
+    w = np.einsum("cij,cj->ci", R, S[:, 3:])
+    v = np.einsum("cij,cj->ci", R, S[:, :3]) + np.cross(p, w)
+    return owners, np.concatenate([v, w], axis=1).T
 
 
 def placements(model: pin.Model, q: NDArray[np.float64], data: pin.Data | None) -> Placements:
@@ -151,12 +185,15 @@ def placements(model: pin.Model, q: NDArray[np.float64], data: pin.Data | None) 
 
 
 def _chain_placements(
-    model: pin.Model, q: NDArray[np.float64], frame_id: int
+    model: pin.Model,
+    q: NDArray[np.float64],
+    frame_id: int,
+    motions: dict[int, NDArray[np.float64]] | None = None,
 ) -> tuple[list[int], dict[int, pin.SE3], pin.SE3]:
     """The joints that move frame ``frame_id`` (root first), their oMi and the frame's oMf."""
     frame = model.frames[frame_id]
     chain = [int(j) for j in model.supports[frame.parentJoint]]
-    oMi = _joint_placements(model, q, chain)
+    oMi = _joint_placements(model, q, chain, motions)
     return chain, oMi, oMi[frame.parentJoint] * frame.placement
 
 
@@ -173,14 +210,6 @@ def frame_placement(model: pin.Model, q: NDArray[np.float64], frame_id: int) -> 
         ``forwardKinematics``, times the frame's placement on its joint.
     """
     return _chain_placements(model, q, frame_id)[2]
-
-
-def _motion(model: pin.Model, j: int, q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Joint j's motion subspace in its own frame, (6, c) (a mimic joint's: its multiplier's)."""
-    jmodel = model.joints[j]
-    jdata = jmodel.createData()
-    jmodel.calc(jdata, q)
-    return np.asarray(jdata.S, dtype=float).reshape(6, -1)
 
 
 def aligned_frame_jacobian(
@@ -204,18 +233,17 @@ def aligned_frame_jacobian(
     if data is not None:
         J = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
         return J, data.oMf[frame_id].copy()
-    chain, oMi, oMf = _chain_placements(model, q, frame_id)
-    at = oMf.translation
+    motions: dict[int, NDArray[np.float64]] = {}
+    chain, oMi, oMf = _chain_placements(model, q, frame_id, motions)
+    owners, columns = _twists(oMi, motions, chain[1:], oMf.translation)
+    joint_models = list(model.joints)
+    first: dict[int, int] = {}  # the joint's first column among the owners
+    index = []
+    for c, j in enumerate(owners):
+        start = first.setdefault(j, c)
+        index.append(joint_models[j].idx_v + c - start)
     J = np.zeros((6, model.nv))
-    for j in chain[1:]:
-        S = _motion(model, j, q)
-        M = oMi[j]
-        R = M.rotation
-        w = R @ S[3:]
-        v = R @ S[:3] + np.cross(M.translation - at, w, axis=0)
-        v0 = model.joints[j].idx_v
-        J[:3, v0 : v0 + S.shape[1]] += v
-        J[3:, v0 : v0 + S.shape[1]] += w
+    np.add.at(J.T, np.array(index, dtype=np.intp), columns.T)  # a mimic's into its leader's
     return J, oMf
 
 
@@ -246,12 +274,10 @@ def joint_twists(
         columns = [model.joints[j].idx_vExtended for j in joints]
         found = [pin.updateFramePlacement(model, data, f).copy() for f in frames]
         return data.J[:, columns], found
-    oMi = _joint_placements(model, q, range(model.njoints))
-    out = np.zeros((6, len(joints)))
-    for c, j in enumerate(joints):
-        S = _motion(model, j, q)[:, 0]
-        M = oMi[j]
-        w = M.rotation @ S[3:]
-        out[3:, c] = w
-        out[:3, c] = M.rotation @ S[:3] + np.cross(M.translation, w)
+    motions: dict[int, NDArray[np.float64]] = {}
+    supports = model.supports
+    parents = [model.frames[f].parentJoint for f in frames]
+    needed = sorted({int(i) for j in (*joints, *parents) for i in supports[j]})  # parents first
+    oMi = _joint_placements(model, q, needed, motions)
+    _, out = _twists(oMi, {j: motions[j][:, :1] for j in joints}, joints, np.zeros(3))
     return out, [oMi[model.frames[f].parentJoint] * model.frames[f].placement for f in frames]
