@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -11,7 +12,7 @@ import subprocess
 import sys
 import time
 import timeit
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -395,6 +396,10 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     say("ur5")
     figures += _ur5_figures(repeats)
 
+    say("long chains and scaling")
+    figures += _chain_figures(repeats)
+    figures += _scaling_figures()
+
     say("nonlinear beams")
     figures += _nonlinear_figures(size, repeats)
 
@@ -467,11 +472,12 @@ def ur5_urdf() -> str:
     return path
 
 
-def bench_ur5(nonlinear: bool = False) -> FlexibleArm:
+def bench_ur5(nonlinear: bool = False, segments: int = UR5_SEGMENTS) -> FlexibleArm:
     """The bench's ur5: example-robot-data's, upper arm and forearm aluminium tubes.
 
     Args:
-        nonlinear: Attach the nonlinear beam model at :data:`UR5_SEGMENTS` segments.
+        nonlinear: Attach the nonlinear beam model.
+        segments: Its segments per flexible link.
     """
     from .arm import FlexibleArm
     from .deflection import BeamModel, Material, TubeSection
@@ -555,6 +561,228 @@ def _ur5_figures(repeats: int) -> list[Figure]:
             f"{t_nl / t_bare:.0f} x bare",
         ),
     ]
+
+
+#: Links of the generated chains of the scaling figures, and of the bench's long chain.
+SCALING_LINKS, CHAIN_LINKS = (5, 10, 20, 40), 20
+#: The chains' beams: a steel tube (outer diameter, wall [m]), stiff enough for the links'
+#: own weight to stay in the linear model's range at any θ.
+CHAIN_TUBE = (0.08, 0.004)
+#: Segments of the rig's build figure and of ur5's modes figure.
+RIG_SEGMENTS, UR5_MODES_SEGMENTS = 64, 32
+#: Accepted fitted exponents of the scaling figures: build time and memory against nv
+#: (O(nv²), with room for the noise of a shared machine), batch time against the links.
+NV_EXPONENT, LINKS_EXPONENT = 2.2, 1.1
+
+
+def bench_chain(links: int) -> FlexibleArm:
+    """A generated spatial chain of ``links`` links, all flexible, with its linear beams.
+
+    :func:`~semiflex_pin.urdf.serial_chain_urdf` (0.1 m links of 0.2 kg), steel tubes
+    :data:`CHAIN_TUBE`; nv = 7·links.
+    """
+    from .arm import FlexibleArm
+    from .deflection import BeamModel, Material, TubeSection
+    from .urdf import serial_chain_urdf
+
+    arm = FlexibleArm.from_urdf(serial_chain_urdf(links), dofs="spatial", tip_frame="tip")
+    arm.set_deflection_model(BeamModel(arm, TubeSection(*CHAIN_TUBE), Material.steel()))
+    return arm
+
+
+def _chain_figures(repeats: int) -> list[Figure]:
+    """The long chain: linearised FK against exact; batch time against the links."""
+    arm = bench_chain(CHAIN_LINKS)
+    rng = np.random.default_rng(20)
+    theta = rng.uniform(-1.0, 1.0, CHAIN_LINKS)
+    eps = arm.deflection(theta, 0.1)
+    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
+    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    count = 2000
+    per: list[float] = []
+    for links in SCALING_LINKS:
+        chain = arm if links == CHAIN_LINKS else bench_chain(links)
+        thetas = rng.uniform(-1.0, 1.0, (count, links))
+        payloads = np.full(count, 0.1)
+        run = functools.partial(chain.tip_position_batch, thetas, payloads)
+        per.append(_per_run(run, repeats) / count)
+    slope = _fitted_exponent(SCALING_LINKS, per)
+    shown = ", ".join(f"{n}: {t * 1e6:.2f}" for n, t in zip(SCALING_LINKS, per))
+    return [
+        _figure(
+            f"{CHAIN_LINKS}-link chain: single linearised FK call",
+            t_lin * 1e6,
+            "us",
+            "linearised / exact",
+            t_lin / t_exact,
+            "<=",
+            2,
+            f"exact {t_exact * 1e6:.2f} us; all {CHAIN_LINKS} links flexible, spatial "
+            f"(nv = {arm.model.nv})",
+        ),
+        _figure(
+            "tip_position_batch per configuration against the links, fitted exponent",
+            slope,
+            "",
+            "value",
+            None,
+            "<=",
+            LINKS_EXPONENT,
+            f"{count} configurations of generated chains, us per configuration by links: {shown}",
+        ),
+    ]
+
+
+def _fitted_exponent(sizes: Sequence[float], values: Sequence[float]) -> float:
+    """The exponent b of values ≈ a·sizesᵇ, least squares in log-log."""
+    slope, _ = np.polyfit(np.log(np.asarray(sizes, float)), np.log(np.asarray(values)), 1)
+    return float(slope)
+
+
+_BUILD_SCRIPT = r"""
+import json, sys, time
+import numpy as np
+import semiflex_pin as sf
+from semiflex_pin import bench
+def hwm():
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+case, n = sys.argv[1], int(sys.argv[2])
+start = hwm()
+t0 = time.perf_counter()
+if case == "chain":
+    arm = bench.bench_chain(n)
+    nv = arm.model.nv
+elif case == "rig":
+    from semiflex_pin.paper.experiment import arm_for_rig
+    from semiflex_pin.paper.rig import ReferenceRig
+    rig = ReferenceRig.from_json()
+    arm = arm_for_rig(rig)
+    beam = rig.beam_model(arm, nonlinear=True, segments=n)
+    nv = beam.segmented.model.nv
+else:  # ur5: the nonlinear statics and the modes at (20, 30, ...) deg
+    arm = bench.bench_ur5(nonlinear=True, segments=n)
+    theta = np.radians([20.0, -60.0, 80.0, -40.0, 30.0, 10.0])
+    arm.deflection(theta, 1.0)
+    arm.modes(theta, 1.0, count=3, segments=n)
+    nv = arm.deflection_model.segmented.model.nv
+seconds = time.perf_counter() - t0
+print(json.dumps({"seconds": seconds, "bytes": hwm() - start, "nv": nv}))
+"""
+
+
+def _build_cost(case: str, size: int) -> dict | None:
+    """Time [s] and peak memory above the imports [bytes] of one build, in a fresh process."""
+    env = dict(os.environ, **dict.fromkeys(THREAD_VARIABLES, "1"))
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", _BUILD_SCRIPT, case, str(size)],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=900,
+            check=True,
+        )
+        cost: dict = json.loads(done.stdout.strip().splitlines()[-1])
+        return cost
+    except (subprocess.SubprocessError, OSError, ValueError, IndexError):
+        return None
+
+
+def _scaling_figures() -> list[Figure]:
+    """Build time and memory against nv (fitted exponents), and the three memory targets."""
+    chains = [_build_cost("chain", links) for links in SCALING_LINKS]
+    rig = _build_cost("rig", RIG_SEGMENTS)
+    ur5 = _build_cost("ur5", UR5_MODES_SEGMENTS)
+    figures: list[Figure] = []
+    if all(c is not None for c in chains):
+        nv = [c["nv"] for c in chains if c is not None]
+        seconds = [c["seconds"] for c in chains if c is not None]
+        mb = [max(c["bytes"], 1) / 1e6 for c in chains if c is not None]
+        pairs = ", ".join(f"{n}: {t:.3f} s, {m:.0f} MB" for n, t, m in zip(nv, seconds, mb))
+        note = f"from_urdf + linear BeamModel of generated chains, by nv: {pairs}"
+        figures += [
+            _figure(
+                "build time against nv, fitted exponent",
+                _fitted_exponent(nv, seconds),
+                "",
+                "value",
+                None,
+                "<=",
+                NV_EXPONENT,
+                note,
+            ),
+            _figure(
+                "build memory against nv, fitted exponent",
+                _fitted_exponent(nv, mb),
+                "",
+                "value",
+                None,
+                "<=",
+                NV_EXPONENT,
+                "peak memory above the imports, fresh processes",
+            ),
+            _figure(
+                f"{SCALING_LINKS[-1]}-link chain: from_urdf + linear BeamModel",
+                seconds[-1],
+                "s",
+                "value",
+                None,
+                "<=",
+                0.5,
+                f"nv = {nv[-1]}; peak memory above the imports {mb[-1]:.0f} MB (target 200 MB)",
+            ),
+            _figure(
+                f"{SCALING_LINKS[-1]}-link chain: build memory",
+                mb[-1],
+                "MB",
+                "value",
+                None,
+                "<=",
+                200,
+                "peak memory above the imports, fresh process",
+            ),
+        ]
+    else:
+        figures.append(Figure("build time against nv", None, "", "value", None, "", None, "failed"))
+    for cost, name, seconds_limit, mb_limit, what in (
+        (rig, f"rig, nonlinear k = {RIG_SEGMENTS}: build", 0.5, 200, "BeamModel(nonlinear=True)"),
+        (ur5, f"ur5, nonlinear k = {UR5_MODES_SEGMENTS}: statics + modes", None, 300, "memory"),
+    ):
+        if cost is None:
+            figures.append(
+                Figure(name, None, "MB", "value", None, f"<= {mb_limit}", None, "failed")
+            )
+            continue
+        mb_used = cost["bytes"] / 1e6
+        if seconds_limit is not None:
+            figures.append(
+                _figure(
+                    name,
+                    cost["seconds"],
+                    "s",
+                    "value",
+                    None,
+                    "<=",
+                    seconds_limit,
+                    f"{what}, nv = {cost['nv']}; peak memory above the imports {mb_used:.0f} MB",
+                )
+            )
+        figures.append(
+            _figure(
+                f"{name} memory",
+                mb_used,
+                "MB",
+                "value",
+                None,
+                "<=",
+                mb_limit,
+                f"nv = {cost['nv']}; {cost['seconds']:.2f} s; peak memory above the imports",
+            )
+        )
+    return figures
 
 
 #: Configurations of the nonlinear figures at the default ``--size`` (10⁶): the paper's
