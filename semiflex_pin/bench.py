@@ -487,7 +487,7 @@ def bench_ur5(nonlinear: bool = False, segments: int = UR5_SEGMENTS) -> Flexible
     )
     sections = {name: TubeSection(d, t) for name, (d, t) in UR5_LINKS.items()}
     arm.set_deflection_model(
-        BeamModel(arm, sections, Material.aluminium(), nonlinear=nonlinear, segments=UR5_SEGMENTS)
+        BeamModel(arm, sections, Material.aluminium(), nonlinear=nonlinear, segments=segments)
     )
     return arm
 
@@ -650,6 +650,7 @@ def hwm():
             if line.startswith("VmHWM:"):
                 return int(line.split()[1]) * 1024
 case, n = sys.argv[1], int(sys.argv[2])
+bench.bench_chain(2)  # warm-up: the lazy imports (yourdfpy, the compiled statics) and caches
 start = hwm()
 t0 = time.perf_counter()
 if case == "chain":
