@@ -1,9 +1,11 @@
 """The memory budget: what a call will allocate, estimated and checked before it allocates.
 
 Some calls allocate memory that grows fast with their arguments: every ``pinocchio.Data``
-of a segmented model costs about 33 B·nv³ (:data:`DATA_BYTES_PER_NV3`; pin 4.1 allocates four
-nv×nv×nv tensors in each, so ``segments=100`` on the reference arm, nv = 602, needs 7 GB),
-a simulation keeps every step (a 1e5 s run of the reference arm: 25 GiB), a batch's output
+costs about 33 B·nv³ (:data:`DATA_BYTES_PER_NV3`; pin 4.1 allocates four nv×nv×nv tensors in
+each, so ``segments=100`` on the reference arm, nv = 602, would need 7 GB), which is why a
+segmented model gets one only up to :data:`PINOCCHIO_DATA_LIMIT` and the project's own
+engine beyond (:mod:`semiflex_pin.core.engine`, about :data:`WORLD_BYTES_PER_NV2` · nv²:
+:func:`engine_bytes`), a simulation keeps every step (a 1e5 s run of the reference arm: 25 GiB), a batch's output
 grows with its N, and each worker process builds its own model. Without a check such a call
 fails after minutes with a bare ``MemoryError``, or makes the machine swap. So each of them
 estimates what it will allocate first and calls :func:`check_memory`, which raises a
@@ -42,6 +44,8 @@ from .exceptions import InvalidOptionError, MemoryBudgetError
 __all__ = [
     "DATA_BYTES_PER_NV3",
     "DEFAULT_FRACTION",
+    "PINOCCHIO_DATA_LIMIT",
+    "WORLD_BYTES_PER_NV2",
     "array_bytes",
     "ENVIRONMENT_VARIABLE",
     "FALLBACK_BUDGET",
@@ -50,12 +54,14 @@ __all__ = [
     "check_memory",
     "data_bytes",
     "default_memory_budget",
+    "engine_bytes",
     "format_bytes",
     "get_memory_budget",
     "machine_memory",
     "memory_budget",
     "parse_budget",
     "set_memory_budget",
+    "uses_data",
 ]
 
 #: The environment variable that sets the budget (see :func:`parse_budget` for its values).
@@ -70,6 +76,16 @@ FALLBACK_BUDGET = 4 * 2**30
 #: Bytes per nv³ of one ``pinocchio.Data`` (pin 4.1: four nv×nv×nv float64 tensors,
 #: d2tau_dqdq, d2tau_dvdv, d2tau_dqdv, d2tau_dadq, are 32 B·nv³; measured 33 with the rest).
 DATA_BYTES_PER_NV3 = 33.0
+
+#: Largest ``pinocchio.Data`` a segmented model's engine gets [bytes]: 64 MiB, nv <= 126
+#: (:func:`uses_data`). Up to it Pinocchio's own algorithms run (the fastest for small
+#: models); beyond it the project's engine without a Data (:mod:`semiflex_pin.core.engine`).
+PINOCCHIO_DATA_LIMIT = 64 * 2**20
+
+#: Bytes per nv² of a segmented model on the engine without a Data: its ancestry matrices
+#: and (nv, nv) results, the Pinocchio model's own O(nv²) index lists, and the solver's
+#: tangent matrices (measured: see tests/test_memory.py), rounded up.
+WORLD_BYTES_PER_NV2 = 200.0
 
 #: Memory of one worker process before its work [bytes]: Python with numpy, scipy and
 #: pinocchio imported (measured 136 MiB peak RSS here), rounded up.
@@ -239,6 +255,26 @@ def memory_budget(value: object, source: str | None = None) -> Iterator[float]:
 def data_bytes(nv: int) -> float:
     """Memory of one ``pinocchio.Data`` of a model with nv velocity coordinates [bytes]."""
     return DATA_BYTES_PER_NV3 * float(nv) ** 3
+
+
+def uses_data(nv: int) -> bool:
+    """Whether a model with nv velocity coordinates gets a ``pinocchio.Data``.
+
+    True when its Data (:func:`data_bytes`) is at most :data:`PINOCCHIO_DATA_LIMIT` (read
+    at each call).
+    """
+    return data_bytes(nv) <= PINOCCHIO_DATA_LIMIT
+
+
+def engine_bytes(nv: int) -> float:
+    """Memory of a segmented model's engine with nv velocity coordinates [bytes].
+
+    A ``pinocchio.Data`` (:func:`data_bytes`) where :func:`uses_data`, else the engine
+    without one, :data:`WORLD_BYTES_PER_NV2` · nv².
+    """
+    if uses_data(nv):
+        return data_bytes(nv)
+    return WORLD_BYTES_PER_NV2 * float(nv) ** 2
 
 
 def array_bytes(*shapes: tuple[int, ...]) -> float:
