@@ -1,17 +1,17 @@
 """The memory budget: what a call will allocate, estimated and checked before it allocates.
 
 Some calls allocate memory that grows fast with their arguments: every ``pinocchio.Data``
-costs about 33 B·nv³ (:data:`DATA_BYTES_PER_NV3`; pin 4.1 allocates four nv×nv×nv tensors in
-each, so ``segments=100`` on the reference arm, nv = 602, would need 7 GB), which is why a
-segmented model gets one only up to :data:`PINOCCHIO_DATA_LIMIT` and the project's own
-engine beyond (:mod:`semiflex_pin.core.engine`, about :data:`WORLD_BYTES_PER_NV2` · nv²:
-:func:`engine_bytes`), a simulation keeps every step (a 1e5 s run of the reference arm: 25 GiB), a batch's output
-grows with its N, and each worker process builds its own model. Without a check such a call
-fails after minutes with a bare ``MemoryError``, or makes the machine swap. So each of them
-estimates what it will allocate first and calls :func:`check_memory`, which raises a
-:class:`~semiflex_pin.exceptions.MemoryBudgetError` (with the estimate, the budget and the
-option that reduces it) when the estimate exceeds the budget. The budget bounds what one
-call allocates, not what the process holds.
+costs about 33 B·nv³ (:data:`DATA_BYTES_PER_NV3`; pin 4.1 allocates four nv×nv×nv tensors
+in each, so ``segments=100`` on the reference arm, nv = 602, would need 7 GB), which is
+why a segmented model gets one only up to :data:`PINOCCHIO_DATA_LIMIT` and the project's
+own engine beyond (:mod:`semiflex_pin.core.engine`, about :data:`WORLD_BYTES_PER_NV2` ·
+nv²: :func:`engine_bytes`); a simulation keeps every step (a 1e5 s run of the reference
+arm: 25 GiB), a batch's output grows with its N, and each worker process builds its own
+model. Without a check such a call fails after minutes with a bare ``MemoryError``, or
+makes the machine swap. So each of them estimates what it will allocate first and calls
+:func:`check_memory`, which raises a :class:`~semiflex_pin.exceptions.MemoryBudgetError`
+(with the estimate, the budget and the option that reduces it) when the estimate exceeds
+the budget. The budget bounds what one call allocates, not what the process holds.
 
 The budget, the first that is set of:
 

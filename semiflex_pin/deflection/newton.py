@@ -21,6 +21,7 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 from scipy.linalg.lapack import dpotrf as _dpotrf
 
+from ..core.engine import Engine
 from ..exceptions import ConvergenceError
 
 __all__ = [
@@ -60,8 +61,7 @@ class StaticProblem:
     """One static equilibrium to solve.
 
     Attributes:
-        model: The segmented model.
-        data: Its data.
+        engine: The rigid-body engine of the segmented model (its gravity is set here).
         q: Its configuration, with θ set; receives x (in place).
         x_v: Indices of the unknowns in the velocity vector.
         springs: The springs' gradient and Hessian at x.
@@ -70,7 +70,7 @@ class StaticProblem:
             writes them.
         place: Writes x into ``q`` (compliant joints: θ + Δθ), or None (``x_q``).
         forces: The static torque with external wrenches (:data:`Forces`); None: gravity
-            alone (``computeGeneralizedGravityDerivatives``).
+            alone (:meth:`~semiflex_pin.core.engine.Engine.gravity_derivatives`).
         symmetric: The tangent is symmetric (conservative loads): Cholesky tells its
             stability; else the LU step, and the real eigenvalues (:func:`stable`).
         groups: (name, indices in x) of each part of the unknowns (a link's segments, a
@@ -81,8 +81,7 @@ class StaticProblem:
             each unknown moves its own joint (``x_v``).
     """
 
-    model: pin.Model
-    data: pin.Data
+    engine: Engine
     q: np.ndarray
     x_v: np.ndarray
     springs: Springs
@@ -105,8 +104,7 @@ class StaticProblem:
         """Residual ∇U + τ (nx,) and tangent ∇²U + ∂τ/∂x (nx, nx) at x (load as set)."""
         self.write(x)
         if self.forces is None:
-            dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, self.q)
-            tau = self.data.g
+            tau, dg = self.engine.gravity_derivatives(self.q)
         else:
             tau, dg = self.forces(self.q, factor)
         force, stiffness = self.springs(x)
@@ -196,7 +194,7 @@ def critical_load(problem: StaticProblem, gravity: np.ndarray) -> tuple[float, s
     Returns:
         (λ, name of the part); (inf, "") when the undeformed arm does not buckle.
     """
-    model = problem.model
+    model = problem.engine.model
     model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
     x0 = np.zeros(problem.x_v.size)
     _, tangent = problem.tangent(x0, 1.0)
@@ -238,7 +236,7 @@ def solve_equilibrium(
             buckles and the critical fraction of the load), or no stable equilibrium found
             above :data:`MIN_LOAD_STEP`.
     """
-    model = problem.model
+    model = problem.engine.model
     z = np.zeros(problem.x_v.size)
     reached, increment, iterations, steps = 0.0, 1.0, 0, 0
     while reached < 1.0:

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ..core.engine import Engine, make_engine
 from ..core.loads import (
     Payload,
     Wrench,
@@ -35,7 +36,7 @@ from ..core.loads import (
     planar_payload,
 )
 from ..exceptions import InvalidOptionError, ShapeError
-from ..memory import check_memory, data_bytes
+from ..memory import check_memory, engine_bytes, uses_data
 from ..threads import new_lock, state_without
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import Workers, as_array, check_workers
@@ -173,8 +174,10 @@ class SegmentedBeams:
     (rotated from the beam frame as in the linear model; planar arms keep the in-plane
     rows) moved from the segment's end to the block (S: the rigid lever of length h/3),
     so that the linear response of every segment is exactly the beam's. nv of the model is
-    n + m·k·b (b = 3 planar, 6 spatial): Pinocchio's ``createData`` grows as nv³, so keep k
-    moderate on spatial arms (ur5 at k = 8: nv = 102).
+    n + m·k·b (b = 3 planar, 6 spatial). Its rigid-body algorithms run on :attr:`engine`
+    (:mod:`semiflex_pin.core.engine`): Pinocchio's with one ``pinocchio.Data`` while that
+    Data is small (it grows as nv³: up to nv = 126), the project's own O(nv²) recursions
+    beyond (the rig at k = 64, nv = 386).
 
     **Mass.** With ``include_self_weight`` the link's URDF mass m leaves the rigid body of
     its joint and is spread as the linear model spreads it (the beam model's
@@ -221,8 +224,10 @@ class SegmentedBeams:
         segments: k, segments per flexible link.
         model: The segmented Pinocchio model (private to this object), with the frames of
             ``arm.model`` (deformed with the links; ``<link>_ideal`` stays undeformed).
-        data: Its data, created once.
-        lock: Held while :attr:`data` and the payload body of :attr:`model` are in use:
+        engine: Its rigid-body engine (:func:`~semiflex_pin.core.engine.make_engine`),
+            created once; change the model's bodies through it
+            (:meth:`~semiflex_pin.core.engine.Engine.set_inertia`).
+        lock: Held while :attr:`engine` and the payload body of :attr:`model` are in use:
             every public call takes it, so that threads may share the solver
             (:mod:`semiflex_pin.threads`); hold it around :meth:`set_payload` and the
             Pinocchio calls that follow it.
@@ -254,6 +259,7 @@ class SegmentedBeams:
         beam: BeamModel,
         segments: int = 8,
         section_inertia: np.ndarray | None = None,
+        engine: str | None = None,
     ) -> None:
         """Build the segmented model of a beam model's arm.
 
@@ -264,6 +270,9 @@ class SegmentedBeams:
             section_inertia: None (point masses only), or (m, 3, 3) the rotary inertia
                 of each flexible link's sections about the centre of mass, in O_i^I axes
                 [kg·m²], spread over the link's lumps by their share of its mass.
+            engine: The rigid-body engine, ``"pinocchio"`` or ``"world"``
+                (:func:`~semiflex_pin.core.engine.make_engine`); None: chosen by size
+                (:func:`~semiflex_pin.core.engine.engine_kind`).
 
         Raises:
             ParameterError: ``segments`` not an integer >= 1.
@@ -285,10 +294,10 @@ class SegmentedBeams:
         infos = arm.extended.flexible
         m = len(infos)
         nv = src.nv + m * (k - 1) * nb  # each link's block of nb joints, k times
+        grows = "its pinocchio Data grows as nv³" if uses_data(nv) else "its engine grows as nv²"
         check_memory(
-            data_bytes(nv),
-            f"the segmented model of {k} segments per flexible link (nv = {nv}; its "
-            "pinocchio Data grows as nv³)",
+            engine_bytes(nv),
+            f"the segmented model of {k} segments per flexible link (nv = {nv}; {grows})",
             f"fewer segments (each adds {m * nb} to nv)",
         )
         lengths = arm.link_lengths
@@ -368,19 +377,20 @@ class SegmentedBeams:
         }
 
         # ---- bodies: the source bodies, the flexible links' mass spread over the segments,
-        # the bodies fixed along a link on the segment they sit on
-        params = {jn: np.zeros(10) for jn in range(new.njoints)}
+        # the bodies fixed along a link on the segment they sit on (:meth:`_body_inertias`)
+        plan: list[tuple[int, np.ndarray | None, int, np.ndarray, float]] = []
+        nothing = np.zeros(3)
         for j, jn in new_of.items():
             if j > 0:
                 Y = end_of.get(j, identity).act(src.inertias[j])
-                params[jn] = params[jn] + Y.toDynamicParameters()
+                plan.append((jn, Y.toDynamicParameters(), -1, nothing, 0.0))
         for i, s, name, f in riders.bodies:
             Y = src.frames[f].placement.act(_urdf_inertia(urdf_links[name].inertial))
             base = int(self.carriers[i])
             body = int(self.segment_joints[i, s - 1, -1])
             moved = body_placement(self._start[i], self._h[i], self._u[i], s).actInv(Y)
-            params[base] = params[base] - Y.toDynamicParameters()
-            params[body] = params[body] + moved.toDynamicParameters()
+            plan.append((base, -Y.toDynamicParameters(), -1, nothing, 0.0))
+            plan.append((body, moved.toDynamicParameters(), -1, nothing, 0.0))
         for i, info in enumerate(infos):
             mass = beam.link_weights[i].mass
             if not mass > 0:  # no mass, or include_self_weight=False
@@ -388,23 +398,17 @@ class SegmentedBeams:
             link_frame = src.frames[arm.frame_id(info.link)]
             Y = _urdf_inertia(urdf_links[info.link].inertial, mass)
             base = int(self.carriers[i])
-            params[base] = params[base] - link_frame.placement.act(Y).toDynamicParameters()
-            I_s = self.section_inertia[i]
-            R0 = self._start[i].rotation  # O_i^I in the carrier's frame
-            for jn, point, lump_mass in self.mass_points(i):
-                I_b = R0 @ I_s @ R0.T if jn == base else I_s  # segment bodies: O_i^I axes
-                lump = pin.Inertia(lump_mass, point, lump_mass / mass * I_b)
-                params[jn] = params[jn] + lump.toDynamicParameters()
-        scale = max(float(np.abs(p[0])) for p in params.values()) or 1.0
-        for jn in range(1, new.njoints):
-            p = params[jn]
-            if abs(p[0]) <= 1e-12 * scale:
-                new.inertias[jn] = pin.Inertia.Zero()
-            else:
-                new.inertias[jn] = pin.Inertia.FromDynamicParameters(p)
+            plan.append(
+                (base, -link_frame.placement.act(Y).toDynamicParameters(), -1, nothing, 0.0)
+            )
+            plan.extend((jn, None, i, point, lump) for jn, point, lump in self.mass_points(i))
+        self._body_plan = plan
+        for jn, Y in enumerate(self._body_inertias(new.njoints)):
+            if jn > 0:
+                new.inertias[jn] = Y
         self.model = new
-        self.data = pin.Data(new)  # not createData(), which copies it: twice the peak
-        #: Held while :attr:`data` and the payload body of :attr:`model` are in use.
+        self.engine: Engine = make_engine(new, engine)
+        #: Held while :attr:`engine` and the payload body of :attr:`model` are in use.
         self.lock = new_lock()
 
         # ---- index maps
@@ -521,6 +525,60 @@ class SegmentedBeams:
             self._x_coupling[self._x_v, np.arange(nx)] = 1.0
             for v, a, g in follows:
                 self._x_coupling[v, a] += g
+
+    def _body_inertias(self, njoints: int) -> list[pin.Inertia]:
+        """The bodies of the model's joints (index 0: unused) with :attr:`section_inertia`.
+
+        Summed as dynamic parameters in the order of the plan made at set-up: the source
+        bodies, the riders moved to their segments, each link's mass off its carrier and
+        its lumps on (each lump of mass w·m with w·I_s, I_s in the carrier's axes on the
+        carrier, O_i^I on the segments); a body below 1e-12 of the largest mass is none.
+        """
+        params = {jn: np.zeros(10) for jn in range(njoints)}
+        for jn, term, i, point, lump_mass in self._body_plan:
+            if term is None:
+                base = int(self.carriers[i])
+                I_s = self.section_inertia[i]
+                R0 = self._start[i].rotation  # O_i^I in the carrier's frame
+                I_b = R0 @ I_s @ R0.T if jn == base else I_s  # segment bodies: O_i^I axes
+                mass = self.beam.link_weights[i].mass
+                term = pin.Inertia(lump_mass, point, lump_mass / mass * I_b).toDynamicParameters()
+            params[jn] = params[jn] + term
+        scale = max(float(np.abs(p[0])) for p in params.values()) or 1.0
+        out = [pin.Inertia.Zero()]
+        for jn in range(1, njoints):
+            p = params[jn]
+            if abs(p[0]) <= 1e-12 * scale:
+                out.append(pin.Inertia.Zero())
+            else:
+                out.append(pin.Inertia.FromDynamicParameters(p))
+        return out
+
+    def set_section_inertia(self, section_inertia: np.ndarray) -> None:
+        """Give the links' sections a rotary inertia, on this model (see the class docstring).
+
+        The dynamics (:class:`~semiflex_pin.dynamics.SegmentedDynamics`) share the beam
+        model's solver this way instead of building a second model. It changes no gravity
+        term: the equilibria stay the same bits. Hold :attr:`lock` around it.
+
+        Args:
+            section_inertia: (m, 3, 3) rotary inertia of each flexible link's sections about
+                the centre of mass, in O_i^I axes [kg·m²].
+
+        Raises:
+            ShapeError: Not of shape (m, 3, 3).
+        """
+        value = np.array(section_inertia, dtype=float)
+        if value.shape != self.section_inertia.shape:
+            raise ShapeError(
+                f"section_inertia must have shape {self.section_inertia.shape} [kg·m²] (one "
+                f"per flexible link), got {value.shape}"
+            )
+        self.section_inertia = value
+        bodies = self._body_inertias(self.model.njoints)
+        for jn in range(1, self.model.njoints):
+            self.engine.set_inertia(jn, bodies[jn])
+        self._payload_body = bodies[self.payload_joint].copy()
 
     def mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where flexible link i's mass goes: (joint, point, mass) per point mass.
@@ -669,14 +727,12 @@ class SegmentedBeams:
         """
         if isinstance(payload, Payload):
             Y = pin.Inertia(payload.mass, payload.com, payload.inertia)
-            self.model.inertias[self.payload_joint] = self._payload_body + self._tip_placement.act(
-                Y
-            )
+            body = self._payload_body + self._tip_placement.act(Y)
         elif payload > 0:
-            point = pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
-            self.model.inertias[self.payload_joint] = self._payload_body + point
+            body = self._payload_body + pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
         else:
-            self.model.inertias[self.payload_joint] = self._payload_body
+            body = self._payload_body
+        self.engine.set_inertia(self.payload_joint, body)
 
     # ------------------------------------------------------------------ springs
     def strain(self, z: np.ndarray) -> np.ndarray:
@@ -742,18 +798,18 @@ class SegmentedBeams:
             factor: Load factor of the wrenches.
 
         Returns:
-            (τ (nv,) [N, N·m], ∂τ/∂q (nv, nv)); τ is ``data.tau``.
+            (τ (nv,) [N, N·m], ∂τ/∂q (nv, nv)); τ may be the engine's buffer.
         """
-        model, data = self.model, self.data
+        engine = self.engine
         if not all(load.local for load in loads):
-            pin.computeJointJacobians(model, data, q)
-        fext, local = joint_forces(model, data, loads, factor)
-        dtau = np.array(pin.computeStaticTorqueDerivatives(model, data, q, fext))
+            engine.jacobians(q)
+        fext, local = joint_forces(engine, loads, factor)
+        tau, dtau = engine.static_torque_derivatives(q, fext)
         for load, (f, t) in zip(loads, local):
             if not load.local:
-                J = pin.getFrameJacobian(model, data, load.frame, pin.LOCAL)
+                J = engine.frame_jacobian(load.frame, pin.LOCAL)
                 dtau -= factor * (J[:3].T @ pin.skew(f) @ J[3:] + J[3:].T @ pin.skew(t) @ J[3:])
-        return data.tau, dtau
+        return tau, dtau
 
     # ------------------------------------------------------------------ equilibrium
     def equilibrium(
@@ -844,8 +900,7 @@ class SegmentedBeams:
             )
         if not self.compliant.size:
             return StaticProblem(
-                self.model,
-                self.data,
+                self.engine,
                 q,
                 self.z_v,
                 self.springs,
@@ -864,8 +919,7 @@ class SegmentedBeams:
             q[self.z_q] = x[nc:]
 
         return StaticProblem(
-            self.model,
-            self.data,
+            self.engine,
             q,
             self._x_v,
             self.joint_springs,
@@ -1021,21 +1075,25 @@ class SegmentedBeams:
                     out[a] = eps if kind == "jacobian" else joints
         return out
 
+    @property
+    def data(self) -> pin.Data | None:
+        """The ``pinocchio.Data`` of :attr:`engine` where it has one (small models), else None."""
+        return getattr(self.engine, "data", None)
+
     def __getstate__(self) -> dict[str, object]:
-        """State to pickle: the solver without :attr:`beam`, :attr:`data` and its lock.
+        """State to pickle: the solver without :attr:`beam` and its lock.
 
         The beam model that holds the solver links it again when it is restored
         (:class:`~semiflex_pin.deflection.BeamModel`); a solver pickled alone (for a worker
-        process) has no :attr:`beam`.
+        process) has no :attr:`beam`. The engine leaves its Data out (made anew).
         """
-        state = state_without(self, "data", "lock")
+        state = state_without(self, "lock")
         state["beam"] = None
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled solver; its Data and lock are created anew."""
+        """Restore a pickled solver; its lock is created anew (its engine's Data too)."""
         self.__dict__.update(state)
-        self.data = pin.Data(self.model)
         self.lock = new_lock()
 
     # ------------------------------------------------------------------ shape
@@ -1060,10 +1118,14 @@ class SegmentedBeams:
         bound = self.bind(loads)
         with self.lock:
             eq = self._solve(theta, body, np.array(arm_gravity(self.beam.arm, body)), bound)
-            pin.framesForwardKinematics(self.model, self.data, eq.q)
-            oMf = self.data.oMf
+            self.engine.kinematics(eq.q)
             return {
-                link: np.array([(self._base_inv * oMf[int(f)]).homogeneous for f in frames])
+                link: np.array(
+                    [
+                        (self._base_inv * oMf).homogeneous
+                        for oMf in self.engine.frame_placements(frames)
+                    ]
+                )
                 for link, frames in zip(self.beam.arm.flexible_links, self.segment_frames)
             }
 
@@ -1103,7 +1165,6 @@ class SegmentedBeams:
 
     def _jacobians_at(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
         """dε/dθ and dΔθ/dθ at an equilibrium just solved (the model's load is its own)."""
-        model, data = self.model, self.data
         m, k, nb = self._zshape
         n = len(self._theta_v)
         nc = self.compliant.size
@@ -1120,13 +1181,13 @@ class SegmentedBeams:
         dz = dx[nc:]
         if not m:
             return np.zeros((0, len(self._rows_in_chain), n)), joints
-        pin.computeJointJacobians(model, data, eq.q)
+        self.engine.jacobians(eq.q)
         eps = self.rows(eq.z)
         out = np.zeros((m, eps.shape[1], n))
         for i in range(m):
             end = int(self.segment_joints[i, -1, -1])
             cols = self.z_v[i * k * nb : (i + 1) * k * nb]
-            J = pin.getJointJacobian(model, data, end, pin.LOCAL)[:, cols]
+            J = self.engine.joint_jacobian(end, pin.LOCAL)[:, cols]
             J = self._tail[i].toActionMatrixInverse() @ J  # the link end's local Jacobian
             R = self._relative_rotation(eps[i])
             dv = R @ J[:3]
@@ -1148,7 +1209,7 @@ class SegmentedBeams:
         if eq.loads:
             _, dg = self.static_torque(eq.q, eq.loads)
         else:
-            dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, eq.q)
+            dg = self.engine.gravity_derivatives(eq.q)[1]
         hessian = self.joint_springs(self._unknowns(eq))[1]
         if self._x_coupling is not None:  # a mimic joint follows a compliant joint
             C = self._x_coupling
@@ -1226,15 +1287,14 @@ class SegmentedBeams:
                     dF[nc:, a] = self._springs.force_derivative(x[nc:], dK)
                 dF[:nc, a] = -(self._kc**2) * joint_compliance[a, self.compliant] * x[:nc]
             dx = -np.linalg.solve(tangent, dF)
-            model, data = self.model, self.data
-            pin.computeJointJacobians(model, data, eq.q)
-            pin.updateFramePlacements(model, data)
-            fid = model.getFrameId(self.beam.arm.tip_frame)
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            engine = self.engine
+            engine.jacobians(eq.q)
+            fid = self.model.getFrameId(self.beam.arm.tip_frame)
+            J = engine.frame_jacobian(fid, pin.LOCAL_WORLD_ALIGNED)
             J = J @ self._x_coupling if self._x_coupling is not None else J[:, self._x_v]
             R0 = self._base_inv.rotation
             J = np.vstack([R0 @ J[:3], R0 @ J[3:]]) @ dx
-            pose = (self._base_inv * data.oMf[fid]).homogeneous
+            pose = (self._base_inv * engine.frame_placement(fid)).homogeneous
         return pose, J, eq
 
     def batch_jacobian(
@@ -1267,18 +1327,18 @@ class SegmentedBeams:
 
 
 def joint_forces(
-    model: pin.Model, data: pin.Data, loads: Sequence[SegmentLoad], factor: float = 1.0
+    engine: Engine, loads: Sequence[SegmentLoad], factor: float = 1.0
 ) -> tuple[list[pin.Force], list[tuple[np.ndarray, np.ndarray]]]:
     """External wrenches as the joint forces of Pinocchio's ``rnea`` (``fext``).
 
     A local wrench (:attr:`SegmentLoad.local`) is constant in its frame's axes; a world
-    wrench is turned into them with the frame's rotation, read from ``data.oMi`` (the
-    caller has run the forward kinematics of the configuration: ``forwardKinematics`` or
-    ``computeJointJacobians``).
+    wrench is turned into them with the frame's rotation, read from the engine (the
+    caller has run the forward kinematics of the configuration: ``engine.kinematics`` or
+    ``engine.jacobians``).
 
     Args:
-        model: The model the loads are bound to.
-        data: Its data, with the joint placements of the configuration.
+        engine: The engine of the model the loads are bound to, with the joint placements
+            of the configuration.
         loads: One wrench per entry, (3,) rows.
         factor: Load factor.
 
@@ -1286,6 +1346,7 @@ def joint_forces(
         ``fext`` (one Force per joint, in the joint's frame, times ``factor``), and each
         wrench's (force [N], torque [N·m]) in its frame's axes (unscaled).
     """
+    model = engine.model
     fext = [pin.Force.Zero() for _ in range(model.njoints)]
     local = []
     for load in loads:
@@ -1294,7 +1355,7 @@ def joint_forces(
         if load.local:
             f, t = load.force, load.torque
         else:
-            R = data.oMi[j].rotation @ frame.placement.rotation
+            R = engine.joint_rotation(j) @ frame.placement.rotation
             f, t = R.T @ load.force, R.T @ load.torque
         local.append((f, t))
         fext[j] = fext[j] + frame.placement.act(pin.Force(factor * f, factor * t))

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core.loads import Payload
-from ..memory import WORKER_PROCESS_BYTES, check_memory, data_bytes
+from ..memory import WORKER_PROCESS_BYTES, check_memory, engine_bytes, uses_data
 from ..threads import new_lock
 
 if TYPE_CHECKING:
@@ -262,10 +262,11 @@ def run_parallel(
     """
     workers = min(int(workers), len(thetas))
     nv = solver.model.nv
+    has = "its pinocchio Data" if uses_data(nv) else "its engine"
     check_memory(
-        workers * (WORKER_PROCESS_BYTES + data_bytes(nv)),
+        workers * (WORKER_PROCESS_BYTES + engine_bytes(nv)),
         f"workers={workers}: {workers} worker processes, each with its own copy of the "
-        f"segmented model (nv = {nv}) and its pinocchio Data",
+        f"segmented model (nv = {nv}) and {has}",
         "fewer workers, or fewer segments",
     )
     shares = np.array_split(np.arange(len(thetas)), min(len(thetas), CHUNKS_PER_WORKER * workers))

@@ -3,8 +3,8 @@
 With the actuated coordinates prescribed (the motor side of compliant joints), the
 coordinates x of :class:`~.model.SegmentedDynamics` (the compliant joints' deflection
 Δθ, then the virtual coordinates z; written z below) obey r(t, z, ż, z̈) = 0, r their rows
-of Pinocchio's RNEA (with the external wrenches as its ``fext``) plus the springs and the
-dampers. :class:`Collocation` integrates it with the
+of the RNEA (the model's engine's, with the external wrenches as its ``fext``) plus the
+springs and the dampers. :class:`Collocation` integrates it with the
 s-stage Gauss–Legendre collocation method (s = 1: the implicit midpoint rule; s = 2: the
 fourth-order method), solving each step's stage equations by a simplified Newton
 iteration.
@@ -268,14 +268,14 @@ class Collocation:
 
     def residual(self, i: int) -> np.ndarray:
         """RNEA of stage i's buffers (q, v, a set), with its wrenches, on the rows of x."""
-        model, data = self.dyn.model, self.dyn.data
+        engine = self.dyn.engine
         q, v, a = self.q[i], self.v[i], self.a[i]
         if self.loads is None or not self.stage_loads[i]:
-            return pin.rnea(model, data, q, v, a)[self.x_v]
+            return engine.rnea(q, v, a)[self.x_v]
         fext = self.fext[i]
         if fext is None:  # world wrenches turn in the joint frames as the arm moves
             fext = self.dyn.external_forces(q, self.stage_loads[i])
-        return pin.rnea(model, data, q, v, a, fext)[self.x_v]
+        return engine.rnea(q, v, a, fext)[self.x_v]
 
     def place(self, i: int, x: np.ndarray, xd: np.ndarray, xdd: np.ndarray) -> None:
         """The coordinates x, ẋ, ẍ into stage i's q, v, a (compliant joints: plus θ's)."""
@@ -323,7 +323,6 @@ class Collocation:
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """The collocation step, or None when the iteration does not converge."""
         dyn = self.dyn
-        model, data = dyn.model, dyn.data
         zq, zv = self.x_q, self.x_v
         s, d = self.s, z.size
         W, Pz, Pv = self.operators(dt)
@@ -338,7 +337,7 @@ class Collocation:
         D = self.D
         K = dyn.linear_stiffness
         spring_force = dyn.spring_force
-        rnea = pin.rnea
+        rnea = dyn.engine.rnea
         A, A2 = self.A, self.A2
         inv_dt = 1.0 / dt
         zh = z + (0.5 * dt) * zd
@@ -364,7 +363,7 @@ class Collocation:
                     q[zq] = zm
                     v[zv] = vm
                     a[zv] = U * inv_dt
-                    r = rnea(model, data, q, v, a)[zv]
+                    r = rnea(q, v, a)[zv]
                 else:
                     self.place(0, zm, vm, U * inv_dt)
                     r = self.residual(0)

@@ -152,16 +152,13 @@ def natural_modes(
     frequencies = np.sqrt(w2) / (2 * math.pi)
     names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
     # centreline: positions and frame Jacobians at the equilibrium, all links at once
-    model, data = dyn.model, dyn.data
-    pin.computeJointJacobians(model, data, eq.q)
-    pin.updateFramePlacements(model, data)
+    engine = dyn.engine
+    engine.jacobians(eq.q)
     R0 = dyn.base_inverse.rotation
     frames = dyn.segmented.segment_frames
     # the centreline points; an arm without flexible links: its tip frame
     ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
-    J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])[
-        :, :, rows
-    ]  # (m·(k + 1), 6, d)
+    J = engine.frame_jacobians(ids, pin.LOCAL_WORLD_ALIGNED)[:, :, rows]  # (m·(k + 1), 6, d)
     moved = (J.reshape(-1, d) @ vectors).reshape(len(J), 2, 3, count)  # (point, lin/ang, xyz, c)
     moved = np.einsum("ij,pajc->capi", R0, moved)  # (c, lin/ang, point, xyz) in O0
     size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)
@@ -174,7 +171,7 @@ def natural_modes(
     vectors *= scale
     moved *= scale[:, None, None, None]
     points = frames.shape[1] if frames.size else 1
-    at = R0 @ np.array([data.oMf[f].translation for f in ids]).T
+    at = R0 @ np.array([oMf.translation for oMf in engine.frame_placements(ids)]).T
     centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):

@@ -4,8 +4,9 @@ The segmented links of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams
 flexible link as k co-rotating linear beam segments, springs on the virtual joints) become a
 dynamic model: :class:`SegmentedDynamics` builds it with the sections' rotary inertia on the
 statics' point masses (so that gravity and the static equilibria are exactly those of the
-statics), so that Pinocchio's CRBA, RNEA and ABA on that model are the arm's dynamics; the
-springs (and dampers) of the virtual joints enter as generalised forces. Its modes are in
+statics), so that the CRBA and RNEA on that model (its engine's,
+:mod:`semiflex_pin.core.engine`) are the arm's dynamics; the springs (and dampers) of the
+virtual joints enter as generalised forces. Its modes are in
 :mod:`.modal`, its simulation in :mod:`.simulation` (integrator: :mod:`.integrator`).
 """
 
@@ -21,6 +22,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Payload, Wrench
+from ..core.engine import Engine
 from ..deflection.beam import BeamModel
 from ..deflection.nonlinear import (
     Equilibrium,
@@ -87,12 +89,18 @@ class SegmentedDynamics:
     force −∂U/∂z (:meth:`SegmentedBeams.springs`); optional viscous damping −D·ż (modal
     or Rayleigh, see :meth:`simulate`).
 
+    **One model.** When the beam model is nonlinear with the same number of segments, the
+    dynamics share its :class:`SegmentedBeams` (``beam.segmented``), given the sections'
+    rotary inertia (:meth:`SegmentedBeams.set_section_inertia`, which changes no
+    equilibrium); otherwise they build one of their own.
+
     Attributes:
         beam: The beam model.
-        segmented: The :class:`SegmentedBeams` (its own instance, with the rotary inertia)
-            giving the model, the equilibria, the springs and the deflection rows.
+        segmented: The :class:`SegmentedBeams` (the beam model's, or one of its own; with the
+            rotary inertia) giving the model, the equilibria, the springs and the
+            deflection rows.
         model: ``segmented.model``, the dynamic Pinocchio model.
-        data: ``segmented.data``.
+        engine: ``segmented.engine``, its rigid-body engine.
         coordinates: Names of the dynamic coordinates x: the compliant joints (in
             :attr:`compliant` order), then the virtual joints in the order of
             ``segmented.z_v``.
@@ -168,15 +176,22 @@ class SegmentedDynamics:
             for i, info in enumerate(infos)
         ]
         self.section_inertia = np.array(inertias).reshape(len(infos), 3, 3)
-        self.segmented = seg = SegmentedBeams(beam, k, section_inertia=self.section_inertia)
+        seg = beam.segmented
+        shared = seg is not None and seg.segments == k  # the beam model's: one model for both
+        if seg is None or not shared:
+            seg = SegmentedBeams(beam, k, section_inertia=self.section_inertia)
         if seg.moving_mimic_joints:  # their motion with θ is not in the velocities here
             raise InvalidOptionError(
                 f"vibration of an arm with mimic joints that follow a joint of theta "
                 f"({', '.join(seg.moving_mimic_joints)}) is not modelled: their inertia "
                 "would be missing from the joints they follow"
             )
+        if shared:
+            with seg.lock:
+                seg.set_section_inertia(self.section_inertia)
+        self.segmented = seg
         self.model = model = seg.model
-        self.data = seg.data
+        self.engine: Engine = seg.engine
         self.z_q, self.z_v = seg.z_q, seg.z_v
         theta_joints = [model.getJointId(name) for name in arm.joint_names]
         self.theta_v = np.array([model.joints[j].idx_v for j in theta_joints], dtype=int)
@@ -219,12 +234,12 @@ class SegmentedDynamics:
             return float(np.max(lengths))
         seg = self.segmented
         q = seg.configuration(np.zeros(len(self._arm.joint_names)))
-        pin.framesForwardKinematics(self.model, self.data, q)
+        self.engine.kinematics(q)
         base = self.model.frames[self.model.getFrameId(self._arm.base_frame)]
         reach = float(
             np.linalg.norm(
-                self.data.oMf[self.tip_frame_id].translation
-                - self.data.oMf[self.model.getFrameId(base.name)].translation
+                self.engine.frame_placement(self.tip_frame_id).translation
+                - self.engine.frame_placement(self.model.getFrameId(base.name)).translation
             )
         )
         return reach if reach > 0 else 1.0
@@ -273,8 +288,13 @@ class SegmentedDynamics:
         return self._arm
 
     @property
+    def data(self) -> pin.Data | None:
+        """The ``pinocchio.Data`` of :attr:`engine` where it has one (small models), else None."""
+        return self.segmented.data
+
+    @property
     def lock(self) -> threading.RLock:
-        """The lock of :attr:`segmented`, held while :attr:`data` and the load are in use.
+        """The lock of :attr:`segmented`, held while :attr:`engine` and the load are in use.
 
         :func:`~semiflex_pin.dynamics.modal.natural_modes` and
         :func:`~semiflex_pin.dynamics.simulation.run_simulation` hold it for their whole
@@ -334,7 +354,7 @@ class SegmentedDynamics:
     # ------------------------------------------------------------------ matrices
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q) of :attr:`model`, (nv, nv) [kg, kg·m, kg·m²] (CRBA)."""
-        M = pin.crba(self.model, self.data, q)
+        M = self.engine.mass_matrix(q)
         return np.triu(M) + np.triu(M, 1).T
 
     def inertia(self, q: np.ndarray, joints: ArrayLike = ()) -> np.ndarray:
@@ -354,7 +374,7 @@ class SegmentedDynamics:
             # (min, max) index pairs: CRBA fills the upper triangle of the whole matrix
             r = self.coordinate_rows(key)
             self._upper[key] = (np.minimum.outer(r, r), np.maximum.outer(r, r))
-        return np.asarray(pin.crba(self.model, self.data, q)[self._upper[key]])
+        return np.asarray(self.engine.mass_matrix(q)[self._upper[key]])
 
     def springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Spring force ∂U/∂z (d,) and stiffness ∂²U/∂z² (d, d): :meth:`SegmentedBeams.springs`."""
@@ -365,8 +385,9 @@ class SegmentedDynamics:
     ) -> np.ndarray:
         """Tangent stiffness at q [N/m, N, N·m/rad]: springs' Hessian + ∂τ/∂q.
 
-        τ is the static torque: gravity (Pinocchio's
-        ``computeGeneralizedGravityDerivatives`` at q, load as set) and the wrenches
+        τ is the static torque: gravity (the engine's
+        :meth:`~semiflex_pin.core.engine.Engine.gravity_derivatives` at q, load as set) and
+        the wrenches
         (:meth:`SegmentedBeams.static_torque`, their stiffness included). The joints'
         own springs are not in it (the caller adds them).
 
@@ -385,7 +406,7 @@ class SegmentedDynamics:
         if loads:
             dg = self.segmented.static_torque(q, loads)[1]
         else:
-            dg = pin.computeGeneralizedGravityDerivatives(self.model, self.data, q)
+            dg = self.engine.gravity_derivatives(q)[1]
         K = np.array(dg[np.ix_(rows, rows)])
         n = rows.size - self.z_v.size
         K[n:, n:] += self.springs(q[self.z_q])[1]
@@ -420,8 +441,8 @@ class SegmentedDynamics:
         Runs the forward kinematics of q first when a wrench is in world axes.
         """
         if not all(load.local for load in loads):
-            pin.forwardKinematics(self.model, self.data, q)
-        return joint_forces(self.model, self.data, loads)[0]
+            self.engine.kinematics(q)
+        return joint_forces(self.engine, loads)[0]
 
     def energy(
         self, theta: np.ndarray, x: np.ndarray, theta_dot: np.ndarray, x_dot: np.ndarray
@@ -442,8 +463,8 @@ class SegmentedDynamics:
         v = np.zeros(self.model.nv)
         v[self.theta_v] = theta_dot
         v[self.x_v] += x_dot
-        T = pin.computeKineticEnergy(self.model, self.data, q, v)
-        V = pin.computePotentialEnergy(self.model, self.data, q)
+        T = self.engine.kinetic_energy(q, v)
+        V = self.engine.potential_energy(q)
         return float(T + V + self.spring_energy(x))
 
     def spring_energy(self, x: np.ndarray) -> float:

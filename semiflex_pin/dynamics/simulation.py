@@ -13,7 +13,6 @@ from functools import cached_property
 from typing import Any, cast
 
 import numpy as np
-import pinocchio as pin
 import scipy.linalg
 from numpy.typing import ArrayLike
 
@@ -315,13 +314,11 @@ def run_simulation(
     joints[:, dyn.compliant] = X[:, :nc]
     joint_rates[:, dyn.compliant] = V[:, :nc]
     tip = np.empty((steps + 1, 3))
-    model, data = dyn.model, dyn.data
+    engine = dyn.engine
     for a in range(steps + 1):
         q = dyn.place(thetas[a], X[a])
-        pin.forwardKinematics(model, data, q)
-        tip[a] = dyn.base_inverse.act(
-            pin.updateFramePlacement(model, data, dyn.tip_frame_id).translation
-        )
+        engine.kinematics(q)
+        tip[a] = dyn.base_inverse.act(engine.frame_placement(dyn.tip_frame_id).translation)
     return Simulation(
         time=time,
         theta=thetas,

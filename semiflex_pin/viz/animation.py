@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..dynamics import Modes, SegmentedDynamics, Simulation
@@ -223,9 +222,8 @@ def centreline(
         ``SegmentedBeams.shape``, at any z instead of the equilibrium, and in the world).
     """
     seg = dynamics.segmented
-    pin.framesForwardKinematics(seg.model, seg.data, seg.configuration(theta, z))
-    oMf = seg.data.oMf
+    seg.engine.kinematics(seg.configuration(theta, z))
     return {
-        link: np.array([oMf[int(f)].homogeneous for f in frames])
+        link: np.array([oMf.homogeneous for oMf in seg.engine.frame_placements(frames)])
         for link, frames in zip(dynamics.arm.flexible_links, seg.segment_frames)
     }

@@ -279,9 +279,9 @@ class WorldEngine(Engine):
         point = pose[..., None, :3, 3]
         lin = lin + _cross(ang, point)  # the velocity of the frame's origin
         if reference == pin.LOCAL:
-            R = pose[..., :3, :3]
-            return np.concatenate([R.swapaxes(-1, -2) @ np.swapaxes(lin, -1, -2),
-                                   R.swapaxes(-1, -2) @ np.swapaxes(ang, -1, -2)], axis=-2)  # fmt: skip
+            Rt = pose[..., :3, :3].swapaxes(-1, -2)
+            lin_t, ang_t = np.swapaxes(lin, -1, -2), np.swapaxes(ang, -1, -2)
+            return np.concatenate([Rt @ lin_t, Rt @ ang_t], axis=-2)
         if reference == pin.LOCAL_WORLD_ALIGNED:
             return np.concatenate([np.swapaxes(lin, -1, -2), np.swapaxes(ang, -1, -2)], axis=-2)
         raise InvalidOptionError(
@@ -372,8 +372,11 @@ class WorldEngine(Engine):
 
     # ---------------------------------------------------------------- dynamics
     def _body_inertias(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Masses (nj,), first moments (nj, 3) and rotational inertias about the world
-        origin (nj, 3, 3) of the bodies at the placements."""
+        """The bodies at the placements: masses, first moments, inertias about the origin.
+
+        Returns:
+            (nj,) [kg], (nj, 3) [kg·m] and (nj, 3, 3) [kg·m²], in the world.
+        """
         W = self._W
         R = W[:, :3, :3]
         h = self._moments()
