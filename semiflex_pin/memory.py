@@ -82,10 +82,12 @@ DATA_BYTES_PER_NV3 = 33.0
 #: models); beyond it the project's engine without a Data (:mod:`semiflex_pin.core.engine`).
 PINOCCHIO_DATA_LIMIT = 64 * 2**20
 
-#: Bytes per nv² of a segmented model on the engine without a Data: its ancestry matrices
-#: and (nv, nv) results, the Pinocchio model's own O(nv²) index lists, and the solver's
-#: tangent matrices (measured: see tests/test_memory.py), rounded up.
-WORLD_BYTES_PER_NV2 = 200.0
+#: Bytes per nv² of a segmented model on the engine without a Data, with its statics and
+#: modes: the Pinocchio model's O(nv²) index lists and the engine's masks (about 30 B·nv²
+#: once built), the (nv, nv) results, Newton tangents and eigenproblem matrices of the
+#: calls. Measured on the reference arm, peak resident size of build + equilibrium +
+#: ``modes``: 140 B·nv² at nv = 602, 127 at 1202, 112 at 2402 (tests/test_memory.py).
+WORLD_BYTES_PER_NV2 = 128.0
 
 #: Memory of one worker process before its work [bytes]: Python with numpy, scipy and
 #: pinocchio imported (measured 136 MiB peak RSS here), rounded up.

@@ -131,20 +131,39 @@ def test_a_long_simulation_is_refused_before_it_allocates(arm, monkeypatch):
         sf.simulate(arm, theta, 0.5, segments=1)  # 217 kB of samples
 
 
-@pytest.mark.parametrize(("segments", "nv"), [(64, 386), (100, 602), (200, 1202)])
-def test_many_segments_are_refused_before_the_model_is_built(arm, segments, nv):
+@pytest.mark.parametrize(
+    ("segments", "nv", "budget", "grows", "estimate"),
+    [
+        (16, 98, "16MiB", "its pinocchio Data grows as nv³", 33.0 * 98**3),  # pin 4.1: four
+        (64, 386, "16MiB", "its engine grows as nv²", 128.0 * 386**2),  # nv×nv×nv tensors
+        (200, 1202, "64MiB", "its engine grows as nv²", 128.0 * 1202**2),
+        (20000, 120002, "1GiB", "its engine grows as nv²", 128.0 * 120002**2),
+    ],
+)
+def test_many_segments_are_refused_before_the_model_is_built(
+    arm, segments, nv, budget, grows, estimate
+):
     beam = arm.deflection_model
     err = refused(
         lambda: sf.BeamModel(arm, beam.sections, beam.materials, nonlinear=True, segments=segments),
-        "1GiB",
+        budget,
     )
-    assert err.estimate == 33.0 * nv**3  # pin 4.1: four nv×nv×nv tensors in every Data
+    assert err.estimate == estimate == memory.engine_bytes(nv)
+    size, limit = memory.format_bytes(estimate), memory.format_bytes(memory.parse_budget(budget))
     assert str(err) == (
-        f"the segmented model of {segments} segments per flexible link (nv = {nv}; its "
-        f"pinocchio Data grows as nv³) needs about {33.0 * nv**3 / 2**30:.3g} GiB, more "
-        "than the memory budget of 1 GiB (memory_budget('1GiB')): fewer segments (each "
-        f"adds 6 to nv); {RAISE}"
+        f"the segmented model of {segments} segments per flexible link (nv = {nv}; {grows}) "
+        f"needs about {size}, more than the memory budget of {limit} "
+        f"(memory_budget({budget!r})): fewer segments (each adds 6 to nv); {RAISE}"
     )
+
+
+def test_a_model_gets_a_pinocchio_data_up_to_the_limit(monkeypatch):
+    assert memory.PINOCCHIO_DATA_LIMIT == 64 * 2**20
+    assert memory.uses_data(126) and not memory.uses_data(127)  # 33·126³ = 63.1 MiB
+    assert memory.engine_bytes(126) == memory.data_bytes(126)
+    assert memory.engine_bytes(127) == memory.WORLD_BYTES_PER_NV2 * 127**2
+    monkeypatch.setattr(memory, "PINOCCHIO_DATA_LIMIT", 0.0)  # read at each call
+    assert not memory.uses_data(2) and memory.engine_bytes(2) == 128.0 * 4
 
 
 def test_the_budget_covers_the_worker_processes(arm):
@@ -226,31 +245,53 @@ def traced_peak(call):
         tracemalloc.stop()
 
 
-def test_the_segmented_models_data_is_within_a_factor_2_of_the_measured_peak():
+@pytest.mark.parametrize(
+    ("segments", "nv", "calls"),
+    [
+        (16, 98, ""),  # a pinocchio Data: 31 MB estimated, 33 MB measured here (build)
+        # the engine without a Data, the model with its statics and modes: 46 MB estimated,
+        # 48 MB measured here
+        (100, 602, "arm.set_deflection_model(soft); soft(THETA, 3.0); modes(arm, THETA, 3.0)"),
+    ],
+)
+def test_the_segmented_models_estimate_is_within_a_factor_2_of_the_measured_peak(
+    segments, nv, calls
+):
     # Pinocchio allocates in C++: the rise of the peak resident size of a fresh process
     # (Linux's VmHWM, the high-water mark getrusage's ru_maxrss reports)
     script = textwrap.dedent(
-        """
+        f"""
         import warnings
         warnings.simplefilter("ignore")
+        import numpy as np
         import semiflex_pin as sf
+        from semiflex_pin.dynamics import modes
         arm = sf.load_reference_arm()
         beam = arm.deflection_model
+        THETA = np.radians([20.0, 30.0])
         def peak():  # VmHWM: this process's own (ru_maxrss keeps the parent's from fork)
             with open("/proc/self/status") as status:
                 line = next(x for x in status if x.startswith("VmHWM:"))
             return int(line.split()[1]) * 1024
         before = peak()
-        soft = sf.BeamModel(arm, beam.sections, beam.materials, nonlinear=True, segments=33)
+        soft = sf.BeamModel(
+            arm, beam.sections, beam.materials, nonlinear=True, segments={segments}
+        )
+        {calls}
         print(soft.segmented.model.nv, peak() - before)
         """
     )
     out = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, check=True
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=True,
+        env={"OPENBLAS_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
     ).stdout.split()
-    nv, measured = int(out[0]), int(out[1])
-    assert nv == 200
-    estimate = memory.data_bytes(nv)  # 264 MB; measured here: 270 MB
+    measured = int(out[1])
+    assert int(out[0]) == nv
+    estimate = memory.engine_bytes(nv)
     assert estimate / 2 <= measured <= 2 * estimate
 
 

@@ -50,6 +50,9 @@ __all__ = ["WorldEngine"]
 #: axis by more than this (relative to 1 m and 1 rad) is not one this engine models.
 JOINT_TOL = 1e-12
 
+#: The joint coordinate [rad, m] at which each joint's transform is checked.
+TEST_VALUE = 0.7
+
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (..., 3) arrays (faster than ``np.cross`` on small rows)."""
@@ -109,32 +112,40 @@ class WorldEngine(Engine):
         self._pair = np.zeros(nj, dtype=bool)  # continuous: q = (cos, sin)
         self._v = np.zeros(nj, dtype=int)
         for j in range(1, nj):
-            self._classify(j)
             if parents[j] >= j:
                 raise UnsupportedJointError(
                     f"joint {model.names[j]!r} comes before its parent: the engine needs the "
                     "joints depth-first"
                 )
+        self._classify()
         #: joint of each velocity coordinate
         self._joint_of_v = np.zeros(nv, dtype=int)
         self._joint_of_v[self._v[1:]] = np.arange(1, nj)
         self._placement = np.array([p.homogeneous for p in model.jointPlacements])
-        # ancestry: anc[a, b] = a is b or on the path from the root to b (the root too)
-        anc = np.zeros((nj, nj), dtype=bool)
-        anc[0, :] = True
+        # subtrees: depth-first, the subtree of joint j is the joints j to last[j]
+        last = np.arange(nj)
+        size = np.ones(nj, dtype=int)
+        depth = np.zeros(nj, dtype=int)
+        for j in range(nj - 1, 0, -1):
+            last[parents[j]] = max(last[parents[j]], last[j])
+            size[parents[j]] += size[j]
         for j in range(1, nj):
-            anc[:, j] = anc[:, parents[j]]
-            anc[j, j] = True
-        self._anc = anc.astype(float)
+            depth[j] = depth[parents[j]] + 1
+        if np.any(last - np.arange(nj) + 1 != size):
+            raise UnsupportedJointError(
+                "the model's subtrees are not contiguous: the engine needs the joints "
+                "depth-first"
+            )
+        self._last = last
         J = self._joint_of_v
-        self._support = anc[J].T.astype(float)  # (nj, nv): coordinate c moves body b
-        low = anc[np.ix_(J, J)].T  # low[i, j]: joint(j) is joint(i) or an ancestor of it
-        self._low = low
-        self._desc = anc[np.ix_(J, J)] & ~np.eye(nv, dtype=bool)  # j strictly below i
+        # below[i, j]: coordinate j's joint is coordinate i's or in its subtree
+        below = (J[None, :] >= J[:, None]) & (J[None, :] <= last[J][:, None])
+        self._low = below.T  # low[i, j]: joint(j) is joint(i) or an ancestor of it
+        self._desc = below & ~np.eye(nv, dtype=bool)  # joint(j) strictly below joint(i)
         self._parent_of_v = parents[J]
-        # jumps of the pointer-jumping composition
-        depth = int(anc.sum(axis=0).max()) - 1  # joints on the longest path, root excluded
-        self._rounds = int(np.ceil(np.log2(depth))) if depth > 1 else 0
+        # rounds of pointer jumping: 2**rounds >= the longest path (root excluded)
+        longest = int(depth.max())
+        self._rounds = int(np.ceil(np.log2(longest))) if longest > 1 else 0
         frames = model.frames
         self._frame_joint = np.array([int(f.parentJoint) for f in frames], dtype=int)
         self._frame_placement = np.array([f.placement.homogeneous for f in frames])
@@ -147,47 +158,55 @@ class WorldEngine(Engine):
         self._S = np.zeros((nv, 6))
 
     # ---------------------------------------------------------------- set-up
-    def _classify(self, j: int) -> None:
-        """The axis and kind of joint j, checked against its transform at a test value."""
+    def _classify(self) -> None:
+        """Axis and kind of every joint, checked against its transform at a test value.
+
+        Raises:
+            UnsupportedJointError: A joint that is not 1-DOF, or whose transform at 0.7
+                [rad, m] is not the rotation about (translation along) its axis.
+        """
         model = self.model
-        jmodel = model.joints[j]
-        name = model.names[j]
-        kind = jmodel.shortname()
-        if jmodel.nv != 1 or kind == "JointModelMimic" or jmodel.nq not in (1, 2):
-            raise UnsupportedJointError(
-                f"joint {name!r} ({kind}) is not a 1-DOF revolute or prismatic joint: the "
-                "engine without a pinocchio Data does not model it"
-            )
-        jdata = jmodel.createData()
         q0 = pin.neutral(model)
-        jmodel.calc(jdata, q0)
-        S = np.asarray(jdata.S).reshape(6)
-        turns = bool(np.linalg.norm(S[3:]) > 0.5)
-        axis = S[3:] if turns else S[:3]
-        self._axis[j] = axis
-        self._revolute[j] = turns
-        self._q[j] = jmodel.idx_q
-        self._pair[j] = jmodel.nq == 2
-        self._v[j] = jmodel.idx_v
-        angle = 0.7
         q = q0.copy()
-        if jmodel.nq == 2:
-            q[jmodel.idx_q : jmodel.idx_q + 2] = (np.cos(angle), np.sin(angle))
-        else:
-            q[jmodel.idx_q] = angle
-        jmodel.calc(jdata, q)
-        expected = np.asarray(jdata.M.homogeneous)
-        got = self._joint_transforms(np.array([j]), q)[0]
-        moves = S[:3] if turns else S[3:]
-        if (
-            abs(float(np.linalg.norm(axis)) - 1.0) > JOINT_TOL
-            or np.abs(moves).max() > JOINT_TOL
-            or np.abs(got - expected).max() > JOINT_TOL
-        ):
+        expected = np.tile(np.eye(4), (model.njoints, 1, 1))
+        moves = np.zeros(model.njoints)  # the part of S that should be zero
+        for j in range(1, model.njoints):
+            jmodel = model.joints[j]
+            kind = jmodel.shortname()
+            if jmodel.nv != 1 or kind == "JointModelMimic" or jmodel.nq not in (1, 2):
+                raise UnsupportedJointError(
+                    f"joint {model.names[j]!r} ({kind}) is not a 1-DOF revolute or prismatic "
+                    "joint: the engine without a pinocchio Data does not model it"
+                )
+            jdata = jmodel.createData()
+            jmodel.calc(jdata, q0)
+            S = np.asarray(jdata.S).reshape(6)
+            turns = bool(np.linalg.norm(S[3:]) > 0.5)
+            self._axis[j] = S[3:] if turns else S[:3]
+            moves[j] = np.abs(S[:3] if turns else S[3:]).max()
+            self._revolute[j] = turns
+            self._q[j] = jmodel.idx_q
+            self._pair[j] = jmodel.nq == 2
+            self._v[j] = jmodel.idx_v
+            test = q0.copy()
+            if jmodel.nq == 2:
+                test[jmodel.idx_q : jmodel.idx_q + 2] = (np.cos(TEST_VALUE), np.sin(TEST_VALUE))
+                q[jmodel.idx_q : jmodel.idx_q + 2] = test[jmodel.idx_q : jmodel.idx_q + 2]
+            else:
+                test[jmodel.idx_q] = q[jmodel.idx_q] = TEST_VALUE
+            jmodel.calc(jdata, test)
+            expected[j] = jdata.M.homogeneous
+        joints = np.arange(1, model.njoints)
+        got = self._joint_transforms(joints, q)
+        error = np.abs(got - expected[1:]).max(axis=(1, 2))
+        unit = np.abs(np.linalg.norm(self._axis[1:], axis=1) - 1.0)
+        bad = np.flatnonzero((error > JOINT_TOL) | (unit > JOINT_TOL) | (moves[1:] > JOINT_TOL))
+        if bad.size:
+            j = int(joints[bad[0]])
             raise UnsupportedJointError(
-                f"joint {name!r} ({kind}) is not a revolute or prismatic joint about one "
-                "fixed axis through its origin: the engine without a pinocchio Data does "
-                "not model it"
+                f"joint {model.names[j]!r} ({model.joints[j].shortname()}) is not a revolute or "
+                "prismatic joint about one fixed axis through its origin: the engine without a "
+                "pinocchio Data does not model it"
             )
 
     def _joint_transforms(self, joints: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -214,6 +233,41 @@ class WorldEngine(Engine):
         self._mass[j] = float(inertia.mass)
         self._lever[j] = np.asarray(inertia.lever)
         self._rotary[j] = np.asarray(inertia.inertia)
+
+    def _subtree(self, x: np.ndarray) -> np.ndarray:
+        """Sums over each joint's subtree of per-joint rows x (nj, ...): reverse prefix sums.
+
+        The subtree of j is joints j to last[j], so its sum is R[j] − R[last[j] + 1] with
+        R the sums from each joint to the end (on a chain, R[j] itself: no cancellation).
+        """
+        R = np.zeros((x.shape[0] + 1, *x.shape[1:]))
+        R[:-1] = np.cumsum(x[::-1], axis=0)[::-1]
+        return R[:-1] - R[self._last + 1]
+
+    def _path(self, x: np.ndarray) -> np.ndarray:
+        """Sums over each joint's path from the root (itself included) of rows x (nj, ...).
+
+        Pointer jumping: after round r each row holds the sum over its 2^r nearest joints
+        on the path; x[0] (the root) must be zero.
+        """
+        up = self._parent.copy()
+        out = x
+        for _ in range(self._rounds):
+            out = out + out[up]
+            up = up[up]
+        return out
+
+    def _by_joint(self, rows: np.ndarray) -> np.ndarray:
+        """Per-coordinate rows (nv, ...) as per-joint rows (nj, ...), the root's zero."""
+        out = np.zeros((self.model.njoints, *rows.shape[1:]))
+        out[self._joint_of_v] = rows
+        return out
+
+    def _support(self, joints: np.ndarray) -> np.ndarray:
+        """(len(joints), nv) masks of the coordinates that move each joint (the root: none)."""
+        mask = self._low[self._v[joints]]
+        mask[joints == 0] = False
+        return mask
 
     def set_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """Put a new body on ``joint`` (the model's and the engine's arrays)."""
@@ -290,7 +344,7 @@ class WorldEngine(Engine):
 
     def joint_jacobian(self, joint: int, reference: pin.ReferenceFrame) -> np.ndarray:
         """Jacobian (6, nv) of a joint frame (its supporting columns; zeros elsewhere)."""
-        columns = self._S * self._support[joint][:, None]
+        columns = self._S * self._support(np.array([joint]))[0][:, None]
         return self._expressed(columns, self._W[joint], reference)
 
     def frame_jacobian(self, frame: int, reference: pin.ReferenceFrame) -> np.ndarray:
@@ -301,7 +355,7 @@ class WorldEngine(Engine):
         """Jacobians (len(frames), 6, nv) of several frames."""
         ids = np.asarray(frames, dtype=int)
         pose = self._frame_poses(ids)
-        columns = self._S[None] * self._support[self._frame_joint[ids]][:, :, None]
+        columns = self._S[None] * self._support(self._frame_joint[ids])[:, :, None]
         return self._expressed(columns, pose, reference)
 
     # ---------------------------------------------------------------- bodies in the world
@@ -346,12 +400,11 @@ class WorldEngine(Engine):
         J = self._joint_of_v
         S = self._S
         v, w = S[:, :3], S[:, 3:]
-        anc = self._anc
-        mass = (anc @ self._mass)[J]  # subtree masses, per coordinate
-        moment = (anc @ self._moments())[J]  # subtree first moments
+        mass = self._subtree(self._mass)[J]  # subtree masses, per coordinate
+        moment = self._subtree(self._moments())[J]  # subtree first moments
         G = np.concatenate([-mass[:, None] * g, -_cross(moment, g)], axis=1)
         world = self._external(fext)
-        E = None if world is None else -(anc @ world)[J]
+        E = None if world is None else -self._subtree(world)[J]
         F = G if E is None else G + E
         tau = np.einsum("ij,ij->i", S, F)
         X = np.concatenate(
@@ -402,11 +455,10 @@ class WorldEngine(Engine):
         """Joint-space inertia M(q) (nv, nv), full and symmetric (CRBA in the world frame)."""
         self.jacobians(q)
         mass, h, rotary = self._body_inertias()
-        anc = self._anc
         J = self._joint_of_v
-        Mc = (anc @ mass)[J]
-        hc = (anc @ h)[J]
-        Ic = (anc @ rotary.reshape(-1, 9))[J].reshape(-1, 3, 3)
+        Mc = self._subtree(mass)[J]
+        hc = self._subtree(h)[J]
+        Ic = self._subtree(rotary)[J]
         Fc = self._inertia_times(Mc, hc, Ic, self._S)
         P = Fc @ self._S.T
         return np.where(self._low, P, P.T)
@@ -423,11 +475,10 @@ class WorldEngine(Engine):
         S = self._S
         v = np.asarray(v, dtype=float)
         a = np.asarray(a, dtype=float)
-        support = self._support
-        V = support @ (S * v[:, None])  # body twists (nj, 6)
+        V = self._path(self._by_joint(S * v[:, None]))  # body twists (nj, 6)
         bias = _motion_cross(V[self._parent_of_v], S) * v[:, None]
         gravity = np.concatenate([-self._gravity(), np.zeros(3)])
-        A = gravity + support @ (S * a[:, None] + bias)
+        A = gravity + self._path(self._by_joint(S * a[:, None] + bias))
         mass, h, rotary = self._body_inertias()
         f = self._inertia_times(mass, h, rotary, A) + _force_cross(
             V, self._inertia_times(mass, h, rotary, V)
@@ -435,17 +486,17 @@ class WorldEngine(Engine):
         world = self._external(fext)
         if world is not None:
             f -= world
-        F = (self._anc @ f)[self._joint_of_v]
+        F = self._subtree(f)[self._joint_of_v]
         return np.einsum("ij,ij->i", S, F)
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½·Σ V_b·(I_b·V_b) [J]."""
         self.jacobians(q)
-        V = self._support @ (self._S * np.asarray(v, dtype=float)[:, None])
+        V = self._path(self._by_joint(self._S * np.asarray(v, dtype=float)[:, None]))
         mass, h, rotary = self._body_inertias()
         return 0.5 * float(np.einsum("ij,ij->", V, self._inertia_times(mass, h, rotary, V)))
 
     def potential_energy(self, q: np.ndarray) -> float:
-        """−Σ m·gᵀ·c [J]."""
+        """−Σ m·gᵀ·c [J] over the moving bodies (the root's, fixed, left out as Pinocchio does)."""
         self.kinematics(q)
-        return -float(self._moments().sum(axis=0) @ self._gravity())
+        return -float(self._moments()[1:].sum(axis=0) @ self._gravity())
