@@ -133,8 +133,7 @@ class WorldEngine(Engine):
             depth[j] = depth[parents[j]] + 1
         if np.any(last - np.arange(nj) + 1 != size):
             raise UnsupportedJointError(
-                "the model's subtrees are not contiguous: the engine needs the joints "
-                "depth-first"
+                "the model's subtrees are not contiguous: the engine needs the joints depth-first"
             )
         self._last = last
         J = self._joint_of_v
@@ -461,7 +460,9 @@ class WorldEngine(Engine):
         Ic = self._subtree(rotary)[J]
         Fc = self._inertia_times(Mc, hc, Ic, self._S)
         P = Fc @ self._S.T
-        return np.where(self._low, P, P.T)
+        M = np.where(self._low, P, 0.0)  # j an ancestor of i (or i), 0 on other branches
+        M += np.where(self._desc, P.T, 0.0)
+        return M
 
     def rnea(
         self,
