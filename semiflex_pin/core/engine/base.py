@@ -37,6 +37,10 @@ class Engine(ABC):
     kind: str
 
     @abstractmethod
+    def __init__(self, model: pin.Model) -> None:
+        """An engine on ``model`` (shared, not copied)."""
+
+    @abstractmethod
     def set_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """Put a new body on ``joint`` (``model.inertias[joint] = inertia``, and the engine's)."""
 

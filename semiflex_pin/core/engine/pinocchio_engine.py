@@ -92,8 +92,8 @@ class PinocchioEngine(Engine):
     ) -> np.ndarray:
         """``pinocchio.rnea``."""
         if fext is None:
-            return pin.rnea(self.model, self.data, q, v, a)  # type: ignore[no-any-return]
-        return pin.rnea(self.model, self.data, q, v, a, fext)  # type: ignore[no-any-return]
+            return pin.rnea(self.model, self.data, q, v, a)
+        return pin.rnea(self.model, self.data, q, v, a, fext)
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """``pinocchio.computeKineticEnergy``."""
