@@ -88,8 +88,8 @@ class Engine(ABC):
     def gravity_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Generalised gravity g (nv,) and ∂g/∂q (nv, nv) at ``q`` [N, N·m].
 
-        ``pinocchio.computeGeneralizedGravityDerivatives`` (g: ``data.g``); the arrays may
-        be the engine's own buffers, overwritten by its next call.
+        ``pinocchio.computeGeneralizedGravityDerivatives`` (g: ``data.g``). The arrays may
+        be the engine's own buffers, valid until its next call (copy what is kept).
         """
 
     @abstractmethod
@@ -99,14 +99,17 @@ class Engine(ABC):
         """Static torque τ = g − Σ Jᵀ·f (nv,) and ∂τ/∂q (nv, nv) at ``q``.
 
         ``pinocchio.computeStaticTorqueDerivatives``: ``fext`` has one force per joint, in
-        its joint's frame, which it follows (a follower load). ∂τ/∂q is a new array the
-        caller may change.
+        its joint's frame, which it follows (a follower load). The caller may change ∂τ/∂q
+        in place; both may be the engine's buffers, valid until its next call.
         """
 
     # ---------------------------------------------------------------- dynamics
     @abstractmethod
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Joint-space inertia M(q) (nv, nv): its upper triangle at least (``pinocchio.crba``)."""
+        """Joint-space inertia M(q) (nv, nv): its upper triangle at least (``pinocchio.crba``).
+
+        It may be the engine's buffer, valid until its next call.
+        """
 
     @abstractmethod
     def rnea(

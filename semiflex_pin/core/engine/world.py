@@ -11,8 +11,10 @@ angular) like Pinocchio's:
   placements of a chain of N joints take ⌈log₂ N⌉ products instead of N;
 * **motion subspaces**: Sᵢ = (pᵢ × ωᵢ, ωᵢ) with ωᵢ = Rᵢ·a (revolute), or (Rᵢ·a, 0)
   (prismatic);
-* **subtree sums** (masses, first moments m·c, inertias, wrenches) as one product with
-  the (njoints, njoints) ancestry matrix;
+* **subtree sums** (masses, first moments m·c, inertias, wrenches): the joints are
+  depth-first, so the subtree of j is the joints j to last(j) and its sum R_j − R_last(j)+1
+  with R the sums from each joint to the last one (on a chain R_j itself); **path sums**
+  (from the root to each joint) by pointer jumping, as the placements;
 * **static torque** τᵢ = Sᵢ·Fᵢ with Fᵢ = Σ_{b ∈ subtree(i)} (I_b·a_g − f_b) the wrench the
   subtree needs (a_g = −g; f_b the external forces, which follow their bodies), and its
   derivative in closed form: for joint j an ancestor of i (or i itself) the whole subtree
@@ -27,11 +29,11 @@ angular) like Pinocchio's:
   inertia about the origin);
 * **inverse dynamics** (RNEA in the world frame): body twists V_b = Σ S_j·q̇_j and
   accelerations A_b = a_g + Σ (S_j·q̈_j + (V_λ(j) × S_j)·q̇_j) over the joints supporting b
-  (each a product with the ancestry matrix), forces f_b = I_b·A_b + V_b ×* I_b·V_b − f_b^ext,
-  τ = Sᵀ·(subtree sums).
+  (path sums), forces f_b = I_b·A_b + V_b ×* I_b·V_b − f_b^ext, τ = Sᵀ·(subtree sums).
 
-Memory: the ancestry matrices and the (nv, nv) results, about
-:data:`~semiflex_pin.memory.WORLD_BYTES_PER_NV2` · nv²; time O(nv²) per call.
+Memory: three (nv, nv) masks of booleans and two (nv, nv) result buffers, reused from
+call to call (the results are valid until the next call); time O(nv²) per call (the
+placements O(nv·log nv)).
 """
 
 from __future__ import annotations
@@ -139,8 +141,14 @@ class WorldEngine(Engine):
         J = self._joint_of_v
         # below[i, j]: coordinate j's joint is coordinate i's or in its subtree
         below = (J[None, :] >= J[:, None]) & (J[None, :] <= last[J][:, None])
-        self._low = below.T  # low[i, j]: joint(j) is joint(i) or an ancestor of it
-        self._desc = below & ~np.eye(nv, dtype=bool)  # joint(j) strictly below joint(i)
+        self._low = np.ascontiguousarray(below.T)  # low[i, j]: joint(j) is joint(i)'s or above
+        desc = below & ~np.eye(nv, dtype=bool)  # joint(j) strictly below joint(i)
+        apart = ~(self._low | desc)  # on other branches: no coupling
+        self._apart = apart if apart.any() else None
+        self._upper = ~self._low  # where a result takes the other product
+        # (nv, nv) result buffers: reused, since a fresh array of this size is mapped anew
+        # by the allocator at every call, and its page faults cost more than the arithmetic
+        self._buffers = (np.zeros((nv, nv)), np.zeros((nv, nv)))
         self._parent_of_v = parents[J]
         # rounds of pointer jumping: 2**rounds >= the longest path (root excluded)
         longest = int(depth.max())
@@ -155,6 +163,18 @@ class WorldEngine(Engine):
             self._store_inertia(j, model.inertias[j])
         self._W = np.tile(np.eye(4), (nj, 1, 1))
         self._S = np.zeros((nv, 6))
+
+    def __getstate__(self) -> dict[str, object]:
+        """The state to pickle, without the result buffers (made anew when loaded)."""
+        state = dict(self.__dict__)
+        del state["_buffers"]
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled engine and its result buffers."""
+        self.__dict__.update(state)
+        nv = self.model.nv
+        self._buffers = (np.zeros((nv, nv)), np.zeros((nv, nv)))
 
     # ---------------------------------------------------------------- set-up
     def _classify(self) -> None:
@@ -418,8 +438,12 @@ class WorldEngine(Engine):
         B[:, 3:] = -_cross(mass[:, None] * v + _cross(w, moment), g)
         if E is not None:
             B += _force_cross(S, E)
-        dtau = np.where(self._low, A @ S.T, 0.0)
-        dtau += np.where(self._desc, S @ B.T, 0.0)
+        dtau, other = self._buffers
+        np.matmul(A, S.T, out=dtau)
+        np.matmul(S, B.T, out=other)
+        np.copyto(dtau, other, where=self._upper)
+        if self._apart is not None:
+            dtau[self._apart] = 0.0
         return tau, dtau
 
     # ---------------------------------------------------------------- dynamics
@@ -459,9 +483,12 @@ class WorldEngine(Engine):
         hc = self._subtree(h)[J]
         Ic = self._subtree(rotary)[J]
         Fc = self._inertia_times(Mc, hc, Ic, self._S)
-        P = Fc @ self._S.T
-        M = np.where(self._low, P, 0.0)  # j an ancestor of i (or i), 0 on other branches
-        M += np.where(self._desc, P.T, 0.0)
+        M, P = self._buffers
+        np.matmul(Fc, self._S.T, out=P)
+        np.copyto(M, P)  # P[i, j] for j an ancestor of i (or i itself)
+        np.copyto(M, P.T, where=self._upper)
+        if self._apart is not None:
+            M[self._apart] = 0.0
         return M
 
     def rnea(
