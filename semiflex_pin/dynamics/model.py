@@ -186,7 +186,7 @@ class SegmentedDynamics:
                 f"({', '.join(seg.moving_mimic_joints)}) is not modelled: their inertia "
                 "would be missing from the joints they follow"
             )
-        if shared:
+        if shared:  # the beam model's statics may run in other threads: under its lock
             with seg.lock:
                 seg.set_section_inertia(self.section_inertia)
         self.segmented = seg
@@ -206,7 +206,8 @@ class SegmentedDynamics:
             model.names[int(j)] for j in seg.segment_joints.ravel()
         )
         self.tip_frame_id = model.getFrameId(arm.tip_frame)
-        self.length = self._length()
+        with seg.lock:
+            self.length = self._length()
         base_frame = model.frames[model.getFrameId(arm.base_frame)]
         self.base_inverse = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
         self._planar = arm.dofs == "planar"
@@ -219,7 +220,8 @@ class SegmentedDynamics:
             K[nc:, nc:] = seg.springs(np.zeros(self.z_v.size))[1]
             self.linear_stiffness = K
         self._upper: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
-        M = self.inertia(seg.configuration(np.zeros(len(theta_joints))), self.compliant)
+        with seg.lock:
+            M = self.inertia(seg.configuration(np.zeros(len(theta_joints))), self.compliant)
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
             raise SingularityError(
                 "the joint-space inertia of the segments is singular (a segment without "
