@@ -222,8 +222,9 @@ def centreline(
         ``SegmentedBeams.shape``, at any z instead of the equilibrium, and in the world).
     """
     seg = dynamics.segmented
-    seg.engine.kinematics(seg.configuration(theta, z))
-    return {
-        link: np.array([oMf.homogeneous for oMf in seg.engine.frame_placements(frames)])
-        for link, frames in zip(dynamics.arm.flexible_links, seg.segment_frames)
-    }
+    with seg.lock:  # the engine's placements are scratch state
+        seg.engine.kinematics(seg.configuration(theta, z))
+        return {
+            link: np.array([oMf.homogeneous for oMf in seg.engine.frame_placements(frames)])
+            for link, frames in zip(dynamics.arm.flexible_links, seg.segment_frames)
+        }
