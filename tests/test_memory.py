@@ -183,6 +183,21 @@ def test_the_budget_covers_the_worker_processes(arm):
         assert soft.batch(thetas, 1.0, workers=1).shape == (4, 2, 3)
 
 
+def test_the_workers_estimate_is_the_engines(arm):
+    beam = arm.deflection_model
+    soft = sf.BeamModel(arm, beam.sections, beam.materials, nonlinear=True, segments=32)
+    thetas = np.radians([[10.0, 20.0], [30.0, 40.0]])
+    per_worker = memory.WORKER_PROCESS_BYTES + 128.0 * 194**2  # nv = 2 + 2·32·3: no Data
+    err = refused(lambda: soft.batch(thetas, 1.0, workers=2), "300MiB")
+    assert err.estimate == 2 * per_worker
+    assert str(err) == (
+        "workers=2: 2 worker processes, each with its own copy of the segmented model (nv = "
+        f"194) and its engine needs about {2 * per_worker / 2**20:.3g} MiB, more than the "
+        f"memory budget of 300 MiB (memory_budget('300MiB')): fewer workers, or fewer "
+        f"segments; {RAISE}"
+    )
+
+
 @pytest.mark.parametrize(
     ("call", "floats"),
     [
