@@ -268,13 +268,17 @@ def uses_data(nv: int) -> bool:
     return data_bytes(nv) <= PINOCCHIO_DATA_LIMIT
 
 
-def engine_bytes(nv: int) -> float:
+def engine_bytes(nv: int, with_data: bool | None = None) -> float:
     """Memory of a segmented model's engine with nv velocity coordinates [bytes].
 
     A ``pinocchio.Data`` (:func:`data_bytes`) where :func:`uses_data`, else the engine
     without one, :data:`WORLD_BYTES_PER_NV2` · nv².
+
+    Args:
+        nv: Velocity coordinates of the model.
+        with_data: The engine has a Data (True) or not (False); None: :func:`uses_data`.
     """
-    if uses_data(nv):
+    if uses_data(nv) if with_data is None else with_data:
         return data_bytes(nv)
     return WORLD_BYTES_PER_NV2 * float(nv) ** 2
 

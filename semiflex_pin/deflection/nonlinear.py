@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..core.engine import Engine, make_engine
+from ..core.engine import Engine, check_kind, make_engine
 from ..core.loads import (
     Payload,
     Wrench,
@@ -277,7 +277,8 @@ class SegmentedBeams:
         Raises:
             ParameterError: ``segments`` not an integer >= 1.
             InvalidOptionError: A planar arm whose link bends out of its plane (the beam
-                frame couples the in-plane rows with out-of-plane loads).
+                frame couples the in-plane rows with out-of-plane loads), or an unknown
+                ``engine``.
             ShapeError: ``section_inertia`` not of shape (m, 3, 3).
         """
         self.beam = beam
@@ -294,9 +295,11 @@ class SegmentedBeams:
         infos = arm.extended.flexible
         m = len(infos)
         nv = src.nv + m * (k - 1) * nb  # each link's block of nb joints, k times
-        grows = "its pinocchio Data grows as nv³" if uses_data(nv) else "its engine grows as nv²"
+        check_kind(engine)
+        with_data = uses_data(nv) if engine is None else engine == "pinocchio"
+        grows = "its pinocchio Data grows as nv³" if with_data else "its engine grows as nv²"
         check_memory(
-            engine_bytes(nv),
+            engine_bytes(nv, with_data),
             f"the segmented model of {k} segments per flexible link (nv = {nv}; {grows})",
             f"fewer segments (each adds {m * nb} to nv)",
         )

@@ -32,7 +32,15 @@ from .base import Engine
 from .pinocchio_engine import PinocchioEngine
 from .world import WorldEngine
 
-__all__ = ["ENGINES", "Engine", "PinocchioEngine", "WorldEngine", "engine_kind", "make_engine"]
+__all__ = [
+    "ENGINES",
+    "Engine",
+    "PinocchioEngine",
+    "WorldEngine",
+    "check_kind",
+    "engine_kind",
+    "make_engine",
+]
 
 #: The engines by :attr:`Engine.kind`.
 ENGINES: dict[str, type[Engine]] = {"pinocchio": PinocchioEngine, "world": WorldEngine}
@@ -45,6 +53,18 @@ def engine_kind(nv: int) -> str:
     (:func:`~semiflex_pin.memory.uses_data`, read at each call).
     """
     return "pinocchio" if memory.uses_data(nv) else "world"
+
+
+def check_kind(kind: object) -> None:
+    """Refuse an engine name that is not one of :data:`ENGINES` nor None.
+
+    Raises:
+        InvalidOptionError: Another value, named in the message.
+    """
+    if kind is not None and kind not in ENGINES:
+        raise InvalidOptionError(
+            f"engine must be one of {sorted(ENGINES)} or None (chosen by size), got {kind!r}"
+        )
 
 
 def make_engine(model: pin.Model, kind: str | None = None) -> Engine:
@@ -60,10 +80,5 @@ def make_engine(model: pin.Model, kind: str | None = None) -> Engine:
             model (not a 1-DOF revolute or prismatic joint; the arms' URDF loader refuses
             the others already).
     """
-    if kind is None:
-        kind = engine_kind(model.nv)
-    if kind not in ENGINES:
-        raise InvalidOptionError(
-            f"engine must be one of {sorted(ENGINES)} or None (chosen by size), got {kind!r}"
-        )
-    return ENGINES[kind](model)
+    check_kind(kind)
+    return ENGINES[engine_kind(model.nv) if kind is None else kind](model)
