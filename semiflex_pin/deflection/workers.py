@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core.loads import Payload
-from ..memory import WORKER_PROCESS_BYTES, check_memory, engine_bytes, uses_data
+from ..memory import WORKER_PROCESS_BYTES, check_memory, engine_bytes
 from ..threads import new_lock
 
 if TYPE_CHECKING:
@@ -262,9 +262,10 @@ def run_parallel(
     """
     workers = min(int(workers), len(thetas))
     nv = solver.model.nv
-    has = "its pinocchio Data" if uses_data(nv) else "its engine"
+    with_data = solver.engine.kind == "pinocchio"  # each worker unpickles the same engine
+    has = "its pinocchio Data" if with_data else "its engine"
     check_memory(
-        workers * (WORKER_PROCESS_BYTES + engine_bytes(nv)),
+        workers * (WORKER_PROCESS_BYTES + engine_bytes(nv, with_data)),
         f"workers={workers}: {workers} worker processes, each with its own copy of the "
         f"segmented model (nv = {nv}) and {has}",
         "fewer workers, or fewer segments",
