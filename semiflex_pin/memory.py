@@ -2,18 +2,20 @@
 
 Some calls allocate memory that grows fast with their arguments: every ``pinocchio.Data``
 costs about 33 B·nv³ (:data:`DATA_BYTES_PER_NV3`; pin 4.1 allocates four nv×nv×nv tensors
-in each, so ``segments=100`` on the reference arm, nv = 602, needs 7 GB): an arm makes one
-per thread, on first use, only while it is within
+in each, so ``segments=100`` on the reference arm, nv = 602, would need 7 GB). An arm
+makes one per thread, on first use, only while it is within
 :data:`~semiflex_pin.core.pinocchio_data.DATA_LIMIT` (128 MiB; a larger arm runs without
-one, its memory O(nv²): a 40-link spatial chain, nv = 280, 15 MB instead of 720 MB a Data),
-and ``arm.data`` of a larger one is checked here before it is made; a simulation keeps
-every step (a 1e5 s run of the reference arm: 25 GiB), a batch's output
-grows with its N, and each worker process builds its own model. Without a check such a call
-fails after minutes with a bare ``MemoryError``, or makes the machine swap. So each of them
-estimates what it will allocate first and calls :func:`check_memory`, which raises a
-:class:`~semiflex_pin.exceptions.MemoryBudgetError` (with the estimate, the budget and the
-option that reduces it) when the estimate exceeds the budget. The budget bounds what one
-call allocates, not what the process holds.
+one, its memory O(nv²): a 40-link spatial chain, nv = 280, 15 MB instead of 720 MB a
+Data), and ``arm.data`` of a larger one is checked here before it is made; a segmented
+model gets one only up to :data:`PINOCCHIO_DATA_LIMIT` and the project's own engine beyond
+(:mod:`semiflex_pin.core.engine`, about :data:`WORLD_BYTES_PER_NV2` · nv²:
+:func:`engine_bytes`); a simulation keeps every step (a 1e5 s run of the reference arm:
+25 GiB), a batch's output grows with its N, and each worker process builds its own model.
+Without a check such a call fails after minutes with a bare ``MemoryError``, or makes the
+machine swap. So each of them estimates what it will allocate first and calls
+:func:`check_memory`, which raises a :class:`~semiflex_pin.exceptions.MemoryBudgetError`
+(with the estimate, the budget and the option that reduces it) when the estimate exceeds
+the budget. The budget bounds what one call allocates, not what the process holds.
 
 The budget, the first that is set of:
 
@@ -46,6 +48,8 @@ from .exceptions import InvalidOptionError, MemoryBudgetError
 __all__ = [
     "DATA_BYTES_PER_NV3",
     "DEFAULT_FRACTION",
+    "PINOCCHIO_DATA_LIMIT",
+    "WORLD_BYTES_PER_NV2",
     "array_bytes",
     "ENVIRONMENT_VARIABLE",
     "FALLBACK_BUDGET",
@@ -54,12 +58,14 @@ __all__ = [
     "check_memory",
     "data_bytes",
     "default_memory_budget",
+    "engine_bytes",
     "format_bytes",
     "get_memory_budget",
     "machine_memory",
     "memory_budget",
     "parse_budget",
     "set_memory_budget",
+    "uses_data",
 ]
 
 #: The environment variable that sets the budget (see :func:`parse_budget` for its values).
@@ -74,6 +80,18 @@ FALLBACK_BUDGET = 4 * 2**30
 #: Bytes per nv³ of one ``pinocchio.Data`` (pin 4.1: four nv×nv×nv float64 tensors,
 #: d2tau_dqdq, d2tau_dvdv, d2tau_dqdv, d2tau_dadq, are 32 B·nv³; measured 33 with the rest).
 DATA_BYTES_PER_NV3 = 33.0
+
+#: Largest ``pinocchio.Data`` a segmented model's engine gets [bytes]: 64 MiB, nv <= 126
+#: (:func:`uses_data`). Up to it Pinocchio's own algorithms run (the fastest for small
+#: models); beyond it the project's engine without a Data (:mod:`semiflex_pin.core.engine`).
+PINOCCHIO_DATA_LIMIT = 64 * 2**20
+
+#: Bytes per nv² of a segmented model on the engine without a Data, with its statics and
+#: modes: the Pinocchio model's O(nv²) index lists and the engine's masks (about 30 B·nv²
+#: once built), the (nv, nv) results, Newton tangents and eigenproblem matrices of the
+#: calls. Measured on the reference arm, peak resident size of build + equilibrium +
+#: ``modes``: 140 B·nv² at nv = 602, 127 at 1202, 112 at 2402 (tests/test_memory.py).
+WORLD_BYTES_PER_NV2 = 128.0
 
 #: Memory of one worker process before its work [bytes]: Python with numpy, scipy and
 #: pinocchio imported (measured 136 MiB peak RSS here), rounded up.
@@ -247,6 +265,30 @@ def data_bytes(nv: int) -> float:
     decides from it whether an arm's calls use a Data, and checks it before making one.
     """
     return DATA_BYTES_PER_NV3 * float(nv) ** 3
+
+
+def uses_data(nv: int) -> bool:
+    """Whether a model with nv velocity coordinates gets a ``pinocchio.Data``.
+
+    True when its Data (:func:`data_bytes`) is at most :data:`PINOCCHIO_DATA_LIMIT` (read
+    at each call).
+    """
+    return data_bytes(nv) <= PINOCCHIO_DATA_LIMIT
+
+
+def engine_bytes(nv: int, with_data: bool | None = None) -> float:
+    """Memory of a segmented model's engine with nv velocity coordinates [bytes].
+
+    A ``pinocchio.Data`` (:func:`data_bytes`) where :func:`uses_data`, else the engine
+    without one, :data:`WORLD_BYTES_PER_NV2` · nv².
+
+    Args:
+        nv: Velocity coordinates of the model.
+        with_data: The engine has a Data (True) or not (False); None: :func:`uses_data`.
+    """
+    if uses_data(nv) if with_data is None else with_data:
+        return data_bytes(nv)
+    return WORLD_BYTES_PER_NV2 * float(nv) ** 2
 
 
 def array_bytes(*shapes: tuple[int, ...]) -> float:
