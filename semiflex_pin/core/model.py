@@ -1095,7 +1095,9 @@ class ArmModel:
     def deformation(
         self, theta: ArrayLike, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """:meth:`deflection` and :meth:`joint_deflection` at θ together, from one solve.
+        """The links' deflection ε and the joints' Δθ at θ together, from one solve.
+
+        The pair (:meth:`deflection`, :meth:`joint_deflection`), bit for bit.
 
         A model with compliant joints gives both from the same statics (one evaluation of
         the linear model, one equilibrium of the nonlinear one) through its own
