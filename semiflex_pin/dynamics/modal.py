@@ -137,7 +137,22 @@ def natural_modes(
     ):
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload, loads)
+    model, data = dyn.model, dyn.data
+    # the centreline points' Jacobians: the consistent mass, then the shapes
+    pin.computeJointJacobians(model, data, eq.q)
+    pin.updateFramePlacements(model, data)
+    frames = dyn.segmented.segment_frames
+    # the centreline points; an arm without flexible links: its tip frame
+    ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
+    J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])[
+        :, :, rows
+    ]  # (m·(k + 1), 6, d)
     M = dyn.inertia(eq.q, joints)
+    if frames.size:
+        rotations = np.array([data.oMf[f].rotation for f in ids])
+        M += dyn.consistent_mass.correction(
+            J.reshape(*frames.shape, 6, d), rotations.reshape(*frames.shape, 3, 3)
+        )
     K = dyn.tangent(eq.q, joints, eq.loads)
     nc = joints.size
     if nc:
@@ -152,16 +167,7 @@ def natural_modes(
     frequencies = np.sqrt(w2) / (2 * math.pi)
     names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
     # centreline: positions and frame Jacobians at the equilibrium, all links at once
-    model, data = dyn.model, dyn.data
-    pin.computeJointJacobians(model, data, eq.q)
-    pin.updateFramePlacements(model, data)
     R0 = dyn.base_inverse.rotation
-    frames = dyn.segmented.segment_frames
-    # the centreline points; an arm without flexible links: its tip frame
-    ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
-    J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])[
-        :, :, rows
-    ]  # (m·(k + 1), 6, d)
     moved = (J.reshape(-1, d) @ vectors).reshape(len(J), 2, 3, count)  # (point, lin/ang, xyz, c)
     moved = np.einsum("ij,pajc->capi", R0, moved)  # (c, lin/ang, point, xyz) in O0
     size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)

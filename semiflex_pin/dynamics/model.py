@@ -32,6 +32,7 @@ from ..deflection.nonlinear import (
 from ..exceptions import DynamicsWarning, InvalidOptionError, ParameterError, SingularityError
 from ..threads import new_lock
 from ..validation import outside_stacklevel
+from .consistent import ConsistentMass
 
 __all__ = ["KEPT_DYNAMICS", "SegmentedDynamics", "dynamics_of"]
 
@@ -169,6 +170,7 @@ class SegmentedDynamics:
         ]
         self.section_inertia = np.array(inertias).reshape(len(infos), 3, 3)
         self.segmented = seg = SegmentedBeams(beam, k, section_inertia=self.section_inertia)
+        self.consistent_mass = ConsistentMass.build(beam, seg, self.section_inertia)
         if seg.moving_mimic_joints:  # their motion with θ is not in the velocities here
             raise InvalidOptionError(
                 f"vibration of an arm with mimic joints that follow a joint of theta "

@@ -1,0 +1,251 @@
+"""The consistent mass of the flexible links: the finite-element beam's kinetic energy.
+
+The segmented model (:class:`~.model.SegmentedDynamics`) carries each link's mass as point
+masses on rigid segment bodies, two per segment at h/6 from its ends
+(:meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.mass_points`): exactly the
+statics' weight, but a kinetic energy that sees only the rigid motion of the bodies. Its
+frequencies converge as 1/k² (k segments per link): the lumps put m·h²/36 of rotary
+inertia per segment about each node that the beam does not have, and a body's mass cannot
+move with its neighbours' (the mass matrix of rigid bodies on the nodes is block-diagonal
+node by node).
+
+The segment ends are the nodes of a beam finite-element model whose stiffness the segments
+already have exactly: a segment's block stiffness is its exact tip stiffness (Euler–Bernoulli
+or Timoshenko, :func:`~semiflex_pin.deflection.segments.block_stiffness`), which is the
+Hermite element's (the interdependent-interpolation element under shear). What the
+segmented model lacks is that element's consistent mass. :class:`ConsistentMass` adds it:
+for each segment the element mass matrix M_e (12 × 12 on the translations and rotations of
+its two end nodes) of the link's uniform mass line (at the centre of mass's lateral offset
+e) and of its sections' rotary inertia, from the element's own shape functions (cubic
+Hermite, or the interdependent interpolation of Timoshenko's beam), minus the lumps the
+rigid bodies carry. The mass matrix of the modes becomes
+
+    M = M_CRBA(q) + Σ_e J_eᵀ·M_e·J_e − Σ_n J_nᵀ·Y_n·J_n,
+
+J_n the Jacobian of node n (its frame's velocity and angular velocity, in the axes of the
+element's first node for J_e), Y_n the spatial inertia of the lumps on node n's body.
+M is the finite-element model's mass matrix with k elements per link, rigid bodies, joints
+and payload as they are; the frequencies converge as 1/k⁴ (Euler–Bernoulli: 0.003 % for
+the rig's third mode at k = 8, the finite-element code's figure) and from above (a
+Rayleigh–Ritz bound without the geometric stiffness).
+
+Only the modes use it: the simulation integrates the rigid-body model (see
+:mod:`.simulation` for why the lumped model is what its step can use).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from ..deflection.weight import skew
+
+if TYPE_CHECKING:
+    from ..deflection.beam import BeamModel
+    from ..deflection.nonlinear import SegmentedBeams
+
+__all__ = ["ConsistentMass", "element_mass", "shape_functions"]
+
+#: Gauss–Legendre points and weights on [0, 1]: exact for the degree-6 products of the
+#: cubic shape functions.
+_GAUSS = tuple(
+    (0.5 * (x + 1.0), 0.5 * w) for x, w in zip(*np.polynomial.legendre.leggauss(4))
+)
+
+
+def shape_functions(xi: float, length: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
+    """Deflection and section-rotation shape functions of a beam element in one plane.
+
+    The interdependent interpolation of Timoshenko's beam (Friedman & Kosmatka 1993): the
+    element's static solution, whose stiffness is the exact one of the segment. With Φ = 0
+    it is Euler–Bernoulli's cubic Hermite interpolation, the rotation the slope.
+
+    Args:
+        xi: Position along the element, x/h, 0 to 1 [-].
+        length: h, the element's length [m].
+        phi: Φ = 12·E·I/(κ·G·A·h²) [-]; 0 for Euler–Bernoulli.
+
+    Returns:
+        ``(N, P)``, each (4,): the deflection w(ξ) = N·(w₁, ψ₁, w₂, ψ₂) [m] and the
+        section rotation ψ(ξ) = P·(w₁, ψ₁, w₂, ψ₂) [rad] from the end deflections [m] and
+        rotations [rad] (ψ positive where it turns the axis toward +w).
+    """
+    h, c = length, 1.0 / (1.0 + phi)
+    x2, x3 = xi * xi, xi * xi * xi
+    N = c * np.array(
+        [
+            2 * x3 - 3 * x2 - phi * xi + 1 + phi,
+            h * (x3 - (2 + phi / 2) * x2 + (1 + phi / 2) * xi),
+            -2 * x3 + 3 * x2 + phi * xi,
+            h * (x3 - (1 - phi / 2) * x2 - phi / 2 * xi),
+        ]
+    )
+    P = c * np.array(
+        [
+            6 / h * (x2 - xi),
+            3 * x2 - (4 + phi) * xi + 1 + phi,
+            -6 / h * (x2 - xi),
+            3 * x2 - (2 - phi) * xi,
+        ]
+    )
+    return N, P
+
+
+def element_mass(
+    length: float,
+    mass: float,
+    axes: np.ndarray,
+    offset: np.ndarray,
+    rotary: np.ndarray,
+    phis: tuple[float, float] = (0.0, 0.0),
+) -> np.ndarray:
+    """Consistent mass matrix of one beam element with an eccentric mass line [kg, kg·m, kg·m²].
+
+    The kinetic energy ½·q̇ᵀ·M_e·q̇ of a mass line at the lateral offset e from the axis and
+    of a rotary inertia along it, both moving with the element's displacement and rotation
+    fields: translation along the axis and twist linear, deflection and section rotation in
+    each bending plane from :func:`shape_functions`. The mass line moves as the axis point
+    plus θ × e (so its axial motion includes the sections' rotation). Integrated by 4-point
+    Gauss–Legendre quadrature (exact for these polynomials).
+
+    Args:
+        length: h [m].
+        mass: Mass of the element's line, ρ·A·h [kg].
+        axes: (3, 3) columns u (the axis), a and b (the bending directions: the beam frame's
+            y and z), right-handed, in the axes of the result.
+        offset: e (3,), the mass line's offset from the axis, orthogonal to u [m].
+        rotary: (3, 3) rotary inertia of the element's sections about the axis point [kg·m²]
+            (per element, not per length).
+        phis: Φ of the bending along a and along b (:func:`shape_functions`).
+
+    Returns:
+        (12, 12) on (translation, rotation) of the first node, then of the second, in the
+        axes of ``axes``.
+    """
+    u, a, b = axes[:, 0], axes[:, 1], axes[:, 2]
+    planes = ((a, b, phis[0]), (b, -a, phis[1]))  # (deflection, rotation axis, Φ)
+    shear = -skew(np.asarray(offset, dtype=float))  # θ × e = −[e]×·θ
+    M = np.zeros((12, 12))
+    for xi, weight in _GAUSS:
+        Nu = np.zeros((3, 12))  # translation of the axis point
+        Nt = np.zeros((3, 12))  # rotation of the section
+        Nu[:, 0:3] += (1 - xi) * np.outer(u, u)
+        Nu[:, 6:9] += xi * np.outer(u, u)
+        Nt[:, 3:6] += (1 - xi) * np.outer(u, u)
+        Nt[:, 9:12] += xi * np.outer(u, u)
+        for t, r, phi in planes:
+            N, P = shape_functions(xi, length, phi)
+            for end, (w_dof, r_dof) in enumerate(((0, 3), (6, 9))):
+                Nu[:, w_dof : w_dof + 3] += N[2 * end] * np.outer(t, t)
+                Nu[:, r_dof : r_dof + 3] += N[2 * end + 1] * np.outer(t, r)
+                Nt[:, w_dof : w_dof + 3] += P[2 * end] * np.outer(r, t)
+                Nt[:, r_dof : r_dof + 3] += P[2 * end + 1] * np.outer(r, r)
+        Nm = Nu + shear @ Nt  # the mass line
+        M += weight * (mass * Nm.T @ Nm + Nt.T @ rotary @ Nt)
+    return 0.5 * (M + M.T)
+
+
+@dataclass(frozen=True)
+class ConsistentMass:
+    """The consistent mass of a segmented model's flexible links, on its nodes.
+
+    See the module docstring. Node n of link i is frame ``segment_frames[i, n]`` of the
+    model (``<link>_start``, then ``<link>_seg<s>_end``), in the axes of O_i^I.
+
+    Attributes:
+        frames: (m, k + 1) frame ids of the nodes.
+        elements: (m, 12, 12) M_e of one segment of each link, in O_i^I axes (the
+            segments of a link are alike).
+        nodes: (m, k + 1, 6, 6) what moves from the rigid bodies to the elements at each
+            node: the spatial inertia (about the node, node axes) of the point part of the
+            link's mass there, minus that of all the link's lumps on the node's body.
+    """
+
+    frames: np.ndarray
+    elements: np.ndarray
+    nodes: np.ndarray
+
+    @classmethod
+    def build(
+        cls, beam: BeamModel, segmented: SegmentedBeams, section_inertia: np.ndarray
+    ) -> ConsistentMass:
+        """The consistent mass of ``segmented`` (with the rotary inertia ``section_inertia``).
+
+        Args:
+            beam: The beam model (sections, materials, ``timoshenko``, link weights).
+            segmented: The segmented model of the dynamics (its lumps and node frames).
+            section_inertia: (m, 3, 3) rotary inertia I_s of each link's sections, O_i^I
+                axes [kg·m²].
+        """
+        arm = beam.arm
+        assert arm is not None  # the dynamics refuse a beam model without its arm
+        model, frames = segmented.model, segmented.segment_frames
+        m, k = len(arm.extended.flexible), segmented.segments
+        elements = np.zeros((m, 12, 12))
+        nodes = np.zeros((m, k + 1, 6, 6))
+        for i, info in enumerate(arm.extended.flexible):
+            weight = beam.link_weights[i]
+            axes = np.array(beam.beam_rotations[i], dtype=float)
+            axes[:, 0] = weight.axis
+            h = weight.length / k
+            share = weight.uniform / k  # of the link's mass and rotary inertia, per segment
+            phis = (0.0, 0.0)
+            if beam.timoshenko:
+                section, material = beam.sections[info.link], beam.materials[info.link]
+                G = material.shear_modulus
+                assert G is not None
+                shear = section.shear_factor(material.poissons_ratio) * G * section.area * h * h
+                E = material.youngs_modulus
+                phis = (12 * E * section.iz / shear, 12 * E * section.iy / shear)
+            elements[i] = element_mass(
+                h,
+                share * weight.mass,
+                axes,
+                weight.offset,
+                share * section_inertia[i],
+                phis,
+            )
+            # the lumps the rigid bodies carry, each about its node
+            joint_of = {int(model.frames[int(f)].parentJoint): n for n, f in enumerate(frames[i])}
+            for joint, point, lump in segmented.mass_points(i):
+                n = joint_of[joint]
+                at = model.frames[int(frames[i, n])].placement.actInv(np.asarray(point))
+                rotary = lump / weight.mass * section_inertia[i]
+                nodes[i, n] -= pin.Inertia(lump, at, rotary).matrix()
+            if weight.point is not None and weight.uniform < 1.0:  # the point part stays
+                n = 0 if weight.point <= 0.0 else k
+                at = (weight.point - n * h) * weight.axis + weight.offset
+                lump = (1.0 - weight.uniform) * weight.mass
+                rotary = (1.0 - weight.uniform) * section_inertia[i]
+                nodes[i, n] += pin.Inertia(lump, at, rotary).matrix()
+        return cls(np.asarray(frames, dtype=int), elements, nodes)
+
+    def correction(self, jacobians: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+        """Σ_e J_eᵀ·M_e·J_e − Σ_n J_nᵀ·(lumps − point part)·J_n on the coordinates.
+
+        Args:
+            jacobians: (m, k + 1, 6, d) Jacobians of the nodes' frames (velocity of the
+                origin, then angular velocity, in world axes: Pinocchio's
+                ``LOCAL_WORLD_ALIGNED``), columns on the d coordinates.
+            rotations: (m, k + 1, 3, 3) the nodes' orientations in the world.
+
+        Returns:
+            (d, d), symmetric [kg, kg·m, kg·m²].
+        """
+        m, n1, _, d = jacobians.shape
+        J = jacobians.reshape(m, n1, 2, 3, d)
+        Rt = np.swapaxes(rotations, -1, -2)[:, :, None]  # (m, n1, 1, 3, 3): world → node
+        # each node in its own axes (the lumps' bodies), and both ends of each element
+        # in the axes of its first node (the element turns with it)
+        own = (Rt @ J).reshape(m * n1, 6, d)
+        first = Rt[:, :-1]
+        ends = np.concatenate([first @ J[:, :-1], first @ J[:, 1:]], axis=2)
+        ends = ends.reshape(m, n1 - 1, 12, d)
+        weighted = self.elements[:, None] @ ends
+        node_weighted = self.nodes.reshape(m * n1, 6, 6) @ own
+        out = ends.reshape(-1, d).T @ weighted.reshape(-1, d)
+        out += own.reshape(-1, d).T @ node_weighted.reshape(-1, d)
+        return 0.5 * (out + out.T)
