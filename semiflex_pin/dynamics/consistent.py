@@ -153,20 +153,20 @@ class ConsistentMass:
     """The consistent mass of a segmented model's flexible links, on its nodes.
 
     See the module docstring. Node n of link i is frame ``segment_frames[i, n]`` of the
-    model (``<link>_start``, then ``<link>_seg<s>_end``), in the axes of O_i^I.
+    model (``<link>_start``, then ``<link>_seg<s>_end``), with the axes of O_i^I.
 
     Attributes:
         frames: (m, k + 1) frame ids of the nodes.
-        elements: (m, 12, 12) M_e of one segment of each link, in O_i^I axes (the
-            segments of a link are alike).
-        nodes: (m, k + 1, 6, 6) what moves from the rigid bodies to the elements at each
-            node: the spatial inertia (about the node, node axes) of the point part of the
-            link's mass there, minus that of all the link's lumps on the node's body.
+        elements: (m, k, 12, 12) what segment s of link i adds to the rigid bodies' mass
+            matrix, on the velocities (origin, then angular) of its two nodes, each in its
+            own axes: the element's consistent mass M_e, and the spatial inertia (about
+            the node) of the point part of the link's mass at a link end minus that of
+            the lumps on the node's body (node s − 1's in segment s, the last node's also
+            in segment k) [kg, kg·m, kg·m²].
     """
 
     frames: np.ndarray
     elements: np.ndarray
-    nodes: np.ndarray
 
     @classmethod
     def build(
@@ -184,8 +184,7 @@ class ConsistentMass:
         assert arm is not None  # the dynamics refuse a beam model without its arm
         model, frames = segmented.model, segmented.segment_frames
         m, k = len(arm.extended.flexible), segmented.segments
-        elements = np.zeros((m, 12, 12))
-        nodes = np.zeros((m, k + 1, 6, 6))
+        elements = np.zeros((m, k, 12, 12))
         for i, info in enumerate(arm.extended.flexible):
             weight = beam.link_weights[i]
             axes = np.array(beam.beam_rotations[i], dtype=float)
@@ -208,23 +207,26 @@ class ConsistentMass:
                 share * section_inertia[i],
                 phis,
             )
-            # the lumps the rigid bodies carry, each about its node
+            # the node terms: the lumps the rigid bodies carry, each about its node
+            nodes = np.zeros((k + 1, 6, 6))
             joint_of = {int(model.frames[int(f)].parentJoint): n for n, f in enumerate(frames[i])}
             for joint, point, lump in segmented.mass_points(i):
                 n = joint_of[joint]
                 at = model.frames[int(frames[i, n])].placement.actInv(np.asarray(point))
                 rotary = lump / weight.mass * section_inertia[i]
-                nodes[i, n] -= pin.Inertia(lump, at, rotary).matrix()
+                nodes[n] -= pin.Inertia(lump, at, rotary).matrix()
             if weight.point is not None and weight.uniform < 1.0:  # the point part stays
                 n = 0 if weight.point <= 0.0 else k
                 at = (weight.point - n * h) * weight.axis + weight.offset
                 lump = (1.0 - weight.uniform) * weight.mass
                 rotary = (1.0 - weight.uniform) * section_inertia[i]
-                nodes[i, n] += pin.Inertia(lump, at, rotary).matrix()
-        return cls(np.asarray(frames, dtype=int), elements, nodes)
+                nodes[n] += pin.Inertia(lump, at, rotary).matrix()
+            elements[i, :, :6, :6] += nodes[:-1]
+            elements[i, -1, 6:, 6:] += nodes[-1]
+        return cls(np.asarray(frames, dtype=int), elements)
 
     def correction(self, jacobians: np.ndarray, rotations: np.ndarray) -> np.ndarray:
-        """Σ_e J_eᵀ·M_e·J_e − Σ_n J_nᵀ·(lumps − point part)·J_n on the coordinates.
+        """Σ_s J_sᵀ·:attr:`elements`·J_s on the coordinates: what the elements add.
 
         Args:
             jacobians: (m, k + 1, 6, d) Jacobians of the nodes' frames (velocity of the
@@ -233,19 +235,15 @@ class ConsistentMass:
             rotations: (m, k + 1, 3, 3) the nodes' orientations in the world.
 
         Returns:
-            (d, d), symmetric [kg, kg·m, kg·m²].
+            (d, d), symmetric [kg, kg·m, kg·m²]. Each node's velocities are taken in its
+            own axes, which the lumps' bodies have; an element's two ends differ from the
+            element's axes by the segment's bending under the static load (1e-4 rad on
+            the reference arm), which changes the element's kinetic energy by that
+            fraction of the difference between its axial and transverse coupling.
         """
         m, n1, _, d = jacobians.shape
-        J = jacobians.reshape(m, n1, 2, 3, d)
-        Rt = np.swapaxes(rotations, -1, -2)[:, :, None]  # (m, n1, 1, 3, 3): world → node
-        # each node in its own axes (the lumps' bodies), and both ends of each element
-        # in the axes of its first node (the element turns with it)
-        own = (Rt @ J).reshape(m * n1, 6, d)
-        first = Rt[:, :-1]
-        ends = np.concatenate([first @ J[:, :-1], first @ J[:, 1:]], axis=2)
-        ends = ends.reshape(m, n1 - 1, 12, d)
-        weighted = self.elements[:, None] @ ends
-        node_weighted = self.nodes.reshape(m * n1, 6, 6) @ own
-        out = ends.reshape(-1, d).T @ weighted.reshape(-1, d)
-        out += own.reshape(-1, d).T @ node_weighted.reshape(-1, d)
+        J = np.swapaxes(rotations, -1, -2)[:, :, None] @ jacobians.reshape(m, n1, 2, 3, d)
+        J = J.reshape(m, n1, 6, d)
+        ends = np.concatenate([J[:, :-1], J[:, 1:]], axis=2)  # (m, k, 12, d)
+        out = ends.reshape(-1, d).T @ (self.elements @ ends).reshape(-1, d)
         return 0.5 * (out + out.T)

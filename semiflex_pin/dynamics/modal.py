@@ -147,11 +147,12 @@ def natural_modes(
     J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])[
         :, :, rows
     ]  # (m·(k + 1), 6, d)
+    oMf = data.oMf
+    placements = np.array([oMf[f].homogeneous for f in ids])  # (m·(k + 1), 4, 4)
     M = dyn.inertia(eq.q, joints)
-    if frames.size:
-        rotations = np.array([data.oMf[f].rotation for f in ids])
+    if frames.size:  # the links' consistent mass (.consistent)
         M += dyn.consistent_mass.correction(
-            J.reshape(*frames.shape, 6, d), rotations.reshape(*frames.shape, 3, 3)
+            J.reshape(*frames.shape, 6, d), placements[:, :3, :3].reshape(*frames.shape, 3, 3)
         )
     K = dyn.tangent(eq.q, joints, eq.loads)
     nc = joints.size
@@ -180,7 +181,7 @@ def natural_modes(
     vectors *= scale
     moved *= scale[:, None, None, None]
     points = frames.shape[1] if frames.size else 1
-    at = R0 @ np.array([data.oMf[f].translation for f in ids]).T
+    at = R0 @ placements[:, :3, 3].T
     centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):
