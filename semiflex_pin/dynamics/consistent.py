@@ -109,7 +109,12 @@ def element_mass(
     fields: translation along the axis and twist linear, deflection and section rotation in
     each bending plane from :func:`shape_functions`. The mass line moves as the axis point
     plus θ × e (so its axial motion includes the sections' rotation). Integrated by 4-point
-    Gauss–Legendre quadrature (exact for these polynomials).
+    Gauss–Legendre quadrature (exact for these polynomials). The axis point's axial
+    translation and the twist take the mean of that consistent mass and the lumped one
+    (m/12·[[5, 1], [1, 5]] instead of m/6·[[2, 1], [1, 2]]): it keeps the rigid motions
+    exact, adds a positive semi-definite term, and makes the rod's frequencies converge as
+    h⁴ instead of h² (fixed-free: ω² = 12·(1 − cos ϑ)/(5 + cos ϑ)·c²/h²,
+    ϑ = (2n − 1)π/(2k)).
 
     Args:
         length: h [m].
@@ -145,6 +150,13 @@ def element_mass(
                 Nt[:, r_dof : r_dof + 3] += P[2 * end + 1] * np.outer(r, r)
         Nm = Nu + shear @ Nt  # the mass line
         M += weight * (mass * Nm.T @ Nm + Nt.T @ rotary @ Nt)
+    # axial translation and twist: the mean of the consistent and the lumped bar, whose
+    # frequencies converge as h⁴ (each alone as h², from either side)
+    bar = np.array([[1.0, -1.0], [-1.0, 1.0]]) / 12.0
+    twist = float(u @ rotary @ u)
+    for (r, c), value in np.ndenumerate(bar):
+        M[6 * r : 6 * r + 3, 6 * c : 6 * c + 3] += mass * value * np.outer(u, u)
+        M[6 * r + 3 : 6 * r + 6, 6 * c + 3 : 6 * c + 6] += twist * value * np.outer(u, u)
     return 0.5 * (M + M.T)
 
 
