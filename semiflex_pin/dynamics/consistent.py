@@ -44,16 +44,23 @@ import pinocchio as pin
 from ..deflection.weight import skew
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from ..deflection.beam import BeamModel
     from ..deflection.nonlinear import SegmentedBeams
+    from .model import SegmentedDynamics
 
-__all__ = ["ConsistentMass", "element_mass", "shape_functions"]
+__all__ = [
+    "ConsistentMass",
+    "consistent_inertia",
+    "element_mass",
+    "node_jacobians",
+    "shape_functions",
+]
 
 #: Gauss–Legendre points and weights on [0, 1]: exact for the degree-6 products of the
 #: cubic shape functions.
-_GAUSS = tuple(
-    (0.5 * (x + 1.0), 0.5 * w) for x, w in zip(*np.polynomial.legendre.leggauss(4))
-)
+_GAUSS = tuple((0.5 * (x + 1.0), 0.5 * w) for x, w in zip(*np.polynomial.legendre.leggauss(4)))
 
 
 def shape_functions(xi: float, length: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
@@ -259,3 +266,67 @@ class ConsistentMass:
         ends = np.concatenate([J[:, :-1], J[:, 1:]], axis=2)  # (m, k, 12, d)
         out = ends.reshape(-1, d).T @ (self.elements @ ends).reshape(-1, d)
         return 0.5 * (out + out.T)
+
+
+def node_jacobians(
+    dyn: SegmentedDynamics, q: np.ndarray, rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians and placements of the nodes (the links' centreline points) at q.
+
+    Runs Pinocchio's ``computeJointJacobians`` and ``updateFramePlacements`` on the
+    model's data (hold ``dyn.lock``).
+
+    Args:
+        dyn: The model.
+        q: Configuration of ``dyn.model``.
+        rows: Indices in ``v`` of the coordinates
+            (:meth:`~.model.SegmentedDynamics.coordinate_rows`).
+
+    Returns:
+        ``(J, placements)``: J (p, 6, d) the nodes' frame Jacobians (``LOCAL_WORLD_ALIGNED``,
+        velocity then angular velocity) on the d coordinates, placements (p, 4, 4) the
+        frames' homogeneous matrices in the world; p = m·(k + 1) nodes in the order of
+        ``segment_frames.flat``, or the tip frame alone for an arm without flexible links.
+    """
+    model, data = dyn.model, dyn.data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    frames = dyn.segmented.segment_frames
+    ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
+    J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])
+    oMf = data.oMf
+    return J[:, :, rows], np.array([oMf[f].homogeneous for f in ids])
+
+
+def consistent_inertia(
+    dyn: SegmentedDynamics,
+    q: np.ndarray,
+    joints: ArrayLike | bool = (),
+    nodes: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """The mass matrix of the modes: the rigid bodies' (CRBA) with the links' consistent mass.
+
+    M = :meth:`~.model.SegmentedDynamics.inertia` + :meth:`ConsistentMass.correction`
+    (module docstring), on the rows of ``joints`` and the virtual joints.
+
+    Args:
+        dyn: The model (hold ``dyn.lock``).
+        q: Configuration of ``dyn.model``.
+        joints: Indices in θ of the joints whose rows come first, or True for every joint.
+        nodes: :func:`node_jacobians` at q on these rows, if already computed.
+
+    Returns:
+        (d, d) [kg, kg·m, kg·m²].
+    """
+    M = dyn.inertia(q, joints)
+    frames = dyn.segmented.segment_frames
+    if not frames.size:
+        return M
+    J, placements = (
+        nodes if nodes is not None else node_jacobians(dyn, q, dyn.coordinate_rows(joints))
+    )
+    d = J.shape[-1]
+    M += dyn.consistent_mass.correction(
+        J.reshape(*frames.shape, 6, d), placements[:, :3, :3].reshape(*frames.shape, 3, 3)
+    )
+    return M

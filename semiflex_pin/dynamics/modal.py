@@ -12,7 +12,6 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 import scipy.linalg
 from numpy.typing import ArrayLike
 from scipy.linalg.lapack import dsygvx
@@ -21,6 +20,7 @@ from ..deflection.nonlinear import Equilibrium
 from ..exceptions import InvalidOptionError, ParameterError, SingularityError
 from ..threads import locked
 from ..validation import outside_stacklevel
+from .consistent import consistent_inertia, node_jacobians
 from .model import SegmentedDynamics, dynamics_of
 
 __all__ = ["Modes", "modes", "natural_modes"]
@@ -137,23 +137,9 @@ def natural_modes(
     ):
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload, loads)
-    model, data = dyn.model, dyn.data
-    # the centreline points' Jacobians: the consistent mass, then the shapes
-    pin.computeJointJacobians(model, data, eq.q)
-    pin.updateFramePlacements(model, data)
-    frames = dyn.segmented.segment_frames
-    # the centreline points; an arm without flexible links: its tip frame
-    ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
-    J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])[
-        :, :, rows
-    ]  # (m·(k + 1), 6, d)
-    oMf = data.oMf
-    placements = np.array([oMf[f].homogeneous for f in ids])  # (m·(k + 1), 4, 4)
-    M = dyn.inertia(eq.q, joints)
-    if frames.size:  # the links' consistent mass (.consistent)
-        M += dyn.consistent_mass.correction(
-            J.reshape(*frames.shape, 6, d), placements[:, :3, :3].reshape(*frames.shape, 3, 3)
-        )
+    # the centreline points' Jacobians and placements: the consistent mass, then the shapes
+    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d), (m·(k + 1), 4, 4)
+    M = consistent_inertia(dyn, eq.q, joints, (J, placements))
     K = dyn.tangent(eq.q, joints, eq.loads)
     nc = joints.size
     if nc:
@@ -180,6 +166,7 @@ def natural_modes(
     scale *= np.sign(ref[np.arange(count), np.argmax(np.abs(ref), axis=1)])
     vectors *= scale
     moved *= scale[:, None, None, None]
+    frames = dyn.segmented.segment_frames
     points = frames.shape[1] if frames.size else 1
     at = R0 @ placements[:, :3, 3].T
     centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
