@@ -216,9 +216,9 @@ def rig_modes(shear: bool, segments: int | None = None, gravity: bool = True) ->
 # ---------------------------------------------------------------------- the reference
 @pytest.mark.parametrize("mu", [0.0, 1.0])
 def test_the_frame_meets_the_frequency_equation(mu):
-    # one horizontal bar, no gravity, no shear: a Rayleigh beam (its sections' rotary
-    # inertia, r/L = 0.03 here, lowers the third frequency by 0.3 % from the equation's
-    # Euler–Bernoulli value); a slender bar removes it
+    # one horizontal strip, no gravity, no shear: the frame is a Rayleigh beam, its
+    # sections' rotary inertia (r/L = 3e-4) 1e-6 below the equation's Euler–Bernoulli
+    # value at most; 32 elements
     L, width, height = 1.0, 0.02, 0.001
     E, rho = 70e9, 2700.0
     mass = rho * width * height * L

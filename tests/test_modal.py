@@ -69,26 +69,32 @@ def bending_errors(k: int) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def cantilever_errors() -> dict[int, np.ndarray]:
-    return {k: bending_errors(k) for k in (8, 16, 32)}
+    return {k: bending_errors(k) for k in (4, 8, 16)}
 
 
 def test_cantilever_with_tip_mass_matches_the_frequency_equation(cantilever_errors):
-    # horizontal cantilever, gravity off; the strip's rotary inertia (h = 1 mm) shifts the
-    # third frequency by about 1e-6 (Rayleigh beam), far below the discretisation error.
-    # Measured at k = 16 (mu = 0, 0.5, 1, 5): mode 1 −0.025/−0.009/−0.005/−0.001 %,
-    # mode 2 −0.18/−0.08/−0.07/−0.07 %, mode 3 −0.42/−0.26/−0.25/−0.24 %
-    errors = cantilever_errors[16]
-    assert np.abs(errors).max() < 0.01
-    assert (errors < 0).all()  # the lumped masses' extra inertia lowers every frequency
+    # horizontal cantilever, gravity off, at the default k = 8: the links' consistent mass
+    # (dynamics.consistent). The strip's rotary inertia (h = 1 mm) shifts the frequencies
+    # by about −1e-6 (Rayleigh beam), below the discretisation error. Measured (mu = 0,
+    # 0.5, 1, 5): mode 1 +0.0002/+0.00002/0.0000/−0.00003 %, mode 2 +0.0079/+0.0041/
+    # +0.0040/+0.0040 %, mode 3 +0.061/+0.041/+0.041/+0.041 % (the lumped masses of
+    # 0.2.0 gave −0.42 % for mode 3 at k = 16)
+    errors = cantilever_errors[8]
+    assert (np.abs(errors[1:]) < 5e-4).all()  # with a tip mass: within 0.05 %
+    assert (np.abs(errors[0]) < [5e-4, 5e-4, 7e-4]).all()  # none: mode 3 at 0.061 %
+    assert (errors > -1e-5).all()  # from above (a Rayleigh–Ritz model), to the floor
 
 
-def test_cantilever_frequencies_converge_as_the_square_of_the_segment_length(cantilever_errors):
-    e8, e16, e32 = (np.abs(cantilever_errors[k]) for k in (8, 16, 32))
-    orders = np.log2(np.stack([e8 / e16, e16 / e32]))
-    # errors below 2e-5 at k = 32 (mode 1 with a tip mass) meet the rotary inertia's own
-    # shift (Rayleigh beam, about 1e-6) and are left out
-    mask = np.stack([e32, e32]) > 2e-5
-    assert ((orders[mask] > 1.9) & (orders[mask] < 2.1)).all(), orders
+def test_cantilever_frequencies_converge_as_the_fourth_power_of_the_segment_length(
+    cantilever_errors,
+):
+    # the Hermite element's consistent mass: measured orders 3.7-4.4 (k = 4 → 8 → 16)
+    e4, e8, e16 = (np.abs(cantilever_errors[k]) for k in (4, 8, 16))
+    orders = np.log2(np.stack([e4 / e8, e8 / e16]))
+    # errors below 1e-6 (mode 1 with a tip mass) meet the rotary inertia's own shift and
+    # the eigensolver's rounding, and are left out
+    mask = np.stack([e8, e16]) > 1e-6
+    assert ((orders[mask] > 3.6) & (orders[mask] < 4.5)).all(), orders
 
 
 def test_first_mode_shape_is_the_cantilevers():
@@ -195,12 +201,16 @@ def test_spatial_cantilever_twists_and_stretches_at_the_rod_frequencies():
         * math.sqrt(G_mod * section.torsion_constant / (MATERIAL.density * polar))
     )
     axial = (2 * n - 1) / (4 * L) * math.sqrt(MATERIAL.youngs_modulus / MATERIAL.density)
-    # the discrete rod: masses at the blocks, ω = 2c/h·sin((2n − 1)π/(4k)), i.e. −0.1 % and
-    # −1 % for n = 1, 2 at k = 16
+    # the discrete rod of k = 16 elements with the mean of the consistent and the lumped
+    # bar mass: ω² = 12·(1 − cos ϑ)/(5 + cos ϑ)·c²/h², ϑ = (2n − 1)π/(2k): 2e-7 and 1.6e-5
+    # below the continuous rod (the lumped rod of 0.2.0: −0.1 % and −1 %)
+    k = dyn.segmented.segments
+    angle = (2 * n - 1) * math.pi / (2 * k)
+    discrete = np.sqrt(12 * (1 - np.cos(angle)) / (5 + np.cos(angle))) / angle
     for kind, expected in (("dpsi", torsion), ("dx", axial)):
         found = result.frequencies[shares[kind] > 0.99][:2]
-        assert_close(found / expected - 1, np.zeros(2), atol=0.012, what=kind)
-        assert (found < expected).all()
+        assert_close(found / expected - 1, np.zeros(2), atol=2e-5, what=kind)
+        assert_close(found / (expected * discrete), np.ones(2), atol=1e-9, what=kind)
     twist = np.argmax(shares["dpsi"] > 0.99)
     assert np.abs(result.shapes["link1"][twist]).max() < 1e-9  # the centreline stays put
     assert np.abs(result.rotations["link1"][twist][:, 0]).max() == pytest.approx(1.0)

@@ -26,7 +26,7 @@ from semiflex_pin.dynamics import (
     simulate,
 )
 from semiflex_pin.dynamics.modal import natural_modes
-from semiflex_pin.dynamics.simulation import run_simulation
+from semiflex_pin.dynamics.simulation import run_simulation, start_modes
 from semiflex_pin.exceptions import DynamicsWarning
 
 
@@ -56,11 +56,21 @@ def crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return t[i] - y[i] * (t[i + 1] - t[i]) / (y[i + 1] - y[i])
 
 
+def own_first_frequency(dyn, payload: float = 0.0) -> float:
+    """f1 [Hz] of the simulated model itself: its rigid bodies' mass (no consistent mass).
+
+    The modes (natural_modes) carry the links' consistent mass; the simulation integrates
+    the rigid-body model, whose f1 is 0.03 % lower on the reference arm at k = 4.
+    """
+    omega = start_modes(dyn, dyn.equilibrium(THETA_REF, payload))[3]
+    return float(omega[0] / (2 * math.pi))
+
+
 def vibration(reference, payload: float, **options) -> tuple[Simulation, np.ndarray, float]:
     """Free vibration from the undeformed arm: the run, the tip signal along mode 1, f1."""
     dyn = dynamics_of(reference, 4)
     first = natural_modes(dyn, THETA_REF, payload, count=1)
-    f1 = first.frequencies[0]
+    f1 = own_first_frequency(dyn, payload)
     sim = run_simulation(dyn, THETA_REF, options.pop("periods", 20) / f1, payload, **options)
     tip_eq = first.centreline["link2"][-1]
     direction = first.shapes["link2"][0, -1]
@@ -247,7 +257,7 @@ def test_bad_simulation_parameters_are_refused(reference, options, message):
 
 def test_a_step_too_large_for_the_first_mode_is_refused(reference):
     dyn = dynamics_of(reference, 4)
-    omega = 2 * math.pi * natural_modes(dyn, THETA_REF, 3.0, count=1).frequencies[0]
+    omega = 2 * math.pi * own_first_frequency(dyn, 3.0)
     default = run_simulation(dyn, THETA_REF, 0.01, 3.0).dt
     # the midpoint rule's frequency is (2/dt)·atan(ω·dt/2): 0.1 % low at ω·dt = x
     x = brentq(lambda x: 1 - 2 / x * math.atan(x / 2) - 1e-3, 0.01, 1.0, xtol=1e-15)
