@@ -398,6 +398,9 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     say("vibration")
     figures += _dynamics_figures(repeats)
 
+    say("finite-element anchors")
+    figures += _fe_anchor_figures(repeats)
+
     say("identification")
     figures += _identification_figures(repeats)
 
@@ -644,6 +647,347 @@ def _dynamics_figures(repeats: int) -> list[Figure]:
         )
     )
     return figures
+
+
+# ---------------------------------------------------------------------- finite-element anchors
+#: Segments of the modes judged at finite-element accuracy (the beam model's default), and
+#: the pair the converged reference is extrapolated from.
+ANCHOR_SEGMENTS, ANCHOR_REFERENCE = 8, (12, 24)
+#: Elements per link of the finite-element codes: OpenSees at the issue's 4 and at 8 (its
+#: accuracy at our k = 8); EXUDYN's 2-D geometrically exact beams at 64 (their linear
+#: interpolation needs that many for 0.05 % on the third mode).
+OPENSEES_ELEMENTS, EXUDYN_ELEMENTS = (4, 8), 64
+#: The ur5 pose of the figure (θ, rad) and its payload [kg].
+UR5_THETA, UR5_PAYLOAD = (0.3, -1.0, 1.2, -0.5, 0.8, 0.2), 1.0
+
+
+def _rig_bars() -> tuple[Any, list[float], list[float]]:
+    """The rig, its bars' lengths [m] and absolute angles [rad] at θ = (20°, 30°)."""
+    from .paper.rig import ReferenceRig
+
+    rig = ReferenceRig.from_json()
+    angles = np.cumsum(np.radians([20.0, 30.0]))
+    return rig, list(rig.lengths), [float(a) for a in angles]
+
+
+def _opensees_rig_modes(elements: int, payload: float) -> NDArray[np.float64]:
+    """The rig's first three frequencies [Hz] in OpenSees: model, gravity, eigen.
+
+    elasticBeamColumn elements with their consistent mass (``-cMass``) on a Corotational
+    transformation; the sections' rotary inertia ρ·I·h, which the element leaves out,
+    lumped at the nodes; the weight as element loads and the payload at the tip, a static
+    Newton step, then ``eigen``; the base clamped, the joints locked.
+    """
+    import openseespy.opensees as ops  # optional: pip install openseespy
+
+    rig, lengths, angles = _rig_bars()
+    E, rho, A = rig.youngs_modulus, rig.density, rig.area
+    Iz = rig.width * rig.height**3 / 12
+    ops.wipe()
+    ops.model("basic", "-ndm", 2, "-ndf", 3)
+    ops.node(1, 0.0, 0.0)
+    ops.fix(1, 1, 1, 1)
+    ops.geomTransf("Corotational", 1)
+    x, tag, rotary = np.zeros(2), 1, {1: 0.0}
+    for L, a in zip(lengths, angles):
+        h = L / elements
+        for _ in range(elements):
+            x = x + h * np.array([math.cos(a), math.sin(a)])
+            tag += 1
+            ops.node(tag, float(x[0]), float(x[1]))
+            ops.element(
+                "elasticBeamColumn", tag - 1, tag - 1, tag, A, E, Iz, 1, "-mass", rho * A, "-cMass"
+            )
+            rotary[tag - 1] += rho * Iz * h / 2
+            rotary[tag] = rho * Iz * h / 2
+    for node in range(2, tag):
+        ops.mass(node, 0.0, 0.0, rotary[node])
+    ops.mass(tag, payload, payload, rotary[tag])
+    ops.timeSeries("Constant", 1)
+    ops.pattern("Plain", 1, 1)
+    ops.load(tag, 0.0, -payload * 9.81, 0.0)
+    weight = -rho * A * 9.81
+    for e in range(1, tag):
+        a = angles[(e - 1) // elements]
+        ops.eleLoad("-ele", e, "-type", "-beamUniform", weight * math.cos(a), weight * math.sin(a))
+    ops.system("BandGeneral")
+    ops.numberer("RCM")
+    ops.constraints("Plain")
+    ops.test("NormDispIncr", 1e-12, 20)
+    ops.algorithm("Newton")
+    ops.integrator("LoadControl", 1.0)
+    ops.analysis("Static")
+    ops.analyze(1)
+    ops.loadConst("-time", 0.0)
+    return np.sqrt(np.array(ops.eigen("-fullGenLapack", 3))) / (2 * math.pi)
+
+
+def _exudyn_rig_modes(elements: int, payload: float) -> NDArray[np.float64]:
+    """The rig's first three frequencies [Hz] in EXUDYN: model, static solve, eigenvalues.
+
+    ObjectBeamGeometricallyExact2D elements (shear-deformable, Cowper's κ: Timoshenko's
+    beam), the weight as mass-proportional loads, the payload a rigid body on the tip
+    node, the base clamped; ``SolveStatic``, then ``ComputeODE2Eigenvalues`` about it.
+    """
+    import exudyn as exu  # optional: pip install exudyn
+    from exudyn.itemInterface import (
+        CoordinateConstraint,
+        LoadMassProportional,
+        MarkerBodyMass,
+        MarkerNodeCoordinate,
+        NodePointGround,
+        NodeRigidBody2D,
+        ObjectBeamGeometricallyExact2D,
+        ObjectRigidBody2D,
+    )
+
+    rig, lengths, angles = _rig_bars()
+    E, rho, A, nu = rig.youngs_modulus, rig.density, rig.area, rig.poissons_ratio
+    Iz = rig.width * rig.height**3 / 12
+    shear = rig.section().shear_factor(nu) * E / (2 * (1 + nu)) * A
+    mbs = exu.SystemContainer().AddSystem()
+    x = np.zeros(2)
+    nodes = [mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[0.0, 0.0, 0.0]))]
+    bodies = []
+    for L, a in zip(lengths, angles):
+        h = L / elements
+        for _ in range(elements):
+            x = x + h * np.array([math.cos(a), math.sin(a)])
+            nodes.append(mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[*x, 0.0])))
+            beam = ObjectBeamGeometricallyExact2D(
+                nodeNumbers=nodes[-2:],
+                length=h,
+                massPerLength=rho * A,
+                crossSectionInertia=rho * Iz,
+                bendingStiffness=E * Iz,
+                axialStiffness=E * A,
+                shearStiffness=shear,
+                includeReferenceRotations=False,
+            )
+            bodies.append(mbs.AddObject(beam))
+    tip = ObjectRigidBody2D(mass=payload, inertia=0.0, nodeNumber=nodes[-1])
+    bodies.append(mbs.AddObject(tip))
+    for body in bodies:
+        marker = mbs.AddMarker(MarkerBodyMass(bodyNumber=body))
+        mbs.AddLoad(LoadMassProportional(markerNumber=marker, loadVector=[0.0, -9.81, 0.0]))
+    ground = mbs.AddNode(NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
+    fixed = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
+    for c in range(3):
+        marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=c))
+        mbs.AddObject(CoordinateConstraint(markerNumbers=[fixed, marker]))
+    mbs.Assemble()
+    settings = exu.SimulationSettings()
+    settings.linearSolver.solverType = exu.LinearSolverType.EigenDense
+    settings.staticSolver.newton.relativeTolerance = 1e-5  # its residual's floor: 1e-8
+    settings.staticSolver.verboseMode = 0
+    mbs.SolveStatic(settings)
+    state = mbs.systemData.GetODE2Coordinates()
+    mbs.systemData.SetODE2Coordinates(state, exu.ConfigurationType.Initial)
+    found, _ = mbs.ComputeODE2Eigenvalues(
+        settings,
+        constrainedCoordinates=[0, 1, 2],
+        convert2Frequencies=True,
+        ignoreAlgebraicEquations=True,
+    )
+    return np.array(found[:3], dtype=float)
+
+
+def _converged(
+    coarse: NDArray[np.float64], fine: NDArray[np.float64], order: float
+) -> NDArray[np.float64]:
+    """Richardson's extrapolation from k and 2k at the given order of convergence."""
+    return fine + (fine - coarse) / (2.0**order - 1.0)
+
+
+def _percent(errors: NDArray[np.float64]) -> str:
+    """Relative errors as signed percentages, e.g. ``+0.0000/+0.0002/+0.0029 %``."""
+    return "/".join(f"{e * 100:+.4f}" for e in errors) + " %"
+
+
+def _installed(module: str) -> bool:
+    """Whether an optional package imports here (openseespy also needs libblas)."""
+    import importlib
+
+    try:
+        importlib.import_module(module)
+    except Exception:  # ImportError, or openseespy's RuntimeError without libblas
+        return False
+    return True
+
+
+def _fe_anchor_figures(repeats: int) -> list[Figure]:
+    """The modes at finite-element accuracy (issue 20, item 2), beside OpenSees and EXUDYN.
+
+    The rig at θ = (20°, 30°) with 3 kg, its first three frequencies: the errors at the
+    beam model's default k = 8 against the converged reference (Richardson's extrapolation
+    of this model from k = 12 and 24, at the orders measured against the independent frame
+    of tests/test_fe_modes.py: 4 for Euler–Bernoulli, 2 for Timoshenko's beam), and the
+    cost of a call beside the finite-element codes' at equal or lower accuracy (each: the
+    model, the static equilibrium under gravity and the eigenproblem; OpenSees at 4 and 8
+    elements per link, EXUDYN at 64); ur5's two tubes likewise. OpenSees and EXUDYN are
+    optional (``pip install openseespy exudyn``): without them their figures say so and
+    are not judged.
+    """
+    from .arm import load_reference_arm
+    from .dynamics import dynamics_of
+    from .dynamics.modal import natural_modes
+
+    theta, payload = np.radians([20.0, 30.0]), 3.0
+    rig, _, _ = _rig_bars()
+    figures: list[Figure] = []
+    reference: dict[bool, NDArray[np.float64]] = {}
+    cost: dict[bool, float] = {}
+    accuracy: dict[bool, float] = {}
+    for shear in (False, True):
+        arm = load_reference_arm()
+        arm.set_deflection_model(rig.beam_model(arm, timoshenko=shear))
+        coarse, fine = (
+            natural_modes(dynamics_of(arm, k), theta, payload, 3).frequencies
+            for k in ANCHOR_REFERENCE
+        )
+        reference[shear] = _converged(coarse, fine, 2.0 if shear else 4.0)
+        errors = {
+            k: arm.modes(theta, payload, 3, segments=k).frequencies / reference[shear] - 1
+            for k in (4, ANCHOR_SEGMENTS)
+        }
+        cost[shear] = _per_call(
+            lambda arm=arm: arm.modes(theta, payload, 3, segments=ANCHOR_SEGMENTS), repeats
+        )
+        accuracy[shear] = float(np.abs(errors[ANCHOR_SEGMENTS]).max())
+        theory = "Timoshenko" if shear else "Euler-Bernoulli"
+        figures.append(
+            _figure(
+                f"modes, reference arm, {theory}, k = {ANCHOR_SEGMENTS}, largest error of f1..f3",
+                accuracy[shear] * 100,
+                "%",
+                "value",
+                None,
+                "<=",
+                0.05,
+                f"theta=(20, 30) deg, {payload:g} kg, the links' consistent mass, against "
+                f"{np.round(reference[shear], 3).tolist()} Hz (this model at k = "
+                f"{ANCHOR_REFERENCE[0]} and {ANCHOR_REFERENCE[1]}, extrapolated): k = "
+                f"{ANCHOR_SEGMENTS} {_percent(errors[ANCHOR_SEGMENTS])}, k = 4 "
+                f"{_percent(errors[4])}; {cost[shear] * 1e3:.2f} ms a call",
+            )
+        )
+    name = (
+        f"modes, reference arm, k = {ANCHOR_SEGMENTS} vs OpenSees at "
+        f"{OPENSEES_ELEMENTS[0]} elements per link"
+    )
+    if _installed("openseespy.opensees"):
+        found = {n: _opensees_rig_modes(n, payload) for n in OPENSEES_ELEMENTS}
+        spent = {
+            n: _per_call(lambda n=n: _opensees_rig_modes(n, payload), repeats)
+            for n in OPENSEES_ELEMENTS
+        }
+        few, many = OPENSEES_ELEMENTS
+        figures.append(
+            _figure(
+                name,
+                cost[False] * 1e3,
+                "ms",
+                "semiflex / OpenSees",
+                cost[False] / spent[few],
+                "<=",
+                1,
+                f"Euler-Bernoulli, both about their static equilibrium under gravity; this "
+                f"model {accuracy[False] * 100:.4f} % (largest error of f1..f3); OpenSees "
+                f"(elasticBeamColumn, -cMass, Corotational; model, static step and eigen): "
+                f"{few} elements {_percent(found[few] / reference[False] - 1)} in "
+                f"{spent[few] * 1e3:.2f} ms, {many} elements "
+                f"{_percent(found[many] / reference[False] - 1)} in {spent[many] * 1e3:.2f} ms",
+            )
+        )
+    else:
+        figures.append(
+            Figure(
+                name,
+                None,
+                "ms",
+                "semiflex / OpenSees",
+                None,
+                "<= 1",
+                None,
+                "openseespy not installed",
+            )
+        )
+    name = (
+        f"modes, reference arm, Timoshenko, k = {ANCHOR_SEGMENTS} vs EXUDYN at "
+        f"{EXUDYN_ELEMENTS} elements per link"
+    )
+    if _installed("exudyn"):
+        found_exu = _exudyn_rig_modes(EXUDYN_ELEMENTS, payload)
+        spent_exu = _per_run(lambda: _exudyn_rig_modes(EXUDYN_ELEMENTS, payload), min(repeats, 3))
+        figures.append(
+            _figure(
+                name,
+                cost[True] * 1e3,
+                "ms",
+                "semiflex / EXUDYN",
+                cost[True] / spent_exu,
+                "<=",
+                1,
+                f"timoshenko=True beside EXUDYN's shear-deformable 2-D beams "
+                f"(ObjectBeamGeometricallyExact2D; model, SolveStatic and "
+                f"ComputeODE2Eigenvalues): this model {accuracy[True] * 100:.4f} %, EXUDYN "
+                f"{_percent(found_exu / reference[True] - 1)} in {spent_exu * 1e3:.1f} ms",
+            )
+        )
+    else:
+        figures.append(
+            Figure(
+                name, None, "ms", "semiflex / EXUDYN", None, "<= 1", None, "exudyn not installed"
+            )
+        )
+    figures.append(_ur5_modes_figure(repeats))
+    return figures
+
+
+def _ur5_modes_figure(repeats: int) -> Figure:
+    """ur5's first three frequencies at k = 8 against its converged reference."""
+    import example_robot_data
+
+    from .arm import FlexibleArm
+    from .deflection import BeamModel, Material, TubeSection
+    from .dynamics import dynamics_of
+    from .dynamics.modal import natural_modes
+
+    arm = FlexibleArm.from_urdf(
+        example_robot_data.load("ur5").urdf,
+        flexible_links=["upper_arm_link", "forearm_link"],
+        dofs="spatial",
+        tip_frame="tool0",
+    )
+    sections = {
+        "upper_arm_link": TubeSection(0.06, 0.003),
+        "forearm_link": TubeSection(0.05, 0.003),
+    }
+    arm.set_deflection_model(BeamModel(arm, sections, Material.aluminium()))
+    theta = np.array(UR5_THETA)
+    coarse, fine = (
+        natural_modes(dynamics_of(arm, k), theta, UR5_PAYLOAD, 3).frequencies for k in (6, 12)
+    )
+    reference = _converged(coarse, fine, 4.0)
+    errors = {
+        k: arm.modes(theta, UR5_PAYLOAD, 3, segments=k).frequencies / reference - 1
+        for k in (2, ANCHOR_SEGMENTS)
+    }
+    spent = _per_call(lambda: arm.modes(theta, UR5_PAYLOAD, 3, segments=ANCHOR_SEGMENTS), repeats)
+    return _figure(
+        f"modes, ur5, k = {ANCHOR_SEGMENTS}, largest error of f1..f3",
+        float(np.abs(errors[ANCHOR_SEGMENTS]).max()) * 100,
+        "%",
+        "value",
+        None,
+        "<=",
+        0.05,
+        f"upper arm and forearm aluminium tubes 60x3 and 50x3 mm (tests/helpers.ur5_arm), "
+        f"theta={list(UR5_THETA)} rad, {UR5_PAYLOAD:g} kg, against "
+        f"{np.round(reference, 3).tolist()} Hz (k = 6 and 12 extrapolated): k = "
+        f"{ANCHOR_SEGMENTS} {_percent(errors[ANCHOR_SEGMENTS])}, k = 2 "
+        f"{_percent(errors[2])}; {spent * 1e3:.2f} ms a call",
+    )
 
 
 #: Measurements of the identification figures, and segments of the nonlinear one.
