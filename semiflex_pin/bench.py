@@ -871,47 +871,7 @@ def _fe_anchor_figures(repeats: int) -> list[Figure]:
                 f"{_percent(errors[4])}; {cost[shear] * 1e3:.2f} ms a call",
             )
         )
-    name = (
-        f"modes, reference arm, k = {ANCHOR_SEGMENTS} vs OpenSees at "
-        f"{OPENSEES_ELEMENTS[0]} elements per link"
-    )
-    if _installed("openseespy.opensees"):
-        found = {n: _opensees_rig_modes(n, payload) for n in OPENSEES_ELEMENTS}
-        spent = {
-            n: _per_call(lambda n=n: _opensees_rig_modes(n, payload), repeats)
-            for n in OPENSEES_ELEMENTS
-        }
-        few, many = OPENSEES_ELEMENTS
-        figures.append(
-            _figure(
-                name,
-                cost[False] * 1e3,
-                "ms",
-                "semiflex / OpenSees",
-                cost[False] / spent[few],
-                "<=",
-                1,
-                f"Euler-Bernoulli, both about their static equilibrium under gravity; this "
-                f"model {accuracy[False] * 100:.4f} % (largest error of f1..f3); OpenSees "
-                f"(elasticBeamColumn, -cMass, Corotational; model, static step and eigen): "
-                f"{few} elements {_percent(found[few] / reference[False] - 1)} in "
-                f"{spent[few] * 1e3:.2f} ms, {many} elements "
-                f"{_percent(found[many] / reference[False] - 1)} in {spent[many] * 1e3:.2f} ms",
-            )
-        )
-    else:
-        figures.append(
-            Figure(
-                name,
-                None,
-                "ms",
-                "semiflex / OpenSees",
-                None,
-                "<= 1",
-                None,
-                "openseespy not installed",
-            )
-        )
+    figures += _opensees_figures(reference[False], theta, payload, repeats)
     name = (
         f"modes, reference arm, Timoshenko, k = {ANCHOR_SEGMENTS} vs EXUDYN at "
         f"{EXUDYN_ELEMENTS} elements per link"
@@ -942,6 +902,78 @@ def _fe_anchor_figures(repeats: int) -> list[Figure]:
         )
     figures.append(_ur5_modes_figure(repeats))
     return figures
+
+
+def _interleaved(funcs: dict[Any, Callable[[], object]], repeats: int) -> dict[Any, float]:
+    """Median time of one call [s] of each function, timed in turns (the same load on all).
+
+    Each is warmed up and given a loop of about 5 ms; then ``repeats`` rounds time one loop
+    of each in turn.
+    """
+    numbers = {}
+    for key, func in funcs.items():
+        number = 1
+        while timeit.timeit(func, number=number) < 0.005 and number < 1 << 16:
+            number *= 2
+        numbers[key] = number
+    times: dict[Any, list[float]] = {key: [] for key in funcs}
+    for _ in range(max(repeats, 3)):
+        for key, func in funcs.items():
+            times[key].append(timeit.timeit(func, number=numbers[key]) / numbers[key])
+    return {key: statistics.median(value) for key, value in times.items()}
+
+
+def _opensees_figures(
+    reference: NDArray[np.float64], theta: NDArray[np.float64], payload: float, repeats: int
+) -> list[Figure]:
+    """This model beside OpenSees at equal accuracy: k = 4 vs 4 elements, k = 8 vs 8."""
+    from .arm import load_reference_arm
+
+    arm = load_reference_arm()
+    names = [
+        f"modes, reference arm, k = {n} vs OpenSees at {n} elements per link (equal accuracy)"
+        for n in OPENSEES_ELEMENTS
+    ]
+    if not _installed("openseespy.opensees"):
+        return [
+            Figure(
+                name,
+                None,
+                "ms",
+                "semiflex / OpenSees",
+                None,
+                "<= 1",
+                None,
+                "openseespy not installed",
+            )
+            for name in names
+        ]
+    funcs: dict[Any, Callable[[], object]] = {}
+    errors = {}
+    for n in OPENSEES_ELEMENTS:
+        funcs["semiflex", n] = lambda n=n: arm.modes(theta, payload, 3, segments=n)
+        funcs["opensees", n] = lambda n=n: _opensees_rig_modes(n, payload)
+        ours = arm.modes(theta, payload, 3, segments=n).frequencies
+        errors["semiflex", n] = ours / reference - 1
+        errors["opensees", n] = _opensees_rig_modes(n, payload) / reference - 1
+    spent = _interleaved(funcs, repeats)
+    return [
+        _figure(
+            name,
+            spent["semiflex", n] * 1e3,
+            "ms",
+            "semiflex / OpenSees",
+            spent["semiflex", n] / spent["opensees", n],
+            "<=",
+            1,
+            f"Euler-Bernoulli, theta=(20, 30) deg, {payload:g} kg, both about their static "
+            f"equilibrium under gravity, timed in turns; errors of f1..f3: this model at "
+            f"k = {n} {_percent(errors['semiflex', n])}, OpenSees (elasticBeamColumn, -cMass, "
+            f"Corotational; model, static step and eigen) {_percent(errors['opensees', n])} "
+            f"in {spent['opensees', n] * 1e3:.2f} ms",
+        )
+        for name, n in zip(names, OPENSEES_ELEMENTS)
+    ]
 
 
 def _ur5_modes_figure(repeats: int) -> Figure:
