@@ -780,6 +780,7 @@ def _exudyn_rig_modes(elements: int, payload: float) -> NDArray[np.float64]:
     settings.linearSolver.solverType = exu.LinearSolverType.EigenDense
     settings.staticSolver.newton.relativeTolerance = 1e-5  # its residual's floor: 1e-8
     settings.staticSolver.verboseMode = 0
+    settings.solutionSettings.writeSolutionToFile = False  # no solution/ folder here
     mbs.SolveStatic(settings)
     state = mbs.systemData.GetODE2Coordinates()
     mbs.systemData.SetODE2Coordinates(state, exu.ConfigurationType.Initial)
