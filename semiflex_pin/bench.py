@@ -683,6 +683,7 @@ def _opensees_rig_modes(elements: int, payload: float) -> NDArray[np.float64]:
     rig, lengths, angles = _rig_bars()
     E, rho, A = rig.youngs_modulus, rig.density, rig.area
     Iz = rig.width * rig.height**3 / 12
+    ops.logFile(os.devnull, "-noEcho")  # its warnings (the dense eigensolver's) off
     ops.wipe()
     ops.model("basic", "-ndm", 2, "-ndf", 3)
     ops.node(1, 0.0, 0.0)
