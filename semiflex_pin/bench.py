@@ -874,36 +874,46 @@ def _fe_anchor_figures(repeats: int) -> list[Figure]:
             )
         )
     figures += _opensees_figures(reference[False], theta, payload, repeats)
+    figures.append(_exudyn_figure(reference[True], cost[True], accuracy[True], payload, repeats))
+    figures.append(_ur5_modes_figure(repeats))
+    return figures
+
+
+def _exudyn_figure(
+    reference: NDArray[np.float64], cost: float, accuracy: float, payload: float, repeats: int
+) -> Figure:
+    """This model (timoshenko=True) beside EXUDYN's 2-D beams at 64 elements per link.
+
+    Args:
+        reference: The converged frequencies of the rig with shear [Hz].
+        cost: This model's time a call at k = 8 [s].
+        accuracy: Its largest relative error of f1..f3.
+        payload: The payload [kg].
+        repeats: Timed runs of EXUDYN (at most 3: it takes about 0.1 s).
+    """
     name = (
         f"modes, reference arm, Timoshenko, k = {ANCHOR_SEGMENTS} vs EXUDYN at "
         f"{EXUDYN_ELEMENTS} elements per link"
     )
-    if _installed("exudyn"):
-        found_exu = _exudyn_rig_modes(EXUDYN_ELEMENTS, payload)
-        spent_exu = _per_run(lambda: _exudyn_rig_modes(EXUDYN_ELEMENTS, payload), min(repeats, 3))
-        figures.append(
-            _figure(
-                name,
-                cost[True] * 1e3,
-                "ms",
-                "semiflex / EXUDYN",
-                cost[True] / spent_exu,
-                "<=",
-                1,
-                f"timoshenko=True beside EXUDYN's shear-deformable 2-D beams "
-                f"(ObjectBeamGeometricallyExact2D; model, SolveStatic and "
-                f"ComputeODE2Eigenvalues): this model {accuracy[True] * 100:.4f} %, EXUDYN "
-                f"{_percent(found_exu / reference[True] - 1)} in {spent_exu * 1e3:.1f} ms",
-            )
+    if not _installed("exudyn"):
+        return Figure(
+            name, None, "ms", "semiflex / EXUDYN", None, "<= 1", None, "exudyn not installed"
         )
-    else:
-        figures.append(
-            Figure(
-                name, None, "ms", "semiflex / EXUDYN", None, "<= 1", None, "exudyn not installed"
-            )
-        )
-    figures.append(_ur5_modes_figure(repeats))
-    return figures
+    found = _exudyn_rig_modes(EXUDYN_ELEMENTS, payload)
+    spent = _per_run(lambda: _exudyn_rig_modes(EXUDYN_ELEMENTS, payload), min(repeats, 3))
+    return _figure(
+        name,
+        cost * 1e3,
+        "ms",
+        "semiflex / EXUDYN",
+        cost / spent,
+        "<=",
+        1,
+        f"timoshenko=True beside EXUDYN's shear-deformable 2-D beams "
+        f"(ObjectBeamGeometricallyExact2D; model, SolveStatic and ComputeODE2Eigenvalues): "
+        f"this model {accuracy * 100:.4f} %, EXUDYN {_percent(found / reference - 1)} in "
+        f"{spent * 1e3:.1f} ms",
+    )
 
 
 def _interleaved(funcs: dict[Any, Callable[[], object]], repeats: int) -> dict[Any, float]:

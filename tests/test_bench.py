@@ -25,6 +25,12 @@ NAMES = (
     "nonlinear beam batch, workers=2 vs 1, 16 configurations",
     "modes, reference arm, k = 8",
     "simulation, reference arm, k = 4, speed-up over real time",
+    "modes, reference arm, Euler-Bernoulli, k = 8, largest error of f1..f3",
+    "modes, reference arm, Timoshenko, k = 8, largest error of f1..f3",
+    "modes, reference arm, k = 4 vs OpenSees at 4 elements per link (equal accuracy)",
+    "modes, reference arm, k = 8 vs OpenSees at 8 elements per link (equal accuracy)",
+    "modes, reference arm, Timoshenko, k = 8 vs EXUDYN at 64 elements per link",
+    "modes, ur5, k = 8, largest error of f1..f3",
     "identify 12 parameters from 100 measurements, linear",
     "identify 12 parameters from 100 measurements, nonlinear k=4",
     "peak memory, tip_position_batch of 2,000 configurations",
@@ -32,7 +38,9 @@ NAMES = (
 )
 TARGETS = (
     *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200"),
-    *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50", "<= 1", "<= 10", "<= 2000"),
+    *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50"),
+    *("<= 0.05", "<= 0.05", "<= 1", "<= 1", "<= 1", "<= 0.05"),
+    *("<= 1", "<= 10", "<= 2000"),
     "(information)",
 )
 
@@ -42,6 +50,9 @@ def test_every_figure_is_reported_with_its_target(bench_result):
     assert tuple(f["name"] for f in figures) == NAMES
     assert tuple(f["target"] for f in figures) == TARGETS
     for f in figures:
+        if f["note"].endswith("not installed"):  # the optional finite-element codes
+            assert f["value"] is None and f["ok"] is None, f["name"]
+            continue
         assert f["value"] is not None and np.isfinite(f["value"]) and f["value"] > 0, f["name"]
         if f["judged"] != "value":
             assert f["ratio"] > 0
@@ -131,3 +142,36 @@ def test_the_ring_frequency_of_a_sampled_sine():
     assert bench.ring_frequency(t, np.sin(2 * np.pi * 25.0 * t + 0.3)) == pytest.approx(
         25.0, rel=1e-3
     )
+
+
+def test_the_modes_meet_finite_element_accuracy(bench_result):
+    # issue 20, item 2: within 0.05 % of the converged reference at the default k = 8,
+    # both beam theories and ur5 (accuracy, not time: asserted)
+    figures = {f["name"]: f for f in bench_result["figures"]}
+    for name in (
+        "modes, reference arm, Euler-Bernoulli, k = 8, largest error of f1..f3",
+        "modes, reference arm, Timoshenko, k = 8, largest error of f1..f3",
+        "modes, ur5, k = 8, largest error of f1..f3",
+    ):
+        assert figures[name]["unit"] == "%" and figures[name]["ok"] is True, name
+    opensees = figures[
+        "modes, reference arm, k = 4 vs OpenSees at 4 elements per link (equal accuracy)"
+    ]
+    assert (
+        opensees["note"] == "openseespy not installed"
+        or "OpenSees (elasticBeamColumn" in (opensees["note"])
+    )
+
+
+def test_the_finite_element_codes_are_optional(monkeypatch):
+    # without openseespy or exudyn their figures say so and are not judged
+    monkeypatch.setattr(bench, "_installed", lambda module: False)
+    theta = np.radians([20.0, 30.0])
+    figures = [*bench._opensees_figures(np.ones(3), theta, 3.0, 1)]
+    figures.append(bench._exudyn_figure(np.ones(3), 1e-3, 1e-4, 3.0, 1))
+    assert [f.note for f in figures] == [
+        "openseespy not installed",
+        "openseespy not installed",
+        "exudyn not installed",
+    ]
+    assert all(f.value is None and f.ok is None and f.target == "<= 1" for f in figures)
