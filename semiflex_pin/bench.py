@@ -13,6 +13,7 @@ import time
 import timeit
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -853,7 +854,7 @@ def _fe_anchor_figures(repeats: int) -> list[Figure]:
             for k in (4, ANCHOR_SEGMENTS)
         }
         cost[shear] = _per_call(
-            lambda arm=arm: arm.modes(theta, payload, 3, segments=ANCHOR_SEGMENTS), repeats
+            partial(arm.modes, theta, payload, 3, segments=ANCHOR_SEGMENTS), repeats
         )
         accuracy[shear] = float(np.abs(errors[ANCHOR_SEGMENTS]).max())
         theory = "Timoshenko" if shear else "Euler-Bernoulli"
@@ -963,8 +964,8 @@ def _opensees_figures(
     funcs: dict[Any, Callable[[], object]] = {}
     errors = {}
     for n in OPENSEES_ELEMENTS:
-        funcs["semiflex", n] = lambda n=n: arm.modes(theta, payload, 3, segments=n)
-        funcs["opensees", n] = lambda n=n: _opensees_rig_modes(n, payload)
+        funcs["semiflex", n] = partial(arm.modes, theta, payload, 3, segments=n)
+        funcs["opensees", n] = partial(_opensees_rig_modes, n, payload)
         ours = arm.modes(theta, payload, 3, segments=n).frequencies
         errors["semiflex", n] = ours / reference - 1
         errors["opensees", n] = _opensees_rig_modes(n, payload) / reference - 1

@@ -284,10 +284,10 @@ def test_gravity_is_the_frame_at_the_same_element_count():
 
 def test_the_shear_of_the_rig_moves_its_frequencies(references):
     # when shear matters: the rig's bars are thick (h/L = 0.09 to 0.12); Timoshenko's
-    # beam lowers its frequencies by 0.11, 0.96 and 2.3 %, far more than the
-    # discretisation error of either theory at k = 8
+    # beam lowers its frequencies by 0.11, 0.92 and 2.3 % (measured here), far more than
+    # the discretisation error of either theory at k = 8
     shift = references[True] / references[False] - 1
-    assert_close(shift, [-1.1e-3, -9.6e-3, -2.3e-2], rtol=0.05, what="shear shift")
+    assert_close(shift, [-1.13e-3, -9.18e-3, -2.30e-2], rtol=0.01, what="shear shift")
 
 
 @pytest.mark.parametrize("robot", ["rig", "offset"])

@@ -4,6 +4,7 @@ A layer above :mod:`semiflex_pin.deflection` (beside :mod:`semiflex_pin.ik`): th
 links of :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` as a dynamic model.
 
 * :mod:`.model`: :class:`SegmentedDynamics`, the mass, springs, equilibria and energy;
+* :mod:`.consistent`: the links' consistent mass, which the modes use;
 * :mod:`.modal`: :func:`modes`, natural frequencies and mode shapes;
 * :mod:`.integrator`: the Gauss–Legendre collocation of the simulation;
 * :mod:`.simulation`: :func:`simulate`, joints held or following θ(t);

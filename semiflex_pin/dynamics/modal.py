@@ -1,8 +1,9 @@
 """Natural frequencies and mode shapes of the segmented arm about its static equilibrium.
 
 The generalised eigenproblem of the tangent stiffness (springs plus the geometric stiffness
-of gravity, ∂g/∂z) and the joint-space inertia (CRBA) of :class:`~.model.SegmentedDynamics`,
-the actuated joints locked, or on the beam model's joint springs.
+of gravity, ∂g/∂z) and the joint-space inertia of :class:`~.model.SegmentedDynamics` with
+the links' consistent mass (:mod:`.consistent`), the actuated joints locked, or on the
+beam model's joint springs.
 """
 
 from __future__ import annotations
@@ -75,7 +76,10 @@ def natural_modes(
 
     Small vibrations about the equilibrium x* (:meth:`SegmentedDynamics.equilibrium`) solve
     K_t·φ = ω²·M·φ (LAPACK's ``dsygvx``, the ``count`` lowest), M the joint-space inertia
-    (CRBA, the payload body's mass, centre of mass and inertia included) and K_t the
+    of the rigid bodies (CRBA, the payload body's mass, centre of mass and inertia
+    included) with the links' consistent mass in place of their lumps
+    (:func:`~.consistent.consistent_inertia`: the finite-element model's mass with k
+    elements per link, whose frequencies converge as 1/k⁴), and K_t the
     tangent stiffness: the springs' Hessian plus the geometric stiffness of the static
     load ∂τ/∂x (gravity and the wrenches), both at x*. The joints of the beam model's
     ``joint_stiffness`` (``BeamModel(..., joint_stiffness=...)``) are coordinates on their
@@ -217,7 +221,7 @@ def modes(
         >>> arm = sf.load_reference_arm()
         >>> m = modes(arm, [0.35, 0.52], payload=3.0, count=2, segments=8)
         >>> m.frequencies.round(1).tolist()  # doctest: +SKIP
-        [25.0, 172.1]
+        [25.0, 172.2]
     """
     return natural_modes(
         dynamics_of(arm_or_beam, segments), theta, payload, count, joint_stiffness, loads

@@ -57,6 +57,9 @@ class SegmentedDynamics:
     centre of mass's lateral offset, g_k of the moment weights, see
     :meth:`SegmentedBeams.lumped_inertia`): relative 1/(3k²) of a slender link's
     transverse inertia (0.5 % at k = 8), and O(e²/k) from an offset, both → 0 as k → ∞.
+    The modes replace the lumps' kinetic energy by the links' consistent mass
+    (:attr:`consistent_mass`, :mod:`.consistent`), with which the rigid arm's inertia is
+    the URDF's exactly; the simulation integrates these rigid bodies.
     Where I_s is not positive definite (a URDF inertia smaller than the spread of its mass
     along the axis, e.g. a placeholder), I_s is taken from the beam section instead,
     m/A·(I_y + I_z, I_y, I_z) in the beam frame, with a :class:`DynamicsWarning`. The
@@ -104,6 +107,8 @@ class SegmentedDynamics:
             or None (the beam model's ``joint_stiffness``).
         section_inertia: (m, 3, 3) rotary inertia I_s of each link's cross-sections in
             O_i^I axes [kg·m²].
+        consistent_mass: The links' consistent mass on the segment nodes
+            (:class:`~.consistent.ConsistentMass`), which the modes use.
         z_q, z_v: Indices of the virtual joints in ``q`` and in ``v`` of :attr:`model`.
         theta_v: Indices of the actuated joints in ``v``.
         theta_q: Indices of the actuated joints in ``q`` (the first of a continuous joint's
