@@ -26,7 +26,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -37,6 +37,7 @@ from ..exceptions import OutOfPlaneError, ParameterError, ShapeError, UnknownNam
 from ..urdf import ROW_ORDER, ExtendedURDF
 from ..validation import as_array, check_payload, check_payloads, is_numeric
 from .layout import ArmLayout
+from .pinocchio_data import placements
 
 __all__ = [
     "EXPRESSED",
@@ -470,7 +471,7 @@ def arm_gravity(arm: _Gravity, payload: object = 0.0) -> list[float]:
     """
     gravity: list[float] = arm.model.gravity.linear.tolist()
     plane = arm.load_plane
-    if plane is not None:
+    if plane is not None and gravity != plane.accepted_gravity[0]:
         plane.check_gravity(gravity, payload)
     return gravity
 
@@ -538,6 +539,9 @@ class LoadPlane:
     unit: tuple[float, float, float]
     tip_off_plane: bool
     body: tuple[str, float, float] | None
+    #: [the last gravity :meth:`check_gravity` found in the plane and on no body off it]:
+    #: it holds for any payload, so :func:`arm_gravity` checks a gravity once.
+    accepted_gravity: list[list[float] | None] = field(default_factory=lambda: [None])
 
     def _refuse(self, what: str, part: str, normal: NDArray[np.float64], axes: str) -> None:
         raise OutOfPlaneError(
@@ -630,6 +634,7 @@ class LoadPlane:
         size = g0 * g0 + g1 * g1 + g2 * g2
         if along * along <= PLANE_TOL**2 * size:
             if self.body is None or size == 0.0:
+                self.accepted_gravity[0] = list(gravity)
                 return
             name, mass, off = self.body
             self._refuse(
@@ -676,6 +681,8 @@ class _Arm(Protocol):
 
     def frame_id(self, name: str) -> int: ...  # noqa: D102
 
+    def thread_data(self) -> pin.Data | None: ...  # noqa: D102
+
 
 def load_plane(arm: _Arm) -> LoadPlane | None:
     """The plane of a planar arm whose loads must lie in it, or None (nothing to check).
@@ -693,8 +700,7 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
     if arm.dofs != "planar" or not layout.ideal_frame_ids:
         return None
     model = arm.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, layout.neutral)
+    data = placements(model, layout.neutral, arm.thread_data())  # the arm's Data, if any
     first = data.oMf[layout.ideal_frame_ids[0]]
     normal = np.array(first.rotation[:, 2])
     origin = np.array(first.translation)

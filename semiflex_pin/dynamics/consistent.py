@@ -273,8 +273,8 @@ def node_jacobians(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Jacobians and placements of the nodes (the links' centreline points) at q.
 
-    Runs Pinocchio's ``computeJointJacobians`` and ``updateFramePlacements`` on the
-    model's data (hold ``dyn.lock``).
+    Runs the engine's :meth:`~semiflex_pin.core.engine.Engine.jacobians` at q (hold
+    ``dyn.lock``).
 
     Args:
         dyn: The model.
@@ -288,14 +288,12 @@ def node_jacobians(
         frames' homogeneous matrices in the world; p = m·(k + 1) nodes in the order of
         ``segment_frames.flat``, or the tip frame alone for an arm without flexible links.
     """
-    model, data = dyn.model, dyn.data
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
+    engine = dyn.engine
+    engine.jacobians(q)
     frames = dyn.segmented.segment_frames
     ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
-    J = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED) for f in ids])
-    oMf = data.oMf
-    return J[:, :, rows], np.array([oMf[f].homogeneous for f in ids])
+    J = engine.frame_jacobians(ids, pin.LOCAL_WORLD_ALIGNED)[:, :, rows]
+    return J, np.array([placement.homogeneous for placement in engine.frame_placements(ids)])
 
 
 def consistent_inertia(

@@ -82,9 +82,6 @@ class _PlanarConstants:
     cols: NDArray[np.intp]
     P0: NDArray[np.float64]
     BR0_rows: list[list[float]]
-    #: The tip's position, a numpy view of Pinocchio's data of the Jacobians (the IK tests
-    #: compare every solution with an independent FK: a binding that returned copies fails).
-    translation: NDArray[np.float64]
 
     @classmethod
     def of(cls, arm: ArmModel, kin: JacobianData, B: NDArray[np.float64]) -> _PlanarConstants:
@@ -100,7 +97,6 @@ class _PlanarConstants:
             cols=np.concatenate([kin.theta_v, kin.defl_v]),
             P0=P0,
             BR0_rows=BR0.tolist(),
-            translation=kin.data.oMf[arm.layout.tip_frame_id].translation,
         )
 
 
@@ -140,7 +136,9 @@ class Problem:
         else:
             self.rows = 2 if basis is None else basis.shape[0]
         # θ is q when no joint is continuous (no cos/sin pairs): the lean path applies
-        self.lean = self.planar and not linearized and not geo.continuous
+        #: The thread's Pinocchio data of the arm (None: a large model, without one).
+        self.data = data = arm.thread_data()
+        self.lean = self.planar and not linearized and not geo.continuous and data is not None
         layout = arm.layout
         self.q0 = layout.neutral
         self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
@@ -160,7 +158,10 @@ class Problem:
             self.P0, self.BR0_rows = const.P0, const.BR0_rows
             self.offset = const.base_offset - B @ target.position
             self.offset_rows = self.offset.tolist()
-            self.translation = const.translation
+            if data is not None:
+                #: The tip's position, a numpy view of the thread's Data (the IK tests compare
+                #: every solution with an independent FK: a binding that returned copies fails).
+                self.translation = data.oMf[self.fid].translation
         self._last = np.zeros(3)
 
     def split(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -191,10 +192,10 @@ class Problem:
             q = self.q0.copy()
             q[self.theta_q] = theta
             q[self.defl_q] = eps
-            J = pin.computeFrameJacobian(arm.model, kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
-            pw = kin.data.oMf[self.fid].translation
+            J = pin.computeFrameJacobian(arm.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
+            pw = self.translation  # the view of the data's oMf[fid]: the call's tip
             self._last = pw.copy()
-            Jp = self.BR0 @ J[:3, self.cols]
+            Jp = self.BR0.dot(J[:3].take(self.cols, axis=1))
             n = self.n
             return self.BR0 @ pw + self.offset, Jp[:, :n], Jp[:, n:]
         if self.linearized:
@@ -234,7 +235,7 @@ class Problem:
             q[self.theta_q] = theta
             q[self.defl_q] = eps
         J = pin.computeFrameJacobian(
-            self.arm.model, self.kin.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
+            self.arm.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED
         )
         p = self.translation.tolist()
         (a0, a1, a2), (b0, b1, b2) = self.BR0_rows
@@ -267,10 +268,41 @@ def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
             if s[-1] <= 1e-13 * s[0]:
                 return None
             return -np.linalg.solve(J, r)
+        if d == 3 and n > 3:
+            step = min_norm_step(J, r)
+            if step is not None:
+                return step
         return -np.linalg.lstsq(J, r, rcond=None)[0]
     A = J.T @ J
     A[np.diag_indices(n)] += lam
     return -np.linalg.solve(A, J.T @ r)
+
+
+#: Smallest det(J·Jᵀ)/(its diagonal's product) that :func:`min_norm_step` takes (about
+#: cond(J) <= 1e5); below it the SVD of ``lstsq`` gives the step.
+MIN_NORM_DET = 1e-10
+
+
+def min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray | None:
+    """The minimum-norm δ of J·δ = −r for a (3, n) J of full row rank: −Jᵀ·(J·Jᵀ)⁻¹·r.
+
+    The 3×3 system is solved by its cofactors on Python floats (the step of a
+    position target on a redundant arm: ``lstsq``'s SVD costs 6× more). None when J·Jᵀ is
+    near singular (:data:`MIN_NORM_DET`).
+    """
+    (a, b, c), (_, e, f), (_, _, i) = J.dot(J.T).tolist()
+    A, B, C = e * i - f * f, c * f - b * i, b * f - c * e  # cofactors (symmetric)
+    E, F, K = a * i - c * c, b * c - a * f, a * e - b * b
+    det = a * A + b * B + c * C
+    if not det > MIN_NORM_DET * a * e * i:  # also NaN
+        return None
+    r0, r1, r2 = r.tolist()
+    y = np.array(
+        [(A * r0 + B * r1 + C * r2) / det, (B * r0 + E * r1 + F * r2) / det,
+         (C * r0 + F * r1 + K * r2) / det]
+    )  # fmt: skip
+    step: np.ndarray = -J.T.dot(y)
+    return step
 
 
 def _damped_step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
@@ -411,23 +443,20 @@ class Solver:
         if self.model is None:
             return self.zero
         payload, loads = self.payload, self.loads
+        if self.joints:  # one statics for both
+            eps, dtheta = self.arm.deformation(theta, payload, loads)
+            return np.concatenate([eps.ravel(), dtheta])
         if loads:  # the arm's checked call: it refuses a model that takes no loads
-            eps = self.arm.deflection(theta, payload, loads)
-        else:
-            eps = self.model(theta, payload)
-            if type(eps) is not np.ndarray or eps.shape != self.arm.deflection_shape:
-                eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
-        if not self.joints:
-            return eps  # a NaN shows in the residual: see _not_finite
-        dtheta = self.arm.joint_deflection(theta, payload, loads)
-        return np.concatenate([eps.ravel(), dtheta])
+            return self.arm.deflection(theta, payload, loads)
+        eps = self.model(theta, payload)
+        if type(eps) is not np.ndarray or eps.shape != self.shape:
+            eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
+        return eps  # a NaN shows in the residual: see _not_finite
 
     def _not_finite(self, theta: np.ndarray) -> NonFiniteError:
         """The error for a non-finite residual: the deflection model's own if it is the cause."""
         if self.model is not None:  # raises NonFiniteError for a NaN output
-            self.arm.deflection(theta, self.payload, self.loads)
-            if self.joints:
-                self.arm.joint_deflection(theta, self.payload, self.loads)
+            self.arm.deformation(theta, self.payload, self.loads)
         return NonFiniteError(f"the tip residual is not finite at theta={theta.tolist()}")
 
     def _clip(self, theta: np.ndarray) -> np.ndarray:
