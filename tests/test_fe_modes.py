@@ -341,3 +341,20 @@ def test_a_natural_modes_call_on_the_dynamics_gives_the_same(references):
     dyn = SegmentedDynamics(RIG.beam_model(sf.load_reference_arm()), 8)
     found = natural_modes(dyn, THETA, PAYLOAD, 3).frequencies
     assert_close(found / references[False] - 1, np.zeros(3), atol=5e-5, what="k = 8")
+
+
+def test_the_consistent_mass_on_the_engine_without_a_data(monkeypatch):
+    # large models run on the project's own recursions (core.engine.WorldEngine): the
+    # nodes' Jacobians and placements come from it, the modes are the same frame's
+    from semiflex_pin import memory
+    from semiflex_pin.core.engine import WorldEngine
+
+    monkeypatch.setattr(memory, "PINOCCHIO_DATA_LIMIT", 0.0)
+    arm = sf.load_reference_arm()
+    arm.model.gravity.linear = np.zeros(3)
+    arm.set_deflection_model(RIG.beam_model(arm))
+    dyn = SegmentedDynamics(arm.deflection_model, 4)
+    assert isinstance(dyn.engine, WorldEngine)
+    found = natural_modes(dyn, THETA, PAYLOAD, 6).frequencies
+    expected = frame_frequencies(RIG.lengths, np.cumsum(THETA), PAYLOAD, 4, gravity=0.0, count=6)
+    assert_close(found / expected - 1, np.zeros(6), atol=1e-8, what="world engine, k = 4")
