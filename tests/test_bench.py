@@ -23,6 +23,15 @@ NAMES = (
     "ur5: single linearised FK call",
     "ur5: compensated IK, 1e-10 m",
     "ur5: compensated IK, nonlinear k = 4",
+    "20-link chain: single linearised FK call",
+    "tip_position_batch per configuration against the links, fitted exponent",
+    "build time against nv, fitted exponent",
+    "build memory against nv, fitted exponent",
+    "40-link chain: from_urdf + linear BeamModel",
+    "40-link chain: build memory",
+    "rig, nonlinear k = 64: build",
+    "rig, nonlinear k = 64: build memory",
+    "ur5, nonlinear k = 32: statics + modes memory",
     "nonlinear beam, reference arm, k = 8, per configuration",
     "nonlinear cantilever, alpha = 5, k = 32",
     "nonlinear beam batch, workers=2 vs 1, 16 configurations",
@@ -41,6 +50,7 @@ NAMES = (
 )
 TARGETS = (
     *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2", "<= 100", "<= 1"),
+    *("<= 2", "<= 1.1", "<= 2.2", "<= 2.2", "<= 0.5", "<= 200", "<= 0.5", "<= 200", "<= 300"),
     *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50"),
     *("<= 0.05", "<= 0.05", "<= 1", "<= 1", "<= 1", "<= 0.05"),
     *("<= 1", "<= 10", "<= 2000"),
