@@ -1,8 +1,9 @@
 """Natural frequencies and mode shapes of the segmented arm about its static equilibrium.
 
 The generalised eigenproblem of the tangent stiffness (springs plus the geometric stiffness
-of gravity, ∂g/∂z) and the joint-space inertia (CRBA) of :class:`~.model.SegmentedDynamics`,
-the actuated joints locked, or on the beam model's joint springs.
+of gravity, ∂g/∂z) and the joint-space inertia of :class:`~.model.SegmentedDynamics` with
+the links' consistent mass (:mod:`.consistent`), the actuated joints locked, or on the
+beam model's joint springs.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 import scipy.linalg
 from numpy.typing import ArrayLike
 from scipy.linalg.lapack import dsygvx
@@ -21,6 +21,7 @@ from ..deflection.nonlinear import Equilibrium
 from ..exceptions import InvalidOptionError, ParameterError, SingularityError
 from ..threads import locked
 from ..validation import outside_stacklevel
+from .consistent import consistent_inertia, node_jacobians
 from .model import SegmentedDynamics, dynamics_of
 
 __all__ = ["Modes", "modes", "natural_modes"]
@@ -75,7 +76,10 @@ def natural_modes(
 
     Small vibrations about the equilibrium x* (:meth:`SegmentedDynamics.equilibrium`) solve
     K_t·φ = ω²·M·φ (LAPACK's ``dsygvx``, the ``count`` lowest), M the joint-space inertia
-    (CRBA, the payload body's mass, centre of mass and inertia included) and K_t the
+    of the rigid bodies (CRBA, the payload body's mass, centre of mass and inertia
+    included) with the links' consistent mass in place of their lumps
+    (:func:`~.consistent.consistent_inertia`: the finite-element model's mass with k
+    elements per link, whose frequencies converge as 1/k⁴), and K_t the
     tangent stiffness: the springs' Hessian plus the geometric stiffness of the static
     load ∂τ/∂x (gravity and the wrenches), both at x*. The joints of the beam model's
     ``joint_stiffness`` (``BeamModel(..., joint_stiffness=...)``) are coordinates on their
@@ -137,7 +141,9 @@ def natural_modes(
     ):
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload, loads)
-    M = dyn.inertia(eq.q, joints)
+    # the centreline points' Jacobians and placements: the consistent mass, then the shapes
+    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d), (m·(k + 1), 4, 4)
+    M = consistent_inertia(dyn, eq.q, joints, (J, placements))
     K = dyn.tangent(eq.q, joints, eq.loads)
     nc = joints.size
     if nc:
@@ -152,13 +158,7 @@ def natural_modes(
     frequencies = np.sqrt(w2) / (2 * math.pi)
     names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
     # centreline: positions and frame Jacobians at the equilibrium, all links at once
-    engine = dyn.engine
-    engine.jacobians(eq.q)
     R0 = dyn.base_inverse.rotation
-    frames = dyn.segmented.segment_frames
-    # the centreline points; an arm without flexible links: its tip frame
-    ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
-    J = engine.frame_jacobians(ids, pin.LOCAL_WORLD_ALIGNED)[:, :, rows]  # (m·(k + 1), 6, d)
     moved = (J.reshape(-1, d) @ vectors).reshape(len(J), 2, 3, count)  # (point, lin/ang, xyz, c)
     moved = np.einsum("ij,pajc->capi", R0, moved)  # (c, lin/ang, point, xyz) in O0
     size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)
@@ -170,8 +170,9 @@ def natural_modes(
     scale *= np.sign(ref[np.arange(count), np.argmax(np.abs(ref), axis=1)])
     vectors *= scale
     moved *= scale[:, None, None, None]
+    frames = dyn.segmented.segment_frames
     points = frames.shape[1] if frames.size else 1
-    at = R0 @ np.array([oMf.translation for oMf in engine.frame_placements(ids)]).T
+    at = R0 @ placements[:, :3, 3].T
     centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):
@@ -220,7 +221,7 @@ def modes(
         >>> arm = sf.load_reference_arm()
         >>> m = modes(arm, [0.35, 0.52], payload=3.0, count=2, segments=8)
         >>> m.frequencies.round(1).tolist()  # doctest: +SKIP
-        [25.0, 172.1]
+        [25.0, 172.2]
     """
     return natural_modes(
         dynamics_of(arm_or_beam, segments), theta, payload, count, joint_stiffness, loads
