@@ -23,6 +23,7 @@ from .exceptions import ParameterError
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
+    from .deflection import BeamModel
 
 __all__ = [
     "Figure",
@@ -31,6 +32,7 @@ __all__ = [
     "figure_cells",
     "format_table",
     "main",
+    "newton_floor",
     "run_bench",
     "to_json",
 ]
@@ -402,6 +404,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
 
     say("nonlinear beams")
     figures += _nonlinear_figures(size, repeats)
+    figures += _nonlinear_floor_figures(repeats)
 
     say("vibration")
     figures += _dynamics_figures(repeats)
@@ -904,6 +907,137 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
         )
     )
     return figures
+
+
+def newton_floor(
+    beam: BeamModel, theta: NDArray[np.float64], payload: float
+) -> Callable[[], NDArray[np.float64]]:
+    """The floor of the public nonlinear call: a minimal Newton loop on the same calls.
+
+    What ``beam(theta, payload)`` cannot do without: per iteration the virtual coordinates
+    z written into q, Pinocchio's ``computeGeneralizedGravityDerivatives``, the springs'
+    gradient and Hessian (:meth:`~semiflex_pin.deflection.SegmentedBeams.springs`), the
+    residual and tangent on z's rows and LAPACK's ``dposv``, and the same stopping test as
+    :func:`~semiflex_pin.deflection.newton.newton`, so that z is the same bits. Payload and
+    gravity are set on the model once, here, and the inputs are not checked; no
+    deflection rows are made from z.
+
+    Args:
+        beam: A ``BeamModel(..., nonlinear=True)`` whose arm has no compliant joint and
+            whose solver has a Pinocchio Data (a small model).
+        theta: Joint angles (n,) [rad].
+        payload: Payload mass [kg]; the public call must take the full load in one step.
+
+    Returns:
+        A function of no argument giving z flat (m·k·b,) [m, rad].
+
+    Raises:
+        InvalidOptionError: Not a nonlinear model of that kind, or the load needs steps.
+    """
+    import pinocchio as pin
+    from scipy.linalg.lapack import dposv
+
+    from .deflection.newton import MAX_ITERATIONS, STEP_TOLERANCE
+    from .exceptions import InvalidOptionError
+
+    solver = beam.segmented
+    if solver is None or solver.data is None or solver.compliant.size:
+        raise InvalidOptionError(
+            "newton_floor needs a nonlinear BeamModel without compliant joints whose solver "
+            f"has a Pinocchio Data, got {beam!r}"
+        )
+    eq = solver.equilibrium(theta, payload)  # leaves the payload body and gravity set
+    if eq.load_steps != 1:
+        raise InvalidOptionError(
+            f"newton_floor needs a load taken in one step, got {eq.load_steps} load steps"
+        )
+    model, data, springs = solver.model, solver.data, solver.springs
+    q0, z_q, z_v = solver.configuration(eq.theta), solver.z_q, solver.z_v
+    nz = z_v.size
+
+    def run() -> NDArray[np.float64]:
+        q = q0.copy()
+        z = np.zeros(nz)
+        for _ in range(MAX_ITERATIONS):
+            q[z_q] = z
+            dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
+            force, stiffness = springs(z)
+            _, step, info = dposv(stiffness + dg.take(z_v, 0).take(z_v, 1), force + data.g[z_v])
+            z = z - step
+            if np.abs(step).max() <= STEP_TOLERANCE * np.abs(z).max():
+                return z
+        raise InvalidOptionError("newton_floor: no convergence")  # the public call converged
+
+    return run
+
+
+def _nonlinear_floor_figures(repeats: int) -> list[Figure]:
+    """The public nonlinear call against its floor (:func:`newton_floor`), per arm.
+
+    The two are timed in alternation (thread time, many rounds; the median of the ratios
+    of each round) since the machine may be loaded.
+    """
+    from .arm import load_reference_arm
+    from .paper.rig import ReferenceRig
+
+    reference = ReferenceRig.from_json().beam_model(
+        load_reference_arm(), nonlinear=True, segments=8
+    )
+    ur5 = bench_ur5(nonlinear=True).deflection_model
+    cases = (
+        ("reference arm, k = 8", reference, np.radians([20.0, 30.0])),
+        (f"ur5, k = {UR5_SEGMENTS}", ur5, np.random.default_rng(5).uniform(-1.0, 1.0, 6)),
+    )
+    figures = []
+    for label, beam, theta in cases:
+        payload = 1.0
+        floor = newton_floor(beam, theta, payload)  # type: ignore[arg-type]
+
+        def public(beam: Any = beam, theta: NDArray[np.float64] = theta) -> object:
+            return beam(theta, payload)
+
+        t_public, t_floor = _alternated(public, floor, max(repeats, 5))
+        figures.append(
+            _figure(
+                f"nonlinear call beam(theta, payload), {label}",
+                t_public * 1e3,
+                "ms",
+                "public / minimal Newton loop",
+                t_public / t_floor,
+                "<=",
+                1.2,
+                f"public {t_public * 1e3:.3f} ms, minimal Newton loop (same Pinocchio and "
+                f"LAPACK calls, the same z bits, no input checks, no rows) "
+                f"{t_floor * 1e3:.3f} ms; thread time, alternated",
+            )
+        )
+    return figures
+
+
+def _alternated(
+    first: Callable[[], object], second: Callable[[], object], rounds: int, budget: float = 0.01
+) -> tuple[float, float]:
+    """Thread time of one call of each [s], timed in alternating loops of about ``budget``.
+
+    Returns the medians over ``rounds`` rounds (one loop of each per round).
+    """
+    number = 1
+    while True:  # warm-up, and loops long enough to time
+        start = time.thread_time()
+        for _ in range(number):
+            first()
+            second()
+        if time.thread_time() - start > budget or number >= 1 << 16:
+            break
+        number *= 2
+    times: tuple[list[float], list[float]] = ([], [])
+    for _ in range(rounds):
+        for func, out in ((first, times[0]), (second, times[1])):
+            start = time.thread_time()
+            for _ in range(number):
+                func()
+            out.append((time.thread_time() - start) / number)
+    return statistics.median(times[0]), statistics.median(times[1])
 
 
 #: Segments per link of the modes figure and of the simulation figure (issue 12).
