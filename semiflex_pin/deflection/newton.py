@@ -45,6 +45,9 @@ MAX_ITERATIONS = 30
 #: Smallest load increment (fraction of the full load) before giving up.
 MIN_LOAD_STEP = 1.0 / 1024.0
 
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
+
 #: What :func:`newton` gives as its reason when the tangent at its start is not stable.
 BUCKLED = "the tangent stiffness at the start is not positive definite"
 
@@ -167,10 +170,13 @@ def newton(
         if check_start and it == 1 and not (positive if symmetric else stable(tangent, False)):
             return None, it, BUCKLED
         z = z - step
-        size = float(np.abs(step).max(initial=0.0))
-        if not math.isfinite(size) or np.abs(z[angles]).max(initial=0.0) > math.pi:
+        size = float(np.abs(step).max())
+        largest = float(np.abs(z).max())  # the angles' test only when some |z| > π
+        if not math.isfinite(size) or (
+            largest > math.pi and np.abs(z[angles]).max(initial=0.0) > math.pi
+        ):
             return None, it, "Newton's method diverged"
-        if size <= STEP_TOLERANCE * float(np.abs(z).max(initial=0.0)):
+        if size <= STEP_TOLERANCE * largest:
             if not (positive if symmetric else stable(tangent, False)):
                 return None, it, "the equilibrium found is unstable (buckling)"
             problem.write(z)
@@ -216,16 +222,27 @@ def critical_load(problem: StaticProblem, gravity: np.ndarray) -> tuple[float, s
 
 
 def solve_equilibrium(
-    problem: StaticProblem, gravity: np.ndarray, where: str, what: str = "gravity and payload"
+    problem: StaticProblem,
+    gravity: np.ndarray,
+    where: str | Callable[[], str],
+    what: str = "gravity and payload",
+    start: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int, int]:
     """The equilibrium from x = 0 by :func:`newton` with load stepping (module docstring).
+
+    With a ``start`` (a warm start: the equilibrium of a nearby configuration), Newton
+    first runs from it under the full load; where it fails, the load stepping from x = 0
+    follows as without one (its iterations count too). Both stop at the same tolerance,
+    so a warm start gives the cold solve's x to the rounding of the last Newton step.
 
     Args:
         problem: The equilibrium problem.
         gravity: Gravity in the world frame, (3,) [m/s²]; the model's gravity is set to
             fractions of it and left at the full load.
-        where: The load and configuration, for the error message.
+        where: The load and configuration, for the error message (or a function that
+            makes it, called only for an error).
         what: What the load is made of, for the error message.
+        start: A start x (nx,) [m, rad] for Newton under the full load, or None.
 
     Returns:
         (x flat [m, rad], Newton iterations in all load steps, load steps taken).
@@ -237,11 +254,18 @@ def solve_equilibrium(
             above :data:`MIN_LOAD_STEP`.
     """
     model = problem.engine.model
+    full = pin.Motion(gravity, _ZERO3)
+    iterations = 0
+    if start is not None:
+        model.gravity = full
+        new, iterations, _ = newton(problem, start, 1.0)
+        if new is not None:
+            return new, iterations, 1
     z = np.zeros(problem.x_v.size)
-    reached, increment, iterations, steps = 0.0, 1.0, 0, 0
+    reached, increment, steps = 0.0, 1.0, 0
     while reached < 1.0:
         target = min(1.0, reached + increment)
-        model.gravity = pin.Motion(np.concatenate([target * gravity, np.zeros(3)]))
+        model.gravity = full if target == 1.0 else pin.Motion(target * gravity, _ZERO3)
         new, its, why = newton(problem, z, target, check_start=steps == 0 and target == 1.0)
         iterations += its
         if new is not None:
@@ -251,18 +275,23 @@ def solve_equilibrium(
         if why == BUCKLED:
             factor, part = critical_load(problem, gravity)
             raise ConvergenceError(
-                f"no stable static equilibrium found for {where}: the load buckles the "
+                f"no stable static equilibrium found for {_text(where)}: the load buckles the "
                 f"undeformed arm (its tangent stiffness loses positive definiteness at "
                 f"{factor:.6g} of the full load ({what}), in a mode mostly of {part}); an "
                 "equilibrium past buckling, folded over, is not taken"
             )
         increment /= 2.0
         if increment < MIN_LOAD_STEP:
-            model.gravity = pin.Motion(np.concatenate([gravity, np.zeros(3)]))
+            model.gravity = full
             raise ConvergenceError(
-                f"no stable static equilibrium found for {where}: {why} at "
+                f"no stable static equilibrium found for {_text(where)}: {why} at "
                 f"{target:.6g} of the full load ({what}); the last "
                 f"equilibrium found was at {reached:.6g}"
             )
     problem.write(z)
     return z, iterations, steps
+
+
+def _text(where: str | Callable[[], str]) -> str:
+    """The text of a ``where`` of :func:`solve_equilibrium`."""
+    return where if isinstance(where, str) else where()

@@ -70,6 +70,8 @@ from .workers import (
 if TYPE_CHECKING:
     from .beam import BeamModel
 
+_FLOAT64 = np.dtype(np.float64)
+
 __all__ = [
     "BLOCK_AT",
     "MAX_ITERATIONS",
@@ -420,9 +422,12 @@ class SegmentedBeams:
         self._tip_placement = tip.placement.copy()
         self._payload_point = tip.placement.translation.copy()
         self._payload_body = new.inertias[self.payload_joint].copy()
+        #: The point mass that the payload joint's body holds ([kg]; None: a body).
+        self._payload_set = 0.0
         base_frame = src.frames[arm.frame_id(arm.base_frame)]
         self._base_inv = base_frame.placement.inverse()  # world → O0 (O0 is fixed to it)
         self._theta_joints = [new.getJointId(name) for name in arm.joint_names]
+        self._theta_shape = (len(self._theta_joints),)
         self._theta_q = np.array([new.joints[j].idx_q for j in self._theta_joints])
         self._theta_v = np.array([new.joints[j].idx_v for j in self._theta_joints])
         self._continuous = np.array([new.joints[j].nq == 2 for j in self._theta_joints])
@@ -582,6 +587,7 @@ class SegmentedBeams:
         for jn in range(1, self.model.njoints):
             self.engine.set_inertia(jn, bodies[jn])
         self._payload_body = bodies[self.payload_joint].copy()
+        self._payload_set = 0.0  # the payload joint holds its own body alone
 
     def mass_points(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where flexible link i's mass goes: (joint, point, mass) per point mass.
@@ -731,10 +737,16 @@ class SegmentedBeams:
         if isinstance(payload, Payload):
             Y = pin.Inertia(payload.mass, payload.com, payload.inertia)
             body = self._payload_body + self._tip_placement.act(Y)
-        elif payload > 0:
-            body = self._payload_body + pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
+            self._payload_set: float | None = None
+        elif payload == self._payload_set:  # the body of the last call (the same bits)
+            return
         else:
-            body = self._payload_body
+            if payload > 0:
+                point = pin.Inertia(payload, self._payload_point, np.zeros((3, 3)))
+                body = self._payload_body + point
+            else:
+                body = self._payload_body
+            self._payload_set = float(payload)
         self.engine.set_inertia(self.payload_joint, body)
 
     # ------------------------------------------------------------------ springs
@@ -821,6 +833,7 @@ class SegmentedBeams:
         payload: object = 0.0,
         loads: Sequence[Wrench] = (),
         gravity: np.ndarray | None = None,
+        start: Equilibrium | None = None,
     ) -> Equilibrium:
         """The static equilibrium at θ under the payload and the loads (class docstring).
 
@@ -830,17 +843,39 @@ class SegmentedBeams:
             loads: External wrenches (:class:`~semiflex_pin.Wrench`), one row each.
             gravity: Gravity in the world frame, shape (3,) [m/s²]; None: that of
                 ``arm.model``.
+            start: A warm start: an equilibrium of this model at a nearby configuration
+                (an iterate of the IK). Newton runs from its unknowns under the full load,
+                and falls back to the load stepping from z = 0 where that fails; the
+                result is the cold solve's to the rounding of the last Newton step
+                (the same stopping tolerance). Near a snap-through, where the load has
+                more than one stable equilibrium, it may find the one next to ``start``.
 
         Returns:
             The :class:`Equilibrium` (``z``, Δθ, the configuration ``q``, iteration counts).
 
         Raises:
-            ShapeError, NonFiniteError, ParameterError: Bad ``theta`` or ``payload``.
+            ShapeError, NonFiniteError, ParameterError: Bad ``theta`` or ``payload``;
+                ``start`` not an Equilibrium of this model.
             UnknownNameError, InvalidOptionError: A wrench at a frame the arm or the
                 segmented model does not have (:meth:`bind`).
             ConvergenceError: No stable equilibrium found (buckling, snap-through, or a
                 load too large for the solver), naming the load and the configuration.
         """
+        x0 = None if start is None else self._start_of(start)
+        if (  # plain inputs skip the full checks (same errors otherwise)
+            not loads
+            and gravity is None
+            and type(theta) is np.ndarray
+            and theta.dtype is _FLOAT64
+            and theta.shape == self._theta_shape
+            and type(payload) is float
+            and 0.0 <= payload < math.inf
+            and math.isfinite(sum(theta.tolist()))
+        ):
+            planar_payload(self.beam.arm, payload)
+            g = np.array(arm_gravity(self.beam.arm, payload))
+            with self.lock:
+                return self._solve(theta.copy(), payload, g, (), x0)
         theta = self.beam.check_inputs(theta, 0.0)[0]
         body = self.check_payload(payload)
         bound = self.bind(loads)
@@ -850,7 +885,20 @@ class SegmentedBeams:
             else as_array(gravity, (3,), "gravity", " [m/s²]")
         )
         with self.lock:
-            return self._solve(theta, body, g, bound)
+            return self._solve(theta, body, g, bound, x0)
+
+    def _start_of(self, start: object) -> np.ndarray:
+        """The unknowns x of a warm start (:meth:`equilibrium`), checked."""
+        if (
+            not isinstance(start, Equilibrium)
+            or start.z.shape != self._zshape
+            or start.joint_deflection.shape != self._theta_shape
+        ):
+            raise ShapeError(
+                f"start must be an Equilibrium of this model (z of shape {self._zshape}, "
+                f"joint_deflection of shape {self._theta_shape}), got {start!r}"
+            )
+        return self._unknowns(start)
 
     def _solve(
         self,
@@ -858,19 +906,26 @@ class SegmentedBeams:
         payload: float | Payload,
         gravity: np.ndarray,
         loads: tuple[SegmentLoad, ...] = (),
+        start: np.ndarray | None = None,
     ) -> Equilibrium:
-        """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world."""
+        """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world.
+
+        ``start``: the unknowns x of a warm start, or None (from z = 0).
+        """
         self.set_payload(payload)
         q = self.configuration(theta)
         problem = self._problem(q, theta, loads)
         mass = payload.mass if isinstance(payload, Payload) else payload
-        text = f"{payload!r}" if isinstance(payload, Payload) else f"{payload!r} kg"
-        where = f"payload={text} at theta={theta.tolist()} rad (segments={self.segments})"
-        what = "gravity and payload"
-        if loads:
-            where += f" under loads [{', '.join(load.label for load in loads)}]"
-            what = "gravity, payload and loads"
-        x, iterations, steps = solve_equilibrium(problem, gravity, where, what)
+
+        def where() -> str:
+            text = f"{payload!r}" if isinstance(payload, Payload) else f"{payload!r} kg"
+            out = f"payload={text} at theta={theta.tolist()} rad (segments={self.segments})"
+            if loads:
+                out += f" under loads [{', '.join(load.label for load in loads)}]"
+            return out
+
+        what = "gravity, payload and loads" if loads else "gravity and payload"
+        x, iterations, steps = solve_equilibrium(problem, gravity, where, what, start)
         nc = self.compliant.size
         joints = np.zeros(theta.size)
         joints[self.compliant] = x[:nc]
