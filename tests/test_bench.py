@@ -26,6 +26,8 @@ NAMES = (
     "nonlinear beam, reference arm, k = 8, per configuration",
     "nonlinear cantilever, alpha = 5, k = 32",
     "nonlinear beam batch, workers=2 vs 1, 16 configurations",
+    "nonlinear call beam(theta, payload), reference arm, k = 8",
+    "nonlinear call beam(theta, payload), ur5, k = 4",
     "modes, reference arm, k = 8",
     "simulation, reference arm, k = 4, speed-up over real time",
     "identify 12 parameters from 100 measurements, linear",
@@ -35,7 +37,8 @@ NAMES = (
 )
 TARGETS = (
     *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2", "<= 100", "<= 1"),
-    *("<= 0.3", "<= 5", ">= 1.7", "<= 1", ">= 50", "<= 1", "<= 10", "<= 2000"),
+    *("<= 0.3", "<= 5", ">= 1.7", "<= 1.2", "<= 1.2"),
+    *("<= 1", ">= 50", "<= 1", "<= 10", "<= 2000"),
     "(information)",
 )
 
@@ -134,3 +137,28 @@ def test_the_ring_frequency_of_a_sampled_sine():
     assert bench.ring_frequency(t, np.sin(2 * np.pi * 25.0 * t + 0.3)) == pytest.approx(
         25.0, rel=1e-3
     )
+
+
+def test_the_floor_of_the_nonlinear_call_gives_its_z_bits():
+    """bench.newton_floor: the minimal Newton loop finds the public call's z, bit for bit."""
+    from semiflex_pin.paper.rig import ReferenceRig
+
+    rig = ReferenceRig.from_json().beam_model(sf.load_reference_arm(), nonlinear=True, segments=8)
+    ur5 = bench.bench_ur5(nonlinear=True).deflection_model
+    rng = np.random.default_rng(5)
+    cases = [(rig, np.radians([20.0, 30.0])), (rig, np.radians([-70.0, 100.0]))]
+    cases += [(ur5, rng.uniform(-1.0, 1.0, 6)) for _ in range(3)]
+    for beam, theta in cases:
+        for payload in (0.0, 1.0, 2.5):
+            floor = bench.newton_floor(beam, theta, payload)
+            z = floor()
+            assert z.tobytes() == beam.segmented.equilibrium(theta, payload).z.tobytes()
+            rows = beam(theta, payload)
+            assert rows.tobytes() == beam.segmented.rows(z).tobytes()
+            assert floor().tobytes() == z.tobytes()  # after the public call, the same
+
+
+def test_the_floor_refuses_a_linear_model(arm):
+    beam = arm.deflection_model
+    with pytest.raises(sf.InvalidOptionError, match="^newton_floor needs a nonlinear BeamModel"):
+        bench.newton_floor(beam, np.zeros(2), 1.0)

@@ -1071,3 +1071,40 @@ def test_the_minimum_norm_step_of_a_redundant_position_target_is_lstsq():
     J[2] = J[0] + 1e-7 * J[1]  # det(J·Jᵀ)/its diagonal ~ 1e-14: refused, lstsq's step
     assert min_norm_step(J, r) is None
     assert MIN_NORM_DET == 1e-10
+
+
+def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(monkeypatch):
+    """Issue 20: each iterate's equilibrium starts from the last one (SegmentedBeams start).
+
+    The cold solve (every equilibrium from z = 0) takes the same iteration path: the
+    solutions agree to round-off, far inside the IK's tolerance.
+    """
+    from semiflex_pin.deflection.nonlinear import SegmentedBeams
+    from semiflex_pin.ik import solver as ik_solver
+
+    arm = ur5_arm()
+    sections = {
+        "upper_arm_link": sf.TubeSection(0.06, 0.003),
+        "forearm_link": sf.TubeSection(0.05, 0.003),
+    }
+    beam = sf.BeamModel(arm, sections, sf.Material.aluminium(), nonlinear=True, segments=4)
+    arm.set_deflection_model(beam)
+    rng = np.random.default_rng(21)
+    targets = [arm.tip_position(t, PAYLOAD) for t in rng.uniform(-1.0, 1.0, (3, 6))]
+    starts: list[bool] = []
+    equilibrium = SegmentedBeams.equilibrium
+
+    def spy(self, theta, payload=0.0, loads=(), gravity=None, start=None):
+        starts.append(start is not None)
+        return equilibrium(self, theta, payload, loads, gravity, start)
+
+    monkeypatch.setattr(SegmentedBeams, "equilibrium", spy)
+    warm = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
+    assert starts.count(False) == len(targets) and starts.count(True) >= len(targets)
+    monkeypatch.setattr(ik_solver, "SegmentedBeams", type(None))  # no warm start
+    cold = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
+    for w, c, target in zip(warm, cold, targets):
+        assert w.iterations == c.iterations
+        assert_close(w.theta, c.theta, atol=1e-12)
+        err = tip_error(arm, w.theta, target, PAYLOAD)
+        assert np.linalg.norm(err) <= 1e-10

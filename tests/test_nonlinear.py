@@ -24,6 +24,7 @@ from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.nonlinear import (
+    Equilibrium,
     SegmentedBeams,
 )
 from semiflex_pin.paper.rig import ReferenceRig
@@ -799,3 +800,57 @@ def test_bad_theta_and_payload_get_the_beam_model_errors():
         beam(np.zeros(3), 1.0)
     with pytest.raises(sf.NonFiniteError):
         beam.jacobian([np.nan, 0.0], 1.0)
+
+
+# ---------------------------------------------------------------------- warm start (issue 20)
+def _warm_cases():
+    rig = RIG.beam_model(sf.load_reference_arm(dofs="planar"), nonlinear=True, segments=8)
+    spatial = RIG.beam_model(sf.load_reference_arm(dofs="spatial"), nonlinear=True, segments=4)
+    return [(rig.segmented, 2), (spatial.segmented, 2)]
+
+
+def test_a_warm_start_gives_the_cold_equilibrium_in_fewer_iterations():
+    rng = np.random.default_rng(7)
+    for solver, n in _warm_cases():
+        for _ in range(5):
+            theta = rng.uniform(-1.5, 1.5, n)
+            payload = float(rng.uniform(0.0, 3.0))
+            near = solver.equilibrium(theta - 0.01, payload)
+            cold = solver.equilibrium(theta, payload)
+            warm = solver.equilibrium(theta, payload, start=near)
+            scale = np.abs(cold.z).max()
+            assert np.abs(warm.z - cold.z).max() <= 1e-12 * scale
+            assert_close(warm.q, cold.q, rtol=0.0, atol=1e-12 * max(scale, 1.0))
+            assert warm.load_steps == 1
+            assert warm.iterations < cold.iterations
+            # the rows, and the deflection call itself, are the cold solve's
+            assert_close(solver.rows(warm.z), solver.deflection(theta, payload), atol=1e-15)
+
+
+def test_a_warm_start_that_fails_falls_back_to_the_cold_solve_bit_for_bit():
+    solver, _ = _warm_cases()[0]
+    theta = np.radians([20.0, 30.0])
+    cold = solver.equilibrium(theta, 1.0)
+    far = Equilibrium(
+        theta=theta,
+        payload=1.0,
+        z=np.full(cold.z.shape, np.nan),  # Newton fails at once
+        q=cold.q,
+        iterations=0,
+        load_steps=1,
+        joint_deflection=np.zeros(2),
+    )
+    warm = solver.equilibrium(theta, 1.0, start=far)
+    assert warm.z.tobytes() == cold.z.tobytes()
+    assert warm.iterations > cold.iterations  # the failed start counts
+
+
+def test_a_bad_warm_start_is_refused():
+    solver, _ = _warm_cases()[0]
+    theta = np.radians([20.0, 30.0])
+    with raises_exactly(
+        sf.ShapeError,
+        "start must be an Equilibrium of this model (z of shape (2, 8, 3), joint_deflection "
+        "of shape (2,)), got 0.0",
+    ):
+        solver.equilibrium(theta, 1.0, start=0.0)  # type: ignore[arg-type]

@@ -17,6 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..core import Payload, Wrench
+from ..deflection.nonlinear import Equilibrium, SegmentedBeams
 from ..exceptions import NonFiniteError
 from ..kinematics.jacobians import (
     JacobianData,
@@ -422,6 +423,13 @@ class Solver:
         if self.joints:
             self.shape = (problem.size + problem.n,)
         self.zero = np.zeros(self.shape)
+        #: The nonlinear beams of the deflection model (its plain calls: no loads, no
+        #: compliant joints), whose equilibria start warm from the last one solved.
+        self.segmented: SegmentedBeams | None = None
+        segmented = getattr(deflection, "segmented", None)
+        if isinstance(segmented, SegmentedBeams) and not self.loads and not self.joints:
+            self.segmented = segmented
+        self._warm: Equilibrium | None = None
         self.lower, self.upper = geo.lower, geo.upper
         self.limited = geo.limited
         self._lo, self._hi = geo.lo_hi
@@ -448,6 +456,10 @@ class Solver:
             return np.concatenate([eps.ravel(), dtheta])
         if loads:  # the arm's checked call: it refuses a model that takes no loads
             return self.arm.deflection(theta, payload, loads)
+        segmented = self.segmented
+        if segmented is not None:  # the model's call, from the last iterate's equilibrium
+            self._warm = segmented.equilibrium(theta, payload, start=self._warm)
+            return segmented.rows(self._warm.z)
         eps = self.model(theta, payload)
         if type(eps) is not np.ndarray or eps.shape != self.shape:
             eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
