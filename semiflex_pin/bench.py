@@ -989,8 +989,8 @@ def _nonlinear_floor_figures(repeats: int) -> list[Figure]:
         (f"ur5, k = {UR5_SEGMENTS}", ur5, np.random.default_rng(5).uniform(-1.0, 1.0, 6)),
     )
     figures = []
+    payload = 1.0
     for label, beam, theta in cases:
-        payload = 1.0
         floor = newton_floor(beam, theta, payload)  # type: ignore[arg-type]
 
         def public(beam: Any = beam, theta: NDArray[np.float64] = theta) -> object:
