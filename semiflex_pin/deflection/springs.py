@@ -6,6 +6,16 @@ import numpy as np
 
 __all__ = ["BlockSprings"]
 
+# Spatial blocks (δx, δy, δz, dφ, dβ, dψ): the off-diagonal entries (row·6 + column) of the
+# strain Jacobian, which half-angle (0: φ, 1: β, 2: ψ) and sign each takes, and those of
+# the Hessian's geometric term, which force (0: F₃, 1: F₄, 2: F₅) and sign.
+_OFF = np.array([3 * 6 + 4, 3 * 6 + 5, 4 * 6 + 3, 4 * 6 + 5, 5 * 6 + 3, 5 * 6 + 4])
+_OFF_ANGLE = np.array([2, 1, 2, 0, 1, 0])
+_OFF_SIGN = np.array([-1.0, -1.0, 1.0, 1.0, -1.0, -1.0])
+_GEO = np.array([4 * 6 + 5, 5 * 6 + 4, 3 * 6 + 5, 5 * 6 + 3, 3 * 6 + 4, 4 * 6 + 3])
+_GEO_FORCE = np.array([0, 0, 1, 1, 2, 2])
+_GEO_SIGN = np.array([-1.0, -1.0, 1.0, 1.0, -1.0, -1.0])
+
 
 class BlockSprings:
     """The elastic energy U = ½·Σ eᵀ·K·e of the segments and its derivatives.
@@ -36,6 +46,7 @@ class BlockSprings:
             for s in range(k):
                 a = (i * k + s) * nb
                 self.matrix[a : a + nb, a : a + nb] = stiffness[i]
+        self._identity = np.broadcast_to(np.eye(nb), (m * k, nb, nb)).copy()
         first_row = np.arange(m * k)[:, None, None] * nb
         self.blocks = (
             (first_row + np.arange(nb)[None, :, None]).repeat(nb, axis=2),
@@ -54,9 +65,11 @@ class BlockSprings:
         Args:
             z: Segment coordinates, shape (m, k, b) or flat [m, rad].
         """
-        E = np.array(z, dtype=float).reshape(self.shape)
+        Z = np.asarray(z, dtype=float)
+        E = np.array(Z).reshape(self.shape)
         if self.dofs == "spatial":
-            phi, beta, psi = E[..., 3].copy(), E[..., 4].copy(), E[..., 5].copy()
+            Z = Z.reshape(self.shape)
+            phi, beta, psi = Z[..., 3], Z[..., 4], Z[..., 5]
             E[..., 3] -= 0.5 * beta * psi
             E[..., 4] += 0.5 * phi * psi
             E[..., 5] -= 0.5 * phi * beta
@@ -101,12 +114,10 @@ class BlockSprings:
         """Spatial blocks: the strain Jacobian (m·k, 6, 6) and the forces K·e (m·k, 6)."""
         Z = z.reshape(-1, 6)
         E = self.strain(z).reshape(-1, 6)
-        phi, beta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
-        J = np.zeros((Z.shape[0], 6, 6))  # d strain / d z per segment
-        J[:, range(6), range(6)] = 1.0
-        J[:, 3, 4], J[:, 3, 5] = -0.5 * psi, -0.5 * beta
-        J[:, 4, 3], J[:, 4, 5] = 0.5 * psi, 0.5 * phi
-        J[:, 5, 3], J[:, 5, 4] = -0.5 * beta, -0.5 * phi
+        # d strain / d z per segment: the identity, and at (3, 4), (3, 5), (4, 3), (4, 5),
+        # (5, 3), (5, 4) the halves of −ψ, −β, ψ, φ, −β, −φ (a sign is exact: one write)
+        J = self._identity.copy()
+        J.reshape(-1, 36)[:, _OFF] = (0.5 * Z[:, 3:])[:, _OFF_ANGLE] * _OFF_SIGN
         return J, np.einsum("nij,nj->ni", self.per_segment, E)
 
     def gradient_and_hessian(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -126,12 +137,9 @@ class BlockSprings:
             return self.matrix @ z, self.matrix
         J, F = self._strain_terms(z)
         H = J.transpose(0, 2, 1) @ self.per_segment @ J
-        H[:, 4, 5] -= 0.5 * F[:, 3]
-        H[:, 5, 4] -= 0.5 * F[:, 3]
-        H[:, 3, 5] += 0.5 * F[:, 4]
-        H[:, 5, 3] += 0.5 * F[:, 4]
-        H[:, 3, 4] -= 0.5 * F[:, 5]
-        H[:, 4, 3] -= 0.5 * F[:, 5]
+        # (4, 5), (5, 4) −= F₃/2; (3, 5), (5, 3) += F₄/2; (3, 4), (4, 3) −= F₅/2 (a − b is
+        # a + (−b) exactly; each entry once)
+        H.reshape(-1, 36)[:, _GEO] += (0.5 * F[:, 3:])[:, _GEO_FORCE] * _GEO_SIGN
         tangent = np.zeros((z.size, z.size))
         tangent[self.blocks] = H
         return np.einsum("nji,nj->ni", J, F).ravel(), tangent
