@@ -423,7 +423,7 @@ class SegmentedBeams:
         self._payload_point = tip.placement.translation.copy()
         self._payload_body = new.inertias[self.payload_joint].copy()
         #: The point mass that the payload joint's body holds ([kg]; None: a body).
-        self._payload_set = 0.0
+        self._payload_set: float | None = 0.0
         base_frame = src.frames[arm.frame_id(arm.base_frame)]
         self._base_inv = base_frame.placement.inverse()  # world → O0 (O0 is fixed to it)
         self._theta_joints = [new.getJointId(name) for name in arm.joint_names]
@@ -737,7 +737,7 @@ class SegmentedBeams:
         if isinstance(payload, Payload):
             Y = pin.Inertia(payload.mass, payload.com, payload.inertia)
             body = self._payload_body + self._tip_placement.act(Y)
-            self._payload_set: float | None = None
+            self._payload_set = None
         elif payload == self._payload_set:  # the body of the last call (the same bits)
             return
         else:
