@@ -10,6 +10,7 @@ import threading
 import warnings
 from collections.abc import Sequence
 from functools import cached_property
+from operator import itemgetter
 from pathlib import Path
 from typing import Protocol, Self, runtime_checkable
 
@@ -245,6 +246,15 @@ class ArmModel:
         self._rot_q = tuple(
             int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
         )
+        #: The deflection angles of θ followed by the flattened ε, as a tuple (_plain_values).
+        m, k = layout.deflection_shape
+        rot = [
+            len(extended.actuated_joints) + i * k + r
+            for i in range(m)
+            for r in layout.rotation_columns
+        ]
+        # itemgetter of one index gives the value, not a tuple: that index twice
+        self._rot_values = itemgetter(*rot, *rot[:1] * (len(rot) == 1)) if rot else None
         #: The model of the single exact FK: :attr:`model` with the base transform folded
         #: into the placements on the universe, so that Pinocchio gives poses in O0.
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
@@ -913,20 +923,40 @@ class ArmModel:
             H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
             return H
         layout = self.layout
-        plain = self._plain if _get_ident() == self._owner else self._thread_buffers()[0]
-        q = self._plain_q(theta, deflection, True, plain)
-        if q is None:  # the checks: they raise, warn, or return what the inputs hold
+        values = self._plain_values(theta, deflection)
+        if values is None:  # the checks: they raise, warn, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
             self._warn_large(deflection)
-            q = layout.configuration(theta, deflection)
+            values = theta.tolist() + deflection.ravel().tolist()
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-        if layout.plain_q:  # the compiled chain on Python floats, of q
-            values = q.tolist()
-        else:  # continuous joints: of θ, not q
-            values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
         prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
-        return prog.pose_scalar(values, by_q=layout.plain_q)
+        return prog.pose_scalar(values)  # the compiled chain on Python floats
+
+    def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
+        """θ followed by the flattened ε of plain inputs, as floats; else None.
+
+        Plain, for the linearised model: float64 arrays of the right shapes, finite, every
+        deflection angle within :data:`LINEARIZATION_WARN_ANGLE` (the checks of
+        :meth:`_plain_q`, on a list instead of a q buffer: no buffer, any thread).
+        """
+        if type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
+            return None
+        theta_shape, deflection_shape = self._shapes
+        if (
+            theta.dtype is not _FLOAT64
+            or deflection.dtype is not _FLOAT64
+            or theta.shape != theta_shape
+            or deflection.shape != deflection_shape
+        ):
+            return None
+        values: list[float] = theta.tolist() + deflection.ravel().tolist()
+        if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
+            return None
+        pick = self._rot_values
+        if pick is not None and max(map(abs, pick(values))) > LINEARIZATION_WARN_ANGLE:
+            return None
+        return values
 
     def _placement(
         self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None

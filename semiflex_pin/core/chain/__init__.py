@@ -16,6 +16,7 @@ from .steps import PLANAR_TOL, linearized_block
 
 __all__ = [
     "PLANAR_TOL",
+    "VARIANTS",
     "ChainProgram",
     "Work",
     "frame_program",

@@ -1,4 +1,4 @@
-"""Straight-line Python generated from a chain's ops: one table, a variant on floats and one on arrays.
+"""Straight-line Python generated from a chain's ops: one table, for floats and for arrays.
 
 The planar and the spatial programs (:mod:`.planar`, :mod:`.spatial`) lower their ops into
 :class:`Block` s, assignments of small expression trees. Two emitters print the blocks as
@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +47,7 @@ class In:
 
 #: An expression: a value's name (str), an input column (:class:`In`), a constant (float),
 #: or a node ``(op, *operands)`` with op one of ``+ - * neg sin cos``.
-Expr = Union[str, In, float, tuple[Any, ...]]
+Expr = str | In | float | tuple[Any, ...]
 
 #: Names of 3-vectors (the columns of a spatial rotation R and the position p); every other
 #: name is one number per configuration.
@@ -163,52 +163,114 @@ def scalar_source(
     Returns:
         The source: ``v`` unpacked into locals ``v0, v1, …``, then one line per value.
     """
-    cur: dict[tuple[str, int], str] = {}  # (name, component) -> local or literal
+    # (name, component) -> a local's name, or a constant known when the code is generated
+    cur: dict[tuple[str, int], str | float] = {}
     for key, value in start.items():
         if key in VECTORS:
             assert isinstance(value, tuple)
             for i in range(3):
-                cur[key, i] = _literal(float(value[i]))
+                cur[key, i] = float(value[i])
         else:
             assert isinstance(value, float)
-            cur[key, -1] = _literal(value)
+            cur[key, -1] = value
     where = list(range(length)) if qmap is None else list(qmap)
-    used = _inputs(blocks)
-    local = {where[src]: f"v{where[src]}" for src in used}
-    versions: dict[str, int] = {}
+    local = {where[src]: f"v{where[src]}" for src in _inputs(blocks)}
 
-    def render(e: Expr, comp: int, top: bool = False) -> str:
+    def render(e: Expr, comp: int) -> tuple[str, bool] | float:
+        """Code of ``e`` and whether it is an operation; or its value, if known now."""
         if isinstance(e, str):
-            return cur[e, comp if e in VECTORS else -1]
+            value = cur[e, comp if e in VECTORS else -1]
+            return value if isinstance(value, float) else (value, False)
         if isinstance(e, In):
-            return local[where[e.src]]
+            return local[where[e.src]], False
         if isinstance(e, float):
-            return _literal(e)
-        op = e[0]
-        if op in _BINARY:
-            text = f"{render(e[1], comp)} {op} {render(e[2], comp)}"
-            return text if top else f"({text})"
-        if op == "neg":
-            return f"-{render(e[1], comp)}" if top else f"(-{render(e[1], comp)})"
-        return f"{op}({render(e[1], comp, True)})"
+            return e
+        args = [render(a, comp) for a in e[1:]]
+        return _fold(e[0], args)
 
     lines = [f"def {name}(v):"]
     names = [local.get(i, "_") for i in range(length)]
     if length:
         lines.append(f"    {', '.join(names)}{',' if length == 1 else ''} = v")
     for block in blocks:
-        new: dict[tuple[str, int], str] = {}
+        new: dict[tuple[str, int], str | float] = {}
         for target, e in zip(block.targets, block.exprs):
             for comp in (0, 1, 2) if target in VECTORS else (-1,):
+                code = render(e, comp)
+                if isinstance(code, float) or not code[1]:  # a constant, or another name
+                    new[target, comp] = code if isinstance(code, float) else code[0]
+                    continue
                 stem = f"{target}{comp}" if comp >= 0 else target
-                versions[stem] = versions.get(stem, 0) + 1
-                var = f"{stem}_{versions[stem]}"
-                lines.append(f"    {var} = {render(e, comp, True)}")
+                var = _free_name(stem, {*cur.values(), *new.values()})
+                text = code[0][1:-1] if code[0].startswith("(") else code[0]
+                lines.append(f"    {var} = {text}")
                 new[target, comp] = var
         cur.update(new)
-    flat = [_literal(o) if isinstance(o, float) else cur[o] for o in outputs]
+    flat = [_text(o if isinstance(o, float) else cur[o]) for o in outputs]
     lines.append(f"    return {template.format(', '.join(flat))}")
     return "\n".join(lines) + "\n"
+
+
+def _free_name(stem: str, taken: set[str | float]) -> str:
+    """``stem_1``, ``stem_2``, …: the first not holding a value still to be read.
+
+    Few locals (a small frame to set up and clear), each value assigned once per line.
+    """
+    k = 1
+    while f"{stem}_{k}" in taken:
+        k += 1
+    return f"{stem}_{k}"
+
+
+def _text(x: str | float) -> str:
+    """A local's name, or a constant as a literal."""
+    return _literal(x) if isinstance(x, float) else x
+
+
+def _operand(x: tuple[str, bool] | float) -> str:
+    return _literal(x) if isinstance(x, float) else x[0]
+
+
+_PYTHON: dict[str, Callable[..., float]] = {
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "neg": lambda a: -a,
+    "sin": math.sin,
+    "cos": math.cos,
+}
+
+
+def _fold(op: str, args: list[tuple[str, bool] | float]) -> tuple[str, bool] | float:
+    """The operation ``op`` on rendered operands, with only the exact simplifications.
+
+    Constants are computed now, by the same Python arithmetic that would run later; 1·x and
+    x·1 are x, x − 0 and x + (−0) are x, bit for bit (−0.0 included). Nothing else is
+    simplified: 0·x is ±0 by the sign of x, and 0 + x turns a −0.0 into 0.0.
+    """
+    if all(isinstance(a, float) for a in args):
+        return float(_PYTHON[op](*args))
+    if op == "*":
+        a, b = args
+        if a == 1.0 and isinstance(a, float):
+            return b
+        if b == 1.0 and isinstance(b, float):
+            return a
+    elif op in "+-":
+        a, b = args
+        if (
+            isinstance(b, float)
+            and b == 0.0
+            and math.copysign(1.0, b) == (1.0 if op == "-" else -1.0)
+        ):
+            return a
+        if op == "+" and isinstance(a, float) and a == 0.0 and math.copysign(1.0, a) < 0:
+            return b
+    if op in _BINARY:
+        return f"({_operand(args[0])} {op} {_operand(args[1])})", True
+    if op == "neg":
+        return f"(-{_operand(args[0])})", True
+    return f"{op}({_operand(args[0])})", True
 
 
 # ---------------------------------------------------------------------- numpy arrays

@@ -165,7 +165,7 @@ def _fixed(op: _FixedRotation) -> list[Block]:
 
 
 def _shift(op: Shift3) -> list[Block]:
-    """p += R[:, comp]·(t + Σ u·q) per component of t and of the axes u, zeros left out."""
+    """The shift p += R[:, comp]·(t + Σ u·q) per component of t and of u, zeros left out."""
     blocks: list[Block] = []
     for comp in range(3):
         t = float(op.t[comp])
