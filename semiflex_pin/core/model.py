@@ -954,8 +954,10 @@ class ArmModel:
         if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
             return None
         pick = self._rot_values
-        if pick is not None and max(map(abs, pick(values))) > LINEARIZATION_WARN_ANGLE:
-            return None
+        if pick is not None:
+            angles = pick(values)
+            if max(angles) > LINEARIZATION_WARN_ANGLE or -min(angles) > LINEARIZATION_WARN_ANGLE:
+                return None
         return values
 
     def _placement(

@@ -185,6 +185,7 @@ def scalar_source(
             return local[where[e.src]], False
         if isinstance(e, float):
             return e
+        e = _negated_term(e)
         args = [render(a, comp) for a in e[1:]]
         return _fold(e[0], args)
 
@@ -239,6 +240,22 @@ _PYTHON: dict[str, Callable[..., float]] = {
     "sin": math.sin,
     "cos": math.cos,
 }
+
+
+def _negated_term(e: tuple[Any, ...]) -> tuple[Any, ...]:
+    """The sum a + y·(−1) as a − y, a − y·(−1) as a + y: the same bits (y·(−1) = −y)."""
+    if e[0] in ("+", "-") and isinstance(e[2], tuple) and e[2][0] == "*":
+        _, x, y = e[2]
+        other = (
+            y
+            if isinstance(x, float) and x == -1.0
+            else x
+            if isinstance(y, float) and y == -1.0
+            else None
+        )
+        if other is not None:
+            return ("-" if e[0] == "+" else "+", e[1], other)
+    return e
 
 
 def _fold(op: str, args: list[tuple[str, bool] | float]) -> tuple[str, bool] | float:

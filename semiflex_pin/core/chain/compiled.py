@@ -140,6 +140,11 @@ class ChainProgram:
         self._qmap += [int(i) for i in layout.deflection_q_indices.ravel()]
         self._nq = model.nq
         self._generated: dict[str, Generated] = {}
+        #: The functions of :meth:`pose_scalar`, from θ (False) and from q (True).
+        self._single: dict[bool, Callable[[list[float]], NDArray[np.float64]] | None] = {
+            False: None,
+            True: None,
+        }
 
     # ------------------------------------------------------------------ generated code
     def generated(self, variant: str = "single") -> Generated:
@@ -259,9 +264,10 @@ class ChainProgram:
         Returns:
             The (4, 4) homogeneous matrix.
         """
-        pose: NDArray[np.float64] = self.generated("single_q" if by_q else "single").function(
-            values
-        )
+        run = self._single[by_q]
+        if run is None:  # compiled on first use (two threads may both: either is kept)
+            run = self._single[by_q] = self.generated("single_q" if by_q else "single").function
+        pose: NDArray[np.float64] = run(values)
         return pose
 
 
