@@ -301,7 +301,10 @@ def chunk_source(
 
     ``col(src)`` gives an input column, shape (C,); ``V`` are (3, C) buffers for the
     3-vectors, ``S`` (C,) buffers for the numbers. Constants of ``start`` come from the
-    namespace as ``K0, K1, …`` (see :func:`chunk_constants`).
+    namespace as ``K0, K1, …`` (see :func:`chunk_constants`). Every node writes into a
+    buffer no value still to be read holds; a value that is another's (a name, an input
+    column, a constant) is read where it is. A returned value may be a constant or an
+    input column: the caller copies the values out before the next call.
 
     Returns:
         The source, and how many buffers of ``V`` and of ``S`` it uses.
@@ -343,22 +346,16 @@ def chunk_source(
         body.append(f"    _np.{ufunc}({', '.join(a for a, _ in args)}, out={dest})")
         return dest
 
-    for i, (key, _) in enumerate(start.items()):
-        buf = take("V" if key in VECTORS else "S")
-        body.append(f"    {buf}[...] = K{i}")
-        owner[key] = buf
-        busy.discard(buf)
+    for i, key in enumerate(start):  # read from the namespace until first set
+        owner[key] = f"K{i}"
     for block in blocks:
         new: dict[str, str] = {}
         for target, e in zip(block.targets, block.exprs):
             kind = "V" if target in VECTORS else "S"
             if isinstance(e, tuple):
                 new[target] = evaluate(e, take(kind))
-            else:  # a name, an input or a constant: copied into a buffer of its own
-                dest = take(kind)
-                src, _ = operand(e)
-                body.append(f"    {dest}[...] = {src}")
-                new[target] = dest
+            else:  # a name, an input or a constant: read where it is (never written)
+                new[target] = operand(e)[0]
         owner.update(new)
         busy.clear()
     reads = [f"    q{src} = col({src})" for src in _inputs(blocks)]
@@ -366,7 +363,7 @@ def chunk_source(
     for kind in ("V", "S"):
         if counts[kind]:
             names = ", ".join(f"{kind}{i}" for i in range(counts[kind]))
-            unpack.append(f"    {names}{',' if counts[kind] == 1 else ''} = {kind}")
+            unpack.append(f"    {names}, *_ = {kind}")  # the work may hold more
     lines += unpack + reads + body
     lines.append(f"    return ({', '.join(owner[o] for o in outputs)},)")
     return "\n".join(lines) + "\n", counts["V"], counts["S"]
