@@ -158,7 +158,8 @@ def scalar_source(
             and constants.
         qmap: Index in ``v`` of each input column; None: the column itself.
         length: ``len(v)``.
-        template: The return expression, ``{}`` standing for the outputs separated by commas.
+        template: The return expression, ``{}`` standing for the outputs separated by
+            commas, four to a line (a pose's rows).
 
     Returns:
         The source: ``v`` unpacked into locals ``v0, v1, …``, then one line per value.
@@ -208,7 +209,9 @@ def scalar_source(
                 new[target, comp] = var
         cur.update(new)
     flat = [_text(o if isinstance(o, float) else cur[o]) for o in outputs]
-    lines.append(f"    return {template.format(', '.join(flat))}")
+    rows = [", ".join(flat[i : i + 4]) for i in range(0, len(flat), 4)]
+    items = "\n        " + ",\n        ".join(rows) + ",\n    " if len(rows) > 1 else rows[0]
+    lines.append(f"    return {template.format(items)}")
     return "\n".join(lines) + "\n"
 
 
