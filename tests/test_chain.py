@@ -20,6 +20,7 @@ import semiflex_pin as sf
 from semiflex_pin.core import linearized_block, program
 from semiflex_pin.core.chain import VARIANTS
 from semiflex_pin.exceptions import InvalidOptionError
+from semiflex_pin.kinematics import batch
 
 RNG = np.random.default_rng(16)
 
@@ -145,6 +146,9 @@ def test_the_generated_code_is_straight_line_python(request, name):
             kinds = {type(node) for node in ast.walk(function)}
             assert not kinds & {ast.If, ast.For, ast.While, ast.IfExp, ast.Lambda}
             assert function.body[-1].__class__ is ast.Return
+        work = prog.work(1)  # every node writes into the work: no temporaries per chunk
+        per_row = work.V.nbytes + work.S.nbytes + work.pose.nbytes + work.pos.nbytes
+        assert per_row <= batch.CHUNK_ROW_BYTES / 2
 
 
 def test_an_unknown_variant_is_refused(ur5):
