@@ -25,9 +25,20 @@ from semiflex_pin.kinematics import batch
 RNG = np.random.default_rng(16)
 
 #: Every arm fixture of this module: planar (arm, flat: a −z axis, a prismatic and a
-#: continuous joint), spatial (spatial_arm, ur5, skew: unaligned axes and a prismatic
-#: joint, continuous, a side branch on a prismatic mimic joint, a 20-link chain).
-ARMS = ["arm", "flat", "spatial_arm", "ur5", "skew", "continuous", "mimic_branch", "chain20"]
+#: continuous joint, a side branch on a revolute mimic joint), spatial (spatial_arm, ur5,
+#: skew: unaligned axes and a prismatic joint, continuous, a side branch on a prismatic
+#: mimic joint, a 20-link chain).
+ARMS = [
+    "arm",
+    "flat",
+    "planar_branch",
+    "spatial_arm",
+    "ur5",
+    "skew",
+    "continuous",
+    "mimic_branch",
+    "chain20",
+]
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +63,12 @@ def mimic_branch() -> sf.FlexibleArm:
 
 
 @pytest.fixture(scope="module")
+def planar_branch() -> sf.FlexibleArm:
+    """The planar reference arm with a side branch turning on a revolute mimic of joint2."""
+    return sf.FlexibleArm.from_urdf(moving_branch_urdf(False), tip_frame="tip")
+
+
+@pytest.fixture(scope="module")
 def chain20() -> sf.FlexibleArm:
     return sf.FlexibleArm.from_urdf(sf.serial_chain_urdf(20), dofs="spatial", tip_frame="tip")
 
@@ -72,7 +89,7 @@ def test_one_program_for_one_configuration_and_for_a_chunk(request, name, linear
     thetas, deflections = random_inputs(RNG, a, 40)
     deflections[:3] = 0.0  # zero deflection: the signs of zero entries must agree too
     prog = program(a, None, linearized)
-    assert prog.planar == (name in ("arm", "flat"))
+    assert prog.planar == (name in ("arm", "flat", "planar_branch"))
     origins = np.empty((len(thetas), 3))
     prog.positions(thetas, deflections, origins, prog.work(len(thetas)))
     chunk = np.empty((len(thetas), 4, 4))
@@ -149,6 +166,18 @@ def test_the_generated_code_is_straight_line_python(request, name):
         work = prog.work(1)  # every node writes into the work: no temporaries per chunk
         per_row = work.V.nbytes + work.S.nbytes + work.pose.nbytes + work.pos.nbytes
         assert per_row <= batch.CHUNK_ROW_BYTES / 2
+
+
+def test_a_frame_on_a_side_branch():
+    """The lens on a flexible side branch of link1, whose joint ``hand`` drives joint2 (a
+    mimic of it, off the lens's chain): single = batch, = the independent product."""
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(True), tip_frame="lens")
+    thetas, deflections = random_inputs(RNG, arm, 8)
+    batch = arm.forward_kinematics_batch(thetas, deflections, linearized=True, frame="lens")
+    for t, e, T in zip(thetas, deflections, batch):
+        one = arm.forward_kinematics(t, e, linearized=True, frame="lens")
+        assert np.array_equal(one, T)
+        assert_close(one, independent_linearised(arm, t, e), atol=1e-14)
 
 
 def test_an_unknown_variant_is_refused(ur5):
