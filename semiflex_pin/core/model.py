@@ -243,9 +243,6 @@ class ArmModel:
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
         self._plain = self._plain_inputs(self._qbuf)
-        self._rot_q = tuple(
-            int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
-        )
         #: The deflection angles of θ followed by the flattened ε, as a tuple (_plain_values).
         m, k = layout.deflection_shape
         rot = [
@@ -850,14 +847,13 @@ class ArmModel:
         return full[self._rigid_q_indices()]
 
     def _plain_q(
-        self, theta: object, deflection: object, linearized: bool, plain: _Plain | None
+        self, theta: object, deflection: object, plain: _Plain | None
     ) -> NDArray[np.float64] | None:
-        """``q`` of plain inputs, else None (the checks then raise, warn or convert).
+        """``q`` of plain inputs for the exact FK, else None (the checks then raise or convert).
 
-        Plain: float64 arrays of the right shapes, finite, no continuous joint, and for the
-        linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
-        The array is the buffer of ``plain`` (the calling thread's,
-        :meth:`_thread_buffers`), reused by its next call.
+        Plain: float64 arrays of the right shapes, finite, no continuous joint (the
+        linearised FK's are :meth:`_plain_values`). The array is the buffer of ``plain``
+        (the calling thread's, :meth:`_thread_buffers`), reused by its next call.
         """
         if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
             return None
@@ -873,10 +869,6 @@ class ArmModel:
         q[deflection_q] = deflection
         if not math.isfinite(sum(floats)):  # a NaN or inf makes the sum NaN or inf
             return None
-        if linearized:
-            for i in self._rot_q:
-                if abs(floats[i]) > LINEARIZATION_WARN_ANGLE:
-                    return None
         return q
 
     # ------------------------------------------------------------------ kinematics
@@ -937,8 +929,8 @@ class ArmModel:
         """θ followed by the flattened ε of plain inputs, as floats; else None.
 
         Plain, for the linearised model: float64 arrays of the right shapes, finite, every
-        deflection angle within :data:`LINEARIZATION_WARN_ANGLE` (the checks of
-        :meth:`_plain_q`, on a list instead of a q buffer: no buffer, any thread).
+        deflection angle within :data:`LINEARIZATION_WARN_ANGLE` (:meth:`_plain_q`'s checks
+        and the angles', on a list: no q buffer, the same on any thread).
         """
         if type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
             return None
@@ -973,7 +965,7 @@ class ArmModel:
             plain, data = self._plain, self._data
         else:
             plain, data = self._thread_buffers()
-        q = self._plain_q(theta, deflection, False, plain)
+        q = self._plain_q(theta, deflection, plain)
         if q is None:  # the checks: they raise, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
