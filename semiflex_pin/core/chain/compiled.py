@@ -178,9 +178,10 @@ class ChainProgram:
                 _PLANAR_POSE if self.planar else _SPATIAL_POSE,
                 self._qmap if by_q else None,
                 self._nq if by_q else self.n + self.m * self.k,
-                "_array(({})).reshape(4, 4)",
+                "_fromiter(({}), _float, 16).reshape(4, 4)",
             )
-            return Generated(name, source, compile_source(name, source, {"_array": np.array}))
+            namespace = {"_fromiter": np.fromiter, "_float": np.float64}
+            return Generated(name, source, compile_source(name, source, namespace))
         if variant in ("chunk", "chunk_positions"):
             origin = variant == "chunk_positions"
             outputs = _CHUNK_OUT[self.planar][origin]
