@@ -5,7 +5,8 @@ The planar and the spatial programs (:mod:`.planar`, :mod:`.spatial`) lower thei
 Python source, compiled once per program with :func:`compile_source`:
 
 - :func:`scalar_source`: one configuration on Python floats, every op unrolled, every
-  3-vector split into its three components, every value a local variable of its own;
+  3-vector split into its three components, every value in a local, constants inlined
+  (with only the simplifications that keep the bits);
 - :func:`chunk_source`: a chunk of configurations on numpy arrays, one ufunc call per node
   of a tree, written into work buffers (``out=``).
 
@@ -95,8 +96,11 @@ def _is_vector(e: Expr) -> bool:
 
 
 def _literal(x: float) -> str:
-    """``x`` as Python source that reads back to the same bits."""
-    return f"({x!r})" if math.copysign(1.0, x) < 0 else repr(x)
+    """``x`` as Python source that reads back to the same bits (1e999 is inf)."""
+    if math.isnan(x):
+        return "(1e999 - 1e999)"
+    text = repr(x) if math.isfinite(x) else repr(x).replace("inf", "1e999")
+    return f"({text})" if math.copysign(1.0, x) < 0 else text
 
 
 def _inputs(blocks: Iterable[Block]) -> list[int]:

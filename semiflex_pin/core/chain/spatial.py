@@ -16,7 +16,7 @@ __all__ = ["Shift3", "SpatialOp", "lower_spatial", "spatial_ops"]
 
 
 # ---------------------------------------------------------------------- spatial programs
-# Spatial ops run on R (3, 3, C) and p (3, C), structure of arrays.
+# Spatial ops act on a rotation R (its columns r0, r1, r2) and a position p.
 _AXIS_COLUMNS = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
 
 
