@@ -411,14 +411,18 @@ def test_a_deferred_check_flags_by_the_bound_and_ik_measures_once_at_its_solutio
     arm = beam.arm
     arm.set_deflection_model(beam)
     theta = np.array([0.3, 0.5])
-    with deferred_check():
-        with pytest.warns(sf.BeamRangeWarning) as record:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # recorded, not warned
+        with deferred_check() as deferred:
             beam(theta, 0.1)
+            with deferred_check() as inner:  # nests: the inner one records its own
+                beam(theta, 0.1)
         assert beam._validity._solver is None  # no solve
-    assert one_warning(record) == (
+    expected = (
         "link 'link1' may bend beyond the range of the linear beam model: its bound 0.14 "
         "passes the limit 0.01 (not measured: deferred_check)"
     )
+    assert deferred.flagged == inner.flagged == [expected]
     # solve_ik defers its iterates and measures at its solution: one measured warning
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sf.BeamRangeWarning)

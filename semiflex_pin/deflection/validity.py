@@ -77,7 +77,7 @@ LINEAR_SCALE = 1e-3
 MAX_CHECKS = 256
 
 
-_DEFERRED = threading.local()  # .on: this thread's checks are deferred (deferred_check)
+_DEFERRED = threading.local()  # .log: this thread's deferred_check records (None: none)
 
 
 class deferred_check:  # noqa: N801 (a context manager, used as a function)
@@ -85,19 +85,26 @@ class deferred_check:  # noqa: N801 (a context manager, used as a function)
 
     For a caller that evaluates the model many times and checks once at its result
     (``solve_ik`` re-evaluates at its solution, outside the context, where an iterate
-    was flagged): a configuration whose bound passes the limit gets a BeamRangeWarning
-    that says it was not measured, instead of the nonlinear solve. Nests; other threads
-    are not affected. (A class, not a generator: it is entered on every IK solve.)
+    was flagged): a configuration whose bound passes the limit is recorded in
+    :attr:`flagged` (the message of a BeamRangeWarning that says it was not measured),
+    not warned, and not solved. Nests; other threads are not affected (no warning filter
+    changes, which are process-wide). A class, not a generator: it is entered on every
+    IK solve.
+
+    Attributes:
+        flagged: The messages recorded within it, in order.
     """
 
-    __slots__ = ("_previous",)
+    __slots__ = ("_previous", "flagged")
 
-    def __enter__(self) -> None:
-        self._previous = getattr(_DEFERRED, "on", False)
-        _DEFERRED.on = True
+    def __enter__(self) -> deferred_check:
+        self._previous = getattr(_DEFERRED, "log", None)
+        self.flagged: list[str] = []
+        _DEFERRED.log = self.flagged
+        return self
 
     def __exit__(self, *exc: object) -> None:
-        _DEFERRED.on = self._previous
+        _DEFERRED.log = self._previous
 
 
 def fallback(terms: np.ndarray) -> float:
@@ -288,14 +295,13 @@ class LinearValidity:
             loads: The wrenches of the call (rows per configuration of the whole call).
         """
         bounds = terms.sum(axis=1)
-        if getattr(_DEFERRED, "on", False):
+        log = getattr(_DEFERRED, "log", None)
+        if log is not None:
             a = int(np.argmax(bounds))
-            warnings.warn(
+            log.append(
                 f"link {self.beam.arm.flexible_links[int(np.argmax(terms[a]))]!r} may bend "
                 f"beyond the range of the linear beam model: its bound {bounds[a]:.2g} passes "
-                f"the limit {BEAM_RANGE_LIMIT:g} (not measured: deferred_check)",
-                BeamRangeWarning,
-                stacklevel=outside_stacklevel(),
+                f"the limit {BEAM_RANGE_LIMIT:g} (not measured: deferred_check)"
             )
             return
         order = np.argsort(-bounds, kind="stable")[:MAX_CHECKS]

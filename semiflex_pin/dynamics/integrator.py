@@ -337,7 +337,7 @@ class Collocation:
         D = self.D
         K = dyn.linear_stiffness
         spring_force = dyn.spring_force
-        rnea = dyn.engine.rnea
+        rnea = dyn.engine.plain_rnea()
         A, A2 = self.A, self.A2
         inv_dt = 1.0 / dt
         zh = z + (0.5 * dt) * zd
@@ -377,8 +377,15 @@ class Collocation:
                 As = Us * inv_dt
                 R = np.empty((s, d))
                 for i in range(s):
-                    self.place(i, Zs[i], Vs[i], As[i])
-                    R[i] = self.residual(i)
+                    if plain:
+                        q, v, a = self.q[i], self.v[i], self.a[i]
+                        q[zq] = Zs[i]
+                        v[zv] = Vs[i]
+                        a[zv] = As[i]
+                        R[i] = rnea(q, v, a)[zv]
+                    else:
+                        self.place(i, Zs[i], Vs[i], As[i])
+                        R[i] = self.residual(i)
                 if K is not None:
                     R += Zs @ K  # K is symmetric
                 else:

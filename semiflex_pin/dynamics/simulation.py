@@ -315,8 +315,13 @@ def run_simulation(
     joint_rates[:, dyn.compliant] = V[:, :nc]
     tip = np.empty((steps + 1, 3))
     engine = dyn.engine
+    q = dyn.place(thetas[0], X[0])
+    fixed = run.held and not nc  # the joints stay where they are: only z changes in q
     for a in range(steps + 1):
-        q = dyn.place(thetas[a], X[a])
+        if fixed:
+            q[dyn.z_q] = X[a]
+        elif a:
+            q = dyn.place(thetas[a], X[a])
         engine.kinematics(q)
         tip[a] = dyn.base_inverse.act(engine.frame_placement(dyn.tip_frame_id).translation)
     return Simulation(

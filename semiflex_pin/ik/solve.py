@@ -20,8 +20,7 @@ from ..exceptions import (
     UnreachableTargetError,
 )
 from ..kinematics.jacobians import jacobian_data
-from ..threads import new_lock
-from ..validation import as_array, positive
+from ..validation import as_array, outside_stacklevel, positive
 from .result import IKResult, finish
 from .solver import Problem, Run, Solver
 from .targets import (
@@ -43,7 +42,6 @@ __all__ = ["solve_ik", "tip_error"]
 
 #: Held by :func:`solve_ik` around its ``warnings.catch_warnings`` (which swaps the
 #: process-wide warning filters and is not safe from several threads at once).
-_WARNINGS_LOCK = new_lock()
 
 
 def _checked_payload(payload: object) -> float | Payload:
@@ -159,31 +157,30 @@ def solve_ik(
             linearised compensation.
     """
     # the arm's Jacobian data held for the whole solve (its loops read Pinocchio's data
-    # after each call); catch_warnings changes the process-wide filters: one at a time
-    with _WARNINGS_LOCK, jacobian_data(arm).lock, warnings.catch_warnings(record=True) as caught:
+    # after each call); the iterates' range warnings recorded, not emitted (this thread's)
+    with jacobian_data(arm).lock, deferred_check() as deferred:
         failure: SemiflexError | None = None
         result: IKResult | None = None
         try:
-            with deferred_check():  # the iterates flag by the bound; measured at the end
-                result = _solve_ik(
-                    arm,
-                    target,
-                    payload,
-                    compensate,
-                    linearized,
-                    theta0,
-                    tol,
-                    rot_tol,
-                    max_iterations,
-                    raise_on_failure,
-                    orientation_weight,
-                    loads,
-                )
+            result = _solve_ik(
+                arm,
+                target,
+                payload,
+                compensate,
+                linearized,
+                theta0,
+                tol,
+                rot_tol,
+                max_iterations,
+                raise_on_failure,
+                orientation_weight,
+                loads,
+            )
         except SemiflexError as err:
             failure = err
             result = getattr(err, "result", None)
-    if caught:
-        _warn_once(caught, arm, result, payload, loads)
+    if deferred.flagged:
+        _warn_once(deferred.flagged, arm, result, payload, loads)
     if failure is not None:
         raise failure
     assert result is not None
@@ -191,30 +188,23 @@ def solve_ik(
 
 
 def _warn_once(
-    caught: list[warnings.WarningMessage],
+    flagged: list[str],
     arm: ArmModel,
     result: IKResult | None,
     payload: object,
     loads: Sequence[Wrench],
 ) -> None:
-    """Re-emit the warnings of a solve, the deflection model's range warning once.
+    """The deflection model's range warning of a solve, once.
 
-    A :class:`BeamRangeWarning` is the model's own at the solution (one more evaluation
-    there, only when an iterate warned), or the last one when there is no solution.
+    The model's own at the solution (one more evaluation there, measured), or the last
+    iterate's (not measured) when there is no solution.
     """
-    beam = [w for w in caught if issubclass(w.category, BeamRangeWarning)]
-    for w in caught:
-        if not issubclass(w.category, BeamRangeWarning):
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
-    if not beam:
-        return
     model = arm.deflection_model
     if result is not None and model is not None:
         # warns where the solution is beyond range
         arm.deflection(result.theta, _checked_payload(payload), loads)
         return
-    last = beam[-1]
-    warnings.warn_explicit(last.message, last.category, last.filename, last.lineno)
+    warnings.warn(flagged[-1], BeamRangeWarning, stacklevel=outside_stacklevel())
 
 
 def _solve_ik(

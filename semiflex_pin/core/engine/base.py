@@ -12,7 +12,7 @@ leaves the placements of ``q`` for the getters that follow it).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -120,6 +120,14 @@ class Engine(ABC):
         fext: Sequence[pin.Force] | None = None,
     ) -> np.ndarray:
         """Inverse dynamics τ(q, v, a) (nv,) with external forces (``pinocchio.rnea``)."""
+
+    def plain_rnea(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """:meth:`rnea` without external forces as a function of (q, v, a), for hot loops.
+
+        The same values as :meth:`rnea`; an engine may return a function with fewer
+        Python frames (a simulation step evaluates it a few times per step).
+        """
+        return self.rnea
 
     @abstractmethod
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -94,6 +95,10 @@ class PinocchioEngine(Engine):
         if fext is None:
             return pin.rnea(self.model, self.data, q, v, a)
         return pin.rnea(self.model, self.data, q, v, a, fext)
+
+    def plain_rnea(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """``pinocchio.rnea`` bound to the model and its Data (no Python frame)."""
+        return functools.partial(pin.rnea, self.model, self.data)
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """``pinocchio.computeKineticEnergy``."""
