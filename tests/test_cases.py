@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import re
 import sys
-import time
 
 import pytest
 from helpers import AUDIT_WRONG
 
 from semiflex_pin.exceptions import MissingDependencyError
+from semiflex_pin.paper.audit import cases
 from semiflex_pin.paper.audit.cases import run_audit
 from semiflex_pin.paper.audit.report import AuditEntry
 
@@ -87,10 +87,18 @@ def test_mismatches_have_a_note_and_a_correction(audit_entries):
             assert e.derived and e.derived != e.printed
 
 
-def test_run_audit_is_cached(audit_entries):
-    start = time.perf_counter()
+def test_run_audit_is_cached(audit_entries, monkeypatch):
+    # counted, not timed: once the session's audit has run, no call builds an Audit again
+    built = []
+
+    class Counted(cases.Audit):
+        def __init__(self, sp) -> None:
+            built.append(sp)
+            super().__init__(sp)
+
+    monkeypatch.setattr(cases, "Audit", Counted)
     again = run_audit()
-    assert time.perf_counter() - start < 0.1
+    assert built == []
     assert again == audit_entries
     again.clear()  # a copy: the cache is not affected
     assert run_audit() == audit_entries
