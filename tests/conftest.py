@@ -1,10 +1,11 @@
-"""pytest fixtures shared by the test modules, and the suite's default of two workers."""
+"""pytest fixtures shared by the test modules, and the whole suite's default of parallel workers."""
 
 from __future__ import annotations
 
 import contextlib
 import io
 import json
+import os
 
 import numpy as np
 import pytest
@@ -18,29 +19,38 @@ from semiflex_pin.paper.experiment import arm_for_rig
 from semiflex_pin.paper.rig import ReferenceRig
 from semiflex_pin.paper.sweep import paper_sweep
 
-#: Worker processes for a run of the whole suite (pytest-xdist), the CI machine's cores.
-WORKERS = 2
+#: At most this many pytest-xdist workers for a run of the whole suite, one per core up to
+#: it (a worker's peak memory is a few GB with the 32-segment models).
+MAX_WORKERS = 4
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_cmdline_main(config: pytest.Config) -> None:
-    """Run the whole suite on :data:`WORKERS` pytest-xdist workers, one test file each.
+    """Run the whole suite on one pytest-xdist worker per core (2 on CI), at most MAX_WORKERS.
 
-    Only a run of ``testpaths`` (``pytest`` without paths) is spread, and only when
-    pytest-xdist is loaded and ``-n`` is not given: ``pytest tests/test_x.py``, ``-n 0`` and
-    ``-p no:xdist`` run in one process. ``--dist loadfile`` keeps each file's module
-    fixtures (arms, models, the built wheel) built once, as in one process.
+    Only a run of ``testpaths`` (``pytest`` without paths, ``-k`` and ``-m`` allowed) is
+    spread, when pytest-xdist is loaded, the machine has two cores or more and neither
+    ``-n`` nor ``--tx`` is given: ``pytest tests/test_x.py``, ``-n 0``, ``-p no:xdist``,
+    ``--pdb`` and ``--trace`` run in one process. ``--dist worksteal`` (unless ``--dist``
+    says otherwise) hands each worker half of the files in order and moves tests from the
+    busier worker at the end, so that most files and their module fixtures stay in one
+    worker.
     """
     if not config.pluginmanager.hasplugin("xdist") or hasattr(config, "workerinput"):
         return
-    if config.option.numprocesses is not None or config.option.dist != "no":
+    if config.option.numprocesses is not None or config.getoption("tx"):
         return  # the command line chose
     if config.args_source is not pytest.Config.ArgsSource.TESTPATHS:
         return
-    if config.getoption("usepdb") or config.getoption("collectonly"):
+    if config.getoption("usepdb", False) or config.getoption("trace", False):
         return
-    config.option.numprocesses = WORKERS
-    config.option.dist = "worksteal"
+    workers = min(MAX_WORKERS, len(os.sched_getaffinity(0)))
+    if workers < 2:
+        return
+    config.option.numprocesses = workers
+    config.option.tx = ["popen"] * workers  # what xdist's own hook makes of -n, before or after
+    if config.option.dist == "no":
+        config.option.dist = "worksteal"
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,68 @@
+"""The suite's default of parallel workers (tests/conftest.py's pytest_cmdline_main)."""
+
+from __future__ import annotations
+
+import os
+from types import SimpleNamespace
+
+import pytest
+from conftest import MAX_WORKERS, pytest_cmdline_main
+
+TESTPATHS = pytest.Config.ArgsSource.TESTPATHS
+ARGS = pytest.Config.ArgsSource.ARGS
+
+
+def config(source=TESTPATHS, xdist=True, worker=False, **options) -> SimpleNamespace:
+    """A stand-in for pytest's Config after parsing: its options, plugins and arguments."""
+    values = {"numprocesses": None, "dist": "no", "tx": [], "usepdb": False, "trace": False}
+    values.update(options)
+    found = SimpleNamespace(
+        option=SimpleNamespace(**values),
+        pluginmanager=SimpleNamespace(hasplugin=lambda name: xdist and name == "xdist"),
+        getoption=lambda name, default=None: values.get(name, default),
+        args_source=source,
+    )
+    if worker:
+        found.workerinput = {"workerid": "gw0"}
+    return found
+
+
+def chosen(cfg: SimpleNamespace) -> tuple:
+    given = cfg.option.numprocesses, list(cfg.option.tx)
+    pytest_cmdline_main(cfg)
+    if cfg.option.numprocesses != given[0]:  # the hook chose: one local process per worker
+        assert cfg.option.tx == ["popen"] * cfg.option.numprocesses
+    else:
+        assert cfg.option.tx == given[1]
+    return cfg.option.numprocesses, cfg.option.dist
+
+
+@pytest.fixture
+def cores(monkeypatch):
+    def set_cores(n: int) -> None:
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(n)))
+
+    return set_cores
+
+
+def test_the_whole_suite_runs_on_one_worker_per_core(cores):
+    cores(2)  # the CI machine
+    assert chosen(config()) == (2, "worksteal")
+    cores(3)
+    assert chosen(config(dist="loadfile")) == (3, "loadfile")  # --dist alone keeps its mode
+    cores(64)
+    assert chosen(config()) == (MAX_WORKERS, "worksteal")
+
+
+def test_one_process_unless_the_whole_suite_runs_on_two_cores_or_more(cores):
+    cores(8)
+    assert chosen(config(source=ARGS)) == (None, "no")  # pytest tests/test_x.py
+    assert chosen(config(xdist=False)) == (None, "no")  # -p no:xdist, or not installed
+    assert chosen(config(numprocesses=0)) == (0, "no")  # -n 0
+    assert chosen(config(numprocesses=3, dist="load")) == (3, "load")  # -n 3
+    assert chosen(config(tx=["popen"])) == (None, "no")
+    assert chosen(config(usepdb=True)) == (None, "no")
+    assert chosen(config(trace=True)) == (None, "no")
+    assert chosen(config(worker=True)) == (None, "no")  # a worker runs what it is sent
+    cores(1)
+    assert chosen(config()) == (None, "no")
