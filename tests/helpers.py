@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 
@@ -62,6 +63,18 @@ def numerical_jacobian(f, x, eps: float = 1e-6) -> np.ndarray:
     return J
 
 
+@functools.cache
+def erd_urdf(name: str) -> str:
+    """``example_robot_data.load(name).urdf``, loaded once per process.
+
+    A load builds the robot's models and meshes (about 0.4 s) only to give this path, the
+    same every time; the tests that use the loaded models load them themselves.
+    """
+    import example_robot_data
+
+    return example_robot_data.load(name).urdf
+
+
 def ur5_arm(beam: bool = False, dofs: str = "spatial"):
     """example-robot-data's UR5 with flexible upper arm and forearm (tip tool0).
 
@@ -69,12 +82,10 @@ def ur5_arm(beam: bool = False, dofs: str = "spatial"):
         beam: Attach a BeamModel of aluminium tubes (60×3 mm upper arm, 50×3 mm forearm).
         dofs: The deflection blocks, "spatial" or "planar".
     """
-    import example_robot_data
-
     import semiflex_pin as sf
 
     arm = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
+        erd_urdf("ur5"),
         flexible_links=["upper_arm_link", "forearm_link"],
         dofs=dofs,
         tip_frame="tool0",
@@ -90,8 +101,8 @@ def ur5_arm(beam: bool = False, dofs: str = "spatial"):
 
 def robot_urdf(name: str) -> Path:
     """Path of an example-robot-data robot's URDF (the test is skipped without the package)."""
-    example_robot_data = pytest.importorskip("example_robot_data")
-    return Path(example_robot_data.load(name).urdf)
+    pytest.importorskip("example_robot_data")
+    return Path(erd_urdf(name))
 
 
 def run_isolated(code: str, timeout: float = 120.0, memory: int = 2 * 1024**3):
@@ -267,12 +278,10 @@ def in_plane_payload(arm, payload):
 
 def panda_arm():
     """panda from example-robot-data, links 2 and 4 flexible, spatial, tip ``panda_hand``."""
-    import example_robot_data
-
     import semiflex_pin as sf
 
     return sf.FlexibleArm.from_urdf(
-        example_robot_data.load("panda").urdf,
+        erd_urdf("panda"),
         flexible_links=["panda_link2", "panda_link4"],
         dofs="spatial",
         tip_frame="panda_hand",

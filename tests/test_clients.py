@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close
+from helpers import REFERENCE_URDF, assert_close, robot_urdf
 from lxml import etree
 
 import semiflex_pin as sf
@@ -54,7 +54,7 @@ class Written:
     def __init__(self, name: str, folder: Path) -> None:
         source, kw, self.last_link = ROBOTS[name]
         if isinstance(source, str):
-            source = Path(pytest.importorskip("example_robot_data").load(source).urdf)
+            source = robot_urdf(source)
         self.source = Path(source)
         self.arm = sf.FlexibleArm.from_urdf(self.source, **kw)
         self.path = self.arm.save_urdf(

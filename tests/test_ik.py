@@ -10,6 +10,7 @@ import pytest
 from helpers import (
     REFERENCE_URDF,
     assert_close,
+    erd_urdf,
     numerical_jacobian,
     panda_arm,
     raises_exactly,
@@ -354,7 +355,7 @@ def test_panda():
 
 def _double_pendulum() -> sf.FlexibleArm:
     """example-robot-data's double_pendulum with a tip 0.2 m beyond link2, spatial blocks."""
-    text = open(example_robot_data.load("double_pendulum").urdf).read()
+    text = open(erd_urdf("double_pendulum")).read()
     tip = (
         '<link name="tip"/><joint name="tip_joint" type="fixed"><parent link="link2"/>'
         '<child link="tip"/><origin xyz="0 0 0.2" rpy="0 0 0"/></joint></robot>'
@@ -406,9 +407,7 @@ def test_floating_base_is_refused():
 
 def test_robot_without_the_named_links():
     with pytest.raises(sf.UnknownNameError, match="^unknown link 'elbow_link'; links are: "):
-        sf.FlexibleArm.from_urdf(
-            example_robot_data.load("ur5").urdf, flexible_links=["elbow_link"], tip_frame="tool0"
-        )
+        sf.FlexibleArm.from_urdf(erd_urdf("ur5"), flexible_links=["elbow_link"], tip_frame="tool0")
 
 
 # ---------------------------------------------------------------------- fewer than 6 joints
@@ -893,7 +892,7 @@ def test_compensated_ik_with_compliant_joints_reference_arm(monkeypatch, special
 
 
 def test_compensated_ik_with_compliant_joints_ur5():
-    arm, model = _springs(_ur5(), example_robot_data.load("ur5").urdf, 2e4)
+    arm, model = _springs(_ur5(), erd_urdf("ur5"), 2e4)
     rng = np.random.default_rng(22)
     for theta in rng.uniform(-np.pi, np.pi, (2, 6)):
         target = pin.SE3(_bent_tip(arm, model, theta, PAYLOAD))

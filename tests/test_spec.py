@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import REFERENCE_URDF, assert_close, raises_exactly
+from helpers import REFERENCE_URDF, assert_close, erd_urdf, raises_exactly
 
 import semiflex_pin as sf
 from semiflex_pin.paper.rig import ReferenceRig
@@ -181,7 +181,7 @@ def test_a_robot_spec_equals_the_api_calls():
     )
     arm = spec.build()
     ur5 = sf.FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf, flexible_links=UR5_LINKS, dofs="spatial",
+        erd_urdf("ur5"), flexible_links=UR5_LINKS, dofs="spatial",
         tip_frame="tool0",
     )  # fmt: skip
     beam = sf.BeamModel(

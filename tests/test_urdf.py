@@ -95,8 +95,7 @@ def test_urdf_from_dh_layout():
 
 
 def test_package_mesh_paths_are_kept(tmp_path):
-    example_robot_data = pytest.importorskip("example_robot_data")
-    src = example_robot_data.load("ur5").urdf
+    src = str(robot_urdf("ur5"))
     path = extend_urdf(src, flexible_links=["forearm_link"], tip_frame="tool0").save(
         tmp_path / "ur5_flex.urdf"
     )
@@ -158,7 +157,6 @@ def test_link_without_distal_frame():
 
 
 def test_branch_without_tip_frame():
-    example_robot_data = pytest.importorskip("example_robot_data")
     with raises_exactly(
         sf.TopologyError,
         "the chain branches at link 'wrist_3_link' into joints ee_fixed_joint, "
@@ -166,7 +164,7 @@ def test_branch_without_tip_frame():
         "command line); candidate tip frames: ee_link, tool0 (or a link of the chain up to "
         "'wrist_3_link')",
     ):
-        sf.FlexibleArm.from_urdf(example_robot_data.load("ur5").urdf, tip_frame=None)
+        sf.FlexibleArm.from_urdf(robot_urdf("ur5"), tip_frame=None)
 
 
 def test_bad_dofs():
