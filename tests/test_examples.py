@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -40,16 +41,19 @@ OPTIONS = {"validity_study.py": ["--segments", "8"]}
 
 #: A script that shows what the runner gives it (tests/example_runner.py), run with each
 #: argument of PROBES: its argv, sys.path[0], __name__, folder, environment, exit code, and
-#: stdout and stderr apart; a traceback gives exit code 1.
+#: stdout and stderr apart; a traceback gives exit code 1, a script past its timeout is killed.
 PROBE = """\
-import os, sys
+import os, sys, time
 print(sys.argv[1:], sys.path[0], __name__, os.getcwd(), os.environ["PROBE"])
 print("to stderr", file=sys.stderr)
 if sys.argv[1] == "fail":
     raise ValueError("failed on purpose")
+if sys.argv[1] == "hang":
+    sys.stdout.flush()
+    time.sleep(600)
 raise SystemExit(int(sys.argv[1]))
 """
-PROBES = ("0", "3", "fail")
+PROBES = ("0", "3", "fail", "hang")
 
 
 @dataclass(frozen=True)
@@ -63,8 +67,10 @@ class Run:
     out: Path | None  # the folder given as its argument (a script of TAKES_DIR)
 
 
-def job(script: Path, args: list[str], folder: Path, env: dict[str, str]) -> dict:
-    """A job of tests/example_runner.py: ``python SCRIPT ARGS`` in ``folder``."""
+def job(
+    script: Path, args: list[str], folder: Path, env: dict[str, str], timeout: float = 300
+) -> dict:
+    """A job of tests/example_runner.py: ``python SCRIPT ARGS`` in ``folder``, ``timeout`` [s]."""
     return {
         "script": str(script),
         "args": args,
@@ -72,7 +78,7 @@ def job(script: Path, args: list[str], folder: Path, env: dict[str, str]) -> dic
         "env": env,
         "stdout": str(folder / "stdout.txt"),
         "stderr": str(folder / "stderr.txt"),
-        "timeout": 300,
+        "timeout": timeout,
     }
 
 
@@ -101,7 +107,8 @@ def runs(tmp_path_factory) -> dict[str, Run]:
     probe.write_text(PROBE)
     for arg in PROBES:
         (root / f"probe-{arg}").mkdir()
-        jobs.append(job(probe, [arg], root / f"probe-{arg}", {"PROBE": f"probe {arg}"}))
+        timeout = 1 if arg == "hang" else 300
+        jobs.append(job(probe, [arg], root / f"probe-{arg}", {"PROBE": f"probe {arg}"}, timeout))
     path = root / "jobs.json"
     path.write_text(json.dumps(jobs))
     done = subprocess.run(
@@ -139,7 +146,7 @@ def test_example_runs(script, runs):
 
 
 def test_the_runner_runs_a_script_as_python_does(runs):
-    assert [runs[arg].returncode for arg in PROBES] == [0, 3, 1]
+    assert [runs[arg].returncode for arg in PROBES] == [0, 3, 1, -signal.SIGKILL]
     bin_dir = runs["0"].cwd.parent / "bin"
     for arg in PROBES:
         cwd = runs[arg].cwd
