@@ -28,7 +28,20 @@ from helpers import REPO
 
 import semiflex_pin as sf
 
-NOT_SOURCES = (".git", ".venv", "build", "dist", "site", "*.egg-info", "__pycache__", ".*_cache")
+#: Left out of the copy: not sources, and some are written while the suite runs (another
+#: worker's hypothesis database, caches).
+NOT_SOURCES = (
+    ".git",
+    ".venv",
+    "build",
+    "dist",
+    "site",
+    "*.egg-info",
+    "__pycache__",
+    ".*_cache",
+    ".hypothesis",
+    "semiflex-results",
+)
 DATA = ("semiflex_2dof.urdf", "semiflex_2dof_rig.json", "semiflex_2dof_synthetic_readings.csv")
 
 
