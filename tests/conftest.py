@@ -23,6 +23,29 @@ from semiflex_pin.paper.sweep import paper_sweep
 #: it (a worker's peak memory is a few GB with the 32-segment models).
 MAX_WORKERS = 4
 
+#: The test files that take longest, longest first (measured on one core: docs ~100 s,
+#: examples ~40 s, the others 10-25 s). Workers take whole files in this order, then the
+#: others in their usual order, so that the run does not end waiting on one long file.
+#: A stale list only balances the workers less well.
+LONGEST_FIRST = (
+    "test_docs.py",
+    "test_examples.py",
+    "test_wheel.py",
+    "test_threads.py",
+    "test_identification.py",
+    "test_validity.py",
+    "test_viz.py",
+    "test_bench.py",
+    "test_cli.py",
+    "test_workers.py",
+    "test_lint.py",
+    "test_arm.py",
+    "test_clients.py",
+    "test_cli_view.py",
+    "test_memory.py",
+    "test_experiment.py",
+)
+
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_cmdline_main(config: pytest.Config) -> None:
@@ -31,10 +54,10 @@ def pytest_cmdline_main(config: pytest.Config) -> None:
     Only a run of ``testpaths`` (``pytest`` without paths, ``-k`` and ``-m`` allowed) is
     spread, when pytest-xdist is loaded, the machine has two cores or more and neither
     ``-n`` nor ``--tx`` is given: ``pytest tests/test_x.py``, ``-n 0``, ``-p no:xdist``,
-    ``--pdb`` and ``--trace`` run in one process. ``--dist worksteal`` (unless ``--dist``
-    says otherwise) hands each worker half of the files in order and moves tests from the
-    busier worker at the end, so that most files and their module fixtures stay in one
-    worker.
+    ``--pdb`` and ``--trace`` run in one process. ``--dist loadfile`` (unless ``--dist``
+    says otherwise): each file runs whole in one worker, so that its module fixtures are
+    built once (the examples' run, the built wheel, the arms), the files in the order of
+    :func:`pytest_collection_modifyitems`.
     """
     if not config.pluginmanager.hasplugin("xdist") or hasattr(config, "workerinput"):
         return
@@ -50,7 +73,20 @@ def pytest_cmdline_main(config: pytest.Config) -> None:
     config.option.numprocesses = workers
     config.option.tx = ["popen"] * workers  # what xdist's own hook makes of -n, before or after
     if config.option.dist == "no":
-        config.option.dist = "worksteal"
+        config.option.dist = "loadfile"
+        config.option.loadscopereorder = False  # the order below, not by number of tests
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """In an xdist worker, the files of LONGEST_FIRST first (each file's tests in order).
+
+    Every worker collects the same order (the controller checks it). In one process the
+    order is pytest's own.
+    """
+    if not hasattr(config, "workerinput"):
+        return
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,13 @@ import os
 from types import SimpleNamespace
 
 import pytest
-from conftest import MAX_WORKERS, pytest_cmdline_main
+from conftest import (
+    LONGEST_FIRST,
+    MAX_WORKERS,
+    pytest_cmdline_main,
+    pytest_collection_modifyitems,
+)
+from helpers import REPO
 
 TESTPATHS = pytest.Config.ArgsSource.TESTPATHS
 ARGS = pytest.Config.ArgsSource.ARGS
@@ -15,6 +21,7 @@ ARGS = pytest.Config.ArgsSource.ARGS
 def config(source=TESTPATHS, xdist=True, worker=False, **options) -> SimpleNamespace:
     """A stand-in for pytest's Config after parsing: its options, plugins and arguments."""
     values = {"numprocesses": None, "dist": "no", "tx": [], "usepdb": False, "trace": False}
+    values["loadscopereorder"] = True
     values.update(options)
     found = SimpleNamespace(
         option=SimpleNamespace(**values),
@@ -34,6 +41,8 @@ def chosen(cfg: SimpleNamespace) -> tuple:
         assert cfg.option.tx == ["popen"] * cfg.option.numprocesses
     else:
         assert cfg.option.tx == given[1]
+    if cfg.option.dist == "loadfile" and given[0] is None:  # the hook's file order, kept
+        assert cfg.option.loadscopereorder is False
     return cfg.option.numprocesses, cfg.option.dist
 
 
@@ -47,11 +56,11 @@ def cores(monkeypatch):
 
 def test_the_whole_suite_runs_on_one_worker_per_core(cores):
     cores(2)  # the CI machine
-    assert chosen(config()) == (2, "worksteal")
+    assert chosen(config()) == (2, "loadfile")
     cores(3)
-    assert chosen(config(dist="loadfile")) == (3, "loadfile")  # --dist alone keeps its mode
+    assert chosen(config(dist="worksteal")) == (3, "worksteal")  # --dist alone keeps its mode
     cores(64)
-    assert chosen(config()) == (MAX_WORKERS, "worksteal")
+    assert chosen(config()) == (MAX_WORKERS, "loadfile")
 
 
 def test_one_process_unless_the_whole_suite_runs_on_two_cores_or_more(cores):
@@ -66,3 +75,21 @@ def test_one_process_unless_the_whole_suite_runs_on_two_cores_or_more(cores):
     assert chosen(config(worker=True)) == (None, "no")  # a worker runs what it is sent
     cores(1)
     assert chosen(config()) == (None, "no")
+
+
+def test_workers_take_the_longest_files_first():
+    assert all((REPO / "tests" / name).is_file() for name in LONGEST_FIRST)
+    assert len(set(LONGEST_FIRST)) == len(LONGEST_FIRST)
+
+    def item(nodeid: str) -> SimpleNamespace:
+        return SimpleNamespace(nodeid=nodeid, path=REPO / "tests" / nodeid.split("::")[0])
+
+    names = ["test_arm.py::a", "test_ik.py::b", "test_docs.py::c", "test_arm.py::d"]
+    names += ["test_docs.py::e", "test_zeta.py::f"]
+    for worker, expected in (
+        (True, ["c", "e", "a", "d", "b", "f"]),  # docs, arm, then the others in their order
+        (False, ["a", "b", "c", "d", "e", "f"]),  # one process: pytest's order
+    ):
+        items = [item(n) for n in names]
+        pytest_collection_modifyitems(config(worker=worker), items)
+        assert [i.nodeid.split("::")[1] for i in items] == expected
