@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import io
 import json
 import os
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -160,10 +163,35 @@ def audit_entries() -> list[AuditEntry]:
     return run_audit()
 
 
-@pytest.fixture(scope="session")
-def bench_result() -> dict:
+def once_per_run(tmp_path_factory: pytest.TempPathFactory, name: str, make: Callable[[], Any]):
+    """``make()``, computed once per run however many xdist workers need it.
+
+    In a worker, the first to ask computes it under a file lock and writes it as JSON in
+    the run's temporary folder (shared by its workers); the others wait for it and read
+    it. In one process, ``make()`` itself (the session fixture computes it once).
+    """
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return make()
+    root = tmp_path_factory.getbasetemp().parent  # popen-gwN's parent: the run's own
+    path = root / f"{name}.json"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if path.exists():
+            return json.loads(path.read_text())
+        value = make()
+        path.write_text(json.dumps(value))
+        return value
+
+
+def run_bench() -> dict:
     """``semiflex bench --json`` with a tiny size (N = 200, one repeat), parsed."""
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         assert cli.main(["bench", "--json", "--size", "200", "--repeats", "1"]) == 0
     return json.loads(out.getvalue())
+
+
+@pytest.fixture(scope="session")
+def bench_result(tmp_path_factory) -> dict:
+    """:func:`run_bench`, once per run (test_bench and test_docs may run in two workers)."""
+    return once_per_run(tmp_path_factory, "bench_result", run_bench)

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import os
+import threading
+import time
 from types import SimpleNamespace
 
 import pytest
 from conftest import (
     LONGEST_FIRST,
     MAX_WORKERS,
+    once_per_run,
     pytest_cmdline_main,
     pytest_collection_modifyitems,
 )
@@ -93,3 +97,30 @@ def test_workers_take_the_longest_files_first():
         items = [item(n) for n in names]
         pytest_collection_modifyitems(config(worker=worker), items)
         assert [i.nodeid.split("::")[1] for i in items] == expected
+
+
+def test_a_value_for_every_worker_is_computed_once(tmp_path, monkeypatch):
+    made = []
+
+    def make() -> dict:
+        made.append(1)
+        time.sleep(0.2)  # the other worker asks meanwhile and waits for it
+        return {"figures": [1.5, "x"]}
+
+    def factory(worker: str) -> SimpleNamespace:  # the run's folder: tmp_path
+        return SimpleNamespace(getbasetemp=lambda: tmp_path / f"popen-{worker}")
+
+    monkeypatch.setenv("PYTEST_XDIST_WORKER", "gw0")
+    found: list = []
+    threads = [
+        threading.Thread(target=lambda w=w: found.append(once_per_run(factory(w), "v", make)))
+        for w in ("gw0", "gw1")
+    ]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert made == [1] and found == [{"figures": [1.5, "x"]}] * 2
+    assert json.loads((tmp_path / "v.json").read_text()) == found[0]
+    monkeypatch.delenv("PYTEST_XDIST_WORKER")  # one process: computed by each call
+    assert once_per_run(factory("gw0"), "v", make) == found[0] and made == [1, 1]
