@@ -26,22 +26,24 @@ from semiflex_pin.paper.sweep import paper_sweep
 #: it (a worker's peak memory is a few GB with the 32-segment models).
 MAX_WORKERS = 4
 
-#: The test files that take longest, longest first (measured on one core: docs ~100 s,
-#: examples ~40 s, the others 10-25 s). Workers take whole files in this order, then the
-#: others in their usual order, so that the run does not end waiting on one long file.
-#: A stale list only balances the workers less well.
+#: The test files that take longest, longest first (on one core: docs ~100 s, examples
+#: ~40 s, the bench's figures ~30 s, the validity study ~15-60 s, the others 10-25 s).
+#: Workers take whole files in this order, then the others in their usual order, so that
+#: the run does not end waiting on one long file; test_bench early, so that its bench run
+#: is written for test_docs (once_per_run) long before test_docs asks. A stale list only
+#: balances the workers less well.
 LONGEST_FIRST = (
     "test_docs.py",
     "test_examples.py",
-    "test_wheel.py",
-    "test_threads.py",
-    "test_identification.py",
-    "test_validity.py",
-    "test_viz.py",
     "test_bench.py",
+    "test_validity.py",
+    "test_wheel.py",
+    "test_identification.py",
+    "test_threads.py",
+    "test_viz.py",
     "test_cli.py",
-    "test_workers.py",
     "test_lint.py",
+    "test_workers.py",
     "test_arm.py",
     "test_clients.py",
     "test_cli_view.py",
