@@ -273,6 +273,7 @@ def test_identify_is_thread_safe(planar):
 
 
 # ---------------------------------------------------------------------- statistics
+@pytest.mark.slow  # 200 identifications
 def test_coverage_residuals_and_prediction_over_200_seeds(planar):
     """Linear model, 12 loaded rows and their references, σ = 20 µm, seeds 0..199.
 

@@ -246,6 +246,7 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
     ]
 
 
+@pytest.mark.slow  # 4 threads x 10 000 calls at a 1 us switch interval
 def test_threads_sharing_arms_get_the_results_of_sequential_calls():
     # before issue 19 two threads shared the arms' pin.Data and q buffer: 1184 of 12000
     # FK calls came back with entries off by up to 1.99 at this switch interval
