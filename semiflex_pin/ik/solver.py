@@ -162,7 +162,14 @@ class Problem:
             if data is not None:
                 #: The tip's position, a numpy view of the thread's Data (the IK tests compare
                 #: every solution with an independent FK: a binding that returned copies fails).
-                self.translation = data.oMf[self.fid].translation
+                #: The view of the arm's own Data (its builder thread's) is made once.
+                owner = geo.lean.get("tip view")
+                if owner is not None and owner[0] is data:
+                    self.translation = owner[1]
+                else:
+                    self.translation = data.oMf[self.fid].translation
+                    if owner is None and data is arm.data:
+                        geo.lean["tip view"] = (data, self.translation)
         self._last = np.zeros(3)
 
     def split(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
