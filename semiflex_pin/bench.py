@@ -1606,7 +1606,12 @@ def figure_cells(figure: dict[str, Any], verdicts: dict[bool | None, str]) -> li
     """
     f = figure
     value = "not available" if f["value"] is None else f"{f['value']:.3g} {f['unit']}"
-    judged = "the value" if f["judged"] == "value" else f"{f['judged']} = {f['ratio']:.3g}"
+    if f["judged"] == "value":
+        judged = "the value"
+    elif f["ratio"] is None:  # not measured (an optional code not installed)
+        judged = f"{f['judged']}: not available"
+    else:
+        judged = f"{f['judged']} = {f['ratio']:.3g}"
     return [f["name"], value, judged, f["target"], verdicts[f["ok"]]]
 
 

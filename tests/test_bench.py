@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -190,6 +191,13 @@ def test_the_finite_element_codes_are_optional(monkeypatch):
         "exudyn not installed",
     ]
     assert all(f.value is None and f.ok is None and f.target == "<= 1" for f in figures)
+    # and the table prints them (semiflex bench on a machine without them)
+    machine = {"python": "3", "numpy": "2", "pinocchio": "4", "single_threaded": True}
+    machine |= {"repeats": 1, "size": 1, "OPENBLAS_CORETYPE": None}
+    result = {"machine": machine, "figures": [asdict(f) for f in figures]}
+    text = bench.format_table(result).splitlines()
+    rows = [line for line in text if "OpenSees" in line and not line.startswith("- ")]
+    assert rows and all("not available" in line for line in rows)
 
 
 def test_the_floor_of_the_nonlinear_call_gives_its_z_bits():
