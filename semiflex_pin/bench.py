@@ -185,21 +185,30 @@ print(json.dumps({"start": start, "inputs": inputs, "peak": rss(), "output": out
 """
 
 
-def _peak_memory(size: int, kind: str) -> dict | None:
-    """Peak RSS of a fresh Python running one batch of ``size`` configurations."""
+def _in_fresh_process(script: str, *args: object, timeout: float = 600) -> dict | None:
+    """The JSON that ``script`` prints last, run in a fresh Python (one BLAS thread).
+
+    None when the process fails, times out or prints no JSON.
+    """
     env = dict(os.environ, **dict.fromkeys(THREAD_VARIABLES, "1"))
     try:
         done = subprocess.run(
-            [sys.executable, "-c", _MEMORY_SCRIPT, str(size), kind],
+            [sys.executable, "-c", script, *map(str, args)],
             capture_output=True,
             text=True,
             env=env,
-            timeout=600,
+            timeout=timeout,
             check=True,
         )
-        return json.loads(done.stdout.strip().splitlines()[-1])
+        result: dict = json.loads(done.stdout.strip().splitlines()[-1])
+        return result
     except (subprocess.SubprocessError, OSError, ValueError, IndexError):
         return None
+
+
+def _peak_memory(size: int, kind: str) -> dict | None:
+    """Peak RSS of a fresh Python running one batch of ``size`` configurations."""
+    return _in_fresh_process(_MEMORY_SCRIPT, size, kind)
 
 
 # ---------------------------------------------------------------------- the benchmark
@@ -683,20 +692,7 @@ print(json.dumps({"seconds": seconds, "bytes": hwm() - start, "nv": nv}))
 
 def _build_cost(case: str, size: int) -> dict | None:
     """Time [s] and peak memory above the imports [bytes] of one build, in a fresh process."""
-    env = dict(os.environ, **dict.fromkeys(THREAD_VARIABLES, "1"))
-    try:
-        done = subprocess.run(
-            [sys.executable, "-c", _BUILD_SCRIPT, case, str(size)],
-            capture_output=True,
-            text=True,
-            env=env,
-            timeout=900,
-            check=True,
-        )
-        cost: dict = json.loads(done.stdout.strip().splitlines()[-1])
-        return cost
-    except (subprocess.SubprocessError, OSError, ValueError, IndexError):
-        return None
+    return _in_fresh_process(_BUILD_SCRIPT, case, size, timeout=900)
 
 
 def _scaling_figures() -> list[Figure]:
