@@ -138,7 +138,7 @@ def figure_key(name: str) -> str:
 
 def bench_tables(data: dict) -> str:
     """Markdown of a stamped benchmark result: the stamp, the figures, their notes."""
-    from semiflex_pin.bench import figure_cells
+    from semiflex_pin.bench import TABLE_COLUMNS, figure_cells
 
     s, m = data["stamp"], data["machine"]
     load = ", ".join(f"{x:g}" for x in s["load_average"])
@@ -153,8 +153,8 @@ def bench_tables(data: dict) -> str:
         f"- **versions**: semiflex_pin {s['semiflex_pin']} (commit {s['commit']}), Python "
         f"{m['python']}, numpy {m['numpy']}, Pinocchio {m['pinocchio']}",
         "",
-        "| figure | measured | judged by | target | verdict |",
-        "|---|---|---|---|---|",
+        "| " + " | ".join(TABLE_COLUMNS) + " |",
+        "|" + "---|" * len(TABLE_COLUMNS),
     ]
     verdicts: dict[bool | None, str] = {True: "meets", False: "**misses**", None: "–"}
     for f in data["figures"]:

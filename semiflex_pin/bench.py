@@ -13,7 +13,7 @@ import sys
 import time
 import timeit
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from functools import partial
 from typing import TYPE_CHECKING, Any
 
@@ -27,11 +27,14 @@ if TYPE_CHECKING:
     from .deflection import BeamModel
 
 __all__ = [
+    "TABLE_COLUMNS",
     "Figure",
+    "bare_fk",
     "closed_form_exact",
     "closed_form_linearized",
     "figure_cells",
     "format_table",
+    "in_bare_fk",
     "main",
     "newton_floor",
     "run_bench",
@@ -61,6 +64,10 @@ class Figure:
         target: The target, e.g. ``"<= 2"``.
         ok: The target is met (None: not measured).
         note: How it was measured.
+        bare_fk: A timing figure's cost in units of the run's yardstick, bare Pinocchio
+            FK of the plain reference URDF measured in the same run (:func:`in_bare_fk`:
+            a figure that moves with the machine's speed does not move here). None for
+            figures that are not times (memory, accuracy, fitted exponents).
     """
 
     name: str
@@ -71,6 +78,33 @@ class Figure:
     target: str
     ok: bool | None
     note: str = ""
+    bare_fk: float | None = None
+
+
+#: Seconds per unit of a timing figure's value, or per configuration of a throughput
+#: (``"x"``: the simulated second over real time, whose cost is 1/value s).
+_SECONDS: dict[str, Callable[[float], float]] = {
+    "us": lambda v: v * 1e-6,
+    "ms": lambda v: v * 1e-3,
+    "s": lambda v: v,
+    "Mconf/s": lambda v: 1.0 / (v * 1e6),
+    "kconf/s": lambda v: 1.0 / (v * 1e3),
+    "conf/s": lambda v: 1.0 / v,
+    "x": lambda v: 1.0 / v,
+}
+
+
+def in_bare_fk(figure: Figure, t_bare: float) -> Figure:
+    """``figure`` with :attr:`Figure.bare_fk`: its time over ``t_bare`` [s].
+
+    The time is the value for ``us``, ``ms`` and ``s``, the time per configuration for a
+    throughput, the cost of one simulated second for a speed-up over real time (``x``).
+    Figures in other units are returned unchanged.
+    """
+    seconds = _SECONDS.get(figure.unit)
+    if seconds is None or figure.value is None or not figure.value > 0:
+        return figure
+    return replace(figure, bare_fk=seconds(figure.value) / t_bare)
 
 
 # ---------------------------------------------------------------------- the baseline
@@ -212,8 +246,12 @@ def _peak_memory(size: int, kind: str) -> dict | None:
 
 
 # ---------------------------------------------------------------------- the benchmark
-def _bare_pinocchio(arm: FlexibleArm) -> tuple[Any, Any, int]:
-    """The plain URDF model for the bare call: forwardKinematics + updateFramePlacement."""
+def bare_fk(arm: FlexibleArm, theta: NDArray[np.float64]) -> Callable[[], NDArray[np.float64]]:
+    """The bench's yardstick: bare Pinocchio FK of the plain reference URDF at ``theta``.
+
+    ``forwardKinematics`` + ``updateFramePlacement`` of the tip frame + ``.homogeneous`` on
+    the URDF's own model, no input check: the least a rigid FK call costs.
+    """
     import pinocchio as pin
 
     from .core import find_frame
@@ -222,7 +260,12 @@ def _bare_pinocchio(arm: FlexibleArm) -> tuple[Any, Any, int]:
     model = pin.buildModelFromUrdf(str(data_path(REFERENCE_URDF)))
     data = model.createData()
     fid = find_frame(model, arm.tip_frame)
-    return model, data, fid
+
+    def bare() -> NDArray[np.float64]:
+        pin.forwardKinematics(model, data, theta)
+        return pin.updateFramePlacement(model, data, fid).homogeneous
+
+    return bare
 
 
 def run_bench(
@@ -276,24 +319,50 @@ def run_bench(
 
 
 def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], None]) -> list:
-    import pinocchio as pin
+    """Every figure of :func:`run_bench`, in order, each timing one also in bare-FK units.
 
+    The yardstick (:func:`bare_fk`) is timed before the first figure and after the last;
+    the faster of the two is the unit of :attr:`Figure.bare_fk`.
+    """
     from .arm import load_reference_arm
 
     arm = load_reference_arm()
     rng = np.random.default_rng(2012)
-    figures: list[Figure] = []
     theta = np.radians([20.0, 30.0])
-    eps = np.array([[2.0e-6, -3.0e-4, -8.0e-4], [1.0e-6, -1.5e-4, -5.0e-4]])
-
-    say("single FK")
-    model, data, fid = _bare_pinocchio(arm)
-
-    def bare() -> NDArray[np.float64]:
-        pin.forwardKinematics(model, data, theta)
-        return pin.updateFramePlacement(model, data, fid).homogeneous
-
+    bare = bare_fk(arm, theta)
     t_bare = _per_call(bare, repeats)
+    thetas = rng.uniform(-np.pi, np.pi, (size, 2))
+    steps: list[tuple[str, Callable[[], list[Figure]]]] = [
+        ("single FK", lambda: _single_fk_figures(arm, theta, t_bare, repeats)),
+        ("batch FK", lambda: _batch_fk_figures(arm, thetas, rng, repeats)),
+        ("deflection model + FK", lambda: _tip_figures(arm, theta, thetas, rng, repeats)),
+        ("compensated IK", lambda: [_ik_figure(arm, rng, repeats)]),
+        ("ur5", lambda: _ur5_figures(repeats)),
+        ("long chains and scaling", lambda: _chain_figures(repeats) + _scaling_figures()),
+        (
+            "nonlinear beams",
+            lambda: _nonlinear_figures(size, repeats) + _nonlinear_floor_figures(repeats),
+        ),
+        ("vibration", lambda: _dynamics_figures(repeats)),
+        ("finite-element anchors", lambda: _fe_anchor_figures(repeats)),
+        ("identification", lambda: _identification_figures(repeats)),
+        ("peak memory", lambda: _memory_figures(memory_size)),
+    ]
+    figures: list[Figure] = []
+    for name, step in steps:
+        say(name)
+        figures += step()
+    t_bare = min(t_bare, _per_call(bare, repeats))
+    return [in_bare_fk(figure, t_bare) for figure in figures]
+
+
+def _single_fk_figures(
+    arm: FlexibleArm, theta: NDArray[np.float64], t_bare: float, repeats: int
+) -> list[Figure]:
+    """Single exact and linearised FK on the reference arm against bare Pinocchio."""
+    import pinocchio as pin
+
+    eps = np.array([[2.0e-6, -3.0e-4, -8.0e-4], [1.0e-6, -1.5e-4, -5.0e-4]])
     q = arm.configuration(theta, eps)
     tip = arm.frame_id(arm.tip_frame)
 
@@ -304,7 +373,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     t_floor = _per_call(floor, repeats)
     t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
     t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
-    figures.append(
+    return [
         _figure(
             "single exact FK call",
             t_exact * 1e6,
@@ -317,9 +386,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             f"{t_bare * 1e6:.3f} us; the same on the extended model (8 joints with the "
             f"virtual ones, no base change, no input check): {t_floor * 1e6:.3f} us = "
             f"{t_floor / t_bare:.2f} x bare",
-        )
-    )
-    figures.append(
+        ),
         _figure(
             "single linearised FK call",
             t_lin * 1e6,
@@ -328,11 +395,15 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             t_lin / t_exact,
             "<=",
             3,
-        )
-    )
+        ),
+    ]
 
-    say("batch FK")
-    thetas = rng.uniform(-np.pi, np.pi, (size, 2))
+
+def _batch_fk_figures(
+    arm: FlexibleArm, thetas: NDArray[np.float64], rng: np.random.Generator, repeats: int
+) -> list[Figure]:
+    """Batch FK of N random configurations against the hand-written closed forms."""
+    size = len(thetas)
     deflections = rng.uniform(-1.0, 1.0, (size, 2, 3)) * np.array([1e-5, 1e-3, 3e-3])
     a = (float(arm.link_lengths[0]), float(arm.link_lengths[1]))
     t_be = _per_run(lambda: arm.forward_kinematics_batch(thetas, deflections), repeats)
@@ -343,7 +414,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
     t_cl = _per_run(lambda: closed_form_linearized(thetas, deflections, a), repeats)
     throughput = size / (t_be + t_bl) / 1e6
     closed = size / (t_ce + t_cl) / 1e6
-    figures.append(
+    return [
         _figure(
             "batch exact + linearised FK, (N, 4, 4) poses",
             throughput,
@@ -354,9 +425,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             2,
             f"N = {size}: exact {t_be / size * 1e9:.0f} ns + linearised {t_bl / size * 1e9:.0f} "
             "ns per configuration",
-        )
-    )
-    figures.append(
+        ),
         _figure(
             "batch vs hand-written closed forms",
             throughput,
@@ -367,14 +436,25 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             0.5,
             f"numpy eq (53), (54) + (57), (58), positions only: {closed:.2f} Mconf/s "
             f"({t_ce / size * 1e9:.0f} + {t_cl / size * 1e9:.0f} ns per configuration)",
-        )
-    )
+        ),
+    ]
 
-    say("deflection model + FK")
-    payload = 1.0
+
+def _tip_figures(
+    arm: FlexibleArm,
+    theta: NDArray[np.float64],
+    thetas: NDArray[np.float64],
+    rng: np.random.Generator,
+    repeats: int,
+) -> list[Figure]:
+    """The deflection model with exact FK: one call and a batch."""
+    size, payload = len(thetas), 1.0
     t_tip = _per_call(lambda: arm.tip_position(theta, payload), repeats)
     t_defl = _per_call(lambda: arm.deflection(theta, payload), repeats)
-    figures.append(
+    payloads = rng.uniform(0.0, 3.0, size)
+    t_tb = _per_run(lambda: arm.tip_position_batch(thetas, payloads), repeats)
+    t_db = _per_run(lambda: arm.deflection_batch(thetas, payloads), repeats)
+    return [
         _figure(
             "single deflection model + exact FK (tip_position)",
             t_tip * 1e6,
@@ -384,12 +464,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             "<=",
             20,
             f"of which the deflection model {t_defl * 1e6:.1f} us ({arm.deflection_model!r})",
-        )
-    )
-    payloads = rng.uniform(0.0, 3.0, size)
-    t_tb = _per_run(lambda: arm.tip_position_batch(thetas, payloads), repeats)
-    t_db = _per_run(lambda: arm.deflection_batch(thetas, payloads), repeats)
-    figures.append(
+        ),
         _figure(
             "batch deflection model + exact FK (tip_position_batch)",
             size / t_tb / 1e6,
@@ -399,33 +474,13 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             ">=",
             1,
             f"N = {size}; the deflection model alone: {size / t_db / 1e6:.2f} Mconf/s",
-        )
-    )
+        ),
+    ]
 
-    say("compensated IK")
-    figures.append(_ik_figure(arm, rng, repeats))
 
-    say("ur5")
-    figures += _ur5_figures(repeats)
-
-    say("long chains and scaling")
-    figures += _chain_figures(repeats)
-    figures += _scaling_figures()
-
-    say("nonlinear beams")
-    figures += _nonlinear_figures(size, repeats)
-    figures += _nonlinear_floor_figures(repeats)
-
-    say("vibration")
-    figures += _dynamics_figures(repeats)
-
-    say("finite-element anchors")
-    figures += _fe_anchor_figures(repeats)
-
-    say("identification")
-    figures += _identification_figures(repeats)
-
-    say("peak memory")
+def _memory_figures(memory_size: int) -> list[Figure]:
+    """Peak memory of the two batches in a fresh process (see :data:`_MEMORY_SCRIPT`)."""
+    figures = []
     for kind, name in (
         ("tip", f"peak memory, tip_position_batch of {memory_size:,} configurations"),
         ("fk", f"peak memory, forward_kinematics_batch of {memory_size:,} configurations"),
@@ -1590,7 +1645,7 @@ def to_json(result: dict) -> str:
 
 
 def figure_cells(figure: dict[str, Any], verdicts: dict[bool | None, str]) -> list[str]:
-    """A figure of the result as its table row: name, measured, judged by, target, verdict.
+    """A figure of the result as its table row.
 
     Args:
         figure: One entry of the result's ``figures``.
@@ -1598,7 +1653,9 @@ def figure_cells(figure: dict[str, Any], verdicts: dict[bool | None, str]) -> li
             target to meet, or not measured).
 
     Returns:
-        The five cells, the measured value "not available" when there is none.
+        The six cells: name, measured ("not available" when there is none), judged by,
+        target, verdict, and the cost in bare-FK units (:attr:`Figure.bare_fk`, "-" for a
+        figure that is not a time).
     """
     f = figure
     value = "not available" if f["value"] is None else f"{f['value']:.3g} {f['unit']}"
@@ -1608,11 +1665,21 @@ def figure_cells(figure: dict[str, Any], verdicts: dict[bool | None, str]) -> li
         judged = f"{f['judged']}: not available"
     else:
         judged = f"{f['judged']} = {f['ratio']:.3g}"
-    return [f["name"], value, judged, f["target"], verdicts[f["ok"]]]
+    units = f.get("bare_fk")  # results written before the yardstick have none
+    in_bare = "-" if units is None else f"{units:.3g}"
+    return [f["name"], value, judged, f["target"], verdicts[f["ok"]], in_bare]
+
+
+#: The header of the table's columns (:func:`figure_cells`).
+TABLE_COLUMNS = ("figure", "measured", "judged by", "target", "verdict", "x bare FK")
 
 
 def format_table(result: dict) -> str:
-    """The result as a plain-text table: figure, value, the ratio judged, target, verdict."""
+    """The result as a plain-text table: the cells of :func:`figure_cells`, then the notes.
+
+    The last column is each timing figure's cost in units of bare Pinocchio FK measured in
+    the same run (:attr:`Figure.bare_fk`): it moves little with the machine's speed.
+    """
     m = result["machine"]
     lines = [
         f"semiflex bench: reference arm (planar), Python {m['python']}, numpy {m['numpy']}, "
@@ -1622,10 +1689,10 @@ def format_table(result: dict) -> str:
         + (f", OPENBLAS_CORETYPE={m['OPENBLAS_CORETYPE']}" if m["OPENBLAS_CORETYPE"] else ""),
         "",
     ]
-    rows = [["figure", "measured", "judged by", "target", "verdict"]]
+    rows = [list(TABLE_COLUMNS)]
     verdicts: dict[bool | None, str] = {True: "meets", False: "MISSES", None: "-"}
     rows += [figure_cells(f, verdicts) for f in result["figures"]]
-    widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(TABLE_COLUMNS))]
     for k, row in enumerate(rows):
         lines.append("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())
         if k == 0:

@@ -85,6 +85,41 @@ def test_table_prints_figures_ratios_and_targets(bench_result):
     assert "batch / closed forms = " in text and "median of 1 repeats" in text
 
 
+def test_every_timing_figure_is_given_in_bare_fk_units(bench_result):
+    """The yardstick column: time over bare Pinocchio FK, for each unit a time comes in."""
+    per_second = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
+    per_config = {"Mconf/s": 1e6, "kconf/s": 1e3, "conf/s": 1.0, "x": 1.0}
+    timed = [f for f in bench_result["figures"] if f["unit"] in per_second | per_config]
+    assert len(timed) >= 20
+    bare = []  # the yardstick each figure implies: its time over its bare-FK units
+    for f in timed:
+        if f["value"] is None:  # an optional code not installed
+            assert f["bare_fk"] is None, f["name"]
+            continue
+        if f["unit"] in per_second:
+            bare.append(f["value"] * per_second[f["unit"]] / f["bare_fk"])
+        else:
+            bare.append(1.0 / (f["value"] * per_config[f["unit"]]) / f["bare_fk"])
+    # one yardstick for the whole run, and the time of a bare FK call (about 1 to 20 us)
+    assert_close(np.array(bare), np.full(len(bare), bare[0]), atol=0.0, rtol=1e-12)
+    assert 1e-7 < bare[0] < 1e-4
+    for f in bench_result["figures"]:
+        if f["unit"] in ("MB", "%", ""):
+            assert f["bare_fk"] is None, f["name"]
+    rows = bench.format_table(bench_result).splitlines()
+    assert rows[3].split()[0] == "figure" and rows[3].endswith("verdict  x bare FK")
+    first = next(row for row in rows if row.startswith("single exact FK call"))
+    single = bench_result["figures"][0]
+    assert first.rstrip().endswith(f"{single['bare_fk']:.3g}")
+    # the unit conversion itself, on a throughput and a speed-up
+    fig = bench.Figure("a", 2.0, "Mconf/s", "value", None, ">= 1", True)
+    assert bench.in_bare_fk(fig, 1e-6).bare_fk == 0.5  # 0.5 us per configuration
+    fig = bench.Figure("b", 50.0, "x", "value", None, ">= 50", True)
+    assert bench.in_bare_fk(fig, 1e-6).bare_fk == 2e4  # 20 ms per simulated second
+    memory = bench.Figure("c", 3.0, "MB", "value", None, "<= 200", True)
+    assert bench.in_bare_fk(memory, 1.0).bare_fk is None
+
+
 def test_closed_form_baseline_computes_the_same_positions(arm):
     rng = np.random.default_rng(3)
     thetas = rng.uniform(-np.pi, np.pi, (50, 2))
