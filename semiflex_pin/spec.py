@@ -43,15 +43,9 @@ from typing import TYPE_CHECKING, TypeVar
 import numpy as np
 
 from .core import Payload, Wrench
-from .deflection import (
-    BeamModel,
-    CircularSection,
-    Material,
-    RectangularSection,
-    Section,
-    TubeSection,
-)
+from .deflection import BeamModel, Material, Section, TubeSection
 from .deflection.nonlinear import check_segments
+from .deflection.sections import SECTION_FORMS
 from .exceptions import (
     InvalidOptionError,
     ModelLoadError,
@@ -60,7 +54,9 @@ from .exceptions import (
     ShapeError,
     UnknownNameError,
 )
-from .identification.parameters import StiffnessSection
+
+# the identification's section of properties registers its short form, "props:A,IY,IZ,J"
+from .identification import parameters as _identification_sections  # noqa: F401
 from .validation import check_payload
 
 if TYPE_CHECKING:
@@ -101,20 +97,14 @@ MATERIALS: dict[str, Callable[[], Material]] = {
     "steel": Material.steel,
 }
 
-#: Section shapes: short name, aliases, class, and its dimensions in the short form's order.
-_SHAPES: tuple[tuple[str, tuple[str, ...], type[Section], tuple[str, ...]], ...] = (
-    ("tube", (), TubeSection, ("outer_diameter", "wall_thickness")),
-    ("rect", ("rectangular",), RectangularSection, ("width", "height")),
-    ("circle", ("circular",), CircularSection, ("diameter",)),
-    # the section properties themselves (an identified link: semiflex identify writes it)
-    (
-        "props",
-        ("properties",),
-        StiffnessSection,
-        ("a", "second_moment_y", "second_moment_z", "torsion"),
-    ),
-)
-_SHAPE_HELP = "tube:D,T, rect:W,H or circle:D [m]"
+
+def _shape_help() -> str:
+    """``"tube:D,T, rect:W,H or circle:D [m]"``: the listed shapes of :data:`SECTION_FORMS`."""
+    forms = [f"{f.name}:{','.join(f.letters)}" for f in SECTION_FORMS.values() if f.letters]
+    listed = ", ".join(forms[:-1]) + " or " + forms[-1] if len(forms) > 1 else forms[0]
+    return listed + " [m]"
+
+
 _MATERIAL_HELP = "aluminium, steel or E,RHO[,NU[,G]] [Pa, kg/m^3, -, Pa]"
 _MATERIAL_FIELDS = ("youngs_modulus", "density", "poissons_ratio", "shear_modulus")
 _INERTIA_HELP = "IXX,IYY,IZZ[,IXY,IXZ,IYZ] [kg·m²]"
@@ -125,10 +115,16 @@ _LOAD_ERRORS = (ParameterError, ShapeError, NonFiniteError)
 
 
 # ---------------------------------------------------------------------- short forms
+def _long_names() -> str:
+    """``"tube, rectangular, circular"``: the long names of the listed shapes."""
+    return ", ".join(f.long_name for f in SECTION_FORMS.values() if f.letters)
+
+
 def _shape(name: str) -> tuple[str, type[Section], tuple[str, ...]] | None:
-    for short, aliases, cls, dims in _SHAPES:
-        if name.lower() in (short, *aliases):
-            return short, cls, dims
+    """The registered shape called ``name``: its name, class and dimensions."""
+    for cls, form in SECTION_FORMS.items():
+        if name.lower() in (form.name, *form.aliases):
+            return form.name, cls, form.dimensions
     return None
 
 
@@ -143,7 +139,8 @@ def _make(what: str, text: str, build: Callable[[], _T]) -> _T:
 def parse_section(text: str) -> Section:
     """A beam section from its short form: ``tube:D,T``, ``rect:W,H`` or ``circle:D`` [m].
 
-    ``rect`` is also ``rectangular``, ``circle`` also ``circular``.
+    ``rect`` is also ``rectangular``, ``circle`` also ``circular``; the shapes are those of
+    :data:`~semiflex_pin.deflection.sections.SECTION_FORMS`.
 
     Raises:
         InvalidOptionError: Not of that form (unknown shape, wrong count, not a number).
@@ -153,7 +150,7 @@ def parse_section(text: str) -> Section:
     found = _shape(shape) if sep else None
     if found is None:
         what = f"unknown shape {shape!r}" if sep else "no shape"
-        raise InvalidOptionError(f"section {text!r}: {what}; expected {_SHAPE_HELP}")
+        raise InvalidOptionError(f"section {text!r}: {what}; expected {_shape_help()}")
     short, cls, names = found
     parts = [part.strip() for part in dims.split(",")]
     if len(parts) != len(names):
@@ -194,10 +191,10 @@ def parse_material(text: str) -> Material:
 
 def format_section(section: Section) -> str:
     """The short form of a section, e.g. ``tube:0.05,0.003`` (:func:`parse_section` reads it)."""
-    for short, _, cls, dims in _SHAPES:
-        if type(section) is cls:
-            return f"{short}:" + ",".join(repr(getattr(section, d)) for d in dims)
-    return repr(section)
+    form = SECTION_FORMS.get(type(section))
+    if form is None:
+        return repr(section)
+    return f"{form.name}:" + ",".join(repr(getattr(section, d)) for d in form.dimensions)
 
 
 def format_material(material: Material) -> str:
@@ -1072,9 +1069,9 @@ def _section(raw: object, where: str) -> Section:
         found = _shape(shape) if isinstance(shape, str) else None
         if found is None:
             raise ModelLoadError(
-                f'{where}: expected a short form ({_SHAPE_HELP}) or {{"shape": "tube", '
-                f'"outer_diameter": ..., "wall_thickness": ...}} (shapes tube, rectangular, '
-                f"circular), got {raw!r}"
+                f'{where}: expected a short form ({_shape_help()}) or {{"shape": "tube", '
+                f'"outer_diameter": ..., "wall_thickness": ...}} (shapes {_long_names()}), '
+                f"got {raw!r}"
             )
         assert isinstance(raw, dict)  # found: a dict with a known shape
         short, cls, names = found

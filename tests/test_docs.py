@@ -97,7 +97,7 @@ SKIPPED = [b for blocks in BLOCKS.values() for b in blocks if b.skip]
 
 def run_python(block: Block, namespace: dict) -> str:
     out = io.StringIO()
-    code = compile(block.code, f"{block.where} (python block)", "exec")
+    code = compile(block.code, f"{block.where} (python block)", "exec", dont_inherit=True)
     with contextlib.redirect_stdout(out):
         exec(code, namespace)
     return out.getvalue()
@@ -230,7 +230,15 @@ def test_the_pages_have_blocks_to_run():
 
 @pytest.mark.parametrize("page", RUNNABLE)
 def test_page_blocks_run(page, tmp_path):
-    assert run_page(BLOCKS[page], tmp_path) > 0
+    # a page may declare a section type (contributing.md): registered for this page only
+    from semiflex_pin.deflection.sections import SECTION_FORMS
+
+    registered = dict(SECTION_FORMS)
+    try:
+        assert run_page(BLOCKS[page], tmp_path) > 0
+    finally:
+        SECTION_FORMS.clear()
+        SECTION_FORMS.update(registered)
 
 
 @pytest.mark.parametrize("block", SKIPPED, ids=[b.where for b in SKIPPED])

@@ -208,3 +208,59 @@ def test_check_properties_names_a_property_that_is_not_a_normal_float():
         "and torsion constant must be normal floats from 2.225e-308 to 1.798e+308",
     ):
         _Tiny().check_properties()
+
+
+def test_a_section_type_declared_with_its_short_form_is_read_and_written_everywhere():
+    """One declaration registers a shape for the CLI's, the JSON's and format's short forms."""
+    from dataclasses import dataclass
+
+    from semiflex_pin import spec
+    from semiflex_pin.deflection import Section, ShortForm
+    from semiflex_pin.deflection.sections import SECTION_FORMS
+
+    registered = dict(SECTION_FORMS)
+    try:
+
+        @dataclass(frozen=True)
+        class Slab(Section, short_form=ShortForm("slab", ("width", "depth"), ("B", "D"))):
+            width: float
+            depth: float
+
+            @property
+            def area(self) -> float:
+                return self.width * self.depth
+
+            @property
+            def iy(self) -> float:
+                return self.depth * self.width**3 / 12
+
+            @property
+            def iz(self) -> float:
+                return self.width * self.depth**3 / 12
+
+            @property
+            def torsion_constant(self) -> float:
+                return 0.1
+
+            def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+                return 5.0 / 6.0
+
+        assert SECTION_FORMS[Slab].dimensions == ("width", "depth")
+        assert spec.parse_section("slab:0.02,0.01") == Slab(0.02, 0.01)
+        assert spec.format_section(Slab(0.02, 0.01)) == "slab:0.02,0.01"
+        raw = {"reference_arm": True, "section": {"shape": "slab", "width": 0.02, "depth": 0.01}}
+        assert spec.ArmSpec.from_dict(raw).section == Slab(0.02, 0.01)
+        with raises_exactly(
+            sf.InvalidOptionError,
+            "section 'hex:1': unknown shape 'hex'; expected tube:D,T, rect:W,H, circle:D or "
+            "slab:B,D [m]",
+        ):
+            spec.parse_section("hex:1")
+    finally:
+        SECTION_FORMS.clear()
+        SECTION_FORMS.update(registered)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "section 'slab:1,2': unknown shape 'slab'; expected tube:D,T, rect:W,H or circle:D [m]",
+    ):
+        spec.parse_section("slab:1,2")

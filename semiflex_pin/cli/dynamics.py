@@ -19,6 +19,7 @@ from .options import (
     add_payload,
     add_theta,
     count,
+    csv_text,
     html_path,
 )
 
@@ -156,7 +157,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
         f"f{i + 1}_hz" for i in range(freqs.shape[1])
     ]
     rows = [list(c) + list(f) for c, f in zip(configs, freqs)]
-    csv = ",".join(heads) + "\n" + "".join(",".join(f"{v:.10g}" for v in r) + "\n" for r in rows)
+    csv = csv_text(heads, rows)
     if args.csv:
         print(csv, end="")
     else:
@@ -332,7 +333,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     n = len(arm.joint_names)
     heads = ["time_s", *(f"theta{j + 1}_rad" for j in range(n)), "tip_x_m", "tip_y_m", "tip_z_m"]
     table = np.column_stack([sim.time, sim.theta, sim.tip])
-    csv = ",".join(heads) + "\n" + "".join(",".join(f"{v:.10g}" for v in r) + "\n" for r in table)
+    csv = csv_text(heads, table)
     print(a.header())
     if (line := a.beams()) is not None:
         print(line)

@@ -382,6 +382,20 @@ def array_of(values: Sequence[float], shape: tuple[int, ...]) -> np.ndarray:
     return arr.reshape(shape) if arr.size == math.prod(shape) else arr
 
 
+def csv_text(heads: Sequence[str], rows: Sequence[Sequence[float]] | np.ndarray) -> str:
+    """A CSV table: the header line, then one line per row, each value to 10 digits.
+
+    Args:
+        heads: Column names.
+        rows: The rows, each as long as ``heads``.
+
+    Returns:
+        The text, each line ending in a newline (``semiflex modes`` and ``simulate``).
+    """
+    lines = [",".join(heads)] + [",".join(f"{v:.10g}" for v in row) for row in rows]
+    return "\n".join(lines) + "\n"
+
+
 def vector_text(v: np.ndarray) -> str:
     """A vector as ``(x, y, z)``, 3 significant digits in exponent notation."""
     return "(" + ", ".join(f"{x:.3e}" for x in v) + ")"

@@ -14,7 +14,14 @@ from .base import CallableDeflection, DeflectionModel
 from .beam import BeamModel
 from .compliance import beam_compliance, beam_frame, beam_moment_compliance
 from .relative import RelativeDeflection
-from .sections import CircularSection, Material, RectangularSection, Section, TubeSection
+from .sections import (
+    CircularSection,
+    Material,
+    RectangularSection,
+    Section,
+    ShortForm,
+    TubeSection,
+)
 from .weight import LinkWeight, link_weight
 
 __all__ = [
@@ -27,6 +34,7 @@ __all__ = [
     "RectangularSection",
     "RelativeDeflection",
     "Section",
+    "ShortForm",
     "TubeSection",
     "beam_compliance",
     "beam_frame",

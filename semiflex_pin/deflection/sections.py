@@ -14,6 +14,7 @@ import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from ..exceptions import ParameterError
 from ..validation import positive, real_number
@@ -22,10 +23,12 @@ __all__ = [
     "DIMENSION_RANGE",
     "MODULUS_RANGE",
     "NORMAL_RANGE",
+    "SECTION_FORMS",
     "CircularSection",
     "Material",
     "RectangularSection",
     "Section",
+    "ShortForm",
     "TubeSection",
 ]
 
@@ -117,13 +120,50 @@ class Material:
         return cls(youngs_modulus=200e9, density=7850.0, poissons_ratio=0.30)
 
 
+@dataclass(frozen=True)
+class ShortForm:
+    """How a section type is written in the short forms: ``tube:0.05,0.003``.
+
+    Attributes:
+        name: The shape's name before the colon (``"tube"``).
+        dimensions: The constructor's arguments in the order the numbers come [m].
+        letters: Their symbols in the help text (``("D", "T")``); empty: a shape the
+            help does not list (the identification's section of properties).
+        aliases: Other names of the shape; the first is its long name in messages
+            (``"rect"`` is also ``"rectangular"``).
+    """
+
+    name: str
+    dimensions: tuple[str, ...]
+    letters: tuple[str, ...] = ()
+    aliases: tuple[str, ...] = ()
+
+    @property
+    def long_name(self) -> str:
+        """The first alias, or the name: ``"rectangular"`` for ``rect``."""
+        return self.aliases[0] if self.aliases else self.name
+
+
+#: Every section type with a short form, in the order of its declaration: the one registry
+#: that ``semiflex_pin.spec`` parses and formats sections from (:class:`Section`).
+SECTION_FORMS: dict[type[Section], ShortForm] = {}
+
+
 class Section(abc.ABC):
     """Cross-section of a straight beam; its axes y (height) and z (width) are the beam frame's.
 
     Properties: ``area`` A [m²], ``iy`` = ∫z² dA and ``iz`` = ∫y² dA [m⁴] (second moments
     about the y and z axes: ``iz`` governs bending in the x-y plane), ``torsion_constant``
     J [m⁴]; :meth:`shear_factor` gives Timoshenko's κ.
+
+    A subclass declared with ``short_form=ShortForm(...)`` is registered in
+    :data:`SECTION_FORMS` (module docstring).
     """
+
+    def __init_subclass__(cls, short_form: ShortForm | None = None, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if short_form is not None:
+            SECTION_FORMS[cls] = short_form
 
     @property
     @abc.abstractmethod
@@ -183,97 +223,9 @@ class Section(abc.ABC):
 
 
 @dataclass(frozen=True)
-class RectangularSection(Section):
-    """Solid rectangle, ``height`` along the beam frame's y and ``width`` along z.
-
-    The height lies in the bending plane x-y of the planar model.
-
-    Attributes:
-        width: Extent along z [m].
-        height: Extent along y [m].
-    """
-
-    width: float
-    height: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "width", _dimension(self.width, "width"))
-        object.__setattr__(self, "height", _dimension(self.height, "height"))
-        self.check_properties()
-
-    @property
-    def area(self) -> float:
-        """A = w·h [m²]."""
-        return self.width * self.height
-
-    @property
-    def iy(self) -> float:
-        """Iy = h·w³/12 [m⁴]."""
-        return self.height * self.width**3 / 12.0
-
-    @property
-    def iz(self) -> float:
-        """Iz = w·h³/12 [m⁴]."""
-        return self.width * self.height**3 / 12.0
-
-    @property
-    def torsion_constant(self) -> float:
-        """J = a·b³·[1/3 − 0.21 (b/a)(1 − b⁴/(12 a⁴))], a ≥ b the sides [m⁴].
-
-        Roark's Formulas for Stress and Strain (Young & Budynas, 7th ed., table 10.7,
-        case 4, written with full side lengths); within about 0.2 % of the exact series.
-        """
-        a, b = max(self.width, self.height), min(self.width, self.height)
-        return a * b**3 * (1.0 / 3.0 - 0.21 * (b / a) * (1.0 - b**4 / (12.0 * a**4)))
-
-    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
-        """κ = 10 (1 + ν) / (12 + 11 ν) (Cowper 1966); ν = 0 gives the classic 5/6."""
-        nu = poissons_ratio
-        return 10.0 * (1.0 + nu) / (12.0 + 11.0 * nu)
-
-
-@dataclass(frozen=True)
-class CircularSection(Section):
-    """Solid circle.
-
-    Attributes:
-        diameter: d [m].
-    """
-
-    diameter: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "diameter", _dimension(self.diameter, "diameter"))
-        self.check_properties()
-
-    @property
-    def area(self) -> float:
-        """A = π d²/4 [m²]."""
-        return math.pi * self.diameter**2 / 4.0
-
-    @property
-    def iy(self) -> float:
-        """I = π d⁴/64 [m⁴]."""
-        return math.pi * self.diameter**4 / 64.0
-
-    @property
-    def iz(self) -> float:
-        """I = π d⁴/64 [m⁴]."""
-        return self.iy
-
-    @property
-    def torsion_constant(self) -> float:
-        """J = π d⁴/32, the polar moment (exact for a circle) [m⁴]."""
-        return math.pi * self.diameter**4 / 32.0
-
-    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
-        """κ = 6 (1 + ν) / (7 + 6 ν) (Cowper 1966); ν = 0 gives 6/7, ν = 0.3 gives 0.886."""
-        nu = poissons_ratio
-        return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
-
-
-@dataclass(frozen=True)
-class TubeSection(Section):
+class TubeSection(
+    Section, short_form=ShortForm("tube", ("outer_diameter", "wall_thickness"), ("D", "T"))
+):
     """Round tube.
 
     Attributes:
@@ -330,3 +282,97 @@ class TubeSection(Section):
         nu = poissons_ratio
         m2 = (self.inner_diameter / self.outer_diameter) ** 2
         return 6.0 * (1 + nu) * (1 + m2) ** 2 / ((7 + 6 * nu) * (1 + m2) ** 2 + (20 + 12 * nu) * m2)
+
+
+@dataclass(frozen=True)
+class RectangularSection(
+    Section, short_form=ShortForm("rect", ("width", "height"), ("W", "H"), ("rectangular",))
+):
+    """Solid rectangle, ``height`` along the beam frame's y and ``width`` along z.
+
+    The height lies in the bending plane x-y of the planar model.
+
+    Attributes:
+        width: Extent along z [m].
+        height: Extent along y [m].
+    """
+
+    width: float
+    height: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "width", _dimension(self.width, "width"))
+        object.__setattr__(self, "height", _dimension(self.height, "height"))
+        self.check_properties()
+
+    @property
+    def area(self) -> float:
+        """A = w·h [m²]."""
+        return self.width * self.height
+
+    @property
+    def iy(self) -> float:
+        """Iy = h·w³/12 [m⁴]."""
+        return self.height * self.width**3 / 12.0
+
+    @property
+    def iz(self) -> float:
+        """Iz = w·h³/12 [m⁴]."""
+        return self.width * self.height**3 / 12.0
+
+    @property
+    def torsion_constant(self) -> float:
+        """J = a·b³·[1/3 − 0.21 (b/a)(1 − b⁴/(12 a⁴))], a ≥ b the sides [m⁴].
+
+        Roark's Formulas for Stress and Strain (Young & Budynas, 7th ed., table 10.7,
+        case 4, written with full side lengths); within about 0.2 % of the exact series.
+        """
+        a, b = max(self.width, self.height), min(self.width, self.height)
+        return a * b**3 * (1.0 / 3.0 - 0.21 * (b / a) * (1.0 - b**4 / (12.0 * a**4)))
+
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        """κ = 10 (1 + ν) / (12 + 11 ν) (Cowper 1966); ν = 0 gives the classic 5/6."""
+        nu = poissons_ratio
+        return 10.0 * (1.0 + nu) / (12.0 + 11.0 * nu)
+
+
+@dataclass(frozen=True)
+class CircularSection(
+    Section, short_form=ShortForm("circle", ("diameter",), ("D",), ("circular",))
+):
+    """Solid circle.
+
+    Attributes:
+        diameter: d [m].
+    """
+
+    diameter: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "diameter", _dimension(self.diameter, "diameter"))
+        self.check_properties()
+
+    @property
+    def area(self) -> float:
+        """A = π d²/4 [m²]."""
+        return math.pi * self.diameter**2 / 4.0
+
+    @property
+    def iy(self) -> float:
+        """I = π d⁴/64 [m⁴]."""
+        return math.pi * self.diameter**4 / 64.0
+
+    @property
+    def iz(self) -> float:
+        """I = π d⁴/64 [m⁴]."""
+        return self.iy
+
+    @property
+    def torsion_constant(self) -> float:
+        """J = π d⁴/32, the polar moment (exact for a circle) [m⁴]."""
+        return math.pi * self.diameter**4 / 32.0
+
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        """κ = 6 (1 + ν) / (7 + 6 ν) (Cowper 1966); ν = 0 gives 6/7, ν = 0.3 gives 0.886."""
+        nu = poissons_ratio
+        return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..deflection import BeamModel, Material, Section
+from ..deflection import BeamModel, Material, Section, ShortForm
 from ..exceptions import InvalidOptionError, ParameterError, UnknownNameError
 
 __all__ = [
@@ -42,7 +42,12 @@ _ROWS = {"planar": [0, 1, 5], "spatial": list(range(6))}
 
 
 @dataclass(frozen=True)
-class StiffnessSection(Section):
+class StiffnessSection(
+    Section,
+    short_form=ShortForm(
+        "props", ("a", "second_moment_y", "second_moment_z", "torsion"), (), ("properties",)
+    ),
+):
     """A section given by its properties, as the identification builds it.
 
     With the link's material (E, G) it has the stiffnesses E·A, E·Iy, E·Iz and G·J
