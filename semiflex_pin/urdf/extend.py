@@ -608,84 +608,19 @@ def extend_urdf(
     names = None if flexible_links is None else _check_link_names(flexible_links)
     robot = read_robot(source)
     chain, tip = _chain(robot, tip_frame)
-    root = robot.root
     # distal frame of each link on the chain: the next joint of the chain
     next_joint = {joint.parent: joint for joint in chain}
     skipped: dict[str, str] = {}
     if names is None:
-        flexible = []
-        for joint in chain:
-            link = joint.child
-            if joint.type not in ACTUATED_TYPES or link not in next_joint:
-                continue
-            length = float(np.linalg.norm(_origin_xyz(next_joint[link])))
-            if length > ZERO_LENGTH:
-                flexible.append(link)
-            else:
-                skipped[link] = (
-                    f"length {length:g} m: its distal frame (the origin of joint "
-                    f"{next_joint[link].name!r}) is at its own frame"
-                )
-        if not flexible:
-            why = "; ".join(f"{k}: {v}" for k, v in skipped.items()) or (
-                "no link of it is moved by a joint and followed by another joint"
-            )
-            raise TopologyError(
-                f"no link of the chain from {root!r} to {tip!r} can bend ({why}); {_LINKS_HINT}"
-            )
-        if skipped:
-            logger.info("flexible links by default: %s; skipped %s", flexible, skipped)
+        flexible = _default_flexible(robot, chain, tip, next_joint, skipped)
     else:
-        flexible = names
-        for name in flexible:
-            if name not in robot.links:
-                raise UnknownNameError(
-                    f"unknown link {name!r}; links are: {', '.join(robot.links)}",
-                    name=name,
-                    candidates=robot.links,
-                )
-            if name not in next_joint:
-                raise TopologyError(
-                    f"link {name!r} has no distal frame on the chain from {root!r} to "
-                    f"{tip!r}: it must be a link of that chain other than the tip"
-                )
-        if len(set(flexible)) != len(flexible):
-            raise InvalidOptionError(f"flexible_links names a link twice: {flexible}")
-        order = {j.parent: k for k, j in enumerate(chain)}
-        flexible.sort(key=order.__getitem__)
-    path = _root_path(chain, root, flexible)
+        flexible = _named_flexible(robot, chain, tip, next_joint, names)
+    path = _root_path(chain, robot.root, flexible)
     base = _base_frame(robot, path, _fixed_to_root(robot, chain, path, flexible), base_frame)
-
-    existing = set(robot.links) | {j.name for j in robot.joints}
-    infos = []
-    for name in flexible:
-        block = BLOCKS[dofs]
-        new = {f"{name}_ideal", f"{name}_ideal_joint", f"{name}_actual"}
-        new |= {f"{name}_{suffix}" for suffix, _, _ in block}
-        new |= {f"{name}_{suffix}_link" for suffix, _, _ in block[:-1]}
-        clash = sorted(new & existing)
-        if clash:
-            raise TopologyError(
-                f"link {name!r} cannot be extended: the URDF already has {clash} "
-                "(is it extended already?)"
-            )
-        existing |= new
+    _refuse_name_clashes(robot, flexible, dofs)
     root_el = robot.tree.getroot()
     flat = not (root_el.text and "\n" in root_el.text)  # a source written on one line
-    for name in flexible:
-        distal = next_joint[name]
-        joints, length = _insert_block(distal, name, dofs)
-        infos.append(
-            FlexibleLinkInfo(
-                link=name,
-                distal_joint=distal.name,
-                ideal_frame=f"{name}_ideal",
-                actual_frame=f"{name}_actual",
-                joints=joints,
-                rows=tuple(f"{name}_{suffix}" for suffix in ROW_ORDER[dofs]),
-                length=length,
-            )
-        )
+    infos = [_extend_link(next_joint[name], name, dofs) for name in flexible]
     if flat:
         etree.indent(root_el, space="  ")
     return ExtendedURDF(
@@ -699,4 +634,111 @@ def extend_urdf(
         source=robot.path,
         skipped=skipped,
         mimic={j.name: j.mimic for j in robot.joints if j.mimic is not None},
+    )
+
+
+def _default_flexible(
+    robot: Robot,
+    chain: list[Joint],
+    tip: str,
+    next_joint: dict[str, Joint],
+    skipped: dict[str, str],
+) -> list[str]:
+    """The links that bend by default, the others in ``skipped`` with the reason.
+
+    Every link that a joint of the chain moves and whose distal frame is more than
+    :data:`ZERO_LENGTH` from its own frame.
+
+    Raises:
+        TopologyError: No link can bend.
+    """
+    flexible = []
+    for joint in chain:
+        link = joint.child
+        if joint.type not in ACTUATED_TYPES or link not in next_joint:
+            continue
+        length = float(np.linalg.norm(_origin_xyz(next_joint[link])))
+        if length > ZERO_LENGTH:
+            flexible.append(link)
+        else:
+            skipped[link] = (
+                f"length {length:g} m: its distal frame (the origin of joint "
+                f"{next_joint[link].name!r}) is at its own frame"
+            )
+    if not flexible:
+        why = "; ".join(f"{k}: {v}" for k, v in skipped.items()) or (
+            "no link of it is moved by a joint and followed by another joint"
+        )
+        raise TopologyError(
+            f"no link of the chain from {robot.root!r} to {tip!r} can bend ({why}); {_LINKS_HINT}"
+        )
+    if skipped:
+        logger.info("flexible links by default: %s; skipped %s", flexible, skipped)
+    return flexible
+
+
+def _named_flexible(
+    robot: Robot,
+    chain: list[Joint],
+    tip: str,
+    next_joint: dict[str, Joint],
+    names: list[str],
+) -> list[str]:
+    """The links named to bend, checked, in chain order.
+
+    Raises:
+        UnknownNameError: A name the URDF has no link of.
+        TopologyError: A link with no distal frame on the chain.
+        InvalidOptionError: A link named twice.
+    """
+    for name in names:
+        if name not in robot.links:
+            raise UnknownNameError(
+                f"unknown link {name!r}; links are: {', '.join(robot.links)}",
+                name=name,
+                candidates=robot.links,
+            )
+        if name not in next_joint:
+            raise TopologyError(
+                f"link {name!r} has no distal frame on the chain from {robot.root!r} to "
+                f"{tip!r}: it must be a link of that chain other than the tip"
+            )
+    if len(set(names)) != len(names):
+        raise InvalidOptionError(f"flexible_links names a link twice: {names}")
+    order = {j.parent: k for k, j in enumerate(chain)}
+    return sorted(names, key=order.__getitem__)
+
+
+def _refuse_name_clashes(robot: Robot, flexible: list[str], dofs: str) -> None:
+    """Refuse a URDF that already has a name the blocks of ``flexible`` would add.
+
+    Raises:
+        TopologyError: A clash (an URDF extended already, most likely).
+    """
+    existing = set(robot.links) | {j.name for j in robot.joints}
+    block = BLOCKS[dofs]
+    for name in flexible:
+        new = {f"{name}_ideal", f"{name}_ideal_joint", f"{name}_actual"}
+        new |= {f"{name}_{suffix}" for suffix, _, _ in block}
+        new |= {f"{name}_{suffix}_link" for suffix, _, _ in block[:-1]}
+        clash = sorted(new & existing)
+        if clash:
+            raise TopologyError(
+                f"link {name!r} cannot be extended: the URDF already has {clash} "
+                "(is it extended already?)"
+            )
+        existing |= new
+
+
+def _extend_link(distal: Joint, name: str, dofs: str) -> FlexibleLinkInfo:
+    """Insert link ``name``'s block before its distal joint; where it went."""
+    joints, length = _insert_block(distal, name, dofs)
+    return FlexibleLinkInfo(
+        link=name,
+        distal_joint=distal.name,
+        ideal_frame=f"{name}_ideal",
+        actual_frame=f"{name}_actual",
+        joints=joints,
+        rows=tuple(f"{name}_{suffix}" for suffix in ROW_ORDER[dofs]),
+        length=length,
     )
