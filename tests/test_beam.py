@@ -334,7 +334,11 @@ def test_per_link_sections(ref_planar):
     one = sf.BeamModel(ref_planar, SECTION, ALU)
     theta = np.radians([10.0, 10.0])
     assert_close(mixed(theta, 1.0)[1], one(theta, 1.0)[1], atol=0)
-    assert abs(mixed(theta, 1.0)[0, 1]) < abs(one(theta, 1.0)[0, 1]) / 10
+    # the same loads on link 1 (its mass is the URDF's): δx scales with 1/A, δy and dφ with
+    # 1/I, I = w·h³/12 at the same width, to round-off
+    ratio = mixed(theta, 1.0)[0] / one(theta, 1.0)[0]
+    h, stiff_h = SECTION.height, stiff.height
+    assert_close(ratio, [h / stiff_h, (h / stiff_h) ** 3, (h / stiff_h) ** 3], atol=0, rtol=1e-14)
 
 
 # ---------------------------------------------------------------------- arm integration

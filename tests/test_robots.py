@@ -10,8 +10,10 @@ robot of the table:
    tags here, the tip a link's body frame) to 1e-12, in every path: exact and linearised
    single calls, exact and linearised batches, planar and spatial deflection rows;
 2. under 1 kg at the tip, with the default beam (``sf.spec.DEFAULT_SECTION`` of
-   ``sf.spec.DEFAULT_MATERIAL``), the tip moves by a finite amount, more than nothing and
-   less than 10 % of the reach;
+   ``sf.spec.DEFAULT_MATERIAL``), what the payload adds to each link's deflection is the
+   tube's closed-form cantilever compliance times the payload's wrench across the link's
+   distal frame, both computed here from Pinocchio's rigid placements of the original
+   URDF (to 1e-13 of the largest entry), and the tip moves by less than 10 % of the reach;
 3. compensated IK to a target the bent arm reaches (its exact tip at a random
    configuration within the joint limits) converges, and the exact tip at the solution,
    evaluated here (deflection at the solution, exact FK), is within 1e-10 m of it.
@@ -58,15 +60,12 @@ class Robot:
         links: The flexible links named; None: the default (links of non-zero length).
         mimic: A mimic joint on the chain: the exact single path models it, the linearised
             and batch paths refuse it with a clear error.
-        ik_bug: How and why compensated IK fails at this robot's configuration (a known
-            defect: the IK test is an xfail, strict, of that exception).
     """
 
     tip: str
     default_tip: bool = False
     links: tuple[str, ...] | None = None
     mimic: str | None = None
-    ik_bug: tuple[type[BaseException], str] | None = None
 
 
 #: The robots that load. Where the chain branches, the tip is the end of the longest arm
@@ -320,17 +319,6 @@ def _mimic_refusal(joint: str):
     )
 
 
-def _ik_params() -> list:
-    params = []
-    for name, robot in TABLE.items():
-        marks = []
-        if robot.ik_bug is not None:
-            error, reason = robot.ik_bug
-            marks.append(pytest.mark.xfail(strict=True, raises=error, reason=reason))
-        params.append(pytest.param(name, marks=marks))
-    return params
-
-
 # ---------------------------------------------------------------------- the tables
 def test_every_robot_of_example_robot_data_is_in_a_table():
     refused = {name.split("/")[0] for name in REFUSED}
@@ -384,6 +372,59 @@ def test_fk_at_zero_deflection_is_pinocchios_rigid_fk(name, dofs):
 
 
 # ---------------------------------------------------------------------- 2. deflection
+def _tube_compliance(axis: np.ndarray, tube: sf.TubeSection, material: sf.Material) -> np.ndarray:
+    """(6, 6) tip compliance of a tube cantilever from the origin to ``axis`` [m], (δ, r) / (F, M).
+
+    Euler–Bernoulli in closed form, for any direction a of the axis (a tube bends alike
+    about every transverse axis): δ = L/EA·(a·F)a + L³/3EI·F⊥ + L²/2EI·M × a,
+    r = L²/2EI·a × F + L/EI·M⊥ + L/GJ·(a·M)a, with J = 2I.
+    """
+    length = float(np.linalg.norm(axis))
+    a = axis / length
+    outer, inner = tube.outer_diameter, tube.outer_diameter - 2.0 * tube.wall_thickness
+    area = math.pi / 4.0 * (outer**2 - inner**2)
+    inertia = math.pi / 64.0 * (outer**4 - inner**4)
+    E, G = material.youngs_modulus, material.shear_modulus
+    along = np.outer(a, a)
+    across = np.eye(3) - along
+    cross = pin.skew(a)  # cross @ v = a × v
+    C = np.zeros((6, 6))
+    C[:3, :3] = length / (E * area) * along + length**3 / (3 * E * inertia) * across
+    C[:3, 3:] = -(length**2) / (2 * E * inertia) * cross
+    C[3:, :3] = length**2 / (2 * E * inertia) * cross
+    C[3:, 3:] = length / (E * inertia) * across + length / (G * 2.0 * inertia) * along
+    return C
+
+
+def _payload_deflection(name: str, theta: np.ndarray) -> np.ndarray:
+    """What PAYLOAD at the tip adds to each link's deflection (m, 6), computed here.
+
+    From Pinocchio's rigid placements of the original URDF: the payload's weight at the tip
+    and its moment about the link's distal frame O_i^I (the origin of its distal joint, in
+    that joint's axes before its own motion), through the tube's closed-form compliance
+    along the segment from the link's own frame to O_i^I.
+    """
+    arm, rigid = _arm(name), _rigid(name)
+    model, data = rigid.model, rigid.data
+    pin.framesForwardKinematics(model, data, rigid.q(theta))
+    tip = data.oMf[rigid.tip].translation
+    weight = PAYLOAD * model.gravity.linear
+    beam = arm.deflection_model
+    rows = []
+    for info in arm.extended.flexible:
+        start = data.oMf[model.getFrameId(info.link, pin.FrameType.BODY)].translation
+        if model.existJointName(info.distal_joint):
+            j = model.getJointId(info.distal_joint)
+            distal = data.oMi[model.parents[j]] * model.jointPlacements[j]
+        else:  # a fixed joint: a frame of the rigid model
+            distal = data.oMf[model.getFrameId(info.distal_joint, pin.FrameType.FIXED_JOINT)]
+        R, p = distal.rotation, distal.translation
+        wrench = np.concatenate([R.T @ weight, R.T @ np.cross(tip - p, weight)])
+        C = _tube_compliance(R.T @ (p - start), beam.sections[info.link], beam.materials[info.link])
+        rows.append(C @ wrench)
+    return np.array(rows)
+
+
 @pytest.mark.parametrize("name", TABLE)
 def test_one_kilogram_bends_the_default_tubes_a_little(name):
     arm = _arm(name)
@@ -392,19 +433,20 @@ def test_one_kilogram_bends_the_default_tubes_a_little(name):
         warnings.simplefilter("error", sf.BeamRangeWarning)
         eps = arm.deflection(theta, PAYLOAD)
         eps_unloaded = arm.deflection(theta, 0.0)
-    assert np.isfinite(eps).all()
+    expected = _payload_deflection(name, theta)
+    assert np.abs(expected).max() > 1e-7  # the payload bends every robot measurably
+    assert_close(
+        eps - eps_unloaded, expected, atol=1e-13 * np.abs(expected).max(), what=f"{name}: payload"
+    )
     rigid = arm.forward_kinematics(theta)[:3, 3]
     bent = arm.forward_kinematics(theta, eps)[:3, 3]
-    shift = float(np.linalg.norm(bent - rigid))
-    assert 0.0 < shift < 0.1 * _reach(name)
-    # the payload bends the arm further than its own weight does
-    assert np.linalg.norm(bent - arm.forward_kinematics(theta, eps_unloaded)[:3, 3]) > 0.0
+    assert np.linalg.norm(bent - rigid) < 0.1 * _reach(name)
     batch = arm.deflection_batch(theta[None], [PAYLOAD])
     assert_close(batch[0], eps, atol=1e-12 * np.abs(eps).max(), what=f"{name}: batch")
 
 
 # ---------------------------------------------------------------------- 3. IK
-@pytest.mark.parametrize("name", _ik_params())
+@pytest.mark.parametrize("name", TABLE)
 def test_compensated_ik_reaches_a_target_of_the_bent_arm(name):
     arm, rigid = _arm(name), _rigid(name)
     theta = rigid.sample(_rng(name, "ik"), 1, margin=0.1)[0]
