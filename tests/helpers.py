@@ -38,6 +38,37 @@ def raises_exactly(exc_type: type[BaseException], message: str):
     return pytest.raises(exc_type, match="^" + re.escape(message) + "$")
 
 
+#: A number as the messages print it (``f"{x:.6g}"``: 0.780273, -0.000281845, 1e-06, 2).
+_NUMBER = r"(-?\d+(?:\.\d*)?(?:e[-+]\d+)?)"
+
+
+def message_numbers(message: str, template: str) -> list[float]:
+    """The numbers of ``message`` where ``template`` has ``{}``, the rest matched exactly.
+
+    For messages whose numbers a test computes itself: the wording is asserted word for
+    word, the numbers are returned to compare with the test's own geometry.
+    """
+    pattern = "^" + re.escape(template).replace(r"\{\}", _NUMBER) + "$"
+    match = re.match(pattern, message)
+    assert match is not None, f"{message!r} does not match {template!r}"
+    return [float(x) for x in match.groups()]
+
+
+def chain_reach(model, data, q, joints, tip_frame: int) -> float:
+    """Sum of the rigid segments from joint to joint of a chain, then to the tip [m].
+
+    Pinocchio's placements of ``model`` at ``q``: the origins of the named ``joints`` in
+    chain order, then of the frame ``tip_frame`` (an upper bound of the tip's distance
+    from the first joint's origin when every joint is revolute).
+    """
+    import pinocchio as pin
+
+    pin.framesForwardKinematics(model, data, q)
+    points = [data.oMi[model.getJointId(j)].translation for j in joints]
+    points.append(data.oMf[tip_frame].translation)
+    return float(sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:])))
+
+
 def public_methods(cls: type):
     """(name, function) of every public method of ``cls``, the inherited ones included.
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+import math
+import os
 import warnings
 
 import numpy as np
@@ -10,7 +13,9 @@ import pytest
 from helpers import (
     REFERENCE_URDF,
     assert_close,
+    chain_reach,
     erd_urdf,
+    message_numbers,
     numerical_jacobian,
     panda_arm,
     raises_exactly,
@@ -174,13 +179,21 @@ def test_joint_limits_are_respected():
     tight = _tight_arm(0.0, 0.5)
     res = tight.solve_ik([0.88, 0.1], payload=PAYLOAD)
     assert res.converged and 0.0 <= res.theta[1] <= 0.5
-    with raises_exactly(
-        sf.UnreachableTargetError,
-        "target (0.6, 0.3, 0) m is out of reach of the arm within the joint limits: stopped at "
-        "the limit of joint2 with position error 0.202 m; the closest point found is "
-        "(0.780273, 0.390136, 0) m",
-    ):
+    with pytest.raises(sf.UnreachableTargetError) as info:
         tight.solve_ik([0.6, 0.3], compensate=False)
+    error, *closest = message_numbers(
+        str(info.value),
+        "target (0.6, 0.3, 0) m is out of reach of the arm within the joint limits: stopped at "
+        "the limit of joint2 with position error {} m; the closest point found is ({}, {}, {}) m",
+    )
+    assert_close(closest, info.value.closest, atol=5e-7, what="six digits of closest")
+    # with θ2 on its limit the tip is r from joint 1, r² = a1² + a2² + 2·a1·a2·cos θ2: the
+    # closest point is on the ray to the target, |r − |target|| from it
+    a1, a2 = tight.link_lengths
+    r = math.sqrt(a1**2 + a2**2 + 2.0 * a1 * a2 * math.cos(0.5))
+    target = np.array([0.6, 0.3, 0.0])
+    assert_close(info.value.closest, r * target / np.linalg.norm(target), atol=1e-6)
+    assert_close(error, r - np.linalg.norm(target), atol=5e-4, what="three digits of the error")
     res = tight.solve_ik([0.6, 0.3], payload=PAYLOAD, raise_on_failure=False)
     assert not res.converged and res.theta[1] == 0.5
     assert res.message.startswith("target (0.6, 0.3, 0) m is out of reach of the deflected arm")
@@ -328,13 +341,42 @@ def test_a_pose_target_beyond_the_tolerance_is_still_refused(ur5):
 
 
 def test_ur5_unreachable_pose(ur5):
-    with raises_exactly(
-        sf.UnreachableTargetError,
-        "target position (2, 0, 0) m is out of reach: 2.00199 m from the origin of "
-        "shoulder_pan_joint, which the arm reaches at most 1.23958 m; the closest reachable "
-        "position is (0.949051, -0.000281845, 0.048232) m",
-    ):
-        ur5.solve_ik(pin.SE3(np.eye(3), np.array([2.0, 0.0, 0.0])), compensate=False)
+    target = np.array([2.0, 0.0, 0.0])
+    with pytest.raises(sf.UnreachableTargetError) as info:
+        ur5.solve_ik(pin.SE3(np.eye(3), target), compensate=False)
+    distance, reach, *closest = message_numbers(
+        str(info.value),
+        "target position (2, 0, 0) m is out of reach: {} m from the origin of "
+        "shoulder_pan_joint, which the arm reaches at most {} m; the closest reachable "
+        "position is ({}, {}, {}) m",
+    )
+    assert_close(closest, info.value.closest, rtol=5e-6, what="six digits of closest")
+    # the rigid UR5 in Pinocchio: its segments, joint 1's origin in the base frame
+    model = pin.buildModelFromUrdf(erd_urdf("ur5"))
+    data = model.createData()
+    tool = model.getFrameId("tool0")
+    assert_close(
+        reach, chain_reach(model, data, pin.neutral(model), ur5.joint_names, tool), rtol=5e-6
+    )
+    base = data.oMf[model.getFrameId(ur5.base_frame)]
+    origin = base.actInv(data.oMi[model.getJointId("shoulder_pan_joint")]).translation
+    assert_close(distance, np.linalg.norm(target - origin), rtol=5e-6)
+    # the closest point: the rigid tip nearest the target from θ = 0 (scipy, finite
+    # differences), which the solver's stretched-out stop (Levenberg–Marquardt at a
+    # singular Jacobian) misses by 2.2e-6 m of distance; the arm reaches it
+    from scipy.optimize import least_squares
+
+    def tip(theta: np.ndarray) -> np.ndarray:
+        pin.framesForwardKinematics(model, data, theta)
+        return base.actInv(data.oMf[tool]).translation
+
+    nearest = least_squares(lambda t: tip(t) - target, np.zeros(6), xtol=1e-15, ftol=1e-15)
+    gap = np.linalg.norm(info.value.closest - target)
+    assert_close(gap, np.linalg.norm(tip(nearest.x) - target), atol=1e-5, what="least distance")
+    on_arm = least_squares(
+        lambda t: tip(t) - info.value.closest, np.zeros(6), xtol=1e-15, ftol=1e-15, gtol=1e-15
+    )
+    assert np.linalg.norm(on_arm.fun) <= 1e-9
 
 
 def test_panda():
@@ -424,15 +466,30 @@ SO101 = (
 SMALL_PAYLOAD = 0.5  # [kg]
 
 
-def _robot(name: str, links: list[str], tip: str) -> sf.FlexibleArm:
-    """An example-robot-data arm, spatial blocks, aluminium tubes 20×2 mm on the given links."""
-    import os
-
+def _robot_urdf(name: str) -> str:
+    """Path of an example-robot-data robot's URDF, without loading its meshes (5 s for so101)."""
     from example_robot_data.robots_loader import ROBOTS
 
-    loader = ROBOTS[name]  # its URDF, without loading the meshes (5 s for so101)
+    loader = ROBOTS[name]
     sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-    path = os.path.join(example_robot_data.getModelPath(sub), sub)
+    return os.path.join(example_robot_data.getModelPath(sub), sub)
+
+
+@functools.cache
+def _reach(name: str, tip: str) -> float:
+    """The rigid reach of a robot's chain to ``tip`` in Pinocchio, the sum of its segments [m]."""
+    model = pin.buildModelFromUrdf(_robot_urdf(name))
+    joints = [
+        model.names[j] for j in model.supports[model.frames[model.getFrameId(tip)].parentJoint]
+    ]
+    return chain_reach(
+        model, model.createData(), pin.neutral(model), joints[1:], model.getFrameId(tip)
+    )
+
+
+def _robot(name: str, links: list[str], tip: str) -> sf.FlexibleArm:
+    """An example-robot-data arm, spatial blocks, aluminium tubes 20×2 mm on the given links."""
+    path = _robot_urdf(name)
     arm = sf.FlexibleArm.from_urdf(path, flexible_links=links, dofs="spatial", tip_frame=tip)
     arm.set_deflection_model(
         sf.BeamModel(arm, sf.TubeSection(0.02, 0.002), sf.Material.aluminium())
@@ -537,7 +594,7 @@ def test_unreachable_pose_is_the_least_squares_optimum(finger):
     target[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 0.1, 0.3]))  # turned 0.32 rad
     res = finger.solve_ik(target, payload=SMALL_PAYLOAD)  # no exception: an answer
     assert res.converged and not res.reached
-    weight = 0.338524  # the default: finger_edu's reach, the sum of its segments [m]
+    weight = _reach(FINGER[0], FINGER[2])  # the default: the sum of finger_edu's segments
     residual = _cost(finger, target, weight)
     r = residual(res.theta)
     assert_close(res.residual, np.linalg.norm(r[:3]), atol=1e-15)
@@ -546,7 +603,7 @@ def test_unreachable_pose_is_the_least_squares_optimum(finger):
     assert res.message.endswith(
         "the 3 joints cannot match the 6 coordinates of the target, which is missed by "
         f"position error {res.residual:.3g} m, rotation error {res.rotation_residual:.3g} rad "
-        "(θ minimises |Δp|² + (w·Δφ)², w = 0.339 m/rad)"
+        f"(θ minimises |Δp|² + (w·Δφ)², w = {weight:.3g} m/rad)"
     )
     # an optimum of the deflected arm's cost: its finite-difference gradient vanishes, and an
     # independent solver (scipy, finite-difference Jacobians) finds no lower cost nearby
@@ -598,15 +655,22 @@ def test_reachable_pose_does_not_depend_on_the_orientation_weight(so101):
 def test_out_of_reach_position_of_a_spatial_arm(finger):
     with pytest.raises(sf.UnreachableTargetError) as info:
         finger.solve_ik([3.0, 0.0, 0.0], payload=SMALL_PAYLOAD)
-    message = str(info.value)
     # O0 is finger_base_link, on which the first joint sits (issue 19, item 6)
-    assert message.startswith(
-        "target position (3, 0, 0) m is out of reach: 3 m from the origin of "
-        "finger_base_to_upper_joint, which the arm reaches at most 0.338524 m; the closest "
-        "reachable position is ("
+    distance, reach, *printed = message_numbers(
+        str(info.value),
+        "target position (3, 0, 0) m is out of reach: {} m from the origin of "
+        "finger_base_to_upper_joint, which the arm reaches at most {} m; the closest "
+        "reachable position is ({}, {}, {}) m",
     )
     closest = info.value.closest
-    assert message.endswith(f"closest reachable position is {sf.ik.targets.fmt(closest)} m")
+    assert_close(printed, closest, rtol=5e-6, atol=5e-7, what="six digits of closest")
+    assert_close(reach, _reach(FINGER[0], FINGER[2]), rtol=5e-6)
+    model = pin.buildModelFromUrdf(_robot_urdf(FINGER[0]))
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    base = data.oMf[model.getFrameId("finger_base_link")]
+    origin = base.actInv(data.oMi[model.getJointId("finger_base_to_upper_joint")]).translation
+    assert_close(distance, np.linalg.norm(np.array([3.0, 0.0, 0.0]) - origin), rtol=5e-6)
     # the closest point lies on the arm's reach towards the target
     assert np.linalg.norm(closest) < 0.34
 
@@ -614,16 +678,44 @@ def test_out_of_reach_position_of_a_spatial_arm(finger):
 # ---------------------------------------------------------------------- off the plane
 def test_off_plane_target_of_a_planar_arm_is_unreachable(arm):
     """Issue 9, defect 7: it returned converged=True, blaming the deflection for 5 m."""
-    message = (
+    with pytest.raises(sf.UnreachableTargetError) as info:
+        arm.solve_ik([0.6, 0.3, 5.0])
+    message = str(info.value)
+    theta = message_numbers(
+        message,
         "target (0.6, 0.3, 5) m is out of reach: 5 m off the arm's plane (normal (0, 0, 1) "
         "in O0), which its joints cannot change; the deflected tip is 0 m off the plane at the "
-        "in-plane solution theta = (-0.171384, 1.47069) rad; the closest reachable point is "
-        "(0.6, 0.3, 0) m"
+        "in-plane solution theta = ({}, {}) rad; the closest reachable point is "
+        "(0.6, 0.3, 0) m",
     )
-    with raises_exactly(sf.UnreachableTargetError, message) as info:
-        arm.solve_ik([0.6, 0.3, 5.0])
+    # the in-plane solution: the paper's planar pose (eq 53, 54) with the arm's deflection
+    # under its own weight at (0.6, 0.3), solved by scipy from the rigid elbow branch
+    # closest to θ = 0 (law of cosines)
+    from scipy.optimize import fsolve
+
+    a = arm.link_lengths
+    goal = np.array([0.6, 0.3])
+    elbow = math.acos((goal @ goal - a[0] ** 2 - a[1] ** 2) / (2.0 * a[0] * a[1]))
+    branches = [
+        np.array(
+            [
+                math.atan2(goal[1], goal[0])
+                - math.atan2(a[1] * math.sin(t2), a[0] + a[1] * math.cos(t2)),
+                t2,
+            ]
+        )
+        for t2 in (elbow, -elbow)
+    ]
+    start = min(branches, key=lambda t: np.abs(t).sum())
+    solution = fsolve(
+        lambda t: planar_two_link_pose(t, arm.deflection(t, 0.0), a)[:2, 3] - goal,
+        start,
+        xtol=1e-14,
+    )
+    assert_close(theta, solution, rtol=5e-6, what="six digits of theta")
     res = arm.solve_ik([0.6, 0.3, 5.0], raise_on_failure=False)
     assert not res.converged and not res.reached and res.message == message
+    assert_close(res.theta, solution, atol=1e-10)
     assert_close(res.out_of_plane, -5.0, atol=1e-15)
     assert_close(info.value.closest, arm.tip_position(res.theta), atol=1e-15)
     assert_close(info.value.closest, [0.6, 0.3, 0.0], atol=1e-10)
@@ -910,15 +1002,7 @@ def test_compensated_ik_with_compliant_joints_ur5():
 def test_least_squares_with_compliant_joints():
     """finger_edu (3 joints), a pose it cannot match: the optimum of the bent arm's cost with
     the joints' give (the solver's exact gradient includes dΔθ/dθ)."""
-    import os
-
-    from example_robot_data.robots_loader import ROBOTS
-
-    loader = ROBOTS[FINGER[0]]
-    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-    arm, model = _springs(
-        _robot(*FINGER), os.path.join(example_robot_data.getModelPath(sub), sub), 5.0
-    )
+    arm, model = _springs(_robot(*FINGER), _robot_urdf(FINGER[0]), 5.0)
     theta = np.array([0.3, 0.6, -0.9])
     T = _bent_tip(arm, model, theta, SMALL_PAYLOAD)
     assert np.linalg.norm(model.joint_deflection(theta, SMALL_PAYLOAD)) > 1e-3
@@ -930,7 +1014,7 @@ def test_least_squares_with_compliant_joints():
     target[:3, :3] = T[:3, :3] @ pin.exp3(np.array([0.0, 0.1, 0.3]))
     res = arm.solve_ik(target, payload=SMALL_PAYLOAD, theta0=theta)
     assert res.converged and not res.reached
-    weight = 0.338524  # finger_edu's reach [m]
+    weight = _reach(FINGER[0], FINGER[2])  # the default: the sum of finger_edu's segments
 
     def residual(th):
         M = _bent_tip(arm, model, th, SMALL_PAYLOAD)

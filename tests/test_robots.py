@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from example_robot_data.robots_loader import ROBOTS
-from helpers import assert_close, raises_exactly
+from helpers import assert_close, chain_reach, raises_exactly
 from lxml import etree
 
 import semiflex_pin as sf
@@ -304,11 +304,8 @@ def _rng(name: str, what: str) -> np.random.Generator:
 def _reach(name: str) -> float:
     """Sum of the rigid segments between the joint origins of the chain and the tip [m]."""
     arm, rigid = _arm(name), _rigid(name)
-    model, data = rigid.model, rigid.data
-    pin.framesForwardKinematics(model, data, rigid.q(np.zeros(len(arm.joint_names))))
-    points = [data.oMi[model.getJointId(j)].translation for j in arm.joint_names]
-    points.append(data.oMf[rigid.tip].translation)
-    return float(sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:])))
+    q = rigid.q(np.zeros(len(arm.joint_names)))
+    return chain_reach(rigid.model, rigid.data, q, arm.joint_names, rigid.tip)
 
 
 def _mimic_refusal(joint: str):
