@@ -13,6 +13,8 @@ import warnings
 
 import numpy as np
 import pytest
+import scipy.linalg
+import scipy.optimize
 from helpers import assert_close, raises_exactly
 from scipy.optimize import brentq
 from vibration_cases import (
@@ -26,7 +28,7 @@ from semiflex_pin.dynamics import (
     simulate,
 )
 from semiflex_pin.dynamics.modal import natural_modes
-from semiflex_pin.dynamics.simulation import run_simulation, start_modes
+from semiflex_pin.dynamics.simulation import damping_matrix, run_simulation, start_modes
 from semiflex_pin.exceptions import DynamicsWarning
 
 
@@ -149,6 +151,84 @@ def test_damping_decays_the_first_mode_at_its_ratio(reference, damping):
     peaks = [y[i] for i in range(1, len(y) - 1) if y[i - 1] < y[i] >= y[i + 1] and y[i] > 0]
     decrement = math.log(peaks[1] / peaks[-1]) / (len(peaks) - 2)
     assert decrement / math.sqrt(4 * math.pi**2 + decrement**2) == pytest.approx(zeta, rel=0.03)
+
+
+def _mode_ratios(omega: np.ndarray, zeta: float, damping: str) -> np.ndarray:
+    """ζ_i of each mode in closed form: ζ for modal damping; for Rayleigh damping
+    D = α·M + β·K with ζ at the two lowest modes, ζ_i = α/(2ω_i) + β·ω_i/2, where
+    α = 2ζ·ω1·ω2/(ω1 + ω2) and β = 2ζ/(ω1 + ω2)."""
+    if damping == "modal":
+        return np.full(omega.size, zeta)
+    w1, w2 = omega[0], omega[1]
+    alpha, beta = 2 * zeta * w1 * w2 / (w1 + w2), 2 * zeta / (w1 + w2)
+    return alpha / (2 * omega) + beta * omega / 2
+
+
+def _damped_start(reference, payload: float):
+    """The reference arm at k = 4, its equilibrium at THETA_REF, M0, K0 there and the
+    undamped ω (ascending, from scipy here) [rad/s]."""
+    dyn = dynamics_of(reference, 4)
+    eq = dyn.equilibrium(THETA_REF, payload)
+    M0, K0, _, _ = start_modes(dyn, eq)
+    omega = np.sqrt(scipy.linalg.eigvalsh(0.5 * (K0 + K0.T), M0))
+    return dyn, eq, M0, K0, omega
+
+
+@pytest.mark.parametrize("damping", ["modal", "rayleigh"])
+def test_every_mode_has_the_damping_ratio_of_its_closed_form(reference, damping):
+    # the eigenvalues of M·ẍ + D·ẋ + K·x = 0 (its first-order form, numpy) are the roots
+    # of λ² + 2ζ_i·ω_i·λ + ω_i² for every one of the 24 modes, ζ_i of the closed form
+    # (Rayleigh damps the kHz axial modes past ζ = 1: real pairs)
+    zeta = 0.02
+    dyn, eq, M0, K0, omega = _damped_start(reference, 3.0)
+    _, _, Phi, w = start_modes(dyn, eq)
+    D = damping_matrix(M0, K0, Phi, w, zeta, damping)
+    d = omega.size
+    A = np.block(
+        [[np.zeros((d, d)), np.eye(d)], [-np.linalg.solve(M0, K0), -np.linalg.solve(M0, D)]]
+    )
+    lam = np.linalg.eigvals(A)
+    ratios = _mode_ratios(omega, zeta, damping)
+    root = omega * np.sqrt(ratios.astype(complex) ** 2 - 1)
+    expected = np.concatenate([-ratios * omega + root, -ratios * omega - root])
+    scale = np.concatenate([omega, omega])
+    miss = [np.abs(lam - x).min() / s for x, s in zip(expected, scale)]
+    assert max(miss) < 1e-9, f"mode {int(np.argmax(miss)) % d + 1}: {max(miss):.3g}"
+    if damping == "rayleigh":
+        assert ratios[1] == pytest.approx(zeta, rel=1e-12) and ratios[2] > 3 * zeta
+    # the exported model carries the same D
+    exported = reference.dynamics_model(
+        segments=4, payload=3.0, damping_ratio=zeta, theta=THETA_REF, damping=damping
+    )
+    assert_close(exported.damping, D, atol=1e-12 * np.abs(D).max())
+
+
+@pytest.mark.parametrize("damping", ["modal", "rayleigh"])
+def test_each_simulated_mode_decays_at_its_closed_form_rate(reference, damping):
+    # released undeformed under 3 kg, every mode rings; its modal coordinate
+    # q_i = φ_iᵀ·M0·(z − z_eq) (mass-normalised φ_i, scipy here) is fitted by
+    # e^(−σt)·(a·cos ωt + b·sin ωt) + c: σ_i = ζ_i·ω_i of the closed form. The step
+    # resolves 3 modes (accurate_modes=3); the midpoint rule's own shift of the decay at
+    # ω·dt grows with the mode: measured (Rayleigh) 2e-5, 3e-4, 3e-3 for modes 1 to 3.
+    # Wrong damping of mode 2 (D = 2ζω1·M: ζ2 = ζ·ω1/ω2 = 0.003) misses by a factor 7.
+    zeta, payload = 0.02, 3.0
+    dyn, eq, M0, K0, omega = _damped_start(reference, payload)
+    _, Phi = scipy.linalg.eigh(0.5 * (K0 + K0.T), M0)
+    sim = run_simulation(
+        dyn, THETA_REF, 0.06, payload, damping_ratio=zeta, damping=damping, accurate_modes=3
+    )
+    modal = (sim.z - dyn.state(eq)) @ M0 @ Phi
+    sigma = _mode_ratios(omega, zeta, damping) * omega
+
+    def ringing(t, s, a, b, w, c):
+        return np.exp(-s * t) * (a * np.cos(w * t) + b * np.sin(w * t)) + c
+
+    for i, rel in ((0, 1e-3), (1, 2e-3), (2, 1e-2)):
+        q = modal[:, i]
+        start = [zeta * omega[i], q[0], 0.0, omega[i], 0.0]
+        fit, _ = scipy.optimize.curve_fit(ringing, sim.time, q, p0=start, maxfev=20000)
+        assert np.abs(ringing(sim.time, *fit) - q).max() < 5e-3 * np.abs(q).max(), f"mode {i + 1}"
+        assert fit[0] == pytest.approx(sigma[i], rel=rel), f"mode {i + 1}"
 
 
 def test_the_equilibrium_start_stays_at_rest(reference):
