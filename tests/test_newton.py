@@ -11,6 +11,7 @@ from helpers import assert_close
 from test_nonlinear import EI, G, L, cantilever, tip, tip_elastica
 
 import semiflex_pin as sf
+from semiflex_pin.deflection.newton import StaticProblem
 
 
 def test_load_stepping_reaches_what_one_full_step_cannot():
@@ -21,6 +22,32 @@ def test_load_stepping_reaches_what_one_full_step_cannot():
     assert eq.load_steps > 1
     x, v, _ = tip_elastica(10.0)
     assert_close(tip(arm, payload), [x * L, -v * L, 0.0], atol=1e-3)
+
+
+@pytest.mark.parametrize("alpha", [1.0, 2.0])
+def test_newton_converges_quadratically(alpha, monkeypatch):
+    # the full load in one step on 8 segments (alpha = P·L²/EI), from the straight beam:
+    # with the exact tangent ∇²U + ∂g/∂z each residual is at most |r_k|²/|r_0| (measured
+    # |r_k+1|·|r_0|/|r_k|² = 0.06 to 0.08 at alpha = 1, 0.09 to 0.3 at alpha = 2) until
+    # round-off, in 5 iterations; without ∂g/∂z the convergence is linear (14 iterations
+    # at alpha = 1, 416 in 6 load steps at alpha = 2)
+    residuals = []
+    tangent = StaticProblem.tangent
+
+    def recorded(self, x, factor):
+        r, K = tangent(self, x, factor)
+        residuals.append(float(np.linalg.norm(r)))
+        return r, K
+
+    monkeypatch.setattr(StaticProblem, "tangent", recorded)
+    _, beam = cantilever(8)
+    eq = beam.segmented.equilibrium(np.zeros(1), alpha * EI / L**2 / G)
+    r = np.array(residuals[: eq.iterations])  # the first load step
+    above = r[1:] > 1e-10 * r[0]  # the residuals not yet at round-off
+    assert above.sum() >= 3
+    ratios = (r[1:] * r[0] / r[:-1] ** 2)[above]
+    assert ratios.max() <= 0.5, ratios
+    assert eq.load_steps == 1 and eq.iterations == len(residuals) == 5
 
 
 BUCKLING = re.compile(
