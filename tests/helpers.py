@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import functools
+import math
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
+
+import semiflex_pin as sf
+from semiflex_pin.paper.rig import ReferenceRig
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE_URDF = REPO / "urdf" / "semiflex_2dof.urdf"
@@ -319,7 +326,7 @@ def panda_arm():
     )
 
 
-# ---------------------------------------------------------------------- the CLI
+# ----------------------------------------------------------------------------------------- the CLI
 #: The arm options of ``semiflex`` for example-robot-data's UR5 with two flexible links.
 UR5 = ["--robot", "ur5", "--links", "upper_arm_link", "forearm_link", "--tip", "tool0"]
 
@@ -504,3 +511,301 @@ def without_data(build):
 
     with mock.patch.object(pinocchio_data, "DATA_LIMIT", -1):
         return build()
+
+
+# ------------------------------- the linear beam's test arm (test_beam and the linear-model tests)
+#: The paper's reference rig, from its JSON.
+RIG = ReferenceRig.from_json()
+#: A 40 × 12 mm bar, and aluminium.
+SECTION = sf.RectangularSection(width=0.04, height=0.012)
+ALU = sf.Material.aluminium()
+
+
+def rel_err(a, b) -> float:
+    """Largest deviation relative to the largest entry of b."""
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+def arm_urdf() -> Path:
+    """Path of the reference arm's URDF (the rig's)."""
+    from semiflex_pin.paper.rig import REFERENCE_URDF, data_path
+
+    return data_path(REFERENCE_URDF)
+
+
+#: The moving side branch of :func:`moving_branch_urdf`: its joint's origin on link1 [m],
+#: its body's mass [kg] and centre of mass in its own frame [m], and the lens frame on it.
+BRANCH_AT, BRANCH_MASS = np.array([0.2, 0.03, 0.01]), 0.8
+BRANCH_COM, BRANCH_LENS = np.array([0.06, 0.0, 0.03]), np.array([0.1, 0.0, 0.02])
+
+
+def moving_branch_urdf(leader: bool, prismatic: bool = False) -> str:
+    """The reference arm with a side branch on link1 (before its end) that moves with θ.
+
+    ``leader`` False: the branch's joint ``side_cam`` (about link1's y) is a mimic of
+    joint2 (multiplier 0.5, offset 0.1 rad; ``prismatic``: sliding along link1's y,
+    0.05 m/rad and 0.01 m); True: the branch's joint ``hand`` is a joint of θ, and joint2
+    a mimic of it (romeo's hand: the chain's joints follow a joint off it).
+    """
+    text = arm_urdf().read_text()
+    name = "hand" if leader else "side_cam"
+    gain, offset = (0.05, 0.01) if prismatic else (0.5, 0.1)
+    mimic = "" if leader else f'<mimic joint="joint2" multiplier="{gain}" offset="{offset}"/>'
+    kind = "prismatic" if prismatic else "revolute"
+    x, y, z = BRANCH_AT
+    branch = (
+        f'<joint name="{name}" type="{kind}"><parent link="link1"/><child link="side_arm"/>'
+        f'<origin xyz="{x} {y} {z}"/><axis xyz="0 1 0"/>{mimic}'
+        '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        '<link name="side_arm"><inertial><origin xyz="{} {} {}"/><mass value="{}"/>'.format(
+            *BRANCH_COM, BRANCH_MASS
+        )
+        + '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>'
+        '<joint name="lens_joint" type="fixed"><parent link="side_arm"/><child link="lens"/>'
+        '<origin xyz="{} {} {}"/></joint><link name="lens"/>\n</robot>'.format(*BRANCH_LENS)
+    )
+    if leader:
+        text = text.replace(
+            '<axis xyz="0 0 1"/>\n    <limit lower="-3.141592653589793" upper="3.141592653589793" '
+            'effort="50" velocity="3"/>\n  </joint>\n  <link name="link2">',
+            '<axis xyz="0 0 1"/><mimic joint="hand"/>\n    <limit lower="-3.141592653589793" '
+            'upper="3.141592653589793" effort="50" velocity="3"/>\n  </joint>\n'
+            '  <link name="link2">',
+        )
+        assert '<mimic joint="hand"/>' in text
+    return text.replace("</robot>", branch)
+
+
+# ------------------------- the nonlinear cantilever (test_nonlinear and the segmented-model tests)
+#: Gravity [m/s²], and the cantilever's length [m].
+G = 9.81
+L = 1.0
+# a thin strip: axial stretch P/EA is alpha * h^2 / (12 L^2) = alpha * 8e-10 of L, far below
+# the tolerances, so the inextensible elastica is the reference
+STRIP = sf.RectangularSection(width=0.02, height=1e-4)
+MATERIAL = sf.Material(youngs_modulus=70e9, density=2700.0)
+EI = MATERIAL.youngs_modulus * STRIP.iz  # [N·m²]
+
+
+UR5_SECTIONS = {
+    "upper_arm_link": sf.TubeSection(0.06, 0.003),
+    "forearm_link": sf.TubeSection(0.05, 0.003),
+}
+
+
+UR5_THETA = np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2])
+
+
+def tip_elastica(alpha: float) -> tuple[float, float, float]:
+    """Tip of a cantilever under a dead transverse tip load, α = P·L²/(E·I).
+
+    Inextensible Euler elastica with the modulus m = k² = (1 + sin θ0)/2 (θ0 the tip
+    slope) and φ1 = asin(1/√(2m)): √α = K(m) − F(φ1, m); tip x/L = √(2 sin θ0 / α),
+    deflection v/L = 1 − 2 (E(m) − E(φ1, m))/√α.
+
+    Returns:
+        (x/L, v/L, θ0) [-, -, rad].
+    """
+
+    def residual(m: float) -> float:
+        return ellipk(m) - ellipkinc(math.asin(1 / math.sqrt(2 * m)), m) - math.sqrt(alpha)
+
+    m = brentq(residual, 0.5 + 1e-16, 1 - 1e-16, xtol=1e-16, rtol=1e-15)
+    phi1 = math.asin(1 / math.sqrt(2 * m))
+    v = 1 - 2 * (ellipe(m) - ellipeinc(phi1, m)) / math.sqrt(alpha)
+    return math.sqrt(2 * (2 * m - 1) / alpha), v, math.asin(2 * m - 1)
+
+
+def cantilever(k: int, mass: float = 0.0, dofs: str = "planar", section=STRIP):
+    """The cantilever arm with a nonlinear beam model of k segments attached."""
+    arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, mass), dofs=dofs)
+    beam = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
+    arm.set_deflection_model(beam)
+    return arm, beam
+
+
+def tip(arm, payload, theta=(0.0,), loads=()) -> np.ndarray:
+    """Tip position in O0 by the arm's exact FK with the nonlinear rows."""
+    with warnings.catch_warnings():  # large rotations: the eq (19) warning is not ours
+        warnings.simplefilter("ignore", sf.LinearizationWarning)
+        if loads:  # the arm's own tip_position takes loads with issue 17's arm API
+            eps = arm.deflection_model(np.array(theta), payload, loads)
+            return arm.forward_kinematics(np.array(theta), eps)[:3, 3]
+        return arm.tip_position(np.array(theta), payload)
+
+
+def motor_urdf(a: float, mass: float, inertia: float = 1e-12, branch: bool = False) -> str:
+    """The massless horizontal cantilever with a motor of ``mass`` fixed at x = a on link1.
+
+    ``branch``: the motor on a revolute side branch at a (held at neutral) instead of a
+    fixed joint. Gravity of ``arm.model`` must be set along −y (the root is ``base_link``).
+    """
+    kind = "revolute" if branch else "fixed"
+    limit = (
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>' if branch else ""
+    )
+    extra = f"""  <joint name="motor_joint" type="{kind}">
+    <parent link="link1"/><child link="motor"/>
+    <origin xyz="{a!r} 0 0" rpy="0 0 0"/>{limit}</joint>
+  <link name="motor"><inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mass!r}"/>
+    <inertia ixx="{inertia!r}" ixy="0" ixz="0" iyy="{inertia!r}" iyz="0" izz="{inertia!r}"/>
+  </inertial></link>
+</robot>"""
+    return one_link_urdf(L, 1e-9 * mass, upright=False).replace("</robot>", extra)
+
+
+# ---------------------------------- a chain with a mimic joint (test_arm, test_beam, test_statics)
+MIMIC_CHAIN = """<?xml version="1.0"?>
+<robot name="mimic_chain">
+  <link name="base_link"/>
+  <joint name="j1" type="revolute">
+    <parent link="base_link"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+  <link name="l1"/>
+  <joint name="j2" type="revolute">
+    <parent link="l1"/><child link="l2"/><origin xyz="0.5 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+    <mimic joint="j1" multiplier="2.0" offset="0.1"/>
+  </joint>
+  <link name="l2"/>
+  <joint name="j3" type="revolute">
+    <parent link="l2"/><child link="l3"/><origin xyz="0.4 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+  <link name="l3"/>
+  <joint name="tip_joint" type="fixed">
+    <parent link="l3"/><child link="tip"/><origin xyz="0.3 0 0"/>
+  </joint>
+  <link name="tip"/>
+</robot>
+"""
+
+
+# ------------ loads out of the reference arm's plane (test_loads and the modules that refuse them)
+#: The advice that ends every refusal of a load out of a planar arm's plane.
+OUT = (
+    "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to take it"
+)
+
+
+#: The reference arm's plane: its normal is world y (O0's z, each O_i^I's z).
+WORLD = "is not in the plane of this planar arm (normal (0, -1, 0) in the world frame)"
+LOCAL = "is not in the plane of this planar arm (normal (0, 0, 1) in the axes of frame 'tip')"
+TIP_AXES = "is not in the plane of this planar arm (normal (0, 0, 1) in the tip frame's axes)"
+#: The configuration of the refused calls [rad].
+THETA = np.radians([20.0, 30.0])
+PUSH_ALONG_NORMAL = sf.Wrench("tip", (0, 50, 0))
+TWIST_IN_PLANE = sf.Wrench("tip", torque=(5, 0, 0))
+TWIST_LOCAL = sf.Wrench("tip", torque=(5, 0, 0), expressed="local")
+OFF_PLANE_BODY = sf.Payload(1.0, com=(0, 0, 0.1))
+#: (payload, loads, message) of each load out of the reference arm's plane.
+OUT_OF_PLANE = {
+    "force along the normal": (
+        1.0,
+        [PUSH_ALONG_NORMAL],
+        f"{PUSH_ALONG_NORMAL!r} {WORLD}: its force has -50 N along the normal, {OUT}",
+    ),
+    "torque about an in-plane axis": (
+        1.0,
+        [TWIST_IN_PLANE],
+        f"{TWIST_IN_PLANE!r} {WORLD}: it has a moment (5, 0, 0) N·m about axes in the plane, {OUT}",
+    ),
+    "local torque about an in-plane axis": (
+        1.0,
+        [TWIST_LOCAL],
+        f"{TWIST_LOCAL!r} {LOCAL}: it has a moment (5, 0, 0) N·m about axes in the plane, {OUT}",
+    ),
+    "payload com off the plane": (
+        OFF_PLANE_BODY,
+        [],
+        f"Payload(1.0, com=(0.0, 0.0, 0.1)) {TIP_AXES}: its centre of mass is 0.1 m off the "
+        f"plane (its weight's moment is out of the plane), {OUT}",
+    ),
+}
+
+
+# -------------------------------- a section whose area underflows (test_sections, test_compliance)
+class TinySection(sf.Section):
+    """A section of the user's whose area underflows (as a too small shape would)."""
+
+    area = 1e-320
+    iy = iz = torsion_constant = 1e-12
+
+    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
+        return 5.0 / 6.0
+
+    def __repr__(self) -> str:
+        return "TinySection()"
+
+
+# --------------------------------- arms and the results a copy must give (test_threads, test_data)
+def reference_arm(dofs: str = "planar", **options) -> sf.FlexibleArm:
+    arm = sf.load_reference_arm(dofs)
+    if options:
+        arm.set_deflection_model(ReferenceRig.from_json().beam_model(arm, **options))
+    return arm
+
+
+def with_tubes(arm: sf.FlexibleArm, **options) -> sf.FlexibleArm:
+    arm.set_deflection_model(
+        sf.BeamModel(arm, sf.TubeSection(0.06, 0.003), sf.Material.aluminium(), **options)
+    )
+    return arm
+
+
+def copy_results(arm: sf.FlexibleArm, modes: bool) -> list:
+    """What a copy must give bit for bit: FK, deflections, Jacobians, IK, modes.
+
+    A call the arm does not support (the compiled chain of a mimic joint on the chain)
+    gives its error's message, which the copy must give too.
+    """
+    n = len(arm.joint_names)
+    theta = np.radians(np.resize([50.0, -20.0, 20.0, 30.0], n))
+    thetas = np.radians(np.resize([50.5, 12.25, 69.0, 60.0], (3, n)))
+    payload, payloads = 1.3, np.array([0.0, 1.3, 3.0])
+    eps = arm.deflection(theta, payload)
+    body = sf.Payload(payload, com=(0.01, 0.02, 0.0), inertia=np.diag([1e-3, 2e-3, 3e-3]))
+    loads = [sf.Wrench(arm.tip_frame, (1.0, -2.0, 0.0), (0.0, 0.0, 0.2), "local")]  # planar too
+    direction = np.array([0.5, -1.0, 0.25])
+    if arm.load_plane is not None:  # a planar arm takes forces in its plane only
+        direction = direction - (direction @ arm.load_plane.normal) * arm.load_plane.normal
+    row_loads = [sf.Wrench(arm.tip_frame, np.outer([1.0, -0.5, 2.0], direction))]
+    target = arm.tip_position(theta, payload)  # (x, y, z): planar and spatial arms take it
+    calls = [
+        lambda: arm.forward_kinematics(theta, eps),
+        lambda: arm.forward_kinematics(theta, eps, linearized=True),
+        lambda: arm.forward_kinematics(theta, eps, frame=arm.joint_names[-1]),
+        lambda: eps,
+        lambda: arm.deflection_batch(thetas, payloads),
+        lambda: arm.tip_position_batch(thetas, payloads, linearized=True),
+        lambda: arm.forward_kinematics_batch(thetas, np.stack([eps] * 3)),
+        lambda: arm.jacobian(theta, eps),
+        lambda: arm.jacobian(theta, eps, linearized=True, wrt="deflection"),
+        lambda: arm.total_jacobian(theta, payload),
+        lambda: arm.deflection_model.jacobian(theta, payload),
+        lambda: ik(arm.solve_ik(target, payload, theta0=theta + 0.05, raise_on_failure=False)),
+        # issue 17: wrenches, payload bodies and compliant joints
+        lambda: arm.deflection(theta, body, loads),
+        lambda: arm.joint_deflection(theta, body, loads),
+        lambda: arm.forward_kinematics(theta, eps, joint_deflection=arm.joint_deflection(theta)),
+        lambda: arm.deflection_batch(thetas, body, loads=row_loads),
+        lambda: arm.joint_deflection_batch(thetas, payloads, loads=row_loads),
+        lambda: arm.tip_position_batch(thetas, payloads, loads=loads),
+        lambda: arm.total_jacobian(theta, body, loads=loads),
+    ]
+    if modes:
+        calls.append(lambda: ik(arm.modes(theta, payload, count=2, segments=2)))
+
+    def ik(result: object) -> list:
+        names = ("theta", "deflection", "iterations", "frequencies", "vectors")
+        return [getattr(result, name) for name in names if hasattr(result, name)]
+
+    out = []
+    for call in calls:
+        try:
+            out.append(call())
+        except (sf.UnsupportedJointError, sf.InvalidOptionError, TypeError) as err:
+            out.append(f"{type(err).__name__}: {err}")  # what the model does not take
+    return out

@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from helpers import (
+    MIMIC_CHAIN,
     REFERENCE_URDF,
     assert_close,
     assert_rigid,
@@ -491,31 +492,6 @@ def test_find_frame():
 
 
 # ---------------------------------------------------------------- mimic joints (defect 3)
-MIMIC_CHAIN = """<?xml version="1.0"?>
-<robot name="mimic_chain">
-  <link name="base_link"/>
-  <joint name="j1" type="revolute">
-    <parent link="base_link"/><child link="l1"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
-  </joint>
-  <link name="l1"/>
-  <joint name="j2" type="revolute">
-    <parent link="l1"/><child link="l2"/><origin xyz="0.5 0 0"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
-    <mimic joint="j1" multiplier="2.0" offset="0.1"/>
-  </joint>
-  <link name="l2"/>
-  <joint name="j3" type="revolute">
-    <parent link="l2"/><child link="l3"/><origin xyz="0.4 0 0"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
-  </joint>
-  <link name="l3"/>
-  <joint name="tip_joint" type="fixed">
-    <parent link="l3"/><child link="tip"/><origin xyz="0.3 0 0"/>
-  </joint>
-  <link name="tip"/>
-</robot>
-"""
 
 
 def _mimic_chain_pose(theta, eps):

@@ -8,23 +8,30 @@ import re
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian, panda_arm, payload_model, raises_exactly
+from helpers import (
+    ALU,
+    BRANCH_AT,
+    BRANCH_COM,
+    BRANCH_LENS,
+    BRANCH_MASS,
+    RIG,
+    SECTION,
+    G,
+    arm_urdf,
+    assert_close,
+    moving_branch_urdf,
+    numerical_jacobian,
+    panda_arm,
+    payload_model,
+    raises_exactly,
+    rel_err,
+)
 
 import semiflex_pin as sf
 import semiflex_pin.deflection.beam as dm
 from semiflex_pin.paper.rig import ReferenceRig
 
-G = 9.81
-RIG = ReferenceRig.from_json()
-SECTION = sf.RectangularSection(width=0.04, height=0.012)
-ALU = sf.Material.aluminium()
 RNG = np.random.default_rng(7)
-
-
-def rel_err(a, b) -> float:
-    """Largest deviation relative to the largest entry of b."""
-    a, b = np.asarray(a), np.asarray(b)
-    return float(np.abs(a - b).max() / np.abs(b).max())
 
 
 # ---------------------------------------------------------------------- hand formulas
@@ -51,12 +58,6 @@ def test_reference_link2_self_weight_and_payload():
 
 
 # ---------------------------------------------------------------------- weight where the mass is
-
-
-def arm_urdf():
-    from semiflex_pin.paper.rig import REFERENCE_URDF, data_path
-
-    return data_path(REFERENCE_URDF)
 
 
 def test_reference_link1_wrench_by_hand(ref_planar):
@@ -411,7 +412,7 @@ def test_zero_length_link():
 
 def test_mimic_joint_on_the_chain():
     # j2 turns by 2·θ1 + 0.1 (test_arm.MIMIC_CHAIN), link l2 carries 1 kg at 0.2 m
-    from test_arm import MIMIC_CHAIN
+    from helpers import MIMIC_CHAIN
 
     xml = MIMIC_CHAIN.replace(
         '<link name="l2"/>',
@@ -602,49 +603,6 @@ def test_a_motor_on_link1_of_the_reference_arm():
     load = cantilever_tip(0.3, (0, 0), g, np.zeros(3), RIG.lengths[0], section, material)
     assert rel_err(after[0] - before[0], load[[0, 1, 5]]) < 1e-10
     assert_close(after[1], before[1], atol=0)
-
-
-#: The moving side branch of :func:`moving_branch_urdf`: its joint's origin on link1 [m],
-#: its body's mass [kg] and centre of mass in its own frame [m], and the lens frame on it.
-BRANCH_AT, BRANCH_MASS = np.array([0.2, 0.03, 0.01]), 0.8
-BRANCH_COM, BRANCH_LENS = np.array([0.06, 0.0, 0.03]), np.array([0.1, 0.0, 0.02])
-
-
-def moving_branch_urdf(leader: bool, prismatic: bool = False) -> str:
-    """The reference arm with a side branch on link1 (before its end) that moves with θ.
-
-    ``leader`` False: the branch's joint ``side_cam`` (about link1's y) is a mimic of
-    joint2 (multiplier 0.5, offset 0.1 rad; ``prismatic``: sliding along link1's y,
-    0.05 m/rad and 0.01 m); True: the branch's joint ``hand`` is a joint of θ, and joint2
-    a mimic of it (romeo's hand: the chain's joints follow a joint off it).
-    """
-    text = arm_urdf().read_text()
-    name = "hand" if leader else "side_cam"
-    gain, offset = (0.05, 0.01) if prismatic else (0.5, 0.1)
-    mimic = "" if leader else f'<mimic joint="joint2" multiplier="{gain}" offset="{offset}"/>'
-    kind = "prismatic" if prismatic else "revolute"
-    x, y, z = BRANCH_AT
-    branch = (
-        f'<joint name="{name}" type="{kind}"><parent link="link1"/><child link="side_arm"/>'
-        f'<origin xyz="{x} {y} {z}"/><axis xyz="0 1 0"/>{mimic}'
-        '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
-        '<link name="side_arm"><inertial><origin xyz="{} {} {}"/><mass value="{}"/>'.format(
-            *BRANCH_COM, BRANCH_MASS
-        )
-        + '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>'
-        '<joint name="lens_joint" type="fixed"><parent link="side_arm"/><child link="lens"/>'
-        '<origin xyz="{} {} {}"/></joint><link name="lens"/>\n</robot>'.format(*BRANCH_LENS)
-    )
-    if leader:
-        text = text.replace(
-            '<axis xyz="0 0 1"/>\n    <limit lower="-3.141592653589793" upper="3.141592653589793" '
-            'effort="50" velocity="3"/>\n  </joint>\n  <link name="link2">',
-            '<axis xyz="0 0 1"/><mimic joint="hand"/>\n    <limit lower="-3.141592653589793" '
-            'upper="3.141592653589793" effort="50" velocity="3"/>\n  </joint>\n'
-            '  <link name="link2">',
-        )
-        assert '<mimic joint="hand"/>' in text
-    return text.replace("</robot>", branch)
 
 
 BRANCHES = pytest.mark.parametrize(

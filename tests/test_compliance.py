@@ -6,8 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import assert_close, one_link, one_link_urdf, raises_exactly
-from test_beam import ALU, RIG, SECTION, G
+from helpers import ALU, RIG, SECTION, G, assert_close, one_link, one_link_urdf, raises_exactly
 
 import semiflex_pin as sf
 
@@ -96,16 +95,16 @@ def test_a_compliance_out_of_the_normal_floats_is_refused_at_set_up_naming_the_l
 
 
 def test_a_section_of_the_users_that_underflows_is_refused_by_the_beam_model():
-    from test_sections import _Tiny
+    from helpers import TinySection
 
     arm = one_link([0.0, 0.0, 0.5, 0.0], gravity=[0.0, -G, 0.0])
     with raises_exactly(
         sf.ParameterError,
-        "link 'link1': _Tiny() has area A = 1e-320 m^2, which underflows: a section's area, "
+        "link 'link1': TinySection() has area A = 1e-320 m^2, which underflows: a section's area, "
         "second moments and torsion constant must be normal floats from 2.225e-308 to "
         "1.798e+308",
     ):
-        sf.BeamModel(arm, _Tiny(), ALU)
+        sf.BeamModel(arm, TinySection(), ALU)
 
 
 @pytest.mark.parametrize("nonlinear", [False, True])

@@ -20,14 +20,16 @@ import pytest
 from helpers import (
     REFERENCE_URDF,
     assert_close,
+    copy_results,
+    moving_branch_urdf,
     panda_arm,
     raises_exactly,
+    reference_arm,
     robot_urdf,
     ur5_arm,
+    with_tubes,
     without_data,
 )
-from test_beam import moving_branch_urdf
-from test_threads import _reference, _results, _with_tubes
 
 import semiflex_pin as sf
 from semiflex_pin.core import (
@@ -55,13 +57,13 @@ def _chain20() -> sf.FlexibleArm:
 def _mimic() -> sf.FlexibleArm:
     """The reference arm with a side branch sliding on a prismatic mimic of joint2."""
     arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(False, True), tip_frame="tip", dofs="spatial")
-    return _with_tubes(arm)
+    return with_tubes(arm)
 
 
 ARMS = {
-    "reference arm": _reference,
+    "reference arm": reference_arm,
     "ur5": lambda: ur5_arm(beam=True),
-    "panda": lambda: _with_tubes(panda_arm()),
+    "panda": lambda: with_tubes(panda_arm()),
     "generated 20-link chain": _chain20,
     "prismatic mimic branch": _mimic,
 }
@@ -125,7 +127,7 @@ def test_an_arm_without_a_data_gives_the_results_of_one_with_a_data(pair):
     assert arm.thread_data() is not None and bare.thread_data() is None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        expected, found = _results(arm, False), _results(bare, False)
+        expected, found = copy_results(arm, False), copy_results(bare, False)
     assert len(found) == len(expected)
     for k, (a, b) in enumerate(zip(found, expected)):
         for x, y in zip(_flat(a), _flat(b), strict=True):

@@ -17,9 +17,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import PLANAR_URDF, SKEW_URDF, raises_exactly, ur5_arm
-from test_beam import moving_branch_urdf
-from test_nonlinear import motor_urdf
+from helpers import PLANAR_URDF, SKEW_URDF, motor_urdf, moving_branch_urdf, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin import memory

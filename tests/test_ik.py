@@ -1122,7 +1122,7 @@ def test_payload_bodies_and_bad_loads():
 
 
 def test_the_compensating_ik_of_a_planar_arm_refuses_loads_out_of_its_plane():
-    from test_loads import OUT_OF_PLANE, THETA
+    from helpers import OUT_OF_PLANE, THETA
 
     arm = sf.load_reference_arm()
     target = arm.tip_position(THETA)[:2]

@@ -12,8 +12,7 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import assert_close, one_link, raises_exactly
-from test_beam import ALU, SECTION, G
+from helpers import ALU, SECTION, G, assert_close, one_link, raises_exactly
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.linear_range import (

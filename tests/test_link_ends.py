@@ -7,8 +7,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, ur5_arm
-from test_nonlinear import EI, RIG, UR5_SECTIONS, UR5_THETA, G, L, cantilever
+from helpers import EI, RIG, UR5_SECTIONS, UR5_THETA, G, L, assert_close, cantilever, ur5_arm
 
 import semiflex_pin as sf
 

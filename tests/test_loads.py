@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from helpers import OUT, OUT_OF_PLANE, THETA, WORLD
 
 import semiflex_pin as sf
 from semiflex_pin.core.loads import as_payload, bind_wrenches
@@ -109,44 +110,6 @@ def test_wrenches_bind_to_frames_by_name():
 
 
 # ---------------------------------------------------------------------- planar arms
-#: The advice that ends every refusal of a load out of a planar arm's plane.
-OUT = (
-    "which its in-plane rows (dx, dy, dphi) would drop; load the arm with dofs='spatial' to take it"
-)
-#: The reference arm's plane: its normal is world y (O0's z, each O_i^I's z).
-WORLD = "is not in the plane of this planar arm (normal (0, -1, 0) in the world frame)"
-LOCAL = "is not in the plane of this planar arm (normal (0, 0, 1) in the axes of frame 'tip')"
-TIP_AXES = "is not in the plane of this planar arm (normal (0, 0, 1) in the tip frame's axes)"
-THETA = np.radians([20.0, 30.0])
-
-PUSH_ALONG_NORMAL = sf.Wrench("tip", (0, 50, 0))
-TWIST_IN_PLANE = sf.Wrench("tip", torque=(5, 0, 0))
-TWIST_LOCAL = sf.Wrench("tip", torque=(5, 0, 0), expressed="local")
-OFF_PLANE_BODY = sf.Payload(1.0, com=(0, 0, 0.1))
-#: (payload, loads, message) of each load out of the reference arm's plane.
-OUT_OF_PLANE = {
-    "force along the normal": (
-        1.0,
-        [PUSH_ALONG_NORMAL],
-        f"{PUSH_ALONG_NORMAL!r} {WORLD}: its force has -50 N along the normal, {OUT}",
-    ),
-    "torque about an in-plane axis": (
-        1.0,
-        [TWIST_IN_PLANE],
-        f"{TWIST_IN_PLANE!r} {WORLD}: it has a moment (5, 0, 0) N·m about axes in the plane, {OUT}",
-    ),
-    "local torque about an in-plane axis": (
-        1.0,
-        [TWIST_LOCAL],
-        f"{TWIST_LOCAL!r} {LOCAL}: it has a moment (5, 0, 0) N·m about axes in the plane, {OUT}",
-    ),
-    "payload com off the plane": (
-        OFF_PLANE_BODY,
-        [],
-        f"Payload(1.0, com=(0.0, 0.0, 0.1)) {TIP_AXES}: its centre of mass is 0.1 m off the "
-        f"plane (its weight's moment is out of the plane), {OUT}",
-    ),
-}
 
 
 def _calls(arm: sf.FlexibleArm, payload, loads) -> dict:

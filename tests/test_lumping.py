@@ -7,8 +7,19 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, one_link_urdf, raises_exactly, ur5_arm
-from test_nonlinear import EI, MATERIAL, RIG, STRIP, UR5_SECTIONS, G, L
+from helpers import (
+    EI,
+    MATERIAL,
+    RIG,
+    STRIP,
+    UR5_SECTIONS,
+    G,
+    L,
+    assert_close,
+    one_link_urdf,
+    raises_exactly,
+    ur5_arm,
+)
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.lumping import moment_weights

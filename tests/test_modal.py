@@ -281,7 +281,7 @@ def test_the_spatial_reference_arm_vibrates_in_its_plane_as_the_planar_one():
 
 
 def test_the_modes_of_a_planar_arm_refuse_loads_out_of_its_plane():
-    from test_loads import OUT_OF_PLANE, THETA
+    from helpers import OUT_OF_PLANE, THETA
 
     arm = sf.load_reference_arm()
     for payload, loads, message in OUT_OF_PLANE.values():
@@ -296,7 +296,7 @@ def test_the_modes_of_a_planar_arm_refuse_loads_out_of_its_plane():
 def test_planar_modes_see_only_the_payload_inertia_about_the_normal():
     # the products of inertia with the normal (the tip's z) and the moments about axes in
     # the plane do not enter a planar arm's modes: only the mass and I_zz
-    from test_loads import THETA
+    from helpers import THETA
 
     arm = sf.load_reference_arm()
     base = np.diag([1e-3, 2e-3, 3e-3])

@@ -7,8 +7,7 @@ import re
 
 import numpy as np
 import pytest
-from helpers import assert_close
-from test_nonlinear import EI, G, L, cantilever, tip, tip_elastica
+from helpers import EI, G, L, assert_close, cantilever, tip, tip_elastica
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.newton import StaticProblem

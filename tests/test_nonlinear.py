@@ -15,55 +15,39 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian, one_link_urdf, raises_exactly, ur5_arm
+from helpers import (
+    EI,
+    MATERIAL,
+    RIG,
+    STRIP,
+    UR5_SECTIONS,
+    UR5_THETA,
+    G,
+    L,
+    assert_close,
+    cantilever,
+    motor_urdf,
+    numerical_jacobian,
+    one_link_urdf,
+    raises_exactly,
+    tip,
+    tip_elastica,
+    ur5_arm,
+)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_bvp
-from scipy.optimize import brentq
-from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.nonlinear import (
     Equilibrium,
     SegmentedBeams,
 )
-from semiflex_pin.paper.rig import ReferenceRig
 
-G = 9.81
-RIG = ReferenceRig.from_json()
-L = 1.0
-# a thin strip: axial stretch P/EA is alpha * h^2 / (12 L^2) = alpha * 8e-10 of L, far below
-# the tolerances, so the inextensible elastica is the reference
-STRIP = sf.RectangularSection(width=0.02, height=1e-4)
-MATERIAL = sf.Material(youngs_modulus=70e9, density=2700.0)
-EI = MATERIAL.youngs_modulus * STRIP.iz
 ALPHAS = [0.1, 1.0, 2.0, 5.0, 10.0]
-UR5_SECTIONS = {
-    "upper_arm_link": sf.TubeSection(0.06, 0.003),
-    "forearm_link": sf.TubeSection(0.05, 0.003),
-}
-UR5_THETA = np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2])
 
 
 # ---------------------------------------------------------------------- references
-def tip_elastica(alpha: float) -> tuple[float, float, float]:
-    """Tip of a cantilever under a dead transverse tip load, α = P·L²/(E·I).
-
-    Inextensible Euler elastica with the modulus m = k² = (1 + sin θ0)/2 (θ0 the tip
-    slope) and φ1 = asin(1/√(2m)): √α = K(m) − F(φ1, m); tip x/L = √(2 sin θ0 / α),
-    deflection v/L = 1 − 2 (E(m) − E(φ1, m))/√α.
-
-    Returns:
-        (x/L, v/L, θ0) [-, -, rad].
-    """
-
-    def residual(m: float) -> float:
-        return ellipk(m) - ellipkinc(math.asin(1 / math.sqrt(2 * m)), m) - math.sqrt(alpha)
-
-    m = brentq(residual, 0.5 + 1e-16, 1 - 1e-16, xtol=1e-16, rtol=1e-15)
-    phi1 = math.asin(1 / math.sqrt(2 * m))
-    v = 1 - 2 * (ellipe(m) - ellipeinc(phi1, m)) / math.sqrt(alpha)
-    return math.sqrt(2 * (2 * m - 1) / alpha), v, math.asin(2 * m - 1)
 
 
 def uniform_elastica(beta: float):
@@ -118,22 +102,6 @@ def test_references_reproduce_the_classical_values():
 
 
 # ---------------------------------------------------------------------- test arms
-def cantilever(k: int, mass: float = 0.0, dofs: str = "planar", section=STRIP):
-    """The cantilever arm with a nonlinear beam model of k segments attached."""
-    arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, mass), dofs=dofs)
-    beam = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
-    arm.set_deflection_model(beam)
-    return arm, beam
-
-
-def tip(arm, payload, theta=(0.0,), loads=()) -> np.ndarray:
-    """Tip position in O0 by the arm's exact FK with the nonlinear rows."""
-    with warnings.catch_warnings():  # large rotations: the eq (19) warning is not ours
-        warnings.simplefilter("ignore", sf.LinearizationWarning)
-        if loads:  # the arm's own tip_position takes loads with issue 17's arm API
-            eps = arm.deflection_model(np.array(theta), payload, loads)
-            return arm.forward_kinematics(np.array(theta), eps)[:3, 3]
-        return arm.tip_position(np.array(theta), payload)
 
 
 def tip_error(k: int, alpha: float) -> float:
@@ -414,24 +382,6 @@ def test_a_continuous_joint_gives_the_revolute_equilibrium():
 
 
 # ---------------------------------------------------------------------- bodies along a link
-def motor_urdf(a: float, mass: float, inertia: float = 1e-12, branch: bool = False) -> str:
-    """The massless horizontal cantilever with a motor of ``mass`` fixed at x = a on link1.
-
-    ``branch``: the motor on a revolute side branch at a (held at neutral) instead of a
-    fixed joint. Gravity of ``arm.model`` must be set along −y (the root is ``base_link``).
-    """
-    kind = "revolute" if branch else "fixed"
-    limit = (
-        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>' if branch else ""
-    )
-    extra = f"""  <joint name="motor_joint" type="{kind}">
-    <parent link="link1"/><child link="motor"/>
-    <origin xyz="{a!r} 0 0" rpy="0 0 0"/>{limit}</joint>
-  <link name="motor"><inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mass!r}"/>
-    <inertia ixx="{inertia!r}" ixy="0" ixz="0" iyy="{inertia!r}" iyz="0" izz="{inertia!r}"/>
-  </inertial></link>
-</robot>"""
-    return one_link_urdf(L, 1e-9 * mass, upright=False).replace("</robot>", extra)
 
 
 def motor_arm(a: float, mass: float, k: int, branch: bool = False, inertia: float = 1e-12):

@@ -226,7 +226,7 @@ def test_compliant_joints_and_wrenches_relative_to_the_reference(case, nonlinear
 
 
 def test_a_planar_reference_shape_refuses_loads_out_of_the_plane():
-    from test_loads import OUT_OF_PLANE, THETA
+    from helpers import OUT_OF_PLANE, THETA
 
     arm = sf.load_reference_arm()
     beam = arm.deflection_model

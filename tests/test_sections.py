@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from helpers import raises_exactly
-from test_beam import ALU
+from helpers import ALU, TinySection, raises_exactly
 
 import semiflex_pin as sf
 
@@ -188,23 +187,10 @@ def test_a_thin_tube_keeps_its_area_and_second_moment_without_cancellation():
     assert tube.iy == pytest.approx(math.pi / 64 * float(exact_i), rel=1e-15)
 
 
-class _Tiny(sf.Section):
-    """A section of the user's whose area underflows (as a too small shape would)."""
-
-    area = 1e-320
-    iy = iz = torsion_constant = 1e-12
-
-    def shear_factor(self, poissons_ratio: float = 0.0) -> float:
-        return 5.0 / 6.0
-
-    def __repr__(self) -> str:
-        return "_Tiny()"
-
-
 def test_check_properties_names_a_property_that_is_not_a_normal_float():
     with raises_exactly(
         sf.ParameterError,
-        "_Tiny() has area A = 1e-320 m^2, which underflows: a section's area, second moments "
+        "TinySection() has area A = 1e-320 m^2, which underflows: a section's area, second moments "
         "and torsion constant must be normal floats from 2.225e-308 to 1.798e+308",
     ):
-        _Tiny().check_properties()
+        TinySection().check_properties()

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, raises_exactly
-from test_nonlinear import MATERIAL, RIG, STRIP
+from helpers import MATERIAL, RIG, STRIP, assert_close, raises_exactly
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.nonlinear import (

@@ -388,7 +388,7 @@ def test_a_bad_prescribed_motion_is_refused(reference):
 
 
 def test_a_planar_simulation_refuses_loads_out_of_its_plane_when_they_come():
-    from test_loads import OUT, OUT_OF_PLANE, THETA, WORLD
+    from helpers import OUT, OUT_OF_PLANE, THETA, WORLD
 
     arm = sf.load_reference_arm()
     for payload, loads, message in OUT_OF_PLANE.values():

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from helpers import assert_close, numerical_jacobian
-from test_nonlinear import RIG
+from helpers import RIG, assert_close, numerical_jacobian
 
 from semiflex_pin.deflection.nonlinear import (
     SegmentedBeams,

@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from helpers import (
+    MIMIC_CHAIN,
     PLANAR_URDF,
     SKEW_URDF,
     assert_close,
@@ -27,7 +28,6 @@ from helpers import (
     random_wrenches,
     ur5_arm,
 )
-from test_arm import MIMIC_CHAIN
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.statics import PLAIN, Statics, moving_joints

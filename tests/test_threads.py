@@ -23,11 +23,14 @@ import pytest
 from helpers import (
     REFERENCE_URDF,
     SYNTHETIC_READINGS_CSV,
+    copy_results,
     flat_arm,
     panda_arm,
+    reference_arm,
     robot_urdf,
     skew_arm,
     ur5_arm,
+    with_tubes,
     without_data,
 )
 
@@ -105,7 +108,7 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
     )
     ur5 = ur5_arm(beam=True)
     bare = without_data(lambda: ur5_arm(beam=True))  # as a large model: no pinocchio Data
-    compliant = _reference(joint_stiffness={"joint1": 4e3, "joint2": 2.5e3})
+    compliant = reference_arm(joint_stiffness={"joint1": 4e3, "joint2": 2.5e3})
     relative = sf.load_reference_arm()
     relative.set_deflection_model(
         sf.RelativeDeflection(
@@ -114,7 +117,7 @@ def _mixed_calls(rng: np.random.Generator, count: int) -> list:
             payload_ref=0.5,
         )
     )
-    loaded = _reference(nonlinear=True, segments=1, joint_stiffness=5e3)
+    loaded = reference_arm(nonlinear=True, segments=1, joint_stiffness=5e3)
     kinds = {  # name: (weight, maker of one call)
         "fk": (24, lambda th, p, a: lambda: a.forward_kinematics(th, a.deflection(th, p))),
         "fk lin": (
@@ -322,20 +325,6 @@ def module_level_deflection(theta: np.ndarray, payload: float) -> np.ndarray:
     return payload * np.array([[1e-7 * s, -2e-4 * c, -5e-4 * s], [3e-8, -1e-4 * s * c, -4e-4]])
 
 
-def _reference(dofs: str = "planar", **options) -> sf.FlexibleArm:
-    arm = sf.load_reference_arm(dofs)
-    if options:
-        arm.set_deflection_model(ReferenceRig.from_json().beam_model(arm, **options))
-    return arm
-
-
-def _with_tubes(arm: sf.FlexibleArm, **options) -> sf.FlexibleArm:
-    arm.set_deflection_model(
-        sf.BeamModel(arm, sf.TubeSection(0.06, 0.003), sf.Material.aluminium(), **options)
-    )
-    return arm
-
-
 def _callable() -> sf.FlexibleArm:
     arm = sf.load_reference_arm()
     arm.set_deflection_model(module_level_deflection)
@@ -355,7 +344,7 @@ def _mimic_on_chain() -> sf.FlexibleArm:
         dofs="spatial",
         tip_frame="panda_rightfinger",
     )
-    return _with_tubes(arm)
+    return with_tubes(arm)
 
 
 def _mimic_off_chain() -> sf.FlexibleArm:
@@ -367,7 +356,7 @@ def _mimic_off_chain() -> sf.FlexibleArm:
         tip_frame="RThumb3Link",
     )
     assert arm.independent_mimic_joints
-    return _with_tubes(arm)
+    return with_tubes(arm)
 
 
 def _rigid_links() -> sf.FlexibleArm:
@@ -395,30 +384,30 @@ def _flat_upright() -> sf.FlexibleArm:
 #: Every kind of arm and model of the test suite's fixtures, and what each is checked on.
 #: (builder, joint angles [rad] inside a MeasuredDeflection's grid, payload [kg], modes)
 ARMS = {
-    "planar reference arm, linear beams": (_reference, True),
-    "spatial reference arm, linear beams": (lambda: _reference("spatial"), False),
-    "reference arm, Timoshenko beams": (lambda: _reference(timoshenko=True), False),
-    "reference arm, nonlinear beams": (lambda: _reference(nonlinear=True, segments=2), True),
+    "planar reference arm, linear beams": (reference_arm, True),
+    "spatial reference arm, linear beams": (lambda: reference_arm("spatial"), False),
+    "reference arm, Timoshenko beams": (lambda: reference_arm(timoshenko=True), False),
+    "reference arm, nonlinear beams": (lambda: reference_arm(nonlinear=True, segments=2), True),
     "spatial reference arm, nonlinear beams": (
-        lambda: _reference("spatial", nonlinear=True, segments=1),
+        lambda: reference_arm("spatial", nonlinear=True, segments=1),
         False,
     ),
     "ur5, linear tubes": (lambda: ur5_arm(beam=True), False),
-    "ur5, nonlinear tubes": (lambda: _with_tubes(ur5_arm(), nonlinear=True, segments=1), False),
-    "panda, linear tubes": (lambda: _with_tubes(panda_arm()), False),
+    "ur5, nonlinear tubes": (lambda: with_tubes(ur5_arm(), nonlinear=True, segments=1), False),
+    "panda, linear tubes": (lambda: with_tubes(panda_arm()), False),
     "panda to a finger (a mimic joint on the chain)": (_mimic_on_chain, False),
     "romeo (independent mimic joints)": (_mimic_off_chain, False),
     "reference arm, linear beams and compliant joints": (
-        lambda: _reference(joint_stiffness={"joint1": 4e3, "joint2": 2.5e3}),
+        lambda: reference_arm(joint_stiffness={"joint1": 4e3, "joint2": 2.5e3}),
         False,
     ),
     "reference arm, nonlinear beams and compliant joints": (
-        lambda: _reference(nonlinear=True, segments=2, joint_stiffness=4e3),
+        lambda: reference_arm(nonlinear=True, segments=2, joint_stiffness=4e3),
         False,
     ),
     "reference arm, rigid links and compliant joints": (_rigid_links, False),
     "ur5, linear tubes and compliant joints": (
-        lambda: _with_tubes(ur5_arm(), joint_stiffness=2e4),
+        lambda: with_tubes(ur5_arm(), joint_stiffness=2e4),
         False,
     ),
     "reference arm, RelativeDeflection of linear beams": (
@@ -430,72 +419,16 @@ ARMS = {
         False,
     ),
     "skewed axes and a prismatic joint, tubes and compliant joints": (
-        lambda: _with_tubes(skew_arm(), joint_stiffness=5e3),
+        lambda: with_tubes(skew_arm(), joint_stiffness=5e3),
         False,
     ),
     "planar, prismatic and continuous joints, nonlinear tubes": (
-        lambda: _with_tubes(_flat_upright(), nonlinear=True, segments=1),
+        lambda: with_tubes(_flat_upright(), nonlinear=True, segments=1),
         False,
     ),
     "reference arm, CallableDeflection": (_callable, False),
     "reference arm, MeasuredDeflection": (_measured, False),
 }
-
-
-def _results(arm: sf.FlexibleArm, modes: bool) -> list:
-    """What a copy must give bit for bit: FK, deflections, Jacobians, IK, modes.
-
-    A call the arm does not support (the compiled chain of a mimic joint on the chain)
-    gives its error's message, which the copy must give too.
-    """
-    n = len(arm.joint_names)
-    theta = np.radians(np.resize([50.0, -20.0, 20.0, 30.0], n))
-    thetas = np.radians(np.resize([50.5, 12.25, 69.0, 60.0], (3, n)))
-    payload, payloads = 1.3, np.array([0.0, 1.3, 3.0])
-    eps = arm.deflection(theta, payload)
-    body = sf.Payload(payload, com=(0.01, 0.02, 0.0), inertia=np.diag([1e-3, 2e-3, 3e-3]))
-    loads = [sf.Wrench(arm.tip_frame, (1.0, -2.0, 0.0), (0.0, 0.0, 0.2), "local")]  # planar too
-    direction = np.array([0.5, -1.0, 0.25])
-    if arm.load_plane is not None:  # a planar arm takes forces in its plane only
-        direction = direction - (direction @ arm.load_plane.normal) * arm.load_plane.normal
-    row_loads = [sf.Wrench(arm.tip_frame, np.outer([1.0, -0.5, 2.0], direction))]
-    target = arm.tip_position(theta, payload)  # (x, y, z): planar and spatial arms take it
-    calls = [
-        lambda: arm.forward_kinematics(theta, eps),
-        lambda: arm.forward_kinematics(theta, eps, linearized=True),
-        lambda: arm.forward_kinematics(theta, eps, frame=arm.joint_names[-1]),
-        lambda: eps,
-        lambda: arm.deflection_batch(thetas, payloads),
-        lambda: arm.tip_position_batch(thetas, payloads, linearized=True),
-        lambda: arm.forward_kinematics_batch(thetas, np.stack([eps] * 3)),
-        lambda: arm.jacobian(theta, eps),
-        lambda: arm.jacobian(theta, eps, linearized=True, wrt="deflection"),
-        lambda: arm.total_jacobian(theta, payload),
-        lambda: arm.deflection_model.jacobian(theta, payload),
-        lambda: ik(arm.solve_ik(target, payload, theta0=theta + 0.05, raise_on_failure=False)),
-        # issue 17: wrenches, payload bodies and compliant joints
-        lambda: arm.deflection(theta, body, loads),
-        lambda: arm.joint_deflection(theta, body, loads),
-        lambda: arm.forward_kinematics(theta, eps, joint_deflection=arm.joint_deflection(theta)),
-        lambda: arm.deflection_batch(thetas, body, loads=row_loads),
-        lambda: arm.joint_deflection_batch(thetas, payloads, loads=row_loads),
-        lambda: arm.tip_position_batch(thetas, payloads, loads=loads),
-        lambda: arm.total_jacobian(theta, body, loads=loads),
-    ]
-    if modes:
-        calls.append(lambda: ik(arm.modes(theta, payload, count=2, segments=2)))
-
-    def ik(result: object) -> list:
-        names = ("theta", "deflection", "iterations", "frequencies", "vectors")
-        return [getattr(result, name) for name in names if hasattr(result, name)]
-
-    out = []
-    for call in calls:
-        try:
-            out.append(call())
-        except (sf.UnsupportedJointError, sf.InvalidOptionError, TypeError) as err:
-            out.append(f"{type(err).__name__}: {err}")  # what the model does not take
-    return out
 
 
 def _equal(a: object, b: object) -> bool:
@@ -510,7 +443,7 @@ def test_an_arm_and_its_model_survive_pickle_and_deepcopy_bit_for_bit(name):
     arm = build()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a beam beyond its linear range warns alike
-        expected = _results(arm, modes)
+        expected = copy_results(arm, modes)
         for copied in (pickle.loads(pickle.dumps(arm)), copy.deepcopy(arm)):
             assert type(copied) is type(arm)
             assert copied.deflection_model.arm in (copied, None)
@@ -524,7 +457,7 @@ def test_an_arm_and_its_model_survive_pickle_and_deepcopy_bit_for_bit(name):
                 assert segmented.beam is model
             assert copied.independent_mimic_joints == arm.independent_mimic_joints
             assert copied.extended.to_xml_string() == arm.extended.to_xml_string()
-            found = _results(copied, modes)
+            found = copy_results(copied, modes)
             assert len(found) == len(expected)
             for k, (a, b) in enumerate(zip(found, expected)):
                 assert _equal(a, b), (name, k)
@@ -536,7 +469,7 @@ def test_an_arm_and_its_model_survive_pickle_and_deepcopy_bit_for_bit(name):
 
 
 def test_a_model_pickled_alone_brings_its_arm_along():
-    arm = _reference(nonlinear=True, segments=2)
+    arm = reference_arm(nonlinear=True, segments=2)
     beam = pickle.loads(pickle.dumps(arm.deflection_model))
     assert beam.arm is not arm and beam.arm.deflection_model is beam
     assert beam.segmented.beam is beam
@@ -546,7 +479,7 @@ def test_a_model_pickled_alone_brings_its_arm_along():
 
 def test_a_pickled_arm_leaves_out_its_pinocchio_data():
     # a pin.Data costs about 33 B·nv³ (and pickles as large): made anew when loaded
-    arm = _reference(nonlinear=True, segments=8)
+    arm = reference_arm(nonlinear=True, segments=8)
     text = pickle.dumps(arm)
     assert len(pickle.dumps(arm.deflection_model.segmented.data)) > len(text)
     copied = pickle.loads(text)
@@ -554,7 +487,7 @@ def test_a_pickled_arm_leaves_out_its_pinocchio_data():
 
 
 def test_arms_go_to_spawned_worker_processes():
-    arms = [_reference(), _reference(nonlinear=True, segments=2), _callable()]
+    arms = [reference_arm(), reference_arm(nonlinear=True, segments=2), _callable()]
     thetas = np.radians([[20.0, 30.0], [-40.0, 75.0], [5.0, -10.0]])
     payloads = np.array([0.5, 1.0, 3.0])
     context = multiprocessing.get_context("spawn")

@@ -16,11 +16,10 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import REPO, assert_close, one_link
+from helpers import ALU, REPO, RIG, SECTION, G, assert_close, one_link
 from scipy.integrate import solve_bvp
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
-from test_beam import ALU, RIG, SECTION, G
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.linear_range import BOUND_FACTOR

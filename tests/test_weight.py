@@ -7,11 +7,22 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, numerical_jacobian, one_link_urdf, raises_exactly
-from test_beam import ALU, RIG, RNG, SECTION, G, rel_err
+from helpers import (
+    ALU,
+    RIG,
+    SECTION,
+    G,
+    assert_close,
+    numerical_jacobian,
+    one_link_urdf,
+    raises_exactly,
+    rel_err,
+)
 
 import semiflex_pin as sf
 from semiflex_pin.deflection.weight import link_weight
+
+RNG = np.random.default_rng(7)
 
 
 def heavy_link(com, gravity, dofs="planar", length=0.6, mass=3.0, **options):

@@ -10,8 +10,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
-from helpers import raises_exactly, ur5_arm
-from test_nonlinear import EI, RIG, UR5_SECTIONS, G, L, cantilever
+from helpers import EI, RIG, UR5_SECTIONS, G, L, cantilever, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.deflection import workers as pool_module
