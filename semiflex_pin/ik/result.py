@@ -15,7 +15,7 @@ from ..exceptions import (
     SingularityError,
     UnreachableTargetError,
 )
-from .solver import SINGULAR_RATIO, Problem, Run, singular_ratio
+from .solver import SINGULAR_RATIO, Problem, Run, singular_ratio, surely_regular
 from .targets import Geometry, Target, fmt, off_plane
 
 if TYPE_CHECKING:
@@ -89,7 +89,8 @@ def finish(
     pos, rot = run.pos, run.rot
     tip = problem.kin.base_inv.act(run.tip) if problem.lean else run.tip
     off = off_plane(geo, tgt, tip)
-    ratio = singular_ratio(run.J)
+    # σmin/σmax: needed for a converged run only where it may be below SINGULAR_RATIO
+    ratio = 1.0 if run.converged and surely_regular(run.J) else singular_ratio(run.J)
     err = f"position error {pos:.3g} m" + ("" if rot is None else f", rotation error {rot:.3g} rad")
     deflected = "deflected " if model_name != "rigid" else ""
     exc: type[Exception] | None = None

@@ -40,6 +40,7 @@ __all__ = [
     "Run",
     "Solver",
     "singular_ratio",
+    "surely_regular",
 ]
 
 #: A Jacobian whose smallest/largest singular value is below this is reported as singular.
@@ -83,6 +84,7 @@ class _PlanarConstants:
     cols: NDArray[np.intp]
     P0: NDArray[np.float64]
     BR0_rows: list[list[float]]
+    unrotated: bool
 
     @classmethod
     def of(cls, arm: ArmModel, kin: JacobianData, B: NDArray[np.float64]) -> _PlanarConstants:
@@ -98,6 +100,7 @@ class _PlanarConstants:
             cols=np.concatenate([kin.theta_v, kin.defl_v]),
             P0=P0,
             BR0_rows=BR0.tolist(),
+            unrotated=BR0.shape == (3, 3) and bool((BR0 == _EYE3).all()),
         )
 
 
@@ -143,12 +146,14 @@ class Problem:
         layout = arm.layout
         self.q0 = layout.neutral
         self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
+        self._q = self.q0.copy()  # the configuration of :meth:`terms` (its lean path)
         #: The deflection state holds the joint deflection Δθ after ε (see the class docstring).
         self.joints = joints
         self.shape = arm.deflection_shape
         self.size = self.shape[0] * self.shape[1]
         #: Planar targets: the (d, 3) basis of the residual rows (in-plane, or all of p).
         self.basis: NDArray[np.float64] = _EYE3
+        self.unrotated = False
         if self.planar:
             B = geo.basis if basis is None else basis  # (2, 3) in-plane; (3, 3): all of p
             const = geo.lean.get(0 if basis is None else B.tobytes())
@@ -157,6 +162,9 @@ class Problem:
                 geo.lean[0 if basis is None else B.tobytes()] = const
             self.basis, self.BR0, self.cols = const.basis, const.BR0, const.cols
             self.P0, self.BR0_rows = const.P0, const.BR0_rows
+            #: B·R0 is the identity (a position target of an arm based in the world frame):
+            #: the rows and the residual need no product with it.
+            self.unrotated = const.unrotated
             self.offset = const.base_offset - B @ target.position
             self.offset_rows = self.offset.tolist()
             if data is not None:
@@ -197,14 +205,17 @@ class Problem:
         """The residual and its partials at the joint positions ``theta`` and ε (m, k)."""
         arm, kin = self.arm, self.kin
         if self.lean:  # few numpy calls: the reference arm's hot loop
-            q = self.q0.copy()
+            q = self._q  # overwritten at θ and ε, the only entries that change
             q[self.theta_q] = theta
             q[self.defl_q] = eps
             J = pin.computeFrameJacobian(arm.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
             pw = self.translation  # the view of the data's oMf[fid]: the call's tip
             self._last = pw.copy()
-            Jp = self.BR0.dot(J[:3].take(self.cols, axis=1))
+            Jp = J[:3].take(self.cols, axis=1)
             n = self.n
+            if self.unrotated:  # B·R0 = I: the products with it are exact copies
+                return self._last + self.offset, Jp[:, :n], Jp[:, n:]
+            Jp = self.BR0.dot(Jp)
             return self.BR0 @ pw + self.offset, Jp[:, :n], Jp[:, n:]
         if self.linearized:
             T, dth, dde = linearized_terms(arm, kin, theta, eps, self.fid)
@@ -298,19 +309,33 @@ def min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray | None:
     position target on a redundant arm: ``lstsq``'s SVD costs 6× more). None when J·Jᵀ is
     near singular (:data:`MIN_NORM_DET`).
     """
-    (a, b, c), (_, e, f), (_, _, i) = J.dot(J.T).tolist()
+    r0, r1, r2 = r.tolist()
+    y = _min_norm_multipliers(J.dot(J.T).tolist(), r0, r1, r2)
+    if y is None:
+        return None
+    step: np.ndarray = J.T.dot(np.array(y))
+    return step
+
+
+def _min_norm_multipliers(
+    M: list[list[float]], r0: float, r1: float, r2: float
+) -> tuple[float, float, float] | None:
+    """The multipliers y = −(J·Jᵀ)⁻¹·r by cofactors, M = J·Jᵀ as lists (δ = Jᵀ·y).
+
+    None when M is near singular (:data:`MIN_NORM_DET`).
+    """
+    (a, b, c), (_, e, f), (_, _, i) = M
     A, B, C = e * i - f * f, c * f - b * i, b * f - c * e  # cofactors (symmetric)
     E, F, K = a * i - c * c, b * c - a * f, a * e - b * b
     det = a * A + b * B + c * C
     if not det > MIN_NORM_DET * a * e * i:  # also NaN
         return None
-    r0, r1, r2 = r.tolist()
-    y = np.array(
-        [(A * r0 + B * r1 + C * r2) / det, (B * r0 + E * r1 + F * r2) / det,
-         (C * r0 + F * r1 + K * r2) / det]
-    )  # fmt: skip
-    step: np.ndarray = -J.T.dot(y)
-    return step
+    # negated here: δ = Jᵀ·y without a negation of the step
+    return (
+        -(A * r0 + B * r1 + C * r2) / det,
+        -(B * r0 + E * r1 + F * r2) / det,
+        -(C * r0 + F * r1 + K * r2) / det,
+    )
 
 
 def _damped_step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
@@ -333,6 +358,30 @@ def singular_ratio(J: np.ndarray) -> float:
         return (1.0 - math.sqrt(max(1.0 - 4.0 * x * x, 0.0))) / (2.0 * x) if x > 0 else 0.0
     s = np.linalg.svd(J, compute_uv=False)
     return float(s[-1] / s[0]) if s[0] > 0 else 0.0
+
+
+def _within(theta: list[float], lower: list[float], upper: list[float]) -> bool:
+    """Every joint strictly within its limits (False also for a NaN)."""
+    for x, lo, hi in zip(theta, lower, upper):
+        if not lo < x < hi:
+            return False
+    return True
+
+
+def surely_regular(J: np.ndarray) -> bool:
+    """σmin/σmax of a (3, n >= 3) Jacobian is surely at least :data:`SINGULAR_RATIO`.
+
+    A bound without the SVD: with λ the eigenvalues of J·Jᵀ (σ²), (σmin/σmax)² =
+    λmin/λmax >= det/λmax³ >= det/trace³. False where the bound does not tell (or J has
+    another shape): :func:`singular_ratio` then says.
+    """
+    if J.shape[0] != 3 or J.shape[1] < 3:
+        return False
+    (a, b, c), (_, e, f), (_, _, i) = J.dot(J.T).tolist()
+    det = a * (e * i - f * f) + b * (c * f - b * i) + c * (b * f - c * e)
+    trace = a + e + i
+    # a margin of 4 on the bound for the rounding of det
+    return det >= 4.0 * SINGULAR_RATIO**2 * trace**3 > 0.0
 
 
 @dataclass
@@ -404,6 +453,10 @@ class Solver:
     #: Use the 2R specialisation where it applies (off: the general iteration only).
     SPECIALISE_2R = True
 
+    #: Use the float path of the rigid iterations of a position target of a redundant arm
+    #: where it applies (:meth:`_rigid_position`; off: the general iteration only).
+    SPECIALISE_POSITION = True
+
     def __init__(
         self,
         arm: ArmModel,
@@ -453,6 +506,19 @@ class Solver:
             and geo.plain_q
         )
 
+        #: The rigid iterations of a position target of a redundant arm take the float
+        #: path (:meth:`_rigid_position`).
+        self.rigid_position = (
+            self.SPECIALISE_POSITION
+            and deflection is None
+            and prob.lean
+            and not prob.joints
+            and prob.rows == 3
+            and prob.n > 3
+            and prob.unrotated
+            and geo.plain_q
+        )
+
     def _eps(self, theta: np.ndarray) -> np.ndarray:
         """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints."""
         if self.model is None:
@@ -486,6 +552,16 @@ class Solver:
         if not self.limited:
             return False
         return any(x < lo or x > hi for x, lo, hi in zip(theta.tolist(), self._lo, self._hi))
+
+    def _limited(self, theta: np.ndarray) -> tuple[np.ndarray, bool]:
+        """θ clipped to the joint limits, and whether some joint is at a limit.
+
+        A θ strictly within the limits is returned as it is (clipping would not change it).
+        """
+        if self.limited and not _within(theta.tolist(), self._lo, self._hi):
+            theta = self._clip(theta)
+            return theta, self._at_bound(theta)
+        return theta, False
 
     def _at_bound(self, theta: np.ndarray) -> bool:
         if not self.limited:
@@ -523,12 +599,21 @@ class Solver:
             J = BR0.dot(J3.dot(P))
             dq: np.ndarray | None = None
             moved = (0.0, 0.0)  # the last step Δθ
+        slow = 0
         if not lean:
-            theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, 0)
+            iterations = 0
+            if self.rigid_position and not self._at_bound(theta):
+                fast = self._rigid_position(theta)
+                if isinstance(fast, Run):
+                    return fast
+                theta, iterations, slow = fast
+            theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
             at_bound = self._at_bound(theta)
         lam = 0.0
-        slow = 0
         prev_theta = prev_eps = None
+        evaluate = prob if prob.joints else prob.terms
+        planar = prob.planar
+        wide = prob.rows == 3 and prob.n > 3
         while True:
             if lean:  # the 2R specialisation: an undamped Newton–Broyden step in floats
                 if rr <= tol2:
@@ -594,23 +679,26 @@ class Solver:
                 if slow >= STALL_ITERATIONS and not self.least_squares:
                     run.reason = "stalled"
                     return run
-            step = self._bounded_step(J, r, lam, theta, at_bound)
-            new = self._clip(theta + self._capped(step))
-            at_bound_new = self._at_bound(new)
+            # the undamped step of a (3, n > 3) Jacobian within the limits: its minimum-norm
+            # solution (what _bounded_step gives, without its dispatch)
+            step = min_norm_step(J, r) if wide and lam == 0.0 and not at_bound else None
+            if step is None:
+                step = self._bounded_step(J, r, lam, theta, at_bound)
+            new, at_bound_new = self._limited(theta + self._capped(step))
             inner_ok = True
             if comp:
                 new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
             run.iterations += 1
-            eps_new = self._eps(new)
-            r_new, Jt_new, Je_new = prob(new, eps_new)
-            rr_new = float(r_new @ r_new)
+            eps_new = self._eps(new) if comp else eps
+            r_new, Jt_new, Je_new = evaluate(new, eps_new)
+            rr_new = float(r_new.dot(r_new))
             if not math.isfinite(rr_new):
                 raise self._not_finite(new)
             if inner_ok and rr_new < rr:
                 slow = slow + 1 if rr_new > 0.81 * rr else 0  # |r| down by less than 10 %
                 prev_theta, prev_eps = theta, eps
                 theta, eps, r, rr, Jt, Je = new, eps_new, r_new, rr_new, Jt_new, Je_new
-                pos, rot = prob.errors(r, rr)
+                pos, rot = (math.sqrt(rr), None) if planar else prob.errors(r, rr)
                 run.theta, run.eps, run.pos, run.rot, run.tip = theta, eps, pos, rot, prob._last
                 at_bound = at_bound_new
                 if exact_D:
@@ -624,6 +712,75 @@ class Solver:
             lam = max(10.0 * lam, 1e-6 * scale)
             if lam > 1e8 * scale:  # no step lowers |r|: a (numerical) local minimum
                 return self._stopped(run)
+
+    def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int]:
+        """The rigid iterations of a position target of a redundant arm, on Python floats.
+
+        The general iteration's undamped steps (the minimum-norm step of the (3, n > 3)
+        Jacobian, capped to :data:`MAX_STEP`) with one Pinocchio call and few numpy calls
+        each, while they stay strictly within the joint limits and lower |r| by 10 % or
+        more. Anything else hands the point over to the general iteration, which takes the
+        same step from it (:meth:`run`).
+
+        Returns:
+            The converged run, or the hand-over: θ, the iterations made, the count of slow
+            iterations (|r| down by less than 10 %).
+        """
+        prob = self.problem
+        model, data, fid = self.arm.model, prob.data, prob.fid
+        q, theta_q, cols = prob._q, prob.theta_q, prob.kin.theta_v
+        q[prob.defl_q] = self.zero
+        o0, o1, o2 = prob.offset_rows
+        tip = prob.translation  # the view of the data's tip translation
+        lo, hi = self._lo, self._hi
+        limited = self.limited
+        tol, top, cap = self.tol, self.max_iterations, MAX_STEP
+        th = theta.tolist()
+        q[theta_q] = theta
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        J3 = J[:3].take(cols, axis=1)
+        p = tip.tolist()
+        r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
+        rr = r0 * r0 + r1 * r1 + r2 * r2
+        J_run = J3  # the run's J: that of the iterate before the last step (general loop)
+        iterations = 0
+        while True:
+            if not math.isfinite(rr):
+                break
+            if math.sqrt(rr) <= tol:
+                prob._last = np.array(p)
+                run = Run(np.array(th), self.zero, J_run, math.sqrt(rr), None, prob._last)
+                run.iterations, run.converged, run.weight = iterations, True, prob.weight
+                return run
+            if iterations >= top:
+                break
+            y = _min_norm_multipliers(J3.dot(J3.T).tolist(), r0, r1, r2)
+            if y is None:
+                break
+            y0, y1, y2 = y
+            a, b, c = J3.tolist()
+            step = [u * y0 + v * y1 + w * y2 for u, v, w in zip(a, b, c)]
+            big = max(map(abs, step))
+            if big > cap:
+                scale = cap / big
+                step = [x * scale for x in step]
+            new = [x + d for x, d in zip(th, step)]
+            if limited and not _within(new, lo, hi):
+                break  # clipped or at a limit: the general iteration
+            q[theta_q] = new
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            p_new = tip.tolist()
+            n0, n1, n2 = p_new[0] + o0, p_new[1] + o1, p_new[2] + o2
+            rr_new = n0 * n0 + n1 * n1 + n2 * n2
+            if not rr_new < rr:  # rejected (or NaN): the general iteration damps the step
+                break
+            iterations += 1
+            slow = rr_new > 0.81 * rr
+            J_run, J3 = J3, J[:3].take(cols, axis=1)
+            th, p, r0, r1, r2, rr = new, p_new, n0, n1, n2, rr_new
+            if slow:
+                return np.array(th), iterations, 1
+        return np.array(th), iterations, 0
 
     def _start(self, theta: np.ndarray, iterations: int) -> tuple:
         """The general iteration's state at ``theta``: ε, r, rr, ∂r/∂θ, ∂r/∂ε, errors, run, D.
