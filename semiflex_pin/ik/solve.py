@@ -40,8 +40,9 @@ if TYPE_CHECKING:
 
 __all__ = ["solve_ik", "tip_error"]
 
-#: Held by :func:`solve_ik` around its ``warnings.catch_warnings`` (which swaps the
-#: process-wide warning filters and is not safe from several threads at once).
+#: The basis of the residual of a position target of a non-planar arm: all of p − target.
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
 
 
 def _checked_payload(payload: object) -> float | Payload:
@@ -249,7 +250,7 @@ def _solve_ik(
         joints = getattr(dm, "joint_stiffness", None) is not None
     n = len(arm.joint_names)
     # a position target of a non-planar arm: all of p − target (the identity basis)
-    basis = np.eye(3) if tgt.rotation is None and not geo.planar else None
+    basis = _EYE3 if tgt.rotation is None and not geo.planar else None
     rows = 6 if tgt.rotation is not None else (3 if basis is not None else 2)
     least_squares = rows > n  # more target coordinates than joints: minimise |r|²
 
@@ -307,10 +308,13 @@ def _solve_ik(
                 straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
                 return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
 
-    # ---- compensation
-    problem = Problem(
-        arm, geo, tgt, linearized=linearized, basis=basis, weight=weight, joints=joints
-    )
+    # ---- compensation (the rigid start's residual when the kinematics are the same)
+    if geo.two_r is None and not linearized and not joints:
+        problem = rigid_problem
+    else:
+        problem = Problem(
+            arm, geo, tgt, linearized=linearized, basis=basis, weight=weight, joints=joints
+        )
     solver = Solver(
         arm,
         geo,
@@ -385,7 +389,7 @@ def _check_reach(
     """UnreachableTargetError when the target lies beyond the sum of the segment lengths."""
     if not geo.revolute:
         return
-    d = float(np.linalg.norm(tgt.position - geo.origin))
+    d = math.dist(tgt.position.tolist(), geo.origin.tolist())
     margin = 0.01 * geo.reach if compensate else 1e-9 * max(geo.reach, 1.0)
     if d <= geo.reach + margin:
         return

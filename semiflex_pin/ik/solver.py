@@ -584,7 +584,8 @@ class Solver:
         comp = self.model is not None
         exact_D = comp and self.least_squares
         theta = np.array(theta, dtype=float)
-        if self._outside(theta):
+        within = not self.limited or _within(theta.tolist(), self._lo, self._hi)
+        if not within and self._outside(theta):
             theta = self._clip(theta)
         iterations = 0
         lean = self.lean_2r
@@ -602,13 +603,13 @@ class Solver:
         slow = 0
         if not lean:
             iterations = 0
-            if self.rigid_position and not self._at_bound(theta):
+            if self.rigid_position and within:
                 fast = self._rigid_position(theta)
                 if isinstance(fast, Run):
                     return fast
                 theta, iterations, slow = fast
             theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
-            at_bound = self._at_bound(theta)
+            at_bound = not within and self._at_bound(theta)
         lam = 0.0
         prev_theta = prev_eps = None
         evaluate = prob if prob.joints else prob.terms

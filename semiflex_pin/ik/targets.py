@@ -208,6 +208,13 @@ def parse_target(arm: ArmModel, geo: Geometry, target: ArrayLike | pin.SE3) -> T
                 return Target(np.array([x, y, geo.xy_z]), None)
         elif target.shape == (3,) and math.isfinite(sum(target.tolist())):
             return Target(target, None)
+    elif (
+        type(target) is np.ndarray
+        and target.dtype is _FLOAT64
+        and target.shape == (3,)
+        and math.isfinite(sum(target.tolist()))
+    ):
+        return Target(target, None)  # a plain finite position (as the checks return it)
     is_pose = isinstance(target, pin.SE3) or np.shape(target) == (4, 4)
     if geo.planar:
         if is_pose:
