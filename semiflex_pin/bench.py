@@ -538,6 +538,17 @@ def _ur5_figures(repeats: int) -> list[Figure]:
 
         return run
 
+    def steps(on: FlexibleArm) -> str:
+        # where a solve's time goes: the rigid start's iterations, and the compensation's
+        # (one deflection-model evaluation each, and one at the rigid start)
+        res = [on.solve_ik(t, payload=payload, tol=1e-10, raise_on_failure=False) for t in targets]
+        rigid = statistics.mean(r.start_iterations for r in res)
+        comp = statistics.mean(r.iterations for r in res)
+        return (
+            f"per solve {rigid:.1f} rigid iterations, {comp:.1f} compensated ones and "
+            f"{comp + 1:.1f} deflection-model evaluations"
+        )
+
     t_ik = _per_call(solve(arm), repeats) / len(targets)
     nonlinear = bench_ur5(nonlinear=True)
     t_nl = _per_call(solve(nonlinear), min(repeats, 3)) / len(targets)
@@ -563,7 +574,8 @@ def _ur5_figures(repeats: int) -> list[Figure]:
             t_ik / t_bare,
             "<=",
             100,
-            f"{len(targets)} position targets from random θ, payload {payload:g} kg; {bare_note}",
+            f"{len(targets)} position targets from random θ, payload {payload:g} kg, "
+            f"{steps(arm)}; {bare_note}",
         ),
         _figure(
             f"ur5: compensated IK, nonlinear k = {UR5_SEGMENTS}",
@@ -573,8 +585,9 @@ def _ur5_figures(repeats: int) -> list[Figure]:
             None,
             "<=",
             1,
-            f"the same targets, BeamModel(nonlinear=True, segments={UR5_SEGMENTS}): "
-            f"{t_nl / t_bare:.0f} x bare",
+            f"the same targets, BeamModel(nonlinear=True, segments={UR5_SEGMENTS}), "
+            f"{steps(nonlinear)} (equilibria, each warm-started from the last but the "
+            f"first): {t_nl / t_bare:.0f} x bare",
         ),
     ]
 

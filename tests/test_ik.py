@@ -1107,3 +1107,66 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
         assert_close(w.theta, c.theta, atol=1e-12)
         err = tip_error(arm, w.theta, target, PAYLOAD)
         assert np.linalg.norm(err) <= 1e-10
+
+
+def test_float_path_of_redundant_position_targets_equals_the_general_iteration(ur5, monkeypatch):
+    """Issue 20: the rigid iterations of a ur5 position target on Python floats.
+
+    The float path (Solver._rigid_position) takes the general iteration's undamped steps
+    and hands damped, clipped and slow steps over to it: the same iterates to round-off,
+    rigid and compensated, from θ = 0 (some with damped steps), from theta0 and from a
+    start at a joint limit; every solution on target by an independent FK of the arm.
+    """
+    rng = np.random.default_rng(5)
+    rng.uniform(-1.0, 1.0, 6)
+    thetas = [
+        *rng.uniform(-1.0, 1.0, (10, 6)),
+        *np.random.default_rng(9).uniform(-2.5, 2.5, (6, 6)),
+    ]
+    targets = [ur5.tip_position(theta, PAYLOAD) for theta in thetas]
+    at_limit = np.array([0.0, 0.0, np.pi, 0.0, 0.0, 0.0])  # joint 3 at its upper limit
+    calls = [dict(compensate=False), dict(payload=PAYLOAD), dict(payload=PAYLOAD, theta0=at_limit)]
+
+    def solve_all():
+        return [
+            ur5.solve_ik(t, tol=1e-10, raise_on_failure=False, **kw)
+            for t in targets
+            for kw in calls
+        ]
+
+    fast = solve_all()
+    monkeypatch.setattr(sf.ik.solver.Solver, "SPECIALISE_POSITION", False)
+    general = solve_all()
+    for a, b in zip(fast, general):
+        assert (a.iterations, a.start_iterations, a.converged, a.reached) == (
+            b.iterations, b.start_iterations, b.converged, b.reached,
+        )  # fmt: skip
+        assert a.converged and a.reached
+        assert_close(a.theta, b.theta, atol=1e-12)
+    for (target, kw), res in zip([(t, kw) for t in targets for kw in calls], fast):
+        payload = kw.get("payload", 0.0)
+        eps = ur5.deflection(res.theta, payload) if payload else np.zeros(ur5.deflection_shape)
+        tip = ur5.forward_kinematics(res.theta, eps)[:3, 3]
+        assert np.linalg.norm(tip - target) <= 1e-10
+
+
+def test_surely_regular_bounds_the_singular_value_ratio():
+    # det(J·Jᵀ)/trace³ bounds (σmin/σmax)² from below: True only where numpy's SVD gives a
+    # ratio of at least SINGULAR_RATIO; well-conditioned Jacobians pass without the SVD
+    from semiflex_pin.ik.solver import SINGULAR_RATIO, surely_regular
+
+    rng = np.random.default_rng(3)
+    passed = 0
+    for scale in (1.0, 1e-2, 1e-4, 1e-6, 1e-7, 1e-8, 1e-10):
+        for n in (3, 6, 9):
+            U = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+            V = np.linalg.qr(rng.normal(size=(n, n)))[0][:3]
+            J = U @ np.diag([2.0, 0.7, scale]) @ V  # singular values 2, 0.7, scale
+            s = np.linalg.svd(J, compute_uv=False)
+            if surely_regular(J):
+                passed += 1
+                assert s[-1] / s[0] >= SINGULAR_RATIO
+    assert passed >= 9  # scales 1 to 1e-4 at least
+    assert not surely_regular(np.zeros((3, 6)))
+    assert not surely_regular(rng.normal(size=(2, 6)))  # another shape: the SVD says
+    assert not surely_regular(rng.normal(size=(6, 6)))
