@@ -146,7 +146,8 @@ class Problem:
         layout = arm.layout
         self.q0 = layout.neutral
         self.theta_q, self.defl_q = layout.theta_q_indices, layout.deflection_q_indices
-        self._q = self.q0.copy()  # the configuration of :meth:`terms` (its lean path)
+        #: The configuration of :meth:`terms` (its lean path), made at its first call.
+        self._q: np.ndarray | None = None
         #: The deflection state holds the joint deflection Δθ after ε (see the class docstring).
         self.joints = joints
         self.shape = arm.deflection_shape
@@ -206,6 +207,8 @@ class Problem:
         arm, kin = self.arm, self.kin
         if self.lean:  # few numpy calls: the reference arm's hot loop
             q = self._q  # overwritten at θ and ε, the only entries that change
+            if q is None:
+                q = self._q = self.q0.copy()
             q[self.theta_q] = theta
             q[self.defl_q] = eps
             J = pin.computeFrameJacobian(arm.model, self.data, q, self.fid, pin.LOCAL_WORLD_ALIGNED)
@@ -730,6 +733,8 @@ class Solver:
         prob = self.problem
         model, data, fid = self.arm.model, prob.data, prob.fid
         q, theta_q, cols = prob._q, prob.theta_q, prob.kin.theta_v
+        if q is None:
+            q = prob._q = prob.q0.copy()
         q[prob.defl_q] = self.zero
         o0, o1, o2 = prob.offset_rows
         tip = prob.translation  # the view of the data's tip translation
