@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
-from typing import TypeAlias
+from typing import TypeAlias, TypeGuard
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +52,12 @@ _REAL_KINDS = "iuf"
 #: Types that numpy reads as numbers but that are not real numbers of a quantity.
 _NOT_REAL = (str, bytes, bool, np.bool_, complex, np.complexfloating)
 
+_NDARRAY, _FLOAT64 = np.ndarray, np.dtype(np.float64)
+
+#: Largest float64 array :func:`as_array` checks on Python floats (its finite sum); larger
+#: ones by numpy's ``isfinite``.
+_SMALL = 64
+
 
 def real_array(value: object) -> NDArray[np.float64] | None:
     """``value`` as a float64 array when it holds real numbers only, else None.
@@ -86,8 +92,32 @@ def real_array(value: object) -> NDArray[np.float64] | None:
         return None
 
 
+def is_plain(value: object, shape: tuple[int, ...]) -> TypeGuard[NDArray[np.float64]]:
+    """Whether ``value`` is what :func:`as_array` returns unchanged, by a quick test.
+
+    True for a float64 ``numpy.ndarray`` (not a subclass) of ``shape``, of at most
+    :data:`_SMALL` entries, whose sum on Python floats is finite (a NaN or an infinity
+    spreads to the sum). False may also mean a large or an overflowing array that is
+    still valid: the full checks decide then. The one fast path of the input checks.
+
+    Args:
+        value: Anything.
+        shape: Expected shape.
+    """
+    return (
+        type(value) is _NDARRAY
+        and value.dtype is _FLOAT64
+        and value.shape == shape
+        and value.size <= _SMALL
+        and math.isfinite(sum(value.ravel().tolist()))
+    )
+
+
 def as_array(
-    value: object, shape: tuple[int, ...], name: str, what: str = ""
+    value: object,
+    shape: tuple[int, ...],
+    name: str,
+    what: str | Callable[[], str] = "",
 ) -> NDArray[np.float64]:
     """A float array of the given shape with finite entries, or a clear error.
 
@@ -96,15 +126,20 @@ def as_array(
             no complex values, bools or strings).
         shape: Expected shape.
         name: Name of the argument, for the message.
-        what: Extra words after the shape in the message (units, order).
+        what: Extra words after the shape in the message (units, order), or a function
+            of no argument that gives them (called only for a message).
 
     Returns:
-        The value as a float64 array.
+        The value as a float64 array: ``value`` itself when it is one.
 
     Raises:
         ShapeError: Not real numbers, or not of the expected shape.
         NonFiniteError: A NaN or inf.
     """
+    if is_plain(value, shape):
+        return value
+    if callable(what):
+        what = what()
     arr = real_array(value)
     if arr is None:
         raise not_real(value, name, f"{shape}{what}")

@@ -25,7 +25,7 @@ from ..exceptions import (
 )
 from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
-from ..validation import as_array, is_numeric
+from ..validation import as_array, is_numeric, is_plain
 from .chain import ChainProgram
 from .layout import ArmLayout, find_frame, frame_index
 from .loads import LoadPlane, Payload, Wrench, load_plane
@@ -632,14 +632,16 @@ class ArmModel:
             theta: Joint angles, one per joint of :attr:`joint_names` [rad].
 
         Returns:
-            The angles as a new float64 array (n,).
+            The angles as a float64 array (n,): ``theta`` itself when it is one.
 
         Raises:
             ShapeError: Not numeric, or not of shape (n,).
             NonFiniteError: A NaN or inf.
         """
         n = len(self.joint_names)
-        return as_array(theta, (n,), "theta", f" [rad], one per joint of {self.joint_names}")
+        return as_array(
+            theta, (n,), "theta", lambda: f" [rad], one per joint of {self.joint_names}"
+        )
 
     def check_joint_deflection(self, joint_deflection: ArrayLike) -> NDArray[np.float64]:
         """``joint_deflection`` as a float array of shape (n,), or a clear error.
@@ -660,7 +662,7 @@ class ArmModel:
             joint_deflection,
             (n,),
             "joint_deflection",
-            f" [rad, m], one per joint of {self.joint_names}",
+            lambda: f" [rad, m], one per joint of {self.joint_names}",
         )
 
     def check_deflection(self, deflection: ArrayLike | None) -> NDArray[np.float64]:
@@ -678,13 +680,12 @@ class ArmModel:
         """
         if deflection is None:
             return np.zeros(self.deflection_shape)
+        return as_array(deflection, self.deflection_shape, "deflection", self._rows_text)
+
+    def _rows_text(self) -> str:
+        """The words after a deflection array's shape in a message: its rows and links."""
         rows = ", ".join(ROW_ORDER[self.dofs])
-        return as_array(
-            deflection,
-            self.deflection_shape,
-            "deflection",
-            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
-        )
+        return f" (rows ({rows}) [m, rad] for links {self.flexible_links})"
 
     def _warn_large(self, deflection: NDArray[np.float64]) -> None:
         cols = list(self.layout.rotation_columns)
@@ -1055,7 +1056,7 @@ class ArmModel:
             ParameterError: A negative payload.
         """
         model = self.attached_model()
-        theta = self._checked_theta(theta)
+        theta = self.check_theta(theta)
         if loads:
             check_takes_loads(model)
             out = model(theta, payload, loads)  # type: ignore[call-arg]
@@ -1122,7 +1123,7 @@ class ArmModel:
             return self.deflection(theta, payload, loads), self.joint_deflection(
                 theta, payload, loads
             )
-        theta = self._checked_theta(theta)
+        theta = self.check_theta(theta)
         if loads:
             check_takes_loads(model)
             eps, dtheta = both(theta, payload, loads)
@@ -1130,33 +1131,12 @@ class ArmModel:
             eps, dtheta = both(theta, payload)
         return self._checked_rows(eps, model), self._checked_joints(dtheta, model)
 
-    def _checked_theta(self, theta: ArrayLike) -> NDArray[np.float64]:
-        """:meth:`check_theta`, with plain θ (float64, (n,), finite) passed as it is."""
-        if (
-            type(theta) is _NDARRAY
-            and theta.dtype is _FLOAT64
-            and theta.shape == self._shapes[0]
-            and math.isfinite(sum(theta.tolist()))
-        ):
-            return theta
-        return self.check_theta(theta)
-
     def _checked_rows(self, out: object, model: object) -> NDArray[np.float64]:
         """A deflection model's output as the (m, k) rows, or the error naming the model."""
-        if (
-            type(out) is _NDARRAY
-            and out.dtype is _FLOAT64
-            and out.shape == self._shapes[1]
-            and math.isfinite(sum(out.ravel().tolist()))
-        ):
+        if is_plain(out, self._shapes[1]):  # as as_array returns it, without the message
             return out
-        rows = ", ".join(ROW_ORDER[self.dofs])
-        return as_array(
-            out,
-            self.deflection_shape,
-            f"output of deflection model {model!r}",
-            f" (rows ({rows}) [m, rad] for links {self.flexible_links})",
-        )
+        name = f"output of deflection model {model!r}"
+        return as_array(out, self.deflection_shape, name, self._rows_text)
 
     def _checked_joints(self, out: object, model: object) -> NDArray[np.float64]:
         """A deflection model's joint deflection as (n,), or the error naming the model."""

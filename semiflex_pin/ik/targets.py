@@ -25,7 +25,7 @@ from ..exceptions import (
     UnreachableTargetError,
 )
 from ..kinematics.jacobians import JacobianData, jacobian_data
-from ..validation import as_array, outside_stacklevel
+from ..validation import as_array, is_plain, outside_stacklevel
 
 if TYPE_CHECKING:
     from ..core import ArmModel
@@ -206,14 +206,9 @@ def parse_target(arm: ArmModel, geo: Geometry, target: ArrayLike | pin.SE3) -> T
             x, y = target.tolist()
             if math.isfinite(x) and math.isfinite(y):
                 return Target(np.array([x, y, geo.xy_z]), None)
-        elif target.shape == (3,) and math.isfinite(sum(target.tolist())):
+        elif is_plain(target, (3,)):
             return Target(target, None)
-    elif (
-        type(target) is np.ndarray
-        and target.dtype is _FLOAT64
-        and target.shape == (3,)
-        and math.isfinite(sum(target.tolist()))
-    ):
+    elif is_plain(target, (3,)):
         return Target(target, None)  # a plain finite position (as the checks return it)
     is_pose = isinstance(target, pin.SE3) or np.shape(target) == (4, 4)
     if geo.planar:
