@@ -16,6 +16,19 @@ import numpy as np
 
 __all__ = ["link_end_rows", "relative_rows", "relative_rows_jacobian"]
 
+_ACCUMULATE = np.add.accumulate  # np.cumsum without its Python frames
+_SUM = np.add.reduce
+
+# Spatial blocks: the entries of Rz(dφ) − I, Ry(dβ) − I, Rx(dψ) − I (matrix, row, column)
+# as indices into (cos − 1 of dφ, dβ, dψ; sin of the same; −sin of the same; 0)
+_AXIS_TAKE = np.array(
+    [
+        [[0, 6, 9], [3, 0, 9], [9, 9, 9]],  # Rz(dφ) − I
+        [[1, 9, 4], [9, 9, 9], [7, 9, 1]],  # Ry(dβ) − I
+        [[9, 9, 9], [9, 2, 8], [9, 5, 2]],  # Rx(dψ) − I
+    ]
+).ravel()
+
 
 def link_end_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Deflection rows of each link from its segments' block coordinates.
@@ -34,17 +47,39 @@ def link_end_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
         Shape (m, 3) planar (δx, δy, dφ) or (m, 6) spatial (δx, δy, δz, dψ, dβ, dφ).
     """
     if z.shape[2] == 3:  # planar: rotations about z commute, angles add up
-        phi = z[:, :, 2]
-        s, cm1 = np.sin(phi), -2.0 * np.sin(0.5 * phi) ** 2
-        cx = z[:, :, 0] + cm1 * d[:, :, 0] - s * d[:, :, 1]
-        cy = z[:, :, 1] + s * d[:, :, 0] + cm1 * d[:, :, 1]
-        before = np.cumsum(phi, axis=1) - phi
-        sb, cb = np.sin(before), np.cos(before)
-        return np.stack(
-            [(cb * cx - sb * cy).sum(axis=1), (sb * cx + cb * cy).sum(axis=1), phi.sum(axis=1)],
-            axis=1,
-        )
+        return _planar_rows(z, d)
     return _spatial_rows(z, d)
+
+
+def _planar_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(δx, δy, dφ) of Π_s C_s per link (see :func:`link_end_rows`), ``z`` and ``d`` (m, k, 3).
+
+    C_s moves the link end by c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2);
+    the product turns c_s by the angles before it. The three sums are one reduction of
+    an (m, 3, k) array (the same pairwise sums as one per row: the call count is the cost
+    at these sizes).
+    """
+    m, k = z.shape[0], z.shape[1]
+    phi = z[:, :, 2]
+    d0, d1 = d[:, :, 0], d[:, :, 1]
+    s = np.sin(phi)
+    half = np.sin(0.5 * phi)
+    cm1 = -2.0 * (half * half)
+    cx = z[:, :, 0] + cm1 * d0
+    cx -= s * d1
+    cy = z[:, :, 1] + s * d0
+    cy += cm1 * d1
+    before = _ACCUMULATE(phi, 1)
+    before -= phi
+    sb, cb = np.sin(before), np.cos(before)
+    terms = np.empty((m, 3, k))
+    x, y = terms[:, 0], terms[:, 1]
+    np.multiply(cb, cx, out=x)
+    x -= sb * cy
+    np.multiply(sb, cx, out=y)
+    y += cb * cy
+    terms[:, 2] = phi
+    return _SUM(terms, 2)
 
 
 def _spatial_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -54,7 +89,7 @@ def _spatial_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
     pairs, (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b), all links
     and pairs at once, until one product per link is left.
     """
-    E = _rotation_minus_identity(z[..., 3], z[..., 4], z[..., 5])  # (m, k, 3, 3)
+    E = _rotations_minus_identity(z[..., 3:])  # (m, k, 3, 3)
     t = z[..., :3] + np.einsum("mkij,mkj->mki", E, d)
     while E.shape[1] > 1:
         if E.shape[1] % 2:  # pad with the identity
@@ -68,15 +103,18 @@ def _spatial_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 def _rows_of(E: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spatial rows (δx, δy, δz, dψ, dβ, dφ) of blocks (R − I, t), shapes (..., 3, 3), (..., 3)."""
-    phi = np.arctan2(E[..., 1, 0], 1.0 + E[..., 0, 0])
-    beta = np.arctan2(-E[..., 2, 0], np.hypot(1.0 + E[..., 0, 0], E[..., 1, 0]))
-    psi = np.arctan2(E[..., 2, 1], 1.0 + E[..., 2, 2])
-    return np.concatenate([t, np.stack([psi, beta, phi], axis=-1)], axis=-1)
+    out = np.empty((*t.shape[:-1], 6))
+    out[..., :3] = t
+    c00 = 1.0 + E[..., 0, 0]
+    np.arctan2(E[..., 2, 1], 1.0 + E[..., 2, 2], out=out[..., 3])  # ψ
+    np.arctan2(-E[..., 2, 0], np.hypot(c00, E[..., 1, 0]), out=out[..., 4])  # β
+    np.arctan2(E[..., 1, 0], c00, out=out[..., 5])  # φ
+    return out
 
 
 def _block(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(R − I, t) of spatial rows (..., 6)."""
-    return _rotation_minus_identity(rows[..., 5], rows[..., 4], rows[..., 3]), rows[..., :3]
+    return _rotations_minus_identity(rows[..., 5:2:-1]), rows[..., :3]  # (dφ, dβ, dψ)
 
 
 def relative_rows(reference: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -156,20 +194,20 @@ def relative_rows_jacobian(reference: np.ndarray, rows: np.ndarray) -> np.ndarra
     return out
 
 
-def _rotation_minus_identity(phi: np.ndarray, beta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """Rz(φ)·Ry(β)·Rx(ψ) − I for arrays of angles, accurate to rounding relative to them."""
-    z = _axis_rotation_minus_identity(phi, 2)
-    y = _axis_rotation_minus_identity(beta, 1)
-    x = _axis_rotation_minus_identity(psi, 0)
+def _rotations_minus_identity(angles: np.ndarray) -> np.ndarray:
+    """Rz(φ)·Ry(β)·Rx(ψ) − I (..., 3, 3) of angles (..., 3) = (φ, β, ψ).
+
+    Each axis' R − I has cos − 1 = −2·sin²(a/2) on its diagonal and ±sin a off it, all
+    three taken at once from those values; then (Rz − I)·(Ry − I) and the rest as products of
+    the differences, so that small angles keep their relative precision.
+    """
+    lead = angles.shape[:-1]
+    values = np.zeros((*lead, 10))
+    half = np.sin(0.5 * angles)
+    np.multiply(-2.0, half * half, out=values[..., 0:3])
+    np.sin(angles, out=values[..., 3:6])
+    np.negative(values[..., 3:6], out=values[..., 6:9])
+    axes = values.take(_AXIS_TAKE, axis=-1).reshape(*lead, 3, 3, 3)
+    z, y, x = axes[..., 0, :, :], axes[..., 1, :, :], axes[..., 2, :, :]
     zy = z + y + z @ y
     return zy + x + zy @ x
-
-
-def _axis_rotation_minus_identity(angle: np.ndarray, axis: int) -> np.ndarray:
-    s, cm1 = np.sin(angle), -2.0 * np.sin(0.5 * angle) ** 2
-    a, b = (axis + 1) % 3, (axis + 2) % 3
-    E = np.zeros((*np.shape(angle), 3, 3))
-    E[..., a, a] = E[..., b, b] = cm1
-    E[..., b, a] = s
-    E[..., a, b] = -s
-    return E

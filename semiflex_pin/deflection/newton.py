@@ -47,6 +47,7 @@ MIN_LOAD_STEP = 1.0 / 1024.0
 
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
+_MAX = np.maximum.reduce
 
 #: What :func:`newton` gives as its reason when the tangent at its start is not stable.
 BUCKLED = "the tangent stiffness at the start is not positive definite"
@@ -105,7 +106,10 @@ class StaticProblem:
 
     def tangent(self, x: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
         """Residual ∇U + τ (nx,) and tangent ∇²U + ∂τ/∂x (nx, nx) at x (load as set)."""
-        self.write(x)
+        if self.place is None:  # :meth:`write`, without its call
+            self.q[self.x_q] = x
+        else:
+            self.place(self.q, x)
         if self.forces is None:
             tau, dg = self.engine.gravity_derivatives(self.q)
         else:
@@ -154,8 +158,9 @@ def newton(
         return z, 0, ""
     symmetric = problem.symmetric
     angles = problem.angles
+    tangent_at = problem.tangent
     for it in range(1, MAX_ITERATIONS + 1):
-        residual, tangent = problem.tangent(z, factor)
+        residual, tangent = tangent_at(z, factor)
         if symmetric:
             _, step, info = _dposv(tangent, residual)
             positive = info == 0
@@ -170,8 +175,8 @@ def newton(
         if check_start and it == 1 and not (positive if symmetric else stable(tangent, False)):
             return None, it, BUCKLED
         z = z - step
-        size = float(np.abs(step).max())
-        largest = float(np.abs(z).max())  # the angles' test only when some |z| > π
+        size = float(_MAX(np.abs(step)))  # ndarray.max without its Python frames
+        largest = float(_MAX(np.abs(z)))  # the angles' test only when some |z| > π
         if not math.isfinite(size) or (
             largest > math.pi and np.abs(z[angles]).max(initial=0.0) > math.pi
         ):
@@ -227,6 +232,7 @@ def solve_equilibrium(
     where: str | Callable[[], str],
     what: str = "gravity and payload",
     start: np.ndarray | None = None,
+    full: pin.Motion | None = None,
 ) -> tuple[np.ndarray, int, int]:
     """The equilibrium from x = 0 by :func:`newton` with load stepping (module docstring).
 
@@ -243,6 +249,8 @@ def solve_equilibrium(
             makes it, called only for an error).
         what: What the load is made of, for the error message.
         start: A start x (nx,) [m, rad] for Newton under the full load, or None.
+        full: ``gravity`` as the Motion the model takes (a caller's, made once per
+            gravity), or None: made here.
 
     Returns:
         (x flat [m, rad], Newton iterations in all load steps, load steps taken).
@@ -254,7 +262,8 @@ def solve_equilibrium(
             above :data:`MIN_LOAD_STEP`.
     """
     model = problem.engine.model
-    full = pin.Motion(gravity, _ZERO3)
+    if full is None:
+        full = pin.Motion(gravity, _ZERO3)
     iterations = 0
     if start is not None:
         model.gravity = full
@@ -288,8 +297,7 @@ def solve_equilibrium(
                 f"{target:.6g} of the full load ({what}); the last "
                 f"equilibrium found was at {reached:.6g}"
             )
-    problem.write(z)
-    return z, iterations, steps
+    return z, iterations, steps  # the last newton() wrote z into the problem's q
 
 
 def _text(where: str | Callable[[], str]) -> str:

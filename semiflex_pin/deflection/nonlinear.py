@@ -20,6 +20,7 @@ import math
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -415,6 +416,8 @@ class SegmentedBeams:
         self.engine: Engine = make_engine(new, engine)
         #: Held while :attr:`engine` and the payload body of :attr:`model` are in use.
         self.lock = new_lock()
+        #: The last gravity of a plain call: (the arm's, as an array, as a Motion).
+        self._last_gravity: tuple[list[float], np.ndarray, pin.Motion] | None = None
 
         # ---- index maps
         tip = new.frames[new.getFrameId(arm.tip_frame)]
@@ -431,6 +434,7 @@ class SegmentedBeams:
         self._theta_q = np.array([new.joints[j].idx_q for j in self._theta_joints])
         self._theta_v = np.array([new.joints[j].idx_v for j in self._theta_joints])
         self._continuous = np.array([new.joints[j].nq == 2 for j in self._theta_joints])
+        self._any_continuous = bool(self._continuous.any())
         ids = self.segment_joints.ravel()
         self.z_q = np.array([new.joints[int(j)].idx_q for j in ids], dtype=int)
         self.z_v = np.array([new.joints[int(j)].idx_v for j in ids], dtype=int)
@@ -716,8 +720,8 @@ class SegmentedBeams:
 
     def set_theta(self, q: np.ndarray, theta: np.ndarray) -> None:
         """Write joint angles θ (n,) [rad] into ``q`` in place (continuous joints: cos, sin)."""
-        c = self._continuous
-        if c.any():
+        if self._any_continuous:
+            c = self._continuous
             q[self._theta_q[~c]] = theta[~c]
             q[self._theta_q[c]] = np.cos(theta[c])
             q[self._theta_q[c] + 1] = np.sin(theta[c])
@@ -862,20 +866,11 @@ class SegmentedBeams:
                 load too large for the solver), naming the load and the configuration.
         """
         x0 = None if start is None else self._start_of(start)
-        if (  # plain inputs skip the full checks (same errors otherwise)
-            not loads
-            and gravity is None
-            and type(theta) is np.ndarray
-            and theta.dtype is _FLOAT64
-            and theta.shape == self._theta_shape
-            and type(payload) is float
-            and 0.0 <= payload < math.inf
-            and math.isfinite(sum(theta.tolist()))
-        ):
+        if not loads and gravity is None and self._plain(theta, payload):
             planar_payload(self.beam.arm, payload)
-            g = np.array(arm_gravity(self.beam.arm, payload))
+            g, full = self._gravity(arm_gravity(self.beam.arm, payload))
             with self.lock:
-                return self._solve(theta.copy(), payload, g, (), x0)
+                return self._solve(theta.copy(), payload, g, (), x0, full)  # type: ignore[arg-type]
         theta = self.beam.check_inputs(theta, 0.0)[0]
         body = self.check_payload(payload)
         bound = self.bind(loads)
@@ -886,6 +881,34 @@ class SegmentedBeams:
         )
         with self.lock:
             return self._solve(theta, body, g, bound, x0)
+
+    def _plain(self, theta: object, payload: object) -> bool:
+        """Plain inputs: θ a finite float array of shape (n,), a float mass >= 0.
+
+        They skip the full checks of :meth:`equilibrium` (any other input takes them, with
+        the same errors).
+        """
+        return (
+            type(theta) is np.ndarray
+            and theta.dtype is _FLOAT64
+            and theta.shape == self._theta_shape
+            and type(payload) is float
+            and 0.0 <= payload < math.inf
+            and math.isfinite(sum(theta.tolist()))
+        )
+
+    def _gravity(self, gravity: list[float]) -> tuple[np.ndarray, pin.Motion]:
+        """Gravity (3,) [m/s²] as a read-only array and as the Motion the model takes.
+
+        Made once per value: the last one is kept for the calls that follow (``arm_gravity``
+        reads the arm's gravity at each call).
+        """
+        last = self._last_gravity
+        if last is None or last[0] != gravity:
+            array = np.array(gravity)
+            array.flags.writeable = False
+            last = self._last_gravity = (gravity, array, pin.Motion(array, np.zeros(3)))
+        return last[1], last[2]
 
     def _start_of(self, start: object) -> np.ndarray:
         """The unknowns x of a warm start (:meth:`equilibrium`), checked."""
@@ -907,15 +930,54 @@ class SegmentedBeams:
         gravity: np.ndarray,
         loads: tuple[SegmentLoad, ...] = (),
         start: np.ndarray | None = None,
+        full: pin.Motion | None = None,
     ) -> Equilibrium:
         """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world.
 
-        ``start``: the unknowns x of a warm start, or None (from z = 0).
+        ``start``: the unknowns x of a warm start, or None (from z = 0); ``full``: the
+        gravity as a Motion, or None (made from ``gravity``). Hold :attr:`lock`.
+        """
+        problem, x, iterations, steps = self._unknowns_at(
+            theta, payload, gravity, loads, start, full
+        )
+        q = problem.q if problem is not self._plain_problem else problem.q.copy()
+        nc = self.compliant.size
+        joints = np.zeros(theta.size)
+        joints[self.compliant] = x[:nc]
+        return Equilibrium(
+            theta=theta,
+            payload=payload.mass if isinstance(payload, Payload) else payload,
+            z=x[nc:].reshape(self._zshape),
+            q=q,
+            iterations=iterations,
+            load_steps=steps,
+            joint_deflection=joints,
+            body=payload if isinstance(payload, Payload) else None,
+            loads=loads,
+        )
+
+    def _unknowns_at(
+        self,
+        theta: np.ndarray,
+        payload: float | Payload,
+        gravity: np.ndarray,
+        loads: tuple[SegmentLoad, ...],
+        start: np.ndarray | None,
+        full: pin.Motion | None,
+    ) -> tuple[StaticProblem, np.ndarray, int, int]:
+        """The unknowns x of the equilibrium at checked inputs (as :meth:`_solve`).
+
+        Returns:
+            (the problem, its ``q`` at x; x flat; Newton iterations; load steps). Without
+            loads and compliant joints the problem is :attr:`_plain_problem`, whose ``q``
+            is this solver's buffer (overwritten by the next call).
         """
         self.set_payload(payload)
-        q = self.configuration(theta)
-        problem = self._problem(q, theta, loads)
-        mass = payload.mass if isinstance(payload, Payload) else payload
+        if loads or self.compliant.size:
+            problem = self._problem(self.configuration(theta), theta, loads)
+        else:
+            problem = self._plain_problem
+            self.set_theta(problem.q, theta)
 
         def where() -> str:
             text = f"{payload!r}" if isinstance(payload, Payload) else f"{payload!r} kg"
@@ -925,21 +987,16 @@ class SegmentedBeams:
             return out
 
         what = "gravity, payload and loads" if loads else "gravity and payload"
-        x, iterations, steps = solve_equilibrium(problem, gravity, where, what, start)
-        nc = self.compliant.size
-        joints = np.zeros(theta.size)
-        joints[self.compliant] = x[:nc]
-        return Equilibrium(
-            theta=theta,
-            payload=mass,
-            z=x[nc:].reshape(self._zshape),
-            q=q,
-            iterations=iterations,
-            load_steps=steps,
-            joint_deflection=joints,
-            body=payload if isinstance(payload, Payload) else None,
-            loads=loads,
-        )
+        return (problem, *solve_equilibrium(problem, gravity, where, what, start, full))
+
+    @cached_property
+    def _plain_problem(self) -> StaticProblem:
+        """The :class:`StaticProblem` without loads and compliant joints, made once.
+
+        Only θ changes it, in its ``q`` (:meth:`set_theta`), a buffer of this solver (used
+        under :attr:`lock`); Newton writes z there before each evaluation.
+        """
+        return self._problem(self._q0.copy(), self._q0[:0], ())
 
     def _problem(
         self, q: np.ndarray, theta: np.ndarray, loads: tuple[SegmentLoad, ...]
@@ -1012,7 +1069,17 @@ class SegmentedBeams:
     def deflection(
         self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
     ) -> np.ndarray:
-        """Deflection rows of the original arm at the equilibrium (see :meth:`rows`)."""
+        """Deflection rows of the original arm at the equilibrium (see :meth:`rows`).
+
+        Plain inputs (:meth:`equilibrium`) take the equilibrium's unknowns alone, without
+        its :class:`Equilibrium` (the same z bits).
+        """
+        if not loads and self._plain(theta, payload):
+            planar_payload(self.beam.arm, payload)
+            gravity, full = self._gravity(arm_gravity(self.beam.arm, payload))
+            with self.lock:
+                x = self._unknowns_at(theta, payload, gravity, (), None, full)[1]  # type: ignore[arg-type]
+            return self.rows(x[self.compliant.size :])
         return self.rows(self.equilibrium(theta, payload, loads).z)
 
     def joint_deflection(
@@ -1119,11 +1186,12 @@ class SegmentedBeams:
         }[kind]
         out = np.zeros((len(thetas), *shape))
         per_row = any(load.force.ndim == 2 for load in loads)
+        full = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))  # once for all rows
         with self.lock:
             for a, theta in enumerate(thetas):
                 body = payloads if isinstance(payloads, Payload) else float(payloads[a])
                 row = tuple(load.row(a) for load in loads) if per_row else loads
-                eq = self._solve(theta, body, gravity, row)
+                eq = self._solve(theta, body, gravity, row, None, full)
                 if kind == "rows":
                     out[a] = self.rows(eq.z)
                 elif kind == "joints":
@@ -1145,7 +1213,7 @@ class SegmentedBeams:
         (:class:`~semiflex_pin.deflection.BeamModel`); a solver pickled alone (for a worker
         process) has no :attr:`beam`. The engine leaves its Data out (made anew).
         """
-        state = state_without(self, "lock")
+        state = state_without(self, "lock", "_plain_problem", "_last_gravity")
         state["beam"] = None
         return state
 
@@ -1153,6 +1221,7 @@ class SegmentedBeams:
         """Restore a pickled solver; its lock is created anew (its engine's Data too)."""
         self.__dict__.update(state)
         self.lock = new_lock()
+        self._last_gravity = None
 
     # ------------------------------------------------------------------ shape
     def shape(
