@@ -14,10 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["link_end_rows", "relative_rows", "relative_rows_jacobian"]
+from ..threads import new_lock
+
+__all__ = ["LinkEnds", "link_end_rows", "relative_rows", "relative_rows_jacobian"]
 
 _ACCUMULATE = np.add.accumulate  # np.cumsum without its Python frames
 _SUM = np.add.reduce
+_ONE_HALF = np.array([1.0, 0.5])[:, None, None]
+_MINUS_PLUS = np.array([-1.0, 1.0])[:, None, None]
 
 # Spatial blocks: the entries of Rz(dφ) − I, Ry(dβ) − I, Rx(dψ) − I (matrix, row, column)
 # as indices into (cos − 1 of dφ, dβ, dψ; sin of the same; −sin of the same; 0)
@@ -46,59 +50,161 @@ def link_end_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
     Returns:
         Shape (m, 3) planar (δx, δy, dφ) or (m, 6) spatial (δx, δy, δz, dψ, dβ, dφ).
     """
-    if z.shape[2] == 3:  # planar: rotations about z commute, angles add up
-        return _planar_rows(z, d)
-    return _spatial_rows(z, d)
+    return LinkEnds(d, z.shape[2]).rows(z)
 
 
-def _planar_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """(δx, δy, dφ) of Π_s C_s per link (see :func:`link_end_rows`), ``z`` and ``d`` (m, k, 3).
+class LinkEnds:
+    """:func:`link_end_rows` for one set of offsets d, with its work arrays made once.
 
-    C_s moves the link end by c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2);
-    the product turns c_s by the angles before it. The three sums are one reduction of
-    an (m, 3, k) array (the same pairwise sums as one per row: the call count is the cost
-    at these sizes).
+    Planar (rotations about z commute, angles add up): C_s moves the link end by
+    c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2) (its −2 taken by the
+    offsets: exact, a power of two); the product turns c_s by the angles before it, and
+    the three sums are one reduction of an (m, 3, k) array. Spatial: the C_s are kept as
+    (R − I, t) and multiplied in pairs, (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b,
+    t_a + t_b + E_a·t_b), all links and pairs at once, until one product per link is
+    left (an odd count padded with the identity). Each operation writes into an array
+    made once (the call count is the cost at these sizes); the arithmetic is the plain
+    formula's, so the rows are its bits.
+
+    The work arrays are used holding :attr:`lock` (threads may share the object); the
+    pickled state is the offsets alone.
+
+    Attributes:
+        d: The offsets d_s, (m, k, 3) [m].
+        blocks: b, 3 (planar) or 6 (spatial).
+        lock: Held while the work arrays are in use.
     """
-    m, k = z.shape[0], z.shape[1]
-    phi = z[:, :, 2]
-    d0, d1 = d[:, :, 0], d[:, :, 1]
-    s = np.sin(phi)
-    half = np.sin(0.5 * phi)
-    cm1 = -2.0 * (half * half)
-    cx = z[:, :, 0] + cm1 * d0
-    cx -= s * d1
-    cy = z[:, :, 1] + s * d0
-    cy += cm1 * d1
-    before = _ACCUMULATE(phi, 1)
-    before -= phi
-    sb, cb = np.sin(before), np.cos(before)
-    terms = np.empty((m, 3, k))
-    x, y = terms[:, 0], terms[:, 1]
-    np.multiply(cb, cx, out=x)
-    x -= sb * cy
-    np.multiply(sb, cx, out=y)
-    y += cb * cy
-    terms[:, 2] = phi
-    return _SUM(terms, 2)
+
+    def __init__(self, d: np.ndarray, blocks: int) -> None:
+        """The rows of z (m, k, b) with the offsets ``d`` (m, k, 3) [m], b = ``blocks``."""
+        self.d = np.array(d, dtype=float)
+        self.blocks = blocks
+        self._prepare()
+
+    def __getstate__(self) -> dict[str, object]:
+        """The offsets and the block size (the work arrays and the lock are made anew)."""
+        return {"d": self.d, "blocks": self.blocks}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore from :meth:`__getstate__`."""
+        self.__init__(state["d"], state["blocks"])  # type: ignore[misc]
+
+    def _prepare(self) -> None:
+        self.lock = new_lock()
+        m, k = self.d.shape[0], self.d.shape[1]
+        self._z = np.empty((m, k, self.blocks))
+        if self.blocks == 3:
+            self._prepare_planar(m, k)
+        else:
+            self._prepare_spatial(m, k)
+
+    def _prepare_planar(self, m: int, k: int) -> None:
+        d0, d1 = self.d[:, :, 0], self.d[:, :, 1]
+        self._du = np.array([d0, -2.0 * d0])  # (s, sin²(φ/2)) · this = (s·d0, (cos − 1)·d0)
+        self._dv = np.array([-2.0 * d1, -d1])  # (sin²(φ/2), s) · this = ((cos − 1)·d1, −s·d1)
+        self._work = np.empty((7, m, k))
+        self._c = np.empty((2, m, k))
+        self._terms = np.empty((m, 3, k))
+        work, terms = self._work, self._terms
+        self._phi = self._z[:, :, 2]
+        self._yx = self._z[:, :, 1::-1].transpose(2, 0, 1)  # (δy, δx) (2, m, k)
+        self._w, self._w_hh, self._w_swapped = work[0:2], work[1], work[1::-1]
+        self._v, self._before, self._r = work[2:4], work[4], work[5:7]
+        self._cs, self._cos, self._sin = work[2:4], work[2], work[3]
+        self._cs_swapped = work[3:1:-1]
+        self._xy, self._angle = terms.transpose(1, 0, 2)[:2], terms[:, 2]
+
+    def _prepare_spatial(self, m: int, k: int) -> None:
+        self._rotation_work = _RotationWork((m, k))
+        self._moved = np.empty((m, k, 3))  # E·d
+        E = np.zeros((m, k + k % 2, 3, 3))  # an odd count ends with the identity (zeros)
+        t = np.zeros((m, k + k % 2, 3))
+        self._first = (E[:, :k], t[:, :k])
+        self._levels = []
+        n = k
+        while n > 1:
+            half = (n + n % 2) // 2
+            E_next = np.zeros((m, half + half % 2 if half > 1 else half, 3, 3))
+            t_next = np.zeros(E_next.shape[:3])
+            pair = (E[:, 0::2], E[:, 1::2], t[:, 0::2], t[:, 1::2])
+            out = (E_next[:, :half], t_next[:, :half])
+            self._levels.append((*pair, *out, np.empty((m, half, 3, 3)), np.empty((m, half, 3))))
+            E, t, n = E_next, t_next, half
+        self._last = (E[:, 0], t[:, 0])
+
+    def rows(self, z: np.ndarray) -> np.ndarray:
+        """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
+        with self.lock:
+            self._z[...] = z
+            return self._planar() if self.blocks == 3 else self._spatial()
+
+    def _planar(self) -> np.ndarray:
+        phi, w, c, v, r, before = self._phi, self._w, self._c, self._v, self._r, self._before
+        np.multiply(phi, _ONE_HALF, out=w)  # (φ, φ/2)
+        np.sin(w, out=w)
+        np.multiply(self._w_hh, self._w_hh, out=self._w_hh)  # (s, sin²(φ/2))
+        np.multiply(w, self._du, out=c)
+        c += self._yx  # (δy + s·d0, δx + (cos − 1)·d0)
+        np.multiply(self._w_swapped, self._dv, out=v)
+        c += v  # (cy, cx)
+        _ACCUMULATE(phi, 1, out=before)
+        before -= phi
+        np.cos(before, out=self._cos)
+        np.sin(before, out=self._sin)
+        np.multiply(self._cs_swapped, _MINUS_PLUS, out=r)  # (−sin, cos) of before
+        r *= c[0]
+        np.multiply(self._cs, c[1], out=self._xy)  # (cos·cx, sin·cx)
+        self._xy += r  # (cos·cx − sin·cy, sin·cx + cos·cy)
+        self._angle[...] = phi
+        return _SUM(self._terms, 2)
+
+    def _spatial(self) -> np.ndarray:
+        z = self._z
+        E, t = self._first
+        self._rotation_work.rotations(z[..., 3:], E)
+        np.einsum("mkij,mkj->mki", E, self.d, out=self._moved)
+        np.add(z[..., :3], self._moved, out=t)
+        for Ea, Eb, ta, tb, E_next, t_next, product, moved in self._levels:
+            np.add(ta, tb, out=t_next)
+            t_next += np.einsum("mkij,mkj->mki", Ea, tb, out=moved)
+            np.add(Ea, Eb, out=E_next)
+            E_next += np.matmul(Ea, Eb, out=product)
+        return _rows_of(*self._last)
 
 
-def _spatial_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """(δx, δy, δz, dψ, dβ, dφ) of Π_s C_s per link (see :func:`link_end_rows`).
+class _RotationWork:
+    """Rz(φ)·Ry(β)·Rx(ψ) − I of angles (..., 3) = (φ, β, ψ), with work arrays of one shape.
 
-    ``z`` (m, k, 6), ``d`` (m, k, 3). The C_s are kept as (R − I, t) and multiplied in
-    pairs, (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b), all links
-    and pairs at once, until one product per link is left.
+    Each axis' R − I has cos − 1 = −2·sin²(a/2) on its diagonal and ±sin a off it, all
+    three taken at once from those values; then (Rz − I)·(Ry − I) and the rest as products
+    of the differences, so that small angles keep their relative precision.
     """
-    E = _rotations_minus_identity(z[..., 3:])  # (m, k, 3, 3)
-    t = z[..., :3] + np.einsum("mkij,mkj->mki", E, d)
-    while E.shape[1] > 1:
-        if E.shape[1] % 2:  # pad with the identity
-            E = np.concatenate([E, np.zeros_like(E[:, :1])], axis=1)
-            t = np.concatenate([t, np.zeros_like(t[:, :1])], axis=1)
-        Ea, Eb, ta, tb = E[:, 0::2], E[:, 1::2], t[:, 0::2], t[:, 1::2]
-        t = ta + tb + np.einsum("mkij,mkj->mki", Ea, tb)
-        E = Ea + Eb + Ea @ Eb
-    return _rows_of(E[:, 0], t[:, 0])
+
+    def __init__(self, lead: tuple[int, ...]) -> None:
+        """Work arrays for angles of shape (*lead, 3)."""
+        self._half = np.empty((*lead, 3))
+        self._values = np.zeros((*lead, 10))  # (cos − 1, sin, −sin) × (φ, β, ψ); 0
+        self._axes = np.empty((*lead, 27))
+        axes = self._axes.reshape(*lead, 3, 3, 3)
+        self._z, self._y, self._x = axes[..., 0, :, :], axes[..., 1, :, :], axes[..., 2, :, :]
+        self._zy = np.empty((*lead, 3, 3))
+        self._product = np.empty((*lead, 3, 3))
+
+    def rotations(self, angles: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """R − I (..., 3, 3) of ``angles`` into ``out``."""
+        half, values, zy, product = self._half, self._values, self._zy, self._product
+        np.multiply(angles, 0.5, out=half)
+        np.sin(half, out=half)
+        np.multiply(half, half, out=half)
+        np.multiply(-2.0, half, out=values[..., 0:3])
+        np.sin(angles, out=values[..., 3:6])
+        np.negative(values[..., 3:6], out=values[..., 6:9])
+        np.take(values, _AXIS_TAKE, axis=-1, out=self._axes, mode="clip")
+        np.add(self._z, self._y, out=zy)
+        zy += np.matmul(self._z, self._y, out=product)
+        np.add(zy, self._x, out=out)
+        out += np.matmul(zy, self._x, out=product)
+        return out
 
 
 def _rows_of(E: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -195,19 +301,6 @@ def relative_rows_jacobian(reference: np.ndarray, rows: np.ndarray) -> np.ndarra
 
 
 def _rotations_minus_identity(angles: np.ndarray) -> np.ndarray:
-    """Rz(φ)·Ry(β)·Rx(ψ) − I (..., 3, 3) of angles (..., 3) = (φ, β, ψ).
-
-    Each axis' R − I has cos − 1 = −2·sin²(a/2) on its diagonal and ±sin a off it, all
-    three taken at once from those values; then (Rz − I)·(Ry − I) and the rest as products of
-    the differences, so that small angles keep their relative precision.
-    """
+    """Rz(φ)·Ry(β)·Rx(ψ) − I (..., 3, 3) of angles (..., 3) = (φ, β, ψ) (:class:`_RotationWork`)."""
     lead = angles.shape[:-1]
-    values = np.zeros((*lead, 10))
-    half = np.sin(0.5 * angles)
-    np.multiply(-2.0, half * half, out=values[..., 0:3])
-    np.sin(angles, out=values[..., 3:6])
-    np.negative(values[..., 3:6], out=values[..., 6:9])
-    axes = values.take(_AXIS_TAKE, axis=-1).reshape(*lead, 3, 3, 3)
-    z, y, x = axes[..., 0, :, :], axes[..., 1, :, :], axes[..., 2, :, :]
-    zy = z + y + z @ y
-    return zy + x + zy @ x
+    return _RotationWork(lead).rotations(angles, np.empty((*lead, 3, 3)))

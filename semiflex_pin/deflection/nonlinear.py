@@ -42,7 +42,7 @@ from ..threads import new_lock, state_without
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import Workers, as_array, check_workers
 from .compliance import beam_compliance
-from .link_ends import link_end_rows
+from .link_ends import LinkEnds
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
 from .newton import (
     MAX_ITERATIONS,
@@ -449,6 +449,7 @@ class SegmentedBeams:
         # block-to-link-end offsets d_s = (k − s + 1 − ρ)·h·u of segment s = 1..k, (m, k, 3)
         steps = (k - BLOCK_AT - np.arange(k))[None, :, None]
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
+        self._link_ends = LinkEnds(self._d, nb)  # the rows of z, its work arrays made once
 
         # ---- compliant joints: unknowns x = (Δθ of the compliant joints, z)
         stiffness = getattr(beam, "joint_stiffness", None)
@@ -1064,7 +1065,7 @@ class SegmentedBeams:
         Returns:
             Shape (m, 3) planar or (m, 6) spatial [m, rad].
         """
-        return link_end_rows(np.asarray(z, dtype=float).reshape(self._zshape), self._d)
+        return self._link_ends.rows(np.asarray(z, dtype=float).reshape(self._zshape))
 
     def deflection(
         self, theta: np.ndarray, payload: object = 0.0, loads: Sequence[Wrench] = ()
