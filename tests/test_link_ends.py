@@ -44,3 +44,67 @@ def test_exact_fk_with_the_rows_is_the_segmented_tip_at_large_rotations():
         pose = arm.forward_kinematics([0.4], beam([0.4], payload))
     assert_close(pose, (base.inverse() * expected).homogeneous, atol=1e-15)
     assert beam([0.4], payload)[0, 2] < -1.0  # more than 1 rad of tip rotation
+
+
+def _plain_link_end_rows(z, d):
+    """The rows of the plain formula (one array operation per step), written here anew."""
+
+    def minus_identity(angle, axis):
+        s, cm1 = np.sin(angle), -2.0 * np.sin(0.5 * angle) ** 2
+        a, b = (axis + 1) % 3, (axis + 2) % 3
+        E = np.zeros((*np.shape(angle), 3, 3))
+        E[..., a, a] = E[..., b, b] = cm1
+        E[..., b, a] = s
+        E[..., a, b] = -s
+        return E
+
+    if z.shape[2] == 3:
+        phi = z[:, :, 2]
+        s, cm1 = np.sin(phi), -2.0 * np.sin(0.5 * phi) ** 2
+        cx = z[:, :, 0] + cm1 * d[:, :, 0] - s * d[:, :, 1]
+        cy = z[:, :, 1] + s * d[:, :, 0] + cm1 * d[:, :, 1]
+        before = np.cumsum(phi, axis=1) - phi
+        sb, cb = np.sin(before), np.cos(before)
+        x, y = (cb * cx - sb * cy).sum(axis=1), (sb * cx + cb * cy).sum(axis=1)
+        return np.stack([x, y, phi.sum(axis=1)], axis=1)
+    rz, ry, rx = (minus_identity(z[..., 3 + i], 2 - i) for i in range(3))
+    zy = rz + ry + rz @ ry
+    E = zy + rx + zy @ rx
+    t = z[..., :3] + np.einsum("mkij,mkj->mki", E, d)
+    while E.shape[1] > 1:
+        if E.shape[1] % 2:
+            E = np.concatenate([E, np.zeros_like(E[:, :1])], axis=1)
+            t = np.concatenate([t, np.zeros_like(t[:, :1])], axis=1)
+        Ea, Eb, ta, tb = E[:, 0::2], E[:, 1::2], t[:, 0::2], t[:, 1::2]
+        t = ta + tb + np.einsum("mkij,mkj->mki", Ea, tb)
+        E = Ea + Eb + Ea @ Eb
+    E, t = E[:, 0], t[:, 0]
+    phi = np.arctan2(E[:, 1, 0], 1.0 + E[:, 0, 0])
+    beta = np.arctan2(-E[:, 2, 0], np.hypot(1.0 + E[:, 0, 0], E[:, 1, 0]))
+    psi = np.arctan2(E[:, 2, 1], 1.0 + E[:, 2, 2])
+    return np.concatenate([t, np.stack([psi, beta, phi], axis=1)], axis=1)
+
+
+@pytest.mark.parametrize("blocks", [3, 6])
+def test_link_ends_give_the_plain_formula_bit_for_bit(blocks):
+    """LinkEnds (work arrays made once, products in pairs) are the plain formula's bits.
+
+    For every k up to 9 and a few larger (odd counts pad the spatial pairs), small and
+    large angles and exact zeros, on the same object called again and on a pickled copy.
+    """
+    import pickle
+
+    from semiflex_pin.deflection.link_ends import LinkEnds, link_end_rows
+
+    rng = np.random.default_rng(blocks)
+    for m, k in [(1, 1), (2, 1), *((2, k) for k in range(2, 10)), (3, 16), (2, 33)]:
+        d = rng.normal(size=(m, k, 3))
+        ends = LinkEnds(d, blocks)
+        copy = pickle.loads(pickle.dumps(ends))
+        for scale in (0.0, 1e-9, 1e-3, 0.3, 2.0):
+            z = rng.normal(size=(m, k, blocks)) * scale
+            z[rng.random(z.shape) < 0.2] = 0.0
+            expected = _plain_link_end_rows(z, d).tobytes()
+            assert ends.rows(z).tobytes() == expected
+            assert copy.rows(z).tobytes() == expected
+            assert link_end_rows(z, d).tobytes() == expected

@@ -854,3 +854,31 @@ def test_a_bad_warm_start_is_refused():
         "of shape (2,)), got 0.0",
     ):
         solver.equilibrium(theta, 1.0, start=0.0)  # type: ignore[arg-type]
+
+
+def test_the_plain_call_is_the_equilibrium_rows_and_reads_gravity_at_each_call():
+    """beam(θ, p) with plain inputs (no Equilibrium made, the no-load problem and the gravity
+    Motion kept between calls) gives the bits of the full path; a new gravity is taken at
+    the next call; an Equilibrium's q is its own (not the solver's buffer)."""
+    arm = sf.load_reference_arm()
+    beam = RIG.beam_model(arm, nonlinear=True, segments=4)
+    seg = beam.segmented
+    theta, other = np.radians([20.0, 30.0]), np.radians([-50.0, 80.0])
+    rows = beam(theta, 1.0)
+    eq = seg.equilibrium(theta, 1.0)
+    assert rows.tobytes() == seg.rows(eq.z).tobytes()
+    assert beam(list(theta), 1).tobytes() == rows.tobytes()  # the full checks
+    q = eq.q.copy()
+    seg.equilibrium(other, 2.0)
+    beam(other, 0.5)
+    assert eq.q.tobytes() == q.tobytes()
+    gravity = arm.model.gravity.copy()
+    try:
+        arm.model.gravity = pin.Motion(0.5 * gravity.linear, np.zeros(3))
+        half = beam(theta, 1.0)
+        assert half.tobytes() == beam(list(theta), 1).tobytes()
+        assert half.tobytes() == seg.rows(seg.equilibrium(theta, 1.0).z).tobytes()
+        assert not np.array_equal(half, rows)
+    finally:
+        arm.model.gravity = gravity
+    assert beam(theta, 1.0).tobytes() == rows.tobytes()
