@@ -26,7 +26,14 @@ from ..exceptions import (
     ShapeError,
     UnknownNameError,
 )
-from ..validation import DEFAULT_CHUNK, Workers, as_array, check_payload, check_workers
+from ..validation import (
+    DEFAULT_CHUNK,
+    Workers,
+    as_array,
+    check_payload,
+    check_workers,
+    is_plain,
+)
 from ..validation import is_numeric as _numeric
 from .attached import LinkAttachments, check_merged_inertias, frame_links, link_attachments
 from .base import DeflectionModel
@@ -77,8 +84,6 @@ BATCH_CHUNK = DEFAULT_CHUNK  # the one chunk constant (semiflex_pin.validation)
 
 #: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
-
-_FLOAT64 = np.dtype(np.float64)
 
 
 class BeamModel(DeflectionModel):
@@ -632,12 +637,9 @@ class BeamModel(DeflectionModel):
             return self.segmented.deflection(theta, payload, loads)
         if (  # plain inputs skip the full checks (same errors otherwise)
             not loads
-            and type(theta) is np.ndarray
-            and theta.dtype is _FLOAT64
-            and theta.shape == self._theta_shape
             and type(payload) is float
             and 0.0 <= payload < math.inf
-            and math.isfinite(sum(theta.tolist()))
+            and is_plain(theta, self._theta_shape)
         ):
             values = self._evaluate(self.statics.deflection, theta, payload)
         else:

@@ -40,7 +40,7 @@ from ..exceptions import InvalidOptionError, ShapeError
 from ..memory import check_memory, engine_bytes, uses_data
 from ..threads import new_lock, state_without
 from ..urdf import BLOCKS, ROW_ORDER
-from ..validation import Workers, as_array, check_workers
+from ..validation import Workers, as_array, check_workers, is_plain
 from .compliance import beam_compliance
 from .link_ends import LinkEnds
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
@@ -71,7 +71,6 @@ from .workers import (
 if TYPE_CHECKING:
     from .beam import BeamModel
 
-_FLOAT64 = np.dtype(np.float64)
 
 __all__ = [
     "BLOCK_AT",
@@ -890,12 +889,9 @@ class SegmentedBeams:
         the same errors).
         """
         return (
-            type(theta) is np.ndarray
-            and theta.dtype is _FLOAT64
-            and theta.shape == self._theta_shape
-            and type(payload) is float
+            type(payload) is float
             and 0.0 <= payload < math.inf
-            and math.isfinite(sum(theta.tolist()))
+            and is_plain(theta, self._theta_shape)
         )
 
     def _gravity(self, gravity: list[float]) -> tuple[np.ndarray, pin.Motion]:
