@@ -182,16 +182,35 @@ class ConsistentMass:
             the node) of the point part of the link's mass at a link end minus that of
             the lumps on the node's body (node s − 1's in segment s, the last node's also
             in segment k) [kg, kg·m, kg·m²].
+        ids: The node frames as Python ints, in the order of ``frames.flat``.
+        rows: The node velocities that move (indices 0 to 5 in (origin, angular), each
+            node's own axes): all six, or for an arm whose nodes stay in their plane the
+            three in it, (0, 1, 5) (the others are exactly zero at every configuration:
+            :meth:`build`).
+        matrix: (m, c·(k + 1), c·(k + 1)) :attr:`elements` assembled per link on the
+            ``c = len(rows)`` moving velocities of its k + 1 nodes (node-major), the
+            matrix G of :meth:`correction` [kg, kg·m, kg·m²].
     """
 
     frames: np.ndarray
     elements: np.ndarray
+    ids: tuple[int, ...]
+    rows: np.ndarray
+    matrix: np.ndarray
 
     @classmethod
     def build(
         cls, beam: BeamModel, segmented: SegmentedBeams, section_inertia: np.ndarray
     ) -> ConsistentMass:
         """The consistent mass of ``segmented`` (with the rotary inertia ``section_inertia``).
+
+        The moving :attr:`rows`: the nodes' velocities in their own axes (Pinocchio's
+        ``LOCAL`` frame Jacobians) at a generic configuration (joint angles and virtual
+        coordinates drawn once, seeded); a row exactly zero for every node and every
+        coordinate there is one that the model's joints cannot move (an arm whose
+        joints all turn about the normal of its links' common plane, and whose virtual
+        joints are that plane's δx, δy and dφ: (0, 1, 5)), and is left out. Runs the
+        segmented model's engine (hold ``segmented.lock``).
 
         Args:
             beam: The beam model (sections, materials, ``timoshenko``, link weights).
@@ -242,16 +261,25 @@ class ConsistentMass:
                 nodes[n] += pin.Inertia(lump, at, rotary).matrix()
             elements[i, :, :6, :6] += nodes[:-1]
             elements[i, -1, 6:, 6:] += nodes[-1]
-        return cls(np.asarray(frames, dtype=int), elements)
+        ids = tuple(int(f) for f in np.ravel(frames))
+        rows = _moving_rows(segmented, ids)
+        c = rows.size
+        blocks = np.zeros((m, k + 1, 6, k + 1, 6))  # link, node, velocity, node, velocity
+        for s in range(k):
+            blocks[:, s : s + 2, :, s : s + 2, :] += elements[:, s].reshape(m, 2, 6, 2, 6)
+        matrix = blocks[:, :, rows][:, :, :, :, rows].reshape(m, c * (k + 1), c * (k + 1))
+        return cls(np.asarray(frames, dtype=int), elements, ids, rows, matrix)
 
-    def correction(self, jacobians: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+    def correction(self, jacobians: np.ndarray) -> np.ndarray:
         """Σ_s J_sᵀ·:attr:`elements`·J_s on the coordinates: what the elements add.
 
+        Computed as Σ_i J_iᵀ·G_i·J_i, G_i link i's :attr:`matrix`, J_i its nodes' rows
+        :attr:`rows` of ``jacobians``.
+
         Args:
-            jacobians: (m, k + 1, 6, d) Jacobians of the nodes' frames (velocity of the
-                origin, then angular velocity, in world axes: Pinocchio's
-                ``LOCAL_WORLD_ALIGNED``), columns on the d coordinates.
-            rotations: (m, k + 1, 3, 3) the nodes' orientations in the world.
+            jacobians: (m·(k + 1), 6, d) Jacobians of the nodes' frames in the order of
+                :attr:`ids` (velocity of the origin, then angular velocity, both in the
+                node's own axes: Pinocchio's ``LOCAL``), columns on the d coordinates.
 
         Returns:
             (d, d), symmetric [kg, kg·m, kg·m²]. Each node's velocities are taken in its
@@ -260,12 +288,25 @@ class ConsistentMass:
             the reference arm), which changes the element's kinetic energy by that
             fraction of the difference between its axial and transverse coupling.
         """
-        m, n1, _, d = jacobians.shape
-        J = np.swapaxes(rotations, -1, -2)[:, :, None] @ jacobians.reshape(m, n1, 2, 3, d)
-        J = J.reshape(m, n1, 6, d)
-        ends = np.concatenate([J[:, :-1], J[:, 1:]], axis=2)  # (m, k, 12, d)
-        out = ends.reshape(-1, d).T @ (self.elements @ ends).reshape(-1, d)
+        d = jacobians.shape[-1]
+        J = jacobians[:, self.rows].reshape(self.matrix.shape[0], -1, d)
+        out = J.reshape(-1, d).T @ (self.matrix @ J).reshape(-1, d)
         return 0.5 * (out + out.T)
+
+
+def _moving_rows(segmented: SegmentedBeams, ids: tuple[int, ...]) -> np.ndarray:
+    """The node velocities that the joints move (:meth:`ConsistentMass.build`), sorted."""
+    rng = np.random.default_rng(20)  # a generic configuration: no angle a multiple of π/2
+    theta = rng.uniform(0.3, 1.2, len(segmented.beam.arm.joint_names))
+    z = rng.uniform(0.01, 0.1, segmented.z_q.size)
+    engine = segmented.engine
+    if not ids:  # no flexible link
+        return np.arange(6)
+    engine.jacobians(segmented.configuration(theta, z))
+    moved = np.abs(engine.frame_jacobians(ids, pin.LOCAL)).max(axis=(0, 2)) > 0.0
+    planar = np.zeros(6, dtype=bool)
+    planar[[0, 1, 5]] = True
+    return np.arange(6) if (moved & ~planar).any() else np.flatnonzero(planar)
 
 
 def node_jacobians(
@@ -283,16 +324,16 @@ def node_jacobians(
             (:meth:`~.model.SegmentedDynamics.coordinate_rows`).
 
     Returns:
-        ``(J, placements)``: J (p, 6, d) the nodes' frame Jacobians (``LOCAL_WORLD_ALIGNED``,
-        velocity then angular velocity) on the d coordinates, placements (p, 4, 4) the
-        frames' homogeneous matrices in the world; p = m·(k + 1) nodes in the order of
-        ``segment_frames.flat``, or the tip frame alone for an arm without flexible links.
+        ``(J, placements)``: J (p, 6, d) the nodes' frame Jacobians (``LOCAL``: velocity
+        of the origin, then angular velocity, in the node's own axes) on the d
+        coordinates, placements (p, 4, 4) the frames' homogeneous matrices in the world;
+        p = m·(k + 1) nodes in the order of ``segment_frames.flat``, or the tip frame
+        alone for an arm without flexible links.
     """
     engine = dyn.engine
     engine.jacobians(q)
-    frames = dyn.segmented.segment_frames
-    ids = [int(f) for f in frames.flat] if frames.size else [dyn.tip_frame_id]
-    J = engine.frame_jacobians(ids, pin.LOCAL_WORLD_ALIGNED)[:, :, rows]
+    ids = dyn.consistent_mass.ids or (dyn.tip_frame_id,)
+    J = engine.frame_jacobians(ids, pin.LOCAL).take(rows, axis=2)
     return J, np.array([placement.homogeneous for placement in engine.frame_placements(ids)])
 
 
@@ -317,14 +358,8 @@ def consistent_inertia(
         (d, d) [kg, kg·m, kg·m²].
     """
     M = dyn.inertia(q, joints)
-    frames = dyn.segmented.segment_frames
-    if not frames.size:
+    if not dyn.consistent_mass.ids:
         return M
-    J, placements = (
-        nodes if nodes is not None else node_jacobians(dyn, q, dyn.coordinate_rows(joints))
-    )
-    d = J.shape[-1]
-    M += dyn.consistent_mass.correction(
-        J.reshape(*frames.shape, 6, d), placements[:, :3, :3].reshape(*frames.shape, 3, 3)
-    )
+    J = nodes[0] if nodes is not None else node_jacobians(dyn, q, dyn.coordinate_rows(joints))[0]
+    M += dyn.consistent_mass.correction(J)
     return M

@@ -142,13 +142,13 @@ def natural_modes(
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload, loads)
     # the centreline points' Jacobians and placements: the consistent mass, then the shapes
-    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d), (m·(k + 1), 4, 4)
+    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d) local, (m·(k + 1), 4, 4)
     M = consistent_inertia(dyn, eq.q, joints, (J, placements))
     K = dyn.tangent(eq.q, joints, eq.loads)
     nc = joints.size
     if nc:
         K[:nc, :nc] += np.diag(np.asarray(stiff)[joints])
-    w2, vectors = _eigen(K, M, count, eq, stiff)
+    w2, vectors = _eigen(K, M, count, eq)
     if w2[0] <= 0:
         raise SingularityError(
             f"the equilibrium at theta={eq.theta.tolist()} rad is unstable with joint "
@@ -160,7 +160,8 @@ def natural_modes(
     # centreline: positions and frame Jacobians at the equilibrium, all links at once
     R0 = dyn.base_inverse.rotation
     moved = (J.reshape(-1, d) @ vectors).reshape(len(J), 2, 3, count)  # (point, lin/ang, xyz, c)
-    moved = np.einsum("ij,pajc->capi", R0, moved)  # (c, lin/ang, point, xyz) in O0
+    axes = R0 @ placements[:, :3, :3]  # each point's axes in O0
+    moved = np.einsum("pij,pajc->capi", axes, moved)  # (c, lin/ang, point, xyz) in O0
     size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)
     length = dyn.length
     by_d = size[:, 0] > 1e-9 * length * size[:, 1]
@@ -229,13 +230,32 @@ def modes(
 
 
 def _eigen(
-    K: np.ndarray, M: np.ndarray, count: int, eq: Equilibrium, stiff: np.ndarray | None
+    K: np.ndarray, M: np.ndarray, count: int, eq: Equilibrium
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The ``count`` lowest ω² [1/s²] and vectors of K·φ = ω²·M·φ (see :func:`natural_modes`)."""
-    scale = float(np.abs(K).max()) or 1.0
-    if float(np.abs(K - K.T).max()) <= 1e-12 * scale:
+    """The ``count`` lowest ω² [1/s²] and vectors of K·φ = ω²·M·φ (see :func:`natural_modes`).
+
+    A symmetric K (every K without wrenches: :meth:`~.model.SegmentedDynamics.tangent`
+    makes it exactly so) goes to LAPACK's ``dsygvx`` as M·φ = μ·K·φ, the ``count``
+    largest μ = 1/ω². ``dsygvx`` finds each eigenvalue to an absolute error of about
+    ε·(its largest one) of the reduced problem: on M·φ = μ·K·φ that is ε·μ_max =
+    ε/ω²_min, the lowest modes to full precision, where K·φ = ω²·M·φ would give them
+    ε·ω²_max/ω²_min (1e-10 on the reference arm, whose thin sections' small rotary
+    inertia puts the highest mode 1e6 above the lowest). A K that is not positive
+    definite (an unstable equilibrium) is solved as K·φ = ω²·M·φ, for its lowest ω².
+    """
+    symmetric = not eq.loads
+    if not symmetric:
+        scale = float(np.abs(K).max()) or 1.0
+        symmetric = float(np.abs(K - K.T).max()) <= 1e-12 * scale
+        K = 0.5 * (K + K.T) if symmetric else K
+    if symmetric:
+        d = K.shape[0]
         # LAPACK's dsygvx directly (scipy.linalg.eigh's own checks cost as much as the solve)
-        w2, vectors, _, _, info = dsygvx(0.5 * (K + K.T), M, range="I", il=1, iu=count)
+        mu, vectors, _, _, info = dsygvx(M, K, range="I", il=d - count + 1, iu=d)
+        if info == 0:
+            return 1.0 / mu[count - 1 :: -1], vectors[:, count - 1 :: -1]
+        if info > d:  # K is not positive definite: its lowest ω² for the caller's message
+            w2, vectors, _, _, info = dsygvx(K, M, range="I", il=1, iu=count)
         if info != 0:
             raise SingularityError(
                 f"the generalised eigenproblem of the modes at theta={eq.theta.tolist()} rad "

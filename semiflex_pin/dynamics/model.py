@@ -196,7 +196,8 @@ class SegmentedDynamics:
             with seg.lock:
                 seg.set_section_inertia(self.section_inertia)
         self.segmented = seg
-        self.consistent_mass = ConsistentMass.build(beam, seg, self.section_inertia)
+        with seg.lock:  # runs its engine
+            self.consistent_mass = ConsistentMass.build(beam, seg, self.section_inertia)
         self.model = model = seg.model
         self.engine: Engine = seg.engine
         self.z_q, self.z_v = seg.z_q, seg.z_v
