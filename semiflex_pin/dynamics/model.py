@@ -227,7 +227,7 @@ class SegmentedDynamics:
                 K[range(nc), range(nc)] = np.asarray(seg.joint_stiffness)[self.compliant]
             K[nc:, nc:] = seg.springs(np.zeros(self.z_v.size))[1]
             self.linear_stiffness = K
-        self._upper: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self._index_cache: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         with seg.lock:
             M = self.inertia(seg.configuration(np.zeros(len(theta_joints))), self.compliant)
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
@@ -379,12 +379,7 @@ class SegmentedDynamics:
         Returns:
             (d, d) on the virtual joints, or (j + d, j + d) with ``joints``.
         """
-        key = tuple(int(j) for j in self.joint_indices(joints))
-        if key not in self._upper:
-            # (min, max) index pairs: CRBA fills the upper triangle of the whole matrix
-            r = self.coordinate_rows(key)
-            self._upper[key] = (np.minimum.outer(r, r), np.maximum.outer(r, r))
-        return np.asarray(self.engine.mass_matrix(q)[self._upper[key]])
+        return self.engine.mass_matrix(q).take(self._indices(joints)[1])
 
     def springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Spring force ∂U/∂z (d,) and stiffness ∂²U/∂z² (d, d): :meth:`SegmentedBeams.springs`."""
@@ -412,15 +407,32 @@ class SegmentedDynamics:
             (its symmetric part) without wrenches, as it is with them (a follower load or
             a spatial dead torque makes it unsymmetric).
         """
-        rows = self.coordinate_rows(joints)
+        rows, _, square = self._indices(joints)
         if loads:
             dg = self.segmented.static_torque(q, loads)[1]
         else:
             dg = self.engine.gravity_derivatives(q)[1]
-        K = np.array(dg[np.ix_(rows, rows)])
+        K = dg.take(square)
         n = rows.size - self.z_v.size
-        K[n:, n:] += self.springs(q[self.z_q])[1]
+        K[n:, n:] += self.segmented.springs(q[self.z_q])[1]
         return K if loads else 0.5 * (K + K.T)
+
+    def _indices(self, joints: ArrayLike | bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`coordinate_rows` r of ``joints`` and flat indices into (nv, nv) matrices.
+
+        Returns:
+            ``(r, upper, square)``: ``upper`` (d, d) the flat index of (min(r_a, r_b),
+            max(r_a, r_b)) (CRBA fills the upper triangle of the whole matrix),
+            ``square`` (d, d) that of (r_a, r_b). Kept per set of joints.
+        """
+        key = tuple(int(j) for j in self.joint_indices(joints))
+        found = self._index_cache.get(key)
+        if found is None:
+            r = self.coordinate_rows(key)
+            nv = self.model.nv
+            upper = np.minimum.outer(r, r) * nv + np.maximum.outer(r, r)
+            found = self._index_cache[key] = (r, upper, r[:, None] * nv + r[None, :])
+        return found
 
     def coordinate_rows(self, joints: ArrayLike = ()) -> np.ndarray:
         """Indices in ``v`` of the virtual joints, after those of ``joints`` (indices in θ)."""
