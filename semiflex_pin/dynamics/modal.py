@@ -157,29 +157,25 @@ def natural_modes(
         )
     frequencies = np.sqrt(w2) / (2 * math.pi)
     names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
-    # centreline: positions and frame Jacobians at the equilibrium, all links at once
-    R0 = dyn.base_inverse.rotation
-    moved = (J.reshape(-1, d) @ vectors).reshape(len(J), 2, 3, count)  # (point, lin/ang, xyz, c)
-    axes = R0 @ placements[:, :3, :3]  # each point's axes in O0
-    moved = np.einsum("pij,pajc->capi", axes, moved)  # (c, lin/ang, point, xyz) in O0
-    size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)
-    length = dyn.length
-    by_d = size[:, 0] > 1e-9 * length * size[:, 1]
-    scale = 1.0 / np.where(by_d, size[:, 0], size[:, 1])
-    flat = moved.reshape(count, 2, -1)
-    ref = np.where(by_d[:, None], flat[:, 0], flat[:, 1])
-    scale *= np.sign(ref[np.arange(count), np.argmax(np.abs(ref), axis=1)])
+    # the centreline points' displacements and rotations in O0, all links at once
+    p = len(J)
+    frames = dyn.base_inverse_matrix @ placements  # (p, 4, 4): the points' frames in O0
+    moved = frames[:, None, :3, :3] @ (J.reshape(-1, d) @ vectors).reshape(p, 2, 3, count)
+    moved = moved.transpose(3, 1, 0, 2)  # (c, lin/ang, point, xyz)
+    size = np.sqrt(np.einsum("capi,capi->cap", moved, moved).max(axis=2))  # (c, lin/ang)
+    each = np.arange(count)
+    part = np.where(size[:, 0] > 1e-9 * dyn.length * size[:, 1], 0, 1)  # by displacement
+    ref = moved[each, part].reshape(count, -1)
+    scale = np.sign(ref[each, np.abs(ref).argmax(axis=1)]) / size[each, part]
     vectors *= scale
-    moved *= scale[:, None, None, None]
-    frames = dyn.segmented.segment_frames
-    points = frames.shape[1] if frames.size else 1
-    at = R0 @ placements[:, :3, 3].T
-    centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
+    moved = moved * scale[:, None, None, None]
+    points = dyn.segmented.segment_frames.shape[1] if dyn.consistent_mass.ids else 1
+    centre = frames[:, :3, 3].reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):
-        part = slice(i * points, (i + 1) * points)
-        disp[link] = moved[:, 0, part]
-        rot[link] = moved[:, 1, part]
+        at = slice(i * points, (i + 1) * points)
+        disp[link] = moved[:, 0, at]
+        rot[link] = moved[:, 1, at]
         line[link] = centre[i]
     return Modes(
         frequencies=frequencies,

@@ -126,6 +126,7 @@ class SegmentedDynamics:
         length: The longest flexible link [m] (without flexible links: the tip's distance
             from the base at θ = 0), the length scale of the modes and the integrator.
         base_inverse: The world → O0 placement (O0 is fixed).
+        base_inverse_matrix: Its (4, 4) homogeneous matrix.
         linear_stiffness: The springs' constant stiffness on x (the compliant joints' k,
             then the segments') for planar arms (their springs are linear in x), None for
             spatial arms (use :meth:`spring_force`).
@@ -209,6 +210,7 @@ class SegmentedDynamics:
         self.continuous_compliant = [
             arm.joint_names[c] for c in self.compliant if model.joints[theta_joints[c]].nq == 2
         ]
+        self._index_cache: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.x_v = self.coordinate_rows(self.compliant)
         self.coordinates = tuple(arm.joint_names[c] for c in self.compliant) + tuple(
             model.names[int(j)] for j in seg.segment_joints.ravel()
@@ -218,6 +220,7 @@ class SegmentedDynamics:
             self.length = self._length()
         base_frame = model.frames[model.getFrameId(arm.base_frame)]
         self.base_inverse = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
+        self.base_inverse_matrix = self.base_inverse.homogeneous
         self._planar = arm.dofs == "planar"
         self.linear_stiffness = None
         if self._planar:  # planar springs are linear in x: their constant matrix
@@ -227,7 +230,6 @@ class SegmentedDynamics:
                 K[range(nc), range(nc)] = np.asarray(seg.joint_stiffness)[self.compliant]
             K[nc:, nc:] = seg.springs(np.zeros(self.z_v.size))[1]
             self.linear_stiffness = K
-        self._index_cache: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         with seg.lock:
             M = self.inertia(seg.configuration(np.zeros(len(theta_joints))), self.compliant)
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
@@ -428,16 +430,21 @@ class SegmentedDynamics:
         key = tuple(int(j) for j in self.joint_indices(joints))
         found = self._index_cache.get(key)
         if found is None:
-            r = self.coordinate_rows(key)
+            r = np.concatenate([self.theta_v[list(key)], self.z_v]).astype(int)
             nv = self.model.nv
             upper = np.minimum.outer(r, r) * nv + np.maximum.outer(r, r)
-            found = self._index_cache[key] = (r, upper, r[:, None] * nv + r[None, :])
+            found = (r, upper, r[:, None] * nv + r[None, :])
+            for array in found:
+                array.flags.writeable = False
+            self._index_cache[key] = found
         return found
 
     def coordinate_rows(self, joints: ArrayLike = ()) -> np.ndarray:
-        """Indices in ``v`` of the virtual joints, after those of ``joints`` (indices in θ)."""
-        picked = self.theta_v[self.joint_indices(joints)]
-        return np.concatenate([picked, self.z_v]).astype(int)
+        """Indices in ``v`` of the virtual joints, after those of ``joints`` (indices in θ).
+
+        Kept per set of joints, read-only.
+        """
+        return self._indices(joints)[0]
 
     def joint_indices(self, joints: ArrayLike | bool) -> np.ndarray:
         """Indices in θ of ``joints``: indices as given, True every joint, False none."""
