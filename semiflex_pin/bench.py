@@ -33,6 +33,7 @@ __all__ = [
     "figure_cells",
     "format_table",
     "main",
+    "modes_floor",
     "newton_floor",
     "run_bench",
     "to_json",
@@ -1046,6 +1047,132 @@ MODES_SEGMENTS, SIMULATION_SEGMENTS = 8, 4
 SIMULATED_TIME = 1.0
 
 
+def modes_floor(
+    arm_or_beam: object,
+    theta: NDArray[np.float64],
+    payload: float,
+    count: int = 3,
+    segments: int | None = None,
+) -> Callable[[], NDArray[np.float64]]:
+    """The floor of ``arm.modes``: the Pinocchio and LAPACK calls its frequencies need.
+
+    What :func:`~semiflex_pin.dynamics.modal.natural_modes` cannot do without, on the
+    dynamics' own model (:func:`~semiflex_pin.dynamics.dynamics_of`): the static
+    equilibrium by a minimal Newton loop (as :func:`newton_floor`: z written into q,
+    ``computeGeneralizedGravityDerivatives``, the springs' gradient and Hessian, LAPACK's
+    ``dposv``, the same stopping test), then at the equilibrium ``computeJointJacobians``
+    and ``getFrameJacobian`` (``LOCAL``) of each node, ``crba`` on the coordinates' rows
+    plus the consistent mass's two products (Jᵀ·(G·J),
+    :meth:`~semiflex_pin.dynamics.consistent.ConsistentMass.correction`),
+    ``computeGeneralizedGravityDerivatives`` and the springs' Hessian for the tangent,
+    and ``dsygvx``: the same frequencies, bit for bit. Payload and gravity are set on the
+    model once, here; the inputs are not checked; no shapes are made.
+
+    Args:
+        arm_or_beam: A FlexibleArm with a BeamModel attached, or the BeamModel; its
+            arm has flexible links and no compliant joint, its dynamics a Pinocchio
+            Data (a small model).
+        theta: Joint angles (n,) [rad].
+        payload: Payload mass [kg]; the public call must take the full load in one step.
+        count: Number of modes.
+        segments: Segments per flexible link (None: the beam model's).
+
+    Returns:
+        A function of no argument giving the ``count`` lowest frequencies [Hz].
+
+    Raises:
+        InvalidOptionError: Not a model of that kind, or the load needs steps.
+    """
+    import pinocchio as pin
+    from scipy.linalg.lapack import dposv, dsygvx
+
+    from .deflection.newton import MAX_ITERATIONS, STEP_TOLERANCE
+    from .dynamics import dynamics_of
+    from .exceptions import InvalidOptionError
+
+    dyn = dynamics_of(arm_or_beam, segments)
+    mass = dyn.consistent_mass
+    if dyn.data is None or dyn.compliant.size or not mass.ids:
+        raise InvalidOptionError(
+            "modes_floor needs flexible links, no compliant joint and dynamics with a "
+            f"Pinocchio Data, got {arm_or_beam!r}"
+        )
+    with dyn.lock:  # leaves the payload body and gravity set
+        eq = dyn.equilibrium(theta, payload)
+    if eq.load_steps != 1:
+        raise InvalidOptionError(
+            f"modes_floor needs a load taken in one step, got {eq.load_steps} load steps"
+        )
+    solver = dyn.segmented
+    model, data, springs = dyn.model, dyn.data, solver.springs
+    q0, z_q, z_v = solver.configuration(eq.theta), solver.z_q, solver.z_v
+    rows = dyn.coordinate_rows(())
+    nv, d = model.nv, rows.size
+    upper = np.minimum.outer(rows, rows) * nv + np.maximum.outer(rows, rows)
+    square = rows[:, None] * nv + rows[None, :]
+    ids, moving, G = mass.ids, mass.rows, mass.matrix
+    local, links = pin.LOCAL, G.shape[0]
+
+    def run() -> NDArray[np.float64]:
+        q = q0.copy()
+        z = np.zeros(z_v.size)
+        for _ in range(MAX_ITERATIONS):
+            q[z_q] = z
+            dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
+            force, stiffness = springs(z)
+            _, step, info = dposv(stiffness + dg.take(z_v, 0).take(z_v, 1), force + data.g[z_v])
+            z = z - step
+            if np.abs(step).max() <= STEP_TOLERANCE * np.abs(z).max():
+                break
+        else:
+            raise InvalidOptionError("modes_floor: no convergence")  # the public call converged
+        q[z_q] = z
+        pin.computeJointJacobians(model, data, q)
+        J = np.array([pin.getFrameJacobian(model, data, f, local) for f in ids]).take(rows, axis=2)
+        J = J[:, moving].reshape(links, -1, d)
+        M = pin.crba(model, data, q).take(upper)
+        C = J.reshape(-1, d).T @ (G @ J).reshape(-1, d)
+        M += 0.5 * (C + C.T)
+        K = pin.computeGeneralizedGravityDerivatives(model, data, q).take(square)
+        K += springs(z)[1]
+        mu = dsygvx(M, 0.5 * (K + K.T), range="I", il=d - count + 1, iu=d)[0]
+        return np.sqrt(1.0 / mu[count - 1 :: -1]) / (2 * math.pi)
+
+    return run
+
+
+def _modes_floor_figure(repeats: int) -> Figure:
+    """``arm.modes`` on the reference arm against its floor (:func:`modes_floor`).
+
+    Timed in alternation (thread time, the median of many rounds), as the nonlinear
+    call's floor; the figure is judged on the glue share, 1 − floor / public.
+    """
+    from .arm import load_reference_arm
+
+    arm = load_reference_arm()
+    theta, payload = np.radians([20.0, 30.0]), 3.0
+    floor = modes_floor(arm, theta, payload, 3, MODES_SEGMENTS)
+
+    def public() -> object:
+        return arm.modes(theta, payload=payload, count=3, segments=MODES_SEGMENTS)
+
+    t_public, t_floor = _alternated(public, floor, max(repeats, 5))
+    return _figure(
+        f"modes glue, reference arm, k = {MODES_SEGMENTS}",
+        t_public * 1e3,
+        "ms",
+        "glue share, 1 - floor / public",
+        1.0 - t_floor / t_public,
+        "<=",
+        0.25,
+        f"arm.modes {t_public * 1e3:.3f} ms, its floor {t_floor * 1e3:.3f} ms (the same "
+        "Pinocchio and LAPACK calls: a minimal Newton loop, computeJointJacobians and "
+        "getFrameJacobian per node, crba, the consistent mass's two products, the "
+        "tangent's gravity derivatives, dsygvx; the same frequency bits, no shapes, no "
+        "input checks); thread time, alternated",
+    )
+
+
 def ring_frequency(time: NDArray[np.float64], signal: NDArray[np.float64]) -> float:
     """Mean frequency [Hz] of a signal from its upward zero crossings (linear interpolation)."""
     i = np.nonzero((signal[:-1] < 0) & (signal[1:] >= 0))[0]
@@ -1079,6 +1206,7 @@ def _dynamics_figures(repeats: int) -> list[Figure]:
             "stiffness, the eigenproblem and the shapes; model built once",
         )
     ]
+    figures.append(_modes_floor_figure(repeats))
     dyn = dynamics_of(arm, SIMULATION_SEGMENTS)
     first = natural_modes(dyn, theta, payload, count=1)
     f1 = float(first.frequencies[0])

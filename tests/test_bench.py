@@ -39,6 +39,7 @@ NAMES = (
     "nonlinear call beam(theta, payload), reference arm, k = 8",
     "nonlinear call beam(theta, payload), ur5, k = 4",
     "modes, reference arm, k = 8",
+    "modes glue, reference arm, k = 8",
     "simulation, reference arm, k = 4, speed-up over real time",
     "modes, reference arm, Euler-Bernoulli, k = 8, largest error of f1..f3",
     "modes, reference arm, Timoshenko, k = 8, largest error of f1..f3",
@@ -54,7 +55,7 @@ NAMES = (
 TARGETS = (
     *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2", "<= 100", "<= 1"),
     *("<= 2", "<= 1.1", "<= 2.2", "<= 2.2", "<= 0.5", "<= 200", "<= 0.5", "<= 200", "<= 300"),
-    *("<= 0.3", "<= 5", ">= 1.7", "<= 1.2", "<= 1.2", "<= 1", ">= 50"),
+    *("<= 0.3", "<= 5", ">= 1.7", "<= 1.2", "<= 1.2", "<= 1", "<= 0.25", ">= 50"),
     *("<= 0.05", "<= 0.05", "<= 1", "<= 1", "<= 1", "<= 0.05"),
     *("<= 1", "<= 10", "<= 2000"),
     "(information)",
@@ -223,3 +224,42 @@ def test_the_floor_refuses_a_linear_model(arm):
     beam = arm.deflection_model
     with pytest.raises(sf.InvalidOptionError, match="^newton_floor needs a nonlinear BeamModel"):
         bench.newton_floor(beam, np.zeros(2), 1.0)
+
+
+@pytest.mark.filterwarnings("ignore::semiflex_pin.DynamicsWarning")  # ur5's URDF inertia
+def test_the_floor_of_the_modes_gives_their_frequency_bits():
+    """bench.modes_floor: the bare Pinocchio and LAPACK calls give the public frequencies."""
+    from semiflex_pin.paper.rig import ReferenceRig
+
+    arm = sf.load_reference_arm()
+    shear = sf.load_reference_arm()
+    shear.set_deflection_model(ReferenceRig.from_json().beam_model(shear, timoshenko=True))
+    ur5 = bench.bench_ur5()
+    cases = [(arm, np.radians([20.0, 30.0]), 3.0, 8), (arm, np.radians([-70.0, 100.0]), 0.0, 4)]
+    cases += [(shear, np.radians([20.0, 30.0]), 3.0, 8)]
+    cases += [(ur5, np.array(bench.UR5_THETA), bench.UR5_PAYLOAD, 4)]
+    for on, theta, payload, k in cases:
+        floor = bench.modes_floor(on, theta, payload, 3, k)
+        found = floor()
+        public = on.modes(theta, payload=payload, count=3, segments=k).frequencies
+        assert found.tobytes() == public.tobytes()
+        assert floor().tobytes() == found.tobytes()  # after the public call, the same
+
+
+def test_the_floor_of_the_modes_refuses_compliant_joints():
+    arm = sf.load_reference_arm()
+    beam = sf.BeamModel(
+        arm,
+        arm.deflection_model.sections,
+        arm.deflection_model.materials,
+        joint_stiffness=1e3,
+    )
+    with pytest.raises(sf.InvalidOptionError, match="^modes_floor needs flexible links, no comp"):
+        bench.modes_floor(beam, np.zeros(2), 1.0)
+
+
+def test_the_modes_glue_figure_says_what_was_timed(bench_result):
+    figures = {f["name"]: f for f in bench_result["figures"]}
+    glue = figures["modes glue, reference arm, k = 8"]
+    assert glue["unit"] == "ms" and glue["judged"] == "glue share, 1 - floor / public"
+    assert glue["note"].startswith("arm.modes ") and "the same frequency bits" in glue["note"]
