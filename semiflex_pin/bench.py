@@ -1061,7 +1061,8 @@ def modes_floor(
     equilibrium by a minimal Newton loop (as :func:`newton_floor`: z written into q,
     ``computeGeneralizedGravityDerivatives``, the springs' gradient and Hessian, LAPACK's
     ``dposv``, the same stopping test), then at the equilibrium ``computeJointJacobians``
-    and ``getFrameJacobian`` (``LOCAL``) of each node, ``crba`` on the coordinates' rows
+    and ``getFrameJacobian`` (``LOCAL``) and ``updateFramePlacement`` of each node (the
+    shapes' axes, unused here), ``crba`` on the coordinates' rows
     plus the consistent mass's two products (Jᵀ·(G·J),
     :meth:`~semiflex_pin.dynamics.consistent.ConsistentMass.correction`),
     ``computeGeneralizedGravityDerivatives`` and the springs' Hessian for the tangent,
@@ -1130,6 +1131,8 @@ def modes_floor(
         pin.computeJointJacobians(model, data, q)
         J = np.array([pin.getFrameJacobian(model, data, f, local) for f in ids]).take(rows, axis=2)
         J = J[:, moving].reshape(links, -1, d)
+        for f in ids:  # the nodes' placements (the shapes' axes and centreline)
+            pin.updateFramePlacement(model, data, f)
         M = pin.crba(model, data, q).take(upper)
         C = J.reshape(-1, d).T @ (G @ J).reshape(-1, d)
         M += 0.5 * (C + C.T)
@@ -1166,8 +1169,9 @@ def _modes_floor_figure(repeats: int) -> Figure:
         "<=",
         0.25,
         f"arm.modes {t_public * 1e3:.3f} ms, its floor {t_floor * 1e3:.3f} ms (the same "
-        "Pinocchio and LAPACK calls: a minimal Newton loop, computeJointJacobians and "
-        "getFrameJacobian per node, crba, the consistent mass's two products, the "
+        "Pinocchio and LAPACK calls: a minimal Newton loop, computeJointJacobians, "
+        "getFrameJacobian and updateFramePlacement per node, crba, the consistent mass's "
+        "two products, the "
         "tangent's gravity derivatives, dsygvx; the same frequency bits, no shapes, no "
         "input checks); thread time, alternated",
     )

@@ -160,22 +160,23 @@ def natural_modes(
     # the centreline points' displacements and rotations in O0, all links at once
     p = len(J)
     frames = dyn.base_inverse_matrix @ placements  # (p, 4, 4): the points' frames in O0
-    moved = frames[:, None, :3, :3] @ (J.reshape(-1, d) @ vectors).reshape(p, 2, 3, count)
-    moved = moved.transpose(3, 1, 0, 2)  # (c, lin/ang, point, xyz)
-    size = np.sqrt(np.einsum("capi,capi->cap", moved, moved).max(axis=2))  # (c, lin/ang)
-    each = np.arange(count)
-    part = np.where(size[:, 0] > 1e-9 * dyn.length * size[:, 1], 0, 1)  # by displacement
-    ref = moved[each, part].reshape(count, -1)
+    moved = (vectors.T @ J.reshape(-1, d).T).reshape(count, p, 2, 3)  # in the points' axes
+    moved = moved @ frames[:, :3, :3].swapaxes(1, 2)  # (c, point, lin/ang, xyz) in O0
+    size = np.sqrt(np.einsum("cpai,cpai->cap", moved, moved).max(axis=2))  # (c, lin/ang)
+    tol = 1e-9 * dyn.length  # by the displacement, or the rotation where it has none
+    part = [0 if a > tol * b else 1 for a, b in size.tolist()]
+    each = range(count)
+    ref = moved[each, :, part].reshape(count, -1)
     scale = np.sign(ref[each, np.abs(ref).argmax(axis=1)]) / size[each, part]
     vectors *= scale
-    moved = moved * scale[:, None, None, None]
+    moved *= scale[:, None, None, None]
     points = dyn.segmented.segment_frames.shape[1] if dyn.consistent_mass.ids else 1
     centre = frames[:, :3, 3].reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):
         at = slice(i * points, (i + 1) * points)
-        disp[link] = moved[:, 0, at]
-        rot[link] = moved[:, 1, at]
+        disp[link] = moved[:, at, 0]
+        rot[link] = moved[:, at, 1]
         line[link] = centre[i]
     return Modes(
         frequencies=frequencies,
