@@ -296,12 +296,12 @@ class ConsistentMass:
 
 def _moving_rows(segmented: SegmentedBeams, ids: tuple[int, ...]) -> np.ndarray:
     """The node velocities that the joints move (:meth:`ConsistentMass.build`), sorted."""
+    if not ids:  # no flexible link
+        return np.arange(6)
     rng = np.random.default_rng(20)  # a generic configuration: no angle a multiple of π/2
     theta = rng.uniform(0.3, 1.2, len(segmented.beam.arm.joint_names))
     z = rng.uniform(0.01, 0.1, segmented.z_q.size)
     engine = segmented.engine
-    if not ids:  # no flexible link
-        return np.arange(6)
     engine.jacobians(segmented.configuration(theta, z))
     moved = np.abs(engine.frame_jacobians(ids, pin.LOCAL)).max(axis=(0, 2)) > 0.0
     planar = np.zeros(6, dtype=bool)
