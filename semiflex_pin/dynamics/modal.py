@@ -112,9 +112,8 @@ def natural_modes(
         SingularityError: The equilibrium is unstable (with joint springs, or under the
             wrenches).
     """
-    n = len(dyn.theta_v)
-    if joint_stiffness is None:
-        stiff = dyn.joint_stiffness
+    if joint_stiffness is None:  # the beam model's: its compliant joints are coordinates
+        stiff, joints = dyn.joint_stiffness, dyn.compliant
     else:
         if dyn.joint_stiffness is not None:
             raise InvalidOptionError(
@@ -130,8 +129,8 @@ def natural_modes(
             DeprecationWarning,
             stacklevel=outside_stacklevel(),
         )
-        stiff = _joint_stiffness(joint_stiffness, n)
-    joints = np.zeros(0, dtype=int) if stiff is None else np.flatnonzero(np.isfinite(stiff))
+        stiff = _joint_stiffness(joint_stiffness, len(dyn.theta_v))
+        joints = np.arange(stiff.size)
     rows = dyn.coordinate_rows(joints)
     d = rows.size
     if (
@@ -186,7 +185,7 @@ def natural_modes(
         coordinates=names + dyn.coordinates[dyn.compliant.size :],
         centreline=line,
         equilibrium=eq,
-        joints=joints,
+        joints=joints.copy(),  # not the model's own array
     )
 
 
