@@ -112,9 +112,8 @@ def natural_modes(
         SingularityError: The equilibrium is unstable (with joint springs, or under the
             wrenches).
     """
-    n = len(dyn.theta_v)
-    if joint_stiffness is None:
-        stiff = dyn.joint_stiffness
+    if joint_stiffness is None:  # the beam model's: its compliant joints are coordinates
+        stiff, joints = dyn.joint_stiffness, dyn.compliant
     else:
         if dyn.joint_stiffness is not None:
             raise InvalidOptionError(
@@ -130,8 +129,8 @@ def natural_modes(
             DeprecationWarning,
             stacklevel=outside_stacklevel(),
         )
-        stiff = _joint_stiffness(joint_stiffness, n)
-    joints = np.zeros(0, dtype=int) if stiff is None else np.flatnonzero(np.isfinite(stiff))
+        stiff = _joint_stiffness(joint_stiffness, len(dyn.theta_v))
+        joints = np.arange(stiff.size)
     rows = dyn.coordinate_rows(joints)
     d = rows.size
     if (
@@ -142,13 +141,13 @@ def natural_modes(
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload, loads)
     # the centreline points' Jacobians and placements: the consistent mass, then the shapes
-    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d), (m·(k + 1), 4, 4)
+    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d) local, (m·(k + 1), 4, 4)
     M = consistent_inertia(dyn, eq.q, joints, (J, placements))
     K = dyn.tangent(eq.q, joints, eq.loads)
     nc = joints.size
     if nc:
         K[:nc, :nc] += np.diag(np.asarray(stiff)[joints])
-    w2, vectors = _eigen(K, M, count, eq, stiff)
+    w2, vectors = _eigen(K, M, count, eq)
     if w2[0] <= 0:
         raise SingularityError(
             f"the equilibrium at theta={eq.theta.tolist()} rad is unstable with joint "
@@ -157,28 +156,26 @@ def natural_modes(
         )
     frequencies = np.sqrt(w2) / (2 * math.pi)
     names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
-    # centreline: positions and frame Jacobians at the equilibrium, all links at once
-    R0 = dyn.base_inverse.rotation
-    moved = (J.reshape(-1, d) @ vectors).reshape(len(J), 2, 3, count)  # (point, lin/ang, xyz, c)
-    moved = np.einsum("ij,pajc->capi", R0, moved)  # (c, lin/ang, point, xyz) in O0
-    size = np.linalg.norm(moved, axis=3).max(axis=2)  # (c, lin/ang)
-    length = dyn.length
-    by_d = size[:, 0] > 1e-9 * length * size[:, 1]
-    scale = 1.0 / np.where(by_d, size[:, 0], size[:, 1])
-    flat = moved.reshape(count, 2, -1)
-    ref = np.where(by_d[:, None], flat[:, 0], flat[:, 1])
-    scale *= np.sign(ref[np.arange(count), np.argmax(np.abs(ref), axis=1)])
+    # the centreline points' displacements and rotations in O0, all links at once
+    p = len(J)
+    frames = dyn.base_inverse_matrix @ placements  # (p, 4, 4): the points' frames in O0
+    moved = (vectors.T @ J.reshape(-1, d).T).reshape(count, p, 2, 3)  # in the points' axes
+    moved = moved @ frames[:, :3, :3].swapaxes(1, 2)  # (c, point, lin/ang, xyz) in O0
+    size = np.sqrt(np.einsum("cpai,cpai->cap", moved, moved).max(axis=2))  # (c, lin/ang)
+    tol = 1e-9 * dyn.length  # by the displacement, or the rotation where it has none
+    part = [0 if a > tol * b else 1 for a, b in size.tolist()]
+    each = range(count)
+    ref = moved[each, :, part].reshape(count, -1)
+    scale = np.sign(ref[each, np.abs(ref).argmax(axis=1)]) / size[each, part]
     vectors *= scale
     moved *= scale[:, None, None, None]
-    frames = dyn.segmented.segment_frames
-    points = frames.shape[1] if frames.size else 1
-    at = R0 @ placements[:, :3, 3].T
-    centre = (at + dyn.base_inverse.translation[:, None]).T.reshape(-1, points, 3)
+    points = dyn.segmented.segment_frames.shape[1] if dyn.consistent_mass.ids else 1
+    centre = frames[:, :3, 3].reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
     for i, link in enumerate(dyn.arm.flexible_links):
-        part = slice(i * points, (i + 1) * points)
-        disp[link] = moved[:, 0, part]
-        rot[link] = moved[:, 1, part]
+        at = slice(i * points, (i + 1) * points)
+        disp[link] = moved[:, at, 0]
+        rot[link] = moved[:, at, 1]
         line[link] = centre[i]
     return Modes(
         frequencies=frequencies,
@@ -188,7 +185,7 @@ def natural_modes(
         coordinates=names + dyn.coordinates[dyn.compliant.size :],
         centreline=line,
         equilibrium=eq,
-        joints=joints,
+        joints=joints.copy(),  # not the model's own array
     )
 
 
@@ -229,13 +226,32 @@ def modes(
 
 
 def _eigen(
-    K: np.ndarray, M: np.ndarray, count: int, eq: Equilibrium, stiff: np.ndarray | None
+    K: np.ndarray, M: np.ndarray, count: int, eq: Equilibrium
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The ``count`` lowest ω² [1/s²] and vectors of K·φ = ω²·M·φ (see :func:`natural_modes`)."""
-    scale = float(np.abs(K).max()) or 1.0
-    if float(np.abs(K - K.T).max()) <= 1e-12 * scale:
+    """The ``count`` lowest ω² [1/s²] and vectors of K·φ = ω²·M·φ (see :func:`natural_modes`).
+
+    A symmetric K (every K without wrenches: :meth:`~.model.SegmentedDynamics.tangent`
+    makes it exactly so) goes to LAPACK's ``dsygvx`` as M·φ = μ·K·φ, the ``count``
+    largest μ = 1/ω². ``dsygvx`` finds each eigenvalue to an absolute error of about
+    ε·(its largest one) of the reduced problem: on M·φ = μ·K·φ that is ε·μ_max =
+    ε/ω²_min, the lowest modes to full precision, where K·φ = ω²·M·φ would give them
+    ε·ω²_max/ω²_min (1e-10 on the reference arm, whose thin sections' small rotary
+    inertia puts the highest mode 1e6 above the lowest). A K that is not positive
+    definite (an unstable equilibrium) is solved as K·φ = ω²·M·φ, for its lowest ω².
+    """
+    symmetric = not eq.loads
+    if not symmetric:
+        scale = float(np.abs(K).max()) or 1.0
+        symmetric = float(np.abs(K - K.T).max()) <= 1e-12 * scale
+        K = 0.5 * (K + K.T) if symmetric else K
+    if symmetric:
+        d = K.shape[0]
         # LAPACK's dsygvx directly (scipy.linalg.eigh's own checks cost as much as the solve)
-        w2, vectors, _, _, info = dsygvx(0.5 * (K + K.T), M, range="I", il=1, iu=count)
+        mu, vectors, _, _, info = dsygvx(M, K, range="I", il=d - count + 1, iu=d)
+        if info == 0:
+            return 1.0 / mu[count - 1 :: -1], vectors[:, count - 1 :: -1]
+        if info > d:  # K is not positive definite: its lowest ω² for the caller's message
+            w2, vectors, _, _, info = dsygvx(K, M, range="I", il=1, iu=count)
         if info != 0:
             raise SingularityError(
                 f"the generalised eigenproblem of the modes at theta={eq.theta.tolist()} rad "

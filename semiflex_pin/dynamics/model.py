@@ -126,6 +126,7 @@ class SegmentedDynamics:
         length: The longest flexible link [m] (without flexible links: the tip's distance
             from the base at θ = 0), the length scale of the modes and the integrator.
         base_inverse: The world → O0 placement (O0 is fixed).
+        base_inverse_matrix: Its (4, 4) homogeneous matrix.
         linear_stiffness: The springs' constant stiffness on x (the compliant joints' k,
             then the segments') for planar arms (their springs are linear in x), None for
             spatial arms (use :meth:`spring_force`).
@@ -196,7 +197,8 @@ class SegmentedDynamics:
             with seg.lock:
                 seg.set_section_inertia(self.section_inertia)
         self.segmented = seg
-        self.consistent_mass = ConsistentMass.build(beam, seg, self.section_inertia)
+        with seg.lock:  # runs its engine
+            self.consistent_mass = ConsistentMass.build(beam, seg, self.section_inertia)
         self.model = model = seg.model
         self.engine: Engine = seg.engine
         self.z_q, self.z_v = seg.z_q, seg.z_v
@@ -208,6 +210,7 @@ class SegmentedDynamics:
         self.continuous_compliant = [
             arm.joint_names[c] for c in self.compliant if model.joints[theta_joints[c]].nq == 2
         ]
+        self._index_cache: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.x_v = self.coordinate_rows(self.compliant)
         self.coordinates = tuple(arm.joint_names[c] for c in self.compliant) + tuple(
             model.names[int(j)] for j in seg.segment_joints.ravel()
@@ -217,6 +220,7 @@ class SegmentedDynamics:
             self.length = self._length()
         base_frame = model.frames[model.getFrameId(arm.base_frame)]
         self.base_inverse = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
+        self.base_inverse_matrix = self.base_inverse.homogeneous
         self._planar = arm.dofs == "planar"
         self.linear_stiffness = None
         if self._planar:  # planar springs are linear in x: their constant matrix
@@ -226,7 +230,6 @@ class SegmentedDynamics:
                 K[range(nc), range(nc)] = np.asarray(seg.joint_stiffness)[self.compliant]
             K[nc:, nc:] = seg.springs(np.zeros(self.z_v.size))[1]
             self.linear_stiffness = K
-        self._upper: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
         with seg.lock:
             M = self.inertia(seg.configuration(np.zeros(len(theta_joints))), self.compliant)
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
@@ -378,12 +381,7 @@ class SegmentedDynamics:
         Returns:
             (d, d) on the virtual joints, or (j + d, j + d) with ``joints``.
         """
-        key = tuple(int(j) for j in self.joint_indices(joints))
-        if key not in self._upper:
-            # (min, max) index pairs: CRBA fills the upper triangle of the whole matrix
-            r = self.coordinate_rows(key)
-            self._upper[key] = (np.minimum.outer(r, r), np.maximum.outer(r, r))
-        return np.asarray(self.engine.mass_matrix(q)[self._upper[key]])
+        return self.engine.mass_matrix(q).take(self._indices(joints)[1])
 
     def springs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Spring force ∂U/∂z (d,) and stiffness ∂²U/∂z² (d, d): :meth:`SegmentedBeams.springs`."""
@@ -411,20 +409,42 @@ class SegmentedDynamics:
             (its symmetric part) without wrenches, as it is with them (a follower load or
             a spatial dead torque makes it unsymmetric).
         """
-        rows = self.coordinate_rows(joints)
+        rows, _, square = self._indices(joints)
         if loads:
             dg = self.segmented.static_torque(q, loads)[1]
         else:
             dg = self.engine.gravity_derivatives(q)[1]
-        K = np.array(dg[np.ix_(rows, rows)])
+        K = dg.take(square)
         n = rows.size - self.z_v.size
-        K[n:, n:] += self.springs(q[self.z_q])[1]
+        K[n:, n:] += self.segmented.springs(q[self.z_q])[1]
         return K if loads else 0.5 * (K + K.T)
 
+    def _indices(self, joints: ArrayLike | bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`coordinate_rows` r of ``joints`` and flat indices into (nv, nv) matrices.
+
+        Returns:
+            ``(r, upper, square)``: ``upper`` (d, d) the flat index of (min(r_a, r_b),
+            max(r_a, r_b)) (CRBA fills the upper triangle of the whole matrix),
+            ``square`` (d, d) that of (r_a, r_b). Kept per set of joints.
+        """
+        key = tuple(int(j) for j in self.joint_indices(joints))
+        found = self._index_cache.get(key)
+        if found is None:
+            r = np.concatenate([self.theta_v[list(key)], self.z_v]).astype(int)
+            nv = self.model.nv
+            upper = np.minimum.outer(r, r) * nv + np.maximum.outer(r, r)
+            found = (r, upper, r[:, None] * nv + r[None, :])
+            for array in found:
+                array.flags.writeable = False
+            self._index_cache[key] = found
+        return found
+
     def coordinate_rows(self, joints: ArrayLike = ()) -> np.ndarray:
-        """Indices in ``v`` of the virtual joints, after those of ``joints`` (indices in θ)."""
-        picked = self.theta_v[self.joint_indices(joints)]
-        return np.concatenate([picked, self.z_v]).astype(int)
+        """Indices in ``v`` of the virtual joints, after those of ``joints`` (indices in θ).
+
+        Kept per set of joints, read-only.
+        """
+        return self._indices(joints)[0]
 
     def joint_indices(self, joints: ArrayLike | bool) -> np.ndarray:
         """Indices in θ of ``joints``: indices as given, True every joint, False none."""
