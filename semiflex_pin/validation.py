@@ -104,13 +104,11 @@ def is_plain(value: object, shape: tuple[int, ...]) -> TypeGuard[NDArray[np.floa
         value: Anything.
         shape: Expected shape.
     """
-    return (
-        type(value) is _NDARRAY
-        and value.dtype is _FLOAT64
-        and value.shape == shape
-        and value.size <= _SMALL
-        and math.isfinite(sum(value.ravel().tolist()))
-    )
+    if type(value) is not _NDARRAY or value.dtype is not _FLOAT64 or value.shape != shape:
+        return False
+    if len(shape) == 1:
+        return shape[0] <= _SMALL and math.isfinite(sum(value.tolist()))
+    return value.size <= _SMALL and math.isfinite(sum(value.ravel().tolist()))
 
 
 def as_array(

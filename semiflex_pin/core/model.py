@@ -638,9 +638,11 @@ class ArmModel:
             ShapeError: Not numeric, or not of shape (n,).
             NonFiniteError: A NaN or inf.
         """
-        n = len(self.joint_names)
+        shape = self._shapes[0]
+        if is_plain(theta, shape):  # what as_array returns, one call sooner (the hot path)
+            return theta
         return as_array(
-            theta, (n,), "theta", lambda: f" [rad], one per joint of {self.joint_names}"
+            theta, shape, "theta", lambda: f" [rad], one per joint of {self.joint_names}"
         )
 
     def check_joint_deflection(self, joint_deflection: ArrayLike) -> NDArray[np.float64]:

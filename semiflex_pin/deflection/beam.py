@@ -365,14 +365,6 @@ class BeamModel(DeflectionModel):
         """
         return None if self._joint_stiffness is None else self._joint_stiffness.copy()
 
-    def _gravity(self, payload: object) -> list[float]:
-        """Gravity of ``arm.model`` in the world frame [m/s²], read (and checked) at each call.
-
-        Args:
-            payload: The call's payload mass(es) [kg] (see :func:`~semiflex_pin.core.arm_gravity`).
-        """
-        return arm_gravity(self.arm, payload)
-
     def _loads(
         self, payload: object, loads: object, count: int | None
     ) -> tuple[float | np.ndarray, Signature, list[float | np.ndarray]]:
@@ -423,7 +415,7 @@ class BeamModel(DeflectionModel):
         (compliant joints) the joint deflections; ``body`` and ``loads`` are the payload
         body and the wrenches behind ``X``, for :meth:`_check_range`.
         """
-        args = (theta.tolist(), payload, *self._gravity(payload), math.sin, math.cos)
+        args = (theta.tolist(), payload, *arm_gravity(self.arm, payload), math.sin, math.cos)
         values = function(*args) if X is None else function(*args, X)
         ranges = values[self._size : self._at_joints]
         if warn and ranges and max(ranges) > self._range_floor:
@@ -461,7 +453,7 @@ class BeamModel(DeflectionModel):
         flat = out.reshape(count, int(np.prod(out.shape[1:])))
         width = flat.shape[1]
         needed = max(start_at + width, self._at_jacobian)  # these, and rows, terms and Δθ
-        gravity = self._gravity(payloads)
+        gravity = arm_gravity(self.arm, payloads)
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
             rows = np.ascontiguousarray(thetas[start:stop].T)
@@ -602,7 +594,7 @@ class BeamModel(DeflectionModel):
         theta_arr = self.arm.check_theta(theta)
         mass, signature, X = self._loads(payload, loads, None)
         function = self.statics.program(signature).wrenches
-        args = (theta_arr.tolist(), float(mass), *self._gravity(mass), math.sin, math.cos)
+        args = (theta_arr.tolist(), float(mass), *arm_gravity(self.arm, mass), math.sin, math.cos)
         values = function(*args) if signature == PLAIN else function(*args, X)
         return np.array(values).reshape(-1, 6)
 
