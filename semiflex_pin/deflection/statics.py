@@ -426,6 +426,471 @@ class Program:
         self._statics = None  # a restored program is complete: nothing left to record
 
 
+@dataclass(frozen=True)
+class _Setup:
+    """What every program of a :class:`Statics` is recorded from (its arguments, as copies).
+
+    Attributes:
+        model: The arm's Pinocchio model (extended, with its virtual joints).
+        layout: Its layout.
+        first_virtual: First virtual joint of each flexible link.
+        compliance: (m, 6, 6) tip compliance of each link in O_i^I.
+        self_weight: (m, 6, 3) map from gravity in O_i^I to the (δ, r) by the link's weight.
+        range_maps: (m, r, c) map from a link's first c deflection rows to its range term.
+        rows: The rows of the 6-vector (δ, r) that a deflection array keeps.
+        joint_compliance: (n,) compliance of each θ's joint; None: rigid joints.
+        beam_points: The frames on a flexible link before its O_i^I, by frame id.
+        branch_points: The moving joints off a flexible link before its O_i^I, by joint id.
+        placed: The placements of ``model`` at ``layout.neutral``.
+    """
+
+    model: pin.Model
+    layout: ArmLayout
+    first_virtual: tuple[int, ...]
+    compliance: NDArray[np.float64]
+    self_weight: NDArray[np.float64]
+    range_maps: NDArray[np.float64]
+    rows: NDArray[np.intp]
+    joint_compliance: NDArray[np.float64] | None
+    beam_points: dict[int, BeamPoint]
+    branch_points: dict[int, BeamPoint]
+    placed: Placements
+
+
+def _accumulate(
+    acc: _Sym, coefficients: Sequence[float] | NDArray[np.float64], values: Sequence[_Sym]
+) -> _Sym:
+    """``acc`` plus the sum of coefficient·value over the nonzero coefficients, in order."""
+    for c, x in zip(coefficients, values):
+        if c != 0.0:
+            acc = acc + float(c) * x
+    return acc
+
+
+def _motion(code: _Code, q: _Sym, revolute: bool) -> tuple[_Sym, _Sym]:
+    """A joint's motion for its coordinate q: (sin q, cos q), or (q, q) when it slides."""
+    if not revolute:
+        return q, q
+    sv, cv = code.call("sin", q.v), code.call("cos", q.v)
+    s = _Sym(code, sv, _nonzero((k, code.mul(cv, x)) for k, x in q.d))
+    c = _Sym(code, cv, _nonzero((k, code.neg(code.mul(sv, x))) for k, x in q.d))
+    return s, c
+
+
+@dataclass(frozen=True)
+class _Frames:
+    """The frames of a recording: the joints that move with θ and their motion.
+
+    Attributes:
+        code: The code being recorded.
+        model: The arm's model.
+        placed: Its placements at neutral.
+        joints: The moving joints, parents first (:func:`moving_joints`).
+        index: The position in ``joints`` of each moving joint, by Pinocchio joint id.
+        motion: Each moving joint's motion (:func:`_motion`).
+    """
+
+    code: _Code
+    model: pin.Model
+    placed: Placements
+    joints: list[MovingJoint]
+    index: dict[int, int]
+    motion: list[tuple[_Sym, _Sym]]
+
+    @classmethod
+    def record(cls, code: _Code, setup: _Setup, th: Sequence[_Sym]) -> _Frames:
+        """The moving joints of ``setup``'s model, their motion recorded from θ (``th``)."""
+        joints = moving_joints(setup.model, setup.layout, setup.placed)
+        motion = [_motion(code, th[mj.source] * mj.multiplier, mj.revolute) for mj in joints]
+        index = {mj.joint_id: a for a, mj in enumerate(joints)}
+        return cls(code, setup.model, setup.placed, joints, index, motion)
+
+    def attach(self, j: int) -> int:
+        """The moving joint at or above Pinocchio joint j (-1: none, the world)."""
+        while j > 0 and j not in self.index:
+            j = int(self.model.parents[j])
+        return self.index.get(j, -1)
+
+    def frame(self, a: int) -> pin.SE3:
+        """Moving joint a's placement at neutral (the world's for -1)."""
+        return self.placed.oMi[self.joints[a].joint_id] if a >= 0 else pin.SE3.Identity()
+
+    def children(self, a: int) -> list[int]:
+        """The moving joints whose nearest moving joint above is a, in order."""
+        return [c for c in range(a + 1, len(self.joints)) if self.joints[c].parent == a]
+
+    def turn(self, a: int, v: _Vec, inverse: bool) -> _Vec:
+        """Joint a's motion applied to v (its frame → before its motion), or undone."""
+        mj = self.joints[a]
+        if not mj.revolute:
+            return v
+        s, c = self.motion[a]
+        if inverse:
+            s = -s
+        u = mj.axis
+        hit = [i for i in range(3) if abs(u[i]) == 1.0]
+        if hit:  # about a coordinate axis: the other two components turn
+            i = hit[0]
+            x, y = (i + 1) % 3, (i + 2) % 3
+            if u[i] < 0:
+                s = -s
+            out = list(v)
+            out[x] = c * v[x] - s * v[y]
+            out[y] = s * v[x] + c * v[y]
+            return out[0], out[1], out[2]
+        # Rodrigues: c·v + s·(u × v) + (1 − c)·(u·v)·u
+        uv = _matvec(np.outer(u, u), v)
+        cross = _cross(_const(self.code, u), v)
+        omc = _Sym(self.code, 1.0) - c
+        return (
+            c * v[0] + s * cross[0] + omc * uv[0],
+            c * v[1] + s * cross[1] + omc * uv[1],
+            c * v[2] + s * cross[2] + omc * uv[2],
+        )
+
+    def down(self, v_world: _Vec) -> list[_Vec]:
+        """A world vector in the frame of each moving joint (after its motion)."""
+        out: list[_Vec] = []
+        for a, mj in enumerate(self.joints):
+            above = v_world if mj.parent < 0 else out[mj.parent]
+            out.append(self.turn(a, _matvec(mj.rotation.T, above), inverse=True))
+        return out
+
+    def to_parent(
+        self, a: int, mass: _Sym, first: _Vec, force: _Vec, torque: _Vec
+    ) -> tuple[_Vec, _Vec, _Vec]:
+        """A first moment, force and torque about joint a's origin in its frame, in its parent's.
+
+        The first moment of ``mass`` and the torque are taken about the parent's origin.
+        """
+        mj = self.joints[a]
+        origin = _const(self.code, mj.translation)
+        if not mj.revolute:
+            along = mj.rotation @ mj.axis
+            origin = _add(origin, _scale(_const(self.code, along), self.motion[a][0]))
+        moved = _add(_matvec(mj.rotation, self.turn(a, first, inverse=False)), _scale(origin, mass))
+        moved_force = _matvec(mj.rotation, self.turn(a, force, inverse=False))
+        moved_torque = _add(
+            _matvec(mj.rotation, self.turn(a, torque, inverse=False)),
+            _cross(origin, moved_force),
+        )
+        return moved, moved_force, moved_torque
+
+
+@dataclass(frozen=True)
+class _Body:
+    """A body of the model lumped on a moving joint: its mass [kg] and centre of mass there [m]."""
+
+    joint: int
+    attach: int
+    mass: float
+    com: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class _External:
+    """An external wrench on a moving joint, in its frame.
+
+    Attributes:
+        frame: The frame it acts at (Pinocchio frame id).
+        joint: The frame's parent joint.
+        attach: The moving joint it rides on (-1: the world).
+        force: Its force [N].
+        torque: Its torque about the moving joint's origin [N·m].
+        free: Its free torque [N·m].
+    """
+
+    frame: int
+    joint: int
+    attach: int
+    force: _Vec
+    torque: _Vec
+    free: _Vec
+
+
+def _externals(
+    frames: _Frames, inputs: Sequence[_Sym], wrench_keys: Sequence[tuple[int, bool]]
+) -> list[_External]:
+    """The wrenches of a signature, their force and torque (6 ``inputs`` each) on joints.
+
+    Force and torque about the origin of the moving joint they ride on, in its frame; the
+    free torque alone, for a frame on a beam.
+    """
+    external: list[_External] = []
+    for w, (fid, local) in enumerate(wrench_keys):
+        F_in = (inputs[6 * w], inputs[6 * w + 1], inputs[6 * w + 2])
+        T_in = (inputs[6 * w + 3], inputs[6 * w + 4], inputs[6 * w + 5])
+        j = int(frames.model.frames[fid].parentJoint)
+        a = frames.attach(j)
+        at = frames.frame(a).actInv(frames.placed.oMf[fid])
+        if local:
+            F_a, T0 = _matvec(at.rotation, F_in), _matvec(at.rotation, T_in)
+        else:
+            F_a = F_in if a < 0 else frames.down(F_in)[a]
+            T0 = T_in if a < 0 else frames.down(T_in)[a]
+        T_a = _add(T0, _cross(_const(frames.code, at.translation), F_a))
+        external.append(_External(fid, j, a, F_a, T_a, T0))
+    return external
+
+
+@dataclass(frozen=True)
+class _Lumps:
+    """The loads of a recording lumped on the moving joints: bodies, payload, wrenches.
+
+    Attributes:
+        code: The code being recorded.
+        zero: The zero vector.
+        bodies: The model's bodies with a mass.
+        external: The external wrenches.
+        supports: The joints supporting each joint (its own id included), by joint id.
+        payload: The payload mass P [kg].
+        tip_attach: The moving joint the tip frame rides on.
+        tip_p: The tip frame's origin in that joint's frame [m].
+        tip_first: The payload body's first moment about the tip frame's origin, in that
+            joint's frame [kg·m] (zero for a point payload).
+    """
+
+    code: _Code
+    zero: _Vec
+    bodies: list[_Body]
+    external: list[_External]
+    supports: dict[int, set[int]]
+    payload: _Sym
+    tip_attach: int
+    tip_p: NDArray[np.float64]
+    tip_first: _Vec
+
+    @classmethod
+    def record(
+        cls, frames: _Frames, layout: ArmLayout, inputs: Sequence[_Sym], signature: Signature
+    ) -> _Lumps:
+        """The lumps of ``frames``' model for ``signature``, its inputs ``inputs``."""
+        code, model, placed = frames.code, frames.model, frames.placed
+        body, wrench_keys = signature
+        zero = _const(code, np.zeros(3))
+        bodies: list[_Body] = []
+        for j in range(1, model.njoints):
+            inertia = model.inertias[j]
+            if inertia.mass != 0.0:
+                a = frames.attach(j)
+                com = frames.frame(a).actInv(placed.oMi[j].act(inertia.lever))
+                bodies.append(_Body(j, a, float(inertia.mass), np.array(com)))
+        tip_id = layout.tip_frame_id
+        tip_attach = frames.attach(int(model.frames[tip_id].parentJoint))
+        tip_at = frames.frame(tip_attach).actInv(placed.oMf[tip_id])
+        supports = {j: {int(s) for s in model.supports[j]} for j in range(model.njoints)}
+        tip_first = _matvec(tip_at.rotation, (inputs[0], inputs[1], inputs[2])) if body else zero
+        external = _externals(frames, inputs[3 if body else 0 :], wrench_keys)
+        payload = _Sym(code, "P")
+        tip_p = np.array(tip_at.translation)
+        return cls(code, zero, bodies, external, supports, payload, tip_attach, tip_p, tip_first)
+
+    def lumped(self, a: int, beyond: int | None) -> tuple[float, NDArray[np.float64]]:
+        """Mass and first moment of the bodies on joint a (beyond joint ``beyond``)."""
+        mass, first = 0.0, np.zeros(3)
+        for b in self.bodies:
+            if b.attach == a and (beyond is None or beyond in self.supports[b.joint]):
+                mass += b.mass
+                first = first + b.mass * b.com
+        return mass, first
+
+    def lumped_external(self, a: int, beyond: int | None) -> tuple[_Vec, _Vec]:
+        """Force and torque of the wrenches on joint a (beyond joint ``beyond``)."""
+        F, T = self.zero, self.zero
+        for e in self.external:
+            if e.attach == a and (beyond is None or beyond in self.supports[e.joint]):
+                F, T = _add(F, e.force), _add(T, e.torque)
+        return F, T
+
+    def mass_beyond(self, j: int) -> float:
+        """The mass of the model's bodies beyond joint j [kg]."""
+        return float(sum(b.mass for b in self.bodies if j in self.supports[b.joint]))
+
+    def with_payload(self, a: int, first: _Vec) -> _Vec:
+        """A first moment on joint a plus the payload's, if the tip frame rides on a."""
+        if self.tip_attach != a:
+            return first
+        return _add(
+            _add(first, _scale(_const(self.code, self.tip_p), self.payload)), self.tip_first
+        )
+
+
+@dataclass(frozen=True)
+class _Subtree:
+    """The loads of a moving joint's subtree: about its origin in its frame, then its parent's.
+
+    Attributes:
+        mass: Its mass, payload included [kg].
+        first: Its first moment [kg·m].
+        force: The force of the external wrenches on it [N].
+        torque: Their torque [N·m].
+        moved_first: ``first`` in the parent's frame, about its origin [kg·m].
+        moved_force: ``force`` in the parent's frame [N].
+        moved_torque: ``torque`` in the parent's frame, about its origin [N·m].
+    """
+
+    mass: _Sym
+    first: _Vec
+    force: _Vec
+    torque: _Vec
+    moved_first: _Vec
+    moved_force: _Vec
+    moved_torque: _Vec
+
+
+def _subtrees(frames: _Frames, lumps: _Lumps) -> list[_Subtree]:
+    """The subtree of each moving joint, recorded tip to root."""
+    code = frames.code
+    found: dict[int, _Subtree] = {}
+    for a in range(len(frames.joints) - 1, -1, -1):
+        mass0, first0 = lumps.lumped(a, None)
+        mass = _Sym(code, mass0)
+        first = _const(code, first0)
+        force, torque = lumps.lumped_external(a, None)
+        if lumps.tip_attach == a:
+            mass = mass + lumps.payload
+        first = lumps.with_payload(a, first)
+        for child in frames.children(a):
+            sub = found[child]
+            first = _add(first, sub.moved_first)
+            mass = mass + sub.mass
+            force = _add(force, sub.moved_force)
+            torque = _add(torque, sub.moved_torque)
+        moved = frames.to_parent(a, mass, first, force, torque)
+        found[a] = _Subtree(mass, first, force, torque, *moved)
+    return [found[a] for a in range(len(frames.joints))]
+
+
+@dataclass(frozen=True)
+class _Recording:
+    """One recording of the recursion: its frames, lumps and subtrees (module docstring).
+
+    Attributes:
+        setup: What it is recorded from.
+        frames: The moving frames.
+        lumps: The loads on them.
+        subtrees: The subtree of each moving joint.
+        g_world: Gravity in the world.
+        grav: Gravity in the frame of each moving joint (after its motion).
+    """
+
+    setup: _Setup
+    frames: _Frames
+    lumps: _Lumps
+    subtrees: list[_Subtree]
+    g_world: _Vec
+    grav: list[_Vec]
+
+    def gravity_at(self, a: int) -> _Vec:
+        """Gravity in moving joint a's frame (the world's for -1)."""
+        return self.g_world if a < 0 else self.grav[a]
+
+    def link(self, i: int, jdx: int) -> tuple[list[_Sym], list[_Sym], _Sym]:
+        """Link i's deflection rows, the wrench across its O_i^I and its squared range term.
+
+        Args:
+            i: The flexible link.
+            jdx: Its first virtual joint (its frame is O_i^I at zero deflection).
+        """
+        setup = self.setup
+        a = self.frames.attach(jdx)
+        ideal = self.frames.frame(a).actInv(self.frames.placed.oMi[jdx])
+        RIT = ideal.rotation.T
+        force, moment, g_i = self.across(a, jdx, ideal)
+        load = (*force, *moment, *g_i)
+        C = np.hstack([setup.compliance[i], setup.self_weight[i]])[setup.rows]
+        link_rows = [_accumulate(_Sym(self.frames.code, 0.0), C[r], load) for r in range(len(C))]
+        self.beam_loads(link_rows, i, a, RIT)
+        self.branch_loads(link_rows, i, a, RIT)
+        return link_rows, [*force, *moment], self.range_term(i, link_rows)
+
+    def across(self, a: int, jdx: int, ideal: pin.SE3) -> tuple[_Vec, _Vec, _Vec]:
+        """The force and moment across O_i^I (``ideal`` in joint a's frame), and gravity there."""
+        code, lumps = self.frames.code, self.lumps
+        mass = _Sym(code, lumps.mass_beyond(jdx)) + lumps.payload
+        _, first0 = lumps.lumped(a, jdx)
+        first = _const(code, first0)
+        force_a, torque_a = lumps.lumped_external(a, jdx)
+        first = lumps.with_payload(a, first)
+        for child in self.frames.children(a):
+            if jdx in lumps.supports[self.frames.joints[child].joint_id]:
+                sub = self.subtrees[child]
+                first = _add(first, sub.moved_first)
+                force_a = _add(force_a, sub.moved_force)
+                torque_a = _add(torque_a, sub.moved_torque)
+        lever = _add(first, _scale(_const(code, -ideal.translation), mass))
+        RIT = ideal.rotation.T
+        g_i = _matvec(RIT, self.gravity_at(a))
+        s_i = _matvec(RIT, lever)
+        ext_force = _matvec(RIT, force_a)
+        ext_torque = _matvec(RIT, _sub(torque_a, _cross(_const(code, ideal.translation), force_a)))
+        force = _add(_scale(g_i, mass), ext_force)
+        moment = _add(_cross(s_i, g_i), ext_torque)
+        return force, moment, g_i
+
+    def on_beam(self, link_rows: list[_Sym], point: BeamPoint, load: Sequence[_Sym]) -> None:
+        """Add to a link's rows the response to a wrench (F, torque) at a beam point."""
+        Cp = point.compliance[self.setup.rows]
+        for r in range(len(link_rows)):
+            link_rows[r] = _accumulate(link_rows[r], Cp[r], load)
+
+    def beam_loads(self, link_rows: list[_Sym], i: int, a: int, RIT: NDArray[np.float64]) -> None:
+        """Add to link i's rows the wrenches at frames on it before O_i^I: where they act."""
+        for e in self.lumps.external:
+            point = self.setup.beam_points.get(e.frame)
+            if point is None or point.link != i:
+                continue
+            assert e.attach == a  # the frame rides on the link's own body
+            self.on_beam(link_rows, point, (*_matvec(RIT, e.force), *_matvec(RIT, e.free)))
+
+    def branch_loads(self, link_rows: list[_Sym], i: int, a: int, RIT: NDArray[np.float64]) -> None:
+        """Add to link i's rows its side branches moving with θ before O_i^I.
+
+        The weight and the wrenches of the subtree beyond each branch's joint, placed at θ,
+        at the joint's origin.
+        """
+        g_a = self.gravity_at(a)
+        for b, mj in enumerate(self.frames.joints):
+            point = self.setup.branch_points.get(mj.joint_id)
+            if point is None or point.link != i:
+                continue
+            assert mj.parent == a  # the branch hangs off the link's own body
+            sub = self.subtrees[b]
+            p = _const(self.frames.code, mj.translation)
+            F_c = _add(_scale(g_a, sub.mass), sub.moved_force)
+            T_c = _add(
+                _cross(_sub(sub.moved_first, _scale(p, sub.mass)), g_a),
+                _sub(sub.moved_torque, _cross(p, sub.moved_force)),
+            )
+            self.on_beam(link_rows, point, (*_matvec(RIT, F_c), *_matvec(RIT, T_c)))
+
+    def range_term(self, i: int, link_rows: list[_Sym]) -> _Sym:
+        """Link i's squared term b_i² of the range bound, from its rows."""
+        code = self.frames.code
+        sq = _Sym(code, 0.0)
+        for coefficients in self.setup.range_maps[i]:
+            y = _accumulate(_Sym(code, 0.0), coefficients, link_rows)
+            sq = sq + y * y
+        return sq
+
+    def joint_deflections(self) -> list[_Sym]:
+        """Δθ = K⁻¹·τ of compliant joints, τ the axis component of each subtree's load."""
+        compliance = self.setup.joint_compliance
+        if compliance is None:
+            return []
+        code = self.frames.code
+        tau = [_Sym(code, 0.0)] * len(self.setup.layout.theta_q_indices)
+        for a, mj in enumerate(self.frames.joints):
+            sub, g = self.subtrees[a], self.grav[a]
+            if mj.revolute:
+                load_a = _add(_cross(sub.first, g), sub.torque)
+            else:
+                load_a = _add(_scale(g, sub.mass), sub.force)
+            component = _accumulate(_Sym(code, 0.0), mj.axis, load_a)
+            tau[mj.source] = tau[mj.source] + mj.multiplier * component
+        return [float(c) * t for c, t in zip(compliance, tau)]
+
+
 class Statics:
     """The loads and deflection rows of the linear beam model, compiled (module docstring).
 
@@ -479,7 +944,7 @@ class Statics:
                 is recorded from (the arm's, :func:`~semiflex_pin.core.placements`); None:
                 computed here, without a Pinocchio Data.
         """
-        self._args = (  # copies: every program is recorded from them at its first use
+        self._setup = _Setup(  # copies: every program is recorded from them at its first use
             pin.Model(model),
             layout,
             tuple(int(j) for j in first_virtual),
@@ -492,7 +957,7 @@ class Statics:
             dict(branch_points or {}),
             placements(model, layout.neutral, None) if placed is None else placed,
         )
-        self.shape = (len(self._args[2]), len(self._args[6]))
+        self.shape = (len(self._setup.first_virtual), len(self._setup.rows))
         self.joints = 0 if joint_compliance is None else len(layout.theta_q_indices)
         self._lock = threading.Lock()
         self._programs: dict[Signature, Program] = {}
@@ -534,287 +999,32 @@ class Statics:
             The recorded code; its deflection rows, squared range-bound terms and joint
             deflections; their derivatives (empty without ``derivatives``); the wrench rows.
         """
-        (
-            model,
-            layout,
-            first_virtual,
-            compliance,
-            self_weight,
-            range_maps,
-            rows,
-            joint_compliance,
-            beam_points,
-            branch_points,
-            data,  # the placements at neutral (a Data's oMi and oMf)
-        ) = self._args
+        setup = self._setup
         body, wrench_keys = signature
-        n = len(layout.theta_q_indices)
-        joints = moving_joints(model, layout, data)
-        index = {mj.joint_id: a for a, mj in enumerate(joints)}
-
-        def attach(j: int) -> int:
-            while j > 0 and j not in index:
-                j = int(model.parents[j])
-            return index.get(j, -1)
-
-        def frame(a: int) -> pin.SE3:
-            return data.oMi[joints[a].joint_id] if a >= 0 else pin.SE3.Identity()
-
+        n = len(setup.layout.theta_q_indices)
         code = _Code()
         th = [
             _Sym(code, code.emit(f"th[{k}]"), ((k, 1.0),) if derivatives else ()) for k in range(n)
         ]
-        payload = _Sym(code, "P")
         g_world: _Vec = (_Sym(code, "gx"), _Sym(code, "gy"), _Sym(code, "gz"))
         inputs = [
             _Sym(code, code.emit(f"X[{i}]"))
             for i in range((3 if body else 0) + 6 * len(wrench_keys))
         ]
-        zero: _Vec = _const(code, np.zeros(3))
-
-        # the motion of each moving joint: (sin, cos) of its angle, or its displacement
-        motion: list[tuple[_Sym, _Sym]] = []
-        for mj in joints:
-            q = th[mj.source] * mj.multiplier
-            if mj.revolute:
-                sv, cv = code.call("sin", q.v), code.call("cos", q.v)
-                s = _Sym(code, sv, _nonzero((k, code.mul(cv, x)) for k, x in q.d))
-                c = _Sym(code, cv, _nonzero((k, code.neg(code.mul(sv, x))) for k, x in q.d))
-                motion.append((s, c))
-            else:
-                motion.append((q, q))
-
-        def turn(a: int, v: _Vec, inverse: bool) -> _Vec:
-            """Joint a's motion applied to v (its frame → before its motion), or undone."""
-            mj = joints[a]
-            if not mj.revolute:
-                return v
-            s, c = motion[a]
-            if inverse:
-                s = -s
-            u = mj.axis
-            hit = [i for i in range(3) if abs(u[i]) == 1.0]
-            if hit:  # about a coordinate axis: the other two components turn
-                i = hit[0]
-                x, y = (i + 1) % 3, (i + 2) % 3
-                if u[i] < 0:
-                    s = -s
-                out = list(v)
-                out[x] = c * v[x] - s * v[y]
-                out[y] = s * v[x] + c * v[y]
-                return out[0], out[1], out[2]
-            # Rodrigues: c·v + s·(u × v) + (1 − c)·(u·v)·u
-            uv = _matvec(np.outer(u, u), v)
-            cross = _cross(_const(code, u), v)
-            omc = _Sym(code, 1.0) - c
-            return (
-                c * v[0] + s * cross[0] + omc * uv[0],
-                c * v[1] + s * cross[1] + omc * uv[1],
-                c * v[2] + s * cross[2] + omc * uv[2],
-            )
-
-        def down(v_world: _Vec) -> list[_Vec]:
-            """A world vector in the frame of each moving joint (after its motion)."""
-            out: list[_Vec] = []
-            for a, mj in enumerate(joints):
-                above = v_world if mj.parent < 0 else out[mj.parent]
-                out.append(turn(a, _matvec(mj.rotation.T, above), inverse=True))
-            return out
-
+        frames = _Frames.record(code, setup, th)
         # gravity in the frame of each moving joint (after its motion), root to tip
-        grav = down(g_world)
-
-        # bodies: mass and first moment lumped on each moving joint, payload at the tip frame
-        bodies: list[tuple[int, int, float, NDArray[np.float64]]] = []  # (joint, attach, m, com)
-        for j in range(1, model.njoints):
-            inertia = model.inertias[j]
-            if inertia.mass != 0.0:
-                a = attach(j)
-                com = frame(a).actInv(data.oMi[j].act(inertia.lever))
-                bodies.append((j, a, float(inertia.mass), np.array(com)))
-        tip_id = layout.tip_frame_id
-        tip_joint = int(model.frames[tip_id].parentJoint)
-        tip_attach = attach(tip_joint)
-        tip_at = frame(tip_attach).actInv(data.oMf[tip_id])
-        tip_p = np.array(tip_at.translation)
-        supports = {j: {int(s) for s in model.supports[j]} for j in range(model.njoints)}
-        # the payload's first moment about the tip frame's origin, in the attach frame
-        tip_first = _matvec(tip_at.rotation, (inputs[0], inputs[1], inputs[2])) if body else zero
-
-        # external wrenches: force and torque about the origin of the moving joint they ride
-        # on, in its frame; the free torque alone in O_i^I for a frame on a beam
-        external: list[tuple[int, int, int, _Vec, _Vec, _Vec]] = []  # (fid, joint, a, F, T, T0)
-        offset = 3 if body else 0
-        for w, (fid, local) in enumerate(wrench_keys):
-            F_in = (inputs[offset + 6 * w], inputs[offset + 6 * w + 1], inputs[offset + 6 * w + 2])
-            T_in = (
-                inputs[offset + 6 * w + 3],
-                inputs[offset + 6 * w + 4],
-                inputs[offset + 6 * w + 5],
-            )
-            j = int(model.frames[fid].parentJoint)
-            a = attach(j)
-            at = frame(a).actInv(data.oMf[fid])
-            if local:
-                F_a, T0 = _matvec(at.rotation, F_in), _matvec(at.rotation, T_in)
-            else:
-                F_a = F_in if a < 0 else down(F_in)[a]
-                T0 = T_in if a < 0 else down(T_in)[a]
-            T_a = _add(T0, _cross(_const(code, at.translation), F_a))
-            external.append((fid, j, a, F_a, T_a, T0))
-
-        def lumped(a: int, beyond: int | None) -> tuple[float, NDArray[np.float64]]:
-            """Mass and first moment of the bodies on joint a (beyond joint ``beyond``)."""
-            mass, first = 0.0, np.zeros(3)
-            for j, att, m, com in bodies:
-                if att == a and (beyond is None or beyond in supports[j]):
-                    mass += m
-                    first = first + m * com
-            return mass, first
-
-        def lumped_external(a: int, beyond: int | None) -> tuple[_Vec, _Vec]:
-            """Force and torque of the wrenches on joint a (beyond joint ``beyond``)."""
-            F, T = zero, zero
-            for _, j, att, F_a, T_a, _ in external:
-                if att == a and (beyond is None or beyond in supports[j]):
-                    F, T = _add(F, F_a), _add(T, T_a)
-            return F, T
-
-        # mass, first moment and external wrench (about its origin, in its frame) of each
-        # moving subtree, and the same in the frame of its parent (``moved``), tip to root
-        sub_mass: list[_Sym] = [_Sym(code, 0.0)] * len(joints)
-        sub_first: list[_Vec] = [zero] * len(joints)
-        sub_force: list[_Vec] = [zero] * len(joints)
-        sub_torque: list[_Vec] = [zero] * len(joints)
-        moved: list[_Vec] = [zero] * len(joints)
-        moved_force: list[_Vec] = [zero] * len(joints)
-        moved_torque: list[_Vec] = [zero] * len(joints)
-        for a in range(len(joints) - 1, -1, -1):
-            mass0, first0 = lumped(a, None)
-            mass = _Sym(code, mass0)
-            first = _const(code, first0)
-            force, torque = lumped_external(a, None)
-            if tip_attach == a:
-                mass = mass + payload
-                first = _add(_add(first, _scale(_const(code, tip_p), payload)), tip_first)
-            for child in range(a + 1, len(joints)):
-                if joints[child].parent == a:
-                    first = _add(first, moved[child])
-                    mass = mass + sub_mass[child]
-                    force = _add(force, moved_force[child])
-                    torque = _add(torque, moved_torque[child])
-            sub_mass[a], sub_first[a], sub_force[a], sub_torque[a] = mass, first, force, torque
-            mj = joints[a]
-            origin = _const(code, mj.translation)
-            if not mj.revolute:
-                along = mj.rotation @ mj.axis
-                origin = _add(origin, _scale(_const(code, along), motion[a][0]))
-            moved[a] = _add(
-                _matvec(mj.rotation, turn(a, first, inverse=False)), _scale(origin, mass)
-            )
-            moved_force[a] = _matvec(mj.rotation, turn(a, force, inverse=False))
-            moved_torque[a] = _add(
-                _matvec(mj.rotation, turn(a, torque, inverse=False)),
-                _cross(origin, moved_force[a]),
-            )
-
-        # per link: the wrench across O_i^I and the deflection rows
-        k = len(rows)
-
-        def on_beam(link_rows: list[_Sym], point: BeamPoint, load: Sequence[_Sym]) -> None:
-            """Add to a link's rows the response to a wrench (F, torque) at a beam point."""
-            Cp = point.compliance[rows]
-            for r in range(k):
-                for col in range(6):
-                    if Cp[r, col] != 0.0:
-                        link_rows[r] = link_rows[r] + float(Cp[r, col]) * load[col]
-
+        grav = frames.down(g_world)
+        lumps = _Lumps.record(frames, setup.layout, inputs, signature)
+        recording = _Recording(setup, frames, lumps, _subtrees(frames, lumps), g_world, grav)
         defl: list[_Sym] = []
         ranges: list[_Sym] = []
         wrench: list[_Sym] = []
-        for i, jdx in enumerate(first_virtual):
-            a = attach(int(jdx))
-            ideal = frame(a).actInv(data.oMi[int(jdx)])
-            RIT = ideal.rotation.T
-            mass0 = sum(mm for j, _, mm, _ in bodies if int(jdx) in supports[j])
-            mass = _Sym(code, float(mass0)) + payload
-            _, first0 = lumped(a, int(jdx))
-            first = _const(code, first0)
-            force_a, torque_a = lumped_external(a, int(jdx))
-            if tip_attach == a:
-                first = _add(_add(first, _scale(_const(code, tip_p), payload)), tip_first)
-            for child in range(a + 1, len(joints)):
-                if joints[child].parent == a and int(jdx) in supports[joints[child].joint_id]:
-                    first = _add(first, moved[child])
-                    force_a = _add(force_a, moved_force[child])
-                    torque_a = _add(torque_a, moved_torque[child])
-            lever = _add(first, _scale(_const(code, -ideal.translation), mass))
-            g_i = _matvec(RIT, g_world if a < 0 else grav[a])
-            s_i = _matvec(RIT, lever)
-            ext_force = _matvec(RIT, force_a)
-            ext_torque = _matvec(
-                RIT, _sub(torque_a, _cross(_const(code, ideal.translation), force_a))
-            )
-            force = _add(_scale(g_i, mass), ext_force)
-            moment = _add(_cross(s_i, g_i), ext_torque)
-            wrench += [*force, *moment]
-            load = (*force, *moment, *g_i)
-            C = np.hstack([compliance[i], self_weight[i]])[rows]
-            link_rows = []
-            for r in range(k):
-                acc = _Sym(code, 0.0)
-                for col in range(9):
-                    if C[r, col] != 0.0:
-                        acc = acc + float(C[r, col]) * load[col]
-                link_rows.append(acc)
-            # wrenches at frames on the link before O_i^I: where they act
-            for fid, _, att, F_a, _, T0 in external:
-                point = beam_points.get(fid)
-                if point is None or point.link != i:
-                    continue
-                assert att == a  # the frame rides on the link's own body
-                on_beam(link_rows, point, (*_matvec(RIT, F_a), *_matvec(RIT, T0)))
-            # side branches moving with θ off the link before O_i^I: the weight and the
-            # wrenches of the subtree beyond each joint, placed at θ, at the joint's origin
-            g_a = g_world if a < 0 else grav[a]
-            for b, mj in enumerate(joints):
-                point = branch_points.get(mj.joint_id)
-                if point is None or point.link != i:
-                    continue
-                assert mj.parent == a  # the branch hangs off the link's own body
-                p = _const(code, mj.translation)
-                F_c = _add(_scale(g_a, sub_mass[b]), moved_force[b])
-                T_c = _add(
-                    _cross(_sub(moved[b], _scale(p, sub_mass[b])), g_a),
-                    _sub(moved_torque[b], _cross(p, moved_force[b])),
-                )
-                on_beam(link_rows, point, (*_matvec(RIT, F_c), *_matvec(RIT, T_c)))
+        for i, jdx in enumerate(setup.first_virtual):
+            link_rows, across, sq = recording.link(i, jdx)
             defl += link_rows
-            R = range_maps[i]
-            sq = _Sym(code, 0.0)
-            for r in range(R.shape[0]):
-                y = _Sym(code, 0.0)
-                for col in range(R.shape[1]):
-                    if R[r, col] != 0.0:
-                        y = y + float(R[r, col]) * link_rows[col]
-                sq = sq + y * y
+            wrench += across
             ranges.append(sq)
-
-        # compliant joints: Δθ = K⁻¹·τ, τ the axis component of each subtree's load
-        dtheta: list[_Sym] = []
-        if joint_compliance is not None:
-            tau = [_Sym(code, 0.0)] * n
-            for a, mj in enumerate(joints):
-                if mj.revolute:
-                    load_a = _add(_cross(sub_first[a], grav[a]), sub_torque[a])
-                else:
-                    load_a = _add(_scale(grav[a], sub_mass[a]), sub_force[a])
-                component = _Sym(code, 0.0)
-                for r in range(3):
-                    if mj.axis[r] != 0.0:
-                        component = component + float(mj.axis[r]) * load_a[r]
-                tau[mj.source] = tau[mj.source] + mj.multiplier * component
-            dtheta = [float(c) * t for c, t in zip(joint_compliance, tau)]
+        dtheta = recording.joint_deflections()
         values = [x.v for x in defl] + [x.v for x in ranges] + [x.v for x in dtheta]
         slopes = [x.derivative(j) for x in defl for j in range(n)]
         slopes += [x.derivative(j) for x in dtheta for j in range(n)]
@@ -823,12 +1033,12 @@ class Statics:
 
     def __getstate__(self) -> dict[str, object]:
         """State to pickle: what the programs are recorded from, and the programs so far."""
-        return {"args": self._args, "programs": dict(self._programs), "joints": self.joints}
+        return {"setup": self._setup, "programs": dict(self._programs), "joints": self.joints}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Restore a pickled statics (a new lock; the programs defined from their sources)."""
-        self._args = state["args"]
-        self.shape = (len(self._args[2]), len(self._args[6]))
+        self._setup = state["setup"]
+        self.shape = (len(self._setup.first_virtual), len(self._setup.rows))
         self.joints = state["joints"]
         self._lock = threading.Lock()
         self._programs = state["programs"]
