@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -253,6 +253,154 @@ def mimic_copy(src: pin.Model, j: int) -> MimicCopy:
     return MimicCopy(j, int(jmodel.idx_q), scaling, offset, kind(axis))
 
 
+#: A joint to add, depth-first: (src joint, -1, 0, new parent, placement), or (link i,
+#: segment s, joint b of the block, new parent, unused).
+_Node = tuple[int, int, int, int, pin.SE3]
+
+
+@dataclass
+class _Assembly:
+    """The segmented model being built (the arguments of :func:`segmented_model`).
+
+    Attributes:
+        new: The model being built.
+        new_of: Joint of ``src`` → its copy so far.
+        end_of: Link end in the frame of the joint replacing a block, by its last joint.
+        segment_joints: (m, k, b) joint ids of the segment blocks so far.
+        first: The link whose block starts at each joint of ``src``, by joint id.
+        children: The children of each joint of ``src``.
+        on_body: The riders' joints on each segment body (i, s).
+    """
+
+    src: pin.Model
+    infos: Sequence[FlexibleLinkInfo]
+    segments: int
+    block: Sequence[tuple[str, str, tuple[float, float, float]]]
+    start_frames: Sequence[pin.SE3]
+    h: np.ndarray
+    u: np.ndarray
+    tails: Sequence[pin.SE3]
+    riders: Riders
+    new: pin.Model = field(default_factory=pin.Model)
+    new_of: dict[int, int] = field(default_factory=lambda: {0: 0})
+    end_of: dict[int, pin.SE3] = field(default_factory=dict)
+    segment_joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    first: dict[int, int] = field(default_factory=dict)
+    children: dict[int, list[int]] = field(default_factory=dict)
+    on_body: dict[tuple[int, int], list[int]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        src = self.src
+        self.first = {src.getJointId(info.joints[0]): i for i, info in enumerate(self.infos)}
+        self.children = {j: [] for j in range(src.njoints)}
+        for j in range(1, src.njoints):
+            self.children[int(src.parents[j])].append(j)
+        for j, key in self.riders.joints.items():
+            self.on_body.setdefault(key, []).append(j)
+        self.new.gravity = src.gravity
+        self.new.inertias[0] = src.inertias[0]  # bodies fixed to the base: they move nothing
+        shape = (len(self.infos), self.segments, len(self.block))
+        self.segment_joints = np.zeros(shape, dtype=int)
+
+    def copies(self, j: int, parent: int, at: pin.SE3) -> list[_Node]:
+        """The children of ``src`` joint j, hung from ``parent`` (``at``: j's end there)."""
+        out: list[_Node] = []
+        for c in self.children[j]:
+            if c in self.riders.joints:
+                continue  # added by the segment body it rides on
+            if c in self.first:
+                out.append((self.first[c], 0, 0, parent, pin.SE3.Identity()))
+            else:
+                out.append((c, -1, 0, parent, at * self.src.jointPlacements[c]))
+        return out
+
+    def add_joints(self) -> None:
+        """Add every joint, depth-first (Pinocchio's algorithms need each subtree contiguous)."""
+        stack = list(reversed(self.copies(0, 0, pin.SE3.Identity())))
+        while stack:
+            node = stack.pop()
+            later = self.add_copy(node) if node[1] < 0 else self.add_virtual(node)
+            stack.extend(reversed(later))
+
+    def add_copy(self, node: _Node) -> list[_Node]:
+        """Add a joint of ``src`` (a mimic joint as an independent one); → its children."""
+        j, _, _, parent, placement = node
+        jmodel = self.src.joints[j]
+        if jmodel.shortname() == "JointModelMimic":
+            jmodel = mimic_copy(self.src, j).model
+        jn = self.new.addJoint(parent, jmodel, placement, self.src.names[j])
+        self.new_of[j] = jn
+        return self.copies(j, jn, pin.SE3.Identity())
+
+    def add_virtual(self, node: _Node) -> list[_Node]:
+        """Add joint b of segment s's block on link i; → what hangs from it."""
+        i, s, b, parent, _ = node
+        h, u = self.h[i], self.u[i]
+        suffix, jtype, axis = self.block[b]
+        if b > 0:
+            placement = pin.SE3.Identity()
+        elif s == 0:
+            start = self.start_frames[i]
+            placement = pin.SE3(
+                start.rotation, start.translation + BLOCK_AT * h * start.rotation @ u
+            )
+        else:
+            placement = pin.SE3(np.eye(3), h * u)
+        name = f"{self.infos[i].link}_seg{s + 1}_{suffix}"
+        jn = self.new.addJoint(parent, JOINT_MODELS[(jtype, axis)](), placement, name)
+        self.segment_joints[i, s, b] = jn
+        if b < len(self.block) - 1:
+            return [(i, s, b + 1, jn, pin.SE3.Identity())]
+        later: list[_Node] = []
+        if s < self.segments - 1:
+            later.append((i, s + 1, 0, jn, pin.SE3.Identity()))
+        else:
+            j_last = self.src.getJointId(self.infos[i].joints[-1])
+            self.new_of[j_last] = jn
+            self.end_of[j_last] = self.tails[i]
+            later.extend(self.copies(j_last, jn, self.tails[i]))
+        inverse = body_placement(self.start_frames[i], h, u, s + 1).inverse()
+        for c in self.on_body.get((i, s + 1), []):
+            later.append((c, -1, 0, jn, inverse * self.src.jointPlacements[c]))
+        return later
+
+    def add_frames(self) -> dict[int, int]:
+        """Add every frame on a copied joint; → the frame map.
+
+        A block's frames go to the link's end, the riders' to their segment body.
+        """
+        frame_of = {0: 0}
+        for f, frame in enumerate(self.src.frames):
+            if f == 0 or frame.parentJoint not in self.new_of:
+                continue
+            if f in self.riders.frames:
+                i, s = self.riders.frames[f]
+                joint = int(self.segment_joints[i, s - 1, -1])
+                at = body_placement(self.start_frames[i], self.h[i], self.u[i], s)
+                placement = at.actInv(frame.placement)
+            else:
+                joint = self.new_of[frame.parentJoint]
+                placement = self.end_of.get(frame.parentJoint, pin.SE3.Identity()) * frame.placement
+            parent = frame_of.get(frame.parentFrame, 0)
+            frame_of[f] = self.new.addFrame(
+                pin.Frame(frame.name, joint, parent, placement, frame.type)
+            )
+        return frame_of
+
+    def add_centreline(self, carriers: np.ndarray) -> np.ndarray:
+        """Add each link's start frame and its segments' end frames; → their ids (m, k + 1)."""
+        segment_frames = np.zeros((len(self.infos), self.segments + 1), dtype=int)
+        op = pin.FrameType.OP_FRAME
+        for i, info in enumerate(self.infos):
+            start = pin.Frame(f"{info.link}_start", int(carriers[i]), self.start_frames[i], op)
+            segment_frames[i, 0] = self.new.addFrame(start)
+            for s in range(self.segments):
+                joint = int(self.segment_joints[i, s, -1])
+                end = pin.Frame(f"{info.link}_seg{s + 1}_end", joint, self.tails[i], op)
+                segment_frames[i, s + 1] = self.new.addFrame(end)
+        return segment_frames
+
+
 def segmented_model(
     src: pin.Model,
     infos: Sequence[FlexibleLinkInfo],
@@ -287,118 +435,19 @@ def segmented_model(
         riders: What rides on the segments (None: nothing).
     """
     riders = riders if riders is not None else Riders({}, {}, [])
-    first = {src.getJointId(info.joints[0]): i for i, info in enumerate(infos)}
-    m, k, nb = len(infos), segments, len(block)
-    children: dict[int, list[int]] = {j: [] for j in range(src.njoints)}
-    for j in range(1, src.njoints):
-        children[int(src.parents[j])].append(j)
-    on_body: dict[tuple[int, int], list[int]] = {}
-    for j, key in riders.joints.items():
-        on_body.setdefault(key, []).append(j)
-    new = pin.Model()
-    new.gravity = src.gravity
-    new.inertias[0] = src.inertias[0]  # bodies fixed to the base: they move nothing
-    new_of = {0: 0}
-    end_of: dict[int, pin.SE3] = {}  # link end in the frame of the joint replacing a block
-    identity = pin.SE3.Identity()
-    segment_joints = np.zeros((m, k, nb), dtype=int)
-
-    # depth-first, one node per joint to add: (src joint, -1, 0, new parent, placement)
-    # or (link i, segment s, joint b of the block, new parent, unused)
-    Node = tuple[int, int, int, int, pin.SE3]
-
-    def copies(j: int, parent: int, at: pin.SE3) -> list[Node]:
-        """The children of ``src`` joint j, hung from ``parent`` (``at``: j's end there)."""
-        out: list[Node] = []
-        for c in children[j]:
-            if c in riders.joints:
-                continue  # added by the segment body it rides on
-            if c in first:
-                out.append((first[c], 0, 0, parent, identity))
-            else:
-                out.append((c, -1, 0, parent, at * src.jointPlacements[c]))
-        return out
-
-    stack = list(reversed(copies(0, 0, identity)))
-    while stack:
-        i, s, b, parent, placement = stack.pop()
-        if s < 0:  # a joint of src (a mimic joint as an independent one)
-            jmodel = src.joints[i]
-            if jmodel.shortname() == "JointModelMimic":
-                jmodel = mimic_copy(src, i).model
-            jn = new.addJoint(parent, jmodel, placement, src.names[i])
-            new_of[i] = jn
-            stack.extend(reversed(copies(i, jn, identity)))
-            continue
-        info = infos[i]
-        suffix, jtype, axis = block[b]
-        if b > 0:
-            placement = pin.SE3.Identity()
-        elif s == 0:
-            start = start_frames[i]
-            placement = pin.SE3(
-                start.rotation, start.translation + BLOCK_AT * h[i] * start.rotation @ u[i]
-            )
-        else:
-            placement = pin.SE3(np.eye(3), h[i] * u[i])
-        jn = new.addJoint(
-            parent, JOINT_MODELS[(jtype, axis)](), placement, f"{info.link}_seg{s + 1}_{suffix}"
-        )
-        segment_joints[i, s, b] = jn
-        if b < nb - 1:
-            stack.append((i, s, b + 1, jn, identity))
-            continue
-        later: list[Node] = []
-        if s < k - 1:
-            later.append((i, s + 1, 0, jn, identity))
-        else:
-            j_last = src.getJointId(info.joints[-1])
-            new_of[j_last] = jn
-            end_of[j_last] = tails[i]
-            later.extend(copies(j_last, jn, tails[i]))
-        inverse = body_placement(start_frames[i], h[i], u[i], s + 1).inverse()
-        for c in on_body.get((i, s + 1), []):
-            later.append((c, -1, 0, jn, inverse * src.jointPlacements[c]))
-        stack.extend(reversed(later))
-
-    # ---- frames: every frame on a copied joint, a block's frames at the link's end, the
-    # riders' on their segment body
-    frame_of = {0: 0}
-    for f, frame in enumerate(src.frames):
-        if f == 0 or frame.parentJoint not in new_of:
-            continue
-        if f in riders.frames:
-            i, s = riders.frames[f]
-            joint = int(segment_joints[i, s - 1, -1])
-            placement = body_placement(start_frames[i], h[i], u[i], s).actInv(frame.placement)
-        else:
-            joint = new_of[frame.parentJoint]
-            placement = end_of.get(frame.parentJoint, identity) * frame.placement
-        frame_of[f] = new.addFrame(
-            pin.Frame(frame.name, joint, frame_of.get(frame.parentFrame, 0), placement, frame.type)
-        )
-    carriers = np.array([new_of[int(p)] for p in parents], dtype=int)
-    segment_frames = np.zeros((m, k + 1), dtype=int)
-    for i, info in enumerate(infos):
-        segment_frames[i, 0] = new.addFrame(
-            pin.Frame(
-                f"{info.link}_start",
-                int(carriers[i]),
-                start_frames[i],
-                pin.FrameType.OP_FRAME,
-            )
-        )
-        for s in range(k):
-            segment_frames[i, s + 1] = new.addFrame(
-                pin.Frame(
-                    f"{info.link}_seg{s + 1}_end",
-                    int(segment_joints[i, s, -1]),
-                    tails[i],
-                    pin.FrameType.OP_FRAME,
-                )
-            )
+    build = _Assembly(src, infos, segments, block, start_frames, h, u, tails, riders)
+    build.add_joints()
+    frame_of = build.add_frames()
+    carriers = np.array([build.new_of[int(p)] for p in parents], dtype=int)
+    segment_frames = build.add_centreline(carriers)
     return SegmentedTopology(
-        new, new_of, end_of, frame_of, segment_joints, segment_frames, carriers
+        build.new,
+        build.new_of,
+        build.end_of,
+        frame_of,
+        build.segment_joints,
+        segment_frames,
+        carriers,
     )
 
 
