@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Payload, Wrench
+from ..deflection import BeamModel
 from ..exceptions import InvalidOptionError, MeasurementError, ParameterError, ShapeError
 from .fit import arm_thetas, check_identifiable
 from .measurements import Measurements, load_rows, payload_rows
@@ -295,6 +296,121 @@ def _choose(
     return np.array(chosen, dtype=int), exchanges
 
 
+def _check_options(differential: object, criterion: str, test_poses: object) -> None:
+    """Refuse a ``differential`` that is not a bool, an unknown criterion, missing test poses."""
+    if not isinstance(differential, (bool, np.bool_)):
+        raise InvalidOptionError(f"differential must be True or False, got {differential!r}")
+    if criterion not in CRITERIA:
+        raise InvalidOptionError(
+            f"unknown criterion {criterion!r}; expected one of {', '.join(map(repr, CRITERIA))}"
+        )
+    if criterion == "test-pose" and test_poses is None:
+        raise InvalidOptionError(
+            "criterion 'test-pose' needs test_poses: the (M, n) joint angles [rad] where "
+            "the arm will work (with test_payloads and test_loads)"
+        )
+
+
+def _parameter_set(model: BeamModel, parameters: Sequence[str]) -> ParameterSet:
+    """The parameters to design for, refused if one is rigid (infinite) in ``model``."""
+    params = ParameterSet(model, parameters)
+    rigid = [n for n, v in zip(params.names, params.nominal) if not np.isfinite(v)]
+    if rigid:
+        raise ParameterError(
+            f"design_experiment linearises at the nominal values, and {', '.join(rigid)} "
+            "is rigid (infinite) in the attached model: give it a nominal stiffness "
+            "(BeamModel joint_stiffness)"
+        )
+    return params
+
+
+def _check_count(count: object, p: int, N: int) -> None:
+    """Refuse a ``count`` that is not an integer from p (parameters) to N (candidates)."""
+    if (
+        isinstance(count, (bool, np.bool_))
+        or not isinstance(count, (int, np.integer))
+        or not p <= count <= N
+    ):
+        raise ParameterError(
+            f"count must be an integer from the number of parameters ({p}) to the number "
+            f"of candidates ({N}), got {count!r}"
+        )
+
+
+def _whitened_rows(
+    params: ParameterSet,
+    thetas: np.ndarray,
+    rows: Sequence[float | Payload],
+    wrenches: Sequence[Wrench],
+    sig: np.ndarray,
+    point: np.ndarray,
+    differential: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The candidates' tip derivatives whitened by their noise, columns at unit norm.
+
+    Returns:
+        B (N, 3, p), and the norms of its columns before scaling.
+
+    Raises:
+        MeasurementError: Candidates that cannot identify the parameters (to first order,
+            as :func:`~semiflex_pin.identify` checks it).
+    """
+    model = params.model
+    N = thetas.shape[0]
+    linear = Evaluator(params, thetas, rows, wrenches, nonlinear=False)
+    J0 = _point_rows(*linear.first_order(), point)
+    evaluator = linear if not model.nonlinear else Evaluator(params, thetas, rows, wrenches, True)
+    A = _point_rows(*evaluator(1.0 / params.nominal), point)
+    if differential:  # minus the unloaded reference at the same pose, its σ² added
+        bare = Evaluator(params, thetas, (0.0,) * N, (), nonlinear=False)
+        J0 = J0 - _point_rows(*bare.first_order(), point)
+        if model.nonlinear:
+            bare = Evaluator(params, thetas, (0.0,) * N, (), nonlinear=True)
+        A = A - _point_rows(*bare(1.0 / params.nominal), point)
+        noise = sig * np.sqrt(2.0)
+    else:
+        noise = sig
+    p = params.count
+    check_identifiable((J0 / noise[:, :, None]).reshape(3 * N, p), params.names)
+    B = A / noise[:, :, None]  # whitened
+    norms = np.linalg.norm(B.reshape(3 * N, p), axis=0)
+    return B / norms, norms  # columns scaled to unit norm: the criteria are scale-invariant
+
+
+def _test_rows(
+    arm: ArmModel,
+    params: ParameterSet,
+    test_poses: Measurements | ArrayLike,
+    test_payloads: object,
+    test_loads: Sequence[Wrench],
+    point: np.ndarray,
+) -> np.ndarray:
+    """The test poses' tip derivatives (3·M, p) under their working loads.
+
+    Raises:
+        InvalidOptionError: Working loads that deflect nothing.
+    """
+    model = params.model
+    if isinstance(test_poses, Measurements):
+        t_thetas: ArrayLike = arm_thetas(arm, test_poses)
+        t_payloads: object = test_poses.payloads
+        t_loads: Sequence[Wrench] = test_poses.loads
+    else:
+        t_thetas, t_payloads, t_loads = test_poses, test_payloads, test_loads
+    t_arr = model.check_thetas(t_thetas)
+    M = t_arr.shape[0]
+    t_eval = Evaluator(
+        params, t_arr, payload_rows(t_payloads, M), load_rows(t_loads, M), model.nonlinear
+    )
+    test = _point_rows(*t_eval(1.0 / params.nominal), point).reshape(3 * M, params.count)
+    if not np.any(test):
+        raise InvalidOptionError(
+            "the test poses see no deflection under their working loads (every tip "
+            "derivative is 0): give test_payloads or test_loads"
+        )
+    return test
+
+
 def design_experiment(
     arm: ArmModel,
     candidates: Measurements | ArrayLike,
@@ -352,78 +468,19 @@ def design_experiment(
         UnknownNameError: An unknown parameter name (the valid ones listed).
         ShapeError, NonFiniteError: Bad candidates.
     """
-    if not isinstance(differential, (bool, np.bool_)):
-        raise InvalidOptionError(f"differential must be True or False, got {differential!r}")
-    if criterion not in CRITERIA:
-        raise InvalidOptionError(
-            f"unknown criterion {criterion!r}; expected one of {', '.join(map(repr, CRITERIA))}"
-        )
-    if criterion == "test-pose" and test_poses is None:
-        raise InvalidOptionError(
-            "criterion 'test-pose' needs test_poses: the (M, n) joint angles [rad] where "
-            "the arm will work (with test_payloads and test_loads)"
-        )
+    _check_options(differential, criterion, test_poses)
     model = check_beam_model(arm.attached_model(), "design_experiment")
-    params = ParameterSet(model, parameters)
+    params = _parameter_set(model, parameters)
     p = params.count
-    rigid = [n for n, v in zip(params.names, params.nominal) if not np.isfinite(v)]
-    if rigid:
-        raise ParameterError(
-            f"design_experiment linearises at the nominal values, and {', '.join(rigid)} "
-            "is rigid (infinite) in the attached model: give it a nominal stiffness "
-            "(BeamModel joint_stiffness)"
-        )
     thetas, rows, wrenches, sig = _candidates(arm, candidates, payloads, loads, sigma)
     model.check_thetas(thetas)
-    N = thetas.shape[0]
-    if (
-        isinstance(count, (bool, np.bool_))
-        or not isinstance(count, (int, np.integer))
-        or not p <= count <= N
-    ):
-        raise ParameterError(
-            f"count must be an integer from the number of parameters ({p}) to the number "
-            f"of candidates ({N}), got {count!r}"
-        )
+    _check_count(count, p, thetas.shape[0])
     point = _tool(tool)
-    # identifiable from all the candidates, to first order (as identify checks it)
-    linear = Evaluator(params, thetas, rows, wrenches, nonlinear=False)
-    J0 = _point_rows(*linear.first_order(), point)
-    evaluator = linear if not model.nonlinear else Evaluator(params, thetas, rows, wrenches, True)
-    A = _point_rows(*evaluator(1.0 / params.nominal), point)
-    if differential:  # minus the unloaded reference at the same pose, its σ² added
-        bare = Evaluator(params, thetas, (0.0,) * N, (), nonlinear=False)
-        J0 = J0 - _point_rows(*bare.first_order(), point)
-        if model.nonlinear:
-            bare = Evaluator(params, thetas, (0.0,) * N, (), nonlinear=True)
-        A = A - _point_rows(*bare(1.0 / params.nominal), point)
-        noise = sig * np.sqrt(2.0)
-    else:
-        noise = sig
-    check_identifiable((J0 / noise[:, :, None]).reshape(3 * N, p), params.names)
-    B = A / noise[:, :, None]  # whitened
-    norms = np.linalg.norm(B.reshape(3 * N, p), axis=0)
-    B = B / norms  # columns scaled to unit norm: the criteria are scale-invariant
+    B, norms = _whitened_rows(params, thetas, rows, wrenches, sig, point, bool(differential))
     test = None
     G = None
     if test_poses is not None:
-        if isinstance(test_poses, Measurements):
-            t_thetas: ArrayLike = arm_thetas(arm, test_poses)
-            t_payloads: object = test_poses.payloads
-            t_loads: Sequence[Wrench] = test_poses.loads
-        else:
-            t_thetas, t_payloads, t_loads = test_poses, test_payloads, test_loads
-        t_arr = model.check_thetas(t_thetas)
-        M = t_arr.shape[0]
-        t_eval = Evaluator(
-            params, t_arr, payload_rows(t_payloads, M), load_rows(t_loads, M), model.nonlinear
-        )
-        test = _point_rows(*t_eval(1.0 / params.nominal), point).reshape(3 * M, p)
-        if not np.any(test):
-            raise InvalidOptionError(
-                "the test poses see no deflection under their working loads (every tip "
-                "derivative is 0): give test_payloads or test_loads"
-            )
+        test = _test_rows(arm, params, test_poses, test_payloads, test_loads, point)
         scaled = test / norms
         G = scaled.T @ scaled
     chosen, exchanges = _choose(B, count, criterion, G)
