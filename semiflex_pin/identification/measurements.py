@@ -6,6 +6,7 @@ import csv
 import difflib
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -191,94 +192,28 @@ class Measurements:
                 closest valid name), a cell that is not a number, no data row.
             NonFiniteError, ShapeError: As the constructor.
         """
-        path = Path(path)
-        with path.open(newline="") as handle:
-            rows = list(csv.reader(handle))
-        rows = [row for row in rows if any(cell.strip() for cell in row)]
-        if not rows:
-            raise MeasurementError(f"{path}: empty file, expected a header line of columns")
-        header = [name.strip() for name in rows[0]]
-        data = rows[1:]
-        if not data:
-            raise MeasurementError(f"{path}: no data row below the header")
-        columns = _check_columns(header, path, tips)
-
-        def column(name: str) -> np.ndarray:
-            k = header.index(name)
-            out = np.empty(len(data))
-            for a, row in enumerate(data):
-                text = row[k].strip() if k < len(row) else ""
-                if name == "reference" and text == "":
-                    out[a] = -1
-                    continue
-                try:
-                    out[a] = float(text)
-                except ValueError:
-                    raise MeasurementError(
-                        f"{path}: row {a + 1}, column {name!r}: {text!r} is not a number"
-                    ) from None
-            return out
-
+        table = _Table.read(Path(path))
+        columns = _check_columns(table.header, table.path, tips)
         joints = columns["joints"]
-        thetas = np.column_stack([column(f"theta_{j}") for j in joints])
+        thetas = table.stack([f"theta_{j}" for j in joints])
         measured = (
-            np.column_stack([column(a) for a in _AXES])
-            if tips or "x" in header
-            else np.zeros((len(data), 3))
+            table.stack(list(_AXES))
+            if tips or "x" in table.header
+            else np.zeros((len(table.data), 3))
         )
         sigma: object = None
-        if "sigma" in header:
-            sigma = np.repeat(column("sigma")[:, None], 3, axis=1)
-        elif "sigma_x" in header:
-            sigma = np.column_stack([column(f"sigma_{a}") for a in _AXES])
-        masses = column("payload") if "payload" in header else np.zeros(len(data))
-        com = (
-            np.column_stack([column(f"payload_com_{a}") for a in _AXES])
-            if "payload_com_x" in header
-            else None
-        )
-        inertia = (
-            np.column_stack([column(f"payload_{c}") for c in _INERTIA])
-            if "payload_ixx" in header
-            else None
-        )
-        payloads: list[float | Payload] = []
-        for a, mass in enumerate(masses):
-            if com is None and inertia is None:
-                payloads.append(float(mass))
-                continue
-            body_inertia = None
-            if inertia is not None:
-                xx, yy, zz, xy, xz, yz = inertia[a]
-                body_inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-            payloads.append(
-                Payload(float(mass), (0, 0, 0) if com is None else com[a], body_inertia)
-            )
-        loads = []
-        for frame in columns["wrenches"]:
-            name, _, local = frame.partition("@")
-            force = np.column_stack([column(f"wrench_{frame}_f{a}") for a in _AXES])
-            torque = (
-                np.column_stack([column(f"wrench_{frame}_t{a}") for a in _AXES])
-                if f"wrench_{frame}_tx" in header
-                else np.zeros_like(force)
-            )
-            loads.append(Wrench(name, force, torque, "local" if local else "world"))
+        if "sigma" in table.header:
+            sigma = np.repeat(table.column("sigma")[:, None], 3, axis=1)
+        elif "sigma_x" in table.header:
+            sigma = table.stack([f"sigma_{a}" for a in _AXES])
+        payloads = table.payloads()
+        loads = [table.wrench(frame) for frame in columns["wrenches"]]
         orientations = (
-            np.stack([column(r) for r in _ROTATION], axis=1).reshape(-1, 3, 3)
-            if "r11" in header
+            np.stack([table.column(r) for r in _ROTATION], axis=1).reshape(-1, 3, 3)
+            if "r11" in table.header
             else None
         )
-        reference = None
-        if "reference" in header:
-            ref = column("reference")
-            if np.any(ref != np.round(ref)):
-                bad = int(np.flatnonzero(ref != np.round(ref))[0])
-                raise MeasurementError(
-                    f"{path}: row {bad + 1}, column 'reference': {ref[bad]!r} is not a row "
-                    "index (an integer, -1 or empty for none)"
-                )
-            reference = [int(r) for r in ref]
+        reference = table.reference() if "reference" in table.header else None
         return cls(thetas, measured, payloads, loads, sigma, orientations, reference, joints)
 
     def to_csv(
@@ -465,6 +400,112 @@ def _take(w: Wrench, index: np.ndarray) -> Wrench:
     if w.count is None:
         return w
     return Wrench(w.frame, w.force[index], w.torque[index], w.expressed)
+
+
+@dataclass(frozen=True)
+class _Table:
+    """The cells of a measurements CSV file (:meth:`Measurements.from_csv`).
+
+    Attributes:
+        path: The file (named in the messages).
+        header: The column names, stripped.
+        data: The data rows (the non-blank lines below the header).
+    """
+
+    path: Path
+    header: list[str]
+    data: list[list[str]]
+
+    @classmethod
+    def read(cls, path: Path) -> _Table:
+        """The table of ``path``, blank lines dropped.
+
+        Raises:
+            MeasurementError: An empty file, or no data row below the header.
+        """
+        with path.open(newline="") as handle:
+            rows = list(csv.reader(handle))
+        rows = [row for row in rows if any(cell.strip() for cell in row)]
+        if not rows:
+            raise MeasurementError(f"{path}: empty file, expected a header line of columns")
+        header = [name.strip() for name in rows[0]]
+        data = rows[1:]
+        if not data:
+            raise MeasurementError(f"{path}: no data row below the header")
+        return cls(path, header, data)
+
+    def column(self, name: str) -> np.ndarray:
+        """Column ``name`` as numbers (an empty ``reference`` cell: -1).
+
+        Raises:
+            MeasurementError: A cell that is not a number (its row and column named).
+        """
+        k = self.header.index(name)
+        out = np.empty(len(self.data))
+        for a, row in enumerate(self.data):
+            text = row[k].strip() if k < len(row) else ""
+            if name == "reference" and text == "":
+                out[a] = -1
+                continue
+            try:
+                out[a] = float(text)
+            except ValueError:
+                raise MeasurementError(
+                    f"{self.path}: row {a + 1}, column {name!r}: {text!r} is not a number"
+                ) from None
+        return out
+
+    def stack(self, names: Sequence[str]) -> np.ndarray:
+        """Columns ``names`` side by side (N, len(names))."""
+        return np.column_stack([self.column(name) for name in names])
+
+    def payloads(self) -> list[float | Payload]:
+        """Each row's payload: a mass [kg], or a Payload when there are body columns."""
+        header = self.header
+        masses = self.column("payload") if "payload" in header else np.zeros(len(self.data))
+        com = self.stack([f"payload_com_{a}" for a in _AXES]) if "payload_com_x" in header else None
+        inertia = (
+            self.stack([f"payload_{c}" for c in _INERTIA]) if "payload_ixx" in header else None
+        )
+        payloads: list[float | Payload] = []
+        for a, mass in enumerate(masses):
+            if com is None and inertia is None:
+                payloads.append(float(mass))
+                continue
+            body_inertia = None
+            if inertia is not None:
+                xx, yy, zz, xy, xz, yz = inertia[a]
+                body_inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+            payloads.append(
+                Payload(float(mass), (0, 0, 0) if com is None else com[a], body_inertia)
+            )
+        return payloads
+
+    def wrench(self, frame: str) -> Wrench:
+        """The wrench columns of ``frame`` (``name`` or ``name@local``), one row each."""
+        name, _, local = frame.partition("@")
+        force = self.stack([f"wrench_{frame}_f{a}" for a in _AXES])
+        torque = (
+            self.stack([f"wrench_{frame}_t{a}" for a in _AXES])
+            if f"wrench_{frame}_tx" in self.header
+            else np.zeros_like(force)
+        )
+        return Wrench(name, force, torque, "local" if local else "world")
+
+    def reference(self) -> list[int]:
+        """The ``reference`` column as row indices (-1: none).
+
+        Raises:
+            MeasurementError: A value that is not an integer.
+        """
+        ref = self.column("reference")
+        if np.any(ref != np.round(ref)):
+            bad = int(np.flatnonzero(ref != np.round(ref))[0])
+            raise MeasurementError(
+                f"{self.path}: row {bad + 1}, column 'reference': {ref[bad]!r} is not a row "
+                "index (an integer, -1 or empty for none)"
+            )
+        return [int(r) for r in ref]
 
 
 def _check_columns(header: list[str], path: Path, tips: bool = True) -> dict[str, list[str]]:
