@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.polynomial import Polynomial
@@ -122,6 +122,19 @@ def _fit(
     return out, degree
 
 
+def _check_fit_options(
+    strain_noise: float, displacement_noise: float, max_degree: int, threshold: float
+) -> None:
+    """Refuse noises or a threshold that are not > 0, a degree that is not 1, 2 or 3."""
+    for what, v in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):
+        if not v > 0:
+            raise ParameterError(f"{what} must be > 0, got {v!r}")
+    if not (isinstance(max_degree, int) and 1 <= max_degree <= 3):
+        raise ParameterError(f"max_degree must be 1, 2 or 3, got {max_degree!r}")
+    if not threshold > 0:
+        raise ParameterError(f"threshold must be > 0, got {threshold!r}")
+
+
 class MeasuredDeflection(DeflectionModel):
     """Deflection from measured readings: eq (59), (60), load fits and grid interpolation.
 
@@ -157,13 +170,7 @@ class MeasuredDeflection(DeflectionModel):
         arm: ArmModel | None = None,
     ) -> None:
         """Fit and interpolate readings (see :meth:`from_csv` for the arguments)."""
-        for what, v in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):
-            if not v > 0:
-                raise ParameterError(f"{what} must be > 0, got {v!r}")
-        if not (isinstance(max_degree, int) and 1 <= max_degree <= 3):
-            raise ParameterError(f"max_degree must be 1, 2 or 3, got {max_degree!r}")
-        if not threshold > 0:
-            raise ParameterError(f"threshold must be > 0, got {threshold!r}")
+        _check_fit_options(strain_noise, displacement_noise, max_degree, threshold)
         self.readings = readings
         self.source = readings.source
         self.raw = deflection_from_readings(readings)
@@ -179,79 +186,120 @@ class MeasuredDeflection(DeflectionModel):
         self.grid_deg: tuple[np.ndarray, ...] = tuple(
             np.unique(readings.theta_deg[:, j]) for j in range(n)
         )
-        index = np.stack(
-            [np.searchsorted(g, readings.theta_deg[:, j]) for j, g in enumerate(self.grid_deg)],
-            axis=-1,
-        )
         shape = tuple(len(g) for g in self.grid_deg)
         m = len(self.links)
         self.coefficients = np.zeros((*shape, m, 3, max_degree + 1))
         self.degrees = np.zeros((*shape, m, 3), dtype=int)
         lo, hi = -math.inf, math.inf
+        groups = self._groups()
+        for cell in np.ndindex(shape):
+            for i in range(m):
+                distinct = self._fit_cell(
+                    cell, i, groups, (strain_noise, displacement_noise), max_degree, threshold
+                )
+                lo, hi = max(lo, float(distinct[0])), min(hi, float(distinct[-1]))
+        self.load_range = (lo, hi)
+        self._axes = [j for j, g in enumerate(self.grid_deg) if len(g) > 1]
+        self._grid_rad = tuple(np.radians(g) for g in self.grid_deg)
+        self._interp = self._interpolator()
+        self.arm = None
+        if arm is not None:
+            self._check_arm(arm)
+            self.arm = arm
+
+    def _groups(self) -> dict[tuple[int, ...], list[int]]:
+        """The rows of the readings by grid point and link: (*cell, link) → rows."""
+        readings = self.readings
+        index = np.stack(
+            [np.searchsorted(g, readings.theta_deg[:, j]) for j, g in enumerate(self.grid_deg)],
+            axis=-1,
+        )
         link_index = {name_: i for i, name_ in enumerate(self.links)}
         groups: dict[tuple[int, ...], list[int]] = {}
         for r, key in enumerate(map(tuple, index)):
             groups.setdefault((*key, link_index[readings.link[r]]), []).append(r)
-        for cell in np.ndindex(shape):
-            theta = tuple(float(self.grid_deg[j][cell[j]]) for j in range(n))
-            for i, link in enumerate(self.links):
-                rows = groups.get((*cell, i))
-                if rows is None:
-                    raise MeasurementError(
-                        f"{name}: configuration theta = {_fmt(theta)} deg has no readings "
-                        f"for link {link!r}: the configurations must fill the grid "
-                        f"{self._grid_text()} for every link"
-                    )
-                load = readings.load[rows]
-                distinct = np.unique(load)
-                if len(distinct) < 2:
-                    raise MeasurementError(
-                        f"{name}: configuration theta = {_fmt(theta)} deg, link {link!r} has "
-                        f"readings at {len(distinct)} payload ({distinct[0]:g} kg); at least "
-                        "two payloads are needed to fit the load-deflection relation"
-                    )
-                lo, hi = max(lo, float(distinct[0])), min(hi, float(distinct[-1]))
-                r0 = rows[0]
-                sigma = _noise(
-                    float(readings.columns["length_m"][r0]),
-                    float(readings.columns["length_m"][r0] - readings.columns["x_gauge3_m"][r0]),
-                    strain_noise,
-                    displacement_noise,
-                )
-                for q in range(3):
-                    coef, degree = _fit(load, self.raw[rows, q], sigma[q], max_degree, threshold)
-                    self.coefficients[(*cell, i, q)] = coef
-                    self.degrees[(*cell, i, q)] = degree
-        self.load_range = (lo, hi)
-        self._axes = [j for j, g in enumerate(self.grid_deg) if len(g) > 1]
-        self._grid_rad = tuple(np.radians(g) for g in self.grid_deg)
-        if self._axes:
-            from scipy.interpolate import RegularGridInterpolator
+        return groups
 
-            squeeze = tuple(0 if len(g) == 1 else slice(None) for g in self.grid_deg)
-            self._interp = RegularGridInterpolator(
-                tuple(self._grid_rad[j] for j in self._axes),
-                self.coefficients[squeeze],
-                method="linear",
-                bounds_error=False,
-                fill_value=None,
+    def _fit_cell(
+        self,
+        cell: tuple[int, ...],
+        i: int,
+        groups: dict[tuple[int, ...], list[int]],
+        noise: tuple[float, float],
+        max_degree: int,
+        threshold: float,
+    ) -> np.ndarray:
+        """Fit link i's quantities at grid point ``cell``; → its distinct payloads [kg].
+
+        Args:
+            cell: The grid point (an index per joint).
+            i: The link.
+            groups: The rows by grid point and link (:meth:`_groups`).
+            noise: The strain noise [-] and the displacement noise [m].
+            max_degree: Highest degree of the fits.
+            threshold: Residual standard deviation accepted, in noise standard deviations.
+
+        Raises:
+            MeasurementError: No readings there, or readings at one payload only.
+        """
+        readings, name, link = self.readings, self.readings.name, self.links[i]
+        theta = tuple(float(self.grid_deg[j][cell[j]]) for j in range(len(cell)))
+        rows = groups.get((*cell, i))
+        if rows is None:
+            raise MeasurementError(
+                f"{name}: configuration theta = {_fmt(theta)} deg has no readings "
+                f"for link {link!r}: the configurations must fill the grid "
+                f"{self._grid_text()} for every link"
             )
-        else:
-            self._interp = None
-        self.arm = None
-        if arm is not None:
-            if tuple(arm.flexible_links) != self.links or len(arm.joint_names) != n:
-                raise MeasurementError(
-                    f"{name}: readings for links {list(self.links)} and {n} joints do not "
-                    f"match the arm's flexible links {list(arm.flexible_links)} and joints "
-                    f"{list(arm.joint_names)}"
-                )
-            if arm.deflection_shape != (m, 3):
-                raise MeasurementError(
-                    f"{name}: measured deflection is planar (dx, dy, dphi per link); the arm "
-                    f"has dofs={arm.dofs!r}"
-                )
-            self.arm = arm
+        load = readings.load[rows]
+        distinct = np.unique(load)
+        if len(distinct) < 2:
+            raise MeasurementError(
+                f"{name}: configuration theta = {_fmt(theta)} deg, link {link!r} has "
+                f"readings at {len(distinct)} payload ({distinct[0]:g} kg); at least "
+                "two payloads are needed to fit the load-deflection relation"
+            )
+        r0 = rows[0]
+        sigma = _noise(
+            float(readings.columns["length_m"][r0]),
+            float(readings.columns["length_m"][r0] - readings.columns["x_gauge3_m"][r0]),
+            *noise,
+        )
+        for q in range(3):
+            coef, degree = _fit(load, self.raw[rows, q], sigma[q], max_degree, threshold)
+            self.coefficients[(*cell, i, q)] = coef
+            self.degrees[(*cell, i, q)] = degree
+        return distinct
+
+    def _interpolator(self) -> Any:
+        """The linear interpolator of the coefficients over the grid's axes (None: one point)."""
+        if not self._axes:
+            return None
+        from scipy.interpolate import RegularGridInterpolator
+
+        squeeze = tuple(0 if len(g) == 1 else slice(None) for g in self.grid_deg)
+        return RegularGridInterpolator(
+            tuple(self._grid_rad[j] for j in self._axes),
+            self.coefficients[squeeze],
+            method="linear",
+            bounds_error=False,
+            fill_value=None,
+        )
+
+    def _check_arm(self, arm: ArmModel) -> None:
+        """Refuse an arm whose links, joints or deflection shape the readings do not match."""
+        name, n, m = self.readings.name, len(self.grid_deg), len(self.links)
+        if tuple(arm.flexible_links) != self.links or len(arm.joint_names) != n:
+            raise MeasurementError(
+                f"{name}: readings for links {list(self.links)} and {n} joints do not "
+                f"match the arm's flexible links {list(arm.flexible_links)} and joints "
+                f"{list(arm.joint_names)}"
+            )
+        if arm.deflection_shape != (m, 3):
+            raise MeasurementError(
+                f"{name}: measured deflection is planar (dx, dy, dphi per link); the arm "
+                f"has dofs={arm.dofs!r}"
+            )
 
     @classmethod
     def from_csv(
