@@ -165,6 +165,103 @@ class ErrorBudget:
         return "\n".join(lines) + "\n"
 
 
+def _check_segment_options(
+    beam: object, segments: int | None, first_segments: int, max_segments: int
+) -> tuple[int, int, int | None]:
+    """The checked first and largest k of the convergence check, and the given k.
+
+    Raises:
+        ParameterError: ``beam`` not a BeamModel; a bad k; ``max_segments`` below twice
+            ``first_segments``.
+    """
+    if not isinstance(beam, BeamModel):
+        raise ParameterError(f"beam must be a BeamModel, got {beam!r}")
+    first = check_segments(first_segments)
+    last = check_segments(max_segments)
+    if segments is not None:
+        segments = check_segments(segments)
+    if last < 2 * first:
+        raise ParameterError(
+            f"max_segments must be at least 2 * first_segments = {2 * first}, got {last}"
+        )
+    return first, last, segments
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The distance between the rows of a and b (N, 3) [m]."""
+    return np.linalg.norm(a - b, axis=1)
+
+
+@dataclass(frozen=True)
+class _Sweep:
+    """The configurations of a budget and the models compared on them.
+
+    Attributes:
+        beam: The beam model whose sections, materials and self-weight option they share.
+        thetas: Joint angles (N, n) [rad], checked.
+        payloads: Payloads (N,) [kg], checked.
+    """
+
+    beam: BeamModel
+    thetas: np.ndarray
+    payloads: np.ndarray
+
+    def model(self, **options: Any) -> BeamModel:
+        """A new BeamModel of the arm with ``beam``'s sections and materials and ``options``."""
+        beam = self.beam
+        return BeamModel(
+            beam.arm,
+            beam.sections,
+            beam.materials,
+            include_self_weight=beam.include_self_weight,
+            **options,
+        )
+
+    def tips(
+        self, deflections: np.ndarray, linearized: bool = False, dthetas: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The tip positions (N, 3) [m] under ``deflections`` (and joint deflections)."""
+        return forward_kinematics_batch(
+            self.beam.arm,
+            self.thetas,
+            deflections,
+            linearized=linearized,
+            joint_deflections=dthetas,
+        )[:, :3, 3]
+
+    def nonlinear_tips(self, k: int) -> np.ndarray:
+        """The tips of the nonlinear model with k segments (N, 3) [m]."""
+        return self.tips(self.model(nonlinear=True, segments=k).batch(self.thetas, self.payloads))
+
+    def converged(self, tip: np.ndarray, first: int, last: int) -> tuple[int, float, np.ndarray]:
+        """The nonlinear model's k by the convergence check, the last change [m], its tips.
+
+        Args:
+            tip: The linear model's tips (N, 3) [m] (the scale of the change).
+            first: The smallest k.
+            last: The largest k it may try.
+
+        Raises:
+            ConvergenceError: ``last`` reached unsatisfied.
+        """
+        k, coarse = first, self.nonlinear_tips(first)
+        change = scale = float("nan")
+        while 2 * k <= last:
+            fine = self.nonlinear_tips(2 * k)
+            change = float(_distance(fine, coarse).max(initial=0.0))
+            scale = float(_distance(fine, tip).max(initial=0.0))
+            k, coarse = 2 * k, fine
+            if change <= SEGMENT_TOLERANCE * scale:
+                break
+        else:
+            raise ConvergenceError(
+                f"the nonlinear tips did not settle up to max_segments={last}: doubling k "
+                f"from {k // 2} to {k} moved a tip by {change:.3g} m, more than "
+                f"{SEGMENT_TOLERANCE:g} of the static-linearisation error {scale:.3g} m"
+            )
+        return k, change, coarse
+
+
 def error_budget(
     beam: BeamModel,
     thetas: np.ndarray,
@@ -207,86 +304,38 @@ def error_budget(
         ConvergenceError: The convergence check reached ``max_segments`` unsatisfied, or
             the nonlinear model found no equilibrium.
     """
-    if not isinstance(beam, BeamModel):
-        raise ParameterError(f"beam must be a BeamModel, got {beam!r}")
-    first = check_segments(first_segments)
-    last = check_segments(max_segments)
-    if segments is not None:
-        segments = check_segments(segments)
-    if last < 2 * first:
-        raise ParameterError(
-            f"max_segments must be at least 2 * first_segments = {2 * first}, got {last}"
-        )
+    first, last, segments = _check_segment_options(beam, segments, first_segments, max_segments)
     arm = beam.arm
     thetas, payloads = beam.check_batch_inputs(thetas, payloads)
-
-    def model(**options: Any) -> BeamModel:
-        return BeamModel(
-            arm,
-            beam.sections,
-            beam.materials,
-            include_self_weight=beam.include_self_weight,
-            **options,
-        )
-
-    joints = None if joint_stiffness is None else model(joint_stiffness=joint_stiffness)
-
-    def tips(
-        deflections: np.ndarray, linearized: bool = False, dthetas: np.ndarray | None = None
-    ) -> np.ndarray:
-        return forward_kinematics_batch(
-            arm, thetas, deflections, linearized=linearized, joint_deflections=dthetas
-        )[:, :3, 3]
-
-    def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(a - b, axis=1)
-
-    eps = model().batch(thetas, payloads)
-    tip = tips(eps)
-    rigid = tips(np.zeros_like(eps))
-
-    def nonlinear_tips(k: int) -> np.ndarray:
-        return tips(model(nonlinear=True, segments=k).batch(thetas, payloads))
-
+    sweep = _Sweep(beam, thetas, payloads)
+    joints = None if joint_stiffness is None else sweep.model(joint_stiffness=joint_stiffness)
+    eps = sweep.model().batch(thetas, payloads)
+    tip = sweep.tips(eps)
+    rigid = sweep.tips(np.zeros_like(eps))
     if segments is not None:
         k, change = segments, float("nan")
-        static = nonlinear_tips(k)
+        static = sweep.nonlinear_tips(k)
     else:
-        k, coarse = first, nonlinear_tips(first)
-        change = scale = float("nan")
-        while 2 * k <= last:
-            fine = nonlinear_tips(2 * k)
-            change = float(distance(fine, coarse).max(initial=0.0))
-            scale = float(distance(fine, tip).max(initial=0.0))
-            k, coarse = 2 * k, fine
-            if change <= SEGMENT_TOLERANCE * scale:
-                break
-        else:
-            raise ConvergenceError(
-                f"the nonlinear tips did not settle up to max_segments={last}: doubling k "
-                f"from {k // 2} to {k} moved a tip by {change:.3g} m, more than "
-                f"{SEGMENT_TOLERANCE:g} of the static-linearisation error {scale:.3g} m"
-            )
-        static = coarse
+        k, change, static = sweep.converged(tip, first, last)
     errors = {
-        "kinematic linearisation": distance(tips(eps, linearized=True), tip),
-        "static linearisation": distance(static, tip),
-        "shear": distance(tips(model(timoshenko=True).batch(thetas, payloads)), tip),
-        "weight placement": distance(
-            tips(model(weight_placement="uniform").batch(thetas, payloads)), tip
+        "kinematic linearisation": _distance(sweep.tips(eps, linearized=True), tip),
+        "static linearisation": _distance(static, tip),
+        "shear": _distance(sweep.tips(sweep.model(timoshenko=True).batch(thetas, payloads)), tip),
+        "weight placement": _distance(
+            sweep.tips(sweep.model(weight_placement="uniform").batch(thetas, payloads)), tip
         ),
     }
     names: tuple[str, ...] = SOURCES
     if joints is not None:
         dthetas = joints.joint_deflection_batch(thetas, payloads)
-        errors[JOINT_COMPLIANCE] = distance(tips(eps, dthetas=dthetas), tip)
+        errors[JOINT_COMPLIANCE] = _distance(sweep.tips(eps, dthetas=dthetas), tip)
         names = (*SOURCES, JOINT_COMPLIANCE)
     return ErrorBudget(
         case=case,
         configurations=len(thetas),
         sources=tuple(ErrorSource(name, COMPARED[name], errors[name]) for name in names),
         deflection=ErrorSource(
-            "deflection", "deflected − rigid tip (the scale)", distance(tip, rigid)
+            "deflection", "deflected − rigid tip (the scale)", _distance(tip, rigid)
         ),
         segments=k,
         segment_change=change,
