@@ -60,6 +60,62 @@ def _grid_shape(panels: int) -> tuple[int, int]:
     return -(-panels // cols), cols
 
 
+#: A panel: its row and column, its quantity (column, symbol, unit) and its payload [kg].
+_Cell = tuple[int, int, tuple[str, str, str], float]
+
+
+def _panel_cells(
+    rows: Sequence[tuple[str, str, str]], loads: np.ndarray
+) -> tuple[int, int, tuple[float, float], list[_Cell]]:
+    """The grid of a panel figure: rows, columns, figure size [in] and the panels drawn.
+
+    Three quantities: a row each, a column per payload; one quantity: :func:`_grid_shape`.
+    """
+    if len(rows) == 1:
+        n_rows, n_cols = _grid_shape(len(loads))
+        size = (5.2 * n_cols + 2.4, 3.3 * n_rows + 1.0)
+        cells = [(c // n_cols, c % n_cols, rows[0], load) for c, load in enumerate(loads)]
+    else:
+        n_rows, n_cols = len(rows), len(loads)
+        size = (3.5 * n_cols + 2.4, 2.6 * n_rows + 1.0)
+        cells = [(r, c, row, load) for r, row in enumerate(rows) for c, load in enumerate(loads)]
+    return n_rows, n_cols, size, cells
+
+
+def _draw_panel(
+    ax: Axes, result: SweepResult, key: str, load: float, factor: float, paper_line: float | None
+) -> None:
+    """Column ``key`` at payload ``load`` against θ2 on ``ax``: a line per θ1 (over ``factor``).
+
+    With ``paper_line``, the paper's maximum as dashed lines on the signs the values take.
+    """
+    cols = result.columns
+    for k, t1 in enumerate(np.unique(cols["theta1_deg"])):
+        sel = (cols["load_kg"] == load) & (cols["theta1_deg"] == t1)
+        order = np.argsort(cols["theta2_deg"][sel])
+        ax.plot(
+            cols["theta2_deg"][sel][order],
+            cols[key][sel][order] / factor,
+            marker="o",
+            markersize=2.5,
+            linewidth=1.3,
+            color=f"C{k}",
+            label=_theta1_label(result, t1),
+        )
+    if paper_line is not None:
+        signs = [sg for sg in (1, -1) if (np.sign(cols[key]) == sg).any()] or [1]
+        for sg in signs:
+            ax.axhline(
+                sg * paper_line / factor,
+                color="0.25",
+                linestyle="--",
+                linewidth=1.0,
+                label="paper's maximum" if sg == signs[0] else None,
+            )
+    ax.axhline(0.0, color="0.6", linewidth=0.7, zorder=0)
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+
+
 def _panel_figure(
     result: SweepResult,
     rows: Sequence[tuple[str, str, str]],
@@ -77,16 +133,8 @@ def _panel_figure(
 
     cols = result.columns
     loads = np.unique(cols["load_kg"])
-    t1_values = np.unique(cols["theta1_deg"])
     single = len(rows) == 1
-    if single:
-        n_rows, n_cols = _grid_shape(len(loads))
-        size = (5.2 * n_cols + 2.4, 3.3 * n_rows + 1.0)
-        cells = [(c // n_cols, c % n_cols, rows[0], load) for c, load in enumerate(loads)]
-    else:
-        n_rows, n_cols = len(rows), len(loads)
-        size = (3.5 * n_cols + 2.4, 2.6 * n_rows + 1.0)
-        cells = [(r, c, row, load) for r, row in enumerate(rows) for c, load in enumerate(loads)]
+    n_rows, n_cols, size, cells = _panel_cells(rows, loads)
     fig = Figure(figsize=size)
     legend_w = 2.3 / size[0]
     grid = fig.add_gridspec(
@@ -108,30 +156,7 @@ def _panel_figure(
     for r, c, (key, symbol, unit), load in cells:
         ax = axes[r, c]
         factor, unit_name = _scale(cols[key], unit)
-        for k, t1 in enumerate(t1_values):
-            sel = (cols["load_kg"] == load) & (cols["theta1_deg"] == t1)
-            order = np.argsort(cols["theta2_deg"][sel])
-            ax.plot(
-                cols["theta2_deg"][sel][order],
-                cols[key][sel][order] / factor,
-                marker="o",
-                markersize=2.5,
-                linewidth=1.3,
-                color=f"C{k}",
-                label=_theta1_label(result, t1),
-            )
-        if paper_line is not None:
-            signs = [sg for sg in (1, -1) if (np.sign(cols[key]) == sg).any()] or [1]
-            for sg in signs:
-                ax.axhline(
-                    sg * paper_line / factor,
-                    color="0.25",
-                    linestyle="--",
-                    linewidth=1.0,
-                    label="paper's maximum" if sg == signs[0] else None,
-                )
-        ax.axhline(0.0, color="0.6", linewidth=0.7, zorder=0)
-        ax.grid(True, linewidth=0.4, alpha=0.5)
+        _draw_panel(ax, result, key, load, factor, paper_line)
         if single or r == 0:
             ax.set_title(f"payload {load:g} kg", fontsize="medium")
         if c == 0:
