@@ -109,6 +109,93 @@ def _half_height(section: object) -> float:
     raise ParameterError(f"cannot place surface strain gauges on section {section!r}")
 
 
+def _check_gauge_model(
+    beam: BeamModel,
+    strain_noise: float,
+    displacement_noise: float,
+    rng: np.random.Generator | None,
+) -> None:
+    """Refuse what :func:`simulate_readings` cannot simulate (its Raises)."""
+    arm = beam.arm
+    assert arm is not None  # a BeamModel knows its arm
+    if arm.dofs != "planar" or beam.timoshenko:
+        raise ParameterError(
+            "simulate_readings needs a planar Euler-Bernoulli beam model "
+            f"(dofs={arm.dofs!r}, timoshenko={beam.timoshenko})"
+        )
+    if beam.nonlinear:  # its readings would be the linear model's
+        raise ParameterError("simulate_readings needs a linear beam model, got nonlinear=True")
+    if not np.allclose(beam.beam_rotations, np.eye(3), atol=1e-12):
+        raise ParameterError("simulate_readings needs links along their frames' x axis")
+    for what, level in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):
+        if not level >= 0:
+            raise ParameterError(f"{what} must be >= 0, got {level!r}")
+    if (strain_noise > 0 or displacement_noise > 0) and rng is None:
+        raise ParameterError("noise needs a random generator: pass rng=np.random.default_rng(seed)")
+
+
+def _link_readings(
+    beam: BeamModel, layout: GaugeLayout, i: int, wrench: np.ndarray, g_local: np.ndarray
+) -> dict[str, float]:
+    """Link i's stations and noiseless readings (the columns of a row but the load).
+
+    Args:
+        beam: The beam model.
+        layout: Gauge stations.
+        i: The link.
+        wrench: The wrench (F, M) across its O_i^I (6,) [N, N·m].
+        g_local: Gravity in its ideal frame (3,) [m/s²].
+    """
+    link = beam.arm.flexible_links[i]
+    L = float(beam.arm.link_lengths[i])
+    section, material = beam.sections[link], beam.materials[link]
+    E = material.youngs_modulus
+    g = beam.arm.model.gravity.linear
+    weight = beam.link_masses[i] / L * g_local if beam.include_self_weight else 0.0 * g
+    xs = (layout.gauge1 * L, layout.gauge2 * L)
+    x3 = layout.gauge3 * L
+    upper, lower, v = cantilever_readings(
+        wrench[[0, 1, 5]],
+        weight[:2],
+        L,
+        E * section.area,
+        E * section.iz,
+        _half_height(section),
+        xs,
+        (x3, L),
+    )
+    return {
+        "length_m": L,
+        "x_gauge1_m": xs[0],
+        "x_gauge2_m": xs[1],
+        "x_gauge3_m": x3,
+        "strain_upper_1": upper[0],
+        "strain_lower_1": lower[0],
+        "strain_upper_2": upper[1],
+        "strain_lower_2": lower[1],
+        "defl_gauge3_m": v[0],
+        "defl_tip_m": v[1],
+    }
+
+
+def _add_noise(
+    out: dict[str, np.ndarray],
+    count: int,
+    strain_noise: float,
+    displacement_noise: float,
+    rng: np.random.Generator | None,
+) -> None:
+    """Add N(0, σ²) to each strain and each deflection reading of ``out`` (in place)."""
+    if strain_noise > 0:
+        assert rng is not None
+        for c in ("strain_upper_1", "strain_lower_1", "strain_upper_2", "strain_lower_2"):
+            out[c] = out[c] + rng.normal(0.0, strain_noise, count)
+    if displacement_noise > 0:
+        assert rng is not None
+        for c in ("defl_gauge3_m", "defl_tip_m"):
+            out[c] = out[c] + rng.normal(0.0, displacement_noise, count)
+
+
 def simulate_readings(
     beam: BeamModel,
     theta_deg: np.ndarray,
@@ -149,26 +236,10 @@ def simulate_readings(
     """
     from ..core import placements
 
+    _check_gauge_model(beam, strain_noise, displacement_noise, rng)
     arm = beam.arm
-    assert arm is not None  # a BeamModel knows its arm
-    if arm.dofs != "planar" or beam.timoshenko:
-        raise ParameterError(
-            "simulate_readings needs a planar Euler-Bernoulli beam model "
-            f"(dofs={arm.dofs!r}, timoshenko={beam.timoshenko})"
-        )
-    if beam.nonlinear:  # its readings would be the linear model's
-        raise ParameterError("simulate_readings needs a linear beam model, got nonlinear=True")
-    if not np.allclose(beam.beam_rotations, np.eye(3), atol=1e-12):
-        raise ParameterError("simulate_readings needs links along their frames' x axis")
-    for what, level in (("strain_noise", strain_noise), ("displacement_noise", displacement_noise)):
-        if not level >= 0:
-            raise ParameterError(f"{what} must be >= 0, got {level!r}")
-    if (strain_noise > 0 or displacement_noise > 0) and rng is None:
-        raise ParameterError("noise needs a random generator: pass rng=np.random.default_rng(seed)")
     theta_deg = np.asarray(theta_deg, dtype=float)
     payloads = np.asarray(payloads, dtype=float)
-    links = arm.flexible_links
-    lengths = arm.link_lengths
     g = arm.model.gravity.linear
     ideal = [arm.frame_id(info.ideal_frame) for info in arm.extended.flexible]
     rows_theta, rows_link = [], []
@@ -177,49 +248,14 @@ def simulate_readings(
         theta = np.radians(theta_d)
         wrench = beam.wrenches(theta, float(payload))
         data = placements(arm.model, arm.configuration(theta), arm.thread_data())
-        for i, link in enumerate(links):
-            L = float(lengths[i])
-            section, material = beam.sections[link], beam.materials[link]
-            E = material.youngs_modulus
+        for i, link in enumerate(arm.flexible_links):
             g_local = data.oMf[ideal[i]].rotation.T @ g
-            weight = beam.link_masses[i] / L * g_local if beam.include_self_weight else 0.0 * g
-            xs = (layout.gauge1 * L, layout.gauge2 * L)
-            x3 = layout.gauge3 * L
-            upper, lower, v = cantilever_readings(
-                wrench[i, [0, 1, 5]],
-                weight[:2],
-                L,
-                E * section.area,
-                E * section.iz,
-                _half_height(section),
-                xs,
-                (x3, L),
-            )
             rows_theta.append(theta_d)
             rows_link.append(link)
-            values = {
-                "load_kg": payload,
-                "length_m": L,
-                "x_gauge1_m": xs[0],
-                "x_gauge2_m": xs[1],
-                "x_gauge3_m": x3,
-                "strain_upper_1": upper[0],
-                "strain_lower_1": lower[0],
-                "strain_upper_2": upper[1],
-                "strain_lower_2": lower[1],
-                "defl_gauge3_m": v[0],
-                "defl_tip_m": v[1],
-            }
+            values = {"load_kg": payload, **_link_readings(beam, layout, i, wrench[i], g_local)}
             for c, value in values.items():
                 cols[c].append(float(value))
     out = {c: np.array(v) for c, v in cols.items()}
     count = len(rows_link)
-    if strain_noise > 0:
-        assert rng is not None
-        for c in ("strain_upper_1", "strain_lower_1", "strain_upper_2", "strain_lower_2"):
-            out[c] = out[c] + rng.normal(0.0, strain_noise, count)
-    if displacement_noise > 0:
-        assert rng is not None
-        for c in ("defl_gauge3_m", "defl_tip_m"):
-            out[c] = out[c] + rng.normal(0.0, displacement_noise, count)
+    _add_noise(out, count, strain_noise, displacement_noise, rng)
     return np.array(rows_theta).reshape(count, -1), np.array(rows_link), out
