@@ -314,15 +314,7 @@ def reproduce(
     """
     from .rig import ReferenceRig
 
-    if deflection not in DEFLECTION_SOURCES:
-        raise InvalidOptionError(
-            f"unknown deflection source {deflection!r}; choose one of "
-            f"{', '.join(DEFLECTION_SOURCES)}"
-        )
-    if segments is not None and deflection != "nonlinear":
-        raise InvalidOptionError(
-            f"segments={segments!r} is for deflection='nonlinear', got deflection={deflection!r}"
-        )
+    _check_source(deflection, segments)
     workers = check_workers(workers)
     segments = check_segments(DEFAULT_SEGMENTS if segments is None else segments)
     count = len(payloads) if isinstance(payloads, Sequence | np.ndarray) else -1
@@ -335,15 +327,7 @@ def reproduce(
     check_output_dir(out_dir, RESULT_FILES)  # before the sweep, not after it
     arm = arm_for_rig(rig)
     model, readings_path = _deflection_model(deflection, arm, readings, rig, segments)
-    base = paper_sweep(theta1_offset_deg)
-    sel = np.isin(base.load_kg, PAPER_PAYLOADS_KG[:1])
-    n_geom = int(sel.sum())
-    sweep = Sweep(
-        theta1_deg=np.tile(base.theta1_deg[sel], len(loads)),
-        theta2_deg=np.tile(base.theta2_deg[sel], len(loads)),
-        load_kg=np.repeat(loads, n_geom),
-        theta1_offset_deg=base.theta1_offset_deg,
-    )
+    sweep = _payload_sweep(theta1_offset_deg, loads)
     result = run_sweep(arm, sweep, model, progress=progress, workers=workers)
     if deflection == "nonlinear":
         linear = run_sweep(arm, sweep, arm.deflection_model)
@@ -367,6 +351,42 @@ def reproduce(
             fit_degrees=model.degree_counts,
         )
     summary = result.summary()
+    files = _write_results(out_dir, result, summary)
+    return Reproduction(out_dir=out_dir, files=tuple(files), summary=summary, result=result)
+
+
+def _check_source(deflection: str, segments: int | None) -> None:
+    """Refuse an unknown deflection source, or ``segments`` for a source without them."""
+    if deflection not in DEFLECTION_SOURCES:
+        raise InvalidOptionError(
+            f"unknown deflection source {deflection!r}; choose one of "
+            f"{', '.join(DEFLECTION_SOURCES)}"
+        )
+    if segments is not None and deflection != "nonlinear":
+        raise InvalidOptionError(
+            f"segments={segments!r} is for deflection='nonlinear', got deflection={deflection!r}"
+        )
+
+
+def _payload_sweep(theta1_offset_deg: float, loads: np.ndarray) -> Sweep:
+    """The paper's configurations (those of its first payload) at each of ``loads`` [kg]."""
+    base = paper_sweep(theta1_offset_deg)
+    sel = np.isin(base.load_kg, PAPER_PAYLOADS_KG[:1])
+    n_geom = int(sel.sum())
+    return Sweep(
+        theta1_deg=np.tile(base.theta1_deg[sel], len(loads)),
+        theta2_deg=np.tile(base.theta2_deg[sel], len(loads)),
+        load_kg=np.repeat(loads, n_geom),
+        theta1_offset_deg=base.theta1_offset_deg,
+    )
+
+
+def _write_results(out_dir: Path, result: SweepResult, summary: dict[str, object]) -> list[Path]:
+    """Write the result set into ``out_dir`` whole or not at all; → the files written.
+
+    Raises:
+        OutputError: The folder cannot be written, or the figures cannot be drawn.
+    """
     with atomic_output_dir(out_dir, RESULT_FILES) as staging:
         staging.path("sweep.csv").write_text(result.to_csv_text())
         staging.path("summary.json").write_text(
@@ -380,8 +400,7 @@ def reproduce(
             raise OutputError(f"cannot draw the figures: {err!r}") from err
         for figure in figures:
             staging.path(figure.name)
-    files = staging.written
-    return Reproduction(out_dir=out_dir, files=tuple(files), summary=summary, result=result)
+    return list(staging.written)
 
 
 # ---------------------------------------------------------------------- python -m
