@@ -210,78 +210,30 @@ class ArmViewer(ArmScene):
         """
         arm = self.arm
         n = len(arm.joint_names)
-        if thetas is not None:
-            grid = sweep_grid(thetas, arm, "thetas")
-        elif self.sweep is not None:
-            grid = self.sweep
-        else:
-            raise InvalidOptionError(
-                "no sweep to play: pass thetas=(N, n) or (rows, N, n) [rad], or give the "
-                "viewer a sweep (show(..., sweep=...), ArmViewer(arm, sweep=...))"
-            )
+        grid = self._sweep_grid(thetas)
         rows = grid if grid.ndim == 3 else grid[None]
         flat = rows.reshape(-1, n)
         factor = check_exaggeration(exaggerate)
         body, payload = payload_parts(payload)
         if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
             raise ParameterError(f"fps must be a finite number > 0, got {fps!r}")
-        m, k = arm.deflection_shape
-        dthetas = np.zeros((len(flat), n))
-        if deflections is not None:
-            eps = as_array(deflections, grid.shape[:-1] + (m, k), "deflections", " [m, rad]")
-            eps = eps.reshape(-1, m, k)
-            source = "given deflection"
-        elif (model := getattr(arm, "deflection_model", None)) is None:
-            eps = np.zeros((len(flat), m, k))
-            source = "no deflection model: shown rigid"
-        else:
-            payloads = body if isinstance(body, Payload) else np.full(len(flat), payload)
-            eps = np.asarray(model.batch(flat, payloads, loads=loads), dtype=float)
-            dthetas = np.array([arm.joint_deflection(t, body, loads) for t in flat])
-            source = f"deflection from {type(model).__name__}"
-            if dthetas.any():
-                source += ", compliant joints at theta + dtheta"
+        eps, dthetas, source = self._sweep_deflections(
+            grid, flat, deflections, body, payload, loads
+        )
         if factor is None:
             worst = max(self.tip_displacement(t, e, j) for t, e, j in zip(flat, eps, dthetas))
             factor = auto_exaggeration(worst, self.reach)
         bent_model = self.bent_model(deflections, False)
-        poses = [
-            self.pose(
-                t,
-                factor * e,
-                False,
-                None
-                if bent_model is None
-                else (bent_model.shape(t, body, loads), e, factor, bent_model.beam_rotations),
-                (j, factor * j) if j.any() else None,
-            )
-            for t, e, j in zip(flat, eps, dthetas)
-        ]
+        poses = self._sweep_poses(flat, eps, dthetas, factor, bent_model, body, loads)
         self.exaggeration = factor
         self.centrelines = poses[0].bent
         if bent_model is not None:
             source += f", links bent along its centreline ({bent_model.segments} segments)"
 
         self.draw_pose(*self.bent_of(bent_model), payload, poses[0])
-        C = rows.shape[1]
-        for name, colour, attr, size in (
-            ("linearized", LINEARIZED_TRACE_COLOR, "tip_linearized", 0.006),
-            ("exact", EXACT_TRACE_COLOR, "tip_exact", 0.012),
-        ):
-            pts = np.array([getattr(p, attr) for p in poses]).reshape(len(rows), C, 3)
-            self.draw_trace(name, colour, pts, size)
+        self._draw_traces(poses, rows.shape)
         self.set_animation(poses, payload, fps, play, repetitions)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", LinearizationWarning)
-            gap = max(
-                float(
-                    np.linalg.norm(
-                        arm.forward_kinematics(t, e, linearized=True)[:3, 3]
-                        - arm.forward_kinematics(t, e)[:3, 3]
-                    )
-                )
-                for t, e in zip(flat, eps)
-            )
+        gap = self._linearization_gap(flat, eps)
         self.sweep_gap = gap
         top = self.draw_legend(
             self.legend_lines(factor, False, payload, source),
@@ -298,6 +250,108 @@ class ArmViewer(ArmScene):
         self.frame_view(np.array(points), flat[0], top, payload)
         self.title = f"semiflex_pin: {arm.model.name} sweep, deflection x{nice(factor)}"
         return self
+
+    def _sweep_grid(self, thetas: ArrayLike | None) -> NDArray[np.float64]:
+        """The sweep to play: ``thetas`` checked, else :attr:`sweep`.
+
+        Raises:
+            InvalidOptionError: Neither.
+        """
+        if thetas is not None:
+            return sweep_grid(thetas, self.arm, "thetas")
+        if self.sweep is not None:
+            return self.sweep
+        raise InvalidOptionError(
+            "no sweep to play: pass thetas=(N, n) or (rows, N, n) [rad], or give the "
+            "viewer a sweep (show(..., sweep=...), ArmViewer(arm, sweep=...))"
+        )
+
+    def _sweep_deflections(
+        self,
+        grid: NDArray[np.float64],
+        flat: NDArray[np.float64],
+        deflections: ArrayLike | None,
+        body: float | Payload,
+        payload: float,
+        loads: Sequence[Wrench],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+        """The deflections (N, m, k) and joint deflections (N, n) of a sweep, and their source.
+
+        Args:
+            grid: The sweep as given, (N, n) or (rows, N, n) [rad].
+            flat: Its configurations (N, n) [rad].
+            deflections: The given deflections; None: from the arm's deflection model.
+            body: The payload as the model takes it (its mass, or a Payload).
+            payload: Its mass [kg].
+            loads: External wrenches.
+        """
+        arm = self.arm
+        m, k = arm.deflection_shape
+        dthetas = np.zeros((len(flat), len(arm.joint_names)))
+        if deflections is not None:
+            eps = as_array(deflections, grid.shape[:-1] + (m, k), "deflections", " [m, rad]")
+            return eps.reshape(-1, m, k), dthetas, "given deflection"
+        model = getattr(arm, "deflection_model", None)
+        if model is None:
+            return np.zeros((len(flat), m, k)), dthetas, "no deflection model: shown rigid"
+        payloads = body if isinstance(body, Payload) else np.full(len(flat), payload)
+        eps = np.asarray(model.batch(flat, payloads, loads=loads), dtype=float)
+        dthetas = np.array([arm.joint_deflection(t, body, loads) for t in flat])
+        source = f"deflection from {type(model).__name__}"
+        if dthetas.any():
+            source += ", compliant joints at theta + dtheta"
+        return eps, dthetas, source
+
+    def _sweep_poses(
+        self,
+        flat: NDArray[np.float64],
+        eps: NDArray[np.float64],
+        dthetas: NDArray[np.float64],
+        factor: float,
+        bent_model: Any,
+        body: float | Payload,
+        loads: Sequence[Wrench],
+    ) -> list[Pose]:
+        """The pose of each configuration, its deflection and joint deflections times ``factor``.
+
+        With ``bent_model``, the links bent along the centreline of its shape.
+        """
+        return [
+            self.pose(
+                t,
+                factor * e,
+                False,
+                None
+                if bent_model is None
+                else (bent_model.shape(t, body, loads), e, factor, bent_model.beam_rotations),
+                (j, factor * j) if j.any() else None,
+            )
+            for t, e, j in zip(flat, eps, dthetas)
+        ]
+
+    def _draw_traces(self, poses: Sequence[Pose], shape: tuple[int, ...]) -> None:
+        """Draw the linearised and the exact tip traces of ``poses`` (rows of a sweep ``shape``)."""
+        for name, colour, attr, size in (
+            ("linearized", LINEARIZED_TRACE_COLOR, "tip_linearized", 0.006),
+            ("exact", EXACT_TRACE_COLOR, "tip_exact", 0.012),
+        ):
+            pts = np.array([getattr(p, attr) for p in poses]).reshape(shape[0], shape[1], 3)
+            self.draw_trace(name, colour, pts, size)
+
+    def _linearization_gap(self, flat: NDArray[np.float64], eps: NDArray[np.float64]) -> float:
+        """The largest distance between the linearised and the exact tip of a sweep [m]."""
+        arm = self.arm
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LinearizationWarning)
+            return max(
+                float(
+                    np.linalg.norm(
+                        arm.forward_kinematics(t, e, linearized=True)[:3, 3]
+                        - arm.forward_kinematics(t, e)[:3, 3]
+                    )
+                )
+                for t, e in zip(flat, eps)
+            )
 
     def animate_modes(
         self,
