@@ -73,6 +73,36 @@ LEGEND_NODE = f"{CAMERA_NODE}/semiflex_legend"
 FETCH_PREFIX = "data:application/octet-binary;base64,"
 
 
+def _moved_joints(arm: ArmModel) -> set[int]:
+    """The joints of the arm's model that a deflection moves (at or below a virtual joint)."""
+    model = arm.model
+    virtual = {model.getJointId(n) for row in arm.deflection_names for n in row}
+    moved = set()
+    for j in range(1, model.njoints):
+        k = j
+        while k > 0 and k not in virtual:
+            k = model.parents[k]
+        if k > 0:
+            moved.add(j)
+    return moved
+
+
+def _ghost_model(visual: pin.GeometryModel, moved: set[int]) -> pin.GeometryModel:
+    """The ghost of the rigid arm: the visuals on ``moved`` joints, in the ghost colour."""
+    ghost = pin.GeometryModel()
+    for obj in visual.geometryObjects:
+        if obj.parentJoint in moved:
+            g = obj.copy()
+            g.meshColor = np.array(GHOST_RGBA)
+            g.overrideMaterial = True
+            if g.meshPath and not isinstance(g.geometry, coal.ShapeBase):
+                # meshcat's mesh files keep their own materials: send the triangles
+                # Pinocchio loaded (scale included) so the ghost colour applies
+                g.meshPath = ""
+            ghost.addGeometryObject(g)
+    return ghost
+
+
 class ArmScene:
     """The drawing parts of :class:`~semiflex_pin.viz.ArmViewer` (see there).
 
@@ -137,26 +167,8 @@ class ArmScene:
         self._tip_id = arm.frame_id(arm.tip_frame)
         self._gravity = np.asarray(model.gravity.linear, dtype=float).copy()
 
-        virtual = {model.getJointId(n) for row in arm.deflection_names for n in row}
-        moved = set()
-        for j in range(1, model.njoints):
-            k = j
-            while k > 0 and k not in virtual:
-                k = model.parents[k]
-            if k > 0:
-                moved.add(j)
         visual = arm.visual_model
-        ghost = pin.GeometryModel()
-        for obj in visual.geometryObjects:
-            if obj.parentJoint in moved:
-                g = obj.copy()
-                g.meshColor = np.array(GHOST_RGBA)
-                g.overrideMaterial = True
-                if g.meshPath and not isinstance(g.geometry, coal.ShapeBase):
-                    # meshcat's mesh files keep their own materials: send the triangles
-                    # Pinocchio loaded (scale included) so the ghost colour applies
-                    g.meshPath = ""
-                ghost.addGeometryObject(g)
+        ghost = _ghost_model(visual, _moved_joints(arm))
         # the visualisers only load and name the scene's nodes (the transforms come from
         # the arm's placements): they share the arm's Data instead of one each (33 B·nv³;
         # a model without one gives them the empty model's)
@@ -183,7 +195,13 @@ class ArmScene:
         self._frame_names = [
             name for link in arm.flexible_links for name in (f"{link}_ideal", f"{link}_actual")
         ]
-        mg = mc.mg
+        self._draw_fixed_parts()
+        if open:
+            viewer.open()
+
+    def _draw_fixed_parts(self) -> None:
+        """The frame triads, the gravity arrow and the background of the scene."""
+        viewer, mg = self.viewer, self.mc.mg
         for name in self._frame_names:
             viewer[f"{FRAMES_NODE}/{name}"].set_object(mg.triad(0.07 * self.reach))
         viewer[FRAMES_NODE].set_property("visible", self.show_frames)
@@ -192,8 +210,6 @@ class ArmScene:
         viewer["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
         viewer["/Axes"].set_property("visible", False)
         viewer["/Grid"].set_property("visible", False)
-        if open:
-            viewer.open()
 
     # ------------------------------------------------------------------ scene parts
     def _draw_gravity(self) -> None:
