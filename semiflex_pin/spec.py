@@ -404,6 +404,91 @@ def robot_urdf(name: str) -> Path:
 
 
 # ---------------------------------------------------------------------- the spec
+def _check_robot_keys(raw: object, where: str) -> None:
+    """Refuse a spec that is not an object, has an unknown key, or names no robot or two.
+
+    Raises:
+        ModelLoadError: As :meth:`ArmSpec.from_dict`.
+    """
+    if not isinstance(raw, dict):
+        raise ModelLoadError(f"{where}: expected a JSON object, got {type(raw).__name__}")
+    unknown = [key for key in raw if key not in _KEYS]
+    if unknown:
+        raise ModelLoadError(
+            f"{where}: unknown key {unknown[0]!r}; the keys are {', '.join(_KEYS)}"
+        )
+    reference = raw.get("reference_arm", False)
+    if "reference_arm" in raw:
+        _typed(reference, bool, f"{where}: 'reference_arm'", "true or false")
+    if reference and ("urdf" in raw or "robot" in raw):
+        raise ModelLoadError(
+            f'{where}: "reference_arm": true is the bundled reference arm; give no '
+            '"urdf" or "robot" with it'
+        )
+    if not reference and ("urdf" in raw) == ("robot" in raw):
+        raise ModelLoadError(
+            f'{where}: name the robot with "urdf": PATH or "robot": NAME (one of them)'
+        )
+
+
+def _plain_fields(raw: dict[str, object], base: Path | None, where: str) -> dict[str, object]:
+    """The fields of a spec's strings, flags, segments, section and material, checked."""
+    fields: dict[str, object] = {}
+    for key in ("urdf", "robot", "tip", "base", "dofs"):
+        if key in raw:
+            fields[key] = _typed(raw[key], str, f"{where}: {key!r}", "a string")
+    if "urdf" in fields:
+        path = Path(str(fields["urdf"]))
+        fields["urdf"] = path if base is None or path.is_absolute() else base / path
+    for key in ("timoshenko", "nonlinear"):
+        if key in raw:
+            fields[key] = _typed(raw[key], bool, f"{where}: {key!r}", "true or false")
+    if "segments" in raw:
+        fields["segments"] = _typed(raw["segments"], int, f"{where}: 'segments'", "an integer >= 1")
+    if "section" in raw:
+        fields["section"] = _section(raw["section"], f"{where}: 'section'")
+    if "material" in raw:
+        fields["material"] = _material(raw["material"], f"{where}: 'material'")
+    return fields
+
+
+def _link_fields(entries: list[object], where: str) -> dict[str, object]:
+    """The links of a spec's ``links`` list and their own sections and materials.
+
+    Raises:
+        ModelLoadError: An entry that is not a name or a link object, an unknown key, a
+            link listed twice.
+    """
+    links: list[str] = []
+    sections: dict[str, object] = {}
+    materials: dict[str, object] = {}
+    for k, entry in enumerate(entries):
+        at = f"{where}: links[{k}]"
+        name = entry if isinstance(entry, str) else _link_entry(entry, at)
+        if name in links:
+            raise ModelLoadError(f"{at}: link {name!r} is listed twice; list each link once")
+        links.append(name)
+        if isinstance(entry, dict):
+            if "section" in entry:
+                sections[name] = _section(entry["section"], f"{at}.section")
+            if "material" in entry:
+                materials[name] = _material(entry["material"], f"{at}.material")
+    return {"links": tuple(links), "sections": sections, "materials": materials}
+
+
+def _link_entry(entry: object, at: str) -> str:
+    """The name of a link object of ``links``, its keys checked."""
+    if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+        raise ModelLoadError(
+            f'{at}: expected a link name or {{"name": ..., "section": ..., '
+            f'"material": ...}}, got {entry!r}'
+        )
+    extra = [key for key in entry if key not in ("name", "section", "material")]
+    if extra:
+        raise ModelLoadError(f"{at}: unknown key {extra[0]!r}; a link has name, section, material")
+    return str(entry["name"])
+
+
 @dataclass(frozen=True)
 class ArmSpec:
     """A flexible arm as data: the robot, its flexible links and their beams.
@@ -707,75 +792,12 @@ class ArmSpec:
             ModelLoadError: A malformed spec (unknown key, wrong type, no robot named).
             InvalidOptionError, ParameterError: A section or material that is not valid.
         """
-        if not isinstance(raw, dict):
-            raise ModelLoadError(f"{where}: expected a JSON object, got {type(raw).__name__}")
-        unknown = [key for key in raw if key not in _KEYS]
-        if unknown:
-            raise ModelLoadError(
-                f"{where}: unknown key {unknown[0]!r}; the keys are {', '.join(_KEYS)}"
-            )
-        reference = raw.get("reference_arm", False)
-        if "reference_arm" in raw:
-            _typed(reference, bool, f"{where}: 'reference_arm'", "true or false")
-        if reference and ("urdf" in raw or "robot" in raw):
-            raise ModelLoadError(
-                f'{where}: "reference_arm": true is the bundled reference arm; give no '
-                '"urdf" or "robot" with it'
-            )
-        if not reference and ("urdf" in raw) == ("robot" in raw):
-            raise ModelLoadError(
-                f'{where}: name the robot with "urdf": PATH or "robot": NAME (one of them)'
-            )
-        fields: dict[str, object] = {}
-        for key in ("urdf", "robot", "tip", "base", "dofs"):
-            if key in raw:
-                fields[key] = _typed(raw[key], str, f"{where}: {key!r}", "a string")
-        if "urdf" in fields:
-            path = Path(str(fields["urdf"]))
-            fields["urdf"] = path if base is None or path.is_absolute() else base / path
-        for key in ("timoshenko", "nonlinear"):
-            if key in raw:
-                fields[key] = _typed(raw[key], bool, f"{where}: {key!r}", "true or false")
-        if "segments" in raw:
-            fields["segments"] = _typed(
-                raw["segments"], int, f"{where}: 'segments'", "an integer >= 1"
-            )
-        if "section" in raw:
-            fields["section"] = _section(raw["section"], f"{where}: 'section'")
-        if "material" in raw:
-            fields["material"] = _material(raw["material"], f"{where}: 'material'")
+        _check_robot_keys(raw, where)
+        assert isinstance(raw, dict)  # checked
+        fields = _plain_fields(raw, base, where)
         if "links" in raw:
             entries = _typed(raw["links"], list, f"{where}: 'links'", "a list")
-            links, sections, materials = [], {}, {}
-            for k, entry in enumerate(entries):
-                at = f"{where}: links[{k}]"
-                if isinstance(entry, str):
-                    if entry in links:
-                        raise ModelLoadError(
-                            f"{at}: link {entry!r} is listed twice; list each link once"
-                        )
-                    links.append(entry)
-                    continue
-                if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
-                    raise ModelLoadError(
-                        f'{at}: expected a link name or {{"name": ..., "section": ..., '
-                        f'"material": ...}}, got {entry!r}'
-                    )
-                extra = [key for key in entry if key not in ("name", "section", "material")]
-                if extra:
-                    raise ModelLoadError(
-                        f"{at}: unknown key {extra[0]!r}; a link has name, section, material"
-                    )
-                if entry["name"] in links:
-                    raise ModelLoadError(
-                        f"{at}: link {entry['name']!r} is listed twice; list each link once"
-                    )
-                links.append(entry["name"])
-                if "section" in entry:
-                    sections[entry["name"]] = _section(entry["section"], f"{at}.section")
-                if "material" in entry:
-                    materials[entry["name"]] = _material(entry["material"], f"{at}.material")
-            fields.update(links=tuple(links), sections=sections, materials=materials)
+            fields.update(_link_fields(entries, where))
         fields.update(_json_loads(raw, where))
         try:
             return cls(**fields)  # type: ignore[arg-type]
