@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ..core import ArmModel
+    from ..dynamics import Modes
 
 #: The files ``semiflex modes --out`` writes (the figure only for a grid with an axis).
 MODES_FILES = ("modes.csv", "first_mode.png")
@@ -161,28 +162,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     if args.csv:
         print(csv, end="")
     else:
-        print(a.header())
-        if (line := a.beams()) is not None:
-            print(line)
-        if (line := a.loads_line()) is not None:
-            print(line)
-        stiff = getattr(arm.deflection_model, "joint_stiffness", None)
-        springs = "joints locked" if stiff is None else "compliant joints on their springs"
-        print(
-            f"modes about the static equilibrium, payload {a.mass:g} kg, {k} segments "
-            f"per link, {springs}: {len(configs)} configurations"
-        )
-        print(
-            "".join(f"{f'theta{j + 1} [deg]':>14s}" for j in range(n))
-            + "".join(f"{f'f{i + 1} [Hz]':>12s}" for i in range(freqs.shape[1]))
-        )
-        for c, f in zip(configs, freqs):
-            print("".join(f"{v:14.2f}" for v in c) + "".join(f"{v:12.4f}" for v in f))
-        lo, hi = int(np.argmin(freqs[:, 0])), int(np.argmax(freqs[:, 0]))
-        print(
-            f"first mode: {freqs[lo, 0]:.4f} Hz at theta = {_degrees(configs[lo])} deg to "
-            f"{freqs[hi, 0]:.4f} Hz at {_degrees(configs[hi])} deg"
-        )
+        _print_modes(a, configs, freqs, k)
     written: list[Path] = []
     if args.out is not None:
         csv_name, figure_name = MODES_FILES
@@ -193,23 +173,63 @@ def cmd_modes(args: argparse.Namespace) -> int:
             ).savefig(p, dpi=110)
         written = _write(args.out, files)
     if html is not None:
-        base = np.array(theta_deg, dtype=float)
-        same = [m for c, m in zip(configs, found) if np.array_equal(c, base)]
-        viewer = arm.show_modes(
-            np.radians(theta_deg),
-            a.payload,
-            args.count,
-            args.dynamic_segments,
-            which=args.mode,
-            amplitude=args.amplitude,
-            found=same[0] if same else None,
-            loads=a.loads,
-        )
-        written.append(_save_page(viewer, html))
+        written.append(_modes_page(args, a, theta_deg, configs, found, html))
     if not args.csv:
         for path in written:
             print(f"wrote {path}")
     return 0
+
+
+def _print_modes(a: CommandArm, configs: np.ndarray, freqs: np.ndarray, k: int) -> None:
+    """Print the modes' table: the arm, a line per configuration, the first mode's range."""
+    arm = a.arm
+    n = len(arm.joint_names)
+    print(a.header())
+    if (line := a.beams()) is not None:
+        print(line)
+    if (line := a.loads_line()) is not None:
+        print(line)
+    stiff = getattr(arm.deflection_model, "joint_stiffness", None)
+    springs = "joints locked" if stiff is None else "compliant joints on their springs"
+    print(
+        f"modes about the static equilibrium, payload {a.mass:g} kg, {k} segments "
+        f"per link, {springs}: {len(configs)} configurations"
+    )
+    print(
+        "".join(f"{f'theta{j + 1} [deg]':>14s}" for j in range(n))
+        + "".join(f"{f'f{i + 1} [Hz]':>12s}" for i in range(freqs.shape[1]))
+    )
+    for c, f in zip(configs, freqs):
+        print("".join(f"{v:14.2f}" for v in c) + "".join(f"{v:12.4f}" for v in f))
+    lo, hi = int(np.argmin(freqs[:, 0])), int(np.argmax(freqs[:, 0]))
+    print(
+        f"first mode: {freqs[lo, 0]:.4f} Hz at theta = {_degrees(configs[lo])} deg to "
+        f"{freqs[hi, 0]:.4f} Hz at {_degrees(configs[hi])} deg"
+    )
+
+
+def _modes_page(
+    args: argparse.Namespace,
+    a: CommandArm,
+    theta_deg: Sequence[float],
+    configs: np.ndarray,
+    found: Sequence[Modes],
+    html: Path,
+) -> Path:
+    """Save the page of the modes at ``theta_deg`` (those of the grid if it holds it)."""
+    base = np.array(theta_deg, dtype=float)
+    same = [m for c, m in zip(configs, found) if np.array_equal(c, base)]
+    viewer = a.arm.show_modes(
+        np.radians(theta_deg),
+        a.payload,
+        args.count,
+        args.dynamic_segments,
+        which=args.mode,
+        amplitude=args.amplitude,
+        found=same[0] if same else None,
+        loads=a.loads,
+    )
+    return _save_page(viewer, html)
 
 
 def _modes_figure(
