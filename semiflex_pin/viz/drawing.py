@@ -73,6 +73,14 @@ LEGEND_NODE = f"{CAMERA_NODE}/semiflex_legend"
 FETCH_PREFIX = "data:application/octet-binary;base64,"
 
 
+def model_source(model: object, joints: NDArray[np.float64]) -> str:
+    """What a view's deflection comes from: the arm's model (and its compliant joints)."""
+    source = f"deflection from {type(model).__name__}"
+    if joints.any():
+        source += ", compliant joints at theta + dtheta"
+    return source
+
+
 def _moved_joints(arm: ArmModel) -> set[int]:
     """The joints of the arm's model that a deflection moves (at or below a virtual joint)."""
     model = arm.model
@@ -413,10 +421,7 @@ class ArmScene:
             return np.zeros(arm.deflection_shape), zero, "no deflection model: shown rigid"
         eps = arm.deflection(theta, payload, loads)
         joints = arm.joint_deflection(theta, payload, loads)
-        source = f"deflection from {type(model).__name__}"
-        if joints.any():
-            source += ", compliant joints at theta + dtheta"
-        return eps, joints, source
+        return eps, joints, model_source(model, joints)
 
     def tip_displacement(
         self,

@@ -37,6 +37,7 @@ from .drawing import (
     GHOST_RGBA,
     LINEARIZED_TRACE_COLOR,
     ArmScene,
+    model_source,
 )
 from .scene import (
     PAYLOAD_DENSITY,
@@ -297,10 +298,7 @@ class ArmViewer(ArmScene):
         payloads = body if isinstance(body, Payload) else np.full(len(flat), payload)
         eps = np.asarray(model.batch(flat, payloads, loads=loads), dtype=float)
         dthetas = np.array([arm.joint_deflection(t, body, loads) for t in flat])
-        source = f"deflection from {type(model).__name__}"
-        if dthetas.any():
-            source += ", compliant joints at theta + dtheta"
-        return eps, dthetas, source
+        return eps, dthetas, model_source(model, dthetas)
 
     def _sweep_poses(
         self,
