@@ -167,6 +167,27 @@ PLANAR_URDF = """<robot name="flat">
 </robot>"""
 
 
+def independent_linearised(arm, theta, eps):
+    """base⁻¹·M_1·L_1·M_1⁻¹·M_2·L_2·M_2⁻¹·M_tip with Pinocchio placements at zero deflection.
+
+    The linearised pose of the tip of a serial arm (every flexible link on its chain), from
+    Pinocchio's frames and the eq (19) blocks, independent of the compiled chain.
+    """
+    import pinocchio as pin
+
+    from semiflex_pin.core import linearized_block
+
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.configuration(theta))
+    T = arm.layout.base_inverse_h
+    prev_inv = np.eye(4)
+    for i, info in enumerate(arm.extended.flexible):
+        M = data.oMf[arm.frame_id(info.ideal_frame)].homogeneous
+        T = T @ prev_inv @ M @ linearized_block(eps[i], arm.dofs)
+        prev_inv = np.linalg.inv(M)
+    return T @ prev_inv @ data.oMf[arm.frame_id(arm.tip_frame)].homogeneous
+
+
 def skew_arm():
     """The skewed arm of :data:`SKEW_URDF`, spatial rows."""
     import semiflex_pin as sf

@@ -5,12 +5,17 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import pinocchio as pin
 import pytest
-from helpers import REFERENCE_URDF, assert_close, raises_exactly, random_inputs, ur5_arm
+from helpers import (
+    REFERENCE_URDF,
+    assert_close,
+    independent_linearised,
+    raises_exactly,
+    random_inputs,
+    ur5_arm,
+)
 
 import semiflex_pin as sf
-from semiflex_pin.core import linearized_block
 from semiflex_pin.kinematics import batch
 from semiflex_pin.paper.rig import ReferenceRig
 
@@ -65,19 +70,6 @@ def test_fk_batch_of_another_frame(arm, spatial_arm, frame, linearized):
         expected = singles(a, thetas, deflections, linearized, frame)
         got = a.forward_kinematics_batch(thetas, deflections, linearized=linearized, frame=frame)
         assert_rows_equal(got, expected, frame)
-
-
-def independent_linearised(arm, theta, eps):
-    """base⁻¹·M_1·L_1·M_1⁻¹·M_2·L_2·M_2⁻¹·M_tip with Pinocchio placements at zero deflection."""
-    data = arm.model.createData()
-    pin.framesForwardKinematics(arm.model, data, arm.configuration(theta))
-    T = arm.layout.base_inverse_h
-    prev_inv = np.eye(4)
-    for i, info in enumerate(arm.extended.flexible):
-        M = data.oMf[arm.frame_id(info.ideal_frame)].homogeneous
-        T = T @ prev_inv @ M @ linearized_block(eps[i], arm.dofs)
-        prev_inv = np.linalg.inv(M)
-    return T @ prev_inv @ data.oMf[arm.frame_id(arm.tip_frame)].homogeneous
 
 
 @pytest.mark.parametrize("name", ["arm", "spatial_arm", "ur5"])

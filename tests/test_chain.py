@@ -2,19 +2,75 @@
 
 from __future__ import annotations
 
+import ast
+
 import numpy as np
 import pytest
-from helpers import random_inputs, ur5_arm
+from helpers import (
+    REFERENCE_URDF,
+    assert_close,
+    independent_linearised,
+    raises_exactly,
+    random_inputs,
+    ur5_arm,
+)
+from test_beam import moving_branch_urdf
 
 import semiflex_pin as sf
 from semiflex_pin.core import linearized_block, program
+from semiflex_pin.core.chain import VARIANTS
+from semiflex_pin.exceptions import InvalidOptionError
+from semiflex_pin.kinematics import batch
 
 RNG = np.random.default_rng(16)
+
+#: Every arm fixture of this module: planar (arm, flat: a −z axis, a prismatic and a
+#: continuous joint, a side branch on a revolute mimic joint), spatial (spatial_arm, ur5,
+#: skew: unaligned axes and a prismatic joint, continuous, a side branch on a prismatic
+#: mimic joint, a 20-link chain).
+ARMS = [
+    "arm",
+    "flat",
+    "planar_branch",
+    "spatial_arm",
+    "ur5",
+    "skew",
+    "continuous",
+    "mimic_branch",
+    "chain20",
+]
 
 
 @pytest.fixture(scope="module")
 def ur5() -> sf.FlexibleArm:
     return ur5_arm()
+
+
+@pytest.fixture(scope="module")
+def continuous() -> sf.FlexibleArm:
+    """The spatial reference arm with joint2 continuous (θ is not in q as it is)."""
+    text = REFERENCE_URDF.read_text()
+    text = text.replace('name="joint2" type="revolute"', 'name="joint2" type="continuous"')
+    return sf.FlexibleArm.from_urdf(text, dofs="spatial")
+
+
+@pytest.fixture(scope="module")
+def mimic_branch() -> sf.FlexibleArm:
+    """The reference arm with a side branch sliding on a prismatic mimic of joint2."""
+    return sf.FlexibleArm.from_urdf(
+        moving_branch_urdf(False, True), tip_frame="tip", dofs="spatial"
+    )
+
+
+@pytest.fixture(scope="module")
+def planar_branch() -> sf.FlexibleArm:
+    """The planar reference arm with a side branch turning on a revolute mimic of joint2."""
+    return sf.FlexibleArm.from_urdf(moving_branch_urdf(False), tip_frame="tip")
+
+
+@pytest.fixture(scope="module")
+def chain20() -> sf.FlexibleArm:
+    return sf.FlexibleArm.from_urdf(sf.serial_chain_urdf(20), dofs="spatial", tip_frame="tip")
 
 
 def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
@@ -25,7 +81,7 @@ def test_planar_chains_are_detected(arm, spatial_arm, ur5, skew, flat):
         assert not program(other, None, True).planar
 
 
-@pytest.mark.parametrize("name", ["arm", "flat", "spatial_arm", "ur5", "skew"])
+@pytest.mark.parametrize("name", ARMS)
 @pytest.mark.parametrize("linearized", [False, True])
 def test_one_program_for_one_configuration_and_for_a_chunk(request, name, linearized):
     """pose_scalar (Python floats) runs the program of the chunks: the same bits, -0.0 too."""
@@ -33,12 +89,15 @@ def test_one_program_for_one_configuration_and_for_a_chunk(request, name, linear
     thetas, deflections = random_inputs(RNG, a, 40)
     deflections[:3] = 0.0  # zero deflection: the signs of zero entries must agree too
     prog = program(a, None, linearized)
-    assert prog.planar == (name in ("arm", "flat"))
+    assert prog.planar == (name in ("arm", "flat", "planar_branch"))
+    origins = np.empty((len(thetas), 3))
+    prog.positions(thetas, deflections, origins, prog.work(len(thetas)))
     chunk = np.empty((len(thetas), 4, 4))
     prog.poses(thetas, deflections, chunk, prog.work(len(thetas)))
     for t, e, T in zip(thetas, deflections, chunk):
         one = prog.pose_scalar(t.tolist() + e.ravel().tolist())
         assert np.array_equal(one, T) and np.array_equal(np.signbit(one), np.signbit(T))
+    assert np.array_equal(origins, chunk[:, :3, 3])  # the positions-only program: the same
     if a.model.nq == a.model.nv:  # no continuous joint: the same program on Pinocchio's q
         for t, e, T in zip(thetas, deflections, chunk):
             one = prog.pose_scalar(a.configuration(t, e).tolist(), by_q=True)
@@ -61,13 +120,69 @@ def test_linearized_block_is_eq_19():
     assert np.array_equal(linearized_block((dx, dy, dphi), "planar"), planar)
 
 
-@pytest.mark.parametrize("name", ["arm", "spatial_arm", "ur5", "skew"])
+@pytest.mark.parametrize("name", ARMS)
 def test_the_single_linearised_fk_runs_the_compiled_chain(request, name):
     """One program for the single call and the batches: the same bits, planar or spatial."""
     arm = request.getfixturevalue(name)
-    thetas, deflections = random_inputs(RNG, arm, 5, 1e-3)
+    thetas, deflections = random_inputs(RNG, arm, 12, 1e-3)
+    deflections[:2] = 0.0
     prog = program(arm, None, True)
-    chunk = np.empty((5, 4, 4))
-    prog.poses(thetas, deflections, chunk, prog.work(5))
+    chunk = np.empty((12, 4, 4))
+    prog.poses(thetas, deflections, chunk, prog.work(12))
+    batch = arm.forward_kinematics_batch(thetas, deflections, linearized=True, chunk_size=5)
+    assert np.array_equal(batch, chunk) and np.array_equal(np.signbit(batch), np.signbit(chunk))
     for t, e, T in zip(thetas, deflections, chunk):
-        assert np.array_equal(arm.forward_kinematics(t, e, linearized=True), T)
+        one = arm.forward_kinematics(t, e, linearized=True)
+        assert np.array_equal(one, T) and np.array_equal(np.signbit(one), np.signbit(T))
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_the_single_linearised_fk_is_the_independent_product(request, name):
+    """The generated code against Pinocchio's frames times the eq (19) blocks."""
+    arm = request.getfixturevalue(name)
+    thetas, deflections = random_inputs(RNG, arm, 10)
+    for t, e in zip(thetas, deflections):
+        expected = independent_linearised(arm, t, e)
+        assert_close(arm.forward_kinematics(t, e, linearized=True), expected, atol=1e-14)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_the_generated_code_is_straight_line_python(request, name):
+    """Every variant's source compiles, is one function without a branch or a loop, and is
+    generated once per program (the program once per frame and model, in the layout)."""
+    arm = request.getfixturevalue(name)
+    for linearized in (False, True):
+        prog = program(arm, None, linearized)
+        assert program(arm, None, linearized) is prog
+        for variant in VARIANTS:
+            generated = prog.generated(variant)
+            assert prog.generated(variant) is generated
+            compile(generated.source, f"<{generated.name}>", "exec")
+            (function,) = ast.parse(generated.source).body
+            assert isinstance(function, ast.FunctionDef) and function.name == generated.name
+            kinds = {type(node) for node in ast.walk(function)}
+            assert not kinds & {ast.If, ast.For, ast.While, ast.IfExp, ast.Lambda}
+            assert function.body[-1].__class__ is ast.Return
+        work = prog.work(1)  # every node writes into the work: no temporaries per chunk
+        per_row = work.V.nbytes + work.S.nbytes + work.pose.nbytes + work.pos.nbytes
+        assert per_row <= batch.CHUNK_ROW_BYTES / 2
+
+
+def test_a_frame_on_a_side_branch():
+    """The lens on a flexible side branch of link1, whose joint ``hand`` drives joint2 (a
+    mimic of it, off the lens's chain): single = batch, = the independent product."""
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(True), tip_frame="lens")
+    thetas, deflections = random_inputs(RNG, arm, 8)
+    batch = arm.forward_kinematics_batch(thetas, deflections, linearized=True, frame="lens")
+    for t, e, T in zip(thetas, deflections, batch):
+        one = arm.forward_kinematics(t, e, linearized=True, frame="lens")
+        assert np.array_equal(one, T)
+        assert_close(one, independent_linearised(arm, t, e), atol=1e-14)
+
+
+def test_an_unknown_variant_is_refused(ur5):
+    with raises_exactly(
+        InvalidOptionError,
+        "variant must be one of single, single_q, chunk, chunk_positions, got 'fast'",
+    ):
+        program(ur5, None, True).generated("fast")

@@ -10,6 +10,7 @@ import threading
 import warnings
 from collections.abc import Sequence
 from functools import cached_property
+from operator import itemgetter
 from pathlib import Path
 from typing import Protocol, Self, runtime_checkable
 
@@ -242,9 +243,15 @@ class ArmModel:
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
         self._plain = self._plain_inputs(self._qbuf)
-        self._rot_q = tuple(
-            int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
-        )
+        #: The deflection angles of θ followed by the flattened ε, as a tuple (_plain_values).
+        m, k = layout.deflection_shape
+        rot = [
+            len(extended.actuated_joints) + i * k + r
+            for i in range(m)
+            for r in layout.rotation_columns
+        ]
+        # itemgetter of one index gives the value, not a tuple: that index twice
+        self._rot_values = itemgetter(*rot, *rot[:1] * (len(rot) == 1)) if rot else None
         #: The model of the single exact FK: :attr:`model` with the base transform folded
         #: into the placements on the universe, so that Pinocchio gives poses in O0.
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
@@ -840,14 +847,13 @@ class ArmModel:
         return full[self._rigid_q_indices()]
 
     def _plain_q(
-        self, theta: object, deflection: object, linearized: bool, plain: _Plain | None
+        self, theta: object, deflection: object, plain: _Plain | None
     ) -> NDArray[np.float64] | None:
-        """``q`` of plain inputs, else None (the checks then raise, warn or convert).
+        """``q`` of plain inputs for the exact FK, else None (the checks then raise or convert).
 
-        Plain: float64 arrays of the right shapes, finite, no continuous joint, and for the
-        linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
-        The array is the buffer of ``plain`` (the calling thread's,
-        :meth:`_thread_buffers`), reused by its next call.
+        Plain: float64 arrays of the right shapes, finite, no continuous joint (the
+        linearised FK's are :meth:`_plain_values`). The array is the buffer of ``plain``
+        (the calling thread's, :meth:`_thread_buffers`), reused by its next call.
         """
         if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
             return None
@@ -863,10 +869,6 @@ class ArmModel:
         q[deflection_q] = deflection
         if not math.isfinite(sum(floats)):  # a NaN or inf makes the sum NaN or inf
             return None
-        if linearized:
-            for i in self._rot_q:
-                if abs(floats[i]) > LINEARIZATION_WARN_ANGLE:
-                    return None
         return q
 
     # ------------------------------------------------------------------ kinematics
@@ -913,20 +915,42 @@ class ArmModel:
             H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
             return H
         layout = self.layout
-        plain = self._plain if _get_ident() == self._owner else self._thread_buffers()[0]
-        q = self._plain_q(theta, deflection, True, plain)
-        if q is None:  # the checks: they raise, warn, or return what the inputs hold
+        values = self._plain_values(theta, deflection)
+        if values is None:  # the checks: they raise, warn, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
             self._warn_large(deflection)
-            q = layout.configuration(theta, deflection)
+            values = theta.tolist() + deflection.ravel().tolist()
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-        if layout.plain_q:  # the compiled chain on Python floats, of q
-            values = q.tolist()
-        else:  # continuous joints: of θ, not q
-            values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
         prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
-        return prog.pose_scalar(values, by_q=layout.plain_q)
+        return prog.pose_scalar(values)  # the compiled chain on Python floats
+
+    def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
+        """θ followed by the flattened ε of plain inputs, as floats; else None.
+
+        Plain, for the linearised model: float64 arrays of the right shapes, finite, every
+        deflection angle within :data:`LINEARIZATION_WARN_ANGLE` (:meth:`_plain_q`'s checks
+        and the angles', on a list: no q buffer, the same on any thread).
+        """
+        if type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
+            return None
+        theta_shape, deflection_shape = self._shapes
+        if (
+            theta.dtype is not _FLOAT64
+            or deflection.dtype is not _FLOAT64
+            or theta.shape != theta_shape
+            or deflection.shape != deflection_shape
+        ):
+            return None
+        values: list[float] = theta.tolist() + deflection.ravel().tolist()
+        if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
+            return None
+        pick = self._rot_values
+        if pick is not None:
+            angles = pick(values)
+            if max(angles) > LINEARIZATION_WARN_ANGLE or -min(angles) > LINEARIZATION_WARN_ANGLE:
+                return None
+        return values
 
     def _placement(
         self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
@@ -941,7 +965,7 @@ class ArmModel:
             plain, data = self._plain, self._data
         else:
             plain, data = self._thread_buffers()
-        q = self._plain_q(theta, deflection, False, plain)
+        q = self._plain_q(theta, deflection, plain)
         if q is None:  # the checks: they raise, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)

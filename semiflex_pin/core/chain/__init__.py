@@ -11,11 +11,12 @@ Modules: :mod:`.steps` reads the chain from the Pinocchio model; :mod:`.planar` 
 and vectors otherwise); :mod:`.compiled` is the compiled chain of a frame.
 """
 
-from .compiled import ChainProgram, Work, frame_program, program
+from .compiled import VARIANTS, ChainProgram, Work, frame_program, program
 from .steps import PLANAR_TOL, linearized_block
 
 __all__ = [
     "PLANAR_TOL",
+    "VARIANTS",
     "ChainProgram",
     "Work",
     "frame_program",

@@ -2,39 +2,32 @@
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-from typing import TYPE_CHECKING, TypeVar
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ...exceptions import InvalidOptionError
 from ..layout import ArmLayout
-from .planar import PlanarOp, PlanarWork, Shift, planar_ops, run_planar
-from .spatial import (
-    ScalarOp,
-    Shift3,
-    SpatialOp,
-    SpatialWork,
-    run_spatial,
-    run_spatial_scalar,
-    scalar_ops,
-    spatial_ops,
-)
-from .steps import Value, chain_steps
+from .codegen import Block, Generated, chunk_constants, chunk_source, compile_source, scalar_source
+from .planar import PlanarOp, Shift, lower_planar, planar_ops
+from .spatial import Shift3, SpatialOp, lower_spatial, spatial_ops
+from .steps import chain_steps
 
 if TYPE_CHECKING:
     from ..model import ArmModel
 
-__all__ = ["ChainProgram", "Work", "frame_program", "program"]
+__all__ = ["VARIANTS", "ChainProgram", "Work", "frame_program", "program"]
 
 #: Arrays of floats (inputs, outputs and buffers of a chunk).
 _Floats = NDArray[np.float64]
 
-#: The pose of :meth:`ChainProgram.pose_scalar` before its entries are set.
-_IDENTITY = np.eye(4)
-
+#: The generated functions of a program (:meth:`ChainProgram.generated`): the pose of one
+#: configuration from θ and the deflection, the same from Pinocchio's q, the poses of a
+#: chunk, the frame origins of a chunk.
+VARIANTS = ("single", "single_q", "chunk", "chunk_positions")
 
 _Op = TypeVar("_Op", PlanarOp, SpatialOp)
 
@@ -45,8 +38,48 @@ def _positions_only(ops: list[_Op]) -> list[_Op]:
     return ops[: last + 1]
 
 
-#: Work buffers of one chunk, from :meth:`ChainProgram.work`.
-Work = PlanarWork | SpatialWork
+#: The entries of a (4, 4) pose, row by row, as (name, component) of the generated code
+#: (component -1: a number) or constants: spatial R = [r0 r1 r2] and p, planar rc + i·rs
+#: and px + i·py (``ns`` = −rs).
+_SPATIAL_POSE: tuple[tuple[str, int] | float, ...] = (
+    *(x for i in range(3) for x in (("r0", i), ("r1", i), ("r2", i), ("p", i))),
+    *(0.0, 0.0, 0.0, 1.0),
+)
+_PLANAR_POSE: tuple[tuple[str, int] | float, ...] = (
+    *(("rc", -1), ("ns", -1), 0.0, ("px", -1)),
+    *(("rs", -1), ("rc", -1), 0.0, ("py", -1)),
+    *(0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+)
+#: What a chunk's generated function returns, for poses and for positions.
+_CHUNK_OUT = {
+    True: (("rc", "rs", "ns", "px", "py"), ("px", "py")),
+    False: (("r0", "r1", "r2", "p"), ("p",)),
+}
+_NEGATED_SINE = Block(("ns",), (("neg", "rs"),))
+
+
+class Work:
+    """Work buffers of one chunk of up to ``size`` configurations for a program.
+
+    Attributes:
+        pose: The poses by entries, (16, size).
+        pos: The frame origins by components, (3, size).
+    """
+
+    def __init__(self, vectors: int, numbers: int, size: int) -> None:
+        self.size = size
+        self.V = np.empty((vectors, 3, size))
+        self.S = np.empty((numbers, size))
+        self.pose = np.zeros((16, size))
+        self.pose[10] = self.pose[15] = 1.0
+        self.pos = np.zeros((3, size))
+        self._views: tuple[int, list[_Floats], list[_Floats]] = (-1, [], [])
+
+    def views(self, size: int) -> tuple[list[_Floats], list[_Floats]]:
+        """The vector and number buffers cut to ``size`` configurations."""
+        if self._views[0] != size:
+            self._views = (size, [v[:, :size] for v in self.V], [v[:size] for v in self.S])
+        return self._views[1], self._views[2]
 
 
 # ---------------------------------------------------------------------- the compiled chain
@@ -62,7 +95,9 @@ class ChainProgram:
     axis, from the joint's motion subspace). Neighbouring fixed placements are multiplied
     together. When every rotation is about z and every translation lies in the x-y plane
     (the reference arm), the chain runs on complex numbers (position x + iy, rotation
-    e^{iφ}); otherwise on 3×3 rotations and 3-vectors in structure-of-arrays form.
+    e^{iφ}); otherwise on 3×3 rotations and 3-vectors. Either program is lowered once to
+    the blocks of :mod:`.codegen`, from which straight-line Python is generated, on first
+    use, for floats and for arrays (:meth:`generated`).
 
     Attributes:
         planar: The chain runs in the plane (complex form).
@@ -91,29 +126,72 @@ class ChainProgram:
         steps = chain_steps(model, layout, frame_id, linearized)
         planar = planar_ops(steps, layout.dofs)
         self.planar = planar is not None
-        self._planar: list[PlanarOp] = []  # the planar program, its positions-only part
-        self._planar_p: list[PlanarOp] = []
-        self._planar_q: list[PlanarOp] = []  # the planar program on Pinocchio's q
-        self._R0, self._t0 = np.eye(3), np.zeros(3)  # the spatial program
-        self._spatial: list[SpatialOp] = []
-        self._spatial_p: list[SpatialOp] = []
-        self._scalar: list[ScalarOp] = []  # the spatial program on floats, on θ and on q
-        self._scalar_q: list[ScalarOp] = []
-        #: R0 by columns and t0 as floats, where the spatial program on floats starts.
-        self._start: tuple[list[float], list[float]] = ([], [])
-        qmap = [int(i) for i in layout.theta_q_indices]
-        qmap += [int(i) for i in layout.deflection_q_indices.ravel()]
+        self._start: dict[str, Any]
         if planar is not None:
-            self._planar = planar
-            self._planar_p = _positions_only(planar)
-            self._planar_q = [op.remap(qmap) for op in planar]
+            self._start, blocks = lower_planar(planar)
+            self._blocks = [*blocks, _NEGATED_SINE]
+            self._blocks_p = lower_planar(_positions_only(planar))[1]
         else:
-            self._R0, self._t0, self._spatial = spatial_ops(steps)
-            self._spatial_p = _positions_only(self._spatial)
-            self._scalar = scalar_ops(self._spatial, None)
-            self._scalar_q = scalar_ops(self._spatial, qmap)
-            self._start = (self._R0.T.ravel().tolist(), self._t0.tolist())
+            R0, t0, spatial = spatial_ops(steps)
+            self._start, self._blocks = lower_spatial(R0, t0, spatial)
+            self._blocks_p = lower_spatial(R0, t0, _positions_only(spatial))[1]
+        #: The index in q of each input column (θ, then the flattened deflection).
+        self._qmap = [int(i) for i in layout.theta_q_indices]
+        self._qmap += [int(i) for i in layout.deflection_q_indices.ravel()]
+        self._nq = model.nq
+        self._generated: dict[str, Generated] = {}
+        #: The functions of :meth:`pose_scalar`, from θ (False) and from q (True).
+        self._single: dict[bool, Callable[[list[float]], NDArray[np.float64]] | None] = {
+            False: None,
+            True: None,
+        }
 
+    # ------------------------------------------------------------------ generated code
+    def generated(self, variant: str = "single") -> Generated:
+        """A generated function of this program, compiled on first use.
+
+        ``print(prog.generated("single").source)`` shows the straight-line Python that
+        :meth:`pose_scalar` runs.
+
+        Args:
+            variant: One of :data:`VARIANTS`.
+
+        Returns:
+            The function with its source.
+
+        Raises:
+            InvalidOptionError: An unknown variant.
+        """
+        found = self._generated.get(variant)
+        if found is None:  # two threads may both build it: the same function, either kept
+            found = self._generated[variant] = self._generate(variant)
+        return found
+
+    def _generate(self, variant: str) -> Generated:
+        name = f"chain_{self.frame_id}_{'linearized' if self.linearized else 'exact'}_{variant}"
+        if variant in ("single", "single_q"):
+            by_q = variant == "single_q"
+            source = scalar_source(
+                name,
+                self._blocks,
+                self._start,
+                _PLANAR_POSE if self.planar else _SPATIAL_POSE,
+                self._qmap if by_q else None,
+                self._nq if by_q else self.n + self.m * self.k,
+                "_fromiter(({}), _float, 16).reshape(4, 4)",
+            )
+            namespace = {"_fromiter": np.fromiter, "_float": np.float64}
+            return Generated(name, source, compile_source(name, source, namespace))
+        if variant in ("chunk", "chunk_positions"):
+            origin = variant == "chunk_positions"
+            outputs = _CHUNK_OUT[self.planar][origin]
+            blocks: Sequence[Block] = self._blocks_p if origin else self._blocks
+            source, vectors, numbers = chunk_source(name, blocks, self._start, outputs)
+            function = compile_source(name, source, chunk_constants(self._start))
+            return Generated(name, source, function, vectors, numbers)
+        raise InvalidOptionError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
+
+    # ------------------------------------------------------------------ chunks
     def _columns(
         self, thetas: NDArray[np.float64], deflections: NDArray[np.float64]
     ) -> Callable[[int], NDArray[np.float64]]:
@@ -148,44 +226,36 @@ class ChainProgram:
     ) -> None:
         """:meth:`poses` (``origin`` False) or :meth:`positions` (True) of one chunk."""
         size = thetas.shape[0]
-        col = self._columns(thetas, deflections)
-        if self.planar:
-            assert isinstance(work, PlanarWork)
-            r, p = run_planar(self._planar_p if origin else self._planar, col, np.sin, np.cos)
-            x, y = (0.0, 0.0) if p is None else p
-            if origin:
-                buf = work.pos[:, :size]
-                buf[0], buf[1] = x, y
-            else:
-                c, s = (1.0, 0.0) if r is None else r
-                buf = work.pose[:, :size]
-                buf[0] = buf[5] = c
-                buf[4] = s
-                np.negative(buf[4], out=buf[1])
-                buf[3] = x
-                buf[7] = y
+        run = self.generated("chunk_positions" if origin else "chunk").function
+        values = run(self._columns(thetas, deflections), *work.views(size))
+        if origin:
+            buf = work.pos[:, :size]
+            for i, v in enumerate(values):  # (x, y) planar, p (3, C) spatial
+                buf[i : i + 3 - 2 * self.planar] = v
         else:
-            assert isinstance(work, SpatialWork)
-            ops = self._spatial_p if origin else self._spatial
-            R, pos = run_spatial(self._R0, self._t0, ops, col, size, work)
-            if origin:
-                buf = pos
+            buf = work.pose[:, :size]
+            if self.planar:
+                rc, rs, ns, px, py = values
+                buf[0] = buf[5] = rc
+                buf[1], buf[3], buf[4], buf[7] = ns, px, rs, py
             else:
-                buf = work.pose[:, :size]
                 b = buf.reshape(4, 4, size)
-                b[:3, :3] = R
-                b[:3, 3] = pos
+                for j, v in enumerate(values):
+                    b[:3, j] = v
         out.reshape(size, 3 if origin else 16)[:] = buf.T
 
     def work(self, size: int) -> Work:
         """Work buffers for chunks of up to ``size`` configurations."""
-        return PlanarWork(size) if self.planar else SpatialWork(size)
+        pose, origin = self.generated("chunk"), self.generated("chunk_positions")
+        vectors = max(pose.vectors, origin.vectors)
+        return Work(vectors, max(pose.numbers, origin.numbers), size)
 
+    # ------------------------------------------------------------------ one configuration
     def pose_scalar(self, values: list[float], by_q: bool = False) -> NDArray[np.float64]:
         """The (4, 4) pose of one configuration, with Python floats.
 
-        The same program as :meth:`poses`, run on floats (``math.sin``) instead of arrays,
-        in the same order of operations: the same bits as a chunk.
+        The same program as :meth:`poses`, generated for floats (``math.sin``) instead of
+        arrays, in the same order of operations: the same bits as a chunk.
 
         Args:
             values: θ followed by the flattened deflection array; with ``by_q``, the
@@ -195,29 +265,11 @@ class ChainProgram:
         Returns:
             The (4, 4) homogeneous matrix.
         """
-        col = values.__getitem__
-        if not self.planar:
-            R: list[Value] = [*self._start[0]]
-            p: list[Value] = [*self._start[1]]
-            run_spatial_scalar(R, p, self._scalar_q if by_q else self._scalar, col)
-            return np.array(
-                [
-                    [R[0], R[3], R[6], p[0]],
-                    [R[1], R[4], R[7], p[1]],
-                    [R[2], R[5], R[8], p[2]],
-                    [0.0, 0.0, 0.0, 1.0],
-                ]
-            )
-        r, pl = run_planar(self._planar_q if by_q else self._planar, col, math.sin, math.cos)
-        c, s = (1.0, 0.0) if r is None else r
-        x, y = (0.0, 0.0) if pl is None else pl
-        T = _IDENTITY.copy()
-        T[0, 0] = T[1, 1] = c
-        T[1, 0] = s
-        T[0, 1] = -s
-        T[0, 3] = x
-        T[1, 3] = y
-        return T
+        run = self._single[by_q]
+        if run is None:  # compiled on first use (two threads may both: either is kept)
+            run = self._single[by_q] = self.generated("single_q" if by_q else "single").function
+        pose: NDArray[np.float64] = run(values)
+        return pose
 
 
 def program(arm: ArmModel, frame: str | None, linearized: bool) -> ChainProgram:

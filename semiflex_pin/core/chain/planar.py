@@ -3,36 +3,22 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .steps import (
-    PLANAR_TOL,
-    Column,
-    Const,
-    Prismatic,
-    Revolute,
-    Step,
-    Terms,
-    Trig,
-    Value,
-    fill,
-    unit_column,
-)
+from .codegen import Block, Expr, In, fill_expr
+from .steps import PLANAR_TOL, Const, Prismatic, Revolute, Step, Terms
 
-__all__ = ["PlanarOp", "PlanarWork", "Shift", "planar_ops", "run_planar"]
+__all__ = ["PlanarOp", "Shift", "lower_planar", "planar_ops"]
 
-# A planar chain runs on complex numbers held as (real, imaginary) pairs: p = x + iy the
-# frame origin, r = cos + i·sin its rotation about z. The same code runs on Python floats
-# (one configuration, :meth:`ChainProgram.pose_scalar`) and on (C,) arrays (a chunk): a
-# value is a float or an array, and every operation below is an elementwise + − × of them.
-# Real operations only: numpy's complex multiply may fuse multiply-adds in its vector loop and
-# not in its remainder, so its result would depend on where a configuration falls in a chunk;
-# real multiplications and additions are rounded the same everywhere, for floats and arrays.
-
-#: A complex number as (real part, imaginary part).
-_Pair = tuple[Value, Value]
+# A planar chain runs on complex numbers held as (real, imaginary) pairs: p = px + i·py the
+# frame origin, r = rc + i·rs its rotation about z, lowered to the blocks of :mod:`.codegen`
+# (one configuration on Python floats, a chunk on (C,) arrays). Real operations only: numpy's
+# complex multiply may fuse multiply-adds in its vector loop and not in its remainder, so its
+# result would depend on where a configuration falls in a chunk; real multiplications and
+# additions are rounded the same everywhere, for floats and arrays.
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,10 +28,6 @@ class _Turn:
     src: int
     sign: float
 
-    def remap(self, qmap: Sequence[int]) -> _Turn:
-        """This op with its input column replaced by ``qmap[src]``."""
-        return _Turn(qmap[self.src], self.sign)
-
 
 @dataclass(frozen=True, slots=True)
 class _FixedTurn:
@@ -53,10 +35,6 @@ class _FixedTurn:
 
     cos: float
     sin: float
-
-    def remap(self, qmap: Sequence[int]) -> _FixedTurn:
-        """This op (it reads no input)."""
-        return self
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,22 +45,6 @@ class Shift:
     y0: float
     x_terms: Terms
     y_terms: Terms
-    #: The input column of x's (y's) only term when its coefficient is 1, else -1.
-    x_one: int = field(init=False, repr=False, compare=False)
-    y_one: int = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        for name, terms in (("x_one", self.x_terms), ("y_one", self.y_terms)):
-            object.__setattr__(self, name, unit_column(terms))
-
-    def remap(self, qmap: Sequence[int]) -> Shift:
-        """This op with its input columns replaced by indices into ``qmap``."""
-        return Shift(
-            self.x0,
-            self.y0,
-            tuple((u, qmap[s]) for u, s in self.x_terms),
-            tuple((u, qmap[s]) for u, s in self.y_terms),
-        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,10 +52,6 @@ class _LinearTurn:
     """The rotation part of the planar eq (19) block, dφ from ``src``: r ← r·(1 + i·dφ)."""
 
     src: int
-
-    def remap(self, qmap: Sequence[int]) -> _LinearTurn:
-        """This op with its input column replaced by ``qmap[src]``."""
-        return _LinearTurn(qmap[self.src])
 
 
 PlanarOp = _Turn | _FixedTurn | Shift | _LinearTurn
@@ -154,56 +112,63 @@ def planar_ops(steps: list[Step], dofs: str) -> list[PlanarOp] | None:
     return ops
 
 
-def _cmul(a: _Pair | None, b: _Pair) -> _Pair:
-    """a·b (None: 1), in the order of operations of Python's complex product."""
-    if a is None:
-        return b
-    return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+def lower_planar(ops: Sequence[PlanarOp]) -> tuple[dict[str, Any], list[Block]]:
+    """The planar program as blocks of :mod:`.codegen`: the one table of its arithmetic.
 
-
-def run_planar(
-    ops: Sequence[PlanarOp], col: Column, sin: Trig, cos: Trig
-) -> tuple[_Pair | None, _Pair | None]:
-    """Evaluate planar ops on one configuration (floats) or a chunk (arrays).
-
-    Args:
-        ops: The program.
-        col: Input column ``src`` of the configuration(s): a float or a (C,) array.
-        sin: ``math.sin`` for floats, ``np.sin`` for arrays.
-        cos: ``math.cos`` for floats, ``np.cos`` for arrays.
+    r and p start as 1 and 0, and are known to be so until an op first sets them: the
+    first turn sets r = e^{iq} and the first shift p = x + iy, with no product by 1 or sum
+    with 0 (which could turn a −0.0 into 0.0).
 
     Returns:
-        The rotation r (None: 1) and the position p (None: 0) as (real, imaginary) pairs.
+        The start values (``rc`` = 1, ``rs`` = ``px`` = ``py`` = 0) and the blocks, which
+        leave the rotation in ``rc, rs`` and the position in ``px, py``.
     """
-    r: _Pair | None = None
-    p: _Pair | None = None
-    for op in ops:
-        # the products of _cmul written out where a program spends its time (Turn, Shift)
-        if isinstance(op, _Turn):
-            q = col(op.src)
-            s = sin(q)
-            c = cos(q)
-            if op.sign < 0:
-                s = -s
-            r = (c, s) if r is None else (r[0] * c - r[1] * s, r[0] * s + r[1] * c)
-        elif isinstance(op, Shift):  # a single unit term: fill's first step, col + c0
-            x = col(op.x_one) + op.x0 if op.x_one >= 0 else fill(op.x0, op.x_terms, col)
-            y = col(op.y_one) + op.y0 if op.y_one >= 0 else fill(op.y0, op.y_terms, col)
-            if r is not None:
-                x, y = r[0] * x - r[1] * y, r[0] * y + r[1] * x
-            p = (x, y) if p is None else (p[0] + x, p[1] + y)
-        elif isinstance(op, _LinearTurn):
-            d = col(op.src)
-            r = (1.0, d) if r is None else (r[0] - r[1] * d, r[0] * d + r[1])
+    start: dict[str, Any] = {"rc": 1.0, "rs": 0.0, "px": 0.0, "py": 0.0}
+    blocks: list[Block] = []
+    turned = moved = False
+
+    def times(c: Expr, s: Expr) -> None:  # r ← r·(c + i·s), in the order of Python's complex
+        if turned:
+            blocks.append(
+                Block(
+                    ("rc", "rs"),
+                    (("-", ("*", "rc", c), ("*", "rs", s)), ("+", ("*", "rc", s), ("*", "rs", c))),
+                )
+            )
         else:
-            r = _cmul(r, (op.cos, op.sin))
-    return r, p
+            blocks.append(Block(("rc", "rs"), (c, s)))
 
-
-class PlanarWork:
-    """Output buffers of one chunk for a planar program."""
-
-    def __init__(self, size: int) -> None:
-        self.pose = np.zeros((16, size))
-        self.pose[10] = self.pose[15] = 1.0
-        self.pos = np.zeros((3, size))
+    for op in ops:
+        if isinstance(op, _Turn):
+            q = In(op.src)
+            sine: Expr = ("sin", q)
+            blocks.append(Block(("c", "s"), (("cos", q), ("neg", sine) if op.sign < 0 else sine)))
+            times("c", "s")
+            turned = True
+        elif isinstance(op, Shift):
+            x, y = fill_expr(op.x0, op.x_terms), fill_expr(op.y0, op.y_terms)
+            if turned:  # x and y are read twice: named unless constants
+                named = [(t, e) for t, e in (("x", x), ("y", y)) if not isinstance(e, float)]
+                if named:
+                    blocks.append(Block(tuple(t for t, _ in named), tuple(e for _, e in named)))
+                a: Expr = x if isinstance(x, float) else "x"
+                b: Expr = y if isinstance(y, float) else "y"
+                x = ("-", ("*", "rc", a), ("*", "rs", b))
+                y = ("+", ("*", "rc", b), ("*", "rs", a))
+            if moved:
+                x, y = ("+", "px", x), ("+", "py", y)
+            blocks.append(Block(("px", "py"), (x, y)))
+            moved = True
+        elif isinstance(op, _LinearTurn):
+            d = In(op.src)
+            if turned:
+                blocks.append(
+                    Block(("rc", "rs"), (("-", "rc", ("*", "rs", d)), ("+", ("*", "rc", d), "rs")))
+                )
+            else:
+                blocks.append(Block(("rc", "rs"), (1.0, d)))
+            turned = True
+        else:
+            times(op.cos, op.sin)
+            turned = True
+    return start, blocks

@@ -7,9 +7,7 @@ spatial programs (:mod:`.planar`, :mod:`.spatial`) are compiled from these steps
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -21,19 +19,14 @@ from ..layout import ArmLayout
 
 __all__ = [
     "PLANAR_TOL",
-    "Column",
     "Const",
     "Linear",
     "Prismatic",
     "Revolute",
     "Step",
     "Terms",
-    "Trig",
-    "Value",
     "chain_steps",
-    "fill",
     "linearized_block",
-    "unit_column",
 ]
 
 
@@ -202,36 +195,6 @@ def chain_steps(model: pin.Model, layout: ArmLayout, fid: int, linearized: bool)
     return _merge(steps)
 
 
-# ---------------------------------------------------------------------- values of a program
-#: One value per configuration: a Python float (one configuration) or a (C,) array (a chunk).
-Value = float | NDArray[np.float64]
-#: The input column ``src`` (θ then the flattened deflection) of the configuration(s).
-Column = Callable[[int], Value]
-#: sin or cos over the values: ``math.sin`` for floats, ``np.sin`` for arrays.
-Trig = Callable[[Any], Any]
+# ---------------------------------------------------------------------- sums of inputs
 #: Terms (coefficient, input column) of a sum Σ coefficient·q.
 Terms = tuple[tuple[float, int], ...]
-
-
-def fill(c0: float, terms: Terms, col: Column) -> Value:
-    """c0 + Σ coef·q over the terms (q = ``col(src)``), floats or arrays alike."""
-    if not terms:
-        return c0
-    acc: Value = c0
-    for i, (coef, src) in enumerate(terms):
-        q = col(src)
-        if i == 0:
-            acc = q + c0 if coef == 1.0 else q * coef + c0
-        elif coef == 1.0:
-            acc = acc + q
-        else:
-            acc = acc + coef * q
-    return acc
-
-
-def unit_column(terms: Terms) -> int:
-    """The input column of the only term of ``terms`` when its coefficient is 1, else -1.
-
-    Such a sum c0 + q is ``col(src) + c0``, :func:`fill`'s first term, without the call.
-    """
-    return terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else -1
