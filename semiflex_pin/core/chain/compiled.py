@@ -58,8 +58,28 @@ _CHUNK_OUT = {
 _NEGATED_SINE = Block(("ns",), (("neg", "rs"),))
 
 
+#: Row stride of the work buffers, modulo 4 KiB [bytes]: successive rows start 5 cache
+#: lines apart. Rows a power of two apart (8192 configurations are 64 KiB) fall into the
+#: same L1 sets, and a ufunc that reads two rows and writes a third at the same offsets
+#: modulo 4 KiB stalls on false store-to-load dependencies: the planar chunk then ran
+#: 7-13 % slower than with these strides (measured, CPU time per configuration).
+_ROW_OFFSET = 320
+
+
+def _rows(*shape: int) -> _Floats:
+    """Zeros of ``shape``, rows of its last axis ≡ :data:`_ROW_OFFSET` bytes apart mod 4 KiB."""
+    *lead, size = shape
+    page = 4096 // 8
+    stride = size + (_ROW_OFFSET // 8 - size) % page
+    rows: _Floats = np.zeros((*lead, stride))[..., :size]
+    return rows
+
+
 class Work:
     """Work buffers of one chunk of up to ``size`` configurations for a program.
+
+    Every buffer is a row of :func:`_rows`: views into arrays whose row stride is not a
+    multiple of 4 KiB (see :data:`_ROW_OFFSET`).
 
     Attributes:
         pose: The poses by entries, (16, size).
@@ -68,11 +88,11 @@ class Work:
 
     def __init__(self, vectors: int, numbers: int, size: int) -> None:
         self.size = size
-        self.V = np.empty((vectors, 3, size))
-        self.S = np.empty((numbers, size))
-        self.pose = np.zeros((16, size))
+        self.V = _rows(vectors, 3, size)
+        self.S = _rows(numbers, size)
+        self.pose = _rows(16, size)
         self.pose[10] = self.pose[15] = 1.0
-        self.pos = np.zeros((3, size))
+        self.pos = _rows(3, size)
         self._views: tuple[int, list[_Floats], list[_Floats]] = (-1, [], [])
 
     def views(self, size: int) -> tuple[list[_Floats], list[_Floats]]:
