@@ -27,7 +27,7 @@ from ..exceptions import (
 from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric
-from .chain import ChainProgram
+from .chain import ChainProgram, single_function
 from .layout import ArmLayout, find_frame, frame_index
 from .loads import LoadPlane, Payload, Wrench, load_plane
 from .pinocchio_data import frame_placement, new_data, uses_data
@@ -922,8 +922,10 @@ class ArmModel:
             self._warn_large(deflection)
             values = theta.tolist() + deflection.ravel().tolist()
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-        prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
-        return prog.pose_scalar(values)  # the compiled chain on Python floats
+        # the compiled chain on Python floats (ChainProgram.pose_scalar's function)
+        key = ("chain", fid, True, "single")
+        run = layout.memo(key, single_function, self.model, layout, fid, True)
+        return run(values)
 
     def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
         """θ followed by the flattened ε of plain inputs, as floats; else None.
@@ -947,8 +949,8 @@ class ArmModel:
             return None
         pick = self._rot_values
         if pick is not None:
-            angles = pick(values)
-            if max(angles) > LINEARIZATION_WARN_ANGLE or -min(angles) > LINEARIZATION_WARN_ANGLE:
+            angles = sorted(pick(values))  # one pass of float compares (max + min are two)
+            if angles[-1] > LINEARIZATION_WARN_ANGLE or -angles[0] > LINEARIZATION_WARN_ANGLE:
                 return None
         return values
 

@@ -11,7 +11,7 @@ Modules: :mod:`.steps` reads the chain from the Pinocchio model; :mod:`.planar` 
 and vectors otherwise); :mod:`.compiled` is the compiled chain of a frame.
 """
 
-from .compiled import VARIANTS, ChainProgram, Work, frame_program, program
+from .compiled import VARIANTS, ChainProgram, Work, frame_program, program, single_function
 from .steps import PLANAR_TOL, linearized_block
 
 __all__ = [
@@ -22,4 +22,5 @@ __all__ = [
     "frame_program",
     "linearized_block",
     "program",
+    "single_function",
 ]

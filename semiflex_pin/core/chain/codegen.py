@@ -131,12 +131,17 @@ def sum_of(terms: list[Expr]) -> Expr:
 
 
 def fill_expr(c0: float, terms: Sequence[tuple[float, int]]) -> Expr:
-    """c0 + Σ coef·q: the first term q + c0 (q·coef + c0), then + q (+ coef·q)."""
+    """c0 + Σ coef·q: the first term q + c0 (q·coef + c0), then + q (+ coef·q).
+
+    A zero c0 is left out: q + 0.0 is q but for q = −0.0 (then +0.0), and a deflection
+    column along a link's axis has no constant (the link length is on another axis).
+    """
     acc: Expr = c0
     for i, (coef, src) in enumerate(terms):
         q = In(src)
+        term: Expr = q if coef == 1.0 else ("*", q, coef)
         if i == 0:
-            acc = ("+", q if coef == 1.0 else ("*", q, coef), c0)
+            acc = term if c0 == 0.0 else ("+", term, c0)
         else:
             acc = ("+", acc, q if coef == 1.0 else ("*", coef, q))
     return acc

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -19,7 +20,7 @@ from .steps import chain_steps
 if TYPE_CHECKING:
     from ..model import ArmModel
 
-__all__ = ["VARIANTS", "ChainProgram", "Work", "frame_program", "program"]
+__all__ = ["VARIANTS", "ChainProgram", "Work", "frame_program", "program", "single_function"]
 
 #: Arrays of floats (inputs, outputs and buffers of a chunk).
 _Floats = NDArray[np.float64]
@@ -56,6 +57,16 @@ _CHUNK_OUT = {
     False: (("r0", "r1", "r2", "p"), ("p",)),
 }
 _NEGATED_SINE = Block(("ns",), (("neg", "rs"),))
+#: The single pose returned by the generated code: the 16 floats packed into a new buffer,
+#: viewed as a (4, 4) array (0.3 us less than ``np.fromiter(...).reshape(4, 4)``; writable,
+#: its own memory, a bytearray the array's base).
+_POSE_TEMPLATE = "_ndarray((4, 4), _float, _bytearray(_pack({})))"
+_POSE_NAMESPACE = {
+    "_ndarray": np.ndarray,
+    "_float": np.float64,
+    "_bytearray": bytearray,
+    "_pack": struct.Struct("=16d").pack,
+}
 
 
 #: Row stride of the work buffers, modulo 4 KiB [bytes]: successive rows start 5 cache
@@ -198,10 +209,9 @@ class ChainProgram:
                 _PLANAR_POSE if self.planar else _SPATIAL_POSE,
                 self._qmap if by_q else None,
                 self._nq if by_q else self.n + self.m * self.k,
-                "_fromiter(({}), _float, 16).reshape(4, 4)",
+                _POSE_TEMPLATE,
             )
-            namespace = {"_fromiter": np.fromiter, "_float": np.float64}
-            return Generated(name, source, compile_source(name, source, namespace))
+            return Generated(name, source, compile_source(name, source, _POSE_NAMESPACE))
         if variant in ("chunk", "chunk_positions"):
             origin = variant == "chunk_positions"
             outputs = _CHUNK_OUT[self.planar][origin]
@@ -318,3 +328,17 @@ def frame_program(
     """:func:`program` of a frame id (cached in ``layout``)."""
     flag = bool(linearized)
     return layout.memo(("chain", frame_id, flag), ChainProgram, model, layout, frame_id, flag)
+
+
+def single_function(
+    model: pin.Model, layout: ArmLayout, frame_id: int, linearized: bool
+) -> Callable[[list[float]], NDArray[np.float64]]:
+    """The generated function of :meth:`ChainProgram.pose_scalar` from θ and the deflection.
+
+    For a caller that keeps it in ``layout.memo`` (the single linearised FK): one call
+    fewer than :meth:`ChainProgram.pose_scalar` per pose.
+    """
+    function: Callable[[list[float]], NDArray[np.float64]] = (
+        frame_program(model, layout, frame_id, linearized).generated("single").function
+    )
+    return function
