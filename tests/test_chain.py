@@ -18,7 +18,7 @@ from test_beam import moving_branch_urdf
 
 import semiflex_pin as sf
 from semiflex_pin.core import linearized_block, program
-from semiflex_pin.core.chain import VARIANTS
+from semiflex_pin.core.chain import VARIANTS, single_function
 from semiflex_pin.exceptions import InvalidOptionError
 from semiflex_pin.kinematics import batch
 
@@ -160,12 +160,49 @@ def test_the_generated_code_is_straight_line_python(request, name):
             compile(generated.source, f"<{generated.name}>", "exec")
             (function,) = ast.parse(generated.source).body
             assert isinstance(function, ast.FunctionDef) and function.name == generated.name
-            kinds = {type(node) for node in ast.walk(function)}
+            body = function.body
+            if linearized and variant == "single":  # the angles' guard, second: no other branch
+                guard = body.pop(1)
+                assert isinstance(guard, ast.If) and ast.unparse(guard.body) == "return None"
+            kinds = {type(node) for node in ast.walk(ast.Module(body, []))}
             assert not kinds & {ast.If, ast.For, ast.While, ast.IfExp, ast.Lambda}
-            assert function.body[-1].__class__ is ast.Return
+            assert body[-1].__class__ is ast.Return
         work = prog.work(1)  # every node writes into the work: no temporaries per chunk
         per_row = work.V.nbytes + work.S.nbytes + work.pose.nbytes + work.pos.nbytes
         assert per_row <= batch.CHUNK_ROW_BYTES / 2
+
+
+@pytest.mark.parametrize("name", ["arm", "ur5", "chain20"])
+def test_the_linearised_single_code_checks_every_deflection_angle(request, name):
+    """None for an angle of any link beyond ±LINEARIZATION_WARN_ANGLE (or NaN); with
+    checked=False, or through forward_kinematics (which warns), the pose of pose_scalar; a
+    translation of any size passes."""
+    arm = request.getfixturevalue(name)
+    limit = sf.core.LINEARIZATION_WARN_ANGLE
+    run = single_function(arm.model, arm.layout, arm.layout.tip_frame_id, True)
+    prog = program(arm, None, True)
+    n, (m, k) = len(arm.joint_names), arm.deflection_shape
+    theta = RNG.uniform(-1.0, 1.0, n)
+    for link in range(m):
+        for column in range(k):
+            eps = np.zeros((m, k))
+            rotation = column in arm.layout.rotation_columns
+            for value in (limit, -limit, 1.5 * limit, -1.5 * limit, np.nan):
+                eps[link, column] = value
+                values = theta.tolist() + eps.ravel().tolist()
+                one = run(values)
+                if not rotation or abs(value) <= limit:
+                    assert np.array_equal(one, prog.pose_scalar(values), equal_nan=True)
+                else:
+                    assert one is None
+                    assert np.array_equal(
+                        run(values, False), prog.pose_scalar(values), equal_nan=True
+                    )
+    eps = np.zeros((m, k))
+    eps[-1, arm.layout.rotation_columns[-1]] = 2 * limit
+    with pytest.warns(sf.LinearizationWarning):
+        pose = arm.forward_kinematics(theta, eps, linearized=True)
+    assert np.array_equal(pose, prog.pose_scalar(theta.tolist() + eps.ravel().tolist()))
 
 
 def test_a_frame_on_a_side_branch():

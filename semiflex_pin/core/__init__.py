@@ -9,7 +9,15 @@ linearised FK and the batch kinematics, is internal machinery (``core.chain``, r
 here for the layers above; not part of the public API).
 """
 
-from .chain import PLANAR_TOL, ChainProgram, Work, frame_program, linearized_block, program
+from .chain import (
+    LINEARIZATION_WARN_ANGLE,
+    PLANAR_TOL,
+    ChainProgram,
+    Work,
+    frame_program,
+    linearized_block,
+    program,
+)
 from .layout import ArmLayout, find_frame
 from .loads import (
     EXPRESSED,
@@ -25,7 +33,7 @@ from .loads import (
     load_plane,
     planar_payload,
 )
-from .model import LINEARIZATION_WARN_ANGLE, ArmModel, DeflectionProvider
+from .model import ArmModel, DeflectionProvider
 from .pinocchio_data import (
     DATA_LIMIT,
     Placements,

@@ -8,9 +8,8 @@ import math
 import os
 import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cached_property
-from operator import itemgetter
 from pathlib import Path
 from typing import Protocol, Self, runtime_checkable
 
@@ -27,21 +26,17 @@ from ..exceptions import (
 from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric
-from .chain import ChainProgram, single_function
+from .chain import LINEARIZATION_WARN_ANGLE, ChainProgram, single_function
 from .layout import ArmLayout, find_frame, frame_index
 from .loads import LoadPlane, Payload, Wrench, load_plane
 from .pinocchio_data import frame_placement, new_data, uses_data
 
 __all__ = [
-    "LINEARIZATION_WARN_ANGLE",
     "ArmModel",
     "DeflectionProvider",
     "check_takes_loads",
     "takes_loads",
 ]
-
-#: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
-LINEARIZATION_WARN_ANGLE = 0.1
 
 _FLOAT64 = np.dtype(np.float64)
 _NDARRAY = np.ndarray
@@ -243,15 +238,6 @@ class ArmModel:
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
         self._plain = self._plain_inputs(self._qbuf)
-        #: The deflection angles of θ followed by the flattened ε, as a tuple (_plain_values).
-        m, k = layout.deflection_shape
-        rot = [
-            len(extended.actuated_joints) + i * k + r
-            for i in range(m)
-            for r in layout.rotation_columns
-        ]
-        # itemgetter of one index gives the value, not a tuple: that index twice
-        self._rot_values = itemgetter(*rot, *rot[:1] * (len(rot) == 1)) if rot else None
         #: The model of the single exact FK: :attr:`model` with the base transform folded
         #: into the placements on the universe, so that Pinocchio gives poses in O0.
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
@@ -914,25 +900,35 @@ class ArmModel:
         if not linearized:
             H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
             return H
-        layout = self.layout
         values = self._plain_values(theta, deflection)
-        if values is None:  # the checks: they raise, warn, or return what the inputs hold
-            theta = self.check_theta(theta)
-            deflection = self.check_deflection(deflection)
-            self._warn_large(deflection)
-            values = theta.tolist() + deflection.ravel().tolist()
+        if values is not None:  # plain: the generated code checks the angles (None: too large)
+            pose = self._linear_single(frame)(values)
+            if pose is not None:
+                return pose
+        theta = self.check_theta(theta)  # the checks: they raise, warn, or return the inputs
+        deflection = self.check_deflection(deflection)
+        self._warn_large(deflection)
+        values = theta.tolist() + deflection.ravel().tolist()
+        pose = self._linear_single(frame)(values, False)  # not checked: any angle
+        assert pose is not None
+        return pose
+
+    def _linear_single(self, frame: str | None) -> Callable[..., NDArray[np.float64] | None]:
+        """The generated single linearised FK of a frame (:func:`~.chain.single_function`)."""
+        layout = self.layout
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-        # the compiled chain on Python floats (ChainProgram.pose_scalar's function)
         key = ("chain", fid, True, "single")
-        run = layout.memo(key, single_function, self.model, layout, fid, True)
-        return run(values)
+        run: Callable[..., NDArray[np.float64] | None] = layout.memo(
+            key, single_function, self.model, layout, fid, True
+        )
+        return run
 
     def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
         """θ followed by the flattened ε of plain inputs, as floats; else None.
 
-        Plain, for the linearised model: float64 arrays of the right shapes, finite, every
-        deflection angle within :data:`LINEARIZATION_WARN_ANGLE` (:meth:`_plain_q`'s checks
-        and the angles', on a list: no q buffer, the same on any thread).
+        Plain: float64 arrays of the right shapes, finite (:meth:`_plain_q`'s checks, on a
+        list: no q buffer, the same on any thread). The deflection angles' bound
+        (:data:`LINEARIZATION_WARN_ANGLE`) is checked by the generated code.
         """
         if type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
             return None
@@ -947,11 +943,6 @@ class ArmModel:
         values: list[float] = theta.tolist() + deflection.ravel().tolist()
         if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
             return None
-        pick = self._rot_values
-        if pick is not None:
-            angles = sorted(pick(values))  # one pass of float compares (max + min are two)
-            if angles[-1] > LINEARIZATION_WARN_ANGLE or -angles[0] > LINEARIZATION_WARN_ANGLE:
-                return None
         return values
 
     def _placement(

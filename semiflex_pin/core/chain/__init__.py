@@ -12,9 +12,10 @@ and vectors otherwise); :mod:`.compiled` is the compiled chain of a frame.
 """
 
 from .compiled import VARIANTS, ChainProgram, Work, frame_program, program, single_function
-from .steps import PLANAR_TOL, linearized_block
+from .steps import LINEARIZATION_WARN_ANGLE, PLANAR_TOL, linearized_block
 
 __all__ = [
+    "LINEARIZATION_WARN_ANGLE",
     "PLANAR_TOL",
     "VARIANTS",
     "ChainProgram",

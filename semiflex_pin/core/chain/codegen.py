@@ -156,6 +156,8 @@ def scalar_source(
     qmap: Sequence[int] | None,
     length: int,
     template: str = "({})",
+    guard: Sequence[int] = (),
+    bound: float = 0.0,
 ) -> str:
     """Source of ``name(v)``: the blocks on one configuration of Python floats.
 
@@ -169,9 +171,13 @@ def scalar_source(
         length: ``len(v)``.
         template: The return expression, ``{}`` standing for the outputs separated by
             commas, four to a line (a pose's rows).
+        guard: Input columns checked first: with any of them NaN or beyond ±``bound``, the
+            function returns None, unless called with ``checked=False``.
+        bound: The guard's bound.
 
     Returns:
-        The source: ``v`` unpacked into locals ``v0, v1, …``, then one line per value.
+        The source: ``v`` unpacked into locals ``v0, v1, …``, the guard, then one line per
+        value.
     """
     # (name, component) -> a local's name, or a constant known when the code is generated
     cur: dict[tuple[str, int], str | float] = {}
@@ -184,7 +190,7 @@ def scalar_source(
             assert isinstance(value, float)
             cur[key, -1] = value
     where = list(range(length)) if qmap is None else list(qmap)
-    local = {where[src]: f"v{where[src]}" for src in _inputs(blocks)}
+    local = {where[src]: f"v{where[src]}" for src in {*_inputs(blocks), *guard}}
 
     def render(e: Expr, comp: int) -> tuple[str, bool] | float:
         """Code of ``e`` and whether it is an operation; or its value, if known now."""
@@ -199,10 +205,16 @@ def scalar_source(
         args = [render(a, comp) for a in e[1:]]
         return _fold(e[0], args)
 
-    lines = [f"def {name}(v):"]
+    lines = [f"def {name}(v, checked=True):" if guard else f"def {name}(v):"]
     names = [local.get(i, "_") for i in range(length)]
     if length:
         lines.append(f"    {', '.join(names)}{',' if length == 1 else ''} = v")
+    if guard:  # chained float compares: no call, and False for NaN
+        b = _literal(bound)
+        tests = [f"-{b} <= {local[where[src]]} <= {b}" for src in guard]
+        lines.append("    if checked and not (")
+        lines += [f"        {t}{' and' if i < len(tests) - 1 else ''}" for i, t in enumerate(tests)]
+        lines += ["    ):", "        return None"]
     for block in blocks:
         new: dict[tuple[str, int], str | float] = {}
         for target, e in zip(block.targets, block.exprs):

@@ -15,7 +15,7 @@ from ..layout import ArmLayout
 from .codegen import Block, Generated, chunk_constants, chunk_source, compile_source, scalar_source
 from .planar import PlanarOp, Shift, lower_planar, planar_ops
 from .spatial import Shift3, SpatialOp, lower_spatial, spatial_ops
-from .steps import chain_steps
+from .steps import LINEARIZATION_WARN_ANGLE, chain_steps
 
 if TYPE_CHECKING:
     from ..model import ArmModel
@@ -170,9 +170,14 @@ class ChainProgram:
         self._qmap = [int(i) for i in layout.theta_q_indices]
         self._qmap += [int(i) for i in layout.deflection_q_indices.ravel()]
         self._nq = model.nq
+        #: The input columns of the deflection angles (dψ, dβ, dφ or dφ) of every link: the
+        #: single linearised FK's guard (LINEARIZATION_WARN_ANGLE).
+        n, (m, k) = self.n, layout.deflection_shape
+        rotation = layout.rotation_columns
+        self._angles = [n + i * k + r for i in range(m) for r in rotation] if linearized else []
         self._generated: dict[str, Generated] = {}
         #: The functions of :meth:`pose_scalar`, from θ (False) and from q (True).
-        self._single: dict[bool, Callable[[list[float]], NDArray[np.float64]] | None] = {
+        self._single: dict[bool, Callable[..., NDArray[np.float64]] | None] = {
             False: None,
             True: None,
         }
@@ -210,6 +215,8 @@ class ChainProgram:
                 self._qmap if by_q else None,
                 self._nq if by_q else self.n + self.m * self.k,
                 _POSE_TEMPLATE,
+                () if by_q else self._angles,
+                LINEARIZATION_WARN_ANGLE,
             )
             return Generated(name, source, compile_source(name, source, _POSE_NAMESPACE))
         if variant in ("chunk", "chunk_positions"):
@@ -293,12 +300,13 @@ class ChainProgram:
             by_q: ``values`` is q.
 
         Returns:
-            The (4, 4) homogeneous matrix.
+            The (4, 4) homogeneous matrix, whatever the deflection angles (the linearised
+            ``single`` function is called with ``checked=False``).
         """
         run = self._single[by_q]
         if run is None:  # compiled on first use (two threads may both: either is kept)
             run = self._single[by_q] = self.generated("single_q" if by_q else "single").function
-        pose: NDArray[np.float64] = run(values)
+        pose: NDArray[np.float64] = run(values, False) if self._angles and not by_q else run(values)
         return pose
 
 
@@ -332,13 +340,17 @@ def frame_program(
 
 def single_function(
     model: pin.Model, layout: ArmLayout, frame_id: int, linearized: bool
-) -> Callable[[list[float]], NDArray[np.float64]]:
-    """The generated function of :meth:`ChainProgram.pose_scalar` from θ and the deflection.
+) -> Callable[..., NDArray[np.float64] | None]:
+    """The generated ``single`` function of a frame's program (:meth:`ChainProgram.generated`).
 
-    For a caller that keeps it in ``layout.memo`` (the single linearised FK): one call
-    fewer than :meth:`ChainProgram.pose_scalar` per pose.
+    ``f(values)``: the pose from θ followed by the flattened deflection, as
+    :meth:`ChainProgram.pose_scalar`; for a linearised program None when a deflection
+    angle is NaN or beyond ±:data:`~.steps.LINEARIZATION_WARN_ANGLE`, unless called as
+    ``f(values, False)``. For a caller that keeps it in ``layout.memo`` (the single
+    linearised FK): no call of :meth:`ChainProgram.pose_scalar` and no angle check of its
+    own per pose.
     """
-    function: Callable[[list[float]], NDArray[np.float64]] = (
+    function: Callable[..., NDArray[np.float64] | None] = (
         frame_program(model, layout, frame_id, linearized).generated("single").function
     )
     return function

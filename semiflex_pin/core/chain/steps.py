@@ -18,6 +18,7 @@ from ...urdf import ROW_ORDER
 from ..layout import ArmLayout
 
 __all__ = [
+    "LINEARIZATION_WARN_ANGLE",
     "PLANAR_TOL",
     "Const",
     "Linear",
@@ -60,6 +61,10 @@ def linearized_block(row: ArrayLike, dofs: str) -> NDArray[np.float64]:
 #: An off-plane entry of a fixed placement at most this large is taken as zero when the
 #: chain is tested for planarity (below the 1e-15 agreement the batch functions promise).
 PLANAR_TOL = 1e-16
+
+#: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`
+#: (the eq (19) block is poor there); the single linearised FK's generated code checks it.
+LINEARIZATION_WARN_ANGLE = 0.1
 
 _REVOLUTE = frozenset(
     {
