@@ -47,7 +47,8 @@ class In:
 
 
 #: An expression: a value's name (str), an input column (:class:`In`), a constant (float),
-#: or a node ``(op, *operands)`` with op one of ``+ - * neg sin cos``.
+#: or a node ``(op, *operands)`` with op one of ``+ - * neg sin cos``; or, as the whole
+#: expression of a block's 3-vector, ``("vec", e0, e1, e2)``: its three components.
 Expr = str | In | float | tuple[Any, ...]
 
 #: Names of 3-vectors (the columns of a spatial rotation R and the position p); every other
@@ -91,7 +92,7 @@ def _is_vector(e: Expr) -> bool:
     if isinstance(e, str):
         return e in VECTORS
     if isinstance(e, tuple):
-        return any(_is_vector(a) for a in e[1:])
+        return e[0] == "vec" or any(_is_vector(a) for a in e[1:])
     return False
 
 
@@ -201,6 +202,8 @@ def scalar_source(
             return local[where[e.src]], False
         if isinstance(e, float):
             return e
+        if e[0] == "vec":
+            return render(e[1 + comp], -1)
         e = _negated_term(e)
         args = [render(a, comp) for a in e[1:]]
         return _fold(e[0], args)
@@ -370,13 +373,25 @@ def chunk_source(
         body.append(f"    _np.{ufunc}({', '.join(a for a, _ in args)}, out={dest})")
         return dest
 
+    def components(e: tuple[Any, ...]) -> str:
+        """A ``vec`` node: each component written into its row of a new vector buffer."""
+        dest = take("V")
+        for i, part in enumerate(e[1:]):
+            if isinstance(part, tuple):
+                evaluate(part, f"{dest}[{i}]")
+            else:
+                body.append(f"    _np.copyto({dest}[{i}], {operand(part)[0]})")
+        return dest
+
     for i, key in enumerate(start):  # read from the namespace until first set
         owner[key] = f"K{i}"
     for block in blocks:
         new: dict[str, str] = {}
         for target, e in zip(block.targets, block.exprs):
             kind = "V" if target in VECTORS else "S"
-            if isinstance(e, tuple):
+            if isinstance(e, tuple) and e[0] == "vec":
+                new[target] = components(e)
+            elif isinstance(e, tuple):
                 new[target] = evaluate(e, take(kind))
             else:  # a name, an input or a constant: read where it is (never written)
                 new[target] = operand(e)[0]

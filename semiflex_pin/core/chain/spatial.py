@@ -129,6 +129,30 @@ def _turn(op: _AxisTurn) -> list[Block]:
     ]
 
 
+def _first_turn(op: _AxisTurn, R0: NDArray[np.float64]) -> list[Block]:
+    """:func:`_turn` of the start R0, by components: its zero entries left out, its ±1 kept.
+
+    Columns a, b of R0 are constants: x·c + y·s and y·c − x·s per component, a term of a
+    zero entry left out (the first joint of a chain on the identity turns two columns of
+    three components into c, s, 0 and −s, c, 0: nine products fewer), which changes only
+    the sign of zeros (0·s is ±0 by the sign of s).
+    """
+    turn, columns = _turn(op)
+    x, y = R0[:, op.a].tolist(), R0[:, op.b].tolist()
+
+    def term(coef: float, name: str) -> Expr | None:
+        return None if coef == 0.0 else name if coef == 1.0 else ("*", name, coef)
+
+    def combine(first: Expr | None, second: Expr | None, op_: str) -> Expr:
+        if first is None:
+            return 0.0 if second is None else second if op_ == "+" else ("neg", second)
+        return first if second is None else (op_, first, second)
+
+    new_a = ("vec", *(combine(term(x[i], "c"), term(y[i], "s"), "+") for i in range(3)))
+    new_b = ("vec", *(combine(term(y[i], "c"), term(x[i], "s"), "-") for i in range(3)))
+    return [turn, Block(columns.targets, (new_a, new_b))]
+
+
 def _unit_turn(op: _UnitTurn) -> list[Block]:
     """Rodrigues: R ← R·Q, Q_kj = (k = j) + K_kj s + K2_kj (1 − c), every term kept."""
     q = In(op.src)
@@ -207,8 +231,11 @@ def lower_spatial(
     start: dict[str, Any] = {f"r{j}": tuple(R0[:, j].tolist()) for j in range(3)}
     start["p"] = tuple(t0.tolist())
     blocks: list[Block] = []
+    fresh = True  # R is still R0: known, entry by entry
     for op in ops:
-        if isinstance(op, _AxisTurn):
+        if isinstance(op, _AxisTurn) and fresh:
+            blocks += _first_turn(op, R0)
+        elif isinstance(op, _AxisTurn):
             blocks += _turn(op)
         elif isinstance(op, _UnitTurn):
             blocks += _unit_turn(op)
@@ -218,4 +245,5 @@ def lower_spatial(
             blocks += _shift(op)
         else:
             blocks += _linear(op)
+        fresh = fresh and isinstance(op, Shift3)
     return start, blocks
