@@ -18,7 +18,7 @@ from test_beam import moving_branch_urdf
 
 import semiflex_pin as sf
 from semiflex_pin.core import linearized_block, program
-from semiflex_pin.core.chain import VARIANTS, single_function
+from semiflex_pin.core.chain import VARIANTS, Work, single_function
 from semiflex_pin.exceptions import InvalidOptionError
 from semiflex_pin.kinematics import batch
 
@@ -203,6 +203,22 @@ def test_the_linearised_single_code_checks_every_deflection_angle(request, name)
     with pytest.warns(sf.LinearizationWarning):
         pose = arm.forward_kinematics(theta, eps, linearized=True)
     assert np.array_equal(pose, prog.pose_scalar(theta.tolist() + eps.ravel().tolist()))
+
+
+@pytest.mark.parametrize("size", [1, 472, 512, 3392, 8192])
+def test_the_work_rows_are_not_4_kib_apart(size):
+    """Rows of every work buffer start 320 B apart modulo 4 KiB (rows 64 KiB apart, as
+    8192 configurations are, made the planar chunk 7-13 % slower: 4K aliasing); views of
+    ``size`` configurations, the poses' constant entries set."""
+    work = Work(3, 12, size)
+    rows = [*work.V.reshape(-1, size), *work.S, *work.pose, *work.pos]
+    assert all(row.shape == (size,) and row.flags.c_contiguous for row in rows)
+    for buf in (work.V.reshape(-1, size), work.S, work.pose, work.pos):
+        start = buf.__array_interface__["data"][0]
+        offsets = {(row.__array_interface__["data"][0] - start) % 4096 for row in buf}
+        assert offsets == {320 * i % 4096 for i in range(len(buf))}
+    assert (work.pose[10] == 1.0).all() and (work.pose[15] == 1.0).all()
+    assert not work.pose[[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14]].any()
 
 
 def test_a_frame_on_a_side_branch():
