@@ -133,9 +133,10 @@ def _first_turn(op: _AxisTurn, R0: NDArray[np.float64]) -> list[Block]:
     """:func:`_turn` of the start R0, by components: its zero entries left out, its ±1 kept.
 
     Columns a, b of R0 are constants: x·c + y·s and y·c − x·s per component, a term of a
-    zero entry left out (the first joint of a chain on the identity turns two columns of
-    three components into c, s, 0 and −s, c, 0: nine products fewer), which changes only
-    the sign of zeros (0·s is ±0 by the sign of s).
+    zero entry left out (the first joint of a chain on the identity makes the columns
+    c, s, 0 and −s, c, 0: one negation, where the products and sums of every entry took
+    14 operations), which changes only the sign of zeros (0·s is ±0 by the sign of s).
+    Both variants read the ``vec`` node: a single call and a chunk still agree to the bit.
     """
     turn, columns = _turn(op)
     x, y = R0[:, op.a].tolist(), R0[:, op.b].tolist()
