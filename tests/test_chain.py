@@ -9,6 +9,7 @@ import pytest
 from helpers import (
     REFERENCE_URDF,
     assert_close,
+    erd_urdf,
     independent_linearised,
     raises_exactly,
     random_inputs,
@@ -161,7 +162,7 @@ def test_the_generated_code_is_straight_line_python(request, name):
             (function,) = ast.parse(generated.source).body
             assert isinstance(function, ast.FunctionDef) and function.name == generated.name
             body = function.body
-            if linearized and variant == "single":  # the angles' guard, second: no other branch
+            if linearized and variant == "single" and arm.deflection_shape[0]:  # the guard
                 guard = body.pop(1)
                 assert isinstance(guard, ast.If) and ast.unparse(guard.body) == "return None"
             kinds = {type(node) for node in ast.walk(ast.Module(body, []))}
@@ -203,6 +204,16 @@ def test_the_linearised_single_code_checks_every_deflection_angle(request, name)
     with pytest.warns(sf.LinearizationWarning):
         pose = arm.forward_kinematics(theta, eps, linearized=True)
     assert np.array_equal(pose, prog.pose_scalar(theta.tolist() + eps.ravel().tolist()))
+
+
+def test_the_linearised_fk_of_an_arm_without_flexible_links():
+    """No angle to check: the generated code still takes ``checked``, the checked path
+    (a list, no deflection) gives the plain path's pose, and both the exact one's."""
+    arm = sf.FlexibleArm.from_urdf(erd_urdf("ur5"), flexible_links=[], tip_frame="tool0")
+    theta = RNG.uniform(-1.0, 1.0, 6)
+    plain = arm.forward_kinematics(theta, np.zeros(arm.deflection_shape), linearized=True)
+    assert np.array_equal(arm.forward_kinematics(theta.tolist(), None, linearized=True), plain)
+    assert_close(plain, arm.forward_kinematics(theta), atol=1e-15)
 
 
 @pytest.mark.parametrize("size", [1, 472, 512, 3392, 8192])

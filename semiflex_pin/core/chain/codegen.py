@@ -157,7 +157,7 @@ def scalar_source(
     qmap: Sequence[int] | None,
     length: int,
     template: str = "({})",
-    guard: Sequence[int] = (),
+    guard: Sequence[int] | None = None,
     bound: float = 0.0,
 ) -> str:
     """Source of ``name(v)``: the blocks on one configuration of Python floats.
@@ -173,7 +173,8 @@ def scalar_source(
         template: The return expression, ``{}`` standing for the outputs separated by
             commas, four to a line (a pose's rows).
         guard: Input columns checked first: with any of them NaN or beyond ±``bound``, the
-            function returns None, unless called with ``checked=False``.
+            function returns None, unless called with ``checked=False`` (an argument it
+            takes whenever a guard is given, even an empty one). None: no guard.
         bound: The guard's bound.
 
     Returns:
@@ -191,7 +192,7 @@ def scalar_source(
             assert isinstance(value, float)
             cur[key, -1] = value
     where = list(range(length)) if qmap is None else list(qmap)
-    local = {where[src]: f"v{where[src]}" for src in {*_inputs(blocks), *guard}}
+    local = {where[src]: f"v{where[src]}" for src in {*_inputs(blocks), *(guard or ())}}
 
     def render(e: Expr, comp: int) -> tuple[str, bool] | float:
         """Code of ``e`` and whether it is an operation; or its value, if known now."""
@@ -208,7 +209,7 @@ def scalar_source(
         args = [render(a, comp) for a in e[1:]]
         return _fold(e[0], args)
 
-    lines = [f"def {name}(v, checked=True):" if guard else f"def {name}(v):"]
+    lines = [f"def {name}(v):" if guard is None else f"def {name}(v, checked=True):"]
     names = [local.get(i, "_") for i in range(length)]
     if length:
         lines.append(f"    {', '.join(names)}{',' if length == 1 else ''} = v")

@@ -174,7 +174,7 @@ class ChainProgram:
         #: single linearised FK's guard (LINEARIZATION_WARN_ANGLE).
         n, (m, k) = self.n, layout.deflection_shape
         rotation = layout.rotation_columns
-        self._angles = [n + i * k + r for i in range(m) for r in rotation] if linearized else []
+        self._angles = [n + i * k + r for i in range(m) for r in rotation]
         self._generated: dict[str, Generated] = {}
         #: The functions of :meth:`pose_scalar`, from θ (False) and from q (True).
         self._single: dict[bool, Callable[..., NDArray[np.float64]] | None] = {
@@ -215,7 +215,7 @@ class ChainProgram:
                 self._qmap if by_q else None,
                 self._nq if by_q else self.n + self.m * self.k,
                 _POSE_TEMPLATE,
-                () if by_q else self._angles,
+                None if by_q or not self.linearized else self._angles,
                 LINEARIZATION_WARN_ANGLE,
             )
             return Generated(name, source, compile_source(name, source, _POSE_NAMESPACE))
@@ -306,7 +306,9 @@ class ChainProgram:
         run = self._single[by_q]
         if run is None:  # compiled on first use (two threads may both: either is kept)
             run = self._single[by_q] = self.generated("single_q" if by_q else "single").function
-        pose: NDArray[np.float64] = run(values, False) if self._angles and not by_q else run(values)
+        pose: NDArray[np.float64] = (
+            run(values, False) if self.linearized and not by_q else run(values)
+        )
         return pose
 
 
