@@ -8,7 +8,7 @@ import math
 import os
 import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cached_property
 from pathlib import Path
 from typing import Protocol, Self, runtime_checkable
@@ -26,21 +26,17 @@ from ..exceptions import (
 from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric, is_plain
-from .chain import ChainProgram
+from .chain import LINEARIZATION_WARN_ANGLE, ChainProgram, single_function
 from .layout import ArmLayout, find_frame, frame_index
 from .loads import LoadPlane, Payload, Wrench, load_plane
 from .pinocchio_data import frame_placement, new_data, uses_data
 
 __all__ = [
-    "LINEARIZATION_WARN_ANGLE",
     "ArmModel",
     "DeflectionProvider",
     "check_takes_loads",
     "takes_loads",
 ]
-
-#: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`.
-LINEARIZATION_WARN_ANGLE = 0.1
 
 _FLOAT64 = np.dtype(np.float64)
 _NDARRAY = np.ndarray
@@ -242,9 +238,6 @@ class ArmModel:
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
         self._plain = self._plain_inputs(self._qbuf)
-        self._rot_q = tuple(
-            int(j) for j in layout.deflection_q_indices[:, list(layout.rotation_columns)].ravel()
-        )
         #: The model of the single exact FK: :attr:`model` with the base transform folded
         #: into the placements on the universe, so that Pinocchio gives poses in O0.
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
@@ -843,14 +836,13 @@ class ArmModel:
         return full[self._rigid_q_indices()]
 
     def _plain_q(
-        self, theta: object, deflection: object, linearized: bool, plain: _Plain | None
+        self, theta: object, deflection: object, plain: _Plain | None
     ) -> NDArray[np.float64] | None:
-        """``q`` of plain inputs, else None (the checks then raise, warn or convert).
+        """``q`` of plain inputs for the exact FK, else None (the checks then raise or convert).
 
-        Plain: float64 arrays of the right shapes, finite, no continuous joint, and for the
-        linearised model every deflection angle within :data:`LINEARIZATION_WARN_ANGLE`.
-        The array is the buffer of ``plain`` (the calling thread's,
-        :meth:`_thread_buffers`), reused by its next call.
+        Plain: float64 arrays of the right shapes, finite, no continuous joint (the
+        linearised FK's are :meth:`_plain_values`). The array is the buffer of ``plain``
+        (the calling thread's, :meth:`_thread_buffers`), reused by its next call.
         """
         if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
             return None
@@ -866,10 +858,6 @@ class ArmModel:
         q[deflection_q] = deflection
         if not math.isfinite(sum(floats)):  # a NaN or inf makes the sum NaN or inf
             return None
-        if linearized:
-            for i in self._rot_q:
-                if abs(floats[i]) > LINEARIZATION_WARN_ANGLE:
-                    return None
         return q
 
     # ------------------------------------------------------------------ kinematics
@@ -915,21 +903,50 @@ class ArmModel:
         if not linearized:
             H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
             return H
+        values = self._plain_values(theta, deflection)
+        if values is not None:  # plain: the generated code checks the angles (None: too large)
+            pose = self._linear_single(frame)(values)
+            if pose is not None:
+                return pose
+        theta = self.check_theta(theta)  # the checks: they raise, warn, or return the inputs
+        deflection = self.check_deflection(deflection)
+        self._warn_large(deflection)
+        values = theta.tolist() + deflection.ravel().tolist()
+        pose = self._linear_single(frame)(values, False)  # not checked: any angle
+        assert pose is not None
+        return pose
+
+    def _linear_single(self, frame: str | None) -> Callable[..., NDArray[np.float64] | None]:
+        """The generated single linearised FK of a frame (:func:`~.chain.single_function`)."""
         layout = self.layout
-        plain = self._plain if _get_ident() == self._owner else self._thread_buffers()[0]
-        q = self._plain_q(theta, deflection, True, plain)
-        if q is None:  # the checks: they raise, warn, or return what the inputs hold
-            theta = self.check_theta(theta)
-            deflection = self.check_deflection(deflection)
-            self._warn_large(deflection)
-            q = layout.configuration(theta, deflection)
         fid = layout.tip_frame_id if frame is None else self.frame_id(frame)
-        if layout.plain_q:  # the compiled chain on Python floats, of q
-            values = q.tolist()
-        else:  # continuous joints: of θ, not q
-            values = np.asarray(theta).tolist() + np.asarray(deflection).ravel().tolist()
-        prog = layout.memo(("chain", fid, True), ChainProgram, self.model, layout, fid, True)
-        return prog.pose_scalar(values, by_q=layout.plain_q)
+        key = ("chain", fid, True, "single")
+        run: Callable[..., NDArray[np.float64] | None] = layout.memo(
+            key, single_function, self.model, layout, fid, True
+        )
+        return run
+
+    def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
+        """θ followed by the flattened ε of plain inputs, as floats; else None.
+
+        Plain: float64 arrays of the right shapes, finite (:meth:`_plain_q`'s checks, on a
+        list: no q buffer, the same on any thread). The deflection angles' bound
+        (:data:`LINEARIZATION_WARN_ANGLE`) is checked by the generated code.
+        """
+        if type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
+            return None
+        theta_shape, deflection_shape = self._shapes
+        if (
+            theta.dtype is not _FLOAT64
+            or deflection.dtype is not _FLOAT64
+            or theta.shape != theta_shape
+            or deflection.shape != deflection_shape
+        ):
+            return None
+        values: list[float] = theta.tolist() + deflection.ravel().tolist()
+        if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
+            return None
+        return values
 
     def _placement(
         self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
@@ -944,7 +961,7 @@ class ArmModel:
             plain, data = self._plain, self._data
         else:
             plain, data = self._thread_buffers()
-        q = self._plain_q(theta, deflection, False, plain)
+        q = self._plain_q(theta, deflection, plain)
         if q is None:  # the checks: they raise, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)

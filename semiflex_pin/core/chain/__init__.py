@@ -11,14 +11,17 @@ Modules: :mod:`.steps` reads the chain from the Pinocchio model; :mod:`.planar` 
 and vectors otherwise); :mod:`.compiled` is the compiled chain of a frame.
 """
 
-from .compiled import ChainProgram, Work, frame_program, program
-from .steps import PLANAR_TOL, linearized_block
+from .compiled import VARIANTS, ChainProgram, Work, frame_program, program, single_function
+from .steps import LINEARIZATION_WARN_ANGLE, PLANAR_TOL, linearized_block
 
 __all__ = [
+    "LINEARIZATION_WARN_ANGLE",
     "PLANAR_TOL",
+    "VARIANTS",
     "ChainProgram",
     "Work",
     "frame_program",
     "linearized_block",
     "program",
+    "single_function",
 ]
