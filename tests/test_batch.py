@@ -285,6 +285,22 @@ def test_single_fk_fast_path_still_rejects_and_warns(arm):
         arm.forward_kinematics(np.zeros(2), np.array([[0, 0, 0.0], [0, 0, -0.2]]), True)
 
 
+def test_linearization_warnings_point_at_the_callers_line(arm):
+    """One home builds the three warnings (issue 21 item 4); each names the user's line."""
+    large = np.array([[0, 0, 0.0], [0, 0, -0.2]])
+    calls = {
+        "single, plain": lambda: arm.forward_kinematics(np.zeros(2), large, True),
+        "single, checked": lambda: arm.forward_kinematics([0, 0], large.tolist(), True),
+        "batch": lambda: arm.forward_kinematics_batch(np.zeros((1, 2)), large[None], True),
+    }
+    for name, call in calls.items():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            call()
+        assert [w.category for w in caught] == [sf.LinearizationWarning], name
+        assert caught[0].filename == __file__, name
+
+
 # ---------------------------------------------------------------- bad input
 def test_bad_shapes(arm):
     th, d = np.zeros((5, 2)), np.zeros((5, 2, 3))

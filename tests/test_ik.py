@@ -846,9 +846,11 @@ def test_linearized_compensation_warns_for_large_angles(arm):
     soft.set_deflection_model(sf.BeamModel(soft, thin, sf.Material.aluminium()))
     with (
         pytest.warns(sf.BeamRangeWarning, match="estimated tip error 14 % of the tip deflection"),
-        pytest.warns(sf.LinearizationWarning, match="at the solution exceeds 0.1 rad"),
+        pytest.warns(sf.LinearizationWarning, match="at the solution exceeds 0.1 rad") as w,
     ):
         soft.solve_ik([0.7, 0.0], payload=PAYLOAD, linearized=True, raise_on_failure=False)
+    linear = [r for r in w if r.category is sf.LinearizationWarning]
+    assert [r.filename for r in linear] == [__file__]  # points at the caller
 
 
 def test_one_range_warning_at_the_solution_not_one_per_iterate(arm):

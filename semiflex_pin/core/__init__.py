@@ -17,6 +17,7 @@ from .chain import (
     frame_program,
     linearized_block,
     program,
+    warn_linearization,
 )
 from .layout import ArmLayout, find_frame
 from .loads import (
@@ -77,4 +78,5 @@ __all__ = [
     "planar_payload",
     "program",
     "uses_data",
+    "warn_linearization",
 ]

@@ -7,7 +7,6 @@ import logging
 import math
 import os
 import threading
-import warnings
 from collections.abc import Callable, Sequence
 from functools import cached_property
 from pathlib import Path
@@ -19,14 +18,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import (
     InvalidOptionError,
-    LinearizationWarning,
     ModelLoadError,
     UnsupportedJointError,
 )
 from ..threads import new_lock, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric, is_plain
-from .chain import LINEARIZATION_WARN_ANGLE, ChainProgram, single_function
+from .chain import LINEARIZATION_WARN_ANGLE, ChainProgram, single_function, warn_linearization
 from .layout import ArmLayout, find_frame, frame_index
 from .loads import LoadPlane, Payload, Wrench, load_plane
 from .pinocchio_data import frame_placement, new_data, uses_data
@@ -687,12 +685,7 @@ class ArmModel:
         if deflection.size and cols:
             worst = np.abs(deflection[:, cols]).max()
             if worst > LINEARIZATION_WARN_ANGLE:
-                warnings.warn(
-                    f"deflection angle {worst:.3g} rad exceeds {LINEARIZATION_WARN_ANGLE} rad: "
-                    "the first-order model (eq 19) is poor there",
-                    LinearizationWarning,
-                    stacklevel=3,
-                )
+                warn_linearization(worst, stacklevel=3)
 
     def configuration(
         self, theta: ArrayLike, deflection: ArrayLike | None = None

@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..core import LINEARIZATION_WARN_ANGLE
+from ..core import LINEARIZATION_WARN_ANGLE, warn_linearization
 from ..exceptions import (
     ConvergenceError,
-    LinearizationWarning,
     SingularityError,
     UnreachableTargetError,
 )
+from ..validation import outside_stacklevel
 from .solver import SINGULAR_RATIO, Problem, Run, singular_ratio, surely_regular
 from .targets import Geometry, Target, fmt, off_plane
 
@@ -190,12 +189,7 @@ def finish(
     if model_name == "linearized" and cols and result.deflection.size:
         worst = float(np.abs(result.deflection[:, cols]).max())
         if worst > LINEARIZATION_WARN_ANGLE:
-            warnings.warn(
-                f"deflection angle {worst:.3g} rad at the solution exceeds "
-                f"{LINEARIZATION_WARN_ANGLE} rad: the first-order model (eq 19) is poor there",
-                LinearizationWarning,
-                stacklevel=4,
-            )
+            warn_linearization(worst, outside_stacklevel(), at_solution=True)
     if exc is not None and raise_on_failure:
         if exc is UnreachableTargetError:
             raise UnreachableTargetError(message, closest=tip)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import inspect
 import reprlib
-import warnings
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,8 +21,9 @@ from ..core import (
     batch_payloads,
     bind_wrenches,
     program,
+    warn_linearization,
 )
-from ..exceptions import InvalidOptionError, LinearizationWarning, NonFiniteError, ShapeError
+from ..exceptions import InvalidOptionError, NonFiniteError, ShapeError
 from ..memory import array_bytes, check_memory
 from ..urdf import ROW_ORDER
 from ..validation import (
@@ -242,12 +242,7 @@ class _AngleWatch:
 
     def warn(self) -> None:
         if self.first >= 0:
-            warnings.warn(
-                f"deflection angles up to {self.worst:.3g} rad exceed {LINEARIZATION_WARN_ANGLE} "
-                f"rad (first in row {self.first}): the first-order model (eq 19) is poor there",
-                LinearizationWarning,
-                stacklevel=4,
-            )
+            warn_linearization(self.worst, stacklevel=4, first_row=self.first)
 
 
 def takes_workers(model: DeflectionProvider) -> bool:

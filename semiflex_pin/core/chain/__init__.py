@@ -12,7 +12,7 @@ and vectors otherwise); :mod:`.compiled` is the compiled chain of a frame.
 """
 
 from .compiled import VARIANTS, ChainProgram, Work, frame_program, program, single_function
-from .steps import LINEARIZATION_WARN_ANGLE, PLANAR_TOL, linearized_block
+from .steps import LINEARIZATION_WARN_ANGLE, PLANAR_TOL, linearized_block, warn_linearization
 
 __all__ = [
     "LINEARIZATION_WARN_ANGLE",
@@ -24,4 +24,5 @@ __all__ = [
     "linearized_block",
     "program",
     "single_function",
+    "warn_linearization",
 ]

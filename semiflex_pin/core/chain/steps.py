@@ -7,13 +7,14 @@ spatial programs (:mod:`.planar`, :mod:`.spatial`) are compiled from these steps
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ...exceptions import UnsupportedJointError
+from ...exceptions import LinearizationWarning, UnsupportedJointError
 from ...urdf import ROW_ORDER
 from ..layout import ArmLayout
 
@@ -28,6 +29,7 @@ __all__ = [
     "Terms",
     "chain_steps",
     "linearized_block",
+    "warn_linearization",
 ]
 
 
@@ -65,6 +67,44 @@ PLANAR_TOL = 1e-16
 #: Rotation deflection larger than this [rad] triggers a :class:`LinearizationWarning`
 #: (the eq (19) block is poor there); the single linearised FK's generated code checks it.
 LINEARIZATION_WARN_ANGLE = 0.1
+
+
+def warn_linearization(
+    worst: float,
+    stacklevel: int,
+    *,
+    first_row: int | None = None,
+    at_solution: bool = False,
+) -> None:
+    """Warn that a deflection angle exceeds :data:`LINEARIZATION_WARN_ANGLE`: the one message.
+
+    The caller has checked that ``worst`` is above the limit.
+
+    Args:
+        worst: The largest deflection angle's magnitude [rad].
+        stacklevel: As for :func:`warnings.warn`, counted from the caller of this function
+            (1: the caller's line; it should name the user's line).
+        first_row: For a batch: the first row above the limit (the message then speaks of
+            "angles up to"). None: one configuration.
+        at_solution: The angle is the one at an inverse-kinematics solution.
+
+    Warns:
+        LinearizationWarning: Always.
+    """
+    limit = LINEARIZATION_WARN_ANGLE
+    if first_row is not None:
+        head = (
+            f"deflection angles up to {worst:.3g} rad exceed {limit} rad (first in row {first_row})"
+        )
+    else:
+        where = " at the solution" if at_solution else ""
+        head = f"deflection angle {worst:.3g} rad{where} exceeds {limit} rad"
+    warnings.warn(
+        f"{head}: the first-order model (eq 19) is poor there",
+        LinearizationWarning,
+        stacklevel=stacklevel + 1,
+    )
+
 
 _REVOLUTE = frozenset(
     {
