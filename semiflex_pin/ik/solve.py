@@ -21,7 +21,7 @@ from ..exceptions import (
 )
 from ..kinematics.jacobians import jacobian_data
 from ..validation import as_array, outside_stacklevel, positive
-from .result import IKResult, finish
+from .result import Ending, IKResult, finish
 from .solver import Problem, Run, Solver
 from .targets import (
     RESTARTS,
@@ -286,18 +286,16 @@ def _solve_ik(
         else:
             theta, note = two_r_ik(arm, geo, tgt, th0)
             run = rigid.run(theta)
-            return finish(
-                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
-            )
+            ending = Ending(model_name, note, raise_on_failure, 0, tol)
+            return finish(arm, rigid_problem, run, geo, tgt, ending)
     else:
         _check_reach(arm, geo, tgt, th0, compensate)
         if not compensate:
             run, note = _numeric_rigid(rigid, geo, th0, n)
             if run.converged:
                 note = f"({note})"
-            return finish(
-                arm, rigid_problem, run, model_name, note, raise_on_failure, geo, tgt, 0, tol
-            )
+            ending = Ending(model_name, note, raise_on_failure, 0, tol)
+            return finish(arm, rigid_problem, run, geo, tgt, ending)
         explained = None
         if least_squares:
 
@@ -351,18 +349,8 @@ def _solve_ik(
         comp, note, start_iterations = _compensate(
             solver, _rigid_starts(rigid, geo, th0, n, explained)
         )
-    return finish(
-        arm,
-        problem,
-        comp,
-        model_name,
-        note,
-        raise_on_failure,
-        geo,
-        tgt,
-        start_iterations,
-        tol,
-    )
+    ending = Ending(model_name, note, raise_on_failure, start_iterations, tol)
+    return finish(arm, problem, comp, geo, tgt, ending)
 
 
 def _reached(problem: Problem, geo: Geometry, tgt: Target, run: Run, tol: float) -> bool:
