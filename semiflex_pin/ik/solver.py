@@ -499,6 +499,10 @@ class Solver:
         #: Joint limits of a 2-joint arm as ((lower1, lower2), (upper1, upper2)) floats.
         self.bounds = geo.lo_hi
         self.reach = max(geo.reach, 1e-9)
+        #: D = ∂ε/∂θ evaluated at every accepted point (least squares), not Broyden-updated.
+        self._exact_D = deflection is not None and least_squares
+        #: A (3, n > 3) Jacobian: its undamped step is the minimum-norm one.
+        self._wide = problem.rows == 3 and problem.n > 3
         prob = problem
         #: The 2R specialisation applies (see the class docstring).
         self.lean_2r = (
@@ -580,95 +584,112 @@ class Solver:
         """Solve from ``theta``; the run says whether it converged and why not.
 
         One loop: each iteration is a Levenberg–Marquardt step (undamped while it lowers
-        |r|); for a planar 2R arm the 2R specialisation takes it while it applies, and
-        hands its point over to the general iteration where it does not.
+        |r|); for a planar 2R arm the 2R specialisation (:meth:`_run_2r`) takes it while it
+        applies, and hands its point over to the general iteration (:meth:`_iterate`) where
+        it does not.
         """
-        prob, tol, rot_tol = self.problem, self.tol, self.rot_tol
-        comp = self.model is not None
-        exact_D = comp and self.least_squares
         theta = np.array(theta, dtype=float)
         within = not self.limited or _within(theta.tolist(), self._lo, self._hi)
         if not within and self._outside(theta):
             theta = self._clip(theta)
+        handed = self._run_2r(theta) if self.lean_2r else None
+        if isinstance(handed, Run):
+            return handed
+        if handed is not None:
+            theta, iterations = handed
+            return self._iterate(theta, iterations, 0, True)
+        iterations = slow = 0
+        if self.rigid_position and within:
+            fast = self._rigid_position(theta)
+            if isinstance(fast, Run):
+                return fast
+            theta, iterations, slow = fast
+        return self._iterate(theta, iterations, slow, not within)
+
+    def _run_2r(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int] | None:
+        """The 2R specialisation: undamped Newton–Broyden steps in floats from ``theta``.
+
+        Returns:
+            The converged run; or the point (θ, iterations) it hands over to the general
+            iteration (a big, clipped or singular step, one that does not lower |r|, or the
+            iteration limit); None for a non-finite start (the general iteration says why).
+        """
+        prob, tol2, reach, comp = (
+            self.problem,
+            self.tol * self.tol,
+            self.reach,
+            self.model is not None,
+        )
+        eps = self._eps(theta)
+        q, r0, r1, tip, J3 = prob.lean_terms(theta, eps)
+        rr = r0 * r0 + r1 * r1
+        if not math.isfinite(rr):
+            return None
+        BR0 = prob.BR0
+        (lo1, lo2), (hi1, hi2) = self.bounds
+        P = prob.P0.copy()
+        J = BR0.dot(J3.dot(P))
+        dq: np.ndarray | None = None
+        moved = (0.0, 0.0)  # the last step Δθ
         iterations = 0
-        lean = self.lean_2r
-        if lean:  # the 2R specialisation's state: q, r, the tip, J[:3] and P
-            eps = self._eps(theta)
-            q, r0, r1, tip, J3 = prob.lean_terms(theta, eps)
-            rr = r0 * r0 + r1 * r1
-            lean = math.isfinite(rr)  # else the general iteration says why
-            BR0, tol2, reach = prob.BR0, tol * tol, self.reach
-            (lo1, lo2), (hi1, hi2) = self.bounds
-            P = prob.P0.copy()
-            J = BR0.dot(J3.dot(P))
-            dq: np.ndarray | None = None
-            moved = (0.0, 0.0)  # the last step Δθ
-        slow = 0
-        if not lean:
-            iterations = 0
-            if self.rigid_position and within:
-                fast = self._rigid_position(theta)
-                if isinstance(fast, Run):
-                    return fast
-                theta, iterations, slow = fast
-            theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
-            at_bound = not within and self._at_bound(theta)
+        while True:
+            if rr <= tol2:
+                prob._last = np.array(tip)
+                return Run(
+                    theta, eps, J, math.sqrt(rr), None, prob._last, iterations, converged=True
+                )
+            if iterations >= self.max_iterations:
+                return theta, iterations
+            if iterations:
+                if dq is not None:  # Broyden's rule on P (see the class docstring)
+                    dth = np.array(moved)
+                    P += np.multiply.outer(dq - P.dot(dth), dth / (moved[0] ** 2 + moved[1] ** 2))
+                J = BR0.dot(J3.dot(P))  # the total Jacobian at θ
+            (a, b), (c, e) = J.tolist()
+            det = a * e - b * c
+            if not abs(det) > 1e-9 * (abs(a * e) + abs(b * c)):
+                return theta, iterations
+            s0 = (b * r1 - e * r0) / det
+            s1 = (c * r0 - a * r1) / det
+            t0, t1 = theta.tolist()
+            n0, n1 = t0 + s0, t1 + s1
+            if (  # a big or clipped step: the damped iteration
+                max(abs(s0), abs(s1)) > MAX_STEP
+                or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
+                or (comp and (s0 * s0 + s1 * s1) * reach > 1e-3 * math.sqrt(rr))
+            ):
+                return theta, iterations
+            new = np.array([n0, n1])
+            iterations += 1
+            eps_new = self._eps(new) if comp else eps
+            q_new, n_r0, n_r1, n_tip, n_J3 = prob.lean_terms(new, eps_new)
+            rr_new = n_r0 * n_r0 + n_r1 * n_r1
+            if not rr_new < rr:  # also NaN: the general iteration sees it
+                return theta, iterations
+            if comp:
+                dq, moved = q_new - q, (n0 - t0, n1 - t1)
+            theta, eps, q, rr, tip, J3 = new, eps_new, q_new, rr_new, n_tip, n_J3
+            r0, r1 = n_r0, n_r1
+
+    def _iterate(self, theta: np.ndarray, iterations: int, slow: int, check_bound: bool) -> Run:
+        """The general iteration: damped Levenberg–Marquardt steps from ``theta``.
+
+        Args:
+            theta: The start [rad].
+            iterations: Iterations already taken (by the 2R specialisation or the rigid
+                position's fast path).
+            slow: Consecutive steps so far that lowered |r| by less than 10 %.
+            check_bound: Whether the start may be at a joint limit.
+        """
+        prob, comp, exact_D = self.problem, self.model is not None, self._exact_D
+        theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
+        at_bound = check_bound and self._at_bound(theta)
         lam = 0.0
         prev_theta = prev_eps = None
         evaluate = prob if prob.joints else prob.terms
         planar = prob.planar
-        wide = prob.rows == 3 and prob.n > 3
         while True:
-            if lean:  # the 2R specialisation: an undamped Newton–Broyden step in floats
-                if rr <= tol2:
-                    prob._last = np.array(tip)
-                    return Run(
-                        theta, eps, J, math.sqrt(rr), None, prob._last, iterations, converged=True
-                    )
-                handover = iterations >= self.max_iterations
-                if not handover:
-                    if iterations:
-                        if dq is not None:  # Broyden's rule on P (see the class docstring)
-                            dth = np.array(moved)
-                            P += np.multiply.outer(
-                                dq - P.dot(dth), dth / (moved[0] ** 2 + moved[1] ** 2)
-                            )
-                        J = BR0.dot(J3.dot(P))  # the total Jacobian at θ
-                    (a, b), (c, e) = J.tolist()
-                    det = a * e - b * c
-                    handover = not abs(det) > 1e-9 * (abs(a * e) + abs(b * c))
-                if not handover:
-                    s0 = (b * r1 - e * r0) / det
-                    s1 = (c * r0 - a * r1) / det
-                    t0, t1 = theta.tolist()
-                    n0, n1 = t0 + s0, t1 + s1
-                    handover = (  # a big or clipped step: the damped iteration
-                        max(abs(s0), abs(s1)) > MAX_STEP
-                        or not (lo1 <= n0 <= hi1 and lo2 <= n1 <= hi2)
-                        or (comp and (s0 * s0 + s1 * s1) * reach > 1e-3 * math.sqrt(rr))
-                    )
-                if not handover:
-                    new = np.array([n0, n1])
-                    iterations += 1
-                    eps_new = self._eps(new) if comp else eps
-                    q_new, n_r0, n_r1, n_tip, n_J3 = prob.lean_terms(new, eps_new)
-                    rr_new = n_r0 * n_r0 + n_r1 * n_r1
-                    handover = not rr_new < rr  # also NaN: the general iteration sees it
-                if not handover:
-                    if comp:
-                        dq, moved = q_new - q, (n0 - t0, n1 - t1)
-                    theta, eps, q, rr, tip, J3 = new, eps_new, q_new, rr_new, n_tip, n_J3
-                    r0, r1 = n_r0, n_r1
-                    continue
-                lean = False  # the point goes to the general iteration
-                theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
-                at_bound = self._at_bound(theta)
-            if pos <= tol and (rot is None or rot <= rot_tol):
-                run.converged = True
-                return run
-            if run.iterations >= self.max_iterations:
-                run.reason = "iterations"
-                run.limit = self.max_iterations
+            if self._finished(run, pos, rot):
                 return run
             if comp:
                 if prev_theta is not None and not exact_D:
@@ -683,15 +704,7 @@ class Solver:
                 if slow >= STALL_ITERATIONS and not self.least_squares:
                     run.reason = "stalled"
                     return run
-            # the undamped step of a (3, n > 3) Jacobian within the limits: its minimum-norm
-            # solution (what _bounded_step gives, without its dispatch)
-            step = min_norm_step(J, r) if wide and lam == 0.0 and not at_bound else None
-            if step is None:
-                step = self._bounded_step(J, r, lam, theta, at_bound)
-            new, at_bound_new = self._limited(theta + self._capped(step))
-            inner_ok = True
-            if comp:
-                new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
+            new, at_bound_new, inner_ok = self._propose(J, r, rr, lam, theta, eps, Je, D, at_bound)
             run.iterations += 1
             eps_new = self._eps(new) if comp else eps
             r_new, Jt_new, Je_new = evaluate(new, eps_new)
@@ -716,6 +729,41 @@ class Solver:
             lam = max(10.0 * lam, 1e-6 * scale)
             if lam > 1e8 * scale:  # no step lowers |r|: a (numerical) local minimum
                 return self._stopped(run)
+
+    def _finished(self, run: Run, pos: float, rot: float | None) -> bool:
+        """Whether the run ends here: converged, or at the iteration limit (said in ``run``)."""
+        if pos <= self.tol and (rot is None or rot <= self.rot_tol):
+            run.converged = True
+            return True
+        if run.iterations >= self.max_iterations:
+            run.reason = "iterations"
+            run.limit = self.max_iterations
+            return True
+        return False
+
+    def _propose(
+        self,
+        J: np.ndarray,
+        r: np.ndarray,
+        rr: float,
+        lam: float,
+        theta: np.ndarray,
+        eps: np.ndarray,
+        Je: np.ndarray,
+        D: np.ndarray | None,
+        at_bound: bool,
+    ) -> tuple[np.ndarray, bool, bool]:
+        """The next point of the general iteration: θ new, whether at a limit, inner step ok."""
+        # the undamped step of a (3, n > 3) Jacobian within the limits: its minimum-norm
+        # solution (what _bounded_step gives, without its dispatch)
+        step = min_norm_step(J, r) if self._wide and lam == 0.0 and not at_bound else None
+        if step is None:
+            step = self._bounded_step(J, r, lam, theta, at_bound)
+        new, at_bound_new = self._limited(theta + self._capped(step))
+        if self.model is None:
+            return new, at_bound_new, True
+        new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
+        return new, at_bound_new, inner_ok
 
     def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int]:
         """The rigid iterations of a position target of a redundant arm, on Python floats.
