@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -36,7 +37,7 @@ from .targets import (
 )
 
 if TYPE_CHECKING:
-    from ..core import ArmModel
+    from ..core import ArmModel, DeflectionProvider
 
 __all__ = ["solve_ik", "tip_error"]
 
@@ -208,6 +209,38 @@ def _warn_once(
     warnings.warn(flagged[-1], BeamRangeWarning, stacklevel=outside_stacklevel())
 
 
+@dataclass(slots=True)
+class _Settings:
+    """The checked options of one solve, and what they decide."""
+
+    tol: float  # [m]
+    rot_tol: float  # [rad]
+    max_iterations: int
+    #: The orientation weight w [m/rad].
+    weight: float
+    #: The checked start, or None.
+    th0: np.ndarray | None
+    raise_on_failure: bool
+    compensate: bool
+    linearized: bool
+    #: ``"rigid"``, ``"linearized"`` or ``"exact"``.
+    model_name: str
+    payload: float | Payload
+    loads: Sequence[Wrench]
+    #: The deflection model (None: the rigid IK).
+    model: DeflectionProvider | None
+    #: The model has compliant joints.
+    joints: bool
+    #: The residual's basis of a position target of a non-planar arm (None: the problem's).
+    basis: np.ndarray | None
+    #: More target coordinates than joints: minimise |r|².
+    least_squares: bool
+
+    def ending(self, note: str, start_iterations: int = 0) -> Ending:
+        """What :func:`finish` takes beside the run."""
+        return Ending(self.model_name, note, self.raise_on_failure, start_iterations, self.tol)
+
+
 def _solve_ik(
     arm: ArmModel,
     target: ArrayLike | pin.SE3,
@@ -248,109 +281,150 @@ def _solve_ik(
             payload = _checked_payload(payload)
         dm = arm.deflection_model
         joints = getattr(dm, "joint_stiffness", None) is not None
-    n = len(arm.joint_names)
     # a position target of a non-planar arm: all of p − target (the identity basis)
     basis = _EYE3 if tgt.rotation is None and not geo.planar else None
     rows = 6 if tgt.rotation is not None else (3 if basis is not None else 2)
-    least_squares = rows > n  # more target coordinates than joints: minimise |r|²
-
-    # ---- rigid start
-    start_iterations = 0
-    if geo.two_r is None or not compensate:
-        rigid_problem = Problem(arm, geo, tgt, linearized=False, basis=basis, weight=weight)
-        rigid = Solver(
-            arm,
-            geo,
-            rigid_problem,
-            tol,
-            rot_tol,
-            max(max_iterations, 100),
-            least_squares=least_squares,
-        )
-    if geo.two_r is not None:
-        if compensate:
-            start, suffix = tgt, ""  # the rigid IK's target, and what it is
-            try:
-                theta, note = two_r_ik(arm, geo, tgt, th0)
-            except UnreachableTargetError as error:
-                assert error.closest is not None  # two_r_ik gives it
-                start = Target(error.closest, None)
-                theta, note = two_r_ik(arm, geo, start, th0)
-                shift = tgt.position - start.position
-                across = abs(float(geo.normal.dot(shift)))
-                if float(shift @ shift) - across * across <= (1e-12 * geo.reach) ** 2:
-                    suffix = " of the target's projection on the plane of motion"
-                else:
-                    suffix = " of the closest reachable point"
-                note += suffix
-        else:
-            theta, note = two_r_ik(arm, geo, tgt, th0)
-            run = rigid.run(theta)
-            ending = Ending(model_name, note, raise_on_failure, 0, tol)
-            return finish(arm, rigid_problem, run, geo, tgt, ending)
-    else:
-        _check_reach(arm, geo, tgt, th0, compensate)
-        if not compensate:
-            run, note = _numeric_rigid(rigid, geo, th0, n)
-            if run.converged:
-                note = f"({note})"
-            ending = Ending(model_name, note, raise_on_failure, 0, tol)
-            return finish(arm, rigid_problem, run, geo, tgt, ending)
-        explained = None
-        if least_squares:
-
-            def explained(run: Run) -> bool:
-                # the rigid optimum misses by no more than the deflection moves the tip there
-                eps, dtheta = arm.deformation(run.theta, payload, loads)
-                bent = rigid_problem(run.theta + dtheta, eps)[0]
-                straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
-                return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
-
-    # ---- compensation (the rigid start's residual when the kinematics are the same)
-    if geo.two_r is None and not linearized and not joints:
-        problem = rigid_problem
-    else:
-        problem = Problem(
-            arm, geo, tgt, linearized=linearized, basis=basis, weight=weight, joints=joints
-        )
-    solver = Solver(
-        arm,
-        geo,
-        problem,
+    how = _Settings(
         tol,
         rot_tol,
         max_iterations,
-        deflection=dm,
-        payload=payload,
-        least_squares=least_squares,
-        loads=loads,
+        weight,
+        th0,
+        raise_on_failure,
+        compensate,
+        linearized,
+        model_name,
+        payload,
+        loads,
+        dm,
+        joints,
+        basis,
+        rows > len(arm.joint_names),
     )
+    if not compensate:
+        return _rigid_ik(arm, geo, tgt, how)
     if geo.two_r is not None:
-        comp = solver.run(theta)
-        note = f"from the {note}"
-        if (
-            comp.reason != "iterations"
-            and not (geo.flat and comp.on_target)  # flat: the same distance across the plane
-            and not _reached(problem, geo, tgt, comp, tol)
-        ):
-            # the deflection differs between the elbow branches: across the plane (off-plane
-            # rows), or the joint limits stop one of them; the other may reach the target
-            other_theta, other_note = two_r_ik(arm, geo, start, th0, other=True)
-            if not np.array_equal(other_theta, theta):
-                other = solver.run(other_theta)
-                other.iterations += comp.iterations
-                if _branch_rank(problem, geo, tgt, other, tol) < _branch_rank(
-                    problem, geo, tgt, comp, tol
-                ):
-                    comp, note = other, f"from the {other_note}{suffix}"
-                else:
-                    comp.iterations = other.iterations
+        return _compensated_2r(arm, geo, tgt, how)
+    return _compensated(arm, geo, tgt, how)
+
+
+def _rigid_solver(arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings) -> Solver:
+    """The rigid IK's solver (also the compensated IK's start)."""
+    problem = Problem(arm, geo, tgt, linearized=False, basis=how.basis, weight=how.weight)
+    iterations = max(how.max_iterations, 100)
+    return Solver(
+        arm, geo, problem, how.tol, how.rot_tol, iterations, least_squares=how.least_squares
+    )
+
+
+def _compensating_solver(
+    arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings, rigid: Solver | None
+) -> Solver:
+    """The compensated IK's solver (the rigid start's problem when the kinematics are the same)."""
+    if rigid is not None and not how.linearized and not how.joints:
+        problem = rigid.problem
     else:
-        comp, note, start_iterations = _compensate(
-            solver, _rigid_starts(rigid, geo, th0, n, explained)
+        problem = Problem(
+            arm,
+            geo,
+            tgt,
+            linearized=how.linearized,
+            basis=how.basis,
+            weight=how.weight,
+            joints=how.joints,
         )
-    ending = Ending(model_name, note, raise_on_failure, start_iterations, tol)
-    return finish(arm, problem, comp, geo, tgt, ending)
+    return Solver(
+        arm,
+        geo,
+        problem,
+        how.tol,
+        how.rot_tol,
+        how.max_iterations,
+        deflection=how.model,
+        payload=how.payload,
+        least_squares=how.least_squares,
+        loads=how.loads,
+    )
+
+
+def _rigid_ik(arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings) -> IKResult:
+    """The rigid IK: analytic for a planar 2R arm, else numeric with restarts."""
+    rigid = _rigid_solver(arm, geo, tgt, how)
+    if geo.two_r is not None:
+        theta, note = two_r_ik(arm, geo, tgt, how.th0)
+        run = rigid.run(theta)
+    else:
+        _check_reach(arm, geo, tgt, how.th0, False)
+        run, note = _numeric_rigid(rigid, geo, how.th0, len(arm.joint_names))
+        if run.converged:
+            note = f"({note})"
+    return finish(arm, rigid.problem, run, geo, tgt, how.ending(note))
+
+
+def _compensated_2r(arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings) -> IKResult:
+    """The compensated IK of a planar 2R arm: from the analytic rigid solution, either branch."""
+    start, suffix = tgt, ""  # the rigid IK's target, and what it is
+    try:
+        theta, note = two_r_ik(arm, geo, tgt, how.th0)
+    except UnreachableTargetError as error:
+        assert error.closest is not None  # two_r_ik gives it
+        start = Target(error.closest, None)
+        theta, note = two_r_ik(arm, geo, start, how.th0)
+        shift = tgt.position - start.position
+        across = abs(float(geo.normal.dot(shift)))
+        if float(shift @ shift) - across * across <= (1e-12 * geo.reach) ** 2:
+            suffix = " of the target's projection on the plane of motion"
+        else:
+            suffix = " of the closest reachable point"
+        note += suffix
+    solver = _compensating_solver(arm, geo, tgt, how, None)
+    problem, tol = solver.problem, how.tol
+    comp = solver.run(theta)
+    note = f"from the {note}"
+    if (
+        comp.reason != "iterations"
+        and not (geo.flat and comp.on_target)  # flat: the same distance across the plane
+        and not _reached(problem, geo, tgt, comp, tol)
+    ):
+        # the deflection differs between the elbow branches: across the plane (off-plane
+        # rows), or the joint limits stop one of them; the other may reach the target
+        other_theta, other_note = two_r_ik(arm, geo, start, how.th0, other=True)
+        if not np.array_equal(other_theta, theta):
+            other = solver.run(other_theta)
+            other.iterations += comp.iterations
+            if _branch_rank(problem, geo, tgt, other, tol) < _branch_rank(
+                problem, geo, tgt, comp, tol
+            ):
+                comp, note = other, f"from the {other_note}{suffix}"
+            else:
+                comp.iterations = other.iterations
+    return finish(arm, problem, comp, geo, tgt, how.ending(note))
+
+
+def _compensated(arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings) -> IKResult:
+    """The compensated IK of any other arm: from the rigid IK's runs (see :func:`_compensate`)."""
+    rigid = _rigid_solver(arm, geo, tgt, how)
+    _check_reach(arm, geo, tgt, how.th0, True)
+    explained = _explained(arm, rigid.problem, how) if how.least_squares else None
+    solver = _compensating_solver(arm, geo, tgt, how, rigid)
+    n = len(arm.joint_names)
+    comp, note, start_iterations = _compensate(
+        solver, _rigid_starts(rigid, geo, how.th0, n, explained)
+    )
+    return finish(arm, solver.problem, comp, geo, tgt, how.ending(note, start_iterations))
+
+
+def _explained(arm: ArmModel, rigid_problem: Problem, how: _Settings) -> Callable[[Run], bool]:
+    """Whether a rigid least-squares optimum misses by no more than the deflection moves the tip."""
+    payload, loads, tol = how.payload, how.loads, how.tol
+
+    def explained(run: Run) -> bool:
+        eps, dtheta = arm.deformation(run.theta, payload, loads)
+        bent = rigid_problem(run.theta + dtheta, eps)[0]
+        straight = rigid_problem(run.theta, np.zeros(arm.deflection_shape))[0]
+        return math.sqrt(run.cost) <= 2.0 * float(np.linalg.norm(bent - straight)) + tol
+
+    return explained
 
 
 def _reached(problem: Problem, geo: Geometry, tgt: Target, run: Run, tol: float) -> bool:
