@@ -212,28 +212,7 @@ def parse_target(arm: ArmModel, geo: Geometry, target: ArrayLike | pin.SE3) -> T
         return Target(target, None)  # a plain finite position (as the checks return it)
     is_pose = isinstance(target, pin.SE3) or np.shape(target) == (4, 4)
     if geo.planar:
-        if is_pose:
-            what = "a pin.SE3" if isinstance(target, pin.SE3) else "a (4, 4) pose"
-            raise InvalidOptionError(
-                f"a planar arm takes a position target (x, y) or (x, y, z) in O0 [m]: its "
-                f"tip orientation follows from the position; got {what}"
-            )
-        shape = np.shape(target)
-        if shape == (2,):
-            if abs(geo.normal[2]) < 1.0 - 1e-12:
-                raise ShapeError(
-                    f"this planar arm moves in the plane with normal {fmt(geo.normal)} in O0, "
-                    "not in the x-y plane: give the target as (x, y, z) in O0 [m]"
-                )
-            xy = as_array(target, (2,), "target", " [m], position (x, y) in O0")
-            z = geo.origin[2] + geo.height * geo.normal[2]
-            return Target(np.array([xy[0], xy[1], z]), None)
-        if shape == (3,):
-            return Target(as_array(target, (3,), "target", " [m], position in O0"), None)
-        raise ShapeError(
-            f"target must be a position (x, y) or (x, y, z) in O0 [m] for a planar arm, "
-            f"got shape {shape}"
-        )
+        return _planar_target(geo, target, is_pose)
     if not is_pose:
         shape = np.shape(target)
         if shape == (3,):
@@ -243,6 +222,37 @@ def parse_target(arm: ArmModel, geo: Geometry, target: ArrayLike | pin.SE3) -> T
             f"homogeneous matrix in O0) for the non-planar arm {arm.joint_names}, got shape "
             f"{shape}"
         )
+    return _pose_target(target)
+
+
+def _planar_target(geo: Geometry, target: ArrayLike | pin.SE3, is_pose: bool) -> Target:
+    """The position target of a planar arm, checked (see :func:`parse_target`)."""
+    if is_pose:
+        what = "a pin.SE3" if isinstance(target, pin.SE3) else "a (4, 4) pose"
+        raise InvalidOptionError(
+            f"a planar arm takes a position target (x, y) or (x, y, z) in O0 [m]: its "
+            f"tip orientation follows from the position; got {what}"
+        )
+    shape = np.shape(target)
+    if shape == (2,):
+        if abs(geo.normal[2]) < 1.0 - 1e-12:
+            raise ShapeError(
+                f"this planar arm moves in the plane with normal {fmt(geo.normal)} in O0, "
+                "not in the x-y plane: give the target as (x, y, z) in O0 [m]"
+            )
+        xy = as_array(target, (2,), "target", " [m], position (x, y) in O0")
+        z = geo.origin[2] + geo.height * geo.normal[2]
+        return Target(np.array([xy[0], xy[1], z]), None)
+    if shape == (3,):
+        return Target(as_array(target, (3,), "target", " [m], position in O0"), None)
+    raise ShapeError(
+        f"target must be a position (x, y) or (x, y, z) in O0 [m] for a planar arm, "
+        f"got shape {shape}"
+    )
+
+
+def _pose_target(target: ArrayLike | pin.SE3) -> Target:
+    """A pose target, checked: a rigid transform (its rotation made exact where rounded)."""
     T = as_array(
         target.homogeneous if isinstance(target, pin.SE3) else target,
         (4, 4),
