@@ -762,6 +762,7 @@ class Solver:
         new, at_bound_new = self._limited(theta + self._capped(step))
         if self.model is None:
             return new, at_bound_new, True
+        assert D is not None  # compensating: D = ∂ε/∂θ
         new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
         return new, at_bound_new, inner_ok
 
