@@ -687,7 +687,7 @@ class Solver:
         lam = 0.0
         prev_theta = prev_eps = None
         evaluate = prob if prob.joints else prob.terms
-        planar = prob.planar
+        planar, wide = prob.planar, self._wide
         while True:
             if self._finished(run, pos, rot):
                 return run
@@ -704,7 +704,15 @@ class Solver:
                 if slow >= STALL_ITERATIONS and not self.least_squares:
                     run.reason = "stalled"
                     return run
-            new, at_bound_new, inner_ok = self._propose(J, r, rr, lam, theta, eps, Je, D, at_bound)
+            # the undamped step of a (3, n > 3) Jacobian within the limits: its minimum-norm
+            # solution (what _bounded_step gives, without its dispatch)
+            step = min_norm_step(J, r) if wide and lam == 0.0 and not at_bound else None
+            if step is None:
+                step = self._bounded_step(J, r, lam, theta, at_bound)
+            new, at_bound_new = self._limited(theta + self._capped(step))
+            inner_ok = True
+            if comp:
+                new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
             run.iterations += 1
             eps_new = self._eps(new) if comp else eps
             r_new, Jt_new, Je_new = evaluate(new, eps_new)
@@ -740,31 +748,6 @@ class Solver:
             run.limit = self.max_iterations
             return True
         return False
-
-    def _propose(
-        self,
-        J: np.ndarray,
-        r: np.ndarray,
-        rr: float,
-        lam: float,
-        theta: np.ndarray,
-        eps: np.ndarray,
-        Je: np.ndarray,
-        D: np.ndarray | None,
-        at_bound: bool,
-    ) -> tuple[np.ndarray, bool, bool]:
-        """The next point of the general iteration: θ new, whether at a limit, inner step ok."""
-        # the undamped step of a (3, n > 3) Jacobian within the limits: its minimum-norm
-        # solution (what _bounded_step gives, without its dispatch)
-        step = min_norm_step(J, r) if self._wide and lam == 0.0 and not at_bound else None
-        if step is None:
-            step = self._bounded_step(J, r, lam, theta, at_bound)
-        new, at_bound_new = self._limited(theta + self._capped(step))
-        if self.model is None:
-            return new, at_bound_new, True
-        assert D is not None  # compensating: D = ∂ε/∂θ
-        new, inner_ok = self._inner(theta, new, eps, Je, D, rr, lam)
-        return new, at_bound_new, inner_ok
 
     def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int]:
         """The rigid iterations of a position target of a redundant arm, on Python floats.
