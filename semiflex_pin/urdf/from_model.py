@@ -85,28 +85,13 @@ def _kind(model: pin.Model, j: int) -> tuple[str, np.ndarray] | str:
 
 
 def _check_joints(model: pin.Model) -> dict[int, tuple[str, np.ndarray]]:
+    """The URDF kind and axis of every joint, or an error naming those a URDF cannot hold."""
     kinds: dict[int, tuple[str, np.ndarray]] = {}
     bad: list[str] = []
     mimics = dict(zip(model.mimicking_joints, model.mimicked_joints, strict=True))
     neutral = pin.neutral(model) if mimics else None
     for j in range(1, model.njoints):
-        if j in mimics:
-            leader = _kind(model, mimics[j])
-            joint = model.joints[j]
-            scaling = float(joint.extract().scaling)
-            jdata = joint.createData()  # the joint's own data: no model Data (33 B·nv³)
-            joint.calc(jdata, neutral)
-            motion = np.asarray(jdata.S, dtype=float).ravel() / scaling
-            if isinstance(leader, str):
-                bad.append(f"{model.names[j]!r} (mimic of a {leader} joint)")
-            elif np.any(motion[3:]) and not np.any(motion[:3]):
-                kinds[j] = ("continuous" if leader[0] == "continuous" else "revolute", motion[3:])
-            elif np.any(motion[:3]) and not np.any(motion[3:]):
-                kinds[j] = ("prismatic", motion[:3])
-            else:
-                bad.append(f"{model.names[j]!r} (a mimic joint that is not 1-DOF)")
-            continue
-        kind = _kind(model, j)
+        kind = _kind(model, j) if j not in mimics else _mimic_kind(model, j, mimics[j], neutral)
         if isinstance(kind, str):
             bad.append(f"{model.names[j]!r} ({kind})")
         else:
@@ -118,6 +103,58 @@ def _check_joints(model: pin.Model) -> dict[int, tuple[str, np.ndarray]]:
             "floating base, split a composite joint into 1-DOF joints"
         )
     return kinds
+
+
+def _mimic_kind(
+    model: pin.Model, j: int, leader_id: int, neutral: np.ndarray | None
+) -> tuple[str, np.ndarray] | str:
+    """A mimic joint's URDF kind and axis, or why a URDF cannot hold it.
+
+    Its motion subspace from the joint's own data (no model Data: 33 B·nv³), divided by
+    its scaling: rotation only (revolute, or continuous after a continuous leader) or
+    translation only (prismatic).
+    """
+    leader = _kind(model, leader_id)
+    if isinstance(leader, str):
+        return f"mimic of a {leader} joint"
+    joint = model.joints[j]
+    scaling = float(joint.extract().scaling)
+    jdata = joint.createData()
+    joint.calc(jdata, neutral)
+    motion = np.asarray(jdata.S, dtype=float).ravel() / scaling
+    if np.any(motion[3:]) and not np.any(motion[:3]):
+        return ("continuous" if leader[0] == "continuous" else "revolute", motion[3:])
+    if np.any(motion[:3]) and not np.any(motion[3:]):
+        return ("prismatic", motion[:3])
+    return "a mimic joint that is not 1-DOF"
+
+
+def _shape_element(shape: etree._Element, obj: pin.GeometryObject, kind: str) -> None:
+    """The URDF element of a geometry object's shape in ``shape`` (its ``<geometry>``).
+
+    Raises:
+        ModelLoadError: A shape a URDF cannot describe (not a mesh file, box, sphere or
+            cylinder).
+    """
+    import coal
+
+    g = obj.geometry
+    if obj.meshPath and not isinstance(g, coal.ShapeBase):
+        attrs = {"filename": obj.meshPath}
+        if not np.array_equal(obj.meshScale, np.ones(3)):
+            attrs["scale"] = _vec(obj.meshScale)
+        etree.SubElement(shape, "mesh", attrs)
+    elif isinstance(g, coal.Box):
+        etree.SubElement(shape, "box", size=_vec(2 * np.asarray(g.halfSide)))
+    elif isinstance(g, coal.Sphere):
+        etree.SubElement(shape, "sphere", radius=_fmt(g.radius))
+    elif isinstance(g, coal.Cylinder):
+        etree.SubElement(shape, "cylinder", radius=_fmt(g.radius), length=_fmt(2 * g.halfLength))
+    else:
+        raise ModelLoadError(
+            f"{kind} geometry {obj.name!r} is a {type(g).__name__}, which a URDF "
+            "cannot describe: a mesh file, box, sphere or cylinder can be written"
+        )
 
 
 class _Writer:
@@ -350,32 +387,12 @@ class _Writer:
         return el
 
     def _geometry(self, geometry: pin.GeometryModel, kind: str) -> None:
-        import coal
 
         for obj in geometry.geometryObjects:
             link = self.links[self.parent_link(int(obj.parentFrame), int(obj.parentJoint))]
             el = etree.Element(kind, name=obj.name)
             _origin(el, link.placement.inverse() * obj.placement)
-            shape = etree.SubElement(el, "geometry")
-            g = obj.geometry
-            if obj.meshPath and not isinstance(g, coal.ShapeBase):
-                attrs = {"filename": obj.meshPath}
-                if not np.array_equal(obj.meshScale, np.ones(3)):
-                    attrs["scale"] = _vec(obj.meshScale)
-                etree.SubElement(shape, "mesh", attrs)
-            elif isinstance(g, coal.Box):
-                etree.SubElement(shape, "box", size=_vec(2 * np.asarray(g.halfSide)))
-            elif isinstance(g, coal.Sphere):
-                etree.SubElement(shape, "sphere", radius=_fmt(g.radius))
-            elif isinstance(g, coal.Cylinder):
-                etree.SubElement(
-                    shape, "cylinder", radius=_fmt(g.radius), length=_fmt(2 * g.halfLength)
-                )
-            else:
-                raise ModelLoadError(
-                    f"{kind} geometry {obj.name!r} is a {type(g).__name__}, which a URDF "
-                    "cannot describe: a mesh file, box, sphere or cylinder can be written"
-                )
+            _shape_element(etree.SubElement(el, "geometry"), obj, kind)
             if kind == "visual":
                 material = etree.SubElement(el, "material", name=f"{obj.name}_material")
                 etree.SubElement(material, "color", rgba=_vec(obj.meshColor))
