@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -52,6 +52,8 @@ from .newton import (
     solve_equilibrium,
 )
 from .segments import (
+    Riders,
+    SegmentedTopology,
     beam_riders,
     block_compliance,
     block_stiffness,
@@ -286,26 +288,61 @@ class SegmentedBeams:
         self.beam = beam
         self.segments = k = check_segments(segments)
         arm = beam.arm
-        src = arm.model
-        dofs = arm.dofs
+        self._dofs = dofs = arm.dofs
         block = BLOCKS[dofs]
         chain = tuple(suffix for suffix, _, _ in block)
-        nb = len(block)
-        rows = ROW_ORDER[dofs]
-        self._dofs = dofs
-        self._rows_in_chain = np.array([chain.index(r) for r in rows])
+        self._rows_in_chain = np.array([chain.index(r) for r in ROW_ORDER[dofs]])
         infos = arm.extended.flexible
-        m = len(infos)
-        nv = src.nv + m * (k - 1) * nb  # each link's block of nb joints, k times
+        self._check_size(len(infos) * len(block), engine)
+        self._set_section_inertia(section_inertia, len(infos))
+        self._link_geometry(len(block))
+        robot = arm.extended.urdf.robot
+        urdf_links = {link.name: link for link in robot.links}
+        riders = beam_riders(
+            arm.model,
+            infos,
+            urdf_links,
+            {joint.name: joint.parent for joint in robot.joints},
+            k,
+            self._start,
+            self._h,
+            self._u,
+            self._parent,
+        )
+        topology = self._topology(block, riders)
+        self._body_plan = self._plan_bodies(topology, riders, urdf_links)
+        new = topology.model
+        for jn, Y in enumerate(self._body_inertias(new.njoints)):
+            if jn > 0:
+                new.inertias[jn] = Y
+        self.model = new
+        self.engine: Engine = make_engine(new, engine)
+        #: Held while :attr:`engine` and the payload body of :attr:`model` are in use.
+        self.lock = new_lock()
+        #: The last gravity of a plain call: (the arm's, as an array, as a Motion).
+        self._last_gravity: tuple[list[float], np.ndarray, pin.Motion] | None = None
+        self._index_maps(block)
+        self._compliant_setup(topology.joint_map)
+
+    def _check_size(self, per_segment: int, engine: str | None) -> None:
+        """Refuse an unknown engine and a model too large for the memory.
+
+        Args:
+            per_segment: Virtual joints that each further segment of every link adds to nv.
+            engine: The engine asked for (None: chosen by size).
+        """
+        k, nv = self.segments, self.beam.arm.model.nv + per_segment * (self.segments - 1)
         check_kind(engine)
         with_data = uses_data(nv) if engine is None else engine == "pinocchio"
         grows = "its pinocchio Data grows as nv³" if with_data else "its engine grows as nv²"
         check_memory(
             engine_bytes(nv, with_data),
             f"the segmented model of {k} segments per flexible link (nv = {nv}; {grows})",
-            f"fewer segments (each adds {m * nb} to nv)",
+            f"fewer segments (each adds {per_segment} to nv)",
         )
-        lengths = arm.link_lengths
+
+    def _set_section_inertia(self, section_inertia: np.ndarray | None, m: int) -> None:
+        """Set :attr:`section_inertia` from the argument of the constructor (checked)."""
         if section_inertia is None:
             self.section_inertia = np.zeros((m, 3, 3))
         else:
@@ -316,7 +353,20 @@ class SegmentedBeams:
                     f"link), got {self.section_inertia.shape}"
                 )
 
-        # ---- per link: geometry of the axis, segment stiffness
+    def _link_geometry(self, nb: int) -> None:
+        """Per flexible link: the geometry of its axis and its segments' block stiffness.
+
+        Sets :attr:`stiffness` and the segment length ``_h``, the axis ``_u`` in O_i^I,
+        segment 1's start frame ``_start`` in its parent joint frame, the source joint
+        ``_parent`` carrying the link and the segment end ``_tail`` in its block's frame.
+
+        Args:
+            nb: Joints of one segment's block.
+        """
+        beam, k = self.beam, self.segments
+        arm = beam.arm
+        src, infos, lengths = arm.model, arm.extended.flexible, arm.link_lengths
+        m = len(infos)
         self.stiffness = np.zeros((m, nb, nb))
         self._h = lengths / k
         self._u = np.zeros((m, 3))  # axis in O_i^I
@@ -342,26 +392,27 @@ class SegmentedBeams:
                 name=f"link {info.link!r} (a segment of {k})",
             )
             self.stiffness[i] = block_stiffness(
-                C, beam.beam_rotations[i], tail, dofs, self._rows_in_chain, info.link
+                C, beam.beam_rotations[i], tail, self._dofs, self._rows_in_chain, info.link
             )
 
-        robot = arm.extended.urdf.robot
-        urdf_links = {link.name: link for link in robot.links}
-        riders = beam_riders(
-            src,
-            infos,
-            urdf_links,
-            {joint.name: joint.parent for joint in robot.joints},
-            k,
-            self._start,
-            self._h,
-            self._u,
-            self._parent,
-        )
+    def _topology(
+        self, block: tuple[tuple[str, str, tuple[float, float, float]], ...], riders: Riders
+    ) -> SegmentedTopology:
+        """Build the segmented model's joints and frames; set the maps that name them.
+
+        Args:
+            block: One segment's block (:data:`~semiflex_pin.urdf.BLOCKS`).
+            riders: The bodies fixed along the links (:func:`beam_riders`).
+
+        Returns:
+            The topology (:func:`segmented_model`); its model has the source bodies still.
+        """
+        arm = self.beam.arm
+        src, infos = arm.model, arm.extended.flexible
         topology = segmented_model(
             src,
             infos,
-            k,
+            self.segments,
             block,
             self._start,
             self._h,
@@ -370,8 +421,6 @@ class SegmentedBeams:
             self._parent,
             riders,
         )
-        new, new_of, end_of = topology.model, topology.joint_map, topology.link_end
-        identity = pin.SE3.Identity()
         self.segment_joints = topology.segment_joints
         self.segment_frames = topology.segment_frames
         self.carriers = topology.carriers
@@ -380,14 +429,33 @@ class SegmentedBeams:
         self._ideal_frames = {arm.frame_id(info.ideal_frame): info.link for info in infos} | {
             int(src.frames[arm.frame_id(info.ideal_frame)].parentFrame): info.link for info in infos
         }
+        return topology
 
-        # ---- bodies: the source bodies, the flexible links' mass spread over the segments,
-        # the bodies fixed along a link on the segment they sit on (:meth:`_body_inertias`)
+    def _plan_bodies(
+        self, topology: SegmentedTopology, riders: Riders, urdf_links: dict[str, Any]
+    ) -> list[tuple[int, np.ndarray | None, int, np.ndarray, float]]:
+        """The plan of the segmented model's bodies (:meth:`_body_inertias` reads it).
+
+        The source bodies, the flexible links' mass spread over the segments, the bodies
+        fixed along a link on the segment they sit on.
+
+        Args:
+            topology: The segmented model's topology (:meth:`_topology`).
+            riders: The bodies fixed along the links.
+            urdf_links: URDF link name → link.
+
+        Returns:
+            (joint, dynamic parameters or None for a lump, link or -1, point, lump share).
+        """
+        beam = self.beam
+        arm = beam.arm
+        src, infos = arm.model, arm.extended.flexible
+        identity = pin.SE3.Identity()
         plan: list[tuple[int, np.ndarray | None, int, np.ndarray, float]] = []
         nothing = np.zeros(3)
-        for j, jn in new_of.items():
+        for j, jn in topology.joint_map.items():
             if j > 0:
-                Y = end_of.get(j, identity).act(src.inertias[j])
+                Y = topology.link_end.get(j, identity).act(src.inertias[j])
                 plan.append((jn, Y.toDynamicParameters(), -1, nothing, 0.0))
         for i, s, name, f in riders.bodies:
             Y = src.frames[f].placement.act(_urdf_inertia(urdf_links[name].inertial))
@@ -407,18 +475,17 @@ class SegmentedBeams:
                 (base, -link_frame.placement.act(Y).toDynamicParameters(), -1, nothing, 0.0)
             )
             plan.extend((jn, None, i, point, lump) for jn, point, lump in self.mass_points(i))
-        self._body_plan = plan
-        for jn, Y in enumerate(self._body_inertias(new.njoints)):
-            if jn > 0:
-                new.inertias[jn] = Y
-        self.model = new
-        self.engine: Engine = make_engine(new, engine)
-        #: Held while :attr:`engine` and the payload body of :attr:`model` are in use.
-        self.lock = new_lock()
-        #: The last gravity of a plain call: (the arm's, as an array, as a Motion).
-        self._last_gravity: tuple[list[float], np.ndarray, pin.Motion] | None = None
+        return plan
 
-        # ---- index maps
+    def _index_maps(self, block: tuple[tuple[str, str, tuple[float, float, float]], ...]) -> None:
+        """The payload body, the indices of θ and z in :attr:`model`, the springs, the rows.
+
+        Args:
+            block: One segment's block (:data:`~semiflex_pin.urdf.BLOCKS`).
+        """
+        arm, new, k = self.beam.arm, self.model, self.segments
+        src = arm.model
+        m, nb = len(arm.extended.flexible), len(block)
         tip = new.frames[new.getFrameId(arm.tip_frame)]
         self.payload_joint = tip.parentJoint
         self._tip_placement = tip.placement.copy()
@@ -440,7 +507,7 @@ class SegmentedBeams:
         self._q0 = pin.neutral(new)
         self._zz = np.ix_(self.z_v, self.z_v)
         self._ztheta = np.ix_(self.z_v, self._theta_v)
-        self._springs = BlockSprings(self.stiffness, k, dofs)
+        self._springs = BlockSprings(self.stiffness, k, self._dofs)
         rot = [b for b, (_, jtype, _) in enumerate(block) if jtype == "revolute"]
         self._rot_z = np.zeros(ids.size, dtype=bool)
         self._rot_z.reshape(m, k, nb)[:, :, rot] = True
@@ -450,8 +517,16 @@ class SegmentedBeams:
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
         self._link_ends = LinkEnds(self._d, nb)  # the rows of z, its work arrays made once
 
-        # ---- compliant joints: unknowns x = (Δθ of the compliant joints, z)
-        stiffness = getattr(beam, "joint_stiffness", None)
+    def _compliant_setup(self, new_of: dict[int, int]) -> None:
+        """The compliant joints: the unknowns x = (Δθ of the compliant joints, z).
+
+        Args:
+            new_of: Source joint → joint of :attr:`model`.
+        """
+        arm, new, k = self.beam.arm, self.model, self.segments
+        infos = arm.extended.flexible
+        nb = self._zshape[2]
+        stiffness = getattr(self.beam, "joint_stiffness", None)
         n = len(self._theta_joints)
         self.joint_stiffness = None if stiffness is None else np.array(stiffness, dtype=float)
         compliant = (
@@ -460,7 +535,7 @@ class SegmentedBeams:
             else np.isfinite(self.joint_stiffness)
         )
         self.compliant = np.flatnonzero(compliant)
-        nc, nz = self.compliant.size, ids.size
+        nc, nz = self.compliant.size, self.z_v.size
         self._kc = np.zeros(nc) if self.joint_stiffness is None else self.joint_stiffness[compliant]
         self._x_v = np.concatenate([self._theta_v[self.compliant], self.z_v]).astype(int)
         revolute = np.array(
@@ -472,7 +547,7 @@ class SegmentedBeams:
         )
         self._x_angles = np.concatenate([revolute, self._rot_z])
         self._x_matrix = None  # planar: the constant Hessian of the springs on x
-        if nc and dofs == "planar":
+        if nc and self._dofs == "planar":
             self._x_matrix = np.zeros((nc + nz, nc + nz))
             self._x_matrix[range(nc), range(nc)] = self._kc
             self._x_matrix[nc:, nc:] = self._springs.matrix
