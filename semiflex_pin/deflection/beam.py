@@ -5,12 +5,13 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core import placements
+from ..core import Placements, placements
 from ..core.loads import (
     Payload,
     Wrench,
@@ -58,6 +59,8 @@ from .weight import (
 )
 
 if TYPE_CHECKING:
+    import pinocchio as pin
+
     from ..core import ArmModel
 
 __all__ = [  # the beam model, and the names it was the home of (importable from here)
@@ -84,6 +87,47 @@ BATCH_CHUNK = DEFAULT_CHUNK  # the one chunk constant (semiflex_pin.validation)
 
 #: Rows of the 6-vector (δx, δy, δz, dψ, dβ, dφ) kept in a deflection array, per ``dofs``.
 _ROWS = {"planar": np.array([0, 1, 5]), "spatial": np.arange(6)}
+
+
+@dataclass
+class _BeamPoints:
+    """The points on the beams whose compliance the statics need (:meth:`BeamModel._setup`).
+
+    Attributes:
+        beam_points: Frame id → the point of the frames fixed along a link.
+        branch_points: Joint id → the point where a side branch starts on a link.
+    """
+
+    beam_points: dict[int, BeamPoint] = field(default_factory=dict)
+    branch_points: dict[int, BeamPoint] = field(default_factory=dict)
+
+    def add(
+        self,
+        i: int,
+        beam: tuple[float, np.ndarray, Section, Material, bool],
+        attached: LinkAttachments,
+        oM_ideal: pin.SE3,
+        data: Placements,
+        frame_link: list[str | None],
+    ) -> None:
+        """Add link i's frames and branches.
+
+        Args:
+            i: The flexible link's index.
+            beam: Its beam (the arguments of ``point_compliance`` after the point).
+            attached: What is attached to it.
+            oM_ideal: Its O_i^I at θ = 0.
+            data: The placements at θ = 0.
+            frame_link: Frame id → the name of the link it is fixed to.
+        """
+        for fid, name in enumerate(frame_link):
+            if name in attached.links:
+                origin = oM_ideal.actInv(data.oMf[fid]).translation
+                self.beam_points[fid] = BeamPoint(i, point_compliance(origin, *beam))
+        for branch in attached.branches:
+            self.branch_points[branch.joint_id] = BeamPoint(
+                i, point_compliance(branch.origin, *beam)
+            )
 
 
 class BeamModel(DeflectionModel):
@@ -242,12 +286,12 @@ class BeamModel(DeflectionModel):
 
     # ------------------------------------------------------------------ set-up
     def _setup(self) -> None:
+        """Compute the per-link compliances, the points on the beams and the statics."""
         arm = self.arm
         model = arm.model
         # the placements at θ = 0, once: on the thread's Data of the arm (None: a large
         # model, without one)
         data = placements(model, arm.layout.neutral, arm.thread_data())
-        n = len(arm.joint_names)
         infos = arm.extended.flexible
         m = len(infos)
         first_virtual = [model.getJointId(info.joints[0]) for info in infos]
@@ -264,8 +308,7 @@ class BeamModel(DeflectionModel):
         urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         self.body_compliance = np.zeros((m, 6, 3))
         self.attachments: list[LinkAttachments] = attachments
-        beam_points: dict[int, BeamPoint] = {}
-        branch_points: dict[int, BeamPoint] = {}
+        points = _BeamPoints()
         self.link_masses = np.zeros(m)
         self.compliance = np.zeros((m, 6, 6))
         self.self_weight_compliance = np.zeros((m, 6, 3))
@@ -273,64 +316,93 @@ class BeamModel(DeflectionModel):
         self.beam_rotations = np.zeros((m, 3, 3))
         self._range_maps = np.zeros((m, 4, len(self._rows)))  # the bound's map per link
         for i, info in enumerate(infos):
-            length = float(arm.link_lengths[i])
-            if not length > 0:
-                raise ParameterError(
-                    f"link {info.link!r} has length {length!r} m: a beam needs its distal "
-                    "frame away from its own frame"
-                )
-            inertial = urdf_links[info.link].inertial
-            mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
-            self.link_masses[i] = mass
-            oM_link = data.oMf[arm.frame_id(info.link)]
             oM_ideal = data.oMi[first_virtual[i]]
-            axis = oM_ideal.rotation.T @ (oM_ideal.translation - oM_link.translation)
-            origin = (
-                np.asarray(inertial.origin)[:3, 3]
-                if inertial is not None and inertial.origin is not None
-                else np.zeros(3)
+            beam = self._link_compliance(
+                i, urdf_links[info.link].inertial, data.oMf[arm.frame_id(info.link)], oM_ideal
             )
-            com = oM_ideal.rotation.T @ (oM_link.rotation @ origin)  # from the link's start
-            section, material = self.sections[info.link], self.materials[info.link]
-            Rb = beam_frame(axis)
-            self.beam_rotations[i] = Rb
-            C, D = beam_compliance(
-                length, section, material, self.timoshenko, name=f"link {info.link!r}"
-            )
-            B = np.zeros((6, 6))
-            B[:3, :3] = B[3:, 3:] = Rb
-            self.compliance[i] = B @ C @ B.T
-            weight = link_weight(
-                mass if self.include_self_weight else 0.0,
-                com,
-                length,
-                axis,
-                self.weight_placement,
-            )
-            self.link_weights.append(weight)
-            if self.include_self_weight:
-                Dm = beam_moment_compliance(length, section, material, f"link {info.link!r}")
-                Dm = B @ Dm @ Rb.T
-                self.self_weight_compliance[i] = weight.gravity_compliance(
-                    self.compliance[i], B @ D @ Rb.T, Dm
-                )
-            self._range_maps[i] = range_map(length, self.sections[info.link], Rb, arm.dofs)[
-                :, self._rows
-            ]
-            beam = (length, Rb, section, material, self.timoshenko)
             for piece in attachments[i].bodies:
                 self.body_compliance[i] += point_compliance(piece.com, *beam)[:, :3] * piece.mass
-            for fid, name in enumerate(frame_link):
-                if name in attachments[i].links:
-                    origin = oM_ideal.actInv(data.oMf[fid]).translation
-                    beam_points[fid] = BeamPoint(i, point_compliance(origin, *beam))
-            for branch in attachments[i].branches:
-                branch_points[branch.joint_id] = BeamPoint(
-                    i, point_compliance(branch.origin, *beam)
-                )
+            points.add(i, beam, attachments[i], oM_ideal, data, frame_link)
+        self._make_statics(first_virtual, points, data)
+
+    def _link_compliance(
+        self, i: int, inertial: Any, oM_link: pin.SE3, oM_ideal: pin.SE3
+    ) -> tuple[float, np.ndarray, Section, Material, bool]:
+        """Link i's compliances, weight and range map, in O_i^I axes.
+
+        Args:
+            i: The flexible link's index.
+            inertial: Its URDF inertial (None: no mass).
+            oM_link: Its frame's placement at θ = 0.
+            oM_ideal: Its O_i^I at θ = 0.
+
+        Returns:
+            The beam: (length [m], beam frame in O_i^I, section, material, timoshenko), the
+            arguments of :func:`~semiflex_pin.deflection.compliance.point_compliance`.
+
+        Raises:
+            ParameterError: A link of length <= 0.
+        """
+        arm = self.arm
+        info = arm.extended.flexible[i]
+        length = float(arm.link_lengths[i])
+        if not length > 0:
+            raise ParameterError(
+                f"link {info.link!r} has length {length!r} m: a beam needs its distal "
+                "frame away from its own frame"
+            )
+        mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
+        self.link_masses[i] = mass
+        axis = oM_ideal.rotation.T @ (oM_ideal.translation - oM_link.translation)
+        origin = (
+            np.asarray(inertial.origin)[:3, 3]
+            if inertial is not None and inertial.origin is not None
+            else np.zeros(3)
+        )
+        com = oM_ideal.rotation.T @ (oM_link.rotation @ origin)  # from the link's start
+        section, material = self.sections[info.link], self.materials[info.link]
+        Rb = beam_frame(axis)
+        self.beam_rotations[i] = Rb
+        C, D = beam_compliance(
+            length, section, material, self.timoshenko, name=f"link {info.link!r}"
+        )
+        B = np.zeros((6, 6))
+        B[:3, :3] = B[3:, 3:] = Rb
+        self.compliance[i] = B @ C @ B.T
+        weight = link_weight(
+            mass if self.include_self_weight else 0.0,
+            com,
+            length,
+            axis,
+            self.weight_placement,
+        )
+        self.link_weights.append(weight)
+        if self.include_self_weight:
+            Dm = beam_moment_compliance(length, section, material, f"link {info.link!r}")
+            Dm = B @ Dm @ Rb.T
+            self.self_weight_compliance[i] = weight.gravity_compliance(
+                self.compliance[i], B @ D @ Rb.T, Dm
+            )
+        self._range_maps[i] = range_map(length, self.sections[info.link], Rb, arm.dofs)[
+            :, self._rows
+        ]
+        return (length, Rb, section, material, self.timoshenko)
+
+    def _make_statics(
+        self, first_virtual: list[int], points: _BeamPoints, data: Placements
+    ) -> None:
+        """Build :attr:`statics` and the offsets of its values.
+
+        Args:
+            first_virtual: Each flexible link's first virtual joint.
+            points: The points on the beams.
+            data: The placements at θ = 0 (None: a large model).
+        """
+        arm = self.arm
+        n, m = len(arm.joint_names), len(first_virtual)
         stiffness = self._joint_stiffness
         self.statics = Statics(
-            model,
+            arm.model,
             arm.layout,
             first_virtual,
             self.compliance,
@@ -338,8 +410,8 @@ class BeamModel(DeflectionModel):
             self._range_maps,
             self._rows,
             None if stiffness is None else 1.0 / stiffness,
-            beam_points,
-            branch_points,
+            points.beam_points,
+            points.branch_points,
             data,
         )
         self._out_shape = (m, len(self._rows))
