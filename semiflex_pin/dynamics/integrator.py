@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
@@ -111,6 +112,35 @@ def frequency_error(x: float, stages: int) -> float:
 def collocation_step(error: float, stages: int) -> float:
     """The ω·dt at which :func:`frequency_error` is ``error`` (below π for both methods)."""
     return float(brentq(lambda x: frequency_error(x, stages) - error, 1e-6, 3.0))
+
+
+@dataclass(frozen=True)
+class _Step:
+    """The constants of one collocation step's iteration (:meth:`Collocation.solve`).
+
+    Attributes:
+        plain: The fast path (Pinocchio's RNEA inline): no compliant joint, no wrench.
+        K: The springs' constant stiffness on x, or None (:attr:`spring_force` then).
+        spring_force: The springs' force on x.
+        rnea: The engine's plain RNEA, (q, v, a) -> τ.
+        inv_dt: 1/dt [1/s].
+        quarter: dt/4 [s].
+        zd: The velocity at the step's start.
+        zh: z_n + dt/2·ż_n.
+        base: The stage positions without U, z_n + dt·c_i·ż_n (s > 1; zh for s = 1).
+        dtA2: dt·A².
+    """
+
+    plain: bool
+    K: np.ndarray | None
+    spring_force: Callable[[np.ndarray], np.ndarray]
+    rnea: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    inv_dt: float
+    quarter: float
+    zd: np.ndarray
+    zh: np.ndarray
+    base: np.ndarray
+    dtA2: np.ndarray
 
 
 class Collocation:
@@ -322,77 +352,72 @@ class Collocation:
         self, t: float, dt: float, z: np.ndarray, zd: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """The collocation step, or None when the iteration does not converge."""
-        dyn = self.dyn
-        zq, zv = self.x_q, self.x_v
-        s, d = self.s, z.size
         W, Pz, Pv = self.operators(dt)
         if not self.held:
-            for i in range(s):
+            for i in range(self.s):
                 self.set_prescribed(i, t + float(self.c[i]) * dt)
         elif self.loads is not None and not self.constant_loads:
-            for i in range(s):
+            for i in range(self.s):
                 self.set_loads(i, t + float(self.c[i]) * dt)
-        # the fast path (rnea inline) without compliant joints and wrenches
-        plain = not self.nc and self.loads is None
-        D = self.D
-        K = dyn.linear_stiffness
-        spring_force = dyn.spring_force
-        rnea = dyn.engine.plain_rnea()
-        A, A2 = self.A, self.A2
-        inv_dt = 1.0 / dt
-        zh = z + (0.5 * dt) * zd
-        if s > 1:  # the stage positions without U: z_n + dt·c_i·ż_n
-            base = zh + np.multiply.outer(dt * self.c_mid, zd)
-            dtA2 = dt * A2
-        P = Pz @ zh
+        step = self._step(dt, z, zd)
+        P = Pz @ step.zh
         if Pv is not None:
             P += Pv @ zd
         U = -P if self.WN is None else -(P + self.WN)
+        found = self._iterate(step, W, U)
+        if found is None:
+            return None
+        U, c, evaluated, rho = found
+        self.WN = c - evaluated - P  # W·(nonlinear remainder) for the next predictor
+        if self.s == 1:
+            zd_new = zd + U
+            z_new = step.zh + (0.5 * dt) * zd_new
+        else:
+            Us = U.reshape(self.s, z.size)
+            zd_new = zd + self.b @ Us
+            z_new = z + dt * zd + (dt * self.bz) @ Us
+        self.vscale = max(self.vscale, math.sqrt(float(zd_new @ zd_new)))
+        if rho > RHO_REFRESH:
+            self.refresh(t + dt, z_new)
+        return z_new, zd_new
+
+    def _step(self, dt: float, z: np.ndarray, zd: np.ndarray) -> _Step:
+        """The constants of one step's iteration (:class:`_Step`)."""
+        dyn = self.dyn
+        zh = z + (0.5 * dt) * zd
+        # the stage positions without U: z_n + dt·c_i·ż_n
+        base = zh + np.multiply.outer(dt * self.c_mid, zd) if self.s > 1 else zh
+        return _Step(
+            # the fast path (rnea inline) without compliant joints and wrenches
+            plain=not self.nc and self.loads is None,
+            K=dyn.linear_stiffness,
+            spring_force=dyn.spring_force,
+            rnea=dyn.engine.plain_rnea(),
+            inv_dt=1.0 / dt,
+            quarter=0.25 * dt,
+            zd=zd,
+            zh=zh,
+            base=base,
+            dtA2=dt * self.A2,
+        )
+
+    def _iterate(
+        self, step: _Step, W: np.ndarray, U: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float] | None:
+        """Iterate on the stage accelerations' increments U from the predictor.
+
+        Returns:
+            (U, the last correction, the U it was evaluated at, the contraction ρ), or None
+            when the iteration diverges or does not converge; counts :attr:`evaluations`.
+        """
+        s = self.s
         # sizes in the 2-norm, compared squared (dot products are the cheapest reductions)
         tol2 = self.tol * self.tol
         limit2 = tol2 * self.vscale * self.vscale
         prev2 = math.inf
         rho = 0.0
-        quarter = 0.25 * dt
         for it in range(1, MAX_ITERATIONS + 1):
-            if s == 1:  # the midpoint rule: A = [[1/2]], its own few array operations
-                vm = zd + 0.5 * U
-                zm = zh + quarter * U
-                if plain:
-                    q, v, a = self.q[0], self.v[0], self.a[0]
-                    q[zq] = zm
-                    v[zv] = vm
-                    a[zv] = U * inv_dt
-                    r = rnea(q, v, a)[zv]
-                else:
-                    self.place(0, zm, vm, U * inv_dt)
-                    r = self.residual(0)
-                r += K @ zm if K is not None else spring_force(zm)
-                if D is not None:
-                    r += D @ vm
-            else:
-                Us = U.reshape(s, d)
-                Zs = base + dtA2 @ Us
-                Vs = zd + A @ Us
-                As = Us * inv_dt
-                R = np.empty((s, d))
-                for i in range(s):
-                    if plain:
-                        q, v, a = self.q[i], self.v[i], self.a[i]
-                        q[zq] = Zs[i]
-                        v[zv] = Vs[i]
-                        a[zv] = As[i]
-                        R[i] = rnea(q, v, a)[zv]
-                    else:
-                        self.place(i, Zs[i], Vs[i], As[i])
-                        R[i] = self.residual(i)
-                if K is not None:
-                    R += Zs @ K  # K is symmetric
-                else:
-                    R += np.array([spring_force(zi) for zi in Zs])
-                if D is not None:
-                    R += Vs @ D.T
-                r = R.ravel()
+            r = self._midpoint_residual(step, U) if s == 1 else self._stages_residual(step, U)
             c = W @ r
             evaluated = U
             U = U - c
@@ -421,15 +446,48 @@ class Collocation:
             self.evaluations += it * s
             return None
         self.evaluations += it * s
-        self.WN = c - evaluated - P  # W·(nonlinear remainder) for the next predictor
-        if s == 1:
-            zd_new = zd + U
-            z_new = zh + (0.5 * dt) * zd_new
+        return U, c, evaluated, rho
+
+    def _midpoint_residual(self, step: _Step, U: np.ndarray) -> np.ndarray:
+        """The residual of the midpoint rule (A = [[1/2]]: its own few array operations)."""
+        vm = step.zd + 0.5 * U
+        zm = step.zh + step.quarter * U
+        if step.plain:
+            q, v, a = self.q[0], self.v[0], self.a[0]
+            q[self.x_q] = zm
+            v[self.x_v] = vm
+            a[self.x_v] = U * step.inv_dt
+            r = step.rnea(q, v, a)[self.x_v]
         else:
-            Us = U.reshape(s, d)
-            zd_new = zd + self.b @ Us
-            z_new = z + dt * zd + (dt * self.bz) @ Us
-        self.vscale = max(self.vscale, math.sqrt(float(zd_new @ zd_new)))
-        if rho > RHO_REFRESH:
-            self.refresh(t + dt, z_new)
-        return z_new, zd_new
+            self.place(0, zm, vm, U * step.inv_dt)
+            r = self.residual(0)
+        r += step.K @ zm if step.K is not None else step.spring_force(zm)
+        if self.D is not None:
+            r += self.D @ vm
+        return r
+
+    def _stages_residual(self, step: _Step, U: np.ndarray) -> np.ndarray:
+        """The residuals of the s stages, raveled."""
+        s = self.s
+        Us = U.reshape(s, step.zd.size)
+        Zs = step.base + step.dtA2 @ Us
+        Vs = step.zd + self.A @ Us
+        As = Us * step.inv_dt
+        R = np.empty((s, step.zd.size))
+        for i in range(s):
+            if step.plain:
+                q, v, a = self.q[i], self.v[i], self.a[i]
+                q[self.x_q] = Zs[i]
+                v[self.x_v] = Vs[i]
+                a[self.x_v] = As[i]
+                R[i] = step.rnea(q, v, a)[self.x_v]
+            else:
+                self.place(i, Zs[i], Vs[i], As[i])
+                R[i] = self.residual(i)
+        if step.K is not None:
+            R += Zs @ step.K  # K is symmetric
+        else:
+            R += np.array([step.spring_force(zi) for zi in Zs])
+        if self.D is not None:
+            R += Vs @ self.D.T
+        return R.ravel()
