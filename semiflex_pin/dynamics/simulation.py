@@ -231,6 +231,68 @@ def run_simulation(
     """
     duration = positive(duration, "duration", "s")
     zeta = non_negative(damping_ratio, "damping_ratio", "-")
+    e, tol = _check_options(start, damping, frequency_error, tolerance, stages, dyn)
+    motion, held = motion_of(dyn, theta)
+    theta0, theta_dot0, _ = motion(0.0)
+    wrenches_at, constant = loads_of(loads)
+    eq = dyn.equilibrium(theta0, payload, () if wrenches_at is None else wrenches_at(0.0))
+    loads_at = _loads_at(dyn, eq, wrenches_at, constant)
+    d = dyn.x_v.size
+    if (
+        isinstance(accurate_modes, (bool, np.bool_))
+        or not isinstance(accurate_modes, (int, np.integer))
+        or not 1 <= accurate_modes <= d
+    ):
+        raise ParameterError(
+            f"accurate_modes must be an integer from 1 to {d}, got {accurate_modes!r}"
+        )
+    M0, K0, Phi, omega = start_modes(dyn, eq)
+    steps, step = _steps(
+        duration, dt, collocation_step(e, stages) / omega[accurate_modes - 1], omega[0]
+    )
+    check_memory(
+        simulation_bytes(steps, d, len(theta0)),
+        f"simulate: keeping all {steps + 1} samples of {d} coordinates (a duration of "
+        f"{duration:g} s in steps of {step:.3g} s)",
+        "a shorter duration, or a larger dt (fewer, longer steps)",
+    )
+    D = damping_matrix(M0, K0, Phi, omega, zeta, damping)
+    x0 = np.zeros(d) if start == "undeformed" else dyn.state(eq)
+    run = Collocation(dyn, motion, held, step, D, tol, omega[0], M0, K0, stages, loads_at, constant)
+    X, V, evaluations = run.integrate(x0, np.zeros(d), steps)
+    time = np.linspace(0.0, duration, steps + 1)
+    thetas, theta_dots = _joint_traces(motion, run.held, time, theta0, theta_dot0)
+    nc = dyn.compliant.size
+    joints = np.zeros_like(thetas)
+    joint_rates = np.zeros_like(thetas)
+    joints[:, dyn.compliant] = X[:, :nc]
+    joint_rates[:, dyn.compliant] = V[:, :nc]
+    return Simulation(
+        time=time,
+        theta=thetas,
+        z=X[:, nc:],
+        z_dot=V[:, nc:],
+        theta_dot=theta_dots,
+        tip=_tip_trace(dyn, thetas, X, run.held and not nc),
+        dt=step,
+        iterations=evaluations,
+        dynamics=dyn,
+        payload=eq.payload,
+        joint_deflection=joints,
+        joint_deflection_dot=joint_rates,
+        payload_body=eq.payload_body,
+    )
+
+
+def _check_options(
+    start: str,
+    damping: str,
+    frequency_error: float,
+    tolerance: float,
+    stages: int,
+    dyn: SegmentedDynamics,
+) -> tuple[float, float]:
+    """Check :func:`run_simulation`'s options; return (frequency_error, tolerance) as floats."""
     if start not in ("undeformed", "equilibrium"):
         raise InvalidOptionError(f"start must be 'undeformed' or 'equilibrium', got {start!r}")
     if damping not in ("modal", "rayleigh"):
@@ -248,97 +310,95 @@ def run_simulation(
             f"simulate does not take compliant continuous joints "
             f"({', '.join(map(repr, dyn.continuous_compliant))}): give them no joint_stiffness"
         )
-    motion, held = motion_of(dyn, theta)
-    theta0, theta_dot0, _ = motion(0.0)
-    wrenches_at, constant = loads_of(loads)
-    eq = dyn.equilibrium(theta0, payload, () if wrenches_at is None else wrenches_at(0.0))
-    loads_at = None
-    if wrenches_at is not None:
-        if constant:
-            bound = eq.loads
+    return e, tol
 
-            def loads_at(t: float) -> tuple[SegmentLoad, ...]:
-                return bound
 
-        else:
+def _loads_at(
+    dyn: SegmentedDynamics,
+    eq: Equilibrium,
+    wrenches_at: Callable[[float], tuple[Wrench, ...]] | None,
+    constant: bool,
+) -> Callable[[float], tuple[SegmentLoad, ...]] | None:
+    """The segment loads at time t (None: no wrench); constant ones bound once, at the start."""
+    if wrenches_at is None:
+        return None
+    if constant:
+        bound = eq.loads
 
-            def loads_at(t: float) -> tuple[SegmentLoad, ...]:
-                return dyn.bind(wrenches_at(t))
+        def loads_at(t: float) -> tuple[SegmentLoad, ...]:
+            return bound
 
-    d = dyn.x_v.size
-    if (
-        isinstance(accurate_modes, (bool, np.bool_))
-        or not isinstance(accurate_modes, (int, np.integer))
-        or not 1 <= accurate_modes <= d
-    ):
-        raise ParameterError(
-            f"accurate_modes must be an integer from 1 to {d}, got {accurate_modes!r}"
-        )
-    M0, K0, Phi, omega = start_modes(dyn, eq)
-    largest = collocation_step(e, stages) / omega[accurate_modes - 1]
+        return loads_at
+
+    def varying(t: float) -> tuple[SegmentLoad, ...]:
+        return dyn.bind(wrenches_at(t))
+
+    return varying
+
+
+def _steps(duration: float, dt: float | None, largest: float, omega1: float) -> tuple[int, float]:
+    """The number of steps and the step [s] that splits ``duration`` into equal steps.
+
+    Args:
+        duration: Simulated time [s].
+        dt: The step asked for [s], None: ``largest``.
+        largest: The default step [s] (:func:`~.integrator.collocation_step`).
+        omega1: The first mode's angular frequency [rad/s].
+
+    Raises:
+        ParameterError: A step <= 0 or too large (ω₁·dt > π/2).
+    """
     if dt is None:
         step = largest
     else:
         step = positive(dt, "dt", "s")
-        if omega[0] * step > MAX_OMEGA_DT:
+        if omega1 * step > MAX_OMEGA_DT:
             raise ParameterError(
-                f"dt={dt!r} s is too large: the first mode ({omega[0] / (2 * math.pi):.6g} "
-                f"Hz) needs dt <= {MAX_OMEGA_DT / omega[0]:.6g} s (4 steps per period; "
+                f"dt={dt!r} s is too large: the first mode ({omega1 / (2 * math.pi):.6g} "
+                f"Hz) needs dt <= {MAX_OMEGA_DT / omega1:.6g} s (4 steps per period; "
                 f"the default step is {largest:.6g} s)"
             )
     steps = max(1, math.ceil(duration / step - 1e-9))
-    step = duration / steps
-    check_memory(
-        simulation_bytes(steps, d, len(theta0)),
-        f"simulate: keeping all {steps + 1} samples of {d} coordinates (a duration of "
-        f"{duration:g} s in steps of {step:.3g} s)",
-        "a shorter duration, or a larger dt (fewer, longer steps)",
-    )
-    D = damping_matrix(M0, K0, Phi, omega, zeta, damping)
-    x0 = np.zeros(d) if start == "undeformed" else dyn.state(eq)
-    run = Collocation(dyn, motion, held, step, D, tol, omega[0], M0, K0, stages, loads_at, constant)
-    X, V, evaluations = run.integrate(x0, np.zeros(d), steps)
-    time = np.linspace(0.0, duration, steps + 1)
-    n = len(theta0)
-    thetas = np.empty((steps + 1, n))
+    return steps, duration / steps
+
+
+def _joint_traces(
+    motion: Motion, held: bool, time: np.ndarray, theta0: np.ndarray, theta_dot0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """θ and θ̇ at each sample (steps + 1, n) [rad, rad/s]."""
+    thetas = np.empty((time.size, len(theta0)))
     theta_dots = np.empty_like(thetas)
     thetas[0], theta_dots[0] = theta0, theta_dot0
-    for a in range(1, steps + 1):
-        if run.held:
+    for a in range(1, time.size):
+        if held:
             thetas[a], theta_dots[a] = theta0, theta_dot0
         else:
             thetas[a], theta_dots[a], _ = motion(float(time[a]))
-    nc = dyn.compliant.size
-    joints = np.zeros((steps + 1, n))
-    joint_rates = np.zeros((steps + 1, n))
-    joints[:, dyn.compliant] = X[:, :nc]
-    joint_rates[:, dyn.compliant] = V[:, :nc]
-    tip = np.empty((steps + 1, 3))
+    return thetas, theta_dots
+
+
+def _tip_trace(
+    dyn: SegmentedDynamics, thetas: np.ndarray, X: np.ndarray, fixed: bool
+) -> np.ndarray:
+    """The tip frame's position in O0 at each sample (steps + 1, 3) [m].
+
+    Args:
+        dyn: The model.
+        thetas: θ at each sample [rad].
+        X: The unknowns x at each sample.
+        fixed: The joints stay where they are (held, no compliant joint): only z changes.
+    """
+    tip = np.empty((X.shape[0], 3))
     engine = dyn.engine
     q = dyn.place(thetas[0], X[0])
-    fixed = run.held and not nc  # the joints stay where they are: only z changes in q
-    for a in range(steps + 1):
+    for a in range(X.shape[0]):
         if fixed:
             q[dyn.z_q] = X[a]
         elif a:
             q = dyn.place(thetas[a], X[a])
         engine.kinematics(q)
         tip[a] = dyn.base_inverse.act(engine.frame_placement(dyn.tip_frame_id).translation)
-    return Simulation(
-        time=time,
-        theta=thetas,
-        z=X[:, nc:],
-        z_dot=V[:, nc:],
-        theta_dot=theta_dots,
-        tip=tip,
-        dt=step,
-        iterations=evaluations,
-        dynamics=dyn,
-        payload=eq.payload,
-        joint_deflection=joints,
-        joint_deflection_dot=joint_rates,
-        payload_body=eq.payload_body,
-    )
+    return tip
 
 
 def loads_of(loads: object) -> tuple[Callable[[float], tuple[Wrench, ...]] | None, bool]:
