@@ -148,55 +148,18 @@ class SegmentedDynamics:
                 beyond its ends.
             SingularityError: A joint-space inertia of the segments that is singular.
         """
-        if not isinstance(beam, BeamModel):
-            raise InvalidOptionError(
-                f"vibration needs a BeamModel (sections and materials of the links), got {beam!r}"
-            )
-        if not beam.include_self_weight:
-            raise InvalidOptionError(
-                "vibration needs the links' mass on their segments: build the BeamModel "
-                "with include_self_weight=True"
-            )
-        k = check_segments(segments)
+        k = _check_beam(beam, segments)
         arm = beam.arm
-        if arm is None:  # a BeamModel unpickled without its arm
-            raise InvalidOptionError(f"vibration needs a BeamModel with its arm, got {beam!r}")
         self._arm = arm
         links = {link.name: link for link in arm.extended.urdf.robot.links}
         infos = arm.extended.flexible
-        for i, info in enumerate(infos):
-            inertial = links[info.link].inertial
-            if inertial is None or not inertial.mass or float(inertial.mass) <= 0:
-                raise ParameterError(
-                    f"flexible link {info.link!r} has no <inertial> with a mass > 0 in the "
-                    "URDF: its vibration needs its mass [kg] and inertia [kg·m²]"
-                )
-            if beam.link_weights[i].uniform == 0.0:
-                raise ParameterError(
-                    f"flexible link {info.link!r} has its centre of mass beyond its ends "
-                    "(its whole mass sits rigidly at one end): its segments carry no mass, "
-                    "so its vibration cannot be modelled"
-                )
         self.beam = beam
         inertias = [
             self._section_inertia(i, info.link, links[info.link].inertial)
             for i, info in enumerate(infos)
         ]
         self.section_inertia = np.array(inertias).reshape(len(infos), 3, 3)
-        seg = beam.segmented
-        shared = seg is not None and seg.segments == k  # the beam model's: one model for both
-        if seg is None or not shared:
-            seg = SegmentedBeams(beam, k, section_inertia=self.section_inertia)
-        if seg.moving_mimic_joints:  # their motion with θ is not in the velocities here
-            raise InvalidOptionError(
-                f"vibration of an arm with mimic joints that follow a joint of theta "
-                f"({', '.join(seg.moving_mimic_joints)}) is not modelled: their inertia "
-                "would be missing from the joints they follow"
-            )
-        if shared:  # the beam model's statics may run in other threads: under its lock
-            with seg.lock:
-                seg.set_section_inertia(self.section_inertia)
-        self.segmented = seg
+        self.segmented = seg = self._segmented(k)
         with seg.lock:  # runs its engine
             self.consistent_mass = ConsistentMass.build(beam, seg, self.section_inertia)
         self.model = model = seg.model
@@ -222,23 +185,52 @@ class SegmentedDynamics:
         self.base_inverse = base_frame.placement.inverse()  # world → O0 (O0 is fixed)
         self.base_inverse_matrix = self.base_inverse.homogeneous
         self._planar = arm.dofs == "planar"
-        self.linear_stiffness = None
-        if self._planar:  # planar springs are linear in x: their constant matrix
-            nc = self.compliant.size
-            K = np.zeros((nc + self.z_v.size,) * 2)
-            if nc:
-                K[range(nc), range(nc)] = np.asarray(seg.joint_stiffness)[self.compliant]
-            K[nc:, nc:] = seg.springs(np.zeros(self.z_v.size))[1]
-            self.linear_stiffness = K
+        self.linear_stiffness = self._linear_stiffness() if self._planar else None
+        self._check_inertia(len(theta_joints))
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _segmented(self, k: int) -> SegmentedBeams:
+        """The segmented model of k segments: the beam model's if it has k, else a new one.
+
+        Raises:
+            InvalidOptionError: The arm has mimic joints that follow a joint of θ.
+        """
+        seg = self.beam.segmented
+        shared = seg is not None and seg.segments == k  # the beam model's: one model for both
+        if seg is None or not shared:
+            seg = SegmentedBeams(self.beam, k, section_inertia=self.section_inertia)
+        if seg.moving_mimic_joints:  # their motion with θ is not in the velocities here
+            raise InvalidOptionError(
+                f"vibration of an arm with mimic joints that follow a joint of theta "
+                f"({', '.join(seg.moving_mimic_joints)}) is not modelled: their inertia "
+                "would be missing from the joints they follow"
+            )
+        if shared:  # the beam model's statics may run in other threads: under its lock
+            with seg.lock:
+                seg.set_section_inertia(self.section_inertia)
+        return seg
+
+    def _linear_stiffness(self) -> np.ndarray:
+        """The planar springs' constant matrix on x (they are linear in x)."""
+        seg = self.segmented
+        nc = self.compliant.size
+        K = np.zeros((nc + self.z_v.size,) * 2)
+        if nc:
+            K[range(nc), range(nc)] = np.asarray(seg.joint_stiffness)[self.compliant]
+        K[nc:, nc:] = seg.springs(np.zeros(self.z_v.size))[1]
+        return K
+
+    def _check_inertia(self, n: int) -> None:
+        """Refuse a singular joint-space inertia of the segments at θ = 0 (n joints)."""
+        seg = self.segmented
         with seg.lock:
-            M = self.inertia(seg.configuration(np.zeros(len(theta_joints))), self.compliant)
+            M = self.inertia(seg.configuration(np.zeros(n)), self.compliant)
         if np.linalg.eigvalsh(M).min() <= 1e-14 * np.abs(M).max():
             raise SingularityError(
                 "the joint-space inertia of the segments is singular (a segment without "
                 "mass or rotary inertia): vibration cannot be modelled"
             )
 
-    # ------------------------------------------------------------------ set-up helpers
     def _length(self) -> float:
         """The longest flexible link [m]; without one, the tip's reach at θ = 0 (or 1 m)."""
         lengths = self._arm.link_lengths
@@ -553,6 +545,45 @@ def beam_of(arm_or_beam: object) -> BeamModel:
             )
         return model
     raise InvalidOptionError(f"expected a FlexibleArm or a BeamModel, got {arm_or_beam!r}")
+
+
+def _check_beam(beam: object, segments: int) -> int:
+    """Refuse a beam model whose vibration cannot be modelled; return the segments k.
+
+    Raises:
+        InvalidOptionError: ``beam`` not a BeamModel, without its arm or its links'
+            weight.
+        ParameterError: ``segments`` not an integer >= 1, a flexible link without mass
+            or with its centre of mass beyond its ends.
+    """
+    if not isinstance(beam, BeamModel):
+        raise InvalidOptionError(
+            f"vibration needs a BeamModel (sections and materials of the links), got {beam!r}"
+        )
+    if not beam.include_self_weight:
+        raise InvalidOptionError(
+            "vibration needs the links' mass on their segments: build the BeamModel "
+            "with include_self_weight=True"
+        )
+    k = check_segments(segments)
+    arm = beam.arm
+    if arm is None:  # a BeamModel unpickled without its arm
+        raise InvalidOptionError(f"vibration needs a BeamModel with its arm, got {beam!r}")
+    links = {link.name: link for link in arm.extended.urdf.robot.links}
+    for i, info in enumerate(arm.extended.flexible):
+        inertial = links[info.link].inertial
+        if inertial is None or not inertial.mass or float(inertial.mass) <= 0:
+            raise ParameterError(
+                f"flexible link {info.link!r} has no <inertial> with a mass > 0 in the "
+                "URDF: its vibration needs its mass [kg] and inertia [kg·m²]"
+            )
+        if beam.link_weights[i].uniform == 0.0:
+            raise ParameterError(
+                f"flexible link {info.link!r} has its centre of mass beyond its ends "
+                "(its whole mass sits rigidly at one end): its segments carry no mass, "
+                "so its vibration cannot be modelled"
+            )
+    return k
 
 
 def dynamics_of(arm_or_beam: object, segments: int | None = None) -> SegmentedDynamics:
