@@ -30,7 +30,7 @@ from ..exceptions import InvalidOptionError, LinearizationWarning, ParameterErro
 from ..kinematics.batch import forward_kinematics_batch
 from ..validation import positive
 from .modal import natural_modes
-from .model import dynamics_of
+from .model import SegmentedDynamics, dynamics_of
 from .simulation import Simulation, run_simulation
 
 __all__ = [
@@ -320,12 +320,7 @@ def residual_vibration(
     arm = dyn.arm
     a, b = arm.check_theta(start), arm.check_theta(goal)
     path = quintic(a, b, duration)
-    fractions = np.linspace(0.0, 1.0, PATH_POINTS)
-    f_path = [
-        natural_modes(dyn, path(s * duration)[0], payload, count=1).frequencies[0]
-        for s in fractions
-    ]
-    freqs = {"start": float(f_path[0]), "goal": float(f_path[-1]), "mean": float(np.mean(f_path))}
+    freqs = _path_frequencies(dyn, path, duration, payload)
     f_shaper = freqs[frequency]
     made = [SHAPER_BUILDERS[name](f_shaper, damping_ratio) for name in shapers]
     period = 1.0 / freqs["goal"]
@@ -334,55 +329,21 @@ def residual_vibration(
             f"settle must be at least two periods of the first mode ({2 * period:.6g} s), "
             f"got {settle!r}"
         )
-    step = period / SAMPLES_PER_PERIOD if user_step is None else user_step
-    seg = dyn.segmented
-    static_rows = seg.deflection(b, payload)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", LinearizationWarning)
-        statics = [
-            forward_kinematics_batch(arm, b[None], static_rows[None], linearized=lin)[0, :3, 3]
-            for lin in (False, True)
-        ]
-    omega = 2 * math.pi * freqs["goal"]
+    study = _MoveStudy(
+        dyn=dyn,
+        payload=payload,
+        damping_ratio=damping_ratio,
+        settle=settle,
+        step=period / SAMPLES_PER_PERIOD if user_step is None else user_step,
+        statics=_static_tips(dyn, b, payload),
+        period=period,
+        omega=2 * math.pi * freqs["goal"],
+    )
     moves = {}
     for name, motion, extra in [("unshaped", path, 0.0)] + [
         (sh.name, shaped(path, sh), sh.duration) for sh in made
     ]:
-        end = duration + extra
-        total = end + settle
-        sim = run_simulation(
-            dyn,
-            motion,
-            total,
-            payload,
-            damping_ratio,
-            start="equilibrium",
-            dt=total / math.ceil(total / step - 1e-9),
-            stages=2,
-        )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", LinearizationWarning)
-            lin = forward_kinematics_batch(arm, sim.theta, sim.deflection, linearized=True)
-        tip_lin = lin[:, :3, 3]
-        exact = np.linalg.norm(sim.tip - statics[0], axis=1)
-        linear = np.linalg.norm(tip_lin - statics[1], axis=1)
-        after = sim.time >= end - 1e-12
-        first = after & (sim.time <= end + period)
-        last = sim.time >= sim.time[-1] - period
-        a0, a1 = float(exact[first].max()), float(exact[last].max())
-        span = float(sim.time[last].mean() - sim.time[first].mean())
-        moves[name] = Residual(
-            name=name,
-            move_time=end,
-            simulation=sim,
-            tip_linearized=tip_lin,
-            static_exact=statics[0],
-            static_linearized=statics[1],
-            amplitude_exact=a0,
-            amplitude_linearized=float(linear[first].max()),
-            final_amplitude=a1,
-            decay_ratio=math.log(a0 / a1) / (omega * span) if a0 > 0 < a1 else math.nan,
-        )
+        moves[name] = study.run(name, motion, duration + extra)
     return ResidualStudy(
         start=a,
         goal=b,
@@ -394,3 +355,91 @@ def residual_vibration(
         shaper_frequency=f_shaper,
         moves=moves,
     )
+
+
+def _path_frequencies(
+    dyn: SegmentedDynamics, path: Motion, duration: float, payload: float
+) -> dict[str, float]:
+    """The first mode's frequency [Hz] at the start, the goal and its mean along the path."""
+    fractions = np.linspace(0.0, 1.0, PATH_POINTS)
+    f_path = [
+        natural_modes(dyn, path(s * duration)[0], payload, count=1).frequencies[0]
+        for s in fractions
+    ]
+    return {"start": float(f_path[0]), "goal": float(f_path[-1]), "mean": float(np.mean(f_path))}
+
+
+def _static_tips(dyn: SegmentedDynamics, goal: np.ndarray, payload: float) -> list[np.ndarray]:
+    """The tip's static position at the goal [m]: exact, then linearised kinematics."""
+    static_rows = dyn.segmented.deflection(goal, payload)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LinearizationWarning)
+        return [
+            forward_kinematics_batch(dyn.arm, goal[None], static_rows[None], linearized=lin)[
+                0, :3, 3
+            ]
+            for lin in (False, True)
+        ]
+
+
+@dataclass(frozen=True)
+class _MoveStudy:
+    """What every move of :func:`residual_vibration` is simulated and measured with.
+
+    Attributes:
+        dyn: The model.
+        payload: Mass at the tip frame [kg].
+        damping_ratio: Modal damping ratio [-].
+        settle: Time simulated after the move's end [s].
+        step: The time step asked for [s] (rounded to split the run into equal steps).
+        statics: The tip's static position at the goal, exact and linearised [m].
+        period: The first mode's period at the goal [s].
+        omega: Its angular frequency [rad/s].
+    """
+
+    dyn: SegmentedDynamics
+    payload: float
+    damping_ratio: float
+    settle: float
+    step: float
+    statics: list[np.ndarray]
+    period: float
+    omega: float
+
+    def run(self, name: str, motion: Motion, end: float) -> Residual:
+        """Simulate one move ending at ``end`` [s] and measure its residual vibration."""
+        total = end + self.settle
+        sim = run_simulation(
+            self.dyn,
+            motion,
+            total,
+            self.payload,
+            self.damping_ratio,
+            start="equilibrium",
+            dt=total / math.ceil(total / self.step - 1e-9),
+            stages=2,
+        )
+        statics, period = self.statics, self.period
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LinearizationWarning)
+            lin = forward_kinematics_batch(self.dyn.arm, sim.theta, sim.deflection, linearized=True)
+        tip_lin = lin[:, :3, 3]
+        exact = np.linalg.norm(sim.tip - statics[0], axis=1)
+        linear = np.linalg.norm(tip_lin - statics[1], axis=1)
+        after = sim.time >= end - 1e-12
+        first = after & (sim.time <= end + period)
+        last = sim.time >= sim.time[-1] - period
+        a0, a1 = float(exact[first].max()), float(exact[last].max())
+        span = float(sim.time[last].mean() - sim.time[first].mean())
+        return Residual(
+            name=name,
+            move_time=end,
+            simulation=sim,
+            tip_linearized=tip_lin,
+            static_exact=statics[0],
+            static_linearized=statics[1],
+            amplitude_exact=a0,
+            amplitude_linearized=float(linear[first].max()),
+            final_amplitude=a1,
+            decay_ratio=math.log(a0 / a1) / (self.omega * span) if a0 > 0 < a1 else math.nan,
+        )
