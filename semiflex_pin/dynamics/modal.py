@@ -112,25 +112,7 @@ def natural_modes(
         SingularityError: The equilibrium is unstable (with joint springs, or under the
             wrenches).
     """
-    if joint_stiffness is None:  # the beam model's: its compliant joints are coordinates
-        stiff, joints = dyn.joint_stiffness, dyn.compliant
-    else:
-        if dyn.joint_stiffness is not None:
-            raise InvalidOptionError(
-                f"joint_stiffness={joint_stiffness!r} given to modes, and the beam model has "
-                f"its own joint_stiffness ({dyn.joint_stiffness.tolist()} N·m/rad): give it "
-                "once, to the beam model (BeamModel(..., joint_stiffness=...))"
-            )
-        warnings.warn(
-            "modes(joint_stiffness=...) is deprecated: give the stiffness to the beam model "
-            "(BeamModel(..., joint_stiffness=...)), whose joints also deflect under the "
-            "static load; this argument keeps them at theta (the servo holding the static "
-            "torque)",
-            DeprecationWarning,
-            stacklevel=outside_stacklevel(),
-        )
-        stiff = _joint_stiffness(joint_stiffness, len(dyn.theta_v))
-        joints = np.arange(stiff.size)
+    stiff, joints = _mode_joints(dyn, joint_stiffness)
     rows = dyn.coordinate_rows(joints)
     d = rows.size
     if (
@@ -156,6 +138,73 @@ def natural_modes(
         )
     frequencies = np.sqrt(w2) / (2 * math.pi)
     names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
+    disp, rot, line = _mode_shapes(dyn, vectors, count, J, placements)
+    return Modes(
+        frequencies=frequencies,
+        shapes=disp,
+        rotations=rot,
+        vectors=vectors,
+        coordinates=names + dyn.coordinates[dyn.compliant.size :],
+        centreline=line,
+        equilibrium=eq,
+        joints=joints.copy(),  # not the model's own array
+    )
+
+
+def _mode_joints(
+    dyn: SegmentedDynamics, joint_stiffness: object
+) -> tuple[np.ndarray | None, np.ndarray]:
+    """The joints on springs in the modes and their stiffness [N·m/rad] (None: none).
+
+    The beam model's compliant joints, or (deprecated) every joint on ``joint_stiffness``.
+
+    Raises:
+        InvalidOptionError: ``joint_stiffness`` given with a beam model that has its own.
+    """
+    if joint_stiffness is None:  # the beam model's: its compliant joints are coordinates
+        return dyn.joint_stiffness, dyn.compliant
+    if dyn.joint_stiffness is not None:
+        raise InvalidOptionError(
+            f"joint_stiffness={joint_stiffness!r} given to modes, and the beam model has "
+            f"its own joint_stiffness ({dyn.joint_stiffness.tolist()} N·m/rad): give it "
+            "once, to the beam model (BeamModel(..., joint_stiffness=...))"
+        )
+    warnings.warn(
+        "modes(joint_stiffness=...) is deprecated: give the stiffness to the beam model "
+        "(BeamModel(..., joint_stiffness=...)), whose joints also deflect under the "
+        "static load; this argument keeps them at theta (the servo holding the static "
+        "torque)",
+        DeprecationWarning,
+        stacklevel=outside_stacklevel(),
+    )
+    stiff = _joint_stiffness(joint_stiffness, len(dyn.theta_v))
+    return stiff, np.arange(stiff.size)
+
+
+def _mode_shapes(
+    dyn: SegmentedDynamics,
+    vectors: np.ndarray,
+    count: int,
+    J: np.ndarray,
+    placements: np.ndarray,
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Normalise the modes in place; each link's displacements, rotations and centreline.
+
+    Each mode is scaled to a largest displacement of 1 (its largest rotation where it has
+    no displacement), positive where largest.
+
+    Args:
+        dyn: The model.
+        vectors: (d, count) the modes on the coordinates, scaled in place.
+        count: The number of modes.
+        J: (p, 6, d) the centreline points' Jacobians in their own axes.
+        placements: (p, 4, 4) their placements.
+
+    Returns:
+        Link → (count, points, 3) displacements [m] and rotations [rad] in O0, and link →
+        (points, 3) the centreline in O0 [m].
+    """
+    d = J.shape[2]
     # the centreline points' displacements and rotations in O0, all links at once
     p = len(J)
     frames = dyn.base_inverse_matrix @ placements  # (p, 4, 4): the points' frames in O0
@@ -177,16 +226,7 @@ def natural_modes(
         disp[link] = moved[:, at, 0]
         rot[link] = moved[:, at, 1]
         line[link] = centre[i]
-    return Modes(
-        frequencies=frequencies,
-        shapes=disp,
-        rotations=rot,
-        vectors=vectors,
-        coordinates=names + dyn.coordinates[dyn.compliant.size :],
-        centreline=line,
-        equilibrium=eq,
-        joints=joints.copy(),  # not the model's own array
-    )
+    return disp, rot, line
 
 
 def modes(
