@@ -769,92 +769,105 @@ def _scaling_figures() -> list[Figure]:
     chains = [_build_cost("chain", links) for links in SCALING_LINKS]
     rig = _build_cost("rig", RIG_SEGMENTS)
     ur5 = _build_cost("ur5", UR5_MODES_SEGMENTS)
-    figures: list[Figure] = []
-    if all(c is not None for c in chains):
-        nv = [c["nv"] for c in chains if c is not None]
-        seconds = [c["seconds"] for c in chains if c is not None]
-        mb = [max(c["bytes"], 1) / 1e6 for c in chains if c is not None]
-        pairs = ", ".join(f"{n}: {t:.3f} s, {m:.0f} MB" for n, t, m in zip(nv, seconds, mb))
-        note = f"from_urdf + linear BeamModel of generated chains, by nv: {pairs}"
-        figures += [
-            _figure(
-                "build time against nv, fitted exponent",
-                _fitted_exponent(nv, seconds),
-                "",
-                "value",
-                None,
-                "<=",
-                NV_EXPONENT,
-                note,
-            ),
-            _figure(
-                "build memory against nv, fitted exponent",
-                _fitted_exponent(nv, mb),
-                "",
-                "value",
-                None,
-                "<=",
-                NV_EXPONENT,
-                "peak memory above the imports, fresh processes",
-            ),
-            _figure(
-                f"{SCALING_LINKS[-1]}-link chain: from_urdf + linear BeamModel",
-                seconds[-1],
-                "s",
-                "value",
-                None,
-                "<=",
-                0.5,
-                f"nv = {nv[-1]}; peak memory above the imports {mb[-1]:.0f} MB (target 200 MB)",
-            ),
-            _figure(
-                f"{SCALING_LINKS[-1]}-link chain: build memory",
-                mb[-1],
-                "MB",
-                "value",
-                None,
-                "<=",
-                200,
-                "peak memory above the imports, fresh process",
-            ),
-        ]
-    else:
-        figures.append(Figure("build time against nv", None, "", "value", None, "", None, "failed"))
+    figures = _chain_scaling_figures(chains)
     for cost, name, seconds_limit, mb_limit, what in (
         (rig, f"rig, nonlinear k = {RIG_SEGMENTS}: build", 0.5, 200, "BeamModel(nonlinear=True)"),
         (ur5, f"ur5, nonlinear k = {UR5_MODES_SEGMENTS}: statics + modes", None, 300, "memory"),
     ):
-        if cost is None:
-            figures.append(
-                Figure(name, None, "MB", "value", None, f"<= {mb_limit}", None, "failed")
-            )
-            continue
-        mb_used = cost["bytes"] / 1e6
-        if seconds_limit is not None:
-            figures.append(
-                _figure(
-                    name,
-                    cost["seconds"],
-                    "s",
-                    "value",
-                    None,
-                    "<=",
-                    seconds_limit,
-                    f"{what}, nv = {cost['nv']}; peak memory above the imports {mb_used:.0f} MB",
-                )
-            )
+        figures += _segmented_cost_figures(cost, name, seconds_limit, mb_limit, what)
+    return figures
+
+
+def _chain_scaling_figures(chains: list[dict | None]) -> list[Figure]:
+    """The generated chains' build time and memory against nv, and the largest one's."""
+    if not all(c is not None for c in chains):
+        return [Figure("build time against nv", None, "", "value", None, "", None, "failed")]
+    nv = [c["nv"] for c in chains if c is not None]
+    seconds = [c["seconds"] for c in chains if c is not None]
+    mb = [max(c["bytes"], 1) / 1e6 for c in chains if c is not None]
+    pairs = ", ".join(f"{n}: {t:.3f} s, {m:.0f} MB" for n, t, m in zip(nv, seconds, mb))
+    note = f"from_urdf + linear BeamModel of generated chains, by nv: {pairs}"
+    return [
+        _figure(
+            "build time against nv, fitted exponent",
+            _fitted_exponent(nv, seconds),
+            "",
+            "value",
+            None,
+            "<=",
+            NV_EXPONENT,
+            note,
+        ),
+        _figure(
+            "build memory against nv, fitted exponent",
+            _fitted_exponent(nv, mb),
+            "",
+            "value",
+            None,
+            "<=",
+            NV_EXPONENT,
+            "peak memory above the imports, fresh processes",
+        ),
+        _figure(
+            f"{SCALING_LINKS[-1]}-link chain: from_urdf + linear BeamModel",
+            seconds[-1],
+            "s",
+            "value",
+            None,
+            "<=",
+            0.5,
+            f"nv = {nv[-1]}; peak memory above the imports {mb[-1]:.0f} MB (target 200 MB)",
+        ),
+        _figure(
+            f"{SCALING_LINKS[-1]}-link chain: build memory",
+            mb[-1],
+            "MB",
+            "value",
+            None,
+            "<=",
+            200,
+            "peak memory above the imports, fresh process",
+        ),
+    ]
+
+
+def _segmented_cost_figures(
+    cost: dict | None,
+    name: str,
+    seconds_limit: float | None,
+    mb_limit: float,
+    what: str,
+) -> list[Figure]:
+    """One segmented model's build time (where it has a target) and memory."""
+    if cost is None:
+        return [Figure(name, None, "MB", "value", None, f"<= {mb_limit}", None, "failed")]
+    figures = []
+    mb_used = cost["bytes"] / 1e6
+    if seconds_limit is not None:
         figures.append(
             _figure(
-                f"{name} memory",
-                mb_used,
-                "MB",
+                name,
+                cost["seconds"],
+                "s",
                 "value",
                 None,
                 "<=",
-                mb_limit,
-                f"nv = {cost['nv']}; {cost['seconds']:.2f} s; peak memory above the imports",
+                seconds_limit,
+                f"{what}, nv = {cost['nv']}; peak memory above the imports {mb_used:.0f} MB",
             )
         )
+    figures.append(
+        _figure(
+            f"{name} memory",
+            mb_used,
+            "MB",
+            "value",
+            None,
+            "<=",
+            mb_limit,
+            f"nv = {cost['nv']}; {cost['seconds']:.2f} s; peak memory above the imports",
+        )
+    )
     return figures
 
 
