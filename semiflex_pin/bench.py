@@ -920,53 +920,67 @@ def alpha_cantilever(
 
 def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     """The three figures of the nonlinear beam model (issue 11): see :func:`run_bench`."""
-    import warnings
-
     from .arm import load_reference_arm
-    from .exceptions import BeamRangeWarning, LinearizationWarning
     from .paper.rig import ReferenceRig
-    from .paper.sweep import paper_sweep
 
     arm = load_reference_arm()
     beam = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=8)
+    return [
+        _nonlinear_sweep_figure(beam, size, repeats),
+        _cantilever_figure(repeats),
+        _nonlinear_workers_figure(beam, size, repeats),
+    ]
+
+
+def _nonlinear_sweep_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+    """The nonlinear beam's time per configuration on the paper's sweep."""
+    from .paper.sweep import paper_sweep
+
     sweep = paper_sweep()
     count = _scaled(NONLINEAR_SWEEP, size, 8)
     pick = np.linspace(0, len(sweep) - 1, count).round().astype(int)
     thetas, payloads = sweep.theta[pick], sweep.load_kg[pick]
-    figures = []
     t_sweep = _per_run(lambda: beam.batch(thetas, payloads), repeats) / count
-    figures.append(
-        _figure(
-            "nonlinear beam, reference arm, k = 8, per configuration",
-            t_sweep * 1e3,
-            "ms",
-            "value",
-            None,
-            "<=",
-            0.3,
-            f"{count} configurations of the paper's sweep (payload 0-3 kg), one process, "
-            "model built once",
-        )
+    return _figure(
+        "nonlinear beam, reference arm, k = 8, per configuration",
+        t_sweep * 1e3,
+        "ms",
+        "value",
+        None,
+        "<=",
+        0.3,
+        f"{count} configurations of the paper's sweep (payload 0-3 kg), one process, "
+        "model built once",
     )
+
+
+def _cantilever_figure(repeats: int) -> Figure:
+    """One solve of the nonlinear tip-loaded cantilever from the straight beam."""
+    import warnings
+
+    from .exceptions import BeamRangeWarning, LinearizationWarning
+
     cantilever, payload = alpha_cantilever()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", (BeamRangeWarning, LinearizationWarning))
         model = cantilever.deflection_model
         assert model is not None  # alpha_cantilever attaches its beam model
         t_cant = _per_call(lambda: model(np.zeros(1), payload), repeats)
-    figures.append(
-        _figure(
-            f"nonlinear cantilever, alpha = {CANTILEVER_ALPHA:g}, k = {CANTILEVER_SEGMENTS}",
-            t_cant * 1e3,
-            "ms",
-            "value",
-            None,
-            "<=",
-            5,
-            f"one tip-loaded link from urdf_from_dh, payload {payload:.4g} kg, one solve "
-            "from the straight beam",
-        )
+    return _figure(
+        f"nonlinear cantilever, alpha = {CANTILEVER_ALPHA:g}, k = {CANTILEVER_SEGMENTS}",
+        t_cant * 1e3,
+        "ms",
+        "value",
+        None,
+        "<=",
+        5,
+        f"one tip-loaded link from urdf_from_dh, payload {payload:.4g} kg, one solve "
+        "from the straight beam",
     )
+
+
+def _nonlinear_workers_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+    """The nonlinear batch's speed-up on two workers against one."""
     many = _scaled(NONLINEAR_WORKERS, size, 16)
     rng = np.random.default_rng(11)
     thetas = rng.uniform(-np.pi, np.pi, (many, 2))
@@ -975,20 +989,17 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     beam.batch(thetas[:4], payloads[:4], workers=2)  # warm the forkserver
     t_one = _per_run(lambda: beam.batch(thetas, payloads, workers=1), runs)
     t_two = _per_run(lambda: beam.batch(thetas, payloads, workers=2), runs)
-    figures.append(
-        _figure(
-            f"nonlinear beam batch, workers=2 vs 1, {many:,} configurations",
-            many / t_two,
-            "conf/s",
-            "workers=1 / workers=2 time",
-            t_one / t_two,
-            ">=",
-            1.7,
-            f"reference arm, k = 8: {t_one:.3g} s in one process, {t_two:.3g} s in two "
-            f"(pool start included; {os.cpu_count()} cores), median of {runs}",
-        )
+    return _figure(
+        f"nonlinear beam batch, workers=2 vs 1, {many:,} configurations",
+        many / t_two,
+        "conf/s",
+        "workers=1 / workers=2 time",
+        t_one / t_two,
+        ">=",
+        1.7,
+        f"reference arm, k = 8: {t_one:.3g} s in one process, {t_two:.3g} s in two "
+        f"(pool start included; {os.cpu_count()} cores), median of {runs}",
     )
-    return figures
 
 
 def newton_floor(
