@@ -1740,10 +1740,7 @@ def _identification_figures(repeats: int) -> list[Figure]:
 
     from .arm import FlexibleArm
     from .core import Wrench
-    from .deflection import BeamModel, Material, TubeSection
-    from .identification import Measurements, identify, parameter_names
-    from .identification.parameters import ParameterSet
-    from .identification.sensitivity import Evaluator
+    from .deflection import TubeSection
 
     arm = FlexibleArm.from_urdf(
         example_robot_data.load("ur5").urdf,
@@ -1760,12 +1757,49 @@ def _identification_figures(repeats: int) -> list[Figure]:
     thetas = rng.uniform(-np.pi, np.pi, (count, 6))
     payloads = rng.choice([0.0, 2.0, 5.0], count)
     loads = [Wrench("tool0", rng.normal(0, 100, (count, 3)), rng.normal(0, 10, (count, 3)))]
-    tool, sigma = np.array([0.05, 0.02, 0.1]), 2e-5
-    figures = []
-    for nonlinear in (False, True):
+    calibration = _Calibration(arm, sections, rng, thetas, payloads, loads)
+    return [calibration.figure(nonlinear, repeats) for nonlinear in (False, True)]
+
+
+@dataclass(frozen=True)
+class _Calibration:
+    """The calibration problem of :func:`_identification_figures`, one model at a time.
+
+    Attributes:
+        arm: The ur5, spatial, its upper arm and forearm flexible.
+        sections: Their sections.
+        rng: The random generator of the true values and the noise (shared by the models).
+        thetas: (count, 6) postures [rad].
+        payloads: (count,) payloads [kg].
+        loads: The tool wrenches, one per posture.
+    """
+
+    arm: FlexibleArm
+    sections: dict[str, Any]
+    rng: np.random.Generator
+    thetas: np.ndarray
+    payloads: np.ndarray
+    loads: list[Any]
+
+    def figure(self, nonlinear: bool, repeats: int) -> Figure:
+        """Measure with the linear or nonlinear model at true values, identify, time it."""
+        from .deflection import BeamModel, Material
+        from .identification import Measurements, identify, parameter_names
+        from .identification.parameters import ParameterSet
+        from .identification.sensitivity import Evaluator
+
+        arm, rng, thetas, payloads, loads = (
+            self.arm,
+            self.rng,
+            self.thetas,
+            self.payloads,
+            self.loads,
+        )
+        count = len(thetas)
+        tool, sigma = np.array([0.05, 0.02, 0.1]), 2e-5
         kw: dict[str, Any] = {"segments": IDENTIFY_SEGMENTS} if nonlinear else {}
         model = BeamModel(
-            arm, sections, Material.aluminium(), joint_stiffness=2e4, nonlinear=nonlinear, **kw
+            arm, self.sections, Material.aluminium(), joint_stiffness=2e4, nonlinear=nonlinear, **kw
         )
         arm.set_deflection_model(model)
         names = [n for n in parameter_names(model) if not n.endswith(".EA")]
@@ -1778,9 +1812,7 @@ def _identification_figures(repeats: int) -> list[Figure]:
         meas = Measurements(thetas, tips, payloads, loads, sigma)
         last: list[Any] = []
 
-        def run(
-            meas: Measurements = meas, names: list[str] = names, last: list[Any] = last
-        ) -> None:
+        def run() -> None:
             last[:] = [identify(arm, meas, names)]
 
         t = _per_run(run, min(repeats, 3) if nonlinear else repeats)
@@ -1789,22 +1821,19 @@ def _identification_figures(repeats: int) -> list[Figure]:
             abs(result.parameters[n] / v - 1.0) / (result.std[n] / v) for n, v in zip(names, truth)
         )
         label = f"nonlinear k={IDENTIFY_SEGMENTS}" if nonlinear else "linear"
-        figures.append(
-            _figure(
-                f"identify {len(names)} parameters from {count} measurements, {label}",
-                t,
-                "s",
-                "value",
-                None,
-                "<=",
-                10 if nonlinear else 1,
-                f"ur5, 6 joint springs and EIy, EIz, GJ of 2 links, absolute (registration "
-                f"and tool offset fitted), sigma = 20 um: {result.iterations} Gauss-Newton "
-                f"iterations, chi2/nu = {result.chi2 / result.dof:.3f}, worst error "
-                f"{worst:.2f} std",
-            )
+        return _figure(
+            f"identify {len(names)} parameters from {count} measurements, {label}",
+            t,
+            "s",
+            "value",
+            None,
+            "<=",
+            10 if nonlinear else 1,
+            f"ur5, 6 joint springs and EIy, EIz, GJ of 2 links, absolute (registration "
+            f"and tool offset fitted), sigma = 20 um: {result.iterations} Gauss-Newton "
+            f"iterations, chi2/nu = {result.chi2 / result.dof:.3f}, worst error "
+            f"{worst:.2f} std",
         )
-    return figures
 
 
 # ---------------------------------------------------------------------- output
