@@ -769,92 +769,105 @@ def _scaling_figures() -> list[Figure]:
     chains = [_build_cost("chain", links) for links in SCALING_LINKS]
     rig = _build_cost("rig", RIG_SEGMENTS)
     ur5 = _build_cost("ur5", UR5_MODES_SEGMENTS)
-    figures: list[Figure] = []
-    if all(c is not None for c in chains):
-        nv = [c["nv"] for c in chains if c is not None]
-        seconds = [c["seconds"] for c in chains if c is not None]
-        mb = [max(c["bytes"], 1) / 1e6 for c in chains if c is not None]
-        pairs = ", ".join(f"{n}: {t:.3f} s, {m:.0f} MB" for n, t, m in zip(nv, seconds, mb))
-        note = f"from_urdf + linear BeamModel of generated chains, by nv: {pairs}"
-        figures += [
-            _figure(
-                "build time against nv, fitted exponent",
-                _fitted_exponent(nv, seconds),
-                "",
-                "value",
-                None,
-                "<=",
-                NV_EXPONENT,
-                note,
-            ),
-            _figure(
-                "build memory against nv, fitted exponent",
-                _fitted_exponent(nv, mb),
-                "",
-                "value",
-                None,
-                "<=",
-                NV_EXPONENT,
-                "peak memory above the imports, fresh processes",
-            ),
-            _figure(
-                f"{SCALING_LINKS[-1]}-link chain: from_urdf + linear BeamModel",
-                seconds[-1],
-                "s",
-                "value",
-                None,
-                "<=",
-                0.5,
-                f"nv = {nv[-1]}; peak memory above the imports {mb[-1]:.0f} MB (target 200 MB)",
-            ),
-            _figure(
-                f"{SCALING_LINKS[-1]}-link chain: build memory",
-                mb[-1],
-                "MB",
-                "value",
-                None,
-                "<=",
-                200,
-                "peak memory above the imports, fresh process",
-            ),
-        ]
-    else:
-        figures.append(Figure("build time against nv", None, "", "value", None, "", None, "failed"))
+    figures = _chain_scaling_figures(chains)
     for cost, name, seconds_limit, mb_limit, what in (
         (rig, f"rig, nonlinear k = {RIG_SEGMENTS}: build", 0.5, 200, "BeamModel(nonlinear=True)"),
         (ur5, f"ur5, nonlinear k = {UR5_MODES_SEGMENTS}: statics + modes", None, 300, "memory"),
     ):
-        if cost is None:
-            figures.append(
-                Figure(name, None, "MB", "value", None, f"<= {mb_limit}", None, "failed")
-            )
-            continue
-        mb_used = cost["bytes"] / 1e6
-        if seconds_limit is not None:
-            figures.append(
-                _figure(
-                    name,
-                    cost["seconds"],
-                    "s",
-                    "value",
-                    None,
-                    "<=",
-                    seconds_limit,
-                    f"{what}, nv = {cost['nv']}; peak memory above the imports {mb_used:.0f} MB",
-                )
-            )
+        figures += _segmented_cost_figures(cost, name, seconds_limit, mb_limit, what)
+    return figures
+
+
+def _chain_scaling_figures(chains: list[dict | None]) -> list[Figure]:
+    """The generated chains' build time and memory against nv, and the largest one's."""
+    if not all(c is not None for c in chains):
+        return [Figure("build time against nv", None, "", "value", None, "", None, "failed")]
+    nv = [c["nv"] for c in chains if c is not None]
+    seconds = [c["seconds"] for c in chains if c is not None]
+    mb = [max(c["bytes"], 1) / 1e6 for c in chains if c is not None]
+    pairs = ", ".join(f"{n}: {t:.3f} s, {m:.0f} MB" for n, t, m in zip(nv, seconds, mb))
+    note = f"from_urdf + linear BeamModel of generated chains, by nv: {pairs}"
+    return [
+        _figure(
+            "build time against nv, fitted exponent",
+            _fitted_exponent(nv, seconds),
+            "",
+            "value",
+            None,
+            "<=",
+            NV_EXPONENT,
+            note,
+        ),
+        _figure(
+            "build memory against nv, fitted exponent",
+            _fitted_exponent(nv, mb),
+            "",
+            "value",
+            None,
+            "<=",
+            NV_EXPONENT,
+            "peak memory above the imports, fresh processes",
+        ),
+        _figure(
+            f"{SCALING_LINKS[-1]}-link chain: from_urdf + linear BeamModel",
+            seconds[-1],
+            "s",
+            "value",
+            None,
+            "<=",
+            0.5,
+            f"nv = {nv[-1]}; peak memory above the imports {mb[-1]:.0f} MB (target 200 MB)",
+        ),
+        _figure(
+            f"{SCALING_LINKS[-1]}-link chain: build memory",
+            mb[-1],
+            "MB",
+            "value",
+            None,
+            "<=",
+            200,
+            "peak memory above the imports, fresh process",
+        ),
+    ]
+
+
+def _segmented_cost_figures(
+    cost: dict | None,
+    name: str,
+    seconds_limit: float | None,
+    mb_limit: float,
+    what: str,
+) -> list[Figure]:
+    """One segmented model's build time (where it has a target) and memory."""
+    if cost is None:
+        return [Figure(name, None, "MB", "value", None, f"<= {mb_limit}", None, "failed")]
+    figures = []
+    mb_used = cost["bytes"] / 1e6
+    if seconds_limit is not None:
         figures.append(
             _figure(
-                f"{name} memory",
-                mb_used,
-                "MB",
+                name,
+                cost["seconds"],
+                "s",
                 "value",
                 None,
                 "<=",
-                mb_limit,
-                f"nv = {cost['nv']}; {cost['seconds']:.2f} s; peak memory above the imports",
+                seconds_limit,
+                f"{what}, nv = {cost['nv']}; peak memory above the imports {mb_used:.0f} MB",
             )
         )
+    figures.append(
+        _figure(
+            f"{name} memory",
+            mb_used,
+            "MB",
+            "value",
+            None,
+            "<=",
+            mb_limit,
+            f"nv = {cost['nv']}; {cost['seconds']:.2f} s; peak memory above the imports",
+        )
+    )
     return figures
 
 
@@ -907,53 +920,67 @@ def alpha_cantilever(
 
 def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     """The three figures of the nonlinear beam model (issue 11): see :func:`run_bench`."""
-    import warnings
-
     from .arm import load_reference_arm
-    from .exceptions import BeamRangeWarning, LinearizationWarning
     from .paper.rig import ReferenceRig
-    from .paper.sweep import paper_sweep
 
     arm = load_reference_arm()
     beam = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=8)
+    return [
+        _nonlinear_sweep_figure(beam, size, repeats),
+        _cantilever_figure(repeats),
+        _nonlinear_workers_figure(beam, size, repeats),
+    ]
+
+
+def _nonlinear_sweep_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+    """The nonlinear beam's time per configuration on the paper's sweep."""
+    from .paper.sweep import paper_sweep
+
     sweep = paper_sweep()
     count = _scaled(NONLINEAR_SWEEP, size, 8)
     pick = np.linspace(0, len(sweep) - 1, count).round().astype(int)
     thetas, payloads = sweep.theta[pick], sweep.load_kg[pick]
-    figures = []
     t_sweep = _per_run(lambda: beam.batch(thetas, payloads), repeats) / count
-    figures.append(
-        _figure(
-            "nonlinear beam, reference arm, k = 8, per configuration",
-            t_sweep * 1e3,
-            "ms",
-            "value",
-            None,
-            "<=",
-            0.3,
-            f"{count} configurations of the paper's sweep (payload 0-3 kg), one process, "
-            "model built once",
-        )
+    return _figure(
+        "nonlinear beam, reference arm, k = 8, per configuration",
+        t_sweep * 1e3,
+        "ms",
+        "value",
+        None,
+        "<=",
+        0.3,
+        f"{count} configurations of the paper's sweep (payload 0-3 kg), one process, "
+        "model built once",
     )
+
+
+def _cantilever_figure(repeats: int) -> Figure:
+    """One solve of the nonlinear tip-loaded cantilever from the straight beam."""
+    import warnings
+
+    from .exceptions import BeamRangeWarning, LinearizationWarning
+
     cantilever, payload = alpha_cantilever()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", (BeamRangeWarning, LinearizationWarning))
         model = cantilever.deflection_model
         assert model is not None  # alpha_cantilever attaches its beam model
         t_cant = _per_call(lambda: model(np.zeros(1), payload), repeats)
-    figures.append(
-        _figure(
-            f"nonlinear cantilever, alpha = {CANTILEVER_ALPHA:g}, k = {CANTILEVER_SEGMENTS}",
-            t_cant * 1e3,
-            "ms",
-            "value",
-            None,
-            "<=",
-            5,
-            f"one tip-loaded link from urdf_from_dh, payload {payload:.4g} kg, one solve "
-            "from the straight beam",
-        )
+    return _figure(
+        f"nonlinear cantilever, alpha = {CANTILEVER_ALPHA:g}, k = {CANTILEVER_SEGMENTS}",
+        t_cant * 1e3,
+        "ms",
+        "value",
+        None,
+        "<=",
+        5,
+        f"one tip-loaded link from urdf_from_dh, payload {payload:.4g} kg, one solve "
+        "from the straight beam",
     )
+
+
+def _nonlinear_workers_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+    """The nonlinear batch's speed-up on two workers against one."""
     many = _scaled(NONLINEAR_WORKERS, size, 16)
     rng = np.random.default_rng(11)
     thetas = rng.uniform(-np.pi, np.pi, (many, 2))
@@ -962,20 +989,17 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     beam.batch(thetas[:4], payloads[:4], workers=2)  # warm the forkserver
     t_one = _per_run(lambda: beam.batch(thetas, payloads, workers=1), runs)
     t_two = _per_run(lambda: beam.batch(thetas, payloads, workers=2), runs)
-    figures.append(
-        _figure(
-            f"nonlinear beam batch, workers=2 vs 1, {many:,} configurations",
-            many / t_two,
-            "conf/s",
-            "workers=1 / workers=2 time",
-            t_one / t_two,
-            ">=",
-            1.7,
-            f"reference arm, k = 8: {t_one:.3g} s in one process, {t_two:.3g} s in two "
-            f"(pool start included; {os.cpu_count()} cores), median of {runs}",
-        )
+    return _figure(
+        f"nonlinear beam batch, workers=2 vs 1, {many:,} configurations",
+        many / t_two,
+        "conf/s",
+        "workers=1 / workers=2 time",
+        t_one / t_two,
+        ">=",
+        1.7,
+        f"reference arm, k = 8: {t_one:.3g} s in one process, {t_two:.3g} s in two "
+        f"(pool start included; {os.cpu_count()} cores), median of {runs}",
     )
-    return figures
 
 
 def newton_floor(
@@ -1716,10 +1740,7 @@ def _identification_figures(repeats: int) -> list[Figure]:
 
     from .arm import FlexibleArm
     from .core import Wrench
-    from .deflection import BeamModel, Material, TubeSection
-    from .identification import Measurements, identify, parameter_names
-    from .identification.parameters import ParameterSet
-    from .identification.sensitivity import Evaluator
+    from .deflection import TubeSection
 
     arm = FlexibleArm.from_urdf(
         example_robot_data.load("ur5").urdf,
@@ -1736,12 +1757,49 @@ def _identification_figures(repeats: int) -> list[Figure]:
     thetas = rng.uniform(-np.pi, np.pi, (count, 6))
     payloads = rng.choice([0.0, 2.0, 5.0], count)
     loads = [Wrench("tool0", rng.normal(0, 100, (count, 3)), rng.normal(0, 10, (count, 3)))]
-    tool, sigma = np.array([0.05, 0.02, 0.1]), 2e-5
-    figures = []
-    for nonlinear in (False, True):
+    calibration = _Calibration(arm, sections, rng, thetas, payloads, loads)
+    return [calibration.figure(nonlinear, repeats) for nonlinear in (False, True)]
+
+
+@dataclass(frozen=True)
+class _Calibration:
+    """The calibration problem of :func:`_identification_figures`, one model at a time.
+
+    Attributes:
+        arm: The ur5, spatial, its upper arm and forearm flexible.
+        sections: Their sections.
+        rng: The random generator of the true values and the noise (shared by the models).
+        thetas: (count, 6) postures [rad].
+        payloads: (count,) payloads [kg].
+        loads: The tool wrenches, one per posture.
+    """
+
+    arm: FlexibleArm
+    sections: dict[str, Any]
+    rng: np.random.Generator
+    thetas: np.ndarray
+    payloads: np.ndarray
+    loads: list[Any]
+
+    def figure(self, nonlinear: bool, repeats: int) -> Figure:
+        """Measure with the linear or nonlinear model at true values, identify, time it."""
+        from .deflection import BeamModel, Material
+        from .identification import Measurements, identify, parameter_names
+        from .identification.parameters import ParameterSet
+        from .identification.sensitivity import Evaluator
+
+        arm, rng, thetas, payloads, loads = (
+            self.arm,
+            self.rng,
+            self.thetas,
+            self.payloads,
+            self.loads,
+        )
+        count = len(thetas)
+        tool, sigma = np.array([0.05, 0.02, 0.1]), 2e-5
         kw: dict[str, Any] = {"segments": IDENTIFY_SEGMENTS} if nonlinear else {}
         model = BeamModel(
-            arm, sections, Material.aluminium(), joint_stiffness=2e4, nonlinear=nonlinear, **kw
+            arm, self.sections, Material.aluminium(), joint_stiffness=2e4, nonlinear=nonlinear, **kw
         )
         arm.set_deflection_model(model)
         names = [n for n in parameter_names(model) if not n.endswith(".EA")]
@@ -1754,9 +1812,7 @@ def _identification_figures(repeats: int) -> list[Figure]:
         meas = Measurements(thetas, tips, payloads, loads, sigma)
         last: list[Any] = []
 
-        def run(
-            meas: Measurements = meas, names: list[str] = names, last: list[Any] = last
-        ) -> None:
+        def run() -> None:
             last[:] = [identify(arm, meas, names)]
 
         t = _per_run(run, min(repeats, 3) if nonlinear else repeats)
@@ -1765,22 +1821,19 @@ def _identification_figures(repeats: int) -> list[Figure]:
             abs(result.parameters[n] / v - 1.0) / (result.std[n] / v) for n, v in zip(names, truth)
         )
         label = f"nonlinear k={IDENTIFY_SEGMENTS}" if nonlinear else "linear"
-        figures.append(
-            _figure(
-                f"identify {len(names)} parameters from {count} measurements, {label}",
-                t,
-                "s",
-                "value",
-                None,
-                "<=",
-                10 if nonlinear else 1,
-                f"ur5, 6 joint springs and EIy, EIz, GJ of 2 links, absolute (registration "
-                f"and tool offset fitted), sigma = 20 um: {result.iterations} Gauss-Newton "
-                f"iterations, chi2/nu = {result.chi2 / result.dof:.3f}, worst error "
-                f"{worst:.2f} std",
-            )
+        return _figure(
+            f"identify {len(names)} parameters from {count} measurements, {label}",
+            t,
+            "s",
+            "value",
+            None,
+            "<=",
+            10 if nonlinear else 1,
+            f"ur5, 6 joint springs and EIy, EIz, GJ of 2 links, absolute (registration "
+            f"and tool offset fitted), sigma = 20 um: {result.iterations} Gauss-Newton "
+            f"iterations, chi2/nu = {result.chi2 / result.dof:.3f}, worst error "
+            f"{worst:.2f} std",
         )
-    return figures
 
 
 # ---------------------------------------------------------------------- output
