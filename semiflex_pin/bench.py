@@ -1002,6 +1002,41 @@ def _nonlinear_workers_figure(beam: BeamModel, size: int, repeats: int) -> Figur
     )
 
 
+def _minimal_newton(
+    model: Any,
+    data: Any,
+    springs: Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.float64]]],
+    q: NDArray[np.float64],
+    z_q: NDArray[np.intp],
+    z_v: NDArray[np.intp],
+    who: str,
+) -> NDArray[np.float64]:
+    """The floors' Newton loop on z from zero: the calls of ``newton``, the same z bits.
+
+    Per iteration z written into ``q`` (modified), Pinocchio's
+    ``computeGeneralizedGravityDerivatives``, the springs' gradient and Hessian, LAPACK's
+    ``dposv`` on z's rows, and :func:`~semiflex_pin.deflection.newton.newton`'s stopping
+    test. ``who`` names the floor in the error of a loop that does not converge (the
+    public call did).
+    """
+    import pinocchio as pin
+    from scipy.linalg.lapack import dposv
+
+    from .deflection.newton import MAX_ITERATIONS, STEP_TOLERANCE
+    from .exceptions import InvalidOptionError
+
+    z = np.zeros(z_v.size)
+    for _ in range(MAX_ITERATIONS):
+        q[z_q] = z
+        dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
+        force, stiffness = springs(z)
+        _, step, _ = dposv(stiffness + dg.take(z_v, 0).take(z_v, 1), force + data.g[z_v])
+        z = z - step
+        if np.abs(step).max() <= STEP_TOLERANCE * np.abs(z).max():
+            return z
+    raise InvalidOptionError(f"{who}: no convergence")
+
+
 def newton_floor(
     beam: BeamModel, theta: NDArray[np.float64], payload: float
 ) -> Callable[[], NDArray[np.float64]]:
@@ -1027,10 +1062,6 @@ def newton_floor(
     Raises:
         InvalidOptionError: Not a nonlinear model of that kind, or the load needs steps.
     """
-    import pinocchio as pin
-    from scipy.linalg.lapack import dposv
-
-    from .deflection.newton import MAX_ITERATIONS, STEP_TOLERANCE
     from .exceptions import InvalidOptionError
 
     solver = beam.segmented
@@ -1046,20 +1077,9 @@ def newton_floor(
         )
     model, data, springs = solver.model, solver.data, solver.springs
     q0, z_q, z_v = solver.configuration(eq.theta), solver.z_q, solver.z_v
-    nz = z_v.size
 
     def run() -> NDArray[np.float64]:
-        q = q0.copy()
-        z = np.zeros(nz)
-        for _ in range(MAX_ITERATIONS):
-            q[z_q] = z
-            dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
-            force, stiffness = springs(z)
-            _, step, info = dposv(stiffness + dg.take(z_v, 0).take(z_v, 1), force + data.g[z_v])
-            z = z - step
-            if np.abs(step).max() <= STEP_TOLERANCE * np.abs(z).max():
-                return z
-        raise InvalidOptionError("newton_floor: no convergence")  # the public call converged
+        return _minimal_newton(model, data, springs, q0.copy(), z_q, z_v, "newton_floor")
 
     return run
 
@@ -1177,9 +1197,8 @@ def modes_floor(
         InvalidOptionError: Not a model of that kind, or the load needs steps.
     """
     import pinocchio as pin
-    from scipy.linalg.lapack import dposv, dsygvx
+    from scipy.linalg.lapack import dsygvx
 
-    from .deflection.newton import MAX_ITERATIONS, STEP_TOLERANCE
     from .dynamics import dynamics_of
     from .exceptions import InvalidOptionError
 
@@ -1208,17 +1227,7 @@ def modes_floor(
 
     def run() -> NDArray[np.float64]:
         q = q0.copy()
-        z = np.zeros(z_v.size)
-        for _ in range(MAX_ITERATIONS):
-            q[z_q] = z
-            dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
-            force, stiffness = springs(z)
-            _, step, info = dposv(stiffness + dg.take(z_v, 0).take(z_v, 1), force + data.g[z_v])
-            z = z - step
-            if np.abs(step).max() <= STEP_TOLERANCE * np.abs(z).max():
-                break
-        else:
-            raise InvalidOptionError("modes_floor: no convergence")  # the public call converged
+        z = _minimal_newton(model, data, springs, q, z_q, z_v, "modes_floor")
         q[z_q] = z
         pin.computeJointJacobians(model, data, q)
         J = np.array([pin.getFrameJacobian(model, data, f, local) for f in ids]).take(rows, axis=2)
