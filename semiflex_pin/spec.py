@@ -44,7 +44,7 @@ import numpy as np
 
 from .core import Payload, Wrench
 from .deflection import BeamModel, Material, Section, TubeSection
-from .deflection.nonlinear import check_segments
+from .deflection.lumping import check_segments
 from .deflection.sections import SECTION_FORMS
 from .exceptions import (
     InvalidOptionError,

@@ -24,7 +24,8 @@ from vibration_cases import (
 )
 
 import semiflex_pin as sf
-from semiflex_pin.deflection.nonlinear import SegmentedBeams, moment_weights
+from semiflex_pin.deflection.lumping import moment_weights
+from semiflex_pin.deflection.nonlinear import SegmentedBeams
 from semiflex_pin.dynamics import (
     SegmentedDynamics,
     dynamics_of,

@@ -40,10 +40,7 @@ from .attached import LinkAttachments, check_merged_inertias, frame_links, link_
 from .base import DeflectionModel
 from .compliance import beam_compliance, beam_frame, beam_moment_compliance, point_compliance
 from .linear_range import (
-    AXIAL_AMPLIFICATION,
-    BEAM_RANGE_ADVICE,
     BEAM_RANGE_LIMIT,
-    SHORTENING,
     range_error,
     range_map,
 )
@@ -51,8 +48,6 @@ from .sections import Material, Section
 from .statics import PLAIN, BeamPoint, Signature, Statics, StaticsFunction, moving_joints
 from .validity import LinearValidity, fallback
 from .weight import (
-    WEIGHT_PLACEMENTS,
-    WEIGHT_ROUNDING,
     LinkWeight,
     check_weight_placement,
     link_weight,
@@ -63,22 +58,7 @@ if TYPE_CHECKING:
 
     from ..core import ArmModel
 
-__all__ = [  # the beam model, and the names it was the home of (importable from here)
-    "AXIAL_AMPLIFICATION",
-    "BATCH_CHUNK",
-    "BEAM_RANGE_ADVICE",
-    "BEAM_RANGE_LIMIT",
-    "SHORTENING",
-    "WEIGHT_PLACEMENTS",
-    "WEIGHT_ROUNDING",
-    "BeamModel",
-    "LinkWeight",
-    "beam_compliance",
-    "beam_frame",
-    "beam_moment_compliance",
-    "check_weight_placement",
-    "link_weight",
-]
+__all__ = ["BATCH_CHUNK", "BeamModel"]
 
 
 #: Configurations evaluated at once inside :meth:`BeamModel.batch`: bounds the memory and
@@ -256,7 +236,8 @@ class BeamModel(DeflectionModel):
                 of its plane with ``nonlinear=True``.
         """
         from ..core import ArmModel
-        from .nonlinear import SegmentedBeams, check_segments
+        from .lumping import check_segments
+        from .nonlinear import SegmentedBeams
 
         if not isinstance(nonlinear, (bool, np.bool_)):
             raise InvalidOptionError(f"nonlinear must be True or False, got {nonlinear!r}")
@@ -725,7 +706,7 @@ class BeamModel(DeflectionModel):
         run on numpy arrays, in chunks of :data:`BATCH_CHUNK` configurations: equal to
         :meth:`__call__` to rounding. With ``nonlinear=True`` one equilibrium per
         configuration, in ``workers`` processes if asked
-        (:func:`semiflex_pin.deflection.nonlinear.run_parallel`; equal to ``workers=1`` bit
+        (:func:`semiflex_pin.deflection.workers.run_parallel`; equal to ``workers=1`` bit
         for bit).
 
         Args:

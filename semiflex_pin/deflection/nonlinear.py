@@ -43,11 +43,8 @@ from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import Workers, as_array, check_workers, is_plain
 from .compliance import beam_compliance
 from .link_ends import LinkEnds
-from .lumping import BLOCK_AT, check_segments, lumps_inertia, moment_weights, segment_lumps
+from .lumping import BLOCK_AT, check_segments, lumps_inertia, segment_lumps
 from .newton import (
-    MAX_ITERATIONS,
-    MIN_LOAD_STEP,
-    STEP_TOLERANCE,
     StaticProblem,
     solve_equilibrium,
 )
@@ -65,32 +62,13 @@ from .springs import BlockSprings
 from .workers import (
     run_on_executor,
     run_parallel,
-    shutdown_workers,
-    worker_environment,
-    worker_pool,
 )
 
 if TYPE_CHECKING:
     from .beam import BeamModel
 
 
-__all__ = [
-    "BLOCK_AT",
-    "MAX_ITERATIONS",
-    "MIN_LOAD_STEP",
-    "STEP_TOLERANCE",
-    "Equilibrium",
-    "SegmentLoad",
-    "SegmentedBeams",
-    "check_segments",
-    "check_workers",
-    "joint_forces",
-    "moment_weights",
-    "run_parallel",
-    "shutdown_workers",
-    "worker_pool",
-    "worker_environment",
-]
+__all__ = ["Equilibrium", "SegmentLoad", "SegmentedBeams", "joint_forces"]
 
 
 @dataclass(frozen=True)

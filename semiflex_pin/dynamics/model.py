@@ -24,13 +24,8 @@ from numpy.typing import ArrayLike
 from ..core import ArmModel, Payload, Wrench
 from ..core.engine import Engine
 from ..deflection.beam import BeamModel
-from ..deflection.nonlinear import (
-    Equilibrium,
-    SegmentedBeams,
-    SegmentLoad,
-    check_segments,
-    joint_forces,
-)
+from ..deflection.lumping import check_segments
+from ..deflection.nonlinear import Equilibrium, SegmentedBeams, SegmentLoad, joint_forces
 from ..exceptions import DynamicsWarning, InvalidOptionError, ParameterError, SingularityError
 from ..threads import new_lock
 from ..validation import outside_stacklevel

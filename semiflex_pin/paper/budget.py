@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..deflection import BeamModel
-from ..deflection.nonlinear import check_segments
+from ..deflection.lumping import check_segments
 from ..exceptions import ConvergenceError, ParameterError
 from ..kinematics import forward_kinematics_batch
 from .experiment import arm_for_rig

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core import ArmModel, DeflectionProvider
-from ..deflection.nonlinear import check_segments
+from ..deflection.lumping import check_segments
 from ..exceptions import BeamRangeWarning, InvalidOptionError, OutputError, ParameterError
 from ..files import atomic_output_dir, atomic_write_text, check_output_dir
 from ..validation import Workers, check_payloads, check_workers
