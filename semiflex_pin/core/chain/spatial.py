@@ -234,17 +234,19 @@ def lower_spatial(
     blocks: list[Block] = []
     fresh = True  # R is still R0: known, entry by entry
     for op in ops:
-        if isinstance(op, _AxisTurn) and fresh:
-            blocks += _first_turn(op, R0)
-        elif isinstance(op, _AxisTurn):
-            blocks += _turn(op)
-        elif isinstance(op, _UnitTurn):
-            blocks += _unit_turn(op)
-        elif isinstance(op, _FixedRotation):
-            blocks += _fixed(op)
-        elif isinstance(op, Shift3):
-            blocks += _shift(op)
-        else:
-            blocks += _linear(op)
+        blocks += _lower_op(op, R0, fresh)
         fresh = fresh and isinstance(op, Shift3)
     return start, blocks
+
+
+def _lower_op(op: SpatialOp, R0: NDArray[np.float64], fresh: bool) -> list[Block]:
+    """The blocks of one op; ``fresh`` when R is still R0 (a first turn reads its entries)."""
+    if isinstance(op, _AxisTurn):
+        return _first_turn(op, R0) if fresh else _turn(op)
+    if isinstance(op, _UnitTurn):
+        return _unit_turn(op)
+    if isinstance(op, _FixedRotation):
+        return _fixed(op)
+    if isinstance(op, Shift3):
+        return _shift(op)
+    return _linear(op)
