@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -337,76 +337,90 @@ def chunk_source(
     Returns:
         The source, and how many buffers of ``V`` and of ``S`` it uses.
     """
-    owner: dict[str, str] = {}  # name -> its buffer
-    busy: set[str] = set()  # buffers of temporaries and of a block's new values
-    counts = {"V": 0, "S": 0}
-    lines = [f"def {name}(col, V, S):"]
-    body: list[str] = []
+    writer = _ChunkWriter({key: f"K{i}" for i, key in enumerate(start)})  # until first set
+    for block in blocks:
+        writer.block(block)
+    source = writer.source(name, _inputs(blocks), outputs)
+    return source, writer.counts["V"], writer.counts["S"]
 
-    def take(kind: str) -> str:
-        live = set(owner.values()) | busy
+
+@dataclass(slots=True)
+class _ChunkWriter:
+    """The body of a :func:`chunk_source` function so far, and which buffer holds what."""
+
+    owner: dict[str, str]  # name -> its buffer
+    busy: set[str] = field(default_factory=set)  # temporaries and a block's new values
+    counts: dict[str, int] = field(default_factory=lambda: {"V": 0, "S": 0})
+    body: list[str] = field(default_factory=list)
+
+    def take(self, kind: str) -> str:
+        """A free buffer of ``kind`` (``V`` or ``S``), marked busy."""
+        live = set(self.owner.values()) | self.busy
         i = 0
         while f"{kind}{i}" in live:
             i += 1
-        counts[kind] = max(counts[kind], i + 1)
+        self.counts[kind] = max(self.counts[kind], i + 1)
         buf = f"{kind}{i}"
-        busy.add(buf)
+        self.busy.add(buf)
         return buf
 
-    def operand(e: Expr) -> tuple[str, str | None]:
+    def operand(self, e: Expr) -> tuple[str, str | None]:
         """The source of an operand, and the temporary buffer it holds (to free after use)."""
         if isinstance(e, str):
-            return owner[e], None
+            return self.owner[e], None
         if isinstance(e, In):
             return f"q{e.src}", None
         if isinstance(e, float):
             return _literal(e), None
-        buf = evaluate(e, None)
+        buf = self.evaluate(e, None)
         return buf, buf
 
-    def evaluate(e: tuple[Any, ...], out: str | None) -> str:
-        args = [operand(a) for a in e[1:]]
+    def evaluate(self, e: tuple[Any, ...], out: str | None) -> str:
+        """The ufunc call of node ``e`` into ``out`` (a new buffer if None); its buffer."""
+        args = [self.operand(a) for a in e[1:]]
         for _, temp in args:
             if temp is not None:
-                busy.discard(temp)  # its value is read by this call: the output may reuse it
-        dest = out or take("V" if _is_vector(e) else "S")
+                self.busy.discard(temp)  # its value is read by this call: the output may reuse it
+        dest = out or self.take("V" if _is_vector(e) else "S")
         ufunc = _BINARY.get(e[0]) or _UNARY[e[0]]
-        body.append(f"    _np.{ufunc}({', '.join(a for a, _ in args)}, out={dest})")
+        self.body.append(f"    _np.{ufunc}({', '.join(a for a, _ in args)}, out={dest})")
         return dest
 
-    def components(e: tuple[Any, ...]) -> str:
+    def components(self, e: tuple[Any, ...]) -> str:
         """A ``vec`` node: each component written into its row of a new vector buffer."""
-        dest = take("V")
+        dest = self.take("V")
         for i, part in enumerate(e[1:]):
             if isinstance(part, tuple):
-                evaluate(part, f"{dest}[{i}]")
+                self.evaluate(part, f"{dest}[{i}]")
             else:
-                body.append(f"    _np.copyto({dest}[{i}], {operand(part)[0]})")
+                self.body.append(f"    _np.copyto({dest}[{i}], {self.operand(part)[0]})")
         return dest
 
-    for i, key in enumerate(start):  # read from the namespace until first set
-        owner[key] = f"K{i}"
-    for block in blocks:
+    def block(self, block: Block) -> None:
+        """The lines of one block: its values computed, then its targets rebound to them."""
         new: dict[str, str] = {}
         for target, e in zip(block.targets, block.exprs):
             kind = "V" if target in VECTORS else "S"
             if isinstance(e, tuple) and e[0] == "vec":
-                new[target] = components(e)
+                new[target] = self.components(e)
             elif isinstance(e, tuple):
-                new[target] = evaluate(e, take(kind))
+                new[target] = self.evaluate(e, self.take(kind))
             else:  # a name, an input or a constant: read where it is (never written)
-                new[target] = operand(e)[0]
-        owner.update(new)
-        busy.clear()
-    reads = [f"    q{src} = col({src})" for src in _inputs(blocks)]
-    unpack = []
-    for kind in ("V", "S"):
-        if counts[kind]:
-            names = ", ".join(f"{kind}{i}" for i in range(counts[kind]))
-            unpack.append(f"    {names}, *_ = {kind}")  # the work may hold more
-    lines += unpack + reads + body
-    lines.append(f"    return ({', '.join(owner[o] for o in outputs)},)")
-    return "\n".join(lines) + "\n", counts["V"], counts["S"]
+                new[target] = self.operand(e)[0]
+        self.owner.update(new)
+        self.busy.clear()
+
+    def source(self, name: str, inputs: Iterable[int], outputs: Sequence[str]) -> str:
+        """The whole function: buffers unpacked, input columns read, the body, the return."""
+        lines = [f"def {name}(col, V, S):"]
+        for kind in ("V", "S"):
+            if self.counts[kind]:
+                names = ", ".join(f"{kind}{i}" for i in range(self.counts[kind]))
+                lines.append(f"    {names}, *_ = {kind}")  # the work may hold more
+        lines += [f"    q{src} = col({src})" for src in inputs]
+        lines += self.body
+        lines.append(f"    return ({', '.join(self.owner[o] for o in outputs)},)")
+        return "\n".join(lines) + "\n"
 
 
 def chunk_constants(
