@@ -566,26 +566,56 @@ def bench_ur5(nonlinear: bool = False, segments: int = UR5_SEGMENTS) -> Flexible
 
 def _ur5_figures(repeats: int) -> list[Figure]:
     """ur5: linearised FK against exact, and compensated IK against bare Pinocchio FK."""
-    import pinocchio as pin
-
-    from .core import find_frame
-
     arm = bench_ur5()
     rng = np.random.default_rng(5)
     theta = rng.uniform(-1.0, 1.0, 6)
     payload = 1.0
     eps = arm.deflection(theta, payload)
+    t_bare = _bare_ur5_fk(theta, arm.tip_frame, repeats)
+    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
+    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    bare_note = (
+        f"bare Pinocchio FK of the plain ur5 (FK + tool0 + .homogeneous): {t_bare * 1e6:.2f} us"
+    )
+    fk = _figure(
+        "ur5: single linearised FK call",
+        t_lin * 1e6,
+        "us",
+        "linearised / exact",
+        t_lin / t_exact,
+        "<=",
+        2,
+        f"exact {t_exact * 1e6:.2f} us = {t_exact / t_bare:.2f} x bare; {bare_note}",
+    )
+    targets = [arm.tip_position(t, payload) for t in rng.uniform(-1.0, 1.0, (10, 6))]
+    return [fk, *_ur5_ik_figures(arm, targets, payload, t_bare, bare_note, repeats)]
+
+
+def _bare_ur5_fk(theta: NDArray[np.float64], tip_frame: str, repeats: int) -> float:
+    """The time of one bare Pinocchio FK of the plain ur5 to ``tip_frame`` [s]."""
+    import pinocchio as pin
+
+    from .core import find_frame
+
     model = pin.buildModelFromUrdf(ur5_urdf())
-    data, fid = model.createData(), find_frame(model, arm.tip_frame)
+    data, fid = model.createData(), find_frame(model, tip_frame)
 
     def bare() -> NDArray[np.float64]:
         pin.forwardKinematics(model, data, theta)
         return pin.updateFramePlacement(model, data, fid).homogeneous
 
-    t_bare = _per_call(bare, repeats)
-    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
-    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
-    targets = [arm.tip_position(t, payload) for t in rng.uniform(-1.0, 1.0, (10, 6))]
+    return _per_call(bare, repeats)
+
+
+def _ur5_ik_figures(
+    arm: FlexibleArm,
+    targets: list[NDArray[np.float64]],
+    payload: float,
+    t_bare: float,
+    bare_note: str,
+    repeats: int,
+) -> list[Figure]:
+    """ur5: compensated IK of the linear beams and of the nonlinear ones, per target."""
 
     def solve(on: FlexibleArm) -> Callable[[], None]:
         def run() -> None:
@@ -608,20 +638,7 @@ def _ur5_figures(repeats: int) -> list[Figure]:
     t_ik = _per_call(solve(arm), repeats) / len(targets)
     nonlinear = bench_ur5(nonlinear=True)
     t_nl = _per_call(solve(nonlinear), min(repeats, 3)) / len(targets)
-    bare_note = (
-        f"bare Pinocchio FK of the plain ur5 (FK + tool0 + .homogeneous): {t_bare * 1e6:.2f} us"
-    )
     return [
-        _figure(
-            "ur5: single linearised FK call",
-            t_lin * 1e6,
-            "us",
-            "linearised / exact",
-            t_lin / t_exact,
-            "<=",
-            2,
-            f"exact {t_exact * 1e6:.2f} us = {t_exact / t_bare:.2f} x bare; {bare_note}",
-        ),
         _figure(
             "ur5: compensated IK, 1e-10 m",
             t_ik * 1e6,
