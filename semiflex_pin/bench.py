@@ -1439,6 +1439,29 @@ def _exudyn_rig_modes(elements: int, payload: float) -> NDArray[np.float64]:
     node, the base clamped; ``SolveStatic``, then ``ComputeODE2Eigenvalues`` about it.
     """
     import exudyn as exu  # optional: pip install exudyn
+
+    mbs = exu.SystemContainer().AddSystem()
+    _exudyn_rig(mbs, elements, payload)
+    mbs.Assemble()
+    settings = exu.SimulationSettings()
+    settings.linearSolver.solverType = exu.LinearSolverType.EigenDense
+    settings.staticSolver.newton.relativeTolerance = 1e-5  # its residual's floor: 1e-8
+    settings.staticSolver.verboseMode = 0
+    settings.solutionSettings.writeSolutionToFile = False  # no solution/ folder here
+    mbs.SolveStatic(settings)
+    state = mbs.systemData.GetODE2Coordinates()
+    mbs.systemData.SetODE2Coordinates(state, exu.ConfigurationType.Initial)
+    found, _ = mbs.ComputeODE2Eigenvalues(
+        settings,
+        constrainedCoordinates=[0, 1, 2],
+        convert2Frequencies=True,
+        ignoreAlgebraicEquations=True,
+    )
+    return np.array(found[:3], dtype=float)
+
+
+def _exudyn_rig(mbs: Any, elements: int, payload: float) -> None:
+    """The rig in the EXUDYN system ``mbs``: the beams, the payload, the weight, the clamp."""
     from exudyn.itemInterface import (
         CoordinateConstraint,
         LoadMassProportional,
@@ -1454,7 +1477,6 @@ def _exudyn_rig_modes(elements: int, payload: float) -> NDArray[np.float64]:
     E, rho, A, nu = rig.youngs_modulus, rig.density, rig.area, rig.poissons_ratio
     Iz = rig.width * rig.height**3 / 12
     shear = rig.section().shear_factor(nu) * E / (2 * (1 + nu)) * A
-    mbs = exu.SystemContainer().AddSystem()
     x = np.zeros(2)
     nodes = [mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[0.0, 0.0, 0.0]))]
     bodies = []
@@ -1484,22 +1506,6 @@ def _exudyn_rig_modes(elements: int, payload: float) -> NDArray[np.float64]:
     for c in range(3):
         marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=c))
         mbs.AddObject(CoordinateConstraint(markerNumbers=[fixed, marker]))
-    mbs.Assemble()
-    settings = exu.SimulationSettings()
-    settings.linearSolver.solverType = exu.LinearSolverType.EigenDense
-    settings.staticSolver.newton.relativeTolerance = 1e-5  # its residual's floor: 1e-8
-    settings.staticSolver.verboseMode = 0
-    settings.solutionSettings.writeSolutionToFile = False  # no solution/ folder here
-    mbs.SolveStatic(settings)
-    state = mbs.systemData.GetODE2Coordinates()
-    mbs.systemData.SetODE2Coordinates(state, exu.ConfigurationType.Initial)
-    found, _ = mbs.ComputeODE2Eigenvalues(
-        settings,
-        constrainedCoordinates=[0, 1, 2],
-        convert2Frequencies=True,
-        ignoreAlgebraicEquations=True,
-    )
-    return np.array(found[:3], dtype=float)
 
 
 def _converged(
