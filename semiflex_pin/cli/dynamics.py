@@ -317,29 +317,11 @@ def modes_options(p: argparse.ArgumentParser) -> None:
 # ---------------------------------------------------------------------- simulate
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate the vibrating arm: joints held or a quintic move; tip trace figure and CSV."""
-    from ..dynamics import quintic
-    from ..validation import positive
-
     html = html_path(args.html)
     check_output_dir(args.out, SIMULATE_FILES)  # before the simulation, not after it
     a = CommandArm(args)
     arm = a.arm
-    theta_deg = a.theta_deg(args.theta)
-    theta0 = arm.check_theta(np.radians(theta_deg))
-    if args.to is None:
-        if args.move_time is not None:
-            raise InvalidOptionError("--move-time needs --to THETA (the end of the move)")
-        theta: Any = theta0
-        what = f"held at theta = {_degrees(theta_deg)} deg"
-    else:
-        end = arm.check_theta(np.radians(args.to))
-        if args.move_time is None:
-            raise InvalidOptionError("--to needs --move-time T [s] (the duration of the move)")
-        move_time = positive(args.move_time, "move_time", "s")
-        theta = quintic(theta0, end, move_time)
-        what = (
-            f"quintic move from {_degrees(theta_deg)} to {_degrees(args.to)} deg in {move_time:g} s"
-        )
+    theta, what = _simulated_motion(args, a)
     sim = arm.simulate(
         theta,
         args.duration,
@@ -354,6 +336,46 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     heads = ["time_s", *(f"theta{j + 1}_rad" for j in range(n)), "tip_x_m", "tip_y_m", "tip_z_m"]
     table = np.column_stack([sim.time, sim.theta, sim.tip])
     csv = csv_text(heads, table)
+    _print_simulation(args, a, sim, what)
+    csv_name, figure_name = SIMULATE_FILES
+    files: dict[str, Callable[[Path], object]] = {
+        csv_name: lambda p: p.write_text(csv),
+        figure_name: lambda p: _simulation_figure(arm, sim, what, a.mass).savefig(p, dpi=110),
+    }
+    written = _write(args.out, files)
+    if html is not None:
+        written.append(_save_page(arm.show_simulation(sim, exaggerate=args.exaggerate), html))
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _simulated_motion(args: argparse.Namespace, a: CommandArm) -> tuple[Any, str]:
+    """The joints of ``simulate``: held at --theta, or a quintic move --to in --move-time.
+
+    Returns:
+        The joint angles [rad] (an array, or a function of time [s]) and their description.
+    """
+    from ..dynamics import quintic
+    from ..validation import positive
+
+    arm = a.arm
+    theta_deg = a.theta_deg(args.theta)
+    theta0 = arm.check_theta(np.radians(theta_deg))
+    if args.to is None:
+        if args.move_time is not None:
+            raise InvalidOptionError("--move-time needs --to THETA (the end of the move)")
+        return theta0, f"held at theta = {_degrees(theta_deg)} deg"
+    end = arm.check_theta(np.radians(args.to))
+    if args.move_time is None:
+        raise InvalidOptionError("--to needs --move-time T [s] (the duration of the move)")
+    move_time = positive(args.move_time, "move_time", "s")
+    what = f"quintic move from {_degrees(theta_deg)} to {_degrees(args.to)} deg in {move_time:g} s"
+    return quintic(theta0, end, move_time), what
+
+
+def _print_simulation(args: argparse.Namespace, a: CommandArm, sim: Any, what: str) -> None:
+    """The summary of ``simulate``: the arm, the run, and where the tip went."""
     print(a.header())
     if (line := a.beams()) is not None:
         print(line)
@@ -374,17 +396,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "tip range [m]: "
         + ", ".join(f"{c} [{lo[i]:.6f}, {hi[i]:.6f}]" for i, c in enumerate("xyz"))
     )
-    csv_name, figure_name = SIMULATE_FILES
-    files: dict[str, Callable[[Path], object]] = {
-        csv_name: lambda p: p.write_text(csv),
-        figure_name: lambda p: _simulation_figure(arm, sim, what, a.mass).savefig(p, dpi=110),
-    }
-    written = _write(args.out, files)
-    if html is not None:
-        written.append(_save_page(arm.show_simulation(sim, exaggerate=args.exaggerate), html))
-    for path in written:
-        print(f"wrote {path}")
-    return 0
 
 
 def _point(p: np.ndarray) -> str:
