@@ -141,16 +141,7 @@ def read_readings(path: str | os.PathLike) -> Readings:
     if not body:
         raise MeasurementError(f"{name}: no header line")
     header = [h.strip() for h in next(csv.reader([body[0][1]]))]
-    thetas = sorted((int(m.group(1)), h) for h in header if (m := _THETA.match(h)))
-    if not thetas:
-        raise MeasurementError(f"{name}: missing column 'theta1_deg'")
-    for expected, (index, _) in enumerate(thetas, start=1):
-        if index != expected:
-            raise MeasurementError(f"{name}: missing column 'theta{expected}_deg'")
-    theta_cols = [h for _, h in thetas]
-    for col in READING_COLUMNS:
-        if col not in header:
-            raise MeasurementError(f"{name}: missing column {col!r}")
+    theta_cols = _theta_columns(name, header)
     rows = list(csv.reader([ln for _, ln in body[1:]]))
     if not rows:
         raise MeasurementError(f"{name}: no data rows")
@@ -167,20 +158,9 @@ def read_readings(path: str | os.PathLike) -> Readings:
                 f"the header has {len(header)}"
             )
         for c, col in enumerate(numeric):
-            raw = row[pos[col]].strip()
-            try:
-                v = float(raw)
-            except ValueError:
-                raise MeasurementError(
-                    f"{name}: data row {r + 1} (line {line}), column {col!r}: "
-                    f"{raw!r} is not a number"
-                ) from None
-            if not math.isfinite(v):
-                raise MeasurementError(
-                    f"{name}: data row {r + 1} (line {line}), column {col!r}: "
-                    f"{raw} is not a finite number"
-                )
-            values[r, c] = v
+            values[r, c] = _number(
+                row[pos[col]].strip(), f"{name}: data row {r + 1} (line {line}), column {col!r}"
+            )
         links.append(row[pos["link"]].strip())
         if "source" in pos:
             sources.add(row[pos["source"]].strip())
@@ -195,6 +175,39 @@ def read_readings(path: str | os.PathLike) -> Readings:
         source=source,
         name=name,
     )
+
+
+def _theta_columns(name: str, header: list[str]) -> list[str]:
+    """The joint-angle columns ``theta1_deg``, ``theta2_deg``, … of the header, checked.
+
+    Raises:
+        MeasurementError: A joint-angle column or a column of :data:`READING_COLUMNS` missing.
+    """
+    thetas = sorted((int(m.group(1)), h) for h in header if (m := _THETA.match(h)))
+    if not thetas:
+        raise MeasurementError(f"{name}: missing column 'theta1_deg'")
+    for expected, (index, _) in enumerate(thetas, start=1):
+        if index != expected:
+            raise MeasurementError(f"{name}: missing column 'theta{expected}_deg'")
+    for col in READING_COLUMNS:
+        if col not in header:
+            raise MeasurementError(f"{name}: missing column {col!r}")
+    return [h for _, h in thetas]
+
+
+def _number(raw: str, where: str) -> float:
+    """The finite number of field ``raw``; ``where`` names its file, row and column.
+
+    Raises:
+        MeasurementError: Not a number, or not finite.
+    """
+    try:
+        v = float(raw)
+    except ValueError:
+        raise MeasurementError(f"{where}: {raw!r} is not a number") from None
+    if not math.isfinite(v):
+        raise MeasurementError(f"{where}: {raw} is not a finite number")
+    return v
 
 
 def readings_csv_text(
