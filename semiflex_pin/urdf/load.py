@@ -256,7 +256,17 @@ def read_robot(source: str | os.PathLike | yourdfpy.URDF) -> Robot:
         raise ModelLoadError(
             f"malformed URDF {where}: root element is <{root.tag}>, expected <robot>"
         )
-    links: dict[str, None] = {}  # names in file order
+    links = _read_links(root, where)
+    joints = _read_joints(root, links, where)
+    robot = Robot(etree.ElementTree(root), path, where, list(links), joints)
+    _check_tree(robot)
+    _check_mimic(robot)
+    return robot
+
+
+def _read_links(root: etree._Element, where: str) -> dict[str, None]:
+    """The link names in file order, each link's origins and inertial checked."""
+    links: dict[str, None] = {}
     for k, link in enumerate(root.findall("link")):
         name = link.get("name")
         if not name:
@@ -268,6 +278,11 @@ def read_robot(source: str | os.PathLike | yourdfpy.URDF) -> Robot:
         _check_inertial(link, name, where)
     if not links:
         raise ModelLoadError(f"malformed URDF {where}: it has no <link>")
+    return links
+
+
+def _read_joints(root: etree._Element, links: dict[str, None], where: str) -> list[Joint]:
+    """The joints in file order: names, types, ends, limits and mimic attributes checked."""
     joints: list[Joint] = []
     names: set[str] = set()
     for k, el in enumerate(root.findall("joint")):
@@ -280,36 +295,39 @@ def read_robot(source: str | os.PathLike | yourdfpy.URDF) -> Robot:
         jtype = el.get("type")
         if not jtype:
             raise ModelLoadError(f"malformed URDF {where}: joint {name!r} has no type")
-        ends = {}
-        for role in ("parent", "child"):
-            end = el.find(role)
-            link = None if end is None else end.get("link")
-            if not link:
-                raise ModelLoadError(
-                    f'malformed URDF {where}: joint {name!r} has no <{role} link="..."/>'
-                )
-            if link not in links:
-                raise ModelLoadError(
-                    f"malformed URDF {where}: joint {name!r} names {role} link {link!r}, "
-                    "which does not exist"
-                )
-            ends[role] = link
+        parent, child = (_joint_end(el, role, name, links, where) for role in ("parent", "child"))
         _check_joint(el, name, jtype, where)
-        mimic_el = el.find("mimic")
-        mimic = None
-        if mimic_el is not None and jtype != "fixed":
-            mimic = mimic_el.get("joint") or ""
-            for attr, default in (("multiplier", "1"), ("offset", "0")):
-                if numbers(mimic_el.get(attr), 1, default) is None:
-                    raise ModelLoadError(
-                        f"malformed URDF {where}: joint {name!r} has <mimic {attr}="
-                        f'"{mimic_el.get(attr)}">: expected a finite number'
-                    )
-        joints.append(Joint(name, jtype, ends["parent"], ends["child"], mimic, el))
-    robot = Robot(etree.ElementTree(root), path, where, list(links), joints)
-    _check_tree(robot)
-    _check_mimic(robot)
-    return robot
+        mimic = _mimicked(el, name, where) if jtype != "fixed" else None
+        joints.append(Joint(name, jtype, parent, child, mimic, el))
+    return joints
+
+
+def _joint_end(el: etree._Element, role: str, name: str, links: dict[str, None], where: str) -> str:
+    """The ``parent`` or ``child`` link of joint ``name``, which must exist."""
+    end = el.find(role)
+    link = None if end is None else end.get("link")
+    if not link:
+        raise ModelLoadError(f'malformed URDF {where}: joint {name!r} has no <{role} link="..."/>')
+    if link not in links:
+        raise ModelLoadError(
+            f"malformed URDF {where}: joint {name!r} names {role} link {link!r}, "
+            "which does not exist"
+        )
+    return str(link)
+
+
+def _mimicked(el: etree._Element, name: str, where: str) -> str | None:
+    """The joint a moving joint mimics ("" when unnamed), None without <mimic>."""
+    mimic_el = el.find("mimic")
+    if mimic_el is None:
+        return None
+    for attr, default in (("multiplier", "1"), ("offset", "0")):
+        if numbers(mimic_el.get(attr), 1, default) is None:
+            raise ModelLoadError(
+                f"malformed URDF {where}: joint {name!r} has <mimic {attr}="
+                f'"{mimic_el.get(attr)}">: expected a finite number'
+            )
+    return mimic_el.get("joint") or ""
 
 
 def _check_tree(robot: Robot) -> None:
