@@ -314,13 +314,7 @@ def two_r_ik(
     """
     assert geo.two_r is not None
     if not geo.floats:
-        A, B, s2 = geo.two_r
-        (ax, ay), (bx, by) = A.tolist(), B.tolist()
-        geo.floats = (
-            ax, ay, math.hypot(ax, ay), math.hypot(bx, by), math.atan2(ay, ax),
-            math.atan2(by, bx), s2, geo.origin.tolist(), geo.normal.tolist(),
-            geo.basis.tolist(), geo.height, geo.lower.tolist(), geo.upper.tolist(),
-        )  # fmt: skip
+        geo.floats = _two_r_floats(geo)
     ax, ay, a, b, alpha, beta, s2, origin, nrm, (e1, e2), height, lo, hi = geo.floats
     px, py, pz = target.position.tolist()
     r0, r1, r2 = px - origin[0], py - origin[1], pz - origin[2]
@@ -331,17 +325,7 @@ def two_r_ik(
     rmin, rmax = abs(a - b), a + b
     tol = 1e-12 * max(rmax, 1.0)
     if abs(off) > 1e-9 or d > rmax + tol or d < rmin - tol:
-        closest = closest_planar(geo, target.position)
-        where = []
-        if abs(off) > 1e-9:
-            where.append(f"{off:.6g} m off the arm's plane (normal {fmt(geo.normal)} in O0)")
-        if d > rmax + tol or d < rmin - tol:
-            where.append(f"{d:.6g} m from joint 1's axis, reach [{rmin:.6g}, {rmax:.6g}] m")
-        raise UnreachableTargetError(
-            f"target {fmt(target.position)} m is out of reach: {' and '.join(where)}; the "
-            f"closest reachable point is {fmt(closest)} m",
-            closest=closest,
-        )
+        raise _out_of_reach(geo, target, off, d, (rmin, rmax), tol)
     c = (d * d - a * a - b * b) / (2.0 * a * b) if a * b > 0 else 1.0
     c = min(max(c, -1.0), 1.0)
     if theta0 is None:
@@ -369,14 +353,50 @@ def two_r_ik(
         _, c1, c2 = min(clipped)
         return np.array([c1, c2]), "analytic rigid IK clipped to the joint limits"
     _, w1, w2 = max(candidates) if other else min(candidates)  # at most two
+    singular = acos_c == 0.0 or abs(c) >= 1.0 - 1e-12
+    return np.array([w1, w2]), _branch_note(singular, len(candidates), other, theta0 is not None)
+
+
+def _two_r_floats(geo: Geometry) -> tuple:
+    """The 2R geometry as Python floats and lists, for :func:`two_r_ik` to cache."""
+    assert geo.two_r is not None
+    A, B, s2 = geo.two_r
+    (ax, ay), (bx, by) = A.tolist(), B.tolist()
+    return (
+        ax, ay, math.hypot(ax, ay), math.hypot(bx, by), math.atan2(ay, ax),
+        math.atan2(by, bx), s2, geo.origin.tolist(), geo.normal.tolist(),
+        geo.basis.tolist(), geo.height, geo.lower.tolist(), geo.upper.tolist(),
+    )  # fmt: skip
+
+
+def _out_of_reach(
+    geo: Geometry, target: Target, off: float, d: float, reach: tuple[float, float], tol: float
+) -> UnreachableTargetError:
+    """The error of a 2R target off the arm's plane [m] or at distance d outside reach [m]."""
+    rmin, rmax = reach
+    closest = closest_planar(geo, target.position)
+    where = []
+    if abs(off) > 1e-9:
+        where.append(f"{off:.6g} m off the arm's plane (normal {fmt(geo.normal)} in O0)")
+    if d > rmax + tol or d < rmin - tol:
+        where.append(f"{d:.6g} m from joint 1's axis, reach [{rmin:.6g}, {rmax:.6g}] m")
+    return UnreachableTargetError(
+        f"target {fmt(target.position)} m is out of reach: {' and '.join(where)}; the "
+        f"closest reachable point is {fmt(closest)} m",
+        closest=closest,
+    )
+
+
+def _branch_note(singular: bool, branches: int, other: bool, from_theta0: bool) -> str:
+    """The note of an analytic 2R solution: singular, or which elbow branch it took."""
     note = "analytic rigid IK"
-    if acos_c == 0.0 or abs(c) >= 1.0 - 1e-12:
+    if singular:
         note += " (singular: arm stretched or folded)"
-    elif other and len(candidates) == 2:
-        note += f", elbow branch farthest from {'theta0' if theta0 is not None else 'theta = 0'}"
-    elif len(candidates) == 2:
-        note += f", elbow branch closest to {'theta0' if theta0 is not None else 'theta = 0'}"
-    return np.array([w1, w2]), note
+    elif other and branches == 2:
+        note += f", elbow branch farthest from {'theta0' if from_theta0 else 'theta = 0'}"
+    elif branches == 2:
+        note += f", elbow branch closest to {'theta0' if from_theta0 else 'theta = 0'}"
+    return note
 
 
 def off_plane(geo: Geometry, target: Target, tip: np.ndarray) -> float | None:
