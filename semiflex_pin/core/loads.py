@@ -706,13 +706,55 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
     origin = np.array(first.translation)
     points = np.array([f.translation for f in data.oMf])
     length = max(float(np.linalg.norm(points - origin, axis=1).max()), 1e-3)
+    if not _frames_in_plane(layout, data, origin, normal, length):
+        return None
+    if not _joints_in_plane(model, layout, data, normal):
+        return None
+    normals = np.array([f.rotation.T @ normal for f in data.oMf])
+    offsets = (points - origin) @ normal
+    first_link = model.frames[layout.ideal_frame_ids[0]].parentJoint  # O_1^I's link's joint
+    while first_link in layout.virtual_joint_ids:
+        first_link = model.parents[first_link]
+    carried = set(model.subtrees[first_link])
+    mass = sum(model.inertias[j].mass for j in carried)
+    body = _body_off_plane(arm, data, carried, origin, normal, length)
+    return LoadPlane(
+        normal=_read_only(normal),
+        normals=_read_only(normals),
+        offsets=_read_only(offsets),
+        origin=_read_only(origin),
+        mass=float(mass),
+        length=length,
+        tip_frame_id=int(layout.tip_frame_id),
+        rows=ROW_ORDER["planar"],
+        unit=(float(normal[0]), float(normal[1]), float(normal[2])),
+        tip_off_plane=bool(offsets[layout.tip_frame_id] != 0.0),
+        body=body,
+    )
+
+
+def _frames_in_plane(
+    layout: ArmLayout,
+    data: pin.Data,
+    origin: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    length: float,
+) -> bool:
+    """Whether every O_i^I has its z axis along ``normal`` and lies in the plane [m]."""
     for fid in layout.ideal_frame_ids:
         placement = data.oMf[fid]
         if (
             np.linalg.norm(np.cross(placement.rotation[:, 2], normal)) > PLANE_TOL
             or abs(float((placement.translation - origin) @ normal)) > PLANE_TOL * length
         ):
-            return None
+            return False
+    return True
+
+
+def _joints_in_plane(
+    model: pin.Model, layout: ArmLayout, data: pin.Data, normal: NDArray[np.float64]
+) -> bool:
+    """Whether every moving joint turns about ``normal`` or slides in the plane."""
     theta_q = {int(q) for q in layout.theta_q_indices}
     for j in range(1, model.njoints):
         jmodel = model.joints[j]
@@ -727,15 +769,24 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
             if np.linalg.norm(np.cross(angular, normal)) > PLANE_TOL * np.linalg.norm(
                 angular
             ) or abs(float(linear @ normal)) > PLANE_TOL * np.linalg.norm(linear):
-                return None
-    normals = np.array([f.rotation.T @ normal for f in data.oMf])
-    offsets = (points - origin) @ normal
-    first_link = model.frames[layout.ideal_frame_ids[0]].parentJoint  # O_1^I's link's joint
-    while first_link in layout.virtual_joint_ids:
-        first_link = model.parents[first_link]
-    carried = set(model.subtrees[first_link])
-    mass = sum(model.inertias[j].mass for j in carried)
-    body = None
+                return False
+    return True
+
+
+def _body_off_plane(
+    arm: _Arm,
+    data: pin.Data,
+    carried: set[int],
+    origin: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    length: float,
+) -> tuple[str, float, float] | None:
+    """The first URDF body the links carry whose centre of mass is off the plane.
+
+    Returns:
+        Its name, its mass [kg] and its offset along the normal [m]; None when none is.
+    """
+    model = arm.model
     for link in arm.extended.urdf.robot.links:  # the URDF's bodies, before any merging
         inertial = link.inertial
         if inertial is None or not inertial.mass or not model.existFrame(link.name):
@@ -746,18 +797,5 @@ def load_plane(arm: _Arm) -> LoadPlane | None:
         com = np.zeros(3) if inertial.origin is None else np.asarray(inertial.origin)[:3, 3]
         off = float((data.oMf[fid].act(com) - origin) @ normal)
         if abs(off) > PLANE_TOL * length:
-            body = (str(link.name), float(inertial.mass), off)
-            break
-    return LoadPlane(
-        normal=_read_only(normal),
-        normals=_read_only(normals),
-        offsets=_read_only(offsets),
-        origin=_read_only(origin),
-        mass=float(mass),
-        length=length,
-        tip_frame_id=int(layout.tip_frame_id),
-        rows=ROW_ORDER["planar"],
-        unit=(float(normal[0]), float(normal[1]), float(normal[2])),
-        tip_off_plane=bool(offsets[layout.tip_frame_id] != 0.0),
-        body=body,
-    )
+            return (str(link.name), float(inertial.mass), off)
+    return None
