@@ -861,22 +861,7 @@ class ArmSpec:
                 out[key] = value
         section, material = self.section, self.material
         if self.links is not None or self.sections or self.materials:
-            names = list(self.links or ())
-            names += [n for n in (*self.sections, *self.materials) if n not in names]
-            entries: list[object] = []
-            for name in names:
-                entry: dict[str, object] = {"name": name}
-                if name in self.sections:
-                    entry["section"] = format_section(self.sections[name])
-                if name in self.materials:
-                    entry["material"] = format_material(self.materials[name])
-                entries.append(entry if len(entry) > 1 else name)
-            if self.links is None:
-                raise InvalidOptionError(
-                    "to_dict: a spec with sections or materials of its own links needs "
-                    "links (the file's links list holds them)"
-                )
-            out["links"] = entries
+            out["links"] = self._link_entries()
         if section is not None:
             out["section"] = format_section(section)
         if material is not None:
@@ -900,19 +885,43 @@ class ArmSpec:
                     "one wrench for every configuration"
                 )
             out["wrenches"] = [format_wrench(w) for w in self.wrenches]
-        if self.joint_stiffnesses:
-            own = dict(self.joint_stiffnesses)
-            if self.joint_stiffness is not None:
-                if joint_names is None:
-                    raise InvalidOptionError(
-                        "to_dict: joint_stiffness for every joint and joint_stiffnesses of "
-                        "some: give joint_names to write the stiffness of each joint"
-                    )
-                own = {j: own.get(j, self.joint_stiffness) for j in joint_names}
-            out["joint_stiffness"] = own
-        elif self.joint_stiffness is not None:
-            out["joint_stiffness"] = self.joint_stiffness
+        stiffness = self._joint_stiffness_entry(joint_names)
+        if stiffness is not None:
+            out["joint_stiffness"] = stiffness
         return out
+
+    def _link_entries(self) -> list[object]:
+        """The file's ``links`` list: a name, or a dict with its own section or material."""
+        names = list(self.links or ())
+        names += [n for n in (*self.sections, *self.materials) if n not in names]
+        entries: list[object] = []
+        for name in names:
+            entry: dict[str, object] = {"name": name}
+            if name in self.sections:
+                entry["section"] = format_section(self.sections[name])
+            if name in self.materials:
+                entry["material"] = format_material(self.materials[name])
+            entries.append(entry if len(entry) > 1 else name)
+        if self.links is None:
+            raise InvalidOptionError(
+                "to_dict: a spec with sections or materials of its own links needs "
+                "links (the file's links list holds them)"
+            )
+        return entries
+
+    def _joint_stiffness_entry(self, joint_names: Sequence[str] | None) -> object:
+        """The file's ``joint_stiffness``: one value, a dict of joints, or None (absent)."""
+        if not self.joint_stiffnesses:
+            return self.joint_stiffness
+        own = dict(self.joint_stiffnesses)
+        if self.joint_stiffness is not None:
+            if joint_names is None:
+                raise InvalidOptionError(
+                    "to_dict: joint_stiffness for every joint and joint_stiffnesses of "
+                    "some: give joint_names to write the stiffness of each joint"
+                )
+            own = {j: own.get(j, self.joint_stiffness) for j in joint_names}
+        return own
 
     def to_json(self, path: str | os.PathLike, joint_names: Sequence[str] | None = None) -> Path:
         """Write the spec as a JSON file :meth:`from_json` reads back (see :meth:`to_dict`)."""
