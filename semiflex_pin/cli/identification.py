@@ -6,12 +6,16 @@ import argparse
 import itertools
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core import ArmModel
 from ..exceptions import InvalidOptionError
 from .options import CommandArm, add_arm_options
+
+if TYPE_CHECKING:
+    from ..identification import IdentificationResult, Measurements
 
 #: Default measurement noise of ``design-experiment`` [m]: a laser tracker.
 DEFAULT_SIGMA = 2e-5
@@ -48,7 +52,6 @@ def _writable(path: str | None, what: str) -> Path | None:
 def cmd_identify(args: argparse.Namespace) -> int:
     """Identify joint and link stiffnesses from measured tips; write the identified arm."""
     from ..identification import Measurements, identify
-    from ..identification.parameters import StiffnessSection
 
     out = _writable(args.output, "the arm spec")
     a = CommandArm(args)
@@ -56,6 +59,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
     meas = Measurements.from_csv(args.measurements)
     result = identify(arm, meas, args.params)
     print(a.header())
+    _print_identified(meas, result)
+    if out is not None:
+        _write_identified(a, result, out)
+    return 0
+
+
+def _print_identified(meas: Measurements, result: IdentificationResult) -> None:
+    """The identified parameters with their spread, the worst correlation and the fit."""
     mode = "differential" if meas.differential else "absolute (registration and tool fitted)"
     model_kind = "nonlinear" if result.nonlinear else "linear"
     print(f"{meas.count} measurements, {mode}, {model_kind} beams")
@@ -90,25 +101,30 @@ def cmd_identify(args: argparse.Namespace) -> int:
             f"{result.sigma:.3g} m"
         )
     print(f"condition number {result.condition_number:.3g}")
-    if out is not None:
-        model = result.model
-        spec = a.spec
-        joints = {n[:-2]: result.parameters[n] for n in result.names if n.endswith(".k")}
-        links = {n.rsplit(".", 1)[0] for n in result.names if not n.endswith(".k")}
-        sections = dict(spec.sections)
-        for link in sorted(links):
-            s = model.sections[link]
-            sections[link] = StiffnessSection(s.area, s.iy, s.iz, s.torsion_constant)
-        written = spec.replace(
-            links=tuple(arm.flexible_links),
-            sections=sections,
-            joint_stiffnesses={**spec.joint_stiffnesses, **joints},
-        )
-        spec_text = written.to_dict(arm.joint_names)  # any failure before the file exists
-        assert spec_text
-        written.to_json(out, arm.joint_names)
-        print(f"wrote {out}")
-    return 0
+
+
+def _write_identified(a: CommandArm, result: IdentificationResult, out: Path) -> None:
+    """The arm spec with the identified joint stiffnesses and link sections, to ``out``."""
+    from ..identification.parameters import StiffnessSection
+
+    arm = a.arm
+    model = result.model
+    spec = a.spec
+    joints = {n[:-2]: result.parameters[n] for n in result.names if n.endswith(".k")}
+    links = {n.rsplit(".", 1)[0] for n in result.names if not n.endswith(".k")}
+    sections = dict(spec.sections)
+    for link in sorted(links):
+        s = model.sections[link]
+        sections[link] = StiffnessSection(s.area, s.iy, s.iz, s.torsion_constant)
+    written = spec.replace(
+        links=tuple(arm.flexible_links),
+        sections=sections,
+        joint_stiffnesses={**spec.joint_stiffnesses, **joints},
+    )
+    spec_text = written.to_dict(arm.joint_names)  # any failure before the file exists
+    assert spec_text
+    written.to_json(out, arm.joint_names)
+    print(f"wrote {out}")
 
 
 def identify_options(p: argparse.ArgumentParser) -> None:
