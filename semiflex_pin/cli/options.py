@@ -9,7 +9,7 @@ import re
 import signal
 import sys
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -187,7 +187,6 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         InvalidOptionError: ``--section`` or ``--material`` given twice for one link, or
             twice without ``LINK=``.
     """
-    from ..exceptions import InvalidOptionError
     from ..spec import (
         ArmSpec,
         parse_inertia,
@@ -218,22 +217,9 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
         ("section", "sections", args.section, parse_section),
         ("material", "materials", args.material, parse_material),
     ):
-        own = dict(getattr(spec, per_link))
-        given: dict[str, str] = {}  # link ('' for the default) -> its option's text
-        for text in texts or ():
-            link, sep, value = text.partition("=")
-            name = link.strip() if sep else ""
-            if name in given:
-                whose = f"link {name!r}" if name else "every link (no LINK=)"
-                raise InvalidOptionError(
-                    f"--{key} is given twice for {whose}: {given[name]!r} and {text!r}; "
-                    "give it once"
-                )
-            given[name] = text
-            if sep:
-                own[name] = parse(value)
-            else:
-                changes[key] = parse(text)
+        own, default = _per_link_option(key, texts, parse, dict(getattr(spec, per_link)))
+        if default is not None:
+            changes[key] = default
         changes[per_link] = own
     if args.payload_com is not None:
         changes["payload_com"] = parse_vector(args.payload_com)
@@ -248,6 +234,37 @@ def arm_spec(args: argparse.Namespace) -> ArmSpec:
             changes["joint_stiffness"] = every
         changes["joint_stiffnesses"] = {**spec.joint_stiffnesses, **own_joints}
     return spec.replace(**changes)
+
+
+def _per_link_option(
+    key: str, texts: list[str] | None, parse: Callable[[str], Any], own: dict[str, Any]
+) -> tuple[dict[str, Any], Any]:
+    """The values of ``--section`` or ``--material`` (``key``): each link's, and the default.
+
+    Returns:
+        ``own`` with each ``LINK=VALUE`` parsed into it, and the default (None if not given).
+
+    Raises:
+        InvalidOptionError: The option given twice for one link, or twice without ``LINK=``.
+    """
+    from ..exceptions import InvalidOptionError
+
+    default = None
+    given: dict[str, str] = {}  # link ('' for the default) -> its option's text
+    for text in texts or ():
+        link, sep, value = text.partition("=")
+        name = link.strip() if sep else ""
+        if name in given:
+            whose = f"link {name!r}" if name else "every link (no LINK=)"
+            raise InvalidOptionError(
+                f"--{key} is given twice for {whose}: {given[name]!r} and {text!r}; give it once"
+            )
+        given[name] = text
+        if sep:
+            own[name] = parse(value)
+        else:
+            default = parse(text)
+    return own, default
 
 
 class CommandArm:
