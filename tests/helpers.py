@@ -129,11 +129,7 @@ def ur5_arm(beam: bool = False, dofs: str = "spatial"):
         tip_frame="tool0",
     )
     if beam:
-        sections = {
-            "upper_arm_link": sf.TubeSection(0.06, 0.003),
-            "forearm_link": sf.TubeSection(0.05, 0.003),
-        }
-        arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium()))
+        arm.set_deflection_model(sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium()))
     return arm
 
 
@@ -609,6 +605,7 @@ MATERIAL = sf.Material(youngs_modulus=70e9, density=2700.0)
 EI = MATERIAL.youngs_modulus * STRIP.iz  # [N·m²]
 
 
+#: The UR5's aluminium tubes of :func:`ur5_arm`: 60×3 mm upper arm, 50×3 mm forearm.
 UR5_SECTIONS = {
     "upper_arm_link": sf.TubeSection(0.06, 0.003),
     "forearm_link": sf.TubeSection(0.05, 0.003),

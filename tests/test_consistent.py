@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_close, ur5_arm
+from helpers import UR5_SECTIONS, assert_close, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.dynamics import SegmentedDynamics
@@ -28,10 +28,6 @@ from semiflex_pin.paper.rig import ReferenceRig
 RIG = ReferenceRig.from_json()
 THETA = np.radians([20.0, 30.0])
 UR5_THETA = np.array([0.3, -1.0, 1.2, -0.5, 0.4, 0.2])
-UR5_SECTIONS = {
-    "upper_arm_link": sf.TubeSection(0.06, 0.003),
-    "forearm_link": sf.TubeSection(0.05, 0.003),
-}
 
 EXTENDED = pytest.mark.skipif(np.finfo(np.longdouble).eps > 1e-18, reason="no 80-bit long double")
 

@@ -7,17 +7,13 @@ import re
 
 import numpy as np
 import pytest
-from helpers import raises_exactly, ur5_arm
+from helpers import UR5_SECTIONS, raises_exactly, ur5_arm
 
 import semiflex_pin as sf
 from semiflex_pin.exceptions import InvalidOptionError, MeasurementError, ParameterError
 
 MAT = sf.Material.aluminium()
 SIGMA = 2e-5
-UR5_SECTIONS = {
-    "upper_arm_link": sf.TubeSection(0.06, 0.003),
-    "forearm_link": sf.TubeSection(0.05, 0.003),
-}
 TOOL = np.array([0.05, 0.02, 0.1])  # the tracker's reflector in tool0 [m]
 
 

@@ -17,7 +17,15 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import PLANAR_URDF, SKEW_URDF, motor_urdf, moving_branch_urdf, raises_exactly, ur5_arm
+from helpers import (
+    PLANAR_URDF,
+    SKEW_URDF,
+    UR5_SECTIONS,
+    motor_urdf,
+    moving_branch_urdf,
+    raises_exactly,
+    ur5_arm,
+)
 
 import semiflex_pin as sf
 from semiflex_pin import memory
@@ -33,10 +41,6 @@ from semiflex_pin.dynamics.model import SegmentedDynamics, dynamics_of
 from semiflex_pin.paper.rig import REFERENCE_URDF, ReferenceRig, data_path
 
 RIG = ReferenceRig.from_json()
-UR5_SECTIONS = {
-    "upper_arm_link": sf.TubeSection(0.06, 0.003),
-    "forearm_link": sf.TubeSection(0.05, 0.003),
-}
 ALU = sf.Material.aluminium()
 REFERENCES = [pin.LOCAL, pin.WORLD, pin.LOCAL_WORLD_ALIGNED]
 

@@ -12,6 +12,7 @@ import pinocchio as pin
 import pytest
 from helpers import (
     REFERENCE_URDF,
+    UR5_SECTIONS,
     assert_close,
     chain_reach,
     erd_urdf,
@@ -901,11 +902,7 @@ def test_ik_converges_with_the_nonlinear_model_on_the_reference_arm():
 
 def test_ik_converges_with_the_nonlinear_model_on_ur5():
     arm = ur5_arm()
-    sections = {
-        "upper_arm_link": sf.TubeSection(0.06, 0.003),
-        "forearm_link": sf.TubeSection(0.05, 0.003),
-    }
-    beam = sf.BeamModel(arm, sections, sf.Material.aluminium(), nonlinear=True, segments=8)
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=8)
     arm.set_deflection_model(beam)
     payload = 5.0
     target = pin.SE3(pin.rpy.rpyToMatrix(np.pi, 0.0, np.pi / 2), np.array([0.45, 0.25, 0.35]))
@@ -919,7 +916,7 @@ def test_ik_converges_with_the_nonlinear_model_on_ur5():
     tip = arm.forward_kinematics(res.theta, beam(res.theta, payload))[:3, 3]
     assert res.converged and np.linalg.norm(tip - target.translation) < 1e-10
     # the nonlinear deflection is not the linear one there
-    linear = sf.BeamModel(arm, sections, sf.Material.aluminium())
+    linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium())
     assert np.abs(linear(res.theta, payload) - beam(res.theta, payload)).max() > 1e-7
 
 
@@ -1168,11 +1165,7 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
     from semiflex_pin.ik import solver as ik_solver
 
     arm = ur5_arm()
-    sections = {
-        "upper_arm_link": sf.TubeSection(0.06, 0.003),
-        "forearm_link": sf.TubeSection(0.05, 0.003),
-    }
-    beam = sf.BeamModel(arm, sections, sf.Material.aluminium(), nonlinear=True, segments=4)
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=4)
     arm.set_deflection_model(beam)
     rng = np.random.default_rng(21)
     targets = [arm.tip_position(t, PAYLOAD) for t in rng.uniform(-1.0, 1.0, (3, 6))]
