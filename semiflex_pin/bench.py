@@ -24,7 +24,7 @@ from .exceptions import ParameterError
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
-    from .deflection import BeamModel
+    from .deflection import BeamModel, Section
 
 __all__ = [
     "TABLE_COLUMNS",
@@ -544,6 +544,17 @@ def ur5_urdf() -> str:
     return path
 
 
+def _ur5_tubes() -> tuple[FlexibleArm, dict[str, Section]]:
+    """example-robot-data's ur5, upper arm and forearm flexible, with their tubes (UR5_LINKS)."""
+    from .arm import FlexibleArm
+    from .deflection import TubeSection
+
+    arm = FlexibleArm.from_urdf(
+        ur5_urdf(), flexible_links=list(UR5_LINKS), dofs="spatial", tip_frame="tool0"
+    )
+    return arm, {name: TubeSection(d, t) for name, (d, t) in UR5_LINKS.items()}
+
+
 def bench_ur5(nonlinear: bool = False, segments: int = UR5_SEGMENTS) -> FlexibleArm:
     """The bench's ur5: example-robot-data's, upper arm and forearm aluminium tubes.
 
@@ -551,13 +562,9 @@ def bench_ur5(nonlinear: bool = False, segments: int = UR5_SEGMENTS) -> Flexible
         nonlinear: Attach the nonlinear beam model.
         segments: Its segments per flexible link.
     """
-    from .arm import FlexibleArm
-    from .deflection import BeamModel, Material, TubeSection
+    from .deflection import BeamModel, Material
 
-    arm = FlexibleArm.from_urdf(
-        ur5_urdf(), flexible_links=list(UR5_LINKS), dofs="spatial", tip_frame="tool0"
-    )
-    sections = {name: TubeSection(d, t) for name, (d, t) in UR5_LINKS.items()}
+    arm, sections = _ur5_tubes()
     arm.set_deflection_model(
         BeamModel(arm, sections, Material.aluminium(), nonlinear=nonlinear, segments=segments)
     )
@@ -1713,23 +1720,11 @@ def _opensees_figures(
 
 def _ur5_modes_figure(repeats: int) -> Figure:
     """ur5's first three frequencies at k = 8 against its converged reference."""
-    import example_robot_data
-
-    from .arm import FlexibleArm
-    from .deflection import BeamModel, Material, TubeSection
+    from .deflection import BeamModel, Material
     from .dynamics import dynamics_of
     from .dynamics.modal import natural_modes
 
-    arm = FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        dofs="spatial",
-        tip_frame="tool0",
-    )
-    sections = {
-        "upper_arm_link": TubeSection(0.06, 0.003),
-        "forearm_link": TubeSection(0.05, 0.003),
-    }
+    arm, sections = _ur5_tubes()
     arm.set_deflection_model(BeamModel(arm, sections, Material.aluminium()))
     theta = np.array(UR5_THETA)
     coarse, fine = (
@@ -1768,22 +1763,9 @@ def _identification_figures(repeats: int) -> list[Figure]:
     registration and tool offset fitted too) at random postures under random payloads
     and tool wrenches, made by the attached model at true values 10-30 % off nominal.
     """
-    import example_robot_data
-
-    from .arm import FlexibleArm
     from .core import Wrench
-    from .deflection import TubeSection
 
-    arm = FlexibleArm.from_urdf(
-        example_robot_data.load("ur5").urdf,
-        flexible_links=["upper_arm_link", "forearm_link"],
-        tip_frame="tool0",
-        dofs="spatial",
-    )
-    sections = {
-        "upper_arm_link": TubeSection(0.06, 0.003),
-        "forearm_link": TubeSection(0.05, 0.003),
-    }
+    arm, sections = _ur5_tubes()
     rng = np.random.default_rng(18)
     count = IDENTIFY_ROWS
     thetas = rng.uniform(-np.pi, np.pi, (count, 6))
@@ -1807,7 +1789,7 @@ class _Calibration:
     """
 
     arm: FlexibleArm
-    sections: dict[str, Any]
+    sections: dict[str, Section]
     rng: np.random.Generator
     thetas: np.ndarray
     payloads: np.ndarray
