@@ -1152,11 +1152,13 @@ class ArmModel:
 
     def _checked_joints(self, out: object, model: object) -> NDArray[np.float64]:
         """A deflection model's joint deflection as (n,), or the error naming the model."""
+        if is_plain(out, self._shapes[0]):  # as as_array returns it, without the message
+            return out
         return as_array(
             out,
             self._shapes[0],
             f"joint deflection of deflection model {model!r}",
-            f" [rad, m], one per joint of {self.joint_names}",
+            lambda: f" [rad, m], one per joint of {self.joint_names}",
         )
 
     def tip_position(
