@@ -14,6 +14,7 @@ import threading
 import numpy as np
 import pinocchio as pin
 import pytest
+import scipy.stats
 from helpers import ur5_arm
 
 import semiflex_pin as sf
@@ -248,6 +249,8 @@ def test_to_markdown_and_statistics(planar):
     assert result.residuals.shape == (8, 3) and (result.residuals[:, 2] == 0).all()
     np.testing.assert_array_equal(result.rows, np.arange(8))
     assert 0 < result.p_value < 1 and result.condition_number > 1
+    # the survival function of χ²_ν, from scipy.stats here (the package does not import it)
+    assert result.p_value == scipy.stats.chi2.sf(result.chi2, result.dof)
     assert result.covariance.shape == result.correlation.shape == (3, 3)
     np.testing.assert_allclose(np.diag(result.correlation), 1.0, atol=1e-12)
     np.testing.assert_allclose(

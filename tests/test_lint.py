@@ -138,3 +138,20 @@ def test_mypy():
         text=True,
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+#: Modules that ``import semiflex_pin`` and the reference arm do not need: each costs
+#: resident memory in every process (scipy.stats and the scipy.integrate and
+#: scipy.interpolate it pulls in are 23 MB, the "tip_position_batch peak memory" figure).
+_NOT_AT_IMPORT = ("scipy.stats", "scipy.integrate", "scipy.interpolate", "matplotlib")
+
+
+def test_import_footprint():
+    script = (
+        "import sys; import semiflex_pin as sf; sf.load_reference_arm(); "
+        f"print([m for m in {_NOT_AT_IMPORT!r} if m in sys.modules])"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, check=True
+    )
+    assert result.stdout.strip() == "[]"

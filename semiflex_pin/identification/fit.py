@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
-import scipy.stats
+import scipy.special
 from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Wrench
@@ -511,7 +511,7 @@ class IdentificationResult:
         if problem.sigma_given:
             self.chi2: float | None = chi2
             self.p_value: float | None = (
-                float(scipy.stats.chi2.sf(chi2, self.dof)) if self.dof > 0 else None
+                float(scipy.special.chdtrc(self.dof, chi2)) if self.dof > 0 else None
             )
             self.sigma: float | None = None
             scale = 1.0
