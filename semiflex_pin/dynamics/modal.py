@@ -115,7 +115,7 @@ def natural_modes(
     stiff, joints = _mode_joints(dyn, joint_stiffness)
     rows = dyn.coordinate_rows(joints)
     d = rows.size
-    if (
+    if not (type(count) is int and 1 <= count <= d) and (  # the plain case first
         isinstance(count, (bool, np.bool_))
         or not isinstance(count, (int, np.integer))
         or not 1 <= count <= d
@@ -137,14 +137,17 @@ def natural_modes(
             f"eigenvalue is {w2[0]:.6g} 1/s²"
         )
     frequencies = np.sqrt(w2) / (2 * math.pi)
-    names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
+    coordinates = dyn.coordinates  # the compliant joints', then the virtual joints'
+    if joints is not dyn.compliant:
+        names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
+        coordinates = names + coordinates[dyn.compliant.size :]
     disp, rot, line = _mode_shapes(dyn, vectors, count, J, placements)
     return Modes(
         frequencies=frequencies,
         shapes=disp,
         rotations=rot,
         vectors=vectors,
-        coordinates=names + dyn.coordinates[dyn.compliant.size :],
+        coordinates=coordinates,
         centreline=line,
         equilibrium=eq,
         joints=joints.copy(),  # not the model's own array
@@ -210,12 +213,20 @@ def _mode_shapes(
     frames = dyn.base_inverse_matrix @ placements  # (p, 4, 4): the points' frames in O0
     moved = (vectors.T @ J.reshape(-1, d).T).reshape(count, p, 2, 3)  # in the points' axes
     moved = moved @ frames[:, :3, :3].swapaxes(1, 2)  # (c, point, lin/ang, xyz) in O0
-    size = np.sqrt(np.einsum("cpai,cpai->cap", moved, moved).max(axis=2))  # (c, lin/ang)
+    # per mode and part (lin/ang): the largest squared norm over the points, and where its
+    # entry largest in magnitude sits (the first where tied); then a few Python scalars
+    squares = np.einsum("cpai,cpai->cap", moved, moved).max(axis=2).tolist()
+    flat = moved.transpose(0, 2, 1, 3).reshape(count, 2, -1)  # (c, lin/ang, point·xyz)
+    largest = np.abs(flat).argmax(axis=2).tolist()
     tol = 1e-9 * dyn.length  # by the displacement, or the rotation where it has none
-    part = [0 if a > tol * b else 1 for a, b in size.tolist()]
-    each = range(count)
-    ref = moved[each, :, part].reshape(count, -1)
-    scale = np.sign(ref[each, np.abs(ref).argmax(axis=1)]) / size[each, part]
+    signs, sizes = [], []
+    for c, ((a, b), where) in enumerate(zip(squares, largest)):
+        a, b = math.sqrt(a), math.sqrt(b)
+        part = 0 if a > tol * b else 1
+        value = flat[c, part, where[part]]
+        signs.append(1.0 if value > 0 else -1.0 if value < 0 else 0.0)
+        sizes.append(b if part else a)
+    scale = np.divide(signs, sizes)
     vectors *= scale
     moved *= scale[:, None, None, None]
     points = dyn.segmented.segment_frames.shape[1] if dyn.consistent_mass.ids else 1

@@ -169,7 +169,9 @@ class SegmentedDynamics:
             arm.joint_names[c] for c in self.compliant if model.joints[theta_joints[c]].nq == 2
         ]
         self._index_cache: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self.x_v = self.coordinate_rows(self.compliant)
+        # those of the compliant joints (the modes' and the simulation's), with no key to make
+        self._compliant_indices = self._indices_of(tuple(int(c) for c in self.compliant))
+        self.x_v = self._compliant_indices[0]
         self.coordinates = tuple(arm.joint_names[c] for c in self.compliant) + tuple(
             model.names[int(j)] for j in seg.segment_joints.ravel()
         )
@@ -414,7 +416,12 @@ class SegmentedDynamics:
             max(r_a, r_b)) (CRBA fills the upper triangle of the whole matrix),
             ``square`` (d, d) that of (r_a, r_b). Kept per set of joints.
         """
-        key = tuple(int(j) for j in self.joint_indices(joints))
+        if joints is self.compliant:
+            return self._compliant_indices
+        return self._indices_of(tuple(int(j) for j in self.joint_indices(joints)))
+
+    def _indices_of(self, key: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_indices` of the joints ``key`` (indices in θ), made once."""
         found = self._index_cache.get(key)
         if found is None:
             r = np.concatenate([self.theta_v[list(key)], self.z_v]).astype(int)
