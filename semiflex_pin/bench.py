@@ -1284,7 +1284,11 @@ def _modes_floor_figure(repeats: int) -> Figure:
     def public() -> object:
         return arm.modes(theta, payload=payload, count=3, segments=MODES_SEGMENTS)
 
+    def with_shapes() -> object:  # the shapes are made on first use: read them too
+        return arm.modes(theta, payload=payload, count=3, segments=MODES_SEGMENTS).vectors
+
     t_public, t_floor = _alternated(public, floor, max(repeats, 5))
+    t_shapes = _alternated(with_shapes, floor, max(repeats, 5))[0]
     return _figure(
         f"modes glue, reference arm, k = {MODES_SEGMENTS}",
         t_public * 1e3,
@@ -1298,7 +1302,9 @@ def _modes_floor_figure(repeats: int) -> Figure:
         "getFrameJacobian and updateFramePlacement per node, crba, the consistent mass's "
         "two products, the "
         "tangent's gravity derivatives, dsygvx; the same frequency bits, no shapes, no "
-        "input checks); thread time, alternated",
+        "input checks); thread time, alternated; the mode shapes, made on first use: "
+        f"{(t_shapes - t_public) * 1e3:.3f} ms more (arm.modes(...).vectors "
+        f"{t_shapes * 1e3:.3f} ms)",
     )
 
 

@@ -298,3 +298,4 @@ def test_the_modes_glue_figure_says_what_was_timed(bench_result):
     glue = figures["modes glue, reference arm, k = 8"]
     assert glue["unit"] == "ms" and glue["judged"] == "glue share, 1 - floor / public"
     assert glue["note"].startswith("arm.modes ") and "the same frequency bits" in glue["note"]
+    assert "the mode shapes, made on first use: " in glue["note"]

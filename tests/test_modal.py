@@ -8,8 +8,11 @@ pendulum on a torsional spring.
 
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 import re
+import threading
 import warnings
 
 import numpy as np
@@ -306,3 +309,49 @@ def test_planar_modes_see_only_the_payload_inertia_about_the_normal():
     assert_close(two.frequencies, one.frequencies, atol=0, rtol=1e-12)
     turned = sf.Payload(1.0, com=(0.05, 0.0, 0.0), inertia=np.diag([2e-3, 3e-3, 4e-3]))
     assert np.abs(arm.modes(THETA, turned, segments=2).frequencies - one.frequencies).max() > 0
+
+
+# ---------------------------------------------------------------------- shapes on first use
+def test_the_shapes_are_made_once_on_first_use_from_any_thread(reference):
+    theta = np.radians([20.0, 30.0])
+    first = reference.modes(theta, payload=3.0, count=3, segments=8)
+    expected = reference.modes(theta, payload=3.0, count=3, segments=8)
+    eager = (expected.vectors, expected.shapes, expected.rotations, expected.centreline)
+    # later calls run the engine at other configurations: the shapes of ``first`` keep
+    # what its call saw
+    reference.modes(np.radians([-40.0, 80.0]), payload=0.5, count=2, segments=8)
+    seen: list[tuple] = []
+    barrier = threading.Barrier(6)
+
+    def read() -> None:
+        barrier.wait()
+        seen.append((first.vectors, first.shapes, first.rotations, first.centreline))
+
+    workers = [threading.Thread(target=read) for _ in range(6)]
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join()
+    assert len(seen) == 6
+    for found in seen:  # one making, the same objects for every reader
+        assert all(a is b for a, b in zip(found, seen[0]))
+    vectors, shapes, rotations, centreline = seen[0]
+    assert np.array_equal(vectors, eager[0])
+    for link in shapes:
+        assert np.array_equal(shapes[link], eager[1][link])
+        assert np.array_equal(rotations[link], eager[2][link])
+        assert np.array_equal(centreline[link], eager[3][link])
+
+
+@pytest.mark.parametrize("read_first", [False, True])
+def test_modes_pickle_and_copy_with_their_shapes(reference, read_first):
+    m = reference.modes(np.radians([20.0, 30.0]), payload=3.0, count=3, segments=8)
+    if read_first:
+        assert m.vectors.shape == (len(m.coordinates), 3)
+    for copied in (pickle.loads(pickle.dumps(m)), copy.deepcopy(m)):
+        assert np.array_equal(copied.frequencies, m.frequencies)
+        assert np.array_equal(copied.vectors, m.vectors)
+        assert copied.shapes.keys() == m.shapes.keys()
+        for link in m.shapes:
+            assert np.array_equal(copied.shapes[link], m.shapes[link])
+            assert np.array_equal(copied.centreline[link], m.centreline[link])

@@ -19,17 +19,26 @@ from scipy.linalg.lapack import dsygvx
 
 from ..deflection.nonlinear import Equilibrium
 from ..exceptions import InvalidOptionError, ParameterError, SingularityError
-from ..threads import locked
+from ..threads import locked, new_lock
 from ..validation import outside_stacklevel
 from .consistent import consistent_inertia, node_jacobians
 from .model import SegmentedDynamics, dynamics_of
 
 __all__ = ["Modes", "modes", "natural_modes"]
 
+#: What :class:`Modes` makes on first use: the scaled vectors, then link → shapes, rotations
+#: and centreline.
+_Made = tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]
+
 
 @dataclass(frozen=True)
 class Modes:
     """Natural vibration modes about a static equilibrium.
+
+    The mode vectors and shapes (:attr:`vectors`, :attr:`shapes`, :attr:`rotations`,
+    :attr:`centreline`) are made on first access of any of them, from what the call kept
+    of the centreline points' Jacobians and placements (thread-safe, the same values
+    whenever made): a caller that reads the frequencies only does not pay for them.
 
     Attributes:
         frequencies: (count,) natural frequencies, ascending [Hz].
@@ -54,13 +63,70 @@ class Modes:
     """
 
     frequencies: np.ndarray
-    shapes: dict[str, np.ndarray]
-    rotations: dict[str, np.ndarray]
-    vectors: np.ndarray
     coordinates: tuple[str, ...]
-    centreline: dict[str, np.ndarray]
     equilibrium: Equilibrium
-    joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    joints: np.ndarray
+    _lazy: _ModeShapes = field(repr=False)
+
+    @property
+    def vectors(self) -> np.ndarray:
+        """(d, count) the mode vectors on :attr:`coordinates` [m, rad] (class docstring)."""
+        return self._lazy.get()[0]
+
+    @property
+    def shapes(self) -> dict[str, np.ndarray]:
+        """Link name → (count, k + 1, 3) displacements in O0 (class docstring)."""
+        return self._lazy.get()[1]
+
+    @property
+    def rotations(self) -> dict[str, np.ndarray]:
+        """Link name → (count, k + 1, 3) rotation vectors in O0 [rad] (class docstring)."""
+        return self._lazy.get()[2]
+
+    @property
+    def centreline(self) -> dict[str, np.ndarray]:
+        """Link name → (k + 1, 3) the centreline points in O0 [m] (class docstring)."""
+        return self._lazy.get()[3]
+
+
+class _ModeShapes:
+    """The normalised vectors and the shapes of a :class:`Modes`, made once, on first use.
+
+    Keeps the model (read-only attributes), the vectors as LAPACK gave them, the points'
+    motions in their own axes and their placements, until :meth:`get` makes the shapes
+    (:func:`_mode_shapes`); pickled as the made shapes.
+    """
+
+    def __init__(
+        self, dyn: SegmentedDynamics, vectors: np.ndarray, local: np.ndarray, placements: np.ndarray
+    ) -> None:
+        self._inputs: tuple[SegmentedDynamics, np.ndarray, np.ndarray, np.ndarray] | None = (
+            dyn,
+            vectors,
+            local,
+            placements,
+        )
+        self._made: _Made | None = None
+        self._lock = new_lock()
+
+    def get(self) -> _Made:
+        """(vectors, shapes, rotations, centreline), made on the first call."""
+        with self._lock:
+            if self._made is None:
+                assert self._inputs is not None
+                self._made = _mode_shapes(*self._inputs)
+                self._inputs = None  # the model and the points' motions are no longer held
+            return self._made
+
+    def __getstate__(self) -> dict[str, object]:
+        """The made shapes (made now if they were not)."""
+        return {"made": self.get()}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore the made shapes, with a new lock."""
+        self._inputs = None
+        self._made = state["made"]  # type: ignore[assignment]
+        self._lock = new_lock()
 
 
 @locked
@@ -141,16 +207,14 @@ def natural_modes(
     if joints is not dyn.compliant:
         names = tuple(dyn.arm.joint_names[int(j)] for j in joints)
         coordinates = names + coordinates[dyn.compliant.size :]
-    disp, rot, line = _mode_shapes(dyn, vectors, count, J, placements)
+    d = J.shape[2]
+    local = vectors.T @ J.reshape(-1, d).T  # (count, p·6): the points' motions, own axes
     return Modes(
         frequencies=frequencies,
-        shapes=disp,
-        rotations=rot,
-        vectors=vectors,
         coordinates=coordinates,
-        centreline=line,
         equilibrium=eq,
         joints=joints.copy(),  # not the model's own array
+        _lazy=_ModeShapes(dyn, vectors, local, placements),
     )
 
 
@@ -185,34 +249,28 @@ def _mode_joints(
 
 
 def _mode_shapes(
-    dyn: SegmentedDynamics,
-    vectors: np.ndarray,
-    count: int,
-    J: np.ndarray,
-    placements: np.ndarray,
-) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Normalise the modes in place; each link's displacements, rotations and centreline.
+    dyn: SegmentedDynamics, vectors: np.ndarray, local: np.ndarray, placements: np.ndarray
+) -> _Made:
+    """The normalised modes; each link's displacements, rotations and centreline.
 
     Each mode is scaled to a largest displacement of 1 (its largest rotation where it has
     no displacement), positive where largest.
 
     Args:
         dyn: The model.
-        vectors: (d, count) the modes on the coordinates, scaled in place.
-        count: The number of modes.
-        J: (p, 6, d) the centreline points' Jacobians in their own axes.
-        placements: (p, 4, 4) their placements.
+        vectors: (d, count) the modes on the coordinates (not changed).
+        local: (count, p·6) their motions of the centreline points, ``vectors.T @ J.T``
+            with J (p·6, d) the points' Jacobians in their own axes.
+        placements: (p, 4, 4) the points' placements.
 
     Returns:
-        Link → (count, points, 3) displacements [m] and rotations [rad] in O0, and link →
-        (points, 3) the centreline in O0 [m].
+        The scaled vectors (d, count); link → (count, points, 3) displacements [m] and
+        rotations [rad] in O0, and link → (points, 3) the centreline in O0 [m].
     """
-    d = J.shape[2]
+    count, p = vectors.shape[1], len(placements)
     # the centreline points' displacements and rotations in O0, all links at once
-    p = len(J)
     frames = dyn.base_inverse_matrix @ placements  # (p, 4, 4): the points' frames in O0
-    moved = (vectors.T @ J.reshape(-1, d).T).reshape(count, p, 2, 3)  # in the points' axes
-    moved = moved @ frames[:, :3, :3].swapaxes(1, 2)  # (c, point, lin/ang, xyz) in O0
+    moved = local.reshape(count, p, 2, 3) @ frames[:, :3, :3].swapaxes(1, 2)  # (c, p, lin/ang, xyz)
     # per mode and part (lin/ang): the largest squared norm over the points, and where its
     # entry largest in magnitude sits (the first where tied); then a few Python scalars
     squares = np.einsum("cpai,cpai->cap", moved, moved).max(axis=2).tolist()
@@ -227,7 +285,7 @@ def _mode_shapes(
         signs.append(1.0 if value > 0 else -1.0 if value < 0 else 0.0)
         sizes.append(b if part else a)
     scale = np.divide(signs, sizes)
-    vectors *= scale
+    vectors = vectors * scale
     moved *= scale[:, None, None, None]
     points = dyn.segmented.segment_frames.shape[1] if dyn.consistent_mass.ids else 1
     centre = frames[:, :3, 3].reshape(-1, points, 3)
@@ -237,7 +295,7 @@ def _mode_shapes(
         disp[link] = moved[:, at, 0]
         rot[link] = moved[:, at, 1]
         line[link] = centre[i]
-    return disp, rot, line
+    return vectors, disp, rot, line
 
 
 def modes(
