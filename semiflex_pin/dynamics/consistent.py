@@ -311,7 +311,7 @@ def _moving_rows(segmented: SegmentedBeams, ids: tuple[int, ...]) -> np.ndarray:
 
 def node_jacobians(
     dyn: SegmentedDynamics, q: np.ndarray, rows: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, list[pin.SE3]]:
     """Jacobians and placements of the nodes (the links' centreline points) at q.
 
     Runs the engine's :meth:`~semiflex_pin.core.engine.Engine.jacobians` at q (hold
@@ -326,22 +326,23 @@ def node_jacobians(
     Returns:
         ``(J, placements)``: J (p, 6, d) the nodes' frame Jacobians (``LOCAL``: velocity
         of the origin, then angular velocity, in the node's own axes) on the d
-        coordinates, placements (p, 4, 4) the frames' homogeneous matrices in the world;
-        p = m·(k + 1) nodes in the order of ``segment_frames.flat``, or the tip frame
-        alone for an arm without flexible links.
+        coordinates, placements the p frames' placements in the world (``pin.SE3``,
+        copies: the engine's later calls do not change them); p = m·(k + 1) nodes in the
+        order of ``segment_frames.flat``, or the tip frame alone for an arm without
+        flexible links.
     """
     engine = dyn.engine
     engine.jacobians(q)
     ids = dyn.consistent_mass.ids or (dyn.tip_frame_id,)
     J = engine.frame_jacobians(ids, pin.LOCAL).take(rows, axis=2)
-    return J, np.array([placement.homogeneous for placement in engine.frame_placements(ids)])
+    return J, engine.frame_placements(ids)
 
 
 def consistent_inertia(
     dyn: SegmentedDynamics,
     q: np.ndarray,
     joints: ArrayLike | bool = (),
-    nodes: tuple[np.ndarray, np.ndarray] | None = None,
+    nodes: tuple[np.ndarray, list[pin.SE3]] | None = None,
 ) -> np.ndarray:
     """The mass matrix of the modes: the rigid bodies' (CRBA) with the links' consistent mass.
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -23,6 +24,9 @@ from ..threads import locked, new_lock
 from ..validation import outside_stacklevel
 from .consistent import consistent_inertia, node_jacobians
 from .model import SegmentedDynamics, dynamics_of
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 __all__ = ["Modes", "modes", "natural_modes"]
 
@@ -98,9 +102,13 @@ class _ModeShapes:
     """
 
     def __init__(
-        self, dyn: SegmentedDynamics, vectors: np.ndarray, local: np.ndarray, placements: np.ndarray
+        self,
+        dyn: SegmentedDynamics,
+        vectors: np.ndarray,
+        local: np.ndarray,
+        placements: list[pin.SE3],
     ) -> None:
-        self._inputs: tuple[SegmentedDynamics, np.ndarray, np.ndarray, np.ndarray] | None = (
+        self._inputs: tuple[SegmentedDynamics, np.ndarray, np.ndarray, list[pin.SE3]] | None = (
             dyn,
             vectors,
             local,
@@ -189,7 +197,7 @@ def natural_modes(
         raise ParameterError(f"count must be an integer from 1 to {d}, got {count!r}")
     eq = dyn.equilibrium(theta, payload, loads)
     # the centreline points' Jacobians and placements: the consistent mass, then the shapes
-    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d) local, (m·(k + 1), 4, 4)
+    J, placements = node_jacobians(dyn, eq.q, rows)  # (m·(k + 1), 6, d) local, their SE3s
     M = consistent_inertia(dyn, eq.q, joints, (J, placements))
     K = dyn.tangent(eq.q, joints, eq.loads)
     nc = joints.size
@@ -249,7 +257,7 @@ def _mode_joints(
 
 
 def _mode_shapes(
-    dyn: SegmentedDynamics, vectors: np.ndarray, local: np.ndarray, placements: np.ndarray
+    dyn: SegmentedDynamics, vectors: np.ndarray, local: np.ndarray, placements: list[pin.SE3]
 ) -> _Made:
     """The normalised modes; each link's displacements, rotations and centreline.
 
@@ -261,7 +269,7 @@ def _mode_shapes(
         vectors: (d, count) the modes on the coordinates (not changed).
         local: (count, p·6) their motions of the centreline points, ``vectors.T @ J.T``
             with J (p·6, d) the points' Jacobians in their own axes.
-        placements: (p, 4, 4) the points' placements.
+        placements: The p points' placements in the world.
 
     Returns:
         The scaled vectors (d, count); link → (count, points, 3) displacements [m] and
@@ -269,7 +277,8 @@ def _mode_shapes(
     """
     count, p = vectors.shape[1], len(placements)
     # the centreline points' displacements and rotations in O0, all links at once
-    frames = dyn.base_inverse_matrix @ placements  # (p, 4, 4): the points' frames in O0
+    homogeneous = np.array([placement.homogeneous for placement in placements])
+    frames = dyn.base_inverse_matrix @ homogeneous  # (p, 4, 4): the points' frames in O0
     moved = local.reshape(count, p, 2, 3) @ frames[:, :3, :3].swapaxes(1, 2)  # (c, p, lin/ang, xyz)
     # per mode and part (lin/ang): the largest squared norm over the points, and where its
     # entry largest in magnitude sits (the first where tied); then a few Python scalars
