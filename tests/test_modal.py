@@ -9,11 +9,13 @@ pendulum on a torsional spring.
 from __future__ import annotations
 
 import copy
+import gc
 import math
 import pickle
 import re
 import threading
 import warnings
+import weakref
 
 import numpy as np
 import pytest
@@ -355,3 +357,15 @@ def test_modes_pickle_and_copy_with_their_shapes(reference, read_first):
         for link in m.shapes:
             assert np.array_equal(copied.shapes[link], m.shapes[link])
             assert np.array_equal(copied.centreline[link], m.centreline[link])
+
+
+def test_modes_do_not_keep_their_model_alive(reference):
+    # a sweep may keep many Modes without reading their shapes: the model (its Pinocchio
+    # Data is O(nv³)) must not live as long as they do
+    dyn = SegmentedDynamics(reference.deflection_model, 4)
+    held = weakref.ref(dyn)
+    m = natural_modes(dyn, np.radians([20.0, 30.0]), 3.0, count=2)
+    del dyn
+    gc.collect()
+    assert held() is None
+    assert m.vectors.shape == (len(m.coordinates), 2)

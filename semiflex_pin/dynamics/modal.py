@@ -33,6 +33,8 @@ __all__ = ["Modes", "modes", "natural_modes"]
 #: What :class:`Modes` makes on first use: the scaled vectors, then link → shapes, rotations
 #: and centreline.
 _Made = tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]
+#: What it makes them from (:func:`_mode_shapes`).
+_ShapeInputs = tuple[np.ndarray, np.ndarray, list, np.ndarray, float, int, tuple[str, ...]]
 
 
 @dataclass(frozen=True)
@@ -96,9 +98,9 @@ class Modes:
 class _ModeShapes:
     """The normalised vectors and the shapes of a :class:`Modes`, made once, on first use.
 
-    Keeps the model (read-only attributes), the vectors as LAPACK gave them, the points'
-    motions in their own axes and their placements, until :meth:`get` makes the shapes
-    (:func:`_mode_shapes`); pickled as the made shapes.
+    Keeps the vectors as LAPACK gave them, the points' motions in their own axes, their
+    placements and the few numbers of the model the shapes need (not the model), until
+    :meth:`get` makes the shapes (:func:`_mode_shapes`); pickled as the made shapes.
     """
 
     def __init__(
@@ -108,11 +110,15 @@ class _ModeShapes:
         local: np.ndarray,
         placements: list[pin.SE3],
     ) -> None:
-        self._inputs: tuple[SegmentedDynamics, np.ndarray, np.ndarray, list[pin.SE3]] | None = (
-            dyn,
+        points = dyn.segmented.segment_frames.shape[1] if dyn.consistent_mass.ids else 1
+        self._inputs: _ShapeInputs | None = (
             vectors,
             local,
             placements,
+            dyn.base_inverse_matrix,
+            1e-9 * dyn.length,  # by the displacement, or the rotation where it has none
+            points,
+            dyn.arm.flexible_links,
         )
         self._made: _Made | None = None
         self._lock = new_lock()
@@ -123,7 +129,7 @@ class _ModeShapes:
             if self._made is None:
                 assert self._inputs is not None
                 self._made = _mode_shapes(*self._inputs)
-                self._inputs = None  # the model and the points' motions are no longer held
+                self._inputs = None  # the points' motions are no longer held
             return self._made
 
     def __getstate__(self) -> dict[str, object]:
@@ -257,7 +263,13 @@ def _mode_joints(
 
 
 def _mode_shapes(
-    dyn: SegmentedDynamics, vectors: np.ndarray, local: np.ndarray, placements: list[pin.SE3]
+    vectors: np.ndarray,
+    local: np.ndarray,
+    placements: list[pin.SE3],
+    base_inverse: np.ndarray,
+    tol: float,
+    points: int,
+    links: tuple[str, ...],
 ) -> _Made:
     """The normalised modes; each link's displacements, rotations and centreline.
 
@@ -265,11 +277,15 @@ def _mode_shapes(
     no displacement), positive where largest.
 
     Args:
-        dyn: The model.
         vectors: (d, count) the modes on the coordinates (not changed).
         local: (count, p·6) their motions of the centreline points, ``vectors.T @ J.T``
             with J (p·6, d) the points' Jacobians in their own axes.
         placements: The p points' placements in the world.
+        base_inverse: (4, 4) the world → O0 placement.
+        tol: The displacement [m] below which a mode is scaled by its rotation, per
+            radian of it.
+        points: Points per flexible link.
+        links: The flexible links.
 
     Returns:
         The scaled vectors (d, count); link → (count, points, 3) displacements [m] and
@@ -278,14 +294,13 @@ def _mode_shapes(
     count, p = vectors.shape[1], len(placements)
     # the centreline points' displacements and rotations in O0, all links at once
     homogeneous = np.array([placement.homogeneous for placement in placements])
-    frames = dyn.base_inverse_matrix @ homogeneous  # (p, 4, 4): the points' frames in O0
+    frames = base_inverse @ homogeneous  # (p, 4, 4): the points' frames in O0
     moved = local.reshape(count, p, 2, 3) @ frames[:, :3, :3].swapaxes(1, 2)  # (c, p, lin/ang, xyz)
     # per mode and part (lin/ang): the largest squared norm over the points, and where its
     # entry largest in magnitude sits (the first where tied); then a few Python scalars
     squares = np.einsum("cpai,cpai->cap", moved, moved).max(axis=2).tolist()
     flat = moved.transpose(0, 2, 1, 3).reshape(count, 2, -1)  # (c, lin/ang, point·xyz)
     largest = np.abs(flat).argmax(axis=2).tolist()
-    tol = 1e-9 * dyn.length  # by the displacement, or the rotation where it has none
     signs, sizes = [], []
     for c, ((a, b), where) in enumerate(zip(squares, largest)):
         a, b = math.sqrt(a), math.sqrt(b)
@@ -296,10 +311,9 @@ def _mode_shapes(
     scale = np.divide(signs, sizes)
     vectors = vectors * scale
     moved *= scale[:, None, None, None]
-    points = dyn.segmented.segment_frames.shape[1] if dyn.consistent_mass.ids else 1
     centre = frames[:, :3, 3].reshape(-1, points, 3)
     disp, rot, line = {}, {}, {}
-    for i, link in enumerate(dyn.arm.flexible_links):
+    for i, link in enumerate(links):
         at = slice(i * points, (i + 1) * points)
         disp[link] = moved[:, at, 0]
         rot[link] = moved[:, at, 1]
