@@ -38,6 +38,7 @@ __all__ = [
     "main",
     "modes_floor",
     "newton_floor",
+    "pinocchio_statics",
     "run_bench",
     "to_json",
 ]
@@ -344,6 +345,7 @@ def _measure(size: int, repeats: int, memory_size: int, say: Callable[[str], Non
             "nonlinear beams",
             lambda: _nonlinear_figures(size, repeats) + _nonlinear_floor_figures(repeats),
         ),
+        ("special engines", lambda: _engine_figures(repeats)),
         ("vibration", lambda: _dynamics_figures(repeats)),
         ("finite-element anchors", lambda: _fe_anchor_figures(repeats)),
         ("identification", lambda: _identification_figures(repeats)),
@@ -799,7 +801,34 @@ def _scaling_figures() -> list[Figure]:
         (ur5, f"ur5, nonlinear k = {UR5_MODES_SEGMENTS}: statics + modes", None, 300, "memory"),
     ):
         figures += _segmented_cost_figures(cost, name, seconds_limit, mb_limit, what)
-    return figures
+    return [*figures, _world_engine_figure(rig)]
+
+
+def _world_engine_figure(rig: dict | None) -> Figure:
+    """The world recursion (:mod:`semiflex_pin.core.engine.world`) against a Pinocchio Data.
+
+    The segmented rig at k = 64 builds without a ``pinocchio.Data``; the one it would need
+    is estimated by :func:`~semiflex_pin.memory.data_bytes` (33 B·nv³, the four nv³
+    tensors of pin 4.1's Data; allocating it would take the figure's whole budget).
+    """
+    from .memory import data_bytes
+
+    name = f"special engine: world recursion, rig k = {RIG_SEGMENTS}, build memory"
+    if rig is None:
+        return Figure(name, None, "MB", "value", None, f">= {ENGINE_GAIN:g}", None, "failed")
+    used = max(rig["bytes"], 1)
+    return _figure(
+        name,
+        used / 1e6,
+        "MB",
+        "Pinocchio Data / world",
+        data_bytes(rig["nv"]) / used,
+        ">=",
+        ENGINE_GAIN,
+        f"nv = {rig['nv']}: one pinocchio.Data of that model {data_bytes(rig['nv']) / 1e6:.0f} "
+        "MB (estimated, 33 B·nv³), the build with the world recursion (measured, peak above "
+        "the imports)",
+    )
 
 
 def _chain_scaling_figures(chains: list[dict | None]) -> list[Figure]:
@@ -1175,6 +1204,186 @@ def _alternated(
                 func()
             out.append((time.thread_time() - start) / number)
     return statistics.median(times[0]), statistics.median(times[1])
+
+
+# ---------------------------------------------------------------------- the special engines
+#: Configurations of the Pinocchio loops that the special engines' batches are measured
+#: against (a loop's time per configuration does not depend on N).
+ENGINE_LOOP = 2000
+#: A special engine is kept while the plain implementation costs at least this many times
+#: as much (issue 21: one engine per computation, or a figure that justifies the second).
+ENGINE_GAIN = 2.0
+
+
+def pinocchio_statics(
+    beam: BeamModel,
+) -> Callable[[NDArray[np.float64], float], NDArray[np.float64]]:
+    """The linear beam model's rows by Pinocchio's static RNEA: the plain implementation.
+
+    ε_i = (C_i · (−f_j) + S_i · g_i)[rows] per flexible link i, with f_j Pinocchio's
+    ``data.f`` of the link's first virtual joint j after ``rnea(q, 0, 0, fext)`` at zero
+    deflection (the payload's weight as ``fext`` at the tip frame), C_i the tip
+    compliance, S_i the self-weight and fixed-body map and g_i the gravity in O_i^I. It is
+    what :class:`~semiflex_pin.deflection.BeamModel`'s compiled statics replaces
+    (:func:`_engine_figures`); the tests check that both give the same rows.
+
+    Args:
+        beam: A linear beam model whose links carry no side branch that moves with θ and
+            whose joints are rigid (the plain statics covers the tip loads, the links' own
+            weight and the bodies fixed to them).
+
+    Returns:
+        ``rows(theta, payload)`` → (m, k) [m, rad].
+
+    Raises:
+        InvalidOptionError: A beam model out of that scope.
+    """
+    import pinocchio as pin
+
+    from .exceptions import InvalidOptionError
+
+    arm = beam.arm
+    if (
+        beam.nonlinear
+        or beam.joint_stiffness is not None
+        or any(attached.branches for attached in beam.attachments)
+    ):
+        raise InvalidOptionError(
+            f"pinocchio_statics covers linear beam models with rigid joints and no moving "
+            f"side branch on a flexible link, got {beam!r}"
+        )
+    model = arm.model
+    data = model.createData()
+    tip = model.frames[arm.frame_id(arm.tip_frame)]
+    joint = int(tip.parentJoint)
+    rows = np.array([0, 1, 5]) if arm.dofs == "planar" else np.arange(6)
+    maps = [
+        (model.getJointId(info.joints[0]), np.hstack([C, S])[rows])
+        for info, C, S in zip(
+            arm.extended.flexible,
+            beam.compliance,
+            beam.self_weight_compliance + beam.body_compliance,
+        )
+    ]
+    zero = np.zeros(model.nv)
+    fext = pin.StdVec_Force()
+    for _ in range(model.njoints):
+        fext.append(pin.Force.Zero())
+    forces, placements_ = data.f, data.oMi
+
+    def rows_of(theta: NDArray[np.float64], payload: float) -> NDArray[np.float64]:
+        q = arm.configuration(theta)
+        pin.forwardKinematics(model, data, q)
+        g = model.gravity.linear
+        weight = tip.placement.rotation.T @ (placements_[joint].rotation.T @ (payload * g))
+        fext[joint] = tip.placement.act(pin.Force(weight, np.zeros(3)))
+        pin.rnea(model, data, q, zero, zero, fext)
+        return np.array(
+            [
+                M @ np.concatenate((-forces[j].vector, placements_[j].rotation.T @ g))
+                for j, M in maps
+            ]
+        )
+
+    return rows_of
+
+
+def _engine_figures(repeats: int) -> list[Figure]:
+    """Each special engine kept beside Pinocchio, against the plain implementation.
+
+    The compiled statics (:mod:`semiflex_pin.deflection.statics`) against Pinocchio's
+    static RNEA (:func:`pinocchio_statics`), one call and per configuration of a batch;
+    the generated chain code's batch FK (:mod:`semiflex_pin.core.chain`) against a loop of
+    Pinocchio's FK on the same model. The world recursion of large segmented models is
+    judged in :func:`_world_engine_figure`.
+    """
+    from .arm import load_reference_arm
+    from .deflection import BeamModel
+
+    rng = np.random.default_rng(21)
+    figures = []
+    for label, arm in (("reference arm", load_reference_arm()), ("ur5", bench_ur5())):
+        beam = arm.deflection_model
+        assert isinstance(beam, BeamModel)  # both arms come with their linear beam model
+        theta = rng.uniform(-1.0, 1.0, len(arm.joint_names))
+        plain = pinocchio_statics(beam)
+        t_plain = _per_call(partial(plain, theta, 1.0), repeats)
+        t_compiled = _per_call(partial(beam, theta, 1.0), repeats)
+        figures.append(
+            _figure(
+                f"special engine: compiled statics, one call, {label}",
+                t_compiled * 1e6,
+                "us",
+                "Pinocchio RNEA / compiled",
+                t_plain / t_compiled,
+                ">=",
+                ENGINE_GAIN,
+                f"the deflection rows by Pinocchio's static RNEA (bench.pinocchio_statics, "
+                f"the same rows) {t_plain * 1e6:.1f} us",
+            )
+        )
+    arm = load_reference_arm()
+    beam = arm.deflection_model
+    assert isinstance(beam, BeamModel)
+    thetas = rng.uniform(-np.pi, np.pi, (ENGINE_LOOP, 2))
+    payloads = rng.uniform(0.0, 3.0, ENGINE_LOOP)
+    plain = pinocchio_statics(beam)
+
+    def plain_loop() -> object:
+        return [plain(t, p) for t, p in zip(thetas, payloads)]
+
+    t_loop = _per_run(plain_loop, repeats) / ENGINE_LOOP
+    t_batch = _per_run(lambda: beam.batch(thetas, payloads), repeats) / ENGINE_LOOP
+    figures.append(
+        _figure(
+            "special engine: compiled statics, batch, reference arm",
+            1e-6 / t_batch,
+            "Mconf/s",
+            "Pinocchio RNEA loop / compiled",
+            t_loop / t_batch,
+            ">=",
+            ENGINE_GAIN,
+            f"N = {ENGINE_LOOP}: compiled {t_batch * 1e9:.0f} ns, a loop of the static RNEA "
+            f"{t_loop * 1e9:.0f} ns per configuration",
+        )
+    )
+    figures.append(_chain_engine_figure(arm, thetas, rng, repeats))
+    return figures
+
+
+def _chain_engine_figure(
+    arm: FlexibleArm, thetas: NDArray[np.float64], rng: np.random.Generator, repeats: int
+) -> Figure:
+    """The generated chain code's batch FK against a loop of Pinocchio's FK."""
+    import pinocchio as pin
+
+    count = len(thetas)
+    deflections = rng.uniform(-1.0, 1.0, (count, 2, 3)) * np.array([1e-5, 1e-3, 3e-3])
+    model = arm.model
+    data = model.createData()
+    fid = arm.frame_id(arm.tip_frame)
+    qs = [arm.configuration(t, d) for t, d in zip(thetas, deflections)]
+
+    def pinocchio_loop() -> object:  # q made beforehand: the loop's least cost
+        out = np.empty((count, 4, 4))
+        for a, q in enumerate(qs):
+            pin.forwardKinematics(model, data, q)
+            out[a] = pin.updateFramePlacement(model, data, fid).homogeneous
+        return out
+
+    t_loop = _per_run(pinocchio_loop, repeats) / count
+    t_batch = _per_run(lambda: arm.forward_kinematics_batch(thetas, deflections), repeats) / count
+    return _figure(
+        "special engine: generated chain code, batch exact FK, reference arm",
+        1e-6 / t_batch,
+        "Mconf/s",
+        "Pinocchio FK loop / generated",
+        t_loop / t_batch,
+        ">=",
+        ENGINE_GAIN,
+        f"N = {count}: generated {t_batch * 1e9:.0f} ns, a loop of Pinocchio's FK on the "
+        f"same model (q made beforehand) {t_loop * 1e9:.0f} ns per configuration",
+    )
 
 
 #: Segments per link of the modes figure and of the simulation figure (issue 12).

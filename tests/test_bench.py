@@ -8,7 +8,7 @@ from dataclasses import asdict
 
 import numpy as np
 import pytest
-from helpers import assert_close
+from helpers import assert_close, raises_exactly
 
 import semiflex_pin as sf
 from semiflex_pin import bench, cli
@@ -33,11 +33,16 @@ NAMES = (
     "rig, nonlinear k = 64: build",
     "rig, nonlinear k = 64: build memory",
     "ur5, nonlinear k = 32: statics + modes memory",
+    "special engine: world recursion, rig k = 64, build memory",
     "nonlinear beam, reference arm, k = 8, per configuration",
     "nonlinear cantilever, alpha = 5, k = 32",
     "nonlinear beam batch, workers=2 vs 1, 16 configurations",
     "nonlinear call beam(theta, payload), reference arm, k = 8",
     "nonlinear call beam(theta, payload), ur5, k = 4",
+    "special engine: compiled statics, one call, reference arm",
+    "special engine: compiled statics, one call, ur5",
+    "special engine: compiled statics, batch, reference arm",
+    "special engine: generated chain code, batch exact FK, reference arm",
     "modes, reference arm, k = 8",
     "modes glue, reference arm, k = 8",
     "simulation, reference arm, k = 4, speed-up over real time",
@@ -55,7 +60,9 @@ NAMES = (
 TARGETS = (
     *("<= 2", "<= 3", ">= 2", ">= 0.5", "<= 20", ">= 1", "<= 200", "<= 2", "<= 100", "<= 1"),
     *("<= 2", "<= 1.1", "<= 2.2", "<= 2.2", "<= 0.5", "<= 200", "<= 0.5", "<= 200", "<= 300"),
-    *("<= 0.3", "<= 5", ">= 1.7", "<= 1.2", "<= 1.2", "<= 1", "<= 0.25", ">= 50"),
+    ">= 2",
+    *("<= 0.3", "<= 5", ">= 1.7", "<= 1.2", "<= 1.2", ">= 2", ">= 2", ">= 2", ">= 2"),
+    *("<= 1", "<= 0.25", ">= 50"),
     *("<= 0.05", "<= 0.05", "<= 1", "<= 1", "<= 1", "<= 0.05"),
     *("<= 1", "<= 10", "<= 2000"),
     "(information)",
@@ -298,3 +305,51 @@ def test_the_modes_glue_figure_says_what_was_timed(bench_result):
     glue = figures["modes glue, reference arm, k = 8"]
     assert glue["unit"] == "ms" and glue["judged"] == "glue share, 1 - floor / public"
     assert glue["note"].startswith("arm.modes ") and "the same frequency bits" in glue["note"]
+
+
+def _motor_arm() -> sf.FlexibleArm:
+    """A cantilever with a 1 kg motor fixed on it at 0.12 m (a body the statics place)."""
+    from helpers import motor_urdf
+
+    arm = sf.FlexibleArm.from_urdf(motor_urdf(0.12, 1.0), tip_frame="tip")
+    arm.model.gravity.linear = np.array([0.0, -9.81, 0.0])
+    arm.set_deflection_model(sf.BeamModel(arm, sf.CircularSection(0.03), sf.Material.steel()))
+    return arm
+
+
+@pytest.mark.parametrize(
+    "build",
+    [sf.load_reference_arm, bench.bench_ur5, lambda: bench.bench_chain(6), _motor_arm],
+    ids=["reference arm", "ur5", "6-link chain", "motor on a link"],
+)
+def test_the_pinocchio_statics_gives_the_compiled_rows(build):
+    """bench.pinocchio_statics, the plain engine of the special-engine figures, is the model."""
+    arm = build()
+    plain = bench.pinocchio_statics(arm.deflection_model)
+    rng = np.random.default_rng(21)
+    for _ in range(4):
+        theta = rng.uniform(-1.5, 1.5, len(arm.joint_names))
+        payload = float(rng.uniform(0.0, 3.0))
+        expected = arm.deflection(theta, payload)
+        assert_close(plain(theta, payload), expected, atol=1e-12 * np.abs(expected).max())
+
+
+def test_the_pinocchio_statics_refuses_what_it_does_not_cover():
+    arm = sf.load_reference_arm()
+    beam = arm.deflection_model
+    stiff = sf.BeamModel(arm, beam.sections, beam.materials, joint_stiffness=1e4)
+    with raises_exactly(
+        sf.InvalidOptionError,
+        "pinocchio_statics covers linear beam models with rigid joints and no moving side "
+        f"branch on a flexible link, got {stiff!r}",
+    ):
+        bench.pinocchio_statics(stiff)
+
+
+def test_each_special_engine_is_judged_against_the_plain_one(bench_result):
+    """Issue 21: a second engine beside Pinocchio is kept with the figure that justifies it."""
+    engines = [f for f in bench_result["figures"] if f["name"].startswith("special engine:")]
+    assert len(engines) == 5
+    for figure in engines:
+        assert figure["target"] == ">= 2" and " / " in figure["judged"]
+        assert figure["ratio"] is None or figure["ratio"] > 0
