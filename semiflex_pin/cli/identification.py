@@ -15,7 +15,9 @@ from ..exceptions import InvalidOptionError
 from .options import CommandArm, add_arm_options
 
 if TYPE_CHECKING:
+    from ..core import Wrench
     from ..identification import IdentificationResult, Measurements
+    from ..identification.design import ExperimentDesign
 
 #: Default measurement noise of ``design-experiment`` [m]: a laser tracker.
 DEFAULT_SIGMA = 2e-5
@@ -160,33 +162,15 @@ def _grid(arm: ArmModel, steps: int) -> np.ndarray:
 
 def cmd_design_experiment(args: argparse.Namespace) -> int:
     """Choose the poses and loads to measure for identify; write them as a CSV to measure."""
-    from ..core import Wrench
     from ..identification import Measurements, design_experiment
+    from ..spec import parse_vector
 
     out = _writable(args.output, "the poses")
     a = CommandArm(args)
-    arm = a.arm
-    if (args.candidates is None) == (args.grid is None):
-        raise InvalidOptionError(
-            "give the candidates with --candidates CSV or --grid STEPS (one of them)"
-        )
-    if args.candidates is not None:
-        candidates: Measurements | np.ndarray = Measurements.from_csv(args.candidates, tips=False)
-        payloads: object = 0.0
-        loads: tuple[Wrench, ...] = ()
-    else:
-        if isinstance(args.grid, bool) or not isinstance(args.grid, int) or args.grid < 1:
-            raise InvalidOptionError(f"--grid must be an integer >= 1, got {args.grid!r}")
-        poses = _grid(arm, args.grid)
-        masses = list(args.payloads)
-        candidates = np.repeat(poses, len(masses), axis=0)
-        payloads = np.tile(masses, len(poses))
-        loads = a.loads
+    candidates, payloads, loads = _design_candidates(args, a)
     test = None
     if args.test_poses is not None:
         test = Measurements.from_csv(args.test_poses, tips=False)
-    from ..spec import parse_vector
-
     sigma = args.sigma
     if sigma is None and not (
         isinstance(candidates, Measurements) and candidates.sigma is not None
@@ -194,7 +178,7 @@ def cmd_design_experiment(args: argparse.Namespace) -> int:
         sigma = DEFAULT_SIGMA
     tool = (0.0, 0.0, 0.0) if args.tool is None else parse_vector(args.tool, "tool")
     design = design_experiment(
-        arm,
+        a.arm,
         candidates,
         args.count,
         args.params,
@@ -208,6 +192,43 @@ def cmd_design_experiment(args: argparse.Namespace) -> int:
     )
     print(a.header())
     count = candidates.count if isinstance(candidates, Measurements) else np.shape(candidates)[0]
+    _print_design(design, count)
+    assert out is not None
+    design.to_csv(out)
+    print(f"wrote {out}: {len(design.template.thetas)} rows to measure (add x, y, z)")
+    return 0
+
+
+def _design_candidates(
+    args: argparse.Namespace, a: CommandArm
+) -> tuple[Measurements | np.ndarray, object, tuple[Wrench, ...]]:
+    """The candidate rows of ``design-experiment``: from ``--candidates`` or ``--grid``.
+
+    Returns:
+        The candidates (Measurements read from the CSV, or (N, n) grid angles [rad]), their
+        payloads and their wrenches.
+
+    Raises:
+        InvalidOptionError: Both or neither of ``--candidates`` and ``--grid``, or a
+            ``--grid`` that is not an integer >= 1.
+    """
+    from ..identification import Measurements
+
+    if (args.candidates is None) == (args.grid is None):
+        raise InvalidOptionError(
+            "give the candidates with --candidates CSV or --grid STEPS (one of them)"
+        )
+    if args.candidates is not None:
+        return Measurements.from_csv(args.candidates, tips=False), 0.0, ()
+    if isinstance(args.grid, bool) or not isinstance(args.grid, int) or args.grid < 1:
+        raise InvalidOptionError(f"--grid must be an integer >= 1, got {args.grid!r}")
+    poses = _grid(a.arm, args.grid)
+    masses = list(args.payloads)
+    return np.repeat(poses, len(masses), axis=0), np.tile(masses, len(poses)), a.loads
+
+
+def _print_design(design: ExperimentDesign, count: int) -> None:
+    """The chosen rows' count and each parameter's predicted standard deviation."""
     print(
         f"{design.rows.size} of {count} candidates, criterion {design.criterion} "
         f"({design.method}, {design.exchanges} exchanges)"
@@ -222,10 +243,6 @@ def cmd_design_experiment(args: argparse.Namespace) -> int:
     if design.test_std is not None:
         norm = np.linalg.norm(design.test_std, axis=1)
         print(f"test poses: predicted tip std up to {norm.max():.3g} m ({norm.size} poses)")
-    assert out is not None
-    design.to_csv(out)
-    print(f"wrote {out}: {len(design.template.thetas)} rows to measure (add x, y, z)")
-    return 0
 
 
 def design_experiment_options(p: argparse.ArgumentParser) -> None:
@@ -245,6 +262,16 @@ def design_experiment_options(p: argparse.ArgumentParser) -> None:
         help="D: the smallest confidence region of the parameters; test-pose: the smallest "
         "predicted tip variance at --test-poses (default: D)",
     )
+    _candidate_options(p)
+    _measurement_options(p)
+    add_arm_options(p)
+    _no_payload(p)
+
+
+def _candidate_options(p: argparse.ArgumentParser) -> None:
+    """``design-experiment``'s candidate rows: a CSV, or a grid at some payloads."""
+    from .options import count
+
     p.add_argument(
         "--candidates",
         metavar="CSV",
@@ -273,6 +300,10 @@ def design_experiment_options(p: argparse.ArgumentParser) -> None:
         default=None,
         help="working poses and loads (measurement columns without x, y, z)",
     )
+
+
+def _measurement_options(p: argparse.ArgumentParser) -> None:
+    """``design-experiment``'s measurement: its noise, the measured point, differential."""
     p.add_argument(
         "--sigma",
         type=float,
@@ -289,5 +320,3 @@ def design_experiment_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="measure each row against an unloaded reference at its pose (written after)",
     )
-    add_arm_options(p)
-    _no_payload(p)
