@@ -308,13 +308,23 @@ def _solve_ik(
     return _compensated(arm, geo, tgt, how)
 
 
-def _rigid_solver(arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings) -> Solver:
-    """The rigid IK's solver (also the compensated IK's start)."""
+#: The compensated IK's rigid start stops within this many times the arm's reach [m]
+#: (and radians for a pose's orientation), or the solve's tolerance if looser: it only
+#: seeds the compensation, whose first iterations take the rest of the rigid correction
+#: with the deflection's (the quadratic tail of the rigid iterations is not paid for).
+SEED_TOLERANCE = 1e-6
+
+
+def _rigid_solver(
+    arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings, seed: bool = False
+) -> Solver:
+    """The rigid IK's solver; ``seed``: the compensated IK's start (:data:`SEED_TOLERANCE`)."""
     problem = Problem(arm, geo, tgt, linearized=False, basis=how.basis, weight=how.weight)
     iterations = max(how.max_iterations, 100)
-    return Solver(
-        arm, geo, problem, how.tol, how.rot_tol, iterations, least_squares=how.least_squares
-    )
+    tol, rot_tol = how.tol, how.rot_tol
+    if seed:
+        tol, rot_tol = max(tol, SEED_TOLERANCE * max(geo.reach, 1.0)), max(rot_tol, SEED_TOLERANCE)
+    return Solver(arm, geo, problem, tol, rot_tol, iterations, least_squares=how.least_squares)
 
 
 def _compensating_solver(
@@ -403,7 +413,7 @@ def _compensated_2r(arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings) -
 
 def _compensated(arm: ArmModel, geo: Geometry, tgt: Target, how: _Settings) -> IKResult:
     """The compensated IK of any other arm: from the rigid IK's runs (see :func:`_compensate`)."""
-    rigid = _rigid_solver(arm, geo, tgt, how)
+    rigid = _rigid_solver(arm, geo, tgt, how, seed=True)
     _check_reach(arm, geo, tgt, how.th0, True)
     explained = _explained(arm, rigid.problem, how) if how.least_squares else None
     solver = _compensating_solver(arm, geo, tgt, how, rigid)

@@ -341,6 +341,25 @@ def _min_norm_multipliers(
     )
 
 
+def _capped_min_norm(J: np.ndarray, r0: float, r1: float, r2: float) -> list[float] | None:
+    """The minimum-norm δ of a (3, n) J·δ = −r on Python floats, capped to :data:`MAX_STEP`.
+
+    The float paths' step (:func:`min_norm_step` with :meth:`Solver._capped`); None when
+    J·Jᵀ is near singular (:data:`MIN_NORM_DET`).
+    """
+    y = _min_norm_multipliers(J.dot(J.T).tolist(), r0, r1, r2)
+    if y is None:
+        return None
+    y0, y1, y2 = y
+    a, b, c = J.tolist()
+    step = [u * y0 + v * y1 + w * y2 for u, v, w in zip(a, b, c)]
+    big = max(map(abs, step))
+    if big > MAX_STEP:
+        scale = MAX_STEP / big
+        step = [x * scale for x in step]
+    return step
+
+
 def _damped_step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
     """:func:`_step`, with a tiny damping when the undamped system is singular."""
     step = _step(J, r, lam)
@@ -416,6 +435,23 @@ class Run:
     def cost(self) -> float:
         """|r|² of the weighted residual [m²]: position² + (weight·rotation)²."""
         return self.pos**2 + ((self.rot or 0.0) * self.weight) ** 2
+
+
+@dataclass
+class _Begun:
+    """The state where the compensated float path hands over to the general iteration."""
+
+    theta: np.ndarray
+    eps: np.ndarray
+    r: np.ndarray
+    rr: float
+    Jt: np.ndarray
+    Je: np.ndarray
+    run: Run
+    D: np.ndarray
+    prev_theta: np.ndarray | None
+    prev_eps: np.ndarray | None
+    slow: int
 
 
 class Solver:
@@ -525,6 +561,21 @@ class Solver:
             and prob.unrotated
             and geo.plain_q
         )
+        #: The compensated iterations of such a target take the float path too
+        #: (:meth:`_compensated_position`): a plain deflection model (no loads, no
+        #: compliant joints) and the secant D (not least squares).
+        self.compensated_position = (
+            self.SPECIALISE_POSITION
+            and deflection is not None
+            and not least_squares
+            and not self.loads
+            and prob.lean
+            and not prob.joints
+            and prob.rows == 3
+            and prob.n > 3
+            and prob.unrotated
+            and geo.plain_q
+        )
 
     def _eps(self, theta: np.ndarray) -> np.ndarray:
         """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints."""
@@ -599,6 +650,11 @@ class Solver:
             theta, iterations = handed
             return self._iterate(theta, iterations, 0, True)
         iterations = slow = 0
+        if self.compensated_position and within:
+            begun = self._compensated_position(theta)
+            if isinstance(begun, Run):
+                return begun
+            return self._iterate(begun.theta, begun.run.iterations, begun.slow, False, begun)
         if self.rigid_position and within:
             fast = self._rigid_position(theta)
             if isinstance(fast, Run):
@@ -671,7 +727,14 @@ class Solver:
             theta, eps, q, rr, tip, J3 = new, eps_new, q_new, rr_new, n_tip, n_J3
             r0, r1 = n_r0, n_r1
 
-    def _iterate(self, theta: np.ndarray, iterations: int, slow: int, check_bound: bool) -> Run:
+    def _iterate(
+        self,
+        theta: np.ndarray,
+        iterations: int,
+        slow: int,
+        check_bound: bool,
+        begun: _Begun | None = None,
+    ) -> Run:
         """The general iteration: damped Levenberg–Marquardt steps from ``theta``.
 
         Args:
@@ -680,12 +743,28 @@ class Solver:
                 position's fast path).
             slow: Consecutive steps so far that lowered |r| by less than 10 %.
             check_bound: Whether the start may be at a joint limit.
+            begun: The state of the compensated float path where it hands over
+                (:meth:`_compensated_position`), which this iteration continues; None:
+                a start at ``theta``.
         """
         prob, comp, exact_D = self.problem, self.model is not None, self._exact_D
-        theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
+        prev_theta: np.ndarray | None = None
+        prev_eps: np.ndarray | None = None
+        if begun is None:
+            theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
+        else:
+            theta, eps, r, rr, Jt, Je = (
+                begun.theta,
+                begun.eps,
+                begun.r,
+                begun.rr,
+                begun.Jt,
+                begun.Je,
+            )
+            run, D, prev_theta, prev_eps = begun.run, begun.D, begun.prev_theta, begun.prev_eps
+            pos, rot = run.pos, run.rot
         at_bound = check_bound and self._at_bound(theta)
         lam = 0.0
-        prev_theta = prev_eps = None
         evaluate = prob if prob.joints else prob.terms
         planar, wide = prob.planar, self._wide
         while True:
@@ -772,7 +851,7 @@ class Solver:
         tip = prob.translation  # the view of the data's tip translation
         lo, hi = self._lo, self._hi
         limited = self.limited
-        tol, top, cap = self.tol, self.max_iterations, MAX_STEP
+        tol, top = self.tol, self.max_iterations
         th = theta.tolist()
         q[theta_q] = theta
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
@@ -792,16 +871,9 @@ class Solver:
                 return run
             if iterations >= top:
                 break
-            y = _min_norm_multipliers(J3.dot(J3.T).tolist(), r0, r1, r2)
-            if y is None:
+            step = _capped_min_norm(J3, r0, r1, r2)
+            if step is None:
                 break
-            y0, y1, y2 = y
-            a, b, c = J3.tolist()
-            step = [u * y0 + v * y1 + w * y2 for u, v, w in zip(a, b, c)]
-            big = max(map(abs, step))
-            if big > cap:
-                scale = cap / big
-                step = [x * scale for x in step]
             new = [x + d for x, d in zip(th, step)]
             if limited and not _within(new, lo, hi):
                 break  # clipped or at a limit: the general iteration
@@ -819,6 +891,98 @@ class Solver:
             if slow:
                 return np.array(th), iterations, 1
         return np.array(th), iterations, 0
+
+    def _compensated_position(self, theta: np.ndarray) -> Run | _Begun:
+        """The compensated iterations of a position target of a redundant arm, lean.
+
+        The general iteration's undamped steps (the minimum-norm step of the total Jacobian
+        Jt + Je·D, D the secant dε/dθ, capped to :data:`MAX_STEP`), with one deflection-model
+        call and one Pinocchio call each and the step on Python floats, while they stay
+        strictly within the joint limits, need no inner refinement (:meth:`_inner`) and
+        lower |r| by 10 % or more. Anything else hands the state over to the general
+        iteration before that step, which takes it from there (:meth:`run`).
+
+        Returns:
+            The converged run, or the state the general iteration continues from.
+        """
+        prob, model, data, fid = self.problem, self.arm.model, self.problem.data, self.problem.fid
+        q, theta_q, defl_q, cols, n = prob._q, prob.theta_q, prob.defl_q, prob.cols, prob.n
+        if q is None:
+            q = prob._q = prob.q0.copy()
+        o0, o1, o2 = prob.offset_rows
+        tip = prob.translation  # the view of the data's tip translation
+        lo, hi, limited = self._lo, self._hi, self.limited
+        tol, top, reach = self.tol, self.max_iterations, self.reach
+        eps = self._eps(theta)
+        q[theta_q] = theta
+        q[defl_q] = eps
+        Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3].take(
+            cols, axis=1
+        )
+        Jt, Je = Jp[:, :n], Jp[:, n:]
+        p = tip.tolist()
+        r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
+        rr = r0 * r0 + r1 * r1 + r2 * r2
+        if not math.isfinite(rr):
+            raise self._not_finite(theta)
+        run = Run(theta, eps, Jt, math.sqrt(rr), None, np.array(p), weight=prob.weight)
+        D = np.zeros((self.zero.size, n))
+        prev_theta = prev_eps = None
+        slow = 0
+        while True:
+            if run.pos <= tol:
+                run.converged = True
+                prob._last = run.tip
+                return run
+            if slow or run.iterations >= top:
+                break
+            if prev_theta is not None and prev_eps is not None:
+                self._broyden(D, theta - prev_theta, (eps - prev_eps).ravel())
+                prev_theta = prev_eps = None  # D holds it: a hand-over does not update again
+                J = Jt + Je @ D
+            else:
+                J = Jt  # D = 0: Jt + Je·D is Jt
+            step = _capped_min_norm(J, r0, r1, r2)
+            if step is None:
+                break
+            run.J = J
+            new_th = [x + d for x, d in zip(theta.tolist(), step)]
+            if limited and not _within(new_th, lo, hi):
+                break  # clipped or at a limit: the general iteration
+            new = np.array(new_th)
+            if sum([x * x for x in step]) * reach > 1e-3 * run.pos:
+                # the second-order term may exceed 1e-3 of |r|: _inner's test, the
+                # residual at ε_k + D·(θ − θ_k), and its refinement left to the general
+                # iteration where that is not small enough
+                q[theta_q] = new_th
+                q[defl_q] = eps + (D.dot(new - theta)).reshape(self.shape)
+                pin.forwardKinematics(model, data, q)
+                pin.updateFramePlacement(model, data, fid)
+                m0, m1, m2 = tip.tolist()
+                m0, m1, m2 = m0 + o0, m1 + o1, m2 + o2
+                if not math.sqrt(m0 * m0 + m1 * m1 + m2 * m2) <= max(0.1 * tol, 1e-3 * run.pos):
+                    break
+            eps_new = self._eps(new)
+            q[theta_q] = new_th
+            q[defl_q] = eps_new
+            Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            p = tip.tolist()
+            n0, n1, n2 = p[0] + o0, p[1] + o1, p[2] + o2
+            rr_new = n0 * n0 + n1 * n1 + n2 * n2
+            if not math.isfinite(rr_new):
+                raise self._not_finite(new)
+            if not rr_new < rr:  # rejected: the general iteration damps the step
+                break
+            run.iterations += 1
+            slow = rr_new > 0.81 * rr  # |r| down by less than 10 %: the general iteration
+            prev_theta, prev_eps = theta, eps
+            Jp = Jp[:3].take(cols, axis=1)
+            theta, eps, Jt, Je = new, eps_new, Jp[:, :n], Jp[:, n:]
+            r0, r1, r2, rr = n0, n1, n2, rr_new
+            run.theta, run.eps, run.pos, run.tip = theta, eps, math.sqrt(rr), np.array(p)
+        prob._last = run.tip
+        r = np.array([r0, r1, r2])
+        return _Begun(theta, eps, r, rr, Jt, Je, run, D, prev_theta, prev_eps, int(slow))
 
     def _start(self, theta: np.ndarray, iterations: int) -> tuple:
         """The general iteration's state at ``theta``: ε, r, rr, ∂r/∂θ, ∂r/∂ε, errors, run, D.
@@ -948,9 +1112,10 @@ class Solver:
 
     @staticmethod
     def _broyden(D: np.ndarray, dth: np.ndarray, deps: np.ndarray) -> None:
-        nn = float(dth @ dth)
-        if nn > 0.0:
-            D += np.outer(deps - D @ dth, dth / nn)
+        """Broyden's secant update of D (m·k, n) in place: D·Δθ = Δε afterwards."""
+        nn = float(dth.dot(dth))
+        if nn > 0.0:  # the ufunc's outer product: np.outer's, without its Python wrapper
+            D += np.multiply.outer(deps - D.dot(dth), dth / nn)
 
     def _inner(
         self,
