@@ -549,11 +549,9 @@ class Solver:
             and geo.plain_q
         )
 
-        #: The rigid iterations of a position target of a redundant arm take the float
-        #: path (:meth:`_rigid_position`).
-        self.rigid_position = (
+        #: A lean position target of a redundant arm (plain q, B·R0 = I): the float paths'.
+        lean_position = (
             self.SPECIALISE_POSITION
-            and deflection is None
             and prob.lean
             and not prob.joints
             and prob.rows == 3
@@ -561,20 +559,13 @@ class Solver:
             and prob.unrotated
             and geo.plain_q
         )
-        #: The compensated iterations of such a target take the float path too
-        #: (:meth:`_compensated_position`): a plain deflection model (no loads, no
-        #: compliant joints) and the secant D (not least squares).
+        #: Its rigid iterations take the float path (:meth:`_rigid_position`).
+        self.rigid_position = lean_position and deflection is None
+        #: Its compensated iterations too (:meth:`_compensated_position`): a plain
+        #: deflection model (no loads, no compliant joints) and the secant D (not least
+        #: squares).
         self.compensated_position = (
-            self.SPECIALISE_POSITION
-            and deflection is not None
-            and not least_squares
-            and not self.loads
-            and prob.lean
-            and not prob.joints
-            and prob.rows == 3
-            and prob.n > 3
-            and prob.unrotated
-            and geo.plain_q
+            lean_position and deflection is not None and not least_squares and not self.loads
         )
 
     def _eps(self, theta: np.ndarray) -> np.ndarray:
