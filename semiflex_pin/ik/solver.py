@@ -295,6 +295,10 @@ def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
             if step is not None:
                 return step
         return -np.linalg.lstsq(J, r, rcond=None)[0]
+    if d == 3 and n > 3:  # the 3×3 form of the damped system (min_norm_step)
+        step = min_norm_step(J, r, lam)
+        if step is not None:
+            return step
     A = J.T @ J
     A[np.diag_indices(n)] += lam
     return -np.linalg.solve(A, J.T @ r)
@@ -305,19 +309,31 @@ def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
 MIN_NORM_DET = 1e-10
 
 
-def min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray | None:
+def min_norm_step(J: np.ndarray, r: np.ndarray, lam: float = 0.0) -> np.ndarray | None:
     """The minimum-norm δ of J·δ = −r for a (3, n) J of full row rank: −Jᵀ·(J·Jᵀ)⁻¹·r.
 
     The 3×3 system is solved by its cofactors on Python floats (the step of a
     position target on a redundant arm: ``lstsq``'s SVD costs 6× more). None when J·Jᵀ is
-    near singular (:data:`MIN_NORM_DET`).
+    near singular (:data:`MIN_NORM_DET`). With a damping λ > 0 it is the
+    Levenberg–Marquardt step −(JᵀJ + λI)⁻¹·Jᵀr, as −Jᵀ·(J·Jᵀ + λI)⁻¹·r (the same matrix
+    identity; a 3×3 system instead of an n×n one).
     """
     r0, r1, r2 = r.tolist()
-    y = _min_norm_multipliers(J.dot(J.T).tolist(), r0, r1, r2)
+    y = _min_norm_multipliers(_damped_gram(J, lam), r0, r1, r2)
     if y is None:
         return None
     step: np.ndarray = J.T.dot(np.array(y))
     return step
+
+
+def _damped_gram(J: np.ndarray, lam: float) -> list[list[float]]:
+    """J·Jᵀ + λI of a (3, n) J, as lists."""
+    M: list[list[float]] = J.dot(J.T).tolist()
+    if lam:
+        M[0][0] += lam
+        M[1][1] += lam
+        M[2][2] += lam
+    return M
 
 
 def _min_norm_multipliers(
@@ -341,13 +357,15 @@ def _min_norm_multipliers(
     )
 
 
-def _capped_min_norm(J: np.ndarray, r0: float, r1: float, r2: float) -> list[float] | None:
+def _capped_min_norm(
+    J: np.ndarray, r0: float, r1: float, r2: float, lam: float = 0.0
+) -> list[float] | None:
     """The minimum-norm δ of a (3, n) J·δ = −r on Python floats, capped to :data:`MAX_STEP`.
 
-    The float paths' step (:func:`min_norm_step` with :meth:`Solver._capped`); None when
-    J·Jᵀ is near singular (:data:`MIN_NORM_DET`).
+    The float paths' step (:func:`min_norm_step` with :meth:`Solver._capped`, damped by
+    λ); None when J·Jᵀ + λI is near singular (:data:`MIN_NORM_DET`).
     """
-    y = _min_norm_multipliers(J.dot(J.T).tolist(), r0, r1, r2)
+    y = _min_norm_multipliers(_damped_gram(J, lam), r0, r1, r2)
     if y is None:
         return None
     y0, y1, y2 = y
@@ -646,12 +664,13 @@ class Solver:
             if isinstance(begun, Run):
                 return begun
             return self._iterate(begun.theta, begun.run.iterations, begun.slow, False, begun)
+        lam = 0.0
         if self.rigid_position and within:
             fast = self._rigid_position(theta)
             if isinstance(fast, Run):
                 return fast
-            theta, iterations, slow = fast
-        return self._iterate(theta, iterations, slow, not within)
+            theta, iterations, slow, lam = fast
+        return self._iterate(theta, iterations, slow, not within, lam=lam)
 
     def _run_2r(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int] | None:
         """The 2R specialisation: undamped Newton–Broyden steps in floats from ``theta``.
@@ -725,6 +744,7 @@ class Solver:
         slow: int,
         check_bound: bool,
         begun: _Begun | None = None,
+        lam: float = 0.0,
     ) -> Run:
         """The general iteration: damped Levenberg–Marquardt steps from ``theta``.
 
@@ -737,6 +757,7 @@ class Solver:
             begun: The state of the compensated float path where it hands over
                 (:meth:`_compensated_position`), which this iteration continues; None:
                 a start at ``theta``.
+            lam: The damping λ of the first step (where the rigid float path hands over).
         """
         prob, comp, exact_D = self.problem, self.model is not None, self._exact_D
         prev_theta: np.ndarray | None = None
@@ -755,7 +776,6 @@ class Solver:
             run, D, prev_theta, prev_eps = begun.run, begun.D, begun.prev_theta, begun.prev_eps
             pos, rot = run.pos, run.rot
         at_bound = check_bound and self._at_bound(theta)
-        lam = 0.0
         evaluate = prob if prob.joints else prob.terms
         planar, wide = prob.planar, self._wide
         while True:
@@ -819,18 +839,20 @@ class Solver:
             return True
         return False
 
-    def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int]:
+    def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int, float]:
         """The rigid iterations of a position target of a redundant arm, on Python floats.
 
-        The general iteration's undamped steps (the minimum-norm step of the (3, n > 3)
-        Jacobian, capped to :data:`MAX_STEP`) with one Pinocchio call and few numpy calls
-        each, while they stay strictly within the joint limits and lower |r| by 10 % or
-        more. Anything else hands the point over to the general iteration, which takes the
-        same step from it (:meth:`run`).
+        The general iteration's Levenberg–Marquardt steps (the minimum-norm step of the
+        (3, n > 3) Jacobian, damped by λ after a rejected step, capped to
+        :data:`MAX_STEP`; its stationary-gradient and stall tests) with one Pinocchio call
+        and few numpy calls each, while they stay strictly within the joint limits. A step
+        that leaves them, a singular J·Jᵀ + λI or a non-finite residual hands the point
+        over to the general iteration, which takes the same step from it (:meth:`run`).
 
         Returns:
-            The converged run, or the hand-over: θ, the iterations made, the count of slow
-            iterations (|r| down by less than 10 %).
+            The finished run (converged, or stopped: stalled), or the hand-over: θ, the
+            iterations made, the count of slow iterations (|r| down by less than 10 %)
+            and the damping λ.
         """
         prob = self.problem
         model, data, fid = self.arm.model, prob.data, prob.fid
@@ -851,18 +873,24 @@ class Solver:
         r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
         rr = r0 * r0 + r1 * r1 + r2 * r2
         J_run = J3  # the run's J: that of the iterate before the last step (general loop)
-        iterations = 0
+        iterations = slow = 0
+        lam = 0.0
         while True:
             if not math.isfinite(rr):
                 break
             if math.sqrt(rr) <= tol:
-                prob._last = np.array(p)
-                run = Run(np.array(th), self.zero, J_run, math.sqrt(rr), None, prob._last)
-                run.iterations, run.converged, run.weight = iterations, True, prob.weight
-                return run
+                return self._float_run(th, J_run, rr, p, iterations, True)
             if iterations >= top:
                 break
-            step = _capped_min_norm(J3, r0, r1, r2)
+            if slow or lam > 0.0:  # the general iteration's stationarity and stall tests
+                a, b, c = J3.tolist()
+                g = [u * r0 + v * r1 + w * r2 for u, v, w in zip(a, b, c)]
+                jj = sum([x * x for x in a]) + sum([x * x for x in b]) + sum([x * x for x in c])
+                if sum([x * x for x in g]) <= (STATIONARY_COSINE**2) * jj * rr or (
+                    slow >= STALL_ITERATIONS
+                ):
+                    return self._float_run(th, J3, rr, p, iterations, False)
+            step = _capped_min_norm(J3, r0, r1, r2, lam)
             if step is None:
                 break
             new = [x + d for x, d in zip(th, step)]
@@ -873,15 +901,35 @@ class Solver:
             p_new = tip.tolist()
             n0, n1, n2 = p_new[0] + o0, p_new[1] + o1, p_new[2] + o2
             rr_new = n0 * n0 + n1 * n1 + n2 * n2
-            if not rr_new < rr:  # rejected (or NaN): the general iteration damps the step
-                break
+            if not math.isfinite(rr_new):
+                break  # the general iteration says why
             iterations += 1
-            slow = rr_new > 0.81 * rr
+            if not rr_new < rr:  # rejected: more damping from the same point
+                a, b, c = J3.tolist()
+                scale = sum([x * x for x in a]) + sum([x * x for x in b]) + sum([x * x for x in c])
+                scale = scale or 1.0
+                lam = max(10.0 * lam, 1e-6 * scale)
+                if lam > 1e8 * scale:  # no step lowers |r|: a (numerical) local minimum
+                    return self._float_run(th, J3, rr, p, iterations, False)
+                continue
+            slow = slow + 1 if rr_new > 0.81 * rr else 0
             J_run, J3 = J3, J[:3].take(cols, axis=1)
             th, p, r0, r1, r2, rr = new, p_new, n0, n1, n2, rr_new
-            if slow:
-                return np.array(th), iterations, 1
-        return np.array(th), iterations, 0
+            lam = 0.0 if lam < 1e-12 else lam * 0.1
+        return np.array(th), iterations, slow, lam
+
+    def _float_run(
+        self, th: list[float], J: np.ndarray, rr: float, p: list[float], iterations: int, done: bool
+    ) -> Run:
+        """The run where the rigid float path ends: converged (``done``), else stopped."""
+        prob = self.problem
+        prob._last = np.array(p)
+        run = Run(np.array(th), self.zero, J, math.sqrt(rr), None, prob._last)
+        run.iterations, run.weight = iterations, prob.weight
+        if done:
+            run.converged = True
+            return run
+        return self._stopped(run)
 
     def _compensated_position(self, theta: np.ndarray) -> Run | _Begun:
         """The compensated iterations of a position target of a redundant arm, lean.
