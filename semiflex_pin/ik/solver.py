@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MAX_STEP",
+    "SECANT_CONTRACTION",
     "SINGULAR_RATIO",
     "STALL_ITERATIONS",
     "STATIONARY_COSINE",
@@ -54,6 +55,10 @@ STATIONARY_COSINE = 1e-6
 
 #: Consecutive iterations that shrink |r| by less than 10 % before a run counts as stalled.
 STALL_ITERATIONS = 20
+
+#: A compensated step that shrinks |r| by less than this factor starts the secant updates
+#: of D ≈ dε/dθ (Broyden's rule); before it D = 0 (see :class:`Solver`).
+SECANT_CONTRACTION = 1e-2
 
 
 # ---------------------------------------------------------------------- residuals
@@ -470,14 +475,19 @@ class _Begun:
     prev_theta: np.ndarray | None
     prev_eps: np.ndarray | None
     slow: int
+    #: The secant updates of D have begun (:data:`SECANT_CONTRACTION`).
+    secant: bool
 
 
 class Solver:
     """Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·D, joint limits by clipping.
 
-    D approximates dε/dθ: zero for rigid IK; for compensated IK it starts at zero and is
-    updated by Broyden's secant rule from the deflection-model evaluations (one per
-    iteration; the first step is the fixed-ε Newton step). While the second-order term of a
+    D approximates dε/dθ: zero for rigid IK; for compensated IK it starts at zero, and
+    stays zero while every step shrinks |r| by :data:`SECANT_CONTRACTION` or more: each
+    iteration is then a Gauss–Newton step on ∂r/∂θ at the deflected configuration, with
+    one deflection-model evaluation, converging linearly at the rate |J⁺·∂r/∂ε·dε/dθ|
+    (about 1e-3 on the ur5 with aluminium tubes). From the first slower or rejected step
+    on, D is updated by Broyden's secant rule from the evaluations. While the second-order term of a
     step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
     with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only.
 
@@ -762,9 +772,11 @@ class Solver:
         prob, comp, exact_D = self.problem, self.model is not None, self._exact_D
         prev_theta: np.ndarray | None = None
         prev_eps: np.ndarray | None = None
+        secant = False  # the secant updates of D have begun (see the class docstring)
         if begun is None:
             theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
         else:
+            secant = begun.secant
             theta, eps, r, rr, Jt, Je = (
                 begun.theta,
                 begun.eps,
@@ -781,11 +793,11 @@ class Solver:
         while True:
             if self._finished(run, pos, rot):
                 return run
-            if comp:
+            if comp and (secant or exact_D):
                 if prev_theta is not None and not exact_D:
                     self._broyden(D, theta - prev_theta, (eps - prev_eps).ravel())
                 J = Jt + Je @ D
-            else:
+            else:  # rigid, or D = 0: Jt + Je·D is Jt
                 J = Jt
             run.J = J
             if slow or lam > 0.0:
@@ -811,6 +823,7 @@ class Solver:
                 raise self._not_finite(new)
             if inner_ok and rr_new < rr:
                 slow = slow + 1 if rr_new > 0.81 * rr else 0  # |r| down by less than 10 %
+                secant = secant or (comp and rr_new > SECANT_CONTRACTION**2 * rr)
                 prev_theta, prev_eps = theta, eps
                 theta, eps, r, rr, Jt, Je = new, eps_new, r_new, rr_new, Jt_new, Je_new
                 pos, rot = (math.sqrt(rr), None) if planar else prob.errors(r, rr)
@@ -822,6 +835,7 @@ class Solver:
                 continue
             # rejected: more damping from the same point; the evaluation still teaches D
             if comp and not exact_D:
+                secant = True
                 self._broyden(D, new - theta, (eps_new - eps).ravel())
             scale = float(np.sum(J * J)) or 1.0
             lam = max(10.0 * lam, 1e-6 * scale)
@@ -934,12 +948,14 @@ class Solver:
     def _compensated_position(self, theta: np.ndarray) -> Run | _Begun:
         """The compensated iterations of a position target of a redundant arm, lean.
 
-        The general iteration's undamped steps (the minimum-norm step of the total Jacobian
-        Jt + Je·D, D the secant dε/dθ, capped to :data:`MAX_STEP`), with one deflection-model
-        call and one Pinocchio call each and the step on Python floats, while they stay
-        strictly within the joint limits, need no inner refinement (:meth:`_inner`) and
-        lower |r| by 10 % or more. Anything else hands the state over to the general
-        iteration before that step, which takes it from there (:meth:`run`).
+        The general iteration's undamped steps while D = 0 (the minimum-norm step of
+        ∂r/∂θ at the deflected configuration, capped to :data:`MAX_STEP`; see
+        :class:`Solver`), with one deflection-model call and one Pinocchio call each and
+        the step on Python floats, while they stay strictly within the joint limits, need
+        no inner refinement (:meth:`_inner`), lower |r| by 10 % or more and by
+        :data:`SECANT_CONTRACTION` or more. Anything else hands the state over to the
+        general iteration, which takes it from there (:meth:`run`): before the step that
+        does not apply, or after the step that starts the secant updates or is slow.
 
         Returns:
             The converged run, or the state the general iteration continues from.
@@ -952,76 +968,74 @@ class Solver:
         tip = prob.translation  # the view of the data's tip translation
         lo, hi, limited = self._lo, self._hi, self.limited
         tol, top, reach = self.tol, self.max_iterations, self.reach
+        contraction = SECANT_CONTRACTION**2
         eps = self._eps(theta)
         q[theta_q] = theta
         q[defl_q] = eps
         Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3].take(
             cols, axis=1
         )
-        Jt, Je = Jp[:, :n], Jp[:, n:]
+        Jt = Jp[:, :n]
         p = tip.tolist()
         r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
         rr = r0 * r0 + r1 * r1 + r2 * r2
         if not math.isfinite(rr):
             raise self._not_finite(theta)
-        run = Run(theta, eps, Jt, math.sqrt(rr), None, np.array(p), weight=prob.weight)
-        D = np.zeros((self.zero.size, n))
+        run = Run(theta, eps, Jt, math.sqrt(rr), None, prob._last, weight=prob.weight)
         prev_theta = prev_eps = None
-        slow = 0
+        slow = secant = False
         while True:
             if run.pos <= tol:
                 run.converged = True
-                prob._last = run.tip
+                prob._last = run.tip = np.array(p)
                 return run
-            if slow or run.iterations >= top:
+            if slow or secant or run.iterations >= top:
                 break
-            if prev_theta is not None and prev_eps is not None:
-                self._broyden(D, theta - prev_theta, (eps - prev_eps).ravel())
-                prev_theta = prev_eps = None  # D holds it: a hand-over does not update again
-                J = Jt + Je @ D
-            else:
-                J = Jt  # D = 0: Jt + Je·D is Jt
-            step = _capped_min_norm(J, r0, r1, r2)
+            step = _capped_min_norm(Jt, r0, r1, r2)  # D = 0: the total Jacobian is Jt
             if step is None:
                 break
-            run.J = J
             new_th = [x + d for x, d in zip(theta.tolist(), step)]
             if limited and not _within(new_th, lo, hi):
                 break  # clipped or at a limit: the general iteration
-            new = np.array(new_th)
             if sum([x * x for x in step]) * reach > 1e-3 * run.pos:
-                # the second-order term may exceed 1e-3 of |r|: _inner's test, the
-                # residual at ε_k + D·(θ − θ_k), and its refinement left to the general
+                # the second-order term may exceed 1e-3 of |r|: _inner's test, the residual
+                # at ε_k + D·(θ − θ_k) = ε_k, and its refinement left to the general
                 # iteration where that is not small enough
                 q[theta_q] = new_th
-                q[defl_q] = eps + (D.dot(new - theta)).reshape(self.shape)
+                q[defl_q] = eps
                 pin.forwardKinematics(model, data, q)
                 pin.updateFramePlacement(model, data, fid)
                 m0, m1, m2 = tip.tolist()
                 m0, m1, m2 = m0 + o0, m1 + o1, m2 + o2
                 if not math.sqrt(m0 * m0 + m1 * m1 + m2 * m2) <= max(0.1 * tol, 1e-3 * run.pos):
                     break
+            run.J = Jt
+            new = np.array(new_th)
             eps_new = self._eps(new)
             q[theta_q] = new_th
             q[defl_q] = eps_new
-            Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-            p = tip.tolist()
-            n0, n1, n2 = p[0] + o0, p[1] + o1, p[2] + o2
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            p_new = tip.tolist()
+            n0, n1, n2 = p_new[0] + o0, p_new[1] + o1, p_new[2] + o2
             rr_new = n0 * n0 + n1 * n1 + n2 * n2
             if not math.isfinite(rr_new):
                 raise self._not_finite(new)
             if not rr_new < rr:  # rejected: the general iteration damps the step
                 break
             run.iterations += 1
-            slow = rr_new > 0.81 * rr  # |r| down by less than 10 %: the general iteration
+            slow = rr_new > 0.81 * rr  # |r| down by less than 10 %
+            secant = rr_new > contraction * rr
             prev_theta, prev_eps = theta, eps
-            Jp = Jp[:3].take(cols, axis=1)
-            theta, eps, Jt, Je = new, eps_new, Jp[:, :n], Jp[:, n:]
+            Jp = J[:3].take(cols, axis=1)
+            theta, eps, Jt, p = new, eps_new, Jp[:, :n], p_new
             r0, r1, r2, rr = n0, n1, n2, rr_new
-            run.theta, run.eps, run.pos, run.tip = theta, eps, math.sqrt(rr), np.array(p)
-        prob._last = run.tip
+            run.theta, run.eps, run.pos = theta, eps, math.sqrt(rr)
+        prob._last = run.tip = np.array(p)
+        D = np.zeros((self.zero.size, n))
         r = np.array([r0, r1, r2])
-        return _Begun(theta, eps, r, rr, Jt, Je, run, D, prev_theta, prev_eps, int(slow))
+        return _Begun(
+            theta, eps, r, rr, Jt, Jp[:, n:], run, D, prev_theta, prev_eps, int(slow), secant
+        )
 
     def _start(self, theta: np.ndarray, iterations: int) -> tuple:
         """The general iteration's state at ``theta``: ε, r, rr, ∂r/∂θ, ∂r/∂ε, errors, run, D.
