@@ -171,7 +171,7 @@ class Problem:
             #: B·R0 is the identity (a position target of an arm based in the world frame):
             #: the rows and the residual need no product with it.
             self.unrotated = const.unrotated
-            self.offset = const.base_offset - B @ target.position
+            self.offset = const.base_offset - B.dot(target.position)
             self.offset_rows = self.offset.tolist()
             if data is not None:
                 #: The tip's position, a numpy view of the thread's Data (the IK tests compare
@@ -224,7 +224,7 @@ class Problem:
             if self.unrotated:  # B·R0 = I: the products with it are exact copies
                 return self._last + self.offset, Jp[:, :n], Jp[:, n:]
             Jp = self.BR0.dot(Jp)
-            return self.BR0 @ pw + self.offset, Jp[:, :n], Jp[:, n:]
+            return self.BR0.dot(pw) + self.offset, Jp[:, :n], Jp[:, n:]
         if self.linearized:
             T, dth, dde = linearized_terms(arm, kin, theta, eps, self.fid)
             p, R = T[:3, 3], T[:3, :3]
@@ -234,18 +234,18 @@ class Problem:
         self._last = np.array(p, dtype=float)
         if self.planar:
             return (
-                self.basis @ p - self.basis @ self.target.position,
-                self.basis @ Jt[:3],
-                (self.basis @ Je[:3]),
+                self.basis.dot(p) - self.basis.dot(self.target.position),
+                self.basis.dot(Jt[:3]),
+                self.basis.dot(Je[:3]),
             )
         Q = _polar(R) if self.linearized else R
         assert self.target.rotation is not None  # a pose target
-        E = self.target.rotation.T @ Q
-        L = pin.Jlog3(E) @ Q.T
+        E = self.target.rotation.T.dot(Q)
+        L = pin.Jlog3(E).dot(Q.T)
         w = self.weight
         L *= w
         r = np.concatenate([p - self.target.position, w * pin.log3(E)])
-        return r, np.vstack([Jt[:3], L @ Jt[3:]]), np.vstack([Je[:3], L @ Je[3:]])
+        return r, np.vstack([Jt[:3], L.dot(Jt[3:])]), np.vstack([Je[:3], L.dot(Je[3:])])
 
     def lean_terms(self, theta: np.ndarray, eps: np.ndarray) -> tuple:
         """The fast 2R path's evaluation: q, r as floats, tip (world) as floats, J[:3].
@@ -275,7 +275,7 @@ class Problem:
         """Position [m] and rotation [rad] residuals of a residual vector r (rr = r·r)."""
         if self.planar:
             return math.sqrt(rr), None
-        return math.sqrt(float(r[:3] @ r[:3])), math.sqrt(float(r[3:] @ r[3:])) / self.weight
+        return math.sqrt(float(r[:3].dot(r[:3]))), math.sqrt(float(r[3:].dot(r[3:]))) / self.weight
 
 
 def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
@@ -304,9 +304,9 @@ def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
         step = min_norm_step(J, r, lam)
         if step is not None:
             return step
-    A = J.T @ J
+    A = J.T.dot(J)
     A[np.diag_indices(n)] += lam
-    return -np.linalg.solve(A, J.T @ r)
+    return -np.linalg.solve(A, J.T.dot(r))
 
 
 #: Smallest det(J·Jᵀ)/(its diagonal's product) that :func:`min_norm_step` takes (about
@@ -796,7 +796,7 @@ class Solver:
             if comp and (secant or exact_D):
                 if prev_theta is not None and not exact_D:
                     self._broyden(D, theta - prev_theta, (eps - prev_eps).ravel())
-                J = Jt + Je @ D
+                J = Jt + Je.dot(D)
             else:  # rigid, or D = 0: Jt + Je·D is Jt
                 J = Jt
             run.J = J
@@ -1047,7 +1047,7 @@ class Solver:
         prob = self.problem
         eps = self._eps(theta)
         r, Jt, Je = prob(theta, eps)
-        rr = float(r @ r)
+        rr = float(r.dot(r))
         if not math.isfinite(rr):
             raise self._not_finite(theta)
         pos, rot = prob.errors(r, rr)
@@ -1137,10 +1137,10 @@ class Solver:
         self, J: np.ndarray, r: np.ndarray, rr: float, theta: np.ndarray, at_bound: bool
     ) -> bool:
         """A stationary point of |r|²: the projected gradient Jᵀr is ≈ 0 relative to |J|·|r|."""
-        g = J.T @ r
+        g = J.T.dot(r)
         if at_bound:
             g[((theta <= self.lower) & (g > 0)) | ((theta >= self.upper) & (g < 0))] = 0.0
-        return float(g @ g) <= (STATIONARY_COSINE**2) * float(np.sum(J * J)) * rr
+        return float(g.dot(g)) <= (STATIONARY_COSINE**2) * float(np.sum(J * J)) * rr
 
     def _bounded_step(
         self, J: np.ndarray, r: np.ndarray, lam: float, theta: np.ndarray, at_bound: bool
@@ -1183,24 +1183,24 @@ class Solver:
         """Newton steps on r(θ, ε_k + D·(θ − θ_k)) while the step is not yet linear."""
         norm0 = math.sqrt(rr)
         d = new - theta
-        step_sq = float(d @ d)
+        step_sq = float(d.dot(d))
         for _ in range(8):
             if step_sq * self.reach <= 1e-3 * norm0:
                 break
-            e_lin = eps + (D @ (new - theta)).reshape(self.shape)
+            e_lin = eps + D.dot(new - theta).reshape(self.shape)
             ri, Jti, Jei = self.problem(new, e_lin)
-            ni = math.sqrt(float(ri @ ri))
+            ni = math.sqrt(float(ri.dot(ri)))
             if not ni < norm0:
                 return new, False
             if ni <= max(0.1 * self.tol, 1e-3 * norm0):
                 break
             if self._at_bound(new):  # hold the joints that the outer step held
-                s: np.ndarray | None = self._bounded_step(Jti + Jei @ D, ri, lam, new, True)
+                s: np.ndarray | None = self._bounded_step(Jti + Jei.dot(D), ri, lam, new, True)
             else:
-                s = _step(Jti + Jei @ D, ri, lam)
+                s = _step(Jti + Jei.dot(D), ri, lam)
             if s is None:
                 break
             s = self._capped(s)
             new = self._clip(new + s)
-            step_sq = float(s @ s)
+            step_sq = float(s.dot(s))
         return new, True
