@@ -82,12 +82,13 @@ def solve_ik(
     hold θ, the returned angles).
 
     Method: Levenberg–Marquardt on the total Jacobian ∂r/∂θ·(I + dΔθ/dθ) + ∂r/∂ε·dε/dθ
-    (Pinocchio frame Jacobians, dε/dθ and dΔθ/dθ secant-updated from one deflection-model
-    evaluation per iteration),
+    (Pinocchio frame Jacobians; dε/dθ and dΔθ/dθ zero while each step shrinks |r| 100-fold
+    or more, then secant-updated from the one deflection-model evaluation per iteration),
     joint limits respected by clipping, steps limited to 0.5 rad. Start: the rigid IK,
     analytic for a planar 2R arm (branch closest to ``theta0``, else to θ = 0; the other
     branch when the compensation from it does not reach the target), otherwise numerical
-    from ``theta0`` (default θ = 0) with up to 12 seeded random restarts.
+    from ``theta0`` (default θ = 0) with up to 12 seeded random restarts, to within
+    1e-6 × the arm's reach (the compensation's first step does the rest).
 
     When no rigid run reaches the target, the compensation starts from the closest one
     (the deflection may take the tip where the rigid arm does not get); a compensated run
