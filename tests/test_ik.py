@@ -1249,3 +1249,60 @@ def test_surely_regular_bounds_the_singular_value_ratio():
     assert not surely_regular(np.zeros((3, 6)))
     assert not surely_regular(rng.normal(size=(2, 6)))  # another shape: the SVD says
     assert not surely_regular(rng.normal(size=(6, 6)))
+
+
+def test_damped_wide_step_is_the_levenberg_marquardt_step():
+    # issue 20: a damped (3, n > 3) step solves the 3×3 system J·Jᵀ + λI; it is the
+    # Levenberg–Marquardt step (JᵀJ + λI)⁻¹·Jᵀr (push-through identity), here in the
+    # SVD J = U·S·Vᵀ: −V·S/(S² + λ)·Uᵀr (the n×n system is near singular for a small λ);
+    # the undamped one is lstsq's minimum-norm solution
+    from semiflex_pin.ik.solver import min_norm_step
+
+    rng = np.random.default_rng(20)
+    for n in (4, 6, 9):
+        J, r = rng.normal(size=(3, n)), rng.normal(size=3)
+        U, S, Vt = np.linalg.svd(J, full_matrices=False)
+        for lam in (1e-8, 1e-3, 0.5, 10.0):
+            lm = -Vt.T @ (S / (S * S + lam) * (U.T @ r))
+            step = min_norm_step(J, r, lam)
+            assert step is not None
+            assert_close(step, lm, atol=1e-12 * float(np.abs(lm).max()))
+            if lam >= 1e-3:  # the n×n system, well conditioned enough here
+                assert_close(step, -np.linalg.solve(J.T @ J + lam * np.eye(n), J.T @ r), atol=1e-9)
+        assert_close(min_norm_step(J, r), -np.linalg.lstsq(J, r, rcond=None)[0], atol=1e-12)
+
+
+def test_compensated_ur5_steps_converge_linearly_with_a_zero_secant(ur5, monkeypatch):
+    """Issue 20: D = dε/dθ stays zero while each step shrinks |r| 100-fold (SECANT_CONTRACTION).
+
+    On the ur5 the rigid Jacobian at the deflected configuration contracts the residual
+    about 1e-3 per step: no secant update is made, every step is on the float path, and
+    the solution is on target by an independent FK.
+    """
+    from semiflex_pin.ik import solver as ik_solver
+
+    updates: list[int] = []
+    broyden = ik_solver.Solver._broyden
+
+    def spy(D, dth, deps):
+        updates.append(1)
+        broyden(D, dth, deps)
+
+    monkeypatch.setattr(ik_solver.Solver, "_broyden", staticmethod(spy))
+    general: list[int] = []
+    iterate = ik_solver.Solver._iterate
+
+    def general_spy(self, *args, **kwargs):
+        general.append(1)
+        return iterate(self, *args, **kwargs)
+
+    monkeypatch.setattr(ik_solver.Solver, "_iterate", general_spy)
+    rng = np.random.default_rng(5)
+    rng.uniform(-1.0, 1.0, 6)
+    for theta in rng.uniform(-1.0, 1.0, (5, 6)):
+        target = ur5.tip_position(theta, PAYLOAD)
+        res = ur5.solve_ik(target, payload=PAYLOAD, tol=1e-10)
+        assert res.converged and res.iterations <= 3
+        tip = ur5.forward_kinematics(res.theta, ur5.deflection(res.theta, PAYLOAD))[:3, 3]
+        assert np.linalg.norm(tip - target) <= 1e-10
+    assert not updates and not general
