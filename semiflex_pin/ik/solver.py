@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MAX_STEP",
+    "SECANT_CONTRACTION",
     "SINGULAR_RATIO",
     "STALL_ITERATIONS",
     "STATIONARY_COSINE",
@@ -54,6 +55,10 @@ STATIONARY_COSINE = 1e-6
 
 #: Consecutive iterations that shrink |r| by less than 10 % before a run counts as stalled.
 STALL_ITERATIONS = 20
+
+#: A compensated step that shrinks |r| by less than this factor starts the secant updates
+#: of D ≈ dε/dθ (Broyden's rule); before it D = 0 (see :class:`Solver`).
+SECANT_CONTRACTION = 1e-2
 
 
 # ---------------------------------------------------------------------- residuals
@@ -166,7 +171,7 @@ class Problem:
             #: B·R0 is the identity (a position target of an arm based in the world frame):
             #: the rows and the residual need no product with it.
             self.unrotated = const.unrotated
-            self.offset = const.base_offset - B @ target.position
+            self.offset = const.base_offset - B.dot(target.position)
             self.offset_rows = self.offset.tolist()
             if data is not None:
                 #: The tip's position, a numpy view of the thread's Data (the IK tests compare
@@ -219,7 +224,7 @@ class Problem:
             if self.unrotated:  # B·R0 = I: the products with it are exact copies
                 return self._last + self.offset, Jp[:, :n], Jp[:, n:]
             Jp = self.BR0.dot(Jp)
-            return self.BR0 @ pw + self.offset, Jp[:, :n], Jp[:, n:]
+            return self.BR0.dot(pw) + self.offset, Jp[:, :n], Jp[:, n:]
         if self.linearized:
             T, dth, dde = linearized_terms(arm, kin, theta, eps, self.fid)
             p, R = T[:3, 3], T[:3, :3]
@@ -229,18 +234,18 @@ class Problem:
         self._last = np.array(p, dtype=float)
         if self.planar:
             return (
-                self.basis @ p - self.basis @ self.target.position,
-                self.basis @ Jt[:3],
-                (self.basis @ Je[:3]),
+                self.basis.dot(p) - self.basis.dot(self.target.position),
+                self.basis.dot(Jt[:3]),
+                self.basis.dot(Je[:3]),
             )
         Q = _polar(R) if self.linearized else R
         assert self.target.rotation is not None  # a pose target
-        E = self.target.rotation.T @ Q
-        L = pin.Jlog3(E) @ Q.T
+        E = self.target.rotation.T.dot(Q)
+        L = pin.Jlog3(E).dot(Q.T)
         w = self.weight
         L *= w
         r = np.concatenate([p - self.target.position, w * pin.log3(E)])
-        return r, np.vstack([Jt[:3], L @ Jt[3:]]), np.vstack([Je[:3], L @ Je[3:]])
+        return r, np.vstack([Jt[:3], L.dot(Jt[3:])]), np.vstack([Je[:3], L.dot(Je[3:])])
 
     def lean_terms(self, theta: np.ndarray, eps: np.ndarray) -> tuple:
         """The fast 2R path's evaluation: q, r as floats, tip (world) as floats, J[:3].
@@ -270,7 +275,7 @@ class Problem:
         """Position [m] and rotation [rad] residuals of a residual vector r (rr = r·r)."""
         if self.planar:
             return math.sqrt(rr), None
-        return math.sqrt(float(r[:3] @ r[:3])), math.sqrt(float(r[3:] @ r[3:])) / self.weight
+        return math.sqrt(float(r[:3].dot(r[:3]))), math.sqrt(float(r[3:].dot(r[3:]))) / self.weight
 
 
 def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
@@ -295,9 +300,13 @@ def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
             if step is not None:
                 return step
         return -np.linalg.lstsq(J, r, rcond=None)[0]
-    A = J.T @ J
+    if d == 3 and n > 3:  # the 3×3 form of the damped system (min_norm_step)
+        step = min_norm_step(J, r, lam)
+        if step is not None:
+            return step
+    A = J.T.dot(J)
     A[np.diag_indices(n)] += lam
-    return -np.linalg.solve(A, J.T @ r)
+    return -np.linalg.solve(A, J.T.dot(r))
 
 
 #: Smallest det(J·Jᵀ)/(its diagonal's product) that :func:`min_norm_step` takes (about
@@ -305,19 +314,31 @@ def _step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray | None:
 MIN_NORM_DET = 1e-10
 
 
-def min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray | None:
+def min_norm_step(J: np.ndarray, r: np.ndarray, lam: float = 0.0) -> np.ndarray | None:
     """The minimum-norm δ of J·δ = −r for a (3, n) J of full row rank: −Jᵀ·(J·Jᵀ)⁻¹·r.
 
     The 3×3 system is solved by its cofactors on Python floats (the step of a
     position target on a redundant arm: ``lstsq``'s SVD costs 6× more). None when J·Jᵀ is
-    near singular (:data:`MIN_NORM_DET`).
+    near singular (:data:`MIN_NORM_DET`). With a damping λ > 0 it is the
+    Levenberg–Marquardt step −(JᵀJ + λI)⁻¹·Jᵀr, as −Jᵀ·(J·Jᵀ + λI)⁻¹·r (the same matrix
+    identity; a 3×3 system instead of an n×n one).
     """
     r0, r1, r2 = r.tolist()
-    y = _min_norm_multipliers(J.dot(J.T).tolist(), r0, r1, r2)
+    y = _min_norm_multipliers(_damped_gram(J, lam), r0, r1, r2)
     if y is None:
         return None
     step: np.ndarray = J.T.dot(np.array(y))
     return step
+
+
+def _damped_gram(J: np.ndarray, lam: float) -> list[list[float]]:
+    """J·Jᵀ + λI of a (3, n) J, as lists."""
+    M: list[list[float]] = J.dot(J.T).tolist()
+    if lam:
+        M[0][0] += lam
+        M[1][1] += lam
+        M[2][2] += lam
+    return M
 
 
 def _min_norm_multipliers(
@@ -339,6 +360,27 @@ def _min_norm_multipliers(
         -(B * r0 + E * r1 + F * r2) / det,
         -(C * r0 + F * r1 + K * r2) / det,
     )
+
+
+def _capped_min_norm(
+    J: np.ndarray, r0: float, r1: float, r2: float, lam: float = 0.0
+) -> list[float] | None:
+    """The minimum-norm δ of a (3, n) J·δ = −r on Python floats, capped to :data:`MAX_STEP`.
+
+    The float paths' step (:func:`min_norm_step` with :meth:`Solver._capped`, damped by
+    λ); None when J·Jᵀ + λI is near singular (:data:`MIN_NORM_DET`).
+    """
+    y = _min_norm_multipliers(_damped_gram(J, lam), r0, r1, r2)
+    if y is None:
+        return None
+    y0, y1, y2 = y
+    a, b, c = J.tolist()
+    step = [u * y0 + v * y1 + w * y2 for u, v, w in zip(a, b, c)]
+    big = max(map(abs, step))
+    if big > MAX_STEP:
+        scale = MAX_STEP / big
+        step = [x * scale for x in step]
+    return step
 
 
 def _damped_step(J: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
@@ -418,12 +460,34 @@ class Run:
         return self.pos**2 + ((self.rot or 0.0) * self.weight) ** 2
 
 
+@dataclass
+class _Begun:
+    """The state where the compensated float path hands over to the general iteration."""
+
+    theta: np.ndarray
+    eps: np.ndarray
+    r: np.ndarray
+    rr: float
+    Jt: np.ndarray
+    Je: np.ndarray
+    run: Run
+    D: np.ndarray
+    prev_theta: np.ndarray | None
+    prev_eps: np.ndarray | None
+    slow: int
+    #: The secant updates of D have begun (:data:`SECANT_CONTRACTION`).
+    secant: bool
+
+
 class Solver:
     """Levenberg–Marquardt on the total Jacobian ∂r/∂θ + ∂r/∂ε·D, joint limits by clipping.
 
-    D approximates dε/dθ: zero for rigid IK; for compensated IK it starts at zero and is
-    updated by Broyden's secant rule from the deflection-model evaluations (one per
-    iteration; the first step is the fixed-ε Newton step). While the second-order term of a
+    D approximates dε/dθ: zero for rigid IK; for compensated IK it starts at zero, and
+    stays zero while every step shrinks |r| by :data:`SECANT_CONTRACTION` or more: each
+    iteration is then a Gauss–Newton step on ∂r/∂θ at the deflected configuration, with
+    one deflection-model evaluation, converging linearly at the rate |J⁺·∂r/∂ε·dε/dθ|
+    (about 1e-3 on the ur5 with aluminium tubes). From the first slower or rejected step
+    on, D is updated by Broyden's secant rule from the evaluations. While the second-order term of a
     step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
     with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only.
 
@@ -513,17 +577,23 @@ class Solver:
             and geo.plain_q
         )
 
-        #: The rigid iterations of a position target of a redundant arm take the float
-        #: path (:meth:`_rigid_position`).
-        self.rigid_position = (
+        #: A lean position target of a redundant arm (plain q, B·R0 = I): the float paths'.
+        lean_position = (
             self.SPECIALISE_POSITION
-            and deflection is None
             and prob.lean
             and not prob.joints
             and prob.rows == 3
             and prob.n > 3
             and prob.unrotated
             and geo.plain_q
+        )
+        #: Its rigid iterations take the float path (:meth:`_rigid_position`).
+        self.rigid_position = lean_position and deflection is None
+        #: Its compensated iterations too (:meth:`_compensated_position`): a plain
+        #: deflection model (no loads, no compliant joints) and the secant D (not least
+        #: squares).
+        self.compensated_position = (
+            lean_position and deflection is not None and not least_squares and not self.loads
         )
 
     def _eps(self, theta: np.ndarray) -> np.ndarray:
@@ -599,12 +669,18 @@ class Solver:
             theta, iterations = handed
             return self._iterate(theta, iterations, 0, True)
         iterations = slow = 0
+        if self.compensated_position and within:
+            begun = self._compensated_position(theta)
+            if isinstance(begun, Run):
+                return begun
+            return self._iterate(begun.theta, begun.run.iterations, begun.slow, False, begun)
+        lam = 0.0
         if self.rigid_position and within:
             fast = self._rigid_position(theta)
             if isinstance(fast, Run):
                 return fast
-            theta, iterations, slow = fast
-        return self._iterate(theta, iterations, slow, not within)
+            theta, iterations, slow, lam = fast
+        return self._iterate(theta, iterations, slow, not within, lam=lam)
 
     def _run_2r(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int] | None:
         """The 2R specialisation: undamped Newton–Broyden steps in floats from ``theta``.
@@ -671,7 +747,15 @@ class Solver:
             theta, eps, q, rr, tip, J3 = new, eps_new, q_new, rr_new, n_tip, n_J3
             r0, r1 = n_r0, n_r1
 
-    def _iterate(self, theta: np.ndarray, iterations: int, slow: int, check_bound: bool) -> Run:
+    def _iterate(
+        self,
+        theta: np.ndarray,
+        iterations: int,
+        slow: int,
+        check_bound: bool,
+        begun: _Begun | None = None,
+        lam: float = 0.0,
+    ) -> Run:
         """The general iteration: damped Levenberg–Marquardt steps from ``theta``.
 
         Args:
@@ -680,22 +764,40 @@ class Solver:
                 position's fast path).
             slow: Consecutive steps so far that lowered |r| by less than 10 %.
             check_bound: Whether the start may be at a joint limit.
+            begun: The state of the compensated float path where it hands over
+                (:meth:`_compensated_position`), which this iteration continues; None:
+                a start at ``theta``.
+            lam: The damping λ of the first step (where the rigid float path hands over).
         """
         prob, comp, exact_D = self.problem, self.model is not None, self._exact_D
-        theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
+        prev_theta: np.ndarray | None = None
+        prev_eps: np.ndarray | None = None
+        secant = False  # the secant updates of D have begun (see the class docstring)
+        if begun is None:
+            theta, eps, r, rr, Jt, Je, pos, rot, run, D = self._start(theta, iterations)
+        else:
+            secant = begun.secant
+            theta, eps, r, rr, Jt, Je = (
+                begun.theta,
+                begun.eps,
+                begun.r,
+                begun.rr,
+                begun.Jt,
+                begun.Je,
+            )
+            run, D, prev_theta, prev_eps = begun.run, begun.D, begun.prev_theta, begun.prev_eps
+            pos, rot = run.pos, run.rot
         at_bound = check_bound and self._at_bound(theta)
-        lam = 0.0
-        prev_theta = prev_eps = None
         evaluate = prob if prob.joints else prob.terms
         planar, wide = prob.planar, self._wide
         while True:
             if self._finished(run, pos, rot):
                 return run
-            if comp:
+            if comp and (secant or exact_D):
                 if prev_theta is not None and not exact_D:
                     self._broyden(D, theta - prev_theta, (eps - prev_eps).ravel())
-                J = Jt + Je @ D
-            else:
+                J = Jt + Je.dot(D)
+            else:  # rigid, or D = 0: Jt + Je·D is Jt
                 J = Jt
             run.J = J
             if slow or lam > 0.0:
@@ -721,6 +823,7 @@ class Solver:
                 raise self._not_finite(new)
             if inner_ok and rr_new < rr:
                 slow = slow + 1 if rr_new > 0.81 * rr else 0  # |r| down by less than 10 %
+                secant = secant or (comp and rr_new > SECANT_CONTRACTION**2 * rr)
                 prev_theta, prev_eps = theta, eps
                 theta, eps, r, rr, Jt, Je = new, eps_new, r_new, rr_new, Jt_new, Je_new
                 pos, rot = (math.sqrt(rr), None) if planar else prob.errors(r, rr)
@@ -732,6 +835,7 @@ class Solver:
                 continue
             # rejected: more damping from the same point; the evaluation still teaches D
             if comp and not exact_D:
+                secant = True
                 self._broyden(D, new - theta, (eps_new - eps).ravel())
             scale = float(np.sum(J * J)) or 1.0
             lam = max(10.0 * lam, 1e-6 * scale)
@@ -749,18 +853,20 @@ class Solver:
             return True
         return False
 
-    def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int]:
+    def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int, float]:
         """The rigid iterations of a position target of a redundant arm, on Python floats.
 
-        The general iteration's undamped steps (the minimum-norm step of the (3, n > 3)
-        Jacobian, capped to :data:`MAX_STEP`) with one Pinocchio call and few numpy calls
-        each, while they stay strictly within the joint limits and lower |r| by 10 % or
-        more. Anything else hands the point over to the general iteration, which takes the
-        same step from it (:meth:`run`).
+        The general iteration's Levenberg–Marquardt steps (the minimum-norm step of the
+        (3, n > 3) Jacobian, damped by λ after a rejected step, capped to
+        :data:`MAX_STEP`; its stationary-gradient and stall tests) with one Pinocchio call
+        and few numpy calls each, while they stay strictly within the joint limits. A step
+        that leaves them, a singular J·Jᵀ + λI or a non-finite residual hands the point
+        over to the general iteration, which takes the same step from it (:meth:`run`).
 
         Returns:
-            The converged run, or the hand-over: θ, the iterations made, the count of slow
-            iterations (|r| down by less than 10 %).
+            The finished run (converged, or stopped: stalled), or the hand-over: θ, the
+            iterations made, the count of slow iterations (|r| down by less than 10 %)
+            and the damping λ.
         """
         prob = self.problem
         model, data, fid = self.arm.model, prob.data, prob.fid
@@ -772,7 +878,7 @@ class Solver:
         tip = prob.translation  # the view of the data's tip translation
         lo, hi = self._lo, self._hi
         limited = self.limited
-        tol, top, cap = self.tol, self.max_iterations, MAX_STEP
+        tol, top = self.tol, self.max_iterations
         th = theta.tolist()
         q[theta_q] = theta
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
@@ -781,27 +887,26 @@ class Solver:
         r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
         rr = r0 * r0 + r1 * r1 + r2 * r2
         J_run = J3  # the run's J: that of the iterate before the last step (general loop)
-        iterations = 0
+        iterations = slow = 0
+        lam = 0.0
         while True:
             if not math.isfinite(rr):
                 break
             if math.sqrt(rr) <= tol:
-                prob._last = np.array(p)
-                run = Run(np.array(th), self.zero, J_run, math.sqrt(rr), None, prob._last)
-                run.iterations, run.converged, run.weight = iterations, True, prob.weight
-                return run
+                return self._float_run(th, J_run, rr, p, iterations, True)
             if iterations >= top:
                 break
-            y = _min_norm_multipliers(J3.dot(J3.T).tolist(), r0, r1, r2)
-            if y is None:
+            if slow or lam > 0.0:  # the general iteration's stationarity and stall tests
+                a, b, c = J3.tolist()
+                g = [u * r0 + v * r1 + w * r2 for u, v, w in zip(a, b, c)]
+                jj = sum([x * x for x in a]) + sum([x * x for x in b]) + sum([x * x for x in c])
+                if sum([x * x for x in g]) <= (STATIONARY_COSINE**2) * jj * rr or (
+                    slow >= STALL_ITERATIONS
+                ):
+                    return self._float_run(th, J3, rr, p, iterations, False)
+            step = _capped_min_norm(J3, r0, r1, r2, lam)
+            if step is None:
                 break
-            y0, y1, y2 = y
-            a, b, c = J3.tolist()
-            step = [u * y0 + v * y1 + w * y2 for u, v, w in zip(a, b, c)]
-            big = max(map(abs, step))
-            if big > cap:
-                scale = cap / big
-                step = [x * scale for x in step]
             new = [x + d for x, d in zip(th, step)]
             if limited and not _within(new, lo, hi):
                 break  # clipped or at a limit: the general iteration
@@ -810,15 +915,127 @@ class Solver:
             p_new = tip.tolist()
             n0, n1, n2 = p_new[0] + o0, p_new[1] + o1, p_new[2] + o2
             rr_new = n0 * n0 + n1 * n1 + n2 * n2
-            if not rr_new < rr:  # rejected (or NaN): the general iteration damps the step
-                break
+            if not math.isfinite(rr_new):
+                break  # the general iteration says why
             iterations += 1
-            slow = rr_new > 0.81 * rr
+            if not rr_new < rr:  # rejected: more damping from the same point
+                a, b, c = J3.tolist()
+                scale = sum([x * x for x in a]) + sum([x * x for x in b]) + sum([x * x for x in c])
+                scale = scale or 1.0
+                lam = max(10.0 * lam, 1e-6 * scale)
+                if lam > 1e8 * scale:  # no step lowers |r|: a (numerical) local minimum
+                    return self._float_run(th, J3, rr, p, iterations, False)
+                continue
+            slow = slow + 1 if rr_new > 0.81 * rr else 0
             J_run, J3 = J3, J[:3].take(cols, axis=1)
             th, p, r0, r1, r2, rr = new, p_new, n0, n1, n2, rr_new
-            if slow:
-                return np.array(th), iterations, 1
-        return np.array(th), iterations, 0
+            lam = 0.0 if lam < 1e-12 else lam * 0.1
+        return np.array(th), iterations, slow, lam
+
+    def _float_run(
+        self, th: list[float], J: np.ndarray, rr: float, p: list[float], iterations: int, done: bool
+    ) -> Run:
+        """The run where the rigid float path ends: converged (``done``), else stopped."""
+        prob = self.problem
+        prob._last = np.array(p)
+        run = Run(np.array(th), self.zero, J, math.sqrt(rr), None, prob._last)
+        run.iterations, run.weight = iterations, prob.weight
+        if done:
+            run.converged = True
+            return run
+        return self._stopped(run)
+
+    def _compensated_position(self, theta: np.ndarray) -> Run | _Begun:
+        """The compensated iterations of a position target of a redundant arm, lean.
+
+        The general iteration's undamped steps while D = 0 (the minimum-norm step of
+        ∂r/∂θ at the deflected configuration, capped to :data:`MAX_STEP`; see
+        :class:`Solver`), with one deflection-model call and one Pinocchio call each and
+        the step on Python floats, while they stay strictly within the joint limits, need
+        no inner refinement (:meth:`_inner`), lower |r| by 10 % or more and by
+        :data:`SECANT_CONTRACTION` or more. Anything else hands the state over to the
+        general iteration, which takes it from there (:meth:`run`): before the step that
+        does not apply, or after the step that starts the secant updates or is slow.
+
+        Returns:
+            The converged run, or the state the general iteration continues from.
+        """
+        prob, model, data, fid = self.problem, self.arm.model, self.problem.data, self.problem.fid
+        q, theta_q, defl_q, cols, n = prob._q, prob.theta_q, prob.defl_q, prob.cols, prob.n
+        if q is None:
+            q = prob._q = prob.q0.copy()
+        o0, o1, o2 = prob.offset_rows
+        tip = prob.translation  # the view of the data's tip translation
+        lo, hi, limited = self._lo, self._hi, self.limited
+        tol, top, reach = self.tol, self.max_iterations, self.reach
+        contraction = SECANT_CONTRACTION**2
+        eps = self._eps(theta)
+        q[theta_q] = theta
+        q[defl_q] = eps
+        Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3].take(
+            cols, axis=1
+        )
+        Jt = Jp[:, :n]
+        p = tip.tolist()
+        r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
+        rr = r0 * r0 + r1 * r1 + r2 * r2
+        if not math.isfinite(rr):
+            raise self._not_finite(theta)
+        run = Run(theta, eps, Jt, math.sqrt(rr), None, prob._last, weight=prob.weight)
+        prev_theta = prev_eps = None
+        slow = secant = False
+        while True:
+            if run.pos <= tol:
+                run.converged = True
+                prob._last = run.tip = np.array(p)
+                return run
+            if slow or secant or run.iterations >= top:
+                break
+            step = _capped_min_norm(Jt, r0, r1, r2)  # D = 0: the total Jacobian is Jt
+            if step is None:
+                break
+            new_th = [x + d for x, d in zip(theta.tolist(), step)]
+            if limited and not _within(new_th, lo, hi):
+                break  # clipped or at a limit: the general iteration
+            if sum([x * x for x in step]) * reach > 1e-3 * run.pos:
+                # the second-order term may exceed 1e-3 of |r|: _inner's test, the residual
+                # at ε_k + D·(θ − θ_k) = ε_k, and its refinement left to the general
+                # iteration where that is not small enough
+                q[theta_q] = new_th
+                q[defl_q] = eps
+                pin.forwardKinematics(model, data, q)
+                pin.updateFramePlacement(model, data, fid)
+                m0, m1, m2 = tip.tolist()
+                m0, m1, m2 = m0 + o0, m1 + o1, m2 + o2
+                if not math.sqrt(m0 * m0 + m1 * m1 + m2 * m2) <= max(0.1 * tol, 1e-3 * run.pos):
+                    break
+            run.J = Jt
+            new = np.array(new_th)
+            eps_new = self._eps(new)
+            q[theta_q] = new_th
+            q[defl_q] = eps_new
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            p_new = tip.tolist()
+            n0, n1, n2 = p_new[0] + o0, p_new[1] + o1, p_new[2] + o2
+            rr_new = n0 * n0 + n1 * n1 + n2 * n2
+            if not math.isfinite(rr_new):
+                raise self._not_finite(new)
+            if not rr_new < rr:  # rejected: the general iteration damps the step
+                break
+            run.iterations += 1
+            slow = rr_new > 0.81 * rr  # |r| down by less than 10 %
+            secant = rr_new > contraction * rr
+            prev_theta, prev_eps = theta, eps
+            Jp = J[:3].take(cols, axis=1)
+            theta, eps, Jt, p = new, eps_new, Jp[:, :n], p_new
+            r0, r1, r2, rr = n0, n1, n2, rr_new
+            run.theta, run.eps, run.pos = theta, eps, math.sqrt(rr)
+        prob._last = run.tip = np.array(p)
+        D = np.zeros((self.zero.size, n))
+        r = np.array([r0, r1, r2])
+        return _Begun(
+            theta, eps, r, rr, Jt, Jp[:, n:], run, D, prev_theta, prev_eps, int(slow), secant
+        )
 
     def _start(self, theta: np.ndarray, iterations: int) -> tuple:
         """The general iteration's state at ``theta``: ε, r, rr, ∂r/∂θ, ∂r/∂ε, errors, run, D.
@@ -830,7 +1047,7 @@ class Solver:
         prob = self.problem
         eps = self._eps(theta)
         r, Jt, Je = prob(theta, eps)
-        rr = float(r @ r)
+        rr = float(r.dot(r))
         if not math.isfinite(rr):
             raise self._not_finite(theta)
         pos, rot = prob.errors(r, rr)
@@ -920,10 +1137,10 @@ class Solver:
         self, J: np.ndarray, r: np.ndarray, rr: float, theta: np.ndarray, at_bound: bool
     ) -> bool:
         """A stationary point of |r|²: the projected gradient Jᵀr is ≈ 0 relative to |J|·|r|."""
-        g = J.T @ r
+        g = J.T.dot(r)
         if at_bound:
             g[((theta <= self.lower) & (g > 0)) | ((theta >= self.upper) & (g < 0))] = 0.0
-        return float(g @ g) <= (STATIONARY_COSINE**2) * float(np.sum(J * J)) * rr
+        return float(g.dot(g)) <= (STATIONARY_COSINE**2) * float(np.sum(J * J)) * rr
 
     def _bounded_step(
         self, J: np.ndarray, r: np.ndarray, lam: float, theta: np.ndarray, at_bound: bool
@@ -948,9 +1165,10 @@ class Solver:
 
     @staticmethod
     def _broyden(D: np.ndarray, dth: np.ndarray, deps: np.ndarray) -> None:
-        nn = float(dth @ dth)
-        if nn > 0.0:
-            D += np.outer(deps - D @ dth, dth / nn)
+        """Broyden's secant update of D (m·k, n) in place: D·Δθ = Δε afterwards."""
+        nn = float(dth.dot(dth))
+        if nn > 0.0:  # the ufunc's outer product: np.outer's, without its Python wrapper
+            D += np.multiply.outer(deps - D.dot(dth), dth / nn)
 
     def _inner(
         self,
@@ -965,24 +1183,24 @@ class Solver:
         """Newton steps on r(θ, ε_k + D·(θ − θ_k)) while the step is not yet linear."""
         norm0 = math.sqrt(rr)
         d = new - theta
-        step_sq = float(d @ d)
+        step_sq = float(d.dot(d))
         for _ in range(8):
             if step_sq * self.reach <= 1e-3 * norm0:
                 break
-            e_lin = eps + (D @ (new - theta)).reshape(self.shape)
+            e_lin = eps + D.dot(new - theta).reshape(self.shape)
             ri, Jti, Jei = self.problem(new, e_lin)
-            ni = math.sqrt(float(ri @ ri))
+            ni = math.sqrt(float(ri.dot(ri)))
             if not ni < norm0:
                 return new, False
             if ni <= max(0.1 * self.tol, 1e-3 * norm0):
                 break
             if self._at_bound(new):  # hold the joints that the outer step held
-                s: np.ndarray | None = self._bounded_step(Jti + Jei @ D, ri, lam, new, True)
+                s: np.ndarray | None = self._bounded_step(Jti + Jei.dot(D), ri, lam, new, True)
             else:
-                s = _step(Jti + Jei @ D, ri, lam)
+                s = _step(Jti + Jei.dot(D), ri, lam)
             if s is None:
                 break
             s = self._capped(s)
             new = self._clip(new + s)
-            step_sq = float(s @ s)
+            step_sq = float(s.dot(s))
         return new, True
