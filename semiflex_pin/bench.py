@@ -1062,7 +1062,7 @@ def _minimal_newton(
 
 
 def newton_floor(
-    beam: BeamModel, theta: NDArray[np.float64], payload: float
+    beam: object, theta: NDArray[np.float64], payload: float
 ) -> Callable[[], NDArray[np.float64]]:
     """The floor of the public nonlinear call: a minimal Newton loop on the same calls.
 
@@ -1075,8 +1075,8 @@ def newton_floor(
     deflection rows are made from z.
 
     Args:
-        beam: A ``BeamModel(..., nonlinear=True)`` whose arm has no compliant joint and
-            whose solver has a Pinocchio Data (a small model).
+        beam: A :class:`~semiflex_pin.deflection.NonlinearBeamModel` whose arm has no
+            compliant joint and whose solver has a Pinocchio Data (a small model).
         theta: Joint angles (n,) [rad].
         payload: Payload mass [kg]; the public call must take the full load in one step.
 
@@ -1086,9 +1086,10 @@ def newton_floor(
     Raises:
         InvalidOptionError: Not a nonlinear model of that kind, or the load needs steps.
     """
+    from .deflection import NonlinearBeamModel
     from .exceptions import InvalidOptionError
 
-    solver = beam.segmented
+    solver = beam.segmented if isinstance(beam, NonlinearBeamModel) else None
     if solver is None or solver.data is None or solver.compliant.size:
         raise InvalidOptionError(
             "newton_floor needs a nonlinear BeamModel without compliant joints whose solver "
@@ -1128,7 +1129,7 @@ def _nonlinear_floor_figures(repeats: int) -> list[Figure]:
     figures = []
     payload = 1.0
     for label, beam, theta in cases:
-        floor = newton_floor(beam, theta, payload)  # type: ignore[arg-type]
+        floor = newton_floor(beam, theta, payload)
 
         def public(beam: Any = beam, theta: NDArray[np.float64] = theta) -> object:
             return beam(theta, payload)

@@ -39,6 +39,8 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_bvp
 
 import semiflex_pin as sf
+from semiflex_pin.deflection.base import BeamLinks
+from semiflex_pin.deflection.beams import ArmBeams
 from semiflex_pin.deflection.nonlinear import (
     Equilibrium,
     SegmentedBeams,
@@ -678,7 +680,7 @@ def test_a_pickled_solver_solves_alike_without_its_arm():
     arm = sf.load_reference_arm()
     seg = RIG.beam_model(arm, nonlinear=True, segments=3).segmented
     copy = pickle.loads(pickle.dumps(seg))
-    assert copy.beam is None and copy.data is not seg.data
+    assert copy.beams is None and copy.data is not seg.data
     thetas, payloads = np.radians([[20.0, 30.0], [-60.0, 10.0]]), np.array([3.0, 1.0])
     gravity = arm.model.gravity.linear
     for kind in ("rows", "jacobian"):
@@ -699,18 +701,47 @@ def test_the_linear_model_takes_workers_and_runs_here():
     )
 
 
-def test_beam_model_exposes_the_segmented_model():
+def test_the_nonlinear_model_is_its_own_model_on_the_same_beams():
     ref = sf.load_reference_arm()
-    beam = RIG.beam_model(ref, nonlinear=True, segments=5)
+    beam = RIG.beam_model(ref, nonlinear=True, segments=5)  # the constructor of BeamModel
+    assert type(beam) is sf.NonlinearBeamModel and not isinstance(beam, sf.BeamModel)
     assert beam.nonlinear and beam.segments == 5
-    assert isinstance(beam.segmented, SegmentedBeams)
+    assert isinstance(beam.segmented, SegmentedBeams) and beam.segmented.beams is beam.beams
     assert beam.segmented.model.nv == 2 + 2 * 5 * 3
     assert repr(beam) == (
-        "BeamModel(links=['link1', 'link2'], timoshenko=False, include_self_weight=True, "
-        "nonlinear=True, segments=5)"
+        "NonlinearBeamModel(links=['link1', 'link2'], segments=5, timoshenko=False, "
+        "include_self_weight=True)"
     )
     linear = RIG.beam_model(ref)
-    assert not linear.nonlinear and linear.segmented is None
+    assert type(linear) is sf.BeamModel and not linear.nonlinear
+    assert not hasattr(linear, "segmented")
+    # both are models of beams: the protocol the dynamics ask, the shared description
+    for model in (beam, linear):
+        assert isinstance(model, BeamLinks) and isinstance(model.beams, ArmBeams)
+        assert model.sections == model.beams.sections and model.arm is model.beams.arm
+    assert not isinstance(sf.CallableDeflection(lambda t, p: np.zeros((2, 3))), BeamLinks)
+    # built directly, the same model bit for bit
+    direct = sf.NonlinearBeamModel(ref, RIG.section(), RIG.material(), segments=5)
+    theta = np.radians([20.0, 30.0])
+    assert np.array_equal(direct(theta, 2.0), beam(theta, 2.0))
+    assert np.array_equal(direct.jacobian(theta, 2.0), beam.jacobian(theta, 2.0))
+
+
+def test_the_segmented_model_of_a_beam_model_is_its_own_at_its_k():
+    ref = sf.load_reference_arm()
+    beam = RIG.beam_model(ref, nonlinear=True, segments=3)
+    theta = np.radians([20.0, 30.0])
+    before = beam(theta, 2.0)
+    inertia = np.tile(1e-6 * np.eye(3), (2, 1, 1))
+    assert beam.segmented_beams(3, inertia) is beam.segmented  # one model for both
+    assert np.array_equal(beam.segmented.section_inertia, inertia)
+    assert np.array_equal(beam(theta, 2.0), before)  # the rotary inertia moves no equilibrium
+    other = beam.segmented_beams(4)
+    assert other is not beam.segmented and other.segments == 4 and other.beams is beam.beams
+    linear = RIG.beam_model(ref)
+    built = linear.segmented_beams(3)
+    assert built.beams is linear.beams
+    assert np.array_equal(built.rows(built.equilibrium(theta, 2.0).z), before)
 
 
 # ---------------------------------------------------------------------- bad input

@@ -454,7 +454,7 @@ def test_an_arm_and_its_model_survive_pickle_and_deepcopy_bit_for_bit(name):
                 model = model.model
             segmented = getattr(model, "segmented", None)
             if segmented is not None:
-                assert segmented.beam is model
+                assert segmented.beams is model.beams
             assert copied.independent_mimic_joints == arm.independent_mimic_joints
             assert copied.extended.to_xml_string() == arm.extended.to_xml_string()
             found = copy_results(copied, modes)
@@ -472,7 +472,7 @@ def test_a_model_pickled_alone_brings_its_arm_along():
     arm = reference_arm(nonlinear=True, segments=2)
     beam = pickle.loads(pickle.dumps(arm.deflection_model))
     assert beam.arm is not arm and beam.arm.deflection_model is beam
-    assert beam.segmented.beam is beam
+    assert beam.segmented.beams is beam.beams
     theta = np.radians([20.0, 30.0])
     assert np.array_equal(beam(theta, 2.0), arm.deflection(theta, 2.0))
 

@@ -1,18 +1,21 @@
 """Deflection models ε = E(F, q) (paper eq 25).
 
-The interface (:mod:`.base`); beam sections and materials (:mod:`.sections`), cantilever
-compliances (:mod:`.compliance`) and the spread of a link's own weight (:mod:`.weight`);
-the linear beam model (:mod:`.beam`: linear beams whose rows go through exact kinematics),
-its compiled statics (:mod:`.statics`), the cheap bound on its range
+The interface and the protocol of the beam models (:mod:`.base`); beam sections and
+materials (:mod:`.sections`), cantilever compliances (:mod:`.compliance`) and the spread of
+a link's own weight (:mod:`.weight`); the arm's beams that both beam models share
+(:mod:`.beams`); the linear beam model (:mod:`.beam`: linear beams whose rows go through
+exact kinematics), its compiled statics (:mod:`.statics`), the cheap bound on its range
 (:mod:`.linear_range`) and the measured range with its warning (:mod:`.validity`); the
-geometrically nonlinear, segmented variant (:mod:`.nonlinear`) and its worker processes
-(:mod:`.workers`); any model's deflections relative to a reference shape
-(:mod:`.relative`).
+geometrically nonlinear beam model (:mod:`.nonlinear_model`), its segmented solver
+(:mod:`.nonlinear`) and its worker processes (:mod:`.workers`); any model's deflections
+relative to a reference shape (:mod:`.relative`).
 """
 
-from .base import CallableDeflection, DeflectionModel
+from .base import BeamLinks, CallableDeflection, DeflectionModel
 from .beam import BeamModel
+from .beams import ArmBeams
 from .compliance import beam_compliance, beam_frame, beam_moment_compliance
+from .nonlinear_model import NonlinearBeamModel
 from .relative import RelativeDeflection
 from .sections import (
     CircularSection,
@@ -25,12 +28,15 @@ from .sections import (
 from .weight import LinkWeight, link_weight
 
 __all__ = [
+    "ArmBeams",
+    "BeamLinks",
     "BeamModel",
     "CallableDeflection",
     "CircularSection",
     "DeflectionModel",
     "LinkWeight",
     "Material",
+    "NonlinearBeamModel",
     "RectangularSection",
     "RelativeDeflection",
     "Section",

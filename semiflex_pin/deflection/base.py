@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,8 +29,10 @@ from ..validation import is_numeric as _numeric
 
 if TYPE_CHECKING:
     from ..core import ArmModel
+    from .beams import ArmBeams
+    from .nonlinear import SegmentedBeams
 
-__all__ = ["FD_STEP", "CallableDeflection", "DeflectionModel"]
+__all__ = ["FD_STEP", "BeamLinks", "CallableDeflection", "DeflectionModel", "check_thetas"]
 
 #: Central finite-difference step of :meth:`DeflectionModel.jacobian` [rad] (prismatic: [m]).
 FD_STEP = 1e-6
@@ -134,27 +136,18 @@ class DeflectionModel(abc.ABC):
         return theta_arr, masses
 
     def check_thetas(self, thetas: object) -> NDArray[np.float64]:
-        """Validated ``thetas``, shape (N, n), finite [rad].
+        """Validated ``thetas``, shape (N, n), finite [rad] (:func:`check_thetas`).
 
         Raises:
             ShapeError: A wrong shape.
             NonFiniteError: A NaN or inf.
         """
         if self.arm is not None:
-            n = len(self.arm.joint_names)
-        else:
-            arr = np.asarray(thetas, dtype=float) if _numeric(thetas) else None
-            if arr is None or arr.ndim != 2:
-                raise ShapeError(f"thetas must be a 2-D numeric array (N, n) [rad], got {thetas!r}")
-            n = arr.shape[1]
+            return check_thetas(thetas, len(self.arm.joint_names))
         arr = np.asarray(thetas, dtype=float) if _numeric(thetas) else None
-        count = arr.shape[0] if arr is not None and arr.ndim == 2 else -1
-        if count < 0:
-            raise ShapeError(
-                f"thetas must be a numeric array of shape (N, {n}) [rad], got "
-                f"{'shape ' + str(arr.shape) if arr is not None else repr(thetas)}"
-            )
-        return as_array(arr, (count, n), "thetas", " [rad], one row per configuration")
+        if arr is None or arr.ndim != 2:
+            raise ShapeError(f"thetas must be a 2-D numeric array (N, n) [rad], got {thetas!r}")
+        return check_thetas(arr, arr.shape[1])
 
     def refuse_loads(self, loads: object) -> None:
         """Accept ``loads`` of a model that takes no external wrench: None or empty.
@@ -358,6 +351,58 @@ class DeflectionModel(abc.ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
+
+
+def check_thetas(thetas: object, n: int) -> NDArray[np.float64]:
+    """Validated ``thetas`` of an arm of n joints: shape (N, n), finite [rad].
+
+    Raises:
+        ShapeError: A wrong shape.
+        NonFiniteError: A NaN or inf.
+    """
+    arr = np.asarray(thetas, dtype=float) if _numeric(thetas) else None
+    count = arr.shape[0] if arr is not None and arr.ndim == 2 else -1
+    if count < 0:
+        raise ShapeError(
+            f"thetas must be a numeric array of shape (N, {n}) [rad], got "
+            f"{'shape ' + str(arr.shape) if arr is not None else repr(thetas)}"
+        )
+    return as_array(arr, (count, n), "thetas", " [rad], one row per configuration")
+
+
+@runtime_checkable
+class BeamLinks(Protocol):
+    """A deflection model whose flexible links are beams: what the dynamics ask of a model.
+
+    Both beam models satisfy it (:class:`~semiflex_pin.deflection.BeamModel`, the linear
+    one, and :class:`~semiflex_pin.deflection.NonlinearBeamModel`): the dynamics, the
+    error budget and the identification take any model that does
+    (``isinstance(model, BeamLinks)``), not a class.
+
+    Attributes:
+        beams: The description of the beams (:class:`~semiflex_pin.deflection.beams.ArmBeams`:
+            sections, materials, weights, joint stiffness).
+        segments: Segments per link that the dynamics take by default.
+    """
+
+    beams: ArmBeams
+    segments: int
+
+    def segmented_beams(
+        self, segments: int, section_inertia: NDArray[np.float64] | None = None
+    ) -> SegmentedBeams:
+        """The segmented model of these beams with k segments per link.
+
+        The nonlinear model gives its own solver when k is its own (with
+        ``section_inertia`` set on it: one model for statics and dynamics), any other a
+        new one.
+
+        Args:
+            segments: k, an integer >= 1.
+            section_inertia: None, or (m, 3, 3) the rotary inertia of each link's sections
+                [kg·m²].
+        """
+        ...
 
 
 class _NoFrames:

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,10 +21,7 @@ from ..core.loads import (
 )
 from ..exceptions import (
     InvalidOptionError,
-    NonFiniteError,
-    ParameterError,
     ShapeError,
-    UnknownNameError,
 )
 from ..validation import (
     DEFAULT_CHUNK,
@@ -36,22 +32,17 @@ from ..validation import (
     is_plain,
 )
 from ..validation import is_numeric as _numeric
-from .attached import LinkAttachments, check_merged_inertias, frame_links, link_attachments
-from .base import DeflectionModel
-from .compliance import beam_compliance, beam_frame, beam_moment_compliance, point_compliance
+from .attached import LinkAttachments, frame_links
+from .beams import ArmBeams, BeamsModel
+from .compliance import beam_compliance, beam_moment_compliance, point_compliance
 from .linear_range import (
     BEAM_RANGE_LIMIT,
     range_error,
     range_map,
 )
 from .sections import Material, Section
-from .statics import PLAIN, BeamPoint, Signature, Statics, StaticsFunction, moving_joints
+from .statics import PLAIN, BeamPoint, Signature, Statics, StaticsFunction
 from .validity import LinearValidity, fallback
-from .weight import (
-    LinkWeight,
-    check_weight_placement,
-    link_weight,
-)
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -110,7 +101,7 @@ class _BeamPoints:
             )
 
 
-class BeamModel(DeflectionModel):
+class BeamModel(BeamsModel):
     """Each flexible link as a linear Euler–Bernoulli cantilever loaded by the arm's statics.
 
     Link i is a straight beam of length L = ``arm.link_lengths[i]`` clamped at its own frame,
@@ -160,34 +151,75 @@ class BeamModel(DeflectionModel):
         inertias and compliances captured at construction: build a new model after editing
         ``arm.model`` (other than its gravity) or ``compliance``.
 
+    The beams themselves (sections, materials, where each link's weight is, the joints'
+    stiffness) are :attr:`beams`, an :class:`~semiflex_pin.deflection.beams.ArmBeams`
+    that the nonlinear model (:class:`~semiflex_pin.deflection.NonlinearBeamModel`) takes
+    as well; their values read through (``model.sections``, ``model.link_weights``, ...:
+    :class:`~semiflex_pin.deflection.beams.BeamsModel`). ``BeamModel(..., nonlinear=True)``
+    builds the nonlinear model instead (:meth:`__new__`), which is not a BeamModel: ask
+    ``model.nonlinear``, or for either model the
+    :class:`~semiflex_pin.deflection.base.BeamLinks` protocol.
+
     Attributes:
         arm: The arm.
-        sections: Section per flexible link.
-        materials: Material per flexible link.
-        timoshenko: Shear deflection included.
-        include_self_weight: The links' own weight included.
-        weight_placement: ``"com"`` (at the URDF centre of mass) or ``"uniform"``.
-        link_masses: Mass of each flexible link, from the URDF [kg].
-        link_weights: How each link's own weight is spread (:class:`LinkWeight`; its mass
-            is 0 without ``include_self_weight``).
+        beams: The beams (:class:`~semiflex_pin.deflection.beams.ArmBeams`): sections,
+            materials, ``timoshenko``, ``include_self_weight``, ``weight_placement``,
+            link masses and weights (:class:`LinkWeight`), beam frames, attachments and
+            joint stiffness, each also an attribute of the model.
         compliance: (m, 6, 6) tip compliance per link in O_i^I, rows/cols (δ, r) / (F, M).
         self_weight_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
             link's own weight (zero when ``include_self_weight`` is False).
-        beam_rotations: (m, 3, 3) beam frame of each link in O_i^I (columns x, y, z).
-        attachments: What rides on each link before its O_i^I
-            (:class:`~semiflex_pin.deflection.attached.LinkAttachments`): the links fixed
-            to it and their bodies.
         body_compliance: (m, 6, 3) map from gravity in O_i^I [m/s²] to (δ, r) by the
             bodies fixed on the link before O_i^I (each a point load where its centre of
             mass is: :func:`~semiflex_pin.deflection.compliance.point_compliance`).
         statics: The compiled statics (:class:`~semiflex_pin.deflection.statics.Statics`).
-        nonlinear: Geometrically nonlinear statics (see :mod:`semiflex_pin.deflection.nonlinear`).
-        segments: Segments per link of the nonlinear model.
-        segmented: The :class:`~semiflex_pin.deflection.nonlinear.SegmentedBeams` that the calls
-            delegate to when ``nonlinear``, else None.
+        nonlinear: False (a class attribute; True on the nonlinear model).
+        segments: Segments per link of the dynamics by default
+            (:func:`~semiflex_pin.dynamics.dynamics_of`).
     """
 
-    arm: ArmModel  # always an arm (the base class allows None)
+    nonlinear: ClassVar[bool] = False
+
+    def __new__(
+        cls,
+        arm: ArmModel | None = None,
+        sections: Section | Mapping[str, Section] | None = None,
+        material: Material | Mapping[str, Material] | None = None,
+        timoshenko: bool = False,
+        include_self_weight: bool = True,
+        nonlinear: bool = False,
+        segments: int = 8,
+        weight_placement: str = "com",
+        joint_stiffness: float | Mapping[str, float] | None = None,
+    ) -> Any:
+        """The linear model, or with ``nonlinear=True`` a :class:`NonlinearBeamModel`.
+
+        ``BeamModel(arm, ..., nonlinear=True, segments=k)`` is the constructor of the
+        nonlinear model with the linear model's arguments: it returns
+        ``NonlinearBeamModel(arm, sections, material, timoshenko, include_self_weight,
+        segments, weight_placement, joint_stiffness)``, which is not a BeamModel (the two
+        models share their beams, :class:`~semiflex_pin.deflection.beams.ArmBeams`, and
+        the :class:`~semiflex_pin.deflection.base.BeamLinks` protocol, not their class).
+
+        Raises:
+            InvalidOptionError: ``nonlinear`` not a bool.
+        """
+        if not isinstance(nonlinear, (bool, np.bool_)):
+            raise InvalidOptionError(f"nonlinear must be True or False, got {nonlinear!r}")
+        if not nonlinear:
+            return super().__new__(cls)
+        from .nonlinear_model import NonlinearBeamModel
+
+        return NonlinearBeamModel(
+            arm,  # type: ignore[arg-type]
+            sections,
+            material,
+            timoshenko,
+            include_self_weight,
+            segments,
+            weight_placement,
+            joint_stiffness,
+        )
 
     def __init__(
         self,
@@ -201,7 +233,7 @@ class BeamModel(DeflectionModel):
         weight_placement: str = "com",
         joint_stiffness: float | Mapping[str, float] | None = None,
     ) -> None:
-        """Set up the beams of every flexible link of ``arm``.
+        """Set up the beams of every flexible link of ``arm`` and compile their statics.
 
         Args:
             arm: The flexible arm.
@@ -209,14 +241,14 @@ class BeamModel(DeflectionModel):
             material: One material for every link, or a dict link name → material.
             timoshenko: Add the Timoshenko shear deflection L/(κGA).
             include_self_weight: Load each link by its own weight.
-            nonlinear: Geometrically nonlinear statics: each link as ``segments``
-                co-rotating linear segments, solved for the equilibrium of the deformed arm
-                (:class:`semiflex_pin.deflection.nonlinear.SegmentedBeams`, held as
-                :attr:`segmented`).
-            segments: Segments per link of the nonlinear model, an integer >= 1.
+            nonlinear: False here; True makes the constructor return a
+                :class:`~semiflex_pin.deflection.NonlinearBeamModel` instead
+                (:meth:`__new__`).
+            segments: Segments per link of this model's dynamics
+                (:func:`~semiflex_pin.dynamics.dynamics_of`, ``arm.modes``) by default, an
+                integer >= 1.
             weight_placement: ``"com"``: each link's weight at its URDF centre of mass
-                (:class:`LinkWeight`); ``"uniform"``: as a uniform bar on its axis (linear
-                model only).
+                (:class:`LinkWeight`); ``"uniform"``: as a uniform bar on its axis.
             joint_stiffness: Stiffness of the actuated joints [N·m/rad, N/m for prismatic
                 joints]: one number for every joint, or a dict joint name → stiffness;
                 None: rigid joints. A mimic joint has no stiffness of its own: it gives
@@ -227,48 +259,27 @@ class BeamModel(DeflectionModel):
             ParameterError: A wrong section or material, a link missing from a dict, a
                 link of zero length, a joint stiffness that is not a number > 0 or is
                 given to a mimic joint, or ``arm.model``'s body inertias edited after the
-                arm was built (they are no longer the URDF's).
+                arm was built (they are no longer the URDF's); a bad ``segments``.
             NonFiniteError: A joint stiffness that is NaN or inf.
             UnknownNameError: A dict key that is not a flexible link, or a joint stiffness
                 for a joint that is not an actuated joint (the message names the closest).
-            InvalidOptionError: ``nonlinear`` not a bool, an unknown ``weight_placement``
-                or ``"uniform"`` with ``nonlinear=True``, a planar link that bends out
-                of its plane with ``nonlinear=True``.
+            InvalidOptionError: ``nonlinear`` not a bool, an unknown ``weight_placement``.
         """
-        from ..core import ArmModel
         from .lumping import check_segments
-        from .nonlinear import SegmentedBeams
 
-        if not isinstance(nonlinear, (bool, np.bool_)):
-            raise InvalidOptionError(f"nonlinear must be True or False, got {nonlinear!r}")
-        self.nonlinear = bool(nonlinear)
         self.segments = check_segments(segments)
-        check_weight_placement(weight_placement)
-        if self.nonlinear and weight_placement != "com":
-            raise InvalidOptionError(
-                f"weight_placement={weight_placement!r} is a linear-model approximation; "
-                "nonlinear=True places each link's weight at its centre of mass "
-                "(weight_placement='com')"
-            )
-        self.weight_placement = str(weight_placement)
-
-        if not isinstance(arm, ArmModel):
-            raise ParameterError(f"arm must be a FlexibleArm, got {arm!r}")
+        self.beams = ArmBeams(
+            arm, sections, material, timoshenko, include_self_weight, weight_placement,
+            joint_stiffness,
+        )  # fmt: skip
         self.arm = arm
-        self._joint_stiffness = _joint_stiffness(arm, joint_stiffness)
-        links = arm.flexible_links
-        self.sections = _per_link(sections, Section, "sections", links)
-        self.materials = _per_link(material, Material, "material", links)
-        self.timoshenko = bool(timoshenko)
-        self.include_self_weight = bool(include_self_weight)
         self._rows = _ROWS[arm.dofs]
         self._setup()
-        self.segmented = SegmentedBeams(self, self.segments) if self.nonlinear else None
 
     # ------------------------------------------------------------------ set-up
     def _setup(self) -> None:
         """Compute the per-link compliances, the points on the beams and the statics."""
-        arm = self.arm
+        arm, beams = self.arm, self.beams
         model = arm.model
         # the placements at θ = 0, once: on the thread's Data of the arm (None: a large
         # model, without one)
@@ -276,98 +287,50 @@ class BeamModel(DeflectionModel):
         infos = arm.extended.flexible
         m = len(infos)
         first_virtual = [model.getJointId(info.joints[0]) for info in infos]
-        moving = {model.names[mj.joint_id] for mj in moving_joints(model, arm.layout, data)}
-        attachments = link_attachments(arm, data, moving) if m else []
         frame_link = frame_links(model) if m else []
-        carriers = {
-            int(model.frames[fid].parentJoint)
-            for fid, name in enumerate(frame_link)
-            if any(name in att.links for att in attachments)
-        }
-        check_merged_inertias(arm, data, carriers)
         # compliances, rotated from the beam frame into O_i^I
-        urdf_links = {link.name: link for link in arm.extended.urdf.robot.links}
         self.body_compliance = np.zeros((m, 6, 3))
-        self.attachments: list[LinkAttachments] = attachments
         points = _BeamPoints()
-        self.link_masses = np.zeros(m)
         self.compliance = np.zeros((m, 6, 6))
         self.self_weight_compliance = np.zeros((m, 6, 3))
-        self.link_weights: list[LinkWeight] = []
-        self.beam_rotations = np.zeros((m, 3, 3))
         self._range_maps = np.zeros((m, 4, len(self._rows)))  # the bound's map per link
-        for i, info in enumerate(infos):
+        for i in range(m):
             oM_ideal = data.oMi[first_virtual[i]]
-            beam = self._link_compliance(
-                i, urdf_links[info.link].inertial, data.oMf[arm.frame_id(info.link)], oM_ideal
-            )
-            for piece in attachments[i].bodies:
+            beam = self._link_compliance(i)
+            for piece in beams.attachments[i].bodies:
                 self.body_compliance[i] += point_compliance(piece.com, *beam)[:, :3] * piece.mass
-            points.add(i, beam, attachments[i], oM_ideal, data, frame_link)
+            points.add(i, beam, beams.attachments[i], oM_ideal, data, frame_link)
         self._make_statics(first_virtual, points, data)
 
-    def _link_compliance(
-        self, i: int, inertial: Any, oM_link: pin.SE3, oM_ideal: pin.SE3
-    ) -> tuple[float, np.ndarray, Section, Material, bool]:
-        """Link i's compliances, weight and range map, in O_i^I axes.
+    def _link_compliance(self, i: int) -> tuple[float, np.ndarray, Section, Material, bool]:
+        """Link i's compliances, weight compliance and range map, in O_i^I axes.
 
         Args:
             i: The flexible link's index.
-            inertial: Its URDF inertial (None: no mass).
-            oM_link: Its frame's placement at θ = 0.
-            oM_ideal: Its O_i^I at θ = 0.
 
         Returns:
             The beam: (length [m], beam frame in O_i^I, section, material, timoshenko), the
             arguments of :func:`~semiflex_pin.deflection.compliance.point_compliance`.
-
-        Raises:
-            ParameterError: A link of length <= 0.
         """
-        arm = self.arm
+        arm, beams = self.arm, self.beams
         info = arm.extended.flexible[i]
         length = float(arm.link_lengths[i])
-        if not length > 0:
-            raise ParameterError(
-                f"link {info.link!r} has length {length!r} m: a beam needs its distal "
-                "frame away from its own frame"
-            )
-        mass = float(inertial.mass) if inertial is not None and inertial.mass else 0.0
-        self.link_masses[i] = mass
-        axis = oM_ideal.rotation.T @ (oM_ideal.translation - oM_link.translation)
-        origin = (
-            np.asarray(inertial.origin)[:3, 3]
-            if inertial is not None and inertial.origin is not None
-            else np.zeros(3)
-        )
-        com = oM_ideal.rotation.T @ (oM_link.rotation @ origin)  # from the link's start
-        section, material = self.sections[info.link], self.materials[info.link]
-        Rb = beam_frame(axis)
-        self.beam_rotations[i] = Rb
+        section, material = beams.sections[info.link], beams.materials[info.link]
+        Rb = beams.beam_rotations[i]
         C, D = beam_compliance(
-            length, section, material, self.timoshenko, name=f"link {info.link!r}"
+            length, section, material, beams.timoshenko, name=f"link {info.link!r}"
         )
         B = np.zeros((6, 6))
         B[:3, :3] = B[3:, 3:] = Rb
         self.compliance[i] = B @ C @ B.T
-        weight = link_weight(
-            mass if self.include_self_weight else 0.0,
-            com,
-            length,
-            axis,
-            self.weight_placement,
-        )
-        self.link_weights.append(weight)
-        if self.include_self_weight:
+        if beams.include_self_weight:
             Dm = beam_moment_compliance(length, section, material, f"link {info.link!r}")
             Dm = B @ Dm @ Rb.T
-            self.self_weight_compliance[i] = weight.gravity_compliance(
+            self.self_weight_compliance[i] = beams.link_weights[i].gravity_compliance(
                 self.compliance[i], B @ D @ Rb.T, Dm
             )
-        self._range_maps[i] = range_map(length, self.sections[info.link], Rb, arm.dofs)[
-            :, self._rows
-        ]
-        return (length, Rb, section, material, self.timoshenko)
+        self._range_maps[i] = range_map(length, section, Rb, arm.dofs)[:, self._rows]
+        return (length, Rb, section, material, beams.timoshenko)
 
     def _make_statics(
         self, first_virtual: list[int], points: _BeamPoints, data: Placements
@@ -381,7 +344,7 @@ class BeamModel(DeflectionModel):
         """
         arm = self.arm
         n, m = len(arm.joint_names), len(first_virtual)
-        stiffness = self._joint_stiffness
+        stiffness = self.beams.joint_stiffness
         self.statics = Statics(
             arm.model,
             arm.layout,
@@ -410,14 +373,6 @@ class BeamModel(DeflectionModel):
         self._validity = LinearValidity(self)
 
     # ------------------------------------------------------------------ the statics
-    @property
-    def joint_stiffness(self) -> np.ndarray | None:
-        """Stiffness of each joint of θ, shape (n,) [N·m/rad, N/m], inf where rigid.
-
-        None when no joint is compliant (``joint_stiffness=None``).
-        """
-        return None if self._joint_stiffness is None else self._joint_stiffness.copy()
-
     def _loads(
         self, payload: object, loads: object, count: int | None
     ) -> tuple[float | np.ndarray, Signature, list[float | np.ndarray]]:
@@ -672,14 +627,11 @@ class BeamModel(DeflectionModel):
             NonFiniteError: A NaN or inf.
             ParameterError: A negative payload.
             UnknownNameError: A wrench at a frame the arm does not have.
-            ConvergenceError: ``nonlinear=True`` and no stable equilibrium found.
 
         Warns:
             BeamRangeWarning: The linear model and its :meth:`geometric_error` above 1 %
                 (likewise :meth:`batch`, :meth:`jacobian`, :meth:`batch_jacobian`).
         """
-        if self.segmented is not None:
-            return self.segmented.deflection(theta, payload, loads)
         if (  # plain inputs skip the full checks (same errors otherwise)
             not loads
             and type(payload) is float
@@ -704,19 +656,14 @@ class BeamModel(DeflectionModel):
 
         The compiled statics of the single call (:mod:`semiflex_pin.deflection.statics`)
         run on numpy arrays, in chunks of :data:`BATCH_CHUNK` configurations: equal to
-        :meth:`__call__` to rounding. With ``nonlinear=True`` one equilibrium per
-        configuration, in ``workers`` processes if asked
-        (:func:`semiflex_pin.deflection.workers.run_parallel`; equal to ``workers=1`` bit
-        for bit).
+        :meth:`__call__` to rounding, in this process.
 
         Args:
             thetas: Joint angles, shape (N, n) [rad].
             payloads: Payload per configuration, shape (N,) [kg], one mass for every row,
                 or one Payload for every row.
-            workers: Processes for the nonlinear model's equilibria, or a
-                :class:`concurrent.futures.Executor` to run them on
-                (:func:`semiflex_pin.deflection.workers.run_on_executor`); None or 1: this
-                process. The linear model, vectorised, always runs in this process.
+            workers: Checked and ignored (the interface's; the nonlinear model spreads its
+                equilibria over processes): the vectorised statics run in this process.
             loads: External wrenches; one with (N, 3) rows gives one wrench per row.
             check_range: False skips the linear model's range check and its warning
                 (the identification evaluates trial models, whose fit the χ² judges).
@@ -728,8 +675,6 @@ class BeamModel(DeflectionModel):
             ParameterError: A bad ``workers`` (not None or an integer >= 1).
         """
         check_workers(workers)
-        if self.segmented is not None:
-            return self.segmented.batch(thetas, payloads, workers, loads)
         return self._batched(thetas, payloads, loads, self._out_shape, 0, False, bool(check_range))
 
     def jacobian(
@@ -750,8 +695,6 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (m, k, n) [m/rad, rad/rad].
         """
-        if self.segmented is not None:  # the implicit-function theorem at the equilibrium
-            return self.segmented.jacobian(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, True)
         start, stop = self._at_jacobian, self._at_joint_jacobian
         return np.array(values[start:stop]).reshape(self._out_shape + self._theta_shape)
@@ -768,8 +711,6 @@ class BeamModel(DeflectionModel):
         Warns like :meth:`batch`; ``workers`` and ``loads`` as there.
         """
         check_workers(workers)
-        if self.segmented is not None:
-            return self.segmented.batch_jacobian(thetas, payloads, workers, loads)
         shape = self._out_shape + self._theta_shape
         return self._batched(thetas, payloads, loads, shape, self._at_jacobian, True)
 
@@ -794,8 +735,6 @@ class BeamModel(DeflectionModel):
         Returns:
             Shape (n,), in the order of ``arm.joint_names``.
         """
-        if self.segmented is not None:  # solved in the same equilibrium as the segments
-            return self.segmented.joint_deflection(theta, payload, loads)
         if not self._joints:
             return super().joint_deflection(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, False, warn=False)
@@ -806,13 +745,10 @@ class BeamModel(DeflectionModel):
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`__call__` and :meth:`joint_deflection` from one statics.
 
-        One evaluation of the compiled statics (linear), or one equilibrium (nonlinear):
-        the same values as the two calls, at half the cost; warns like :meth:`__call__`.
+        One evaluation of the compiled statics: the same values as the two calls, at half
+        the cost; warns like :meth:`__call__`.
         Arguments and result as :meth:`DeflectionModel.deformation`.
         """
-        if self.segmented is not None:
-            eq = self.segmented.equilibrium(theta, payload, loads)
-            return self.segmented.rows(eq.z), eq.joint_deflection.copy()
         if not self._joints:
             return self(theta, payload, loads), super().joint_deflection(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, False)
@@ -828,8 +764,6 @@ class BeamModel(DeflectionModel):
     ) -> np.ndarray:
         """:meth:`joint_deflection` of N configurations, shape (N, n); ``workers`` ignored."""
         check_workers(workers)
-        if self.segmented is not None:
-            return self.segmented.joint_deflection_batch(thetas, payloads, workers, loads)
         if not self._joints:
             return super().joint_deflection_batch(thetas, payloads, workers, loads)
         return self._batched(
@@ -840,8 +774,6 @@ class BeamModel(DeflectionModel):
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
     ) -> np.ndarray:
         """dΔθ/dθ, analytic, shape (n, n): entry [a, j] is dΔθ_a/dθ_j."""
-        if self.segmented is not None:
-            return self.segmented.joint_jacobian(theta, payload, loads)
         if not self._joints:
             return super().joint_jacobian(theta, payload, loads)
         values, _ = self._single(theta, payload, loads, True, warn=False)
@@ -858,19 +790,10 @@ class BeamModel(DeflectionModel):
     ) -> np.ndarray:
         """:meth:`joint_jacobian` of N configurations, shape (N, n, n)."""
         check_workers(workers)
-        if self.segmented is not None:
-            return self.segmented.joint_jacobian_batch(thetas, payloads, workers, loads)
         if not self._joints:
             return super().joint_jacobian_batch(thetas, payloads, workers, loads)
         n = self._theta_shape[0]
         return self._batched(thetas, payloads, loads, (n, n), self._at_joint_jacobian, True, False)
-
-    # ------------------------------------------------------------------ pickling
-    def __setstate__(self, state: dict[str, object]) -> None:
-        """Restore a pickled model; its nonlinear solver is linked to it again."""
-        self.__dict__.update(state)
-        if self.segmented is not None:
-            self.segmented.beam = self
 
     # ------------------------------------------------------------------ validity
     def geometric_error(
@@ -980,115 +903,20 @@ class BeamModel(DeflectionModel):
     def shape(
         self, theta: np.ndarray, payload: float | Payload = 0.0, loads: Sequence[Wrench] = ()
     ) -> dict[str, np.ndarray]:
-        """Each link's deformed centreline, link name → (k + 1, 4, 4) frames in O0.
+        """The deformed centrelines, which the linear model does not have: refused.
 
-        See :meth:`semiflex_pin.deflection.nonlinear.SegmentedBeams.shape`.
+        The nonlinear model has them (:meth:`~semiflex_pin.deflection.NonlinearBeamModel.shape`).
 
         Raises:
-            InvalidOptionError: The model is linear (``nonlinear=False``).
+            InvalidOptionError: Always: the linear model has no centreline of its own.
         """
-        if self.segmented is None:
-            raise InvalidOptionError("shape() needs BeamModel(..., nonlinear=True)")
-        return self.segmented.shape(theta, payload, loads)
+        raise InvalidOptionError("shape() needs BeamModel(..., nonlinear=True)")
 
     def __repr__(self) -> str:
-        extra = f", nonlinear=True, segments={self.segments}" if self.nonlinear else ""
+        extra = ""
         if self.weight_placement != "com":
-            extra += f", weight_placement={self.weight_placement!r}"
+            extra = f", weight_placement={self.weight_placement!r}"
         return (
             f"BeamModel(links={list(self.arm.flexible_links)}, timoshenko={self.timoshenko}, "
             f"include_self_weight={self.include_self_weight}{extra})"
         )
-
-
-def _per_link(value: object, kind: type, name: str, links: tuple[str, ...]) -> dict:
-    """One value for all links, or a dict link → value, as a dict over ``links``.
-
-    None is no value, which an arm without flexible links needs.
-    """
-    if value is None and not links:
-        return {}
-    if isinstance(value, kind):
-        return {link: value for link in links}
-    if isinstance(value, Mapping):
-        unknown = [key for key in value if key not in links]
-        if unknown:
-            raise UnknownNameError(
-                f"{name} names {unknown[0]!r}, which is not a flexible link; flexible links "
-                f"are: {', '.join(links)}"
-            )
-        missing = [link for link in links if link not in value]
-        if missing:
-            raise ParameterError(
-                f"{name} has no entry for link {missing[0]!r}; give one for every flexible "
-                f"link {links} or a single {kind.__name__}"
-            )
-        for key, item in value.items():
-            if not isinstance(item, kind):
-                raise ParameterError(f"{name}[{key!r}] must be a {kind.__name__}, got {item!r}")
-        return dict(value)
-    raise ParameterError(
-        f"{name} must be a {kind.__name__} or a dict link name -> {kind.__name__}, got {value!r}"
-    )
-
-
-def _joint_stiffness(arm: ArmModel, value: object) -> np.ndarray | None:
-    """The stiffness of each joint of θ [N·m/rad, N/m] (inf: rigid), or None: all rigid.
-
-    Args:
-        arm: The arm.
-        value: None, one number for every actuated joint, or a dict joint name → number.
-
-    Raises:
-        ParameterError: Not a number > 0 (bools and strings are not numbers), a dict key
-            that is not a string, or a mimic joint named.
-        NonFiniteError: NaN or inf.
-        UnknownNameError: A name that is not an actuated joint (the closest named).
-    """
-    if value is None:
-        return None
-    names = arm.joint_names
-    if isinstance(value, Mapping):
-        out = np.full(len(names), math.inf)
-        for name, k in value.items():
-            if not isinstance(name, str):
-                raise ParameterError(
-                    f"joint_stiffness keys must be joint names (strings), got {name!r}; "
-                    f"actuated joints are: {', '.join(names)}"
-                )
-            if name in arm.extended.mimic:
-                leader = arm.extended.mimic[name]
-                raise ParameterError(
-                    f"joint_stiffness names mimic joint {name!r}, which follows {leader!r} "
-                    f"and has no actuator of its own: give the stiffness of {leader!r} (the "
-                    "generalised torque of the joint it follows includes its own)"
-                )
-            if name not in names:
-                close = difflib.get_close_matches(name, names, n=3, cutoff=0.4)
-                hint = f"the closest: {', '.join(map(repr, close))}" if close else "none is close"
-                raise UnknownNameError(
-                    f"joint_stiffness names {name!r}, which is not an actuated joint of the "
-                    f"arm ({hint}); actuated joints are: {', '.join(names)}",
-                    name=name,
-                    candidates=close or names,
-                )
-            out[names.index(name)] = _stiffness(k, f"joint_stiffness[{name!r}]")
-        return None if np.isinf(out).all() else out
-    return np.full(len(names), _stiffness(value, "joint_stiffness"))
-
-
-def _stiffness(value: object, name: str) -> float:
-    """A joint stiffness: a finite number > 0 [N·m/rad or N/m], or a clear error."""
-    unit = "[N·m/rad, N/m for a prismatic joint]"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise ParameterError(
-            f"{name} must be a number > 0 {unit}, or a dict joint name -> number, got {value!r}"
-        )
-    number = float(value)
-    if not math.isfinite(number):
-        raise NonFiniteError(
-            f"{name} must be finite {unit} (leave a rigid joint out), got {number}"
-        )
-    if number <= 0:
-        raise ParameterError(f"{name} must be > 0 {unit}, got {value!r}")
-    return number

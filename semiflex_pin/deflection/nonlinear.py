@@ -1,6 +1,7 @@
 """Geometrically nonlinear beam statics: each flexible link as a chain of co-rotating segments.
 
-:class:`SegmentedBeams` is the model behind ``BeamModel(..., nonlinear=True, segments=k)``.
+:class:`SegmentedBeams` is the solver of :class:`~semiflex_pin.deflection.NonlinearBeamModel`
+(``BeamModel(..., nonlinear=True, segments=k)``) and of the dynamics.
 Every flexible link becomes k straight beam segments of length h = L/k along its axis, each
 a *linear* beam (the compliance of :func:`~semiflex_pin.deflection.beam_compliance` for a
 segment of length h) in its own frame, which moves with everything before it: the link's
@@ -41,6 +42,7 @@ from ..memory import check_memory, engine_bytes, uses_data
 from ..threads import new_lock, state_without
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import Workers, as_array, check_workers, is_plain
+from .base import check_thetas
 from .compliance import beam_compliance
 from .link_ends import LinkEnds
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, segment_lumps
@@ -65,7 +67,7 @@ from .workers import (
 )
 
 if TYPE_CHECKING:
-    from .beam import BeamModel
+    from .beams import ArmBeams
 
 
 __all__ = ["Equilibrium", "SegmentLoad", "SegmentedBeams", "joint_forces"]
@@ -141,7 +143,7 @@ class SegmentLoad:
 
 
 class SegmentedBeams:
-    """The flexible links of a :class:`~semiflex_pin.deflection.BeamModel` as k segments each.
+    """The flexible links of an arm's beams (:class:`~.beams.ArmBeams`) as k segments each.
 
     **Model.** :attr:`model` is built with Pinocchio's API from ``arm.model``: every joint
     and frame is copied, and the deflection block of each flexible link (length L, axis u
@@ -162,8 +164,8 @@ class SegmentedBeams:
     beyond (the rig at k = 64, nv = 386).
 
     **Mass.** With ``include_self_weight`` the link's URDF mass m leaves the rigid body of
-    its joint and is spread as the linear model spreads it (the beam model's
-    :attr:`~semiflex_pin.deflection.BeamModel.link_weights`, a
+    its joint and is spread as the linear model spreads it (the beams'
+    :attr:`~semiflex_pin.deflection.beams.ArmBeams.link_weights`, a
     :class:`~semiflex_pin.deflection.LinkWeight`), so that the total mass and the centre of
     mass stay the URDF's: with a the axial position of the centre of mass and e its offset
     from the axis, a fraction f = 2·min(a, L − a)/L is uniform along the axis and the rest,
@@ -202,7 +204,8 @@ class SegmentedBeams:
     after a success; below :data:`MIN_LOAD_STEP` it gives up.
 
     Attributes:
-        beam: The beam model (sections, materials, options).
+        beams: The beams (:class:`~semiflex_pin.deflection.beams.ArmBeams`: sections,
+            materials, weights, joint stiffness); None in a copy pickled alone.
         segments: k, segments per flexible link.
         model: The segmented Pinocchio model (private to this object), with the frames of
             ``arm.model`` (deformed with the links; ``<link>_ideal`` stays undeformed).
@@ -238,16 +241,17 @@ class SegmentedBeams:
 
     def __init__(
         self,
-        beam: BeamModel,
+        beams: ArmBeams,
         segments: int = 8,
         section_inertia: np.ndarray | None = None,
         engine: str | None = None,
     ) -> None:
-        """Build the segmented model of a beam model's arm.
+        """Build the segmented model of an arm's beams.
 
         Args:
-            beam: A :class:`~semiflex_pin.deflection.BeamModel` (its arm, sections,
-                materials, ``timoshenko`` and ``include_self_weight``).
+            beams: The beams (:class:`~semiflex_pin.deflection.beams.ArmBeams`: the arm,
+                sections, materials, ``timoshenko``, the links' weights, the joints'
+                stiffness), e.g. a beam model's ``beams``.
             segments: Segments per flexible link, an integer >= 1.
             section_inertia: None (point masses only), or (m, 3, 3) the rotary inertia
                 of each flexible link's sections about the centre of mass, in O_i^I axes
@@ -263,9 +267,9 @@ class SegmentedBeams:
                 ``engine``.
             ShapeError: ``section_inertia`` not of shape (m, 3, 3).
         """
-        self.beam = beam
+        self.beams = beams
         self.segments = k = check_segments(segments)
-        arm = beam.arm
+        arm = beams.arm
         self._dofs = dofs = arm.dofs
         block = BLOCKS[dofs]
         chain = tuple(suffix for suffix, _, _ in block)
@@ -309,7 +313,7 @@ class SegmentedBeams:
             per_segment: Virtual joints that each further segment of every link adds to nv.
             engine: The engine asked for (None: chosen by size).
         """
-        k, nv = self.segments, self.beam.arm.model.nv + per_segment * (self.segments - 1)
+        k, nv = self.segments, self.beams.arm.model.nv + per_segment * (self.segments - 1)
         check_kind(engine)
         with_data = uses_data(nv) if engine is None else engine == "pinocchio"
         grows = "its pinocchio Data grows as nv³" if with_data else "its engine grows as nv²"
@@ -341,8 +345,8 @@ class SegmentedBeams:
         Args:
             nb: Joints of one segment's block.
         """
-        beam, k = self.beam, self.segments
-        arm = beam.arm
+        beams, k = self.beams, self.segments
+        arm = beams.arm
         src, infos, lengths = arm.model, arm.extended.flexible, arm.link_lengths
         m = len(infos)
         self.stiffness = np.zeros((m, nb, nb))
@@ -364,13 +368,13 @@ class SegmentedBeams:
             self._tail.append(pin.SE3(np.eye(3), tail))
             C, _ = beam_compliance(
                 self._h[i],
-                beam.sections[info.link],
-                beam.materials[info.link],
-                beam.timoshenko,
+                beams.sections[info.link],
+                beams.materials[info.link],
+                beams.timoshenko,
                 name=f"link {info.link!r} (a segment of {k})",
             )
             self.stiffness[i] = block_stiffness(
-                C, beam.beam_rotations[i], tail, self._dofs, self._rows_in_chain, info.link
+                C, beams.beam_rotations[i], tail, self._dofs, self._rows_in_chain, info.link
             )
 
     def _topology(
@@ -385,7 +389,7 @@ class SegmentedBeams:
         Returns:
             The topology (:func:`segmented_model`); its model has the source bodies still.
         """
-        arm = self.beam.arm
+        arm = self.beams.arm
         src, infos = arm.model, arm.extended.flexible
         topology = segmented_model(
             src,
@@ -425,8 +429,8 @@ class SegmentedBeams:
         Returns:
             (joint, dynamic parameters or None for a lump, link or -1, point, lump share).
         """
-        beam = self.beam
-        arm = beam.arm
+        beams = self.beams
+        arm = beams.arm
         src, infos = arm.model, arm.extended.flexible
         identity = pin.SE3.Identity()
         plan: list[tuple[int, np.ndarray | None, int, np.ndarray, float]] = []
@@ -443,7 +447,7 @@ class SegmentedBeams:
             plan.append((base, -Y.toDynamicParameters(), -1, nothing, 0.0))
             plan.append((body, moved.toDynamicParameters(), -1, nothing, 0.0))
         for i, info in enumerate(infos):
-            mass = beam.link_weights[i].mass
+            mass = beams.link_weights[i].mass
             if not mass > 0:  # no mass, or include_self_weight=False
                 continue
             link_frame = src.frames[arm.frame_id(info.link)]
@@ -461,7 +465,7 @@ class SegmentedBeams:
         Args:
             block: One segment's block (:data:`~semiflex_pin.urdf.BLOCKS`).
         """
-        arm, new, k = self.beam.arm, self.model, self.segments
+        arm, new, k = self.beams.arm, self.model, self.segments
         src = arm.model
         m, nb = len(arm.extended.flexible), len(block)
         tip = new.frames[new.getFrameId(arm.tip_frame)]
@@ -501,10 +505,10 @@ class SegmentedBeams:
         Args:
             new_of: Source joint → joint of :attr:`model`.
         """
-        arm, new, k = self.beam.arm, self.model, self.segments
+        arm, new, k = self.beams.arm, self.model, self.segments
         infos = arm.extended.flexible
         nb = self._zshape[2]
-        stiffness = getattr(self.beam, "joint_stiffness", None)
+        stiffness = self.beams.joint_stiffness
         n = len(self._theta_joints)
         self.joint_stiffness = None if stiffness is None else np.array(stiffness, dtype=float)
         compliant = (
@@ -546,7 +550,7 @@ class SegmentedBeams:
         ∂τ/∂θ; where a mimic follows a compliant joint, the unknowns' coupling of
         :class:`~semiflex_pin.deflection.newton.StaticProblem` (``_x_coupling``).
         """
-        arm = self.beam.arm
+        arm = self.beams.arm
         src, new = arm.model, self.model
         column = {int(q): c for c, q in enumerate(arm.layout.theta_q_indices)}
         neutral = arm.layout.neutral
@@ -606,7 +610,7 @@ class SegmentedBeams:
                 I_s = self.section_inertia[i]
                 R0 = self._start[i].rotation  # O_i^I in the carrier's frame
                 I_b = R0 @ I_s @ R0.T if jn == base else I_s  # segment bodies: O_i^I axes
-                mass = self.beam.link_weights[i].mass
+                mass = self.beams.link_weights[i].mass
                 term = pin.Inertia(lump_mass, point, lump_mass / mass * I_b).toDynamicParameters()
             params[jn] = params[jn] + term
         scale = max(float(np.abs(p[0])) for p in params.values()) or 1.0
@@ -622,7 +626,7 @@ class SegmentedBeams:
     def set_section_inertia(self, section_inertia: np.ndarray) -> None:
         """Give the links' sections a rotary inertia, on this model (see the class docstring).
 
-        The dynamics (:class:`~semiflex_pin.dynamics.SegmentedDynamics`) share the beam
+        The dynamics (:class:`~semiflex_pin.dynamics.SegmentedDynamics`) share the nonlinear
         model's solver this way instead of building a second model. It changes no gravity
         term: the equilibria stay the same bits. Hold :attr:`lock` around it.
 
@@ -652,7 +656,7 @@ class SegmentedBeams:
         ``joint`` is the joint of :attr:`model` whose body carries the lump: the link's
         carrier (:attr:`carriers`, point in its frame) or the last joint of segment s's
         block (``segment_joints[i, s - 1, -1]``, frame at the block, 2h/3 into the
-        segment, axes of O_i^I). The distribution is the beam model's
+        segment, axes of O_i^I). The distribution is the beams'
         :class:`~semiflex_pin.deflection.LinkWeight`; see the class docstring for the
         lumping and :func:`moment_weights` for the offsets of the lumps. Empty when the
         link has no mass on its beam (``include_self_weight=False`` or no inertial).
@@ -663,7 +667,7 @@ class SegmentedBeams:
         Returns:
             (joint id, point [m] (3,), mass [kg]) per lump; the masses sum to the link's.
         """
-        mass = self.beam.link_weights[i].mass
+        mass = self.beams.link_weights[i].mass
         if not mass > 0:
             return []
         joints = [int(self.carriers[i])] + [int(j) for j in self.segment_joints[i, :, -1]]
@@ -686,7 +690,7 @@ class SegmentedBeams:
         Args:
             i: Index of the flexible link, 0 to m − 1.
         """
-        weight = self.beam.link_weights[i]
+        weight = self.beams.link_weights[i]
         if not weight.mass > 0:
             return np.zeros((3, 3))
         lumps = self._lumps(i)
@@ -695,7 +699,7 @@ class SegmentedBeams:
     def _lumps(self, i: int) -> list[tuple[int, np.ndarray, float]]:
         """Where link i's mass goes: (body, point, share of m); see :func:`segment_lumps`."""
         return segment_lumps(
-            self.beam.link_weights[i], self.segments, self._h[i], self._u[i], self._start[i]
+            self.beams.link_weights[i], self.segments, self._h[i], self._u[i], self._start[i]
         )
 
     # ------------------------------------------------------------------ inputs
@@ -706,10 +710,10 @@ class SegmentedBeams:
             ShapeError, NonFiniteError, ParameterError: Not a mass >= 0 nor a Payload.
         """
         if type(payload) is float and 0.0 <= payload < math.inf:
-            planar_payload(self.beam.arm, payload)
+            planar_payload(self.beams.arm, payload)
             return payload
         body = as_payload(payload)
-        planar_payload(self.beam.arm, body)
+        planar_payload(self.beams.arm, body)
         return body.mass if body.is_point else body
 
     def bind(self, loads: object, count: int | None = None) -> tuple[SegmentLoad, ...]:
@@ -727,7 +731,7 @@ class SegmentedBeams:
         """
         if not loads:
             return ()
-        arm = self.beam.arm
+        arm = self.beams.arm
         out = []
         for bound in bind_wrenches(arm, loads, count):
             name = arm.model.frames[bound.frame_id].name
@@ -920,15 +924,15 @@ class SegmentedBeams:
         """
         x0 = None if start is None else self._start_of(start)
         if not loads and gravity is None and self._plain(theta, payload):
-            planar_payload(self.beam.arm, payload)
-            g, full = self._gravity(arm_gravity(self.beam.arm, payload))
+            planar_payload(self.beams.arm, payload)
+            g, full = self._gravity(arm_gravity(self.beams.arm, payload))
             with self.lock:
                 return self._solve(theta.copy(), payload, g, (), x0, full)  # type: ignore[arg-type]
-        theta = self.beam.check_inputs(theta, 0.0)[0]
+        theta = self.beams.arm.check_theta(theta)
         body = self.check_payload(payload)
         bound = self.bind(loads)
         g = (
-            np.array(arm_gravity(self.beam.arm, body))
+            np.array(arm_gravity(self.beams.arm, body))
             if gravity is None
             else as_array(gravity, (3,), "gravity", " [m/s²]")
         )
@@ -1125,8 +1129,8 @@ class SegmentedBeams:
         its :class:`Equilibrium` (the same z bits).
         """
         if not loads and self._plain(theta, payload):
-            planar_payload(self.beam.arm, payload)
-            gravity, full = self._gravity(arm_gravity(self.beam.arm, payload))
+            planar_payload(self.beams.arm, payload)
+            gravity, full = self._gravity(arm_gravity(self.beams.arm, payload))
             with self.lock:
                 x = self._unknowns_at(theta, payload, gravity, (), None, full)[1]  # type: ignore[arg-type]
             return self.rows(x[self.compliant.size :])
@@ -1140,7 +1144,7 @@ class SegmentedBeams:
         Without compliant joints: zeros, after the input checks (no equilibrium solved).
         """
         if not self.compliant.size:
-            theta = self.beam.check_inputs(theta, 0.0)[0]
+            theta = self.beams.arm.check_theta(theta)
             self.check_payload(payload)
             self.bind(loads)
             return np.zeros(theta.size)
@@ -1156,7 +1160,7 @@ class SegmentedBeams:
         """:meth:`deflection` of N configurations, shape (N, m, rows).
 
         Args:
-            thetas: Joint angles, shape (N, n) [rad] (checked by the beam model).
+            thetas: Joint angles, shape (N, n) [rad].
             payloads: (N,) masses [kg], one mass for every row, or one Payload.
             workers: Processes to spread the configurations over (:func:`run_parallel`);
                 None or 1: this process.
@@ -1187,12 +1191,12 @@ class SegmentedBeams:
         loads: Sequence[Wrench],
     ) -> np.ndarray:
         workers = check_workers(workers)
-        thetas = self.beam.check_thetas(thetas)
+        thetas = check_thetas(thetas, self._theta_shape[0])
         masses, body = batch_payloads(payloads, len(thetas))
         bodies = masses if body is None else body
-        planar_payload(self.beam.arm, bodies)
+        planar_payload(self.beams.arm, bodies)
         bound = self.bind(loads, len(thetas))
-        gravity = np.array(arm_gravity(self.beam.arm, bodies))
+        gravity = np.array(arm_gravity(self.beams.arm, bodies))
         if kind in ("joints", "joint_jacobian") and not self.compliant.size:
             n = thetas.shape[1]
             return np.zeros((len(thetas), n) + ((n,) if kind == "joint_jacobian" else ()))
@@ -1213,7 +1217,7 @@ class SegmentedBeams:
         """Rows, Δθ or Jacobians of N configurations in this process, under a given gravity.
 
         What a worker process of :func:`run_parallel` runs on its share; it needs neither
-        :attr:`beam` nor the arm (a copy unpickled in a worker has neither).
+        :attr:`beams` nor the arm (a copy unpickled in a worker has neither).
 
         Args:
             kind: ``"rows"`` (:meth:`deflection`), ``"joints"`` (:meth:`joint_deflection`),
@@ -1257,14 +1261,14 @@ class SegmentedBeams:
         return getattr(self.engine, "data", None)
 
     def __getstate__(self) -> dict[str, object]:
-        """State to pickle: the solver without :attr:`beam` and its lock.
+        """State to pickle: the solver without :attr:`beams` and its lock.
 
-        The beam model that holds the solver links it again when it is restored
-        (:class:`~semiflex_pin.deflection.BeamModel`); a solver pickled alone (for a worker
-        process) has no :attr:`beam`. The engine leaves its Data out (made anew).
+        The model that holds the solver links it again when it is restored
+        (:class:`~semiflex_pin.deflection.NonlinearBeamModel`); a solver pickled alone (for
+        a worker process) has no :attr:`beams`. The engine leaves its Data out (made anew).
         """
         state = state_without(self, "lock", "_plain_problem", "_last_gravity")
-        state["beam"] = None
+        state["beams"] = None
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
@@ -1290,11 +1294,11 @@ class SegmentedBeams:
             the deformed link end O_i^a. Positions are ``[..., :3, 3]`` [m]. Compliant
             joints are at θ + Δθ.
         """
-        theta = self.beam.check_inputs(theta, 0.0)[0]
+        theta = self.beams.arm.check_theta(theta)
         body = self.check_payload(payload)
         bound = self.bind(loads)
         with self.lock:
-            eq = self._solve(theta, body, np.array(arm_gravity(self.beam.arm, body)), bound)
+            eq = self._solve(theta, body, np.array(arm_gravity(self.beams.arm, body)), bound)
             self.engine.kinematics(eq.q)
             return {
                 link: np.array(
@@ -1303,7 +1307,7 @@ class SegmentedBeams:
                         for oMf in self.engine.frame_placements(frames)
                     ]
                 )
-                for link, frames in zip(self.beam.arm.flexible_links, self.segment_frames)
+                for link, frames in zip(self.beams.arm.flexible_links, self.segment_frames)
             }
 
     # ------------------------------------------------------------------ derivative
@@ -1456,7 +1460,7 @@ class SegmentedBeams:
                     dC = link_compliance[a, i]
                     if dC.any():
                         tail = (1.0 - BLOCK_AT) * self._h[i] * self._u[i]
-                        rotation = self.beam.beam_rotations[i]
+                        rotation = self.beams.beam_rotations[i]
                         dCb = block_compliance(dC, rotation, tail, self._dofs, self._rows_in_chain)
                         K = self.stiffness[i]
                         dK[i] = -K @ dCb @ K
@@ -1466,7 +1470,7 @@ class SegmentedBeams:
             dx = -np.linalg.solve(tangent, dF)
             engine = self.engine
             engine.jacobians(eq.q)
-            fid = self.model.getFrameId(self.beam.arm.tip_frame)
+            fid = self.model.getFrameId(self.beams.arm.tip_frame)
             J = engine.frame_jacobian(fid, pin.LOCAL_WORLD_ALIGNED)
             J = J @ self._x_coupling if self._x_coupling is not None else J[:, self._x_v]
             R0 = self._base_inv.rotation

@@ -51,7 +51,7 @@ from .linear_range import BEAM_RANGE_ADVICE, BEAM_RANGE_LIMIT, BOUND_FACTOR
 
 if TYPE_CHECKING:
     from ..core.loads import Payload
-    from .beam import BeamModel
+    from .base import BeamLinks
     from .nonlinear import SegmentedBeams
 
 __all__ = [
@@ -170,11 +170,12 @@ class LinearValidity:
     without the solver, which is rebuilt when needed.
 
     Attributes:
-        beam: The beam model.
+        beam: The beam model (a :class:`~semiflex_pin.deflection.base.BeamLinks`: its
+            ``segmented_beams`` builds the solver).
         segments: Segments per link of the solve.
     """
 
-    def __init__(self, beam: BeamModel, segments: int = VALIDITY_SEGMENTS) -> None:
+    def __init__(self, beam: BeamLinks, segments: int = VALIDITY_SEGMENTS) -> None:
         """Set up the estimate of ``beam`` (nothing is built yet).
 
         Args:
@@ -186,6 +187,11 @@ class LinearValidity:
         self._solver: SegmentedBeams | None = None
         self._unavailable = False
         self._lock = threading.Lock()
+
+    @property
+    def arm(self) -> Any:
+        """The arm of the beams (an :class:`~semiflex_pin.core.ArmModel`)."""
+        return self.beam.beams.arm
 
     def __getstate__(self) -> dict[str, object]:
         """State to pickle: without the lock and the solver (rebuilt when needed)."""
@@ -202,14 +208,12 @@ class LinearValidity:
     def _segmented(self) -> SegmentedBeams | None:
         """The solver, built at the first call (under the lock); None where unavailable."""
         if self._solver is None and not self._unavailable:
-            from .nonlinear import SegmentedBeams
-
-            model = self.beam.arm.model
+            model = self.arm.model
             if any(j.shortname() == "JointModelMimic" for j in model.joints):
                 self._unavailable = True  # Pinocchio's gravity derivatives refuse them
             else:
                 try:
-                    self._solver = SegmentedBeams(self.beam, self.segments)
+                    self._solver = self.beam.segmented_beams(self.segments)
                 except InvalidOptionError:  # a planar link bending out of its plane
                     self._unavailable = True
         return self._solver
@@ -242,7 +246,7 @@ class LinearValidity:
             solver = self._segmented()
         if solver is None:
             return fallback, None
-        gravity = self.beam.arm.model.gravity.linear.copy()
+        gravity = self.arm.model.gravity.linear.copy()
         small = [
             Wrench(w.frame, LINEAR_SCALE * w.force, LINEAR_SCALE * w.torque, w.expressed)
             for w in loads
@@ -261,7 +265,7 @@ class LinearValidity:
             if joints is None
             else joints + eq.joint_deflection - eq0.joint_deflection / LINEAR_SCALE
         )
-        return tip_error(self.beam.arm, theta, rows, nonlinear, joints, nonlinear_joints)
+        return tip_error(self.arm, theta, rows, nonlinear, joints, nonlinear_joints)
 
     def warn(
         self,
@@ -299,7 +303,7 @@ class LinearValidity:
         if log is not None:
             a = int(np.argmax(bounds))
             log.append(
-                f"link {self.beam.arm.flexible_links[int(np.argmax(terms[a]))]!r} may bend "
+                f"link {self.arm.flexible_links[int(np.argmax(terms[a]))]!r} may bend "
                 f"beyond the range of the linear beam model: its bound {bounds[a]:.2g} passes "
                 f"the limit {BEAM_RANGE_LIMIT:g} (not measured: deferred_check)"
             )
@@ -321,7 +325,7 @@ class LinearValidity:
             return
         worst, a, link = max(found, key=lambda f: f[0])
         row = int(index[a])
-        name = self.beam.arm.flexible_links[link]
+        name = self.arm.flexible_links[link]
         load = f"payload {masses[a]:.6g} kg" if body is None else f"payload {body!r}"
         if loads:
             load += f", loads [{', '.join(repr(w.row(row)) for w in loads)}]"

@@ -46,7 +46,7 @@ from ..deflection.weight import skew
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from ..deflection.beam import BeamModel
+    from ..deflection.beams import ArmBeams
     from ..deflection.nonlinear import SegmentedBeams
     from .model import SegmentedDynamics
 
@@ -200,7 +200,7 @@ class ConsistentMass:
 
     @classmethod
     def build(
-        cls, beam: BeamModel, segmented: SegmentedBeams, section_inertia: np.ndarray
+        cls, beam: ArmBeams, segmented: SegmentedBeams, section_inertia: np.ndarray
     ) -> ConsistentMass:
         """The consistent mass of ``segmented`` (with the rotary inertia ``section_inertia``).
 
@@ -213,7 +213,7 @@ class ConsistentMass:
         segmented model's engine (hold ``segmented.lock``).
 
         Args:
-            beam: The beam model (sections, materials, ``timoshenko``, link weights).
+            beam: The beams (sections, materials, ``timoshenko``, link weights).
             segmented: The segmented model of the dynamics (its lumps and node frames).
             section_inertia: (m, 3, 3) rotary inertia I_s of each link's sections, O_i^I
                 axes [kg·m²].
@@ -299,7 +299,7 @@ def _moving_rows(segmented: SegmentedBeams, ids: tuple[int, ...]) -> np.ndarray:
     if not ids:  # no flexible link
         return np.arange(6)
     rng = np.random.default_rng(20)  # a generic configuration: no angle a multiple of π/2
-    theta = rng.uniform(0.3, 1.2, len(segmented.beam.arm.joint_names))
+    theta = rng.uniform(0.3, 1.2, len(segmented.beams.arm.joint_names))
     z = rng.uniform(0.01, 0.1, segmented.z_q.size)
     engine = segmented.engine
     engine.jacobians(segmented.configuration(theta, z))

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Payload, Wrench
 from ..core.engine import Engine
-from ..deflection.beam import BeamModel
+from ..deflection.base import BeamLinks
 from ..deflection.lumping import check_segments
 from ..deflection.nonlinear import Equilibrium, SegmentedBeams, SegmentLoad, joint_forces
 from ..exceptions import DynamicsWarning, InvalidOptionError, ParameterError, SingularityError
@@ -88,13 +88,15 @@ class SegmentedDynamics:
     force −∂U/∂z (:meth:`SegmentedBeams.springs`); optional viscous damping −D·ż (modal
     or Rayleigh, see :meth:`simulate`).
 
-    **One model.** When the beam model is nonlinear with the same number of segments, the
-    dynamics share its :class:`SegmentedBeams` (``beam.segmented``), given the sections'
+    **One model.** The beam model gives the segmented model
+    (:meth:`~semiflex_pin.deflection.base.BeamLinks.segmented_beams`, the protocol the
+    dynamics ask of a model, not its class): a nonlinear one with the same number of
+    segments its own :class:`SegmentedBeams` (``beam.segmented``), given the sections'
     rotary inertia (:meth:`SegmentedBeams.set_section_inertia`, which changes no
-    equilibrium); otherwise they build one of their own.
+    equilibrium); any other a new one of its beams.
 
     Attributes:
-        beam: The beam model.
+        beam: The beam model (a :class:`~semiflex_pin.deflection.base.BeamLinks`).
         segmented: The :class:`SegmentedBeams` (the beam model's, or one of its own; with the
             rotary inertia) giving the model, the equilibria, the springs and the
             deflection rows.
@@ -127,15 +129,16 @@ class SegmentedDynamics:
             spatial arms (use :meth:`spring_force`).
     """
 
-    def __init__(self, beam: BeamModel, segments: int = 8) -> None:
+    def __init__(self, beam: BeamLinks, segments: int = 8) -> None:
         """Build the dynamic model.
 
         Args:
-            beam: The beam model of the arm (its sections, materials and options).
+            beam: The beam model of the arm (linear or nonlinear: a
+                :class:`~semiflex_pin.deflection.base.BeamLinks`).
             segments: Segments per flexible link, an integer >= 1.
 
         Raises:
-            InvalidOptionError: ``beam`` is not a BeamModel, or leaves the links' own
+            InvalidOptionError: ``beam`` is not a beam model, or leaves the links' own
                 weight out (``include_self_weight=False``: the links would have no mass),
                 or the arm has mimic joints that follow a joint of θ.
             ParameterError: ``segments`` not an integer >= 1, a flexible link without
@@ -144,7 +147,7 @@ class SegmentedDynamics:
             SingularityError: A joint-space inertia of the segments that is singular.
         """
         k = _check_beam(beam, segments)
-        arm = beam.arm
+        arm = beam.beams.arm
         self._arm = arm
         links = {link.name: link for link in arm.extended.urdf.robot.links}
         infos = arm.extended.flexible
@@ -156,7 +159,7 @@ class SegmentedDynamics:
         self.section_inertia = np.array(inertias).reshape(len(infos), 3, 3)
         self.segmented = seg = self._segmented(k)
         with seg.lock:  # runs its engine
-            self.consistent_mass = ConsistentMass.build(beam, seg, self.section_inertia)
+            self.consistent_mass = ConsistentMass.build(beam.beams, seg, self.section_inertia)
         self.model = model = seg.model
         self.engine: Engine = seg.engine
         self.z_q, self.z_v = seg.z_q, seg.z_v
@@ -185,24 +188,18 @@ class SegmentedDynamics:
 
     # ------------------------------------------------------------------ set-up helpers
     def _segmented(self, k: int) -> SegmentedBeams:
-        """The segmented model of k segments: the beam model's if it has k, else a new one.
+        """The segmented model of k segments, with the rotary inertia, from the beam model.
 
         Raises:
             InvalidOptionError: The arm has mimic joints that follow a joint of θ.
         """
-        seg = self.beam.segmented
-        shared = seg is not None and seg.segments == k  # the beam model's: one model for both
-        if seg is None or not shared:
-            seg = SegmentedBeams(self.beam, k, section_inertia=self.section_inertia)
+        seg = self.beam.segmented_beams(k, self.section_inertia)
         if seg.moving_mimic_joints:  # their motion with θ is not in the velocities here
             raise InvalidOptionError(
                 f"vibration of an arm with mimic joints that follow a joint of theta "
                 f"({', '.join(seg.moving_mimic_joints)}) is not modelled: their inertia "
                 "would be missing from the joints they follow"
             )
-        if shared:  # the beam model's statics may run in other threads: under its lock
-            with seg.lock:
-                seg.set_section_inertia(self.section_inertia)
         return seg
 
     def _linear_stiffness(self) -> np.ndarray:
@@ -245,10 +242,10 @@ class SegmentedDynamics:
 
     def _section_inertia(self, i: int, link: str, inertial: object) -> np.ndarray:
         """Rotary inertia I_s of link i's cross-sections in O_i^I axes (class docstring)."""
-        arm, beam = self._arm, self.beam
+        arm, beams = self._arm, self.beam.beams
         src = arm.model
         info = arm.extended.flexible[i]
-        weight = beam.link_weights[i]
+        weight = beams.link_weights[i]
         ideal = src.jointPlacements[src.getJointId(info.joints[0])]  # O_i^I, parent frame
         placement = src.frames[arm.frame_id(link)].placement  # the link frame, same joint
         origin = getattr(inertial, "origin", None)
@@ -263,8 +260,8 @@ class SegmentedDynamics:
         L, mass = weight.length, weight.mass
         if np.linalg.eigvalsh(I_s).min() > 1e-9 * mass * L * L:
             return I_s
-        section = beam.sections[link]
-        Rb = beam.beam_rotations[i]
+        section = beams.sections[link]
+        Rb = beams.beam_rotations[i]
         iy, iz = section.iy, section.iz
         I_b = mass / section.area * np.diag([iy + iz, iy, iz])
         spread = float(np.linalg.eigvalsh(I_w).max())
@@ -505,10 +502,10 @@ class _Kept:
     """
 
     def __init__(self) -> None:
-        self.entries: list[tuple[BeamModel, int, SegmentedDynamics]] = []
+        self.entries: list[tuple[BeamLinks, int, SegmentedDynamics]] = []
         self.lock = new_lock()
 
-    def get(self, beam: BeamModel, k: int) -> SegmentedDynamics:
+    def get(self, beam: BeamLinks, k: int) -> SegmentedDynamics:
         with self.lock:  # one build per beam model and k, whichever thread asks first
             for entry in self.entries:
                 if entry[0] is beam and entry[1] == k:
@@ -518,13 +515,17 @@ class _Kept:
             return dyn
 
 
-def beam_of(arm_or_beam: object) -> BeamModel:
-    """The BeamModel of an arm (attached) or the BeamModel itself.
+def beam_of(arm_or_beam: object) -> BeamLinks:
+    """The beam model of an arm (attached) or the beam model itself.
+
+    A beam model is any :class:`~semiflex_pin.deflection.base.BeamLinks` (the linear
+    :class:`~semiflex_pin.deflection.BeamModel`, the
+    :class:`~semiflex_pin.deflection.NonlinearBeamModel`).
 
     Raises:
         InvalidOptionError: No beam model attached, or another deflection model.
     """
-    if isinstance(arm_or_beam, BeamModel):
+    if isinstance(arm_or_beam, BeamLinks):
         return arm_or_beam
     if isinstance(arm_or_beam, ArmModel):
         model = arm_or_beam.deflection_model
@@ -533,7 +534,7 @@ def beam_of(arm_or_beam: object) -> BeamModel:
                 "no deflection model attached: call "
                 "arm.set_deflection_model(sf.BeamModel(...)) first"
             )
-        if not isinstance(model, BeamModel):
+        if not isinstance(model, BeamLinks):
             raise InvalidOptionError(
                 f"vibration needs a BeamModel attached to the arm (sections and materials "
                 f"of the links), got {model!r}"
@@ -546,22 +547,22 @@ def _check_beam(beam: object, segments: int) -> int:
     """Refuse a beam model whose vibration cannot be modelled; return the segments k.
 
     Raises:
-        InvalidOptionError: ``beam`` not a BeamModel, without its arm or its links'
-            weight.
+        InvalidOptionError: ``beam`` not a beam model (:class:`BeamLinks`), without its arm
+            or its links' weight.
         ParameterError: ``segments`` not an integer >= 1, a flexible link without mass
             or with its centre of mass beyond its ends.
     """
-    if not isinstance(beam, BeamModel):
+    if not isinstance(beam, BeamLinks):
         raise InvalidOptionError(
             f"vibration needs a BeamModel (sections and materials of the links), got {beam!r}"
         )
-    if not beam.include_self_weight:
+    if not beam.beams.include_self_weight:
         raise InvalidOptionError(
             "vibration needs the links' mass on their segments: build the BeamModel "
             "with include_self_weight=True"
         )
     k = check_segments(segments)
-    arm = beam.arm
+    arm = beam.beams.arm
     if arm is None:  # a BeamModel unpickled without its arm
         raise InvalidOptionError(f"vibration needs a BeamModel with its arm, got {beam!r}")
     links = {link.name: link for link in arm.extended.urdf.robot.links}
@@ -572,7 +573,7 @@ def _check_beam(beam: object, segments: int) -> int:
                 f"flexible link {info.link!r} has no <inertial> with a mass > 0 in the "
                 "URDF: its vibration needs its mass [kg] and inertia [kg·m²]"
             )
-        if beam.link_weights[i].uniform == 0.0:
+        if beam.beams.link_weights[i].uniform == 0.0:
             raise ParameterError(
                 f"flexible link {info.link!r} has its centre of mass beyond its ends "
                 "(its whole mass sits rigidly at one end): its segments carry no mass, "
@@ -598,4 +599,4 @@ def dynamics_of(arm_or_beam: object, segments: int | None = None) -> SegmentedDy
     """
     beam = beam_of(arm_or_beam)
     k = beam.segments if segments is None else check_segments(segments)
-    return beam.arm.layout.memo(("dynamics",), _Kept).get(beam, k)
+    return beam.beams.arm.layout.memo(("dynamics",), _Kept).get(beam, k)

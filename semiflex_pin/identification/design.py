@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Payload, Wrench
-from ..deflection import BeamModel
+from ..deflection.beams import BeamsModel
 from ..exceptions import InvalidOptionError, MeasurementError, ParameterError, ShapeError
 from .fit import arm_thetas, check_identifiable
 from .measurements import Measurements, load_rows, payload_rows
@@ -311,7 +311,7 @@ def _check_options(differential: object, criterion: str, test_poses: object) -> 
         )
 
 
-def _parameter_set(model: BeamModel, parameters: Sequence[str]) -> ParameterSet:
+def _parameter_set(model: BeamsModel, parameters: Sequence[str]) -> ParameterSet:
     """The parameters to design for, refused if one is rigid (infinite) in ``model``."""
     params = ParameterSet(model, parameters)
     rigid = [n for n, v in zip(params.names, params.nominal) if not np.isfinite(v)]

@@ -14,7 +14,7 @@ import scipy.stats
 from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Wrench
-from ..deflection import BeamModel
+from ..deflection.beams import BeamsModel
 from ..exceptions import (
     ConvergenceError,
     InvalidOptionError,
@@ -546,11 +546,11 @@ class IdentificationResult:
         )
         self._params = params
         self._compliances = c.copy()
-        self._model: BeamModel | None = None
+        self._model: BeamsModel | None = None
         self._lock = threading.Lock()
 
     @property
-    def model(self) -> BeamModel:
+    def model(self) -> BeamsModel:
         """A new BeamModel with the identified values (built on first use, thread-safe)."""
         with self._lock:
             if self._model is None:

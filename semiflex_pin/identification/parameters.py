@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..deflection import BeamModel, Material, Section, ShortForm
+from ..deflection.beams import BeamsModel
 from ..exceptions import InvalidOptionError, ParameterError, UnknownNameError
 
 __all__ = [
@@ -96,9 +97,13 @@ class StiffnessSection(
         return self.kappa
 
 
-def check_beam_model(model: object, what: str) -> BeamModel:
-    """A BeamModel the identification can use (not Timoshenko), or a clear error."""
-    if not isinstance(model, BeamModel):
+def check_beam_model(model: object, what: str) -> BeamsModel:
+    """A beam model the identification can use (not Timoshenko), or a clear error.
+
+    Either beam model (:class:`~semiflex_pin.deflection.beams.BeamsModel`, their common
+    base: the identification rebuilds models from its beams' values and evaluates them).
+    """
+    if not isinstance(model, BeamsModel):
         raise InvalidOptionError(
             f"{what} needs a BeamModel attached to the arm (arm.set_deflection_model("
             f"sf.BeamModel(...))), got {model!r}"
@@ -111,7 +116,7 @@ def check_beam_model(model: object, what: str) -> BeamModel:
     return model
 
 
-def _visible(model: BeamModel, i: int, kind: str) -> bool:
+def _visible(model: BeamsModel, i: int, kind: str) -> bool:
     """Whether link i's deflection rows see its ``kind`` stiffness (its beam frame's axes)."""
     R = model.beam_rotations[i]
     B = np.zeros((6, 6))
@@ -124,7 +129,7 @@ def _visible(model: BeamModel, i: int, kind: str) -> bool:
     return bool(np.abs(seen).max() > 1e-9)
 
 
-def parameter_names(model: BeamModel) -> tuple[str, ...]:
+def parameter_names(model: BeamsModel) -> tuple[str, ...]:
     """Every parameter name of a beam model: its actuated joints', then its links'.
 
     Joints: ``"<joint>.k"`` for each actuated joint (a mimic joint follows its leader
@@ -150,7 +155,7 @@ class ParameterSet:
         kinds: Per parameter, ``"k"`` or one of :data:`KINDS`.
     """
 
-    def __init__(self, model: BeamModel, parameters: Sequence[str]) -> None:
+    def __init__(self, model: BeamsModel, parameters: Sequence[str]) -> None:
         """Check the names against the model.
 
         Raises:
@@ -202,7 +207,7 @@ class ParameterSet:
         self.nominal = np.array(nominal)
         self._lock = threading.RLock()
         self._linear: tuple[BeamModel, BeamModel | None, dict[str, BeamModel]] | None = None
-        self._nonlinear: tuple[np.ndarray, BeamModel] | None = None
+        self._nonlinear: tuple[np.ndarray, BeamsModel] | None = None
 
     def linear_models(self) -> tuple[BeamModel, BeamModel | None, dict[str, BeamModel]]:
         """The linear models the sensitivities need, built once (thread-safe).
@@ -216,21 +221,25 @@ class ParameterSet:
             if self._linear is None:
                 model = self.model
                 joints = _joint_values(model)
-                base = self.make(model.sections, joints, nonlinear=False)
-                unit = (
-                    self.make(model.sections, 1.0, nonlinear=False)
-                    if (self.joints >= 0).any()
-                    else None
-                )
+                base = self._linear_model(model.sections, joints)
+                unit = self._linear_model(model.sections, 1.0) if (self.joints >= 0).any() else None
                 halved = {
-                    kind: self.make(self.scaled_sections(kind, 0.5), joints, nonlinear=False)
+                    kind: self._linear_model(self.scaled_sections(kind, 0.5), joints)
                     for kind in KINDS
                     if kind in self.kinds
                 }
                 self._linear = (base, unit, halved)
             return self._linear
 
-    def nonlinear_model(self, values: np.ndarray) -> BeamModel:
+    def _linear_model(
+        self, sections: Mapping[str, Section], joint_stiffness: float | Mapping[str, float] | None
+    ) -> BeamModel:
+        """:meth:`make` of the linear model."""
+        model = self.make(sections, joint_stiffness, nonlinear=False)
+        assert isinstance(model, BeamModel)  # nonlinear=False
+        return model
+
+    def nonlinear_model(self, values: np.ndarray) -> BeamsModel:
         """:meth:`build` with ``nonlinear=True``, the last one kept (thread-safe)."""
         with self._lock:
             last = self._nonlinear
@@ -257,7 +266,7 @@ class ParameterSet:
         """p, the number of parameters."""
         return len(self.names)
 
-    def build(self, values: np.ndarray, nonlinear: bool | None = None) -> BeamModel:
+    def build(self, values: np.ndarray, nonlinear: bool | None = None) -> BeamsModel:
         """A new beam model with these parameters at ``values`` (the rest nominal).
 
         Args:
@@ -289,7 +298,7 @@ class ParameterSet:
         sections: Mapping[str, Section],
         joint_stiffness: float | Mapping[str, float] | None,
         nonlinear: bool | None = False,
-    ) -> BeamModel:
+    ) -> BeamsModel:
         """A new beam model like the nominal one with these sections and joint stiffness."""
         model = self.model
         return BeamModel(
@@ -316,7 +325,7 @@ class ParameterSet:
                 sections[link] = _section(model, link, {kind: value})
         return sections
 
-    def values_of(self, model: BeamModel) -> dict[str, float]:
+    def values_of(self, model: BeamsModel) -> dict[str, float]:
         """The values of these parameters in another model of the same arm [SI]."""
         out = {}
         stiffness = model.joint_stiffness
@@ -330,7 +339,7 @@ class ParameterSet:
         return out
 
 
-def _joint_values(model: BeamModel) -> dict[str, float] | None:
+def _joint_values(model: BeamsModel) -> dict[str, float] | None:
     """The finite joint stiffnesses of a model by joint name, or None: all rigid."""
     stiffness = model.joint_stiffness
     if stiffness is None:
@@ -339,7 +348,7 @@ def _joint_values(model: BeamModel) -> dict[str, float] | None:
     return {name: float(k) for name, k in zip(names, stiffness) if math.isfinite(k)} or None
 
 
-def _link_values(model: BeamModel, link: str) -> dict[str, float]:
+def _link_values(model: BeamsModel, link: str) -> dict[str, float]:
     """EA [N], EIy, EIz, GJ [N·m²] of a flexible link of ``model``."""
     section, material = model.sections[link], model.materials[link]
     E, G = material.youngs_modulus, material.shear_modulus
@@ -352,7 +361,7 @@ def _link_values(model: BeamModel, link: str) -> dict[str, float]:
     }
 
 
-def _section(model: BeamModel, link: str, changed: Mapping[str, float]) -> StiffnessSection:
+def _section(model: BeamsModel, link: str, changed: Mapping[str, float]) -> StiffnessSection:
     """The section of ``link`` with the stiffnesses ``changed``, with the link's material."""
     values = _link_values(model, link) | dict(changed)
     material: Material = model.materials[link]

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core import ArmModel, Payload, Wrench
-from ..deflection import BeamModel, beam_compliance
+from ..deflection import BeamModel, NonlinearBeamModel, beam_compliance
 from ..exceptions import InvalidOptionError
 from ..kinematics.jacobians import frame_jacobians
 from .parameters import KINDS, ParameterSet, check_beam_model
@@ -184,7 +184,7 @@ class Evaluator:
     def _nonlinear(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         params = self.params
         model = params.nonlinear_model(1.0 / c)
-        assert model.segmented is not None
+        assert isinstance(model, NonlinearBeamModel)  # built with nonlinear=True
         arm = model.arm
         p, m, n = params.count, len(arm.flexible_links), len(arm.joint_names)
         dC = np.zeros((p, m, 6, 6))

@@ -7,7 +7,7 @@ simplification of the baseline model is undone and everything else is kept:
   exact forward kinematics, both with the baseline's deflection (the paper's eq 57 minus
   eq 53, as ``semiflex reproduce`` computes it);
 * **static linearisation**: the linear beam instead of the geometrically nonlinear one
-  (``BeamModel(..., nonlinear=True, segments=k)``, k chosen by a convergence check);
+  (``NonlinearBeamModel(..., segments=k)``, k chosen by a convergence check);
 * **shear**: Euler–Bernoulli instead of Timoshenko (``timoshenko=True``);
 * **weight placement**: each link's own weight as a uniform bar on its axis
   (``weight_placement="uniform"``) instead of at its URDF centre of mass;
@@ -29,7 +29,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..deflection import BeamModel
+from ..deflection import BeamModel, NonlinearBeamModel
+from ..deflection.beams import BeamsModel
 from ..deflection.lumping import check_segments
 from ..exceptions import ConvergenceError, ParameterError
 from ..kinematics import forward_kinematics_batch
@@ -171,10 +172,10 @@ def _check_segment_options(
     """The checked first and largest k of the convergence check, and the given k.
 
     Raises:
-        ParameterError: ``beam`` not a BeamModel; a bad k; ``max_segments`` below twice
-            ``first_segments``.
+        ParameterError: ``beam`` not a beam model (linear or nonlinear); a bad k;
+            ``max_segments`` below twice ``first_segments``.
     """
-    if not isinstance(beam, BeamModel):
+    if not isinstance(beam, BeamsModel):  # the common base of the two beam models
         raise ParameterError(f"beam must be a BeamModel, got {beam!r}")
     first = check_segments(first_segments)
     last = check_segments(max_segments)
@@ -197,25 +198,23 @@ class _Sweep:
     """The configurations of a budget and the models compared on them.
 
     Attributes:
-        beam: The beam model whose sections, materials and self-weight option they share.
+        beam: The beam model (linear or nonlinear) whose sections, materials and
+            self-weight option they share.
         thetas: Joint angles (N, n) [rad], checked.
         payloads: Payloads (N,) [kg], checked.
     """
 
-    beam: BeamModel
+    beam: BeamsModel
     thetas: np.ndarray
     payloads: np.ndarray
 
     def model(self, **options: Any) -> BeamModel:
         """A new BeamModel of the arm with ``beam``'s sections and materials and ``options``."""
-        beam = self.beam
+        beams = self.beam.beams
         return BeamModel(
-            beam.arm,
-            beam.sections,
-            beam.materials,
-            include_self_weight=beam.include_self_weight,
-            **options,
-        )
+            beams.arm, beams.sections, beams.materials,
+            include_self_weight=beams.include_self_weight, **options,
+        )  # fmt: skip
 
     def tips(
         self, deflections: np.ndarray, linearized: bool = False, dthetas: np.ndarray | None = None
@@ -231,7 +230,12 @@ class _Sweep:
 
     def nonlinear_tips(self, k: int) -> np.ndarray:
         """The tips of the nonlinear model with k segments (N, 3) [m]."""
-        return self.tips(self.model(nonlinear=True, segments=k).batch(self.thetas, self.payloads))
+        beams = self.beam.beams
+        model = NonlinearBeamModel(
+            beams.arm, beams.sections, beams.materials,
+            include_self_weight=beams.include_self_weight, segments=k,
+        )  # fmt: skip
+        return self.tips(model.batch(self.thetas, self.payloads))
 
     def converged(self, tip: np.ndarray, first: int, last: int) -> tuple[int, float, np.ndarray]:
         """The nonlinear model's k by the convergence check, the last change [m], its tips.
@@ -263,7 +267,7 @@ class _Sweep:
 
 
 def error_budget(
-    beam: BeamModel,
+    beam: BeamsModel,
     thetas: np.ndarray,
     payloads: np.ndarray,
     case: str = "",
@@ -274,7 +278,7 @@ def error_budget(
 ) -> ErrorBudget:
     """Each error source's tip error over N configurations (see the module docstring).
 
-    The baseline and its variants are new :class:`BeamModel` objects on ``beam.arm`` with
+    The baseline and its variants are new beam models on ``beam.arm`` with
     ``beam``'s sections, materials and ``include_self_weight``; ``beam``'s own options
     (timoshenko, nonlinear, weight placement) are not used. The nonlinear model's k: the
     given ``segments``, or the first k = 2·``first_segments``, 4·``first_segments``, …
@@ -283,7 +287,7 @@ def error_budget(
     about a seventh of that change).
 
     Args:
-        beam: A beam model of the arm (sections, materials).
+        beam: A beam model of the arm (sections, materials), linear or nonlinear.
         thetas: Joint angles, shape (N, n) [rad].
         payloads: Payload per configuration, shape (N,) [kg].
         case: A label for the configurations.
@@ -298,7 +302,7 @@ def error_budget(
         The :class:`ErrorBudget`.
 
     Raises:
-        ParameterError: ``beam`` not a BeamModel, a bad ``segments``, ``first_segments``,
+        ParameterError: ``beam`` not a beam model, a bad ``segments``, ``first_segments``,
             ``max_segments`` or ``joint_stiffness`` (as BeamModel raises it).
         ShapeError, NonFiniteError: Bad ``thetas`` or ``payloads``.
         ConvergenceError: The convergence check reached ``max_segments`` unsatisfied, or
@@ -361,7 +365,7 @@ def paper_budget(rig: ReferenceRig | None = None, **options: Any) -> ErrorBudget
     """
     arm = arm_for_rig(rig)
     beam = arm.deflection_model
-    assert isinstance(beam, BeamModel)  # arm_for_rig attaches the rig's beam model
+    assert isinstance(beam, BeamsModel)  # arm_for_rig attaches the rig's beam model
     sweep = paper_sweep()
     return error_budget(
         beam,

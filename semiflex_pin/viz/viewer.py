@@ -507,7 +507,7 @@ class ArmViewer(ArmScene):
         self.frames = frames
         self.exaggeration = factor
         self.centrelines = poses[0].bent
-        self.draw_pose(dyn.segmented.segments, dyn.beam.sections, payload, poses[0])
+        self.draw_pose(dyn.segmented.segments, dyn.beam.beams.sections, payload, poses[0])
         if trace:
             tips = np.array([p.tip_exact for p in poses])
             self.draw_trace("exact", EXACT_TRACE_COLOR, tips[None], 0.008)
@@ -566,7 +566,8 @@ class ArmViewer(ArmScene):
         base_inv = np.linalg.inv(self.base)
         shapes = {link: base_inv @ F for link, F in centreline(dyn, theta + dtheta, z).items()}
         joints = (dtheta, dtheta) if dtheta.any() else None
-        return self.pose(theta, rows, False, (shapes, rows, 1.0, dyn.beam.beam_rotations), joints)
+        bent = (shapes, rows, 1.0, dyn.beam.beams.beam_rotations)
+        return self.pose(theta, rows, False, bent, joints)
 
 
 def _loaded(payload: float | Payload) -> str:
