@@ -4,7 +4,7 @@ The links are aluminium tubes (beam model, gravity -z of the base, payload at to
 target is solved by rigid IK (deflection ignored), then by IK that compensates the
 deflection with the linearised and with the exact kinematics; each solution is evaluated on
 the exact model with the deflection at that configuration. Then the same with the
-geometrically nonlinear beams (``BeamModel(..., nonlinear=True, segments=8)``): how far the
+geometrically nonlinear beams (``NonlinearBeamModel(..., segments=8)``): how far the
 linear model's compensation is off on the nonlinear arm, and the nonlinear compensation.
 """
 
@@ -37,8 +37,12 @@ def load_ur5(nonlinear: bool = False) -> sf.FlexibleArm:
         "upper_arm_link": sf.TubeSection(outer_diameter=0.06, wall_thickness=0.003),
         "forearm_link": sf.TubeSection(outer_diameter=0.05, wall_thickness=0.003),
     }
-    options = {"nonlinear": True, "segments": 8} if nonlinear else {}
-    arm.set_deflection_model(sf.BeamModel(arm, sections, sf.Material.aluminium(), **options))
+    material = sf.Material.aluminium()
+    arm.set_deflection_model(
+        sf.NonlinearBeamModel(arm, sections, material, segments=8)
+        if nonlinear
+        else sf.BeamModel(arm, sections, material)
+    )
     return arm
 
 

@@ -7,7 +7,7 @@ under payload bodies whose centre of mass is off the tip frame and random tip wr
 (dead and follower), it compares:
 
 * the true error e of the linear beam model: its tip error relative to the tip
-  deflection, against ``BeamModel(..., nonlinear=True, segments=32)``;
+  deflection, against ``NonlinearBeamModel(..., segments=32)``;
 * the estimate ``BeamModel.geometric_error`` (a 3-segment nonlinear solve) and the
   :class:`~semiflex_pin.BeamRangeWarning` (silent below 1 %);
 * a fully linear frame (the same rows, their tip displacement to first order) against
@@ -151,7 +151,7 @@ def measure(count: int, segments: int = 32, seed: int = 2017) -> dict[str, np.nd
     for family, (_, arm, sections, sample) in enumerate(spatial_cases()):
         gravity = arm.model.gravity.copy()
         linear = sf.BeamModel(arm, sections, ALU)
-        reference = sf.BeamModel(arm, sections, ALU, nonlinear=True, segments=segments)
+        reference = sf.NonlinearBeamModel(arm, sections, ALU, segments=segments)
         for _ in range(count):
             theta, payload, loads, g = sample(rng)
             arm.model.gravity = pin.Motion(g, np.zeros(3))

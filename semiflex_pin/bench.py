@@ -24,7 +24,7 @@ from .exceptions import ParameterError
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
-    from .deflection import BeamModel, Section
+    from .deflection import NonlinearBeamModel, Section
 
 __all__ = [
     "TABLE_COLUMNS",
@@ -921,22 +921,20 @@ def alpha_cantilever(
         segments: Segments of the nonlinear beam model attached.
 
     Returns:
-        The arm, with ``BeamModel(..., nonlinear=True, segments=segments,
+        The arm, with ``NonlinearBeamModel(..., segments=segments,
         include_self_weight=False)`` attached, and the payload [kg].
     """
     import pinocchio as pin
 
     from .arm import FlexibleArm
-    from .deflection import BeamModel, Material, RectangularSection
+    from .deflection import Material, NonlinearBeamModel, RectangularSection
     from .urdf import urdf_from_dh
 
     length, g = 1.0, 9.81
     arm = FlexibleArm.from_urdf(urdf_from_dh([[0.0, 0.0, length, 0.0]]), dofs="planar")
     arm.model.gravity = pin.Motion(np.array([0.0, -g, 0.0, 0.0, 0.0, 0.0]))
     section, material = RectangularSection(width=0.02, height=0.002), Material.steel()
-    beam = BeamModel(
-        arm, section, material, include_self_weight=False, nonlinear=True, segments=segments
-    )
+    beam = NonlinearBeamModel(arm, section, material, include_self_weight=False, segments=segments)
     arm.set_deflection_model(beam)
     ei = material.youngs_modulus * section.iz
     return arm, alpha * ei / (length**2 * g)
@@ -945,10 +943,12 @@ def alpha_cantilever(
 def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     """The three figures of the nonlinear beam model (issue 11): see :func:`run_bench`."""
     from .arm import load_reference_arm
+    from .deflection import NonlinearBeamModel
     from .paper.rig import ReferenceRig
 
     arm = load_reference_arm()
-    beam = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=8)
+    rig = ReferenceRig.from_json()
+    beam = NonlinearBeamModel(arm, rig.section(), rig.material(), segments=8)
     return [
         _nonlinear_sweep_figure(beam, size, repeats),
         _cantilever_figure(repeats),
@@ -956,7 +956,7 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     ]
 
 
-def _nonlinear_sweep_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+def _nonlinear_sweep_figure(beam: NonlinearBeamModel, size: int, repeats: int) -> Figure:
     """The nonlinear beam's time per configuration on the paper's sweep."""
     from .paper.sweep import paper_sweep
 
@@ -1003,7 +1003,7 @@ def _cantilever_figure(repeats: int) -> Figure:
     )
 
 
-def _nonlinear_workers_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+def _nonlinear_workers_figure(beam: NonlinearBeamModel, size: int, repeats: int) -> Figure:
     """The nonlinear batch's speed-up on two workers against one."""
     many = _scaled(NONLINEAR_WORKERS, size, 16)
     rng = np.random.default_rng(11)

@@ -82,7 +82,7 @@ def segmented(name: str) -> pin.Model:
     else:  # "motor": a body fixed on link1 (it rides on a segment)
         arm = sf.FlexibleArm.from_urdf(motor_urdf(0.3, 0.5), tip_frame="tip")
         beam = sf.BeamModel(arm, sf.RectangularSection(0.02, 0.01), ALU)
-    seg = SegmentedBeams(beam, 3)
+    seg = SegmentedBeams(beam.beams, 3)
     seg.set_payload(sf.Payload(2.0, com=(0.02, -0.01, 0.03), inertia=np.diag([1e-3, 2e-3, 3e-3])))
     return seg.model
 
@@ -225,12 +225,12 @@ def test_the_engine_is_chosen_by_the_size_of_a_data(monkeypatch):
     assert engine_kind(126) == "pinocchio" and engine_kind(127) == "world"
     arm = sf.load_reference_arm()
     beam = RIG.beam_model(arm)
-    assert isinstance(SegmentedBeams(beam, 16).engine, PinocchioEngine)  # nv = 98
-    big = SegmentedBeams(beam, 32)  # nv = 194: a Data of 230 MiB
+    assert isinstance(SegmentedBeams(beam.beams, 16).engine, PinocchioEngine)  # nv = 98
+    big = SegmentedBeams(beam.beams, 32)  # nv = 194: a Data of 230 MiB
     assert isinstance(big.engine, WorldEngine) and big.data is None
-    assert isinstance(SegmentedBeams(beam, 32, engine="pinocchio").engine, PinocchioEngine)
+    assert isinstance(SegmentedBeams(beam.beams, 32, engine="pinocchio").engine, PinocchioEngine)
     monkeypatch.setattr(memory, "PINOCCHIO_DATA_LIMIT", 0.0)
-    assert isinstance(SegmentedBeams(beam, 2).engine, WorldEngine)
+    assert isinstance(SegmentedBeams(beam.beams, 2).engine, WorldEngine)
     with raises_exactly(
         sf.InvalidOptionError,
         "engine must be one of ['pinocchio', 'world'] or None (chosen by size), got 'numpy'",

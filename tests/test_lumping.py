@@ -90,9 +90,9 @@ def _total_inertia(seg: SegmentedBeams) -> pin.Inertia:
 def test_the_lumps_are_the_link_mass_and_the_section_inertia_is_spread_over_them():
     ref = sf.load_reference_arm()
     beam = RIG.beam_model(ref)
-    plain = SegmentedBeams(beam, 3)
+    plain = SegmentedBeams(beam.beams, 3)
     I_s = np.array([np.diag([1e-5, 2e-5, 3e-5]), np.diag([4e-6, 5e-6, 6e-6])])
-    rotary = SegmentedBeams(beam, 3, section_inertia=I_s)
+    rotary = SegmentedBeams(beam.beams, 3, section_inertia=I_s)
     for i in range(2):
         points = rotary.mass_points(i)
         joints = {p[0] for p in points}
@@ -115,7 +115,7 @@ def test_the_lumps_are_the_link_mass_and_the_section_inertia_is_spread_over_them
         sf.ShapeError,
         "section_inertia must have shape (2, 3, 3) [kg·m²] (one per flexible link), got (3, 3)",
     ):
-        SegmentedBeams(beam, 3, section_inertia=np.eye(3))
+        SegmentedBeams(beam.beams, 3, section_inertia=np.eye(3))
 
 
 @pytest.mark.parametrize("segments", [0, -2, 2.5, True, "8", None])

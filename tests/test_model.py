@@ -110,7 +110,7 @@ def test_segments_keep_the_urdf_mass_centre_of_mass_and_inertia(k, com):
 def test_the_rotary_inertia_changes_no_gravity_term(reference):
     # the dynamics' segmented model has the statics' masses: same gravity, same equilibria
     dyn = dynamics_of(reference, 4)
-    statics = SegmentedBeams(reference.deflection_model, 4)
+    statics = SegmentedBeams(reference.deflection_model.beams, 4)
     eq = dyn.equilibrium(THETA_REF, 3.0)
     assert_close(eq.z, statics.equilibrium(THETA_REF, 3.0).z, atol=1e-15, what="equilibrium")
     assert np.abs(dyn.section_inertia).max() > 0

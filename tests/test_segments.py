@@ -15,7 +15,7 @@ from semiflex_pin.deflection.nonlinear import (
 
 def test_segment_frames_and_the_payload_reset():
     ref = sf.load_reference_arm()
-    seg = SegmentedBeams(RIG.beam_model(ref), 4)
+    seg = SegmentedBeams(RIG.beam_model(ref).beams, 4)
     data = seg.model.createData()
     pin.framesForwardKinematics(seg.model, data, seg.configuration(np.zeros(2)))
     for i, link in enumerate(ref.flexible_links):

@@ -11,7 +11,7 @@ from semiflex_pin.deflection.nonlinear import (
 
 
 def test_spatial_springs_are_the_gradient_and_hessian_of_the_spring_energy(spatial_arm):
-    seg = SegmentedBeams(RIG.beam_model(spatial_arm), 3)
+    seg = SegmentedBeams(RIG.beam_model(spatial_arm).beams, 3)
     z = np.random.default_rng(3).normal(scale=0.05, size=seg.z_q.size)
     force, stiffness = seg.springs(z)
     assert_close(seg.spring_force(z), force, atol=0, what="force alone")

@@ -15,7 +15,8 @@ from ..exceptions import ModelLoadError, ParameterError
 
 if TYPE_CHECKING:
     from ..core import ArmModel
-    from ..deflection import BeamModel, Material, RectangularSection
+    from ..deflection import Material, RectangularSection
+    from ..deflection.beams import BeamsModel
 
 #: File names of the bundled reference arm, inside the ``urdf/`` folder.
 REFERENCE_URDF = "semiflex_2dof.urdf"
@@ -106,7 +107,7 @@ class ReferenceRig:
             poissons_ratio=self.poissons_ratio,
         )
 
-    def beam_model(self, arm: ArmModel, **options: Any) -> BeamModel:
+    def beam_model(self, arm: ArmModel, **options: Any) -> BeamsModel:
         """The beam model of the rig's bars on ``arm`` (the reference arm, planar or spatial).
 
         Args:
@@ -115,8 +116,9 @@ class ReferenceRig:
                 ``weight_placement`` of :class:`BeamModel`.
 
         Returns:
-            A :class:`~semiflex_pin.deflection.BeamModel` with :meth:`section` and
-            :meth:`material` for every flexible link.
+            A :class:`~semiflex_pin.deflection.BeamModel` (with ``nonlinear=True`` a
+            :class:`~semiflex_pin.deflection.NonlinearBeamModel`) with :meth:`section`
+            and :meth:`material` for every flexible link.
         """
         from ..deflection import BeamModel
 

@@ -91,8 +91,8 @@ class ArmViewer(ArmScene):
         reach: Reach of the arm [m], see :func:`arm_reach`.
         sweep_gap: Largest real (unexaggerated) distance between the exact and the
             linearised tip over the last :meth:`animate_sweep` [m]; None before one.
-        centrelines: With a nonlinear beam model attached (``BeamModel(...,
-            nonlinear=True)``): each flexible link's centreline as drawn by the last
+        centrelines: With a nonlinear beam model attached
+            (:class:`~semiflex_pin.deflection.NonlinearBeamModel`): each flexible link's centreline as drawn by the last
             :meth:`update` (or the first sample of :meth:`animate_sweep`), link name →
             (k + 1, 4, 4) frames in the scene (the model's ``shape`` with its departure
             from the straight link exaggerated, see :func:`exaggerate_centreline`); the
