@@ -170,6 +170,8 @@ class NonlinearBeamModel(BeamsModel):
         payloads: object,
         workers: Workers = None,
         loads: Sequence[Wrench] = (),
+        *,
+        check_range: bool = True,
     ) -> np.ndarray:
         """Deflections of N configurations, one equilibrium each, shape (N, m, k).
 
@@ -183,6 +185,9 @@ class NonlinearBeamModel(BeamsModel):
                 :func:`~semiflex_pin.deflection.workers.run_on_executor`: equal to
                 ``workers=1`` bit for bit); None or 1: this process.
             loads: External wrenches; one with (N, 3) rows gives one wrench per row.
+            check_range: Taken as :meth:`~semiflex_pin.deflection.BeamModel.batch` takes
+                it, so that a caller passes it to either model; the nonlinear model has no
+                linear range to check.
 
         Raises:
             ParameterError: A bad ``workers`` (not None, an integer >= 1 or an Executor).

@@ -92,8 +92,9 @@ class ArmViewer(ArmScene):
         sweep_gap: Largest real (unexaggerated) distance between the exact and the
             linearised tip over the last :meth:`animate_sweep` [m]; None before one.
         centrelines: With a nonlinear beam model attached
-            (:class:`~semiflex_pin.deflection.NonlinearBeamModel`): each flexible link's centreline as drawn by the last
-            :meth:`update` (or the first sample of :meth:`animate_sweep`), link name →
+            (:class:`~semiflex_pin.deflection.NonlinearBeamModel`): each flexible link's
+            centreline as drawn by the last :meth:`update` (or the first sample of
+            :meth:`animate_sweep`), link name →
             (k + 1, 4, 4) frames in the scene (the model's ``shape`` with its departure
             from the straight link exaggerated, see :func:`exaggerate_centreline`); the
             link is drawn as k boxes of its section along it (``semiflex/bent/LINK/j``)
