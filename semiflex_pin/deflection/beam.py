@@ -281,8 +281,8 @@ class BeamModel(BeamsModel):
         """Compute the per-link compliances, the points on the beams and the statics."""
         arm, beams = self.arm, self.beams
         model = arm.model
-        # the placements at θ = 0, once: on the thread's Data of the arm (None: a large
-        # model, without one)
+        # the placements at θ = 0 (the beams took their frames from them too): on the
+        # thread's Data of the arm (None: a large model, without one)
         data = placements(model, arm.layout.neutral, arm.thread_data())
         infos = arm.extended.flexible
         m = len(infos)
