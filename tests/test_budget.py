@@ -97,7 +97,7 @@ def test_ur5_budget_is_dominated_by_where_the_weight_is():
     row = 5
     theta, payload = thetas[row], float(payloads[row])
     beam = arm.deflection_model
-    nonlinear = sf.BeamModel(arm, beam.sections, beam.materials, nonlinear=True, segments=4)
+    nonlinear = sf.NonlinearBeamModel(arm, beam.sections, beam.materials, segments=4)
     expected = np.linalg.norm(
         _tip(arm, theta, nonlinear(theta, payload)) - _tip(arm, theta, beam(theta, payload))
     )

@@ -311,7 +311,7 @@ def rig_compliant_beam():
 
 def ur5_beam():
     arm = ur5_arm()
-    beam = sf.BeamModel(arm, UR5_SECTIONS, ALU, nonlinear=True, segments=2)
+    beam = sf.NonlinearBeamModel(arm, UR5_SECTIONS, ALU, segments=2)
     arm.set_deflection_model(beam)
     return beam
 

@@ -16,7 +16,7 @@ import semiflex_pin as sf
 def test_exact_fk_with_the_rows_is_the_segmented_tip(case):
     if case == "ur5":
         arm = ur5_arm()
-        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True)
+        beam = sf.NonlinearBeamModel(arm, UR5_SECTIONS, sf.Material.aluminium())
         theta, payload = UR5_THETA, 2.0
     else:
         arm = sf.load_reference_arm("planar" if case == "reference" else "spatial")

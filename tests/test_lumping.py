@@ -39,7 +39,7 @@ def test_a_lateral_offset_of_the_centre_of_mass_is_lumped_exactly_from_two_segme
     assert linear[0, 1] == pytest.approx(mu * L**3 / (3 * EI), rel=1e-12)
     assert linear[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-12)
     for k in (1, 2, 3, 4, 8):
-        eps = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)([math.pi / 2], 0.0)
+        eps = sf.NonlinearBeamModel(arm, STRIP, MATERIAL, segments=k)([math.pi / 2], 0.0)
         lumped = 1 - 1 / 4 if k == 1 else 1.0
         assert eps[0, 1] == pytest.approx(mu * L**3 / (3 * EI) * lumped, rel=1e-5)
         assert eps[0, 2] == pytest.approx(mu * L**2 / (2 * EI), rel=1e-5)

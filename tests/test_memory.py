@@ -168,7 +168,7 @@ def test_a_model_gets_a_pinocchio_data_up_to_the_limit(monkeypatch):
 
 def test_the_budget_covers_the_worker_processes(arm):
     beam = arm.deflection_model
-    soft = sf.BeamModel(arm, beam.sections, beam.materials, nonlinear=True, segments=8)
+    soft = sf.NonlinearBeamModel(arm, beam.sections, beam.materials, segments=8)
     thetas = np.radians([[10.0, 20.0], [30.0, 40.0], [50.0, 60.0], [70.0, 80.0]])
     per_worker = memory.WORKER_PROCESS_BYTES + 33.0 * 50**3  # nv = 2 + 2·8·3
     err = refused(lambda: soft.batch(thetas, 1.0, workers=3), "300MiB")
@@ -185,7 +185,7 @@ def test_the_budget_covers_the_worker_processes(arm):
 
 def test_the_workers_estimate_is_the_engines(arm):
     beam = arm.deflection_model
-    soft = sf.BeamModel(arm, beam.sections, beam.materials, nonlinear=True, segments=32)
+    soft = sf.NonlinearBeamModel(arm, beam.sections, beam.materials, segments=32)
     thetas = np.radians([[10.0, 20.0], [30.0, 40.0]])
     per_worker = memory.WORKER_PROCESS_BYTES + 128.0 * 194**2  # nv = 2 + 2·32·3: no Data
     err = refused(lambda: soft.batch(thetas, 1.0, workers=2), "300MiB")

@@ -247,7 +247,7 @@ def test_small_loads_give_the_linear_model_for_any_centre_of_mass(k, where):
     arm = sf.FlexibleArm.from_urdf(urdf, dofs="spatial")
     section = sf.RectangularSection(width=0.02, height=0.015)
     linear = sf.BeamModel(arm, section, MATERIAL)
-    nonlinear = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
+    nonlinear = sf.NonlinearBeamModel(arm, section, MATERIAL, segments=k)
     arm.model.gravity = pin.Motion(np.array([1.0, -3.0, 2.0]), np.zeros(3))
     assert _limit(arm, linear, nonlinear, np.array([0.7]), mass, 1e-6) < 1e-9
 
@@ -258,7 +258,7 @@ def test_small_loads_give_the_linear_beam_model_on_ur5(k):
     # off its axis, at 61 % of its length): both models spread it alike
     arm = ur5_arm()
     linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium())
-    nonlinear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=k)
+    nonlinear = sf.NonlinearBeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), segments=k)
     assert linear.link_weights[0].offset.any() and linear.link_weights[0].uniform < 1
     assert _limit(arm, linear, nonlinear, UR5_THETA, 2.0, 1e-6) < 1e-9
     assert _limit(arm, linear, nonlinear, UR5_THETA, 0.0, 1e-6) < 1e-9
@@ -314,7 +314,7 @@ def _reference_segmented() -> SegmentedBeams:
 def test_jacobian_matches_finite_differences(case):
     if case == "ur5":
         arm = ur5_arm()
-        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=3)
+        beam = sf.NonlinearBeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), segments=3)
         theta, payload = UR5_THETA, 2.0
     else:
         arm = sf.load_reference_arm("planar" if case == "reference" else "spatial")
@@ -389,7 +389,7 @@ def test_a_continuous_joint_gives_the_revolute_equilibrium():
 def motor_arm(a: float, mass: float, k: int, branch: bool = False, inertia: float = 1e-12):
     arm = sf.FlexibleArm.from_urdf(motor_urdf(a, mass, inertia, branch), tip_frame="tip")
     arm.model.gravity = pin.Motion(np.array([0.0, -G, 0.0]), np.zeros(3))
-    beam = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)
+    beam = sf.NonlinearBeamModel(arm, STRIP, MATERIAL, segments=k)
     arm.set_deflection_model(beam)
     return arm, beam
 
@@ -512,7 +512,7 @@ ALPHAS_WRENCH = [0.5, 2.0, 5.0]
 def flat_cantilever(k: int):
     """The massless horizontal cantilever, no gravity in its plane (world = O0)."""
     arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, 0.0, upright=False))
-    beam = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)
+    beam = sf.NonlinearBeamModel(arm, STRIP, MATERIAL, segments=k)
     arm.set_deflection_model(beam)
     return arm, beam
 

@@ -282,7 +282,7 @@ def test_payload_bodies_and_wrenches_enter_the_estimate():
     body = sf.Payload(0.1, com=(0.0, 0.2, 0.0))
     push = [sf.Wrench(tip, (0.0, 0.0, -50.0))]
     twist = [sf.Wrench(tip, torque=(2.0, 0.0, 0.0), expressed="local")]
-    reference = sf.BeamModel(arm, beam.sections, ALU, nonlinear=True, segments=16)
+    reference = sf.NonlinearBeamModel(arm, beam.sections, ALU, segments=16)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sf.BeamRangeWarning)
         for payload, loads in [(0.1, []), (body, []), (0.1, push), (body, twist)]:
@@ -330,7 +330,7 @@ def test_compliant_joints_enter_the_tip_error():
     theta = np.array([0.3, 0.5])
     rigid = sf.BeamModel(arm, section, ALU)
     soft = sf.BeamModel(arm, section, ALU, joint_stiffness=2e3)
-    reference = sf.BeamModel(arm, section, ALU, nonlinear=True, segments=16, joint_stiffness=2e3)
+    reference = sf.NonlinearBeamModel(arm, section, ALU, segments=16, joint_stiffness=2e3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sf.BeamRangeWarning)
         rows, joints = soft(theta, 2.0), soft.joint_deflection(theta, 2.0)

@@ -25,7 +25,7 @@ def test_workers_give_the_same_bits_as_one_process(case, monkeypatch):
         thetas = np.random.default_rng(5).uniform(-3, 3, (7, 2))
     else:
         arm = ur5_arm()
-        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=2)
+        beam = sf.NonlinearBeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), segments=2)
         thetas = np.random.default_rng(5).uniform(-3, 3, (5, 6))
     payloads = np.linspace(0.0, 3.0, len(thetas))
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
