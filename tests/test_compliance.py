@@ -107,8 +107,11 @@ def test_a_section_of_the_users_that_underflows_is_refused_by_the_beam_model():
         sf.BeamModel(arm, TinySection(), ALU)
 
 
-@pytest.mark.parametrize("nonlinear", [False, True])
-def test_a_link_too_long_for_a_finite_compliance_is_refused_by_the_beam_model(nonlinear):
+@pytest.mark.parametrize(
+    ("nonlinear", "beam"),
+    [(False, "link 'link1'"), (True, r"link 'link1' \(a segment of 8\)")],  # its own beams
+)
+def test_a_link_too_long_for_a_finite_compliance_is_refused_by_the_beam_model(nonlinear, beam):
     arm = sf.FlexibleArm.from_urdf(one_link_urdf(1e100, 1.0))
-    with pytest.raises(sf.ParameterError, match=r"^link 'link1': its compliance .* overflows"):
+    with pytest.raises(sf.ParameterError, match=rf"^{beam}: its compliance .* overflows"):
         sf.BeamModel(arm, SECTION, ALU, nonlinear=nonlinear)
