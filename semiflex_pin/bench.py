@@ -24,7 +24,7 @@ from .exceptions import ParameterError
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
-    from .deflection import BeamModel, Section
+    from .deflection import NonlinearBeamModel, Section
 
 __all__ = [
     "TABLE_COLUMNS",
@@ -950,22 +950,20 @@ def alpha_cantilever(
         segments: Segments of the nonlinear beam model attached.
 
     Returns:
-        The arm, with ``BeamModel(..., nonlinear=True, segments=segments,
+        The arm, with ``NonlinearBeamModel(..., segments=segments,
         include_self_weight=False)`` attached, and the payload [kg].
     """
     import pinocchio as pin
 
     from .arm import FlexibleArm
-    from .deflection import BeamModel, Material, RectangularSection
+    from .deflection import Material, NonlinearBeamModel, RectangularSection
     from .urdf import urdf_from_dh
 
     length, g = 1.0, 9.81
     arm = FlexibleArm.from_urdf(urdf_from_dh([[0.0, 0.0, length, 0.0]]), dofs="planar")
     arm.model.gravity = pin.Motion(np.array([0.0, -g, 0.0, 0.0, 0.0, 0.0]))
     section, material = RectangularSection(width=0.02, height=0.002), Material.steel()
-    beam = BeamModel(
-        arm, section, material, include_self_weight=False, nonlinear=True, segments=segments
-    )
+    beam = NonlinearBeamModel(arm, section, material, include_self_weight=False, segments=segments)
     arm.set_deflection_model(beam)
     ei = material.youngs_modulus * section.iz
     return arm, alpha * ei / (length**2 * g)
@@ -974,10 +972,12 @@ def alpha_cantilever(
 def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     """The three figures of the nonlinear beam model (issue 11): see :func:`run_bench`."""
     from .arm import load_reference_arm
+    from .deflection import NonlinearBeamModel
     from .paper.rig import ReferenceRig
 
     arm = load_reference_arm()
-    beam = ReferenceRig.from_json().beam_model(arm, nonlinear=True, segments=8)
+    rig = ReferenceRig.from_json()
+    beam = NonlinearBeamModel(arm, rig.section(), rig.material(), segments=8)
     return [
         _nonlinear_sweep_figure(beam, size, repeats),
         _cantilever_figure(repeats),
@@ -985,7 +985,7 @@ def _nonlinear_figures(size: int, repeats: int) -> list[Figure]:
     ]
 
 
-def _nonlinear_sweep_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+def _nonlinear_sweep_figure(beam: NonlinearBeamModel, size: int, repeats: int) -> Figure:
     """The nonlinear beam's time per configuration on the paper's sweep."""
     from .paper.sweep import paper_sweep
 
@@ -1032,7 +1032,7 @@ def _cantilever_figure(repeats: int) -> Figure:
     )
 
 
-def _nonlinear_workers_figure(beam: BeamModel, size: int, repeats: int) -> Figure:
+def _nonlinear_workers_figure(beam: NonlinearBeamModel, size: int, repeats: int) -> Figure:
     """The nonlinear batch's speed-up on two workers against one."""
     many = _scaled(NONLINEAR_WORKERS, size, 16)
     rng = np.random.default_rng(11)
@@ -1091,7 +1091,7 @@ def _minimal_newton(
 
 
 def newton_floor(
-    beam: BeamModel, theta: NDArray[np.float64], payload: float
+    beam: object, theta: NDArray[np.float64], payload: float
 ) -> Callable[[], NDArray[np.float64]]:
     """The floor of the public nonlinear call: a minimal Newton loop on the same calls.
 
@@ -1104,8 +1104,8 @@ def newton_floor(
     deflection rows are made from z.
 
     Args:
-        beam: A ``BeamModel(..., nonlinear=True)`` whose arm has no compliant joint and
-            whose solver has a Pinocchio Data (a small model).
+        beam: A :class:`~semiflex_pin.deflection.NonlinearBeamModel` whose arm has no
+            compliant joint and whose solver has a Pinocchio Data (a small model).
         theta: Joint angles (n,) [rad].
         payload: Payload mass [kg]; the public call must take the full load in one step.
 
@@ -1115,9 +1115,10 @@ def newton_floor(
     Raises:
         InvalidOptionError: Not a nonlinear model of that kind, or the load needs steps.
     """
+    from .deflection import NonlinearBeamModel
     from .exceptions import InvalidOptionError
 
-    solver = beam.segmented
+    solver = beam.segmented if isinstance(beam, NonlinearBeamModel) else None
     if solver is None or solver.data is None or solver.compliant.size:
         raise InvalidOptionError(
             "newton_floor needs a nonlinear BeamModel without compliant joints whose solver "
@@ -1157,7 +1158,7 @@ def _nonlinear_floor_figures(repeats: int) -> list[Figure]:
     figures = []
     payload = 1.0
     for label, beam, theta in cases:
-        floor = newton_floor(beam, theta, payload)  # type: ignore[arg-type]
+        floor = newton_floor(beam, theta, payload)
 
         def public(beam: Any = beam, theta: NDArray[np.float64] = theta) -> object:
             return beam(theta, payload)

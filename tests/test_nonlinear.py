@@ -39,6 +39,8 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_bvp
 
 import semiflex_pin as sf
+from semiflex_pin.deflection.base import BeamLinks
+from semiflex_pin.deflection.beams import ArmBeams
 from semiflex_pin.deflection.nonlinear import (
     Equilibrium,
     SegmentedBeams,
@@ -245,7 +247,7 @@ def test_small_loads_give_the_linear_model_for_any_centre_of_mass(k, where):
     arm = sf.FlexibleArm.from_urdf(urdf, dofs="spatial")
     section = sf.RectangularSection(width=0.02, height=0.015)
     linear = sf.BeamModel(arm, section, MATERIAL)
-    nonlinear = sf.BeamModel(arm, section, MATERIAL, nonlinear=True, segments=k)
+    nonlinear = sf.NonlinearBeamModel(arm, section, MATERIAL, segments=k)
     arm.model.gravity = pin.Motion(np.array([1.0, -3.0, 2.0]), np.zeros(3))
     assert _limit(arm, linear, nonlinear, np.array([0.7]), mass, 1e-6) < 1e-9
 
@@ -256,7 +258,7 @@ def test_small_loads_give_the_linear_beam_model_on_ur5(k):
     # off its axis, at 61 % of its length): both models spread it alike
     arm = ur5_arm()
     linear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium())
-    nonlinear = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=k)
+    nonlinear = sf.NonlinearBeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), segments=k)
     assert linear.link_weights[0].offset.any() and linear.link_weights[0].uniform < 1
     assert _limit(arm, linear, nonlinear, UR5_THETA, 2.0, 1e-6) < 1e-9
     assert _limit(arm, linear, nonlinear, UR5_THETA, 0.0, 1e-6) < 1e-9
@@ -312,7 +314,7 @@ def _reference_segmented() -> SegmentedBeams:
 def test_jacobian_matches_finite_differences(case):
     if case == "ur5":
         arm = ur5_arm()
-        beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=3)
+        beam = sf.NonlinearBeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), segments=3)
         theta, payload = UR5_THETA, 2.0
     else:
         arm = sf.load_reference_arm("planar" if case == "reference" else "spatial")
@@ -387,7 +389,7 @@ def test_a_continuous_joint_gives_the_revolute_equilibrium():
 def motor_arm(a: float, mass: float, k: int, branch: bool = False, inertia: float = 1e-12):
     arm = sf.FlexibleArm.from_urdf(motor_urdf(a, mass, inertia, branch), tip_frame="tip")
     arm.model.gravity = pin.Motion(np.array([0.0, -G, 0.0]), np.zeros(3))
-    beam = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)
+    beam = sf.NonlinearBeamModel(arm, STRIP, MATERIAL, segments=k)
     arm.set_deflection_model(beam)
     return arm, beam
 
@@ -510,7 +512,7 @@ ALPHAS_WRENCH = [0.5, 2.0, 5.0]
 def flat_cantilever(k: int):
     """The massless horizontal cantilever, no gravity in its plane (world = O0)."""
     arm = sf.FlexibleArm.from_urdf(one_link_urdf(L, 0.0, upright=False))
-    beam = sf.BeamModel(arm, STRIP, MATERIAL, nonlinear=True, segments=k)
+    beam = sf.NonlinearBeamModel(arm, STRIP, MATERIAL, segments=k)
     arm.set_deflection_model(beam)
     return arm, beam
 
@@ -678,7 +680,7 @@ def test_a_pickled_solver_solves_alike_without_its_arm():
     arm = sf.load_reference_arm()
     seg = RIG.beam_model(arm, nonlinear=True, segments=3).segmented
     copy = pickle.loads(pickle.dumps(seg))
-    assert copy.beam is None and copy.data is not seg.data
+    assert copy.beams is None and copy.data is not seg.data
     thetas, payloads = np.radians([[20.0, 30.0], [-60.0, 10.0]]), np.array([3.0, 1.0])
     gravity = arm.model.gravity.linear
     for kind in ("rows", "jacobian"):
@@ -699,18 +701,47 @@ def test_the_linear_model_takes_workers_and_runs_here():
     )
 
 
-def test_beam_model_exposes_the_segmented_model():
+def test_the_nonlinear_model_is_its_own_model_on_the_same_beams():
     ref = sf.load_reference_arm()
-    beam = RIG.beam_model(ref, nonlinear=True, segments=5)
+    beam = RIG.beam_model(ref, nonlinear=True, segments=5)  # the constructor of BeamModel
+    assert type(beam) is sf.NonlinearBeamModel and not isinstance(beam, sf.BeamModel)
     assert beam.nonlinear and beam.segments == 5
-    assert isinstance(beam.segmented, SegmentedBeams)
+    assert isinstance(beam.segmented, SegmentedBeams) and beam.segmented.beams is beam.beams
     assert beam.segmented.model.nv == 2 + 2 * 5 * 3
     assert repr(beam) == (
-        "BeamModel(links=['link1', 'link2'], timoshenko=False, include_self_weight=True, "
-        "nonlinear=True, segments=5)"
+        "NonlinearBeamModel(links=['link1', 'link2'], segments=5, timoshenko=False, "
+        "include_self_weight=True)"
     )
     linear = RIG.beam_model(ref)
-    assert not linear.nonlinear and linear.segmented is None
+    assert type(linear) is sf.BeamModel and not linear.nonlinear
+    assert not hasattr(linear, "segmented")
+    # both are models of beams: the protocol the dynamics ask, the shared description
+    for model in (beam, linear):
+        assert isinstance(model, BeamLinks) and isinstance(model.beams, ArmBeams)
+        assert model.sections == model.beams.sections and model.arm is model.beams.arm
+    assert not isinstance(sf.CallableDeflection(lambda t, p: np.zeros((2, 3))), BeamLinks)
+    # built directly, the same model bit for bit
+    direct = sf.NonlinearBeamModel(ref, RIG.section(), RIG.material(), segments=5)
+    theta = np.radians([20.0, 30.0])
+    assert np.array_equal(direct(theta, 2.0), beam(theta, 2.0))
+    assert np.array_equal(direct.jacobian(theta, 2.0), beam.jacobian(theta, 2.0))
+
+
+def test_the_segmented_model_of_a_beam_model_is_its_own_at_its_k():
+    ref = sf.load_reference_arm()
+    beam = RIG.beam_model(ref, nonlinear=True, segments=3)
+    theta = np.radians([20.0, 30.0])
+    before = beam(theta, 2.0)
+    inertia = np.tile(1e-6 * np.eye(3), (2, 1, 1))
+    assert beam.segmented_beams(3, inertia) is beam.segmented  # one model for both
+    assert np.array_equal(beam.segmented.section_inertia, inertia)
+    assert np.array_equal(beam(theta, 2.0), before)  # the rotary inertia moves no equilibrium
+    other = beam.segmented_beams(4)
+    assert other is not beam.segmented and other.segments == 4 and other.beams is beam.beams
+    linear = RIG.beam_model(ref)
+    built = linear.segmented_beams(3)
+    assert built.beams is linear.beams
+    assert np.array_equal(built.rows(built.equilibrium(theta, 2.0).z), before)
 
 
 # ---------------------------------------------------------------------- bad input

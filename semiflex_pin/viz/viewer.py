@@ -91,9 +91,10 @@ class ArmViewer(ArmScene):
         reach: Reach of the arm [m], see :func:`arm_reach`.
         sweep_gap: Largest real (unexaggerated) distance between the exact and the
             linearised tip over the last :meth:`animate_sweep` [m]; None before one.
-        centrelines: With a nonlinear beam model attached (``BeamModel(...,
-            nonlinear=True)``): each flexible link's centreline as drawn by the last
-            :meth:`update` (or the first sample of :meth:`animate_sweep`), link name →
+        centrelines: With a nonlinear beam model attached
+            (:class:`~semiflex_pin.deflection.NonlinearBeamModel`): each flexible link's
+            centreline as drawn by the last :meth:`update` (or the first sample of
+            :meth:`animate_sweep`), link name →
             (k + 1, 4, 4) frames in the scene (the model's ``shape`` with its departure
             from the straight link exaggerated, see :func:`exaggerate_centreline`); the
             link is drawn as k boxes of its section along it (``semiflex/bent/LINK/j``)
@@ -507,7 +508,7 @@ class ArmViewer(ArmScene):
         self.frames = frames
         self.exaggeration = factor
         self.centrelines = poses[0].bent
-        self.draw_pose(dyn.segmented.segments, dyn.beam.sections, payload, poses[0])
+        self.draw_pose(dyn.segmented.segments, dyn.beam.beams.sections, payload, poses[0])
         if trace:
             tips = np.array([p.tip_exact for p in poses])
             self.draw_trace("exact", EXACT_TRACE_COLOR, tips[None], 0.008)
@@ -566,7 +567,8 @@ class ArmViewer(ArmScene):
         base_inv = np.linalg.inv(self.base)
         shapes = {link: base_inv @ F for link, F in centreline(dyn, theta + dtheta, z).items()}
         joints = (dtheta, dtheta) if dtheta.any() else None
-        return self.pose(theta, rows, False, (shapes, rows, 1.0, dyn.beam.beam_rotations), joints)
+        bent = (shapes, rows, 1.0, dyn.beam.beams.beam_rotations)
+        return self.pose(theta, rows, False, bent, joints)
 
 
 def _loaded(payload: float | Payload) -> str:
