@@ -24,7 +24,7 @@ from .exceptions import ParameterError
 
 if TYPE_CHECKING:
     from .arm import FlexibleArm
-    from .deflection import NonlinearBeamModel, Section
+    from .deflection import BeamModel, NonlinearBeamModel, Section
 
 __all__ = [
     "TABLE_COLUMNS",
@@ -1241,11 +1241,11 @@ def pinocchio_statics(
     """
     import pinocchio as pin
 
+    from .deflection import BeamModel
     from .exceptions import InvalidOptionError
 
-    arm = beam.arm
     if (
-        beam.nonlinear
+        not isinstance(beam, BeamModel)
         or beam.joint_stiffness is not None
         or any(attached.branches for attached in beam.attachments)
     ):
@@ -1253,6 +1253,7 @@ def pinocchio_statics(
             f"pinocchio_statics covers linear beam models with rigid joints and no moving "
             f"side branch on a flexible link, got {beam!r}"
         )
+    arm = beam.arm
     model = arm.model
     data = model.createData()
     tip = model.frames[arm.frame_id(arm.tip_frame)]
