@@ -375,9 +375,11 @@ class BeamLinks(Protocol):
     """A deflection model whose flexible links are beams: what the dynamics ask of a model.
 
     Both beam models satisfy it (:class:`~semiflex_pin.deflection.BeamModel`, the linear
-    one, and :class:`~semiflex_pin.deflection.NonlinearBeamModel`): the dynamics, the
-    error budget and the identification take any model that does
-    (``isinstance(model, BeamLinks)``), not a class.
+    one, and :class:`~semiflex_pin.deflection.NonlinearBeamModel`): the dynamics and the
+    validity estimate take any model that does (``isinstance(model, BeamLinks)``), not a
+    class. The error budget and the identification, which rebuild a model with other
+    sections or stiffnesses, take the two beam models' common base
+    (:class:`~semiflex_pin.deflection.beams.BeamsModel`).
 
     Attributes:
         beams: The description of the beams (:class:`~semiflex_pin.deflection.beams.ArmBeams`:
