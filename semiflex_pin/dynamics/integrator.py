@@ -114,15 +114,14 @@ def collocation_step(error: float, stages: int) -> float:
     return float(brentq(lambda x: frequency_error(x, stages) - error, 1e-6, 3.0))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class _Step:
-    """The constants of one collocation step's iteration (:meth:`Collocation.solve`).
+    """The values of one collocation step's iteration (:meth:`Collocation.solve`).
+
+    Made once per step (slots, not frozen: a frozen dataclass sets each field through
+    ``object.__setattr__``, a few microseconds a step).
 
     Attributes:
-        plain: The fast path (Pinocchio's RNEA inline): no compliant joint, no wrench.
-        K: The springs' constant stiffness on x, or None (:attr:`spring_force` then).
-        spring_force: The springs' force on x.
-        rnea: The engine's plain RNEA, (q, v, a) -> τ.
         inv_dt: 1/dt [1/s].
         quarter: dt/4 [s].
         zd: The velocity at the step's start.
@@ -131,10 +130,6 @@ class _Step:
         dtA2: dt·A².
     """
 
-    plain: bool
-    K: np.ndarray | None
-    spring_force: Callable[[np.ndarray], np.ndarray]
-    rnea: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
     inv_dt: float
     quarter: float
     zd: np.ndarray
@@ -228,6 +223,13 @@ class Collocation:
             for i in range(stages):
                 self.set_prescribed(i, 0.0)
         self.constant_loads = bool(constant_loads)
+        # the run's constants of the residual: the fast path (Pinocchio's RNEA inline, no
+        # Python frame) without compliant joints and wrenches, the springs' constant
+        # stiffness on x (None: their force, spring_force)
+        self.plain = not nc and loads is None
+        self.rnea = dyn.engine.plain_rnea()
+        self.linear_K = dyn.linear_stiffness
+        self.spring_force = dyn.spring_force
 
     def operators(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """W, and W times the linear terms in z_n and ż_n, for a step dt (cached).
@@ -382,24 +384,11 @@ class Collocation:
         return z_new, zd_new
 
     def _step(self, dt: float, z: np.ndarray, zd: np.ndarray) -> _Step:
-        """The constants of one step's iteration (:class:`_Step`)."""
-        dyn = self.dyn
+        """The values of one step's iteration (:class:`_Step`)."""
         zh = z + (0.5 * dt) * zd
         # the stage positions without U: z_n + dt·c_i·ż_n
         base = zh + np.multiply.outer(dt * self.c_mid, zd) if self.s > 1 else zh
-        return _Step(
-            # the fast path (rnea inline) without compliant joints and wrenches
-            plain=not self.nc and self.loads is None,
-            K=dyn.linear_stiffness,
-            spring_force=dyn.spring_force,
-            rnea=dyn.engine.plain_rnea(),
-            inv_dt=1.0 / dt,
-            quarter=0.25 * dt,
-            zd=zd,
-            zh=zh,
-            base=base,
-            dtA2=dt * self.A2,
-        )
+        return _Step(1.0 / dt, 0.25 * dt, zd, zh, base, dt * self.A2)
 
     def _iterate(
         self, step: _Step, W: np.ndarray, U: np.ndarray
@@ -452,16 +441,17 @@ class Collocation:
         """The residual of the midpoint rule (A = [[1/2]]: its own few array operations)."""
         vm = step.zd + 0.5 * U
         zm = step.zh + step.quarter * U
-        if step.plain:
+        if self.plain:
             q, v, a = self.q[0], self.v[0], self.a[0]
             q[self.x_q] = zm
             v[self.x_v] = vm
             a[self.x_v] = U * step.inv_dt
-            r = step.rnea(q, v, a)[self.x_v]
+            r = self.rnea(q, v, a)[self.x_v]
         else:
             self.place(0, zm, vm, U * step.inv_dt)
             r = self.residual(0)
-        r += step.K @ zm if step.K is not None else step.spring_force(zm)
+        K = self.linear_K
+        r += K @ zm if K is not None else self.spring_force(zm)
         if self.D is not None:
             r += self.D @ vm
         return r
@@ -474,20 +464,21 @@ class Collocation:
         Vs = step.zd + self.A @ Us
         As = Us * step.inv_dt
         R = np.empty((s, step.zd.size))
-        for i in range(s):
-            if step.plain:
-                q, v, a = self.q[i], self.v[i], self.a[i]
-                q[self.x_q] = Zs[i]
-                v[self.x_v] = Vs[i]
-                a[self.x_v] = As[i]
-                R[i] = step.rnea(q, v, a)[self.x_v]
-            else:
+        if self.plain:
+            x_q, x_v, rnea = self.x_q, self.x_v, self.rnea
+            for i, (q, v, a) in enumerate(zip(self.q, self.v, self.a)):
+                q[x_q] = Zs[i]
+                v[x_v] = Vs[i]
+                a[x_v] = As[i]
+                R[i] = rnea(q, v, a)[x_v]
+        else:
+            for i in range(s):
                 self.place(i, Zs[i], Vs[i], As[i])
                 R[i] = self.residual(i)
-        if step.K is not None:
-            R += Zs @ step.K  # K is symmetric
+        if self.linear_K is not None:
+            R += Zs @ self.linear_K  # K is symmetric
         else:
-            R += np.array([step.spring_force(zi) for zi in Zs])
+            R += np.array([self.spring_force(zi) for zi in Zs])
         if self.D is not None:
             R += Vs @ self.D.T
         return R.ravel()
