@@ -20,8 +20,6 @@ __all__ = ["LinkEnds", "link_end_rows", "relative_rows", "relative_rows_jacobian
 
 _ACCUMULATE = np.add.accumulate  # np.cumsum without its Python frames
 _SUM = np.add.reduce
-_ONE_HALF = np.array([1.0, 0.5])[:, None, None]
-_MINUS_PLUS = np.array([-1.0, 1.0])[:, None, None]
 
 # Spatial blocks: the entries of Rz(dφ) − I, Ry(dβ) − I, Rx(dψ) − I (matrix, row, column)
 # as indices into (cos − 1 of dφ, dβ, dψ; sin of the same; −sin of the same; 0)
@@ -99,20 +97,31 @@ class LinkEnds:
             self._prepare_spatial(m, k)
 
     def _prepare_planar(self, m: int, k: int) -> None:
-        d0, d1 = self.d[:, :, 0], self.d[:, :, 1]
-        self._du = np.array([d0, -2.0 * d0])  # (s, sin²(φ/2)) · this = (s·d0, (cos − 1)·d0)
-        self._dv = np.array([-2.0 * d1, -d1])  # (sin²(φ/2), s) · this = ((cos − 1)·d1, −s·d1)
-        self._work = np.empty((7, m, k))
-        self._c = np.empty((2, m, k))
+        n = m * k
+        d0, d1 = self.d[:, :, 0].ravel(), self.d[:, :, 1].ravel()
+        # (s, sin²(φ/2), sin²(φ/2), s) · this = (s·d0, (cos − 1)·d0, (cos − 1)·d1, −s·d1)
+        self._d4 = np.concatenate([d0, -2.0 * d0, -2.0 * d1, -d1])
+        # the inputs (δy, δx, before, φ, φ/2, φ/2, φ), taken from z (φ for each of the last
+        # five), and (−sin, cos, sin) of before, (s, sin(φ/2), sin(φ/2), s) as rows of n
+        inputs = np.empty(7 * n)
+        self._take = (np.arange(n)[None, :] * 3 + np.array([1, 0, 2, 2, 2, 2, 2])[:, None]).ravel()
+        self._inputs, self._yx, self._halves = inputs, inputs[: 2 * n], inputs[4 * n : 6 * n]
+        self._phi, self._before = inputs[3 * n : 4 * n].reshape(m, k), inputs[2 * n : 3 * n]
+        self._angles = inputs[2 * n :]
+        values = np.empty(7 * n)
+        self._minus_sin, self._cos, self._sines = values[:n], values[n : 2 * n], values[2 * n :]
+        self._squares = values[4 * n : 6 * n]
+        self._sin_terms = values[3 * n :]
+        self._sin_cos, self._cos_sin = (
+            values[: 2 * n].reshape(2, m, k),
+            values[n : 3 * n].reshape(2, m, k),
+        )
+        self._products = np.empty(4 * n)
+        self._c = np.empty(2 * n)  # (cy, cx)
+        self._cy, self._cx = self._c[:n].reshape(m, k), self._c[n:].reshape(m, k)
+        self._r = np.empty((2, m, k))
         self._terms = np.empty((m, 3, k))
-        work, terms = self._work, self._terms
-        self._phi = self._z[:, :, 2]
-        self._yx = self._z[:, :, 1::-1].transpose(2, 0, 1)  # (δy, δx) (2, m, k)
-        self._w, self._w_hh, self._w_swapped = work[0:2], work[1], work[1::-1]
-        self._v, self._before, self._r = work[2:4], work[4], work[5:7]
-        self._cs, self._cos, self._sin = work[2:4], work[2], work[3]
-        self._cs_swapped = work[3:1:-1]
-        self._xy, self._angle = terms.transpose(1, 0, 2)[:2], terms[:, 2]
+        self._xy, self._angle = self._terms.transpose(1, 0, 2)[:2], self._terms[:, 2]
 
     def _prepare_spatial(self, m: int, k: int) -> None:
         self._rotation_work = _RotationWork((m, k))
@@ -135,26 +144,26 @@ class LinkEnds:
     def rows(self, z: np.ndarray) -> np.ndarray:
         """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
         with self.lock:
+            if self.blocks == 3:
+                return self._planar(z)
             self._z[...] = z
-            return self._planar() if self.blocks == 3 else self._spatial()
+            return self._spatial()
 
-    def _planar(self) -> np.ndarray:
-        phi, w, c, v, r, before = self._phi, self._w, self._c, self._v, self._r, self._before
-        np.multiply(phi, _ONE_HALF, out=w)  # (φ, φ/2)
-        np.sin(w, out=w)
-        np.multiply(self._w_hh, self._w_hh, out=self._w_hh)  # (s, sin²(φ/2))
-        np.multiply(w, self._du, out=c)
-        c += self._yx  # (δy + s·d0, δx + (cos − 1)·d0)
-        np.multiply(self._w_swapped, self._dv, out=v)
-        c += v  # (cy, cx)
-        _ACCUMULATE(phi, 1, out=before)
-        before -= phi
+    def _planar(self, z: np.ndarray) -> np.ndarray:
+        np.take(z, self._take, out=self._inputs, mode="clip")
+        halves, before, phi, values, c = self._halves, self._before, self._phi, self._sines, self._c
+        np.multiply(halves, 0.5, out=halves)
+        _ACCUMULATE(phi, 1, out=before.reshape(phi.shape))
+        np.subtract(before, phi.reshape(-1), out=before)
+        np.sin(self._angles, out=values)  # sin of (before, φ, φ/2, φ/2, φ)
         np.cos(before, out=self._cos)
-        np.sin(before, out=self._sin)
-        np.multiply(self._cs_swapped, _MINUS_PLUS, out=r)  # (−sin, cos) of before
-        r *= c[0]
-        np.multiply(self._cs, c[1], out=self._xy)  # (cos·cx, sin·cx)
-        self._xy += r  # (cos·cx − sin·cy, sin·cx + cos·cy)
+        np.negative(values[: before.size], out=self._minus_sin)
+        np.multiply(self._squares, self._squares, out=self._squares)  # sin²(φ/2)
+        products = np.multiply(self._sin_terms, self._d4, out=self._products)
+        np.add(products[: c.size], self._yx, out=c)  # (δy + s·d0, δx + (cos − 1)·d0)
+        c += products[c.size :]  # (cy, cx)
+        np.multiply(self._cos_sin, self._cx, out=self._xy)  # (cos·cx, sin·cx)
+        self._xy += np.multiply(self._sin_cos, self._cy, out=self._r)  # (−sin·cy, cos·cy)
         self._angle[...] = phi
         return _SUM(self._terms, 2)
 
