@@ -124,22 +124,29 @@ class LinkEnds:
         self._xy, self._angle = self._terms.transpose(1, 0, 2)[:2], self._terms[:, 2]
 
     def _prepare_spatial(self, m: int, k: int) -> None:
-        self._rotation_work = _RotationWork((m, k))
-        self._moved = np.empty((m, k, 3))  # E·d
-        E = np.zeros((m, k + k % 2, 3, 3))  # an odd count ends with the identity (zeros)
-        t = np.zeros((m, k + k % 2, 3))
-        self._first = (E[:, :k], t[:, :k])
+        # slots s-major: segment s of link i at s·m + i, so that the pairs of each level are
+        # every other block of m and a level's products fill the next one's first blocks;
+        # a slot holds (R − I, t) as 12 values
+        segments = np.arange(k)[:, None] * 1 + np.arange(m)[None, :] * k  # (s, i) → i·k + s
+        angles = segments.ravel()[None, :] * 6 + np.array([3, 4, 5])[:, None]
+        self._rotation_work = _RotationWork(angles)
+        self._d_slots = self.d.transpose(1, 0, 2).reshape(k * m, 3).copy()
+        self._delta = self._z.transpose(1, 0, 2)[:, :, :3]
+        self._moved = np.empty((k * m, 3))  # E·d
+        self._block_rows = _BlockRows(m)
+        length = k + k % 2 if k > 1 else 1  # an odd count ends with the identity (zeros)
+        X = np.zeros((length, m, 12)) if k > 1 else self._block_rows.blocks.reshape(1, m, 12)
+        self._first = (_matrices(X[:k].reshape(k * m, 12)), X[:k, :, 9:])
         self._levels = []
         n = k
         while n > 1:
             half = (n + n % 2) // 2
-            E_next = np.zeros((m, half + half % 2 if half > 1 else half, 3, 3))
-            t_next = np.zeros(E_next.shape[:3])
-            pair = (E[:, 0::2], E[:, 1::2], t[:, 0::2], t[:, 1::2])
-            out = (E_next[:, :half], t_next[:, :half])
-            self._levels.append((*pair, *out, np.empty((m, half, 3, 3)), np.empty((m, half, 3))))
-            E, t, n = E_next, t_next, half
-        self._last = (E[:, 0], t[:, 0])
+            shape = (half + half % 2 if half > 1 else half, m, 12)
+            X_next = np.zeros(shape) if half > 1 else self._block_rows.blocks.reshape(shape)
+            Xa, Xb, Y = X[0::2], X[1::2], np.empty((half, m, 12))
+            pair = (Xa, Xb, _matrices(Xa), _matrices(Xb), Xb[..., 9:])
+            self._levels.append((*pair, X_next[:half], Y, _matrices(Y), Y[..., 9:]))
+            X, n = X_next, half
 
     def rows(self, z: np.ndarray) -> np.ndarray:
         """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
@@ -168,47 +175,66 @@ class LinkEnds:
         return _SUM(self._terms, 2)
 
     def _spatial(self) -> np.ndarray:
-        z = self._z
         E, t = self._first
-        self._rotation_work.rotations(z[..., 3:], E)
-        np.einsum("mkij,mkj->mki", E, self.d, out=self._moved)
-        np.add(z[..., :3], self._moved, out=t)
-        for Ea, Eb, ta, tb, E_next, t_next, product, moved in self._levels:
-            np.add(ta, tb, out=t_next)
-            t_next += np.einsum("mkij,mkj->mki", Ea, tb, out=moved)
-            np.add(Ea, Eb, out=E_next)
-            E_next += np.matmul(Ea, Eb, out=product)
-        return _rows_of(*self._last)
+        self._rotation_work.rotations(self._z, E)
+        np.einsum("nij,nj->ni", E, self._d_slots, out=self._moved)
+        np.add(self._delta, self._moved.reshape(t.shape), out=t)
+        for Xa, Xb, Ea, Eb, tb, X_next, Y, product, moved in self._levels:
+            np.add(Xa, Xb, out=X_next)  # (E_a + E_b, t_a + t_b)
+            np.matmul(Ea, Eb, out=product)
+            np.einsum("...ij,...j->...i", Ea, tb, out=moved)
+            X_next += Y
+        return self._block_rows.rows()
+
+
+def _matrices(X: np.ndarray) -> np.ndarray:
+    """The R − I (..., 3, 3) view of slots (..., 12) = (R − I row-major, t)."""
+    return X[..., :9].reshape(*X.shape[:-1], 3, 3)
 
 
 class _RotationWork:
-    """Rz(φ)·Ry(β)·Rx(ψ) − I of angles (..., 3) = (φ, β, ψ), with work arrays of one shape.
+    """Rz(φ)·Ry(β)·Rx(ψ) − I of angles taken from a flat array, with work arrays made once.
 
     Each axis' R − I has cos − 1 = −2·sin²(a/2) on its diagonal and ±sin a off it, all
     three taken at once from those values; then (Rz − I)·(Ry − I) and the rest as products
-    of the differences, so that small angles keep their relative precision.
+    of the differences, so that small angles keep their relative precision. The values are
+    kept as rows of one quantity each (every numpy call on contiguous data).
     """
 
-    def __init__(self, lead: tuple[int, ...]) -> None:
-        """Work arrays for angles of shape (*lead, 3)."""
-        self._half = np.empty((*lead, 3))
-        self._values = np.zeros((*lead, 10))  # (cos − 1, sin, −sin) × (φ, β, ψ); 0
-        self._axes = np.empty((*lead, 27))
-        axes = self._axes.reshape(*lead, 3, 3, 3)
-        self._z, self._y, self._x = axes[..., 0, :, :], axes[..., 1, :, :], axes[..., 2, :, :]
-        self._zy = np.empty((*lead, 3, 3))
-        self._product = np.empty((*lead, 3, 3))
+    def __init__(self, take: np.ndarray) -> None:
+        """Work arrays for the angles ``source.flat[take]``, ``take`` (3, n): (φ, β, ψ) rows."""
+        n = take.shape[1]
+        self._take = np.concatenate([take.ravel(), take.ravel()])  # halves' slots, angles
+        self._angles = np.empty(6 * n)
+        self._halves = self._angles[: 3 * n]
+        # sin²(a/2), sin a, cos a − 1, −sin a (rows of n for φ, β, ψ each), 0
+        values = np.zeros(12 * n + 1)
+        self._values, self._squares = values, values[: 3 * n]
+        self._sines, self._signed = values[: 6 * n], values[6 * n : 12 * n]
+        self._factors = np.repeat([-2.0, -1.0], 3 * n)
+        rows = {0: 6 * n, 3: 3 * n, 6: 9 * n}  # first value of each kind in _AXIS_TAKE
+        kind, angle = np.divmod(_AXIS_TAKE.reshape(3, 9), 3)
+        at = np.where(
+            _AXIS_TAKE.reshape(3, 9) == 9,
+            12 * n,
+            np.vectorize(rows.get)(np.minimum(kind, 2) * 3) + angle * n,
+        )  # (3 axes, 9 entries) → the first slot's value
+        slot = np.arange(n)[None, :, None]
+        self._axes_take = (at[:, None, :] + np.where(at[:, None, :] == 12 * n, 0, slot)).ravel()
+        self._axes = np.empty((3, n, 3, 3))
+        self._z, self._y, self._x = self._axes
+        self._zy = np.empty((n, 3, 3))
+        self._product = np.empty((n, 3, 3))
 
-    def rotations(self, angles: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """R − I (..., 3, 3) of ``angles`` into ``out``."""
-        half, values, zy, product = self._half, self._values, self._zy, self._product
-        np.multiply(angles, 0.5, out=half)
-        np.sin(half, out=half)
-        np.multiply(half, half, out=half)
-        np.multiply(-2.0, half, out=values[..., 0:3])
-        np.sin(angles, out=values[..., 3:6])
-        np.negative(values[..., 3:6], out=values[..., 6:9])
-        np.take(values, _AXIS_TAKE, axis=-1, out=self._axes, mode="clip")
+    def rotations(self, source: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """R − I (n, 3, 3) of the angles in ``source`` into ``out``."""
+        zy, product = self._zy, self._product
+        np.take(source, self._take, out=self._angles, mode="clip")
+        np.multiply(self._halves, 0.5, out=self._halves)
+        np.sin(self._angles, out=self._sines)
+        np.multiply(self._squares, self._squares, out=self._squares)
+        np.multiply(self._sines, self._factors, out=self._signed)  # cos − 1, −sin
+        np.take(self._values, self._axes_take, out=self._axes.reshape(-1), mode="clip")
         np.add(self._z, self._y, out=zy)
         zy += np.matmul(self._z, self._y, out=product)
         np.add(zy, self._x, out=out)
@@ -216,15 +242,52 @@ class _RotationWork:
         return out
 
 
+class _BlockRows:
+    """Spatial rows (δx, δy, δz, dψ, dβ, dφ) of n blocks (R − I, t), work arrays made once.
+
+    ψ = atan2(E₂₁, 1 + E₂₂), β = atan2(−E₂₀, hypot(1 + E₀₀, E₁₀)), φ = atan2(E₁₀, 1 + E₀₀),
+    E = R − I: the three at once from rows of one value each.
+
+    Attributes:
+        blocks: (n, 12) the blocks, R − I row-major and t (written by the caller).
+    """
+
+    def __init__(self, n: int) -> None:
+        """Work arrays for n blocks."""
+        # blocks (12·n), then rows of n: 1 + E₂₂, hypot, 1 + E₀₀, E₂₁, −E₂₀, E₁₀; ψ, β, φ
+        work = np.empty(21 * n)
+        self._work, self.blocks = work, work[: 12 * n].reshape(n, 12)
+        slot = np.arange(n)[None, :] * 12
+        self._take = (slot + np.array([8, 0, 0, 7, 6, 3])[:, None]).ravel()
+        self._values = work[12 * n : 18 * n]
+        self._ones, self._minus = work[12 * n : 15 * n], work[16 * n : 17 * n]
+        self._hypot, self._c00, self._e10 = (work[i * n : (i + 1) * n] for i in (13, 14, 17))
+        self._numerators, self._denominators = work[15 * n : 18 * n], work[12 * n : 15 * n]
+        self._angles = work[18 * n :]
+        rows = np.arange(n)[:, None]
+        self._out = np.concatenate(
+            [rows * 12 + np.arange(9, 12)[None, :], 18 * n + np.arange(3)[None, :] * n + rows],
+            axis=1,
+        ).ravel()
+        self._shape = (n, 6)
+
+    def rows(self) -> np.ndarray:
+        """The rows of :attr:`blocks`, a new (n, 6) array."""
+        np.take(self._work, self._take, out=self._values, mode="clip")
+        np.add(self._ones, 1.0, out=self._ones)
+        np.negative(self._minus, out=self._minus)
+        np.hypot(self._c00, self._e10, out=self._hypot)
+        np.arctan2(self._numerators, self._denominators, out=self._angles)
+        return np.take(self._work, self._out, mode="clip").reshape(self._shape)
+
+
 def _rows_of(E: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spatial rows (δx, δy, δz, dψ, dβ, dφ) of blocks (R − I, t), shapes (..., 3, 3), (..., 3)."""
-    out = np.empty((*t.shape[:-1], 6))
-    out[..., :3] = t
-    c00 = 1.0 + E[..., 0, 0]
-    np.arctan2(E[..., 2, 1], 1.0 + E[..., 2, 2], out=out[..., 3])  # ψ
-    np.arctan2(-E[..., 2, 0], np.hypot(c00, E[..., 1, 0]), out=out[..., 4])  # β
-    np.arctan2(E[..., 1, 0], c00, out=out[..., 5])  # φ
-    return out
+    lead = t.shape[:-1]
+    work = _BlockRows(int(np.prod(lead, dtype=int)))
+    work.blocks[:, :9] = E.reshape(-1, 9)
+    work.blocks[:, 9:] = t.reshape(-1, 3)
+    return work.rows().reshape(*lead, 6)
 
 
 def _block(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -312,4 +375,7 @@ def relative_rows_jacobian(reference: np.ndarray, rows: np.ndarray) -> np.ndarra
 def _rotations_minus_identity(angles: np.ndarray) -> np.ndarray:
     """Rz(φ)·Ry(β)·Rx(ψ) − I (..., 3, 3) of angles (..., 3) = (φ, β, ψ) (:class:`_RotationWork`)."""
     lead = angles.shape[:-1]
-    return _RotationWork(lead).rotations(angles, np.empty((*lead, 3, 3)))
+    n = int(np.prod(lead, dtype=int))
+    take = np.arange(n)[None, :] * 3 + np.arange(3)[:, None]
+    out = np.empty((n, 3, 3))
+    return _RotationWork(take).rotations(angles, out).reshape(*lead, 3, 3)
