@@ -106,6 +106,7 @@ class BlockSprings:
         r, c = np.divmod(_GEO, 6)
         self._geometric_at = ((rows[:, None] * 6 + r) * nz + rows[:, None] * 6 + c).ravel()
         self._tangent = np.zeros((nz, nz))
+        self._tangent_flat = self._tangent.reshape(-1)
         self._tangent_blocks = _diagonal_blocks(self._tangent, n, 6)
 
     def __getstate__(self) -> dict[str, object]:
@@ -210,7 +211,7 @@ class BlockSprings:
             # is a + (−b) exactly, (b/2)·(−1) is b·(−½); each entry once)
             np.take(F, self._geometric_take, out=geometric, mode="clip")
             np.multiply(geometric, self._geometric_signs, out=geometric)
-            self._tangent.reshape(-1)[self._geometric_at] += geometric
+            self._tangent_flat[self._geometric_at] += geometric
             return np.einsum("nji,nj->ni", J, F).ravel(), self._tangent.copy()
 
 
