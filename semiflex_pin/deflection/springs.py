@@ -103,8 +103,9 @@ class BlockSprings:
         self._geometric_take = (rows[:, None] * 6 + _GEO_TAKE[None, :]).ravel()
         self._geometric_signs = np.tile(_GEO_HALVES, n)
         self._geometric = np.empty(6 * n)
-        r, c = np.divmod(_GEO, 6)
-        self._geometric_at = ((rows[:, None] * 6 + r) * nz + rows[:, None] * 6 + c).ravel()
+        row, column = np.divmod(_GEO, 6)
+        at = (rows[:, None] * 6 + row) * nz + rows[:, None] * 6 + column
+        self._geometric_at = at.ravel()
         self._tangent = np.zeros((nz, nz))
         self._tangent_flat = self._tangent.reshape(-1)
         self._tangent_blocks = _diagonal_blocks(self._tangent, n, 6)
