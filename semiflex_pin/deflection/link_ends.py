@@ -157,7 +157,7 @@ class LinkEnds:
             return self._spatial()
 
     def _planar(self, z: np.ndarray) -> np.ndarray:
-        np.take(z, self._take, out=self._inputs, mode="clip")
+        z.take(self._take, None, self._inputs, "clip")
         halves, before, phi, values, c = self._halves, self._before, self._phi, self._sines, self._c
         np.multiply(halves, 0.5, out=halves)
         _ACCUMULATE(phi, 1, out=before.reshape(phi.shape))
@@ -222,6 +222,7 @@ class _RotationWork:
         slot = np.arange(n)[None, :, None]
         self._axes_take = (at[:, None, :] + np.where(at[:, None, :] == 12 * n, 0, slot)).ravel()
         self._axes = np.empty((3, n, 3, 3))
+        self._axes_flat = self._axes.reshape(-1)
         self._z, self._y, self._x = self._axes
         self._zy = np.empty((n, 3, 3))
         self._product = np.empty((n, 3, 3))
@@ -229,12 +230,12 @@ class _RotationWork:
     def rotations(self, source: np.ndarray, out: np.ndarray) -> np.ndarray:
         """R − I (n, 3, 3) of the angles in ``source`` into ``out``."""
         zy, product = self._zy, self._product
-        np.take(source, self._take, out=self._angles, mode="clip")
+        source.take(self._take, None, self._angles, "clip")
         np.multiply(self._halves, 0.5, out=self._halves)
         np.sin(self._angles, out=self._sines)
         np.multiply(self._squares, self._squares, out=self._squares)
         np.multiply(self._sines, self._factors, out=self._signed)  # cos − 1, −sin
-        np.take(self._values, self._axes_take, out=self._axes.reshape(-1), mode="clip")
+        self._values.take(self._axes_take, None, self._axes_flat, "clip")
         np.add(self._z, self._y, out=zy)
         zy += np.matmul(self._z, self._y, out=product)
         np.add(zy, self._x, out=out)
@@ -273,12 +274,12 @@ class _BlockRows:
 
     def rows(self) -> np.ndarray:
         """The rows of :attr:`blocks`, a new (n, 6) array."""
-        np.take(self._work, self._take, out=self._values, mode="clip")
+        self._work.take(self._take, None, self._values, "clip")
         np.add(self._ones, 1.0, out=self._ones)
         np.negative(self._minus, out=self._minus)
         np.hypot(self._c00, self._e10, out=self._hypot)
         np.arctan2(self._numerators, self._denominators, out=self._angles)
-        return np.take(self._work, self._out, mode="clip").reshape(self._shape)
+        return self._work.take(self._out, None, None, "clip").reshape(self._shape)
 
 
 def _rows_of(E: np.ndarray, t: np.ndarray) -> np.ndarray:

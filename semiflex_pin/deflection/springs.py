@@ -96,6 +96,7 @@ class BlockSprings:
         self._E_take = E_take.ravel()
         self._E = np.empty((n, 6))  # the strain e
         self._J = np.empty((n, 6, 6))
+        self._E_flat, self._J_flat = self._E.reshape(-1), self._J.reshape(-1)
         self._Jt = self._J.transpose(0, 2, 1)
         self._F = np.empty((n, 6))
         self._JtK = np.empty((n, 6, 6))
@@ -124,12 +125,12 @@ class BlockSprings:
         d strain / d z per segment: the identity, and at (3, 4), (3, 5), (4, 3), (4, 5),
         (5, 3), (5, 4) the halves of −ψ, −β, ψ, φ, −β, −φ. Called holding :attr:`lock`.
         """
-        np.take(z, self._input_take, out=self._input, mode="clip")
+        z.take(self._input_take, None, self._input, "clip")
         np.multiply(self._turned, self._half_signs, out=self._halves)
-        np.take(self._work, self._J_take, out=self._J.reshape(-1), mode="clip")
+        self._work.take(self._J_take, None, self._J_flat, "clip")
         np.multiply(self._factors, self._by, out=self._products)
         np.add(self._first, self._products, out=self._rotation)
-        np.take(self._work, self._E_take, out=self._E.reshape(-1), mode="clip")
+        self._work.take(self._E_take, None, self._E_flat, "clip")
 
     def strain(self, z: np.ndarray) -> np.ndarray:
         """The strain measure of each segment's block, shape (m, k, b), chain order.
@@ -210,7 +211,7 @@ class BlockSprings:
             self._tangent_blocks[...] = H
             # (4, 5), (5, 4) −= F₃/2; (3, 5), (5, 3) += F₄/2; (3, 4), (4, 3) −= F₅/2 (a − b
             # is a + (−b) exactly, (b/2)·(−1) is b·(−½); each entry once)
-            np.take(F, self._geometric_take, out=geometric, mode="clip")
+            F.take(self._geometric_take, None, geometric, "clip")
             np.multiply(geometric, self._geometric_signs, out=geometric)
             self._tangent_flat[self._geometric_at] += geometric
             return np.einsum("nji,nj->ni", J, F).ravel(), self._tangent.copy()
