@@ -127,7 +127,7 @@ class LinkEnds:
         # slots s-major: segment s of link i at s·m + i, so that the pairs of each level are
         # every other block of m and a level's products fill the next one's first blocks;
         # a slot holds (R − I, t) as 12 values
-        segments = np.arange(k)[:, None] * 1 + np.arange(m)[None, :] * k  # (s, i) → i·k + s
+        segments = np.arange(k)[:, None] + np.arange(m)[None, :] * k  # (s, i) → i·k + s
         angles = segments.ravel()[None, :] * 6 + np.array([3, 4, 5])[:, None]
         self._rotation_work = _RotationWork(angles)
         self._d_slots = self.d.transpose(1, 0, 2).reshape(k * m, 3).copy()
@@ -212,13 +212,10 @@ class _RotationWork:
         self._values, self._squares = values, values[: 3 * n]
         self._sines, self._signed = values[: 6 * n], values[6 * n : 12 * n]
         self._factors = np.repeat([-2.0, -1.0], 3 * n)
-        rows = {0: 6 * n, 3: 3 * n, 6: 9 * n}  # first value of each kind in _AXIS_TAKE
-        kind, angle = np.divmod(_AXIS_TAKE.reshape(3, 9), 3)
-        at = np.where(
-            _AXIS_TAKE.reshape(3, 9) == 9,
-            12 * n,
-            np.vectorize(rows.get)(np.minimum(kind, 2) * 3) + angle * n,
-        )  # (3 axes, 9 entries) → the first slot's value
+        # each entry of _AXIS_TAKE (value kind·3 + angle, 9 the zero) → its first slot's index
+        kind, angle = np.divmod(np.minimum(_AXIS_TAKE, 8).reshape(3, 9), 3)
+        start = np.array([6 * n, 3 * n, 9 * n])[kind] + angle * n  # cos − 1, sin, −sin
+        at = np.where(_AXIS_TAKE.reshape(3, 9) == 9, 12 * n, start)
         slot = np.arange(n)[None, :, None]
         self._axes_take = (at[:, None, :] + np.where(at[:, None, :] == 12 * n, 0, slot)).ravel()
         self._axes = np.empty((3, n, 3, 3))
