@@ -61,8 +61,7 @@ class BlockSprings:
         self.per_segment = np.repeat(self._stiffness, k, axis=0)  # (m·k, b, b)
         n, nz = m * k, m * k * nb
         self.matrix = np.zeros((nz, nz))
-        self._diagonal = _diagonal_blocks(self.matrix, n, nb)
-        self._diagonal[...] = self.per_segment
+        _diagonal_blocks(self.matrix, n, nb)[...] = self.per_segment
         self.lock = new_lock()
         if dofs == "spatial":
             self._prepare_spatial(n, nz)
