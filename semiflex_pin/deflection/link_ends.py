@@ -20,8 +20,6 @@ __all__ = ["LinkEnds", "link_end_rows", "relative_rows", "relative_rows_jacobian
 
 _ACCUMULATE = np.add.accumulate  # np.cumsum without its Python frames
 _SUM = np.add.reduce
-_ONE_HALF = np.array([1.0, 0.5])[:, None, None]
-_MINUS_PLUS = np.array([-1.0, 1.0])[:, None, None]
 
 # Spatial blocks: the entries of Rz(dφ) − I, Ry(dβ) − I, Rx(dψ) − I (matrix, row, column)
 # as indices into (cos − 1 of dφ, dβ, dψ; sin of the same; −sin of the same; 0)
@@ -99,107 +97,142 @@ class LinkEnds:
             self._prepare_spatial(m, k)
 
     def _prepare_planar(self, m: int, k: int) -> None:
-        d0, d1 = self.d[:, :, 0], self.d[:, :, 1]
-        self._du = np.array([d0, -2.0 * d0])  # (s, sin²(φ/2)) · this = (s·d0, (cos − 1)·d0)
-        self._dv = np.array([-2.0 * d1, -d1])  # (sin²(φ/2), s) · this = ((cos − 1)·d1, −s·d1)
-        self._work = np.empty((7, m, k))
-        self._c = np.empty((2, m, k))
+        n = m * k
+        d0, d1 = self.d[:, :, 0].ravel(), self.d[:, :, 1].ravel()
+        # (s, sin²(φ/2), sin²(φ/2), s) · this = (s·d0, (cos − 1)·d0, (cos − 1)·d1, −s·d1)
+        self._d4 = np.concatenate([d0, -2.0 * d0, -2.0 * d1, -d1])
+        # the inputs (δy, δx, before, φ, φ/2, φ/2, φ), taken from z (φ for each of the last
+        # five), and (−sin, cos, sin) of before, (s, sin(φ/2), sin(φ/2), s) as rows of n
+        inputs = np.empty(7 * n)
+        self._take = (np.arange(n)[None, :] * 3 + np.array([1, 0, 2, 2, 2, 2, 2])[:, None]).ravel()
+        self._inputs, self._yx, self._halves = inputs, inputs[: 2 * n], inputs[4 * n : 6 * n]
+        self._phi, self._before = inputs[3 * n : 4 * n].reshape(m, k), inputs[2 * n : 3 * n]
+        self._angles = inputs[2 * n :]
+        values = np.empty(7 * n)
+        self._minus_sin, self._cos, self._sines = values[:n], values[n : 2 * n], values[2 * n :]
+        self._squares = values[4 * n : 6 * n]
+        self._sin_terms = values[3 * n :]
+        self._sin_cos, self._cos_sin = (
+            values[: 2 * n].reshape(2, m, k),
+            values[n : 3 * n].reshape(2, m, k),
+        )
+        self._products = np.empty(4 * n)
+        self._c = np.empty(2 * n)  # (cy, cx)
+        self._cy, self._cx = self._c[:n].reshape(m, k), self._c[n:].reshape(m, k)
+        self._r = np.empty((2, m, k))
         self._terms = np.empty((m, 3, k))
-        work, terms = self._work, self._terms
-        self._phi = self._z[:, :, 2]
-        self._yx = self._z[:, :, 1::-1].transpose(2, 0, 1)  # (δy, δx) (2, m, k)
-        self._w, self._w_hh, self._w_swapped = work[0:2], work[1], work[1::-1]
-        self._v, self._before, self._r = work[2:4], work[4], work[5:7]
-        self._cs, self._cos, self._sin = work[2:4], work[2], work[3]
-        self._cs_swapped = work[3:1:-1]
-        self._xy, self._angle = terms.transpose(1, 0, 2)[:2], terms[:, 2]
+        self._xy, self._angle = self._terms.transpose(1, 0, 2)[:2], self._terms[:, 2]
 
     def _prepare_spatial(self, m: int, k: int) -> None:
-        self._rotation_work = _RotationWork((m, k))
-        self._moved = np.empty((m, k, 3))  # E·d
-        E = np.zeros((m, k + k % 2, 3, 3))  # an odd count ends with the identity (zeros)
-        t = np.zeros((m, k + k % 2, 3))
-        self._first = (E[:, :k], t[:, :k])
+        # slots s-major: segment s of link i at s·m + i, so that the pairs of each level are
+        # every other block of m and a level's products fill the next one's first blocks;
+        # a slot holds (R − I, t) as 12 values
+        segments = np.arange(k)[:, None] + np.arange(m)[None, :] * k  # (s, i) → i·k + s
+        angles = segments.ravel()[None, :] * 6 + np.array([3, 4, 5])[:, None]
+        self._rotation_work = _RotationWork(angles)
+        self._d_slots = self.d.transpose(1, 0, 2).reshape(k * m, 3).copy()
+        self._delta = self._z.transpose(1, 0, 2)[:, :, :3]
+        self._moved = np.empty((k * m, 3))  # E·d
+        self._block_rows = _BlockRows(m)
+        length = k + k % 2 if k > 1 else 1  # an odd count ends with the identity (zeros)
+        X = np.zeros((length, m, 12)) if k > 1 else self._block_rows.blocks.reshape(1, m, 12)
+        self._first = (_matrices(X[:k].reshape(k * m, 12)), X[:k, :, 9:])
         self._levels = []
         n = k
         while n > 1:
             half = (n + n % 2) // 2
-            E_next = np.zeros((m, half + half % 2 if half > 1 else half, 3, 3))
-            t_next = np.zeros(E_next.shape[:3])
-            pair = (E[:, 0::2], E[:, 1::2], t[:, 0::2], t[:, 1::2])
-            out = (E_next[:, :half], t_next[:, :half])
-            self._levels.append((*pair, *out, np.empty((m, half, 3, 3)), np.empty((m, half, 3))))
-            E, t, n = E_next, t_next, half
-        self._last = (E[:, 0], t[:, 0])
+            shape = (half + half % 2 if half > 1 else half, m, 12)
+            X_next = np.zeros(shape) if half > 1 else self._block_rows.blocks.reshape(shape)
+            Xa, Xb, Y = X[0::2], X[1::2], np.empty((half, m, 12))
+            pair = (Xa, Xb, _matrices(Xa), _matrices(Xb), Xb[..., 9:])
+            self._levels.append((*pair, X_next[:half], Y, _matrices(Y), Y[..., 9:]))
+            X, n = X_next, half
 
     def rows(self, z: np.ndarray) -> np.ndarray:
         """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
         with self.lock:
+            if self.blocks == 3:
+                return self._planar(z)
             self._z[...] = z
-            return self._planar() if self.blocks == 3 else self._spatial()
+            return self._spatial()
 
-    def _planar(self) -> np.ndarray:
-        phi, w, c, v, r, before = self._phi, self._w, self._c, self._v, self._r, self._before
-        np.multiply(phi, _ONE_HALF, out=w)  # (φ, φ/2)
-        np.sin(w, out=w)
-        np.multiply(self._w_hh, self._w_hh, out=self._w_hh)  # (s, sin²(φ/2))
-        np.multiply(w, self._du, out=c)
-        c += self._yx  # (δy + s·d0, δx + (cos − 1)·d0)
-        np.multiply(self._w_swapped, self._dv, out=v)
-        c += v  # (cy, cx)
-        _ACCUMULATE(phi, 1, out=before)
-        before -= phi
+    def _planar(self, z: np.ndarray) -> np.ndarray:
+        z.take(self._take, None, self._inputs, "clip")
+        halves, before, phi, values, c = self._halves, self._before, self._phi, self._sines, self._c
+        np.multiply(halves, 0.5, out=halves)
+        _ACCUMULATE(phi, 1, out=before.reshape(phi.shape))
+        np.subtract(before, phi.reshape(-1), out=before)
+        np.sin(self._angles, out=values)  # sin of (before, φ, φ/2, φ/2, φ)
         np.cos(before, out=self._cos)
-        np.sin(before, out=self._sin)
-        np.multiply(self._cs_swapped, _MINUS_PLUS, out=r)  # (−sin, cos) of before
-        r *= c[0]
-        np.multiply(self._cs, c[1], out=self._xy)  # (cos·cx, sin·cx)
-        self._xy += r  # (cos·cx − sin·cy, sin·cx + cos·cy)
+        np.negative(values[: before.size], out=self._minus_sin)
+        np.multiply(self._squares, self._squares, out=self._squares)  # sin²(φ/2)
+        products = np.multiply(self._sin_terms, self._d4, out=self._products)
+        np.add(products[: c.size], self._yx, out=c)  # (δy + s·d0, δx + (cos − 1)·d0)
+        c += products[c.size :]  # (cy, cx)
+        np.multiply(self._cos_sin, self._cx, out=self._xy)  # (cos·cx, sin·cx)
+        self._xy += np.multiply(self._sin_cos, self._cy, out=self._r)  # (−sin·cy, cos·cy)
         self._angle[...] = phi
         return _SUM(self._terms, 2)
 
     def _spatial(self) -> np.ndarray:
-        z = self._z
         E, t = self._first
-        self._rotation_work.rotations(z[..., 3:], E)
-        np.einsum("mkij,mkj->mki", E, self.d, out=self._moved)
-        np.add(z[..., :3], self._moved, out=t)
-        for Ea, Eb, ta, tb, E_next, t_next, product, moved in self._levels:
-            np.add(ta, tb, out=t_next)
-            t_next += np.einsum("mkij,mkj->mki", Ea, tb, out=moved)
-            np.add(Ea, Eb, out=E_next)
-            E_next += np.matmul(Ea, Eb, out=product)
-        return _rows_of(*self._last)
+        self._rotation_work.rotations(self._z, E)
+        np.einsum("nij,nj->ni", E, self._d_slots, out=self._moved)
+        np.add(self._delta, self._moved.reshape(t.shape), out=t)
+        for Xa, Xb, Ea, Eb, tb, X_next, Y, product, moved in self._levels:
+            np.add(Xa, Xb, out=X_next)  # (E_a + E_b, t_a + t_b)
+            np.matmul(Ea, Eb, out=product)
+            np.einsum("...ij,...j->...i", Ea, tb, out=moved)
+            X_next += Y
+        return self._block_rows.rows()
+
+
+def _matrices(X: np.ndarray) -> np.ndarray:
+    """The R − I (..., 3, 3) view of slots (..., 12) = (R − I row-major, t)."""
+    return X[..., :9].reshape(*X.shape[:-1], 3, 3)
 
 
 class _RotationWork:
-    """Rz(φ)·Ry(β)·Rx(ψ) − I of angles (..., 3) = (φ, β, ψ), with work arrays of one shape.
+    """Rz(φ)·Ry(β)·Rx(ψ) − I of angles taken from a flat array, with work arrays made once.
 
     Each axis' R − I has cos − 1 = −2·sin²(a/2) on its diagonal and ±sin a off it, all
     three taken at once from those values; then (Rz − I)·(Ry − I) and the rest as products
-    of the differences, so that small angles keep their relative precision.
+    of the differences, so that small angles keep their relative precision. The values are
+    kept as rows of one quantity each (every numpy call on contiguous data).
     """
 
-    def __init__(self, lead: tuple[int, ...]) -> None:
-        """Work arrays for angles of shape (*lead, 3)."""
-        self._half = np.empty((*lead, 3))
-        self._values = np.zeros((*lead, 10))  # (cos − 1, sin, −sin) × (φ, β, ψ); 0
-        self._axes = np.empty((*lead, 27))
-        axes = self._axes.reshape(*lead, 3, 3, 3)
-        self._z, self._y, self._x = axes[..., 0, :, :], axes[..., 1, :, :], axes[..., 2, :, :]
-        self._zy = np.empty((*lead, 3, 3))
-        self._product = np.empty((*lead, 3, 3))
+    def __init__(self, take: np.ndarray) -> None:
+        """Work arrays for the angles ``source.flat[take]``, ``take`` (3, n): (φ, β, ψ) rows."""
+        n = take.shape[1]
+        self._take = np.concatenate([take.ravel(), take.ravel()])  # halves' slots, angles
+        self._angles = np.empty(6 * n)
+        self._halves = self._angles[: 3 * n]
+        # sin²(a/2), sin a, cos a − 1, −sin a (rows of n for φ, β, ψ each), 0
+        values = np.zeros(12 * n + 1)
+        self._values, self._squares = values, values[: 3 * n]
+        self._sines, self._signed = values[: 6 * n], values[6 * n : 12 * n]
+        self._factors = np.repeat([-2.0, -1.0], 3 * n)
+        # each entry of _AXIS_TAKE (value kind·3 + angle, 9 the zero) → its first slot's index
+        kind, angle = np.divmod(np.minimum(_AXIS_TAKE, 8).reshape(3, 9), 3)
+        start = np.array([6 * n, 3 * n, 9 * n])[kind] + angle * n  # cos − 1, sin, −sin
+        at = np.where(_AXIS_TAKE.reshape(3, 9) == 9, 12 * n, start)
+        slot = np.arange(n)[None, :, None]
+        self._axes_take = (at[:, None, :] + np.where(at[:, None, :] == 12 * n, 0, slot)).ravel()
+        self._axes = np.empty((3, n, 3, 3))
+        self._axes_flat = self._axes.reshape(-1)
+        self._z, self._y, self._x = self._axes
+        self._zy = np.empty((n, 3, 3))
+        self._product = np.empty((n, 3, 3))
 
-    def rotations(self, angles: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """R − I (..., 3, 3) of ``angles`` into ``out``."""
-        half, values, zy, product = self._half, self._values, self._zy, self._product
-        np.multiply(angles, 0.5, out=half)
-        np.sin(half, out=half)
-        np.multiply(half, half, out=half)
-        np.multiply(-2.0, half, out=values[..., 0:3])
-        np.sin(angles, out=values[..., 3:6])
-        np.negative(values[..., 3:6], out=values[..., 6:9])
-        np.take(values, _AXIS_TAKE, axis=-1, out=self._axes, mode="clip")
+    def rotations(self, source: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """R − I (n, 3, 3) of the angles in ``source`` into ``out``."""
+        zy, product = self._zy, self._product
+        source.take(self._take, None, self._angles, "clip")
+        np.multiply(self._halves, 0.5, out=self._halves)
+        np.sin(self._angles, out=self._sines)
+        np.multiply(self._squares, self._squares, out=self._squares)
+        np.multiply(self._sines, self._factors, out=self._signed)  # cos − 1, −sin
+        self._values.take(self._axes_take, None, self._axes_flat, "clip")
         np.add(self._z, self._y, out=zy)
         zy += np.matmul(self._z, self._y, out=product)
         np.add(zy, self._x, out=out)
@@ -207,15 +240,52 @@ class _RotationWork:
         return out
 
 
+class _BlockRows:
+    """Spatial rows (δx, δy, δz, dψ, dβ, dφ) of n blocks (R − I, t), work arrays made once.
+
+    ψ = atan2(E₂₁, 1 + E₂₂), β = atan2(−E₂₀, hypot(1 + E₀₀, E₁₀)), φ = atan2(E₁₀, 1 + E₀₀),
+    E = R − I: the three at once from rows of one value each.
+
+    Attributes:
+        blocks: (n, 12) the blocks, R − I row-major and t (written by the caller).
+    """
+
+    def __init__(self, n: int) -> None:
+        """Work arrays for n blocks."""
+        # blocks (12·n), then rows of n: 1 + E₂₂, hypot, 1 + E₀₀, E₂₁, −E₂₀, E₁₀; ψ, β, φ
+        work = np.empty(21 * n)
+        self._work, self.blocks = work, work[: 12 * n].reshape(n, 12)
+        slot = np.arange(n)[None, :] * 12
+        self._take = (slot + np.array([8, 0, 0, 7, 6, 3])[:, None]).ravel()
+        self._values = work[12 * n : 18 * n]
+        self._ones, self._minus = work[12 * n : 15 * n], work[16 * n : 17 * n]
+        self._hypot, self._c00, self._e10 = (work[i * n : (i + 1) * n] for i in (13, 14, 17))
+        self._numerators, self._denominators = work[15 * n : 18 * n], work[12 * n : 15 * n]
+        self._angles = work[18 * n :]
+        rows = np.arange(n)[:, None]
+        self._out = np.concatenate(
+            [rows * 12 + np.arange(9, 12)[None, :], 18 * n + np.arange(3)[None, :] * n + rows],
+            axis=1,
+        ).ravel()
+        self._shape = (n, 6)
+
+    def rows(self) -> np.ndarray:
+        """The rows of :attr:`blocks`, a new (n, 6) array."""
+        self._work.take(self._take, None, self._values, "clip")
+        np.add(self._ones, 1.0, out=self._ones)
+        np.negative(self._minus, out=self._minus)
+        np.hypot(self._c00, self._e10, out=self._hypot)
+        np.arctan2(self._numerators, self._denominators, out=self._angles)
+        return self._work.take(self._out, None, None, "clip").reshape(self._shape)
+
+
 def _rows_of(E: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spatial rows (δx, δy, δz, dψ, dβ, dφ) of blocks (R − I, t), shapes (..., 3, 3), (..., 3)."""
-    out = np.empty((*t.shape[:-1], 6))
-    out[..., :3] = t
-    c00 = 1.0 + E[..., 0, 0]
-    np.arctan2(E[..., 2, 1], 1.0 + E[..., 2, 2], out=out[..., 3])  # ψ
-    np.arctan2(-E[..., 2, 0], np.hypot(c00, E[..., 1, 0]), out=out[..., 4])  # β
-    np.arctan2(E[..., 1, 0], c00, out=out[..., 5])  # φ
-    return out
+    lead = t.shape[:-1]
+    work = _BlockRows(int(np.prod(lead, dtype=int)))
+    work.blocks[:, :9] = E.reshape(-1, 9)
+    work.blocks[:, 9:] = t.reshape(-1, 3)
+    return work.rows().reshape(*lead, 6)
 
 
 def _block(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -303,4 +373,7 @@ def relative_rows_jacobian(reference: np.ndarray, rows: np.ndarray) -> np.ndarra
 def _rotations_minus_identity(angles: np.ndarray) -> np.ndarray:
     """Rz(φ)·Ry(β)·Rx(ψ) − I (..., 3, 3) of angles (..., 3) = (φ, β, ψ) (:class:`_RotationWork`)."""
     lead = angles.shape[:-1]
-    return _RotationWork(lead).rotations(angles, np.empty((*lead, 3, 3)))
+    n = int(np.prod(lead, dtype=int))
+    take = np.arange(n)[None, :] * 3 + np.arange(3)[:, None]
+    out = np.empty((n, 3, 3))
+    return _RotationWork(take).rotations(angles, out).reshape(*lead, 3, 3)
