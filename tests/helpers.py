@@ -773,6 +773,12 @@ def with_tubes(arm: sf.FlexibleArm, **options) -> sf.FlexibleArm:
     return arm
 
 
+#: Where :func:`copy_results` puts the IK's result: an iterate that stops at the IK's
+#: tolerance (1e-10 m at the tip), so two computations that differ by round-off (with and
+#: without a Pinocchio Data) may give iterates that differ within it.
+COPY_IK = 11
+
+
 def copy_results(arm: sf.FlexibleArm, modes: bool) -> list:
     """What a copy must give bit for bit: FK, deflections, Jacobians, IK, modes.
 

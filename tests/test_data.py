@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from helpers import (
+    COPY_IK,
     REFERENCE_URDF,
     assert_close,
     copy_results,
@@ -130,11 +131,20 @@ def test_an_arm_without_a_data_gives_the_results_of_one_with_a_data(pair):
         expected, found = copy_results(arm, False), copy_results(bare, False)
     assert len(found) == len(expected)
     for k, (a, b) in enumerate(zip(found, expected)):
+        if k == COPY_IK:  # an iterate stopped at the IK's tolerance (below)
+            continue
         for x, y in zip(_flat(a), _flat(b), strict=True):
             if isinstance(x, str) or isinstance(y, str):
                 assert x == y, (name, k)
             else:
                 assert _relative_error(x, y) <= 1e-12, (name, k)
+    # the IK: both meet the target to its tolerance (1e-10 m), from round-off-different
+    # computations, so their θ agree to about the tolerance over the reach, and an
+    # iteration may be one more or less where the last step lands at the tolerance
+    assert isinstance(found[COPY_IK], list) and isinstance(expected[COPY_IK], list), name
+    theta_a, theta_b = found[COPY_IK][0], expected[COPY_IK][0]
+    assert _relative_error(theta_a, theta_b) <= 1e-9, name
+    assert np.linalg.norm(arm.tip_position(theta_a) - arm.tip_position(theta_b)) <= 2e-10
 
 
 def test_the_exact_fk_is_pinocchios_on_a_data_bit_for_bit_and_without_one_to_1e12(pair):
