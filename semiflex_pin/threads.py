@@ -18,7 +18,15 @@ The rule of the package (see the *Threads and processes* page of the documentati
   large model);
 * every arm and deflection model pickles (and deep-copies): a lock, a ``Data``, compiled
   code and other caches are left out of the pickled state (:func:`state_without`) and
-  made anew when it is loaded, so that a copy gives the bits of the original.
+  made anew when it is loaded (:func:`restore_state`), so that a copy gives the bits of
+  the original.
+
+The attributes of the objects on the hot paths (the arm, its layout) stay inline: CPython
+3.11 keeps an object's attributes in a compact array, read by a specialised instruction,
+until something asks for its ``__dict__``; from then on the object has a real dict for
+good, and every attribute read of it takes a slower lookup (the single FK: about +6 %
+instructions). ``functools.cached_property`` asks for it; :class:`cached_attribute` and
+:func:`restore_state` do not.
 
 It imports nothing of the package.
 """
@@ -27,10 +35,10 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from functools import wraps
+from functools import cached_property, wraps
 from typing import Any, Concatenate, ParamSpec, Protocol, TypeVar
 
-__all__ = ["Guarded", "locked", "new_lock", "state_without"]
+__all__ = ["Guarded", "cached_attribute", "locked", "new_lock", "restore_state", "state_without"]
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -46,6 +54,7 @@ class Guarded(Protocol):
 
 
 _G = TypeVar("_G", bound=Guarded)
+_T = TypeVar("_T")
 
 
 def new_lock() -> threading.RLock:
@@ -86,3 +95,36 @@ def state_without(obj: object, *names: str) -> dict[str, Any]:
     for name in names:
         state.pop(name, None)
     return state
+
+
+def restore_state(obj: object, state: dict[str, Any]) -> None:
+    """Set the attributes of an unpickled object from its state, one by one.
+
+    What ``obj.__dict__.update(state)`` does, keeping the attributes inline (see the module
+    docstring); ``object.__setattr__`` passes a frozen dataclass's guard.
+
+    Args:
+        obj: The object being unpickled.
+        state: Attribute name → value.
+    """
+    for name, value in state.items():
+        object.__setattr__(obj, name, value)
+
+
+class cached_attribute(cached_property[_T]):  # noqa: N801 (named as the decorator it replaces)
+    """``functools.cached_property`` that keeps the object's attributes inline.
+
+    The value is computed on first read and stored as a plain attribute of the same name
+    (``object.__setattr__``, also on a frozen dataclass), which later reads find first;
+    ``cached_property`` stores it in ``obj.__dict__``, which CPython 3.11 then makes a real
+    dict (see the module docstring). No lock: two threads reading it first at once may both
+    compute it, from the same inputs, and keep either value.
+    """
+
+    def __get__(self, instance: object, owner: type[Any] | None = None) -> _T:  # type: ignore[override]
+        """The stored value, or the computed one, stored (the descriptor itself on the class)."""
+        if instance is None:
+            return self  # type: ignore[return-value]
+        value = self.func(instance)
+        object.__setattr__(instance, self.attrname or self.func.__name__, value)
+        return value

@@ -13,7 +13,6 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any, TypeVar
 
 import numpy as np
@@ -21,7 +20,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import TopologyError, UnknownNameError
-from ..threads import new_lock, state_without
+from ..threads import cached_attribute, new_lock, restore_state, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF
 
 __all__ = ["ArmLayout", "find_frame", "frame_index"]
@@ -149,7 +148,7 @@ class ArmLayout:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Restore a pickled layout with an empty cache and a new lock."""
-        self.__dict__.update(state, _cache={}, _lock=new_lock())
+        restore_state(self, {**state, "_cache": {}, "_lock": new_lock()})
 
     @classmethod
     def build(
@@ -228,7 +227,7 @@ class ArmLayout:
             frame_chains=chains,
         )
 
-    @cached_property  # read on every call of the hot paths
+    @cached_attribute  # read on every call of the hot paths
     def deflection_shape(self) -> tuple[int, int]:
         """Shape (m, k) of a deflection array."""
         m, k = self.deflection_q_indices.shape

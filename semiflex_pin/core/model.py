@@ -8,7 +8,6 @@ import math
 import os
 import threading
 from collections.abc import Callable, Sequence
-from functools import cached_property
 from pathlib import Path
 from typing import Protocol, Self, runtime_checkable
 
@@ -21,7 +20,7 @@ from ..exceptions import (
     ModelLoadError,
     UnsupportedJointError,
 )
-from ..threads import new_lock, state_without
+from ..threads import cached_attribute, new_lock, restore_state, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric, is_plain
 from .chain import LINEARIZATION_WARN_ANGLE, ChainProgram, single_function, warn_linearization
@@ -352,7 +351,7 @@ class ArmModel:
         restored yet when a pickle holds both).
         """
         gravity = state.pop("gravity")
-        self.__dict__.update(state)
+        restore_state(self, state)
         self.model = pin.buildModelFromXML(self._xml, mimic=True)
         self.model.gravity = pin.Motion(np.asarray(gravity))
         layout = self.layout
@@ -577,7 +576,7 @@ class ArmModel:
             fid = self._frame_ids[name] = find_frame(self.model, name, index)
         return fid
 
-    @cached_property
+    @cached_attribute
     def load_plane(self) -> LoadPlane | None:
         """The plane a planar arm's loads must lie in (:func:`~semiflex_pin.core.load_plane`).
 
@@ -586,7 +585,7 @@ class ArmModel:
         """
         return load_plane(self)
 
-    @cached_property
+    @cached_attribute
     def visual_model(self) -> pin.GeometryModel:
         """Visual geometry of the extended model (built on first use).
 
@@ -595,7 +594,7 @@ class ArmModel:
         """
         return self._geometry(pin.GeometryType.VISUAL)
 
-    @cached_property
+    @cached_attribute
     def collision_model(self) -> pin.GeometryModel:
         """Collision geometry of the extended model (built on first use).
 
@@ -681,11 +680,12 @@ class ArmModel:
         return f" (rows ({rows}) [m, rad] for links {self.flexible_links})"
 
     def _warn_large(self, deflection: NDArray[np.float64]) -> None:
+        """The linearisation warning of :meth:`forward_kinematics`, naming its caller's line."""
         cols = list(self.layout.rotation_columns)
         if deflection.size and cols:
             worst = np.abs(deflection[:, cols]).max()
             if worst > LINEARIZATION_WARN_ANGLE:
-                warn_linearization(worst, stacklevel=3)
+                warn_linearization(worst, stacklevel=4)  # via _linear_pose
 
     def configuration(
         self, theta: ArrayLike, deflection: ArrayLike | None = None
@@ -893,9 +893,32 @@ class ArmModel:
         """
         if joint_deflection is not None:
             theta = self.check_theta(theta) + self.check_joint_deflection(joint_deflection)
-        if not linearized:
-            H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
-            return H
+        if linearized:
+            return self._linear_pose(theta, deflection, frame)
+        # the exact pose: this thread's q buffer and Data (the owner's without a lookup)
+        if _get_ident() == self._owner:
+            plain, data = self._plain, self._data
+        else:
+            plain, data = self._thread_buffers()
+        q = self._plain_q(theta, deflection, plain)
+        if q is None:  # the checks: they raise, or return what the inputs hold
+            theta = self.check_theta(theta)
+            deflection = self.check_deflection(deflection)
+            q = self.layout.configuration(theta, deflection)
+        fid = self.layout.tip_frame_id if frame is None else self.frame_id(frame)
+        if data is None:  # the owner's first call, or a model without a Data
+            data = self.thread_data()
+            if data is None:
+                return self._pose_without_data(q, theta, deflection, fid)
+        model = self._fk_model
+        _forward_kinematics(model, data, q)
+        H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
+        return H
+
+    def _linear_pose(
+        self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
+    ) -> NDArray[np.float64]:
+        """The linearised pose of :meth:`forward_kinematics` (its arguments, checked here)."""
         values = self._plain_values(theta, deflection)
         if values is not None:  # plain: the generated code checks the angles (None: too large)
             pose = self._linear_single(frame)(values)
@@ -940,34 +963,6 @@ class ArmModel:
         if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
             return None
         return values
-
-    def _placement(
-        self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
-    ) -> pin.SE3:
-        """The exact pose of a frame (None: the tip's) in O0, as Pinocchio's SE3.
-
-        It is this thread's Data's (:meth:`_thread_buffers`): valid until its next call;
-        a model without a Data (:func:`~semiflex_pin.core.pinocchio_data.uses_data`) gives
-        the pose of :meth:`_pose_without_data`.
-        """
-        if _get_ident() == self._owner:  # this thread's q buffer and Data: no lock
-            plain, data = self._plain, self._data
-        else:
-            plain, data = self._thread_buffers()
-        q = self._plain_q(theta, deflection, plain)
-        if q is None:  # the checks: they raise, or return what the inputs hold
-            theta = self.check_theta(theta)
-            deflection = self.check_deflection(deflection)
-            q = self.layout.configuration(theta, deflection)
-        fid = self.layout.tip_frame_id if frame is None else self.frame_id(frame)
-        if data is None:  # the owner's first call, or a model without a Data
-            data = self.thread_data()
-            if data is None:
-                return pin.SE3(self._pose_without_data(q, theta, deflection, fid))
-        model = self._fk_model
-        _forward_kinematics(model, data, q)
-        placement: pin.SE3 = _update_frame_placement(model, data, fid)
-        return placement
 
     def _exact_chain(self, fid: int) -> tuple[ChainProgram | None]:
         """The exact compiled chain of frame ``fid``, in a tuple; (None,) where it has none.
@@ -1068,12 +1063,16 @@ class ArmModel:
             ParameterError: A negative payload.
         """
         model = self.attached_model()
-        theta = self.check_theta(theta)
+        theta_shape, rows_shape = self._shapes
+        if not is_plain(theta, theta_shape):  # the check's fast path, one call sooner
+            theta = self.check_theta(theta)
         if loads:
             check_takes_loads(model)
             out = model(theta, payload, loads)  # type: ignore[call-arg]
         else:
             out = model(theta, payload)
+        if is_plain(out, rows_shape):  # likewise for the output
+            return out
         return self._checked_rows(out, model)
 
     def joint_deflection(
@@ -1192,12 +1191,8 @@ class ArmModel:
             dtheta = None
         else:
             eps, dtheta = self.deformation(theta, payload, loads)
-        if linearized or dtheta is not None:
-            pose = self.forward_kinematics(
-                theta, eps, linearized=linearized, joint_deflection=dtheta
-            )
-            return pose[:3, 3].copy()
-        return np.array(self._placement(theta, eps, None).translation)
+        pose = self.forward_kinematics(theta, eps, linearized, None, dtheta)
+        return pose[:3, 3].copy()
 
     def __repr__(self) -> str:
         skipped = f", skipped={list(self.extended.skipped)}" if self.extended.skipped else ""
