@@ -225,3 +225,20 @@ def test_gravity_along_the_normal_of_a_massless_planar_arm_loads_nothing():
     assert np.abs(beam([0.3], 0.0, [sf.Wrench("tip", (0.0, -0.05, 0.0))])).max() > 0
     with pytest.raises(sf.OutOfPlaneError, match="it has -9.81 m/s² along the normal"):
         beam([0.3], 0.1)
+
+
+def test_tip_position_follows_the_joints_of_the_model_attached_now():
+    """The dispatch on compliant joints is kept per model: a model swapped in is asked anew."""
+    arm = sf.load_reference_arm()
+    rigid = arm.deflection_model
+    springs = sf.BeamModel(arm, rigid.sections, rigid.materials, joint_stiffness=2e4)
+    tip = arm.tip_position(THETA, 1.0)
+    np.testing.assert_array_equal(
+        tip, arm.forward_kinematics(THETA, arm.deflection(THETA, 1.0))[:3, 3]
+    )
+    for model, joints in ((springs, True), (rigid, False), (springs, True)):
+        arm.deflection_model = model  # not through set_deflection_model: read at each call
+        eps, dtheta = model.deformation(THETA, 1.0)
+        expected = arm.forward_kinematics(THETA, eps, joint_deflection=dtheta if joints else None)
+        np.testing.assert_array_equal(arm.tip_position(THETA, 1.0), expected[:3, 3])
+        assert np.any(dtheta != 0.0) == joints

@@ -230,6 +230,8 @@ class ArmModel:
         self._frame_index: dict[str, tuple[int, ...]] | None = None  # frame ids by name
         self.layout: ArmLayout = ArmLayout.build(self.model, extended, self.frame_id)
         self.deflection_model: DeflectionProvider | None = None
+        #: A deflection model and whether its joints give (:meth:`_compliant`).
+        self._compliance: tuple[object, bool] = (None, False)
         # the cheap validator of forward_kinematics (_plain_q); deflection reads the shapes
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
@@ -323,11 +325,11 @@ class ArmModel:
     def __getstate__(self) -> dict[str, object]:
         """The state to pickle: the URDF text and gravity instead of the Pinocchio model.
 
-        No Data, thread buffers, float view or geometry either (made anew, or on use). Pinocchio
-        4.1 pickles a mimic joint wrongly (its ``nvExtended`` comes back as −1, and the
-        model's kinematics then crash): the model is built again from the URDF text it
-        was built from, with the gravity of :attr:`model` (as a beam model's captured
-        data, other edits of :attr:`model` are not carried over).
+        No Data, thread buffers, float view, geometry or model dispatch either (made anew,
+        or on use). Pinocchio 4.1 pickles a mimic joint wrongly (its ``nvExtended`` comes
+        back as −1, and the model's kinematics then crash): the model is built again from
+        the URDF text it was built from, with the gravity of :attr:`model` (as a beam
+        model's captured data, other edits of :attr:`model` are not carried over).
         """
         state = state_without(
             self,
@@ -340,6 +342,7 @@ class ArmModel:
             "collision_model",
             "model",
             "_fk_model",
+            "_compliance",
         )
         state["gravity"] = self.model.gravity.vector.copy()
         return state
@@ -358,6 +361,7 @@ class ArmModel:
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
         self._data = None
         self._plain = self._plain_inputs(self._qbuf)
+        self._compliance = (None, False)
         self._own_thread()
 
     # ------------------------------------------------------------------ construction
@@ -1028,6 +1032,10 @@ class ArmModel:
     def attached_model(self) -> DeflectionProvider:
         """The attached deflection model, or an InvalidOptionError saying how to attach one.
 
+        The calls below read ``self.deflection_model or self.attached_model()``: the
+        attribute when a model is attached (any model object is true, or this returns
+        it anyway), this call's error when none is.
+
         Returns:
             The model of :meth:`set_deflection_model`.
 
@@ -1062,7 +1070,7 @@ class ArmModel:
             NonFiniteError: A NaN or inf in the inputs or the model output.
             ParameterError: A negative payload.
         """
-        model = self.attached_model()
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
         theta_shape, rows_shape = self._shapes
         if not is_plain(theta, theta_shape):  # the check's fast path, one call sooner
             theta = self.check_theta(theta)
@@ -1096,7 +1104,7 @@ class ArmModel:
         Raises:
             InvalidOptionError: No deflection model attached.
         """
-        model = self.attached_model()
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
         theta = self.check_theta(theta)
         joint = getattr(model, "joint_deflection", None)
         if joint is None:  # a model of the bare protocol: no compliant joints
@@ -1128,9 +1136,9 @@ class ArmModel:
             InvalidOptionError, ShapeError, NonFiniteError, ParameterError: As
                 :meth:`deflection`.
         """
-        model = self.attached_model()
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
         both = getattr(model, "deformation", None)
-        if both is None or getattr(model, "joint_stiffness", None) is None:
+        if both is None or not self._compliant(model):
             return self.deflection(theta, payload, loads), self.joint_deflection(
                 theta, payload, loads
             )
@@ -1141,6 +1149,19 @@ class ArmModel:
         else:
             eps, dtheta = both(theta, payload)
         return self._checked_rows(eps, model), self._checked_joints(dtheta, model)
+
+    def _compliant(self, model: DeflectionProvider) -> bool:
+        """Whether ``model`` has compliant joints (a ``joint_stiffness`` that is not None).
+
+        A model's ``joint_stiffness`` is set when it is built (a BeamModel's is): it is read
+        once per attached model, and the answer kept with the model it is about in
+        ``_compliance`` (a property read per call costs about 4 % of :meth:`tip_position`).
+        """
+        known, compliant = self._compliance
+        if known is not model:
+            compliant = getattr(model, "joint_stiffness", None) is not None
+            self._compliance = (model, compliant)
+        return compliant
 
     def _checked_rows(self, out: object, model: object) -> NDArray[np.float64]:
         """A deflection model's output as the (m, k) rows, or the error naming the model."""
@@ -1185,12 +1206,14 @@ class ArmModel:
         Raises:
             InvalidOptionError: No deflection model attached.
         """
-        model = self.attached_model()
-        if getattr(model, "joint_stiffness", None) is None:
-            eps = self.deflection(theta, payload, loads)
-            dtheta = None
-        else:
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
+        known, compliant = self._compliance  # _compliant's answer, read here without a call
+        if known is not model:
+            compliant = self._compliant(model)
+        if compliant:
             eps, dtheta = self.deformation(theta, payload, loads)
+        else:
+            eps, dtheta = self.deflection(theta, payload, loads), None
         pose = self.forward_kinematics(theta, eps, linearized, None, dtheta)
         return pose[:3, 3].copy()
 
