@@ -45,8 +45,8 @@ logger = logging.getLogger(__name__)
 
 _get_ident = threading.get_ident
 
-#: What ``_plain_q`` needs: the shapes of θ and ε, the q buffer, the indices of θ and ε
-#: in it, the buffer as floats.
+#: What ``_placement`` needs of plain inputs: the shapes of θ and ε, the q buffer, the
+#: indices of θ and ε in it, the buffer as floats.
 _Plain = tuple[
     tuple[int], tuple[int, int], NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], memoryview
 ]
@@ -232,7 +232,7 @@ class ArmModel:
         self.deflection_model: DeflectionProvider | None = None
         #: A deflection model and whether its joints give (:meth:`_compliant`).
         self._compliance: tuple[object, bool] = (None, False)
-        # the cheap validator of forward_kinematics (_plain_q); deflection reads the shapes
+        # the cheap validator of forward_kinematics (_placement); deflection reads the shapes
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
@@ -295,7 +295,7 @@ class ArmModel:
         return self._thread_buffers()[1]
 
     def _plain_inputs(self, q: NDArray[np.float64]) -> _Plain | None:
-        """What _plain_q needs, None when θ is not in q as it is (continuous joints).
+        """What _placement needs of plain inputs; None when θ is not in q as is (continuous joints).
 
         The shapes of θ and ε, the q buffer ``q``, where θ and ε go in it, ``q`` as floats.
         """
@@ -832,31 +832,6 @@ class ArmModel:
         full = as_array(q, (self.model.nq,), "q", " [rad, m] (a configuration of arm.model)")
         return full[self._rigid_q_indices()]
 
-    def _plain_q(
-        self, theta: object, deflection: object, plain: _Plain | None
-    ) -> NDArray[np.float64] | None:
-        """``q`` of plain inputs for the exact FK, else None (the checks then raise or convert).
-
-        Plain: float64 arrays of the right shapes, finite, no continuous joint (the
-        linearised FK's are :meth:`_plain_values`). The array is the buffer of ``plain``
-        (the calling thread's, :meth:`_thread_buffers`), reused by its next call.
-        """
-        if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
-            return None
-        theta_shape, deflection_shape, q, theta_q, deflection_q, floats = plain
-        if (
-            theta.dtype is not _FLOAT64
-            or deflection.dtype is not _FLOAT64
-            or theta.shape != theta_shape
-            or deflection.shape != deflection_shape
-        ):
-            return None
-        q[theta_q] = theta
-        q[deflection_q] = deflection
-        if not math.isfinite(sum(floats)):  # a NaN or inf makes the sum NaN or inf
-            return None
-        return q
-
     # ------------------------------------------------------------------ kinematics
     def forward_kinematics(
         self,
@@ -899,24 +874,7 @@ class ArmModel:
             theta = self.check_theta(theta) + self.check_joint_deflection(joint_deflection)
         if linearized:
             return self._linear_pose(theta, deflection, frame)
-        # the exact pose: this thread's q buffer and Data (the owner's without a lookup)
-        if _get_ident() == self._owner:
-            plain, data = self._plain, self._data
-        else:
-            plain, data = self._thread_buffers()
-        q = self._plain_q(theta, deflection, plain)
-        if q is None:  # the checks: they raise, or return what the inputs hold
-            theta = self.check_theta(theta)
-            deflection = self.check_deflection(deflection)
-            q = self.layout.configuration(theta, deflection)
-        fid = self.layout.tip_frame_id if frame is None else self.frame_id(frame)
-        if data is None:  # the owner's first call, or a model without a Data
-            data = self.thread_data()
-            if data is None:
-                return self._pose_without_data(q, theta, deflection, fid)
-        model = self._fk_model
-        _forward_kinematics(model, data, q)
-        H: NDArray[np.float64] = _update_frame_placement(model, data, fid).homogeneous
+        H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
         return H
 
     def _linear_pose(
@@ -949,7 +907,7 @@ class ArmModel:
     def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
         """θ followed by the flattened ε of plain inputs, as floats; else None.
 
-        Plain: float64 arrays of the right shapes, finite (:meth:`_plain_q`'s checks, on a
+        Plain: float64 arrays of the right shapes, finite (:meth:`_placement`'s checks, on a
         list: no q buffer, the same on any thread). The deflection angles' bound
         (:data:`LINEARIZATION_WARN_ANGLE`) is checked by the generated code.
         """
@@ -967,6 +925,48 @@ class ArmModel:
         if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
             return None
         return values
+
+    def _placement(self, theta: object, deflection: object, frame: str | None) -> pin.SE3:
+        """The exact pose of a frame (None: the tip's) in O0, as Pinocchio's SE3.
+
+        Plain inputs go into the calling thread's q buffer as they are (:attr:`_plain`, or
+        :meth:`_thread_buffers` in another thread): float64 arrays of the right shapes,
+        finite (a NaN or inf makes the sum of the buffer NaN or inf), no continuous joint
+        (the linearised FK's are :meth:`_plain_values`). The others go through the checks,
+        which raise or convert. The pose is this thread's Data's (valid until its next
+        call); a model without a Data (:func:`~semiflex_pin.core.pinocchio_data.uses_data`)
+        gives the pose of :meth:`_pose_without_data`.
+        """
+        if _get_ident() == self._owner:  # this thread's q buffer and Data: no lock
+            plain, data = self._plain, self._data
+        else:
+            plain, data = self._thread_buffers()
+        q = None
+        if plain is not None and type(theta) is _NDARRAY and type(deflection) is _NDARRAY:
+            theta_shape, deflection_shape, buffer, theta_q, deflection_q, floats = plain
+            if (
+                theta.dtype is _FLOAT64
+                and deflection.dtype is _FLOAT64
+                and theta.shape == theta_shape
+                and deflection.shape == deflection_shape
+            ):
+                buffer[theta_q] = theta
+                buffer[deflection_q] = deflection
+                if math.isfinite(sum(floats)):
+                    q = buffer
+        if q is None:  # the checks: they raise, or return what the inputs hold
+            theta = self.check_theta(theta)
+            deflection = self.check_deflection(deflection)
+            q = self.layout.configuration(theta, deflection)
+        fid = self.layout.tip_frame_id if frame is None else self.frame_id(frame)
+        if data is None:  # the owner's first call, or a model without a Data
+            data = self.thread_data()
+            if data is None:
+                return pin.SE3(self._pose_without_data(q, theta, deflection, fid))
+        model = self._fk_model
+        _forward_kinematics(model, data, q)
+        placement: pin.SE3 = _update_frame_placement(model, data, fid)
+        return placement
 
     def _exact_chain(self, fid: int) -> tuple[ChainProgram | None]:
         """The exact compiled chain of frame ``fid``, in a tuple; (None,) where it has none.
@@ -1214,8 +1214,10 @@ class ArmModel:
             eps, dtheta = self.deformation(theta, payload, loads)
         else:
             eps, dtheta = self.deflection(theta, payload, loads), None
-        pose = self.forward_kinematics(theta, eps, linearized, None, dtheta)
-        return pose[:3, 3].copy()
+        if linearized or dtheta is not None:
+            pose = self.forward_kinematics(theta, eps, linearized, None, dtheta)
+            return pose[:3, 3].copy()
+        return self._placement(theta, eps, None).translation.copy()  # one numpy copy
 
     def __repr__(self) -> str:
         skipped = f", skipped={list(self.extended.skipped)}" if self.extended.skipped else ""
