@@ -926,7 +926,9 @@ class ArmModel:
             return None
         return values
 
-    def _placement(self, theta: object, deflection: object, frame: str | None) -> pin.SE3:
+    def _placement(
+        self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
+    ) -> pin.SE3:
         """The exact pose of a frame (None: the tip's) in O0, as Pinocchio's SE3.
 
         Plain inputs go into the calling thread's q buffer as they are (:attr:`_plain`, or
