@@ -8,7 +8,6 @@ import math
 import os
 import threading
 from collections.abc import Callable, Sequence
-from functools import cached_property
 from pathlib import Path
 from typing import Protocol, Self, runtime_checkable
 
@@ -21,7 +20,7 @@ from ..exceptions import (
     ModelLoadError,
     UnsupportedJointError,
 )
-from ..threads import new_lock, state_without
+from ..threads import cached_attribute, new_lock, restore_state, state_without
 from ..urdf import ROW_ORDER, ExtendedURDF, default_package_dirs, extend_urdf, urdf_from_model
 from ..validation import as_array, is_numeric, is_plain
 from .chain import LINEARIZATION_WARN_ANGLE, ChainProgram, single_function, warn_linearization
@@ -46,8 +45,8 @@ logger = logging.getLogger(__name__)
 
 _get_ident = threading.get_ident
 
-#: What ``_plain_q`` needs: the shapes of θ and ε, the q buffer, the indices of θ and ε
-#: in it, the buffer as floats.
+#: What ``_placement`` needs of plain inputs: the shapes of θ and ε, the q buffer, the
+#: indices of θ and ε in it, the buffer as floats.
 _Plain = tuple[
     tuple[int], tuple[int, int], NDArray[np.float64], NDArray[np.intp], NDArray[np.intp], memoryview
 ]
@@ -231,7 +230,9 @@ class ArmModel:
         self._frame_index: dict[str, tuple[int, ...]] | None = None  # frame ids by name
         self.layout: ArmLayout = ArmLayout.build(self.model, extended, self.frame_id)
         self.deflection_model: DeflectionProvider | None = None
-        # the cheap validator of forward_kinematics (_plain_q); deflection reads the shapes
+        #: A deflection model and whether its joints give (:meth:`_compliant`).
+        self._compliance: tuple[object, bool] = (None, False)
+        # the cheap validator of forward_kinematics (_placement); deflection reads the shapes
         layout = self.layout
         self._shapes = ((len(extended.actuated_joints),), layout.deflection_shape)
         self._qbuf = layout.neutral.copy()
@@ -294,7 +295,7 @@ class ArmModel:
         return self._thread_buffers()[1]
 
     def _plain_inputs(self, q: NDArray[np.float64]) -> _Plain | None:
-        """What _plain_q needs, None when θ is not in q as it is (continuous joints).
+        """What _placement needs of plain inputs; None when θ is not in q as is (continuous joints).
 
         The shapes of θ and ε, the q buffer ``q``, where θ and ε go in it, ``q`` as floats.
         """
@@ -324,11 +325,11 @@ class ArmModel:
     def __getstate__(self) -> dict[str, object]:
         """The state to pickle: the URDF text and gravity instead of the Pinocchio model.
 
-        No Data, thread buffers, float view or geometry either (made anew, or on use). Pinocchio
-        4.1 pickles a mimic joint wrongly (its ``nvExtended`` comes back as −1, and the
-        model's kinematics then crash): the model is built again from the URDF text it
-        was built from, with the gravity of :attr:`model` (as a beam model's captured
-        data, other edits of :attr:`model` are not carried over).
+        No Data, thread buffers, float view, geometry or model dispatch either (made anew,
+        or on use). Pinocchio 4.1 pickles a mimic joint wrongly (its ``nvExtended`` comes
+        back as −1, and the model's kinematics then crash): the model is built again from
+        the URDF text it was built from, with the gravity of :attr:`model` (as a beam
+        model's captured data, other edits of :attr:`model` are not carried over).
         """
         state = state_without(
             self,
@@ -341,6 +342,7 @@ class ArmModel:
             "collision_model",
             "model",
             "_fk_model",
+            "_compliance",
         )
         state["gravity"] = self.model.gravity.vector.copy()
         return state
@@ -352,13 +354,14 @@ class ArmModel:
         restored yet when a pickle holds both).
         """
         gravity = state.pop("gravity")
-        self.__dict__.update(state)
+        restore_state(self, state)
         self.model = pin.buildModelFromXML(self._xml, mimic=True)
         self.model.gravity = pin.Motion(np.asarray(gravity))
         layout = self.layout
         self._fk_model = self.model if layout.base_is_world else _in_base_frame(self.model, layout)
         self._data = None
         self._plain = self._plain_inputs(self._qbuf)
+        self._compliance = (None, False)
         self._own_thread()
 
     # ------------------------------------------------------------------ construction
@@ -577,7 +580,7 @@ class ArmModel:
             fid = self._frame_ids[name] = find_frame(self.model, name, index)
         return fid
 
-    @cached_property
+    @cached_attribute
     def load_plane(self) -> LoadPlane | None:
         """The plane a planar arm's loads must lie in (:func:`~semiflex_pin.core.load_plane`).
 
@@ -586,7 +589,7 @@ class ArmModel:
         """
         return load_plane(self)
 
-    @cached_property
+    @cached_attribute
     def visual_model(self) -> pin.GeometryModel:
         """Visual geometry of the extended model (built on first use).
 
@@ -595,7 +598,7 @@ class ArmModel:
         """
         return self._geometry(pin.GeometryType.VISUAL)
 
-    @cached_property
+    @cached_attribute
     def collision_model(self) -> pin.GeometryModel:
         """Collision geometry of the extended model (built on first use).
 
@@ -681,11 +684,12 @@ class ArmModel:
         return f" (rows ({rows}) [m, rad] for links {self.flexible_links})"
 
     def _warn_large(self, deflection: NDArray[np.float64]) -> None:
+        """The linearisation warning of :meth:`forward_kinematics`, naming its caller's line."""
         cols = list(self.layout.rotation_columns)
         if deflection.size and cols:
             worst = np.abs(deflection[:, cols]).max()
             if worst > LINEARIZATION_WARN_ANGLE:
-                warn_linearization(worst, stacklevel=3)
+                warn_linearization(worst, stacklevel=4)  # via _linear_pose
 
     def configuration(
         self, theta: ArrayLike, deflection: ArrayLike | None = None
@@ -828,31 +832,6 @@ class ArmModel:
         full = as_array(q, (self.model.nq,), "q", " [rad, m] (a configuration of arm.model)")
         return full[self._rigid_q_indices()]
 
-    def _plain_q(
-        self, theta: object, deflection: object, plain: _Plain | None
-    ) -> NDArray[np.float64] | None:
-        """``q`` of plain inputs for the exact FK, else None (the checks then raise or convert).
-
-        Plain: float64 arrays of the right shapes, finite, no continuous joint (the
-        linearised FK's are :meth:`_plain_values`). The array is the buffer of ``plain``
-        (the calling thread's, :meth:`_thread_buffers`), reused by its next call.
-        """
-        if plain is None or type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
-            return None
-        theta_shape, deflection_shape, q, theta_q, deflection_q, floats = plain
-        if (
-            theta.dtype is not _FLOAT64
-            or deflection.dtype is not _FLOAT64
-            or theta.shape != theta_shape
-            or deflection.shape != deflection_shape
-        ):
-            return None
-        q[theta_q] = theta
-        q[deflection_q] = deflection
-        if not math.isfinite(sum(floats)):  # a NaN or inf makes the sum NaN or inf
-            return None
-        return q
-
     # ------------------------------------------------------------------ kinematics
     def forward_kinematics(
         self,
@@ -893,9 +872,15 @@ class ArmModel:
         """
         if joint_deflection is not None:
             theta = self.check_theta(theta) + self.check_joint_deflection(joint_deflection)
-        if not linearized:
-            H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
-            return H
+        if linearized:
+            return self._linear_pose(theta, deflection, frame)
+        H: NDArray[np.float64] = self._placement(theta, deflection, frame).homogeneous
+        return H
+
+    def _linear_pose(
+        self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
+    ) -> NDArray[np.float64]:
+        """The linearised pose of :meth:`forward_kinematics` (its arguments, checked here)."""
         values = self._plain_values(theta, deflection)
         if values is not None:  # plain: the generated code checks the angles (None: too large)
             pose = self._linear_single(frame)(values)
@@ -922,7 +907,7 @@ class ArmModel:
     def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
         """θ followed by the flattened ε of plain inputs, as floats; else None.
 
-        Plain: float64 arrays of the right shapes, finite (:meth:`_plain_q`'s checks, on a
+        Plain: float64 arrays of the right shapes, finite (:meth:`_placement`'s checks, on a
         list: no q buffer, the same on any thread). The deflection angles' bound
         (:data:`LINEARIZATION_WARN_ANGLE`) is checked by the generated code.
         """
@@ -946,15 +931,31 @@ class ArmModel:
     ) -> pin.SE3:
         """The exact pose of a frame (None: the tip's) in O0, as Pinocchio's SE3.
 
-        It is this thread's Data's (:meth:`_thread_buffers`): valid until its next call;
-        a model without a Data (:func:`~semiflex_pin.core.pinocchio_data.uses_data`) gives
-        the pose of :meth:`_pose_without_data`.
+        Plain inputs go into the calling thread's q buffer as they are (:attr:`_plain`, or
+        :meth:`_thread_buffers` in another thread): float64 arrays of the right shapes,
+        finite (a NaN or inf makes the sum of the buffer NaN or inf), no continuous joint
+        (the linearised FK's are :meth:`_plain_values`). The others go through the checks,
+        which raise or convert. The pose is this thread's Data's (valid until its next
+        call); a model without a Data (:func:`~semiflex_pin.core.pinocchio_data.uses_data`)
+        gives the pose of :meth:`_pose_without_data`.
         """
         if _get_ident() == self._owner:  # this thread's q buffer and Data: no lock
             plain, data = self._plain, self._data
         else:
             plain, data = self._thread_buffers()
-        q = self._plain_q(theta, deflection, plain)
+        q = None
+        if plain is not None and type(theta) is _NDARRAY and type(deflection) is _NDARRAY:
+            theta_shape, deflection_shape, buffer, theta_q, deflection_q, floats = plain
+            if (
+                theta.dtype is _FLOAT64
+                and deflection.dtype is _FLOAT64
+                and theta.shape == theta_shape
+                and deflection.shape == deflection_shape
+            ):
+                buffer[theta_q] = theta
+                buffer[deflection_q] = deflection
+                if math.isfinite(sum(floats)):
+                    q = buffer
         if q is None:  # the checks: they raise, or return what the inputs hold
             theta = self.check_theta(theta)
             deflection = self.check_deflection(deflection)
@@ -1033,6 +1034,10 @@ class ArmModel:
     def attached_model(self) -> DeflectionProvider:
         """The attached deflection model, or an InvalidOptionError saying how to attach one.
 
+        The calls below read ``self.deflection_model or self.attached_model()``: the
+        attribute when a model is attached (any model object is true, or this returns
+        it anyway), this call's error when none is.
+
         Returns:
             The model of :meth:`set_deflection_model`.
 
@@ -1067,13 +1072,17 @@ class ArmModel:
             NonFiniteError: A NaN or inf in the inputs or the model output.
             ParameterError: A negative payload.
         """
-        model = self.attached_model()
-        theta = self.check_theta(theta)
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
+        theta_shape, rows_shape = self._shapes
+        if not is_plain(theta, theta_shape):  # the check's fast path, one call sooner
+            theta = self.check_theta(theta)
         if loads:
             check_takes_loads(model)
             out = model(theta, payload, loads)  # type: ignore[call-arg]
         else:
             out = model(theta, payload)
+        if is_plain(out, rows_shape):  # likewise for the output
+            return out
         return self._checked_rows(out, model)
 
     def joint_deflection(
@@ -1097,7 +1106,7 @@ class ArmModel:
         Raises:
             InvalidOptionError: No deflection model attached.
         """
-        model = self.attached_model()
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
         theta = self.check_theta(theta)
         joint = getattr(model, "joint_deflection", None)
         if joint is None:  # a model of the bare protocol: no compliant joints
@@ -1129,9 +1138,9 @@ class ArmModel:
             InvalidOptionError, ShapeError, NonFiniteError, ParameterError: As
                 :meth:`deflection`.
         """
-        model = self.attached_model()
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
         both = getattr(model, "deformation", None)
-        if both is None or getattr(model, "joint_stiffness", None) is None:
+        if both is None or not self._compliant(model):
             return self.deflection(theta, payload, loads), self.joint_deflection(
                 theta, payload, loads
             )
@@ -1142,6 +1151,19 @@ class ArmModel:
         else:
             eps, dtheta = both(theta, payload)
         return self._checked_rows(eps, model), self._checked_joints(dtheta, model)
+
+    def _compliant(self, model: DeflectionProvider) -> bool:
+        """Whether ``model`` has compliant joints (a ``joint_stiffness`` that is not None).
+
+        A model's ``joint_stiffness`` is set when it is built (a BeamModel's is): it is read
+        once per attached model, and the answer kept with the model it is about in
+        ``_compliance`` (a property read per call costs about 4 % of :meth:`tip_position`).
+        """
+        known, compliant = self._compliance
+        if known is not model:
+            compliant = getattr(model, "joint_stiffness", None) is not None
+            self._compliance = (model, compliant)
+        return compliant
 
     def _checked_rows(self, out: object, model: object) -> NDArray[np.float64]:
         """A deflection model's output as the (m, k) rows, or the error naming the model."""
@@ -1186,18 +1208,18 @@ class ArmModel:
         Raises:
             InvalidOptionError: No deflection model attached.
         """
-        model = self.attached_model()
-        if getattr(model, "joint_stiffness", None) is None:
-            eps = self.deflection(theta, payload, loads)
-            dtheta = None
-        else:
+        model = self.deflection_model or self.attached_model()  # attached_model: the error
+        known, compliant = self._compliance  # _compliant's answer, read here without a call
+        if known is not model:
+            compliant = self._compliant(model)
+        if compliant:
             eps, dtheta = self.deformation(theta, payload, loads)
+        else:
+            eps, dtheta = self.deflection(theta, payload, loads), None
         if linearized or dtheta is not None:
-            pose = self.forward_kinematics(
-                theta, eps, linearized=linearized, joint_deflection=dtheta
-            )
+            pose = self.forward_kinematics(theta, eps, linearized, None, dtheta)
             return pose[:3, 3].copy()
-        return np.array(self._placement(theta, eps, None).translation)
+        return self._placement(theta, eps, None).translation.copy()  # one numpy copy
 
     def __repr__(self) -> str:
         skipped = f", skipped={list(self.extended.skipped)}" if self.extended.skipped else ""
