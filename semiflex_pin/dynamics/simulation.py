@@ -389,15 +389,16 @@ def _tip_trace(
         fixed: The joints stay where they are (held, no compliant joint): only z changes.
     """
     tip = np.empty((X.shape[0], 3))
-    engine = dyn.engine
+    kinematics, placement = dyn.engine.kinematics, dyn.engine.frame_placement
+    to_base, frame, z_q = dyn.base_inverse.act, dyn.tip_frame_id, dyn.z_q
     q = dyn.place(thetas[0], X[0])
-    for a in range(X.shape[0]):
+    for a, x in enumerate(X):
         if fixed:
-            q[dyn.z_q] = X[a]
+            q[z_q] = x
         elif a:
-            q = dyn.place(thetas[a], X[a])
-        engine.kinematics(q)
-        tip[a] = dyn.base_inverse.act(engine.frame_placement(dyn.tip_frame_id).translation)
+            q = dyn.place(thetas[a], x)
+        kinematics(q)
+        tip[a] = to_base(placement(frame).translation)
     return tip
 
 
