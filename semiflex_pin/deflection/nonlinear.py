@@ -1072,7 +1072,7 @@ class SegmentedBeams:
                 self.engine,
                 q,
                 self.z_v,
-                self.springs,
+                self._springs.gradient_and_hessian,  # :meth:`springs` without its frame
                 self._rot_z,
                 x_q=self.z_q,
                 forces=forces,
@@ -1133,7 +1133,8 @@ class SegmentedBeams:
             gravity, full = self._gravity(arm_gravity(self.beams.arm, payload))
             with self.lock:
                 x = self._unknowns_at(theta, payload, gravity, (), None, full)[1]  # type: ignore[arg-type]
-            return self.rows(x[self.compliant.size :])
+            # :meth:`rows` without its frame: x is a float array already
+            return self._link_ends.rows(x[self.compliant.size :].reshape(self._zshape))
         return self.rows(self.equilibrium(theta, payload, loads).z)
 
     def joint_deflection(
