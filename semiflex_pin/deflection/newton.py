@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -96,6 +96,13 @@ class StaticProblem:
     symmetric: bool = True
     groups: Sequence[tuple[str, np.ndarray]] = ()
     coupling: np.ndarray | None = None
+    #: (nx, nx) flat indices of the unknowns' block in a (nv, nv) C-ordered matrix.
+    _block: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """The flat indices of the unknowns' rows and columns, for :meth:`tangent`."""
+        nv = self.engine.model.nv
+        object.__setattr__(self, "_block", self.x_v[:, None] * nv + self.x_v[None, :])
 
     def write(self, x: np.ndarray) -> None:
         """Put the unknowns x into :attr:`q`."""
@@ -118,8 +125,13 @@ class StaticProblem:
         C = self.coupling
         if C is not None:
             return force + C.T @ tau, stiffness + C.T @ dg @ C
-        x_v = self.x_v
-        return force + tau[x_v], stiffness + dg.take(x_v, 0).take(x_v, 1)
+        # τ's and ∂τ/∂q's entries of the unknowns, one gather each, the springs added in
+        # place (a + b is b + a to the bit)
+        residual = tau.take(self.x_v)
+        residual += force
+        tangent = dg.take(self._block)
+        tangent += stiffness
+        return residual, tangent
 
 
 def stable(tangent: np.ndarray, symmetric: bool) -> bool:
