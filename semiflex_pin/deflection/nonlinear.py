@@ -39,7 +39,7 @@ from ..core.loads import (
 )
 from ..exceptions import InvalidOptionError, ShapeError
 from ..memory import check_memory, engine_bytes, uses_data
-from ..threads import new_lock, state_without
+from ..threads import new_lock, restore_state, state_without
 from ..urdf import BLOCKS, ROW_ORDER
 from ..validation import Workers, as_array, check_workers, is_plain
 from .base import check_thetas
@@ -1274,7 +1274,7 @@ class SegmentedBeams:
 
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore a pickled solver; its lock is created anew (its engine's Data too)."""
-        self.__dict__.update(state)
+        restore_state(self, state)
         self.lock = new_lock()
         self._last_gravity = None
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..core.loads import Payload, Wrench
 from ..exceptions import InvalidOptionError
+from ..threads import restore_state
 from ..validation import Workers
 from .beams import ArmBeams, BeamsModel
 from .lumping import check_segments
@@ -276,7 +277,7 @@ class NonlinearBeamModel(BeamsModel):
         The solver pickles without its beams (a worker process needs neither them nor the
         arm: :meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.__getstate__`).
         """
-        self.__dict__.update(state)
+        restore_state(self, state)
         self.segmented.beams = self.beams
 
     def __repr__(self) -> str:

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..core.loads import Payload, Wrench, bind_wrenches
 from ..exceptions import ParameterError
+from ..threads import restore_state
 from ..validation import Workers
 from .base import DeflectionModel
 from .link_ends import relative_rows, relative_rows_jacobian
@@ -111,7 +112,7 @@ class RelativeDeflection(DeflectionModel):
 
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore a pickled or copied model; its reference arrays read-only again."""
-        self.__dict__.update(state)
+        restore_state(self, state)
         for name in ("theta_ref", "reference", "joint_reference"):
             setattr(self, name, _read_only(getattr(self, name)))
 

@@ -21,6 +21,7 @@ import numpy as np
 from ..deflection import BeamModel, Material, Section, ShortForm
 from ..deflection.beams import BeamsModel
 from ..exceptions import InvalidOptionError, ParameterError, UnknownNameError
+from ..threads import restore_state
 
 __all__ = [
     "KINDS",
@@ -258,7 +259,7 @@ class ParameterSet:
 
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore, with a new lock."""
-        self.__dict__.update(state)
+        restore_state(self, state)
         self._lock = threading.RLock()
 
     @property

@@ -29,6 +29,7 @@ from ..exceptions import (
     TopologyError,
     UnknownNameError,
 )
+from ..threads import restore_state
 from .load import (
     ACTUATED_TYPES,
     Joint,
@@ -292,7 +293,7 @@ class ExtendedURDF:
         data = state["tree"]
         assert isinstance(data, bytes)
         parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=False)
-        self.__dict__.update(state, tree=etree.fromstring(data, parser).getroottree())
+        restore_state(self, {**state, "tree": etree.fromstring(data, parser).getroottree()})
 
     @cached_property
     def urdf(self) -> yourdfpy.URDF:

@@ -44,6 +44,7 @@ import numpy as np
 import pinocchio as pin
 
 from ...exceptions import InvalidOptionError, UnsupportedJointError
+from ...threads import restore_state
 from .base import Engine
 
 __all__ = ["WorldEngine"]
@@ -172,7 +173,7 @@ class WorldEngine(Engine):
 
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore a pickled engine and its result buffers."""
-        self.__dict__.update(state)
+        restore_state(self, state)
         nv = self.model.nv
         self._buffers = (np.zeros((nv, nv)), np.zeros((nv, nv)))
 
