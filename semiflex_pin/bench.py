@@ -1304,7 +1304,8 @@ def _engine_figures(repeats: int) -> list[Figure]:
 
     rng = np.random.default_rng(21)
     figures = []
-    for label, arm in (("reference arm", load_reference_arm()), ("ur5", bench_ur5())):
+    reference = load_reference_arm()
+    for label, arm in (("reference arm", reference), ("ur5", bench_ur5())):
         beam = arm.deflection_model
         assert isinstance(beam, BeamModel)  # both arms come with their linear beam model
         theta = rng.uniform(-1.0, 1.0, len(arm.joint_names))
@@ -1324,8 +1325,7 @@ def _engine_figures(repeats: int) -> list[Figure]:
                 f"the same rows) {t_plain * 1e6:.1f} us",
             )
         )
-    arm = load_reference_arm()
-    beam = arm.deflection_model
+    arm, beam = reference, reference.deflection_model
     assert isinstance(beam, BeamModel)
     thetas = rng.uniform(-np.pi, np.pi, (ENGINE_LOOP, 2))
     payloads = rng.uniform(0.0, 3.0, ENGINE_LOOP)

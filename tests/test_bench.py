@@ -339,19 +339,14 @@ def test_the_pinocchio_statics_refuses_what_it_does_not_cover():
     arm = sf.load_reference_arm()
     beam = arm.deflection_model
     stiff = sf.BeamModel(arm, beam.sections, beam.materials, joint_stiffness=1e4)
-    with raises_exactly(
-        sf.InvalidOptionError,
-        "pinocchio_statics covers linear beam models with rigid joints and no moving side "
-        f"branch on a flexible link, got {stiff!r}",
-    ):
-        bench.pinocchio_statics(stiff)
     nonlinear = sf.NonlinearBeamModel(arm, beam.sections, beam.materials, segments=2)
-    with raises_exactly(
-        sf.InvalidOptionError,
-        "pinocchio_statics covers linear beam models with rigid joints and no moving side "
-        f"branch on a flexible link, got {nonlinear!r}",
-    ):
-        bench.pinocchio_statics(nonlinear)
+    for model in (stiff, nonlinear):
+        with raises_exactly(
+            sf.InvalidOptionError,
+            "pinocchio_statics covers linear beam models with rigid joints and no moving "
+            f"side branch on a flexible link, got {model!r}",
+        ):
+            bench.pinocchio_statics(model)
 
 
 def test_each_special_engine_is_judged_against_the_plain_one(bench_result):
