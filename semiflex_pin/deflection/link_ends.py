@@ -12,14 +12,11 @@ keep their relative precision.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..threads import new_lock
-
 __all__ = ["LinkEnds", "link_end_rows", "relative_rows", "relative_rows_jacobian"]
-
-_ACCUMULATE = np.add.accumulate  # np.cumsum without its Python frames
-_SUM = np.add.reduce
 
 # Spatial blocks: the entries of Rz(dφ) − I, Ry(dβ) − I, Rx(dψ) − I (matrix, row, column)
 # as indices into (cos − 1 of dφ, dβ, dψ; sin of the same; −sin of the same; 0)
@@ -52,25 +49,30 @@ def link_end_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 
 class LinkEnds:
-    """:func:`link_end_rows` for one set of offsets d, with its work arrays made once.
+    """:func:`link_end_rows` for one set of offsets d, one configuration on Python floats.
 
-    Planar (rotations about z commute, angles add up): C_s moves the link end by
-    c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2) (its −2 taken by the
-    offsets: exact, a power of two); the product turns c_s by the angles before it, and
-    the three sums are one reduction of an (m, 3, k) array. Spatial: the C_s are kept as
-    (R − I, t) and multiplied in pairs, (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b,
-    t_a + t_b + E_a·t_b), all links and pairs at once, until one product per link is
-    left (an odd count padded with the identity). Each operation writes into an array
-    made once (the call count is the cost at these sizes); the arithmetic is the plain
-    formula's, so the rows are its bits.
+    At these sizes (m·k of 8 to 16 segments) the cost of numpy is its call count, so the
+    rows are plain loops over the links and their segments, on floats:
 
-    The work arrays are used holding :attr:`lock` (threads may share the object); the
-    pickled state is the offsets alone.
+    - planar (rotations about z commute, angles add up): C_s moves the link end by
+      c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2) (its −2 taken by the
+      offsets: exact, a power of two); the link's end is Σ_s Rz(before_s)·c_s, before_s
+      the angles of the segments before s, and dφ = Σ_s dφ_s. The sums are taken in
+      numpy's order (:func:`_numpy_sum`) and the angles before as numpy's cumulative
+      sum less the segment's own: the rows are the bits of the array formula;
+    - spatial: each C_s as (E, t) = (R − I, t), R − I of Rz(dφ)·Ry(dβ)·Rx(dψ) written
+      out from the axes' R − I (:func:`_rotation_minus_identity`), t = δ + E·d_s; the
+      link's product taken left to right as (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b,
+      t_a + t_b + E_a·t_b) (:func:`_compose`), and its angles from E
+      (:func:`_block_rows`). Within round-off of the array formula (numpy's 3 × 3
+      products go through BLAS, which may fuse a multiply and an add).
+
+    No state is written in a call: threads share the object without a lock. The pickled
+    state is the offsets and the block size.
 
     Attributes:
         d: The offsets d_s, (m, k, 3) [m].
         blocks: b, 3 (planar) or 6 (spatial).
-        lock: Held while the work arrays are in use.
     """
 
     def __init__(self, d: np.ndarray, blocks: int) -> None:
@@ -80,7 +82,7 @@ class LinkEnds:
         self._prepare()
 
     def __getstate__(self) -> dict[str, object]:
-        """The offsets and the block size (the work arrays and the lock are made anew)."""
+        """The offsets and the block size (the per-segment tuples are made anew)."""
         return {"d": self.d, "blocks": self.blocks}
 
     def __setstate__(self, state: dict[str, object]) -> None:
@@ -88,103 +90,154 @@ class LinkEnds:
         self.__init__(state["d"], state["blocks"])  # type: ignore[misc]
 
     def _prepare(self) -> None:
-        self.lock = new_lock()
-        m, k = self.d.shape[0], self.d.shape[1]
-        self._z = np.empty((m, k, self.blocks))
+        # per link, per segment: planar (d0, −2·d0, −2·d1, −d1), spatial d_s
+        d = self.d
         if self.blocks == 3:
-            self._prepare_planar(m, k)
-        else:
-            self._prepare_spatial(m, k)
-
-    def _prepare_planar(self, m: int, k: int) -> None:
-        n = m * k
-        d0, d1 = self.d[:, :, 0].ravel(), self.d[:, :, 1].ravel()
-        # (s, sin²(φ/2), sin²(φ/2), s) · this = (s·d0, (cos − 1)·d0, (cos − 1)·d1, −s·d1)
-        self._d4 = np.concatenate([d0, -2.0 * d0, -2.0 * d1, -d1])
-        # the inputs (δy, δx, before, φ, φ/2, φ/2, φ), taken from z (φ for each of the last
-        # five), and (−sin, cos, sin) of before, (s, sin(φ/2), sin(φ/2), s) as rows of n
-        inputs = np.empty(7 * n)
-        self._take = (np.arange(n)[None, :] * 3 + np.array([1, 0, 2, 2, 2, 2, 2])[:, None]).ravel()
-        self._inputs, self._yx, self._halves = inputs, inputs[: 2 * n], inputs[4 * n : 6 * n]
-        self._phi, self._before = inputs[3 * n : 4 * n].reshape(m, k), inputs[2 * n : 3 * n]
-        self._angles = inputs[2 * n :]
-        values = np.empty(7 * n)
-        self._minus_sin, self._cos, self._sines = values[:n], values[n : 2 * n], values[2 * n :]
-        self._squares = values[4 * n : 6 * n]
-        self._sin_terms = values[3 * n :]
-        self._sin_cos, self._cos_sin = (
-            values[: 2 * n].reshape(2, m, k),
-            values[n : 3 * n].reshape(2, m, k),
-        )
-        self._products = np.empty(4 * n)
-        self._c = np.empty(2 * n)  # (cy, cx)
-        self._cy, self._cx = self._c[:n].reshape(m, k), self._c[n:].reshape(m, k)
-        self._r = np.empty((2, m, k))
-        self._terms = np.empty((m, 3, k))
-        self._xy, self._angle = self._terms.transpose(1, 0, 2)[:2], self._terms[:, 2]
-
-    def _prepare_spatial(self, m: int, k: int) -> None:
-        # slots s-major: segment s of link i at s·m + i, so that the pairs of each level are
-        # every other block of m and a level's products fill the next one's first blocks;
-        # a slot holds (R − I, t) as 12 values
-        segments = np.arange(k)[:, None] + np.arange(m)[None, :] * k  # (s, i) → i·k + s
-        angles = segments.ravel()[None, :] * 6 + np.array([3, 4, 5])[:, None]
-        self._rotation_work = _RotationWork(angles)
-        self._d_slots = self.d.transpose(1, 0, 2).reshape(k * m, 3).copy()
-        self._delta = self._z.transpose(1, 0, 2)[:, :, :3]
-        self._moved = np.empty((k * m, 3))  # E·d
-        self._block_rows = _BlockRows(m)
-        length = k + k % 2 if k > 1 else 1  # an odd count ends with the identity (zeros)
-        X = np.zeros((length, m, 12)) if k > 1 else self._block_rows.blocks.reshape(1, m, 12)
-        self._first = (_matrices(X[:k].reshape(k * m, 12)), X[:k, :, 9:])
-        self._levels = []
-        n = k
-        while n > 1:
-            half = (n + n % 2) // 2
-            shape = (half + half % 2 if half > 1 else half, m, 12)
-            X_next = np.zeros(shape) if half > 1 else self._block_rows.blocks.reshape(shape)
-            Xa, Xb, Y = X[0::2], X[1::2], np.empty((half, m, 12))
-            pair = (Xa, Xb, _matrices(Xa), _matrices(Xb), Xb[..., 9:])
-            self._levels.append((*pair, X_next[:half], Y, _matrices(Y), Y[..., 9:]))
-            X, n = X_next, half
+            d = np.stack([d[..., 0], -2.0 * d[..., 0], -2.0 * d[..., 1], -d[..., 1]], axis=-1)
+        self._offsets = [[tuple(s) for s in link] for link in d.tolist()]
+        self._shape = (len(self._offsets), self.blocks)
 
     def rows(self, z: np.ndarray) -> np.ndarray:
         """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
-        with self.lock:
-            if self.blocks == 3:
-                return self._planar(z)
-            self._z[...] = z
-            return self._spatial()
+        rows = self._planar if self.blocks == 3 else self._spatial
+        return np.array(rows(z.ravel().tolist())).reshape(self._shape)
 
-    def _planar(self, z: np.ndarray) -> np.ndarray:
-        z.take(self._take, None, self._inputs, "clip")
-        halves, before, phi, values, c = self._halves, self._before, self._phi, self._sines, self._c
-        np.multiply(halves, 0.5, out=halves)
-        _ACCUMULATE(phi, 1, out=before.reshape(phi.shape))
-        np.subtract(before, phi.reshape(-1), out=before)
-        np.sin(self._angles, out=values)  # sin of (before, φ, φ/2, φ/2, φ)
-        np.cos(before, out=self._cos)
-        np.negative(values[: before.size], out=self._minus_sin)
-        np.multiply(self._squares, self._squares, out=self._squares)  # sin²(φ/2)
-        products = np.multiply(self._sin_terms, self._d4, out=self._products)
-        np.add(products[: c.size], self._yx, out=c)  # (δy + s·d0, δx + (cos − 1)·d0)
-        c += products[c.size :]  # (cy, cx)
-        np.multiply(self._cos_sin, self._cx, out=self._xy)  # (cos·cx, sin·cx)
-        self._xy += np.multiply(self._sin_cos, self._cy, out=self._r)  # (−sin·cy, cos·cy)
-        self._angle[...] = phi
-        return _SUM(self._terms, 2)
+    def _planar(self, values: list[float]) -> list[float]:
+        """The planar rows, flat, of the block coordinates ``values`` (z in C order)."""
+        sin, cos = math.sin, math.cos
+        blocks = zip(*[iter(values)] * 3)  # (δx, δy, dφ) of each segment, links in turn
+        out: list[float] = []
+        for offsets in self._offsets:
+            xs, ys, angles = [], [], []
+            turned = -0.0  # the cumulative sum of the angles (−0.0 + a is a, bit for bit)
+            for (d0, m2d0, m2d1, md1), (dx, dy, phi) in zip(offsets, blocks):
+                s, half = sin(phi), sin(phi * 0.5)
+                square = half * half  # (cos − 1)/−2
+                cy = dy + s * d0 + square * m2d1
+                cx = dx + square * m2d0 + s * md1
+                turned += phi
+                before = turned - phi
+                sb, cb = sin(before), cos(before)
+                xs.append(cb * cx - sb * cy)
+                ys.append(sb * cx + cb * cy)
+                angles.append(phi)
+            out += (_numpy_sum(xs), _numpy_sum(ys), _numpy_sum(angles))
+        return out
 
-    def _spatial(self) -> np.ndarray:
-        E, t = self._first
-        self._rotation_work.rotations(self._z, E)
-        np.einsum("nij,nj->ni", E, self._d_slots, out=self._moved)
-        np.add(self._delta, self._moved.reshape(t.shape), out=t)
-        for Xa, Xb, Ea, Eb, tb, X_next, Y, product, moved in self._levels:
-            np.add(Xa, Xb, out=X_next)  # (E_a + E_b, t_a + t_b)
-            np.matmul(Ea, Eb, out=product)
-            np.einsum("...ij,...j->...i", Ea, tb, out=moved)
-            X_next += Y
-        return self._block_rows.rows()
+    def _spatial(self, values: list[float]) -> list[float]:
+        """The spatial rows, flat, of the block coordinates ``values`` (z in C order)."""
+        blocks = zip(*[iter(values)] * 6)  # (δx, δy, δz, dφ, dβ, dψ), links in turn
+        out: list[float] = []
+        for offsets in self._offsets:
+            product: tuple[float, ...] | None = None
+            for (d0, d1, d2), (dx, dy, dz, phi, beta, psi) in zip(offsets, blocks):
+                E = _rotation_minus_identity(phi, beta, psi)
+                e00, e01, e02, e10, e11, e12, e20, e21, e22 = E
+                C = (
+                    *E,
+                    dx + (e00 * d0 + e01 * d1 + e02 * d2),
+                    dy + (e10 * d0 + e11 * d1 + e12 * d2),
+                    dz + (e20 * d0 + e21 * d1 + e22 * d2),
+                )
+                product = C if product is None else _compose(product, C)
+            out += _block_rows(product)  # type: ignore[arg-type]
+        return out
+
+
+def _numpy_sum(terms: list[float]) -> float:
+    """Σ terms in the order of numpy's ``np.add.reduce`` of a contiguous array.
+
+    0.0 plus the pairwise sum: below 8 terms one after the other; up to 128 in eight
+    running sums (every 8th term each), combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5)
+    + (r6 + r7)), and the remainder added one after the other; above 128 the two halves
+    (the first a multiple of 8 long) summed so. Kept so that the planar rows keep the
+    bits of the array formula (the numbers of earlier releases).
+    """
+    return 0.0 + _pairwise(terms, 0, len(terms))
+
+
+def _pairwise(terms: list[float], start: int, n: int) -> float:
+    """numpy's pairwise sum of ``terms[start:start + n]`` (:func:`_numpy_sum`)."""
+    if n < 8:
+        total = 0.0
+        for i in range(start, start + n):
+            total += terms[i]
+        return total
+    if n <= 128:
+        r = terms[start : start + 8]
+        end = start + n - n % 8
+        for i in range(start + 8, end, 8):
+            for j in range(8):
+                r[j] += terms[i + j]
+        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for i in range(end, start + n):
+            total += terms[i]
+        return total
+    half = n // 2
+    half -= half % 8
+    return _pairwise(terms, start, half) + _pairwise(terms, start + half, n - half)
+
+
+def _rotation_minus_identity(phi: float, beta: float, psi: float) -> tuple[float, ...]:
+    """Rz(φ)·Ry(β)·Rx(ψ) − I, row-major, of angles [rad].
+
+    From the axes' R − I, cos − 1 = −2·sin²(a/2) on the diagonal and ±sin a off it:
+    A = (Rz − I) + (Ry − I) + (Rz − I)·(Ry − I), then A + (Rx − I) + A·(Rx − I), each
+    product written out without its zero terms, so that small angles keep their relative
+    precision.
+    """
+    sin = math.sin
+    sp, sb, ss = sin(phi), sin(beta), sin(psi)
+    hp, hb, hs = sin(phi * 0.5), sin(beta * 0.5), sin(psi * 0.5)
+    cp, cb, cs = hp * hp * -2.0, hb * hb * -2.0, hs * hs * -2.0  # cos − 1
+    # A = Rz·Ry − I: rows (cp + cb + cp·cb, −sp, sb + cp·sb), (sp + sp·cb, cp, sp·sb),
+    # (−sb, 0, cb)
+    a01, a02, a11, a12 = -sp, sb + cp * sb, cp, sp * sb
+    return (
+        cp + cb + cp * cb,
+        a01 + (a01 * cs + a02 * ss),
+        a02 + (a02 * cs - a01 * ss),
+        sp + sp * cb,
+        a11 + cs + (a11 * cs + a12 * ss),
+        a12 - ss + (a12 * cs - a11 * ss),
+        -sb,
+        ss + cb * ss,
+        cb + cs + cb * cs,
+    )
+
+
+def _compose(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
+    """(E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b) of blocks (R − I row-major, t), 12 each."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22, ax, ay, az = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22, bx, by, bz = b
+    return (
+        a00 + b00 + (a00 * b00 + a01 * b10 + a02 * b20),
+        a01 + b01 + (a00 * b01 + a01 * b11 + a02 * b21),
+        a02 + b02 + (a00 * b02 + a01 * b12 + a02 * b22),
+        a10 + b10 + (a10 * b00 + a11 * b10 + a12 * b20),
+        a11 + b11 + (a10 * b01 + a11 * b11 + a12 * b21),
+        a12 + b12 + (a10 * b02 + a11 * b12 + a12 * b22),
+        a20 + b20 + (a20 * b00 + a21 * b10 + a22 * b20),
+        a21 + b21 + (a20 * b01 + a21 * b11 + a22 * b21),
+        a22 + b22 + (a20 * b02 + a21 * b12 + a22 * b22),
+        ax + bx + (a00 * bx + a01 * by + a02 * bz),
+        ay + by + (a10 * bx + a11 * by + a12 * bz),
+        az + bz + (a20 * bx + a21 * by + a22 * bz),
+    )
+
+
+def _block_rows(block: tuple[float, ...]) -> tuple[float, ...]:
+    """Rows (δx, δy, δz, dψ, dβ, dφ) of a block (R − I row-major, t) (see :class:`_BlockRows`)."""
+    e00, _, _, e10, _, _, e20, e21, e22, tx, ty, tz = block
+    c00 = 1.0 + e00
+    return (
+        tx,
+        ty,
+        tz,
+        math.atan2(e21, 1.0 + e22),
+        math.atan2(-e20, math.hypot(c00, e10)),
+        math.atan2(e10, c00),
+    )
 
 
 def _matrices(X: np.ndarray) -> np.ndarray:
