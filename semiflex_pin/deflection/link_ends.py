@@ -13,8 +13,11 @@ keep their relative precision.
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
+
+from ..core.chain.codegen import compile_source
 
 __all__ = ["LinkEnds", "link_end_rows", "relative_rows", "relative_rows_jacobian"]
 
@@ -49,30 +52,31 @@ def link_end_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 
 class LinkEnds:
-    """:func:`link_end_rows` for one set of offsets d, one configuration on Python floats.
+    """:func:`link_end_rows` for one set of offsets d: one configuration on Python floats.
 
     At these sizes (m·k of 8 to 16 segments) the cost of numpy is its call count, so the
-    rows are plain loops over the links and their segments, on floats:
+    rows are straight-line Python on floats, generated once for the offsets
+    (:func:`_planar_source`, :func:`_spatial_source`; :attr:`source` holds it):
 
     - planar (rotations about z commute, angles add up): C_s moves the link end by
       c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2) (its −2 taken by the
       offsets: exact, a power of two); the link's end is Σ_s Rz(before_s)·c_s, before_s
-      the angles of the segments before s, and dφ = Σ_s dφ_s. The sums are taken in
-      numpy's order (:func:`_numpy_sum`) and the angles before as numpy's cumulative
-      sum less the segment's own: the rows are the bits of the array formula;
-    - spatial: each C_s as (E, t) = (R − I, t), R − I of Rz(dφ)·Ry(dβ)·Rx(dψ) written
-      out from the axes' R − I (:func:`_rotation_minus_identity`), t = δ + E·d_s; the
-      link's product taken left to right as (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b,
-      t_a + t_b + E_a·t_b) (:func:`_compose`), and its angles from E
-      (:func:`_block_rows`). Within round-off of the array formula (numpy's 3 × 3
-      products go through BLAS, which may fuse a multiply and an add).
+      the angles of the segments before s (numpy's cumulative sum less the segment's own
+      angle), and dφ = Σ_s dφ_s, the sums in numpy's order (:func:`_sum_source`): the
+      rows are the bits of the array formula;
+    - spatial: each C_s as (E, t) = (R − I, t), R − I of Rz(dφ)·Ry(dβ)·Rx(dψ) from the
+      axes' R − I (:func:`_rotation_lines`), t = δ + E·d_s; the link's product taken left
+      to right as (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b), and
+      its angles from E as :class:`_BlockRows` takes them. Within round-off of the array formula
+      (numpy's 3 × 3 products go through BLAS, whose order of the sums differs).
 
-    No state is written in a call: threads share the object without a lock. The pickled
-    state is the offsets and the block size.
+    A call writes no state: threads share the object without a lock. The pickled state is
+    the offsets and the block size (the code is generated anew).
 
     Attributes:
         d: The offsets d_s, (m, k, 3) [m].
         blocks: b, 3 (planar) or 6 (spatial).
+        source: The generated Python source (print it to debug it).
     """
 
     def __init__(self, d: np.ndarray, blocks: int) -> None:
@@ -82,7 +86,7 @@ class LinkEnds:
         self._prepare()
 
     def __getstate__(self) -> dict[str, object]:
-        """The offsets and the block size (the per-segment tuples are made anew)."""
+        """The offsets and the block size (the code is generated anew)."""
         return {"d": self.d, "blocks": self.blocks}
 
     def __setstate__(self, state: dict[str, object]) -> None:
@@ -90,154 +94,193 @@ class LinkEnds:
         self.__init__(state["d"], state["blocks"])  # type: ignore[misc]
 
     def _prepare(self) -> None:
-        # per link, per segment: planar (d0, −2·d0, −2·d1, −d1), spatial d_s
-        d = self.d
+        m, k = self.d.shape[0], self.d.shape[1]
+        offsets: list[list[list[float]]] = self.d.tolist()
         if self.blocks == 3:
-            d = np.stack([d[..., 0], -2.0 * d[..., 0], -2.0 * d[..., 1], -d[..., 1]], axis=-1)
-        self._offsets = [[tuple(s) for s in link] for link in d.tolist()]
-        self._shape = (len(self._offsets), self.blocks)
+            body = _planar_source(offsets)
+        else:
+            body = _spatial_source(offsets)
+        names = ", ".join(f"v{i}" for i in range(m * k * self.blocks))
+        self.source = "\n".join(
+            [
+                "def rows(values):",
+                f"    {names}, = values",
+                *(f"    {line}" for line in body[:-1]),
+                f"    return _ndarray({(m, self.blocks)}, _float, _bytearray(_pack({body[-1]})))",
+            ]
+        )
+        namespace = {
+            "_ndarray": np.ndarray,
+            "_float": np.float64,
+            "_bytearray": bytearray,
+            "_pack": struct.Struct(f"={m * self.blocks}d").pack,
+            "atan2": math.atan2,
+            "hypot": math.hypot,
+        }
+        self._rows = compile_source("rows", self.source, namespace)
+        self._unpack = struct.Struct(f"={m * k * self.blocks}d").unpack
 
     def rows(self, z: np.ndarray) -> np.ndarray:
         """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
-        rows = self._planar if self.blocks == 3 else self._spatial
-        return np.array(rows(z.ravel().tolist())).reshape(self._shape)
-
-    def _planar(self, values: list[float]) -> list[float]:
-        """The planar rows, flat, of the block coordinates ``values`` (z in C order)."""
-        sin, cos = math.sin, math.cos
-        blocks = zip(*[iter(values)] * 3)  # (δx, δy, dφ) of each segment, links in turn
-        out: list[float] = []
-        for offsets in self._offsets:
-            xs, ys, angles = [], [], []
-            turned = -0.0  # the cumulative sum of the angles (−0.0 + a is a, bit for bit)
-            for (d0, m2d0, m2d1, md1), (dx, dy, phi) in zip(offsets, blocks):
-                s, half = sin(phi), sin(phi * 0.5)
-                square = half * half  # (cos − 1)/−2
-                cy = dy + s * d0 + square * m2d1
-                cx = dx + square * m2d0 + s * md1
-                turned += phi
-                before = turned - phi
-                sb, cb = sin(before), cos(before)
-                xs.append(cb * cx - sb * cy)
-                ys.append(sb * cx + cb * cy)
-                angles.append(phi)
-            out += (_numpy_sum(xs), _numpy_sum(ys), _numpy_sum(angles))
-        return out
-
-    def _spatial(self, values: list[float]) -> list[float]:
-        """The spatial rows, flat, of the block coordinates ``values`` (z in C order)."""
-        blocks = zip(*[iter(values)] * 6)  # (δx, δy, δz, dφ, dβ, dψ), links in turn
-        out: list[float] = []
-        for offsets in self._offsets:
-            product: tuple[float, ...] | None = None
-            for (d0, d1, d2), (dx, dy, dz, phi, beta, psi) in zip(offsets, blocks):
-                E = _rotation_minus_identity(phi, beta, psi)
-                e00, e01, e02, e10, e11, e12, e20, e21, e22 = E
-                C = (
-                    *E,
-                    dx + (e00 * d0 + e01 * d1 + e02 * d2),
-                    dy + (e10 * d0 + e11 * d1 + e12 * d2),
-                    dz + (e20 * d0 + e21 * d1 + e22 * d2),
-                )
-                product = C if product is None else _compose(product, C)
-            out += _block_rows(product)  # type: ignore[arg-type]
-        return out
+        rows: np.ndarray = self._rows(self._unpack(np.ascontiguousarray(z, dtype=float)))
+        return rows
 
 
-def _numpy_sum(terms: list[float]) -> float:
-    """Σ terms in the order of numpy's ``np.add.reduce`` of a contiguous array.
+def _constant(value: float) -> str:
+    """A float as Python source, bit for bit (repr round-trips), in parentheses."""
+    return f"({value!r})"
 
-    0.0 plus the pairwise sum: below 8 terms one after the other; up to 128 in eight
-    running sums (every 8th term each), combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5)
-    + (r6 + r7)), and the remainder added one after the other; above 128 the two halves
-    (the first a multiple of 8 long) summed so. Kept so that the planar rows keep the
-    bits of the array formula (the numbers of earlier releases).
+
+def _planar_source(offsets: list[list[list[float]]]) -> list[str]:
+    """The lines of the planar rows of :class:`LinkEnds`; the last is the rows, comma-separated.
+
+    The inputs are v0, v1, … (z in C order); each segment's lines name its values by
+    link i and segment s.
     """
-    return 0.0 + _pairwise(terms, 0, len(terms))
+    lines: list[str] = []
+    rows: list[str] = []
+    v = 0
+    for i, link in enumerate(offsets):
+        xs, ys, angles = [], [], []
+        for s, (d0, d1, _) in enumerate(link):
+            dx, dy, phi = f"v{v}", f"v{v + 1}", f"v{v + 2}"
+            v += 3
+            turned = phi if s == 0 else f"t{i}_{s - 1} + {phi}"  # −0.0 + a is a
+            n = f"{i}_{s}"
+            lines += [
+                f"sa = sin({phi})",
+                f"q = sin({phi} * 0.5)",
+                "q = q * q",  # (1 − cos)/2
+                f"cy = {dy} + sa * {_constant(d0)} + q * {_constant(-2.0 * d1)}",
+                f"cx = {dx} + q * {_constant(-2.0 * d0)} + sa * {_constant(-d1)}",
+                f"t{n} = {turned}",
+                f"b = t{n} - {phi}",
+                "sb = sin(b)",
+                "cb = cos(b)",
+                f"x{n} = cb * cx - sb * cy",
+                f"y{n} = sb * cx + cb * cy",
+            ]
+            xs.append(f"x{n}")
+            ys.append(f"y{n}")
+            angles.append(phi)
+        rows += [_sum_source(xs), _sum_source(ys), _sum_source(angles)]
+    return [*lines, ", ".join(rows)]
 
 
-def _pairwise(terms: list[float], start: int, n: int) -> float:
-    """numpy's pairwise sum of ``terms[start:start + n]`` (:func:`_numpy_sum`)."""
+def _sum_source(terms: list[str]) -> str:
+    """Σ terms as Python source, in the order of numpy's ``np.add.reduce`` of an array.
+
+    numpy adds 0.0 to the pairwise sum: below 8 terms one after the other (from 0.0);
+    up to 128, eight running sums (every 8th term each) combined as ((r0 + r1) + (r2 +
+    r3)) + ((r4 + r5) + (r6 + r7)), then the remainder one after the other; above 128,
+    the two halves (the first a multiple of 8 long) summed so. Kept so that the planar
+    rows keep the bits of the array formula (the numbers of earlier releases).
+    """
+    n = len(terms)
+    if n < 8:  # the pairwise sum starts from 0.0 already (it is not −0.0)
+        return "(" + " + ".join(["0.0", *terms]) + ")"
+    return f"(0.0 + {_pairwise_source(terms)})"
+
+
+def _pairwise_source(terms: list[str]) -> str:
+    """numpy's pairwise sum of ``terms`` as Python source (:func:`_sum_source`)."""
+    n = len(terms)
     if n < 8:
-        total = 0.0
-        for i in range(start, start + n):
-            total += terms[i]
-        return total
+        return "(" + " + ".join(["0.0", *terms]) + ")"
     if n <= 128:
-        r = terms[start : start + 8]
-        end = start + n - n % 8
-        for i in range(start + 8, end, 8):
-            for j in range(8):
-                r[j] += terms[i + j]
-        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-        for i in range(end, start + n):
-            total += terms[i]
-        return total
+        end = n - n % 8
+        r = ["(" + " + ".join(terms[j:end:8]) + ")" for j in range(8)]
+        pairs = f"(({r[0]} + {r[1]}) + ({r[2]} + {r[3]})) + (({r[4]} + {r[5]}) + ({r[6]} + {r[7]}))"
+        return "(" + " + ".join([f"({pairs})", *terms[end:]]) + ")"
     half = n // 2
     half -= half % 8
-    return _pairwise(terms, start, half) + _pairwise(terms, start + half, n - half)
+    return f"({_pairwise_source(terms[:half])} + {_pairwise_source(terms[half:])})"
 
 
-def _rotation_minus_identity(phi: float, beta: float, psi: float) -> tuple[float, ...]:
-    """Rz(φ)·Ry(β)·Rx(ψ) − I, row-major, of angles [rad].
+def _spatial_source(offsets: list[list[list[float]]]) -> list[str]:
+    """The lines of the spatial rows of :class:`LinkEnds`; the last is the rows, comma-separated.
+
+    Per segment its (E, t) = (R − I, δ + E·d_s) in e00 … e22, tx, ty, tz; per link the
+    product so far in p00 … p22, px, py, pz (the last product only the entries the rows
+    read).
+    """
+    lines: list[str] = []
+    rows: list[str] = []
+    v = 0
+    E = [f"e{r}{c}" for r in range(3) for c in range(3)]
+    P = [f"p{r}{c}" for r in range(3) for c in range(3)]
+    for link in offsets:
+        k = len(link)
+        for s, d in enumerate(link):
+            dx, dy, dz, phi, beta, psi = (f"v{v + j}" for j in range(6))
+            v += 6
+            lines += _rotation_lines(phi, beta, psi, E)
+            t = [
+                f"{delta} + ({' + '.join(f'e{r}{c} * {_constant(d[c])}' for c in range(3))})"
+                for r, delta in enumerate((dx, dy, dz))
+            ]
+            if s == 0:
+                lines += [f"{p} = {e}" for p, e in zip(P, E, strict=True)]
+                lines += [f"p{x} = {expr}" for x, expr in zip("xyz", t, strict=True)]
+                continue
+            lines += [f"t{x} = {expr}" for x, expr in zip("xyz", t, strict=True)]
+            last = s == k - 1
+            # (P + E + P·E, p + t + P·t), the last product only E00, E10, E20, E21, E22
+            entries = [(r, c) for r in range(3) for c in range(3)]
+            if last:
+                entries = [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2)]
+            new = [
+                f"p{r}{c} + e{r}{c} + ({' + '.join(f'p{r}{j} * e{j}{c}' for j in range(3))})"
+                for r, c in entries
+            ]
+            moved = [
+                f"p{x} + t{x} + ({' + '.join(f'p{r}{j} * t{a}' for j, a in enumerate('xyz'))})"
+                for r, x in enumerate("xyz")
+            ]
+            targets = [f"p{r}{c}" for r, c in entries] + ["px", "py", "pz"]
+            lines.append(f"{', '.join(targets)} = {', '.join(new + moved)}")
+        rows.append(
+            "px, py, pz, atan2(p21, 1.0 + p22), atan2(-p20, hypot(1.0 + p00, p10)), "
+            "atan2(p10, 1.0 + p00)"
+        )
+        # the names are reused by the next link: its rows are read at once
+        lines.append(f"r{len(rows) - 1} = {rows[-1]}")
+        rows[-1] = f"*r{len(rows) - 1}"
+    return [*lines, ", ".join(rows)]
+
+
+def _rotation_lines(phi: str, beta: str, psi: str, E: list[str]) -> list[str]:
+    """Lines setting E (9 names, row-major) to Rz(φ)·Ry(β)·Rx(ψ) − I.
 
     From the axes' R − I, cos − 1 = −2·sin²(a/2) on the diagonal and ±sin a off it:
     A = (Rz − I) + (Ry − I) + (Rz − I)·(Ry − I), then A + (Rx − I) + A·(Rx − I), each
     product written out without its zero terms, so that small angles keep their relative
-    precision.
+    precision. A's rows are (cp + cb + cp·cb, −sp, sb + cp·sb), (sp + sp·cb, cp, sp·sb),
+    (−sb, 0, cb).
     """
-    sin = math.sin
-    sp, sb, ss = sin(phi), sin(beta), sin(psi)
-    hp, hb, hs = sin(phi * 0.5), sin(beta * 0.5), sin(psi * 0.5)
-    cp, cb, cs = hp * hp * -2.0, hb * hb * -2.0, hs * hs * -2.0  # cos − 1
-    # A = Rz·Ry − I: rows (cp + cb + cp·cb, −sp, sb + cp·sb), (sp + sp·cb, cp, sp·sb),
-    # (−sb, 0, cb)
-    a01, a02, a11, a12 = -sp, sb + cp * sb, cp, sp * sb
-    return (
-        cp + cb + cp * cb,
-        a01 + (a01 * cs + a02 * ss),
-        a02 + (a02 * cs - a01 * ss),
-        sp + sp * cb,
-        a11 + cs + (a11 * cs + a12 * ss),
-        a12 - ss + (a12 * cs - a11 * ss),
-        -sb,
-        ss + cb * ss,
-        cb + cs + cb * cs,
-    )
-
-
-def _compose(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
-    """(E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b) of blocks (R − I row-major, t), 12 each."""
-    a00, a01, a02, a10, a11, a12, a20, a21, a22, ax, ay, az = a
-    b00, b01, b02, b10, b11, b12, b20, b21, b22, bx, by, bz = b
-    return (
-        a00 + b00 + (a00 * b00 + a01 * b10 + a02 * b20),
-        a01 + b01 + (a00 * b01 + a01 * b11 + a02 * b21),
-        a02 + b02 + (a00 * b02 + a01 * b12 + a02 * b22),
-        a10 + b10 + (a10 * b00 + a11 * b10 + a12 * b20),
-        a11 + b11 + (a10 * b01 + a11 * b11 + a12 * b21),
-        a12 + b12 + (a10 * b02 + a11 * b12 + a12 * b22),
-        a20 + b20 + (a20 * b00 + a21 * b10 + a22 * b20),
-        a21 + b21 + (a20 * b01 + a21 * b11 + a22 * b21),
-        a22 + b22 + (a20 * b02 + a21 * b12 + a22 * b22),
-        ax + bx + (a00 * bx + a01 * by + a02 * bz),
-        ay + by + (a10 * bx + a11 * by + a12 * bz),
-        az + bz + (a20 * bx + a21 * by + a22 * bz),
-    )
-
-
-def _block_rows(block: tuple[float, ...]) -> tuple[float, ...]:
-    """Rows (δx, δy, δz, dψ, dβ, dφ) of a block (R − I row-major, t) (see :class:`_BlockRows`)."""
-    e00, _, _, e10, _, _, e20, e21, e22, tx, ty, tz = block
-    c00 = 1.0 + e00
-    return (
-        tx,
-        ty,
-        tz,
-        math.atan2(e21, 1.0 + e22),
-        math.atan2(-e20, math.hypot(c00, e10)),
-        math.atan2(e10, c00),
-    )
+    return [
+        f"sp = sin({phi})",
+        f"sb = sin({beta})",
+        f"ss = sin({psi})",
+        f"cp = sin({phi} * 0.5)",
+        f"cb = sin({beta} * 0.5)",
+        f"cs = sin({psi} * 0.5)",
+        "cp = cp * cp * -2.0",  # cos − 1
+        "cb = cb * cb * -2.0",
+        "cs = cs * cs * -2.0",
+        "a01 = -sp",
+        "a02 = sb + cp * sb",
+        "a12 = sp * sb",
+        f"{E[0]} = cp + cb + cp * cb",
+        f"{E[1]} = a01 + (a01 * cs + a02 * ss)",
+        f"{E[2]} = a02 + (a02 * cs - a01 * ss)",
+        f"{E[3]} = sp + sp * cb",
+        f"{E[4]} = cp + cs + (cp * cs + a12 * ss)",
+        f"{E[5]} = a12 - ss + (a12 * cs - cp * ss)",
+        f"{E[6]} = -sb",
+        f"{E[7]} = ss + cb * ss",
+        f"{E[8]} = cb + cs + cb * cs",
+    ]
 
 
 def _matrices(X: np.ndarray) -> np.ndarray:
