@@ -12,8 +12,11 @@ keep their relative precision.
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -67,8 +70,8 @@ class LinkEnds:
     - spatial: each C_s as (E, t) = (R − I, t), R − I of Rz(dφ)·Ry(dβ)·Rx(dψ) from the
       axes' R − I (:func:`_rotation_lines`), t = δ + E·d_s; the link's product taken left
       to right as (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b), and
-      its angles from E as :class:`_BlockRows` takes them. Within round-off of the array formula
-      (numpy's 3 × 3 products go through BLAS, whose order of the sums differs).
+      its angles from E as :class:`_BlockRows` takes them. Within round-off of the array
+      formula (numpy's 3 × 3 products go through BLAS, which sums in its own order).
 
     A call writes no state: threads share the object without a lock. The pickled state is
     the offsets and the block size (the code is generated anew).
@@ -94,31 +97,9 @@ class LinkEnds:
         self.__init__(state["d"], state["blocks"])  # type: ignore[misc]
 
     def _prepare(self) -> None:
-        m, k = self.d.shape[0], self.d.shape[1]
-        offsets: list[list[list[float]]] = self.d.tolist()
-        if self.blocks == 3:
-            body = _planar_source(offsets)
-        else:
-            body = _spatial_source(offsets)
-        names = ", ".join(f"v{i}" for i in range(m * k * self.blocks))
-        self.source = "\n".join(
-            [
-                "def rows(values):",
-                f"    {names}, = values",
-                *(f"    {line}" for line in body[:-1]),
-                f"    return _ndarray({(m, self.blocks)}, _float, _bytearray(_pack({body[-1]})))",
-            ]
-        )
-        namespace = {
-            "_ndarray": np.ndarray,
-            "_float": np.float64,
-            "_bytearray": bytearray,
-            "_pack": struct.Struct(f"={m * self.blocks}d").pack,
-            "atan2": math.atan2,
-            "hypot": math.hypot,
-        }
-        self._rows = compile_source("rows", self.source, namespace)
-        self._unpack = struct.Struct(f"={m * k * self.blocks}d").unpack
+        d = np.ascontiguousarray(self.d)
+        self.source, self._rows = _generated(self.blocks, d.shape, d.tobytes())
+        self._unpack = struct.Struct(f"={d.shape[0] * d.shape[1] * self.blocks}d").unpack
 
     def rows(self, z: np.ndarray) -> np.ndarray:
         """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
@@ -126,9 +107,52 @@ class LinkEnds:
         return rows
 
 
-def _constant(value: float) -> str:
-    """A float as Python source, bit for bit (repr round-trips), in parentheses."""
-    return f"({value!r})"
+@functools.lru_cache(maxsize=32)
+def _generated(
+    blocks: int, shape: tuple[int, ...], offsets: bytes
+) -> tuple[str, Callable[..., Any]]:
+    """The source and the function of :meth:`LinkEnds.rows` for offsets d (their bytes).
+
+    Cached: the models of one arm (other sections, materials, payloads, a pickled copy)
+    share the offsets, and so the code (compiling takes 2-3 ms at m·k = 16, 70 ms at
+    m·k = 128 spatial).
+    """
+    m, k = shape[0], shape[1]
+    d: list[list[list[float]]] = np.frombuffer(offsets).reshape(shape).tolist()
+    body = _planar_source(d) if blocks == 3 else _spatial_source(d)
+    names = ", ".join(f"v{i}" for i in range(m * k * blocks))
+    source = "\n".join(
+        [
+            "def rows(values, sin=sin, cos=cos, atan2=atan2, hypot=hypot):",
+            f"    {names}, = values",
+            *(f"    {line}" for line in body[:-1]),
+            f"    return _ndarray({(m, blocks)}, _float, _bytearray(_pack({body[-1]})))",
+        ]
+    )
+    namespace = {
+        "_ndarray": np.ndarray,
+        "_float": np.float64,
+        "_bytearray": bytearray,
+        "_pack": struct.Struct(f"={m * blocks}d").pack,
+        "atan2": math.atan2,
+        "hypot": math.hypot,
+    }
+    return source, compile_source("rows", source, namespace)
+
+
+def _products(pairs: list[tuple[str, float]]) -> list[str]:
+    """``name * constant`` as Python source for each pair, those of a zero constant left out.
+
+    The constants are written bit for bit (repr round-trips). A term left out is a signed
+    zero for finite values (x + ±0 is x unless x is a zero itself): the planar rows keep
+    their bits (their sums start from 0.0), the spatial translations at most a zero's sign.
+    """
+    return [f"{name} * ({value!r})" for name, value in pairs if value != 0.0]
+
+
+def _sum_of(first: str, terms: list[str]) -> str:
+    """``first + terms[0] + …`` (left to right) as Python source."""
+    return " + ".join([first, *terms])
 
 
 def _planar_source(offsets: list[list[list[float]]]) -> list[str]:
@@ -151,8 +175,8 @@ def _planar_source(offsets: list[list[list[float]]]) -> list[str]:
                 f"sa = sin({phi})",
                 f"q = sin({phi} * 0.5)",
                 "q = q * q",  # (1 − cos)/2
-                f"cy = {dy} + sa * {_constant(d0)} + q * {_constant(-2.0 * d1)}",
-                f"cx = {dx} + q * {_constant(-2.0 * d0)} + sa * {_constant(-d1)}",
+                f"cy = {_sum_of(dy, _products([('sa', d0), ('q', -2.0 * d1)]))}",
+                f"cx = {_sum_of(dx, _products([('q', -2.0 * d0), ('sa', -d1)]))}",
                 f"t{n} = {turned}",
                 f"b = t{n} - {phi}",
                 "sb = sin(b)",
@@ -176,14 +200,13 @@ def _sum_source(terms: list[str]) -> str:
     the two halves (the first a multiple of 8 long) summed so. Kept so that the planar
     rows keep the bits of the array formula (the numbers of earlier releases).
     """
-    n = len(terms)
-    if n < 8:  # the pairwise sum starts from 0.0 already (it is not −0.0)
-        return "(" + " + ".join(["0.0", *terms]) + ")"
+    if len(terms) < 8:  # the pairwise sum starts from 0.0 already: it is not −0.0
+        return _pairwise_source(terms)
     return f"(0.0 + {_pairwise_source(terms)})"
 
 
 def _pairwise_source(terms: list[str]) -> str:
-    """numpy's pairwise sum of ``terms`` as Python source (:func:`_sum_source`)."""
+    """The pairwise sum of numpy over ``terms``, as Python source (:func:`_sum_source`)."""
     n = len(terms)
     if n < 8:
         return "(" + " + ".join(["0.0", *terms]) + ")"
@@ -210,35 +233,32 @@ def _spatial_source(offsets: list[list[list[float]]]) -> list[str]:
     E = [f"e{r}{c}" for r in range(3) for c in range(3)]
     P = [f"p{r}{c}" for r in range(3) for c in range(3)]
     for link in offsets:
-        k = len(link)
         for s, d in enumerate(link):
             dx, dy, dz, phi, beta, psi = (f"v{v + j}" for j in range(6))
             v += 6
-            lines += _rotation_lines(phi, beta, psi, E)
-            t = [
-                f"{delta} + ({' + '.join(f'e{r}{c} * {_constant(d[c])}' for c in range(3))})"
-                for r, delta in enumerate((dx, dy, dz))
-            ]
+            # the first segment's block is the product so far
+            names, t = (P, "p") if s == 0 else (E, "t")
+            lines += _rotation_lines(phi, beta, psi, names)
+            for r, delta in enumerate((dx, dy, dz)):  # t = δ + E·d_s
+                terms = _products([(names[3 * r + c], d[c]) for c in range(3)])
+                moved = f" + ({' + '.join(terms)})" if terms else ""
+                lines.append(f"{t}{'xyz'[r]} = {delta}{moved}")
             if s == 0:
-                lines += [f"{p} = {e}" for p, e in zip(P, E, strict=True)]
-                lines += [f"p{x} = {expr}" for x, expr in zip("xyz", t, strict=True)]
                 continue
-            lines += [f"t{x} = {expr}" for x, expr in zip("xyz", t, strict=True)]
-            last = s == k - 1
             # (P + E + P·E, p + t + P·t), the last product only E00, E10, E20, E21, E22
             entries = [(r, c) for r in range(3) for c in range(3)]
-            if last:
+            if s == len(link) - 1:
                 entries = [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2)]
-            new = [
+            products = [
                 f"p{r}{c} + e{r}{c} + ({' + '.join(f'p{r}{j} * e{j}{c}' for j in range(3))})"
                 for r, c in entries
             ]
-            moved = [
+            translations = [
                 f"p{x} + t{x} + ({' + '.join(f'p{r}{j} * t{a}' for j, a in enumerate('xyz'))})"
                 for r, x in enumerate("xyz")
             ]
             targets = [f"p{r}{c}" for r, c in entries] + ["px", "py", "pz"]
-            lines.append(f"{', '.join(targets)} = {', '.join(new + moved)}")
+            lines.append(f"{', '.join(targets)} = {', '.join(products + translations)}")
         rows.append(
             "px, py, pz, atan2(p21, 1.0 + p22), atan2(-p20, hypot(1.0 + p00, p10)), "
             "atan2(p10, 1.0 + p00)"
@@ -281,11 +301,6 @@ def _rotation_lines(phi: str, beta: str, psi: str, E: list[str]) -> list[str]:
         f"{E[7]} = ss + cb * ss",
         f"{E[8]} = cb + cs + cb * cs",
     ]
-
-
-def _matrices(X: np.ndarray) -> np.ndarray:
-    """The R − I (..., 3, 3) view of slots (..., 12) = (R − I row-major, t)."""
-    return X[..., :9].reshape(*X.shape[:-1], 3, 3)
 
 
 class _RotationWork:
