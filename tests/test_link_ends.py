@@ -84,26 +84,113 @@ def _plain_link_end_rows(z, d):
     return np.concatenate([t, np.stack([psi, beta, phi], axis=1)], axis=1)
 
 
-@pytest.mark.parametrize("blocks", [3, 6])
-def test_link_ends_give_the_plain_formula_bit_for_bit(blocks):
-    """LinkEnds (work arrays made once, products in pairs) are the plain formula's bits.
+def _cases(blocks):
+    """(m, k, d, z) for every k up to 9 and a few larger, small and large angles, zeros.
 
-    For every k up to 9 and a few larger (odd counts pad the spatial pairs), small and
-    large angles and exact zeros, on the same object called again and on a pickled copy.
+    Offsets random, and along one axis as a link's are (zeros left out of the generated code).
+    """
+    rng = np.random.default_rng(blocks)
+    for m, k in [(1, 1), (2, 1), *((2, k) for k in range(2, 10)), (3, 16), (2, 33)]:
+        for axis in (None, 0):
+            d = rng.normal(size=(m, k, 3))
+            if axis is not None:
+                d[..., 1:] = 0.0
+            for scale in (0.0, 1e-9, 1e-3, 0.3, 2.0):
+                z = rng.normal(size=(m, k, blocks)) * scale
+                z[rng.random(z.shape) < 0.2] = 0.0
+                z[rng.random(z.shape) < 0.1] = -0.0
+                yield m, k, d, z
+
+
+def test_planar_link_ends_give_the_plain_formula_bit_for_bit():
+    """LinkEnds (generated code on floats) are the plain array formula's bits, planar.
+
+    On the same object called again, a pickled copy, and :func:`link_end_rows`.
     """
     import pickle
 
     from semiflex_pin.deflection.link_ends import LinkEnds, link_end_rows
 
-    rng = np.random.default_rng(blocks)
-    for m, k in [(1, 1), (2, 1), *((2, k) for k in range(2, 10)), (3, 16), (2, 33)]:
-        d = rng.normal(size=(m, k, 3))
-        ends = LinkEnds(d, blocks)
+    for _, _, d, z in _cases(3):
+        ends = LinkEnds(d, 3)
         copy = pickle.loads(pickle.dumps(ends))
-        for scale in (0.0, 1e-9, 1e-3, 0.3, 2.0):
+        expected = _plain_link_end_rows(z, d).tobytes()
+        assert ends.rows(z).tobytes() == expected
+        assert ends.rows(z).tobytes() == expected
+        assert copy.rows(z).tobytes() == expected
+        assert link_end_rows(z, d).tobytes() == expected
+
+
+def test_spatial_link_ends_give_the_plain_formula_to_round_off():
+    """Spatial LinkEnds within 1e-15 of the plain formula (BLAS sums its 3 × 3 products in
+    its own order), relative to each row's scale: the translations to the largest of |δ|
+    and |E·d| entering it, the angles to their own size."""
+    import pickle
+
+    from semiflex_pin.deflection.link_ends import LinkEnds
+
+    worst = 0.0
+    for _, k, d, z in _cases(6):
+        ends = LinkEnds(d, 6)
+        rows = ends.rows(z)
+        assert pickle.loads(pickle.dumps(ends)).rows(z).tobytes() == rows.tobytes()
+        expected = _plain_link_end_rows(z, d)
+        angles = np.abs(z[..., 3:]).sum(axis=1).max(axis=1, keepdims=True)  # (m, 1)
+        lengths = np.abs(z[..., :3]).sum(axis=1).max(axis=1, keepdims=True)
+        moved = angles * np.abs(d).sum(axis=(1, 2))[:, None]
+        scale = np.concatenate(
+            [np.broadcast_to(lengths + moved, (len(d), 3)), np.broadcast_to(angles, (len(d), 3))],
+            axis=1,
+        )
+        error = np.abs(rows - expected)
+        assert np.all(error <= 1e-14 * scale), (k, error.max())
+        worst = max(worst, float(np.max(error / np.where(scale > 0, scale, 1.0))))
+    assert worst > 0.0  # not the same arithmetic: the check is not vacuous
+
+
+def _homogeneous(translation, angles):
+    """Trans(t)·Rz(φ)·Ry(β)·Rx(ψ) as a 4 × 4 matrix, angles (φ, β, ψ)."""
+
+    def rotation(angle, axis):
+        c, s = np.cos(angle), np.sin(angle)
+        a, b = (axis + 1) % 3, (axis + 2) % 3
+        R = np.eye(3)
+        R[a, a] = R[b, b] = c
+        R[b, a], R[a, b] = s, -s
+        return R
+
+    T = np.eye(4)
+    T[:3, :3] = rotation(angles[0], 2) @ rotation(angles[1], 1) @ rotation(angles[2], 0)
+    T[:3, 3] = translation
+    return T
+
+
+@pytest.mark.parametrize("blocks", [3, 6])
+def test_link_end_rows_are_the_product_of_the_segment_transforms(blocks):
+    """Independent check: Π_s Trans(−d_s)·B_s·Trans(d_s) as 4 × 4 matrices (numpy), against
+    the pose of the rows, Trans(δ)·Rz(dφ)·Ry(dβ)·Rx(dψ) (planar: Trans(δx, δy)·Rz(dφ))."""
+    from semiflex_pin.deflection.link_ends import LinkEnds
+
+    rng = np.random.default_rng(10 + blocks)
+    for m, k in [(1, 1), (2, 3), (2, 8), (3, 16)]:
+        d = rng.normal(size=(m, k, 3))
+        if blocks == 3:
+            d[..., 2] = 0.0
+        for scale in (1e-3, 0.3, 1.0):
             z = rng.normal(size=(m, k, blocks)) * scale
-            z[rng.random(z.shape) < 0.2] = 0.0
-            expected = _plain_link_end_rows(z, d).tobytes()
-            assert ends.rows(z).tobytes() == expected
-            assert copy.rows(z).tobytes() == expected
-            assert link_end_rows(z, d).tobytes() == expected
+            rows = LinkEnds(d, blocks).rows(z)
+            for i in range(m):
+                T = np.eye(4)
+                for s in range(k):
+                    shift = np.eye(4)
+                    shift[:3, 3] = d[i, s]
+                    if blocks == 3:
+                        B = _homogeneous([*z[i, s, :2], 0.0], [z[i, s, 2], 0.0, 0.0])
+                    else:
+                        B = _homogeneous(z[i, s, :3], z[i, s, 3:])
+                    T = T @ np.linalg.inv(shift) @ B @ shift
+                if blocks == 3:
+                    pose = _homogeneous([*rows[i, :2], 0.0], [rows[i, 2], 0.0, 0.0])
+                else:
+                    pose = _homogeneous(rows[i, :3], rows[i, 5:2:-1])
+                assert_close(pose, T, atol=1e-12)
