@@ -99,7 +99,9 @@ class LinkEnds:
     def _prepare(self) -> None:
         d = np.ascontiguousarray(self.d)
         self.source, self._rows = _generated(self.blocks, d.shape, d.tobytes())
-        self._unpack = struct.Struct(f"={d.shape[0] * d.shape[1] * self.blocks}d").unpack
+        # z's floats from its buffer (an ndarray is one; numpy's stubs do not say so)
+        size = d.shape[0] * d.shape[1] * self.blocks
+        self._unpack: Callable[[Any], tuple[float, ...]] = struct.Struct(f"={size}d").unpack
 
     def rows(self, z: np.ndarray) -> np.ndarray:
         """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
