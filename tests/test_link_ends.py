@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -194,3 +195,20 @@ def test_link_end_rows_are_the_product_of_the_segment_transforms(blocks):
                 else:
                     pose = _homogeneous(rows[i, :3], rows[i, 5:2:-1])
                 assert_close(pose, T, atol=1e-12)
+
+
+def test_link_ends_refuse_an_infinite_angle_and_pass_nan_on():
+    """math.sin refuses ±inf (numpy gave NaN): a NonFiniteError naming the entry."""
+    from semiflex_pin.deflection.link_ends import LinkEnds
+
+    for blocks, angle in ((3, 2), (6, 4)):
+        ends = LinkEnds(np.ones((2, 3, 3)), blocks)
+        z = np.zeros((2, 3, blocks))
+        z[1, 2, angle] = -np.inf
+        message = f"the block coordinates z must be finite, got z[1, 2, {angle}] = -inf"
+        with pytest.raises(sf.NonFiniteError, match=re.escape(message)):
+            ends.rows(z)
+        z[1, 2, angle] = np.nan
+        rows = ends.rows(z)
+        assert np.isnan(rows[1]).any()
+        assert np.array_equal(rows[0], np.zeros(blocks))

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..core.chain.codegen import compile_source
+from ..exceptions import NonFiniteError
 
 __all__ = ["LinkEnds", "link_end_rows", "relative_rows", "relative_rows_jacobian"]
 
@@ -104,8 +105,24 @@ class LinkEnds:
         self._unpack: Callable[[Any], tuple[float, ...]] = struct.Struct(f"={size}d").unpack
 
     def rows(self, z: np.ndarray) -> np.ndarray:
-        """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
-        rows: np.ndarray = self._rows(self._unpack(np.ascontiguousarray(z, dtype=float)))
+        """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array.
+
+        NaN in z, or an infinite translation, gives non-finite rows (as numpy did).
+
+        Raises:
+            NonFiniteError: z has an infinite angle, or angles whose sum overflows
+                (``math.sin`` refuses ±inf).
+        """
+        z = np.ascontiguousarray(z, dtype=float)
+        try:
+            rows: np.ndarray = self._rows(self._unpack(z))
+        except ValueError:  # math.sin or math.cos of ±inf, the one failing call of the code
+            bad = np.argwhere(np.isinf(z))
+            got = "angles whose sum overflows"
+            if bad.size:
+                at = tuple(int(i) for i in bad[0])
+                got = f"z{list(at)} = {z[at]}"
+            raise NonFiniteError(f"the block coordinates z must be finite, got {got}") from None
         return rows
 
 
