@@ -497,7 +497,7 @@ class SegmentedBeams:
         # block-to-link-end offsets d_s = (k − s + 1 − ρ)·h·u of segment s = 1..k, (m, k, 3)
         steps = (k - BLOCK_AT - np.arange(k))[None, :, None]
         self._d = steps * (self._h[:, None] * self._u)[:, None, :]  # (m, k, 3)
-        self._link_ends = LinkEnds(self._d, nb)  # the rows of z, its work arrays made once
+        self._link_ends = LinkEnds(self._d, nb)  # the rows of z, code generated once
 
     def _compliant_setup(self, new_of: dict[int, int]) -> None:
         """The compliant joints: the unknowns x = (Δθ of the compliant joints, z).
