@@ -12,14 +12,18 @@ keep their relative precision.
 
 from __future__ import annotations
 
+import functools
+import math
+import struct
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
-from ..threads import new_lock
+from ..core.chain.codegen import compile_source
+from ..exceptions import NonFiniteError
 
 __all__ = ["LinkEnds", "link_end_rows", "relative_rows", "relative_rows_jacobian"]
-
-_ACCUMULATE = np.add.accumulate  # np.cumsum without its Python frames
-_SUM = np.add.reduce
 
 # Spatial blocks: the entries of Rz(dφ) − I, Ry(dβ) − I, Rx(dψ) − I (matrix, row, column)
 # as indices into (cos − 1 of dφ, dβ, dψ; sin of the same; −sin of the same; 0)
@@ -52,25 +56,31 @@ def link_end_rows(z: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 
 class LinkEnds:
-    """:func:`link_end_rows` for one set of offsets d, with its work arrays made once.
+    """:func:`link_end_rows` for one set of offsets d: one configuration on Python floats.
 
-    Planar (rotations about z commute, angles add up): C_s moves the link end by
-    c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2) (its −2 taken by the
-    offsets: exact, a power of two); the product turns c_s by the angles before it, and
-    the three sums are one reduction of an (m, 3, k) array. Spatial: the C_s are kept as
-    (R − I, t) and multiplied in pairs, (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b,
-    t_a + t_b + E_a·t_b), all links and pairs at once, until one product per link is
-    left (an odd count padded with the identity). Each operation writes into an array
-    made once (the call count is the cost at these sizes); the arithmetic is the plain
-    formula's, so the rows are its bits.
+    At these sizes (m·k of 8 to 16 segments) the cost of numpy is its call count, so the
+    rows are straight-line Python on floats, generated once for the offsets
+    (:func:`_planar_source`, :func:`_spatial_source`; :attr:`source` holds it):
 
-    The work arrays are used holding :attr:`lock` (threads may share the object); the
-    pickled state is the offsets alone.
+    - planar (rotations about z commute, angles add up): C_s moves the link end by
+      c_s = (δx, δy) + (Rz(dφ) − I)·d_s, cos − 1 as −2·sin²(dφ/2) (its −2 taken by the
+      offsets: exact, a power of two); the link's end is Σ_s Rz(before_s)·c_s, before_s
+      the angles of the segments before s (numpy's cumulative sum less the segment's own
+      angle), and dφ = Σ_s dφ_s, the sums in numpy's order (:func:`_sum_source`): the
+      rows are the bits of the array formula;
+    - spatial: each C_s as (E, t) = (R − I, t), R − I of Rz(dφ)·Ry(dβ)·Rx(dψ) from the
+      axes' R − I (:func:`_rotation_lines`), t = δ + E·d_s; the link's product taken left
+      to right as (E_a, t_a)·(E_b, t_b) = (E_a + E_b + E_a·E_b, t_a + t_b + E_a·t_b), and
+      its angles from E as :class:`_BlockRows` takes them. Within round-off of the array
+      formula (numpy's 3 × 3 products go through BLAS, which sums in its own order).
+
+    A call writes no state: threads share the object without a lock. The pickled state is
+    the offsets and the block size (the code is generated anew).
 
     Attributes:
         d: The offsets d_s, (m, k, 3) [m].
         blocks: b, 3 (planar) or 6 (spatial).
-        lock: Held while the work arrays are in use.
+        source: The generated Python source (print it to debug it).
     """
 
     def __init__(self, d: np.ndarray, blocks: int) -> None:
@@ -80,7 +90,7 @@ class LinkEnds:
         self._prepare()
 
     def __getstate__(self) -> dict[str, object]:
-        """The offsets and the block size (the work arrays and the lock are made anew)."""
+        """The offsets and the block size (the code is generated anew)."""
         return {"d": self.d, "blocks": self.blocks}
 
     def __setstate__(self, state: dict[str, object]) -> None:
@@ -88,108 +98,228 @@ class LinkEnds:
         self.__init__(state["d"], state["blocks"])  # type: ignore[misc]
 
     def _prepare(self) -> None:
-        self.lock = new_lock()
-        m, k = self.d.shape[0], self.d.shape[1]
-        self._z = np.empty((m, k, self.blocks))
-        if self.blocks == 3:
-            self._prepare_planar(m, k)
-        else:
-            self._prepare_spatial(m, k)
-
-    def _prepare_planar(self, m: int, k: int) -> None:
-        n = m * k
-        d0, d1 = self.d[:, :, 0].ravel(), self.d[:, :, 1].ravel()
-        # (s, sin²(φ/2), sin²(φ/2), s) · this = (s·d0, (cos − 1)·d0, (cos − 1)·d1, −s·d1)
-        self._d4 = np.concatenate([d0, -2.0 * d0, -2.0 * d1, -d1])
-        # the inputs (δy, δx, before, φ, φ/2, φ/2, φ), taken from z (φ for each of the last
-        # five), and (−sin, cos, sin) of before, (s, sin(φ/2), sin(φ/2), s) as rows of n
-        inputs = np.empty(7 * n)
-        self._take = (np.arange(n)[None, :] * 3 + np.array([1, 0, 2, 2, 2, 2, 2])[:, None]).ravel()
-        self._inputs, self._yx, self._halves = inputs, inputs[: 2 * n], inputs[4 * n : 6 * n]
-        self._phi, self._before = inputs[3 * n : 4 * n].reshape(m, k), inputs[2 * n : 3 * n]
-        self._angles = inputs[2 * n :]
-        values = np.empty(7 * n)
-        self._minus_sin, self._cos, self._sines = values[:n], values[n : 2 * n], values[2 * n :]
-        self._squares = values[4 * n : 6 * n]
-        self._sin_terms = values[3 * n :]
-        self._sin_cos, self._cos_sin = (
-            values[: 2 * n].reshape(2, m, k),
-            values[n : 3 * n].reshape(2, m, k),
-        )
-        self._products = np.empty(4 * n)
-        self._c = np.empty(2 * n)  # (cy, cx)
-        self._cy, self._cx = self._c[:n].reshape(m, k), self._c[n:].reshape(m, k)
-        self._r = np.empty((2, m, k))
-        self._terms = np.empty((m, 3, k))
-        self._xy, self._angle = self._terms.transpose(1, 0, 2)[:2], self._terms[:, 2]
-
-    def _prepare_spatial(self, m: int, k: int) -> None:
-        # slots s-major: segment s of link i at s·m + i, so that the pairs of each level are
-        # every other block of m and a level's products fill the next one's first blocks;
-        # a slot holds (R − I, t) as 12 values
-        segments = np.arange(k)[:, None] + np.arange(m)[None, :] * k  # (s, i) → i·k + s
-        angles = segments.ravel()[None, :] * 6 + np.array([3, 4, 5])[:, None]
-        self._rotation_work = _RotationWork(angles)
-        self._d_slots = self.d.transpose(1, 0, 2).reshape(k * m, 3).copy()
-        self._delta = self._z.transpose(1, 0, 2)[:, :, :3]
-        self._moved = np.empty((k * m, 3))  # E·d
-        self._block_rows = _BlockRows(m)
-        length = k + k % 2 if k > 1 else 1  # an odd count ends with the identity (zeros)
-        X = np.zeros((length, m, 12)) if k > 1 else self._block_rows.blocks.reshape(1, m, 12)
-        self._first = (_matrices(X[:k].reshape(k * m, 12)), X[:k, :, 9:])
-        self._levels = []
-        n = k
-        while n > 1:
-            half = (n + n % 2) // 2
-            shape = (half + half % 2 if half > 1 else half, m, 12)
-            X_next = np.zeros(shape) if half > 1 else self._block_rows.blocks.reshape(shape)
-            Xa, Xb, Y = X[0::2], X[1::2], np.empty((half, m, 12))
-            pair = (Xa, Xb, _matrices(Xa), _matrices(Xb), Xb[..., 9:])
-            self._levels.append((*pair, X_next[:half], Y, _matrices(Y), Y[..., 9:]))
-            X, n = X_next, half
+        d = np.ascontiguousarray(self.d)
+        self.source, self._rows = _generated(self.blocks, d.shape, d.tobytes())
+        # z's floats from its buffer (an ndarray is one; numpy's stubs do not say so)
+        size = d.shape[0] * d.shape[1] * self.blocks
+        self._unpack: Callable[[Any], tuple[float, ...]] = struct.Struct(f"={size}d").unpack
 
     def rows(self, z: np.ndarray) -> np.ndarray:
-        """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array."""
-        with self.lock:
-            if self.blocks == 3:
-                return self._planar(z)
-            self._z[...] = z
-            return self._spatial()
+        """The rows of z (m, k, b) (:func:`link_end_rows`), a new (m, 3) or (m, 6) array.
 
-    def _planar(self, z: np.ndarray) -> np.ndarray:
-        z.take(self._take, None, self._inputs, "clip")
-        halves, before, phi, values, c = self._halves, self._before, self._phi, self._sines, self._c
-        np.multiply(halves, 0.5, out=halves)
-        _ACCUMULATE(phi, 1, out=before.reshape(phi.shape))
-        np.subtract(before, phi.reshape(-1), out=before)
-        np.sin(self._angles, out=values)  # sin of (before, φ, φ/2, φ/2, φ)
-        np.cos(before, out=self._cos)
-        np.negative(values[: before.size], out=self._minus_sin)
-        np.multiply(self._squares, self._squares, out=self._squares)  # sin²(φ/2)
-        products = np.multiply(self._sin_terms, self._d4, out=self._products)
-        np.add(products[: c.size], self._yx, out=c)  # (δy + s·d0, δx + (cos − 1)·d0)
-        c += products[c.size :]  # (cy, cx)
-        np.multiply(self._cos_sin, self._cx, out=self._xy)  # (cos·cx, sin·cx)
-        self._xy += np.multiply(self._sin_cos, self._cy, out=self._r)  # (−sin·cy, cos·cy)
-        self._angle[...] = phi
-        return _SUM(self._terms, 2)
+        NaN in z, or an infinite translation, gives non-finite rows (as numpy did).
 
-    def _spatial(self) -> np.ndarray:
-        E, t = self._first
-        self._rotation_work.rotations(self._z, E)
-        np.einsum("nij,nj->ni", E, self._d_slots, out=self._moved)
-        np.add(self._delta, self._moved.reshape(t.shape), out=t)
-        for Xa, Xb, Ea, Eb, tb, X_next, Y, product, moved in self._levels:
-            np.add(Xa, Xb, out=X_next)  # (E_a + E_b, t_a + t_b)
-            np.matmul(Ea, Eb, out=product)
-            np.einsum("...ij,...j->...i", Ea, tb, out=moved)
-            X_next += Y
-        return self._block_rows.rows()
+        Raises:
+            NonFiniteError: z has an infinite angle, or angles whose sum overflows
+                (``math.sin`` refuses ±inf).
+        """
+        z = np.ascontiguousarray(z, dtype=float)
+        try:
+            rows: np.ndarray = self._rows(self._unpack(z))
+        except ValueError:  # math.sin or math.cos of ±inf, the one failing call of the code
+            bad = np.argwhere(np.isinf(z))
+            got = "angles whose sum overflows"
+            if bad.size:
+                at = tuple(int(i) for i in bad[0])
+                got = f"z{list(at)} = {z[at]}"
+            raise NonFiniteError(f"the block coordinates z must be finite, got {got}") from None
+        return rows
 
 
-def _matrices(X: np.ndarray) -> np.ndarray:
-    """The R − I (..., 3, 3) view of slots (..., 12) = (R − I row-major, t)."""
-    return X[..., :9].reshape(*X.shape[:-1], 3, 3)
+@functools.lru_cache(maxsize=32)
+def _generated(
+    blocks: int, shape: tuple[int, ...], offsets: bytes
+) -> tuple[str, Callable[..., Any]]:
+    """The source and the function of :meth:`LinkEnds.rows` for offsets d (their bytes).
+
+    Cached: the models of one arm (other sections, materials, payloads, a pickled copy)
+    share the offsets, and so the code (compiling takes 2-3 ms at m·k = 16, 70 ms at
+    m·k = 128 spatial).
+    """
+    m, k = shape[0], shape[1]
+    d: list[list[list[float]]] = np.frombuffer(offsets).reshape(shape).tolist()
+    body = _planar_source(d) if blocks == 3 else _spatial_source(d)
+    names = ", ".join(f"v{i}" for i in range(m * k * blocks))
+    source = "\n".join(
+        [
+            "def rows(values, sin=sin, cos=cos, atan2=atan2, hypot=hypot):",
+            f"    {names}, = values",
+            *(f"    {line}" for line in body[:-1]),
+            f"    return _ndarray({(m, blocks)}, _float, _bytearray(_pack({body[-1]})))",
+        ]
+    )
+    namespace = {
+        "_ndarray": np.ndarray,
+        "_float": np.float64,
+        "_bytearray": bytearray,
+        "_pack": struct.Struct(f"={m * blocks}d").pack,
+        "atan2": math.atan2,
+        "hypot": math.hypot,
+    }
+    return source, compile_source("rows", source, namespace)
+
+
+def _products(pairs: list[tuple[str, float]]) -> list[str]:
+    """``name * constant`` as Python source for each pair, those of a zero constant left out.
+
+    The constants are written bit for bit (repr round-trips). A term left out is a signed
+    zero for finite values (x + ±0 is x unless x is a zero itself): the planar rows keep
+    their bits (their sums start from 0.0), the spatial translations at most a zero's sign.
+    """
+    return [f"{name} * ({value!r})" for name, value in pairs if value != 0.0]
+
+
+def _sum_of(first: str, terms: list[str]) -> str:
+    """``first + terms[0] + …`` (left to right) as Python source."""
+    return " + ".join([first, *terms])
+
+
+def _planar_source(offsets: list[list[list[float]]]) -> list[str]:
+    """The lines of the planar rows of :class:`LinkEnds`; the last is the rows, comma-separated.
+
+    The inputs are v0, v1, … (z in C order); each segment's lines name its values by
+    link i and segment s.
+    """
+    lines: list[str] = []
+    rows: list[str] = []
+    v = 0
+    for i, link in enumerate(offsets):
+        xs, ys, angles = [], [], []
+        for s, (d0, d1, _) in enumerate(link):
+            dx, dy, phi = f"v{v}", f"v{v + 1}", f"v{v + 2}"
+            v += 3
+            turned = phi if s == 0 else f"t{i}_{s - 1} + {phi}"  # −0.0 + a is a
+            n = f"{i}_{s}"
+            lines += [
+                f"sa = sin({phi})",
+                f"q = sin({phi} * 0.5)",
+                "q = q * q",  # (1 − cos)/2
+                f"cy = {_sum_of(dy, _products([('sa', d0), ('q', -2.0 * d1)]))}",
+                f"cx = {_sum_of(dx, _products([('q', -2.0 * d0), ('sa', -d1)]))}",
+                f"t{n} = {turned}",
+                f"b = t{n} - {phi}",
+                "sb = sin(b)",
+                "cb = cos(b)",
+                f"x{n} = cb * cx - sb * cy",
+                f"y{n} = sb * cx + cb * cy",
+            ]
+            xs.append(f"x{n}")
+            ys.append(f"y{n}")
+            angles.append(phi)
+        rows += [_sum_source(xs), _sum_source(ys), _sum_source(angles)]
+    return [*lines, ", ".join(rows)]
+
+
+def _sum_source(terms: list[str]) -> str:
+    """Σ terms as Python source, in the order of numpy's ``np.add.reduce`` of an array.
+
+    numpy adds 0.0 to the pairwise sum: below 8 terms one after the other (from 0.0);
+    up to 128, eight running sums (every 8th term each) combined as ((r0 + r1) + (r2 +
+    r3)) + ((r4 + r5) + (r6 + r7)), then the remainder one after the other; above 128,
+    the two halves (the first a multiple of 8 long) summed so. Kept so that the planar
+    rows keep the bits of the array formula (the numbers of earlier releases).
+    """
+    if len(terms) < 8:  # the pairwise sum starts from 0.0 already: it is not −0.0
+        return _pairwise_source(terms)
+    return f"(0.0 + {_pairwise_source(terms)})"
+
+
+def _pairwise_source(terms: list[str]) -> str:
+    """The pairwise sum of numpy over ``terms``, as Python source (:func:`_sum_source`)."""
+    n = len(terms)
+    if n < 8:
+        return "(" + " + ".join(["0.0", *terms]) + ")"
+    if n <= 128:
+        end = n - n % 8
+        r = ["(" + " + ".join(terms[j:end:8]) + ")" for j in range(8)]
+        pairs = f"(({r[0]} + {r[1]}) + ({r[2]} + {r[3]})) + (({r[4]} + {r[5]}) + ({r[6]} + {r[7]}))"
+        return "(" + " + ".join([f"({pairs})", *terms[end:]]) + ")"
+    half = n // 2
+    half -= half % 8
+    return f"({_pairwise_source(terms[:half])} + {_pairwise_source(terms[half:])})"
+
+
+def _spatial_source(offsets: list[list[list[float]]]) -> list[str]:
+    """The lines of the spatial rows of :class:`LinkEnds`; the last is the rows, comma-separated.
+
+    Per segment its (E, t) = (R − I, δ + E·d_s) in e00 … e22, tx, ty, tz; per link the
+    product so far in p00 … p22, px, py, pz (the last product only the entries the rows
+    read).
+    """
+    lines: list[str] = []
+    rows: list[str] = []
+    v = 0
+    E = [f"e{r}{c}" for r in range(3) for c in range(3)]
+    P = [f"p{r}{c}" for r in range(3) for c in range(3)]
+    for link in offsets:
+        for s, d in enumerate(link):
+            dx, dy, dz, phi, beta, psi = (f"v{v + j}" for j in range(6))
+            v += 6
+            # the first segment's block is the product so far
+            names, t = (P, "p") if s == 0 else (E, "t")
+            lines += _rotation_lines(phi, beta, psi, names)
+            for r, delta in enumerate((dx, dy, dz)):  # t = δ + E·d_s
+                terms = _products([(names[3 * r + c], d[c]) for c in range(3)])
+                moved = f" + ({' + '.join(terms)})" if terms else ""
+                lines.append(f"{t}{'xyz'[r]} = {delta}{moved}")
+            if s == 0:
+                continue
+            # (P + E + P·E, p + t + P·t), the last product only E00, E10, E20, E21, E22
+            entries = [(r, c) for r in range(3) for c in range(3)]
+            if s == len(link) - 1:
+                entries = [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2)]
+            products = [
+                f"p{r}{c} + e{r}{c} + ({' + '.join(f'p{r}{j} * e{j}{c}' for j in range(3))})"
+                for r, c in entries
+            ]
+            translations = [
+                f"p{x} + t{x} + ({' + '.join(f'p{r}{j} * t{a}' for j, a in enumerate('xyz'))})"
+                for r, x in enumerate("xyz")
+            ]
+            targets = [f"p{r}{c}" for r, c in entries] + ["px", "py", "pz"]
+            lines.append(f"{', '.join(targets)} = {', '.join(products + translations)}")
+        rows.append(
+            "px, py, pz, atan2(p21, 1.0 + p22), atan2(-p20, hypot(1.0 + p00, p10)), "
+            "atan2(p10, 1.0 + p00)"
+        )
+        # the names are reused by the next link: its rows are read at once
+        lines.append(f"r{len(rows) - 1} = {rows[-1]}")
+        rows[-1] = f"*r{len(rows) - 1}"
+    return [*lines, ", ".join(rows)]
+
+
+def _rotation_lines(phi: str, beta: str, psi: str, E: list[str]) -> list[str]:
+    """Lines setting E (9 names, row-major) to Rz(φ)·Ry(β)·Rx(ψ) − I.
+
+    From the axes' R − I, cos − 1 = −2·sin²(a/2) on the diagonal and ±sin a off it:
+    A = (Rz − I) + (Ry − I) + (Rz − I)·(Ry − I), then A + (Rx − I) + A·(Rx − I), each
+    product written out without its zero terms, so that small angles keep their relative
+    precision. A's rows are (cp + cb + cp·cb, −sp, sb + cp·sb), (sp + sp·cb, cp, sp·sb),
+    (−sb, 0, cb).
+    """
+    return [
+        f"sp = sin({phi})",
+        f"sb = sin({beta})",
+        f"ss = sin({psi})",
+        f"cp = sin({phi} * 0.5)",
+        f"cb = sin({beta} * 0.5)",
+        f"cs = sin({psi} * 0.5)",
+        "cp = cp * cp * -2.0",  # cos − 1
+        "cb = cb * cb * -2.0",
+        "cs = cs * cs * -2.0",
+        "a01 = -sp",
+        "a02 = sb + cp * sb",
+        "a12 = sp * sb",
+        f"{E[0]} = cp + cb + cp * cb",
+        f"{E[1]} = a01 + (a01 * cs + a02 * ss)",
+        f"{E[2]} = a02 + (a02 * cs - a01 * ss)",
+        f"{E[3]} = sp + sp * cb",
+        f"{E[4]} = cp + cs + (cp * cs + a12 * ss)",
+        f"{E[5]} = a12 - ss + (a12 * cs - cp * ss)",
+        f"{E[6]} = -sb",
+        f"{E[7]} = ss + cb * ss",
+        f"{E[8]} = cb + cs + cb * cs",
+    ]
 
 
 class _RotationWork:
