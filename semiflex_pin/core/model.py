@@ -343,6 +343,7 @@ class ArmModel:
             "model",
             "_fk_model",
             "_compliance",
+            "_tip_linear",
         )
         state["gravity"] = self.model.gravity.vector.copy()
         return state
@@ -880,19 +881,38 @@ class ArmModel:
     def _linear_pose(
         self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
     ) -> NDArray[np.float64]:
-        """The linearised pose of :meth:`forward_kinematics` (its arguments, checked here)."""
-        values = self._plain_values(theta, deflection)
-        if values is not None:  # plain: the generated code checks the angles (None: too large)
-            pose = self._linear_single(frame)(values)
-            if pose is not None:
-                return pose
-        theta = self.check_theta(theta)  # the checks: they raise, warn, or return the inputs
+        """The linearised pose of :meth:`forward_kinematics` (its arguments, checked here).
+
+        Plain inputs (float64 arrays of the right shapes, finite: :meth:`_placement`'s
+        checks, on a list: no q buffer, the same on any thread) go to the generated code as
+        they are; it checks the deflection angles' bound (:data:`LINEARIZATION_WARN_ANGLE`)
+        and returns None beyond it. The others go through the checks, which raise, warn, or
+        return the inputs.
+        """
+        run = self._tip_linear if frame is None else self._linear_single(frame)
+        if (
+            type(theta) is _NDARRAY
+            and type(deflection) is _NDARRAY
+            and theta.dtype is _FLOAT64
+            and deflection.dtype is _FLOAT64
+            and (theta.shape, deflection.shape) == self._shapes
+        ):
+            values: list[float] = theta.tolist() + deflection.ravel().tolist()
+            if math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
+                pose = run(values)
+                if pose is not None:
+                    return pose
+        theta = self.check_theta(theta)
         deflection = self.check_deflection(deflection)
         self._warn_large(deflection)
-        values = theta.tolist() + deflection.ravel().tolist()
-        pose = self._linear_single(frame)(values, False)  # not checked: any angle
+        pose = run(theta.tolist() + deflection.ravel().tolist(), False)  # not checked: any angle
         assert pose is not None
         return pose
+
+    @cached_attribute
+    def _tip_linear(self) -> Callable[..., NDArray[np.float64] | None]:
+        """:meth:`_linear_single` of the tip frame, kept at hand (not pickled)."""
+        return self._linear_single(None)
 
     def _linear_single(self, frame: str | None) -> Callable[..., NDArray[np.float64] | None]:
         """The generated single linearised FK of a frame (:func:`~.chain.single_function`)."""
@@ -904,28 +924,6 @@ class ArmModel:
         )
         return run
 
-    def _plain_values(self, theta: object, deflection: object) -> list[float] | None:
-        """θ followed by the flattened ε of plain inputs, as floats; else None.
-
-        Plain: float64 arrays of the right shapes, finite (:meth:`_placement`'s checks, on a
-        list: no q buffer, the same on any thread). The deflection angles' bound
-        (:data:`LINEARIZATION_WARN_ANGLE`) is checked by the generated code.
-        """
-        if type(theta) is not _NDARRAY or type(deflection) is not _NDARRAY:
-            return None
-        theta_shape, deflection_shape = self._shapes
-        if (
-            theta.dtype is not _FLOAT64
-            or deflection.dtype is not _FLOAT64
-            or theta.shape != theta_shape
-            or deflection.shape != deflection_shape
-        ):
-            return None
-        values: list[float] = theta.tolist() + deflection.ravel().tolist()
-        if not math.isfinite(sum(values)):  # a NaN or inf makes the sum NaN or inf
-            return None
-        return values
-
     def _placement(
         self, theta: ArrayLike, deflection: ArrayLike | None, frame: str | None
     ) -> pin.SE3:
@@ -934,8 +932,8 @@ class ArmModel:
         Plain inputs go into the calling thread's q buffer as they are (:attr:`_plain`, or
         :meth:`_thread_buffers` in another thread): float64 arrays of the right shapes,
         finite (a NaN or inf makes the sum of the buffer NaN or inf), no continuous joint
-        (the linearised FK's are :meth:`_plain_values`). The others go through the checks,
-        which raise or convert. The pose is this thread's Data's (valid until its next
+        (the linearised FK has its own, :meth:`_linear_pose`). The others go through the
+        checks, which raise or convert. The pose is this thread's Data's (valid until its next
         call); a model without a Data (:func:`~semiflex_pin.core.pinocchio_data.uses_data`)
         gives the pose of :meth:`_pose_without_data`.
         """
