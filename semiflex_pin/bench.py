@@ -581,8 +581,7 @@ def _ur5_figures(repeats: int) -> list[Figure]:
     payload = 1.0
     eps = arm.deflection(theta, payload)
     t_bare = _bare_ur5_fk(theta, arm.tip_frame, repeats)
-    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
-    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    t_exact, t_lin, floor_note = _spatial_linear_fk(arm, theta, eps, repeats)
     bare_note = (
         f"bare Pinocchio FK of the plain ur5 (FK + tool0 + .homogeneous): {t_bare * 1e6:.2f} us"
     )
@@ -594,10 +593,34 @@ def _ur5_figures(repeats: int) -> list[Figure]:
         t_lin / t_exact,
         "<=",
         2,
-        f"exact {t_exact * 1e6:.2f} us = {t_exact / t_bare:.2f} x bare; {bare_note}",
+        f"exact {t_exact * 1e6:.2f} us = {t_exact / t_bare:.2f} x bare; {floor_note}; {bare_note}",
     )
     targets = [arm.tip_position(t, payload) for t in rng.uniform(-1.0, 1.0, (10, 6))]
     return [fk, *_ur5_ik_figures(arm, targets, payload, t_bare, bare_note, repeats)]
+
+
+def _spatial_linear_fk(
+    arm: FlexibleArm, theta: NDArray[np.float64], eps: NDArray[np.float64], repeats: int
+) -> tuple[float, float, str]:
+    """The single exact and linearised FK [s], and a note on the linearised one's floor.
+
+    The floor is the generated code alone (:meth:`~semiflex_pin.core.chain.ChainProgram.
+    generated`, the ``single`` function the call runs) on θ and ε already read as floats:
+    its float operations, the angle guard and the packing of the (4, 4) pose, without the
+    call's input reading and checks (docs/performance.md, "Where the time goes").
+    """
+    from .core.chain import program
+
+    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
+    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    single = program(arm, None, True).generated("single").function
+    values = theta.tolist() + eps.ravel().tolist()
+    t_code = _per_call(lambda: single(values), repeats)
+    note = (
+        f"the generated code alone (floats in hand) {t_code * 1e6:.2f} us = "
+        f"{t_code / t_exact:.2f} x exact"
+    )
+    return t_exact, t_lin, note
 
 
 def _bare_ur5_fk(theta: NDArray[np.float64], tip_frame: str, repeats: int) -> float:
@@ -707,8 +730,7 @@ def _chain_figures(repeats: int) -> list[Figure]:
     rng = np.random.default_rng(20)
     theta = rng.uniform(-1.0, 1.0, CHAIN_LINKS)
     eps = arm.deflection(theta, 0.1)
-    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
-    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    t_exact, t_lin, floor_note = _spatial_linear_fk(arm, theta, eps, repeats)
     count = 2000
     per: list[float] = []
     for links in SCALING_LINKS:
@@ -728,8 +750,8 @@ def _chain_figures(repeats: int) -> list[Figure]:
             t_lin / t_exact,
             "<=",
             2,
-            f"exact {t_exact * 1e6:.2f} us; all {CHAIN_LINKS} links flexible, spatial "
-            f"(nv = {arm.model.nv})",
+            f"exact {t_exact * 1e6:.2f} us; {floor_note}; all {CHAIN_LINKS} links "
+            f"flexible, spatial (nv = {arm.model.nv})",
         ),
         _figure(
             "tip_position_batch per configuration against the links, fitted exponent",
