@@ -8,6 +8,7 @@ energy minimum, and central finite differences for the Jacobian.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pickle
 import warnings
@@ -806,6 +807,58 @@ def test_a_warm_start_gives_the_cold_equilibrium_in_fewer_iterations():
             assert warm.iterations < cold.iterations
             # the rows, and the deflection call itself, are the cold solve's
             assert_close(solver.rows(warm.z), solver.deflection(theta, payload), atol=1e-15)
+
+
+def test_the_predicted_warm_start_is_second_order_in_the_step():
+    # the implicit-function theorem's dz/dθ against cold equilibria: the error of
+    # z + dz/dθ·Δθ falls 4-fold when Δθ halves, against 2-fold for z itself
+    rng = np.random.default_rng(11)
+    for solver, n in _warm_cases():
+        theta = rng.uniform(-1.2, 1.2, n)
+        direction = rng.uniform(-1.0, 1.0, n)
+        near = solver.equilibrium(theta, 1.5)
+        assert near.tangent is not None
+        x = near.z.ravel()
+        errors, plain = [], []
+        for h in (2e-2, 1e-2, 5e-3):
+            cold = solver.equilibrium(theta + h * direction, 1.5).z.ravel()
+            guess = solver.predicted(near, theta + h * direction, 1.5, x)
+            errors.append(np.abs(guess - cold).max())
+            plain.append(np.abs(x - cold).max())
+        for a, b in zip(errors, errors[1:]):
+            assert 3.0 < a / b < 5.0
+        for a, b in zip(plain, plain[1:]):
+            assert 1.7 < a / b < 2.3
+        assert errors[-1] < 1e-2 * plain[-1]
+
+
+def test_a_predicted_warm_start_after_a_small_step_needs_one_newton_iteration():
+    rng = np.random.default_rng(12)
+    for solver, n in _warm_cases():
+        for _ in range(3):
+            theta = rng.uniform(-1.5, 1.5, n)
+            near = solver.equilibrium(theta - 1e-6, 1.0)
+            cold = solver.equilibrium(theta, 1.0)
+            warm = solver.equilibrium(theta, 1.0, start=near)
+            assert warm.iterations == 1
+            assert np.abs(warm.z - cold.z).max() <= 1e-12 * np.abs(cold.z).max()
+
+
+def test_a_warm_start_without_its_tangent_or_far_or_under_another_load_is_not_predicted():
+    solver, _ = _warm_cases()[0]
+    theta = np.radians([20.0, 30.0])
+    near = solver.equilibrium(theta, 1.0)
+    x = near.z.ravel()
+    bare = dataclasses.replace(near, tangent=None)
+    assert solver.predicted(bare, theta + 1e-3, 1.0, x) is x
+    assert solver.predicted(near, theta + 1e-3, 2.0, x) is x  # another payload
+    assert solver.predicted(near, theta + 0.2, 1.0, x) is x  # beyond PREDICTED_STEP
+    assert solver.predicted(near, theta + 1e-3, 1.0, x) is not x
+    # under loads the solve keeps no tangent; a start under a Payload body is not predicted
+    loaded = solver.equilibrium(theta, 1.0, loads=[sf.Wrench("tip", force=(0.0, 0.0, -1.0))])
+    assert loaded.tangent is None
+    body = solver.equilibrium(theta, sf.Payload(1.0, com=(0.01, 0.0, 0.0)))
+    assert solver.predicted(body, theta + 1e-3, 1.0, x) is x
 
 
 def test_a_warm_start_that_fails_falls_back_to_the_cold_solve_bit_for_bit():

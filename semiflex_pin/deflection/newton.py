@@ -31,6 +31,7 @@ __all__ = [
     "STEP_TOLERANCE",
     "StaticProblem",
     "critical_load",
+    "last_tangent",
     "newton",
     "solve_equilibrium",
 ]
@@ -98,6 +99,12 @@ class StaticProblem:
     coupling: np.ndarray | None = None
     #: (nx, nx) flat indices of the unknowns' block in a (nv, nv) C-ordered matrix.
     _block: np.ndarray = field(init=False, repr=False, compare=False)
+    #: What the last solve leaves for a first-order predictor (:func:`last_tangent`):
+    #: [the Cholesky factor of the tangent of :func:`newton`'s last iteration, or None;
+    #: ∂τ/∂q (nv, nv) of the last :meth:`tangent`].
+    last: list[np.ndarray | None] = field(
+        default_factory=lambda: [None, None], init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         """The flat indices of the unknowns' rows and columns, for :meth:`tangent`."""
@@ -121,6 +128,7 @@ class StaticProblem:
             tau, dg = self.engine.gravity_derivatives(self.q)
         else:
             tau, dg = self.forces(self.q, factor)
+        self.last[1] = dg  # kept for last_tangent (a fresh array each call)
         force, stiffness = self.springs(x)
         C = self.coupling
         if C is not None:
@@ -166,6 +174,7 @@ def newton(
         check_start: Give up at once, with the reason :data:`BUCKLED`, when the tangent
             at the start is not stable.
     """
+    problem.last[0] = None
     if not z.size:  # no flexible link
         return z, 0, ""
     symmetric = problem.symmetric
@@ -174,7 +183,7 @@ def newton(
     for it in range(1, MAX_ITERATIONS + 1):
         residual, tangent = tangent_at(z, factor)
         if symmetric:
-            _, step, info = _dposv(tangent, residual)
+            factored, step, info = _dposv(tangent, residual)
             positive = info == 0
             if not positive:
                 _, _, step, info = _dgesv(tangent, residual)
@@ -197,8 +206,28 @@ def newton(
             if not (positive if symmetric else stable(tangent, False)):
                 return None, it, "the equilibrium found is unstable (buckling)"
             problem.write(z)
+            if symmetric:  # positive: its Cholesky factor, for last_tangent
+                problem.last[0] = factored
             return z, it, ""
     return None, MAX_ITERATIONS, f"no convergence in {MAX_ITERATIONS} Newton iterations"
+
+
+def last_tangent(problem: StaticProblem) -> tuple[np.ndarray, np.ndarray] | None:
+    """The tangent that the last converged :func:`newton` on ``problem`` factored.
+
+    For a first-order predictor of a nearby equilibrium (the implicit-function theorem:
+    dx = −(∂F/∂x)⁻¹·(∂F/∂p)·dp): the upper Cholesky factor U (nx, nx) of the tangent
+    ∂F/∂x of its last iteration (at the x before the last, converged step; UᵀU = ∂F/∂x),
+    and ∂τ/∂q (nv, nv) there (every column, the parameters' included: ∂F/∂p is its rows
+    of the unknowns). None where the last solve did not converge or its tangent was not
+    factored by Cholesky (not symmetric, or not positive definite).
+
+    Read it right after the solve: the next :meth:`StaticProblem.tangent` replaces it.
+    """
+    factored, dg = problem.last
+    if factored is None or dg is None:
+        return None
+    return factored, dg
 
 
 def critical_load(problem: StaticProblem, gravity: np.ndarray) -> tuple[float, str]:

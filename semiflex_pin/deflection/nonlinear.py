@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dpotrs as _dpotrs
 
 from ..core.engine import Engine, check_kind, make_engine
 from ..core.loads import (
@@ -48,6 +49,7 @@ from .link_ends import LinkEnds
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, segment_lumps
 from .newton import (
     StaticProblem,
+    last_tangent,
     solve_equilibrium,
 )
 from .segments import (
@@ -70,7 +72,11 @@ if TYPE_CHECKING:
     from .beams import ArmBeams
 
 
-__all__ = ["Equilibrium", "SegmentLoad", "SegmentedBeams", "joint_forces"]
+__all__ = ["PREDICTED_STEP", "Equilibrium", "SegmentLoad", "SegmentedBeams", "joint_forces"]
+
+#: Largest joint step from a warm start [rad] (any joint) that :meth:`SegmentedBeams.predicted`
+#: extrapolates over; beyond it the start's own unknowns are Newton's start.
+PREDICTED_STEP = 0.1
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,10 @@ class Equilibrium:
         body: The payload as a :class:`~semiflex_pin.Payload` with a centre of mass or an
             inertia, or None (a point mass of ``payload``).
         loads: The external wrenches it is under (bound to :attr:`SegmentedBeams.model`).
+        tangent: What a warm start from it predicts with (:meth:`SegmentedBeams.predicted`):
+            the upper Cholesky factor of the Newton tangent ∂F/∂z (nz, nz) of the last
+            iteration and ∂F/∂θ (nz, n) there; None where the solve has none (loads,
+            compliant or mimic joints, or a tangent not factored by Cholesky).
     """
 
     theta: np.ndarray
@@ -101,6 +111,7 @@ class Equilibrium:
     joint_deflection: np.ndarray = field(default_factory=lambda: np.zeros(0))
     body: Payload | None = None
     loads: tuple[SegmentLoad, ...] = ()
+    tangent: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     @property
     def payload_body(self) -> float | Payload:
@@ -489,6 +500,8 @@ class SegmentedBeams:
         self._q0 = pin.neutral(new)
         self._zz = np.ix_(self.z_v, self.z_v)
         self._ztheta = np.ix_(self.z_v, self._theta_v)
+        #: (nz, n) flat indices of ∂τ/∂θ's rows of z in a (nv, nv) C-ordered matrix.
+        self._z_theta_flat = self.z_v[:, None] * new.nv + self._theta_v[None, :]
         self._springs = BlockSprings(self.stiffness, k, self._dofs)
         rot = [b for b, (_, jtype, _) in enumerate(block) if jtype == "revolute"]
         self._rot_z = np.zeros(ids.size, dtype=bool)
@@ -910,6 +923,8 @@ class SegmentedBeams:
                 result is the cold solve's to the rounding of the last Newton step
                 (the same stopping tolerance). Near a snap-through, where the load has
                 more than one stable equilibrium, it may find the one next to ``start``.
+                Plain calls (a float payload, no loads, the arm's gravity) start from its
+                first-order prediction at θ (:meth:`predicted`).
 
         Returns:
             The :class:`Equilibrium` (``z``, Δθ, the configuration ``q``, iteration counts).
@@ -926,6 +941,8 @@ class SegmentedBeams:
         if not loads and gravity is None and self._plain(theta, payload):
             planar_payload(self.beams.arm, payload)
             g, full = self._gravity(arm_gravity(self.beams.arm, payload))
+            if start is not None:
+                x0 = self.predicted(start, theta, payload, x0)  # type: ignore[arg-type]
             with self.lock:
                 return self._solve(theta.copy(), payload, g, (), x0, full)  # type: ignore[arg-type]
         theta = self.beams.arm.check_theta(theta)
@@ -964,6 +981,42 @@ class SegmentedBeams:
             last = self._last_gravity = (gravity, array, pin.Motion(array, np.zeros(3)))
         return last[1], last[2]
 
+    def predicted(
+        self, start: Equilibrium, theta: np.ndarray, payload: float, x: np.ndarray
+    ) -> np.ndarray:
+        """A warm start's unknowns x moved to first order in θ: x − (∂F/∂x)⁻¹·∂F/∂θ·Δθ.
+
+        The implicit-function theorem at ``start`` (F(θ, x) = ∇U(x) + τ(θ, x) = 0), with its
+        Newton tangent (:attr:`Equilibrium.tangent`, factored by the solve that made it):
+        two triangular solves, no new evaluation. Its error is O(|Δθ|²) (and the last
+        Newton step's), against O(|Δθ|) for x itself: a start within the Newton tolerance
+        of the equilibrium at θ after IK steps of 1e-6 rad, where Newton then stops after
+        its first iteration. x as it is where ``start`` has no tangent, is under another
+        payload (or a body, or loads), or is further than :data:`PREDICTED_STEP`.
+
+        Args:
+            start: The warm start, an :class:`Equilibrium` of this model.
+            theta: The joint angles of the new equilibrium, (n,) [rad].
+            payload: Its payload, a mass [kg].
+            x: The unknowns of ``start``, flat (:meth:`_start_of`).
+
+        Returns:
+            The start for Newton, flat (nx,) [m, rad].
+        """
+        tangent = start.tangent
+        if tangent is None or start.payload != payload or start.body is not None or start.loads:
+            return x
+        factor, by_theta = tangent
+        step = theta - start.theta
+        if (
+            factor.shape != (x.size, x.size)
+            or by_theta.shape != (x.size, step.size)
+            or not float(np.abs(step).max(initial=0.0)) <= PREDICTED_STEP
+        ):
+            return x
+        dx, info = _dpotrs(factor, by_theta.dot(step))
+        return x - dx if info == 0 else x
+
     def _start_of(self, start: object) -> np.ndarray:
         """The unknowns x of a warm start (:meth:`equilibrium`), checked."""
         if (
@@ -998,6 +1051,11 @@ class SegmentedBeams:
         nc = self.compliant.size
         joints = np.zeros(theta.size)
         joints[self.compliant] = x[:nc]
+        tangent = None
+        if problem is self._plain_problem and not nc and self._theta_map is None:
+            last = last_tangent(problem)
+            if last is not None:  # ∂F/∂θ = ∂τ/∂θ on the unknowns' rows, one gather
+                tangent = (last[0], last[1].take(self._z_theta_flat))
         return Equilibrium(
             theta=theta,
             payload=payload.mass if isinstance(payload, Payload) else payload,
@@ -1008,6 +1066,7 @@ class SegmentedBeams:
             joint_deflection=joints,
             body=payload if isinstance(payload, Payload) else None,
             loads=loads,
+            tangent=tangent,
         )
 
     def _unknowns_at(
