@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dpotrs as _dpotrs
 
 from ..core.engine import Engine, check_kind, make_engine
@@ -72,11 +73,23 @@ if TYPE_CHECKING:
     from .beams import ArmBeams
 
 
-__all__ = ["PREDICTED_STEP", "Equilibrium", "SegmentLoad", "SegmentedBeams", "joint_forces"]
+__all__ = [
+    "LINEAR_START_AGREEMENT",
+    "PREDICTED_STEP",
+    "Equilibrium",
+    "SegmentLoad",
+    "SegmentedBeams",
+    "joint_forces",
+]
 
 #: Largest joint step from a warm start [rad] (any joint) that :meth:`SegmentedBeams.predicted`
 #: extrapolates over; beyond it the start's own unknowns are Newton's start.
 PREDICTED_STEP = 0.1
+
+#: Largest difference between the linear response and the equilibrium found from it, as a
+#: fraction of the equilibrium's largest coordinate, that :meth:`SegmentedBeams.
+#: linear_started` takes (beyond it: the solve from z = 0 with its buckling check).
+LINEAR_START_AGREEMENT = 1e-2
 
 
 @dataclass(frozen=True)
@@ -479,7 +492,9 @@ class SegmentedBeams:
         arm, new, k = self.beams.arm, self.model, self.segments
         src = arm.model
         m, nb = len(arm.extended.flexible), len(block)
-        tip = new.frames[new.getFrameId(arm.tip_frame)]
+        #: The tip frame's id in :attr:`model` (:meth:`tip_jacobian`).
+        self.tip_frame_id = new.getFrameId(arm.tip_frame)
+        tip = new.frames[self.tip_frame_id]
         self.payload_joint = tip.parentJoint
         self._tip_placement = tip.placement.copy()
         self._payload_point = tip.placement.translation.copy()
@@ -980,6 +995,97 @@ class SegmentedBeams:
             array.flags.writeable = False
             last = self._last_gravity = (gravity, array, pin.Motion(array, np.zeros(3)))
         return last[1], last[2]
+
+    def linear_started(self, theta: np.ndarray, payload: object = 0.0) -> Equilibrium:
+        """:meth:`equilibrium` without a start, Newton started from the linear response.
+
+        z₀ = −K⁻¹·τ(θ, z = 0) (K the springs' stiffness, its Cholesky factor made once;
+        τ the static torque of gravity and the payload on the undeformed model: one
+        inverse-dynamics call), which is within ~1e-3 of the equilibrium where the
+        deflection is small: Newton then needs one iteration fewer than from z = 0 (the
+        IK's first equilibrium). The result is the cold solve's to its Newton tolerance.
+        It is taken only where Newton converges, to a stable equilibrium, that differs
+        from z₀ by at most :data:`LINEAR_START_AGREEMENT` of its largest coordinate
+        (a load well within the linear range, far from buckling); anything else, and
+        inputs other than plain ones (a float payload, no loads, no compliant or mimic
+        joints), is solved as :meth:`equilibrium` solves it (from z = 0, with its
+        buckling check).
+
+        Args:
+            theta: Joint angles, shape (n,) [rad].
+            payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
+
+        Returns:
+            The :class:`Equilibrium`.
+
+        Raises:
+            As :meth:`equilibrium`.
+        """
+        if (
+            self.compliant.size
+            or self._theta_map is not None
+            or not self._zshape[0]
+            or not self._plain(theta, payload)
+        ):
+            return self.equilibrium(theta, payload)
+        planar_payload(self.beams.arm, payload)
+        g, full = self._gravity(arm_gravity(self.beams.arm, payload))
+        theta = theta.copy()
+        with self.lock:
+            self.set_payload(payload)  # type: ignore[arg-type]
+            problem = self._plain_problem
+            q = problem.q
+            self.set_theta(q, theta)
+            q[self.z_q] = 0.0
+            self.model.gravity = full
+            zero = np.zeros(self.model.nv)
+            tau = self.engine.rnea(q, zero, zero).take(self.z_v)
+            start, info = _dpotrs(self._stiffness_factor, tau)
+            start = -start
+            if info == 0 and np.isfinite(start).all():
+                eq = self._solve(theta, payload, g, (), start, full)  # type: ignore[arg-type]
+                x = eq.z.ravel()
+                if eq.load_steps == 1 and float(np.abs(x - start).max()) <= (
+                    LINEAR_START_AGREEMENT * float(np.abs(x).max())
+                ):
+                    return eq
+            return self._solve(theta, payload, g, (), None, full)  # type: ignore[arg-type]
+
+    @cached_property
+    def _stiffness_factor(self) -> np.ndarray:
+        """The upper Cholesky factor of the springs' stiffness K (nz, nz) at z = 0."""
+        factor, info = _dpotrf(self._springs.gradient_and_hessian(np.zeros(self.z_v.size))[1])
+        assert info == 0  # the blocks' stiffness is positive definite
+        return np.triu(factor)
+
+    def tip_jacobian(self, eq: Equilibrium) -> np.ndarray | None:
+        """The tip position's total derivative along the equilibria, dp/dθ (3, n) [m/rad].
+
+        ∂p/∂θ + ∂p/∂z·dz/dθ in the world frame, dz/dθ = −(∂F/∂z)⁻¹·∂F/∂θ by the
+        implicit-function theorem with the Newton tangent of ``eq``'s solve
+        (:attr:`Equilibrium.tangent`: two triangular solves with n right-hand sides), ∂p/∂·
+        the tip frame's Jacobian on :attr:`model` at ``eq.q`` (the deflected arm's tip is
+        the segmented model's). What an IK step on the deflected tip needs
+        (:meth:`~semiflex_pin.deflection.NonlinearBeamModel.jacobian` through the
+        deflection rows gives the same product, at more cost). None where ``eq`` has no
+        tangent.
+
+        Args:
+            eq: An equilibrium of this model.
+        """
+        tangent = eq.tangent
+        if tangent is None:
+            return None
+        factor, by_theta = tangent
+        dz, info = _dpotrs(factor, by_theta)
+        if info != 0:
+            return None
+        with self.lock:
+            self.engine.jacobians(eq.q)
+            J = self.engine.frame_jacobian(self.tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+        total: np.ndarray = J.take(self._theta_v, axis=1)
+        total -= J.take(self.z_v, axis=1).dot(dz)
+        return total
 
     def predicted(
         self, start: Equilibrium, theta: np.ndarray, payload: float, x: np.ndarray

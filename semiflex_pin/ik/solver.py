@@ -608,12 +608,28 @@ class Solver:
             return self.arm.deflection(theta, payload, loads)
         segmented = self.segmented
         if segmented is not None:  # the model's call, from the last iterate's equilibrium
-            self._warm = segmented.equilibrium(theta, payload, start=self._warm)
+            warm = self._warm  # the first from the linear response, the others predicted
+            if warm is None:
+                self._warm = segmented.linear_started(theta, payload)
+            else:
+                self._warm = segmented.equilibrium(theta, payload, start=warm)
             return segmented.rows(self._warm.z)
         eps = self.model(theta, payload)
         if type(eps) is not np.ndarray or eps.shape != self.shape:
             eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
         return eps  # a NaN shows in the residual: see _not_finite
+
+    def _tip_jacobian(self) -> np.ndarray | None:
+        """dp/dθ (3, n) of the deflected tip along the nonlinear model's equilibria, or None.
+
+        At the last equilibrium solved (:meth:`_eps`), by the implicit-function theorem
+        (:meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.tip_jacobian`): the exact
+        total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ of a position target (B·R0 = I), so that the
+        compensated steps converge quadratically. None for other models (D = 0).
+        """
+        if self.segmented is None or self._warm is None:
+            return None
+        return self.segmented.tip_jacobian(self._warm)
 
     def _not_finite(self, theta: np.ndarray) -> NonFiniteError:
         """The error for a non-finite residual: the deflection model's own if it is the cause."""
@@ -991,7 +1007,8 @@ class Solver:
                 return run
             if slow or secant or run.iterations >= top:
                 break
-            step = _capped_min_norm(Jt, r0, r1, r2)  # D = 0: the total Jacobian is Jt
+            total = self._tip_jacobian()  # dp/dθ along the equilibria, or None: D = 0
+            step = _capped_min_norm(Jt if total is None else total, r0, r1, r2)
             if step is None:
                 break
             new_th = [x + d for x, d in zip(theta.tolist(), step)]
@@ -1007,6 +1024,9 @@ class Solver:
                 pin.updateFramePlacement(model, data, fid)
                 m0, m1, m2 = tip.tolist()
                 m0, m1, m2 = m0 + o0, m1 + o1, m2 + o2
+                if total is not None:  # the first-order part at ε_k: r + ∂r/∂θ·δ
+                    f0, f1, f2 = Jt.dot(step).tolist()
+                    m0, m1, m2 = m0 - r0 - f0, m1 - r1 - f1, m2 - r2 - f2
                 if not math.sqrt(m0 * m0 + m1 * m1 + m2 * m2) <= max(0.1 * tol, 1e-3 * run.pos):
                     break
             run.J = Jt
