@@ -668,8 +668,9 @@ def _ur5_ik_figures(
             "<=",
             1,
             f"the same targets, BeamModel(nonlinear=True, segments={UR5_SEGMENTS}), "
-            f"{steps(nonlinear)} (equilibria, each warm-started from the last but the "
-            f"first): {t_nl / t_bare:.0f} x bare",
+            f"{steps(nonlinear)} (equilibria: the first from the linear response, each "
+            f"later one from the last, predicted to first order in θ; the steps on the "
+            f"equilibria's exact total Jacobian): {t_nl / t_bare:.0f} x bare",
         ),
     ]
 

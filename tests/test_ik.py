@@ -1158,8 +1158,13 @@ def test_the_minimum_norm_step_of_a_redundant_position_target_is_lstsq():
 def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(monkeypatch):
     """Issue 20: each iterate's equilibrium starts from the last one (SegmentedBeams start).
 
-    The cold solve (every equilibrium from z = 0) takes the same iteration path: the
-    solutions agree to round-off, far inside the IK's tolerance.
+    The first equilibrium of a solve starts from the linear response
+    (SegmentedBeams.linear_started), each later one from the last, predicted to first order
+    in θ; the steps take the exact total Jacobian along the equilibria (tip_jacobian), one
+    compensated iteration fewer than the cold solve (every equilibrium from z = 0 through
+    the model's call, D = 0: linear convergence). Both on target by an independent FK; θ
+    agrees to 1e-5 rad (the redundant ur5 moves along its self-motion by the difference of
+    the first steps' Jacobians, ~1e-3 of the compensation).
     """
     from semiflex_pin.deflection.nonlinear import SegmentedBeams
     from semiflex_pin.ik import solver as ik_solver
@@ -1169,23 +1174,30 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
     arm.set_deflection_model(beam)
     rng = np.random.default_rng(21)
     targets = [arm.tip_position(t, PAYLOAD) for t in rng.uniform(-1.0, 1.0, (3, 6))]
-    starts: list[bool] = []
-    equilibrium = SegmentedBeams.equilibrium
+    starts: list[str] = []
+    equilibrium, linear_started = SegmentedBeams.equilibrium, SegmentedBeams.linear_started
 
     def spy(self, theta, payload=0.0, loads=(), gravity=None, start=None):
-        starts.append(start is not None)
+        starts.append("cold" if start is None else "warm")
         return equilibrium(self, theta, payload, loads, gravity, start)
 
+    def spy_linear(self, theta, payload=0.0):
+        starts.append("linear")
+        return linear_started(self, theta, payload)
+
     monkeypatch.setattr(SegmentedBeams, "equilibrium", spy)
+    monkeypatch.setattr(SegmentedBeams, "linear_started", spy_linear)
     warm = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
-    assert starts.count(False) == len(targets) and starts.count(True) >= len(targets)
+    assert starts.count("linear") == len(targets) and "cold" not in starts
+    assert starts.count("warm") >= len(targets)
     monkeypatch.setattr(ik_solver, "SegmentedBeams", type(None))  # no warm start
     cold = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
     for w, c, target in zip(warm, cold, targets):
-        assert w.iterations == c.iterations
-        assert_close(w.theta, c.theta, atol=1e-12)
-        err = tip_error(arm, w.theta, target, PAYLOAD)
-        assert np.linalg.norm(err) <= 1e-10
+        assert w.iterations == c.iterations - 1
+        assert_close(w.theta, c.theta, atol=1e-5)
+        for result in (w, c):
+            err = tip_error(arm, result.theta, target, PAYLOAD)
+            assert np.linalg.norm(err) <= 1e-10
 
 
 def test_float_path_of_redundant_position_targets_equals_the_general_iteration(ur5, monkeypatch):

@@ -861,6 +861,76 @@ def test_a_warm_start_without_its_tangent_or_far_or_under_another_load_is_not_pr
     assert solver.predicted(body, theta + 1e-3, 1.0, x) is x
 
 
+def test_the_linear_start_gives_the_cold_equilibrium_in_fewer_iterations():
+    rng = np.random.default_rng(13)
+    for solver, n in _warm_cases():
+        for _ in range(3):
+            theta = rng.uniform(-1.5, 1.5, n)
+            payload = float(rng.uniform(0.0, 3.0))
+            cold = solver.equilibrium(theta, payload)
+            linear = solver.linear_started(theta, payload)
+            assert linear.iterations < cold.iterations and linear.load_steps == 1
+            assert np.abs(linear.z - cold.z).max() <= 1e-12 * np.abs(cold.z).max()
+
+
+@pytest.mark.parametrize("lean_deg", [0.0, 0.5, 10.0])
+def test_the_linear_start_refuses_a_buckling_load_as_the_cold_solve_does(lean_deg):
+    # the column of test_newton: 1.5 x Euler's load on the (nearly) upright link
+    _, beam = cantilever(8)
+    payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
+    theta = np.array([math.pi / 2 + math.radians(lean_deg)])
+    with pytest.raises(sf.ConvergenceError) as cold:
+        beam.segmented.equilibrium(theta, payload)
+    with raises_exactly(sf.ConvergenceError, str(cold.value)):
+        beam.segmented.linear_started(theta, payload)
+
+
+def test_the_linear_start_of_other_inputs_is_the_equilibrium_call():
+    solver, _ = _warm_cases()[0]
+    body = sf.Payload(1.0, com=(0.01, 0.0, 0.0))
+    theta = np.radians([20.0, 30.0])
+    assert (
+        solver.linear_started(theta, body).z.tobytes()
+        == solver.equilibrium(theta, body).z.tobytes()
+    )
+    with pytest.raises(sf.ShapeError):
+        solver.linear_started(np.zeros(3), 1.0)
+
+
+def test_the_tip_jacobian_is_the_deflected_tips_derivative():
+    # against central differences of the segmented model's tip frame (Pinocchio's FK on
+    # its own Data) at the equilibria at θ ± h, on the spatial rig and on the ur5; on the
+    # ur5 also of the arm's own tip position (the rows on the arm's model; it is in O0,
+    # the world's orientation there)
+    rig = RIG.beam_model(sf.load_reference_arm(dofs="spatial"), nonlinear=True, segments=4)
+    ur5 = ur5_arm()
+    ur5.set_deflection_model(sf.BeamModel(ur5, UR5_SECTIONS, MATERIAL, nonlinear=True, segments=4))
+    cases = [
+        (rig.arm, rig, np.radians([20.0, 30.0]), 3.0),
+        (ur5, ur5.deflection_model, UR5_THETA, 2.0),
+    ]
+    for arm, model, theta, payload in cases:
+        solver = model.segmented
+        data = solver.model.createData()
+
+        def segmented_tip(t, solver=solver, data=data, payload=payload):
+            pin.framesForwardKinematics(solver.model, data, solver.equilibrium(t, payload).q)
+            return data.oMf[solver.tip_frame_id].translation.copy()
+
+        eq = solver.equilibrium(theta, payload)
+        total = solver.tip_jacobian(eq)
+        numeric = numerical_jacobian(segmented_tip, theta, 1e-5)
+        scale = np.abs(numeric).max()
+        assert_close(total, numeric, atol=1e-9 * scale)
+        # ∂p/∂θ at a fixed deflection misses dε/dθ's part
+        eps = arm.deflection(theta, payload)
+        partial = numerical_jacobian(lambda t: arm.forward_kinematics(t, eps)[:3, 3], theta)
+        assert np.abs(total - partial).max() > 1e-5 * scale
+    numeric = numerical_jacobian(lambda t: ur5.tip_position(t, 2.0), UR5_THETA, 1e-5)
+    assert_close(total, numeric, atol=1e-9 * np.abs(numeric).max())
+    assert solver.tip_jacobian(dataclasses.replace(eq, tangent=None)) is None
+
+
 def test_a_warm_start_that_fails_falls_back_to_the_cold_solve_bit_for_bit():
     solver, _ = _warm_cases()[0]
     theta = np.radians([20.0, 30.0])

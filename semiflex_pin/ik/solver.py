@@ -489,7 +489,10 @@ class Solver:
     (about 1e-3 on the ur5 with aluminium tubes). From the first slower or rejected step
     on, D is updated by Broyden's secant rule from the evaluations. While the second-order term of a
     step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
-    with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only.
+    with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only. The nonlinear
+    beams' equilibria give the exact dε/dθ at no new evaluation: the compensated float
+    path of a position target takes their total Jacobian (:meth:`_tip_jacobian`), and
+    converges quadratically.
 
     Loads and compliant joints: ε comes from the deflection model with the payload (a mass
     or a Payload body) and ``loads``; when the model has compliant joints
@@ -966,7 +969,8 @@ class Solver:
 
         The general iteration's undamped steps while D = 0 (the minimum-norm step of
         ∂r/∂θ at the deflected configuration, capped to :data:`MAX_STEP`; see
-        :class:`Solver`), with one deflection-model call and one Pinocchio call each and
+        :class:`Solver`; with the nonlinear beams that of the exact total Jacobian,
+        :meth:`_tip_jacobian`), with one deflection-model call and one Pinocchio call each and
         the step on Python floats, while they stay strictly within the joint limits, need
         no inner refinement (:meth:`_inner`), lower |r| by 10 % or more and by
         :data:`SECANT_CONTRACTION` or more. Anything else hands the state over to the
