@@ -924,7 +924,9 @@ def test_the_tip_jacobian_is_the_deflected_tips_derivative():
         assert_close(total, numeric, atol=1e-9 * scale)
         # ∂p/∂θ at a fixed deflection misses dε/dθ's part
         eps = arm.deflection(theta, payload)
-        partial = numerical_jacobian(lambda t: arm.forward_kinematics(t, eps)[:3, 3], theta)
+        partial = numerical_jacobian(
+            lambda t, arm=arm, eps=eps: arm.forward_kinematics(t, eps)[:3, 3], theta
+        )
         assert np.abs(total - partial).max() > 1e-5 * scale
     numeric = numerical_jacobian(lambda t: ur5.tip_position(t, 2.0), UR5_THETA, 1e-5)
     assert_close(total, numeric, atol=1e-9 * np.abs(numeric).max())
