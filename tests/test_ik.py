@@ -1177,9 +1177,9 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
     starts: list[str] = []
     equilibrium, linear_started = SegmentedBeams.equilibrium, SegmentedBeams.linear_started
 
-    def spy(self, theta, payload=0.0, loads=(), gravity=None, start=None):
+    def spy(self, theta, payload=0.0, loads=(), gravity=None, start=None, **options):
         starts.append("cold" if start is None else "warm")
-        return equilibrium(self, theta, payload, loads, gravity, start)
+        return equilibrium(self, theta, payload, loads, gravity, start, **options)
 
     def spy_linear(self, theta, payload=0.0):
         starts.append("linear")

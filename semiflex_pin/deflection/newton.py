@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -26,6 +27,7 @@ from ..exceptions import ConvergenceError
 
 __all__ = [
     "BUCKLED",
+    "LOOSE_TOLERANCE",
     "MAX_ITERATIONS",
     "MIN_LOAD_STEP",
     "STEP_TOLERANCE",
@@ -39,6 +41,12 @@ __all__ = [
 #: Newton stops when its step is at most this fraction of the largest coordinate: with
 #: quadratic convergence the coordinates are then exact to rounding.
 STEP_TOLERANCE = 1e-10
+
+#: The stopping rule of a warm start for an intermediate iterate (an IK's): a step of at
+#: most this fraction; Newton's quadratic convergence leaves an error of the order of its
+#: square (about 1e-10 relative at most, 1e-14 on the ur5), and the iterate the IK ends
+#: at is solved again to :data:`STEP_TOLERANCE` (one more iteration from there).
+LOOSE_TOLERANCE = 1e-5
 
 #: Newton iterations per load step before the step is declared failed.
 MAX_ITERATIONS = 30
@@ -101,9 +109,10 @@ class StaticProblem:
     _block: np.ndarray = field(init=False, repr=False, compare=False)
     #: What the last solve leaves for a first-order predictor (:func:`last_tangent`):
     #: [the Cholesky factor of the tangent of :func:`newton`'s last iteration, or None;
-    #: ∂τ/∂q (nv, nv) of the last :meth:`tangent`].
-    last: list[np.ndarray | None] = field(
-        default_factory=lambda: [None, None], init=False, repr=False, compare=False
+    #: ∂τ/∂q (nv, nv) of the last :meth:`tangent`; whether :func:`newton`'s last step met
+    #: :data:`STEP_TOLERANCE`].
+    last: list[Any] = field(
+        default_factory=lambda: [None, None, True], init=False, repr=False, compare=False
     )
 
     def __post_init__(self) -> None:
@@ -159,7 +168,11 @@ def stable(tangent: np.ndarray, symmetric: bool) -> bool:
 
 
 def newton(
-    problem: StaticProblem, z: np.ndarray, factor: float = 1.0, check_start: bool = False
+    problem: StaticProblem,
+    z: np.ndarray,
+    factor: float = 1.0,
+    check_start: bool = False,
+    tolerance: float = STEP_TOLERANCE,
 ) -> tuple[np.ndarray | None, int, str]:
     """Newton from ``z`` at the model's gravity: (z, iterations, "") or (None, its, why).
 
@@ -173,8 +186,11 @@ def newton(
         factor: Load factor of the external wrenches (gravity is scaled on the model).
         check_start: Give up at once, with the reason :data:`BUCKLED`, when the tangent
             at the start is not stable.
+        tolerance: The stopping rule's fraction (:data:`STEP_TOLERANCE`; a looser one for
+            the intermediate iterates of an IK, :data:`LOOSE_TOLERANCE`). Whether the last
+            step met :data:`STEP_TOLERANCE` itself is kept in ``problem.last[2]``.
     """
-    problem.last[0] = None
+    problem.last[0], problem.last[2] = None, True
     if not z.size:  # no flexible link
         return z, 0, ""
     symmetric = problem.symmetric
@@ -202,12 +218,13 @@ def newton(
             largest > math.pi and np.abs(z[angles]).max(initial=0.0) > math.pi
         ):
             return None, it, "Newton's method diverged"
-        if size <= STEP_TOLERANCE * largest:
+        if size <= tolerance * largest:
             if not (positive if symmetric else stable(tangent, False)):
                 return None, it, "the equilibrium found is unstable (buckling)"
             problem.write(z)
             if symmetric:  # positive: its Cholesky factor, for last_tangent
                 problem.last[0] = factored
+            problem.last[2] = size <= STEP_TOLERANCE * largest
             return z, it, ""
     return None, MAX_ITERATIONS, f"no convergence in {MAX_ITERATIONS} Newton iterations"
 
@@ -224,7 +241,7 @@ def last_tangent(problem: StaticProblem) -> tuple[np.ndarray, np.ndarray] | None
 
     Read it right after the solve: the next :meth:`StaticProblem.tangent` replaces it.
     """
-    factored, dg = problem.last
+    factored, dg, _ = problem.last
     if factored is None or dg is None:
         return None
     return factored, dg
@@ -274,6 +291,7 @@ def solve_equilibrium(
     what: str = "gravity and payload",
     start: np.ndarray | None = None,
     full: pin.Motion | None = None,
+    tolerance: float = STEP_TOLERANCE,
 ) -> tuple[np.ndarray, int, int]:
     """The equilibrium from x = 0 by :func:`newton` with load stepping (module docstring).
 
@@ -292,6 +310,8 @@ def solve_equilibrium(
         start: A start x (nx,) [m, rad] for Newton under the full load, or None.
         full: ``gravity`` as the Motion the model takes (a caller's, made once per
             gravity), or None: made here.
+        tolerance: The stopping rule of the run from ``start`` (:func:`newton`); the load
+            stepping from x = 0 stops at :data:`STEP_TOLERANCE`.
 
     Returns:
         (x flat [m, rad], Newton iterations in all load steps, load steps taken).
@@ -308,7 +328,7 @@ def solve_equilibrium(
     iterations = 0
     if start is not None:
         model.gravity = full
-        new, iterations, _ = newton(problem, start, 1.0)
+        new, iterations, _ = newton(problem, start, 1.0, tolerance=tolerance)
         if new is not None:
             return new, iterations, 1
     z = np.zeros(problem.x_v.size)

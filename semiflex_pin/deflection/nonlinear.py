@@ -49,6 +49,7 @@ from .compliance import beam_compliance
 from .link_ends import LinkEnds
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, segment_lumps
 from .newton import (
+    STEP_TOLERANCE,
     StaticProblem,
     last_tangent,
     solve_equilibrium,
@@ -113,6 +114,8 @@ class Equilibrium:
             the upper Cholesky factor of the Newton tangent ∂F/∂z (nz, nz) of the last
             iteration and ∂F/∂θ (nz, n) there; None where the solve has none (loads,
             compliant or mimic joints, or a tangent not factored by Cholesky).
+        exact: Newton's last step met :data:`~.newton.STEP_TOLERANCE` (False: a warm start
+            solved to a looser ``tolerance``, :meth:`SegmentedBeams.equilibrium`).
     """
 
     theta: np.ndarray
@@ -125,6 +128,7 @@ class Equilibrium:
     body: Payload | None = None
     loads: tuple[SegmentLoad, ...] = ()
     tangent: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
+    exact: bool = field(default=True, compare=False)
 
     @property
     def payload_body(self) -> float | Payload:
@@ -923,6 +927,7 @@ class SegmentedBeams:
         loads: Sequence[Wrench] = (),
         gravity: np.ndarray | None = None,
         start: Equilibrium | None = None,
+        tolerance: float = STEP_TOLERANCE,
     ) -> Equilibrium:
         """The static equilibrium at θ under the payload and the loads (class docstring).
 
@@ -940,6 +945,11 @@ class SegmentedBeams:
                 more than one stable equilibrium, it may find the one next to ``start``.
                 Plain calls (a float payload, no loads, the arm's gravity) start from its
                 first-order prediction at θ (:meth:`predicted`).
+            tolerance: Newton's stopping rule from ``start`` (the step over the largest
+                coordinate): :data:`~.newton.STEP_TOLERANCE`, or a looser one for an
+                intermediate iterate (:data:`~.newton.LOOSE_TOLERANCE`; the result's
+                :attr:`Equilibrium.exact` says whether it met the full one). Without a
+                start, the load stepping always stops at the full one.
 
         Returns:
             The :class:`Equilibrium` (``z``, Δθ, the configuration ``q``, iteration counts).
@@ -959,7 +969,15 @@ class SegmentedBeams:
             if start is not None:
                 x0 = self.predicted(start, theta, payload, x0)  # type: ignore[arg-type]
             with self.lock:
-                return self._solve(theta.copy(), payload, g, (), x0, full)  # type: ignore[arg-type]
+                return self._solve(
+                    theta.copy(),
+                    payload,  # type: ignore[arg-type]
+                    g,
+                    (),
+                    x0,
+                    full,
+                    tolerance,
+                )
         theta = self.beams.arm.check_theta(theta)
         body = self.check_payload(payload)
         bound = self.bind(loads)
@@ -969,7 +987,7 @@ class SegmentedBeams:
             else as_array(gravity, (3,), "gravity", " [m/s²]")
         )
         with self.lock:
-            return self._solve(theta, body, g, bound, x0)
+            return self._solve(theta, body, g, bound, x0, None, tolerance)
 
     def _plain(self, theta: object, payload: object) -> bool:
         """Plain inputs: θ a finite float array of shape (n,), a float mass >= 0.
@@ -1144,15 +1162,18 @@ class SegmentedBeams:
         loads: tuple[SegmentLoad, ...] = (),
         start: np.ndarray | None = None,
         full: pin.Motion | None = None,
+        tolerance: float = STEP_TOLERANCE,
     ) -> Equilibrium:
         """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world.
 
         ``start``: the unknowns x of a warm start, or None (from z = 0); ``full``: the
-        gravity as a Motion, or None (made from ``gravity``). Hold :attr:`lock`.
+        gravity as a Motion, or None (made from ``gravity``); ``tolerance``: Newton's
+        stopping rule from ``start``. Hold :attr:`lock`.
         """
         problem, x, iterations, steps = self._unknowns_at(
-            theta, payload, gravity, loads, start, full
+            theta, payload, gravity, loads, start, full, tolerance
         )
+        exact = bool(problem.last[2])
         q = problem.q if problem is not self._plain_problem else problem.q.copy()
         nc = self.compliant.size
         joints = np.zeros(theta.size)
@@ -1173,6 +1194,7 @@ class SegmentedBeams:
             body=payload if isinstance(payload, Payload) else None,
             loads=loads,
             tangent=tangent,
+            exact=exact,
         )
 
     def _unknowns_at(
@@ -1183,6 +1205,7 @@ class SegmentedBeams:
         loads: tuple[SegmentLoad, ...],
         start: np.ndarray | None,
         full: pin.Motion | None,
+        tolerance: float = STEP_TOLERANCE,
     ) -> tuple[StaticProblem, np.ndarray, int, int]:
         """The unknowns x of the equilibrium at checked inputs (as :meth:`_solve`).
 
@@ -1206,7 +1229,10 @@ class SegmentedBeams:
             return out
 
         what = "gravity, payload and loads" if loads else "gravity and payload"
-        return (problem, *solve_equilibrium(problem, gravity, where, what, start, full))
+        return (
+            problem,
+            *solve_equilibrium(problem, gravity, where, what, start, full, tolerance),
+        )
 
     @cached_property
     def _plain_problem(self) -> StaticProblem:

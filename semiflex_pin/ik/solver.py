@@ -17,6 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..core import Payload, Wrench
+from ..deflection.newton import LOOSE_TOLERANCE, STEP_TOLERANCE
 from ..deflection.nonlinear import Equilibrium, SegmentedBeams
 from ..exceptions import NonFiniteError
 from ..kinematics.jacobians import (
@@ -599,8 +600,14 @@ class Solver:
             lean_position and deflection is not None and not least_squares and not self.loads
         )
 
-    def _eps(self, theta: np.ndarray) -> np.ndarray:
-        """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints."""
+    def _eps(self, theta: np.ndarray, loose: bool = False) -> np.ndarray:
+        """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints.
+
+        ``loose``: an intermediate iterate of the compensated float path, whose nonlinear
+        equilibrium (a warm start) may stop at :data:`~semiflex_pin.deflection.newton.
+        LOOSE_TOLERANCE` (``Equilibrium.exact`` False; the path solves the one it ends at
+        again to the full tolerance).
+        """
         if self.model is None:
             return self.zero
         payload, loads = self.payload, self.loads
@@ -615,7 +622,8 @@ class Solver:
             if warm is None:
                 self._warm = segmented.linear_started(theta, payload)
             else:
-                self._warm = segmented.equilibrium(theta, payload, start=warm)
+                tolerance = LOOSE_TOLERANCE if loose else STEP_TOLERANCE
+                self._warm = segmented.equilibrium(theta, payload, start=warm, tolerance=tolerance)
             return segmented.rows(self._warm.z)
         eps = self.model(theta, payload)
         if type(eps) is not np.ndarray or eps.shape != self.shape:
@@ -1006,6 +1014,22 @@ class Solver:
         slow = secant = False
         while True:
             if run.pos <= tol:
+                warm = self._warm
+                if warm is not None and not warm.exact:
+                    # on target at a loose equilibrium: solve it to the full tolerance (one
+                    # Newton iteration from there) and take the residual again
+                    eps = self._eps(theta)
+                    q[theta_q] = theta
+                    q[defl_q] = eps
+                    Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+                    Jp = Jp[:3].take(cols, axis=1)
+                    Jt, p = Jp[:, :n], tip.tolist()
+                    r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
+                    rr = r0 * r0 + r1 * r1 + r2 * r2
+                    if not math.isfinite(rr):
+                        raise self._not_finite(theta)
+                    run.eps, run.pos = eps, math.sqrt(rr)
+                    continue
                 run.converged = True
                 prob._last = run.tip = np.array(p)
                 return run
@@ -1035,7 +1059,7 @@ class Solver:
                     break
             run.J = Jt
             new = np.array(new_th)
-            eps_new = self._eps(new)
+            eps_new = self._eps(new, loose=True)
             q[theta_q] = new_th
             q[defl_q] = eps_new
             J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
