@@ -1200,6 +1200,26 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
             assert np.linalg.norm(err) <= 1e-10
 
 
+def test_nonlinear_ik_ends_at_an_equilibrium_of_the_full_tolerance():
+    """Issue 20: an IK that ends at an iterate whose equilibrium was solved loosely.
+
+    At tol = 1e-6 m the ur5 is on target after one compensated iteration, whose
+    equilibrium stopped at LOOSE_TOLERANCE: it is solved again to the full tolerance, and
+    the result's deflection is the public (cold) call's at the result's θ.
+    """
+    arm = ur5_arm()
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=4)
+    arm.set_deflection_model(beam)
+    rng = np.random.default_rng(22)
+    for theta in rng.uniform(-1.0, 1.0, (3, 6)):
+        target = arm.tip_position(theta, PAYLOAD)
+        result = arm.solve_ik(target, payload=PAYLOAD, tol=1e-6)
+        assert result.iterations == 1
+        cold = beam(result.theta, PAYLOAD)
+        assert_close(result.deflection, cold, atol=1e-12 * np.abs(cold).max())
+        assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-6
+
+
 def test_float_path_of_redundant_position_targets_equals_the_general_iteration(ur5, monkeypatch):
     """Issue 20: the rigid iterations of a ur5 position target on Python floats.
 

@@ -42,6 +42,7 @@ from scipy.integrate import solve_bvp
 import semiflex_pin as sf
 from semiflex_pin.deflection.base import BeamLinks
 from semiflex_pin.deflection.beams import ArmBeams
+from semiflex_pin.deflection.newton import LOOSE_TOLERANCE
 from semiflex_pin.deflection.nonlinear import (
     Equilibrium,
     SegmentedBeams,
@@ -931,6 +932,23 @@ def test_the_tip_jacobian_is_the_deflected_tips_derivative():
     numeric = numerical_jacobian(lambda t: ur5.tip_position(t, 2.0), UR5_THETA, 1e-5)
     assert_close(total, numeric, atol=1e-9 * np.abs(numeric).max())
     assert solver.tip_jacobian(dataclasses.replace(eq, tangent=None)) is None
+
+
+def test_a_loose_warm_start_says_so_and_the_full_tolerance_is_met_from_it():
+    solver, n = _warm_cases()[1]
+    theta = np.array([0.4, -0.7])
+    near = solver.equilibrium(theta - 1e-3, 1.0)
+    cold = solver.equilibrium(theta, 1.0)
+    assert cold.exact
+    loose = solver.equilibrium(theta, 1.0, start=near, tolerance=LOOSE_TOLERANCE)
+    full = solver.equilibrium(theta, 1.0, start=near)
+    assert not loose.exact and loose.iterations < full.iterations and full.exact
+    scale = np.abs(cold.z).max()
+    # Newton's quadratic convergence: the loose step of <= 1e-5 leaves ~its square
+    assert np.abs(loose.z - cold.z).max() <= 1e-9 * scale
+    again = solver.equilibrium(theta, 1.0, start=loose)
+    assert again.exact and again.iterations == 1
+    assert np.abs(again.z - cold.z).max() <= 1e-12 * scale
 
 
 def test_a_warm_start_that_fails_falls_back_to_the_cold_solve_bit_for_bit():
