@@ -1158,13 +1158,13 @@ def test_the_minimum_norm_step_of_a_redundant_position_target_is_lstsq():
 def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(monkeypatch):
     """Issue 20: each iterate's equilibrium starts from the last one (SegmentedBeams start).
 
-    The first equilibrium of a solve starts from the linear response
-    (SegmentedBeams.linear_started), each later one from the last, predicted to first order
-    in θ; the steps take the exact total Jacobian along the equilibria (tip_jacobian), one
-    compensated iteration fewer than the cold solve (every equilibrium from z = 0 through
-    the model's call, D = 0: linear convergence). Both on target by an independent FK; θ
-    agrees to 1e-5 rad (the redundant ur5 moves along its self-motion by the difference of
-    the first steps' Jacobians, ~1e-3 of the compensation).
+    The first equilibrium of a solve starts from z = 0, each later one from the last,
+    predicted to first order in θ; the steps take the exact total Jacobian along the
+    equilibria (tip_jacobian), one compensated iteration fewer than the cold solve (every
+    equilibrium from z = 0 through the model's call, D = 0: linear convergence). Both on
+    target by an independent FK; θ agrees to 1e-5 rad (the redundant ur5 moves along its
+    self-motion by the difference of the first steps' Jacobians, ~1e-3 of the
+    compensation).
     """
     from semiflex_pin.deflection.nonlinear import SegmentedBeams
     from semiflex_pin.ik import solver as ik_solver
@@ -1174,22 +1174,16 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
     arm.set_deflection_model(beam)
     rng = np.random.default_rng(21)
     targets = [arm.tip_position(t, PAYLOAD) for t in rng.uniform(-1.0, 1.0, (3, 6))]
-    starts: list[str] = []
-    equilibrium, linear_started = SegmentedBeams.equilibrium, SegmentedBeams.linear_started
+    starts: list[bool] = []
+    equilibrium = SegmentedBeams.equilibrium
 
     def spy(self, theta, payload=0.0, loads=(), gravity=None, start=None, **options):
-        starts.append("cold" if start is None else "warm")
+        starts.append(start is not None)
         return equilibrium(self, theta, payload, loads, gravity, start, **options)
 
-    def spy_linear(self, theta, payload=0.0):
-        starts.append("linear")
-        return linear_started(self, theta, payload)
-
     monkeypatch.setattr(SegmentedBeams, "equilibrium", spy)
-    monkeypatch.setattr(SegmentedBeams, "linear_started", spy_linear)
     warm = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
-    assert starts.count("linear") == len(targets) and "cold" not in starts
-    assert starts.count("warm") >= len(targets)
+    assert starts.count(False) == len(targets) and starts.count(True) >= len(targets)
     monkeypatch.setattr(ik_solver, "SegmentedBeams", type(None))  # no warm start
     cold = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
     for w, c, target in zip(warm, cold, targets):

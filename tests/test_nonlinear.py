@@ -862,20 +862,21 @@ def test_a_warm_start_without_its_tangent_or_far_or_under_another_load_is_not_pr
     assert solver.predicted(body, theta + 1e-3, 1.0, x) is x
 
 
-def test_the_linear_start_gives_the_cold_equilibrium_in_fewer_iterations():
+def test_a_loose_cold_solve_is_the_cold_equilibrium_in_fewer_iterations():
     rng = np.random.default_rng(13)
     for solver, n in _warm_cases():
         for _ in range(3):
             theta = rng.uniform(-1.5, 1.5, n)
-            payload = float(rng.uniform(0.0, 3.0))
+            payload = float(rng.uniform(0.1, 3.0))
             cold = solver.equilibrium(theta, payload)
-            linear = solver.linear_started(theta, payload)
-            assert linear.iterations < cold.iterations and linear.load_steps == 1
-            assert np.abs(linear.z - cold.z).max() <= 1e-12 * np.abs(cold.z).max()
+            loose = solver.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
+            assert loose.iterations < cold.iterations and loose.load_steps == 1
+            # Newton's quadratic convergence: the loose step of <= 1e-5 leaves ~its square
+            assert np.abs(loose.z - cold.z).max() <= 1e-9 * np.abs(cold.z).max()
 
 
 @pytest.mark.parametrize("lean_deg", [0.0, 0.5, 10.0])
-def test_the_linear_start_refuses_a_buckling_load_as_the_cold_solve_does(lean_deg):
+def test_a_loose_cold_solve_refuses_a_buckling_load_as_the_full_one_does(lean_deg):
     # the column of test_newton: 1.5 x Euler's load on the (nearly) upright link
     _, beam = cantilever(8)
     payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
@@ -883,19 +884,7 @@ def test_the_linear_start_refuses_a_buckling_load_as_the_cold_solve_does(lean_de
     with pytest.raises(sf.ConvergenceError) as cold:
         beam.segmented.equilibrium(theta, payload)
     with raises_exactly(sf.ConvergenceError, str(cold.value)):
-        beam.segmented.linear_started(theta, payload)
-
-
-def test_the_linear_start_of_other_inputs_is_the_equilibrium_call():
-    solver, _ = _warm_cases()[0]
-    body = sf.Payload(1.0, com=(0.01, 0.0, 0.0))
-    theta = np.radians([20.0, 30.0])
-    assert (
-        solver.linear_started(theta, body).z.tobytes()
-        == solver.equilibrium(theta, body).z.tobytes()
-    )
-    with pytest.raises(sf.ShapeError):
-        solver.linear_started(np.zeros(3), 1.0)
+        beam.segmented.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
 
 
 def test_the_tip_jacobian_is_the_deflected_tips_derivative():

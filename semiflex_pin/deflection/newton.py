@@ -310,8 +310,9 @@ def solve_equilibrium(
         start: A start x (nx,) [m, rad] for Newton under the full load, or None.
         full: ``gravity`` as the Motion the model takes (a caller's, made once per
             gravity), or None: made here.
-        tolerance: The stopping rule of the run from ``start`` (:func:`newton`); the load
-            stepping from x = 0 stops at :data:`STEP_TOLERANCE`.
+        tolerance: The stopping rule of the run from ``start`` and of the full load's
+            from x = 0 (:func:`newton`); the load steps below it, and the full load after
+            them, stop at :data:`STEP_TOLERANCE`.
 
     Returns:
         (x flat [m, rad], Newton iterations in all load steps, load steps taken).
@@ -336,7 +337,10 @@ def solve_equilibrium(
     while reached < 1.0:
         target = min(1.0, reached + increment)
         model.gravity = full if target == 1.0 else pin.Motion(target * gravity, _ZERO3)
-        new, its, why = newton(problem, z, target, check_start=steps == 0 and target == 1.0)
+        first = steps == 0 and target == 1.0  # the full load from x = 0
+        new, its, why = newton(
+            problem, z, target, check_start=first, tolerance=tolerance if first else STEP_TOLERANCE
+        )
         iterations += its
         if new is not None:
             z, reached, steps = new, target, steps + 1

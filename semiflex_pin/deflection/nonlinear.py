@@ -26,7 +26,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dpotrs as _dpotrs
 
 from ..core.engine import Engine, check_kind, make_engine
@@ -75,7 +74,6 @@ if TYPE_CHECKING:
 
 
 __all__ = [
-    "LINEAR_START_AGREEMENT",
     "PREDICTED_STEP",
     "Equilibrium",
     "SegmentLoad",
@@ -86,11 +84,6 @@ __all__ = [
 #: Largest joint step from a warm start [rad] (any joint) that :meth:`SegmentedBeams.predicted`
 #: extrapolates over; beyond it the start's own unknowns are Newton's start.
 PREDICTED_STEP = 0.1
-
-#: Largest difference between the linear response and the equilibrium found from it, as a
-#: fraction of the equilibrium's largest coordinate, that :meth:`SegmentedBeams.
-#: linear_started` takes (beyond it: the solve from z = 0 with its buckling check).
-LINEAR_START_AGREEMENT = 1e-2
 
 
 @dataclass(frozen=True)
@@ -948,8 +941,9 @@ class SegmentedBeams:
             tolerance: Newton's stopping rule from ``start`` (the step over the largest
                 coordinate): :data:`~.newton.STEP_TOLERANCE`, or a looser one for an
                 intermediate iterate (:data:`~.newton.LOOSE_TOLERANCE`; the result's
-                :attr:`Equilibrium.exact` says whether it met the full one). Without a
-                start, the load stepping always stops at the full one.
+                :attr:`Equilibrium.exact` says whether it met the full one); without a
+                start, that of the full load's Newton from z = 0 (the load steps below
+                it, where that fails, stop at the full one).
 
         Returns:
             The :class:`Equilibrium` (``z``, Δθ, the configuration ``q``, iteration counts).
@@ -1013,68 +1007,6 @@ class SegmentedBeams:
             array.flags.writeable = False
             last = self._last_gravity = (gravity, array, pin.Motion(array, np.zeros(3)))
         return last[1], last[2]
-
-    def linear_started(self, theta: np.ndarray, payload: object = 0.0) -> Equilibrium:
-        """:meth:`equilibrium` without a start, Newton started from the linear response.
-
-        z₀ = −K⁻¹·τ(θ, z = 0) (K the springs' stiffness, its Cholesky factor made once;
-        τ the static torque of gravity and the payload on the undeformed model: one
-        inverse-dynamics call), which is within ~1e-3 of the equilibrium where the
-        deflection is small: Newton then needs one iteration fewer than from z = 0 (the
-        IK's first equilibrium). The result is the cold solve's to its Newton tolerance.
-        It is taken only where Newton converges, to a stable equilibrium, that differs
-        from z₀ by at most :data:`LINEAR_START_AGREEMENT` of its largest coordinate
-        (a load well within the linear range, far from buckling); anything else, and
-        inputs other than plain ones (a float payload, no loads, no compliant or mimic
-        joints), is solved as :meth:`equilibrium` solves it (from z = 0, with its
-        buckling check).
-
-        Args:
-            theta: Joint angles, shape (n,) [rad].
-            payload: Mass at the tip frame [kg], >= 0, or a :class:`~semiflex_pin.Payload`.
-
-        Returns:
-            The :class:`Equilibrium`.
-
-        Raises:
-            As :meth:`equilibrium`.
-        """
-        if (
-            self.compliant.size
-            or self._theta_map is not None
-            or not self._zshape[0]
-            or not self._plain(theta, payload)
-        ):
-            return self.equilibrium(theta, payload)
-        planar_payload(self.beams.arm, payload)
-        g, full = self._gravity(arm_gravity(self.beams.arm, payload))
-        theta = theta.copy()
-        with self.lock:
-            self.set_payload(payload)  # type: ignore[arg-type]
-            problem = self._plain_problem
-            q = problem.q
-            self.set_theta(q, theta)
-            q[self.z_q] = 0.0
-            self.model.gravity = full
-            zero = np.zeros(self.model.nv)
-            tau = self.engine.rnea(q, zero, zero).take(self.z_v)
-            start, info = _dpotrs(self._stiffness_factor, tau)
-            start = -start
-            if info == 0 and np.isfinite(start).all():
-                eq = self._solve(theta, payload, g, (), start, full)  # type: ignore[arg-type]
-                x = eq.z.ravel()
-                if eq.load_steps == 1 and float(np.abs(x - start).max()) <= (
-                    LINEAR_START_AGREEMENT * float(np.abs(x).max())
-                ):
-                    return eq
-            return self._solve(theta, payload, g, (), None, full)  # type: ignore[arg-type]
-
-    @cached_property
-    def _stiffness_factor(self) -> np.ndarray:
-        """The upper Cholesky factor of the springs' stiffness K (nz, nz) at z = 0."""
-        factor, info = _dpotrf(self._springs.gradient_and_hessian(np.zeros(self.z_v.size))[1])
-        assert info == 0  # the blocks' stiffness is positive definite
-        return np.triu(factor)
 
     def tip_jacobian(self, eq: Equilibrium) -> np.ndarray | None:
         """The tip position's total derivative along the equilibria, dp/dθ (3, n) [m/rad].

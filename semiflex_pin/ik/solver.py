@@ -618,12 +618,11 @@ class Solver:
             return self.arm.deflection(theta, payload, loads)
         segmented = self.segmented
         if segmented is not None:  # the model's call, from the last iterate's equilibrium
-            warm = self._warm  # the first from the linear response, the others predicted
-            if warm is None:
-                self._warm = segmented.linear_started(theta, payload)
-            else:
-                tolerance = LOOSE_TOLERANCE if loose else STEP_TOLERANCE
-                self._warm = segmented.equilibrium(theta, payload, start=warm, tolerance=tolerance)
+            # (the others predicted from it; loose: see above)
+            tolerance = LOOSE_TOLERANCE if loose else STEP_TOLERANCE
+            self._warm = segmented.equilibrium(
+                theta, payload, start=self._warm, tolerance=tolerance
+            )
             return segmented.rows(self._warm.z)
         eps = self.model(theta, payload)
         if type(eps) is not np.ndarray or eps.shape != self.shape:
@@ -997,7 +996,7 @@ class Solver:
         lo, hi, limited = self._lo, self._hi, self.limited
         tol, top, reach = self.tol, self.max_iterations, self.reach
         contraction = SECANT_CONTRACTION**2
-        eps = self._eps(theta)
+        eps = self._eps(theta, loose=True)
         q[theta_q] = theta
         q[defl_q] = eps
         Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3].take(
