@@ -1160,7 +1160,7 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
 
     The first equilibrium of a solve starts from z = 0, each later one from the last,
     predicted to first order in θ; the steps take the exact total Jacobian along the
-    equilibria (tip_jacobian), one compensated iteration fewer than the cold solve (every
+    equilibria (tip_and_jacobian), one compensated iteration fewer than the cold solve (every
     equilibrium from z = 0 through the model's call, D = 0: linear convergence). Both on
     target by an independent FK; θ agrees to 1e-5 rad (the redundant ur5 moves along its
     self-motion by the difference of the first steps' Jacobians, ~1e-3 of the

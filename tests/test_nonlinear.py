@@ -887,7 +887,7 @@ def test_a_loose_cold_solve_refuses_a_buckling_load_as_the_full_one_does(lean_de
         beam.segmented.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
 
 
-def test_the_tip_jacobian_is_the_deflected_tips_derivative():
+def test_the_tip_and_its_jacobian_are_the_deflected_tips():
     # against central differences of the segmented model's tip frame (Pinocchio's FK on
     # its own Data) at the equilibria at θ ± h, on the spatial rig and on the ur5; on the
     # ur5 also of the arm's own tip position (the rows on the arm's model; it is in O0,
@@ -908,7 +908,8 @@ def test_the_tip_jacobian_is_the_deflected_tips_derivative():
             return data.oMf[solver.tip_frame_id].translation.copy()
 
         eq = solver.equilibrium(theta, payload)
-        total = solver.tip_jacobian(eq)
+        position, total = solver.tip_and_jacobian(eq)
+        assert_close(position, segmented_tip(theta), atol=1e-15)
         numeric = numerical_jacobian(segmented_tip, theta, 1e-5)
         scale = np.abs(numeric).max()
         assert_close(total, numeric, atol=1e-9 * scale)
@@ -920,7 +921,8 @@ def test_the_tip_jacobian_is_the_deflected_tips_derivative():
         assert np.abs(total - partial).max() > 1e-5 * scale
     numeric = numerical_jacobian(lambda t: ur5.tip_position(t, 2.0), UR5_THETA, 1e-5)
     assert_close(total, numeric, atol=1e-9 * np.abs(numeric).max())
-    assert solver.tip_jacobian(dataclasses.replace(eq, tangent=None)) is None
+    assert_close(position, ur5.tip_position(UR5_THETA, 2.0), atol=1e-15)  # base = world
+    assert solver.tip_and_jacobian(dataclasses.replace(eq, tangent=None)) is None
 
 
 def test_a_loose_warm_start_says_so_and_the_full_tolerance_is_met_from_it():

@@ -489,7 +489,7 @@ class SegmentedBeams:
         arm, new, k = self.beams.arm, self.model, self.segments
         src = arm.model
         m, nb = len(arm.extended.flexible), len(block)
-        #: The tip frame's id in :attr:`model` (:meth:`tip_jacobian`).
+        #: The tip frame's id in :attr:`model` (:meth:`tip_and_jacobian`).
         self.tip_frame_id = new.getFrameId(arm.tip_frame)
         tip = new.frames[self.tip_frame_id]
         self.payload_joint = tip.parentJoint
@@ -1008,17 +1008,18 @@ class SegmentedBeams:
             last = self._last_gravity = (gravity, array, pin.Motion(array, np.zeros(3)))
         return last[1], last[2]
 
-    def tip_jacobian(self, eq: Equilibrium) -> np.ndarray | None:
-        """The tip position's total derivative along the equilibria, dp/dθ (3, n) [m/rad].
+    def tip_and_jacobian(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray] | None:
+        """The deflected tip at an equilibrium and its total derivative along the equilibria.
 
-        ∂p/∂θ + ∂p/∂z·dz/dθ in the world frame, dz/dθ = −(∂F/∂z)⁻¹·∂F/∂θ by the
-        implicit-function theorem with the Newton tangent of ``eq``'s solve
-        (:attr:`Equilibrium.tangent`: two triangular solves with n right-hand sides), ∂p/∂·
-        the tip frame's Jacobian on :attr:`model` at ``eq.q`` (the deflected arm's tip is
-        the segmented model's). What an IK step on the deflected tip needs
-        (:meth:`~semiflex_pin.deflection.NonlinearBeamModel.jacobian` through the
-        deflection rows gives the same product, at more cost). None where ``eq`` has no
-        tangent.
+        The tip frame's position p (3,) [m] on :attr:`model` at ``eq.q`` (the deflected
+        arm's tip: the arm's FK with the deflection rows puts it there, to rounding), and
+        dp/dθ = ∂p/∂θ + ∂p/∂z·dz/dθ (3, n) [m/rad], both in the world frame; dz/dθ =
+        −(∂F/∂z)⁻¹·∂F/∂θ by the implicit-function theorem with the Newton tangent of
+        ``eq``'s solve (:attr:`Equilibrium.tangent`: two triangular solves with n
+        right-hand sides), ∂p/∂· the tip frame's Jacobian. What a Newton step of an IK on
+        the deflected tip needs, without the deflection rows
+        (:meth:`~semiflex_pin.deflection.NonlinearBeamModel.jacobian` through the rows
+        gives the same product, at more cost). None where ``eq`` has no tangent.
 
         Args:
             eq: An equilibrium of this model.
@@ -1033,9 +1034,10 @@ class SegmentedBeams:
         with self.lock:
             self.engine.jacobians(eq.q)
             J = self.engine.frame_jacobian(self.tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+            p = np.array(self.engine.frame_placement(self.tip_frame_id).translation)
         total: np.ndarray = J.take(self._theta_v, axis=1)
         total -= J.take(self.z_v, axis=1).dot(dz)
-        return total
+        return p, total
 
     def predicted(
         self, start: Equilibrium, theta: np.ndarray, payload: float, x: np.ndarray

@@ -17,7 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..core import Payload, Wrench
-from ..deflection.newton import LOOSE_TOLERANCE, STEP_TOLERANCE
+from ..deflection.newton import LOOSE_TOLERANCE
 from ..deflection.nonlinear import Equilibrium, SegmentedBeams
 from ..exceptions import NonFiniteError
 from ..kinematics.jacobians import (
@@ -491,9 +491,9 @@ class Solver:
     on, D is updated by Broyden's secant rule from the evaluations. While the second-order term of a
     step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
     with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only. The nonlinear
-    beams' equilibria give the exact dε/dθ at no new evaluation: the compensated float
-    path of a position target takes their total Jacobian (:meth:`_tip_jacobian`), and
-    converges quadratically.
+    beams' equilibria give the exact dε/dθ at no new evaluation: a position target of a
+    redundant arm then takes Newton's steps on the deflected tip (:meth:`_compensated_nonlinear`),
+    which converge quadratically.
 
     Loads and compliant joints: ε comes from the deflection model with the payload (a mass
     or a Payload body) and ``loads``; when the model has compliant joints
@@ -600,14 +600,8 @@ class Solver:
             lean_position and deflection is not None and not least_squares and not self.loads
         )
 
-    def _eps(self, theta: np.ndarray, loose: bool = False) -> np.ndarray:
-        """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints.
-
-        ``loose``: an intermediate iterate of the compensated float path, whose nonlinear
-        equilibrium (a warm start) may stop at :data:`~semiflex_pin.deflection.newton.
-        LOOSE_TOLERANCE` (``Equilibrium.exact`` False; the path solves the one it ends at
-        again to the full tolerance).
-        """
+    def _eps(self, theta: np.ndarray) -> np.ndarray:
+        """The deflection state at θ: ε (m, k), or (ε flattened, Δθ) with compliant joints."""
         if self.model is None:
             return self.zero
         payload, loads = self.payload, self.loads
@@ -618,28 +612,12 @@ class Solver:
             return self.arm.deflection(theta, payload, loads)
         segmented = self.segmented
         if segmented is not None:  # the model's call, from the last iterate's equilibrium
-            # (the others predicted from it; loose: see above)
-            tolerance = LOOSE_TOLERANCE if loose else STEP_TOLERANCE
-            self._warm = segmented.equilibrium(
-                theta, payload, start=self._warm, tolerance=tolerance
-            )
+            self._warm = segmented.equilibrium(theta, payload, start=self._warm)
             return segmented.rows(self._warm.z)
         eps = self.model(theta, payload)
         if type(eps) is not np.ndarray or eps.shape != self.shape:
             eps = self.arm.deflection(theta, payload)  # checked: raises the model's error
         return eps  # a NaN shows in the residual: see _not_finite
-
-    def _tip_jacobian(self) -> np.ndarray | None:
-        """dp/dθ (3, n) of the deflected tip along the nonlinear model's equilibria, or None.
-
-        At the last equilibrium solved (:meth:`_eps`), by the implicit-function theorem
-        (:meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.tip_jacobian`): the exact
-        total Jacobian ∂r/∂θ + ∂r/∂ε·dε/dθ of a position target (B·R0 = I), so that the
-        compensated steps converge quadratically. None for other models (D = 0).
-        """
-        if self.segmented is None or self._warm is None:
-            return None
-        return self.segmented.tip_jacobian(self._warm)
 
     def _not_finite(self, theta: np.ndarray) -> NonFiniteError:
         """The error for a non-finite residual: the deflection model's own if it is the cause."""
@@ -696,7 +674,10 @@ class Solver:
             return self._iterate(theta, iterations, 0, True)
         iterations = slow = 0
         if self.compensated_position and within:
-            begun = self._compensated_position(theta)
+            if self.segmented is not None:
+                begun = self._compensated_nonlinear(theta)
+            else:
+                begun = self._compensated_position(theta)
             if isinstance(begun, Run):
                 return begun
             return self._iterate(begun.theta, begun.run.iterations, begun.slow, False, begun)
@@ -976,8 +957,7 @@ class Solver:
 
         The general iteration's undamped steps while D = 0 (the minimum-norm step of
         ∂r/∂θ at the deflected configuration, capped to :data:`MAX_STEP`; see
-        :class:`Solver`; with the nonlinear beams that of the exact total Jacobian,
-        :meth:`_tip_jacobian`), with one deflection-model call and one Pinocchio call each and
+        :class:`Solver`), with one deflection-model call and one Pinocchio call each and
         the step on Python floats, while they stay strictly within the joint limits, need
         no inner refinement (:meth:`_inner`), lower |r| by 10 % or more and by
         :data:`SECANT_CONTRACTION` or more. Anything else hands the state over to the
@@ -996,7 +976,7 @@ class Solver:
         lo, hi, limited = self._lo, self._hi, self.limited
         tol, top, reach = self.tol, self.max_iterations, self.reach
         contraction = SECANT_CONTRACTION**2
-        eps = self._eps(theta, loose=True)
+        eps = self._eps(theta)
         q[theta_q] = theta
         q[defl_q] = eps
         Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3].take(
@@ -1013,29 +993,12 @@ class Solver:
         slow = secant = False
         while True:
             if run.pos <= tol:
-                warm = self._warm
-                if warm is not None and not warm.exact:
-                    # on target at a loose equilibrium: solve it to the full tolerance (one
-                    # Newton iteration from there) and take the residual again
-                    eps = self._eps(theta)
-                    q[theta_q] = theta
-                    q[defl_q] = eps
-                    Jp = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-                    Jp = Jp[:3].take(cols, axis=1)
-                    Jt, p = Jp[:, :n], tip.tolist()
-                    r0, r1, r2 = p[0] + o0, p[1] + o1, p[2] + o2
-                    rr = r0 * r0 + r1 * r1 + r2 * r2
-                    if not math.isfinite(rr):
-                        raise self._not_finite(theta)
-                    run.eps, run.pos = eps, math.sqrt(rr)
-                    continue
                 run.converged = True
                 prob._last = run.tip = np.array(p)
                 return run
             if slow or secant or run.iterations >= top:
                 break
-            total = self._tip_jacobian()  # dp/dθ along the equilibria, or None: D = 0
-            step = _capped_min_norm(Jt if total is None else total, r0, r1, r2)
+            step = _capped_min_norm(Jt, r0, r1, r2)  # D = 0: the total Jacobian is Jt
             if step is None:
                 break
             new_th = [x + d for x, d in zip(theta.tolist(), step)]
@@ -1051,14 +1014,11 @@ class Solver:
                 pin.updateFramePlacement(model, data, fid)
                 m0, m1, m2 = tip.tolist()
                 m0, m1, m2 = m0 + o0, m1 + o1, m2 + o2
-                if total is not None:  # the first-order part at ε_k: r + ∂r/∂θ·δ
-                    f0, f1, f2 = Jt.dot(step).tolist()
-                    m0, m1, m2 = m0 - r0 - f0, m1 - r1 - f1, m2 - r2 - f2
                 if not math.sqrt(m0 * m0 + m1 * m1 + m2 * m2) <= max(0.1 * tol, 1e-3 * run.pos):
                     break
             run.J = Jt
             new = np.array(new_th)
-            eps_new = self._eps(new, loose=True)
+            eps_new = self._eps(new)
             q[theta_q] = new_th
             q[defl_q] = eps_new
             J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
@@ -1083,6 +1043,93 @@ class Solver:
         return _Begun(
             theta, eps, r, rr, Jt, Jp[:, n:], run, D, prev_theta, prev_eps, int(slow), secant
         )
+
+    def _compensated_nonlinear(self, theta: np.ndarray) -> Run | _Begun:
+        """The compensated iterations of a position target on the nonlinear beams, lean.
+
+        Newton's method on the deflected tip: each iterate is an equilibrium of the
+        segmented model (warm-started from the last and predicted to first order in θ,
+        stopped at :data:`~semiflex_pin.deflection.newton.LOOSE_TOLERANCE`), whose tip and
+        exact total Jacobian dp/dθ come from the segmented model
+        (:meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.tip_and_jacobian`: the
+        implicit-function theorem with the tangent its solve factored), and the step is the
+        minimum-norm one of that Jacobian, capped to :data:`MAX_STEP`, on Python floats:
+        no deflection rows and no call on the arm's model per iterate. Once the residual is
+        within ``tol``, the iterate's equilibrium is solved to Newton's full tolerance
+        and the arm's FK with its rows gives the residual that decides (and the run's ε,
+        Jacobian and tip). A step out of the joint limits, one that does not lower |r| or
+        lowers it by less than 10 %, the iteration limit, an equilibrium without its
+        tangent, or a residual on the arm's model above ``tol`` hands the state over to
+        the general iteration (at the last accepted iterate, its rows and the arm's
+        partials; D = 0).
+
+        Returns:
+            The converged run, or the state the general iteration continues from.
+        """
+        segmented = self.segmented
+        assert segmented is not None
+        o0, o1, o2 = self.problem.offset_rows
+        lo, hi, limited = self._lo, self._hi, self.limited
+        tol, top, payload = self.tol, self.max_iterations, self.payload
+        iterations, slow = 0, False
+        warm = self._warm = segmented.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
+        tip = segmented.tip_and_jacobian(warm)
+        while tip is not None:
+            (r0, r1, r2), J = (tip[0] + (o0, o1, o2)).tolist(), tip[1]
+            rr = r0 * r0 + r1 * r1 + r2 * r2
+            if not math.isfinite(rr):
+                raise self._not_finite(theta)
+            if math.sqrt(rr) <= tol:  # the arm's own residual decides
+                if not warm.exact:
+                    warm = self._warm = segmented.equilibrium(theta, payload, start=warm)
+                return self._arm_state(theta, warm, iterations, False)
+            if slow or iterations >= top:
+                break
+            step = _capped_min_norm(J, r0, r1, r2)
+            if step is None:
+                break
+            new_th = [x + d for x, d in zip(theta.tolist(), step)]
+            if limited and not _within(new_th, lo, hi):
+                break  # clipped or at a limit: the general iteration
+            new = np.array(new_th)
+            self._warm = segmented.equilibrium(new, payload, start=warm, tolerance=LOOSE_TOLERANCE)
+            moved = segmented.tip_and_jacobian(self._warm)
+            if moved is None:
+                break
+            n0, n1, n2 = (moved[0] + (o0, o1, o2)).tolist()
+            rr_new = n0 * n0 + n1 * n1 + n2 * n2
+            if not math.isfinite(rr_new):
+                raise self._not_finite(new)
+            if not rr_new < rr:  # rejected: the general iteration damps the step
+                break
+            iterations += 1
+            slow = rr_new > 0.81 * rr  # |r| down by less than 10 %
+            theta, warm, tip = new, self._warm, moved
+        return self._arm_state(theta, warm, iterations, slow)
+
+    def _arm_state(
+        self, theta: np.ndarray, eq: Equilibrium, iterations: int, slow: bool
+    ) -> Run | _Begun:
+        """The run on the arm's model at θ and a nonlinear equilibrium.
+
+        For :meth:`_compensated_nonlinear`: the deflection rows of ``eq``, the arm's tip
+        and partials there; the converged run where the residual is within ``tol`` and
+        ``eq`` met Newton's full tolerance, else the state the general iteration
+        continues from (D = 0).
+        """
+        prob, segmented = self.problem, self.segmented
+        assert segmented is not None
+        eps = segmented.rows(eq.z)
+        r, Jt, Je = prob.terms(theta, eps)
+        rr = float(r.dot(r))
+        if not math.isfinite(rr):
+            raise self._not_finite(theta)
+        run = Run(theta, eps, Jt, math.sqrt(rr), None, prob._last, iterations, weight=prob.weight)
+        if run.pos <= self.tol and eq.exact:
+            run.converged = True
+            return run
+        D = np.zeros((self.zero.size, theta.shape[0]))
+        return _Begun(theta, eps, r, rr, Jt, Je, run, D, None, None, int(slow), False)
 
     def _start(self, theta: np.ndarray, iterations: int) -> tuple:
         """The general iteration's state at ``theta``: ε, r, rr, ∂r/∂θ, ∂r/∂ε, errors, run, D.
