@@ -1214,6 +1214,40 @@ def test_nonlinear_ik_ends_at_an_equilibrium_of_the_full_tolerance():
         assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-6
 
 
+def test_nonlinear_ik_hands_over_at_its_iteration_limit_with_the_iterates_state(monkeypatch):
+    """Issue 20: the nonlinear Newton path hands its last iterate over to the general loop.
+
+    With max_iterations=1 the first run stops after one compensated iteration, off target:
+    the general loop gets that iterate's state (its rows, the arm's residual there) and
+    stops at the limit; the second run (from across the fold) reaches the target, whose
+    deflection is the cold call's.
+    """
+    from semiflex_pin.ik.solver import Solver
+
+    arm = ur5_arm()
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=4)
+    arm.set_deflection_model(beam)
+    target = arm.tip_position(np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2]), PAYLOAD)
+    handed = []
+    iterate = Solver._iterate
+
+    def spy(self, theta, iterations, slow, check_bound, begun=None, lam=0.0):
+        run = iterate(self, theta, iterations, slow, check_bound, begun, lam)
+        if begun is not None:
+            cold = beam(begun.theta, PAYLOAD)  # the loose equilibrium's rows
+            assert_close(begun.eps, cold, atol=1e-9 * np.abs(cold).max())
+            err = np.linalg.norm(tip_error(arm, begun.theta, target, PAYLOAD))
+            handed.append((begun.run.iterations, run.reason, begun.run.pos / err))
+        return run
+
+    monkeypatch.setattr(Solver, "_iterate", spy)
+    result = arm.solve_ik(target, payload=PAYLOAD, tol=1e-10, max_iterations=1)
+    assert handed[0][:2] == (1, "iterations") and handed[0][2] == pytest.approx(1.0, rel=1e-6)
+    cold = beam(result.theta, PAYLOAD)
+    assert_close(result.deflection, cold, atol=1e-12 * np.abs(cold).max())
+    assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-10
+
+
 def test_float_path_of_redundant_position_targets_equals_the_general_iteration(ur5, monkeypatch):
     """Issue 20: the rigid iterations of a ur5 position target on Python floats.
 
