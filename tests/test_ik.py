@@ -1248,6 +1248,24 @@ def test_nonlinear_ik_hands_over_at_its_iteration_limit_with_the_iterates_state(
     assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-10
 
 
+def test_nonlinear_ik_without_the_equilibria_tangents_takes_the_secant_path(monkeypatch):
+    """Issue 20: equilibria without a tangent (mimic joints) take the D = 0 float path."""
+    from semiflex_pin.deflection.nonlinear import SegmentedBeams
+
+    arm = ur5_arm()
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=4)
+    arm.set_deflection_model(beam)
+    target = arm.tip_position(np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2]), PAYLOAD)
+    newton = arm.solve_ik(target, payload=PAYLOAD, tol=1e-10)
+    monkeypatch.setattr(SegmentedBeams, "tip_and_jacobian", lambda self, eq: None)
+    secant = arm.solve_ik(target, payload=PAYLOAD, tol=1e-10)
+    assert secant.iterations == newton.iterations + 1
+    for result in (newton, secant):
+        assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-10
+        cold = beam(result.theta, PAYLOAD)
+        assert_close(result.deflection, cold, atol=1e-12 * np.abs(cold).max())
+
+
 def test_float_path_of_redundant_position_targets_equals_the_general_iteration(ur5, monkeypatch):
     """Issue 20: the rigid iterations of a ur5 position target on Python floats.
 

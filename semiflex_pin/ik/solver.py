@@ -1061,7 +1061,8 @@ class Solver:
         lowers it by less than 10 %, the iteration limit, an equilibrium without its
         tangent, or a residual on the arm's model above ``tol`` hands the state over to
         the general iteration (at the last accepted iterate, its rows and the arm's
-        partials; D = 0).
+        partials; D = 0). Equilibria without a tangent from the start (mimic joints) take
+        :meth:`_compensated_position`.
 
         Returns:
             The converged run, or the state the general iteration continues from.
@@ -1074,6 +1075,8 @@ class Solver:
         iterations, slow = 0, False
         warm = self._warm = segmented.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
         tip = segmented.tip_and_jacobian(warm)
+        if tip is None:  # no tangent (mimic joints): the D = 0 path, warm from this one
+            return self._compensated_position(theta)
         while tip is not None:
             (r0, r1, r2), J = (tip[0] + (o0, o1, o2)).tolist(), tip[1]
             rr = r0 * r0 + r1 * r1 + r2 * r2
