@@ -87,3 +87,22 @@ def test_the_same_load_hanging_down_is_solved():
     eps = beam([-math.pi / 2 + gamma], payload)
     kL = math.sqrt(payload * G * math.cos(gamma) / EI) * L
     assert -eps[0, 2] == pytest.approx(math.tan(gamma) * (1 - 1 / math.cosh(kL)), rel=2e-3)
+
+
+def test_the_springs_at_zero_are_evaluated_once_with_the_same_bits():
+    # the load stepping starts at the problem's read-only zero, whose springs tangent()
+    # takes from springs_at_zero (made at the first call): the same bits as an evaluation
+    for dofs in ("planar", "spatial"):
+        _, beam = cantilever(8, dofs=dofs)
+        problem = beam.segmented._plain_problem
+        zeros = np.zeros(problem.x_v.size)
+        force, stiffness = problem.springs(zeros)
+        cached = problem.springs_at_zero()
+        assert problem.springs_at_zero() is cached
+        assert cached[0].tobytes() == force.tobytes()
+        assert cached[1].tobytes() == stiffness.tobytes()
+        assert not cached[0].flags.writeable and not cached[1].flags.writeable
+        assert not problem.zero.flags.writeable and not problem.zero.any()
+        at_zero = [a.copy() for a in problem.tangent(problem.zero, 1.0)]
+        evaluated = problem.tangent(zeros, 1.0)
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(at_zero, evaluated))

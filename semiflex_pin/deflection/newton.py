@@ -115,10 +115,32 @@ class StaticProblem:
         default_factory=lambda: [None, None, True], init=False, repr=False, compare=False
     )
 
+    #: x = 0 (read-only): the start of the load stepping, whose springs :meth:`tangent`
+    #: evaluates once (:meth:`springs_at_zero`).
+    zero: np.ndarray = field(init=False, repr=False, compare=False)
+    _at_zero: list[tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=list, init=False, repr=False, compare=False
+    )
+
     def __post_init__(self) -> None:
         """The flat indices of the unknowns' rows and columns, for :meth:`tangent`."""
         nv = self.engine.model.nv
         object.__setattr__(self, "_block", self.x_v[:, None] * nv + self.x_v[None, :])
+        zero = np.zeros(self.x_v.size)
+        zero.flags.writeable = False
+        object.__setattr__(self, "zero", zero)
+
+    def springs_at_zero(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`springs` at x = 0 (read-only), evaluated at the first call only.
+
+        The springs do not change (a function of x alone): the same bits as a new call.
+        """
+        if not self._at_zero:
+            force, stiffness = self.springs(self.zero)
+            force, stiffness = np.array(force), np.array(stiffness)
+            force.flags.writeable = stiffness.flags.writeable = False
+            self._at_zero.append((force, stiffness))
+        return self._at_zero[0]
 
     def write(self, x: np.ndarray) -> None:
         """Put the unknowns x into :attr:`q`."""
@@ -138,7 +160,7 @@ class StaticProblem:
         else:
             tau, dg = self.forces(self.q, factor)
         self.last[1] = dg  # kept for last_tangent (a fresh array each call)
-        force, stiffness = self.springs(x)
+        force, stiffness = self.springs_at_zero() if x is self.zero else self.springs(x)
         C = self.coupling
         if C is not None:
             return force + C.T @ tau, stiffness + C.T @ dg @ C
@@ -332,7 +354,7 @@ def solve_equilibrium(
         new, iterations, _ = newton(problem, start, 1.0, tolerance=tolerance)
         if new is not None:
             return new, iterations, 1
-    z = np.zeros(problem.x_v.size)
+    z = problem.zero  # its springs evaluated once (StaticProblem.springs_at_zero)
     reached, increment, steps = 0.0, 1.0, 0
     while reached < 1.0:
         target = min(1.0, reached + increment)
