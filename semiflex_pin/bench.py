@@ -668,9 +668,10 @@ def _ur5_ik_figures(
             "<=",
             1,
             f"the same targets, BeamModel(nonlinear=True, segments={UR5_SEGMENTS}), "
-            f"{steps(nonlinear)} (equilibria: the first from the linear response, each "
-            f"later one from the last, predicted to first order in θ; the steps on the "
-            f"equilibria's exact total Jacobian): {t_nl / t_bare:.0f} x bare",
+            f"{steps(nonlinear)} (equilibria: each after the first from the last, "
+            f"predicted to first order in θ, the intermediate ones to a loose Newton step; "
+            f"Newton's steps on the segmented model's tip and exact total Jacobian, the "
+            f"rows at the last only): {t_nl / t_bare:.0f} x bare",
         ),
     ]
 
