@@ -1069,7 +1069,7 @@ class SegmentedBeams:
         if (
             factor.shape != (x.size, x.size)
             or by_theta.shape != (x.size, step.size)
-            or not float(np.abs(step).max(initial=0.0)) <= PREDICTED_STEP
+            or not max(map(abs, step.tolist()), default=0.0) <= PREDICTED_STEP
         ):
             return x
         dx, info = _dpotrs(factor, by_theta.dot(step))
