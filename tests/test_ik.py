@@ -1158,8 +1158,13 @@ def test_the_minimum_norm_step_of_a_redundant_position_target_is_lstsq():
 def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(monkeypatch):
     """Issue 20: each iterate's equilibrium starts from the last one (SegmentedBeams start).
 
-    The cold solve (every equilibrium from z = 0) takes the same iteration path: the
-    solutions agree to round-off, far inside the IK's tolerance.
+    The first equilibrium of a solve starts from z = 0, each later one from the last,
+    predicted to first order in θ; the steps take the exact total Jacobian along the
+    equilibria (tip_and_jacobian), one compensated iteration fewer than the cold solve (every
+    equilibrium from z = 0 through the model's call, D = 0: linear convergence). Both on
+    target by an independent FK; θ agrees to 1e-5 rad (the redundant ur5 moves along its
+    self-motion by the difference of the first steps' Jacobians, ~1e-3 of the
+    compensation).
     """
     from semiflex_pin.deflection.nonlinear import SegmentedBeams
     from semiflex_pin.ik import solver as ik_solver
@@ -1172,9 +1177,9 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
     starts: list[bool] = []
     equilibrium = SegmentedBeams.equilibrium
 
-    def spy(self, theta, payload=0.0, loads=(), gravity=None, start=None):
+    def spy(self, theta, payload=0.0, loads=(), gravity=None, start=None, **options):
         starts.append(start is not None)
-        return equilibrium(self, theta, payload, loads, gravity, start)
+        return equilibrium(self, theta, payload, loads, gravity, start, **options)
 
     monkeypatch.setattr(SegmentedBeams, "equilibrium", spy)
     warm = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
@@ -1182,10 +1187,83 @@ def test_nonlinear_ik_warm_starts_each_equilibrium_and_gives_the_cold_solution(m
     monkeypatch.setattr(ik_solver, "SegmentedBeams", type(None))  # no warm start
     cold = [arm.solve_ik(t, payload=PAYLOAD, tol=1e-10) for t in targets]
     for w, c, target in zip(warm, cold, targets):
-        assert w.iterations == c.iterations
-        assert_close(w.theta, c.theta, atol=1e-12)
-        err = tip_error(arm, w.theta, target, PAYLOAD)
-        assert np.linalg.norm(err) <= 1e-10
+        assert w.iterations == c.iterations - 1
+        assert_close(w.theta, c.theta, atol=1e-5)
+        for result in (w, c):
+            err = tip_error(arm, result.theta, target, PAYLOAD)
+            assert np.linalg.norm(err) <= 1e-10
+
+
+def test_nonlinear_ik_ends_at_an_equilibrium_of_the_full_tolerance():
+    """Issue 20: an IK that ends at an iterate whose equilibrium was solved loosely.
+
+    At tol = 1e-6 m the ur5 is on target after one compensated iteration, whose
+    equilibrium stopped at LOOSE_TOLERANCE: it is solved again to the full tolerance, and
+    the result's deflection is the public (cold) call's at the result's θ.
+    """
+    arm = ur5_arm()
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=4)
+    arm.set_deflection_model(beam)
+    rng = np.random.default_rng(22)
+    for theta in rng.uniform(-1.0, 1.0, (3, 6)):
+        target = arm.tip_position(theta, PAYLOAD)
+        result = arm.solve_ik(target, payload=PAYLOAD, tol=1e-6)
+        assert result.iterations == 1
+        cold = beam(result.theta, PAYLOAD)
+        assert_close(result.deflection, cold, atol=1e-12 * np.abs(cold).max())
+        assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-6
+
+
+def test_nonlinear_ik_hands_over_at_its_iteration_limit_with_the_iterates_state(monkeypatch):
+    """Issue 20: the nonlinear Newton path hands its last iterate over to the general loop.
+
+    With max_iterations=1 the first run stops after one compensated iteration, off target:
+    the general loop gets that iterate's state (its rows, the arm's residual there) and
+    stops at the limit; the second run (from across the fold) reaches the target, whose
+    deflection is the cold call's.
+    """
+    from semiflex_pin.ik.solver import Solver
+
+    arm = ur5_arm()
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=4)
+    arm.set_deflection_model(beam)
+    target = arm.tip_position(np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2]), PAYLOAD)
+    handed = []
+    iterate = Solver._iterate
+
+    def spy(self, theta, iterations, slow, check_bound, begun=None, lam=0.0):
+        run = iterate(self, theta, iterations, slow, check_bound, begun, lam)
+        if begun is not None:
+            cold = beam(begun.theta, PAYLOAD)  # the loose equilibrium's rows
+            assert_close(begun.eps, cold, atol=1e-9 * np.abs(cold).max())
+            err = np.linalg.norm(tip_error(arm, begun.theta, target, PAYLOAD))
+            handed.append((begun.run.iterations, run.reason, begun.run.pos / err))
+        return run
+
+    monkeypatch.setattr(Solver, "_iterate", spy)
+    result = arm.solve_ik(target, payload=PAYLOAD, tol=1e-10, max_iterations=1)
+    assert handed[0][:2] == (1, "iterations") and handed[0][2] == pytest.approx(1.0, rel=1e-6)
+    cold = beam(result.theta, PAYLOAD)
+    assert_close(result.deflection, cold, atol=1e-12 * np.abs(cold).max())
+    assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-10
+
+
+def test_nonlinear_ik_without_the_equilibria_tangents_takes_the_secant_path(monkeypatch):
+    """Issue 20: equilibria without a tangent (mimic joints) take the D = 0 float path."""
+    from semiflex_pin.deflection.nonlinear import SegmentedBeams
+
+    arm = ur5_arm()
+    beam = sf.BeamModel(arm, UR5_SECTIONS, sf.Material.aluminium(), nonlinear=True, segments=4)
+    arm.set_deflection_model(beam)
+    target = arm.tip_position(np.array([0.3, -0.8, 1.2, -0.4, 0.7, 0.2]), PAYLOAD)
+    newton = arm.solve_ik(target, payload=PAYLOAD, tol=1e-10)
+    monkeypatch.setattr(SegmentedBeams, "tip_and_jacobian", lambda self, eq: None)
+    secant = arm.solve_ik(target, payload=PAYLOAD, tol=1e-10)
+    assert secant.iterations == newton.iterations + 1
+    for result in (newton, secant):
+        assert np.linalg.norm(tip_error(arm, result.theta, target, PAYLOAD)) <= 1e-10
+        cold = beam(result.theta, PAYLOAD)
+        assert_close(result.deflection, cold, atol=1e-12 * np.abs(cold).max())
 
 
 def test_float_path_of_redundant_position_targets_equals_the_general_iteration(ur5, monkeypatch):

@@ -8,6 +8,7 @@ energy minimum, and central finite differences for the Jacobian.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pickle
 import warnings
@@ -41,6 +42,7 @@ from scipy.integrate import solve_bvp
 import semiflex_pin as sf
 from semiflex_pin.deflection.base import BeamLinks
 from semiflex_pin.deflection.beams import ArmBeams
+from semiflex_pin.deflection.newton import LOOSE_TOLERANCE
 from semiflex_pin.deflection.nonlinear import (
     Equilibrium,
     SegmentedBeams,
@@ -806,6 +808,138 @@ def test_a_warm_start_gives_the_cold_equilibrium_in_fewer_iterations():
             assert warm.iterations < cold.iterations
             # the rows, and the deflection call itself, are the cold solve's
             assert_close(solver.rows(warm.z), solver.deflection(theta, payload), atol=1e-15)
+
+
+def test_the_predicted_warm_start_is_second_order_in_the_step():
+    # the implicit-function theorem's dz/dθ against cold equilibria: the error of
+    # z + dz/dθ·Δθ falls 4-fold when Δθ halves, against 2-fold for z itself
+    rng = np.random.default_rng(11)
+    for solver, n in _warm_cases():
+        theta = rng.uniform(-1.2, 1.2, n)
+        direction = rng.uniform(-1.0, 1.0, n)
+        near = solver.equilibrium(theta, 1.5)
+        assert near.tangent is not None
+        x = near.z.ravel()
+        errors, plain = [], []
+        for h in (2e-2, 1e-2, 5e-3):
+            cold = solver.equilibrium(theta + h * direction, 1.5).z.ravel()
+            guess = solver.predicted(near, theta + h * direction, 1.5, x)
+            errors.append(np.abs(guess - cold).max())
+            plain.append(np.abs(x - cold).max())
+        for a, b in zip(errors, errors[1:]):
+            assert 3.0 < a / b < 5.0
+        for a, b in zip(plain, plain[1:]):
+            assert 1.7 < a / b < 2.3
+        assert errors[-1] < 1e-2 * plain[-1]
+
+
+def test_a_predicted_warm_start_after_a_small_step_needs_one_newton_iteration():
+    rng = np.random.default_rng(12)
+    for solver, n in _warm_cases():
+        for _ in range(3):
+            theta = rng.uniform(-1.5, 1.5, n)
+            near = solver.equilibrium(theta - 1e-6, 1.0)
+            cold = solver.equilibrium(theta, 1.0)
+            warm = solver.equilibrium(theta, 1.0, start=near)
+            assert warm.iterations == 1
+            assert np.abs(warm.z - cold.z).max() <= 1e-12 * np.abs(cold.z).max()
+
+
+def test_a_warm_start_without_its_tangent_or_far_or_under_another_load_is_not_predicted():
+    solver, _ = _warm_cases()[0]
+    theta = np.radians([20.0, 30.0])
+    near = solver.equilibrium(theta, 1.0)
+    x = near.z.ravel()
+    bare = dataclasses.replace(near, tangent=None)
+    assert solver.predicted(bare, theta + 1e-3, 1.0, x) is x
+    assert solver.predicted(near, theta + 1e-3, 2.0, x) is x  # another payload
+    assert solver.predicted(near, theta + 0.2, 1.0, x) is x  # beyond PREDICTED_STEP
+    assert solver.predicted(near, theta + 1e-3, 1.0, x) is not x
+    # under loads the solve keeps no tangent; a start under a Payload body is not predicted
+    loaded = solver.equilibrium(theta, 1.0, loads=[sf.Wrench("tip", force=(0.0, 0.0, -1.0))])
+    assert loaded.tangent is None
+    body = solver.equilibrium(theta, sf.Payload(1.0, com=(0.01, 0.0, 0.0)))
+    assert solver.predicted(body, theta + 1e-3, 1.0, x) is x
+
+
+def test_a_loose_cold_solve_is_the_cold_equilibrium_in_fewer_iterations():
+    rng = np.random.default_rng(13)
+    for solver, n in _warm_cases():
+        for _ in range(3):
+            theta = rng.uniform(-1.5, 1.5, n)
+            payload = float(rng.uniform(0.1, 3.0))
+            cold = solver.equilibrium(theta, payload)
+            loose = solver.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
+            assert loose.iterations < cold.iterations and loose.load_steps == 1
+            # Newton's quadratic convergence: the loose step of <= 1e-5 leaves ~its square
+            assert np.abs(loose.z - cold.z).max() <= 1e-9 * np.abs(cold.z).max()
+
+
+@pytest.mark.parametrize("lean_deg", [0.0, 0.5, 10.0])
+def test_a_loose_cold_solve_refuses_a_buckling_load_as_the_full_one_does(lean_deg):
+    # the column of test_newton: 1.5 x Euler's load on the (nearly) upright link
+    _, beam = cantilever(8)
+    payload = 1.5 * math.pi**2 * EI / (4 * L**2) / G
+    theta = np.array([math.pi / 2 + math.radians(lean_deg)])
+    with pytest.raises(sf.ConvergenceError) as cold:
+        beam.segmented.equilibrium(theta, payload)
+    with raises_exactly(sf.ConvergenceError, str(cold.value)):
+        beam.segmented.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
+
+
+def test_the_tip_and_its_jacobian_are_the_deflected_tips():
+    # against central differences of the segmented model's tip frame (Pinocchio's FK on
+    # its own Data) at the equilibria at θ ± h, on the spatial rig and on the ur5; on the
+    # ur5 also of the arm's own tip position (the rows on the arm's model; it is in O0,
+    # the world's orientation there)
+    rig = RIG.beam_model(sf.load_reference_arm(dofs="spatial"), nonlinear=True, segments=4)
+    ur5 = ur5_arm()
+    ur5.set_deflection_model(sf.BeamModel(ur5, UR5_SECTIONS, MATERIAL, nonlinear=True, segments=4))
+    cases = [
+        (rig.arm, rig, np.radians([20.0, 30.0]), 3.0),
+        (ur5, ur5.deflection_model, UR5_THETA, 2.0),
+    ]
+    for arm, model, theta, payload in cases:
+        solver = model.segmented
+        data = solver.model.createData()
+
+        def segmented_tip(t, solver=solver, data=data, payload=payload):
+            pin.framesForwardKinematics(solver.model, data, solver.equilibrium(t, payload).q)
+            return data.oMf[solver.tip_frame_id].translation.copy()
+
+        eq = solver.equilibrium(theta, payload)
+        position, total = solver.tip_and_jacobian(eq)
+        assert_close(position, segmented_tip(theta), atol=1e-15)
+        numeric = numerical_jacobian(segmented_tip, theta, 1e-5)
+        scale = np.abs(numeric).max()
+        assert_close(total, numeric, atol=1e-9 * scale)
+        # ∂p/∂θ at a fixed deflection misses dε/dθ's part
+        eps = arm.deflection(theta, payload)
+        partial = numerical_jacobian(
+            lambda t, arm=arm, eps=eps: arm.forward_kinematics(t, eps)[:3, 3], theta
+        )
+        assert np.abs(total - partial).max() > 1e-5 * scale
+    numeric = numerical_jacobian(lambda t: ur5.tip_position(t, 2.0), UR5_THETA, 1e-5)
+    assert_close(total, numeric, atol=1e-9 * np.abs(numeric).max())
+    assert_close(position, ur5.tip_position(UR5_THETA, 2.0), atol=1e-15)  # base = world
+    assert solver.tip_and_jacobian(dataclasses.replace(eq, tangent=None)) is None
+
+
+def test_a_loose_warm_start_says_so_and_the_full_tolerance_is_met_from_it():
+    solver, n = _warm_cases()[1]
+    theta = np.array([0.4, -0.7])
+    near = solver.equilibrium(theta - 1e-3, 1.0)
+    cold = solver.equilibrium(theta, 1.0)
+    assert cold.exact
+    loose = solver.equilibrium(theta, 1.0, start=near, tolerance=LOOSE_TOLERANCE)
+    full = solver.equilibrium(theta, 1.0, start=near)
+    assert not loose.exact and loose.iterations < full.iterations and full.exact
+    scale = np.abs(cold.z).max()
+    # Newton's quadratic convergence: the loose step of <= 1e-5 leaves ~its square
+    assert np.abs(loose.z - cold.z).max() <= 1e-9 * scale
+    again = solver.equilibrium(theta, 1.0, start=loose)
+    assert again.exact and again.iterations == 1
+    assert np.abs(again.z - cold.z).max() <= 1e-12 * scale
 
 
 def test_a_warm_start_that_fails_falls_back_to_the_cold_solve_bit_for_bit():

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -26,11 +27,13 @@ from ..exceptions import ConvergenceError
 
 __all__ = [
     "BUCKLED",
+    "LOOSE_TOLERANCE",
     "MAX_ITERATIONS",
     "MIN_LOAD_STEP",
     "STEP_TOLERANCE",
     "StaticProblem",
     "critical_load",
+    "last_tangent",
     "newton",
     "solve_equilibrium",
 ]
@@ -38,6 +41,12 @@ __all__ = [
 #: Newton stops when its step is at most this fraction of the largest coordinate: with
 #: quadratic convergence the coordinates are then exact to rounding.
 STEP_TOLERANCE = 1e-10
+
+#: The stopping rule of a warm start for an intermediate iterate (an IK's): a step of at
+#: most this fraction; Newton's quadratic convergence leaves an error of the order of its
+#: square (about 1e-10 relative at most, 1e-14 on the ur5), and the iterate the IK ends
+#: at is solved again to :data:`STEP_TOLERANCE` (one more iteration from there).
+LOOSE_TOLERANCE = 1e-5
 
 #: Newton iterations per load step before the step is declared failed.
 MAX_ITERATIONS = 30
@@ -98,11 +107,40 @@ class StaticProblem:
     coupling: np.ndarray | None = None
     #: (nx, nx) flat indices of the unknowns' block in a (nv, nv) C-ordered matrix.
     _block: np.ndarray = field(init=False, repr=False, compare=False)
+    #: What the last solve leaves for a first-order predictor (:func:`last_tangent`):
+    #: [the Cholesky factor of the tangent of :func:`newton`'s last iteration, or None;
+    #: ∂τ/∂q (nv, nv) of the last :meth:`tangent`; whether :func:`newton`'s last step met
+    #: :data:`STEP_TOLERANCE`].
+    last: list[Any] = field(
+        default_factory=lambda: [None, None, True], init=False, repr=False, compare=False
+    )
+
+    #: x = 0 (read-only): the start of the load stepping, whose springs :meth:`tangent`
+    #: evaluates once (:meth:`springs_at_zero`).
+    zero: np.ndarray = field(init=False, repr=False, compare=False)
+    _at_zero: list[tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=list, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         """The flat indices of the unknowns' rows and columns, for :meth:`tangent`."""
         nv = self.engine.model.nv
         object.__setattr__(self, "_block", self.x_v[:, None] * nv + self.x_v[None, :])
+        zero = np.zeros(self.x_v.size)
+        zero.flags.writeable = False
+        object.__setattr__(self, "zero", zero)
+
+    def springs_at_zero(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`springs` at x = 0 (read-only), evaluated at the first call only.
+
+        The springs do not change (a function of x alone): the same bits as a new call.
+        """
+        if not self._at_zero:
+            force, stiffness = self.springs(self.zero)
+            force, stiffness = np.array(force), np.array(stiffness)
+            force.flags.writeable = stiffness.flags.writeable = False
+            self._at_zero.append((force, stiffness))
+        return self._at_zero[0]
 
     def write(self, x: np.ndarray) -> None:
         """Put the unknowns x into :attr:`q`."""
@@ -121,7 +159,8 @@ class StaticProblem:
             tau, dg = self.engine.gravity_derivatives(self.q)
         else:
             tau, dg = self.forces(self.q, factor)
-        force, stiffness = self.springs(x)
+        self.last[1] = dg  # kept for last_tangent (a fresh array each call)
+        force, stiffness = self.springs_at_zero() if x is self.zero else self.springs(x)
         C = self.coupling
         if C is not None:
             return force + C.T @ tau, stiffness + C.T @ dg @ C
@@ -151,7 +190,11 @@ def stable(tangent: np.ndarray, symmetric: bool) -> bool:
 
 
 def newton(
-    problem: StaticProblem, z: np.ndarray, factor: float = 1.0, check_start: bool = False
+    problem: StaticProblem,
+    z: np.ndarray,
+    factor: float = 1.0,
+    check_start: bool = False,
+    tolerance: float = STEP_TOLERANCE,
 ) -> tuple[np.ndarray | None, int, str]:
     """Newton from ``z`` at the model's gravity: (z, iterations, "") or (None, its, why).
 
@@ -165,7 +208,11 @@ def newton(
         factor: Load factor of the external wrenches (gravity is scaled on the model).
         check_start: Give up at once, with the reason :data:`BUCKLED`, when the tangent
             at the start is not stable.
+        tolerance: The stopping rule's fraction (:data:`STEP_TOLERANCE`; a looser one for
+            the intermediate iterates of an IK, :data:`LOOSE_TOLERANCE`). Whether the last
+            step met :data:`STEP_TOLERANCE` itself is kept in ``problem.last[2]``.
     """
+    problem.last[0], problem.last[2] = None, True
     if not z.size:  # no flexible link
         return z, 0, ""
     symmetric = problem.symmetric
@@ -174,7 +221,7 @@ def newton(
     for it in range(1, MAX_ITERATIONS + 1):
         residual, tangent = tangent_at(z, factor)
         if symmetric:
-            _, step, info = _dposv(tangent, residual)
+            factored, step, info = _dposv(tangent, residual)
             positive = info == 0
             if not positive:
                 _, _, step, info = _dgesv(tangent, residual)
@@ -193,12 +240,33 @@ def newton(
             largest > math.pi and np.abs(z[angles]).max(initial=0.0) > math.pi
         ):
             return None, it, "Newton's method diverged"
-        if size <= STEP_TOLERANCE * largest:
+        if size <= tolerance * largest:
             if not (positive if symmetric else stable(tangent, False)):
                 return None, it, "the equilibrium found is unstable (buckling)"
             problem.write(z)
+            if symmetric:  # positive: its Cholesky factor, for last_tangent
+                problem.last[0] = factored
+            problem.last[2] = size <= STEP_TOLERANCE * largest
             return z, it, ""
     return None, MAX_ITERATIONS, f"no convergence in {MAX_ITERATIONS} Newton iterations"
+
+
+def last_tangent(problem: StaticProblem) -> tuple[np.ndarray, np.ndarray] | None:
+    """The tangent that the last converged :func:`newton` on ``problem`` factored.
+
+    For a first-order predictor of a nearby equilibrium (the implicit-function theorem:
+    dx = −(∂F/∂x)⁻¹·(∂F/∂p)·dp): the upper Cholesky factor U (nx, nx) of the tangent
+    ∂F/∂x of its last iteration (at the x before the last, converged step; UᵀU = ∂F/∂x),
+    and ∂τ/∂q (nv, nv) there (every column, the parameters' included: ∂F/∂p is its rows
+    of the unknowns). None where the last solve did not converge or its tangent was not
+    factored by Cholesky (not symmetric, or not positive definite).
+
+    Read it right after the solve: the next :meth:`StaticProblem.tangent` replaces it.
+    """
+    factored, dg, _ = problem.last
+    if factored is None or dg is None:
+        return None
+    return factored, dg
 
 
 def critical_load(problem: StaticProblem, gravity: np.ndarray) -> tuple[float, str]:
@@ -245,6 +313,7 @@ def solve_equilibrium(
     what: str = "gravity and payload",
     start: np.ndarray | None = None,
     full: pin.Motion | None = None,
+    tolerance: float = STEP_TOLERANCE,
 ) -> tuple[np.ndarray, int, int]:
     """The equilibrium from x = 0 by :func:`newton` with load stepping (module docstring).
 
@@ -263,6 +332,9 @@ def solve_equilibrium(
         start: A start x (nx,) [m, rad] for Newton under the full load, or None.
         full: ``gravity`` as the Motion the model takes (a caller's, made once per
             gravity), or None: made here.
+        tolerance: The stopping rule of the run from ``start`` and of the full load's
+            from x = 0 (:func:`newton`); the load steps below it, and the full load after
+            them, stop at :data:`STEP_TOLERANCE`.
 
     Returns:
         (x flat [m, rad], Newton iterations in all load steps, load steps taken).
@@ -279,15 +351,18 @@ def solve_equilibrium(
     iterations = 0
     if start is not None:
         model.gravity = full
-        new, iterations, _ = newton(problem, start, 1.0)
+        new, iterations, _ = newton(problem, start, 1.0, tolerance=tolerance)
         if new is not None:
             return new, iterations, 1
-    z = np.zeros(problem.x_v.size)
+    z = problem.zero  # its springs evaluated once (StaticProblem.springs_at_zero)
     reached, increment, steps = 0.0, 1.0, 0
     while reached < 1.0:
         target = min(1.0, reached + increment)
         model.gravity = full if target == 1.0 else pin.Motion(target * gravity, _ZERO3)
-        new, its, why = newton(problem, z, target, check_start=steps == 0 and target == 1.0)
+        first = steps == 0 and target == 1.0  # the full load from x = 0
+        new, its, why = newton(
+            problem, z, target, check_start=first, tolerance=tolerance if first else STEP_TOLERANCE
+        )
         iterations += its
         if new is not None:
             z, reached, steps = new, target, steps + 1

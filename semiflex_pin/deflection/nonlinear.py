@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dpotrs as _dpotrs
 
 from ..core.engine import Engine, check_kind, make_engine
 from ..core.loads import (
@@ -47,7 +48,9 @@ from .compliance import beam_compliance
 from .link_ends import LinkEnds
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, segment_lumps
 from .newton import (
+    STEP_TOLERANCE,
     StaticProblem,
+    last_tangent,
     solve_equilibrium,
 )
 from .segments import (
@@ -70,7 +73,17 @@ if TYPE_CHECKING:
     from .beams import ArmBeams
 
 
-__all__ = ["Equilibrium", "SegmentLoad", "SegmentedBeams", "joint_forces"]
+__all__ = [
+    "PREDICTED_STEP",
+    "Equilibrium",
+    "SegmentLoad",
+    "SegmentedBeams",
+    "joint_forces",
+]
+
+#: Largest joint step from a warm start [rad] (any joint) that :meth:`SegmentedBeams.predicted`
+#: extrapolates over; beyond it the start's own unknowns are Newton's start.
+PREDICTED_STEP = 0.1
 
 
 @dataclass(frozen=True)
@@ -90,6 +103,12 @@ class Equilibrium:
         body: The payload as a :class:`~semiflex_pin.Payload` with a centre of mass or an
             inertia, or None (a point mass of ``payload``).
         loads: The external wrenches it is under (bound to :attr:`SegmentedBeams.model`).
+        tangent: What a warm start from it predicts with (:meth:`SegmentedBeams.predicted`):
+            the upper Cholesky factor of the Newton tangent ∂F/∂z (nz, nz) of the last
+            iteration and ∂F/∂θ (nz, n) there; None where the solve has none (loads,
+            compliant or mimic joints, or a tangent not factored by Cholesky).
+        exact: Newton's last step met :data:`~.newton.STEP_TOLERANCE` (False: a warm start
+            solved to a looser ``tolerance``, :meth:`SegmentedBeams.equilibrium`).
     """
 
     theta: np.ndarray
@@ -101,6 +120,8 @@ class Equilibrium:
     joint_deflection: np.ndarray = field(default_factory=lambda: np.zeros(0))
     body: Payload | None = None
     loads: tuple[SegmentLoad, ...] = ()
+    tangent: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
+    exact: bool = field(default=True, compare=False)
 
     @property
     def payload_body(self) -> float | Payload:
@@ -468,7 +489,9 @@ class SegmentedBeams:
         arm, new, k = self.beams.arm, self.model, self.segments
         src = arm.model
         m, nb = len(arm.extended.flexible), len(block)
-        tip = new.frames[new.getFrameId(arm.tip_frame)]
+        #: The tip frame's id in :attr:`model` (:meth:`tip_and_jacobian`).
+        self.tip_frame_id = new.getFrameId(arm.tip_frame)
+        tip = new.frames[self.tip_frame_id]
         self.payload_joint = tip.parentJoint
         self._tip_placement = tip.placement.copy()
         self._payload_point = tip.placement.translation.copy()
@@ -489,6 +512,8 @@ class SegmentedBeams:
         self._q0 = pin.neutral(new)
         self._zz = np.ix_(self.z_v, self.z_v)
         self._ztheta = np.ix_(self.z_v, self._theta_v)
+        #: (nz, n) flat indices of ∂τ/∂θ's rows of z in a (nv, nv) C-ordered matrix.
+        self._z_theta_flat = self.z_v[:, None] * new.nv + self._theta_v[None, :]
         self._springs = BlockSprings(self.stiffness, k, self._dofs)
         rot = [b for b, (_, jtype, _) in enumerate(block) if jtype == "revolute"]
         self._rot_z = np.zeros(ids.size, dtype=bool)
@@ -895,6 +920,7 @@ class SegmentedBeams:
         loads: Sequence[Wrench] = (),
         gravity: np.ndarray | None = None,
         start: Equilibrium | None = None,
+        tolerance: float = STEP_TOLERANCE,
     ) -> Equilibrium:
         """The static equilibrium at θ under the payload and the loads (class docstring).
 
@@ -910,6 +936,14 @@ class SegmentedBeams:
                 result is the cold solve's to the rounding of the last Newton step
                 (the same stopping tolerance). Near a snap-through, where the load has
                 more than one stable equilibrium, it may find the one next to ``start``.
+                Plain calls (a float payload, no loads, the arm's gravity) start from its
+                first-order prediction at θ (:meth:`predicted`).
+            tolerance: Newton's stopping rule from ``start`` (the step over the largest
+                coordinate): :data:`~.newton.STEP_TOLERANCE`, or a looser one for an
+                intermediate iterate (:data:`~.newton.LOOSE_TOLERANCE`; the result's
+                :attr:`Equilibrium.exact` says whether it met the full one); without a
+                start, that of the full load's Newton from z = 0 (the load steps below
+                it, where that fails, stop at the full one).
 
         Returns:
             The :class:`Equilibrium` (``z``, Δθ, the configuration ``q``, iteration counts).
@@ -926,8 +960,18 @@ class SegmentedBeams:
         if not loads and gravity is None and self._plain(theta, payload):
             planar_payload(self.beams.arm, payload)
             g, full = self._gravity(arm_gravity(self.beams.arm, payload))
+            if start is not None:
+                x0 = self.predicted(start, theta, payload, x0)  # type: ignore[arg-type]
             with self.lock:
-                return self._solve(theta.copy(), payload, g, (), x0, full)  # type: ignore[arg-type]
+                return self._solve(
+                    theta.copy(),
+                    payload,  # type: ignore[arg-type]
+                    g,
+                    (),
+                    x0,
+                    full,
+                    tolerance,
+                )
         theta = self.beams.arm.check_theta(theta)
         body = self.check_payload(payload)
         bound = self.bind(loads)
@@ -937,7 +981,7 @@ class SegmentedBeams:
             else as_array(gravity, (3,), "gravity", " [m/s²]")
         )
         with self.lock:
-            return self._solve(theta, body, g, bound, x0)
+            return self._solve(theta, body, g, bound, x0, None, tolerance)
 
     def _plain(self, theta: object, payload: object) -> bool:
         """Plain inputs: θ a finite float array of shape (n,), a float mass >= 0.
@@ -964,6 +1008,73 @@ class SegmentedBeams:
             last = self._last_gravity = (gravity, array, pin.Motion(array, np.zeros(3)))
         return last[1], last[2]
 
+    def tip_and_jacobian(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray] | None:
+        """The deflected tip at an equilibrium and its total derivative along the equilibria.
+
+        The tip frame's position p (3,) [m] on :attr:`model` at ``eq.q`` (the deflected
+        arm's tip: the arm's FK with the deflection rows puts it there, to rounding), and
+        dp/dθ = ∂p/∂θ + ∂p/∂z·dz/dθ (3, n) [m/rad], both in the world frame; dz/dθ =
+        −(∂F/∂z)⁻¹·∂F/∂θ by the implicit-function theorem with the Newton tangent of
+        ``eq``'s solve (:attr:`Equilibrium.tangent`: two triangular solves with n
+        right-hand sides), ∂p/∂· the tip frame's Jacobian. What a Newton step of an IK on
+        the deflected tip needs, without the deflection rows
+        (:meth:`~semiflex_pin.deflection.NonlinearBeamModel.jacobian` through the rows
+        gives the same product, at more cost). None where ``eq`` has no tangent.
+
+        Args:
+            eq: An equilibrium of this model.
+        """
+        tangent = eq.tangent
+        if tangent is None:
+            return None
+        factor, by_theta = tangent
+        dz, info = _dpotrs(factor, by_theta)
+        if info != 0:
+            return None
+        with self.lock:
+            self.engine.jacobians(eq.q)
+            J = self.engine.frame_jacobian(self.tip_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+            p = np.array(self.engine.frame_placement(self.tip_frame_id).translation)
+        total: np.ndarray = J.take(self._theta_v, axis=1)
+        total -= J.take(self.z_v, axis=1).dot(dz)
+        return p, total
+
+    def predicted(
+        self, start: Equilibrium, theta: np.ndarray, payload: float, x: np.ndarray
+    ) -> np.ndarray:
+        """A warm start's unknowns x moved to first order in θ: x − (∂F/∂x)⁻¹·∂F/∂θ·Δθ.
+
+        The implicit-function theorem at ``start`` (F(θ, x) = ∇U(x) + τ(θ, x) = 0), with its
+        Newton tangent (:attr:`Equilibrium.tangent`, factored by the solve that made it):
+        two triangular solves, no new evaluation. Its error is O(|Δθ|²) (and the last
+        Newton step's), against O(|Δθ|) for x itself: a start within the Newton tolerance
+        of the equilibrium at θ after IK steps of 1e-6 rad, where Newton then stops after
+        its first iteration. x as it is where ``start`` has no tangent, is under another
+        payload (or a body, or loads), or is further than :data:`PREDICTED_STEP`.
+
+        Args:
+            start: The warm start, an :class:`Equilibrium` of this model.
+            theta: The joint angles of the new equilibrium, (n,) [rad].
+            payload: Its payload, a mass [kg].
+            x: The unknowns of ``start``, flat (:meth:`_start_of`).
+
+        Returns:
+            The start for Newton, flat (nx,) [m, rad].
+        """
+        tangent = start.tangent
+        if tangent is None or start.payload != payload or start.body is not None or start.loads:
+            return x
+        factor, by_theta = tangent
+        step = theta - start.theta
+        if (
+            factor.shape != (x.size, x.size)
+            or by_theta.shape != (x.size, step.size)
+            or not max(map(abs, step.tolist()), default=0.0) <= PREDICTED_STEP
+        ):
+            return x
+        dx, info = _dpotrs(factor, by_theta.dot(step))
+        return x - dx if info == 0 else x
+
     def _start_of(self, start: object) -> np.ndarray:
         """The unknowns x of a warm start (:meth:`equilibrium`), checked."""
         if (
@@ -985,19 +1096,27 @@ class SegmentedBeams:
         loads: tuple[SegmentLoad, ...] = (),
         start: np.ndarray | None = None,
         full: pin.Motion | None = None,
+        tolerance: float = STEP_TOLERANCE,
     ) -> Equilibrium:
         """:meth:`equilibrium` at checked inputs under ``gravity`` (3,) [m/s²] in the world.
 
         ``start``: the unknowns x of a warm start, or None (from z = 0); ``full``: the
-        gravity as a Motion, or None (made from ``gravity``). Hold :attr:`lock`.
+        gravity as a Motion, or None (made from ``gravity``); ``tolerance``: Newton's
+        stopping rule from ``start``. Hold :attr:`lock`.
         """
         problem, x, iterations, steps = self._unknowns_at(
-            theta, payload, gravity, loads, start, full
+            theta, payload, gravity, loads, start, full, tolerance
         )
+        exact = bool(problem.last[2])
         q = problem.q if problem is not self._plain_problem else problem.q.copy()
         nc = self.compliant.size
         joints = np.zeros(theta.size)
         joints[self.compliant] = x[:nc]
+        tangent = None
+        if problem is self._plain_problem and not nc and self._theta_map is None:
+            last = last_tangent(problem)
+            if last is not None:  # ∂F/∂θ = ∂τ/∂θ on the unknowns' rows, one gather
+                tangent = (last[0], last[1].take(self._z_theta_flat))
         return Equilibrium(
             theta=theta,
             payload=payload.mass if isinstance(payload, Payload) else payload,
@@ -1008,6 +1127,8 @@ class SegmentedBeams:
             joint_deflection=joints,
             body=payload if isinstance(payload, Payload) else None,
             loads=loads,
+            tangent=tangent,
+            exact=exact,
         )
 
     def _unknowns_at(
@@ -1018,6 +1139,7 @@ class SegmentedBeams:
         loads: tuple[SegmentLoad, ...],
         start: np.ndarray | None,
         full: pin.Motion | None,
+        tolerance: float = STEP_TOLERANCE,
     ) -> tuple[StaticProblem, np.ndarray, int, int]:
         """The unknowns x of the equilibrium at checked inputs (as :meth:`_solve`).
 
@@ -1041,7 +1163,10 @@ class SegmentedBeams:
             return out
 
         what = "gravity, payload and loads" if loads else "gravity and payload"
-        return (problem, *solve_equilibrium(problem, gravity, where, what, start, full))
+        return (
+            problem,
+            *solve_equilibrium(problem, gravity, where, what, start, full, tolerance),
+        )
 
     @cached_property
     def _plain_problem(self) -> StaticProblem:

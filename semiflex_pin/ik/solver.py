@@ -17,6 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..core import Payload, Wrench
+from ..deflection.newton import LOOSE_TOLERANCE
 from ..deflection.nonlinear import Equilibrium, SegmentedBeams
 from ..exceptions import NonFiniteError
 from ..kinematics.jacobians import (
@@ -489,7 +490,10 @@ class Solver:
     (about 1e-3 on the ur5 with aluminium tubes). From the first slower or rejected step
     on, D is updated by Broyden's secant rule from the evaluations. While the second-order term of a
     step, |δ|²·reach, may exceed 1e-3 of the residual, extra Newton steps on the kinematics
-    with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only.
+    with ε ≈ ε_k + D·(θ − θ_k) refine it; they cost Pinocchio calls only. The nonlinear
+    beams' equilibria give the exact dε/dθ at no new evaluation: a position target of a
+    redundant arm then takes Newton's steps on the deflected tip (:meth:`_compensated_nonlinear`),
+    which converge quadratically.
 
     Loads and compliant joints: ε comes from the deflection model with the payload (a mass
     or a Payload body) and ``loads``; when the model has compliant joints
@@ -670,7 +674,10 @@ class Solver:
             return self._iterate(theta, iterations, 0, True)
         iterations = slow = 0
         if self.compensated_position and within:
-            begun = self._compensated_position(theta)
+            if self.segmented is not None:
+                begun = self._compensated_nonlinear(theta)
+            else:
+                begun = self._compensated_position(theta)
             if isinstance(begun, Run):
                 return begun
             return self._iterate(begun.theta, begun.run.iterations, begun.slow, False, begun)
@@ -1036,6 +1043,96 @@ class Solver:
         return _Begun(
             theta, eps, r, rr, Jt, Jp[:, n:], run, D, prev_theta, prev_eps, int(slow), secant
         )
+
+    def _compensated_nonlinear(self, theta: np.ndarray) -> Run | _Begun:
+        """The compensated iterations of a position target on the nonlinear beams, lean.
+
+        Newton's method on the deflected tip: each iterate is an equilibrium of the
+        segmented model (warm-started from the last and predicted to first order in θ,
+        stopped at :data:`~semiflex_pin.deflection.newton.LOOSE_TOLERANCE`), whose tip and
+        exact total Jacobian dp/dθ come from the segmented model
+        (:meth:`~semiflex_pin.deflection.nonlinear.SegmentedBeams.tip_and_jacobian`: the
+        implicit-function theorem with the tangent its solve factored), and the step is the
+        minimum-norm one of that Jacobian, capped to :data:`MAX_STEP`, on Python floats:
+        no deflection rows and no call on the arm's model per iterate. Once the residual is
+        within ``tol``, the iterate's equilibrium is solved to Newton's full tolerance
+        and the arm's FK with its rows gives the residual that decides (and the run's ε,
+        Jacobian and tip). A step out of the joint limits, one that does not lower |r| or
+        lowers it by less than 10 %, the iteration limit, an equilibrium without its
+        tangent, or a residual on the arm's model above ``tol`` hands the state over to
+        the general iteration (at the last accepted iterate, its rows and the arm's
+        partials; D = 0). Equilibria without a tangent from the start (mimic joints) take
+        :meth:`_compensated_position`.
+
+        Returns:
+            The converged run, or the state the general iteration continues from.
+        """
+        segmented = self.segmented
+        assert segmented is not None
+        o0, o1, o2 = self.problem.offset_rows
+        lo, hi, limited = self._lo, self._hi, self.limited
+        tol, top, payload = self.tol, self.max_iterations, self.payload
+        iterations, slow = 0, False
+        warm = self._warm = segmented.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
+        tip = segmented.tip_and_jacobian(warm)
+        if tip is None:  # no tangent (mimic joints): the D = 0 path, warm from this one
+            return self._compensated_position(theta)
+        while tip is not None:
+            (r0, r1, r2), J = (tip[0] + (o0, o1, o2)).tolist(), tip[1]
+            rr = r0 * r0 + r1 * r1 + r2 * r2
+            if not math.isfinite(rr):
+                raise self._not_finite(theta)
+            if math.sqrt(rr) <= tol:  # the arm's own residual decides
+                if not warm.exact:
+                    warm = self._warm = segmented.equilibrium(theta, payload, start=warm)
+                return self._arm_state(theta, warm, iterations, False)
+            if slow or iterations >= top:
+                break
+            step = _capped_min_norm(J, r0, r1, r2)
+            if step is None:
+                break
+            new_th = [x + d for x, d in zip(theta.tolist(), step)]
+            if limited and not _within(new_th, lo, hi):
+                break  # clipped or at a limit: the general iteration
+            new = np.array(new_th)
+            self._warm = segmented.equilibrium(new, payload, start=warm, tolerance=LOOSE_TOLERANCE)
+            moved = segmented.tip_and_jacobian(self._warm)
+            if moved is None:
+                break
+            n0, n1, n2 = (moved[0] + (o0, o1, o2)).tolist()
+            rr_new = n0 * n0 + n1 * n1 + n2 * n2
+            if not math.isfinite(rr_new):
+                raise self._not_finite(new)
+            if not rr_new < rr:  # rejected: the general iteration damps the step
+                break
+            iterations += 1
+            slow = rr_new > 0.81 * rr  # |r| down by less than 10 %
+            theta, warm, tip = new, self._warm, moved
+        return self._arm_state(theta, warm, iterations, slow)
+
+    def _arm_state(
+        self, theta: np.ndarray, eq: Equilibrium, iterations: int, slow: bool
+    ) -> Run | _Begun:
+        """The run on the arm's model at θ and a nonlinear equilibrium.
+
+        For :meth:`_compensated_nonlinear`: the deflection rows of ``eq``, the arm's tip
+        and partials there; the converged run where the residual is within ``tol`` and
+        ``eq`` met Newton's full tolerance, else the state the general iteration
+        continues from (D = 0).
+        """
+        prob, segmented = self.problem, self.segmented
+        assert segmented is not None
+        eps = segmented.rows(eq.z)
+        r, Jt, Je = prob.terms(theta, eps)
+        rr = float(r.dot(r))
+        if not math.isfinite(rr):
+            raise self._not_finite(theta)
+        run = Run(theta, eps, Jt, math.sqrt(rr), None, prob._last, iterations, weight=prob.weight)
+        if run.pos <= self.tol and eq.exact:
+            run.converged = True
+            return run
+        D = np.zeros((self.zero.size, theta.shape[0]))
+        return _Begun(theta, eps, r, rr, Jt, Je, run, D, None, None, int(slow), False)
 
     def _start(self, theta: np.ndarray, iterations: int) -> tuple:
         """The general iteration's state at ``theta``: ε, r, rr, ∂r/∂θ, ∂r/∂ε, errors, run, D.
