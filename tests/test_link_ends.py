@@ -212,3 +212,12 @@ def test_link_ends_refuse_an_infinite_angle_and_pass_nan_on():
         rows = ends.rows(z)
         assert np.isnan(rows[1]).any()
         assert np.array_equal(rows[0], np.zeros(blocks))
+
+
+@pytest.mark.parametrize("blocks", [3, 6])
+def test_link_ends_of_no_flexible_link_are_an_empty_array(blocks):
+    """An arm without flexible links (its compliance in the joints alone) has no rows."""
+    from semiflex_pin.deflection.link_ends import LinkEnds
+
+    rows = LinkEnds(np.zeros((0, 4, 3)), blocks).rows(np.zeros((0, 4, blocks)))
+    assert rows.shape == (0, blocks) and rows.dtype == np.float64 and rows.flags.writeable

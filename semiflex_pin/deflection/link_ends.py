@@ -143,7 +143,7 @@ def _generated(
     source = "\n".join(
         [
             "def rows(values, sin=sin, cos=cos, atan2=atan2, hypot=hypot):",
-            f"    {names}, = values",
+            *([f"    {names}, = values"] if names else []),  # no flexible link: no values
             *(f"    {line}" for line in body[:-1]),
             f"    return _ndarray({(m, blocks)}, _float, _bytearray(_pack({body[-1]})))",
         ]
