@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import gc
 import json
 import math
 import os
@@ -604,6 +605,9 @@ def _spatial_linear_fk(
 ) -> tuple[float, float, str]:
     """The single exact and linearised FK [s], and a note on the linearised one's floor.
 
+    Timed in alternation (:func:`_alternated`: thread time, the median of many rounds), as
+    the other figures judged on a ratio of two calls.
+
     The floor is the generated code alone (:meth:`~semiflex_pin.core.chain.ChainProgram.
     generated`, the ``single`` function the call runs) on θ and ε already read as floats:
     its float operations, the angle guard and the packing of the (4, 4) pose, without the
@@ -611,14 +615,20 @@ def _spatial_linear_fk(
     """
     from .core.chain import program
 
-    t_exact = _per_call(lambda: arm.forward_kinematics(theta, eps), repeats)
-    t_lin = _per_call(lambda: arm.forward_kinematics(theta, eps, linearized=True), repeats)
+    def exact() -> object:
+        return arm.forward_kinematics(theta, eps)
+
+    def linearized() -> object:
+        return arm.forward_kinematics(theta, eps, linearized=True)
+
     single = program(arm, None, True).generated("single").function
     values = theta.tolist() + eps.ravel().tolist()
-    t_code = _per_call(lambda: single(values), repeats)
+    rounds = max(repeats, 5)
+    t_lin, t_exact = _alternated(linearized, exact, rounds)
+    t_code = _alternated(lambda: single(values), exact, rounds)[0]
     note = (
         f"the generated code alone (floats in hand) {t_code * 1e6:.2f} us = "
-        f"{t_code / t_exact:.2f} x exact"
+        f"{t_code / t_exact:.2f} x exact; thread time, alternated"
     )
     return t_exact, t_lin, note
 
@@ -1210,8 +1220,23 @@ def _alternated(
 ) -> tuple[float, float]:
     """Thread time of one call of each [s], timed in alternating loops of about ``budget``.
 
-    Returns the medians over ``rounds`` rounds (one loop of each per round).
+    Returns the medians over ``rounds`` rounds (one loop of each per round). The garbage
+    collector is off while the loops run, as :mod:`timeit` has it for every other figure
+    (a collection could land in whichever loop allocates more).
     """
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _alternated_loops(first, second, rounds, budget)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _alternated_loops(
+    first: Callable[[], object], second: Callable[[], object], rounds: int, budget: float
+) -> tuple[float, float]:
+    """:func:`_alternated`'s loops (the collector as the caller has it)."""
     number = 1
     while True:  # warm-up, and loops long enough to time
         start = time.thread_time()
