@@ -1097,11 +1097,14 @@ def _minimal_newton(
     z_q: NDArray[np.intp],
     z_v: NDArray[np.intp],
     who: str,
+    at_zero: tuple[NDArray[np.float64], NDArray[np.float64]],
 ) -> NDArray[np.float64]:
     """The floors' Newton loop on z from zero: the calls of ``newton``, the same z bits.
 
     Per iteration z written into ``q`` (modified), Pinocchio's
-    ``computeGeneralizedGravityDerivatives``, the springs' gradient and Hessian, LAPACK's
+    ``computeGeneralizedGravityDerivatives``, the springs' gradient and Hessian (at z = 0
+    ``at_zero``, made once beforehand, as the public solve keeps them:
+    :meth:`~semiflex_pin.deflection.newton.StaticProblem.springs_at_zero`), LAPACK's
     ``dposv`` on z's rows, and :func:`~semiflex_pin.deflection.newton.newton`'s stopping
     test. ``who`` names the floor in the error of a loop that does not converge (the
     public call did).
@@ -1113,10 +1116,10 @@ def _minimal_newton(
     from .exceptions import InvalidOptionError
 
     z = np.zeros(z_v.size)
-    for _ in range(MAX_ITERATIONS):
+    for it in range(MAX_ITERATIONS):
         q[z_q] = z
         dg = pin.computeGeneralizedGravityDerivatives(model, data, q)
-        force, stiffness = springs(z)
+        force, stiffness = springs(z) if it else at_zero
         _, step, _ = dposv(stiffness + dg.take(z_v, 0).take(z_v, 1), force + data.g[z_v])
         z = z - step
         if np.abs(step).max() <= STEP_TOLERANCE * np.abs(z).max():
@@ -1134,8 +1137,8 @@ def newton_floor(
     gradient and Hessian (:meth:`~semiflex_pin.deflection.SegmentedBeams.springs`), the
     residual and tangent on z's rows and LAPACK's ``dposv``, and the same stopping test as
     :func:`~semiflex_pin.deflection.newton.newton`, so that z is the same bits. Payload and
-    gravity are set on the model once, here, and the inputs are not checked; no
-    deflection rows are made from z.
+    gravity are set on the model once, here, as are the springs at z = 0, and the inputs
+    are not checked; no deflection rows are made from z.
 
     Args:
         beam: A :class:`~semiflex_pin.deflection.NonlinearBeamModel` whose arm has no
@@ -1166,8 +1169,10 @@ def newton_floor(
     model, data, springs = solver.model, solver.data, solver.springs
     q0, z_q, z_v = solver.configuration(eq.theta), solver.z_q, solver.z_v
 
+    at_zero = springs(np.zeros(z_v.size))
+
     def run() -> NDArray[np.float64]:
-        return _minimal_newton(model, data, springs, q0.copy(), z_q, z_v, "newton_floor")
+        return _minimal_newton(model, data, springs, q0.copy(), z_q, z_v, "newton_floor", at_zero)
 
     return run
 
@@ -1508,10 +1513,11 @@ def modes_floor(
     square = rows[:, None] * nv + rows[None, :]
     ids, moving, G = mass.ids, mass.rows, mass.matrix
     local, links = pin.LOCAL, G.shape[0]
+    at_zero = springs(np.zeros(z_v.size))
 
     def run() -> NDArray[np.float64]:
         q = q0.copy()
-        z = _minimal_newton(model, data, springs, q, z_q, z_v, "modes_floor")
+        z = _minimal_newton(model, data, springs, q, z_q, z_v, "modes_floor", at_zero)
         q[z_q] = z
         pin.computeJointJacobians(model, data, q)
         J = np.array([pin.getFrameJacobian(model, data, f, local) for f in ids]).take(rows, axis=2)
