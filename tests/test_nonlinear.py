@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pickle
+import re
 import warnings
 
 import numpy as np
@@ -997,3 +998,14 @@ def test_the_plain_call_is_the_equilibrium_rows_and_reads_gravity_at_each_call()
     finally:
         arm.model.gravity = gravity
     assert beam(theta, 1.0).tobytes() == rows.tobytes()
+
+
+@pytest.mark.parametrize("tolerance", [1e-12, 1e-3, -1.0, float("nan"), "loose", True])
+def test_an_equilibrium_refuses_a_stopping_rule_out_of_its_range(tolerance):
+    solver = RIG.beam_model(sf.load_reference_arm(), nonlinear=True, segments=4).segmented
+    message = (
+        "tolerance must be a number between 1e-10 and 1e-05 (Newton's last step over the "
+        f"largest coordinate), got {tolerance!r}"
+    )
+    with pytest.raises(sf.ParameterError, match=re.escape(message)):
+        solver.equilibrium(np.radians([20.0, 30.0]), 1.0, tolerance=tolerance)

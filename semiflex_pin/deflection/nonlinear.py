@@ -38,16 +38,17 @@ from ..core.loads import (
     bind_wrenches,
     planar_payload,
 )
-from ..exceptions import InvalidOptionError, ShapeError
+from ..exceptions import InvalidOptionError, ParameterError, ShapeError
 from ..memory import check_memory, engine_bytes, uses_data
 from ..threads import new_lock, restore_state, state_without
 from ..urdf import BLOCKS, ROW_ORDER
-from ..validation import Workers, as_array, check_workers, is_plain
+from ..validation import Workers, as_array, check_workers, is_plain, real_number
 from .base import check_thetas
 from .compliance import beam_compliance
 from .link_ends import LinkEnds
 from .lumping import BLOCK_AT, check_segments, lumps_inertia, segment_lumps
 from .newton import (
+    LOOSE_TOLERANCE,
     STEP_TOLERANCE,
     StaticProblem,
     last_tangent,
@@ -950,12 +951,15 @@ class SegmentedBeams:
 
         Raises:
             ShapeError, NonFiniteError, ParameterError: Bad ``theta`` or ``payload``;
-                ``start`` not an Equilibrium of this model.
+                ``start`` not an Equilibrium of this model; a ``tolerance`` outside
+                [:data:`~.newton.STEP_TOLERANCE`, :data:`~.newton.LOOSE_TOLERANCE`].
             UnknownNameError, InvalidOptionError: A wrench at a frame the arm or the
                 segmented model does not have (:meth:`bind`).
             ConvergenceError: No stable equilibrium found (buckling, snap-through, or a
                 load too large for the solver), naming the load and the configuration.
         """
+        if tolerance is not STEP_TOLERANCE and tolerance is not LOOSE_TOLERANCE:
+            tolerance = _checked_tolerance(tolerance)
         x0 = None if start is None else self._start_of(start)
         if not loads and gravity is None and self._plain(theta, payload):
             planar_payload(self.beams.arm, payload)
@@ -1684,3 +1688,19 @@ def _urdf_inertia(inertial: object, mass: float | None = None) -> pin.Inertia:
     if mass is None:
         mass = float(getattr(inertial, "mass", 0.0) or 0.0)
     return pin.Inertia(mass, origin[:3, 3], R @ inertia @ R.T)
+
+
+def _checked_tolerance(tolerance: object) -> float:
+    """A Newton stopping rule of :meth:`SegmentedBeams.equilibrium`, checked.
+
+    Between :data:`~.newton.STEP_TOLERANCE` (the full one: tighter is below the rounding
+    of the coordinates, and Newton would not stop) and :data:`~.newton.LOOSE_TOLERANCE`
+    (looser leaves more than the rounding of the IK's iterates).
+    """
+    number = real_number(tolerance)
+    if number is None or not STEP_TOLERANCE <= number <= LOOSE_TOLERANCE:
+        raise ParameterError(
+            f"tolerance must be a number between {STEP_TOLERANCE:g} and {LOOSE_TOLERANCE:g} "
+            f"(Newton's last step over the largest coordinate), got {tolerance!r}"
+        )
+    return number
