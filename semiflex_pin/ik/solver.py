@@ -860,6 +860,23 @@ class Solver:
             return True
         return False
 
+    def _float_step(
+        self, J: np.ndarray, r0: float, r1: float, r2: float, th: list[float], lam: float = 0.0
+    ) -> tuple[list[float], list[float]] | None:
+        """The float paths' move: θ + δ and δ, the capped minimum-norm step of a (3, n) J.
+
+        :func:`_capped_min_norm` (damped by λ) from θ (``th``); None where J·Jᵀ + λI is
+        near singular or θ + δ is not strictly within the joint limits (the general
+        iteration then takes the step from θ).
+        """
+        step = _capped_min_norm(J, r0, r1, r2, lam)
+        if step is None:
+            return None
+        new = [x + d for x, d in zip(th, step)]
+        if self.limited and not _within(new, self._lo, self._hi):
+            return None
+        return new, step
+
     def _rigid_position(self, theta: np.ndarray) -> Run | tuple[np.ndarray, int, int, float]:
         """The rigid iterations of a position target of a redundant arm, on Python floats.
 
@@ -883,8 +900,6 @@ class Solver:
         q[prob.defl_q] = self.zero
         o0, o1, o2 = prob.offset_rows
         tip = prob.translation  # the view of the data's tip translation
-        lo, hi = self._lo, self._hi
-        limited = self.limited
         tol, top = self.tol, self.max_iterations
         th = theta.tolist()
         q[theta_q] = theta
@@ -911,12 +926,10 @@ class Solver:
                     slow >= STALL_ITERATIONS
                 ):
                     return self._float_run(th, J3, rr, p, iterations, False)
-            step = _capped_min_norm(J3, r0, r1, r2, lam)
-            if step is None:
-                break
-            new = [x + d for x, d in zip(th, step)]
-            if limited and not _within(new, lo, hi):
-                break  # clipped or at a limit: the general iteration
+            moved = self._float_step(J3, r0, r1, r2, th, lam)
+            if moved is None:
+                break  # singular, clipped or at a limit: the general iteration
+            new = moved[0]
             q[theta_q] = new
             J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
             p_new = tip.tolist()
@@ -973,7 +986,6 @@ class Solver:
             q = prob._q = prob.q0.copy()
         o0, o1, o2 = prob.offset_rows
         tip = prob.translation  # the view of the data's tip translation
-        lo, hi, limited = self._lo, self._hi, self.limited
         tol, top, reach = self.tol, self.max_iterations, self.reach
         contraction = SECANT_CONTRACTION**2
         eps = self._eps(theta)
@@ -998,12 +1010,10 @@ class Solver:
                 return run
             if slow or secant or run.iterations >= top:
                 break
-            step = _capped_min_norm(Jt, r0, r1, r2)  # D = 0: the total Jacobian is Jt
-            if step is None:
-                break
-            new_th = [x + d for x, d in zip(theta.tolist(), step)]
-            if limited and not _within(new_th, lo, hi):
-                break  # clipped or at a limit: the general iteration
+            moved = self._float_step(Jt, r0, r1, r2, theta.tolist())  # D = 0: J is Jt
+            if moved is None:
+                break  # singular, clipped or at a limit: the general iteration
+            new_th, step = moved
             if sum([x * x for x in step]) * reach > 1e-3 * run.pos:
                 # the second-order term may exceed 1e-3 of |r|: _inner's test, the residual
                 # at ε_k + D·(θ − θ_k) = ε_k, and its refinement left to the general
@@ -1070,7 +1080,6 @@ class Solver:
         segmented = self.segmented
         assert segmented is not None
         o0, o1, o2 = self.problem.offset_rows
-        lo, hi, limited = self._lo, self._hi, self.limited
         tol, top, payload = self.tol, self.max_iterations, self.payload
         iterations, slow = 0, False
         warm = self._warm = segmented.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
@@ -1088,13 +1097,10 @@ class Solver:
                 return self._arm_state(theta, warm, iterations, False)
             if slow or iterations >= top:
                 break
-            step = _capped_min_norm(J, r0, r1, r2)
-            if step is None:
-                break
-            new_th = [x + d for x, d in zip(theta.tolist(), step)]
-            if limited and not _within(new_th, lo, hi):
-                break  # clipped or at a limit: the general iteration
-            new = np.array(new_th)
+            stepped = self._float_step(J, r0, r1, r2, theta.tolist())
+            if stepped is None:
+                break  # singular, clipped or at a limit: the general iteration
+            new = np.array(stepped[0])
             self._warm = segmented.equilibrium(new, payload, start=warm, tolerance=LOOSE_TOLERANCE)
             moved = segmented.tip_and_jacobian(self._warm)
             if moved is None:
