@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -28,6 +27,7 @@ from ..exceptions import ConvergenceError
 __all__ = [
     "BUCKLED",
     "LOOSE_TOLERANCE",
+    "LastSolve",
     "MAX_ITERATIONS",
     "MIN_LOAD_STEP",
     "STEP_TOLERANCE",
@@ -69,6 +69,22 @@ Springs = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 Forces = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
 
 
+@dataclass(slots=True)
+class LastSolve:
+    """What the last :func:`newton` on a :class:`StaticProblem` leaves behind.
+
+    Attributes:
+        factor: The Cholesky factor of the tangent of its last iteration, or None (not
+            converged, or not factored by Cholesky).
+        dg: ∂τ/∂q (nv, nv) of the problem's last :meth:`StaticProblem.tangent`.
+        exact: Whether its last step met :data:`STEP_TOLERANCE`.
+    """
+
+    factor: np.ndarray | None = None
+    dg: np.ndarray | None = None
+    exact: bool = True
+
+
 @dataclass(frozen=True)
 class StaticProblem:
     """One static equilibrium to solve.
@@ -107,13 +123,8 @@ class StaticProblem:
     coupling: np.ndarray | None = None
     #: (nx, nx) flat indices of the unknowns' block in a (nv, nv) C-ordered matrix.
     _block: np.ndarray = field(init=False, repr=False, compare=False)
-    #: What the last solve leaves for a first-order predictor (:func:`last_tangent`):
-    #: [the Cholesky factor of the tangent of :func:`newton`'s last iteration, or None;
-    #: ∂τ/∂q (nv, nv) of the last :meth:`tangent`; whether :func:`newton`'s last step met
-    #: :data:`STEP_TOLERANCE`].
-    last: list[Any] = field(
-        default_factory=lambda: [None, None, True], init=False, repr=False, compare=False
-    )
+    #: What the last solve leaves for a first-order predictor (:func:`last_tangent`).
+    last: LastSolve = field(default_factory=LastSolve, init=False, repr=False, compare=False)
 
     #: x = 0 (read-only): the start of the load stepping, whose springs :meth:`tangent`
     #: evaluates once (:meth:`springs_at_zero`).
@@ -159,7 +170,7 @@ class StaticProblem:
             tau, dg = self.engine.gravity_derivatives(self.q)
         else:
             tau, dg = self.forces(self.q, factor)
-        self.last[1] = dg  # kept for last_tangent (a fresh array each call)
+        self.last.dg = dg  # kept for last_tangent (a fresh array each call)
         force, stiffness = self.springs_at_zero() if x is self.zero else self.springs(x)
         C = self.coupling
         if C is not None:
@@ -210,9 +221,10 @@ def newton(
             at the start is not stable.
         tolerance: The stopping rule's fraction (:data:`STEP_TOLERANCE`; a looser one for
             the intermediate iterates of an IK, :data:`LOOSE_TOLERANCE`). Whether the last
-            step met :data:`STEP_TOLERANCE` itself is kept in ``problem.last[2]``.
+            step met :data:`STEP_TOLERANCE` itself is kept in ``problem.last.exact``.
     """
-    problem.last[0], problem.last[2] = None, True
+    last = problem.last
+    last.factor, last.exact = None, True
     if not z.size:  # no flexible link
         return z, 0, ""
     symmetric = problem.symmetric
@@ -245,8 +257,8 @@ def newton(
                 return None, it, "the equilibrium found is unstable (buckling)"
             problem.write(z)
             if symmetric:  # positive: its Cholesky factor, for last_tangent
-                problem.last[0] = factored
-            problem.last[2] = size <= STEP_TOLERANCE * largest
+                last.factor = factored
+            last.exact = size <= STEP_TOLERANCE * largest
             return z, it, ""
     return None, MAX_ITERATIONS, f"no convergence in {MAX_ITERATIONS} Newton iterations"
 
@@ -263,7 +275,7 @@ def last_tangent(problem: StaticProblem) -> tuple[np.ndarray, np.ndarray] | None
 
     Read it right after the solve: the next :meth:`StaticProblem.tangent` replaces it.
     """
-    factored, dg, _ = problem.last
+    factored, dg = problem.last.factor, problem.last.dg
     if factored is None or dg is None:
         return None
     return factored, dg

@@ -1111,7 +1111,7 @@ class SegmentedBeams:
         problem, x, iterations, steps = self._unknowns_at(
             theta, payload, gravity, loads, start, full, tolerance
         )
-        exact = bool(problem.last[2])
+        exact = problem.last.exact
         q = problem.q if problem is not self._plain_problem else problem.q.copy()
         nc = self.compliant.size
         joints = np.zeros(theta.size)
