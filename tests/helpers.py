@@ -833,3 +833,45 @@ def copy_results(arm: sf.FlexibleArm, modes: bool) -> list:
         except (sf.UnsupportedJointError, sf.InvalidOptionError, TypeError) as err:
             out.append(f"{type(err).__name__}: {err}")  # what the model does not take
     return out
+
+
+# ------------------------------------------- the five arms of the outputs kept (issue 20)
+def chain20_arm() -> sf.FlexibleArm:
+    """The generated 20-link spatial chain, every link a 50×4 mm aluminium tube."""
+    arm = sf.FlexibleArm.from_urdf(sf.serial_chain_urdf(20), dofs="spatial")
+    section, material = sf.TubeSection(0.05, 0.004), sf.Material.aluminium()
+    arm.set_deflection_model(sf.BeamModel(arm, section, material))
+    return arm
+
+
+def mimic_arm() -> sf.FlexibleArm:
+    """The reference arm with a side branch sliding on a prismatic mimic of joint2."""
+    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(False, True), tip_frame="tip", dofs="spatial")
+    return with_tubes(arm)
+
+
+#: The five arms whose outputs the scale rewrite (issue 20) kept: with and without a
+#: Pinocchio Data (tests/test_data.py), and against the stored outputs (tests/test_golden.py).
+FIVE_ARMS = {
+    "reference arm": reference_arm,
+    "ur5": lambda: ur5_arm(beam=True),
+    "panda": lambda: with_tubes(panda_arm()),
+    "generated 20-link chain": chain20_arm,
+    "prismatic mimic branch": mimic_arm,
+}
+
+
+def flat_results(value: object) -> list:
+    """The leaves of :func:`copy_results`' nested lists, in order."""
+    if isinstance(value, list):
+        return [x for item in value for x in flat_results(item)]
+    return [value]
+
+
+def relative_error(a: object, b: object) -> float:
+    """Largest deviation of ``a`` from ``b`` over the largest magnitude of ``b``."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape, f"shape {a.shape} != {b.shape}"
+    if not a.size:
+        return 0.0
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))

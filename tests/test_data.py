@@ -19,16 +19,14 @@ import pinocchio as pin
 import pytest
 from helpers import (
     COPY_IK,
+    FIVE_ARMS,
     REFERENCE_URDF,
     assert_close,
     copy_results,
-    moving_branch_urdf,
-    panda_arm,
+    flat_results,
     raises_exactly,
-    reference_arm,
+    relative_error,
     robot_urdf,
-    ur5_arm,
-    with_tubes,
     without_data,
 )
 
@@ -44,44 +42,6 @@ from semiflex_pin.core import (
 from semiflex_pin.deflection.statics import Statics
 
 RNG = np.random.default_rng(20)
-
-
-# ---------------------------------------------------------------------- the five arms
-def _chain20() -> sf.FlexibleArm:
-    """The generated 20-link spatial chain, every link a 50×4 mm aluminium tube."""
-    arm = sf.FlexibleArm.from_urdf(sf.serial_chain_urdf(20), dofs="spatial")
-    section, material = sf.TubeSection(0.05, 0.004), sf.Material.aluminium()
-    arm.set_deflection_model(sf.BeamModel(arm, section, material))
-    return arm
-
-
-def _mimic() -> sf.FlexibleArm:
-    """The reference arm with a side branch sliding on a prismatic mimic of joint2."""
-    arm = sf.FlexibleArm.from_urdf(moving_branch_urdf(False, True), tip_frame="tip", dofs="spatial")
-    return with_tubes(arm)
-
-
-ARMS = {
-    "reference arm": reference_arm,
-    "ur5": lambda: ur5_arm(beam=True),
-    "panda": lambda: with_tubes(panda_arm()),
-    "generated 20-link chain": _chain20,
-    "prismatic mimic branch": _mimic,
-}
-
-
-def _flat(value: object) -> list:
-    if isinstance(value, list):
-        return [x for item in value for x in _flat(item)]
-    return [value]
-
-
-def _relative_error(a: object, b: object) -> float:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape
-    if not a.size:
-        return 0.0
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
 
 
 def _configurations(arm: sf.FlexibleArm, count: int = 3) -> list[np.ndarray]:
@@ -111,12 +71,12 @@ def _folded(arm: sf.FlexibleArm) -> pin.Model:
     return folded
 
 
-@pytest.fixture(scope="module", params=list(ARMS))
+@pytest.fixture(scope="module", params=list(FIVE_ARMS))
 def pair(request) -> tuple[str, sf.FlexibleArm, sf.FlexibleArm]:
     """An arm of each kind twice: as built (with a Data), and without a Data."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        build = ARMS[request.param]
+        build = FIVE_ARMS[request.param]
         return request.param, build(), without_data(build)
 
 
@@ -133,17 +93,17 @@ def test_an_arm_without_a_data_gives_the_results_of_one_with_a_data(pair):
     for k, (a, b) in enumerate(zip(found, expected)):
         if k == COPY_IK:  # an iterate stopped at the IK's tolerance (below)
             continue
-        for x, y in zip(_flat(a), _flat(b), strict=True):
+        for x, y in zip(flat_results(a), flat_results(b), strict=True):
             if isinstance(x, str) or isinstance(y, str):
                 assert x == y, (name, k)
             else:
-                assert _relative_error(x, y) <= 1e-12, (name, k)
+                assert relative_error(x, y) <= 1e-12, (name, k)
     # the IK: both meet the target to its tolerance (1e-10 m), from round-off-different
     # computations, so their θ agree to about the tolerance over the reach, and an
     # iteration may be one more or less where the last step lands at the tolerance
     assert isinstance(found[COPY_IK], list) and isinstance(expected[COPY_IK], list), name
     theta_a, theta_b = found[COPY_IK][0], expected[COPY_IK][0]
-    assert _relative_error(theta_a, theta_b) <= 1e-9, name
+    assert relative_error(theta_a, theta_b) <= 1e-9, name
     assert np.linalg.norm(arm.tip_position(theta_a) - arm.tip_position(theta_b)) <= 2e-10
 
 
@@ -167,7 +127,7 @@ def test_the_exact_fk_is_pinocchios_on_a_data_bit_for_bit_and_without_one_to_1e1
             expected = pin.updateFramePlacement(folded, data, arm.frame_id(frame)).homogeneous
             assert np.array_equal(arm.forward_kinematics(theta, eps, frame=frame), expected)
             T = bare.forward_kinematics(theta, eps, frame=frame)
-            assert _relative_error(T, expected) <= 1e-12, (name, frame)
+            assert relative_error(T, expected) <= 1e-12, (name, frame)
 
 
 def test_the_exact_jacobians_are_pinocchios_on_a_data_bit_for_bit_and_without_one_to_1e12(pair):
@@ -192,8 +152,8 @@ def test_the_exact_jacobians_are_pinocchios_on_a_data_bit_for_bit_and_without_on
             found = sf.frame_jacobians(arm, theta, eps, frame=frame)
             assert np.array_equal(found[0], Jt) and np.array_equal(found[1], Je)
             bare_t, bare_e = sf.frame_jacobians(bare, theta, eps, frame=frame)
-            assert _relative_error(bare_t, Jt) <= 1e-12, (name, frame)
-            assert _relative_error(bare_e, Je) <= 1e-12, (name, frame)
+            assert relative_error(bare_t, Jt) <= 1e-12, (name, frame)
+            assert relative_error(bare_e, Je) <= 1e-12, (name, frame)
 
 
 def test_the_seams_recursion_is_pinocchios_to_round_off_on_every_frame(pair):
@@ -209,23 +169,23 @@ def test_the_seams_recursion_is_pinocchios_to_round_off_on_every_frame(pair):
         expected = [M.homogeneous for M in (*data.oMi, *data.oMf)]
         for placed in (placements(model, q, data), placements(model, q, None)):
             found = [M.homogeneous for M in (*placed.oMi, *placed.oMf)]
-            assert max(_relative_error(a, b) for a, b in zip(found, expected)) <= 1e-15
+            assert max(relative_error(a, b) for a, b in zip(found, expected)) <= 1e-15
         for fid in frames:
             J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED).copy()
             M = data.oMf[fid].homogeneous.copy()
             J1, M1 = aligned_frame_jacobian(model, q, fid, data)
             assert np.array_equal(J1, J) and np.array_equal(M1.homogeneous, M)
             J2, M2 = aligned_frame_jacobian(model, q, fid, None)
-            assert _relative_error(J2, J) <= 1e-14, (name, model.frames[fid].name)
-            assert _relative_error(M2.homogeneous, M) <= 1e-15
-            assert _relative_error(frame_placement(model, q, fid).homogeneous, M) <= 1e-15
+            assert relative_error(J2, J) <= 1e-14, (name, model.frames[fid].name)
+            assert relative_error(M2.homogeneous, M) <= 1e-15
+            assert relative_error(frame_placement(model, q, fid).homogeneous, M) <= 1e-15
         pin.computeJointJacobians(model, data, q)
         twists = data.J[:, [model.joints[j].idx_vExtended for j in joints]].copy()
         tip = pin.updateFramePlacement(model, data, arm.layout.tip_frame_id).homogeneous.copy()
         for given in (data, None):
             T, (F,) = joint_twists(model, q, joints, [arm.layout.tip_frame_id], given)
-            assert _relative_error(T, twists) <= (0.0 if given else 1e-14)
-            assert _relative_error(F.homogeneous, tip) <= (0.0 if given else 1e-15)
+            assert relative_error(T, twists) <= (0.0 if given else 1e-14)
+            assert relative_error(F.homogeneous, tip) <= (0.0 if given else 1e-15)
 
 
 def test_the_statics_recorded_without_a_data_are_those_recorded_with_one(pair):
@@ -249,8 +209,8 @@ def test_the_statics_recorded_without_a_data_are_those_recorded_with_one(pair):
     n = len(arm.joint_names)
     for _ in range(3):
         values = (RNG.uniform(-2, 2, n).tolist(), 1.5, 0.0, 0.0, -9.81, np.sin, np.cos)
-        assert _relative_error(alone.deflection(*values), recorded.deflection(*values)) <= 1e-14
-        assert _relative_error(alone.jacobian(*values), recorded.jacobian(*values)) <= 1e-14
+        assert relative_error(alone.deflection(*values), recorded.deflection(*values)) <= 1e-14
+        assert relative_error(alone.jacobian(*values), recorded.jacobian(*values)) <= 1e-14
 
 
 # ---------------------------------------------------------------------- how many Data
