@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import functools
 import math
 import os
 import re
@@ -160,11 +161,13 @@ def parse_budget(value: object, what: str = "memory budget") -> float:
     return number
 
 
+@functools.cache
 def machine_memory() -> int | None:
     """The memory of this machine [bytes]: physical, or the cgroup limit when lower.
 
     None when neither is known (``os.sysconf`` without ``SC_PHYS_PAGES``, e.g. on
-    Windows, and no cgroup).
+    Windows, and no cgroup). Read once per process (two files and two ``sysconf`` calls,
+    about 0.2 ms, were read again by every batch call that checks its memory).
     """
     sizes = []
     with contextlib.suppress(ValueError, OSError, AttributeError):

@@ -84,9 +84,12 @@ def test_linearised_batch_equals_an_independent_product(request, name):
 def test_exact_batch_equals_the_closed_form_eq_53_54(arm):
     from semiflex_pin.paper import closed_forms as cf
 
-    thetas, deflections = random_inputs(RNG, arm, 200)
+    # inputs of its own (not the module's RNG, whose draws depend on the tests run before);
+    # the chain and the closed form round differently: over 300 draws of 200 the poses
+    # differ by up to 1.3e-15 m (6 ulps of the 0.9 m reach), the linearised tips by 2.2e-16
+    thetas, deflections = random_inputs(np.random.default_rng(53), arm, 200)
     got = arm.forward_kinematics_batch(thetas, deflections)
-    assert_close(got, cf.planar_two_link_pose(thetas, deflections, [0.5, 0.4]), atol=1e-15)
+    assert_close(got, cf.planar_two_link_pose(thetas, deflections, [0.5, 0.4]), atol=4e-15)
     lin = arm.forward_kinematics_batch(thetas, deflections, linearized=True)
     expected = cf.planar_two_link_position_linearized(thetas, deflections, [0.5, 0.4])
     assert_close(lin[:, :2, 3], expected, atol=1e-15)
@@ -160,6 +163,42 @@ def test_deflection_batch_equals_single(request, name):
     expected = np.array([arm.deflection(t, p) for t, p in zip(thetas, payloads)])
     scale = np.abs(expected).reshape(40, -1).max(axis=1)
     assert (np.abs(got - expected).reshape(40, -1).max(axis=1) <= 1e-14 * scale).all()
+
+
+class _BufferedModel(sf.CallableDeflection):
+    """A model whose batch hands out one buffer of its own, overwritten by the next call."""
+
+    def batch(self, thetas, payloads, workers=None, loads=()):
+        self.buffer = getattr(self, "buffer", None)
+        fresh = super().batch(thetas, payloads, workers, loads)
+        if self.buffer is None or self.buffer.shape != fresh.shape:
+            self.buffer = np.empty_like(fresh)
+        self.buffer[...] = fresh
+        return self.buffer
+
+
+def test_one_chunk_of_a_model_with_new_arrays_is_returned_without_a_copy(arm):
+    thetas, _ = random_inputs(RNG, arm, 6)
+    payloads = RNG.uniform(0, 3, 6)
+    model = arm.deflection_model
+    assert model.batch_returns_new and not sf.CallableDeflection.batch_returns_new
+    first = arm.deflection_batch(thetas, payloads)
+    assert first.flags.owndata and first.shape == (6, *arm.deflection_shape)
+    again = arm.deflection_batch(thetas, payloads)
+    assert again is not first and not np.shares_memory(again, first)
+    assert np.array_equal(again, first)
+    assert np.array_equal(arm.deflection_batch(thetas, payloads, chunk_size=4), first)
+    assert arm.deflection_batch(thetas[:0], payloads[:0]).shape == (0, *arm.deflection_shape)
+    # a model that may hand out its own state is copied: its next call leaves ours alone
+    buffered = _BufferedModel(lambda theta, payload: model(theta, payload), arm=arm)
+    arm.set_deflection_model(buffered)
+    try:
+        kept = arm.deflection_batch(thetas, payloads)
+        arm.deflection_batch(thetas[::-1], payloads[::-1])
+        assert not np.shares_memory(kept, buffered.buffer)
+        assert np.array_equal(kept, first)
+    finally:
+        arm.set_deflection_model(model)
 
 
 @pytest.mark.parametrize("linearized", [False, True])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,6 +58,11 @@ class DeflectionModel(abc.ABC):
     """
 
     arm: ArmModel | None = None
+
+    #: True when :meth:`batch` returns a new array that shares nothing with the model, so
+    #: that ``arm.deflection_batch`` of one chunk may return it without a copy. A subclass
+    #: whose batch may return a view of its own state (a cache, a buffer) leaves it False.
+    batch_returns_new: ClassVar[bool] = False
 
     @abc.abstractmethod
     def __call__(

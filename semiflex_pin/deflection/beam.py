@@ -179,6 +179,7 @@ class BeamModel(BeamsModel):
     """
 
     nonlinear: ClassVar[bool] = False
+    batch_returns_new: ClassVar[bool] = True  # its batch fills a new np.empty
 
     def __new__(
         cls,
@@ -458,9 +459,8 @@ class BeamModel(BeamsModel):
         m, size = self._out_shape[0], self._size
         terms = np.empty((m, count))
         flagged: list[np.ndarray] = []  # rows, bound terms and Δθ of the flagged ones
-        flat = out.reshape(count, int(np.prod(out.shape[1:])))
+        flat = out.reshape(count, math.prod(out.shape[1:]))
         width = flat.shape[1]
-        needed = max(start_at + width, self._at_jacobian)  # these, and rows, terms and Δθ
         gravity = arm_gravity(self.arm, payloads)
         for start in range(0, count, BATCH_CHUNK):
             stop = min(start + BATCH_CHUNK, count)
@@ -471,15 +471,24 @@ class BeamModel(BeamsModel):
             else:
                 chunk_X = [x if isinstance(x, float) else x[start:stop] for x in X]
                 values = function(*args, chunk_X)
-            chunk = np.empty((needed, stop - start))
-            for r, value in enumerate(values[:needed]):
-                chunk[r] = value
-            np.sqrt(chunk[size : size + m], out=terms[:, start:stop])
-            flat[start:stop] = chunk[start_at : start_at + width].T
+            # each value (an array of the chunk, or a float where it is constant) straight
+            # into its column of out: no (values × chunk) copy, whose MBs a call would
+            # allocate and free again (glibc then trims and faults the pages back in)
+            columns = flat[start:stop].T
+            for r in range(width):
+                columns[r] = values[start_at + r]
+            for i in range(m):
+                np.sqrt(values[size + i], out=terms[i, start:stop])
             if warn:
                 over = terms[:, start:stop].sum(axis=0) > BEAM_RANGE_LIMIT
                 if over.any():
-                    flagged.append(chunk[: self._at_jacobian, over].T)
+                    shape = (stop - start,)
+                    flagged.append(
+                        np.stack(
+                            [np.broadcast_to(v, shape)[over] for v in values[: self._at_jacobian]],
+                            axis=1,
+                        )
+                    )
         if flagged:
             bounds = terms.sum(axis=0)
             index = np.flatnonzero(bounds > BEAM_RANGE_LIMIT)

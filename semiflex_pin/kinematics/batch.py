@@ -558,10 +558,15 @@ CallableDeflection`) refuses more than 1 or an executor. None: not passed.
         batch_count(thetas), check_chunk_size(chunk_size), m * k + 1, "deflection_batch"
     )
     count, _, chunks = _deflection_chunks(arm, thetas, payloads, chunk_size, workers, loads)
-    out = np.empty((count, m, k))
+    fresh = getattr(arm.deflection_model, "batch_returns_new", False)
+    out = None
     for start, stop, _, eps, _ in chunks:
+        if fresh and stop - start == count:
+            return eps  # one chunk, a new array: no copy (and no second N·m·k allocation)
+        if out is None:
+            out = np.empty((count, m, k))
         out[start:stop] = eps
-    return out
+    return np.empty((0, m, k)) if out is None else out
 
 
 def joint_deflection_batch(
