@@ -581,10 +581,15 @@ def _ur5_figures(repeats: int) -> list[Figure]:
     theta = rng.uniform(-1.0, 1.0, 6)
     payload = 1.0
     eps = arm.deflection(theta, payload)
-    t_bare = _bare_ur5_fk(theta, arm.tip_frame, repeats)
+    t_before = _bare_ur5_fk(theta, arm.tip_frame, repeats)
     t_exact, t_lin, floor_note = _spatial_linear_fk(arm, theta, eps, repeats)
+    targets = [arm.tip_position(t, payload) for t in rng.uniform(-1.0, 1.0, (10, 6))]
+    ik_times = _ur5_ik_times(arm, targets, payload, repeats)
+    # the yardstick, as the run's: the faster of its timings before and after the figures
+    t_bare = min(t_before, _bare_ur5_fk(theta, arm.tip_frame, repeats))
     bare_note = (
-        f"bare Pinocchio FK of the plain ur5 (FK + tool0 + .homogeneous): {t_bare * 1e6:.2f} us"
+        f"bare Pinocchio FK of the plain ur5 (FK + tool0 + .homogeneous): {t_bare * 1e6:.2f} us, "
+        "the faster of its timings before and after these figures"
     )
     fk = _figure(
         "ur5: single linearised FK call",
@@ -596,8 +601,7 @@ def _ur5_figures(repeats: int) -> list[Figure]:
         2,
         f"exact {t_exact * 1e6:.2f} us = {t_exact / t_bare:.2f} x bare; {floor_note}; {bare_note}",
     )
-    targets = [arm.tip_position(t, payload) for t in rng.uniform(-1.0, 1.0, (10, 6))]
-    return [fk, *_ur5_ik_figures(arm, targets, payload, t_bare, bare_note, repeats)]
+    return [fk, *_ur5_ik_figures(ik_times, t_bare, bare_note)]
 
 
 def _spatial_linear_fk(
@@ -649,14 +653,21 @@ def _bare_ur5_fk(theta: NDArray[np.float64], tip_frame: str, repeats: int) -> fl
     return _per_call(bare, repeats)
 
 
-def _ur5_ik_figures(
-    arm: FlexibleArm,
-    targets: list[NDArray[np.float64]],
-    payload: float,
-    t_bare: float,
-    bare_note: str,
-    repeats: int,
-) -> list[Figure]:
+@dataclass(frozen=True)
+class _IKTimes:
+    """ur5's compensated IK per target [s], linear and nonlinear, and where it goes."""
+
+    targets: int
+    payload: float
+    linear: float
+    nonlinear: float
+    linear_steps: str
+    nonlinear_steps: str
+
+
+def _ur5_ik_times(
+    arm: FlexibleArm, targets: list[NDArray[np.float64]], payload: float, repeats: int
+) -> _IKTimes:
     """ur5: compensated IK of the linear beams and of the nonlinear ones, per target."""
 
     def solve(on: FlexibleArm) -> Callable[[], None]:
@@ -680,31 +691,36 @@ def _ur5_ik_figures(
     t_ik = _per_call(solve(arm), repeats) / len(targets)
     nonlinear = bench_ur5(nonlinear=True)
     t_nl = _per_call(solve(nonlinear), min(repeats, 3)) / len(targets)
+    return _IKTimes(len(targets), payload, t_ik, t_nl, steps(arm), steps(nonlinear))
+
+
+def _ur5_ik_figures(times: _IKTimes, t_bare: float, bare_note: str) -> list[Figure]:
+    """The two IK figures of :func:`_ur5_ik_times`, against the run's bare ur5 FK."""
     return [
         _figure(
             "ur5: compensated IK, 1e-10 m",
-            t_ik * 1e6,
+            times.linear * 1e6,
             "us",
             "IK / bare Pinocchio FK",
-            t_ik / t_bare,
+            times.linear / t_bare,
             "<=",
             100,
-            f"{len(targets)} position targets from random θ, payload {payload:g} kg, "
-            f"{steps(arm)}; {bare_note}",
+            f"{times.targets} position targets from random θ, payload {times.payload:g} kg, "
+            f"{times.linear_steps}; {bare_note}",
         ),
         _figure(
             f"ur5: compensated IK, nonlinear k = {UR5_SEGMENTS}",
-            t_nl * 1e3,
+            times.nonlinear * 1e3,
             "ms",
             "value",
             None,
             "<=",
             1,
             f"the same targets, BeamModel(nonlinear=True, segments={UR5_SEGMENTS}), "
-            f"{steps(nonlinear)} (equilibria: each after the first from the last, "
+            f"{times.nonlinear_steps} (equilibria: each after the first from the last, "
             f"predicted to first order in θ, the intermediate ones to a loose Newton step; "
             f"Newton's steps on the segmented model's tip and exact total Jacobian, the "
-            f"rows at the last only): {t_nl / t_bare:.0f} x bare",
+            f"rows at the last only): {times.nonlinear / t_bare:.0f} x bare",
         ),
     ]
 
