@@ -274,8 +274,13 @@ def test_a_spec_files_link_section_may_be_overridden_once_by_the_options(tmp_pat
 # ---------------------------------------------------------------------- SIGTERM (issue 19)
 #: Run the CLI with ``Path.write_text`` pausing once a staging folder holds a file, so that
 #: the test can send a signal while the result set is half written.
+#: The CLI, paused once its staging folder exists. Ctrl-C's default is set explicitly: a
+#: shell without job control starts its background jobs with SIGINT ignored (SigIgn bit 2),
+#: which their children inherit, and Python then leaves it ignored; the suite run that way
+#: (a CI job launched with &) would otherwise see the CLI ignore the test's SIGINT.
 PAUSED_CLI = """
-import pathlib, sys, time
+import pathlib, signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)
 write = pathlib.Path.write_text
 def paused(self, *args, **kwargs):
     count = write(self, *args, **kwargs)
