@@ -60,8 +60,9 @@ class DeflectionModel(abc.ABC):
     arm: ArmModel | None = None
 
     #: True when :meth:`batch` returns a new array that shares nothing with the model, so
-    #: that ``arm.deflection_batch`` of one chunk may return it without a copy. A subclass
-    #: whose batch may return a view of its own state (a cache, a buffer) leaves it False.
+    #: that ``arm.deflection_batch`` of one chunk may return it without a copy (True on
+    #: BeamModel). A subclass whose batch may return a view of its own state (a cache, a
+    #: buffer) sets it False, a subclass of BeamModel included.
     batch_returns_new: ClassVar[bool] = False
 
     @abc.abstractmethod
