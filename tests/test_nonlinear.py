@@ -793,22 +793,32 @@ def _warm_cases():
     return [(rig.segmented, 2), (spatial.segmented, 2)]
 
 
-def test_a_warm_start_gives_the_cold_equilibrium_in_fewer_iterations():
-    rng = np.random.default_rng(7)
+def _warm_draws(seed: int, count: int, payloads: tuple[float, float] | None):
+    """(solver, θ, payload) of ``count`` random draws per :func:`_warm_cases` solver.
+
+    θ uniform in ±1.5 rad, then the payload uniform in ``payloads`` [kg] (None: 1 kg, not
+    drawn), in that order from one generator seeded ``seed``.
+    """
+    rng = np.random.default_rng(seed)
     for solver, n in _warm_cases():
-        for _ in range(5):
+        for _ in range(count):
             theta = rng.uniform(-1.5, 1.5, n)
-            payload = float(rng.uniform(0.0, 3.0))
-            near = solver.equilibrium(theta - 0.01, payload)
-            cold = solver.equilibrium(theta, payload)
-            warm = solver.equilibrium(theta, payload, start=near)
-            scale = np.abs(cold.z).max()
-            assert np.abs(warm.z - cold.z).max() <= 1e-12 * scale
-            assert_close(warm.q, cold.q, rtol=0.0, atol=1e-12 * max(scale, 1.0))
-            assert warm.load_steps == 1
-            assert warm.iterations < cold.iterations
-            # the rows, and the deflection call itself, are the cold solve's
-            assert_close(solver.rows(warm.z), solver.deflection(theta, payload), atol=1e-15)
+            payload = 1.0 if payloads is None else float(rng.uniform(*payloads))
+            yield solver, theta, payload
+
+
+def test_a_warm_start_gives_the_cold_equilibrium_in_fewer_iterations():
+    for solver, theta, payload in _warm_draws(7, 5, (0.0, 3.0)):
+        near = solver.equilibrium(theta - 0.01, payload)
+        cold = solver.equilibrium(theta, payload)
+        warm = solver.equilibrium(theta, payload, start=near)
+        scale = np.abs(cold.z).max()
+        assert np.abs(warm.z - cold.z).max() <= 1e-12 * scale
+        assert_close(warm.q, cold.q, rtol=0.0, atol=1e-12 * max(scale, 1.0))
+        assert warm.load_steps == 1
+        assert warm.iterations < cold.iterations
+        # the rows, and the deflection call itself, are the cold solve's
+        assert_close(solver.rows(warm.z), solver.deflection(theta, payload), atol=1e-15)
 
 
 def test_the_predicted_warm_start_is_second_order_in_the_step():
@@ -835,15 +845,12 @@ def test_the_predicted_warm_start_is_second_order_in_the_step():
 
 
 def test_a_predicted_warm_start_after_a_small_step_needs_one_newton_iteration():
-    rng = np.random.default_rng(12)
-    for solver, n in _warm_cases():
-        for _ in range(3):
-            theta = rng.uniform(-1.5, 1.5, n)
-            near = solver.equilibrium(theta - 1e-6, 1.0)
-            cold = solver.equilibrium(theta, 1.0)
-            warm = solver.equilibrium(theta, 1.0, start=near)
-            assert warm.iterations == 1
-            assert np.abs(warm.z - cold.z).max() <= 1e-12 * np.abs(cold.z).max()
+    for solver, theta, payload in _warm_draws(12, 3, None):
+        near = solver.equilibrium(theta - 1e-6, payload)
+        cold = solver.equilibrium(theta, payload)
+        warm = solver.equilibrium(theta, payload, start=near)
+        assert warm.iterations == 1
+        assert np.abs(warm.z - cold.z).max() <= 1e-12 * np.abs(cold.z).max()
 
 
 def test_a_warm_start_without_its_tangent_or_far_or_under_another_load_is_not_predicted():
@@ -864,16 +871,12 @@ def test_a_warm_start_without_its_tangent_or_far_or_under_another_load_is_not_pr
 
 
 def test_a_loose_cold_solve_is_the_cold_equilibrium_in_fewer_iterations():
-    rng = np.random.default_rng(13)
-    for solver, n in _warm_cases():
-        for _ in range(3):
-            theta = rng.uniform(-1.5, 1.5, n)
-            payload = float(rng.uniform(0.1, 3.0))
-            cold = solver.equilibrium(theta, payload)
-            loose = solver.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
-            assert loose.iterations < cold.iterations and loose.load_steps == 1
-            # Newton's quadratic convergence: the loose step of <= 1e-5 leaves ~its square
-            assert np.abs(loose.z - cold.z).max() <= 1e-9 * np.abs(cold.z).max()
+    for solver, theta, payload in _warm_draws(13, 3, (0.1, 3.0)):
+        cold = solver.equilibrium(theta, payload)
+        loose = solver.equilibrium(theta, payload, tolerance=LOOSE_TOLERANCE)
+        assert loose.iterations < cold.iterations and loose.load_steps == 1
+        # Newton's quadratic convergence: the loose step of <= 1e-5 leaves ~its square
+        assert np.abs(loose.z - cold.z).max() <= 1e-9 * np.abs(cold.z).max()
 
 
 @pytest.mark.parametrize("lean_deg", [0.0, 0.5, 10.0])
